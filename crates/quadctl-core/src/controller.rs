@@ -1,0 +1,104 @@
+//! The shape every control law in quadctl takes.
+//!
+//! A controller is a continuous-time system `ẋ_c = f(x_c, y, h)`, `(u, τ) = g(x_c, y, h)` in its
+//! own state `x_c`, driven by what it measures `y` (its [`Controller::Input`]: an output-feedback
+//! law gets a type with no velocity fields) and by a *hold* `h` of its discontinuous terms
+//! (`sgn(·)` of (39), (79)), evaluated once per integration step and held over its stages
+//! (errata, "How to integrate"). This split lets the same law run
+//!
+//! * inside the simulator's joint RK4 (continuous mode: the runner owns `x_c` as part of the
+//!   closed-loop state), or
+//! * as a discrete-time system on a flight computer through [`Sampled`], which reads a held
+//!   measurement, emits a command (zero-order hold) and advances `x_c` over the period with RK4.
+
+use nalgebra::Vector3;
+
+use crate::error::ControlError;
+use crate::ode::{OdeState, rk4_combine};
+use crate::scalar::{Real, c};
+
+/// Collective thrust along body z (N) and body torque (N·m): the input of (1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command<T> {
+    pub thrust_n: T,
+    pub torque_nm: Vector3<T>,
+}
+
+impl<T: Real> Command<T> {
+    pub fn zero() -> Self {
+        Self { thrust_n: T::zero(), torque_nm: Vector3::zeros() }
+    }
+}
+
+/// One evaluation of a controller: its command, the derivative of its state and diagnostics.
+#[derive(Clone, Copy, Debug)]
+pub struct Eval<T, S, D> {
+    pub command: Command<T>,
+    pub derivative: S,
+    pub diag: D,
+}
+
+/// A control law as a continuous-time system with held discontinuities (see the module docs).
+pub trait Controller<T: Real> {
+    /// What the law measures. Output-feedback laws take a type without velocity fields.
+    type Input: Copy;
+    /// The law's own dynamic state (filters, adaptive weights).
+    type State: OdeState<T>;
+    /// Discontinuous terms evaluated once per step and held over its stages.
+    type Hold: Copy;
+    /// Diagnostics of one evaluation (intermediate signals for logs and figures).
+    type Diag: Copy;
+
+    /// The state at t = 0, from the first measurement (e.g. `p(0)` of (29), `ξ2(0) = e_v(0)`).
+    fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError>;
+
+    /// Evaluates the held terms at the start of a step.
+    fn hold(&self, state: &Self::State, input: &Self::Input) -> Self::Hold;
+
+    /// Command, state derivative and diagnostics at one stage.
+    fn eval(&self, state: &Self::State, input: &Self::Input, hold: &Self::Hold) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
+}
+
+/// A controller run as a discrete-time system at a fixed period: at each tick it evaluates the
+/// command from its current state and the sampled input (output held until the next tick), then
+/// advances its state over the period by one classical RK4 step with that input held. Fixed cost
+/// per call (four evaluations), no allocation.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampled<T: Real, C: Controller<T>> {
+    pub controller: C,
+    state: Option<C::State>,
+}
+
+impl<T: Real, C: Controller<T>> Sampled<T, C> {
+    pub fn new(controller: C) -> Self {
+        Self { controller, state: None }
+    }
+
+    /// The controller state, once the first tick has initialised it.
+    pub fn state(&self) -> Option<&C::State> {
+        self.state.as_ref()
+    }
+
+    /// Forgets the state: the next tick re-initialises it from its input.
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// One tick of period `dt_s` (s). Returns the command to hold until the next tick. On error
+    /// the state is left as it was before the call.
+    pub fn step(&mut self, input: &C::Input, dt_s: T) -> Result<(Command<T>, C::Diag), ControlError> {
+        let x = match self.state {
+            Some(x) => x,
+            None => self.controller.initial_state(input)?,
+        };
+        let ctl = &self.controller;
+        let hold = ctl.hold(&x, input);
+        let e1 = ctl.eval(&x, input, &hold)?;
+        let half = dt_s * c::<T>(0.5);
+        let k2 = ctl.eval(&x.add_scaled(half, &e1.derivative), input, &hold)?.derivative;
+        let k3 = ctl.eval(&x.add_scaled(half, &k2), input, &hold)?.derivative;
+        let k4 = ctl.eval(&x.add_scaled(dt_s, &k3), input, &hold)?.derivative;
+        self.state = Some(rk4_combine(&x, dt_s, [&e1.derivative, &k2, &k3, &k4]));
+        Ok((e1.command, e1.diag))
+    }
+}

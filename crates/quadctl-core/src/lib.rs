@@ -1,0 +1,38 @@
+//! # quadctl-core
+//!
+//! `#![no_std]`, allocation-free building blocks for quadrotor attitude and altitude control,
+//! following the conventions of Xian, Diao, Zhao & Zhang, *Nonlinear robust output feedback
+//! tracking control of a quadrotor UAV using quaternion representation* (Nonlinear Dyn., 2015):
+//!
+//! * [`quat`]: scalar-first unit quaternions, `S(·)` of (2), `R(q)` of (3) (inertial → body),
+//!   `B(q)` of (5), kinematics (4), the error quaternion (8), `R̃` of (10), `ω̃` of (12), Euler
+//!   angles of (68).
+//! * [`controller`]: the [`Controller`](controller::Controller) trait every control law implements
+//!   (a continuous-time system with held discontinuities), and [`Sampled`](controller::Sampled),
+//!   its discrete-time wrapper with a fixed cost per call.
+//! * [`ofb`]: the paper's output-feedback controller (filters (29)/(70), NN (36)–(38), laws
+//!   (39)/(79), torque map (23), thrust (67)).
+//! * [`mixer`]: the rotor allocation (94) with erratum R11.
+//!
+//! Every type is fixed-size and `Copy`; nothing allocates, prints or does I/O. Generic over
+//! `f32` and `f64` through [`Real`].
+#![no_std]
+#![forbid(unsafe_code)]
+
+pub mod controller;
+pub mod error;
+pub mod mixer;
+pub mod ode;
+pub mod ofb;
+pub mod quat;
+pub mod scalar;
+
+pub use controller::{Command, Controller, Eval, Sampled};
+pub use error::{ControlError, ParamError, Term};
+pub use mixer::QuadMixer;
+pub use ode::OdeState;
+pub use quat::Quat;
+pub use scalar::Real;
+
+/// Re-exported so that users name the same `nalgebra` types as the crate.
+pub use nalgebra;

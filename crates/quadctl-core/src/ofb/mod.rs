@@ -1,0 +1,242 @@
+//! The output-feedback controller of Xian et al.: attitude (29), (36)–(39), (23) and altitude
+//! (70), (79), (67), with the errata resolutions R1, R4–R8 (see `docs/paper-notes.md`).
+
+pub mod nn;
+pub mod params;
+
+use nalgebra::{SMatrix, Vector3};
+
+pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
+
+use crate::controller::{Command, Controller, Eval};
+use crate::error::{ControlError, ParamError, Term};
+use crate::ode::OdeState;
+use crate::quat::{Quat, attitude_error};
+use crate::scalar::{Real, c, sgn, to_f64};
+
+/// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
+/// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OutputMeasurement<T> {
+    /// Measured attitude `q` (unit, scalar first).
+    pub q: Quat<T>,
+    /// Measured altitude `z` (m, up).
+    pub z_m: T,
+}
+
+/// The reference the controller tracks: `q_d` of (7) and its rates, `z_d` of (90).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackingReference<T> {
+    pub q_d: Quat<T>,
+    pub omega_d_rad_s: Vector3<T>,
+    pub omega_d_dot_rad_s2: Vector3<T>,
+    pub z_d_m: T,
+}
+
+/// The controller's input: measurement and reference, nothing else.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OfbInput<T> {
+    pub meas: OutputMeasurement<T>,
+    pub reference: TrackingReference<T>,
+}
+
+/// Dynamic state of the controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OfbState<T: Real> {
+    /// `e_f` of (29).
+    pub e_f: Vector3<T>,
+    /// `p` of (29).
+    pub p: Vector3<T>,
+    /// `ξ2` of (38)/R7.
+    pub xi2: Vector3<T>,
+    /// `Ŵ` of (37), 10×3.
+    pub w_hat: SMatrix<T, NN_HIDDEN, 3>,
+    /// `e_fz` of (70).
+    pub e_fz: T,
+    /// `p_z` of (70).
+    pub p_z: T,
+}
+
+impl<T: Real> OdeState<T> for OfbState<T> {
+    #[inline]
+    fn add_scaled(&self, k: T, d: &Self) -> Self {
+        Self {
+            e_f: self.e_f + d.e_f * k,
+            p: self.p + d.p * k,
+            xi2: self.xi2 + d.xi2 * k,
+            w_hat: self.w_hat + d.w_hat * k,
+            e_fz: self.e_fz + d.e_fz * k,
+            p_z: self.p_z + d.p_z * k,
+        }
+    }
+}
+
+impl<T: Real> OfbState<T> {
+    fn is_finite(&self) -> bool {
+        self.e_f.iter().chain(self.p.iter()).chain(self.xi2.iter()).chain(self.w_hat.iter()).all(|v| v.is_finite())
+            && self.e_fz.is_finite()
+            && self.p_z.is_finite()
+    }
+}
+
+/// The discontinuous terms held over one integration step: `sgn(e_v + e_f)` of (39) and
+/// `sgn(e_z + e_fz)` of (79).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwitchHold<T> {
+    pub attitude: Vector3<T>,
+    pub altitude: T,
+}
+
+/// Intermediate signals of one evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OfbDiag<T> {
+    /// `e_q` of (8).
+    pub e_q: Quat<T>,
+    /// `e_z = z_d − z` of (69) (m).
+    pub e_z_m: T,
+    /// `r_f = p − (k2+1) e_v` of (29).
+    pub r_f: Vector3<T>,
+    /// `r_fz = p_z − (k2z+1) e_z` of (70).
+    pub r_fz: T,
+    /// NN output `n̂` of (37).
+    pub n_hat: Vector3<T>,
+    /// `τ_eq` of (39).
+    pub tau_eq: Vector3<T>,
+    /// `u_eq` of (79) (N), feed-forward included.
+    pub u_eq_n: T,
+    /// `cos θ cos φ` of (67).
+    pub tilt: T,
+}
+
+/// The paper's controller (validated parameters; construct with [`Xian2015Ofb::new`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Xian2015Ofb<T: Real> {
+    params: Xian2015Params<T>,
+}
+
+impl<T: Real> Xian2015Ofb<T> {
+    pub fn new(params: Xian2015Params<T>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    pub fn params(&self) -> &Xian2015Params<T> {
+        &self.params
+    }
+
+    /// `e_q` with the barrier guard: `1 − e_vᵀe_v = e0²` by (9), computed as `e0²` (accurate
+    /// near e0 = 1 and exact at the guard).
+    #[inline]
+    fn error(&self, input: &OfbInput<T>) -> Result<Quat<T>, ControlError> {
+        let e_q = attitude_error(&input.meas.q, &input.reference.q_d);
+        if !(e_q.w.abs() >= self.params.guards.e0_min) {
+            if !e_q.w.is_finite() {
+                return Err(ControlError::NonFinite { term: Term::Measurement });
+            }
+            return Err(ControlError::AttitudeBarrier { e0: to_f64(e_q.w), guard: to_f64(self.params.guards.e0_min) });
+        }
+        Ok(e_q)
+    }
+
+    fn check_input(input: &OfbInput<T>) -> Result<(), ControlError> {
+        let m = &input.meas;
+        if !(m.q.w.is_finite() && m.q.v.iter().all(|v| v.is_finite()) && m.z_m.is_finite()) {
+            return Err(ControlError::NonFinite { term: Term::Measurement });
+        }
+        let r = &input.reference;
+        let ok = r.q_d.to_array().iter().chain(r.omega_d_rad_s.iter()).chain(r.omega_d_dot_rad_s2.iter()).all(|v| v.is_finite())
+            && r.z_d_m.is_finite();
+        if ok { Ok(()) } else { Err(ControlError::NonFinite { term: Term::Reference }) }
+    }
+}
+
+impl<T: Real> Controller<T> for Xian2015Ofb<T> {
+    type Input = OfbInput<T>;
+    type State = OfbState<T>;
+    type Hold = SwitchHold<T>;
+    type Diag = OfbDiag<T>;
+
+    fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
+        Self::check_input(input)?;
+        let p = &self.params;
+        let e_v = self.error(input)?.v;
+        let e_z = input.reference.z_d_m - input.meas.z_m;
+        Ok(OfbState {
+            e_f: Vector3::zeros(),
+            p: match p.attitude_filter_init {
+                AttitudeFilterInit::PZero => Vector3::zeros(),
+                AttitudeFilterInit::RfZero => e_v * (p.k2 + T::one()),
+            },
+            xi2: e_v,                   // R7
+            w_hat: SMatrix::zeros(),    // R8
+            e_fz: T::zero(),            // (70)
+            p_z: (p.k2z + T::one()) * e_z, // (70): r_fz(0) = 0
+        })
+    }
+
+    #[inline]
+    fn hold(&self, x: &OfbState<T>, input: &OfbInput<T>) -> SwitchHold<T> {
+        let e_v = attitude_error(&input.meas.q, &input.reference.q_d).v;
+        let e_z = input.reference.z_d_m - input.meas.z_m;
+        SwitchHold { attitude: (e_v + x.e_f).map(sgn), altitude: sgn(e_z + x.e_fz) }
+    }
+
+    fn eval(&self, x: &OfbState<T>, input: &OfbInput<T>, hold: &SwitchHold<T>) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
+        Self::check_input(input)?;
+        if !x.is_finite() {
+            return Err(ControlError::NonFinite { term: Term::State });
+        }
+        let p = &self.params;
+        let one = T::one();
+        let r = &input.reference;
+
+        // ---- attitude: filter (29) with R1 ----
+        let e_q = self.error(input)?;
+        let (e0, e_v) = (e_q.w, e_q.v);
+        let one_minus_s = e0 * e0; // 1 − e_vᵀe_v (9)
+        let barrier = e_v / (one_minus_s * one_minus_s); // e_v/(1 − e_vᵀe_v)²
+        let k2p1 = p.k2 + one;
+        let r_f = x.p - e_v * k2p1;
+        let e_f_dot = r_f - x.e_f;
+        let p_dot = -r_f - (e_v + r_f) * k2p1 - x.e_f + barrier;
+
+        // ---- NN (36)–(38), R4–R8 ----
+        let xi1 = (e_v - x.xi2) * p.eps2; // ξ1 = ξ̇2
+        let (n_hat, w_hat_dot) = if p.nn_enabled {
+            let chi = nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2);
+            let sigma = nn::hidden(&p.vbar, &chi);
+            (x.w_hat.tr_mul(&sigma), nn::weight_rate(&x.w_hat, &sigma, &p.nn_update_gain, p.eps1, &(e_v + xi1)))
+        } else {
+            (Vector3::zeros(), SMatrix::zeros())
+        };
+
+        // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
+        let tau_eq = -p.k1.component_mul(&hold.attitude) + r_f * k2p1 - n_hat - barrier;
+        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<T>(2.0);
+
+        // ---- altitude: filter (70), law (79), thrust (67) ----
+        let e_z = r.z_d_m - input.meas.z_m;
+        let k2zp1 = p.k2z + one;
+        let r_fz = x.p_z - k2zp1 * e_z;
+        let e_fz_dot = r_fz - x.e_fz;
+        let p_z_dot = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
+        let u_eq = p.k1z_n * hold.altitude - k2zp1 * r_fz + e_z + p.gravity_ff_n;
+        let tilt = input.meas.q.tilt_factor();
+        if !(tilt >= p.guards.tilt_min) {
+            return Err(ControlError::TiltSingular { tilt: to_f64(tilt), guard: to_f64(p.guards.tilt_min) });
+        }
+        let thrust = u_eq / tilt;
+
+        if !torque.iter().all(|v| v.is_finite()) {
+            return Err(ControlError::NonFinite { term: Term::Torque });
+        }
+        if !thrust.is_finite() {
+            return Err(ControlError::NonFinite { term: Term::Thrust });
+        }
+        Ok(Eval {
+            command: Command { thrust_n: thrust, torque_nm: torque },
+            derivative: OfbState { e_f: e_f_dot, p: p_dot, xi2: xi1, w_hat: w_hat_dot, e_fz: e_fz_dot, p_z: p_z_dot },
+            diag: OfbDiag { e_q, e_z_m: e_z, r_f, r_fz, n_hat, tau_eq, u_eq_n: u_eq, tilt },
+        })
+    }
+}

@@ -1,0 +1,120 @@
+//! Typed, validated parameters of the paper's controller. Each field cites its equation.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use crate::error::ParamError;
+use crate::scalar::{Real, c, to_f64};
+
+/// Number of NN inputs: `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ ∈ R¹¹` (erratum R4).
+pub const NN_INPUTS: usize = 11;
+/// Number of hidden units (R4: `V̄ ∈ R¹¹ˣ¹⁰`, `Ŵ ∈ R¹⁰ˣ³`).
+pub const NN_HIDDEN: usize = 10;
+
+/// How the attitude filter (29) is started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AttitudeFilterInit {
+    /// `p(0) = 0` as printed, so `r_f(0) = −(k2+1) e_v(0)`: an initial torque kick of ≈ −160 N·m
+    /// per axis with the printed gains.
+    PZero,
+    /// `p(0) = (k2+1) e_v(0)`, so `r_f(0) = 0`: the choice the paper makes for `p_z` in (70).
+    RfZero,
+}
+
+/// Guards of the control step (errata, "Guards"): below these the step returns an error instead
+/// of an unbounded command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guards<T> {
+    /// Smallest `|e0|` accepted. `1 − e_vᵀe_v = e0²` divides the barrier terms of (29), (39) as
+    /// `e0⁴`; 1e-2 (attitude error 178.9°) keeps them below 1e8.
+    pub e0_min: T,
+    /// Smallest tilt factor `cos θ cos φ` accepted in (67). 0.1 (tilt ≈ 84°) bounds `u ≤ 10 u_eq`.
+    pub tilt_min: T,
+}
+
+impl<T: Real> Default for Guards<T> {
+    fn default() -> Self {
+        Self { e0_min: c(1e-2), tilt_min: c(0.1) }
+    }
+}
+
+/// Parameters of the Xian et al. output-feedback controller.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Xian2015Params<T: Real> {
+    /// `K1 = diag(K11, K12, K13)` of (39): sign-robust gain (units of `τ_eq`, N·m). Paper (93): 5.
+    pub k1: Vector3<T>,
+    /// `k2` of (29) and (39): filter and damping gain. Paper (93): 20.
+    pub k2: T,
+    /// `k1z` of (79): sign-robust altitude gain (N). Paper (93): 3.
+    pub k1z_n: T,
+    /// `k2z` of (70) and (79). Paper (93): 15.
+    pub k2z: T,
+    /// Diagonal of `T` of (38), the NN update gain. Paper (93): [100,100,100,50,50,50,50,50,20,50].
+    pub nn_update_gain: SVector<T, NN_HIDDEN>,
+    /// `ε1` of (38): leakage of the NN update. Paper (93): 10.
+    pub eps1: T,
+    /// `ε2` of (38) with R7: bandwidth of the dirty derivative `ξ̇2 = ε2(e_v − ξ2)` (1/s). Paper: 10.
+    pub eps2: T,
+    /// `V̄` of (37): the fixed first NN layer, row i = input i (R6).
+    pub vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>,
+    /// Nominal gravity feed-forward `m̂ g` added to `u_eq` of (79) (N). 0 = the paper.
+    pub gravity_ff_n: T,
+    /// Initialisation of the attitude filter (29).
+    pub attitude_filter_init: AttitudeFilterInit,
+    /// `false` removes the NN term (`n̂ ≡ 0`, `Ŵ` frozen): the ablation of what the NN buys.
+    pub nn_enabled: bool,
+    pub guards: Guards<T>,
+}
+
+impl<T: Real> Xian2015Params<T> {
+    /// The printed gains (93) with the given `V̄`, `p(0) = 0`, no feed-forward.
+    pub fn paper(vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>) -> Self {
+        let t = [100.0, 100.0, 100.0, 50.0, 50.0, 50.0, 50.0, 50.0, 20.0, 50.0];
+        Self {
+            k1: Vector3::repeat(c(5.0)),
+            k2: c(20.0),
+            k1z_n: c(3.0),
+            k2z: c(15.0),
+            nn_update_gain: SVector::from_fn(|i, _| c(t[i])),
+            eps1: c(10.0),
+            eps2: c(10.0),
+            vbar,
+            gravity_ff_n: T::zero(),
+            attitude_filter_init: AttitudeFilterInit::PZero,
+            nn_enabled: true,
+            guards: Guards::default(),
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let positive = |field: &'static str, v: T| -> Result<(), ParamError> {
+            if v > T::zero() && v.is_finite() { Ok(()) } else { Err(ParamError { field, value: to_f64(v), reason: "must be positive and finite" }) }
+        };
+        let k1_names = ["k1[0]", "k1[1]", "k1[2]"];
+        for (i, name) in k1_names.iter().enumerate() {
+            positive(name, self.k1[i])?;
+        }
+        positive("k2", self.k2)?;
+        positive("k1z_n", self.k1z_n)?;
+        positive("k2z", self.k2z)?;
+        for i in 0..NN_HIDDEN {
+            positive("nn_update_gain", self.nn_update_gain[i])?;
+        }
+        positive("eps1", self.eps1)?;
+        positive("eps2", self.eps2)?;
+        if let Some(v) = self.vbar.iter().find(|v| !v.is_finite()) {
+            return Err(ParamError { field: "vbar", value: to_f64(*v), reason: "must be finite" });
+        }
+        if !(self.gravity_ff_n >= T::zero() && self.gravity_ff_n.is_finite()) {
+            return Err(ParamError { field: "gravity_ff_n", value: to_f64(self.gravity_ff_n), reason: "must be finite and non-negative" });
+        }
+        let g = &self.guards;
+        if !(g.e0_min > T::zero() && g.e0_min < T::one()) {
+            return Err(ParamError { field: "guards.e0_min", value: to_f64(g.e0_min), reason: "must lie in (0, 1)" });
+        }
+        if !(g.tilt_min > T::zero() && g.tilt_min < T::one()) {
+            return Err(ParamError { field: "guards.tilt_min", value: to_f64(g.tilt_min), reason: "must lie in (0, 1)" });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,200 @@
+//! Unit quaternions in the paper's conventions (Section 3.1).
+//!
+//! * scalar first: `q = [q0, qv]`;
+//! * Hamilton product, body-rate kinematics (4): `q̇ = ½ B(q) ω`;
+//! * `R(q)` of (3) maps **inertial** coordinates to **body** coordinates (`Ṙ = −S(ω) R`);
+//! * error (8): `e_q = q_d* ⊗ q` (actual relative to desired).
+
+use core::ops::Mul;
+
+use nalgebra::{Matrix3, Matrix4x3, Vector3};
+
+use crate::scalar::{Real, c};
+
+/// `S(ξ)` of (2): the skew-symmetric matrix with `S(a) b = a × b`.
+#[inline]
+pub fn skew<T: Real>(v: &Vector3<T>) -> Matrix3<T> {
+    let z = T::zero();
+    Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
+}
+
+/// A quaternion `[q0, qv]`, scalar first. Unit norm is maintained by the user (the simulator
+/// renormalises after every integration step, errata "How to integrate").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quat<T> {
+    /// Scalar part `q0`.
+    pub w: T,
+    /// Vector part `qv = [q1, q2, q3]`.
+    pub v: Vector3<T>,
+}
+
+/// Roll φ, pitch θ, yaw ψ in rad (ZYX), as in (68).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Euler<T> {
+    pub roll_rad: T,
+    pub pitch_rad: T,
+    pub yaw_rad: T,
+}
+
+impl<T: Real> Quat<T> {
+    /// `[q0, q1, q2, q3]`.
+    #[inline]
+    pub fn new(q0: T, q1: T, q2: T, q3: T) -> Self {
+        Self { w: q0, v: Vector3::new(q1, q2, q3) }
+    }
+
+    /// The identity rotation `[1, 0, 0, 0]`.
+    #[inline]
+    pub fn identity() -> Self {
+        Self { w: T::one(), v: Vector3::zeros() }
+    }
+
+    #[inline]
+    pub fn from_array(a: [T; 4]) -> Self {
+        Self::new(a[0], a[1], a[2], a[3])
+    }
+
+    #[inline]
+    pub fn to_array(&self) -> [T; 4] {
+        [self.w, self.v.x, self.v.y, self.v.z]
+    }
+
+    /// The rotation by `angle_rad` about the unit vector `axis`: `[cos(φ/2), k sin(φ/2)]`.
+    #[inline]
+    pub fn from_axis_angle(axis: &Vector3<T>, angle_rad: T) -> Self {
+        let half = angle_rad * c::<T>(0.5);
+        Self { w: half.cos(), v: axis * half.sin() }
+    }
+
+    #[inline]
+    pub fn dot(&self, o: &Self) -> T {
+        self.w * o.w + self.v.dot(&o.v)
+    }
+
+    #[inline]
+    pub fn norm_squared(&self) -> T {
+        self.dot(self)
+    }
+
+    #[inline]
+    pub fn norm(&self) -> T {
+        self.norm_squared().sqrt()
+    }
+
+    /// `q/‖q‖`, or `None` when the norm is zero or not finite.
+    #[inline]
+    pub fn normalized(&self) -> Option<Self> {
+        let n = self.norm();
+        if n > T::zero() && n.is_finite() {
+            Some(self.scale(T::one() / n))
+        } else {
+            None
+        }
+    }
+
+    /// The conjugate `q* = [q0, −qv]` (the inverse of a unit quaternion).
+    #[inline]
+    pub fn conj(&self) -> Self {
+        Self { w: self.w, v: -self.v }
+    }
+
+    #[inline]
+    pub fn scale(&self, k: T) -> Self {
+        Self { w: self.w * k, v: self.v * k }
+    }
+
+    /// `self + k d`, the update used by explicit integrators.
+    #[inline]
+    pub fn add_scaled(&self, k: T, d: &Self) -> Self {
+        Self { w: self.w + k * d.w, v: self.v + d.v * k }
+    }
+
+    /// `R(q)` of (3): `(q0² − qvᵀqv) I + 2 qv qvᵀ − 2 q0 S(qv)`, inertial → body.
+    #[inline]
+    pub fn rotation_matrix(&self) -> Matrix3<T> {
+        let two = c::<T>(2.0);
+        Matrix3::identity() * (self.w * self.w - self.v.dot(&self.v))
+            + self.v * self.v.transpose() * two
+            - skew(&self.v) * (two * self.w)
+    }
+
+    /// `B(q)` of (5): `[−qvᵀ; q0 I + S(qv)]` (4×3).
+    #[inline]
+    pub fn b_matrix(&self) -> Matrix4x3<T> {
+        let bv = b_v(self);
+        let mut b = Matrix4x3::zeros();
+        b.fixed_view_mut::<1, 3>(0, 0).copy_from(&(-self.v).transpose());
+        b.fixed_view_mut::<3, 3>(1, 0).copy_from(&bv);
+        b
+    }
+
+    /// Kinematics (4)/(5): `q̇ = ½ B(q) ω` with `ω` the body rate (rad/s).
+    #[inline]
+    pub fn kinematics(&self, omega: &Vector3<T>) -> Self {
+        let h = c::<T>(0.5);
+        Self { w: -self.v.dot(omega) * h, v: (omega * self.w + self.v.cross(omega)) * h }
+    }
+
+    /// `cos θ cos φ = 1 − 2(q1² + q2²)` (the tilt factor of (1) and (67)).
+    #[inline]
+    pub fn tilt_factor(&self) -> T {
+        T::one() - c::<T>(2.0) * (self.v.x * self.v.x + self.v.y * self.v.y)
+    }
+
+    /// Euler angles of (68), with `atan2` (errata) and the pitch argument clamped to [−1, 1].
+    pub fn euler(&self) -> Euler<T> {
+        let two = c::<T>(2.0);
+        let (q0, q1, q2, q3) = (self.w, self.v.x, self.v.y, self.v.z);
+        let sp = (two * (q0 * q2 - q1 * q3)).clamp(-T::one(), T::one());
+        Euler {
+            roll_rad: (two * (q0 * q1 + q2 * q3)).atan2(T::one() - two * (q1 * q1 + q2 * q2)),
+            pitch_rad: sp.asin(),
+            yaw_rad: (two * (q0 * q3 + q1 * q2)).atan2(T::one() - two * (q2 * q2 + q3 * q3)),
+        }
+    }
+
+    /// The rotation angle `2 acos(|q0|)` in [0, π] (rad) of a unit quaternion.
+    #[inline]
+    pub fn angle_rad(&self) -> T {
+        let w = self.w.abs().min(T::one());
+        c::<T>(2.0) * w.acos()
+    }
+}
+
+/// Hamilton product `a ⊗ b = [a0 b0 − a·b, a0 b + b0 a + a × b]`.
+impl<T: Real> Mul for Quat<T> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, b: Self) -> Self {
+        Self { w: self.w * b.w - self.v.dot(&b.v), v: b.v * self.w + self.v * b.w + self.v.cross(&b.v) }
+    }
+}
+
+/// `B_v = q0 I + S(qv)`, the lower block of `B(q)` (5); for the error quaternion this is
+/// `B_ev` of (15), with `det(B_ev) = e0` (24).
+#[inline]
+pub fn b_v<T: Real>(q: &Quat<T>) -> Matrix3<T> {
+    Matrix3::identity() * q.w + skew(&q.v)
+}
+
+/// The attitude error (8): `e0 = q0 q0d + qvᵀ qvd`, `ev = q0d qv − q0 qvd + S(qv) qvd`,
+/// i.e. `e_q = q_d* ⊗ q`.
+#[inline]
+pub fn attitude_error<T: Real>(q: &Quat<T>, q_d: &Quat<T>) -> Quat<T> {
+    Quat {
+        w: q.w * q_d.w + q.v.dot(&q_d.v),
+        v: q.v * q_d.w - q_d.v * q.w + q.v.cross(&q_d.v),
+    }
+}
+
+/// `R̃ = R Rdᵀ` of (10), from the error quaternion: `(e0² − evᵀev) I + 2 ev evᵀ − 2 e0 S(ev)`.
+#[inline]
+pub fn rotation_error<T: Real>(e_q: &Quat<T>) -> Matrix3<T> {
+    e_q.rotation_matrix()
+}
+
+/// `ω̃ = ω − R̃ ω_d` of (12) (body frame, rad/s).
+#[inline]
+pub fn angular_velocity_error<T: Real>(omega: &Vector3<T>, e_q: &Quat<T>, omega_d: &Vector3<T>) -> Vector3<T> {
+    omega - rotation_error(e_q) * omega_d
+}

@@ -1,0 +1,252 @@
+//! The claims table and the reproduction report (markdown and self-contained HTML).
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::Path;
+
+use quadctl_sim::analysis::Metrics;
+
+use crate::claims::{CLAIMS, Verdict};
+use crate::{ReportError, io_err};
+
+/// One preset's results as the report shows them.
+pub struct PresetResult {
+    pub name: String,
+    pub description: String,
+    pub metrics: Metrics,
+    pub verdicts: Vec<Verdict>,
+    /// `(title, path relative to the report, SVG text)`.
+    pub figures: Vec<(String, String, String)>,
+}
+
+fn mark(v: &Verdict) -> &'static str {
+    if v.holds { "holds" } else { "fails" }
+}
+
+/// The claims table as plain text for the terminal.
+pub fn terminal_table(results: &[PresetResult]) -> String {
+    let mut s = String::new();
+    let w = 46;
+    let _ = write!(s, "{:<30}", "claim (Section 5)");
+    for r in results {
+        let _ = write!(s, " | {:<w$}", r.name);
+    }
+    s.push('\n');
+    s.push_str(&"-".repeat(30 + results.len() * (w + 3)));
+    s.push('\n');
+    for (i, c) in CLAIMS.iter().enumerate() {
+        let _ = write!(s, "{:<30}", truncate(c.paper, 30));
+        for r in results {
+            let v = &r.verdicts[i];
+            let cell = format!("{} {}", if v.holds { "OK  " } else { "FAIL" }, v.value);
+            let _ = write!(s, " | {:<w$}", truncate(&cell, w));
+        }
+        s.push('\n');
+    }
+    for r in results {
+        let _ = writeln!(s, "{}: {}, {} steps, integration {:.3} s", r.name, if r.metrics.completed { "completed" } else { "STOPPED" }, r.metrics.steps, r.metrics.integrate_seconds);
+        if let Some(f) = &r.metrics.failure {
+            let _ = writeln!(s, "  stopped {f}");
+        }
+    }
+    s
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n - 1).collect::<String>() + "…" }
+}
+
+fn claims_markdown(results: &[PresetResult]) -> String {
+    let mut s = String::from("| claim (paper) | measured as |");
+    for r in results {
+        let _ = write!(s, " `{}` |", r.name);
+    }
+    s.push_str("\n|---|---|");
+    s.push_str(&"---|".repeat(results.len()));
+    s.push('\n');
+    for (i, c) in CLAIMS.iter().enumerate() {
+        let _ = write!(s, "| {} | {} |", c.paper, c.measure);
+        for r in results {
+            let v = &r.verdicts[i];
+            let _ = write!(s, " **{}**: {} |", mark(v), v.value);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn whys_markdown(results: &[PresetResult]) -> String {
+    let mut s = String::new();
+    for r in results {
+        let notes: Vec<_> = r.verdicts.iter().zip(CLAIMS).filter_map(|(v, c)| v.why.as_ref().map(|w| (c, v, w))).collect();
+        if notes.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "\n**`{}`**\n", r.name);
+        for (c, v, w) in notes {
+            let _ = writeln!(s, "- *{}* ({}): {w}", c.paper, mark(v));
+        }
+    }
+    s
+}
+
+const INTRO: &str = "Reproduction of the simulation study (Section 5, Figs. 2–8) of Xian, Diao, Zhao & Zhang, \
+*Nonlinear robust output feedback tracking control of a quadrotor UAV using quaternion representation*, \
+in three variants (see `docs/paper-notes.md` for the errata R1–R16 and each preset's deviations). \
+\"Low-passed\" means a zero-phase 2nd-order Butterworth at 5 Hz of the raw signal: the equivalent control, the \
+only thing a figure of a discontinuous law can show. Raw values are the commands actually integrated.";
+
+/// The markdown report.
+pub fn markdown(results: &[PresetResult], version: &str) -> String {
+    let mut s = format!("# quadctl reproduce — Xian et al., Section 5\n\nquadctl {version}.\n\n{INTRO}\n\n## Claims\n\n");
+    s.push_str(&claims_markdown(results));
+    s.push_str("\n### Why a claim fails (or holds only in part)\n");
+    s.push_str(&whys_markdown(results));
+    for r in results {
+        let m = &r.metrics;
+        let _ = write!(
+            s,
+            "\n## `{}`\n\n{}\n\n- run: {}; {} RK4 steps; integration {:.3} s\n- settling: e0 ≥ 0.999 {}; ‖e_v‖∞ < 1e-3 {}; |e_z| < 1 cm {}\n- window {:?} s: RMS ‖e_v‖ {:.2e}, RMS e_z {:.2e} m\n- chattering (window): TV of τ {:.0} N·m/s per axis (mean), TV of u {:.0} N/s; switching {:.0} Hz (attitude, mean), {:.0} Hz (altitude)\n- time with a negative rotor thrust: {:.2} s; below ground: {:.2} s\n\n",
+            r.name,
+            r.description,
+            m.failure.as_deref().map_or("completed".to_string(), |f| format!("stopped {f}")),
+            m.steps,
+            m.integrate_seconds,
+            t(m.t_settle_e0_0p999_s),
+            t(m.t_settle_ev_inf_1em3_s),
+            t(m.t_settle_ez_1cm_s),
+            m.window_s,
+            m.ev_norm_rms_window,
+            m.ez_rms_window_m,
+            m.tv_tau_per_s_window.iter().sum::<f64>() / 3.0,
+            m.tv_u_per_s_window,
+            m.switch_rate_hz_window[..3].iter().sum::<f64>() / 3.0,
+            m.switch_rate_hz_window[3],
+            m.time_negative_thrust_s,
+            m.time_below_ground_s,
+        );
+        for (title, rel, _) in &r.figures {
+            let _ = writeln!(s, "![{title}]({rel})\n");
+        }
+    }
+    s
+}
+
+fn t(v: Option<f64>) -> String {
+    v.map_or("never".into(), |x| format!("at {x:.2} s"))
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// Minimal markdown-to-HTML for the report's own output: headings, tables, bullets, emphasis,
+/// code spans and images (embedded as inline SVG).
+pub fn html(results: &[PresetResult], version: &str) -> String {
+    let md = markdown(results, version);
+    let svgs: Vec<(&str, &str)> = results.iter().flat_map(|r| r.figures.iter().map(|(_, rel, svg)| (rel.as_str(), svg.as_str()))).collect();
+    let mut out = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>quadctl reproduce</title><style>\
+body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.45}\
+table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:4px 6px;vertical-align:top}\
+th{background:#f4f4f4}code{background:#f4f4f4;padding:0 3px}.fig svg{max-width:100%;height:auto}\
+strong.fails{color:#b00}strong.holds{color:#070}</style></head><body>\n",
+    );
+    let mut in_table = false;
+    let mut in_list = false;
+    for line in md.lines() {
+        let l = line.trim_end();
+        if l.starts_with('|') {
+            if l.starts_with("|---") {
+                continue;
+            }
+            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            if !in_table {
+                out.push_str("<table><tr>");
+                for c in &cells {
+                    let _ = write!(out, "<th>{}</th>", inline(c));
+                }
+                out.push_str("</tr>\n");
+                in_table = true;
+            } else {
+                out.push_str("<tr>");
+                for c in &cells {
+                    let _ = write!(out, "<td>{}</td>", inline(c));
+                }
+                out.push_str("</tr>\n");
+            }
+            continue;
+        } else if in_table {
+            out.push_str("</table>\n");
+            in_table = false;
+        }
+        if let Some(item) = l.strip_prefix("- ") {
+            if !in_list {
+                out.push_str("<ul>\n");
+                in_list = true;
+            }
+            let _ = writeln!(out, "<li>{}</li>", inline(item));
+            continue;
+        } else if in_list {
+            out.push_str("</ul>\n");
+            in_list = false;
+        }
+        if let Some(h) = l.strip_prefix("### ") {
+            let _ = writeln!(out, "<h3>{}</h3>", inline(h));
+        } else if let Some(h) = l.strip_prefix("## ") {
+            let _ = writeln!(out, "<h2>{}</h2>", inline(h));
+        } else if let Some(h) = l.strip_prefix("# ") {
+            let _ = writeln!(out, "<h1>{}</h1>", inline(h));
+        } else if let Some(rest) = l.strip_prefix("![") {
+            let (title, rel) = rest.split_once("](").map(|(a, b)| (a, b.trim_end_matches(')'))).unwrap_or((rest, ""));
+            let svg = svgs.iter().find(|(r, _)| *r == rel).map(|(_, s)| *s).unwrap_or("");
+            let body = svg.find("<svg").map_or("", |i| &svg[i..]);
+            let _ = writeln!(out, "<figure class=\"fig\">{body}<figcaption>{}</figcaption></figure>", esc(title));
+        } else if !l.is_empty() {
+            let _ = writeln!(out, "<p>{}</p>", inline(l));
+        }
+    }
+    if in_table {
+        out.push_str("</table>\n");
+    }
+    if in_list {
+        out.push_str("</ul>\n");
+    }
+    out.push_str("</body></html>\n");
+    out
+}
+
+/// `**x**` → strong (classed by verdict), `*x*` → em, `` `x` `` → code.
+fn inline(s: &str) -> String {
+    let s = esc(s);
+    let mut out = String::new();
+    let mut rest = s.as_str();
+    while let Some(i) = rest.find(['*', '`']) {
+        out.push_str(&rest[..i]);
+        let r = &rest[i..];
+        let (open, tag) = if r.starts_with("**") { ("**", "strong") } else if r.starts_with('*') { ("*", "em") } else { ("`", "code") };
+        let body = &r[open.len()..];
+        match body.find(open) {
+            Some(j) => {
+                let inner = &body[..j];
+                let class = if tag == "strong" { format!(" class=\"{inner}\"") } else { String::new() };
+                let _ = write!(out, "<{tag}{class}>{inner}</{tag}>");
+                rest = &body[j + open.len()..];
+            }
+            None => {
+                out.push_str(open);
+                rest = body;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Writes `report.md` and `report.html` into `dir`.
+pub fn write(dir: &Path, results: &[PresetResult], version: &str) -> Result<(), ReportError> {
+    let md = dir.join("report.md");
+    fs::write(&md, markdown(results, version)).map_err(io_err(&md))?;
+    let h = dir.join("report.html");
+    fs::write(&h, html(results, version)).map_err(io_err(&h))
+}

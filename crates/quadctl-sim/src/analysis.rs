@@ -1,0 +1,189 @@
+//! Post-processing of a run: the zero-phase low-pass of the "equivalent control" and the metrics
+//! of `summary.json`.
+
+use serde::Serialize;
+
+use crate::config::MetricsConfig;
+use crate::record::{FullRateStats, TimeSeries};
+use crate::runner::RunOutcome;
+
+/// Second-order Butterworth low-pass (bilinear transform, pre-warped) run forward then backward
+/// (zero phase, squared magnitude: −6 dB at `cutoff_hz`). The ends are padded with a mirror
+/// (even) reflection of 2/`cutoff_hz` seconds and the filter starts in steady state, so a constant
+/// input is returned unchanged. Mirror rather than odd padding: an odd reflection pins the end
+/// points to the raw value, which for a chattering signal is a full switching amplitude.
+pub fn lowpass_zero_phase(x: &[f64], sample_hz: f64, cutoff_hz: f64) -> Vec<f64> {
+    let n = x.len();
+    if n < 3 {
+        return x.to_vec();
+    }
+    let k = (core::f64::consts::PI * cutoff_hz / sample_hz).tan();
+    let s2 = core::f64::consts::SQRT_2;
+    let norm = 1.0 / (1.0 + s2 * k + k * k);
+    let b0 = k * k * norm;
+    let (b1, b2) = (2.0 * b0, b0);
+    let a1 = 2.0 * (k * k - 1.0) * norm;
+    let a2 = (1.0 - s2 * k + k * k) * norm;
+    let pad = ((2.0 * sample_hz / cutoff_hz).round() as usize).min(n - 1);
+    let mut ext = Vec::with_capacity(n + 2 * pad);
+    ext.extend((1..=pad).rev().map(|i| x[i]));
+    ext.extend_from_slice(x);
+    ext.extend((1..=pad).map(|i| x[n - 1 - i]));
+    let pass = |v: &mut Vec<f64>| {
+        let (mut x1, mut x2, mut y1, mut y2) = (v[0], v[0], v[0], v[0]);
+        for s in v.iter_mut() {
+            let x0 = *s;
+            let y0 = b0 * x0 + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+            x2 = x1;
+            x1 = x0;
+            y2 = y1;
+            y1 = y0;
+            *s = y0;
+        }
+    };
+    pass(&mut ext);
+    ext.reverse();
+    pass(&mut ext);
+    ext.reverse();
+    ext[pad..pad + n].to_vec()
+}
+
+/// The columns that get a low-passed twin `<name>_lp`.
+pub const LOWPASSED: &[&str] = &["tau1", "tau2", "tau3", "u", "f1", "f2", "f3", "f4"];
+
+/// Appends `tau1_lp … f4_lp` to a recorded series.
+pub fn add_lowpassed(ts: &mut TimeSeries, sample_hz: f64, cutoff_hz: f64) {
+    for name in LOWPASSED {
+        let y = lowpass_zero_phase(ts.get(name), sample_hz, cutoff_hz);
+        ts.push_column(&format!("{name}_lp"), y);
+    }
+}
+
+/// The metrics of one run (`summary.json`). Times in s, angles in deg where the name says so.
+/// A settling time is "the first time after which the condition holds for good"; `null` when it
+/// never does by the end of the run.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Metrics {
+    pub completed: bool,
+    pub t_end_s: f64,
+    pub failure: Option<String>,
+    pub failure_guard: Option<String>,
+    pub steps: u64,
+    pub integrate_seconds: f64,
+    pub t_settle_e0_0p99_s: Option<f64>,
+    pub t_settle_e0_0p999_s: Option<f64>,
+    pub t_settle_ev_inf_1em2_s: Option<f64>,
+    pub t_settle_ev_inf_1em3_s: Option<f64>,
+    pub t_settle_ez_5cm_s: Option<f64>,
+    pub t_settle_ez_1cm_s: Option<f64>,
+    pub window_s: [f64; 2],
+    pub ev_norm_rms_window: f64,
+    pub ev_norm_max_window: f64,
+    pub ez_rms_window_m: f64,
+    pub ez_max_abs_window_m: f64,
+    pub ez_mean_window_m: f64,
+    pub omega_max_abs_deg_s: [f64; 3],
+    pub omega_max_abs_after_deg_s: [f64; 3],
+    pub omega_after_s: f64,
+    pub settle_after_s: f64,
+    pub tau_max_abs_settled_nm: [f64; 3],
+    pub tau_lp_max_abs_settled_nm: [f64; 3],
+    pub u_range_settled_n: [f64; 2],
+    pub u_lp_range_settled_n: [f64; 2],
+    pub rotor_range_n: [f64; 2],
+    pub rotor_lp_range_n: [f64; 2],
+    pub rotor_range_settled_n: [f64; 2],
+    pub rotor_lp_range_settled_n: [f64; 2],
+    pub time_negative_thrust_s: f64,
+    pub time_below_ground_s: f64,
+    pub nhat_max_abs: [f64; 3],
+    pub nhat_max_abs_window: [f64; 3],
+    pub tv_tau_per_s_window: [f64; 3],
+    pub tv_u_per_s_window: f64,
+    /// Sign changes per second of `sgn(e_v + e_f)` (axes 1–3) and `sgn(e_z + e_fz)` in the window.
+    pub switch_rate_hz_window: [f64; 4],
+}
+
+fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
+    let n = t.len();
+    if n == 0 || !ok(n - 1) {
+        return None;
+    }
+    match (0..n).rev().find(|&i| !ok(i)) {
+        None => Some(t[0]),
+        Some(i) => Some(t[i + 1]),
+    }
+}
+
+fn range(it: impl Iterator<Item = f64>) -> [f64; 2] {
+    it.fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], v| [lo.min(v), hi.max(v)])
+}
+
+fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
+    it.fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// Computes [`Metrics`] from a recorded series that already carries the `_lp` columns.
+pub fn metrics(ts: &TimeSeries, stats: &FullRateStats, out: &RunOutcome, cfg: &MetricsConfig) -> Metrics {
+    let t = ts.get("t");
+    let n = t.len();
+    let ev = [ts.get("ev1"), ts.get("ev2"), ts.get("ev3")];
+    let ev_inf = |i: usize| ev.iter().map(|c| c[i].abs()).fold(0.0, f64::max);
+    let ev_norm = |i: usize| ev.iter().map(|c| c[i] * c[i]).sum::<f64>().sqrt();
+    let e0 = ts.get("e0");
+    let ez = ts.get("e_z");
+    let [w0, w1] = cfg.steady_window_s;
+    let win: Vec<usize> = (0..n).filter(|&i| t[i] >= w0 && t[i] <= w1).collect();
+    let settled: Vec<usize> = (0..n).filter(|&i| t[i] >= cfg.settle_after_s).collect();
+    let rms = |f: &dyn Fn(usize) -> f64| if win.is_empty() { f64::NAN } else { (win.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win.len() as f64).sqrt() };
+    let deg = 180.0 / core::f64::consts::PI;
+    let col3 = |p: &str| [ts.get(&format!("{p}1")), ts.get(&format!("{p}2")), ts.get(&format!("{p}3"))];
+    let w = col3("w");
+    let tau = col3("tau");
+    let tau_lp = [ts.get("tau1_lp"), ts.get("tau2_lp"), ts.get("tau3_lp")];
+    let nhat = col3("nhat");
+    let f = [ts.get("f1"), ts.get("f2"), ts.get("f3"), ts.get("f4")];
+    let f_lp = [ts.get("f1_lp"), ts.get("f2_lp"), ts.get("f3_lp"), ts.get("f4_lp")];
+    let rotors = |cols: &[&[f64]; 4], idx: &mut dyn Iterator<Item = usize>| range(idx.flat_map(|i| cols.iter().map(move |c| c[i])));
+    let win_len = stats.window_steps as f64 * stats.step_s;
+    let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
+    Metrics {
+        completed: out.error.is_none(),
+        t_end_s: out.t_end_s,
+        failure: out.error.map(|e| e.to_string()),
+        failure_guard: out.error.map(|e| e.guard_name().to_string()),
+        steps: out.steps,
+        integrate_seconds: out.integrate_seconds,
+        t_settle_e0_0p99_s: settle_time(t, |i| e0[i] >= 0.99).filter(|_| out.error.is_none()),
+        t_settle_e0_0p999_s: settle_time(t, |i| e0[i] >= 0.999).filter(|_| out.error.is_none()),
+        t_settle_ev_inf_1em2_s: settle_time(t, |i| ev_inf(i) < 1e-2).filter(|_| out.error.is_none()),
+        t_settle_ev_inf_1em3_s: settle_time(t, |i| ev_inf(i) < 1e-3).filter(|_| out.error.is_none()),
+        t_settle_ez_5cm_s: settle_time(t, |i| ez[i].abs() < 0.05).filter(|_| out.error.is_none()),
+        t_settle_ez_1cm_s: settle_time(t, |i| ez[i].abs() < 0.01).filter(|_| out.error.is_none()),
+        window_s: cfg.steady_window_s,
+        ev_norm_rms_window: rms(&ev_norm),
+        ev_norm_max_window: win.iter().map(|&i| ev_norm(i)).fold(f64::NAN, f64::max),
+        ez_rms_window_m: rms(&|i| ez[i]),
+        ez_max_abs_window_m: max_abs(win.iter().map(|&i| ez[i])),
+        ez_mean_window_m: win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
+        omega_max_abs_deg_s: core::array::from_fn(|k| deg * max_abs(w[k].iter().copied())),
+        omega_max_abs_after_deg_s: core::array::from_fn(|k| deg * max_abs((0..n).filter(|&i| t[i] >= cfg.omega_after_s).map(|i| w[k][i]))),
+        omega_after_s: cfg.omega_after_s,
+        settle_after_s: cfg.settle_after_s,
+        tau_max_abs_settled_nm: core::array::from_fn(|k| max_abs(settled.iter().map(|&i| tau[k][i]))),
+        tau_lp_max_abs_settled_nm: core::array::from_fn(|k| max_abs(settled.iter().map(|&i| tau_lp[k][i]))),
+        u_range_settled_n: range(settled.iter().map(|&i| ts.get("u")[i])),
+        u_lp_range_settled_n: range(settled.iter().map(|&i| ts.get("u_lp")[i])),
+        rotor_range_n: rotors(&f, &mut (0..n)),
+        rotor_lp_range_n: rotors(&f_lp, &mut (0..n)),
+        rotor_range_settled_n: rotors(&f, &mut settled.iter().copied()),
+        rotor_lp_range_settled_n: rotors(&f_lp, &mut settled.iter().copied()),
+        time_negative_thrust_s: stats.steps_negative_thrust as f64 * stats.step_s,
+        time_below_ground_s: stats.steps_below_ground as f64 * stats.step_s,
+        nhat_max_abs: core::array::from_fn(|k| max_abs(nhat[k].iter().copied())),
+        nhat_max_abs_window: core::array::from_fn(|k| max_abs(win.iter().map(|&i| nhat[k][i]))),
+        tv_tau_per_s_window: core::array::from_fn(|k| per_s(stats.tv_tau[k])),
+        tv_u_per_s_window: per_s(stats.tv_u),
+        switch_rate_hz_window: core::array::from_fn(|k| per_s(stats.switches[k] as f64)),
+    }
+}

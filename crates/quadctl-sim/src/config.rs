@@ -1,0 +1,218 @@
+//! Scenario configuration (TOML). Every table denies unknown keys; [`Scenario::validate`] checks
+//! values and names the field. Units are in the key names.
+
+use serde::{Deserialize, Serialize};
+
+use crate::disturbance::Disturbances;
+use crate::plant::DampingSign;
+use crate::reference::{AltitudeRef, AttitudeRef};
+
+/// A complete, self-describing scenario: plant, initial state, references, disturbances,
+/// controller and integration settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name (presets: their file name).
+    pub name: String,
+    /// One paragraph: what the scenario is and how it departs from the printed paper.
+    #[serde(default)]
+    pub description: String,
+    /// Seed of every random choice of the run (e.g. a random `V̄`). Recorded in `resolved.toml`.
+    #[serde(default)]
+    pub seed: u64,
+    pub plant: PlantConfig,
+    pub initial: InitialConfig,
+    pub reference: ReferenceConfig,
+    pub disturbance: Disturbances,
+    pub controller: ControllerConfig,
+    pub sim: SimConfig,
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+}
+
+/// The plant of (1), (86), (87) and the rotor geometry of (94).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantConfig {
+    /// `m` (kg). Paper: 2.
+    pub mass_kg: f64,
+    /// `diag(J)` (kg·m²). Paper (86): [1.25, 1.25, 2.5].
+    pub inertia_kg_m2: [f64; 3],
+    /// `k_z` (N·s/m). Paper: 0.01.
+    pub kz_n_s_per_m: f64,
+    /// `g` (m/s²). Paper: 9.81.
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: f64,
+    /// `g1…g6` of (87) (N·m·s/rad). Paper: 0.065.
+    pub damping_g: [f64; 6],
+    /// Sign of `N(ω)` in (1): `paper` (+N, R12) or `dissipative` (−N).
+    #[serde(default = "default_damping_sign")]
+    pub damping_sign: DampingSign,
+    /// `l` of (94) (m). Paper: 0.2.
+    pub arm_m: f64,
+    /// `c` of (94) (N·m/N). Paper: 0.25.
+    pub yaw_coeff_m: f64,
+}
+
+fn default_gravity() -> f64 {
+    9.81
+}
+fn default_damping_sign() -> DampingSign {
+    DampingSign::Paper
+}
+
+/// Initial plant state (88), R8, R13.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfig {
+    /// `q(0)`, scalar first; normalised before use (R13). Paper (88): [0.9486, 0.1826, 0.1826, 0.1826].
+    pub q: [f64; 4],
+    /// `ω(0)` (rad/s). R8: 0.
+    #[serde(default)]
+    pub omega_rad_s: [f64; 3],
+    /// `z(0)` (m). Paper: 0.6.
+    pub z_m: f64,
+    /// `ż(0)` (m/s). R8: 0.
+    #[serde(default)]
+    pub zdot_m_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceConfig {
+    pub attitude: AttitudeRef,
+    pub altitude: AltitudeRef,
+}
+
+/// The controller under test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ControllerConfig {
+    /// The paper's output-feedback controller.
+    Xian2015Ofb(Xian2015Config),
+}
+
+/// `V̄` of (37) (erratum R6).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum VbarConfig {
+    /// The fixed matrix shipped in `presets/data/xian2015_vbar.csv` (drawn once from U[−1, 1]).
+    Xian2015,
+    /// Drawn from U[−range, range] with a ChaCha8 stream seeded by the scenario's `seed`.
+    Random { range: f64 },
+}
+
+/// How the attitude filter (29) starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterInitConfig {
+    /// `p(0) = 0` (printed).
+    PZero,
+    /// `p(0) = (k2+1) e_v(0)`, i.e. `r_f(0) = 0`.
+    RfZero,
+}
+
+/// Gains of (93) and the options quadctl adds. See `quadctl_core::ofb::Xian2015Params`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Xian2015Config {
+    /// `diag(K1)` of (39). Paper: [5, 5, 5].
+    pub k1: [f64; 3],
+    /// `k2` of (29), (39). Paper: 20.
+    pub k2: f64,
+    /// `k1z` of (79) (N). Paper: 3.
+    pub k1z_n: f64,
+    /// `k2z` of (70), (79). Paper: 15.
+    pub k2z: f64,
+    /// `diag(T)` of (38). Paper: [100, 100, 100, 50, 50, 50, 50, 50, 20, 50].
+    pub nn_update_gain: [f64; 10],
+    /// `ε1` of (38). Paper: 10.
+    pub eps1: f64,
+    /// `ε2` of (38)/R7 (1/s). Paper: 10.
+    pub eps2: f64,
+    pub vbar: VbarConfig,
+    /// `m̂` of the gravity feed-forward `m̂ g` added to (79) (kg); the controller uses the nominal
+    /// g = 9.81 m/s². 0 = the paper (no feed-forward).
+    #[serde(default)]
+    pub mass_estimate_kg: f64,
+    pub attitude_filter_init: FilterInitConfig,
+    /// `false`: the NN term is removed (ablation).
+    #[serde(default = "yes")]
+    pub nn_enabled: bool,
+    /// Smallest `|e0|` before the barrier of (29)/(39) is declared singular.
+    #[serde(default = "default_e0_min")]
+    pub guard_e0_min: f64,
+    /// Smallest `cos θ cos φ` accepted in (67).
+    #[serde(default = "default_tilt_min")]
+    pub guard_tilt_min: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_e0_min() -> f64 {
+    1e-2
+}
+fn default_tilt_min() -> f64 {
+    0.1
+}
+
+/// Integration and output settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimConfig {
+    /// RK4 step `h` (s). Errata: 1e-4.
+    pub step_s: f64,
+    /// Horizon (s). Paper: 20.
+    pub t_final_s: f64,
+    /// Rate of `timeseries.csv` (Hz); must divide `1/step_s` into whole steps. Default 1000.
+    #[serde(default = "default_record_rate")]
+    pub record_rate_hz: f64,
+    /// Cut-off of the zero-phase 2nd-order Butterworth low-pass of the `_lp` columns (Hz). Default 5.
+    #[serde(default = "default_lowpass")]
+    pub lowpass_hz: f64,
+    /// Largest `|‖q‖ − 1|` accepted after one step.
+    #[serde(default = "default_norm_tol")]
+    pub norm_drift_tol: f64,
+}
+
+fn default_record_rate() -> f64 {
+    1000.0
+}
+fn default_lowpass() -> f64 {
+    5.0
+}
+fn default_norm_tol() -> f64 {
+    1e-6
+}
+
+/// Windows of the metrics (s).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsConfig {
+    /// Steady-state window for RMS/max errors, total variation and switching rate. Default [10, 20].
+    #[serde(default = "default_window")]
+    pub steady_window_s: [f64; 2],
+    /// Controls "settle" after this time (τ, u, f ranges). Default 5.
+    #[serde(default = "default_settle")]
+    pub settle_after_s: f64,
+    /// Second `max |ω|` taken after this time. Default 2.
+    #[serde(default = "default_omega_after")]
+    pub omega_after_s: f64,
+}
+
+fn default_window() -> [f64; 2] {
+    [10.0, 20.0]
+}
+fn default_settle() -> f64 {
+    5.0
+}
+fn default_omega_after() -> f64 {
+    2.0
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self { steady_window_s: default_window(), settle_after_s: default_settle(), omega_after_s: default_omega_after() }
+    }
+}

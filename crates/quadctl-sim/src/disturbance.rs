@@ -1,0 +1,86 @@
+//! Disturbance signals (92), one per channel.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::plant::DisturbanceValue;
+
+/// A scalar signal of time.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Signal {
+    /// Identically zero.
+    Zero,
+    /// `offset + amplitude · sin(freq · t + phase)`.
+    Sinusoid {
+        amplitude: f64,
+        freq_rad_s: f64,
+        #[serde(default)]
+        phase_rad: f64,
+        #[serde(default)]
+        offset: f64,
+    },
+}
+
+impl Signal {
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        match *self {
+            Signal::Zero => 0.0,
+            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => offset + amplitude * (freq_rad_s * t + phase_rad).sin(),
+        }
+    }
+
+    /// Time derivative.
+    #[inline]
+    pub fn rate(&self, t: f64) -> f64 {
+        match *self {
+            Signal::Zero => 0.0,
+            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, .. } => amplitude * freq_rad_s * (freq_rad_s * t + phase_rad).cos(),
+        }
+    }
+
+    /// `sup_t |value|`.
+    pub fn bound(&self) -> f64 {
+        match *self {
+            Signal::Zero => 0.0,
+            Signal::Sinusoid { amplitude, offset, .. } => offset.abs() + amplitude.abs(),
+        }
+    }
+
+    /// `sup_t |rate|`.
+    pub fn rate_bound(&self) -> f64 {
+        match *self {
+            Signal::Zero => 0.0,
+            Signal::Sinusoid { amplitude, freq_rad_s, .. } => (amplitude * freq_rad_s).abs(),
+        }
+    }
+
+    /// Scales the signal by `k` (amplitude and offset).
+    pub fn scaled(&self, k: f64) -> Self {
+        match *self {
+            Signal::Zero => Signal::Zero,
+            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => Signal::Sinusoid { amplitude: amplitude * k, freq_rad_s, phase_rad, offset: offset * k },
+        }
+    }
+}
+
+/// The disturbances of (1): `τ_d` per body axis and `d_z`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disturbances {
+    /// `τ_d1, τ_d2, τ_d3` (N·m). Paper (92): 0.2 sin t each.
+    pub torque_nm: [Signal; 3],
+    /// `d_z` (N). Paper (92): 4 sin t.
+    pub force_z_n: Signal,
+}
+
+impl Disturbances {
+    #[inline]
+    pub fn at(&self, t: f64) -> DisturbanceValue {
+        DisturbanceValue {
+            torque_nm: Vector3::new(self.torque_nm[0].value(t), self.torque_nm[1].value(t), self.torque_nm[2].value(t)),
+            force_z_n: self.force_z_n.value(t),
+        }
+    }
+}

@@ -1,0 +1,75 @@
+//! Errors of configuration and of a run. A run error says when, in which term, and why.
+
+use quadctl_core::ControlError;
+
+/// A scenario that cannot be read or is not valid. `field` is the dotted path of the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot parse scenario: {0}")]
+    Parse(String),
+    #[error("invalid scenario: `{field}` = {value}: {reason}")]
+    Invalid { field: String, value: String, reason: String },
+    #[error("bad --set `{assignment}`: {reason}")]
+    Override { assignment: String, reason: String },
+    #[error("unknown preset `{0}` (see `quadctl presets`)")]
+    UnknownPreset(String),
+}
+
+impl ConfigError {
+    pub fn invalid(field: impl Into<String>, value: impl core::fmt::Debug, reason: impl Into<String>) -> Self {
+        ConfigError::Invalid { field: field.into(), value: format!("{value:?}"), reason: reason.into() }
+    }
+}
+
+/// Which quaternion a guard refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which {
+    /// The plant attitude `q`.
+    Q,
+    /// The desired attitude `q_d` of (7).
+    Qd,
+}
+
+impl core::fmt::Display for Which {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Which::Q => "q",
+            Which::Qd => "q_d",
+        })
+    }
+}
+
+/// What stopped a run early.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SimErrorKind {
+    #[error("controller: {0}")]
+    Control(#[from] ControlError),
+    #[error("norm of {which} drifted by {drift:.3e} in one step (tolerance {tol:.1e})")]
+    NormDrift { which: Which, drift: f64, tol: f64 },
+    #[error("e0 changed sign in one step ({before:.4} → {after:.4}): quaternion sign discontinuity")]
+    E0SignFlip { before: f64, after: f64 },
+    #[error("non-finite plant state")]
+    NonFiniteState,
+}
+
+/// A run error with the time at which it happened.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("at t = {t_s:.4} s: {kind}")]
+pub struct SimError {
+    pub t_s: f64,
+    pub kind: SimErrorKind,
+}
+
+impl SimError {
+    /// A short machine-readable name of the guard, for summaries.
+    pub fn guard_name(&self) -> &'static str {
+        match self.kind {
+            SimErrorKind::Control(ControlError::AttitudeBarrier { .. }) => "attitude_barrier",
+            SimErrorKind::Control(ControlError::TiltSingular { .. }) => "tilt_singular",
+            SimErrorKind::Control(ControlError::NonFinite { .. }) => "non_finite_control",
+            SimErrorKind::NormDrift { .. } => "norm_drift",
+            SimErrorKind::E0SignFlip { .. } => "e0_sign_flip",
+            SimErrorKind::NonFiniteState => "non_finite_state",
+        }
+    }
+}

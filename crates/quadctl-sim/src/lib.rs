@@ -1,0 +1,23 @@
+//! # quadctl-sim
+//!
+//! The world around the controller: the plant of (1) with the damping of (87), disturbances
+//! (92), references (89)–(91), the fixed-step RK4 runner of the joint closed loop (errata, "How
+//! to integrate"), observers that record or summarise a run, typed scenario configuration with
+//! validation, the embedded presets, and the metrics of a run. No file I/O: the report crate and
+//! the CLI write files.
+
+pub mod analysis;
+pub mod config;
+pub mod disturbance;
+pub mod error;
+pub mod plant;
+pub mod presets;
+pub mod record;
+pub mod reference;
+pub mod runner;
+pub mod scenario;
+
+pub use config::Scenario;
+pub use error::{ConfigError, SimError, SimErrorKind};
+pub use record::TimeSeries;
+pub use runner::{RunOutcome, Simulation};

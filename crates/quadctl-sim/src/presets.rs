@@ -1,0 +1,25 @@
+//! Named scenarios embedded in the binary (`presets/*.toml`).
+
+use crate::config::Scenario;
+use crate::error::ConfigError;
+
+/// `(name, TOML text)` of every preset, the paper's first.
+pub const PRESETS: &[(&str, &str)] = &[
+    ("xian2015", include_str!("../../../presets/xian2015.toml")),
+    ("xian2015-literal", include_str!("../../../presets/xian2015-literal.toml")),
+    ("xian2015-corrected", include_str!("../../../presets/xian2015-corrected.toml")),
+];
+
+/// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.
+pub const REPRODUCE: &[&str] = &["xian2015-literal", "xian2015-corrected", "xian2015"];
+
+/// The TOML text of a preset.
+pub fn text(name: &str) -> Option<&'static str> {
+    PRESETS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+/// Loads a preset with overrides.
+pub fn load(name: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
+    let t = text(name).ok_or_else(|| ConfigError::UnknownPreset(name.to_string()))?;
+    Scenario::from_toml_with(t, overrides)
+}

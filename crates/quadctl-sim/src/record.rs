@@ -1,0 +1,201 @@
+//! Recorders: a decimating time-series recorder and full-rate statistics, both [`Observer`]s.
+
+use crate::runner::{Observer, StepView};
+
+/// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with
+/// users' scripts (`timeseries.csv`): add, don't rename.
+pub const COLUMNS: &[&str] = &[
+    "t", "q0", "q1", "q2", "q3", "qd0", "qd1", "qd2", "qd3", "e0", "ev1", "ev2", "ev3", "w1", "w2", "w3", "z", "z_d", "e_z", "tau1", "tau2", "tau3", "u", "f1",
+    "f2", "f3", "f4", "nhat1", "nhat2", "nhat3", "roll", "pitch", "yaw", "zdot", "zdot_d", "wd1", "wd2", "wd3", "u_eq", "tilt", "ef1", "ef2", "ef3", "rf1",
+    "rf2", "rf3", "efz", "rfz", "sgn1", "sgn2", "sgn3", "sgnz", "taud1", "taud2", "taud3", "dz",
+];
+
+/// A columnar table of `f64` columns of equal length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TimeSeries {
+    pub names: Vec<String>,
+    pub cols: Vec<Vec<f64>>,
+}
+
+impl TimeSeries {
+    pub fn with_columns(names: &[&str]) -> Self {
+        Self { names: names.iter().map(|s| s.to_string()).collect(), cols: vec![Vec::new(); names.len()] }
+    }
+
+    pub fn len(&self) -> usize {
+        self.cols.first().map_or(0, Vec::len)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The column called `name`.
+    pub fn col(&self, name: &str) -> Option<&[f64]> {
+        self.names.iter().position(|n| n == name).map(|i| self.cols[i].as_slice())
+    }
+
+    /// The column called `name`; panics if the name is not a column (a programming error).
+    pub fn get(&self, name: &str) -> &[f64] {
+        self.col(name).unwrap_or_else(|| panic!("no column `{name}`"))
+    }
+
+    /// Appends a column (same length as the others).
+    pub fn push_column(&mut self, name: &str, data: Vec<f64>) {
+        assert!(self.cols.is_empty() || data.len() == self.len(), "column `{name}` has the wrong length");
+        self.names.push(name.to_string());
+        self.cols.push(data);
+    }
+}
+
+/// Records [`COLUMNS`] every `every` steps (and always the final step of a completed run).
+pub struct Recorder {
+    every: u64,
+    last_k: Option<u64>,
+    pub series: TimeSeries,
+}
+
+impl Recorder {
+    /// Records one sample every `every ≥ 1` steps.
+    pub fn new(every: u64, capacity: usize) -> Self {
+        let mut series = TimeSeries::with_columns(COLUMNS);
+        for c in &mut series.cols {
+            c.reserve(capacity);
+        }
+        Self { every: every.max(1), last_k: None, series }
+    }
+}
+
+impl Observer for Recorder {
+    fn observe(&mut self, v: &StepView<'_>) {
+        if v.k % self.every != 0 || self.last_k == Some(v.k) {
+            return;
+        }
+        self.last_k = Some(v.k);
+        let p = &v.state.plant;
+        let d = v.diag;
+        let eul = p.q.euler();
+        let c = v.state.ctrl;
+        let row: [f64; 56] = [
+            v.t_s,
+            p.q.w,
+            p.q.v.x,
+            p.q.v.y,
+            p.q.v.z,
+            v.state.q_d.w,
+            v.state.q_d.v.x,
+            v.state.q_d.v.y,
+            v.state.q_d.v.z,
+            d.e_q.w,
+            d.e_q.v.x,
+            d.e_q.v.y,
+            d.e_q.v.z,
+            p.omega_rad_s.x,
+            p.omega_rad_s.y,
+            p.omega_rad_s.z,
+            p.z_m,
+            v.altitude_ref.z_m,
+            d.e_z_m,
+            v.command.torque_nm.x,
+            v.command.torque_nm.y,
+            v.command.torque_nm.z,
+            v.command.thrust_n,
+            v.rotor_n[0],
+            v.rotor_n[1],
+            v.rotor_n[2],
+            v.rotor_n[3],
+            d.n_hat.x,
+            d.n_hat.y,
+            d.n_hat.z,
+            eul.roll_rad,
+            eul.pitch_rad,
+            eul.yaw_rad,
+            p.zdot_m_s,
+            v.altitude_ref.zdot_m_s,
+            v.omega_d_rad_s.x,
+            v.omega_d_rad_s.y,
+            v.omega_d_rad_s.z,
+            d.u_eq_n,
+            d.tilt,
+            c.e_f.x,
+            c.e_f.y,
+            c.e_f.z,
+            d.r_f.x,
+            d.r_f.y,
+            d.r_f.z,
+            c.e_fz,
+            d.r_fz,
+            v.hold.attitude.x,
+            v.hold.attitude.y,
+            v.hold.attitude.z,
+            v.hold.altitude,
+            v.disturbance.torque_nm.x,
+            v.disturbance.torque_nm.y,
+            v.disturbance.torque_nm.z,
+            v.disturbance.force_z_n,
+        ];
+        debug_assert_eq!(row.len(), COLUMNS.len());
+        for (col, x) in self.series.cols.iter_mut().zip(row) {
+            col.push(x);
+        }
+    }
+}
+
+/// Statistics that need every step, not a decimated record: chattering (total variation of τ and
+/// u, switching of the held `sgn` terms) inside a time window, and infeasibility counts.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FullRateStats {
+    pub window_s: (f64, f64),
+    pub step_s: f64,
+    /// Σ|Δτ_i| and Σ|Δu| over consecutive steps inside the window.
+    pub tv_tau: [f64; 3],
+    pub tv_u: f64,
+    /// Sign changes of `sgn(e_v + e_f)` per axis and of `sgn(e_z + e_fz)` inside the window.
+    pub switches: [u64; 4],
+    /// Steps inside the window.
+    pub window_steps: u64,
+    /// Steps (whole run) with any rotor thrust < 0, and with z < 0.
+    pub steps_negative_thrust: u64,
+    pub steps_below_ground: u64,
+    pub steps: u64,
+    prev: Option<([f64; 3], f64, [f64; 4])>,
+}
+
+impl FullRateStats {
+    pub fn new(window_s: (f64, f64), step_s: f64) -> Self {
+        Self { window_s, step_s, ..Default::default() }
+    }
+}
+
+impl Observer for FullRateStats {
+    fn observe(&mut self, v: &StepView<'_>) {
+        self.steps += 1;
+        if v.rotor_n.iter().any(|f| *f < 0.0) {
+            self.steps_negative_thrust += 1;
+        }
+        if v.state.plant.z_m < 0.0 {
+            self.steps_below_ground += 1;
+        }
+        let tau = [v.command.torque_nm.x, v.command.torque_nm.y, v.command.torque_nm.z];
+        let u = v.command.thrust_n;
+        let sg = [v.hold.attitude.x, v.hold.attitude.y, v.hold.attitude.z, v.hold.altitude];
+        let inside = v.t_s >= self.window_s.0 && v.t_s <= self.window_s.1;
+        if inside {
+            if let Some((pt, pu, ps)) = self.prev {
+                self.window_steps += 1;
+                for i in 0..3 {
+                    self.tv_tau[i] += (tau[i] - pt[i]).abs();
+                }
+                self.tv_u += (u - pu).abs();
+                for i in 0..4 {
+                    if sg[i] != ps[i] {
+                        self.switches[i] += 1;
+                    }
+                }
+            }
+            self.prev = Some((tau, u, sg));
+        } else {
+            self.prev = None;
+        }
+    }
+}

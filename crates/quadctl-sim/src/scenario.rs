@@ -1,0 +1,308 @@
+//! Reading, overriding, validating and building scenarios.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+use quadctl_core::ofb::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params};
+use quadctl_core::quat::attitude_error;
+use quadctl_core::{QuadMixer, Quat};
+use rand::{RngExt, SeedableRng};
+
+use crate::config::{ControllerConfig, FilterInitConfig, Scenario, VbarConfig};
+use crate::disturbance::Signal;
+use crate::error::ConfigError;
+use crate::plant::{Plant, PlantParams, PlantState};
+use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
+use crate::runner::{Simulation, StepParams};
+
+/// The nominal gravity the controller's feed-forward `m̂ g` uses (m/s²).
+pub const NOMINAL_G_M_S2: f64 = 9.81;
+
+/// The `V̄` the presets use (R6), embedded from `presets/data/xian2015_vbar.csv`.
+pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../presets/data/xian2015_vbar.csv");
+
+/// Parses an 11×10 `V̄` from CSV text (row i = NN input i).
+pub fn parse_vbar(csv: &str) -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, ConfigError> {
+    let mut m = SMatrix::<f64, NN_INPUTS, NN_HIDDEN>::zeros();
+    let rows: Vec<&str> = csv.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    if rows.len() != NN_INPUTS {
+        return Err(ConfigError::invalid("controller.vbar", rows.len(), format!("V̄ needs {NN_INPUTS} rows")));
+    }
+    for (i, line) in rows.iter().enumerate() {
+        let vals: Vec<&str> = line.split(',').collect();
+        if vals.len() != NN_HIDDEN {
+            return Err(ConfigError::invalid(format!("controller.vbar row {}", i + 1), vals.len(), format!("V̄ needs {NN_HIDDEN} columns")));
+        }
+        for (j, v) in vals.iter().enumerate() {
+            m[(i, j)] = v.trim().parse::<f64>().map_err(|e| ConfigError::invalid(format!("controller.vbar[{i}][{j}]"), v, e.to_string()))?;
+        }
+    }
+    Ok(m)
+}
+
+impl Scenario {
+    /// Parses TOML text, then applies `--set key=value` overrides (dotted keys, TOML values; a
+    /// value that is not valid TOML is taken as a string).
+    pub fn from_toml_with(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        for a in overrides {
+            apply_override(&mut table, a)?;
+        }
+        let value = toml::Value::Table(table);
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            ConfigError::Parse(format!("at `{path}`: {}", e.into_inner().message().trim()))
+        })
+    }
+
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        Self::from_toml_with(text, &[])
+    }
+
+    /// The scenario as TOML (the exact config a run used).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serialises")
+    }
+
+    /// Checks every value; the error names the field, the value and the problem.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |f: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be positive and finite")) };
+        let nonneg = |f: &str, v: f64| if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be finite and non-negative")) };
+        let fin = |f: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be finite")) };
+
+        let p = &self.plant;
+        pos("plant.mass_kg", p.mass_kg)?;
+        for (i, v) in p.inertia_kg_m2.iter().enumerate() {
+            pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
+        }
+        nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
+        pos("plant.gravity_m_s2", p.gravity_m_s2)?;
+        for (i, v) in p.damping_g.iter().enumerate() {
+            nonneg(&format!("plant.damping_g[{i}]"), *v)?;
+        }
+        pos("plant.arm_m", p.arm_m)?;
+        pos("plant.yaw_coeff_m", p.yaw_coeff_m)?;
+
+        let ini = &self.initial;
+        for (i, v) in ini.q.iter().enumerate() {
+            fin(&format!("initial.q[{i}]"), *v)?;
+        }
+        let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| ConfigError::invalid("initial.q", ini.q, "zero norm: not an attitude"))?;
+        for (i, v) in ini.omega_rad_s.iter().enumerate() {
+            fin(&format!("initial.omega_rad_s[{i}]"), *v)?;
+        }
+        fin("initial.z_m", ini.z_m)?;
+        fin("initial.zdot_m_s", ini.zdot_m_s)?;
+
+        self.validate_reference()?;
+        for (i, s) in self.disturbance.torque_nm.iter().enumerate() {
+            validate_signal(&format!("disturbance.torque_nm[{i}]"), s)?;
+        }
+        validate_signal("disturbance.force_z_n", &self.disturbance.force_z_n)?;
+
+        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
+        for (i, v) in c.k1.iter().enumerate() {
+            pos(&format!("controller.k1[{i}]"), *v)?;
+        }
+        pos("controller.k2", c.k2)?;
+        pos("controller.k1z_n", c.k1z_n)?;
+        pos("controller.k2z", c.k2z)?;
+        for (i, v) in c.nn_update_gain.iter().enumerate() {
+            pos(&format!("controller.nn_update_gain[{i}]"), *v)?;
+        }
+        pos("controller.eps1", c.eps1)?;
+        pos("controller.eps2", c.eps2)?;
+        nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
+        if let VbarConfig::Random { range } = c.vbar {
+            pos("controller.vbar.range", range)?;
+        }
+        if !(c.guard_e0_min > 0.0 && c.guard_e0_min < 1.0) {
+            return Err(ConfigError::invalid("controller.guard_e0_min", c.guard_e0_min, "must lie in (0, 1)"));
+        }
+        if !(c.guard_tilt_min > 0.0 && c.guard_tilt_min < 1.0) {
+            return Err(ConfigError::invalid("controller.guard_tilt_min", c.guard_tilt_min, "must lie in (0, 1)"));
+        }
+        let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
+        if e0.abs() < c.guard_e0_min {
+            return Err(ConfigError::invalid(
+                "initial.q",
+                ini.q,
+                format!("initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) is singular (|e0(0)| must exceed {})", c.guard_e0_min),
+            ));
+        }
+        let tilt = q0.tilt_factor();
+        if tilt < c.guard_tilt_min {
+            return Err(ConfigError::invalid("initial.q", ini.q, format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {} (67)", c.guard_tilt_min)));
+        }
+
+        let s = &self.sim;
+        pos("sim.step_s", s.step_s)?;
+        pos("sim.t_final_s", s.t_final_s)?;
+        if s.step_s > s.t_final_s {
+            return Err(ConfigError::invalid("sim.step_s", s.step_s, format!("must not exceed sim.t_final_s = {}", s.t_final_s)));
+        }
+        if s.t_final_s / s.step_s > 1e9 {
+            return Err(ConfigError::invalid("sim.step_s", s.step_s, "more than 1e9 steps"));
+        }
+        pos("sim.record_rate_hz", s.record_rate_hz)?;
+        let every = 1.0 / (s.record_rate_hz * s.step_s);
+        if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every.max(1.0) {
+            return Err(ConfigError::invalid("sim.record_rate_hz", s.record_rate_hz, format!("must divide 1/step_s = {} Hz into whole steps", 1.0 / s.step_s)));
+        }
+        pos("sim.lowpass_hz", s.lowpass_hz)?;
+        if s.lowpass_hz >= 0.5 * s.record_rate_hz {
+            return Err(ConfigError::invalid("sim.lowpass_hz", s.lowpass_hz, format!("must be below the Nyquist rate {} Hz of sim.record_rate_hz", 0.5 * s.record_rate_hz)));
+        }
+        pos("sim.norm_drift_tol", s.norm_drift_tol)?;
+
+        let m = &self.metrics;
+        let [a, b] = m.steady_window_s;
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
+            return Err(ConfigError::invalid("metrics.steady_window_s", m.steady_window_s, "must be [start, end] with 0 ≤ start < end"));
+        }
+        nonneg("metrics.settle_after_s", m.settle_after_s)?;
+        nonneg("metrics.omega_after_s", m.omega_after_s)?;
+        Ok(())
+    }
+
+    fn validate_reference(&self) -> Result<(), ConfigError> {
+        match &self.reference.attitude {
+            AttitudeRef::SinusoidRate { amplitude_rad_s, freq_rad_s, phase_rad, q_d0 } => {
+                for v in amplitude_rad_s.iter().chain(phase_rad).chain([freq_rad_s]) {
+                    if !v.is_finite() {
+                        return Err(ConfigError::invalid("reference.attitude", *v, "amplitude, frequency and phase must be finite"));
+                    }
+                }
+                check_quat("reference.attitude.q_d0", q_d0)?;
+            }
+            AttitudeRef::Hold { q_d } => check_quat("reference.attitude.q_d", q_d)?,
+        }
+        match self.reference.altitude {
+            AltitudeRef::Xian2015 { a1_m, a2_m, rise_time_s, omega_r_s } => {
+                for (f, v) in [("reference.altitude.a1_m", a1_m), ("reference.altitude.a2_m", a2_m)] {
+                    if !v.is_finite() {
+                        return Err(ConfigError::invalid(f, v, "must be finite"));
+                    }
+                }
+                for (f, v) in [("reference.altitude.rise_time_s", rise_time_s), ("reference.altitude.omega_r_s", omega_r_s)] {
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(ConfigError::invalid(f, v, "must be positive and finite"));
+                    }
+                }
+            }
+            AltitudeRef::Constant { z_m } => {
+                if !z_m.is_finite() {
+                    return Err(ConfigError::invalid("reference.altitude.z_m", z_m, "must be finite"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The controller parameters this scenario describes.
+    pub fn controller_params(&self) -> Result<Xian2015Params<f64>, ConfigError> {
+        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
+        let vbar = match c.vbar {
+            VbarConfig::Xian2015 => parse_vbar(XIAN2015_VBAR_CSV)?,
+            VbarConfig::Random { range } => {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+                SMatrix::from_fn(|_, _| rng.random_range(-range..=range))
+            }
+        };
+        Ok(Xian2015Params {
+            k1: Vector3::from(c.k1),
+            k2: c.k2,
+            k1z_n: c.k1z_n,
+            k2z: c.k2z,
+            nn_update_gain: SVector::from(c.nn_update_gain),
+            eps1: c.eps1,
+            eps2: c.eps2,
+            vbar,
+            gravity_ff_n: c.mass_estimate_kg * NOMINAL_G_M_S2,
+            attitude_filter_init: match c.attitude_filter_init {
+                FilterInitConfig::PZero => AttitudeFilterInit::PZero,
+                FilterInitConfig::RfZero => AttitudeFilterInit::RfZero,
+            },
+            nn_enabled: c.nn_enabled,
+            guards: Guards { e0_min: c.guard_e0_min, tilt_min: c.guard_tilt_min },
+        })
+    }
+
+    /// Validates and builds the simulation.
+    pub fn build(&self) -> Result<Simulation, ConfigError> {
+        self.validate()?;
+        let p = &self.plant;
+        let params = self.controller_params()?;
+        let controller = Xian2015Ofb::new(params).map_err(|e| ConfigError::invalid(format!("controller.{}", e.field), e.value, e.reason))?;
+        let mixer = QuadMixer::new(p.arm_m, p.yaw_coeff_m).map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
+        let q0 = Quat::from_array(self.initial.q).normalized().expect("validated");
+        Ok(Simulation {
+            plant: Plant {
+                params: PlantParams {
+                    mass_kg: p.mass_kg,
+                    inertia_kg_m2: Vector3::from(p.inertia_kg_m2),
+                    kz_n_s_per_m: p.kz_n_s_per_m,
+                    gravity_m_s2: p.gravity_m_s2,
+                    damping_g: p.damping_g,
+                    damping_sign: p.damping_sign,
+                },
+            },
+            controller,
+            mixer,
+            attitude_ref: self.reference.attitude,
+            altitude_ref: self.reference.altitude,
+            disturbances: self.disturbance,
+            initial: PlantState { q: q0, omega_rad_s: Vector3::from(self.initial.omega_rad_s), z_m: self.initial.z_m, zdot_m_s: self.initial.zdot_m_s },
+            step: StepParams { step_s: self.sim.step_s, t_final_s: self.sim.t_final_s, norm_drift_tol: self.sim.norm_drift_tol },
+        })
+    }
+
+    /// Recorder decimation: steps per recorded sample.
+    pub fn record_every(&self) -> u64 {
+        (1.0 / (self.sim.record_rate_hz * self.sim.step_s)).round().max(1.0) as u64
+    }
+}
+
+fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
+    if q.iter().all(|v| v.is_finite()) && Quat::from_array(*q).normalized().is_some() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, q, "must be a finite, non-zero quaternion"))
+    }
+}
+
+fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
+    match *s {
+        Signal::Zero => Ok(()),
+        Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => {
+            for (k, v) in [("amplitude", amplitude), ("freq_rad_s", freq_rad_s), ("phase_rad", phase_rad), ("offset", offset)] {
+                if !v.is_finite() {
+                    return Err(ConfigError::invalid(format!("{field}.{k}"), v, "must be finite"));
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Applies one `key.path=value` assignment to a TOML table.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ConfigError> {
+    let bad = |reason: &str| ConfigError::Override { assignment: assignment.to_string(), reason: reason.to_string() };
+    let (key, raw) = assignment.split_once('=').ok_or_else(|| bad("expected key=value"))?;
+    let key = key.trim();
+    let raw = raw.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(bad("empty key segment"));
+    }
+    let value: toml::Value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("just parsed"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts.pop().expect("non-empty");
+    let mut cur = table;
+    for part in parts {
+        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry.as_table_mut().ok_or_else(|| bad(&format!("`{part}` is not a table")))?;
+    }
+    cur.insert(last.to_string(), value);
+    Ok(())
+}
