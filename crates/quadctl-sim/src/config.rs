@@ -84,12 +84,36 @@ pub struct ReferenceConfig {
     pub altitude: AltitudeRef,
 }
 
-/// The controller under test.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+/// The controller under test, selected by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum ControllerConfig {
     /// The paper's output-feedback controller.
     Xian2015Ofb(Xian2015Config),
+}
+
+/// Marks an error path inside a controller table so that [`crate::Scenario`] parsing can report
+/// the full dotted path (serde's internally tagged enums lose it).
+pub(crate) const PATH_MARK: char = '\u{1}';
+
+impl<'de> Deserialize<'de> for ControllerConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        let kind = match table.remove("kind") {
+            Some(toml::Value::String(k)) => k,
+            Some(other) => return Err(D::Error::custom(format!("`kind` must be a string, got {other}"))),
+            None => return Err(D::Error::missing_field("kind")),
+        };
+        let inner = |e: serde_path_to_error::Error<toml::de::Error>| {
+            let path = e.path().to_string();
+            D::Error::custom(format!("{PATH_MARK}{path}{PATH_MARK}{}", e.into_inner().message().trim()))
+        };
+        match kind.as_str() {
+            "xian2015-ofb" => serde_path_to_error::deserialize(toml::Value::Table(table)).map(ControllerConfig::Xian2015Ofb).map_err(inner),
+            other => Err(D::Error::unknown_variant(other, &["xian2015-ofb"])),
+        }
+    }
 }
 
 /// `V̄` of (37) (erratum R6).

@@ -48,8 +48,19 @@ impl Scenario {
         }
         let value = toml::Value::Table(table);
         serde_path_to_error::deserialize(value).map_err(|e| {
-            let path = e.path().to_string();
-            ConfigError::Parse(format!("at `{path}`: {}", e.into_inner().message().trim()))
+            let mut path = e.path().to_string();
+            let mut msg = e.into_inner().message().trim().to_string();
+            // A controller table reports its own inner path between two marks.
+            let mark = crate::config::PATH_MARK;
+            if let Some(rest) = msg.strip_prefix(mark)
+                && let Some((inner, m)) = rest.split_once(mark)
+            {
+                if inner != "." {
+                    path = format!("{path}.{inner}");
+                }
+                msg = m.to_string();
+            }
+            ConfigError::Parse(format!("at `{path}`: {msg}"))
         })
     }
 

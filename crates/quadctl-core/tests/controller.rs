@@ -1,0 +1,82 @@
+//! The controller's guards and structure.
+
+use nalgebra::{SMatrix, Vector3};
+use quadctl_core::ofb::{AttitudeFilterInit, OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params};
+use quadctl_core::{ControlError, Controller, Quat, Sampled};
+
+fn params() -> Xian2015Params<f64> {
+    Xian2015Params::paper(SMatrix::from_fn(|i, j| ((i + 2 * j) % 5) as f64 / 2.5 - 1.0))
+}
+
+fn input(q: Quat<f64>) -> OfbInput<f64> {
+    OfbInput { meas: OutputMeasurement { q, z_m: 0.0 }, reference: TrackingReference { q_d: Quat::identity(), omega_d_rad_s: Vector3::zeros(), omega_d_dot_rad_s2: Vector3::zeros(), z_d_m: 1.0 } }
+}
+
+#[test]
+fn invalid_parameters_name_the_field() {
+    let mut p = params();
+    p.k2 = -1.0;
+    let e = Xian2015Ofb::new(p).unwrap_err();
+    assert_eq!(e.field, "k2");
+    let mut p = params();
+    p.eps2 = f64::NAN;
+    assert_eq!(Xian2015Ofb::new(p).unwrap_err().field, "eps2");
+}
+
+#[test]
+fn attitude_error_of_180_degrees_is_a_typed_error() {
+    let ctl = Xian2015Ofb::new(params()).unwrap();
+    let e = ctl.initial_state(&input(Quat::new(0.0, 1.0, 0.0, 0.0))).unwrap_err();
+    assert!(matches!(e, ControlError::AttitudeBarrier { e0, .. } if e0 == 0.0), "{e:?}");
+}
+
+#[test]
+fn tilt_past_the_guard_is_a_typed_error() {
+    let ctl = Xian2015Ofb::new(params()).unwrap();
+    // 85° roll: cosθcosφ ≈ 0.087 < 0.1, attitude error still far from 180°.
+    let q = Quat::from_axis_angle(&Vector3::x(), 85f64.to_radians());
+    let inp = input(q);
+    let x = ctl.initial_state(&inp).unwrap();
+    let e = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap_err();
+    assert!(matches!(e, ControlError::TiltSingular { .. }), "{e:?}");
+}
+
+#[test]
+fn nan_measurement_is_an_error_not_a_nan_command() {
+    let mut s = Sampled::new(Xian2015Ofb::new(params()).unwrap());
+    s.step(&input(Quat::identity()), 1e-3).unwrap();
+    let mut bad = input(Quat::identity());
+    bad.meas.z_m = f64::NAN;
+    assert!(matches!(s.step(&bad, 1e-3), Err(ControlError::NonFinite { .. })));
+}
+
+#[test]
+fn filter_initialisation() {
+    let q = Quat::new(0.9486, 0.1826, 0.1826, 0.1826).normalized().unwrap();
+    let mut p = params();
+    let ctl = Xian2015Ofb::new(p).unwrap();
+    let inp = input(q);
+    let x = ctl.initial_state(&inp).unwrap();
+    let d = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap().diag;
+    // p(0) = 0 ⇒ r_f(0) = −(k2+1) e_v(0); ξ2(0) = e_v(0); r_fz(0) = 0.
+    assert!((d.r_f + d.e_q.v * 21.0).norm() < 1e-12);
+    assert_eq!(x.xi2, d.e_q.v);
+    assert!(d.r_fz.abs() < 1e-12);
+    p.attitude_filter_init = AttitudeFilterInit::RfZero;
+    let ctl = Xian2015Ofb::new(p).unwrap();
+    let x = ctl.initial_state(&inp).unwrap();
+    let d = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap().diag;
+    assert!(d.r_f.norm() < 1e-12);
+}
+
+#[test]
+fn no_nn_ablation_has_zero_nn_output() {
+    let mut p = params();
+    p.nn_enabled = false;
+    let ctl = Xian2015Ofb::new(p).unwrap();
+    let inp = input(Quat::new(0.99, 0.1, 0.0, 0.0).normalized().unwrap());
+    let x = ctl.initial_state(&inp).unwrap();
+    let e = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap();
+    assert_eq!(e.diag.n_hat, Vector3::zeros());
+    assert_eq!(e.derivative.w_hat, SMatrix::<f64, 10, 3>::zeros());
+}

@@ -1,0 +1,64 @@
+//! Presets load and validate; bad configurations are errors that name the field.
+
+use quadctl_sim::config::Scenario;
+use quadctl_sim::presets;
+use quadctl_sim::ConfigError;
+
+#[test]
+fn every_preset_loads_validates_and_round_trips() {
+    for (name, text) in presets::PRESETS {
+        let sc = Scenario::from_toml(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(&sc.name, name);
+        sc.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        sc.build().unwrap();
+        let back = Scenario::from_toml(&sc.to_toml()).unwrap();
+        assert_eq!(back, sc, "{name}: resolved TOML does not round-trip");
+    }
+    for name in presets::REPRODUCE {
+        assert!(presets::text(name).is_some());
+    }
+}
+
+#[test]
+fn presets_differ_exactly_as_the_errata_defines() {
+    let get = |n: &str| presets::load(n, &[]).unwrap();
+    let (lit, cor, best) = (get("xian2015-literal"), get("xian2015-corrected"), get("xian2015"));
+    let c = |s: &Scenario| match &s.controller {
+        quadctl_sim::config::ControllerConfig::Xian2015Ofb(c) => c.clone(),
+    };
+    let (cl, cc, cb) = (c(&lit), c(&cor), c(&best));
+    assert_eq!((cl.k1, cl.k1z_n, cl.mass_estimate_kg), ([5.0; 3], 3.0, 0.0));
+    let mut expect = cl.clone();
+    expect.k1z_n = 28.0;
+    assert_eq!(cc, expect, "corrected = literal + k1z = 28 N only");
+    assert_eq!(lit.plant, cor.plant);
+    assert_eq!((cb.k1, cb.k1z_n, cb.mass_estimate_kg), ([1.0; 3], 9.0, 2.0));
+    assert_eq!(cb.attitude_filter_init, quadctl_sim::config::FilterInitConfig::RfZero);
+}
+
+fn err(set: &[&str]) -> String {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    match presets::load("xian2015", &set).and_then(|s| s.validate().map(|_| s)) {
+        Ok(_) => panic!("{set:?} accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_values_name_the_field() {
+    assert!(err(&["plant.mass_kg=-2"]).contains("plant.mass_kg"));
+    assert!(err(&["plant.mass_kg=nan"]).contains("plant.mass_kg"));
+    assert!(err(&["sim.step_s=0"]).contains("sim.step_s"));
+    assert!(err(&["sim.t_final_s=-1"]).contains("sim.t_final_s"));
+    assert!(err(&["initial.q=[0,0,0,0]"]).contains("zero norm"));
+    assert!(err(&["initial.q=[0,1,0,0]"]).contains("180°"));
+    assert!(err(&["controller.k1=[1,-1,1]"]).contains("controller.k1[1]"));
+    assert!(err(&["sim.record_rate_hz=3000"]).contains("sim.record_rate_hz"));
+    assert!(err(&["sim.lowpass_hz=600"]).contains("sim.lowpass_hz"));
+    let e = err(&["plant.masss_kg=2"]);
+    assert!(e.contains("unknown field") && e.contains("masss_kg"), "{e}");
+    let e = err(&["controller.k2=\"twenty\""]);
+    assert!(e.contains("controller.k2"), "{e}");
+    assert!(matches!(presets::load("nope", &[]), Err(ConfigError::UnknownPreset(_))));
+    assert!(matches!(presets::load("xian2015", &["novalue".into()]), Err(ConfigError::Override { .. })));
+}
