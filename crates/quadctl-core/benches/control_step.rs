@@ -2,22 +2,45 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{SMatrix, Vector3};
-use quadctl_core::ofb::{OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params};
+use quadctl_core::ofb::{
+    OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params,
+};
 use quadctl_core::{Controller, Quat, Sampled};
 use std::hint::black_box;
 
 fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     let k = |x: f64| -> T { nalgebra::convert(x) };
-    let ctl = Xian2015Ofb::new(Xian2015Params::<T>::paper(SMatrix::from_fn(|i, j| k(((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0)))).unwrap();
+    let ctl = Xian2015Ofb::new(Xian2015Params::<T>::paper(SMatrix::from_fn(|i, j| {
+        k(((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0)
+    })))
+    .unwrap();
     let input = OfbInput {
-        meas: OutputMeasurement { q: Quat::new(k(0.9486), k(0.1826), k(0.1826), k(0.1826)).normalized().unwrap(), z_m: k(0.6) },
-        reference: TrackingReference { q_d: Quat::identity(), omega_d_rad_s: Vector3::repeat(k(0.3)), omega_d_dot_rad_s2: Vector3::zeros(), z_d_m: k(1.0) },
+        meas: OutputMeasurement {
+            q: Quat::new(k(0.9486), k(0.1826), k(0.1826), k(0.1826))
+                .normalized()
+                .unwrap(),
+            z_m: k(0.6),
+        },
+        reference: TrackingReference {
+            q_d: Quat::identity(),
+            omega_d_rad_s: Vector3::repeat(k(0.3)),
+            omega_d_dot_rad_s2: Vector3::zeros(),
+            z_d_m: k(1.0),
+        },
     };
     let x = ctl.initial_state(&input).unwrap();
     let hold = ctl.hold(&x, &input);
-    c.bench_function(&format!("ofb_eval_{name}"), |b| b.iter(|| ctl.eval(black_box(&x), black_box(&input), &hold).unwrap().command));
+    c.bench_function(&format!("ofb_eval_{name}"), |b| {
+        b.iter(|| {
+            ctl.eval(black_box(&x), black_box(&input), &hold)
+                .unwrap()
+                .command
+        })
+    });
     let mut s = Sampled::new(ctl);
-    c.bench_function(&format!("ofb_sampled_tick_{name}"), |b| b.iter(|| s.step(black_box(&input), k(1e-3)).unwrap().0));
+    c.bench_function(&format!("ofb_sampled_tick_{name}"), |b| {
+        b.iter(|| s.step(black_box(&input), k(1e-3)).unwrap().0)
+    });
 }
 
 fn benches(c: &mut Criterion) {

@@ -26,7 +26,10 @@ pub struct Command<T> {
 
 impl<T: Real> Command<T> {
     pub fn zero() -> Self {
-        Self { thrust_n: T::zero(), torque_nm: Vector3::zeros() }
+        Self {
+            thrust_n: T::zero(),
+            torque_nm: Vector3::zeros(),
+        }
     }
 }
 
@@ -56,7 +59,12 @@ pub trait Controller<T: Real> {
     fn hold(&self, state: &Self::State, input: &Self::Input) -> Self::Hold;
 
     /// Command, state derivative and diagnostics at one stage.
-    fn eval(&self, state: &Self::State, input: &Self::Input, hold: &Self::Hold) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
+    fn eval(
+        &self,
+        state: &Self::State,
+        input: &Self::Input,
+        hold: &Self::Hold,
+    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
 }
 
 /// A controller run as a discrete-time system at a fixed period: at each tick it evaluates the
@@ -71,7 +79,10 @@ pub struct Sampled<T: Real, C: Controller<T>> {
 
 impl<T: Real, C: Controller<T>> Sampled<T, C> {
     pub fn new(controller: C) -> Self {
-        Self { controller, state: None }
+        Self {
+            controller,
+            state: None,
+        }
     }
 
     /// The controller state, once the first tick has initialised it.
@@ -86,7 +97,11 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
 
     /// One tick of period `dt_s` (s). Returns the command to hold until the next tick. On error
     /// the state is left as it was before the call.
-    pub fn step(&mut self, input: &C::Input, dt_s: T) -> Result<(Command<T>, C::Diag), ControlError> {
+    pub fn step(
+        &mut self,
+        input: &C::Input,
+        dt_s: T,
+    ) -> Result<(Command<T>, C::Diag), ControlError> {
         let x = match self.state {
             Some(x) => x,
             None => self.controller.initial_state(input)?,
@@ -95,7 +110,9 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         let hold = ctl.hold(&x, input);
         let e1 = ctl.eval(&x, input, &hold)?;
         let half = dt_s * c::<T>(0.5);
-        let k2 = ctl.eval(&x.add_scaled(half, &e1.derivative), input, &hold)?.derivative;
+        let k2 = ctl
+            .eval(&x.add_scaled(half, &e1.derivative), input, &hold)?
+            .derivative;
         let k3 = ctl.eval(&x.add_scaled(half, &k2), input, &hold)?.derivative;
         let k4 = ctl.eval(&x.add_scaled(dt_s, &k3), input, &hold)?.derivative;
         self.state = Some(rk4_combine(&x, dt_s, [&e1.derivative, &k2, &k3, &k4]));

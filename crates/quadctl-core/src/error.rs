@@ -33,11 +33,15 @@ impl core::fmt::Display for Term {
 pub enum ControlError {
     /// `1 − e_vᵀe_v = e0²` fell below the guard: the barrier terms `e_v/(1 − e_vᵀe_v)²` of (29)
     /// and (39) are singular at an attitude error of 180°.
-    #[error("attitude barrier of (29)/(39) singular: e0 = {e0:.3e} (|e0| below guard {guard:.1e}, attitude error near 180°)")]
+    #[error(
+        "attitude barrier of (29)/(39) singular: e0 = {e0:.3e} (|e0| below guard {guard:.1e}, attitude error near 180°)"
+    )]
     AttitudeBarrier { e0: f64, guard: f64 },
     /// `cos θ cos φ` of (67) fell below the guard, so `u = u_eq / (cos θ cos φ)` is unbounded or of
     /// the wrong sign.
-    #[error("tilt factor cosθcosφ = {tilt:.3e} of (67) below guard {guard:.2} (u = u_eq/(cosθcosφ) unbounded)")]
+    #[error(
+        "tilt factor cosθcosφ = {tilt:.3e} of (67) below guard {guard:.2} (u = u_eq/(cosθcosφ) unbounded)"
+    )]
     TiltSingular { tilt: f64, guard: f64 },
     /// A NaN or infinity appeared in a term.
     #[error("non-finite value in {term}")]

@@ -13,7 +13,12 @@ use crate::error::ParamError;
 use crate::scalar::{Real, c, to_f64};
 use nalgebra::Vector3;
 
-const H: [[f64; 4]; 4] = [[1.0, 1.0, 1.0, 1.0], [-1.0, -1.0, 1.0, 1.0], [-1.0, 1.0, 1.0, -1.0], [-1.0, 1.0, -1.0, 1.0]];
+const H: [[f64; 4]; 4] = [
+    [1.0, 1.0, 1.0, 1.0],
+    [-1.0, -1.0, 1.0, 1.0],
+    [-1.0, 1.0, 1.0, -1.0],
+    [-1.0, 1.0, -1.0, 1.0],
+];
 
 /// The "+"-free four-rotor mixer of (94)/R11.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,7 +33,11 @@ impl<T: Real> QuadMixer<T> {
     pub fn new(arm_m: T, yaw_coeff_m: T) -> Result<Self, ParamError> {
         for (field, v) in [("arm_m", arm_m), ("yaw_coeff_m", yaw_coeff_m)] {
             if !(v > T::zero() && v.is_finite()) {
-                return Err(ParamError { field, value: to_f64(v), reason: "must be positive and finite" });
+                return Err(ParamError {
+                    field,
+                    value: to_f64(v),
+                    reason: "must be positive and finite",
+                });
             }
         }
         Ok(Self { arm_m, yaw_coeff_m })
@@ -37,7 +46,12 @@ impl<T: Real> QuadMixer<T> {
     /// Rotor thrusts `f = ¼ Hᵀ [u, τ1/l, τ2/l, τ3/c]` (N). Unconstrained: may be negative.
     #[inline]
     pub fn allocate(&self, cmd: &Command<T>) -> [T; 4] {
-        let w = [cmd.thrust_n, cmd.torque_nm.x / self.arm_m, cmd.torque_nm.y / self.arm_m, cmd.torque_nm.z / self.yaw_coeff_m];
+        let w = [
+            cmd.thrust_n,
+            cmd.torque_nm.x / self.arm_m,
+            cmd.torque_nm.y / self.arm_m,
+            cmd.torque_nm.z / self.yaw_coeff_m,
+        ];
         let q = c::<T>(0.25);
         core::array::from_fn(|i| (0..4).fold(T::zero(), |acc, r| acc + c::<T>(H[r][i]) * w[r]) * q)
     }
@@ -48,7 +62,11 @@ impl<T: Real> QuadMixer<T> {
         let row = |r: usize| (0..4).fold(T::zero(), |acc, i| acc + c::<T>(H[r][i]) * f[i]);
         Command {
             thrust_n: row(0),
-            torque_nm: Vector3::new(self.arm_m * row(1), self.arm_m * row(2), self.yaw_coeff_m * row(3)),
+            torque_nm: Vector3::new(
+                self.arm_m * row(1),
+                self.arm_m * row(2),
+                self.yaw_coeff_m * row(3),
+            ),
         }
     }
 }

@@ -36,5 +36,8 @@ impl<T: Real> OdeState<T> for Quat<T> {
 pub fn rk4_combine<T: Real, S: OdeState<T>>(x: &S, h: T, k: [&S; 4]) -> S {
     let h6 = h / c::<T>(6.0);
     let h3 = h / c::<T>(3.0);
-    x.add_scaled(h6, k[0]).add_scaled(h3, k[1]).add_scaled(h3, k[2]).add_scaled(h6, k[3])
+    x.add_scaled(h6, k[0])
+        .add_scaled(h3, k[1])
+        .add_scaled(h3, k[2])
+        .add_scaled(h6, k[3])
 }

@@ -40,13 +40,19 @@ impl<T: Real> Quat<T> {
     /// `[q0, q1, q2, q3]`.
     #[inline]
     pub fn new(q0: T, q1: T, q2: T, q3: T) -> Self {
-        Self { w: q0, v: Vector3::new(q1, q2, q3) }
+        Self {
+            w: q0,
+            v: Vector3::new(q1, q2, q3),
+        }
     }
 
     /// The identity rotation `[1, 0, 0, 0]`.
     #[inline]
     pub fn identity() -> Self {
-        Self { w: T::one(), v: Vector3::zeros() }
+        Self {
+            w: T::one(),
+            v: Vector3::zeros(),
+        }
     }
 
     #[inline]
@@ -63,7 +69,10 @@ impl<T: Real> Quat<T> {
     #[inline]
     pub fn from_axis_angle(axis: &Vector3<T>, angle_rad: T) -> Self {
         let half = angle_rad * c::<T>(0.5);
-        Self { w: half.cos(), v: axis * half.sin() }
+        Self {
+            w: half.cos(),
+            v: axis * half.sin(),
+        }
     }
 
     #[inline]
@@ -95,18 +104,27 @@ impl<T: Real> Quat<T> {
     /// The conjugate `q* = [q0, −qv]` (the inverse of a unit quaternion).
     #[inline]
     pub fn conj(&self) -> Self {
-        Self { w: self.w, v: -self.v }
+        Self {
+            w: self.w,
+            v: -self.v,
+        }
     }
 
     #[inline]
     pub fn scale(&self, k: T) -> Self {
-        Self { w: self.w * k, v: self.v * k }
+        Self {
+            w: self.w * k,
+            v: self.v * k,
+        }
     }
 
     /// `self + k d`, the update used by explicit integrators.
     #[inline]
     pub fn add_scaled(&self, k: T, d: &Self) -> Self {
-        Self { w: self.w + k * d.w, v: self.v + d.v * k }
+        Self {
+            w: self.w + k * d.w,
+            v: self.v + d.v * k,
+        }
     }
 
     /// `R(q)` of (3): `(q0² − qvᵀqv) I + 2 qv qvᵀ − 2 q0 S(qv)`, inertial → body.
@@ -123,7 +141,8 @@ impl<T: Real> Quat<T> {
     pub fn b_matrix(&self) -> Matrix4x3<T> {
         let bv = b_v(self);
         let mut b = Matrix4x3::zeros();
-        b.fixed_view_mut::<1, 3>(0, 0).copy_from(&(-self.v).transpose());
+        b.fixed_view_mut::<1, 3>(0, 0)
+            .copy_from(&(-self.v).transpose());
         b.fixed_view_mut::<3, 3>(1, 0).copy_from(&bv);
         b
     }
@@ -132,7 +151,10 @@ impl<T: Real> Quat<T> {
     #[inline]
     pub fn kinematics(&self, omega: &Vector3<T>) -> Self {
         let h = c::<T>(0.5);
-        Self { w: -self.v.dot(omega) * h, v: (omega * self.w + self.v.cross(omega)) * h }
+        Self {
+            w: -self.v.dot(omega) * h,
+            v: (omega * self.w + self.v.cross(omega)) * h,
+        }
     }
 
     /// `cos θ cos φ = 1 − 2(q1² + q2²)` (the tilt factor of (1) and (67)).
@@ -166,7 +188,10 @@ impl<T: Real> Mul for Quat<T> {
     type Output = Self;
     #[inline]
     fn mul(self, b: Self) -> Self {
-        Self { w: self.w * b.w - self.v.dot(&b.v), v: b.v * self.w + self.v * b.w + self.v.cross(&b.v) }
+        Self {
+            w: self.w * b.w - self.v.dot(&b.v),
+            v: b.v * self.w + self.v * b.w + self.v.cross(&b.v),
+        }
     }
 }
 
@@ -195,6 +220,10 @@ pub fn rotation_error<T: Real>(e_q: &Quat<T>) -> Matrix3<T> {
 
 /// `ω̃ = ω − R̃ ω_d` of (12) (body frame, rad/s).
 #[inline]
-pub fn angular_velocity_error<T: Real>(omega: &Vector3<T>, e_q: &Quat<T>, omega_d: &Vector3<T>) -> Vector3<T> {
+pub fn angular_velocity_error<T: Real>(
+    omega: &Vector3<T>,
+    e_q: &Quat<T>,
+    omega_d: &Vector3<T>,
+) -> Vector3<T> {
     omega - rotation_error(e_q) * omega_d
 }

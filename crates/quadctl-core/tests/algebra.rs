@@ -8,7 +8,9 @@ use quadctl_core::{Command, QuadMixer, Quat};
 fn unit_quat() -> impl Strategy<Value = Quat<f64>> {
     // Uniform on S³ via normalised Gaussians (approximated by 4 bounded uniforms, rejected near 0).
     (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64)
-        .prop_filter("non-degenerate", |(a, b, c, d)| a * a + b * b + c * c + d * d > 1e-3)
+        .prop_filter("non-degenerate", |(a, b, c, d)| {
+            a * a + b * b + c * c + d * d > 1e-3
+        })
         .prop_map(|(a, b, c, d)| Quat::new(a, b, c, d).normalized().unwrap())
 }
 
@@ -117,17 +119,27 @@ fn mixer_rows_match_94() {
     let m = QuadMixer::new(0.2, 0.25).unwrap();
     // f1 alone: u = f1, τ1 = −l f1, τ2 = −l f1, τ3 = −c f1.
     let w = m.wrench(&[1.0, 0.0, 0.0, 0.0]);
-    assert_eq!((w.thrust_n, w.torque_nm.x, w.torque_nm.y, w.torque_nm.z), (1.0, -0.2, -0.2, -0.25));
+    assert_eq!(
+        (w.thrust_n, w.torque_nm.x, w.torque_nm.y, w.torque_nm.z),
+        (1.0, -0.2, -0.2, -0.25)
+    );
     // f3 alone: τ3 = −c f3 (R11), τ1 = τ2 = +l f3.
     let w = m.wrench(&[0.0, 0.0, 1.0, 0.0]);
-    assert_eq!((w.torque_nm.x, w.torque_nm.y, w.torque_nm.z), (0.2, 0.2, -0.25));
+    assert_eq!(
+        (w.torque_nm.x, w.torque_nm.y, w.torque_nm.z),
+        (0.2, 0.2, -0.25)
+    );
     assert!(QuadMixer::new(0.0, 0.25).is_err());
 }
 
 #[test]
 fn euler_of_known_rotations() {
     let roll = Quat::<f64>::from_axis_angle(&Vector3::x(), 0.3).euler();
-    assert!((roll.roll_rad - 0.3).abs() < 1e-12 && roll.pitch_rad.abs() < 1e-12 && roll.yaw_rad.abs() < 1e-12);
+    assert!(
+        (roll.roll_rad - 0.3).abs() < 1e-12
+            && roll.pitch_rad.abs() < 1e-12
+            && roll.yaw_rad.abs() < 1e-12
+    );
     let yaw = Quat::<f64>::from_axis_angle(&Vector3::z(), -1.0).euler();
     assert!((yaw.yaw_rad + 1.0).abs() < 1e-12);
     // atan2 keeps the roll beyond 90°, where arctan of (68) would fold it.

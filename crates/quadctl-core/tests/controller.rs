@@ -1,15 +1,27 @@
 //! The controller's guards and structure.
 
 use nalgebra::{SMatrix, Vector3};
-use quadctl_core::ofb::{AttitudeFilterInit, OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params};
+use quadctl_core::ofb::{
+    AttitudeFilterInit, OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params,
+};
 use quadctl_core::{ControlError, Controller, Quat, Sampled};
 
 fn params() -> Xian2015Params<f64> {
-    Xian2015Params::paper(SMatrix::from_fn(|i, j| ((i + 2 * j) % 5) as f64 / 2.5 - 1.0))
+    Xian2015Params::paper(SMatrix::from_fn(|i, j| {
+        ((i + 2 * j) % 5) as f64 / 2.5 - 1.0
+    }))
 }
 
 fn input(q: Quat<f64>) -> OfbInput<f64> {
-    OfbInput { meas: OutputMeasurement { q, z_m: 0.0 }, reference: TrackingReference { q_d: Quat::identity(), omega_d_rad_s: Vector3::zeros(), omega_d_dot_rad_s2: Vector3::zeros(), z_d_m: 1.0 } }
+    OfbInput {
+        meas: OutputMeasurement { q, z_m: 0.0 },
+        reference: TrackingReference {
+            q_d: Quat::identity(),
+            omega_d_rad_s: Vector3::zeros(),
+            omega_d_dot_rad_s2: Vector3::zeros(),
+            z_d_m: 1.0,
+        },
+    }
 }
 
 #[test]
@@ -26,8 +38,13 @@ fn invalid_parameters_name_the_field() {
 #[test]
 fn attitude_error_of_180_degrees_is_a_typed_error() {
     let ctl = Xian2015Ofb::new(params()).unwrap();
-    let e = ctl.initial_state(&input(Quat::new(0.0, 1.0, 0.0, 0.0))).unwrap_err();
-    assert!(matches!(e, ControlError::AttitudeBarrier { e0, .. } if e0 == 0.0), "{e:?}");
+    let e = ctl
+        .initial_state(&input(Quat::new(0.0, 1.0, 0.0, 0.0)))
+        .unwrap_err();
+    assert!(
+        matches!(e, ControlError::AttitudeBarrier { e0, .. } if e0 == 0.0),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -47,12 +64,17 @@ fn nan_measurement_is_an_error_not_a_nan_command() {
     s.step(&input(Quat::identity()), 1e-3).unwrap();
     let mut bad = input(Quat::identity());
     bad.meas.z_m = f64::NAN;
-    assert!(matches!(s.step(&bad, 1e-3), Err(ControlError::NonFinite { .. })));
+    assert!(matches!(
+        s.step(&bad, 1e-3),
+        Err(ControlError::NonFinite { .. })
+    ));
 }
 
 #[test]
 fn filter_initialisation() {
-    let q = Quat::new(0.9486, 0.1826, 0.1826, 0.1826).normalized().unwrap();
+    let q = Quat::new(0.9486, 0.1826, 0.1826, 0.1826)
+        .normalized()
+        .unwrap();
     let mut p = params();
     let ctl = Xian2015Ofb::new(p).unwrap();
     let inp = input(q);

@@ -13,7 +13,10 @@ use crate::{ReportError, io_err};
 
 /// Writes a time series as CSV with a header row (shortest round-trip float formatting).
 pub fn write_csv(path: &Path, ts: &TimeSeries) -> Result<(), ReportError> {
-    let cerr = |source| ReportError::Csv { path: path.to_path_buf(), source };
+    let cerr = |source| ReportError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
     let mut w = csv::WriterBuilder::new().from_path(path).map_err(cerr)?;
     w.write_record(&ts.names).map_err(cerr)?;
     let mut row: Vec<String> = vec![String::new(); ts.names.len()];
@@ -45,6 +48,11 @@ pub fn write_summary(path: &Path, s: &Summary<'_>) -> Result<(), ReportError> {
 
 /// `resolved.toml`: the exact configuration run, with the seed and the quadctl version.
 pub fn write_resolved(path: &Path, sc: &Scenario, version: &str) -> Result<(), ReportError> {
-    let text = format!("# resolved by quadctl {version}; seed = {}; `quadctl run {}` reproduces this run\n{}", sc.seed, path.display(), sc.to_toml());
+    let text = format!(
+        "# resolved by quadctl {version}; seed = {}; `quadctl run {}` reproduces this run\n{}",
+        sc.seed,
+        path.display(),
+        sc.to_toml()
+    );
     fs::write(path, text).map_err(io_err(path))
 }

@@ -44,7 +44,18 @@ pub fn terminal_table(results: &[PresetResult]) -> String {
         s.push('\n');
     }
     for r in results {
-        let _ = writeln!(s, "{}: {}, {} steps, integration {:.3} s", r.name, if r.metrics.completed { "completed" } else { "STOPPED" }, r.metrics.steps, r.metrics.integrate_seconds);
+        let _ = writeln!(
+            s,
+            "{}: {}, {} steps, integration {:.3} s",
+            r.name,
+            if r.metrics.completed {
+                "completed"
+            } else {
+                "STOPPED"
+            },
+            r.metrics.steps,
+            r.metrics.integrate_seconds
+        );
         if let Some(f) = &r.metrics.failure {
             let _ = writeln!(s, "  stopped {f}");
         }
@@ -53,7 +64,11 @@ pub fn terminal_table(results: &[PresetResult]) -> String {
 }
 
 fn truncate(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n - 1).collect::<String>() + "…" }
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        s.chars().take(n - 1).collect::<String>() + "…"
+    }
 }
 
 fn claims_markdown(results: &[PresetResult]) -> String {
@@ -78,7 +93,12 @@ fn claims_markdown(results: &[PresetResult]) -> String {
 fn whys_markdown(results: &[PresetResult]) -> String {
     let mut s = String::new();
     for r in results {
-        let notes: Vec<_> = r.verdicts.iter().zip(CLAIMS).filter_map(|(v, c)| v.why.as_ref().map(|w| (c, v, w))).collect();
+        let notes: Vec<_> = r
+            .verdicts
+            .iter()
+            .zip(CLAIMS)
+            .filter_map(|(v, c)| v.why.as_ref().map(|w| (c, v, w)))
+            .collect();
         if notes.is_empty() {
             continue;
         }
@@ -98,7 +118,9 @@ only thing a figure of a discontinuous law can show. Raw values are the commands
 
 /// The markdown report.
 pub fn markdown(results: &[PresetResult], version: &str) -> String {
-    let mut s = format!("# quadctl reproduce — Xian et al., Section 5\n\nquadctl {version}.\n\n{INTRO}\n\n## Claims\n\n");
+    let mut s = format!(
+        "# quadctl reproduce — Xian et al., Section 5\n\nquadctl {version}.\n\n{INTRO}\n\n## Claims\n\n"
+    );
     s.push_str(&claims_markdown(results));
     s.push_str("\n### Why a claim fails (or holds only in part)\n");
     s.push_str(&whys_markdown(results));
@@ -109,7 +131,9 @@ pub fn markdown(results: &[PresetResult], version: &str) -> String {
             "\n## `{}`\n\n{}\n\n- run: {}; {} RK4 steps; integration {:.3} s\n- settling: e0 ≥ 0.999 {}; ‖e_v‖∞ < 1e-3 {}; |e_z| < 1 cm {}\n- window {:?} s: RMS ‖e_v‖ {:.2e}, RMS e_z {:.2e} m\n- chattering (window): TV of τ {:.0} N·m/s per axis (mean), TV of u {:.0} N/s; switching {:.0} Hz (attitude, mean), {:.0} Hz (altitude)\n- time with a negative rotor thrust: {:.2} s; below ground: {:.2} s\n\n",
             r.name,
             r.description,
-            m.failure.as_deref().map_or("completed".to_string(), |f| format!("stopped {f}")),
+            m.failure
+                .as_deref()
+                .map_or("completed".to_string(), |f| format!("stopped {f}")),
             m.steps,
             m.integrate_seconds,
             t(m.t_settle_e0_0p999_s),
@@ -137,14 +161,23 @@ fn t(v: Option<f64>) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// Minimal markdown-to-HTML for the report's own output: headings, tables, bullets, emphasis,
 /// code spans and images (embedded as inline SVG).
 pub fn html(results: &[PresetResult], version: &str) -> String {
     let md = markdown(results, version);
-    let svgs: Vec<(&str, &str)> = results.iter().flat_map(|r| r.figures.iter().map(|(_, rel, svg)| (rel.as_str(), svg.as_str()))).collect();
+    let svgs: Vec<(&str, &str)> = results
+        .iter()
+        .flat_map(|r| {
+            r.figures
+                .iter()
+                .map(|(_, rel, svg)| (rel.as_str(), svg.as_str()))
+        })
+        .collect();
     let mut out = String::from(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>quadctl reproduce</title><style>\
 body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.45}\
@@ -198,10 +231,21 @@ strong.fails{color:#b00}strong.holds{color:#070}</style></head><body>\n",
         } else if let Some(h) = l.strip_prefix("# ") {
             let _ = writeln!(out, "<h1>{}</h1>", inline(h));
         } else if let Some(rest) = l.strip_prefix("![") {
-            let (title, rel) = rest.split_once("](").map(|(a, b)| (a, b.trim_end_matches(')'))).unwrap_or((rest, ""));
-            let svg = svgs.iter().find(|(r, _)| *r == rel).map(|(_, s)| *s).unwrap_or("");
+            let (title, rel) = rest
+                .split_once("](")
+                .map(|(a, b)| (a, b.trim_end_matches(')')))
+                .unwrap_or((rest, ""));
+            let svg = svgs
+                .iter()
+                .find(|(r, _)| *r == rel)
+                .map(|(_, s)| *s)
+                .unwrap_or("");
             let body = svg.find("<svg").map_or("", |i| &svg[i..]);
-            let _ = writeln!(out, "<figure class=\"fig\">{body}<figcaption>{}</figcaption></figure>", esc(title));
+            let _ = writeln!(
+                out,
+                "<figure class=\"fig\">{body}<figcaption>{}</figcaption></figure>",
+                esc(title)
+            );
         } else if !l.is_empty() {
             let _ = writeln!(out, "<p>{}</p>", inline(l));
         }
@@ -224,12 +268,22 @@ fn inline(s: &str) -> String {
     while let Some(i) = rest.find(['*', '`']) {
         out.push_str(&rest[..i]);
         let r = &rest[i..];
-        let (open, tag) = if r.starts_with("**") { ("**", "strong") } else if r.starts_with('*') { ("*", "em") } else { ("`", "code") };
+        let (open, tag) = if r.starts_with("**") {
+            ("**", "strong")
+        } else if r.starts_with('*') {
+            ("*", "em")
+        } else {
+            ("`", "code")
+        };
         let body = &r[open.len()..];
         match body.find(open) {
             Some(j) => {
                 let inner = &body[..j];
-                let class = if tag == "strong" { format!(" class=\"{inner}\"") } else { String::new() };
+                let class = if tag == "strong" {
+                    format!(" class=\"{inner}\"")
+                } else {
+                    String::new()
+                };
                 let _ = write!(out, "<{tag}{class}>{inner}</{tag}>");
                 rest = &body[j + open.len()..];
             }

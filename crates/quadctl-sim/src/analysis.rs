@@ -116,7 +116,9 @@ fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
 }
 
 fn range(it: impl Iterator<Item = f64>) -> [f64; 2] {
-    it.fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], v| [lo.min(v), hi.max(v)])
+    it.fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], v| {
+        [lo.min(v), hi.max(v)]
+    })
 }
 
 fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
@@ -124,7 +126,12 @@ fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
 }
 
 /// Computes [`Metrics`] from a recorded series that already carries the `_lp` columns.
-pub fn metrics(ts: &TimeSeries, stats: &FullRateStats, out: &RunOutcome, cfg: &MetricsConfig) -> Metrics {
+pub fn metrics(
+    ts: &TimeSeries,
+    stats: &FullRateStats,
+    out: &RunOutcome,
+    cfg: &MetricsConfig,
+) -> Metrics {
     let t = ts.get("t");
     let n = t.len();
     let ev = [ts.get("ev1"), ts.get("ev2"), ts.get("ev3")];
@@ -135,16 +142,35 @@ pub fn metrics(ts: &TimeSeries, stats: &FullRateStats, out: &RunOutcome, cfg: &M
     let [w0, w1] = cfg.steady_window_s;
     let win: Vec<usize> = (0..n).filter(|&i| t[i] >= w0 && t[i] <= w1).collect();
     let settled: Vec<usize> = (0..n).filter(|&i| t[i] >= cfg.settle_after_s).collect();
-    let rms = |f: &dyn Fn(usize) -> f64| if win.is_empty() { f64::NAN } else { (win.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win.len() as f64).sqrt() };
+    let rms = |f: &dyn Fn(usize) -> f64| {
+        if win.is_empty() {
+            f64::NAN
+        } else {
+            (win.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win.len() as f64).sqrt()
+        }
+    };
     let deg = 180.0 / core::f64::consts::PI;
-    let col3 = |p: &str| [ts.get(&format!("{p}1")), ts.get(&format!("{p}2")), ts.get(&format!("{p}3"))];
+    let col3 = |p: &str| {
+        [
+            ts.get(&format!("{p}1")),
+            ts.get(&format!("{p}2")),
+            ts.get(&format!("{p}3")),
+        ]
+    };
     let w = col3("w");
     let tau = col3("tau");
     let tau_lp = [ts.get("tau1_lp"), ts.get("tau2_lp"), ts.get("tau3_lp")];
     let nhat = col3("nhat");
     let f = [ts.get("f1"), ts.get("f2"), ts.get("f3"), ts.get("f4")];
-    let f_lp = [ts.get("f1_lp"), ts.get("f2_lp"), ts.get("f3_lp"), ts.get("f4_lp")];
-    let rotors = |cols: &[&[f64]; 4], idx: &mut dyn Iterator<Item = usize>| range(idx.flat_map(|i| cols.iter().map(move |c| c[i])));
+    let f_lp = [
+        ts.get("f1_lp"),
+        ts.get("f2_lp"),
+        ts.get("f3_lp"),
+        ts.get("f4_lp"),
+    ];
+    let rotors = |cols: &[&[f64]; 4], idx: &mut dyn Iterator<Item = usize>| {
+        range(idx.flat_map(|i| cols.iter().map(move |c| c[i])))
+    };
     let win_len = stats.window_steps as f64 * stats.step_s;
     let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
     Metrics {
@@ -156,8 +182,10 @@ pub fn metrics(ts: &TimeSeries, stats: &FullRateStats, out: &RunOutcome, cfg: &M
         integrate_seconds: out.integrate_seconds,
         t_settle_e0_0p99_s: settle_time(t, |i| e0[i] >= 0.99).filter(|_| out.error.is_none()),
         t_settle_e0_0p999_s: settle_time(t, |i| e0[i] >= 0.999).filter(|_| out.error.is_none()),
-        t_settle_ev_inf_1em2_s: settle_time(t, |i| ev_inf(i) < 1e-2).filter(|_| out.error.is_none()),
-        t_settle_ev_inf_1em3_s: settle_time(t, |i| ev_inf(i) < 1e-3).filter(|_| out.error.is_none()),
+        t_settle_ev_inf_1em2_s: settle_time(t, |i| ev_inf(i) < 1e-2)
+            .filter(|_| out.error.is_none()),
+        t_settle_ev_inf_1em3_s: settle_time(t, |i| ev_inf(i) < 1e-3)
+            .filter(|_| out.error.is_none()),
         t_settle_ez_5cm_s: settle_time(t, |i| ez[i].abs() < 0.05).filter(|_| out.error.is_none()),
         t_settle_ez_1cm_s: settle_time(t, |i| ez[i].abs() < 0.01).filter(|_| out.error.is_none()),
         window_s: cfg.steady_window_s,
@@ -167,11 +195,21 @@ pub fn metrics(ts: &TimeSeries, stats: &FullRateStats, out: &RunOutcome, cfg: &M
         ez_max_abs_window_m: max_abs(win.iter().map(|&i| ez[i])),
         ez_mean_window_m: win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
         omega_max_abs_deg_s: core::array::from_fn(|k| deg * max_abs(w[k].iter().copied())),
-        omega_max_abs_after_deg_s: core::array::from_fn(|k| deg * max_abs((0..n).filter(|&i| t[i] >= cfg.omega_after_s).map(|i| w[k][i]))),
+        omega_max_abs_after_deg_s: core::array::from_fn(|k| {
+            deg * max_abs(
+                (0..n)
+                    .filter(|&i| t[i] >= cfg.omega_after_s)
+                    .map(|i| w[k][i]),
+            )
+        }),
         omega_after_s: cfg.omega_after_s,
         settle_after_s: cfg.settle_after_s,
-        tau_max_abs_settled_nm: core::array::from_fn(|k| max_abs(settled.iter().map(|&i| tau[k][i]))),
-        tau_lp_max_abs_settled_nm: core::array::from_fn(|k| max_abs(settled.iter().map(|&i| tau_lp[k][i]))),
+        tau_max_abs_settled_nm: core::array::from_fn(|k| {
+            max_abs(settled.iter().map(|&i| tau[k][i]))
+        }),
+        tau_lp_max_abs_settled_nm: core::array::from_fn(|k| {
+            max_abs(settled.iter().map(|&i| tau_lp[k][i]))
+        }),
         u_range_settled_n: range(settled.iter().map(|&i| ts.get("u")[i])),
         u_lp_range_settled_n: range(settled.iter().map(|&i| ts.get("u_lp")[i])),
         rotor_range_n: rotors(&f, &mut (0..n)),

@@ -102,15 +102,24 @@ impl<'de> Deserialize<'de> for ControllerConfig {
         let mut table = toml::Table::deserialize(d)?;
         let kind = match table.remove("kind") {
             Some(toml::Value::String(k)) => k,
-            Some(other) => return Err(D::Error::custom(format!("`kind` must be a string, got {other}"))),
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "`kind` must be a string, got {other}"
+                )));
+            }
             None => return Err(D::Error::missing_field("kind")),
         };
         let inner = |e: serde_path_to_error::Error<toml::de::Error>| {
             let path = e.path().to_string();
-            D::Error::custom(format!("{PATH_MARK}{path}{PATH_MARK}{}", e.into_inner().message().trim()))
+            D::Error::custom(format!(
+                "{PATH_MARK}{path}{PATH_MARK}{}",
+                e.into_inner().message().trim()
+            ))
         };
         match kind.as_str() {
-            "xian2015-ofb" => serde_path_to_error::deserialize(toml::Value::Table(table)).map(ControllerConfig::Xian2015Ofb).map_err(inner),
+            "xian2015-ofb" => serde_path_to_error::deserialize(toml::Value::Table(table))
+                .map(ControllerConfig::Xian2015Ofb)
+                .map_err(inner),
             other => Err(D::Error::unknown_variant(other, &["xian2015-ofb"])),
         }
     }
@@ -237,6 +246,10 @@ fn default_omega_after() -> f64 {
 
 impl Default for MetricsConfig {
     fn default() -> Self {
-        Self { steady_window_s: default_window(), settle_after_s: default_settle(), omega_after_s: default_omega_after() }
+        Self {
+            steady_window_s: default_window(),
+            settle_after_s: default_settle(),
+            omega_after_s: default_omega_after(),
+        }
     }
 }

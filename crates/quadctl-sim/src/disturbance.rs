@@ -27,7 +27,12 @@ impl Signal {
     pub fn value(&self, t: f64) -> f64 {
         match *self {
             Signal::Zero => 0.0,
-            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => offset + amplitude * (freq_rad_s * t + phase_rad).sin(),
+            Signal::Sinusoid {
+                amplitude,
+                freq_rad_s,
+                phase_rad,
+                offset,
+            } => offset + amplitude * (freq_rad_s * t + phase_rad).sin(),
         }
     }
 
@@ -36,7 +41,12 @@ impl Signal {
     pub fn rate(&self, t: f64) -> f64 {
         match *self {
             Signal::Zero => 0.0,
-            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, .. } => amplitude * freq_rad_s * (freq_rad_s * t + phase_rad).cos(),
+            Signal::Sinusoid {
+                amplitude,
+                freq_rad_s,
+                phase_rad,
+                ..
+            } => amplitude * freq_rad_s * (freq_rad_s * t + phase_rad).cos(),
         }
     }
 
@@ -44,7 +54,9 @@ impl Signal {
     pub fn bound(&self) -> f64 {
         match *self {
             Signal::Zero => 0.0,
-            Signal::Sinusoid { amplitude, offset, .. } => offset.abs() + amplitude.abs(),
+            Signal::Sinusoid {
+                amplitude, offset, ..
+            } => offset.abs() + amplitude.abs(),
         }
     }
 
@@ -52,7 +64,11 @@ impl Signal {
     pub fn rate_bound(&self) -> f64 {
         match *self {
             Signal::Zero => 0.0,
-            Signal::Sinusoid { amplitude, freq_rad_s, .. } => (amplitude * freq_rad_s).abs(),
+            Signal::Sinusoid {
+                amplitude,
+                freq_rad_s,
+                ..
+            } => (amplitude * freq_rad_s).abs(),
         }
     }
 
@@ -60,7 +76,17 @@ impl Signal {
     pub fn scaled(&self, k: f64) -> Self {
         match *self {
             Signal::Zero => Signal::Zero,
-            Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => Signal::Sinusoid { amplitude: amplitude * k, freq_rad_s, phase_rad, offset: offset * k },
+            Signal::Sinusoid {
+                amplitude,
+                freq_rad_s,
+                phase_rad,
+                offset,
+            } => Signal::Sinusoid {
+                amplitude: amplitude * k,
+                freq_rad_s,
+                phase_rad,
+                offset: offset * k,
+            },
         }
     }
 }
@@ -79,7 +105,11 @@ impl Disturbances {
     #[inline]
     pub fn at(&self, t: f64) -> DisturbanceValue {
         DisturbanceValue {
-            torque_nm: Vector3::new(self.torque_nm[0].value(t), self.torque_nm[1].value(t), self.torque_nm[2].value(t)),
+            torque_nm: Vector3::new(
+                self.torque_nm[0].value(t),
+                self.torque_nm[1].value(t),
+                self.torque_nm[2].value(t),
+            ),
             force_z_n: self.force_z_n.value(t),
         }
     }

@@ -8,7 +8,11 @@ pub enum ConfigError {
     #[error("cannot parse scenario: {0}")]
     Parse(String),
     #[error("invalid scenario: `{field}` = {value}: {reason}")]
-    Invalid { field: String, value: String, reason: String },
+    Invalid {
+        field: String,
+        value: String,
+        reason: String,
+    },
     #[error("bad --set `{assignment}`: {reason}")]
     Override { assignment: String, reason: String },
     #[error("unknown preset `{0}` (see `quadctl presets`)")]
@@ -16,8 +20,16 @@ pub enum ConfigError {
 }
 
 impl ConfigError {
-    pub fn invalid(field: impl Into<String>, value: impl core::fmt::Debug, reason: impl Into<String>) -> Self {
-        ConfigError::Invalid { field: field.into(), value: format!("{value:?}"), reason: reason.into() }
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl core::fmt::Debug,
+        reason: impl Into<String>,
+    ) -> Self {
+        ConfigError::Invalid {
+            field: field.into(),
+            value: format!("{value:?}"),
+            reason: reason.into(),
+        }
     }
 }
 
@@ -46,7 +58,9 @@ pub enum SimErrorKind {
     Control(#[from] ControlError),
     #[error("norm of {which} drifted by {drift:.3e} in one step (tolerance {tol:.1e})")]
     NormDrift { which: Which, drift: f64, tol: f64 },
-    #[error("e0 changed sign in one step ({before:.4} → {after:.4}): quaternion sign discontinuity")]
+    #[error(
+        "e0 changed sign in one step ({before:.4} → {after:.4}): quaternion sign discontinuity"
+    )]
     E0SignFlip { before: f64, after: f64 },
     #[error("non-finite plant state")]
     NonFiniteState,

@@ -52,7 +52,13 @@ impl OdeState<f64> for PlantState {
 
 impl PlantState {
     pub fn is_finite(&self) -> bool {
-        self.q.to_array().iter().chain(self.omega_rad_s.iter()).all(|v| v.is_finite()) && self.z_m.is_finite() && self.zdot_m_s.is_finite()
+        self.q
+            .to_array()
+            .iter()
+            .chain(self.omega_rad_s.iter())
+            .all(|v| v.is_finite())
+            && self.z_m.is_finite()
+            && self.zdot_m_s.is_finite()
     }
 }
 
@@ -79,7 +85,12 @@ impl Plant {
     /// The right-hand side of (1) and (4):
     /// `q̇ = ½B(q)ω`, `J ω̇ = S(Jω)ω ± N(ω) + τ + τ_d`, `m z̈ = −k_z ż − m g + cosθcosφ u + d_z`.
     #[inline]
-    pub fn derivative(&self, x: &PlantState, cmd: &Command<f64>, d: &DisturbanceValue) -> PlantState {
+    pub fn derivative(
+        &self,
+        x: &PlantState,
+        cmd: &Command<f64>,
+        d: &DisturbanceValue,
+    ) -> PlantState {
         let p = &self.params;
         let w = &x.omega_rad_s;
         let jw = p.inertia_kg_m2.component_mul(w);
@@ -89,7 +100,10 @@ impl Plant {
             DampingSign::Dissipative => -n,
         };
         let moment = jw.cross(w) + n + cmd.torque_nm + d.torque_nm; // S(Jω)ω = (Jω) × ω
-        let zddot = (-p.kz_n_s_per_m * x.zdot_m_s - p.mass_kg * p.gravity_m_s2 + x.q.tilt_factor() * cmd.thrust_n + d.force_z_n) / p.mass_kg;
+        let zddot = (-p.kz_n_s_per_m * x.zdot_m_s - p.mass_kg * p.gravity_m_s2
+            + x.q.tilt_factor() * cmd.thrust_n
+            + d.force_z_n)
+            / p.mass_kg;
         PlantState {
             q: x.q.kinematics(w),
             omega_rad_s: moment.component_div(&p.inertia_kg_m2),

@@ -6,8 +6,14 @@ use crate::error::ConfigError;
 /// `(name, TOML text)` of every preset, the paper's first.
 pub const PRESETS: &[(&str, &str)] = &[
     ("xian2015", include_str!("../../../presets/xian2015.toml")),
-    ("xian2015-literal", include_str!("../../../presets/xian2015-literal.toml")),
-    ("xian2015-corrected", include_str!("../../../presets/xian2015-corrected.toml")),
+    (
+        "xian2015-literal",
+        include_str!("../../../presets/xian2015-literal.toml"),
+    ),
+    (
+        "xian2015-corrected",
+        include_str!("../../../presets/xian2015-corrected.toml"),
+    ),
 ];
 
 /// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.

@@ -5,9 +5,11 @@ use crate::runner::{Observer, StepView};
 /// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with
 /// users' scripts (`timeseries.csv`): add, don't rename.
 pub const COLUMNS: &[&str] = &[
-    "t", "q0", "q1", "q2", "q3", "qd0", "qd1", "qd2", "qd3", "e0", "ev1", "ev2", "ev3", "w1", "w2", "w3", "z", "z_d", "e_z", "tau1", "tau2", "tau3", "u", "f1",
-    "f2", "f3", "f4", "nhat1", "nhat2", "nhat3", "roll", "pitch", "yaw", "zdot", "zdot_d", "wd1", "wd2", "wd3", "u_eq", "tilt", "ef1", "ef2", "ef3", "rf1",
-    "rf2", "rf3", "efz", "rfz", "sgn1", "sgn2", "sgn3", "sgnz", "taud1", "taud2", "taud3", "dz",
+    "t", "q0", "q1", "q2", "q3", "qd0", "qd1", "qd2", "qd3", "e0", "ev1", "ev2", "ev3", "w1", "w2",
+    "w3", "z", "z_d", "e_z", "tau1", "tau2", "tau3", "u", "f1", "f2", "f3", "f4", "nhat1", "nhat2",
+    "nhat3", "roll", "pitch", "yaw", "zdot", "zdot_d", "wd1", "wd2", "wd3", "u_eq", "tilt", "ef1",
+    "ef2", "ef3", "rf1", "rf2", "rf3", "efz", "rfz", "sgn1", "sgn2", "sgn3", "sgnz", "taud1",
+    "taud2", "taud3", "dz",
 ];
 
 /// A columnar table of `f64` columns of equal length.
@@ -19,7 +21,10 @@ pub struct TimeSeries {
 
 impl TimeSeries {
     pub fn with_columns(names: &[&str]) -> Self {
-        Self { names: names.iter().map(|s| s.to_string()).collect(), cols: vec![Vec::new(); names.len()] }
+        Self {
+            names: names.iter().map(|s| s.to_string()).collect(),
+            cols: vec![Vec::new(); names.len()],
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -32,17 +37,24 @@ impl TimeSeries {
 
     /// The column called `name`.
     pub fn col(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|i| self.cols[i].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.cols[i].as_slice())
     }
 
     /// The column called `name`; panics if the name is not a column (a programming error).
     pub fn get(&self, name: &str) -> &[f64] {
-        self.col(name).unwrap_or_else(|| panic!("no column `{name}`"))
+        self.col(name)
+            .unwrap_or_else(|| panic!("no column `{name}`"))
     }
 
     /// Appends a column (same length as the others).
     pub fn push_column(&mut self, name: &str, data: Vec<f64>) {
-        assert!(self.cols.is_empty() || data.len() == self.len(), "column `{name}` has the wrong length");
+        assert!(
+            self.cols.is_empty() || data.len() == self.len(),
+            "column `{name}` has the wrong length"
+        );
         self.names.push(name.to_string());
         self.cols.push(data);
     }
@@ -62,7 +74,11 @@ impl Recorder {
         for c in &mut series.cols {
             c.reserve(capacity);
         }
-        Self { every: every.max(1), last_k: None, series }
+        Self {
+            every: every.max(1),
+            last_k: None,
+            series,
+        }
     }
 }
 
@@ -163,7 +179,11 @@ pub struct FullRateStats {
 
 impl FullRateStats {
     pub fn new(window_s: (f64, f64), step_s: f64) -> Self {
-        Self { window_s, step_s, ..Default::default() }
+        Self {
+            window_s,
+            step_s,
+            ..Default::default()
+        }
     }
 }
 
@@ -176,9 +196,18 @@ impl Observer for FullRateStats {
         if v.state.plant.z_m < 0.0 {
             self.steps_below_ground += 1;
         }
-        let tau = [v.command.torque_nm.x, v.command.torque_nm.y, v.command.torque_nm.z];
+        let tau = [
+            v.command.torque_nm.x,
+            v.command.torque_nm.y,
+            v.command.torque_nm.z,
+        ];
         let u = v.command.thrust_n;
-        let sg = [v.hold.attitude.x, v.hold.attitude.y, v.hold.attitude.z, v.hold.altitude];
+        let sg = [
+            v.hold.attitude.x,
+            v.hold.attitude.y,
+            v.hold.attitude.z,
+            v.hold.altitude,
+        ];
         let inside = v.t_s >= self.window_s.0 && v.t_s <= self.window_s.1;
         if inside {
             if let Some((pt, pu, ps)) = self.prev {

@@ -34,7 +34,13 @@ pub trait AltitudeReference {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum AttitudeRef {
     /// `ω_d,i = a_i cos(f t + φ_i)` from `q_d(0)` — (89), (91): a = 0.3 rad/s, f = 1 rad/s.
-    SinusoidRate { amplitude_rad_s: [f64; 3], freq_rad_s: f64, #[serde(default)] phase_rad: [f64; 3], q_d0: [f64; 4] },
+    SinusoidRate {
+        amplitude_rad_s: [f64; 3],
+        freq_rad_s: f64,
+        #[serde(default)]
+        phase_rad: [f64; 3],
+        q_d0: [f64; 4],
+    },
     /// A constant attitude (`ω_d ≡ 0`).
     Hold { q_d: [f64; 4] },
 }
@@ -56,14 +62,24 @@ impl AttitudeReference for AttitudeRef {
     #[inline]
     fn omega_d(&self, t: f64) -> Vector3<f64> {
         match self {
-            AttitudeRef::SinusoidRate { amplitude_rad_s: a, freq_rad_s: f, phase_rad: p, .. } => Vector3::from_fn(|i, _| a[i] * (f * t + p[i]).cos()),
+            AttitudeRef::SinusoidRate {
+                amplitude_rad_s: a,
+                freq_rad_s: f,
+                phase_rad: p,
+                ..
+            } => Vector3::from_fn(|i, _| a[i] * (f * t + p[i]).cos()),
             AttitudeRef::Hold { .. } => Vector3::zeros(),
         }
     }
     #[inline]
     fn omega_d_dot(&self, t: f64) -> Vector3<f64> {
         match self {
-            AttitudeRef::SinusoidRate { amplitude_rad_s: a, freq_rad_s: f, phase_rad: p, .. } => Vector3::from_fn(|i, _| -a[i] * f * (f * t + p[i]).sin()),
+            AttitudeRef::SinusoidRate {
+                amplitude_rad_s: a,
+                freq_rad_s: f,
+                phase_rad: p,
+                ..
+            } => Vector3::from_fn(|i, _| -a[i] * f * (f * t + p[i]).sin()),
             AttitudeRef::Hold { .. } => Vector3::zeros(),
         }
     }
@@ -76,7 +92,12 @@ pub enum AltitudeRef {
     /// (90) with R9 and R10: `z_d = (A1/2)(1 − cos(πt/T_r))` for `t < T_r`, then
     /// `z_d = (A2/2)(cos((2π/ω_r)(t − T_r)) − 1) + A1`, with `ω_r` read as a period (s).
     /// Paper: A1 = 2 m, A2 = 0.5 m, T_r = 8 s, ω_r = 3π.
-    Xian2015 { a1_m: f64, a2_m: f64, rise_time_s: f64, omega_r_s: f64 },
+    Xian2015 {
+        a1_m: f64,
+        a2_m: f64,
+        rise_time_s: f64,
+        omega_r_s: f64,
+    },
     /// A constant altitude.
     Constant { z_m: f64 },
 }
@@ -85,18 +106,35 @@ impl AltitudeReference for AltitudeRef {
     #[inline]
     fn at(&self, t: f64) -> AltitudeSample {
         match *self {
-            AltitudeRef::Xian2015 { a1_m, a2_m, rise_time_s: tr, omega_r_s } => {
+            AltitudeRef::Xian2015 {
+                a1_m,
+                a2_m,
+                rise_time_s: tr,
+                omega_r_s,
+            } => {
                 if t < tr {
                     let w = core::f64::consts::PI / tr;
                     let (s, c) = (w * t).sin_cos();
-                    AltitudeSample { z_m: 0.5 * a1_m * (1.0 - c), zdot_m_s: 0.5 * a1_m * w * s, zddot_m_s2: 0.5 * a1_m * w * w * c }
+                    AltitudeSample {
+                        z_m: 0.5 * a1_m * (1.0 - c),
+                        zdot_m_s: 0.5 * a1_m * w * s,
+                        zddot_m_s2: 0.5 * a1_m * w * w * c,
+                    }
                 } else {
                     let w = 2.0 * core::f64::consts::PI / omega_r_s;
                     let (s, c) = (w * (t - tr)).sin_cos();
-                    AltitudeSample { z_m: 0.5 * a2_m * (c - 1.0) + a1_m, zdot_m_s: -0.5 * a2_m * w * s, zddot_m_s2: -0.5 * a2_m * w * w * c }
+                    AltitudeSample {
+                        z_m: 0.5 * a2_m * (c - 1.0) + a1_m,
+                        zdot_m_s: -0.5 * a2_m * w * s,
+                        zddot_m_s2: -0.5 * a2_m * w * w * c,
+                    }
                 }
             }
-            AltitudeRef::Constant { z_m } => AltitudeSample { z_m, zdot_m_s: 0.0, zddot_m_s2: 0.0 },
+            AltitudeRef::Constant { z_m } => AltitudeSample {
+                z_m,
+                zdot_m_s: 0.0,
+                zddot_m_s2: 0.0,
+            },
         }
     }
 }

@@ -15,13 +15,17 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::{OdeState, rk4_combine};
-use quadctl_core::ofb::{OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb};
+use quadctl_core::ofb::{
+    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
+};
 use quadctl_core::{Command, QuadMixer, Quat};
 
 use crate::disturbance::Disturbances;
 use crate::error::{SimError, SimErrorKind, Which};
 use crate::plant::{DisturbanceValue, Plant, PlantState};
-use crate::reference::{AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference};
+use crate::reference::{
+    AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference,
+};
 
 /// Step size, horizon and the runner's own guards.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,7 +51,11 @@ pub struct JointState {
 impl OdeState<f64> for JointState {
     #[inline]
     fn add_scaled(&self, k: f64, d: &Self) -> Self {
-        Self { plant: self.plant.add_scaled(k, &d.plant), q_d: self.q_d.add_scaled(k, &d.q_d), ctrl: self.ctrl.add_scaled(k, &d.ctrl) }
+        Self {
+            plant: self.plant.add_scaled(k, &d.plant),
+            q_d: self.q_d.add_scaled(k, &d.q_d),
+            ctrl: self.ctrl.add_scaled(k, &d.ctrl),
+        }
     }
 }
 
@@ -132,15 +140,38 @@ impl Simulation {
         let omega_d = self.attitude_ref.omega_d(t);
         let alt = self.altitude_ref.at(t);
         let input = OfbInput {
-            meas: OutputMeasurement { q: x.plant.q, z_m: x.plant.z_m },
-            reference: TrackingReference { q_d: x.q_d, omega_d_rad_s: omega_d, omega_d_dot_rad_s2: self.attitude_ref.omega_d_dot(t), z_d_m: alt.z_m },
+            meas: OutputMeasurement {
+                q: x.plant.q,
+                z_m: x.plant.z_m,
+            },
+            reference: TrackingReference {
+                q_d: x.q_d,
+                omega_d_rad_s: omega_d,
+                omega_d_dot_rad_s2: self.attitude_ref.omega_d_dot(t),
+                z_d_m: alt.z_m,
+            },
         };
-        Stage { input, dist: self.disturbances.at(t), alt, omega_d }
+        Stage {
+            input,
+            dist: self.disturbances.at(t),
+            alt,
+            omega_d,
+        }
     }
 
     #[inline]
-    fn derivative(&self, x: &JointState, s: &Stage, cmd: &Command<f64>, dctrl: OfbState<f64>) -> JointState {
-        JointState { plant: self.plant.derivative(&x.plant, cmd, &s.dist), q_d: x.q_d.kinematics(&s.omega_d), ctrl: dctrl }
+    fn derivative(
+        &self,
+        x: &JointState,
+        s: &Stage,
+        cmd: &Command<f64>,
+        dctrl: OfbState<f64>,
+    ) -> JointState {
+        JointState {
+            plant: self.plant.derivative(&x.plant, cmd, &s.dist),
+            q_d: x.q_d.kinematics(&s.omega_d),
+            ctrl: dctrl,
+        }
     }
 
     /// Number of steps for the horizon.
@@ -153,11 +184,30 @@ impl Simulation {
         let start = Instant::now();
         let h = self.step.step_s;
         let n = self.step_count();
-        let fail = |t_s: f64, kind: SimErrorKind, steps: u64| RunOutcome { steps, t_end_s: t_s, error: Some(SimError { t_s, kind }), integrate_seconds: start.elapsed().as_secs_f64() };
+        let fail = |t_s: f64, kind: SimErrorKind, steps: u64| RunOutcome {
+            steps,
+            t_end_s: t_s,
+            error: Some(SimError { t_s, kind }),
+            integrate_seconds: start.elapsed().as_secs_f64(),
+        };
 
         let q_d0 = self.attitude_ref.q_d0();
-        let plant0 = PlantState { q: self.initial.q.normalized().unwrap_or(self.initial.q), ..self.initial };
-        let mut x = JointState { plant: plant0, q_d: q_d0, ctrl: OfbState { e_f: Vector3::zeros(), p: Vector3::zeros(), xi2: Vector3::zeros(), w_hat: Default::default(), e_fz: 0.0, p_z: 0.0 } };
+        let plant0 = PlantState {
+            q: self.initial.q.normalized().unwrap_or(self.initial.q),
+            ..self.initial
+        };
+        let mut x = JointState {
+            plant: plant0,
+            q_d: q_d0,
+            ctrl: OfbState {
+                e_f: Vector3::zeros(),
+                p: Vector3::zeros(),
+                xi2: Vector3::zeros(),
+                w_hat: Default::default(),
+                e_fz: 0.0,
+                p_z: 0.0,
+            },
+        };
         let s0 = self.stage(0.0, &x);
         x.ctrl = match self.controller.initial_state(&s0.input) {
             Ok(c) => c,
@@ -177,7 +227,14 @@ impl Simulation {
             if let Some(prev) = e0_prev
                 && prev * e0 < 0.0
             {
-                return fail(t, SimErrorKind::E0SignFlip { before: prev, after: e0 }, k);
+                return fail(
+                    t,
+                    SimErrorKind::E0SignFlip {
+                        before: prev,
+                        after: e0,
+                    },
+                    k,
+                );
             }
             e0_prev = Some(e0);
             obs.observe(&StepView {
@@ -199,7 +256,10 @@ impl Simulation {
             let k1 = self.derivative(&x, &s1, &e1.command, e1.derivative);
             let stage = |tk: f64, xk: JointState| -> Result<JointState, SimError> {
                 let s = self.stage(tk, &xk);
-                let e = ctl.eval(&xk.ctrl, &s.input, &hold).map_err(|e| SimError { t_s: tk, kind: e.into() })?;
+                let e = ctl.eval(&xk.ctrl, &s.input, &hold).map_err(|e| SimError {
+                    t_s: tk,
+                    kind: e.into(),
+                })?;
                 Ok(self.derivative(&xk, &s, &e.command, e.derivative))
             };
             let res = (|| {
@@ -210,7 +270,14 @@ impl Simulation {
             })();
             let mut xn = match res {
                 Ok(v) => v,
-                Err(e) => return RunOutcome { steps: k, t_end_s: e.t_s, error: Some(e), integrate_seconds: start.elapsed().as_secs_f64() },
+                Err(e) => {
+                    return RunOutcome {
+                        steps: k,
+                        t_end_s: e.t_s,
+                        error: Some(e),
+                        integrate_seconds: start.elapsed().as_secs_f64(),
+                    };
+                }
             };
             let t_next = t + h;
             if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
@@ -220,12 +287,25 @@ impl Simulation {
                 let nrm = q.norm();
                 let drift = (nrm - 1.0).abs();
                 if drift > self.step.norm_drift_tol {
-                    return fail(t_next, SimErrorKind::NormDrift { which, drift, tol: self.step.norm_drift_tol }, k + 1);
+                    return fail(
+                        t_next,
+                        SimErrorKind::NormDrift {
+                            which,
+                            drift,
+                            tol: self.step.norm_drift_tol,
+                        },
+                        k + 1,
+                    );
                 }
                 *q = q.scale(1.0 / nrm);
             }
             x = xn;
         }
-        RunOutcome { steps: n, t_end_s: n as f64 * h, error: None, integrate_seconds: start.elapsed().as_secs_f64() }
+        RunOutcome {
+            steps: n,
+            t_end_s: n as f64 * h,
+            error: None,
+            integrate_seconds: start.elapsed().as_secs_f64(),
+        }
     }
 }

@@ -1,7 +1,9 @@
 //! Reading, overriding, validating and building scenarios.
 
 use nalgebra::{SMatrix, SVector, Vector3};
-use quadctl_core::ofb::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params};
+use quadctl_core::ofb::{
+    AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params,
+};
 use quadctl_core::quat::attitude_error;
 use quadctl_core::{QuadMixer, Quat};
 use rand::{RngExt, SeedableRng};
@@ -22,17 +24,31 @@ pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../presets/data/xian2015
 /// Parses an 11×10 `V̄` from CSV text (row i = NN input i).
 pub fn parse_vbar(csv: &str) -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, ConfigError> {
     let mut m = SMatrix::<f64, NN_INPUTS, NN_HIDDEN>::zeros();
-    let rows: Vec<&str> = csv.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    let rows: Vec<&str> = csv
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
     if rows.len() != NN_INPUTS {
-        return Err(ConfigError::invalid("controller.vbar", rows.len(), format!("V̄ needs {NN_INPUTS} rows")));
+        return Err(ConfigError::invalid(
+            "controller.vbar",
+            rows.len(),
+            format!("V̄ needs {NN_INPUTS} rows"),
+        ));
     }
     for (i, line) in rows.iter().enumerate() {
         let vals: Vec<&str> = line.split(',').collect();
         if vals.len() != NN_HIDDEN {
-            return Err(ConfigError::invalid(format!("controller.vbar row {}", i + 1), vals.len(), format!("V̄ needs {NN_HIDDEN} columns")));
+            return Err(ConfigError::invalid(
+                format!("controller.vbar row {}", i + 1),
+                vals.len(),
+                format!("V̄ needs {NN_HIDDEN} columns"),
+            ));
         }
         for (j, v) in vals.iter().enumerate() {
-            m[(i, j)] = v.trim().parse::<f64>().map_err(|e| ConfigError::invalid(format!("controller.vbar[{i}][{j}]"), v, e.to_string()))?;
+            m[(i, j)] = v.trim().parse::<f64>().map_err(|e| {
+                ConfigError::invalid(format!("controller.vbar[{i}][{j}]"), v, e.to_string())
+            })?;
         }
     }
     Ok(m)
@@ -42,7 +58,9 @@ impl Scenario {
     /// Parses TOML text, then applies `--set key=value` overrides (dotted keys, TOML values; a
     /// value that is not valid TOML is taken as a string).
     pub fn from_toml_with(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        let mut table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
         for a in overrides {
             apply_override(&mut table, a)?;
         }
@@ -75,9 +93,31 @@ impl Scenario {
 
     /// Checks every value; the error names the field, the value and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let pos = |f: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be positive and finite")) };
-        let nonneg = |f: &str, v: f64| if v >= 0.0 && v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be finite and non-negative")) };
-        let fin = |f: &str, v: f64| if v.is_finite() { Ok(()) } else { Err(ConfigError::invalid(f, v, "must be finite")) };
+        let pos = |f: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(f, v, "must be positive and finite"))
+            }
+        };
+        let nonneg = |f: &str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    f,
+                    v,
+                    "must be finite and non-negative",
+                ))
+            }
+        };
+        let fin = |f: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(f, v, "must be finite"))
+            }
+        };
 
         let p = &self.plant;
         pos("plant.mass_kg", p.mass_kg)?;
@@ -96,7 +136,9 @@ impl Scenario {
         for (i, v) in ini.q.iter().enumerate() {
             fin(&format!("initial.q[{i}]"), *v)?;
         }
-        let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| ConfigError::invalid("initial.q", ini.q, "zero norm: not an attitude"))?;
+        let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| {
+            ConfigError::invalid("initial.q", ini.q, "zero norm: not an attitude")
+        })?;
         for (i, v) in ini.omega_rad_s.iter().enumerate() {
             fin(&format!("initial.omega_rad_s[{i}]"), *v)?;
         }
@@ -126,48 +168,92 @@ impl Scenario {
             pos("controller.vbar.range", range)?;
         }
         if !(c.guard_e0_min > 0.0 && c.guard_e0_min < 1.0) {
-            return Err(ConfigError::invalid("controller.guard_e0_min", c.guard_e0_min, "must lie in (0, 1)"));
+            return Err(ConfigError::invalid(
+                "controller.guard_e0_min",
+                c.guard_e0_min,
+                "must lie in (0, 1)",
+            ));
         }
         if !(c.guard_tilt_min > 0.0 && c.guard_tilt_min < 1.0) {
-            return Err(ConfigError::invalid("controller.guard_tilt_min", c.guard_tilt_min, "must lie in (0, 1)"));
+            return Err(ConfigError::invalid(
+                "controller.guard_tilt_min",
+                c.guard_tilt_min,
+                "must lie in (0, 1)",
+            ));
         }
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
         if e0.abs() < c.guard_e0_min {
             return Err(ConfigError::invalid(
                 "initial.q",
                 ini.q,
-                format!("initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) is singular (|e0(0)| must exceed {})", c.guard_e0_min),
+                format!(
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) is singular (|e0(0)| must exceed {})",
+                    c.guard_e0_min
+                ),
             ));
         }
         let tilt = q0.tilt_factor();
         if tilt < c.guard_tilt_min {
-            return Err(ConfigError::invalid("initial.q", ini.q, format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {} (67)", c.guard_tilt_min)));
+            return Err(ConfigError::invalid(
+                "initial.q",
+                ini.q,
+                format!(
+                    "initial tilt factor cosθcosφ = {tilt:.3} below guard {} (67)",
+                    c.guard_tilt_min
+                ),
+            ));
         }
 
         let s = &self.sim;
         pos("sim.step_s", s.step_s)?;
         pos("sim.t_final_s", s.t_final_s)?;
         if s.step_s > s.t_final_s {
-            return Err(ConfigError::invalid("sim.step_s", s.step_s, format!("must not exceed sim.t_final_s = {}", s.t_final_s)));
+            return Err(ConfigError::invalid(
+                "sim.step_s",
+                s.step_s,
+                format!("must not exceed sim.t_final_s = {}", s.t_final_s),
+            ));
         }
         if s.t_final_s / s.step_s > 1e9 {
-            return Err(ConfigError::invalid("sim.step_s", s.step_s, "more than 1e9 steps"));
+            return Err(ConfigError::invalid(
+                "sim.step_s",
+                s.step_s,
+                "more than 1e9 steps",
+            ));
         }
         pos("sim.record_rate_hz", s.record_rate_hz)?;
         let every = 1.0 / (s.record_rate_hz * s.step_s);
         if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every.max(1.0) {
-            return Err(ConfigError::invalid("sim.record_rate_hz", s.record_rate_hz, format!("must divide 1/step_s = {} Hz into whole steps", 1.0 / s.step_s)));
+            return Err(ConfigError::invalid(
+                "sim.record_rate_hz",
+                s.record_rate_hz,
+                format!(
+                    "must divide 1/step_s = {} Hz into whole steps",
+                    1.0 / s.step_s
+                ),
+            ));
         }
         pos("sim.lowpass_hz", s.lowpass_hz)?;
         if s.lowpass_hz >= 0.5 * s.record_rate_hz {
-            return Err(ConfigError::invalid("sim.lowpass_hz", s.lowpass_hz, format!("must be below the Nyquist rate {} Hz of sim.record_rate_hz", 0.5 * s.record_rate_hz)));
+            return Err(ConfigError::invalid(
+                "sim.lowpass_hz",
+                s.lowpass_hz,
+                format!(
+                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
+                    0.5 * s.record_rate_hz
+                ),
+            ));
         }
         pos("sim.norm_drift_tol", s.norm_drift_tol)?;
 
         let m = &self.metrics;
         let [a, b] = m.steady_window_s;
         if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
-            return Err(ConfigError::invalid("metrics.steady_window_s", m.steady_window_s, "must be [start, end] with 0 ≤ start < end"));
+            return Err(ConfigError::invalid(
+                "metrics.steady_window_s",
+                m.steady_window_s,
+                "must be [start, end] with 0 ≤ start < end",
+            ));
         }
         nonneg("metrics.settle_after_s", m.settle_after_s)?;
         nonneg("metrics.omega_after_s", m.omega_after_s)?;
@@ -176,10 +262,19 @@ impl Scenario {
 
     fn validate_reference(&self) -> Result<(), ConfigError> {
         match &self.reference.attitude {
-            AttitudeRef::SinusoidRate { amplitude_rad_s, freq_rad_s, phase_rad, q_d0 } => {
+            AttitudeRef::SinusoidRate {
+                amplitude_rad_s,
+                freq_rad_s,
+                phase_rad,
+                q_d0,
+            } => {
                 for v in amplitude_rad_s.iter().chain(phase_rad).chain([freq_rad_s]) {
                     if !v.is_finite() {
-                        return Err(ConfigError::invalid("reference.attitude", *v, "amplitude, frequency and phase must be finite"));
+                        return Err(ConfigError::invalid(
+                            "reference.attitude",
+                            *v,
+                            "amplitude, frequency and phase must be finite",
+                        ));
                     }
                 }
                 check_quat("reference.attitude.q_d0", q_d0)?;
@@ -187,13 +282,24 @@ impl Scenario {
             AttitudeRef::Hold { q_d } => check_quat("reference.attitude.q_d", q_d)?,
         }
         match self.reference.altitude {
-            AltitudeRef::Xian2015 { a1_m, a2_m, rise_time_s, omega_r_s } => {
-                for (f, v) in [("reference.altitude.a1_m", a1_m), ("reference.altitude.a2_m", a2_m)] {
+            AltitudeRef::Xian2015 {
+                a1_m,
+                a2_m,
+                rise_time_s,
+                omega_r_s,
+            } => {
+                for (f, v) in [
+                    ("reference.altitude.a1_m", a1_m),
+                    ("reference.altitude.a2_m", a2_m),
+                ] {
                     if !v.is_finite() {
                         return Err(ConfigError::invalid(f, v, "must be finite"));
                     }
                 }
-                for (f, v) in [("reference.altitude.rise_time_s", rise_time_s), ("reference.altitude.omega_r_s", omega_r_s)] {
+                for (f, v) in [
+                    ("reference.altitude.rise_time_s", rise_time_s),
+                    ("reference.altitude.omega_r_s", omega_r_s),
+                ] {
                     if !(v > 0.0 && v.is_finite()) {
                         return Err(ConfigError::invalid(f, v, "must be positive and finite"));
                     }
@@ -201,7 +307,11 @@ impl Scenario {
             }
             AltitudeRef::Constant { z_m } => {
                 if !z_m.is_finite() {
-                    return Err(ConfigError::invalid("reference.altitude.z_m", z_m, "must be finite"));
+                    return Err(ConfigError::invalid(
+                        "reference.altitude.z_m",
+                        z_m,
+                        "must be finite",
+                    ));
                 }
             }
         }
@@ -233,7 +343,10 @@ impl Scenario {
                 FilterInitConfig::RfZero => AttitudeFilterInit::RfZero,
             },
             nn_enabled: c.nn_enabled,
-            guards: Guards { e0_min: c.guard_e0_min, tilt_min: c.guard_tilt_min },
+            guards: Guards {
+                e0_min: c.guard_e0_min,
+                tilt_min: c.guard_tilt_min,
+            },
         })
     }
 
@@ -242,9 +355,14 @@ impl Scenario {
         self.validate()?;
         let p = &self.plant;
         let params = self.controller_params()?;
-        let controller = Xian2015Ofb::new(params).map_err(|e| ConfigError::invalid(format!("controller.{}", e.field), e.value, e.reason))?;
-        let mixer = QuadMixer::new(p.arm_m, p.yaw_coeff_m).map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
-        let q0 = Quat::from_array(self.initial.q).normalized().expect("validated");
+        let controller = Xian2015Ofb::new(params).map_err(|e| {
+            ConfigError::invalid(format!("controller.{}", e.field), e.value, e.reason)
+        })?;
+        let mixer = QuadMixer::new(p.arm_m, p.yaw_coeff_m)
+            .map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
+        let q0 = Quat::from_array(self.initial.q)
+            .normalized()
+            .expect("validated");
         Ok(Simulation {
             plant: Plant {
                 params: PlantParams {
@@ -261,14 +379,25 @@ impl Scenario {
             attitude_ref: self.reference.attitude,
             altitude_ref: self.reference.altitude,
             disturbances: self.disturbance,
-            initial: PlantState { q: q0, omega_rad_s: Vector3::from(self.initial.omega_rad_s), z_m: self.initial.z_m, zdot_m_s: self.initial.zdot_m_s },
-            step: StepParams { step_s: self.sim.step_s, t_final_s: self.sim.t_final_s, norm_drift_tol: self.sim.norm_drift_tol },
+            initial: PlantState {
+                q: q0,
+                omega_rad_s: Vector3::from(self.initial.omega_rad_s),
+                z_m: self.initial.z_m,
+                zdot_m_s: self.initial.zdot_m_s,
+            },
+            step: StepParams {
+                step_s: self.sim.step_s,
+                t_final_s: self.sim.t_final_s,
+                norm_drift_tol: self.sim.norm_drift_tol,
+            },
         })
     }
 
     /// Recorder decimation: steps per recorded sample.
     pub fn record_every(&self) -> u64 {
-        (1.0 / (self.sim.record_rate_hz * self.sim.step_s)).round().max(1.0) as u64
+        (1.0 / (self.sim.record_rate_hz * self.sim.step_s))
+            .round()
+            .max(1.0) as u64
     }
 }
 
@@ -276,17 +405,35 @@ fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
     if q.iter().all(|v| v.is_finite()) && Quat::from_array(*q).normalized().is_some() {
         Ok(())
     } else {
-        Err(ConfigError::invalid(field, q, "must be a finite, non-zero quaternion"))
+        Err(ConfigError::invalid(
+            field,
+            q,
+            "must be a finite, non-zero quaternion",
+        ))
     }
 }
 
 fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
     match *s {
         Signal::Zero => Ok(()),
-        Signal::Sinusoid { amplitude, freq_rad_s, phase_rad, offset } => {
-            for (k, v) in [("amplitude", amplitude), ("freq_rad_s", freq_rad_s), ("phase_rad", phase_rad), ("offset", offset)] {
+        Signal::Sinusoid {
+            amplitude,
+            freq_rad_s,
+            phase_rad,
+            offset,
+        } => {
+            for (k, v) in [
+                ("amplitude", amplitude),
+                ("freq_rad_s", freq_rad_s),
+                ("phase_rad", phase_rad),
+                ("offset", offset),
+            ] {
                 if !v.is_finite() {
-                    return Err(ConfigError::invalid(format!("{field}.{k}"), v, "must be finite"));
+                    return Err(ConfigError::invalid(
+                        format!("{field}.{k}"),
+                        v,
+                        "must be finite",
+                    ));
                 }
             }
             Ok(())
@@ -296,8 +443,13 @@ fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
 
 /// Applies one `key.path=value` assignment to a TOML table.
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ConfigError> {
-    let bad = |reason: &str| ConfigError::Override { assignment: assignment.to_string(), reason: reason.to_string() };
-    let (key, raw) = assignment.split_once('=').ok_or_else(|| bad("expected key=value"))?;
+    let bad = |reason: &str| ConfigError::Override {
+        assignment: assignment.to_string(),
+        reason: reason.to_string(),
+    };
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=value"))?;
     let key = key.trim();
     let raw = raw.trim();
     if key.is_empty() || key.split('.').any(str::is_empty) {
@@ -311,8 +463,12 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Confi
     let last = parts.pop().expect("non-empty");
     let mut cur = table;
     for part in parts {
-        let entry = cur.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry.as_table_mut().ok_or_else(|| bad(&format!("`{part}` is not a table")))?;
+        let entry = cur
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| bad(&format!("`{part}` is not a table")))?;
     }
     cur.insert(last.to_string(), value);
     Ok(())

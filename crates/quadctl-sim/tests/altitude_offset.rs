@@ -7,7 +7,11 @@ mod common;
 fn literal_offset_matches_equilibrium() {
     let sc = common::scenario(
         "xian2015-literal",
-        &["disturbance.force_z_n={kind=\"zero\"}", "reference.altitude={kind=\"constant\",z_m=2.0}", "sim.t_final_s=15"],
+        &[
+            "disturbance.force_z_n={kind=\"zero\"}",
+            "reference.altitude={kind=\"constant\",z_m=2.0}",
+            "sim.t_final_s=15",
+        ],
     );
     let (ts, _, out) = common::run(&sc);
     assert!(out.error.is_none());
@@ -16,16 +20,33 @@ fn literal_offset_matches_equilibrium() {
     assert!((expect - 1.1595).abs() < 1e-3);
     let t = ts.get("t");
     let ez = ts.get("e_z");
-    let tail: Vec<f64> = (0..t.len()).filter(|&i| t[i] >= 12.0).map(|i| ez[i]).collect();
+    let tail: Vec<f64> = (0..t.len())
+        .filter(|&i| t[i] >= 12.0)
+        .map(|i| ez[i])
+        .collect();
     let mean = tail.iter().sum::<f64>() / tail.len() as f64;
     let spread = tail.iter().fold(0.0f64, |m, v| m.max((v - mean).abs()));
-    assert!((mean - expect).abs() < 2e-3 * expect, "mean e_z = {mean}, e_z* = {expect}");
+    assert!(
+        (mean - expect).abs() < 2e-3 * expect,
+        "mean e_z = {mean}, e_z* = {expect}"
+    );
     assert!(spread < 1e-3, "e_z not settled: spread {spread}");
 }
 
 #[test]
 fn gravity_feed_forward_removes_the_offset() {
-    let sc = common::scenario("xian2015", &["disturbance.force_z_n={kind=\"zero\"}", "reference.altitude={kind=\"constant\",z_m=2.0}", "sim.t_final_s=15"]);
+    let sc = common::scenario(
+        "xian2015",
+        &[
+            "disturbance.force_z_n={kind=\"zero\"}",
+            "reference.altitude={kind=\"constant\",z_m=2.0}",
+            "sim.t_final_s=15",
+        ],
+    );
     let (_, m, _) = common::run(&sc);
-    assert!(m.ez_mean_window_m.abs() < 1e-3, "mean e_z = {}", m.ez_mean_window_m);
+    assert!(
+        m.ez_mean_window_m.abs() < 1e-3,
+        "mean e_z = {}",
+        m.ez_mean_window_m
+    );
 }

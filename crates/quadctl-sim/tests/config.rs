@@ -1,8 +1,8 @@
 //! Presets load and validate; bad configurations are errors that name the field.
 
+use quadctl_sim::ConfigError;
 use quadctl_sim::config::Scenario;
 use quadctl_sim::presets;
-use quadctl_sim::ConfigError;
 
 #[test]
 fn every_preset_loads_validates_and_round_trips() {
@@ -22,7 +22,11 @@ fn every_preset_loads_validates_and_round_trips() {
 #[test]
 fn presets_differ_exactly_as_the_errata_defines() {
     let get = |n: &str| presets::load(n, &[]).unwrap();
-    let (lit, cor, best) = (get("xian2015-literal"), get("xian2015-corrected"), get("xian2015"));
+    let (lit, cor, best) = (
+        get("xian2015-literal"),
+        get("xian2015-corrected"),
+        get("xian2015"),
+    );
     let c = |s: &Scenario| match &s.controller {
         quadctl_sim::config::ControllerConfig::Xian2015Ofb(c) => c.clone(),
     };
@@ -33,7 +37,10 @@ fn presets_differ_exactly_as_the_errata_defines() {
     assert_eq!(cc, expect, "corrected = literal + k1z = 28 N only");
     assert_eq!(lit.plant, cor.plant);
     assert_eq!((cb.k1, cb.k1z_n, cb.mass_estimate_kg), ([1.0; 3], 9.0, 2.0));
-    assert_eq!(cb.attitude_filter_init, quadctl_sim::config::FilterInitConfig::RfZero);
+    assert_eq!(
+        cb.attitude_filter_init,
+        quadctl_sim::config::FilterInitConfig::RfZero
+    );
 }
 
 fn err(set: &[&str]) -> String {
@@ -59,6 +66,12 @@ fn bad_values_name_the_field() {
     assert!(e.contains("unknown field") && e.contains("masss_kg"), "{e}");
     let e = err(&["controller.k2=\"twenty\""]);
     assert!(e.contains("controller.k2"), "{e}");
-    assert!(matches!(presets::load("nope", &[]), Err(ConfigError::UnknownPreset(_))));
-    assert!(matches!(presets::load("xian2015", &["novalue".into()]), Err(ConfigError::Override { .. })));
+    assert!(matches!(
+        presets::load("nope", &[]),
+        Err(ConfigError::UnknownPreset(_))
+    ));
+    assert!(matches!(
+        presets::load("xian2015", &["novalue".into()]),
+        Err(ConfigError::Override { .. })
+    ));
 }

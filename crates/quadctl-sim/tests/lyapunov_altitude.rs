@@ -38,21 +38,31 @@ impl Observer for Collect {
 
 /// Largest |W(t) − W(0) − ∫(V̇2 + L2)| over 0–6 s, and ∫|V̇2 + L2| (the scale).
 fn residual(step: &str) -> (f64, f64) {
-    let sc = common::scenario("xian2015-corrected", &["sim.t_final_s=6", &format!("sim.step_s={step}"), "sim.record_rate_hz=500"]);
+    let sc = common::scenario(
+        "xian2015-corrected",
+        &[
+            "sim.t_final_s=6",
+            &format!("sim.step_s={step}"),
+            "sim.record_rate_hz=500",
+        ],
+    );
     let sim = sc.build().unwrap();
     let mut c = Collect::default();
     let out = sim.run(&mut c);
     assert!(out.error.is_none());
     let (m, g, kz, k1z, k2z, h) = (2.0, 9.81, 0.01, 28.0, 15.0, sc.sim.step_s);
     let eta = |s: &Sample| (s.zdot_d - s.zdot) + s.e_z + s.r_fz; // (71)
-    let w = |s: &Sample| 0.5 * m * eta(s).powi(2) + 0.5 * (s.e_fz.powi(2) + s.e_z.powi(2) + s.r_fz.powi(2));
+    let w = |s: &Sample| {
+        0.5 * m * eta(s).powi(2) + 0.5 * (s.e_fz.powi(2) + s.e_z.powi(2) + s.r_fz.powi(2))
+    };
     // V̇2 + L2 at sample s with the sign term `sgn`.
     let rhs = |s: &Sample, sgn: f64| {
         let e = eta(s);
         let n_z = kz * s.zdot + m * g + m * s.zddot_d - s.d_z; // (75)
         let n_zd = kz * s.zdot_d + m * g + m * s.zddot_d - s.d_z;
         let n_tilde = n_z - n_zd - m * (2.0 * s.r_fz + s.e_fz); // (77)
-        let vdot2 = -s.e_fz.powi(2) - s.e_z.powi(2) - s.r_fz.powi(2) - k2z * m * e * e + e * n_tilde; // (103)
+        let vdot2 =
+            -s.e_fz.powi(2) - s.e_z.powi(2) - s.r_fz.powi(2) - k2z * m * e * e + e * n_tilde; // (103)
         vdot2 + e * (n_zd - k1z * sgn) // + L2 (81)
     };
     let s = &c.0;
@@ -70,8 +80,17 @@ fn residual(step: &str) -> (f64, f64) {
 fn vdot2_matches_103_along_a_trajectory() {
     let (w1, scale) = residual("1e-4");
     let (w2, _) = residual("5e-5");
-    assert!(scale > 1.0, "trajectory too quiet to test anything: ∫|rhs| = {scale}");
-    assert!(w2 < 1e-6 * scale, "W(t) − W(0) departs from ∫(V̇2 + L2) by {w2:e} (scale {scale:e})");
+    assert!(
+        scale > 1.0,
+        "trajectory too quiet to test anything: ∫|rhs| = {scale}"
+    );
+    assert!(
+        w2 < 1e-6 * scale,
+        "W(t) − W(0) departs from ∫(V̇2 + L2) by {w2:e} (scale {scale:e})"
+    );
     // What is left is the O(h²) trapezoid error of the check itself, not a missing term.
-    assert!((3.0..5.5).contains(&(w1 / w2)), "residual {w1:e} → {w2:e} does not shrink as h²");
+    assert!(
+        (3.0..5.5).contains(&(w1 / w2)),
+        "residual {w1:e} → {w2:e} does not shrink as h²"
+    );
 }

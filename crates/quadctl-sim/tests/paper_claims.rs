@@ -15,10 +15,18 @@ fn literal_preset() {
     let after = max3(m.omega_max_abs_after_deg_s);
     assert!((after - 18.0).abs() < 0.25 * 18.0, "{after}");
     // The kick itself: rotor thrusts of hundreds of newtons (errata: −30 … +570 N asked).
-    assert!(m.rotor_range_n[1] > 400.0 && m.rotor_range_n[0] < -100.0, "{:?}", m.rotor_range_n);
+    assert!(
+        m.rotor_range_n[1] > 400.0 && m.rotor_range_n[0] < -100.0,
+        "{:?}",
+        m.rotor_range_n
+    );
     // k1z = 3 N < mg: an altitude offset near e_z* = 1.16 m, e_z never converges.
     assert!(m.t_settle_ez_5cm_s.is_none());
-    assert!((m.ez_mean_window_m - 1.16).abs() < 0.1, "{}", m.ez_mean_window_m);
+    assert!(
+        (m.ez_mean_window_m - 1.16).abs() < 0.1,
+        "{}",
+        m.ez_mean_window_m
+    );
     // NN bounded.
     assert!(max3(m.nhat_max_abs).is_finite() && max3(m.nhat_max_abs_window) < max3(m.nhat_max_abs));
 }
@@ -71,11 +79,22 @@ fn best_match_preset() {
         }
     }
     eprintln!("equivalent torque: peak {peak:?}, max deviation from τ* {dev:?}");
-    assert!(dev.iter().all(|d| *d < 0.25), "τ_lp departs from the inverse dynamics τ*: {dev:?}");
+    assert!(
+        dev.iter().all(|d| *d < 0.25),
+        "τ_lp departs from the inverse dynamics τ*: {dev:?}"
+    );
     assert!(peak[0] < 1.0 && peak[1] < 1.0 && peak[2] < 1.1, "{peak:?}");
     // Rotor thrusts: low-passed within 0 … 15 N once settled.
-    assert!(m.rotor_lp_range_settled_n[0] > 0.0 && m.rotor_lp_range_settled_n[1] < 15.0, "{:?}", m.rotor_lp_range_settled_n);
+    assert!(
+        m.rotor_lp_range_settled_n[0] > 0.0 && m.rotor_lp_range_settled_n[1] < 15.0,
+        "{:?}",
+        m.rotor_lp_range_settled_n
+    );
     // Chattering: the held sgn switches at hundreds of Hz in steady state.
-    assert!(m.switch_rate_hz_window.iter().all(|r| *r > 50.0), "{:?}", m.switch_rate_hz_window);
+    assert!(
+        m.switch_rate_hz_window.iter().all(|r| *r > 50.0),
+        "{:?}",
+        m.switch_rate_hz_window
+    );
     assert!(max3(m.nhat_max_abs) < 5.0);
 }

@@ -21,7 +21,11 @@ use quadctl_sim::record::{FullRateStats, Recorder};
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 #[derive(Parser)]
-#[command(name = "quadctl", version, about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)")]
+#[command(
+    name = "quadctl",
+    version,
+    about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -69,47 +73,86 @@ fn load(spec: &str, set: &[String]) -> Result<Scenario> {
     let sc = if presets::text(spec).is_some() {
         presets::load(spec, set)?
     } else if spec.ends_with(".toml") || Path::new(spec).exists() {
-        let text = std::fs::read_to_string(spec).with_context(|| format!("cannot read scenario file `{spec}`"))?;
-        Scenario::from_toml_with(&text, set).with_context(|| format!("in scenario file `{spec}`"))?
+        let text = std::fs::read_to_string(spec)
+            .with_context(|| format!("cannot read scenario file `{spec}`"))?;
+        Scenario::from_toml_with(&text, set)
+            .with_context(|| format!("in scenario file `{spec}`"))?
     } else {
         let names: Vec<&str> = presets::PRESETS.iter().map(|(n, _)| *n).collect();
-        bail!("`{spec}` is neither a preset ({}) nor a scenario file", names.join(", "));
+        bail!(
+            "`{spec}` is neither a preset ({}) nor a scenario file",
+            names.join(", ")
+        );
     };
     sc.validate()?;
     Ok(sc)
 }
 
-fn execute(sc: &Scenario, out: &Path, with_figures: bool, rel_prefix: &str) -> Result<PresetResult> {
+fn execute(
+    sc: &Scenario,
+    out: &Path,
+    with_figures: bool,
+    rel_prefix: &str,
+) -> Result<PresetResult> {
     let sim = sc.build()?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let n = sim.step_count() as usize / sc.record_every() as usize + 2;
     let [w0, w1] = sc.metrics.steady_window_s;
-    let mut obs = (Recorder::new(sc.record_every(), n), FullRateStats::new((w0, w1), sc.sim.step_s));
+    let mut obs = (
+        Recorder::new(sc.record_every(), n),
+        FullRateStats::new((w0, w1), sc.sim.step_s),
+    );
     let outcome = sim.run(&mut obs);
     let (rec, stats) = obs;
     let mut ts = rec.series;
     analysis::add_lowpassed(&mut ts, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
     let metrics = analysis::metrics(&ts, &stats, &outcome, &sc.metrics);
     output::write_csv(&out.join("timeseries.csv"), &ts)?;
-    output::write_summary(&out.join("summary.json"), &Summary { scenario: &sc.name, quadctl_version: VERSION, seed: sc.seed, metrics: &metrics })?;
+    output::write_summary(
+        &out.join("summary.json"),
+        &Summary {
+            scenario: &sc.name,
+            quadctl_version: VERSION,
+            seed: sc.seed,
+            metrics: &metrics,
+        },
+    )?;
     output::write_resolved(&out.join("resolved.toml"), sc, VERSION)?;
     let mut figs = Vec::new();
     if with_figures {
         let dir = out.join("figures");
-        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create `{}`", dir.display()))?;
         for f in figures::paper_figures(&ts, &sc.name) {
             let svg_path = figures::write(&f, &dir)?;
-            let svg = std::fs::read_to_string(&svg_path).with_context(|| format!("cannot read back `{}`", svg_path.display()))?;
-            figs.push((f.title.clone(), format!("{rel_prefix}figures/{}.svg", f.file_stem), svg));
+            let svg = std::fs::read_to_string(&svg_path)
+                .with_context(|| format!("cannot read back `{}`", svg_path.display()))?;
+            figs.push((
+                f.title.clone(),
+                format!("{rel_prefix}figures/{}.svg", f.file_stem),
+                svg,
+            ));
         }
     }
     let verdicts = claims::evaluate(&metrics, sc);
-    Ok(PresetResult { name: sc.name.clone(), description: sc.description.clone(), metrics, verdicts, figures: figs })
+    Ok(PresetResult {
+        name: sc.name.clone(),
+        description: sc.description.clone(),
+        metrics,
+        verdicts,
+        figures: figs,
+    })
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.cmd {
-        Cmd::Run { scenario, out, set, no_figures } => {
+        Cmd::Run {
+            scenario,
+            out,
+            set,
+            no_figures,
+        } => {
             let start = Instant::now();
             let sc = load(&scenario, &set)?;
             let r = execute(&sc, &out, !no_figures, "")?;
@@ -124,21 +167,50 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 out.display()
             );
             if let Some(f) = &m.failure {
-                eprintln!("error: run stopped {f}; data up to the failure written to {}", out.display());
+                eprintln!(
+                    "error: run stopped {f}; data up to the failure written to {}",
+                    out.display()
+                );
                 return Ok(ExitCode::from(2));
             }
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Reproduce { out, set, no_figures } => {
+        Cmd::Reproduce {
+            out,
+            set,
+            no_figures,
+        } => {
             let start = Instant::now();
-            let scenarios = presets::REPRODUCE.iter().map(|n| presets::load(n, &set).map_err(anyhow::Error::from).and_then(|s| s.validate().map(|_| s).map_err(Into::into))).collect::<Result<Vec<_>>>()?;
+            let scenarios = presets::REPRODUCE
+                .iter()
+                .map(|n| {
+                    presets::load(n, &set)
+                        .map_err(anyhow::Error::from)
+                        .and_then(|s| s.validate().map(|_| s).map_err(Into::into))
+                })
+                .collect::<Result<Vec<_>>>()?;
             let results: Vec<PresetResult> = {
                 use rayon::prelude::*;
-                scenarios.par_iter().map(|sc| execute(sc, &out.join(&sc.name), !no_figures, &format!("{}/", sc.name))).collect::<Result<Vec<_>>>()?
+                scenarios
+                    .par_iter()
+                    .map(|sc| {
+                        execute(
+                            sc,
+                            &out.join(&sc.name),
+                            !no_figures,
+                            &format!("{}/", sc.name),
+                        )
+                    })
+                    .collect::<Result<Vec<_>>>()?
             };
             report::write(&out, &results, VERSION)?;
             print!("{}", report::terminal_table(&results));
-            println!("report: {} and {}; total {:.3} s", out.join("report.md").display(), out.join("report.html").display(), start.elapsed().as_secs_f64());
+            println!(
+                "report: {} and {}; total {:.3} s",
+                out.join("report.md").display(),
+                out.join("report.html").display(),
+                start.elapsed().as_secs_f64()
+            );
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Presets => {
@@ -149,7 +221,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Show { preset } => {
-            let text = presets::text(&preset).ok_or_else(|| quadctl_sim::ConfigError::UnknownPreset(preset.clone()))?;
+            let text = presets::text(&preset)
+                .ok_or_else(|| quadctl_sim::ConfigError::UnknownPreset(preset.clone()))?;
             print!("{text}");
             Ok(ExitCode::SUCCESS)
         }

@@ -73,7 +73,12 @@ impl<T: Real> OdeState<T> for OfbState<T> {
 
 impl<T: Real> OfbState<T> {
     fn is_finite(&self) -> bool {
-        self.e_f.iter().chain(self.p.iter()).chain(self.xi2.iter()).chain(self.w_hat.iter()).all(|v| v.is_finite())
+        self.e_f
+            .iter()
+            .chain(self.p.iter())
+            .chain(self.xi2.iter())
+            .chain(self.w_hat.iter())
+            .all(|v| v.is_finite())
             && self.e_fz.is_finite()
             && self.p_z.is_finite()
     }
@@ -129,11 +134,16 @@ impl<T: Real> Xian2015Ofb<T> {
     #[inline]
     fn error(&self, input: &OfbInput<T>) -> Result<Quat<T>, ControlError> {
         let e_q = attitude_error(&input.meas.q, &input.reference.q_d);
-        if !(e_q.w.abs() >= self.params.guards.e0_min) {
+        if !e_q.w.is_finite() || e_q.w.abs() < self.params.guards.e0_min {
             if !e_q.w.is_finite() {
-                return Err(ControlError::NonFinite { term: Term::Measurement });
+                return Err(ControlError::NonFinite {
+                    term: Term::Measurement,
+                });
             }
-            return Err(ControlError::AttitudeBarrier { e0: to_f64(e_q.w), guard: to_f64(self.params.guards.e0_min) });
+            return Err(ControlError::AttitudeBarrier {
+                e0: to_f64(e_q.w),
+                guard: to_f64(self.params.guards.e0_min),
+            });
         }
         Ok(e_q)
     }
@@ -141,12 +151,26 @@ impl<T: Real> Xian2015Ofb<T> {
     fn check_input(input: &OfbInput<T>) -> Result<(), ControlError> {
         let m = &input.meas;
         if !(m.q.w.is_finite() && m.q.v.iter().all(|v| v.is_finite()) && m.z_m.is_finite()) {
-            return Err(ControlError::NonFinite { term: Term::Measurement });
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
         }
         let r = &input.reference;
-        let ok = r.q_d.to_array().iter().chain(r.omega_d_rad_s.iter()).chain(r.omega_d_dot_rad_s2.iter()).all(|v| v.is_finite())
+        let ok = r
+            .q_d
+            .to_array()
+            .iter()
+            .chain(r.omega_d_rad_s.iter())
+            .chain(r.omega_d_dot_rad_s2.iter())
+            .all(|v| v.is_finite())
             && r.z_d_m.is_finite();
-        if ok { Ok(()) } else { Err(ControlError::NonFinite { term: Term::Reference }) }
+        if ok {
+            Ok(())
+        } else {
+            Err(ControlError::NonFinite {
+                term: Term::Reference,
+            })
+        }
     }
 }
 
@@ -167,9 +191,9 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
                 AttitudeFilterInit::PZero => Vector3::zeros(),
                 AttitudeFilterInit::RfZero => e_v * (p.k2 + T::one()),
             },
-            xi2: e_v,                   // R7
-            w_hat: SMatrix::zeros(),    // R8
-            e_fz: T::zero(),            // (70)
+            xi2: e_v,                      // R7
+            w_hat: SMatrix::zeros(),       // R8
+            e_fz: T::zero(),               // (70)
             p_z: (p.k2z + T::one()) * e_z, // (70): r_fz(0) = 0
         })
     }
@@ -178,10 +202,18 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     fn hold(&self, x: &OfbState<T>, input: &OfbInput<T>) -> SwitchHold<T> {
         let e_v = attitude_error(&input.meas.q, &input.reference.q_d).v;
         let e_z = input.reference.z_d_m - input.meas.z_m;
-        SwitchHold { attitude: (e_v + x.e_f).map(sgn), altitude: sgn(e_z + x.e_fz) }
+        SwitchHold {
+            attitude: (e_v + x.e_f).map(sgn),
+            altitude: sgn(e_z + x.e_fz),
+        }
     }
 
-    fn eval(&self, x: &OfbState<T>, input: &OfbInput<T>, hold: &SwitchHold<T>) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
+    fn eval(
+        &self,
+        x: &OfbState<T>,
+        input: &OfbInput<T>,
+        hold: &SwitchHold<T>,
+    ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
         Self::check_input(input)?;
         if !x.is_finite() {
             return Err(ControlError::NonFinite { term: Term::State });
@@ -205,7 +237,10 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         let (n_hat, w_hat_dot) = if p.nn_enabled {
             let chi = nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2);
             let sigma = nn::hidden(&p.vbar, &chi);
-            (x.w_hat.tr_mul(&sigma), nn::weight_rate(&x.w_hat, &sigma, &p.nn_update_gain, p.eps1, &(e_v + xi1)))
+            (
+                x.w_hat.tr_mul(&sigma),
+                nn::weight_rate(&x.w_hat, &sigma, &p.nn_update_gain, p.eps1, &(e_v + xi1)),
+            )
         } else {
             (Vector3::zeros(), SMatrix::zeros())
         };
@@ -222,8 +257,11 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         let p_z_dot = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
         let u_eq = p.k1z_n * hold.altitude - k2zp1 * r_fz + e_z + p.gravity_ff_n;
         let tilt = input.meas.q.tilt_factor();
-        if !(tilt >= p.guards.tilt_min) {
-            return Err(ControlError::TiltSingular { tilt: to_f64(tilt), guard: to_f64(p.guards.tilt_min) });
+        if !tilt.is_finite() || tilt < p.guards.tilt_min {
+            return Err(ControlError::TiltSingular {
+                tilt: to_f64(tilt),
+                guard: to_f64(p.guards.tilt_min),
+            });
         }
         let thrust = u_eq / tilt;
 
@@ -234,9 +272,28 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
             return Err(ControlError::NonFinite { term: Term::Thrust });
         }
         Ok(Eval {
-            command: Command { thrust_n: thrust, torque_nm: torque },
-            derivative: OfbState { e_f: e_f_dot, p: p_dot, xi2: xi1, w_hat: w_hat_dot, e_fz: e_fz_dot, p_z: p_z_dot },
-            diag: OfbDiag { e_q, e_z_m: e_z, r_f, r_fz, n_hat, tau_eq, u_eq_n: u_eq, tilt },
+            command: Command {
+                thrust_n: thrust,
+                torque_nm: torque,
+            },
+            derivative: OfbState {
+                e_f: e_f_dot,
+                p: p_dot,
+                xi2: xi1,
+                w_hat: w_hat_dot,
+                e_fz: e_fz_dot,
+                p_z: p_z_dot,
+            },
+            diag: OfbDiag {
+                e_q,
+                e_z_m: e_z,
+                r_f,
+                r_fz,
+                n_hat,
+                tau_eq,
+                u_eq_n: u_eq,
+                tilt,
+            },
         })
     }
 }

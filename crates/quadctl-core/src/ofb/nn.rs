@@ -8,14 +8,33 @@ use crate::scalar::{Real, sat};
 
 /// `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ` (R4: 11 entries in this order).
 #[inline]
-pub fn input<T: Real>(q_d: &Quat<T>, omega_d: &Vector3<T>, omega_d_dot: &Vector3<T>) -> SVector<T, NN_INPUTS> {
-    let a = [T::one(), q_d.w, q_d.v.x, q_d.v.y, q_d.v.z, omega_d.x, omega_d.y, omega_d.z, omega_d_dot.x, omega_d_dot.y, omega_d_dot.z];
+pub fn input<T: Real>(
+    q_d: &Quat<T>,
+    omega_d: &Vector3<T>,
+    omega_d_dot: &Vector3<T>,
+) -> SVector<T, NN_INPUTS> {
+    let a = [
+        T::one(),
+        q_d.w,
+        q_d.v.x,
+        q_d.v.y,
+        q_d.v.z,
+        omega_d.x,
+        omega_d.y,
+        omega_d.z,
+        omega_d_dot.x,
+        omega_d_dot.y,
+        omega_d_dot.z,
+    ];
     SVector::from_fn(|i, _| a[i])
 }
 
 /// `σ(V̄ᵀχ)` with the standard logistic `σ(a) = 1/(1 + e^{−a})` (R5).
 #[inline]
-pub fn hidden<T: Real>(vbar: &SMatrix<T, NN_INPUTS, NN_HIDDEN>, chi: &SVector<T, NN_INPUTS>) -> SVector<T, NN_HIDDEN> {
+pub fn hidden<T: Real>(
+    vbar: &SMatrix<T, NN_INPUTS, NN_HIDDEN>,
+    chi: &SVector<T, NN_INPUTS>,
+) -> SVector<T, NN_HIDDEN> {
     vbar.tr_mul(chi).map(|a| T::one() / (T::one() + (-a).exp()))
 }
 

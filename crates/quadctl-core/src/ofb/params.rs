@@ -33,7 +33,10 @@ pub struct Guards<T> {
 
 impl<T: Real> Default for Guards<T> {
     fn default() -> Self {
-        Self { e0_min: c(1e-2), tilt_min: c(0.1) }
+        Self {
+            e0_min: c(1e-2),
+            tilt_min: c(0.1),
+        }
     }
 }
 
@@ -68,7 +71,9 @@ pub struct Xian2015Params<T: Real> {
 impl<T: Real> Xian2015Params<T> {
     /// The printed gains (93) with the given `V̄`, `p(0) = 0`, no feed-forward.
     pub fn paper(vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>) -> Self {
-        let t = [100.0, 100.0, 100.0, 50.0, 50.0, 50.0, 50.0, 50.0, 20.0, 50.0];
+        let t = [
+            100.0, 100.0, 100.0, 50.0, 50.0, 50.0, 50.0, 50.0, 20.0, 50.0,
+        ];
         Self {
             k1: Vector3::repeat(c(5.0)),
             k2: c(20.0),
@@ -88,7 +93,15 @@ impl<T: Real> Xian2015Params<T> {
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), ParamError> {
         let positive = |field: &'static str, v: T| -> Result<(), ParamError> {
-            if v > T::zero() && v.is_finite() { Ok(()) } else { Err(ParamError { field, value: to_f64(v), reason: "must be positive and finite" }) }
+            if v > T::zero() && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ParamError {
+                    field,
+                    value: to_f64(v),
+                    reason: "must be positive and finite",
+                })
+            }
         };
         let k1_names = ["k1[0]", "k1[1]", "k1[2]"];
         for (i, name) in k1_names.iter().enumerate() {
@@ -103,17 +116,33 @@ impl<T: Real> Xian2015Params<T> {
         positive("eps1", self.eps1)?;
         positive("eps2", self.eps2)?;
         if let Some(v) = self.vbar.iter().find(|v| !v.is_finite()) {
-            return Err(ParamError { field: "vbar", value: to_f64(*v), reason: "must be finite" });
+            return Err(ParamError {
+                field: "vbar",
+                value: to_f64(*v),
+                reason: "must be finite",
+            });
         }
         if !(self.gravity_ff_n >= T::zero() && self.gravity_ff_n.is_finite()) {
-            return Err(ParamError { field: "gravity_ff_n", value: to_f64(self.gravity_ff_n), reason: "must be finite and non-negative" });
+            return Err(ParamError {
+                field: "gravity_ff_n",
+                value: to_f64(self.gravity_ff_n),
+                reason: "must be finite and non-negative",
+            });
         }
         let g = &self.guards;
         if !(g.e0_min > T::zero() && g.e0_min < T::one()) {
-            return Err(ParamError { field: "guards.e0_min", value: to_f64(g.e0_min), reason: "must lie in (0, 1)" });
+            return Err(ParamError {
+                field: "guards.e0_min",
+                value: to_f64(g.e0_min),
+                reason: "must lie in (0, 1)",
+            });
         }
         if !(g.tilt_min > T::zero() && g.tilt_min < T::one()) {
-            return Err(ParamError { field: "guards.tilt_min", value: to_f64(g.tilt_min), reason: "must lie in (0, 1)" });
+            return Err(ParamError {
+                field: "guards.tilt_min",
+                value: to_f64(g.tilt_min),
+                reason: "must lie in (0, 1)",
+            });
         }
         Ok(())
     }

@@ -13,7 +13,10 @@ pub fn scenario(name: &str, set: &[&str]) -> Scenario {
 pub fn run(sc: &Scenario) -> (TimeSeries, Metrics, RunOutcome) {
     let sim = sc.build().expect("valid scenario");
     let [w0, w1] = sc.metrics.steady_window_s;
-    let mut obs = (Recorder::new(sc.record_every(), 0), FullRateStats::new((w0, w1), sc.sim.step_s));
+    let mut obs = (
+        Recorder::new(sc.record_every(), 0),
+        FullRateStats::new((w0, w1), sc.sim.step_s),
+    );
     let out = sim.run(&mut obs);
     let (rec, stats) = obs;
     let mut ts = rec.series;

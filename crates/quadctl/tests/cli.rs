@@ -1,0 +1,300 @@
+//! CLI behaviour: outputs of a good run, and a clear error with a non-zero exit for bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn quadctl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(args)
+        .output()
+        .expect("quadctl runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("quadctl-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs, expects exit code 1, no panic, and a message containing every `needle`.
+fn rejects(args: &[&str], needles: &[&str]) {
+    let o = quadctl(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{args:?}: exit {:?}, stderr: {err}",
+        o.status.code()
+    );
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+    }
+}
+
+fn preset_with(edit: impl Fn(String) -> String, dir: &std::path::Path) -> String {
+    let o = quadctl(&["show", "xian2015"]);
+    assert!(o.status.success());
+    let p = dir.join("s.toml");
+    std::fs::write(&p, edit(String::from_utf8(o.stdout).unwrap())).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+#[test]
+fn bad_inputs_are_clear_errors() {
+    let d = tmp("bad");
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    rejects(
+        &["run", "/nonexistent/scenario.toml", "--out", out],
+        &["cannot read scenario file", "/nonexistent/scenario.toml"],
+    );
+    rejects(
+        &["run", "no-such-preset", "--out", out],
+        &["neither a preset", "xian2015"],
+    );
+    let f = preset_with(|s| s.replace("[plant]", "[plant\n"), &d);
+    rejects(&["run", &f, "--out", out], &["cannot parse scenario"]);
+    let f = preset_with(
+        |s| s.replace("mass_kg = 2.0", "mass_kg = 2.0\nmass_lb = 4.4"),
+        &d,
+    );
+    rejects(&["run", &f, "--out", out], &["unknown field", "mass_lb"]);
+    let f = preset_with(|s| s.replace("mass_kg = 2.0", "mass_kg = -2.0"), &d);
+    rejects(
+        &["run", &f, "--out", out],
+        &["plant.mass_kg", "-2.0", "positive"],
+    );
+    rejects(
+        &["run", "xian2015", "--out", out, "--set", "sim.step_s=0"],
+        &["sim.step_s"],
+    );
+    rejects(
+        &["run", "xian2015", "--out", out, "--set", "sim.step_s=-1e-4"],
+        &["sim.step_s"],
+    );
+    rejects(
+        &["run", "xian2015", "--out", out, "--set", "sim.t_final_s=0"],
+        &["sim.t_final_s"],
+    );
+    rejects(
+        &["run", "xian2015", "--out", out, "--set", "sim.t_final_s=-5"],
+        &["sim.t_final_s"],
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--out",
+            out,
+            "--set",
+            "plant.mass_kg=nan",
+        ],
+        &["plant.mass_kg", "NaN"],
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--out",
+            out,
+            "--set",
+            "controller.k2=nan",
+        ],
+        &["controller.k2"],
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--out",
+            out,
+            "--set",
+            "initial.q=[0,0,0,0]",
+        ],
+        &["initial.q", "zero norm"],
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--out",
+            out,
+            "--set",
+            "initial.q=[0,0,1,0]",
+        ],
+        &["initial.q", "e0(0)", "180°"],
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--out",
+            out,
+            "--set",
+            "controller.k2=\"x\"",
+        ],
+        &["controller.k2"],
+    );
+    rejects(
+        &["run", "xian2015", "--out", out, "--set", "oops"],
+        &["--set", "key=value"],
+    );
+    rejects(&["show", "nope"], &["unknown preset"]);
+    assert!(
+        !std::path::Path::new(out).exists(),
+        "a rejected run must not create outputs"
+    );
+}
+
+#[test]
+fn run_writes_the_contracted_outputs() {
+    let d = tmp("run");
+    let out = d.join("out");
+    let o = quadctl(&[
+        "run",
+        "xian2015",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "sim.t_final_s=1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let mut required: Vec<String> = "t q0 q1 q2 q3 qd0 qd1 qd2 qd3 e0 ev1 ev2 ev3 w1 w2 w3 z z_d e_z tau1 tau2 tau3 u f1 f2 f3 f4 nhat1 nhat2 nhat3 tau1_lp tau2_lp tau3_lp u_lp f1_lp f2_lp f3_lp f4_lp"
+        .split(' ')
+        .map(String::from)
+        .collect();
+    required.sort();
+    for c in &required {
+        assert!(header.contains(&c.as_str()), "column {c} missing");
+    }
+    assert_eq!(csv.lines().count(), 1 + 1001, "1 kHz over 0–1 s, both ends");
+    let summary: String = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    for k in [
+        "\"steps\"",
+        "\"integrate_seconds\"",
+        "\"t_settle_e0_0p99_s\"",
+        "\"switch_rate_hz_window\"",
+        "\"tv_tau_per_s_window\"",
+    ] {
+        assert!(summary.contains(k), "{k} missing from summary.json");
+    }
+    let resolved = std::fs::read_to_string(out.join("resolved.toml")).unwrap();
+    assert!(
+        resolved.contains("seed = 0")
+            && resolved.contains("quadctl 0.")
+            && resolved.contains("t_final_s = 1.0")
+    );
+    for f in [
+        "fig2_attitude_error",
+        "fig3_altitude",
+        "fig4_attitude",
+        "fig5_angular_velocity",
+        "fig6_controls",
+        "fig7_rotor_thrusts",
+        "fig8_nn_output",
+    ] {
+        for ext in ["png", "svg"] {
+            let p = out.join("figures").join(format!("{f}.{ext}"));
+            assert!(
+                std::fs::metadata(&p)
+                    .map(|m| m.len() > 1000)
+                    .unwrap_or(false),
+                "{} missing",
+                p.display()
+            );
+        }
+    }
+    // The resolved config runs again and gives the same series.
+    let out2 = d.join("again");
+    let o = quadctl(&[
+        "run",
+        out.join("resolved.toml").to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+        "--no-figures",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(out2.join("timeseries.csv")).unwrap(),
+        csv
+    );
+    assert!(!out2.join("figures").exists());
+}
+
+#[test]
+fn a_run_stopped_by_a_guard_keeps_its_data() {
+    let d = tmp("guard");
+    let out = d.join("out");
+    // The literal preset's initial torque kick on a vehicle with 1/60 of the inertia spins it up
+    // so fast that one RK4 step of 0.1 ms no longer keeps ‖q‖ = 1.
+    let o = quadctl(&[
+        "run",
+        "xian2015-literal",
+        "--out",
+        out.to_str().unwrap(),
+        "--no-figures",
+        "--set",
+        "plant.inertia_kg_m2=[0.02,0.02,0.04]",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("at t = ") && err.contains("norm of q drifted"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    assert!(csv.lines().count() > 2, "data up to the failure is written");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(
+        summary.contains("\"completed\": false") && summary.contains("norm_drift"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn presets_and_show() {
+    let o = quadctl(&["presets"]);
+    let s = String::from_utf8_lossy(&o.stdout);
+    for p in ["xian2015", "xian2015-literal", "xian2015-corrected"] {
+        assert!(s.contains(p));
+    }
+    let o = quadctl(&["show", "xian2015-literal"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("k1z_n = 3.0"));
+}
+
+#[test]
+fn reproduce_writes_the_report() {
+    let d = tmp("repro");
+    let o = quadctl(&[
+        "reproduce",
+        "--out",
+        d.to_str().unwrap(),
+        "--set",
+        "sim.t_final_s=2",
+        "--set",
+        "metrics.steady_window_s=[1.0,2.0]",
+        "--set",
+        "metrics.settle_after_s=1.0",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("e_z → 0 in < 1 s"));
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(
+        md.contains("| e0 → 1 in < 1 s")
+            && md.contains("`xian2015-literal`")
+            && md.contains("**fails**")
+    );
+    let html = std::fs::read_to_string(d.join("report.html")).unwrap();
+    assert!(
+        html.contains("<svg") && html.contains("<table>"),
+        "self-contained HTML with inline figures"
+    );
+    for p in ["xian2015", "xian2015-literal", "xian2015-corrected"] {
+        assert!(d.join(p).join("summary.json").exists());
+    }
+}
