@@ -71,6 +71,30 @@ fn truncate(s: &str, n: usize) -> String {
     }
 }
 
+/// Escapes the cell separator of a markdown table.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|")
+}
+
+/// Splits a markdown table row on unescaped `|` and unescapes the cells.
+fn split_row(l: &str) -> Vec<String> {
+    let inner = l.trim().trim_start_matches('|');
+    let inner = inner.strip_suffix('|').unwrap_or(inner);
+    let mut cells = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(ch) = chars.next() {
+        match ch {
+            '\\' if chars.peek() == Some(&'|') => {
+                chars.next();
+                cells.last_mut().expect("non-empty").push('|');
+            }
+            '|' => cells.push(String::new()),
+            _ => cells.last_mut().expect("non-empty").push(ch),
+        }
+    }
+    cells.into_iter().map(|c| c.trim().to_string()).collect()
+}
+
 fn claims_markdown(results: &[PresetResult]) -> String {
     let mut s = String::from("| claim (paper) | measured as |");
     for r in results {
@@ -80,10 +104,10 @@ fn claims_markdown(results: &[PresetResult]) -> String {
     s.push_str(&"---|".repeat(results.len()));
     s.push('\n');
     for (i, c) in CLAIMS.iter().enumerate() {
-        let _ = write!(s, "| {} | {} |", c.paper, c.measure);
+        let _ = write!(s, "| {} | {} |", cell(c.paper), cell(c.measure));
         for r in results {
             let v = &r.verdicts[i];
-            let _ = write!(s, " **{}**: {} |", mark(v), v.value);
+            let _ = write!(s, " **{}**: {} |", mark(v), cell(&v.value));
         }
         s.push('\n');
     }
@@ -193,7 +217,7 @@ strong.fails{color:#b00}strong.holds{color:#070}</style></head><body>\n",
             if l.starts_with("|---") {
                 continue;
             }
-            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            let cells = split_row(l);
             if !in_table {
                 out.push_str("<table><tr>");
                 for c in &cells {
