@@ -225,3 +225,32 @@ pub fn metrics(
         switch_rate_hz_window: core::array::from_fn(|k| per_s(stats.switches[k] as f64)),
     }
 }
+
+/// A finished run: its recorded series (with the `_lp` columns), metrics and outcome.
+pub struct Simulated {
+    pub series: TimeSeries,
+    pub metrics: Metrics,
+    pub outcome: RunOutcome,
+}
+
+/// Builds a scenario, runs it with the recorder and the full-rate statistics, low-passes the
+/// controls and computes the metrics: the one pipeline behind `quadctl run` and the tests.
+pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::ConfigError> {
+    let sim = sc.build()?;
+    let capacity = sim.step_count() as usize / sc.record_every() as usize + 2;
+    let [w0, w1] = sc.metrics.steady_window_s;
+    let mut obs = (
+        crate::record::Recorder::new(sc.record_every(), capacity),
+        FullRateStats::new((w0, w1), sc.sim.step_s),
+    );
+    let outcome = sim.run(&mut obs);
+    let (rec, stats) = obs;
+    let mut series = rec.series;
+    add_lowpassed(&mut series, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
+    let metrics = metrics(&series, &stats, &outcome, &sc.metrics);
+    Ok(Simulated {
+        series,
+        metrics,
+        outcome,
+    })
+}

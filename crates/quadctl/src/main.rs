@@ -16,7 +16,6 @@ use quadctl_report::report::{self, PresetResult};
 use quadctl_sim::analysis;
 use quadctl_sim::config::Scenario;
 use quadctl_sim::presets;
-use quadctl_sim::record::{FullRateStats, Recorder};
 
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -94,20 +93,14 @@ fn execute(
     with_figures: bool,
     rel_prefix: &str,
 ) -> Result<PresetResult> {
-    let sim = sc.build()?;
+    sc.validate()?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-    let n = sim.step_count() as usize / sc.record_every() as usize + 2;
-    let [w0, w1] = sc.metrics.steady_window_s;
-    let mut obs = (
-        Recorder::new(sc.record_every(), n),
-        FullRateStats::new((w0, w1), sc.sim.step_s),
-    );
-    let outcome = sim.run(&mut obs);
-    let (rec, stats) = obs;
-    let mut ts = rec.series;
-    analysis::add_lowpassed(&mut ts, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
-    let metrics = analysis::metrics(&ts, &stats, &outcome, &sc.metrics);
+    let analysis::Simulated {
+        series: ts,
+        metrics,
+        ..
+    } = analysis::simulate(sc)?;
     output::write_csv(&out.join("timeseries.csv"), &ts)?;
     output::write_summary(
         &out.join("summary.json"),

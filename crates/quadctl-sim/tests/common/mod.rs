@@ -2,7 +2,6 @@
 use quadctl_sim::analysis::{self, Metrics};
 use quadctl_sim::config::Scenario;
 use quadctl_sim::presets;
-use quadctl_sim::record::{FullRateStats, Recorder};
 use quadctl_sim::{RunOutcome, TimeSeries};
 
 pub fn scenario(name: &str, set: &[&str]) -> Scenario {
@@ -11,18 +10,8 @@ pub fn scenario(name: &str, set: &[&str]) -> Scenario {
 }
 
 pub fn run(sc: &Scenario) -> (TimeSeries, Metrics, RunOutcome) {
-    let sim = sc.build().expect("valid scenario");
-    let [w0, w1] = sc.metrics.steady_window_s;
-    let mut obs = (
-        Recorder::new(sc.record_every(), 0),
-        FullRateStats::new((w0, w1), sc.sim.step_s),
-    );
-    let out = sim.run(&mut obs);
-    let (rec, stats) = obs;
-    let mut ts = rec.series;
-    analysis::add_lowpassed(&mut ts, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
-    let m = analysis::metrics(&ts, &stats, &out, &sc.metrics);
-    (ts, m, out)
+    let r = analysis::simulate(sc).expect("valid scenario");
+    (r.series, r.metrics, r.outcome)
 }
 
 pub fn max3(a: [f64; 3]) -> f64 {
