@@ -93,7 +93,7 @@ fn execute(
     with_figures: bool,
     rel_prefix: &str,
 ) -> Result<PresetResult> {
-    sc.validate()?;
+    // `sc` was validated by `load` (or by `reproduce`): a rejected scenario creates no output.
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let analysis::Simulated {
