@@ -136,16 +136,16 @@ struct Stage {
 impl Simulation {
     /// What the controller is given: attitude and altitude of the plant, the reference. No ω, no ż.
     #[inline]
-    fn stage(&self, t: f64, x: &JointState) -> Stage {
+    fn stage(&self, t: f64, plant: &PlantState, q_d: &Quat<f64>) -> Stage {
         let omega_d = self.attitude_ref.omega_d(t);
         let alt = self.altitude_ref.at(t);
         let input = OfbInput {
             meas: OutputMeasurement {
-                q: x.plant.q,
-                z_m: x.plant.z_m,
+                q: plant.q,
+                z_m: plant.z_m,
             },
             reference: TrackingReference {
-                q_d: x.q_d,
+                q_d: *q_d,
                 omega_d_rad_s: omega_d,
                 omega_d_dot_rad_s2: self.attitude_ref.omega_d_dot(t),
                 z_d_m: alt.z_m,
@@ -196,28 +196,23 @@ impl Simulation {
             q: self.initial.q.normalized().unwrap_or(self.initial.q),
             ..self.initial
         };
+        let ctrl0 = match self
+            .controller
+            .initial_state(&self.stage(0.0, &plant0, &q_d0).input)
+        {
+            Ok(c) => c,
+            Err(e) => return fail(0.0, e.into(), 0),
+        };
         let mut x = JointState {
             plant: plant0,
             q_d: q_d0,
-            ctrl: OfbState {
-                e_f: Vector3::zeros(),
-                p: Vector3::zeros(),
-                xi2: Vector3::zeros(),
-                w_hat: Default::default(),
-                e_fz: 0.0,
-                p_z: 0.0,
-            },
-        };
-        let s0 = self.stage(0.0, &x);
-        x.ctrl = match self.controller.initial_state(&s0.input) {
-            Ok(c) => c,
-            Err(e) => return fail(0.0, e.into(), 0),
+            ctrl: ctrl0,
         };
         let ctl = &self.controller;
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
-            let s1 = self.stage(t, &x);
+            let s1 = self.stage(t, &x.plant, &x.q_d);
             let hold = ctl.hold(&x.ctrl, &s1.input);
             let e1 = match ctl.eval(&x.ctrl, &s1.input, &hold) {
                 Ok(e) => e,
@@ -255,7 +250,7 @@ impl Simulation {
             }
             let k1 = self.derivative(&x, &s1, &e1.command, e1.derivative);
             let stage = |tk: f64, xk: JointState| -> Result<JointState, SimError> {
-                let s = self.stage(tk, &xk);
+                let s = self.stage(tk, &xk.plant, &xk.q_d);
                 let e = ctl.eval(&xk.ctrl, &s.input, &hold).map_err(|e| SimError {
                     t_s: tk,
                     kind: e.into(),
@@ -270,14 +265,7 @@ impl Simulation {
             })();
             let mut xn = match res {
                 Ok(v) => v,
-                Err(e) => {
-                    return RunOutcome {
-                        steps: k,
-                        t_end_s: e.t_s,
-                        error: Some(e),
-                        integrate_seconds: start.elapsed().as_secs_f64(),
-                    };
-                }
+                Err(e) => return fail(e.t_s, e.kind, k),
             };
             let t_next = t + h;
             if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
