@@ -161,6 +161,7 @@ pub fn metrics(
     let tau = col3("tau");
     let tau_lp = [ts.get("tau1_lp"), ts.get("tau2_lp"), ts.get("tau3_lp")];
     let nhat = col3("nhat");
+    let (u, u_lp) = (ts.get("u"), ts.get("u_lp"));
     let f = [ts.get("f1"), ts.get("f2"), ts.get("f3"), ts.get("f4")];
     let f_lp = [
         ts.get("f1_lp"),
@@ -210,8 +211,8 @@ pub fn metrics(
         tau_lp_max_abs_settled_nm: core::array::from_fn(|k| {
             max_abs(settled.iter().map(|&i| tau_lp[k][i]))
         }),
-        u_range_settled_n: range(settled.iter().map(|&i| ts.get("u")[i])),
-        u_lp_range_settled_n: range(settled.iter().map(|&i| ts.get("u_lp")[i])),
+        u_range_settled_n: range(settled.iter().map(|&i| u[i])),
+        u_lp_range_settled_n: range(settled.iter().map(|&i| u_lp[i])),
         rotor_range_n: rotors(&f, &mut (0..n)),
         rotor_lp_range_n: rotors(&f_lp, &mut (0..n)),
         rotor_range_settled_n: rotors(&f, &mut settled.iter().copied()),

@@ -173,7 +173,6 @@ pub struct FullRateStats {
     /// Steps (whole run) with any rotor thrust < 0, and with z < 0.
     pub steps_negative_thrust: u64,
     pub steps_below_ground: u64,
-    pub steps: u64,
     prev: Option<([f64; 3], f64, [f64; 4])>,
 }
 
@@ -189,7 +188,6 @@ impl FullRateStats {
 
 impl Observer for FullRateStats {
     fn observe(&mut self, v: &StepView<'_>) {
-        self.steps += 1;
         if v.rotor_n.iter().any(|f| *f < 0.0) {
             self.steps_negative_thrust += 1;
         }
