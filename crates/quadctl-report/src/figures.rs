@@ -3,7 +3,7 @@
 //! Long chattering signals are reduced to a min/max envelope per horizontal pixel bucket before
 //! drawing, so the band of a switching control stays visible and files stay small.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
@@ -161,8 +161,9 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     root.present().map_err(|e| e.to_string())
 }
 
-/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG path.
-pub fn write(fig: &Figure, dir: &Path) -> Result<PathBuf, ReportError> {
+/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG text (for embedding in
+/// HTML without reading the file back).
+pub fn write(fig: &Figure, dir: &Path) -> Result<String, ReportError> {
     register_font();
     let h = 220 * fig.panels.len() as u32 + 60;
     let png = dir.join(format!("{}.png", fig.file_stem));
@@ -172,13 +173,17 @@ pub fn write(fig: &Figure, dir: &Path) -> Result<PathBuf, ReportError> {
             message,
         }
     })?;
-    let svg = dir.join(format!("{}.svg", fig.file_stem));
-    draw(SVGBackend::new(&svg, (1000, h)).into_drawing_area(), fig).map_err(|message| {
-        ReportError::Plot {
-            path: svg.clone(),
-            message,
-        }
+    let svg_path = dir.join(format!("{}.svg", fig.file_stem));
+    let mut svg = String::new();
+    draw(
+        SVGBackend::with_string(&mut svg, (1000, h)).into_drawing_area(),
+        fig,
+    )
+    .map_err(|message| ReportError::Plot {
+        path: svg_path.clone(),
+        message,
     })?;
+    std::fs::write(&svg_path, &svg).map_err(crate::io_err(&svg_path))?;
     Ok(svg)
 }
 

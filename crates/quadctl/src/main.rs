@@ -93,7 +93,7 @@ fn execute(
     with_figures: bool,
     rel_prefix: &str,
 ) -> Result<PresetResult> {
-    // `sc` was validated by `load` (or by `reproduce`): a rejected scenario creates no output.
+    // `sc` was validated by `load`: a rejected scenario creates no output.
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let analysis::Simulated {
@@ -118,9 +118,7 @@ fn execute(
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create `{}`", dir.display()))?;
         for f in figures::paper_figures(&ts, &sc.name) {
-            let svg_path = figures::write(&f, &dir)?;
-            let svg = std::fs::read_to_string(&svg_path)
-                .with_context(|| format!("cannot read back `{}`", svg_path.display()))?;
+            let svg = figures::write(&f, &dir)?;
             figs.push((
                 f.title.clone(),
                 format!("{rel_prefix}figures/{}.svg", f.file_stem),
@@ -176,11 +174,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let start = Instant::now();
             let scenarios = presets::REPRODUCE
                 .iter()
-                .map(|n| {
-                    presets::load(n, &set)
-                        .map_err(anyhow::Error::from)
-                        .and_then(|s| s.validate().map(|_| s).map_err(Into::into))
-                })
+                .map(|n| load(n, &set))
                 .collect::<Result<Vec<_>>>()?;
             let results: Vec<PresetResult> = {
                 use rayon::prelude::*;
