@@ -3,16 +3,16 @@
 
 mod common;
 
+/// Hover at a constant 2 m with no altitude disturbance, long enough to settle.
+const HOVER: &[&str] = &[
+    "disturbance.force_z_n={kind=\"zero\"}",
+    "reference.altitude={kind=\"constant\",z_m=2.0}",
+    "sim.t_final_s=15",
+];
+
 #[test]
 fn literal_offset_matches_equilibrium() {
-    let sc = common::scenario(
-        "xian2015-literal",
-        &[
-            "disturbance.force_z_n={kind=\"zero\"}",
-            "reference.altitude={kind=\"constant\",z_m=2.0}",
-            "sim.t_final_s=15",
-        ],
-    );
+    let sc = common::scenario("xian2015-literal", HOVER);
     let (ts, _, out) = common::run(&sc);
     assert!(out.error.is_none());
     let (mg, k1z, k2z): (f64, f64, f64) = (2.0 * 9.81, 3.0, 15.0);
@@ -35,14 +35,7 @@ fn literal_offset_matches_equilibrium() {
 
 #[test]
 fn gravity_feed_forward_removes_the_offset() {
-    let sc = common::scenario(
-        "xian2015",
-        &[
-            "disturbance.force_z_n={kind=\"zero\"}",
-            "reference.altitude={kind=\"constant\",z_m=2.0}",
-            "sim.t_final_s=15",
-        ],
-    );
+    let sc = common::scenario("xian2015", HOVER);
     let (_, m, _) = common::run(&sc);
     assert!(
         m.ez_mean_window_m.abs() < 1e-3,
