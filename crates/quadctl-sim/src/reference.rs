@@ -14,6 +14,10 @@ pub trait AttitudeReference {
     fn omega_d(&self, t: f64) -> Vector3<f64>;
     /// `ω̇_d(t)` (rad/s²).
     fn omega_d_dot(&self, t: f64) -> Vector3<f64>;
+    /// `(ω_d(t), ω̇_d(t))` together; override where they share work.
+    fn rates(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        (self.omega_d(t), self.omega_d_dot(t))
+    }
 }
 
 /// Desired altitude and its first two derivatives.
@@ -81,6 +85,24 @@ impl AttitudeReference for AttitudeRef {
                 ..
             } => Vector3::from_fn(|i, _| -a[i] * f * (f * t + p[i]).sin()),
             AttitudeRef::Hold { .. } => Vector3::zeros(),
+        }
+    }
+    #[inline]
+    fn rates(&self, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            AttitudeRef::SinusoidRate {
+                amplitude_rad_s: a,
+                freq_rad_s: f,
+                phase_rad: p,
+                ..
+            } => {
+                let sc: [(f64, f64); 3] = core::array::from_fn(|i| (f * t + p[i]).sin_cos());
+                (
+                    Vector3::from_fn(|i, _| a[i] * sc[i].1),
+                    Vector3::from_fn(|i, _| -a[i] * f * sc[i].0),
+                )
+            }
+            AttitudeRef::Hold { .. } => (Vector3::zeros(), Vector3::zeros()),
         }
     }
 }

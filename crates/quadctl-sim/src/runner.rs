@@ -126,36 +126,42 @@ pub struct Simulation {
     pub step: StepParams,
 }
 
-struct Stage {
-    input: OfbInput<f64>,
-    dist: DisturbanceValue,
-    alt: AltitudeSample,
+/// Everything that depends on time alone. RK4 evaluates it at three distinct times per step
+/// (t, t + h/2 twice, t + h), and t + h is the next step's t, so it is computed twice per step.
+#[derive(Clone, Copy)]
+struct Exogenous {
     omega_d: Vector3<f64>,
+    omega_d_dot: Vector3<f64>,
+    alt: AltitudeSample,
+    dist: DisturbanceValue,
 }
 
 impl Simulation {
+    #[inline]
+    fn exogenous(&self, t: f64) -> Exogenous {
+        let (omega_d, omega_d_dot) = self.attitude_ref.rates(t);
+        Exogenous {
+            omega_d,
+            omega_d_dot,
+            alt: self.altitude_ref.at(t),
+            dist: self.disturbances.at(t),
+        }
+    }
+
     /// What the controller is given: attitude and altitude of the plant, the reference. No ω, no ż.
     #[inline]
-    fn stage(&self, t: f64, plant: &PlantState, q_d: &Quat<f64>) -> Stage {
-        let omega_d = self.attitude_ref.omega_d(t);
-        let alt = self.altitude_ref.at(t);
-        let input = OfbInput {
+    fn input(ex: &Exogenous, plant: &PlantState, q_d: &Quat<f64>) -> OfbInput<f64> {
+        OfbInput {
             meas: OutputMeasurement {
                 q: plant.q,
                 z_m: plant.z_m,
             },
             reference: TrackingReference {
                 q_d: *q_d,
-                omega_d_rad_s: omega_d,
-                omega_d_dot_rad_s2: self.attitude_ref.omega_d_dot(t),
-                z_d_m: alt.z_m,
+                omega_d_rad_s: ex.omega_d,
+                omega_d_dot_rad_s2: ex.omega_d_dot,
+                z_d_m: ex.alt.z_m,
             },
-        };
-        Stage {
-            input,
-            dist: self.disturbances.at(t),
-            alt,
-            omega_d,
         }
     }
 
@@ -163,13 +169,13 @@ impl Simulation {
     fn derivative(
         &self,
         x: &JointState,
-        s: &Stage,
+        ex: &Exogenous,
         cmd: &Command<f64>,
         dctrl: OfbState<f64>,
     ) -> JointState {
         JointState {
-            plant: self.plant.derivative(&x.plant, cmd, &s.dist),
-            q_d: x.q_d.kinematics(&s.omega_d),
+            plant: self.plant.derivative(&x.plant, cmd, &ex.dist),
+            q_d: x.q_d.kinematics(&ex.omega_d),
             ctrl: dctrl,
         }
     }
@@ -196,9 +202,10 @@ impl Simulation {
             q: self.initial.q.normalized().unwrap_or(self.initial.q),
             ..self.initial
         };
+        let mut ex0 = self.exogenous(0.0);
         let ctrl0 = match self
             .controller
-            .initial_state(&self.stage(0.0, &plant0, &q_d0).input)
+            .initial_state(&Self::input(&ex0, &plant0, &q_d0))
         {
             Ok(c) => c,
             Err(e) => return fail(0.0, e.into(), 0),
@@ -212,9 +219,9 @@ impl Simulation {
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
-            let s1 = self.stage(t, &x.plant, &x.q_d);
-            let hold = ctl.hold(&x.ctrl, &s1.input);
-            let e1 = match ctl.eval(&x.ctrl, &s1.input, &hold) {
+            let in1 = Self::input(&ex0, &x.plant, &x.q_d);
+            let hold = ctl.hold(&x.ctrl, &in1);
+            let e1 = match ctl.eval(&x.ctrl, &in1, &hold) {
                 Ok(e) => e,
                 Err(e) => return fail(t, e.into(), k),
             };
@@ -236,38 +243,39 @@ impl Simulation {
                 k,
                 t_s: t,
                 state: &x,
-                input: &s1.input,
+                input: &in1,
                 hold: &hold,
                 command: &e1.command,
                 diag: &e1.diag,
                 rotor_n: self.mixer.allocate(&e1.command),
-                disturbance: &s1.dist,
-                altitude_ref: &s1.alt,
-                omega_d_rad_s: &s1.omega_d,
+                disturbance: &ex0.dist,
+                altitude_ref: &ex0.alt,
+                omega_d_rad_s: &ex0.omega_d,
             });
             if k == n {
                 break;
             }
-            let k1 = self.derivative(&x, &s1, &e1.command, e1.derivative);
-            let stage = |tk: f64, xk: JointState| -> Result<JointState, SimError> {
-                let s = self.stage(tk, &xk.plant, &xk.q_d);
-                let e = ctl.eval(&xk.ctrl, &s.input, &hold).map_err(|e| SimError {
+            let k1 = self.derivative(&x, &ex0, &e1.command, e1.derivative);
+            let t_next = (k + 1) as f64 * h;
+            let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
+            let stage = |tk: f64, ex: &Exogenous, xk: JointState| -> Result<JointState, SimError> {
+                let input = Self::input(ex, &xk.plant, &xk.q_d);
+                let e = ctl.eval(&xk.ctrl, &input, &hold).map_err(|e| SimError {
                     t_s: tk,
                     kind: e.into(),
                 })?;
-                Ok(self.derivative(&xk, &s, &e.command, e.derivative))
+                Ok(self.derivative(&xk, ex, &e.command, e.derivative))
             };
             let res = (|| {
-                let k2 = stage(t + 0.5 * h, x.add_scaled(0.5 * h, &k1))?;
-                let k3 = stage(t + 0.5 * h, x.add_scaled(0.5 * h, &k2))?;
-                let k4 = stage(t + h, x.add_scaled(h, &k3))?;
+                let k2 = stage(t + 0.5 * h, &ex_half, x.add_scaled(0.5 * h, &k1))?;
+                let k3 = stage(t + 0.5 * h, &ex_half, x.add_scaled(0.5 * h, &k2))?;
+                let k4 = stage(t_next, &ex1, x.add_scaled(h, &k3))?;
                 Ok::<_, SimError>(rk4_combine(&x, h, [&k1, &k2, &k3, &k4]))
             })();
             let mut xn = match res {
                 Ok(v) => v,
                 Err(e) => return fail(e.t_s, e.kind, k),
             };
-            let t_next = t + h;
             if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
                 return fail(t_next, SimErrorKind::NonFiniteState, k + 1);
             }
@@ -288,6 +296,7 @@ impl Simulation {
                 *q = q.scale(1.0 / nrm);
             }
             x = xn;
+            ex0 = ex1;
         }
         RunOutcome {
             steps: n,
