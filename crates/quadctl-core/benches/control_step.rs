@@ -39,7 +39,7 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     });
     let mut s = Sampled::new(ctl);
     c.bench_function(&format!("ofb_sampled_tick_{name}"), |b| {
-        b.iter(|| s.step(black_box(&input), k(1e-3)).unwrap().0)
+        b.iter(|| s.step(black_box(&input), k(1e-3)).unwrap().command)
     });
 }
 

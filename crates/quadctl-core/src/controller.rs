@@ -67,6 +67,14 @@ pub trait Controller<T: Real> {
     ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
 }
 
+/// The output of one [`Sampled`] tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Tick<T, D, H> {
+    pub command: Command<T>,
+    pub diag: D,
+    pub hold: H,
+}
+
 /// A controller run as a discrete-time system at a fixed period: at each tick it evaluates the
 /// command from its current state and the sampled input (output held until the next tick), then
 /// advances its state over the period by one classical RK4 step with that input held. Fixed cost
@@ -95,13 +103,13 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         self.state = None;
     }
 
-    /// One tick of period `dt_s` (s). Returns the command to hold until the next tick. On error
-    /// the state is left as it was before the call.
+    /// One tick of period `dt_s` (s). Returns the command to hold until the next tick, with the
+    /// diagnostics and the held terms of the tick. On error the state is left as it was.
     pub fn step(
         &mut self,
         input: &C::Input,
         dt_s: T,
-    ) -> Result<(Command<T>, C::Diag), ControlError> {
+    ) -> Result<Tick<T, C::Diag, C::Hold>, ControlError> {
         let x = match self.state {
             Some(x) => x,
             None => self.controller.initial_state(input)?,
@@ -116,6 +124,10 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         let k3 = ctl.eval(&x.add_scaled(half, &k2), input, &hold)?.derivative;
         let k4 = ctl.eval(&x.add_scaled(dt_s, &k3), input, &hold)?.derivative;
         self.state = Some(rk4_combine(&x, dt_s, [&e1.derivative, &k2, &k3, &k4]));
-        Ok((e1.command, e1.diag))
+        Ok(Tick {
+            command: e1.command,
+            diag: e1.diag,
+            hold,
+        })
     }
 }

@@ -26,13 +26,15 @@ pub mod ode;
 pub mod ofb;
 pub mod quat;
 pub mod scalar;
+pub mod switching;
 
-pub use controller::{Command, Controller, Eval, Sampled};
+pub use controller::{Command, Controller, Eval, Sampled, Tick};
 pub use error::{ControlError, ParamError, Term};
-pub use mixer::QuadMixer;
+pub use mixer::{Allocation, QuadMixer, RotorLimits, SaturationPolicy};
 pub use ode::OdeState;
 pub use quat::Quat;
 pub use scalar::Real;
+pub use switching::Switching;
 
 /// Re-exported so that users name the same `nalgebra` types as the crate.
 pub use nalgebra;

@@ -70,3 +70,121 @@ impl<T: Real> QuadMixer<T> {
         }
     }
 }
+
+/// Per-rotor thrust limits (N).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RotorLimits<T> {
+    /// Smallest thrust a rotor produces (N), ≥ 0 (rotors do not push).
+    pub f_min_n: T,
+    /// Largest thrust a rotor produces (N).
+    pub f_max_n: T,
+}
+
+impl<T: Real> RotorLimits<T> {
+    pub fn new(f_min_n: T, f_max_n: T) -> Result<Self, ParamError> {
+        if !(f_min_n >= T::zero() && f_min_n.is_finite()) {
+            return Err(ParamError {
+                field: "f_min_n",
+                value: to_f64(f_min_n),
+                reason: "must be finite and ≥ 0",
+            });
+        }
+        if !(f_max_n > f_min_n && f_max_n.is_finite()) {
+            return Err(ParamError {
+                field: "f_max_n",
+                value: to_f64(f_max_n),
+                reason: "must be finite and greater than f_min_n",
+            });
+        }
+        Ok(Self { f_min_n, f_max_n })
+    }
+
+    #[inline]
+    fn contains(&self, f: T) -> bool {
+        f >= self.f_min_n && f <= self.f_max_n
+    }
+}
+
+/// How a wrench that the rotors cannot produce is reduced to one they can.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SaturationPolicy {
+    /// Allocate with (94), then clip each rotor to its limits. Simple; distorts all axes at once.
+    Clip,
+    /// Keep the collective thrust (clipped to 4·[f_min, f_max]) first, then as much of the
+    /// roll/pitch torque as fits (one common scale factor, so its direction is kept), then as much
+    /// of the yaw torque as fits. Yaw is the least valuable axis on a quadrotor: its authority
+    /// comes from drag torque and its error does not tilt the thrust.
+    PreserveThrustRollPitch,
+}
+
+/// The result of a limited allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocation<T> {
+    /// Rotor thrusts within the limits (N).
+    pub rotor_n: [T; 4],
+    /// Whether the command had to be changed to fit.
+    pub saturated: bool,
+}
+
+impl<T: Real> QuadMixer<T> {
+    /// Rotor thrusts for `cmd` within `limits`. When the unconstrained allocation fits, it is
+    /// returned unchanged (and reproduces `cmd` exactly through [`QuadMixer::wrench`]).
+    pub fn allocate_limited(
+        &self,
+        cmd: &Command<T>,
+        limits: &RotorLimits<T>,
+        policy: SaturationPolicy,
+    ) -> Allocation<T> {
+        let f = self.allocate(cmd);
+        if f.iter().all(|v| limits.contains(*v)) {
+            return Allocation {
+                rotor_n: f,
+                saturated: false,
+            };
+        }
+        let clip = |v: T| v.clamp(limits.f_min_n, limits.f_max_n);
+        let rotor_n = match policy {
+            SaturationPolicy::Clip => f.map(clip),
+            SaturationPolicy::PreserveThrustRollPitch => {
+                let four = c::<T>(4.0);
+                let u = cmd
+                    .thrust_n
+                    .clamp(four * limits.f_min_n, four * limits.f_max_n);
+                let base = u / four;
+                let rp = self.allocate(&Command {
+                    thrust_n: T::zero(),
+                    torque_nm: Vector3::new(cmd.torque_nm.x, cmd.torque_nm.y, T::zero()),
+                });
+                let yaw = self.allocate(&Command {
+                    thrust_n: T::zero(),
+                    torque_nm: Vector3::new(T::zero(), T::zero(), cmd.torque_nm.z),
+                });
+                let a = largest_fit(&[base; 4], &rp, limits);
+                let with_rp: [T; 4] = core::array::from_fn(|i| base + a * rp[i]);
+                let b = largest_fit(&with_rp, &yaw, limits);
+                // The final clip only removes rounding: the scale factors keep every rotor inside.
+                core::array::from_fn(|i| clip(with_rp[i] + b * yaw[i]))
+            }
+        };
+        Allocation {
+            rotor_n,
+            saturated: true,
+        }
+    }
+}
+
+/// The largest `s ∈ [0, 1]` with `base + s·d` inside the limits for every rotor (`base` inside).
+fn largest_fit<T: Real>(base: &[T; 4], d: &[T; 4], limits: &RotorLimits<T>) -> T {
+    let mut s = T::one();
+    for i in 0..4 {
+        let room = if d[i] > T::zero() {
+            (limits.f_max_n - base[i]) / d[i]
+        } else if d[i] < T::zero() {
+            (limits.f_min_n - base[i]) / d[i]
+        } else {
+            continue;
+        };
+        s = s.min(room.max(T::zero()));
+    }
+    s
+}

@@ -49,7 +49,7 @@ fn run<T: quadctl_core::Real>(steps: usize) -> usize {
                 z_d_m: c(1.0),
             },
         };
-        let (cmd, _) = ctl.step(&input, c(1e-3)).unwrap();
+        let cmd = ctl.step(&input, c(1e-3)).unwrap().command;
         sum += cmd.thrust_n;
     }
     assert!(sum.is_finite());

@@ -96,12 +96,21 @@ pub struct Metrics {
     pub rotor_lp_range_settled_n: [f64; 2],
     pub time_negative_thrust_s: f64,
     pub time_below_ground_s: f64,
+    /// Time the actuator model spent saturated (s).
+    pub time_saturated_s: f64,
     pub nhat_max_abs: [f64; 3],
     pub nhat_max_abs_window: [f64; 3],
     pub tv_tau_per_s_window: [f64; 3],
     pub tv_u_per_s_window: f64,
     /// Sign changes per second of `sgn(e_v + e_f)` (axes 1–3) and `sgn(e_z + e_fz)` in the window.
     pub switch_rate_hz_window: [f64; 4],
+    /// High-frequency power of τ_i in the window: mean square of `τ_i − τ_i,lp`, i.e. of what the
+    /// zero-phase low-pass at `sim.lowpass_hz` removes ((N·m)²).
+    pub tau_hf_power_window_nm2: [f64; 3],
+    /// The same for u (N²).
+    pub u_hf_power_window_n2: f64,
+    /// Largest horizontal distance from the start (m); 0 for the altitude-only plant.
+    pub xy_drift_max_m: f64,
 }
 
 fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
@@ -219,11 +228,22 @@ pub fn metrics(
         rotor_lp_range_settled_n: rotors(&f_lp, &mut settled.iter().copied()),
         time_negative_thrust_s: stats.steps_negative_thrust as f64 * stats.step_s,
         time_below_ground_s: stats.steps_below_ground as f64 * stats.step_s,
+        time_saturated_s: stats.steps_saturated as f64 * stats.step_s,
         nhat_max_abs: core::array::from_fn(|k| max_abs(nhat[k].iter().copied())),
         nhat_max_abs_window: core::array::from_fn(|k| max_abs(win.iter().map(|&i| nhat[k][i]))),
         tv_tau_per_s_window: core::array::from_fn(|k| per_s(stats.tv_tau[k])),
         tv_u_per_s_window: per_s(stats.tv_u),
         switch_rate_hz_window: core::array::from_fn(|k| per_s(stats.switches[k] as f64)),
+        tau_hf_power_window_nm2: core::array::from_fn(|k| {
+            rms(&|i| tau[k][i] - tau_lp[k][i]).powi(2)
+        }),
+        u_hf_power_window_n2: rms(&|i| u[i] - u_lp[i]).powi(2),
+        xy_drift_max_m: {
+            let (x, y) = (ts.get("x"), ts.get("y"));
+            (0..n)
+                .map(|i| (x[i] - x[0]).hypot(y[i] - y[0]))
+                .fold(0.0, f64::max)
+        },
     }
 }
 

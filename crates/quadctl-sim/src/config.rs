@@ -3,9 +3,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::actuators::ActuatorConfig;
 use crate::disturbance::Disturbances;
-use crate::plant::DampingSign;
+use crate::plant::{DampingSign, PlantModel};
 use crate::reference::{AltitudeRef, AttitudeRef};
+use crate::sensors::SensorConfig;
 
 /// A complete, self-describing scenario: plant, initial state, references, disturbances,
 /// controller and integration settings.
@@ -25,6 +27,12 @@ pub struct Scenario {
     pub reference: ReferenceConfig,
     pub disturbance: Disturbances,
     pub controller: ControllerConfig,
+    /// What the controller measures (default: exact, as in the paper).
+    #[serde(default, skip_serializing_if = "SensorConfig::is_ideal")]
+    pub sensors: SensorConfig,
+    /// Rotor limits and motor lag (default: ideal, as in the paper).
+    #[serde(default, skip_serializing_if = "ActuatorConfig::is_default")]
+    pub actuators: ActuatorConfig,
     pub sim: SimConfig,
     #[serde(default)]
     pub metrics: MetricsConfig,
@@ -48,6 +56,9 @@ pub struct PlantConfig {
     /// Sign of `N(ω)` in (1): `paper` (+N, R12) or `dissipative` (−N).
     #[serde(default = "default_damping_sign")]
     pub damping_sign: DampingSign,
+    /// `altitude` (the paper's scope) or `six-dof` (thrust along body z also moves x, y).
+    #[serde(default = "default_model")]
+    pub model: PlantModel,
     /// `l` of (94) (m). Paper: 0.2.
     pub arm_m: f64,
     /// `c` of (94) (N·m/N). Paper: 0.25.
@@ -59,6 +70,9 @@ fn default_gravity() -> f64 {
 }
 fn default_damping_sign() -> DampingSign {
     DampingSign::Paper
+}
+fn default_model() -> PlantModel {
+    PlantModel::Altitude
 }
 
 /// Initial plant state (88), R8, R13.
@@ -75,6 +89,9 @@ pub struct InitialConfig {
     /// `ż(0)` (m/s). R8: 0.
     #[serde(default)]
     pub zdot_m_s: f64,
+    /// Horizontal position `[x, y]` (m) at t = 0 (6-DOF plant).
+    #[serde(default)]
+    pub xy_m: [f64; 2],
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -145,6 +162,36 @@ pub enum FilterInitConfig {
     RfZero,
 }
 
+/// How the controller runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModeConfig {
+    /// Part of the joint RK4 of the closed loop (the paper's idealised continuous-time loop).
+    Continuous,
+    /// A discrete-time system at `rate_hz`: sampled measurement, ZOH command, its own states
+    /// advanced by one RK4 step per tick with the measurement held.
+    Sampled,
+}
+
+/// What replaces `sgn(·)` in (39) or (79).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SwitchConfig {
+    /// `sgn(s)` (the paper), held per step.
+    Sign,
+    /// `sat(s/φ)`.
+    Saturation { phi: f64 },
+    /// `tanh(s/φ)`.
+    Tanh { phi: f64 },
+}
+
+fn default_switch() -> SwitchConfig {
+    SwitchConfig::Sign
+}
+fn default_mode() -> ModeConfig {
+    ModeConfig::Continuous
+}
+
 /// Gains of (93) and the options quadctl adds. See `quadctl_core::ofb::Xian2015Params`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -172,6 +219,18 @@ pub struct Xian2015Config {
     /// `false`: the NN term is removed (ablation).
     #[serde(default = "yes")]
     pub nn_enabled: bool,
+    /// `continuous` (default, the paper) or `sampled` at `rate_hz`.
+    #[serde(default = "default_mode")]
+    pub mode: ModeConfig,
+    /// Controller rate in `sampled` mode (Hz); `sim.step_s` must divide its period.
+    #[serde(default)]
+    pub rate_hz: f64,
+    /// Switching element of (39). Default `sign`.
+    #[serde(default = "default_switch")]
+    pub attitude_switch: SwitchConfig,
+    /// Switching element of (79). Default `sign`.
+    #[serde(default = "default_switch")]
+    pub altitude_switch: SwitchConfig,
     /// Smallest `|e0|` before the barrier of (29)/(39) is declared singular.
     #[serde(default = "default_e0_min")]
     pub guard_e0_min: f64,

@@ -6,6 +6,7 @@
 //! validation, the embedded presets, and the metrics of a run. No file I/O: the report crate and
 //! the CLI write files.
 
+pub mod actuators;
 pub mod analysis;
 pub mod config;
 pub mod disturbance;
@@ -16,6 +17,8 @@ pub mod record;
 pub mod reference;
 pub mod runner;
 pub mod scenario;
+pub mod sensors;
+pub mod sweep;
 
 pub use config::Scenario;
 pub use error::{ConfigError, SimError, SimErrorKind};

@@ -13,6 +13,17 @@ pub enum DampingSign {
     Dissipative,
 }
 
+/// Which translational dynamics the plant carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantModel {
+    /// The paper's scope (1): attitude and altitude only; x and y stay at their initial values.
+    Altitude,
+    /// Full 6-DOF: thrust along the body z axis drives x, y and z; the lateral drift that the
+    /// paper's attitude + altitude scope leaves uncontrolled becomes visible.
+    SixDof,
+}
+
 /// Physical parameters of (1), SI units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantParams {
@@ -27,15 +38,19 @@ pub struct PlantParams {
     /// `g1…g6` of (87) (N·m·s/rad). Paper: 0.065 each.
     pub damping_g: [f64; 6],
     pub damping_sign: DampingSign,
+    pub model: PlantModel,
 }
 
-/// Plant state: attitude `q`, body rate `ω` (rad/s), altitude `z` (m, up) and `ż` (m/s).
+/// Plant state: attitude `q`, body rate `ω` (rad/s), altitude `z` (m, up) and `ż` (m/s), and the
+/// horizontal position and velocity (inertial x, y; constant with [`PlantModel::Altitude`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantState {
     pub q: Quat<f64>,
     pub omega_rad_s: Vector3<f64>,
     pub z_m: f64,
     pub zdot_m_s: f64,
+    pub xy_m: [f64; 2],
+    pub xy_dot_m_s: [f64; 2],
 }
 
 impl OdeState<f64> for PlantState {
@@ -46,6 +61,11 @@ impl OdeState<f64> for PlantState {
             omega_rad_s: self.omega_rad_s + d.omega_rad_s * k,
             z_m: self.z_m + k * d.z_m,
             zdot_m_s: self.zdot_m_s + k * d.zdot_m_s,
+            xy_m: [self.xy_m[0] + k * d.xy_m[0], self.xy_m[1] + k * d.xy_m[1]],
+            xy_dot_m_s: [
+                self.xy_dot_m_s[0] + k * d.xy_dot_m_s[0],
+                self.xy_dot_m_s[1] + k * d.xy_dot_m_s[1],
+            ],
         }
     }
 }
@@ -59,6 +79,11 @@ impl PlantState {
             .all(|v| v.is_finite())
             && self.z_m.is_finite()
             && self.zdot_m_s.is_finite()
+            && self
+                .xy_m
+                .iter()
+                .chain(&self.xy_dot_m_s)
+                .all(|v| v.is_finite())
     }
 }
 
@@ -84,6 +109,9 @@ impl Plant {
 
     /// The right-hand side of (1) and (4):
     /// `q̇ = ½B(q)ω`, `J ω̇ = S(Jω)ω ± N(ω) + τ + τ_d`, `m z̈ = −k_z ż − m g + cosθcosφ u + d_z`.
+    /// With [`PlantModel::SixDof`] also `m ẍ = b3,x u − k_z ẋ`, `m ÿ = b3,y u − k_z ẏ`, where
+    /// `b3 = R(q)ᵀ e3` is the body z axis in inertial coordinates (its z component is the tilt
+    /// factor, so z is the same in both models); the paper gives no lateral drag, `k_z` is reused.
     #[inline]
     pub fn derivative(
         &self,
@@ -104,11 +132,25 @@ impl Plant {
             + x.q.tilt_factor() * cmd.thrust_n
             + d.force_z_n)
             / p.mass_kg;
+        let (xy_m, xy_dot_m_s) = match p.model {
+            PlantModel::Altitude => ([0.0; 2], [0.0; 2]),
+            PlantModel::SixDof => {
+                // Third row of R(q) (inertial → body) = body z axis in inertial coordinates.
+                let (q0, q1, q2, q3) = (x.q.w, x.q.v.x, x.q.v.y, x.q.v.z);
+                let b3 = [2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1)];
+                let acc = |i: usize| {
+                    (b3[i] * cmd.thrust_n - p.kz_n_s_per_m * x.xy_dot_m_s[i]) / p.mass_kg
+                };
+                (x.xy_dot_m_s, [acc(0), acc(1)])
+            }
+        };
         PlantState {
             q: x.q.kinematics(w),
             omega_rad_s: moment.component_div(&p.inertia_kg_m2),
             z_m: x.zdot_m_s,
             zdot_m_s: zddot,
+            xy_m,
+            xy_dot_m_s,
         }
     }
 }

@@ -5,11 +5,76 @@ use crate::runner::{Observer, StepView};
 /// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with
 /// users' scripts (`timeseries.csv`): add, don't rename.
 pub const COLUMNS: &[&str] = &[
-    "t", "q0", "q1", "q2", "q3", "qd0", "qd1", "qd2", "qd3", "e0", "ev1", "ev2", "ev3", "w1", "w2",
-    "w3", "z", "z_d", "e_z", "tau1", "tau2", "tau3", "u", "f1", "f2", "f3", "f4", "nhat1", "nhat2",
-    "nhat3", "roll", "pitch", "yaw", "zdot", "zdot_d", "wd1", "wd2", "wd3", "u_eq", "tilt", "ef1",
-    "ef2", "ef3", "rf1", "rf2", "rf3", "efz", "rfz", "sgn1", "sgn2", "sgn3", "sgnz", "taud1",
-    "taud2", "taud3", "dz",
+    "t",
+    "q0",
+    "q1",
+    "q2",
+    "q3",
+    "qd0",
+    "qd1",
+    "qd2",
+    "qd3",
+    "e0",
+    "ev1",
+    "ev2",
+    "ev3",
+    "w1",
+    "w2",
+    "w3",
+    "z",
+    "z_d",
+    "e_z",
+    "tau1",
+    "tau2",
+    "tau3",
+    "u",
+    "f1",
+    "f2",
+    "f3",
+    "f4",
+    "nhat1",
+    "nhat2",
+    "nhat3",
+    "roll",
+    "pitch",
+    "yaw",
+    "zdot",
+    "zdot_d",
+    "wd1",
+    "wd2",
+    "wd3",
+    "u_eq",
+    "tilt",
+    "ef1",
+    "ef2",
+    "ef3",
+    "rf1",
+    "rf2",
+    "rf3",
+    "efz",
+    "rfz",
+    "sgn1",
+    "sgn2",
+    "sgn3",
+    "sgnz",
+    "taud1",
+    "taud2",
+    "taud3",
+    "dz",
+    "f1_cmd",
+    "f2_cmd",
+    "f3_cmd",
+    "f4_cmd",
+    "saturated",
+    "qm0",
+    "qm1",
+    "qm2",
+    "qm3",
+    "z_meas",
+    "x",
+    "y",
+    "xdot",
+    "ydot",
 ];
 
 /// A columnar table of `f64` columns of equal length.
@@ -92,7 +157,9 @@ impl Observer for Recorder {
         let d = v.diag;
         let eul = p.q.euler();
         let c = v.state.ctrl;
-        let row: [f64; 56] = [
+        let m = &v.input.meas;
+        // The array type ties the row to COLUMNS at compile time.
+        let row: [f64; COLUMNS.len()] = [
             v.t_s,
             p.q.w,
             p.q.v.x,
@@ -149,8 +216,21 @@ impl Observer for Recorder {
             v.disturbance.torque_nm.y,
             v.disturbance.torque_nm.z,
             v.disturbance.force_z_n,
+            v.rotor_cmd_n[0],
+            v.rotor_cmd_n[1],
+            v.rotor_cmd_n[2],
+            v.rotor_cmd_n[3],
+            f64::from(u8::from(v.saturated)),
+            m.q.w,
+            m.q.v.x,
+            m.q.v.y,
+            m.q.v.z,
+            m.z_m,
+            p.xy_m[0],
+            p.xy_m[1],
+            p.xy_dot_m_s[0],
+            p.xy_dot_m_s[1],
         ];
-        debug_assert_eq!(row.len(), COLUMNS.len());
         for (col, x) in self.series.cols.iter_mut().zip(row) {
             col.push(x);
         }
@@ -173,6 +253,8 @@ pub struct FullRateStats {
     /// Steps (whole run) with any rotor thrust < 0, and with z < 0.
     pub steps_negative_thrust: u64,
     pub steps_below_ground: u64,
+    /// Steps (whole run) in which the actuator model saturated the command.
+    pub steps_saturated: u64,
     prev: Option<([f64; 3], f64, [f64; 4])>,
 }
 
@@ -190,6 +272,9 @@ impl Observer for FullRateStats {
     fn observe(&mut self, v: &StepView<'_>) {
         if v.rotor_n.iter().any(|f| *f < 0.0) {
             self.steps_negative_thrust += 1;
+        }
+        if v.saturated {
+            self.steps_saturated += 1;
         }
         if v.state.plant.z_m < 0.0 {
             self.steps_below_ground += 1;

@@ -1,10 +1,16 @@
-//! The closed-loop runner: fixed-step classical RK4 on the joint state (plant, `q_d`, controller),
-//! exactly as the errata file prescribes:
+//! The closed-loop runner: fixed-step classical RK4 on the joint state (plant, `q_d`, controller,
+//! motors), exactly as the errata file prescribes for the continuous-time loop:
 //!
 //! * `sgn(·)` terms are evaluated once at the start of each step and held over its four stages
 //!   (a `1/h` Hz switching element); every other term is evaluated at each stage;
 //! * `q` and `q_d` are renormalised after each step;
 //! * the command logged at a step is the stage-1 command, the one that was integrated.
+//!
+//! In sampled-data mode ([`Mode::Sampled`]) the controller instead runs as a discrete-time
+//! system (`quadctl_core::Sampled`): every `steps_per_tick` plant steps it reads the (sampled,
+//! possibly delayed and noisy) measurement, emits a command that is held (ZOH) and advances its
+//! own states over the period by one RK4 step with that measurement held; the plant, `q_d` and
+//! the motors are integrated by RK4 at the plant step in between.
 //!
 //! The runner owns cadence and stop reasons; what is kept of a run is decided by an
 //! [`Observer`] (argmin's Executor/Observer split). A guard that trips stops the run with a
@@ -12,25 +18,27 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
+use nalgebra::{SMatrix, Vector3};
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::{OdeState, rk4_combine};
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
 };
-use quadctl_core::{Command, QuadMixer, Quat};
+use quadctl_core::{Command, QuadMixer, Quat, Sampled};
 
+use crate::actuators::Actuators;
 use crate::disturbance::Disturbances;
 use crate::error::{SimError, SimErrorKind, Which};
 use crate::plant::{DisturbanceValue, Plant, PlantState};
 use crate::reference::{
     AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference,
 };
+use crate::sensors::{NoiseDraw, SensorConfig, Sensors};
 
 /// Step size, horizon and the runner's own guards.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepParams {
-    /// Fixed RK4 step `h` (s). Errata default 1e-4: residual steady errors are O(h).
+    /// Fixed RK4 step `h` of the plant (s). Errata default 1e-4: residual steady errors are O(h).
     pub step_s: f64,
     /// Simulated horizon (s). Paper: 20.
     pub t_final_s: f64,
@@ -39,13 +47,25 @@ pub struct StepParams {
     pub norm_drift_tol: f64,
 }
 
+/// How the controller is run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Inside the joint RK4 (the paper's continuous-time loop).
+    Continuous,
+    /// A discrete-time controller ticking every `steps_per_tick` plant steps.
+    Sampled { steps_per_tick: u64 },
+}
+
 /// The joint closed-loop state integrated by RK4.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointState {
     pub plant: PlantState,
     /// `q_d` propagated with (7).
     pub q_d: Quat<f64>,
+    /// Controller state (integrated here in continuous mode; the last tick's in sampled mode).
     pub ctrl: OfbState<f64>,
+    /// Rotor thrusts produced by lagging motors (N); unused without motor lag.
+    pub motors_n: [f64; 4],
 }
 
 impl OdeState<f64> for JointState {
@@ -55,6 +75,7 @@ impl OdeState<f64> for JointState {
             plant: self.plant.add_scaled(k, &d.plant),
             q_d: self.q_d.add_scaled(k, &d.q_d),
             ctrl: self.ctrl.add_scaled(k, &d.ctrl),
+            motors_n: core::array::from_fn(|i| self.motors_n[i] + k * d.motors_n[i]),
         }
     }
 }
@@ -65,12 +86,18 @@ pub struct StepView<'a> {
     pub k: u64,
     pub t_s: f64,
     pub state: &'a JointState,
+    /// What the controller was given (in sampled mode: at the last tick).
     pub input: &'a OfbInput<f64>,
     pub hold: &'a SwitchHold<f64>,
     pub command: &'a Command<f64>,
     pub diag: &'a OfbDiag<f64>,
-    /// Rotor thrusts of (94)/R11 for `command` (N), unconstrained.
+    /// Rotor thrusts produced (N): the motors' state with lag, else the (limited) commanded
+    /// thrusts; unconstrained (94)/R11 for ideal actuators.
     pub rotor_n: [f64; 4],
+    /// Rotor thrusts commanded after the saturation policy (N).
+    pub rotor_cmd_n: [f64; 4],
+    /// Whether the command was saturated.
+    pub saturated: bool,
     pub disturbance: &'a DisturbanceValue,
     pub altitude_ref: &'a AltitudeSample,
     pub omega_d_rad_s: &'a Vector3<f64>,
@@ -119,11 +146,16 @@ pub struct Simulation {
     pub plant: Plant,
     pub controller: Xian2015Ofb<f64>,
     pub mixer: QuadMixer<f64>,
+    pub actuators: Actuators,
     pub attitude_ref: AttitudeRef,
     pub altitude_ref: AltitudeRef,
     pub disturbances: Disturbances,
     pub initial: PlantState,
     pub step: StepParams,
+    pub mode: Mode,
+    pub sensors: SensorConfig,
+    /// Seed of the sensor noise stream.
+    pub seed: u64,
 }
 
 /// Everything that depends on time alone. RK4 evaluates it at three distinct times per step
@@ -134,6 +166,35 @@ struct Exogenous {
     omega_d_dot: Vector3<f64>,
     alt: AltitudeSample,
     dist: DisturbanceValue,
+}
+
+/// The control law's contribution to one stage.
+enum Law<'a> {
+    /// Evaluate the controller at the stage (continuous mode), with the step's held terms and
+    /// the step's noise draw.
+    Continuous {
+        hold: &'a SwitchHold<f64>,
+        noise: &'a NoiseDraw,
+    },
+    /// A command held since the last tick, with its commanded rotor thrusts.
+    Held {
+        command: &'a Command<f64>,
+        rotor_cmd_n: &'a [f64; 4],
+    },
+}
+
+/// One tick of the sampled paper controller.
+type OfbTick = quadctl_core::Tick<f64, OfbDiag<f64>, SwitchHold<f64>>;
+
+fn zero_ctrl() -> OfbState<f64> {
+    OfbState {
+        e_f: Vector3::zeros(),
+        p: Vector3::zeros(),
+        xi2: Vector3::zeros(),
+        w_hat: SMatrix::zeros(),
+        e_fz: 0.0,
+        p_z: 0.0,
+    }
 }
 
 impl Simulation {
@@ -148,14 +209,12 @@ impl Simulation {
         }
     }
 
-    /// What the controller is given: attitude and altitude of the plant, the reference. No ω, no ż.
+    /// What the controller is given: a measurement of attitude and altitude, the reference.
+    /// No ω, no ż.
     #[inline]
-    fn input(ex: &Exogenous, plant: &PlantState, q_d: &Quat<f64>) -> OfbInput<f64> {
+    fn input(ex: &Exogenous, meas: OutputMeasurement<f64>, q_d: &Quat<f64>) -> OfbInput<f64> {
         OfbInput {
-            meas: OutputMeasurement {
-                q: plant.q,
-                z_m: plant.z_m,
-            },
+            meas,
             reference: TrackingReference {
                 q_d: *q_d,
                 omega_d_rad_s: ex.omega_d,
@@ -166,17 +225,67 @@ impl Simulation {
     }
 
     #[inline]
+    fn measure(sensors: &Sensors, plant: &PlantState, noise: &NoiseDraw) -> OutputMeasurement<f64> {
+        sensors.corrupt(&plant.q, plant.z_m, noise)
+    }
+
+    /// Derivative of the joint state at one stage, given the controller's command and state
+    /// derivative, and the commanded rotor thrusts when the actuators are not ideal.
+    #[inline]
     fn derivative(
         &self,
         x: &JointState,
         ex: &Exogenous,
         cmd: &Command<f64>,
+        rotor_cmd_n: Option<&[f64; 4]>,
         dctrl: OfbState<f64>,
     ) -> JointState {
+        let a = &self.actuators;
+        let (wrench, motors_n) = match rotor_cmd_n {
+            None => (*cmd, [0.0; 4]),
+            Some(f_cmd) if a.time_constant_s > 0.0 => {
+                (self.mixer.wrench(&x.motors_n), a.rate(&x.motors_n, f_cmd))
+            }
+            Some(f_cmd) => (self.mixer.wrench(f_cmd), [0.0; 4]),
+        };
         JointState {
-            plant: self.plant.derivative(&x.plant, cmd, &ex.dist),
+            plant: self.plant.derivative(&x.plant, &wrench, &ex.dist),
             q_d: x.q_d.kinematics(&ex.omega_d),
             ctrl: dctrl,
+            motors_n,
+        }
+    }
+
+    /// One stage: the command and state derivative of the law, then the joint derivative.
+    #[inline]
+    fn stage(
+        &self,
+        sensors: &Sensors,
+        law: &Law<'_>,
+        t: f64,
+        ex: &Exogenous,
+        x: &JointState,
+    ) -> Result<JointState, SimError> {
+        match law {
+            Law::Continuous { hold, noise } => {
+                let input = Self::input(ex, Self::measure(sensors, &x.plant, noise), &x.q_d);
+                let e = self
+                    .controller
+                    .eval(&x.ctrl, &input, hold)
+                    .map_err(|e| SimError {
+                        t_s: t,
+                        kind: e.into(),
+                    })?;
+                let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&e.command).0);
+                Ok(self.derivative(x, ex, &e.command, f.as_ref(), e.derivative))
+            }
+            Law::Held {
+                command,
+                rotor_cmd_n,
+            } => {
+                let f = (!self.actuators.is_ideal()).then_some(*rotor_cmd_n);
+                Ok(self.derivative(x, ex, command, f, zero_ctrl()))
+            }
         }
     }
 
@@ -196,36 +305,76 @@ impl Simulation {
             error: Some(SimError { t_s, kind }),
             integrate_seconds: start.elapsed().as_secs_f64(),
         };
-
+        let ctl = &self.controller;
+        let mut sensors = Sensors::new(&self.sensors, self.seed);
         let q_d0 = self.attitude_ref.q_d0();
         let plant0 = PlantState {
             q: self.initial.q.normalized().unwrap_or(self.initial.q),
             ..self.initial
         };
         let mut ex0 = self.exogenous(0.0);
-        let ctrl0 = match self
-            .controller
-            .initial_state(&Self::input(&ex0, &plant0, &q_d0))
-        {
-            Ok(c) => c,
-            Err(e) => return fail(0.0, e.into(), 0),
-        };
         let mut x = JointState {
             plant: plant0,
             q_d: q_d0,
-            ctrl: ctrl0,
+            ctrl: zero_ctrl(),
+            motors_n: [0.0; 4],
         };
-        let ctl = &self.controller;
+
+        // Sampled mode keeps the controller, its last input and its held output here.
+        let mut sampled = Sampled::new(*ctl);
+        let mut held: Option<(OfbInput<f64>, OfbTick)> = None;
+        // The noise of step 0, drawn here so that the initial state sees the same measurement.
+        let mut noise0 = Some(sensors.draw());
+        if self.mode == Mode::Continuous {
+            let input = Self::input(
+                &ex0,
+                Self::measure(&sensors, &plant0, noise0.as_ref().expect("set")),
+                &q_d0,
+            );
+            x.ctrl = match ctl.initial_state(&input) {
+                Ok(c) => c,
+                Err(e) => return fail(0.0, e.into(), 0),
+            };
+        }
+        let mut first = true;
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
-            let in1 = Self::input(&ex0, &x.plant, &x.q_d);
-            let hold = ctl.hold(&x.ctrl, &in1);
-            let e1 = match ctl.eval(&x.ctrl, &in1, &hold) {
-                Ok(e) => e,
-                Err(e) => return fail(t, e.into(), k),
+            // ---- the law at the start of the step ----
+            let noise;
+            let (input, command, diag, hold, dctrl) = match self.mode {
+                Mode::Continuous => {
+                    noise = noise0.take().unwrap_or_else(|| sensors.draw());
+                    let input =
+                        Self::input(&ex0, Self::measure(&sensors, &x.plant, &noise), &x.q_d);
+                    let hold = ctl.hold(&x.ctrl, &input);
+                    match ctl.eval(&x.ctrl, &input, &hold) {
+                        Ok(e) => (input, e.command, e.diag, hold, e.derivative),
+                        Err(e) => return fail(t, e.into(), k),
+                    }
+                }
+                Mode::Sampled { steps_per_tick } => {
+                    noise = NoiseDraw::default();
+                    if k % steps_per_tick == 0 {
+                        let meas = sensors.at_tick(t, &x.plant.q, x.plant.z_m);
+                        let input = Self::input(&ex0, meas, &x.q_d);
+                        let tick = match sampled.step(&input, steps_per_tick as f64 * h) {
+                            Ok(v) => v,
+                            Err(e) => return fail(t, e.into(), k),
+                        };
+                        held = Some((input, tick));
+                    }
+                    let (input, tick) = held.expect("ticked at k = 0");
+                    (input, tick.command, tick.diag, tick.hold, zero_ctrl())
+                }
             };
-            let e0 = e1.diag.e_q.w;
+            let (rotor_cmd_n, saturated) = self.actuators.command(&command);
+            if first {
+                // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
+                x.motors_n = rotor_cmd_n;
+                first = false;
+            }
+            let e0 = diag.e_q.w;
             if let Some(prev) = e0_prev
                 && prev * e0 < 0.0
             {
@@ -239,15 +388,22 @@ impl Simulation {
                 );
             }
             e0_prev = Some(e0);
+            let rotor_n = if self.actuators.time_constant_s > 0.0 {
+                x.motors_n
+            } else {
+                rotor_cmd_n
+            };
             obs.observe(&StepView {
                 k,
                 t_s: t,
                 state: &x,
-                input: &in1,
+                input: &input,
                 hold: &hold,
-                command: &e1.command,
-                diag: &e1.diag,
-                rotor_n: self.mixer.allocate(&e1.command),
+                command: &command,
+                diag: &diag,
+                rotor_n,
+                rotor_cmd_n,
+                saturated,
                 disturbance: &ex0.dist,
                 altitude_ref: &ex0.alt,
                 omega_d_rad_s: &ex0.omega_d,
@@ -255,21 +411,38 @@ impl Simulation {
             if k == n {
                 break;
             }
-            let k1 = self.derivative(&x, &ex0, &e1.command, e1.derivative);
+
+            // ---- RK4 over [t, t + h] ----
+            let law = match self.mode {
+                Mode::Continuous => Law::Continuous {
+                    hold: &hold,
+                    noise: &noise,
+                },
+                Mode::Sampled { .. } => Law::Held {
+                    command: &command,
+                    rotor_cmd_n: &rotor_cmd_n,
+                },
+            };
+            let ideal = self.actuators.is_ideal();
+            let k1 = self.derivative(&x, &ex0, &command, (!ideal).then_some(&rotor_cmd_n), dctrl);
             let t_next = (k + 1) as f64 * h;
             let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
-            let stage = |tk: f64, ex: &Exogenous, xk: JointState| -> Result<JointState, SimError> {
-                let input = Self::input(ex, &xk.plant, &xk.q_d);
-                let e = ctl.eval(&xk.ctrl, &input, &hold).map_err(|e| SimError {
-                    t_s: tk,
-                    kind: e.into(),
-                })?;
-                Ok(self.derivative(&xk, ex, &e.command, e.derivative))
-            };
             let res = (|| {
-                let k2 = stage(t + 0.5 * h, &ex_half, x.add_scaled(0.5 * h, &k1))?;
-                let k3 = stage(t + 0.5 * h, &ex_half, x.add_scaled(0.5 * h, &k2))?;
-                let k4 = stage(t_next, &ex1, x.add_scaled(h, &k3))?;
+                let k2 = self.stage(
+                    &sensors,
+                    &law,
+                    t + 0.5 * h,
+                    &ex_half,
+                    &x.add_scaled(0.5 * h, &k1),
+                )?;
+                let k3 = self.stage(
+                    &sensors,
+                    &law,
+                    t + 0.5 * h,
+                    &ex_half,
+                    &x.add_scaled(0.5 * h, &k2),
+                )?;
+                let k4 = self.stage(&sensors, &law, t_next, &ex1, &x.add_scaled(h, &k3))?;
                 Ok::<_, SimError>(rk4_combine(&x, h, [&k1, &k2, &k3, &k4]))
             })();
             let mut xn = match res {
@@ -294,6 +467,10 @@ impl Simulation {
                     );
                 }
                 *q = q.scale(1.0 / nrm);
+            }
+            if self.mode != Mode::Continuous {
+                // The controller's state lives in `sampled`; show the latest tick's.
+                xn.ctrl = sampled.state().copied().unwrap_or(xn.ctrl);
             }
             x = xn;
             ex0 = ex1;

@@ -5,15 +5,18 @@ use quadctl_core::ofb::{
     AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params,
 };
 use quadctl_core::quat::attitude_error;
-use quadctl_core::{QuadMixer, Quat};
+use quadctl_core::{QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching};
 use rand::{RngExt, SeedableRng};
 
-use crate::config::{ControllerConfig, FilterInitConfig, Scenario, VbarConfig};
+use crate::actuators::{Actuators, SaturationConfig};
+use crate::config::{
+    ControllerConfig, FilterInitConfig, ModeConfig, Scenario, SwitchConfig, VbarConfig,
+};
 use crate::disturbance::Signal;
 use crate::error::ConfigError;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
-use crate::runner::{Simulation, StepParams};
+use crate::runner::{Mode, Simulation, StepParams};
 
 /// The nominal gravity the controller's feed-forward `m̂ g` uses (m/s²).
 pub const NOMINAL_G_M_S2: f64 = 9.81;
@@ -245,6 +248,7 @@ impl Scenario {
             ));
         }
         pos("sim.norm_drift_tol", s.norm_drift_tol)?;
+        self.validate_realism()?;
 
         let m = &self.metrics;
         let [a, b] = m.steady_window_s;
@@ -257,6 +261,137 @@ impl Scenario {
         }
         nonneg("metrics.settle_after_s", m.settle_after_s)?;
         nonneg("metrics.omega_after_s", m.omega_after_s)?;
+        Ok(())
+    }
+
+    /// Sampled-data mode, switching options, sensors and actuators (issue #3).
+    fn validate_realism(&self) -> Result<(), ConfigError> {
+        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
+        for (f, sw) in [
+            ("controller.attitude_switch.phi", c.attitude_switch),
+            ("controller.altitude_switch.phi", c.altitude_switch),
+        ] {
+            if let SwitchConfig::Saturation { phi } | SwitchConfig::Tanh { phi } = sw
+                && !(phi > 0.0 && phi.is_finite())
+            {
+                return Err(ConfigError::invalid(
+                    f,
+                    phi,
+                    "boundary-layer width must be positive and finite",
+                ));
+            }
+        }
+        let sampled = c.mode == ModeConfig::Sampled;
+        if sampled {
+            if !(c.rate_hz > 0.0 && c.rate_hz.is_finite()) {
+                return Err(ConfigError::invalid(
+                    "controller.rate_hz",
+                    c.rate_hz,
+                    "must be positive and finite in sampled mode",
+                ));
+            }
+            let m = 1.0 / (c.rate_hz * self.sim.step_s);
+            if m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0) {
+                return Err(ConfigError::invalid(
+                    "sim.step_s",
+                    self.sim.step_s,
+                    format!(
+                        "the plant step must divide the controller period 1/controller.rate_hz = {} s into whole steps",
+                        1.0 / c.rate_hz
+                    ),
+                ));
+            }
+        } else if c.rate_hz != 0.0 {
+            return Err(ConfigError::invalid(
+                "controller.rate_hz",
+                c.rate_hz,
+                "only meaningful with controller.mode = \"sampled\"",
+            ));
+        }
+        let sn = &self.sensors;
+        let nonneg = |f: &str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    f,
+                    v,
+                    "must be finite and non-negative",
+                ))
+            }
+        };
+        nonneg("sensors.rate_hz", sn.rate_hz)?;
+        nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
+        nonneg("sensors.attitude_quantum", sn.attitude_quantum)?;
+        nonneg("sensors.altitude_noise_m", sn.altitude_noise_m)?;
+        nonneg("sensors.altitude_quantum_m", sn.altitude_quantum_m)?;
+        for (i, v) in sn.attitude_bias_deg.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ConfigError::invalid(
+                    format!("sensors.attitude_bias_deg[{i}]"),
+                    v,
+                    "must be finite",
+                ));
+            }
+        }
+        if !sn.altitude_bias_m.is_finite() {
+            return Err(ConfigError::invalid(
+                "sensors.altitude_bias_m",
+                sn.altitude_bias_m,
+                "must be finite",
+            ));
+        }
+        if !sampled && sn.rate_hz > 0.0 {
+            return Err(ConfigError::invalid(
+                "sensors.rate_hz",
+                sn.rate_hz,
+                "a sensor rate needs controller.mode = \"sampled\"",
+            ));
+        }
+        if !sampled && sn.latency_ticks > 0 {
+            return Err(ConfigError::invalid(
+                "sensors.latency_ticks",
+                sn.latency_ticks,
+                "latency in controller ticks needs controller.mode = \"sampled\"",
+            ));
+        }
+        let a = &self.actuators;
+        if let Some([lo, hi]) = a.thrust_limits_n {
+            if !(lo >= 0.0 && lo.is_finite()) {
+                return Err(ConfigError::invalid(
+                    "actuators.thrust_limits_n[0]",
+                    lo,
+                    "f_min must be finite and ≥ 0 (rotors do not push)",
+                ));
+            }
+            if !(hi > lo && hi.is_finite()) {
+                return Err(ConfigError::invalid(
+                    "actuators.thrust_limits_n[1]",
+                    hi,
+                    format!("f_max must be finite and greater than f_min = {lo}"),
+                ));
+            }
+        }
+        nonneg("actuators.motor_time_constant_s", a.motor_time_constant_s)?;
+        if a.motor_time_constant_s > 0.0 && a.motor_time_constant_s < self.sim.step_s {
+            return Err(ConfigError::invalid(
+                "actuators.motor_time_constant_s",
+                a.motor_time_constant_s,
+                format!(
+                    "shorter than sim.step_s = {}: RK4 would be unstable; use 0 for an instantaneous motor",
+                    self.sim.step_s
+                ),
+            ));
+        }
+        for (i, v) in self.initial.xy_m.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ConfigError::invalid(
+                    format!("initial.xy_m[{i}]"),
+                    v,
+                    "must be finite",
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -343,6 +478,8 @@ impl Scenario {
                 FilterInitConfig::RfZero => AttitudeFilterInit::RfZero,
             },
             nn_enabled: c.nn_enabled,
+            attitude_switch: switching(c.attitude_switch),
+            altitude_switch: switching(c.altitude_switch),
             guards: Guards {
                 e0_min: c.guard_e0_min,
                 tilt_min: c.guard_tilt_min,
@@ -363,6 +500,7 @@ impl Scenario {
         let q0 = Quat::from_array(self.initial.q)
             .normalized()
             .expect("validated");
+        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
         Ok(Simulation {
             plant: Plant {
                 params: PlantParams {
@@ -372,10 +510,33 @@ impl Scenario {
                     gravity_m_s2: p.gravity_m_s2,
                     damping_g: p.damping_g,
                     damping_sign: p.damping_sign,
+                    model: p.model,
                 },
             },
             controller,
             mixer,
+            actuators: Actuators {
+                mixer,
+                limits: self.actuators.thrust_limits_n.map(|[lo, hi]| RotorLimits {
+                    f_min_n: lo,
+                    f_max_n: hi,
+                }),
+                policy: match self.actuators.saturation {
+                    SaturationConfig::Clip => SaturationPolicy::Clip,
+                    SaturationConfig::PreserveThrustRollPitch => {
+                        SaturationPolicy::PreserveThrustRollPitch
+                    }
+                },
+                time_constant_s: self.actuators.motor_time_constant_s,
+            },
+            mode: match c.mode {
+                ModeConfig::Continuous => Mode::Continuous,
+                ModeConfig::Sampled => Mode::Sampled {
+                    steps_per_tick: (1.0 / (c.rate_hz * self.sim.step_s)).round() as u64,
+                },
+            },
+            sensors: self.sensors,
+            seed: self.seed,
             attitude_ref: self.reference.attitude,
             altitude_ref: self.reference.altitude,
             disturbances: self.disturbance,
@@ -384,6 +545,8 @@ impl Scenario {
                 omega_rad_s: Vector3::from(self.initial.omega_rad_s),
                 z_m: self.initial.z_m,
                 zdot_m_s: self.initial.zdot_m_s,
+                xy_m: self.initial.xy_m,
+                xy_dot_m_s: [0.0; 2],
             },
             step: StepParams {
                 step_s: self.sim.step_s,
@@ -398,6 +561,14 @@ impl Scenario {
         (1.0 / (self.sim.record_rate_hz * self.sim.step_s))
             .round()
             .max(1.0) as u64
+    }
+}
+
+fn switching(c: SwitchConfig) -> Switching<f64> {
+    match c {
+        SwitchConfig::Sign => Switching::Sign,
+        SwitchConfig::Saturation { phi } => Switching::Saturation { phi },
+        SwitchConfig::Tanh { phi } => Switching::Tanh { phi },
     }
 }
 

@@ -85,7 +85,8 @@ impl<T: Real> OfbState<T> {
 }
 
 /// The discontinuous terms held over one integration step: `sgn(e_v + e_f)` of (39) and
-/// `sgn(e_z + e_fz)` of (79).
+/// `sgn(e_z + e_fz)` of (79). With a continuous [`Switching`](crate::Switching) the law uses
+/// the stage's own surface value instead; the held signs still count switchings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwitchHold<T> {
     pub attitude: Vector3<T>,
@@ -246,7 +247,9 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         };
 
         // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
-        let tau_eq = -p.k1.component_mul(&hold.attitude) + r_f * k2p1 - n_hat - barrier;
+        let s_att = e_v + x.e_f;
+        let sw = Vector3::from_fn(|i, _| p.attitude_switch.apply(s_att[i], hold.attitude[i]));
+        let tau_eq = -p.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
         let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<T>(2.0);
 
         // ---- altitude: filter (70), law (79), thrust (67) ----
@@ -255,7 +258,8 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         let r_fz = x.p_z - k2zp1 * e_z;
         let e_fz_dot = r_fz - x.e_fz;
         let p_z_dot = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
-        let u_eq = p.k1z_n * hold.altitude - k2zp1 * r_fz + e_z + p.gravity_ff_n;
+        let sw_z = p.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
+        let u_eq = p.k1z_n * sw_z - k2zp1 * r_fz + e_z + p.gravity_ff_n;
         let tilt = input.meas.q.tilt_factor();
         if !tilt.is_finite() || tilt < p.guards.tilt_min {
             return Err(ControlError::TiltSingular {

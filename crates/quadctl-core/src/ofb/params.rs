@@ -4,6 +4,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::error::ParamError;
 use crate::scalar::{Real, c, to_f64};
+use crate::switching::Switching;
 
 /// Number of NN inputs: `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ ∈ R¹¹` (erratum R4).
 pub const NN_INPUTS: usize = 11;
@@ -65,6 +66,10 @@ pub struct Xian2015Params<T: Real> {
     pub attitude_filter_init: AttitudeFilterInit,
     /// `false` removes the NN term (`n̂ ≡ 0`, `Ŵ` frozen): the ablation of what the NN buys.
     pub nn_enabled: bool,
+    /// What replaces `sgn(e_v + e_f)` in (39). Paper: `Sign`.
+    pub attitude_switch: Switching<T>,
+    /// What replaces `sgn(e_z + e_fz)` in (79). Paper: `Sign`.
+    pub altitude_switch: Switching<T>,
     pub guards: Guards<T>,
 }
 
@@ -86,6 +91,8 @@ impl<T: Real> Xian2015Params<T> {
             gravity_ff_n: T::zero(),
             attitude_filter_init: AttitudeFilterInit::PZero,
             nn_enabled: true,
+            attitude_switch: Switching::Sign,
+            altitude_switch: Switching::Sign,
             guards: Guards::default(),
         }
     }
@@ -129,6 +136,8 @@ impl<T: Real> Xian2015Params<T> {
                 reason: "must be finite and non-negative",
             });
         }
+        self.attitude_switch.validate("attitude_switch.phi")?;
+        self.altitude_switch.validate("altitude_switch.phi")?;
         let g = &self.guards;
         if !(g.e0_min > T::zero() && g.e0_min < T::one()) {
             return Err(ParamError {

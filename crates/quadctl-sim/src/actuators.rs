@@ -1,0 +1,83 @@
+//! Rotor actuators: thrust limits with a saturation policy (in `quadctl_core::mixer`) and a
+//! first-order motor lag per rotor.
+
+use quadctl_core::{Command, QuadMixer, RotorLimits, SaturationPolicy};
+use serde::{Deserialize, Serialize};
+
+/// Saturation policy names in the config.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SaturationConfig {
+    Clip,
+    PreserveThrustRollPitch,
+}
+
+/// `[actuators]`. The default is the paper's: unbounded, instantaneous rotors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorConfig {
+    /// Per-rotor thrust limits `[f_min, f_max]` (N), `f_min ≥ 0`; absent = unbounded.
+    #[serde(default)]
+    pub thrust_limits_n: Option<[f64; 2]>,
+    /// How an infeasible command is reduced (with limits).
+    #[serde(default = "default_policy")]
+    pub saturation: SaturationConfig,
+    /// First-order motor time constant (s); 0 = instantaneous.
+    #[serde(default)]
+    pub motor_time_constant_s: f64,
+}
+
+fn default_policy() -> SaturationConfig {
+    SaturationConfig::PreserveThrustRollPitch
+}
+
+impl ActuatorConfig {
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
+impl Default for ActuatorConfig {
+    fn default() -> Self {
+        Self {
+            thrust_limits_n: None,
+            saturation: default_policy(),
+            motor_time_constant_s: 0.0,
+        }
+    }
+}
+
+/// The actuator model of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Actuators {
+    pub mixer: QuadMixer<f64>,
+    pub limits: Option<RotorLimits<f64>>,
+    pub policy: SaturationPolicy,
+    /// Motor time constant (s); 0 = none.
+    pub time_constant_s: f64,
+}
+
+impl Actuators {
+    /// True when the plant receives the controller's wrench unchanged (the paper).
+    pub fn is_ideal(&self) -> bool {
+        self.limits.is_none() && self.time_constant_s == 0.0
+    }
+
+    /// Commanded rotor thrusts (within the limits) and whether they were saturated.
+    #[inline]
+    pub fn command(&self, cmd: &Command<f64>) -> ([f64; 4], bool) {
+        match &self.limits {
+            None => (self.mixer.allocate(cmd), false),
+            Some(l) => {
+                let a = self.mixer.allocate_limited(cmd, l, self.policy);
+                (a.rotor_n, a.saturated)
+            }
+        }
+    }
+
+    /// Motor lag `ḟ = (f_cmd − f)/τ_m`.
+    #[inline]
+    pub fn rate(&self, f: &[f64; 4], f_cmd: &[f64; 4]) -> [f64; 4] {
+        core::array::from_fn(|i| (f_cmd[i] - f[i]) / self.time_constant_s)
+    }
+}

@@ -1,0 +1,183 @@
+//! Sensor models: what an output-feedback controller is given instead of the true `q` and `z`.
+//!
+//! Attitude: `q_m = q ⊗ δq_bias ⊗ δq_noise`, with `δq` the rotation by a rotation vector (bias:
+//! fixed per axis; noise: N(0, σ²) per axis, i.e. a random small rotation), then an optional
+//! per-component quantum (renormalised). Altitude: `z_m = z + bias + N(0, σ²)`, optionally
+//! quantised. Noise is drawn from a ChaCha8 stream seeded per run, so a seed reproduces a run bit
+//! for bit. Latency (whole controller ticks) and a sensor rate below the controller rate (the last
+//! sample is held) apply in sampled-data mode. A measurement never carries ω or ż.
+
+use std::collections::VecDeque;
+
+use nalgebra::Vector3;
+use quadctl_core::Quat;
+use quadctl_core::ofb::OutputMeasurement;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Sensor configuration (`[sensors]`). The default is the paper's: exact, instantaneous.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Rate of new samples (Hz); 0 = a new sample at every controller tick. Sampled mode only.
+    #[serde(default)]
+    pub rate_hz: f64,
+    /// Standard deviation of the attitude noise rotation, per axis (deg).
+    #[serde(default)]
+    pub attitude_noise_deg: f64,
+    /// Constant attitude bias, as a rotation vector in the body frame (deg).
+    #[serde(default)]
+    pub attitude_bias_deg: [f64; 3],
+    /// Quantum of each quaternion component (e.g. 1/32768 for int16); 0 = none.
+    #[serde(default)]
+    pub attitude_quantum: f64,
+    /// Standard deviation of the altitude noise (m).
+    #[serde(default)]
+    pub altitude_noise_m: f64,
+    /// Constant altitude bias (m).
+    #[serde(default)]
+    pub altitude_bias_m: f64,
+    /// Altitude quantum (m); 0 = none.
+    #[serde(default)]
+    pub altitude_quantum_m: f64,
+    /// Latency in whole controller ticks. Sampled mode only.
+    #[serde(default)]
+    pub latency_ticks: u32,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 0.0,
+            attitude_noise_deg: 0.0,
+            attitude_bias_deg: [0.0; 3],
+            attitude_quantum: 0.0,
+            altitude_noise_m: 0.0,
+            altitude_bias_m: 0.0,
+            altitude_quantum_m: 0.0,
+            latency_ticks: 0,
+        }
+    }
+}
+
+impl SensorConfig {
+    /// Exact and instantaneous (the paper).
+    pub fn is_ideal(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Whether any random draw is needed.
+    pub fn is_noisy(&self) -> bool {
+        self.attitude_noise_deg > 0.0 || self.altitude_noise_m > 0.0
+    }
+}
+
+/// One draw of the noise: a rotation vector (rad) and an altitude offset (m).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NoiseDraw {
+    pub rotation_rad: Vector3<f64>,
+    pub altitude_m: f64,
+}
+
+fn rotation(r: &Vector3<f64>) -> Quat<f64> {
+    let a = r.norm();
+    if a > 0.0 {
+        Quat::from_axis_angle(&(r / a), a)
+    } else {
+        Quat::identity()
+    }
+}
+
+fn quantise(v: f64, q: f64) -> f64 {
+    if q > 0.0 { (v / q).round() * q } else { v }
+}
+
+/// A sensor with its random stream and, in sampled mode, its sample-and-delay line.
+pub struct Sensors {
+    cfg: SensorConfig,
+    /// Exact measurement: `corrupt` is the identity (decided once, not per stage).
+    ideal: bool,
+    bias: Quat<f64>,
+    rng: ChaCha8Rng,
+    line: VecDeque<OutputMeasurement<f64>>,
+    next_sample_s: f64,
+    latest: Option<OutputMeasurement<f64>>,
+}
+
+impl Sensors {
+    pub fn new(cfg: &SensorConfig, seed: u64) -> Self {
+        let bias = rotation(&Vector3::from(cfg.attitude_bias_deg).map(f64::to_radians));
+        Self {
+            cfg: *cfg,
+            ideal: cfg.is_ideal(),
+            bias,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            line: VecDeque::new(),
+            next_sample_s: 0.0,
+            latest: None,
+        }
+    }
+
+    /// A standard normal by Box–Muller (two uniforms from the run's stream).
+    fn normal(&mut self) -> f64 {
+        let u1: f64 = 1.0 - self.rng.random::<f64>(); // (0, 1]
+        let u2: f64 = self.rng.random::<f64>();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Draws the noise of one sample (zero, without touching the stream, when noise-free).
+    pub fn draw(&mut self) -> NoiseDraw {
+        if !self.cfg.is_noisy() {
+            return NoiseDraw::default();
+        }
+        let s = self.cfg.attitude_noise_deg.to_radians();
+        let rotation_rad = Vector3::new(self.normal(), self.normal(), self.normal()) * s;
+        let altitude_m = self.normal() * self.cfg.altitude_noise_m;
+        NoiseDraw {
+            rotation_rad,
+            altitude_m,
+        }
+    }
+
+    /// The measurement of true `q`, `z` with a given draw.
+    #[inline]
+    pub fn corrupt(&self, q: &Quat<f64>, z_m: f64, d: &NoiseDraw) -> OutputMeasurement<f64> {
+        if self.ideal {
+            return OutputMeasurement { q: *q, z_m };
+        }
+        let c = &self.cfg;
+        let mut qm = *q * self.bias * rotation(&d.rotation_rad);
+        if c.attitude_quantum > 0.0 {
+            let a = qm.to_array().map(|v| quantise(v, c.attitude_quantum));
+            qm = Quat::from_array(a).normalized().unwrap_or(qm);
+        }
+        OutputMeasurement {
+            q: qm,
+            z_m: quantise(z_m + c.altitude_bias_m + d.altitude_m, c.altitude_quantum_m),
+        }
+    }
+
+    /// Sampled mode: the measurement the controller reads at the tick at `t_s`, with the sensor
+    /// rate (sample and hold) and the latency (whole ticks) applied.
+    pub fn at_tick(&mut self, t_s: f64, q: &Quat<f64>, z_m: f64) -> OutputMeasurement<f64> {
+        let due =
+            self.latest.is_none() || self.cfg.rate_hz <= 0.0 || t_s + 1e-12 >= self.next_sample_s;
+        if due {
+            let d = self.draw();
+            self.latest = Some(self.corrupt(q, z_m, &d));
+            if self.cfg.rate_hz > 0.0 {
+                while self.next_sample_s <= t_s + 1e-12 {
+                    self.next_sample_s += 1.0 / self.cfg.rate_hz;
+                }
+            }
+        }
+        let m = self.latest.expect("set above");
+        self.line.push_back(m);
+        while self.line.len() > self.cfg.latency_ticks as usize + 1 {
+            self.line.pop_front();
+        }
+        // Until the line fills, the controller sees the first sample (the vehicle at rest before t = 0).
+        *self.line.front().expect("non-empty")
+    }
+}

@@ -1,0 +1,79 @@
+//! One-parameter sweeps: the same scenario run at several values of any config key.
+
+use rayon::prelude::*;
+
+use crate::analysis::{Metrics, simulate};
+use crate::config::Scenario;
+use crate::error::ConfigError;
+
+/// One point of a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepPoint {
+    /// The value as given (TOML text).
+    pub value: String,
+    /// The value as a number, when it is one (for plots).
+    pub x: Option<f64>,
+    pub scenario: Scenario,
+    pub metrics: Metrics,
+}
+
+/// Parses `key=v1,v2,…` (values are TOML; commas inside `[…]` or `{…}` do not split).
+pub fn parse_param(spec: &str) -> Result<(String, Vec<String>), ConfigError> {
+    let bad = |reason: &str| ConfigError::Override {
+        assignment: spec.to_string(),
+        reason: reason.to_string(),
+    };
+    let (key, list) = spec
+        .split_once('=')
+        .ok_or_else(|| bad("expected key=v1,v2,…"))?;
+    let mut values = Vec::new();
+    let (mut depth, mut cur) = (0i32, String::new());
+    for ch in list.chars() {
+        match ch {
+            '[' | '{' => depth += 1,
+            ']' | '}' => depth -= 1,
+            _ => {}
+        }
+        if ch == ',' && depth == 0 {
+            values.push(std::mem::take(&mut cur).trim().to_string());
+        } else {
+            cur.push(ch);
+        }
+    }
+    values.push(cur.trim().to_string());
+    if key.trim().is_empty() || values.iter().any(String::is_empty) {
+        return Err(bad("empty key or value"));
+    }
+    Ok((key.trim().to_string(), values))
+}
+
+/// Builds every point's scenario (all validated before anything runs), then runs them in parallel.
+pub fn sweep(
+    text: &str,
+    base: &[String],
+    key: &str,
+    values: &[String],
+) -> Result<Vec<SweepPoint>, ConfigError> {
+    let scenarios = values
+        .iter()
+        .map(|v| {
+            let mut set = base.to_vec();
+            set.push(format!("{key}={v}"));
+            let sc = Scenario::from_toml_with(text, &set)?;
+            sc.validate()?;
+            Ok((v.clone(), sc))
+        })
+        .collect::<Result<Vec<_>, ConfigError>>()?;
+    scenarios
+        .into_par_iter()
+        .map(|(value, scenario)| {
+            let r = simulate(&scenario)?;
+            Ok(SweepPoint {
+                x: value.parse().ok(),
+                value,
+                scenario,
+                metrics: r.metrics,
+            })
+        })
+        .collect()
+}
