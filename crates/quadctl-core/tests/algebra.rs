@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 use quadctl_core::quat::{angular_velocity_error, attitude_error, b_v, rotation_error, skew};
-use quadctl_core::{Command, QuadMixer, Quat};
+use quadctl_core::{Command, QuadMixer, Quat, RotorLimits, SaturationPolicy};
 
 fn unit_quat() -> impl Strategy<Value = Quat<f64>> {
     // Uniform on S³ via normalised Gaussians (approximated by 4 bounded uniforms, rejected near 0).
@@ -111,6 +111,32 @@ proptest! {
         let cmd = Command { thrust_n: u, torque_nm: t };
         let w = m.wrench(&m.allocate(&cmd));
         prop_assert!((w.thrust_n - u).abs() < 1e-12 && (w.torque_nm - t).norm() < 1e-12);
+    }
+}
+
+proptest! {
+    /// A limited allocation never leaves the limits, and when the unconstrained allocation fits
+    /// it reproduces (u, τ) exactly. The thrust-first policy keeps u whenever 4·f_min ≤ u ≤ 4·f_max.
+    #[test]
+    fn limited_mixer(u in -10.0..80.0f64, t in vec3(6.0), lo in 0.0..2.0f64, span in 1.0..20.0f64, clip in proptest::bool::ANY) {
+        let m = QuadMixer::new(0.2, 0.25).unwrap();
+        let l = RotorLimits::new(lo, lo + span).unwrap();
+        let policy = if clip { SaturationPolicy::Clip } else { SaturationPolicy::PreserveThrustRollPitch };
+        let cmd = Command { thrust_n: u, torque_nm: t };
+        let a = m.allocate_limited(&cmd, &l, policy);
+        for f in a.rotor_n { prop_assert!(f >= l.f_min_n - 1e-12 && f <= l.f_max_n + 1e-12, "{f} outside [{}, {}]", l.f_min_n, l.f_max_n); }
+        let free = m.allocate(&cmd);
+        let fits = free.iter().all(|f| *f >= l.f_min_n && *f <= l.f_max_n);
+        prop_assert_eq!(a.saturated, !fits);
+        let w = m.wrench(&a.rotor_n);
+        if fits {
+            prop_assert!((w.thrust_n - u).abs() < 1e-12 && (w.torque_nm - t).norm() < 1e-12);
+        } else if !clip && u >= 4.0 * l.f_min_n && u <= 4.0 * l.f_max_n {
+            prop_assert!((w.thrust_n - u).abs() < 1e-9, "collective thrust not kept: {} vs {u}", w.thrust_n);
+            // Roll/pitch keep their direction (one common scale factor).
+            let (a_rp, b_rp) = (w.torque_nm.xy(), t.xy());
+            prop_assert!((a_rp.x * b_rp.y - a_rp.y * b_rp.x).abs() < 1e-9 * (1.0 + b_rp.norm_squared()));
+        }
     }
 }
 

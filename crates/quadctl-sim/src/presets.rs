@@ -14,6 +14,10 @@ pub const PRESETS: &[(&str, &str)] = &[
         "xian2015-corrected",
         include_str!("../../../presets/xian2015-corrected.toml"),
     ),
+    (
+        "xian2015-realistic",
+        include_str!("../../../presets/xian2015-realistic.toml"),
+    ),
 ];
 
 /// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.

@@ -66,6 +66,24 @@ fn bad_values_name_the_field() {
     assert!(e.contains("unknown field") && e.contains("masss_kg"), "{e}");
     let e = err(&["controller.k2=\"twenty\""]);
     assert!(e.contains("controller.k2"), "{e}");
+    // Issue #3: sampled mode, sensors, actuators.
+    let samp = "controller.mode=\"sampled\"";
+    assert!(err(&[samp, "controller.rate_hz=0"]).contains("controller.rate_hz"));
+    assert!(err(&[samp, "controller.rate_hz=300"]).contains("sim.step_s"));
+    assert!(err(&["controller.rate_hz=500"]).contains("sampled"));
+    assert!(err(&["sensors.attitude_noise_deg=-0.1"]).contains("sensors.attitude_noise_deg"));
+    assert!(err(&["sensors.altitude_noise_m=-1"]).contains("sensors.altitude_noise_m"));
+    assert!(err(&["sensors.latency_ticks=2"]).contains("sensors.latency_ticks"));
+    assert!(err(&["actuators.thrust_limits_n=[10,5]"]).contains("actuators.thrust_limits_n[1]"));
+    assert!(err(&["actuators.thrust_limits_n=[-1,5]"]).contains("actuators.thrust_limits_n[0]"));
+    assert!(
+        err(&["actuators.motor_time_constant_s=1e-5"]).contains("actuators.motor_time_constant_s")
+    );
+    assert!(
+        err(&["controller.attitude_switch={kind=\"tanh\",phi=0}"])
+            .contains("controller.attitude_switch.phi")
+    );
+    assert!(err(&["sensors.noise=1"]).contains("unknown field"));
     assert!(matches!(
         presets::load("nope", &[]),
         Err(ConfigError::UnknownPreset(_))
