@@ -29,7 +29,7 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
         },
     };
     let x = ctl.initial_state(&input).unwrap();
-    let hold = ctl.hold(&x, &input);
+    let hold = ctl.hold(&x, &ctl.prepare(&input).unwrap());
     c.bench_function(&format!("ofb_eval_{name}"), |b| {
         b.iter(|| {
             ctl.eval(black_box(&x), black_box(&input), &hold)

@@ -51,20 +51,37 @@ pub trait Controller<T: Real> {
     type Hold: Copy;
     /// Diagnostics of one evaluation (intermediate signals for logs and figures).
     type Diag: Copy;
+    /// The terms of an evaluation that depend on the input alone. [`Sampled`] computes them once
+    /// per tick, since its input is held over the four RK4 stages.
+    type Prepared: Copy;
 
     /// The state at t = 0, from the first measurement (e.g. `p(0)` of (29), `ξ2(0) = e_v(0)`).
     fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError>;
 
     /// Evaluates the held terms at the start of a step.
-    fn hold(&self, state: &Self::State, input: &Self::Input) -> Self::Hold;
+    fn hold(&self, state: &Self::State, prepared: &Self::Prepared) -> Self::Hold;
+
+    /// The input-only terms of an evaluation (with the input's guards).
+    fn prepare(&self, input: &Self::Input) -> Result<Self::Prepared, ControlError>;
+
+    /// Command, state derivative and diagnostics from prepared input terms.
+    fn eval_prepared(
+        &self,
+        state: &Self::State,
+        prepared: &Self::Prepared,
+        hold: &Self::Hold,
+    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
 
     /// Command, state derivative and diagnostics at one stage.
+    #[inline]
     fn eval(
         &self,
         state: &Self::State,
         input: &Self::Input,
         hold: &Self::Hold,
-    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
+    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
+        self.eval_prepared(state, &self.prepare(input)?, hold)
+    }
 }
 
 /// The output of one [`Sampled`] tick.
@@ -115,14 +132,20 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
             None => self.controller.initial_state(input)?,
         };
         let ctl = &self.controller;
-        let hold = ctl.hold(&x, input);
-        let e1 = ctl.eval(&x, input, &hold)?;
+        // The input is held over the period: its terms are the same at every stage.
+        let pre = ctl.prepare(input)?;
+        let hold = ctl.hold(&x, &pre);
+        let e1 = ctl.eval_prepared(&x, &pre, &hold)?;
         let half = dt_s * c::<T>(0.5);
         let k2 = ctl
-            .eval(&x.add_scaled(half, &e1.derivative), input, &hold)?
+            .eval_prepared(&x.add_scaled(half, &e1.derivative), &pre, &hold)?
             .derivative;
-        let k3 = ctl.eval(&x.add_scaled(half, &k2), input, &hold)?.derivative;
-        let k4 = ctl.eval(&x.add_scaled(dt_s, &k3), input, &hold)?.derivative;
+        let k3 = ctl
+            .eval_prepared(&x.add_scaled(half, &k2), &pre, &hold)?
+            .derivative;
+        let k4 = ctl
+            .eval_prepared(&x.add_scaled(dt_s, &k3), &pre, &hold)?
+            .derivative;
         self.state = Some(rk4_combine(&x, dt_s, [&e1.derivative, &k2, &k3, &k4]));
         Ok(Tick {
             command: e1.command,

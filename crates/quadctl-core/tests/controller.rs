@@ -54,7 +54,8 @@ fn tilt_past_the_guard_is_a_typed_error() {
     let q = Quat::from_axis_angle(&Vector3::x(), 85f64.to_radians());
     let inp = input(q);
     let x = ctl.initial_state(&inp).unwrap();
-    let e = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap_err();
+    let _ = x;
+    let e = ctl.prepare(&inp).unwrap_err();
     assert!(matches!(e, ControlError::TiltSingular { .. }), "{e:?}");
 }
 
@@ -79,7 +80,10 @@ fn filter_initialisation() {
     let ctl = Xian2015Ofb::new(p).unwrap();
     let inp = input(q);
     let x = ctl.initial_state(&inp).unwrap();
-    let d = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap().diag;
+    let d = ctl
+        .eval(&x, &inp, &ctl.hold(&x, &ctl.prepare(&inp).unwrap()))
+        .unwrap()
+        .diag;
     // p(0) = 0 ⇒ r_f(0) = −(k2+1) e_v(0); ξ2(0) = e_v(0); r_fz(0) = 0.
     assert!((d.r_f + d.e_q.v * 21.0).norm() < 1e-12);
     assert_eq!(x.xi2, d.e_q.v);
@@ -87,7 +91,10 @@ fn filter_initialisation() {
     p.attitude_filter_init = AttitudeFilterInit::RfZero;
     let ctl = Xian2015Ofb::new(p).unwrap();
     let x = ctl.initial_state(&inp).unwrap();
-    let d = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap().diag;
+    let d = ctl
+        .eval(&x, &inp, &ctl.hold(&x, &ctl.prepare(&inp).unwrap()))
+        .unwrap()
+        .diag;
     assert!(d.r_f.norm() < 1e-12);
 }
 
@@ -98,7 +105,9 @@ fn no_nn_ablation_has_zero_nn_output() {
     let ctl = Xian2015Ofb::new(p).unwrap();
     let inp = input(Quat::new(0.99, 0.1, 0.0, 0.0).normalized().unwrap());
     let x = ctl.initial_state(&inp).unwrap();
-    let e = ctl.eval(&x, &inp, &ctl.hold(&x, &inp)).unwrap();
+    let e = ctl
+        .eval(&x, &inp, &ctl.hold(&x, &ctl.prepare(&inp).unwrap()))
+        .unwrap();
     assert_eq!(e.diag.n_hat, Vector3::zeros());
     assert_eq!(e.derivative.w_hat, SMatrix::<f64, 10, 3>::zeros());
 }

@@ -16,7 +16,7 @@ use crate::ReportError;
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     REGISTER.call_once(|| {
         // The embedded font is a valid TrueType file: failure here is a build defect.
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)

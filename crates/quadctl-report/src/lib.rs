@@ -8,6 +8,7 @@ pub mod claims;
 pub mod figures;
 pub mod output;
 pub mod report;
+pub mod sweep;
 
 use std::path::PathBuf;
 

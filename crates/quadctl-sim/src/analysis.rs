@@ -62,7 +62,7 @@ pub fn add_lowpassed(ts: &mut TimeSeries, sample_hz: f64, cutoff_hz: f64) {
 /// The metrics of one run (`summary.json`). Times in s, angles in deg where the name says so.
 /// A settling time is "the first time after which the condition holds for good"; `null` when it
 /// never does by the end of the run.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Metrics {
     pub completed: bool,
     pub t_end_s: f64,

@@ -23,6 +23,9 @@ pub const PRESETS: &[(&str, &str)] = &[
 /// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.
 pub const REPRODUCE: &[&str] = &["xian2015-literal", "xian2015-corrected", "xian2015"];
 
+/// The realistic variant that `quadctl reproduce` studies after the paper's three (issue #3).
+pub const REALISTIC: &str = "xian2015-realistic";
+
 /// The TOML text of a preset.
 pub fn text(name: &str) -> Option<&'static str> {
     PRESETS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)

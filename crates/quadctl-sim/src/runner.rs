@@ -168,19 +168,24 @@ struct Exogenous {
     dist: DisturbanceValue,
 }
 
-/// The control law's contribution to one stage.
-enum Law<'a> {
-    /// Evaluate the controller at the stage (continuous mode), with the step's held terms and
-    /// the step's noise draw.
-    Continuous {
-        hold: &'a SwitchHold<f64>,
-        noise: &'a NoiseDraw,
-    },
-    /// A command held since the last tick, with its commanded rotor thrusts.
-    Held {
-        command: &'a Command<f64>,
-        rotor_cmd_n: &'a [f64; 4],
-    },
+/// The part of the joint state that the plant step integrates by itself in sampled-data mode
+/// (the controller's state is advanced by its own ticks there).
+#[derive(Clone, Copy)]
+struct World {
+    plant: PlantState,
+    q_d: Quat<f64>,
+    motors_n: [f64; 4],
+}
+
+impl OdeState<f64> for World {
+    #[inline]
+    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+        Self {
+            plant: self.plant.add_scaled(k, &d.plant),
+            q_d: self.q_d.add_scaled(k, &d.q_d),
+            motors_n: core::array::from_fn(|i| self.motors_n[i] + k * d.motors_n[i]),
+        }
+    }
 }
 
 /// One tick of the sampled paper controller.
@@ -232,6 +237,30 @@ impl Simulation {
     /// Derivative of the joint state at one stage, given the controller's command and state
     /// derivative, and the commanded rotor thrusts when the actuators are not ideal.
     #[inline]
+    #[inline]
+    fn world_rate(
+        &self,
+        w: &World,
+        ex: &Exogenous,
+        cmd: &Command<f64>,
+        rotor_cmd_n: Option<&[f64; 4]>,
+    ) -> World {
+        let a = &self.actuators;
+        let (wrench, motors_n) = match rotor_cmd_n {
+            None => (*cmd, [0.0; 4]),
+            Some(f_cmd) if a.time_constant_s > 0.0 => {
+                (self.mixer.wrench(&w.motors_n), a.rate(&w.motors_n, f_cmd))
+            }
+            Some(f_cmd) => (self.mixer.wrench(f_cmd), [0.0; 4]),
+        };
+        World {
+            plant: self.plant.derivative(&w.plant, &wrench, &ex.dist),
+            q_d: w.q_d.kinematics(&ex.omega_d),
+            motors_n,
+        }
+    }
+
+    #[inline]
     fn derivative(
         &self,
         x: &JointState,
@@ -240,53 +269,46 @@ impl Simulation {
         rotor_cmd_n: Option<&[f64; 4]>,
         dctrl: OfbState<f64>,
     ) -> JointState {
-        let a = &self.actuators;
-        let (wrench, motors_n) = match rotor_cmd_n {
-            None => (*cmd, [0.0; 4]),
-            Some(f_cmd) if a.time_constant_s > 0.0 => {
-                (self.mixer.wrench(&x.motors_n), a.rate(&x.motors_n, f_cmd))
-            }
-            Some(f_cmd) => (self.mixer.wrench(f_cmd), [0.0; 4]),
-        };
+        let w = self.world_rate(
+            &World {
+                plant: x.plant,
+                q_d: x.q_d,
+                motors_n: x.motors_n,
+            },
+            ex,
+            cmd,
+            rotor_cmd_n,
+        );
         JointState {
-            plant: self.plant.derivative(&x.plant, &wrench, &ex.dist),
-            q_d: x.q_d.kinematics(&ex.omega_d),
+            plant: w.plant,
+            q_d: w.q_d,
             ctrl: dctrl,
-            motors_n,
+            motors_n: w.motors_n,
         }
     }
 
-    /// One stage: the command and state derivative of the law, then the joint derivative.
+    /// One continuous-mode stage: the controller evaluated at the stage (with the step's held
+    /// terms and noise draw), then the joint derivative.
     #[inline]
     fn stage(
         &self,
         sensors: &Sensors,
-        law: &Law<'_>,
+        hold: &SwitchHold<f64>,
+        noise: &NoiseDraw,
         t: f64,
         ex: &Exogenous,
         x: &JointState,
     ) -> Result<JointState, SimError> {
-        match law {
-            Law::Continuous { hold, noise } => {
-                let input = Self::input(ex, Self::measure(sensors, &x.plant, noise), &x.q_d);
-                let e = self
-                    .controller
-                    .eval(&x.ctrl, &input, hold)
-                    .map_err(|e| SimError {
-                        t_s: t,
-                        kind: e.into(),
-                    })?;
-                let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&e.command).0);
-                Ok(self.derivative(x, ex, &e.command, f.as_ref(), e.derivative))
-            }
-            Law::Held {
-                command,
-                rotor_cmd_n,
-            } => {
-                let f = (!self.actuators.is_ideal()).then_some(*rotor_cmd_n);
-                Ok(self.derivative(x, ex, command, f, zero_ctrl()))
-            }
-        }
+        let input = Self::input(ex, Self::measure(sensors, &x.plant, noise), &x.q_d);
+        let e = self
+            .controller
+            .eval(&x.ctrl, &input, hold)
+            .map_err(|e| SimError {
+                t_s: t,
+                kind: e.into(),
+            })?;
+        let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&e.command).0);
+        Ok(self.derivative(x, ex, &e.command, f.as_ref(), e.derivative))
     }
 
     /// Number of steps for the horizon.
@@ -347,9 +369,12 @@ impl Simulation {
                     noise = noise0.take().unwrap_or_else(|| sensors.draw());
                     let input =
                         Self::input(&ex0, Self::measure(&sensors, &x.plant, &noise), &x.q_d);
-                    let hold = ctl.hold(&x.ctrl, &input);
-                    match ctl.eval(&x.ctrl, &input, &hold) {
-                        Ok(e) => (input, e.command, e.diag, hold, e.derivative),
+                    let eval = ctl.prepare(&input).and_then(|pre| {
+                        let hold = ctl.hold(&x.ctrl, &pre);
+                        ctl.eval_prepared(&x.ctrl, &pre, &hold).map(|e| (e, hold))
+                    });
+                    match eval {
+                        Ok((e, hold)) => (input, e.command, e.diag, hold, e.derivative),
                         Err(e) => return fail(t, e.into(), k),
                     }
                 }
@@ -413,41 +438,66 @@ impl Simulation {
             }
 
             // ---- RK4 over [t, t + h] ----
-            let law = match self.mode {
-                Mode::Continuous => Law::Continuous {
-                    hold: &hold,
-                    noise: &noise,
-                },
-                Mode::Sampled { .. } => Law::Held {
-                    command: &command,
-                    rotor_cmd_n: &rotor_cmd_n,
-                },
-            };
-            let ideal = self.actuators.is_ideal();
-            let k1 = self.derivative(&x, &ex0, &command, (!ideal).then_some(&rotor_cmd_n), dctrl);
             let t_next = (k + 1) as f64 * h;
             let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
-            let res = (|| {
-                let k2 = self.stage(
-                    &sensors,
-                    &law,
-                    t + 0.5 * h,
-                    &ex_half,
-                    &x.add_scaled(0.5 * h, &k1),
-                )?;
-                let k3 = self.stage(
-                    &sensors,
-                    &law,
-                    t + 0.5 * h,
-                    &ex_half,
-                    &x.add_scaled(0.5 * h, &k2),
-                )?;
-                let k4 = self.stage(&sensors, &law, t_next, &ex1, &x.add_scaled(h, &k3))?;
-                Ok::<_, SimError>(rk4_combine(&x, h, [&k1, &k2, &k3, &k4]))
-            })();
-            let mut xn = match res {
-                Ok(v) => v,
-                Err(e) => return fail(e.t_s, e.kind, k),
+            let f_cmd = (!self.actuators.is_ideal()).then_some(&rotor_cmd_n);
+            let mut xn = match self.mode {
+                Mode::Continuous => {
+                    let k1 = self.derivative(&x, &ex0, &command, f_cmd, dctrl);
+                    let res = (|| {
+                        let k2 = self.stage(
+                            &sensors,
+                            &hold,
+                            &noise,
+                            t + 0.5 * h,
+                            &ex_half,
+                            &x.add_scaled(0.5 * h, &k1),
+                        )?;
+                        let k3 = self.stage(
+                            &sensors,
+                            &hold,
+                            &noise,
+                            t + 0.5 * h,
+                            &ex_half,
+                            &x.add_scaled(0.5 * h, &k2),
+                        )?;
+                        let k4 = self.stage(
+                            &sensors,
+                            &hold,
+                            &noise,
+                            t_next,
+                            &ex1,
+                            &x.add_scaled(h, &k3),
+                        )?;
+                        Ok::<_, SimError>(rk4_combine(&x, h, [&k1, &k2, &k3, &k4]))
+                    })();
+                    match res {
+                        Ok(v) => v,
+                        Err(e) => return fail(e.t_s, e.kind, k),
+                    }
+                }
+                Mode::Sampled { .. } => {
+                    // The command is held; only the plant, q_d and the motors move.
+                    let w = World {
+                        plant: x.plant,
+                        q_d: x.q_d,
+                        motors_n: x.motors_n,
+                    };
+                    let k1 = self.world_rate(&w, &ex0, &command, f_cmd);
+                    let k2 =
+                        self.world_rate(&w.add_scaled(0.5 * h, &k1), &ex_half, &command, f_cmd);
+                    let k3 =
+                        self.world_rate(&w.add_scaled(0.5 * h, &k2), &ex_half, &command, f_cmd);
+                    let k4 = self.world_rate(&w.add_scaled(h, &k3), &ex1, &command, f_cmd);
+                    let wn = rk4_combine(&w, h, [&k1, &k2, &k3, &k4]);
+                    // The controller's state lives in `sampled`; show the latest tick's.
+                    JointState {
+                        plant: wn.plant,
+                        q_d: wn.q_d,
+                        motors_n: wn.motors_n,
+                        ctrl: sampled.state().copied().unwrap_or(x.ctrl),
+                    }
+                }
             };
             if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
                 return fail(t_next, SimErrorKind::NonFiniteState, k + 1);
@@ -467,10 +517,6 @@ impl Simulation {
                     );
                 }
                 *q = q.scale(1.0 / nrm);
-            }
-            if self.mode != Mode::Continuous {
-                // The controller's state lives in `sampled`; show the latest tick's.
-                xn.ctrl = sampled.state().copied().unwrap_or(xn.ctrl);
             }
             x = xn;
             ex0 = ex1;

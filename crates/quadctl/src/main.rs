@@ -13,9 +13,11 @@ use quadctl_report::claims;
 use quadctl_report::figures;
 use quadctl_report::output::{self, Summary};
 use quadctl_report::report::{self, PresetResult};
+use quadctl_report::sweep as report_sweep;
 use quadctl_sim::analysis;
 use quadctl_sim::config::Scenario;
 use quadctl_sim::presets;
+use quadctl_sim::sweep;
 
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 
@@ -58,6 +60,23 @@ enum Cmd {
         #[arg(long)]
         no_figures: bool,
     },
+    /// Run one scenario at several values of any config key and tabulate/plot chosen metrics.
+    Sweep {
+        /// Preset name or scenario TOML file.
+        scenario: String,
+        /// The swept key and its values, e.g. `controller.rate_hz=100,250,500,1000,10000`.
+        #[arg(long, value_name = "KEY=V1,V2,…")]
+        param: String,
+        /// Output directory (created): sweep.md, sweep.csv, sweep.json, sweep.png/svg.
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a key at every point (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Metrics to tabulate (summary.json keys; `key[i]` for one element), comma separated.
+        #[arg(long, value_delimiter = ',')]
+        metrics: Vec<String>,
+    },
     /// List the embedded presets.
     Presets,
     /// Print a preset as TOML.
@@ -67,24 +86,96 @@ enum Cmd {
     },
 }
 
-/// Loads a scenario from a preset name or a file path.
-fn load(spec: &str, set: &[String]) -> Result<Scenario> {
-    let sc = if presets::text(spec).is_some() {
-        presets::load(spec, set)?
+/// The TOML text of a preset name or a scenario file.
+fn scenario_text(spec: &str) -> Result<String> {
+    if let Some(t) = presets::text(spec) {
+        Ok(t.to_string())
     } else if spec.ends_with(".toml") || Path::new(spec).exists() {
-        let text = std::fs::read_to_string(spec)
-            .with_context(|| format!("cannot read scenario file `{spec}`"))?;
-        Scenario::from_toml_with(&text, set)
-            .with_context(|| format!("in scenario file `{spec}`"))?
+        std::fs::read_to_string(spec).with_context(|| format!("cannot read scenario file `{spec}`"))
     } else {
         let names: Vec<&str> = presets::PRESETS.iter().map(|(n, _)| *n).collect();
         bail!(
             "`{spec}` is neither a preset ({}) nor a scenario file",
             names.join(", ")
         );
-    };
+    }
+}
+
+/// Loads a scenario from a preset name or a file path.
+fn load(spec: &str, set: &[String]) -> Result<Scenario> {
+    let text = scenario_text(spec)?;
+    let sc =
+        Scenario::from_toml_with(&text, set).with_context(|| format!("in scenario `{spec}`"))?;
     sc.validate()?;
     Ok(sc)
+}
+
+/// Issue #3's realism study: the realistic preset, a controller-rate sweep and a
+/// switching-element sweep of it, with a reading.
+fn realism_study(out: &Path, set: &[String], with_figures: bool) -> Result<report::Realism> {
+    use rayon::prelude::*;
+    let name = presets::REALISTIC;
+    let sc = load(name, set)?;
+    let text = scenario_text(name)?;
+    let metrics: Vec<String> = report_sweep::DEFAULT_METRICS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let switching = "{kind=\"sign\"},{kind=\"tanh\",phi=0.001},{kind=\"tanh\",phi=0.01},{kind=\"tanh\",phi=0.03}";
+    let noise_free = [
+        "sensors.attitude_noise_deg=0".to_string(),
+        "sensors.altitude_noise_m=0".to_string(),
+    ];
+    // (directory, title, swept key, values, extra overrides)
+    let specs: [(&str, &str, &str, &str, &[String]); 3] = [
+        (
+            "sweep-rate",
+            "Controller rate (realistic preset)",
+            "controller.rate_hz",
+            "100,250,500,1000,10000",
+            &[],
+        ),
+        (
+            "sweep-switching",
+            "Attitude switching element (realistic preset)",
+            "controller.attitude_switch",
+            switching,
+            &[],
+        ),
+        (
+            "sweep-switching-noise-free",
+            "Attitude switching element, sensor noise off",
+            "controller.attitude_switch",
+            switching,
+            &noise_free,
+        ),
+    ];
+    let (result, swept) = rayon::join(
+        || execute(&sc, &out.join(name), with_figures, &format!("{name}/")),
+        || {
+            specs
+                .par_iter()
+                .map(|(dir, title, key, values, extra)| {
+                    let (_, vals) = sweep::parse_param(&format!("{key}={values}"))?;
+                    let mut base = set.to_vec();
+                    base.extend(extra.iter().cloned());
+                    let p = sweep::sweep(&text, &base, key, &vals)?;
+                    let d = out.join(dir);
+                    std::fs::create_dir_all(&d)
+                        .with_context(|| format!("cannot create `{}`", d.display()))?;
+                    let (md, svg) = report_sweep::write(&d, key, &p, &metrics)?;
+                    Ok(((title.to_string(), md, format!("{dir}/sweep.svg"), svg), p))
+                })
+                .collect::<Result<Vec<_>>>()
+        },
+    );
+    let (result, swept) = (result?, swept?);
+    let reading = report::realism_reading(&result.metrics, &swept[0].1, &swept[1].1, &swept[2].1);
+    Ok(report::Realism {
+        result,
+        sweeps: swept.into_iter().map(|(s, _)| s).collect(),
+        reading,
+    })
 }
 
 fn execute(
@@ -176,27 +267,73 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 .iter()
                 .map(|n| load(n, &set))
                 .collect::<Result<Vec<_>>>()?;
-            let results: Vec<PresetResult> = {
-                use rayon::prelude::*;
-                scenarios
-                    .par_iter()
-                    .map(|sc| {
-                        execute(
-                            sc,
-                            &out.join(&sc.name),
-                            !no_figures,
-                            &format!("{}/", sc.name),
-                        )
-                    })
-                    .collect::<Result<Vec<_>>>()?
-            };
-            report::write(&out, &results, VERSION)?;
+            let (results, realism) = rayon::join(
+                || {
+                    use rayon::prelude::*;
+                    scenarios
+                        .par_iter()
+                        .map(|sc| {
+                            execute(
+                                sc,
+                                &out.join(&sc.name),
+                                !no_figures,
+                                &format!("{}/", sc.name),
+                            )
+                        })
+                        .collect::<Result<Vec<PresetResult>>>()
+                },
+                || realism_study(&out, &set, !no_figures),
+            );
+            let (results, realism) = (results?, realism?);
+            report::write(&out, &results, Some(&realism), VERSION)?;
             print!("{}", report::terminal_table(&results));
+            let m = &realism.result.metrics;
+            println!(
+                "{}: RMS ‖e_v‖ {:.2e}, RMS e_z {:.3} m, rotors saturated {:.2} s, integration {:.3} s",
+                realism.result.name,
+                m.ev_norm_rms_window,
+                m.ez_rms_window_m,
+                m.time_saturated_s,
+                m.integrate_seconds
+            );
             println!(
                 "report: {} and {}; total {:.3} s",
                 out.join("report.md").display(),
                 out.join("report.html").display(),
                 start.elapsed().as_secs_f64()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Sweep {
+            scenario,
+            param,
+            out,
+            set,
+            metrics,
+        } => {
+            let start = Instant::now();
+            let metrics: Vec<String> = if metrics.is_empty() {
+                report_sweep::DEFAULT_METRICS
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect()
+            } else {
+                metrics
+            };
+            report_sweep::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
+            let (key, values) = sweep::parse_param(&param)?;
+            let text = scenario_text(&scenario)?;
+            let points = sweep::sweep(&text, &set, &key, &values)
+                .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+            let (md, _) = report_sweep::write(&out, &key, &points, &metrics)?;
+            print!("{md}");
+            println!(
+                "{} points in {:.3} s; outputs in {}",
+                points.len(),
+                start.elapsed().as_secs_f64(),
+                out.display()
             );
             Ok(ExitCode::SUCCESS)
         }

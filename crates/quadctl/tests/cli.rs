@@ -298,3 +298,84 @@ fn reproduce_writes_the_report() {
         assert!(d.join(p).join("summary.json").exists());
     }
 }
+
+#[test]
+fn sweep_tabulates_and_plots_a_parameter() {
+    let d = tmp("sweep");
+    let out = d.join("out");
+    let o = quadctl(&[
+        "sweep",
+        "xian2015-realistic",
+        "--param",
+        "controller.rate_hz=100,500",
+        "--set",
+        "sim.t_final_s=1",
+        "--metrics",
+        "ev_norm_rms_window,time_saturated_s,rotor_range_n[1]",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "controller.rate_hz,completed,failure,ev_norm_rms_window,time_saturated_s,rotor_range_n[1]"
+    );
+    assert_eq!(csv.lines().count(), 3);
+    for f in ["sweep.md", "sweep.json", "sweep.png", "sweep.svg"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let e = d.join("e");
+    let e = e.to_str().unwrap();
+    rejects(
+        &[
+            "sweep",
+            "xian2015-realistic",
+            "--param",
+            "controller.rate_hz=100,300",
+            "--out",
+            e,
+        ],
+        &["sim.step_s"],
+    );
+    rejects(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.rate_hz",
+            "--out",
+            e,
+        ],
+        &["key=v1,v2"],
+    );
+    rejects(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.k2=1,2",
+            "--metrics",
+            "no_such_metric",
+            "--out",
+            e,
+        ],
+        &["unknown metric", "no_such_metric"],
+    );
+    rejects(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "plant.mass_kg=2,-1",
+            "--out",
+            e,
+        ],
+        &["plant.mass_kg"],
+    );
+    assert!(
+        !std::path::Path::new(e).exists(),
+        "a rejected sweep writes nothing"
+    );
+}

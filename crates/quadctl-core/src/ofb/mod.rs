@@ -4,7 +4,7 @@
 pub mod nn;
 pub mod params;
 
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
@@ -114,6 +114,17 @@ pub struct OfbDiag<T> {
     pub tilt: T,
 }
 
+/// The terms of one evaluation that depend on the input alone (error quaternion, barrier, NN
+/// hidden layer, altitude error, tilt factor): computed once per tick when the input is held.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OfbPrepared<T: Real> {
+    e_q: Quat<T>,
+    barrier: Vector3<T>,
+    sigma: SVector<T, NN_HIDDEN>,
+    e_z: T,
+    tilt: T,
+}
+
 /// The paper's controller (validated parameters; construct with [`Xian2015Ofb::new`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Xian2015Ofb<T: Real> {
@@ -180,6 +191,7 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     type State = OfbState<T>;
     type Hold = SwitchHold<T>;
     type Diag = OfbDiag<T>;
+    type Prepared = OfbPrepared<T>;
 
     fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
         Self::check_input(input)?;
@@ -200,34 +212,60 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     }
 
     #[inline]
-    fn hold(&self, x: &OfbState<T>, input: &OfbInput<T>) -> SwitchHold<T> {
-        let e_v = attitude_error(&input.meas.q, &input.reference.q_d).v;
-        let e_z = input.reference.z_d_m - input.meas.z_m;
+    fn hold(&self, x: &OfbState<T>, pre: &OfbPrepared<T>) -> SwitchHold<T> {
         SwitchHold {
-            attitude: (e_v + x.e_f).map(sgn),
-            altitude: sgn(e_z + x.e_fz),
+            attitude: (pre.e_q.v + x.e_f).map(sgn),
+            altitude: sgn(pre.e_z + x.e_fz),
         }
     }
 
-    fn eval(
+    #[inline]
+    fn prepare(&self, input: &OfbInput<T>) -> Result<OfbPrepared<T>, ControlError> {
+        Self::check_input(input)?;
+        let p = &self.params;
+        let r = &input.reference;
+        let e_q = self.error(input)?;
+        let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
+        let tilt = input.meas.q.tilt_factor();
+        if !tilt.is_finite() || tilt < p.guards.tilt_min {
+            return Err(ControlError::TiltSingular {
+                tilt: to_f64(tilt),
+                guard: to_f64(p.guards.tilt_min),
+            });
+        }
+        let sigma = if p.nn_enabled {
+            nn::hidden(
+                &p.vbar,
+                &nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2),
+            )
+        } else {
+            SVector::zeros()
+        };
+        Ok(OfbPrepared {
+            e_q,
+            barrier: e_q.v / (one_minus_s * one_minus_s), // e_v/(1 − e_vᵀe_v)²
+            sigma,
+            e_z: r.z_d_m - input.meas.z_m,
+            tilt,
+        })
+    }
+
+    #[inline]
+    fn eval_prepared(
         &self,
         x: &OfbState<T>,
-        input: &OfbInput<T>,
+        pre: &OfbPrepared<T>,
         hold: &SwitchHold<T>,
     ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
-        Self::check_input(input)?;
         if !x.is_finite() {
             return Err(ControlError::NonFinite { term: Term::State });
         }
         let p = &self.params;
         let one = T::one();
-        let r = &input.reference;
+        let (e_q, barrier, e_z, tilt) = (pre.e_q, pre.barrier, pre.e_z, pre.tilt);
+        let (e0, e_v) = (e_q.w, e_q.v);
 
         // ---- attitude: filter (29) with R1 ----
-        let e_q = self.error(input)?;
-        let (e0, e_v) = (e_q.w, e_q.v);
-        let one_minus_s = e0 * e0; // 1 − e_vᵀe_v (9)
-        let barrier = e_v / (one_minus_s * one_minus_s); // e_v/(1 − e_vᵀe_v)²
         let k2p1 = p.k2 + one;
         let r_f = x.p - e_v * k2p1;
         let e_f_dot = r_f - x.e_f;
@@ -236,11 +274,15 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         // ---- NN (36)–(38), R4–R8 ----
         let xi1 = (e_v - x.xi2) * p.eps2; // ξ1 = ξ̇2
         let (n_hat, w_hat_dot) = if p.nn_enabled {
-            let chi = nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2);
-            let sigma = nn::hidden(&p.vbar, &chi);
             (
-                x.w_hat.tr_mul(&sigma),
-                nn::weight_rate(&x.w_hat, &sigma, &p.nn_update_gain, p.eps1, &(e_v + xi1)),
+                x.w_hat.tr_mul(&pre.sigma),
+                nn::weight_rate(
+                    &x.w_hat,
+                    &pre.sigma,
+                    &p.nn_update_gain,
+                    p.eps1,
+                    &(e_v + xi1),
+                ),
             )
         } else {
             (Vector3::zeros(), SMatrix::zeros())
@@ -253,20 +295,12 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<T>(2.0);
 
         // ---- altitude: filter (70), law (79), thrust (67) ----
-        let e_z = r.z_d_m - input.meas.z_m;
         let k2zp1 = p.k2z + one;
         let r_fz = x.p_z - k2zp1 * e_z;
         let e_fz_dot = r_fz - x.e_fz;
         let p_z_dot = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
         let sw_z = p.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
         let u_eq = p.k1z_n * sw_z - k2zp1 * r_fz + e_z + p.gravity_ff_n;
-        let tilt = input.meas.q.tilt_factor();
-        if !tilt.is_finite() || tilt < p.guards.tilt_min {
-            return Err(ControlError::TiltSingular {
-                tilt: to_f64(tilt),
-                guard: to_f64(p.guards.tilt_min),
-            });
-        }
         let thrust = u_eq / tilt;
 
         if !torque.iter().all(|v| v.is_finite()) {

@@ -1,0 +1,261 @@
+//! Sweep outputs: a table (markdown, CSV, JSON) and a figure of chosen metrics vs the parameter.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::Path;
+
+use plotters::prelude::*;
+use quadctl_sim::analysis::Metrics;
+use quadctl_sim::sweep::SweepPoint;
+
+use crate::{ReportError, io_err};
+
+/// Metrics shown by default: accuracy, chattering, actuator use.
+pub const DEFAULT_METRICS: &[&str] = &[
+    "ev_norm_rms_window",
+    "ez_rms_window_m",
+    "t_settle_ev_inf_1em2_s",
+    "tau_hf_power_window_nm2",
+    "time_saturated_s",
+    "rotor_range_n[1]",
+    "switch_rate_hz_window",
+];
+
+/// The value of metric `name` (a `summary.json` key; `key[i]` picks an element, a bare array
+/// key gives the largest element; a settling time that never happened is NaN).
+pub fn metric(m: &Metrics, name: &str) -> Result<f64, String> {
+    let v = serde_json::to_value(m).expect("metrics serialise");
+    let (key, idx) = match name.split_once('[') {
+        Some((k, rest)) => (
+            k,
+            Some(
+                rest.trim_end_matches(']')
+                    .parse::<usize>()
+                    .map_err(|_| format!("bad index in `{name}`"))?,
+            ),
+        ),
+        None => (name, None),
+    };
+    let field = v.get(key).ok_or_else(|| {
+        let keys: Vec<&str> = v
+            .as_object()
+            .map(|o| o.keys().map(String::as_str).collect())
+            .unwrap_or_default();
+        format!("unknown metric `{key}` (one of: {})", keys.join(", "))
+    })?;
+    let num = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
+    match (field, idx) {
+        (serde_json::Value::Array(a), Some(i)) => a
+            .get(i)
+            .map(num)
+            .ok_or_else(|| format!("`{name}`: index out of range (length {})", a.len())),
+        (serde_json::Value::Array(a), None) => Ok(a.iter().map(num).fold(f64::NAN, f64::max)),
+        (serde_json::Value::Number(_) | serde_json::Value::Null, None) => Ok(num(field)),
+        (serde_json::Value::Bool(b), None) => Ok(f64::from(u8::from(*b))),
+        _ => Err(format!("metric `{name}` is not numeric")),
+    }
+}
+
+/// Checks metric names before anything runs.
+pub fn check_metrics(names: &[String]) -> Result<(), String> {
+    let probe = quadctl_sim::analysis::Metrics::default();
+    names.iter().try_for_each(|n| metric(&probe, n).map(|_| ()))
+}
+
+fn fmt(v: f64) -> String {
+    if v.is_nan() {
+        "—".into()
+    } else if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+        format!("{v:.3e}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// Writes `sweep.md`, `sweep.csv`, `sweep.json` and `sweep.png`/`sweep.svg` into `dir`; returns the
+/// markdown table and the SVG text.
+pub fn write(
+    dir: &Path,
+    key: &str,
+    points: &[SweepPoint],
+    metrics: &[String],
+) -> Result<(String, String), ReportError> {
+    let table: Vec<Vec<f64>> = points
+        .iter()
+        .map(|p| {
+            metrics
+                .iter()
+                .map(|n| metric(&p.metrics, n).unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let mut md = format!("| `{key}` | completed |");
+    for n in metrics {
+        let _ = write!(md, " `{n}` |");
+    }
+    md.push_str("\n|---|---|");
+    md.push_str(&"---|".repeat(metrics.len()));
+    md.push('\n');
+    for (p, row) in points.iter().zip(&table) {
+        let _ = write!(
+            md,
+            "| {} | {} |",
+            p.value.replace('|', "\\|"),
+            if p.metrics.completed { "yes" } else { "**no**" }
+        );
+        for v in row {
+            let _ = write!(md, " {} |", fmt(*v));
+        }
+        md.push('\n');
+    }
+    let path = dir.join("sweep.md");
+    fs::write(&path, &md).map_err(io_err(&path))?;
+
+    let path = dir.join("sweep.csv");
+    let cerr = |source| ReportError::Csv {
+        path: path.clone(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(&path).map_err(cerr)?;
+    let mut header = vec![key.to_string(), "completed".into(), "failure".into()];
+    header.extend(metrics.iter().cloned());
+    w.write_record(&header).map_err(cerr)?;
+    for (p, row) in points.iter().zip(&table) {
+        let mut rec = vec![
+            p.value.clone(),
+            p.metrics.completed.to_string(),
+            p.metrics.failure.clone().unwrap_or_default(),
+        ];
+        rec.extend(row.iter().map(|v| v.to_string()));
+        w.write_record(&rec).map_err(cerr)?;
+    }
+    w.flush().map_err(io_err(&path))?;
+
+    let path = dir.join("sweep.json");
+    let json: Vec<_> = points
+        .iter()
+        .map(|p| serde_json::json!({ "value": p.value, "metrics": p.metrics }))
+        .collect();
+    fs::write(
+        &path,
+        serde_json::to_string_pretty(&serde_json::json!({ "param": key, "points": json }))
+            .expect("json"),
+    )
+    .map_err(io_err(&path))?;
+
+    crate::figures::register_font();
+    let h = 200 * metrics.len() as u32 + 60;
+    let png = dir.join("sweep.png");
+    plot(
+        BitMapBackend::new(&png, (900, h)).into_drawing_area(),
+        key,
+        points,
+        metrics,
+        &table,
+    )
+    .map_err(|message| ReportError::Plot {
+        path: png.clone(),
+        message,
+    })?;
+    let svg_path = dir.join("sweep.svg");
+    let mut svg = String::new();
+    plot(
+        SVGBackend::with_string(&mut svg, (900, h)).into_drawing_area(),
+        key,
+        points,
+        metrics,
+        &table,
+    )
+    .map_err(|message| ReportError::Plot {
+        path: svg_path.clone(),
+        message,
+    })?;
+    fs::write(&svg_path, &svg).map_err(io_err(&svg_path))?;
+    Ok((md, svg))
+}
+
+fn plot<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    key: &str,
+    points: &[SweepPoint],
+    metrics: &[String],
+    table: &[Vec<f64>],
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root
+        .titled(&format!("sweep of {key}"), ("sans-serif", 20))
+        .map_err(e)?;
+    // Numeric values on a log axis when they span more than a decade, else by index.
+    let xs: Vec<f64> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| p.x.unwrap_or(i as f64))
+        .collect();
+    let numeric = points.iter().all(|p| p.x.is_some());
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let log = numeric && lo > 0.0 && hi / lo > 10.0;
+    let areas = root.split_evenly((metrics.len(), 1));
+    for (j, (area, name)) in areas.iter().zip(metrics).enumerate() {
+        let pts: Vec<(f64, f64)> = xs
+            .iter()
+            .zip(table)
+            .map(|(x, r)| (*x, r[j]))
+            .filter(|p| p.1.is_finite())
+            .collect();
+        let (ylo, yhi) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+        let (ylo, yhi) = if ylo.is_finite() {
+            (ylo, yhi)
+        } else {
+            (0.0, 1.0)
+        };
+        let pad = ((yhi - ylo) * 0.1).max(1e-12 + 1e-3 * yhi.abs());
+        let mut b = ChartBuilder::on(area);
+        b.margin(8).x_label_area_size(30).y_label_area_size(80);
+        let color = RGBColor(31, 119, 180);
+        if log {
+            let mut c = b
+                .build_cartesian_2d((lo * 0.8..hi * 1.25).log_scale(), (ylo - pad)..(yhi + pad))
+                .map_err(e)?;
+            c.configure_mesh()
+                .y_desc(name.as_str())
+                .x_desc(key)
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(e)?;
+            c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(e)?;
+            c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
+                .map_err(e)?;
+        } else {
+            let (xl, xh) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo - 1.0, hi + 1.0)
+            };
+            let m = (xh - xl) * 0.05;
+            let mut c = b
+                .build_cartesian_2d((xl - m)..(xh + m), (ylo - pad)..(yhi + pad))
+                .map_err(e)?;
+            c.configure_mesh()
+                .y_desc(name.as_str())
+                .x_desc(if numeric { key } else { "point" })
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(e)?;
+            c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(e)?;
+            c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
+                .map_err(e)?;
+        }
+    }
+    root.present().map_err(e)
+}
