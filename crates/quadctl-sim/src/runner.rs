@@ -237,7 +237,6 @@ impl Simulation {
     /// Derivative of the joint state at one stage, given the controller's command and state
     /// derivative, and the commanded rotor thrusts when the actuators are not ideal.
     #[inline]
-    #[inline]
     fn world_rate(
         &self,
         w: &World,
