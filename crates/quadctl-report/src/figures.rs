@@ -228,7 +228,7 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
             ),
         ],
     };
-    vec![
+    let mut figs = vec![
         fig(
             "fig2_attitude_error",
             "Fig. 2: attitude tracking error e_q",
@@ -318,5 +318,18 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
                     .collect(),
             }],
         ),
-    ]
+    ];
+    // The 6-DOF plant: the lateral drift the paper's attitude + altitude scope leaves uncontrolled.
+    let moved = |c: &str| ts.get(c).iter().any(|v| *v != ts.get(c)[0]);
+    if moved("x") || moved("y") {
+        figs.push(fig(
+            "fig9_horizontal_drift",
+            "Horizontal drift x, y (6-DOF plant; not controlled by the paper's law)",
+            vec![Panel {
+                ylabel: "position (m)".into(),
+                lines: vec![line(ts, "x", "x", 0, false), line(ts, "y", "y", 1, false)],
+            }],
+        ));
+    }
+    figs
 }

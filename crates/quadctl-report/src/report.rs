@@ -409,12 +409,22 @@ the boundary layer `{}` cuts that to {:.1} s. With noise, the noise sets the acc
             ev(best),
         );
     }
-    if let (Some(sg), Some(wide)) = (noise_free.first(), noise_free.last()) {
+    if let (Some(sg), Some(wide), Some(best)) = (
+        noise_free.first(),
+        noise_free.last(),
+        noise_free
+            .iter()
+            .skip(1)
+            .min_by(|a, b| ev(a).total_cmp(&ev(b))),
+    ) {
         let _ = write!(
             s,
-            "Without noise the boundary layer is what costs accuracy: it turns the robust term into a finite gain K1/φ, and RMS ‖e_v‖ grows from {:.1e} (`sgn`) to {:.1e} (`{}`) — \
-the paper's asymptotic tracking becomes ultimate boundedness, the usual price of a chattering-free sliding law. ",
+            "Without noise, φ trades chattering for accuracy: RMS ‖e_v‖ is {:.1e} with `sgn` (which still chatters through the 500 Hz ZOH and the lagging rotors, saturated {:.1} s), \
+{:.1e} with `{}` and {:.1e} with `{}` — a wide boundary layer turns the robust term into a finite gain K1/φ, and the paper's asymptotic tracking into ultimate boundedness. ",
             ev(sg),
+            sg.metrics.time_saturated_s,
+            ev(best),
+            best.value,
             ev(wide),
             wide.value
         );

@@ -174,6 +174,16 @@ pub fn write(
     Ok((md, svg))
 }
 
+/// A value shortened for an axis label.
+fn short(v: &str) -> String {
+    let v = v.replace("kind=", "").replace('"', "");
+    if v.chars().count() > 24 {
+        v.chars().take(23).collect::<String>() + "…"
+    } else {
+        v
+    }
+}
+
 fn plot<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     key: &str,
@@ -245,12 +255,23 @@ fn plot<DB: DrawingBackend>(
             let mut c = b
                 .build_cartesian_2d((xl - m)..(xh + m), (ylo - pad)..(yhi + pad))
                 .map_err(e)?;
-            c.configure_mesh()
-                .y_desc(name.as_str())
-                .x_desc(if numeric { key } else { "point" })
-                .label_style(("sans-serif", 12))
-                .draw()
-                .map_err(e)?;
+            // Non-numeric values (tables, strings) label their own positions.
+            let label = |x: &f64| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < points.len() {
+                    short(&points[i as usize].value)
+                } else {
+                    String::new()
+                }
+            };
+            let mut mesh = c.configure_mesh();
+            mesh.y_desc(name.as_str())
+                .x_desc(key)
+                .label_style(("sans-serif", 12));
+            if !numeric {
+                mesh.x_labels(points.len()).x_label_formatter(&label);
+            }
+            mesh.draw().map_err(e)?;
             c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(e)?;
             c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
