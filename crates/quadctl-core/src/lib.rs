@@ -19,6 +19,7 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod baseline;
 pub mod controller;
 pub mod error;
 pub mod mixer;

@@ -10,6 +10,17 @@ pub trait OdeState<T: Real>: Copy {
     fn add_scaled(&self, k: T, d: &Self) -> Self;
 }
 
+/// The state of a stateless law.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stateless;
+
+impl<T: Real> OdeState<T> for Stateless {
+    #[inline]
+    fn add_scaled(&self, _: T, _: &Self) -> Self {
+        Stateless
+    }
+}
+
 impl<T: Real> OdeState<T> for T {
     #[inline]
     fn add_scaled(&self, k: T, d: &Self) -> Self {

@@ -2,7 +2,7 @@
 //! fails, a short reason drawn from the errata analysis (`docs/paper-notes.md`).
 
 use quadctl_sim::analysis::Metrics;
-use quadctl_sim::config::{ControllerConfig, FilterInitConfig, Scenario};
+use quadctl_sim::config::{FilterInitConfig, LawConfig, Scenario};
 
 /// A claim of Section 5 and how quadctl measures it.
 #[derive(Clone, Copy, Debug)]
@@ -76,7 +76,24 @@ fn max3(a: [f64; 3]) -> f64 {
 
 /// Measures every claim on one run.
 pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
-    let ControllerConfig::Xian2015Ofb(c) = &sc.controller;
+    // The reasons quote the paper's controller; other laws get its paper gains as a neutral default
+    // (their runs are compared with `quadctl compare`, not against these claims).
+    let paper_default;
+    let c = match &sc.controller.law {
+        LawConfig::Xian2015Ofb(c) => c,
+        _ => {
+            paper_default = quadctl_sim::presets::load("xian2015", &[])
+                .ok()
+                .and_then(|s| match s.controller.law {
+                    LawConfig::Xian2015Ofb(c) => Some(c),
+                    _ => None,
+                });
+            match &paper_default {
+                Some(c) => c,
+                None => return Vec::new(),
+            }
+        }
+    };
     let p_zero = c.attitude_filter_init == FilterInitConfig::PZero;
     let mg = sc.plant.mass_kg * sc.plant.gravity_m_s2;
     let ff = c.mass_estimate_kg * quadctl_sim::scenario::NOMINAL_G_M_S2;

@@ -444,7 +444,5 @@ because once the law is smooth the ZOH error is small next to the noise. A 20 ms
 fn realistic_rate_hz(points: &[SweepPoint]) -> f64 {
     points
         .first()
-        .map_or(f64::NAN, |p| match &p.scenario.controller {
-            quadctl_sim::config::ControllerConfig::Xian2015Ofb(c) => c.rate_hz,
-        })
+        .map_or(f64::NAN, |p| p.scenario.controller.rate_hz)
 }

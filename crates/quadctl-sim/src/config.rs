@@ -101,17 +101,69 @@ pub struct ReferenceConfig {
     pub altitude: AltitudeRef,
 }
 
-/// The controller under test, selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum ControllerConfig {
-    /// The paper's output-feedback controller.
-    Xian2015Ofb(Xian2015Config),
+/// The controller under test: how it runs (`mode`, `rate_hz`) and which law (`kind` with its
+/// gains), all in one `[controller]` table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerConfig {
+    /// `continuous` (default, the paper) or `sampled` at `rate_hz`.
+    pub mode: ModeConfig,
+    /// Controller rate in `sampled` mode (Hz); `sim.step_s` must divide its period.
+    pub rate_hz: f64,
+    pub law: LawConfig,
 }
+
+/// The law, selected by `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LawConfig {
+    /// `kind = "xian2015-ofb"`: the paper's output-feedback controller.
+    Xian2015Ofb(Xian2015Config),
+    /// `kind = "pd-fullstate"`: quaternion PD with gyroscopic compensation (full state).
+    PdFullstate(PdConfig),
+    /// `kind = "geometric-so3"`: Lee, Leok & McClamroch (2010) on SO(3) (full state).
+    GeometricSo3(GeometricConfig),
+    /// `kind = "rise-fullstate"`: continuous RISE (full state).
+    RiseFullstate(RiseConfig),
+}
+
+impl LawConfig {
+    /// The `kind` name.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            LawConfig::Xian2015Ofb(_) => "xian2015-ofb",
+            LawConfig::PdFullstate(_) => "pd-fullstate",
+            LawConfig::GeometricSo3(_) => "geometric-so3",
+            LawConfig::RiseFullstate(_) => "rise-fullstate",
+        }
+    }
+}
+
+const KINDS: &[&str] = &[
+    "xian2015-ofb",
+    "pd-fullstate",
+    "geometric-so3",
+    "rise-fullstate",
+];
 
 /// Marks an error path inside a controller table so that [`crate::Scenario`] parsing can report
 /// the full dotted path (serde's internally tagged enums lose it).
 pub(crate) const PATH_MARK: char = '\u{1}';
+
+impl Serialize for ControllerConfig {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::Error;
+        let mut t = toml::Table::try_from(&self.law).map_err(S::Error::custom)?;
+        t.insert("kind".into(), toml::Value::String(self.law.kind().into()));
+        if self.mode != ModeConfig::Continuous || self.rate_hz != 0.0 {
+            t.insert(
+                "mode".into(),
+                toml::Value::try_from(self.mode).map_err(S::Error::custom)?,
+            );
+            t.insert("rate_hz".into(), toml::Value::Float(self.rate_hz));
+        }
+        t.serialize(s)
+    }
+}
 
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -133,11 +185,173 @@ impl<'de> Deserialize<'de> for ControllerConfig {
                 e.into_inner().message().trim()
             ))
         };
-        match kind.as_str() {
-            "xian2015-ofb" => serde_path_to_error::deserialize(toml::Value::Table(table))
-                .map(ControllerConfig::Xian2015Ofb)
-                .map_err(inner),
-            other => Err(D::Error::unknown_variant(other, &["xian2015-ofb"])),
+        let mode = match table.remove("mode") {
+            None => ModeConfig::Continuous,
+            Some(v) => v.try_into().map_err(|e: toml::de::Error| {
+                D::Error::custom(format!("{PATH_MARK}mode{PATH_MARK}{}", e.message().trim()))
+            })?,
+        };
+        let rate_hz = match table.remove("rate_hz") {
+            None => 0.0,
+            Some(toml::Value::Float(f)) => f,
+            Some(toml::Value::Integer(i)) => i as f64,
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "{PATH_MARK}rate_hz{PATH_MARK}expected a number, got {other}"
+                )));
+            }
+        };
+        let t = toml::Value::Table(table);
+        let law = match kind.as_str() {
+            "xian2015-ofb" => serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
+            "pd-fullstate" => serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
+            "geometric-so3" => serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
+            "rise-fullstate" => serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
+            other => return Err(D::Error::unknown_variant(other, KINDS)),
+        }
+        .map_err(inner)?;
+        Ok(ControllerConfig { mode, rate_hz, law })
+    }
+}
+
+/// Altitude PD with gravity and reference feed-forward (the baselines' altitude loop).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AltitudePdConfig {
+    /// `k_p` (N/m).
+    pub kp_n_per_m: f64,
+    /// `k_d` (N·s/m).
+    pub kd_n_s_per_m: f64,
+    /// `m̂` (kg).
+    pub mass_estimate_kg: f64,
+}
+
+fn default_tilt_min_b() -> f64 {
+    0.1
+}
+
+/// `kind = "pd-fullstate"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdConfig {
+    /// `K_p` on e_v (N·m).
+    pub kp_nm: [f64; 3],
+    /// `K_d` on ω̃ (N·m·s/rad).
+    pub kd_nm_s: [f64; 3],
+    /// `Ĵ` for the gyroscopic compensation (kg·m²).
+    pub inertia_estimate_kg_m2: [f64; 3],
+    pub altitude: AltitudePdConfig,
+    #[serde(default = "default_tilt_min_b")]
+    pub guard_tilt_min: f64,
+}
+
+/// `kind = "geometric-so3"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeometricConfig {
+    /// `k_R` (N·m).
+    pub k_r_nm: [f64; 3],
+    /// `k_Ω` (N·m·s/rad).
+    pub k_omega_nm_s: [f64; 3],
+    /// `Ĵ` (kg·m²).
+    pub inertia_estimate_kg_m2: [f64; 3],
+    pub altitude: AltitudePdConfig,
+    #[serde(default = "default_tilt_min_b")]
+    pub guard_tilt_min: f64,
+}
+
+/// Gains of one RISE loop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RiseGainsConfig {
+    pub ks: f64,
+    pub alpha1: f64,
+    pub alpha2: f64,
+    pub beta: f64,
+}
+
+/// `kind = "rise-fullstate"`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RiseConfig {
+    pub attitude: RiseGainsConfig,
+    pub altitude: RiseGainsConfig,
+    /// `m̂` of the gravity feed-forward (kg).
+    pub mass_estimate_kg: f64,
+    #[serde(default = "default_e0_min")]
+    pub guard_e0_min: f64,
+    #[serde(default = "default_tilt_min_b")]
+    pub guard_tilt_min: f64,
+}
+
+/// Gains of the baselines, from one documented tuning on the nominal paper plant (J = diag(1.25,
+/// 1.25, 2.5) kg·m², m = 2 kg), never on the comparison cases: pole placement on the linearised
+/// error dynamics, critically damped (ζ = 1), attitude ω_n = 10 rad/s (ten times the reference's
+/// 1 rad/s, half the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
+pub mod tuned {
+    use super::*;
+
+    const J: [f64; 3] = [1.25, 1.25, 2.5];
+    const M: f64 = 2.0;
+    const WN_ATT: f64 = 10.0;
+    const WN_ALT: f64 = 5.0;
+
+    /// `m z̈ = k_p e + k_d ė`: `k_p = m ω_n²`, `k_d = 2 m ω_n`.
+    pub fn altitude() -> AltitudePdConfig {
+        AltitudePdConfig {
+            kp_n_per_m: M * WN_ALT * WN_ALT,
+            kd_n_s_per_m: 2.0 * M * WN_ALT,
+            mass_estimate_kg: M,
+        }
+    }
+
+    /// `e_v ≈ θ/2`: `J θ̈ = −(K_p/2)θ − K_d θ̇` ⇒ `K_p = 2Jω_n²`, `K_d = 2Jω_n`.
+    pub fn pd() -> PdConfig {
+        PdConfig {
+            kp_nm: J.map(|j| 2.0 * j * WN_ATT * WN_ATT),
+            kd_nm_s: J.map(|j| 2.0 * j * WN_ATT),
+            inertia_estimate_kg_m2: J,
+            altitude: altitude(),
+            guard_tilt_min: 0.1,
+        }
+    }
+
+    /// `e_R ≈ θ`: `J θ̈ = −k_R θ − k_Ω θ̇` ⇒ `k_R = Jω_n²`, `k_Ω = 2Jω_n`.
+    pub fn geometric() -> GeometricConfig {
+        GeometricConfig {
+            k_r_nm: J.map(|j| j * WN_ATT * WN_ATT),
+            k_omega_nm_s: J.map(|j| 2.0 * j * WN_ATT),
+            inertia_estimate_kg_m2: J,
+            altitude: altitude(),
+            guard_tilt_min: 0.1,
+        }
+    }
+
+    /// Without the integral, `τ ≈ −(k_s+1)(θ̇ + α1 θ)` ⇒ `k_s + 1 = 2Jω_n`, `α1 = Jω_n²/(k_s+1)`
+    /// (J of the roll/pitch axes; one scalar gain for all three). `α2 = α1`; `β` above the bound
+    /// of the disturbance terms and their derivative: ½|τ_d| + ½|τ̇_d| = 0.2 N·m → 0.5;
+    /// altitude |d_z| + |ḋ_z| = 8 N → 10.
+    pub fn rise() -> RiseConfig {
+        let ks = 2.0 * J[0] * WN_ATT - 1.0;
+        let a1 = J[0] * WN_ATT * WN_ATT / (ks + 1.0);
+        let ksz = 2.0 * M * WN_ALT - 1.0;
+        let a1z = M * WN_ALT * WN_ALT / (ksz + 1.0);
+        RiseConfig {
+            attitude: RiseGainsConfig {
+                ks,
+                alpha1: a1,
+                alpha2: a1,
+                beta: 0.5,
+            },
+            altitude: RiseGainsConfig {
+                ks: ksz,
+                alpha1: a1z,
+                alpha2: a1z,
+                beta: 10.0,
+            },
+            mass_estimate_kg: M,
+            guard_e0_min: 1e-2,
+            guard_tilt_min: 0.1,
         }
     }
 }
@@ -188,9 +402,6 @@ pub enum SwitchConfig {
 fn default_switch() -> SwitchConfig {
     SwitchConfig::Sign
 }
-fn default_mode() -> ModeConfig {
-    ModeConfig::Continuous
-}
 
 /// Gains of (93) and the options quadctl adds. See `quadctl_core::ofb::Xian2015Params`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -219,12 +430,6 @@ pub struct Xian2015Config {
     /// `false`: the NN term is removed (ablation).
     #[serde(default = "yes")]
     pub nn_enabled: bool,
-    /// `continuous` (default, the paper) or `sampled` at `rate_hz`.
-    #[serde(default = "default_mode")]
-    pub mode: ModeConfig,
-    /// Controller rate in `sampled` mode (Hz); `sim.step_s` must divide its period.
-    #[serde(default)]
-    pub rate_hz: f64,
     /// Switching element of (39). Default `sign`.
     #[serde(default = "default_switch")]
     pub attitude_switch: SwitchConfig,

@@ -11,6 +11,7 @@ pub mod analysis;
 pub mod config;
 pub mod disturbance;
 pub mod error;
+pub mod law;
 pub mod plant;
 pub mod presets;
 pub mod record;

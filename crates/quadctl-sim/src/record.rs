@@ -156,7 +156,6 @@ impl Observer for Recorder {
         let p = &v.state.plant;
         let d = v.diag;
         let eul = p.q.euler();
-        let c = v.state.ctrl;
         let m = &v.input.meas;
         // The array type ties the row to COLUMNS at compile time.
         let row: [f64; COLUMNS.len()] = [
@@ -200,18 +199,18 @@ impl Observer for Recorder {
             v.omega_d_rad_s.z,
             d.u_eq_n,
             d.tilt,
-            c.e_f.x,
-            c.e_f.y,
-            c.e_f.z,
+            d.e_f.x,
+            d.e_f.y,
+            d.e_f.z,
             d.r_f.x,
             d.r_f.y,
             d.r_f.z,
-            c.e_fz,
+            d.e_fz,
             d.r_fz,
-            v.hold.attitude.x,
-            v.hold.attitude.y,
-            v.hold.attitude.z,
-            v.hold.altitude,
+            v.hold[0],
+            v.hold[1],
+            v.hold[2],
+            v.hold[3],
             v.disturbance.torque_nm.x,
             v.disturbance.torque_nm.y,
             v.disturbance.torque_nm.z,
@@ -285,12 +284,7 @@ impl Observer for FullRateStats {
             v.command.torque_nm.z,
         ];
         let u = v.command.thrust_n;
-        let sg = [
-            v.hold.attitude.x,
-            v.hold.attitude.y,
-            v.hold.attitude.z,
-            v.hold.altitude,
-        ];
+        let sg = [v.hold[0], v.hold[1], v.hold[2], v.hold[3]];
         let inside = v.t_s >= self.window_s.0 && v.t_s <= self.window_s.1;
         if inside {
             if let Some((pt, pu, ps)) = self.prev {

@@ -18,12 +18,13 @@
 
 use std::time::Instant;
 
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::Vector3;
+use quadctl_core::baseline::FullReference;
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::{OdeState, rk4_combine};
-use quadctl_core::ofb::{
-    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
-};
+use quadctl_core::ofb::OutputMeasurement;
+
+use crate::law::{AnyHold, AnyLaw, AnyState, CommonDiag, Truth};
 use quadctl_core::{Command, QuadMixer, Quat, Sampled};
 
 use crate::actuators::Actuators;
@@ -63,7 +64,7 @@ pub struct JointState {
     /// `q_d` propagated with (7).
     pub q_d: Quat<f64>,
     /// Controller state (integrated here in continuous mode; the last tick's in sampled mode).
-    pub ctrl: OfbState<f64>,
+    pub ctrl: AnyState,
     /// Rotor thrusts produced by lagging motors (N); unused without motor lag.
     pub motors_n: [f64; 4],
 }
@@ -87,10 +88,11 @@ pub struct StepView<'a> {
     pub t_s: f64,
     pub state: &'a JointState,
     /// What the controller was given (in sampled mode: at the last tick).
-    pub input: &'a OfbInput<f64>,
-    pub hold: &'a SwitchHold<f64>,
+    pub input: &'a Truth,
+    /// Held sign terms: attitude axes 1–3, altitude (0 for smooth laws).
+    pub hold: &'a AnyHold,
     pub command: &'a Command<f64>,
-    pub diag: &'a OfbDiag<f64>,
+    pub diag: &'a CommonDiag,
     /// Rotor thrusts produced (N): the motors' state with lag, else the (limited) commanded
     /// thrusts; unconstrained (94)/R11 for ideal actuators.
     pub rotor_n: [f64; 4],
@@ -144,7 +146,7 @@ pub struct RunOutcome {
 #[derive(Clone, Copy, Debug)]
 pub struct Simulation {
     pub plant: Plant,
-    pub controller: Xian2015Ofb<f64>,
+    pub controller: AnyLaw,
     pub mixer: QuadMixer<f64>,
     pub actuators: Actuators,
     pub attitude_ref: AttitudeRef,
@@ -188,19 +190,8 @@ impl OdeState<f64> for World {
     }
 }
 
-/// One tick of the sampled paper controller.
-type OfbTick = quadctl_core::Tick<f64, OfbDiag<f64>, SwitchHold<f64>>;
-
-fn zero_ctrl() -> OfbState<f64> {
-    OfbState {
-        e_f: Vector3::zeros(),
-        p: Vector3::zeros(),
-        xi2: Vector3::zeros(),
-        w_hat: SMatrix::zeros(),
-        e_fz: 0.0,
-        p_z: 0.0,
-    }
-}
+/// One tick of a sampled law.
+type AnyTick = quadctl_core::Tick<f64, CommonDiag, AnyHold>;
 
 impl Simulation {
     #[inline]
@@ -214,17 +205,26 @@ impl Simulation {
         }
     }
 
-    /// What the controller is given: a measurement of attitude and altitude, the reference.
-    /// No ω, no ż.
+    /// Everything known at an instant: the measurement of attitude and altitude, the true rates
+    /// and the reference. Each law takes from it only what its input type declares.
     #[inline]
-    fn input(ex: &Exogenous, meas: OutputMeasurement<f64>, q_d: &Quat<f64>) -> OfbInput<f64> {
-        OfbInput {
+    fn input(
+        ex: &Exogenous,
+        meas: OutputMeasurement<f64>,
+        plant: &PlantState,
+        q_d: &Quat<f64>,
+    ) -> Truth {
+        Truth {
             meas,
-            reference: TrackingReference {
+            omega_rad_s: plant.omega_rad_s,
+            zdot_m_s: plant.zdot_m_s,
+            reference: FullReference {
                 q_d: *q_d,
                 omega_d_rad_s: ex.omega_d,
                 omega_d_dot_rad_s2: ex.omega_d_dot,
                 z_d_m: ex.alt.z_m,
+                zdot_d_m_s: ex.alt.zdot_m_s,
+                zddot_d_m_s2: ex.alt.zddot_m_s2,
             },
         }
     }
@@ -266,7 +266,7 @@ impl Simulation {
         ex: &Exogenous,
         cmd: &Command<f64>,
         rotor_cmd_n: Option<&[f64; 4]>,
-        dctrl: OfbState<f64>,
+        dctrl: AnyState,
     ) -> JointState {
         let w = self.world_rate(
             &World {
@@ -292,13 +292,18 @@ impl Simulation {
     fn stage(
         &self,
         sensors: &Sensors,
-        hold: &SwitchHold<f64>,
+        hold: &AnyHold,
         noise: &NoiseDraw,
         t: f64,
         ex: &Exogenous,
         x: &JointState,
     ) -> Result<JointState, SimError> {
-        let input = Self::input(ex, Self::measure(sensors, &x.plant, noise), &x.q_d);
+        let input = Self::input(
+            ex,
+            Self::measure(sensors, &x.plant, noise),
+            &x.plant,
+            &x.q_d,
+        );
         let e = self
             .controller
             .eval(&x.ctrl, &input, hold)
@@ -337,26 +342,25 @@ impl Simulation {
         let mut x = JointState {
             plant: plant0,
             q_d: q_d0,
-            ctrl: zero_ctrl(),
+            ctrl: AnyState::Stateless,
             motors_n: [0.0; 4],
         };
 
         // Sampled mode keeps the controller, its last input and its held output here.
         let mut sampled = Sampled::new(*ctl);
-        let mut held: Option<(OfbInput<f64>, OfbTick)> = None;
+        let mut held: Option<(Truth, AnyTick)> = None;
         // The noise of step 0, drawn here so that the initial state sees the same measurement.
         let mut noise0 = Some(sensors.draw());
-        if self.mode == Mode::Continuous {
-            let input = Self::input(
-                &ex0,
-                Self::measure(&sensors, &plant0, noise0.as_ref().expect("set")),
-                &q_d0,
-            );
-            x.ctrl = match ctl.initial_state(&input) {
-                Ok(c) => c,
-                Err(e) => return fail(0.0, e.into(), 0),
-            };
-        }
+        let input0 = Self::input(
+            &ex0,
+            Self::measure(&sensors, &plant0, noise0.as_ref().expect("set")),
+            &plant0,
+            &q_d0,
+        );
+        x.ctrl = match ctl.initial_state(&input0) {
+            Ok(c) => c,
+            Err(e) => return fail(0.0, e.into(), 0),
+        };
         let mut first = true;
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
@@ -366,8 +370,12 @@ impl Simulation {
             let (input, command, diag, hold, dctrl) = match self.mode {
                 Mode::Continuous => {
                     noise = noise0.take().unwrap_or_else(|| sensors.draw());
-                    let input =
-                        Self::input(&ex0, Self::measure(&sensors, &x.plant, &noise), &x.q_d);
+                    let input = Self::input(
+                        &ex0,
+                        Self::measure(&sensors, &x.plant, &noise),
+                        &x.plant,
+                        &x.q_d,
+                    );
                     let eval = ctl.prepare(&input).and_then(|pre| {
                         let hold = ctl.hold(&x.ctrl, &pre);
                         ctl.eval_prepared(&x.ctrl, &pre, &hold).map(|e| (e, hold))
@@ -381,7 +389,7 @@ impl Simulation {
                     noise = NoiseDraw::default();
                     if k % steps_per_tick == 0 {
                         let meas = sensors.at_tick(t, &x.plant.q, x.plant.z_m);
-                        let input = Self::input(&ex0, meas, &x.q_d);
+                        let input = Self::input(&ex0, meas, &x.plant, &x.q_d);
                         let tick = match sampled.step(&input, steps_per_tick as f64 * h) {
                             Ok(v) => v,
                             Err(e) => return fail(t, e.into(), k),
@@ -389,7 +397,13 @@ impl Simulation {
                         held = Some((input, tick));
                     }
                     let (input, tick) = held.expect("ticked at k = 0");
-                    (input, tick.command, tick.diag, tick.hold, zero_ctrl())
+                    (
+                        input,
+                        tick.command,
+                        tick.diag,
+                        tick.hold,
+                        x.ctrl.zero_like(),
+                    )
                 }
             };
             let (rotor_cmd_n, saturated) = self.actuators.command(&command);

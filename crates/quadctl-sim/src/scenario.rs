@@ -10,13 +10,18 @@ use rand::{RngExt, SeedableRng};
 
 use crate::actuators::{Actuators, SaturationConfig};
 use crate::config::{
-    ControllerConfig, FilterInitConfig, ModeConfig, Scenario, SwitchConfig, VbarConfig,
+    FilterInitConfig, LawConfig, ModeConfig, Scenario, SwitchConfig, VbarConfig, Xian2015Config,
 };
 use crate::disturbance::Signal;
 use crate::error::ConfigError;
+use crate::law::AnyLaw;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 use crate::runner::{Mode, Simulation, StepParams};
+use quadctl_core::baseline::AltitudePd;
+use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
+use quadctl_core::baseline::pd::{PdFullState, PdParams};
+use quadctl_core::baseline::rise::{RiseFullState, RiseGains, RiseParams};
 
 /// The nominal gravity the controller's feed-forward `m̂ g` uses (m/s²).
 pub const NOMINAL_G_M_S2: f64 = 9.81;
@@ -154,56 +159,25 @@ impl Scenario {
         }
         validate_signal("disturbance.force_z_n", &self.disturbance.force_z_n)?;
 
-        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
-        for (i, v) in c.k1.iter().enumerate() {
-            pos(&format!("controller.k1[{i}]"), *v)?;
-        }
-        pos("controller.k2", c.k2)?;
-        pos("controller.k1z_n", c.k1z_n)?;
-        pos("controller.k2z", c.k2z)?;
-        for (i, v) in c.nn_update_gain.iter().enumerate() {
-            pos(&format!("controller.nn_update_gain[{i}]"), *v)?;
-        }
-        pos("controller.eps1", c.eps1)?;
-        pos("controller.eps2", c.eps2)?;
-        nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
-        if let VbarConfig::Random { range } = c.vbar {
-            pos("controller.vbar.range", range)?;
-        }
-        if !(c.guard_e0_min > 0.0 && c.guard_e0_min < 1.0) {
-            return Err(ConfigError::invalid(
-                "controller.guard_e0_min",
-                c.guard_e0_min,
-                "must lie in (0, 1)",
-            ));
-        }
-        if !(c.guard_tilt_min > 0.0 && c.guard_tilt_min < 1.0) {
-            return Err(ConfigError::invalid(
-                "controller.guard_tilt_min",
-                c.guard_tilt_min,
-                "must lie in (0, 1)",
-            ));
-        }
+        let (e0_min, tilt_min) = self.validate_law()?;
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
-        if e0.abs() < c.guard_e0_min {
+        if let Some(e0_min) = e0_min
+            && e0.abs() < e0_min
+        {
             return Err(ConfigError::invalid(
                 "initial.q",
                 ini.q,
                 format!(
-                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) is singular (|e0(0)| must exceed {})",
-                    c.guard_e0_min
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) (or B_ev of (15)) is singular (|e0(0)| must exceed {e0_min})"
                 ),
             ));
         }
         let tilt = q0.tilt_factor();
-        if tilt < c.guard_tilt_min {
+        if tilt < tilt_min {
             return Err(ConfigError::invalid(
                 "initial.q",
                 ini.q,
-                format!(
-                    "initial tilt factor cosθcosφ = {tilt:.3} below guard {} (67)",
-                    c.guard_tilt_min
-                ),
+                format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {tilt_min} (67)"),
             ));
         }
 
@@ -266,11 +240,15 @@ impl Scenario {
 
     /// Sampled-data mode, switching options, sensors and actuators (issue #3).
     fn validate_realism(&self) -> Result<(), ConfigError> {
-        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
-        for (f, sw) in [
-            ("controller.attitude_switch.phi", c.attitude_switch),
-            ("controller.altitude_switch.phi", c.altitude_switch),
-        ] {
+        let c = &self.controller;
+        let switches = match &c.law {
+            LawConfig::Xian2015Ofb(x) => vec![
+                ("controller.attitude_switch.phi", x.attitude_switch),
+                ("controller.altitude_switch.phi", x.altitude_switch),
+            ],
+            _ => vec![],
+        };
+        for (f, sw) in switches {
             if let SwitchConfig::Saturation { phi } | SwitchConfig::Tanh { phi } = sw
                 && !(phi > 0.0 && phi.is_finite())
             {
@@ -453,9 +431,110 @@ impl Scenario {
         Ok(())
     }
 
-    /// The controller parameters this scenario describes.
-    pub fn controller_params(&self) -> Result<Xian2015Params<f64>, ConfigError> {
-        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
+    /// Checks the law's gains (through the core constructors, which name the field) and returns
+    /// its attitude (`|e0|`, if it has a singularity there) and tilt guards.
+    fn validate_law(&self) -> Result<(Option<f64>, f64), ConfigError> {
+        let nonneg = |f: &str, v: f64| {
+            if v >= 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(
+                    f,
+                    v,
+                    "must be finite and non-negative",
+                ))
+            }
+        };
+        if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
+            nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
+            if let VbarConfig::Random { range } = c.vbar
+                && !(range > 0.0 && range.is_finite())
+            {
+                return Err(ConfigError::invalid(
+                    "controller.vbar.range",
+                    range,
+                    "must be positive and finite",
+                ));
+            }
+        }
+        Ok(match self.law()? {
+            AnyLaw::Xian2015Ofb(l) => (Some(l.params().guards.e0_min), l.params().guards.tilt_min),
+            AnyLaw::RiseFullState(_) | AnyLaw::PdFullState(_) | AnyLaw::GeometricSo3(_) => {
+                match &self.controller.law {
+                    LawConfig::RiseFullstate(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
+                    LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
+                    LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
+                    LawConfig::Xian2015Ofb(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
+                }
+            }
+        })
+    }
+
+    /// The law this scenario flies, its parameters validated.
+    pub fn law(&self) -> Result<AnyLaw, ConfigError> {
+        // Core field names → config keys where they differ.
+        let bad = |e: quadctl_core::ParamError| {
+            let key = match e.field {
+                "guards.e0_min" | "e0_min" => "guard_e0_min",
+                "guards.tilt_min" | "tilt_min" | "altitude.tilt_min" => "guard_tilt_min",
+                "gravity_ff_n" => "mass_estimate_kg",
+                f => f,
+            };
+            ConfigError::invalid(format!("controller.{key}"), e.value, e.reason)
+        };
+        let alt = |a: &crate::config::AltitudePdConfig, tilt_min: f64| AltitudePd {
+            kp_n_per_m: a.kp_n_per_m,
+            kd_n_s_per_m: a.kd_n_s_per_m,
+            mass_estimate_kg: a.mass_estimate_kg,
+            gravity_m_s2: NOMINAL_G_M_S2,
+            tilt_min,
+        };
+        Ok(match &self.controller.law {
+            LawConfig::Xian2015Ofb(c) => {
+                AnyLaw::Xian2015Ofb(Xian2015Ofb::new(self.xian_params(c)?).map_err(bad)?)
+            }
+            LawConfig::PdFullstate(c) => AnyLaw::PdFullState(
+                PdFullState::new(PdParams {
+                    kp_nm: Vector3::from(c.kp_nm),
+                    kd_nm_s: Vector3::from(c.kd_nm_s),
+                    inertia_estimate_kg_m2: Vector3::from(c.inertia_estimate_kg_m2),
+                    altitude: alt(&c.altitude, c.guard_tilt_min),
+                })
+                .map_err(bad)?,
+            ),
+            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(
+                GeometricSo3::new(GeometricParams {
+                    k_r_nm: Vector3::from(c.k_r_nm),
+                    k_omega_nm_s: Vector3::from(c.k_omega_nm_s),
+                    inertia_estimate_kg_m2: Vector3::from(c.inertia_estimate_kg_m2),
+                    altitude: alt(&c.altitude, c.guard_tilt_min),
+                })
+                .map_err(bad)?,
+            ),
+            LawConfig::RiseFullstate(c) => {
+                let g = |r: &crate::config::RiseGainsConfig| RiseGains {
+                    ks: r.ks,
+                    alpha1: r.alpha1,
+                    alpha2: r.alpha2,
+                    beta: r.beta,
+                };
+                AnyLaw::RiseFullState(
+                    RiseFullState::new(RiseParams {
+                        attitude: g(&c.attitude),
+                        altitude: g(&c.altitude),
+                        mass_estimate_kg: c.mass_estimate_kg,
+                        gravity_m_s2: NOMINAL_G_M_S2,
+                        e0_min: c.guard_e0_min,
+                        tilt_min: c.guard_tilt_min,
+                    })
+                    .map_err(bad)?,
+                )
+            }
+        })
+    }
+
+    /// The parameters of the paper's controller from its config.
+    pub fn xian_params(&self, c: &Xian2015Config) -> Result<Xian2015Params<f64>, ConfigError> {
         let vbar = match c.vbar {
             VbarConfig::Xian2015 => parse_vbar(XIAN2015_VBAR_CSV)?,
             VbarConfig::Random { range } => {
@@ -491,16 +570,13 @@ impl Scenario {
     pub fn build(&self) -> Result<Simulation, ConfigError> {
         self.validate()?;
         let p = &self.plant;
-        let params = self.controller_params()?;
-        let controller = Xian2015Ofb::new(params).map_err(|e| {
-            ConfigError::invalid(format!("controller.{}", e.field), e.value, e.reason)
-        })?;
+        let controller = self.law()?;
         let mixer = QuadMixer::new(p.arm_m, p.yaw_coeff_m)
             .map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
         let q0 = Quat::from_array(self.initial.q)
             .normalized()
             .expect("validated");
-        let ControllerConfig::Xian2015Ofb(c) = &self.controller;
+        let c = &self.controller;
         Ok(Simulation {
             plant: Plant {
                 params: PlantParams {

@@ -27,8 +27,9 @@ fn presets_differ_exactly_as_the_errata_defines() {
         get("xian2015-corrected"),
         get("xian2015"),
     );
-    let c = |s: &Scenario| match &s.controller {
-        quadctl_sim::config::ControllerConfig::Xian2015Ofb(c) => c.clone(),
+    let c = |s: &Scenario| match &s.controller.law {
+        quadctl_sim::config::LawConfig::Xian2015Ofb(c) => c.clone(),
+        other => panic!("{} is not the paper's controller", other.kind()),
     };
     let (cl, cc, cb) = (c(&lit), c(&cor), c(&best));
     assert_eq!((cl.k1, cl.k1z_n, cl.mass_estimate_kg), ([5.0; 3], 3.0, 0.0));

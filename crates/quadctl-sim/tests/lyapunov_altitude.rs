@@ -25,13 +25,13 @@ impl Observer for Collect {
     fn observe(&mut self, v: &StepView<'_>) {
         self.0.push(Sample {
             e_z: v.diag.e_z_m,
-            e_fz: v.state.ctrl.e_fz,
+            e_fz: v.diag.e_fz,
             r_fz: v.diag.r_fz,
             zdot: v.state.plant.zdot_m_s,
             zdot_d: v.altitude_ref.zdot_m_s,
             zddot_d: v.altitude_ref.zddot_m_s2,
             d_z: v.disturbance.force_z_n,
-            sgn: v.hold.altitude,
+            sgn: v.hold[3],
         });
     }
 }

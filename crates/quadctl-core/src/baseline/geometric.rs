@@ -1,0 +1,137 @@
+//! The geometric tracking controller on SO(3) of Lee, Leok & McClamroch, "Geometric tracking
+//! control of a quadrotor UAV on SE(3)", CDC 2010, attitude part, with its thrust law restricted
+//! to altitude.
+//!
+//! ## Frame mapping (tested in `tests/geometric_mapping.rs`)
+//! Lee et al. write `R ∈ SO(3)` for the rotation **body → inertial**; this paper's `R(q)` of (3)
+//! maps **inertial → body**. So `R_Lee = R(q)ᵀ` and `R_d,Lee = R(q_d)ᵀ`, and
+//! * `R_dᵀR` (Lee) `= R(q_d) R(q)ᵀ = R̃ᵀ`, with `R̃ = R(q)R(q_d)ᵀ` of (10);
+//! * `e_R = ½(R_dᵀR − RᵀR_d)^∨ = ½(R̃ᵀ − R̃)^∨ = 2 e0 e_v` (from (10): `R̃ᵀ − R̃ = 4 e0 S(e_v)`);
+//! * `e_Ω = Ω − RᵀR_d Ω_d = ω − R̃ ω_d = ω̃` of (12).
+//!
+//! Lee's moment, `M = −k_R e_R − k_Ω e_Ω + Ω × JΩ − J(Ω̂ RᵀR_d Ω_d − RᵀR_d Ω̇_d)`, becomes
+//! `τ = −k_R e_R − k_Ω ω̃ + ω × Ĵω − Ĵ(ω × R̃ω_d − R̃ω̇_d)`. Here `e_R` is computed from the Lee
+//! matrices themselves, so the mapping is what is exercised.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{AltitudePd, BaselineDiag, FullStateInput, positive3};
+use crate::controller::{Command, Controller, Eval};
+use crate::error::{ControlError, ParamError};
+use crate::ode::Stateless;
+use crate::quat::attitude_error;
+use crate::scalar::{Real, c};
+
+/// `(A)^∨` of a skew-symmetric matrix.
+#[inline]
+pub fn vee<T: Real>(a: &Matrix3<T>) -> Vector3<T> {
+    Vector3::new(a[(2, 1)], a[(0, 2)], a[(1, 0)])
+}
+
+/// Lee et al.'s attitude and angular-velocity errors from this paper's quaternions and body rates:
+/// `(e_R, e_Ω)`.
+#[inline]
+pub fn lee_errors<T: Real>(
+    q: &crate::Quat<T>,
+    q_d: &crate::Quat<T>,
+    omega: &Vector3<T>,
+    omega_d: &Vector3<T>,
+) -> (Vector3<T>, Vector3<T>) {
+    let r = q.rotation_matrix().transpose(); // body → inertial (Lee's R)
+    let r_d = q_d.rotation_matrix().transpose();
+    let e_r = vee(&(r_d.transpose() * r - r.transpose() * r_d)) * c::<T>(0.5);
+    let e_w = omega - r.transpose() * r_d * omega_d;
+    (e_r, e_w)
+}
+
+/// Gains of [`GeometricSo3`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeometricParams<T> {
+    /// `k_R` (N·m per unit of e_R, ≈ the small rotation angle in rad).
+    pub k_r_nm: Vector3<T>,
+    /// `k_Ω` (N·m·s/rad).
+    pub k_omega_nm_s: Vector3<T>,
+    /// `Ĵ` (kg·m²).
+    pub inertia_estimate_kg_m2: Vector3<T>,
+    pub altitude: AltitudePd<T>,
+}
+
+/// Lee et al.'s SO(3) tracking law (full state, stateless).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GeometricSo3<T> {
+    params: GeometricParams<T>,
+}
+
+impl<T: Real> GeometricSo3<T> {
+    pub fn new(params: GeometricParams<T>) -> Result<Self, ParamError> {
+        positive3(["k_r_nm[0]", "k_r_nm[1]", "k_r_nm[2]"], &params.k_r_nm)?;
+        positive3(
+            ["k_omega_nm_s[0]", "k_omega_nm_s[1]", "k_omega_nm_s[2]"],
+            &params.k_omega_nm_s,
+        )?;
+        positive3(
+            [
+                "inertia_estimate_kg_m2[0]",
+                "inertia_estimate_kg_m2[1]",
+                "inertia_estimate_kg_m2[2]",
+            ],
+            &params.inertia_estimate_kg_m2,
+        )?;
+        params.altitude.validate()?;
+        Ok(Self { params })
+    }
+}
+
+impl<T: Real> Controller<T> for GeometricSo3<T> {
+    type Input = FullStateInput<T>;
+    type State = Stateless;
+    type Hold = ();
+    type Diag = BaselineDiag<T>;
+    type Prepared = Eval<T, Stateless, BaselineDiag<T>>;
+
+    fn initial_state(&self, input: &FullStateInput<T>) -> Result<Stateless, ControlError> {
+        self.prepare(input).map(|_| Stateless)
+    }
+
+    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
+
+    #[inline]
+    fn prepare(&self, input: &FullStateInput<T>) -> Result<Self::Prepared, ControlError> {
+        input.check()?;
+        let p = &self.params;
+        let (m, r) = (&input.meas, &input.reference);
+        let w = &m.omega_rad_s;
+        let (e_r, e_w) = lee_errors(&m.q, &r.q_d, w, &r.omega_d_rad_s);
+        let e_q = attitude_error(&m.q, &r.q_d);
+        let r_t = e_q.rotation_matrix(); // R̃ = RᵀR_d (Lee)
+        let j = &p.inertia_estimate_kg_m2;
+        let ff = j.component_mul(&(w.cross(&(r_t * r.omega_d_rad_s)) - r_t * r.omega_d_dot_rad_s2));
+        let torque = -p.k_r_nm.component_mul(&e_r) - p.k_omega_nm_s.component_mul(&e_w)
+            + w.cross(&j.component_mul(w))
+            - ff;
+        let (u, u_eq, tilt) = p.altitude.thrust(input)?;
+        Ok(Eval {
+            command: Command {
+                thrust_n: u,
+                torque_nm: torque,
+            },
+            derivative: Stateless,
+            diag: BaselineDiag {
+                e_q,
+                e_z_m: r.z_d_m - m.z_m,
+                u_eq_n: u_eq,
+                tilt,
+            },
+        })
+    }
+
+    #[inline]
+    fn eval_prepared(
+        &self,
+        _: &Stateless,
+        pre: &Self::Prepared,
+        _: &(),
+    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
+        Ok(*pre)
+    }
+}

@@ -1,0 +1,167 @@
+//! Baseline controllers for fair comparison (issue #4). Unlike the paper's output-feedback law
+//! they are **full state**: their input type carries the body rate ω and the vertical speed ż,
+//! so a reader of a comparison always knows who measured what.
+//!
+//! * [`pd::PdFullState`] — quaternion-error PD on (e_v, ω̃) with gyroscopic compensation, plus
+//!   altitude PD with gravity feed-forward (the classic first try).
+//! * [`geometric::GeometricSo3`] — the SO(3) tracking controller of Lee, Leok & McClamroch (2010),
+//!   mapped to this paper's frame conventions.
+//! * [`rise::RiseFullState`] — a continuous RISE law (robust integral of the sign of the error).
+
+pub mod geometric;
+pub mod pd;
+pub mod rise;
+
+use nalgebra::Vector3;
+
+use crate::error::{ControlError, ParamError, Term};
+use crate::quat::Quat;
+use crate::scalar::{Real, to_f64};
+
+/// A full-state measurement: attitude, body rate, altitude and vertical speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FullStateMeasurement<T> {
+    pub q: Quat<T>,
+    /// Body angular velocity ω (rad/s).
+    pub omega_rad_s: Vector3<T>,
+    pub z_m: T,
+    pub zdot_m_s: T,
+}
+
+/// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FullReference<T> {
+    pub q_d: Quat<T>,
+    pub omega_d_rad_s: Vector3<T>,
+    pub omega_d_dot_rad_s2: Vector3<T>,
+    pub z_d_m: T,
+    pub zdot_d_m_s: T,
+    pub zddot_d_m_s2: T,
+}
+
+/// Input of a full-state law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FullStateInput<T> {
+    pub meas: FullStateMeasurement<T>,
+    pub reference: FullReference<T>,
+}
+
+impl<T: Real> FullStateInput<T> {
+    pub(crate) fn check(&self) -> Result<(), ControlError> {
+        let m = &self.meas;
+        let ok =
+            m.q.to_array()
+                .iter()
+                .chain(m.omega_rad_s.iter())
+                .all(|v| v.is_finite())
+                && m.z_m.is_finite()
+                && m.zdot_m_s.is_finite();
+        if !ok {
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
+        }
+        let r = &self.reference;
+        let ok = r
+            .q_d
+            .to_array()
+            .iter()
+            .chain(r.omega_d_rad_s.iter())
+            .chain(r.omega_d_dot_rad_s2.iter())
+            .all(|v| v.is_finite())
+            && r.z_d_m.is_finite()
+            && r.zdot_d_m_s.is_finite()
+            && r.zddot_d_m_s2.is_finite();
+        if ok {
+            Ok(())
+        } else {
+            Err(ControlError::NonFinite {
+                term: Term::Reference,
+            })
+        }
+    }
+}
+
+/// Diagnostics shared by the baselines.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaselineDiag<T> {
+    /// `e_q` of (8).
+    pub e_q: Quat<T>,
+    /// `e_z = z_d − z` (m).
+    pub e_z_m: T,
+    /// The vertical force the law asks for, `u cosθcosφ` (N).
+    pub u_eq_n: T,
+    /// `cos θ cos φ`.
+    pub tilt: T,
+}
+
+/// Altitude PD with feed-forward of gravity and of the reference acceleration, the thrust
+/// projected onto the body z axis: `u = (m̂(g + z̈_d) + k_p e_z + k_d ė_z) / (cosθcosφ)`. It is also
+/// the altitude part of Lee et al.'s thrust law `f = −(−k_x e_x − k_v e_v − m g e3 + m ẍ_d)·R e3`
+/// restricted to z (in their convention e_x = x − x_d).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AltitudePd<T> {
+    /// `k_p` (N/m).
+    pub kp_n_per_m: T,
+    /// `k_d` (N·s/m).
+    pub kd_n_s_per_m: T,
+    /// `m̂` (kg).
+    pub mass_estimate_kg: T,
+    /// Nominal g (m/s²).
+    pub gravity_m_s2: T,
+    /// Smallest `cos θ cos φ` accepted.
+    pub tilt_min: T,
+}
+
+impl<T: Real> AltitudePd<T> {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("altitude.kp_n_per_m", self.kp_n_per_m)?;
+        positive("altitude.kd_n_s_per_m", self.kd_n_s_per_m)?;
+        positive("altitude.mass_estimate_kg", self.mass_estimate_kg)?;
+        positive("altitude.gravity_m_s2", self.gravity_m_s2)?;
+        if !(self.tilt_min > T::zero() && self.tilt_min < T::one()) {
+            return Err(ParamError {
+                field: "altitude.tilt_min",
+                value: to_f64(self.tilt_min),
+                reason: "must lie in (0, 1)",
+            });
+        }
+        Ok(())
+    }
+
+    /// `(u, u_eq, tilt)`.
+    #[inline]
+    pub fn thrust(&self, input: &FullStateInput<T>) -> Result<(T, T, T), ControlError> {
+        let (m, r) = (&input.meas, &input.reference);
+        let tilt = m.q.tilt_factor();
+        if !tilt.is_finite() || tilt < self.tilt_min {
+            return Err(ControlError::TiltSingular {
+                tilt: to_f64(tilt),
+                guard: to_f64(self.tilt_min),
+            });
+        }
+        let u_eq = self.mass_estimate_kg * (self.gravity_m_s2 + r.zddot_d_m_s2)
+            + self.kp_n_per_m * (r.z_d_m - m.z_m)
+            + self.kd_n_s_per_m * (r.zdot_d_m_s - m.zdot_m_s);
+        Ok((u_eq / tilt, u_eq, tilt))
+    }
+}
+
+pub(crate) fn positive<T: Real>(field: &'static str, v: T) -> Result<(), ParamError> {
+    if v > T::zero() && v.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: to_f64(v),
+            reason: "must be positive and finite",
+        })
+    }
+}
+
+pub(crate) fn positive3<T: Real>(
+    fields: [&'static str; 3],
+    v: &Vector3<T>,
+) -> Result<(), ParamError> {
+    (0..3).try_for_each(|i| positive(fields[i], v[i]))
+}

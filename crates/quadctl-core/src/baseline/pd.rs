@@ -1,0 +1,95 @@
+//! Quaternion-error PD with gyroscopic compensation, plus altitude PD (full state).
+
+use nalgebra::Vector3;
+
+use super::{AltitudePd, BaselineDiag, FullStateInput, positive3};
+use crate::controller::{Command, Controller, Eval};
+use crate::error::{ControlError, ParamError};
+use crate::ode::Stateless;
+use crate::quat::{angular_velocity_error, attitude_error};
+use crate::scalar::Real;
+
+/// Gains of [`PdFullState`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdParams<T> {
+    /// `K_p` on `e_v` (N·m per unit of e_v, ≈ half the small rotation angle in rad).
+    pub kp_nm: Vector3<T>,
+    /// `K_d` on `ω̃` of (12) (N·m·s/rad).
+    pub kd_nm_s: Vector3<T>,
+    /// `Ĵ` used for the gyroscopic compensation `ω × Ĵω` (kg·m²).
+    pub inertia_estimate_kg_m2: Vector3<T>,
+    pub altitude: AltitudePd<T>,
+}
+
+/// `τ = −K_p e_v − K_d ω̃ + ω × Ĵω`, altitude by [`AltitudePd`]. Stateless.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PdFullState<T> {
+    params: PdParams<T>,
+}
+
+impl<T: Real> PdFullState<T> {
+    pub fn new(params: PdParams<T>) -> Result<Self, ParamError> {
+        positive3(["kp_nm[0]", "kp_nm[1]", "kp_nm[2]"], &params.kp_nm)?;
+        positive3(["kd_nm_s[0]", "kd_nm_s[1]", "kd_nm_s[2]"], &params.kd_nm_s)?;
+        positive3(
+            [
+                "inertia_estimate_kg_m2[0]",
+                "inertia_estimate_kg_m2[1]",
+                "inertia_estimate_kg_m2[2]",
+            ],
+            &params.inertia_estimate_kg_m2,
+        )?;
+        params.altitude.validate()?;
+        Ok(Self { params })
+    }
+}
+
+impl<T: Real> Controller<T> for PdFullState<T> {
+    type Input = FullStateInput<T>;
+    type State = Stateless;
+    type Hold = ();
+    type Diag = BaselineDiag<T>;
+    type Prepared = Eval<T, Stateless, BaselineDiag<T>>;
+
+    fn initial_state(&self, input: &FullStateInput<T>) -> Result<Stateless, ControlError> {
+        self.prepare(input).map(|_| Stateless)
+    }
+
+    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
+
+    #[inline]
+    fn prepare(&self, input: &FullStateInput<T>) -> Result<Self::Prepared, ControlError> {
+        input.check()?;
+        let p = &self.params;
+        let (m, r) = (&input.meas, &input.reference);
+        let e_q = attitude_error(&m.q, &r.q_d);
+        let w = &m.omega_rad_s;
+        let w_t = angular_velocity_error(w, &e_q, &r.omega_d_rad_s);
+        let torque = -p.kp_nm.component_mul(&e_q.v) - p.kd_nm_s.component_mul(&w_t)
+            + w.cross(&p.inertia_estimate_kg_m2.component_mul(w));
+        let (u, u_eq, tilt) = p.altitude.thrust(input)?;
+        Ok(Eval {
+            command: Command {
+                thrust_n: u,
+                torque_nm: torque,
+            },
+            derivative: Stateless,
+            diag: BaselineDiag {
+                e_q,
+                e_z_m: r.z_d_m - m.z_m,
+                u_eq_n: u_eq,
+                tilt,
+            },
+        })
+    }
+
+    #[inline]
+    fn eval_prepared(
+        &self,
+        _: &Stateless,
+        pre: &Self::Prepared,
+        _: &(),
+    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
+        Ok(*pre)
+    }
+}

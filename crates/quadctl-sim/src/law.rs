@@ -1,0 +1,289 @@
+//! The controllers a scenario can fly, behind one type the runner drives.
+//!
+//! Each law keeps its own typed input in `quadctl-core`: the paper's output-feedback law takes an
+//! `OfbInput` (attitude and altitude only), the full-state baselines a `FullStateInput` (with ω
+//! and ż). [`AnyLaw`] is the sensor boundary: from the [`Truth`] of a step it builds exactly the
+//! input its law declares, so an output-feedback law can never read a velocity.
+
+use nalgebra::{SMatrix, Vector3};
+use quadctl_core::baseline::geometric::GeometricSo3;
+use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
+use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::controller::{Controller, Eval};
+use quadctl_core::ode::{OdeState, Stateless};
+use quadctl_core::ofb::{
+    OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, TrackingReference,
+    Xian2015Ofb,
+};
+use quadctl_core::{ControlError, Quat};
+
+/// What a law may measure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Measures {
+    /// Attitude and altitude only (the paper's output feedback).
+    OutputOnly,
+    /// Attitude, body rate, altitude and vertical speed.
+    FullState,
+}
+
+/// Everything known about one instant: the (sensor) measurement of attitude and altitude, the
+/// true rates (only full-state laws receive them), and the full reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Truth {
+    pub meas: OutputMeasurement<f64>,
+    pub omega_rad_s: Vector3<f64>,
+    pub zdot_m_s: f64,
+    pub reference: FullReference<f64>,
+}
+
+impl Truth {
+    /// The output-feedback input: no ω, no ż.
+    #[inline]
+    pub fn output(&self) -> OfbInput<f64> {
+        let r = &self.reference;
+        OfbInput {
+            meas: self.meas,
+            reference: TrackingReference {
+                q_d: r.q_d,
+                omega_d_rad_s: r.omega_d_rad_s,
+                omega_d_dot_rad_s2: r.omega_d_dot_rad_s2,
+                z_d_m: r.z_d_m,
+            },
+        }
+    }
+
+    /// The full-state input.
+    #[inline]
+    pub fn full(&self) -> FullStateInput<f64> {
+        FullStateInput {
+            meas: FullStateMeasurement {
+                q: self.meas.q,
+                omega_rad_s: self.omega_rad_s,
+                z_m: self.meas.z_m,
+                zdot_m_s: self.zdot_m_s,
+            },
+            reference: self.reference,
+        }
+    }
+}
+
+/// Diagnostics common to every law (zero where a law has no such signal).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommonDiag {
+    pub e_q: Quat<f64>,
+    pub e_z_m: f64,
+    pub n_hat: Vector3<f64>,
+    pub u_eq_n: f64,
+    pub tilt: f64,
+    /// Output-feedback filter signals `e_f`, `r_f` of (29) and `e_fz`, `r_fz` of (70).
+    pub e_f: Vector3<f64>,
+    pub r_f: Vector3<f64>,
+    pub e_fz: f64,
+    pub r_fz: f64,
+}
+
+impl CommonDiag {
+    fn ofb(d: &OfbDiag<f64>, x: &OfbState<f64>) -> Self {
+        Self {
+            e_q: d.e_q,
+            e_z_m: d.e_z_m,
+            n_hat: d.n_hat,
+            u_eq_n: d.u_eq_n,
+            tilt: d.tilt,
+            e_f: x.e_f,
+            r_f: d.r_f,
+            e_fz: x.e_fz,
+            r_fz: d.r_fz,
+        }
+    }
+    fn baseline(d: &BaselineDiag<f64>) -> Self {
+        Self {
+            e_q: d.e_q,
+            e_z_m: d.e_z_m,
+            n_hat: Vector3::zeros(),
+            u_eq_n: d.u_eq_n,
+            tilt: d.tilt,
+            e_f: Vector3::zeros(),
+            r_f: Vector3::zeros(),
+            e_fz: 0.0,
+            r_fz: 0.0,
+        }
+    }
+}
+
+/// The laws quadctl flies.
+// Copy and allocation-free by design: boxing the large variant would put the hot path on the heap.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AnyLaw {
+    Xian2015Ofb(Xian2015Ofb<f64>),
+    PdFullState(PdFullState<f64>),
+    GeometricSo3(GeometricSo3<f64>),
+    RiseFullState(RiseFullState<f64>),
+}
+
+impl AnyLaw {
+    pub fn measures(&self) -> Measures {
+        match self {
+            AnyLaw::Xian2015Ofb(_) => Measures::OutputOnly,
+            _ => Measures::FullState,
+        }
+    }
+}
+
+/// The state of any law.
+#[allow(clippy::large_enum_variant)] // as for AnyLaw
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AnyState {
+    Ofb(OfbState<f64>),
+    Rise(RiseState<f64>),
+    Stateless,
+}
+
+impl OdeState<f64> for AnyState {
+    #[inline]
+    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+        match (self, d) {
+            (AnyState::Ofb(a), AnyState::Ofb(b)) => AnyState::Ofb(a.add_scaled(k, b)),
+            (AnyState::Rise(a), AnyState::Rise(b)) => AnyState::Rise(a.add_scaled(k, b)),
+            // A zero derivative (sampled mode) or a stateless law.
+            (s, _) => *s,
+        }
+    }
+}
+
+impl AnyState {
+    /// The derivative of a state that does not move.
+    pub fn zero_like(&self) -> Self {
+        match self {
+            AnyState::Ofb(_) => AnyState::Ofb(OfbState {
+                e_f: Vector3::zeros(),
+                p: Vector3::zeros(),
+                xi2: Vector3::zeros(),
+                w_hat: SMatrix::zeros(),
+                e_fz: 0.0,
+                p_z: 0.0,
+            }),
+            AnyState::Rise(_) => AnyState::Rise(RiseState {
+                nu: Vector3::zeros(),
+                nu_z: 0.0,
+                e2_0: Vector3::zeros(),
+                e2z_0: 0.0,
+            }),
+            AnyState::Stateless => AnyState::Stateless,
+        }
+    }
+}
+
+/// Held sign terms of any law: attitude axes 1–3 and altitude (0 for smooth laws).
+pub type AnyHold = [f64; 4];
+
+/// Input-only terms of any law.
+#[derive(Clone, Copy, Debug)]
+pub enum AnyPrepared {
+    Ofb(OfbPrepared<f64>),
+    Rise(RisePrepared<f64>),
+    Done(Eval<f64, Stateless, BaselineDiag<f64>>),
+}
+
+fn ofb_hold(h: &AnyHold) -> SwitchHold<f64> {
+    SwitchHold {
+        attitude: Vector3::new(h[0], h[1], h[2]),
+        altitude: h[3],
+    }
+}
+
+fn mismatch() -> ControlError {
+    // A state of another law: a programming error of the runner, reported, never a panic.
+    ControlError::NonFinite {
+        term: quadctl_core::Term::State,
+    }
+}
+
+impl Controller<f64> for AnyLaw {
+    type Input = Truth;
+    type State = AnyState;
+    type Hold = AnyHold;
+    type Diag = CommonDiag;
+    type Prepared = AnyPrepared;
+
+    fn initial_state(&self, t: &Truth) -> Result<AnyState, ControlError> {
+        Ok(match self {
+            AnyLaw::Xian2015Ofb(c) => AnyState::Ofb(c.initial_state(&t.output())?),
+            AnyLaw::RiseFullState(c) => AnyState::Rise(c.initial_state(&t.full())?),
+            AnyLaw::PdFullState(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
+            AnyLaw::GeometricSo3(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
+        })
+    }
+
+    #[inline]
+    fn hold(&self, x: &AnyState, pre: &AnyPrepared) -> AnyHold {
+        match (self, x, pre) {
+            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
+                let h = c.hold(s, p);
+                [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude]
+            }
+            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
+                let RiseHold {
+                    attitude: a,
+                    altitude,
+                } = c.hold(s, p);
+                [a.x, a.y, a.z, altitude]
+            }
+            _ => [0.0; 4],
+        }
+    }
+
+    #[inline]
+    fn prepare(&self, t: &Truth) -> Result<AnyPrepared, ControlError> {
+        Ok(match self {
+            AnyLaw::Xian2015Ofb(c) => AnyPrepared::Ofb(c.prepare(&t.output())?),
+            AnyLaw::RiseFullState(c) => AnyPrepared::Rise(c.prepare(&t.full())?),
+            AnyLaw::PdFullState(c) => AnyPrepared::Done(c.prepare(&t.full())?),
+            AnyLaw::GeometricSo3(c) => AnyPrepared::Done(c.prepare(&t.full())?),
+        })
+    }
+
+    #[inline]
+    fn eval_prepared(
+        &self,
+        x: &AnyState,
+        pre: &AnyPrepared,
+        hold: &AnyHold,
+    ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError> {
+        match (self, x, pre) {
+            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
+                let e = c.eval_prepared(s, p, &ofb_hold(hold))?;
+                Ok(Eval {
+                    command: e.command,
+                    derivative: AnyState::Ofb(e.derivative),
+                    diag: CommonDiag::ofb(&e.diag, s),
+                })
+            }
+            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
+                let h = RiseHold {
+                    attitude: Vector3::new(hold[0], hold[1], hold[2]),
+                    altitude: hold[3],
+                };
+                let e = c.eval_prepared(s, p, &h)?;
+                Ok(Eval {
+                    command: e.command,
+                    derivative: AnyState::Rise(e.derivative),
+                    diag: CommonDiag::baseline(&e.diag),
+                })
+            }
+            (
+                AnyLaw::PdFullState(_) | AnyLaw::GeometricSo3(_),
+                AnyState::Stateless,
+                AnyPrepared::Done(e),
+            ) => Ok(Eval {
+                command: e.command,
+                derivative: AnyState::Stateless,
+                diag: CommonDiag::baseline(&e.diag),
+            }),
+            _ => Err(mismatch()),
+        }
+    }
+}
