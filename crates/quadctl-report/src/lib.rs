@@ -5,6 +5,7 @@
 //! markdown/HTML reports. Besides the CLI this is the only crate that touches the file system.
 
 pub mod claims;
+pub mod compare;
 pub mod figures;
 pub mod output;
 pub mod report;

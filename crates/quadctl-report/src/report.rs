@@ -238,12 +238,19 @@ pub fn html(results: &[PresetResult], realism: Option<&Realism>, version: &str) 
                 .map(|(_, _, rel, svg)| (rel.as_str(), svg.as_str())),
         );
     }
-    let mut out = String::from(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>quadctl reproduce</title><style>\
-body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.45}\
+    md_to_html(&md, &svgs, "quadctl reproduce")
+}
+
+/// The report's markdown as a self-contained HTML page: headings, tables, bullets, emphasis, code
+/// spans, and images replaced by the inline SVG whose relative path they name.
+pub fn md_to_html(md: &str, svgs: &[(&str, &str)], title: &str) -> String {
+    const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.45}\
 table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:4px 6px;vertical-align:top}\
 th{background:#f4f4f4}code{background:#f4f4f4;padding:0 3px}.fig svg{max-width:100%;height:auto}\
-strong.fails{color:#b00}strong.holds{color:#070}</style></head><body>\n",
+strong.fails{color:#b00}strong.holds{color:#070}";
+    let mut out = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body>\n",
+        esc(title)
     );
     let mut in_table = false;
     let mut in_list = false;

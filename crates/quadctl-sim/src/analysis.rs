@@ -111,6 +111,9 @@ pub struct Metrics {
     pub u_hf_power_window_n2: f64,
     /// Largest horizontal distance from the start (m); 0 for the altitude-only plant.
     pub xy_drift_max_m: f64,
+    /// Control effort over the whole run: ∫‖τ‖² dt ((N·m)²·s) and ∫u² dt (N²·s), from the record.
+    pub tau_energy_nm2_s: f64,
+    pub u_energy_n2_s: f64,
 }
 
 fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
@@ -122,6 +125,13 @@ fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
         None => Some(t[0]),
         Some(i) => Some(t[i + 1]),
     }
+}
+
+/// `∫ f dt` by the trapezoid rule over the recorded samples.
+fn effort(t: &[f64], f: &dyn Fn(usize) -> f64) -> f64 {
+    (1..t.len())
+        .map(|i| 0.5 * (f(i) + f(i - 1)) * (t[i] - t[i - 1]))
+        .sum()
 }
 
 fn range(it: impl Iterator<Item = f64>) -> [f64; 2] {
@@ -238,6 +248,10 @@ pub fn metrics(
             rms(&|i| tau[k][i] - tau_lp[k][i]).powi(2)
         }),
         u_hf_power_window_n2: rms(&|i| u[i] - u_lp[i]).powi(2),
+        tau_energy_nm2_s: effort(t, &|i| {
+            tau[0][i].powi(2) + tau[1][i].powi(2) + tau[2][i].powi(2)
+        }),
+        u_energy_n2_s: effort(t, &|i| u[i] * u[i]),
         xy_drift_max_m: {
             let (x, y) = (ts.get("x"), ts.get("y"));
             (0..n)

@@ -10,11 +10,13 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use quadctl_report::claims;
+use quadctl_report::compare as report_compare;
 use quadctl_report::figures;
 use quadctl_report::output::{self, Summary};
 use quadctl_report::report::{self, PresetResult};
 use quadctl_report::sweep as report_sweep;
 use quadctl_sim::analysis;
+use quadctl_sim::compare;
 use quadctl_sim::config::Scenario;
 use quadctl_sim::presets;
 use quadctl_sim::sweep;
@@ -30,6 +32,12 @@ const VERSION: &str = env!("CARGO_PKG_VERSION");
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+}
+
+/// Scenario suites of `quadctl compare`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Suite {
+    Standard,
 }
 
 #[derive(Subcommand)]
@@ -76,6 +84,32 @@ enum Cmd {
         /// Metrics to tabulate (summary.json keys; `key[i]` for one element), comma separated.
         #[arg(long, value_delimiter = ',')]
         metrics: Vec<String>,
+    },
+    /// Fly several controllers on identical conditions (or a scenario suite) and compare them.
+    Compare {
+        /// Preset name or scenario TOML file (the base of the suite). Default `xian2015`.
+        #[arg(default_value = "xian2015")]
+        scenario: String,
+        /// Controllers, comma separated (default: all of xian2015-ofb, xian2015-ofb-nonn,
+        /// pd-fullstate, geometric-so3, rise-fullstate).
+        #[arg(long, value_delimiter = ',')]
+        controllers: Vec<String>,
+        /// Run a scenario suite instead of the scenario alone: `standard` (paper, 150° initial
+        /// attitude error, 2× disturbance, ±30 % mass and inertia).
+        #[arg(long, value_enum)]
+        suite: Option<Suite>,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override a key in every run (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Skip the overlay figures.
+        #[arg(long)]
+        no_figures: bool,
+        /// Also write every run's `timeseries.csv` (≈ 28 MB each at 1 kHz).
+        #[arg(long)]
+        timeseries: bool,
     },
     /// List the embedded presets.
     Presets,
@@ -332,6 +366,59 @@ fn run(cli: Cli) -> Result<ExitCode> {
             println!(
                 "{} points in {:.3} s; outputs in {}",
                 points.len(),
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Compare {
+            scenario,
+            controllers,
+            suite,
+            out,
+            set,
+            no_figures,
+            timeseries,
+        } => {
+            let start = Instant::now();
+            let controllers: Vec<String> = if controllers.is_empty() {
+                compare::CONTROLLERS.iter().map(|s| s.to_string()).collect()
+            } else {
+                controllers
+            };
+            let text = scenario_text(&scenario)?;
+            let base = load(&scenario, &set)?;
+            let scenarios = match suite {
+                None => vec![("paper".to_string(), Vec::new())],
+                Some(Suite::Standard) => compare::standard_suite(&base),
+            };
+            let entries = compare::run(&text, &set, &scenarios, &controllers)
+                .with_context(|| format!("compare on `{scenario}`"))?;
+            let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
+            let md = report_compare::write(
+                &out,
+                &scenario,
+                &entries,
+                &names,
+                &controllers,
+                report_compare::Options {
+                    figures: !no_figures,
+                    timeseries,
+                },
+                VERSION,
+            )?;
+            let stopped = entries.iter().filter(|e| !e.metrics().completed).count();
+            print!(
+                "{}",
+                md.lines()
+                    .filter(|l| l.starts_with('|') || l.starts_with("## "))
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            );
+            println!(
+                "\n{} runs ({} stopped by a guard) in {:.3} s; outputs in {} (compare.md, compare.csv, compare.json, compare.html)",
+                entries.len(),
+                stopped,
                 start.elapsed().as_secs_f64(),
                 out.display()
             );

@@ -379,3 +379,81 @@ fn sweep_tabulates_and_plots_a_parameter() {
         "a rejected sweep writes nothing"
     );
 }
+
+#[test]
+fn compare_output_is_stable_in_shape() {
+    let d = tmp("compare");
+    let out = d.join("out");
+    let o = quadctl(&[
+        "compare",
+        "xian2015",
+        "--controllers",
+        "xian2015-ofb,pd-fullstate,rise-fullstate",
+        "--suite",
+        "standard",
+        "--set",
+        "sim.t_final_s=2",
+        "--set",
+        "metrics.steady_window_s=[1.0,2.0]",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with("scenario,controller,measures,completed,failure,t_settle_e0_0p99_s,"),
+        "{header}"
+    );
+    for col in [
+        "ev_norm_rms_window",
+        "tau_energy_nm2_s",
+        "u_energy_n2_s",
+        "rotor_range_n[1]",
+        "time_saturated_s",
+        "switch_rate_hz_window",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "column {col} missing");
+    }
+    // 5 scenarios × 3 controllers, in a stable order.
+    let rows: Vec<(String, String)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let mut f = l.split(',');
+            (f.next().unwrap().to_string(), f.next().unwrap().to_string())
+        })
+        .collect();
+    assert_eq!(rows.len(), 15);
+    assert_eq!(rows[0], ("paper".to_string(), "xian2015-ofb".to_string()));
+    assert_eq!(
+        rows[14],
+        ("mass-inertia-30%".to_string(), "rise-fullstate".to_string())
+    );
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(
+        md.contains("q, z (output)") && md.contains("q, ω, z, ż (full state)"),
+        "what each controller measured"
+    );
+    assert!(md.contains("## Summary"));
+    let html = std::fs::read_to_string(out.join("compare.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("<table>"));
+    assert!(
+        out.join("paper")
+            .join("pd-fullstate")
+            .join("summary.json")
+            .exists()
+    );
+    let e = d.join("e");
+    rejects(
+        &[
+            "compare",
+            "xian2015",
+            "--controllers",
+            "lqr",
+            "--out",
+            e.to_str().unwrap(),
+        ],
+        &["unknown controller", "lqr"],
+    );
+}

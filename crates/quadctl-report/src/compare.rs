@@ -1,0 +1,306 @@
+//! `quadctl compare` outputs: per-run files, a table (markdown, CSV, JSON), overlay figures and a
+//! self-contained HTML page.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::Path;
+
+use plotters::style::RGBColor;
+use quadctl_sim::compare::Entry;
+
+use crate::figures::{self, Figure, Line, Panel};
+use crate::output::{self, Summary};
+use crate::report::md_to_html;
+use crate::sweep::metric;
+use crate::{ReportError, io_err};
+
+/// The columns of the comparison table (summary.json keys; see `sweep::metric`).
+pub const METRICS: &[&str] = &[
+    "t_settle_e0_0p99_s",
+    "t_settle_ev_inf_1em2_s",
+    "t_settle_ez_5cm_s",
+    "ev_norm_rms_window",
+    "ez_rms_window_m",
+    "omega_max_abs_deg_s",
+    "tau_energy_nm2_s",
+    "u_energy_n2_s",
+    "rotor_range_n[1]",
+    "rotor_range_n[0]",
+    "time_negative_thrust_s",
+    "time_saturated_s",
+    "tv_tau_per_s_window",
+    "switch_rate_hz_window",
+    "tau_hf_power_window_nm2",
+];
+
+const PALETTE: [RGBColor; 5] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+];
+
+fn fmt(v: f64) -> String {
+    if v.is_nan() {
+        "—".into()
+    } else if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+fn measures(e: &Entry) -> &'static str {
+    match e.measures {
+        quadctl_sim::law::Measures::OutputOnly => "q, z (output)",
+        quadctl_sim::law::Measures::FullState => "q, ω, z, ż (full state)",
+    }
+}
+
+/// Overlay figures of one scenario: ‖e_v‖, e_z, ‖τ‖ and u low-passed, the largest rotor thrust.
+fn overlays(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
+    let longest = entries
+        .iter()
+        .max_by_key(|e| e.run.series.len())
+        .map(|e| e.run.series.get("t").to_vec())
+        .unwrap_or_default();
+    let series = |f: &dyn Fn(&quadctl_sim::TimeSeries, usize) -> f64| -> Vec<Line> {
+        entries
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                let ts = &e.run.series;
+                Line {
+                    label: e.controller.clone(),
+                    y: (0..ts.len()).map(|i| f(ts, i)).collect(),
+                    color: PALETTE[k % PALETTE.len()],
+                    width: 2,
+                }
+            })
+            .collect()
+    };
+    let norm3 = |ts: &quadctl_sim::TimeSeries, p: &str, s: &str, i: usize| {
+        (1..=3)
+            .map(|k| ts.get(&format!("{p}{k}{s}"))[i].powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let fig = |stem: &'static str, title: &str, ylabel: &str, lines: Vec<Line>| Figure {
+        file_stem: stem,
+        title: format!("{title} — {scenario}"),
+        t: longest.clone(),
+        panels: vec![Panel {
+            ylabel: ylabel.into(),
+            lines,
+        }],
+    };
+    vec![
+        fig(
+            "compare_ev_norm",
+            "attitude error ‖e_v‖ (log10)",
+            "log10 ‖e_v‖",
+            series(&|ts, i| norm3(ts, "ev", "", i).max(1e-12).log10()),
+        ),
+        fig(
+            "compare_ez",
+            "altitude error e_z",
+            "e_z (m)",
+            series(&|ts, i| ts.get("e_z")[i]),
+        ),
+        fig(
+            "compare_tau",
+            "torque ‖τ‖, low-passed 5 Hz",
+            "‖τ‖ (N·m)",
+            series(&|ts, i| norm3(ts, "tau", "_lp", i)),
+        ),
+        fig(
+            "compare_u",
+            "thrust u, low-passed 5 Hz",
+            "u (N)",
+            series(&|ts, i| ts.get("u_lp")[i]),
+        ),
+        fig(
+            "compare_rotor_max",
+            "largest rotor thrust, low-passed 5 Hz",
+            "max_i f_i (N)",
+            series(&|ts, i| {
+                (1..=4)
+                    .map(|k| ts.get(&format!("f{k}_lp"))[i])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            }),
+        ),
+    ]
+}
+
+/// What `write` writes besides the tables.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Overlay figures.
+    pub figures: bool,
+    /// Every run's `timeseries.csv`.
+    pub timeseries: bool,
+}
+
+/// Writes everything; returns the markdown.
+pub fn write(
+    dir: &Path,
+    base: &str,
+    entries: &[Entry],
+    scenarios: &[String],
+    controllers: &[String],
+    opts: Options,
+    version: &str,
+) -> Result<String, ReportError> {
+    let cell = |s: &str| s.replace('|', "\\|");
+    let mut md = format!(
+        "# quadctl compare — `{base}`\n\nquadctl {version}. Every controller flies the same plant, reference, disturbances, sensors, actuators and integration; \
+only the law changes. Full-state laws read the true ω and ż; the paper's output-feedback law reads q and z only. \
+Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::config::tuned`), never on these cases.\n"
+    );
+    let mut svgs: Vec<(String, String)> = Vec::new();
+    let mut csv_rows: Vec<Vec<String>> = Vec::new();
+    let mut json = Vec::new();
+    for s in scenarios {
+        let group: Vec<&Entry> = controllers
+            .iter()
+            .filter_map(|c| {
+                entries
+                    .iter()
+                    .find(|e| &e.scenario == s && &e.controller == c)
+            })
+            .collect();
+        let _ = write!(
+            md,
+            "\n## Scenario `{s}`\n\n| controller | measures | completed |"
+        );
+        for m in METRICS {
+            let _ = write!(md, " `{}` |", cell(m));
+        }
+        md.push_str("\n|---|---|---|");
+        md.push_str(&"---|".repeat(METRICS.len()));
+        md.push('\n');
+        for e in &group {
+            let m = e.metrics();
+            let out = dir.join(s).join(&e.controller);
+            fs::create_dir_all(&out).map_err(io_err(&out))?;
+            if opts.timeseries {
+                output::write_csv(&out.join("timeseries.csv"), &e.run.series)?;
+            }
+            output::write_summary(
+                &out.join("summary.json"),
+                &Summary {
+                    scenario: &e.config.name,
+                    quadctl_version: version,
+                    seed: e.config.seed,
+                    metrics: m,
+                },
+            )?;
+            output::write_resolved(&out.join("resolved.toml"), &e.config, version)?;
+            let vals: Vec<f64> = METRICS
+                .iter()
+                .map(|k| metric(m, k).unwrap_or(f64::NAN))
+                .collect();
+            let _ = write!(
+                md,
+                "| `{}` | {} | {} |",
+                e.controller,
+                measures(e),
+                if m.completed {
+                    "yes".to_string()
+                } else {
+                    format!("**no**: {}", cell(m.failure.as_deref().unwrap_or("")))
+                }
+            );
+            for v in &vals {
+                let _ = write!(md, " {} |", fmt(*v));
+            }
+            md.push('\n');
+            let mut row = vec![
+                s.clone(),
+                e.controller.clone(),
+                measures(e).to_string(),
+                m.completed.to_string(),
+                m.failure.clone().unwrap_or_default(),
+            ];
+            row.extend(vals.iter().map(|v| v.to_string()));
+            csv_rows.push(row);
+            json.push(serde_json::json!({ "scenario": s, "controller": e.controller, "measures": e.measures, "metrics": m }));
+        }
+        if opts.figures && !group.is_empty() {
+            let fdir = dir.join(s).join("figures");
+            fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
+            for f in overlays(s, &group) {
+                let svg = figures::write(&f, &fdir)?;
+                let rel = format!("{s}/figures/{}.svg", f.file_stem);
+                let _ = writeln!(md, "\n![{}]({rel})", f.title);
+                svgs.push((rel, svg));
+            }
+        }
+    }
+    if scenarios.len() > 1 {
+        let _ = write!(
+            md,
+            "\n## Summary: RMS ‖e_v‖ / RMS e_z (m) over the steady window, controllers × scenarios\n\n| controller |"
+        );
+        for s in scenarios {
+            let _ = write!(md, " `{s}` |");
+        }
+        md.push_str("\n|---|");
+        md.push_str(&"---|".repeat(scenarios.len()));
+        md.push('\n');
+        for c in controllers {
+            let _ = write!(md, "| `{c}` |");
+            for s in scenarios {
+                let cellv = entries
+                    .iter()
+                    .find(|e| &e.scenario == s && &e.controller == c)
+                    .map_or("—".to_string(), |e| {
+                        let m = e.metrics();
+                        if m.completed {
+                            format!("{} / {}", fmt(m.ev_norm_rms_window), fmt(m.ez_rms_window_m))
+                        } else {
+                            format!(
+                                "**stopped** ({})",
+                                m.failure_guard.as_deref().unwrap_or("?")
+                            )
+                        }
+                    });
+                let _ = write!(md, " {cellv} |");
+            }
+            md.push('\n');
+        }
+    }
+    let p = dir.join("compare.md");
+    fs::write(&p, &md).map_err(io_err(&p))?;
+    let p = dir.join("compare.csv");
+    let cerr = |source| ReportError::Csv {
+        path: p.clone(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(&p).map_err(cerr)?;
+    let mut header = vec![
+        "scenario".to_string(),
+        "controller".into(),
+        "measures".into(),
+        "completed".into(),
+        "failure".into(),
+    ];
+    header.extend(METRICS.iter().map(|m| m.to_string()));
+    w.write_record(&header).map_err(cerr)?;
+    for r in &csv_rows {
+        w.write_record(r).map_err(cerr)?;
+    }
+    w.flush().map_err(io_err(&p))?;
+    let p = dir.join("compare.json");
+    fs::write(
+        &p,
+        serde_json::to_string_pretty(&serde_json::json!({ "base": base, "runs": json }))
+            .expect("json"),
+    )
+    .map_err(io_err(&p))?;
+    let p = dir.join("compare.html");
+    let refs: Vec<(&str, &str)> = svgs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    fs::write(&p, md_to_html(&md, &refs, "quadctl compare")).map_err(io_err(&p))?;
+    Ok(md)
+}
