@@ -8,6 +8,7 @@
 
 pub mod actuators;
 pub mod analysis;
+pub mod check;
 pub mod compare;
 pub mod config;
 pub mod disturbance;

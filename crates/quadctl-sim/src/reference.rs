@@ -26,6 +26,8 @@ pub struct AltitudeSample {
     pub z_m: f64,
     pub zdot_m_s: f64,
     pub zddot_m_s2: f64,
+    /// Third derivative (m/s³), for the gain conditions of `quadctl check`.
+    pub zdddot_m_s3: f64,
 }
 
 /// A desired altitude trajectory.
@@ -141,6 +143,7 @@ impl AltitudeReference for AltitudeRef {
                         z_m: 0.5 * a1_m * (1.0 - c),
                         zdot_m_s: 0.5 * a1_m * w * s,
                         zddot_m_s2: 0.5 * a1_m * w * w * c,
+                        zdddot_m_s3: -0.5 * a1_m * w * w * w * s,
                     }
                 } else {
                     let w = 2.0 * core::f64::consts::PI / omega_r_s;
@@ -149,6 +152,7 @@ impl AltitudeReference for AltitudeRef {
                         z_m: 0.5 * a2_m * (c - 1.0) + a1_m,
                         zdot_m_s: -0.5 * a2_m * w * s,
                         zddot_m_s2: -0.5 * a2_m * w * w * c,
+                        zdddot_m_s3: 0.5 * a2_m * w * w * w * s,
                     }
                 }
             }
@@ -156,6 +160,7 @@ impl AltitudeReference for AltitudeRef {
                 z_m,
                 zdot_m_s: 0.0,
                 zddot_m_s2: 0.0,
+                zdddot_m_s3: 0.0,
             },
         }
     }

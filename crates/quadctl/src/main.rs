@@ -111,6 +111,14 @@ enum Cmd {
         #[arg(long)]
         timeseries: bool,
     },
+    /// Evaluate the paper's sufficient gain conditions (82) and (46) along the reference.
+    Check {
+        /// Preset name or scenario TOML file (flying the paper's controller).
+        scenario: String,
+        /// Override a key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     /// List the embedded presets.
     Presets,
     /// Print a preset as TOML.
@@ -421,6 +429,40 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 stopped,
                 start.elapsed().as_secs_f64(),
                 out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Check { scenario, set } => {
+            let sc = load(&scenario, &set)?;
+            let conds = quadctl_sim::check::check(&sc)?;
+            println!(
+                "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",
+                sc.name
+            );
+            println!(
+                "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
+                "condition", "‖·‖∞", "‖d/dt‖∞", "bound", "gain", "margin", "verdict", "suggest"
+            );
+            for c in &conds {
+                println!(
+                    "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>9.3}  {:<7} {:>9.1}",
+                    c.name,
+                    c.sup,
+                    c.sup_rate,
+                    c.bound,
+                    c.gain,
+                    c.margin,
+                    if c.holds { "holds" } else { "VIOLATED" },
+                    c.suggested
+                );
+            }
+            if let Some(t) = quadctl_sim::check::zddot_jump_s(&sc) {
+                println!(
+                    "note: z̈_d jumps at t = {t} s (R9 makes z_d only C¹); the resulting impulse in Ṅ_zd is outside (82) and left out."
+                );
+            }
+            println!(
+                "(46) uses n̂ = 0, the NN's worst case; a trained NN reduces ñ = n_d − n̂ and with it the bound."
             );
             Ok(ExitCode::SUCCESS)
         }

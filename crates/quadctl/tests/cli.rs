@@ -457,3 +457,19 @@ fn compare_output_is_stable_in_shape() {
         &["unknown controller", "lqr"],
     );
 }
+
+#[test]
+fn check_prints_each_condition() {
+    let o = quadctl(&["check", "xian2015-literal"]);
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    let line = s
+        .lines()
+        .find(|l| l.starts_with("(82) k1z"))
+        .expect("(82) row");
+    assert!(
+        line.contains("27.8") && line.contains("VIOLATED") && line.contains("28.2"),
+        "{line}"
+    );
+    rejects(&["check", "nope"], &["neither a preset"]);
+}
