@@ -4,6 +4,7 @@
 //! spirit of the paper's Figs. 2–8 (PNG and SVG, plotters), the claims table of Section 5, and
 //! markdown/HTML reports. Besides the CLI this is the only crate that touches the file system.
 
+pub mod campaign;
 pub mod claims;
 pub mod compare;
 pub mod figures;

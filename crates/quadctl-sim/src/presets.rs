@@ -36,3 +36,20 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
     let t = text(name).ok_or_else(|| ConfigError::UnknownPreset(name.to_string()))?;
     Scenario::from_toml_with(t, overrides)
 }
+
+/// Campaign presets (`presets/campaigns/*.toml`).
+pub const CAMPAIGNS: &[(&str, &str)] = &[
+    (
+        "robustness-paper",
+        include_str!("../../../presets/campaigns/robustness-paper.toml"),
+    ),
+    (
+        "roa-attitude",
+        include_str!("../../../presets/campaigns/roa-attitude.toml"),
+    ),
+];
+
+/// The TOML text of a campaign preset.
+pub fn campaign_text(name: &str) -> Option<&'static str> {
+    CAMPAIGNS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}

@@ -689,6 +689,75 @@ fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
 }
 
 /// Applies one `key.path=value` assignment to a TOML table.
+/// Splits `name[i]` into `("name", Some(i))`.
+fn segment(part: &str) -> Result<(&str, Option<usize>), String> {
+    match part.split_once('[') {
+        None => Ok((part, None)),
+        Some((name, rest)) => {
+            let i = rest
+                .strip_suffix(']')
+                .and_then(|r| r.parse::<usize>().ok())
+                .ok_or_else(|| format!("bad index in `{part}`"))?;
+            Ok((name, Some(i)))
+        }
+    }
+}
+
+/// The value at a dotted key (segments may carry an index, `torque_nm[0].amplitude`), creating
+/// missing tables on the way and the last entry when `create`.
+fn locate_mut<'a>(
+    table: &'a mut toml::Table,
+    key: &str,
+    create: bool,
+) -> Result<&'a mut toml::Value, String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("empty key segment".into());
+    }
+    let mut cur = table;
+    for (k, part) in parts.iter().enumerate() {
+        let last = k + 1 == parts.len();
+        let (name, idx) = segment(part)?;
+        let entry = if create && (!last || idx.is_none()) {
+            cur.entry(name.to_string()).or_insert_with(|| {
+                if last {
+                    toml::Value::Boolean(false)
+                } else {
+                    toml::Value::Table(toml::Table::new())
+                }
+            })
+        } else {
+            cur.get_mut(name)
+                .ok_or_else(|| format!("no key `{name}`"))?
+        };
+        let v = match idx {
+            None => entry,
+            Some(i) => {
+                let arr = entry
+                    .as_array_mut()
+                    .ok_or_else(|| format!("`{name}` is not an array"))?;
+                let n = arr.len();
+                arr.get_mut(i)
+                    .ok_or_else(|| format!("`{name}[{i}]`: index out of range (length {n})"))?
+            }
+        };
+        if last {
+            return Ok(v);
+        }
+        cur = v
+            .as_table_mut()
+            .ok_or_else(|| format!("`{part}` is not a table"))?;
+    }
+    unreachable!("a key has at least one segment")
+}
+
+/// The value at a dotted key of a parsed scenario (see [`locate_mut`]), for relative draws.
+pub(crate) fn lookup(table: &toml::Table, key: &str) -> Option<toml::Value> {
+    let mut t = table.clone();
+    locate_mut(&mut t, key, false).ok().cloned()
+}
+
+/// Applies one `key.path=value` assignment to a TOML table.
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ConfigError> {
     let bad = |reason: &str| ConfigError::Override {
         assignment: assignment.to_string(),
@@ -697,26 +766,14 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Confi
     let (key, raw) = assignment
         .split_once('=')
         .ok_or_else(|| bad("expected key=value"))?;
-    let key = key.trim();
-    let raw = raw.trim();
-    if key.is_empty() || key.split('.').any(str::is_empty) {
+    let (key, raw) = (key.trim(), raw.trim());
+    if key.is_empty() {
         return Err(bad("empty key segment"));
     }
     let value: toml::Value = match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").expect("just parsed"),
         Err(_) => toml::Value::String(raw.to_string()),
     };
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().expect("non-empty");
-    let mut cur = table;
-    for part in parts {
-        let entry = cur
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = entry
-            .as_table_mut()
-            .ok_or_else(|| bad(&format!("`{part}` is not a table")))?;
-    }
-    cur.insert(last.to_string(), value);
+    *locate_mut(table, key, true).map_err(|r| bad(&r))? = value;
     Ok(())
 }

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use quadctl_report::campaign as report_campaign;
 use quadctl_report::claims;
 use quadctl_report::compare as report_compare;
 use quadctl_report::figures;
@@ -32,6 +33,214 @@ const VERSION: &str = env!("CARGO_PKG_VERSION");
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+}
+
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+struct CampaignArgs {
+    #[command(subcommand)]
+    action: Option<CampaignAction>,
+    /// Campaign file, or preset (`robustness-paper`, `roa-attitude`).
+    campaign: Option<String>,
+    /// Output directory (created).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run only shard k of N (a contiguous slice of run indices), e.g. `--shard 3/10`.
+    #[arg(long, value_name = "k/N")]
+    shard: Option<String>,
+    /// Override the number of runs.
+    #[arg(long)]
+    runs: Option<u64>,
+}
+
+#[derive(Subcommand)]
+enum CampaignAction {
+    /// Join shard outputs into one campaign output.
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
+    use quadctl_sim::campaign::{self, CampaignConfig};
+    use std::io::IsTerminal;
+    if let Some(CampaignAction::Merge { dirs, out }) = a.action {
+        let start = Instant::now();
+        let mut cfg: Option<CampaignConfig> = None;
+        let mut parts = Vec::new();
+        let mut wall = 0.0;
+        for d in &dirs {
+            let text = std::fs::read_to_string(d.join("campaign.toml")).with_context(|| {
+                format!(
+                    "`{}` is not a campaign output (no campaign.toml)",
+                    d.display()
+                )
+            })?;
+            let c = CampaignConfig::from_toml(&text)
+                .with_context(|| format!("in {}", d.join("campaign.toml").display()))?;
+            if let Some(prev) = &cfg
+                && *prev != c
+            {
+                bail!(
+                    "`{}` belongs to another campaign than `{}`",
+                    d.display(),
+                    dirs[0].display()
+                );
+            }
+            cfg = Some(c);
+            parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
+            let s: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(d.join("summary.json")).unwrap_or_default(),
+            )
+            .unwrap_or_default();
+            wall += s
+                .get("wall_seconds")
+                .and_then(|v| v.as_f64())
+                .unwrap_or(0.0);
+        }
+        let cfg = cfg.expect("at least one dir");
+        let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
+        std::fs::create_dir_all(&out)
+            .with_context(|| format!("cannot create `{}`", out.display()))?;
+        std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
+            .with_context(|| format!("cannot write into `{}`", out.display()))?;
+        let summary = report_campaign::summarise(
+            &table,
+            &cfg.name,
+            cfg.runs,
+            (table.len() as u64) < cfg.runs,
+            wall,
+        );
+        report_campaign::write(&out, &table, &summary)?;
+        println!(
+            "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
+            dirs.len(),
+            table.len(),
+            cfg.runs,
+            100.0 * summary.success_rate,
+            100.0 * summary.success_ci95[0],
+            100.0 * summary.success_ci95[1],
+            start.elapsed().as_secs_f64(),
+            out.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let spec = a.campaign.ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), or use `campaign merge`"))?;
+    let out = a
+        .out
+        .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+    let text = match presets::campaign_text(&spec) {
+        Some(t) => t.to_string(),
+        None => std::fs::read_to_string(&spec)
+            .with_context(|| format!("cannot read campaign file `{spec}`"))?,
+    };
+    let mut cfg =
+        CampaignConfig::from_toml(&text).with_context(|| format!("in campaign `{spec}`"))?;
+    if let Some(r) = a.runs {
+        cfg.runs = r;
+        cfg.validate()?;
+    }
+    let dir = Path::new(&spec)
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let base_text = cfg.base_text(|p| {
+        let path = if Path::new(p).is_absolute() {
+            PathBuf::from(p)
+        } else {
+            dir.join(p)
+        };
+        std::fs::read_to_string(&path).map_err(|e| {
+            quadctl_sim::ConfigError::Parse(format!(
+                "cannot read base scenario `{}`: {e}",
+                path.display()
+            ))
+        })
+    })?;
+    let range = match &a.shard {
+        Some(s) => campaign::shard(s, cfg.runs)?,
+        None => 0..cfg.runs,
+    };
+    let planned = range.end - range.start;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.threads.unwrap_or(0))
+        .build()
+        .context("cannot start the worker threads")?;
+    let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(planned);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
+                .expect("template"),
+        );
+        b
+    });
+    let progress = |done: u64, failed: u64| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+            b.set_message(format!("{failed} not tracked"));
+        }
+    };
+    let start = Instant::now();
+    let rows = pool.install(|| {
+        campaign::run(
+            &cfg,
+            &base_text,
+            range.clone(),
+            &campaign::Hooks {
+                stop: &STOP,
+                progress: &progress,
+            },
+        )
+    })?;
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let interrupted = (rows.len() as u64) < planned;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
+        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    std::fs::write(out.join("base.toml"), &base_text)
+        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    let table = report_campaign::Table::from_rows(&rows);
+    let summary = report_campaign::summarise(&table, &cfg.name, planned, interrupted, wall);
+    report_campaign::write(&out, &table, &summary)?;
+    println!(
+        "{}: {} runs{} ({}) on {} threads in {:.2} s — tracked {:.1} % [{:.1}, {:.1}] (95 %); {:.3e} drone-steps/s; outputs in {}",
+        cfg.name,
+        rows.len(),
+        if interrupted { " (interrupted)" } else { "" },
+        a.shard.as_deref().map_or("all".to_string(), |s| format!(
+            "shard {s}, runs {}..{}",
+            range.start, range.end
+        )),
+        pool.current_num_threads(),
+        wall,
+        100.0 * summary.success_rate,
+        100.0 * summary.success_ci95[0],
+        100.0 * summary.success_ci95[1],
+        summary.drone_steps_per_second,
+        out.display()
+    );
+    Ok(if interrupted {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+fn toml_text<T: serde::Serialize>(v: &T) -> String {
+    toml::to_string(v).expect("config serialises")
 }
 
 /// Scenario suites of `quadctl compare`.
@@ -119,6 +328,8 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Seeded Monte-Carlo campaign (a campaign file or preset), or `campaign merge` of shards.
+    Campaign(CampaignArgs),
     /// List the embedded presets.
     Presets,
     /// Print a preset as TOML.
@@ -466,6 +677,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
+        Cmd::Campaign(a) => campaign_cmd(a),
         Cmd::Presets => {
             for (name, text) in presets::PRESETS {
                 let sc = Scenario::from_toml(text)?;

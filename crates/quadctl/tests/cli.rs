@@ -473,3 +473,223 @@ fn check_prints_each_condition() {
     );
     rejects(&["check", "nope"], &["neither a preset"]);
 }
+
+#[test]
+fn campaign_is_identical_for_any_thread_count_and_sharding() {
+    let d = tmp("campaign");
+    let run = |name: &str, extra: &[&str]| {
+        let out = d.join(name);
+        let mut args = vec![
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = quadctl(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let one = run("t1", &["--threads", "1"]);
+    let two = run("t2", &["--threads", "2"]);
+    let bytes = |p: &PathBuf, f: &str| std::fs::read(p.join(f)).unwrap();
+    assert_eq!(
+        bytes(&one, "runs.csv"),
+        bytes(&two, "runs.csv"),
+        "1 and 2 threads differ"
+    );
+    assert_eq!(bytes(&one, "runs.parquet"), bytes(&two, "runs.parquet"));
+    let s1 = run("s1", &["--shard", "1/3"]);
+    let s2 = run("s2", &["--shard", "2/3"]);
+    let s3 = run("s3", &["--shard", "3/3"]);
+    let merged = d.join("merged");
+    let o = quadctl(&[
+        "campaign",
+        "merge",
+        s3.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        s2.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        bytes(&one, "runs.csv"),
+        bytes(&merged, "runs.csv"),
+        "shards merged differ from one run"
+    );
+    let csv = String::from_utf8(bytes(&one, "runs.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with("run,outcome,failure,param.plant.mass_kg,param.plant.inertia_kg_m2[0]"),
+        "{header}"
+    );
+    assert!(header.contains("param.attitude_angle_deg") && header.contains("ev_norm_rms_window"));
+    assert_eq!(csv.lines().count(), 13);
+    for f in [
+        "summary.json",
+        "campaign.md",
+        "campaign.html",
+        "figures/success_vs_attitude_angle.png",
+        "figures/hist_ev_norm_rms_window.svg",
+    ] {
+        assert!(one.join(f).exists(), "{f} missing");
+    }
+    let summary: String = String::from_utf8(bytes(&one, "summary.json")).unwrap();
+    assert!(summary.contains("\"success_ci95\"") && summary.contains("\"drone_steps_per_second\""));
+    // Merging a shard twice, or shards of two campaigns, is refused.
+    let e = d.join("e");
+    rejects(
+        &[
+            "campaign",
+            "merge",
+            s1.to_str().unwrap(),
+            s1.to_str().unwrap(),
+            "--out",
+            e.to_str().unwrap(),
+        ],
+        &["appears in two shards"],
+    );
+    let other = d.join("other");
+    let o = quadctl(&[
+        "campaign",
+        "roa-attitude",
+        "--runs",
+        "2",
+        "--out",
+        other.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    rejects(
+        &[
+            "campaign",
+            "merge",
+            s1.to_str().unwrap(),
+            other.to_str().unwrap(),
+            "--out",
+            e.to_str().unwrap(),
+        ],
+        &["another campaign"],
+    );
+}
+
+#[test]
+fn bad_campaigns_are_clear_errors() {
+    let d = tmp("badcampaign");
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let write = |body: &str| {
+        let p = d.join("c.toml");
+        std::fs::write(&p, body).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let head = "name = \"x\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\n";
+    rejects(
+        &[
+            "campaign",
+            &write(&format!(
+                "{head}[[param]]\nkey = \"plant.mass_kg\"\ndist = {{ kind = \"uniform\", low = 2, high = 1 }}\n"
+            )),
+            "--out",
+            out,
+        ],
+        &["param[0].dist.high"],
+    );
+    rejects(
+        &[
+            "campaign",
+            &write(&format!(
+                "{head}[[param]]\nkey = \"plant.no_such\"\ndist = {{ kind = \"uniform\", low = 1, high = 2 }}\nrelative = true\n"
+            )),
+            "--out",
+            out,
+        ],
+        &["plant.no_such"],
+    );
+    rejects(
+        &[
+            "campaign",
+            &write(&format!("{head}runz = 3\n")),
+            "--out",
+            out,
+        ],
+        &["unknown field", "runz"],
+    );
+    rejects(
+        &[
+            "campaign",
+            &write("name = \"x\"\nseed = 1\nruns = 0\nbase = \"xian2015\"\n"),
+            "--out",
+            out,
+        ],
+        &["runs"],
+    );
+    rejects(
+        &[
+            "campaign",
+            "robustness-paper",
+            "--shard",
+            "3/2",
+            "--out",
+            out,
+        ],
+        &["--shard"],
+    );
+    rejects(
+        &["campaign", "/no/such/campaign.toml", "--out", out],
+        &["cannot read campaign file"],
+    );
+    rejects(
+        &[
+            "campaign",
+            &write("name = \"x\"\nseed = 1\nruns = 2\nbase = \"missing.toml\"\n"),
+            "--out",
+            out,
+        ],
+        &["cannot read base scenario"],
+    );
+}
+
+#[test]
+fn ctrl_c_writes_what_is_done() {
+    let d = tmp("sigint");
+    let out = d.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args([
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "100000",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "could not signal the campaign");
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "an interrupted campaign exits 130"
+    );
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let n = csv.lines().count() - 1;
+    assert!(n > 0 && n < 100000, "{n} runs kept");
+    assert!(
+        std::fs::read_to_string(out.join("summary.json"))
+            .unwrap()
+            .contains("\"interrupted\": true")
+    );
+}

@@ -1,0 +1,551 @@
+//! Seeded Monte-Carlo campaigns (issue #5). A campaign names a base scenario and distributions over
+//! any config key; run `i` draws from its own ChaCha8 stream (campaign seed, stream `i`), so the
+//! results are identical for any thread count and any sharding.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use nalgebra::Vector3;
+use quadctl_core::Quat;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{Metrics, simulate};
+use crate::config::Scenario;
+use crate::error::ConfigError;
+use crate::presets;
+use crate::reference::AttitudeReference;
+
+/// A distribution of one draw.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Dist {
+    Uniform {
+        low: f64,
+        high: f64,
+    },
+    Normal {
+        mean: f64,
+        std: f64,
+    },
+    /// `exp(U[ln low, ln high])`.
+    LogUniform {
+        low: f64,
+        high: f64,
+    },
+    /// One of the values, equally likely (any TOML values).
+    Choice {
+        values: Vec<toml::Value>,
+    },
+}
+
+/// One sampled key.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSpec {
+    /// A scenario key, e.g. `plant.mass_kg`, `disturbance.torque_nm[0].amplitude`.
+    pub key: String,
+    pub dist: Dist,
+    /// Multiply the base value by the draw instead of replacing it. On an array, every element
+    /// is scaled (by one draw, or by one per element with `per_element`).
+    #[serde(default)]
+    pub relative: bool,
+    #[serde(default)]
+    pub per_element: bool,
+}
+
+/// Sampling of the initial attitude, relative to `q_d(0)`; both quaternion hemispheres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum AttitudeSampling {
+    /// Uniform on SO(3) (uniform unit quaternion).
+    UniformSo3,
+    /// Uniform on SO(3) restricted to rotation angles ≤ `max_angle_deg` (by rejection).
+    WithinAngle { max_angle_deg: f64 },
+    /// Angle uniform in [0, `max_angle_deg`] about a uniform axis: even coverage of a
+    /// region-of-attraction map over the angle.
+    AngleSweep { max_angle_deg: f64 },
+}
+
+/// When a completed run counts as tracked, and when its thrust is infeasible.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutcomeConfig {
+    /// RMS ‖e_v‖ over the steady window below this. Default 1e-2.
+    #[serde(default = "d_ev")]
+    pub ev_rms_max: f64,
+    /// RMS e_z (m) over the steady window below this. Default 0.05.
+    #[serde(default = "d_ez")]
+    pub ez_rms_max_m: f64,
+    /// Low-passed rotor thrust (after `metrics.settle_after_s`) outside [0, this] is infeasible. Default 30 N.
+    #[serde(default = "d_f")]
+    pub rotor_max_n: f64,
+}
+fn d_ev() -> f64 {
+    1e-2
+}
+fn d_ez() -> f64 {
+    0.05
+}
+fn d_f() -> f64 {
+    30.0
+}
+impl Default for OutcomeConfig {
+    fn default() -> Self {
+        Self {
+            ev_rms_max: d_ev(),
+            ez_rms_max_m: d_ez(),
+            rotor_max_n: d_f(),
+        }
+    }
+}
+
+/// A campaign file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignConfig {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub seed: u64,
+    pub runs: u64,
+    /// A preset name or a scenario file path.
+    pub base: String,
+    /// Overrides applied to the base before sampling.
+    #[serde(default)]
+    pub set: Vec<String>,
+    #[serde(default, rename = "param")]
+    pub params: Vec<ParamSpec>,
+    #[serde(default)]
+    pub attitude: Option<AttitudeSampling>,
+    #[serde(default)]
+    pub outcome: OutcomeConfig,
+}
+
+/// The class of a run.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Tracked,
+    NotTracked,
+    InfeasibleThrust,
+    /// A guard stopped the run (its name, as in `summary.json`), or rejected its initial state.
+    Guard(String),
+}
+
+impl Outcome {
+    pub fn name(&self) -> String {
+        match self {
+            Outcome::Tracked => "tracked".into(),
+            Outcome::NotTracked => "not_tracked".into(),
+            Outcome::InfeasibleThrust => "infeasible_thrust".into(),
+            Outcome::Guard(g) => g.clone(),
+        }
+    }
+}
+
+/// One run of a campaign.
+#[derive(Clone, Debug)]
+pub struct RunRow {
+    pub index: u64,
+    /// `(column, value)` of each sampled parameter (arrays: one column per element).
+    pub params: Vec<(String, f64)>,
+    /// Initial attitude error angle (deg), when sampled.
+    pub attitude_angle_deg: Option<f64>,
+    pub outcome: Outcome,
+    pub failure: Option<String>,
+    /// Metrics of a run that started (absent when the initial state was rejected).
+    pub metrics: Option<Metrics>,
+    pub steps: u64,
+}
+
+impl CampaignConfig {
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let c: CampaignConfig = serde_path_to_error::deserialize(
+            toml::Deserializer::parse(text).map_err(|e| ConfigError::Parse(e.to_string()))?,
+        )
+        .map_err(|e| {
+            ConfigError::Parse(format!("at `{}`: {}", e.path(), e.inner().message().trim()))
+        })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.runs == 0 {
+            return Err(ConfigError::invalid(
+                "runs",
+                self.runs,
+                "must be at least 1",
+            ));
+        }
+        for (i, p) in self.params.iter().enumerate() {
+            let f = |s: &str| format!("param[{i}].dist.{s}");
+            match &p.dist {
+                Dist::Uniform { low, high }
+                    if !(low.is_finite() && high.is_finite() && low < high) =>
+                {
+                    return Err(ConfigError::invalid(
+                        f("high"),
+                        high,
+                        "need finite low < high",
+                    ));
+                }
+                Dist::Normal { mean, std }
+                    if !(mean.is_finite() && *std >= 0.0 && std.is_finite()) =>
+                {
+                    return Err(ConfigError::invalid(
+                        f("std"),
+                        std,
+                        "need a finite mean and std ≥ 0",
+                    ));
+                }
+                Dist::LogUniform { low, high }
+                    if !(*low > 0.0 && high.is_finite() && low < high) =>
+                {
+                    return Err(ConfigError::invalid(f("low"), low, "need 0 < low < high"));
+                }
+                Dist::Choice { values } if values.is_empty() => {
+                    return Err(ConfigError::invalid(
+                        f("values"),
+                        "[]",
+                        "need at least one value",
+                    ));
+                }
+                _ => {}
+            }
+            if p.relative && matches!(p.dist, Dist::Choice { .. }) {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].relative"),
+                    true,
+                    "a choice cannot be relative",
+                ));
+            }
+        }
+        match &self.attitude {
+            Some(
+                AttitudeSampling::WithinAngle { max_angle_deg }
+                | AttitudeSampling::AngleSweep { max_angle_deg },
+            ) if !(*max_angle_deg > 0.0 && *max_angle_deg <= 180.0) => Err(ConfigError::invalid(
+                "attitude.max_angle_deg",
+                max_angle_deg,
+                "must lie in (0, 180]",
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// The base scenario text (preset or file) with the campaign's own overrides applied.
+    pub fn base_text(
+        &self,
+        read_file: impl Fn(&str) -> Result<String, ConfigError>,
+    ) -> Result<String, ConfigError> {
+        let text = match presets::text(&self.base) {
+            Some(t) => t.to_string(),
+            None => read_file(&self.base)?,
+        };
+        let sc = Scenario::from_toml_with(&text, &self.set)?;
+        sc.validate()?;
+        Ok(sc.to_toml())
+    }
+}
+
+fn draw(rng: &mut ChaCha8Rng, d: &Dist) -> toml::Value {
+    match d {
+        Dist::Uniform { low, high } => toml::Value::Float(rng.random_range(*low..*high)),
+        Dist::Normal { mean, std } => {
+            let u1: f64 = 1.0 - rng.random::<f64>();
+            let u2: f64 = rng.random::<f64>();
+            toml::Value::Float(
+                mean + std * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos(),
+            )
+        }
+        Dist::LogUniform { low, high } => {
+            toml::Value::Float(rng.random_range(low.ln()..high.ln()).exp())
+        }
+        Dist::Choice { values } => values[rng.random_range(0..values.len())].clone(),
+    }
+}
+
+fn as_f64(v: &toml::Value) -> Option<f64> {
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+}
+
+fn unit_quat(rng: &mut ChaCha8Rng) -> Quat<f64> {
+    loop {
+        let q = Quat::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let n = q.norm();
+        if n > 1e-3 && n <= 1.0 {
+            return q.scale(1.0 / n);
+        }
+    }
+}
+
+/// What run `index` draws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Draw {
+    /// The overrides applied to the base scenario.
+    pub set: Vec<String>,
+    /// `(column, value)` of each sampled parameter.
+    pub params: Vec<(String, f64)>,
+    pub attitude_angle_deg: Option<f64>,
+    /// Seed of the run's own random choices (sensor noise).
+    pub run_seed: u64,
+}
+
+/// The overrides and recorded parameters of run `index`.
+pub fn sample(
+    c: &CampaignConfig,
+    base: &toml::Table,
+    q_d0: &Quat<f64>,
+    index: u64,
+) -> Result<Draw, ConfigError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+    rng.set_stream(index);
+    let run_seed: u64 = rng.random();
+    let mut set = vec![format!("seed={}", run_seed >> 1)]; // TOML integers are i64
+    let mut rec = Vec::new();
+    for p in &c.params {
+        let cur = crate::scenario::lookup(base, &p.key)
+            .ok_or_else(|| ConfigError::invalid(&p.key, "", "no such key in the base scenario"))?;
+        let value = match (&cur, p.relative) {
+            (toml::Value::Array(a), true) => {
+                let one = as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN);
+                let vals: Vec<f64> = a
+                    .iter()
+                    .map(|e| {
+                        as_f64(e).unwrap_or(f64::NAN)
+                            * if p.per_element {
+                                as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN)
+                            } else {
+                                one
+                            }
+                    })
+                    .collect();
+                for (i, v) in vals.iter().enumerate() {
+                    rec.push((format!("{}[{i}]", p.key), *v));
+                }
+                toml::Value::Array(vals.into_iter().map(toml::Value::Float).collect())
+            }
+            (_, true) => {
+                let base_v = as_f64(&cur).ok_or_else(|| {
+                    ConfigError::invalid(
+                        &p.key,
+                        cur.to_string(),
+                        "a relative draw needs a numeric base value",
+                    )
+                })?;
+                let v = base_v * as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN);
+                rec.push((p.key.clone(), v));
+                toml::Value::Float(v)
+            }
+            (toml::Value::Array(a), false) if p.per_element => {
+                let vals: Vec<toml::Value> = a.iter().map(|_| draw(&mut rng, &p.dist)).collect();
+                for (i, v) in vals.iter().enumerate() {
+                    rec.push((format!("{}[{i}]", p.key), as_f64(v).unwrap_or(f64::NAN)));
+                }
+                toml::Value::Array(vals)
+            }
+            _ => {
+                let v = draw(&mut rng, &p.dist);
+                rec.push((p.key.clone(), as_f64(&v).unwrap_or(f64::NAN)));
+                v
+            }
+        };
+        set.push(format!("{}={}", p.key, value));
+    }
+    let mut angle = None;
+    if let Some(a) = &c.attitude {
+        let dq = match a {
+            AttitudeSampling::UniformSo3 => unit_quat(&mut rng),
+            AttitudeSampling::WithinAngle { max_angle_deg } => loop {
+                let q = unit_quat(&mut rng);
+                if q.angle_rad().to_degrees() <= *max_angle_deg {
+                    break q;
+                }
+            },
+            AttitudeSampling::AngleSweep { max_angle_deg } => {
+                let th = rng.random_range(0.0..=max_angle_deg.to_radians());
+                let axis = loop {
+                    let v = Vector3::new(
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    );
+                    let n = v.norm();
+                    if n > 1e-3 && n <= 1.0 {
+                        break v / n;
+                    }
+                };
+                let q = Quat::from_axis_angle(&axis, th);
+                if rng.random::<bool>() {
+                    q.scale(-1.0)
+                } else {
+                    q
+                } // both hemispheres
+            }
+        };
+        let q0 = *q_d0 * dq;
+        angle = Some(dq.angle_rad().to_degrees());
+        set.push(format!(
+            "initial.q=[{}, {}, {}, {}]",
+            q0.w, q0.v.x, q0.v.y, q0.v.z
+        ));
+    }
+    if let Some(a) = angle {
+        rec.push(("attitude_angle_deg".into(), a));
+    }
+    Ok(Draw {
+        set,
+        params: rec,
+        attitude_angle_deg: angle,
+        run_seed,
+    })
+}
+
+/// Classifies a finished run.
+pub fn classify(c: &OutcomeConfig, m: &Metrics) -> Outcome {
+    if let Some(g) = &m.failure_guard {
+        return Outcome::Guard(g.clone());
+    }
+    let [lo, hi] = m.rotor_lp_range_settled_n;
+    if lo < 0.0 || hi > c.rotor_max_n {
+        return Outcome::InfeasibleThrust;
+    }
+    if m.ev_norm_rms_window < c.ev_rms_max && m.ez_rms_window_m < c.ez_rms_max_m {
+        Outcome::Tracked
+    } else {
+        Outcome::NotTracked
+    }
+}
+
+/// The guard an invalid initial state trips (validation names `initial.q`), or `None`.
+fn initial_guard(e: &ConfigError) -> Option<&'static str> {
+    match e {
+        ConfigError::Invalid { field, reason, .. } if field == "initial.q" => {
+            Some(if reason.contains("tilt") {
+                "tilt_singular"
+            } else if reason.contains("180°") {
+                "attitude_barrier"
+            } else {
+                "invalid_initial_state"
+            })
+        }
+        _ => None,
+    }
+}
+
+/// Progress hooks for the caller (a progress bar, a Ctrl-C flag).
+pub struct Hooks<'a> {
+    /// Set to stop starting new runs; the finished ones are kept.
+    pub stop: &'a AtomicBool,
+    /// Called after each run with (done, failed).
+    pub progress: &'a (dyn Fn(u64, u64) + Sync),
+}
+
+/// Runs `indices` of a campaign (in parallel on the current rayon pool); rows come back in index
+/// order, each identical whatever the thread count.
+pub fn run(
+    c: &CampaignConfig,
+    base_text: &str,
+    indices: std::ops::Range<u64>,
+    hooks: &Hooks<'_>,
+) -> Result<Vec<RunRow>, ConfigError> {
+    let base_table: toml::Table = base_text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+    let base = Scenario::from_toml(base_text)?;
+    let q_d0 = base.reference.attitude.q_d0();
+    // Validate the sampling once (bad keys are config errors, not run failures).
+    sample(c, &base_table, &q_d0, indices.start)?;
+    let (done, failed) = (AtomicU64::new(0), AtomicU64::new(0));
+    let rows: Vec<Option<Result<RunRow, ConfigError>>> = indices
+        .into_par_iter()
+        .map(|i| {
+            if hooks.stop.load(Ordering::Relaxed) {
+                return None;
+            }
+            let r = (|| {
+                let Draw {
+                    set,
+                    params,
+                    attitude_angle_deg,
+                    ..
+                } = sample(c, &base_table, &q_d0, i)?;
+                let sc = Scenario::from_toml_with(base_text, &set)?;
+                let row = match simulate(&sc) {
+                    Ok(s) => RunRow {
+                        index: i,
+                        params,
+                        attitude_angle_deg,
+                        outcome: classify(&c.outcome, &s.metrics),
+                        failure: s.metrics.failure.clone(),
+                        steps: s.outcome.steps,
+                        metrics: Some(s.metrics),
+                    },
+                    Err(e) => match initial_guard(&e) {
+                        Some(g) => RunRow {
+                            index: i,
+                            params,
+                            attitude_angle_deg,
+                            outcome: Outcome::Guard(g.into()),
+                            failure: Some(e.to_string()),
+                            metrics: None,
+                            steps: 0,
+                        },
+                        None => return Err(e),
+                    },
+                };
+                Ok(row)
+            })();
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            let f = if r
+                .as_ref()
+                .map_or(true, |row| row.outcome != Outcome::Tracked)
+            {
+                failed.fetch_add(1, Ordering::Relaxed) + 1
+            } else {
+                failed.load(Ordering::Relaxed)
+            };
+            (hooks.progress)(n, f);
+            Some(r)
+        })
+        .collect();
+    rows.into_iter().flatten().collect()
+}
+
+/// Wilson score interval (95 %) of a proportion.
+pub fn wilson(k: u64, n: u64) -> (f64, f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let (z, nf) = (1.959964, n as f64);
+    let p = k as f64 / nf;
+    let den = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / den;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / den;
+    (p, (centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// `k/N` → the contiguous slice of run indices of shard k (1-based).
+pub fn shard(spec: &str, runs: u64) -> Result<std::ops::Range<u64>, ConfigError> {
+    let bad = || ConfigError::Override {
+        assignment: format!("--shard {spec}"),
+        reason: "expected k/N with 1 ≤ k ≤ N".into(),
+    };
+    let (k, n) = spec.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u64, u64) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || k == 0 || k > n {
+        return Err(bad());
+    }
+    Ok((k - 1) * runs / n..k * runs / n)
+}

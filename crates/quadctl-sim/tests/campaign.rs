@@ -1,0 +1,96 @@
+//! Campaign sampling and classification (issue #5).
+
+use quadctl_sim::analysis::Metrics;
+use quadctl_sim::campaign::{
+    CampaignConfig, Outcome, OutcomeConfig, classify, sample, shard, wilson,
+};
+use quadctl_sim::presets;
+use quadctl_sim::reference::AttitudeReference;
+
+fn cfg(name: &str) -> CampaignConfig {
+    CampaignConfig::from_toml(presets::campaign_text(name).unwrap()).unwrap()
+}
+
+#[test]
+fn draws_are_per_run_streams_within_their_ranges() {
+    let c = cfg("robustness-paper");
+    let text = c.base_text(|_| unreachable!()).unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    let q_d0 = quadctl_sim::Scenario::from_toml(&text)
+        .unwrap()
+        .reference
+        .attitude
+        .q_d0();
+    let a = sample(&c, &table, &q_d0, 7).unwrap();
+    assert_eq!(
+        a.set,
+        sample(&c, &table, &q_d0, 7).unwrap().set,
+        "run 7 is reproducible"
+    );
+    assert_ne!(
+        a.set,
+        sample(&c, &table, &q_d0, 8).unwrap().set,
+        "runs differ"
+    );
+    for i in 0..200 {
+        let d = sample(&c, &table, &q_d0, i).unwrap();
+        let (rec, angle) = (d.params, d.attitude_angle_deg);
+        let get = |k: &str| rec.iter().find(|(n, _)| n == k).unwrap().1;
+        assert!(
+            (1.4..=2.6).contains(&get("plant.mass_kg")),
+            "mass {}",
+            get("plant.mass_kg")
+        );
+        let (j0, j2) = (get("plant.inertia_kg_m2[0]"), get("plant.inertia_kg_m2[2]"));
+        assert!(
+            (j2 / j0 - 2.0).abs() < 1e-12,
+            "one draw scales the whole inertia"
+        );
+        assert!((2.0..=8.0).contains(&get("disturbance.force_z_n.amplitude")));
+        assert!(angle.unwrap() <= 120.0 + 1e-9);
+    }
+    // Both quaternion hemispheres appear in the initial attitudes.
+    let signs: Vec<bool> = (0..200)
+        .map(|i| {
+            sample(&c, &table, &q_d0, i)
+                .unwrap()
+                .set
+                .iter()
+                .find(|s| s.starts_with("initial.q"))
+                .unwrap()
+                .contains("[-")
+        })
+        .collect();
+    assert!(signs.iter().any(|s| *s) && signs.iter().any(|s| !*s));
+}
+
+#[test]
+fn outcome_classes() {
+    let o = OutcomeConfig::default();
+    let mut m = Metrics {
+        rotor_lp_range_settled_n: [1.0, 10.0],
+        ev_norm_rms_window: 1e-4,
+        ez_rms_window_m: 1e-3,
+        ..Default::default()
+    };
+    assert_eq!(classify(&o, &m), Outcome::Tracked);
+    m.ez_rms_window_m = 0.2;
+    assert_eq!(classify(&o, &m), Outcome::NotTracked);
+    m.rotor_lp_range_settled_n = [-1.0, 10.0];
+    assert_eq!(classify(&o, &m), Outcome::InfeasibleThrust);
+    m.failure_guard = Some("norm_drift".into());
+    assert_eq!(classify(&o, &m), Outcome::Guard("norm_drift".into()));
+}
+
+#[test]
+fn wilson_interval_and_shards() {
+    let (p, lo, hi) = wilson(50, 100);
+    assert!((p - 0.5).abs() < 1e-12 && (lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3);
+    let (_, lo, hi) = wilson(0, 10);
+    assert!(lo == 0.0 && hi > 0.2 && hi < 0.35);
+    let parts: Vec<_> = (1..=3)
+        .map(|k| shard(&format!("{k}/3"), 10).unwrap())
+        .collect();
+    assert_eq!(parts, vec![0..3, 3..6, 6..10]);
+    assert!(shard("0/3", 10).is_err() && shard("4/3", 10).is_err() && shard("x", 10).is_err());
+}
