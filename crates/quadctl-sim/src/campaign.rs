@@ -478,7 +478,7 @@ pub fn run(
                     attitude_angle_deg,
                     ..
                 } = sample(c, &base_table, &q_d0, i)?;
-                let sc = Scenario::from_toml_with(base_text, &set)?;
+                let sc = Scenario::from_table_with(base_table.clone(), &set)?;
                 let row = match simulate(&sc) {
                     Ok(s) => RunRow {
                         index: i,

@@ -102,15 +102,42 @@ pub struct Disturbances {
 }
 
 impl Disturbances {
+    /// The disturbance at `t`. Channels that share a frequency and phase (all four in (92))
+    /// share one `sin`.
     #[inline]
     pub fn at(&self, t: f64) -> DisturbanceValue {
+        let chans = [
+            &self.torque_nm[0],
+            &self.torque_nm[1],
+            &self.torque_nm[2],
+            &self.force_z_n,
+        ];
+        let mut memo: Option<(f64, f64, f64)> = None; // (freq, phase, sin)
+        let mut v = [0.0; 4];
+        for (out, s) in v.iter_mut().zip(chans) {
+            *out = match *s {
+                Signal::Zero => 0.0,
+                Signal::Sinusoid {
+                    amplitude,
+                    freq_rad_s,
+                    phase_rad,
+                    offset,
+                } => {
+                    let sn = match memo {
+                        Some((f, p, sn)) if f == freq_rad_s && p == phase_rad => sn,
+                        _ => {
+                            let sn = (freq_rad_s * t + phase_rad).sin();
+                            memo = Some((freq_rad_s, phase_rad, sn));
+                            sn
+                        }
+                    };
+                    offset + amplitude * sn
+                }
+            };
+        }
         DisturbanceValue {
-            torque_nm: Vector3::new(
-                self.torque_nm[0].value(t),
-                self.torque_nm[1].value(t),
-                self.torque_nm[2].value(t),
-            ),
-            force_z_n: self.force_z_n.value(t),
+            torque_nm: Vector3::new(v[0], v[1], v[2]),
+            force_z_n: v[3],
         }
     }
 }

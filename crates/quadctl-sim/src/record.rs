@@ -148,10 +148,18 @@ impl Recorder {
 }
 
 impl Observer for Recorder {
+    #[inline]
     fn observe(&mut self, v: &StepView<'_>) {
-        if v.k % self.every != 0 || self.last_k == Some(v.k) {
-            return;
+        if v.k % self.every == 0 && self.last_k != Some(v.k) {
+            self.record(v);
         }
+    }
+}
+
+impl Recorder {
+    /// The slow path, kept out of line so that the runner's step loop stays small.
+    #[inline(never)]
+    fn record(&mut self, v: &StepView<'_>) {
         self.last_k = Some(v.k);
         let p = &v.state.plant;
         let d = v.diag;

@@ -98,7 +98,15 @@ impl AttitudeReference for AttitudeRef {
                 phase_rad: p,
                 ..
             } => {
-                let sc: [(f64, f64); 3] = core::array::from_fn(|i| (f * t + p[i]).sin_cos());
+                // Axes with the same phase (all three in (89)) share one sin_cos.
+                let first = (f * t + p[0]).sin_cos();
+                let sc: [(f64, f64); 3] = core::array::from_fn(|i| {
+                    if p[i] == p[0] {
+                        first
+                    } else {
+                        (f * t + p[i]).sin_cos()
+                    }
+                });
                 (
                     Vector3::from_fn(|i, _| a[i] * sc[i].1),
                     Vector3::from_fn(|i, _| -a[i] * f * sc[i].0),

@@ -395,6 +395,10 @@ impl Simulation {
                             Err(e) => return fail(t, e.into(), k),
                         };
                         held = Some((input, tick));
+                        // The controller's state lives in `sampled`; show the latest tick's.
+                        if let Some(c) = sampled.state() {
+                            x.ctrl = *c;
+                        }
                     }
                     let (input, tick) = held.expect("ticked at k = 0");
                     (
@@ -503,12 +507,12 @@ impl Simulation {
                         self.world_rate(&w.add_scaled(0.5 * h, &k2), &ex_half, &command, f_cmd);
                     let k4 = self.world_rate(&w.add_scaled(h, &k3), &ex1, &command, f_cmd);
                     let wn = rk4_combine(&w, h, [&k1, &k2, &k3, &k4]);
-                    // The controller's state lives in `sampled`; show the latest tick's.
+                    // The controller state is updated at its ticks (above).
                     JointState {
                         plant: wn.plant,
                         q_d: wn.q_d,
                         motors_n: wn.motors_n,
-                        ctrl: sampled.state().copied().unwrap_or(x.ctrl),
+                        ctrl: x.ctrl,
                     }
                 }
             };

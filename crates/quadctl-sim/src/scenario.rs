@@ -66,9 +66,18 @@ impl Scenario {
     /// Parses TOML text, then applies `--set key=value` overrides (dotted keys, TOML values; a
     /// value that is not valid TOML is taken as a string).
     pub fn from_toml_with(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
-        let mut table: toml::Table = text
+        let table: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+        Self::from_table_with(table, overrides)
+    }
+
+    /// As [`Scenario::from_toml_with`], from an already parsed table (campaigns parse their base
+    /// once and apply each run's overrides to a copy).
+    pub fn from_table_with(
+        mut table: toml::Table,
+        overrides: &[String],
+    ) -> Result<Self, ConfigError> {
         for a in overrides {
             apply_override(&mut table, a)?;
         }

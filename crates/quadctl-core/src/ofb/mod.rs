@@ -72,15 +72,12 @@ impl<T: Real> OdeState<T> for OfbState<T> {
 }
 
 impl<T: Real> OfbState<T> {
+    /// All components finite. A NaN or infinity anywhere makes the sum non-finite (so does a sum
+    /// beyond ~1e308, which is no valid state either): one pass of additions instead of 41 tests.
+    #[inline]
     fn is_finite(&self) -> bool {
-        self.e_f
-            .iter()
-            .chain(self.p.iter())
-            .chain(self.xi2.iter())
-            .chain(self.w_hat.iter())
-            .all(|v| v.is_finite())
-            && self.e_fz.is_finite()
-            && self.p_z.is_finite()
+        (self.e_f.sum() + self.p.sum() + self.xi2.sum() + self.w_hat.sum() + self.e_fz + self.p_z)
+            .is_finite()
     }
 }
 
@@ -162,20 +159,18 @@ impl<T: Real> Xian2015Ofb<T> {
 
     fn check_input(input: &OfbInput<T>) -> Result<(), ControlError> {
         let m = &input.meas;
-        if !(m.q.w.is_finite() && m.q.v.iter().all(|v| v.is_finite()) && m.z_m.is_finite()) {
+        if !(m.q.w + m.q.v.sum() + m.z_m).is_finite() {
             return Err(ControlError::NonFinite {
                 term: Term::Measurement,
             });
         }
         let r = &input.reference;
-        let ok = r
-            .q_d
-            .to_array()
-            .iter()
-            .chain(r.omega_d_rad_s.iter())
-            .chain(r.omega_d_dot_rad_s2.iter())
-            .all(|v| v.is_finite())
-            && r.z_d_m.is_finite();
+        let ok = (r.q_d.w
+            + r.q_d.v.sum()
+            + r.omega_d_rad_s.sum()
+            + r.omega_d_dot_rad_s2.sum()
+            + r.z_d_m)
+            .is_finite();
         if ok {
             Ok(())
         } else {
