@@ -110,32 +110,6 @@ impl Scenario {
 
     /// Checks every value; the error names the field, the value and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let pos = |f: &str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(f, v, "must be positive and finite"))
-            }
-        };
-        let nonneg = |f: &str, v: f64| {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(
-                    f,
-                    v,
-                    "must be finite and non-negative",
-                ))
-            }
-        };
-        let fin = |f: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(f, v, "must be finite"))
-            }
-        };
-
         let p = &self.plant;
         pos("plant.mass_kg", p.mass_kg)?;
         for (i, v) in p.inertia_kg_m2.iter().enumerate() {
@@ -296,17 +270,6 @@ impl Scenario {
             ));
         }
         let sn = &self.sensors;
-        let nonneg = |f: &str, v: f64| {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(
-                    f,
-                    v,
-                    "must be finite and non-negative",
-                ))
-            }
-        };
         nonneg("sensors.rate_hz", sn.rate_hz)?;
         nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
         nonneg("sensors.attitude_quantum", sn.attitude_quantum)?;
@@ -443,17 +406,6 @@ impl Scenario {
     /// Checks the law's gains (through the core constructors, which name the field) and returns
     /// its attitude (`|e0|`, if it has a singularity there) and tilt guards.
     fn validate_law(&self) -> Result<(Option<f64>, f64), ConfigError> {
-        let nonneg = |f: &str, v: f64| {
-            if v >= 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(ConfigError::invalid(
-                    f,
-                    v,
-                    "must be finite and non-negative",
-                ))
-            }
-        };
         if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
             nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
             if let VbarConfig::Random { range } = c.vbar
@@ -654,6 +606,38 @@ fn switching(c: SwitchConfig) -> Switching<f64> {
         SwitchConfig::Sign => Switching::Sign,
         SwitchConfig::Saturation { phi } => Switching::Saturation { phi },
         SwitchConfig::Tanh { phi } => Switching::Tanh { phi },
+    }
+}
+
+fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            v,
+            "must be positive and finite",
+        ))
+    }
+}
+
+fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            v,
+            "must be finite and non-negative",
+        ))
+    }
+}
+
+fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, "must be finite"))
     }
 }
 

@@ -15,8 +15,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, positive3};
-use crate::controller::{Command, Controller, Eval};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3};
+use crate::controller::{Command, Eval};
 use crate::error::{ControlError, ParamError};
 use crate::ode::Stateless;
 use crate::quat::attitude_error;
@@ -82,22 +82,14 @@ impl<T: Real> GeometricSo3<T> {
     }
 }
 
-impl<T: Real> Controller<T> for GeometricSo3<T> {
-    type Input = FullStateInput<T>;
-    type State = Stateless;
-    type Hold = ();
-    type Diag = BaselineDiag<T>;
-    type Prepared = Eval<T, Stateless, BaselineDiag<T>>;
+super::stateless_controller!(GeometricSo3);
 
-    fn initial_state(&self, input: &FullStateInput<T>) -> Result<Stateless, ControlError> {
-        self.prepare(input).map(|_| Stateless)
-    }
-
-    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
-
+impl<T: Real> StatelessLaw<T> for GeometricSo3<T> {
     #[inline]
-    fn prepare(&self, input: &FullStateInput<T>) -> Result<Self::Prepared, ControlError> {
-        input.check()?;
+    fn law(
+        &self,
+        input: &FullStateInput<T>,
+    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
         let p = &self.params;
         let (m, r) = (&input.meas, &input.reference);
         let w = &m.omega_rad_s;
@@ -123,15 +115,5 @@ impl<T: Real> Controller<T> for GeometricSo3<T> {
                 tilt,
             },
         })
-    }
-
-    #[inline]
-    fn eval_prepared(
-        &self,
-        _: &Stateless,
-        pre: &Self::Prepared,
-        _: &(),
-    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
-        Ok(*pre)
     }
 }

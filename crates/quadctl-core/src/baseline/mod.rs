@@ -14,7 +14,9 @@ pub mod rise;
 
 use nalgebra::Vector3;
 
+use crate::controller::Eval;
 use crate::error::{ControlError, ParamError, Term};
+use crate::ode::Stateless;
 use crate::quat::Quat;
 use crate::scalar::{Real, to_f64};
 
@@ -81,6 +83,63 @@ impl<T: Real> FullStateInput<T> {
         }
     }
 }
+
+/// A stateless full-state law: the command is a function of the current input alone. Such a law
+/// is a [`Controller`](crate::controller::Controller) through [`Stateless`](crate::ode::Stateless):
+/// its whole evaluation is its prepared term.
+pub trait StatelessLaw<T: Real> {
+    fn law(
+        &self,
+        input: &FullStateInput<T>,
+    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError>;
+}
+
+/// The [`Controller`] of a [`StatelessLaw`]: its whole evaluation is its prepared term. (A macro,
+/// not a blanket impl: a blanket impl would conflict with the stateful laws' own impls.)
+macro_rules! stateless_controller {
+    ($law:ident) => {
+        impl<T: Real> $crate::controller::Controller<T> for $law<T> {
+            type Input = $crate::baseline::FullStateInput<T>;
+            type State = $crate::ode::Stateless;
+            type Hold = ();
+            type Diag = $crate::baseline::BaselineDiag<T>;
+            type Prepared = $crate::controller::Eval<
+                T,
+                $crate::ode::Stateless,
+                $crate::baseline::BaselineDiag<T>,
+            >;
+
+            fn initial_state(
+                &self,
+                input: &Self::Input,
+            ) -> Result<Self::State, $crate::error::ControlError> {
+                $crate::controller::Controller::prepare(self, input).map(|_| $crate::ode::Stateless)
+            }
+
+            fn hold(&self, _: &Self::State, _: &Self::Prepared) {}
+
+            #[inline]
+            fn prepare(
+                &self,
+                input: &Self::Input,
+            ) -> Result<Self::Prepared, $crate::error::ControlError> {
+                input.check()?;
+                $crate::baseline::StatelessLaw::law(self, input)
+            }
+
+            #[inline]
+            fn eval_prepared(
+                &self,
+                _: &Self::State,
+                pre: &Self::Prepared,
+                _: &(),
+            ) -> Result<Self::Prepared, $crate::error::ControlError> {
+                Ok(*pre)
+            }
+        }
+    };
+}
+pub(crate) use stateless_controller;
 
 /// Diagnostics shared by the baselines.
 #[derive(Clone, Copy, Debug, PartialEq)]

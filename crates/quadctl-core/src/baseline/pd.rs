@@ -2,8 +2,8 @@
 
 use nalgebra::Vector3;
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, positive3};
-use crate::controller::{Command, Controller, Eval};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3};
+use crate::controller::{Command, Eval};
 use crate::error::{ControlError, ParamError};
 use crate::ode::Stateless;
 use crate::quat::{angular_velocity_error, attitude_error};
@@ -44,22 +44,14 @@ impl<T: Real> PdFullState<T> {
     }
 }
 
-impl<T: Real> Controller<T> for PdFullState<T> {
-    type Input = FullStateInput<T>;
-    type State = Stateless;
-    type Hold = ();
-    type Diag = BaselineDiag<T>;
-    type Prepared = Eval<T, Stateless, BaselineDiag<T>>;
+super::stateless_controller!(PdFullState);
 
-    fn initial_state(&self, input: &FullStateInput<T>) -> Result<Stateless, ControlError> {
-        self.prepare(input).map(|_| Stateless)
-    }
-
-    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
-
+impl<T: Real> StatelessLaw<T> for PdFullState<T> {
     #[inline]
-    fn prepare(&self, input: &FullStateInput<T>) -> Result<Self::Prepared, ControlError> {
-        input.check()?;
+    fn law(
+        &self,
+        input: &FullStateInput<T>,
+    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
         let p = &self.params;
         let (m, r) = (&input.meas, &input.reference);
         let e_q = attitude_error(&m.q, &r.q_d);
@@ -81,15 +73,5 @@ impl<T: Real> Controller<T> for PdFullState<T> {
                 tilt,
             },
         })
-    }
-
-    #[inline]
-    fn eval_prepared(
-        &self,
-        _: &Stateless,
-        pre: &Self::Prepared,
-        _: &(),
-    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
-        Ok(*pre)
     }
 }
