@@ -94,3 +94,22 @@ fn wilson_interval_and_shards() {
     assert_eq!(parts, vec![0..3, 3..6, 6..10]);
     assert!(shard("0/3", 10).is_err() && shard("4/3", 10).is_err() && shard("x", 10).is_err());
 }
+
+#[test]
+fn every_campaign_preset_loads_and_samples() {
+    for (name, text) in presets::CAMPAIGNS {
+        let c = CampaignConfig::from_toml(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(&c.name, name);
+        let base = c
+            .base_text(|_| unreachable!("presets use embedded bases"))
+            .unwrap();
+        let table: toml::Table = base.parse().unwrap();
+        let q_d0 = quadctl_sim::Scenario::from_toml(&base)
+            .unwrap()
+            .reference
+            .attitude
+            .q_d0();
+        let d = sample(&c, &table, &q_d0, 0).unwrap();
+        quadctl_sim::Scenario::from_toml_with(&base, &d.set).unwrap();
+    }
+}

@@ -332,7 +332,7 @@ enum Cmd {
     Campaign(CampaignArgs),
     /// List the embedded presets.
     Presets,
-    /// Print a preset as TOML.
+    /// Print a scenario or campaign preset as TOML.
     Show {
         /// Preset name.
         preset: String,
@@ -679,14 +679,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Cmd::Campaign(a) => campaign_cmd(a),
         Cmd::Presets => {
+            println!("scenarios (quadctl run/sweep/compare/check):");
             for (name, text) in presets::PRESETS {
                 let sc = Scenario::from_toml(text)?;
-                println!("{name:<20} {}", sc.description);
+                println!("  {name:<20} {}", sc.description);
+            }
+            println!("campaigns (quadctl campaign):");
+            for (name, text) in presets::CAMPAIGNS {
+                let c = quadctl_sim::campaign::CampaignConfig::from_toml(text)?;
+                println!("  {name:<20} {} runs: {}", c.runs, c.description);
             }
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Show { preset } => {
             let text = presets::text(&preset)
+                .or_else(|| presets::campaign_text(&preset))
                 .ok_or_else(|| quadctl_sim::ConfigError::UnknownPreset(preset.clone()))?;
             print!("{text}");
             Ok(ExitCode::SUCCESS)

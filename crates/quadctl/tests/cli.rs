@@ -259,9 +259,18 @@ fn a_run_stopped_by_a_guard_keeps_its_data() {
 fn presets_and_show() {
     let o = quadctl(&["presets"]);
     let s = String::from_utf8_lossy(&o.stdout);
-    for p in ["xian2015", "xian2015-literal", "xian2015-corrected"] {
-        assert!(s.contains(p));
+    for p in [
+        "xian2015",
+        "xian2015-literal",
+        "xian2015-corrected",
+        "xian2015-realistic",
+        "robustness-paper",
+        "roa-attitude",
+    ] {
+        assert!(s.contains(p), "{p} not listed");
     }
+    let o = quadctl(&["show", "roa-attitude"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("angle-sweep"));
     let o = quadctl(&["show", "xian2015-literal"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("k1z_n = 3.0"));
 }
