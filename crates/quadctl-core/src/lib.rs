@@ -20,6 +20,7 @@
 #![forbid(unsafe_code)]
 
 pub mod baseline;
+pub mod batch;
 pub mod controller;
 pub mod error;
 pub mod mixer;

@@ -60,4 +60,79 @@ fn run<T: quadctl_core::Real>(steps: usize) -> usize {
 fn zero_heap_allocations_over_10k_steps() {
     assert_eq!(run::<f64>(10_000), 0, "f64 control step allocated");
     assert_eq!(run::<f32>(10_000), 0, "f32 control step allocated");
+    // In the same test: the counter is global, and a test running beside it would count too.
+    batch_tick_allocates_nothing_and_matches_the_scalar_ticks();
+}
+
+/// The lock-step tick of four controllers, with each lane checked against its own scalar
+/// `Sampled` tick (bit for bit), and no allocation.
+fn batch_tick_allocates_nothing_and_matches_the_scalar_ticks() {
+    use quadctl_core::batch::{Lanes, MeasL, OfbBatch, OfbStateL, QuatL};
+    use quadctl_core::controller::Controller;
+    let vbar = SMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0);
+    let laws: [Xian2015Ofb<f64>; 4] = core::array::from_fn(|l| {
+        let mut p = Xian2015Params::paper(vbar);
+        p.attitude_filter_init = AttitudeFilterInit::RfZero;
+        p.k2 = 20.0 + 3.0 * l as f64;
+        p.k1 = Vector3::repeat(1.0 + l as f64);
+        Xian2015Ofb::new(p).unwrap()
+    });
+    let q: [Quat<f64>; 4] = core::array::from_fn(|l| {
+        Quat::new(0.9, 0.1 * l as f64, 0.2, -0.1)
+            .normalized()
+            .unwrap()
+    });
+    let input = |l: usize, t: f64| OfbInput {
+        meas: OutputMeasurement {
+            q: q[l],
+            z_m: 0.6 + 0.1 * l as f64,
+        },
+        reference: TrackingReference {
+            q_d: Quat::identity(),
+            omega_d_rad_s: Vector3::repeat(0.3 * t.cos()),
+            omega_d_dot_rad_s2: Vector3::repeat(-0.3 * t.sin()),
+            z_d_m: 1.0,
+        },
+    };
+    let mut scalar: [Sampled<f64, Xian2015Ofb<f64>>; 4] =
+        core::array::from_fn(|l| Sampled::new(laws[l]));
+    let init = core::array::from_fn(|l| laws[l].initial_state(&input(l, 0.0)).unwrap());
+    let batch = OfbBatch::new(&laws).unwrap();
+    let mut x = OfbStateL::from_lanes(&init);
+    let m = MeasL {
+        q: QuatL::from_fn(|l| q[l]),
+        z_m: Lanes::from_fn(|l| input(l, 0.0).meas.z_m),
+    };
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut ticks = [None; 200];
+    for (k, slot) in ticks.iter_mut().enumerate() {
+        let t = k as f64 * 1e-3;
+        *slot = Some(batch.tick(&mut x, &m, &input(0, t).reference, 1e-3, &[false; 4]));
+    }
+    assert_eq!(
+        ALLOCS.load(Ordering::SeqCst) - before,
+        0,
+        "batch tick allocated"
+    );
+    let mut x_check = OfbStateL::from_lanes(&init);
+    for (k, tick) in ticks.iter().enumerate() {
+        let tick = tick.expect("ran");
+        let t = k as f64 * 1e-3;
+        for (l, s) in scalar.iter_mut().enumerate() {
+            let want = s.step(&input(l, t), 1e-3).unwrap();
+            let (cmd, diag, hold) = tick.lane(l);
+            assert_eq!(tick.error[l], None);
+            assert_eq!(cmd, want.command, "tick {k}, lane {l}");
+            assert_eq!(diag, want.diag, "tick {k}, lane {l}");
+            assert_eq!(hold, want.hold, "tick {k}, lane {l}");
+        }
+        let _ = batch.tick(&mut x_check, &m, &input(0, t).reference, 1e-3, &[false; 4]);
+        for (l, s) in scalar.iter().enumerate() {
+            assert_eq!(
+                &x_check.lane(l),
+                s.state().unwrap(),
+                "state after tick {k}, lane {l}"
+            );
+        }
+    }
 }

@@ -240,6 +240,9 @@ pub struct Summary {
     pub drone_steps: f64,
     pub wall_seconds: f64,
     pub drone_steps_per_second: f64,
+    /// How the runs were executed (`batch`, `scalar`; empty for merged shards). The rows do not
+    /// depend on it, only the throughput does.
+    pub engine: String,
 }
 
 pub fn summarise(
@@ -298,6 +301,7 @@ pub fn summarise(
         } else {
             f64::NAN
         },
+        engine: String::new(),
     }
 }
 
@@ -526,7 +530,7 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
     let mut md = format!("# Campaign `{}`\n\n", s.campaign);
     let _ = writeln!(
         md,
-        "- runs: {} of {} planned{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**\n",
+        "- runs: {} of {} planned{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
         s.runs_done,
         s.runs_planned,
         if s.interrupted {
@@ -540,7 +544,12 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         100.0 * s.success_ci95[1],
         s.drone_steps,
         s.wall_seconds,
-        s.drone_steps_per_second
+        s.drone_steps_per_second,
+        if s.engine.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} engine)", s.engine)
+        }
     );
     md.push_str("| outcome | runs |\n|---|---|\n");
     for (k, v) in &s.outcomes {

@@ -2,11 +2,26 @@
 //! * the continuous-time paper loop (plant + q_d + controller in one RK4 step, h = 1e-4 s),
 //!   1,000 steps;
 //! * the sampled-data loop at 1 kHz with a 1 kHz plant step (issue #3's target: one 20 s run,
-//!   20,000 ticks, in under 20 ms of integration).
+//!   20,000 ticks, in under 20 ms of integration);
+//! * eight campaign runs of that loop (different plants and initial attitudes) with the
+//!   campaign's observers (recorder at 100 Hz, full-rate statistics), run one by one on the
+//!   scalar runner and together on the lock-step engine (issue #5's throughput headline).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use quadctl_sim::batch::{Batch, LANES};
 use quadctl_sim::presets;
+use quadctl_sim::record::{FullRateStats, Recorder};
 use quadctl_sim::runner::NoObserver;
+use quadctl_sim::{Scenario, Simulation};
+
+fn observers(sc: &Scenario, sim: &Simulation) -> (Recorder, FullRateStats) {
+    let cap = sim.step_count() as usize / sc.record_every() as usize + 2;
+    let [w0, w1] = sc.metrics.steady_window_s;
+    (
+        Recorder::new(sc.record_every(), cap),
+        FullRateStats::new((w0, w1), sc.sim.step_s),
+    )
+}
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("closed_loop");
@@ -32,6 +47,51 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("xian2015_sampled_1khz_20s", |b| {
         b.iter(|| sim.run(&mut NoObserver))
+    });
+
+    let lanes: Vec<Scenario> = [
+        [
+            "plant.mass_kg=1.6",
+            "initial.q=[0.9486, 0.1826, 0.1826, 0.1826]",
+        ],
+        ["plant.mass_kg=2.4", "initial.q=[0.6, 0.3, -0.2, 0.714]"],
+        ["plant.mass_kg=2.0", "initial.q=[0.3, 0.1, 0.1, 0.943]"],
+        ["plant.mass_kg=1.8", "initial.q=[0.8, -0.4, 0.3, 0.332]"],
+        ["plant.mass_kg=2.2", "initial.q=[0.9, 0.2, -0.3, 0.245]"],
+        ["plant.mass_kg=1.5", "initial.q=[0.5, -0.1, 0.2, 0.837]"],
+        ["plant.mass_kg=2.6", "initial.q=[0.7, 0.3, 0.3, 0.583]"],
+        ["plant.mass_kg=1.9", "initial.q=[0.95, -0.2, -0.2, 0.1]"],
+    ]
+    .iter()
+    .map(|extra| {
+        let mut s = set.clone();
+        s[3] = "sim.record_rate_hz=100".into();
+        s.extend(extra.iter().map(|e| e.to_string()));
+        presets::load("xian2015", &s).unwrap()
+    })
+    .collect();
+    let sims: Vec<Simulation> = lanes.iter().map(|s| s.build().unwrap()).collect();
+    g.throughput(Throughput::Elements(
+        sims.iter().map(|s| s.step_count()).sum(),
+    ));
+    g.bench_function("campaign_8_runs_scalar", |b| {
+        b.iter(|| {
+            for (sc, sim) in lanes.iter().zip(&sims) {
+                sim.run(&mut observers(sc, sim));
+            }
+        })
+    });
+    let batches: Vec<Batch<LANES>> = sims.chunks(LANES).map(|c| Batch::new(c).unwrap()).collect();
+    g.bench_function("campaign_8_runs_batch", |b| {
+        b.iter(|| {
+            for (batch, (sc, sm)) in batches
+                .iter()
+                .zip(lanes.chunks(LANES).zip(sims.chunks(LANES)))
+            {
+                let mut obs: Vec<_> = sc.iter().zip(sm).map(|(s, m)| observers(s, m)).collect();
+                batch.run(&mut obs);
+            }
+        })
     });
     g.finish();
 }

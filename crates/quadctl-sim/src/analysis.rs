@@ -268,24 +268,96 @@ pub struct Simulated {
     pub outcome: RunOutcome,
 }
 
-/// Builds a scenario, runs it with the recorder and the full-rate statistics, low-passes the
-/// controls and computes the metrics: the one pipeline behind `quadctl run` and the tests.
-pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::ConfigError> {
-    let sim = sc.build()?;
+/// The observers of the standard pipeline: the recorder at `sim.record_rate_hz` and the
+/// full-rate statistics over the steady window.
+pub fn observers(
+    sc: &crate::config::Scenario,
+    sim: &crate::Simulation,
+) -> (crate::record::Recorder, FullRateStats) {
     let capacity = sim.step_count() as usize / sc.record_every() as usize + 2;
     let [w0, w1] = sc.metrics.steady_window_s;
-    let mut obs = (
+    (
         crate::record::Recorder::new(sc.record_every(), capacity),
         FullRateStats::new((w0, w1), sc.sim.step_s),
-    );
-    let outcome = sim.run(&mut obs);
+    )
+}
+
+/// Low-passes the controls of a finished run and computes its metrics.
+fn finish(
+    sc: &crate::config::Scenario,
+    obs: (crate::record::Recorder, FullRateStats),
+    outcome: RunOutcome,
+) -> Simulated {
     let (rec, stats) = obs;
     let mut series = rec.series;
     add_lowpassed(&mut series, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
     let metrics = metrics(&series, &stats, &outcome, &sc.metrics);
-    Ok(Simulated {
+    Simulated {
         series,
         metrics,
         outcome,
-    })
+    }
+}
+
+/// Builds a scenario, runs it with the recorder and the full-rate statistics, low-passes the
+/// controls and computes the metrics: the one pipeline behind `quadctl run` and the tests.
+pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::ConfigError> {
+    let sim = sc.build()?;
+    let mut obs = observers(sc, &sim);
+    let outcome = sim.run(&mut obs);
+    Ok(finish(sc, obs, outcome))
+}
+
+/// How a set of runs is executed. Both give the same bits per run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Engine {
+    /// Up to [`crate::batch::LANES`] runs in lock step ([`crate::batch`]) when they fit (the
+    /// sampled-data paper loop with ideal sensors and actuators); the others one by one.
+    #[default]
+    Batch,
+    /// Every run on its own ([`crate::Simulation::run`]).
+    Scalar,
+}
+
+/// [`simulate`] for several scenarios (at most [`crate::batch::LANES`] go into one batch):
+/// one result per scenario, in order, identical to what [`simulate`] gives for it.
+pub fn simulate_many(
+    scs: &[crate::config::Scenario],
+    engine: Engine,
+) -> Vec<Result<Simulated, crate::ConfigError>> {
+    let built: Vec<Result<crate::Simulation, crate::ConfigError>> =
+        scs.iter().map(|s| s.build()).collect();
+    let ok: Vec<(usize, crate::Simulation)> = built
+        .iter()
+        .enumerate()
+        .filter_map(|(i, b)| b.as_ref().ok().map(|s| (i, *s)))
+        .collect();
+    let sims: Vec<crate::Simulation> = ok.iter().map(|(_, s)| *s).collect();
+    let batch = match engine {
+        Engine::Batch if sims.len() > 1 && sims.len() <= crate::batch::LANES => {
+            crate::batch::Batch::<{ crate::batch::LANES }>::new(&sims).ok()
+        }
+        _ => None,
+    };
+    let mut done: Vec<Option<Simulated>> = (0..scs.len()).map(|_| None).collect();
+    if let Some(b) = batch {
+        let mut obs: Vec<_> = ok.iter().map(|(i, s)| observers(&scs[*i], s)).collect();
+        let outs = b.run(&mut obs);
+        for (((i, _), o), out) in ok.iter().zip(obs).zip(outs) {
+            done[*i] = Some(finish(&scs[*i], o, out));
+        }
+    }
+    built
+        .into_iter()
+        .zip(done)
+        .zip(scs)
+        .map(|((b, d), sc)| {
+            let sim = b?;
+            Ok(d.unwrap_or_else(|| {
+                let mut obs = observers(sc, &sim);
+                let outcome = sim.run(&mut obs);
+                finish(sc, obs, outcome)
+            }))
+        })
+        .collect()
 }

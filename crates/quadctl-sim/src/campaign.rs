@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{Metrics, simulate};
+use crate::analysis::{Engine, Metrics, simulate_many};
 use crate::config::Scenario;
 use crate::error::ConfigError;
 use crate::presets;
@@ -450,12 +450,26 @@ pub struct Hooks<'a> {
 }
 
 /// Runs `indices` of a campaign (in parallel on the current rayon pool); rows come back in index
-/// order, each identical whatever the thread count.
+/// order, each identical whatever the thread count. Uses the lock-step engine where the runs fit.
 pub fn run(
     c: &CampaignConfig,
     base_text: &str,
     indices: std::ops::Range<u64>,
     hooks: &Hooks<'_>,
+) -> Result<Vec<RunRow>, ConfigError> {
+    run_with(c, base_text, indices, hooks, Engine::Batch)
+}
+
+/// [`run`] with a chosen engine. The runs whose scenario builds are grouped, in index order, by
+/// [`crate::batch::LANES`] (runs rejected before they start, e.g. an inverted initial attitude,
+/// take no lane); every row is the same bits with either engine and any grouping, thread count
+/// or shard.
+pub fn run_with(
+    c: &CampaignConfig,
+    base_text: &str,
+    indices: std::ops::Range<u64>,
+    hooks: &Hooks<'_>,
+    engine: Engine,
 ) -> Result<Vec<RunRow>, ConfigError> {
     let base_table: toml::Table = base_text
         .parse()
@@ -465,59 +479,100 @@ pub fn run(
     // Validate the sampling once (bad keys are config errors, not run failures).
     sample(c, &base_table, &q_d0, indices.start)?;
     let (done, failed) = (AtomicU64::new(0), AtomicU64::new(0));
-    let rows: Vec<Option<Result<RunRow, ConfigError>>> = indices
+    let count = |row: &RunRow| {
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        let f = if row.outcome != Outcome::Tracked {
+            failed.fetch_add(1, Ordering::Relaxed) + 1
+        } else {
+            failed.load(Ordering::Relaxed)
+        };
+        (hooks.progress)(n, f);
+    };
+
+    // 1. Draw and parse every run; a run rejected by validation is a row already.
+    enum Prepared {
+        Row(Box<RunRow>),
+        Ready(Draw, Box<Scenario>),
+    }
+    let prepared: Vec<Prepared> = indices
+        .clone()
         .into_par_iter()
         .map(|i| {
-            if hooks.stop.load(Ordering::Relaxed) {
-                return None;
-            }
-            let r = (|| {
-                let Draw {
-                    set,
-                    params,
-                    attitude_angle_deg,
-                    ..
-                } = sample(c, &base_table, &q_d0, i)?;
-                let sc = Scenario::from_table_with(base_table.clone(), &set)?;
-                let row = match simulate(&sc) {
-                    Ok(s) => RunRow {
-                        index: i,
-                        params,
-                        attitude_angle_deg,
-                        outcome: classify(&c.outcome, &s.metrics),
-                        failure: s.metrics.failure.clone(),
-                        steps: s.outcome.steps,
-                        metrics: Some(s.metrics),
-                    },
-                    Err(e) => match initial_guard(&e) {
-                        Some(g) => RunRow {
+            let d = sample(c, &base_table, &q_d0, i)?;
+            let sc = Scenario::from_table_with(base_table.clone(), &d.set)?;
+            Ok(match sc.build() {
+                Ok(_) => Prepared::Ready(d, Box::new(sc)),
+                Err(e) => match initial_guard(&e) {
+                    Some(g) => {
+                        let row = RunRow {
                             index: i,
-                            params,
-                            attitude_angle_deg,
+                            params: d.params,
+                            attitude_angle_deg: d.attitude_angle_deg,
                             outcome: Outcome::Guard(g.into()),
                             failure: Some(e.to_string()),
                             metrics: None,
                             steps: 0,
-                        },
-                        None => return Err(e),
-                    },
-                };
-                Ok(row)
-            })();
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            let f = if r
-                .as_ref()
-                .map_or(true, |row| row.outcome != Outcome::Tracked)
-            {
-                failed.fetch_add(1, Ordering::Relaxed) + 1
-            } else {
-                failed.load(Ordering::Relaxed)
-            };
-            (hooks.progress)(n, f);
-            Some(r)
+                        };
+                        count(&row);
+                        Prepared::Row(Box::new(row))
+                    }
+                    None => return Err(e),
+                },
+            })
+        })
+        .collect::<Result<_, ConfigError>>()?;
+
+    // 2. Simulate the runs that start, LANES at a time.
+    let ready: Vec<(u64, &Draw, &Scenario)> = indices
+        .clone()
+        .zip(&prepared)
+        .filter_map(|(i, p)| match p {
+            Prepared::Ready(d, sc) => Some((i, d, sc.as_ref())),
+            Prepared::Row(_) => None,
         })
         .collect();
-    rows.into_iter().flatten().collect()
+    let simulated: Vec<Option<Vec<Result<RunRow, ConfigError>>>> = ready
+        .par_chunks(crate::batch::LANES)
+        .map(|group| {
+            if hooks.stop.load(Ordering::Relaxed) {
+                return None;
+            }
+            let scs: Vec<Scenario> = group.iter().map(|(_, _, s)| (*s).clone()).collect();
+            let rows = group
+                .iter()
+                .zip(simulate_many(&scs, engine))
+                .map(|(&(i, d, _), sim)| {
+                    let s = sim?;
+                    let row = RunRow {
+                        index: i,
+                        params: d.params.clone(),
+                        attitude_angle_deg: d.attitude_angle_deg,
+                        outcome: classify(&c.outcome, &s.metrics),
+                        failure: s.metrics.failure.clone(),
+                        steps: s.outcome.steps,
+                        metrics: Some(s.metrics),
+                    };
+                    count(&row);
+                    Ok(row)
+                })
+                .collect();
+            Some(rows)
+        })
+        .collect();
+
+    // 3. Rows in index order; an interrupted campaign keeps the runs that finished (and those
+    // classified without running).
+    let mut by_index: std::collections::BTreeMap<u64, RunRow> = std::collections::BTreeMap::new();
+    for r in simulated.into_iter().flatten().flatten() {
+        let r = r?;
+        by_index.insert(r.index, r);
+    }
+    for p in prepared {
+        if let Prepared::Row(r) = p {
+            by_index.insert(r.index, *r);
+        }
+    }
+    Ok(by_index.into_values().collect())
 }
 
 /// Wilson score interval (95 %) of a proportion.

@@ -85,7 +85,7 @@ pub struct CommonDiag {
 }
 
 impl CommonDiag {
-    fn ofb(d: &OfbDiag<f64>, x: &OfbState<f64>) -> Self {
+    pub(crate) fn ofb(d: &OfbDiag<f64>, x: &OfbState<f64>) -> Self {
         Self {
             e_q: d.e_q,
             e_z_m: d.e_z_m,

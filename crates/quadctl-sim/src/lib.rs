@@ -8,6 +8,7 @@
 
 pub mod actuators;
 pub mod analysis;
+pub mod batch;
 pub mod campaign;
 pub mod check;
 pub mod compare;

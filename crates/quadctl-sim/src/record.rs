@@ -150,7 +150,7 @@ impl Recorder {
 impl Observer for Recorder {
     #[inline]
     fn observe(&mut self, v: &StepView<'_>) {
-        if v.k % self.every == 0 && self.last_k != Some(v.k) {
+        if v.k.is_multiple_of(self.every) && self.last_k != Some(v.k) {
             self.record(v);
         }
     }

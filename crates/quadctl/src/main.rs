@@ -54,6 +54,17 @@ struct CampaignArgs {
     /// Override the number of runs.
     #[arg(long)]
     runs: Option<u64>,
+    /// Execution engine. `batch` advances up to 4 runs in lock step (SIMD lanes) where they fit
+    /// (the sampled-data paper loop, ideal sensors and actuators) and the rest one by one;
+    /// `scalar` runs each alone. The results are the same bits.
+    #[arg(long, value_enum, default_value_t = EngineArg::Batch)]
+    engine: EngineArg,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum EngineArg {
+    Batch,
+    Scalar,
 }
 
 #[derive(Subcommand)]
@@ -192,13 +203,17 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
     };
     let start = Instant::now();
     let rows = pool.install(|| {
-        campaign::run(
+        campaign::run_with(
             &cfg,
             &base_text,
             range.clone(),
             &campaign::Hooks {
                 stop: &STOP,
                 progress: &progress,
+            },
+            match a.engine {
+                EngineArg::Batch => quadctl_sim::analysis::Engine::Batch,
+                EngineArg::Scalar => quadctl_sim::analysis::Engine::Scalar,
             },
         )
     })?;
@@ -213,10 +228,15 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
     std::fs::write(out.join("base.toml"), &base_text)
         .with_context(|| format!("cannot write into `{}`", out.display()))?;
     let table = report_campaign::Table::from_rows(&rows);
-    let summary = report_campaign::summarise(&table, &cfg.name, planned, interrupted, wall);
+    let mut summary = report_campaign::summarise(&table, &cfg.name, planned, interrupted, wall);
+    summary.engine = match a.engine {
+        EngineArg::Batch => "batch",
+        EngineArg::Scalar => "scalar",
+    }
+    .into();
     report_campaign::write(&out, &table, &summary)?;
     println!(
-        "{}: {} runs{} ({}) on {} threads in {:.2} s — tracked {:.1} % [{:.1}, {:.1}] (95 %); {:.3e} drone-steps/s; outputs in {}",
+        "{}: {} runs{} ({}) on {} threads in {:.2} s — tracked {:.1} % [{:.1}, {:.1}] (95 %); {:.3e} drone-steps/s ({} engine); outputs in {}",
         cfg.name,
         rows.len(),
         if interrupted { " (interrupted)" } else { "" },
@@ -230,6 +250,7 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         100.0 * summary.success_ci95[0],
         100.0 * summary.success_ci95[1],
         summary.drone_steps_per_second,
+        summary.engine,
         out.display()
     );
     Ok(if interrupted {

@@ -1,0 +1,189 @@
+//! The lock-step engine (`quadctl_sim::batch`) against the scalar runner: every lane must see,
+//! record and stop exactly as the scalar run of the same scenario, bit for bit.
+
+use quadctl_sim::batch::{Batch, LANES, batchable};
+use quadctl_sim::presets;
+use quadctl_sim::record::{FullRateStats, Recorder};
+use quadctl_sim::{RunOutcome, Scenario, Simulation};
+
+const SAMPLED: [&str; 4] = [
+    "controller.mode=\"sampled\"",
+    "controller.rate_hz=1000",
+    "sim.step_s=1e-3",
+    "sim.record_rate_hz=100",
+];
+
+fn scenario(extra: &[&str]) -> Scenario {
+    let sets: Vec<String> = SAMPLED.iter().chain(extra).map(|s| s.to_string()).collect();
+    presets::load("xian2015", &sets).unwrap()
+}
+
+type Obs = (Recorder, FullRateStats);
+
+fn observers(sc: &Scenario, sim: &Simulation) -> Obs {
+    let cap = sim.step_count() as usize / sc.record_every() as usize + 2;
+    (
+        Recorder::new(sc.record_every(), cap),
+        FullRateStats::new((10.0, 20.0), sc.sim.step_s),
+    )
+}
+
+fn same_outcome(a: &RunOutcome, b: &RunOutcome) {
+    assert_eq!((a.steps, a.t_end_s, a.error), (b.steps, b.t_end_s, b.error));
+}
+
+fn check(scs: &[Scenario]) {
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    batchable(&sims).unwrap();
+    let batch = Batch::<LANES>::new(&sims).unwrap();
+    let mut obs: Vec<Obs> = scs
+        .iter()
+        .zip(&sims)
+        .map(|(s, m)| observers(s, m))
+        .collect();
+    let outs = batch.run(&mut obs);
+    // The baseline-ISA build of the kernel (SSE2 on x86-64) gives the same bits as the dispatched one.
+    let mut obs_p: Vec<Obs> = scs
+        .iter()
+        .zip(&sims)
+        .map(|(s, m)| observers(s, m))
+        .collect();
+    let outs_p = batch.run_portable(&mut obs_p);
+    for (i, (a, b)) in obs.iter().zip(&obs_p).enumerate() {
+        same_outcome(&outs[i], &outs_p[i]);
+        assert_eq!(a.1, b.1, "lane {i}: portable vs dispatched statistics");
+        let bits = |t: &quadctl_sim::TimeSeries| -> Vec<Vec<u64>> {
+            t.cols
+                .iter()
+                .map(|c| c.iter().map(|x| x.to_bits()).collect())
+                .collect()
+        };
+        assert_eq!(
+            bits(&a.0.series),
+            bits(&b.0.series),
+            "lane {i}: portable vs dispatched series"
+        );
+    }
+    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
+        let mut o = observers(sc, sim);
+        let scalar = sim.run(&mut o);
+        same_outcome(&outs[i], &scalar);
+        assert_eq!(obs[i].1, o.1, "lane {i}: full-rate statistics");
+        let (b, s) = (&obs[i].0.series, &o.0.series);
+        assert_eq!(b.len(), s.len(), "lane {i}: rows");
+        for (name, (cb, cs)) in s.names.iter().zip(b.cols.iter().zip(&s.cols)) {
+            for (k, (x, y)) in cb.iter().zip(cs).enumerate() {
+                assert!(
+                    x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
+                    "lane {i}, column {name}, row {k}: batch {x:e} vs scalar {y:e}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn lanes_reproduce_the_scalar_runs_bit_for_bit() {
+    check(&[
+        scenario(&[]),
+        scenario(&["plant.mass_kg=2.5", "plant.inertia_kg_m2=[1.0, 1.4, 2.2]"]),
+        scenario(&[
+            "disturbance.force_z_n.amplitude=7.5",
+            "disturbance.torque_nm[1].amplitude=0.05",
+            "initial.q=[0.3, 0.1, 0.1, 0.943]",
+        ]),
+        scenario(&[
+            "controller.k1=[2.0, 1.5, 3.0]",
+            "controller.k2z=9.0",
+            "plant.damping_sign=\"dissipative\"",
+        ]),
+    ]);
+}
+
+#[test]
+fn partial_batches_six_dof_and_boundary_layers_match_too() {
+    let six = [
+        "plant.model=\"six-dof\"",
+        "controller.attitude_switch={kind=\"tanh\",phi=0.02}",
+        "controller.altitude_switch={kind=\"saturation\",phi=0.05}",
+    ];
+    let mut b: Vec<&str> = six.to_vec();
+    b.push("initial.q=[0.15, 0.2, 0.1, 0.96]");
+    check(&[scenario(&six), scenario(&b)]);
+}
+
+#[test]
+fn a_lane_stopped_by_a_guard_stops_where_the_scalar_run_stops() {
+    // Weak gains against a large initial error: the runs diverge and a guard trips.
+    let bad = [
+        "controller.k1=[0.01, 0.01, 0.01]",
+        "controller.k2=0.5",
+        "initial.q=[0.15, 0.2, 0.1, 0.96]",
+        "disturbance.torque_nm[0].amplitude=20.0",
+    ];
+    // The third lane's yaw disturbance has its own frequency: the batch then evaluates the
+    // disturbances lane by lane instead of sharing one sine.
+    let scs = [
+        scenario(&[]),
+        scenario(&bad),
+        scenario(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
+    ];
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut o = observers(&scs[1], &sims[1]);
+    assert!(
+        sims[1].run(&mut o).error.is_some(),
+        "the bad lane must trip a guard"
+    );
+    check(&scs);
+}
+
+#[test]
+fn unbatchable_runs_say_why() {
+    let a = scenario(&[]).build().unwrap();
+    let cont = presets::load("xian2015", &[]).unwrap().build().unwrap();
+    assert!(batchable(&[a, cont]).unwrap_err().contains("sampled"));
+    let other = scenario(&["sim.t_final_s=5"]).build().unwrap();
+    assert!(batchable(&[a, other]).unwrap_err().contains("t_final"));
+    let noisy = scenario(&["sensors.attitude_noise_deg=0.1"])
+        .build()
+        .unwrap();
+    assert!(batchable(&[a, noisy]).unwrap_err().contains("sensors"));
+}
+
+#[test]
+fn campaign_rows_are_the_same_with_either_engine_including_mid_run_guards() {
+    use quadctl_sim::analysis::Engine;
+    use quadctl_sim::campaign::{self, CampaignConfig, Hooks};
+    use std::sync::atomic::AtomicBool;
+    // roa-attitude runs 440–499 and 590–599 hold an attitude-barrier stop at step 44 (455) and
+    // at t = 0 (494), a norm-drift stop (498) and an e0 sign flip (596), among tracked runs.
+    let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
+    let text = c.base_text(|_| unreachable!()).unwrap();
+    let stop = AtomicBool::new(false);
+    let hooks = Hooks {
+        stop: &stop,
+        progress: &|_, _| {},
+    };
+    for range in [440..500, 590..600] {
+        let b = campaign::run_with(&c, &text, range.clone(), &hooks, Engine::Batch).unwrap();
+        let s = campaign::run_with(&c, &text, range.clone(), &hooks, Engine::Scalar).unwrap();
+        assert_eq!(b.len(), s.len());
+        let mut kinds = std::collections::BTreeSet::new();
+        // Wall time is the one field that differs.
+        let untimed = |r: &campaign::RunRow| {
+            let mut r = r.clone();
+            if let Some(m) = &mut r.metrics {
+                m.integrate_seconds = 0.0;
+            }
+            format!("{r:?}")
+        };
+        for (x, y) in b.iter().zip(&s) {
+            assert_eq!(untimed(x), untimed(y), "run {}", x.index);
+            kinds.insert(format!("{:?}", x.outcome));
+        }
+        assert!(
+            kinds.len() >= 3,
+            "the slice {range:?} exercises several outcomes: {kinds:?}"
+        );
+    }
+}
