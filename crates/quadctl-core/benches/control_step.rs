@@ -1,4 +1,6 @@
-//! Criterion bench of one control evaluation and one sampled-data tick (4 evaluations).
+//! Criterion bench of one control evaluation and one sampled-data tick (4 evaluations), and of
+//! the lock-step tick of 4 controllers (`quadctl_core::batch`, baseline ISA: SSE2 on x86-64;
+//! the simulator dispatches it to AVX2 at run time).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{SMatrix, Vector3};
@@ -43,9 +45,49 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     });
 }
 
+fn bench_batch(c: &mut Criterion) {
+    use quadctl_core::batch::{Lanes, MeasL, OfbBatch, OfbStateL, QuatL};
+    let vbar = SMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0);
+    let ctl = Xian2015Ofb::new(Xian2015Params::<f64>::paper(vbar)).unwrap();
+    let q = Quat::new(0.9486, 0.1826, 0.1826, 0.1826)
+        .normalized()
+        .unwrap();
+    let reference = TrackingReference {
+        q_d: Quat::identity(),
+        omega_d_rad_s: Vector3::repeat(0.3),
+        omega_d_dot_rad_s2: Vector3::zeros(),
+        z_d_m: 1.0,
+    };
+    let input = OfbInput {
+        meas: OutputMeasurement { q, z_m: 0.6 },
+        reference,
+    };
+    let x0 = ctl.initial_state(&input).unwrap();
+    let batch = OfbBatch::new(&[ctl; 4]).unwrap();
+    let mut x = OfbStateL::from_lanes(&[x0; 4]);
+    let m = MeasL {
+        q: QuatL::from_fn(|_| q),
+        z_m: Lanes::splat(0.6),
+    };
+    c.bench_function("ofb_batch_tick_4_lanes_f64", |b| {
+        b.iter(|| {
+            batch
+                .tick(
+                    &mut x,
+                    black_box(&m),
+                    black_box(&reference),
+                    1e-3,
+                    &[false; 4],
+                )
+                .thrust_n
+        })
+    });
+}
+
 fn benches(c: &mut Criterion) {
     bench::<f64>(c, "f64");
     bench::<f32>(c, "f32");
+    bench_batch(c);
 }
 
 criterion_group!(g, benches);

@@ -510,6 +510,26 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
         "1 and 2 threads differ"
     );
     assert_eq!(bytes(&one, "runs.parquet"), bytes(&two, "runs.parquet"));
+    // The lock-step engine (default) and the scalar runner give the same bytes.
+    let scalar = run("scalar", &["--engine", "scalar"]);
+    assert_eq!(
+        bytes(&one, "runs.csv"),
+        bytes(&scalar, "runs.csv"),
+        "batch and scalar engines differ"
+    );
+    let summary = String::from_utf8(bytes(&scalar, "summary.json")).unwrap();
+    assert!(summary.contains("\"engine\": \"scalar\""), "{summary}");
+    rejects(
+        &[
+            "campaign",
+            "robustness-paper",
+            "--engine",
+            "gpu",
+            "--out",
+            "x",
+        ],
+        &["gpu"],
+    );
     let s1 = run("s1", &["--shard", "1/3"]);
     let s2 = run("s2", &["--shard", "2/3"]);
     let s3 = run("s3", &["--shard", "3/3"]);

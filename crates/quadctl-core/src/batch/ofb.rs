@@ -115,12 +115,19 @@ impl<const L: usize> OfbStateL<L> {
         }
     }
 
-    /// `self + d·k`, as the scalar state's `add_scaled`.
+    /// In place: `self ← x + d·k` (the scalar `x.add_scaled(k, d)`).
     #[inline(always)]
-    fn add_scaled(&self, k: f64, d: &Self) -> Self {
-        let mut o = *self;
-        o.axpy(k, d);
-        o
+    fn set_scaled(&mut self, x: &Self, k: f64, d: &Self) {
+        self.e_f = x.e_f.add_scaled(k, &d.e_f);
+        self.p = x.p.add_scaled(k, &d.p);
+        self.xi2 = x.xi2.add_scaled(k, &d.xi2);
+        for j in 0..3 {
+            for i in 0..NN_HIDDEN {
+                self.w_hat[j][i] = x.w_hat[j][i] + d.w_hat[j][i] * k;
+            }
+        }
+        self.e_fz = x.e_fz + d.e_fz * k;
+        self.p_z = x.p_z + d.p_z * k;
     }
 
     /// In place: `self ← self + d·k`.
@@ -247,7 +254,6 @@ struct ParamsL<const L: usize> {
 struct StageL<const L: usize> {
     thrust: Lanes<L>,
     torque: V3<L>,
-    d: OfbStateL<L>,
     r_f: V3<L>,
     r_fz: Lanes<L>,
     n_hat: V3<L>,
@@ -397,7 +403,13 @@ impl<const L: usize> OfbBatch<L> {
 
     /// The scalar `eval_prepared` for all lanes, (29), (36)–(39), (23), (70), (79), (67).
     #[inline(always)]
-    fn eval(&self, x: &OfbStateL<L>, pre: &PreparedL<L>, hold: &[Lanes<L>; 4]) -> StageL<L> {
+    fn eval(
+        &self,
+        x: &OfbStateL<L>,
+        pre: &PreparedL<L>,
+        hold: &[Lanes<L>; 4],
+        d: &mut OfbStateL<L>,
+    ) -> StageL<L> {
         let p = &self.p;
         let (e0, e_v, barrier, e_z, tilt) = (pre.e_q.w, pre.e_q.v, pre.barrier, pre.e_z, pre.tilt);
         let state_sum = x.finiteness_sum();
@@ -410,7 +422,7 @@ impl<const L: usize> OfbBatch<L> {
 
         // ---- NN (36)–(38), R4–R8 ----
         let xi1 = (e_v - x.xi2).scale(p.eps2);
-        let (n_hat, w_dot) = if self.lane0.nn_enabled {
+        let n_hat = if self.lane0.nn_enabled {
             // n̂ = Ŵᵀσ with nalgebra's dot order for length 10 (eight accumulators, then the tail).
             let s = &pre.sigma;
             // nalgebra starts each accumulator at +0; `0 + p` differs from `p` only in the sign
@@ -434,16 +446,16 @@ impl<const L: usize> OfbBatch<L> {
             // Ŵ̇ = −ε1Ŵ + T σ sat(e_v + ξ1)ᵀ (38), element (i, j) = left_i·right_j − Ŵ_ij·ε1.
             let right = (e_v + xi1).map(|v| v.map(sat));
             let left = &pre.t_sigma;
-            let mut w_dot = [[Lanes::zero(); NN_HIDDEN]; 3];
-            for (j, col) in w_dot.iter_mut().enumerate() {
+            for (j, col) in d.w_hat.iter_mut().enumerate() {
                 let rj = right.get(j);
                 for i in 0..NN_HIDDEN {
                     col[i] = left[i] * rj - x.w_hat[j][i] * p.eps1;
                 }
             }
-            (n_hat, w_dot)
+            n_hat
         } else {
-            (V3::zero(), [[Lanes::zero(); NN_HIDDEN]; 3])
+            d.w_hat = [[Lanes::zero(); NN_HIDDEN]; 3];
+            V3::zero()
         };
 
         // ---- law (39) and torque (23) ----
@@ -466,17 +478,14 @@ impl<const L: usize> OfbBatch<L> {
         let thrust = u_eq / tilt;
 
         let torque_sum = torque.x + torque.y + torque.z;
+        d.e_f = e_f_dot;
+        d.p = p_dot;
+        d.xi2 = xi1;
+        d.e_fz = e_fz_dot;
+        d.p_z = p_z_dot;
         StageL {
             thrust,
             torque,
-            d: OfbStateL {
-                e_f: e_f_dot,
-                p: p_dot,
-                xi2: xi1,
-                w_hat: w_dot,
-                e_fz: e_fz_dot,
-                p_z: p_z_dot,
-            },
             r_f,
             r_fz,
             n_hat,
@@ -531,21 +540,27 @@ impl<const L: usize> OfbBatch<L> {
             s_att.z.map(sgn),
             (pre.e_z + x.e_fz).map(sgn),
         ];
-        let e1 = self.eval(x, &pre, &hold);
-        let half = dt_s * 0.5;
-        let e2 = self.eval(&x.add_scaled(half, &e1.d), &pre, &hold);
-        let e3 = self.eval(&x.add_scaled(half, &e2.d), &pre, &hold);
-        let e4 = self.eval(&x.add_scaled(dt_s, &e3.d), &pre, &hold);
-        // The stage errors in the scalar order: prepare, then stages 1–4.
-        for e in [&e1, &e2, &e3, &e4] {
-            Self::stage_errors(e, &mut err);
-        }
-        let (h6, h3) = (dt_s / 6.0, dt_s / 3.0);
+        // RK4 of the state with the input held, accumulated in the scalar `rk4_combine` order:
+        // next = x + k1·h/6 + k2·h/3 + k3·h/3 + k4·h/6; stage errors in the scalar order too.
+        let (half, h6, h3) = (dt_s * 0.5, dt_s / 6.0, dt_s / 3.0);
+        let mut d = *x; // derivative scratch (overwritten by each stage)
+        let mut xs = *x; // stage state
         let mut next = *x;
-        next.axpy(h6, &e1.d);
-        next.axpy(h3, &e2.d);
-        next.axpy(h3, &e3.d);
-        next.axpy(h6, &e4.d);
+        let e1 = self.eval(x, &pre, &hold, &mut d);
+        Self::stage_errors(&e1, &mut err);
+        next.axpy(h6, &d);
+        xs.set_scaled(x, half, &d);
+        let e2 = self.eval(&xs, &pre, &hold, &mut d);
+        Self::stage_errors(&e2, &mut err);
+        next.axpy(h3, &d);
+        xs.set_scaled(x, half, &d);
+        let e3 = self.eval(&xs, &pre, &hold, &mut d);
+        Self::stage_errors(&e3, &mut err);
+        next.axpy(h3, &d);
+        xs.set_scaled(x, dt_s, &d);
+        let e4 = self.eval(&xs, &pre, &hold, &mut d);
+        Self::stage_errors(&e4, &mut err);
+        next.axpy(h6, &d);
         let mut advance = [false; L];
         let mut error = [None; L];
         for l in 0..L {
@@ -554,7 +569,11 @@ impl<const L: usize> OfbBatch<L> {
                 error[l] = err[l];
             }
         }
-        x.keep(&advance, &next);
+        if advance.iter().all(|a| *a) {
+            *x = next;
+        } else {
+            x.keep(&advance, &next);
+        }
         TickL {
             thrust_n: e1.thrust,
             torque_nm: e1.torque,
