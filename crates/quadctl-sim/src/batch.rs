@@ -312,6 +312,17 @@ impl<const L: usize> DistL<L> {
     }
 }
 
+/// What one lane's observer is shown: the scalar runner's joint state and the input, diagnostics,
+/// held signs, command and commanded rotor thrusts of the last tick.
+struct LaneView {
+    state: JointState,
+    input: Truth,
+    diag: CommonDiag,
+    hold: [f64; 4],
+    command: Command<f64>,
+    rotor_cmd: ([f64; 4], bool),
+}
+
 /// `L` batchable runs (see [`batchable`]); fewer live runs are padded with copies of the first.
 pub struct Batch<const L: usize> {
     sims: [Simulation; L],
@@ -325,7 +336,7 @@ impl<const L: usize> Batch<L> {
     /// Gathers up to `L` runs; `None` with the reason when they cannot share a batch.
     pub fn new(runs: &[Simulation]) -> Result<Self, &'static str> {
         if runs.is_empty() || runs.len() > L {
-            return Err("a batch holds 1 to L runs");
+            return Err("a batch takes from one run up to its lane count");
         }
         batchable(runs)?;
         let sims: [Simulation; L] = core::array::from_fn(|l| runs[l.min(runs.len() - 1)]);
@@ -474,42 +485,31 @@ impl<const L: usize> Batch<L> {
         }
         let mut xc = OfbStateL::from_lanes(&init);
 
-        // What each lane's observer is shown (the scalar runner's `x`, `held` and `e0_prev`).
-        // Per lane: joint state, input, diagnostics, held signs, command, commanded rotor
-        // thrusts and saturation (all held from the last tick).
-        #[allow(clippy::type_complexity)]
-        let mut views: Vec<(
-            JointState,
-            Truth,
-            CommonDiag,
-            [f64; 4],
-            Command<f64>,
-            ([f64; 4], bool),
-        )> = (0..self.live)
-            .map(|l| {
-                (
-                    JointState {
-                        plant: x.lane(l),
-                        q_d,
-                        ctrl: AnyState::Ofb(init[l]),
-                        motors_n: [0.0; 4],
-                    },
-                    truth(&x, l, &q_d, &rates0, &alt0),
-                    CommonDiag {
-                        e_q: Quat::identity(),
-                        e_z_m: 0.0,
-                        n_hat: Vector3::zeros(),
-                        u_eq_n: 0.0,
-                        tilt: 1.0,
-                        e_f: Vector3::zeros(),
-                        r_f: Vector3::zeros(),
-                        e_fz: 0.0,
-                        r_fz: 0.0,
-                    }, // replaced at the first tick (k = 0), before anything is observed
-                    [0.0; 4],
-                    Command::zero(),
-                    ([0.0; 4], false),
-                )
+        // What each lane's observer is shown (the scalar runner's `x` and `held`).
+        let mut views: Vec<LaneView> = (0..self.live)
+            .map(|l| LaneView {
+                state: JointState {
+                    plant: x.lane(l),
+                    q_d,
+                    ctrl: AnyState::Ofb(init[l]),
+                    motors_n: [0.0; 4],
+                },
+                input: truth(&x, l, &q_d, &rates0, &alt0),
+                // Replaced at the first tick (k = 0), before anything is observed.
+                diag: CommonDiag {
+                    e_q: Quat::identity(),
+                    e_z_m: 0.0,
+                    n_hat: Vector3::zeros(),
+                    u_eq_n: 0.0,
+                    tilt: 1.0,
+                    e_f: Vector3::zeros(),
+                    r_f: Vector3::zeros(),
+                    e_fz: 0.0,
+                    r_fz: 0.0,
+                },
+                hold: [0.0; 4],
+                command: Command::zero(),
+                rotor_cmd: ([0.0; 4], false),
             })
             .collect();
         let mut e0_prev: Vec<Option<f64>> = vec![None; self.live];
@@ -517,7 +517,6 @@ impl<const L: usize> Batch<L> {
             thrust: Lanes::zero(),
             torque: V3::zero(),
         };
-        let mut steps_done = 0;
         for k in 0..=n {
             if dead.iter().all(|d| *d) {
                 break;
@@ -557,11 +556,11 @@ impl<const L: usize> Batch<L> {
                     }
                     e0_prev[l] = Some(e0);
                     let v = &mut views[l];
-                    v.1 = truth(&x, l, &q_d, &rates0, &alt0);
-                    if let AnyState::Ofb(s) = &mut v.0.ctrl {
+                    v.input = truth(&x, l, &q_d, &rates0, &alt0);
+                    if let AnyState::Ofb(s) = &mut v.state.ctrl {
                         xc.write_lane(l, s);
                     }
-                    v.2 = CommonDiag::ofb(
+                    v.diag = CommonDiag::ofb(
                         &diag,
                         &OfbState {
                             e_f: Vector3::from(e_f.lane(l)),
@@ -569,14 +568,14 @@ impl<const L: usize> Batch<L> {
                             ..init[l]
                         },
                     );
-                    v.3 = [
+                    v.hold = [
                         hold.attitude.x,
                         hold.attitude.y,
                         hold.attitude.z,
                         hold.altitude,
                     ];
-                    v.4 = command;
-                    v.5 = self.sims[l].actuators.command(&command);
+                    v.command = command;
+                    v.rotor_cmd = self.sims[l].actuators.command(&command);
                 }
                 held = CommandL {
                     thrust: tick.thrust_n,
@@ -588,13 +587,13 @@ impl<const L: usize> Batch<L> {
                     continue;
                 }
                 let v = &mut views[l];
-                let command = v.4;
-                let (rotor_cmd_n, saturated) = v.5;
+                let command = v.command;
+                let (rotor_cmd_n, saturated) = v.rotor_cmd;
                 if k == 0 {
-                    v.0.motors_n = rotor_cmd_n;
+                    v.state.motors_n = rotor_cmd_n;
                 }
-                v.0.plant = x.lane(l);
-                v.0.q_d = q_d;
+                v.state.plant = x.lane(l);
+                v.state.q_d = q_d;
                 let dist = DisturbanceValue {
                     torque_nm: Vector3::from(dist0.0.lane(l)),
                     force_z_n: dist0.1.0[l],
@@ -602,11 +601,11 @@ impl<const L: usize> Batch<L> {
                 obs[l].observe(&StepView {
                     k,
                     t_s: t,
-                    state: &v.0,
-                    input: &v.1,
-                    hold: &v.3,
+                    state: &v.state,
+                    input: &v.input,
+                    hold: &v.hold,
                     command: &command,
-                    diag: &v.2,
+                    diag: &v.diag,
                     rotor_n: rotor_cmd_n,
                     rotor_cmd_n,
                     saturated,
@@ -615,7 +614,6 @@ impl<const L: usize> Batch<L> {
                     omega_d_rad_s: &rates0.0,
                 });
             }
-            steps_done = k;
             if k == n {
                 break;
             }
@@ -692,7 +690,6 @@ impl<const L: usize> Batch<L> {
             (rates0, alt0) = ex1;
             dist0 = d1;
         }
-        let _ = steps_done;
         let per_run = start.elapsed().as_secs_f64() / self.live as f64;
         out.into_iter()
             .map(|o| match o {
