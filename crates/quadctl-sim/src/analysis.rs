@@ -319,12 +319,18 @@ pub enum Engine {
     Scalar,
 }
 
-/// [`simulate`] for several scenarios (at most [`crate::batch::LANES`] go into one batch):
-/// one result per scenario, in order, identical to what [`simulate`] gives for it.
+/// [`simulate`] for several scenarios, [`crate::batch::LANES`] at a time: one result per
+/// scenario, in order, identical to what [`simulate`] gives for it.
 pub fn simulate_many(
     scs: &[crate::config::Scenario],
     engine: Engine,
 ) -> Vec<Result<Simulated, crate::ConfigError>> {
+    if scs.len() > crate::batch::LANES {
+        return scs
+            .chunks(crate::batch::LANES)
+            .flat_map(|c| simulate_many(c, engine))
+            .collect();
+    }
     let built: Vec<Result<crate::Simulation, crate::ConfigError>> =
         scs.iter().map(|s| s.build()).collect();
     let ok: Vec<(usize, crate::Simulation)> = built
@@ -334,7 +340,8 @@ pub fn simulate_many(
         .collect();
     let sims: Vec<crate::Simulation> = ok.iter().map(|(_, s)| *s).collect();
     let batch = match engine {
-        Engine::Batch if sims.len() > 1 && sims.len() <= crate::batch::LANES => {
+        // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
+        Engine::Batch if sims.len() > 1 => {
             crate::batch::Batch::<{ crate::batch::LANES }>::new(&sims).ok()
         }
         _ => None,
