@@ -59,12 +59,10 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
             return Err("runs differ in plant.model");
         }
     }
-    let laws: Vec<Xian2015Ofb<f64>> = sims.iter().filter_map(ofb).collect();
-    for w in laws.windows(2) {
-        let a = [w[0], w[1]];
-        OfbBatch::<2>::new(&a).map_err(|e| match e {
-            quadctl_core::batch::BatchError::Differ(f) => f,
-        })?;
+    let law0 = ofb(s0).expect("checked above");
+    for s in sims {
+        quadctl_core::batch::compatible(&law0, &ofb(s).expect("checked above"))
+            .map_err(|e| e.field())?;
     }
     Ok(())
 }
@@ -342,9 +340,7 @@ impl<const L: usize> Batch<L> {
         let sims: [Simulation; L] = core::array::from_fn(|l| runs[l.min(runs.len() - 1)]);
         let laws: [Xian2015Ofb<f64>; L] =
             core::array::from_fn(|l| ofb(&sims[l]).expect("checked by batchable"));
-        let ofb = OfbBatch::new(&laws).map_err(|e| match e {
-            quadctl_core::batch::BatchError::Differ(f) => f,
-        })?;
+        let ofb = OfbBatch::new(&laws).map_err(|e| e.field())?;
         let pp = |f: &dyn Fn(&crate::plant::PlantParams) -> f64| {
             Lanes::from_fn(|l| f(&sims[l].plant.params))
         };

@@ -7,4 +7,4 @@ pub mod lanes;
 pub mod ofb;
 
 pub use lanes::{Lanes, Mask, QuatL, V3};
-pub use ofb::{BatchError, MeasL, OfbBatch, OfbStateL, TickL};
+pub use ofb::{BatchError, MeasL, OfbBatch, OfbStateL, TickL, compatible};

@@ -13,7 +13,8 @@ use super::lanes::{Lanes, Mask, QuatL, V3, attitude_error};
 use crate::controller::Command;
 use crate::error::{ControlError, Term};
 use crate::ofb::{
-    NN_HIDDEN, OfbDiag, OfbState, SwitchHold, TrackingReference, Xian2015Ofb, Xian2015Params, nn,
+    Guards, NN_HIDDEN, OfbDiag, OfbState, SwitchHold, TrackingReference, Xian2015Ofb,
+    Xian2015Params, check_reference, nn,
 };
 use crate::scalar::{sat, sgn};
 use crate::switching::Switching;
@@ -23,6 +24,15 @@ use crate::switching::Switching;
 pub enum BatchError {
     #[error("lanes differ in {0}, which a batch shares")]
     Differ(&'static str),
+}
+
+impl BatchError {
+    /// The configuration key the lanes differ in.
+    pub fn field(&self) -> &'static str {
+        match self {
+            BatchError::Differ(f) => f,
+        }
+    }
 }
 
 /// Which switching element (the kind is shared by a batch, its width φ is per lane).
@@ -246,8 +256,7 @@ struct ParamsL<const L: usize> {
     gravity_ff: Lanes<L>,
     att_phi: Lanes<L>,
     alt_phi: Lanes<L>,
-    e0_min: Lanes<L>,
-    tilt_min: Lanes<L>,
+    guards: [Guards<f64>; L],
 }
 
 /// One stage's evaluation (the scalar `eval_prepared`) for all lanes.
@@ -276,6 +285,25 @@ struct PreparedL<const L: usize> {
     tilt: Lanes<L>,
 }
 
+/// Whether two controllers can share a batch: the switching kinds, `nn_enabled` and `V̄`
+/// are shared; everything else may differ per lane.
+pub fn compatible(a: &Xian2015Ofb<f64>, b: &Xian2015Ofb<f64>) -> Result<(), BatchError> {
+    let (a, b) = (a.params(), b.params());
+    if kind(&a.attitude_switch).0 != kind(&b.attitude_switch).0 {
+        return Err(BatchError::Differ("controller.attitude_switch"));
+    }
+    if kind(&a.altitude_switch).0 != kind(&b.altitude_switch).0 {
+        return Err(BatchError::Differ("controller.altitude_switch"));
+    }
+    if a.nn_enabled != b.nn_enabled {
+        return Err(BatchError::Differ("controller.nn_enabled"));
+    }
+    if a.vbar != b.vbar {
+        return Err(BatchError::Differ("controller.vbar"));
+    }
+    Ok(())
+}
+
 /// `L` copies of the paper's controller, ticking together.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OfbBatch<const L: usize> {
@@ -286,27 +314,13 @@ pub struct OfbBatch<const L: usize> {
 }
 
 impl<const L: usize> OfbBatch<L> {
-    /// Gathers `L` validated controllers. They must share the switching kinds, `nn_enabled`
-    /// and `V̄`; everything else may differ per lane.
+    /// Gathers `L` validated controllers that are pairwise [`compatible`].
     pub fn new(c: &[Xian2015Ofb<f64>; L]) -> Result<Self, BatchError> {
-        let p0 = *c[0].params();
-        let (att, _) = kind(&p0.attitude_switch);
-        let (alt, _) = kind(&p0.altitude_switch);
         for ci in c {
-            let p = ci.params();
-            if kind(&p.attitude_switch).0 != att {
-                return Err(BatchError::Differ("controller.attitude_switch"));
-            }
-            if kind(&p.altitude_switch).0 != alt {
-                return Err(BatchError::Differ("controller.altitude_switch"));
-            }
-            if p.nn_enabled != p0.nn_enabled {
-                return Err(BatchError::Differ("controller.nn_enabled"));
-            }
-            if p.vbar != p0.vbar {
-                return Err(BatchError::Differ("controller.vbar"));
-            }
+            compatible(&c[0], ci)?;
         }
+        let p0 = *c[0].params();
+        let (att, alt) = (kind(&p0.attitude_switch).0, kind(&p0.altitude_switch).0);
         let g = |f: &dyn Fn(&Xian2015Params<f64>) -> f64| Lanes::from_fn(|l| f(c[l].params()));
         Ok(Self {
             lane0: p0,
@@ -321,8 +335,7 @@ impl<const L: usize> OfbBatch<L> {
                 gravity_ff: g(&|p| p.gravity_ff_n),
                 att_phi: g(&|p| kind(&p.attitude_switch).1),
                 alt_phi: g(&|p| kind(&p.altitude_switch).1),
-                e0_min: g(&|p| p.guards.e0_min),
-                tilt_min: g(&|p| p.guards.tilt_min),
+                guards: core::array::from_fn(|l| c[l].params().guards),
             },
             att,
             alt,
@@ -338,12 +351,7 @@ impl<const L: usize> OfbBatch<L> {
         err: &mut [Option<ControlError>; L],
     ) -> PreparedL<L> {
         let ok_in = (m.q.w + m.q.v.sum() + m.z_m).finite();
-        let ref_ok = (r.q_d.w
-            + r.q_d.v.sum()
-            + r.omega_d_rad_s.sum()
-            + r.omega_d_dot_rad_s2.sum()
-            + r.z_d_m)
-            .is_finite();
+        let ref_err = check_reference(r).err();
         let e_q = attitude_error(&m.q, &r.q_d);
         let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
         let tilt = m.q.tilt_factor();
@@ -351,31 +359,17 @@ impl<const L: usize> OfbBatch<L> {
             if err[l].is_some() {
                 continue;
             }
-            let (e0, t) = (e_q.w.0[l], tilt.0[l]);
+            let g = &self.p.guards[l];
             err[l] = if !ok_in[l] {
                 Some(ControlError::NonFinite {
                     term: Term::Measurement,
                 })
-            } else if !ref_ok {
-                Some(ControlError::NonFinite {
-                    term: Term::Reference,
-                })
-            } else if !e0.is_finite() {
-                Some(ControlError::NonFinite {
-                    term: Term::Measurement,
-                })
-            } else if e0.abs() < self.p.e0_min.0[l] {
-                Some(ControlError::AttitudeBarrier {
-                    e0,
-                    guard: self.p.e0_min.0[l],
-                })
-            } else if !t.is_finite() || t < self.p.tilt_min.0[l] {
-                Some(ControlError::TiltSingular {
-                    tilt: t,
-                    guard: self.p.tilt_min.0[l],
-                })
             } else {
-                None
+                ref_err.or_else(|| {
+                    g.check_e0(e_q.w.0[l])
+                        .and_then(|()| g.check_tilt(tilt.0[l]))
+                        .err()
+                })
             };
         }
         let sigma = if self.lane0.nn_enabled {

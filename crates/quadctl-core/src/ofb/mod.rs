@@ -12,7 +12,7 @@ use crate::controller::{Command, Controller, Eval};
 use crate::error::{ControlError, ParamError, Term};
 use crate::ode::OdeState;
 use crate::quat::{Quat, attitude_error};
-use crate::scalar::{Real, c, sgn, to_f64};
+use crate::scalar::{Real, c, sgn};
 
 /// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
 /// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
@@ -143,17 +143,7 @@ impl<T: Real> Xian2015Ofb<T> {
     #[inline]
     fn error(&self, input: &OfbInput<T>) -> Result<Quat<T>, ControlError> {
         let e_q = attitude_error(&input.meas.q, &input.reference.q_d);
-        if !e_q.w.is_finite() || e_q.w.abs() < self.params.guards.e0_min {
-            if !e_q.w.is_finite() {
-                return Err(ControlError::NonFinite {
-                    term: Term::Measurement,
-                });
-            }
-            return Err(ControlError::AttitudeBarrier {
-                e0: to_f64(e_q.w),
-                guard: to_f64(self.params.guards.e0_min),
-            });
-        }
+        self.params.guards.check_e0(e_q.w)?;
         Ok(e_q)
     }
 
@@ -164,20 +154,22 @@ impl<T: Real> Xian2015Ofb<T> {
                 term: Term::Measurement,
             });
         }
-        let r = &input.reference;
-        let ok = (r.q_d.w
-            + r.q_d.v.sum()
-            + r.omega_d_rad_s.sum()
-            + r.omega_d_dot_rad_s2.sum()
-            + r.z_d_m)
+        check_reference(&input.reference)
+    }
+}
+
+/// The reference is finite (one sum of its components).
+#[inline]
+pub(crate) fn check_reference<T: Real>(r: &TrackingReference<T>) -> Result<(), ControlError> {
+    let ok =
+        (r.q_d.w + r.q_d.v.sum() + r.omega_d_rad_s.sum() + r.omega_d_dot_rad_s2.sum() + r.z_d_m)
             .is_finite();
-        if ok {
-            Ok(())
-        } else {
-            Err(ControlError::NonFinite {
-                term: Term::Reference,
-            })
-        }
+    if ok {
+        Ok(())
+    } else {
+        Err(ControlError::NonFinite {
+            term: Term::Reference,
+        })
     }
 }
 
@@ -222,12 +214,7 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         let e_q = self.error(input)?;
         let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
         let tilt = input.meas.q.tilt_factor();
-        if !tilt.is_finite() || tilt < p.guards.tilt_min {
-            return Err(ControlError::TiltSingular {
-                tilt: to_f64(tilt),
-                guard: to_f64(p.guards.tilt_min),
-            });
-        }
+        p.guards.check_tilt(tilt)?;
         let sigma = if p.nn_enabled {
             nn::hidden(
                 &p.vbar,

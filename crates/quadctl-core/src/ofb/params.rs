@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use crate::error::ParamError;
+use crate::error::{ControlError, ParamError, Term};
 use crate::scalar::{Real, c, to_f64};
 use crate::switching::Switching;
 
@@ -30,6 +30,37 @@ pub struct Guards<T> {
     pub e0_min: T,
     /// Smallest tilt factor `cos θ cos φ` accepted in (67). 0.1 (tilt ≈ 84°) bounds `u ≤ 10 u_eq`.
     pub tilt_min: T,
+}
+
+impl<T: Real> Guards<T> {
+    /// The barrier guard on `e0` of (8) (a non-finite `e0` is a non-finite measurement).
+    #[inline]
+    pub fn check_e0(&self, e0: T) -> Result<(), ControlError> {
+        if !e0.is_finite() {
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
+        }
+        if e0.abs() < self.e0_min {
+            return Err(ControlError::AttitudeBarrier {
+                e0: to_f64(e0),
+                guard: to_f64(self.e0_min),
+            });
+        }
+        Ok(())
+    }
+
+    /// The guard on the tilt factor `cos θ cos φ` of (67).
+    #[inline]
+    pub fn check_tilt(&self, tilt: T) -> Result<(), ControlError> {
+        if !tilt.is_finite() || tilt < self.tilt_min {
+            return Err(ControlError::TiltSingular {
+                tilt: to_f64(tilt),
+                guard: to_f64(self.tilt_min),
+            });
+        }
+        Ok(())
+    }
 }
 
 impl<T: Real> Default for Guards<T> {
