@@ -8,20 +8,11 @@
 //!   scalar runner and together on the lock-step engine (issue #5's throughput headline).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use quadctl_sim::analysis::observers;
 use quadctl_sim::batch::{Batch, LANES};
 use quadctl_sim::presets;
-use quadctl_sim::record::{FullRateStats, Recorder};
 use quadctl_sim::runner::NoObserver;
 use quadctl_sim::{Scenario, Simulation};
-
-fn observers(sc: &Scenario, sim: &Simulation) -> (Recorder, FullRateStats) {
-    let cap = sim.step_count() as usize / sc.record_every() as usize + 2;
-    let [w0, w1] = sc.metrics.steady_window_s;
-    (
-        Recorder::new(sc.record_every(), cap),
-        FullRateStats::new((w0, w1), sc.sim.step_s),
-    )
-}
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("closed_loop");

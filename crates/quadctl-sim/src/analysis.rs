@@ -319,26 +319,29 @@ pub enum Engine {
     Scalar,
 }
 
-/// [`simulate`] for several scenarios, [`crate::batch::LANES`] at a time: one result per
-/// scenario, in order, identical to what [`simulate`] gives for it.
-pub fn simulate_many(
-    scs: &[crate::config::Scenario],
+impl Engine {
+    /// The name used on the command line and in `summary.json`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Engine::Batch => "batch",
+            Engine::Scalar => "scalar",
+        }
+    }
+}
+
+/// [`simulate`] for scenarios already built, [`crate::batch::LANES`] at a time on the lock-step
+/// engine where they fit; one result per run, in order.
+pub fn simulate_built(
+    runs: &[(&crate::config::Scenario, crate::Simulation)],
     engine: Engine,
-) -> Vec<Result<Simulated, crate::ConfigError>> {
-    if scs.len() > crate::batch::LANES {
-        return scs
+) -> Vec<Simulated> {
+    if runs.len() > crate::batch::LANES {
+        return runs
             .chunks(crate::batch::LANES)
-            .flat_map(|c| simulate_many(c, engine))
+            .flat_map(|c| simulate_built(c, engine))
             .collect();
     }
-    let built: Vec<Result<crate::Simulation, crate::ConfigError>> =
-        scs.iter().map(|s| s.build()).collect();
-    let ok: Vec<(usize, crate::Simulation)> = built
-        .iter()
-        .enumerate()
-        .filter_map(|(i, b)| b.as_ref().ok().map(|s| (i, *s)))
-        .collect();
-    let sims: Vec<crate::Simulation> = ok.iter().map(|(_, s)| *s).collect();
+    let sims: Vec<crate::Simulation> = runs.iter().map(|(_, s)| *s).collect();
     let batch = match engine {
         // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
         Engine::Batch if sims.len() > 1 => {
@@ -346,25 +349,23 @@ pub fn simulate_many(
         }
         _ => None,
     };
-    let mut done: Vec<Option<Simulated>> = (0..scs.len()).map(|_| None).collect();
-    if let Some(b) = batch {
-        let mut obs: Vec<_> = ok.iter().map(|(i, s)| observers(&scs[*i], s)).collect();
-        let outs = b.run(&mut obs);
-        for (((i, _), o), out) in ok.iter().zip(obs).zip(outs) {
-            done[*i] = Some(finish(&scs[*i], o, out));
+    match batch {
+        Some(b) => {
+            let mut obs: Vec<_> = runs.iter().map(|(sc, s)| observers(sc, s)).collect();
+            let outs = b.run(&mut obs);
+            runs.iter()
+                .zip(obs)
+                .zip(outs)
+                .map(|(((sc, _), o), out)| finish(sc, o, out))
+                .collect()
         }
-    }
-    built
-        .into_iter()
-        .zip(done)
-        .zip(scs)
-        .map(|((b, d), sc)| {
-            let sim = b?;
-            Ok(d.unwrap_or_else(|| {
-                let mut obs = observers(sc, &sim);
+        None => runs
+            .iter()
+            .map(|(sc, sim)| {
+                let mut obs = observers(sc, sim);
                 let outcome = sim.run(&mut obs);
                 finish(sc, obs, outcome)
-            }))
-        })
-        .collect()
+            })
+            .collect(),
+    }
 }

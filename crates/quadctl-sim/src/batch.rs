@@ -16,16 +16,15 @@
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use quadctl_core::baseline::FullReference;
 use quadctl_core::batch::{Lanes, Mask, MeasL, OfbBatch, OfbStateL, QuatL, V3};
-use quadctl_core::ofb::{OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb};
+use quadctl_core::ofb::{OfbState, OutputMeasurement, Xian2015Ofb};
 use quadctl_core::{Command, Quat};
 
 use crate::disturbance::Signal;
-use crate::error::{SimError, SimErrorKind, Which};
+use crate::error::{SimErrorKind, Which};
 use crate::law::{AnyLaw, AnyState, CommonDiag, Truth};
 use crate::plant::{DampingSign, DisturbanceValue, PlantModel, PlantState};
-use crate::reference::{AltitudeReference, AttitudeReference};
+use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
 use crate::runner::{JointState, Mode, Observer, RunOutcome, Simulation, StepView};
 
 /// Lanes per batch: four `f64` fill one AVX register (two SSE2 registers).
@@ -113,7 +112,7 @@ impl<const L: usize> PlantL<L> {
     }
 
     /// [`PlantState::is_finite`] per lane: a sum of the components is finite only if every
-    /// component is, so the per-component test runs only for lanes whose sum is not.
+    /// component is, so the test itself runs only when a lane's sum is not.
     #[inline(always)]
     fn finite(&self) -> Mask<L> {
         let sum = self.q.w
@@ -129,23 +128,8 @@ impl<const L: usize> PlantL<L> {
         if ok.iter().all(|f| *f) {
             return ok;
         }
-        let all = [
-            self.q.w,
-            self.q.v.x,
-            self.q.v.y,
-            self.q.v.z,
-            self.omega.x,
-            self.omega.y,
-            self.omega.z,
-            self.z,
-            self.zdot,
-            self.xy[0],
-            self.xy[1],
-            self.xy_dot[0],
-            self.xy_dot[1],
-        ];
-        for l in 0..L {
-            ok[l] = all.iter().all(|v| v.0[l].is_finite());
+        for (l, ok) in ok.iter_mut().enumerate() {
+            *ok = self.lane(l).is_finite();
         }
         ok
     }
@@ -233,10 +217,6 @@ enum DistL<const L: usize> {
 
 impl<const L: usize> DistL<L> {
     fn new(sims: &[Simulation; L]) -> Self {
-        let chan = |s: &Simulation, c: usize| {
-            let d = &s.disturbances;
-            if c < 3 { d.torque_nm[c] } else { d.force_z_n }
-        };
         let mut wave = [None; 4];
         let mut amplitude = [Lanes::zero(); 4];
         let mut offset = [Lanes::zero(); 4];
@@ -247,7 +227,7 @@ impl<const L: usize> DistL<L> {
                     freq_rad_s,
                     phase_rad,
                     offset: o,
-                } = chan(s, c)
+                } = *s.disturbances.channels()[c]
                 {
                     match wave[c] {
                         None => wave[c] = Some((freq_rad_s, phase_rad)),
@@ -412,12 +392,7 @@ impl<const L: usize> Batch<L> {
                     kind: SimErrorKind,
                     steps: u64| {
             dead[l] = true;
-            out[l] = Some(RunOutcome {
-                steps,
-                t_end_s: t_s,
-                error: Some(SimError { t_s, kind }),
-                integrate_seconds: 0.0,
-            });
+            out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
         };
 
         let mut x = PlantL {
@@ -438,27 +413,18 @@ impl<const L: usize> Batch<L> {
         let (mut rates0, mut alt0) = exo(0.0);
         let mut dist0 = self.dist.at(&self.sims, 0.0);
 
-        // Initial controller states, by each run's own law (as the scalar runner does).
-        let truth = |x: &PlantL<L>,
-                     l: usize,
+        // What lane `l` knows at an instant (ideal sensors: the measurement is the true q, z).
+        let truth = |plant: &PlantState,
                      q_d: &Quat<f64>,
                      rates: &(Vector3<f64>, Vector3<f64>),
-                     alt: &crate::reference::AltitudeSample| Truth {
-            meas: OutputMeasurement {
-                q: x.q.lane(l),
-                z_m: x.z.0[l],
-            },
-            omega_rad_s: Vector3::from(x.omega.lane(l)),
-            zdot_m_s: x.zdot.0[l],
-            reference: FullReference {
-                q_d: *q_d,
-                omega_d_rad_s: rates.0,
-                omega_d_dot_rad_s2: rates.1,
-                z_d_m: alt.z_m,
-                zdot_d_m_s: alt.zdot_m_s,
-                zddot_d_m_s2: alt.zddot_m_s2,
-            },
+                     alt: &AltitudeSample| {
+            let meas = OutputMeasurement {
+                q: plant.q,
+                z_m: plant.z_m,
+            };
+            Truth::new(meas, plant, full_reference(q_d, &rates.0, &rates.1, alt))
         };
+        // Initial controller states, by each run's own law (as the scalar runner does).
         let mut init = [OfbState::<f64> {
             e_f: Vector3::zeros(),
             p: Vector3::zeros(),
@@ -471,7 +437,7 @@ impl<const L: usize> Batch<L> {
             use quadctl_core::Controller;
             match self.sims[l]
                 .controller
-                .initial_state(&truth(&x, l, &q_d, &rates0, &alt0))
+                .initial_state(&truth(&x.lane(l), &q_d, &rates0, &alt0))
             {
                 Ok(AnyState::Ofb(s)) => init[l] = s,
                 Ok(_) => unreachable!("an ofb law has an ofb state"),
@@ -490,7 +456,7 @@ impl<const L: usize> Batch<L> {
                     ctrl: AnyState::Ofb(init[l]),
                     motors_n: [0.0; 4],
                 },
-                input: truth(&x, l, &q_d, &rates0, &alt0),
+                input: truth(&x.lane(l), &q_d, &rates0, &alt0),
                 // Replaced at the first tick (k = 0), before anything is observed.
                 diag: CommonDiag {
                     e_q: Quat::identity(),
@@ -518,13 +484,14 @@ impl<const L: usize> Batch<L> {
                 break;
             }
             let t = k as f64 * h;
+            for l in 0..self.live {
+                if !dead[l] {
+                    views[l].state.plant = x.lane(l);
+                    views[l].state.q_d = q_d;
+                }
+            }
             if k % steps_per_tick == 0 {
-                let r = TrackingReference {
-                    q_d,
-                    omega_d_rad_s: rates0.0,
-                    omega_d_dot_rad_s2: rates0.1,
-                    z_d_m: alt0.z_m,
-                };
+                let r = full_reference(&q_d, &rates0.0, &rates0.1, &alt0).tracking();
                 let m = MeasL { q: x.q, z_m: x.z };
                 let (e_f, e_fz) = (xc.e_f, xc.e_fz);
                 let tick = self.ofb.tick(&mut xc, &m, &r, tick_s, &dead);
@@ -552,18 +519,11 @@ impl<const L: usize> Batch<L> {
                     }
                     e0_prev[l] = Some(e0);
                     let v = &mut views[l];
-                    v.input = truth(&x, l, &q_d, &rates0, &alt0);
+                    v.input = truth(&v.state.plant, &q_d, &rates0, &alt0);
                     if let AnyState::Ofb(s) = &mut v.state.ctrl {
                         xc.write_lane(l, s);
                     }
-                    v.diag = CommonDiag::ofb(
-                        &diag,
-                        &OfbState {
-                            e_f: Vector3::from(e_f.lane(l)),
-                            e_fz: e_fz.0[l],
-                            ..init[l]
-                        },
-                    );
+                    v.diag = CommonDiag::ofb(&diag, Vector3::from(e_f.lane(l)), e_fz.0[l]);
                     v.hold = [
                         hold.attitude.x,
                         hold.attitude.y,
@@ -588,8 +548,6 @@ impl<const L: usize> Batch<L> {
                 if k == 0 {
                     v.state.motors_n = rotor_cmd_n;
                 }
-                v.state.plant = x.lane(l);
-                v.state.q_d = q_d;
                 let dist = DisturbanceValue {
                     torque_nm: Vector3::from(dist0.0.lane(l)),
                     force_z_n: dist0.1.0[l],
@@ -693,12 +651,7 @@ impl<const L: usize> Batch<L> {
                     o.integrate_seconds = per_run;
                     o
                 }
-                None => RunOutcome {
-                    steps: n,
-                    t_end_s: n as f64 * h,
-                    error: None,
-                    integrate_seconds: per_run,
-                },
+                None => RunOutcome::completed(n, h, per_run),
             })
             .collect()
     }

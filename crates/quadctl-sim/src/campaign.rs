@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{Engine, Metrics, simulate_many};
+use crate::analysis::{Engine, Metrics, simulate_built};
 use crate::config::Scenario;
 use crate::error::ConfigError;
 use crate::presets;
@@ -492,7 +492,7 @@ pub fn run_with(
     // 1. Draw and parse every run; a run rejected by validation is a row already.
     enum Prepared {
         Row(Box<RunRow>),
-        Ready(Draw, Box<Scenario>),
+        Ready(Draw, Box<Scenario>, Box<crate::Simulation>),
     }
     let prepared: Vec<Prepared> = indices
         .clone()
@@ -501,7 +501,7 @@ pub fn run_with(
             let d = sample(c, &base_table, &q_d0, i)?;
             let sc = Scenario::from_table_with(base_table.clone(), &d.set)?;
             Ok(match sc.build() {
-                Ok(_) => Prepared::Ready(d, Box::new(sc)),
+                Ok(sim) => Prepared::Ready(d, Box::new(sc), Box::new(sim)),
                 Err(e) => match initial_guard(&e) {
                     Some(g) => {
                         let row = RunRow {
@@ -523,26 +523,25 @@ pub fn run_with(
         .collect::<Result<_, ConfigError>>()?;
 
     // 2. Simulate the runs that start, LANES at a time.
-    let ready: Vec<(u64, &Draw, &Scenario)> = indices
+    let ready: Vec<(u64, &Draw, (&Scenario, crate::Simulation))> = indices
         .clone()
         .zip(&prepared)
         .filter_map(|(i, p)| match p {
-            Prepared::Ready(d, sc) => Some((i, d, sc.as_ref())),
+            Prepared::Ready(d, sc, sim) => Some((i, d, (sc.as_ref(), **sim))),
             Prepared::Row(_) => None,
         })
         .collect();
-    let simulated: Vec<Option<Vec<Result<RunRow, ConfigError>>>> = ready
+    let simulated: Vec<Option<Vec<RunRow>>> = ready
         .par_chunks(crate::batch::LANES)
         .map(|group| {
             if hooks.stop.load(Ordering::Relaxed) {
                 return None;
             }
-            let scs: Vec<Scenario> = group.iter().map(|(_, _, s)| (*s).clone()).collect();
+            let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2).collect();
             let rows = group
                 .iter()
-                .zip(simulate_many(&scs, engine))
-                .map(|(&(i, d, _), sim)| {
-                    let s = sim?;
+                .zip(simulate_built(&runs, engine))
+                .map(|(&(i, d, _), s)| {
                     let row = RunRow {
                         index: i,
                         params: d.params.clone(),
@@ -553,7 +552,7 @@ pub fn run_with(
                         metrics: Some(s.metrics),
                     };
                     count(&row);
-                    Ok(row)
+                    row
                 })
                 .collect();
             Some(rows)
@@ -564,7 +563,6 @@ pub fn run_with(
     // classified without running).
     let mut by_index: std::collections::BTreeMap<u64, RunRow> = std::collections::BTreeMap::new();
     for r in simulated.into_iter().flatten().flatten() {
-        let r = r?;
         by_index.insert(r.index, r);
     }
     for p in prepared {

@@ -102,16 +102,22 @@ pub struct Disturbances {
 }
 
 impl Disturbances {
-    /// The disturbance at `t`. Channels that share a frequency and phase (all four in (92))
-    /// share one `sin`.
+    /// The channels in the order torque 1–3, force.
     #[inline]
-    pub fn at(&self, t: f64) -> DisturbanceValue {
-        let chans = [
+    pub fn channels(&self) -> [&Signal; 4] {
+        [
             &self.torque_nm[0],
             &self.torque_nm[1],
             &self.torque_nm[2],
             &self.force_z_n,
-        ];
+        ]
+    }
+
+    /// The disturbance at `t`. Channels that share a frequency and phase (all four in (92))
+    /// share one `sin`.
+    #[inline]
+    pub fn at(&self, t: f64) -> DisturbanceValue {
+        let chans = self.channels();
         let mut memo: Option<(f64, f64, f64)> = None; // (freq, phase, sin)
         let mut v = [0.0; 4];
         for (out, s) in v.iter_mut().zip(chans) {

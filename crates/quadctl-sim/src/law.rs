@@ -13,10 +13,11 @@ use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullSt
 use quadctl_core::controller::{Controller, Eval};
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::{
-    OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, TrackingReference,
-    Xian2015Ofb,
+    OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb,
 };
 use quadctl_core::{ControlError, Quat};
+
+use crate::plant::PlantState;
 
 /// What a law may measure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -39,18 +40,27 @@ pub struct Truth {
 }
 
 impl Truth {
+    /// What is known at an instant: the measurement, the true rates of the plant, the reference.
+    #[inline]
+    pub fn new(
+        meas: OutputMeasurement<f64>,
+        plant: &PlantState,
+        reference: FullReference<f64>,
+    ) -> Self {
+        Self {
+            meas,
+            omega_rad_s: plant.omega_rad_s,
+            zdot_m_s: plant.zdot_m_s,
+            reference,
+        }
+    }
+
     /// The output-feedback input: no ω, no ż.
     #[inline]
     pub fn output(&self) -> OfbInput<f64> {
-        let r = &self.reference;
         OfbInput {
             meas: self.meas,
-            reference: TrackingReference {
-                q_d: r.q_d,
-                omega_d_rad_s: r.omega_d_rad_s,
-                omega_d_dot_rad_s2: r.omega_d_dot_rad_s2,
-                z_d_m: r.z_d_m,
-            },
+            reference: self.reference.tracking(),
         }
     }
 
@@ -85,16 +95,17 @@ pub struct CommonDiag {
 }
 
 impl CommonDiag {
-    pub(crate) fn ofb(d: &OfbDiag<f64>, x: &OfbState<f64>) -> Self {
+    /// From the law's diagnostics and the filter states `e_f`, `e_fz` it was evaluated at.
+    pub(crate) fn ofb(d: &OfbDiag<f64>, e_f: Vector3<f64>, e_fz: f64) -> Self {
         Self {
             e_q: d.e_q,
             e_z_m: d.e_z_m,
             n_hat: d.n_hat,
             u_eq_n: d.u_eq_n,
             tilt: d.tilt,
-            e_f: x.e_f,
+            e_f,
             r_f: d.r_f,
-            e_fz: x.e_fz,
+            e_fz,
             r_fz: d.r_fz,
         }
     }
@@ -259,7 +270,7 @@ impl Controller<f64> for AnyLaw {
                 Ok(Eval {
                     command: e.command,
                     derivative: AnyState::Ofb(e.derivative),
-                    diag: CommonDiag::ofb(&e.diag, s),
+                    diag: CommonDiag::ofb(&e.diag, s.e_f, s.e_fz),
                 })
             }
             (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {

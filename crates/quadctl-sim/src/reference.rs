@@ -176,6 +176,24 @@ impl AltitudeReference for AltitudeRef {
 
 /// The closed form of R3 for (89), (91): `q_d = [cos(φ/2), sin(φ/2)/√3 (1,1,1)]`,
 /// `φ = 0.3√3 sin t`. A test oracle for the propagated `q_d`.
+/// The reference at an instant: `q_d` (propagated by (7)), `ω_d`, `ω̇_d` and the altitude sample.
+#[inline]
+pub fn full_reference(
+    q_d: &Quat<f64>,
+    omega_d: &Vector3<f64>,
+    omega_d_dot: &Vector3<f64>,
+    alt: &AltitudeSample,
+) -> quadctl_core::baseline::FullReference<f64> {
+    quadctl_core::baseline::FullReference {
+        q_d: *q_d,
+        omega_d_rad_s: *omega_d,
+        omega_d_dot_rad_s2: *omega_d_dot,
+        z_d_m: alt.z_m,
+        zdot_d_m_s: alt.zdot_m_s,
+        zddot_d_m_s2: alt.zddot_m_s2,
+    }
+}
+
 pub fn xian2015_qd_closed_form(t: f64) -> Quat<f64> {
     let phi = 0.3 * 3f64.sqrt() * t.sin();
     let s = (0.5 * phi).sin() / 3f64.sqrt();

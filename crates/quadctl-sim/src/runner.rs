@@ -19,7 +19,6 @@
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use quadctl_core::baseline::FullReference;
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::{OdeState, rk4_combine};
 use quadctl_core::ofb::OutputMeasurement;
@@ -32,7 +31,7 @@ use crate::disturbance::Disturbances;
 use crate::error::{SimError, SimErrorKind, Which};
 use crate::plant::{DisturbanceValue, Plant, PlantState};
 use crate::reference::{
-    AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference,
+    AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference, full_reference,
 };
 use crate::sensors::{NoiseDraw, SensorConfig, Sensors};
 
@@ -142,6 +141,28 @@ pub struct RunOutcome {
     pub integrate_seconds: f64,
 }
 
+impl RunOutcome {
+    /// A run that reached `t_final_s` in `steps` steps of `step_s`.
+    pub fn completed(steps: u64, step_s: f64, integrate_seconds: f64) -> Self {
+        Self {
+            steps,
+            t_end_s: steps as f64 * step_s,
+            error: None,
+            integrate_seconds,
+        }
+    }
+
+    /// A run stopped at `t_s` after `steps` steps by the guard `kind`.
+    pub fn stopped(steps: u64, t_s: f64, kind: SimErrorKind, integrate_seconds: f64) -> Self {
+        Self {
+            steps,
+            t_end_s: t_s,
+            error: Some(SimError { t_s, kind }),
+            integrate_seconds,
+        }
+    }
+}
+
 /// A closed-loop simulation of the paper's scenario structure.
 #[derive(Clone, Copy, Debug)]
 pub struct Simulation {
@@ -214,19 +235,11 @@ impl Simulation {
         plant: &PlantState,
         q_d: &Quat<f64>,
     ) -> Truth {
-        Truth {
+        Truth::new(
             meas,
-            omega_rad_s: plant.omega_rad_s,
-            zdot_m_s: plant.zdot_m_s,
-            reference: FullReference {
-                q_d: *q_d,
-                omega_d_rad_s: ex.omega_d,
-                omega_d_dot_rad_s2: ex.omega_d_dot,
-                z_d_m: ex.alt.z_m,
-                zdot_d_m_s: ex.alt.zdot_m_s,
-                zddot_d_m_s2: ex.alt.zddot_m_s2,
-            },
-        }
+            plant,
+            full_reference(q_d, &ex.omega_d, &ex.omega_d_dot, &ex.alt),
+        )
     }
 
     #[inline]
@@ -325,11 +338,8 @@ impl Simulation {
         let start = Instant::now();
         let h = self.step.step_s;
         let n = self.step_count();
-        let fail = |t_s: f64, kind: SimErrorKind, steps: u64| RunOutcome {
-            steps,
-            t_end_s: t_s,
-            error: Some(SimError { t_s, kind }),
-            integrate_seconds: start.elapsed().as_secs_f64(),
+        let fail = |t_s: f64, kind: SimErrorKind, steps: u64| {
+            RunOutcome::stopped(steps, t_s, kind, start.elapsed().as_secs_f64())
         };
         let ctl = &self.controller;
         let mut sensors = Sensors::new(&self.sensors, self.seed);
@@ -538,11 +548,6 @@ impl Simulation {
             x = xn;
             ex0 = ex1;
         }
-        RunOutcome {
-            steps: n,
-            t_end_s: n as f64 * h,
-            error: None,
-            integrate_seconds: start.elapsed().as_secs_f64(),
-        }
+        RunOutcome::completed(n, h, start.elapsed().as_secs_f64())
     }
 }

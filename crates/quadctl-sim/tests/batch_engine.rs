@@ -1,6 +1,7 @@
 //! The lock-step engine (`quadctl_sim::batch`) against the scalar runner: every lane must see,
 //! record and stop exactly as the scalar run of the same scenario, bit for bit.
 
+use quadctl_sim::analysis::observers;
 use quadctl_sim::batch::{Batch, LANES, batchable};
 use quadctl_sim::presets;
 use quadctl_sim::record::{FullRateStats, Recorder};
@@ -19,14 +20,6 @@ fn scenario(extra: &[&str]) -> Scenario {
 }
 
 type Obs = (Recorder, FullRateStats);
-
-fn observers(sc: &Scenario, sim: &Simulation) -> Obs {
-    let cap = sim.step_count() as usize / sc.record_every() as usize + 2;
-    (
-        Recorder::new(sc.record_every(), cap),
-        FullRateStats::new((10.0, 20.0), sc.sim.step_s),
-    )
-}
 
 fn same_outcome(a: &RunOutcome, b: &RunOutcome) {
     assert_eq!((a.steps, a.t_end_s, a.error), (b.steps, b.t_end_s, b.error));

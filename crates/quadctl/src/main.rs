@@ -67,6 +67,15 @@ enum EngineArg {
     Scalar,
 }
 
+impl From<EngineArg> for quadctl_sim::analysis::Engine {
+    fn from(e: EngineArg) -> Self {
+        match e {
+            EngineArg::Batch => Self::Batch,
+            EngineArg::Scalar => Self::Scalar,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum CampaignAction {
     /// Join shard outputs into one campaign output.
@@ -211,10 +220,7 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
                 stop: &STOP,
                 progress: &progress,
             },
-            match a.engine {
-                EngineArg::Batch => quadctl_sim::analysis::Engine::Batch,
-                EngineArg::Scalar => quadctl_sim::analysis::Engine::Scalar,
-            },
+            a.engine.into(),
         )
     })?;
     let wall = start.elapsed().as_secs_f64();
@@ -229,11 +235,7 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         .with_context(|| format!("cannot write into `{}`", out.display()))?;
     let table = report_campaign::Table::from_rows(&rows);
     let mut summary = report_campaign::summarise(&table, &cfg.name, planned, interrupted, wall);
-    summary.engine = match a.engine {
-        EngineArg::Batch => "batch",
-        EngineArg::Scalar => "scalar",
-    }
-    .into();
+    summary.engine = quadctl_sim::analysis::Engine::from(a.engine).name().into();
     report_campaign::write(&out, &table, &summary)?;
     println!(
         "{}: {} runs{} ({}) on {} threads in {:.2} s — tracked {:.1} % [{:.1}, {:.1}] (95 %); {:.3e} drone-steps/s ({} engine); outputs in {}",

@@ -41,6 +41,19 @@ pub struct FullReference<T> {
     pub zddot_d_m_s2: T,
 }
 
+impl<T: Copy> FullReference<T> {
+    /// The part an output-feedback law tracks (`q_d`, its rates and `z_d`).
+    #[inline]
+    pub fn tracking(&self) -> crate::ofb::TrackingReference<T> {
+        crate::ofb::TrackingReference {
+            q_d: self.q_d,
+            omega_d_rad_s: self.omega_d_rad_s,
+            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2,
+            z_d_m: self.z_d_m,
+        }
+    }
+}
+
 /// Input of a full-state law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FullStateInput<T> {
