@@ -377,124 +377,102 @@ struct Plot<'a> {
 
 /// Draws a [`Plot`] into PNG and SVG; returns the SVG text.
 fn figure(dir: &Path, p: &Plot<'_>) -> Result<String, ReportError> {
-    let Plot {
-        stem,
-        title,
-        xlabel,
-        ylabel,
-        points,
-        line,
-        bars,
-    } = *p;
-    crate::figures::register_font();
-    fn draw<DB: DrawingBackend>(
+    crate::figures::write_png_svg(dir, p.stem, (800, 450), p)
+}
+
+impl crate::figures::Paint for Plot<'_> {
+    fn paint<DB: DrawingBackend>(
+        &self,
         root: DrawingArea<DB, plotters::coord::Shift>,
-        title: &str,
-        xl: &str,
-        yl: &str,
-        pts: &[(f64, f64)],
-        line: &[(f64, f64)],
-        bars: bool,
     ) -> Result<(), String> {
-        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let all: Vec<&(f64, f64)> = pts
-            .iter()
-            .chain(line)
-            .filter(|p| p.0.is_finite() && p.1.is_finite())
-            .collect();
-        let (x0, x1) = all
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.0), b.max(p.0))
-            });
-        let (y0, y1) = all
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.1), b.max(p.1))
-            });
-        let (x0, x1) = if x0.is_finite() && x1 > x0 {
-            (x0, x1)
-        } else {
-            (0.0, 1.0)
-        };
-        let (y0, y1) = if y0.is_finite() && y1 > y0 {
-            (y0.min(if bars { 0.0 } else { y0 }), y1)
-        } else {
-            (0.0, 1.0)
-        };
-        let (px, py) = ((x1 - x0) * 0.05, (y1 - y0) * 0.08);
-        let mut c = ChartBuilder::on(&root)
-            .caption(title, ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(70)
-            .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
-            .map_err(e)?;
-        c.configure_mesh()
-            .x_desc(xl)
-            .y_desc(yl)
-            .label_style(("sans-serif", 12))
-            .draw()
-            .map_err(e)?;
-        let blue = RGBColor(31, 119, 180);
-        if bars {
-            let w = if pts.len() > 1 {
-                (pts[1].0 - pts[0].0) * 0.45
-            } else {
-                0.5
-            };
-            c.draw_series(
-                pts.iter()
-                    .map(|p| Rectangle::new([(p.0 - w, 0.0), (p.0 + w, p.1)], blue.filled())),
-            )
-            .map_err(e)?;
-        } else {
-            c.draw_series(
-                pts.iter()
-                    .filter(|p| p.0.is_finite() && p.1.is_finite())
-                    .map(|p| Circle::new(*p, 2, blue.mix(0.5).filled())),
-            )
-            .map_err(e)?;
-        }
-        if !line.is_empty() {
-            let red = RGBColor(214, 39, 40);
-            c.draw_series(LineSeries::new(line.to_vec(), red.stroke_width(2)))
-                .map_err(e)?;
-        }
-        root.present().map_err(e)
+        draw(
+            root,
+            self.title,
+            self.xlabel,
+            self.ylabel,
+            self.points,
+            self.line,
+            self.bars,
+        )
     }
-    let png = dir.join(format!("{stem}.png"));
-    draw(
-        BitMapBackend::new(&png, (800, 450)).into_drawing_area(),
-        title,
-        xlabel,
-        ylabel,
-        points,
-        line,
-        bars,
-    )
-    .map_err(|message| ReportError::Plot {
-        path: png.clone(),
-        message,
-    })?;
-    let svg_path = dir.join(format!("{stem}.svg"));
-    let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, (800, 450)).into_drawing_area(),
-        title,
-        xlabel,
-        ylabel,
-        points,
-        line,
-        bars,
-    )
-    .map_err(|message| ReportError::Plot {
-        path: svg_path.clone(),
-        message,
-    })?;
-    fs::write(&svg_path, &svg).map_err(io_err(&svg_path))?;
-    Ok(svg)
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xl: &str,
+    yl: &str,
+    pts: &[(f64, f64)],
+    line: &[(f64, f64)],
+    bars: bool,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let all: Vec<&(f64, f64)> = pts
+        .iter()
+        .chain(line)
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    let (x0, x1) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    let (y0, y1) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    let (x0, x1) = if x0.is_finite() && x1 > x0 {
+        (x0, x1)
+    } else {
+        (0.0, 1.0)
+    };
+    let (y0, y1) = if y0.is_finite() && y1 > y0 {
+        (y0.min(if bars { 0.0 } else { y0 }), y1)
+    } else {
+        (0.0, 1.0)
+    };
+    let (px, py) = ((x1 - x0) * 0.05, (y1 - y0) * 0.08);
+    let mut c = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+        .map_err(e)?;
+    c.configure_mesh()
+        .x_desc(xl)
+        .y_desc(yl)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(e)?;
+    let blue = RGBColor(31, 119, 180);
+    if bars {
+        let w = if pts.len() > 1 {
+            (pts[1].0 - pts[0].0) * 0.45
+        } else {
+            0.5
+        };
+        c.draw_series(
+            pts.iter()
+                .map(|p| Rectangle::new([(p.0 - w, 0.0), (p.0 + w, p.1)], blue.filled())),
+        )
+        .map_err(e)?;
+    } else {
+        c.draw_series(
+            pts.iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .map(|p| Circle::new(*p, 2, blue.mix(0.5).filled())),
+        )
+        .map_err(e)?;
+    }
+    if !line.is_empty() {
+        let red = RGBColor(214, 39, 40);
+        c.draw_series(LineSeries::new(line.to_vec(), red.stroke_width(2)))
+            .map_err(e)?;
+    }
+    root.present().map_err(e)
 }
 
 fn histogram(v: &[f64], bins: usize) -> Vec<(f64, f64)> {

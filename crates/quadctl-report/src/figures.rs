@@ -161,30 +161,47 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     root.present().map_err(|e| e.to_string())
 }
 
-/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG text (for embedding in
-/// HTML without reading the file back).
-pub fn write(fig: &Figure, dir: &Path) -> Result<String, ReportError> {
+/// Something that draws itself on any plotters backend (PNG and SVG from one drawing).
+pub(crate) trait Paint {
+    fn paint<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+impl Paint for Figure {
+    fn paint<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(root, self)
+    }
+}
+
+/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg` of `fig` at `size` (pixels); returns the
+/// SVG text (for embedding in HTML without reading the file back).
+pub(crate) fn write_png_svg(
+    dir: &Path,
+    stem: &str,
+    size: (u32, u32),
+    fig: &impl Paint,
+) -> Result<String, ReportError> {
     register_font();
-    let h = 220 * fig.panels.len() as u32 + 60;
-    let png = dir.join(format!("{}.png", fig.file_stem));
-    draw(BitMapBackend::new(&png, (1000, h)).into_drawing_area(), fig).map_err(|message| {
-        ReportError::Plot {
+    let png = dir.join(format!("{stem}.png"));
+    fig.paint(BitMapBackend::new(&png, size).into_drawing_area())
+        .map_err(|message| ReportError::Plot {
             path: png.clone(),
             message,
-        }
-    })?;
-    let svg_path = dir.join(format!("{}.svg", fig.file_stem));
+        })?;
+    let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
-    draw(
-        SVGBackend::with_string(&mut svg, (1000, h)).into_drawing_area(),
-        fig,
-    )
-    .map_err(|message| ReportError::Plot {
-        path: svg_path.clone(),
-        message,
-    })?;
+    fig.paint(SVGBackend::with_string(&mut svg, size).into_drawing_area())
+        .map_err(|message| ReportError::Plot {
+            path: svg_path.clone(),
+            message,
+        })?;
     std::fs::write(&svg_path, &svg).map_err(crate::io_err(&svg_path))?;
     Ok(svg)
+}
+
+/// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG text.
+pub fn write(fig: &Figure, dir: &Path) -> Result<String, ReportError> {
+    let h = 220 * fig.panels.len() as u32 + 60;
+    write_png_svg(dir, fig.file_stem, (1000, h), fig)
 }
 
 fn line(ts: &TimeSeries, col: &str, label: &str, i: usize, light: bool) -> Line {

@@ -143,35 +143,32 @@ pub fn write(
     )
     .map_err(io_err(&path))?;
 
-    crate::figures::register_font();
     let h = 200 * metrics.len() as u32 + 60;
-    let png = dir.join("sweep.png");
-    plot(
-        BitMapBackend::new(&png, (900, h)).into_drawing_area(),
+    let plot = SweepPlot {
         key,
         points,
         metrics,
-        &table,
-    )
-    .map_err(|message| ReportError::Plot {
-        path: png.clone(),
-        message,
-    })?;
-    let svg_path = dir.join("sweep.svg");
-    let mut svg = String::new();
-    plot(
-        SVGBackend::with_string(&mut svg, (900, h)).into_drawing_area(),
-        key,
-        points,
-        metrics,
-        &table,
-    )
-    .map_err(|message| ReportError::Plot {
-        path: svg_path.clone(),
-        message,
-    })?;
-    fs::write(&svg_path, &svg).map_err(io_err(&svg_path))?;
+        table: &table,
+    };
+    let svg = crate::figures::write_png_svg(dir, "sweep", (900, h), &plot)?;
     Ok((md, svg))
+}
+
+/// The sweep figure: each metric against the swept value.
+struct SweepPlot<'a> {
+    key: &'a str,
+    points: &'a [SweepPoint],
+    metrics: &'a [String],
+    table: &'a [Vec<f64>],
+}
+
+impl crate::figures::Paint for SweepPlot<'_> {
+    fn paint<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), String> {
+        plot(root, self.key, self.points, self.metrics, self.table)
+    }
 }
 
 /// A value shortened for an axis label.
