@@ -425,14 +425,7 @@ impl<const L: usize> Batch<L> {
             Truth::new(meas, plant, full_reference(q_d, &rates.0, &rates.1, alt))
         };
         // Initial controller states, by each run's own law (as the scalar runner does).
-        let mut init = [OfbState::<f64> {
-            e_f: Vector3::zeros(),
-            p: Vector3::zeros(),
-            xi2: Vector3::zeros(),
-            w_hat: nalgebra::SMatrix::zeros(),
-            e_fz: 0.0,
-            p_z: 0.0,
-        }; L];
+        let mut init = [OfbState::<f64>::zeros(); L];
         for l in 0..L {
             use quadctl_core::Controller;
             match self.sims[l]

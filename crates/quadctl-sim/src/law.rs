@@ -5,7 +5,7 @@
 //! and ż). [`AnyLaw`] is the sensor boundary: from the [`Truth`] of a step it builds exactly the
 //! input its law declares, so an output-feedback law can never read a velocity.
 
-use nalgebra::{SMatrix, Vector3};
+use nalgebra::Vector3;
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
@@ -169,14 +169,7 @@ impl AnyState {
     /// The derivative of a state that does not move.
     pub fn zero_like(&self) -> Self {
         match self {
-            AnyState::Ofb(_) => AnyState::Ofb(OfbState {
-                e_f: Vector3::zeros(),
-                p: Vector3::zeros(),
-                xi2: Vector3::zeros(),
-                w_hat: SMatrix::zeros(),
-                e_fz: 0.0,
-                p_z: 0.0,
-            }),
+            AnyState::Ofb(_) => AnyState::Ofb(OfbState::zeros()),
             AnyState::Rise(_) => AnyState::Rise(RiseState {
                 nu: Vector3::zeros(),
                 nu_z: 0.0,

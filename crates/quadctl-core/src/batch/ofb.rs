@@ -113,16 +113,11 @@ impl<const L: usize> OfbStateL<L> {
         out.p_z = self.p_z.0[l];
     }
 
+    /// Lane `l` as the scalar state.
     pub fn lane(&self, l: usize) -> OfbState<f64> {
-        let v = |x: &V3<L>| nalgebra::Vector3::from(x.lane(l));
-        OfbState {
-            e_f: v(&self.e_f),
-            p: v(&self.p),
-            xi2: v(&self.xi2),
-            w_hat: nalgebra::SMatrix::from_fn(|i, j| self.w_hat[j][i].0[l]),
-            e_fz: self.e_fz.0[l],
-            p_z: self.p_z.0[l],
-        }
+        let mut o = OfbState::zeros();
+        self.write_lane(l, &mut o);
+        o
     }
 
     /// In place: `self ← x + d·k` (the scalar `x.add_scaled(k, d)`).

@@ -72,6 +72,18 @@ impl<T: Real> OdeState<T> for OfbState<T> {
 }
 
 impl<T: Real> OfbState<T> {
+    /// All components zero.
+    pub fn zeros() -> Self {
+        Self {
+            e_f: Vector3::zeros(),
+            p: Vector3::zeros(),
+            xi2: Vector3::zeros(),
+            w_hat: SMatrix::zeros(),
+            e_fz: T::zero(),
+            p_z: T::zero(),
+        }
+    }
+
     /// All components finite. A NaN or infinity anywhere makes the sum non-finite (so does a sum
     /// beyond ~1e308, which is no valid state either): one pass of additions instead of 41 tests.
     #[inline]
