@@ -56,3 +56,28 @@ pub struct ParamError {
     pub value: f64,
     pub reason: &'static str,
 }
+
+/// The guard on the tilt factor `cos θ cos φ` of (67), shared by every law that divides by it.
+#[inline]
+pub(crate) fn check_tilt<T: crate::Real>(tilt: T, tilt_min: T) -> Result<(), ControlError> {
+    if !tilt.is_finite() || tilt < tilt_min {
+        return Err(ControlError::TiltSingular {
+            tilt: crate::scalar::to_f64(tilt),
+            guard: crate::scalar::to_f64(tilt_min),
+        });
+    }
+    Ok(())
+}
+
+/// A guard threshold must lie in (0, 1).
+pub(crate) fn open_unit<T: crate::Real>(field: &'static str, v: T) -> Result<(), ParamError> {
+    if v > T::zero() && v < T::one() {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: crate::scalar::to_f64(v),
+            reason: "must lie in (0, 1)",
+        })
+    }
+}

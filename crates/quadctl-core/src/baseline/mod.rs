@@ -15,7 +15,7 @@ pub mod rise;
 use nalgebra::Vector3;
 
 use crate::controller::Eval;
-use crate::error::{ControlError, ParamError, Term};
+use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
 use crate::ode::Stateless;
 use crate::quat::Quat;
 use crate::scalar::{Real, to_f64};
@@ -191,14 +191,7 @@ impl<T: Real> AltitudePd<T> {
         positive("altitude.kd_n_s_per_m", self.kd_n_s_per_m)?;
         positive("altitude.mass_estimate_kg", self.mass_estimate_kg)?;
         positive("altitude.gravity_m_s2", self.gravity_m_s2)?;
-        if !(self.tilt_min > T::zero() && self.tilt_min < T::one()) {
-            return Err(ParamError {
-                field: "altitude.tilt_min",
-                value: to_f64(self.tilt_min),
-                reason: "must lie in (0, 1)",
-            });
-        }
-        Ok(())
+        open_unit("altitude.tilt_min", self.tilt_min)
     }
 
     /// `(u, u_eq, tilt)`.
@@ -206,12 +199,7 @@ impl<T: Real> AltitudePd<T> {
     pub fn thrust(&self, input: &FullStateInput<T>) -> Result<(T, T, T), ControlError> {
         let (m, r) = (&input.meas, &input.reference);
         let tilt = m.q.tilt_factor();
-        if !tilt.is_finite() || tilt < self.tilt_min {
-            return Err(ControlError::TiltSingular {
-                tilt: to_f64(tilt),
-                guard: to_f64(self.tilt_min),
-            });
-        }
+        check_tilt(tilt, self.tilt_min)?;
         let u_eq = self.mass_estimate_kg * (self.gravity_m_s2 + r.zddot_d_m_s2)
             + self.kp_n_per_m * (r.z_d_m - m.z_m)
             + self.kd_n_s_per_m * (r.zdot_d_m_s - m.zdot_m_s);

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, positive, positive3};
 use crate::controller::{Command, Controller, Eval};
-use crate::error::{ControlError, ParamError, Term};
+use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
 use crate::ode::OdeState;
 use crate::quat::{Quat, angular_velocity_error, attitude_error, b_v};
 use crate::scalar::{Real, c, sgn, to_f64};
@@ -105,15 +105,8 @@ impl<T: Real> RiseFullState<T> {
         positive("altitude.beta", params.altitude.beta)?;
         positive("mass_estimate_kg", params.mass_estimate_kg)?;
         positive("gravity_m_s2", params.gravity_m_s2)?;
-        for (f, v) in [("e0_min", params.e0_min), ("tilt_min", params.tilt_min)] {
-            if !(v > T::zero() && v < T::one()) {
-                return Err(ParamError {
-                    field: f,
-                    value: to_f64(v),
-                    reason: "must lie in (0, 1)",
-                });
-            }
-        }
+        open_unit("e0_min", params.e0_min)?;
+        open_unit("tilt_min", params.tilt_min)?;
         Ok(Self { params })
     }
 }
@@ -156,12 +149,7 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
             });
         }
         let tilt = m.q.tilt_factor();
-        if !tilt.is_finite() || tilt < p.tilt_min {
-            return Err(ControlError::TiltSingular {
-                tilt: to_f64(tilt),
-                guard: to_f64(p.tilt_min),
-            });
-        }
+        check_tilt(tilt, p.tilt_min)?;
         let w_t = angular_velocity_error(&m.omega_rad_s, &e_q, &r.omega_d_rad_s);
         let e1_dot = b_v(&e_q) * w_t * c::<T>(0.5); // (14)
         let e_z = r.z_d_m - m.z_m;

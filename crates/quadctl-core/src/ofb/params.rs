@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use crate::error::{ControlError, ParamError, Term};
+use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
 use crate::scalar::{Real, c, to_f64};
 use crate::switching::Switching;
 
@@ -53,13 +53,7 @@ impl<T: Real> Guards<T> {
     /// The guard on the tilt factor `cos θ cos φ` of (67).
     #[inline]
     pub fn check_tilt(&self, tilt: T) -> Result<(), ControlError> {
-        if !tilt.is_finite() || tilt < self.tilt_min {
-            return Err(ControlError::TiltSingular {
-                tilt: to_f64(tilt),
-                guard: to_f64(self.tilt_min),
-            });
-        }
-        Ok(())
+        check_tilt(tilt, self.tilt_min)
     }
 }
 
@@ -169,21 +163,7 @@ impl<T: Real> Xian2015Params<T> {
         }
         self.attitude_switch.validate("attitude_switch.phi")?;
         self.altitude_switch.validate("altitude_switch.phi")?;
-        let g = &self.guards;
-        if !(g.e0_min > T::zero() && g.e0_min < T::one()) {
-            return Err(ParamError {
-                field: "guards.e0_min",
-                value: to_f64(g.e0_min),
-                reason: "must lie in (0, 1)",
-            });
-        }
-        if !(g.tilt_min > T::zero() && g.tilt_min < T::one()) {
-            return Err(ParamError {
-                field: "guards.tilt_min",
-                value: to_f64(g.tilt_min),
-                reason: "must lie in (0, 1)",
-            });
-        }
-        Ok(())
+        open_unit("guards.e0_min", self.guards.e0_min)?;
+        open_unit("guards.tilt_min", self.guards.tilt_min)
     }
 }
