@@ -38,22 +38,22 @@ pub const CLAIMS: &[Claim] = &[
     Claim {
         id: "tau",
         paper: "τ settles < 1 N·m",
-        measure: "max |τ_i| low-passed, t ≥ 5 s, < 1 N·m (raw shown)",
+        measure: "max |τ_i| equivalent (5 Hz low-pass of the full-rate signal), t ≥ 5 s, < 1 N·m (raw shown)",
     },
     Claim {
         id: "u",
         paper: "u settles < 26 N",
-        measure: "max u low-passed, t ≥ 5 s, < 26 N (raw shown)",
+        measure: "max u equivalent (5 Hz low-pass of the full-rate signal), t ≥ 5 s, < 26 N (raw shown)",
     },
     Claim {
         id: "f",
         paper: "f_i < 11 N",
-        measure: "max f_i low-passed, all t, < 11 N (raw shown)",
+        measure: "max f_i equivalent, all t (raw before the first switch), < 11 N (raw shown)",
     },
     Claim {
         id: "nn",
         paper: "NN outputs bounded (always stable)",
-        measure: "run completes, n̂ finite, max |n̂| over the steady window ≤ max over the run",
+        measure: "run completes, max |n̂_i| ≤ Σ T_i/ε1 (the bound (38) implies), and no growth: max over the steady window ≤ max before it",
     },
 ];
 
@@ -72,6 +72,16 @@ fn t(v: Option<f64>) -> String {
 
 fn max3(a: [f64; 3]) -> f64 {
     a.into_iter().fold(f64::NAN, f64::max)
+}
+
+/// The bound on |n̂_i| that (38) implies with Ŵ(0) = 0 (R8): `σ_k ∈ (0, 1)` and `|sat| ≤ 1` give
+/// `d|Ŵ_kj|/dt ≤ −ε1|Ŵ_kj| + T_k`, so `|Ŵ_kj(t)| < T_k/ε1` and `|n̂_j| = |Σ_k Ŵ_kj σ_k| < Σ_k T_k/ε1`.
+pub fn nn_bound(c: &quadctl_sim::config::Xian2015Config) -> f64 {
+    if c.nn_enabled {
+        c.nn_update_gain.iter().sum::<f64>() / c.eps1
+    } else {
+        0.0
+    }
 }
 
 /// Measures every claim on one run.
@@ -183,6 +193,9 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
     incomplete(&mut v);
     out.push(v);
 
+    // The inverse dynamics of the reference over the settled part of the run: what any
+    // controller that tracks must deliver on average (the reasons are derived from it).
+    let demand = quadctl_sim::check::demand(sc, m.settle_after_s, m.lp_valid_s[1]).ok();
     let tau_lp = max3(m.tau_lp_max_abs_settled_nm);
     let tau_raw = max3(m.tau_max_abs_settled_nm);
     let mut v = Verdict {
@@ -191,34 +204,80 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
         holds: tau_lp < 1.0,
         why: None,
     };
+    let tau_star = demand.map(|d| {
+        format!(
+            "the reference's inverse dynamics τ* = Jω̇_d − (Jω_d)×ω_d − N(ω_d) − τ_d peak at [{:.2}, {:.2}, {:.2}] N·m",
+            d.torque_max_abs_nm[0], d.torque_max_abs_nm[1], d.torque_max_abs_nm[2]
+        )
+    });
     if !v.holds {
-        v.why = Some(format!(
-            "the equivalent torque itself exceeds 1 N·m: the switching term −K1 sgn(·) (K1 = {:?}) is not averaged to zero by the 5 Hz low-pass",
-            c.k1
-        ));
+        v.why = Some(match &tau_star {
+            Some(s) if demand.is_some_and(|d| max3(d.torque_max_abs_nm) >= 1.0) => {
+                format!("{s}: any controller that tracks this reference needs ≥ 1 N·m")
+            }
+            Some(s) => format!(
+                "{s}, below 1 N·m: the rest is switching ripple the 5 Hz low-pass leaves (K1 = {:?})",
+                c.k1
+            ),
+            None => "the equivalent torque exceeds 1 N·m".to_string(),
+        });
     } else if tau_raw >= 1.0 {
         v.why = Some(format!(
-            "holds for the equivalent (low-passed) torque only: raw τ chatters with amplitude ≈ 2K1 = {:.0} N·m at any step size",
-            2.0 * c.k1[0]
+            "holds for the equivalent (low-passed) torque only ({}): raw τ chatters with amplitude ≈ 2K1 = {:.0} N·m at any step size",
+            tau_star.unwrap_or_default(),
+            2.0 * max3(c.k1.into())
         ));
     }
     incomplete(&mut v);
     out.push(v);
 
+    let u_lp = m.u_lp_range_settled_n[1];
     let mut v = Verdict {
         id: "u",
         value: format!(
-            "{:.2} N low-passed (raw {:.2} … {:.2})",
-            m.u_lp_range_settled_n[1], m.u_range_settled_n[0], m.u_range_settled_n[1]
+            "{u_lp:.2} N low-passed (raw {:.2} … {:.2})",
+            m.u_range_settled_n[0], m.u_range_settled_n[1]
         ),
-        holds: m.u_lp_range_settled_n[1] < 26.0,
+        holds: u_lp < 26.0,
         why: None,
     };
+    let u_star = demand.map(|d| {
+        let tilt_deg = d.tilt_min.clamp(-1.0, 1.0).acos().to_degrees();
+        format!(
+            "u = u_eq/(cosθcosφ): the reference tilts the vehicle by up to {tilt_deg:.0}° (cosθ_d cosφ_d ≥ {:.2}) while |d_z| ≤ {:.1} N must be rejected; the inverse dynamics u* = (mg + m z̈_d + k_z ż_d − d_z)/(cosθ_d cosφ_d) peak at {:.2} N (t = {:.2} s, cosθ_d cosφ_d = {:.2}, d_z = {:.2} N)",
+            d.tilt_min,
+            d.force_z_max_abs_n,
+            d.thrust_max_n,
+            d.thrust_max_t_s,
+            d.tilt_at_thrust_max,
+            d.force_z_at_thrust_max_n
+        )
+    });
+    let marginal = demand.is_some_and(|d| (d.thrust_max_n - 26.0).abs() < 0.05 * 26.0);
     if !v.holds {
+        let offset = if m.t_settle_ez_5cm_s.is_none() {
+            format!(
+                "; the altitude does not track (mean e_z over the window {:.3} m), so u is not u*",
+                m.ez_mean_window_m
+            )
+        } else {
+            String::new()
+        };
+        v.why = Some(match &u_star {
+            Some(s) => format!(
+                "{s}{}{offset}",
+                if marginal {
+                    " — 26 N is marginal for any controller that tracks"
+                } else {
+                    ""
+                }
+            ),
+            None => "the equivalent thrust exceeds 26 N".to_string(),
+        });
+    } else if marginal {
         v.why = Some(format!(
-            "u = u_eq/(cosθcosφ): the reference tilts the vehicle by up to 30° (cosθcosφ ≥ 0.87) and the 4 N disturbance must be rejected, so the equivalent thrust peaks near (mg + 4)/0.91 ≈ {:.1} N; raw u chatters with ≈ 2k1z = {:.0} N",
-            (mg + 4.0) / 0.91,
-            2.0 * c.k1z_n
+            "holds narrowly: {}; raw u chatters with ≈ 2k1z/(cosθcosφ)",
+            u_star.unwrap_or_default()
         ));
     } else if m.u_range_settled_n[1] - m.u_range_settled_n[0] > 2.0 {
         v.why = Some(format!(
@@ -232,12 +291,13 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
     let mut v = Verdict {
         id: "f",
         value: format!(
-            "{:.2} N low-passed (raw {:.1} … {:.1})",
+            "{:.2} N equivalent (raw {:.1} … {:.1})",
             m.rotor_lp_range_n[1], m.rotor_range_n[0], m.rotor_range_n[1]
         ),
         holds: m.rotor_lp_range_n[1] < 11.0,
         why: None,
     };
+    let before_switch = m.first_switch_s.is_none_or(|ts| m.rotor_lp_peak_t_s < ts);
     if !v.holds {
         v.why = Some(if p_zero {
             format!(
@@ -248,10 +308,20 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
                 m.rotor_lp_range_settled_n[0],
                 m.rotor_lp_range_settled_n[1]
             )
+        } else if before_switch {
+            format!(
+                "the initial transient: at t = {:.2} s, before the law first switches ({}), one rotor is asked for {:.1} N (a smooth raw thrust, its own equivalent); after t ≥ {} s the low-passed range is {:.1} … {:.1} N",
+                m.rotor_lp_peak_t_s,
+                t(m.first_switch_s),
+                m.rotor_lp_range_n[1],
+                m.settle_after_s,
+                m.rotor_lp_range_settled_n[0],
+                m.rotor_lp_range_settled_n[1]
+            )
         } else {
             format!(
-                "the equivalent thrust and torques combine to {:.1} N on one rotor",
-                m.rotor_lp_range_n[1]
+                "the equivalent thrust and torques combine to {:.1} N on one rotor at t = {:.2} s",
+                m.rotor_lp_range_n[1], m.rotor_lp_peak_t_s
             )
         });
     } else if m.rotor_range_n[0] < 0.0 {
@@ -265,14 +335,29 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
 
     let nmax = max3(m.nhat_max_abs);
     let nwin = max3(m.nhat_max_abs_window);
+    let nbefore = max3(m.nhat_max_abs_before_window);
+    let bound = nn_bound(c);
+    let within = nmax.is_finite() && nmax <= bound;
+    // NaN (a window that is not inside the run) fails the comparison: no verdict on growth.
+    let no_growth = nwin <= nbefore || (nwin == 0.0 && nbefore == 0.0);
     let mut v = Verdict {
         id: "nn",
-        value: format!("max |n̂_i| = {nmax:.3} (window {nwin:.2e})"),
-        holds: m.completed && nmax.is_finite() && nwin <= nmax,
+        value: format!(
+            "max |n̂_i| = {nmax:.3} ≤ {bound:.1} of (38); window {nwin:.2e} vs {nbefore:.2e} before it"
+        ),
+        holds: m.completed && within && no_growth,
         why: None,
     };
-    if !v.holds {
-        v.why = Some("n̂ grows or is not finite".to_string());
+    if !within {
+        v.why = Some(format!(
+            "|n̂| = {nmax:.3} exceeds Σ T_i/ε1 = {bound:.1}, the bound the update law (38) implies: the NN diverged"
+        ));
+    } else if !no_growth {
+        v.why = Some(if nwin.is_nan() || nbefore.is_nan() {
+            "the steady window is not inside the run: growth not measured".to_string()
+        } else {
+            format!("|n̂| grows: {nwin:.3e} over the steady window against {nbefore:.3e} before it")
+        });
     }
     incomplete(&mut v);
     out.push(v);

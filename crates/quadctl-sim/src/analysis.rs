@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use crate::config::MetricsConfig;
-use crate::record::{FullRateStats, TimeSeries};
+use crate::record::{FullRateStats, IntervalMeans, TimeSeries};
 use crate::runner::RunOutcome;
 
 /// Second-order Butterworth low-pass (bilinear transform, pre-warped) run forward then backward
@@ -51,11 +51,50 @@ pub fn lowpass_zero_phase(x: &[f64], sample_hz: f64, cutoff_hz: f64) -> Vec<f64>
 /// The columns that get a low-passed twin `<name>_lp`.
 pub const LOWPASSED: &[&str] = &["tau1", "tau2", "tau3", "u", "f1", "f2", "f3", "f4"];
 
-/// Appends `tau1_lp … f4_lp` to a recorded series.
-pub fn add_lowpassed(ts: &mut TimeSeries, sample_hz: f64, cutoff_hz: f64) {
-    for name in LOWPASSED {
-        let y = lowpass_zero_phase(ts.get(name), sample_hz, cutoff_hz);
+/// Appends `tau1_lp … f4_lp` to a recorded series: the zero-phase low-pass of the
+/// record-interval means of the full-rate signals ([`IntervalMeans`]), not of the decimated
+/// samples. A signal that switches at the step rate (10 kHz) aliases when it is sampled at the
+/// record rate (1 kHz); its interval mean does not, so the equivalent control converges in `h`
+/// like the states (issue #6, item 1).
+pub fn add_lowpassed(ts: &mut TimeSeries, means: &IntervalMeans, sample_hz: f64, cutoff_hz: f64) {
+    for (name, col) in LOWPASSED.iter().zip(&means.cols) {
+        let y = lowpass_zero_phase(col, sample_hz, cutoff_hz);
         ts.push_column(&format!("{name}_lp"), y);
+    }
+}
+
+/// Where extrema of a low-passed signal can be trusted: outside the zero-phase filter's end
+/// effects and, before the law first switches, from the raw signal itself.
+///
+/// The mirror padding of [`lowpass_zero_phase`] shapes the first and last `2/f_c` seconds (the
+/// pad length), so low-passed values there are left out of every reported extremum. Before the
+/// first switch of a held `sgn` term the raw control is smooth and *is* its equivalent
+/// control, so its raw values stand in there (the initial transient, where the peak often is).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LpSupport {
+    /// Low-passed samples with `t` in this closed interval count.
+    pub lp_valid_s: [f64; 2],
+    /// Raw samples with `t` below this count (`+∞` for a law that never switches).
+    pub raw_before_s: f64,
+}
+
+impl LpSupport {
+    /// For a record from `t0` to `t1`, a cutoff `cutoff_hz` and the first switch (if any).
+    pub fn new(t0: f64, t1: f64, cutoff_hz: f64, first_switch_s: Option<f64>) -> Self {
+        let pad = 2.0 / cutoff_hz;
+        Self {
+            lp_valid_s: [t0 + pad, t1 - pad],
+            raw_before_s: first_switch_s.unwrap_or(f64::INFINITY),
+        }
+    }
+
+    /// The values of sample `i` that may enter an extremum: the low-passed one inside the
+    /// valid interval, the raw one before the first switch (both, or neither).
+    pub fn values(self, t: f64, raw: f64, lp: f64) -> impl Iterator<Item = f64> {
+        let [a, b] = self.lp_valid_s;
+        let lp_ok = t >= a && t <= b;
+        let raw_ok = t < self.raw_before_s;
+        lp_ok.then_some(lp).into_iter().chain(raw_ok.then_some(raw))
     }
 }
 
@@ -94,12 +133,25 @@ pub struct Metrics {
     pub rotor_lp_range_n: [f64; 2],
     pub rotor_range_settled_n: [f64; 2],
     pub rotor_lp_range_settled_n: [f64; 2],
+    /// When the largest value of `rotor_lp_range_n` occurs (s).
+    pub rotor_lp_peak_t_s: f64,
     pub time_negative_thrust_s: f64,
     pub time_below_ground_s: f64,
     /// Time the actuator model spent saturated (s).
     pub time_saturated_s: f64,
     pub nhat_max_abs: [f64; 3],
     pub nhat_max_abs_window: [f64; 3],
+    /// max |n̂_i| before the steady window (t < window start): the NN has not grown when the
+    /// window's maximum stays below it.
+    pub nhat_max_abs_before_window: [f64; 3],
+    /// First time a held `sgn` term changed value (s); `null` for a law that never switched.
+    pub first_switch_s: Option<f64>,
+    /// Interval in which low-passed samples enter the `_lp` extrema (see [`LpSupport`]); raw
+    /// samples enter them before `first_switch_s`.
+    pub lp_valid_s: [f64; 2],
+    /// Metrics that could not be computed, with the reason (e.g. a steady window outside the
+    /// run). Their values are `null`/NaN.
+    pub not_computed: std::collections::BTreeMap<String, String>,
     pub tv_tau_per_s_window: [f64; 3],
     pub tv_u_per_s_window: f64,
     /// Sign changes per second of `sgn(e_v + e_f)` (axes 1–3) and `sgn(e_z + e_fz)` in the window.
@@ -144,12 +196,14 @@ fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
     it.fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
-/// Computes [`Metrics`] from a recorded series that already carries the `_lp` columns.
+/// Computes [`Metrics`] from a recorded series that already carries the `_lp` columns, low-passed
+/// at `lowpass_hz`.
 pub fn metrics(
     ts: &TimeSeries,
     stats: &FullRateStats,
     out: &RunOutcome,
     cfg: &MetricsConfig,
+    lowpass_hz: f64,
 ) -> Metrics {
     let t = ts.get("t");
     let n = t.len();
@@ -191,6 +245,86 @@ pub fn metrics(
     let rotors = |cols: &[&[f64]; 4], idx: &mut dyn Iterator<Item = usize>| {
         range(idx.flat_map(|i| cols.iter().map(move |c| c[i])))
     };
+    // Extrema of low-passed signals: no padding artefacts, raw values before the first switch.
+    let t_last = t.last().copied().unwrap_or(0.0);
+    let sup = LpSupport::new(
+        t.first().copied().unwrap_or(0.0),
+        t_last,
+        lowpass_hz,
+        stats.first_switch_s,
+    );
+    let lp_vals = move |raw: &'_ [f64], lp: &'_ [f64], i: usize| {
+        let ti = t[i];
+        let (r, l) = (raw[i], lp[i]);
+        sup.values(ti, r, l)
+    };
+    let rotors_lp = |idx: &mut dyn Iterator<Item = usize>| {
+        range(idx.flat_map(|i| (0..4).flat_map(move |c| lp_vals(f[c], f_lp[c], i))))
+    };
+    let lp_ok = |i: usize| t[i] >= sup.lp_valid_s[0] && t[i] <= sup.lp_valid_s[1];
+    let win_lp: Vec<usize> = win.iter().copied().filter(|&i| lp_ok(i)).collect();
+    let rms_lp = |f: &dyn Fn(usize) -> f64| {
+        if win_lp.is_empty() {
+            f64::NAN
+        } else {
+            (win_lp.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win_lp.len() as f64).sqrt()
+        }
+    };
+    let before_window: Vec<usize> = (0..n).filter(|&i| t[i] < w0).collect();
+    let mut not_computed = std::collections::BTreeMap::new();
+    let t_end = out.t_end_s;
+    if win.is_empty() {
+        let why = format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)");
+        for k in [
+            "ev_norm_rms_window",
+            "ev_norm_max_window",
+            "ez_rms_window_m",
+            "ez_max_abs_window_m",
+            "ez_mean_window_m",
+            "nhat_max_abs_window",
+            "tv_tau_per_s_window",
+            "tv_u_per_s_window",
+            "switch_rate_hz_window",
+        ] {
+            not_computed.insert(k.to_string(), why.clone());
+        }
+    }
+    if win_lp.is_empty() {
+        not_computed.insert(
+            "tau_hf_power_window_nm2".into(),
+            format!(
+                "no sample of the steady window [{w0}, {w1}] s lies outside the low-pass end effects ({:.3} … {:.3} s)",
+                sup.lp_valid_s[0], sup.lp_valid_s[1]
+            ),
+        );
+        not_computed.insert(
+            "u_hf_power_window_n2".into(),
+            not_computed["tau_hf_power_window_nm2"].clone(),
+        );
+    }
+    if settled.is_empty() {
+        let why = format!(
+            "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
+            cfg.settle_after_s
+        );
+        for k in [
+            "tau_max_abs_settled_nm",
+            "tau_lp_max_abs_settled_nm",
+            "u_range_settled_n",
+            "u_lp_range_settled_n",
+            "rotor_range_settled_n",
+            "rotor_lp_range_settled_n",
+        ] {
+            not_computed.insert(k.to_string(), why.clone());
+        }
+    }
+    if before_window.is_empty() {
+        not_computed.insert(
+            "nhat_max_abs_before_window".into(),
+            format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
+        );
+    }
+    let nan_if_empty = |empty: bool, v: f64| if empty { f64::NAN } else { v };
     let win_len = stats.window_steps as f64 * stats.step_s;
     let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
     Metrics {
@@ -212,8 +346,11 @@ pub fn metrics(
         ev_norm_rms_window: rms(&ev_norm),
         ev_norm_max_window: win.iter().map(|&i| ev_norm(i)).fold(f64::NAN, f64::max),
         ez_rms_window_m: rms(&|i| ez[i]),
-        ez_max_abs_window_m: max_abs(win.iter().map(|&i| ez[i])),
-        ez_mean_window_m: win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
+        ez_max_abs_window_m: nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| ez[i]))),
+        ez_mean_window_m: nan_if_empty(
+            win.is_empty(),
+            win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
+        ),
         omega_max_abs_deg_s: core::array::from_fn(|k| deg * max_abs(w[k].iter().copied())),
         omega_max_abs_after_deg_s: core::array::from_fn(|k| {
             deg * max_abs(
@@ -228,26 +365,52 @@ pub fn metrics(
             max_abs(settled.iter().map(|&i| tau[k][i]))
         }),
         tau_lp_max_abs_settled_nm: core::array::from_fn(|k| {
-            max_abs(settled.iter().map(|&i| tau_lp[k][i]))
+            nan_if_empty(
+                settled.is_empty(),
+                max_abs(settled.iter().flat_map(|&i| lp_vals(tau[k], tau_lp[k], i))),
+            )
         }),
         u_range_settled_n: range(settled.iter().map(|&i| u[i])),
-        u_lp_range_settled_n: range(settled.iter().map(|&i| u_lp[i])),
+        u_lp_range_settled_n: range(settled.iter().flat_map(|&i| lp_vals(u, u_lp, i))),
         rotor_range_n: rotors(&f, &mut (0..n)),
-        rotor_lp_range_n: rotors(&f_lp, &mut (0..n)),
+        rotor_lp_range_n: rotors_lp(&mut (0..n)),
+        rotor_lp_peak_t_s: (0..n)
+            .map(|i| {
+                let v = (0..4)
+                    .flat_map(|c| lp_vals(f[c], f_lp[c], i))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                (v, t[i])
+            })
+            .fold(
+                (f64::NEG_INFINITY, f64::NAN),
+                |a, b| if b.0 > a.0 { b } else { a },
+            )
+            .1,
         rotor_range_settled_n: rotors(&f, &mut settled.iter().copied()),
-        rotor_lp_range_settled_n: rotors(&f_lp, &mut settled.iter().copied()),
+        rotor_lp_range_settled_n: rotors_lp(&mut settled.iter().copied()),
         time_negative_thrust_s: stats.steps_negative_thrust as f64 * stats.step_s,
         time_below_ground_s: stats.steps_below_ground as f64 * stats.step_s,
         time_saturated_s: stats.steps_saturated as f64 * stats.step_s,
         nhat_max_abs: core::array::from_fn(|k| max_abs(nhat[k].iter().copied())),
-        nhat_max_abs_window: core::array::from_fn(|k| max_abs(win.iter().map(|&i| nhat[k][i]))),
+        nhat_max_abs_window: core::array::from_fn(|k| {
+            nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| nhat[k][i])))
+        }),
+        nhat_max_abs_before_window: core::array::from_fn(|k| {
+            nan_if_empty(
+                before_window.is_empty(),
+                max_abs(before_window.iter().map(|&i| nhat[k][i])),
+            )
+        }),
+        first_switch_s: stats.first_switch_s,
+        lp_valid_s: sup.lp_valid_s,
+        not_computed,
         tv_tau_per_s_window: core::array::from_fn(|k| per_s(stats.tv_tau[k])),
         tv_u_per_s_window: per_s(stats.tv_u),
         switch_rate_hz_window: core::array::from_fn(|k| per_s(stats.switches[k] as f64)),
         tau_hf_power_window_nm2: core::array::from_fn(|k| {
-            rms(&|i| tau[k][i] - tau_lp[k][i]).powi(2)
+            rms_lp(&|i| tau[k][i] - tau_lp[k][i]).powi(2)
         }),
-        u_hf_power_window_n2: rms(&|i| u[i] - u_lp[i]).powi(2),
+        u_hf_power_window_n2: rms_lp(&|i| u[i] - u_lp[i]).powi(2),
         tau_energy_nm2_s: effort(t, &|i| {
             tau[0][i].powi(2) + tau[1][i].powi(2) + tau[2][i].powi(2)
         }),
@@ -289,9 +452,14 @@ fn finish(
     outcome: RunOutcome,
 ) -> Simulated {
     let (rec, stats) = obs;
-    let mut series = rec.series;
-    add_lowpassed(&mut series, sc.sim.record_rate_hz, sc.sim.lowpass_hz);
-    let metrics = metrics(&series, &stats, &outcome, &sc.metrics);
+    let (mut series, means) = rec.finish();
+    add_lowpassed(
+        &mut series,
+        &means,
+        sc.sim.record_rate_hz,
+        sc.sim.lowpass_hz,
+    );
+    let metrics = metrics(&series, &stats, &outcome, &sc.metrics, sc.sim.lowpass_hz);
     Simulated {
         series,
         metrics,

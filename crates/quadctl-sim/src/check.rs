@@ -5,8 +5,15 @@
 //!   desired trajectory. With the gravity feed-forward `m̂g` added to (79), the sgn term only has
 //!   to dominate `N_zd − m̂g`.
 //! * The desired-trajectory part of (46): `K1i > ‖τ̄_di‖∞ + ‖dτ̄_di/dt‖∞`, with
-//!   `τ̄_d = ñ + ½B_vd⁻ᵀτ_d` of (42) and the NN's contribution taken at its worst, `n̂ = 0`, so
-//!   `ñ = n_d` of (34): `n_d = ½B_vd⁻ᵀN(ω_d) + Jω̇_d + ½S(ω_d)Jω_d`.
+//!   `τ̄_d = n_d + ½B_vd⁻ᵀτ_d` of (42) on the desired trajectory (`ñ = n_d`, the NN's output
+//!   left out: the condition is the paper's, not a worst case over n̂), and `n_d` of (34) as
+//!   erratum R17 corrects it to agree with (20)/(22):
+//!   `n_d = ½B_vd⁻ᵀN(ω_d) − ½Jω̇_d − ½S(ω_d)Jω_d`.
+//!
+//! [`demand`] is the inverse dynamics of the reference: the torque and thrust that any
+//! controller must deliver on average once it tracks (`τ* = Jω̇_d − (Jω_d)×ω_d − N(ω_d) − τ_d`,
+//! `u* = (m g + m z̈_d + k_z ż_d − d_z)/(cosθ_d cosφ_d)`), against which the equivalent
+//! (low-passed) control of a run is checked.
 //!
 //! The suprema are taken on a 1 ms grid over the horizon; derivatives are analytic for the
 //! altitude part and central differences (on smooth signals) for the attitude part. The jump of
@@ -113,43 +120,153 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
             .unwrap_or_else(nalgebra::Matrix3::zeros);
         let td = sim.disturbances.at(t).torque_nm;
         let n_d = b_inv_t * n_of(&wd) * 0.5
-            + j.component_mul(&wdd)
-            + skew(&wd) * j.component_mul(&wd) * 0.5; // (34)
+            - j.component_mul(&wdd) * 0.5
+            - skew(&wd) * j.component_mul(&wd) * 0.5; // (34) with R17
         n_d + b_inv_t * td * 0.5 // (42) with ñ = n_d
     };
-    let mut q_d = sim.attitude_ref.q_d0();
     let mut prev: Option<Vector3<f64>> = None;
     let (mut sup, mut sup_rate) = (Vector3::<f64>::zeros(), Vector3::<f64>::zeros());
-    for i in 0..=n {
-        let t = i as f64 * dt;
+    for (t, q_d) in desired_attitude(&sim, dt, n) {
         let v = tau_bar(t, &q_d);
         sup = sup.zip_map(&v, |a, b| a.max(b.abs()));
         if let Some(pv) = prev {
             sup_rate = sup_rate.zip_map(&((v - pv) / dt), |a, b| a.max(b.abs()));
         }
         prev = Some(v);
-        // RK4 of (7).
-        let f = |tt: f64, q: &Quat<f64>| q.kinematics(&sim.attitude_ref.omega_d(tt));
-        let k1 = f(t, &q_d);
-        let k2 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k1));
-        let k3 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k2));
-        let k4 = f(t + dt, &q_d.add_scaled(dt, &k3));
-        q_d = q_d
-            .add_scaled(dt / 6.0, &k1)
-            .add_scaled(dt / 3.0, &k2)
-            .add_scaled(dt / 3.0, &k3)
-            .add_scaled(dt / 6.0, &k4);
-        q_d = q_d.normalized().unwrap_or(q_d);
     }
     for i in 0..3 {
         out.push(condition(
-            format!("(46) K1[{}] (n̂ = 0)", i + 1),
+            format!("(46) K1[{}] (desired trajectory)", i + 1),
             sup[i],
             sup_rate[i],
             c.k1[i],
         ));
     }
     Ok(out)
+}
+
+/// `(t_i, q_d(t_i))` for `t_i = i·dt`, `i = 0 … n`: (7) integrated by RK4 at `dt` from
+/// `q_d(0)`, renormalised after each step.
+pub fn desired_attitude(
+    sim: &crate::Simulation,
+    dt: f64,
+    n: usize,
+) -> impl Iterator<Item = (f64, Quat<f64>)> + '_ {
+    let f = move |tt: f64, q: &Quat<f64>| q.kinematics(&sim.attitude_ref.omega_d(tt));
+    let mut q_d = sim.attitude_ref.q_d0();
+    (0..=n).map(move |i| {
+        let t = i as f64 * dt;
+        let out = (t, q_d);
+        let k1 = f(t, &q_d);
+        let k2 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k1));
+        let k3 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k2));
+        let k4 = f(t + dt, &q_d.add_scaled(dt, &k3));
+        let next = q_d
+            .add_scaled(dt / 6.0, &k1)
+            .add_scaled(dt / 3.0, &k2)
+            .add_scaled(dt / 3.0, &k3)
+            .add_scaled(dt / 6.0, &k4);
+        q_d = next.normalized().unwrap_or(next);
+        out
+    })
+}
+
+/// The inverse dynamics of the reference at one instant: what a controller that tracks
+/// exactly must deliver.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct DemandSample {
+    pub t_s: f64,
+    /// `τ* = Jω̇_d − (Jω_d)×ω_d − N(ω_d) − τ_d` (N·m), from (1) with ω = ω_d.
+    pub torque_nm: [f64; 3],
+    /// `u* = (m g + m z̈_d + k_z ż_d − d_z)/(cosθ_d cosφ_d)` (N), from (1) with z = z_d, q = q_d.
+    pub thrust_n: f64,
+    /// `cosθ_d cosφ_d` of q_d.
+    pub tilt: f64,
+    /// `d_z(t)` (N).
+    pub force_z_n: f64,
+}
+
+/// Peaks of the reference's inverse dynamics over `[t_from, t_to]`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Demand {
+    pub window_s: [f64; 2],
+    /// max |τ*_i| and when.
+    pub torque_max_abs_nm: [f64; 3],
+    pub torque_max_t_s: [f64; 3],
+    /// max u* and the tilt factor and d_z at that instant.
+    pub thrust_max_n: f64,
+    pub thrust_max_t_s: f64,
+    pub tilt_at_thrust_max: f64,
+    pub force_z_at_thrust_max_n: f64,
+    /// Smallest cosθ_d cosφ_d in the window, and max |d_z|.
+    pub tilt_min: f64,
+    pub force_z_max_abs_n: f64,
+}
+
+/// [`DemandSample`]s of a scenario's reference on its nominal plant, every `dt` over the horizon.
+pub fn demand_series(sc: &Scenario, dt: f64) -> Result<Vec<DemandSample>, ConfigError> {
+    let sim = sc.build()?;
+    let p = &sim.plant.params;
+    let j = p.inertia_kg_m2;
+    let n = (sc.sim.t_final_s / dt).round() as usize;
+    Ok(desired_attitude(&sim, dt, n)
+        .map(|(t, q_d)| {
+            let (wd, wdd) = sim.attitude_ref.rates(t);
+            let dist = sim.disturbances.at(t);
+            let jw = j.component_mul(&wd);
+            let tau = j.component_mul(&wdd)
+                - jw.cross(&wd)
+                - sim.plant.damping_moment(&wd)
+                - dist.torque_nm;
+            let a = sim.altitude_ref.at(t);
+            let tilt = q_d.tilt_factor();
+            let u = (p.mass_kg * (p.gravity_m_s2 + a.zddot_m_s2) + p.kz_n_s_per_m * a.zdot_m_s
+                - dist.force_z_n)
+                / tilt;
+            DemandSample {
+                t_s: t,
+                torque_nm: [tau.x, tau.y, tau.z],
+                thrust_n: u,
+                tilt,
+                force_z_n: dist.force_z_n,
+            }
+        })
+        .collect())
+}
+
+/// The peaks of [`demand_series`] (1 ms grid) over `[t_from, t_to]`.
+pub fn demand(sc: &Scenario, t_from: f64, t_to: f64) -> Result<Demand, ConfigError> {
+    let mut d = Demand {
+        window_s: [t_from, t_to],
+        torque_max_abs_nm: [0.0; 3],
+        torque_max_t_s: [f64::NAN; 3],
+        thrust_max_n: f64::NEG_INFINITY,
+        thrust_max_t_s: f64::NAN,
+        tilt_at_thrust_max: f64::NAN,
+        force_z_at_thrust_max_n: f64::NAN,
+        tilt_min: f64::INFINITY,
+        force_z_max_abs_n: 0.0,
+    };
+    for s in demand_series(sc, 1e-3)? {
+        if s.t_s < t_from || s.t_s > t_to {
+            continue;
+        }
+        for i in 0..3 {
+            if s.torque_nm[i].abs() > d.torque_max_abs_nm[i] {
+                d.torque_max_abs_nm[i] = s.torque_nm[i].abs();
+                d.torque_max_t_s[i] = s.t_s;
+            }
+        }
+        if s.thrust_n > d.thrust_max_n {
+            d.thrust_max_n = s.thrust_n;
+            d.thrust_max_t_s = s.t_s;
+            d.tilt_at_thrust_max = s.tilt;
+            d.force_z_at_thrust_max_n = s.force_z_n;
+        }
+        d.tilt_min = d.tilt_min.min(s.tilt);
+        d.force_z_max_abs_n = d.force_z_max_abs_n.max(s.force_z_n.abs());
+    }
+    Ok(d)
 }
 
 /// The time at which z̈_d jumps (R9: z_d is C¹ at T_r), if the reference has one.

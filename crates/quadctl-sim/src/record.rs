@@ -125,11 +125,39 @@ impl TimeSeries {
     }
 }
 
-/// Records [`COLUMNS`] every `every` steps (and always the final step of a completed run).
+/// The signals whose record-interval mean feeds the equivalent control: `tau1..3`, `u`,
+/// `f1..f4` (the order of [`crate::analysis::LOWPASSED`]).
+pub const MEANED: usize = 8;
+
+/// Centred means of the full-rate signals over each record interval, one row per record.
+///
+/// Row `j` (recorded at step `j·e`) is the mean over `[j·e − e/2, j·e + e/2]` steps, each step's
+/// sample standing for the `h` around it (so for even `e` the two end samples weigh ½): a
+/// zero-phase box-car of exactly one record interval. Its first zero is at the record rate, so a
+/// signal that switches at the step rate does not alias onto the low frequencies when the
+/// equivalent control is low-passed from the decimated record (issue #6, item 1). The first and
+/// last rows are means over the part of their window inside the run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct IntervalMeans {
+    pub cols: [Vec<f64>; MEANED],
+}
+
+/// Running sums of the bucket being filled and the next one.
+#[derive(Clone, Copy, Debug, Default)]
+struct MeanAcc {
+    cur: [f64; MEANED],
+    cur_w: f64,
+    next: [f64; MEANED],
+    next_w: f64,
+}
+
+/// Records [`COLUMNS`] every `every` steps, and the record-interval means of the controls.
 pub struct Recorder {
     every: u64,
-    last_k: Option<u64>,
+    last_seen: Option<u64>,
     pub series: TimeSeries,
+    means: IntervalMeans,
+    acc: MeanAcc,
 }
 
 impl Recorder {
@@ -139,10 +167,74 @@ impl Recorder {
         for c in &mut series.cols {
             c.reserve(capacity);
         }
+        let mut means = IntervalMeans::default();
+        for c in &mut means.cols {
+            c.reserve(capacity);
+        }
         Self {
             every: every.max(1),
-            last_k: None,
+            last_seen: None,
             series,
+            means,
+            acc: MeanAcc::default(),
+        }
+    }
+
+    /// The record and the record-interval means of the controls, the last interval closed over
+    /// the part of it that the run reached.
+    pub fn finish(mut self) -> (TimeSeries, IntervalMeans) {
+        if self.means.cols[0].len() < self.series.len() {
+            self.close_bucket();
+        }
+        (self.series, self.means)
+    }
+
+    fn close_bucket(&mut self) {
+        let a = &mut self.acc;
+        let w = if a.cur_w > 0.0 { a.cur_w } else { f64::NAN };
+        for (col, s) in self.means.cols.iter_mut().zip(a.cur) {
+            col.push(s / w);
+        }
+        a.cur = a.next;
+        a.cur_w = a.next_w;
+        a.next = [0.0; MEANED];
+        a.next_w = 0.0;
+    }
+
+    /// Adds step `k`'s controls to the one or two buckets whose windows it overlaps.
+    #[inline]
+    fn accumulate(&mut self, v: &StepView<'_>) {
+        let e = self.every;
+        let r = v.k % e;
+        if r == 0 && !self.series.is_empty() {
+            // A new row starts at this step: the previous row's window is complete.
+            self.close_bucket();
+        }
+        let x = [
+            v.command.torque_nm.x,
+            v.command.torque_nm.y,
+            v.command.torque_nm.z,
+            v.command.thrust_n,
+            v.rotor_n[0],
+            v.rotor_n[1],
+            v.rotor_n[2],
+            v.rotor_n[3],
+        ];
+        // Weight of this step in bucket ⌊k/e⌋: the overlap of [r − ½, r + ½] with [−e/2, e/2].
+        let wa = (0.5 * e as f64 - r as f64 + 0.5).clamp(0.0, 1.0);
+        let a = &mut self.acc;
+        if wa > 0.0 {
+            for (s, xi) in a.cur.iter_mut().zip(x) {
+                *s += wa * xi;
+            }
+            a.cur_w += wa;
+        }
+        if wa < 1.0 {
+            let wb = 1.0 - wa;
+            for (s, xi) in a.next.iter_mut().zip(x) {
+                *s += wb * xi;
+            }
+            a.next_w += wb;
         }
     }
 }
@@ -150,7 +242,12 @@ impl Recorder {
 impl Observer for Recorder {
     #[inline]
     fn observe(&mut self, v: &StepView<'_>) {
-        if v.k.is_multiple_of(self.every) && self.last_k != Some(v.k) {
+        if self.last_seen == Some(v.k) {
+            return;
+        }
+        self.last_seen = Some(v.k);
+        self.accumulate(v);
+        if v.k.is_multiple_of(self.every) {
             self.record(v);
         }
     }
@@ -160,7 +257,6 @@ impl Recorder {
     /// The slow path, kept out of line so that the runner's step loop stays small.
     #[inline(never)]
     fn record(&mut self, v: &StepView<'_>) {
-        self.last_k = Some(v.k);
         let p = &v.state.plant;
         let d = v.diag;
         let eul = p.q.euler();
@@ -262,6 +358,10 @@ pub struct FullRateStats {
     pub steps_below_ground: u64,
     /// Steps (whole run) in which the actuator model saturated the command.
     pub steps_saturated: u64,
+    /// First time (s) a held sign term differed from its value at the previous step: until
+    /// then the raw control is smooth (`None`: it never switched).
+    pub first_switch_s: Option<f64>,
+    prev_hold: Option<[f64; 4]>,
     prev: Option<([f64; 3], f64, [f64; 4])>,
 }
 
@@ -293,6 +393,12 @@ impl Observer for FullRateStats {
         ];
         let u = v.command.thrust_n;
         let sg = [v.hold[0], v.hold[1], v.hold[2], v.hold[3]];
+        if self.first_switch_s.is_none() {
+            if self.prev_hold.is_some_and(|p| p != sg) {
+                self.first_switch_s = Some(v.t_s);
+            }
+            self.prev_hold = Some(sg);
+        }
         let inside = v.t_s >= self.window_s.0 && v.t_s <= self.window_s.1;
         if inside {
             if let Some((pt, pu, ps)) = self.prev {

@@ -65,7 +65,7 @@ fn best_match_preset() {
     let t = ts.get("t");
     let j = [1.25, 1.25, 2.5];
     let (mut peak, mut dev) = ([0.0f64; 3], [0.0f64; 3]);
-    for i in (0..t.len()).filter(|&i| t[i] >= 8.0) {
+    for i in (0..t.len()).filter(|&i| t[i] >= 8.0 && t[i] <= 19.0) {
         let wd = sim.attitude_ref.omega_d(t[i]);
         let wdd = sim.attitude_ref.omega_d_dot(t[i]);
         let jw = nalgebra::Vector3::new(j[0] * wd.x, j[1] * wd.y, j[2] * wd.z);
@@ -80,7 +80,7 @@ fn best_match_preset() {
     }
     eprintln!("equivalent torque: peak {peak:?}, max deviation from τ* {dev:?}");
     assert!(
-        dev.iter().all(|d| *d < 0.25),
+        dev.iter().all(|d| *d < 0.02),
         "τ_lp departs from the inverse dynamics τ*: {dev:?}"
     );
     assert!(peak[0] < 1.0 && peak[1] < 1.0 && peak[2] < 1.1, "{peak:?}");

@@ -343,7 +343,8 @@ enum Cmd {
         #[arg(long)]
         timeseries: bool,
     },
-    /// Evaluate the paper's sufficient gain conditions (82) and (46) along the reference.
+    /// Evaluate the paper's sufficient gain conditions (82) and (46) along the reference. Exits 3
+    /// when a condition is violated (0 when all hold, 1 on bad input).
     Check {
         /// Preset name or scenario TOML file (flying the paper's controller).
         scenario: String,
@@ -502,6 +503,10 @@ fn execute(
         figures: figs,
     })
 }
+
+/// Exit code of `quadctl check` when a condition is violated (like `cargo fmt --check`; 1 stays
+/// "bad input", 2 "a run stopped by a guard").
+const CHECK_VIOLATED: u8 = 3;
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.cmd {
@@ -696,9 +701,23 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 );
             }
             println!(
-                "(46) uses n̂ = 0, the NN's worst case; a trained NN reduces ñ = n_d − n̂ and with it the bound."
+                "(46): the desired-trajectory part, τ̄_d = n_d + ½B_vd⁻ᵀτ_d with n_d of (34) as erratum R17 corrects it (n_d = ½B_vd⁻ᵀN(ω_d) − ½Jω̇_d − ½S(ω_d)Jω_d)."
             );
-            Ok(ExitCode::SUCCESS)
+            let violated: Vec<&str> = conds
+                .iter()
+                .filter(|c| !c.holds)
+                .map(|c| c.name.as_str())
+                .collect();
+            if violated.is_empty() {
+                Ok(ExitCode::SUCCESS)
+            } else {
+                eprintln!(
+                    "quadctl check: {} condition(s) violated: {} (exit {CHECK_VIOLATED})",
+                    violated.len(),
+                    violated.join(", ")
+                );
+                Ok(ExitCode::from(CHECK_VIOLATED))
+            }
         }
         Cmd::Campaign(a) => campaign_cmd(a),
         Cmd::Presets => {
