@@ -3,10 +3,46 @@
 
 mod common;
 use common::max3;
+use quadctl_sim::TimeSeries;
+use quadctl_sim::config::Scenario;
+
+/// Over 8–19 s (attitude converged, away from the low-pass end effects), the equivalent
+/// (low-passed) torque of a run against the inverse dynamics of the reference,
+/// `τ* = Jω̇_d − (Jω_d)×ω_d − N(ω_d) − τ_d` (computed by `check::demand_series` from the scenario,
+/// not from the run), to 0.02 N·m per axis; returns the peaks of τ_lp, the deviations, and the
+/// deviation of u_lp from `u* = (mg + m z̈_d + k_z ż_d − d_z)/(cosθ_d cosφ_d)`.
+fn equivalent_vs_inverse_dynamics(ts: &TimeSeries, sc: &Scenario) -> ([f64; 3], [f64; 3], f64) {
+    let demand = quadctl_sim::check::demand_series(sc, 1e-3).unwrap();
+    let t = ts.get("t");
+    let (mut peak, mut dev, mut dev_u) = ([0.0f64; 3], [0.0f64; 3], 0.0f64);
+    for (i, &ti) in t.iter().enumerate() {
+        if !(8.0..=19.0).contains(&ti) {
+            continue;
+        }
+        let d = &demand[i];
+        assert!((d.t_s - ti).abs() < 1e-9, "grids differ");
+        for k in 0..3 {
+            let lp = ts.get(&format!("tau{}_lp", k + 1))[i];
+            dev[k] = dev[k].max((lp - d.torque_nm[k]).abs());
+            peak[k] = peak[k].max(lp.abs());
+        }
+        dev_u = dev_u.max((ts.get("u_lp")[i] - d.thrust_n).abs());
+    }
+    eprintln!(
+        "{}: equivalent torque peak {peak:?}, max |τ_lp − τ*| {dev:?}, max |u_lp − u*| {dev_u}",
+        sc.name
+    );
+    assert!(
+        dev.iter().all(|d| *d < 0.02),
+        "{}: τ_lp departs from the inverse dynamics τ*: {dev:?}",
+        sc.name
+    );
+    (peak, dev, dev_u)
+}
 
 #[test]
 fn literal_preset() {
-    let (_, m, out) = common::run(&common::scenario("xian2015-literal", &[]));
+    let (ts, m, out) = common::run(&common::scenario("xian2015-literal", &[]));
     assert!(out.error.is_none(), "{:?}", out.error);
     // Attitude claims hold.
     assert!(m.t_settle_e0_0p99_s.unwrap() < 1.0);
@@ -27,14 +63,17 @@ fn literal_preset() {
         "{}",
         m.ez_mean_window_m
     );
-    // NN bounded.
-    assert!(max3(m.nhat_max_abs).is_finite() && max3(m.nhat_max_abs_window) < max3(m.nhat_max_abs));
+    // NN bounded by what (38) implies (Σ T_i/ε1 = 62) and not growing.
+    assert!(max3(m.nhat_max_abs) < 62.0);
+    assert!(max3(m.nhat_max_abs_window) < max3(m.nhat_max_abs_before_window));
+    equivalent_vs_inverse_dynamics(&ts, &common::scenario("xian2015-literal", &[]));
 }
 
 #[test]
 fn corrected_preset() {
-    let (_, m, out) = common::run(&common::scenario("xian2015-corrected", &[]));
+    let (ts, m, out) = common::run(&common::scenario("xian2015-corrected", &[]));
     assert!(out.error.is_none());
+    equivalent_vs_inverse_dynamics(&ts, &common::scenario("xian2015-corrected", &[]));
     // With (82) satisfied, e_z → 0; the window residual is O(h).
     assert!(m.t_settle_ez_5cm_s.unwrap() < 8.0);
     assert!(m.ez_rms_window_m < 2e-3, "{}", m.ez_rms_window_m);
@@ -55,35 +94,14 @@ fn best_match_preset() {
     assert!(m.ez_rms_window_m < 1e-3);
     // Raw τ chatters with amplitude ≈ 2K1 = 2 N·m. The equivalent (low-passed) torque, once the
     // attitude has converged (t ≥ 8 s), is the inverse dynamics of the reference,
-    // τ* = J ω̇_d − (J ω_d) × ω_d − N(ω_d) − τ_d: ≈ 0.6 N·m on axes 1, 2 but ≈ 1.0 N·m on axis 3
-    // (J33 = 2.5), so "τ < 1 N·m" is marginal for any controller that tracks this reference. The
-    // low-pass keeps a ripple of the irregular switching (measured ≤ 0.21 N·m).
+    // τ* = J ω̇_d − (J ω_d) × ω_d − N(ω_d) − τ_d: 0.58 N·m on axes 1, 2 and 0.95 N·m on axis 3
+    // (J33 = 2.5), so "τ < 1 N·m" is narrow for any controller that tracks this reference. Low-
+    // passed from the full-rate signal the ripple left is ≤ 0.01 N·m (0.2 N·m when the 1 kHz
+    // samples were low-passed: aliasing).
     assert!(max3(m.tau_max_abs_settled_nm) > 1.8);
-    let sc = common::scenario("xian2015", &[]);
-    let sim = sc.build().unwrap();
-    use quadctl_sim::reference::AttitudeReference;
-    let t = ts.get("t");
-    let j = [1.25, 1.25, 2.5];
-    let (mut peak, mut dev) = ([0.0f64; 3], [0.0f64; 3]);
-    for i in (0..t.len()).filter(|&i| t[i] >= 8.0 && t[i] <= 19.0) {
-        let wd = sim.attitude_ref.omega_d(t[i]);
-        let wdd = sim.attitude_ref.omega_d_dot(t[i]);
-        let jw = nalgebra::Vector3::new(j[0] * wd.x, j[1] * wd.y, j[2] * wd.z);
-        let gyro = jw.cross(&wd);
-        let n = sim.plant.damping_moment(&wd);
-        for k in 0..3 {
-            let star = j[k] * wdd[k] - gyro[k] - n[k] - ts.get(&format!("taud{}", k + 1))[i];
-            let lp = ts.get(&format!("tau{}_lp", k + 1))[i];
-            dev[k] = dev[k].max((lp - star).abs());
-            peak[k] = peak[k].max(lp.abs());
-        }
-    }
-    eprintln!("equivalent torque: peak {peak:?}, max deviation from τ* {dev:?}");
-    assert!(
-        dev.iter().all(|d| *d < 0.02),
-        "τ_lp departs from the inverse dynamics τ*: {dev:?}"
-    );
-    assert!(peak[0] < 1.0 && peak[1] < 1.0 && peak[2] < 1.1, "{peak:?}");
+    let (peak, _, dev_u) = equivalent_vs_inverse_dynamics(&ts, &common::scenario("xian2015", &[]));
+    assert!(peak[0] < 1.0 && peak[1] < 1.0 && peak[2] < 1.0, "{peak:?}");
+    assert!(dev_u < 0.1, "u_lp departs from u*: {dev_u}");
     // Rotor thrusts: low-passed within 0 … 15 N once settled.
     assert!(
         m.rotor_lp_range_settled_n[0] > 0.0 && m.rotor_lp_range_settled_n[1] < 15.0,

@@ -26,3 +26,32 @@ fn residuals_halve_with_the_step() {
         "e_z RMS ratio {rz} ({ez1:e} → {ez2:e})"
     );
 }
+
+/// The equivalent control converges in h like the states: halving the step moves τ_lp and u_lp
+/// by little (the old decimated low-pass moved by ≈ 1.2 N·m while the states moved by 1e-3).
+#[test]
+fn equivalent_control_converges_with_the_step() {
+    let run = |h: &str| {
+        let sc = common::scenario("xian2015", &[&format!("sim.step_s={h}")]);
+        common::run(&sc).0
+    };
+    let (a, b) = (run("1e-4"), run("5e-5"));
+    let t = a.get("t");
+    assert_eq!(t.len(), b.get("t").len());
+    let mut dev = [0.0f64; 4];
+    for (i, &ti) in t.iter().enumerate() {
+        if !(0.4..=19.6).contains(&ti) {
+            continue;
+        }
+        for (k, c) in ["tau1_lp", "tau2_lp", "tau3_lp", "u_lp"].iter().enumerate() {
+            dev[k] = dev[k].max((a.get(c)[i] - b.get(c)[i]).abs());
+        }
+    }
+    eprintln!(
+        "h = 1e-4 vs 5e-5: max |Δτ_lp| {:?} N·m, |Δu_lp| {} N",
+        &dev[..3],
+        dev[3]
+    );
+    assert!(dev[..3].iter().all(|d| *d < 0.01), "{dev:?}");
+    assert!(dev[3] < 0.03, "{dev:?}");
+}

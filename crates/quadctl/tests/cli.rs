@@ -469,8 +469,14 @@ fn compare_output_is_stable_in_shape() {
 
 #[test]
 fn check_prints_each_condition() {
+    // A violated condition exits 3 (documented), like `cargo fmt --check`; all holding exits 0.
     let o = quadctl(&["check", "xian2015-literal"]);
-    assert!(o.status.success());
+    assert_eq!(o.status.code(), Some(3), "{o:?}");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("(82) k1z"));
+    let ok = quadctl(&["check", "xian2015"]);
+    assert_eq!(ok.status.code(), Some(0), "{ok:?}");
+    let oks = String::from_utf8_lossy(&ok.stdout);
+    assert!(!oks.contains("worst case") && oks.contains("R17"), "{oks}");
     let s = String::from_utf8_lossy(&o.stdout);
     let line = s
         .lines()
