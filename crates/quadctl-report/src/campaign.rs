@@ -10,10 +10,13 @@ use std::sync::Arc;
 
 use plotters::prelude::*;
 use quadctl_sim::analysis::Metrics;
-use quadctl_sim::campaign::{RunRow, wilson};
+use quadctl_sim::campaign::{CampaignConfig, RunRow, wilson};
 
 use crate::report::md_to_html;
 use crate::{ReportError, io_err};
+
+/// The quadctl version written into the outputs (the workspace version).
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// Metrics a campaign summary lists quantiles of.
 pub const SUMMARY_METRICS: &[&str] = &[
@@ -27,37 +30,155 @@ pub const SUMMARY_METRICS: &[&str] = &[
     "tau_hf_power_window_nm2",
 ];
 
+/// `started`: false for a run whose initial state was rejected before t = 0 (outside the law's
+/// domain); such a run has no metrics.
+pub const STARTED: &str = "started";
+
+/// The type of a column of the run table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    UInt,
+    Float,
+    Bool,
+    /// Text; empty is none (null in Parquet).
+    Text,
+}
+
+/// The type of the column `name` (the one rule for writing and for reading `runs.csv` back).
+pub fn kind_of(name: &str) -> Kind {
+    match name {
+        "run" | "steps" => Kind::UInt,
+        "completed" | STARTED => Kind::Bool,
+        "outcome" | "failure" | "failure_guard" => Kind::Text,
+        _ => Kind::Float,
+    }
+}
+
+/// One typed column.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Column {
+    UInt(Vec<u64>),
+    Float(Vec<f64>),
+    Bool(Vec<bool>),
+    Text(Vec<String>),
+}
+
+impl Column {
+    fn empty(k: Kind) -> Self {
+        match k {
+            Kind::UInt => Column::UInt(Vec::new()),
+            Kind::Float => Column::Float(Vec::new()),
+            Kind::Bool => Column::Bool(Vec::new()),
+            Kind::Text => Column::Text(Vec::new()),
+        }
+    }
+
+    fn push(&mut self, c: Cell) {
+        match (self, c) {
+            (Column::UInt(v), Cell::UInt(x)) => v.push(x),
+            (Column::Float(v), Cell::Float(x)) => v.push(x),
+            (Column::Bool(v), Cell::Bool(x)) => v.push(x),
+            (Column::Text(v), Cell::Text(x)) => v.push(x),
+            (col, c) => unreachable!("cell {c:?} in a {col:?} column"),
+        }
+    }
+
+    /// Appends `other` (of the same kind).
+    fn extend(&mut self, other: Column) -> Result<(), String> {
+        match (self, other) {
+            (Column::UInt(a), Column::UInt(b)) => a.extend(b),
+            (Column::Float(a), Column::Float(b)) => a.extend(b),
+            (Column::Bool(a), Column::Bool(b)) => a.extend(b),
+            (Column::Text(a), Column::Text(b)) => a.extend(b),
+            _ => return Err("shards have columns of different types".into()),
+        }
+        Ok(())
+    }
+
+    /// The rows `order`, in that order.
+    fn pick(&self, order: &[usize]) -> Column {
+        fn p<T: Clone>(v: &[T], order: &[usize]) -> Vec<T> {
+            order.iter().map(|&i| v[i].clone()).collect()
+        }
+        match self {
+            Column::UInt(v) => Column::UInt(p(v, order)),
+            Column::Float(v) => Column::Float(p(v, order)),
+            Column::Bool(v) => Column::Bool(p(v, order)),
+            Column::Text(v) => Column::Text(p(v, order)),
+        }
+    }
+}
+
+/// One value of a row.
+#[derive(Clone, Debug, PartialEq)]
+enum Cell {
+    UInt(u64),
+    Float(f64),
+    Bool(bool),
+    Text(String),
+}
+
+impl Cell {
+    /// The value of a run that has none (a run rejected before it started).
+    fn missing(k: Kind) -> Self {
+        match k {
+            Kind::UInt => Cell::UInt(0),
+            Kind::Float => Cell::Float(f64::NAN),
+            Kind::Bool => Cell::Bool(false),
+            Kind::Text => Cell::Text(String::new()),
+        }
+    }
+
+    fn parse(k: Kind, s: &str) -> Option<Self> {
+        Some(match k {
+            Kind::UInt => Cell::UInt(s.parse().ok()?),
+            // Unparsable floats were always read as NaN (an empty cell is a missing value).
+            Kind::Float => Cell::Float(s.parse().unwrap_or(f64::NAN)),
+            Kind::Bool => Cell::Bool(s.parse().ok()?),
+            Kind::Text => Cell::Text(s.to_string()),
+        })
+    }
+}
+
 /// The runs of a campaign, column by column.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Table {
     pub run: Vec<u64>,
     pub outcome: Vec<String>,
+    /// The failure message, empty when none.
     pub failure: Vec<String>,
-    /// Numeric columns: `param.<key>` for sampled parameters, then metric columns.
+    /// The columns after `run, outcome, failure`: `param.<key>` for sampled parameters, `steps`,
+    /// the metric columns (alphabetical) and `started`, each name once.
     pub names: Vec<String>,
-    pub values: Vec<Vec<f64>>,
+    pub columns: Vec<Column>,
 }
 
-/// The numeric columns of a `Metrics` (arrays as `name[i]`, booleans as 0/1, null as NaN).
-fn metric_columns(m: &Metrics) -> Vec<(String, f64)> {
+/// Metric fields left out of the table: `failure` and `steps` are columns already, and the wall
+/// time is the one non-deterministic metric (the rows must not depend on threads or sharding).
+const NOT_METRIC_COLUMNS: &[&str] = &["failure", "steps", "integrate_seconds"];
+
+/// The metric columns of a `Metrics` (arrays as `name[i]`, typed by [`kind_of`]).
+fn metric_cells(m: &Metrics) -> Vec<(String, Cell)> {
     let v = serde_json::to_value(m).expect("metrics serialise");
     let mut out = Vec::new();
     for (k, x) in v.as_object().expect("an object") {
-        // Wall time is the one non-deterministic metric: it stays out of the run table, whose
-        // bytes must not depend on the thread count or the sharding.
-        if k == "integrate_seconds" {
+        if NOT_METRIC_COLUMNS.contains(&k.as_str()) {
             continue;
         }
-        match x {
-            serde_json::Value::Number(n) => out.push((k.clone(), n.as_f64().unwrap_or(f64::NAN))),
-            serde_json::Value::Null => out.push((k.clone(), f64::NAN)),
-            serde_json::Value::Bool(b) => out.push((k.clone(), f64::from(u8::from(*b)))),
-            serde_json::Value::Array(a) => {
+        let float = |x: &serde_json::Value| Cell::Float(x.as_f64().unwrap_or(f64::NAN));
+        match (kind_of(k), x) {
+            (_, serde_json::Value::Array(a)) => {
                 for (i, e) in a.iter().enumerate() {
-                    out.push((format!("{k}[{i}]"), e.as_f64().unwrap_or(f64::NAN)));
+                    out.push((format!("{k}[{i}]"), float(e)));
                 }
             }
-            _ => {}
+            (Kind::Bool, x) => out.push((k.clone(), Cell::Bool(x.as_bool().unwrap_or(false)))),
+            (Kind::Text, x) => out.push((
+                k.clone(),
+                Cell::Text(x.as_str().unwrap_or_default().to_string()),
+            )),
+            (Kind::UInt, x) => out.push((k.clone(), Cell::UInt(x.as_u64().unwrap_or(0)))),
+            (Kind::Float, x) => out.push((k.clone(), float(x))),
         }
     }
     out
@@ -65,7 +186,6 @@ fn metric_columns(m: &Metrics) -> Vec<(String, f64)> {
 
 impl Table {
     pub fn from_rows(rows: &[RunRow]) -> Self {
-        let template = metric_columns(&Metrics::default());
         let mut names: Vec<String> = Vec::new();
         for r in rows {
             for (k, _) in &r.params {
@@ -76,26 +196,33 @@ impl Table {
             }
         }
         names.push("steps".into());
-        names.extend(template.iter().map(|(k, _)| k.clone()));
-        let mut values = vec![Vec::with_capacity(rows.len()); names.len()];
+        names.extend(
+            metric_cells(&Metrics::default())
+                .into_iter()
+                .map(|(k, _)| k),
+        );
+        names.push(STARTED.into());
+        let mut columns: Vec<Column> = names.iter().map(|n| Column::empty(kind_of(n))).collect();
         for r in rows {
-            let mut row: BTreeMap<&str, f64> = BTreeMap::new();
-            let params: Vec<(String, f64)> = r
+            let mut row: BTreeMap<String, Cell> = r
                 .params
                 .iter()
-                .map(|(k, v)| (format!("param.{k}"), *v))
+                .map(|(k, v)| (format!("param.{k}"), Cell::Float(*v)))
                 .collect();
-            for (k, v) in &params {
-                row.insert(k.as_str(), *v);
+            row.insert("steps".into(), Cell::UInt(r.steps));
+            row.insert(STARTED.into(), Cell::Bool(r.metrics.is_some()));
+            match &r.metrics {
+                Some(m) => row.extend(metric_cells(m)),
+                // Rejected before t = 0: not completed, stopped by the guard of its outcome.
+                None => {
+                    row.insert("failure_guard".into(), Cell::Text(r.outcome.name()));
+                }
             }
-            let steps = r.steps as f64;
-            row.insert("steps", steps);
-            let metrics = r.metrics.as_ref().map(metric_columns).unwrap_or_default();
-            for (k, v) in &metrics {
-                row.insert(k.as_str(), *v);
-            }
-            for (col, name) in values.iter_mut().zip(&names) {
-                col.push(row.get(name.as_str()).copied().unwrap_or(f64::NAN));
+            for (col, name) in columns.iter_mut().zip(&names) {
+                col.push(
+                    row.remove(name.as_str())
+                        .unwrap_or_else(|| Cell::missing(kind_of(name))),
+                );
             }
         }
         Table {
@@ -106,7 +233,7 @@ impl Table {
                 .map(|r| r.failure.clone().unwrap_or_default())
                 .collect(),
             names,
-            values,
+            columns,
         }
     }
 
@@ -118,23 +245,64 @@ impl Table {
         self.run.is_empty()
     }
 
-    pub fn col(&self, name: &str) -> Option<&[f64]> {
+    fn column(&self, name: &str) -> Option<&Column> {
         self.names
             .iter()
             .position(|n| n == name)
-            .map(|i| self.values[i].as_slice())
+            .map(|i| &self.columns[i])
+    }
+
+    /// A float column.
+    pub fn col(&self, name: &str) -> Option<&[f64]> {
+        match self.column(name)? {
+            Column::Float(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// A boolean column.
+    pub fn bools(&self, name: &str) -> Option<&[bool]> {
+        match self.column(name)? {
+            Column::Bool(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// An unsigned integer column.
+    pub fn uints(&self, name: &str) -> Option<&[u64]> {
+        match self.column(name)? {
+            Column::UInt(v) => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The float columns, with their names.
+    fn floats(&self) -> impl Iterator<Item = (&String, &[f64])> {
+        self.names
+            .iter()
+            .zip(&self.columns)
+            .filter_map(|(n, c)| match c {
+                Column::Float(v) => Some((n, v.as_slice())),
+                _ => None,
+            })
+    }
+
+    /// Whether each run started (true for all when the column is absent).
+    pub fn started(&self) -> Vec<bool> {
+        self.bools(STARTED)
+            .map_or_else(|| vec![true; self.len()], <[bool]>::to_vec)
     }
 
     /// Reads `runs.csv` written by [`write`].
     pub fn read_csv(path: &Path) -> Result<Self, ReportError> {
-        let cerr = |source| ReportError::Csv {
+        let bad = |message: String| ReportError::Read {
             path: path.to_path_buf(),
-            source,
+            message,
         };
-        let mut r = csv::Reader::from_path(path).map_err(cerr)?;
+        let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
         let header: Vec<String> = r
             .headers()
-            .map_err(cerr)?
+            .map_err(|e| bad(e.to_string()))?
             .iter()
             .map(String::from)
             .collect();
@@ -143,38 +311,40 @@ impl Table {
             || header[1] != "outcome"
             || header[2] != "failure"
         {
-            return Err(ReportError::Io {
-                path: path.to_path_buf(),
-                source: std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    "not a quadctl campaign runs.csv (expected run,outcome,failure,…)",
-                ),
-            });
+            return Err(bad(
+                "not a quadctl campaign runs.csv (expected run,outcome,failure,…)".into(),
+            ));
         }
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(d) = header.iter().find(|h| !seen.insert(h.as_str())) {
+            return Err(bad(format!(
+                "column `{d}` appears twice (written by an older quadctl? run that campaign again)"
+            )));
+        }
+        let names = header[3..].to_vec();
         let mut t = Table {
-            names: header[3..].to_vec(),
-            values: vec![Vec::new(); header.len() - 3],
+            columns: names.iter().map(|n| Column::empty(kind_of(n))).collect(),
+            names,
             ..Default::default()
         };
-        for rec in r.records() {
-            let rec = rec.map_err(cerr)?;
-            let bad = || ReportError::Io {
-                path: path.to_path_buf(),
-                source: std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    format!("bad row {rec:?}"),
-                ),
-            };
-            t.run
-                .push(rec.get(0).and_then(|v| v.parse().ok()).ok_or_else(bad)?);
-            t.outcome.push(rec.get(1).unwrap_or("").to_string());
-            t.failure.push(rec.get(2).unwrap_or("").to_string());
-            for (j, col) in t.values.iter_mut().enumerate() {
-                col.push(
-                    rec.get(j + 3)
-                        .and_then(|v| v.parse().ok())
-                        .unwrap_or(f64::NAN),
-                );
+        for (row, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| bad(e.to_string()))?;
+            let cell = |j: usize| rec.get(j).unwrap_or("");
+            t.run.push(
+                cell(0)
+                    .parse()
+                    .map_err(|_| bad(format!("row {}: bad run index `{}`", row + 1, cell(0))))?,
+            );
+            t.outcome.push(cell(1).to_string());
+            t.failure.push(cell(2).to_string());
+            for (j, (col, name)) in t.columns.iter_mut().zip(&t.names).enumerate() {
+                let v = cell(j + 3);
+                col.push(Cell::parse(kind_of(name), v).ok_or_else(|| {
+                    bad(format!(
+                        "row {}: bad value `{v}` in column `{name}`",
+                        row + 1
+                    ))
+                })?);
             }
         }
         Ok(t)
@@ -191,8 +361,8 @@ impl Table {
             all.run.extend(p.run);
             all.outcome.extend(p.outcome);
             all.failure.extend(p.failure);
-            for (a, b) in all.values.iter_mut().zip(p.values) {
-                a.extend(b);
+            for (a, b) in all.columns.iter_mut().zip(p.columns) {
+                a.extend(b)?;
             }
         }
         let mut order: Vec<usize> = (0..all.len()).collect();
@@ -205,15 +375,73 @@ impl Table {
             run: order.iter().map(|&i| all.run[i]).collect(),
             outcome: pick(&all.outcome),
             failure: pick(&all.failure),
-            values: all
-                .values
-                .iter()
-                .map(|c| order.iter().map(|&i| c[i]).collect())
-                .collect(),
+            columns: all.columns.iter().map(|c| c.pick(&order)).collect(),
             names: all.names,
         })
     }
 }
+
+/// The unit of a column (SI; angles in deg where the name says so), `None` for dimensionless
+/// values, counts, flags and text.
+pub fn unit_of(name: &str) -> Option<&'static str> {
+    if let Some(key) = name.strip_prefix("param.") {
+        // A sampled key: the unit its last suffixed segment names (`plant.inertia_kg_m2[0]`,
+        // `disturbance.torque_nm[1].amplitude`).
+        return key.rsplit('.').find_map(|seg| {
+            let seg = seg.split('[').next().unwrap_or(seg);
+            [
+                ("_kg_m2", "kg·m²"),
+                ("_kg", "kg"),
+                ("_nm", "N·m"),
+                ("_n", "N"),
+                ("_deg_s", "deg/s"),
+                ("_deg", "deg"),
+                ("_rad_s", "rad/s"),
+                ("_rad", "rad"),
+                ("_hz", "Hz"),
+                ("_m", "m"),
+                ("_s", "s"),
+            ]
+            .into_iter()
+            .find(|(suffix, _)| seg.ends_with(suffix))
+            .map(|(_, u)| u)
+        });
+    }
+    let base = name.split('[').next().unwrap_or(name);
+    Some(match base {
+        "t_end_s"
+        | "omega_after_s"
+        | "settle_after_s"
+        | "window_s"
+        | "time_below_ground_s"
+        | "time_negative_thrust_s"
+        | "time_saturated_s" => "s",
+        b if b.starts_with("t_settle_") => "s",
+        "ez_max_abs_window_m" | "ez_mean_window_m" | "ez_rms_window_m" | "xy_drift_max_m" => "m",
+        "omega_max_abs_after_deg_s" | "omega_max_abs_deg_s" => "deg/s",
+        "rotor_lp_range_n"
+        | "rotor_lp_range_settled_n"
+        | "rotor_range_n"
+        | "rotor_range_settled_n"
+        | "u_lp_range_settled_n"
+        | "u_range_settled_n" => "N",
+        "tau_lp_max_abs_settled_nm"
+        | "tau_max_abs_settled_nm"
+        | "nhat_max_abs"
+        | "nhat_max_abs_window" => "N·m",
+        "tau_hf_power_window_nm2" => "(N·m)²",
+        "tau_energy_nm2_s" => "(N·m)²·s",
+        "u_hf_power_window_n2" => "N²",
+        "u_energy_n2_s" => "N²·s",
+        "tv_tau_per_s_window" => "N·m/s",
+        "tv_u_per_s_window" => "N/s",
+        "switch_rate_hz_window" => "Hz",
+        _ => return None,
+    })
+}
+
+/// Float columns that carry no unit on purpose (the quaternion error is dimensionless).
+pub const DIMENSIONLESS: &[&str] = &["ev_norm_max_window", "ev_norm_rms_window"];
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
@@ -232,6 +460,7 @@ pub struct Summary {
     pub runs_done: usize,
     pub interrupted: bool,
     pub tracked: usize,
+    /// `tracked / runs_done`: runs rejected before t = 0 count as failures here.
     pub success_rate: f64,
     pub success_ci95: [f64; 2],
     pub outcomes: BTreeMap<String, usize>,
@@ -243,30 +472,56 @@ pub struct Summary {
     /// How the runs were executed (`batch`, `scalar`; empty for merged shards). The rows do not
     /// depend on it, only the throughput does.
     pub engine: String,
+    /// Runs whose initial state the law accepted (they flew) and runs rejected before t = 0
+    /// (outside the law's domain, e.g. `tilt_singular`); they add up to `runs_done`.
+    pub runs_started: usize,
+    pub runs_rejected: usize,
+    /// `runs_started / runs_done`, with its Wilson 95 % interval.
+    pub start_rate: f64,
+    pub start_ci95: [f64; 2],
+    /// `tracked / runs_started`: the success rate among the runs that flew.
+    pub success_rate_started: f64,
+    pub success_ci95_started: [f64; 2],
+    /// `outcomes` split into the runs that flew and those rejected before t = 0.
+    pub outcomes_started: BTreeMap<String, usize>,
+    pub outcomes_rejected: BTreeMap<String, usize>,
+    pub quadctl_version: String,
+    pub seed: u64,
+    /// The base scenario (preset name or file) of the campaign.
+    pub base: String,
 }
 
 pub fn summarise(
     t: &Table,
-    name: &str,
+    cfg: &CampaignConfig,
     runs_planned: u64,
     interrupted: bool,
     wall_seconds: f64,
 ) -> Summary {
     let tracked = t.outcome.iter().filter(|o| *o == "tracked").count();
     let (p, lo, hi) = wilson(tracked as u64, t.len() as u64);
-    let mut outcomes = BTreeMap::new();
-    for o in &t.outcome {
+    let started = t.started();
+    let runs_started = started.iter().filter(|s| **s).count();
+    let (ps, ps_lo, ps_hi) = wilson(runs_started as u64, t.len() as u64);
+    let (pf, pf_lo, pf_hi) = wilson(tracked as u64, runs_started as u64);
+    let (mut outcomes, mut outcomes_started, mut outcomes_rejected) =
+        (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
+    for (o, s) in t.outcome.iter().zip(&started) {
         *outcomes.entry(o.clone()).or_insert(0) += 1;
+        let split = if *s {
+            &mut outcomes_started
+        } else {
+            &mut outcomes_rejected
+        };
+        *split.entry(o.clone()).or_insert(0) += 1;
     }
     let mut quantiles = BTreeMap::new();
     for m in SUMMARY_METRICS {
         // Array metrics are summarised by their largest element.
         let cols: Vec<&[f64]> = t
-            .names
-            .iter()
-            .zip(&t.values)
+            .floats()
             .filter(|(n, _)| *n == m || n.strip_prefix(*m).is_some_and(|r| r.starts_with('[')))
-            .map(|(_, v)| v.as_slice())
+            .map(|(_, v)| v)
             .collect();
         if cols.is_empty() {
             continue;
@@ -281,11 +536,11 @@ pub fn summarise(
             [0.05, 0.25, 0.5, 0.75, 0.95].map(|q| quantile(&v, q)),
         );
     }
-    let steps: f64 = t
-        .col("steps")
-        .map_or(0.0, |c| c.iter().filter(|v| v.is_finite()).sum());
+    let steps = t
+        .uints("steps")
+        .map_or(0.0, |c| c.iter().sum::<u64>() as f64);
     Summary {
-        campaign: name.into(),
+        campaign: cfg.name.clone(),
         runs_planned,
         runs_done: t.len(),
         interrupted,
@@ -302,7 +557,47 @@ pub fn summarise(
             f64::NAN
         },
         engine: String::new(),
+        runs_started,
+        runs_rejected: t.len() - runs_started,
+        start_rate: ps,
+        start_ci95: [ps_lo, ps_hi],
+        success_rate_started: pf,
+        success_ci95_started: [pf_lo, pf_hi],
+        outcomes_started,
+        outcomes_rejected,
+        quadctl_version: VERSION.into(),
+        seed: cfg.seed,
+        base: cfg.base.clone(),
     }
+}
+
+impl Summary {
+    /// The rates for a terminal line: `tracked P % [lo, hi] of all; S of N started (P % [lo, hi]),
+    /// of those tracked P % [lo, hi]`.
+    pub fn rates_line(&self) -> String {
+        let pc = |x: f64| 100.0 * x;
+        format!(
+            "tracked {:.1} % [{:.1}, {:.1}] (95 %) of all; {} of {} started ({:.1} % [{:.1}, {:.1}]), of those tracked {:.1} % [{:.1}, {:.1}]",
+            pc(self.success_rate),
+            pc(self.success_ci95[0]),
+            pc(self.success_ci95[1]),
+            self.runs_started,
+            self.runs_done,
+            pc(self.start_rate),
+            pc(self.start_ci95[0]),
+            pc(self.start_ci95[1]),
+            pc(self.success_rate_started),
+            pc(self.success_ci95_started[0]),
+            pc(self.success_ci95_started[1]),
+        )
+    }
+}
+
+/// The header of `runs.csv` (and the column order of `runs.parquet`).
+fn header(t: &Table) -> Vec<String> {
+    let mut h = vec!["run".to_string(), "outcome".into(), "failure".into()];
+    h.extend(t.names.iter().cloned());
+    h
 }
 
 fn write_csv(path: &Path, t: &Table) -> Result<(), ReportError> {
@@ -311,53 +606,118 @@ fn write_csv(path: &Path, t: &Table) -> Result<(), ReportError> {
         source,
     };
     let mut w = csv::Writer::from_path(path).map_err(cerr)?;
-    let mut header = vec!["run".to_string(), "outcome".into(), "failure".into()];
-    header.extend(t.names.iter().cloned());
-    w.write_record(&header).map_err(cerr)?;
+    w.write_record(header(t)).map_err(cerr)?;
     let mut buf = ryu::Buffer::new();
     for i in 0..t.len() {
         w.write_field(t.run[i].to_string()).map_err(cerr)?;
         w.write_field(&t.outcome[i]).map_err(cerr)?;
         w.write_field(&t.failure[i]).map_err(cerr)?;
-        for c in &t.values {
-            w.write_field(buf.format(c[i])).map_err(cerr)?;
+        for c in &t.columns {
+            match c {
+                Column::UInt(v) => w.write_field(v[i].to_string()),
+                Column::Float(v) => w.write_field(buf.format(v[i])),
+                Column::Bool(v) => w.write_field(if v[i] { "true" } else { "false" }),
+                Column::Text(v) => w.write_field(&v[i]),
+            }
+            .map_err(cerr)?;
         }
         w.write_record(std::iter::empty::<&[u8]>()).map_err(cerr)?;
     }
     w.flush().map_err(io_err(path))
 }
 
-fn write_parquet(path: &Path, t: &Table) -> Result<(), ReportError> {
-    use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
+/// Key-value metadata of `runs.parquet`: `quadctl.version`, `quadctl.campaign`, `quadctl.seed`,
+/// `quadctl.base`, `quadctl.runs_planned` and `quadctl.units` (a JSON object column → unit, also
+/// each field's `unit`; the columns it leaves out are dimensionless, counts, flags or text).
+pub fn parquet_metadata(t: &Table, s: &Summary) -> Vec<(String, String)> {
+    let units: serde_json::Map<String, serde_json::Value> = t
+        .names
+        .iter()
+        .filter_map(|n| unit_of(n).map(|u| (n.clone(), u.into())))
+        .collect();
+    vec![
+        ("quadctl.version".into(), s.quadctl_version.clone()),
+        ("quadctl.campaign".into(), s.campaign.clone()),
+        ("quadctl.seed".into(), s.seed.to_string()),
+        ("quadctl.base".into(), s.base.clone()),
+        ("quadctl.runs_planned".into(), s.runs_planned.to_string()),
+        (
+            "quadctl.units".into(),
+            serde_json::Value::Object(units).to_string(),
+        ),
+    ]
+}
+
+fn write_parquet(path: &Path, t: &Table, s: &Summary) -> Result<(), ReportError> {
+    use arrow_array::{
+        ArrayRef, BooleanArray, Float64Array, RecordBatch, StringArray, UInt64Array,
+    };
     use arrow_schema::{DataType, Field, Schema};
+    use parquet::basic::Compression;
+    use parquet::file::metadata::KeyValue;
+    use parquet::file::properties::WriterProperties;
     let perr = |e: String| ReportError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     };
+    // Text columns: null where there is none.
+    let text = |v: &[String]| {
+        Arc::new(StringArray::from_iter(
+            v.iter().map(|s| (!s.is_empty()).then_some(s.as_str())),
+        )) as ArrayRef
+    };
     let mut fields = vec![
         Field::new("run", DataType::UInt64, false),
         Field::new("outcome", DataType::Utf8, false),
-        Field::new("failure", DataType::Utf8, false),
+        Field::new("failure", DataType::Utf8, true),
     ];
-    fields.extend(
-        t.names
-            .iter()
-            .map(|n| Field::new(n, DataType::Float64, true)),
-    );
     let mut cols: Vec<ArrayRef> = vec![
         Arc::new(UInt64Array::from(t.run.clone())),
         Arc::new(StringArray::from(t.outcome.clone())),
-        Arc::new(StringArray::from(t.failure.clone())),
+        text(&t.failure),
     ];
-    cols.extend(
-        t.values
-            .iter()
-            .map(|c| Arc::new(Float64Array::from(c.clone())) as ArrayRef),
-    );
-    let schema = Arc::new(Schema::new(fields));
+    for (n, c) in t.names.iter().zip(&t.columns) {
+        let (ty, nullable, a): (DataType, bool, ArrayRef) = match c {
+            Column::UInt(v) => (
+                DataType::UInt64,
+                false,
+                Arc::new(UInt64Array::from(v.clone())),
+            ),
+            Column::Float(v) => (
+                DataType::Float64,
+                true,
+                Arc::new(Float64Array::from(v.clone())),
+            ),
+            Column::Bool(v) => (
+                DataType::Boolean,
+                false,
+                Arc::new(BooleanArray::from(v.clone())),
+            ),
+            Column::Text(v) => (DataType::Utf8, true, text(v)),
+        };
+        let mut f = Field::new(n, ty, nullable);
+        if let Some(u) = unit_of(n) {
+            f = f.with_metadata([("unit", u)]);
+        }
+        fields.push(f);
+        cols.push(a);
+    }
+    // The metadata goes into the Parquet footer and into the Arrow schema (which pyarrow and
+    // polars show as the schema's metadata).
+    let meta = parquet_metadata(t, s);
+    let schema = Arc::new(Schema::new_with_metadata(
+        fields,
+        meta.iter().cloned().collect::<arrow_schema::Metadata>(),
+    ));
     let batch = RecordBatch::try_new(schema.clone(), cols).map_err(|e| perr(e.to_string()))?;
+    let props = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .set_key_value_metadata(Some(
+            meta.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
+        ))
+        .build();
     let file = fs::File::create(path).map_err(io_err(path))?;
-    let mut w = parquet::arrow::ArrowWriter::try_new(file, schema, None)
+    let mut w = parquet::arrow::ArrowWriter::try_new(file, schema, Some(props))
         .map_err(|e| perr(e.to_string()))?;
     w.write(&batch).map_err(|e| perr(e.to_string()))?;
     w.close().map_err(|e| perr(e.to_string()))?;
@@ -496,19 +856,46 @@ fn histogram(v: &[f64], bins: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The report lines on the runs that started and those rejected before t = 0.
+fn started_lines(s: &Summary) -> String {
+    let rejected: Vec<String> = s
+        .outcomes_rejected
+        .iter()
+        .map(|(k, v)| format!("`{k}` {v}"))
+        .collect();
+    format!(
+        "- started: {} of {} — **{:.1} %** could start (95 % {:.1} … {:.1} %); rejected before t = 0 (initial state outside the law's domain): {}{}\n- among the {} runs that flew: success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n",
+        s.runs_started,
+        s.runs_done,
+        100.0 * s.start_rate,
+        100.0 * s.start_ci95[0],
+        100.0 * s.start_ci95[1],
+        s.runs_rejected,
+        if rejected.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", rejected.join(", "))
+        },
+        s.runs_started,
+        100.0 * s.success_rate_started,
+        100.0 * s.success_ci95_started[0],
+        100.0 * s.success_ci95_started[1],
+    )
+}
+
 /// Writes runs.csv, runs.parquet, summary.json, plots and campaign.md/html into `dir`; returns the
 /// markdown.
 pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> {
     fs::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
     write_csv(&dir.join("runs.csv"), t)?;
-    write_parquet(&dir.join("runs.parquet"), t)?;
+    write_parquet(&dir.join("runs.parquet"), t, s)?;
     let p = dir.join("summary.json");
     fs::write(&p, serde_json::to_string_pretty(s).expect("json") + "\n").map_err(io_err(&p))?;
 
     let mut md = format!("# Campaign `{}`\n\n", s.campaign);
     let _ = writeln!(
         md,
-        "- runs: {} of {} planned{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
+        "- runs: {} of {} planned{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %) over all runs\n{}- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
         s.runs_done,
         s.runs_planned,
         if s.interrupted {
@@ -520,6 +907,7 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         100.0 * s.success_rate,
         100.0 * s.success_ci95[0],
         100.0 * s.success_ci95[1],
+        started_lines(s),
         s.drone_steps,
         s.wall_seconds,
         s.drone_steps_per_second,
@@ -529,9 +917,10 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
             format!(" ({} engine)", s.engine)
         }
     );
-    md.push_str("| outcome | runs |\n|---|---|\n");
+    md.push_str("| outcome | runs | of which rejected before t = 0 |\n|---|---|---|\n");
     for (k, v) in &s.outcomes {
-        let _ = writeln!(md, "| `{k}` | {v} |");
+        let r = s.outcomes_rejected.get(k).copied().unwrap_or(0);
+        let _ = writeln!(md, "| `{k}` | {v} | {r} |");
     }
     md.push_str("\n| metric | p5 | p25 | p50 | p75 | p95 |\n|---|---|---|---|---|---|\n");
     for (k, q) in &s.quantiles {
@@ -584,12 +973,7 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         }
     }
     let ev = t.col("ev_norm_rms_window").map(log10);
-    for (name, col) in t
-        .names
-        .iter()
-        .zip(&t.values)
-        .filter(|(n, _)| n.starts_with("param."))
-    {
+    for (name, col) in t.floats().filter(|(n, _)| n.starts_with("param.")) {
         if let Some(ev) = &ev {
             let pts: Vec<(f64, f64)> = col.iter().copied().zip(ev.iter().copied()).collect();
             let stem = format!(

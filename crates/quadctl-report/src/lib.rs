@@ -24,6 +24,8 @@ pub enum ReportError {
     },
     #[error("cannot write CSV {path}: {source}")]
     Csv { path: PathBuf, source: csv::Error },
+    #[error("cannot read {path}: {message}")]
+    Read { path: PathBuf, message: String },
     #[error("cannot draw figure {path}: {message}")]
     Plot { path: PathBuf, message: String },
 }

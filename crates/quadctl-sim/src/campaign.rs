@@ -425,8 +425,9 @@ pub fn classify(c: &OutcomeConfig, m: &Metrics) -> Outcome {
     }
 }
 
-/// The guard an invalid initial state trips (validation names `initial.q`), or `None`.
-fn initial_guard(e: &ConfigError) -> Option<&'static str> {
+/// The guard an invalid initial state trips (validation names `initial.q`), or `None`: the outcome
+/// of a run rejected before t = 0.
+pub fn initial_guard(e: &ConfigError) -> Option<&'static str> {
     match e {
         ConfigError::Invalid { field, reason, .. } if field == "initial.q" => {
             Some(if reason.contains("tilt") {
@@ -439,6 +440,33 @@ fn initial_guard(e: &ConfigError) -> Option<&'static str> {
         }
         _ => None,
     }
+}
+
+/// Run `index` of a campaign as the campaign draws it: its draw and its scenario (not yet built;
+/// [`initial_guard`] of the build error tells a run rejected before t = 0).
+pub fn scenario_of(
+    c: &CampaignConfig,
+    base_text: &str,
+    index: u64,
+) -> Result<(Draw, Scenario), ConfigError> {
+    if index >= c.runs {
+        return Err(ConfigError::invalid(
+            "--run",
+            index,
+            format!(
+                "out of range: campaign `{}` has runs 0 … {}",
+                c.name,
+                c.runs - 1
+            ),
+        ));
+    }
+    let base_table: toml::Table = base_text
+        .parse()
+        .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
+    let q_d0 = Scenario::from_toml(base_text)?.reference.attitude.q_d0();
+    let d = sample(c, &base_table, &q_d0, index)?;
+    let sc = Scenario::from_table_with(base_table, &d.set)?;
+    Ok((d, sc))
 }
 
 /// Progress hooks for the caller (a progress bar, a Ctrl-C flag).

@@ -86,6 +86,102 @@ enum CampaignAction {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run one run of a campaign again, in full (the outputs of `quadctl run`).
+    Replay {
+        /// A campaign (or shard, or merged) output directory.
+        dir: PathBuf,
+        /// The run index (column `run` of runs.csv).
+        #[arg(long = "run", value_name = "I")]
+        run: u64,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
+}
+
+/// The campaign configuration and base scenario stored in a campaign output directory.
+fn stored_campaign(d: &Path) -> Result<(quadctl_sim::campaign::CampaignConfig, Option<String>)> {
+    let p = d.join("campaign.toml");
+    let text = std::fs::read_to_string(&p).with_context(|| {
+        format!(
+            "`{}` is not a campaign output (no campaign.toml)",
+            d.display()
+        )
+    })?;
+    let c = quadctl_sim::campaign::CampaignConfig::from_toml(&text)
+        .with_context(|| format!("in {}", p.display()))?;
+    Ok((c, std::fs::read_to_string(d.join("base.toml")).ok()))
+}
+
+/// `quadctl campaign replay`: run `index` drawn exactly as the campaign drew it, written like
+/// `quadctl run`.
+fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> Result<ExitCode> {
+    use quadctl_sim::campaign;
+    let (cfg, base) = stored_campaign(dir)?;
+    // Campaigns store the resolved base (base.toml); a preset base can be resolved again.
+    let base = match base {
+        Some(b) => b,
+        None => cfg.base_text(|_| {
+            Err(quadctl_sim::ConfigError::Parse(format!(
+                "`{}` has no base.toml and its base `{}` is not a preset",
+                dir.display(),
+                cfg.base
+            )))
+        })?,
+    };
+    let (_, sc) = campaign::scenario_of(&cfg, &base, index)
+        .with_context(|| format!("campaign `{}` in `{}`", cfg.name, dir.display()))?;
+    if let Err(e) = sc.build() {
+        let Some(guard) = campaign::initial_guard(&e) else {
+            return Err(e).with_context(|| format!("run {index} of campaign `{}`", cfg.name));
+        };
+        std::fs::create_dir_all(out)
+            .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+        output::write_resolved(&out.join("resolved.toml"), &sc, VERSION)?;
+        eprintln!(
+            "error: run {index} of campaign `{}` was rejected before t = 0 (outcome `{guard}`): {e}; its configuration is in {}",
+            cfg.name,
+            out.join("resolved.toml").display()
+        );
+        return Ok(ExitCode::from(2));
+    }
+    let start = Instant::now();
+    let r = execute(&sc, out, with_figures, "")?;
+    println!(
+        "run {index} of campaign `{}`: outcome `{}`",
+        cfg.name,
+        campaign::classify(&cfg.outcome, &r.metrics).name()
+    );
+    finish_run(&sc.name, &r.metrics, start, out)
+}
+
+/// The terminal line of `quadctl run` (and replay); exit 2 when a guard stopped the run.
+fn finish_run(
+    name: &str,
+    m: &quadctl_sim::analysis::Metrics,
+    start: Instant,
+    out: &Path,
+) -> Result<ExitCode> {
+    println!(
+        "{}: {} RK4 steps integrated in {:.3} s ({:.0} ns/step); total {:.3} s; outputs in {}",
+        name,
+        m.steps,
+        m.integrate_seconds,
+        1e9 * m.integrate_seconds / m.steps.max(1) as f64,
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    if let Some(f) = &m.failure {
+        eprintln!(
+            "error: run stopped {f}; data up to the failure written to {}",
+            out.display()
+        );
+        return Ok(ExitCode::from(2));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -93,22 +189,25 @@ static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(
 fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
     use quadctl_sim::campaign::{self, CampaignConfig};
     use std::io::IsTerminal;
+    if let Some(CampaignAction::Replay {
+        dir,
+        run,
+        out,
+        no_figures,
+    }) = a.action
+    {
+        return replay(&dir, run, &out, !no_figures);
+    }
     if let Some(CampaignAction::Merge { dirs, out }) = a.action {
         let start = Instant::now();
         let mut cfg: Option<CampaignConfig> = None;
+        let mut base: Option<Option<String>> = None;
         let mut parts = Vec::new();
         let mut wall = 0.0;
         for d in &dirs {
-            let text = std::fs::read_to_string(d.join("campaign.toml")).with_context(|| {
-                format!(
-                    "`{}` is not a campaign output (no campaign.toml)",
-                    d.display()
-                )
-            })?;
-            let c = CampaignConfig::from_toml(&text)
-                .with_context(|| format!("in {}", d.join("campaign.toml").display()))?;
+            let (c, b) = stored_campaign(d)?;
             if let Some(prev) = &cfg
-                && *prev != c
+                && (*prev != c || base.as_ref() != Some(&b))
             {
                 bail!(
                     "`{}` belongs to another campaign than `{}`",
@@ -117,6 +216,7 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
                 );
             }
             cfg = Some(c);
+            base = Some(b);
             parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
             let s: serde_json::Value = serde_json::from_str(
                 &std::fs::read_to_string(d.join("summary.json")).unwrap_or_default(),
@@ -133,22 +233,32 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
             .with_context(|| format!("cannot create `{}`", out.display()))?;
         std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
             .with_context(|| format!("cannot write into `{}`", out.display()))?;
+        if let Some(Some(b)) = &base {
+            // What `campaign replay` needs besides campaign.toml.
+            std::fs::write(out.join("base.toml"), b)
+                .with_context(|| format!("cannot write into `{}`", out.display()))?;
+        }
         let summary = report_campaign::summarise(
             &table,
-            &cfg.name,
+            &cfg,
             cfg.runs,
             (table.len() as u64) < cfg.runs,
             wall,
         );
         report_campaign::write(&out, &table, &summary)?;
         println!(
-            "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
+            "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
             dirs.len(),
             table.len(),
             cfg.runs,
             100.0 * summary.success_rate,
             100.0 * summary.success_ci95[0],
             100.0 * summary.success_ci95[1],
+            summary.runs_started,
+            summary.runs_rejected,
+            100.0 * summary.success_rate_started,
+            100.0 * summary.success_ci95_started[0],
+            100.0 * summary.success_ci95_started[1],
             start.elapsed().as_secs_f64(),
             out.display()
         );
@@ -234,11 +344,11 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
     std::fs::write(out.join("base.toml"), &base_text)
         .with_context(|| format!("cannot write into `{}`", out.display()))?;
     let table = report_campaign::Table::from_rows(&rows);
-    let mut summary = report_campaign::summarise(&table, &cfg.name, planned, interrupted, wall);
+    let mut summary = report_campaign::summarise(&table, &cfg, planned, interrupted, wall);
     summary.engine = quadctl_sim::analysis::Engine::from(a.engine).name().into();
     report_campaign::write(&out, &table, &summary)?;
     println!(
-        "{}: {} runs{} ({}) on {} threads in {:.2} s — tracked {:.1} % [{:.1}, {:.1}] (95 %); {:.3e} drone-steps/s ({} engine); outputs in {}",
+        "{}: {} runs{} ({}) on {} threads in {:.2} s — {}; {:.3e} drone-steps/s ({} engine); outputs in {}",
         cfg.name,
         rows.len(),
         if interrupted { " (interrupted)" } else { "" },
@@ -248,9 +358,7 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         )),
         pool.current_num_threads(),
         wall,
-        100.0 * summary.success_rate,
-        100.0 * summary.success_ci95[0],
-        100.0 * summary.success_ci95[1],
+        summary.rates_line(),
         summary.drone_steps_per_second,
         summary.engine,
         out.display()
@@ -351,7 +459,8 @@ enum Cmd {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// Seeded Monte-Carlo campaign (a campaign file or preset), or `campaign merge` of shards.
+    /// Seeded Monte-Carlo campaign (a campaign file or preset), `campaign merge` of shards, or
+    /// `campaign replay` of one run.
     Campaign(CampaignArgs),
     /// List the embedded presets.
     Presets,
@@ -514,24 +623,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let start = Instant::now();
             let sc = load(&scenario, &set)?;
             let r = execute(&sc, &out, !no_figures, "")?;
-            let m = &r.metrics;
-            println!(
-                "{}: {} RK4 steps integrated in {:.3} s ({:.0} ns/step); total {:.3} s; outputs in {}",
-                sc.name,
-                m.steps,
-                m.integrate_seconds,
-                1e9 * m.integrate_seconds / m.steps.max(1) as f64,
-                start.elapsed().as_secs_f64(),
-                out.display()
-            );
-            if let Some(f) = &m.failure {
-                eprintln!(
-                    "error: run stopped {f}; data up to the failure written to {}",
-                    out.display()
-                );
-                return Ok(ExitCode::from(2));
-            }
-            Ok(ExitCode::SUCCESS)
+            finish_run(&sc.name, &r.metrics, start, &out)
         }
         Cmd::Reproduce {
             out,
