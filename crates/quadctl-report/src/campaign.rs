@@ -686,7 +686,10 @@ fn write_parquet(path: &Path, t: &Table, s: &Summary) -> Result<(), ReportError>
             Column::Float(v) => (
                 DataType::Float64,
                 true,
-                Arc::new(Float64Array::from(v.clone())),
+                // One NaN bit pattern, so that a merge (through runs.csv) writes the same bytes.
+                Arc::new(Float64Array::from_iter_values(
+                    v.iter().map(|x| if x.is_nan() { f64::NAN } else { *x }),
+                )),
             ),
             Column::Bool(v) => (
                 DataType::Boolean,

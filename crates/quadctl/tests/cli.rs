@@ -549,6 +549,14 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
         bytes(&merged, "runs.csv"),
         "shards merged differ from one run"
     );
+    assert_eq!(
+        bytes(&one, "runs.parquet"),
+        bytes(&merged, "runs.parquet"),
+        "merged runs.parquet differs"
+    );
+    // The merged directory replays any run (merge carries campaign.toml and base.toml).
+    assert_eq!(bytes(&one, "base.toml"), bytes(&merged, "base.toml"));
+    replay_matches(&merged, 7, &d.join("replay-7"), false);
     let csv = String::from_utf8(bytes(&one, "runs.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
@@ -721,4 +729,228 @@ fn ctrl_c_writes_what_is_done() {
             .unwrap()
             .contains("\"interrupted\": true")
     );
+}
+
+/// The rows of a runs.csv as `column → value` maps.
+fn runs_csv(dir: &std::path::Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(dir.join("runs.csv")).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            h.iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The number at top-level `key` of a JSON file, parsed exactly (serde_json's default float
+/// parser may be one ulp off); NaN for null.
+fn json_f64(path: &std::path::Path, key: &str) -> f64 {
+    let text = std::fs::read_to_string(path).unwrap();
+    let pat = format!("\n  \"{key}\": ");
+    let at = text
+        .find(&pat)
+        .unwrap_or_else(|| panic!("no {key} in {}", path.display()));
+    let v = text[at + pat.len()..]
+        .split([',', '\n'])
+        .next()
+        .unwrap()
+        .trim();
+    if v == "null" {
+        f64::NAN
+    } else {
+        v.parse().unwrap()
+    }
+}
+
+/// Replays run `i` of the campaign in `dir` and checks it is that row of runs.csv: the outcome
+/// and the metrics, bit for bit.
+fn replay_matches(dir: &std::path::Path, i: usize, out: &std::path::Path, figures: bool) {
+    let mut args = vec![
+        "campaign",
+        "replay",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--run",
+    ];
+    let n = i.to_string();
+    args.push(&n);
+    if !figures {
+        args.push("--no-figures");
+    }
+    let o = quadctl(&args);
+    let row = runs_csv(dir)
+        .into_iter()
+        .find(|r| r["run"] == n)
+        .expect("the run is in runs.csv");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        o.status.code(),
+        Some(if row["failure"].is_empty() { 0 } else { 2 }),
+        "run {i}: {err}"
+    );
+    assert!(
+        stdout.contains(&format!("outcome `{}`", row["outcome"])),
+        "run {i}: {stdout} vs outcome {}",
+        row["outcome"]
+    );
+    let m = json(&out.join("summary.json"));
+    for k in [
+        "ev_norm_rms_window",
+        "ez_rms_window_m",
+        "t_end_s",
+        "time_saturated_s",
+        "tau_energy_nm2_s",
+    ] {
+        let csv: f64 = row[k].parse().unwrap();
+        let replay = json_f64(&out.join("summary.json"), k);
+        assert!(
+            csv.to_bits() == replay.to_bits() || (csv.is_nan() && replay.is_nan()),
+            "run {i}, {k}: campaign {csv:e}, replay {replay:e}"
+        );
+    }
+    assert_eq!(m["steps"].to_string(), row["steps"], "run {i}: steps");
+    assert_eq!(m["completed"].to_string(), row["completed"], "run {i}");
+    assert_eq!(
+        m["failure"].as_str().unwrap_or(""),
+        row["failure"],
+        "run {i}: failure"
+    );
+    assert!(out.join("timeseries.csv").exists() && out.join("resolved.toml").exists());
+    assert_eq!(out.join("figures/fig6_controls.png").exists(), figures);
+}
+
+#[test]
+fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
+    let d = tmp("roa");
+    let dir = d.join("roa");
+    let o = quadctl(&[
+        "campaign",
+        "roa-attitude",
+        "--runs",
+        "100",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = runs_csv(&dir);
+    let started = rows.iter().filter(|r| r["started"] == "true").count();
+    let rejected = rows.iter().filter(|r| r["started"] == "false").count();
+    let tracked = rows.iter().filter(|r| r["outcome"] == "tracked").count();
+    assert!(rejected > 0 && started > tracked, "{rejected} rejected");
+    // A rejected run never flew: no steps, not completed, the guard's name and message.
+    for r in rows.iter().filter(|r| r["started"] == "false") {
+        assert!(r["steps"] == "0" && r["completed"] == "false", "{r:?}");
+        assert_eq!(r["failure_guard"], r["outcome"]);
+        assert!(r["failure"].contains("initial"), "{r:?}");
+    }
+    let s = json(&dir.join("summary.json"));
+    let n = |k: &str| s[k].as_u64().unwrap() as usize;
+    assert_eq!(n("runs_started"), started);
+    assert_eq!(n("runs_rejected"), rejected);
+    assert_eq!(n("runs_started") + n("runs_rejected"), n("runs_done"));
+    assert_eq!(n("tracked"), tracked);
+    let rate = |k: &str| json_f64(&dir.join("summary.json"), k);
+    assert_eq!(rate("success_rate"), tracked as f64 / 100.0);
+    assert_eq!(
+        rate("success_rate_started"),
+        tracked as f64 / started as f64
+    );
+    assert_eq!(rate("start_rate"), started as f64 / 100.0);
+    let ci = &s["success_ci95_started"];
+    let r = tracked as f64 / started as f64;
+    assert!(ci[0].as_f64().unwrap() < r && r < ci[1].as_f64().unwrap());
+    let rejected_by_outcome: u64 = s["outcomes_rejected"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(rejected_by_outcome as usize, rejected);
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        line.contains(&format!("{started} of 100 started")) && line.contains("of those tracked"),
+        "{line}"
+    );
+    let md = std::fs::read_to_string(dir.join("campaign.md")).unwrap();
+    assert!(md.contains("rejected before t = 0") && md.contains("runs that flew"));
+    assert!(
+        std::fs::read_to_string(dir.join("campaign.html"))
+            .unwrap()
+            .contains("could start")
+    );
+
+    // Replays: a tracked run (with figures), a run a guard stopped in flight, any other outcome.
+    let first = |f: &dyn Fn(&std::collections::BTreeMap<String, String>) -> bool| {
+        rows.iter()
+            .find(|r| f(r))
+            .map(|r| r["run"].parse::<usize>().unwrap())
+            .expect("such a run in the first 100")
+    };
+    let tracked_run = first(&|r| r["outcome"] == "tracked");
+    replay_matches(&dir, tracked_run, &d.join("r-tracked"), true);
+    let stopped = first(&|r| r["started"] == "true" && r["completed"] == "false");
+    replay_matches(&dir, stopped, &d.join("r-stopped"), false);
+    let other = first(&|r| r["started"] == "true" && r["outcome"] == "not_tracked");
+    replay_matches(&dir, other, &d.join("r-other"), false);
+
+    // A rejected run: exit 2, the reason, and its configuration to look at.
+    let rej = first(&|r| r["started"] == "false");
+    let out = d.join("r-rejected");
+    let o = quadctl(&[
+        "campaign",
+        "replay",
+        dir.to_str().unwrap(),
+        "--run",
+        &rej.to_string(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("rejected before t = 0") && err.contains(&rows[rej]["outcome"]),
+        "{err}"
+    );
+    assert!(out.join("resolved.toml").exists());
+
+    // Bad input: an index out of range, a directory that is not a campaign, a missing --run.
+    rejects(
+        &[
+            "campaign",
+            "replay",
+            dir.to_str().unwrap(),
+            "--run",
+            "100",
+            "--out",
+            d.join("x").to_str().unwrap(),
+        ],
+        &["--run", "out of range", "0 … 99"],
+    );
+    rejects(
+        &[
+            "campaign",
+            "replay",
+            d.join("r-tracked").to_str().unwrap(),
+            "--run",
+            "0",
+            "--out",
+            d.join("x").to_str().unwrap(),
+        ],
+        &["not a campaign output"],
+    );
+    rejects(
+        &["campaign", "replay", dir.to_str().unwrap(), "--out", "x"],
+        &["--run"],
+    );
+    assert!(!d.join("x").exists(), "a refused replay writes nothing");
 }

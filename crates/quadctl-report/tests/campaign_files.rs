@@ -1,0 +1,326 @@
+//! Campaign files any reader opens: unique, typed columns in runs.csv and runs.parquet, Parquet
+//! metadata, and a summary that reports runs rejected before t = 0 apart (issue #9).
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+use arrow_array::Array;
+use arrow_array::cast::AsArray;
+use arrow_array::types::{Float64Type, UInt64Type};
+use arrow_schema::DataType;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use quadctl_report::campaign::{
+    self, DIMENSIONLESS, Kind, Summary, Table, VERSION, kind_of, unit_of,
+};
+use quadctl_sim::analysis::Metrics;
+use quadctl_sim::campaign::{CampaignConfig, Hooks, RunRow, wilson};
+use quadctl_sim::presets;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("quadctl-report-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs 60..100 of `roa-attitude`: tracked runs, runs rejected before t = 0 and runs a guard
+/// stopped in flight.
+fn roa_slice() -> (CampaignConfig, Vec<RunRow>, Table, Summary) {
+    let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
+    let base = c.base_text(|_| unreachable!("a preset base")).unwrap();
+    let stop = AtomicBool::new(false);
+    let rows = quadctl_sim::campaign::run(
+        &c,
+        &base,
+        60..100,
+        &Hooks {
+            stop: &stop,
+            progress: &|_, _| {},
+        },
+    )
+    .unwrap();
+    let rejected = rows.iter().filter(|r| r.metrics.is_none()).count();
+    let stopped_in_flight = rows
+        .iter()
+        .filter(|r| r.metrics.as_ref().is_some_and(|m| !m.completed))
+        .count();
+    assert!(
+        rejected > 0 && stopped_in_flight > 0 && rows.iter().any(|r| r.outcome.name() == "tracked"),
+        "the slice no longer has all three kinds of runs ({rejected} rejected, {stopped_in_flight} stopped): pick another"
+    );
+    let t = Table::from_rows(&rows);
+    let s = campaign::summarise(&t, &c, 40, false, 1.0);
+    (c, rows, t, s)
+}
+
+#[test]
+fn parquet_has_unique_typed_columns_and_metadata() {
+    let (c, rows, t, s) = roa_slice();
+    let d = tmp("parquet");
+    campaign::write(&d, &t, &s).unwrap();
+
+    let file = std::fs::File::open(d.join("runs.parquet")).unwrap();
+    let b = ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+    let meta = b.metadata().clone();
+    let schema = b.schema().clone();
+    let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+    let unique: BTreeSet<&str> = names.iter().copied().collect();
+    assert_eq!(unique.len(), names.len(), "duplicate columns in {names:?}");
+    let ty = |n: &str| {
+        schema
+            .field_with_name(n)
+            .unwrap_or_else(|_| panic!("no column {n}"))
+            .data_type()
+            .clone()
+    };
+    for (n, want) in [
+        ("run", DataType::UInt64),
+        ("outcome", DataType::Utf8),
+        ("failure", DataType::Utf8),
+        ("failure_guard", DataType::Utf8),
+        ("completed", DataType::Boolean),
+        ("started", DataType::Boolean),
+        ("steps", DataType::UInt64),
+        ("ev_norm_rms_window", DataType::Float64),
+        ("param.attitude_angle_deg", DataType::Float64),
+    ] {
+        assert_eq!(ty(n), want, "column {n}");
+    }
+    for f in schema.fields() {
+        let want = match kind_of(f.name()) {
+            Kind::UInt => DataType::UInt64,
+            Kind::Float => DataType::Float64,
+            Kind::Bool => DataType::Boolean,
+            Kind::Text => DataType::Utf8,
+        };
+        assert_eq!(f.data_type(), &want, "column {}", f.name());
+    }
+    // The CSV has the same columns in the same order.
+    let csv = std::fs::read_to_string(d.join("runs.csv")).unwrap();
+    assert_eq!(csv.lines().next().unwrap(), names.join(","));
+
+    // Metadata: footer key-value pairs, also in the Arrow schema.
+    let kv: std::collections::BTreeMap<String, String> = meta
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(kv["quadctl.version"], VERSION);
+    assert_eq!(kv["quadctl.campaign"], "roa-attitude");
+    assert_eq!(kv["quadctl.seed"], c.seed.to_string());
+    assert_eq!(kv["quadctl.base"], "xian2015");
+    assert_eq!(
+        schema.metadata().get("quadctl.seed"),
+        Some(&"180".to_string())
+    );
+    let units: serde_json::Value = serde_json::from_str(&kv["quadctl.units"]).unwrap();
+    assert_eq!(units["t_end_s"], "s");
+    assert_eq!(units["param.attitude_angle_deg"], "deg");
+    assert_eq!(units["rotor_range_n[1]"], "N");
+    assert!(units.get("completed").is_none() && units.get("ev_norm_rms_window").is_none());
+    assert_eq!(
+        schema
+            .field_with_name("ez_rms_window_m")
+            .unwrap()
+            .metadata()
+            .get("unit"),
+        Some(&"m".to_string())
+    );
+    let rg = meta.row_group(0);
+    assert!(
+        (0..rg.num_columns())
+            .all(|i| rg.column(i).compression() == parquet::basic::Compression::SNAPPY),
+        "every column chunk is snappy-compressed"
+    );
+
+    // The values are those of the runs.
+    let batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
+    assert_eq!(batches.len(), 1);
+    let batch = &batches[0];
+    let col = |n: &str| batch.column(schema.index_of(n).unwrap()).clone();
+    let (run, failure, guard) = (col("run"), col("failure"), col("failure_guard"));
+    let (completed, started, steps) = (col("completed"), col("started"), col("steps"));
+    let ev = col("ev_norm_rms_window");
+    let (run, failure, guard) = (
+        run.as_primitive::<UInt64Type>(),
+        failure.as_string::<i32>(),
+        guard.as_string::<i32>(),
+    );
+    let (completed, started, steps, ev) = (
+        completed.as_boolean(),
+        started.as_boolean(),
+        steps.as_primitive::<UInt64Type>(),
+        ev.as_primitive::<Float64Type>(),
+    );
+    assert_eq!(batch.num_rows(), rows.len());
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(run.value(i), r.index);
+        assert_eq!(steps.value(i), r.steps);
+        assert_eq!(started.value(i), r.metrics.is_some(), "run {}", r.index);
+        match &r.failure {
+            None => assert!(
+                failure.is_null(i),
+                "run {}: failure should be null",
+                r.index
+            ),
+            Some(f) => assert_eq!(failure.value(i), f),
+        }
+        match &r.metrics {
+            Some(m) => {
+                assert_eq!(completed.value(i), m.completed);
+                assert_eq!(ev.value(i).to_bits(), m.ev_norm_rms_window.to_bits());
+                match &m.failure_guard {
+                    None => assert!(guard.is_null(i)),
+                    Some(g) => assert_eq!(guard.value(i), g),
+                }
+            }
+            None => {
+                assert!(!completed.value(i) && ev.value(i).is_nan());
+                assert_eq!(guard.value(i), r.outcome.name(), "run {}", r.index);
+            }
+        }
+    }
+    assert!(
+        completed.iter().any(|c| c == Some(true)) && completed.iter().any(|c| c == Some(false))
+    );
+}
+
+#[test]
+fn csv_reads_back_the_same_table() {
+    let (_, _, t, s) = roa_slice();
+    let (d1, d2) = (tmp("csv1"), tmp("csv2"));
+    campaign::write(&d1, &t, &s).unwrap();
+    let back = Table::read_csv(&d1.join("runs.csv")).unwrap();
+    assert_eq!(back.names, t.names);
+    campaign::write(&d2, &back, &s).unwrap();
+    for f in ["runs.csv", "runs.parquet"] {
+        assert_eq!(
+            std::fs::read(d1.join(f)).unwrap(),
+            std::fs::read(d2.join(f)).unwrap(),
+            "{f} changed through runs.csv"
+        );
+    }
+    // `completed` and `started` are true/false, as in compare.csv and sweep.csv.
+    let mut r = csv::Reader::from_path(d1.join("runs.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let idx = |n: &str| h.iter().position(|x| x == n).unwrap();
+    let (ci, si) = (idx("completed"), idx("started"));
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        for i in [ci, si] {
+            assert!(matches!(&rec[i], "true" | "false"), "{:?}", &rec[i]);
+        }
+    }
+    // A runs.csv with a column twice (older quadctl) is refused with a reason.
+    let p = d1.join("dup.csv");
+    std::fs::write(&p, "run,outcome,failure,steps,steps\n0,tracked,,1,1\n").unwrap();
+    let e = Table::read_csv(&p).unwrap_err().to_string();
+    assert!(
+        e.contains("`steps` appears twice") && e.contains("cannot read"),
+        "{e}"
+    );
+    std::fs::write(&p, "run,outcome,failure,completed\n0,tracked,,maybe\n").unwrap();
+    let e = Table::read_csv(&p).unwrap_err().to_string();
+    assert!(e.contains("`maybe`") && e.contains("completed"), "{e}");
+}
+
+#[test]
+fn rejected_runs_are_counted_apart() {
+    let (_, rows, t, s) = roa_slice();
+    let rejected = rows.iter().filter(|r| r.metrics.is_none()).count();
+    let tracked = rows
+        .iter()
+        .filter(|r| r.outcome.name() == "tracked")
+        .count();
+    assert_eq!(s.runs_rejected, rejected);
+    assert_eq!(s.runs_started + s.runs_rejected, s.runs_done);
+    assert_eq!(s.tracked, tracked);
+    // The existing rate is over all runs; the new ones split it.
+    assert_eq!(s.success_rate, tracked as f64 / rows.len() as f64);
+    assert_eq!(
+        s.success_rate_started,
+        tracked as f64 / s.runs_started as f64
+    );
+    assert!(s.success_rate_started > s.success_rate);
+    let (_, lo, hi) = wilson(tracked as u64, s.runs_started as u64);
+    assert_eq!(s.success_ci95_started, [lo, hi]);
+    assert_eq!(s.start_rate, s.runs_started as f64 / rows.len() as f64);
+    let (_, lo, hi) = wilson(s.runs_started as u64, rows.len() as u64);
+    assert_eq!(s.start_ci95, [lo, hi]);
+    for (k, n) in &s.outcomes {
+        let a = s.outcomes_started.get(k).copied().unwrap_or(0);
+        let b = s.outcomes_rejected.get(k).copied().unwrap_or(0);
+        assert_eq!(a + b, *n, "outcome {k}");
+    }
+    assert_eq!(s.outcomes_rejected.values().sum::<usize>(), rejected);
+    assert!(!s.outcomes_rejected.contains_key("tracked"));
+    let d = tmp("summary");
+    let md = campaign::write(&d, &t, &s).unwrap();
+    assert!(
+        md.contains(&format!("- started: {} of {}", s.runs_started, s.runs_done))
+            && md.contains(&format!("among the {} runs that flew", s.runs_started)),
+        "{md}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "success_rate",
+        "success_ci95",
+        "outcomes",
+        "runs_started",
+        "runs_rejected",
+        "start_rate",
+        "start_ci95",
+        "success_rate_started",
+        "success_ci95_started",
+        "outcomes_rejected",
+    ] {
+        assert!(json.get(k).is_some(), "summary.json lacks {k}");
+    }
+}
+
+#[test]
+fn every_metric_column_has_a_type_and_a_unit() {
+    // A metric with every option set shows the JSON type of each field.
+    let m = Metrics {
+        failure: Some("x".into()),
+        failure_guard: Some("g".into()),
+        t_settle_e0_0p99_s: Some(1.0),
+        t_settle_e0_0p999_s: Some(1.0),
+        t_settle_ev_inf_1em2_s: Some(1.0),
+        t_settle_ev_inf_1em3_s: Some(1.0),
+        t_settle_ez_5cm_s: Some(1.0),
+        t_settle_ez_1cm_s: Some(1.0),
+        ..Default::default()
+    };
+    let v = serde_json::to_value(&m).unwrap();
+    for (k, x) in v.as_object().unwrap() {
+        let want = match x {
+            serde_json::Value::String(_) => Kind::Text,
+            serde_json::Value::Bool(_) => Kind::Bool,
+            serde_json::Value::Number(n) if n.is_u64() && k == "steps" => Kind::UInt,
+            serde_json::Value::Number(_) | serde_json::Value::Array(_) => Kind::Float,
+            other => panic!("metric {k} is {other}"),
+        };
+        assert_eq!(kind_of(k), want, "metric {k}");
+        if want == Kind::Float && k != "integrate_seconds" && !DIMENSIONLESS.contains(&k.as_str()) {
+            assert!(unit_of(k).is_some(), "metric {k} has no unit");
+        }
+    }
+    for (k, u) in [
+        ("param.plant.mass_kg", Some("kg")),
+        ("param.plant.inertia_kg_m2[2]", Some("kg·m²")),
+        ("param.disturbance.torque_nm[1].amplitude", Some("N·m")),
+        ("param.disturbance.force_z_n.amplitude", Some("N")),
+        ("param.controller.rate_hz", Some("Hz")),
+        ("param.controller.k1", None),
+        ("rotor_range_n[0]", Some("N")),
+        ("omega_max_abs_deg_s[2]", Some("deg/s")),
+        ("completed", None),
+    ] {
+        assert_eq!(unit_of(k), u, "{k}");
+    }
+}
