@@ -121,16 +121,25 @@ fn stored_campaign(d: &Path) -> Result<(quadctl_sim::campaign::CampaignConfig, O
 fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> Result<ExitCode> {
     use quadctl_sim::campaign;
     let (cfg, base) = stored_campaign(dir)?;
+    if index >= cfg.runs {
+        bail!(
+            "--run {index} is out of range: campaign `{}` in `{}` has runs 0 … {}",
+            cfg.name,
+            dir.display(),
+            cfg.runs - 1
+        );
+    }
     // Campaigns store the resolved base (base.toml); a preset base can be resolved again.
     let base = match base {
         Some(b) => b,
-        None => cfg.base_text(|_| {
-            Err(quadctl_sim::ConfigError::Parse(format!(
-                "`{}` has no base.toml and its base `{}` is not a preset",
-                dir.display(),
-                cfg.base
-            )))
-        })?,
+        None if presets::text(&cfg.base).is_some() => {
+            cfg.base_text(|p| Err(quadctl_sim::ConfigError::UnknownPreset(p.into())))?
+        }
+        None => bail!(
+            "`{}` has no base.toml and its base `{}` is not a preset: cannot draw its runs",
+            dir.display(),
+            cfg.base
+        ),
     };
     let (_, sc) = campaign::scenario_of(&cfg, &base, index)
         .with_context(|| format!("campaign `{}` in `{}`", cfg.name, dir.display()))?;

@@ -903,6 +903,14 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
     let other = first(&|r| r["started"] == "true" && r["outcome"] == "not_tracked");
     replay_matches(&dir, other, &d.join("r-other"), false);
 
+    // Without base.toml (older outputs) a preset base is resolved again.
+    let bare = d.join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    for f in ["campaign.toml", "runs.csv"] {
+        std::fs::copy(dir.join(f), bare.join(f)).unwrap();
+    }
+    replay_matches(&bare, other, &d.join("r-bare"), false);
+
     // A rejected run: exit 2, the reason, and its configuration to look at.
     let rej = first(&|r| r["started"] == "false");
     let out = d.join("r-rejected");
@@ -934,7 +942,7 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
             "--out",
             d.join("x").to_str().unwrap(),
         ],
-        &["--run", "out of range", "0 … 99"],
+        &["--run 100 is out of range", "0 … 99"],
     );
     rejects(
         &[
