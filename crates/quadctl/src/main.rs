@@ -216,10 +216,17 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         for d in &dirs {
             let (c, b) = stored_campaign(d)?;
             if let Some(prev) = &cfg
-                && (*prev != c || base.as_ref() != Some(&b))
+                && *prev != c
             {
                 bail!(
                     "`{}` belongs to another campaign than `{}`",
+                    d.display(),
+                    dirs[0].display()
+                );
+            }
+            if base.as_ref().is_some_and(|p| *p != b) {
+                bail!(
+                    "`{}` has another base scenario (base.toml) than `{}`",
                     d.display(),
                     dirs[0].display()
                 );

@@ -610,6 +610,30 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
         ],
         &["another campaign"],
     );
+    // Same campaign file, another resolved base: refused too (replay would draw other runs).
+    let edited = d.join("edited");
+    std::fs::create_dir_all(&edited).unwrap();
+    for f in ["campaign.toml", "runs.csv", "summary.json"] {
+        std::fs::copy(s2.join(f), edited.join(f)).unwrap();
+    }
+    let base = String::from_utf8(bytes(&s2, "base.toml")).unwrap();
+    std::fs::write(
+        edited.join("base.toml"),
+        base.replace("seed = 0", "seed = 1"),
+    )
+    .unwrap();
+    assert_ne!(bytes(&edited, "base.toml"), bytes(&s2, "base.toml"));
+    rejects(
+        &[
+            "campaign",
+            "merge",
+            s1.to_str().unwrap(),
+            edited.to_str().unwrap(),
+            "--out",
+            e.to_str().unwrap(),
+        ],
+        &["another base scenario", "base.toml"],
+    );
 }
 
 #[test]
