@@ -155,7 +155,7 @@ pub struct Table {
 
 /// Metric fields left out of the table: `failure` and `steps` are columns already, and the wall
 /// time is the one non-deterministic metric (the rows must not depend on threads or sharding).
-const NOT_METRIC_COLUMNS: &[&str] = &["failure", "steps", "integrate_seconds"];
+const NOT_METRIC_COLUMNS: &[&str] = &["failure", "steps", "integrate_seconds", "not_computed"];
 
 /// The metric columns of a `Metrics` (arrays as `name[i]`, typed by [`kind_of`]).
 fn metric_cells(m: &Metrics) -> Vec<(String, Cell)> {
@@ -415,7 +415,10 @@ pub fn unit_of(name: &str) -> Option<&'static str> {
         | "window_s"
         | "time_below_ground_s"
         | "time_negative_thrust_s"
-        | "time_saturated_s" => "s",
+        | "time_saturated_s"
+        | "first_switch_s"
+        | "rotor_lp_peak_t_s"
+        | "lp_valid_s" => "s",
         b if b.starts_with("t_settle_") => "s",
         "ez_max_abs_window_m" | "ez_mean_window_m" | "ez_rms_window_m" | "xy_drift_max_m" => "m",
         "omega_max_abs_after_deg_s" | "omega_max_abs_deg_s" => "deg/s",
@@ -428,7 +431,8 @@ pub fn unit_of(name: &str) -> Option<&'static str> {
         "tau_lp_max_abs_settled_nm"
         | "tau_max_abs_settled_nm"
         | "nhat_max_abs"
-        | "nhat_max_abs_window" => "N·m",
+        | "nhat_max_abs_window"
+        | "nhat_max_abs_before_window" => "N·m",
         "tau_hf_power_window_nm2" => "(N·m)²",
         "tau_energy_nm2_s" => "(N·m)²·s",
         "u_hf_power_window_n2" => "N²",

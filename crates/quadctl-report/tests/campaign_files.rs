@@ -294,6 +294,7 @@ fn every_metric_column_has_a_type_and_a_unit() {
         t_settle_ev_inf_1em3_s: Some(1.0),
         t_settle_ez_5cm_s: Some(1.0),
         t_settle_ez_1cm_s: Some(1.0),
+        first_switch_s: Some(1.0),
         ..Default::default()
     };
     let v = serde_json::to_value(&m).unwrap();

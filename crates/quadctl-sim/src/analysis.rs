@@ -150,7 +150,8 @@ pub struct Metrics {
     /// samples enter them before `first_switch_s`.
     pub lp_valid_s: [f64; 2],
     /// Metrics that could not be computed, with the reason (e.g. a steady window outside the
-    /// run). Their values are `null`/NaN.
+    /// run). Their values are `null`/NaN. Left out of `summary.json` when empty.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub not_computed: std::collections::BTreeMap<String, String>,
     pub tv_tau_per_s_window: [f64; 3],
     pub tv_u_per_s_window: f64,
