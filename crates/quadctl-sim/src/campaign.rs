@@ -60,6 +60,7 @@ pub struct ParamSpec {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum AttitudeSampling {
     /// Uniform on SO(3) (uniform unit quaternion).
+    #[serde(deserialize_with = "crate::config::no_fields")]
     UniformSo3,
     /// Uniform on SO(3) restricted to rotation angles ≤ `max_angle_deg` (by rejection).
     WithinAngle { max_angle_deg: f64 },

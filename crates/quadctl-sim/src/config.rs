@@ -361,9 +361,34 @@ pub mod tuned {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum VbarConfig {
     /// The fixed matrix shipped in `presets/data/xian2015_vbar.csv` (drawn once from U[−1, 1]).
+    #[serde(deserialize_with = "no_fields")]
     Xian2015,
     /// Drawn from U[−range, range] with a ChaCha8 stream seeded by the scenario's `seed`.
     Random { range: f64 },
+}
+
+/// The body of a `kind` that has no fields: `{ kind = "…" }` and nothing else. Put on the unit
+/// variants of internally tagged enums (`#[serde(deserialize_with = "…")]`), because serde's
+/// `deny_unknown_fields` does not reach them: without it `{ kind = "sign", phi = 0.01 }` would
+/// load as `sign` and drop `phi` without a word.
+pub fn no_fields<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+    struct V;
+    impl<'de> serde::de::Visitor<'de> for V {
+        type Value = ();
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("no fields besides `kind`")
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
+            Ok(())
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut m: A) -> Result<(), A::Error> {
+            match m.next_key::<String>()? {
+                None => Ok(()),
+                Some(k) => Err(serde::de::Error::unknown_field(&k, &[])),
+            }
+        }
+    }
+    d.deserialize_any(V)
 }
 
 /// How the attitude filter (29) starts.
@@ -392,6 +417,7 @@ pub enum ModeConfig {
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum SwitchConfig {
     /// `sgn(s)` (the paper), held per step.
+    #[serde(deserialize_with = "no_fields")]
     Sign,
     /// `sat(s/φ)`.
     Saturation { phi: f64 },

@@ -10,6 +10,7 @@ use crate::plant::DisturbanceValue;
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Signal {
     /// Identically zero.
+    #[serde(deserialize_with = "crate::config::no_fields")]
     Zero,
     /// `offset + amplitude · sin(freq · t + phase)`.
     Sinusoid {

@@ -115,6 +115,26 @@ impl Scenario {
         for (i, v) in p.inertia_kg_m2.iter().enumerate() {
             pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
         }
+        // Principal moments of a rigid body: J_i = ∫(r² − r_i²) dm ≤ J_j + J_k = ∫(r² + r_i²) dm.
+        // Equality is a flat plate; the relative slack 1e-12 admits it after rounding.
+        let j = p.inertia_kg_m2;
+        for i in 0..3 {
+            let (a, b) = (j[(i + 1) % 3], j[(i + 2) % 3]);
+            if j[i] > (a + b) * (1.0 + 1e-12) {
+                return Err(ConfigError::invalid(
+                    "plant.inertia_kg_m2",
+                    j,
+                    format!(
+                        "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
+                        i + 1,
+                        j[i],
+                        (i + 1) % 3 + 1,
+                        (i + 2) % 3 + 1,
+                        a + b
+                    ),
+                ));
+            }
+        }
         nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
         pos("plant.gravity_m_s2", p.gravity_m_s2)?;
         for (i, v) in p.damping_g.iter().enumerate() {

@@ -113,3 +113,21 @@ fn every_campaign_preset_loads_and_samples() {
         quadctl_sim::Scenario::from_toml_with(&base, &d.set).unwrap();
     }
 }
+
+/// Issue 9 item 8: `kind = "uniform-so3"` takes no fields; a stray one is an error, not a
+/// silently ignored restriction.
+#[test]
+fn a_fieldless_attitude_sampling_rejects_fields() {
+    let text = "name = \"t\"\nseed = 1\nruns = 2\nbase = \"xian2015\"\n[attitude]\nkind = \"uniform-so3\"\nmax_angle_deg = 10.0\n";
+    let e = CampaignConfig::from_toml(text).unwrap_err().to_string();
+    assert!(
+        e.contains("attitude") && e.contains("unknown field") && e.contains("max_angle_deg"),
+        "{e}"
+    );
+    let ok = text.replace("max_angle_deg = 10.0\n", "");
+    let c = CampaignConfig::from_toml(&ok).unwrap();
+    assert_eq!(
+        CampaignConfig::from_toml(&toml::to_string(&c).unwrap()).unwrap(),
+        c
+    );
+}

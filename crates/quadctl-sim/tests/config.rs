@@ -94,3 +94,72 @@ fn bad_values_name_the_field() {
         Err(ConfigError::Override { .. })
     ));
 }
+
+/// Issue 9 item 8: a `kind` without fields still rejects unknown keys, naming the key path and
+/// the field (serde's `deny_unknown_fields` skips unit variants of internally tagged enums).
+#[test]
+fn unknown_keys_of_fieldless_kinds_are_rejected() {
+    for (set, path, field) in [
+        (
+            "controller.attitude_switch={kind=\"sign\",phi=0.01}",
+            "controller.attitude_switch",
+            "phi",
+        ),
+        (
+            "controller.altitude_switch={kind=\"sign\",phi=0.01}",
+            "controller.altitude_switch",
+            "phi",
+        ),
+        (
+            "disturbance.force_z_n={kind=\"zero\",amplitude=400.0}",
+            "disturbance.force_z_n",
+            "amplitude",
+        ),
+        (
+            "disturbance.torque_nm[1]={kind=\"zero\",amplitude=1.0}",
+            "disturbance.torque_nm",
+            "amplitude",
+        ),
+        (
+            "controller.vbar={kind=\"xian2015\",foo=1}",
+            "controller.vbar",
+            "foo",
+        ),
+    ] {
+        let e = err(&[set]);
+        assert!(
+            e.contains("unknown field") && e.contains(field) && e.contains(path),
+            "{set}: {e}"
+        );
+    }
+    // The fieldless kinds themselves still load, and round-trip.
+    let sc = presets::load(
+        "xian2015",
+        &[
+            "controller.attitude_switch={kind=\"sign\"}".into(),
+            "disturbance.force_z_n={kind=\"zero\"}".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(Scenario::from_toml(&sc.to_toml()).unwrap(), sc);
+}
+
+/// Issue 9 item 8: principal moments of inertia of a rigid body obey J_i ≤ J_j + J_k.
+#[test]
+fn an_inertia_no_rigid_body_has_is_rejected() {
+    let e = err(&["plant.inertia_kg_m2=[0.1, 0.1, 2.5]"]);
+    assert!(
+        e.contains("plant.inertia_kg_m2") && e.contains("triangle"),
+        "{e}"
+    );
+    let e = err(&["plant.inertia_kg_m2=[3.0, 1.0, 1.5]"]);
+    assert!(e.contains("plant.inertia_kg_m2"), "{e}");
+    // A flat plate (J_3 = J_1 + J_2) is a rigid body.
+    presets::load(
+        "xian2015",
+        &["plant.inertia_kg_m2=[1.25, 1.25, 2.5]".into()],
+    )
+    .unwrap()
+    .validate()
+    .unwrap();
+}
