@@ -13,7 +13,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::ControlError;
+use crate::error::{AttitudeSingularity, ControlError};
 use crate::ode::{OdeState, rk4_combine};
 use crate::scalar::{Real, c};
 
@@ -41,6 +41,18 @@ pub struct Eval<T, S, D> {
     pub diag: D,
 }
 
+/// The guards a runner applies between steps on behalf of a law: conditions one evaluation cannot
+/// see, declared by the law whose math needs them (a smooth law is not stopped by another law's
+/// singularity).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RunnerGuards {
+    /// Stop the run when `e0` of (8) changes sign between two steps, citing the law's term that
+    /// is singular at e0 = 0. The law's own `|e0|` guard checks each evaluation; this catches
+    /// a step that jumps over its band. `None`: the law is defined and continuous through an
+    /// attitude error of 180° (PD, SO(3)).
+    pub e0_sign_flip: Option<AttitudeSingularity>,
+}
+
 /// A control law as a continuous-time system with held discontinuities (see the module docs).
 pub trait Controller<T: Real> {
     /// What the law measures. Output-feedback laws take a type without velocity fields.
@@ -54,6 +66,11 @@ pub trait Controller<T: Real> {
     /// The terms of an evaluation that depend on the input alone. [`Sampled`] computes them once
     /// per tick, since its input is held over the four RK4 stages.
     type Prepared: Copy;
+
+    /// The runner-level guards this law's math needs (default: none).
+    fn runner_guards(&self) -> RunnerGuards {
+        RunnerGuards::default()
+    }
 
     /// The state at t = 0, from the first measurement (e.g. `p(0)` of (29), `ξ2(0) = e_v(0)`).
     fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError>;

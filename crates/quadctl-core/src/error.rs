@@ -27,16 +27,44 @@ impl core::fmt::Display for Term {
     }
 }
 
+/// The term of a law that is singular at `e0 = 0` (an attitude error of 180°), cited by the
+/// guards on `e0` of that law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AttitudeSingularity {
+    /// The barrier terms `e_v/(1 − e_vᵀe_v)²` of (29) and (39), `1 − e_vᵀe_v = e0²` (the paper's
+    /// output-feedback law).
+    Barrier,
+    /// The Jacobian `B_ev = e0 I + S(e_v)` of (14), `det B_ev = e0` (24): RISE's error
+    /// `e1 = e_v` moves by `ė1 = ½B_ev ω̃` and the torque (23) acts through `B_evᵀ`, so at e0 = 0
+    /// the loop loses its axis along e_v.
+    Jacobian,
+}
+
+impl core::fmt::Display for AttitudeSingularity {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            AttitudeSingularity::Barrier => "attitude barrier e_v/(1 − e_vᵀe_v)² of (29)/(39)",
+            AttitudeSingularity::Jacobian => {
+                "RISE attitude Jacobian B_ev = e0·I + S(e_v) of (14) (det B_ev = e0, (24))"
+            }
+        })
+    }
+}
+
 /// Why a control step could not produce a command. Values are carried as `f64` whatever the
 /// controller's scalar, so the error stays one small `Copy` type.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum ControlError {
-    /// `1 − e_vᵀe_v = e0²` fell below the guard: the barrier terms `e_v/(1 − e_vᵀe_v)²` of (29)
-    /// and (39) are singular at an attitude error of 180°.
+    /// `|e0|` fell below the guard: the law's term `at` is singular at an attitude error of
+    /// 180° (the paper's barrier of (29)/(39), or RISE's `B_ev` of (14)).
     #[error(
-        "attitude barrier of (29)/(39) singular: e0 = {e0:.3e} (|e0| below guard {guard:.1e}, attitude error near 180°)"
+        "{at} singular: e0 = {e0:.3e} (|e0| below guard {guard:.1e}, attitude error near 180°)"
     )]
-    AttitudeBarrier { e0: f64, guard: f64 },
+    AttitudeBarrier {
+        e0: f64,
+        guard: f64,
+        at: AttitudeSingularity,
+    },
     /// `cos θ cos φ` of (67) fell below the guard, so `u = u_eq / (cos θ cos φ)` is unbounded or of
     /// the wrong sign.
     #[error(

@@ -30,8 +30,8 @@ pub mod quat;
 pub mod scalar;
 pub mod switching;
 
-pub use controller::{Command, Controller, Eval, Sampled, Tick};
-pub use error::{ControlError, ParamError, Term};
+pub use controller::{Command, Controller, Eval, RunnerGuards, Sampled, Tick};
+pub use error::{AttitudeSingularity, ControlError, ParamError, Term};
 pub use mixer::{Allocation, QuadMixer, RotorLimits, SaturationPolicy};
 pub use ode::OdeState;
 pub use quat::Quat;

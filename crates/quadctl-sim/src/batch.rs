@@ -25,7 +25,7 @@ use crate::error::{SimErrorKind, Which};
 use crate::law::{AnyLaw, AnyState, CommonDiag, Truth};
 use crate::plant::{DampingSign, DisturbanceValue, PlantModel, PlantState};
 use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
-use crate::runner::{JointState, Mode, Observer, RunOutcome, Simulation, StepView};
+use crate::runner::{JointState, Mode, Observer, RunOutcome, Simulation, StepView, divergence};
 
 /// Lanes per batch: four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
@@ -468,6 +468,13 @@ impl<const L: usize> Batch<L> {
             })
             .collect();
         let mut e0_prev: Vec<Option<f64>> = vec![None; self.live];
+        // As in the scalar runner, the e0 sign-flip guard is the law's declaration.
+        let e0_flip: Vec<_> = (0..self.live)
+            .map(|l| {
+                use quadctl_core::Controller;
+                self.sims[l].controller.runner_guards().e0_sign_flip
+            })
+            .collect();
         let mut held = CommandL {
             thrust: Lanes::zero(),
             torque: V3::zero(),
@@ -499,18 +506,21 @@ impl<const L: usize> Batch<L> {
                     let (command, diag, hold) = tick.lane(l);
                     // The scalar runner checks e0 at every step; between ticks it is held, so
                     // only a tick can flip its sign.
-                    let e0 = diag.e_q.w;
-                    if let Some(prev) = e0_prev[l]
-                        && prev * e0 < 0.0
-                    {
-                        let kind = SimErrorKind::E0SignFlip {
-                            before: prev,
-                            after: e0,
-                        };
-                        fail(&mut out, &mut dead, l, t, kind, k);
-                        continue;
+                    if let Some(at) = e0_flip[l] {
+                        let e0 = diag.e_q.w;
+                        if let Some(prev) = e0_prev[l]
+                            && prev * e0 < 0.0
+                        {
+                            let kind = SimErrorKind::E0SignFlip {
+                                before: prev,
+                                after: e0,
+                                at,
+                            };
+                            fail(&mut out, &mut dead, l, t, kind, k);
+                            continue;
+                        }
+                        e0_prev[l] = Some(e0);
                     }
-                    e0_prev[l] = Some(e0);
                     let v = &mut views[l];
                     v.input = truth(&v.state.plant, &q_d, &rates0, &alt0);
                     if let AnyState::Ofb(s) = &mut v.state.ctrl {
@@ -611,6 +621,10 @@ impl<const L: usize> Batch<L> {
                         SimErrorKind::NonFiniteState,
                         k + 1,
                     );
+                    continue;
+                }
+                if let Some(kind) = divergence(&xn.lane(l)) {
+                    fail(&mut out, &mut dead, l, t_next, kind, k + 1);
                     continue;
                 }
                 let drift = (nrm.0[l] - 1.0).abs();

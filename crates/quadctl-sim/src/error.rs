@@ -1,6 +1,6 @@
 //! Errors of configuration and of a run. A run error says when, in which term, and why.
 
-use quadctl_core::ControlError;
+use quadctl_core::{AttitudeSingularity, ControlError};
 
 /// A scenario that cannot be read or is not valid. `field` is the dotted path of the key.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -51,6 +51,43 @@ impl core::fmt::Display for Which {
     }
 }
 
+/// A state quantity watched by the divergence guard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// `|z|` (m).
+    Altitude,
+    /// `|x|` or `|y|` (m), six-DOF plant.
+    Horizontal,
+    /// `|ż|` (m/s).
+    VerticalSpeed,
+    /// `|ẋ|` or `|ẏ|` (m/s), six-DOF plant.
+    HorizontalSpeed,
+    /// `|ω_i|`, one body rate (rad/s).
+    BodyRate,
+}
+
+impl Quantity {
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Quantity::Altitude | Quantity::Horizontal => "m",
+            Quantity::VerticalSpeed | Quantity::HorizontalSpeed => "m/s",
+            Quantity::BodyRate => "rad/s",
+        }
+    }
+}
+
+impl core::fmt::Display for Quantity {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            Quantity::Altitude => "|z|",
+            Quantity::Horizontal => "|x|,|y|",
+            Quantity::VerticalSpeed => "|ż|",
+            Quantity::HorizontalSpeed => "|ẋ|,|ẏ|",
+            Quantity::BodyRate => "|ω_i|",
+        })
+    }
+}
+
 /// What stopped a run early.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum SimErrorKind {
@@ -58,12 +95,29 @@ pub enum SimErrorKind {
     Control(#[from] ControlError),
     #[error("norm of {which} drifted by {drift:.3e} in one step (tolerance {tol:.1e})")]
     NormDrift { which: Which, drift: f64, tol: f64 },
+    /// Only for laws that declare it ([`quadctl_core::RunnerGuards`]), citing their singular term.
     #[error(
-        "e0 changed sign in one step ({before:.4} → {after:.4}): quaternion sign discontinuity"
+        "e0 changed sign in one step ({before:.4} → {after:.4}): the attitude error crossed 180°, where the {at} is singular, without the |e0| guard seeing it (a quaternion sign discontinuity or a step too long for the rotation)"
     )]
-    E0SignFlip { before: f64, after: f64 },
+    E0SignFlip {
+        before: f64,
+        after: f64,
+        at: AttitudeSingularity,
+    },
     #[error("non-finite plant state")]
     NonFiniteState,
+    /// A finite state beyond the bounds of [`crate::runner::divergence`], which no physical run
+    /// approaches.
+    #[error(
+        "state diverged: {quantity} = {value:.3e} {} beyond the divergence bound {bound:.0e} {}",
+        quantity.unit(),
+        quantity.unit()
+    )]
+    Diverged {
+        quantity: Quantity,
+        value: f64,
+        bound: f64,
+    },
 }
 
 /// A run error with the time at which it happened.
@@ -84,6 +138,7 @@ impl SimError {
             SimErrorKind::NormDrift { .. } => "norm_drift",
             SimErrorKind::E0SignFlip { .. } => "e0_sign_flip",
             SimErrorKind::NonFiniteState => "non_finite_state",
+            SimErrorKind::Diverged { .. } => "diverged",
         }
     }
 }

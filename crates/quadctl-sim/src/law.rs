@@ -213,6 +213,15 @@ impl Controller<f64> for AnyLaw {
     type Diag = CommonDiag;
     type Prepared = AnyPrepared;
 
+    fn runner_guards(&self) -> quadctl_core::RunnerGuards {
+        match self {
+            AnyLaw::Xian2015Ofb(c) => c.runner_guards(),
+            AnyLaw::RiseFullState(c) => c.runner_guards(),
+            AnyLaw::PdFullState(c) => c.runner_guards(),
+            AnyLaw::GeometricSo3(c) => c.runner_guards(),
+        }
+    }
+
     fn initial_state(&self, t: &Truth) -> Result<AnyState, ControlError> {
         Ok(match self {
             AnyLaw::Xian2015Ofb(c) => AnyState::Ofb(c.initial_state(&t.output())?),

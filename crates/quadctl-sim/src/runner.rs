@@ -28,7 +28,7 @@ use quadctl_core::{Command, QuadMixer, Quat, Sampled};
 
 use crate::actuators::Actuators;
 use crate::disturbance::Disturbances;
-use crate::error::{SimError, SimErrorKind, Which};
+use crate::error::{Quantity, SimError, SimErrorKind, Which};
 use crate::plant::{DisturbanceValue, Plant, PlantState};
 use crate::reference::{
     AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference, full_reference,
@@ -45,6 +45,44 @@ pub struct StepParams {
     /// Largest `|‖q‖ − 1|` accepted after one step, before renormalisation. 1e-6 is ~10⁹× the
     /// RK4 drift of the paper's scenario and still catches a blown-up rate.
     pub norm_drift_tol: f64,
+}
+
+/// Divergence bound on `|z|`, `|x|`, `|y|` (m): 1000 km. The paper's runs stay within metres, and
+/// a run that leaves the atmosphere has diverged whatever the law.
+pub const DIVERGENCE_POSITION_M: f64 = 1e6;
+/// Divergence bound on `|ż|`, `|ẋ|`, `|ẏ|` (m/s): about 30 times the speed of sound.
+pub const DIVERGENCE_SPEED_M_S: f64 = 1e4;
+/// Divergence bound on each body rate `|ω_i|` (rad/s): ≈ 1600 rev/s. Hard aerobatics reach tens
+/// of rad/s; the literal preset's initial torque kick stays below 100.
+pub const DIVERGENCE_OMEGA_RAD_S: f64 = 1e4;
+
+/// The divergence guard: the first quantity of a finite plant state beyond its bound (checked in
+/// the order |z|, |x|/|y|, |ż|, |ẋ|/|ẏ|, |ω_i|), as the error that stops the run. The bounds are
+/// far beyond anything a physical run reaches, so a run stopped here has numerically blown up
+/// (e.g. a disturbance of 1e300 N) instead of "completing" at z = 1e297 m.
+#[inline]
+pub fn divergence(p: &PlantState) -> Option<SimErrorKind> {
+    let over = |quantity: Quantity, vals: &[f64], bound: f64| {
+        vals.iter()
+            .find(|v| v.abs() > bound)
+            .map(|&value| SimErrorKind::Diverged {
+                quantity,
+                value,
+                bound,
+            })
+    };
+    let w = &p.omega_rad_s;
+    over(Quantity::Altitude, &[p.z_m], DIVERGENCE_POSITION_M)
+        .or_else(|| over(Quantity::Horizontal, &p.xy_m, DIVERGENCE_POSITION_M))
+        .or_else(|| over(Quantity::VerticalSpeed, &[p.zdot_m_s], DIVERGENCE_SPEED_M_S))
+        .or_else(|| {
+            over(
+                Quantity::HorizontalSpeed,
+                &p.xy_dot_m_s,
+                DIVERGENCE_SPEED_M_S,
+            )
+        })
+        .or_else(|| over(Quantity::BodyRate, &[w.x, w.y, w.z], DIVERGENCE_OMEGA_RAD_S))
 }
 
 /// How the controller is run.
@@ -372,6 +410,9 @@ impl Simulation {
             Err(e) => return fail(0.0, e.into(), 0),
         };
         let mut first = true;
+        // Runner-level guards are the law's own declaration (a smooth law is not stopped by
+        // another law's singularity).
+        let e0_flip = ctl.runner_guards().e0_sign_flip;
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
@@ -426,20 +467,23 @@ impl Simulation {
                 x.motors_n = rotor_cmd_n;
                 first = false;
             }
-            let e0 = diag.e_q.w;
-            if let Some(prev) = e0_prev
-                && prev * e0 < 0.0
-            {
-                return fail(
-                    t,
-                    SimErrorKind::E0SignFlip {
-                        before: prev,
-                        after: e0,
-                    },
-                    k,
-                );
+            if let Some(at) = e0_flip {
+                let e0 = diag.e_q.w;
+                if let Some(prev) = e0_prev
+                    && prev * e0 < 0.0
+                {
+                    return fail(
+                        t,
+                        SimErrorKind::E0SignFlip {
+                            before: prev,
+                            after: e0,
+                            at,
+                        },
+                        k,
+                    );
+                }
+                e0_prev = Some(e0);
             }
-            e0_prev = Some(e0);
             let rotor_n = if self.actuators.time_constant_s > 0.0 {
                 x.motors_n
             } else {
@@ -528,6 +572,9 @@ impl Simulation {
             };
             if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
                 return fail(t_next, SimErrorKind::NonFiniteState, k + 1);
+            }
+            if let Some(kind) = divergence(&xn.plant) {
+                return fail(t_next, kind, k + 1);
             }
             for (which, q) in [(Which::Q, &mut xn.plant.q), (Which::Qd, &mut xn.q_d)] {
                 let nrm = q.norm();

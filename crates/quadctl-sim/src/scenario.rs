@@ -5,7 +5,9 @@ use quadctl_core::ofb::{
     AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params,
 };
 use quadctl_core::quat::attitude_error;
-use quadctl_core::{QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching};
+use quadctl_core::{
+    AttitudeSingularity, Controller, QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching,
+};
 use rand::{RngExt, SeedableRng};
 
 use crate::actuators::{Actuators, SaturationConfig};
@@ -164,14 +166,14 @@ impl Scenario {
 
         let (e0_min, tilt_min) = self.validate_law()?;
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
-        if let Some(e0_min) = e0_min
+        if let Some((e0_min, at)) = e0_min
             && e0.abs() < e0_min
         {
             return Err(ConfigError::invalid(
                 "initial.q",
                 ini.q,
                 format!(
-                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) (or B_ev of (15)) is singular (|e0(0)| must exceed {e0_min})"
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min})"
                 ),
             ));
         }
@@ -424,8 +426,10 @@ impl Scenario {
     }
 
     /// Checks the law's gains (through the core constructors, which name the field) and returns
-    /// its attitude (`|e0|`, if it has a singularity there) and tilt guards.
-    fn validate_law(&self) -> Result<(Option<f64>, f64), ConfigError> {
+    /// its attitude guard (`|e0|` and the term singular at e0 = 0, if the law has one) and its
+    /// tilt guard.
+    #[allow(clippy::type_complexity)]
+    fn validate_law(&self) -> Result<(Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
         if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
             nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
             if let VbarConfig::Random { range } = c.vbar
@@ -438,16 +442,13 @@ impl Scenario {
                 ));
             }
         }
-        Ok(match self.law()? {
-            AnyLaw::Xian2015Ofb(l) => (Some(l.params().guards.e0_min), l.params().guards.tilt_min),
-            AnyLaw::RiseFullState(_) | AnyLaw::PdFullState(_) | AnyLaw::GeometricSo3(_) => {
-                match &self.controller.law {
-                    LawConfig::RiseFullstate(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-                    LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
-                    LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
-                    LawConfig::Xian2015Ofb(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-                }
-            }
+        // The |e0| guard applies to the laws that declare a singularity at e0 = 0.
+        let at = self.law()?.runner_guards().e0_sign_flip;
+        Ok(match &self.controller.law {
+            LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
+            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
         })
     }
 

@@ -79,3 +79,74 @@ fn measurement_types_are_declared() {
     }
     assert!(compare::with_controller(&base, "lqr").is_err());
 }
+
+/// Issue 9 item 5: runner-level guards belong to the laws whose math needs them. The SO(3) law is
+/// smooth through an attitude error of 180° (e_R = 2e0e_v is just 0 there), so a yaw spin through
+/// it is flown, not stopped as a "quaternion sign discontinuity"; PD is continuous there too.
+#[test]
+fn only_laws_singular_at_e0_zero_are_stopped_when_e0_changes_sign() {
+    let spin = [
+        "initial.q=[0.08715574274765814,0.0,0.0,0.9961946980917455]",
+        "initial.omega_rad_s=[0.0,0.0,6.0]",
+    ];
+    let base = common::scenario("xian2015", &spin);
+    // PD stops that spin before 180°; started at e0(0) < 0 (same attitude error, the other
+    // hemisphere) it drives e0 → +1 through e0 = 0, continuously.
+    let unwind = common::scenario(
+        "xian2015",
+        &["initial.q=[-0.08715574274765814,0.0,0.0,0.9961946980917455]"],
+    );
+    for (name, base) in [("geometric-so3", &base), ("pd-fullstate", &unwind)] {
+        let sc = compare::with_controller(base, name).unwrap();
+        let (ts, _, out) = common::run(&sc);
+        assert!(out.error.is_none(), "{name}: {:?}", out.error);
+        let e0 = ts.get("e0");
+        assert!(
+            e0.windows(2).any(|w| w[0] * w[1] < 0.0),
+            "{name}: the run must pass 180°"
+        );
+    }
+    // The laws that are singular there declare it, and their messages cite their own equations.
+    use quadctl_core::Controller;
+    let law = |n: &str| compare::with_controller(&base, n).unwrap().law().unwrap();
+    assert!(law("xian2015-ofb").runner_guards().e0_sign_flip.is_some());
+    assert!(law("rise-fullstate").runner_guards().e0_sign_flip.is_some());
+    assert!(law("pd-fullstate").runner_guards().e0_sign_flip.is_none());
+    assert!(law("geometric-so3").runner_guards().e0_sign_flip.is_none());
+    // The paper's barrier pushes back harder than RISE: it needs a faster spin to be overrun.
+    let fast = common::scenario("xian2015", &[spin[0], "initial.omega_rad_s=[0.0,0.0,60.0]"]);
+    for (name, base, cites, not) in [
+        ("rise-fullstate", &base, "(14)", "(29)/(39)"),
+        ("xian2015-ofb", &fast, "(29)/(39)", "(14)"),
+    ] {
+        let sc = compare::with_controller(base, name).unwrap();
+        let (_, _, out) = common::run(&sc);
+        let e = out.error.unwrap_or_else(|| panic!("{name} must stop"));
+        let msg = e.to_string();
+        assert!(
+            msg.contains(cites) && !msg.contains(not),
+            "{name}: {msg} ({})",
+            e.guard_name()
+        );
+    }
+    // Validation of q(0) near 180° cites the law's own equations too.
+    let near = "initial.q=[0.001,0.0,0.0,0.9999995]";
+    let text = quadctl_sim::presets::text("xian2015").unwrap();
+    let base = quadctl_sim::Scenario::from_toml_with(text, &[near.into()]).unwrap();
+    for (name, cites, not) in [
+        ("rise-fullstate", "(14)", "(29)/(39)"),
+        ("xian2015-ofb", "(29)/(39)", "(14)"),
+    ] {
+        let e = compare::with_controller(&base, name)
+            .and_then(|sc| sc.validate())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(cites) && !e.contains(not), "{name} {near}: {e}");
+    }
+    for name in ["pd-fullstate", "geometric-so3"] {
+        compare::with_controller(&base, name)
+            .unwrap()
+            .validate()
+            .unwrap();
+    }
+}

@@ -180,3 +180,18 @@ fn campaign_rows_are_the_same_with_either_engine_including_mid_run_guards() {
         );
     }
 }
+
+/// Issue 9 item 8: a run that diverges to absurd but finite values is stopped by the divergence
+/// guard, at the same step with the same error in a lane as in the scalar runner.
+#[test]
+fn a_diverging_lane_stops_where_the_scalar_run_stops() {
+    let huge = ["disturbance.force_z_n={kind=\"sinusoid\",amplitude=1e300,freq_rad_s=1.0}"];
+    let scs = [scenario(&[]), scenario(&huge)];
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut o = observers(&scs[1], &sims[1]);
+    let out = sims[1].run(&mut o);
+    let e = out.error.expect("the diverging lane must stop");
+    assert_eq!(e.guard_name(), "diverged", "{e}");
+    assert!(matches!(e.kind, quadctl_sim::SimErrorKind::Diverged { .. }));
+    check(&scs);
+}

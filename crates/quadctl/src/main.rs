@@ -1,7 +1,8 @@
 //! `quadctl`: a thin command line over quadctl-sim (physics) and quadctl-report (files).
 //!
 //! Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard
-//! stopped early (its data up to the failure is written).
+//! stopped early (its data up to the failure is written; `reproduce`, `compare` and `sweep` write
+//! all their outputs first, then list each stopped run and why on stderr).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -262,6 +263,28 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
     })
 }
 
+/// The exit of a command that ran several scenarios, once all its outputs are written: 0, or 2
+/// when a guard stopped any run, with each stopped run and its reason on stderr.
+fn guard_exit(stopped: &[(String, String)]) -> ExitCode {
+    if stopped.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    eprintln!(
+        "error: {} run{} stopped early by a guard (data up to each failure written):",
+        stopped.len(),
+        if stopped.len() == 1 { "" } else { "s" }
+    );
+    for (who, why) in stopped {
+        eprintln!("  {who}: stopped {why}");
+    }
+    ExitCode::from(2)
+}
+
+/// `(label, failure)` of a run that a guard stopped.
+fn stopped_run(label: impl Into<String>, m: &analysis::Metrics) -> Option<(String, String)> {
+    m.failure.as_ref().map(|f| (label.into(), f.clone()))
+}
+
 fn toml_text<T: serde::Serialize>(v: &T) -> String {
     toml::to_string(v).expect("config serialises")
 }
@@ -388,7 +411,11 @@ fn load(spec: &str, set: &[String]) -> Result<Scenario> {
 
 /// Issue #3's realism study: the realistic preset, a controller-rate sweep and a
 /// switching-element sweep of it, with a reading.
-fn realism_study(out: &Path, set: &[String], with_figures: bool) -> Result<report::Realism> {
+fn realism_study(
+    out: &Path,
+    set: &[String],
+    with_figures: bool,
+) -> Result<(report::Realism, Vec<(String, String)>)> {
     use rayon::prelude::*;
     let name = presets::REALISTIC;
     let sc = load(name, set)?;
@@ -447,11 +474,23 @@ fn realism_study(out: &Path, set: &[String], with_figures: bool) -> Result<repor
     );
     let (result, swept) = (result?, swept?);
     let reading = report::realism_reading(&result.metrics, &swept[0].1, &swept[1].1, &swept[2].1);
-    Ok(report::Realism {
-        result,
-        sweeps: swept.into_iter().map(|(s, _)| s).collect(),
-        reading,
-    })
+    let mut stopped: Vec<(String, String)> =
+        stopped_run(name, &result.metrics).into_iter().collect();
+    for ((dir, _, key, _, _), (_, points)) in specs.iter().zip(&swept) {
+        stopped.extend(
+            points
+                .iter()
+                .filter_map(|p| stopped_run(format!("{dir} {key}={}", p.value), &p.metrics)),
+        );
+    }
+    Ok((
+        report::Realism {
+            result,
+            sweeps: swept.into_iter().map(|(s, _)| s).collect(),
+            reading,
+        },
+        stopped,
+    ))
 }
 
 fn execute(
@@ -560,7 +599,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 },
                 || realism_study(&out, &set, !no_figures),
             );
-            let (results, realism) = (results?, realism?);
+            let (results, (realism, realism_stopped)) = (results?, realism?);
             report::write(&out, &results, Some(&realism), VERSION)?;
             print!("{}", report::terminal_table(&results));
             let m = &realism.result.metrics;
@@ -578,7 +617,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 out.join("report.html").display(),
                 start.elapsed().as_secs_f64()
             );
-            Ok(ExitCode::SUCCESS)
+            let mut stopped: Vec<(String, String)> = results
+                .iter()
+                .filter_map(|r| stopped_run(&r.name, &r.metrics))
+                .collect();
+            stopped.extend(realism_stopped);
+            Ok(guard_exit(&stopped))
         }
         Cmd::Sweep {
             scenario,
@@ -611,7 +655,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
-            Ok(ExitCode::SUCCESS)
+            let stopped: Vec<(String, String)> = points
+                .iter()
+                .filter_map(|p| stopped_run(format!("{key}={}", p.value), &p.metrics))
+                .collect();
+            Ok(guard_exit(&stopped))
         }
         Cmd::Compare {
             scenario,
@@ -664,7 +712,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 start.elapsed().as_secs_f64(),
                 out.display()
             );
-            Ok(ExitCode::SUCCESS)
+            let stopped: Vec<(String, String)> = entries
+                .iter()
+                .filter_map(|e| {
+                    stopped_run(format!("{} / {}", e.scenario, e.controller), e.metrics())
+                })
+                .collect();
+            Ok(guard_exit(&stopped))
         }
         Cmd::Check { scenario, set } => {
             let sc = load(&scenario, &set)?;

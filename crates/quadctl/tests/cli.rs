@@ -722,3 +722,111 @@ fn ctrl_c_writes_what_is_done() {
             .contains("\"interrupted\": true")
     );
 }
+
+const HUGE_FORCE: &str = "disturbance.force_z_n={kind=\"sinusoid\",amplitude=1e300,freq_rad_s=1.0}";
+const SHORT: [&str; 6] = [
+    "--set",
+    "sim.t_final_s=1",
+    "--set",
+    "metrics.steady_window_s=[0.5,1.0]",
+    "--set",
+    "metrics.settle_after_s=0.5",
+];
+
+/// Expects exit 2 (a guard stopped a run), every `needle` on stderr, and no panic.
+fn stopped(o: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` not in: {err}");
+    }
+}
+
+/// Issue 9 item 8: `compare` exits 2 when a guard stopped a run, says which and why, and still
+/// writes every output; the SO(3) law flies through 180° (item 5) and is not stopped.
+#[test]
+fn compare_exits_2_when_a_guard_stopped_a_run() {
+    let d = tmp("compare-guard");
+    let out = d.join("out");
+    let mut args = vec![
+        "compare",
+        "xian2015",
+        "--controllers",
+        "pd-fullstate,geometric-so3",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        HUGE_FORCE,
+    ];
+    args.extend(SHORT);
+    let o = quadctl(&args);
+    stopped(
+        &o,
+        &["pd-fullstate", "geometric-so3", "diverged", "at t = "],
+    );
+    assert!(out.join("compare.csv").exists() && out.join("compare.md").exists());
+    // The reproducer of item 5: a yaw spin through 180° under the SO(3) law completes.
+    let out2 = d.join("out2");
+    let mut args = vec![
+        "compare",
+        "xian2015",
+        "--controllers",
+        "geometric-so3",
+        "--no-figures",
+        "--set",
+        "initial.q=[0.08715574274765814,0.0,0.0,0.9961946980917455]",
+        "--set",
+        "initial.omega_rad_s=[0.0,0.0,6.0]",
+        "--out",
+        out2.to_str().unwrap(),
+    ];
+    args.extend(SHORT);
+    let o = quadctl(&args);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Issue 9 item 8: `sweep` exits 2 when a guard stopped a point, naming the point.
+#[test]
+fn sweep_exits_2_when_a_guard_stopped_a_point() {
+    let d = tmp("sweep-guard");
+    let out = d.join("out");
+    let mut args = vec![
+        "sweep",
+        "xian2015",
+        "--param",
+        "disturbance.force_z_n.amplitude=4.0,1e300",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(SHORT);
+    let o = quadctl(&args);
+    stopped(&o, &["disturbance.force_z_n.amplitude=1e300", "diverged"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("amplitude=4.0"), "{err}");
+    assert!(out.join("sweep.csv").exists());
+}
+
+/// Issue 9 item 8: `reproduce` exits 2 when a guard stopped a run, after writing the report.
+#[test]
+fn reproduce_exits_2_when_a_guard_stopped_a_run() {
+    let d = tmp("repro-guard");
+    let mut args = vec![
+        "reproduce",
+        "--no-figures",
+        "--out",
+        d.to_str().unwrap(),
+        "--set",
+        HUGE_FORCE,
+    ];
+    args.extend(SHORT);
+    let o = quadctl(&args);
+    stopped(&o, &["xian2015-literal", "xian2015-realistic", "diverged"]);
+    assert!(d.join("report.md").exists() && d.join("xian2015").join("summary.json").exists());
+}

@@ -57,6 +57,10 @@ pub struct GeometricParams<T> {
 }
 
 /// Lee et al.'s SO(3) tracking law (full state, stateless).
+///
+/// Smooth on all of SO(3): at an attitude error of 180° `e_R = 2e0 e_v` is simply 0 (an unstable
+/// equilibrium of the law, not a singularity), and it is the same for `q` and `−q`, so it
+/// declares no e0 guard and flies through e0 = 0. It shares the tilt guard of (67).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GeometricSo3<T> {
     params: GeometricParams<T>,

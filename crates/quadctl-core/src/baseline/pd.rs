@@ -22,6 +22,11 @@ pub struct PdParams<T> {
 }
 
 /// `τ = −K_p e_v − K_d ω̃ + ω × Ĵω`, altitude by [`AltitudePd`]. Stateless.
+///
+/// Defined and continuous at e0 = 0: it reads `e_v` and `ω̃` of (12) (quadratic in `e_q`), with
+/// no inverse of `B_ev` and no barrier, so it declares no e0 guard (it drives e0 → +1 from either
+/// side and passes e0 = 0 continuously when it starts with e0 < 0). It shares the tilt guard of
+/// (67) through [`AltitudePd`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PdFullState<T> {
     params: PdParams<T>,

@@ -10,8 +10,9 @@
 use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, positive, positive3};
+use crate::controller::RunnerGuards;
 use crate::controller::{Command, Controller, Eval};
-use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
+use crate::error::{AttitudeSingularity, ControlError, ParamError, Term, check_tilt, open_unit};
 use crate::ode::OdeState;
 use crate::quat::{Quat, angular_velocity_error, attitude_error, b_v};
 use crate::scalar::{Real, c, sgn, to_f64};
@@ -118,6 +119,15 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
     type Diag = BaselineDiag<T>;
     type Prepared = RisePrepared<T>;
 
+    /// `e1 = e_v` moves through `B_ev` of (14), singular at e0 = 0: a step (or a sampled tick)
+    /// that carries e0 across zero without landing in the `|e0| < e0_min` band has crossed that
+    /// singularity, and the integral ν built on one side pushes the wrong way on the other.
+    fn runner_guards(&self) -> RunnerGuards {
+        RunnerGuards {
+            e0_sign_flip: Some(AttitudeSingularity::Jacobian),
+        }
+    }
+
     fn initial_state(&self, input: &FullStateInput<T>) -> Result<RiseState<T>, ControlError> {
         let pre = self.prepare(input)?;
         Ok(RiseState {
@@ -146,6 +156,7 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
             return Err(ControlError::AttitudeBarrier {
                 e0: to_f64(e_q.w),
                 guard: to_f64(p.e0_min),
+                at: AttitudeSingularity::Jacobian,
             });
         }
         let tilt = m.q.tilt_factor();

@@ -8,7 +8,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
-use crate::controller::{Command, Controller, Eval};
+use crate::controller::{Command, Controller, Eval, RunnerGuards};
 use crate::error::{ControlError, ParamError, Term};
 use crate::ode::OdeState;
 use crate::quat::{Quat, attitude_error};
@@ -191,6 +191,15 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     type Hold = SwitchHold<T>;
     type Diag = OfbDiag<T>;
     type Prepared = OfbPrepared<T>;
+
+    /// The barrier terms of (29)/(39) are singular at e0 = 0, and V1 (R2) is infinite there: a
+    /// step (or a sampled tick) that carries e0 across zero without landing in the
+    /// `|e0| < e0_min` band has crossed the barrier, and the analysis no longer holds.
+    fn runner_guards(&self) -> RunnerGuards {
+        RunnerGuards {
+            e0_sign_flip: Some(crate::error::AttitudeSingularity::Barrier),
+        }
+    }
 
     fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
         Self::check_input(input)?;

@@ -45,6 +45,7 @@ impl<T: Real> Guards<T> {
             return Err(ControlError::AttitudeBarrier {
                 e0: to_f64(e0),
                 guard: to_f64(self.e0_min),
+                at: crate::error::AttitudeSingularity::Barrier,
             });
         }
         Ok(())
