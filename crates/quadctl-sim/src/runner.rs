@@ -366,6 +366,19 @@ impl Simulation {
         Ok(self.derivative(x, ex, &e.command, f.as_ref(), e.derivative))
     }
 
+    /// Sensor samples per controller tick: `sensors.rate_hz / controller.rate_hz` when the
+    /// sensors are faster than a sampled controller (validation makes it a whole number that
+    /// divides the tick's plant steps), else 1.
+    pub fn sensor_oversampling(&self) -> u32 {
+        match self.mode {
+            Mode::Sampled { steps_per_tick } => {
+                let n = self.sensors.rate_hz * steps_per_tick as f64 * self.step.step_s;
+                if n > 1.0 + 1e-9 { n.round() as u32 } else { 1 }
+            }
+            Mode::Continuous => 1,
+        }
+    }
+
     /// Number of steps for the horizon.
     pub fn step_count(&self) -> u64 {
         (self.step.t_final_s / self.step.step_s).round() as u64
@@ -380,7 +393,13 @@ impl Simulation {
             RunOutcome::stopped(steps, t_s, kind, start.elapsed().as_secs_f64())
         };
         let ctl = &self.controller;
-        let mut sensors = Sensors::new(&self.sensors, self.seed);
+        let mut sensors =
+            Sensors::new(&self.sensors, self.seed).with_oversampling(self.sensor_oversampling());
+        // Oversampling sensors take a sample every `steps_per_sample` plant steps between ticks.
+        let steps_per_sample = match self.mode {
+            Mode::Sampled { steps_per_tick } => steps_per_tick / u64::from(sensors.oversampling()),
+            Mode::Continuous => 0,
+        };
         let q_d0 = self.attitude_ref.q_d0();
         let plant0 = PlantState {
             q: self.initial.q.normalized().unwrap_or(self.initial.q),
@@ -450,6 +469,8 @@ impl Simulation {
                         if let Some(c) = sampled.state() {
                             x.ctrl = *c;
                         }
+                    } else if sensors.oversampling() > 1 && k % steps_per_sample == 0 {
+                        sensors.oversample(&x.plant.q, x.plant.z_m);
                     }
                     let (input, tick) = held.expect("ticked at k = 0");
                     (

@@ -320,6 +320,32 @@ impl Scenario {
                 "a sensor rate needs controller.mode = \"sampled\"",
             ));
         }
+        if sampled && sn.rate_hz > c.rate_hz * (1.0 + 1e-9) {
+            // Oversampling: each tick averages the n samples taken since the last one.
+            let n = sn.rate_hz / c.rate_hz;
+            if (n - n.round()).abs() > 1e-9 * n {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "above the controller rate it must be a whole multiple of controller.rate_hz = {} Hz (each tick gets the mean of the n samples since the last); {n:.4} is not whole",
+                        c.rate_hz
+                    ),
+                ));
+            }
+            let steps = (1.0 / (c.rate_hz * self.sim.step_s)).round() as u64;
+            let n = n.round() as u64;
+            if !steps.is_multiple_of(n) {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "the sensor period must be whole plant steps: the {steps} steps of sim.step_s = {} s per controller tick do not split into {n} samples",
+                        self.sim.step_s
+                    ),
+                ));
+            }
+        }
         if !sampled && sn.latency_ticks > 0 {
             return Err(ConfigError::invalid(
                 "sensors.latency_ticks",

@@ -4,8 +4,13 @@
 //! fixed per axis; noise: N(0, σ²) per axis, i.e. a random small rotation), then an optional
 //! per-component quantum (renormalised). Altitude: `z_m = z + bias + N(0, σ²)`, optionally
 //! quantised. Noise is drawn from a ChaCha8 stream seeded per run, so a seed reproduces a run bit
-//! for bit. Latency (whole controller ticks) and a sensor rate below the controller rate (the last
-//! sample is held) apply in sampled-data mode. A measurement never carries ω or ż.
+//! for bit. In sampled-data mode: latency (whole controller ticks); a sensor rate below the
+//! controller rate (the last sample is held); and a sensor rate `n` times the controller rate
+//! (oversampling: the controller gets the **mean** of the `n` samples taken since its last tick,
+//! the last one at the tick, as an IMU or barometer pipeline that oversamples and decimates
+//! does: independent noise averages down to σ/√n, at the price of an averaging delay of
+//! `(n − 1)/2` sensor periods; the latest sample alone would make the faster sensor pointless).
+//! A measurement never carries ω or ż.
 
 use std::collections::VecDeque;
 
@@ -21,6 +26,9 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields)]
 pub struct SensorConfig {
     /// Rate of new samples (Hz); 0 = a new sample at every controller tick. Sampled mode only.
+    /// Below the controller rate the last sample is held; above it, it must be a whole multiple
+    /// `n` of the controller rate (with a period of whole plant steps) and each tick gets the
+    /// mean of the `n` samples since the last tick.
     #[serde(default)]
     pub rate_hz: f64,
     /// Standard deviation of the attitude noise rotation, per axis (deg).
@@ -101,8 +109,16 @@ pub struct Sensors {
     bias: Quat<f64>,
     rng: ChaCha8Rng,
     line: VecDeque<OutputMeasurement<f64>>,
-    next_sample_s: f64,
+    /// Index of the next sample instant `j / rate_hz` (sample and hold).
+    next_sample: u64,
     latest: Option<OutputMeasurement<f64>>,
+    /// Samples per controller tick (oversampling); 1 = one sample per tick.
+    per_tick: u32,
+    /// Sum of the oversampled measurements since the last tick: quaternion components (each
+    /// sample in the hemisphere of the first), altitude, count.
+    acc_q: [f64; 4],
+    acc_z: f64,
+    acc_n: u32,
 }
 
 impl Sensors {
@@ -114,9 +130,59 @@ impl Sensors {
             bias,
             rng: ChaCha8Rng::seed_from_u64(seed),
             line: VecDeque::new(),
-            next_sample_s: 0.0,
+            next_sample: 0,
             latest: None,
+            per_tick: 1,
+            acc_q: [0.0; 4],
+            acc_z: 0.0,
+            acc_n: 0,
         }
+    }
+
+    /// Oversampling: `n` samples per controller tick, averaged at the tick (`n = 1`: none).
+    pub fn with_oversampling(mut self, n: u32) -> Self {
+        self.per_tick = n.max(1);
+        self
+    }
+
+    /// Samples per controller tick.
+    pub fn oversampling(&self) -> u32 {
+        self.per_tick
+    }
+
+    /// Sampled mode with oversampling: one sample between ticks (at a sensor instant), added to
+    /// the mean the next tick reads.
+    pub fn oversample(&mut self, q: &Quat<f64>, z_m: f64) {
+        let d = self.draw();
+        let m = self.corrupt(q, z_m, &d);
+        let mut a = m.q.to_array();
+        if self.acc_n > 0 {
+            // q and −q are one attitude: add each sample in the hemisphere of the sum.
+            let dot: f64 = a.iter().zip(&self.acc_q).map(|(x, y)| x * y).sum();
+            if dot < 0.0 {
+                a = a.map(|v| -v);
+            }
+        }
+        for (s, v) in self.acc_q.iter_mut().zip(a) {
+            *s += v;
+        }
+        self.acc_z += m.z_m;
+        self.acc_n += 1;
+    }
+
+    /// The mean of the oversampled measurements since the last tick (renormalised quaternion),
+    /// and a fresh accumulator.
+    fn take_mean(&mut self) -> OutputMeasurement<f64> {
+        let n = f64::from(self.acc_n);
+        let q = Quat::from_array(self.acc_q);
+        let m = OutputMeasurement {
+            q: q.normalized().unwrap_or(q),
+            z_m: self.acc_z / n,
+        };
+        self.acc_q = [0.0; 4];
+        self.acc_z = 0.0;
+        self.acc_n = 0;
+        m
     }
 
     /// A standard normal by Box–Muller (two uniforms from the run's stream).
@@ -160,19 +226,41 @@ impl Sensors {
 
     /// Sampled mode: the measurement the controller reads at the tick at `t_s`, with the sensor
     /// rate (sample and hold) and the latency (whole ticks) applied.
+    /// With oversampling, the tick's own sample completes the mean of the samples since the last
+    /// tick; at the first tick the sensor has been running on the vehicle held at its initial
+    /// state, so all `n` samples are of that state (the noise level is the same from t = 0).
     pub fn at_tick(&mut self, t_s: f64, q: &Quat<f64>, z_m: f64) -> OutputMeasurement<f64> {
+        if self.per_tick > 1 {
+            if self.latest.is_none() {
+                for _ in 1..self.per_tick {
+                    self.oversample(q, z_m);
+                }
+            }
+            self.oversample(q, z_m);
+            let m = self.take_mean();
+            self.latest = Some(m);
+            return self.delayed(m);
+        }
+        // Sample instants j / rate_hz, counted (a running sum of periods drifts by ulps and would
+        // now and then hold a sample one tick too long), with a tolerance of 1e-9 period.
+        let rate = self.cfg.rate_hz;
         let due =
-            self.latest.is_none() || self.cfg.rate_hz <= 0.0 || t_s + 1e-12 >= self.next_sample_s;
+            self.latest.is_none() || rate <= 0.0 || t_s * rate + 1e-9 >= self.next_sample as f64;
         if due {
             let d = self.draw();
             self.latest = Some(self.corrupt(q, z_m, &d));
-            if self.cfg.rate_hz > 0.0 {
-                while self.next_sample_s <= t_s + 1e-12 {
-                    self.next_sample_s += 1.0 / self.cfg.rate_hz;
+            if rate > 0.0 {
+                while self.next_sample as f64 <= t_s * rate + 1e-9 {
+                    self.next_sample += 1;
                 }
             }
         }
         let m = self.latest.expect("set above");
+        self.delayed(m)
+    }
+
+    /// The latency line: pushes this tick's measurement, returns the one `latency_ticks` old.
+    fn delayed(&mut self, m: OutputMeasurement<f64>) -> OutputMeasurement<f64> {
         self.line.push_back(m);
         while self.line.len() > self.cfg.latency_ticks as usize + 1 {
             self.line.pop_front();

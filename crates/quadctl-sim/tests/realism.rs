@@ -13,7 +13,8 @@ fn same_seed_same_run_other_seed_other_noise() {
         c.get("z_meas"),
         "another seed: other noise"
     );
-    // The noise is there and has the configured size (σ = 2 cm on altitude).
+    // The noise is there and has the configured size: σ = 2 cm per sample on altitude, 1 kHz
+    // samples averaged in pairs for the 500 Hz controller, so σ/√2 at the controller.
     let dz: Vec<f64> = a
         .get("z_meas")
         .iter()
@@ -21,7 +22,8 @@ fn same_seed_same_run_other_seed_other_noise() {
         .map(|(m, z)| m - z)
         .collect();
     let sd = (dz.iter().map(|v| v * v).sum::<f64>() / dz.len() as f64).sqrt();
-    assert!((sd - 0.02).abs() < 0.004, "altitude noise σ = {sd}");
+    let expect = 0.02 / 2f64.sqrt();
+    assert!((sd - expect).abs() < 0.003, "altitude noise σ = {sd}");
 }
 
 #[test]
@@ -125,4 +127,73 @@ fn realistic_preset_tracks_with_bounded_feasible_thrusts() {
     // Tracks, with noise-limited accuracy: attitude within ~1°, altitude within ~10 cm RMS.
     assert!(m.ev_norm_rms_window < 0.02, "{}", m.ev_norm_rms_window);
     assert!(m.ez_rms_window_m < 0.15, "{}", m.ez_rms_window_m);
+}
+
+/// Issue 9 item 6: sensors faster than the controller oversample: each tick gets the mean of the
+/// n = sensors.rate_hz / controller.rate_hz samples taken since the last one, so the measurement
+/// noise variance drops by n; at the controller rate the run is the old one bit for bit.
+#[test]
+fn oversampling_sensors_average_down_the_noise() {
+    let run = |rate: &str| {
+        let set = [
+            "sim.t_final_s=4",
+            "sensors.latency_ticks=0",
+            "controller.rate_hz=250",
+            rate,
+        ];
+        common::run(&common::scenario("xian2015-realistic", &set)).0
+    };
+    let at_rate = run("sensors.rate_hz=250");
+    assert_eq!(
+        at_rate.cols,
+        run("sensors.rate_hz=0").cols,
+        "a sensor at the controller rate is the one-sample-per-tick sensor, bit for bit"
+    );
+    // Also at the preset's own 500 Hz.
+    let short = |rate: &str| {
+        let set = ["sim.t_final_s=4", rate];
+        common::run(&common::scenario("xian2015-realistic", &set)).0
+    };
+    assert_eq!(
+        short("sensors.rate_hz=500").cols,
+        short("sensors.rate_hz=0").cols
+    );
+    // Residuals of the measurement at the tick instants (every 4th 1 kHz row at 250 Hz).
+    let var = |ts: &quadctl_sim::TimeSeries| {
+        let (zm, z) = (ts.get("z_meas"), ts.get("z"));
+        let alt: Vec<f64> = (0..ts.len()).step_by(4).map(|i| zm[i] - z[i]).collect();
+        let q = |p: &str, i: usize| {
+            quadctl_core::Quat::from_array([0, 1, 2, 3].map(|c| ts.get(&format!("{p}{c}"))[i]))
+        };
+        let att: Vec<f64> = (0..ts.len())
+            .step_by(4)
+            .map(|i| (q("q", i).conj() * q("qm", i)).v.norm_squared())
+            .collect();
+        let ms = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64;
+        (ms(&alt), att.iter().sum::<f64>() / att.len() as f64)
+    };
+    let (a1, q1) = var(&at_rate);
+    for n in [2.0, 4.0] {
+        let (an, qn) = var(&run(&format!("sensors.rate_hz={}", 250.0 * n)));
+        for (what, r) in [("altitude", a1 / an), ("attitude", q1 / qn)] {
+            assert!(
+                (0.8 * n..1.25 * n).contains(&r),
+                "{what}: variance ratio {r} for n = {n}"
+            );
+        }
+    }
+}
+
+/// A sensor rate above the controller rate that is not a whole multiple of it, or whose period
+/// is not whole plant steps, is rejected naming the key.
+#[test]
+fn sensor_rates_that_do_not_divide_into_ticks_are_rejected() {
+    for rate in ["sensors.rate_hz=1250", "sensors.rate_hz=3000"] {
+        let set: Vec<String> = vec![rate.into()];
+        let e = quadctl_sim::presets::load("xian2015-realistic", &set)
+            .and_then(|s| s.validate())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sensors.rate_hz"), "{rate}: {e}");
+    }
 }
