@@ -111,3 +111,62 @@ fn no_nn_ablation_has_zero_nn_output() {
     assert_eq!(e.diag.n_hat, Vector3::zeros());
     assert_eq!(e.derivative.w_hat, SMatrix::<f64, 10, 3>::zeros());
 }
+
+/// Issue 9 item 5: each law declares the runner-level guards its math needs, and its e0 guard
+/// cites its own singular term: the paper's barrier (29)/(39), RISE's B_ev of (14).
+#[test]
+fn each_law_declares_and_cites_its_own_attitude_singularity() {
+    use quadctl_core::AttitudeSingularity;
+    use quadctl_core::baseline::rise::{RiseFullState, RiseGains, RiseParams};
+    use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
+    let ofb = Xian2015Ofb::new(params()).unwrap();
+    assert_eq!(
+        ofb.runner_guards().e0_sign_flip,
+        Some(AttitudeSingularity::Barrier)
+    );
+    let e = ofb
+        .prepare(&input(Quat::new(0.0, 1.0, 0.0, 0.0)))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("(29)/(39)"), "{e}");
+    let g = RiseGains {
+        ks: 24.0,
+        alpha1: 5.0,
+        alpha2: 5.0,
+        beta: 0.5,
+    };
+    let rise = RiseFullState::new(RiseParams {
+        attitude: g,
+        altitude: g,
+        mass_estimate_kg: 2.0,
+        gravity_m_s2: 9.81,
+        e0_min: 1e-2,
+        tilt_min: 0.1,
+    })
+    .unwrap();
+    assert_eq!(
+        rise.runner_guards().e0_sign_flip,
+        Some(AttitudeSingularity::Jacobian)
+    );
+    let inp = FullStateInput {
+        meas: FullStateMeasurement {
+            q: Quat::new(0.0, 0.0, 0.0, 1.0),
+            omega_rad_s: Vector3::zeros(),
+            z_m: 0.0,
+            zdot_m_s: 0.0,
+        },
+        reference: FullReference {
+            q_d: Quat::identity(),
+            omega_d_rad_s: Vector3::zeros(),
+            omega_d_dot_rad_s2: Vector3::zeros(),
+            z_d_m: 0.0,
+            zdot_d_m_s: 0.0,
+            zddot_d_m_s2: 0.0,
+        },
+    };
+    let e = rise.prepare(&inp).unwrap_err().to_string();
+    assert!(
+        e.contains("RISE") && e.contains("(14)") && !e.contains("(29)"),
+        "{e}"
+    );
+}

@@ -196,4 +196,19 @@ fn sensor_rates_that_do_not_divide_into_ticks_are_rejected() {
             .to_string();
         assert!(e.contains("sensors.rate_hz"), "{rate}: {e}");
     }
+    // Below the controller rate any rate is sampled and held (at the first tick at or after each
+    // sample instant j/rate): 300 Hz under a 500 Hz controller holds some samples for two ticks.
+    let sc = common::scenario(
+        "xian2015-realistic",
+        &["sensors.rate_hz=300", "sim.t_final_s=1"],
+    );
+    let ts = common::run(&sc).0;
+    let z = ts.get("z_meas");
+    let ticks: Vec<f64> = (0..ts.len()).step_by(2).map(|i| z[i]).collect();
+    let repeats = ticks.windows(2).filter(|w| w[0] == w[1]).count();
+    let n = ticks.len() as f64;
+    assert!(
+        (0.3 * n..0.5 * n).contains(&(repeats as f64)),
+        "{repeats} of {n} ticks reuse the last sample (expect ≈ 40 %)"
+    );
 }
