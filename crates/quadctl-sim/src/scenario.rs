@@ -5,7 +5,9 @@ use quadctl_core::ofb::{
     AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params,
 };
 use quadctl_core::quat::attitude_error;
-use quadctl_core::{QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching};
+use quadctl_core::{
+    AttitudeSingularity, Controller, QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching,
+};
 use rand::{RngExt, SeedableRng};
 
 use crate::actuators::{Actuators, SaturationConfig};
@@ -115,6 +117,26 @@ impl Scenario {
         for (i, v) in p.inertia_kg_m2.iter().enumerate() {
             pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
         }
+        // Principal moments of a rigid body: J_i = ∫(r² − r_i²) dm ≤ J_j + J_k = ∫(r² + r_i²) dm.
+        // Equality is a flat plate; the relative slack 1e-12 admits it after rounding.
+        let j = p.inertia_kg_m2;
+        for i in 0..3 {
+            let (a, b) = (j[(i + 1) % 3], j[(i + 2) % 3]);
+            if j[i] > (a + b) * (1.0 + 1e-12) {
+                return Err(ConfigError::invalid(
+                    "plant.inertia_kg_m2",
+                    j,
+                    format!(
+                        "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
+                        i + 1,
+                        j[i],
+                        (i + 1) % 3 + 1,
+                        (i + 2) % 3 + 1,
+                        a + b
+                    ),
+                ));
+            }
+        }
         nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
         pos("plant.gravity_m_s2", p.gravity_m_s2)?;
         for (i, v) in p.damping_g.iter().enumerate() {
@@ -144,14 +166,14 @@ impl Scenario {
 
         let (e0_min, tilt_min) = self.validate_law()?;
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
-        if let Some(e0_min) = e0_min
+        if let Some((e0_min, at)) = e0_min
             && e0.abs() < e0_min
         {
             return Err(ConfigError::invalid(
                 "initial.q",
                 ini.q,
                 format!(
-                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the barrier 1/(1 − e_vᵀe_v)² of (29)/(39) (or B_ev of (15)) is singular (|e0(0)| must exceed {e0_min})"
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min})"
                 ),
             ));
         }
@@ -298,6 +320,32 @@ impl Scenario {
                 "a sensor rate needs controller.mode = \"sampled\"",
             ));
         }
+        if sampled && sn.rate_hz > c.rate_hz * (1.0 + 1e-9) {
+            // Oversampling: each tick averages the n samples taken since the last one.
+            let n = sn.rate_hz / c.rate_hz;
+            if (n - n.round()).abs() > 1e-9 * n {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "above the controller rate it must be a whole multiple of controller.rate_hz = {} Hz (each tick gets the mean of the n samples since the last); {n:.4} is not whole",
+                        c.rate_hz
+                    ),
+                ));
+            }
+            let steps = (1.0 / (c.rate_hz * self.sim.step_s)).round() as u64;
+            let n = n.round() as u64;
+            if !steps.is_multiple_of(n) {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "the sensor period must be whole plant steps: the {steps} steps of sim.step_s = {} s per controller tick do not split into {n} samples",
+                        self.sim.step_s
+                    ),
+                ));
+            }
+        }
         if !sampled && sn.latency_ticks > 0 {
             return Err(ConfigError::invalid(
                 "sensors.latency_ticks",
@@ -404,8 +452,10 @@ impl Scenario {
     }
 
     /// Checks the law's gains (through the core constructors, which name the field) and returns
-    /// its attitude (`|e0|`, if it has a singularity there) and tilt guards.
-    fn validate_law(&self) -> Result<(Option<f64>, f64), ConfigError> {
+    /// its attitude guard (`|e0|` and the term singular at e0 = 0, if the law has one) and its
+    /// tilt guard.
+    #[allow(clippy::type_complexity)]
+    fn validate_law(&self) -> Result<(Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
         if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
             nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
             if let VbarConfig::Random { range } = c.vbar
@@ -418,16 +468,13 @@ impl Scenario {
                 ));
             }
         }
-        Ok(match self.law()? {
-            AnyLaw::Xian2015Ofb(l) => (Some(l.params().guards.e0_min), l.params().guards.tilt_min),
-            AnyLaw::RiseFullState(_) | AnyLaw::PdFullState(_) | AnyLaw::GeometricSo3(_) => {
-                match &self.controller.law {
-                    LawConfig::RiseFullstate(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-                    LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
-                    LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
-                    LawConfig::Xian2015Ofb(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-                }
-            }
+        // The |e0| guard applies to the laws that declare a singularity at e0 = 0.
+        let at = self.law()?.runner_guards().e0_sign_flip;
+        Ok(match &self.controller.law {
+            LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
+            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
         })
     }
 
