@@ -1,7 +1,7 @@
 //! The control step never touches the heap: a counting global allocator over 10,000 steps.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use nalgebra::{SMatrix, Vector3};
 use quadctl_core::Sampled;
@@ -10,12 +10,24 @@ use quadctl_core::ofb::{
 };
 use quadctl_core::quat::Quat;
 
+/// Counts allocations per thread: the test harness allocates on its own threads (output
+/// capture, other tests running in parallel), which a process-wide counter saw and which made
+/// this test fail intermittently. Only the measuring thread's count is read.
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // `const` initialisation: reading it never allocates (no lazy initialisation).
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // `try_with`: during thread teardown the slot may be gone; such allocations are not ours.
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -36,7 +48,7 @@ fn run<T: quadctl_core::Real>(steps: usize) -> usize {
     let q = Quat::new(c(0.9486), c(0.1826), c(0.1826), c(0.1826))
         .normalized()
         .unwrap();
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut sum = T::zero();
     for k in 0..steps {
         let t = c(k as f64 * 1e-3);
@@ -53,14 +65,33 @@ fn run<T: quadctl_core::Real>(steps: usize) -> usize {
         sum += cmd.thrust_n;
     }
     assert!(sum.is_finite());
-    ALLOCS.load(Ordering::SeqCst) - before
+    allocs() - before
 }
 
 #[test]
 fn zero_heap_allocations_over_10k_steps() {
+    // The counter sees this thread's allocations (else the zeros below would prove nothing)...
+    let before = allocs();
+    let v = std::hint::black_box(vec![1u8; 64]);
+    assert!(allocs() > before, "the counting allocator counts");
+    drop(v);
+    // ...and not another thread's.
+    let before = allocs();
+    std::thread::spawn(|| std::hint::black_box(vec![0u64; 1000]).len())
+        .join()
+        .unwrap();
+    let spawn_cost = allocs() - before;
+    let before = allocs();
+    std::thread::spawn(|| {
+        for _ in 0..100 {
+            std::hint::black_box(vec![0u64; 1000]);
+        }
+    })
+    .join()
+    .unwrap();
+    assert_eq!(allocs() - before, spawn_cost, "another thread's allocations count here");
     assert_eq!(run::<f64>(10_000), 0, "f64 control step allocated");
     assert_eq!(run::<f32>(10_000), 0, "f32 control step allocated");
-    // In the same test: the counter is global, and a test running beside it would count too.
     batch_tick_allocates_nothing_and_matches_the_scalar_ticks();
 }
 
@@ -103,14 +134,14 @@ fn batch_tick_allocates_nothing_and_matches_the_scalar_ticks() {
         q: QuatL::from_fn(|l| q[l]),
         z_m: Lanes::from_fn(|l| input(l, 0.0).meas.z_m),
     };
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut ticks = [None; 200];
     for (k, slot) in ticks.iter_mut().enumerate() {
         let t = k as f64 * 1e-3;
         *slot = Some(batch.tick(&mut x, &m, &input(0, t).reference, 1e-3, &[false; 4]));
     }
     assert_eq!(
-        ALLOCS.load(Ordering::SeqCst) - before,
+        allocs() - before,
         0,
         "batch tick allocated"
     );

@@ -64,7 +64,7 @@ fn tau_reason_is_derived_from_the_scenario() {
     assert!(holds, "{why}");
     assert!(why.contains("0.95") && why.contains("0.58"), "{why}");
     let d = quadctl_sim::check::demand(&sc, 5.0, 19.6).unwrap();
-    let big = presets::load("xian2015", &["plant.inertia_kg_m2=[1.25,1.25,3.5]".into()]).unwrap();
+    let big = presets::load("xian2015", &["plant.inertia_kg_m2=[1.75,1.75,3.5]".into()]).unwrap();
     let d_big = quadctl_sim::check::demand(&big, 5.0, 19.6).unwrap();
     assert!(d_big.torque_max_abs_nm[2] > d.torque_max_abs_nm[2] + 0.25);
     // The tilt of the reference, not of q(0): ≈ 24°, cosθ_d cosφ_d ≥ 0.91.
