@@ -89,7 +89,11 @@ fn zero_heap_allocations_over_10k_steps() {
     })
     .join()
     .unwrap();
-    assert_eq!(allocs() - before, spawn_cost, "another thread's allocations count here");
+    assert_eq!(
+        allocs() - before,
+        spawn_cost,
+        "another thread's allocations count here"
+    );
     assert_eq!(run::<f64>(10_000), 0, "f64 control step allocated");
     assert_eq!(run::<f32>(10_000), 0, "f32 control step allocated");
     batch_tick_allocates_nothing_and_matches_the_scalar_ticks();
@@ -140,11 +144,7 @@ fn batch_tick_allocates_nothing_and_matches_the_scalar_ticks() {
         let t = k as f64 * 1e-3;
         *slot = Some(batch.tick(&mut x, &m, &input(0, t).reference, 1e-3, &[false; 4]));
     }
-    assert_eq!(
-        allocs() - before,
-        0,
-        "batch tick allocated"
-    );
+    assert_eq!(allocs() - before, 0, "batch tick allocated");
     let mut x_check = OfbStateL::from_lanes(&init);
     for (k, tick) in ticks.iter().enumerate() {
         let tick = tick.expect("ran");

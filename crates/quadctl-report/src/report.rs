@@ -137,9 +137,12 @@ fn whys_markdown(results: &[PresetResult]) -> String {
 
 const INTRO: &str = "Reproduction of the simulation study (Section 5, Figs. 2–8) of Xian, Diao, Zhao & Zhang, \
 *Nonlinear robust output feedback tracking control of a quadrotor UAV using quaternion representation*, \
-in three variants (see `docs/paper-notes.md` for the errata R1–R16 and each preset's deviations). \
-\"Low-passed\" means a zero-phase 2nd-order Butterworth at 5 Hz of the raw signal: the equivalent control, the \
-only thing a figure of a discontinuous law can show. Raw values are the commands actually integrated.";
+in three variants (see `docs/paper-notes.md` for the errata R1–R17 and each preset's deviations). \
+\"Low-passed\" (or \"equivalent\") means a zero-phase 2nd-order Butterworth at 5 Hz of the full-rate signal (its \
+record-interval means, so the switching does not alias): the equivalent control, the only thing a figure of a \
+discontinuous law can show. Its extrema leave out the filter's end effects (the first and last 2/f_c = 0.4 s) and \
+use the raw signal before the law first switches, where it is smooth. The claims' reasons compare it with the \
+reference's inverse dynamics τ*, u*. Raw values are the commands actually integrated.";
 
 /// A section on what survives on a real vehicle (issue #3): the realistic preset and sweeps.
 pub struct Realism {
@@ -178,6 +181,12 @@ fn preset_block(s: &mut String, r: &PresetResult) {
         m.time_saturated_s,
         m.time_below_ground_s,
     );
+    for (k, why) in &m.not_computed {
+        let _ = writeln!(s, "- *not computed*: `{k}` — {why}");
+    }
+    if !m.not_computed.is_empty() {
+        s.push('\n');
+    }
     for (title, rel, _) in &r.figures {
         let _ = writeln!(s, "![{title}]({rel})\n");
     }
@@ -405,9 +414,13 @@ pub fn realism_reading(
         let m = &sg.metrics;
         let _ = write!(
             s,
-            "What breaks first is the paper's switching element meeting sensor noise. With `sgn` the noisy surface e_v + e_f changes sign at {:.0} Hz per axis \
-(the 500 Hz controller can switch at most {ticks_hz:.0} times a second), so τ jumps by ±2K1 at the tick rate and the rotors sit at their limits for {:.1} s of 20 s; \
+            "What breaks first is the paper's switching element meeting sensor noise. With `sgn` the noisy surface e_v + e_f changes sign up to {:.0} Hz on an axis (the table's value; {:.0} Hz averaged over the three) \
+(the {ticks_hz:.0} Hz controller can switch at most {ticks_hz:.0} times a second), so τ jumps by ±2K1 at the tick rate and the rotors sit at their limits for {:.1} s of 20 s; \
 the boundary layer `{}` cuts that to {:.1} s. With noise, the noise sets the accuracy floor either way (RMS ‖e_v‖ {:.1e} with `sgn`, {:.1e} with the boundary layer). ",
+            m.switch_rate_hz_window[..3]
+                .iter()
+                .copied()
+                .fold(f64::NAN, f64::max),
             m.switch_rate_hz_window[..3].iter().sum::<f64>() / 3.0,
             m.time_saturated_s,
             best.value,

@@ -168,6 +168,17 @@ fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> Result<Exit
     finish_run(&sc.name, &r.metrics, start, out)
 }
 
+/// Says which metrics could not be computed (null in `summary.json`) and why.
+fn warn_not_computed(name: &str, m: &quadctl_sim::analysis::Metrics) {
+    let mut by_reason: std::collections::BTreeMap<&str, Vec<&str>> = Default::default();
+    for (k, why) in &m.not_computed {
+        by_reason.entry(why.as_str()).or_default().push(k.as_str());
+    }
+    for (why, keys) in by_reason {
+        eprintln!("warning: {name}: not computed ({why}): {}", keys.join(", "));
+    }
+}
+
 /// The terminal line of `quadctl run` (and replay); exit 2 when a guard stopped the run.
 fn finish_run(
     name: &str,
@@ -184,6 +195,7 @@ fn finish_run(
         start.elapsed().as_secs_f64(),
         out.display()
     );
+    warn_not_computed(name, m);
     if let Some(f) = &m.failure {
         eprintln!(
             "error: run stopped {f}; data up to the failure written to {}",

@@ -1100,3 +1100,38 @@ fn reproduce_exits_2_when_a_guard_stopped_a_run() {
     stopped(&o, &["xian2015-literal", "xian2015-realistic", "diverged"]);
     assert!(d.join("report.md").exists() && d.join("xian2015").join("summary.json").exists());
 }
+
+#[test]
+fn a_run_shorter_than_the_metrics_window_says_what_was_not_computed() {
+    let d = tmp("short-window");
+    let o = quadctl(&[
+        "run",
+        "xian2015",
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=3",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{o:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("not computed") && err.contains("ev_norm_rms_window"),
+        "{err}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let m = s.get("metrics").unwrap_or(&s);
+    assert!(m["ev_norm_rms_window"].is_null());
+    let why = m["not_computed"]["ev_norm_rms_window"].as_str().unwrap();
+    assert!(why.contains("outside the run"), "{why}");
+    // A run that covers the window has nothing to say.
+    let full = quadctl(&[
+        "run",
+        "xian2015",
+        "--no-figures",
+        "--out",
+        d.join("full").to_str().unwrap(),
+    ]);
+    assert!(!String::from_utf8_lossy(&full.stderr).contains("not computed"));
+}

@@ -167,10 +167,12 @@ pub struct BaselineDiag<T> {
     pub tilt: T,
 }
 
-/// Altitude PD with feed-forward of gravity and of the reference acceleration, the thrust
-/// projected onto the body z axis: `u = (m̂(g + z̈_d) + k_p e_z + k_d ė_z) / (cosθcosφ)`. It is also
-/// the altitude part of Lee et al.'s thrust law `f = −(−k_x e_x − k_v e_v − m g e3 + m ẍ_d)·R e3`
-/// restricted to z (in their convention e_x = x − x_d).
+/// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the
+/// tilt factor so that the vertical component of the thrust is the PD's force:
+/// `u = (m̂(g + z̈_d) + k_p e_z + k_d ė_z) / (cosθcosφ)`. This is *not* Lee et al.'s thrust law
+/// `f = −(−k_x e_x − k_v e_v − m g e3 + m ẍ_d)·R e3`, which projects the desired force onto the
+/// body z axis (multiplies by cosθcosφ for the z part); the two agree to first order in the
+/// tilt, and differ by a factor (cosθcosφ)² in the vertical force delivered when tilted.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AltitudePd<T> {
     /// `k_p` (N/m).
