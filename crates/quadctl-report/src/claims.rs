@@ -109,6 +109,20 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
     let ff = c.mass_estimate_kg * quadctl_sim::scenario::NOMINAL_G_M_S2;
     let k2z = c.k2z;
     let offset = (mg - ff - c.k1z_n) / (1.0 + k2z * (k2z + 1.0) / (k2z + 3.0));
+    // From the scenario: the initial altitude error and the reference's peak rates.
+    let built = sc.build().ok();
+    let ez0 = built.as_ref().map_or(f64::NAN, |b| {
+        use quadctl_sim::reference::AltitudeReference;
+        b.altitude_ref.at(0.0).z_m - sc.initial.z_m
+    });
+    let (wd_norm, wd_axis) = built.as_ref().map_or((f64::NAN, f64::NAN), |b| {
+        use quadctl_sim::reference::AttitudeReference;
+        let n = (sc.sim.t_final_s / 1e-3).round() as usize;
+        (0..=n).fold((0.0f64, 0.0f64), |(a, x), i| {
+            let w = b.attitude_ref.omega_d(i as f64 * 1e-3);
+            (a.max(w.norm()), x.max(w.amax()))
+        })
+    });
     let incomplete = |v: &mut Verdict| {
         if !m.completed {
             v.holds = false;
@@ -167,7 +181,10 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
                 m.ez_mean_window_m
             )
         } else {
-            "on the sliding surface e_z + e_fz = 0 the error obeys ë + 2ė + 3e = 0 (the filter's unit coefficients): ≈ 3 s from e_z(0) = −0.6 m to 5 cm whatever the gains".to_string()
+            format!(
+                "on the sliding surface e_z + e_fz = 0 the error obeys ë + 2ė + 3e = 0 (the filter's unit coefficients, whatever the gains): its envelope √1.5·|e_z(0)|·e^(−t) from e_z(0) = {ez0:.2} m is below 5 cm only after ≈ {:.1} s",
+                ((1.5f64).sqrt() * ez0.abs() / 0.05).ln().max(0.0)
+            )
         });
     }
     incomplete(&mut v);
@@ -187,7 +204,11 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
                 "p(0) = 0 gives r_f(0) = −(k2+1)e_v(0) and an initial torque kick of ≈ −2(k2+1)² e_v(0) per axis; after it, max |ω| is {wafter:.1}°/s as in the paper"
             )
         } else {
-            "the rate is set by the reference (‖ω_d‖ = 0.3√3 rad/s = 29.8°/s peak) and the initial error".to_string()
+            format!(
+                "the rate is set by the reference (peak ‖ω_d‖ = {:.1}°/s, |ω_d,i| ≤ {:.1}°/s) and the initial error",
+                wd_norm.to_degrees(),
+                wd_axis.to_degrees()
+            )
         });
     }
     incomplete(&mut v);
