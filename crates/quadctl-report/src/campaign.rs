@@ -9,6 +9,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 use plotters::prelude::*;
+
+use crate::figures::{Axis, right_margin};
 use quadctl_sim::analysis::Metrics;
 use quadctl_sim::campaign::{CampaignConfig, RunRow, wilson};
 
@@ -801,17 +803,23 @@ fn draw<DB: DrawingBackend>(
         (0.0, 1.0)
     };
     let (px, py) = ((x1 - x0) * 0.05, (y1 - y0) * 0.08);
+    let xa = Axis::new(x0 - px, x1 + px, 8);
+    let ya = Axis::new(y0 - py, y1 + py, 6);
+    let (xfmt, yfmt) = (|v: &f64| xa.label(*v), |v: &f64| ya.label(*v));
     let mut c = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
         .margin(10)
+        .margin_right(right_margin(&root, &xa.last_label(), 12))
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+        .build_cartesian_2d(xa.coord(), ya.coord())
         .map_err(e)?;
     c.configure_mesh()
         .x_desc(xl)
         .y_desc(yl)
         .label_style(("sans-serif", 12))
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
         .draw()
         .map_err(e)?;
     let blue = RGBColor(31, 119, 180);

@@ -225,7 +225,7 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
         v.why = Some(format!(
             "holds for the equivalent (low-passed) torque only ({}): raw τ chatters with amplitude ≈ 2K1 = {:.0} N·m at any step size",
             tau_star.unwrap_or_default(),
-            2.0 * max3(c.k1.into())
+            2.0 * max3(c.k1)
         ));
     }
     incomplete(&mut v);

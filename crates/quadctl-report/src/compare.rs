@@ -60,6 +60,10 @@ fn measures(e: &Entry) -> &'static str {
 
 /// Overlay figures of one scenario: ‖e_v‖, e_z, ‖τ‖ and u low-passed, the largest rotor thrust.
 fn overlays(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
+    figures::with_settled(overlay_figures(scenario, entries))
+}
+
+fn overlay_figures(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
     let longest = entries
         .iter()
         .max_by_key(|e| e.run.series.len())
@@ -87,7 +91,7 @@ fn overlays(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
             .sqrt()
     };
     let fig = |stem: &'static str, title: &str, ylabel: &str, lines: Vec<Line>| Figure {
-        file_stem: stem,
+        file_stem: stem.to_string(),
         title: format!("{title} — {scenario}"),
         t: longest.clone(),
         panels: vec![Panel {

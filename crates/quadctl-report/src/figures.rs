@@ -7,6 +7,8 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use quadctl_sim::TimeSeries;
@@ -40,7 +42,7 @@ pub struct Panel {
 
 /// A figure: a title, a common time axis and panels.
 pub struct Figure {
-    pub file_stem: &'static str,
+    pub file_stem: String,
     pub title: String,
     pub t: Vec<f64>,
     pub panels: Vec<Panel>,
@@ -93,6 +95,338 @@ pub fn envelope(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// A linear axis with its own "nice" ticks (1, 2 or 5 × 10^k apart) and a label format derived
+/// from the tick step, so that labels are consistent ("0", "2", "4" or "0.05", "0.10") and a tick
+/// that rounds to zero prints "0", never "-0" or "-0.0".
+#[derive(Clone, Debug)]
+pub(crate) struct Axis {
+    pub lo: f64,
+    pub hi: f64,
+    step: f64,
+    maxabs: f64,
+    major: Vec<f64>,
+    minor: Vec<f64>,
+}
+
+/// A linear f64 coordinate whose ticks (bold) and grid lines (light) are given (the labels come
+/// from [`Axis::label`] through the mesh's label formatter).
+#[derive(Clone)]
+pub(crate) struct TickCoord {
+    inner: RangedCoordf64,
+    major: Vec<f64>,
+    minor: Vec<f64>,
+}
+
+impl Ranged for TickCoord {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            self.minor.clone()
+        } else {
+            self.major.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
+/// The smallest step of 1, 2 or 5 × 10^k giving at most `target` intervals over `span`.
+fn nice_step(span: f64, target: usize) -> f64 {
+    let raw = (span / target.max(1) as f64).max(1e-300);
+    let mag = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw * (1.0 - 1e-9))
+        .unwrap_or(10.0 * mag)
+}
+
+impl Axis {
+    /// An axis over `lo..hi` with at most about `target` ticks.
+    pub(crate) fn new(lo: f64, hi: f64, target: usize) -> Axis {
+        let (lo, hi) = if lo.is_finite() && hi.is_finite() && hi > lo {
+            (lo, hi)
+        } else {
+            (0.0, 1.0)
+        };
+        let step = nice_step(hi - lo, target);
+        let ticks = |s: f64| -> Vec<f64> {
+            let eps = 1e-9 * s;
+            let (k0, k1) = (((lo - eps) / s).ceil(), ((hi + eps) / s).floor());
+            let n = (k1 - k0).max(-1.0) as i64;
+            (0..=n).map(|i| (k0 + i as f64) * s).collect()
+        };
+        let major = ticks(step);
+        let minor_step = if (step / 10f64.powf(step.log10().floor()) - 2.0).abs() < 1e-6 {
+            step / 4.0
+        } else {
+            step / 5.0
+        };
+        let minor = ticks(minor_step);
+        let maxabs = major.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        Axis {
+            lo,
+            hi,
+            step,
+            maxabs,
+            major,
+            minor,
+        }
+    }
+
+    /// An axis over `lo..hi` whose ticks are the integers `0..n` (a categorical axis by index).
+    pub(crate) fn indexed(lo: f64, hi: f64, n: usize) -> Axis {
+        let major: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        Axis {
+            lo,
+            hi,
+            step: 1.0,
+            maxabs: n as f64,
+            major,
+            minor: Vec::new(),
+        }
+    }
+
+    /// The coordinate spec for plotters: this axis' range with its ticks and light grid lines.
+    pub(crate) fn coord(&self) -> TickCoord {
+        TickCoord {
+            inner: (self.lo..self.hi).into(),
+            major: self.major.clone(),
+            minor: self.minor.clone(),
+        }
+    }
+
+    /// The label of tick `v`.
+    pub(crate) fn label(&self, v: f64) -> String {
+        format_tick(v, self.step, self.maxabs)
+    }
+
+    /// The label of the right-most (or top) tick, for sizing margins.
+    pub(crate) fn last_label(&self) -> String {
+        self.major.last().map_or(String::new(), |v| self.label(*v))
+    }
+}
+
+/// A tick label for `v` on an axis with tick spacing `step` whose largest |tick| is `maxabs`:
+/// fixed decimals from the step (scientific for very large or very small magnitudes), "0" for any
+/// value that rounds to zero.
+pub(crate) fn format_tick(v: f64, step: f64, maxabs: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    let step = if step.is_finite() && step > 0.0 {
+        step
+    } else {
+        1.0
+    };
+    if v.abs() < 1e-6 * step {
+        return "0".into();
+    }
+    let k = step.log10().floor() as i32;
+    let s = if !(1e-3..1e5).contains(&maxabs) {
+        let e = maxabs.max(v.abs()).log10().floor() as i32;
+        let d = (e - k).clamp(0, 6) as usize;
+        format!("{:.*e}", d, v)
+    } else {
+        let d = (-k).max(0) as usize;
+        format!("{:.*}", d, v)
+    };
+    // A value that rounds to zero at this precision ("-0.00", "0.0e0"): plain "0".
+    let zero = s
+        .split(['e', 'E'])
+        .next()
+        .unwrap_or("")
+        .chars()
+        .all(|c| matches!(c, '-' | '+' | '0' | '.'));
+    if zero { "0".into() } else { s }
+}
+
+/// A label on a log axis (or any axis without a known step): up to 4 significant digits,
+/// trailing zeros trimmed, never "-0".
+pub(crate) fn format_plain(v: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    if v == 0.0 || v.abs() < 1e-300 {
+        return "0".into();
+    }
+    let a = v.abs();
+    let s = if !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else {
+        let d = (3 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.d$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        "0".into()
+    } else {
+        s
+    }
+}
+
+/// A corner of a plotting area, in the order of preference for a legend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Corner {
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
+}
+
+impl Corner {
+    pub(crate) const ALL: [Corner; 4] = [
+        Corner::UpperRight,
+        Corner::UpperLeft,
+        Corner::LowerRight,
+        Corner::LowerLeft,
+    ];
+
+    pub(crate) fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+        }
+    }
+}
+
+/// How many points of `series` (data coordinates; segments between consecutive points are
+/// sampled too, so a sparse line crossing a corner counts) fall into each corner box of
+/// `frac` = (width, height) as fractions of the plotting area `x` × `y`, in the order of
+/// [`Corner::ALL`].
+pub(crate) fn corner_hits(
+    series: &[Vec<(f64, f64)>],
+    x: (f64, f64),
+    y: (f64, f64),
+    frac: (f64, f64),
+) -> [usize; 4] {
+    let (sx, sy) = ((x.1 - x.0).max(1e-300), (y.1 - y.0).max(1e-300));
+    let (fx, fy) = (frac.0.clamp(0.0, 1.0), frac.1.clamp(0.0, 1.0));
+    let mut hits = [0usize; 4];
+    let mut count = |u: f64, v: f64| {
+        let right = u >= 1.0 - fx;
+        let left = u <= fx;
+        let top = v >= 1.0 - fy;
+        let bottom = v <= fy;
+        for (k, c) in Corner::ALL.iter().enumerate() {
+            let inside = match c {
+                Corner::UpperRight => right && top,
+                Corner::UpperLeft => left && top,
+                Corner::LowerRight => right && bottom,
+                Corner::LowerLeft => left && bottom,
+            };
+            if inside {
+                hits[k] += 1;
+            }
+        }
+    };
+    for s in series {
+        let norm: Vec<(f64, f64)> = s
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .map(|p| ((p.0 - x.0) / sx, (p.1 - y.0) / sy))
+            .collect();
+        for (i, &(u, v)) in norm.iter().enumerate() {
+            count(u, v);
+            if let Some(&(u1, v1)) = norm.get(i + 1) {
+                // Sample long segments every 1 % of the area.
+                let n = ((u1 - u).abs().max((v1 - v).abs()) / 0.01).ceil() as usize;
+                for j in 1..n.min(200) {
+                    let a = j as f64 / n as f64;
+                    count(u + a * (u1 - u), v + a * (v1 - v));
+                }
+            }
+        }
+    }
+    hits
+}
+
+/// The corner with the fewest data points (first in [`Corner::ALL`] order on a tie) and its count.
+pub(crate) fn pick_corner(
+    series: &[Vec<(f64, f64)>],
+    x: (f64, f64),
+    y: (f64, f64),
+    frac: (f64, f64),
+) -> (Corner, usize) {
+    let hits = corner_hits(series, x, y, frac);
+    let k = (0..4).min_by_key(|k| (hits[*k], *k)).unwrap_or(0);
+    (Corner::ALL[k], hits[k])
+}
+
+/// Legend box size in pixels for `labels` at `font_px` (the geometry plotters uses, with the
+/// margin and sample-line area set in [`draw_legend`]).
+fn legend_size<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    labels: &[&str],
+    font_px: u32,
+) -> (f64, f64) {
+    let style = TextStyle::from(("sans-serif", font_px).into_font());
+    let w = labels
+        .iter()
+        .map(|l| {
+            area.estimate_text_size(l, &style)
+                .map_or(l.chars().count() as u32 * font_px * 6 / 10, |d| d.0)
+        })
+        .max()
+        .unwrap_or(0);
+    let n = labels.len().max(1) as f64;
+    (
+        f64::from(w) + f64::from(LEGEND_SAMPLE + 2 * LEGEND_MARGIN) + 10.0,
+        n * f64::from(font_px) * 1.25 + f64::from(2 * LEGEND_MARGIN) + 10.0,
+    )
+}
+
+const LEGEND_MARGIN: u32 = 6;
+const LEGEND_SAMPLE: u32 = 26;
+
+/// Right margin that keeps the last x tick label (centred on the right edge) inside the image.
+pub(crate) fn right_margin<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    label: &str,
+    font_px: u32,
+) -> u32 {
+    let style = TextStyle::from(("sans-serif", font_px).into_font());
+    let w = area
+        .estimate_text_size(label, &style)
+        .map_or(label.chars().count() as u32 * font_px * 6 / 10, |d| d.0);
+    (w / 2 + 6).max(12)
+}
+
+const TICK_FONT: u32 = 13;
+
+/// The y range of a panel's curves, padded.
+fn y_range(curves: &[Vec<(f64, f64)>]) -> (f64, f64) {
+    let (mut lo, mut hi) = curves
+        .iter()
+        .flatten()
+        .filter(|p| p.1.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+    if !lo.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-9 + 1e-3 * hi.abs().max(lo.abs()));
+    (lo - pad, hi + pad)
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let root = root
@@ -101,36 +435,58 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     let areas = root.split_evenly((fig.panels.len(), 1));
     let (t0, t1) = (
         fig.t.first().copied().unwrap_or(0.0),
-        fig.t.last().copied().unwrap_or(1.0).max(1e-9),
+        fig.t.last().copied().unwrap_or(1.0),
     );
+    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let (w_px, _) = root.dim_in_pixel();
+    let xa = Axis::new(t0, t1, ((w_px as usize).saturating_sub(120) / 80).max(3));
     for (k, (area, panel)) in areas.iter().zip(&fig.panels).enumerate() {
         let curves: Vec<Vec<(f64, f64)>> = panel
             .lines
             .iter()
             .map(|l| envelope(&fig.t, &l.y, 1200))
             .collect();
-        let (mut lo, mut hi) = curves
-            .iter()
-            .flatten()
-            .filter(|p| p.1.is_finite())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-                (a.min(p.1), b.max(p.1))
-            });
-        if !lo.is_finite() {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        let pad = ((hi - lo) * 0.08).max(1e-9 + 1e-3 * hi.abs().max(lo.abs()));
+        let (mut lo, mut hi) = y_range(&curves);
         let last = k + 1 == fig.panels.len();
+        let (x_area, y_area, margin_r) = (
+            if last { 36 } else { 20 },
+            72,
+            right_margin(area, &xa.last_label(), TICK_FONT),
+        );
+        // The legend's corner: the one with the fewest data points; if every corner has data,
+        // head-room above the data for it.
+        let labels: Vec<&str> = panel.lines.iter().map(|l| l.label.as_str()).collect();
+        let (aw, ah) = area.dim_in_pixel();
+        let plot_w = (f64::from(aw) - f64::from(y_area + margin_r + 8)).max(1.0);
+        let plot_h = (f64::from(ah) - f64::from(x_area + 8 + 8)).max(1.0);
+        let (lw, lh) = legend_size(area, &labels, TICK_FONT);
+        let frac = (lw / plot_w, lh / plot_h);
+        let (mut corner, hits) = pick_corner(&curves, (t0, t1), (lo, hi), frac);
+        if hits > 0 && frac.1 < 0.6 {
+            hi = lo + (hi - lo) / (1.0 - frac.1 - 0.03);
+            corner = pick_corner(&curves, (t0, t1), (lo, hi), frac).0;
+        }
+        if hi <= lo {
+            (lo, hi) = (lo - 1.0, lo + 1.0);
+        }
+        let ya = Axis::new(lo, hi, ((plot_h / 32.0) as usize).clamp(3, 10));
         let mut chart = ChartBuilder::on(area)
-            .margin(8)
-            .x_label_area_size(if last { 36 } else { 18 })
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
+            .margin_top(8)
+            .margin_bottom(8)
+            .margin_left(8)
+            .margin_right(margin_r)
+            .x_label_area_size(x_area)
+            .y_label_area_size(y_area)
+            .build_cartesian_2d(xa.coord(), ya.coord())
             .map_err(|e| e.to_string())?;
+        let xfmt = |v: &f64| xa.label(*v);
+        let yfmt = |v: &f64| ya.label(*v);
         let mut mesh = chart.configure_mesh();
         mesh.y_desc(panel.ylabel.as_str())
-            .label_style(("sans-serif", 13))
-            .light_line_style(RGBColor(235, 235, 235));
+            .label_style(("sans-serif", TICK_FONT))
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(&yfmt)
+            .light_line_style(RGBColor(238, 238, 238));
         if last {
             mesh.x_desc("t (s)");
         }
@@ -144,17 +500,19 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
                 .label(line.label.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new(
-                        vec![(x, y), (x + 16, y)],
+                        vec![(x, y), (x + 18, y)],
                         ShapeStyle::from(&color).stroke_width(2),
                     )
                 });
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(corner.position())
+            .margin(LEGEND_MARGIN)
+            .legend_area_size(LEGEND_SAMPLE)
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(200, 200, 200))
-            .label_font(("sans-serif", 13))
+            .label_font(("sans-serif", TICK_FONT))
             .draw()
             .map_err(|e| e.to_string())?;
     }
@@ -201,7 +559,7 @@ pub(crate) fn write_png_svg(
 /// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG text.
 pub fn write(fig: &Figure, dir: &Path) -> Result<String, ReportError> {
     let h = 220 * fig.panels.len() as u32 + 60;
-    write_png_svg(dir, fig.file_stem, (1000, h), fig)
+    write_png_svg(dir, &fig.file_stem, (1000, h), fig)
 }
 
 fn line(ts: &TimeSeries, col: &str, label: &str, i: usize, light: bool) -> Line {
@@ -226,8 +584,8 @@ fn scaled(ts: &TimeSeries, col: &str, label: &str, i: usize, k: f64) -> Line {
 pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
     let t = ts.get("t").to_vec();
     let deg = 180.0 / std::f64::consts::PI;
-    let fig = |file_stem, title: &str, panels| Figure {
-        file_stem,
+    let fig = |file_stem: &str, title: &str, panels| Figure {
+        file_stem: file_stem.to_string(),
         title: format!("{title} — {scenario}"),
         t: t.clone(),
         panels,
@@ -327,11 +685,13 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
         ),
         fig(
             "fig8_nn_output",
-            "Fig. 8: NN output n̂",
+            // "n_hat": DejaVu Sans has no precomposed n-circumflex and plotters misplaces the
+            // combining U+0302, so the ASCII form of the CSV column `nhat` is used.
+            "Fig. 8: NN output n_hat",
             vec![Panel {
-                ylabel: "n̂".into(),
+                ylabel: "n_hat (N·m)".into(),
                 lines: (1..=3)
-                    .map(|i| line(ts, &format!("nhat{i}"), &format!("n̂{i}"), i - 1, false))
+                    .map(|i| line(ts, &format!("nhat{i}"), &format!("n_hat{i}"), i - 1, false))
                     .collect(),
             }],
         ),
@@ -348,5 +708,81 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
             }],
         ));
     }
-    figs
+    with_settled(figs)
+}
+
+/// Start of the settled view (s).
+pub const SETTLED_FROM_S: f64 = 1.0;
+/// A panel is dominated by its initial transient when its largest |value| before
+/// [`SETTLED_FROM_S`] exceeds this many times its largest |value| after.
+pub const KICK_RATIO: f64 = 5.0;
+
+/// Whether `y(t)` is dominated by a kick at the start: max |y| over t < [`SETTLED_FROM_S`] is more
+/// than [`KICK_RATIO`] × max |y| over t ≥ [`SETTLED_FROM_S`] (and the run lasts past 2 s, so a
+/// settled view has something to show).
+pub fn kick_dominated(t: &[f64], ys: &[&[f64]]) -> bool {
+    if t.last().is_none_or(|e| *e < 2.0 * SETTLED_FROM_S) {
+        return false;
+    }
+    let (mut early, mut late) = (0.0f64, 0.0f64);
+    for y in ys {
+        for (ti, yi) in t.iter().zip(y.iter()).filter(|p| p.1.is_finite()) {
+            if *ti < SETTLED_FROM_S {
+                early = early.max(yi.abs());
+            } else {
+                late = late.max(yi.abs());
+            }
+        }
+    }
+    early > KICK_RATIO * late
+}
+
+/// The figure restricted to t ≥ [`SETTLED_FROM_S`] (each panel rescaled to its own data), as
+/// `<stem>_settled`, if any of its panels is [`kick_dominated`].
+pub fn settled(fig: &Figure) -> Option<Figure> {
+    let kicked = fig.panels.iter().any(|p| {
+        let ys: Vec<&[f64]> = p.lines.iter().map(|l| l.y.as_slice()).collect();
+        kick_dominated(&fig.t, &ys)
+    });
+    if !kicked {
+        return None;
+    }
+    let i0 = fig.t.partition_point(|t| *t < SETTLED_FROM_S);
+    let title = match fig.title.split_once(" — ") {
+        Some((a, b)) => format!("{a}, settled (t ≥ {SETTLED_FROM_S} s) — {b}"),
+        None => format!("{}, settled (t ≥ {SETTLED_FROM_S} s)", fig.title),
+    };
+    Some(Figure {
+        file_stem: format!("{}_settled", fig.file_stem),
+        title,
+        t: fig.t[i0..].to_vec(),
+        panels: fig
+            .panels
+            .iter()
+            .map(|p| Panel {
+                ylabel: p.ylabel.clone(),
+                lines: p
+                    .lines
+                    .iter()
+                    .map(|l| Line {
+                        label: l.label.clone(),
+                        y: l.y.get(i0..).unwrap_or(&[]).to_vec(),
+                        color: l.color,
+                        width: l.width,
+                    })
+                    .collect(),
+            })
+            .collect(),
+    })
+}
+
+/// `figs`, each followed by its [`settled`] view when it has one.
+pub fn with_settled(figs: Vec<Figure>) -> Vec<Figure> {
+    let mut out = Vec::with_capacity(figs.len() * 2);
+    for f in figs {
+        let s = settled(&f);
+        out.push(f);
+        out.extend(s);
+    }
+    out
 }

@@ -5,6 +5,8 @@ use std::fs;
 use std::path::Path;
 
 use plotters::prelude::*;
+
+use crate::figures::{Axis, format_plain, right_margin};
 use quadctl_sim::analysis::Metrics;
 use quadctl_sim::sweep::SweepPoint;
 
@@ -225,17 +227,25 @@ fn plot<DB: DrawingBackend>(
             (0.0, 1.0)
         };
         let pad = ((yhi - ylo) * 0.1).max(1e-12 + 1e-3 * yhi.abs());
-        let mut b = ChartBuilder::on(area);
-        b.margin(8).x_label_area_size(30).y_label_area_size(80);
+        let ya = Axis::new(ylo - pad, yhi + pad, 6);
+        let yfmt = |v: &f64| ya.label(*v);
         let color = RGBColor(31, 119, 180);
         if log {
+            let xfmt = |v: &f64| format_plain(*v);
+            let mut b = ChartBuilder::on(area);
+            b.margin(8)
+                .margin_right(right_margin(area, &format_plain(hi * 1.25), 12))
+                .x_label_area_size(38)
+                .y_label_area_size(80);
             let mut c = b
-                .build_cartesian_2d((lo * 0.8..hi * 1.25).log_scale(), (ylo - pad)..(yhi + pad))
+                .build_cartesian_2d((lo * 0.8..hi * 1.25).log_scale(), ya.coord())
                 .map_err(e)?;
             c.configure_mesh()
                 .y_desc(name.as_str())
                 .x_desc(key)
                 .label_style(("sans-serif", 12))
+                .x_label_formatter(&xfmt)
+                .y_label_formatter(&yfmt)
                 .draw()
                 .map_err(e)?;
             c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
@@ -248,12 +258,18 @@ fn plot<DB: DrawingBackend>(
             } else {
                 (lo - 1.0, hi + 1.0)
             };
-            let m = (xh - xl) * 0.05;
-            let mut c = b
-                .build_cartesian_2d((xl - m)..(xh + m), (ylo - pad)..(yhi + pad))
-                .map_err(e)?;
-            // Non-numeric values (tables, strings) label their own positions.
+            // Non-numeric values (tables, strings) label their own positions (by index).
+            let xa = if numeric {
+                let m = (xh - xl) * 0.05;
+                Axis::new(xl - m, xh + m, 10)
+            } else {
+                let m = ((xh - xl) * 0.05).max(0.3);
+                Axis::indexed(xl - m, xh + m, points.len())
+            };
             let label = |x: &f64| {
+                if numeric {
+                    return xa.label(*x);
+                }
                 let i = x.round();
                 if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < points.len() {
                     short(&points[i as usize].value)
@@ -261,14 +277,26 @@ fn plot<DB: DrawingBackend>(
                     String::new()
                 }
             };
-            let mut mesh = c.configure_mesh();
-            mesh.y_desc(name.as_str())
+            let last = xa.last_label();
+            let last = if numeric {
+                last
+            } else {
+                points.last().map_or(String::new(), |p| short(&p.value))
+            };
+            let mut b = ChartBuilder::on(area);
+            b.margin(8)
+                .margin_right(right_margin(area, &last, 12))
+                .x_label_area_size(38)
+                .y_label_area_size(80);
+            let mut c = b.build_cartesian_2d(xa.coord(), ya.coord()).map_err(e)?;
+            c.configure_mesh()
+                .y_desc(name.as_str())
                 .x_desc(key)
-                .label_style(("sans-serif", 12));
-            if !numeric {
-                mesh.x_labels(points.len()).x_label_formatter(&label);
-            }
-            mesh.draw().map_err(e)?;
+                .label_style(("sans-serif", 12))
+                .x_label_formatter(&label)
+                .y_label_formatter(&yfmt)
+                .draw()
+                .map_err(e)?;
             c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(e)?;
             c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
