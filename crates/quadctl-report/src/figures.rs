@@ -157,14 +157,24 @@ impl Axis {
         } else {
             (0.0, 1.0)
         };
-        let step = nice_step(hi - lo, target);
         let ticks = |s: f64| -> Vec<f64> {
             let eps = 1e-9 * s;
             let (k0, k1) = (((lo - eps) / s).ceil(), ((hi + eps) / s).floor());
             let n = (k1 - k0).max(-1.0) as i64;
             (0..=n).map(|i| (k0 + i as f64) * s).collect()
         };
-        let major = ticks(step);
+        // At least two labelled ticks: a finer nice step while fewer fit.
+        let mut step = nice_step(hi - lo, target);
+        let mut major = ticks(step);
+        for _ in 0..4 {
+            if major.len() >= 2 {
+                break;
+            }
+            // The next smaller of 1, 2, 5 × 10^k: 5 → 2, 2 → 1, 1 → 0.5.
+            let m = step / 10f64.powf(step.log10().floor());
+            step *= if m > 4.0 { 0.4 } else { 0.5 };
+            major = ticks(step);
+        }
         let minor_step = if (step / 10f64.powf(step.log10().floor()) - 2.0).abs() < 1e-6 {
             step / 4.0
         } else {
@@ -785,4 +795,148 @@ pub fn with_settled(figs: Vec<Figure>) -> Vec<Figure> {
         out.extend(s);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every label of an axis over `lo..hi` and the parsed value of each.
+    fn labels(lo: f64, hi: f64, target: usize) -> Vec<(f64, String)> {
+        let a = Axis::new(lo, hi, target);
+        a.major.iter().map(|v| (*v, a.label(*v))).collect()
+    }
+
+    #[test]
+    fn tick_labels_never_negative_zero() {
+        let ranges = [
+            (-1.0, 1.0),
+            (-0.3, 0.7),
+            (-1e-17, 20.0),
+            (-150.0, 70.0),
+            (-0.0004, 0.0003),
+            (-2.5e-6, 1e-6),
+            (-3e5, 1e5),
+            (-0.05, 0.19),
+            (0.9495, 1.0005),
+        ];
+        for (lo, hi) in ranges {
+            for target in [3, 5, 8, 11] {
+                let ls = labels(lo, hi, target);
+                assert!(ls.len() >= 2, "{lo}..{hi}: {ls:?}");
+                for (v, l) in &ls {
+                    let parsed: f64 = l.parse().unwrap_or_else(|_| panic!("{l:?} not a number"));
+                    assert!(!l.starts_with("-0") || parsed != 0.0, "{l:?}");
+                    if parsed == 0.0 {
+                        assert_eq!(l, "0", "{lo}..{hi} tick {v}");
+                    }
+                    assert!(!l.contains("-0.0") || parsed != 0.0, "{l:?}");
+                }
+                // Distinct ticks get distinct labels.
+                let mut uniq: Vec<&String> = ls.iter().map(|p| &p.1).collect();
+                uniq.dedup();
+                assert_eq!(uniq.len(), ls.len(), "{lo}..{hi}: {ls:?}");
+            }
+        }
+        // Values that round to zero at the step's precision, from either side.
+        for v in [-0.0, -1e-17, 1e-17, -0.004, 0.004] {
+            assert_eq!(format_tick(v, 0.1, 1.0), "0", "{v}");
+        }
+        assert_eq!(format_tick(-0.04, 0.01, 0.1), "-0.04");
+        for v in [-0.0, -1e-301, 0.0] {
+            assert_eq!(format_plain(v), "0");
+        }
+        assert_eq!(format_plain(1000.0), "1000");
+        assert_eq!(format_plain(0.25), "0.25");
+    }
+
+    #[test]
+    fn ticks_are_nice_and_labels_consistent() {
+        let ls = labels(0.0, 20.0, 11);
+        let ts: Vec<&str> = ls.iter().map(|p| p.1.as_str()).collect();
+        assert_eq!(
+            ts,
+            ["0", "2", "4", "6", "8", "10", "12", "14", "16", "18", "20"]
+        );
+        let ls = labels(-0.05, 0.19, 6);
+        let ts: Vec<&str> = ls.iter().map(|p| p.1.as_str()).collect();
+        assert_eq!(ts, ["-0.05", "0", "0.05", "0.10", "0.15"]);
+    }
+
+    #[test]
+    fn legend_goes_to_an_empty_corner() {
+        // A decaying curve from the upper left: the upper-left corner is full, the upper right
+        // empty.
+        let decay: Vec<(f64, f64)> = (0..=200)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                (t, (-t).exp())
+            })
+            .collect();
+        let (c, n) = pick_corner(&[decay], (0.0, 20.0), (-0.1, 1.1), (0.25, 0.3));
+        assert_eq!((c, n), (Corner::UpperRight, 0));
+        // A rising curve ending in the upper right and starting in the lower left, plus a line
+        // along the top from the left: only the lower right is empty.
+        let rise: Vec<(f64, f64)> = (0..=200).map(|i| (i as f64, i as f64)).collect();
+        let top = vec![(0.0, 195.0), (100.0, 195.0)];
+        let hits = corner_hits(
+            &[rise.clone(), top.clone()],
+            (0.0, 200.0),
+            (0.0, 200.0),
+            (0.2, 0.2),
+        );
+        assert!(hits[0] > 0 && hits[1] > 0 && hits[3] > 0, "{hits:?}");
+        assert_eq!(hits[2], 0);
+        let (c, _) = pick_corner(&[rise, top], (0.0, 200.0), (0.0, 200.0), (0.2, 0.2));
+        assert_eq!(c, Corner::LowerRight);
+        // A sparse segment crossing a corner counts even with no vertex inside it.
+        let diag = vec![(-1.0, 0.5), (0.5, 2.0)];
+        let hits = corner_hits(&[diag], (0.0, 1.0), (0.0, 1.0), (0.3, 0.3));
+        assert!(hits[1] > 0, "{hits:?}");
+    }
+
+    #[test]
+    fn settled_rule_triggers_on_a_kick_only() {
+        let t: Vec<f64> = (0..=20_000).map(|i| i as f64 * 1e-3).collect();
+        // A large kick at t ≈ 0 decaying in 0.05 s, on a small sinusoid.
+        let kick: Vec<f64> = t
+            .iter()
+            .map(|t| 150.0 * (-t / 0.05).exp() + 2.0 * (t).sin())
+            .collect();
+        // A smooth decay of an error (ratio ≈ e^1 between the two windows).
+        let smooth: Vec<f64> = t.iter().map(|t| 0.18 * (-t).exp() + 0.01).collect();
+        let sine: Vec<f64> = t.iter().map(|t| 20.0 + 5.0 * t.sin()).collect();
+        assert!(kick_dominated(&t, &[&kick]));
+        assert!(!kick_dominated(&t, &[&smooth]));
+        assert!(!kick_dominated(&t, &[&sine]));
+        // One kicked line in a panel is enough; a short run is never split.
+        assert!(kick_dominated(&t, &[&sine[..], &kick[..]]));
+        assert!(!kick_dominated(&t[..1500], &[&kick[..1500]]));
+
+        let fig = |y: Vec<f64>| Figure {
+            file_stem: "fig6_controls".into(),
+            title: "Fig. 6: controls — preset".into(),
+            t: t.clone(),
+            panels: vec![Panel {
+                ylabel: "τ1 (N·m)".into(),
+                lines: vec![Line {
+                    label: "τ1".into(),
+                    y,
+                    color: COLORS[0],
+                    width: 2,
+                }],
+            }],
+        };
+        let s = settled(&fig(kick.clone())).expect("a kicked figure has a settled view");
+        assert_eq!(s.file_stem, "fig6_controls_settled");
+        assert!(s.t[0] >= SETTLED_FROM_S && s.t.len() == s.panels[0].lines[0].y.len());
+        assert!(s.title.contains("settled") && s.title.ends_with("— preset"));
+        assert!(settled(&fig(smooth.clone())).is_none());
+        let all = with_settled(vec![fig(kick), fig(smooth)]);
+        let stems: Vec<&str> = all.iter().map(|f| f.file_stem.as_str()).collect();
+        assert_eq!(
+            stems,
+            ["fig6_controls", "fig6_controls_settled", "fig6_controls"]
+        );
+    }
 }
