@@ -403,6 +403,38 @@ fn legend_size<DB: DrawingBackend>(
     )
 }
 
+/// Largest share of a panel's height given to head-room for a legend; a taller legend goes
+/// outside the plotting area.
+const MAX_HEADROOM: f64 = 0.35;
+
+/// A legend drawn at pixel `at` (top left) of `area`, outside the plotting area.
+fn legend_outside<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    entries: &[(&str, RGBColor)],
+    font_px: u32,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let font = ("sans-serif", font_px).into_font();
+    let row = (f64::from(font_px) * 1.25).round() as i32;
+    let (x, y) = at;
+    for (k, (label, color)) in entries.iter().enumerate() {
+        let yc = y + LEGEND_MARGIN as i32 + k as i32 * row + row / 2;
+        area.draw(&PathElement::new(
+            vec![(x + 4, yc), (x + 22, yc)],
+            ShapeStyle::from(color).stroke_width(2),
+        ))
+        .map_err(e)?;
+        area.draw(&Text::new(
+            label.to_string(),
+            (x + LEGEND_SAMPLE as i32, yc - font_px as i32 / 2 - 1),
+            font.clone(),
+        ))
+        .map_err(e)?;
+    }
+    Ok(())
+}
+
 const LEGEND_MARGIN: u32 = 6;
 const LEGEND_SAMPLE: u32 = 26;
 
@@ -472,10 +504,18 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         let (lw, lh) = legend_size(area, &labels, TICK_FONT);
         let frac = (lw / plot_w, lh / plot_h);
         let (mut corner, hits) = pick_corner(&curves, (t0, t1), (lo, hi), frac);
-        if hits > 0 && frac.1 < 0.6 {
+        // Every corner has data: head-room above the data when the legend is short, else the
+        // legend goes outside, right of the plotting area.
+        let outside = hits > 0 && frac.1 > MAX_HEADROOM;
+        if hits > 0 && !outside {
             hi = lo + (hi - lo) / (1.0 - frac.1 - 0.03);
             corner = pick_corner(&curves, (t0, t1), (lo, hi), frac).0;
         }
+        let margin_r = if outside {
+            margin_r.max(lw as u32 + 4)
+        } else {
+            margin_r
+        };
         if hi <= lo {
             (lo, hi) = (lo - 1.0, lo + 1.0);
         }
@@ -514,6 +554,15 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
                         ShapeStyle::from(&color).stroke_width(2),
                     )
                 });
+        }
+        if outside {
+            let entries: Vec<(&str, RGBColor)> = panel
+                .lines
+                .iter()
+                .map(|l| (l.label.as_str(), l.color))
+                .collect();
+            legend_outside(area, (aw as i32 - lw as i32 + 4, 8), &entries, TICK_FONT)?;
+            continue;
         }
         chart
             .configure_series_labels()
