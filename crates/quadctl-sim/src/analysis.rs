@@ -273,10 +273,18 @@ pub fn metrics(
     };
     let before_window: Vec<usize> = (0..n).filter(|&i| t[i] < w0).collect();
     let mut not_computed = std::collections::BTreeMap::new();
+    let mut mark = |empty: bool, keys: &[&str], why: &dyn Fn() -> String| {
+        if empty {
+            let why = why();
+            for k in keys {
+                not_computed.insert(k.to_string(), why.clone());
+            }
+        }
+    };
     let t_end = out.t_end_s;
-    if win.is_empty() {
-        let why = format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)");
-        for k in [
+    mark(
+        win.is_empty(),
+        &[
             "ev_norm_rms_window",
             "ev_norm_max_window",
             "ez_rms_window_m",
@@ -286,45 +294,41 @@ pub fn metrics(
             "tv_tau_per_s_window",
             "tv_u_per_s_window",
             "switch_rate_hz_window",
-        ] {
-            not_computed.insert(k.to_string(), why.clone());
-        }
-    }
-    if win_lp.is_empty() {
-        not_computed.insert(
-            "tau_hf_power_window_nm2".into(),
+        ],
+        &|| format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)"),
+    );
+    mark(
+        win_lp.is_empty(),
+        &["tau_hf_power_window_nm2", "u_hf_power_window_n2"],
+        &|| {
             format!(
                 "no sample of the steady window [{w0}, {w1}] s lies outside the low-pass end effects ({:.3} … {:.3} s)",
                 sup.lp_valid_s[0], sup.lp_valid_s[1]
-            ),
-        );
-        not_computed.insert(
-            "u_hf_power_window_n2".into(),
-            not_computed["tau_hf_power_window_nm2"].clone(),
-        );
-    }
-    if settled.is_empty() {
-        let why = format!(
-            "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
-            cfg.settle_after_s
-        );
-        for k in [
+            )
+        },
+    );
+    mark(
+        settled.is_empty(),
+        &[
             "tau_max_abs_settled_nm",
             "tau_lp_max_abs_settled_nm",
             "u_range_settled_n",
             "u_lp_range_settled_n",
             "rotor_range_settled_n",
             "rotor_lp_range_settled_n",
-        ] {
-            not_computed.insert(k.to_string(), why.clone());
-        }
-    }
-    if before_window.is_empty() {
-        not_computed.insert(
-            "nhat_max_abs_before_window".into(),
-            format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
-        );
-    }
+        ],
+        &|| {
+            format!(
+                "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
+                cfg.settle_after_s
+            )
+        },
+    );
+    mark(
+        before_window.is_empty(),
+        &["nhat_max_abs_before_window"],
+        &|| format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
+    );
     let nan_if_empty = |empty: bool, v: f64| if empty { f64::NAN } else { v };
     let win_len = stats.window_steps as f64 * stats.step_s;
     let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
