@@ -7,8 +7,8 @@
 //! * [`quat`]: scalar-first unit quaternions, `S(·)` of (2), `R(q)` of (3) (inertial → body),
 //!   `B(q)` of (5), kinematics (4), the error quaternion (8), `R̃` of (10), `ω̃` of (12), Euler
 //!   angles of (68).
-//! * [`controller`]: the [`Controller`](controller::Controller) trait every control law implements
-//!   (a continuous-time system with held discontinuities), and [`Sampled`](controller::Sampled),
+//! * [`controller`]: the [`Controller`] trait every control law implements
+//!   (a continuous-time system with held discontinuities), and [`Sampled`],
 //!   its discrete-time wrapper with a fixed cost per call.
 //! * [`ofb`]: the paper's output-feedback controller (filters (29)/(70), NN (36)–(38), laws
 //!   (39)/(79), torque map (23), thrust (67)).

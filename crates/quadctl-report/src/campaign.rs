@@ -295,7 +295,7 @@ impl Table {
             .map_or_else(|| vec![true; self.len()], <[bool]>::to_vec)
     }
 
-    /// Reads `runs.csv` written by [`write`].
+    /// Reads `runs.csv` written by [`write()`].
     pub fn read_csv(path: &Path) -> Result<Self, ReportError> {
         let bad = |message: String| ReportError::Read {
             path: path.to_path_buf(),

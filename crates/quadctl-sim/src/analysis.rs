@@ -474,6 +474,16 @@ fn finish(
 
 /// Builds a scenario, runs it with the recorder and the full-rate statistics, low-passes the
 /// controls and computes the metrics: the one pipeline behind `quadctl run` and the tests.
+///
+/// ```
+/// use quadctl_sim::{analysis, presets};
+/// let sc = presets::load("xian2015", &["sim.t_final_s=2".into(), "metrics.steady_window_s=[1.0,2.0]".into()])?;
+/// let run = analysis::simulate(&sc)?;
+/// assert!(run.outcome.error.is_none());
+/// assert_eq!(run.series.get("t").len(), 2001); // 1 kHz record, both ends
+/// assert!(run.metrics.ev_norm_rms_window < 0.2);
+/// # Ok::<(), quadctl_sim::ConfigError>(())
+/// ```
 pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::ConfigError> {
     let sim = sc.build()?;
     let mut obs = observers(sc, &sim);

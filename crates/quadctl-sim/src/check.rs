@@ -64,6 +64,14 @@ fn condition(name: String, sup: f64, sup_rate: f64, gain: f64) -> Condition {
 }
 
 /// Evaluates (82) and the desired-trajectory part of (46) for a scenario flying the paper's law.
+///
+/// ```
+/// let sc = quadctl_sim::presets::load("xian2015-literal", &[])?;
+/// let c = quadctl_sim::check::check(&sc)?;
+/// assert!(c[0].name.starts_with("(82)") && !c[0].holds); // k1z = 3 N < 27.8 N
+/// assert!(c[1..].iter().all(|c| c.holds)); // (46) with K1 = 5
+/// # Ok::<(), quadctl_sim::ConfigError>(())
+/// ```
 pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
     sc.validate()?;
     let LawConfig::Xian2015Ofb(c) = &sc.controller.law else {

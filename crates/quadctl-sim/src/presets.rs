@@ -31,7 +31,20 @@ pub fn text(name: &str) -> Option<&'static str> {
     PRESETS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }
 
-/// Loads a preset with overrides.
+/// Loads a preset with overrides (`key=value`, TOML values, as `quadctl --set`). Unknown keys
+/// and ill-typed values are errors here; value ranges are checked by `Scenario::validate` (and by
+/// `build`, which every run goes through).
+///
+/// ```
+/// let sc = quadctl_sim::presets::load("xian2015", &["controller.k1z_n=28".to_string()])?;
+/// assert_eq!(sc.name, "xian2015");
+/// // A bad override names the key and the value.
+/// let err = quadctl_sim::presets::load("xian2015", &["plant.mass_kg=-1".to_string()])?
+///     .validate()
+///     .unwrap_err();
+/// assert!(err.to_string().contains("plant.mass_kg"));
+/// # Ok::<(), quadctl_sim::ConfigError>(())
+/// ```
 pub fn load(name: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
     let t = text(name).ok_or_else(|| ConfigError::UnknownPreset(name.to_string()))?;
     Scenario::from_toml_with(t, overrides)

@@ -449,7 +449,7 @@ enum Cmd {
     },
     /// Run the three variants of the paper's Section 5 and write the claims report.
     Reproduce {
-        /// Output directory (created): DIR/<preset>/, DIR/report.md, DIR/report.html.
+        /// Output directory (created): DIR/PRESET/, DIR/report.md, DIR/report.html.
         #[arg(long)]
         out: PathBuf,
         /// Override a key in every preset (repeatable).

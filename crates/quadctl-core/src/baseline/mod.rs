@@ -98,7 +98,7 @@ impl<T: Real> FullStateInput<T> {
 }
 
 /// A stateless full-state law: the command is a function of the current input alone. Such a law
-/// is a [`Controller`](crate::controller::Controller) through [`Stateless`](crate::ode::Stateless):
+/// is a [`crate::Controller`] through [`crate::ode::Stateless`]:
 /// its whole evaluation is its prepared term.
 pub trait StatelessLaw<T: Real> {
     fn law(

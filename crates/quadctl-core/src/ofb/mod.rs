@@ -141,6 +141,34 @@ pub struct Xian2015Ofb<T: Real> {
 }
 
 impl<T: Real> Xian2015Ofb<T> {
+    /// The law with validated gains (the error names the first bad field). Wrap it in
+    /// [`crate::Sampled`] to run it as a discrete-time controller: one call per tick, measuring q
+    /// and z only.
+    ///
+    /// ```
+    /// use quadctl_core::nalgebra::{SMatrix, Vector3};
+    /// use quadctl_core::ofb::{OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params};
+    /// use quadctl_core::{Quat, Sampled};
+    ///
+    /// let vbar = SMatrix::from_fn(|i, k| ((i + 2 * k) % 5) as f32 / 5.0 - 0.4);
+    /// let mut ctl = Sampled::new(Xian2015Ofb::new(Xian2015Params::<f32>::paper(vbar))?);
+    /// let input = OfbInput {
+    ///     meas: OutputMeasurement { q: Quat::from_axis_angle(&Vector3::x(), 0.1), z_m: 0.6 },
+    ///     reference: TrackingReference {
+    ///         q_d: Quat::identity(),
+    ///         omega_d_rad_s: Vector3::zeros(),
+    ///         omega_d_dot_rad_s2: Vector3::zeros(),
+    ///         z_d_m: 1.0,
+    ///     },
+    /// };
+    /// let cmd = ctl.step(&input, 2e-3).expect("inside the law's domain").command;
+    /// assert!(cmd.thrust_n.is_finite() && cmd.torque_nm.x < 0.0); // rolls back towards q_d
+    ///
+    /// let mut bad = Xian2015Params::<f32>::paper(vbar);
+    /// bad.k2 = -1.0;
+    /// assert!(Xian2015Ofb::new(bad).is_err());
+    /// # Ok::<(), quadctl_core::ParamError>(())
+    /// ```
     pub fn new(params: Xian2015Params<T>) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self { params })

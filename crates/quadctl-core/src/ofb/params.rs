@@ -78,7 +78,7 @@ pub struct Xian2015Params<T: Real> {
     pub k1z_n: T,
     /// `k2z` of (70) and (79). Paper (93): 15.
     pub k2z: T,
-    /// Diagonal of `T` of (38), the NN update gain. Paper (93): [100,100,100,50,50,50,50,50,20,50].
+    /// Diagonal of `T` of (38), the NN update gain. Paper (93): `[100, 100, 100, 50, 50, 50, 50, 50, 20, 50]`.
     pub nn_update_gain: SVector<T, NN_HIDDEN>,
     /// `ε1` of (38): leakage of the NN update. Paper (93): 10.
     pub eps1: T,
