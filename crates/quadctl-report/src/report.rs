@@ -462,7 +462,7 @@ because once the law is smooth the ZOH error is small next to the noise. A 20 ms
 
 /// The realistic preset's number of possible sign changes per second (its tick rate).
 fn realistic_rate_hz(points: &[SweepPoint]) -> f64 {
-    points
-        .first()
-        .map_or(f64::NAN, |p| p.scenario.controller.rate_hz)
+    points.first().map_or(f64::NAN, |p| {
+        p.scenario.controller.timing.rate_hz().unwrap_or(0.0)
+    })
 }

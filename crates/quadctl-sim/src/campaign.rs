@@ -14,8 +14,10 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{Engine, Metrics, simulate_built};
 use crate::config::Scenario;
 use crate::error::ConfigError;
+use crate::keypath::{KeyPath, Override};
 use crate::presets;
 use crate::reference::AttitudeReference;
+use crate::scenario::parse_table;
 
 /// A distribution of one draw.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -292,7 +294,7 @@ fn unit_quat(rng: &mut ChaCha8Rng) -> Quat<f64> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Draw {
     /// The overrides applied to the base scenario.
-    pub set: Vec<String>,
+    pub set: Vec<Override>,
     /// `(column, value)` of each sampled parameter.
     pub params: Vec<(String, f64)>,
     pub attitude_angle_deg: Option<f64>,
@@ -300,114 +302,189 @@ pub struct Draw {
     pub run_seed: u64,
 }
 
-/// The overrides and recorded parameters of run `index`.
+/// The base value a parameter draws against, read once.
+enum Base {
+    /// A relative draw on an array: the base elements and their column names.
+    RelativeArray(Vec<f64>, Vec<String>),
+    /// A relative draw on a number.
+    Relative(f64),
+    /// One draw per element of an array: the column names.
+    PerElement(Vec<String>),
+    /// One draw.
+    One,
+}
+
+/// One `[[param]]`, its key parsed and its base value read once.
+struct Plan<'a> {
+    spec: &'a ParamSpec,
+    key: KeyPath,
+    base: Base,
+}
+
+impl<'a> Plan<'a> {
+    fn new(spec: &'a ParamSpec, table: &toml::Table) -> Result<Self, ConfigError> {
+        let missing = || ConfigError::invalid(&spec.key, "", "no such key in the base scenario");
+        let key = KeyPath::parse(&spec.key).map_err(|_| missing())?;
+        let cur = key.get(table).map_err(|_| missing())?;
+        let columns = |n: usize| (0..n).map(|i| key.element(i)).collect::<Vec<_>>();
+        let base = match (cur, spec.relative) {
+            (toml::Value::Array(a), true) => Base::RelativeArray(
+                a.iter().map(|e| as_f64(e).unwrap_or(f64::NAN)).collect(),
+                columns(a.len()),
+            ),
+            (_, true) => Base::Relative(as_f64(cur).ok_or_else(|| {
+                ConfigError::invalid(
+                    &spec.key,
+                    cur.to_string(),
+                    "a relative draw needs a numeric base value",
+                )
+            })?),
+            (toml::Value::Array(a), false) if spec.per_element => {
+                Base::PerElement(columns(a.len()))
+            }
+            _ => Base::One,
+        };
+        Ok(Self { spec, key, base })
+    }
+
+    /// Draws the parameter: its override, its recorded columns pushed on `rec`.
+    fn draw(&self, rng: &mut ChaCha8Rng, rec: &mut Vec<(String, f64)>) -> Override {
+        let (p, key) = (self.spec, &self.key);
+        let num = |rng: &mut ChaCha8Rng| as_f64(&draw(rng, &p.dist)).unwrap_or(f64::NAN);
+        let value = match &self.base {
+            Base::RelativeArray(base, cols) => {
+                let one = num(rng);
+                let vals: Vec<f64> = base
+                    .iter()
+                    .map(|b| b * if p.per_element { num(rng) } else { one })
+                    .collect();
+                rec.extend(cols.iter().cloned().zip(vals.iter().copied()));
+                toml::Value::Array(vals.into_iter().map(toml::Value::Float).collect())
+            }
+            Base::Relative(b) => {
+                let v = b * num(rng);
+                rec.push((p.key.clone(), v));
+                toml::Value::Float(v)
+            }
+            Base::PerElement(cols) => {
+                let vals: Vec<toml::Value> = cols.iter().map(|_| draw(rng, &p.dist)).collect();
+                for (c, v) in cols.iter().zip(&vals) {
+                    rec.push((c.clone(), as_f64(v).unwrap_or(f64::NAN)));
+                }
+                toml::Value::Array(vals)
+            }
+            Base::One => {
+                let v = draw(rng, &p.dist);
+                rec.push((p.key.clone(), as_f64(&v).unwrap_or(f64::NAN)));
+                v
+            }
+        };
+        Override::new(key.clone(), value)
+    }
+}
+
+/// A campaign's sampling, prepared once against its base: keys parsed, base values read.
+pub struct Sampler<'a> {
+    campaign: &'a CampaignConfig,
+    plans: Vec<Plan<'a>>,
+    q_d0: Quat<f64>,
+    seed_key: KeyPath,
+    q_key: KeyPath,
+}
+
+impl<'a> Sampler<'a> {
+    pub fn new(
+        c: &'a CampaignConfig,
+        base: &toml::Table,
+        q_d0: &Quat<f64>,
+    ) -> Result<Self, ConfigError> {
+        let plans = c
+            .params
+            .iter()
+            .map(|p| Plan::new(p, base))
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            campaign: c,
+            plans,
+            q_d0: *q_d0,
+            seed_key: KeyPath::parse("seed").expect("a valid key"),
+            q_key: KeyPath::parse("initial.q").expect("a valid key"),
+        })
+    }
+
+    /// The overrides and recorded parameters of run `index`.
+    pub fn draw(&self, index: u64) -> Draw {
+        let c = self.campaign;
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
+        rng.set_stream(index);
+        let run_seed: u64 = rng.random();
+        // TOML integers are i64.
+        let mut set = vec![Override::new(self.seed_key.clone(), (run_seed >> 1) as i64)];
+        let mut rec = Vec::new();
+        for p in &self.plans {
+            set.push(p.draw(&mut rng, &mut rec));
+        }
+        let angle = c.attitude.as_ref().map(|a| {
+            let dq = initial_attitude(&mut rng, a);
+            let q0 = self.q_d0 * dq;
+            let q = [q0.w, q0.v.x, q0.v.y, q0.v.z].map(toml::Value::Float);
+            set.push(Override::new(self.q_key.clone(), q.to_vec()));
+            dq.angle_rad().to_degrees()
+        });
+        if let Some(a) = angle {
+            rec.push(("attitude_angle_deg".into(), a));
+        }
+        Draw {
+            set,
+            params: rec,
+            attitude_angle_deg: angle,
+            run_seed,
+        }
+    }
+}
+
+/// The overrides and recorded parameters of run `index` (see [`Sampler`], which prepares the
+/// sampling once for many runs).
 pub fn sample(
     c: &CampaignConfig,
     base: &toml::Table,
     q_d0: &Quat<f64>,
     index: u64,
 ) -> Result<Draw, ConfigError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(c.seed);
-    rng.set_stream(index);
-    let run_seed: u64 = rng.random();
-    let mut set = vec![format!("seed={}", run_seed >> 1)]; // TOML integers are i64
-    let mut rec = Vec::new();
-    for p in &c.params {
-        let cur = crate::scenario::lookup(base, &p.key)
-            .ok_or_else(|| ConfigError::invalid(&p.key, "", "no such key in the base scenario"))?;
-        let value = match (&cur, p.relative) {
-            (toml::Value::Array(a), true) => {
-                let one = as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN);
-                let vals: Vec<f64> = a
-                    .iter()
-                    .map(|e| {
-                        as_f64(e).unwrap_or(f64::NAN)
-                            * if p.per_element {
-                                as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN)
-                            } else {
-                                one
-                            }
-                    })
-                    .collect();
-                for (i, v) in vals.iter().enumerate() {
-                    rec.push((format!("{}[{i}]", p.key), *v));
+    Ok(Sampler::new(c, base, q_d0)?.draw(index))
+}
+
+/// The initial attitude error `dq` relative to `q_d(0)`.
+fn initial_attitude(rng: &mut ChaCha8Rng, a: &AttitudeSampling) -> Quat<f64> {
+    match a {
+        AttitudeSampling::UniformSo3 => unit_quat(rng),
+        AttitudeSampling::WithinAngle { max_angle_deg } => loop {
+            let q = unit_quat(rng);
+            if q.angle_rad().to_degrees() <= *max_angle_deg {
+                break q;
+            }
+        },
+        AttitudeSampling::AngleSweep { max_angle_deg } => {
+            let th = rng.random_range(0.0..=max_angle_deg.to_radians());
+            let axis = loop {
+                let v = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                let n = v.norm();
+                if n > 1e-3 && n <= 1.0 {
+                    break v / n;
                 }
-                toml::Value::Array(vals.into_iter().map(toml::Value::Float).collect())
-            }
-            (_, true) => {
-                let base_v = as_f64(&cur).ok_or_else(|| {
-                    ConfigError::invalid(
-                        &p.key,
-                        cur.to_string(),
-                        "a relative draw needs a numeric base value",
-                    )
-                })?;
-                let v = base_v * as_f64(&draw(&mut rng, &p.dist)).unwrap_or(f64::NAN);
-                rec.push((p.key.clone(), v));
-                toml::Value::Float(v)
-            }
-            (toml::Value::Array(a), false) if p.per_element => {
-                let vals: Vec<toml::Value> = a.iter().map(|_| draw(&mut rng, &p.dist)).collect();
-                for (i, v) in vals.iter().enumerate() {
-                    rec.push((format!("{}[{i}]", p.key), as_f64(v).unwrap_or(f64::NAN)));
-                }
-                toml::Value::Array(vals)
-            }
-            _ => {
-                let v = draw(&mut rng, &p.dist);
-                rec.push((p.key.clone(), as_f64(&v).unwrap_or(f64::NAN)));
-                v
-            }
-        };
-        set.push(format!("{}={}", p.key, value));
+            };
+            let q = Quat::from_axis_angle(&axis, th);
+            if rng.random::<bool>() {
+                q.scale(-1.0)
+            } else {
+                q
+            } // both hemispheres
+        }
     }
-    let mut angle = None;
-    if let Some(a) = &c.attitude {
-        let dq = match a {
-            AttitudeSampling::UniformSo3 => unit_quat(&mut rng),
-            AttitudeSampling::WithinAngle { max_angle_deg } => loop {
-                let q = unit_quat(&mut rng);
-                if q.angle_rad().to_degrees() <= *max_angle_deg {
-                    break q;
-                }
-            },
-            AttitudeSampling::AngleSweep { max_angle_deg } => {
-                let th = rng.random_range(0.0..=max_angle_deg.to_radians());
-                let axis = loop {
-                    let v = Vector3::new(
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                    );
-                    let n = v.norm();
-                    if n > 1e-3 && n <= 1.0 {
-                        break v / n;
-                    }
-                };
-                let q = Quat::from_axis_angle(&axis, th);
-                if rng.random::<bool>() {
-                    q.scale(-1.0)
-                } else {
-                    q
-                } // both hemispheres
-            }
-        };
-        let q0 = *q_d0 * dq;
-        angle = Some(dq.angle_rad().to_degrees());
-        set.push(format!(
-            "initial.q=[{}, {}, {}, {}]",
-            q0.w, q0.v.x, q0.v.y, q0.v.z
-        ));
-    }
-    if let Some(a) = angle {
-        rec.push(("attitude_angle_deg".into(), a));
-    }
-    Ok(Draw {
-        set,
-        params: rec,
-        attitude_angle_deg: angle,
-        run_seed,
-    })
 }
 
 /// Classifies a finished run.
@@ -426,19 +503,11 @@ pub fn classify(c: &OutcomeConfig, m: &Metrics) -> Outcome {
     }
 }
 
-/// The guard an invalid initial state trips (validation names `initial.q`), or `None`: the outcome
-/// of a run rejected before t = 0.
+/// The guard an invalid initial state trips, or `None`: the outcome of a run rejected before
+/// t = 0.
 pub fn initial_guard(e: &ConfigError) -> Option<&'static str> {
     match e {
-        ConfigError::Invalid { field, reason, .. } if field == "initial.q" => {
-            Some(if reason.contains("tilt") {
-                "tilt_singular"
-            } else if reason.contains("180°") {
-                "attitude_barrier"
-            } else {
-                "invalid_initial_state"
-            })
-        }
+        ConfigError::InitialState { guard, .. } => Some(guard.name()),
         _ => None,
     }
 }
@@ -461,12 +530,13 @@ pub fn scenario_of(
             ),
         ));
     }
-    let base_table: toml::Table = base_text
-        .parse()
-        .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
-    let q_d0 = Scenario::from_toml(base_text)?.reference.attitude.q_d0();
+    let base_table = parse_table(base_text)?;
+    let q_d0 = Scenario::from_table_with(&base_table, &[])?
+        .reference
+        .attitude
+        .q_d0();
     let d = sample(c, &base_table, &q_d0, index)?;
-    let sc = Scenario::from_table_with(base_table, &d.set)?;
+    let sc = Scenario::from_table_with(&base_table, &d.set)?;
     Ok((d, sc))
 }
 
@@ -500,13 +570,10 @@ pub fn run_with(
     hooks: &Hooks<'_>,
     engine: Engine,
 ) -> Result<Vec<RunRow>, ConfigError> {
-    let base_table: toml::Table = base_text
-        .parse()
-        .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
-    let base = Scenario::from_toml(base_text)?;
-    let q_d0 = base.reference.attitude.q_d0();
-    // Validate the sampling once (bad keys are config errors, not run failures).
-    sample(c, &base_table, &q_d0, indices.start)?;
+    let base_table = parse_table(base_text)?;
+    let base = Scenario::from_table_with(&base_table, &[])?;
+    // Keys parsed and base values read once (bad keys are config errors, not run failures).
+    let sampler = Sampler::new(c, &base_table, &base.reference.attitude.q_d0())?;
     let (done, failed) = (AtomicU64::new(0), AtomicU64::new(0));
     let count = |row: &RunRow| {
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -527,8 +594,8 @@ pub fn run_with(
         .clone()
         .into_par_iter()
         .map(|i| {
-            let d = sample(c, &base_table, &q_d0, i)?;
-            let sc = Scenario::from_table_with(base_table.clone(), &d.set)?;
+            let d = sampler.draw(i);
+            let sc = Scenario::from_table_with(&base_table, &d.set)?;
             Ok(match sc.build() {
                 Ok(sim) => Prepared::Ready(d, Box::new(sc), Box::new(sim)),
                 Err(e) => match initial_guard(&e) {

@@ -5,6 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::actuators::ActuatorConfig;
 use crate::disturbance::Disturbances;
+use crate::error::ConfigError;
+use crate::law::Measures;
 use crate::plant::{DampingSign, PlantModel};
 use crate::reference::{AltitudeRef, AttitudeRef};
 use crate::sensors::SensorConfig;
@@ -105,112 +107,244 @@ pub struct ReferenceConfig {
 /// gains), all in one `[controller]` table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerConfig {
-    /// `continuous` (default, the paper) or `sampled` at `rate_hz`.
-    pub mode: ModeConfig,
-    /// Controller rate in `sampled` mode (Hz); `sim.step_s` must divide its period.
-    pub rate_hz: f64,
+    /// `mode = "continuous"` (default, the paper) or `mode = "sampled"` with `rate_hz`.
+    pub timing: Timing,
     pub law: LawConfig,
 }
 
-/// The law, selected by `kind`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
-pub enum LawConfig {
-    /// `kind = "xian2015-ofb"`: the paper's output-feedback controller.
-    Xian2015Ofb(Xian2015Config),
-    /// `kind = "pd-fullstate"`: quaternion PD with gyroscopic compensation (full state).
-    PdFullstate(PdConfig),
-    /// `kind = "geometric-so3"`: Lee, Leok & McClamroch (2010) on SO(3) (full state).
-    GeometricSo3(GeometricConfig),
-    /// `kind = "rise-fullstate"`: continuous RISE (full state).
-    RiseFullstate(RiseConfig),
+/// How the controller runs: `mode` and, when sampled, `rate_hz` (Hz; `sim.step_s` must divide
+/// its period).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Timing {
+    /// Part of the joint RK4 of the closed loop (the paper's idealised continuous-time loop).
+    Continuous,
+    /// A discrete-time system at `rate_hz`.
+    Sampled { rate_hz: f64 },
 }
 
-impl LawConfig {
-    /// The `kind` name.
-    pub fn kind(&self) -> &'static str {
+impl Timing {
+    /// The controller rate of a sampled controller.
+    pub fn rate_hz(&self) -> Option<f64> {
+        match *self {
+            Timing::Continuous => None,
+            Timing::Sampled { rate_hz } => Some(rate_hz),
+        }
+    }
+    pub fn mode(&self) -> ModeConfig {
         match self {
-            LawConfig::Xian2015Ofb(_) => "xian2015-ofb",
-            LawConfig::PdFullstate(_) => "pd-fullstate",
-            LawConfig::GeometricSo3(_) => "geometric-so3",
-            LawConfig::RiseFullstate(_) => "rise-fullstate",
+            Timing::Continuous => ModeConfig::Continuous,
+            Timing::Sampled { .. } => ModeConfig::Sampled,
         }
     }
 }
 
-const KINDS: &[&str] = &[
-    "xian2015-ofb",
-    "pd-fullstate",
-    "geometric-so3",
-    "rise-fullstate",
+/// The law, selected by `kind` (see [`LAWS`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LawConfig {
+    Xian2015Ofb(Xian2015Config),
+    PdFullstate(PdConfig),
+    GeometricSo3(GeometricConfig),
+    RiseFullstate(RiseConfig),
+}
+
+/// An ablation: an edit of the law's config.
+pub type Ablate = fn(&mut LawConfig);
+
+/// How a law's table (without `kind`) reads.
+type ReadLaw = fn(toml::Value) -> Result<LawConfig, serde_path_to_error::Error<toml::de::Error>>;
+
+/// One law quadctl flies: its `kind`, how its table reads, what it measures, its documented
+/// defaults, and the ablations `quadctl compare` flies beside it.
+pub struct LawSpec {
+    pub kind: &'static str,
+    pub summary: &'static str,
+    pub measures: Measures,
+    /// The gains a comparison gives it: the `xian2015` preset's for the paper's law, the
+    /// documented tuning ([`tuned`]) for the baselines.
+    pub defaults: fn() -> LawConfig,
+    /// `quadctl compare` keeps a scenario's own gains when the scenario already flies this law.
+    pub keeps_scenario_gains: bool,
+    /// `(name suffix, edit)` of the ablations compared beside the law.
+    pub ablations: &'static [(&'static str, Ablate)],
+    read: ReadLaw,
+}
+
+/// The registry of laws, in table order: the one place a `kind` is named.
+pub static LAWS: [LawSpec; 4] = [
+    LawSpec {
+        kind: "xian2015-ofb",
+        summary: "the paper's output-feedback controller",
+        measures: Measures::OutputOnly,
+        defaults: || crate::presets::paper_law().into(),
+        keeps_scenario_gains: true,
+        ablations: &[("-nonn", |l| {
+            if let LawConfig::Xian2015Ofb(c) = l {
+                c.nn_enabled = false;
+            }
+        })],
+        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
+    },
+    LawSpec {
+        kind: "pd-fullstate",
+        summary: "quaternion PD with gyroscopic compensation (full state)",
+        measures: Measures::FullState,
+        defaults: || LawConfig::PdFullstate(tuned::pd()),
+        keeps_scenario_gains: false,
+        ablations: &[],
+        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
+    },
+    LawSpec {
+        kind: "geometric-so3",
+        summary: "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
+        measures: Measures::FullState,
+        defaults: || LawConfig::GeometricSo3(tuned::geometric()),
+        keeps_scenario_gains: false,
+        ablations: &[],
+        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
+    },
+    LawSpec {
+        kind: "rise-fullstate",
+        summary: "continuous RISE (full state)",
+        measures: Measures::FullState,
+        defaults: || LawConfig::RiseFullstate(tuned::rise()),
+        keeps_scenario_gains: false,
+        ablations: &[],
+        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
+    },
 ];
 
-/// Marks an error path inside a controller table so that [`crate::Scenario`] parsing can report
-/// the full dotted path (serde's internally tagged enums lose it).
-pub(crate) const PATH_MARK: char = '\u{1}';
+impl From<Xian2015Config> for LawConfig {
+    fn from(c: Xian2015Config) -> Self {
+        LawConfig::Xian2015Ofb(c)
+    }
+}
+
+impl LawSpec {
+    /// The law of `kind`.
+    pub fn find(kind: &str) -> Option<&'static LawSpec> {
+        LAWS.iter().find(|s| s.kind == kind)
+    }
+}
+
+impl LawConfig {
+    /// The law's registry entry.
+    pub fn spec(&self) -> &'static LawSpec {
+        &LAWS[match self {
+            LawConfig::Xian2015Ofb(_) => 0,
+            LawConfig::PdFullstate(_) => 1,
+            LawConfig::GeometricSo3(_) => 2,
+            LawConfig::RiseFullstate(_) => 3,
+        }]
+    }
+
+    /// The `kind` name.
+    pub fn kind(&self) -> &'static str {
+        self.spec().kind
+    }
+}
 
 impl Serialize for ControllerConfig {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::Error;
         let mut t = toml::Table::try_from(&self.law).map_err(S::Error::custom)?;
         t.insert("kind".into(), toml::Value::String(self.law.kind().into()));
-        if self.mode != ModeConfig::Continuous || self.rate_hz != 0.0 {
+        if let Timing::Sampled { rate_hz } = self.timing {
             t.insert(
                 "mode".into(),
-                toml::Value::try_from(self.mode).map_err(S::Error::custom)?,
+                toml::Value::try_from(ModeConfig::Sampled).map_err(S::Error::custom)?,
             );
-            t.insert("rate_hz".into(), toml::Value::Float(self.rate_hz));
+            t.insert("rate_hz".into(), toml::Value::Float(rate_hz));
         }
         t.serialize(s)
     }
 }
 
+/// Reading `[controller]` directly (outside [`Scenario::from_table_with`], which reports the key
+/// path of an error inside the table) gives the error without its path.
 impl<'de> Deserialize<'de> for ControllerConfig {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
-        let mut table = toml::Table::deserialize(d)?;
+        ControllerConfig::from_value(toml::Value::deserialize(d)?)
+            .map_err(|e| D::Error::custom(e.to_string()))
+    }
+}
+
+impl ControllerConfig {
+    /// Reads a `[controller]` table; an error names its full key path (`controller.k2`).
+    pub fn from_value(v: toml::Value) -> Result<Self, ConfigError> {
+        let at = |path: &str, msg: &str| ConfigError::Parse(format!("at `{path}`: {}", msg.trim()));
+        let toml::Value::Table(mut table) = v else {
+            return Err(at(
+                "controller",
+                &format!("invalid type: {}, expected a table", v.type_str()),
+            ));
+        };
         let kind = match table.remove("kind") {
             Some(toml::Value::String(k)) => k,
             Some(other) => {
-                return Err(D::Error::custom(format!(
-                    "`kind` must be a string, got {other}"
-                )));
+                return Err(at(
+                    "controller",
+                    &format!("`kind` must be a string, got {other}"),
+                ));
             }
-            None => return Err(D::Error::missing_field("kind")),
-        };
-        let inner = |e: serde_path_to_error::Error<toml::de::Error>| {
-            let path = e.path().to_string();
-            D::Error::custom(format!(
-                "{PATH_MARK}{path}{PATH_MARK}{}",
-                e.into_inner().message().trim()
-            ))
+            None => return Err(at("controller", "missing field `kind`")),
         };
         let mode = match table.remove("mode") {
             None => ModeConfig::Continuous,
-            Some(v) => v.try_into().map_err(|e: toml::de::Error| {
-                D::Error::custom(format!("{PATH_MARK}mode{PATH_MARK}{}", e.message().trim()))
-            })?,
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| at("controller.mode", e.message()))?,
         };
         let rate_hz = match table.remove("rate_hz") {
-            None => 0.0,
-            Some(toml::Value::Float(f)) => f,
-            Some(toml::Value::Integer(i)) => i as f64,
+            None => None,
+            Some(toml::Value::Float(f)) => Some(f),
+            Some(toml::Value::Integer(i)) => Some(i as f64),
             Some(other) => {
-                return Err(D::Error::custom(format!(
-                    "{PATH_MARK}rate_hz{PATH_MARK}expected a number, got {other}"
-                )));
+                return Err(at(
+                    "controller.rate_hz",
+                    &format!("expected a number, got {other}"),
+                ));
             }
         };
-        let t = toml::Value::Table(table);
-        let law = match kind.as_str() {
-            "xian2015-ofb" => serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
-            "pd-fullstate" => serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
-            "geometric-so3" => serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
-            "rise-fullstate" => serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
-            other => return Err(D::Error::unknown_variant(other, KINDS)),
-        }
-        .map_err(inner)?;
-        Ok(ControllerConfig { mode, rate_hz, law })
+        let timing = match (mode, rate_hz) {
+            (ModeConfig::Continuous, None) => Timing::Continuous,
+            (ModeConfig::Continuous, Some(r)) => {
+                return Err(ConfigError::invalid(
+                    "controller.rate_hz",
+                    r,
+                    "only meaningful with controller.mode = \"sampled\"",
+                ));
+            }
+            (ModeConfig::Sampled, Some(rate_hz)) => Timing::Sampled { rate_hz },
+            (ModeConfig::Sampled, None) => {
+                return Err(ConfigError::invalid(
+                    "controller.rate_hz",
+                    "(missing)",
+                    "controller.mode = \"sampled\" needs the controller rate",
+                ));
+            }
+        };
+        let spec = LawSpec::find(&kind).ok_or_else(|| {
+            let kinds: Vec<String> = LAWS.iter().map(|s| format!("`{}`", s.kind)).collect();
+            at(
+                "controller",
+                &format!(
+                    "unknown variant `{kind}`, expected one of {}",
+                    kinds.join(", ")
+                ),
+            )
+        })?;
+        let law = (spec.read)(toml::Value::Table(table)).map_err(|e| {
+            let inner = e.path().to_string();
+            let path = if inner == "." {
+                "controller".to_string()
+            } else {
+                format!("controller.{inner}")
+            };
+            at(&path, e.into_inner().message())
+        })?;
+        Ok(ControllerConfig { timing, law })
     }
 }
 

@@ -13,6 +13,14 @@ pub enum ConfigError {
         value: String,
         reason: String,
     },
+    /// An initial attitude no run can start from (`initial.q`); campaigns count it as the
+    /// outcome of the run ([`InitialGuard::name`]).
+    #[error("invalid scenario: `initial.q` = {value}: {reason}")]
+    InitialState {
+        guard: InitialGuard,
+        value: String,
+        reason: String,
+    },
     #[error("bad --set `{assignment}`: {reason}")]
     Override { assignment: String, reason: String },
     #[error("unknown preset `{0}` (see `quadctl presets`)")]
@@ -29,6 +37,43 @@ impl ConfigError {
             field: field.into(),
             value: format!("{value:?}"),
             reason: reason.into(),
+        }
+    }
+}
+
+impl ConfigError {
+    /// An initial attitude rejected by `guard`.
+    pub fn initial(
+        guard: InitialGuard,
+        value: impl core::fmt::Debug,
+        reason: impl Into<String>,
+    ) -> Self {
+        ConfigError::InitialState {
+            guard,
+            value: format!("{value:?}"),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Why `initial.q` is rejected before t = 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialGuard {
+    /// Zero norm: not an attitude.
+    NotAnAttitude,
+    /// The attitude error is (near) 180°, where the law's `|e0|` barrier is singular.
+    AttitudeBarrier,
+    /// The tilt factor is below the law's guard of (67).
+    TiltSingular,
+}
+
+impl InitialGuard {
+    /// The outcome name, as the run guards of [`SimError::guard_name`].
+    pub fn name(&self) -> &'static str {
+        match self {
+            InitialGuard::NotAnAttitude => "invalid_initial_state",
+            InitialGuard::AttitudeBarrier => "attitude_barrier",
+            InitialGuard::TiltSingular => "tilt_singular",
         }
     }
 }

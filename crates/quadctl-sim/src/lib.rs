@@ -15,6 +15,7 @@ pub mod compare;
 pub mod config;
 pub mod disturbance;
 pub mod error;
+pub mod keypath;
 pub mod law;
 pub mod plant;
 pub mod presets;
@@ -27,5 +28,6 @@ pub mod sweep;
 
 pub use config::Scenario;
 pub use error::{ConfigError, SimError, SimErrorKind};
+pub use keypath::{KeyPath, Override};
 pub use record::TimeSeries;
 pub use runner::{RunOutcome, Simulation};

@@ -1,6 +1,6 @@
 //! Named scenarios embedded in the binary (`presets/*.toml`).
 
-use crate::config::Scenario;
+use crate::config::{LawConfig, Scenario, Xian2015Config};
 use crate::error::ConfigError;
 
 /// `(name, TOML text)` of every preset, the paper's first.
@@ -35,6 +35,19 @@ pub fn text(name: &str) -> Option<&'static str> {
 pub fn load(name: &str, overrides: &[String]) -> Result<Scenario, ConfigError> {
     let t = text(name).ok_or_else(|| ConfigError::UnknownPreset(name.to_string()))?;
     Scenario::from_toml_with(t, overrides)
+}
+
+/// The gains of the paper's controller in the `xian2015` preset (what a comparison flies when the
+/// scenario does not fly the paper's controller itself).
+pub fn paper_law() -> Xian2015Config {
+    match load("xian2015", &[])
+        .expect("the embedded xian2015 preset loads")
+        .controller
+        .law
+    {
+        LawConfig::Xian2015Ofb(c) => c,
+        _ => unreachable!("the xian2015 preset flies the paper's controller"),
+    }
 }
 
 /// Campaign presets (`presets/campaigns/*.toml`).

@@ -12,10 +12,11 @@ use rand::{RngExt, SeedableRng};
 
 use crate::actuators::{Actuators, SaturationConfig};
 use crate::config::{
-    FilterInitConfig, LawConfig, ModeConfig, Scenario, SwitchConfig, VbarConfig, Xian2015Config,
+    FilterInitConfig, LawConfig, Scenario, SwitchConfig, Timing, VbarConfig, Xian2015Config,
 };
 use crate::disturbance::Signal;
-use crate::error::ConfigError;
+use crate::error::{ConfigError, InitialGuard};
+use crate::keypath::Override;
 use crate::law::AnyLaw;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
@@ -68,37 +69,40 @@ impl Scenario {
     /// Parses TOML text, then applies `--set key=value` overrides (dotted keys, TOML values; a
     /// value that is not valid TOML is taken as a string).
     pub fn from_toml_with(text: &str, overrides: &[String]) -> Result<Self, ConfigError> {
-        let table: toml::Table = text
-            .parse()
-            .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))?;
-        Self::from_table_with(table, overrides)
+        let table = parse_table(text)?;
+        Self::from_table_with(&table, &Override::parse_all(overrides)?)
     }
 
-    /// As [`Scenario::from_toml_with`], from an already parsed table (campaigns parse their base
-    /// once and apply each run's overrides to a copy).
+    /// A copy of a parsed table with typed overrides applied, deserialised (campaigns parse their
+    /// base once and apply each run's draws to a copy).
     pub fn from_table_with(
-        mut table: toml::Table,
-        overrides: &[String],
+        base: &toml::Table,
+        overrides: &[Override],
     ) -> Result<Self, ConfigError> {
-        for a in overrides {
-            apply_override(&mut table, a)?;
-        }
-        let value = toml::Value::Table(table);
-        serde_path_to_error::deserialize(value).map_err(|e| {
-            let mut path = e.path().to_string();
-            let mut msg = e.into_inner().message().trim().to_string();
-            // A controller table reports its own inner path between two marks.
-            let mark = crate::config::PATH_MARK;
-            if let Some(rest) = msg.strip_prefix(mark)
-                && let Some((inner, m)) = rest.split_once(mark)
-            {
-                if inner != "." {
-                    path = format!("{path}.{inner}");
-                }
-                msg = m.to_string();
+        let overridden = || -> Result<toml::Table, ConfigError> {
+            let mut t = base.clone();
+            for o in overrides {
+                o.apply(&mut t)?;
             }
-            ConfigError::Parse(format!("at `{path}`: {msg}"))
-        })
+            Ok(t)
+        };
+        let e = match serde_path_to_error::deserialize(toml::Value::Table(overridden()?)) {
+            Ok(s) => return Ok(s),
+            Err(e) => e,
+        };
+        let path = e.path().to_string();
+        // The `[controller]` table is read in two steps (its `kind` first); its own error carries
+        // the inner path, so read it again on its own to report that.
+        if path == "controller"
+            && let Some(c) = overridden()?.remove("controller")
+            && let Err(inner) = crate::config::ControllerConfig::from_value(c)
+        {
+            return Err(inner);
+        }
+        Err(ConfigError::Parse(format!(
+            "at `{path}`: {}",
+            e.into_inner().message().trim()
+        )))
     }
 
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
@@ -150,7 +154,11 @@ impl Scenario {
             fin(&format!("initial.q[{i}]"), *v)?;
         }
         let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| {
-            ConfigError::invalid("initial.q", ini.q, "zero norm: not an attitude")
+            ConfigError::initial(
+                InitialGuard::NotAnAttitude,
+                ini.q,
+                "zero norm: not an attitude",
+            )
         })?;
         for (i, v) in ini.omega_rad_s.iter().enumerate() {
             fin(&format!("initial.omega_rad_s[{i}]"), *v)?;
@@ -169,8 +177,8 @@ impl Scenario {
         if let Some((e0_min, at)) = e0_min
             && e0.abs() < e0_min
         {
-            return Err(ConfigError::invalid(
-                "initial.q",
+            return Err(ConfigError::initial(
+                InitialGuard::AttitudeBarrier,
                 ini.q,
                 format!(
                     "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min})"
@@ -179,8 +187,8 @@ impl Scenario {
         }
         let tilt = q0.tilt_factor();
         if tilt < tilt_min {
-            return Err(ConfigError::invalid(
-                "initial.q",
+            return Err(ConfigError::initial(
+                InitialGuard::TiltSingular,
                 ini.q,
                 format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {tilt_min} (67)"),
             ));
@@ -264,32 +272,26 @@ impl Scenario {
                 ));
             }
         }
-        let sampled = c.mode == ModeConfig::Sampled;
-        if sampled {
-            if !(c.rate_hz > 0.0 && c.rate_hz.is_finite()) {
+        let sampled = c.timing.rate_hz();
+        if let Some(rate_hz) = sampled {
+            if !(rate_hz > 0.0 && rate_hz.is_finite()) {
                 return Err(ConfigError::invalid(
                     "controller.rate_hz",
-                    c.rate_hz,
+                    rate_hz,
                     "must be positive and finite in sampled mode",
                 ));
             }
-            let m = 1.0 / (c.rate_hz * self.sim.step_s);
+            let m = 1.0 / (rate_hz * self.sim.step_s);
             if m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0) {
                 return Err(ConfigError::invalid(
                     "sim.step_s",
                     self.sim.step_s,
                     format!(
                         "the plant step must divide the controller period 1/controller.rate_hz = {} s into whole steps",
-                        1.0 / c.rate_hz
+                        1.0 / rate_hz
                     ),
                 ));
             }
-        } else if c.rate_hz != 0.0 {
-            return Err(ConfigError::invalid(
-                "controller.rate_hz",
-                c.rate_hz,
-                "only meaningful with controller.mode = \"sampled\"",
-            ));
         }
         let sn = &self.sensors;
         nonneg("sensors.rate_hz", sn.rate_hz)?;
@@ -313,27 +315,29 @@ impl Scenario {
                 "must be finite",
             ));
         }
-        if !sampled && sn.rate_hz > 0.0 {
+        if sampled.is_none() && sn.rate_hz > 0.0 {
             return Err(ConfigError::invalid(
                 "sensors.rate_hz",
                 sn.rate_hz,
                 "a sensor rate needs controller.mode = \"sampled\"",
             ));
         }
-        if sampled && sn.rate_hz > c.rate_hz * (1.0 + 1e-9) {
+        if let Some(rate_hz) = sampled
+            && sn.rate_hz > rate_hz * (1.0 + 1e-9)
+        {
             // Oversampling: each tick averages the n samples taken since the last one.
-            let n = sn.rate_hz / c.rate_hz;
+            let n = sn.rate_hz / rate_hz;
             if (n - n.round()).abs() > 1e-9 * n {
                 return Err(ConfigError::invalid(
                     "sensors.rate_hz",
                     sn.rate_hz,
                     format!(
                         "above the controller rate it must be a whole multiple of controller.rate_hz = {} Hz (each tick gets the mean of the n samples since the last); {n:.4} is not whole",
-                        c.rate_hz
+                        rate_hz
                     ),
                 ));
             }
-            let steps = (1.0 / (c.rate_hz * self.sim.step_s)).round() as u64;
+            let steps = (1.0 / (rate_hz * self.sim.step_s)).round() as u64;
             let n = n.round() as u64;
             if !steps.is_multiple_of(n) {
                 return Err(ConfigError::invalid(
@@ -346,7 +350,7 @@ impl Scenario {
                 ));
             }
         }
-        if !sampled && sn.latency_ticks > 0 {
+        if sampled.is_none() && sn.latency_ticks > 0 {
             return Err(ConfigError::invalid(
                 "sensors.latency_ticks",
                 sn.latency_ticks,
@@ -613,10 +617,10 @@ impl Scenario {
                 },
                 time_constant_s: self.actuators.motor_time_constant_s,
             },
-            mode: match c.mode {
-                ModeConfig::Continuous => Mode::Continuous,
-                ModeConfig::Sampled => Mode::Sampled {
-                    steps_per_tick: (1.0 / (c.rate_hz * self.sim.step_s)).round() as u64,
+            mode: match c.timing {
+                Timing::Continuous => Mode::Continuous,
+                Timing::Sampled { rate_hz } => Mode::Sampled {
+                    steps_per_tick: (1.0 / (rate_hz * self.sim.step_s)).round() as u64,
                 },
             },
             sensors: self.sensors,
@@ -728,92 +732,8 @@ fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
     }
 }
 
-/// Applies one `key.path=value` assignment to a TOML table.
-/// Splits `name[i]` into `("name", Some(i))`.
-fn segment(part: &str) -> Result<(&str, Option<usize>), String> {
-    match part.split_once('[') {
-        None => Ok((part, None)),
-        Some((name, rest)) => {
-            let i = rest
-                .strip_suffix(']')
-                .and_then(|r| r.parse::<usize>().ok())
-                .ok_or_else(|| format!("bad index in `{part}`"))?;
-            Ok((name, Some(i)))
-        }
-    }
-}
-
-/// The value at a dotted key (segments may carry an index, `torque_nm[0].amplitude`), creating
-/// missing tables on the way and the last entry when `create`.
-fn locate_mut<'a>(
-    table: &'a mut toml::Table,
-    key: &str,
-    create: bool,
-) -> Result<&'a mut toml::Value, String> {
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err("empty key segment".into());
-    }
-    let mut cur = table;
-    for (k, part) in parts.iter().enumerate() {
-        let last = k + 1 == parts.len();
-        let (name, idx) = segment(part)?;
-        let entry = if create && (!last || idx.is_none()) {
-            cur.entry(name.to_string()).or_insert_with(|| {
-                if last {
-                    toml::Value::Boolean(false)
-                } else {
-                    toml::Value::Table(toml::Table::new())
-                }
-            })
-        } else {
-            cur.get_mut(name)
-                .ok_or_else(|| format!("no key `{name}`"))?
-        };
-        let v = match idx {
-            None => entry,
-            Some(i) => {
-                let arr = entry
-                    .as_array_mut()
-                    .ok_or_else(|| format!("`{name}` is not an array"))?;
-                let n = arr.len();
-                arr.get_mut(i)
-                    .ok_or_else(|| format!("`{name}[{i}]`: index out of range (length {n})"))?
-            }
-        };
-        if last {
-            return Ok(v);
-        }
-        cur = v
-            .as_table_mut()
-            .ok_or_else(|| format!("`{part}` is not a table"))?;
-    }
-    unreachable!("a key has at least one segment")
-}
-
-/// The value at a dotted key of a parsed scenario (see [`locate_mut`]), for relative draws.
-pub(crate) fn lookup(table: &toml::Table, key: &str) -> Option<toml::Value> {
-    let mut t = table.clone();
-    locate_mut(&mut t, key, false).ok().cloned()
-}
-
-/// Applies one `key.path=value` assignment to a TOML table.
-fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ConfigError> {
-    let bad = |reason: &str| ConfigError::Override {
-        assignment: assignment.to_string(),
-        reason: reason.to_string(),
-    };
-    let (key, raw) = assignment
-        .split_once('=')
-        .ok_or_else(|| bad("expected key=value"))?;
-    let (key, raw) = (key.trim(), raw.trim());
-    if key.is_empty() {
-        return Err(bad("empty key segment"));
-    }
-    let value: toml::Value = match format!("v = {raw}").parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").expect("just parsed"),
-        Err(_) => toml::Value::String(raw.to_string()),
-    };
-    *locate_mut(table, key, true).map_err(|r| bad(&r))? = value;
-    Ok(())
+/// Parses scenario TOML text into a table.
+pub fn parse_table(text: &str) -> Result<toml::Table, ConfigError> {
+    text.parse()
+        .map_err(|e: toml::de::Error| ConfigError::Parse(e.to_string()))
 }

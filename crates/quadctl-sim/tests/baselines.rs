@@ -68,8 +68,8 @@ fn nn_ablation_differs_from_the_full_controller() {
 fn measurement_types_are_declared() {
     use quadctl_sim::law::Measures;
     let base = common::scenario("xian2015", &[]);
-    for c in compare::CONTROLLERS {
-        let law = compare::with_controller(&base, c).unwrap().law().unwrap();
+    for c in compare::controllers() {
+        let law = compare::with_controller(&base, &c).unwrap().law().unwrap();
         let expect = if c.starts_with("xian2015") {
             Measures::OutputOnly
         } else {

@@ -56,9 +56,14 @@ fn draws_are_per_run_streams_within_their_ranges() {
                 .unwrap()
                 .set
                 .iter()
-                .find(|s| s.starts_with("initial.q"))
+                .find(|s| s.key.as_str() == "initial.q")
                 .unwrap()
-                .contains("[-")
+                .value
+                .as_array()
+                .unwrap()[0]
+                .as_float()
+                .unwrap()
+                .is_sign_negative()
         })
         .collect();
     assert!(signs.iter().any(|s| *s) && signs.iter().any(|s| !*s));
@@ -110,7 +115,7 @@ fn every_campaign_preset_loads_and_samples() {
             .attitude
             .q_d0();
         let d = sample(&c, &table, &q_d0, 0).unwrap();
-        quadctl_sim::Scenario::from_toml_with(&base, &d.set).unwrap();
+        quadctl_sim::Scenario::from_table_with(&table, &d.set).unwrap();
     }
 }
 

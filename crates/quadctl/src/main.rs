@@ -797,17 +797,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } => {
             let start = Instant::now();
             let controllers: Vec<String> = if controllers.is_empty() {
-                compare::CONTROLLERS.iter().map(|s| s.to_string()).collect()
+                compare::controllers()
             } else {
                 controllers
             };
-            let text = scenario_text(&scenario)?;
             let base = load(&scenario, &set)?;
             let scenarios = match suite {
                 None => vec![("paper".to_string(), Vec::new())],
-                Some(Suite::Standard) => compare::standard_suite(&base),
+                Some(Suite::Standard) => compare::standard_suite(),
             };
-            let entries = compare::run(&text, &set, &scenarios, &controllers)
+            let entries = compare::run(&base, &scenarios, &controllers)
                 .with_context(|| format!("compare on `{scenario}`"))?;
             let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
             let md = report_compare::write(

@@ -1,0 +1,224 @@
+//! Typed config keys and overrides: a dotted key (`disturbance.torque_nm[0].amplitude`) is parsed
+//! once into a [`KeyPath`]; an [`Override`] pairs it with a TOML value and is applied to a parsed
+//! scenario table without formatting or re-parsing text.
+
+use core::fmt;
+
+use crate::error::ConfigError;
+
+/// One segment of a key: a table entry, optionally indexed (`torque_nm[0]`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Segment {
+    pub name: String,
+    pub index: Option<usize>,
+}
+
+/// A dotted config key, parsed once.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct KeyPath {
+    text: String,
+    segments: Vec<Segment>,
+}
+
+impl KeyPath {
+    /// Parses `a.b[i].c`; the error is the reason (`empty key segment`, `bad index in …`).
+    pub fn parse(key: &str) -> Result<Self, String> {
+        let key = key.trim();
+        if key.is_empty() {
+            return Err("empty key segment".into());
+        }
+        let segments = key
+            .split('.')
+            .map(|part| {
+                if part.is_empty() {
+                    return Err("empty key segment".to_string());
+                }
+                match part.split_once('[') {
+                    None => Ok(Segment {
+                        name: part.to_string(),
+                        index: None,
+                    }),
+                    Some((name, rest)) => rest
+                        .strip_suffix(']')
+                        .and_then(|r| r.parse::<usize>().ok())
+                        .map(|i| Segment {
+                            name: name.to_string(),
+                            index: Some(i),
+                        })
+                        .ok_or_else(|| format!("bad index in `{part}`")),
+                }
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            text: key.to_string(),
+            segments,
+        })
+    }
+
+    /// The key as written.
+    pub fn as_str(&self) -> &str {
+        &self.text
+    }
+
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// The column name of element `i` of the value at this key (`key[i]`).
+    pub fn element(&self, i: usize) -> String {
+        format!("{}[{i}]", self.text)
+    }
+
+    /// The value at this key, borrowed (no copy of the table).
+    pub fn get<'a>(&self, table: &'a toml::Table) -> Result<&'a toml::Value, String> {
+        let mut cur = table;
+        let last = self.segments.len() - 1;
+        for (k, s) in self.segments.iter().enumerate() {
+            let entry = cur
+                .get(&s.name)
+                .ok_or_else(|| format!("no key `{}`", s.name))?;
+            let v = match s.index {
+                None => entry,
+                Some(i) => {
+                    let arr = entry
+                        .as_array()
+                        .ok_or_else(|| format!("`{}` is not an array", s.name))?;
+                    arr.get(i).ok_or_else(|| {
+                        format!(
+                            "`{}[{i}]`: index out of range (length {})",
+                            s.name,
+                            arr.len()
+                        )
+                    })?
+                }
+            };
+            if k == last {
+                return Ok(v);
+            }
+            cur = v
+                .as_table()
+                .ok_or_else(|| format!("`{}` is not a table", self.part(k)))?;
+        }
+        unreachable!("a key has at least one segment")
+    }
+
+    /// Sets the value at this key, creating missing tables on the way (and the last entry when it
+    /// is not indexed); an index must exist.
+    pub fn set(&self, table: &mut toml::Table, value: toml::Value) -> Result<(), String> {
+        let mut cur = table;
+        let last = self.segments.len() - 1;
+        for (k, s) in self.segments.iter().enumerate() {
+            let at_end = k == last;
+            let entry = if !at_end || s.index.is_none() {
+                cur.entry(s.name.clone()).or_insert_with(|| {
+                    if at_end {
+                        toml::Value::Boolean(false)
+                    } else {
+                        toml::Value::Table(toml::Table::new())
+                    }
+                })
+            } else {
+                cur.get_mut(&s.name)
+                    .ok_or_else(|| format!("no key `{}`", s.name))?
+            };
+            let v = match s.index {
+                None => entry,
+                Some(i) => {
+                    let arr = entry
+                        .as_array_mut()
+                        .ok_or_else(|| format!("`{}` is not an array", s.name))?;
+                    let n = arr.len();
+                    arr.get_mut(i).ok_or_else(|| {
+                        format!("`{}[{i}]`: index out of range (length {n})", s.name)
+                    })?
+                }
+            };
+            if at_end {
+                *v = value;
+                return Ok(());
+            }
+            cur = v
+                .as_table_mut()
+                .ok_or_else(|| format!("`{}` is not a table", self.part(k)))?;
+        }
+        unreachable!("a key has at least one segment")
+    }
+
+    /// Segment `k` as written (`name` or `name[i]`).
+    fn part(&self, k: usize) -> String {
+        let s = &self.segments[k];
+        match s.index {
+            None => s.name.clone(),
+            Some(i) => format!("{}[{i}]", s.name),
+        }
+    }
+}
+
+impl fmt::Display for KeyPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+/// `key = value`: a typed assignment to a scenario key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    pub key: KeyPath,
+    pub value: toml::Value,
+}
+
+impl Override {
+    pub fn new(key: KeyPath, value: impl Into<toml::Value>) -> Self {
+        Self {
+            key,
+            value: value.into(),
+        }
+    }
+
+    /// Parses `key.path=value` (`--set`): the value is TOML; text that is not valid TOML is
+    /// taken as a string.
+    pub fn parse(assignment: &str) -> Result<Self, ConfigError> {
+        let bad = |reason: String| ConfigError::Override {
+            assignment: assignment.to_string(),
+            reason,
+        };
+        let (key, raw) = assignment
+            .split_once('=')
+            .ok_or_else(|| bad("expected key=value".into()))?;
+        let key = KeyPath::parse(key).map_err(bad)?;
+        let raw = raw.trim();
+        let value = match format!("v = {raw}").parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v").expect("just parsed"),
+            Err(_) => toml::Value::String(raw.to_string()),
+        };
+        Ok(Self { key, value })
+    }
+
+    /// Parses every assignment.
+    pub fn parse_all(assignments: &[String]) -> Result<Vec<Self>, ConfigError> {
+        assignments.iter().map(|a| Self::parse(a)).collect()
+    }
+
+    /// Applies the assignment to a scenario table.
+    pub fn apply(&self, table: &mut toml::Table) -> Result<(), ConfigError> {
+        self.key
+            .set(table, self.value.clone())
+            .map_err(|reason| ConfigError::Override {
+                assignment: self.to_string(),
+                reason,
+            })
+    }
+}
+
+impl fmt::Display for Override {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}={}", self.key, self.value)
+    }
+}
+
+impl core::str::FromStr for Override {
+    type Err = ConfigError;
+    fn from_str(s: &str) -> Result<Self, ConfigError> {
+        Self::parse(s)
+    }
+}
