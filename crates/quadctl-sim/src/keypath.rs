@@ -186,12 +186,10 @@ impl Override {
             .split_once('=')
             .ok_or_else(|| bad("expected key=value".into()))?;
         let key = KeyPath::parse(key).map_err(bad)?;
-        let raw = raw.trim();
-        let value = match format!("v = {raw}").parse::<toml::Table>() {
-            Ok(mut t) => t.remove("v").expect("just parsed"),
-            Err(_) => toml::Value::String(raw.to_string()),
-        };
-        Ok(Self { key, value })
+        Ok(Self {
+            key,
+            value: value_of(raw),
+        })
     }
 
     /// Parses every assignment.
@@ -220,5 +218,14 @@ impl core::str::FromStr for Override {
     type Err = ConfigError;
     fn from_str(s: &str) -> Result<Self, ConfigError> {
         Self::parse(s)
+    }
+}
+
+/// A value as given on the command line: TOML, or a string when it is not valid TOML.
+pub fn value_of(raw: &str) -> toml::Value {
+    let raw = raw.trim();
+    match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("just parsed"),
+        Err(_) => toml::Value::String(raw.to_string()),
     }
 }

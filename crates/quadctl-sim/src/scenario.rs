@@ -116,38 +116,7 @@ impl Scenario {
 
     /// Checks every value; the error names the field, the value and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let p = &self.plant;
-        pos("plant.mass_kg", p.mass_kg)?;
-        for (i, v) in p.inertia_kg_m2.iter().enumerate() {
-            pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
-        }
-        // Principal moments of a rigid body: J_i = ∫(r² − r_i²) dm ≤ J_j + J_k = ∫(r² + r_i²) dm.
-        // Equality is a flat plate; the relative slack 1e-12 admits it after rounding.
-        let j = p.inertia_kg_m2;
-        for i in 0..3 {
-            let (a, b) = (j[(i + 1) % 3], j[(i + 2) % 3]);
-            if j[i] > (a + b) * (1.0 + 1e-12) {
-                return Err(ConfigError::invalid(
-                    "plant.inertia_kg_m2",
-                    j,
-                    format!(
-                        "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
-                        i + 1,
-                        j[i],
-                        (i + 1) % 3 + 1,
-                        (i + 2) % 3 + 1,
-                        a + b
-                    ),
-                ));
-            }
-        }
-        nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
-        pos("plant.gravity_m_s2", p.gravity_m_s2)?;
-        for (i, v) in p.damping_g.iter().enumerate() {
-            nonneg(&format!("plant.damping_g[{i}]"), *v)?;
-        }
-        pos("plant.arm_m", p.arm_m)?;
-        pos("plant.yaw_coeff_m", p.yaw_coeff_m)?;
+        self.validate_plant()?;
 
         let ini = &self.initial;
         for (i, v) in ini.q.iter().enumerate() {
@@ -194,61 +163,9 @@ impl Scenario {
             ));
         }
 
-        let s = &self.sim;
-        pos("sim.step_s", s.step_s)?;
-        pos("sim.t_final_s", s.t_final_s)?;
-        if s.step_s > s.t_final_s {
-            return Err(ConfigError::invalid(
-                "sim.step_s",
-                s.step_s,
-                format!("must not exceed sim.t_final_s = {}", s.t_final_s),
-            ));
-        }
-        if s.t_final_s / s.step_s > 1e9 {
-            return Err(ConfigError::invalid(
-                "sim.step_s",
-                s.step_s,
-                "more than 1e9 steps",
-            ));
-        }
-        pos("sim.record_rate_hz", s.record_rate_hz)?;
-        let every = 1.0 / (s.record_rate_hz * s.step_s);
-        if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every.max(1.0) {
-            return Err(ConfigError::invalid(
-                "sim.record_rate_hz",
-                s.record_rate_hz,
-                format!(
-                    "must divide 1/step_s = {} Hz into whole steps",
-                    1.0 / s.step_s
-                ),
-            ));
-        }
-        pos("sim.lowpass_hz", s.lowpass_hz)?;
-        if s.lowpass_hz >= 0.5 * s.record_rate_hz {
-            return Err(ConfigError::invalid(
-                "sim.lowpass_hz",
-                s.lowpass_hz,
-                format!(
-                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
-                    0.5 * s.record_rate_hz
-                ),
-            ));
-        }
-        pos("sim.norm_drift_tol", s.norm_drift_tol)?;
+        self.validate_sim()?;
         self.validate_realism()?;
-
-        let m = &self.metrics;
-        let [a, b] = m.steady_window_s;
-        if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
-            return Err(ConfigError::invalid(
-                "metrics.steady_window_s",
-                m.steady_window_s,
-                "must be [start, end] with 0 ≤ start < end",
-            ));
-        }
-        nonneg("metrics.settle_after_s", m.settle_after_s)?;
-        nonneg("metrics.omega_after_s", m.omega_after_s)?;
-        Ok(())
+        self.validate_metrics()
     }
 
     /// Sampled-data mode, switching options, sensors and actuators (issue #3).
@@ -293,6 +210,108 @@ impl Scenario {
                 ));
             }
         }
+        self.validate_sensors(sampled)?;
+        self.validate_actuators()
+    }
+
+    fn validate_plant(&self) -> Result<(), ConfigError> {
+        let p = &self.plant;
+        pos("plant.mass_kg", p.mass_kg)?;
+        for (i, v) in p.inertia_kg_m2.iter().enumerate() {
+            pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
+        }
+        // Principal moments of a rigid body: J_i = ∫(r² − r_i²) dm ≤ J_j + J_k = ∫(r² + r_i²) dm.
+        // Equality is a flat plate; the relative slack 1e-12 admits it after rounding.
+        let j = p.inertia_kg_m2;
+        for i in 0..3 {
+            let (a, b) = (j[(i + 1) % 3], j[(i + 2) % 3]);
+            if j[i] > (a + b) * (1.0 + 1e-12) {
+                return Err(ConfigError::invalid(
+                    "plant.inertia_kg_m2",
+                    j,
+                    format!(
+                        "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
+                        i + 1,
+                        j[i],
+                        (i + 1) % 3 + 1,
+                        (i + 2) % 3 + 1,
+                        a + b
+                    ),
+                ));
+            }
+        }
+        nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
+        pos("plant.gravity_m_s2", p.gravity_m_s2)?;
+        for (i, v) in p.damping_g.iter().enumerate() {
+            nonneg(&format!("plant.damping_g[{i}]"), *v)?;
+        }
+        pos("plant.arm_m", p.arm_m)?;
+        pos("plant.yaw_coeff_m", p.yaw_coeff_m)?;
+        Ok(())
+    }
+
+    fn validate_sim(&self) -> Result<(), ConfigError> {
+        let s = &self.sim;
+        pos("sim.step_s", s.step_s)?;
+        pos("sim.t_final_s", s.t_final_s)?;
+        if s.step_s > s.t_final_s {
+            return Err(ConfigError::invalid(
+                "sim.step_s",
+                s.step_s,
+                format!("must not exceed sim.t_final_s = {}", s.t_final_s),
+            ));
+        }
+        if s.t_final_s / s.step_s > 1e9 {
+            return Err(ConfigError::invalid(
+                "sim.step_s",
+                s.step_s,
+                "more than 1e9 steps",
+            ));
+        }
+        pos("sim.record_rate_hz", s.record_rate_hz)?;
+        let every = 1.0 / (s.record_rate_hz * s.step_s);
+        if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every.max(1.0) {
+            return Err(ConfigError::invalid(
+                "sim.record_rate_hz",
+                s.record_rate_hz,
+                format!(
+                    "must divide 1/step_s = {} Hz into whole steps",
+                    1.0 / s.step_s
+                ),
+            ));
+        }
+        pos("sim.lowpass_hz", s.lowpass_hz)?;
+        if s.lowpass_hz >= 0.5 * s.record_rate_hz {
+            return Err(ConfigError::invalid(
+                "sim.lowpass_hz",
+                s.lowpass_hz,
+                format!(
+                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
+                    0.5 * s.record_rate_hz
+                ),
+            ));
+        }
+        pos("sim.norm_drift_tol", s.norm_drift_tol)?;
+        Ok(())
+    }
+
+    fn validate_metrics(&self) -> Result<(), ConfigError> {
+        let m = &self.metrics;
+        let [a, b] = m.steady_window_s;
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
+            return Err(ConfigError::invalid(
+                "metrics.steady_window_s",
+                m.steady_window_s,
+                "must be [start, end] with 0 ≤ start < end",
+            ));
+        }
+        nonneg("metrics.settle_after_s", m.settle_after_s)?;
+        nonneg("metrics.omega_after_s", m.omega_after_s)?;
+        Ok(())
+    }
+
+    /// Sensor rates, noise and latency; `sampled` is the controller rate of a sampled controller.
+    fn validate_sensors(&self, sampled: Option<f64>) -> Result<(), ConfigError> {
         let sn = &self.sensors;
         nonneg("sensors.rate_hz", sn.rate_hz)?;
         nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
@@ -357,6 +376,10 @@ impl Scenario {
                 "latency in controller ticks needs controller.mode = \"sampled\"",
             ));
         }
+        Ok(())
+    }
+
+    fn validate_actuators(&self) -> Result<(), ConfigError> {
         let a = &self.actuators;
         if let Some([lo, hi]) = a.thrust_limits_n {
             if !(lo >= 0.0 && lo.is_finite()) {

@@ -5,6 +5,8 @@ use rayon::prelude::*;
 use crate::analysis::{Metrics, simulate};
 use crate::config::Scenario;
 use crate::error::ConfigError;
+use crate::keypath::{KeyPath, Override, value_of};
+use crate::scenario::parse_table;
 
 /// One point of a sweep.
 #[derive(Clone, Debug)]
@@ -54,12 +56,18 @@ pub fn sweep(
     key: &str,
     values: &[String],
 ) -> Result<Vec<SweepPoint>, ConfigError> {
+    let table = parse_table(text)?;
+    let base = Override::parse_all(base)?;
+    let key = KeyPath::parse(key).map_err(|reason| ConfigError::Override {
+        assignment: key.to_string(),
+        reason,
+    })?;
     let scenarios = values
         .iter()
         .map(|v| {
-            let mut set = base.to_vec();
-            set.push(format!("{key}={v}"));
-            let sc = Scenario::from_toml_with(text, &set)?;
+            let mut set = base.clone();
+            set.push(Override::new(key.clone(), value_of(v)));
+            let sc = Scenario::from_table_with(&table, &set)?;
             sc.validate()?;
             Ok((v.clone(), sc))
         })

@@ -208,103 +208,20 @@ fn finish_run(
 
 static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
-    use quadctl_sim::campaign::{self, CampaignConfig};
-    use std::io::IsTerminal;
-    if let Some(CampaignAction::Replay {
-        dir,
-        run,
-        out,
-        no_figures,
-    }) = a.action
-    {
-        return replay(&dir, run, &out, !no_figures);
-    }
-    if let Some(CampaignAction::Merge { dirs, out }) = a.action {
-        let start = Instant::now();
-        let mut cfg: Option<CampaignConfig> = None;
-        let mut base: Option<Option<String>> = None;
-        let mut parts = Vec::new();
-        let mut wall = 0.0;
-        for d in &dirs {
-            let (c, b) = stored_campaign(d)?;
-            if let Some(prev) = &cfg
-                && *prev != c
-            {
-                bail!(
-                    "`{}` belongs to another campaign than `{}`",
-                    d.display(),
-                    dirs[0].display()
-                );
-            }
-            if base.as_ref().is_some_and(|p| *p != b) {
-                bail!(
-                    "`{}` has another base scenario (base.toml) than `{}`",
-                    d.display(),
-                    dirs[0].display()
-                );
-            }
-            cfg = Some(c);
-            base = Some(b);
-            parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
-            let s: serde_json::Value = serde_json::from_str(
-                &std::fs::read_to_string(d.join("summary.json")).unwrap_or_default(),
-            )
-            .unwrap_or_default();
-            wall += s
-                .get("wall_seconds")
-                .and_then(|v| v.as_f64())
-                .unwrap_or(0.0);
-        }
-        let cfg = cfg.expect("at least one dir");
-        let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
-        std::fs::create_dir_all(&out)
-            .with_context(|| format!("cannot create `{}`", out.display()))?;
-        std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
-            .with_context(|| format!("cannot write into `{}`", out.display()))?;
-        if let Some(Some(b)) = &base {
-            // What `campaign replay` needs besides campaign.toml.
-            std::fs::write(out.join("base.toml"), b)
-                .with_context(|| format!("cannot write into `{}`", out.display()))?;
-        }
-        let summary = report_campaign::summarise(
-            &table,
-            &cfg,
-            cfg.runs,
-            (table.len() as u64) < cfg.runs,
-            wall,
-        );
-        report_campaign::write(&out, &table, &summary)?;
-        println!(
-            "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
-            dirs.len(),
-            table.len(),
-            cfg.runs,
-            100.0 * summary.success_rate,
-            100.0 * summary.success_ci95[0],
-            100.0 * summary.success_ci95[1],
-            summary.runs_started,
-            summary.runs_rejected,
-            100.0 * summary.success_rate_started,
-            100.0 * summary.success_ci95_started[0],
-            100.0 * summary.success_ci95_started[1],
-            start.elapsed().as_secs_f64(),
-            out.display()
-        );
-        return Ok(ExitCode::SUCCESS);
-    }
-    let spec = a.campaign.ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), or use `campaign merge`"))?;
-    let out = a
-        .out
-        .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
-    let text = match presets::campaign_text(&spec) {
+/// A campaign file or preset, `--runs` applied, and its resolved base scenario text.
+fn load_campaign(
+    spec: &str,
+    runs: Option<u64>,
+) -> Result<(quadctl_sim::campaign::CampaignConfig, String)> {
+    use quadctl_sim::campaign::CampaignConfig;
+    let text = match presets::campaign_text(spec) {
         Some(t) => t.to_string(),
-        None => std::fs::read_to_string(&spec)
+        None => std::fs::read_to_string(spec)
             .with_context(|| format!("cannot read campaign file `{spec}`"))?,
     };
     let mut cfg =
         CampaignConfig::from_toml(&text).with_context(|| format!("in campaign `{spec}`"))?;
-    if let Some(r) = a.runs {
+    if let Some(r) = runs {
         cfg.runs = r;
         cfg.validate()?;
     }
@@ -325,6 +242,104 @@ fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
             ))
         })
     })?;
+    Ok((cfg, base_text))
+}
+
+/// `quadctl campaign merge`: shard outputs joined into one campaign output.
+fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
+    use quadctl_sim::campaign::CampaignConfig;
+    let start = Instant::now();
+    let mut cfg: Option<CampaignConfig> = None;
+    let mut base: Option<Option<String>> = None;
+    let mut parts = Vec::new();
+    let mut wall = 0.0;
+    for d in dirs {
+        let (c, b) = stored_campaign(d)?;
+        if let Some(prev) = &cfg
+            && *prev != c
+        {
+            bail!(
+                "`{}` belongs to another campaign than `{}`",
+                d.display(),
+                dirs[0].display()
+            );
+        }
+        if base.as_ref().is_some_and(|p| *p != b) {
+            bail!(
+                "`{}` has another base scenario (base.toml) than `{}`",
+                d.display(),
+                dirs[0].display()
+            );
+        }
+        cfg = Some(c);
+        base = Some(b);
+        parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join("summary.json")).unwrap_or_default(),
+        )
+        .unwrap_or_default();
+        wall += s
+            .get("wall_seconds")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0);
+    }
+    let cfg = cfg.expect("at least one dir");
+    let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
+        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    if let Some(Some(b)) = &base {
+        // What `campaign replay` needs besides campaign.toml.
+        std::fs::write(out.join("base.toml"), b)
+            .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    }
+    let summary = report_campaign::summarise(
+        &table,
+        &cfg,
+        cfg.runs,
+        (table.len() as u64) < cfg.runs,
+        wall,
+    );
+    report_campaign::write(out, &table, &summary)?;
+    println!(
+        "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
+        dirs.len(),
+        table.len(),
+        cfg.runs,
+        100.0 * summary.success_rate,
+        100.0 * summary.success_ci95[0],
+        100.0 * summary.success_ci95[1],
+        summary.runs_started,
+        summary.runs_rejected,
+        100.0 * summary.success_rate_started,
+        100.0 * summary.success_ci95_started[0],
+        100.0 * summary.success_ci95_started[1],
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
+    use quadctl_sim::campaign;
+    use std::io::IsTerminal;
+    if let Some(CampaignAction::Replay {
+        dir,
+        run,
+        out,
+        no_figures,
+    }) = a.action
+    {
+        return replay(&dir, run, &out, !no_figures);
+    }
+    if let Some(CampaignAction::Merge { dirs, out }) = a.action {
+        return merge(&dirs, &out);
+    }
+    let spec = a.campaign.ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), or use `campaign merge`"))?;
+    let out = a
+        .out
+        .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+    let (cfg, base_text) = load_campaign(&spec, a.runs)?;
     let range = match &a.shard {
         Some(s) => campaign::shard(s, cfg.runs)?,
         None => 0..cfg.runs,
@@ -684,6 +699,200 @@ fn execute(
 /// "bad input", 2 "a run stopped by a guard").
 const CHECK_VIOLATED: u8 = 3;
 
+fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Result<ExitCode> {
+    let start = Instant::now();
+    let scenarios = presets::REPRODUCE
+        .iter()
+        .map(|n| load(n, set))
+        .collect::<Result<Vec<_>>>()?;
+    let (results, realism) = rayon::join(
+        || {
+            use rayon::prelude::*;
+            scenarios
+                .par_iter()
+                .map(|sc| {
+                    execute(
+                        sc,
+                        &out.join(&sc.name),
+                        !no_figures,
+                        &format!("{}/", sc.name),
+                    )
+                })
+                .collect::<Result<Vec<PresetResult>>>()
+        },
+        || realism_study(out, set, !no_figures),
+    );
+    let (results, (realism, realism_stopped)) = (results?, realism?);
+    report::write(out, &results, Some(&realism), VERSION)?;
+    print!("{}", report::terminal_table(&results));
+    let m = &realism.result.metrics;
+    println!(
+        "{}: RMS ‖e_v‖ {:.2e}, RMS e_z {:.3} m, rotors saturated {:.2} s, integration {:.3} s",
+        realism.result.name,
+        m.ev_norm_rms_window,
+        m.ez_rms_window_m,
+        m.time_saturated_s,
+        m.integrate_seconds
+    );
+    println!(
+        "report: {} and {}; total {:.3} s",
+        out.join("report.md").display(),
+        out.join("report.html").display(),
+        start.elapsed().as_secs_f64()
+    );
+    let mut stopped: Vec<(String, String)> = results
+        .iter()
+        .filter_map(|r| stopped_run(&r.name, &r.metrics))
+        .collect();
+    stopped.extend(realism_stopped);
+    Ok(guard_exit(&stopped))
+}
+
+fn sweep_cmd(
+    scenario: &str,
+    param: &str,
+    out: &Path,
+    set: &[String],
+    metrics: Vec<String>,
+) -> Result<ExitCode> {
+    let start = Instant::now();
+    let metrics: Vec<String> = if metrics.is_empty() {
+        report_sweep::DEFAULT_METRICS
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    } else {
+        metrics
+    };
+    report_sweep::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
+    let (key, values) = sweep::parse_param(param)?;
+    let text = scenario_text(scenario)?;
+    let points = sweep::sweep(&text, set, &key, &values)
+        .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+    let (md, _) = report_sweep::write(out, &key, &points, &metrics)?;
+    print!("{md}");
+    println!(
+        "{} points in {:.3} s; outputs in {}",
+        points.len(),
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    let stopped: Vec<(String, String)> = points
+        .iter()
+        .filter_map(|p| stopped_run(format!("{key}={}", p.value), &p.metrics))
+        .collect();
+    Ok(guard_exit(&stopped))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn compare_cmd(
+    scenario: &str,
+    controllers: Vec<String>,
+    suite: Option<Suite>,
+    out: &Path,
+    set: &[String],
+    figures: bool,
+    timeseries: bool,
+) -> Result<ExitCode> {
+    let start = Instant::now();
+    let controllers: Vec<String> = if controllers.is_empty() {
+        compare::controllers()
+    } else {
+        controllers
+    };
+    let base = load(scenario, set)?;
+    let scenarios = match suite {
+        None => vec![("paper".to_string(), Vec::new())],
+        Some(Suite::Standard) => compare::standard_suite(),
+    };
+    let entries = compare::run(&base, &scenarios, &controllers)
+        .with_context(|| format!("compare on `{scenario}`"))?;
+    let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
+    let md = report_compare::write(
+        out,
+        scenario,
+        &entries,
+        &names,
+        &controllers,
+        report_compare::Options {
+            figures,
+            timeseries,
+        },
+        VERSION,
+    )?;
+    let stopped = entries.iter().filter(|e| !e.metrics().completed).count();
+    print!(
+        "{}",
+        md.lines()
+            .filter(|l| l.starts_with('|') || l.starts_with("## "))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    println!(
+        "\n{} runs ({} stopped by a guard) in {:.3} s; outputs in {} (compare.md, compare.csv, compare.json, compare.html)",
+        entries.len(),
+        stopped,
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    let stopped: Vec<(String, String)> = entries
+        .iter()
+        .filter_map(|e| stopped_run(format!("{} / {}", e.scenario, e.controller), e.metrics()))
+        .collect();
+    Ok(guard_exit(&stopped))
+}
+
+fn check_cmd(scenario: &str, set: &[String]) -> Result<ExitCode> {
+    let sc = load(scenario, set)?;
+    let conds = quadctl_sim::check::check(&sc)?;
+    println!(
+        "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",
+        sc.name
+    );
+    println!(
+        "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
+        "condition", "‖·‖∞", "‖d/dt‖∞", "bound", "gain", "margin", "verdict", "suggest"
+    );
+    for c in &conds {
+        println!(
+            "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>9.3}  {:<7} {:>9.1}",
+            c.name,
+            c.sup,
+            c.sup_rate,
+            c.bound,
+            c.gain,
+            c.margin,
+            if c.holds { "holds" } else { "VIOLATED" },
+            c.suggested
+        );
+    }
+    if let Some(t) = quadctl_sim::check::zddot_jump_s(&sc) {
+        println!(
+            "note: z̈_d jumps at t = {t} s (R9 makes z_d only C¹); the resulting impulse in Ṅ_zd is outside (82) and left out."
+        );
+    }
+    println!(
+        "(46): the desired-trajectory part, τ̄_d = n_d + ½B_vd⁻ᵀτ_d with n_d of (34) as erratum R17 corrects it (n_d = ½B_vd⁻ᵀN(ω_d) − ½Jω̇_d − ½S(ω_d)Jω_d)."
+    );
+    let violated: Vec<&str> = conds
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.name.as_str())
+        .collect();
+    if violated.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "quadctl check: {} condition(s) violated: {} (exit {CHECK_VIOLATED})",
+            violated.len(),
+            violated.join(", ")
+        );
+        Ok(ExitCode::from(CHECK_VIOLATED))
+    }
+}
+
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.cmd {
         Cmd::Run {
@@ -701,91 +910,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             out,
             set,
             no_figures,
-        } => {
-            let start = Instant::now();
-            let scenarios = presets::REPRODUCE
-                .iter()
-                .map(|n| load(n, &set))
-                .collect::<Result<Vec<_>>>()?;
-            let (results, realism) = rayon::join(
-                || {
-                    use rayon::prelude::*;
-                    scenarios
-                        .par_iter()
-                        .map(|sc| {
-                            execute(
-                                sc,
-                                &out.join(&sc.name),
-                                !no_figures,
-                                &format!("{}/", sc.name),
-                            )
-                        })
-                        .collect::<Result<Vec<PresetResult>>>()
-                },
-                || realism_study(&out, &set, !no_figures),
-            );
-            let (results, (realism, realism_stopped)) = (results?, realism?);
-            report::write(&out, &results, Some(&realism), VERSION)?;
-            print!("{}", report::terminal_table(&results));
-            let m = &realism.result.metrics;
-            println!(
-                "{}: RMS ‖e_v‖ {:.2e}, RMS e_z {:.3} m, rotors saturated {:.2} s, integration {:.3} s",
-                realism.result.name,
-                m.ev_norm_rms_window,
-                m.ez_rms_window_m,
-                m.time_saturated_s,
-                m.integrate_seconds
-            );
-            println!(
-                "report: {} and {}; total {:.3} s",
-                out.join("report.md").display(),
-                out.join("report.html").display(),
-                start.elapsed().as_secs_f64()
-            );
-            let mut stopped: Vec<(String, String)> = results
-                .iter()
-                .filter_map(|r| stopped_run(&r.name, &r.metrics))
-                .collect();
-            stopped.extend(realism_stopped);
-            Ok(guard_exit(&stopped))
-        }
+        } => reproduce_cmd(&out, &set, no_figures),
         Cmd::Sweep {
             scenario,
             param,
             out,
             set,
             metrics,
-        } => {
-            let start = Instant::now();
-            let metrics: Vec<String> = if metrics.is_empty() {
-                report_sweep::DEFAULT_METRICS
-                    .iter()
-                    .map(|s| s.to_string())
-                    .collect()
-            } else {
-                metrics
-            };
-            report_sweep::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
-            let (key, values) = sweep::parse_param(&param)?;
-            let text = scenario_text(&scenario)?;
-            let points = sweep::sweep(&text, &set, &key, &values)
-                .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
-            std::fs::create_dir_all(&out)
-                .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-            let (md, _) = report_sweep::write(&out, &key, &points, &metrics)?;
-            print!("{md}");
-            println!(
-                "{} points in {:.3} s; outputs in {}",
-                points.len(),
-                start.elapsed().as_secs_f64(),
-                out.display()
-            );
-            let stopped: Vec<(String, String)> = points
-                .iter()
-                .filter_map(|p| stopped_run(format!("{key}={}", p.value), &p.metrics))
-                .collect();
-            Ok(guard_exit(&stopped))
-        }
+        } => sweep_cmd(&scenario, &param, &out, &set, metrics),
         Cmd::Compare {
             scenario,
             controllers,
@@ -794,104 +926,16 @@ fn run(cli: Cli) -> Result<ExitCode> {
             set,
             no_figures,
             timeseries,
-        } => {
-            let start = Instant::now();
-            let controllers: Vec<String> = if controllers.is_empty() {
-                compare::controllers()
-            } else {
-                controllers
-            };
-            let base = load(&scenario, &set)?;
-            let scenarios = match suite {
-                None => vec![("paper".to_string(), Vec::new())],
-                Some(Suite::Standard) => compare::standard_suite(),
-            };
-            let entries = compare::run(&base, &scenarios, &controllers)
-                .with_context(|| format!("compare on `{scenario}`"))?;
-            let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
-            let md = report_compare::write(
-                &out,
-                &scenario,
-                &entries,
-                &names,
-                &controllers,
-                report_compare::Options {
-                    figures: !no_figures,
-                    timeseries,
-                },
-                VERSION,
-            )?;
-            let stopped = entries.iter().filter(|e| !e.metrics().completed).count();
-            print!(
-                "{}",
-                md.lines()
-                    .filter(|l| l.starts_with('|') || l.starts_with("## "))
-                    .collect::<Vec<_>>()
-                    .join("\n")
-            );
-            println!(
-                "\n{} runs ({} stopped by a guard) in {:.3} s; outputs in {} (compare.md, compare.csv, compare.json, compare.html)",
-                entries.len(),
-                stopped,
-                start.elapsed().as_secs_f64(),
-                out.display()
-            );
-            let stopped: Vec<(String, String)> = entries
-                .iter()
-                .filter_map(|e| {
-                    stopped_run(format!("{} / {}", e.scenario, e.controller), e.metrics())
-                })
-                .collect();
-            Ok(guard_exit(&stopped))
-        }
-        Cmd::Check { scenario, set } => {
-            let sc = load(&scenario, &set)?;
-            let conds = quadctl_sim::check::check(&sc)?;
-            println!(
-                "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",
-                sc.name
-            );
-            println!(
-                "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
-                "condition", "‖·‖∞", "‖d/dt‖∞", "bound", "gain", "margin", "verdict", "suggest"
-            );
-            for c in &conds {
-                println!(
-                    "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>9.3}  {:<7} {:>9.1}",
-                    c.name,
-                    c.sup,
-                    c.sup_rate,
-                    c.bound,
-                    c.gain,
-                    c.margin,
-                    if c.holds { "holds" } else { "VIOLATED" },
-                    c.suggested
-                );
-            }
-            if let Some(t) = quadctl_sim::check::zddot_jump_s(&sc) {
-                println!(
-                    "note: z̈_d jumps at t = {t} s (R9 makes z_d only C¹); the resulting impulse in Ṅ_zd is outside (82) and left out."
-                );
-            }
-            println!(
-                "(46): the desired-trajectory part, τ̄_d = n_d + ½B_vd⁻ᵀτ_d with n_d of (34) as erratum R17 corrects it (n_d = ½B_vd⁻ᵀN(ω_d) − ½Jω̇_d − ½S(ω_d)Jω_d)."
-            );
-            let violated: Vec<&str> = conds
-                .iter()
-                .filter(|c| !c.holds)
-                .map(|c| c.name.as_str())
-                .collect();
-            if violated.is_empty() {
-                Ok(ExitCode::SUCCESS)
-            } else {
-                eprintln!(
-                    "quadctl check: {} condition(s) violated: {} (exit {CHECK_VIOLATED})",
-                    violated.len(),
-                    violated.join(", ")
-                );
-                Ok(ExitCode::from(CHECK_VIOLATED))
-            }
-        }
+        } => compare_cmd(
+            &scenario,
+            controllers,
+            suite,
+            &out,
+            &set,
+            !no_figures,
+            timeseries,
+        ),
+        Cmd::Check { scenario, set } => check_cmd(&scenario, &set),
         Cmd::Campaign(a) => campaign_cmd(a),
         Cmd::Presets => {
             println!("scenarios (quadctl run/sweep/compare/check):");
