@@ -274,12 +274,9 @@ impl ControllerConfig {
     /// Reads a `[controller]` table; an error names its full key path (`controller.k2`).
     pub fn from_value(v: toml::Value) -> Result<Self, ConfigError> {
         let at = |path: &str, msg: &str| ConfigError::Parse(format!("at `{path}`: {}", msg.trim()));
-        let toml::Value::Table(mut table) = v else {
-            return Err(at(
-                "controller",
-                &format!("invalid type: {}, expected a table", v.type_str()),
-            ));
-        };
+        let mut table: toml::Table = v
+            .try_into()
+            .map_err(|e: toml::de::Error| at("controller", e.message()))?;
         let kind = match table.remove("kind") {
             Some(toml::Value::String(k)) => k,
             Some(other) => {

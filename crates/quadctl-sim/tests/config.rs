@@ -163,3 +163,55 @@ fn an_inertia_no_rigid_body_has_is_rejected() {
     .validate()
     .unwrap();
 }
+
+/// Issue 10: a typed override is the same assignment as its `--set` text; keys are checked when
+/// parsed; an error inside `[controller]` names its full key path; the law registry agrees with
+/// the laws it builds.
+#[test]
+fn typed_overrides_and_the_law_registry() {
+    use quadctl_sim::config::{LAWS, LawSpec};
+    use quadctl_sim::{KeyPath, Override};
+    let text = presets::text("xian2015").unwrap();
+    let table = quadctl_sim::scenario::parse_table(text).unwrap();
+    let set = [
+        "plant.mass_kg=2.5",
+        "disturbance.torque_nm[1].amplitude=0.3",
+        "initial.q=[1, 0, 0, 0]",
+    ];
+    let a = Scenario::from_toml_with(text, &set.map(String::from)).unwrap();
+    let key = |k: &str| KeyPath::parse(k).unwrap();
+    let q = [1.0, 0.0, 0.0, 0.0].map(toml::Value::Float).to_vec();
+    let typed = [
+        Override::new(key("plant.mass_kg"), 2.5),
+        Override::new(key("disturbance.torque_nm[1].amplitude"), 0.3),
+        Override::new(key("initial.q"), q),
+    ];
+    assert_eq!(Scenario::from_table_with(&table, &typed).unwrap(), a);
+    assert_eq!(
+        Override::parse(set[0]).unwrap(),
+        Override::new(key("plant.mass_kg"), 2.5)
+    );
+    for bad in ["a..b", "a[x]", "", "b[1"] {
+        assert!(KeyPath::parse(bad).is_err(), "{bad}");
+    }
+    let e = Scenario::from_toml_with(text, &["controller.k2=\"x\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`controller.k2`") && !e.contains('\u{1}'), "{e}");
+    let e = Scenario::from_toml_with(text, &["controller.vbar.kind=\"nope\"".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`controller.vbar.kind`") && e.contains("nope"),
+        "{e}"
+    );
+    for spec in &LAWS {
+        let mut sc = a.clone();
+        sc.controller.law = (spec.defaults)();
+        assert_eq!(sc.controller.law.kind(), spec.kind);
+        assert_eq!(sc.law().unwrap().measures(), spec.measures, "{}", spec.kind);
+        assert!(std::ptr::eq(LawSpec::find(spec.kind).unwrap(), spec));
+        let back = Scenario::from_toml(&sc.to_toml()).unwrap();
+        assert_eq!(back, sc, "{}", spec.kind);
+    }
+}

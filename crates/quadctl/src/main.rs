@@ -103,6 +103,14 @@ enum CampaignAction {
     },
 }
 
+/// The help of `compare --controllers`, from the law registry.
+fn controllers_help() -> String {
+    format!(
+        "Controllers, comma separated (default: all of {})",
+        compare::controllers().join(", ")
+    )
+}
+
 /// The campaign configuration and base scenario stored in a campaign output directory.
 fn stored_campaign(d: &Path) -> Result<(quadctl_sim::campaign::CampaignConfig, Option<String>)> {
     let p = d.join("campaign.toml");
@@ -496,9 +504,7 @@ enum Cmd {
         /// Preset name or scenario TOML file (the base of the suite). Default `xian2015`.
         #[arg(default_value = "xian2015")]
         scenario: String,
-        /// Controllers, comma separated (default: all of xian2015-ofb, xian2015-ofb-nonn,
-        /// pd-fullstate, geometric-so3, rise-fullstate).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', help = controllers_help())]
         controllers: Vec<String>,
         /// Run a scenario suite instead of the scenario alone: `standard` (paper, 150° initial
         /// attitude error, 2× disturbance, ±30 % mass and inertia).
