@@ -65,6 +65,13 @@ pub fn parse_vbar(csv: &str) -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, Confi
     Ok(m)
 }
 
+/// The shipped `V̄`, parsed once.
+fn xian2015_vbar() -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, ConfigError> {
+    type Vbar = SMatrix<f64, NN_INPUTS, NN_HIDDEN>;
+    static VBAR: std::sync::OnceLock<Result<Vbar, ConfigError>> = std::sync::OnceLock::new();
+    VBAR.get_or_init(|| parse_vbar(XIAN2015_VBAR_CSV)).clone()
+}
+
 impl Scenario {
     /// Parses TOML text, then applies `--set key=value` overrides (dotted keys, TOML values; a
     /// value that is not valid TOML is taken as a string).
@@ -571,7 +578,7 @@ impl Scenario {
     /// The parameters of the paper's controller from its config.
     pub fn xian_params(&self, c: &Xian2015Config) -> Result<Xian2015Params<f64>, ConfigError> {
         let vbar = match c.vbar {
-            VbarConfig::Xian2015 => parse_vbar(XIAN2015_VBAR_CSV)?,
+            VbarConfig::Xian2015 => xian2015_vbar()?,
             VbarConfig::Random { range } => {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
                 SMatrix::from_fn(|_, _| rng.random_range(-range..=range))
