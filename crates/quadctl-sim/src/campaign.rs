@@ -323,9 +323,10 @@ struct Plan<'a> {
 
 impl<'a> Plan<'a> {
     fn new(spec: &'a ParamSpec, table: &toml::Table) -> Result<Self, ConfigError> {
-        let missing = || ConfigError::invalid(&spec.key, "", "no such key in the base scenario");
-        let key = KeyPath::parse(&spec.key).map_err(|_| missing())?;
-        let cur = key.get(table).map_err(|_| missing())?;
+        let key = KeyPath::parse(&spec.key).map_err(|r| ConfigError::invalid(&spec.key, "", r))?;
+        let cur = key
+            .get(table)
+            .map_err(|_| ConfigError::invalid(&spec.key, "", "no such key in the base scenario"))?;
         let columns = |n: usize| (0..n).map(|i| key.element(i)).collect::<Vec<_>>();
         let base = match (cur, spec.relative) {
             (toml::Value::Array(a), true) => Base::RelativeArray(
