@@ -197,7 +197,10 @@ fn typed_overrides_and_the_law_registry() {
     let e = Scenario::from_toml_with(text, &["controller.k2=\"x\"".into()])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("`controller.k2`") && !e.contains('\u{1}'), "{e}");
+    assert!(
+        e.contains("`controller.k2`") && !e.contains(char::from(1u8)),
+        "{e}"
+    );
     let e = Scenario::from_toml_with(text, &["controller.vbar.kind=\"nope\"".into()])
         .unwrap_err()
         .to_string();
