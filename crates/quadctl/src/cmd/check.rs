@@ -1,0 +1,60 @@
+//! `quadctl check`: the paper's gain conditions (82) and (46) along the reference.
+
+use std::process::ExitCode;
+
+use anyhow::Result;
+
+use crate::common::*;
+
+/// Exit code of `quadctl check` when a condition is violated (like `cargo fmt --check`; 1 stays
+/// "bad input", 2 "a run stopped by a guard").
+pub(crate) const CHECK_VIOLATED: u8 = 3;
+
+pub(crate) fn check_cmd(scenario: &str, set: &[String]) -> Result<ExitCode> {
+    let sc = load(scenario, set)?;
+    let conds = quadctl_sim::check::check(&sc)?;
+    println!(
+        "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",
+        sc.name
+    );
+    println!(
+        "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
+        "condition", "‖·‖∞", "‖d/dt‖∞", "bound", "gain", "margin", "verdict", "suggest"
+    );
+    for c in &conds {
+        println!(
+            "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>9.3}  {:<7} {:>9.1}",
+            c.name,
+            c.sup,
+            c.sup_rate,
+            c.bound,
+            c.gain,
+            c.margin,
+            if c.holds { "holds" } else { "VIOLATED" },
+            c.suggested
+        );
+    }
+    if let Some(t) = quadctl_sim::check::zddot_jump_s(&sc) {
+        println!(
+            "note: z̈_d jumps at t = {t} s (R9 makes z_d only C¹); the resulting impulse in Ṅ_zd is outside (82) and left out."
+        );
+    }
+    println!(
+        "(46): the desired-trajectory part, τ̄_d = n_d + ½B_vd⁻ᵀτ_d with n_d of (34) as erratum R17 corrects it (n_d = ½B_vd⁻ᵀN(ω_d) − ½Jω̇_d − ½S(ω_d)Jω_d)."
+    );
+    let violated: Vec<&str> = conds
+        .iter()
+        .filter(|c| !c.holds)
+        .map(|c| c.name.as_str())
+        .collect();
+    if violated.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!(
+            "quadctl check: {} condition(s) violated: {} (exit {CHECK_VIOLATED})",
+            violated.len(),
+            violated.join(", ")
+        );
+        Ok(ExitCode::from(CHECK_VIOLATED))
+    }
+}

@@ -1,0 +1,7 @@
+//! One module per subcommand.
+
+pub(crate) mod campaign;
+pub(crate) mod check;
+pub(crate) mod compare;
+pub(crate) mod reproduce;
+pub(crate) mod sweep;

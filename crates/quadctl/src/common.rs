@@ -1,0 +1,166 @@
+//! What the subcommands share: loading a scenario, running it with its outputs, the run line and
+//! the guard exit code.
+
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use quadctl_report::claims;
+use quadctl_report::figures;
+use quadctl_report::output::{self, Summary};
+use quadctl_report::report::PresetResult;
+use quadctl_sim::analysis;
+use quadctl_sim::config::Scenario;
+use quadctl_sim::presets;
+
+/// `--set KEY=VALUE`, shared by every command that runs scenarios.
+#[derive(clap::Args, Debug, Clone)]
+pub(crate) struct Overrides {
+    /// Override a key, e.g. `--set controller.k1z_n=28` (repeatable; values are TOML; applied to
+    /// every run of the command).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub(crate) set: Vec<String>,
+}
+
+pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The TOML text of a preset name or a scenario file.
+pub(crate) fn scenario_text(spec: &str) -> Result<String> {
+    if let Some(t) = presets::text(spec) {
+        Ok(t.to_string())
+    } else if spec.ends_with(".toml") || Path::new(spec).exists() {
+        std::fs::read_to_string(spec).with_context(|| format!("cannot read scenario file `{spec}`"))
+    } else {
+        let names: Vec<&str> = presets::PRESETS.iter().map(|(n, _)| *n).collect();
+        bail!(
+            "`{spec}` is neither a preset ({}) nor a scenario file",
+            names.join(", ")
+        );
+    }
+}
+
+/// Loads a scenario from a preset name or a file path.
+pub(crate) fn load(spec: &str, set: &[String]) -> Result<Scenario> {
+    let text = scenario_text(spec)?;
+    let sc =
+        Scenario::from_toml_with(&text, set).with_context(|| format!("in scenario `{spec}`"))?;
+    sc.validate()?;
+    Ok(sc)
+}
+
+pub(crate) fn toml_text<T: serde::Serialize>(v: &T) -> String {
+    toml::to_string(v).expect("config serialises")
+}
+
+pub(crate) fn execute(
+    sc: &Scenario,
+    out: &Path,
+    with_figures: bool,
+    rel_prefix: &str,
+) -> Result<PresetResult> {
+    // `sc` was validated by `load`: a rejected scenario creates no output.
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+    let analysis::Simulated {
+        series: ts,
+        metrics,
+        ..
+    } = analysis::simulate(sc)?;
+    output::write_csv(&out.join("timeseries.csv"), &ts)?;
+    output::write_summary(
+        &out.join("summary.json"),
+        &Summary {
+            scenario: &sc.name,
+            quadctl_version: VERSION,
+            seed: sc.seed,
+            metrics: &metrics,
+        },
+    )?;
+    output::write_resolved(&out.join("resolved.toml"), sc, VERSION)?;
+    let mut figs = Vec::new();
+    if with_figures {
+        let dir = out.join("figures");
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create `{}`", dir.display()))?;
+        for f in figures::paper_figures(&ts, &sc.name) {
+            let svg = figures::write(&f, &dir)?;
+            figs.push((
+                f.title.clone(),
+                format!("{rel_prefix}figures/{}.svg", f.file_stem),
+                svg,
+            ));
+        }
+    }
+    let verdicts = claims::evaluate(&metrics, sc);
+    Ok(PresetResult {
+        name: sc.name.clone(),
+        description: sc.description.clone(),
+        metrics,
+        verdicts,
+        figures: figs,
+    })
+}
+
+/// The terminal line of `quadctl run` (and replay); exit 2 when a guard stopped the run.
+pub(crate) fn finish_run(
+    name: &str,
+    m: &quadctl_sim::analysis::Metrics,
+    start: Instant,
+    out: &Path,
+) -> Result<ExitCode> {
+    println!(
+        "{}: {} RK4 steps integrated in {:.3} s ({:.0} ns/step); total {:.3} s; outputs in {}",
+        name,
+        m.steps,
+        m.integrate_seconds,
+        1e9 * m.integrate_seconds / m.steps.max(1) as f64,
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    warn_not_computed(name, m);
+    if let Some(f) = &m.failure {
+        eprintln!(
+            "error: run stopped {f}; data up to the failure written to {}",
+            out.display()
+        );
+        return Ok(ExitCode::from(2));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Says which metrics could not be computed (null in `summary.json`) and why.
+pub(crate) fn warn_not_computed(name: &str, m: &quadctl_sim::analysis::Metrics) {
+    let mut by_reason: std::collections::BTreeMap<&str, Vec<&str>> = Default::default();
+    for (k, why) in &m.not_computed {
+        by_reason.entry(why.as_str()).or_default().push(k.as_str());
+    }
+    for (why, keys) in by_reason {
+        eprintln!("warning: {name}: not computed ({why}): {}", keys.join(", "));
+    }
+}
+
+/// The exit of a command that ran several scenarios, once all its outputs are written: 0, or 2
+/// when a guard stopped any run, with each stopped run and its reason on stderr.
+pub(crate) fn guard_exit(stopped: &[(String, String)]) -> ExitCode {
+    if stopped.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    eprintln!(
+        "error: {} run{} stopped early by a guard (data up to each failure written):",
+        stopped.len(),
+        if stopped.len() == 1 { "" } else { "s" }
+    );
+    for (who, why) in stopped {
+        eprintln!("  {who}: stopped {why}");
+    }
+    ExitCode::from(2)
+}
+
+/// `(label, failure)` of a run that a guard stopped.
+pub(crate) fn stopped_run(
+    label: impl Into<String>,
+    m: &analysis::Metrics,
+) -> Option<(String, String)> {
+    m.failure.as_ref().map(|f| (label.into(), f.clone()))
+}
