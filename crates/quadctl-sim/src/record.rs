@@ -142,6 +142,13 @@ pub struct IntervalMeans {
     pub cols: [Vec<f64>; MEANED],
 }
 
+/// `tau1..3, u, f1..f4` of a step, in the order of [`IntervalMeans::cols`].
+#[inline]
+fn controls(v: &StepView<'_>) -> [f64; MEANED] {
+    let (t, f) = (&v.command.torque_nm, &v.rotor_n);
+    [t.x, t.y, t.z, v.command.thrust_n, f[0], f[1], f[2], f[3]]
+}
+
 /// Running sums of the bucket being filled and the next one.
 #[derive(Clone, Copy, Debug, Default)]
 struct MeanAcc {
@@ -210,16 +217,7 @@ impl Recorder {
             // A new row starts at this step: the previous row's window is complete.
             self.close_bucket();
         }
-        let x = [
-            v.command.torque_nm.x,
-            v.command.torque_nm.y,
-            v.command.torque_nm.z,
-            v.command.thrust_n,
-            v.rotor_n[0],
-            v.rotor_n[1],
-            v.rotor_n[2],
-            v.rotor_n[3],
-        ];
+        let x = controls(v);
         // Weight of this step in bucket ⌊k/e⌋: the overlap of [r − ½, r + ½] with [−e/2, e/2].
         let wa = (0.5 * e as f64 - r as f64 + 0.5).clamp(0.0, 1.0);
         let a = &mut self.acc;
@@ -261,6 +259,7 @@ impl Recorder {
         let d = v.diag;
         let eul = p.q.euler();
         let m = &v.input.meas;
+        let c = controls(v);
         // The array type ties the row to COLUMNS at compile time.
         let row: [f64; COLUMNS.len()] = [
             v.t_s,
@@ -282,14 +281,14 @@ impl Recorder {
             p.z_m,
             v.altitude_ref.z_m,
             d.e_z_m,
-            v.command.torque_nm.x,
-            v.command.torque_nm.y,
-            v.command.torque_nm.z,
-            v.command.thrust_n,
-            v.rotor_n[0],
-            v.rotor_n[1],
-            v.rotor_n[2],
-            v.rotor_n[3],
+            c[0],
+            c[1],
+            c[2],
+            c[3],
+            c[4],
+            c[5],
+            c[6],
+            c[7],
             d.n_hat.x,
             d.n_hat.y,
             d.n_hat.z,
