@@ -159,28 +159,31 @@ pub struct Table {
 /// time is the one non-deterministic metric (the rows must not depend on threads or sharding).
 const NOT_METRIC_COLUMNS: &[&str] = &["failure", "steps", "integrate_seconds", "not_computed"];
 
-/// The metric columns of a `Metrics` (arrays as `name[i]`, typed by [`kind_of`]).
+/// The metric columns of a `Metrics` (arrays as `name[i]`, typed by [`kind_of`]), in name order;
+/// a non-finite number is NaN, as `summary.json` writes it as null.
 fn metric_cells(m: &Metrics) -> Vec<(String, Cell)> {
-    let v = serde_json::to_value(m).expect("metrics serialise");
+    use quadctl_sim::metric_fields::MetricValue as V;
+    let finite = |x: f64| if x.is_finite() { x } else { f64::NAN };
+    let mut fields = m.fields();
+    fields.sort_by_key(|(k, _)| *k);
     let mut out = Vec::new();
-    for (k, x) in v.as_object().expect("an object") {
-        if NOT_METRIC_COLUMNS.contains(&k.as_str()) {
+    for (k, v) in fields {
+        if NOT_METRIC_COLUMNS.contains(&k) {
             continue;
         }
-        let float = |x: &serde_json::Value| Cell::Float(x.as_f64().unwrap_or(f64::NAN));
-        match (kind_of(k), x) {
-            (_, serde_json::Value::Array(a)) => {
+        match v {
+            V::Array(a) => {
                 for (i, e) in a.iter().enumerate() {
-                    out.push((format!("{k}[{i}]"), float(e)));
+                    out.push((format!("{k}[{i}]"), Cell::Float(finite(*e))));
                 }
             }
-            (Kind::Bool, x) => out.push((k.clone(), Cell::Bool(x.as_bool().unwrap_or(false)))),
-            (Kind::Text, x) => out.push((
-                k.clone(),
-                Cell::Text(x.as_str().unwrap_or_default().to_string()),
+            V::Bool(b) => out.push((k.to_string(), Cell::Bool(b))),
+            V::Text(t) => out.push((k.to_string(), Cell::Text(t.unwrap_or_default().to_string()))),
+            V::Count(c) => out.push((k.to_string(), Cell::UInt(c))),
+            V::Num(_) | V::Maybe(_) => out.push((
+                k.to_string(),
+                Cell::Float(finite(v.scalar().unwrap_or(f64::NAN))),
             )),
-            (Kind::UInt, x) => out.push((k.clone(), Cell::UInt(x.as_u64().unwrap_or(0)))),
-            (Kind::Float, x) => out.push((k.clone(), float(x))),
         }
     }
     out

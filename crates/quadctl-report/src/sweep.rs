@@ -25,37 +25,10 @@ pub const DEFAULT_METRICS: &[&str] = &[
 
 /// The value of metric `name` (a `summary.json` key; `key[i]` picks an element, a bare array
 /// key gives the largest element; a settling time that never happened is NaN).
+/// Non-finite values are NaN, as `summary.json` writes them as null.
 pub fn metric(m: &Metrics, name: &str) -> Result<f64, String> {
-    let v = serde_json::to_value(m).expect("metrics serialise");
-    let (key, idx) = match name.split_once('[') {
-        Some((k, rest)) => (
-            k,
-            Some(
-                rest.trim_end_matches(']')
-                    .parse::<usize>()
-                    .map_err(|_| format!("bad index in `{name}`"))?,
-            ),
-        ),
-        None => (name, None),
-    };
-    let field = v.get(key).ok_or_else(|| {
-        let keys: Vec<&str> = v
-            .as_object()
-            .map(|o| o.keys().map(String::as_str).collect())
-            .unwrap_or_default();
-        format!("unknown metric `{key}` (one of: {})", keys.join(", "))
-    })?;
-    let num = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
-    match (field, idx) {
-        (serde_json::Value::Array(a), Some(i)) => a
-            .get(i)
-            .map(num)
-            .ok_or_else(|| format!("`{name}`: index out of range (length {})", a.len())),
-        (serde_json::Value::Array(a), None) => Ok(a.iter().map(num).fold(f64::NAN, f64::max)),
-        (serde_json::Value::Number(_) | serde_json::Value::Null, None) => Ok(num(field)),
-        (serde_json::Value::Bool(b), None) => Ok(f64::from(u8::from(*b))),
-        _ => Err(format!("metric `{name}` is not numeric")),
-    }
+    m.value(name)
+        .map(|x| if x.is_finite() { x } else { f64::NAN })
 }
 
 /// Checks metric names before anything runs.

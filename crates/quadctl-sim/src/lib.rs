@@ -17,6 +17,7 @@ pub mod disturbance;
 pub mod error;
 pub mod keypath;
 pub mod law;
+pub mod metric_fields;
 pub mod plant;
 pub mod presets;
 pub mod record;

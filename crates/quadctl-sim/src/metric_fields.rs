@@ -1,0 +1,283 @@
+//! Typed access to the fields of [`Metrics`] by their `summary.json` names, for the tables of
+//! `sweep`, `compare` and campaigns: no round trip through JSON, and a name that is not a metric
+//! is an error listing the ones that are.
+
+use crate::analysis::Metrics;
+
+/// One metric's value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MetricValue<'a> {
+    Bool(bool),
+    Count(u64),
+    Num(f64),
+    /// A time that may never have happened (a settling time), or a value not computed.
+    Maybe(Option<f64>),
+    /// Per axis or `[low, high]`.
+    Array(&'a [f64]),
+    Text(Option<&'a str>),
+}
+
+impl MetricValue<'_> {
+    /// The value as one number: booleans 0/1, a missing value NaN, an array its largest element;
+    /// `None` for text.
+    pub fn scalar(&self) -> Option<f64> {
+        match *self {
+            MetricValue::Bool(b) => Some(f64::from(u8::from(b))),
+            MetricValue::Count(c) => Some(c as f64),
+            MetricValue::Num(x) => Some(x),
+            MetricValue::Maybe(x) => Some(x.unwrap_or(f64::NAN)),
+            MetricValue::Array(a) => Some(a.iter().copied().fold(f64::NAN, f64::max)),
+            MetricValue::Text(_) => None,
+        }
+    }
+}
+
+/// How many metrics [`Metrics::fields`] lists.
+pub const METRIC_COUNT: usize = 47;
+
+impl Metrics {
+    /// Every metric with its `summary.json` name, in that file's order (`not_computed`, a map of
+    /// reasons, is not a metric).
+    pub fn fields(&self) -> [(&'static str, MetricValue<'_>); METRIC_COUNT] {
+        [
+            ("completed", MetricValue::Bool(self.completed)),
+            ("t_end_s", MetricValue::Num(self.t_end_s)),
+            ("failure", MetricValue::Text(self.failure.as_deref())),
+            (
+                "failure_guard",
+                MetricValue::Text(self.failure_guard.as_deref()),
+            ),
+            ("steps", MetricValue::Count(self.steps)),
+            (
+                "integrate_seconds",
+                MetricValue::Num(self.integrate_seconds),
+            ),
+            (
+                "t_settle_e0_0p99_s",
+                MetricValue::Maybe(self.t_settle_e0_0p99_s),
+            ),
+            (
+                "t_settle_e0_0p999_s",
+                MetricValue::Maybe(self.t_settle_e0_0p999_s),
+            ),
+            (
+                "t_settle_ev_inf_1em2_s",
+                MetricValue::Maybe(self.t_settle_ev_inf_1em2_s),
+            ),
+            (
+                "t_settle_ev_inf_1em3_s",
+                MetricValue::Maybe(self.t_settle_ev_inf_1em3_s),
+            ),
+            (
+                "t_settle_ez_5cm_s",
+                MetricValue::Maybe(self.t_settle_ez_5cm_s),
+            ),
+            (
+                "t_settle_ez_1cm_s",
+                MetricValue::Maybe(self.t_settle_ez_1cm_s),
+            ),
+            ("window_s", MetricValue::Array(&self.window_s)),
+            (
+                "ev_norm_rms_window",
+                MetricValue::Num(self.ev_norm_rms_window),
+            ),
+            (
+                "ev_norm_max_window",
+                MetricValue::Num(self.ev_norm_max_window),
+            ),
+            ("ez_rms_window_m", MetricValue::Num(self.ez_rms_window_m)),
+            (
+                "ez_max_abs_window_m",
+                MetricValue::Num(self.ez_max_abs_window_m),
+            ),
+            ("ez_mean_window_m", MetricValue::Num(self.ez_mean_window_m)),
+            (
+                "omega_max_abs_deg_s",
+                MetricValue::Array(&self.omega_max_abs_deg_s),
+            ),
+            (
+                "omega_max_abs_after_deg_s",
+                MetricValue::Array(&self.omega_max_abs_after_deg_s),
+            ),
+            ("omega_after_s", MetricValue::Num(self.omega_after_s)),
+            ("settle_after_s", MetricValue::Num(self.settle_after_s)),
+            (
+                "tau_max_abs_settled_nm",
+                MetricValue::Array(&self.tau_max_abs_settled_nm),
+            ),
+            (
+                "tau_lp_max_abs_settled_nm",
+                MetricValue::Array(&self.tau_lp_max_abs_settled_nm),
+            ),
+            (
+                "u_range_settled_n",
+                MetricValue::Array(&self.u_range_settled_n),
+            ),
+            (
+                "u_lp_range_settled_n",
+                MetricValue::Array(&self.u_lp_range_settled_n),
+            ),
+            ("rotor_range_n", MetricValue::Array(&self.rotor_range_n)),
+            (
+                "rotor_lp_range_n",
+                MetricValue::Array(&self.rotor_lp_range_n),
+            ),
+            (
+                "rotor_range_settled_n",
+                MetricValue::Array(&self.rotor_range_settled_n),
+            ),
+            (
+                "rotor_lp_range_settled_n",
+                MetricValue::Array(&self.rotor_lp_range_settled_n),
+            ),
+            (
+                "rotor_lp_peak_t_s",
+                MetricValue::Num(self.rotor_lp_peak_t_s),
+            ),
+            (
+                "time_negative_thrust_s",
+                MetricValue::Num(self.time_negative_thrust_s),
+            ),
+            (
+                "time_below_ground_s",
+                MetricValue::Num(self.time_below_ground_s),
+            ),
+            ("time_saturated_s", MetricValue::Num(self.time_saturated_s)),
+            ("nhat_max_abs", MetricValue::Array(&self.nhat_max_abs)),
+            (
+                "nhat_max_abs_window",
+                MetricValue::Array(&self.nhat_max_abs_window),
+            ),
+            (
+                "nhat_max_abs_before_window",
+                MetricValue::Array(&self.nhat_max_abs_before_window),
+            ),
+            ("first_switch_s", MetricValue::Maybe(self.first_switch_s)),
+            ("lp_valid_s", MetricValue::Array(&self.lp_valid_s)),
+            (
+                "tv_tau_per_s_window",
+                MetricValue::Array(&self.tv_tau_per_s_window),
+            ),
+            (
+                "tv_u_per_s_window",
+                MetricValue::Num(self.tv_u_per_s_window),
+            ),
+            (
+                "switch_rate_hz_window",
+                MetricValue::Array(&self.switch_rate_hz_window),
+            ),
+            (
+                "tau_hf_power_window_nm2",
+                MetricValue::Array(&self.tau_hf_power_window_nm2),
+            ),
+            (
+                "u_hf_power_window_n2",
+                MetricValue::Num(self.u_hf_power_window_n2),
+            ),
+            ("xy_drift_max_m", MetricValue::Num(self.xy_drift_max_m)),
+            ("tau_energy_nm2_s", MetricValue::Num(self.tau_energy_nm2_s)),
+            ("u_energy_n2_s", MetricValue::Num(self.u_energy_n2_s)),
+        ]
+    }
+
+    /// The metric called `name`.
+    pub fn field(&self, name: &str) -> Option<MetricValue<'_>> {
+        self.fields()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| v)
+    }
+
+    /// A metric as a number: `name` a metric, or `name[i]` one element of an array metric; a bare
+    /// array gives its largest element, a settling time that never happened NaN.
+    pub fn value(&self, name: &str) -> Result<f64, String> {
+        let (key, idx) = match name.split_once('[') {
+            Some((k, rest)) => (
+                k,
+                Some(
+                    rest.strip_suffix(']')
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .ok_or_else(|| format!("bad index in `{name}`"))?,
+                ),
+            ),
+            None => (name, None),
+        };
+        let field = self.field(key).ok_or_else(|| {
+            let keys: Vec<&str> = self.fields().iter().map(|(n, _)| *n).collect();
+            format!("unknown metric `{key}` (one of: {})", keys.join(", "))
+        })?;
+        match (field, idx) {
+            (MetricValue::Array(a), Some(i)) => a
+                .get(i)
+                .copied()
+                .ok_or_else(|| format!("`{name}`: index out of range (length {})", a.len())),
+            (_, Some(_)) => Err(format!("metric `{key}` is not an array")),
+            (v, None) => v
+                .scalar()
+                .ok_or_else(|| format!("metric `{name}` is not numeric")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `fields()` lists every metric of `summary.json`, with the same values: a field added to
+    /// `Metrics` and not here fails.
+    #[test]
+    fn fields_are_the_summary_json_keys_and_values() {
+        let m = Metrics {
+            completed: true,
+            failure: Some("x".into()),
+            steps: 7,
+            t_settle_e0_0p99_s: Some(0.5),
+            rotor_range_n: [-1.0, 3.0],
+            switch_rate_hz_window: [1.0, 2.0, 3.0, 4.0],
+            ev_norm_rms_window: 0.25,
+            ..Default::default()
+        };
+        let json = serde_json::to_value(&m).unwrap();
+        let obj = json.as_object().unwrap();
+        let names: Vec<&str> = m.fields().iter().map(|(n, _)| *n).collect();
+        let mut keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+        let mut sorted = names.clone();
+        keys.sort_unstable();
+        sorted.sort_unstable();
+        assert_eq!(keys, sorted);
+        for (name, v) in m.fields() {
+            let j = &obj[name];
+            match v {
+                MetricValue::Array(a) => {
+                    let ja: Vec<f64> = j
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_f64().unwrap())
+                        .collect();
+                    assert_eq!(a, ja.as_slice(), "{name}");
+                }
+                MetricValue::Text(t) => assert_eq!(t, j.as_str(), "{name}"),
+                MetricValue::Bool(b) => assert_eq!(Some(b), j.as_bool(), "{name}"),
+                MetricValue::Count(c) => assert_eq!(Some(c), j.as_u64(), "{name}"),
+                MetricValue::Num(x) => assert_eq!(Some(x), j.as_f64(), "{name}"),
+                MetricValue::Maybe(x) => assert_eq!(x, j.as_f64(), "{name}"),
+            }
+        }
+        assert_eq!(m.value("rotor_range_n[1]"), Ok(3.0));
+        assert_eq!(m.value("switch_rate_hz_window"), Ok(4.0));
+        assert_eq!(m.value("completed"), Ok(1.0));
+        assert!(m.value("t_settle_ez_1cm_s").unwrap().is_nan());
+        assert!(
+            m.value("rotor_range_n[2]")
+                .unwrap_err()
+                .contains("out of range")
+        );
+        assert!(
+            m.value("nope")
+                .unwrap_err()
+                .contains("unknown metric `nope`")
+        );
+        assert!(m.value("failure").unwrap_err().contains("not numeric"));
+    }
+}
