@@ -14,8 +14,8 @@
 use nalgebra::Vector3;
 
 use crate::error::{AttitudeSingularity, ControlError};
-use crate::ode::{OdeState, rk4_combine};
-use crate::scalar::{Real, c};
+use crate::ode::{OdeState, rk4_step};
+use crate::scalar::Real;
 
 /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -153,17 +153,10 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         let pre = ctl.prepare(input)?;
         let hold = ctl.hold(&x, &pre);
         let e1 = ctl.eval_prepared(&x, &pre, &hold)?;
-        let half = dt_s * c::<T>(0.5);
-        let k2 = ctl
-            .eval_prepared(&x.add_scaled(half, &e1.derivative), &pre, &hold)?
-            .derivative;
-        let k3 = ctl
-            .eval_prepared(&x.add_scaled(half, &k2), &pre, &hold)?
-            .derivative;
-        let k4 = ctl
-            .eval_prepared(&x.add_scaled(dt_s, &k3), &pre, &hold)?
-            .derivative;
-        self.state = Some(rk4_combine(&x, dt_s, [&e1.derivative, &k2, &k3, &k4]));
+        let next = rk4_step(&x, dt_s, Some(e1.derivative), |_, xs| {
+            ctl.eval_prepared(xs, &pre, &hold).map(|e| e.derivative)
+        })?;
+        self.state = Some(next);
         Ok(Tick {
             command: e1.command,
             diag: e1.diag,

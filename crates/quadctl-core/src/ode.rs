@@ -1,4 +1,7 @@
-//! The one operation an explicit fixed-step integrator needs from a state.
+//! The classical RK4 step, written once: every integrator in quadctl (the simulator's joint
+//! state, [`Sampled`](crate::Sampled)'s controller state, the lock-step batches, `q_d` of (7) in
+//! `quadctl check`) calls [`rk4_step`] or [`rk4_step_in_place`] with its own stage derivative,
+//! as `ode_solvers`' `System` does: the stepper owns the stage loop, the caller the model.
 
 use crate::quat::Quat;
 use crate::scalar::{Real, c};
@@ -8,6 +11,19 @@ use nalgebra::SMatrix;
 pub trait OdeState<T: Real>: Copy {
     /// Returns `self + k · d`.
     fn add_scaled(&self, k: T, d: &Self) -> Self;
+
+    /// In place: `self ← x + k · d`, with [`add_scaled`](Self::add_scaled)'s arithmetic. Large
+    /// states (the lock-step batches) override it to avoid the temporary.
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: T, d: &Self) {
+        *self = x.add_scaled(k, d);
+    }
+
+    /// In place: `self ← self + k · d`, with [`add_scaled`](Self::add_scaled)'s arithmetic.
+    #[inline(always)]
+    fn axpy(&mut self, k: T, d: &Self) {
+        *self = self.add_scaled(k, d);
+    }
 }
 
 /// The state of a stateless law.
@@ -42,13 +58,79 @@ impl<T: Real> OdeState<T> for Quat<T> {
     }
 }
 
-/// Classical RK4 combination `x + h/6 (k1 + 2 k2 + 2 k3 + k4)`.
-#[inline]
-pub fn rk4_combine<T: Real, S: OdeState<T>>(x: &S, h: T, k: [&S; 4]) -> S {
-    let h6 = h / c::<T>(6.0);
-    let h3 = h / c::<T>(3.0);
-    x.add_scaled(h6, k[0])
-        .add_scaled(h3, k[1])
-        .add_scaled(h3, k[2])
-        .add_scaled(h6, k[3])
+/// Where in the step `[t, t + h]` a stage derivative is evaluated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Stage 1, at `t` on `x` (only asked for when the caller does not supply `k1`).
+    Start,
+    /// Stages 2 and 3, at `t + h/2`.
+    Mid,
+    /// Stage 4, at `t + h`.
+    End,
+}
+
+impl Stage {
+    /// The stage's time `t`, `t + h/2` or `t + h`.
+    #[inline(always)]
+    pub fn time<T: Real>(self, t: T, h: T) -> T {
+        match self {
+            Stage::Start => t,
+            Stage::Mid => t + c::<T>(0.5) * h,
+            Stage::End => t + h,
+        }
+    }
+}
+
+/// One classical RK4 step of `ẋ = f(t, x)`: `x + h/6 (k1 + 2 k2 + 2 k3 + k4)`.
+///
+/// `f(stage, x_s)` returns the derivative at the stage's state `x_s` (and the stage's time, see
+/// [`Stage::time`]); its first error ends the step. `k1`, when the caller already evaluated the
+/// derivative at the step start (e.g. for the command it logs), is used instead of asking `f`
+/// for [`Stage::Start`]. Arithmetic order (the bits of every run depend on it): stage states
+/// `x + (h/2)·k1`, `x + (h/2)·k2`, `x + h·k3`; result `((x + (h/6)·k1 + (h/3)·k2) + (h/3)·k3)
+/// + (h/6)·k4`, accumulated left to right.
+#[inline(always)]
+pub fn rk4_step<T: Real, S: OdeState<T>, E>(
+    x: &S,
+    h: T,
+    k1: Option<S>,
+    mut f: impl FnMut(Stage, &S) -> Result<S, E>,
+) -> Result<S, E> {
+    let mut d = match k1 {
+        Some(k) => k,
+        None => f(Stage::Start, x)?,
+    };
+    let mut next = *x;
+    rk4_step_in_place(x, h, &mut d, &mut next, |s, xs, d| {
+        *d = f(s, xs)?;
+        Ok(())
+    })?;
+    Ok(next)
+}
+
+/// [`rk4_step`] in place, for states too large to pass around by value: `d` holds `k1` on entry
+/// and is the scratch each stage `f(stage, x_s, d)` overwrites with its derivative; the step's
+/// result is written to `next`. Same arithmetic in the same order as [`rk4_step`] (which is
+/// this function with the default [`OdeState`] methods).
+#[inline(always)]
+pub fn rk4_step_in_place<T: Real, S: OdeState<T>, E>(
+    x: &S,
+    h: T,
+    d: &mut S,
+    next: &mut S,
+    mut f: impl FnMut(Stage, &S, &mut S) -> Result<(), E>,
+) -> Result<(), E> {
+    let (half, h6, h3) = (h * c::<T>(0.5), h / c::<T>(6.0), h / c::<T>(3.0));
+    let mut xs = *x;
+    next.set_scaled(x, h6, d);
+    xs.set_scaled(x, half, d);
+    f(Stage::Mid, &xs, d)?;
+    next.axpy(h3, d);
+    xs.set_scaled(x, half, d);
+    f(Stage::Mid, &xs, d)?;
+    next.axpy(h3, d);
+    xs.set_scaled(x, h, d);
+    f(Stage::End, &xs, d)?;
+    next.axpy(h6, d);
+    Ok(())
 }

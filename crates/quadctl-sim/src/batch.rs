@@ -13,10 +13,12 @@
 // Lane loops index several arrays in lock step; an index is clearer than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+use std::convert::Infallible;
 use std::time::Instant;
 
 use nalgebra::Vector3;
 use quadctl_core::batch::{Lanes, Mask, MeasL, OfbBatch, OfbStateL, QuatL, V3};
+use quadctl_core::ode::{OdeState, Stage, rk4_step};
 use quadctl_core::ofb::{OfbState, OutputMeasurement, Xian2015Ofb};
 use quadctl_core::{Command, Quat};
 
@@ -84,7 +86,7 @@ struct PlantL<const L: usize> {
     xy_dot: [Lanes<L>; 2],
 }
 
-impl<const L: usize> PlantL<L> {
+impl<const L: usize> OdeState<f64> for PlantL<L> {
     #[inline(always)]
     fn add_scaled(&self, k: f64, d: &Self) -> Self {
         Self {
@@ -99,7 +101,9 @@ impl<const L: usize> PlantL<L> {
             ],
         }
     }
+}
 
+impl<const L: usize> PlantL<L> {
     fn lane(&self, l: usize) -> PlantState {
         PlantState {
             q: self.q.lane(l),
@@ -132,6 +136,23 @@ impl<const L: usize> PlantL<L> {
             *ok = self.lane(l).is_finite();
         }
         ok
+    }
+}
+
+/// What the lock-step plant step integrates: the plant per lane and the shared `q_d` of (7).
+#[derive(Clone, Copy)]
+struct WorldL<const L: usize> {
+    plant: PlantL<L>,
+    q_d: Quat<f64>,
+}
+
+impl<const L: usize> OdeState<f64> for WorldL<L> {
+    #[inline(always)]
+    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+        Self {
+            plant: self.plant.add_scaled(k, &d.plant),
+            q_d: self.q_d.add_scaled(k, &d.q_d),
+        }
     }
 }
 
@@ -583,25 +604,21 @@ impl<const L: usize> Batch<L> {
                 self.dist.at(&self.sims, t_next),
             );
             let p = &self.plant;
-            let k1 = p.derivative(&x, &held, &dist0.0, dist0.1);
-            let q1 = q_d.kinematics(&rates0.0);
-            let k2 = p.derivative(&x.add_scaled(0.5 * h, &k1), &held, &d_half.0, d_half.1);
-            let q2 = q_d.add_scaled(0.5 * h, &q1).kinematics(&ex_half.0.0);
-            let k3 = p.derivative(&x.add_scaled(0.5 * h, &k2), &held, &d_half.0, d_half.1);
-            let q3 = q_d.add_scaled(0.5 * h, &q2).kinematics(&ex_half.0.0);
-            let k4 = p.derivative(&x.add_scaled(h, &k3), &held, &d1.0, d1.1);
-            let q4 = q_d.add_scaled(h, &q3).kinematics(&ex1.0.0);
-            let (h6, h3) = (h / 6.0, h / 3.0);
-            let mut xn = x
-                .add_scaled(h6, &k1)
-                .add_scaled(h3, &k2)
-                .add_scaled(h3, &k3)
-                .add_scaled(h6, &k4);
-            let mut qdn = q_d
-                .add_scaled(h6, &q1)
-                .add_scaled(h3, &q2)
-                .add_scaled(h3, &q3)
-                .add_scaled(h6, &q4);
+            let w = WorldL { plant: x, q_d };
+            let Ok(WorldL {
+                plant: mut xn,
+                q_d: mut qdn,
+            }) = rk4_step(&w, h, None, |s, ws| {
+                let ((d_tau, d_f), w_d) = match s {
+                    Stage::Start => (&dist0, &rates0.0),
+                    Stage::Mid => (&d_half, &ex_half.0.0),
+                    Stage::End => (&d1, &ex1.0.0),
+                };
+                Ok::<_, Infallible>(WorldL {
+                    plant: p.derivative(&ws.plant, &held, d_tau, *d_f),
+                    q_d: ws.q_d.kinematics(w_d),
+                })
+            });
             let finite = xn.finite();
             let qd_finite = qdn.to_array().iter().all(|v| v.is_finite());
             let nrm = xn.q.norm();

@@ -20,7 +20,10 @@
 //! z̈_d at T_r (R9 makes z_d only C¹) is a Dirac in Ṅ_zd that the condition cannot cover; it is
 //! left out and reported.
 
+use core::convert::Infallible;
+
 use nalgebra::Vector3;
+use quadctl_core::ode::rk4_step;
 use quadctl_core::quat::{Quat, b_v, skew};
 
 use crate::config::{LawConfig, Scenario};
@@ -157,15 +160,9 @@ pub fn desired_attitude(
     (0..=n).map(move |i| {
         let t = i as f64 * dt;
         let out = (t, q_d);
-        let k1 = f(t, &q_d);
-        let k2 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k1));
-        let k3 = f(t + 0.5 * dt, &q_d.add_scaled(0.5 * dt, &k2));
-        let k4 = f(t + dt, &q_d.add_scaled(dt, &k3));
-        let next = q_d
-            .add_scaled(dt / 6.0, &k1)
-            .add_scaled(dt / 3.0, &k2)
-            .add_scaled(dt / 3.0, &k3)
-            .add_scaled(dt / 6.0, &k4);
+        let Ok(next) = rk4_step(&q_d, dt, None, |s, q| {
+            Ok::<_, Infallible>(f(s.time(t, dt), q))
+        });
         q_d = next.normalized().unwrap_or(next);
         out
     })

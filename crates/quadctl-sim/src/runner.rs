@@ -16,11 +16,12 @@
 //! [`Observer`] (argmin's Executor/Observer split). A guard that trips stops the run with a
 //! [`SimError`] while everything observed up to that point is kept.
 
+use std::convert::Infallible;
 use std::time::Instant;
 
 use nalgebra::Vector3;
 use quadctl_core::controller::Controller;
-use quadctl_core::ode::{OdeState, rk4_combine};
+use quadctl_core::ode::{OdeState, Stage, rk4_step};
 use quadctl_core::ofb::OutputMeasurement;
 
 use crate::law::{AnyHold, AnyLaw, AnyState, CommonDiag, Truth};
@@ -533,36 +534,19 @@ impl Simulation {
             let t_next = (k + 1) as f64 * h;
             let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
             let f_cmd = (!self.actuators.is_ideal()).then_some(&rotor_cmd_n);
+            // The exogenous signals and the time of each stage.
+            let at = |s: Stage| match s {
+                Stage::Start => (t, &ex0),
+                Stage::Mid => (t + 0.5 * h, &ex_half),
+                Stage::End => (t_next, &ex1),
+            };
             let mut xn = match self.mode {
                 Mode::Continuous => {
                     let k1 = self.derivative(&x, &ex0, &command, f_cmd, dctrl);
-                    let res = (|| {
-                        let k2 = self.stage(
-                            &sensors,
-                            &hold,
-                            &noise,
-                            t + 0.5 * h,
-                            &ex_half,
-                            &x.add_scaled(0.5 * h, &k1),
-                        )?;
-                        let k3 = self.stage(
-                            &sensors,
-                            &hold,
-                            &noise,
-                            t + 0.5 * h,
-                            &ex_half,
-                            &x.add_scaled(0.5 * h, &k2),
-                        )?;
-                        let k4 = self.stage(
-                            &sensors,
-                            &hold,
-                            &noise,
-                            t_next,
-                            &ex1,
-                            &x.add_scaled(h, &k3),
-                        )?;
-                        Ok::<_, SimError>(rk4_combine(&x, h, [&k1, &k2, &k3, &k4]))
-                    })();
+                    let res = rk4_step(&x, h, Some(k1), |s, xs| {
+                        let (ts, ex) = at(s);
+                        self.stage(&sensors, &hold, &noise, ts, ex, xs)
+                    });
                     match res {
                         Ok(v) => v,
                         Err(e) => return fail(e.t_s, e.kind, k),
@@ -575,13 +559,9 @@ impl Simulation {
                         q_d: x.q_d,
                         motors_n: x.motors_n,
                     };
-                    let k1 = self.world_rate(&w, &ex0, &command, f_cmd);
-                    let k2 =
-                        self.world_rate(&w.add_scaled(0.5 * h, &k1), &ex_half, &command, f_cmd);
-                    let k3 =
-                        self.world_rate(&w.add_scaled(0.5 * h, &k2), &ex_half, &command, f_cmd);
-                    let k4 = self.world_rate(&w.add_scaled(h, &k3), &ex1, &command, f_cmd);
-                    let wn = rk4_combine(&w, h, [&k1, &k2, &k3, &k4]);
+                    let Ok(wn) = rk4_step(&w, h, None, |s, ws| {
+                        Ok::<_, Infallible>(self.world_rate(ws, at(s).1, &command, f_cmd))
+                    });
                     // The controller state is updated at its ticks (above).
                     JointState {
                         plant: wn.plant,

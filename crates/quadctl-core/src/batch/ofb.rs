@@ -7,11 +7,14 @@
 // Lane loops index several arrays in lock step; an index is clearer than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+use core::convert::Infallible;
+
 use nalgebra::SVector;
 
 use super::lanes::{Lanes, Mask, QuatL, V3, attitude_error};
 use crate::controller::Command;
 use crate::error::{ControlError, Term};
+use crate::ode::{OdeState, rk4_step_in_place};
 use crate::ofb::{
     Guards, NN_HIDDEN, OfbDiag, OfbState, SwitchHold, TrackingReference, Xian2015Ofb,
     Xian2015Params, check_reference, nn,
@@ -120,36 +123,6 @@ impl<const L: usize> OfbStateL<L> {
         o
     }
 
-    /// In place: `self ← x + d·k` (the scalar `x.add_scaled(k, d)`).
-    #[inline(always)]
-    fn set_scaled(&mut self, x: &Self, k: f64, d: &Self) {
-        self.e_f = x.e_f.add_scaled(k, &d.e_f);
-        self.p = x.p.add_scaled(k, &d.p);
-        self.xi2 = x.xi2.add_scaled(k, &d.xi2);
-        for j in 0..3 {
-            for i in 0..NN_HIDDEN {
-                self.w_hat[j][i] = x.w_hat[j][i] + d.w_hat[j][i] * k;
-            }
-        }
-        self.e_fz = x.e_fz + d.e_fz * k;
-        self.p_z = x.p_z + d.p_z * k;
-    }
-
-    /// In place: `self ← self + d·k`.
-    #[inline(always)]
-    fn axpy(&mut self, k: f64, d: &Self) {
-        self.e_f = self.e_f.add_scaled(k, &d.e_f);
-        self.p = self.p.add_scaled(k, &d.p);
-        self.xi2 = self.xi2.add_scaled(k, &d.xi2);
-        for j in 0..3 {
-            for i in 0..NN_HIDDEN {
-                self.w_hat[j][i] = self.w_hat[j][i] + d.w_hat[j][i] * k;
-            }
-        }
-        self.e_fz = self.e_fz + d.e_fz * k;
-        self.p_z = self.p_z + d.p_z * k;
-    }
-
     /// The scalar state's finiteness sum of all components (finite exactly when the scalar
     /// `is_finite` holds).
     #[inline(always)]
@@ -178,6 +151,46 @@ impl<const L: usize> OfbStateL<L> {
         }
         self.e_fz = s(self.e_fz, other.e_fz);
         self.p_z = s(self.p_z, other.p_z);
+    }
+}
+
+/// The scalar [`OfbState`]'s `add_scaled` per lane, in place (the batch state is large).
+impl<const L: usize> OdeState<f64> for OfbStateL<L> {
+    #[inline(always)]
+    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+        let mut o = *self;
+        o.axpy(k, d);
+        o
+    }
+
+    /// In place: `self ← x + d·k` (the scalar `x.add_scaled(k, d)`).
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: f64, d: &Self) {
+        self.e_f = x.e_f.add_scaled(k, &d.e_f);
+        self.p = x.p.add_scaled(k, &d.p);
+        self.xi2 = x.xi2.add_scaled(k, &d.xi2);
+        for j in 0..3 {
+            for i in 0..NN_HIDDEN {
+                self.w_hat[j][i] = x.w_hat[j][i] + d.w_hat[j][i] * k;
+            }
+        }
+        self.e_fz = x.e_fz + d.e_fz * k;
+        self.p_z = x.p_z + d.p_z * k;
+    }
+
+    /// In place: `self ← self + d·k`.
+    #[inline(always)]
+    fn axpy(&mut self, k: f64, d: &Self) {
+        self.e_f = self.e_f.add_scaled(k, &d.e_f);
+        self.p = self.p.add_scaled(k, &d.p);
+        self.xi2 = self.xi2.add_scaled(k, &d.xi2);
+        for j in 0..3 {
+            for i in 0..NN_HIDDEN {
+                self.w_hat[j][i] = self.w_hat[j][i] + d.w_hat[j][i] * k;
+            }
+        }
+        self.e_fz = self.e_fz + d.e_fz * k;
+        self.p_z = self.p_z + d.p_z * k;
     }
 }
 
@@ -529,27 +542,16 @@ impl<const L: usize> OfbBatch<L> {
             s_att.z.map(sgn),
             (pre.e_z + x.e_fz).map(sgn),
         ];
-        // RK4 of the state with the input held, accumulated in the scalar `rk4_combine` order:
-        // next = x + k1·h/6 + k2·h/3 + k3·h/3 + k4·h/6; stage errors in the scalar order too.
-        let (half, h6, h3) = (dt_s * 0.5, dt_s / 6.0, dt_s / 3.0);
-        let mut d = *x; // derivative scratch (overwritten by each stage)
-        let mut xs = *x; // stage state
-        let mut next = *x;
+        // RK4 of the state with the input held (the scalar `rk4_step`, in place); stage errors
+        // in the scalar order.
+        let mut d = *x; // k1, then each stage's derivative
         let e1 = self.eval(x, &pre, &hold, &mut d);
         Self::stage_errors(&e1, &mut err);
-        next.axpy(h6, &d);
-        xs.set_scaled(x, half, &d);
-        let e2 = self.eval(&xs, &pre, &hold, &mut d);
-        Self::stage_errors(&e2, &mut err);
-        next.axpy(h3, &d);
-        xs.set_scaled(x, half, &d);
-        let e3 = self.eval(&xs, &pre, &hold, &mut d);
-        Self::stage_errors(&e3, &mut err);
-        next.axpy(h3, &d);
-        xs.set_scaled(x, dt_s, &d);
-        let e4 = self.eval(&xs, &pre, &hold, &mut d);
-        Self::stage_errors(&e4, &mut err);
-        next.axpy(h6, &d);
+        let mut next = *x;
+        let Ok(()) = rk4_step_in_place(x, dt_s, &mut d, &mut next, |_, xs, d| {
+            Self::stage_errors(&self.eval(xs, &pre, &hold, d), &mut err);
+            Ok::<(), Infallible>(())
+        });
         let mut advance = [false; L];
         let mut error = [None; L];
         for l in 0..L {
