@@ -87,8 +87,8 @@ impl Stage {
 /// [`Stage::time`]); its first error ends the step. `k1`, when the caller already evaluated the
 /// derivative at the step start (e.g. for the command it logs), is used instead of asking `f`
 /// for [`Stage::Start`]. Arithmetic order (the bits of every run depend on it): stage states
-/// `x + (h/2)·k1`, `x + (h/2)·k2`, `x + h·k3`; result `((x + (h/6)·k1 + (h/3)·k2) + (h/3)·k3)
-/// + (h/6)·k4`, accumulated left to right.
+/// `x + (h/2)·k1`, `x + (h/2)·k2`, `x + h·k3`; the result accumulated left to right,
+/// `(((x + (h/6)·k1) + (h/3)·k2) + (h/3)·k3) + (h/6)·k4`.
 #[inline(always)]
 pub fn rk4_step<T: Real, S: OdeState<T>, E>(
     x: &S,
@@ -96,22 +96,24 @@ pub fn rk4_step<T: Real, S: OdeState<T>, E>(
     k1: Option<S>,
     mut f: impl FnMut(Stage, &S) -> Result<S, E>,
 ) -> Result<S, E> {
+    let (half, h6, h3) = (h * c::<T>(0.5), h / c::<T>(6.0), h / c::<T>(3.0));
     let mut d = match k1 {
         Some(k) => k,
         None => f(Stage::Start, x)?,
     };
-    let mut next = *x;
-    rk4_step_in_place(x, h, &mut d, &mut next, |s, xs, d| {
-        *d = f(s, xs)?;
-        Ok(())
-    })?;
-    Ok(next)
+    let mut next = x.add_scaled(h6, &d);
+    d = f(Stage::Mid, &x.add_scaled(half, &d))?;
+    next = next.add_scaled(h3, &d);
+    d = f(Stage::Mid, &x.add_scaled(half, &d))?;
+    next = next.add_scaled(h3, &d);
+    d = f(Stage::End, &x.add_scaled(h, &d))?;
+    Ok(next.add_scaled(h6, &d))
 }
 
-/// [`rk4_step`] in place, for states too large to pass around by value: `d` holds `k1` on entry
-/// and is the scratch each stage `f(stage, x_s, d)` overwrites with its derivative; the step's
-/// result is written to `next`. Same arithmetic in the same order as [`rk4_step`] (which is
-/// this function with the default [`OdeState`] methods).
+/// [`rk4_step`] in place, for states too large to pass around by value (the lock-step batches):
+/// `d` holds `k1` on entry and is the scratch each stage `f(stage, x_s, d)` overwrites with its
+/// derivative; the step's result is written to `next`. The same operations in the same order as
+/// [`rk4_step`] (with the default [`OdeState`] methods it computes the same values; tested).
 #[inline(always)]
 pub fn rk4_step_in_place<T: Real, S: OdeState<T>, E>(
     x: &S,
@@ -133,4 +135,53 @@ pub fn rk4_step_in_place<T: Real, S: OdeState<T>, E>(
     f(Stage::End, &xs, d)?;
     next.axpy(h6, d);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::convert::Infallible;
+    use nalgebra::Vector3;
+
+    /// A nonlinear, time-varying field whose stages all differ.
+    fn f(s: Stage, t: f64, h: f64, x: &Vector3<f64>) -> Vector3<f64> {
+        let t = s.time(t, h);
+        Vector3::new(x.y * x.z + t.sin(), -x.x * x.z, x.x * x.y - 0.3 * x.z)
+    }
+
+    #[test]
+    fn both_forms_compute_the_textbook_step_bit_for_bit() {
+        let (t, h) = (0.37, 1e-2);
+        let x = Vector3::new(0.3, -1.1, 2.5);
+        // The textbook formula, written out.
+        let k1 = f(Stage::Start, t, h, &x);
+        let k2 = f(Stage::Mid, t, h, &(x + k1 * (h * 0.5)));
+        let k3 = f(Stage::Mid, t, h, &(x + k2 * (h * 0.5)));
+        let k4 = f(Stage::End, t, h, &(x + k3 * h));
+        let want = x + k1 * (h / 6.0) + k2 * (h / 3.0) + k3 * (h / 3.0) + k4 * (h / 6.0);
+        let Ok(a) = rk4_step(&x, h, None, |s, x| Ok::<_, Infallible>(f(s, t, h, x)));
+        let Ok(b) = rk4_step(&x, h, Some(k1), |s, x| Ok::<_, Infallible>(f(s, t, h, x)));
+        let (mut d, mut c) = (k1, Vector3::zeros());
+        let Ok(()) = rk4_step_in_place(&x, h, &mut d, &mut c, |s, x, d| {
+            *d = f(s, t, h, x);
+            Ok::<_, Infallible>(())
+        });
+        for v in [a, b, c] {
+            assert_eq!(v.map(f64::to_bits), want.map(f64::to_bits));
+        }
+    }
+
+    #[test]
+    fn the_first_stage_error_ends_the_step() {
+        let mut calls = 0;
+        let r: Result<f64, Stage> = rk4_step(&1.0, 0.1, Some(1.0), |s, x| {
+            calls += 1;
+            if s == Stage::Mid && calls == 2 {
+                Err(s)
+            } else {
+                Ok(*x)
+            }
+        });
+        assert_eq!((r, calls), (Err(Stage::Mid), 2));
+    }
 }
