@@ -453,7 +453,7 @@ fn finish(
     outcome: RunOutcome,
 ) -> Simulated {
     let (rec, stats) = obs;
-    let (mut series, means) = rec.finish();
+    let (mut series, means) = rec.into_parts();
     add_lowpassed(
         &mut series,
         &means,

@@ -27,7 +27,9 @@ use crate::error::{SimErrorKind, Which};
 use crate::law::{AnyLaw, AnyState, CommonDiag, Truth};
 use crate::plant::{DampingSign, DisturbanceValue, PlantModel, PlantState};
 use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
-use crate::runner::{JointState, Mode, Observer, RunOutcome, Simulation, StepView, divergence};
+use crate::runner::{
+    JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
+};
 
 /// Lanes per batch: four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
@@ -399,6 +401,9 @@ impl<const L: usize> Batch<L> {
         let s0 = &self.sims[0];
         let h = s0.step.step_s;
         let n = s0.step_count();
+        for (o, sim) in obs.iter_mut().zip(&self.sims) {
+            o.on_start(&StartView { sim, steps: n });
+        }
         let Mode::Sampled { steps_per_tick } = s0.mode else {
             unreachable!("checked by batchable")
         };
@@ -576,7 +581,7 @@ impl<const L: usize> Batch<L> {
                     torque_nm: Vector3::from(dist0.0.lane(l)),
                     force_z_n: dist0.1.0[l],
                 };
-                obs[l].observe(&StepView {
+                obs[l].on_step(&StepView {
                     k,
                     t_s: t,
                     state: &v.state,
@@ -669,7 +674,8 @@ impl<const L: usize> Batch<L> {
             dist0 = d1;
         }
         let per_run = start.elapsed().as_secs_f64() / self.live as f64;
-        out.into_iter()
+        let outs: Vec<RunOutcome> = out
+            .into_iter()
             .map(|o| match o {
                 Some(mut o) => {
                     o.integrate_seconds = per_run;
@@ -677,6 +683,10 @@ impl<const L: usize> Batch<L> {
                 }
                 None => RunOutcome::completed(n, h, per_run),
             })
-            .collect()
+            .collect();
+        for (o, outcome) in obs.iter_mut().zip(&outs) {
+            o.on_finish(outcome);
+        }
+        outs
     }
 }

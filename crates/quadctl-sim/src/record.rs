@@ -1,6 +1,6 @@
 //! Recorders: a decimating time-series recorder and full-rate statistics, both [`Observer`]s.
 
-use crate::runner::{Observer, StepView};
+use crate::runner::{Observer, RunOutcome, StepView};
 
 /// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with
 /// users' scripts (`timeseries.csv`): add, don't rename.
@@ -180,12 +180,9 @@ impl Recorder {
         }
     }
 
-    /// The record and the record-interval means of the controls, the last interval closed over
-    /// the part of it that the run reached.
-    pub fn finish(mut self) -> (TimeSeries, IntervalMeans) {
-        if self.means.cols[0].len() < self.series.len() {
-            self.close_bucket();
-        }
+    /// The record and the record-interval means of the controls. After the run, whose
+    /// [`Observer::on_finish`] closed the last interval over the part of it that the run reached.
+    pub fn into_parts(self) -> (TimeSeries, IntervalMeans) {
         (self.series, self.means)
     }
 
@@ -241,7 +238,7 @@ impl Recorder {
 
 impl Observer for Recorder {
     #[inline]
-    fn observe(&mut self, v: &StepView<'_>) {
+    fn on_step(&mut self, v: &StepView<'_>) {
         if self.last_seen == Some(v.k) {
             return;
         }
@@ -249,6 +246,13 @@ impl Observer for Recorder {
         self.accumulate(v);
         if v.k.is_multiple_of(self.every) {
             self.record(v);
+        }
+    }
+
+    /// Closes the last record interval over the part of it that the run reached.
+    fn on_finish(&mut self, _: &RunOutcome) {
+        if self.means.cols[0].len() < self.series.len() {
+            self.close_bucket();
         }
     }
 }
@@ -376,7 +380,7 @@ impl FullRateStats {
 }
 
 impl Observer for FullRateStats {
-    fn observe(&mut self, v: &StepView<'_>) {
+    fn on_step(&mut self, v: &StepView<'_>) {
         if v.rotor_n.iter().any(|f| *f < 0.0) {
             self.steps_negative_thrust += 1;
         }

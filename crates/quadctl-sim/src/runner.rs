@@ -143,28 +143,60 @@ pub struct StepView<'a> {
     pub omega_d_rad_s: &'a Vector3<f64>,
 }
 
-/// Watches a run, one call per step (and one at the final time).
+/// What an observer is told before the first step of a run.
+#[derive(Clone, Copy, Debug)]
+pub struct StartView<'a> {
+    /// The run.
+    pub sim: &'a Simulation,
+    /// Steps to the horizon (the run takes them unless a guard stops it).
+    pub steps: u64,
+}
+
+/// Watches a run (argmin's observer): [`on_start`](Self::on_start) once, then
+/// [`on_step`](Self::on_step) at the start of each step `k = 0, 1, …` (`k = n` is the final
+/// time), then [`on_finish`](Self::on_finish) once with the outcome, also when a guard stopped
+/// the run. Both
+/// engines ([`Simulation::run`], [`crate::batch::Batch::run`] per lane) make the same calls.
 pub trait Observer {
-    fn observe(&mut self, view: &StepView<'_>);
+    /// Before the first step (default: nothing).
+    fn on_start(&mut self, _start: &StartView<'_>) {}
+    /// At the start of each step.
+    fn on_step(&mut self, view: &StepView<'_>);
+    /// After the last step, completed or stopped (default: nothing).
+    fn on_finish(&mut self, _outcome: &RunOutcome) {}
 }
 
 impl<A: Observer, B: Observer> Observer for (A, B) {
-    fn observe(&mut self, v: &StepView<'_>) {
-        self.0.observe(v);
-        self.1.observe(v);
+    fn on_start(&mut self, s: &StartView<'_>) {
+        self.0.on_start(s);
+        self.1.on_start(s);
+    }
+    fn on_step(&mut self, v: &StepView<'_>) {
+        self.0.on_step(v);
+        self.1.on_step(v);
+    }
+    fn on_finish(&mut self, o: &RunOutcome) {
+        self.0.on_finish(o);
+        self.1.on_finish(o);
     }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
-    fn observe(&mut self, v: &StepView<'_>) {
-        (**self).observe(v)
+    fn on_start(&mut self, s: &StartView<'_>) {
+        (**self).on_start(s)
+    }
+    fn on_step(&mut self, v: &StepView<'_>) {
+        (**self).on_step(v)
+    }
+    fn on_finish(&mut self, o: &RunOutcome) {
+        (**self).on_finish(o)
     }
 }
 
 /// An observer that keeps nothing.
 pub struct NoObserver;
 impl Observer for NoObserver {
-    fn observe(&mut self, _: &StepView<'_>) {}
+    fn on_step(&mut self, _: &StepView<'_>) {}
 }
 
 /// How a run ended.
@@ -385,8 +417,20 @@ impl Simulation {
         (self.step.t_final_s / self.step.step_s).round() as u64
     }
 
-    /// Runs the closed loop to `t_final_s` or to the first guard that trips.
+    /// Runs the closed loop to `t_final_s` or to the first guard that trips, with the
+    /// observer's three calls (see [`Observer`]).
     pub fn run<O: Observer>(&self, obs: &mut O) -> RunOutcome {
+        obs.on_start(&StartView {
+            sim: self,
+            steps: self.step_count(),
+        });
+        let outcome = self.integrate(obs);
+        obs.on_finish(&outcome);
+        outcome
+    }
+
+    /// [`Simulation::run`] between the observer's start and finish.
+    fn integrate<O: Observer>(&self, obs: &mut O) -> RunOutcome {
         let start = Instant::now();
         let h = self.step.step_s;
         let n = self.step_count();
@@ -511,7 +555,7 @@ impl Simulation {
             } else {
                 rotor_cmd_n
             };
-            obs.observe(&StepView {
+            obs.on_step(&StepView {
                 k,
                 t_s: t,
                 state: &x,

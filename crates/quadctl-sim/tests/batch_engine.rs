@@ -5,6 +5,7 @@ use quadctl_sim::analysis::observers;
 use quadctl_sim::batch::{Batch, LANES, batchable};
 use quadctl_sim::presets;
 use quadctl_sim::record::{FullRateStats, Recorder};
+use quadctl_sim::runner::{Observer, StartView, StepView};
 use quadctl_sim::{RunOutcome, Scenario, Simulation};
 
 const SAMPLED: [&str; 4] = [
@@ -194,4 +195,71 @@ fn a_diverging_lane_stops_where_the_scalar_run_stops() {
     assert_eq!(e.guard_name(), "diverged", "{e}");
     assert!(matches!(e.kind, quadctl_sim::SimErrorKind::Diverged { .. }));
     check(&scs);
+}
+
+/// What an observer is called with, in order.
+#[derive(Debug, PartialEq)]
+enum Call {
+    Start(u64),
+    Step(u64),
+    Finish(u64, Option<quadctl_sim::SimError>),
+}
+
+#[derive(Default)]
+struct Calls(Vec<Call>);
+
+impl Observer for Calls {
+    fn on_start(&mut self, s: &StartView<'_>) {
+        self.0.push(Call::Start(s.steps));
+    }
+    fn on_step(&mut self, v: &StepView<'_>) {
+        self.0.push(Call::Step(v.k));
+    }
+    fn on_finish(&mut self, o: &RunOutcome) {
+        self.0.push(Call::Finish(o.steps, o.error));
+    }
+}
+
+/// Both engines call each lane's observer the same way: start, every step, finish with the
+/// outcome, also for a lane stopped by a guard (which the Recorder needs to close its means).
+#[test]
+fn observers_get_start_steps_and_finish_from_either_engine() {
+    let bad = [
+        "controller.k1=[0.01, 0.01, 0.01]",
+        "controller.k2=0.5",
+        "initial.q=[0.15, 0.2, 0.1, 0.96]",
+        "disturbance.torque_nm[0].amplitude=20.0",
+    ];
+    let scs = [scenario(&["sim.t_final_s=2"]), scenario(&bad)];
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut lanes: Vec<Calls> = (0..sims.len()).map(|_| Calls::default()).collect();
+    let outs = Batch::<LANES>::new(&sims[..1])
+        .unwrap()
+        .run(&mut lanes[..1])
+        .into_iter()
+        .chain(
+            Batch::<LANES>::new(&sims[1..])
+                .unwrap()
+                .run(&mut lanes[1..]),
+        )
+        .collect::<Vec<_>>();
+    for (i, sim) in sims.iter().enumerate() {
+        let mut scalar = Calls::default();
+        let out = sim.run(&mut scalar);
+        same_outcome(&out, &outs[i]);
+        assert_eq!(scalar.0, lanes[i].0, "run {i}: batch vs scalar calls");
+        let calls = &scalar.0;
+        assert_eq!(calls[0], Call::Start(sim.step_count()));
+        assert_eq!(calls[calls.len() - 1], Call::Finish(out.steps, out.error));
+        let steps: Vec<u64> = (0..calls.len() as u64 - 2).collect();
+        let seen: Vec<u64> = calls[1..calls.len() - 1]
+            .iter()
+            .map(|c| match c {
+                Call::Step(k) => *k,
+                c => panic!("{c:?} between start and finish"),
+            })
+            .collect();
+        assert_eq!(seen, steps, "run {i}: one call per step, in order");
+        assert_eq!(out.error.is_some(), i == 1, "run {i}: {:?}", out.error);
+    }
 }

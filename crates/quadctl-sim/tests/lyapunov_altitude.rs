@@ -22,7 +22,7 @@ struct Sample {
 #[derive(Default)]
 struct Collect(Vec<Sample>);
 impl Observer for Collect {
-    fn observe(&mut self, v: &StepView<'_>) {
+    fn on_step(&mut self, v: &StepView<'_>) {
         self.0.push(Sample {
             e_z: v.diag.e_z_m,
             e_fz: v.diag.e_fz,
