@@ -153,9 +153,13 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         let pre = ctl.prepare(input)?;
         let hold = ctl.hold(&x, &pre);
         let e1 = ctl.eval_prepared(&x, &pre, &hold)?;
-        let next = rk4_step(&x, dt_s, Some(e1.derivative), |_, xs| {
-            ctl.eval_prepared(xs, &pre, &hold).map(|e| e.derivative)
-        })?;
+        let next = rk4_step(
+            &x,
+            dt_s,
+            Some(e1.derivative),
+            #[inline(always)]
+            |_, xs| ctl.eval_prepared(xs, &pre, &hold).map(|e| e.derivative),
+        )?;
         self.state = Some(next);
         Ok(Tick {
             command: e1.command,

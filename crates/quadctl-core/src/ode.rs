@@ -89,6 +89,10 @@ impl Stage {
 /// for [`Stage::Start`]. Arithmetic order (the bits of every run depend on it): stage states
 /// `x + (h/2)·k1`, `x + (h/2)·k2`, `x + h·k3`; the result accumulated left to right,
 /// `(((x + (h/6)·k1) + (h/3)·k2) + (h/3)·k3) + (h/6)·k4`.
+///
+/// Hot loops mark the stage closure `#[inline(always)]`: an outlined closure is a call per
+/// stage, and one defined outside the batch engine's AVX2 function is compiled without AVX2
+/// (measured: the lock-step campaign 10–20 % slower).
 #[inline(always)]
 pub fn rk4_step<T: Real, S: OdeState<T>, E>(
     x: &S,

@@ -613,17 +613,23 @@ impl<const L: usize> Batch<L> {
             let Ok(WorldL {
                 plant: mut xn,
                 q_d: mut qdn,
-            }) = rk4_step(&w, h, None, |s, ws| {
-                let ((d_tau, d_f), w_d) = match s {
-                    Stage::Start => (&dist0, &rates0.0),
-                    Stage::Mid => (&d_half, &ex_half.0.0),
-                    Stage::End => (&d1, &ex1.0.0),
-                };
-                Ok::<_, Infallible>(WorldL {
-                    plant: p.derivative(&ws.plant, &held, d_tau, *d_f),
-                    q_d: ws.q_d.kinematics(w_d),
-                })
-            });
+            }) = rk4_step(
+                &w,
+                h,
+                None,
+                #[inline(always)]
+                |s, ws| {
+                    let ((d_tau, d_f), w_d) = match s {
+                        Stage::Start => (&dist0, &rates0.0),
+                        Stage::Mid => (&d_half, &ex_half.0.0),
+                        Stage::End => (&d1, &ex1.0.0),
+                    };
+                    Ok::<_, Infallible>(WorldL {
+                        plant: p.derivative(&ws.plant, &held, d_tau, *d_f),
+                        q_d: ws.q_d.kinematics(w_d),
+                    })
+                },
+            );
             let finite = xn.finite();
             let qd_finite = qdn.to_array().iter().all(|v| v.is_finite());
             let nrm = xn.q.norm();

@@ -155,8 +155,8 @@ pub struct StartView<'a> {
 /// Watches a run (argmin's observer): [`on_start`](Self::on_start) once, then
 /// [`on_step`](Self::on_step) at the start of each step `k = 0, 1, …` (`k = n` is the final
 /// time), then [`on_finish`](Self::on_finish) once with the outcome, also when a guard stopped
-/// the run. Both
-/// engines ([`Simulation::run`], [`crate::batch::Batch::run`] per lane) make the same calls.
+/// the run. Both engines ([`Simulation::run`], [`crate::batch::Batch::run`] per lane) make the
+/// same calls.
 pub trait Observer {
     /// Before the first step (default: nothing).
     fn on_start(&mut self, _start: &StartView<'_>) {}
@@ -578,7 +578,7 @@ impl Simulation {
             let t_next = (k + 1) as f64 * h;
             let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
             let f_cmd = (!self.actuators.is_ideal()).then_some(&rotor_cmd_n);
-            // The exogenous signals and the time of each stage.
+            // The time and exogenous signals of each stage (stage 4 on the grid, (k + 1)·h).
             let at = |s: Stage| match s {
                 Stage::Start => (t, &ex0),
                 Stage::Mid => (t + 0.5 * h, &ex_half),
@@ -587,10 +587,16 @@ impl Simulation {
             let mut xn = match self.mode {
                 Mode::Continuous => {
                     let k1 = self.derivative(&x, &ex0, &command, f_cmd, dctrl);
-                    let res = rk4_step(&x, h, Some(k1), |s, xs| {
-                        let (ts, ex) = at(s);
-                        self.stage(&sensors, &hold, &noise, ts, ex, xs)
-                    });
+                    let res = rk4_step(
+                        &x,
+                        h,
+                        Some(k1),
+                        #[inline(always)]
+                        |s, xs| {
+                            let (ts, ex) = at(s);
+                            self.stage(&sensors, &hold, &noise, ts, ex, xs)
+                        },
+                    );
                     match res {
                         Ok(v) => v,
                         Err(e) => return fail(e.t_s, e.kind, k),
@@ -603,9 +609,13 @@ impl Simulation {
                         q_d: x.q_d,
                         motors_n: x.motors_n,
                     };
-                    let Ok(wn) = rk4_step(&w, h, None, |s, ws| {
-                        Ok::<_, Infallible>(self.world_rate(ws, at(s).1, &command, f_cmd))
-                    });
+                    let Ok(wn) = rk4_step(
+                        &w,
+                        h,
+                        None,
+                        #[inline(always)]
+                        |s, ws| Ok::<_, Infallible>(self.world_rate(ws, at(s).1, &command, f_cmd)),
+                    );
                     // The controller state is updated at its ticks (above).
                     JointState {
                         plant: wn.plant,

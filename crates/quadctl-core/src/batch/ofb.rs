@@ -548,10 +548,17 @@ impl<const L: usize> OfbBatch<L> {
         let e1 = self.eval(x, &pre, &hold, &mut d);
         Self::stage_errors(&e1, &mut err);
         let mut next = *x;
-        let Ok(()) = rk4_step_in_place(x, dt_s, &mut d, &mut next, |_, xs, d| {
-            Self::stage_errors(&self.eval(xs, &pre, &hold, d), &mut err);
-            Ok::<(), Infallible>(())
-        });
+        let Ok(()) = rk4_step_in_place(
+            x,
+            dt_s,
+            &mut d,
+            &mut next,
+            #[inline(always)]
+            |_, xs, d| {
+                Self::stage_errors(&self.eval(xs, &pre, &hold, d), &mut err);
+                Ok::<(), Infallible>(())
+            },
+        );
         let mut advance = [false; L];
         let mut error = [None; L];
         for l in 0..L {
