@@ -158,10 +158,17 @@ struct MeanAcc {
     next_w: f64,
 }
 
-/// Records [`COLUMNS`] every `every` steps, and the record-interval means of the controls.
+/// Records [`COLUMNS`] every `every` steps and at the final time of the horizon (when it is not
+/// a multiple of `every`), and the record-interval means of the controls. An off-grid final row's
+/// mean is the mean over the part of the run after the last grid row's window (its own sample
+/// when nothing else is left).
 pub struct Recorder {
     every: u64,
     last_seen: Option<u64>,
+    /// The step of the horizon (from `on_start`), recorded even off the grid.
+    final_k: Option<u64>,
+    /// The controls of the last step seen, for an off-grid final row.
+    last_controls: [f64; MEANED],
     pub series: TimeSeries,
     means: IntervalMeans,
     acc: MeanAcc,
@@ -181,6 +188,8 @@ impl Recorder {
         Self {
             every: every.max(1),
             last_seen: None,
+            final_k: None,
+            last_controls: [0.0; MEANED],
             series,
             means,
             acc: MeanAcc::default(),
@@ -235,6 +244,10 @@ impl Recorder {
 }
 
 impl Observer for Recorder {
+    fn on_start(&mut self, s: &crate::runner::StartView<'_>) {
+        self.final_k = Some(s.steps);
+    }
+
     #[inline]
     fn on_step(&mut self, v: &StepView<'_>) {
         if self.last_seen == Some(v.k) {
@@ -244,12 +257,24 @@ impl Observer for Recorder {
         self.accumulate(v);
         if v.k.is_multiple_of(self.every) {
             self.record(v);
+        } else if self.final_k == Some(v.k) {
+            self.last_controls = controls(v);
+            self.record(v);
         }
     }
 
-    /// Closes the last record interval over the part of it that the run reached.
+    /// Closes the last record interval over the part of it that the run reached (and the
+    /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
-        if self.means.cols[0].len() < self.series.len() {
+        let rows = self.series.len();
+        if self.means.cols[0].len() < rows {
+            self.close_bucket();
+        }
+        if self.means.cols[0].len() < rows {
+            if self.acc.cur_w == 0.0 {
+                self.acc.cur = self.last_controls;
+                self.acc.cur_w = 1.0;
+            }
             self.close_bucket();
         }
     }

@@ -123,3 +123,35 @@ fn equivalent_control_from_the_record_matches_the_full_rate_signal() {
     assert!(dev[..3].iter().all(|d| *d < 2e-3), "τ_lp: {dev:?}");
     assert!(dev[3..].iter().all(|d| *d < 5e-3), "u_lp, f_lp: {dev:?}");
 }
+
+/// The record keeps the final time of the horizon even when it is off the record grid (the
+/// Recorder's promise), with a finite equivalent control there.
+#[test]
+fn the_final_step_is_recorded_off_the_grid() {
+    for (t_final, rows, last) in [
+        ("1.0105", 1012, 1.0105),
+        ("1.0103", 1012, 1.0103),
+        ("1.01", 1011, 1.01),
+    ] {
+        let sc = common::scenario(
+            "xian2015",
+            &[
+                &format!("sim.t_final_s={t_final}"),
+                "metrics.steady_window_s=[0.5,1.0]",
+            ],
+        );
+        let (ts, _, out) = common::run(&sc);
+        assert!(out.error.is_none());
+        let t = ts.get("t");
+        assert_eq!(t.len(), rows, "{t_final}");
+        assert!(
+            (t[rows - 1] - last).abs() < 1e-12,
+            "{t_final}: {}",
+            t[rows - 1]
+        );
+        assert!((t[rows - 2] - 1.01).abs() < 1e-12 || rows == 1011);
+        for c in ["tau1_lp", "u_lp", "f4_lp"] {
+            assert!(ts.get(c).iter().all(|v| v.is_finite()), "{t_final}: {c}");
+        }
+    }
+}
