@@ -1015,12 +1015,20 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         }
     }
     if let Some(angle) = t.col("param.attitude_angle_deg") {
-        // Success map over the initial attitude error: each run (1 = tracked) and the rate per 10°.
+        // Success map over the initial attitude error: each run that started (1 = tracked) and
+        // the rate per 10° among them. Runs rejected before t = 0 (outside the law's domain) are
+        // not failures of the law and stay out; the title counts them.
+        let started = t.started();
         let pts: Vec<(f64, f64)> = angle
             .iter()
             .zip(&t.outcome)
-            .map(|(a, o)| (*a, if o == "tracked" { 1.0 } else { 0.0 }))
+            .zip(&started)
+            .filter(|(_, s)| **s)
+            .map(|((a, o), _)| (*a, if o == "tracked" { 1.0 } else { 0.0 }))
             .collect();
+        let rejected = started.iter().filter(|s| !**s).count();
+        let title =
+            "runs that started: tracked (1) or not (0) vs initial error; line: rate per 10°";
         let rate: Vec<(f64, f64)> = (0..18)
             .filter_map(|b| {
                 let (lo, hi) = (10.0 * b as f64, 10.0 * (b + 1) as f64);
@@ -1036,7 +1044,7 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
             &fdir,
             &Plot {
                 stem: "success_vs_attitude_angle",
-                title: "tracked (1) or not (0) vs initial attitude error; line: success rate per 10°",
+                title,
                 xlabel: "initial attitude error (deg)",
                 ylabel: "tracked",
                 points: &pts,
@@ -1046,7 +1054,9 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         )?;
         add(
             "success_vs_attitude_angle",
-            "success map over the initial attitude error",
+            &format!(
+                "success map over the initial attitude error ({rejected} runs rejected before t = 0 left out)"
+            ),
             svg,
             &mut md,
         );
