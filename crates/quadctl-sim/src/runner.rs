@@ -429,7 +429,10 @@ impl Simulation {
         outcome
     }
 
-    /// [`Simulation::run`] between the observer's start and finish.
+    /// [`Simulation::run`] between the observer's start and finish: per step, the law at the
+    /// start of the step ([`Simulation::law_step`]), the runner guards the law declared, the
+    /// observer, RK4 over the step ([`Simulation::advance`]) and the state checks
+    /// ([`Simulation::settle`]).
     fn integrate<O: Observer>(&self, obs: &mut O) -> RunOutcome {
         let start = Instant::now();
         let h = self.step.step_s;
@@ -440,11 +443,6 @@ impl Simulation {
         let ctl = &self.controller;
         let mut sensors =
             Sensors::new(&self.sensors, self.seed).with_oversampling(self.sensor_oversampling());
-        // Oversampling sensors take a sample every `steps_per_sample` plant steps between ticks.
-        let steps_per_sample = match self.mode {
-            Mode::Sampled { steps_per_tick } => steps_per_tick / u64::from(sensors.oversampling()),
-            Mode::Continuous => 0,
-        };
         let q_d0 = self.attitude_ref.q_d0();
         let plant0 = PlantState {
             q: self.initial.q.normalized().unwrap_or(self.initial.q),
@@ -457,21 +455,30 @@ impl Simulation {
             ctrl: AnyState::Stateless,
             motors_n: [0.0; 4],
         };
-
-        // Sampled mode keeps the controller, its last input and its held output here.
-        let mut sampled = Sampled::new(*ctl);
-        let mut held: Option<(Truth, AnyTick)> = None;
         // The noise of step 0, drawn here so that the initial state sees the same measurement.
-        let mut noise0 = Some(sensors.draw());
+        let noise0 = sensors.draw();
         let input0 = Self::input(
             &ex0,
-            Self::measure(&sensors, &plant0, noise0.as_ref().expect("set")),
+            Self::measure(&sensors, &plant0, &noise0),
             &plant0,
             &q_d0,
         );
         x.ctrl = match ctl.initial_state(&input0) {
             Ok(c) => c,
             Err(e) => return fail(0.0, e.into(), 0),
+        };
+        let mut lp = LoopState {
+            // Oversampling sensors take a sample every `steps_per_sample` plant steps.
+            steps_per_sample: match self.mode {
+                Mode::Sampled { steps_per_tick } => {
+                    steps_per_tick / u64::from(sensors.oversampling())
+                }
+                Mode::Continuous => 0,
+            },
+            sensors,
+            noise0: Some(noise0),
+            sampled: Sampled::new(*ctl),
+            held: None,
         };
         let mut first = true;
         // Runner-level guards are the law's own declaration (a smooth law is not stopped by
@@ -480,73 +487,27 @@ impl Simulation {
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
-            // ---- the law at the start of the step ----
-            let noise;
-            let (input, command, diag, hold, dctrl) = match self.mode {
-                Mode::Continuous => {
-                    noise = noise0.take().unwrap_or_else(|| sensors.draw());
-                    let input = Self::input(
-                        &ex0,
-                        Self::measure(&sensors, &x.plant, &noise),
-                        &x.plant,
-                        &x.q_d,
-                    );
-                    let eval = ctl.prepare(&input).and_then(|pre| {
-                        let hold = ctl.hold(&x.ctrl, &pre);
-                        ctl.eval_prepared(&x.ctrl, &pre, &hold).map(|e| (e, hold))
-                    });
-                    match eval {
-                        Ok((e, hold)) => (input, e.command, e.diag, hold, e.derivative),
-                        Err(e) => return fail(t, e.into(), k),
-                    }
-                }
-                Mode::Sampled { steps_per_tick } => {
-                    noise = NoiseDraw::default();
-                    if k % steps_per_tick == 0 {
-                        let meas = sensors.at_tick(t, &x.plant.q, x.plant.z_m);
-                        let input = Self::input(&ex0, meas, &x.plant, &x.q_d);
-                        let tick = match sampled.step(&input, steps_per_tick as f64 * h) {
-                            Ok(v) => v,
-                            Err(e) => return fail(t, e.into(), k),
-                        };
-                        held = Some((input, tick));
-                        // The controller's state lives in `sampled`; show the latest tick's.
-                        if let Some(c) = sampled.state() {
-                            x.ctrl = *c;
-                        }
-                    } else if sensors.oversampling() > 1 && k % steps_per_sample == 0 {
-                        sensors.oversample(&x.plant.q, x.plant.z_m);
-                    }
-                    let (input, tick) = held.expect("ticked at k = 0");
-                    (
-                        input,
-                        tick.command,
-                        tick.diag,
-                        tick.hold,
-                        x.ctrl.zero_like(),
-                    )
-                }
+            let law = match self.law_step(k, t, &ex0, &mut x, &mut lp) {
+                Ok(v) => v,
+                Err(kind) => return fail(t, kind, k),
             };
-            let (rotor_cmd_n, saturated) = self.actuators.command(&command);
+            let (rotor_cmd_n, saturated) = self.actuators.command(&law.command);
             if first {
                 // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
                 x.motors_n = rotor_cmd_n;
                 first = false;
             }
             if let Some(at) = e0_flip {
-                let e0 = diag.e_q.w;
+                let e0 = law.diag.e_q.w;
                 if let Some(prev) = e0_prev
                     && prev * e0 < 0.0
                 {
-                    return fail(
-                        t,
-                        SimErrorKind::E0SignFlip {
-                            before: prev,
-                            after: e0,
-                            at,
-                        },
-                        k,
-                    );
+                    let kind = SimErrorKind::E0SignFlip {
+                        before: prev,
+                        after: e0,
+                        at,
+                    };
+                    return fail(t, kind, k);
                 }
                 e0_prev = Some(e0);
             }
@@ -559,10 +520,10 @@ impl Simulation {
                 k,
                 t_s: t,
                 state: &x,
-                input: &input,
-                hold: &hold,
-                command: &command,
-                diag: &diag,
+                input: &law.input,
+                hold: &law.hold,
+                command: &law.command,
+                diag: &law.diag,
                 rotor_n,
                 rotor_cmd_n,
                 saturated,
@@ -573,83 +534,194 @@ impl Simulation {
             if k == n {
                 break;
             }
-
-            // ---- RK4 over [t, t + h] ----
             let t_next = (k + 1) as f64 * h;
-            let (ex_half, ex1) = (self.exogenous(t + 0.5 * h), self.exogenous(t_next));
-            let f_cmd = (!self.actuators.is_ideal()).then_some(&rotor_cmd_n);
-            // The time and exogenous signals of each stage (stage 4 on the grid, (k + 1)·h).
-            let at = |s: Stage| match s {
-                Stage::Start => (t, &ex0),
-                Stage::Mid => (t + 0.5 * h, &ex_half),
-                Stage::End => (t_next, &ex1),
+            let ex1 = self.exogenous(t_next);
+            let mut xn = match self.advance(
+                &x,
+                &law,
+                &rotor_cmd_n,
+                (t, t_next),
+                (&ex0, &ex1),
+                &lp.sensors,
+            ) {
+                Ok(v) => v,
+                Err(e) => return fail(e.t_s, e.kind, k),
             };
-            let mut xn = match self.mode {
-                Mode::Continuous => {
-                    let k1 = self.derivative(&x, &ex0, &command, f_cmd, dctrl);
-                    let res = rk4_step(
-                        &x,
-                        h,
-                        Some(k1),
-                        #[inline(always)]
-                        |s, xs| {
-                            let (ts, ex) = at(s);
-                            self.stage(&sensors, &hold, &noise, ts, ex, xs)
-                        },
-                    );
-                    match res {
-                        Ok(v) => v,
-                        Err(e) => return fail(e.t_s, e.kind, k),
-                    }
-                }
-                Mode::Sampled { .. } => {
-                    // The command is held; only the plant, q_d and the motors move.
-                    let w = World {
-                        plant: x.plant,
-                        q_d: x.q_d,
-                        motors_n: x.motors_n,
-                    };
-                    let Ok(wn) = rk4_step(
-                        &w,
-                        h,
-                        None,
-                        #[inline(always)]
-                        |s, ws| Ok::<_, Infallible>(self.world_rate(ws, at(s).1, &command, f_cmd)),
-                    );
-                    // The controller state is updated at its ticks (above).
-                    JointState {
-                        plant: wn.plant,
-                        q_d: wn.q_d,
-                        motors_n: wn.motors_n,
-                        ctrl: x.ctrl,
-                    }
-                }
-            };
-            if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
-                return fail(t_next, SimErrorKind::NonFiniteState, k + 1);
-            }
-            if let Some(kind) = divergence(&xn.plant) {
+            if let Err(kind) = self.settle(&mut xn) {
                 return fail(t_next, kind, k + 1);
-            }
-            for (which, q) in [(Which::Q, &mut xn.plant.q), (Which::Qd, &mut xn.q_d)] {
-                let nrm = q.norm();
-                let drift = (nrm - 1.0).abs();
-                if drift > self.step.norm_drift_tol {
-                    return fail(
-                        t_next,
-                        SimErrorKind::NormDrift {
-                            which,
-                            drift,
-                            tol: self.step.norm_drift_tol,
-                        },
-                        k + 1,
-                    );
-                }
-                *q = q.scale(1.0 / nrm);
             }
             x = xn;
             ex0 = ex1;
         }
         RunOutcome::completed(n, h, start.elapsed().as_secs_f64())
     }
+
+    /// The law at the start of step `k`: in continuous mode evaluated on this step's
+    /// measurement; in sampled mode a tick every `steps_per_tick` steps (its state shown in
+    /// `x.ctrl`), the held command in between, and the oversampling sensors' samples.
+    #[inline(always)]
+    fn law_step(
+        &self,
+        k: u64,
+        t: f64,
+        ex0: &Exogenous,
+        x: &mut JointState,
+        lp: &mut LoopState,
+    ) -> Result<LawStep, SimErrorKind> {
+        let ctl = &self.controller;
+        match self.mode {
+            Mode::Continuous => {
+                let noise = lp.noise0.take().unwrap_or_else(|| lp.sensors.draw());
+                let input = Self::input(
+                    ex0,
+                    Self::measure(&lp.sensors, &x.plant, &noise),
+                    &x.plant,
+                    &x.q_d,
+                );
+                let pre = ctl.prepare(&input)?;
+                let hold = ctl.hold(&x.ctrl, &pre);
+                let e = ctl.eval_prepared(&x.ctrl, &pre, &hold)?;
+                Ok(LawStep {
+                    input,
+                    command: e.command,
+                    diag: e.diag,
+                    hold,
+                    dctrl: e.derivative,
+                    noise,
+                })
+            }
+            Mode::Sampled { steps_per_tick } => {
+                let h = self.step.step_s;
+                if k.is_multiple_of(steps_per_tick) {
+                    let meas = lp.sensors.at_tick(t, &x.plant.q, x.plant.z_m);
+                    let input = Self::input(ex0, meas, &x.plant, &x.q_d);
+                    let tick = lp.sampled.step(&input, steps_per_tick as f64 * h)?;
+                    lp.held = Some((input, tick));
+                    // The controller's state lives in `sampled`; show the latest tick's.
+                    if let Some(c) = lp.sampled.state() {
+                        x.ctrl = *c;
+                    }
+                } else if lp.sensors.oversampling() > 1 && k.is_multiple_of(lp.steps_per_sample) {
+                    lp.sensors.oversample(&x.plant.q, x.plant.z_m);
+                }
+                let (input, tick) = lp.held.expect("ticked at k = 0");
+                Ok(LawStep {
+                    input,
+                    command: tick.command,
+                    diag: tick.diag,
+                    hold: tick.hold,
+                    dctrl: x.ctrl.zero_like(),
+                    noise: NoiseDraw::default(),
+                })
+            }
+        }
+    }
+
+    /// RK4 over `[t, t + h]`: the joint state with the law at every stage (continuous mode), or
+    /// the plant, q_d and motors with the command held (sampled mode; the controller's state
+    /// moves at its ticks).
+    #[inline(always)]
+    fn advance(
+        &self,
+        x: &JointState,
+        law: &LawStep,
+        rotor_cmd_n: &[f64; 4],
+        (t, t_next): (f64, f64),
+        (ex0, ex1): (&Exogenous, &Exogenous),
+        sensors: &Sensors,
+    ) -> Result<JointState, SimError> {
+        let h = self.step.step_s;
+        let ex_half = self.exogenous(t + 0.5 * h);
+        let f_cmd = (!self.actuators.is_ideal()).then_some(rotor_cmd_n);
+        // The time and exogenous signals of each stage (stage 4 on the grid, (k + 1)·h).
+        let at = |s: Stage| match s {
+            Stage::Start => (t, ex0),
+            Stage::Mid => (t + 0.5 * h, &ex_half),
+            Stage::End => (t_next, ex1),
+        };
+        let command = &law.command;
+        match self.mode {
+            Mode::Continuous => {
+                let k1 = self.derivative(x, ex0, command, f_cmd, law.dctrl);
+                rk4_step(
+                    x,
+                    h,
+                    Some(k1),
+                    #[inline(always)]
+                    |s, xs| {
+                        let (ts, ex) = at(s);
+                        self.stage(sensors, &law.hold, &law.noise, ts, ex, xs)
+                    },
+                )
+            }
+            Mode::Sampled { .. } => {
+                let w = World {
+                    plant: x.plant,
+                    q_d: x.q_d,
+                    motors_n: x.motors_n,
+                };
+                let Ok(wn) = rk4_step(
+                    &w,
+                    h,
+                    None,
+                    #[inline(always)]
+                    |s, ws| Ok::<_, Infallible>(self.world_rate(ws, at(s).1, command, f_cmd)),
+                );
+                Ok(JointState {
+                    plant: wn.plant,
+                    q_d: wn.q_d,
+                    motors_n: wn.motors_n,
+                    ctrl: x.ctrl,
+                })
+            }
+        }
+    }
+
+    /// After a step: a non-finite or diverged state stops the run, and q, q_d are renormalised
+    /// unless one step moved their norm by more than the tolerance.
+    #[inline(always)]
+    fn settle(&self, xn: &mut JointState) -> Result<(), SimErrorKind> {
+        if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
+            return Err(SimErrorKind::NonFiniteState);
+        }
+        if let Some(kind) = divergence(&xn.plant) {
+            return Err(kind);
+        }
+        for (which, q) in [(Which::Q, &mut xn.plant.q), (Which::Qd, &mut xn.q_d)] {
+            let nrm = q.norm();
+            let drift = (nrm - 1.0).abs();
+            if drift > self.step.norm_drift_tol {
+                return Err(SimErrorKind::NormDrift {
+                    which,
+                    drift,
+                    tol: self.step.norm_drift_tol,
+                });
+            }
+            *q = q.scale(1.0 / nrm);
+        }
+        Ok(())
+    }
+}
+
+/// What the law gave at the start of a step.
+struct LawStep {
+    input: Truth,
+    command: Command<f64>,
+    diag: CommonDiag,
+    hold: AnyHold,
+    /// The controller state's derivative (continuous mode; zero in sampled mode).
+    dctrl: AnyState,
+    /// The step's sensor noise draw, held over its stages (continuous mode).
+    noise: NoiseDraw,
+}
+
+/// The loop's own state besides the joint state.
+struct LoopState {
+    sensors: Sensors,
+    steps_per_sample: u64,
+    /// The noise of step 0, drawn before the initial state.
+    noise0: Option<NoiseDraw>,
+    /// Sampled mode: the controller, its last input and its held output.
+    sampled: Sampled<f64, AnyLaw>,
+    held: Option<(Truth, AnyTick)>,
 }
