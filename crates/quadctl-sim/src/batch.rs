@@ -117,6 +117,20 @@ impl<const L: usize> PlantL<L> {
         }
     }
 
+    /// Whether lane `l` (finite) is inside the bounds of [`divergence`], read from the lane
+    /// arrays: the per-step check builds no `PlantState` unless a bound is crossed.
+    #[inline(always)]
+    fn inside_bounds(&self, l: usize) -> bool {
+        use crate::runner::{DIVERGENCE_OMEGA_RAD_S, DIVERGENCE_POSITION_M, DIVERGENCE_SPEED_M_S};
+        let a = |x: &Lanes<L>| x.0[l].abs();
+        let pos = a(&self.z).max(a(&self.xy[0])).max(a(&self.xy[1]));
+        let vel = a(&self.zdot)
+            .max(a(&self.xy_dot[0]))
+            .max(a(&self.xy_dot[1]));
+        let w = a(&self.omega.x).max(a(&self.omega.y)).max(a(&self.omega.z));
+        pos <= DIVERGENCE_POSITION_M && vel <= DIVERGENCE_SPEED_M_S && w <= DIVERGENCE_OMEGA_RAD_S
+    }
+
     /// [`PlantState::is_finite`] per lane: a sum of the components is finite only if every
     /// component is, so the test itself runs only when a lane's sum is not.
     #[inline(always)]
@@ -651,7 +665,9 @@ impl<const L: usize> Batch<L> {
                     );
                     continue;
                 }
-                if let Some(kind) = divergence(&xn.lane(l)) {
+                if !xn.inside_bounds(l)
+                    && let Some(kind) = divergence(&xn.lane(l))
+                {
                     fail(&mut out, &mut dead, l, t_next, kind, k + 1);
                     continue;
                 }

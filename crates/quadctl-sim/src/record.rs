@@ -164,7 +164,6 @@ struct MeanAcc {
 /// when nothing else is left).
 pub struct Recorder {
     every: u64,
-    last_seen: Option<u64>,
     /// The step of the horizon (from `on_start`), recorded even off the grid.
     final_k: Option<u64>,
     /// The controls of the last step seen, for an off-grid final row.
@@ -187,7 +186,6 @@ impl Recorder {
         }
         Self {
             every: every.max(1),
-            last_seen: None,
             final_k: None,
             last_controls: [0.0; MEANED],
             series,
@@ -250,10 +248,6 @@ impl Observer for Recorder {
 
     #[inline]
     fn on_step(&mut self, v: &StepView<'_>) {
-        if self.last_seen == Some(v.k) {
-            return;
-        }
-        self.last_seen = Some(v.k);
         self.accumulate(v);
         if v.k.is_multiple_of(self.every) {
             self.record(v);
