@@ -435,7 +435,7 @@ fn nn(x: &Ctx<'_>) -> Judged {
     let bound = nn_bound(x.c);
     let within = nmax.is_finite() && nmax <= bound;
     // NaN (a window that is not inside the run) fails the comparison: no verdict on growth.
-    let no_growth = nwin <= nbefore || (nwin == 0.0 && nbefore == 0.0);
+    let no_growth = nwin <= nbefore;
     let why = if !within {
         Some(format!(
             "|n̂| = {nmax:.3} exceeds Σ T_i/ε1 = {bound:.1}, the bound the update law (38) implies: the NN diverged"

@@ -88,11 +88,17 @@ impl LpSupport {
         }
     }
 
+    /// Whether a low-passed sample at `t` is outside the end effects.
+    #[inline]
+    pub fn lp_ok(&self, t: f64) -> bool {
+        let [a, b] = self.lp_valid_s;
+        t >= a && t <= b
+    }
+
     /// The values of sample `i` that may enter an extremum: the low-passed one inside the
     /// valid interval, the raw one before the first switch (both, or neither).
     pub fn values(self, t: f64, raw: f64, lp: f64) -> impl Iterator<Item = f64> {
-        let [a, b] = self.lp_valid_s;
-        let lp_ok = t >= a && t <= b;
+        let lp_ok = self.lp_ok(t);
         let raw_ok = t < self.raw_before_s;
         lp_ok.then_some(lp).into_iter().chain(raw_ok.then_some(raw))
     }
@@ -262,8 +268,7 @@ pub fn metrics(
     let rotors_lp = |idx: &mut dyn Iterator<Item = usize>| {
         range(idx.flat_map(|i| (0..4).flat_map(move |c| lp_vals(f[c], f_lp[c], i))))
     };
-    let lp_ok = |i: usize| t[i] >= sup.lp_valid_s[0] && t[i] <= sup.lp_valid_s[1];
-    let win_lp: Vec<usize> = win.iter().copied().filter(|&i| lp_ok(i)).collect();
+    let win_lp: Vec<usize> = win.iter().copied().filter(|&i| sup.lp_ok(t[i])).collect();
     let rms_lp = |f: &dyn Fn(usize) -> f64| {
         if win_lp.is_empty() {
             f64::NAN

@@ -115,7 +115,7 @@ pub struct Sensors {
     /// Samples per controller tick (oversampling); 1 = one sample per tick.
     per_tick: u32,
     /// Sum of the oversampled measurements since the last tick: quaternion components (each
-    /// sample in the hemisphere of the first), altitude, count.
+    /// sample flipped into the hemisphere of the running sum), altitude, count.
     acc_q: [f64; 4],
     acc_z: f64,
     acc_n: u32,
