@@ -132,13 +132,13 @@ impl<'a> Ctx<'a> {
         let built = sc.build().ok();
         let ez0 = built.as_ref().map_or(f64::NAN, |b| {
             use quadctl_sim::reference::AltitudeReference;
-            b.altitude_ref.at(0.0).z_m - sc.initial.z_m
+            b.altitude_ref().at(0.0).z_m - sc.initial.z_m
         });
         let (wd_norm, wd_axis) = built.as_ref().map_or((f64::NAN, f64::NAN), |b| {
             use quadctl_sim::reference::AttitudeReference;
             let n = (sc.sim.t_final_s / 1e-3).round() as usize;
             (0..=n).fold((0.0f64, 0.0f64), |(a, x), i| {
-                let w = b.attitude_ref.omega_d(i as f64 * 1e-3);
+                let w = b.attitude_ref().omega_d(i as f64 * 1e-3);
                 (a.max(w.norm()), x.max(w.amax()))
             })
         });

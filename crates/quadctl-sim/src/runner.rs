@@ -234,22 +234,84 @@ impl RunOutcome {
     }
 }
 
-/// A closed-loop simulation of the paper's scenario structure.
+/// A closed-loop simulation of the paper's scenario structure. Built (and validated) only by
+/// `Scenario::build`; read through its accessors.
 #[derive(Clone, Copy, Debug)]
 pub struct Simulation {
-    pub plant: Plant,
-    pub controller: AnyLaw,
-    pub mixer: QuadMixer<f64>,
-    pub actuators: Actuators,
-    pub attitude_ref: AttitudeRef,
-    pub altitude_ref: AltitudeRef,
-    pub disturbances: Disturbances,
-    pub initial: PlantState,
-    pub step: StepParams,
-    pub mode: Mode,
-    pub sensors: SensorConfig,
+    pub(crate) plant: Plant,
+    pub(crate) controller: AnyLaw,
+    pub(crate) mixer: QuadMixer<f64>,
+    pub(crate) actuators: Actuators,
+    pub(crate) attitude_ref: AttitudeRef,
+    pub(crate) altitude_ref: AltitudeRef,
+    pub(crate) disturbances: Disturbances,
+    pub(crate) initial: PlantState,
+    pub(crate) step: StepParams,
+    pub(crate) mode: Mode,
+    pub(crate) sensors: SensorConfig,
+    pub(crate) seed: u64,
+}
+
+impl Simulation {
+    /// The plant (1)/(87).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The control law.
+    pub fn controller(&self) -> &AnyLaw {
+        &self.controller
+    }
+
+    /// The mixer (94).
+    pub fn mixer(&self) -> &QuadMixer<f64> {
+        &self.mixer
+    }
+
+    /// Rotor limits, saturation policy and motor lag.
+    pub fn actuators(&self) -> &Actuators {
+        &self.actuators
+    }
+
+    /// The attitude reference (89), (91); q_d by (7).
+    pub fn attitude_ref(&self) -> &AttitudeRef {
+        &self.attitude_ref
+    }
+
+    /// The altitude reference (90).
+    pub fn altitude_ref(&self) -> &AltitudeRef {
+        &self.altitude_ref
+    }
+
+    /// The disturbances (92).
+    pub fn disturbances(&self) -> &Disturbances {
+        &self.disturbances
+    }
+
+    /// The initial state.
+    pub fn initial(&self) -> &PlantState {
+        &self.initial
+    }
+
+    /// Step size, horizon and the runner's own guards.
+    pub fn step(&self) -> &StepParams {
+        &self.step
+    }
+
+    /// How the controller runs.
+    pub fn mode(&self) -> &Mode {
+        &self.mode
+    }
+
+    /// The sensor model.
+    pub fn sensors(&self) -> &SensorConfig {
+        &self.sensors
+    }
+
     /// Seed of the sensor noise stream.
-    pub seed: u64,
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
 }
 
 /// Everything that depends on time alone. RK4 evaluates it at three distinct times per step
