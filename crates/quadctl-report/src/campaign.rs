@@ -162,8 +162,7 @@ const NOT_METRIC_COLUMNS: &[&str] = &["failure", "steps", "integrate_seconds", "
 /// The metric columns of a `Metrics` (arrays as `name[i]`, typed by [`kind_of`]), in name order;
 /// a non-finite number is NaN, as `summary.json` writes it as null.
 fn metric_cells(m: &Metrics) -> Vec<(String, Cell)> {
-    use quadctl_sim::metric_fields::MetricValue as V;
-    let finite = |x: f64| if x.is_finite() { x } else { f64::NAN };
+    use quadctl_sim::metric_fields::{MetricValue as V, as_summary as finite};
     let mut fields = m.fields();
     fields.sort_by_key(|(k, _)| *k);
     let mut out = Vec::new();

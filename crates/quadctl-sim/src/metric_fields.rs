@@ -32,6 +32,12 @@ impl MetricValue<'_> {
     }
 }
 
+/// A number as `summary.json` has it: a non-finite value is written as null, read back as NaN.
+#[inline]
+pub fn as_summary(x: f64) -> f64 {
+    if x.is_finite() { x } else { f64::NAN }
+}
+
 /// How many metrics [`Metrics::fields`] lists.
 pub const METRIC_COUNT: usize = 47;
 
@@ -189,7 +195,8 @@ impl Metrics {
     }
 
     /// A metric as a number: `name` a metric, or `name[i]` one element of an array metric; a bare
-    /// array gives its largest element, a settling time that never happened NaN.
+    /// array gives its largest element, a settling time that never happened NaN, and a
+    /// non-finite value NaN ([`as_summary`]).
     pub fn value(&self, name: &str) -> Result<f64, String> {
         let (key, idx) = match name.split_once('[') {
             Some((k, rest)) => (
@@ -210,10 +217,12 @@ impl Metrics {
             (MetricValue::Array(a), Some(i)) => a
                 .get(i)
                 .copied()
+                .map(as_summary)
                 .ok_or_else(|| format!("`{name}`: index out of range (length {})", a.len())),
             (_, Some(_)) => Err(format!("metric `{key}` is not an array")),
             (v, None) => v
                 .scalar()
+                .map(as_summary)
                 .ok_or_else(|| format!("metric `{name}` is not numeric")),
         }
     }
