@@ -24,6 +24,17 @@ pub struct Command<T> {
     pub torque_nm: Vector3<T>,
 }
 
+impl<T: nalgebra::Scalar + Copy> Command<T> {
+    /// `f` of thrust and torque (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Command<U> {
+        Command {
+            thrust_n: f(self.thrust_n),
+            torque_nm: self.torque_nm.map(&f),
+        }
+    }
+}
+
 impl<T: Real> Command<T> {
     pub fn zero() -> Self {
         Self {

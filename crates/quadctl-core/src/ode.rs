@@ -4,11 +4,11 @@
 //! as `ode_solvers`' `System` does: the stepper owns the stage loop, the caller the model.
 
 use crate::quat::Quat;
-use crate::scalar::{Real, c};
+use crate::scalar::{Lane, c};
 use nalgebra::SMatrix;
 
 /// A state that can be advanced as `x + k·dx` (the derivative has the same type).
-pub trait OdeState<T: Real>: Copy {
+pub trait OdeState<T: Lane>: Copy {
     /// Returns `self + k · d`.
     fn add_scaled(&self, k: T, d: &Self) -> Self;
 
@@ -30,28 +30,28 @@ pub trait OdeState<T: Real>: Copy {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stateless;
 
-impl<T: Real> OdeState<T> for Stateless {
+impl<T: Lane> OdeState<T> for Stateless {
     #[inline]
     fn add_scaled(&self, _: T, _: &Self) -> Self {
         Stateless
     }
 }
 
-impl<T: Real> OdeState<T> for T {
+impl<T: Lane> OdeState<T> for T {
     #[inline]
     fn add_scaled(&self, k: T, d: &Self) -> Self {
         *self + k * *d
     }
 }
 
-impl<T: Real, const R: usize, const C: usize> OdeState<T> for SMatrix<T, R, C> {
+impl<T: Lane, const R: usize, const C: usize> OdeState<T> for SMatrix<T, R, C> {
     #[inline]
     fn add_scaled(&self, k: T, d: &Self) -> Self {
         self + d * k
     }
 }
 
-impl<T: Real> OdeState<T> for Quat<T> {
+impl<T: Lane> OdeState<T> for Quat<T> {
     #[inline]
     fn add_scaled(&self, k: T, d: &Self) -> Self {
         Quat::add_scaled(self, k, d)
@@ -72,7 +72,7 @@ pub enum Stage {
 impl Stage {
     /// The stage's time `t`, `t + h/2` or `t + h`.
     #[inline(always)]
-    pub fn time<T: Real>(self, t: T, h: T) -> T {
+    pub fn time<T: Lane>(self, t: T, h: T) -> T {
         match self {
             Stage::Start => t,
             Stage::Mid => t + c::<T>(0.5) * h,
@@ -94,7 +94,7 @@ impl Stage {
 /// stage, and one defined outside the batch engine's AVX2 function is compiled without AVX2
 /// (measured: the lock-step campaign 10–20 % slower).
 #[inline(always)]
-pub fn rk4_step<T: Real, S: OdeState<T>, E>(
+pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
     x: &S,
     h: T,
     k1: Option<S>,
@@ -119,7 +119,7 @@ pub fn rk4_step<T: Real, S: OdeState<T>, E>(
 /// derivative; the step's result is written to `next`. The same operations in the same order as
 /// [`rk4_step`] (with the default [`OdeState`] methods it computes the same values; tested).
 #[inline(always)]
-pub fn rk4_step_in_place<T: Real, S: OdeState<T>, E>(
+pub fn rk4_step_in_place<T: Lane, S: OdeState<T>, E>(
     x: &S,
     h: T,
     d: &mut S,

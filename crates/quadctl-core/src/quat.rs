@@ -9,11 +9,11 @@ use core::ops::Mul;
 
 use nalgebra::{Matrix3, Matrix4x3, Vector3};
 
-use crate::scalar::{Real, c};
+use crate::scalar::{Lane, Real, c};
 
 /// `S(ξ)` of (2): the skew-symmetric matrix with `S(a) b = a × b`.
 #[inline]
-pub fn skew<T: Real>(v: &Vector3<T>) -> Matrix3<T> {
+pub fn skew<T: Lane>(v: &Vector3<T>) -> Matrix3<T> {
     let z = T::zero();
     Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
 }
@@ -28,6 +28,17 @@ pub struct Quat<T> {
     pub v: Vector3<T>,
 }
 
+impl<T: nalgebra::Scalar + Copy> Quat<T> {
+    /// `f` of each component (e.g. one lane of a lane quaternion, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Quat<U> {
+        Quat {
+            w: f(self.w),
+            v: self.v.map(&f),
+        }
+    }
+}
+
 /// Roll φ, pitch θ, yaw ψ in rad (ZYX), as in (68).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Euler<T> {
@@ -36,7 +47,7 @@ pub struct Euler<T> {
     pub yaw_rad: T,
 }
 
-impl<T: Real> Quat<T> {
+impl<T: Lane> Quat<T> {
     /// `[q0, q1, q2, q3]`.
     #[inline]
     pub fn new(q0: T, q1: T, q2: T, q3: T) -> Self {
@@ -65,16 +76,6 @@ impl<T: Real> Quat<T> {
         [self.w, self.v.x, self.v.y, self.v.z]
     }
 
-    /// The rotation by `angle_rad` about the unit vector `axis`: `[cos(φ/2), k sin(φ/2)]`.
-    #[inline]
-    pub fn from_axis_angle(axis: &Vector3<T>, angle_rad: T) -> Self {
-        let half = angle_rad * c::<T>(0.5);
-        Self {
-            w: half.cos(),
-            v: axis * half.sin(),
-        }
-    }
-
     #[inline]
     pub fn dot(&self, o: &Self) -> T {
         self.w * o.w + self.v.dot(&o.v)
@@ -87,18 +88,7 @@ impl<T: Real> Quat<T> {
 
     #[inline]
     pub fn norm(&self) -> T {
-        self.norm_squared().sqrt()
-    }
-
-    /// `q/‖q‖`, or `None` when the norm is zero or not finite.
-    #[inline]
-    pub fn normalized(&self) -> Option<Self> {
-        let n = self.norm();
-        if n > T::zero() && n.is_finite() {
-            Some(self.scale(T::one() / n))
-        } else {
-            None
-        }
+        self.norm_squared().simd_sqrt()
     }
 
     /// The conjugate `q* = [q0, −qv]` (the inverse of a unit quaternion).
@@ -162,6 +152,29 @@ impl<T: Real> Quat<T> {
     pub fn tilt_factor(&self) -> T {
         T::one() - c::<T>(2.0) * (self.v.x * self.v.x + self.v.y * self.v.y)
     }
+}
+
+impl<T: Real> Quat<T> {
+    /// The rotation by `angle_rad` about the unit vector `axis`: `[cos(φ/2), k sin(φ/2)]`.
+    #[inline]
+    pub fn from_axis_angle(axis: &Vector3<T>, angle_rad: T) -> Self {
+        let half = angle_rad * c::<T>(0.5);
+        Self {
+            w: half.cos(),
+            v: axis * half.sin(),
+        }
+    }
+
+    /// `q/‖q‖`, or `None` when the norm is zero or not finite.
+    #[inline]
+    pub fn normalized(&self) -> Option<Self> {
+        let n = self.norm();
+        if n > T::zero() && n.is_finite() {
+            Some(self.scale(T::one() / n))
+        } else {
+            None
+        }
+    }
 
     /// Euler angles of (68), with `atan2` (errata) and the pitch argument clamped to [−1, 1].
     pub fn euler(&self) -> Euler<T> {
@@ -184,7 +197,7 @@ impl<T: Real> Quat<T> {
 }
 
 /// Hamilton product `a ⊗ b = [a0 b0 − a·b, a0 b + b0 a + a × b]`.
-impl<T: Real> Mul for Quat<T> {
+impl<T: Lane> Mul for Quat<T> {
     type Output = Self;
     #[inline]
     fn mul(self, b: Self) -> Self {
@@ -198,14 +211,14 @@ impl<T: Real> Mul for Quat<T> {
 /// `B_v = q0 I + S(qv)`, the lower block of `B(q)` (5); for the error quaternion this is
 /// `B_ev` of (15), with `det(B_ev) = e0` (24).
 #[inline]
-pub fn b_v<T: Real>(q: &Quat<T>) -> Matrix3<T> {
+pub fn b_v<T: Lane>(q: &Quat<T>) -> Matrix3<T> {
     Matrix3::identity() * q.w + skew(&q.v)
 }
 
 /// The attitude error (8): `e0 = q0 q0d + qvᵀ qvd`, `ev = q0d qv − q0 qvd + S(qv) qvd`,
 /// i.e. `e_q = q_d* ⊗ q`.
 #[inline]
-pub fn attitude_error<T: Real>(q: &Quat<T>, q_d: &Quat<T>) -> Quat<T> {
+pub fn attitude_error<T: Lane>(q: &Quat<T>, q_d: &Quat<T>) -> Quat<T> {
     Quat {
         w: q.w * q_d.w + q.v.dot(&q_d.v),
         v: q.v * q_d.w - q_d.v * q.w + q.v.cross(&q_d.v),
@@ -214,13 +227,13 @@ pub fn attitude_error<T: Real>(q: &Quat<T>, q_d: &Quat<T>) -> Quat<T> {
 
 /// `R̃ = R Rdᵀ` of (10), from the error quaternion: `(e0² − evᵀev) I + 2 ev evᵀ − 2 e0 S(ev)`.
 #[inline]
-pub fn rotation_error<T: Real>(e_q: &Quat<T>) -> Matrix3<T> {
+pub fn rotation_error<T: Lane>(e_q: &Quat<T>) -> Matrix3<T> {
     e_q.rotation_matrix()
 }
 
 /// `ω̃ = ω − R̃ ω_d` of (12) (body frame, rad/s).
 #[inline]
-pub fn angular_velocity_error<T: Real>(
+pub fn angular_velocity_error<T: Lane>(
     omega: &Vector3<T>,
     e_q: &Quat<T>,
     omega_d: &Vector3<T>,

@@ -6,7 +6,8 @@ use std::cell::Cell;
 use nalgebra::{SMatrix, Vector3};
 use quadctl_core::Sampled;
 use quadctl_core::ofb::{
-    AttitudeFilterInit, OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params,
+    AttitudeFilterInit, OfbInput, OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb,
+    Xian2015Params,
 };
 use quadctl_core::quat::Quat;
 
@@ -99,66 +100,94 @@ fn zero_heap_allocations_over_10k_steps() {
     batch_tick_allocates_nothing_and_matches_the_scalar_ticks();
 }
 
-/// The lock-step tick of four controllers, with each lane checked against its own scalar
-/// `Sampled` tick (bit for bit), and no allocation.
+/// The lock-step tick of `S::LANES` controllers (four `f64`, eight `f32`), with each lane
+/// checked against its own scalar `Sampled` tick of the same precision (bit for bit), and no
+/// allocation.
 fn batch_tick_allocates_nothing_and_matches_the_scalar_ticks() {
-    use quadctl_core::batch::{Lanes, MeasL, OfbBatch, OfbStateL, QuatL};
+    batch_tick::<quadctl_core::scalar::F64x4>();
+    batch_tick::<quadctl_core::scalar::F32x8>();
+}
+
+fn batch_tick<S: quadctl_core::scalar::Lane>() {
+    use quadctl_core::batch::OfbBatch;
     use quadctl_core::controller::Controller;
-    let vbar = SMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0);
-    let laws: [Xian2015Ofb<f64>; 4] = core::array::from_fn(|l| {
+    use quadctl_core::scalar::{c, gather};
+    type E<S> = <S as quadctl_core::nalgebra::SimdValue>::Element;
+    const N: usize = quadctl_core::batch::MAX_LANES;
+    let n = S::LANES;
+    let vbar = SMatrix::from_fn(|i, j| c(((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0));
+    let laws: [Xian2015Ofb<E<S>>; N] = core::array::from_fn(|l| {
         let mut p = Xian2015Params::paper(vbar);
         p.attitude_filter_init = AttitudeFilterInit::RfZero;
-        p.k2 = 20.0 + 3.0 * l as f64;
-        p.k1 = Vector3::repeat(1.0 + l as f64);
+        p.k2 = c(20.0 + 3.0 * l as f64);
+        p.k1 = Vector3::repeat(c(1.0 + l as f64));
         Xian2015Ofb::new(p).unwrap()
     });
-    let q: [Quat<f64>; 4] = core::array::from_fn(|l| {
-        Quat::new(0.9, 0.1 * l as f64, 0.2, -0.1)
-            .normalized()
-            .unwrap()
+    let q: [Quat<E<S>>; N] = core::array::from_fn(|l| {
+        Quat::new(
+            c(0.9),
+            c(0.1 * (l % 4) as f64),
+            c(0.2),
+            c(-0.1 - 0.02 * l as f64),
+        )
+        .normalized()
+        .unwrap()
     });
     let input = |l: usize, t: f64| OfbInput {
         meas: OutputMeasurement {
             q: q[l],
-            z_m: 0.6 + 0.1 * l as f64,
+            z_m: c(0.6 + 0.1 * l as f64),
         },
         reference: TrackingReference {
             q_d: Quat::identity(),
-            omega_d_rad_s: Vector3::repeat(0.3 * t.cos()),
-            omega_d_dot_rad_s2: Vector3::repeat(-0.3 * t.sin()),
-            z_d_m: 1.0,
+            omega_d_rad_s: Vector3::repeat(c(0.3 * t.cos())),
+            omega_d_dot_rad_s2: Vector3::repeat(c(-0.3 * t.sin())),
+            z_d_m: c(1.0),
         },
     };
-    let mut scalar: [Sampled<f64, Xian2015Ofb<f64>>; 4] =
+    let mut scalar: [Sampled<E<S>, Xian2015Ofb<E<S>>>; N] =
         core::array::from_fn(|l| Sampled::new(laws[l]));
-    let init = core::array::from_fn(|l| laws[l].initial_state(&input(l, 0.0)).unwrap());
-    let batch = OfbBatch::new(&laws).unwrap();
-    let mut x = OfbStateL::from_lanes(&init);
-    let m = MeasL {
-        q: QuatL::from_fn(|l| q[l]),
-        z_m: Lanes::from_fn(|l| input(l, 0.0).meas.z_m),
+    let init: [OfbState<E<S>>; N] =
+        core::array::from_fn(|l| laws[l].initial_state(&input(l, 0.0)).unwrap());
+    let batch = OfbBatch::<S>::new(&laws[..n]).unwrap();
+    let gather_state = || {
+        let mut x = OfbState::<S>::zeros();
+        x.e_f = Vector3::from_fn(|i, _| gather(|l| init[l].e_f[i]));
+        x.p = Vector3::from_fn(|i, _| gather(|l| init[l].p[i]));
+        x.xi2 = Vector3::from_fn(|i, _| gather(|l| init[l].xi2[i]));
+        x.p_z = gather(|l| init[l].p_z);
+        x
     };
+    let mut x = gather_state();
+    let m = OutputMeasurement {
+        q: Quat {
+            w: gather(|l| q[l].w),
+            v: Vector3::from_fn(|i, _| gather(|l| q[l].v[i])),
+        },
+        z_m: gather(|l| input(l, 0.0).meas.z_m),
+    };
+    let (h, dead) = (c::<E<S>>(1e-3), [false; N]);
     let before = allocs();
     let mut ticks = [None; 200];
     for (k, slot) in ticks.iter_mut().enumerate() {
         let t = k as f64 * 1e-3;
-        *slot = Some(batch.tick(&mut x, &m, &input(0, t).reference, 1e-3, &[false; 4]));
+        *slot = Some(batch.tick(&mut x, &m, &input(0, t).reference, h, &dead));
     }
     assert_eq!(allocs() - before, 0, "batch tick allocated");
-    let mut x_check = OfbStateL::from_lanes(&init);
+    let mut x_check = gather_state();
     for (k, tick) in ticks.iter().enumerate() {
         let tick = tick.expect("ran");
         let t = k as f64 * 1e-3;
-        for (l, s) in scalar.iter_mut().enumerate() {
-            let want = s.step(&input(l, t), 1e-3).unwrap();
+        for (l, s) in scalar.iter_mut().enumerate().take(n) {
+            let want = s.step(&input(l, t), h).unwrap();
             let (cmd, diag, hold) = tick.lane(l);
             assert_eq!(tick.error[l], None);
             assert_eq!(cmd, want.command, "tick {k}, lane {l}");
             assert_eq!(diag, want.diag, "tick {k}, lane {l}");
             assert_eq!(hold, want.hold, "tick {k}, lane {l}");
         }
-        let _ = batch.tick(&mut x_check, &m, &input(0, t).reference, 1e-3, &[false; 4]);
-        for (l, s) in scalar.iter().enumerate() {
+        let _ = batch.tick(&mut x_check, &m, &input(0, t).reference, h, &dead);
+        for (l, s) in scalar.iter().enumerate().take(n) {
             assert_eq!(
                 &x_check.lane(l),
                 s.state().unwrap(),

@@ -72,7 +72,7 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
-    let batches: Vec<Batch<LANES>> = sims.chunks(LANES).map(|c| Batch::new(c).unwrap()).collect();
+    let batches: Vec<Batch> = sims.chunks(LANES).map(|c| Batch::new(c).unwrap()).collect();
     g.bench_function("campaign_8_runs_batch", |b| {
         b.iter(|| {
             for (batch, (sc, sm)) in batches

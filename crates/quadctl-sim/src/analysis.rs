@@ -533,7 +533,7 @@ pub fn simulate_built(
     let batch = match engine {
         // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
         Engine::Batch if sims.len() > 1 => {
-            crate::batch::Batch::<{ crate::batch::LANES }>::new(&sims).ok()
+            crate::batch::Batch::<quadctl_core::scalar::F64x4>::new(&sims).ok()
         }
         _ => None,
     };

@@ -16,23 +16,27 @@
 use std::convert::Infallible;
 use std::time::Instant;
 
-use nalgebra::Vector3;
-use quadctl_core::batch::{Lanes, Mask, MeasL, OfbBatch, OfbStateL, QuatL, V3};
+use nalgebra::{ComplexField, Vector3};
+use quadctl_core::batch::{MAX_LANES, OfbBatch};
 use quadctl_core::ode::{OdeState, Stage, rk4_step};
 use quadctl_core::ofb::{OfbState, OutputMeasurement, Xian2015Ofb};
+use quadctl_core::scalar::{F64x4, Lane, Mask, all, c, finite, gather, lane, mask_lane, to_f64};
 use quadctl_core::{Command, Quat};
 
 use crate::disturbance::Signal;
 use crate::error::{SimErrorKind, Which};
 use crate::law::{AnyLaw, AnyState, CommonDiag, Truth};
-use crate::plant::{DampingSign, DisturbanceValue, PlantModel, PlantState};
+use crate::plant::{DisturbanceValue, PlantLanes, PlantState};
 use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
 use crate::runner::{
     JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
 };
 
-/// Lanes per batch: four `f64` fill one AVX register (two SSE2 registers).
+/// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
+
+/// The element type of a lane scalar (`f64` for [`F64x4`], `f32` for `F32x8`).
+type E<S> = <S as nalgebra::SimdValue>::Element;
 
 /// Why a set of runs cannot share a batch (the first reason found).
 pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
@@ -77,253 +81,107 @@ fn ofb(s: &Simulation) -> Option<Xian2015Ofb<f64>> {
     }
 }
 
-/// The plant of (1) per lane ([`PlantState`]).
-#[derive(Clone, Copy)]
-struct PlantL<const L: usize> {
-    q: QuatL<L>,
-    omega: V3<L>,
-    z: Lanes<L>,
-    zdot: Lanes<L>,
-    xy: [Lanes<L>; 2],
-    xy_dot: [Lanes<L>; 2],
-}
-
-impl<const L: usize> OdeState<f64> for PlantL<L> {
-    #[inline(always)]
-    fn add_scaled(&self, k: f64, d: &Self) -> Self {
-        Self {
-            q: self.q.add_scaled(k, &d.q),
-            omega: self.omega.add_scaled(k, &d.omega),
-            z: self.z + k * d.z,
-            zdot: self.zdot + k * d.zdot,
-            xy: [self.xy[0] + k * d.xy[0], self.xy[1] + k * d.xy[1]],
-            xy_dot: [
-                self.xy_dot[0] + k * d.xy_dot[0],
-                self.xy_dot[1] + k * d.xy_dot[1],
-            ],
-        }
-    }
-}
-
-impl<const L: usize> PlantL<L> {
-    fn lane(&self, l: usize) -> PlantState {
-        PlantState {
-            q: self.q.lane(l),
-            omega_rad_s: Vector3::from(self.omega.lane(l)),
-            z_m: self.z.0[l],
-            zdot_m_s: self.zdot.0[l],
-            xy_m: [self.xy[0].0[l], self.xy[1].0[l]],
-            xy_dot_m_s: [self.xy_dot[0].0[l], self.xy_dot[1].0[l]],
-        }
-    }
-
-    /// Whether lane `l` (finite) is inside the bounds of [`divergence`], read from the lane
-    /// arrays: the per-step check builds no `PlantState` unless a bound is crossed.
-    #[inline(always)]
-    fn inside_bounds(&self, l: usize) -> bool {
-        use crate::runner::{DIVERGENCE_OMEGA_RAD_S, DIVERGENCE_POSITION_M, DIVERGENCE_SPEED_M_S};
-        let a = |x: &Lanes<L>| x.0[l].abs();
-        let pos = a(&self.z).max(a(&self.xy[0])).max(a(&self.xy[1]));
-        let vel = a(&self.zdot)
-            .max(a(&self.xy_dot[0]))
-            .max(a(&self.xy_dot[1]));
-        let w = a(&self.omega.x).max(a(&self.omega.y)).max(a(&self.omega.z));
-        pos <= DIVERGENCE_POSITION_M && vel <= DIVERGENCE_SPEED_M_S && w <= DIVERGENCE_OMEGA_RAD_S
-    }
-
-    /// [`PlantState::is_finite`] per lane: a sum of the components is finite only if every
-    /// component is, so the test itself runs only when a lane's sum is not.
-    #[inline(always)]
-    fn finite(&self) -> Mask<L> {
-        let sum = self.q.w
-            + self.q.v.sum()
-            + self.omega.sum()
-            + self.z
-            + self.zdot
-            + self.xy[0]
-            + self.xy[1]
-            + self.xy_dot[0]
-            + self.xy_dot[1];
-        let mut ok = sum.finite();
-        if ok.iter().all(|f| *f) {
-            return ok;
-        }
-        for (l, ok) in ok.iter_mut().enumerate() {
-            *ok = self.lane(l).is_finite();
-        }
-        ok
-    }
-}
-
 /// What the lock-step plant step integrates: the plant per lane and the shared `q_d` of (7).
 #[derive(Clone, Copy)]
-struct WorldL<const L: usize> {
-    plant: PlantL<L>,
-    q_d: Quat<f64>,
+struct World<S: Lane> {
+    plant: PlantState<S>,
+    q_d: Quat<E<S>>,
 }
 
-impl<const L: usize> OdeState<f64> for WorldL<L> {
+impl<S: Lane> OdeState<S> for World<S> {
     #[inline(always)]
-    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+    fn add_scaled(&self, k: S, d: &Self) -> Self {
         Self {
             plant: self.plant.add_scaled(k, &d.plant),
-            q_d: self.q_d.add_scaled(k, &d.q_d),
+            // `k` is the step's splat: lane 0 is the scalar step.
+            q_d: self.q_d.add_scaled(lane(k, 0), &d.q_d),
         }
     }
 }
 
-/// Plant parameters per lane ([`crate::plant::PlantParams`]).
+/// Per lane: inside the bounds of [`divergence`] (finite lanes; the scalar test runs only for a
+/// lane outside, to name the quantity).
+#[inline(always)]
+fn inside_bounds<S: Lane>(x: &PlantState<S>) -> Mask<S> {
+    use crate::runner::{DIVERGENCE_OMEGA_RAD_S, DIVERGENCE_POSITION_M, DIVERGENCE_SPEED_M_S};
+    let a = |v: S| v.simd_abs();
+    let pos = a(x.z_m).simd_max(a(x.xy_m[0])).simd_max(a(x.xy_m[1]));
+    let vel = a(x.zdot_m_s)
+        .simd_max(a(x.xy_dot_m_s[0]))
+        .simd_max(a(x.xy_dot_m_s[1]));
+    let w = &x.omega_rad_s;
+    let w = a(w.x).simd_max(a(w.y)).simd_max(a(w.z));
+    pos.simd_le(c(DIVERGENCE_POSITION_M))
+        & vel.simd_le(c(DIVERGENCE_SPEED_M_S))
+        & w.simd_le(c(DIVERGENCE_OMEGA_RAD_S))
+}
+
+/// The disturbances of (92) for all lanes, each lane's channel `offset + amplitude·sin(ωt + φ)`
+/// (a zero channel has amplitude and offset 0: `0 + 0·sin = +0`, the scalar's 0), the scalar
+/// [`crate::disturbance::Disturbances::at`]'s operations. A channel whose frequency and phase
+/// are the same in every lane takes one `sin` for the batch (and channels that share them, one
+/// between them); otherwise each lane evaluates its own.
 #[derive(Clone, Copy)]
-struct PlantParamsL<const L: usize> {
-    mass: Lanes<L>,
-    inertia: V3<L>,
-    kz: Lanes<L>,
-    gravity: Lanes<L>,
-    damping_g: [Lanes<L>; 6],
-    /// +1 for the paper's `+N(ω)`, −1 for the dissipative sign (an exact sign flip).
-    damping_sign: Lanes<L>,
-    six_dof: bool,
+struct DistL<S> {
+    /// `(ω, φ)` per channel (torque 1–3, force) and lane.
+    wave: [[(f64, f64); MAX_LANES]; 4],
+    /// Whether the channel's `(ω, φ)` is the same in every lane.
+    shared: [bool; 4],
+    amplitude: [S; 4],
+    offset: [S; 4],
 }
 
-/// The command held over a tick, per lane.
-#[derive(Clone, Copy)]
-struct CommandL<const L: usize> {
-    thrust: Lanes<L>,
-    torque: V3<L>,
-}
-
-impl<const L: usize> PlantParamsL<L> {
-    /// [`crate::plant::Plant::derivative`] per lane, same operations in the same order.
-    #[inline(always)]
-    fn derivative(
-        &self,
-        x: &PlantL<L>,
-        cmd: &CommandL<L>,
-        d_tau: &V3<L>,
-        d_f: Lanes<L>,
-    ) -> PlantL<L> {
-        let w = &x.omega;
-        let jw = self.inertia.component_mul(*w);
-        let g = &self.damping_g;
-        let n = V3 {
-            x: (g[0] + g[1] * w.x.abs()) * w.x,
-            y: (g[2] + g[3] * w.y.abs()) * w.y,
-            z: (g[4] + g[5] * w.z.abs()) * w.z,
-        }
-        .scale(self.damping_sign);
-        let moment = jw.cross(w) + n + cmd.torque + *d_tau; // S(Jω)ω = (Jω) × ω
-        let zddot =
-            (-self.kz * x.zdot - self.mass * self.gravity + x.q.tilt_factor() * cmd.thrust + d_f)
-                / self.mass;
-        let (xy, xy_dot) = if self.six_dof {
-            let q = &x.q;
-            let b3 = [
-                2.0 * (q.v.x * q.v.z + q.w * q.v.y),
-                2.0 * (q.v.y * q.v.z - q.w * q.v.x),
-            ];
-            let acc = |i: usize| (b3[i] * cmd.thrust - self.kz * x.xy_dot[i]) / self.mass;
-            (x.xy_dot, [acc(0), acc(1)])
-        } else {
-            ([Lanes::zero(); 2], [Lanes::zero(); 2])
-        };
-        PlantL {
-            q: x.q.kinematics(w),
-            omega: moment.component_div(self.inertia),
-            z: x.zdot,
-            zdot: zddot,
-            xy,
-            xy_dot,
-        }
-    }
-}
-
-/// The disturbances of (92) for all lanes. When every lane's channel is a sinusoid of one
-/// frequency and phase (amplitudes and offsets may differ) or zero, the sine is computed once per
-/// channel for the batch and each lane takes `offset + amplitude·sin`, the scalar
-/// [`crate::disturbance::Disturbances::at`]'s operations; otherwise each lane evaluates its own.
-#[derive(Clone, Copy)]
-enum DistL<const L: usize> {
-    Shared {
-        /// `(ω, φ)` per channel (torque 1–3, force), `None` when zero in every lane.
-        wave: [Option<(f64, f64)>; 4],
-        amplitude: [Lanes<L>; 4],
-        offset: [Lanes<L>; 4],
-    },
-    PerLane,
-}
-
-impl<const L: usize> DistL<L> {
-    fn new(sims: &[Simulation; L]) -> Self {
-        let mut wave = [None; 4];
-        let mut amplitude = [Lanes::zero(); 4];
-        let mut offset = [Lanes::zero(); 4];
-        for c in 0..4 {
+impl<S: Lane> DistL<S> {
+    fn new(sims: &[Simulation]) -> Self {
+        let mut wave = [[(0.0, 0.0); MAX_LANES]; 4];
+        let mut amp = [[0.0; MAX_LANES]; 4];
+        let mut off = [[0.0; MAX_LANES]; 4];
+        for ch in 0..4 {
             for (l, s) in sims.iter().enumerate() {
                 if let Signal::Sinusoid {
-                    amplitude: a,
+                    amplitude,
                     freq_rad_s,
                     phase_rad,
-                    offset: o,
-                } = *s.disturbances.channels()[c]
+                    offset,
+                } = *s.disturbances.channels()[ch]
                 {
-                    match wave[c] {
-                        None => wave[c] = Some((freq_rad_s, phase_rad)),
-                        Some(w) if w == (freq_rad_s, phase_rad) => {}
-                        Some(_) => return DistL::PerLane,
-                    }
-                    amplitude[c].0[l] = a;
-                    offset[c].0[l] = o;
+                    wave[ch][l] = (freq_rad_s, phase_rad);
+                    amp[ch][l] = amplitude;
+                    off[ch][l] = offset;
                 }
             }
         }
-        DistL::Shared {
+        let n = S::LANES;
+        Self {
             wave,
-            amplitude,
-            offset,
+            shared: core::array::from_fn(|ch| wave[ch][..n].iter().all(|w| *w == wave[ch][0])),
+            amplitude: core::array::from_fn(|ch| gather(|l| c(amp[ch][l]))),
+            offset: core::array::from_fn(|ch| gather(|l| c(off[ch][l]))),
         }
     }
 
     #[inline(always)]
-    fn at(&self, sims: &[Simulation; L], t: f64) -> (V3<L>, Lanes<L>) {
-        match self {
-            DistL::Shared {
-                wave,
-                amplitude,
-                offset,
-            } => {
-                let mut memo: Option<((f64, f64), f64)> = None;
-                let mut v = [Lanes::zero(); 4];
-                for c in 0..4 {
-                    if let Some((f, p)) = wave[c] {
-                        let sn = match memo {
-                            Some((w, sn)) if w == (f, p) => sn,
-                            _ => {
-                                let sn = (f * t + p).sin();
-                                memo = Some(((f, p), sn));
-                                sn
-                            }
-                        };
-                        // A lane whose channel is zero has amplitude and offset 0: 0 + 0·sin = +0.
-                        v[c] = offset[c] + amplitude[c] * sn;
+    fn at(&self, t: f64) -> (Vector3<S>, S) {
+        let sin = |(f, p): (f64, f64)| -> E<S> { c((f * t + p).sin()) };
+        let mut memo: Option<((f64, f64), S)> = None;
+        let mut v = [S::zero(); 4];
+        for ch in 0..4 {
+            let sn = if self.shared[ch] {
+                let w = self.wave[ch][0];
+                match memo {
+                    Some((m, sn)) if m == w => sn,
+                    _ => {
+                        let sn = S::splat(sin(w));
+                        memo = Some((w, sn));
+                        sn
                     }
                 }
-                (
-                    V3 {
-                        x: v[0],
-                        y: v[1],
-                        z: v[2],
-                    },
-                    v[3],
-                )
-            }
-            DistL::PerLane => {
-                let d: [DisturbanceValue; L] = core::array::from_fn(|l| sims[l].disturbances.at(t));
-                (
-                    V3::from_fn(|l| d[l].torque_nm.into()),
-                    Lanes::from_fn(|l| d[l].force_z_n),
-                )
-            }
+            } else {
+                gather(|l| sin(self.wave[ch][l]))
+            };
+            v[ch] = self.offset[ch] + self.amplitude[ch] * sn;
         }
+        (Vector3::new(v[0], v[1], v[2]), v[3])
     }
 }
 
@@ -338,52 +196,58 @@ struct LaneView {
     rotor_cmd: ([f64; 4], bool),
 }
 
-/// `L` batchable runs (see [`batchable`]); fewer live runs are padded with copies of the first.
-pub struct Batch<const L: usize> {
-    sims: [Simulation; L],
-    live: usize,
-    ofb: OfbBatch<L>,
-    plant: PlantParamsL<L>,
-    dist: DistL<L>,
+/// Up to `S::LANES` batchable runs (see [`batchable`]) in lock step, one per lane of `S`:
+/// [`F64x4`] (the default) or `F32x8` (the whole loop in `f32`, as a flight computer runs it).
+/// Width 1 (`Batch<f64>`, `Batch<f32>`) is the scalar run of the same code, so an `f32` campaign
+/// has scalar runs to be bit-identical to.
+pub struct Batch<S: Lane = F64x4> {
+    sims: Vec<Simulation>,
+    /// Each run's law in the batch's precision (for its initial state).
+    laws: Vec<Xian2015Ofb<E<S>>>,
+    ofb: OfbBatch<S>,
+    plant: PlantLanes<S>,
+    dist: DistL<S>,
 }
 
-impl<const L: usize> Batch<L> {
-    /// Gathers up to `L` runs; `None` with the reason when they cannot share a batch.
+/// A value of the simulator (`f64`) in the batch's precision.
+#[inline(always)]
+fn e<S: Lane>(x: f64) -> E<S> {
+    c(x)
+}
+
+impl<S: Lane> Batch<S> {
+    /// Gathers one to `S::LANES` runs; `None` with the reason when they cannot share a batch.
     pub fn new(runs: &[Simulation]) -> Result<Self, &'static str> {
-        if runs.is_empty() || runs.len() > L {
+        if runs.is_empty() || runs.len() > S::LANES {
             return Err("a batch takes from one run up to its lane count");
         }
         batchable(runs)?;
-        let sims: [Simulation; L] = core::array::from_fn(|l| runs[l.min(runs.len() - 1)]);
-        let laws: [Xian2015Ofb<f64>; L] =
-            core::array::from_fn(|l| ofb(&sims[l]).expect("checked by batchable"));
+        let mut laws = [None; MAX_LANES];
+        for (l, s) in runs.iter().enumerate() {
+            let p = ofb(s)
+                .expect("checked by batchable")
+                .params()
+                .cast::<E<S>>();
+            laws[l] = Some(
+                Xian2015Ofb::new(p)
+                    .map_err(|_| "the controller parameters do not fit the precision")?,
+            );
+        }
+        let laws: Vec<Xian2015Ofb<E<S>>> = laws.iter().flatten().copied().collect();
         let ofb = OfbBatch::new(&laws).map_err(|e| e.field())?;
-        let pp = |f: &dyn Fn(&crate::plant::PlantParams) -> f64| {
-            Lanes::from_fn(|l| f(&sims[l].plant.params))
-        };
-        let plant = PlantParamsL {
-            mass: pp(&|p| p.mass_kg),
-            inertia: V3::from_fn(|l| sims[l].plant.params.inertia_kg_m2.into()),
-            kz: pp(&|p| p.kz_n_s_per_m),
-            gravity: pp(&|p| p.gravity_m_s2),
-            damping_g: core::array::from_fn(|i| pp(&|p| p.damping_g[i])),
-            damping_sign: pp(&|p| match p.damping_sign {
-                DampingSign::Paper => 1.0,
-                DampingSign::Dissipative => -1.0,
-            }),
-            six_dof: sims[0].plant.params.model == PlantModel::SixDof,
-        };
+        let params: Vec<&crate::plant::PlantParams> =
+            runs.iter().map(|s| &s.plant.params).collect();
         Ok(Self {
-            dist: DistL::new(&sims),
-            sims,
-            live: runs.len(),
+            dist: DistL::new(runs),
+            plant: PlantLanes::gather(&params),
+            sims: runs.to_vec(),
+            laws,
             ofb,
-            plant,
         })
     }
 
-    /// Runs every live lane to `t_final_s` or to its first guard, with one observer per live
-    /// lane (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
+    /// Runs every lane to `t_final_s` or to its first guard, with one observer per run
+    /// (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
     /// the CPU has it (detected at run time; the results are the same bits either way, since
     /// no operation is fused or reordered).
     pub fn run<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
@@ -407,13 +271,38 @@ impl<const L: usize> Batch<L> {
     pub fn run_portable<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
         self.run_impl(obs)
     }
+}
 
+/// The exogenous signals at one instant: `ω_d`, `ω̇_d` of (7) and the altitude reference (the
+/// simulator's `f64`), and the disturbance per lane.
+#[derive(Clone, Copy)]
+struct Exo<S> {
+    rates: (Vector3<f64>, Vector3<f64>),
+    alt: AltitudeSample,
+    dist: (Vector3<S>, S),
+}
+
+/// A lock-step run between two steps: the lanes' states and what their observers are shown.
+struct Lockstep<'a, S: Lane> {
+    b: &'a Batch<S>,
+    h: f64,
+    /// Lanes that have stopped (padding lanes from the start).
+    dead: [bool; MAX_LANES],
+    out: Vec<Option<RunOutcome>>,
+    x: PlantState<S>,
+    q_d: Quat<E<S>>,
+    xc: OfbState<S>,
+    views: Vec<LaneView>,
+    e0_prev: Vec<Option<f64>>,
+    held: Command<S>,
+}
+
+impl<S: Lane> Batch<S> {
     #[inline(always)]
     fn run_impl<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        assert_eq!(obs.len(), self.live, "one observer per run");
+        assert_eq!(obs.len(), self.sims.len(), "one observer per run");
         let start = Instant::now();
         let s0 = &self.sims[0];
-        let h = s0.step.step_s;
         let n = s0.step_count();
         for (o, sim) in obs.iter_mut().zip(&self.sims) {
             o.on_start(&StartView { sim, steps: n });
@@ -421,294 +310,380 @@ impl<const L: usize> Batch<L> {
         let Mode::Sampled { steps_per_tick } = s0.mode else {
             unreachable!("checked by batchable")
         };
-        let tick_s = steps_per_tick as f64 * h;
-        let mut out: Vec<Option<RunOutcome>> = vec![None; self.live];
-        // Padding lanes are dead from the start.
-        let mut dead: Mask<L> = core::array::from_fn(|l| l >= self.live);
-        let fail = |out: &mut Vec<Option<RunOutcome>>,
-                    dead: &mut Mask<L>,
-                    l: usize,
-                    t_s: f64,
-                    kind: SimErrorKind,
-                    steps: u64| {
-            dead[l] = true;
-            out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
-        };
-
-        let mut x = PlantL {
-            q: QuatL::from_fn(|l| {
-                let q = self.sims[l].initial.q;
-                q.normalized().unwrap_or(q)
-            }),
-            omega: V3::from_fn(|l| self.sims[l].initial.omega_rad_s.into()),
-            z: Lanes::from_fn(|l| self.sims[l].initial.z_m),
-            zdot: Lanes::from_fn(|l| self.sims[l].initial.zdot_m_s),
-            xy: core::array::from_fn(|i| Lanes::from_fn(|l| self.sims[l].initial.xy_m[i])),
-            xy_dot: core::array::from_fn(|i| {
-                Lanes::from_fn(|l| self.sims[l].initial.xy_dot_m_s[i])
-            }),
-        };
-        let mut q_d = s0.attitude_ref.q_d0();
-        let exo = |t: f64| (s0.attitude_ref.rates(t), s0.altitude_ref.at(t));
-        let (mut rates0, mut alt0) = exo(0.0);
-        let mut dist0 = self.dist.at(&self.sims, 0.0);
-
-        // What lane `l` knows at an instant (ideal sensors: the measurement is the true q, z).
-        let truth = |plant: &PlantState,
-                     q_d: &Quat<f64>,
-                     rates: &(Vector3<f64>, Vector3<f64>),
-                     alt: &AltitudeSample| {
-            let meas = OutputMeasurement {
-                q: plant.q,
-                z_m: plant.z_m,
-            };
-            Truth::new(meas, plant, full_reference(q_d, &rates.0, &rates.1, alt))
-        };
-        // Initial controller states, by each run's own law (as the scalar runner does).
-        let mut init = [OfbState::<f64>::zeros(); L];
-        for l in 0..L {
-            use quadctl_core::Controller;
-            match self.sims[l]
-                .controller
-                .initial_state(&truth(&x.lane(l), &q_d, &rates0, &alt0))
-            {
-                Ok(AnyState::Ofb(s)) => init[l] = s,
-                Ok(_) => unreachable!("an ofb law has an ofb state"),
-                Err(e) if l < self.live => fail(&mut out, &mut dead, l, 0.0, e.into(), 0),
-                Err(_) => {}
-            }
-        }
-        let mut xc = OfbStateL::from_lanes(&init);
-
-        // What each lane's observer is shown (the scalar runner's `x` and `held`).
-        let mut views: Vec<LaneView> = (0..self.live)
-            .map(|l| LaneView {
-                state: JointState {
-                    plant: x.lane(l),
-                    q_d,
-                    ctrl: AnyState::Ofb(init[l]),
-                    motors_n: [0.0; 4],
-                },
-                input: truth(&x.lane(l), &q_d, &rates0, &alt0),
-                // Replaced at the first tick (k = 0), before anything is observed.
-                diag: CommonDiag {
-                    e_q: Quat::identity(),
-                    e_z_m: 0.0,
-                    n_hat: Vector3::zeros(),
-                    u_eq_n: 0.0,
-                    tilt: 1.0,
-                    e_f: Vector3::zeros(),
-                    r_f: Vector3::zeros(),
-                    e_fz: 0.0,
-                    r_fz: 0.0,
-                },
-                hold: [0.0; 4],
-                command: Command::zero(),
-                rotor_cmd: ([0.0; 4], false),
-            })
-            .collect();
-        let mut e0_prev: Vec<Option<f64>> = vec![None; self.live];
-        // As in the scalar runner, the e0 sign-flip guard is the law's declaration.
-        let e0_flip: Vec<_> = (0..self.live)
-            .map(|l| {
-                use quadctl_core::Controller;
-                self.sims[l].controller.runner_guards().e0_sign_flip
-            })
-            .collect();
-        let mut held = CommandL {
-            thrust: Lanes::zero(),
-            torque: V3::zero(),
-        };
+        let mut run = Lockstep::start(self);
+        let mut ex0 = self.exo(0.0);
         for k in 0..=n {
-            if dead.iter().all(|d| *d) {
+            if run.dead.iter().all(|d| *d) {
                 break;
             }
-            let t = k as f64 * h;
-            for l in 0..self.live {
-                if !dead[l] {
-                    views[l].state.plant = x.lane(l);
-                    views[l].state.q_d = q_d;
-                }
-            }
+            let t = k as f64 * run.h;
+            run.show_state();
             if k % steps_per_tick == 0 {
-                let r = full_reference(&q_d, &rates0.0, &rates0.1, &alt0).tracking();
-                let m = MeasL { q: x.q, z_m: x.z };
-                let (e_f, e_fz) = (xc.e_f, xc.e_fz);
-                let tick = self.ofb.tick(&mut xc, &m, &r, tick_s, &dead);
-                for l in 0..self.live {
-                    if dead[l] {
-                        continue;
-                    }
-                    if let Some(e) = tick.error[l] {
-                        fail(&mut out, &mut dead, l, t, e.into(), k);
-                        continue;
-                    }
-                    let (command, diag, hold) = tick.lane(l);
-                    // The scalar runner checks e0 at every step; between ticks it is held, so
-                    // only a tick can flip its sign.
-                    if let Some(at) = e0_flip[l] {
-                        let e0 = diag.e_q.w;
-                        if let Some(prev) = e0_prev[l]
-                            && prev * e0 < 0.0
-                        {
-                            let kind = SimErrorKind::E0SignFlip {
-                                before: prev,
-                                after: e0,
-                                at,
-                            };
-                            fail(&mut out, &mut dead, l, t, kind, k);
-                            continue;
-                        }
-                        e0_prev[l] = Some(e0);
-                    }
-                    let v = &mut views[l];
-                    v.input = truth(&v.state.plant, &q_d, &rates0, &alt0);
-                    if let AnyState::Ofb(s) = &mut v.state.ctrl {
-                        xc.write_lane(l, s);
-                    }
-                    v.diag = CommonDiag::ofb(&diag, Vector3::from(e_f.lane(l)), e_fz.0[l]);
-                    v.hold = [
-                        hold.attitude.x,
-                        hold.attitude.y,
-                        hold.attitude.z,
-                        hold.altitude,
-                    ];
-                    v.command = command;
-                    v.rotor_cmd = self.sims[l].actuators.command(&command);
-                }
-                held = CommandL {
-                    thrust: tick.thrust_n,
-                    torque: tick.torque_nm,
-                };
+                run.tick(k, t, steps_per_tick as f64 * run.h, &ex0);
             }
-            for l in 0..self.live {
-                if dead[l] {
-                    continue;
-                }
-                let v = &mut views[l];
-                let command = v.command;
-                let (rotor_cmd_n, saturated) = v.rotor_cmd;
-                if k == 0 {
-                    v.state.motors_n = rotor_cmd_n;
-                }
-                let dist = DisturbanceValue {
-                    torque_nm: Vector3::from(dist0.0.lane(l)),
-                    force_z_n: dist0.1.0[l],
-                };
-                obs[l].on_step(&StepView {
-                    k,
-                    t_s: t,
-                    state: &v.state,
-                    input: &v.input,
-                    hold: &v.hold,
-                    command: &command,
-                    diag: &v.diag,
-                    rotor_n: rotor_cmd_n,
-                    rotor_cmd_n,
-                    saturated,
-                    disturbance: &dist,
-                    altitude_ref: &alt0,
-                    omega_d_rad_s: &rates0.0,
-                });
-            }
+            run.observe(k, t, &ex0, obs);
             if k == n {
                 break;
             }
-
-            // ---- RK4 over [t, t + h]: plant per lane, q_d shared, command held ----
-            let t_next = (k + 1) as f64 * h;
-            let (ex_half, ex1) = (exo(t + 0.5 * h), exo(t_next));
-            let (d_half, d1) = (
-                self.dist.at(&self.sims, t + 0.5 * h),
-                self.dist.at(&self.sims, t_next),
-            );
-            let p = &self.plant;
-            let w = WorldL { plant: x, q_d };
-            let Ok(WorldL {
-                plant: mut xn,
-                q_d: mut qdn,
-            }) = rk4_step(
-                &w,
-                h,
-                None,
-                #[inline(always)]
-                |s, ws| {
-                    let ((d_tau, d_f), w_d) = match s {
-                        Stage::Start => (&dist0, &rates0.0),
-                        Stage::Mid => (&d_half, &ex_half.0.0),
-                        Stage::End => (&d1, &ex1.0.0),
-                    };
-                    Ok::<_, Infallible>(WorldL {
-                        plant: p.derivative(&ws.plant, &held, d_tau, *d_f),
-                        q_d: ws.q_d.kinematics(w_d),
-                    })
-                },
-            );
-            let finite = xn.finite();
-            let qd_finite = qdn.to_array().iter().all(|v| v.is_finite());
-            let nrm = xn.q.norm();
-            let nrm_d = qdn.norm();
-            let tol = s0.step.norm_drift_tol;
-            let drift_d = (nrm_d - 1.0).abs();
-            for l in 0..self.live {
-                if dead[l] {
-                    continue;
-                }
-                if !finite[l] || !qd_finite {
-                    fail(
-                        &mut out,
-                        &mut dead,
-                        l,
-                        t_next,
-                        SimErrorKind::NonFiniteState,
-                        k + 1,
-                    );
-                    continue;
-                }
-                if !xn.inside_bounds(l)
-                    && let Some(kind) = divergence(&xn.lane(l))
-                {
-                    fail(&mut out, &mut dead, l, t_next, kind, k + 1);
-                    continue;
-                }
-                let drift = (nrm.0[l] - 1.0).abs();
-                if drift > tol {
-                    let kind = SimErrorKind::NormDrift {
-                        which: Which::Q,
-                        drift,
-                        tol,
-                    };
-                    fail(&mut out, &mut dead, l, t_next, kind, k + 1);
-                } else if drift_d > tol {
-                    let kind = SimErrorKind::NormDrift {
-                        which: Which::Qd,
-                        drift: drift_d,
-                        tol,
-                    };
-                    fail(&mut out, &mut dead, l, t_next, kind, k + 1);
-                }
-            }
-            xn.q = xn.q.scale(1.0 / nrm);
-            qdn = qdn.scale(1.0 / nrm_d);
-            x = xn;
-            q_d = qdn;
-            (rates0, alt0) = ex1;
-            dist0 = d1;
+            ex0 = run.advance(k, &ex0);
         }
-        let per_run = start.elapsed().as_secs_f64() / self.live as f64;
-        let outs: Vec<RunOutcome> = out
+        let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
+        let outs: Vec<RunOutcome> = run
+            .out
             .into_iter()
             .map(|o| match o {
                 Some(mut o) => {
                     o.integrate_seconds = per_run;
                     o
                 }
-                None => RunOutcome::completed(n, h, per_run),
+                None => RunOutcome::completed(n, run.h, per_run),
             })
             .collect();
         for (o, outcome) in obs.iter_mut().zip(&outs) {
             o.on_finish(outcome);
         }
         outs
+    }
+
+    #[inline(always)]
+    fn exo(&self, t: f64) -> Exo<S> {
+        let s0 = &self.sims[0];
+        Exo {
+            rates: s0.attitude_ref.rates(t),
+            alt: s0.altitude_ref.at(t),
+            dist: self.dist.at(t),
+        }
+    }
+}
+
+/// What lane `l` knows at an instant (ideal sensors: the measurement is the true q, z).
+fn truth(
+    plant: &PlantState,
+    q_d: &Quat<f64>,
+    ex: &(Vector3<f64>, Vector3<f64>),
+    alt: &AltitudeSample,
+) -> Truth {
+    let meas = OutputMeasurement {
+        q: plant.q,
+        z_m: plant.z_m,
+    };
+    Truth::new(meas, plant, full_reference(q_d, &ex.0, &ex.1, alt))
+}
+
+impl<'a, S: Lane> Lockstep<'a, S> {
+    /// The lanes at t = 0: initial plant states, initial controller states by each run's own
+    /// law (as the scalar runner does), and the views.
+    fn start(b: &'a Batch<S>) -> Self {
+        let sims = &b.sims;
+        let live = sims.len();
+        let at = |l: usize| &sims[l.min(live - 1)];
+        let x0: Vec<PlantState> = (0..S::LANES)
+            .map(|l| {
+                let mut p = *at(l).initial();
+                p.q = p.q.normalized().unwrap_or(p.q);
+                p
+            })
+            .collect();
+        let x = PlantState {
+            q: Quat {
+                w: gather(|l| e::<S>(x0[l].q.w)),
+                v: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].q.v[i]))),
+            },
+            omega_rad_s: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].omega_rad_s[i]))),
+            z_m: gather(|l| e::<S>(x0[l].z_m)),
+            zdot_m_s: gather(|l| e::<S>(x0[l].zdot_m_s)),
+            xy_m: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_m[i]))),
+            xy_dot_m_s: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_dot_m_s[i]))),
+        };
+        let q_d64 = sims[0].attitude_ref.q_d0();
+        let q_d = q_d64.map(e::<S>);
+        let (rates0, alt0) = (
+            sims[0].attitude_ref.rates(0.0),
+            sims[0].altitude_ref.at(0.0),
+        );
+        let mut dead = [true; MAX_LANES];
+        dead[..live].fill(false);
+        let mut out = vec![None; live];
+        let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0)
+            .tracking()
+            .map(e::<S>);
+        let mut init = [OfbState::<E<S>>::zeros(); MAX_LANES];
+        for l in 0..S::LANES {
+            use quadctl_core::Controller;
+            let pl = x.lane(l);
+            let input = quadctl_core::ofb::OfbInput {
+                meas: OutputMeasurement {
+                    q: pl.q,
+                    z_m: pl.z_m,
+                },
+                reference: r0,
+            };
+            match b.laws[l.min(live - 1)].initial_state(&input) {
+                Ok(s) => init[l] = s,
+                Err(err) if l < live => {
+                    dead[l] = true;
+                    out[l] = Some(RunOutcome::stopped(0, 0.0, err.into(), 0.0));
+                }
+                Err(_) => {}
+            }
+        }
+        let mut xc = OfbState::<S>::zeros();
+        xc.e_f = Vector3::from_fn(|i, _| gather(|l| init[l].e_f[i]));
+        xc.p = Vector3::from_fn(|i, _| gather(|l| init[l].p[i]));
+        xc.xi2 = Vector3::from_fn(|i, _| gather(|l| init[l].xi2[i]));
+        xc.w_hat = nalgebra::SMatrix::from_fn(|i, j| gather(|l| init[l].w_hat[(i, j)]));
+        xc.e_fz = gather(|l| init[l].e_fz);
+        xc.p_z = gather(|l| init[l].p_z);
+        let views = (0..live)
+            .map(|l| {
+                let plant = x.lane(l).map(to_f64);
+                LaneView {
+                    state: JointState {
+                        plant,
+                        q_d: q_d64,
+                        ctrl: AnyState::Ofb(init[l].map(to_f64)),
+                        motors_n: [0.0; 4],
+                    },
+                    input: truth(&plant, &q_d64, &rates0, &alt0),
+                    // Replaced at the first tick (k = 0), before anything is observed.
+                    diag: CommonDiag::ofb(
+                        &quadctl_core::ofb::OfbDiag {
+                            e_q: Quat::identity(),
+                            e_z_m: 0.0,
+                            r_f: Vector3::zeros(),
+                            r_fz: 0.0,
+                            n_hat: Vector3::zeros(),
+                            tau_eq: Vector3::zeros(),
+                            u_eq_n: 0.0,
+                            tilt: 1.0,
+                        },
+                        Vector3::zeros(),
+                        0.0,
+                    ),
+                    hold: [0.0; 4],
+                    command: Command::zero(),
+                    rotor_cmd: ([0.0; 4], false),
+                }
+            })
+            .collect();
+        Self {
+            b,
+            h: sims[0].step.step_s,
+            dead,
+            out,
+            x,
+            q_d,
+            xc,
+            views,
+            e0_prev: vec![None; live],
+            held: Command {
+                thrust_n: S::zero(),
+                torque_nm: Vector3::zeros(),
+            },
+        }
+    }
+
+    fn fail(&mut self, l: usize, t_s: f64, kind: SimErrorKind, steps: u64) {
+        self.dead[l] = true;
+        self.out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
+    }
+
+    /// The plant state and `q_d` each live lane's observer is shown (the scalar runner's `x`).
+    #[inline(always)]
+    fn show_state(&mut self) {
+        let q_d = self.q_d.map(to_f64);
+        for (l, v) in self.views.iter_mut().enumerate() {
+            if !self.dead[l] {
+                v.state.plant = self.x.lane(l).map(to_f64);
+                v.state.q_d = q_d;
+            }
+        }
+    }
+
+    /// A controller tick at step `k` (time `t`) of period `tick_s`: every lane's command, held
+    /// until the next tick, and its controller state advanced.
+    #[inline(always)]
+    fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>) {
+        let q_d = self.q_d.map(to_f64);
+        let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt)
+            .tracking()
+            .map(e::<S>);
+        let m = OutputMeasurement {
+            q: self.x.q,
+            z_m: self.x.z_m,
+        };
+        let (e_f, e_fz) = (self.xc.e_f, self.xc.e_fz);
+        let tick = self
+            .b
+            .ofb
+            .tick(&mut self.xc, &m, &r, e::<S>(tick_s), &self.dead);
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            if let Some(err) = tick.error[l] {
+                self.fail(l, t, err.into(), k);
+                continue;
+            }
+            let (command, diag, hold) = tick.lane(l);
+            let (command, diag, hold) = (command.map(to_f64), diag.map(to_f64), hold.map(to_f64));
+            // The scalar runner checks e0 at every step; between ticks it is held, so only a
+            // tick can flip its sign. The guard is the law's declaration.
+            let e0 = diag.e_q.w;
+            let flip = quadctl_core::Controller::runner_guards(&self.b.laws[l]).e0_sign_flip;
+            if let (Some(at), Some(prev)) = (flip, self.e0_prev[l])
+                && prev * e0 < 0.0
+            {
+                let kind = SimErrorKind::E0SignFlip {
+                    before: prev,
+                    after: e0,
+                    at,
+                };
+                self.fail(l, t, kind, k);
+                continue;
+            }
+            self.e0_prev[l] = Some(e0);
+            let v = &mut self.views[l];
+            v.input = truth(&v.state.plant, &q_d, &ex.rates, &ex.alt);
+            v.state.ctrl = AnyState::Ofb(self.xc.lane(l).map(to_f64));
+            let f = |x: S| to_f64(lane(x, l));
+            v.diag = CommonDiag::ofb(&diag, e_f.map(f), f(e_fz));
+            v.hold = [
+                hold.attitude.x,
+                hold.attitude.y,
+                hold.attitude.z,
+                hold.altitude,
+            ];
+            v.command = command;
+            v.rotor_cmd = self.b.sims[l].actuators.command(&command);
+        }
+        self.held = tick.command;
+    }
+
+    /// Each live lane's observer sees step `k`.
+    #[inline(always)]
+    fn observe<O: Observer>(&mut self, k: u64, t: f64, ex: &Exo<S>, obs: &mut [O]) {
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            let v = &mut self.views[l];
+            let command = v.command;
+            let (rotor_cmd_n, saturated) = v.rotor_cmd;
+            if k == 0 {
+                v.state.motors_n = rotor_cmd_n;
+            }
+            let f = |x: S| to_f64(lane(x, l));
+            let dist = DisturbanceValue {
+                torque_nm: ex.dist.0.map(f),
+                force_z_n: f(ex.dist.1),
+            };
+            obs[l].on_step(&StepView {
+                k,
+                t_s: t,
+                state: &v.state,
+                input: &v.input,
+                hold: &v.hold,
+                command: &command,
+                diag: &v.diag,
+                rotor_n: rotor_cmd_n,
+                rotor_cmd_n,
+                saturated,
+                disturbance: &dist,
+                altitude_ref: &ex.alt,
+                omega_d_rad_s: &ex.rates.0,
+            });
+        }
+    }
+
+    /// RK4 over `[t, t + h]`: the plant per lane, `q_d` shared, the command held; then the
+    /// scalar runner's guards in its order (finite, divergence, norm drift of q and q_d) and the
+    /// renormalisation. Returns the exogenous signals at `t + h`.
+    #[inline(always)]
+    fn advance(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
+        let h = self.h;
+        let t = k as f64 * h;
+        let t_next = (k + 1) as f64 * h;
+        let (ex_half, ex1) = (self.b.exo(t + 0.5 * h), self.b.exo(t_next));
+        let (p, held) = (&self.b.plant, self.held);
+        let w_d = |ex: &Exo<S>| ex.rates.0.map(e::<S>);
+        let (w0, w_half, w1) = (w_d(ex0), w_d(&ex_half), w_d(&ex1));
+        let w = World {
+            plant: self.x,
+            q_d: self.q_d,
+        };
+        let Ok(World {
+            plant: mut xn,
+            q_d: mut qdn,
+        }) = rk4_step(
+            &w,
+            S::splat(e::<S>(h)),
+            None,
+            #[inline(always)]
+            |s, ws| {
+                let (ex, w_d) = match s {
+                    Stage::Start => (ex0, &w0),
+                    Stage::Mid => (&ex_half, &w_half),
+                    Stage::End => (&ex1, &w1),
+                };
+                Ok::<_, Infallible>(World {
+                    plant: p.derivative(&ws.plant, &held, &ex.dist.0, ex.dist.1),
+                    q_d: ws.q_d.kinematics(w_d),
+                })
+            },
+        );
+        self.check(k, &xn, &qdn);
+        let nrm = xn.q.norm();
+        xn.q = xn.q.scale(S::one() / nrm);
+        let nrm_d = qdn.norm();
+        qdn = qdn.scale(c::<E<S>>(1.0) / nrm_d);
+        self.x = xn;
+        self.q_d = qdn;
+        ex1
+    }
+
+    /// The scalar runner's guards after step `k`, per live lane.
+    #[inline(always)]
+    fn check(&mut self, k: u64, xn: &PlantState<S>, qdn: &Quat<E<S>>) {
+        let t_next = (k + 1) as f64 * self.h;
+        let finite_l = finite(xn.finiteness_sum());
+        let qd_finite = qdn.to_array().iter().all(|v| v.is_finite());
+        let inside = inside_bounds(xn);
+        let nrm = xn.q.norm();
+        let tol = self.b.sims[0].step.norm_drift_tol;
+        let drift_d = to_f64((qdn.norm() - c::<E<S>>(1.0)).abs());
+        let quick = all(finite_l & inside) && qd_finite && drift_d <= tol;
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            let drift = to_f64((lane(nrm, l) - c::<E<S>>(1.0)).abs());
+            if quick && drift <= tol {
+                continue;
+            }
+            let pl = xn.lane(l).map(to_f64);
+            let kind = if !(mask_lane(finite_l, l) || pl.is_finite()) || !qd_finite {
+                Some(SimErrorKind::NonFiniteState)
+            } else if let Some(kind) = divergence(&pl).filter(|_| !mask_lane(inside, l)) {
+                Some(kind)
+            } else if drift > tol {
+                Some(SimErrorKind::NormDrift {
+                    which: Which::Q,
+                    drift,
+                    tol,
+                })
+            } else if drift_d > tol {
+                Some(SimErrorKind::NormDrift {
+                    which: Which::Qd,
+                    drift: drift_d,
+                    tol,
+                })
+            } else {
+                None
+            };
+            if let Some(kind) = kind {
+                self.fail(l, t_next, kind, k + 1);
+            }
+        }
     }
 }

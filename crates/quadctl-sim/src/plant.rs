@@ -1,6 +1,7 @@
 //! The attitude + altitude plant of (1) with the aerodynamic damping of (87)/R12.
 
 use nalgebra::Vector3;
+use quadctl_core::scalar::{Lane, c, gather, lane};
 use quadctl_core::{Command, OdeState, Quat};
 
 /// Sign with which the damping moment `N(ω)` of (87) enters (1).
@@ -43,19 +44,20 @@ pub struct PlantParams {
 
 /// Plant state: attitude `q`, body rate `ω` (rad/s), altitude `z` (m, up) and `ż` (m/s), and the
 /// horizontal position and velocity (inertial x, y; constant with [`PlantModel::Altitude`]).
+/// Generic over the lane scalar: `PlantState<F64x4>` is four runs' states, one per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlantState {
-    pub q: Quat<f64>,
-    pub omega_rad_s: Vector3<f64>,
-    pub z_m: f64,
-    pub zdot_m_s: f64,
-    pub xy_m: [f64; 2],
-    pub xy_dot_m_s: [f64; 2],
+pub struct PlantState<T = f64> {
+    pub q: Quat<T>,
+    pub omega_rad_s: Vector3<T>,
+    pub z_m: T,
+    pub zdot_m_s: T,
+    pub xy_m: [T; 2],
+    pub xy_dot_m_s: [T; 2],
 }
 
-impl OdeState<f64> for PlantState {
-    #[inline]
-    fn add_scaled(&self, k: f64, d: &Self) -> Self {
+impl<S: Lane> OdeState<S> for PlantState<S> {
+    #[inline(always)]
+    fn add_scaled(&self, k: S, d: &Self) -> Self {
         Self {
             q: self.q.add_scaled(k, &d.q),
             omega_rad_s: self.omega_rad_s + d.omega_rad_s * k,
@@ -87,11 +89,137 @@ impl PlantState {
     }
 }
 
+impl<S: Lane> PlantState<S> {
+    /// `f` of every component, in the order `q0…q3, ω, z, ż, x, y, ẋ, ẏ`.
+    #[inline(always)]
+    pub fn map<U>(&self, f: impl Fn(S) -> U) -> PlantState<U> {
+        PlantState {
+            q: Quat {
+                w: f(self.q.w),
+                v: Vector3::new(f(self.q.v.x), f(self.q.v.y), f(self.q.v.z)),
+            },
+            omega_rad_s: Vector3::new(
+                f(self.omega_rad_s.x),
+                f(self.omega_rad_s.y),
+                f(self.omega_rad_s.z),
+            ),
+            z_m: f(self.z_m),
+            zdot_m_s: f(self.zdot_m_s),
+            xy_m: [f(self.xy_m[0]), f(self.xy_m[1])],
+            xy_dot_m_s: [f(self.xy_dot_m_s[0]), f(self.xy_dot_m_s[1])],
+        }
+    }
+
+    /// Lane `l` as a scalar state.
+    #[inline]
+    pub fn lane(&self, l: usize) -> PlantState<S::Element> {
+        self.map(|x| lane(x, l))
+    }
+
+    /// The sum of the components: finite when every component is (the per-step test of
+    /// [`PlantState::is_finite`], which runs only where the sum is not finite).
+    #[inline(always)]
+    pub fn finiteness_sum(&self) -> S {
+        self.q.w
+            + self.q.v.sum()
+            + self.omega_rad_s.sum()
+            + self.z_m
+            + self.zdot_m_s
+            + self.xy_m[0]
+            + self.xy_m[1]
+            + self.xy_dot_m_s[0]
+            + self.xy_dot_m_s[1]
+    }
+}
+
 /// External disturbances acting at one instant: `τ_d` (N·m, body) and `d_z` (N, inertial z).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DisturbanceValue {
     pub torque_nm: Vector3<f64>,
     pub force_z_n: f64,
+}
+
+/// The numbers of (1) and (87) as lane values: the plant kernel, written once. The scalar
+/// [`Plant`] evaluates it at width 1; the lock-step engine at `F64x4`/`F32x8` with each lane's own
+/// parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantLanes<S> {
+    pub mass_kg: S,
+    pub inertia_kg_m2: Vector3<S>,
+    pub kz_n_s_per_m: S,
+    pub gravity_m_s2: S,
+    pub damping_g: [S; 6],
+    /// +1 for the paper's `+N(ω)`, −1 for the dissipative sign (an exact sign flip).
+    pub damping_factor: S,
+    /// [`PlantModel::SixDof`] (shared by a batch).
+    pub six_dof: bool,
+}
+
+impl<S: Lane> PlantLanes<S> {
+    /// Lane `l` from `p[l]` (a shorter slice repeats its last entry); the model is `p[0]`'s.
+    #[inline]
+    pub fn gather(p: &[&PlantParams]) -> Self {
+        #[inline(always)]
+        fn g<S: Lane>(p: &[&PlantParams], f: impl Fn(&PlantParams) -> f64) -> S {
+            gather::<S>(|l| c(f(p[l.min(p.len() - 1)])))
+        }
+        Self {
+            mass_kg: g(p, |p| p.mass_kg),
+            inertia_kg_m2: Vector3::from_fn(|i, _| g(p, |p| p.inertia_kg_m2[i])),
+            kz_n_s_per_m: g(p, |p| p.kz_n_s_per_m),
+            gravity_m_s2: g(p, |p| p.gravity_m_s2),
+            damping_g: core::array::from_fn(|i| g(p, |p| p.damping_g[i])),
+            damping_factor: g(p, |p| match p.damping_sign {
+                DampingSign::Paper => 1.0,
+                DampingSign::Dissipative => -1.0,
+            }),
+            six_dof: p[0].model == PlantModel::SixDof,
+        }
+    }
+
+    /// `N(ω)` of (87) with R12: `N_i = (g_{2i−1} + g_{2i} |ω_i|) ω_i`, before the sign of (1).
+    #[inline(always)]
+    pub fn damping_moment(&self, omega: &Vector3<S>) -> Vector3<S> {
+        let g = &self.damping_g;
+        Vector3::from_fn(|i, _| (g[2 * i] + g[2 * i + 1] * omega[i].simd_abs()) * omega[i])
+    }
+
+    /// The right-hand side of (1) and (4) (see [`Plant::derivative`]) with the disturbance
+    /// torque `d_tau` (body) and force `d_f` (inertial z).
+    #[inline(always)]
+    pub fn derivative(
+        &self,
+        x: &PlantState<S>,
+        cmd: &Command<S>,
+        d_tau: &Vector3<S>,
+        d_f: S,
+    ) -> PlantState<S> {
+        let w = &x.omega_rad_s;
+        let jw = self.inertia_kg_m2.component_mul(w);
+        let n = self.damping_moment(w) * self.damping_factor;
+        let moment = jw.cross(w) + n + cmd.torque_nm + d_tau; // S(Jω)ω = (Jω) × ω
+        let (m, kz) = (self.mass_kg, self.kz_n_s_per_m);
+        let zddot =
+            (-kz * x.zdot_m_s - m * self.gravity_m_s2 + x.q.tilt_factor() * cmd.thrust_n + d_f) / m;
+        let (xy_m, xy_dot_m_s) = if self.six_dof {
+            // Third row of R(q) (inertial → body) = body z axis in inertial coordinates.
+            let (q0, q1, q2, q3) = (x.q.w, x.q.v.x, x.q.v.y, x.q.v.z);
+            let two = c::<S>(2.0);
+            let b3 = [two * (q1 * q3 + q0 * q2), two * (q2 * q3 - q0 * q1)];
+            let acc = |i: usize| (b3[i] * cmd.thrust_n - kz * x.xy_dot_m_s[i]) / m;
+            (x.xy_dot_m_s, [acc(0), acc(1)])
+        } else {
+            ([S::zero(); 2], [S::zero(); 2])
+        };
+        PlantState {
+            q: x.q.kinematics(w),
+            omega_rad_s: moment.component_div(&self.inertia_kg_m2),
+            z_m: x.zdot_m_s,
+            zdot_m_s: zddot,
+            xy_m,
+            xy_dot_m_s,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,8 +231,7 @@ impl Plant {
     /// `N(ω)` of (87) with R12: `N_i = (g_{2i−1} + g_{2i} |ω_i|) ω_i`, before the sign of (1).
     #[inline]
     pub fn damping_moment(&self, omega: &Vector3<f64>) -> Vector3<f64> {
-        let g = &self.params.damping_g;
-        Vector3::from_fn(|i, _| (g[2 * i] + g[2 * i + 1] * omega[i].abs()) * omega[i])
+        PlantLanes::<f64>::gather(&[&self.params]).damping_moment(omega)
     }
 
     /// The right-hand side of (1) and (4):
@@ -119,38 +246,6 @@ impl Plant {
         cmd: &Command<f64>,
         d: &DisturbanceValue,
     ) -> PlantState {
-        let p = &self.params;
-        let w = &x.omega_rad_s;
-        let jw = p.inertia_kg_m2.component_mul(w);
-        let n = self.damping_moment(w);
-        let n = match p.damping_sign {
-            DampingSign::Paper => n,
-            DampingSign::Dissipative => -n,
-        };
-        let moment = jw.cross(w) + n + cmd.torque_nm + d.torque_nm; // S(Jω)ω = (Jω) × ω
-        let zddot = (-p.kz_n_s_per_m * x.zdot_m_s - p.mass_kg * p.gravity_m_s2
-            + x.q.tilt_factor() * cmd.thrust_n
-            + d.force_z_n)
-            / p.mass_kg;
-        let (xy_m, xy_dot_m_s) = match p.model {
-            PlantModel::Altitude => ([0.0; 2], [0.0; 2]),
-            PlantModel::SixDof => {
-                // Third row of R(q) (inertial → body) = body z axis in inertial coordinates.
-                let (q0, q1, q2, q3) = (x.q.w, x.q.v.x, x.q.v.y, x.q.v.z);
-                let b3 = [2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1)];
-                let acc = |i: usize| {
-                    (b3[i] * cmd.thrust_n - p.kz_n_s_per_m * x.xy_dot_m_s[i]) / p.mass_kg
-                };
-                (x.xy_dot_m_s, [acc(0), acc(1)])
-            }
-        };
-        PlantState {
-            q: x.q.kinematics(w),
-            omega_rad_s: moment.component_div(&p.inertia_kg_m2),
-            z_m: x.zdot_m_s,
-            zdot_m_s: zddot,
-            xy_m,
-            xy_dot_m_s,
-        }
+        PlantLanes::<f64>::gather(&[&self.params]).derivative(x, cmd, &d.torque_nm, d.force_z_n)
     }
 }

@@ -1,6 +1,7 @@
 //! The lock-step engine (`quadctl_sim::batch`) against the scalar runner: every lane must see,
 //! record and stop exactly as the scalar run of the same scenario, bit for bit.
 
+use quadctl_core::scalar::F64x4;
 use quadctl_sim::analysis::observers;
 use quadctl_sim::batch::{Batch, LANES, batchable};
 use quadctl_sim::presets;
@@ -29,7 +30,7 @@ fn same_outcome(a: &RunOutcome, b: &RunOutcome) {
 fn check(scs: &[Scenario]) {
     let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
     batchable(&sims).unwrap();
-    let batch = Batch::<LANES>::new(&sims).unwrap();
+    let batch = Batch::<F64x4>::new(&sims).unwrap();
     let mut obs: Vec<Obs> = scs
         .iter()
         .zip(&sims)
@@ -233,12 +234,12 @@ fn observers_get_start_steps_and_finish_from_either_engine() {
     let scs = [scenario(&["sim.t_final_s=2"]), scenario(&bad)];
     let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
     let mut lanes: Vec<Calls> = (0..sims.len()).map(|_| Calls::default()).collect();
-    let outs = Batch::<LANES>::new(&sims[..1])
+    let outs = Batch::<F64x4>::new(&sims[..1])
         .unwrap()
         .run(&mut lanes[..1])
         .into_iter()
         .chain(
-            Batch::<LANES>::new(&sims[1..])
+            Batch::<F64x4>::new(&sims[1..])
                 .unwrap()
                 .run(&mut lanes[1..]),
         )

@@ -1,10 +1,10 @@
-//! Lock-step batches: `L` independent runs of the paper's controller advanced together, one run
-//! per SIMD lane (structure of arrays, no allocation). This is the campaign engine's inner loop;
-//! the scalar types of [`crate::ofb`] remain the reference implementation, and each lane
-//! reproduces them bit for bit.
+//! Lock-step batches: independent runs of the paper's controller advanced together, one run per
+//! lane of a SIMD lane scalar ([`crate::scalar::F64x4`], [`crate::scalar::F32x8`]). The law is
+//! the scalar controller's own kernel instantiated at the lane type, so each lane reproduces
+//! the scalar run bit for bit (tested here and in `quadctl-sim`).
 
 pub mod lanes;
 pub mod ofb;
 
-pub use lanes::{Lanes, Mask, QuatL, V3};
-pub use ofb::{BatchError, MeasL, OfbBatch, OfbStateL, TickL, compatible};
+pub use lanes::{Lanes, QuatL, V3};
+pub use ofb::{BatchError, MAX_LANES, OfbBatch, TickL, compatible};

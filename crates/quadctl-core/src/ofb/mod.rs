@@ -1,10 +1,16 @@
 //! The output-feedback controller of Xian et al.: attitude (29), (36)–(39), (23) and altitude
 //! (70), (79), (67), with the errata resolutions R1, R4–R8 (see `docs/paper-notes.md`).
+//!
+//! The law is written once, over the lane scalar ([`Lane`]): [`Xian2015Params::prepare`] (the
+//! input-only terms and their guard mask) and [`Xian2015Params::stage`] (one evaluation, its
+//! derivative and its check mask). The scalar [`Controller`] impl of [`Xian2015Ofb`] calls them at
+//! width 1 and turns a failed mask into the first [`ControlError`] in the order of the checks;
+//! [`crate::batch::OfbBatch`] calls them at `F64x4`/`F32x8` for lock-step runs, one per lane.
 
 pub mod nn;
 pub mod params;
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{ComplexField, SMatrix, SVector, Vector3};
 
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
@@ -12,7 +18,7 @@ use crate::controller::{Command, Controller, Eval, RunnerGuards};
 use crate::error::{ControlError, ParamError, Term};
 use crate::ode::OdeState;
 use crate::quat::{Quat, attitude_error};
-use crate::scalar::{Real, c, sgn};
+use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, sgn};
 
 /// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
 /// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
@@ -42,7 +48,7 @@ pub struct OfbInput<T> {
 
 /// Dynamic state of the controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbState<T: Real> {
+pub struct OfbState<T> {
     /// `e_f` of (29).
     pub e_f: Vector3<T>,
     /// `p` of (29).
@@ -57,21 +63,33 @@ pub struct OfbState<T: Real> {
     pub p_z: T,
 }
 
-impl<T: Real> OdeState<T> for OfbState<T> {
-    #[inline]
-    fn add_scaled(&self, k: T, d: &Self) -> Self {
-        Self {
-            e_f: self.e_f + d.e_f * k,
-            p: self.p + d.p * k,
-            xi2: self.xi2 + d.xi2 * k,
-            w_hat: self.w_hat + d.w_hat * k,
-            e_fz: self.e_fz + d.e_fz * k,
-            p_z: self.p_z + d.p_z * k,
-        }
+impl<S: Lane> OdeState<S> for OfbState<S> {
+    #[inline(always)]
+    fn add_scaled(&self, k: S, d: &Self) -> Self {
+        let mut o = *self;
+        o.set_scaled(self, k, d);
+        o
+    }
+
+    /// In place, field by field: `self ← x + d·k` (a lane batch's state is over 1 KB).
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+        self.e_f = x.e_f + d.e_f * k;
+        self.p = x.p + d.p * k;
+        self.xi2 = x.xi2 + d.xi2 * k;
+        self.w_hat = x.w_hat + d.w_hat * k;
+        self.e_fz = x.e_fz + d.e_fz * k;
+        self.p_z = x.p_z + d.p_z * k;
+    }
+
+    #[inline(always)]
+    fn axpy(&mut self, k: S, d: &Self) {
+        let x = *self;
+        self.set_scaled(&x, k, d);
     }
 }
 
-impl<T: Real> OfbState<T> {
+impl<S: Lane> OfbState<S> {
     /// All components zero.
     pub fn zeros() -> Self {
         Self {
@@ -79,17 +97,50 @@ impl<T: Real> OfbState<T> {
             p: Vector3::zeros(),
             xi2: Vector3::zeros(),
             w_hat: SMatrix::zeros(),
-            e_fz: T::zero(),
-            p_z: T::zero(),
+            e_fz: S::zero(),
+            p_z: S::zero(),
         }
     }
 
-    /// All components finite. A NaN or infinity anywhere makes the sum non-finite (so does a sum
-    /// beyond ~1e308, which is no valid state either): one pass of additions instead of 41 tests.
+    /// The sum of all components: finite when every component is (a NaN or infinity anywhere
+    /// makes it non-finite; so does a sum beyond ~1e308, which is no valid state either). One
+    /// pass of additions instead of 41 tests.
+    #[inline(always)]
+    fn finiteness_sum(&self) -> S {
+        self.e_f.sum() + self.p.sum() + self.xi2.sum() + self.w_hat.sum() + self.e_fz + self.p_z
+    }
+
+    /// Per lane: `self` where `m` is set, `other` elsewhere.
+    #[inline(always)]
+    pub fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
+        Self {
+            e_f: v(&self.e_f, &other.e_f),
+            p: v(&self.p, &other.p),
+            xi2: v(&self.xi2, &other.xi2),
+            w_hat: self.w_hat.zip_map(&other.w_hat, |a, b| a.select(m, b)),
+            e_fz: self.e_fz.select(m, other.e_fz),
+            p_z: self.p_z.select(m, other.p_z),
+        }
+    }
+
+    /// Lane `l` as a scalar state.
     #[inline]
-    fn is_finite(&self) -> bool {
-        (self.e_f.sum() + self.p.sum() + self.xi2.sum() + self.w_hat.sum() + self.e_fz + self.p_z)
-            .is_finite()
+    pub fn lane(&self, l: usize) -> OfbState<S::Element> {
+        self.map(|x| lane(x, l))
+    }
+
+    /// `f` of every component (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(S) -> U) -> OfbState<U> {
+        OfbState {
+            e_f: self.e_f.map(&f),
+            p: self.p.map(&f),
+            xi2: self.xi2.map(&f),
+            w_hat: self.w_hat.map(&f),
+            e_fz: f(self.e_fz),
+            p_z: f(self.p_z),
+        }
     }
 }
 
@@ -123,20 +174,270 @@ pub struct OfbDiag<T> {
     pub tilt: T,
 }
 
+impl<T: nalgebra::Scalar + Copy> OfbDiag<T> {
+    /// `f` of every signal (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> OfbDiag<U> {
+        OfbDiag {
+            e_q: self.e_q.map(&f),
+            e_z_m: f(self.e_z_m),
+            r_f: self.r_f.map(&f),
+            r_fz: f(self.r_fz),
+            n_hat: self.n_hat.map(&f),
+            tau_eq: self.tau_eq.map(&f),
+            u_eq_n: f(self.u_eq_n),
+            tilt: f(self.tilt),
+        }
+    }
+}
+
+impl<T: nalgebra::Scalar + Copy> SwitchHold<T> {
+    /// `f` of every held term.
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> SwitchHold<U> {
+        SwitchHold {
+            attitude: self.attitude.map(&f),
+            altitude: f(self.altitude),
+        }
+    }
+}
+
+impl<T: nalgebra::Scalar + Copy> TrackingReference<T> {
+    /// `f` of every component (e.g. the shared reference splat into lanes).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> TrackingReference<U> {
+        TrackingReference {
+            q_d: self.q_d.map(&f),
+            omega_d_rad_s: self.omega_d_rad_s.map(&f),
+            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2.map(&f),
+            z_d_m: f(self.z_d_m),
+        }
+    }
+}
+
 /// The terms of one evaluation that depend on the input alone (error quaternion, barrier, NN
 /// hidden layer, altitude error, tilt factor): computed once per tick when the input is held.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbPrepared<T: Real> {
+pub struct OfbPrepared<T> {
     e_q: Quat<T>,
     barrier: Vector3<T>,
     sigma: SVector<T, NN_HIDDEN>,
     e_z: T,
     tilt: T,
+    /// The sums whose finiteness the input guards test (measurement, reference).
+    sums: (T, T),
+    /// All input guards pass.
+    ok: bool,
+}
+
+impl<S: Lane> OfbPrepared<S> {
+    /// The first failed input guard of lane `l`, in the order the checks are stated:
+    /// measurement finite, reference finite, the barrier guard on `e0`, the tilt guard.
+    pub fn lane_error(&self, g: &Guards<S>, l: usize) -> Option<ControlError> {
+        let g = g.lane(l);
+        let nonfinite = |term| Err(ControlError::NonFinite { term });
+        let r = if !lane(self.sums.0, l).is_finite() {
+            nonfinite(Term::Measurement)
+        } else if !lane(self.sums.1, l).is_finite() {
+            nonfinite(Term::Reference)
+        } else {
+            g.check_e0(lane(self.e_q.w, l))
+                .and_then(|()| g.check_tilt(lane(self.tilt, l)))
+        };
+        r.err()
+    }
+
+    /// `e_q` of (8).
+    #[inline]
+    pub fn e_q(&self) -> &Quat<S> {
+        &self.e_q
+    }
+
+    /// `e_z` of (69) (m).
+    #[inline]
+    pub fn e_z_m(&self) -> S {
+        self.e_z
+    }
+
+    /// `cos θ cos φ` of (67).
+    #[inline]
+    pub fn tilt(&self) -> S {
+        self.tilt
+    }
+}
+
+/// One evaluation of the law ([`Xian2015Params::stage`]): the command, the diagnostics and what
+/// its checks test. The derivative is written to the caller's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OfbStage<S> {
+    pub command: Command<S>,
+    pub diag: OfbDiag<S>,
+    /// The finiteness sum of the state the stage was evaluated at.
+    state_sum: S,
+}
+
+impl<S: Lane> OfbStage<S> {
+    /// Per lane: every check of the stage passes (state, torque and thrust finite). A lane
+    /// whose finite terms sum past ~1e308 is reported failed here and cleared by
+    /// [`lane_error`](Self::lane_error), which tests each term.
+    #[inline(always)]
+    pub fn ok(&self) -> Mask<S> {
+        let t = &self.command.torque_nm;
+        finite(self.state_sum + t.x + t.y + t.z + self.command.thrust_n)
+    }
+
+    /// The first failed check of lane `l`, in order: state, torque τ (23), thrust u (67).
+    pub fn lane_error(&self, l: usize) -> Option<ControlError> {
+        let term = if !lane(self.state_sum, l).is_finite() {
+            Term::State
+        } else if !self
+            .command
+            .torque_nm
+            .iter()
+            .all(|v| lane(*v, l).is_finite())
+        {
+            Term::Torque
+        } else if !lane(self.command.thrust_n, l).is_finite() {
+            Term::Thrust
+        } else {
+            return None;
+        };
+        Some(ControlError::NonFinite { term })
+    }
+}
+
+impl<S: Lane> Xian2015Params<S> {
+    /// The NN hidden layer `σ(V̄ᵀχ)` of (36)–(37) at the reference (zero with the NN disabled).
+    #[inline(always)]
+    pub fn hidden(&self, r: &TrackingReference<S>) -> SVector<S, NN_HIDDEN> {
+        if self.nn_enabled {
+            nn::hidden(
+                &self.vbar,
+                &nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2),
+            )
+        } else {
+            SVector::zeros()
+        }
+    }
+
+    /// The input-only terms of an evaluation, with `σ` of (37) given (see
+    /// [`hidden`](Self::hidden); a lane batch computes it once for the shared reference), and
+    /// the mask of lanes whose input guards pass.
+    #[inline(always)]
+    pub fn prepare(
+        &self,
+        input: &OfbInput<S>,
+        sigma: SVector<S, NN_HIDDEN>,
+    ) -> (OfbPrepared<S>, Mask<S>) {
+        let (m, r, g) = (&input.meas, &input.reference, &self.guards);
+        let meas = m.q.w + m.q.v.sum() + m.z_m;
+        let refs =
+            r.q_d.w + r.q_d.v.sum() + r.omega_d_rad_s.sum() + r.omega_d_dot_rad_s2.sum() + r.z_d_m;
+        let e_q = attitude_error(&m.q, &r.q_d);
+        let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
+        let tilt = m.q.tilt_factor();
+        // The guards of `lane_error`, as one mask: `|e0| ≥ e0_min` with `e0` finite (R-guards).
+        let ok = finite(meas)
+            & finite(refs)
+            & finite(e_q.w)
+            & e_q.w.simd_abs().simd_ge(g.e0_min)
+            & finite(tilt)
+            & tilt.simd_ge(g.tilt_min);
+        let pre = OfbPrepared {
+            e_q,
+            barrier: e_q.v / (one_minus_s * one_minus_s), // e_v/(1 − e_vᵀe_v)²
+            sigma,
+            e_z: r.z_d_m - m.z_m,
+            tilt,
+            sums: (meas, refs),
+            ok: all(ok),
+        };
+        (pre, ok)
+    }
+
+    /// The held signs at the start of a step.
+    #[inline(always)]
+    pub fn hold(&self, x: &OfbState<S>, pre: &OfbPrepared<S>) -> SwitchHold<S> {
+        SwitchHold {
+            attitude: (pre.e_q.v + x.e_f).map(sgn),
+            altitude: sgn(pre.e_z + x.e_fz),
+        }
+    }
+
+    /// One evaluation of the law at state `x`: (29), (36)–(39), (23), (70), (79), (67). Writes
+    /// the state derivative to `d`; check the result with [`OfbStage::ok`].
+    #[inline(always)]
+    pub fn stage(
+        &self,
+        x: &OfbState<S>,
+        pre: &OfbPrepared<S>,
+        hold: &SwitchHold<S>,
+        d: &mut OfbState<S>,
+    ) -> OfbStage<S> {
+        let one = S::one();
+        let (e_q, barrier, e_z, tilt) = (pre.e_q, pre.barrier, pre.e_z, pre.tilt);
+        let (e0, e_v) = (e_q.w, e_q.v);
+
+        // ---- attitude: filter (29) with R1 ----
+        let k2p1 = self.k2 + one;
+        let r_f = x.p - e_v * k2p1;
+        d.e_f = r_f - x.e_f;
+        d.p = -r_f - (e_v + r_f) * k2p1 - x.e_f + barrier;
+
+        // ---- NN (36)–(38), R4–R8 ----
+        let xi1 = (e_v - x.xi2) * self.eps2; // ξ1 = ξ̇2
+        d.xi2 = xi1;
+        let n_hat = if self.nn_enabled {
+            d.w_hat = nn::weight_rate(
+                &x.w_hat,
+                &pre.sigma,
+                &self.nn_update_gain,
+                self.eps1,
+                &(e_v + xi1),
+            );
+            x.w_hat.tr_mul(&pre.sigma)
+        } else {
+            d.w_hat = SMatrix::zeros();
+            Vector3::zeros()
+        };
+
+        // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
+        let s_att = e_v + x.e_f;
+        let sw = Vector3::from_fn(|i, _| self.attitude_switch.apply(s_att[i], hold.attitude[i]));
+        let tau_eq = -self.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
+        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0);
+
+        // ---- altitude: filter (70), law (79), thrust (67) ----
+        let k2zp1 = self.k2z + one;
+        let r_fz = x.p_z - k2zp1 * e_z;
+        d.e_fz = r_fz - x.e_fz;
+        d.p_z = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
+        let sw_z = self.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
+        let u_eq = self.k1z_n * sw_z - k2zp1 * r_fz + e_z + self.gravity_ff_n;
+
+        OfbStage {
+            command: Command {
+                thrust_n: u_eq / tilt,
+                torque_nm: torque,
+            },
+            diag: OfbDiag {
+                e_q,
+                e_z_m: e_z,
+                r_f,
+                r_fz,
+                n_hat,
+                tau_eq,
+                u_eq_n: u_eq,
+                tilt,
+            },
+            state_sum: x.finiteness_sum(),
+        }
+    }
 }
 
 /// The paper's controller (validated parameters; construct with [`Xian2015Ofb::new`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Xian2015Ofb<T: Real> {
+pub struct Xian2015Ofb<T> {
     params: Xian2015Params<T>,
 }
 
@@ -177,40 +478,6 @@ impl<T: Real> Xian2015Ofb<T> {
     pub fn params(&self) -> &Xian2015Params<T> {
         &self.params
     }
-
-    /// `e_q` with the barrier guard: `1 − e_vᵀe_v = e0²` by (9), computed as `e0²` (accurate
-    /// near e0 = 1 and exact at the guard).
-    #[inline]
-    fn error(&self, input: &OfbInput<T>) -> Result<Quat<T>, ControlError> {
-        let e_q = attitude_error(&input.meas.q, &input.reference.q_d);
-        self.params.guards.check_e0(e_q.w)?;
-        Ok(e_q)
-    }
-
-    fn check_input(input: &OfbInput<T>) -> Result<(), ControlError> {
-        let m = &input.meas;
-        if !(m.q.w + m.q.v.sum() + m.z_m).is_finite() {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        check_reference(&input.reference)
-    }
-}
-
-/// The reference is finite (one sum of its components).
-#[inline]
-pub(crate) fn check_reference<T: Real>(r: &TrackingReference<T>) -> Result<(), ControlError> {
-    let ok =
-        (r.q_d.w + r.q_d.v.sum() + r.omega_d_rad_s.sum() + r.omega_d_dot_rad_s2.sum() + r.z_d_m)
-            .is_finite();
-    if ok {
-        Ok(())
-    } else {
-        Err(ControlError::NonFinite {
-            term: Term::Reference,
-        })
-    }
 }
 
 impl<T: Real> Controller<T> for Xian2015Ofb<T> {
@@ -230,55 +497,42 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     }
 
     fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
-        Self::check_input(input)?;
         let p = &self.params;
-        let e_v = self.error(input)?.v;
-        let e_z = input.reference.z_d_m - input.meas.z_m;
+        // The input guards but the tilt guard, which the first tick applies.
+        let (pre, _) = p.prepare(input, SVector::zeros());
+        match pre.lane_error(&p.guards, 0) {
+            None | Some(ControlError::TiltSingular { .. }) => {}
+            Some(e) => return Err(e),
+        }
+        let e_v = pre.e_q.v;
         Ok(OfbState {
             e_f: Vector3::zeros(),
             p: match p.attitude_filter_init {
                 AttitudeFilterInit::PZero => Vector3::zeros(),
                 AttitudeFilterInit::RfZero => e_v * (p.k2 + T::one()),
             },
-            xi2: e_v,                      // R7
-            w_hat: SMatrix::zeros(),       // R8
-            e_fz: T::zero(),               // (70)
-            p_z: (p.k2z + T::one()) * e_z, // (70): r_fz(0) = 0
+            xi2: e_v,                          // R7
+            w_hat: SMatrix::zeros(),           // R8
+            e_fz: T::zero(),                   // (70)
+            p_z: (p.k2z + T::one()) * pre.e_z, // (70): r_fz(0) = 0
         })
     }
 
     #[inline]
     fn hold(&self, x: &OfbState<T>, pre: &OfbPrepared<T>) -> SwitchHold<T> {
-        SwitchHold {
-            attitude: (pre.e_q.v + x.e_f).map(sgn),
-            altitude: sgn(pre.e_z + x.e_fz),
-        }
+        self.params.hold(x, pre)
     }
 
     #[inline]
     fn prepare(&self, input: &OfbInput<T>) -> Result<OfbPrepared<T>, ControlError> {
-        Self::check_input(input)?;
         let p = &self.params;
-        let r = &input.reference;
-        let e_q = self.error(input)?;
-        let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
-        let tilt = input.meas.q.tilt_factor();
-        p.guards.check_tilt(tilt)?;
-        let sigma = if p.nn_enabled {
-            nn::hidden(
-                &p.vbar,
-                &nn::input(&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2),
-            )
-        } else {
-            SVector::zeros()
-        };
-        Ok(OfbPrepared {
-            e_q,
-            barrier: e_q.v / (one_minus_s * one_minus_s), // e_v/(1 − e_vᵀe_v)²
-            sigma,
-            e_z: r.z_d_m - input.meas.z_m,
-            tilt,
-        })
+        let (pre, _) = p.prepare(input, p.hidden(&input.reference));
+        match pre.ok {
+            true => Ok(pre),
+            false => Err(pre
+                .lane_error(&p.guards, 0)
+                .expect("a failed guard names itself")),
+        }
     }
 
     #[inline]
@@ -288,81 +542,17 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         pre: &OfbPrepared<T>,
         hold: &SwitchHold<T>,
     ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
-        if !x.is_finite() {
-            return Err(ControlError::NonFinite { term: Term::State });
-        }
-        let p = &self.params;
-        let one = T::one();
-        let (e_q, barrier, e_z, tilt) = (pre.e_q, pre.barrier, pre.e_z, pre.tilt);
-        let (e0, e_v) = (e_q.w, e_q.v);
-
-        // ---- attitude: filter (29) with R1 ----
-        let k2p1 = p.k2 + one;
-        let r_f = x.p - e_v * k2p1;
-        let e_f_dot = r_f - x.e_f;
-        let p_dot = -r_f - (e_v + r_f) * k2p1 - x.e_f + barrier;
-
-        // ---- NN (36)–(38), R4–R8 ----
-        let xi1 = (e_v - x.xi2) * p.eps2; // ξ1 = ξ̇2
-        let (n_hat, w_hat_dot) = if p.nn_enabled {
-            (
-                x.w_hat.tr_mul(&pre.sigma),
-                nn::weight_rate(
-                    &x.w_hat,
-                    &pre.sigma,
-                    &p.nn_update_gain,
-                    p.eps1,
-                    &(e_v + xi1),
-                ),
-            )
-        } else {
-            (Vector3::zeros(), SMatrix::zeros())
-        };
-
-        // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
-        let s_att = e_v + x.e_f;
-        let sw = Vector3::from_fn(|i, _| p.attitude_switch.apply(s_att[i], hold.attitude[i]));
-        let tau_eq = -p.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
-        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<T>(2.0);
-
-        // ---- altitude: filter (70), law (79), thrust (67) ----
-        let k2zp1 = p.k2z + one;
-        let r_fz = x.p_z - k2zp1 * e_z;
-        let e_fz_dot = r_fz - x.e_fz;
-        let p_z_dot = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
-        let sw_z = p.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
-        let u_eq = p.k1z_n * sw_z - k2zp1 * r_fz + e_z + p.gravity_ff_n;
-        let thrust = u_eq / tilt;
-
-        if !torque.iter().all(|v| v.is_finite()) {
-            return Err(ControlError::NonFinite { term: Term::Torque });
-        }
-        if !thrust.is_finite() {
-            return Err(ControlError::NonFinite { term: Term::Thrust });
+        let mut d = OfbState::zeros();
+        let st = self.params.stage(x, pre, hold, &mut d);
+        if !st.ok()
+            && let Some(e) = st.lane_error(0)
+        {
+            return Err(e);
         }
         Ok(Eval {
-            command: Command {
-                thrust_n: thrust,
-                torque_nm: torque,
-            },
-            derivative: OfbState {
-                e_f: e_f_dot,
-                p: p_dot,
-                xi2: xi1,
-                w_hat: w_hat_dot,
-                e_fz: e_fz_dot,
-                p_z: p_z_dot,
-            },
-            diag: OfbDiag {
-                e_q,
-                e_z_m: e_z,
-                r_f,
-                r_fz,
-                n_hat,
-                tau_eq,
-                u_eq_n: u_eq,
-                tilt,
-            },
+            command: st.command,
+            derivative: d,
+            diag: st.diag,
         })
     }
 }

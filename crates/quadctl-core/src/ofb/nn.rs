@@ -4,11 +4,11 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::params::{NN_HIDDEN, NN_INPUTS};
 use crate::quat::Quat;
-use crate::scalar::{Real, sat};
+use crate::scalar::{Lane, sat};
 
 /// `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ` (R4: 11 entries in this order).
 #[inline]
-pub fn input<T: Real>(
+pub fn input<T: Lane>(
     q_d: &Quat<T>,
     omega_d: &Vector3<T>,
     omega_d_dot: &Vector3<T>,
@@ -31,16 +31,17 @@ pub fn input<T: Real>(
 
 /// `σ(V̄ᵀχ)` with the standard logistic `σ(a) = 1/(1 + e^{−a})` (R5).
 #[inline]
-pub fn hidden<T: Real>(
+pub fn hidden<T: Lane>(
     vbar: &SMatrix<T, NN_INPUTS, NN_HIDDEN>,
     chi: &SVector<T, NN_INPUTS>,
 ) -> SVector<T, NN_HIDDEN> {
-    vbar.tr_mul(chi).map(|a| T::one() / (T::one() + (-a).exp()))
+    vbar.tr_mul(chi)
+        .map(|a| T::one() / (T::one() + (-a).simd_exp()))
 }
 
 /// `Ŵ̇ = −ε1 Ŵ + T σ sat(e_v + ξ1)ᵀ` of (38), with `T` diagonal.
 #[inline]
-pub fn weight_rate<T: Real>(
+pub fn weight_rate<T: Lane>(
     w_hat: &SMatrix<T, NN_HIDDEN, 3>,
     sigma: &SVector<T, NN_HIDDEN>,
     gain: &SVector<T, NN_HIDDEN>,

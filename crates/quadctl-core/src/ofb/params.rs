@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
-use crate::scalar::{Real, c, to_f64};
+use crate::scalar::{Lane, Real, c, gather, lane, to_f64};
 use crate::switching::Switching;
 
 /// Number of NN inputs: `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ ∈ R¹¹` (erratum R4).
@@ -69,7 +69,7 @@ impl<T: Real> Default for Guards<T> {
 
 /// Parameters of the Xian et al. output-feedback controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Xian2015Params<T: Real> {
+pub struct Xian2015Params<T> {
     /// `K1 = diag(K11, K12, K13)` of (39): sign-robust gain (units of `τ_eq`, N·m). Paper (93): 5.
     pub k1: Vector3<T>,
     /// `k2` of (29) and (39): filter and damping gain. Paper (93): 20.
@@ -166,5 +166,76 @@ impl<T: Real> Xian2015Params<T> {
         self.altitude_switch.validate("altitude_switch.phi")?;
         open_unit("guards.e0_min", self.guards.e0_min)?;
         open_unit("guards.tilt_min", self.guards.tilt_min)
+    }
+}
+
+impl<T: Real> Xian2015Params<T> {
+    /// The same parameters in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> Xian2015Params<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        Xian2015Params {
+            k1: self.k1.map(f),
+            k2: f(self.k2),
+            k1z_n: f(self.k1z_n),
+            k2z: f(self.k2z),
+            nn_update_gain: self.nn_update_gain.map(f),
+            eps1: f(self.eps1),
+            eps2: f(self.eps2),
+            vbar: self.vbar.map(f),
+            gravity_ff_n: f(self.gravity_ff_n),
+            attitude_filter_init: self.attitude_filter_init,
+            nn_enabled: self.nn_enabled,
+            attitude_switch: self.attitude_switch.map_phi(f),
+            altitude_switch: self.altitude_switch.map_phi(f),
+            guards: Guards {
+                e0_min: f(self.guards.e0_min),
+                tilt_min: f(self.guards.tilt_min),
+            },
+        }
+    }
+}
+
+impl<S: Lane> Guards<S> {
+    /// Lane `l`'s guards.
+    #[inline]
+    pub fn lane(&self, l: usize) -> Guards<S::Element> {
+        Guards {
+            e0_min: lane(self.e0_min, l),
+            tilt_min: lane(self.tilt_min, l),
+        }
+    }
+}
+
+impl<S: Lane> Xian2015Params<S> {
+    /// One lane value per field from `S::LANES` runs' parameters (`p[l]` is lane `l`; a shorter
+    /// slice repeats its last entry). What a lane batch shares — the switching kinds,
+    /// `nn_enabled`, the filter initialisation — is taken from `p[0]`; check it with
+    /// [`crate::batch::compatible`] first.
+    pub fn gather(p: &[Xian2015Params<S::Element>]) -> Self {
+        let at = |l: usize| &p[l.min(p.len() - 1)];
+        let g = |f: &dyn Fn(&Xian2015Params<S::Element>) -> S::Element| gather::<S>(|l| f(at(l)));
+        Self {
+            k1: Vector3::from_fn(|i, _| g(&|q| q.k1[i])),
+            k2: g(&|q| q.k2),
+            k1z_n: g(&|q| q.k1z_n),
+            k2z: g(&|q| q.k2z),
+            nn_update_gain: SVector::from_fn(|i, _| g(&|q| q.nn_update_gain[i])),
+            eps1: g(&|q| q.eps1),
+            eps2: g(&|q| q.eps2),
+            vbar: SMatrix::from_fn(|i, j| g(&|q| q.vbar[(i, j)])),
+            gravity_ff_n: g(&|q| q.gravity_ff_n),
+            attitude_filter_init: p[0].attitude_filter_init,
+            nn_enabled: p[0].nn_enabled,
+            attitude_switch: p[0]
+                .attitude_switch
+                .map_phi(|_| g(&|q| q.attitude_switch.phi_or_one())),
+            altitude_switch: p[0]
+                .altitude_switch
+                .map_phi(|_| g(&|q| q.altitude_switch.phi_or_one())),
+            guards: Guards {
+                e0_min: g(&|q| q.guards.e0_min),
+                tilt_min: g(&|q| q.guards.tilt_min),
+            },
+        }
     }
 }
