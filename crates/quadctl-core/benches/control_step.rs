@@ -1,6 +1,6 @@
 //! Criterion bench of one control evaluation and one sampled-data tick (4 evaluations), and of
-//! the lock-step tick of 4 controllers (`quadctl_core::batch`, baseline ISA: SSE2 on x86-64;
-//! the simulator dispatches it to AVX2 at run time).
+//! the lock-step tick of 4 `f64` / 8 `f32` controllers (`quadctl_core::batch`, baseline ISA:
+//! SSE2 on x86-64; the simulator dispatches it to AVX2 at run time).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{SMatrix, Vector3};
@@ -45,40 +45,44 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     });
 }
 
-fn bench_batch(c: &mut Criterion) {
-    use quadctl_core::batch::{Lanes, MeasL, OfbBatch, OfbStateL, QuatL};
-    let vbar = SMatrix::from_fn(|i, j| ((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0);
-    let ctl = Xian2015Ofb::new(Xian2015Params::<f64>::paper(vbar)).unwrap();
-    let q = Quat::new(0.9486, 0.1826, 0.1826, 0.1826)
+/// The lock-step tick of `S::LANES` controllers (4 × f64, 8 × f32).
+fn bench_batch<S: quadctl_core::scalar::Lane>(c: &mut Criterion, name: &str) {
+    use quadctl_core::batch::OfbBatch;
+    use quadctl_core::ofb::OfbState;
+    let k = |x: f64| -> S::Element { nalgebra::convert(x) };
+    let vbar = SMatrix::from_fn(|i, j| k(((i * 7 + j * 3) % 11) as f64 / 5.5 - 1.0));
+    let ctl = Xian2015Ofb::new(Xian2015Params::paper(vbar)).unwrap();
+    let q = Quat::new(k(0.9486), k(0.1826), k(0.1826), k(0.1826))
         .normalized()
         .unwrap();
     let reference = TrackingReference {
         q_d: Quat::identity(),
-        omega_d_rad_s: Vector3::repeat(0.3),
+        omega_d_rad_s: Vector3::repeat(k(0.3)),
         omega_d_dot_rad_s2: Vector3::zeros(),
-        z_d_m: 1.0,
+        z_d_m: k(1.0),
     };
     let input = OfbInput {
-        meas: OutputMeasurement { q, z_m: 0.6 },
+        meas: OutputMeasurement { q, z_m: k(0.6) },
         reference,
     };
     let x0 = ctl.initial_state(&input).unwrap();
-    let batch = OfbBatch::new(&[ctl; 4]).unwrap();
-    let mut x = OfbStateL::from_lanes(&[x0; 4]);
-    let m = MeasL {
-        q: QuatL::from_fn(|_| q),
-        z_m: Lanes::splat(0.6),
+    let batch = OfbBatch::<S>::new(&[ctl]).unwrap();
+    let mut x: OfbState<S> = x0.map(S::splat);
+    let m = OutputMeasurement {
+        q: q.map(S::splat),
+        z_m: S::splat(k(0.6)),
     };
-    c.bench_function("ofb_batch_tick_4_lanes_f64", |b| {
+    c.bench_function(&format!("ofb_batch_tick_{name}"), |b| {
         b.iter(|| {
             batch
                 .tick(
                     &mut x,
                     black_box(&m),
                     black_box(&reference),
-                    1e-3,
-                    &[false; 4],
+                    k(1e-3),
+                    &[false; 8],
                 )
+                .command
                 .thrust_n
         })
     });
@@ -87,7 +91,8 @@ fn bench_batch(c: &mut Criterion) {
 fn benches(c: &mut Criterion) {
     bench::<f64>(c, "f64");
     bench::<f32>(c, "f32");
-    bench_batch(c);
+    bench_batch::<quadctl_core::scalar::F64x4>(c, "4_lanes_f64");
+    bench_batch::<quadctl_core::scalar::F32x8>(c, "8_lanes_f32");
 }
 
 criterion_group!(g, benches);

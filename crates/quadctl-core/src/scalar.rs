@@ -55,6 +55,7 @@ pub fn sat<S: Lane>(x: S) -> S {
 
 /// Per lane: `x` is finite (`x − x` is 0 exactly for finite `x`, NaN for ±∞ and NaN).
 #[inline(always)]
+#[allow(clippy::eq_op)] // `x − x` is the test, not a mistake
 pub fn finite<S: Lane>(x: S) -> Mask<S> {
     (x - x).simd_eq(S::zero())
 }

@@ -496,7 +496,9 @@ pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::Config
     Ok(finish(sc, obs, outcome))
 }
 
-/// How a set of runs is executed. Both give the same bits per run.
+/// How a set of runs is executed. The `f64` engines give the same bits per run; the `f32`
+/// engines give the same bits as each other (the whole loop — plant, law, reference — in `f32`,
+/// the precision a flight computer runs the law in).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Engine {
     /// Up to [`crate::batch::LANES`] runs in lock step ([`crate::batch`]) when they fit (the
@@ -505,6 +507,10 @@ pub enum Engine {
     Batch,
     /// Every run on its own ([`crate::Simulation::run`]).
     Scalar,
+    /// Eight runs in lock step in `f32` (`Batch<F32x8>`); every run must be batchable.
+    BatchF32,
+    /// Every run on its own in `f32` (`Batch<f32>`, the lock-step code at width 1).
+    ScalarF32,
 }
 
 impl Engine {
@@ -513,34 +519,96 @@ impl Engine {
         match self {
             Engine::Batch => "batch",
             Engine::Scalar => "scalar",
+            Engine::BatchF32 => "batch-f32",
+            Engine::ScalarF32 => "scalar-f32",
+        }
+    }
+
+    /// How many runs the engine advances together (campaigns group runs by it).
+    pub fn lanes(&self) -> usize {
+        match self {
+            Engine::Batch => crate::batch::LANES,
+            Engine::BatchF32 => 8,
+            Engine::Scalar | Engine::ScalarF32 => 1,
+        }
+    }
+
+    /// Whether the engine runs in `f32`.
+    pub fn is_f32(&self) -> bool {
+        matches!(self, Engine::BatchF32 | Engine::ScalarF32)
+    }
+
+    /// Why `sim` cannot run on this engine (`f32` engines take only batchable runs; the `f64`
+    /// engines take every run).
+    pub fn accepts(&self, sim: &crate::Simulation) -> Result<(), &'static str> {
+        match self.is_f32() {
+            true => crate::batch::batchable(std::slice::from_ref(sim)),
+            false => Ok(()),
         }
     }
 }
 
-/// [`simulate`] for scenarios already built, [`crate::batch::LANES`] at a time on the lock-step
-/// engine where they fit; one result per run, in order.
+/// The runs of `sims` advanced together on `engine`'s lock-step batch, when they fit.
+fn lockstep(sims: &[crate::Simulation], engine: Engine) -> Option<Box<dyn LockstepRun>> {
+    use crate::batch::Batch;
+    use quadctl_core::scalar::{F32x8, F64x4};
+    fn boxed<T: LockstepRun + 'static>(r: Result<T, &'static str>) -> Option<Box<dyn LockstepRun>> {
+        r.ok().map(|b| Box::new(b) as Box<dyn LockstepRun>)
+    }
+    match engine {
+        // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
+        Engine::Batch if sims.len() > 1 => boxed(Batch::<F64x4>::new(sims)),
+        Engine::Batch | Engine::Scalar => None,
+        Engine::BatchF32 if sims.len() > 1 => boxed(Batch::<F32x8>::new(sims)),
+        Engine::BatchF32 | Engine::ScalarF32 => boxed(Batch::<f32>::new(sims)),
+    }
+}
+
+/// The observers of a campaign run ([`observers`]).
+type Observers = (crate::record::Recorder, FullRateStats);
+
+/// A lock-step batch of any lane type, run with the campaign's observers.
+trait LockstepRun {
+    fn run_obs(&self, obs: &mut [Observers]) -> Vec<crate::RunOutcome>;
+}
+
+impl<S: quadctl_core::scalar::Lane> LockstepRun for crate::batch::Batch<S> {
+    fn run_obs(&self, obs: &mut [Observers]) -> Vec<crate::RunOutcome> {
+        self.run(obs)
+    }
+}
+
+/// [`simulate`] for scenarios already built, [`Engine::lanes`] at a time on the lock-step
+/// engine where they fit; one result per run, in order. With an `f32` engine every run must be
+/// accepted ([`Engine::accepts`]); a group that does not fit one batch runs one by one in `f32`.
 pub fn simulate_built(
     runs: &[(&crate::config::Scenario, crate::Simulation)],
     engine: Engine,
 ) -> Vec<Simulated> {
-    if runs.len() > crate::batch::LANES {
+    let lanes = engine.lanes();
+    if runs.len() > lanes {
         return runs
-            .chunks(crate::batch::LANES)
+            .chunks(lanes)
             .flat_map(|c| simulate_built(c, engine))
             .collect();
     }
     let sims: Vec<crate::Simulation> = runs.iter().map(|(_, s)| *s).collect();
-    let batch = match engine {
-        // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
-        Engine::Batch if sims.len() > 1 => {
-            crate::batch::Batch::<quadctl_core::scalar::F64x4>::new(&sims).ok()
-        }
-        _ => None,
-    };
+    let mut batch = lockstep(&sims, engine);
+    if batch.is_none() && engine.is_f32() && runs.len() > 1 {
+        return runs
+            .chunks(1)
+            .flat_map(|c| simulate_built(c, engine))
+            .collect();
+    }
+    assert!(
+        batch.is_some() || !engine.is_f32(),
+        "an f32 engine was given a run it does not accept (check Engine::accepts first)"
+    );
+    let batch = batch.take();
     match batch {
         Some(b) => {
             let mut obs: Vec<_> = runs.iter().map(|(sc, s)| observers(sc, s)).collect();
-            let outs = b.run(&mut obs);
+            let outs = b.run_obs(&mut obs);
             runs.iter()
                 .zip(obs)
                 .zip(outs)

@@ -561,7 +561,7 @@ pub fn run(
 }
 
 /// [`run`] with a chosen engine. The runs whose scenario builds are grouped, in index order, by
-/// [`crate::batch::LANES`] (runs rejected before they start, e.g. an inverted initial attitude,
+/// [`Engine::lanes`] (runs rejected before they start, e.g. an inverted initial attitude,
 /// take no lane); every row is the same bits with either engine and any grouping, thread count
 /// or shard.
 pub fn run_with(
@@ -628,8 +628,19 @@ pub fn run_with(
             Prepared::Row(_) => None,
         })
         .collect();
+    for (i, _, (_, sim)) in &ready {
+        if let Err(why) = engine.accepts(sim) {
+            return Err(ConfigError::invalid(
+                "engine",
+                engine.name(),
+                format!(
+                    "run {i} cannot run in f32: {why} (the f32 engines run the lock-step paper loop only)"
+                ),
+            ));
+        }
+    }
     let simulated: Vec<Option<Vec<RunRow>>> = ready
-        .par_chunks(crate::batch::LANES)
+        .par_chunks(engine.lanes())
         .map(|group| {
             if hooks.stop.load(Ordering::Relaxed) {
                 return None;

@@ -1,9 +1,10 @@
 //! The lock-step engine (`quadctl_sim::batch`) against the scalar runner: every lane must see,
 //! record and stop exactly as the scalar run of the same scenario, bit for bit.
 
+use quadctl_core::scalar::F32x8;
 use quadctl_core::scalar::F64x4;
 use quadctl_sim::analysis::observers;
-use quadctl_sim::batch::{Batch, LANES, batchable};
+use quadctl_sim::batch::{Batch, batchable};
 use quadctl_sim::presets;
 use quadctl_sim::record::{FullRateStats, Recorder};
 use quadctl_sim::runner::{Observer, StartView, StepView};
@@ -63,16 +64,97 @@ fn check(scs: &[Scenario]) {
         let mut o = observers(sc, sim);
         let scalar = sim.run(&mut o);
         same_outcome(&outs[i], &scalar);
-        assert_eq!(obs[i].1, o.1, "lane {i}: full-rate statistics");
-        let (b, s) = (&obs[i].0.series, &o.0.series);
-        assert_eq!(b.len(), s.len(), "lane {i}: rows");
-        for (name, (cb, cs)) in s.names.iter().zip(b.cols.iter().zip(&s.cols)) {
-            for (k, (x, y)) in cb.iter().zip(cs).enumerate() {
-                assert!(
-                    x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
-                    "lane {i}, column {name}, row {k}: batch {x:e} vs scalar {y:e}"
-                );
-            }
+        same_series(&obs[i], &o, &format!("lane {i} vs scalar"));
+        // The lock-step engine at width 1 is the scalar run too.
+        let mut o1 = vec![observers(sc, sim)];
+        let one = Batch::<f64>::new(std::slice::from_ref(sim))
+            .unwrap()
+            .run(&mut o1);
+        same_outcome(&one[0], &scalar);
+        same_series(&o1[0], &o, &format!("run {i}: width 1 vs scalar"));
+    }
+}
+
+/// The same statistics and the same recorded series, bit for bit.
+fn same_series(a: &Obs, b: &Obs, what: &str) {
+    assert_eq!(a.1, b.1, "{what}: full-rate statistics");
+    let (b, s) = (&a.0.series, &b.0.series);
+    assert_eq!(b.len(), s.len(), "{what}: rows");
+    for (name, (cb, cs)) in s.names.iter().zip(b.cols.iter().zip(&s.cols)) {
+        for (k, (x, y)) in cb.iter().zip(cs).enumerate() {
+            assert!(
+                x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()),
+                "{what}, column {name}, row {k}: {x:e} vs {y:e}"
+            );
+        }
+    }
+}
+
+/// The `f32` engine: eight runs in one `F32x8` batch give, lane by lane, the bits of each run
+/// alone in `f32` (`Batch<f32>`), guard stops included; and the `f32` runs track as the `f64`
+/// runs do (the precision a flight computer runs the law in).
+#[test]
+fn f32_lanes_reproduce_their_scalar_f32_runs_and_track_like_f64() {
+    let bad = [
+        "controller.k1=[0.01, 0.01, 0.01]",
+        "controller.k2=0.5",
+        "initial.q=[0.15, 0.2, 0.1, 0.96]",
+        "disturbance.torque_nm[0].amplitude=20.0",
+    ];
+    let scs = [
+        scenario(&[]),
+        scenario(&["plant.mass_kg=2.5", "plant.inertia_kg_m2=[1.0, 1.4, 2.2]"]),
+        scenario(&[
+            "disturbance.force_z_n.amplitude=7.5",
+            "initial.q=[0.3, 0.1, 0.1, 0.943]",
+        ]),
+        scenario(&[
+            "controller.k1=[2.0, 1.5, 3.0]",
+            "plant.damping_sign=\"dissipative\"",
+        ]),
+        scenario(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
+        scenario(&bad),
+        scenario(&["controller.k2z=9.0", "initial.z_m=0.2"]),
+    ];
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut obs: Vec<Obs> = scs
+        .iter()
+        .zip(&sims)
+        .map(|(s, m)| observers(s, m))
+        .collect();
+    let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
+    assert!(
+        outs[5].error.is_some(),
+        "the weak-gain lane must trip a guard in f32 too"
+    );
+    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
+        let mut o = vec![observers(sc, sim)];
+        let one = Batch::<f32>::new(std::slice::from_ref(sim))
+            .unwrap()
+            .run(&mut o);
+        same_outcome(&outs[i], &one[0]);
+        same_series(&obs[i], &o[0], &format!("f32 lane {i} vs f32 alone"));
+        if i == 5 {
+            continue;
+        }
+        // Against the f64 run: the same tracking to the f32 resolution of the states.
+        let mut o64 = observers(sc, sim);
+        assert!(sim.run(&mut o64).error.is_none());
+        let (a, b) = (&obs[i].0.series, &o64.0.series);
+        for name in ["e0", "z"] {
+            let col = |t: &quadctl_sim::TimeSeries| {
+                t.cols[t.names.iter().position(|n| n == name).unwrap()].clone()
+            };
+            let dev = col(a)
+                .iter()
+                .zip(col(b))
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                dev < 1e-3,
+                "run {i}: {name} of f32 vs f64 differs by {dev:e}"
+            );
+            assert!(dev > 0.0, "run {i}: {name} of f32 is not computed in f32");
         }
     }
 }

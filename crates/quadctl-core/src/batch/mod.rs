@@ -3,8 +3,6 @@
 //! the scalar controller's own kernel instantiated at the lane type, so each lane reproduces
 //! the scalar run bit for bit (tested here and in `quadctl-sim`).
 
-pub mod lanes;
 pub mod ofb;
 
-pub use lanes::{Lanes, QuatL, V3};
 pub use ofb::{BatchError, MAX_LANES, OfbBatch, TickL, compatible};

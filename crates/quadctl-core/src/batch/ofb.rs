@@ -68,16 +68,15 @@ pub struct TickL<S> {
     pub error: [Option<ControlError>; MAX_LANES],
 }
 
+/// One lane of a [`TickL`]: the scalar tick's command, diagnostics and held terms.
+pub type LaneTick<T> = (Command<T>, OfbDiag<T>, SwitchHold<T>);
+
 impl<S: Lane> TickL<S> {
     /// Lane `l` as the scalar tick's command, diagnostics and held terms.
     pub fn lane(
         &self,
         l: usize,
-    ) -> (
-        Command<S::Element>,
-        OfbDiag<S::Element>,
-        SwitchHold<S::Element>,
-    ) {
+    ) -> LaneTick<S::Element> {
         let f = |x: S| lane(x, l);
         (self.command.map(f), self.diag.map(f), self.hold.map(f))
     }

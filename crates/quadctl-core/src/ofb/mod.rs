@@ -74,18 +74,50 @@ impl<S: Lane> OdeState<S> for OfbState<S> {
     /// In place, field by field: `self ← x + d·k` (a lane batch's state is over 1 KB).
     #[inline(always)]
     fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
-        self.e_f = x.e_f + d.e_f * k;
-        self.p = x.p + d.p * k;
-        self.xi2 = x.xi2 + d.xi2 * k;
-        self.w_hat = x.w_hat + d.w_hat * k;
+        #[inline(always)]
+        fn lin<S: Lane>(o: &mut [S], x: &[S], d: &[S], k: S) {
+            for ((o, x), d) in o.iter_mut().zip(x).zip(d) {
+                *o = *x + *d * k;
+            }
+        }
+        lin(
+            self.e_f.as_mut_slice(),
+            x.e_f.as_slice(),
+            d.e_f.as_slice(),
+            k,
+        );
+        lin(self.p.as_mut_slice(), x.p.as_slice(), d.p.as_slice(), k);
+        lin(
+            self.xi2.as_mut_slice(),
+            x.xi2.as_slice(),
+            d.xi2.as_slice(),
+            k,
+        );
+        lin(
+            self.w_hat.as_mut_slice(),
+            x.w_hat.as_slice(),
+            d.w_hat.as_slice(),
+            k,
+        );
         self.e_fz = x.e_fz + d.e_fz * k;
         self.p_z = x.p_z + d.p_z * k;
     }
 
+    /// In place: `self ← self + d·k`.
     #[inline(always)]
     fn axpy(&mut self, k: S, d: &Self) {
-        let x = *self;
-        self.set_scaled(&x, k, d);
+        #[inline(always)]
+        fn acc<S: Lane>(o: &mut [S], d: &[S], k: S) {
+            for (o, d) in o.iter_mut().zip(d) {
+                *o += *d * k;
+            }
+        }
+        acc(self.e_f.as_mut_slice(), d.e_f.as_slice(), k);
+        acc(self.p.as_mut_slice(), d.p.as_slice(), k);
+        acc(self.xi2.as_mut_slice(), d.xi2.as_slice(), k);
+        acc(self.w_hat.as_mut_slice(), d.w_hat.as_slice(), k);
+        self.e_fz += d.e_fz * k;
+        self.p_z += d.p_z * k;
     }
 }
 
@@ -107,7 +139,13 @@ impl<S: Lane> OfbState<S> {
     /// pass of additions instead of 41 tests.
     #[inline(always)]
     fn finiteness_sum(&self) -> S {
-        self.e_f.sum() + self.p.sum() + self.xi2.sum() + self.w_hat.sum() + self.e_fz + self.p_z
+        let sum = |v: &[S]| v.iter().fold(S::zero(), |a, b| a + *b);
+        sum(self.e_f.as_slice())
+            + sum(self.p.as_slice())
+            + sum(self.xi2.as_slice())
+            + sum(self.w_hat.as_slice())
+            + self.e_fz
+            + self.p_z
     }
 
     /// Per lane: `self` where `m` is set, `other` elsewhere.
@@ -388,14 +426,15 @@ impl<S: Lane> Xian2015Params<S> {
         let xi1 = (e_v - x.xi2) * self.eps2; // ξ1 = ξ̇2
         d.xi2 = xi1;
         let n_hat = if self.nn_enabled {
-            d.w_hat = nn::weight_rate(
+            nn::weight_rate_into(
+                &mut d.w_hat,
                 &x.w_hat,
                 &pre.sigma,
                 &self.nn_update_gain,
                 self.eps1,
                 &(e_v + xi1),
             );
-            x.w_hat.tr_mul(&pre.sigma)
+            nn::output(&x.w_hat, &pre.sigma)
         } else {
             d.w_hat = SMatrix::zeros();
             Vector3::zeros()

@@ -40,7 +40,7 @@ pub fn hidden<T: Lane>(
 }
 
 /// `Ŵ̇ = −ε1 Ŵ + T σ sat(e_v + ξ1)ᵀ` of (38), with `T` diagonal.
-#[inline]
+#[inline(always)]
 pub fn weight_rate<T: Lane>(
     w_hat: &SMatrix<T, NN_HIDDEN, 3>,
     sigma: &SVector<T, NN_HIDDEN>,
@@ -48,7 +48,47 @@ pub fn weight_rate<T: Lane>(
     eps1: T,
     e_v_plus_xi1: &Vector3<T>,
 ) -> SMatrix<T, NN_HIDDEN, 3> {
-    let left = sigma.component_mul(gain);
+    let mut out = *w_hat;
+    weight_rate_into(&mut out, w_hat, sigma, gain, eps1, e_v_plus_xi1);
+    out
+}
+
+/// [`weight_rate`] written into `out` element by element, `(T σ)_i sat(·)_j − Ŵ_ij ε1` (no
+/// temporaries: a lane batch's `Ŵ` is 30 lane values).
+#[inline(always)]
+pub fn weight_rate_into<T: Lane>(
+    out: &mut SMatrix<T, NN_HIDDEN, 3>,
+    w_hat: &SMatrix<T, NN_HIDDEN, 3>,
+    sigma: &SVector<T, NN_HIDDEN>,
+    gain: &SVector<T, NN_HIDDEN>,
+    eps1: T,
+    e_v_plus_xi1: &Vector3<T>,
+) {
     let right = e_v_plus_xi1.map(sat);
-    left * right.transpose() - w_hat * eps1
+    for j in 0..3 {
+        for i in 0..NN_HIDDEN {
+            out[(i, j)] = sigma[i] * gain[i] * right[j] - w_hat[(i, j)] * eps1;
+        }
+    }
+}
+
+/// `n̂ = Ŵᵀσ` of (37), each column's dot product in nalgebra's order for length 10 (eight
+/// accumulators pairwise, then the tail), written out so that it inlines at any lane width.
+/// nalgebra starts each accumulator at +0; `0 + p` differs from `p` only in the sign of a zero,
+/// which the following `res += …` erases, so the `0 +` is left out.
+#[inline(always)]
+pub fn output<T: Lane>(
+    w_hat: &SMatrix<T, NN_HIDDEN, 3>,
+    sigma: &SVector<T, NN_HIDDEN>,
+) -> Vector3<T> {
+    Vector3::from_fn(|j, _| {
+        let acc = |k: usize| w_hat[(k, j)] * sigma[k];
+        let mut res = T::zero();
+        res += acc(0) + acc(4);
+        res += acc(1) + acc(5);
+        res += acc(2) + acc(6);
+        res += acc(3) + acc(7);
+        res += acc(8);
+        res + acc(9)
+    })
 }

@@ -37,6 +37,18 @@ pub(crate) struct CampaignArgs {
     /// `scalar` runs each alone. The results are the same bits.
     #[arg(long, value_enum, default_value_t = EngineArg::Batch)]
     engine: EngineArg,
+    /// Arithmetic of the whole loop (plant, law, reference). `f32` is the precision a flight
+    /// computer runs the law in: `batch` then advances 8 runs per SIMD batch, `scalar` runs each
+    /// alone (the same bits). It takes only the lock-step paper loop (sampled, ideal sensors
+    /// and actuators); `summary.json` records `batch-f32`/`scalar-f32`.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    precision: PrecisionArg,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub(crate) enum PrecisionArg {
+    F64,
+    F32,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -45,12 +57,14 @@ pub(crate) enum EngineArg {
     Scalar,
 }
 
-impl From<EngineArg> for quadctl_sim::analysis::Engine {
-    fn from(e: EngineArg) -> Self {
-        match e {
-            EngineArg::Batch => Self::Batch,
-            EngineArg::Scalar => Self::Scalar,
-        }
+/// The engine of `--engine` and `--precision`.
+fn engine(e: EngineArg, p: PrecisionArg) -> quadctl_sim::analysis::Engine {
+    use quadctl_sim::analysis::Engine;
+    match (e, p) {
+        (EngineArg::Batch, PrecisionArg::F64) => Engine::Batch,
+        (EngineArg::Scalar, PrecisionArg::F64) => Engine::Scalar,
+        (EngineArg::Batch, PrecisionArg::F32) => Engine::BatchF32,
+        (EngineArg::Scalar, PrecisionArg::F32) => Engine::ScalarF32,
     }
 }
 
@@ -315,7 +329,7 @@ pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
                 stop: &STOP,
                 progress: &progress,
             },
-            a.engine.into(),
+            engine(a.engine, a.precision),
         )
     })?;
     let wall = start.elapsed().as_secs_f64();
@@ -330,7 +344,7 @@ pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         .with_context(|| format!("cannot write into `{}`", out.display()))?;
     let table = report_campaign::Table::from_rows(&rows);
     let mut summary = report_campaign::summarise(&table, &cfg, planned, interrupted, wall);
-    summary.engine = quadctl_sim::analysis::Engine::from(a.engine).name().into();
+    summary.engine = engine(a.engine, a.precision).name().into();
     report_campaign::write(&out, &table, &summary)?;
     println!(
         "{}: {} runs{} ({}) on {} threads in {:.2} s — {}; {:.3e} drone-steps/s ({} engine); outputs in {}",
