@@ -13,9 +13,9 @@
 
 use nalgebra::Vector3;
 
-use crate::error::{AttitudeSingularity, ControlError};
+use crate::error::{AttitudeSingularity, ControlError, Term};
 use crate::ode::{OdeState, rk4_step};
-use crate::scalar::Real;
+use crate::scalar::{Lane, Mask, Real, finite, lane};
 
 /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,6 +110,166 @@ pub trait Controller<T: Real> {
     ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
         self.eval_prepared(state, &self.prepare(input)?, hold)
     }
+}
+
+/// A value with one copy per lane of `S` whose lane `l` can be read out at the scalar type (the
+/// law's state, diagnostics and held terms in a lock-step batch).
+pub trait PerLane<S: Lane>: Copy {
+    /// The value of one lane.
+    type Scalar: Copy;
+    /// Lane `l`.
+    fn lane(&self, l: usize) -> Self::Scalar;
+    /// Per lane: `self` where `m` is set, `other` elsewhere.
+    fn select(&self, m: Mask<S>, other: &Self) -> Self;
+}
+
+impl<S: Lane> PerLane<S> for () {
+    type Scalar = ();
+    fn lane(&self, _: usize) {}
+    fn select(&self, _: Mask<S>, _: &Self) {}
+}
+
+impl<S: Lane> PerLane<S> for crate::ode::Stateless {
+    type Scalar = crate::ode::Stateless;
+    fn lane(&self, _: usize) -> Self::Scalar {
+        crate::ode::Stateless
+    }
+    fn select(&self, _: Mask<S>, _: &Self) -> Self {
+        crate::ode::Stateless
+    }
+}
+
+impl<S: Lane> PerLane<S> for Command<S> {
+    type Scalar = Command<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Command<S::Element> {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        Command {
+            thrust_n: self.thrust_n.select(m, other.thrust_n),
+            torque_nm: self
+                .torque_nm
+                .zip_map(&other.torque_nm, |a, b| a.select(m, b)),
+        }
+    }
+}
+
+/// A control law written once over the lane scalar `S` ([`Lane`]): the kernel that the scalar
+/// [`Controller`] runs at width 1 ([`prepare_scalar`], [`eval_scalar`]) and the lock-step
+/// [`crate::batch::tick_lanes`] runs at `F64x4`/`F32x8`. Guards are masks: [`prepare`] and
+/// [`stage`] say which lanes pass, and [`prepare_error`] / [`LaneStage::lane_error`] name the
+/// first failed check of one lane, in the order the law states its checks.
+///
+/// [`prepare`]: LaneLaw::prepare
+/// [`stage`]: LaneLaw::stage
+/// [`prepare_error`]: LaneLaw::prepare_error
+pub trait LaneLaw<S: Lane> {
+    /// What the law measures (per lane).
+    type Input: Copy;
+    /// The law's own state (per lane).
+    type State: OdeState<S> + PerLane<S>;
+    /// Discontinuous terms held over a step (per lane).
+    type Hold: PerLane<S>;
+    /// Diagnostics of one evaluation (per lane).
+    type Diag: PerLane<S>;
+    /// The input-only terms of an evaluation.
+    type Prepared: Copy;
+
+    /// The input-only terms, and the lanes whose input guards pass.
+    fn prepare(&self, input: &Self::Input) -> (Self::Prepared, Mask<S>);
+    /// The first failed input guard of lane `l` (`None` when its guards pass).
+    fn prepare_error(&self, pre: &Self::Prepared, l: usize) -> Option<ControlError>;
+    /// The held terms at the start of a step.
+    fn hold(&self, x: &Self::State, pre: &Self::Prepared) -> Self::Hold;
+    /// One evaluation at state `x`; the state derivative is written to `d` (every component).
+    fn stage(
+        &self,
+        x: &Self::State,
+        pre: &Self::Prepared,
+        hold: &Self::Hold,
+        d: &mut Self::State,
+    ) -> LaneStage<S, Self::Diag>;
+}
+
+/// One evaluation of a [`LaneLaw`]: command, diagnostics and what its checks test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneStage<S, D> {
+    pub command: Command<S>,
+    pub diag: D,
+    /// The sum of the components of the state the stage was evaluated at (finite exactly when
+    /// they all are, short of overflow; zero for a stateless law).
+    pub state_sum: S,
+}
+
+impl<S: Lane, D> LaneStage<S, D> {
+    /// Per lane: every check of the stage passes (state, torque and thrust finite). A lane
+    /// whose finite terms sum past the largest float is reported failed here and cleared by
+    /// [`lane_error`](Self::lane_error), which tests each term.
+    #[inline(always)]
+    pub fn ok(&self) -> Mask<S> {
+        let t = &self.command.torque_nm;
+        finite(self.state_sum + t.x + t.y + t.z + self.command.thrust_n)
+    }
+
+    /// The first failed check of lane `l`, in order: state, torque τ, thrust u.
+    pub fn lane_error(&self, l: usize) -> Option<ControlError> {
+        use nalgebra::ComplexField;
+        let term = if !lane(self.state_sum, l).is_finite() {
+            Term::State
+        } else if !self
+            .command
+            .torque_nm
+            .iter()
+            .all(|v| lane(*v, l).is_finite())
+        {
+            Term::Torque
+        } else if !lane(self.command.thrust_n, l).is_finite() {
+            Term::Thrust
+        } else {
+            return None;
+        };
+        Some(ControlError::NonFinite { term })
+    }
+}
+
+/// [`Controller::prepare`] of a width-1 [`LaneLaw`]: the prepared terms, or the first failed
+/// input guard.
+#[inline(always)]
+pub fn prepare_scalar<T: Real, L: LaneLaw<T>>(
+    law: &L,
+    input: &L::Input,
+) -> Result<L::Prepared, ControlError> {
+    let (pre, ok) = law.prepare(input);
+    match ok {
+        true => Ok(pre),
+        false => Err(law
+            .prepare_error(&pre, 0)
+            .expect("a failed input guard names itself")),
+    }
+}
+
+/// [`Controller::eval_prepared`] of a width-1 [`LaneLaw`].
+#[inline(always)]
+pub fn eval_scalar<T: Real, L: LaneLaw<T>>(
+    law: &L,
+    x: &L::State,
+    pre: &L::Prepared,
+    hold: &L::Hold,
+) -> Result<Eval<T, L::State, L::Diag>, ControlError> {
+    let mut d = *x;
+    let st = law.stage(x, pre, hold, &mut d);
+    if !st.ok()
+        && let Some(e) = st.lane_error(0)
+    {
+        return Err(e);
+    }
+    Ok(Eval {
+        command: st.command,
+        derivative: d,
+        diag: st.diag,
+    })
 }
 
 /// The output of one [`Sampled`] tick.

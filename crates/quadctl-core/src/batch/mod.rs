@@ -1,8 +1,103 @@
-//! Lock-step batches: independent runs of the paper's controller advanced together, one run per
-//! lane of a SIMD lane scalar ([`crate::scalar::F64x4`], [`crate::scalar::F32x8`]). The law is
-//! the scalar controller's own kernel instantiated at the lane type, so each lane reproduces
-//! the scalar run bit for bit (tested here and in `quadctl-sim`).
+//! Lock-step batches: independent runs of a control law advanced together, one run per lane of
+//! a SIMD lane scalar ([`crate::scalar::F64x4`], [`crate::scalar::F32x8`]). A law is its
+//! [`LaneLaw`] kernel — the code the scalar controller runs at width 1 — instantiated at the lane
+//! type, so each lane reproduces the scalar run bit for bit (tested here and in `quadctl-sim`).
+//! [`tick_lanes`] is [`crate::Sampled::step`] for every lane at once.
 
 pub mod ofb;
 
-pub use ofb::{BatchError, MAX_LANES, OfbBatch, TickL, compatible};
+pub use ofb::{BatchError, OfbBatch, compatible};
+
+use core::convert::Infallible;
+
+use crate::controller::{Command, LaneLaw, PerLane};
+use crate::error::ControlError;
+use crate::ode::rk4_step_in_place;
+use crate::scalar::{Lane, Mask, all, c, gather};
+
+/// The most lanes a lane scalar has (`F32x8`).
+pub const MAX_LANES: usize = 8;
+
+/// One tick of every lane: the command held until the next tick, diagnostics, held terms and
+/// the error of each lane whose tick failed (its state is then left as it was).
+#[derive(Clone, Copy, Debug)]
+pub struct TickL<S, D, H> {
+    pub command: Command<S>,
+    pub diag: D,
+    pub hold: H,
+    /// Lane `l`'s error (lanes past `S::LANES` are `None`).
+    pub error: [Option<ControlError>; MAX_LANES],
+}
+
+impl<S: Lane, D: PerLane<S>, H: PerLane<S>> TickL<S, D, H> {
+    /// Lane `l` as the scalar tick's command, diagnostics and held terms.
+    #[inline]
+    pub fn lane(&self, l: usize) -> (Command<S::Element>, D::Scalar, H::Scalar) {
+        (self.command.lane(l), self.diag.lane(l), self.hold.lane(l))
+    }
+}
+
+/// One sampled-data tick of period `h` of every lane of `law` ([`crate::Sampled::step`] per
+/// lane, same operations in the same order): from the prepared input terms `pre` (with `ok`,
+/// the lanes whose input guards pass), the held terms, the command of the current state, then
+/// one RK4 step of the state with the input held. Each lane's first failed check, in the scalar
+/// order (input, then stages 1–4), is its error, and a failed lane keeps its state. Lanes set in
+/// `dead` are computed but neither reported nor advanced.
+#[inline(always)]
+pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
+    law: &L,
+    x: &mut L::State,
+    pre: &L::Prepared,
+    ok: Mask<S>,
+    h: S,
+    dead: &[bool],
+) -> TickL<S, L::Diag, L::Hold> {
+    let mut err: [Option<ControlError>; MAX_LANES] = [None; MAX_LANES];
+    let mut note = |ok: Mask<S>, e: &dyn Fn(usize) -> Option<ControlError>| {
+        if !all(ok) {
+            for (l, slot) in err.iter_mut().enumerate().take(S::LANES) {
+                if slot.is_none() {
+                    *slot = e(l);
+                }
+            }
+        }
+    };
+    note(ok, &|l| law.prepare_error(pre, l));
+    let hold = law.hold(x, pre);
+    let mut d = *x; // k1, then each stage's derivative
+    let e1 = law.stage(x, pre, &hold, &mut d);
+    note(e1.ok(), &|l| e1.lane_error(l));
+    let mut next = *x;
+    let Ok(()) = rk4_step_in_place(
+        x,
+        h,
+        &mut d,
+        &mut next,
+        #[inline(always)]
+        |_, xs, d| {
+            let st = law.stage(xs, pre, &hold, d);
+            note(st.ok(), &|l| st.lane_error(l));
+            Ok::<(), Infallible>(())
+        },
+    );
+    let mut error = [None; MAX_LANES];
+    for l in 0..S::LANES {
+        if !dead[l] {
+            error[l] = err[l];
+        }
+    }
+    let advance = |l: usize| err[l].is_none() && !dead[l];
+    if (0..S::LANES).all(advance) {
+        *x = next;
+    } else {
+        let m: Mask<S> =
+            gather::<S>(|l| if advance(l) { c(1.0) } else { c(0.0) }).simd_gt(S::zero());
+        *x = L::State::select(&next, m, x);
+    }
+    TickL {
+        command: e1.command,
+        diag: e1.diag,
+        hold,
+        error,
+    }
+}

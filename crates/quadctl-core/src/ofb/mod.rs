@@ -14,7 +14,10 @@ use nalgebra::{ComplexField, SMatrix, SVector, Vector3};
 
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
-use crate::controller::{Command, Controller, Eval, RunnerGuards};
+use crate::controller::{
+    Command, Controller, Eval, LaneLaw, LaneStage, PerLane, RunnerGuards, eval_scalar,
+    prepare_scalar,
+};
 use crate::error::{ControlError, ParamError, Term};
 use crate::ode::OdeState;
 use crate::quat::{Quat, attitude_error};
@@ -146,20 +149,6 @@ impl<S: Lane> OfbState<S> {
             + sum(self.w_hat.as_slice())
             + self.e_fz
             + self.p_z
-    }
-
-    /// Per lane: `self` where `m` is set, `other` elsewhere.
-    #[inline(always)]
-    pub fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
-        Self {
-            e_f: v(&self.e_f, &other.e_f),
-            p: v(&self.p, &other.p),
-            xi2: v(&self.xi2, &other.xi2),
-            w_hat: self.w_hat.zip_map(&other.w_hat, |a, b| a.select(m, b)),
-            e_fz: self.e_fz.select(m, other.e_fz),
-            p_z: self.p_z.select(m, other.p_z),
-        }
     }
 
     /// Lane `l` as a scalar state.
@@ -304,46 +293,6 @@ impl<S: Lane> OfbPrepared<S> {
     }
 }
 
-/// One evaluation of the law ([`Xian2015Params::stage`]): the command, the diagnostics and what
-/// its checks test. The derivative is written to the caller's state.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbStage<S> {
-    pub command: Command<S>,
-    pub diag: OfbDiag<S>,
-    /// The finiteness sum of the state the stage was evaluated at.
-    state_sum: S,
-}
-
-impl<S: Lane> OfbStage<S> {
-    /// Per lane: every check of the stage passes (state, torque and thrust finite). A lane
-    /// whose finite terms sum past ~1e308 is reported failed here and cleared by
-    /// [`lane_error`](Self::lane_error), which tests each term.
-    #[inline(always)]
-    pub fn ok(&self) -> Mask<S> {
-        let t = &self.command.torque_nm;
-        finite(self.state_sum + t.x + t.y + t.z + self.command.thrust_n)
-    }
-
-    /// The first failed check of lane `l`, in order: state, torque τ (23), thrust u (67).
-    pub fn lane_error(&self, l: usize) -> Option<ControlError> {
-        let term = if !lane(self.state_sum, l).is_finite() {
-            Term::State
-        } else if !self
-            .command
-            .torque_nm
-            .iter()
-            .all(|v| lane(*v, l).is_finite())
-        {
-            Term::Torque
-        } else if !lane(self.command.thrust_n, l).is_finite() {
-            Term::Thrust
-        } else {
-            return None;
-        };
-        Some(ControlError::NonFinite { term })
-    }
-}
-
 impl<S: Lane> Xian2015Params<S> {
     /// The NN hidden layer `σ(V̄ᵀχ)` of (36)–(37) at the reference (zero with the NN disabled).
     #[inline(always)]
@@ -358,11 +307,10 @@ impl<S: Lane> Xian2015Params<S> {
         }
     }
 
-    /// The input-only terms of an evaluation, with `σ` of (37) given (see
-    /// [`hidden`](Self::hidden); a lane batch computes it once for the shared reference), and
-    /// the mask of lanes whose input guards pass.
+    /// [`LaneLaw::prepare`] with `σ` of (37) given (see [`hidden`](Self::hidden); a lane batch
+    /// computes it once for the shared reference).
     #[inline(always)]
-    pub fn prepare(
+    pub fn prepare_with(
         &self,
         input: &OfbInput<S>,
         sigma: SVector<S, NN_HIDDEN>,
@@ -392,26 +340,45 @@ impl<S: Lane> Xian2015Params<S> {
         };
         (pre, ok)
     }
+}
+
+/// The paper's law over the lane scalar: the scalar [`Xian2015Ofb`] runs it at width 1, the
+/// lock-step [`crate::batch::OfbBatch`] at `F64x4`/`F32x8`.
+impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
+    type Input = OfbInput<S>;
+    type State = OfbState<S>;
+    type Hold = SwitchHold<S>;
+    type Diag = OfbDiag<S>;
+    type Prepared = OfbPrepared<S>;
+
+    #[inline(always)]
+    fn prepare(&self, input: &OfbInput<S>) -> (OfbPrepared<S>, Mask<S>) {
+        self.prepare_with(input, self.hidden(&input.reference))
+    }
+
+    #[inline]
+    fn prepare_error(&self, pre: &OfbPrepared<S>, l: usize) -> Option<ControlError> {
+        pre.lane_error(&self.guards, l)
+    }
 
     /// The held signs at the start of a step.
     #[inline(always)]
-    pub fn hold(&self, x: &OfbState<S>, pre: &OfbPrepared<S>) -> SwitchHold<S> {
+    fn hold(&self, x: &OfbState<S>, pre: &OfbPrepared<S>) -> SwitchHold<S> {
         SwitchHold {
             attitude: (pre.e_q.v + x.e_f).map(sgn),
             altitude: sgn(pre.e_z + x.e_fz),
         }
     }
 
-    /// One evaluation of the law at state `x`: (29), (36)–(39), (23), (70), (79), (67). Writes
-    /// the state derivative to `d`; check the result with [`OfbStage::ok`].
+    /// One evaluation of the law at state `x`: (29), (36)–(39), (23), (70), (79), (67).
     #[inline(always)]
-    pub fn stage(
+    fn stage(
         &self,
         x: &OfbState<S>,
         pre: &OfbPrepared<S>,
         hold: &SwitchHold<S>,
         d: &mut OfbState<S>,
-    ) -> OfbStage<S> {
+    ) -> LaneStage<S, OfbDiag<S>> {
         let one = S::one();
         let (e_q, barrier, e_z, tilt) = (pre.e_q, pre.barrier, pre.e_z, pre.tilt);
         let (e0, e_v) = (e_q.w, e_q.v);
@@ -454,7 +421,7 @@ impl<S: Lane> Xian2015Params<S> {
         let sw_z = self.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
         let u_eq = self.k1z_n * sw_z - k2zp1 * r_fz + e_z + self.gravity_ff_n;
 
-        OfbStage {
+        LaneStage {
             command: Command {
                 thrust_n: u_eq / tilt,
                 torque_nm: torque,
@@ -470,6 +437,68 @@ impl<S: Lane> Xian2015Params<S> {
                 tilt,
             },
             state_sum: x.finiteness_sum(),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for OfbState<S> {
+    type Scalar = OfbState<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
+        Self {
+            e_f: v(&self.e_f, &other.e_f),
+            p: v(&self.p, &other.p),
+            xi2: v(&self.xi2, &other.xi2),
+            w_hat: self.w_hat.zip_map(&other.w_hat, |a, b| a.select(m, b)),
+            e_fz: self.e_fz.select(m, other.e_fz),
+            p_z: self.p_z.select(m, other.p_z),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for OfbDiag<S> {
+    type Scalar = OfbDiag<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
+        OfbDiag {
+            e_q: Quat {
+                w: self.e_q.w.select(m, other.e_q.w),
+                v: v(&self.e_q.v, &other.e_q.v),
+            },
+            e_z_m: self.e_z_m.select(m, other.e_z_m),
+            r_f: v(&self.r_f, &other.r_f),
+            r_fz: self.r_fz.select(m, other.r_fz),
+            n_hat: v(&self.n_hat, &other.n_hat),
+            tau_eq: v(&self.tau_eq, &other.tau_eq),
+            u_eq_n: self.u_eq_n.select(m, other.u_eq_n),
+            tilt: self.tilt.select(m, other.tilt),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for SwitchHold<S> {
+    type Scalar = SwitchHold<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        SwitchHold {
+            attitude: self
+                .attitude
+                .zip_map(&other.attitude, |a, b| a.select(m, b)),
+            altitude: self.altitude.select(m, other.altitude),
         }
     }
 }
@@ -538,7 +567,7 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
     fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
         let p = &self.params;
         // The input guards but the tilt guard, which the first tick applies.
-        let (pre, _) = p.prepare(input, SVector::zeros());
+        let (pre, _) = p.prepare_with(input, SVector::zeros());
         match pre.lane_error(&p.guards, 0) {
             None | Some(ControlError::TiltSingular { .. }) => {}
             Some(e) => return Err(e),
@@ -564,14 +593,7 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
 
     #[inline]
     fn prepare(&self, input: &OfbInput<T>) -> Result<OfbPrepared<T>, ControlError> {
-        let p = &self.params;
-        let (pre, _) = p.prepare(input, p.hidden(&input.reference));
-        match pre.ok {
-            true => Ok(pre),
-            false => Err(pre
-                .lane_error(&p.guards, 0)
-                .expect("a failed guard names itself")),
-        }
+        prepare_scalar(&self.params, input)
     }
 
     #[inline]
@@ -581,17 +603,6 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         pre: &OfbPrepared<T>,
         hold: &SwitchHold<T>,
     ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
-        let mut d = OfbState::zeros();
-        let st = self.params.stage(x, pre, hold, &mut d);
-        if !st.ok()
-            && let Some(e) = st.lane_error(0)
-        {
-            return Err(e);
-        }
-        Ok(Eval {
-            command: st.command,
-            derivative: d,
-            diag: st.diag,
-        })
+        eval_scalar(&self.params, x, pre, hold)
     }
 }
