@@ -141,7 +141,7 @@ impl<S: Lane> PerLane<S> for crate::ode::Stateless {
 
 impl<S: Lane> PerLane<S> for Command<S> {
     type Scalar = Command<S::Element>;
-    #[inline]
+    #[inline(always)]
     fn lane(&self, l: usize) -> Command<S::Element> {
         self.map(|x| lane(x, l))
     }

@@ -76,6 +76,13 @@ pub fn gather<S: Lane>(f: impl Fn(usize) -> S::Element) -> S {
     s
 }
 
+/// `[f(0), f(1), f(2)]`, always inlined (nalgebra's `from_fn`/`map` may be outlined, and an
+/// outlined call from the lock-step engine's AVX2 function runs without AVX2).
+#[inline(always)]
+pub fn v3<S: nalgebra::Scalar>(f: impl Fn(usize) -> S) -> nalgebra::Vector3<S> {
+    nalgebra::Vector3::new(f(0), f(1), f(2))
+}
+
 /// Lane `l` of a mask.
 #[inline(always)]
 pub fn mask_lane<B: SimdBool>(m: B, l: usize) -> bool {

@@ -1,7 +1,7 @@
 //! The attitude + altitude plant of (1) with the aerodynamic damping of (87)/R12.
 
 use nalgebra::Vector3;
-use quadctl_core::scalar::{Lane, c, gather, lane};
+use quadctl_core::scalar::{Lane, c, gather, lane, v3};
 use quadctl_core::{Command, OdeState, Quat};
 
 /// Sign with which the damping moment `N(ω)` of (87) enters (1).
@@ -181,7 +181,7 @@ impl<S: Lane> PlantLanes<S> {
     #[inline(always)]
     pub fn damping_moment(&self, omega: &Vector3<S>) -> Vector3<S> {
         let g = &self.damping_g;
-        Vector3::from_fn(|i, _| (g[2 * i] + g[2 * i + 1] * omega[i].simd_abs()) * omega[i])
+        v3(|i| (g[2 * i] + g[2 * i + 1] * omega[i].simd_abs()) * omega[i])
     }
 
     /// The right-hand side of (1) and (4) (see [`Plant::derivative`]) with the disturbance

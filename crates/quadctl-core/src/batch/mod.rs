@@ -31,7 +31,7 @@ pub struct TickL<S, D, H> {
 
 impl<S: Lane, D: PerLane<S>, H: PerLane<S>> TickL<S, D, H> {
     /// Lane `l` as the scalar tick's command, diagnostics and held terms.
-    #[inline]
+    #[inline(always)]
     pub fn lane(&self, l: usize) -> (Command<S::Element>, D::Scalar, H::Scalar) {
         (self.command.lane(l), self.diag.lane(l), self.hold.lane(l))
     }

@@ -21,7 +21,7 @@ use crate::controller::{
 use crate::error::{ControlError, ParamError, Term};
 use crate::ode::OdeState;
 use crate::quat::{Quat, attitude_error};
-use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, sgn};
+use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, sgn, v3};
 
 /// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
 /// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
@@ -152,7 +152,7 @@ impl<S: Lane> OfbState<S> {
     }
 
     /// Lane `l` as a scalar state.
-    #[inline]
+    #[inline(always)]
     pub fn lane(&self, l: usize) -> OfbState<S::Element> {
         self.map(|x| lane(x, l))
     }
@@ -249,6 +249,8 @@ pub struct OfbPrepared<T> {
     e_q: Quat<T>,
     barrier: Vector3<T>,
     sigma: SVector<T, NN_HIDDEN>,
+    /// `T σ` of (38), the same at every stage of a tick.
+    t_sigma: SVector<T, NN_HIDDEN>,
     e_z: T,
     tilt: T,
     /// The sums whose finiteness the input guards test (measurement, reference).
@@ -333,6 +335,7 @@ impl<S: Lane> Xian2015Params<S> {
             e_q,
             barrier: e_q.v / (one_minus_s * one_minus_s), // e_v/(1 − e_vᵀe_v)²
             sigma,
+            t_sigma: sigma.component_mul(&self.nn_update_gain),
             e_z: r.z_d_m - m.z_m,
             tilt,
             sums: (meas, refs),
@@ -365,7 +368,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
     #[inline(always)]
     fn hold(&self, x: &OfbState<S>, pre: &OfbPrepared<S>) -> SwitchHold<S> {
         SwitchHold {
-            attitude: (pre.e_q.v + x.e_f).map(sgn),
+            attitude: v3(|i| sgn(pre.e_q.v[i] + x.e_f[i])),
             altitude: sgn(pre.e_z + x.e_fz),
         }
     }
@@ -396,8 +399,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
             nn::weight_rate_into(
                 &mut d.w_hat,
                 &x.w_hat,
-                &pre.sigma,
-                &self.nn_update_gain,
+                &pre.t_sigma,
                 self.eps1,
                 &(e_v + xi1),
             );
@@ -409,7 +411,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
 
         // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
         let s_att = e_v + x.e_f;
-        let sw = Vector3::from_fn(|i, _| self.attitude_switch.apply(s_att[i], hold.attitude[i]));
+        let sw = v3(|i| self.attitude_switch.apply(s_att[i], hold.attitude[i]));
         let tau_eq = -self.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
         let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0);
 
@@ -443,7 +445,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
 
 impl<S: Lane> PerLane<S> for OfbState<S> {
     type Scalar = OfbState<S::Element>;
-    #[inline]
+    #[inline(always)]
     fn lane(&self, l: usize) -> Self::Scalar {
         self.map(|x| lane(x, l))
     }
@@ -463,7 +465,7 @@ impl<S: Lane> PerLane<S> for OfbState<S> {
 
 impl<S: Lane> PerLane<S> for OfbDiag<S> {
     type Scalar = OfbDiag<S::Element>;
-    #[inline]
+    #[inline(always)]
     fn lane(&self, l: usize) -> Self::Scalar {
         self.map(|x| lane(x, l))
     }
@@ -488,7 +490,7 @@ impl<S: Lane> PerLane<S> for OfbDiag<S> {
 
 impl<S: Lane> PerLane<S> for SwitchHold<S> {
     type Scalar = SwitchHold<S::Element>;
-    #[inline]
+    #[inline(always)]
     fn lane(&self, l: usize) -> Self::Scalar {
         self.map(|x| lane(x, l))
     }

@@ -4,7 +4,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::params::{NN_HIDDEN, NN_INPUTS};
 use crate::quat::Quat;
-use crate::scalar::{Lane, sat};
+use crate::scalar::{Lane, sat, v3};
 
 /// `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ` (R4: 11 entries in this order).
 #[inline]
@@ -49,25 +49,31 @@ pub fn weight_rate<T: Lane>(
     e_v_plus_xi1: &Vector3<T>,
 ) -> SMatrix<T, NN_HIDDEN, 3> {
     let mut out = *w_hat;
-    weight_rate_into(&mut out, w_hat, sigma, gain, eps1, e_v_plus_xi1);
+    weight_rate_into(
+        &mut out,
+        w_hat,
+        &sigma.component_mul(gain),
+        eps1,
+        e_v_plus_xi1,
+    );
     out
 }
 
-/// [`weight_rate`] written into `out` element by element, `(T σ)_i sat(·)_j − Ŵ_ij ε1` (no
-/// temporaries: a lane batch's `Ŵ` is 30 lane values).
+/// [`weight_rate`] written into `out` element by element, `(T σ)_i sat(·)_j − Ŵ_ij ε1`, from
+/// `t_sigma = T σ` (the same at every stage of a tick; no temporaries: a lane batch's `Ŵ` is 30
+/// lane values).
 #[inline(always)]
 pub fn weight_rate_into<T: Lane>(
     out: &mut SMatrix<T, NN_HIDDEN, 3>,
     w_hat: &SMatrix<T, NN_HIDDEN, 3>,
-    sigma: &SVector<T, NN_HIDDEN>,
-    gain: &SVector<T, NN_HIDDEN>,
+    t_sigma: &SVector<T, NN_HIDDEN>,
     eps1: T,
     e_v_plus_xi1: &Vector3<T>,
 ) {
-    let right = e_v_plus_xi1.map(sat);
+    let right = v3(|j| sat(e_v_plus_xi1[j]));
     for j in 0..3 {
         for i in 0..NN_HIDDEN {
-            out[(i, j)] = sigma[i] * gain[i] * right[j] - w_hat[(i, j)] * eps1;
+            out[(i, j)] = t_sigma[i] * right[j] - w_hat[(i, j)] * eps1;
         }
     }
 }
@@ -81,14 +87,19 @@ pub fn output<T: Lane>(
     w_hat: &SMatrix<T, NN_HIDDEN, 3>,
     sigma: &SVector<T, NN_HIDDEN>,
 ) -> Vector3<T> {
-    Vector3::from_fn(|j, _| {
-        let acc = |k: usize| w_hat[(k, j)] * sigma[k];
+    #[inline(always)]
+    fn col<T: Lane>(w: &SMatrix<T, NN_HIDDEN, 3>, s: &SVector<T, NN_HIDDEN>, j: usize) -> T {
         let mut res = T::zero();
-        res += acc(0) + acc(4);
-        res += acc(1) + acc(5);
-        res += acc(2) + acc(6);
-        res += acc(3) + acc(7);
-        res += acc(8);
-        res + acc(9)
-    })
+        res += w[(0, j)] * s[0] + w[(4, j)] * s[4];
+        res += w[(1, j)] * s[1] + w[(5, j)] * s[5];
+        res += w[(2, j)] * s[2] + w[(6, j)] * s[6];
+        res += w[(3, j)] * s[3] + w[(7, j)] * s[7];
+        res += w[(8, j)] * s[8];
+        res + w[(9, j)] * s[9]
+    }
+    Vector3::new(
+        col(w_hat, sigma, 0),
+        col(w_hat, sigma, 1),
+        col(w_hat, sigma, 2),
+    )
 }
