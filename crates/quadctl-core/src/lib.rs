@@ -14,8 +14,13 @@
 //!   (39)/(79), torque map (23), thrust (67)).
 //! * [`mixer`]: the rotor allocation (94) with erratum R11.
 //!
-//! Every type is fixed-size and `Copy`; nothing allocates, prints or does I/O. Generic over
-//! `f32` and `f64` through [`Real`].
+//! * [`batch`]: lock-step runs, one per SIMD lane ([`batch::tick_lanes`], [`batch::OfbBatch`]).
+//!
+//! Every type is fixed-size and `Copy`; nothing allocates, prints or does I/O. Each law, and the
+//! quaternion ops it uses, is written once over the lane scalar [`Lane`] ([`LaneLaw`]): `f32`
+//! and `f64` ([`Real`]) for one run, simba's `AutoF64x4`/`AutoF32x8` ([`scalar::F64x4`],
+//! [`scalar::F32x8`]) for four or eight runs in lock step, each lane bit-identical to the scalar
+//! run of the same precision.
 #![no_std]
 #![forbid(unsafe_code)]
 
@@ -30,12 +35,14 @@ pub mod quat;
 pub mod scalar;
 pub mod switching;
 
-pub use controller::{Command, Controller, Eval, RunnerGuards, Sampled, Tick};
+pub use controller::{
+    Command, Controller, Eval, LaneLaw, LaneStage, PerLane, RunnerGuards, Sampled, Tick,
+};
 pub use error::{AttitudeSingularity, ControlError, ParamError, Term};
 pub use mixer::{Allocation, QuadMixer, RotorLimits, SaturationPolicy};
 pub use ode::OdeState;
 pub use quat::Quat;
-pub use scalar::Real;
+pub use scalar::{Lane, Real};
 pub use switching::Switching;
 
 /// Re-exported so that users name the same `nalgebra` types as the crate.

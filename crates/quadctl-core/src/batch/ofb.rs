@@ -1,7 +1,7 @@
 //! The paper's controller ([`crate::ofb::Xian2015Ofb`]) for lock-step runs, one per lane of the
 //! lane scalar `S` ([`F64x4`](crate::scalar::F64x4), [`F32x8`](crate::scalar::F32x8)): one
 //! discrete-time tick ([`crate::Sampled::step`]) of every lane at once. The law is the same
-//! kernel the scalar controller runs ([`Xian2015Params::prepare`], [`Xian2015Params::stage`]);
+//! kernel the scalar controller runs (the [`crate::controller::LaneLaw`] of [`Xian2015Params`]);
 //! this module only gathers parameters, shares the NN hidden layer σ(V̄ᵀχ) of (37) (the lanes
 //! share the reference) and turns failed masks into per-lane errors in the scalar order.
 

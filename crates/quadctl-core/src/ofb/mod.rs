@@ -1,11 +1,11 @@
 //! The output-feedback controller of Xian et al.: attitude (29), (36)–(39), (23) and altitude
 //! (70), (79), (67), with the errata resolutions R1, R4–R8 (see `docs/paper-notes.md`).
 //!
-//! The law is written once, over the lane scalar ([`Lane`]): [`Xian2015Params::prepare`] (the
-//! input-only terms and their guard mask) and [`Xian2015Params::stage`] (one evaluation, its
-//! derivative and its check mask). The scalar [`Controller`] impl of [`Xian2015Ofb`] calls them at
-//! width 1 and turns a failed mask into the first [`ControlError`] in the order of the checks;
-//! [`crate::batch::OfbBatch`] calls them at `F64x4`/`F32x8` for lock-step runs, one per lane.
+//! The law is written once, over the lane scalar ([`Lane`]): the [`LaneLaw`] of
+//! [`Xian2015Params`] (`prepare`: the input-only terms and their guard mask; `stage`: one
+//! evaluation, its derivative and its checks). The scalar [`Controller`] impl of [`Xian2015Ofb`]
+//! runs it at width 1 and turns a failed mask into the first [`ControlError`] in the order of
+//! the checks; [`crate::batch::OfbBatch`] runs it at `F64x4`/`F32x8`, one run per lane.
 
 pub mod nn;
 pub mod params;
