@@ -119,6 +119,11 @@ pub trait PerLane<S: Lane>: Copy {
     type Scalar: Copy;
     /// Lane `l`.
     fn lane(&self, l: usize) -> Self::Scalar;
+}
+
+/// A law's state in a lock-step batch: per-lane values that a failed lane keeps
+/// ([`LaneState::select`]).
+pub trait LaneState<S: Lane>: OdeState<S> + PerLane<S> {
     /// Per lane: `self` where `m` is set, `other` elsewhere.
     fn select(&self, m: Mask<S>, other: &Self) -> Self;
 }
@@ -126,7 +131,6 @@ pub trait PerLane<S: Lane>: Copy {
 impl<S: Lane> PerLane<S> for () {
     type Scalar = ();
     fn lane(&self, _: usize) {}
-    fn select(&self, _: Mask<S>, _: &Self) {}
 }
 
 impl<S: Lane> PerLane<S> for crate::ode::Stateless {
@@ -134,27 +138,30 @@ impl<S: Lane> PerLane<S> for crate::ode::Stateless {
     fn lane(&self, _: usize) -> Self::Scalar {
         crate::ode::Stateless
     }
+}
+
+impl<S: Lane> LaneState<S> for crate::ode::Stateless {
     fn select(&self, _: Mask<S>, _: &Self) -> Self {
         crate::ode::Stateless
     }
 }
 
-impl<S: Lane> PerLane<S> for Command<S> {
-    type Scalar = Command<S::Element>;
-    #[inline(always)]
-    fn lane(&self, l: usize) -> Command<S::Element> {
-        self.map(|x| lane(x, l))
-    }
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        Command {
-            thrust_n: self.thrust_n.select(m, other.thrust_n),
-            torque_nm: self
-                .torque_nm
-                .zip_map(&other.torque_nm, |a, b| a.select(m, b)),
+/// [`PerLane`] for structs generic over their scalar with a `map(f)` method (`f` of every
+/// component): lane `l` is `map(|x| lane(x, l))`.
+macro_rules! per_lane_by_map {
+    ($($t:ident),* $(,)?) => {$(
+        impl<S: $crate::scalar::Lane> $crate::controller::PerLane<S> for $t<S> {
+            type Scalar = $t<S::Element>;
+            #[inline(always)]
+            fn lane(&self, l: usize) -> Self::Scalar {
+                self.map(|x| $crate::scalar::lane(x, l))
+            }
         }
-    }
+    )*};
 }
+pub(crate) use per_lane_by_map;
+
+per_lane_by_map!(Command);
 
 /// A control law written once over the lane scalar `S` ([`Lane`]): the kernel that the scalar
 /// [`Controller`] runs at width 1 ([`prepare_scalar`], [`eval_scalar`]) and the lock-step
@@ -169,7 +176,7 @@ pub trait LaneLaw<S: Lane> {
     /// What the law measures (per lane).
     type Input: Copy;
     /// The law's own state (per lane).
-    type State: OdeState<S> + PerLane<S>;
+    type State: LaneState<S>;
     /// Discontinuous terms held over a step (per lane).
     type Hold: PerLane<S>;
     /// Diagnostics of one evaluation (per lane).

@@ -10,7 +10,7 @@ pub use ofb::{BatchError, OfbBatch, compatible};
 
 use core::convert::Infallible;
 
-use crate::controller::{Command, LaneLaw, PerLane};
+use crate::controller::{Command, LaneLaw, LaneState, PerLane};
 use crate::error::ControlError;
 use crate::ode::rk4_step_in_place;
 use crate::scalar::{Lane, Mask, all, c, gather};

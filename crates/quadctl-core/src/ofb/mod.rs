@@ -15,7 +15,7 @@ use nalgebra::{ComplexField, SMatrix, SVector, Vector3};
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
 use crate::controller::{
-    Command, Controller, Eval, LaneLaw, LaneStage, PerLane, RunnerGuards, eval_scalar,
+    Command, Controller, Eval, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
     prepare_scalar,
 };
 use crate::error::{ControlError, ParamError, Term};
@@ -160,13 +160,20 @@ impl<S: Lane> OfbState<S> {
     /// `f` of every component (one lane, or a change of precision).
     #[inline(always)]
     pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(S) -> U) -> OfbState<U> {
+        self.zip_map(self, |a, _| f(a))
+    }
+
+    /// `f` of every pair of components of `self` and `o`.
+    #[inline(always)]
+    pub fn zip_map<U: nalgebra::Scalar>(&self, o: &Self, f: impl Fn(S, S) -> U) -> OfbState<U> {
+        let v = |a: &Vector3<S>, b: &Vector3<S>| v3(|i| f(a[i], b[i]));
         OfbState {
-            e_f: self.e_f.map(&f),
-            p: self.p.map(&f),
-            xi2: self.xi2.map(&f),
-            w_hat: self.w_hat.map(&f),
-            e_fz: f(self.e_fz),
-            p_z: f(self.p_z),
+            e_f: v(&self.e_f, &o.e_f),
+            p: v(&self.p, &o.p),
+            xi2: v(&self.xi2, &o.xi2),
+            w_hat: SMatrix::from_fn(|i, j| f(self.w_hat[(i, j)], o.w_hat[(i, j)])),
+            e_fz: f(self.e_fz, o.e_fz),
+            p_z: f(self.p_z, o.p_z),
         }
     }
 }
@@ -443,65 +450,12 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
     }
 }
 
-impl<S: Lane> PerLane<S> for OfbState<S> {
-    type Scalar = OfbState<S::Element>;
-    #[inline(always)]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
-        Self {
-            e_f: v(&self.e_f, &other.e_f),
-            p: v(&self.p, &other.p),
-            xi2: v(&self.xi2, &other.xi2),
-            w_hat: self.w_hat.zip_map(&other.w_hat, |a, b| a.select(m, b)),
-            e_fz: self.e_fz.select(m, other.e_fz),
-            p_z: self.p_z.select(m, other.p_z),
-        }
-    }
-}
+crate::controller::per_lane_by_map!(OfbState, OfbDiag, SwitchHold);
 
-impl<S: Lane> PerLane<S> for OfbDiag<S> {
-    type Scalar = OfbDiag<S::Element>;
-    #[inline(always)]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
+impl<S: Lane> LaneState<S> for OfbState<S> {
     #[inline]
     fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
-        OfbDiag {
-            e_q: Quat {
-                w: self.e_q.w.select(m, other.e_q.w),
-                v: v(&self.e_q.v, &other.e_q.v),
-            },
-            e_z_m: self.e_z_m.select(m, other.e_z_m),
-            r_f: v(&self.r_f, &other.r_f),
-            r_fz: self.r_fz.select(m, other.r_fz),
-            n_hat: v(&self.n_hat, &other.n_hat),
-            tau_eq: v(&self.tau_eq, &other.tau_eq),
-            u_eq_n: self.u_eq_n.select(m, other.u_eq_n),
-            tilt: self.tilt.select(m, other.tilt),
-        }
-    }
-}
-
-impl<S: Lane> PerLane<S> for SwitchHold<S> {
-    type Scalar = SwitchHold<S::Element>;
-    #[inline(always)]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        SwitchHold {
-            attitude: self
-                .attitude
-                .zip_map(&other.attitude, |a, b| a.select(m, b)),
-            altitude: self.altitude.select(m, other.altitude),
-        }
+        self.zip_map(other, |a, b| a.select(m, b))
     }
 }
 
