@@ -502,7 +502,7 @@ pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::Config
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Engine {
     /// Up to [`crate::batch::LANES`] runs in lock step ([`crate::batch`]) when they fit (the
-    /// sampled-data paper loop with ideal sensors and actuators); the others one by one.
+    /// sampled-data paper loop, any sensors and actuators); the others one by one.
     #[default]
     Batch,
     /// Every run on its own ([`crate::Simulation::run`]).

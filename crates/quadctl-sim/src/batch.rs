@@ -1,14 +1,19 @@
-//! The lock-step campaign engine: `L` runs of the sampled-data paper loop advanced together, one
-//! run per SIMD lane ([`quadctl_core::batch`]). Lane `l` computes bit for bit what
-//! [`Simulation::run`] computes for run `l` — same operations in the same order, the observers
-//! see the same [`StepView`]s and the same guard stops the run at the same step — so a campaign
-//! gives identical outputs with either engine (tested); the batch is only faster.
+//! The lock-step campaign engine: runs of the sampled-data paper loop advanced together, one per
+//! lane of a lane scalar ([`F64x4`], `F32x8`; [`quadctl_core::batch`]). The law and the plant
+//! are the scalar run's own kernels ([`quadctl_core::LaneLaw`], [`PlantLanes`]) at the lane type,
+//! so lane `l` computes bit for bit what [`Simulation::run`] computes for run `l` — the observers
+//! see the same [`StepView`]s and the same guard stops the run at the same step — and a campaign
+//! gives identical outputs with either engine (tested); the batch is only faster. At width 1
+//! (`Batch<f64>`, `Batch<f32>`) it is the scalar run; `Batch<f32>`/`Batch<F32x8>` is the `f32`
+//! engine.
 //!
 //! What the lanes share: the references (so `q_d`, `ω_d`, `z_d` and the NN hidden layer are
 //! computed once per batch), the step, the horizon, the tick and the kinds of switching element.
-//! What is per lane: plant parameters, initial state, disturbances, gains and guards. Runs that
-//! do not fit (continuous mode, another law, sensor or actuator models) stay on the scalar
-//! runner; [`batchable`] says why.
+//! What is per lane: plant parameters, initial state, disturbances, gains, guards, sensors (each
+//! run its own noise stream, bias, quantisation, latency and oversampling, by the scalar
+//! `Sensors`) and actuators (rotor limits, saturation policy, motor lag, by the scalar mixer).
+//! Runs that do not fit (continuous mode, another law) stay on the scalar runner; [`batchable`]
+//! says why.
 
 // Lane loops index several arrays in lock step; an index is clearer than zipped iterators.
 #![allow(clippy::needless_range_loop)]
@@ -19,9 +24,11 @@ use std::time::Instant;
 use nalgebra::{ComplexField, Vector3};
 use quadctl_core::batch::{MAX_LANES, OfbBatch};
 use quadctl_core::ode::{OdeState, Stage, rk4_step};
-use quadctl_core::ofb::{OfbState, OutputMeasurement, Xian2015Ofb};
-use quadctl_core::scalar::{F64x4, Lane, Mask, all, c, finite, gather, lane, mask_lane, to_f64};
-use quadctl_core::{Command, Quat};
+use quadctl_core::ofb::{OfbInput, OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb};
+use quadctl_core::scalar::{
+    F64x4, Lane, Mask, all, c, finite, gather, lane, mask_lane, to_f64, v3,
+};
+use quadctl_core::{Command, PerLane, Quat};
 
 use crate::disturbance::Signal;
 use crate::error::{SimErrorKind, Which};
@@ -31,6 +38,7 @@ use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, ful
 use crate::runner::{
     JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
 };
+use crate::sensors::Sensors;
 
 /// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
@@ -49,12 +57,6 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
         }
         if !matches!(s.controller, AnyLaw::Xian2015Ofb(_)) {
             return Err("controller.kind is not \"xian2015-ofb\"");
-        }
-        if !s.actuators.is_ideal() {
-            return Err("actuators are not ideal");
-        }
-        if !s.sensors.is_ideal() {
-            return Err("sensors are not ideal");
         }
         if s.mode != s0.mode || s.step != s0.step {
             return Err("runs differ in sim.step_s, sim.t_final_s or controller.rate_hz");
@@ -86,6 +88,8 @@ fn ofb(s: &Simulation) -> Option<Xian2015Ofb<f64>> {
 struct World<S: Lane> {
     plant: PlantState<S>,
     q_d: Quat<E<S>>,
+    /// Rotor thrusts of lagging motors (N; unused without motor lag), per lane.
+    motors: [S; 4],
 }
 
 impl<S: Lane> OdeState<S> for World<S> {
@@ -95,6 +99,7 @@ impl<S: Lane> OdeState<S> for World<S> {
             plant: self.plant.add_scaled(k, &d.plant),
             // `k` is the step's splat: lane 0 is the scalar step.
             q_d: self.q_d.add_scaled(lane(k, 0), &d.q_d),
+            motors: core::array::from_fn(|i| self.motors[i] + k * d.motors[i]),
         }
     }
 }
@@ -295,6 +300,13 @@ struct Lockstep<'a, S: Lane> {
     views: Vec<LaneView>,
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
+    /// Each run's sensors (noise stream, delay line, oversampling), as the scalar runner's.
+    sensors: Vec<Sensors>,
+    /// Plant steps between oversampled sensor samples, per run (0: no oversampling).
+    steps_per_sample: Vec<u64>,
+    motors: [S; 4],
+    /// Whether every run's actuators are ideal (the plant gets the law's wrench).
+    ideal_actuators: bool,
 }
 
 impl<S: Lane> Batch<S> {
@@ -320,6 +332,8 @@ impl<S: Lane> Batch<S> {
             run.show_state();
             if k % steps_per_tick == 0 {
                 run.tick(k, t, steps_per_tick as f64 * run.h, &ex0);
+            } else {
+                run.oversample(k);
             }
             run.observe(k, t, &ex0, obs);
             if k == n {
@@ -356,17 +370,37 @@ impl<S: Lane> Batch<S> {
     }
 }
 
-/// What lane `l` knows at an instant (ideal sensors: the measurement is the true q, z).
+/// One lane's wrench on the plant and its motors' rate.
+type Actuated = (Command<f64>, [f64; 4]);
+
+/// Lane `l` of the result is `x[l]`.
+fn gather_state<S: Lane>(x: &[OfbState<E<S>>; MAX_LANES]) -> OfbState<S> {
+    let mut o = OfbState::<S>::zeros();
+    o.e_f = v3(|i| gather(|l| x[l].e_f[i]));
+    o.p = v3(|i| gather(|l| x[l].p[i]));
+    o.xi2 = v3(|i| gather(|l| x[l].xi2[i]));
+    o.w_hat = nalgebra::SMatrix::from_fn(|i, j| gather(|l| x[l].w_hat[(i, j)]));
+    o.e_fz = gather(|l| x[l].e_fz);
+    o.p_z = gather(|l| x[l].p_z);
+    o
+}
+
+/// The true attitude and altitude as a measurement (what ideal sensors give).
+fn exact(plant: &PlantState) -> OutputMeasurement<f64> {
+    OutputMeasurement {
+        q: plant.q,
+        z_m: plant.z_m,
+    }
+}
+
+/// What lane `l` knows at an instant: its measurement, the true state and the reference.
 fn truth(
+    meas: OutputMeasurement<f64>,
     plant: &PlantState,
     q_d: &Quat<f64>,
     ex: &(Vector3<f64>, Vector3<f64>),
     alt: &AltitudeSample,
 ) -> Truth {
-    let meas = OutputMeasurement {
-        q: plant.q,
-        z_m: plant.z_m,
-    };
     Truth::new(meas, plant, full_reference(q_d, &ex.0, &ex.1, alt))
 }
 
@@ -407,15 +441,32 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0)
             .tracking()
             .map(e::<S>);
+        let mut sensors: Vec<Sensors> = sims
+            .iter()
+            .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
+            .collect();
         let mut init = [OfbState::<E<S>>::zeros(); MAX_LANES];
         for l in 0..S::LANES {
             use quadctl_core::Controller;
             let pl = x.lane(l);
-            let input = quadctl_core::ofb::OfbInput {
-                meas: OutputMeasurement {
+            // The scalar runner's first measurement: one noise draw on the initial state.
+            let meas = match sensors.get_mut(l) {
+                Some(sn) => {
+                    let p64 = pl.map(to_f64);
+                    let noise = sn.draw();
+                    let m = sn.corrupt(&p64.q, p64.z_m, &noise);
+                    OutputMeasurement {
+                        q: m.q.map(e::<S>),
+                        z_m: e::<S>(m.z_m),
+                    }
+                }
+                None => OutputMeasurement {
                     q: pl.q,
                     z_m: pl.z_m,
                 },
+            };
+            let input = quadctl_core::ofb::OfbInput {
+                meas,
                 reference: r0,
             };
             match b.laws[l.min(live - 1)].initial_state(&input) {
@@ -427,13 +478,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                 Err(_) => {}
             }
         }
-        let mut xc = OfbState::<S>::zeros();
-        xc.e_f = Vector3::from_fn(|i, _| gather(|l| init[l].e_f[i]));
-        xc.p = Vector3::from_fn(|i, _| gather(|l| init[l].p[i]));
-        xc.xi2 = Vector3::from_fn(|i, _| gather(|l| init[l].xi2[i]));
-        xc.w_hat = nalgebra::SMatrix::from_fn(|i, j| gather(|l| init[l].w_hat[(i, j)]));
-        xc.e_fz = gather(|l| init[l].e_fz);
-        xc.p_z = gather(|l| init[l].p_z);
+        let xc = gather_state(&init);
         let views = (0..live)
             .map(|l| {
                 let plant = x.lane(l).map(to_f64);
@@ -444,7 +489,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                         ctrl: AnyState::Ofb(init[l].map(to_f64)),
                         motors_n: [0.0; 4],
                     },
-                    input: truth(&plant, &q_d64, &rates0, &alt0),
+                    input: truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
                     // Replaced at the first tick (k = 0), before anything is observed.
                     diag: CommonDiag::ofb(
                         &quadctl_core::ofb::OfbDiag {
@@ -480,6 +525,19 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                 thrust_n: S::zero(),
                 torque_nm: Vector3::zeros(),
             },
+            steps_per_sample: sims
+                .iter()
+                .zip(&sensors)
+                .map(|(s, sn)| match s.mode {
+                    Mode::Sampled { steps_per_tick } => {
+                        steps_per_tick / u64::from(sn.oversampling())
+                    }
+                    Mode::Continuous => 0,
+                })
+                .collect(),
+            sensors,
+            motors: [S::zero(); 4],
+            ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
         }
     }
 
@@ -496,6 +554,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
             if !self.dead[l] {
                 v.state.plant = self.x.lane(l).map(to_f64);
                 v.state.q_d = q_d;
+                v.state.motors_n = self.motors.map(|m| to_f64(lane(m, l)));
             }
         }
     }
@@ -508,10 +567,17 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt)
             .tracking()
             .map(e::<S>);
+        let meas = self.measure(t);
         let m = OutputMeasurement {
-            q: self.x.q,
-            z_m: self.x.z_m,
+            q: Quat {
+                w: gather(|l| e::<S>(meas[l].q.w)),
+                v: v3(|i| gather(|l| e::<S>(meas[l].q.v[i]))),
+            },
+            z_m: gather(|l| e::<S>(meas[l].z_m)),
         };
+        if k == 0 {
+            self.first_state(t, &m, &r);
+        }
         let (e_f, e_fz) = (self.xc.e_f, self.xc.e_fz);
         let tick = self
             .b
@@ -544,7 +610,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
             }
             self.e0_prev[l] = Some(e0);
             let v = &mut self.views[l];
-            v.input = truth(&v.state.plant, &q_d, &ex.rates, &ex.alt);
+            v.input = truth(meas[l], &v.state.plant, &q_d, &ex.rates, &ex.alt);
             v.state.ctrl = AnyState::Ofb(self.xc.lane(l).map(to_f64));
             let f = |x: S| to_f64(lane(x, l));
             v.diag = CommonDiag::ofb(&diag, e_f.map(f), f(e_fz));
@@ -558,6 +624,62 @@ impl<'a, S: Lane> Lockstep<'a, S> {
             v.rotor_cmd = self.b.sims[l].actuators.command(&command);
         }
         self.held = tick.command;
+        if k == 0 {
+            // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
+            let live = self.views.len();
+            let f = |l: usize, i: usize| e::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
+            self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
+        }
+    }
+
+    /// The controller state the first tick starts from: as `Sampled::step` does, each law's
+    /// initial state from the first tick's input (with noisy sensors another draw than the one
+    /// the run's start was checked with). A lane whose law rejects it stops at `t`.
+    fn first_state(&mut self, t: f64, m: &OutputMeasurement<S>, r: &TrackingReference<E<S>>) {
+        use quadctl_core::Controller;
+        let live = self.views.len();
+        let mut init = [OfbState::<E<S>>::zeros(); MAX_LANES];
+        for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
+            let input = OfbInput {
+                meas: OutputMeasurement {
+                    q: m.q.map(|x| lane(x, l)),
+                    z_m: lane(m.z_m, l),
+                },
+                reference: *r,
+            };
+            match self.b.laws[l.min(live - 1)].initial_state(&input) {
+                Ok(x) => *slot = x,
+                Err(err) if l < live && !self.dead[l] => self.fail(l, t, err.into(), 0),
+                Err(_) => {}
+            }
+        }
+        self.xc = gather_state(&init);
+    }
+
+    /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
+    /// delay, oversampling mean), the scalar runner's `Sensors::at_tick`; the true state for
+    /// stopped and padding lanes.
+    #[inline(always)]
+    fn measure(&mut self, t: f64) -> [OutputMeasurement<f64>; MAX_LANES] {
+        core::array::from_fn(|l| {
+            let p = self.x.lane(l.min(S::LANES - 1)).map(to_f64);
+            match self.sensors.get_mut(l) {
+                Some(sn) if !self.dead[l] => sn.at_tick(t, &p.q, p.z_m),
+                _ => exact(&p),
+            }
+        })
+    }
+
+    /// Between ticks: the oversampling sensors' samples at their instants (step `k`).
+    #[inline(always)]
+    fn oversample(&mut self, k: u64) {
+        for (l, sn) in self.sensors.iter_mut().enumerate() {
+            let n = self.steps_per_sample[l];
+            if !self.dead[l] && sn.oversampling() > 1 && n > 0 && k.is_multiple_of(n) {
+                let p = self.x.lane(l).map(to_f64);
+                sn.oversample(&p.q, p.z_m);
+            }
+        }
     }
 
     /// Each live lane's observer sees step `k`.
@@ -586,7 +708,10 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                 hold: &v.hold,
                 command: &command,
                 diag: &v.diag,
-                rotor_n: rotor_cmd_n,
+                rotor_n: match self.b.sims[l].actuators.time_constant_s > 0.0 {
+                    true => v.state.motors_n,
+                    false => rotor_cmd_n,
+                },
                 rotor_cmd_n,
                 saturated,
                 disturbance: &dist,
@@ -611,10 +736,13 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         let w = World {
             plant: self.x,
             q_d: self.q_d,
+            motors: self.motors,
         };
+        let this = &*self;
         let Ok(World {
             plant: mut xn,
             q_d: mut qdn,
+            motors,
         }) = rk4_step(
             &w,
             S::splat(e::<S>(h)),
@@ -626,12 +754,18 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                     Stage::Mid => (&ex_half, &w_half),
                     Stage::End => (&ex1, &w1),
                 };
+                let (wrench, motors) = match this.ideal_actuators {
+                    true => (held, [S::zero(); 4]),
+                    false => this.actuated(&held, &ws.motors),
+                };
                 Ok::<_, Infallible>(World {
-                    plant: p.derivative(&ws.plant, &held, &ex.dist.0, ex.dist.1),
+                    plant: p.derivative(&ws.plant, &wrench, &ex.dist.0, ex.dist.1),
                     q_d: ws.q_d.kinematics(w_d),
+                    motors,
                 })
             },
         );
+        self.motors = motors;
         self.check(k, &xn, &qdn);
         let nrm = xn.q.norm();
         xn.q = xn.q.scale(S::one() / nrm);
@@ -640,6 +774,37 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         self.x = xn;
         self.q_d = qdn;
         ex1
+    }
+
+    /// The wrench the plant gets and the motors' rate, per lane, for actuators that are not
+    /// all ideal: the scalar runner's `world_rate` per lane (the law's wrench for ideal
+    /// actuators; the mixer (94) of the limited rotor commands; with motor lag, of the motors'
+    /// thrusts, which move by `ḟ = (f_cmd − f)/τ_m`).
+    #[inline(always)]
+    fn actuated(&self, held: &Command<S>, motors: &[S; 4]) -> (Command<S>, [S; 4]) {
+        let live = self.views.len();
+        let per_lane: [Actuated; MAX_LANES] = core::array::from_fn(|l| {
+            let j = l.min(live - 1);
+            let (sim, f_cmd) = (&self.b.sims[j], &self.views[j].rotor_cmd.0);
+            let a = &sim.actuators;
+            let l = l.min(S::LANES - 1);
+            let m: [f64; 4] = core::array::from_fn(|i| to_f64(lane(motors[i], l)));
+            if a.is_ideal() {
+                (held.lane(l).map(to_f64), [0.0; 4])
+            } else if a.time_constant_s > 0.0 {
+                (sim.mixer.wrench(&m), a.rate(&m, f_cmd))
+            } else {
+                (sim.mixer.wrench(f_cmd), [0.0; 4])
+            }
+        });
+        let g = |f: &dyn Fn(&Actuated) -> f64| gather::<S>(|l| e::<S>(f(&per_lane[l])));
+        (
+            Command {
+                thrust_n: g(&|w| w.0.thrust_n),
+                torque_nm: v3(|i| g(&|w| w.0.torque_nm[i])),
+            },
+            core::array::from_fn(|i| g(&|w| w.1[i])),
+        )
     }
 
     /// The scalar runner's guards after step `k`, per live lane.

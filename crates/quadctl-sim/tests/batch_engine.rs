@@ -221,10 +221,53 @@ fn unbatchable_runs_say_why() {
     assert!(batchable(&[a, cont]).unwrap_err().contains("sampled"));
     let other = scenario(&["sim.t_final_s=5"]).build().unwrap();
     assert!(batchable(&[a, other]).unwrap_err().contains("t_final"));
-    let noisy = scenario(&["sensors.attitude_noise_deg=0.1"])
-        .build()
-        .unwrap();
-    assert!(batchable(&[a, noisy]).unwrap_err().contains("sensors"));
+    // Sensor and actuator models are per lane: such runs share a batch.
+    let noisy = scenario(&[
+        "sensors.attitude_noise_deg=0.1",
+        "actuators.motor_time_constant_s=0.02",
+    ])
+    .build()
+    .unwrap();
+    batchable(&[a, noisy]).unwrap();
+}
+
+/// The realistic sampled-data loop — noisy, biased, quantised, delayed and oversampled
+/// sensors (each run its own ChaCha stream), rotor limits with the saturation policy and motor
+/// lag — in lock step: every lane the scalar run's bits, in f64; and in f32, the F32x8 lanes
+/// the bits of each f32 run alone.
+#[test]
+fn noisy_sensors_and_lagged_limited_rotors_are_batchable_too() {
+    let real = |extra: &[&str]| {
+        let mut sets = vec!["sim.t_final_s=4".to_string()];
+        sets.extend(extra.iter().map(|s| s.to_string()));
+        presets::load("xian2015-realistic", &sets).unwrap()
+    };
+    let scs = [
+        real(&[]),
+        real(&["seed=7", "sensors.attitude_noise_deg=0.3"]),
+        real(&["seed=11", "actuators.motor_time_constant_s=0.0"]),
+        real(&[
+            "seed=3",
+            "plant.mass_kg=2.4",
+            "initial.q=[0.3, 0.1, 0.1, 0.943]",
+        ]),
+    ];
+    check(&scs);
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut obs: Vec<Obs> = scs
+        .iter()
+        .zip(&sims)
+        .map(|(s, m)| observers(s, m))
+        .collect();
+    let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
+    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
+        let mut o = vec![observers(sc, sim)];
+        let one = Batch::<f32>::new(std::slice::from_ref(sim))
+            .unwrap()
+            .run(&mut o);
+        same_outcome(&outs[i], &one[0]);
+        same_series(&obs[i], &o[0], &format!("realistic f32 lane {i} vs alone"));
+    }
 }
 
 #[test]

@@ -33,14 +33,14 @@ pub(crate) struct CampaignArgs {
     #[arg(long)]
     runs: Option<u64>,
     /// Execution engine. `batch` advances up to 4 runs in lock step (SIMD lanes) where they fit
-    /// (the sampled-data paper loop, ideal sensors and actuators) and the rest one by one;
+    /// (the sampled-data paper loop, with any sensor and actuator models) and the rest one by one;
     /// `scalar` runs each alone. The results are the same bits.
     #[arg(long, value_enum, default_value_t = EngineArg::Batch)]
     engine: EngineArg,
     /// Arithmetic of the whole loop (plant, law, reference). `f32` is the precision a flight
     /// computer runs the law in: `batch` then advances 8 runs per SIMD batch, `scalar` runs each
-    /// alone (the same bits). It takes only the lock-step paper loop (sampled, ideal sensors
-    /// and actuators); `summary.json` records `batch-f32`/`scalar-f32`.
+    /// alone (the same bits). It takes only the lock-step paper loop (sampled); `summary.json`
+    /// records `batch-f32`/`scalar-f32`.
     #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
     precision: PrecisionArg,
 }
