@@ -13,6 +13,7 @@ use plotters::prelude::*;
 use crate::figures::{Axis, right_margin};
 use quadctl_sim::analysis::Metrics;
 use quadctl_sim::campaign::{CampaignConfig, RunRow, wilson};
+use quadctl_sim::metric_fields::{self, MetricKind};
 
 use crate::report::md_to_html;
 use crate::{ReportError, io_err};
@@ -46,13 +47,19 @@ pub enum Kind {
     Text,
 }
 
-/// The type of the column `name` (the one rule for writing and for reading `runs.csv` back).
+/// The type of the column `name` (the one rule for writing and for reading `runs.csv` back): a
+/// metric's from its [`MetricKind`], a sampled parameter a float.
 pub fn kind_of(name: &str) -> Kind {
     match name {
-        "run" | "steps" => Kind::UInt,
-        "completed" | STARTED => Kind::Bool,
-        "outcome" | "failure" | "failure_guard" => Kind::Text,
-        _ => Kind::Float,
+        "run" => Kind::UInt,
+        STARTED => Kind::Bool,
+        "outcome" => Kind::Text,
+        _ => match metric_fields::info(name).map(|m| m.kind) {
+            Some(MetricKind::Count) => Kind::UInt,
+            Some(MetricKind::Bool) => Kind::Bool,
+            Some(MetricKind::Text) => Kind::Text,
+            _ => Kind::Float,
+        },
     }
 }
 
@@ -386,7 +393,8 @@ impl Table {
 }
 
 /// The unit of a column (SI; angles in deg where the name says so), `None` for dimensionless
-/// values, counts, flags and text.
+/// values, counts, flags and text: a metric's from [`metric_fields::METRICS`], a sampled
+/// parameter's from its key.
 pub fn unit_of(name: &str) -> Option<&'static str> {
     if let Some(key) = name.strip_prefix("param.") {
         // A sampled key: the unit its last suffixed segment names (`plant.inertia_kg_m2[0]`,
@@ -411,41 +419,7 @@ pub fn unit_of(name: &str) -> Option<&'static str> {
             .map(|(_, u)| u)
         });
     }
-    let base = name.split('[').next().unwrap_or(name);
-    Some(match base {
-        "t_end_s"
-        | "omega_after_s"
-        | "settle_after_s"
-        | "window_s"
-        | "time_below_ground_s"
-        | "time_negative_thrust_s"
-        | "time_saturated_s"
-        | "first_switch_s"
-        | "rotor_lp_peak_t_s"
-        | "lp_valid_s" => "s",
-        b if b.starts_with("t_settle_") => "s",
-        "ez_max_abs_window_m" | "ez_mean_window_m" | "ez_rms_window_m" | "xy_drift_max_m" => "m",
-        "omega_max_abs_after_deg_s" | "omega_max_abs_deg_s" => "deg/s",
-        "rotor_lp_range_n"
-        | "rotor_lp_range_settled_n"
-        | "rotor_range_n"
-        | "rotor_range_settled_n"
-        | "u_lp_range_settled_n"
-        | "u_range_settled_n" => "N",
-        "tau_lp_max_abs_settled_nm"
-        | "tau_max_abs_settled_nm"
-        | "nhat_max_abs"
-        | "nhat_max_abs_window"
-        | "nhat_max_abs_before_window" => "N·m",
-        "tau_hf_power_window_nm2" => "(N·m)²",
-        "tau_energy_nm2_s" => "(N·m)²·s",
-        "u_hf_power_window_n2" => "N²",
-        "u_energy_n2_s" => "N²·s",
-        "tv_tau_per_s_window" => "N·m/s",
-        "tv_u_per_s_window" => "N/s",
-        "switch_rate_hz_window" => "Hz",
-        _ => return None,
-    })
+    metric_fields::info(name).and_then(|m| m.unit)
 }
 
 /// Float columns that carry no unit on purpose (the quaternion error is dimensionless).

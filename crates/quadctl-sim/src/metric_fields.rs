@@ -41,151 +41,114 @@ pub fn as_summary(x: f64) -> f64 {
 /// How many metrics [`Metrics::fields`] lists.
 pub const METRIC_COUNT: usize = 47;
 
-impl Metrics {
-    /// Every metric with its `summary.json` name, in that file's order (`not_computed`, a map of
-    /// reasons, is not a metric).
-    pub fn fields(&self) -> [(&'static str, MetricValue<'_>); METRIC_COUNT] {
-        [
-            ("completed", MetricValue::Bool(self.completed)),
-            ("t_end_s", MetricValue::Num(self.t_end_s)),
-            ("failure", MetricValue::Text(self.failure.as_deref())),
-            (
-                "failure_guard",
-                MetricValue::Text(self.failure_guard.as_deref()),
-            ),
-            ("steps", MetricValue::Count(self.steps)),
-            (
-                "integrate_seconds",
-                MetricValue::Num(self.integrate_seconds),
-            ),
-            (
-                "t_settle_e0_0p99_s",
-                MetricValue::Maybe(self.t_settle_e0_0p99_s),
-            ),
-            (
-                "t_settle_e0_0p999_s",
-                MetricValue::Maybe(self.t_settle_e0_0p999_s),
-            ),
-            (
-                "t_settle_ev_inf_1em2_s",
-                MetricValue::Maybe(self.t_settle_ev_inf_1em2_s),
-            ),
-            (
-                "t_settle_ev_inf_1em3_s",
-                MetricValue::Maybe(self.t_settle_ev_inf_1em3_s),
-            ),
-            (
-                "t_settle_ez_5cm_s",
-                MetricValue::Maybe(self.t_settle_ez_5cm_s),
-            ),
-            (
-                "t_settle_ez_1cm_s",
-                MetricValue::Maybe(self.t_settle_ez_1cm_s),
-            ),
-            ("window_s", MetricValue::Array(&self.window_s)),
-            (
-                "ev_norm_rms_window",
-                MetricValue::Num(self.ev_norm_rms_window),
-            ),
-            (
-                "ev_norm_max_window",
-                MetricValue::Num(self.ev_norm_max_window),
-            ),
-            ("ez_rms_window_m", MetricValue::Num(self.ez_rms_window_m)),
-            (
-                "ez_max_abs_window_m",
-                MetricValue::Num(self.ez_max_abs_window_m),
-            ),
-            ("ez_mean_window_m", MetricValue::Num(self.ez_mean_window_m)),
-            (
-                "omega_max_abs_deg_s",
-                MetricValue::Array(&self.omega_max_abs_deg_s),
-            ),
-            (
-                "omega_max_abs_after_deg_s",
-                MetricValue::Array(&self.omega_max_abs_after_deg_s),
-            ),
-            ("omega_after_s", MetricValue::Num(self.omega_after_s)),
-            ("settle_after_s", MetricValue::Num(self.settle_after_s)),
-            (
-                "tau_max_abs_settled_nm",
-                MetricValue::Array(&self.tau_max_abs_settled_nm),
-            ),
-            (
-                "tau_lp_max_abs_settled_nm",
-                MetricValue::Array(&self.tau_lp_max_abs_settled_nm),
-            ),
-            (
-                "u_range_settled_n",
-                MetricValue::Array(&self.u_range_settled_n),
-            ),
-            (
-                "u_lp_range_settled_n",
-                MetricValue::Array(&self.u_lp_range_settled_n),
-            ),
-            ("rotor_range_n", MetricValue::Array(&self.rotor_range_n)),
-            (
-                "rotor_lp_range_n",
-                MetricValue::Array(&self.rotor_lp_range_n),
-            ),
-            (
-                "rotor_range_settled_n",
-                MetricValue::Array(&self.rotor_range_settled_n),
-            ),
-            (
-                "rotor_lp_range_settled_n",
-                MetricValue::Array(&self.rotor_lp_range_settled_n),
-            ),
-            (
-                "rotor_lp_peak_t_s",
-                MetricValue::Num(self.rotor_lp_peak_t_s),
-            ),
-            (
-                "time_negative_thrust_s",
-                MetricValue::Num(self.time_negative_thrust_s),
-            ),
-            (
-                "time_below_ground_s",
-                MetricValue::Num(self.time_below_ground_s),
-            ),
-            ("time_saturated_s", MetricValue::Num(self.time_saturated_s)),
-            ("nhat_max_abs", MetricValue::Array(&self.nhat_max_abs)),
-            (
-                "nhat_max_abs_window",
-                MetricValue::Array(&self.nhat_max_abs_window),
-            ),
-            (
-                "nhat_max_abs_before_window",
-                MetricValue::Array(&self.nhat_max_abs_before_window),
-            ),
-            ("first_switch_s", MetricValue::Maybe(self.first_switch_s)),
-            ("lp_valid_s", MetricValue::Array(&self.lp_valid_s)),
-            (
-                "tv_tau_per_s_window",
-                MetricValue::Array(&self.tv_tau_per_s_window),
-            ),
-            (
-                "tv_u_per_s_window",
-                MetricValue::Num(self.tv_u_per_s_window),
-            ),
-            (
-                "switch_rate_hz_window",
-                MetricValue::Array(&self.switch_rate_hz_window),
-            ),
-            (
-                "tau_hf_power_window_nm2",
-                MetricValue::Array(&self.tau_hf_power_window_nm2),
-            ),
-            (
-                "u_hf_power_window_n2",
-                MetricValue::Num(self.u_hf_power_window_n2),
-            ),
-            ("xy_drift_max_m", MetricValue::Num(self.xy_drift_max_m)),
-            ("tau_energy_nm2_s", MetricValue::Num(self.tau_energy_nm2_s)),
-            ("u_energy_n2_s", MetricValue::Num(self.u_energy_n2_s)),
-        ]
-    }
+/// One row of the metric table: a `summary.json` name, how it reads ([`MetricValue`]'s variant)
+/// and its unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MetricInfo {
+    pub name: &'static str,
+    pub kind: MetricKind,
+    /// SI (angles in deg where the name says so); `None` for dimensionless values, counts, flags
+    /// and text.
+    pub unit: Option<&'static str>,
+}
 
+/// The variant of [`MetricValue`] a metric reads as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MetricKind {
+    Bool,
+    Count,
+    Num,
+    Maybe,
+    Array,
+    Text,
+}
+
+/// The one table of the metrics: `name: Kind[, "unit"];` gives [`METRICS`] and
+/// [`Metrics::fields`].
+macro_rules! metric_table {
+    ($($name:ident: $kind:ident $(, $unit:literal)?;)*) => {
+        /// Every metric, in `summary.json` order, with its kind and unit.
+        pub static METRICS: [MetricInfo; METRIC_COUNT] = [$(MetricInfo {
+            name: stringify!($name),
+            kind: MetricKind::$kind,
+            unit: metric_table!(@unit $($unit)?),
+        }),*];
+
+        impl Metrics {
+            /// Every metric with its `summary.json` name, in that file's order (`not_computed`, a
+            /// map of reasons, is not a metric).
+            pub fn fields(&self) -> [(&'static str, MetricValue<'_>); METRIC_COUNT] {
+                [$((stringify!($name), metric_table!(@value $kind self.$name))),*]
+            }
+        }
+    };
+    (@unit) => { None };
+    (@unit $unit:literal) => { Some($unit) };
+    (@value Bool $e:expr) => { MetricValue::Bool($e) };
+    (@value Count $e:expr) => { MetricValue::Count($e) };
+    (@value Num $e:expr) => { MetricValue::Num($e) };
+    (@value Maybe $e:expr) => { MetricValue::Maybe($e) };
+    (@value Array $e:expr) => { MetricValue::Array(&$e) };
+    (@value Text $e:expr) => { MetricValue::Text($e.as_deref()) };
+}
+
+metric_table! {
+    completed: Bool;
+    t_end_s: Num, "s";
+    failure: Text;
+    failure_guard: Text;
+    steps: Count;
+    integrate_seconds: Num, "s";
+    t_settle_e0_0p99_s: Maybe, "s";
+    t_settle_e0_0p999_s: Maybe, "s";
+    t_settle_ev_inf_1em2_s: Maybe, "s";
+    t_settle_ev_inf_1em3_s: Maybe, "s";
+    t_settle_ez_5cm_s: Maybe, "s";
+    t_settle_ez_1cm_s: Maybe, "s";
+    window_s: Array, "s";
+    ev_norm_rms_window: Num;
+    ev_norm_max_window: Num;
+    ez_rms_window_m: Num, "m";
+    ez_max_abs_window_m: Num, "m";
+    ez_mean_window_m: Num, "m";
+    omega_max_abs_deg_s: Array, "deg/s";
+    omega_max_abs_after_deg_s: Array, "deg/s";
+    omega_after_s: Num, "s";
+    settle_after_s: Num, "s";
+    tau_max_abs_settled_nm: Array, "N·m";
+    tau_lp_max_abs_settled_nm: Array, "N·m";
+    u_range_settled_n: Array, "N";
+    u_lp_range_settled_n: Array, "N";
+    rotor_range_n: Array, "N";
+    rotor_lp_range_n: Array, "N";
+    rotor_range_settled_n: Array, "N";
+    rotor_lp_range_settled_n: Array, "N";
+    rotor_lp_peak_t_s: Num, "s";
+    time_negative_thrust_s: Num, "s";
+    time_below_ground_s: Num, "s";
+    time_saturated_s: Num, "s";
+    nhat_max_abs: Array, "N·m";
+    nhat_max_abs_window: Array, "N·m";
+    nhat_max_abs_before_window: Array, "N·m";
+    first_switch_s: Maybe, "s";
+    lp_valid_s: Array, "s";
+    tv_tau_per_s_window: Array, "N·m/s";
+    tv_u_per_s_window: Num, "N/s";
+    switch_rate_hz_window: Array, "Hz";
+    tau_hf_power_window_nm2: Array, "(N·m)²";
+    u_hf_power_window_n2: Num, "N²";
+    xy_drift_max_m: Num, "m";
+    tau_energy_nm2_s: Num, "(N·m)²·s";
+    u_energy_n2_s: Num, "N²·s";
+}
+
+/// The row of metric `name` (a `summary.json` key; `name[i]` is read as `name`).
+pub fn info(name: &str) -> Option<&'static MetricInfo> {
+    let base = name.split('[').next().unwrap_or(name);
+    METRICS.iter().find(|m| m.name == base)
+}
+
+impl Metrics {
     /// The metric called `name`.
     pub fn field(&self, name: &str) -> Option<MetricValue<'_>> {
         self.fields()
