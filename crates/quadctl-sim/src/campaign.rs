@@ -73,33 +73,21 @@ pub enum AttitudeSampling {
 
 /// When a completed run counts as tracked, and when its thrust is infeasible.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct OutcomeConfig {
     /// RMS ‖e_v‖ over the steady window below this. Default 1e-2.
-    #[serde(default = "d_ev")]
     pub ev_rms_max: f64,
     /// RMS e_z (m) over the steady window below this. Default 0.05.
-    #[serde(default = "d_ez")]
     pub ez_rms_max_m: f64,
     /// Low-passed rotor thrust (after `metrics.settle_after_s`) outside [0, this] is infeasible. Default 30 N.
-    #[serde(default = "d_f")]
     pub rotor_max_n: f64,
-}
-fn d_ev() -> f64 {
-    1e-2
-}
-fn d_ez() -> f64 {
-    0.05
-}
-fn d_f() -> f64 {
-    30.0
 }
 impl Default for OutcomeConfig {
     fn default() -> Self {
         Self {
-            ev_rms_max: d_ev(),
-            ez_rms_max_m: d_ez(),
-            rotor_max_n: d_f(),
+            ev_rms_max: 1e-2,
+            ez_rms_max_m: 0.05,
+            rotor_max_n: 30.0,
         }
     }
 }

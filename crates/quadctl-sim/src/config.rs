@@ -185,33 +185,24 @@ pub static LAWS: [LawSpec; 4] = [
         })],
         read: |t| serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
     },
-    LawSpec {
-        kind: "pd-fullstate",
-        summary: "quaternion PD with gyroscopic compensation (full state)",
-        measures: Measures::FullState,
-        defaults: || LawConfig::PdFullstate(tuned::pd()),
-        keeps_scenario_gains: false,
-        ablations: &[],
-        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
-    },
-    LawSpec {
-        kind: "geometric-so3",
-        summary: "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
-        measures: Measures::FullState,
-        defaults: || LawConfig::GeometricSo3(tuned::geometric()),
-        keeps_scenario_gains: false,
-        ablations: &[],
-        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
-    },
-    LawSpec {
-        kind: "rise-fullstate",
-        summary: "continuous RISE (full state)",
-        measures: Measures::FullState,
-        defaults: || LawConfig::RiseFullstate(tuned::rise()),
-        keeps_scenario_gains: false,
-        ablations: &[],
-        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
-    },
+    LawSpec::baseline(
+        "pd-fullstate",
+        "quaternion PD with gyroscopic compensation (full state)",
+        || LawConfig::PdFullstate(tuned::pd()),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
+    ),
+    LawSpec::baseline(
+        "geometric-so3",
+        "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
+        || LawConfig::GeometricSo3(tuned::geometric()),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
+    ),
+    LawSpec::baseline(
+        "rise-fullstate",
+        "continuous RISE (full state)",
+        || LawConfig::RiseFullstate(tuned::rise()),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
+    ),
 ];
 
 impl From<Xian2015Config> for LawConfig {
@@ -221,6 +212,24 @@ impl From<Xian2015Config> for LawConfig {
 }
 
 impl LawSpec {
+    /// A full-state baseline: the documented tuning as its gains, no ablations.
+    const fn baseline(
+        kind: &'static str,
+        summary: &'static str,
+        defaults: fn() -> LawConfig,
+        read: ReadLaw,
+    ) -> Self {
+        LawSpec {
+            kind,
+            summary,
+            measures: Measures::FullState,
+            defaults,
+            keeps_scenario_gains: false,
+            ablations: &[],
+            read,
+        }
+    }
+
     /// The law of `kind`.
     pub fn find(kind: &str) -> Option<&'static LawSpec> {
         LAWS.iter().find(|s| s.kind == kind)
@@ -642,35 +651,22 @@ fn default_norm_tol() -> f64 {
 
 /// Windows of the metrics (s).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct MetricsConfig {
     /// Steady-state window for RMS/max errors, total variation and switching rate. Default [10, 20].
-    #[serde(default = "default_window")]
     pub steady_window_s: [f64; 2],
     /// Controls "settle" after this time (τ, u, f ranges). Default 5.
-    #[serde(default = "default_settle")]
     pub settle_after_s: f64,
     /// Second `max |ω|` taken after this time. Default 2.
-    #[serde(default = "default_omega_after")]
     pub omega_after_s: f64,
-}
-
-fn default_window() -> [f64; 2] {
-    [10.0, 20.0]
-}
-fn default_settle() -> f64 {
-    5.0
-}
-fn default_omega_after() -> f64 {
-    2.0
 }
 
 impl Default for MetricsConfig {
     fn default() -> Self {
         Self {
-            steady_window_s: default_window(),
-            settle_after_s: default_settle(),
-            omega_after_s: default_omega_after(),
+            steady_window_s: [10.0, 20.0],
+            settle_after_s: 5.0,
+            omega_after_s: 2.0,
         }
     }
 }
