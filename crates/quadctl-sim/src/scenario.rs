@@ -86,22 +86,21 @@ impl Scenario {
         base: &toml::Table,
         overrides: &[Override],
     ) -> Result<Self, ConfigError> {
-        let overridden = || -> Result<toml::Table, ConfigError> {
-            let mut t = base.clone();
-            for o in overrides {
-                o.apply(&mut t)?;
-            }
-            Ok(t)
-        };
-        let e = match serde_path_to_error::deserialize(toml::Value::Table(overridden()?)) {
+        let mut table = base.clone();
+        for o in overrides {
+            o.apply(&mut table)?;
+        }
+        // The `[controller]` table is read in two steps (its `kind` first): its own typed error
+        // carries the inner path, which serde's reports only as `controller`, so keep the table
+        // (only it, not the whole scenario) to take that error from.
+        let controller = table.get("controller").cloned();
+        let e = match serde_path_to_error::deserialize(toml::Value::Table(table)) {
             Ok(s) => return Ok(s),
             Err(e) => e,
         };
         let path = e.path().to_string();
-        // The `[controller]` table is read in two steps (its `kind` first); its own error carries
-        // the inner path, so read it again on its own to report that.
         if path == "controller"
-            && let Some(c) = overridden()?.remove("controller")
+            && let Some(c) = controller
             && let Err(inner) = crate::config::ControllerConfig::from_value(c)
         {
             return Err(inner);
@@ -205,8 +204,7 @@ impl Scenario {
                     "must be positive and finite in sampled mode",
                 ));
             }
-            let m = 1.0 / (rate_hz * self.sim.step_s);
-            if m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0) {
+            if !is_whole_steps(steps_per_period(rate_hz, self.sim.step_s)) {
                 return Err(ConfigError::invalid(
                     "sim.step_s",
                     self.sim.step_s,
@@ -276,8 +274,7 @@ impl Scenario {
             ));
         }
         pos("sim.record_rate_hz", s.record_rate_hz)?;
-        let every = 1.0 / (s.record_rate_hz * s.step_s);
-        if every < 1.0 - 1e-9 || (every - every.round()).abs() > 1e-6 * every.max(1.0) {
+        if !is_whole_steps(steps_per_period(s.record_rate_hz, s.step_s)) {
             return Err(ConfigError::invalid(
                 "sim.record_rate_hz",
                 s.record_rate_hz,
@@ -363,7 +360,7 @@ impl Scenario {
                     ),
                 ));
             }
-            let steps = (1.0 / (rate_hz * self.sim.step_s)).round() as u64;
+            let steps = steps_per_period(rate_hz, self.sim.step_s).round() as u64;
             let n = n.round() as u64;
             if !steps.is_multiple_of(n) {
                 return Err(ConfigError::invalid(
@@ -650,7 +647,7 @@ impl Scenario {
             mode: match c.timing {
                 Timing::Continuous => Mode::Continuous,
                 Timing::Sampled { rate_hz } => Mode::Sampled {
-                    steps_per_tick: (1.0 / (rate_hz * self.sim.step_s)).round() as u64,
+                    steps_per_tick: steps_per_period(rate_hz, self.sim.step_s).round() as u64,
                 },
             },
             sensors: self.sensors,
@@ -676,10 +673,21 @@ impl Scenario {
 
     /// Recorder decimation: steps per recorded sample.
     pub fn record_every(&self) -> u64 {
-        (1.0 / (self.sim.record_rate_hz * self.sim.step_s))
+        steps_per_period(self.sim.record_rate_hz, self.sim.step_s)
             .round()
             .max(1.0) as u64
     }
+}
+
+/// Plant steps of `step_s` in one period of `rate_hz` (a controller tick, a recorded sample),
+/// before rounding: the one place that ratio is taken.
+pub fn steps_per_period(rate_hz: f64, step_s: f64) -> f64 {
+    1.0 / (rate_hz * step_s)
+}
+
+/// Whether [`steps_per_period`] is whole steps: at least one, and integral within 1e-6.
+fn is_whole_steps(m: f64) -> bool {
+    !(m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0))
 }
 
 fn switching(c: SwitchConfig) -> Switching<f64> {
