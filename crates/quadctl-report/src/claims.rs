@@ -152,7 +152,9 @@ impl<'a> Ctx<'a> {
             ez0,
             wd_norm,
             wd_axis,
-            demand: quadctl_sim::check::demand(sc, m.settle_after_s, m.lp_valid_s[1]).ok(),
+            demand: built
+                .as_ref()
+                .map(|b| quadctl_sim::check::demand_of(b, m.settle_after_s, m.lp_valid_s[1])),
         }
     }
 }

@@ -76,7 +76,8 @@ fn condition(name: String, sup: f64, sup_rate: f64, gain: f64) -> Condition {
 /// # Ok::<(), quadctl_sim::ConfigError>(())
 /// ```
 pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
-    sc.validate()?;
+    // Building validates the scenario.
+    let sim = sc.build()?;
     let LawConfig::Xian2015Ofb(c) = &sc.controller.law else {
         return Err(ConfigError::invalid(
             "controller.kind",
@@ -84,7 +85,6 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
             "`quadctl check` evaluates the conditions (82) and (46) of the paper's controller: needs kind = \"xian2015-ofb\"",
         ));
     };
-    let sim = sc.build()?;
     let p = &sim.plant.params;
     let (m, kz) = (p.mass_kg, p.kz_n_s_per_m);
     let ff = c.mass_estimate_kg * NOMINAL_G_M_S2;
@@ -211,36 +211,42 @@ pub struct Demand {
 /// [`DemandSample`]s of a scenario's reference on its nominal plant, every `dt` over the horizon.
 pub fn demand_series(sc: &Scenario, dt: f64) -> Result<Vec<DemandSample>, ConfigError> {
     let sim = sc.build()?;
+    Ok(demand_samples(&sim, dt).collect())
+}
+
+/// [`demand_series`] of a scenario already built.
+pub fn demand_samples(sim: &crate::Simulation, dt: f64) -> impl Iterator<Item = DemandSample> + '_ {
     let p = &sim.plant.params;
     let j = p.inertia_kg_m2;
-    let n = (sc.sim.t_final_s / dt).round() as usize;
-    Ok(desired_attitude(&sim, dt, n)
-        .map(|(t, q_d)| {
-            let (wd, wdd) = sim.attitude_ref.rates(t);
-            let dist = sim.disturbances.at(t);
-            let jw = j.component_mul(&wd);
-            let tau = j.component_mul(&wdd)
-                - jw.cross(&wd)
-                - sim.plant.damping_moment(&wd)
-                - dist.torque_nm;
-            let a = sim.altitude_ref.at(t);
-            let tilt = q_d.tilt_factor();
-            let u = (p.mass_kg * (p.gravity_m_s2 + a.zddot_m_s2) + p.kz_n_s_per_m * a.zdot_m_s
-                - dist.force_z_n)
-                / tilt;
-            DemandSample {
-                t_s: t,
-                torque_nm: [tau.x, tau.y, tau.z],
-                thrust_n: u,
-                tilt,
-                force_z_n: dist.force_z_n,
-            }
-        })
-        .collect())
+    let n = (sim.step.t_final_s / dt).round() as usize;
+    desired_attitude(sim, dt, n).map(move |(t, q_d)| {
+        let (wd, wdd) = sim.attitude_ref.rates(t);
+        let dist = sim.disturbances.at(t);
+        let jw = j.component_mul(&wd);
+        let tau =
+            j.component_mul(&wdd) - jw.cross(&wd) - sim.plant.damping_moment(&wd) - dist.torque_nm;
+        let a = sim.altitude_ref.at(t);
+        let tilt = q_d.tilt_factor();
+        let u = (p.mass_kg * (p.gravity_m_s2 + a.zddot_m_s2) + p.kz_n_s_per_m * a.zdot_m_s
+            - dist.force_z_n)
+            / tilt;
+        DemandSample {
+            t_s: t,
+            torque_nm: [tau.x, tau.y, tau.z],
+            thrust_n: u,
+            tilt,
+            force_z_n: dist.force_z_n,
+        }
+    })
 }
 
 /// The peaks of [`demand_series`] (1 ms grid) over `[t_from, t_to]`.
 pub fn demand(sc: &Scenario, t_from: f64, t_to: f64) -> Result<Demand, ConfigError> {
+    Ok(demand_of(&sc.build()?, t_from, t_to))
+}
+
+/// [`demand`] of a scenario already built.
+pub fn demand_of(sim: &crate::Simulation, t_from: f64, t_to: f64) -> Demand {
     let mut d = Demand {
         window_s: [t_from, t_to],
         torque_max_abs_nm: [0.0; 3],
@@ -252,7 +258,7 @@ pub fn demand(sc: &Scenario, t_from: f64, t_to: f64) -> Result<Demand, ConfigErr
         tilt_min: f64::INFINITY,
         force_z_max_abs_n: 0.0,
     };
-    for s in demand_series(sc, 1e-3)? {
+    for s in demand_samples(sim, 1e-3) {
         if s.t_s < t_from || s.t_s > t_to {
             continue;
         }
@@ -271,7 +277,7 @@ pub fn demand(sc: &Scenario, t_from: f64, t_to: f64) -> Result<Demand, ConfigErr
         d.tilt_min = d.tilt_min.min(s.tilt);
         d.force_z_max_abs_n = d.force_z_max_abs_n.max(s.force_z_n.abs());
     }
-    Ok(d)
+    d
 }
 
 /// The time at which z̈_d jumps (R9: z_d is C¹ at T_r), if the reference has one.
