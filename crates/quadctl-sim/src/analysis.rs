@@ -490,10 +490,14 @@ fn finish(
 /// # Ok::<(), quadctl_sim::ConfigError>(())
 /// ```
 pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::ConfigError> {
-    let sim = sc.build()?;
-    let mut obs = observers(sc, &sim);
+    Ok(simulate_one(sc, &sc.build()?))
+}
+
+/// [`simulate`] of a scenario already built (`sim` is `sc.build()`), on the scalar runner.
+pub fn simulate_one(sc: &crate::config::Scenario, sim: &crate::Simulation) -> Simulated {
+    let mut obs = observers(sc, sim);
     let outcome = sim.run(&mut obs);
-    Ok(finish(sc, obs, outcome))
+    finish(sc, obs, outcome)
 }
 
 /// How a set of runs is executed. Both give the same bits per run.
@@ -547,13 +551,6 @@ pub fn simulate_built(
                 .map(|(((sc, _), o), out)| finish(sc, o, out))
                 .collect()
         }
-        None => runs
-            .iter()
-            .map(|(sc, sim)| {
-                let mut obs = observers(sc, sim);
-                let outcome = sim.run(&mut obs);
-                finish(sc, obs, outcome)
-            })
-            .collect(),
+        None => runs.iter().map(|(sc, sim)| simulate_one(sc, sim)).collect(),
     }
 }

@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use crate::analysis::{Metrics, Simulated, simulate};
+use crate::analysis::{Metrics, Simulated, simulate_one};
 use crate::config::{Ablate, LAWS, LawSpec, Scenario};
 use crate::error::ConfigError;
 use crate::law::Measures;
@@ -39,6 +39,14 @@ fn contender(name: &str) -> Option<(&'static LawSpec, Option<Ablate>)> {
 /// documented tuning ([`crate::config::tuned`]); every controller keeps the scenario's mode and
 /// rate.
 pub fn with_controller(base: &Scenario, name: &str) -> Result<Scenario, ConfigError> {
+    let sc = unvalidated_with_controller(base, name)?;
+    sc.validate()?;
+    Ok(sc)
+}
+
+/// [`with_controller`] without its validation (for a caller that builds the scenario, which
+/// validates it).
+fn unvalidated_with_controller(base: &Scenario, name: &str) -> Result<Scenario, ConfigError> {
     let (spec, edit) = contender(name).ok_or_else(|| ConfigError::Override {
         assignment: format!("--controllers {name}"),
         reason: format!("unknown controller (one of: {})", controllers().join(", ")),
@@ -53,7 +61,6 @@ pub fn with_controller(base: &Scenario, name: &str) -> Result<Scenario, ConfigEr
     }
     let mut sc = base.clone();
     sc.controller.law = law;
-    sc.validate()?;
     Ok(sc)
 }
 
@@ -124,7 +131,8 @@ pub fn standard_suite() -> Vec<(String, Vec<Edit>)> {
     ]
 }
 
-/// Runs every controller on every case of the base scenario (all validated first), in parallel.
+/// Runs every controller on every case of the base scenario (all built, and so validated once
+/// each, first), in parallel.
 pub fn run(
     base: &Scenario,
     scenarios: &[(String, Vec<Edit>)],
@@ -136,22 +144,23 @@ pub fn run(
         for e in edits {
             e.apply(&mut case);
         }
-        case.validate()?;
         for c in controllers {
-            let config = with_controller(&case, c)?;
-            jobs.push((sname.clone(), c.clone(), config));
+            let config = unvalidated_with_controller(&case, c)?;
+            let sim = config.build()?;
+            jobs.push((sname.clone(), c.clone(), config, sim));
         }
     }
-    jobs.into_par_iter()
-        .map(|(scenario, controller, config)| {
-            let run = simulate(&config)?;
-            Ok(Entry {
+    Ok(jobs
+        .into_par_iter()
+        .map(|(scenario, controller, config, sim)| {
+            let run = simulate_one(&config, &sim);
+            Entry {
                 scenario,
                 controller,
                 measures: config.controller.law.spec().measures,
                 config,
                 run,
-            })
+            }
         })
-        .collect()
+        .collect())
 }
