@@ -34,6 +34,16 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// `--set` and `--no-figures`, of the commands that run presets with their figures.
+#[derive(clap::Args, Debug, Clone)]
+struct RunOptions {
+    #[command(flatten)]
+    over: Overrides,
+    /// Skip the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run one scenario (a preset name or a TOML file) and write its outputs.
@@ -44,10 +54,7 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
-        over: Overrides,
-        /// Skip the figures.
-        #[arg(long)]
-        no_figures: bool,
+        opts: RunOptions,
     },
     /// Run the three variants of the paper's Section 5 and write the claims report.
     Reproduce {
@@ -55,10 +62,7 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
-        over: Overrides,
-        /// Skip the figures.
-        #[arg(long)]
-        no_figures: bool,
+        opts: RunOptions,
     },
     /// Run one scenario at several values of any config key and tabulate/plot chosen metrics.
     Sweep {
@@ -124,19 +128,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Run {
             scenario,
             out,
-            over,
-            no_figures,
+            opts,
         } => {
             let start = Instant::now();
-            let sc = load(&scenario, &over.set)?;
-            let r = execute(&sc, &out, !no_figures, "")?;
+            let sc = load(&scenario, &opts.over.set)?;
+            let r = execute(&sc, &out, !opts.no_figures, "")?;
             finish_run(&sc.name, &r.metrics, start, &out)
         }
-        Cmd::Reproduce {
-            out,
-            over,
-            no_figures,
-        } => reproduce_cmd(&out, &over.set, no_figures),
+        Cmd::Reproduce { out, opts } => reproduce_cmd(&out, &opts.over.set, opts.no_figures),
         Cmd::Sweep {
             scenario,
             param,
