@@ -53,6 +53,7 @@ pub(crate) fn toml_text<T: serde::Serialize>(v: &T) -> String {
     toml::to_string(v).expect("config serialises")
 }
 
+/// Runs a scenario and writes the outputs of `quadctl run` into `out`.
 pub(crate) fn execute(
     sc: &Scenario,
     out: &Path,
@@ -60,13 +61,24 @@ pub(crate) fn execute(
     rel_prefix: &str,
 ) -> Result<PresetResult> {
     // `sc` was validated by `load`: a rejected scenario creates no output.
+    execute_built(sc, &sc.build()?, out, with_figures, rel_prefix)
+}
+
+/// [`execute`] of a scenario already built (`sim` is `sc.build()`).
+pub(crate) fn execute_built(
+    sc: &Scenario,
+    sim: &quadctl_sim::Simulation,
+    out: &Path,
+    with_figures: bool,
+    rel_prefix: &str,
+) -> Result<PresetResult> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let analysis::Simulated {
         series: ts,
         metrics,
         ..
-    } = analysis::simulate(sc)?;
+    } = analysis::simulate_one(sc, sim);
     output::write_csv(&out.join("timeseries.csv"), &ts)?;
     output::write_summary(
         &out.join("summary.json"),

@@ -125,22 +125,25 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
     };
     let (_, sc) = campaign::scenario_of(&cfg, &base, index)
         .with_context(|| format!("campaign `{}` in `{}`", cfg.name, dir.display()))?;
-    if let Err(e) = sc.build() {
-        let Some(guard) = campaign::initial_guard(&e) else {
-            return Err(e).with_context(|| format!("run {index} of campaign `{}`", cfg.name));
-        };
-        std::fs::create_dir_all(out)
-            .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-        output::write_resolved(&out.join("resolved.toml"), &sc, VERSION)?;
-        eprintln!(
-            "error: run {index} of campaign `{}` was rejected before t = 0 (outcome `{guard}`): {e}; its configuration is in {}",
-            cfg.name,
-            out.join("resolved.toml").display()
-        );
-        return Ok(ExitCode::from(2));
-    }
+    let sim = match sc.build() {
+        Ok(sim) => sim,
+        Err(e) => {
+            let Some(guard) = campaign::initial_guard(&e) else {
+                return Err(e).with_context(|| format!("run {index} of campaign `{}`", cfg.name));
+            };
+            std::fs::create_dir_all(out)
+                .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
+            output::write_resolved(&out.join("resolved.toml"), &sc, VERSION)?;
+            eprintln!(
+                "error: run {index} of campaign `{}` was rejected before t = 0 (outcome `{guard}`): {e}; its configuration is in {}",
+                cfg.name,
+                out.join("resolved.toml").display()
+            );
+            return Ok(ExitCode::from(2));
+        }
+    };
     let start = Instant::now();
-    let r = execute(&sc, out, with_figures, "")?;
+    let r = execute_built(&sc, &sim, out, with_figures, "")?;
     println!(
         "run {index} of campaign `{}`: outcome `{}`",
         cfg.name,
@@ -186,6 +189,23 @@ pub(crate) fn load_campaign(
     Ok((cfg, base_text))
 }
 
+/// Creates a campaign output directory with its `campaign.toml` and, when known, the resolved
+/// base scenario `base.toml` (what `campaign replay` needs besides campaign.toml).
+fn write_campaign_files(
+    out: &Path,
+    cfg: &quadctl_sim::campaign::CampaignConfig,
+    base: Option<&str>,
+) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    std::fs::write(out.join("campaign.toml"), toml_text(cfg))
+        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    if let Some(b) = base {
+        std::fs::write(out.join("base.toml"), b)
+            .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    }
+    Ok(())
+}
+
 /// `quadctl campaign merge`: shard outputs joined into one campaign output.
 pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
     use quadctl_sim::campaign::CampaignConfig;
@@ -226,14 +246,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
     }
     let cfg = cfg.expect("at least one dir");
     let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
-    std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
-        .with_context(|| format!("cannot write into `{}`", out.display()))?;
-    if let Some(Some(b)) = &base {
-        // What `campaign replay` needs besides campaign.toml.
-        std::fs::write(out.join("base.toml"), b)
-            .with_context(|| format!("cannot write into `{}`", out.display()))?;
-    }
+    write_campaign_files(out, &cfg, base.flatten().as_deref())?;
     let summary = report_campaign::summarise(
         &table,
         &cfg,
@@ -262,20 +275,34 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
 }
 
 pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
-    use quadctl_sim::campaign;
+    match a.action {
+        Some(CampaignAction::Replay {
+            dir,
+            run,
+            out,
+            no_figures,
+        }) => replay(&dir, run, &out, !no_figures),
+        Some(CampaignAction::Merge { dirs, out }) => merge(&dirs, &out),
+        None => run_campaign(a),
+    }
+}
+
+/// A progress bar of `planned` runs on a terminal, none otherwise.
+fn progress_bar(planned: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
-    if let Some(CampaignAction::Replay {
-        dir,
-        run,
-        out,
-        no_figures,
-    }) = a.action
-    {
-        return replay(&dir, run, &out, !no_figures);
-    }
-    if let Some(CampaignAction::Merge { dirs, out }) = a.action {
-        return merge(&dirs, &out);
-    }
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(planned);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
+                .expect("template"),
+        );
+        b
+    })
+}
+
+/// `quadctl campaign CAMPAIGN`: the runs of the campaign (or of one shard) and their outputs.
+fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
+    use quadctl_sim::campaign;
     let spec = a.campaign.ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), or use `campaign merge`"))?;
     let out = a
         .out
@@ -291,14 +318,7 @@ pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         .build()
         .context("cannot start the worker threads")?;
     let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(planned);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
-                .expect("template"),
-        );
-        b
-    });
+    let bar = progress_bar(planned);
     let progress = |done: u64, failed: u64| {
         if let Some(b) = &bar {
             b.set_position(done);
@@ -323,11 +343,7 @@ pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
         b.finish_and_clear();
     }
     let interrupted = (rows.len() as u64) < planned;
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create `{}`", out.display()))?;
-    std::fs::write(out.join("campaign.toml"), toml_text(&cfg))
-        .with_context(|| format!("cannot write into `{}`", out.display()))?;
-    std::fs::write(out.join("base.toml"), &base_text)
-        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    write_campaign_files(&out, &cfg, Some(&base_text))?;
     let table = report_campaign::Table::from_rows(&rows);
     let mut summary = report_campaign::summarise(&table, &cfg, planned, interrupted, wall);
     summary.engine = quadctl_sim::analysis::Engine::from(a.engine).name().into();
