@@ -146,6 +146,15 @@ pub struct Options {
     pub timeseries: bool,
 }
 
+/// What the scenario sections collect for the files written after them.
+#[derive(Default)]
+struct Collected {
+    /// `(relative path, SVG text)` of the overlay figures, for the HTML page.
+    svgs: Vec<(String, String)>,
+    csv_rows: Vec<Vec<String>>,
+    json: Vec<serde_json::Value>,
+}
+
 /// Writes everything; returns the markdown.
 pub fn write(
     dir: &Path,
@@ -156,15 +165,12 @@ pub fn write(
     opts: Options,
     version: &str,
 ) -> Result<String, ReportError> {
-    let cell = |s: &str| s.replace('|', "\\|");
     let mut md = format!(
         "# quadctl compare — `{base}`\n\nquadctl {version}. Every controller flies the same plant, reference, disturbances, sensors, actuators and integration; \
 only the law changes. Full-state laws read the true ω and ż; the paper's output-feedback law reads q and z only. \
 Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::config::tuned`), never on these cases.\n"
     );
-    let mut svgs: Vec<(String, String)> = Vec::new();
-    let mut csv_rows: Vec<Vec<String>> = Vec::new();
-    let mut json = Vec::new();
+    let mut out = Collected::default();
     for s in scenarios {
         let group: Vec<&Entry> = controllers
             .iter()
@@ -174,115 +180,13 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
                     .find(|e| &e.scenario == s && &e.controller == c)
             })
             .collect();
-        let _ = write!(
-            md,
-            "\n## Scenario `{s}`\n\n| controller | measures | completed |"
-        );
-        for m in METRICS {
-            let _ = write!(md, " `{}` |", cell(m));
-        }
-        md.push_str("\n|---|---|---|");
-        md.push_str(&"---|".repeat(METRICS.len()));
-        md.push('\n');
-        for e in &group {
-            let m = e.metrics();
-            let out = dir.join(s).join(&e.controller);
-            fs::create_dir_all(&out).map_err(io_err(&out))?;
-            if opts.timeseries {
-                output::write_csv(&out.join("timeseries.csv"), &e.run.series)?;
-            }
-            output::write_summary(
-                &out.join("summary.json"),
-                &Summary {
-                    scenario: &e.config.name,
-                    quadctl_version: version,
-                    seed: e.config.seed,
-                    metrics: m,
-                },
-            )?;
-            output::write_resolved(&out.join("resolved.toml"), &e.config, version)?;
-            let vals: Vec<f64> = METRICS
-                .iter()
-                .map(|k| metric(m, k).unwrap_or(f64::NAN))
-                .collect();
-            let _ = write!(
-                md,
-                "| `{}` | {} | {} |",
-                e.controller,
-                measures(e),
-                if m.completed {
-                    "yes".to_string()
-                } else {
-                    format!("**no**: {}", cell(m.failure.as_deref().unwrap_or("")))
-                }
-            );
-            for v in &vals {
-                let _ = write!(md, " {} |", fmt(*v));
-            }
-            md.push('\n');
-            let mut row = vec![
-                s.clone(),
-                e.controller.clone(),
-                measures(e).to_string(),
-                m.completed.to_string(),
-                m.failure.clone().unwrap_or_default(),
-            ];
-            row.extend(vals.iter().map(|v| v.to_string()));
-            csv_rows.push(row);
-            json.push(serde_json::json!({ "scenario": s, "controller": e.controller, "measures": e.measures, "metrics": m }));
-        }
-        if opts.figures && !group.is_empty() {
-            let fdir = dir.join(s).join("figures");
-            fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
-            for f in overlays(s, &group) {
-                let svg = figures::write(&f, &fdir)?;
-                let rel = format!("{s}/figures/{}.svg", f.file_stem);
-                let _ = writeln!(md, "\n![{}]({rel})", f.title);
-                svgs.push((rel, svg));
-            }
-        }
+        scenario_section(&mut md, &mut out, dir, s, &group, opts, version)?;
     }
     if scenarios.len() > 1 {
-        let _ = write!(
-            md,
-            "\n## Summary: RMS ‖e_v‖ / RMS e_z (m) over the steady window, controllers × scenarios\n\n| controller |"
-        );
-        for s in scenarios {
-            let _ = write!(md, " `{s}` |");
-        }
-        md.push_str("\n|---|");
-        md.push_str(&"---|".repeat(scenarios.len()));
-        md.push('\n');
-        for c in controllers {
-            let _ = write!(md, "| `{c}` |");
-            for s in scenarios {
-                let cellv = entries
-                    .iter()
-                    .find(|e| &e.scenario == s && &e.controller == c)
-                    .map_or("—".to_string(), |e| {
-                        let m = e.metrics();
-                        if m.completed {
-                            format!("{} / {}", fmt(m.ev_norm_rms_window), fmt(m.ez_rms_window_m))
-                        } else {
-                            format!(
-                                "**stopped** ({})",
-                                m.failure_guard.as_deref().unwrap_or("?")
-                            )
-                        }
-                    });
-                let _ = write!(md, " {cellv} |");
-            }
-            md.push('\n');
-        }
+        summary_section(&mut md, entries, scenarios, controllers);
     }
     let p = dir.join("compare.md");
     fs::write(&p, &md).map_err(io_err(&p))?;
-    let p = dir.join("compare.csv");
-    let cerr = |source| ReportError::Csv {
-        path: p.clone(),
-        source,
-    };
-    let mut w = csv::Writer::from_path(&p).map_err(cerr)?;
     let mut header = vec![
         "scenario".to_string(),
         "controller".into(),
@@ -291,20 +195,136 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
         "failure".into(),
     ];
     header.extend(METRICS.iter().map(|m| m.to_string()));
-    w.write_record(&header).map_err(cerr)?;
-    for r in &csv_rows {
-        w.write_record(r).map_err(cerr)?;
-    }
-    w.flush().map_err(io_err(&p))?;
+    crate::write_rows_csv(&dir.join("compare.csv"), &header, &out.csv_rows)?;
     let p = dir.join("compare.json");
     fs::write(
         &p,
-        serde_json::to_string_pretty(&serde_json::json!({ "base": base, "runs": json }))
+        serde_json::to_string_pretty(&serde_json::json!({ "base": base, "runs": out.json }))
             .expect("json"),
     )
     .map_err(io_err(&p))?;
     let p = dir.join("compare.html");
-    let refs: Vec<(&str, &str)> = svgs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let refs: Vec<(&str, &str)> = out
+        .svgs
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
     fs::write(&p, md_to_html(&md, &refs, "quadctl compare")).map_err(io_err(&p))?;
     Ok(md)
+}
+
+/// The files of one run: `summary.json`, `resolved.toml` and, with `--timeseries`, its series.
+fn write_run(out: &Path, e: &Entry, opts: Options, version: &str) -> Result<(), ReportError> {
+    fs::create_dir_all(out).map_err(io_err(out))?;
+    if opts.timeseries {
+        output::write_csv(&out.join("timeseries.csv"), &e.run.series)?;
+    }
+    output::write_summary(
+        &out.join("summary.json"),
+        &Summary {
+            scenario: &e.config.name,
+            quadctl_version: version,
+            seed: e.config.seed,
+            metrics: e.metrics(),
+        },
+    )?;
+    output::write_resolved(&out.join("resolved.toml"), &e.config, version)
+}
+
+/// The section of scenario `s`: its table (one row per controller), each run's files and the
+/// overlay figures.
+fn scenario_section(
+    md: &mut String,
+    out: &mut Collected,
+    dir: &Path,
+    s: &str,
+    group: &[&Entry],
+    opts: Options,
+    version: &str,
+) -> Result<(), ReportError> {
+    let cell = |s: &str| s.replace('|', "\\|");
+    let _ = write!(md, "\n## Scenario `{s}`\n\n");
+    let names: Vec<String> = METRICS.iter().map(|m| cell(m)).collect();
+    md.push_str(&crate::md_table_header(
+        &["controller", "measures", "completed"],
+        &names,
+    ));
+    for e in group {
+        let m = e.metrics();
+        write_run(&dir.join(s).join(&e.controller), e, opts, version)?;
+        let vals: Vec<f64> = METRICS
+            .iter()
+            .map(|k| metric(m, k).unwrap_or(f64::NAN))
+            .collect();
+        let _ = write!(
+            md,
+            "| `{}` | {} | {} |",
+            e.controller,
+            measures(e),
+            if m.completed {
+                "yes".to_string()
+            } else {
+                format!("**no**: {}", cell(m.failure.as_deref().unwrap_or("")))
+            }
+        );
+        for v in &vals {
+            let _ = write!(md, " {} |", fmt(*v));
+        }
+        md.push('\n');
+        let mut row = vec![
+            s.to_string(),
+            e.controller.clone(),
+            measures(e).to_string(),
+            m.completed.to_string(),
+            m.failure.clone().unwrap_or_default(),
+        ];
+        row.extend(vals.iter().map(|v| v.to_string()));
+        out.csv_rows.push(row);
+        out.json.push(serde_json::json!({ "scenario": s, "controller": e.controller, "measures": e.measures, "metrics": m }));
+    }
+    if opts.figures && !group.is_empty() {
+        let fdir = dir.join(s).join("figures");
+        fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
+        for f in overlays(s, group) {
+            let svg = figures::write(&f, &fdir)?;
+            let rel = format!("{s}/figures/{}.svg", f.file_stem);
+            let _ = writeln!(md, "\n![{}]({rel})", f.title);
+            out.svgs.push((rel, svg));
+        }
+    }
+    Ok(())
+}
+
+/// The summary table of a suite: RMS ‖e_v‖ / RMS e_z per controller and scenario.
+fn summary_section(
+    md: &mut String,
+    entries: &[Entry],
+    scenarios: &[String],
+    controllers: &[String],
+) {
+    md.push_str(
+        "\n## Summary: RMS ‖e_v‖ / RMS e_z (m) over the steady window, controllers × scenarios\n\n",
+    );
+    md.push_str(&crate::md_table_header(&["controller"], scenarios));
+    for c in controllers {
+        let _ = write!(md, "| `{c}` |");
+        for s in scenarios {
+            let cellv = entries
+                .iter()
+                .find(|e| &e.scenario == s && &e.controller == c)
+                .map_or("—".to_string(), |e| {
+                    let m = e.metrics();
+                    if m.completed {
+                        format!("{} / {}", fmt(m.ev_norm_rms_window), fmt(m.ez_rms_window_m))
+                    } else {
+                        format!(
+                            "**stopped** ({})",
+                            m.failure_guard.as_deref().unwrap_or("?")
+                        )
+                    }
+                });
+            let _ = write!(md, " {cellv} |");
+        }
+        md.push('\n');
+    }
 }

@@ -36,3 +36,37 @@ pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> R
         source,
     }
 }
+
+/// A CSV file of text rows under `header`.
+pub(crate) fn write_rows_csv(
+    path: &std::path::Path,
+    header: &[String],
+    rows: &[Vec<String>],
+) -> Result<(), ReportError> {
+    let cerr = |source| ReportError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(path).map_err(cerr)?;
+    w.write_record(header).map_err(cerr)?;
+    for r in rows {
+        w.write_record(r).map_err(cerr)?;
+    }
+    w.flush().map_err(io_err(path))
+}
+
+/// The head of a markdown table: the `lead` cells as they are, one `` `name` `` cell per name,
+/// then the separator row.
+pub(crate) fn md_table_header(lead: &[&str], names: &[String]) -> String {
+    let mut md = String::from("|");
+    for c in lead {
+        md.push_str(&format!(" {c} |"));
+    }
+    for n in names {
+        md.push_str(&format!(" `{n}` |"));
+    }
+    md.push_str("\n|");
+    md.push_str(&"---|".repeat(lead.len() + names.len()));
+    md.push('\n');
+    md
+}

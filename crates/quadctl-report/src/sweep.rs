@@ -4,6 +4,8 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::Path;
 
+use plotters::coord::combinators::LogCoord;
+use plotters::coord::ranged1d::{DefaultFormatting, Ranged};
 use plotters::prelude::*;
 
 use crate::figures::{Axis, format_plain, right_margin};
@@ -28,7 +30,6 @@ pub const DEFAULT_METRICS: &[&str] = &[
 /// Non-finite values are NaN, as `summary.json` writes them as null.
 pub fn metric(m: &Metrics, name: &str) -> Result<f64, String> {
     m.value(name)
-        .map(|x| if x.is_finite() { x } else { f64::NAN })
 }
 
 /// Checks metric names before anything runs.
@@ -64,13 +65,7 @@ pub fn write(
                 .collect()
         })
         .collect();
-    let mut md = format!("| `{key}` | completed |");
-    for n in metrics {
-        let _ = write!(md, " `{n}` |");
-    }
-    md.push_str("\n|---|---|");
-    md.push_str(&"---|".repeat(metrics.len()));
-    md.push('\n');
+    let mut md = crate::md_table_header(&[&format!("`{key}`"), "completed"], metrics);
     for (p, row) in points.iter().zip(&table) {
         let _ = write!(
             md,
@@ -86,25 +81,22 @@ pub fn write(
     let path = dir.join("sweep.md");
     fs::write(&path, &md).map_err(io_err(&path))?;
 
-    let path = dir.join("sweep.csv");
-    let cerr = |source| ReportError::Csv {
-        path: path.clone(),
-        source,
-    };
-    let mut w = csv::Writer::from_path(&path).map_err(cerr)?;
     let mut header = vec![key.to_string(), "completed".into(), "failure".into()];
     header.extend(metrics.iter().cloned());
-    w.write_record(&header).map_err(cerr)?;
-    for (p, row) in points.iter().zip(&table) {
-        let mut rec = vec![
-            p.value.clone(),
-            p.metrics.completed.to_string(),
-            p.metrics.failure.clone().unwrap_or_default(),
-        ];
-        rec.extend(row.iter().map(|v| v.to_string()));
-        w.write_record(&rec).map_err(cerr)?;
-    }
-    w.flush().map_err(io_err(&path))?;
+    let rows: Vec<Vec<String>> = points
+        .iter()
+        .zip(&table)
+        .map(|(p, row)| {
+            let mut rec = vec![
+                p.value.clone(),
+                p.metrics.completed.to_string(),
+                p.metrics.failure.clone().unwrap_or_default(),
+            ];
+            rec.extend(row.iter().map(|v| v.to_string()));
+            rec
+        })
+        .collect();
+    crate::write_rows_csv(&dir.join("sweep.csv"), &header, &rows)?;
 
     let path = dir.join("sweep.json");
     let json: Vec<_> = points
@@ -201,30 +193,16 @@ fn plot<DB: DrawingBackend>(
         };
         let pad = ((yhi - ylo) * 0.1).max(1e-12 + 1e-3 * yhi.abs());
         let ya = Axis::new(ylo - pad, yhi + pad, 6);
-        let yfmt = |v: &f64| ya.label(*v);
-        let color = RGBColor(31, 119, 180);
+        let panel = Panel {
+            ya: &ya,
+            ydesc: name,
+            xdesc: key,
+            pts: &pts,
+        };
         if log {
             let xfmt = |v: &f64| format_plain(*v);
-            let mut b = ChartBuilder::on(area);
-            b.margin(8)
-                .margin_right(right_margin(area, &format_plain(hi * 1.25), 12))
-                .x_label_area_size(38)
-                .y_label_area_size(80);
-            let mut c = b
-                .build_cartesian_2d((lo * 0.8..hi * 1.25).log_scale(), ya.coord())
-                .map_err(e)?;
-            c.configure_mesh()
-                .y_desc(name.as_str())
-                .x_desc(key)
-                .label_style(("sans-serif", 12))
-                .x_label_formatter(&xfmt)
-                .y_label_formatter(&yfmt)
-                .draw()
-                .map_err(e)?;
-            c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(e)?;
-            c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
-                .map_err(e)?;
+            let x: LogCoord<f64> = (lo * 0.8..hi * 1.25).log_scale().into();
+            panel.draw(area, x, &format_plain(hi * 1.25), &xfmt)?;
         } else {
             let (xl, xh) = if hi > lo {
                 (lo, hi)
@@ -256,25 +234,54 @@ fn plot<DB: DrawingBackend>(
             } else {
                 points.last().map_or(String::new(), |p| short(&p.value))
             };
-            let mut b = ChartBuilder::on(area);
-            b.margin(8)
-                .margin_right(right_margin(area, &last, 12))
-                .x_label_area_size(38)
-                .y_label_area_size(80);
-            let mut c = b.build_cartesian_2d(xa.coord(), ya.coord()).map_err(e)?;
-            c.configure_mesh()
-                .y_desc(name.as_str())
-                .x_desc(key)
-                .label_style(("sans-serif", 12))
-                .x_label_formatter(&label)
-                .y_label_formatter(&yfmt)
-                .draw()
-                .map_err(e)?;
-            c.draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(e)?;
-            c.draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
-                .map_err(e)?;
+            panel.draw(area, xa.coord(), &last, &label)?;
         }
     }
     root.present().map_err(e)
+}
+
+/// One metric's panel of the sweep figure: its y axis, names and points.
+struct Panel<'a> {
+    ya: &'a Axis,
+    ydesc: &'a str,
+    xdesc: &'a str,
+    pts: &'a [(f64, f64)],
+}
+
+impl Panel<'_> {
+    /// Draws the panel on `area` over the x coordinate `x` (log or ticked), the right margin
+    /// sized for `right_label`, x labels by `xfmt`.
+    fn draw<DB: DrawingBackend, X>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+        x: X,
+        right_label: &str,
+        xfmt: &dyn Fn(&f64) -> String,
+    ) -> Result<(), String>
+    where
+        X: Ranged<ValueType = f64, FormatOption = DefaultFormatting>,
+    {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let yfmt = |v: &f64| self.ya.label(*v);
+        let color = RGBColor(31, 119, 180);
+        let mut b = ChartBuilder::on(area);
+        b.margin(8)
+            .margin_right(right_margin(area, right_label, 12))
+            .x_label_area_size(38)
+            .y_label_area_size(80);
+        let mut c = b.build_cartesian_2d(x, self.ya.coord()).map_err(e)?;
+        c.configure_mesh()
+            .y_desc(self.ydesc)
+            .x_desc(self.xdesc)
+            .label_style(("sans-serif", 12))
+            .x_label_formatter(xfmt)
+            .y_label_formatter(&yfmt)
+            .draw()
+            .map_err(e)?;
+        c.draw_series(LineSeries::new(self.pts.to_vec(), color.stroke_width(2)))
+            .map_err(e)?;
+        c.draw_series(self.pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
+            .map_err(e)?;
+        Ok(())
+    }
 }
