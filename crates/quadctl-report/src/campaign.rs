@@ -874,15 +874,8 @@ fn started_lines(s: &Summary) -> String {
     )
 }
 
-/// Writes runs.csv, runs.parquet, summary.json, plots and campaign.md/html into `dir`; returns the
-/// markdown.
-pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> {
-    fs::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
-    write_csv(&dir.join("runs.csv"), t)?;
-    write_parquet(&dir.join("runs.parquet"), t, s)?;
-    let p = dir.join("summary.json");
-    fs::write(&p, serde_json::to_string_pretty(s).expect("json") + "\n").map_err(io_err(&p))?;
-
+/// The head of campaign.md: the counts and rates, the outcomes and the quantiles of the metrics.
+fn summary_md(s: &Summary) -> String {
     let mut md = format!("# Campaign `{}`\n\n", s.campaign);
     let _ = writeln!(
         md,
@@ -926,113 +919,142 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
             q[4]
         );
     }
-    let fdir = dir.join("figures");
-    let mut svgs: Vec<(String, String)> = Vec::new();
-    let mut add = |stem: &str, title: &str, svg: String, md: &mut String| {
-        let rel = format!("figures/{stem}.svg");
-        let _ = writeln!(md, "\n![{title}]({rel})");
-        svgs.push((rel, svg));
-    };
-    let log10 = |v: &[f64]| {
-        v.iter()
-            .map(|x| if *x > 0.0 { x.log10() } else { f64::NAN })
-            .collect::<Vec<_>>()
+    md
+}
+
+/// `log10` of each value; NaN for a value that is not positive.
+fn log10(v: &[f64]) -> Vec<f64> {
+    v.iter()
+        .map(|x| if *x > 0.0 { x.log10() } else { f64::NAN })
+        .collect()
+}
+
+/// The campaign's figures, drawn into `fdir`: `(file stem, title, SVG text)` of each.
+fn campaign_figures(fdir: &Path, t: &Table) -> Result<Vec<(String, String, String)>, ReportError> {
+    let mut figs = Vec::new();
+    // A figure without a line: histogram bars, or a scatter.
+    let mut plot = |stem: String,
+                    title: String,
+                    xlabel: &str,
+                    ylabel: &str,
+                    points: &[(f64, f64)],
+                    bars: bool| {
+        let svg = figure(
+            fdir,
+            &Plot {
+                stem: &stem,
+                title: &title,
+                xlabel,
+                ylabel,
+                points,
+                line: &[],
+                bars,
+            },
+        )?;
+        figs.push((stem, title, svg));
+        Ok::<_, ReportError>(())
     };
     for (m, label) in [
         ("ev_norm_rms_window", "log10 RMS ‖e_v‖ (10–20 s)"),
         ("ez_rms_window_m", "log10 RMS e_z (m)"),
     ] {
         if let Some(c) = t.col(m) {
-            let svg = figure(
-                &fdir,
-                &Plot {
-                    stem: &format!("hist_{m}"),
-                    title: &format!("histogram of {label}"),
-                    xlabel: label,
-                    ylabel: "runs",
-                    points: &histogram(&log10(c), 30),
-                    line: &[],
-                    bars: true,
-                },
+            plot(
+                format!("hist_{m}"),
+                format!("histogram of {label}"),
+                label,
+                "runs",
+                &histogram(&log10(c), 30),
+                true,
             )?;
-            add(
-                &format!("hist_{m}"),
-                &format!("histogram of {label}"),
-                svg,
-                &mut md,
-            );
         }
     }
-    let ev = t.col("ev_norm_rms_window").map(log10);
-    for (name, col) in t.floats().filter(|(n, _)| n.starts_with("param.")) {
-        if let Some(ev) = &ev {
+    if let Some(ev) = t.col("ev_norm_rms_window").map(log10) {
+        for (name, col) in t.floats().filter(|(n, _)| n.starts_with("param.")) {
             let pts: Vec<(f64, f64)> = col.iter().copied().zip(ev.iter().copied()).collect();
             let stem = format!(
                 "ev_vs_{}",
                 name.trim_start_matches("param.")
                     .replace(['[', ']', '.'], "_")
             );
-            let svg = figure(
-                &fdir,
-                &Plot {
-                    stem: &stem,
-                    title: &format!("RMS ‖e_v‖ vs {name}"),
-                    xlabel: name,
-                    ylabel: "log10 RMS ‖e_v‖",
-                    points: &pts,
-                    line: &[],
-                    bars: false,
-                },
+            plot(
+                stem,
+                format!("RMS ‖e_v‖ vs {name}"),
+                name,
+                "log10 RMS ‖e_v‖",
+                &pts,
+                false,
             )?;
-            add(&stem, &format!("RMS ‖e_v‖ vs {name}"), svg, &mut md);
         }
     }
     if let Some(angle) = t.col("param.attitude_angle_deg") {
-        // Success map over the initial attitude error: each run that started (1 = tracked) and
-        // the rate per 10° among them. Runs rejected before t = 0 (outside the law's domain) are
-        // not failures of the law and stay out; the title counts them.
-        let started = t.started();
-        let pts: Vec<(f64, f64)> = angle
-            .iter()
-            .zip(&t.outcome)
-            .zip(&started)
-            .filter(|(_, s)| **s)
-            .map(|((a, o), _)| (*a, if o == "tracked" { 1.0 } else { 0.0 }))
-            .collect();
-        let rejected = started.iter().filter(|s| !**s).count();
-        let title =
-            "runs that started: tracked (1) or not (0) vs initial error; line: rate per 10°";
-        let rate: Vec<(f64, f64)> = (0..18)
-            .filter_map(|b| {
-                let (lo, hi) = (10.0 * b as f64, 10.0 * (b + 1) as f64);
-                let inb: Vec<f64> = pts
-                    .iter()
-                    .filter(|p| p.0 >= lo && p.0 < hi)
-                    .map(|p| p.1)
-                    .collect();
-                (!inb.is_empty()).then(|| (lo + 5.0, inb.iter().sum::<f64>() / inb.len() as f64))
-            })
-            .collect();
-        let svg = figure(
-            &fdir,
-            &Plot {
-                stem: "success_vs_attitude_angle",
-                title,
-                xlabel: "initial attitude error (deg)",
-                ylabel: "tracked",
-                points: &pts,
-                line: &rate,
-                bars: false,
-            },
-        )?;
-        add(
-            "success_vs_attitude_angle",
-            &format!(
-                "success map over the initial attitude error ({rejected} runs rejected before t = 0 left out)"
-            ),
-            svg,
-            &mut md,
-        );
+        let (title, svg) = success_map(fdir, t, angle)?;
+        figs.push(("success_vs_attitude_angle".into(), title, svg));
+    }
+    Ok(figs)
+}
+
+/// The success map over the initial attitude error; returns its title and SVG text.
+fn success_map(fdir: &Path, t: &Table, angle: &[f64]) -> Result<(String, String), ReportError> {
+    // Success map over the initial attitude error: each run that started (1 = tracked) and
+    // the rate per 10° among them. Runs rejected before t = 0 (outside the law's domain) are
+    // not failures of the law and stay out; the title counts them.
+    let started = t.started();
+    let pts: Vec<(f64, f64)> = angle
+        .iter()
+        .zip(&t.outcome)
+        .zip(&started)
+        .filter(|(_, s)| **s)
+        .map(|((a, o), _)| (*a, if o == "tracked" { 1.0 } else { 0.0 }))
+        .collect();
+    let rejected = started.iter().filter(|s| !**s).count();
+    let title = "runs that started: tracked (1) or not (0) vs initial error; line: rate per 10°";
+    let rate: Vec<(f64, f64)> = (0..18)
+        .filter_map(|b| {
+            let (lo, hi) = (10.0 * b as f64, 10.0 * (b + 1) as f64);
+            let inb: Vec<f64> = pts
+                .iter()
+                .filter(|p| p.0 >= lo && p.0 < hi)
+                .map(|p| p.1)
+                .collect();
+            (!inb.is_empty()).then(|| (lo + 5.0, inb.iter().sum::<f64>() / inb.len() as f64))
+        })
+        .collect();
+    let svg = figure(
+        fdir,
+        &Plot {
+            stem: "success_vs_attitude_angle",
+            title,
+            xlabel: "initial attitude error (deg)",
+            ylabel: "tracked",
+            points: &pts,
+            line: &rate,
+            bars: false,
+        },
+    )?;
+    Ok((
+        format!(
+            "success map over the initial attitude error ({rejected} runs rejected before t = 0 left out)"
+        ),
+        svg,
+    ))
+}
+
+/// Writes runs.csv, runs.parquet, summary.json, plots and campaign.md/html into `dir`; returns the
+/// markdown.
+pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> {
+    fs::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
+    write_csv(&dir.join("runs.csv"), t)?;
+    write_parquet(&dir.join("runs.parquet"), t, s)?;
+    let p = dir.join("summary.json");
+    fs::write(&p, serde_json::to_string_pretty(s).expect("json") + "\n").map_err(io_err(&p))?;
+
+    let mut md = summary_md(s);
+    let mut svgs: Vec<(String, String)> = Vec::new();
+    for (stem, title, svg) in campaign_figures(&dir.join("figures"), t)? {
+        let rel = format!("figures/{stem}.svg");
+        let _ = writeln!(md, "\n![{title}]({rel})");
+        svgs.push((rel, svg));
     }
     let p = dir.join("campaign.md");
     fs::write(&p, &md).map_err(io_err(&p))?;
