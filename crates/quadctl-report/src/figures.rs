@@ -469,6 +469,109 @@ fn y_range(curves: &[Vec<(f64, f64)>]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// One panel of a [`Figure`] on `area`: its lines over the time axis `xa` spanning `t0 … t1`
+/// (`t` the samples), the legend in the emptiest corner (or above the data, or outside), the
+/// time label on the `last` panel.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    t: &[f64],
+    (xa, (t0, t1)): (&Axis, (f64, f64)),
+    last: bool,
+) -> Result<(), String> {
+    let curves: Vec<Vec<(f64, f64)>> = panel
+        .lines
+        .iter()
+        .map(|l| envelope(t, &l.y, 1200))
+        .collect();
+    let (mut lo, mut hi) = y_range(&curves);
+    let (x_area, y_area, margin_r) = (
+        if last { 36 } else { 20 },
+        72,
+        right_margin(area, &xa.last_label(), TICK_FONT),
+    );
+    // The legend's corner: the one with the fewest data points; if every corner has data,
+    // head-room above the data for it.
+    let labels: Vec<&str> = panel.lines.iter().map(|l| l.label.as_str()).collect();
+    let (aw, ah) = area.dim_in_pixel();
+    let plot_w = (f64::from(aw) - f64::from(y_area + margin_r + 8)).max(1.0);
+    let plot_h = (f64::from(ah) - f64::from(x_area + 8 + 8)).max(1.0);
+    let (lw, lh) = legend_size(area, &labels, TICK_FONT);
+    let frac = (lw / plot_w, lh / plot_h);
+    let (mut corner, hits) = pick_corner(&curves, (t0, t1), (lo, hi), frac);
+    // Every corner has data: head-room above the data when the legend is short, else the
+    // legend goes outside, right of the plotting area.
+    let outside = hits > 0 && frac.1 > MAX_HEADROOM;
+    if hits > 0 && !outside {
+        hi = lo + (hi - lo) / (1.0 - frac.1 - 0.03);
+        corner = pick_corner(&curves, (t0, t1), (lo, hi), frac).0;
+    }
+    let margin_r = if outside {
+        margin_r.max(lw as u32 + 4)
+    } else {
+        margin_r
+    };
+    if hi <= lo {
+        (lo, hi) = (lo - 1.0, lo + 1.0);
+    }
+    let ya = Axis::new(lo, hi, ((plot_h / 32.0) as usize).clamp(3, 10));
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(8)
+        .margin_bottom(8)
+        .margin_left(8)
+        .margin_right(margin_r)
+        .x_label_area_size(x_area)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(xa.coord(), ya.coord())
+        .map_err(|e| e.to_string())?;
+    let xfmt = |v: &f64| xa.label(*v);
+    let yfmt = |v: &f64| ya.label(*v);
+    let mut mesh = chart.configure_mesh();
+    mesh.y_desc(panel.ylabel.as_str())
+        .label_style(("sans-serif", TICK_FONT))
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .light_line_style(RGBColor(238, 238, 238));
+    if last {
+        mesh.x_desc("t (s)");
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
+    for (line, pts) in panel.lines.iter().zip(curves) {
+        let style = ShapeStyle::from(&line.color).stroke_width(line.width);
+        let color = line.color;
+        chart
+            .draw_series(LineSeries::new(pts, style))
+            .map_err(|e| e.to_string())?
+            .label(line.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 18, y)],
+                    ShapeStyle::from(&color).stroke_width(2),
+                )
+            });
+    }
+    if outside {
+        let entries: Vec<(&str, RGBColor)> = panel
+            .lines
+            .iter()
+            .map(|l| (l.label.as_str(), l.color))
+            .collect();
+        legend_outside(area, (aw as i32 - lw as i32 + 4, 8), &entries, TICK_FONT)?;
+        return Ok(());
+    }
+    chart
+        .configure_series_labels()
+        .position(corner.position())
+        .margin(LEGEND_MARGIN)
+        .legend_area_size(LEGEND_SAMPLE)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .label_font(("sans-serif", TICK_FONT))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let root = root
@@ -483,97 +586,8 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
     let (w_px, _) = root.dim_in_pixel();
     let xa = Axis::new(t0, t1, ((w_px as usize).saturating_sub(120) / 80).max(3));
     for (k, (area, panel)) in areas.iter().zip(&fig.panels).enumerate() {
-        let curves: Vec<Vec<(f64, f64)>> = panel
-            .lines
-            .iter()
-            .map(|l| envelope(&fig.t, &l.y, 1200))
-            .collect();
-        let (mut lo, mut hi) = y_range(&curves);
         let last = k + 1 == fig.panels.len();
-        let (x_area, y_area, margin_r) = (
-            if last { 36 } else { 20 },
-            72,
-            right_margin(area, &xa.last_label(), TICK_FONT),
-        );
-        // The legend's corner: the one with the fewest data points; if every corner has data,
-        // head-room above the data for it.
-        let labels: Vec<&str> = panel.lines.iter().map(|l| l.label.as_str()).collect();
-        let (aw, ah) = area.dim_in_pixel();
-        let plot_w = (f64::from(aw) - f64::from(y_area + margin_r + 8)).max(1.0);
-        let plot_h = (f64::from(ah) - f64::from(x_area + 8 + 8)).max(1.0);
-        let (lw, lh) = legend_size(area, &labels, TICK_FONT);
-        let frac = (lw / plot_w, lh / plot_h);
-        let (mut corner, hits) = pick_corner(&curves, (t0, t1), (lo, hi), frac);
-        // Every corner has data: head-room above the data when the legend is short, else the
-        // legend goes outside, right of the plotting area.
-        let outside = hits > 0 && frac.1 > MAX_HEADROOM;
-        if hits > 0 && !outside {
-            hi = lo + (hi - lo) / (1.0 - frac.1 - 0.03);
-            corner = pick_corner(&curves, (t0, t1), (lo, hi), frac).0;
-        }
-        let margin_r = if outside {
-            margin_r.max(lw as u32 + 4)
-        } else {
-            margin_r
-        };
-        if hi <= lo {
-            (lo, hi) = (lo - 1.0, lo + 1.0);
-        }
-        let ya = Axis::new(lo, hi, ((plot_h / 32.0) as usize).clamp(3, 10));
-        let mut chart = ChartBuilder::on(area)
-            .margin_top(8)
-            .margin_bottom(8)
-            .margin_left(8)
-            .margin_right(margin_r)
-            .x_label_area_size(x_area)
-            .y_label_area_size(y_area)
-            .build_cartesian_2d(xa.coord(), ya.coord())
-            .map_err(|e| e.to_string())?;
-        let xfmt = |v: &f64| xa.label(*v);
-        let yfmt = |v: &f64| ya.label(*v);
-        let mut mesh = chart.configure_mesh();
-        mesh.y_desc(panel.ylabel.as_str())
-            .label_style(("sans-serif", TICK_FONT))
-            .x_label_formatter(&xfmt)
-            .y_label_formatter(&yfmt)
-            .light_line_style(RGBColor(238, 238, 238));
-        if last {
-            mesh.x_desc("t (s)");
-        }
-        mesh.draw().map_err(|e| e.to_string())?;
-        for (line, pts) in panel.lines.iter().zip(curves) {
-            let style = ShapeStyle::from(&line.color).stroke_width(line.width);
-            let color = line.color;
-            chart
-                .draw_series(LineSeries::new(pts, style))
-                .map_err(|e| e.to_string())?
-                .label(line.label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(
-                        vec![(x, y), (x + 18, y)],
-                        ShapeStyle::from(&color).stroke_width(2),
-                    )
-                });
-        }
-        if outside {
-            let entries: Vec<(&str, RGBColor)> = panel
-                .lines
-                .iter()
-                .map(|l| (l.label.as_str(), l.color))
-                .collect();
-            legend_outside(area, (aw as i32 - lw as i32 + 4, 8), &entries, TICK_FONT)?;
-            continue;
-        }
-        chart
-            .configure_series_labels()
-            .position(corner.position())
-            .margin(LEGEND_MARGIN)
-            .legend_area_size(LEGEND_SAMPLE)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font(("sans-serif", TICK_FONT))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        draw_panel(area, panel, &fig.t, (&xa, (t0, t1)), last)?;
     }
     root.present().map_err(|e| e.to_string())
 }
@@ -639,6 +653,36 @@ fn scaled(ts: &TimeSeries, col: &str, label: &str, i: usize, k: f64) -> Line {
     }
 }
 
+/// A panel of `lines` under `ylabel`.
+fn panel(ylabel: &str, lines: Vec<Line>) -> Panel {
+    Panel {
+        ylabel: ylabel.into(),
+        lines,
+    }
+}
+
+/// The column `col` as a line of its own name, in colour `i`.
+fn own(ts: &TimeSeries, col: &str, i: usize) -> Line {
+    line(ts, col, col, i, false)
+}
+
+/// The raw column `col` (light) and its `_lp` column, in colour `i`.
+fn raw_lp(ts: &TimeSeries, col: &str, label: &str, unit: &str, i: usize) -> Panel {
+    panel(
+        &format!("{label} ({unit})"),
+        vec![
+            line(ts, col, &format!("{label} raw"), i, true),
+            line(
+                ts,
+                &format!("{col}_lp"),
+                &format!("{label} low-pass 5 Hz"),
+                i,
+                false,
+            ),
+        ],
+    )
+}
+
 /// The seven figures of a run (Figs. 2–8 of the paper), built from its time series.
 pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
     let t = ts.get("t").to_vec();
@@ -649,97 +693,58 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
         t: t.clone(),
         panels,
     };
-    let raw_lp = |col: &str, label: &str, unit: &str, i: usize| Panel {
-        ylabel: format!("{label} ({unit})"),
-        lines: vec![
-            line(ts, col, &format!("{label} raw"), i, true),
-            line(
-                ts,
-                &format!("{col}_lp"),
-                &format!("{label} low-pass 5 Hz"),
-                i,
-                false,
-            ),
-        ],
-    };
+    // `{p}1` … `{p}3`, in colours 1 … 3.
+    let axes = |p: &str| -> Vec<Line> { (1..=3).map(|i| own(ts, &format!("{p}{i}"), i)).collect() };
     let mut figs = vec![
         fig(
             "fig2_attitude_error",
             "Fig. 2: attitude tracking error e_q",
             vec![
-                Panel {
-                    ylabel: "e0".into(),
-                    lines: vec![line(ts, "e0", "e0", 0, false)],
-                },
-                Panel {
-                    ylabel: "e_v".into(),
-                    lines: (1..=3)
-                        .map(|i| line(ts, &format!("ev{i}"), &format!("ev{i}"), i, false))
-                        .collect(),
-                },
+                panel("e0", vec![own(ts, "e0", 0)]),
+                panel("e_v", axes("ev")),
             ],
         ),
         fig(
             "fig3_altitude",
             "Fig. 3: altitude z_d, z and error e_z",
             vec![
-                Panel {
-                    ylabel: "z (m)".into(),
-                    lines: vec![
-                        line(ts, "z_d", "z_d", 1, false),
-                        line(ts, "z", "z", 0, false),
-                    ],
-                },
-                Panel {
-                    ylabel: "e_z (m)".into(),
-                    lines: vec![line(ts, "e_z", "e_z = z_d − z", 0, false)],
-                },
+                panel("z (m)", vec![own(ts, "z_d", 1), own(ts, "z", 0)]),
+                panel("e_z (m)", vec![line(ts, "e_z", "e_z = z_d − z", 0, false)]),
             ],
         ),
         fig(
             "fig4_attitude",
             "Fig. 4: attitude q",
             vec![
-                Panel {
-                    ylabel: "q0".into(),
-                    lines: vec![
-                        line(ts, "q0", "q0", 0, false),
-                        line(ts, "qd0", "qd0", 1, false),
-                    ],
-                },
-                Panel {
-                    ylabel: "q_v".into(),
-                    lines: (1..=3)
-                        .map(|i| line(ts, &format!("q{i}"), &format!("q{i}"), i, false))
-                        .collect(),
-                },
+                panel("q0", vec![own(ts, "q0", 0), own(ts, "qd0", 1)]),
+                panel("q_v", axes("q")),
             ],
         ),
         fig(
             "fig5_angular_velocity",
             "Fig. 5: angular velocity ω",
-            vec![Panel {
-                ylabel: "ω (deg/s)".into(),
-                lines: (1..=3)
+            vec![panel(
+                "ω (deg/s)",
+                (1..=3)
                     .map(|i| scaled(ts, &format!("w{i}"), &format!("ω{i}"), i - 1, deg))
                     .collect(),
-            }],
+            )],
         ),
         fig(
             "fig6_controls",
             "Fig. 6: control inputs τ and u (raw and low-passed)",
             vec![
-                raw_lp("tau1", "τ1", "N·m", 0),
-                raw_lp("tau2", "τ2", "N·m", 1),
-                raw_lp("tau3", "τ3", "N·m", 2),
-                raw_lp("u", "u", "N", 3),
+                raw_lp(ts, "tau1", "τ1", "N·m", 0),
+                raw_lp(ts, "tau2", "τ2", "N·m", 1),
+                raw_lp(ts, "tau3", "τ3", "N·m", 2),
+                raw_lp(ts, "u", "u", "N", 3),
             ],
         ),
         fig(
             "fig7_rotor_thrusts",
             "Fig. 7: rotor thrusts f_i (raw and low-passed)",
             (1..=4)
-                .map(|i| raw_lp(&format!("f{i}"), &format!("f{i}"), "N", i - 1))
+                .map(|i| raw_lp(ts, &format!("f{i}"), &format!("f{i}"), "N", i - 1))
                 .collect(),
         ),
         fig(
@@ -747,12 +752,12 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
             // "n_hat": DejaVu Sans has no precomposed n-circumflex and plotters misplaces the
             // combining U+0302, so the ASCII form of the CSV column `nhat` is used.
             "Fig. 8: NN output n_hat",
-            vec![Panel {
-                ylabel: "n_hat (N·m)".into(),
-                lines: (1..=3)
+            vec![panel(
+                "n_hat (N·m)",
+                (1..=3)
                     .map(|i| line(ts, &format!("nhat{i}"), &format!("n_hat{i}"), i - 1, false))
                     .collect(),
-            }],
+            )],
         ),
     ];
     // The 6-DOF plant: the lateral drift the paper's attitude + altitude scope leaves uncontrolled.
@@ -761,10 +766,10 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
         figs.push(fig(
             "fig9_horizontal_drift",
             "Horizontal drift x, y (6-DOF plant; not controlled by the paper's law)",
-            vec![Panel {
-                ylabel: "position (m)".into(),
-                lines: vec![line(ts, "x", "x", 0, false), line(ts, "y", "y", 1, false)],
-            }],
+            vec![panel(
+                "position (m)",
+                vec![own(ts, "x", 0), own(ts, "y", 1)],
+            )],
         ));
     }
     with_settled(figs)
