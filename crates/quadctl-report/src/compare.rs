@@ -42,13 +42,7 @@ const PALETTE: [RGBColor; 5] = [
 ];
 
 fn fmt(v: f64) -> String {
-    if v.is_nan() {
-        "—".into()
-    } else if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
-        format!("{v:.2e}")
-    } else {
-        format!("{v:.3}")
-    }
+    crate::fmt_cell(v, 3)
 }
 
 fn measures(e: &Entry) -> &'static str {

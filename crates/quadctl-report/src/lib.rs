@@ -70,3 +70,15 @@ pub(crate) fn md_table_header(lead: &[&str], names: &[String]) -> String {
     md.push('\n');
     md
 }
+
+/// A number in a markdown table: `decimals` fixed decimals, scientific with one fewer for
+/// magnitudes below 1e-2 or from 1e4 on, "—" for NaN.
+pub(crate) fn fmt_cell(v: f64, decimals: usize) -> String {
+    if v.is_nan() {
+        "—".into()
+    } else if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
+        format!("{v:.*e}", decimals - 1)
+    } else {
+        format!("{v:.decimals$}")
+    }
+}

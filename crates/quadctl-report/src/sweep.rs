@@ -39,13 +39,7 @@ pub fn check_metrics(names: &[String]) -> Result<(), String> {
 }
 
 fn fmt(v: f64) -> String {
-    if v.is_nan() {
-        "—".into()
-    } else if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e4) {
-        format!("{v:.3e}")
-    } else {
-        format!("{v:.4}")
-    }
+    crate::fmt_cell(v, 4)
 }
 
 /// Writes `sweep.md`, `sweep.csv`, `sweep.json` and `sweep.png`/`sweep.svg` into `dir`; returns the
