@@ -698,36 +698,35 @@ fn switching(c: SwitchConfig) -> Switching<f64> {
     }
 }
 
-fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
-    if v > 0.0 && v.is_finite() {
+/// `v` of `field`, accepted when `ok`, else rejected for `reason`.
+fn require(field: &str, v: f64, ok: bool, reason: &str) -> Result<(), ConfigError> {
+    if ok {
         Ok(())
     } else {
-        Err(ConfigError::invalid(
-            field,
-            v,
-            "must be positive and finite",
-        ))
+        Err(ConfigError::invalid(field, v, reason))
     }
+}
+
+fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
+    require(
+        field,
+        v,
+        v > 0.0 && v.is_finite(),
+        "must be positive and finite",
+    )
 }
 
 fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
-    if v >= 0.0 && v.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(
-            field,
-            v,
-            "must be finite and non-negative",
-        ))
-    }
+    require(
+        field,
+        v,
+        v >= 0.0 && v.is_finite(),
+        "must be finite and non-negative",
+    )
 }
 
 fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(field, v, "must be finite"))
-    }
+    require(field, v, v.is_finite(), "must be finite")
 }
 
 fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
