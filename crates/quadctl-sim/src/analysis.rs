@@ -203,6 +203,272 @@ fn max_abs(it: impl Iterator<Item = f64>) -> f64 {
     it.fold(0.0, |m: f64, v| m.max(v.abs()))
 }
 
+/// `sqrt(mean(f(i)²))` over the samples `idx`; NaN when there are none.
+fn rms_over(idx: &[usize], f: &dyn Fn(usize) -> f64) -> f64 {
+    if idx.is_empty() {
+        f64::NAN
+    } else {
+        (idx.iter().map(|&i| f(i).powi(2)).sum::<f64>() / idx.len() as f64).sqrt()
+    }
+}
+
+/// `v`, or NaN when the samples it was taken over are `empty`.
+fn nan_if_empty(empty: bool, v: f64) -> f64 {
+    if empty { f64::NAN } else { v }
+}
+
+/// The recorded columns the metrics read, and the sample sets they are taken over.
+struct Samples<'a> {
+    t: &'a [f64],
+    e0: &'a [f64],
+    ez: &'a [f64],
+    ev: [&'a [f64]; 3],
+    w: [&'a [f64]; 3],
+    tau: [&'a [f64]; 3],
+    tau_lp: [&'a [f64]; 3],
+    nhat: [&'a [f64]; 3],
+    u: &'a [f64],
+    u_lp: &'a [f64],
+    f: [&'a [f64]; 4],
+    f_lp: [&'a [f64]; 4],
+    /// Where low-passed extrema can be trusted.
+    sup: LpSupport,
+    /// The steady window, the same within the low-pass support, the settled part
+    /// (`t ≥ settle_after_s`) and the part before the window.
+    win: Vec<usize>,
+    win_lp: Vec<usize>,
+    settled: Vec<usize>,
+    before_window: Vec<usize>,
+}
+
+impl<'a> Samples<'a> {
+    fn new(
+        ts: &'a TimeSeries,
+        stats: &FullRateStats,
+        cfg: &MetricsConfig,
+        lowpass_hz: f64,
+    ) -> Self {
+        let t = ts.get("t");
+        let n = t.len();
+        let col3 = |p: &str| {
+            [
+                ts.get(&format!("{p}1")),
+                ts.get(&format!("{p}2")),
+                ts.get(&format!("{p}3")),
+            ]
+        };
+        let [w0, w1] = cfg.steady_window_s;
+        let win: Vec<usize> = (0..n).filter(|&i| t[i] >= w0 && t[i] <= w1).collect();
+        // Extrema of low-passed signals: no padding artefacts, raw values before the first switch.
+        let sup = LpSupport::new(
+            t.first().copied().unwrap_or(0.0),
+            t.last().copied().unwrap_or(0.0),
+            lowpass_hz,
+            stats.first_switch_s,
+        );
+        Samples {
+            t,
+            e0: ts.get("e0"),
+            ez: ts.get("e_z"),
+            ev: [ts.get("ev1"), ts.get("ev2"), ts.get("ev3")],
+            w: col3("w"),
+            tau: col3("tau"),
+            tau_lp: [ts.get("tau1_lp"), ts.get("tau2_lp"), ts.get("tau3_lp")],
+            nhat: col3("nhat"),
+            u: ts.get("u"),
+            u_lp: ts.get("u_lp"),
+            f: [ts.get("f1"), ts.get("f2"), ts.get("f3"), ts.get("f4")],
+            f_lp: [
+                ts.get("f1_lp"),
+                ts.get("f2_lp"),
+                ts.get("f3_lp"),
+                ts.get("f4_lp"),
+            ],
+            sup,
+            win_lp: win.iter().copied().filter(|&i| sup.lp_ok(t[i])).collect(),
+            win,
+            settled: (0..n).filter(|&i| t[i] >= cfg.settle_after_s).collect(),
+            before_window: (0..n).filter(|&i| t[i] < w0).collect(),
+        }
+    }
+
+    fn ev_inf(&self, i: usize) -> f64 {
+        self.ev.iter().map(|c| c[i].abs()).fold(0.0, f64::max)
+    }
+
+    fn ev_norm(&self, i: usize) -> f64 {
+        self.ev.iter().map(|c| c[i] * c[i]).sum::<f64>().sqrt()
+    }
+
+    /// The values of sample `i` of a raw column and its `_lp` twin that may enter an extremum.
+    fn lp_vals(&self, raw: &[f64], lp: &[f64], i: usize) -> impl Iterator<Item = f64> + use<> {
+        self.sup.values(self.t[i], raw[i], lp[i])
+    }
+
+    /// The range of the four rotor thrusts over the samples `idx`.
+    fn rotors(&self, idx: &mut dyn Iterator<Item = usize>) -> [f64; 2] {
+        range(idx.flat_map(|i| self.f.iter().map(move |c| c[i])))
+    }
+
+    /// The range of the four equivalent (low-passed) rotor thrusts over the samples `idx`.
+    fn rotors_lp(&self, idx: &mut dyn Iterator<Item = usize>) -> [f64; 2] {
+        range(idx.flat_map(|i| (0..4).flat_map(move |c| self.lp_vals(self.f[c], self.f_lp[c], i))))
+    }
+
+    /// When the largest equivalent rotor thrust occurs.
+    fn rotor_lp_peak_t_s(&self) -> f64 {
+        (0..self.t.len())
+            .map(|i| {
+                let v = (0..4)
+                    .flat_map(|c| self.lp_vals(self.f[c], self.f_lp[c], i))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                (v, self.t[i])
+            })
+            .fold(
+                (f64::NEG_INFINITY, f64::NAN),
+                |a, b| if b.0 > a.0 { b } else { a },
+            )
+            .1
+    }
+
+    /// The metrics that cannot be computed on these samples, with the reason.
+    fn not_computed(
+        &self,
+        cfg: &MetricsConfig,
+        t_end: f64,
+    ) -> std::collections::BTreeMap<String, String> {
+        let [w0, w1] = cfg.steady_window_s;
+        let sup = self.sup;
+        let mut not_computed = std::collections::BTreeMap::new();
+        let mut mark = |empty: bool, keys: &[&str], why: &dyn Fn() -> String| {
+            if empty {
+                let why = why();
+                for k in keys {
+                    not_computed.insert(k.to_string(), why.clone());
+                }
+            }
+        };
+        mark(
+            self.win.is_empty(),
+            &[
+                "ev_norm_rms_window",
+                "ev_norm_max_window",
+                "ez_rms_window_m",
+                "ez_max_abs_window_m",
+                "ez_mean_window_m",
+                "nhat_max_abs_window",
+                "tv_tau_per_s_window",
+                "tv_u_per_s_window",
+                "switch_rate_hz_window",
+            ],
+            &|| format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)"),
+        );
+        mark(
+            self.win_lp.is_empty(),
+            &["tau_hf_power_window_nm2", "u_hf_power_window_n2"],
+            &|| {
+                format!(
+                    "no sample of the steady window [{w0}, {w1}] s lies outside the low-pass end effects ({:.3} … {:.3} s)",
+                    sup.lp_valid_s[0], sup.lp_valid_s[1]
+                )
+            },
+        );
+        mark(
+            self.settled.is_empty(),
+            &[
+                "tau_max_abs_settled_nm",
+                "tau_lp_max_abs_settled_nm",
+                "u_range_settled_n",
+                "u_lp_range_settled_n",
+                "rotor_range_settled_n",
+                "rotor_lp_range_settled_n",
+            ],
+            &|| {
+                format!(
+                    "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
+                    cfg.settle_after_s
+                )
+            },
+        );
+        mark(
+            self.before_window.is_empty(),
+            &["nhat_max_abs_before_window"],
+            &|| format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
+        );
+        not_computed
+    }
+
+    /// The settling times; none for a run that did not complete.
+    fn settling(&self, m: &mut Metrics, completed: bool) {
+        let (t, e0, ez) = (self.t, self.e0, self.ez);
+        let settle = |ok: &dyn Fn(usize) -> bool| settle_time(t, ok).filter(|_| completed);
+        m.t_settle_e0_0p99_s = settle(&|i| e0[i] >= 0.99);
+        m.t_settle_e0_0p999_s = settle(&|i| e0[i] >= 0.999);
+        m.t_settle_ev_inf_1em2_s = settle(&|i| self.ev_inf(i) < 1e-2);
+        m.t_settle_ev_inf_1em3_s = settle(&|i| self.ev_inf(i) < 1e-3);
+        m.t_settle_ez_5cm_s = settle(&|i| ez[i].abs() < 0.05);
+        m.t_settle_ez_1cm_s = settle(&|i| ez[i].abs() < 0.01);
+    }
+
+    /// The errors, NN output and chattering over the steady window.
+    fn window(&self, m: &mut Metrics, stats: &FullRateStats) {
+        let (win, ez, nhat) = (&self.win, self.ez, &self.nhat);
+        m.ev_norm_rms_window = rms_over(win, &|i| self.ev_norm(i));
+        m.ev_norm_max_window = win
+            .iter()
+            .map(|&i| self.ev_norm(i))
+            .fold(f64::NAN, f64::max);
+        m.ez_rms_window_m = rms_over(win, &|i| ez[i]);
+        m.ez_max_abs_window_m = nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| ez[i])));
+        m.ez_mean_window_m = nan_if_empty(
+            win.is_empty(),
+            win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
+        );
+        m.nhat_max_abs_window = core::array::from_fn(|k| {
+            nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| nhat[k][i])))
+        });
+        let before = &self.before_window;
+        m.nhat_max_abs_before_window = core::array::from_fn(|k| {
+            nan_if_empty(
+                before.is_empty(),
+                max_abs(before.iter().map(|&i| nhat[k][i])),
+            )
+        });
+        let win_len = stats.window_steps as f64 * stats.step_s;
+        let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
+        m.tv_tau_per_s_window = core::array::from_fn(|k| per_s(stats.tv_tau[k]));
+        m.tv_u_per_s_window = per_s(stats.tv_u);
+        m.switch_rate_hz_window = core::array::from_fn(|k| per_s(stats.switches[k] as f64));
+        let (tau, tau_lp, u, u_lp) = (&self.tau, &self.tau_lp, self.u, self.u_lp);
+        let rms_lp = |f: &dyn Fn(usize) -> f64| rms_over(&self.win_lp, f);
+        m.tau_hf_power_window_nm2 =
+            core::array::from_fn(|k| rms_lp(&|i| tau[k][i] - tau_lp[k][i]).powi(2));
+        m.u_hf_power_window_n2 = rms_lp(&|i| u[i] - u_lp[i]).powi(2);
+    }
+
+    /// The controls after `settle_after_s`, raw and equivalent.
+    fn settled(&self, m: &mut Metrics) {
+        let (settled, tau, tau_lp, u, u_lp) =
+            (&self.settled, &self.tau, &self.tau_lp, self.u, self.u_lp);
+        m.tau_max_abs_settled_nm =
+            core::array::from_fn(|k| max_abs(settled.iter().map(|&i| tau[k][i])));
+        m.tau_lp_max_abs_settled_nm = core::array::from_fn(|k| {
+            nan_if_empty(
+                settled.is_empty(),
+                max_abs(
+                    settled
+                        .iter()
+                        .flat_map(|&i| self.lp_vals(tau[k], tau_lp[k], i)),
+                ),
+            )
+        });
+        m.u_range_settled_n = range(settled.iter().map(|&i| u[i]));
+        m.u_lp_range_settled_n = range(settled.iter().flat_map(|&i| self.lp_vals(u, u_lp, i)));
+        m.rotor_range_settled_n = self.rotors(&mut settled.iter().copied());
+        m.rotor_lp_range_settled_n = self.rotors_lp(&mut settled.iter().copied());
+    }
+}
+
 /// Computes [`Metrics`] from a recorded series that already carries the `_lp` columns, low-passed
 /// at `lowpass_hz`.
 pub fn metrics(
@@ -212,155 +478,18 @@ pub fn metrics(
     cfg: &MetricsConfig,
     lowpass_hz: f64,
 ) -> Metrics {
-    let t = ts.get("t");
-    let n = t.len();
-    let ev = [ts.get("ev1"), ts.get("ev2"), ts.get("ev3")];
-    let ev_inf = |i: usize| ev.iter().map(|c| c[i].abs()).fold(0.0, f64::max);
-    let ev_norm = |i: usize| ev.iter().map(|c| c[i] * c[i]).sum::<f64>().sqrt();
-    let e0 = ts.get("e0");
-    let ez = ts.get("e_z");
-    let [w0, w1] = cfg.steady_window_s;
-    let win: Vec<usize> = (0..n).filter(|&i| t[i] >= w0 && t[i] <= w1).collect();
-    let settled: Vec<usize> = (0..n).filter(|&i| t[i] >= cfg.settle_after_s).collect();
-    let rms = |f: &dyn Fn(usize) -> f64| {
-        if win.is_empty() {
-            f64::NAN
-        } else {
-            (win.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win.len() as f64).sqrt()
-        }
-    };
+    let s = Samples::new(ts, stats, cfg, lowpass_hz);
+    let (t, n) = (s.t, s.t.len());
     let deg = 180.0 / core::f64::consts::PI;
-    let col3 = |p: &str| {
-        [
-            ts.get(&format!("{p}1")),
-            ts.get(&format!("{p}2")),
-            ts.get(&format!("{p}3")),
-        ]
-    };
-    let w = col3("w");
-    let tau = col3("tau");
-    let tau_lp = [ts.get("tau1_lp"), ts.get("tau2_lp"), ts.get("tau3_lp")];
-    let nhat = col3("nhat");
-    let (u, u_lp) = (ts.get("u"), ts.get("u_lp"));
-    let f = [ts.get("f1"), ts.get("f2"), ts.get("f3"), ts.get("f4")];
-    let f_lp = [
-        ts.get("f1_lp"),
-        ts.get("f2_lp"),
-        ts.get("f3_lp"),
-        ts.get("f4_lp"),
-    ];
-    let rotors = |cols: &[&[f64]; 4], idx: &mut dyn Iterator<Item = usize>| {
-        range(idx.flat_map(|i| cols.iter().map(move |c| c[i])))
-    };
-    // Extrema of low-passed signals: no padding artefacts, raw values before the first switch.
-    let t_last = t.last().copied().unwrap_or(0.0);
-    let sup = LpSupport::new(
-        t.first().copied().unwrap_or(0.0),
-        t_last,
-        lowpass_hz,
-        stats.first_switch_s,
-    );
-    let lp_vals = move |raw: &'_ [f64], lp: &'_ [f64], i: usize| {
-        let ti = t[i];
-        let (r, l) = (raw[i], lp[i]);
-        sup.values(ti, r, l)
-    };
-    let rotors_lp = |idx: &mut dyn Iterator<Item = usize>| {
-        range(idx.flat_map(|i| (0..4).flat_map(move |c| lp_vals(f[c], f_lp[c], i))))
-    };
-    let win_lp: Vec<usize> = win.iter().copied().filter(|&i| sup.lp_ok(t[i])).collect();
-    let rms_lp = |f: &dyn Fn(usize) -> f64| {
-        if win_lp.is_empty() {
-            f64::NAN
-        } else {
-            (win_lp.iter().map(|&i| f(i).powi(2)).sum::<f64>() / win_lp.len() as f64).sqrt()
-        }
-    };
-    let before_window: Vec<usize> = (0..n).filter(|&i| t[i] < w0).collect();
-    let mut not_computed = std::collections::BTreeMap::new();
-    let mut mark = |empty: bool, keys: &[&str], why: &dyn Fn() -> String| {
-        if empty {
-            let why = why();
-            for k in keys {
-                not_computed.insert(k.to_string(), why.clone());
-            }
-        }
-    };
-    let t_end = out.t_end_s;
-    mark(
-        win.is_empty(),
-        &[
-            "ev_norm_rms_window",
-            "ev_norm_max_window",
-            "ez_rms_window_m",
-            "ez_max_abs_window_m",
-            "ez_mean_window_m",
-            "nhat_max_abs_window",
-            "tv_tau_per_s_window",
-            "tv_u_per_s_window",
-            "switch_rate_hz_window",
-        ],
-        &|| format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)"),
-    );
-    mark(
-        win_lp.is_empty(),
-        &["tau_hf_power_window_nm2", "u_hf_power_window_n2"],
-        &|| {
-            format!(
-                "no sample of the steady window [{w0}, {w1}] s lies outside the low-pass end effects ({:.3} … {:.3} s)",
-                sup.lp_valid_s[0], sup.lp_valid_s[1]
-            )
-        },
-    );
-    mark(
-        settled.is_empty(),
-        &[
-            "tau_max_abs_settled_nm",
-            "tau_lp_max_abs_settled_nm",
-            "u_range_settled_n",
-            "u_lp_range_settled_n",
-            "rotor_range_settled_n",
-            "rotor_lp_range_settled_n",
-        ],
-        &|| {
-            format!(
-                "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
-                cfg.settle_after_s
-            )
-        },
-    );
-    mark(
-        before_window.is_empty(),
-        &["nhat_max_abs_before_window"],
-        &|| format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
-    );
-    let nan_if_empty = |empty: bool, v: f64| if empty { f64::NAN } else { v };
-    let win_len = stats.window_steps as f64 * stats.step_s;
-    let per_s = |x: f64| if win_len > 0.0 { x / win_len } else { f64::NAN };
-    Metrics {
+    let (w, tau, u, nhat) = (&s.w, &s.tau, s.u, &s.nhat);
+    let mut m = Metrics {
         completed: out.error.is_none(),
         t_end_s: out.t_end_s,
         failure: out.error.map(|e| e.to_string()),
         failure_guard: out.error.map(|e| e.guard_name().to_string()),
         steps: out.steps,
         integrate_seconds: out.integrate_seconds,
-        t_settle_e0_0p99_s: settle_time(t, |i| e0[i] >= 0.99).filter(|_| out.error.is_none()),
-        t_settle_e0_0p999_s: settle_time(t, |i| e0[i] >= 0.999).filter(|_| out.error.is_none()),
-        t_settle_ev_inf_1em2_s: settle_time(t, |i| ev_inf(i) < 1e-2)
-            .filter(|_| out.error.is_none()),
-        t_settle_ev_inf_1em3_s: settle_time(t, |i| ev_inf(i) < 1e-3)
-            .filter(|_| out.error.is_none()),
-        t_settle_ez_5cm_s: settle_time(t, |i| ez[i].abs() < 0.05).filter(|_| out.error.is_none()),
-        t_settle_ez_1cm_s: settle_time(t, |i| ez[i].abs() < 0.01).filter(|_| out.error.is_none()),
         window_s: cfg.steady_window_s,
-        ev_norm_rms_window: rms(&ev_norm),
-        ev_norm_max_window: win.iter().map(|&i| ev_norm(i)).fold(f64::NAN, f64::max),
-        ez_rms_window_m: rms(&|i| ez[i]),
-        ez_max_abs_window_m: nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| ez[i]))),
-        ez_mean_window_m: nan_if_empty(
-            win.is_empty(),
-            win.iter().map(|&i| ez[i]).sum::<f64>() / win.len().max(1) as f64,
-        ),
         omega_max_abs_deg_s: core::array::from_fn(|k| deg * max_abs(w[k].iter().copied())),
         omega_max_abs_after_deg_s: core::array::from_fn(|k| {
             deg * max_abs(
@@ -371,56 +500,16 @@ pub fn metrics(
         }),
         omega_after_s: cfg.omega_after_s,
         settle_after_s: cfg.settle_after_s,
-        tau_max_abs_settled_nm: core::array::from_fn(|k| {
-            max_abs(settled.iter().map(|&i| tau[k][i]))
-        }),
-        tau_lp_max_abs_settled_nm: core::array::from_fn(|k| {
-            nan_if_empty(
-                settled.is_empty(),
-                max_abs(settled.iter().flat_map(|&i| lp_vals(tau[k], tau_lp[k], i))),
-            )
-        }),
-        u_range_settled_n: range(settled.iter().map(|&i| u[i])),
-        u_lp_range_settled_n: range(settled.iter().flat_map(|&i| lp_vals(u, u_lp, i))),
-        rotor_range_n: rotors(&f, &mut (0..n)),
-        rotor_lp_range_n: rotors_lp(&mut (0..n)),
-        rotor_lp_peak_t_s: (0..n)
-            .map(|i| {
-                let v = (0..4)
-                    .flat_map(|c| lp_vals(f[c], f_lp[c], i))
-                    .fold(f64::NEG_INFINITY, f64::max);
-                (v, t[i])
-            })
-            .fold(
-                (f64::NEG_INFINITY, f64::NAN),
-                |a, b| if b.0 > a.0 { b } else { a },
-            )
-            .1,
-        rotor_range_settled_n: rotors(&f, &mut settled.iter().copied()),
-        rotor_lp_range_settled_n: rotors_lp(&mut settled.iter().copied()),
+        rotor_range_n: s.rotors(&mut (0..n)),
+        rotor_lp_range_n: s.rotors_lp(&mut (0..n)),
+        rotor_lp_peak_t_s: s.rotor_lp_peak_t_s(),
         time_negative_thrust_s: stats.steps_negative_thrust as f64 * stats.step_s,
         time_below_ground_s: stats.steps_below_ground as f64 * stats.step_s,
         time_saturated_s: stats.steps_saturated as f64 * stats.step_s,
         nhat_max_abs: core::array::from_fn(|k| max_abs(nhat[k].iter().copied())),
-        nhat_max_abs_window: core::array::from_fn(|k| {
-            nan_if_empty(win.is_empty(), max_abs(win.iter().map(|&i| nhat[k][i])))
-        }),
-        nhat_max_abs_before_window: core::array::from_fn(|k| {
-            nan_if_empty(
-                before_window.is_empty(),
-                max_abs(before_window.iter().map(|&i| nhat[k][i])),
-            )
-        }),
         first_switch_s: stats.first_switch_s,
-        lp_valid_s: sup.lp_valid_s,
-        not_computed,
-        tv_tau_per_s_window: core::array::from_fn(|k| per_s(stats.tv_tau[k])),
-        tv_u_per_s_window: per_s(stats.tv_u),
-        switch_rate_hz_window: core::array::from_fn(|k| per_s(stats.switches[k] as f64)),
-        tau_hf_power_window_nm2: core::array::from_fn(|k| {
-            rms_lp(&|i| tau[k][i] - tau_lp[k][i]).powi(2)
-        }),
-        u_hf_power_window_n2: rms_lp(&|i| u[i] - u_lp[i]).powi(2),
+        lp_valid_s: s.sup.lp_valid_s,
+        not_computed: s.not_computed(cfg, out.t_end_s),
         tau_energy_nm2_s: effort(t, &|i| {
             tau[0][i].powi(2) + tau[1][i].powi(2) + tau[2][i].powi(2)
         }),
@@ -431,7 +520,12 @@ pub fn metrics(
                 .map(|i| (x[i] - x[0]).hypot(y[i] - y[0]))
                 .fold(0.0, f64::max)
         },
-    }
+        ..Default::default()
+    };
+    s.settling(&mut m, out.error.is_none());
+    s.window(&mut m, stats);
+    s.settled(&mut m);
+    m
 }
 
 /// A finished run: its recorded series (with the `_lp` columns), metrics and outcome.
