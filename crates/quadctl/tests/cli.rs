@@ -1,6 +1,6 @@
 //! CLI behaviour: outputs of a good run, and a clear error with a non-zero exit for bad input.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn quadctl(args: &[&str]) -> Output {
@@ -8,6 +8,21 @@ fn quadctl(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("quadctl runs")
+}
+
+/// Runs and expects success (stderr in the message otherwise).
+fn succeeds(args: &[&str]) -> Output {
+    let o = quadctl(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -33,7 +48,12 @@ fn rejects(args: &[&str], needles: &[&str]) {
     }
 }
 
-fn preset_with(edit: impl Fn(String) -> String, dir: &std::path::Path) -> String {
+/// `quadctl run xian2015 --out OUT --set SET`: rejected with every needle.
+fn rejects_set(out: &str, set: &str, needles: &[&str]) {
+    rejects(&["run", "xian2015", "--out", out, "--set", set], needles);
+}
+
+fn preset_with(edit: impl Fn(String) -> String, dir: &Path) -> String {
     let o = quadctl(&["show", "xian2015"]);
     assert!(o.status.success());
     let p = dir.join("s.toml");
@@ -45,7 +65,7 @@ fn preset_with(edit: impl Fn(String) -> String, dir: &std::path::Path) -> String
 fn bad_inputs_are_clear_errors() {
     let d = tmp("bad");
     let out = d.join("out");
-    let out = out.to_str().unwrap();
+    let out = path(&out);
     rejects(
         &["run", "/nonexistent/scenario.toml", "--out", out],
         &["cannot read scenario file", "/nonexistent/scenario.toml"],
@@ -66,84 +86,19 @@ fn bad_inputs_are_clear_errors() {
         &["run", &f, "--out", out],
         &["plant.mass_kg", "-2.0", "positive"],
     );
-    rejects(
-        &["run", "xian2015", "--out", out, "--set", "sim.step_s=0"],
-        &["sim.step_s"],
-    );
-    rejects(
-        &["run", "xian2015", "--out", out, "--set", "sim.step_s=-1e-4"],
-        &["sim.step_s"],
-    );
-    rejects(
-        &["run", "xian2015", "--out", out, "--set", "sim.t_final_s=0"],
-        &["sim.t_final_s"],
-    );
-    rejects(
-        &["run", "xian2015", "--out", out, "--set", "sim.t_final_s=-5"],
-        &["sim.t_final_s"],
-    );
-    rejects(
-        &[
-            "run",
-            "xian2015",
-            "--out",
-            out,
-            "--set",
-            "plant.mass_kg=nan",
-        ],
-        &["plant.mass_kg", "NaN"],
-    );
-    rejects(
-        &[
-            "run",
-            "xian2015",
-            "--out",
-            out,
-            "--set",
-            "controller.k2=nan",
-        ],
-        &["controller.k2"],
-    );
-    rejects(
-        &[
-            "run",
-            "xian2015",
-            "--out",
-            out,
-            "--set",
-            "initial.q=[0,0,0,0]",
-        ],
-        &["initial.q", "zero norm"],
-    );
-    rejects(
-        &[
-            "run",
-            "xian2015",
-            "--out",
-            out,
-            "--set",
-            "initial.q=[0,0,1,0]",
-        ],
-        &["initial.q", "e0(0)", "180°"],
-    );
-    rejects(
-        &[
-            "run",
-            "xian2015",
-            "--out",
-            out,
-            "--set",
-            "controller.k2=\"x\"",
-        ],
-        &["controller.k2"],
-    );
-    rejects(
-        &["run", "xian2015", "--out", out, "--set", "oops"],
-        &["--set", "key=value"],
-    );
+    rejects_set(out, "sim.step_s=0", &["sim.step_s"]);
+    rejects_set(out, "sim.step_s=-1e-4", &["sim.step_s"]);
+    rejects_set(out, "sim.t_final_s=0", &["sim.t_final_s"]);
+    rejects_set(out, "sim.t_final_s=-5", &["sim.t_final_s"]);
+    rejects_set(out, "plant.mass_kg=nan", &["plant.mass_kg", "NaN"]);
+    rejects_set(out, "controller.k2=nan", &["controller.k2"]);
+    rejects_set(out, "initial.q=[0,0,0,0]", &["initial.q", "zero norm"]);
+    rejects_set(out, "initial.q=[0,0,1,0]", &["initial.q", "e0(0)", "180°"]);
+    rejects_set(out, "controller.k2=\"x\"", &["controller.k2"]);
+    rejects_set(out, "oops", &["--set", "key=value"]);
     rejects(&["show", "nope"], &["unknown preset"]);
     assert!(
-        !std::path::Path::new(out).exists(),
+        !Path::new(out).exists(),
         "a rejected run must not create outputs"
     );
 }
@@ -152,15 +107,14 @@ fn bad_inputs_are_clear_errors() {
 fn run_writes_the_contracted_outputs() {
     let d = tmp("run");
     let out = d.join("out");
-    let o = quadctl(&[
+    succeeds(&[
         "run",
         "xian2015",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
         "--set",
         "sim.t_final_s=1",
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let mut required: Vec<String> = "t q0 q1 q2 q3 qd0 qd1 qd2 qd3 e0 ev1 ev2 ev3 w1 w2 w3 z z_d e_z tau1 tau2 tau3 u f1 f2 f3 f4 nhat1 nhat2 nhat3 tau1_lp tau2_lp tau3_lp u_lp f1_lp f2_lp f3_lp f4_lp"
@@ -210,14 +164,13 @@ fn run_writes_the_contracted_outputs() {
     }
     // The resolved config runs again and gives the same series.
     let out2 = d.join("again");
-    let o = quadctl(&[
+    succeeds(&[
         "run",
-        out.join("resolved.toml").to_str().unwrap(),
+        path(&out.join("resolved.toml")),
         "--out",
-        out2.to_str().unwrap(),
+        path(&out2),
         "--no-figures",
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         std::fs::read_to_string(out2.join("timeseries.csv")).unwrap(),
         csv
@@ -235,7 +188,7 @@ fn a_run_stopped_by_a_guard_keeps_its_data() {
         "run",
         "xian2015-literal",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
         "--no-figures",
         "--set",
         "plant.inertia_kg_m2=[0.02,0.02,0.04]",
@@ -281,7 +234,7 @@ fn reproduce_writes_the_report() {
     let o = quadctl(&[
         "reproduce",
         "--out",
-        d.to_str().unwrap(),
+        path(&d),
         "--set",
         "sim.t_final_s=2",
         "--set",
@@ -312,7 +265,7 @@ fn reproduce_writes_the_report() {
 fn sweep_tabulates_and_plots_a_parameter() {
     let d = tmp("sweep");
     let out = d.join("out");
-    let o = quadctl(&[
+    succeeds(&[
         "sweep",
         "xian2015-realistic",
         "--param",
@@ -322,9 +275,8 @@ fn sweep_tabulates_and_plots_a_parameter() {
         "--metrics",
         "ev_norm_rms_window,time_saturated_s,rotor_range_n[1]",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(
@@ -336,7 +288,7 @@ fn sweep_tabulates_and_plots_a_parameter() {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let e = d.join("e");
-    let e = e.to_str().unwrap();
+    let e = path(&e);
     rejects(
         &[
             "sweep",
@@ -383,17 +335,14 @@ fn sweep_tabulates_and_plots_a_parameter() {
         ],
         &["plant.mass_kg"],
     );
-    assert!(
-        !std::path::Path::new(e).exists(),
-        "a rejected sweep writes nothing"
-    );
+    assert!(!Path::new(e).exists(), "a rejected sweep writes nothing");
 }
 
 #[test]
 fn compare_output_is_stable_in_shape() {
     let d = tmp("compare");
     let out = d.join("out");
-    let o = quadctl(&[
+    succeeds(&[
         "compare",
         "xian2015",
         "--controllers",
@@ -405,9 +354,8 @@ fn compare_output_is_stable_in_shape() {
         "--set",
         "metrics.steady_window_s=[1.0,2.0]",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
@@ -461,7 +409,7 @@ fn compare_output_is_stable_in_shape() {
             "--controllers",
             "lqr",
             "--out",
-            e.to_str().unwrap(),
+            path(&e),
         ],
         &["unknown controller", "lqr"],
     );
@@ -489,27 +437,32 @@ fn check_prints_each_condition() {
     rejects(&["check", "nope"], &["neither a preset"]);
 }
 
+/// `quadctl campaign robustness-paper --runs 12 --out D/NAME EXTRA…`; returns D/NAME.
+fn campaign12(d: &Path, name: &str, extra: &[&str]) -> PathBuf {
+    let out = d.join(name);
+    let mut args = vec![
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "12",
+        "--out",
+        path(&out),
+    ];
+    args.extend_from_slice(extra);
+    succeeds(&args);
+    out
+}
+
+fn bytes(p: &Path, f: &str) -> Vec<u8> {
+    std::fs::read(p.join(f)).unwrap()
+}
+
 #[test]
 fn campaign_is_identical_for_any_thread_count_and_sharding() {
     let d = tmp("campaign");
-    let run = |name: &str, extra: &[&str]| {
-        let out = d.join(name);
-        let mut args = vec![
-            "campaign",
-            "robustness-paper",
-            "--runs",
-            "12",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        let o = quadctl(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        out
-    };
+    let run = |name: &str, extra: &[&str]| campaign12(&d, name, extra);
     let one = run("t1", &["--threads", "1"]);
     let two = run("t2", &["--threads", "2"]);
-    let bytes = |p: &PathBuf, f: &str| std::fs::read(p.join(f)).unwrap();
     assert_eq!(
         bytes(&one, "runs.csv"),
         bytes(&two, "runs.csv"),
@@ -540,16 +493,15 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
     let s2 = run("s2", &["--shard", "2/3"]);
     let s3 = run("s3", &["--shard", "3/3"]);
     let merged = d.join("merged");
-    let o = quadctl(&[
+    succeeds(&[
         "campaign",
         "merge",
-        s3.to_str().unwrap(),
-        s1.to_str().unwrap(),
-        s2.to_str().unwrap(),
+        path(&s3),
+        path(&s1),
+        path(&s2),
         "--out",
-        merged.to_str().unwrap(),
+        path(&merged),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         bytes(&one, "runs.csv"),
         bytes(&merged, "runs.csv"),
@@ -582,17 +534,14 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
     }
     let summary: String = String::from_utf8(bytes(&one, "summary.json")).unwrap();
     assert!(summary.contains("\"success_ci95\"") && summary.contains("\"drone_steps_per_second\""));
-    // Merging a shard twice, or shards of two campaigns, is refused.
+    merges_are_refused(&d, &s1, &s2);
+}
+
+/// Merging a shard twice, shards of two campaigns, or of two resolved bases is refused.
+fn merges_are_refused(d: &Path, s1: &Path, s2: &Path) {
     let e = d.join("e");
     rejects(
-        &[
-            "campaign",
-            "merge",
-            s1.to_str().unwrap(),
-            s1.to_str().unwrap(),
-            "--out",
-            e.to_str().unwrap(),
-        ],
+        &["campaign", "merge", path(s1), path(s1), "--out", path(&e)],
         &["appears in two shards"],
     );
     let other = d.join("other");
@@ -602,17 +551,17 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
         "--runs",
         "2",
         "--out",
-        other.to_str().unwrap(),
+        path(&other),
     ]);
     assert!(o.status.success());
     rejects(
         &[
             "campaign",
             "merge",
-            s1.to_str().unwrap(),
-            other.to_str().unwrap(),
+            path(s1),
+            path(&other),
             "--out",
-            e.to_str().unwrap(),
+            path(&e),
         ],
         &["another campaign"],
     );
@@ -622,21 +571,21 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
     for f in ["campaign.toml", "runs.csv", "summary.json"] {
         std::fs::copy(s2.join(f), edited.join(f)).unwrap();
     }
-    let base = String::from_utf8(bytes(&s2, "base.toml")).unwrap();
+    let base = String::from_utf8(bytes(s2, "base.toml")).unwrap();
     std::fs::write(
         edited.join("base.toml"),
         base.replace("seed = 0", "seed = 1"),
     )
     .unwrap();
-    assert_ne!(bytes(&edited, "base.toml"), bytes(&s2, "base.toml"));
+    assert_ne!(bytes(&edited, "base.toml"), bytes(s2, "base.toml"));
     rejects(
         &[
             "campaign",
             "merge",
-            s1.to_str().unwrap(),
-            edited.to_str().unwrap(),
+            path(s1),
+            path(&edited),
             "--out",
-            e.to_str().unwrap(),
+            path(&e),
         ],
         &["another base scenario", "base.toml"],
     );
@@ -646,7 +595,7 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
 fn bad_campaigns_are_clear_errors() {
     let d = tmp("badcampaign");
     let out = d.join("out");
-    let out = out.to_str().unwrap();
+    let out = path(&out);
     let write = |body: &str| {
         let p = d.join("c.toml");
         std::fs::write(&p, body).unwrap();
@@ -732,7 +681,7 @@ fn ctrl_c_writes_what_is_done() {
             "--threads",
             "1",
             "--out",
-            out.to_str().unwrap(),
+            path(&out),
         ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -761,8 +710,11 @@ fn ctrl_c_writes_what_is_done() {
     );
 }
 
+/// A row of runs.csv: column → value.
+type Row = std::collections::BTreeMap<String, String>;
+
 /// The rows of a runs.csv as `column → value` maps.
-fn runs_csv(dir: &std::path::Path) -> Vec<std::collections::BTreeMap<String, String>> {
+fn runs_csv(dir: &Path) -> Vec<Row> {
     let mut r = csv::Reader::from_path(dir.join("runs.csv")).unwrap();
     let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     r.records()
@@ -775,13 +727,13 @@ fn runs_csv(dir: &std::path::Path) -> Vec<std::collections::BTreeMap<String, Str
         .collect()
 }
 
-fn json(path: &std::path::Path) -> serde_json::Value {
+fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// The number at top-level `key` of a JSON file, parsed exactly (serde_json's default float
 /// parser may be one ulp off); NaN for null.
-fn json_f64(path: &std::path::Path, key: &str) -> f64 {
+fn json_f64(path: &Path, key: &str) -> f64 {
     let text = std::fs::read_to_string(path).unwrap();
     let pat = format!("\n  \"{key}\": ");
     let at = text
@@ -801,15 +753,8 @@ fn json_f64(path: &std::path::Path, key: &str) -> f64 {
 
 /// Replays run `i` of the campaign in `dir` and checks it is that row of runs.csv: the outcome
 /// and the metrics, bit for bit.
-fn replay_matches(dir: &std::path::Path, i: usize, out: &std::path::Path, figures: bool) {
-    let mut args = vec![
-        "campaign",
-        "replay",
-        dir.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--run",
-    ];
+fn replay_matches(dir: &Path, i: usize, out: &Path, figures: bool) {
+    let mut args = vec!["campaign", "replay", path(dir), "--out", path(out), "--run"];
     let n = i.to_string();
     args.push(&n);
     if !figures {
@@ -863,15 +808,14 @@ fn replay_matches(dir: &std::path::Path, i: usize, out: &std::path::Path, figure
 fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
     let d = tmp("roa");
     let dir = d.join("roa");
-    let o = quadctl(&[
+    let o = succeeds(&[
         "campaign",
         "roa-attitude",
         "--runs",
         "100",
         "--out",
-        dir.to_str().unwrap(),
+        path(&dir),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rows = runs_csv(&dir);
     let started = rows.iter().filter(|r| r["started"] == "true").count();
     let rejected = rows.iter().filter(|r| r["started"] == "false").count();
@@ -919,19 +863,25 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
             .contains("could start")
     );
 
-    // Replays: a tracked run (with figures), a run a guard stopped in flight, any other outcome.
-    let first = |f: &dyn Fn(&std::collections::BTreeMap<String, String>) -> bool| {
+    replays_any_run(&d, &dir, &rows);
+}
+
+/// Replays of the roa campaign in `dir` (rows of its runs.csv): a tracked run (with figures), a
+/// run a guard stopped in flight, any other outcome, one without base.toml, a rejected one, and
+/// bad input.
+fn replays_any_run(d: &Path, dir: &Path, rows: &[Row]) {
+    let first = |f: &dyn Fn(&Row) -> bool| {
         rows.iter()
             .find(|r| f(r))
             .map(|r| r["run"].parse::<usize>().unwrap())
             .expect("such a run in the first 100")
     };
     let tracked_run = first(&|r| r["outcome"] == "tracked");
-    replay_matches(&dir, tracked_run, &d.join("r-tracked"), true);
+    replay_matches(dir, tracked_run, &d.join("r-tracked"), true);
     let stopped = first(&|r| r["started"] == "true" && r["completed"] == "false");
-    replay_matches(&dir, stopped, &d.join("r-stopped"), false);
+    replay_matches(dir, stopped, &d.join("r-stopped"), false);
     let other = first(&|r| r["started"] == "true" && r["outcome"] == "not_tracked");
-    replay_matches(&dir, other, &d.join("r-other"), false);
+    replay_matches(dir, other, &d.join("r-other"), false);
 
     // Without base.toml (older outputs) a preset base is resolved again.
     let bare = d.join("bare");
@@ -947,11 +897,11 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
     let o = quadctl(&[
         "campaign",
         "replay",
-        dir.to_str().unwrap(),
+        path(dir),
         "--run",
         &rej.to_string(),
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
@@ -966,11 +916,11 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
         &[
             "campaign",
             "replay",
-            dir.to_str().unwrap(),
+            path(dir),
             "--run",
             "100",
             "--out",
-            d.join("x").to_str().unwrap(),
+            path(&d.join("x")),
         ],
         &["--run 100 is out of range", "0 … 99"],
     );
@@ -978,18 +928,15 @@ fn campaign_reports_rejected_runs_apart_and_replays_any_run() {
         &[
             "campaign",
             "replay",
-            d.join("r-tracked").to_str().unwrap(),
+            path(&d.join("r-tracked")),
             "--run",
             "0",
             "--out",
-            d.join("x").to_str().unwrap(),
+            path(&d.join("x")),
         ],
         &["not a campaign output"],
     );
-    rejects(
-        &["campaign", "replay", dir.to_str().unwrap(), "--out", "x"],
-        &["--run"],
-    );
+    rejects(&["campaign", "replay", path(dir), "--out", "x"], &["--run"]);
     assert!(!d.join("x").exists(), "a refused replay writes nothing");
 }
 
@@ -1026,7 +973,7 @@ fn compare_exits_2_when_a_guard_stopped_a_run() {
         "pd-fullstate,geometric-so3",
         "--no-figures",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
         "--set",
         HUGE_FORCE,
     ];
@@ -1050,7 +997,7 @@ fn compare_exits_2_when_a_guard_stopped_a_run() {
         "--set",
         "initial.omega_rad_s=[0.0,0.0,6.0]",
         "--out",
-        out2.to_str().unwrap(),
+        path(&out2),
     ];
     args.extend(SHORT);
     let o = quadctl(&args);
@@ -1073,7 +1020,7 @@ fn sweep_exits_2_when_a_guard_stopped_a_point() {
         "--param",
         "disturbance.force_z_n.amplitude=4.0,1e300",
         "--out",
-        out.to_str().unwrap(),
+        path(&out),
     ];
     args.extend(SHORT);
     let o = quadctl(&args);
@@ -1091,7 +1038,7 @@ fn reproduce_exits_2_when_a_guard_stopped_a_run() {
         "reproduce",
         "--no-figures",
         "--out",
-        d.to_str().unwrap(),
+        path(&d),
         "--set",
         HUGE_FORCE,
     ];
@@ -1111,7 +1058,7 @@ fn a_run_shorter_than_the_metrics_window_says_what_was_not_computed() {
         "--set",
         "sim.t_final_s=3",
         "--out",
-        d.to_str().unwrap(),
+        path(&d),
     ]);
     assert!(o.status.success(), "{o:?}");
     let err = String::from_utf8_lossy(&o.stderr);
@@ -1131,7 +1078,7 @@ fn a_run_shorter_than_the_metrics_window_says_what_was_not_computed() {
         "xian2015",
         "--no-figures",
         "--out",
-        d.join("full").to_str().unwrap(),
+        path(&d.join("full")),
     ]);
     assert!(!String::from_utf8_lossy(&full.stderr).contains("not computed"));
 }
