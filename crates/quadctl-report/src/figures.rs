@@ -693,8 +693,9 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
         t: t.clone(),
         panels,
     };
+    let three = |mk: &dyn Fn(usize) -> Line| -> Vec<Line> { (1..=3).map(mk).collect() };
     // `{p}1` … `{p}3`, in colours 1 … 3.
-    let axes = |p: &str| -> Vec<Line> { (1..=3).map(|i| own(ts, &format!("{p}{i}"), i)).collect() };
+    let axes = |p: &str| three(&|i| own(ts, &format!("{p}{i}"), i));
     let mut figs = vec![
         fig(
             "fig2_attitude_error",
@@ -725,9 +726,7 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
             "Fig. 5: angular velocity ω",
             vec![panel(
                 "ω (deg/s)",
-                (1..=3)
-                    .map(|i| scaled(ts, &format!("w{i}"), &format!("ω{i}"), i - 1, deg))
-                    .collect(),
+                three(&|i| scaled(ts, &format!("w{i}"), &format!("ω{i}"), i - 1, deg)),
             )],
         ),
         fig(
@@ -754,9 +753,7 @@ pub fn paper_figures(ts: &TimeSeries, scenario: &str) -> Vec<Figure> {
             "Fig. 8: NN output n_hat",
             vec![panel(
                 "n_hat (N·m)",
-                (1..=3)
-                    .map(|i| line(ts, &format!("nhat{i}"), &format!("n_hat{i}"), i - 1, false))
-                    .collect(),
+                three(&|i| line(ts, &format!("nhat{i}"), &format!("n_hat{i}"), i - 1, false)),
             )],
         ),
     ];

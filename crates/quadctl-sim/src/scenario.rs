@@ -742,6 +742,7 @@ fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
 }
 
 fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
+    // Exhaustive on purpose: a new kind of signal must say what it validates.
     match *s {
         Signal::Zero => Ok(()),
         Signal::Sinusoid {
@@ -749,23 +750,14 @@ fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
             freq_rad_s,
             phase_rad,
             offset,
-        } => {
-            for (k, v) in [
-                ("amplitude", amplitude),
-                ("freq_rad_s", freq_rad_s),
-                ("phase_rad", phase_rad),
-                ("offset", offset),
-            ] {
-                if !v.is_finite() {
-                    return Err(ConfigError::invalid(
-                        format!("{field}.{k}"),
-                        v,
-                        "must be finite",
-                    ));
-                }
-            }
-            Ok(())
-        }
+        } => [
+            ("amplitude", amplitude),
+            ("freq_rad_s", freq_rad_s),
+            ("phase_rad", phase_rad),
+            ("offset", offset),
+        ]
+        .into_iter()
+        .try_for_each(|(k, v)| fin(&format!("{field}.{k}"), v)),
     }
 }
 
