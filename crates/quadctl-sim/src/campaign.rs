@@ -548,6 +548,88 @@ pub fn run(
     run_with(c, base_text, indices, hooks, Engine::Batch)
 }
 
+/// Counts finished rows for the progress hook.
+struct Progress<'h> {
+    hooks: &'h Hooks<'h>,
+    done: AtomicU64,
+    failed: AtomicU64,
+}
+
+impl Progress<'_> {
+    fn count(&self, row: &RunRow) {
+        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        let f = if row.outcome != Outcome::Tracked {
+            self.failed.fetch_add(1, Ordering::Relaxed) + 1
+        } else {
+            self.failed.load(Ordering::Relaxed)
+        };
+        (self.hooks.progress)(n, f);
+    }
+}
+
+/// A drawn run: rejected by validation before it starts (a row already), or built.
+enum Prepared {
+    Row(Box<RunRow>),
+    Ready(Draw, Box<Scenario>, Box<crate::Simulation>),
+}
+
+/// Draws and builds run `i`; a run whose initial state is outside the law's domain is its row.
+fn prepare(
+    i: u64,
+    sampler: &Sampler<'_>,
+    base_table: &toml::Table,
+    progress: &Progress<'_>,
+) -> Result<Prepared, ConfigError> {
+    let d = sampler.draw(i);
+    let sc = Scenario::from_table_with(base_table, &d.set)?;
+    Ok(match sc.build() {
+        Ok(sim) => Prepared::Ready(d, Box::new(sc), Box::new(sim)),
+        Err(e) => match initial_guard(&e) {
+            Some(g) => {
+                let row = RunRow {
+                    index: i,
+                    params: d.params,
+                    attitude_angle_deg: d.attitude_angle_deg,
+                    outcome: Outcome::Guard(g.into()),
+                    failure: Some(e.to_string()),
+                    metrics: None,
+                    steps: 0,
+                };
+                progress.count(&row);
+                Prepared::Row(Box::new(row))
+            }
+            None => return Err(e),
+        },
+    })
+}
+
+/// Flies one group of built runs (`(index, draw, run)`) together and classifies them.
+fn fly(
+    c: &CampaignConfig,
+    group: &[(u64, &Draw, (&Scenario, crate::Simulation))],
+    engine: Engine,
+    progress: &Progress<'_>,
+) -> Vec<RunRow> {
+    let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2).collect();
+    group
+        .iter()
+        .zip(simulate_built(&runs, engine))
+        .map(|(&(i, d, _), s)| {
+            let row = RunRow {
+                index: i,
+                params: d.params.clone(),
+                attitude_angle_deg: d.attitude_angle_deg,
+                outcome: classify(&c.outcome, &s.metrics),
+                failure: s.metrics.failure.clone(),
+                steps: s.outcome.steps,
+                metrics: Some(s.metrics),
+            };
+            progress.count(&row);
+            row
+        })
+        .collect()
+}
+
 /// [`run`] with a chosen engine. The runs whose scenario builds are grouped, in index order, by
 /// [`crate::batch::LANES`] (runs rejected before they start, e.g. an inverted initial attitude,
 /// take no lane); every row is the same bits with either engine and any grouping, thread count
@@ -563,48 +645,17 @@ pub fn run_with(
     let base = Scenario::from_table_with(&base_table, &[])?;
     // Keys parsed and base values read once (bad keys are config errors, not run failures).
     let sampler = Sampler::new(c, &base_table, &base.reference.attitude.q_d0())?;
-    let (done, failed) = (AtomicU64::new(0), AtomicU64::new(0));
-    let count = |row: &RunRow| {
-        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        let f = if row.outcome != Outcome::Tracked {
-            failed.fetch_add(1, Ordering::Relaxed) + 1
-        } else {
-            failed.load(Ordering::Relaxed)
-        };
-        (hooks.progress)(n, f);
+    let progress = Progress {
+        hooks,
+        done: AtomicU64::new(0),
+        failed: AtomicU64::new(0),
     };
 
     // 1. Draw and parse every run; a run rejected by validation is a row already.
-    enum Prepared {
-        Row(Box<RunRow>),
-        Ready(Draw, Box<Scenario>, Box<crate::Simulation>),
-    }
     let prepared: Vec<Prepared> = indices
         .clone()
         .into_par_iter()
-        .map(|i| {
-            let d = sampler.draw(i);
-            let sc = Scenario::from_table_with(&base_table, &d.set)?;
-            Ok(match sc.build() {
-                Ok(sim) => Prepared::Ready(d, Box::new(sc), Box::new(sim)),
-                Err(e) => match initial_guard(&e) {
-                    Some(g) => {
-                        let row = RunRow {
-                            index: i,
-                            params: d.params,
-                            attitude_angle_deg: d.attitude_angle_deg,
-                            outcome: Outcome::Guard(g.into()),
-                            failure: Some(e.to_string()),
-                            metrics: None,
-                            steps: 0,
-                        };
-                        count(&row);
-                        Prepared::Row(Box::new(row))
-                    }
-                    None => return Err(e),
-                },
-            })
-        })
+        .map(|i| prepare(i, &sampler, &base_table, &progress))
         .collect::<Result<_, ConfigError>>()?;
 
     // 2. Simulate the runs that start, LANES at a time.
@@ -619,28 +670,7 @@ pub fn run_with(
     let simulated: Vec<Option<Vec<RunRow>>> = ready
         .par_chunks(crate::batch::LANES)
         .map(|group| {
-            if hooks.stop.load(Ordering::Relaxed) {
-                return None;
-            }
-            let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2).collect();
-            let rows = group
-                .iter()
-                .zip(simulate_built(&runs, engine))
-                .map(|(&(i, d, _), s)| {
-                    let row = RunRow {
-                        index: i,
-                        params: d.params.clone(),
-                        attitude_angle_deg: d.attitude_angle_deg,
-                        outcome: classify(&c.outcome, &s.metrics),
-                        failure: s.metrics.failure.clone(),
-                        steps: s.outcome.steps,
-                        metrics: Some(s.metrics),
-                    };
-                    count(&row);
-                    row
-                })
-                .collect();
-            Some(rows)
+            (!hooks.stop.load(Ordering::Relaxed)).then(|| fly(c, group, engine, &progress))
         })
         .collect();
 
