@@ -3,6 +3,7 @@
 //! (`docs/paper-notes.md`). The claims are a table ([`CLAIMS`]): each row is the paper's words,
 //! what is measured, and one function that judges a run.
 
+use quadctl_sim::Simulation;
 use quadctl_sim::analysis::Metrics;
 use quadctl_sim::check::Demand;
 use quadctl_sim::config::{FilterInitConfig, LawConfig, Scenario, Xian2015Config};
@@ -125,16 +126,21 @@ struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    fn new(m: &'a Metrics, sc: &Scenario, c: &'a Xian2015Config) -> Self {
+    /// `built` is `sc` built (none when it does not build).
+    fn new(
+        m: &'a Metrics,
+        sc: &Scenario,
+        built: Option<&Simulation>,
+        c: &'a Xian2015Config,
+    ) -> Self {
         let mg = sc.plant.mass_kg * sc.plant.gravity_m_s2;
         let ff = c.mass_estimate_kg * quadctl_sim::scenario::NOMINAL_G_M_S2;
         let k2z = c.k2z;
-        let built = sc.build().ok();
-        let ez0 = built.as_ref().map_or(f64::NAN, |b| {
+        let ez0 = built.map_or(f64::NAN, |b| {
             use quadctl_sim::reference::AltitudeReference;
             b.altitude_ref().at(0.0).z_m - sc.initial.z_m
         });
-        let (wd_norm, wd_axis) = built.as_ref().map_or((f64::NAN, f64::NAN), |b| {
+        let (wd_norm, wd_axis) = built.map_or((f64::NAN, f64::NAN), |b| {
             use quadctl_sim::reference::AttitudeReference;
             let n = (sc.sim.t_final_s / 1e-3).round() as usize;
             (0..=n).fold((0.0f64, 0.0f64), |(a, x), i| {
@@ -153,7 +159,6 @@ impl<'a> Ctx<'a> {
             wd_norm,
             wd_axis,
             demand: built
-                .as_ref()
                 .map(|b| quadctl_sim::check::demand_of(b, m.settle_after_s, m.lp_valid_s[1])),
         }
     }
@@ -161,6 +166,12 @@ impl<'a> Ctx<'a> {
 
 /// Measures every claim on one run.
 pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
+    evaluate_built(m, sc, sc.build().ok().as_ref())
+}
+
+/// [`evaluate`] of a run whose scenario is already built (`built` is `sc.build()`, none when it
+/// does not build).
+pub fn evaluate_built(m: &Metrics, sc: &Scenario, built: Option<&Simulation>) -> Vec<Verdict> {
     // The reasons quote the paper's controller; other laws get its paper gains as a neutral default
     // (their runs are compared with `quadctl compare`, not against these claims).
     let paper_default;
@@ -179,7 +190,7 @@ pub fn evaluate(m: &Metrics, sc: &Scenario) -> Vec<Verdict> {
             }
         }
     };
-    let ctx = Ctx::new(m, sc, c);
+    let ctx = Ctx::new(m, sc, built, c);
     CLAIMS
         .iter()
         .map(|claim| {

@@ -104,7 +104,7 @@ pub(crate) fn execute_built(
             ));
         }
     }
-    let verdicts = claims::evaluate(&metrics, sc);
+    let verdicts = claims::evaluate_built(&metrics, sc, Some(sim));
     Ok(PresetResult {
         name: sc.name.clone(),
         description: sc.description.clone(),
