@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 
-use crate::analysis::{Metrics, simulate};
+use crate::analysis::{Metrics, simulate_one};
 use crate::config::Scenario;
 use crate::error::ConfigError;
 use crate::keypath::{KeyPath, Override, value_of};
@@ -49,7 +49,8 @@ pub fn parse_param(spec: &str) -> Result<(String, Vec<String>), ConfigError> {
     Ok((key.trim().to_string(), values))
 }
 
-/// Builds every point's scenario (all validated before anything runs), then runs them in parallel.
+/// Builds every point's scenario (so all are validated, once, before anything runs), then runs
+/// them in parallel.
 pub fn sweep(
     text: &str,
     base: &[String],
@@ -68,20 +69,20 @@ pub fn sweep(
             let mut set = base.clone();
             set.push(Override::new(key.clone(), value_of(v)));
             let sc = Scenario::from_table_with(&table, &set)?;
-            sc.validate()?;
-            Ok((v.clone(), sc))
+            let sim = sc.build()?;
+            Ok((v.clone(), sc, sim))
         })
         .collect::<Result<Vec<_>, ConfigError>>()?;
-    scenarios
+    Ok(scenarios
         .into_par_iter()
-        .map(|(value, scenario)| {
-            let r = simulate(&scenario)?;
-            Ok(SweepPoint {
+        .map(|(value, scenario, sim)| {
+            let r = simulate_one(&scenario, &sim);
+            SweepPoint {
                 x: value.parse().ok(),
                 value,
                 scenario,
                 metrics: r.metrics,
-            })
+            }
         })
-        .collect()
+        .collect())
 }
