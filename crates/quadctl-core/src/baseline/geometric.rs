@@ -15,23 +15,24 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3};
-use crate::controller::{Command, Eval};
-use crate::error::{ControlError, ParamError};
-use crate::ode::Stateless;
+use super::{
+    AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, gather3, positive3, stateless_law,
+};
+use crate::controller::Command;
+use crate::error::ParamError;
 use crate::quat::attitude_error;
-use crate::scalar::{Real, c};
+use crate::scalar::{Lane, Real, c, to_f64};
 
 /// `(A)^∨` of a skew-symmetric matrix.
 #[inline]
-pub fn vee<T: Real>(a: &Matrix3<T>) -> Vector3<T> {
+pub fn vee<T: Lane>(a: &Matrix3<T>) -> Vector3<T> {
     Vector3::new(a[(2, 1)], a[(0, 2)], a[(1, 0)])
 }
 
 /// Lee et al.'s attitude and angular-velocity errors from this paper's quaternions and body rates:
 /// `(e_R, e_Ω)`.
 #[inline]
-pub fn lee_errors<T: Real>(
+pub fn lee_errors<T: Lane>(
     q: &crate::Quat<T>,
     q_d: &crate::Quat<T>,
     omega: &Vector3<T>,
@@ -86,15 +87,51 @@ impl<T: Real> GeometricSo3<T> {
     }
 }
 
-super::stateless_controller!(GeometricSo3);
+impl<T: Real> GeometricSo3<T> {
+    pub fn params(&self) -> &GeometricParams<T> {
+        &self.params
+    }
+}
 
-impl<T: Real> StatelessLaw<T> for GeometricSo3<T> {
-    #[inline]
-    fn law(
-        &self,
-        input: &FullStateInput<T>,
-    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
-        let p = &self.params;
+impl<T: Real> GeometricParams<T> {
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> GeometricParams<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        GeometricParams {
+            k_r_nm: self.k_r_nm.map(f),
+            k_omega_nm_s: self.k_omega_nm_s.map(f),
+            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
+            altitude: self.altitude.cast(),
+        }
+    }
+}
+
+impl<S: Lane> GeometricParams<S> {
+    /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice
+    /// repeats its last entry).
+    pub fn gather(p: &[GeometricParams<S::Element>]) -> Self {
+        let alt: [AltitudePd<S::Element>; crate::batch::MAX_LANES] =
+            core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
+        GeometricParams {
+            k_r_nm: gather3(p, |q| q.k_r_nm),
+            k_omega_nm_s: gather3(p, |q| q.k_omega_nm_s),
+            inertia_estimate_kg_m2: gather3(p, |q| q.inertia_estimate_kg_m2),
+            altitude: AltitudePd::gather(&alt[..S::LANES]),
+        }
+    }
+}
+
+stateless_law!(GeometricParams, GeometricSo3);
+
+impl<S: Lane> StatelessLaw<S> for GeometricParams<S> {
+    #[inline(always)]
+    fn altitude(&self) -> &AltitudePd<S> {
+        &self.altitude
+    }
+
+    #[inline(always)]
+    fn law(&self, input: &FullStateInput<S>) -> (Command<S>, BaselineDiag<S>) {
+        let p = self;
         let (m, r) = (&input.meas, &input.reference);
         let w = &m.omega_rad_s;
         let (e_r, e_w) = lee_errors(&m.q, &r.q_d, w, &r.omega_d_rad_s);
@@ -105,19 +142,18 @@ impl<T: Real> StatelessLaw<T> for GeometricSo3<T> {
         let torque = -p.k_r_nm.component_mul(&e_r) - p.k_omega_nm_s.component_mul(&e_w)
             + w.cross(&j.component_mul(w))
             - ff;
-        let (u, u_eq, tilt) = p.altitude.thrust(input)?;
-        Ok(Eval {
-            command: Command {
+        let (u, u_eq, tilt) = p.altitude.thrust_unguarded(input);
+        (
+            Command {
                 thrust_n: u,
                 torque_nm: torque,
             },
-            derivative: Stateless,
-            diag: BaselineDiag {
+            BaselineDiag {
                 e_q,
                 e_z_m: r.z_d_m - m.z_m,
                 u_eq_n: u_eq,
                 tilt,
             },
-        })
+        )
     }
 }

@@ -14,11 +14,10 @@ pub mod rise;
 
 use nalgebra::Vector3;
 
-use crate::controller::Eval;
+use crate::controller::{Command, PerLane};
 use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
-use crate::ode::Stateless;
 use crate::quat::Quat;
-use crate::scalar::{Real, to_f64};
+use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 
 /// A full-state measurement: attitude, body rate, altitude and vertical speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,57 +60,256 @@ pub struct FullStateInput<T> {
     pub reference: FullReference<T>,
 }
 
-impl<T: Real> FullStateInput<T> {
-    pub(crate) fn check(&self) -> Result<(), ControlError> {
-        let m = &self.meas;
-        let ok =
-            m.q.to_array()
-                .iter()
-                .chain(m.omega_rad_s.iter())
-                .all(|v| v.is_finite())
-                && m.z_m.is_finite()
-                && m.zdot_m_s.is_finite();
-        if !ok {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        let r = &self.reference;
-        let ok = r
-            .q_d
-            .to_array()
-            .iter()
-            .chain(r.omega_d_rad_s.iter())
-            .chain(r.omega_d_dot_rad_s2.iter())
-            .all(|v| v.is_finite())
-            && r.z_d_m.is_finite()
-            && r.zdot_d_m_s.is_finite()
-            && r.zddot_d_m_s2.is_finite();
-        if ok {
-            Ok(())
-        } else {
-            Err(ControlError::NonFinite {
-                term: Term::Reference,
-            })
+impl<T: nalgebra::Scalar + Copy> FullStateMeasurement<T> {
+    /// `f` of every component (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullStateMeasurement<U> {
+        FullStateMeasurement {
+            q: self.q.map(&f),
+            omega_rad_s: self.omega_rad_s.map(&f),
+            z_m: f(self.z_m),
+            zdot_m_s: f(self.zdot_m_s),
         }
     }
 }
 
-/// A stateless full-state law: the command is a function of the current input alone. Such a law
-/// is a [`crate::Controller`] through [`crate::ode::Stateless`]:
-/// its whole evaluation is its prepared term.
-pub trait StatelessLaw<T: Real> {
-    fn law(
-        &self,
-        input: &FullStateInput<T>,
-    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError>;
+impl<T: nalgebra::Scalar + Copy> FullReference<T> {
+    /// `f` of every component (e.g. a shared reference splat into lanes).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullReference<U> {
+        FullReference {
+            q_d: self.q_d.map(&f),
+            omega_d_rad_s: self.omega_d_rad_s.map(&f),
+            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2.map(&f),
+            z_d_m: f(self.z_d_m),
+            zdot_d_m_s: f(self.zdot_d_m_s),
+            zddot_d_m_s2: f(self.zddot_d_m_s2),
+        }
+    }
 }
 
-/// The [`Controller`] of a [`StatelessLaw`]: its whole evaluation is its prepared term. (A macro,
-/// not a blanket impl: a blanket impl would conflict with the stateful laws' own impls.)
-macro_rules! stateless_controller {
-    ($law:ident) => {
-        impl<T: Real> $crate::controller::Controller<T> for $law<T> {
+impl<T: nalgebra::Scalar + Copy> FullStateInput<T> {
+    /// `f` of every component (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullStateInput<U> {
+        FullStateInput {
+            meas: self.meas.map(&f),
+            reference: self.reference.map(&f),
+        }
+    }
+}
+
+impl<S: Lane> FullStateInput<S> {
+    /// Lane `l` as a scalar input.
+    #[inline]
+    pub fn lane(&self, l: usize) -> FullStateInput<S::Element> {
+        self.map(|x| lane(x, l))
+    }
+
+    /// One lane value per component from `S::LANES` runs' inputs (`p[l]` is lane `l`; a shorter
+    /// slice repeats its last entry).
+    pub fn gather(p: &[FullStateInput<S::Element>]) -> Self {
+        let at = |l: usize| &p[l.min(p.len() - 1)];
+        let g = |f: &dyn Fn(&FullStateInput<S::Element>) -> S::Element| gather::<S>(|l| f(at(l)));
+        let q = |f: &dyn Fn(&FullStateInput<S::Element>) -> Quat<S::Element>| Quat {
+            w: g(&|i| f(i).w),
+            v: Vector3::from_fn(|k, _| g(&|i| f(i).v[k])),
+        };
+        FullStateInput {
+            meas: FullStateMeasurement {
+                q: q(&|i| i.meas.q),
+                omega_rad_s: Vector3::from_fn(|k, _| g(&|i| i.meas.omega_rad_s[k])),
+                z_m: g(&|i| i.meas.z_m),
+                zdot_m_s: g(&|i| i.meas.zdot_m_s),
+            },
+            reference: FullReference {
+                q_d: q(&|i| i.reference.q_d),
+                omega_d_rad_s: Vector3::from_fn(|k, _| g(&|i| i.reference.omega_d_rad_s[k])),
+                omega_d_dot_rad_s2: Vector3::from_fn(|k, _| {
+                    g(&|i| i.reference.omega_d_dot_rad_s2[k])
+                }),
+                z_d_m: g(&|i| i.reference.z_d_m),
+                zdot_d_m_s: g(&|i| i.reference.zdot_d_m_s),
+                zddot_d_m_s2: g(&|i| i.reference.zddot_d_m_s2),
+            },
+        }
+    }
+
+    /// The input guards' terms, per lane: see [`InputChecks`].
+    #[inline(always)]
+    pub fn checks(&self) -> InputChecks<S> {
+        let (m, r) = (&self.meas, &self.reference);
+        let v = |v: &Vector3<S>| poison(v.x) + poison(v.y) + poison(v.z);
+        let q = |q: &Quat<S>| poison(q.w) + v(&q.v);
+        InputChecks {
+            meas: q(&m.q) + v(&m.omega_rad_s) + poison(m.z_m) + poison(m.zdot_m_s),
+            reference: q(&r.q_d)
+                + v(&r.omega_d_rad_s)
+                + v(&r.omega_d_dot_rad_s2)
+                + poison(r.z_d_m)
+                + poison(r.zdot_d_m_s)
+                + poison(r.zddot_d_m_s2),
+        }
+    }
+}
+
+impl<T: Real> FullStateInput<T> {
+    /// The input guards of a full-state law, in order: measurement finite, reference finite.
+    pub fn check(&self) -> Result<(), ControlError> {
+        match self.checks().lane_error(0) {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+}
+
+/// `x − x`: `0` for a finite `x`, NaN for ±∞ and NaN. A sum of them is `0` exactly when every
+/// term is finite (no overflow is possible, unlike a sum of the values themselves).
+#[inline(always)]
+#[allow(clippy::eq_op)] // `x − x` is the test, not a mistake
+fn poison<S: Lane>(x: S) -> S {
+    x - x
+}
+
+/// The finiteness guards of a [`FullStateInput`], per lane: each field is `0` when every
+/// component of the measurement (resp. the reference) is finite, NaN otherwise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputChecks<T> {
+    pub meas: T,
+    pub reference: T,
+}
+
+impl<S: Lane> InputChecks<S> {
+    /// Per lane: measurement and reference finite.
+    #[inline(always)]
+    pub fn ok(&self) -> Mask<S> {
+        finite(self.meas) & finite(self.reference)
+    }
+
+    /// The first failed check of lane `l`: measurement, then reference.
+    #[inline]
+    pub fn lane_error(&self, l: usize) -> Option<ControlError> {
+        use nalgebra::ComplexField;
+        let term = if !lane(self.meas, l).is_finite() {
+            Term::Measurement
+        } else if !lane(self.reference, l).is_finite() {
+            Term::Reference
+        } else {
+            return None;
+        };
+        Some(ControlError::NonFinite { term })
+    }
+}
+
+/// Per lane: the tilt guard of (67) passes (`check_tilt`: `tilt` finite and not below `tilt_min`).
+#[inline(always)]
+pub fn tilt_ok<S: Lane>(tilt: S, tilt_min: S) -> Mask<S> {
+    finite(tilt) & !tilt.simd_lt(tilt_min)
+}
+
+/// The tilt guard's error of lane `l`.
+#[inline]
+pub fn tilt_error<S: Lane>(tilt: S, tilt_min: S, l: usize) -> Option<ControlError> {
+    check_tilt(lane(tilt, l), lane(tilt_min, l)).err()
+}
+
+/// The input-only terms of a stateless baseline: its whole evaluation (the command does not
+/// depend on a state), with the terms its input guards test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StatelessPrepared<T> {
+    pub command: Command<T>,
+    pub diag: BaselineDiag<T>,
+    pub checks: InputChecks<T>,
+}
+
+/// A stateless full-state law over the lane scalar: the command is a function of the current
+/// input alone. [`stateless_law!`] makes it a [`LaneLaw`](crate::controller::LaneLaw) (its
+/// whole evaluation is its prepared term) and its controller type a [`crate::Controller`].
+pub trait StatelessLaw<S: Lane> {
+    /// The altitude loop (its tilt guard is the law's only guard besides finiteness).
+    fn altitude(&self) -> &AltitudePd<S>;
+    /// Command and diagnostics, every guard aside.
+    fn law(&self, input: &FullStateInput<S>) -> (Command<S>, BaselineDiag<S>);
+
+    /// [`LaneLaw::prepare`](crate::controller::LaneLaw::prepare) of the law: its evaluation and
+    /// the lanes whose input guards pass (measurement, reference finite; tilt).
+    #[inline(always)]
+    fn prepare_stateless(&self, input: &FullStateInput<S>) -> (StatelessPrepared<S>, Mask<S>) {
+        let checks = input.checks();
+        let (command, diag) = self.law(input);
+        let ok = checks.ok() & tilt_ok(diag.tilt, self.altitude().tilt_min);
+        (
+            StatelessPrepared {
+                command,
+                diag,
+                checks,
+            },
+            ok,
+        )
+    }
+
+    /// The first failed input guard of lane `l`, in the scalar order: measurement finite,
+    /// reference finite, tilt.
+    #[inline]
+    fn prepare_error_stateless(
+        &self,
+        pre: &StatelessPrepared<S>,
+        l: usize,
+    ) -> Option<ControlError> {
+        pre.checks
+            .lane_error(l)
+            .or_else(|| tilt_error(pre.diag.tilt, self.altitude().tilt_min, l))
+    }
+}
+
+/// The [`LaneLaw`](crate::controller::LaneLaw) of a [`StatelessLaw`] params type and the
+/// [`crate::Controller`] of its validated law type (through `prepare_scalar`/`eval_scalar`; the
+/// controller's prepared term is the whole evaluation). A macro, not a blanket impl: a blanket
+/// impl would conflict with the stateful laws' own impls.
+macro_rules! stateless_law {
+    ($params:ident, $law:ident) => {
+        impl<S: $crate::scalar::Lane> $crate::controller::LaneLaw<S> for $params<S> {
+            type Input = $crate::baseline::FullStateInput<S>;
+            type State = $crate::ode::Stateless;
+            type Hold = ();
+            type Diag = $crate::baseline::BaselineDiag<S>;
+            type Prepared = $crate::baseline::StatelessPrepared<S>;
+
+            #[inline(always)]
+            fn prepare(&self, input: &Self::Input) -> (Self::Prepared, $crate::scalar::Mask<S>) {
+                $crate::baseline::StatelessLaw::prepare_stateless(self, input)
+            }
+
+            #[inline]
+            fn prepare_error(
+                &self,
+                pre: &Self::Prepared,
+                l: usize,
+            ) -> Option<$crate::error::ControlError> {
+                $crate::baseline::StatelessLaw::prepare_error_stateless(self, pre, l)
+            }
+
+            #[inline(always)]
+            fn hold(&self, _: &Self::State, _: &Self::Prepared) {}
+
+            /// The prepared evaluation (stateless: the state sum is zero, `d` stays as it is).
+            #[inline(always)]
+            fn stage(
+                &self,
+                _: &Self::State,
+                pre: &Self::Prepared,
+                _: &(),
+                _: &mut Self::State,
+            ) -> $crate::controller::LaneStage<S, Self::Diag> {
+                $crate::controller::LaneStage {
+                    command: pre.command,
+                    diag: pre.diag,
+                    state_sum: S::zero(),
+                }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $crate::controller::Controller<T> for $law<T> {
             type Input = $crate::baseline::FullStateInput<T>;
             type State = $crate::ode::Stateless;
             type Hold = ();
@@ -131,13 +329,14 @@ macro_rules! stateless_controller {
 
             fn hold(&self, _: &Self::State, _: &Self::Prepared) {}
 
+            /// The whole evaluation: the input guards, then the checks of the command.
             #[inline]
             fn prepare(
                 &self,
                 input: &Self::Input,
             ) -> Result<Self::Prepared, $crate::error::ControlError> {
-                input.check()?;
-                $crate::baseline::StatelessLaw::law(self, input)
+                let pre = $crate::controller::prepare_scalar(&self.params, input)?;
+                $crate::controller::eval_scalar(&self.params, &$crate::ode::Stateless, &pre, &())
             }
 
             #[inline]
@@ -152,7 +351,7 @@ macro_rules! stateless_controller {
         }
     };
 }
-pub(crate) use stateless_controller;
+pub(crate) use stateless_law;
 
 /// Diagnostics shared by the baselines.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -165,6 +364,39 @@ pub struct BaselineDiag<T> {
     pub u_eq_n: T,
     /// `cos θ cos φ`.
     pub tilt: T,
+}
+
+impl<T: nalgebra::Scalar + Copy> BaselineDiag<T> {
+    /// `f` of every signal (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> BaselineDiag<U> {
+        BaselineDiag {
+            e_q: self.e_q.map(&f),
+            e_z_m: f(self.e_z_m),
+            u_eq_n: f(self.u_eq_n),
+            tilt: f(self.tilt),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for BaselineDiag<S> {
+    type Scalar = BaselineDiag<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        BaselineDiag {
+            e_q: Quat {
+                w: self.e_q.w.select(m, other.e_q.w),
+                v: self.e_q.v.zip_map(&other.e_q.v, |a, b| a.select(m, b)),
+            },
+            e_z_m: self.e_z_m.select(m, other.e_z_m),
+            u_eq_n: self.u_eq_n.select(m, other.u_eq_n),
+            tilt: self.tilt.select(m, other.tilt),
+        }
+    }
 }
 
 /// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the
@@ -196,17 +428,64 @@ impl<T: Real> AltitudePd<T> {
         open_unit("altitude.tilt_min", self.tilt_min)
     }
 
-    /// `(u, u_eq, tilt)`.
+    /// `(u, u_eq, tilt)`, or the tilt guard's error.
     #[inline]
     pub fn thrust(&self, input: &FullStateInput<T>) -> Result<(T, T, T), ControlError> {
+        let (u, u_eq, tilt) = self.thrust_unguarded(input);
+        check_tilt(tilt, self.tilt_min)?;
+        Ok((u, u_eq, tilt))
+    }
+
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> AltitudePd<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        AltitudePd {
+            kp_n_per_m: f(self.kp_n_per_m),
+            kd_n_s_per_m: f(self.kd_n_s_per_m),
+            mass_estimate_kg: f(self.mass_estimate_kg),
+            gravity_m_s2: f(self.gravity_m_s2),
+            tilt_min: f(self.tilt_min),
+        }
+    }
+}
+
+impl<S: Lane> AltitudePd<S> {
+    /// `(u, u_eq, tilt)` without the tilt guard (see [`tilt_ok`]).
+    #[inline(always)]
+    pub fn thrust_unguarded(&self, input: &FullStateInput<S>) -> (S, S, S) {
         let (m, r) = (&input.meas, &input.reference);
         let tilt = m.q.tilt_factor();
-        check_tilt(tilt, self.tilt_min)?;
         let u_eq = self.mass_estimate_kg * (self.gravity_m_s2 + r.zddot_d_m_s2)
             + self.kp_n_per_m * (r.z_d_m - m.z_m)
             + self.kd_n_s_per_m * (r.zdot_d_m_s - m.zdot_m_s);
-        Ok((u_eq / tilt, u_eq, tilt))
+        (u_eq / tilt, u_eq, tilt)
     }
+
+    /// One lane value per gain from `S::LANES` runs' gains (a shorter slice repeats its last).
+    pub fn gather(p: &[AltitudePd<S::Element>]) -> Self {
+        let g = |f: &dyn Fn(&AltitudePd<S::Element>) -> S::Element| {
+            gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
+        };
+        AltitudePd {
+            kp_n_per_m: g(&|a| a.kp_n_per_m),
+            kd_n_s_per_m: g(&|a| a.kd_n_s_per_m),
+            mass_estimate_kg: g(&|a| a.mass_estimate_kg),
+            gravity_m_s2: g(&|a| a.gravity_m_s2),
+            tilt_min: g(&|a| a.tilt_min),
+        }
+    }
+}
+
+/// `Vector3::from_fn` of one lane value per component from `S::LANES` runs' vectors.
+#[inline]
+pub(crate) fn gather3<S: Lane, P>(p: &[P], f: impl Fn(&P) -> Vector3<S::Element>) -> Vector3<S> {
+    Vector3::from_fn(|i, _| gather::<S>(|l| f(&p[l.min(p.len() - 1)])[i]))
+}
+
+/// One lane value from `S::LANES` runs' scalars (a shorter slice repeats its last entry).
+#[inline]
+pub(crate) fn gather1<S: Lane, P>(p: &[P], f: impl Fn(&P) -> S::Element) -> S {
+    gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
 }
 
 pub(crate) fn positive<T: Real>(field: &'static str, v: T) -> Result<(), ParamError> {

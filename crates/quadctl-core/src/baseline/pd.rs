@@ -1,13 +1,18 @@
 //! Quaternion-error PD with gyroscopic compensation, plus altitude PD (full state).
+//!
+//! The law is written once over the lane scalar ([`Lane`]): [`PdParams`] is its
+//! [`LaneLaw`](crate::controller::LaneLaw) (stateless), run by the scalar [`PdFullState`] at
+//! width 1 and by [`crate::batch::tick_lanes`] at `F64x4`/`F32x8`.
 
 use nalgebra::Vector3;
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3};
-use crate::controller::{Command, Eval};
-use crate::error::{ControlError, ParamError};
-use crate::ode::Stateless;
+use super::{
+    AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, gather3, positive3, stateless_law,
+};
+use crate::controller::Command;
+use crate::error::ParamError;
 use crate::quat::{angular_velocity_error, attitude_error};
-use crate::scalar::Real;
+use crate::scalar::{Lane, Real, c, to_f64};
 
 /// Gains of [`PdFullState`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,34 +54,69 @@ impl<T: Real> PdFullState<T> {
     }
 }
 
-super::stateless_controller!(PdFullState);
+impl<T: Real> PdFullState<T> {
+    pub fn params(&self) -> &PdParams<T> {
+        &self.params
+    }
+}
 
-impl<T: Real> StatelessLaw<T> for PdFullState<T> {
-    #[inline]
-    fn law(
-        &self,
-        input: &FullStateInput<T>,
-    ) -> Result<Eval<T, Stateless, BaselineDiag<T>>, ControlError> {
-        let p = &self.params;
+impl<T: Real> PdParams<T> {
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> PdParams<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        PdParams {
+            kp_nm: self.kp_nm.map(f),
+            kd_nm_s: self.kd_nm_s.map(f),
+            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
+            altitude: self.altitude.cast(),
+        }
+    }
+}
+
+impl<S: Lane> PdParams<S> {
+    /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice
+    /// repeats its last entry).
+    pub fn gather(p: &[PdParams<S::Element>]) -> Self {
+        let alt: [AltitudePd<S::Element>; crate::batch::MAX_LANES] =
+            core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
+        PdParams {
+            kp_nm: gather3(p, |q| q.kp_nm),
+            kd_nm_s: gather3(p, |q| q.kd_nm_s),
+            inertia_estimate_kg_m2: gather3(p, |q| q.inertia_estimate_kg_m2),
+            altitude: AltitudePd::gather(&alt[..S::LANES]),
+        }
+    }
+}
+
+stateless_law!(PdParams, PdFullState);
+
+impl<S: Lane> StatelessLaw<S> for PdParams<S> {
+    #[inline(always)]
+    fn altitude(&self) -> &AltitudePd<S> {
+        &self.altitude
+    }
+
+    #[inline(always)]
+    fn law(&self, input: &FullStateInput<S>) -> (Command<S>, BaselineDiag<S>) {
+        let p = self;
         let (m, r) = (&input.meas, &input.reference);
         let e_q = attitude_error(&m.q, &r.q_d);
         let w = &m.omega_rad_s;
         let w_t = angular_velocity_error(w, &e_q, &r.omega_d_rad_s);
         let torque = -p.kp_nm.component_mul(&e_q.v) - p.kd_nm_s.component_mul(&w_t)
             + w.cross(&p.inertia_estimate_kg_m2.component_mul(w));
-        let (u, u_eq, tilt) = p.altitude.thrust(input)?;
-        Ok(Eval {
-            command: Command {
+        let (u, u_eq, tilt) = p.altitude.thrust_unguarded(input);
+        (
+            Command {
                 thrust_n: u,
                 torque_nm: torque,
             },
-            derivative: Stateless,
-            diag: BaselineDiag {
+            BaselineDiag {
                 e_q,
                 e_z_m: r.z_d_m - m.z_m,
                 u_eq_n: u_eq,
                 tilt,
             },
-        })
+        )
     }
 }

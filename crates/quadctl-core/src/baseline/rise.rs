@@ -7,15 +7,22 @@
 //! `u_eq = m̂ g + (k_sz + 1)(e2 − e2(0)) + ν_z`, `ν̇_z = (k_sz + 1) α2z e2 + β_z sgn(e2)`,
 //! `u = u_eq/(cosθcosφ)`. The sgn enters only through an integral: the command is continuous.
 
+//!
+//! The law is written once over the lane scalar ([`Lane`]): [`RiseParams`] is its [`LaneLaw`],
+//! run by the scalar [`RiseFullState`] at width 1 and by [`crate::batch::tick_lanes`] at
+//! `F64x4`/`F32x8`.
+
 use nalgebra::Vector3;
 
-use super::{BaselineDiag, FullStateInput, positive, positive3};
-use crate::controller::RunnerGuards;
-use crate::controller::{Command, Controller, Eval};
-use crate::error::{AttitudeSingularity, ControlError, ParamError, Term, check_tilt, open_unit};
+use super::{BaselineDiag, FullStateInput, InputChecks, gather1, positive, positive3, tilt_ok};
+use crate::controller::{
+    Command, Controller, Eval, LaneLaw, LaneStage, PerLane, RunnerGuards, eval_scalar,
+    prepare_scalar,
+};
+use crate::error::{AttitudeSingularity, ControlError, ParamError, open_unit};
 use crate::ode::OdeState;
 use crate::quat::{Quat, angular_velocity_error, attitude_error, b_v};
-use crate::scalar::{Real, c, sgn, to_f64};
+use crate::scalar::{Lane, Mask, Real, c, lane, sgn, to_f64};
 
 /// Gains of one RISE loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,21 +53,77 @@ pub struct RiseParams<T> {
 
 /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RiseState<T: Real> {
+pub struct RiseState<T> {
     pub nu: Vector3<T>,
     pub nu_z: T,
     pub e2_0: Vector3<T>,
     pub e2z_0: T,
 }
 
-impl<T: Real> OdeState<T> for RiseState<T> {
+impl<S: Lane> OdeState<S> for RiseState<S> {
     #[inline]
-    fn add_scaled(&self, k: T, d: &Self) -> Self {
+    fn add_scaled(&self, k: S, d: &Self) -> Self {
         Self {
             nu: self.nu + d.nu * k,
             nu_z: self.nu_z + d.nu_z * k,
             e2_0: self.e2_0 + d.e2_0 * k,
             e2z_0: self.e2z_0 + d.e2z_0 * k,
+        }
+    }
+}
+
+impl<T: nalgebra::Scalar + Copy> RiseState<T> {
+    /// `f` of every component (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> RiseState<U> {
+        RiseState {
+            nu: self.nu.map(&f),
+            nu_z: f(self.nu_z),
+            e2_0: self.e2_0.map(&f),
+            e2z_0: f(self.e2z_0),
+        }
+    }
+}
+
+impl<S: Lane> RiseState<S> {
+    /// All components zero.
+    pub fn zeros() -> Self {
+        Self {
+            nu: Vector3::zeros(),
+            nu_z: S::zero(),
+            e2_0: Vector3::zeros(),
+            e2z_0: S::zero(),
+        }
+    }
+
+    /// The sum of all components (finite when every component is, short of overflow).
+    #[inline(always)]
+    fn finiteness_sum(&self) -> S {
+        self.nu.x
+            + self.nu.y
+            + self.nu.z
+            + self.nu_z
+            + self.e2_0.x
+            + self.e2_0.y
+            + self.e2_0.z
+            + self.e2z_0
+    }
+}
+
+impl<S: Lane> PerLane<S> for RiseState<S> {
+    type Scalar = RiseState<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
+        RiseState {
+            nu: v(&self.nu, &other.nu),
+            nu_z: self.nu_z.select(m, other.nu_z),
+            e2_0: v(&self.e2_0, &other.e2_0),
+            e2z_0: self.e2z_0.select(m, other.e2z_0),
         }
     }
 }
@@ -72,14 +135,69 @@ pub struct RiseHold<T> {
     pub altitude: T,
 }
 
+impl<T: nalgebra::Scalar + Copy> RiseHold<T> {
+    /// `f` of every held term.
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> RiseHold<U> {
+        RiseHold {
+            attitude: self.attitude.map(&f),
+            altitude: f(self.altitude),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for RiseHold<S> {
+    type Scalar = RiseHold<S::Element>;
+    #[inline]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+    #[inline]
+    fn select(&self, m: Mask<S>, other: &Self) -> Self {
+        RiseHold {
+            attitude: self
+                .attitude
+                .zip_map(&other.attitude, |a, b| a.select(m, b)),
+            altitude: self.altitude.select(m, other.altitude),
+        }
+    }
+}
+
 /// Input-only terms.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RisePrepared<T: Real> {
+pub struct RisePrepared<T> {
     e_q: Quat<T>,
     e2: Vector3<T>,
     e_z: T,
     e2z: T,
     tilt: T,
+    checks: InputChecks<T>,
+}
+
+impl<S: Lane> RisePrepared<S> {
+    /// `e_q` of (8).
+    #[inline]
+    pub fn e_q(&self) -> &Quat<S> {
+        &self.e_q
+    }
+
+    /// `e2 = ė1 + α1 e1` of the attitude loop.
+    #[inline]
+    pub fn e2(&self) -> &Vector3<S> {
+        &self.e2
+    }
+
+    /// `e2z = ė_z + α1z e_z` of the altitude loop.
+    #[inline]
+    pub fn e2z(&self) -> S {
+        self.e2z
+    }
+
+    /// `cos θ cos φ` of (67).
+    #[inline]
+    pub fn tilt(&self) -> S {
+        self.tilt
+    }
 }
 
 /// The RISE law (full state).
@@ -110,6 +228,180 @@ impl<T: Real> RiseFullState<T> {
         open_unit("tilt_min", params.tilt_min)?;
         Ok(Self { params })
     }
+
+    pub fn params(&self) -> &RiseParams<T> {
+        &self.params
+    }
+}
+
+impl<T: Real> RiseGains<T> {
+    /// The same gains in another precision (rounded to nearest).
+    pub fn cast<U: Real>(&self) -> RiseGains<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        RiseGains {
+            ks: f(self.ks),
+            alpha1: f(self.alpha1),
+            alpha2: f(self.alpha2),
+            beta: f(self.beta),
+        }
+    }
+}
+
+impl<T: Real> RiseParams<T> {
+    /// The same parameters in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> RiseParams<U> {
+        let f = |x: T| -> U { c(to_f64(x)) };
+        RiseParams {
+            attitude: self.attitude.cast(),
+            altitude: self.altitude.cast(),
+            mass_estimate_kg: f(self.mass_estimate_kg),
+            gravity_m_s2: f(self.gravity_m_s2),
+            e0_min: f(self.e0_min),
+            tilt_min: f(self.tilt_min),
+        }
+    }
+}
+
+impl<S: Lane> RiseGains<S> {
+    /// One lane value per gain from `S::LANES` runs' gains (a shorter slice repeats its last).
+    pub fn gather(p: &[RiseGains<S::Element>]) -> Self {
+        RiseGains {
+            ks: gather1(p, |g| g.ks),
+            alpha1: gather1(p, |g| g.alpha1),
+            alpha2: gather1(p, |g| g.alpha2),
+            beta: gather1(p, |g| g.beta),
+        }
+    }
+}
+
+impl<S: Lane> RiseParams<S> {
+    /// One lane value per parameter from `S::LANES` runs' parameters (`p[l]` is lane `l`; a
+    /// shorter slice repeats its last entry).
+    pub fn gather(p: &[RiseParams<S::Element>]) -> Self {
+        const N: usize = crate::batch::MAX_LANES;
+        let at = |l: usize| &p[l.min(p.len() - 1)];
+        let att: [RiseGains<S::Element>; N] = core::array::from_fn(|l| at(l).attitude);
+        let alt: [RiseGains<S::Element>; N] = core::array::from_fn(|l| at(l).altitude);
+        RiseParams {
+            attitude: RiseGains::gather(&att[..S::LANES]),
+            altitude: RiseGains::gather(&alt[..S::LANES]),
+            mass_estimate_kg: gather1(p, |q| q.mass_estimate_kg),
+            gravity_m_s2: gather1(p, |q| q.gravity_m_s2),
+            e0_min: gather1(p, |q| q.e0_min),
+            tilt_min: gather1(p, |q| q.tilt_min),
+        }
+    }
+
+    /// The state at t = 0 from the first prepared input: `ν = 0`, `e2(0)`, `e2z(0)`.
+    #[inline]
+    pub fn initial_state(&self, pre: &RisePrepared<S>) -> RiseState<S> {
+        RiseState {
+            nu: Vector3::zeros(),
+            nu_z: S::zero(),
+            e2_0: pre.e2,
+            e2z_0: pre.e2z,
+        }
+    }
+}
+
+/// The RISE law over the lane scalar: the scalar [`RiseFullState`] runs it at width 1, the
+/// lock-step [`crate::batch::tick_lanes`] at `F64x4`/`F32x8`.
+impl<S: Lane> LaneLaw<S> for RiseParams<S> {
+    type Input = FullStateInput<S>;
+    type State = RiseState<S>;
+    type Hold = RiseHold<S>;
+    type Diag = BaselineDiag<S>;
+    type Prepared = RisePrepared<S>;
+
+    /// The input terms and their guards: measurement and reference finite, `|e0| ≥ e0_min`
+    /// (`B_ev` of (14) is singular at e0 = 0), the tilt guard of (67).
+    #[inline(always)]
+    fn prepare(&self, input: &FullStateInput<S>) -> (RisePrepared<S>, Mask<S>) {
+        let p = self;
+        let checks = input.checks();
+        let (m, r) = (&input.meas, &input.reference);
+        let e_q = attitude_error(&m.q, &r.q_d);
+        let tilt = m.q.tilt_factor();
+        let w_t = angular_velocity_error(&m.omega_rad_s, &e_q, &r.omega_d_rad_s);
+        let e1_dot = b_v(&e_q) * w_t * c::<S>(0.5); // (14)
+        let e_z = r.z_d_m - m.z_m;
+        let e_z_dot = r.zdot_d_m_s - m.zdot_m_s;
+        let ok = checks.ok() & !e_q.w.simd_abs().simd_lt(p.e0_min) & tilt_ok(tilt, p.tilt_min);
+        let pre = RisePrepared {
+            e_q,
+            e2: e1_dot + e_q.v * p.attitude.alpha1,
+            e_z,
+            e2z: e_z_dot + e_z * p.altitude.alpha1,
+            tilt,
+            checks,
+        };
+        (pre, ok)
+    }
+
+    /// The first failed input guard of lane `l`, in the scalar order: measurement finite,
+    /// reference finite, the `e0` guard, the tilt guard.
+    #[inline]
+    fn prepare_error(&self, pre: &RisePrepared<S>, l: usize) -> Option<ControlError> {
+        use nalgebra::ComplexField;
+        if let Some(e) = pre.checks.lane_error(l) {
+            return Some(e);
+        }
+        let (e0, e0_min) = (lane(pre.e_q.w, l), lane(self.e0_min, l));
+        if e0.abs() < e0_min {
+            return Some(ControlError::AttitudeBarrier {
+                e0: to_f64(e0),
+                guard: to_f64(e0_min),
+                at: AttitudeSingularity::Jacobian,
+            });
+        }
+        super::tilt_error(pre.tilt, self.tilt_min, l)
+    }
+
+    #[inline(always)]
+    fn hold(&self, _: &RiseState<S>, pre: &RisePrepared<S>) -> RiseHold<S> {
+        RiseHold {
+            attitude: pre.e2.map(sgn),
+            altitude: sgn(pre.e2z),
+        }
+    }
+
+    #[inline(always)]
+    fn stage(
+        &self,
+        x: &RiseState<S>,
+        pre: &RisePrepared<S>,
+        hold: &RiseHold<S>,
+        d: &mut RiseState<S>,
+    ) -> LaneStage<S, BaselineDiag<S>> {
+        let p = self;
+        let (a, z) = (&p.attitude, &p.altitude);
+        let ks1 = a.ks + S::one();
+        let tau_eq = -((pre.e2 - x.e2_0) * ks1 + x.nu);
+        let (e0, e_v) = (pre.e_q.w, pre.e_q.v);
+        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0); // (23)
+        let ksz1 = z.ks + S::one();
+        let u_eq = p.mass_estimate_kg * p.gravity_m_s2 + ksz1 * (pre.e2z - x.e2z_0) + x.nu_z;
+        let thrust = u_eq / pre.tilt;
+        *d = RiseState {
+            nu: pre.e2 * (ks1 * a.alpha2) + hold.attitude * a.beta,
+            nu_z: ksz1 * z.alpha2 * pre.e2z + z.beta * hold.altitude,
+            e2_0: Vector3::zeros(),
+            e2z_0: S::zero(),
+        };
+        LaneStage {
+            command: Command {
+                thrust_n: thrust,
+                torque_nm: torque,
+            },
+            diag: BaselineDiag {
+                e_q: pre.e_q,
+                e_z_m: pre.e_z,
+                u_eq_n: u_eq,
+                tilt: pre.tilt,
+            },
+            state_sum: x.finiteness_sum(),
+        }
+    }
 }
 
 impl<T: Real> Controller<T> for RiseFullState<T> {
@@ -130,48 +422,17 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
 
     fn initial_state(&self, input: &FullStateInput<T>) -> Result<RiseState<T>, ControlError> {
         let pre = self.prepare(input)?;
-        Ok(RiseState {
-            nu: Vector3::zeros(),
-            nu_z: T::zero(),
-            e2_0: pre.e2,
-            e2z_0: pre.e2z,
-        })
+        Ok(self.params.initial_state(&pre))
     }
 
     #[inline]
-    fn hold(&self, _: &RiseState<T>, pre: &RisePrepared<T>) -> RiseHold<T> {
-        RiseHold {
-            attitude: pre.e2.map(sgn),
-            altitude: sgn(pre.e2z),
-        }
+    fn hold(&self, x: &RiseState<T>, pre: &RisePrepared<T>) -> RiseHold<T> {
+        self.params.hold(x, pre)
     }
 
     #[inline]
     fn prepare(&self, input: &FullStateInput<T>) -> Result<RisePrepared<T>, ControlError> {
-        input.check()?;
-        let p = &self.params;
-        let (m, r) = (&input.meas, &input.reference);
-        let e_q = attitude_error(&m.q, &r.q_d);
-        if e_q.w.abs() < p.e0_min {
-            return Err(ControlError::AttitudeBarrier {
-                e0: to_f64(e_q.w),
-                guard: to_f64(p.e0_min),
-                at: AttitudeSingularity::Jacobian,
-            });
-        }
-        let tilt = m.q.tilt_factor();
-        check_tilt(tilt, p.tilt_min)?;
-        let w_t = angular_velocity_error(&m.omega_rad_s, &e_q, &r.omega_d_rad_s);
-        let e1_dot = b_v(&e_q) * w_t * c::<T>(0.5); // (14)
-        let e_z = r.z_d_m - m.z_m;
-        let e_z_dot = r.zdot_d_m_s - m.zdot_m_s;
-        Ok(RisePrepared {
-            e_q,
-            e2: e1_dot + e_q.v * p.attitude.alpha1,
-            e_z,
-            e2z: e_z_dot + e_z * p.altitude.alpha1,
-            tilt,
-        })
+        prepare_scalar(&self.params, input)
     }
 
     #[inline]
@@ -181,41 +442,6 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
         pre: &RisePrepared<T>,
         hold: &RiseHold<T>,
     ) -> Result<Eval<T, RiseState<T>, BaselineDiag<T>>, ControlError> {
-        let p = &self.params;
-        let (a, z) = (&p.attitude, &p.altitude);
-        let ks1 = a.ks + T::one();
-        let tau_eq = -((pre.e2 - x.e2_0) * ks1 + x.nu);
-        let (e0, e_v) = (pre.e_q.w, pre.e_q.v);
-        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<T>(2.0); // (23)
-        let ksz1 = z.ks + T::one();
-        let u_eq = p.mass_estimate_kg * p.gravity_m_s2 + ksz1 * (pre.e2z - x.e2z_0) + x.nu_z;
-        let thrust = u_eq / pre.tilt;
-        if !(torque.iter().all(|v| v.is_finite()) && thrust.is_finite()) {
-            return Err(ControlError::NonFinite {
-                term: if thrust.is_finite() {
-                    Term::Torque
-                } else {
-                    Term::Thrust
-                },
-            });
-        }
-        Ok(Eval {
-            command: Command {
-                thrust_n: thrust,
-                torque_nm: torque,
-            },
-            derivative: RiseState {
-                nu: pre.e2 * (ks1 * a.alpha2) + hold.attitude * a.beta,
-                nu_z: ksz1 * z.alpha2 * pre.e2z + z.beta * hold.altitude,
-                e2_0: Vector3::zeros(),
-                e2z_0: T::zero(),
-            },
-            diag: BaselineDiag {
-                e_q: pre.e_q,
-                e_z_m: pre.e_z,
-                u_eq_n: u_eq,
-                tilt: pre.tilt,
-            },
-        })
+        eval_scalar(&self.params, x, pre, hold)
     }
 }
