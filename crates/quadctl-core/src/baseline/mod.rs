@@ -111,19 +111,19 @@ impl<S: Lane> FullStateInput<S> {
     pub fn gather(p: &[FullStateInput<S::Element>]) -> Self {
         let at = |l: usize| &p[l.min(p.len() - 1)];
         let g = |f: &dyn Fn(&FullStateInput<S::Element>) -> S::Element| gather::<S>(|l| f(at(l)));
-        let q = |f: &dyn Fn(&FullStateInput<S::Element>) -> Quat<S::Element>| Quat {
+        let q = |f: fn(&FullStateInput<S::Element>) -> Quat<S::Element>| Quat {
             w: g(&|i| f(i).w),
             v: Vector3::from_fn(|k, _| g(&|i| f(i).v[k])),
         };
         FullStateInput {
             meas: FullStateMeasurement {
-                q: q(&|i| i.meas.q),
+                q: q(|i| i.meas.q),
                 omega_rad_s: Vector3::from_fn(|k, _| g(&|i| i.meas.omega_rad_s[k])),
                 z_m: g(&|i| i.meas.z_m),
                 zdot_m_s: g(&|i| i.meas.zdot_m_s),
             },
             reference: FullReference {
-                q_d: q(&|i| i.reference.q_d),
+                q_d: q(|i| i.reference.q_d),
                 omega_d_rad_s: Vector3::from_fn(|k, _| g(&|i| i.reference.omega_d_rad_s[k])),
                 omega_d_dot_rad_s2: Vector3::from_fn(|k, _| {
                     g(&|i| i.reference.omega_d_dot_rad_s2[k])
@@ -223,7 +223,7 @@ pub struct StatelessPrepared<T> {
 }
 
 /// A stateless full-state law over the lane scalar: the command is a function of the current
-/// input alone. [`stateless_law!`] makes it a [`LaneLaw`](crate::controller::LaneLaw) (its
+/// input alone. The crate's `stateless_law!` macro makes it a [`LaneLaw`](crate::controller::LaneLaw) (its
 /// whole evaluation is its prepared term) and its controller type a [`crate::Controller`].
 pub trait StatelessLaw<S: Lane> {
     /// The altitude loop (its tilt guard is the law's only guard besides finiteness).
