@@ -12,6 +12,10 @@
 //! Lee's moment, `M = −k_R e_R − k_Ω e_Ω + Ω × JΩ − J(Ω̂ RᵀR_d Ω_d − RᵀR_d Ω̇_d)`, becomes
 //! `τ = −k_R e_R − k_Ω ω̃ + ω × Ĵω − Ĵ(ω × R̃ω_d − R̃ω̇_d)`. Here `e_R` is computed from the Lee
 //! matrices themselves, so the mapping is what is exercised.
+//!
+//! The law is written once over the lane scalar ([`Lane`]): [`GeometricParams`] is its stateless
+//! [`LaneLaw`](crate::controller::LaneLaw), run by the scalar [`GeometricSo3`] at width 1 and by
+//! [`crate::batch::tick_lanes`] at `F64x4`/`F32x8`.
 
 use nalgebra::{Matrix3, Vector3};
 

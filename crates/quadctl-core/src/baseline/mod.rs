@@ -7,6 +7,14 @@
 //! * [`geometric::GeometricSo3`] — the SO(3) tracking controller of Lee, Leok & McClamroch (2010),
 //!   mapped to this paper's frame conventions.
 //! * [`rise::RiseFullState`] — a continuous RISE law (robust integral of the sign of the error).
+//!
+//! Each law is written once over the lane scalar ([`Lane`]), as the paper's law is: its params
+//! type ([`pd::PdParams`], [`geometric::GeometricParams`], [`rise::RiseParams`]) is a
+//! [`LaneLaw`](crate::controller::LaneLaw) with its guards as masks (measurement and reference
+//! finite, then RISE's `|e0|` guard, then the tilt guard of (67), in the scalar order). The
+//! scalar [`crate::Controller`] of each law runs it at width 1 (`prepare_scalar`/`eval_scalar`),
+//! [`crate::batch::tick_lanes`] at `F64x4`/`F32x8`, one run per lane; `gather` builds the lane
+//! parameters from per-run ones.
 
 pub mod geometric;
 pub mod pd;
