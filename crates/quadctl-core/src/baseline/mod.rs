@@ -22,7 +22,7 @@ pub mod rise;
 
 use nalgebra::Vector3;
 
-use crate::controller::{Command, PerLane};
+use crate::controller::Command;
 use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
@@ -387,25 +387,7 @@ impl<T: nalgebra::Scalar + Copy> BaselineDiag<T> {
     }
 }
 
-impl<S: Lane> PerLane<S> for BaselineDiag<S> {
-    type Scalar = BaselineDiag<S::Element>;
-    #[inline]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        BaselineDiag {
-            e_q: Quat {
-                w: self.e_q.w.select(m, other.e_q.w),
-                v: self.e_q.v.zip_map(&other.e_q.v, |a, b| a.select(m, b)),
-            },
-            e_z_m: self.e_z_m.select(m, other.e_z_m),
-            u_eq_n: self.u_eq_n.select(m, other.u_eq_n),
-            tilt: self.tilt.select(m, other.tilt),
-        }
-    }
-}
+crate::controller::per_lane_by_map!(BaselineDiag);
 
 /// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the
 /// tilt factor so that the vertical component of the thrust is the PD's force:

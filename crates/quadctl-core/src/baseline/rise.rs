@@ -16,7 +16,7 @@ use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, InputChecks, gather1, positive, positive3, tilt_ok};
 use crate::controller::{
-    Command, Controller, Eval, LaneLaw, LaneStage, PerLane, RunnerGuards, eval_scalar,
+    Command, Controller, Eval, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
     prepare_scalar,
 };
 use crate::error::{AttitudeSingularity, ControlError, ParamError, open_unit};
@@ -110,12 +110,9 @@ impl<S: Lane> RiseState<S> {
     }
 }
 
-impl<S: Lane> PerLane<S> for RiseState<S> {
-    type Scalar = RiseState<S::Element>;
-    #[inline]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
+crate::controller::per_lane_by_map!(RiseState, RiseHold);
+
+impl<S: Lane> LaneState<S> for RiseState<S> {
     #[inline]
     fn select(&self, m: Mask<S>, other: &Self) -> Self {
         let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
@@ -142,23 +139,6 @@ impl<T: nalgebra::Scalar + Copy> RiseHold<T> {
         RiseHold {
             attitude: self.attitude.map(&f),
             altitude: f(self.altitude),
-        }
-    }
-}
-
-impl<S: Lane> PerLane<S> for RiseHold<S> {
-    type Scalar = RiseHold<S::Element>;
-    #[inline]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        RiseHold {
-            attitude: self
-                .attitude
-                .zip_map(&other.attitude, |a, b| a.select(m, b)),
-            altitude: self.altitude.select(m, other.altitude),
         }
     }
 }
