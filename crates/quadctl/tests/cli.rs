@@ -1082,3 +1082,71 @@ fn a_run_shorter_than_the_metrics_window_says_what_was_not_computed() {
     ]);
     assert!(!String::from_utf8_lossy(&full.stderr).contains("not computed"));
 }
+
+/// `--precision f32`: the F32x8 batch and the width-1 f32 runs give the same rows, which are not
+/// the f64 rows (the loop really runs in f32), and `summary.json` names the engine; a campaign
+/// on the realistic preset (noisy sensors, lagged limited rotors) gives the same rows on the
+/// lock-step and the scalar engine; a continuous-mode campaign in f32 is a clear error.
+#[test]
+fn f32_campaigns_and_realistic_campaigns_run_lock_step() {
+    let d = tmp("f32-campaign");
+    let b = campaign12(&d, "b32", &["--precision", "f32"]);
+    let s = campaign12(&d, "s32", &["--precision", "f32", "--engine", "scalar"]);
+    let b64 = campaign12(&d, "b64", &[]);
+    assert_eq!(bytes(&b, "runs.csv"), bytes(&s, "runs.csv"));
+    assert_ne!(bytes(&b, "runs.csv"), bytes(&b64, "runs.csv"));
+    let engine = |dir: &Path| json(&dir.join("summary.json"))["engine"].clone();
+    assert_eq!(engine(&b), "batch-f32");
+    assert_eq!(engine(&s), "scalar-f32");
+
+    let file = d.join("realistic.toml");
+    std::fs::write(
+        &file,
+        r#"name = "realistic-mass"
+description = "the realistic loop over ±20 % mass"
+seed = 5
+runs = 8
+base = "xian2015-realistic"
+set = ["sim.t_final_s=3", "metrics.steady_window_s=[2.0, 3.0]", "metrics.settle_after_s=2.0"]
+
+[[param]]
+key = "plant.mass_kg"
+dist = { kind = "uniform", low = 0.8, high = 1.2 }
+relative = true
+"#,
+    )
+    .unwrap();
+    let run = |name: &str, engine: &str| {
+        let out = d.join(name);
+        succeeds(&[
+            "campaign",
+            path(&file),
+            "--engine",
+            engine,
+            "--out",
+            path(&out),
+        ]);
+        out
+    };
+    let (rb, rs) = (run("rb", "batch"), run("rs", "scalar"));
+    assert_eq!(bytes(&rb, "runs.csv"), bytes(&rs, "runs.csv"));
+
+    let cont = d.join("continuous.toml");
+    // The paper's preset runs the law in continuous time.
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("\"xian2015-realistic\"", "\"xian2015\"");
+    std::fs::write(&cont, text).unwrap();
+    let out = d.join("cont32");
+    rejects(
+        &[
+            "campaign",
+            path(&cont),
+            "--precision",
+            "f32",
+            "--out",
+            path(&out),
+        ],
+        &["f32", "sampled"],
+    );
+}
