@@ -22,17 +22,21 @@ use std::convert::Infallible;
 use std::time::Instant;
 
 use nalgebra::{ComplexField, Vector3};
-use quadctl_core::batch::{MAX_LANES, OfbBatch};
+use quadctl_core::baseline::FullReference;
+use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
+use quadctl_core::baseline::pd::{PdFullState, PdParams};
+use quadctl_core::batch::{MAX_LANES, tick_lanes};
 use quadctl_core::ode::{OdeState, Stage, rk4_step};
-use quadctl_core::ofb::{OfbInput, OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb};
+use quadctl_core::ofb::OutputMeasurement;
 use quadctl_core::scalar::{
     F64x4, Lane, Mask, all, c, finite, gather, lane, mask_lane, to_f64, v3,
 };
-use quadctl_core::{Command, PerLane, Quat};
+use quadctl_core::{Command, LaneLaw, PerLane, Quat};
 
 use crate::disturbance::Signal;
 use crate::error::{SimErrorKind, Which};
-use crate::law::{AnyLaw, AnyState, CommonDiag, Truth};
+use crate::lane_law::{BatchLaw, LaneInput, OfbLaw, RiseLaw, StatelessBaseline};
+use crate::law::{AnyLaw, CommonDiag, Truth};
 use crate::plant::{DisturbanceValue, PlantLanes, PlantState};
 use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
 use crate::runner::{
@@ -43,8 +47,7 @@ use crate::sensors::Sensors;
 /// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
 
-/// The element type of a lane scalar (`f64` for [`F64x4`], `f32` for `F32x8`).
-type E<S> = <S as nalgebra::SimdValue>::Element;
+use crate::lane_law::E;
 
 /// Why a set of runs cannot share a batch (the first reason found).
 pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
@@ -55,8 +58,8 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
         if !matches!(s.mode, Mode::Sampled { .. }) {
             return Err("controller.mode is not \"sampled\"");
         }
-        if !matches!(s.controller, AnyLaw::Xian2015Ofb(_)) {
-            return Err("controller.kind is not \"xian2015-ofb\"");
+        if core::mem::discriminant(&s.controller) != core::mem::discriminant(&s0.controller) {
+            return Err("runs differ in controller.kind");
         }
         if s.mode != s0.mode || s.step != s0.step {
             return Err("runs differ in sim.step_s, sim.t_final_s or controller.rate_hz");
@@ -68,18 +71,32 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
             return Err("runs differ in plant.model");
         }
     }
-    let law0 = ofb(s0).expect("checked above");
-    for s in sims {
-        quadctl_core::batch::compatible(&law0, &ofb(s).expect("checked above"))
-            .map_err(|e| e.field())?;
+    if let AnyLaw::Xian2015Ofb(law0) = &s0.controller {
+        for s in sims {
+            if let AnyLaw::Xian2015Ofb(c) = &s.controller {
+                quadctl_core::batch::compatible(law0, c).map_err(|e| e.field())?;
+            }
+        }
     }
     Ok(())
 }
 
-fn ofb(s: &Simulation) -> Option<Xian2015Ofb<f64>> {
-    match s.controller {
-        AnyLaw::Xian2015Ofb(c) => Some(c),
-        _ => None,
+/// The law of a batch (every run flies the same law; gains, guards and states are per lane).
+enum LawBatch<S: Lane> {
+    Ofb(OfbLaw<S>),
+    Pd(StatelessBaseline<S, PdParams<S>, PdFullState<E<S>>>),
+    Geometric(StatelessBaseline<S, GeometricParams<S>, GeometricSo3<E<S>>>),
+    Rise(RiseLaw<S>),
+}
+
+impl<S: Lane> LawBatch<S> {
+    fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
+        Ok(match sims[0].controller {
+            AnyLaw::Xian2015Ofb(_) => LawBatch::Ofb(BatchLaw::new(sims)?),
+            AnyLaw::PdFullState(_) => LawBatch::Pd(BatchLaw::new(sims)?),
+            AnyLaw::GeometricSo3(_) => LawBatch::Geometric(BatchLaw::new(sims)?),
+            AnyLaw::RiseFullState(_) => LawBatch::Rise(BatchLaw::new(sims)?),
+        })
     }
 }
 
@@ -207,9 +224,7 @@ struct LaneView {
 /// has scalar runs to be bit-identical to.
 pub struct Batch<S: Lane = F64x4> {
     sims: Vec<Simulation>,
-    /// Each run's law in the batch's precision (for its initial state).
-    laws: Vec<Xian2015Ofb<E<S>>>,
-    ofb: OfbBatch<S>,
+    law: LawBatch<S>,
     plant: PlantLanes<S>,
     dist: DistL<S>,
 }
@@ -227,27 +242,14 @@ impl<S: Lane> Batch<S> {
             return Err("a batch takes from one run up to its lane count");
         }
         batchable(runs)?;
-        let mut laws = [None; MAX_LANES];
-        for (l, s) in runs.iter().enumerate() {
-            let p = ofb(s)
-                .expect("checked by batchable")
-                .params()
-                .cast::<E<S>>();
-            laws[l] = Some(
-                Xian2015Ofb::new(p)
-                    .map_err(|_| "the controller parameters do not fit the precision")?,
-            );
-        }
-        let laws: Vec<Xian2015Ofb<E<S>>> = laws.iter().flatten().copied().collect();
-        let ofb = OfbBatch::new(&laws).map_err(|e| e.field())?;
+        let law = LawBatch::new(runs)?;
         let params: Vec<&crate::plant::PlantParams> =
             runs.iter().map(|s| &s.plant.params).collect();
         Ok(Self {
             dist: DistL::new(runs),
             plant: PlantLanes::gather(&params),
             sims: runs.to_vec(),
-            laws,
-            ofb,
+            law,
         })
     }
 
@@ -288,15 +290,16 @@ struct Exo<S> {
 }
 
 /// A lock-step run between two steps: the lanes' states and what their observers are shown.
-struct Lockstep<'a, S: Lane> {
+struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     b: &'a Batch<S>,
+    law: &'a L,
     h: f64,
     /// Lanes that have stopped (padding lanes from the start).
     dead: [bool; MAX_LANES],
     out: Vec<Option<RunOutcome>>,
     x: PlantState<S>,
     q_d: Quat<E<S>>,
-    xc: OfbState<S>,
+    xc: <L::K as LaneLaw<S>>::State,
     views: Vec<LaneView>,
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
@@ -312,6 +315,17 @@ struct Lockstep<'a, S: Lane> {
 impl<S: Lane> Batch<S> {
     #[inline(always)]
     fn run_impl<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
+        match &self.law {
+            LawBatch::Ofb(l) => self.fly(l, obs),
+            LawBatch::Pd(l) => self.fly(l, obs),
+            LawBatch::Geometric(l) => self.fly(l, obs),
+            LawBatch::Rise(l) => self.fly(l, obs),
+        }
+    }
+
+    /// The lock-step loop with law `law`.
+    #[inline(always)]
+    fn fly<L: BatchLaw<S>, O: Observer>(&self, law: &L, obs: &mut [O]) -> Vec<RunOutcome> {
         assert_eq!(obs.len(), self.sims.len(), "one observer per run");
         let start = Instant::now();
         let s0 = &self.sims[0];
@@ -322,7 +336,7 @@ impl<S: Lane> Batch<S> {
         let Mode::Sampled { steps_per_tick } = s0.mode else {
             unreachable!("checked by batchable")
         };
-        let mut run = Lockstep::start(self);
+        let mut run = Lockstep::start(self, law);
         let mut ex0 = self.exo(0.0);
         for k in 0..=n {
             if run.dead.iter().all(|d| *d) {
@@ -373,18 +387,6 @@ impl<S: Lane> Batch<S> {
 /// One lane's wrench on the plant and its motors' rate.
 type Actuated = (Command<f64>, [f64; 4]);
 
-/// Lane `l` of the result is `x[l]`.
-fn gather_state<S: Lane>(x: &[OfbState<E<S>>; MAX_LANES]) -> OfbState<S> {
-    let mut o = OfbState::<S>::zeros();
-    o.e_f = v3(|i| gather(|l| x[l].e_f[i]));
-    o.p = v3(|i| gather(|l| x[l].p[i]));
-    o.xi2 = v3(|i| gather(|l| x[l].xi2[i]));
-    o.w_hat = nalgebra::SMatrix::from_fn(|i, j| gather(|l| x[l].w_hat[(i, j)]));
-    o.e_fz = gather(|l| x[l].e_fz);
-    o.p_z = gather(|l| x[l].p_z);
-    o
-}
-
 /// The true attitude and altitude as a measurement (what ideal sensors give).
 fn exact(plant: &PlantState) -> OutputMeasurement<f64> {
     OutputMeasurement {
@@ -404,10 +406,10 @@ fn truth(
     Truth::new(meas, plant, full_reference(q_d, &ex.0, &ex.1, alt))
 }
 
-impl<'a, S: Lane> Lockstep<'a, S> {
+impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// The lanes at t = 0: initial plant states, initial controller states by each run's own
     /// law (as the scalar runner does), and the views.
-    fn start(b: &'a Batch<S>) -> Self {
+    fn start(b: &'a Batch<S>, law: &'a L) -> Self {
         let sims = &b.sims;
         let live = sims.len();
         let at = |l: usize| &sims[l.min(live - 1)];
@@ -438,16 +440,13 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         let mut dead = [true; MAX_LANES];
         dead[..live].fill(false);
         let mut out = vec![None; live];
-        let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0)
-            .tracking()
-            .map(e::<S>);
+        let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0).map(e::<S>);
         let mut sensors: Vec<Sensors> = sims
             .iter()
             .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
             .collect();
-        let mut init = [OfbState::<E<S>>::zeros(); MAX_LANES];
+        let mut init = [L::zeros(); MAX_LANES];
         for l in 0..S::LANES {
-            use quadctl_core::Controller;
             let pl = x.lane(l);
             // The scalar runner's first measurement: one noise draw on the initial state.
             let meas = match sensors.get_mut(l) {
@@ -465,11 +464,12 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                     z_m: pl.z_m,
                 },
             };
-            let input = quadctl_core::ofb::OfbInput {
+            let input = LaneInput {
                 meas,
-                reference: r0,
+                plant: &pl,
+                reference: &r0,
             };
-            match b.laws[l.min(live - 1)].initial_state(&input) {
+            match law.initial_state(l, &input) {
                 Ok(s) => init[l] = s,
                 Err(err) if l < live => {
                     dead[l] = true;
@@ -478,7 +478,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                 Err(_) => {}
             }
         }
-        let xc = gather_state(&init);
+        let xc = L::gather_state(&init);
         let views = (0..live)
             .map(|l| {
                 let plant = x.lane(l).map(to_f64);
@@ -486,25 +486,22 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                     state: JointState {
                         plant,
                         q_d: q_d64,
-                        ctrl: AnyState::Ofb(init[l].map(to_f64)),
+                        ctrl: L::any_state(&init[l]),
                         motors_n: [0.0; 4],
                     },
                     input: truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
                     // Replaced at the first tick (k = 0), before anything is observed.
-                    diag: CommonDiag::ofb(
-                        &quadctl_core::ofb::OfbDiag {
-                            e_q: Quat::identity(),
-                            e_z_m: 0.0,
-                            r_f: Vector3::zeros(),
-                            r_fz: 0.0,
-                            n_hat: Vector3::zeros(),
-                            tau_eq: Vector3::zeros(),
-                            u_eq_n: 0.0,
-                            tilt: 1.0,
-                        },
-                        Vector3::zeros(),
-                        0.0,
-                    ),
+                    diag: CommonDiag {
+                        e_q: Quat::identity(),
+                        e_z_m: 0.0,
+                        n_hat: Vector3::zeros(),
+                        u_eq_n: 0.0,
+                        tilt: 1.0,
+                        e_f: Vector3::zeros(),
+                        r_f: Vector3::zeros(),
+                        e_fz: 0.0,
+                        r_fz: 0.0,
+                    },
                     hold: [0.0; 4],
                     command: Command::zero(),
                     rotor_cmd: ([0.0; 4], false),
@@ -513,6 +510,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
             .collect();
         Self {
             b,
+            law,
             h: sims[0].step.step_s,
             dead,
             out,
@@ -564,9 +562,7 @@ impl<'a, S: Lane> Lockstep<'a, S> {
     #[inline(always)]
     fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>) {
         let q_d = self.q_d.map(to_f64);
-        let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt)
-            .tracking()
-            .map(e::<S>);
+        let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(e::<S>);
         let meas = self.measure(t);
         let m = OutputMeasurement {
             q: Quat {
@@ -578,11 +574,11 @@ impl<'a, S: Lane> Lockstep<'a, S> {
         if k == 0 {
             self.first_state(t, &m, &r);
         }
-        let (e_f, e_fz) = (self.xc.e_f, self.xc.e_fz);
-        let tick = self
-            .b
-            .ofb
-            .tick(&mut self.xc, &m, &r, e::<S>(tick_s), &self.dead);
+        let law = self.law;
+        let before = L::before(&self.xc);
+        let (pre, ok) = law.prepare(&m, &self.x, &r);
+        let h = S::splat(e::<S>(tick_s));
+        let tick = tick_lanes(law.kernel(), &mut self.xc, &pre, ok, h, &self.dead);
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
@@ -592,12 +588,12 @@ impl<'a, S: Lane> Lockstep<'a, S> {
                 continue;
             }
             let (command, diag, hold) = tick.lane(l);
-            let (command, diag, hold) = (command.map(to_f64), diag.map(to_f64), hold.map(to_f64));
+            let (diag, hold) = L::view(&before, &diag, &hold, l);
+            let command = command.map(to_f64);
             // The scalar runner checks e0 at every step; between ticks it is held, so only a
             // tick can flip its sign. The guard is the law's declaration.
             let e0 = diag.e_q.w;
-            let flip = quadctl_core::Controller::runner_guards(&self.b.laws[l]).e0_sign_flip;
-            if let (Some(at), Some(prev)) = (flip, self.e0_prev[l])
+            if let (Some(at), Some(prev)) = (law.runner_guards(l).e0_sign_flip, self.e0_prev[l])
                 && prev * e0 < 0.0
             {
                 let kind = SimErrorKind::E0SignFlip {
@@ -611,15 +607,9 @@ impl<'a, S: Lane> Lockstep<'a, S> {
             self.e0_prev[l] = Some(e0);
             let v = &mut self.views[l];
             v.input = truth(meas[l], &v.state.plant, &q_d, &ex.rates, &ex.alt);
-            v.state.ctrl = AnyState::Ofb(self.xc.lane(l).map(to_f64));
-            let f = |x: S| to_f64(lane(x, l));
-            v.diag = CommonDiag::ofb(&diag, e_f.map(f), f(e_fz));
-            v.hold = [
-                hold.attitude.x,
-                hold.attitude.y,
-                hold.attitude.z,
-                hold.altitude,
-            ];
+            v.state.ctrl = L::any_state(&self.xc.lane(l));
+            v.diag = diag;
+            v.hold = hold;
             v.command = command;
             v.rotor_cmd = self.b.sims[l].actuators.command(&command);
         }
@@ -635,25 +625,26 @@ impl<'a, S: Lane> Lockstep<'a, S> {
     /// The controller state the first tick starts from: as `Sampled::step` does, each law's
     /// initial state from the first tick's input (with noisy sensors another draw than the one
     /// the run's start was checked with). A lane whose law rejects it stops at `t`.
-    fn first_state(&mut self, t: f64, m: &OutputMeasurement<S>, r: &TrackingReference<E<S>>) {
-        use quadctl_core::Controller;
+    fn first_state(&mut self, t: f64, m: &OutputMeasurement<S>, r: &FullReference<E<S>>) {
         let live = self.views.len();
-        let mut init = [OfbState::<E<S>>::zeros(); MAX_LANES];
+        let mut init = [L::zeros(); MAX_LANES];
         for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
-            let input = OfbInput {
+            let plant = self.x.lane(l);
+            let input = LaneInput {
                 meas: OutputMeasurement {
                     q: m.q.map(|x| lane(x, l)),
                     z_m: lane(m.z_m, l),
                 },
-                reference: *r,
+                plant: &plant,
+                reference: r,
             };
-            match self.b.laws[l.min(live - 1)].initial_state(&input) {
+            match self.law.initial_state(l, &input) {
                 Ok(x) => *slot = x,
                 Err(err) if l < live && !self.dead[l] => self.fail(l, t, err.into(), 0),
                 Err(_) => {}
             }
         }
-        self.xc = gather_state(&init);
+        self.xc = L::gather_state(&init);
     }
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,

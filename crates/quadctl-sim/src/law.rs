@@ -109,7 +109,7 @@ impl CommonDiag {
             r_fz: d.r_fz,
         }
     }
-    fn baseline(d: &BaselineDiag<f64>) -> Self {
+    pub(crate) fn baseline(d: &BaselineDiag<f64>) -> Self {
         Self {
             e_q: d.e_q,
             e_z_m: d.e_z_m,

@@ -16,6 +16,7 @@ pub mod config;
 pub mod disturbance;
 pub mod error;
 pub mod keypath;
+mod lane_law;
 pub mod law;
 pub mod metric_fields;
 pub mod plant;

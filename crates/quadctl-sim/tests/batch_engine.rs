@@ -389,3 +389,46 @@ fn observers_get_start_steps_and_finish_from_either_engine() {
         assert_eq!(out.error.is_some(), i == 1, "run {i}: {:?}", out.error);
     }
 }
+
+/// Every law flies lock-step: the full-state baselines (PD, SO(3), RISE) in sampled mode, with
+/// per-lane plants, initial attitudes and sensors, give the scalar runs' bits in `f64`, and in
+/// `f32` the `F32x8` lanes give each `f32` run alone.
+#[test]
+fn every_law_is_batchable() {
+    use quadctl_sim::compare::with_controller;
+    for law in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
+        let on = |extra: &[&str]| with_controller(&scenario(extra), law).unwrap();
+        let scs = [
+            on(&[]),
+            on(&["plant.mass_kg=2.5", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
+            on(&[
+                "sensors.attitude_noise_deg=0.2",
+                "actuators.motor_time_constant_s=0.02",
+            ]),
+            on(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
+        ];
+        check(&scs);
+        let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+        let mut obs: Vec<Obs> = scs
+            .iter()
+            .zip(&sims)
+            .map(|(s, m)| observers(s, m))
+            .collect();
+        let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
+        for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
+            let mut o = vec![observers(sc, sim)];
+            let one = Batch::<f32>::new(std::slice::from_ref(sim))
+                .unwrap()
+                .run(&mut o);
+            same_outcome(&outs[i], &one[0]);
+            same_series(&obs[i], &o[0], &format!("{law}: f32 lane {i} vs alone"));
+        }
+    }
+    // Runs of different laws do not share a batch.
+    let a = scenario(&[]).build().unwrap();
+    let pd = with_controller(&scenario(&[]), "pd-fullstate")
+        .unwrap()
+        .build()
+        .unwrap();
+    assert!(batchable(&[a, pd]).unwrap_err().contains("controller.kind"));
+}

@@ -7,10 +7,10 @@
 
 use super::{MAX_LANES, TickL, tick_lanes};
 use crate::ofb::{
-    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
-    Xian2015Params,
+    OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, TrackingReference,
+    Xian2015Ofb, Xian2015Params,
 };
-use crate::scalar::Lane;
+use crate::scalar::{Lane, Mask};
 
 /// Why runs cannot share a batch.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
@@ -77,6 +77,27 @@ impl<S: Lane> OfbBatch<S> {
         })
     }
 
+    /// The gathered parameters (the lane kernel).
+    pub fn params(&self) -> &Xian2015Params<S> {
+        &self.p
+    }
+
+    /// The kernel's prepared terms for every lane, with the NN hidden layer σ(V̄ᵀχ) of (37)
+    /// computed once for the shared reference `r`.
+    #[inline(always)]
+    pub fn prepare(
+        &self,
+        m: &OutputMeasurement<S>,
+        r: &TrackingReference<S::Element>,
+    ) -> (OfbPrepared<S>, Mask<S>) {
+        let sigma = self.lane0.hidden(r).map(S::splat);
+        let input = OfbInput {
+            meas: *m,
+            reference: r.map(S::splat),
+        };
+        self.p.prepare_with(&input, sigma)
+    }
+
     /// One tick of period `dt_s` for every lane ([`crate::Sampled::step`] per lane): the command
     /// of the current state with the measurement held, then one RK4 step of the state. Lanes
     /// set in `dead` are computed but neither reported nor advanced.
@@ -89,13 +110,7 @@ impl<S: Lane> OfbBatch<S> {
         dt_s: S::Element,
         dead: &[bool],
     ) -> TickL<S, OfbDiag<S>, SwitchHold<S>> {
-        // The shared reference: σ once for the batch, then splat.
-        let sigma = self.lane0.hidden(r).map(S::splat);
-        let input = OfbInput {
-            meas: *m,
-            reference: r.map(S::splat),
-        };
-        let (pre, ok) = self.p.prepare_with(&input, sigma);
+        let (pre, ok) = self.prepare(m, r);
         tick_lanes(&self.p, x, &pre, ok, S::splat(dt_s), dead)
     }
 }

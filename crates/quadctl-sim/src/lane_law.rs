@@ -1,0 +1,342 @@
+//! The laws the lock-step engine ([`crate::batch`]) flies: each law's lane kernel
+//! ([`LaneLaw`], the code its scalar controller runs at width 1) with what the engine needs
+//! around it — the runs' own scalar laws (initial state, runner guards), the kernel's input from
+//! the lanes' measurement and state, and what a run's observer is shown. One impl per law; the
+//! engine's loop is written once over [`BatchLaw`].
+
+use nalgebra::Vector3;
+use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
+use quadctl_core::baseline::pd::{PdFullState, PdParams};
+use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrepared, RiseState};
+use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::batch::{MAX_LANES, OfbBatch};
+use quadctl_core::ode::Stateless;
+use quadctl_core::ofb::{
+    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb, Xian2015Params,
+};
+use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64};
+use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, RunnerGuards};
+
+use crate::Simulation;
+use crate::law::{AnyLaw, AnyState, CommonDiag};
+use crate::plant::PlantState;
+
+/// The element type of a lane scalar.
+pub(crate) type E<S> = <S as nalgebra::SimdValue>::Element;
+
+/// A law's per-lane state at the scalar type.
+pub(crate) type ScalarState<S, L> =
+    <<<L as BatchLaw<S>>::K as LaneLaw<S>>::State as PerLane<S>>::Scalar;
+
+/// What one lane knows at an instant, at the batch's precision: its measurement, its true state
+/// (full-state laws read ω and ż from it) and the shared reference.
+pub(crate) struct LaneInput<'a, T> {
+    pub meas: OutputMeasurement<T>,
+    pub plant: &'a PlantState<T>,
+    pub reference: &'a FullReference<T>,
+}
+
+/// A law the lock-step engine flies (see the module docs).
+pub(crate) trait BatchLaw<S: Lane>: Sized {
+    /// The lane kernel.
+    type K: LaneLaw<S>;
+    /// What the view's diagnostics need of the state before a tick (OFB: `e_f`, `e_fz`).
+    type Before: Copy;
+
+    /// The law of one to `S::LANES` runs, all of this law (padding repeats the last run).
+    fn new(sims: &[Simulation]) -> Result<Self, &'static str>;
+    fn kernel(&self) -> &Self::K;
+    /// Run `l`'s runner-level guards (the law's declaration).
+    fn runner_guards(&self, l: usize) -> RunnerGuards;
+    /// A placeholder state (the value of a lane whose law rejected its start).
+    fn zeros() -> ScalarState<S, Self>;
+    /// Run `l`'s initial state by its own scalar law.
+    fn initial_state(
+        &self,
+        l: usize,
+        input: &LaneInput<'_, E<S>>,
+    ) -> Result<ScalarState<S, Self>, ControlError>;
+    /// Lane `l` of the result is `x[l]`.
+    fn gather_state(x: &[ScalarState<S, Self>; MAX_LANES]) -> <Self::K as LaneLaw<S>>::State;
+    /// The kernel's input and prepared terms for all lanes.
+    fn prepare(
+        &self,
+        meas: &OutputMeasurement<S>,
+        plant: &PlantState<S>,
+        reference: &FullReference<E<S>>,
+    ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>);
+    fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
+    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them.
+    fn view(
+        before: &Self::Before,
+        diag: &<<Self::K as LaneLaw<S>>::Diag as PerLane<S>>::Scalar,
+        hold: &<<Self::K as LaneLaw<S>>::Hold as PerLane<S>>::Scalar,
+        l: usize,
+    ) -> (CommonDiag, [f64; 4]);
+    /// A lane's state as the scalar runner shows it.
+    fn any_state(state: &ScalarState<S, Self>) -> AnyState;
+}
+
+/// The full-state input of every lane: measured q, z; true ω, ż; the shared reference.
+fn full_input<S: Lane>(
+    m: &OutputMeasurement<S>,
+    x: &PlantState<S>,
+    r: &FullReference<E<S>>,
+) -> FullStateInput<S> {
+    FullStateInput {
+        meas: FullStateMeasurement {
+            q: m.q,
+            omega_rad_s: x.omega_rad_s,
+            z_m: m.z_m,
+            zdot_m_s: x.zdot_m_s,
+        },
+        reference: r.map(S::splat),
+    }
+}
+
+fn full_input_scalar<T: Copy + nalgebra::Scalar>(i: &LaneInput<'_, T>) -> FullStateInput<T> {
+    FullStateInput {
+        meas: FullStateMeasurement {
+            q: i.meas.q,
+            omega_rad_s: i.plant.omega_rad_s,
+            z_m: i.meas.z_m,
+            zdot_m_s: i.plant.zdot_m_s,
+        },
+        reference: *i.reference,
+    }
+}
+
+fn hold4<T: Copy + nalgebra::Scalar>(a: &Vector3<T>, z: T, f: impl Fn(T) -> f64) -> [f64; 4] {
+    [f(a[0]), f(a[1]), f(a[2]), f(z)]
+}
+
+/// Each run's law in the batch's precision (validated again: a gain may not fit `f32`).
+fn laws<L>(
+    sims: &[Simulation],
+    pick: impl Fn(&AnyLaw) -> Option<Result<L, quadctl_core::ParamError>>,
+) -> Result<Vec<L>, &'static str> {
+    sims.iter()
+        .map(|s| match pick(&s.controller) {
+            Some(Ok(l)) => Ok(l),
+            Some(Err(_)) => Err("the controller parameters do not fit the precision"),
+            None => Err("runs differ in controller.kind"),
+        })
+        .collect()
+}
+
+/// The paper's output-feedback law (the NN hidden layer shared by the lanes, [`OfbBatch`]).
+pub(crate) struct OfbLaw<S: Lane> {
+    laws: Vec<Xian2015Ofb<E<S>>>,
+    batch: OfbBatch<S>,
+}
+
+impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
+    type K = Xian2015Params<S>;
+    type Before = (Vector3<S>, S);
+
+    fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
+        let laws = laws(sims, |c| match c {
+            AnyLaw::Xian2015Ofb(c) => Some(Xian2015Ofb::new(c.params().cast())),
+            _ => None,
+        })?;
+        let batch = OfbBatch::new(&laws).map_err(|e| e.field())?;
+        Ok(Self { laws, batch })
+    }
+    fn kernel(&self) -> &Xian2015Params<S> {
+        self.batch.params()
+    }
+    fn runner_guards(&self, l: usize) -> RunnerGuards {
+        self.laws[l.min(self.laws.len() - 1)].runner_guards()
+    }
+    fn zeros() -> OfbState<E<S>> {
+        OfbState::zeros()
+    }
+    fn initial_state(
+        &self,
+        l: usize,
+        i: &LaneInput<'_, E<S>>,
+    ) -> Result<OfbState<E<S>>, ControlError> {
+        let input = OfbInput {
+            meas: i.meas,
+            reference: i.reference.tracking(),
+        };
+        self.laws[l.min(self.laws.len() - 1)].initial_state(&input)
+    }
+    fn gather_state(x: &[OfbState<E<S>>; MAX_LANES]) -> OfbState<S> {
+        // Lane l of every component is lane l's: zip lane 0 with itself, then fill the lanes.
+        let mut o = x[0].map(S::splat);
+        for (l, xl) in x.iter().enumerate().take(S::LANES).skip(1) {
+            o = o.zip_map(&xl.map(S::splat), |a, b| {
+                let mut a = a;
+                a.replace(l, b.extract(l));
+                a
+            });
+        }
+        o
+    }
+    #[inline(always)]
+    fn prepare(
+        &self,
+        meas: &OutputMeasurement<S>,
+        _: &PlantState<S>,
+        r: &FullReference<E<S>>,
+    ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
+        self.batch.prepare(meas, &r.tracking())
+    }
+    fn before(x: &OfbState<S>) -> (Vector3<S>, S) {
+        (x.e_f, x.e_fz)
+    }
+    fn any_state(state: &OfbState<E<S>>) -> AnyState {
+        AnyState::Ofb(state.map(to_f64))
+    }
+    fn view(
+        before: &(Vector3<S>, S),
+        diag: &OfbDiag<E<S>>,
+        hold: &SwitchHold<E<S>>,
+        l: usize,
+    ) -> (CommonDiag, [f64; 4]) {
+        let f = |x: S| to_f64(lane(x, l));
+        (
+            CommonDiag::ofb(&diag.map(to_f64), before.0.map(f), f(before.1)),
+            hold4(&hold.attitude, hold.altitude, to_f64),
+        )
+    }
+}
+
+/// A stateless full-state baseline (PD, SO(3)).
+pub(crate) struct StatelessBaseline<S: Lane, P, C> {
+    laws: Vec<C>,
+    kernel: P,
+    _s: core::marker::PhantomData<S>,
+}
+
+macro_rules! stateless_batch_law {
+    ($params:ident, $law:ident, $variant:ident) => {
+        impl<S: Lane> BatchLaw<S> for StatelessBaseline<S, $params<S>, $law<E<S>>> {
+            type K = $params<S>;
+            type Before = ();
+
+            fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
+                let laws = laws(sims, |c| match c {
+                    AnyLaw::$variant(c) => Some($law::new(c.params().cast())),
+                    _ => None,
+                })?;
+                let p: Vec<$params<E<S>>> = laws.iter().map(|c| *c.params()).collect();
+                Ok(Self {
+                    kernel: $params::gather(&p),
+                    laws,
+                    _s: core::marker::PhantomData,
+                })
+            }
+            fn kernel(&self) -> &$params<S> {
+                &self.kernel
+            }
+            fn runner_guards(&self, l: usize) -> RunnerGuards {
+                self.laws[l.min(self.laws.len() - 1)].runner_guards()
+            }
+            fn zeros() -> Stateless {
+                Stateless
+            }
+            fn initial_state(
+                &self,
+                l: usize,
+                i: &LaneInput<'_, E<S>>,
+            ) -> Result<Stateless, ControlError> {
+                self.laws[l.min(self.laws.len() - 1)].initial_state(&full_input_scalar(i))
+            }
+            fn gather_state(_: &[Stateless; MAX_LANES]) -> Stateless {
+                Stateless
+            }
+            #[inline(always)]
+            fn prepare(
+                &self,
+                meas: &OutputMeasurement<S>,
+                plant: &PlantState<S>,
+                r: &FullReference<E<S>>,
+            ) -> (<$params<S> as LaneLaw<S>>::Prepared, Mask<S>) {
+                self.kernel.prepare(&full_input(meas, plant, r))
+            }
+            fn before(_: &Stateless) {}
+            fn any_state(_: &Stateless) -> AnyState {
+                AnyState::Stateless
+            }
+            fn view(_: &(), diag: &BaselineDiag<E<S>>, _: &(), _: usize) -> (CommonDiag, [f64; 4]) {
+                (CommonDiag::baseline(&diag.map(to_f64)), [0.0; 4])
+            }
+        }
+    };
+}
+
+stateless_batch_law!(PdParams, PdFullState, PdFullState);
+stateless_batch_law!(GeometricParams, GeometricSo3, GeometricSo3);
+
+/// The RISE baseline (state: the integrals ν, ν_z and e2(0)).
+pub(crate) struct RiseLaw<S: Lane> {
+    laws: Vec<RiseFullState<E<S>>>,
+    kernel: RiseParams<S>,
+}
+
+impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
+    type K = RiseParams<S>;
+    type Before = ();
+
+    fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
+        let laws = laws(sims, |c| match c {
+            AnyLaw::RiseFullState(c) => Some(RiseFullState::new(c.params().cast())),
+            _ => None,
+        })?;
+        let p: Vec<RiseParams<E<S>>> = laws.iter().map(|c| *c.params()).collect();
+        Ok(Self {
+            kernel: RiseParams::gather(&p),
+            laws,
+        })
+    }
+    fn kernel(&self) -> &RiseParams<S> {
+        &self.kernel
+    }
+    fn runner_guards(&self, l: usize) -> RunnerGuards {
+        self.laws[l.min(self.laws.len() - 1)].runner_guards()
+    }
+    fn zeros() -> RiseState<E<S>> {
+        RiseState::zeros()
+    }
+    fn initial_state(
+        &self,
+        l: usize,
+        i: &LaneInput<'_, E<S>>,
+    ) -> Result<RiseState<E<S>>, ControlError> {
+        self.laws[l.min(self.laws.len() - 1)].initial_state(&full_input_scalar(i))
+    }
+    fn gather_state(x: &[RiseState<E<S>>; MAX_LANES]) -> RiseState<S> {
+        RiseState {
+            nu: Vector3::from_fn(|i, _| gather(|l| x[l].nu[i])),
+            nu_z: gather(|l| x[l].nu_z),
+            e2_0: Vector3::from_fn(|i, _| gather(|l| x[l].e2_0[i])),
+            e2z_0: gather(|l| x[l].e2z_0),
+        }
+    }
+    #[inline(always)]
+    fn prepare(
+        &self,
+        meas: &OutputMeasurement<S>,
+        plant: &PlantState<S>,
+        r: &FullReference<E<S>>,
+    ) -> (RisePrepared<S>, Mask<S>) {
+        self.kernel.prepare(&full_input(meas, plant, r))
+    }
+    fn before(_: &RiseState<S>) {}
+    fn any_state(state: &RiseState<E<S>>) -> AnyState {
+        AnyState::Rise(state.map(to_f64))
+    }
+    fn view(
+        _: &(),
+        diag: &BaselineDiag<E<S>>,
+        hold: &RiseHold<E<S>>,
+        _: usize,
+    ) -> (CommonDiag, [f64; 4]) {
+        (
+            CommonDiag::baseline(&diag.map(to_f64)),
+            hold4(&hold.attitude, hold.altitude, to_f64),
+        )
+    }
+}
