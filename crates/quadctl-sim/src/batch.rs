@@ -310,6 +310,8 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     motors: [S; 4],
     /// Whether every run's actuators are ideal (the plant gets the law's wrench).
     ideal_actuators: bool,
+    /// Per run: ideal sensors.
+    ideal_sensors: Vec<bool>,
 }
 
 impl<S: Lane> Batch<S> {
@@ -533,6 +535,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                     Mode::Continuous => 0,
                 })
                 .collect(),
+            ideal_sensors: sims.iter().map(|s| s.sensors.is_ideal()).collect(),
             sensors,
             motors: [S::zero(); 4],
             ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
@@ -607,7 +610,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             self.e0_prev[l] = Some(e0);
             let v = &mut self.views[l];
             v.input = truth(meas[l], &v.state.plant, &q_d, &ex.rates, &ex.alt);
-            v.state.ctrl = L::any_state(&self.xc.lane(l));
+            L::write_state(&self.xc, l, &mut v.state.ctrl);
             v.diag = diag;
             v.hold = hold;
             v.command = command;
@@ -652,13 +655,20 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// stopped and padding lanes.
     #[inline(always)]
     fn measure(&mut self, t: f64) -> [OutputMeasurement<f64>; MAX_LANES] {
-        core::array::from_fn(|l| {
-            let p = self.x.lane(l.min(S::LANES - 1)).map(to_f64);
-            match self.sensors.get_mut(l) {
-                Some(sn) if !self.dead[l] => sn.at_tick(t, &p.q, p.z_m),
-                _ => exact(&p),
+        // The plant state of each live lane at this step is its view's (set by `show_state`);
+        // padding lanes take the last run's.
+        let live = self.views.len();
+        let mut out = [exact(&self.views[live - 1].state.plant); MAX_LANES];
+        for (m, v) in out.iter_mut().zip(&self.views) {
+            *m = exact(&v.state.plant);
+        }
+        for (l, sn) in self.sensors.iter_mut().enumerate() {
+            // Ideal sensors measure the true state (`Sensors::at_tick` returns it exactly).
+            if !self.dead[l] && !self.ideal_sensors[l] {
+                out[l] = sn.at_tick(t, &out[l].q, out[l].z_m);
             }
-        })
+        }
+        out
     }
 
     /// Between ticks: the oversampling sensors' samples at their instants (step `k`).

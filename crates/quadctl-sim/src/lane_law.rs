@@ -75,6 +75,11 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
     ) -> (CommonDiag, [f64; 4]);
     /// A lane's state as the scalar runner shows it.
     fn any_state(state: &ScalarState<S, Self>) -> AnyState;
+    /// Lane `l` of `x` written to a view's state (in place where the law can).
+    #[inline(always)]
+    fn write_state(x: &<Self::K as LaneLaw<S>>::State, l: usize, out: &mut AnyState) {
+        *out = Self::any_state(&x.lane(l));
+    }
 }
 
 /// The full-state input of every lane: measured q, z; true ω, ż; the shared reference.
@@ -188,6 +193,20 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
     }
     fn any_state(state: &OfbState<E<S>>) -> AnyState {
         AnyState::Ofb(state.map(to_f64))
+    }
+    #[inline(always)]
+    fn write_state(x: &OfbState<S>, l: usize, out: &mut AnyState) {
+        let AnyState::Ofb(o) = out else {
+            return *out = Self::any_state(&x.lane(l));
+        };
+        let f = |v: S| to_f64(lane(v, l));
+        for i in 0..3 {
+            (o.e_f[i], o.p[i], o.xi2[i]) = (f(x.e_f[i]), f(x.p[i]), f(x.xi2[i]));
+        }
+        for (o, v) in o.w_hat.iter_mut().zip(x.w_hat.iter()) {
+            *o = f(*v);
+        }
+        (o.e_fz, o.p_z) = (f(x.e_fz), f(x.p_z));
     }
     fn view(
         before: &(Vector3<S>, S),

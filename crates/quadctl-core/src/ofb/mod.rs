@@ -159,8 +159,22 @@ impl<S: Lane> OfbState<S> {
 
     /// `f` of every component (one lane, or a change of precision).
     #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(S) -> U) -> OfbState<U> {
-        self.zip_map(self, |a, _| f(a))
+    pub fn map<U: nalgebra::Scalar + Copy>(&self, f: impl Fn(S) -> U) -> OfbState<U> {
+        // Written out (not `zip_map(self, …)`): a lane batch reads a lane of its state per tick.
+        let mut w = [[f(self.w_hat[(0, 0)]); NN_HIDDEN]; 3];
+        for (j, col) in w.iter_mut().enumerate() {
+            for (i, v) in col.iter_mut().enumerate() {
+                *v = f(self.w_hat[(i, j)]);
+            }
+        }
+        OfbState {
+            e_f: v3(|i| f(self.e_f[i])),
+            p: v3(|i| f(self.p[i])),
+            xi2: v3(|i| f(self.xi2[i])),
+            w_hat: SMatrix::from_data(nalgebra::ArrayStorage(w)),
+            e_fz: f(self.e_fz),
+            p_z: f(self.p_z),
+        }
     }
 
     /// `f` of every pair of components of `self` and `o`.
