@@ -4,8 +4,6 @@
 //! fails a guard gets the scalar error while the other lanes proceed, and a tick allocates
 //! nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::fmt::Debug;
 
 use nalgebra::Vector3;
@@ -19,29 +17,8 @@ use quadctl_core::ode::Stateless;
 use quadctl_core::scalar::{F32x8, F64x4, Lane, c};
 use quadctl_core::{AttitudeSingularity, ControlError, Quat, Real, Sampled, Term};
 
-/// Counts this thread's allocations (as in `no_alloc.rs`).
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(Cell::get)
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+mod common;
+use common::allocs;
 
 type E<S> = <S as nalgebra::SimdValue>::Element;
 const N: usize = MAX_LANES;

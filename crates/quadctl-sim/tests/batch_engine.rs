@@ -75,6 +75,27 @@ fn check(scs: &[Scenario]) {
     }
 }
 
+/// The `F32x8` batch of `scs` against each run alone in `f32` (`Batch<f32>`): the same outcome
+/// and the same series, bit for bit. Returns the batch's observers and outcomes.
+fn f32_lanes_match_alone(scs: &[Scenario], what: &str) -> (Vec<Obs>, Vec<RunOutcome>) {
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut obs: Vec<Obs> = scs
+        .iter()
+        .zip(&sims)
+        .map(|(s, m)| observers(s, m))
+        .collect();
+    let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
+    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
+        let mut o = vec![observers(sc, sim)];
+        let one = Batch::<f32>::new(std::slice::from_ref(sim))
+            .unwrap()
+            .run(&mut o);
+        same_outcome(&outs[i], &one[0]);
+        same_series(&obs[i], &o[0], &format!("{what}: f32 lane {i} vs alone"));
+    }
+    (obs, outs)
+}
+
 /// The same statistics and the same recorded series, bit for bit.
 fn same_series(a: &Obs, b: &Obs, what: &str) {
     assert_eq!(a.1, b.1, "{what}: full-rate statistics");
@@ -116,29 +137,21 @@ fn f32_lanes_reproduce_their_scalar_f32_runs_and_track_like_f64() {
         scenario(&bad),
         scenario(&["controller.k2z=9.0", "initial.z_m=0.2"]),
     ];
-    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
-    let mut obs: Vec<Obs> = scs
-        .iter()
-        .zip(&sims)
-        .map(|(s, m)| observers(s, m))
-        .collect();
-    let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
+    let (obs, outs) = f32_lanes_match_alone(&scs, "paper loop");
     assert!(
         outs[5].error.is_some(),
         "the weak-gain lane must trip a guard in f32 too"
     );
-    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
-        let mut o = vec![observers(sc, sim)];
-        let one = Batch::<f32>::new(std::slice::from_ref(sim))
-            .unwrap()
-            .run(&mut o);
-        same_outcome(&outs[i], &one[0]);
-        same_series(&obs[i], &o[0], &format!("f32 lane {i} vs f32 alone"));
+    for (i, (sc, sim)) in scs
+        .iter()
+        .zip(scs.iter().map(|s| s.build().unwrap()))
+        .enumerate()
+    {
         if i == 5 {
             continue;
         }
         // Against the f64 run: the same tracking to the f32 resolution of the states.
-        let mut o64 = observers(sc, sim);
+        let mut o64 = observers(sc, &sim);
         assert!(sim.run(&mut o64).error.is_none());
         let (a, b) = (&obs[i].0.series, &o64.0.series);
         for name in ["e0", "z"] {
@@ -253,21 +266,7 @@ fn noisy_sensors_and_lagged_limited_rotors_are_batchable_too() {
         ]),
     ];
     check(&scs);
-    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
-    let mut obs: Vec<Obs> = scs
-        .iter()
-        .zip(&sims)
-        .map(|(s, m)| observers(s, m))
-        .collect();
-    let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
-    for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
-        let mut o = vec![observers(sc, sim)];
-        let one = Batch::<f32>::new(std::slice::from_ref(sim))
-            .unwrap()
-            .run(&mut o);
-        same_outcome(&outs[i], &one[0]);
-        same_series(&obs[i], &o[0], &format!("realistic f32 lane {i} vs alone"));
-    }
+    f32_lanes_match_alone(&scs, "realistic");
 }
 
 #[test]
@@ -408,21 +407,7 @@ fn every_law_is_batchable() {
             on(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
         ];
         check(&scs);
-        let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
-        let mut obs: Vec<Obs> = scs
-            .iter()
-            .zip(&sims)
-            .map(|(s, m)| observers(s, m))
-            .collect();
-        let outs = Batch::<F32x8>::new(&sims).unwrap().run(&mut obs);
-        for (i, (sc, sim)) in scs.iter().zip(&sims).enumerate() {
-            let mut o = vec![observers(sc, sim)];
-            let one = Batch::<f32>::new(std::slice::from_ref(sim))
-                .unwrap()
-                .run(&mut o);
-            same_outcome(&outs[i], &one[0]);
-            same_series(&obs[i], &o[0], &format!("{law}: f32 lane {i} vs alone"));
-        }
+        f32_lanes_match_alone(&scs, law);
     }
     // Runs of different laws do not share a batch.
     let a = scenario(&[]).build().unwrap();
