@@ -565,7 +565,8 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     #[inline(always)]
     fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>) {
         let q_d = self.q_d.map(to_f64);
-        let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(e::<S>);
+        let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
+        let r = r64.map(e::<S>);
         let meas = self.measure(t);
         let m = OutputMeasurement {
             q: Quat {
@@ -609,7 +610,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             }
             self.e0_prev[l] = Some(e0);
             let v = &mut self.views[l];
-            v.input = truth(meas[l], &v.state.plant, &q_d, &ex.rates, &ex.alt);
+            v.input = Truth::new(meas[l], &v.state.plant, r64);
             L::write_state(&self.xc, l, &mut v.state.ctrl);
             v.diag = diag;
             v.hold = hold;
