@@ -345,13 +345,14 @@ impl<S: Lane> Xian2015Params<S> {
         let e_q = attitude_error(&m.q, &r.q_d);
         let one_minus_s = e_q.w * e_q.w; // 1 − e_vᵀe_v (9)
         let tilt = m.q.tilt_factor();
-        // The guards of `lane_error`, as one mask: `|e0| ≥ e0_min` with `e0` finite (R-guards).
+        // The guards of `lane_error` as one mask, each the exact negation of its scalar test
+        // (`|e0| < e0_min`, `tilt < tilt_min`), so the mask and the errors agree for any value.
         let ok = finite(meas)
             & finite(refs)
             & finite(e_q.w)
-            & e_q.w.simd_abs().simd_ge(g.e0_min)
+            & !e_q.w.simd_abs().simd_lt(g.e0_min)
             & finite(tilt)
-            & tilt.simd_ge(g.tilt_min);
+            & !tilt.simd_lt(g.tilt_min);
         let pre = OfbPrepared {
             e_q,
             barrier: e_q.v / (one_minus_s * one_minus_s), // e_v/(1 − e_vᵀe_v)²
