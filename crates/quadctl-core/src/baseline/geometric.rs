@@ -19,13 +19,11 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{
-    AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, gather3, positive3, stateless_law,
-};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
 use crate::controller::Command;
 use crate::error::ParamError;
 use crate::quat::attitude_error;
-use crate::scalar::{Lane, Real, c, to_f64};
+use crate::scalar::{Lane, Real, c};
 
 /// `(A)^∨` of a skew-symmetric matrix.
 #[inline]
@@ -97,33 +95,11 @@ impl<T: Real> GeometricSo3<T> {
     }
 }
 
-impl<T: Real> GeometricParams<T> {
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> GeometricParams<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        GeometricParams {
-            k_r_nm: self.k_r_nm.map(f),
-            k_omega_nm_s: self.k_omega_nm_s.map(f),
-            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
-            altitude: self.altitude.cast(),
-        }
-    }
-}
-
-impl<S: Lane> GeometricParams<S> {
-    /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice
-    /// repeats its last entry).
-    pub fn gather(p: &[GeometricParams<S::Element>]) -> Self {
-        let alt: [AltitudePd<S::Element>; crate::batch::MAX_LANES] =
-            core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
-        GeometricParams {
-            k_r_nm: gather3(p, |q| q.k_r_nm),
-            k_omega_nm_s: gather3(p, |q| q.k_omega_nm_s),
-            inertia_estimate_kg_m2: gather3(p, |q| q.inertia_estimate_kg_m2),
-            altitude: AltitudePd::gather(&alt[..S::LANES]),
-        }
-    }
-}
+super::axis_gains_params!(GeometricParams {
+    k_r_nm,
+    k_omega_nm_s,
+    inertia_estimate_kg_m2
+});
 
 stateless_law!(GeometricParams, GeometricSo3);
 

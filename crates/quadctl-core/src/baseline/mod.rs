@@ -466,6 +466,37 @@ impl<S: Lane> AltitudePd<S> {
     }
 }
 
+/// `cast` (another precision) and `gather` (one lane per run) of a stateless baseline's
+/// parameters: per-axis gain vectors and the altitude loop.
+macro_rules! axis_gains_params {
+    ($t:ident { $($v:ident),+ $(,)? }) => {
+        impl<T: $crate::scalar::Real> $t<T> {
+            /// The same gains in another precision (rounded to nearest; validate the result).
+            pub fn cast<U: $crate::scalar::Real>(&self) -> $t<U> {
+                let f = |x: T| -> U { $crate::scalar::c($crate::scalar::to_f64(x)) };
+                $t {
+                    $($v: self.$v.map(f),)+
+                    altitude: self.altitude.cast(),
+                }
+            }
+        }
+
+        impl<S: $crate::scalar::Lane> $t<S> {
+            /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter
+            /// slice repeats its last entry).
+            pub fn gather(p: &[$t<S::Element>]) -> Self {
+                let alt: [$crate::baseline::AltitudePd<S::Element>; $crate::batch::MAX_LANES] =
+                    core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
+                $t {
+                    $($v: $crate::baseline::gather3(p, |q| q.$v),)+
+                    altitude: $crate::baseline::AltitudePd::gather(&alt[..S::LANES]),
+                }
+            }
+        }
+    };
+}
+pub(crate) use axis_gains_params;
+
 /// `Vector3::from_fn` of one lane value per component from `S::LANES` runs' vectors.
 #[inline]
 pub(crate) fn gather3<S: Lane, P>(p: &[P], f: impl Fn(&P) -> Vector3<S::Element>) -> Vector3<S> {

@@ -6,13 +6,11 @@
 
 use nalgebra::Vector3;
 
-use super::{
-    AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, gather3, positive3, stateless_law,
-};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
 use crate::controller::Command;
 use crate::error::ParamError;
 use crate::quat::{angular_velocity_error, attitude_error};
-use crate::scalar::{Lane, Real, c, to_f64};
+use crate::scalar::{Lane, Real};
 
 /// Gains of [`PdFullState`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,33 +58,11 @@ impl<T: Real> PdFullState<T> {
     }
 }
 
-impl<T: Real> PdParams<T> {
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> PdParams<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        PdParams {
-            kp_nm: self.kp_nm.map(f),
-            kd_nm_s: self.kd_nm_s.map(f),
-            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
-            altitude: self.altitude.cast(),
-        }
-    }
-}
-
-impl<S: Lane> PdParams<S> {
-    /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice
-    /// repeats its last entry).
-    pub fn gather(p: &[PdParams<S::Element>]) -> Self {
-        let alt: [AltitudePd<S::Element>; crate::batch::MAX_LANES] =
-            core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
-        PdParams {
-            kp_nm: gather3(p, |q| q.kp_nm),
-            kd_nm_s: gather3(p, |q| q.kd_nm_s),
-            inertia_estimate_kg_m2: gather3(p, |q| q.inertia_estimate_kg_m2),
-            altitude: AltitudePd::gather(&alt[..S::LANES]),
-        }
-    }
-}
+super::axis_gains_params!(PdParams {
+    kp_nm,
+    kd_nm_s,
+    inertia_estimate_kg_m2
+});
 
 stateless_law!(PdParams, PdFullState);
 
