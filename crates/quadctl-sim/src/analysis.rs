@@ -595,8 +595,9 @@ pub fn simulate_one(sc: &crate::config::Scenario, sim: &crate::Simulation) -> Si
 }
 
 /// How a set of runs is executed. The `f64` engines give the same bits per run; the `f32`
-/// engines give the same bits as each other (the whole loop — plant, law, reference — in `f32`,
-/// the precision a flight computer runs the law in).
+/// engines give the same bits as each other (the plant, the law and its state in `f32`, the
+/// precision a flight computer runs the law in; the reference, disturbances, sensor noise and the
+/// mixer in f64, rounded to f32).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Engine {
     /// Up to [`crate::batch::LANES`] runs in lock step ([`crate::batch`]) when they fit (the
@@ -639,8 +640,9 @@ impl Engine {
     /// Why `sim` cannot run on this engine (`f32` engines take only batchable runs; the `f64`
     /// engines take every run).
     pub fn accepts(&self, sim: &crate::Simulation) -> Result<(), &'static str> {
+        // The check is the batch itself (batchable, and the law's gains valid in f32).
         match self.is_f32() {
-            true => crate::batch::batchable(std::slice::from_ref(sim)),
+            true => crate::batch::Batch::<f32>::new(std::slice::from_ref(sim)).map(|_| ()),
             false => Ok(()),
         }
     }
@@ -684,6 +686,9 @@ pub fn simulate_built(
     engine: Engine,
 ) -> Vec<Simulated> {
     let lanes = engine.lanes();
+    if runs.is_empty() {
+        return Vec::new();
+    }
     if runs.len() > lanes {
         return runs
             .chunks(lanes)

@@ -219,7 +219,8 @@ struct LaneView {
 }
 
 /// Up to `S::LANES` batchable runs (see [`batchable`]) in lock step, one per lane of `S`:
-/// [`F64x4`] (the default) or `F32x8` (the whole loop in `f32`, as a flight computer runs it).
+/// [`F64x4`] (the default) or `F32x8` (the plant, the law and its state in `f32`, as a flight
+/// computer runs the law; the exogenous signals, sensors and mixer in f64, rounded to f32).
 /// Width 1 (`Batch<f64>`, `Batch<f32>`) is the scalar run of the same code, so an `f32` campaign
 /// has scalar runs to be bit-identical to.
 pub struct Batch<S: Lane = F64x4> {
@@ -653,7 +654,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
     /// delay, oversampling mean), the scalar runner's `Sensors::at_tick`; the true state for
-    /// stopped and padding lanes.
+    /// ideal sensors and stopped lanes, the last run's for padding lanes.
     #[inline(always)]
     fn measure(&mut self, t: f64) -> [OutputMeasurement<f64>; MAX_LANES] {
         // The plant state of each live lane at this step is its view's (set by `show_state`);

@@ -632,8 +632,9 @@ fn fly(
 
 /// [`run`] with a chosen engine. The runs whose scenario builds are grouped, in index order, by
 /// [`Engine::lanes`] (runs rejected before they start, e.g. an inverted initial attitude,
-/// take no lane); every row is the same bits with either engine and any grouping, thread count
-/// or shard.
+/// take no lane); every row is the same bits with either engine of one precision and any
+/// grouping, thread count or shard. An `f32` engine refuses, before any run starts, a run it
+/// cannot fly ([`Engine::accepts`]).
 pub fn run_with(
     c: &CampaignConfig,
     base_text: &str,
@@ -673,7 +674,7 @@ pub fn run_with(
                 "engine",
                 engine.name(),
                 format!(
-                    "run {i} cannot run in f32: {why} (the f32 engines run the lock-step paper loop only)"
+                    "run {i} cannot run in f32: {why} (the f32 engines fly the sampled-data loop, with parameters that fit f32)"
                 ),
             ));
         }

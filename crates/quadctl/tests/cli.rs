@@ -1149,4 +1149,22 @@ relative = true
         ],
         &["f32", "sampled"],
     );
+    // A gain valid in f64 that overflows f32 is refused before any run, not a panic.
+    let big = d.join("big.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("set = [", "set = [\"controller.k2=1e39\", ");
+    std::fs::write(&big, text).unwrap();
+    let out = d.join("big32");
+    rejects(
+        &[
+            "campaign",
+            path(&big),
+            "--precision",
+            "f32",
+            "--out",
+            path(&out),
+        ],
+        &["f32", "precision"],
+    );
 }

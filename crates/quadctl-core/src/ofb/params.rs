@@ -208,9 +208,9 @@ impl<S: Lane> Guards<S> {
 
 impl<S: Lane> Xian2015Params<S> {
     /// One lane value per field from `S::LANES` runs' parameters (`p[l]` is lane `l`; a shorter
-    /// slice repeats its last entry). What a lane batch shares — the switching kinds,
-    /// `nn_enabled`, the filter initialisation — is taken from `p[0]`; check it with
-    /// [`crate::batch::compatible`] first.
+    /// slice repeats its last entry). What a lane batch shares — the switching kinds and
+    /// `nn_enabled` (check them with [`crate::batch::compatible`] first) — and the filter
+    /// initialisation (used only by each run's own scalar `initial_state`) are taken from `p[0]`.
     pub fn gather(p: &[Xian2015Params<S::Element>]) -> Self {
         let at = |l: usize| &p[l.min(p.len() - 1)];
         let g = |f: &dyn Fn(&Xian2015Params<S::Element>) -> S::Element| gather::<S>(|l| f(at(l)));

@@ -37,9 +37,10 @@ pub(crate) struct CampaignArgs {
     /// `scalar` runs each alone. The results are the same bits.
     #[arg(long, value_enum, default_value_t = EngineArg::Batch)]
     engine: EngineArg,
-    /// Arithmetic of the whole loop (plant, law, reference). `f32` is the precision a flight
-    /// computer runs the law in: `batch` then advances 8 runs per SIMD batch, `scalar` runs each
-    /// alone (the same bits). It takes only the lock-step paper loop (sampled); `summary.json`
+    /// Arithmetic of the loop. `f32` runs the plant, the law and its state in `f32` (the
+    /// precision a flight computer runs the law in; the reference, disturbances, sensor noise and
+    /// the mixer are evaluated in f64 and rounded): `batch` then advances 8 runs per SIMD batch,
+    /// `scalar` runs each alone (the same bits). `campaign replay` of such a run is in f64. It takes only the lock-step paper loop (sampled); `summary.json`
     /// records `batch-f32`/`scalar-f32`.
     #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
     precision: PrecisionArg,
@@ -156,6 +157,19 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
             return Ok(ExitCode::from(2));
         }
     };
+    // A campaign run in f32 is replayed by the f64 runner (the one that writes `quadctl run`'s
+    // outputs): say so rather than let the numbers differ silently.
+    let engine = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["engine"].as_str().map(str::to_owned))
+        .unwrap_or_default();
+    if engine.ends_with("-f32") {
+        eprintln!(
+            "note: campaign `{}` ran in f32 ({engine} engine); this replay runs in f64, so its metrics can differ from runs.csv in the last digits",
+            cfg.name
+        );
+    }
     let start = Instant::now();
     let r = execute_built(&sc, &sim, out, with_figures, "")?;
     println!(
