@@ -115,6 +115,12 @@ fn hold4<T: Copy + nalgebra::Scalar>(a: &Vector3<T>, z: T, f: impl Fn(T) -> f64)
     [f(a[0]), f(a[1]), f(a[2]), f(z)]
 }
 
+/// Run `l`'s law (a padding lane is the last run's).
+#[inline]
+fn at<C>(laws: &[C], l: usize) -> &C {
+    &laws[l.min(laws.len() - 1)]
+}
+
 /// Each run's law in the batch's precision (validated again: a gain may not fit `f32`).
 fn laws<L>(
     sims: &[Simulation],
@@ -151,7 +157,7 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
         self.batch.params()
     }
     fn runner_guards(&self, l: usize) -> RunnerGuards {
-        self.laws[l.min(self.laws.len() - 1)].runner_guards()
+        at(&self.laws, l).runner_guards()
     }
     fn zeros() -> OfbState<E<S>> {
         OfbState::zeros()
@@ -165,7 +171,7 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
             meas: i.meas,
             reference: i.reference.tracking(),
         };
-        self.laws[l.min(self.laws.len() - 1)].initial_state(&input)
+        at(&self.laws, l).initial_state(&input)
     }
     fn gather_state(x: &[OfbState<E<S>>; MAX_LANES]) -> OfbState<S> {
         // Lane l of every component is lane l's: zip lane 0 with itself, then fill the lanes.
@@ -251,7 +257,7 @@ macro_rules! stateless_batch_law {
                 &self.kernel
             }
             fn runner_guards(&self, l: usize) -> RunnerGuards {
-                self.laws[l.min(self.laws.len() - 1)].runner_guards()
+                at(&self.laws, l).runner_guards()
             }
             fn zeros() -> Stateless {
                 Stateless
@@ -261,7 +267,7 @@ macro_rules! stateless_batch_law {
                 l: usize,
                 i: &LaneInput<'_, E<S>>,
             ) -> Result<Stateless, ControlError> {
-                self.laws[l.min(self.laws.len() - 1)].initial_state(&full_input_scalar(i))
+                at(&self.laws, l).initial_state(&full_input_scalar(i))
             }
             fn gather_state(_: &[Stateless; MAX_LANES]) -> Stateless {
                 Stateless
@@ -314,7 +320,7 @@ impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
         &self.kernel
     }
     fn runner_guards(&self, l: usize) -> RunnerGuards {
-        self.laws[l.min(self.laws.len() - 1)].runner_guards()
+        at(&self.laws, l).runner_guards()
     }
     fn zeros() -> RiseState<E<S>> {
         RiseState::zeros()
@@ -324,7 +330,7 @@ impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
         l: usize,
         i: &LaneInput<'_, E<S>>,
     ) -> Result<RiseState<E<S>>, ControlError> {
-        self.laws[l.min(self.laws.len() - 1)].initial_state(&full_input_scalar(i))
+        at(&self.laws, l).initial_state(&full_input_scalar(i))
     }
     fn gather_state(x: &[RiseState<E<S>>; MAX_LANES]) -> RiseState<S> {
         RiseState {

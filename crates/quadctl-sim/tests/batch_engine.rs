@@ -24,6 +24,14 @@ fn scenario(extra: &[&str]) -> Scenario {
 
 type Obs = (Recorder, FullRateStats);
 
+/// Weak gains against a large initial error: the run diverges and a guard trips.
+const WEAK_GAINS: [&str; 4] = [
+    "controller.k1=[0.01, 0.01, 0.01]",
+    "controller.k2=0.5",
+    "initial.q=[0.15, 0.2, 0.1, 0.96]",
+    "disturbance.torque_nm[0].amplitude=20.0",
+];
+
 fn same_outcome(a: &RunOutcome, b: &RunOutcome) {
     assert_eq!((a.steps, a.t_end_s, a.error), (b.steps, b.t_end_s, b.error));
 }
@@ -116,12 +124,6 @@ fn same_series(a: &Obs, b: &Obs, what: &str) {
 /// runs do (the precision a flight computer runs the law in).
 #[test]
 fn f32_lanes_reproduce_their_scalar_f32_runs_and_track_like_f64() {
-    let bad = [
-        "controller.k1=[0.01, 0.01, 0.01]",
-        "controller.k2=0.5",
-        "initial.q=[0.15, 0.2, 0.1, 0.96]",
-        "disturbance.torque_nm[0].amplitude=20.0",
-    ];
     let scs = [
         scenario(&[]),
         scenario(&["plant.mass_kg=2.5", "plant.inertia_kg_m2=[1.0, 1.4, 2.2]"]),
@@ -134,7 +136,7 @@ fn f32_lanes_reproduce_their_scalar_f32_runs_and_track_like_f64() {
             "plant.damping_sign=\"dissipative\"",
         ]),
         scenario(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
-        scenario(&bad),
+        scenario(&WEAK_GAINS),
         scenario(&["controller.k2z=9.0", "initial.z_m=0.2"]),
     ];
     let (obs, outs) = f32_lanes_match_alone(&scs, "paper loop");
@@ -204,18 +206,11 @@ fn partial_batches_six_dof_and_boundary_layers_match_too() {
 
 #[test]
 fn a_lane_stopped_by_a_guard_stops_where_the_scalar_run_stops() {
-    // Weak gains against a large initial error: the runs diverge and a guard trips.
-    let bad = [
-        "controller.k1=[0.01, 0.01, 0.01]",
-        "controller.k2=0.5",
-        "initial.q=[0.15, 0.2, 0.1, 0.96]",
-        "disturbance.torque_nm[0].amplitude=20.0",
-    ];
     // The third lane's yaw disturbance has its own frequency: the batch then evaluates the
     // disturbances lane by lane instead of sharing one sine.
     let scs = [
         scenario(&[]),
-        scenario(&bad),
+        scenario(&WEAK_GAINS),
         scenario(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
     ];
     let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
@@ -349,13 +344,7 @@ impl Observer for Calls {
 /// outcome, also for a lane stopped by a guard (which the Recorder needs to close its means).
 #[test]
 fn observers_get_start_steps_and_finish_from_either_engine() {
-    let bad = [
-        "controller.k1=[0.01, 0.01, 0.01]",
-        "controller.k2=0.5",
-        "initial.q=[0.15, 0.2, 0.1, 0.96]",
-        "disturbance.torque_nm[0].amplitude=20.0",
-    ];
-    let scs = [scenario(&["sim.t_final_s=2"]), scenario(&bad)];
+    let scs = [scenario(&["sim.t_final_s=2"]), scenario(&WEAK_GAINS)];
     let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
     let mut lanes: Vec<Calls> = (0..sims.len()).map(|_| Calls::default()).collect();
     let outs = Batch::<F64x4>::new(&sims[..1])
