@@ -13,6 +13,8 @@
 //! * [`ofb`]: the paper's output-feedback controller (filters (29)/(70), NN (36)–(38), laws
 //!   (39)/(79), torque map (23), thrust (67)).
 //! * [`mixer`]: the rotor allocation (94) with erratum R11.
+//! * [`defaults`]: the params' documented defaults; with the `serde` feature the params types
+//!   read and write the scenario TOML's `[controller]` tables (they are the config types).
 //!
 //! * [`batch`]: lock-step runs, one per SIMD lane ([`batch::tick_lanes`], [`batch::OfbBatch`]).
 //!
@@ -27,6 +29,7 @@
 pub mod baseline;
 pub mod batch;
 pub mod controller;
+pub mod defaults;
 pub mod error;
 pub mod mixer;
 pub mod ode;

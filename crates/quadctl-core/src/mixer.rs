@@ -86,14 +86,14 @@ impl<T: Real> RotorLimits<T> {
             return Err(ParamError {
                 field: "f_min_n",
                 value: to_f64(f_min_n),
-                reason: "must be finite and ≥ 0",
+                reason: "f_min must be finite and ≥ 0 (rotors do not push)",
             });
         }
         if !(f_max_n > f_min_n && f_max_n.is_finite()) {
             return Err(ParamError {
                 field: "f_max_n",
                 value: to_f64(f_max_n),
-                reason: "must be finite and greater than f_min_n",
+                reason: "f_max must be finite and greater than f_min",
             });
         }
         Ok(Self { f_min_n, f_max_n })
@@ -105,8 +105,14 @@ impl<T: Real> RotorLimits<T> {
     }
 }
 
-/// How a wrench that the rotors cannot produce is reduced to one they can.
+/// How a wrench that the rotors cannot produce is reduced to one they can. Config: `clip`,
+/// `preserve-thrust-roll-pitch`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum SaturationPolicy {
     /// Allocate with (94), then clip each rotor to its limits. Simple; distorts all axes at once.
     Clip,

@@ -4,8 +4,14 @@
 use crate::error::ParamError;
 use crate::scalar::{Lane, Real, sat, to_f64};
 
-/// What replaces `sgn(s)` in a robust term.
+/// What replaces `sgn(s)` in a robust term. Config: `{ kind = "sign" }`,
+/// `{ kind = "saturation", phi = … }`, `{ kind = "tanh", phi = … }`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize),
+    serde(tag = "kind", rename_all = "kebab-case")
+)]
 pub enum Switching<T> {
     /// `sgn(s)` as in the paper; evaluated once per integration step (or tick) and held.
     Sign,
@@ -74,5 +80,59 @@ impl<T: Real> Switching<T> {
                 }
             }
         }
+    }
+}
+
+/// Read by hand, not derived: serde's derive of an internally tagged enum buffers the table in
+/// an allocated `Content`, and the core does not allocate. Any key besides `kind` and (for the
+/// boundary layers) `phi` is an error naming it, `sign` included.
+#[cfg(feature = "serde")]
+impl<'de, T: serde::Deserialize<'de>> serde::Deserialize<'de> for Switching<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{Error, MapAccess, Visitor};
+
+        #[derive(serde::Deserialize)]
+        #[serde(field_identifier, rename_all = "lowercase")]
+        enum Field {
+            Kind,
+            Phi,
+        }
+        #[derive(serde::Deserialize)]
+        #[serde(rename_all = "kebab-case")]
+        enum Kind {
+            Sign,
+            Saturation,
+            Tanh,
+        }
+        struct V<T>(core::marker::PhantomData<T>);
+        impl<'de, T: serde::Deserialize<'de>> Visitor<'de> for V<T> {
+            type Value = Switching<T>;
+            fn expecting(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.write_str("a table `{ kind = \"sign\" | \"saturation\" | \"tanh\", phi = … }`")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut m: A) -> Result<Switching<T>, A::Error> {
+                let (mut kind, mut phi) = (None, None);
+                while let Some(field) = m.next_key::<Field>()? {
+                    match field {
+                        Field::Kind if kind.is_some() => {
+                            return Err(A::Error::duplicate_field("kind"));
+                        }
+                        Field::Kind => kind = Some(m.next_value::<Kind>()?),
+                        Field::Phi if phi.is_some() => {
+                            return Err(A::Error::duplicate_field("phi"));
+                        }
+                        Field::Phi => phi = Some(m.next_value::<T>()?),
+                    }
+                }
+                match (kind.ok_or_else(|| A::Error::missing_field("kind"))?, phi) {
+                    (Kind::Sign, None) => Ok(Switching::Sign),
+                    (Kind::Sign, Some(_)) => Err(A::Error::unknown_field("phi", &[])),
+                    (Kind::Saturation, Some(phi)) => Ok(Switching::Saturation { phi }),
+                    (Kind::Tanh, Some(phi)) => Ok(Switching::Tanh { phi }),
+                    (_, None) => Err(A::Error::missing_field("phi")),
+                }
+            }
+        }
+        d.deserialize_map(V(core::marker::PhantomData))
     }
 }

@@ -91,7 +91,6 @@ fn altitude<T: Real>(l: usize) -> AltitudePd<T> {
         kd_n_s_per_m: c(4.0 + 0.5 * lf),
         mass_estimate_kg: c(1.8 + 0.05 * lf),
         gravity_m_s2: c(9.81),
-        tilt_min: c(0.1),
     }
 }
 
@@ -102,6 +101,7 @@ fn pd<T: Real>(l: usize) -> PdFullState<T> {
         kd_nm_s: Vector3::new(c(0.3), c(0.25 + 0.02 * lf), c(0.2 + 0.01 * lf)),
         inertia_estimate_kg_m2: Vector3::new(c(0.0142), c(0.0142 + 0.001 * lf), c(0.0284)),
         altitude: altitude(l),
+        guard_tilt_min: c(0.1),
     })
     .unwrap()
 }
@@ -113,6 +113,7 @@ fn geometric<T: Real>(l: usize) -> GeometricSo3<T> {
         k_omega_nm_s: Vector3::new(c(0.3 + 0.01 * lf), c(0.28), c(0.2)),
         inertia_estimate_kg_m2: Vector3::new(c(0.0142 + 0.002 * lf), c(0.0142), c(0.0284)),
         altitude: altitude(l),
+        guard_tilt_min: c(0.1),
     })
     .unwrap()
 }
@@ -130,8 +131,8 @@ fn rise<T: Real>(l: usize) -> RiseFullState<T> {
         altitude: g(6.0 + lf, 1.0),
         mass_estimate_kg: c(1.8 + 0.05 * lf),
         gravity_m_s2: c(9.81),
-        e0_min: c(1e-2),
-        tilt_min: c(0.1),
+        guard_e0_min: c(1e-2),
+        guard_tilt_min: c(0.1),
     })
     .unwrap()
 }

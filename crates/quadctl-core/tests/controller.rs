@@ -140,8 +140,8 @@ fn each_law_declares_and_cites_its_own_attitude_singularity() {
         altitude: g,
         mass_estimate_kg: 2.0,
         gravity_m_s2: 9.81,
-        e0_min: 1e-2,
-        tilt_min: 0.1,
+        guard_e0_min: 1e-2,
+        guard_tilt_min: 0.1,
     })
     .unwrap();
     assert_eq!(

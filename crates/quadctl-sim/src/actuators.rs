@@ -4,13 +4,9 @@
 use quadctl_core::{Command, QuadMixer, RotorLimits, SaturationPolicy};
 use serde::{Deserialize, Serialize};
 
-/// Saturation policy names in the config.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SaturationConfig {
-    Clip,
-    PreserveThrustRollPitch,
-}
+/// Saturation policy names in the config: the core's [`SaturationPolicy`] (`clip`,
+/// `preserve-thrust-roll-pitch`).
+pub type SaturationConfig = SaturationPolicy;
 
 /// `[actuators]`. The default is the paper's: unbounded, instantaneous rotors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

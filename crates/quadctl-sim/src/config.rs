@@ -1,6 +1,12 @@
 //! Scenario configuration (TOML). Every table denies unknown keys; [`Scenario::validate`] checks
 //! values and names the field. Units are in the key names.
 
+use quadctl_core::Switching;
+use quadctl_core::baseline::AltitudePd;
+use quadctl_core::baseline::geometric::GeometricParams;
+use quadctl_core::baseline::pd::PdParams;
+use quadctl_core::baseline::rise::{RiseGains, RiseParams};
+use quadctl_core::ofb::AttitudeFilterInit;
 use serde::{Deserialize, Serialize};
 
 use crate::actuators::ActuatorConfig;
@@ -354,75 +360,19 @@ impl ControllerConfig {
     }
 }
 
-/// Altitude PD with gravity and reference feed-forward (the baselines' altitude loop).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AltitudePdConfig {
-    /// `k_p` (N/m).
-    pub kp_n_per_m: f64,
-    /// `k_d` (N·s/m).
-    pub kd_n_s_per_m: f64,
-    /// `m̂` (kg).
-    pub mass_estimate_kg: f64,
-}
+// The baselines' tables are their core params types (`quadctl_core` feature `serde`): one type,
+// read here and validated by the law's constructor. The names below are kept for the API.
 
-fn default_tilt_min_b() -> f64 {
-    0.1
-}
-
-/// `kind = "pd-fullstate"`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PdConfig {
-    /// `K_p` on e_v (N·m).
-    pub kp_nm: [f64; 3],
-    /// `K_d` on ω̃ (N·m·s/rad).
-    pub kd_nm_s: [f64; 3],
-    /// `Ĵ` for the gyroscopic compensation (kg·m²).
-    pub inertia_estimate_kg_m2: [f64; 3],
-    pub altitude: AltitudePdConfig,
-    #[serde(default = "default_tilt_min_b")]
-    pub guard_tilt_min: f64,
-}
-
-/// `kind = "geometric-so3"`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GeometricConfig {
-    /// `k_R` (N·m).
-    pub k_r_nm: [f64; 3],
-    /// `k_Ω` (N·m·s/rad).
-    pub k_omega_nm_s: [f64; 3],
-    /// `Ĵ` (kg·m²).
-    pub inertia_estimate_kg_m2: [f64; 3],
-    pub altitude: AltitudePdConfig,
-    #[serde(default = "default_tilt_min_b")]
-    pub guard_tilt_min: f64,
-}
-
-/// Gains of one RISE loop.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RiseGainsConfig {
-    pub ks: f64,
-    pub alpha1: f64,
-    pub alpha2: f64,
-    pub beta: f64,
-}
-
-/// `kind = "rise-fullstate"`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RiseConfig {
-    pub attitude: RiseGainsConfig,
-    pub altitude: RiseGainsConfig,
-    /// `m̂` of the gravity feed-forward (kg).
-    pub mass_estimate_kg: f64,
-    #[serde(default = "default_e0_min")]
-    pub guard_e0_min: f64,
-    #[serde(default = "default_tilt_min_b")]
-    pub guard_tilt_min: f64,
-}
+/// `kind = "pd-fullstate"`: [`quadctl_core::baseline::pd::PdParams`].
+pub type PdConfig = PdParams<f64>;
+/// `kind = "geometric-so3"`: [`quadctl_core::baseline::geometric::GeometricParams`].
+pub type GeometricConfig = GeometricParams<f64>;
+/// `kind = "rise-fullstate"`: [`quadctl_core::baseline::rise::RiseParams`].
+pub type RiseConfig = RiseParams<f64>;
+/// Gains of one RISE loop: [`quadctl_core::baseline::rise::RiseGains`].
+pub type RiseGainsConfig = RiseGains<f64>;
+/// The baselines' altitude loop: [`quadctl_core::baseline::AltitudePd`].
+pub type AltitudePdConfig = AltitudePd<f64>;
 
 /// Gains of the baselines, from one documented tuning on the nominal paper plant (J = diag(1.25,
 /// 1.25, 2.5) kg·m², m = 2 kg), never on the comparison cases: pole placement on the linearised
@@ -430,6 +380,8 @@ pub struct RiseConfig {
 /// 1 rad/s, half the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
 pub mod tuned {
     use super::*;
+    use nalgebra::Vector3;
+    use quadctl_core::defaults::{DEFAULT_E0_MIN, DEFAULT_TILT_MIN, NOMINAL_G_M_S2};
 
     const J: [f64; 3] = [1.25, 1.25, 2.5];
     const M: f64 = 2.0;
@@ -442,28 +394,29 @@ pub mod tuned {
             kp_n_per_m: M * WN_ALT * WN_ALT,
             kd_n_s_per_m: 2.0 * M * WN_ALT,
             mass_estimate_kg: M,
+            gravity_m_s2: NOMINAL_G_M_S2,
         }
     }
 
     /// `e_v ≈ θ/2`: `J θ̈ = −(K_p/2)θ − K_d θ̇` ⇒ `K_p = 2Jω_n²`, `K_d = 2Jω_n`.
     pub fn pd() -> PdConfig {
         PdConfig {
-            kp_nm: J.map(|j| 2.0 * j * WN_ATT * WN_ATT),
-            kd_nm_s: J.map(|j| 2.0 * j * WN_ATT),
-            inertia_estimate_kg_m2: J,
+            kp_nm: Vector3::from(J.map(|j| 2.0 * j * WN_ATT * WN_ATT)),
+            kd_nm_s: Vector3::from(J.map(|j| 2.0 * j * WN_ATT)),
+            inertia_estimate_kg_m2: Vector3::from(J),
             altitude: altitude(),
-            guard_tilt_min: 0.1,
+            guard_tilt_min: DEFAULT_TILT_MIN,
         }
     }
 
     /// `e_R ≈ θ`: `J θ̈ = −k_R θ − k_Ω θ̇` ⇒ `k_R = Jω_n²`, `k_Ω = 2Jω_n`.
     pub fn geometric() -> GeometricConfig {
         GeometricConfig {
-            k_r_nm: J.map(|j| j * WN_ATT * WN_ATT),
-            k_omega_nm_s: J.map(|j| 2.0 * j * WN_ATT),
-            inertia_estimate_kg_m2: J,
+            k_r_nm: Vector3::from(J.map(|j| j * WN_ATT * WN_ATT)),
+            k_omega_nm_s: Vector3::from(J.map(|j| 2.0 * j * WN_ATT)),
+            inertia_estimate_kg_m2: Vector3::from(J),
             altitude: altitude(),
-            guard_tilt_min: 0.1,
+            guard_tilt_min: DEFAULT_TILT_MIN,
         }
     }
 
@@ -490,8 +443,9 @@ pub mod tuned {
                 beta: 10.0,
             },
             mass_estimate_kg: M,
-            guard_e0_min: 1e-2,
-            guard_tilt_min: 0.1,
+            gravity_m_s2: NOMINAL_G_M_S2,
+            guard_e0_min: DEFAULT_E0_MIN,
+            guard_tilt_min: DEFAULT_TILT_MIN,
         }
     }
 }
@@ -531,15 +485,8 @@ pub fn no_fields<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error>
     d.deserialize_any(V)
 }
 
-/// How the attitude filter (29) starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FilterInitConfig {
-    /// `p(0) = 0` (printed).
-    PZero,
-    /// `p(0) = (k2+1) e_v(0)`, i.e. `r_f(0) = 0`.
-    RfZero,
-}
+/// How the attitude filter (29) starts: [`AttitudeFilterInit`] (`p-zero` printed, `rf-zero`).
+pub type FilterInitConfig = AttitudeFilterInit;
 
 /// How the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -552,18 +499,8 @@ pub enum ModeConfig {
     Sampled,
 }
 
-/// What replaces `sgn(·)` in (39) or (79).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum SwitchConfig {
-    /// `sgn(s)` (the paper), held per step.
-    #[serde(deserialize_with = "no_fields")]
-    Sign,
-    /// `sat(s/φ)`.
-    Saturation { phi: f64 },
-    /// `tanh(s/φ)`.
-    Tanh { phi: f64 },
-}
+/// What replaces `sgn(·)` in (39) or (79): [`Switching`] (`sign`, `saturation`, `tanh`).
+pub type SwitchConfig = Switching<f64>;
 
 fn default_switch() -> SwitchConfig {
     SwitchConfig::Sign
@@ -614,10 +551,10 @@ fn yes() -> bool {
     true
 }
 fn default_e0_min() -> f64 {
-    1e-2
+    quadctl_core::defaults::DEFAULT_E0_MIN
 }
 fn default_tilt_min() -> f64 {
-    0.1
+    quadctl_core::defaults::DEFAULT_TILT_MIN
 }
 
 /// Integration and output settings.

@@ -1,19 +1,13 @@
 //! Reading, overriding, validating and building scenarios.
 
 use nalgebra::{SMatrix, SVector, Vector3};
-use quadctl_core::ofb::{
-    AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params,
-};
+use quadctl_core::ofb::{Guards, NN_HIDDEN, NN_INPUTS, Xian2015Ofb, Xian2015Params};
 use quadctl_core::quat::attitude_error;
-use quadctl_core::{
-    AttitudeSingularity, Controller, QuadMixer, Quat, RotorLimits, SaturationPolicy, Switching,
-};
+use quadctl_core::{AttitudeSingularity, Controller, QuadMixer, Quat, RotorLimits};
 use rand::{RngExt, SeedableRng};
 
-use crate::actuators::{Actuators, SaturationConfig};
-use crate::config::{
-    FilterInitConfig, LawConfig, Scenario, SwitchConfig, Timing, VbarConfig, Xian2015Config,
-};
+use crate::actuators::Actuators;
+use crate::config::{LawConfig, Scenario, Timing, VbarConfig, Xian2015Config};
 use crate::disturbance::Signal;
 use crate::error::{ConfigError, InitialGuard};
 use crate::keypath::Override;
@@ -21,13 +15,12 @@ use crate::law::AnyLaw;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 use crate::runner::{Mode, Simulation, StepParams};
-use quadctl_core::baseline::AltitudePd;
-use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
-use quadctl_core::baseline::pd::{PdFullState, PdParams};
-use quadctl_core::baseline::rise::{RiseFullState, RiseGains, RiseParams};
+use quadctl_core::baseline::geometric::GeometricSo3;
+use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::rise::RiseFullState;
 
 /// The nominal gravity the controller's feed-forward `m̂ g` uses (m/s²).
-pub const NOMINAL_G_M_S2: f64 = 9.81;
+pub use quadctl_core::defaults::NOMINAL_G_M_S2;
 
 /// The `V̄` the presets use (R6), embedded from `presets/data/xian2015_vbar.csv`.
 pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../presets/data/xian2015_vbar.csv");
@@ -177,24 +170,7 @@ impl Scenario {
     /// Sampled-data mode, switching options, sensors and actuators (issue #3).
     fn validate_realism(&self) -> Result<(), ConfigError> {
         let c = &self.controller;
-        let switches = match &c.law {
-            LawConfig::Xian2015Ofb(x) => vec![
-                ("controller.attitude_switch.phi", x.attitude_switch),
-                ("controller.altitude_switch.phi", x.altitude_switch),
-            ],
-            _ => vec![],
-        };
-        for (f, sw) in switches {
-            if let SwitchConfig::Saturation { phi } | SwitchConfig::Tanh { phi } = sw
-                && !(phi > 0.0 && phi.is_finite())
-            {
-                return Err(ConfigError::invalid(
-                    f,
-                    phi,
-                    "boundary-layer width must be positive and finite",
-                ));
-            }
-        }
+        // φ of the switching elements is checked by the law's constructor (validate_law).
         let sampled = c.timing.rate_hz();
         if let Some(rate_hz) = sampled {
             if !(rate_hz > 0.0 && rate_hz.is_finite()) {
@@ -385,22 +361,7 @@ impl Scenario {
 
     fn validate_actuators(&self) -> Result<(), ConfigError> {
         let a = &self.actuators;
-        if let Some([lo, hi]) = a.thrust_limits_n {
-            if !(lo >= 0.0 && lo.is_finite()) {
-                return Err(ConfigError::invalid(
-                    "actuators.thrust_limits_n[0]",
-                    lo,
-                    "f_min must be finite and ≥ 0 (rotors do not push)",
-                ));
-            }
-            if !(hi > lo && hi.is_finite()) {
-                return Err(ConfigError::invalid(
-                    "actuators.thrust_limits_n[1]",
-                    hi,
-                    format!("f_max must be finite and greater than f_min = {lo}"),
-                ));
-            }
-        }
+        self.rotor_limits()?;
         nonneg("actuators.motor_time_constant_s", a.motor_time_constant_s)?;
         if a.motor_time_constant_s > 0.0 && a.motor_time_constant_s < self.sim.step_s {
             return Err(ConfigError::invalid(
@@ -521,53 +482,14 @@ impl Scenario {
             };
             ConfigError::invalid(format!("controller.{key}"), e.value, e.reason)
         };
-        let alt = |a: &crate::config::AltitudePdConfig, tilt_min: f64| AltitudePd {
-            kp_n_per_m: a.kp_n_per_m,
-            kd_n_s_per_m: a.kd_n_s_per_m,
-            mass_estimate_kg: a.mass_estimate_kg,
-            gravity_m_s2: NOMINAL_G_M_S2,
-            tilt_min,
-        };
         Ok(match &self.controller.law {
             LawConfig::Xian2015Ofb(c) => {
                 AnyLaw::Xian2015Ofb(Xian2015Ofb::new(self.xian_params(c)?).map_err(bad)?)
             }
-            LawConfig::PdFullstate(c) => AnyLaw::PdFullState(
-                PdFullState::new(PdParams {
-                    kp_nm: Vector3::from(c.kp_nm),
-                    kd_nm_s: Vector3::from(c.kd_nm_s),
-                    inertia_estimate_kg_m2: Vector3::from(c.inertia_estimate_kg_m2),
-                    altitude: alt(&c.altitude, c.guard_tilt_min),
-                })
-                .map_err(bad)?,
-            ),
-            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(
-                GeometricSo3::new(GeometricParams {
-                    k_r_nm: Vector3::from(c.k_r_nm),
-                    k_omega_nm_s: Vector3::from(c.k_omega_nm_s),
-                    inertia_estimate_kg_m2: Vector3::from(c.inertia_estimate_kg_m2),
-                    altitude: alt(&c.altitude, c.guard_tilt_min),
-                })
-                .map_err(bad)?,
-            ),
+            LawConfig::PdFullstate(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
+            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(GeometricSo3::new(*c).map_err(bad)?),
             LawConfig::RiseFullstate(c) => {
-                let g = |r: &crate::config::RiseGainsConfig| RiseGains {
-                    ks: r.ks,
-                    alpha1: r.alpha1,
-                    alpha2: r.alpha2,
-                    beta: r.beta,
-                };
-                AnyLaw::RiseFullState(
-                    RiseFullState::new(RiseParams {
-                        attitude: g(&c.attitude),
-                        altitude: g(&c.altitude),
-                        mass_estimate_kg: c.mass_estimate_kg,
-                        gravity_m_s2: NOMINAL_G_M_S2,
-                        e0_min: c.guard_e0_min,
-                        tilt_min: c.guard_tilt_min,
-                    })
-                    .map_err(bad)?,
-                )
+                AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
             }
         })
     }
@@ -591,13 +513,10 @@ impl Scenario {
             eps2: c.eps2,
             vbar,
             gravity_ff_n: c.mass_estimate_kg * NOMINAL_G_M_S2,
-            attitude_filter_init: match c.attitude_filter_init {
-                FilterInitConfig::PZero => AttitudeFilterInit::PZero,
-                FilterInitConfig::RfZero => AttitudeFilterInit::RfZero,
-            },
+            attitude_filter_init: c.attitude_filter_init,
             nn_enabled: c.nn_enabled,
-            attitude_switch: switching(c.attitude_switch),
-            altitude_switch: switching(c.altitude_switch),
+            attitude_switch: c.attitude_switch,
+            altitude_switch: c.altitude_switch,
             guards: Guards {
                 e0_min: c.guard_e0_min,
                 tilt_min: c.guard_tilt_min,
@@ -632,16 +551,8 @@ impl Scenario {
             mixer,
             actuators: Actuators {
                 mixer,
-                limits: self.actuators.thrust_limits_n.map(|[lo, hi]| RotorLimits {
-                    f_min_n: lo,
-                    f_max_n: hi,
-                }),
-                policy: match self.actuators.saturation {
-                    SaturationConfig::Clip => SaturationPolicy::Clip,
-                    SaturationConfig::PreserveThrustRollPitch => {
-                        SaturationPolicy::PreserveThrustRollPitch
-                    }
-                },
+                limits: self.rotor_limits()?,
+                policy: self.actuators.saturation,
                 time_constant_s: self.actuators.motor_time_constant_s,
             },
             mode: match c.timing {
@@ -671,6 +582,23 @@ impl Scenario {
         })
     }
 
+    /// The rotor limits of `actuators.thrust_limits_n`, checked by [`RotorLimits::new`].
+    fn rotor_limits(&self) -> Result<Option<RotorLimits<f64>>, ConfigError> {
+        self.actuators
+            .thrust_limits_n
+            .map(|[lo, hi]| {
+                RotorLimits::new(lo, hi).map_err(|e| {
+                    let i = if e.field == "f_min_n" { 0 } else { 1 };
+                    ConfigError::invalid(
+                        format!("actuators.thrust_limits_n[{i}]"),
+                        e.value,
+                        e.reason,
+                    )
+                })
+            })
+            .transpose()
+    }
+
     /// Recorder decimation: steps per recorded sample.
     pub fn record_every(&self) -> u64 {
         steps_per_period(self.sim.record_rate_hz, self.sim.step_s)
@@ -688,14 +616,6 @@ pub fn steps_per_period(rate_hz: f64, step_s: f64) -> f64 {
 /// Whether [`steps_per_period`] is whole steps: at least one, and integral within 1e-6.
 fn is_whole_steps(m: f64) -> bool {
     !(m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0))
-}
-
-fn switching(c: SwitchConfig) -> Switching<f64> {
-    match c {
-        SwitchConfig::Sign => Switching::Sign,
-        SwitchConfig::Saturation { phi } => Switching::Saturation { phi },
-        SwitchConfig::Tanh { phi } => Switching::Tanh { phi },
-    }
 }
 
 /// `v` of `field`, accepted when `ok`, else rejected for `reason`.

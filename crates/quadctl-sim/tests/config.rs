@@ -218,3 +218,97 @@ fn typed_overrides_and_the_law_registry() {
         assert_eq!(back, sc, "{}", spec.kind);
     }
 }
+
+/// Issue 10: a law's `[controller]` table is read into the core's params type itself (feature
+/// `serde` of quadctl-core). For every registered law its documented gains write and read back
+/// to the same value; the baselines' tables have exactly the keys of the TOML contract (the
+/// nominal g is not written); a non-nominal g is written and read back; a bad gain is refused by
+/// the law's constructor, naming the key.
+#[test]
+fn law_tables_are_the_core_params_and_round_trip() {
+    use quadctl_sim::config::{ControllerConfig, LAWS, LawConfig, Timing};
+    let table = |law: LawConfig| {
+        toml::Table::try_from(ControllerConfig {
+            timing: Timing::Continuous,
+            law,
+        })
+        .unwrap()
+    };
+    let keys = |t: &toml::Table| {
+        let mut k: Vec<String> = Vec::new();
+        for (name, v) in t {
+            match v {
+                toml::Value::Table(sub) => k.extend(sub.keys().map(|s| format!("{name}.{s}"))),
+                _ => k.push(name.clone()),
+            }
+        }
+        k.join(" ")
+    };
+    for spec in &LAWS {
+        let law = (spec.defaults)();
+        let t = table(law.clone());
+        let back = ControllerConfig::from_value(toml::Value::Table(t.clone())).unwrap();
+        assert_eq!(back.law, law, "{}", spec.kind);
+        let expect = match spec.kind {
+            "pd-fullstate" => {
+                "altitude.kd_n_s_per_m altitude.kp_n_per_m altitude.mass_estimate_kg guard_tilt_min inertia_estimate_kg_m2 kd_nm_s kind kp_nm"
+            }
+            "geometric-so3" => {
+                "altitude.kd_n_s_per_m altitude.kp_n_per_m altitude.mass_estimate_kg guard_tilt_min inertia_estimate_kg_m2 k_omega_nm_s k_r_nm kind"
+            }
+            "rise-fullstate" => {
+                "altitude.alpha1 altitude.alpha2 altitude.beta altitude.ks attitude.alpha1 attitude.alpha2 attitude.beta attitude.ks guard_e0_min guard_tilt_min kind mass_estimate_kg"
+            }
+            _ => continue,
+        };
+        assert_eq!(keys(&t), expect, "{}", spec.kind);
+    }
+    // A gravity other than the nominal one is written, and read back.
+    let mut rise = quadctl_sim::config::tuned::rise();
+    rise.gravity_m_s2 = 9.80665;
+    let t = table(LawConfig::RiseFullstate(rise));
+    assert_eq!(t["gravity_m_s2"].as_float(), Some(9.80665));
+    let back = ControllerConfig::from_value(toml::Value::Table(t)).unwrap();
+    assert_eq!(back.law, LawConfig::RiseFullstate(rise));
+    // Read as written; refused by the constructor, with the key.
+    for (set, key) in [
+        ("controller.kp_nm=[1.0,-1.0,1.0]", "controller.kp_nm[1]"),
+        ("controller.guard_tilt_min=1.5", "controller.guard_tilt_min"),
+        (
+            "controller.altitude.kd_n_s_per_m=0",
+            "controller.altitude.kd_n_s_per_m",
+        ),
+        ("controller.kp_nm=[1.0,1.0]", "controller.kp_nm"),
+    ] {
+        let set = vec![
+            "controller={kind=\"pd-fullstate\",kp_nm=[2.0,2.0,5.0],kd_nm_s=[1.0,1.0,2.0],inertia_estimate_kg_m2=[1.25,1.25,2.5],altitude={kp_n_per_m=50.0,kd_n_s_per_m=20.0,mass_estimate_kg=2.0}}".to_string(),
+            set.to_string(),
+        ];
+        let e = match presets::load("xian2015", &set).and_then(|s| s.validate().map(|_| s)) {
+            Ok(_) => panic!("{set:?} accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(key), "{set:?}: {e}");
+    }
+}
+
+/// Issue 10: the switching element is the core's `Switching`, read without allocating: `phi`
+/// is required by the boundary layers, and any other key is refused with its name.
+#[test]
+fn switching_tables_need_phi_and_nothing_else() {
+    for (set, word) in [
+        ("controller.attitude_switch={kind=\"tanh\"}", "phi"),
+        (
+            "controller.attitude_switch={kind=\"saturation\",phi=0.1,width=2}",
+            "width",
+        ),
+        ("controller.altitude_switch={phi=0.1}", "kind"),
+        ("controller.altitude_switch={kind=\"sgn\"}", "sgn"),
+    ] {
+        let e = err(&[set]);
+        assert!(
+            e.contains("controller.") && e.contains(word),
+            "{set}: {e}"
+        );
+    }
+}

@@ -21,7 +21,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
 use crate::controller::Command;
-use crate::error::ParamError;
+use crate::error::{ParamError, open_unit};
 use crate::quat::attitude_error;
 use crate::scalar::{Lane, Real, c};
 
@@ -49,6 +49,17 @@ pub fn lee_errors<T: Lane>(
 
 /// Gains of [`GeometricSo3`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        deny_unknown_fields,
+        bound(
+            serialize = "T: Real + serde::Serialize",
+            deserialize = "T: Real + serde::Deserialize<'de>"
+        )
+    )
+)]
 pub struct GeometricParams<T> {
     /// `k_R` (N·m per unit of e_R, ≈ the small rotation angle in rad).
     pub k_r_nm: Vector3<T>,
@@ -57,6 +68,12 @@ pub struct GeometricParams<T> {
     /// `Ĵ` (kg·m²).
     pub inertia_estimate_kg_m2: Vector3<T>,
     pub altitude: AltitudePd<T>,
+    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default = "crate::defaults::default_tilt_min")
+    )]
+    pub guard_tilt_min: T,
 }
 
 /// Lee et al.'s SO(3) tracking law (full state, stateless).
@@ -85,6 +102,7 @@ impl<T: Real> GeometricSo3<T> {
             &params.inertia_estimate_kg_m2,
         )?;
         params.altitude.validate()?;
+        open_unit("guard_tilt_min", params.guard_tilt_min)?;
         Ok(Self { params })
     }
 }
@@ -105,8 +123,8 @@ stateless_law!(GeometricParams, GeometricSo3);
 
 impl<S: Lane> StatelessLaw<S> for GeometricParams<S> {
     #[inline(always)]
-    fn altitude(&self) -> &AltitudePd<S> {
-        &self.altitude
+    fn tilt_min(&self) -> S {
+        self.guard_tilt_min
     }
 
     #[inline(always)]

@@ -23,7 +23,7 @@ pub mod rise;
 use nalgebra::Vector3;
 
 use crate::controller::Command;
-use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
+use crate::error::{ControlError, ParamError, Term, check_tilt};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 
@@ -234,8 +234,8 @@ pub struct StatelessPrepared<T> {
 /// input alone. The crate's `stateless_law!` macro makes it a [`LaneLaw`](crate::controller::LaneLaw) (its
 /// whole evaluation is its prepared term) and its controller type a [`crate::Controller`].
 pub trait StatelessLaw<S: Lane> {
-    /// The altitude loop (its tilt guard is the law's only guard besides finiteness).
-    fn altitude(&self) -> &AltitudePd<S>;
+    /// The tilt guard of (67) (the law's only guard besides finiteness).
+    fn tilt_min(&self) -> S;
     /// Command and diagnostics, every guard aside.
     fn law(&self, input: &FullStateInput<S>) -> (Command<S>, BaselineDiag<S>);
 
@@ -245,7 +245,7 @@ pub trait StatelessLaw<S: Lane> {
     fn prepare_stateless(&self, input: &FullStateInput<S>) -> (StatelessPrepared<S>, Mask<S>) {
         let checks = input.checks();
         let (command, diag) = self.law(input);
-        let ok = checks.ok() & tilt_ok(diag.tilt, self.altitude().tilt_min);
+        let ok = checks.ok() & tilt_ok(diag.tilt, self.tilt_min());
         (
             StatelessPrepared {
                 command,
@@ -266,7 +266,7 @@ pub trait StatelessLaw<S: Lane> {
     ) -> Option<ControlError> {
         pre.checks
             .lane_error(l)
-            .or_else(|| tilt_error(pre.diag.tilt, self.altitude().tilt_min, l))
+            .or_else(|| tilt_error(pre.diag.tilt, self.tilt_min(), l))
     }
 }
 
@@ -396,6 +396,17 @@ crate::controller::per_lane_by_map!(BaselineDiag);
 /// body z axis (multiplies by cosθcosφ for the z part); the two agree to first order in the
 /// tilt, and differ by a factor (cosθcosφ)² in the vertical force delivered when tilted.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        deny_unknown_fields,
+        bound(
+            serialize = "T: Real + serde::Serialize",
+            deserialize = "T: Real + serde::Deserialize<'de>"
+        )
+    )
+)]
 pub struct AltitudePd<T> {
     /// `k_p` (N/m).
     pub kp_n_per_m: T,
@@ -403,10 +414,16 @@ pub struct AltitudePd<T> {
     pub kd_n_s_per_m: T,
     /// `m̂` (kg).
     pub mass_estimate_kg: T,
-    /// Nominal g (m/s²).
+    /// Nominal g (m/s²) of the feed-forward. Default (and not written when equal):
+    /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            default = "crate::defaults::nominal_g",
+            skip_serializing_if = "crate::defaults::is_nominal_g"
+        )
+    )]
     pub gravity_m_s2: T,
-    /// Smallest `cos θ cos φ` accepted.
-    pub tilt_min: T,
 }
 
 impl<T: Real> AltitudePd<T> {
@@ -414,16 +431,7 @@ impl<T: Real> AltitudePd<T> {
         positive("altitude.kp_n_per_m", self.kp_n_per_m)?;
         positive("altitude.kd_n_s_per_m", self.kd_n_s_per_m)?;
         positive("altitude.mass_estimate_kg", self.mass_estimate_kg)?;
-        positive("altitude.gravity_m_s2", self.gravity_m_s2)?;
-        open_unit("altitude.tilt_min", self.tilt_min)
-    }
-
-    /// `(u, u_eq, tilt)`, or the tilt guard's error.
-    #[inline]
-    pub fn thrust(&self, input: &FullStateInput<T>) -> Result<(T, T, T), ControlError> {
-        let (u, u_eq, tilt) = self.thrust_unguarded(input);
-        check_tilt(tilt, self.tilt_min)?;
-        Ok((u, u_eq, tilt))
+        positive("altitude.gravity_m_s2", self.gravity_m_s2)
     }
 
     /// The same gains in another precision (rounded to nearest; validate the result).
@@ -434,7 +442,6 @@ impl<T: Real> AltitudePd<T> {
             kd_n_s_per_m: f(self.kd_n_s_per_m),
             mass_estimate_kg: f(self.mass_estimate_kg),
             gravity_m_s2: f(self.gravity_m_s2),
-            tilt_min: f(self.tilt_min),
         }
     }
 }
@@ -461,7 +468,6 @@ impl<S: Lane> AltitudePd<S> {
             kd_n_s_per_m: g(&|a| a.kd_n_s_per_m),
             mass_estimate_kg: g(&|a| a.mass_estimate_kg),
             gravity_m_s2: g(&|a| a.gravity_m_s2),
-            tilt_min: g(&|a| a.tilt_min),
         }
     }
 }
@@ -477,6 +483,7 @@ macro_rules! axis_gains_params {
                 $t {
                     $($v: self.$v.map(f),)+
                     altitude: self.altitude.cast(),
+                    guard_tilt_min: f(self.guard_tilt_min),
                 }
             }
         }
@@ -490,6 +497,7 @@ macro_rules! axis_gains_params {
                 $t {
                     $($v: $crate::baseline::gather3(p, |q| q.$v),)+
                     altitude: $crate::baseline::AltitudePd::gather(&alt[..S::LANES]),
+                    guard_tilt_min: $crate::baseline::gather1(p, |q| q.guard_tilt_min),
                 }
             }
         }

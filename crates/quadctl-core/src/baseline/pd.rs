@@ -8,12 +8,23 @@ use nalgebra::Vector3;
 
 use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
 use crate::controller::Command;
-use crate::error::ParamError;
+use crate::error::{ParamError, open_unit};
 use crate::quat::{angular_velocity_error, attitude_error};
 use crate::scalar::{Lane, Real};
 
 /// Gains of [`PdFullState`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        deny_unknown_fields,
+        bound(
+            serialize = "T: Real + serde::Serialize",
+            deserialize = "T: Real + serde::Deserialize<'de>"
+        )
+    )
+)]
 pub struct PdParams<T> {
     /// `K_p` on `e_v` (N·m per unit of e_v, ≈ half the small rotation angle in rad).
     pub kp_nm: Vector3<T>,
@@ -22,6 +33,12 @@ pub struct PdParams<T> {
     /// `Ĵ` used for the gyroscopic compensation `ω × Ĵω` (kg·m²).
     pub inertia_estimate_kg_m2: Vector3<T>,
     pub altitude: AltitudePd<T>,
+    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default = "crate::defaults::default_tilt_min")
+    )]
+    pub guard_tilt_min: T,
 }
 
 /// `τ = −K_p e_v − K_d ω̃ + ω × Ĵω`, altitude by [`AltitudePd`]. Stateless.
@@ -48,6 +65,7 @@ impl<T: Real> PdFullState<T> {
             &params.inertia_estimate_kg_m2,
         )?;
         params.altitude.validate()?;
+        open_unit("guard_tilt_min", params.guard_tilt_min)?;
         Ok(Self { params })
     }
 }
@@ -68,8 +86,8 @@ stateless_law!(PdParams, PdFullState);
 
 impl<S: Lane> StatelessLaw<S> for PdParams<S> {
     #[inline(always)]
-    fn altitude(&self) -> &AltitudePd<S> {
-        &self.altitude
+    fn tilt_min(&self) -> S {
+        self.guard_tilt_min
     }
 
     #[inline(always)]

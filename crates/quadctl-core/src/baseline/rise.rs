@@ -26,6 +26,17 @@ use crate::scalar::{Lane, Mask, Real, c, lane, sgn, to_f64};
 
 /// Gains of one RISE loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        deny_unknown_fields,
+        bound(
+            serialize = "T: Real + serde::Serialize",
+            deserialize = "T: Real + serde::Deserialize<'de>"
+        )
+    )
+)]
 pub struct RiseGains<T> {
     /// `k_s`.
     pub ks: T,
@@ -39,16 +50,41 @@ pub struct RiseGains<T> {
 
 /// Parameters of [`RiseFullState`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(
+        deny_unknown_fields,
+        bound(
+            serialize = "T: Real + serde::Serialize",
+            deserialize = "T: Real + serde::Deserialize<'de>"
+        )
+    )
+)]
 pub struct RiseParams<T> {
     pub attitude: RiseGains<T>,
     pub altitude: RiseGains<T>,
     /// `m̂` of the gravity feed-forward (kg).
     pub mass_estimate_kg: T,
-    /// Nominal g (m/s²).
+    /// Nominal g (m/s²). Default (and not written when equal):
+    /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
+    #[cfg_attr(
+        feature = "serde",
+        serde(
+            default = "crate::defaults::nominal_g",
+            skip_serializing_if = "crate::defaults::is_nominal_g"
+        )
+    )]
     pub gravity_m_s2: T,
-    /// Smallest `|e0|` (B_ev singular at e0 = 0) and `cos θ cos φ` accepted.
-    pub e0_min: T,
-    pub tilt_min: T,
+    /// Smallest `|e0|` accepted (`B_ev` is singular at e0 = 0). Default 1e-2.
+    #[cfg_attr(feature = "serde", serde(default = "crate::defaults::default_e0_min"))]
+    pub guard_e0_min: T,
+    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default = "crate::defaults::default_tilt_min")
+    )]
+    pub guard_tilt_min: T,
 }
 
 /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
@@ -204,8 +240,8 @@ impl<T: Real> RiseFullState<T> {
         positive("altitude.beta", params.altitude.beta)?;
         positive("mass_estimate_kg", params.mass_estimate_kg)?;
         positive("gravity_m_s2", params.gravity_m_s2)?;
-        open_unit("e0_min", params.e0_min)?;
-        open_unit("tilt_min", params.tilt_min)?;
+        open_unit("guard_e0_min", params.guard_e0_min)?;
+        open_unit("guard_tilt_min", params.guard_tilt_min)?;
         Ok(Self { params })
     }
 
@@ -236,8 +272,8 @@ impl<T: Real> RiseParams<T> {
             altitude: self.altitude.cast(),
             mass_estimate_kg: f(self.mass_estimate_kg),
             gravity_m_s2: f(self.gravity_m_s2),
-            e0_min: f(self.e0_min),
-            tilt_min: f(self.tilt_min),
+            guard_e0_min: f(self.guard_e0_min),
+            guard_tilt_min: f(self.guard_tilt_min),
         }
     }
 }
@@ -267,8 +303,8 @@ impl<S: Lane> RiseParams<S> {
             altitude: RiseGains::gather(&alt[..S::LANES]),
             mass_estimate_kg: gather1(p, |q| q.mass_estimate_kg),
             gravity_m_s2: gather1(p, |q| q.gravity_m_s2),
-            e0_min: gather1(p, |q| q.e0_min),
-            tilt_min: gather1(p, |q| q.tilt_min),
+            guard_e0_min: gather1(p, |q| q.guard_e0_min),
+            guard_tilt_min: gather1(p, |q| q.guard_tilt_min),
         }
     }
 
@@ -306,7 +342,9 @@ impl<S: Lane> LaneLaw<S> for RiseParams<S> {
         let e1_dot = b_v(&e_q) * w_t * c::<S>(0.5); // (14)
         let e_z = r.z_d_m - m.z_m;
         let e_z_dot = r.zdot_d_m_s - m.zdot_m_s;
-        let ok = checks.ok() & !e_q.w.simd_abs().simd_lt(p.e0_min) & tilt_ok(tilt, p.tilt_min);
+        let ok = checks.ok()
+            & !e_q.w.simd_abs().simd_lt(p.guard_e0_min)
+            & tilt_ok(tilt, p.guard_tilt_min);
         let pre = RisePrepared {
             e_q,
             e2: e1_dot + e_q.v * p.attitude.alpha1,
@@ -326,7 +364,7 @@ impl<S: Lane> LaneLaw<S> for RiseParams<S> {
         if let Some(e) = pre.checks.lane_error(l) {
             return Some(e);
         }
-        let (e0, e0_min) = (lane(pre.e_q.w, l), lane(self.e0_min, l));
+        let (e0, e0_min) = (lane(pre.e_q.w, l), lane(self.guard_e0_min, l));
         if e0.abs() < e0_min {
             return Some(ControlError::AttitudeBarrier {
                 e0: to_f64(e0),
@@ -334,7 +372,7 @@ impl<S: Lane> LaneLaw<S> for RiseParams<S> {
                 at: AttitudeSingularity::Jacobian,
             });
         }
-        super::tilt_error(pre.tilt, self.tilt_min, l)
+        super::tilt_error(pre.tilt, self.guard_tilt_min, l)
     }
 
     #[inline(always)]

@@ -11,8 +11,13 @@ pub const NN_INPUTS: usize = 11;
 /// Number of hidden units (R4: `V̄ ∈ R¹¹ˣ¹⁰`, `Ŵ ∈ R¹⁰ˣ³`).
 pub const NN_HIDDEN: usize = 10;
 
-/// How the attitude filter (29) is started.
+/// How the attitude filter (29) is started. Config: `p-zero`, `rf-zero`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum AttitudeFilterInit {
     /// `p(0) = 0` as printed, so `r_f(0) = −(k2+1) e_v(0)`: an initial torque kick of ≈ −160 N·m
     /// per axis with the printed gains.
@@ -61,8 +66,8 @@ impl<T: Real> Guards<T> {
 impl<T: Real> Default for Guards<T> {
     fn default() -> Self {
         Self {
-            e0_min: c(1e-2),
-            tilt_min: c(0.1),
+            e0_min: c(crate::defaults::DEFAULT_E0_MIN),
+            tilt_min: c(crate::defaults::DEFAULT_TILT_MIN),
         }
     }
 }
