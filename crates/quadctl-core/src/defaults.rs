@@ -2,6 +2,7 @@
 //! written in the shape of its `[controller]` tables. Deserializing gives the fields as written;
 //! the law's constructor (`PdFullState::new`, …) is where they are validated, once.
 
+#[cfg(feature = "serde")]
 use crate::scalar::{Real, c};
 
 /// The nominal gravity (m/s²) of the laws' feed-forward terms (`m̂ g`). A config that does not
@@ -33,3 +34,41 @@ pub(crate) fn default_tilt_min<T: Real>() -> T {
 pub(crate) fn default_e0_min<T: Real>() -> T {
     c(DEFAULT_E0_MIN)
 }
+
+/// A params type that is also a config type: `Clone, Copy, Debug, PartialEq`, and with the
+/// `serde` feature `Serialize`/`Deserialize` (`deny_unknown_fields`, bounds on `T: Real`). A
+/// field's `#[serde(…)]` is applied only with the feature.
+macro_rules! params_type {
+    (
+        $(#[doc = $doc:literal])*
+        pub struct $name:ident<T> {
+            $(
+                $(#[doc = $fdoc:literal])*
+                $(#[serde($($s:tt)*)])?
+                pub $f:ident: $ty:ty
+            ),* $(,)?
+        }
+    ) => {
+        $(#[doc = $doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        #[cfg_attr(
+            feature = "serde",
+            derive(serde::Serialize, serde::Deserialize),
+            serde(
+                deny_unknown_fields,
+                bound(
+                    serialize = "T: crate::Real + serde::Serialize",
+                    deserialize = "T: crate::Real + serde::Deserialize<'de>"
+                )
+            )
+        )]
+        pub struct $name<T> {
+            $(
+                $(#[doc = $fdoc])*
+                $(#[cfg_attr(feature = "serde", serde($($s)*))])?
+                pub $f: $ty,
+            )*
+        }
+    };
+}
+pub(crate) use params_type;

@@ -109,3 +109,23 @@ pub(crate) fn open_unit<T: crate::Real>(field: &'static str, v: T) -> Result<(),
         })
     }
 }
+
+/// A gain must be positive and finite.
+pub(crate) fn positive<T: crate::Real>(field: &'static str, v: T) -> Result<(), ParamError> {
+    if v > T::zero() && v.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError {
+            field,
+            value: crate::scalar::to_f64(v),
+            reason: "must be positive and finite",
+        })
+    }
+}
+
+pub(crate) fn positive3<T: crate::Real>(
+    fields: [&'static str; 3],
+    v: &nalgebra::Vector3<T>,
+) -> Result<(), ParamError> {
+    (0..3).try_for_each(|i| positive(fields[i], v[i]))
+}

@@ -108,11 +108,8 @@ impl<T: Real> RotorLimits<T> {
 /// How a wrench that the rotors cannot produce is reduced to one they can. Config: `clip`,
 /// `preserve-thrust-roll-pitch`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(rename_all = "kebab-case")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum SaturationPolicy {
     /// Allocate with (94), then clip each rotor to its limits. Simple; distorts all axes at once.
     Clip,

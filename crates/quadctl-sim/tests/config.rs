@@ -306,9 +306,6 @@ fn switching_tables_need_phi_and_nothing_else() {
         ("controller.altitude_switch={kind=\"sgn\"}", "sgn"),
     ] {
         let e = err(&[set]);
-        assert!(
-            e.contains("controller.") && e.contains(word),
-            "{set}: {e}"
-        );
+        assert!(e.contains("controller.") && e.contains(word), "{set}: {e}");
     }
 }

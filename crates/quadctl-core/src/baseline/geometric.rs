@@ -19,11 +19,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, stateless_law};
 use crate::controller::Command;
-use crate::error::{ParamError, open_unit};
 use crate::quat::attitude_error;
-use crate::scalar::{Lane, Real, c};
+use crate::scalar::{Lane, c};
 
 /// `(A)^∨` of a skew-symmetric matrix.
 #[inline]
@@ -47,33 +46,20 @@ pub fn lee_errors<T: Lane>(
     (e_r, e_w)
 }
 
-/// Gains of [`GeometricSo3`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(
-        deny_unknown_fields,
-        bound(
-            serialize = "T: Real + serde::Serialize",
-            deserialize = "T: Real + serde::Deserialize<'de>"
-        )
-    )
-)]
-pub struct GeometricParams<T> {
-    /// `k_R` (N·m per unit of e_R, ≈ the small rotation angle in rad).
-    pub k_r_nm: Vector3<T>,
-    /// `k_Ω` (N·m·s/rad).
-    pub k_omega_nm_s: Vector3<T>,
-    /// `Ĵ` (kg·m²).
-    pub inertia_estimate_kg_m2: Vector3<T>,
-    pub altitude: AltitudePd<T>,
-    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
-    #[cfg_attr(
-        feature = "serde",
-        serde(default = "crate::defaults::default_tilt_min")
-    )]
-    pub guard_tilt_min: T,
+crate::defaults::params_type! {
+    /// Gains of [`GeometricSo3`].
+    pub struct GeometricParams<T> {
+        /// `k_R` (N·m per unit of e_R, ≈ the small rotation angle in rad).
+        pub k_r_nm: Vector3<T>,
+        /// `k_Ω` (N·m·s/rad).
+        pub k_omega_nm_s: Vector3<T>,
+        /// `Ĵ` (kg·m²).
+        pub inertia_estimate_kg_m2: Vector3<T>,
+        pub altitude: AltitudePd<T>,
+        /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+        #[serde(default = "crate::defaults::default_tilt_min")]
+        pub guard_tilt_min: T,
+    }
 }
 
 /// Lee et al.'s SO(3) tracking law (full state, stateless).
@@ -86,38 +72,14 @@ pub struct GeometricSo3<T> {
     params: GeometricParams<T>,
 }
 
-impl<T: Real> GeometricSo3<T> {
-    pub fn new(params: GeometricParams<T>) -> Result<Self, ParamError> {
-        positive3(["k_r_nm[0]", "k_r_nm[1]", "k_r_nm[2]"], &params.k_r_nm)?;
-        positive3(
-            ["k_omega_nm_s[0]", "k_omega_nm_s[1]", "k_omega_nm_s[2]"],
-            &params.k_omega_nm_s,
-        )?;
-        positive3(
-            [
-                "inertia_estimate_kg_m2[0]",
-                "inertia_estimate_kg_m2[1]",
-                "inertia_estimate_kg_m2[2]",
-            ],
-            &params.inertia_estimate_kg_m2,
-        )?;
-        params.altitude.validate()?;
-        open_unit("guard_tilt_min", params.guard_tilt_min)?;
-        Ok(Self { params })
+super::axis_gains_params!(
+    GeometricParams,
+    GeometricSo3 {
+        k_r_nm,
+        k_omega_nm_s,
+        inertia_estimate_kg_m2
     }
-}
-
-impl<T: Real> GeometricSo3<T> {
-    pub fn params(&self) -> &GeometricParams<T> {
-        &self.params
-    }
-}
-
-super::axis_gains_params!(GeometricParams {
-    k_r_nm,
-    k_omega_nm_s,
-    inertia_estimate_kg_m2
-});
+);
 
 stateless_law!(GeometricParams, GeometricSo3);
 

@@ -24,6 +24,7 @@ use nalgebra::Vector3;
 
 use crate::controller::Command;
 use crate::error::{ControlError, ParamError, Term, check_tilt};
+pub(crate) use crate::error::{positive, positive3};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 
@@ -389,41 +390,25 @@ impl<T: nalgebra::Scalar + Copy> BaselineDiag<T> {
 
 crate::controller::per_lane_by_map!(BaselineDiag);
 
-/// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the
-/// tilt factor so that the vertical component of the thrust is the PD's force:
-/// `u = (m̂(g + z̈_d) + k_p e_z + k_d ė_z) / (cosθcosφ)`. This is *not* Lee et al.'s thrust law
-/// `f = −(−k_x e_x − k_v e_v − m g e3 + m ẍ_d)·R e3`, which projects the desired force onto the
-/// body z axis (multiplies by cosθcosφ for the z part); the two agree to first order in the
-/// tilt, and differ by a factor (cosθcosφ)² in the vertical force delivered when tilted.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(
-        deny_unknown_fields,
-        bound(
-            serialize = "T: Real + serde::Serialize",
-            deserialize = "T: Real + serde::Deserialize<'de>"
-        )
-    )
-)]
-pub struct AltitudePd<T> {
-    /// `k_p` (N/m).
-    pub kp_n_per_m: T,
-    /// `k_d` (N·s/m).
-    pub kd_n_s_per_m: T,
-    /// `m̂` (kg).
-    pub mass_estimate_kg: T,
-    /// Nominal g (m/s²) of the feed-forward. Default (and not written when equal):
-    /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
-    #[cfg_attr(
-        feature = "serde",
-        serde(
-            default = "crate::defaults::nominal_g",
-            skip_serializing_if = "crate::defaults::is_nominal_g"
-        )
-    )]
-    pub gravity_m_s2: T,
+crate::defaults::params_type! {
+    /// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the
+    /// tilt factor so that the vertical component of the thrust is the PD's force:
+    /// `u = (m̂(g + z̈_d) + k_p e_z + k_d ė_z) / (cosθcosφ)`. This is *not* Lee et al.'s thrust law
+    /// `f = −(−k_x e_x − k_v e_v − m g e3 + m ẍ_d)·R e3`, which projects the desired force onto the
+    /// body z axis (multiplies by cosθcosφ for the z part); the two agree to first order in the
+    /// tilt, and differ by a factor (cosθcosφ)² in the vertical force delivered when tilted.
+    pub struct AltitudePd<T> {
+        /// `k_p` (N/m).
+        pub kp_n_per_m: T,
+        /// `k_d` (N·s/m).
+        pub kd_n_s_per_m: T,
+        /// `m̂` (kg).
+        pub mass_estimate_kg: T,
+        /// Nominal g (m/s²) of the feed-forward. Default (and not written when equal):
+        /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
+        #[serde(default = "crate::defaults::nominal_g", skip_serializing_if = "crate::defaults::is_nominal_g")]
+        pub gravity_m_s2: T,
+    }
 }
 
 impl<T: Real> AltitudePd<T> {
@@ -472,11 +457,27 @@ impl<S: Lane> AltitudePd<S> {
     }
 }
 
-/// `cast` (another precision) and `gather` (one lane per run) of a stateless baseline's
-/// parameters: per-axis gain vectors and the altitude loop.
+/// What a stateless baseline's parameters share: `validate` (each per-axis gain positive, the
+/// altitude loop, the tilt guard in (0, 1); the error names the config key), `cast` (another
+/// precision) and `gather` (one lane per run), and its law's validating constructor `new` and
+/// `params`.
 macro_rules! axis_gains_params {
-    ($t:ident { $($v:ident),+ $(,)? }) => {
+    ($t:ident, $law:ident { $($v:ident),+ $(,)? }) => {
         impl<T: $crate::scalar::Real> $t<T> {
+            /// Checks every field; the error names the first bad one by its config key.
+            pub fn validate(&self) -> Result<(), $crate::error::ParamError> {
+                $($crate::baseline::positive3(
+                    [
+                        concat!(stringify!($v), "[0]"),
+                        concat!(stringify!($v), "[1]"),
+                        concat!(stringify!($v), "[2]"),
+                    ],
+                    &self.$v,
+                )?;)+
+                self.altitude.validate()?;
+                $crate::error::open_unit("guard_tilt_min", self.guard_tilt_min)
+            }
+
             /// The same gains in another precision (rounded to nearest; validate the result).
             pub fn cast<U: $crate::scalar::Real>(&self) -> $t<U> {
                 let f = |x: T| -> U { $crate::scalar::c($crate::scalar::to_f64(x)) };
@@ -485,6 +486,19 @@ macro_rules! axis_gains_params {
                     altitude: self.altitude.cast(),
                     guard_tilt_min: f(self.guard_tilt_min),
                 }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $law<T> {
+            /// The law, its parameters validated (`validate`).
+            pub fn new(params: $t<T>) -> Result<Self, $crate::error::ParamError> {
+                params.validate()?;
+                Ok(Self { params })
+            }
+
+            /// The validated parameters.
+            pub fn params(&self) -> &$t<T> {
+                &self.params
             }
         }
 
@@ -515,23 +529,4 @@ pub(crate) fn gather3<S: Lane, P>(p: &[P], f: impl Fn(&P) -> Vector3<S::Element>
 #[inline]
 pub(crate) fn gather1<S: Lane, P>(p: &[P], f: impl Fn(&P) -> S::Element) -> S {
     gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
-}
-
-pub(crate) fn positive<T: Real>(field: &'static str, v: T) -> Result<(), ParamError> {
-    if v > T::zero() && v.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError {
-            field,
-            value: to_f64(v),
-            reason: "must be positive and finite",
-        })
-    }
-}
-
-pub(crate) fn positive3<T: Real>(
-    fields: [&'static str; 3],
-    v: &Vector3<T>,
-) -> Result<(), ParamError> {
-    (0..3).try_for_each(|i| positive(fields[i], v[i]))
 }

@@ -6,39 +6,25 @@
 
 use nalgebra::Vector3;
 
-use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, positive3, stateless_law};
+use super::{AltitudePd, BaselineDiag, FullStateInput, StatelessLaw, stateless_law};
 use crate::controller::Command;
-use crate::error::{ParamError, open_unit};
 use crate::quat::{angular_velocity_error, attitude_error};
-use crate::scalar::{Lane, Real};
+use crate::scalar::Lane;
 
-/// Gains of [`PdFullState`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(
-        deny_unknown_fields,
-        bound(
-            serialize = "T: Real + serde::Serialize",
-            deserialize = "T: Real + serde::Deserialize<'de>"
-        )
-    )
-)]
-pub struct PdParams<T> {
-    /// `K_p` on `e_v` (N·m per unit of e_v, ≈ half the small rotation angle in rad).
-    pub kp_nm: Vector3<T>,
-    /// `K_d` on `ω̃` of (12) (N·m·s/rad).
-    pub kd_nm_s: Vector3<T>,
-    /// `Ĵ` used for the gyroscopic compensation `ω × Ĵω` (kg·m²).
-    pub inertia_estimate_kg_m2: Vector3<T>,
-    pub altitude: AltitudePd<T>,
-    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
-    #[cfg_attr(
-        feature = "serde",
-        serde(default = "crate::defaults::default_tilt_min")
-    )]
-    pub guard_tilt_min: T,
+crate::defaults::params_type! {
+    /// Gains of [`PdFullState`].
+    pub struct PdParams<T> {
+        /// `K_p` on `e_v` (N·m per unit of e_v, ≈ half the small rotation angle in rad).
+        pub kp_nm: Vector3<T>,
+        /// `K_d` on `ω̃` of (12) (N·m·s/rad).
+        pub kd_nm_s: Vector3<T>,
+        /// `Ĵ` used for the gyroscopic compensation `ω × Ĵω` (kg·m²).
+        pub inertia_estimate_kg_m2: Vector3<T>,
+        pub altitude: AltitudePd<T>,
+        /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+        #[serde(default = "crate::defaults::default_tilt_min")]
+        pub guard_tilt_min: T,
+    }
 }
 
 /// `τ = −K_p e_v − K_d ω̃ + ω × Ĵω`, altitude by [`AltitudePd`]. Stateless.
@@ -52,35 +38,14 @@ pub struct PdFullState<T> {
     params: PdParams<T>,
 }
 
-impl<T: Real> PdFullState<T> {
-    pub fn new(params: PdParams<T>) -> Result<Self, ParamError> {
-        positive3(["kp_nm[0]", "kp_nm[1]", "kp_nm[2]"], &params.kp_nm)?;
-        positive3(["kd_nm_s[0]", "kd_nm_s[1]", "kd_nm_s[2]"], &params.kd_nm_s)?;
-        positive3(
-            [
-                "inertia_estimate_kg_m2[0]",
-                "inertia_estimate_kg_m2[1]",
-                "inertia_estimate_kg_m2[2]",
-            ],
-            &params.inertia_estimate_kg_m2,
-        )?;
-        params.altitude.validate()?;
-        open_unit("guard_tilt_min", params.guard_tilt_min)?;
-        Ok(Self { params })
+super::axis_gains_params!(
+    PdParams,
+    PdFullState {
+        kp_nm,
+        kd_nm_s,
+        inertia_estimate_kg_m2
     }
-}
-
-impl<T: Real> PdFullState<T> {
-    pub fn params(&self) -> &PdParams<T> {
-        &self.params
-    }
-}
-
-super::axis_gains_params!(PdParams {
-    kp_nm,
-    kd_nm_s,
-    inertia_estimate_kg_m2
-});
+);
 
 stateless_law!(PdParams, PdFullState);
 

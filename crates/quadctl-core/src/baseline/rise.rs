@@ -24,67 +24,38 @@ use crate::ode::OdeState;
 use crate::quat::{Quat, angular_velocity_error, attitude_error, b_v};
 use crate::scalar::{Lane, Mask, Real, c, lane, sgn, to_f64};
 
-/// Gains of one RISE loop.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(
-        deny_unknown_fields,
-        bound(
-            serialize = "T: Real + serde::Serialize",
-            deserialize = "T: Real + serde::Deserialize<'de>"
-        )
-    )
-)]
-pub struct RiseGains<T> {
-    /// `k_s`.
-    pub ks: T,
-    /// `α1` (1/s).
-    pub alpha1: T,
-    /// `α2` (1/s).
-    pub alpha2: T,
-    /// `β`: must exceed the bound of the disturbance terms and their derivative.
-    pub beta: T,
+crate::defaults::params_type! {
+    /// Gains of one RISE loop.
+    pub struct RiseGains<T> {
+        /// `k_s`.
+        pub ks: T,
+        /// `α1` (1/s).
+        pub alpha1: T,
+        /// `α2` (1/s).
+        pub alpha2: T,
+        /// `β`: must exceed the bound of the disturbance terms and their derivative.
+        pub beta: T,
+    }
 }
 
-/// Parameters of [`RiseFullState`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(
-        deny_unknown_fields,
-        bound(
-            serialize = "T: Real + serde::Serialize",
-            deserialize = "T: Real + serde::Deserialize<'de>"
-        )
-    )
-)]
-pub struct RiseParams<T> {
-    pub attitude: RiseGains<T>,
-    pub altitude: RiseGains<T>,
-    /// `m̂` of the gravity feed-forward (kg).
-    pub mass_estimate_kg: T,
-    /// Nominal g (m/s²). Default (and not written when equal):
-    /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
-    #[cfg_attr(
-        feature = "serde",
-        serde(
-            default = "crate::defaults::nominal_g",
-            skip_serializing_if = "crate::defaults::is_nominal_g"
-        )
-    )]
-    pub gravity_m_s2: T,
-    /// Smallest `|e0|` accepted (`B_ev` is singular at e0 = 0). Default 1e-2.
-    #[cfg_attr(feature = "serde", serde(default = "crate::defaults::default_e0_min"))]
-    pub guard_e0_min: T,
-    /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
-    #[cfg_attr(
-        feature = "serde",
-        serde(default = "crate::defaults::default_tilt_min")
-    )]
-    pub guard_tilt_min: T,
+crate::defaults::params_type! {
+    /// Parameters of [`RiseFullState`].
+    pub struct RiseParams<T> {
+        pub attitude: RiseGains<T>,
+        pub altitude: RiseGains<T>,
+        /// `m̂` of the gravity feed-forward (kg).
+        pub mass_estimate_kg: T,
+        /// Nominal g (m/s²). Default (and not written when equal):
+        /// [`NOMINAL_G_M_S2`](crate::defaults::NOMINAL_G_M_S2).
+        #[serde(default = "crate::defaults::nominal_g", skip_serializing_if = "crate::defaults::is_nominal_g")]
+        pub gravity_m_s2: T,
+        /// Smallest `|e0|` accepted (`B_ev` is singular at e0 = 0). Default 1e-2.
+        #[serde(default = "crate::defaults::default_e0_min")]
+        pub guard_e0_min: T,
+        /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
+        #[serde(default = "crate::defaults::default_tilt_min")]
+        pub guard_tilt_min: T,
+    }
 }
 
 /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).

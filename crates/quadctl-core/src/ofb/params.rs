@@ -2,7 +2,7 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit};
+use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit, positive, positive3};
 use crate::scalar::{Lane, Real, c, gather, lane, to_f64};
 use crate::switching::Switching;
 
@@ -13,11 +13,8 @@ pub const NN_HIDDEN: usize = 10;
 
 /// How the attitude filter (29) is started. Config: `p-zero`, `rf-zero`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(rename_all = "kebab-case")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum AttitudeFilterInit {
     /// `p(0) = 0` as printed, so `r_f(0) = −(k2+1) e_v(0)`: an initial torque kick of ≈ −160 N·m
     /// per axis with the printed gains.
@@ -130,21 +127,7 @@ impl<T: Real> Xian2015Params<T> {
 
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), ParamError> {
-        let positive = |field: &'static str, v: T| -> Result<(), ParamError> {
-            if v > T::zero() && v.is_finite() {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    field,
-                    value: to_f64(v),
-                    reason: "must be positive and finite",
-                })
-            }
-        };
-        let k1_names = ["k1[0]", "k1[1]", "k1[2]"];
-        for (i, name) in k1_names.iter().enumerate() {
-            positive(name, self.k1[i])?;
-        }
+        positive3(["k1[0]", "k1[1]", "k1[2]"], &self.k1)?;
         positive("k2", self.k2)?;
         positive("k1z_n", self.k1z_n)?;
         positive("k2z", self.k2z)?;
