@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use quadctl_core::controller::Controller;
-use quadctl_core::ode::{OdeState, Stage, rk4_step};
+use quadctl_core::ode::{OdeState, Stage, rk4_step, rk4_step_in_place};
 use quadctl_core::ofb::OutputMeasurement;
 
 use crate::law::{AnyHold, AnyLaw, AnyState, CommonDiag, Truth};
@@ -115,6 +115,29 @@ impl OdeState<f64> for JointState {
             q_d: self.q_d.add_scaled(k, &d.q_d),
             ctrl: self.ctrl.add_scaled(k, &d.ctrl),
             motors_n: core::array::from_fn(|i| self.motors_n[i] + k * d.motors_n[i]),
+        }
+    }
+
+    /// In place, field by field, with [`add_scaled`](OdeState::add_scaled)'s arithmetic (the
+    /// controller's state alone is over 300 bytes).
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: f64, d: &Self) {
+        self.plant = x.plant.add_scaled(k, &d.plant);
+        self.q_d = x.q_d.add_scaled(k, &d.q_d);
+        self.ctrl.set_scaled(&x.ctrl, k, &d.ctrl);
+        for i in 0..4 {
+            self.motors_n[i] = x.motors_n[i] + k * d.motors_n[i];
+        }
+    }
+
+    /// In place: `self ← self + k · d`, with [`add_scaled`](OdeState::add_scaled)'s arithmetic.
+    #[inline(always)]
+    fn axpy(&mut self, k: f64, d: &Self) {
+        self.plant = self.plant.add_scaled(k, &d.plant);
+        self.q_d = self.q_d.add_scaled(k, &d.q_d);
+        self.ctrl.axpy(k, &d.ctrl);
+        for i in 0..4 {
+            self.motors_n[i] += k * d.motors_n[i];
         }
     }
 }
@@ -433,8 +456,9 @@ impl Simulation {
     }
 
     /// One continuous-mode stage: the controller evaluated at the stage (with the step's held
-    /// terms and noise draw), then the joint derivative.
-    #[inline]
+    /// terms and noise draw), then the joint derivative, written to `d`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn stage(
         &self,
         sensors: &Sensors,
@@ -443,22 +467,36 @@ impl Simulation {
         t: f64,
         ex: &Exogenous,
         x: &JointState,
-    ) -> Result<JointState, SimError> {
+        d: &mut JointState,
+    ) -> Result<(), SimError> {
         let input = Self::input(
             ex,
             Self::measure(sensors, &x.plant, noise),
             &x.plant,
             &x.q_d,
         );
-        let e = self
+        let command = self
             .controller
-            .eval(&x.ctrl, &input, hold)
+            .stage_into(&x.ctrl, &input, hold, &mut d.ctrl)
             .map_err(|e| SimError {
                 t_s: t,
                 kind: e.into(),
             })?;
-        let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&e.command).0);
-        Ok(self.derivative(x, ex, &e.command, f.as_ref(), e.derivative))
+        let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&command).0);
+        let w = self.world_rate(
+            &World {
+                plant: x.plant,
+                q_d: x.q_d,
+                motors_n: x.motors_n,
+            },
+            ex,
+            &command,
+            f.as_ref(),
+        );
+        d.plant = w.plant;
+        d.q_d = w.q_d;
+        d.motors_n = w.motors_n;
+        Ok(())
     }
 
     /// Sensor samples per controller tick: `sensors.rate_hz / controller.rate_hz` when the
@@ -704,17 +742,20 @@ impl Simulation {
         let command = &law.command;
         match self.mode {
             Mode::Continuous => {
-                let k1 = self.derivative(x, ex0, command, f_cmd, law.dctrl);
-                rk4_step(
+                let mut d = self.derivative(x, ex0, command, f_cmd, law.dctrl);
+                let mut next = *x;
+                rk4_step_in_place(
                     x,
                     h,
-                    Some(k1),
+                    &mut d,
+                    &mut next,
                     #[inline(always)]
-                    |s, xs| {
+                    |s, xs, d| {
                         let (ts, ex) = at(s);
-                        self.stage(sensors, &law.hold, &law.noise, ts, ex, xs)
+                        self.stage(sensors, &law.hold, &law.noise, ts, ex, xs, d)
                     },
-                )
+                )?;
+                Ok(next)
             }
             Mode::Sampled { .. } => {
                 let w = World {
