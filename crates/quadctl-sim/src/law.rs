@@ -257,6 +257,39 @@ impl AnyLaw {
         *d = e.derivative;
         Ok(e.command)
     }
+
+    /// The evaluation at the start of a continuous step: [`Controller::prepare`], the held
+    /// terms ([`Controller::hold`]) and [`Controller::eval_prepared`] with them, the state
+    /// derivative written to `d`. The same values and errors, in one inlined pass for the
+    /// paper's law.
+    #[inline(always)]
+    pub fn start_into(
+        &self,
+        x: &AnyState,
+        t: &Truth,
+        d: &mut AnyState,
+    ) -> Result<(AnyHold, Command<f64>, CommonDiag), ControlError> {
+        if let (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s)) = (self, x) {
+            let p = c.params();
+            let pre = prepare_scalar(p, &t.output())?;
+            let h = LaneLaw::hold(p, s, &pre);
+            let hold = [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude];
+            let mut ds = *s;
+            let st = p.stage(s, &pre, &ofb_hold(&hold), &mut ds);
+            if !st.ok()
+                && let Some(e) = st.lane_error(0)
+            {
+                return Err(e);
+            }
+            *d = AnyState::Ofb(ds);
+            return Ok((hold, st.command, CommonDiag::ofb(&st.diag, s.e_f, s.e_fz)));
+        }
+        let pre = self.prepare(t)?;
+        let hold = self.hold(x, &pre);
+        let e = self.eval_prepared(x, &pre, &hold)?;
+        *d = e.derivative;
+        Ok((hold, e.command, e.diag))
+    }
 }
 
 impl Controller<f64> for AnyLaw {

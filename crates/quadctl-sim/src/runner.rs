@@ -678,15 +678,14 @@ impl Simulation {
                     &x.plant,
                     &x.q_d,
                 );
-                let pre = ctl.prepare(&input)?;
-                let hold = ctl.hold(&x.ctrl, &pre);
-                let e = ctl.eval_prepared(&x.ctrl, &pre, &hold)?;
+                let mut dctrl = AnyState::Stateless;
+                let (hold, command, diag) = ctl.start_into(&x.ctrl, &input, &mut dctrl)?;
                 Ok(LawStep {
                     input,
-                    command: e.command,
-                    diag: e.diag,
+                    command,
+                    diag,
                     hold,
-                    dctrl: e.derivative,
+                    dctrl,
                     noise,
                 })
             }
