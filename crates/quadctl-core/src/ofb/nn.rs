@@ -30,13 +30,34 @@ pub fn input<T: Lane>(
 }
 
 /// `σ(V̄ᵀχ)` with the standard logistic `σ(a) = 1/(1 + e^{−a})` (R5).
+///
+/// `V̄ᵀχ` is written out column by column in nalgebra's order for length 11 (`tr_mul`: eight
+/// accumulators pairwise, then the tail), without nalgebra's `0 +` starts: those differ from the
+/// sum only in the sign of a zero pre-activation, and `σ(+0) = σ(−0) = ½`.
 #[inline]
 pub fn hidden<T: Lane>(
     vbar: &SMatrix<T, NN_INPUTS, NN_HIDDEN>,
     chi: &SVector<T, NN_INPUTS>,
 ) -> SVector<T, NN_HIDDEN> {
-    vbar.tr_mul(chi)
-        .map(|a| T::one() / (T::one() + (-a).simd_exp()))
+    #[inline(always)]
+    fn col<T: Lane>(
+        v: &SMatrix<T, NN_INPUTS, NN_HIDDEN>,
+        x: &SVector<T, NN_INPUTS>,
+        j: usize,
+    ) -> T {
+        let p = |i: usize| v[(i, j)] * x[i];
+        let mut res = p(0) + p(4);
+        res += p(1) + p(5);
+        res += p(2) + p(6);
+        res += p(3) + p(7);
+        res += p(8);
+        res += p(9);
+        res + p(10)
+    }
+    SVector::from_fn(|j, _| {
+        let a = col(vbar, chi, j);
+        T::one() / (T::one() + (-a).simd_exp())
+    })
 }
 
 /// `Ŵ̇ = −ε1 Ŵ + T σ sat(e_v + ξ1)ᵀ` of (38), with `T` diagonal.
@@ -102,4 +123,41 @@ pub fn output<T: Lane>(
         col(w_hat, sigma, 1),
         col(w_hat, sigma, 2),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// nalgebra's `σ(V̄ᵀχ)`, as `hidden` was first written.
+    fn reference(v: &SMatrix<f64, NN_INPUTS, NN_HIDDEN>, x: &SVector<f64, NN_INPUTS>) -> [u64; 10] {
+        let s: SVector<f64, NN_HIDDEN> = v.tr_mul(x).map(|a| 1.0 / (1.0 + (-a).exp()));
+        core::array::from_fn(|i| s[i].to_bits())
+    }
+
+    #[test]
+    fn hidden_is_nalgebras_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            // Zeros of both signs, tiny and large values among ordinary ones.
+            match seed % 8 {
+                0 => 0.0,
+                1 => -0.0,
+                2 => (seed >> 11) as f64 * 1e-320,
+                3 => -((seed >> 11) as f64) * 1e-300,
+                _ => ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 8.0,
+            }
+        };
+        for _ in 0..2000 {
+            let v = SMatrix::<f64, NN_INPUTS, NN_HIDDEN>::from_fn(|_, _| next());
+            let mut x = SVector::<f64, NN_INPUTS>::from_fn(|_, _| next());
+            x[0] = 1.0;
+            let got = hidden(&v, &x);
+            let got: [u64; 10] = core::array::from_fn(|i| got[i].to_bits());
+            assert_eq!(got, reference(&v, &x));
+        }
+    }
 }
