@@ -1,4 +1,5 @@
-//! Criterion bench of one control evaluation and one sampled-data tick (4 evaluations), and of
+//! Criterion bench of one control evaluation (from the input, and from its prepared input-only
+//! terms) and one sampled-data tick (4 evaluations), and of
 //! the lock-step tick of 4 `f64` / 8 `f32` controllers (`quadctl_core::batch`, baseline ISA:
 //! SSE2 on x86-64; the simulator dispatches it to AVX2 at run time).
 
@@ -35,6 +36,15 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     c.bench_function(&format!("ofb_eval_{name}"), |b| {
         b.iter(|| {
             ctl.eval(black_box(&x), black_box(&input), &hold)
+                .unwrap()
+                .command
+        })
+    });
+    // The evaluation with its input-only terms prepared (the stages 2–4 of a sampled tick).
+    let pre = ctl.prepare(&input).unwrap();
+    c.bench_function(&format!("ofb_eval_prepared_{name}"), |b| {
+        b.iter(|| {
+            ctl.eval_prepared(black_box(&x), black_box(&pre), &hold)
                 .unwrap()
                 .command
         })
