@@ -306,11 +306,37 @@ impl Table {
 
     /// Reads `runs.csv` written by [`write()`].
     pub fn read_csv(path: &Path) -> Result<Self, ReportError> {
+        let bytes = fs::read(path).map_err(io_err(path))?;
+        Ok(Self::parse_csv(path, &bytes, false)?.0)
+    }
+
+    /// Reads a run log (`runlog.csv`, rows appended as runs finish): the rows up to the last
+    /// complete one (a process killed while appending leaves a partial last row, which is
+    /// dropped), and the length in bytes of that complete part. An empty file is no rows.
+    pub fn read_log(path: &Path) -> Result<(Self, u64), ReportError> {
+        let bytes = match fs::read(path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => return Err(io_err(path)(e)),
+        };
+        if bytes.is_empty() {
+            return Ok((Table::default(), 0));
+        }
+        Self::parse_csv(path, &bytes, true)
+    }
+
+    fn parse_csv(path: &Path, bytes: &[u8], tolerant: bool) -> Result<(Self, u64), ReportError> {
         let bad = |message: String| ReportError::Read {
             path: path.to_path_buf(),
             message,
         };
-        let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+        // A log keeps only complete lines (each record ends with its newline).
+        let bytes = if tolerant {
+            &bytes[..bytes.iter().rposition(|b| *b == b'\n').map_or(0, |p| p + 1)]
+        } else {
+            bytes
+        };
+        let mut r = csv::Reader::from_reader(bytes);
         let header: Vec<String> = r
             .headers()
             .map_err(|e| bad(e.to_string()))?
@@ -338,27 +364,78 @@ impl Table {
             names,
             ..Default::default()
         };
-        for (row, rec) in r.records().enumerate() {
-            let rec = rec.map_err(|e| bad(e.to_string()))?;
-            let cell = |j: usize| rec.get(j).unwrap_or("");
-            t.run.push(
-                cell(0)
-                    .parse()
-                    .map_err(|_| bad(format!("row {}: bad run index `{}`", row + 1, cell(0))))?,
-            );
-            t.outcome.push(cell(1).to_string());
-            t.failure.push(cell(2).to_string());
-            for (j, (col, name)) in t.columns.iter_mut().zip(&t.names).enumerate() {
-                let v = cell(j + 3);
-                col.push(Cell::parse(kind_of(name), v).ok_or_else(|| {
-                    bad(format!(
-                        "row {}: bad value `{v}` in column `{name}`",
-                        row + 1
-                    ))
-                })?);
+        let mut valid = r.position().byte();
+        let mut rec = csv::StringRecord::new();
+        let mut row = 0;
+        loop {
+            match r.read_record(&mut rec) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(_) if tolerant => break,
+                Err(e) => return Err(bad(e.to_string())),
             }
+            row += 1;
+            let parsed = (|| {
+                let cell = |j: usize| rec.get(j).unwrap_or("");
+                let run: u64 = cell(0)
+                    .parse()
+                    .map_err(|_| bad(format!("row {row}: bad run index `{}`", cell(0))))?;
+                let mut cells = Vec::with_capacity(t.names.len());
+                for (j, name) in t.names.iter().enumerate() {
+                    let v = cell(j + 3);
+                    cells.push(Cell::parse(kind_of(name), v).ok_or_else(|| {
+                        bad(format!("row {row}: bad value `{v}` in column `{name}`"))
+                    })?);
+                }
+                Ok::<_, ReportError>((run, cells))
+            })();
+            let (run, cells) = match parsed {
+                Ok(p) => p,
+                Err(_) if tolerant => break,
+                Err(e) => return Err(e),
+            };
+            t.run.push(run);
+            t.outcome.push(rec.get(1).unwrap_or("").to_string());
+            t.failure.push(rec.get(2).unwrap_or("").to_string());
+            for (col, c) in t.columns.iter_mut().zip(cells) {
+                col.push(c);
+            }
+            valid = r.position().byte();
         }
-        Ok(t)
+        Ok((t, valid))
+    }
+
+    /// The first `k` rows.
+    pub fn head(&self, k: usize) -> Table {
+        let order: Vec<usize> = (0..k.min(self.len())).collect();
+        self.pick(&order)
+    }
+
+    fn pick(&self, order: &[usize]) -> Table {
+        let p = |v: &Vec<String>| order.iter().map(|&i| v[i].clone()).collect();
+        Table {
+            run: order.iter().map(|&i| self.run[i]).collect(),
+            outcome: p(&self.outcome),
+            failure: p(&self.failure),
+            columns: self.columns.iter().map(|c| c.pick(order)).collect(),
+            names: self.names.clone(),
+        }
+    }
+
+    /// The rows sorted by run index, a run present more than once kept once (a run log can hold
+    /// a run twice: rows are deterministic, so the copies are the same).
+    pub fn sorted_unique(&self) -> Table {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&i| self.run[i]);
+        order.dedup_by_key(|i| self.run[*i]);
+        self.pick(&order)
+    }
+
+    /// The row bytes of `runs.csv` (with its header line when `header`).
+    pub fn csv_bytes(&self, header: bool) -> Vec<u8> {
+        let mut out = Vec::new();
+        write_csv_to(&mut out, self, header).expect("writing to memory");
+        out
     }
 
     /// Joins shard tables (same columns), sorted by run index; a run present twice is an error.
@@ -442,7 +519,7 @@ pub struct Summary {
     pub runs_done: usize,
     pub interrupted: bool,
     pub tracked: usize,
-    /// `tracked / runs_done`: runs rejected before t = 0 count as failures here.
+    /// `tracked / (runs_started + runs_rejected)` over the statistics' runs ([`Summary::statistics_over`]): runs rejected before t = 0 count as failures here, invalid draws do not count.
     pub success_rate: f64,
     pub success_ci95: [f64; 2],
     pub outcomes: BTreeMap<String, usize>,
@@ -455,10 +532,10 @@ pub struct Summary {
     /// depend on it, only the throughput does.
     pub engine: String,
     /// Runs whose initial state the law accepted (they flew) and runs rejected before t = 0
-    /// (outside the law's domain, e.g. `tilt_singular`); they add up to `runs_done`.
+    /// (outside the law's domain, e.g. `tilt_singular`), among the statistics' runs (with `runs_invalid_draw`, they add up to `statistics_runs`).
     pub runs_started: usize,
     pub runs_rejected: usize,
-    /// `runs_started / runs_done`, with its Wilson 95 % interval.
+    /// `runs_started / (runs_started + runs_rejected)`, with its Wilson 95 % interval.
     pub start_rate: f64,
     pub start_ci95: [f64; 2],
     /// `tracked / runs_started`: the success rate among the runs that flew.
@@ -471,6 +548,18 @@ pub struct Summary {
     pub seed: u64,
     /// The base scenario (preset name or file) of the campaign.
     pub base: String,
+    /// The runs every count, rate, interval and quantile above is over: `all` (no planned run is
+    /// missing), or `prefix` (an interrupted or incomplete campaign: the longest run of
+    /// consecutive run indices from the first planned one, an unbiased sample; runs finished
+    /// after a gap are in runs.csv but in no statistic).
+    pub statistics_over: String,
+    /// `[first, end)` run indices of the statistics, and their number.
+    pub statistics_range: [u64; 2],
+    pub statistics_runs: usize,
+    /// Runs whose drawn scenario was invalid (outcome `invalid_draw`): counted apart, in no rate.
+    pub runs_invalid_draw: usize,
+    /// Planned run index ranges `[first, end)` with no row (interrupted, or shards missing).
+    pub missing_runs: Vec<[u64; 2]>,
 }
 
 pub fn summarise(
@@ -480,15 +569,90 @@ pub fn summarise(
     interrupted: bool,
     wall_seconds: f64,
 ) -> Summary {
-    let tracked = t.outcome.iter().filter(|o| *o == "tracked").count();
-    let (p, lo, hi) = wilson(tracked as u64, t.len() as u64);
-    let started = t.started();
+    let all: Vec<usize> = (0..t.len()).collect();
+    summarise_rows(t, &all, cfg, runs_planned, interrupted, wall_seconds)
+}
+
+/// The planned index ranges `[first, end)` of `planned` with no row in `t` (sorted by run).
+pub fn missing_ranges(t: &Table, planned: std::ops::Range<u64>) -> Vec<[u64; 2]> {
+    let mut missing = Vec::new();
+    let mut at = planned.start;
+    for &r in &t.run {
+        if r < at || r >= planned.end {
+            continue;
+        }
+        if r > at {
+            missing.push([at, r]);
+        }
+        at = r + 1;
+    }
+    if at < planned.end {
+        missing.push([at, planned.end]);
+    }
+    missing
+}
+
+/// The summary of the runs `planned` (a campaign or a shard) of which `t` (sorted by run, one
+/// row per run) holds the finished ones: over all of them when none is missing, else over the
+/// longest completed prefix of run indices (see [`Summary::statistics_over`]); `interrupted`
+/// says the campaign was stopped (by a signal), as opposed to shards missing from a merge.
+pub fn summarise_planned(
+    t: &Table,
+    cfg: &CampaignConfig,
+    planned: std::ops::Range<u64>,
+    interrupted: bool,
+    wall_seconds: f64,
+) -> Summary {
+    let missing = missing_ranges(t, planned.clone());
+    let end = missing.first().map_or(planned.end, |m| m[0]);
+    let rows: Vec<usize> = (0..t.len())
+        .filter(|&i| (planned.start..end).contains(&t.run[i]))
+        .collect();
+    let n = planned.end - planned.start;
+    let mut s = summarise_rows(t, &rows, cfg, n, interrupted, wall_seconds);
+    if !missing.is_empty() {
+        s.statistics_over = "prefix".into();
+    }
+    s.statistics_range = [planned.start, end];
+    s.missing_runs = missing;
+    s
+}
+
+/// The summary with every statistic over the rows `sel` of `t` (the throughput over all rows).
+fn summarise_rows(
+    t: &Table,
+    sel: &[usize],
+    cfg: &CampaignConfig,
+    runs_planned: u64,
+    interrupted: bool,
+    wall_seconds: f64,
+) -> Summary {
+    let statistics_runs = sel.len();
+    let invalid = sel
+        .iter()
+        .filter(|&&i| t.outcome[i] == quadctl_sim::campaign::INVALID_DRAW)
+        .count();
+    let all_started = t.started();
+    // Invalid draws are counted apart: in no rate.
+    let sel: Vec<usize> = sel
+        .iter()
+        .copied()
+        .filter(|&i| t.outcome[i] != quadctl_sim::campaign::INVALID_DRAW)
+        .collect();
+    let n = sel.len();
+    let tracked = sel.iter().filter(|&&i| t.outcome[i] == "tracked").count();
+    let (p, lo, hi) = wilson(tracked as u64, n as u64);
+    let started: Vec<bool> = sel.iter().map(|&i| all_started[i]).collect();
     let runs_started = started.iter().filter(|s| **s).count();
-    let (ps, ps_lo, ps_hi) = wilson(runs_started as u64, t.len() as u64);
+    let (ps, ps_lo, ps_hi) = wilson(runs_started as u64, n as u64);
     let (pf, pf_lo, pf_hi) = wilson(tracked as u64, runs_started as u64);
     let (mut outcomes, mut outcomes_started, mut outcomes_rejected) =
         (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
-    for (o, s) in t.outcome.iter().zip(&started) {
+    if invalid > 0 {
+        outcomes.insert(quadctl_sim::campaign::INVALID_DRAW.to_string(), invalid);
+    }
+    for (&i, s) in sel.iter().zip(&started) {
+        let o = &t.outcome[i];
         *outcomes.entry(o.clone()).or_insert(0) += 1;
         let split = if *s {
             &mut outcomes_started
@@ -508,8 +672,9 @@ pub fn summarise(
         if cols.is_empty() {
             continue;
         }
-        let mut v: Vec<f64> = (0..t.len())
-            .map(|i| cols.iter().map(|c| c[i]).fold(f64::NAN, f64::max))
+        let mut v: Vec<f64> = sel
+            .iter()
+            .map(|&i| cols.iter().map(|c| c[i]).fold(f64::NAN, f64::max))
             .filter(|x| x.is_finite())
             .collect();
         v.sort_by(f64::total_cmp);
@@ -540,7 +705,7 @@ pub fn summarise(
         },
         engine: String::new(),
         runs_started,
-        runs_rejected: t.len() - runs_started,
+        runs_rejected: n - runs_started,
         start_rate: ps,
         start_ci95: [ps_lo, ps_hi],
         success_rate_started: pf,
@@ -550,10 +715,32 @@ pub fn summarise(
         quadctl_version: VERSION.into(),
         seed: cfg.seed,
         base: cfg.base.clone(),
+        statistics_over: "all".into(),
+        statistics_range: [
+            t.run.first().copied().unwrap_or(0),
+            t.run.last().map_or(0, |r| r + 1),
+        ],
+        statistics_runs,
+        runs_invalid_draw: invalid,
+        missing_runs: Vec::new(),
     }
 }
 
 impl Summary {
+    /// Which runs the statistics are over, in words.
+    pub fn statistics_label(&self) -> String {
+        match self.statistics_over.as_str() {
+            "all" => "all runs".into(),
+            _ => format!(
+                "the {} runs {}..{} (the longest completed prefix of run indices, an unbiased sample; {} runs done in all)",
+                self.statistics_runs,
+                self.statistics_range[0],
+                self.statistics_range[1],
+                self.runs_done
+            ),
+        }
+    }
+
     /// The rates for a terminal line: `tracked P % [lo, hi] of all; S of N started (P % [lo, hi]),
     /// of those tracked P % [lo, hi]`.
     pub fn rates_line(&self) -> String {
@@ -564,7 +751,7 @@ impl Summary {
             pc(self.success_ci95[0]),
             pc(self.success_ci95[1]),
             self.runs_started,
-            self.runs_done,
+            self.runs_started + self.runs_rejected,
             pc(self.start_rate),
             pc(self.start_ci95[0]),
             pc(self.start_ci95[1]),
@@ -582,30 +769,34 @@ fn header(t: &Table) -> Vec<String> {
     h
 }
 
-fn write_csv(path: &Path, t: &Table) -> Result<(), ReportError> {
-    let cerr = |source| ReportError::Csv {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut w = csv::Writer::from_path(path).map_err(cerr)?;
-    w.write_record(header(t)).map_err(cerr)?;
+fn write_csv_to<W: std::io::Write>(out: W, t: &Table, with_header: bool) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_writer(out);
+    if with_header {
+        w.write_record(header(t))?;
+    }
     let mut buf = ryu::Buffer::new();
     for i in 0..t.len() {
-        w.write_field(t.run[i].to_string()).map_err(cerr)?;
-        w.write_field(&t.outcome[i]).map_err(cerr)?;
-        w.write_field(&t.failure[i]).map_err(cerr)?;
+        w.write_field(t.run[i].to_string())?;
+        w.write_field(&t.outcome[i])?;
+        w.write_field(&t.failure[i])?;
         for c in &t.columns {
             match c {
                 Column::UInt(v) => w.write_field(v[i].to_string()),
                 Column::Float(v) => w.write_field(buf.format(v[i])),
                 Column::Bool(v) => w.write_field(if v[i] { "true" } else { "false" }),
                 Column::Text(v) => w.write_field(&v[i]),
-            }
-            .map_err(cerr)?;
+            }?;
         }
-        w.write_record(std::iter::empty::<&[u8]>()).map_err(cerr)?;
+        w.write_record(std::iter::empty::<&[u8]>())?;
     }
-    w.flush().map_err(io_err(path))
+    w.flush()?;
+    Ok(())
+}
+
+fn write_csv(path: &Path, t: &Table) -> Result<(), ReportError> {
+    crate::output::atomic_write(path, |f| {
+        write_csv_to(std::io::BufWriter::new(f), t, true).map_err(std::io::Error::other)
+    })
 }
 
 /// Key-value metadata of `runs.parquet`: `quadctl.version`, `quadctl.campaign`, `quadctl.seed`,
@@ -701,12 +892,17 @@ fn write_parquet(path: &Path, t: &Table, s: &Summary) -> Result<(), ReportError>
             meta.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
         ))
         .build();
-    let file = fs::File::create(path).map_err(io_err(path))?;
-    let mut w = parquet::arrow::ArrowWriter::try_new(file, schema, Some(props))
-        .map_err(|e| perr(e.to_string()))?;
-    w.write(&batch).map_err(|e| perr(e.to_string()))?;
-    w.close().map_err(|e| perr(e.to_string()))?;
-    Ok(())
+    crate::output::atomic_write(path, |file| {
+        let err = |e: parquet::errors::ParquetError| std::io::Error::other(e.to_string());
+        let mut w = parquet::arrow::ArrowWriter::try_new(file, schema, Some(props)).map_err(err)?;
+        w.write(&batch).map_err(err)?;
+        w.close().map_err(err)?;
+        Ok(())
+    })
+    .map_err(|e| match e {
+        ReportError::Io { source, .. } => perr(source.to_string()),
+        e => e,
+    })
 }
 
 /// One campaign figure: scatter points (or histogram bars) and an optional line.
@@ -857,7 +1053,7 @@ fn started_lines(s: &Summary) -> String {
     format!(
         "- started: {} of {} — **{:.1} %** could start (95 % {:.1} … {:.1} %); rejected before t = 0 (initial state outside the law's domain): {}{}\n- among the {} runs that flew: success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n",
         s.runs_started,
-        s.runs_done,
+        s.runs_started + s.runs_rejected,
         100.0 * s.start_rate,
         100.0 * s.start_ci95[0],
         100.0 * s.start_ci95[1],
@@ -879,18 +1075,29 @@ fn summary_md(s: &Summary) -> String {
     let mut md = format!("# Campaign `{}`\n\n", s.campaign);
     let _ = writeln!(
         md,
-        "- runs: {} of {} planned{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %) over all runs\n{}- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
+        "- runs: {} of {} planned{}{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %) over {}\n{}- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
         s.runs_done,
         s.runs_planned,
         if s.interrupted {
             " (**interrupted**: the finished runs are kept)"
+        } else if !s.missing_runs.is_empty() {
+            " (**incomplete**: runs missing)"
         } else {
             ""
+        },
+        if s.runs_invalid_draw > 0 {
+            format!(
+                "; {} invalid draws (outcome `invalid_draw`, counted apart, in no rate)",
+                s.runs_invalid_draw
+            )
+        } else {
+            String::new()
         },
         s.tracked,
         100.0 * s.success_rate,
         100.0 * s.success_ci95[0],
         100.0 * s.success_ci95[1],
+        s.statistics_label(),
         started_lines(s),
         s.drone_steps,
         s.wall_seconds,
@@ -1047,7 +1254,10 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
     write_csv(&dir.join("runs.csv"), t)?;
     write_parquet(&dir.join("runs.parquet"), t, s)?;
     let p = dir.join("summary.json");
-    fs::write(&p, serde_json::to_string_pretty(s).expect("json") + "\n").map_err(io_err(&p))?;
+    crate::output::atomic_write_bytes(
+        &p,
+        (serde_json::to_string_pretty(s).expect("json") + "\n").as_bytes(),
+    )?;
 
     let mut md = summary_md(s);
     let mut svgs: Vec<(String, String)> = Vec::new();
@@ -1057,13 +1267,12 @@ pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> 
         svgs.push((rel, svg));
     }
     let p = dir.join("campaign.md");
-    fs::write(&p, &md).map_err(io_err(&p))?;
+    crate::output::atomic_write_bytes(&p, md.as_bytes())?;
     let refs: Vec<(&str, &str)> = svgs.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
     let p = dir.join("campaign.html");
-    fs::write(
+    crate::output::atomic_write_bytes(
         &p,
-        md_to_html(&md, &refs, &format!("quadctl campaign {}", s.campaign)),
-    )
-    .map_err(io_err(&p))?;
+        md_to_html(&md, &refs, &format!("quadctl campaign {}", s.campaign)).as_bytes(),
+    )?;
     Ok(md)
 }

@@ -10,13 +10,56 @@ use serde::Serialize;
 
 use crate::{ReportError, io_err};
 
-/// Writes a time series as CSV with a header row (shortest round-trip float formatting).
+/// The sibling a file is written to before it is renamed into place: `NAME.partial`.
+pub fn partial_path(path: &Path) -> std::path::PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Writes `path` whole or not at all: `write` fills the sibling `NAME.partial`, which is synced
+/// and renamed over `path`. On an error (a full disk) the partial file is removed and `path` keeps
+/// its previous content.
+pub fn atomic_write(
+    path: &Path,
+    write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
+) -> Result<(), ReportError> {
+    let tmp = partial_path(path);
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        write(&mut f)?;
+        f.sync_all()?;
+        drop(f);
+        fs::rename(&tmp, path)?;
+        // The rename itself made durable.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            let _ = fs::File::open(dir).and_then(|d| d.sync_all());
+        }
+        Ok(())
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path)(e)
+    })
+}
+
+/// [`atomic_write`] of bytes.
+pub fn atomic_write_bytes(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    use std::io::Write;
+    atomic_write(path, |f| f.write_all(bytes))
+}
+
+/// Writes a time series as CSV with a header row (shortest round-trip float formatting), whole or
+/// not at all ([`atomic_write`]).
 pub fn write_csv(path: &Path, ts: &TimeSeries) -> Result<(), ReportError> {
-    let cerr = |source| ReportError::Csv {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mut w = csv::WriterBuilder::new().from_path(path).map_err(cerr)?;
+    atomic_write(path, |f| {
+        write_ts(std::io::BufWriter::with_capacity(1 << 20, f), ts).map_err(std::io::Error::other)
+    })
+}
+
+fn write_ts<W: std::io::Write>(out: W, ts: &TimeSeries) -> Result<(), csv::Error> {
+    let cerr = |e| e;
+    let mut w = csv::WriterBuilder::new().from_writer(out);
     w.write_record(&ts.names).map_err(cerr)?;
     // ryu: the shortest text that round-trips, ~4× faster than `Display` on 10⁶ cells.
     let mut buf = ryu::Buffer::new();
@@ -26,7 +69,8 @@ pub fn write_csv(path: &Path, ts: &TimeSeries) -> Result<(), ReportError> {
         }
         w.write_record(std::iter::empty::<&[u8]>()).map_err(cerr)?;
     }
-    w.flush().map_err(io_err(path))
+    w.flush()?;
+    Ok(())
 }
 
 /// `summary.json`: the scenario's name, how the run ended and its metrics.
@@ -41,7 +85,7 @@ pub struct Summary<'a> {
 
 pub fn write_summary(path: &Path, s: &Summary<'_>) -> Result<(), ReportError> {
     let text = serde_json::to_string_pretty(s).expect("metrics serialise");
-    fs::write(path, text + "\n").map_err(io_err(path))
+    atomic_write_bytes(path, (text + "\n").as_bytes())
 }
 
 /// `resolved.toml`: the exact configuration run, with the seed and the quadctl version.
@@ -52,5 +96,5 @@ pub fn write_resolved(path: &Path, sc: &Scenario, version: &str) -> Result<(), R
         path.display(),
         sc.to_toml()
     );
-    fs::write(path, text).map_err(io_err(path))
+    atomic_write_bytes(path, text.as_bytes())
 }

@@ -2,13 +2,12 @@
 //! any config key; run `i` draws from its own ChaCha8 stream (campaign seed, stream `i`), so the
 //! results are identical for any thread count and any sharding.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use nalgebra::Vector3;
 use quadctl_core::Quat;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::{Engine, Metrics, simulate_built};
@@ -548,59 +547,54 @@ pub fn run(
     run_with(c, base_text, indices, hooks, Engine::Batch)
 }
 
-/// Counts finished rows for the progress hook.
-struct Progress<'h> {
-    hooks: &'h Hooks<'h>,
-    done: AtomicU64,
-    failed: AtomicU64,
-}
-
-impl Progress<'_> {
-    fn count(&self, row: &RunRow) {
-        let n = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        let f = if row.outcome != Outcome::Tracked {
-            self.failed.fetch_add(1, Ordering::Relaxed) + 1
-        } else {
-            self.failed.load(Ordering::Relaxed)
-        };
-        (self.hooks.progress)(n, f);
-    }
-}
-
 /// A drawn run: rejected by validation before it starts (a row already), or built.
 enum Prepared {
     Row(Box<RunRow>),
     Ready(Draw, Box<Scenario>, Box<crate::Simulation>),
 }
 
-/// Draws and builds run `i`; a run whose initial state is outside the law's domain is its row.
-fn prepare(
-    i: u64,
-    sampler: &Sampler<'_>,
-    base_table: &toml::Table,
-    progress: &Progress<'_>,
-) -> Result<Prepared, ConfigError> {
+/// The outcome of a run whose drawn scenario is not a valid scenario (e.g. a relative normal draw
+/// that makes a mass negative): the campaign goes on, the run is counted apart.
+pub const INVALID_DRAW: &str = "invalid_draw";
+
+/// The row of run `i` whose drawn scenario is invalid: its index, the offending key and value in
+/// `failure`.
+fn invalid_draw(i: u64, d: Draw, e: &ConfigError) -> RunRow {
+    RunRow {
+        index: i,
+        params: d.params,
+        attitude_angle_deg: d.attitude_angle_deg,
+        outcome: Outcome::Guard(INVALID_DRAW.into()),
+        failure: Some(format!("run {i}: invalid draw: {e}")),
+        metrics: None,
+        steps: 0,
+    }
+}
+
+/// Draws and builds run `i`; a run whose initial state is outside the law's domain, or whose
+/// drawn scenario is invalid, is its row.
+fn prepare(i: u64, sampler: &Sampler<'_>, base_table: &toml::Table) -> Prepared {
     let d = sampler.draw(i);
-    let sc = Scenario::from_table_with(base_table, &d.set)?;
-    Ok(match sc.build() {
+    let sc = match Scenario::from_table_with(base_table, &d.set) {
+        Ok(sc) => sc,
+        // The base is valid (checked before any run): the draw made it invalid.
+        Err(e) => return Prepared::Row(Box::new(invalid_draw(i, d, &e))),
+    };
+    match sc.build() {
         Ok(sim) => Prepared::Ready(d, Box::new(sc), Box::new(sim)),
         Err(e) => match initial_guard(&e) {
-            Some(g) => {
-                let row = RunRow {
-                    index: i,
-                    params: d.params,
-                    attitude_angle_deg: d.attitude_angle_deg,
-                    outcome: Outcome::Guard(g.into()),
-                    failure: Some(e.to_string()),
-                    metrics: None,
-                    steps: 0,
-                };
-                progress.count(&row);
-                Prepared::Row(Box::new(row))
-            }
-            None => return Err(e),
+            Some(g) => Prepared::Row(Box::new(RunRow {
+                index: i,
+                params: d.params,
+                attitude_angle_deg: d.attitude_angle_deg,
+                outcome: Outcome::Guard(g.into()),
+                failure: Some(e.to_string()),
+                metrics: None,
+                steps: 0,
+            })),
+            None => Prepared::Row(Box::new(invalid_draw(i, d, &e))),
         },
-    })
+    }
 }
 
 /// Flies one group of built runs (`(index, draw, run)`) together and classifies them.
@@ -608,33 +602,243 @@ fn fly(
     c: &CampaignConfig,
     group: &[(u64, &Draw, (&Scenario, crate::Simulation))],
     engine: Engine,
-    progress: &Progress<'_>,
 ) -> Vec<RunRow> {
     let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2).collect();
     group
         .iter()
         .zip(simulate_built(&runs, engine))
-        .map(|(&(i, d, _), s)| {
-            let row = RunRow {
-                index: i,
-                params: d.params.clone(),
-                attitude_angle_deg: d.attitude_angle_deg,
-                outcome: classify(&c.outcome, &s.metrics),
-                failure: s.metrics.failure.clone(),
-                steps: s.outcome.steps,
-                metrics: Some(s.metrics),
-            };
-            progress.count(&row);
-            row
+        .map(|(&(i, d, _), s)| RunRow {
+            index: i,
+            params: d.params.clone(),
+            attitude_angle_deg: d.attitude_angle_deg,
+            outcome: classify(&c.outcome, &s.metrics),
+            failure: s.metrics.failure.clone(),
+            steps: s.outcome.steps,
+            metrics: Some(s.metrics),
         })
         .collect()
+}
+
+/// Draws, builds and flies the runs `indices` (one chunk), in lane groups of the runs that start;
+/// rows in index order.
+fn run_chunk(
+    c: &CampaignConfig,
+    sampler: &Sampler<'_>,
+    base_table: &toml::Table,
+    indices: std::ops::Range<u64>,
+    engine: Engine,
+) -> Result<Vec<RunRow>, ConfigError> {
+    let mut rows = Vec::new();
+    let mut built = Vec::new();
+    for i in indices {
+        match prepare(i, sampler, base_table) {
+            Prepared::Row(r) => rows.push(*r),
+            Prepared::Ready(d, sc, sim) => {
+                if let Err(why) = engine.accepts(&sim) {
+                    return Err(ConfigError::invalid(
+                        "engine",
+                        engine.name(),
+                        format!(
+                            "run {i} cannot run in f32: {why} (the f32 engines fly the sampled-data loop, with parameters that fit f32)"
+                        ),
+                    ));
+                }
+                built.push((i, d, sc, sim));
+            }
+        }
+    }
+    let ready: Vec<(u64, &Draw, (&Scenario, crate::Simulation))> = built
+        .iter()
+        .map(|(i, d, sc, sim)| (*i, d, (sc.as_ref(), **sim)))
+        .collect();
+    for group in ready.chunks(engine.lanes().max(1)) {
+        rows.extend(fly(c, group, engine));
+    }
+    rows.sort_by_key(|r| r.index);
+    Ok(rows)
+}
+
+/// What the streaming engine tells its caller.
+pub enum Event {
+    /// The rows of one finished chunk of consecutive run indices (in index order); chunks arrive
+    /// in completion order.
+    Rows(Vec<RunRow>),
+    /// `abort` was set: the caller may write what it has and end the process at once; if it
+    /// returns, the engine waits for the chunks in flight (their rows are dropped).
+    Abort,
+}
+
+/// How [`run_streaming`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum End {
+    /// Every run was done.
+    Complete,
+    /// `stop` was set: no chunk was started after it, the chunks in flight were finished.
+    Stopped,
+    /// `abort` was set: the chunks in flight were dropped.
+    Aborted,
+}
+
+/// Control of [`run_streaming`].
+pub struct Stream<'a> {
+    /// Set to start no new chunk; the chunks in flight finish and are delivered.
+    pub stop: &'a AtomicBool,
+    /// Set to drop the chunks in flight ([`Event::Abort`]).
+    pub abort: &'a AtomicBool,
+    /// Worker threads (≥ 1).
+    pub threads: usize,
+}
+
+/// Runs per chunk for `engine`: a whole number of lane groups.
+pub fn chunk_len(engine: Engine) -> u64 {
+    8 * engine.lanes().max(1) as u64
+}
+
+/// Chunks (ranges of at most `len` consecutive indices) of the sorted, disjoint `todo` ranges,
+/// produced lazily.
+fn chunks(
+    todo: Vec<std::ops::Range<u64>>,
+    len: u64,
+) -> impl Iterator<Item = std::ops::Range<u64>> {
+    todo.into_iter().flat_map(move |r| {
+        let mut s = r.start;
+        std::iter::from_fn(move || {
+            (s < r.end).then(|| {
+                let e = s + (r.end - s).min(len);
+                let c = s..e;
+                s = e;
+                c
+            })
+        })
+    })
+}
+
+/// Runs the index ranges `todo` of a campaign on `ctl.threads` workers, generating runs lazily:
+/// at most a bounded window of chunks (a few per worker) is drawn, built or flying at any
+/// time, so memory does not grow with the number of runs. `sink` gets each finished chunk as it
+/// completes. Every row is the same bits as [`run_with`] gives it (grouping, threads and chunking
+/// do not change rows).
+pub fn run_streaming(
+    c: &CampaignConfig,
+    base_text: &str,
+    todo: Vec<std::ops::Range<u64>>,
+    engine: Engine,
+    ctl: &Stream<'_>,
+    sink: &mut dyn FnMut(Event) -> Result<(), String>,
+) -> Result<End, ConfigError> {
+    use std::sync::mpsc;
+    let base_table = parse_table(base_text)?;
+    let base = Scenario::from_table_with(&base_table, &[])?;
+    // Keys parsed and base values read once (bad keys are config errors, not run failures).
+    let sampler = Sampler::new(c, &base_table, &base.reference.attitude.q_d0())?;
+    let threads = ctl.threads.max(1);
+    // Chunks drawn, built or flying at once, and how far past the oldest one in flight a new one
+    // may start (so that the finished runs stay close to a prefix).
+    let window = 2 * threads;
+    let span = 8 * threads as u64;
+    let mut next = chunks(todo, chunk_len(engine)).enumerate().peekable();
+    // `None`: skipped (the campaign was stopping when a worker took it).
+    type Done = (usize, Result<Option<Vec<RunRow>>, ConfigError>);
+    let (work_tx, work_rx) = mpsc::sync_channel::<(usize, std::ops::Range<u64>)>(window);
+    let work_rx = std::sync::Mutex::new(work_rx);
+    let (done_tx, done_rx) = mpsc::channel::<Done>();
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            let (work_rx, done_tx) = (&work_rx, done_tx.clone());
+            let (sampler, base_table) = (&sampler, &base_table);
+            s.spawn(move || {
+                loop {
+                    let job = work_rx.lock().map(|rx| rx.recv());
+                    let Ok(Ok((seq, range))) = job else { break };
+                    if ctl.abort.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let r = if ctl.stop.load(Ordering::Relaxed) {
+                        Ok(None)
+                    } else {
+                        run_chunk(c, sampler, base_table, range, engine).map(Some)
+                    };
+                    if done_tx.send((seq, r)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(done_tx);
+        let mut work_tx = Some(work_tx);
+        let mut inflight = std::collections::BTreeSet::new();
+        let mut result: Result<End, ConfigError> = Ok(End::Complete);
+        let mut skipped = false;
+        loop {
+            if ctl.abort.load(Ordering::Relaxed) {
+                work_tx = None;
+                if let Err(e) = sink(Event::Abort) {
+                    result = Err(ConfigError::Parse(e));
+                } else {
+                    result = Ok(End::Aborted);
+                }
+                break;
+            }
+            let stopping = ctl.stop.load(Ordering::Relaxed) || result.is_err();
+            if stopping {
+                work_tx = None;
+            }
+            if let Some(tx) = &work_tx {
+                while inflight.len() < window {
+                    let oldest = inflight.first().copied();
+                    match next.peek() {
+                        Some((seq, _)) if oldest.is_none_or(|o| (*seq - o) as u64 <= span) => {
+                            let (seq, range) = next.next().expect("peeked");
+                            inflight.insert(seq);
+                            if tx.send((seq, range)).is_err() {
+                                break;
+                            }
+                        }
+                        _ => break,
+                    }
+                }
+                if next.peek().is_none() {
+                    work_tx = None;
+                }
+            }
+            if inflight.is_empty() && (work_tx.is_none() || next.peek().is_none()) {
+                if stopping && result.is_ok() && (skipped || next.peek().is_some()) {
+                    result = Ok(End::Stopped);
+                }
+                break;
+            }
+            match done_rx.recv_timeout(std::time::Duration::from_millis(20)) {
+                Ok((seq, r)) => {
+                    inflight.remove(&seq);
+                    match r {
+                        Ok(None) => skipped = true,
+                        Ok(Some(rows)) if result.is_ok() => {
+                            if let Err(e) = sink(Event::Rows(rows)) {
+                                result = Err(ConfigError::Parse(e));
+                            }
+                        }
+                        Ok(Some(_)) => {}
+                        Err(e) => {
+                            if result.is_ok() {
+                                result = Err(e);
+                            }
+                        }
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        drop(work_tx);
+        result
+    })
 }
 
 /// [`run`] with a chosen engine. The runs whose scenario builds are grouped, in index order, by
 /// [`Engine::lanes`] (runs rejected before they start, e.g. an inverted initial attitude,
 /// take no lane); every row is the same bits with either engine of one precision and any
-/// grouping, thread count or shard. An `f32` engine refuses, before any run starts, a run it
-/// cannot fly ([`Engine::accepts`]).
+/// grouping, thread count or shard. An `f32` engine refuses a run it cannot fly
+/// ([`Engine::accepts`]): the campaign stops with that error.
 pub fn run_with(
     c: &CampaignConfig,
     base_text: &str,
@@ -642,62 +846,32 @@ pub fn run_with(
     hooks: &Hooks<'_>,
     engine: Engine,
 ) -> Result<Vec<RunRow>, ConfigError> {
-    let base_table = parse_table(base_text)?;
-    let base = Scenario::from_table_with(&base_table, &[])?;
-    // Keys parsed and base values read once (bad keys are config errors, not run failures).
-    let sampler = Sampler::new(c, &base_table, &base.reference.attitude.q_d0())?;
-    let progress = Progress {
-        hooks,
-        done: AtomicU64::new(0),
-        failed: AtomicU64::new(0),
-    };
-
-    // 1. Draw and parse every run; a run rejected by validation is a row already.
-    let prepared: Vec<Prepared> = indices
-        .clone()
-        .into_par_iter()
-        .map(|i| prepare(i, &sampler, &base_table, &progress))
-        .collect::<Result<_, ConfigError>>()?;
-
-    // 2. Simulate the runs that start, LANES at a time.
-    let ready: Vec<(u64, &Draw, (&Scenario, crate::Simulation))> = indices
-        .clone()
-        .zip(&prepared)
-        .filter_map(|(i, p)| match p {
-            Prepared::Ready(d, sc, sim) => Some((i, d, (sc.as_ref(), **sim))),
-            Prepared::Row(_) => None,
-        })
-        .collect();
-    for (i, _, (_, sim)) in &ready {
-        if let Err(why) = engine.accepts(sim) {
-            return Err(ConfigError::invalid(
-                "engine",
-                engine.name(),
-                format!(
-                    "run {i} cannot run in f32: {why} (the f32 engines fly the sampled-data loop, with parameters that fit f32)"
-                ),
-            ));
-        }
-    }
-    let simulated: Vec<Option<Vec<RunRow>>> = ready
-        .par_chunks(engine.lanes())
-        .map(|group| {
-            (!hooks.stop.load(Ordering::Relaxed)).then(|| fly(c, group, engine, &progress))
-        })
-        .collect();
-
-    // 3. Rows in index order; an interrupted campaign keeps the runs that finished (and those
-    // classified without running).
-    let mut by_index: std::collections::BTreeMap<u64, RunRow> = std::collections::BTreeMap::new();
-    for r in simulated.into_iter().flatten().flatten() {
-        by_index.insert(r.index, r);
-    }
-    for p in prepared {
-        if let Prepared::Row(r) = p {
-            by_index.insert(r.index, *r);
-        }
-    }
-    Ok(by_index.into_values().collect())
+    let never = AtomicBool::new(false);
+    let (mut rows, mut done, mut failed) = (Vec::new(), 0u64, 0u64);
+    run_streaming(
+        c,
+        base_text,
+        vec![indices],
+        engine,
+        &Stream {
+            stop: hooks.stop,
+            abort: &never,
+            threads: rayon::current_num_threads(),
+        },
+        &mut |e| {
+            if let Event::Rows(r) = e {
+                for row in &r {
+                    done += 1;
+                    failed += u64::from(row.outcome != Outcome::Tracked);
+                    (hooks.progress)(done, failed);
+                }
+                rows.extend(r);
+            }
+            Ok(())
+        },
+    )?;
+    rows.sort_by_key(|r| r.index);
+    Ok(rows)
 }
 
 /// Wilson score interval (95 %) of a proportion.
@@ -727,5 +901,7 @@ pub fn shard(spec: &str, runs: u64) -> Result<std::ops::Range<u64>, ConfigError>
     if n == 0 || k == 0 || k > n {
         return Err(bad());
     }
-    Ok((k - 1) * runs / n..k * runs / n)
+    // In u128: `k * runs` overflows u64 for large campaigns.
+    let at = |k: u64| ((k as u128 * runs as u128) / n as u128) as u64;
+    Ok(at(k - 1)..at(k))
 }

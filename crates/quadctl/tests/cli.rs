@@ -668,45 +668,311 @@ fn bad_campaigns_are_clear_errors() {
     );
 }
 
+/// `quadctl campaign ARGS…` spawned, its stderr piped.
+fn spawn_campaign(args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .arg("campaign")
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits (up to 120 s) until the run log in `dir` holds at least `rows` complete rows.
+fn wait_for_log_rows(dir: &Path, rows: usize) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(dir.join("runlog.csv"))
+            .map(|t| t.matches('\n').count().saturating_sub(1))
+            .unwrap_or(0);
+        if n >= rows {
+            return;
+        }
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no {rows} rows in the run log of {}",
+            dir.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+fn signal(child: &std::process::Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{sig}"), &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "could not send SIG{sig}");
+}
+
+/// Checks the outputs of an interrupted campaign: every file there, the statistics over the
+/// longest completed prefix of run indices (all rows of 0..end present), fewer rows than planned.
+fn interrupted_outputs_are_consistent(out: &Path, planned: usize) -> usize {
+    let rows = runs_csv(out);
+    let n = rows.len();
+    assert!(n < planned, "{n} of {planned} runs kept");
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["interrupted"], true);
+    assert_eq!(s["runs_done"], n);
+    let [a, b] = [0, 1].map(|i| s["statistics_range"][i].as_u64().unwrap());
+    assert_eq!(a, 0);
+    let runs: Vec<u64> = rows.iter().map(|r| r["run"].parse().unwrap()).collect();
+    assert!(runs.windows(2).all(|w| w[0] < w[1]), "runs.csv not sorted");
+    assert_eq!(&runs[..b as usize], &(0..b).collect::<Vec<_>>()[..]);
+    assert_eq!(s["statistics_runs"], b);
+    let over = s["statistics_over"].as_str().unwrap();
+    assert_eq!(over, if b as usize == planned { "all" } else { "prefix" });
+    assert!(!out.join("runs.csv.partial").exists());
+    for f in ["runs.parquet", "campaign.md", "campaign.toml", "base.toml"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    n
+}
+
 #[test]
 fn ctrl_c_writes_what_is_done() {
     let d = tmp("sigint");
     let out = d.join("out");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
-        .args([
-            "campaign",
-            "robustness-paper",
-            "--runs",
-            "100000",
-            "--threads",
-            "1",
-            "--out",
-            path(&out),
-        ])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let ok = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "could not signal the campaign");
+    let mut child = spawn_campaign(&[
+        "robustness-paper",
+        "--runs",
+        "100000",
+        "--threads",
+        "1",
+        "--out",
+        path(&out),
+    ]);
+    wait_for_log_rows(&out, 1);
+    signal(&child, "INT");
     let status = child.wait().unwrap();
     assert_eq!(
         status.code(),
         Some(130),
         "an interrupted campaign exits 130"
     );
-    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
-    let n = csv.lines().count() - 1;
-    assert!(n > 0 && n < 100000, "{n} runs kept");
-    assert!(
-        std::fs::read_to_string(out.join("summary.json"))
-            .unwrap()
-            .contains("\"interrupted\": true")
+    let n = interrupted_outputs_are_consistent(&out, 100000);
+    assert!(n > 0);
+}
+
+/// SIGTERM (a batch scheduler's stop) and SIGHUP stop like Ctrl-C; SIGKILL loses only the runs in
+/// flight; `--resume` (or running again into the same directory) then gives the bytes of an
+/// uninterrupted campaign.
+#[test]
+fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
+    let d = tmp("sigterm");
+    let args = |out: &Path| {
+        vec![
+            "roa-attitude".to_string(),
+            "--runs".into(),
+            "160".into(),
+            "--threads".into(),
+            "1".into(),
+            "--out".into(),
+            path(out).into(),
+        ]
+    };
+    let full = d.join("full");
+    let a = args(&full);
+    succeeds(&[&["campaign"], &a.iter().map(String::as_str).collect::<Vec<_>>()[..]].concat());
+
+    let out = d.join("out");
+    let a = args(&out);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    // SIGTERM: graceful, exit 130, consistent partial outputs.
+    let mut child = spawn_campaign(&a);
+    wait_for_log_rows(&out, 1);
+    signal(&child, "TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(130), "SIGTERM exits 130");
+    let after_term = interrupted_outputs_are_consistent(&out, 160);
+    // Running again into the same directory continues; SIGKILL it after more rows.
+    let mut child = spawn_campaign(&a);
+    wait_for_log_rows(&out, after_term + 1);
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    let log = std::fs::read_to_string(out.join("runlog.csv")).unwrap();
+    assert!(log.lines().count() - 1 > after_term, "the killed run logged no run");
+    // SIGHUP stops gracefully too.
+    let mut child = spawn_campaign(&["--resume", path(&out)]);
+    wait_for_log_rows(&out, log.lines().count());
+    signal(&child, "HUP");
+    assert_eq!(child.wait().unwrap().code(), Some(130), "SIGHUP exits 130");
+    // Resume to the end: the final outputs are those of the uninterrupted campaign.
+    succeeds(&["campaign", "--resume", path(&out)]);
+    for f in ["runs.csv", "runs.parquet"] {
+        assert!(bytes(&full, f) == bytes(&out, f), "{f} of the resumed campaign differs");
+    }
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["interrupted"], false);
+    assert_eq!(s["statistics_over"], "all");
+    // A resume of another campaign into it is refused.
+    rejects(
+        &["campaign", "robustness-paper", "--runs", "160", "--out", path(&out)],
+        &["another campaign"],
+    );
+    rejects(
+        &["campaign", "--resume", path(&out), "--precision", "f32"],
+        &["precision"],
+    );
+}
+
+/// Two signals: the second stops at once, the files are still consistent.
+#[test]
+fn a_second_signal_stops_at_once_with_consistent_files() {
+    let d = tmp("sig2");
+    let out = d.join("out");
+    let mut child = spawn_campaign(&[
+        "robustness-paper",
+        "--runs",
+        "100000",
+        "--threads",
+        "2",
+        "--out",
+        path(&out),
+    ]);
+    wait_for_log_rows(&out, 1);
+    signal(&child, "INT");
+    signal(&child, "INT");
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    interrupted_outputs_are_consistent(&out, 100000);
+}
+
+/// Resident memory (kB) of a process, from /proc.
+fn rss_kb(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let l = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    l.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// A 10⁷-run campaign generates its runs lazily: its memory stays bounded (the old engine
+/// prepared every run first, ≈ 7.6 KB each, and ignored Ctrl-C meanwhile); `--threads` above the
+/// cores is capped.
+#[test]
+fn a_huge_campaign_runs_in_bounded_memory() {
+    let d = tmp("huge");
+    let out = d.join("out");
+    let mut child = spawn_campaign(&[
+        "robustness-paper",
+        "--runs",
+        "10000000",
+        "--threads",
+        "100000",
+        "--out",
+        path(&out),
+    ]);
+    wait_for_log_rows(&out, 1);
+    let mut peak = 0;
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs_f64() < 5.0 {
+        peak = peak.max(rss_kb(child.id()).unwrap_or(0));
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    signal(&child, "TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    assert!(peak < 150_000, "peak RSS {peak} kB over 150 MB");
+    interrupted_outputs_are_consistent(&out, 10_000_000);
+    let o = succeeds(&[
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "--threads",
+        "100000",
+        "--out",
+        path(&d.join("capped")),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--threads 100000 is more than"));
+}
+
+/// A draw that makes the scenario invalid (a relative normal on the mass that goes negative) is
+/// a row `invalid_draw` naming the run, the key and the value; the campaign goes on and counts
+/// them apart.
+#[test]
+fn invalid_draws_are_rows() {
+    let d = tmp("invalid-draw");
+    let c = d.join("c.toml");
+    std::fs::write(
+        &c,
+        "name = \"x\"\nseed = 3\nruns = 40\nbase = \"xian2015\"\nset = [\"sim.t_final_s=2\", \"metrics.steady_window_s=[1.0,2.0]\"]\n[[param]]\nkey = \"plant.mass_kg\"\ndist = { kind = \"normal\", mean = 1.0, std = 0.8 }\nrelative = true\n",
+    )
+    .unwrap();
+    let out = d.join("out");
+    succeeds(&["campaign", path(&c), "--out", path(&out)]);
+    let rows = runs_csv(&out);
+    assert_eq!(rows.len(), 40);
+    let bad: Vec<&Row> = rows.iter().filter(|r| r["outcome"] == "invalid_draw").collect();
+    assert!(!bad.is_empty() && bad.len() < 40, "{} invalid draws", bad.len());
+    for r in &bad {
+        let f = &r["failure"];
+        assert!(f.contains(&format!("run {}", r["run"])) && f.contains("plant.mass_kg"), "{f}");
+        assert!(r["param.plant.mass_kg"].parse::<f64>().unwrap() <= 0.0, "{r:?}");
+    }
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["runs_invalid_draw"], bad.len());
+    assert_eq!(
+        s["runs_started"].as_u64().unwrap() + s["runs_rejected"].as_u64().unwrap(),
+        40 - bad.len() as u64
+    );
+}
+
+/// Merge refuses an --out that is a shard, a shard without summary.json, and shards that do not
+/// cover the campaign (naming the missing runs); shard arithmetic never yields an empty or
+/// wrapped shard.
+#[test]
+fn merge_refusals_and_shard_arithmetic() {
+    let d = tmp("merge-refusals");
+    let run = |name: &str, extra: &[&str]| campaign12(&d, name, extra);
+    let s1 = run("s1", &["--shard", "1/3"]);
+    let s3 = run("s3", &["--shard", "3/3"]);
+    rejects(
+        &["campaign", "merge", path(&s1), path(&s3), "--out", path(&s1)],
+        &["one of the shards"],
+    );
+    let csv1 = bytes(&s1, "runs.csv");
+    assert_eq!(csv1, bytes(&s1, "runs.csv"));
+    let m = d.join("m");
+    rejects(
+        &["campaign", "merge", path(&s1), path(&s3), "--out", path(&m)],
+        &["missing", "4..8"],
+    );
+    assert!(!m.join("runs.csv").exists());
+    succeeds(&[
+        "campaign",
+        "merge",
+        path(&s1),
+        path(&s3),
+        "--out",
+        path(&m),
+        "--allow-missing",
+    ]);
+    let s = json(&m.join("summary.json"));
+    assert_eq!(s["missing_runs"][0][0], 4);
+    assert_eq!(s["missing_runs"][0][1], 8);
+    assert_eq!(s["interrupted"], false);
+    assert_eq!(s["statistics_over"], "prefix");
+    assert_eq!(s["statistics_runs"], 4);
+    let nosum = d.join("nosum");
+    std::fs::create_dir_all(&nosum).unwrap();
+    for f in ["campaign.toml", "base.toml", "runs.csv"] {
+        std::fs::copy(s3.join(f), nosum.join(f)).unwrap();
+    }
+    rejects(
+        &["campaign", "merge", path(&s1), path(&nosum), "--out", path(&m)],
+        &["no summary.json"],
+    );
+    rejects(
+        &[
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "2",
+            "--shard",
+            "3/3",
+            "--out",
+            path(&d.join("empty")),
+        ],
+        &["no runs"],
     );
 }
 

@@ -23,9 +23,15 @@ pub(crate) struct CampaignArgs {
     /// Output directory (created).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads (default: all cores; more than the cores are capped to the core count,
+    /// with a note). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Continue the campaign whose output directory is DIR (its run log `runlog.csv`): the runs
+    /// done are kept, the others run, and the final outputs are the bytes of an uninterrupted
+    /// campaign. Running again with `--out DIR` of an unfinished campaign does the same.
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
     /// Run only shard k of N (a contiguous slice of run indices), e.g. `--shard 3/10`.
     #[arg(long, value_name = "k/N")]
     shard: Option<String>,
@@ -35,15 +41,17 @@ pub(crate) struct CampaignArgs {
     /// Execution engine. `batch` advances up to 4 runs in lock step (SIMD lanes) where they fit
     /// (the sampled-data paper loop, with any sensor and actuator models) and the rest one by one;
     /// `scalar` runs each alone. The results are the same bits.
-    #[arg(long, value_enum, default_value_t = EngineArg::Batch)]
-    engine: EngineArg,
+    /// Default `batch` (on `--resume`, the campaign's own).
+    #[arg(long, value_enum)]
+    engine: Option<EngineArg>,
     /// Arithmetic of the loop. `f32` runs the plant, the law and its state in `f32` (the
     /// precision a flight computer runs the law in; the reference, disturbances, sensor noise and
     /// the mixer are evaluated in f64 and rounded): `batch` then advances 8 runs per SIMD batch,
     /// `scalar` runs each alone (the same bits). `campaign replay` of such a run is in f64. It takes only the lock-step paper loop (sampled); `summary.json`
     /// records `batch-f32`/`scalar-f32`.
-    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
-    precision: PrecisionArg,
+    /// Default `f64` (on `--resume`, the campaign's own).
+    #[arg(long, value_enum)]
+    precision: Option<PrecisionArg>,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -59,6 +67,10 @@ pub(crate) enum EngineArg {
 }
 
 /// The engine of `--engine` and `--precision`.
+fn engine_of(e: EngineArg, p: PrecisionArg) -> quadctl_sim::analysis::Engine {
+    engine(e, p)
+}
+
 fn engine(e: EngineArg, p: PrecisionArg) -> quadctl_sim::analysis::Engine {
     use quadctl_sim::analysis::Engine;
     match (e, p) {
@@ -76,8 +88,13 @@ pub(crate) enum CampaignAction {
         /// Shard output directories.
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// Output directory (created; not one of the shards).
         #[arg(long)]
         out: PathBuf,
+        /// Merge even when the shards do not cover the campaign: the summary lists the missing
+        /// run ranges (`missing_runs`) and its statistics are over the longest completed prefix.
+        #[arg(long)]
+        allow_missing: bool,
     },
     /// Run one run of a campaign again, in full (the outputs of `quadctl run`).
     Replay {
@@ -95,7 +112,14 @@ pub(crate) enum CampaignAction {
     },
 }
 
+/// Set by the first SIGINT, SIGTERM or SIGHUP: start no new run, finish those in flight.
 pub(crate) static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// Set by a second signal: drop the runs in flight, write the outputs of the runs done, exit.
+pub(crate) static ABORT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static SIGNALS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+/// The exit code of a campaign stopped by a signal (outputs written, partial).
+pub(crate) const EXIT_STOPPED: u8 = 130;
 
 /// The campaign configuration and base scenario stored in a campaign output directory.
 pub(crate) fn stored_campaign(
@@ -225,19 +249,40 @@ fn write_campaign_files(
     base: Option<&str>,
 ) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
-    std::fs::write(out.join("campaign.toml"), toml_text(cfg))
-        .with_context(|| format!("cannot write into `{}`", out.display()))?;
+    output::atomic_write_bytes(&out.join("campaign.toml"), toml_text(cfg).as_bytes())?;
     if let Some(b) = base {
-        std::fs::write(out.join("base.toml"), b)
-            .with_context(|| format!("cannot write into `{}`", out.display()))?;
+        output::atomic_write_bytes(&out.join("base.toml"), b.as_bytes())?;
     }
     Ok(())
 }
 
+/// Whether `a` and `b` name the same directory (or `a` is inside `b`).
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
+/// `[a, b)` ranges as `a..b, c..d`.
+fn ranges_text(r: &[[u64; 2]]) -> String {
+    r.iter()
+        .map(|[a, b]| format!("{a}..{b}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// `quadctl campaign merge`: shard outputs joined into one campaign output.
-pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
+pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result<ExitCode> {
     use quadctl_sim::campaign::CampaignConfig;
     let start = Instant::now();
+    if let Some(d) = dirs.iter().find(|d| same_dir(d, out)) {
+        bail!(
+            "--out `{}` is one of the shards to merge (`{}`): merging into it would overwrite it; choose another --out",
+            out.display(),
+            d.display()
+        );
+    }
     let mut cfg: Option<CampaignConfig> = None;
     let mut base: Option<Option<String>> = None;
     let mut parts = Vec::new();
@@ -262,11 +307,18 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
         }
         cfg = Some(c);
         base = Some(b);
+        // A shard's summary is written last: without it the shard did not finish writing.
+        let sp = d.join("summary.json");
+        let text = std::fs::read_to_string(&sp).with_context(|| {
+            format!(
+                "`{}` has no summary.json: not a finished shard (still running, or killed before it wrote its outputs; `quadctl campaign --resume {}` finishes it)",
+                d.display(),
+                d.display()
+            )
+        })?;
+        let s: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
         parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
-        let s: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(d.join("summary.json")).unwrap_or_default(),
-        )
-        .unwrap_or_default();
         wall += s
             .get("wall_seconds")
             .and_then(|v| v.as_f64())
@@ -274,20 +326,30 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
     }
     let cfg = cfg.expect("at least one dir");
     let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
+    let missing = report_campaign::missing_ranges(&table, 0..cfg.runs);
+    if !missing.is_empty() && !allow_missing {
+        bail!(
+            "the shards do not cover campaign `{}` ({} runs): runs {} are missing ({} of {}); merge the missing shards too, or pass --allow-missing to merge what is there",
+            cfg.name,
+            cfg.runs,
+            ranges_text(&missing),
+            cfg.runs - table.len() as u64,
+            cfg.runs
+        );
+    }
     write_campaign_files(out, &cfg, base.flatten().as_deref())?;
-    let summary = report_campaign::summarise(
-        &table,
-        &cfg,
-        cfg.runs,
-        (table.len() as u64) < cfg.runs,
-        wall,
-    );
+    let summary = report_campaign::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
     report_campaign::write(out, &table, &summary)?;
     println!(
-        "merged {} shards: {} of {} runs, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; {:.3} s; outputs in {}",
+        "merged {} shards: {} of {} runs{}, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; statistics over {}; {:.3} s; outputs in {}",
         dirs.len(),
         table.len(),
         cfg.runs,
+        if missing.is_empty() {
+            String::new()
+        } else {
+            format!(" (incomplete: runs {} missing)", ranges_text(&missing))
+        },
         100.0 * summary.success_rate,
         100.0 * summary.success_ci95[0],
         100.0 * summary.success_ci95[1],
@@ -296,6 +358,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path) -> Result<ExitCode> {
         100.0 * summary.success_rate_started,
         100.0 * summary.success_ci95_started[0],
         100.0 * summary.success_ci95_started[1],
+        summary.statistics_label(),
         start.elapsed().as_secs_f64(),
         out.display()
     );
@@ -310,7 +373,11 @@ pub(crate) fn campaign_cmd(a: CampaignArgs) -> Result<ExitCode> {
             out,
             no_figures,
         }) => replay(&dir, run, &out, !no_figures),
-        Some(CampaignAction::Merge { dirs, out }) => merge(&dirs, &out),
+        Some(CampaignAction::Merge {
+            dirs,
+            out,
+            allow_missing,
+        }) => merge(&dirs, &out, allow_missing),
         None => run_campaign(a),
     }
 }
@@ -328,73 +395,416 @@ fn progress_bar(planned: u64) -> Option<indicatif::ProgressBar> {
     })
 }
 
+/// What a run log belongs to: `runlog.json` next to `runlog.csv`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct LogMeta {
+    /// The planned run indices `[first, end)` (a shard's slice).
+    range: [u64; 2],
+    /// The engine name (`batch`, `scalar`, `batch-f32`, `scalar-f32`).
+    engine: String,
+    /// Wall time of the sessions so far (s).
+    #[serde(default)]
+    wall_seconds: f64,
+}
+
+const LOG: &str = "runlog.csv";
+const LOG_META: &str = "runlog.json";
+
+/// Reads `DIR/runlog.json`, when there is one.
+fn read_meta(dir: &Path) -> Result<Option<LogMeta>> {
+    let p = dir.join(LOG_META);
+    match std::fs::read_to_string(&p) {
+        Ok(t) => Ok(Some(
+            serde_json::from_str(&t).with_context(|| format!("`{}` is damaged", p.display()))?,
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("cannot read `{}`", p.display())),
+    }
+}
+
+fn write_meta(dir: &Path, m: &LogMeta) -> Result<()> {
+    let text = serde_json::to_string_pretty(m).expect("json") + "\n";
+    output::atomic_write_bytes(&dir.join(LOG_META), text.as_bytes())?;
+    Ok(())
+}
+
+/// The run log: finished chunks appended as they complete, synced to disk at most every second
+/// (and at the end), so that a killed campaign loses at most its runs in flight (and, on a power
+/// loss, its last second).
+struct RunLog {
+    file: std::fs::File,
+    path: PathBuf,
+    /// The columns (from the header), once known.
+    names: Option<Vec<String>>,
+    synced: Instant,
+}
+
+impl RunLog {
+    /// Opens `DIR/runlog.csv`, keeping its complete rows (returned) and cutting a partial last
+    /// row.
+    fn open(dir: &Path) -> Result<(Self, report_campaign::Table)> {
+        use std::io::Seek;
+        let path = dir.join(LOG);
+        let (table, valid) = report_campaign::Table::read_log(&path)?;
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("cannot open the run log `{}`", path.display()))?;
+        file.set_len(valid)
+            .and_then(|_| file.seek(std::io::SeekFrom::End(0)).map(|_| ()))
+            .with_context(|| format!("cannot write the run log `{}`", path.display()))?;
+        let names = (valid > 0).then(|| table.names.clone());
+        Ok((
+            Self {
+                file,
+                path,
+                names,
+                synced: Instant::now(),
+            },
+            table,
+        ))
+    }
+
+    fn append(&mut self, rows: &[quadctl_sim::campaign::RunRow]) -> Result<(), String> {
+        use std::io::Write;
+        let t = report_campaign::Table::from_rows(rows);
+        let header = match &self.names {
+            None => {
+                self.names = Some(t.names.clone());
+                true
+            }
+            Some(n) if *n == t.names => false,
+            Some(_) => {
+                return Err(format!(
+                    "the run log `{}` has other columns than this campaign's runs",
+                    self.path.display()
+                ));
+            }
+        };
+        self.file
+            .write_all(&t.csv_bytes(header))
+            .map_err(|e| format!("cannot append to `{}`: {e}", self.path.display()))?;
+        if self.synced.elapsed().as_secs_f64() >= 1.0 {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    fn sync(&mut self) -> Result<(), String> {
+        self.synced = Instant::now();
+        self.file
+            .sync_data()
+            .map_err(|e| format!("cannot sync `{}`: {e}", self.path.display()))
+    }
+}
+
+/// The index ranges of `planned` that `done` (sorted by run) has no row for.
+fn todo_ranges(
+    done: &report_campaign::Table,
+    planned: std::ops::Range<u64>,
+) -> Vec<std::ops::Range<u64>> {
+    report_campaign::missing_ranges(done, planned)
+        .into_iter()
+        .map(|[a, b]| a..b)
+        .collect()
+}
+
+/// The worker threads for `--threads`: at most the cores (a note on stderr when capped).
+fn worker_threads(asked: Option<usize>) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match asked {
+        None | Some(0) => cores,
+        Some(t) if t > cores => {
+            eprintln!(
+                "note: --threads {t} is more than the {cores} cores of this machine: using {cores} (more threads would not run faster, and each holds runs in memory)"
+            );
+            cores
+        }
+        Some(t) => t,
+    }
+}
+
+/// Everything a campaign session needs to write its outputs from its run log.
+struct Finish<'a> {
+    out: &'a Path,
+    cfg: &'a quadctl_sim::campaign::CampaignConfig,
+    range: std::ops::Range<u64>,
+    meta: LogMeta,
+    start: Instant,
+    threads: usize,
+    shard: Option<&'a str>,
+}
+
+impl Finish<'_> {
+    /// Writes runs.csv, runs.parquet, summary.json, figures and the report from the run log;
+    /// returns the exit code.
+    fn write(&self, log: &mut RunLog, stopped: bool) -> Result<ExitCode> {
+        log.sync().map_err(anyhow::Error::msg)?;
+        let (table, _) = report_campaign::Table::read_log(&log.path)?;
+        let table = table.sorted_unique();
+        let table = report_campaign::Table::merge(vec![table]).map_err(anyhow::Error::msg)?;
+        let planned = self.range.end - self.range.start;
+        let done = (table.len() as u64).min(planned);
+        let interrupted = done < planned;
+        let mut meta = self.meta.clone();
+        meta.wall_seconds += self.start.elapsed().as_secs_f64();
+        write_meta(self.out, &meta)?;
+        let mut summary = report_campaign::summarise_planned(
+            &table,
+            self.cfg,
+            self.range.clone(),
+            interrupted,
+            meta.wall_seconds,
+        );
+        summary.engine = meta.engine.clone();
+        report_campaign::write(self.out, &table, &summary)?;
+        println!(
+            "{}: {} runs{} ({}) on {} threads in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
+            self.cfg.name,
+            table.len(),
+            if interrupted {
+                format!(
+                    " (interrupted{}: `quadctl campaign --resume {}` continues)",
+                    if stopped { " by a signal" } else { "" },
+                    self.out.display()
+                )
+            } else {
+                String::new()
+            },
+            self.shard.map_or("all".to_string(), |s| format!(
+                "shard {s}, runs {}..{}",
+                self.range.start, self.range.end
+            )),
+            self.threads,
+            meta.wall_seconds,
+            summary.rates_line(),
+            if interrupted {
+                format!("; statistics over {}", summary.statistics_label())
+            } else {
+                String::new()
+            },
+            summary.drone_steps_per_second,
+            summary.engine,
+            self.out.display()
+        );
+        Ok(if interrupted {
+            ExitCode::from(EXIT_STOPPED)
+        } else {
+            ExitCode::SUCCESS
+        })
+    }
+}
+
 /// `quadctl campaign CAMPAIGN`: the runs of the campaign (or of one shard) and their outputs.
 fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     use quadctl_sim::campaign;
-    let spec = a.campaign.ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), or use `campaign merge`"))?;
-    let out = a
-        .out
-        .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
-    let (cfg, base_text) = load_campaign(&spec, a.runs)?;
-    let range = match &a.shard {
-        Some(s) => campaign::shard(s, cfg.runs)?,
-        None => 0..cfg.runs,
-    };
-    let planned = range.end - range.start;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()
-        .context("cannot start the worker threads")?;
-    let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
-    let bar = progress_bar(planned);
-    let progress = |done: u64, failed: u64| {
-        if let Some(b) = &bar {
-            b.set_position(done);
-            b.set_message(format!("{failed} not tracked"));
+    use std::sync::atomic::Ordering;
+    let engine = engine(
+        a.engine.unwrap_or(EngineArg::Batch),
+        a.precision.unwrap_or(PrecisionArg::F64),
+    );
+    let (out, cfg, base_text, range) = match &a.resume {
+        Some(dir) => {
+            if let Some(o) = &a.out
+                && !same_dir(o, dir)
+            {
+                bail!("--resume {} writes into that directory: leave out --out, or give the same one", dir.display());
+            }
+            let (cfg, base) = stored_campaign(dir)?;
+            let meta = read_meta(dir)?.ok_or_else(|| {
+                anyhow::anyhow!(
+                    "`{}` has no run log ({LOG_META}): not a campaign output of this quadctl, nothing to resume",
+                    dir.display()
+                )
+            })?;
+            let base = base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
+            if let Some(spec) = &a.campaign {
+                let (c, b) = load_campaign(spec, a.runs)?;
+                if c != cfg || b != base {
+                    bail!("`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)", dir.display());
+                }
+            }
+            if a.runs.is_some_and(|r| r != cfg.runs) {
+                bail!("--runs differs from the campaign in `{}` ({} runs)", dir.display(), cfg.runs);
+            }
+            (dir.clone(), cfg, base, meta.range[0]..meta.range[1])
+        }
+        None => {
+            let spec = a.campaign.clone().ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), --resume DIR, or use `campaign merge`"))?;
+            let out = a
+                .out
+                .clone()
+                .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+            let (cfg, base_text) = load_campaign(&spec, a.runs)?;
+            let range = match &a.shard {
+                Some(s) => campaign::shard(s, cfg.runs)?,
+                None => 0..cfg.runs,
+            };
+            (out, cfg, base_text, range)
         }
     };
-    let start = Instant::now();
-    let rows = pool.install(|| {
-        campaign::run_with(
-            &cfg,
-            &base_text,
-            range.clone(),
-            &campaign::Hooks {
-                stop: &STOP,
-                progress: &progress,
-            },
-            engine(a.engine, a.precision),
-        )
-    })?;
-    let wall = start.elapsed().as_secs_f64();
+    if range.is_empty() {
+        bail!(
+            "shard {} of campaign `{}` has no runs: {} runs cannot fill that many shards (use at most {} shards)",
+            a.shard.as_deref().unwrap_or("?"),
+            cfg.name,
+            cfg.runs,
+            cfg.runs
+        );
+    }
+    let meta = LogMeta {
+        range: [range.start, range.end],
+        engine: engine.name().into(),
+        wall_seconds: 0.0,
+    };
+    let previous = read_meta(&out)?;
+    let meta = match previous {
+        Some(p) => {
+            let (c, b) = stored_campaign(&out)?;
+            if c != cfg || b.as_deref() != Some(base_text.as_str()) {
+                bail!(
+                    "`{}` holds another campaign's run log (campaign.toml or base.toml differ): choose another --out, or delete it",
+                    out.display()
+                );
+            }
+            if p.range != meta.range {
+                bail!(
+                    "`{}` holds the run log of runs {}..{}, not {}..{}: choose another --out (or the same --shard)",
+                    out.display(),
+                    p.range[0],
+                    p.range[1],
+                    range.start,
+                    range.end
+                );
+            }
+            let stored = match p.engine.as_str() {
+                "batch-f32" => (EngineArg::Batch, PrecisionArg::F32),
+                "scalar-f32" => (EngineArg::Scalar, PrecisionArg::F32),
+                "scalar" => (EngineArg::Scalar, PrecisionArg::F64),
+                _ => (EngineArg::Batch, PrecisionArg::F64),
+            };
+            let f32 = |p: PrecisionArg| matches!(p, PrecisionArg::F32);
+            if let Some(asked) = a.precision
+                && f32(asked) != f32(stored.1)
+            {
+                bail!(
+                    "`{}` was run with the {} engine: resuming in another precision would mix rows of two precisions (give the same --precision, or none)",
+                    out.display(),
+                    p.engine
+                );
+            }
+            // The engine may change (batch and scalar give the same bits), the precision not.
+            let e = engine_of(a.engine.unwrap_or(stored.0), stored.1);
+            LogMeta {
+                engine: e.name().into(),
+                ..p
+            }
+        }
+        None => meta,
+    };
+    let engine = match meta.engine.as_str() {
+        "batch-f32" => quadctl_sim::analysis::Engine::BatchF32,
+        "scalar-f32" => quadctl_sim::analysis::Engine::ScalarF32,
+        "scalar" => quadctl_sim::analysis::Engine::Scalar,
+        _ => quadctl_sim::analysis::Engine::Batch,
+    };
+    write_campaign_files(&out, &cfg, Some(&base_text))?;
+    write_meta(&out, &meta)?;
+    let (mut log, done) = RunLog::open(&out)?;
+    let done = done.sorted_unique();
+    let todo = todo_ranges(&done, range.clone());
+    let already = (range.end - range.start) - todo.iter().map(|r| r.end - r.start).sum::<u64>();
+    if already > 0 {
+        eprintln!(
+            "resuming `{}`: {already} of {} runs already done",
+            out.display(),
+            range.end - range.start
+        );
+    }
+    drop(done);
+    let threads = worker_threads(a.threads);
+    let _ = ctrlc::set_handler(|| {
+        if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
+            STOP.store(true, Ordering::SeqCst);
+            eprintln!(
+                "stopping: finishing the runs in flight, then writing the outputs (signal again to stop at once)"
+            );
+        } else {
+            ABORT.store(true, Ordering::SeqCst);
+        }
+    });
+    let planned = range.end - range.start;
+    let bar = progress_bar(planned);
+    if let Some(b) = &bar {
+        b.set_position(already);
+    }
+    let finish = Finish {
+        out: &out,
+        cfg: &cfg,
+        range: range.clone(),
+        meta,
+        start: Instant::now(),
+        threads,
+        shard: a.shard.as_deref(),
+    };
+    let (mut n, mut failed) = (already, 0u64);
+    // A marker for scripts and tests: the log is open, runs are starting.
+    eprintln!("started: {} runs to do, run log {}", planned - already, out.join(LOG).display());
+    let end = campaign::run_streaming(
+        &cfg,
+        &base_text,
+        todo,
+        engine,
+        &campaign::Stream {
+            stop: &STOP,
+            abort: &ABORT,
+            threads,
+        },
+        &mut |e| match e {
+            campaign::Event::Rows(rows) => {
+                log.append(&rows)?;
+                n += rows.len() as u64;
+                failed += rows
+                    .iter()
+                    .filter(|r| r.outcome != campaign::Outcome::Tracked)
+                    .count() as u64;
+                if let Some(b) = &bar {
+                    b.set_position(n);
+                    b.set_message(format!("{failed} not tracked"));
+                }
+                Ok(())
+            }
+            campaign::Event::Abort => {
+                // A second signal: the runs in flight are dropped; the outputs of the runs done
+                // are written and the process ends now.
+                if let Some(b) = &bar {
+                    b.finish_and_clear();
+                }
+                eprintln!("stopping at once: the runs in flight are dropped");
+                let code = match finish.write(&mut log, true) {
+                    Ok(_) => EXIT_STOPPED as i32,
+                    Err(e) => {
+                        eprintln!("error: {e:#}");
+                        1
+                    }
+                };
+                std::process::exit(code)
+            }
+        },
+    );
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let interrupted = (rows.len() as u64) < planned;
-    write_campaign_files(&out, &cfg, Some(&base_text))?;
-    let table = report_campaign::Table::from_rows(&rows);
-    let mut summary = report_campaign::summarise(&table, &cfg, planned, interrupted, wall);
-    summary.engine = engine(a.engine, a.precision).name().into();
-    report_campaign::write(&out, &table, &summary)?;
-    println!(
-        "{}: {} runs{} ({}) on {} threads in {:.2} s — {}; {:.3e} drone-steps/s ({} engine); outputs in {}",
-        cfg.name,
-        rows.len(),
-        if interrupted { " (interrupted)" } else { "" },
-        a.shard.as_deref().map_or("all".to_string(), |s| format!(
-            "shard {s}, runs {}..{}",
-            range.start, range.end
-        )),
-        pool.current_num_threads(),
-        wall,
-        summary.rates_line(),
-        summary.drone_steps_per_second,
-        summary.engine,
-        out.display()
-    );
-    Ok(if interrupted {
-        ExitCode::from(130)
-    } else {
-        ExitCode::SUCCESS
-    })
+    let end = match end {
+        Ok(e) => e,
+        Err(e) => {
+            // The runs done stay in the run log; a resume continues after a fix.
+            let _ = log.sync();
+            return Err(e.into());
+        }
+    };
+    finish.write(&mut log, end != campaign::End::Complete)
 }
