@@ -325,3 +325,62 @@ fn every_metric_column_has_a_type_and_a_unit() {
         assert_eq!(unit_of(k), u, "{k}");
     }
 }
+
+/// A write that fails half-way (a full disk) leaves the previous complete file and no partial
+/// sibling; a write that succeeds replaces it whole.
+#[test]
+fn atomic_writes_keep_the_previous_file_on_failure() {
+    use std::io::Write;
+    let d = std::env::temp_dir().join(format!("quadctl-atomic-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("runs.csv");
+    quadctl_report::output::atomic_write_bytes(&p, b"complete\n").unwrap();
+    let r = quadctl_report::output::atomic_write(&p, |f| {
+        f.write_all(b"half of a")?;
+        Err(std::io::Error::other("No space left on device"))
+    });
+    assert!(r.is_err());
+    assert_eq!(std::fs::read(&p).unwrap(), b"complete\n");
+    assert!(!quadctl_report::output::partial_path(&p).exists());
+    quadctl_report::output::atomic_write_bytes(&p, b"new\n").unwrap();
+    assert_eq!(std::fs::read(&p).unwrap(), b"new\n");
+}
+
+/// A run log cut anywhere (a SIGKILL while appending) reads back as its complete rows.
+#[test]
+fn a_cut_run_log_reads_as_its_complete_rows() {
+    let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
+    let base = c.base_text(|_| unreachable!()).unwrap();
+    let stop = AtomicBool::new(false);
+    let rows = quadctl_sim::campaign::run(
+        &c,
+        &base,
+        0..6,
+        &Hooks {
+            stop: &stop,
+            progress: &|_, _| {},
+        },
+    )
+    .unwrap();
+    let t = Table::from_rows(&rows);
+    let bytes = t.csv_bytes(true);
+    let d = std::env::temp_dir().join(format!("quadctl-log-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("runlog.csv");
+    let header_len = bytes.iter().position(|b| *b == b'\n').unwrap() + 1;
+    let mut last = 0;
+    for cut in (header_len..=bytes.len()).step_by(37).chain([bytes.len()]) {
+        std::fs::write(&p, &bytes[..cut]).unwrap();
+        let (got, valid) = Table::read_log(&p).unwrap();
+        assert!(got.len() >= last && valid as usize <= cut);
+        assert_eq!(
+            got.csv_bytes(true),
+            t.head(got.len()).csv_bytes(true),
+            "cut at {cut}"
+        );
+        last = got.len();
+    }
+    assert_eq!(last, 6);
+}

@@ -136,3 +136,17 @@ fn a_fieldless_attitude_sampling_rejects_fields() {
         c
     );
 }
+
+/// Shards of a campaign near `u64::MAX` runs do not wrap around: they tile `0..runs` in order.
+#[test]
+fn shard_arithmetic_does_not_overflow() {
+    let runs = i64::MAX as u64;
+    let parts: Vec<_> = (1..=3)
+        .map(|k| shard(&format!("{k}/3"), runs).unwrap())
+        .collect();
+    assert_eq!(parts[0].start, 0);
+    assert_eq!(parts[2].end, runs);
+    assert!(parts.windows(2).all(|w| w[0].end == w[1].start && w[0].start < w[0].end));
+    let all = shard("1/1", u64::MAX).unwrap();
+    assert_eq!(all, 0..u64::MAX);
+}

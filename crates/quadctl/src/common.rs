@@ -64,6 +64,37 @@ pub(crate) fn execute(
     execute_built(sc, &sc.build()?, out, with_figures, rel_prefix)
 }
 
+/// The memory limit of a run's recorded time series: `QUADCTL_MAX_RECORD_MB` (MiB), default
+/// 4096.
+pub(crate) fn record_limit_bytes() -> u64 {
+    std::env::var("QUADCTL_MAX_RECORD_MB")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or(4096)
+        .saturating_mul(1 << 20)
+}
+
+/// Refuses, before it starts, a run whose time series (held in memory, then written) would need
+/// more than [`record_limit_bytes`]: the estimate is rows × columns × 8 bytes.
+pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) -> Result<()> {
+    let rows = sim.step_count() / sc.record_every().max(1) + 2;
+    // The recorded columns, the interval means of the controls and their low-passed columns.
+    let cols = (quadctl_sim::record::COLUMNS.len() + 2 * quadctl_sim::record::MEANED) as u64;
+    let need = rows.saturating_mul(cols).saturating_mul(8);
+    let limit = record_limit_bytes();
+    if need > limit {
+        anyhow::bail!(
+            "the time series of `{}` would need ≈ {:.1} GB of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {} s recorded at {} Hz), over the limit of {:.1} GB; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
+            sc.name,
+            need as f64 / 1e9,
+            sc.sim.t_final_s,
+            sc.sim.record_rate_hz,
+            limit as f64 / 1e9
+        );
+    }
+    Ok(())
+}
+
 /// [`execute`] of a scenario already built (`sim` is `sc.build()`).
 pub(crate) fn execute_built(
     sc: &Scenario,
@@ -72,6 +103,7 @@ pub(crate) fn execute_built(
     with_figures: bool,
     rel_prefix: &str,
 ) -> Result<PresetResult> {
+    check_record_memory(sc, sim)?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let analysis::Simulated {

@@ -766,7 +766,7 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
         vec![
             "roa-attitude".to_string(),
             "--runs".into(),
-            "160".into(),
+            "480".into(),
             "--threads".into(),
             "1".into(),
             "--out".into(),
@@ -785,7 +785,7 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     wait_for_log_rows(&out, 1);
     signal(&child, "TERM");
     assert_eq!(child.wait().unwrap().code(), Some(130), "SIGTERM exits 130");
-    let after_term = interrupted_outputs_are_consistent(&out, 160);
+    let after_term = interrupted_outputs_are_consistent(&out, 480);
     // Running again into the same directory continues; SIGKILL it after more rows.
     let mut child = spawn_campaign(&a);
     wait_for_log_rows(&out, after_term + 1);
@@ -808,7 +808,7 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     assert_eq!(s["statistics_over"], "all");
     // A resume of another campaign into it is refused.
     rejects(
-        &["campaign", "robustness-paper", "--runs", "160", "--out", path(&out)],
+        &["campaign", "robustness-paper", "--runs", "480", "--out", path(&out)],
         &["another campaign"],
     );
     rejects(
@@ -870,7 +870,7 @@ fn a_huge_campaign_runs_in_bounded_memory() {
     }
     signal(&child, "TERM");
     assert_eq!(child.wait().unwrap().code(), Some(130));
-    assert!(peak < 150_000, "peak RSS {peak} kB over 150 MB");
+    assert!(peak < 100_000, "peak RSS {peak} kB over 100 MB");
     interrupted_outputs_are_consistent(&out, 10_000_000);
     let o = succeeds(&[
         "campaign",
@@ -968,7 +968,7 @@ fn merge_refusals_and_shard_arithmetic() {
             "--runs",
             "2",
             "--shard",
-            "3/3",
+            "1/3",
             "--out",
             path(&d.join("empty")),
         ],
@@ -1433,4 +1433,18 @@ relative = true
         ],
         &["f32", "precision"],
     );
+}
+
+/// A run whose time series would not fit the memory limit is refused before it starts, with the
+/// estimate (it reserved 53 GB for `sim.t_final_s=1e5`).
+#[test]
+fn a_long_run_is_refused_up_front_with_an_estimate() {
+    let d = tmp("long-run");
+    let out = d.join("out");
+    rejects_set(
+        path(&out),
+        "sim.t_final_s=1e5",
+        &["would need", "GB", "QUADCTL_MAX_RECORD_MB"],
+    );
+    assert!(!out.exists(), "a refused run writes nothing");
 }
