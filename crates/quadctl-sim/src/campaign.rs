@@ -696,10 +696,7 @@ pub fn chunk_len(engine: Engine) -> u64 {
 
 /// Chunks (ranges of at most `len` consecutive indices) of the sorted, disjoint `todo` ranges,
 /// produced lazily.
-fn chunks(
-    todo: Vec<std::ops::Range<u64>>,
-    len: u64,
-) -> impl Iterator<Item = std::ops::Range<u64>> {
+fn chunks(todo: Vec<std::ops::Range<u64>>, len: u64) -> impl Iterator<Item = std::ops::Range<u64>> {
     todo.into_iter().flat_map(move |r| {
         let mut s = r.start;
         std::iter::from_fn(move || {

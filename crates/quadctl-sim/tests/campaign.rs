@@ -146,7 +146,11 @@ fn shard_arithmetic_does_not_overflow() {
         .collect();
     assert_eq!(parts[0].start, 0);
     assert_eq!(parts[2].end, runs);
-    assert!(parts.windows(2).all(|w| w[0].end == w[1].start && w[0].start < w[0].end));
+    assert!(
+        parts
+            .windows(2)
+            .all(|w| w[0].end == w[1].start && w[0].start < w[0].end)
+    );
     let all = shard("1/1", u64::MAX).unwrap();
     assert_eq!(all, 0..u64::MAX);
 }

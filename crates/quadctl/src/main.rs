@@ -2,7 +2,9 @@
 //!
 //! Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard
 //! stopped early (its data up to the failure is written; `reproduce`, `compare` and `sweep` write
-//! all their outputs first, then list each stopped run and why on stderr).
+//! all their outputs first, then list each stopped run and why on stderr); 3 `check` found a
+//! condition violated; 130 a campaign stopped by SIGINT, SIGTERM or SIGHUP (outputs written,
+//! partial; `campaign --resume DIR` continues it).
 
 mod cmd;
 mod common;
@@ -27,7 +29,8 @@ use cmd::sweep::sweep_cmd;
 #[command(
     name = "quadctl",
     version,
-    about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)"
+    about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)",
+    after_help = "Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard stopped early (its data is written); 3 `check` found a condition violated; 130 a campaign stopped by SIGINT, SIGTERM or SIGHUP (its outputs are written, partial; `quadctl campaign --resume DIR` continues it; a second signal stops at once)."
 )]
 struct Cli {
     #[command(subcommand)]

@@ -723,7 +723,14 @@ fn interrupted_outputs_are_consistent(out: &Path, planned: usize) -> usize {
     assert_eq!(&runs[..b as usize], &(0..b).collect::<Vec<_>>()[..]);
     assert_eq!(s["statistics_runs"], b);
     let over = s["statistics_over"].as_str().unwrap();
-    assert_eq!(over, if b as usize == planned { "all" } else { "prefix" });
+    assert_eq!(
+        over,
+        if b as usize == planned {
+            "all"
+        } else {
+            "prefix"
+        }
+    );
     assert!(!out.join("runs.csv.partial").exists());
     for f in ["runs.parquet", "campaign.md", "campaign.toml", "base.toml"] {
         assert!(out.join(f).exists(), "{f} missing");
@@ -775,7 +782,13 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     };
     let full = d.join("full");
     let a = args(&full);
-    succeeds(&[&["campaign"], &a.iter().map(String::as_str).collect::<Vec<_>>()[..]].concat());
+    succeeds(
+        &[
+            &["campaign"],
+            &a.iter().map(String::as_str).collect::<Vec<_>>()[..],
+        ]
+        .concat(),
+    );
 
     let out = d.join("out");
     let a = args(&out);
@@ -792,7 +805,10 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     signal(&child, "KILL");
     child.wait().unwrap();
     let log = std::fs::read_to_string(out.join("runlog.csv")).unwrap();
-    assert!(log.lines().count() - 1 > after_term, "the killed run logged no run");
+    assert!(
+        log.lines().count() - 1 > after_term,
+        "the killed run logged no run"
+    );
     // SIGHUP stops gracefully too.
     let mut child = spawn_campaign(&["--resume", path(&out)]);
     wait_for_log_rows(&out, log.lines().count());
@@ -801,14 +817,24 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     // Resume to the end: the final outputs are those of the uninterrupted campaign.
     succeeds(&["campaign", "--resume", path(&out)]);
     for f in ["runs.csv", "runs.parquet"] {
-        assert!(bytes(&full, f) == bytes(&out, f), "{f} of the resumed campaign differs");
+        assert!(
+            bytes(&full, f) == bytes(&out, f),
+            "{f} of the resumed campaign differs"
+        );
     }
     let s = json(&out.join("summary.json"));
     assert_eq!(s["interrupted"], false);
     assert_eq!(s["statistics_over"], "all");
     // A resume of another campaign into it is refused.
     rejects(
-        &["campaign", "robustness-paper", "--runs", "480", "--out", path(&out)],
+        &[
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "480",
+            "--out",
+            path(&out),
+        ],
         &["another campaign"],
     );
     rejects(
@@ -901,12 +927,25 @@ fn invalid_draws_are_rows() {
     succeeds(&["campaign", path(&c), "--out", path(&out)]);
     let rows = runs_csv(&out);
     assert_eq!(rows.len(), 40);
-    let bad: Vec<&Row> = rows.iter().filter(|r| r["outcome"] == "invalid_draw").collect();
-    assert!(!bad.is_empty() && bad.len() < 40, "{} invalid draws", bad.len());
+    let bad: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r["outcome"] == "invalid_draw")
+        .collect();
+    assert!(
+        !bad.is_empty() && bad.len() < 40,
+        "{} invalid draws",
+        bad.len()
+    );
     for r in &bad {
         let f = &r["failure"];
-        assert!(f.contains(&format!("run {}", r["run"])) && f.contains("plant.mass_kg"), "{f}");
-        assert!(r["param.plant.mass_kg"].parse::<f64>().unwrap() <= 0.0, "{r:?}");
+        assert!(
+            f.contains(&format!("run {}", r["run"])) && f.contains("plant.mass_kg"),
+            "{f}"
+        );
+        assert!(
+            r["param.plant.mass_kg"].parse::<f64>().unwrap() <= 0.0,
+            "{r:?}"
+        );
     }
     let s = json(&out.join("summary.json"));
     assert_eq!(s["runs_invalid_draw"], bad.len());
@@ -926,7 +965,14 @@ fn merge_refusals_and_shard_arithmetic() {
     let s1 = run("s1", &["--shard", "1/3"]);
     let s3 = run("s3", &["--shard", "3/3"]);
     rejects(
-        &["campaign", "merge", path(&s1), path(&s3), "--out", path(&s1)],
+        &[
+            "campaign",
+            "merge",
+            path(&s1),
+            path(&s3),
+            "--out",
+            path(&s1),
+        ],
         &["one of the shards"],
     );
     let csv1 = bytes(&s1, "runs.csv");
@@ -958,7 +1004,14 @@ fn merge_refusals_and_shard_arithmetic() {
         std::fs::copy(s3.join(f), nosum.join(f)).unwrap();
     }
     rejects(
-        &["campaign", "merge", path(&s1), path(&nosum), "--out", path(&m)],
+        &[
+            "campaign",
+            "merge",
+            path(&s1),
+            path(&nosum),
+            "--out",
+            path(&m),
+        ],
         &["no summary.json"],
     );
     rejects(

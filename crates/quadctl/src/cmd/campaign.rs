@@ -414,9 +414,11 @@ const LOG_META: &str = "runlog.json";
 fn read_meta(dir: &Path) -> Result<Option<LogMeta>> {
     let p = dir.join(LOG_META);
     match std::fs::read_to_string(&p) {
-        Ok(t) => Ok(Some(
-            serde_json::from_str(&t).with_context(|| format!("`{}` is damaged", p.display()))?,
-        )),
+        Ok(t) => {
+            Ok(Some(serde_json::from_str(&t).with_context(|| {
+                format!("`{}` is damaged", p.display())
+            })?))
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
         Err(e) => Err(e).with_context(|| format!("cannot read `{}`", p.display())),
     }
@@ -611,7 +613,10 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
             if let Some(o) = &a.out
                 && !same_dir(o, dir)
             {
-                bail!("--resume {} writes into that directory: leave out --out, or give the same one", dir.display());
+                bail!(
+                    "--resume {} writes into that directory: leave out --out, or give the same one",
+                    dir.display()
+                );
             }
             let (cfg, base) = stored_campaign(dir)?;
             let meta = read_meta(dir)?.ok_or_else(|| {
@@ -620,15 +625,23 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
                     dir.display()
                 )
             })?;
-            let base = base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
+            let base =
+                base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
             if let Some(spec) = &a.campaign {
                 let (c, b) = load_campaign(spec, a.runs)?;
                 if c != cfg || b != base {
-                    bail!("`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)", dir.display());
+                    bail!(
+                        "`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)",
+                        dir.display()
+                    );
                 }
             }
             if a.runs.is_some_and(|r| r != cfg.runs) {
-                bail!("--runs differs from the campaign in `{}` ({} runs)", dir.display(), cfg.runs);
+                bail!(
+                    "--runs differs from the campaign in `{}` ({} runs)",
+                    dir.display(),
+                    cfg.runs
+                );
             }
             (dir.clone(), cfg, base, meta.range[0]..meta.range[1])
         }
@@ -752,7 +765,11 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     };
     let (mut n, mut failed) = (already, 0u64);
     // A marker for scripts and tests: the log is open, runs are starting.
-    eprintln!("started: {} runs to do, run log {}", planned - already, out.join(LOG).display());
+    eprintln!(
+        "started: {} runs to do, run log {}",
+        planned - already,
+        out.join(LOG).display()
+    );
     let end = campaign::run_streaming(
         &cfg,
         &base_text,

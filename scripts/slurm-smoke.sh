@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# Slurm smoke test of the README's array recipe on a real (single-node) Slurm cluster started on
+# this machine: installs Debian's slurm-wlm and munge, starts munged, slurmctld and slurmd,
+# submits a 3-task array job with a 1-minute time limit (so that Slurm stops the tasks still
+# running with SIGTERM at their limit), submits the same array again (running into the same --out
+# resumes each stopped shard), merges the shards and checks runs.csv and runs.parquet are the bytes
+# of a local, unsharded run.
+#
+# Usage: scripts/slurm-smoke.sh [QUADCTL]   (default target/release/quadctl; run as root)
+# Environment: SMOKE_RUNS (default 12000), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
+#
+# Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
+# 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this
+# sandbox) — the message says which.
+set -euo pipefail
+
+QUADCTL=$(readlink -f "${1:-target/release/quadctl}")
+RUNS=${SMOKE_RUNS:-12000}
+DIR=${SMOKE_DIR:-/tmp/quadctl-slurm-smoke}
+SKIP=77
+
+say() { printf 'slurm-smoke: %s\n' "$*" >&2; }
+cannot() { say "Slurm cannot run in this environment: $*"; exit "$SKIP"; }
+fail() { say "FAILED: $*"; exit 1; }
+
+[ -x "$QUADCTL" ] || fail "no quadctl at $QUADCTL (cargo build --release first)"
+[ "$(id -u)" = 0 ] || cannot "needs root (to install packages and start the daemons)"
+
+# 1. Packages.
+if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
+    say "installing slurm-wlm and munge"
+    DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurm-wlm munge \
+        >/dev/null 2>&1 || {
+        apt-get update >/dev/null 2>&1 || true
+        DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurm-wlm munge \
+            >/dev/null 2>&1 || cannot "apt-get install slurm-wlm munge failed"
+    }
+fi
+
+rm -rf "$DIR"
+mkdir -p "$DIR"/{etc,spool/ctld,spool/d,log,run}
+HOST=$(hostname -s)
+CPUS=$(nproc)
+PIDS=()
+cleanup() {
+    for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done
+}
+trap cleanup EXIT
+
+# 2. munge: a fresh key, the daemon on its own socket.
+mkdir -p /etc/munge /var/lib/munge /var/log/munge /run/munge
+[ -s /etc/munge/munge.key ] || dd if=/dev/urandom of=/etc/munge/munge.key bs=1024 count=1 2>/dev/null
+chown -R munge:munge /etc/munge /var/lib/munge /var/log/munge /run/munge 2>/dev/null || true
+chmod 0700 /etc/munge && chmod 0400 /etc/munge/munge.key
+if ! munge -n >/dev/null 2>&1; then
+    if id munge >/dev/null 2>&1; then
+        su -s /bin/sh munge -c "munged" || munged --force || cannot "munged does not start"
+    else
+        munged --force || cannot "munged does not start"
+    fi
+    for _ in $(seq 50); do munge -n >/dev/null 2>&1 && break; sleep 0.1; done
+fi
+munge -n | unmunge >/dev/null 2>&1 || cannot "munge does not authenticate"
+
+# 3. A single-node cluster: this machine, every core (3 CPUs declared at least, so that the three
+# array tasks run at once even on a 2-core machine).
+NCPU=$(( CPUS < 3 ? 3 : CPUS ))
+CONF="$DIR/etc/slurm.conf"
+cat >"$CONF" <<EOF
+ClusterName=smoke
+SlurmctldHost=$HOST
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+StateSaveLocation=$DIR/spool/ctld
+SlurmdSpoolDir=$DIR/spool/d
+SlurmctldPidFile=$DIR/run/slurmctld.pid
+SlurmdPidFile=$DIR/run/slurmd.pid
+SlurmctldLogFile=$DIR/log/slurmctld.log
+SlurmdLogFile=$DIR/log/slurmd.log
+SlurmctldPort=16817
+SlurmdPort=16818
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SlurmdParameters=config_overrides
+MpiDefault=none
+ReturnToService=2
+KillWait=30
+MinJobAge=600
+InactiveLimit=0
+NodeName=$HOST CPUs=$NCPU State=UNKNOWN
+PartitionName=smoke Nodes=$HOST Default=YES MaxTime=INFINITE State=UP
+EOF
+export SLURM_CONF="$CONF"
+slurmctld -D -f "$CONF" >"$DIR/log/slurmctld.out" 2>&1 &
+PIDS+=($!)
+slurmd -D -f "$CONF" >"$DIR/log/slurmd.out" 2>&1 &
+PIDS+=($!)
+up=
+for _ in $(seq 60); do
+    if sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then up=1; break; fi
+    sleep 1
+done
+[ -n "$up" ] || {
+    tail -n 20 "$DIR/log/slurmctld.out" "$DIR/log/slurmd.out" "$DIR/log/"*.log >&2 2>/dev/null || true
+    cannot "slurmctld/slurmd did not bring the node up within 60 s (logs above)"
+}
+say "cluster up: $(sinfo -h -o '%N %c CPUs %T')"
+
+# 4. The README's array recipe; run into the same --out again and it resumes.
+JOB="$DIR/array.sbatch"
+cat >"$JOB" <<EOF
+#!/bin/bash
+#SBATCH --array=1-3
+#SBATCH --cpus-per-task=1
+#SBATCH --output=$DIR/task-%a-%j.out
+#SBATCH --open-mode=append
+cd "$DIR"
+exec "$QUADCTL" campaign robustness-paper --runs $RUNS --threads 1 \\
+    --shard \${SLURM_ARRAY_TASK_ID}/\${SLURM_ARRAY_TASK_COUNT} --out shard-\${SLURM_ARRAY_TASK_ID}
+EOF
+
+wait_job() { # waits until no task of job $1 is pending or running
+    while squeue -h -j "$1" 2>/dev/null | grep -q .; do sleep 2; done
+}
+states() { scontrol -o show job "$1" 2>/dev/null | grep -o 'JobState=[A-Z_]*' | sort | uniq -c | tr '\n' ' '; }
+
+J1=$(sbatch --parsable --time=1 "$JOB") || fail "sbatch failed"
+say "submitted array $J1 (3 tasks, time limit 1 min, $RUNS runs)"
+wait_job "$J1"
+say "first submission: $(states "$J1")"
+scontrol -o show job "$J1" | grep -q 'JobState=TIMEOUT' ||
+    fail "no task hit its time limit (raise SMOKE_RUNS): $(states "$J1")"
+stopped=0
+for k in 1 2 3; do
+    if grep -q '"interrupted": true' "$DIR/shard-$k/summary.json" 2>/dev/null; then
+        stopped=$((stopped + 1))
+    fi
+done
+[ "$stopped" -ge 1 ] || fail "no shard was stopped gracefully by its SIGTERM (no interrupted summary.json)"
+say "$stopped shard(s) stopped by SIGTERM at the time limit, outputs written; submitting again to resume"
+
+J2=$(sbatch --parsable --time=30 "$JOB") || fail "sbatch failed"
+wait_job "$J2"
+say "second submission: $(states "$J2")"
+scontrol -o show job "$J2" | grep -o 'JobState=[A-Z_]*' | grep -vq COMPLETED &&
+    fail "a resumed task did not complete: $(states "$J2"); see $DIR/task-*.out"
+
+# 5. Merge, and compare with a local unsharded run.
+"$QUADCTL" campaign merge "$DIR"/shard-1 "$DIR"/shard-2 "$DIR"/shard-3 --out "$DIR/merged" >&2
+"$QUADCTL" campaign robustness-paper --runs "$RUNS" --out "$DIR/local" >&2 2>/dev/null
+for f in runs.csv runs.parquet; do
+    cmp "$DIR/merged/$f" "$DIR/local/$f" || fail "$f of the Slurm run differs from the local run"
+done
+say "PASSED: merged Slurm shards (one or more stopped at the time limit, then resumed) are byte-identical to the local run ($RUNS runs)"
