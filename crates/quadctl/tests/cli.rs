@@ -843,24 +843,44 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     );
 }
 
-/// Two signals: the second stops at once, the files are still consistent.
+/// Two signals: the second stops at once (it is sent once the first one's "stopping" line is
+/// out), the files are still consistent.
 #[test]
 fn a_second_signal_stops_at_once_with_consistent_files() {
+    use std::io::BufRead;
     let d = tmp("sig2");
     let out = d.join("out");
-    let mut child = spawn_campaign(&[
-        "robustness-paper",
-        "--runs",
-        "100000",
-        "--threads",
-        "2",
-        "--out",
-        path(&out),
-    ]);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args([
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "100000",
+            "--threads",
+            "2",
+            "--out",
+            path(&out),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     wait_for_log_rows(&out, 1);
     signal(&child, "INT");
-    signal(&child, "INT");
-    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        if err.read_line(&mut line).unwrap() == 0 {
+            break;
+        }
+        seen.push_str(&line);
+        if line.starts_with("stopping:") {
+            signal(&child, "INT");
+        }
+    }
+    assert_eq!(child.wait().unwrap().code(), Some(130), "{seen}");
+    assert!(seen.contains("stopping:"), "{seen}");
     interrupted_outputs_are_consistent(&out, 100000);
 }
 
