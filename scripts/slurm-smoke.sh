@@ -7,7 +7,7 @@
 # of a local, unsharded run.
 #
 # Usage: scripts/slurm-smoke.sh [QUADCTL]   (default target/release/quadctl; run as root)
-# Environment: SMOKE_RUNS (default 12000), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
+# Environment: SMOKE_RUNS (default 24000: each task needs well over its 1-minute limit on 2 cores), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
 #
 # Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
 # 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this
@@ -15,7 +15,7 @@
 set -euo pipefail
 
 QUADCTL=$(readlink -f "${1:-target/release/quadctl}")
-RUNS=${SMOKE_RUNS:-12000}
+RUNS=${SMOKE_RUNS:-24000}
 DIR=${SMOKE_DIR:-/tmp/quadctl-slurm-smoke}
 SKIP=77
 
