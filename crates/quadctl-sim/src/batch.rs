@@ -592,9 +592,8 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 self.fail(l, t, err.into(), k);
                 continue;
             }
-            let (command, diag, hold) = tick.lane(l);
-            let (diag, hold) = L::view(&before, &diag, &hold, l);
-            let command = command.map(to_f64);
+            let (diag, hold) = L::view(&before, &tick.diag, &tick.hold, l);
+            let command = tick.command.lane(l).map(to_f64);
             // The scalar runner checks e0 at every step; between ticks it is held, so only a
             // tick can flip its sign. The guard is the law's declaration.
             let e0 = diag.e_q.w;

@@ -14,8 +14,8 @@ use quadctl_core::ode::Stateless;
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb, Xian2015Params,
 };
-use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64};
-use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, RunnerGuards};
+use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64, v3};
+use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, Quat, RunnerGuards};
 
 use crate::Simulation;
 use crate::law::{AnyLaw, AnyState, CommonDiag};
@@ -66,11 +66,12 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
         reference: &FullReference<E<S>>,
     ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>);
     fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
-    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them.
+    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them (read from the
+    /// lanes directly, not through a lane's struct).
     fn view(
         before: &Self::Before,
-        diag: &<<Self::K as LaneLaw<S>>::Diag as PerLane<S>>::Scalar,
-        hold: &<<Self::K as LaneLaw<S>>::Hold as PerLane<S>>::Scalar,
+        diag: &<Self::K as LaneLaw<S>>::Diag,
+        hold: &<Self::K as LaneLaw<S>>::Hold,
         l: usize,
     ) -> (CommonDiag, [f64; 4]);
     /// A lane's state as the scalar runner shows it.
@@ -111,6 +112,7 @@ fn full_input_scalar<T: Copy + nalgebra::Scalar>(i: &LaneInput<'_, T>) -> FullSt
     }
 }
 
+#[inline(always)]
 fn hold4<T: Copy + nalgebra::Scalar>(a: &Vector3<T>, z: T, f: impl Fn(T) -> f64) -> [f64; 4] {
     [f(a[0]), f(a[1]), f(a[2]), f(z)]
 }
@@ -206,25 +208,45 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
             return *out = Self::any_state(&x.lane(l));
         };
         let f = |v: S| to_f64(lane(v, l));
-        for i in 0..3 {
-            (o.e_f[i], o.p[i], o.xi2[i]) = (f(x.e_f[i]), f(x.p[i]), f(x.xi2[i]));
+        // Slices, not nalgebra's strided matrix iterators (which do not unroll here and made
+        // this copy a fifth of the lock-step loop).
+        #[inline(always)]
+        fn put<S: Lane>(o: &mut [f64], x: &[S], f: impl Fn(S) -> f64) {
+            for (o, x) in o.iter_mut().zip(x) {
+                *o = f(*x);
+            }
         }
-        for (o, v) in o.w_hat.iter_mut().zip(x.w_hat.iter()) {
-            *o = f(*v);
-        }
+        put(o.e_f.as_mut_slice(), x.e_f.as_slice(), f);
+        put(o.p.as_mut_slice(), x.p.as_slice(), f);
+        put(o.xi2.as_mut_slice(), x.xi2.as_slice(), f);
+        put(o.w_hat.as_mut_slice(), x.w_hat.as_slice(), f);
         (o.e_fz, o.p_z) = (f(x.e_fz), f(x.p_z));
     }
+    #[inline(always)]
     fn view(
         before: &(Vector3<S>, S),
-        diag: &OfbDiag<E<S>>,
-        hold: &SwitchHold<E<S>>,
+        d: &OfbDiag<S>,
+        hold: &SwitchHold<S>,
         l: usize,
     ) -> (CommonDiag, [f64; 4]) {
         let f = |x: S| to_f64(lane(x, l));
-        (
-            CommonDiag::ofb(&diag.map(to_f64), before.0.map(f), f(before.1)),
-            hold4(&hold.attitude, hold.altitude, to_f64),
-        )
+        let v = |x: &Vector3<S>| v3(|i| f(x[i]));
+        // `CommonDiag::ofb` of lane l's diagnostics, field by field.
+        let diag = CommonDiag {
+            e_q: Quat {
+                w: f(d.e_q.w),
+                v: v(&d.e_q.v),
+            },
+            e_z_m: f(d.e_z_m),
+            n_hat: v(&d.n_hat),
+            u_eq_n: f(d.u_eq_n),
+            tilt: f(d.tilt),
+            e_f: v(&before.0),
+            r_f: v(&d.r_f),
+            e_fz: f(before.1),
+            r_fz: f(d.r_fz),
+        };
+        (diag, hold4(&hold.attitude, hold.altitude, f))
     }
 }
 
@@ -285,8 +307,9 @@ macro_rules! stateless_batch_law {
             fn any_state(_: &Stateless) -> AnyState {
                 AnyState::Stateless
             }
-            fn view(_: &(), diag: &BaselineDiag<E<S>>, _: &(), _: usize) -> (CommonDiag, [f64; 4]) {
-                (CommonDiag::baseline(&diag.map(to_f64)), [0.0; 4])
+            #[inline(always)]
+            fn view(_: &(), diag: &BaselineDiag<S>, _: &(), l: usize) -> (CommonDiag, [f64; 4]) {
+                (CommonDiag::baseline(&diag.lane(l).map(to_f64)), [0.0; 4])
             }
         }
     };
@@ -353,15 +376,17 @@ impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
     fn any_state(state: &RiseState<E<S>>) -> AnyState {
         AnyState::Rise(state.map(to_f64))
     }
+    #[inline(always)]
     fn view(
         _: &(),
-        diag: &BaselineDiag<E<S>>,
-        hold: &RiseHold<E<S>>,
-        _: usize,
+        diag: &BaselineDiag<S>,
+        hold: &RiseHold<S>,
+        l: usize,
     ) -> (CommonDiag, [f64; 4]) {
+        let f = |x: S| to_f64(lane(x, l));
         (
-            CommonDiag::baseline(&diag.map(to_f64)),
-            hold4(&hold.attitude, hold.altitude, to_f64),
+            CommonDiag::baseline(&diag.lane(l).map(to_f64)),
+            hold4(&hold.attitude, hold.altitude, f),
         )
     }
 }
