@@ -18,14 +18,16 @@
 // Lane loops index several arrays in lock step; an index is clearer than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+use std::cell::RefCell;
 use std::convert::Infallible;
+use std::rc::Rc;
 use std::time::Instant;
 
 use nalgebra::{ComplexField, Vector3};
 use quadctl_core::baseline::FullReference;
 use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
 use quadctl_core::baseline::pd::{PdFullState, PdParams};
-use quadctl_core::batch::{MAX_LANES, tick_lanes};
+use quadctl_core::batch::{MAX_LANES, tick_lanes_to};
 use quadctl_core::ode::{OdeState, Stage, rk4_step};
 use quadctl_core::ofb::OutputMeasurement;
 use quadctl_core::scalar::{
@@ -38,7 +40,9 @@ use crate::error::{SimErrorKind, Which};
 use crate::lane_law::{BatchLaw, LaneInput, OfbLaw, RiseLaw, StatelessBaseline};
 use crate::law::{AnyLaw, CommonDiag, Truth};
 use crate::plant::{DisturbanceValue, PlantLanes, PlantState};
-use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
+use crate::reference::{
+    AltitudeRef, AltitudeReference, AltitudeSample, AttitudeRef, AttitudeReference, full_reference,
+};
 use crate::runner::{
     JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
 };
@@ -159,7 +163,10 @@ impl<S: Lane> DistL<S> {
         let mut amp = [[0.0; MAX_LANES]; 4];
         let mut off = [[0.0; MAX_LANES]; 4];
         for ch in 0..4 {
-            for (l, s) in sims.iter().enumerate() {
+            // Padding lanes repeat the last run, as everywhere in the batch (a wave shared by
+            // the runs stays shared, one `sin` for the batch, in a partial batch too).
+            for l in 0..S::LANES {
+                let s = &sims[l.min(sims.len() - 1)];
                 if let Signal::Sinusoid {
                     amplitude,
                     freq_rad_s,
@@ -184,8 +191,15 @@ impl<S: Lane> DistL<S> {
 
     #[inline(always)]
     fn at(&self, t: f64) -> (Vector3<S>, S) {
+        self.at_known(t, None)
+    }
+
+    /// [`DistL::at`] given `known = (wave, sin(ω t + φ))` of one wave (`sin` in `f64`, the
+    /// value `at` computes): a shared channel of that wave takes it instead of a `sin`.
+    #[inline(always)]
+    fn at_known(&self, t: f64, known: Option<((f64, f64), f64)>) -> (Vector3<S>, S) {
         let sin = |(f, p): (f64, f64)| -> E<S> { c((f * t + p).sin()) };
-        let mut memo: Option<((f64, f64), S)> = None;
+        let mut memo: Option<((f64, f64), S)> = known.map(|(w, s)| (w, S::splat(c::<E<S>>(s))));
         let mut v = [S::zero(); 4];
         for ch in 0..4 {
             let sn = if self.shared[ch] {
@@ -205,6 +219,74 @@ impl<S: Lane> DistL<S> {
         }
         (Vector3::new(v[0], v[1], v[2]), v[3])
     }
+}
+
+/// The shared exogenous signals at one instant (the simulator's `f64`): `ω_d`, `ω̇_d` of (7), the
+/// altitude reference and `sin(ω t + φ)` of the table's disturbance wave.
+#[derive(Clone, Copy)]
+struct RefAt {
+    rates: (Vector3<f64>, Vector3<f64>),
+    alt: AltitudeSample,
+    sin: f64,
+}
+
+/// [`RefAt`] at every step `k·h` (`full[k]`, `k = 0..=n`) and half step `k·h + h/2` (`half[k]`,
+/// `k < n`) of a horizon, the instants a lock-step run evaluates them at, by the same
+/// expressions. Every batch of a campaign flies the same reference on the same grid, so the
+/// table is computed once per thread and reused while the reference, step and horizon are the
+/// same.
+struct RefTable {
+    key: (AttitudeRef, AltitudeRef, u64, u64),
+    /// The disturbance wave `(ω, φ)` whose `sin` the table holds.
+    wave: (f64, f64),
+    full: Vec<RefAt>,
+    half: Vec<RefAt>,
+}
+
+/// The longest horizon (steps) a [`RefTable`] covers (about 16 MB); longer runs evaluate the
+/// signals at each step.
+const REF_TABLE_MAX_STEPS: u64 = 100_000;
+
+thread_local! {
+    static REF_TABLE: RefCell<Option<Rc<RefTable>>> = const { RefCell::new(None) };
+}
+
+/// This thread's [`RefTable`] for `s0`'s reference over `n` steps of `h` (built, replacing the
+/// last one, when it is another), with the `sin` of the first wave shared by `dist`'s lanes.
+fn ref_table<S: Lane>(s0: &Simulation, n: u64, h: f64, dist: &DistL<S>) -> Option<Rc<RefTable>> {
+    if n > REF_TABLE_MAX_STEPS {
+        return None;
+    }
+    let key = (s0.attitude_ref, s0.altitude_ref, h.to_bits(), n);
+    REF_TABLE.with(|cell| {
+        let mut cell = cell.borrow_mut();
+        if let Some(t) = cell.as_ref().filter(|t| t.key == key) {
+            return Some(t.clone());
+        }
+        let wave = (0..4)
+            .find(|ch| dist.shared[*ch])
+            .map_or((0.0, 0.0), |ch| dist.wave[ch][0]);
+        let at = |t: f64| RefAt {
+            rates: s0.attitude_ref.rates(t),
+            alt: s0.altitude_ref.at(t),
+            sin: (wave.0 * t + wave.1).sin(),
+        };
+        let full = (0..=n).map(|k| at(k as f64 * h)).collect();
+        let half = (0..n)
+            .map(|k| {
+                let t = k as f64 * h;
+                at(t + 0.5 * h)
+            })
+            .collect();
+        let table = Rc::new(RefTable {
+            key,
+            wave,
+            full,
+            half,
+        });
+        *cell = Some(table.clone());
+        Some(table)
+    })
 }
 
 /// What one lane's observer is shown: the scalar runner's joint state and the input, diagnostics,
@@ -300,7 +382,11 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     out: Vec<Option<RunOutcome>>,
     x: PlantState<S>,
     q_d: Quat<E<S>>,
-    xc: <L::K as LaneLaw<S>>::State,
+    /// The law's state, and the tick's scratch and result (swapped with `xc` after a tick):
+    /// boxed, so that a swap moves pointers, not over 1 KB of lanes.
+    xc: Box<<L::K as LaneLaw<S>>::State>,
+    xd: Box<<L::K as LaneLaw<S>>::State>,
+    xn: Box<<L::K as LaneLaw<S>>::State>,
     views: Vec<LaneView>,
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
@@ -313,6 +399,8 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     ideal_actuators: bool,
     /// Per run: ideal sensors.
     ideal_sensors: Vec<bool>,
+    /// The shared signals on the step grid (`None`: evaluated at each step).
+    refs: Option<Rc<RefTable>>,
 }
 
 impl<S: Lane> Batch<S> {
@@ -340,7 +428,7 @@ impl<S: Lane> Batch<S> {
             unreachable!("checked by batchable")
         };
         let mut run = Lockstep::start(self, law);
-        let mut ex0 = self.exo(0.0);
+        let mut ex0 = run.exo(0, false);
         for k in 0..=n {
             if run.dead.iter().all(|d| *d) {
                 break;
@@ -519,7 +607,9 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             out,
             x,
             q_d,
-            xc,
+            xc: Box::new(xc),
+            xd: Box::new(xc),
+            xn: Box::new(xc),
             views,
             e0_prev: vec![None; live],
             held: Command {
@@ -540,6 +630,26 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             sensors,
             motors: [S::zero(); 4],
             ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
+            refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
+        }
+    }
+
+    /// The exogenous signals at step `k` (`half`: at `k·h + h/2`), from the table when there is
+    /// one; the same values as [`Batch::exo`] at that instant.
+    #[inline(always)]
+    fn exo(&self, k: u64, half: bool) -> Exo<S> {
+        let t = k as f64 * self.h;
+        let t = if half { t + 0.5 * self.h } else { t };
+        match &self.refs {
+            Some(r) => {
+                let a = if half { &r.half } else { &r.full }[k as usize];
+                Exo {
+                    rates: a.rates,
+                    alt: a.alt,
+                    dist: self.b.dist.at_known(t, Some((r.wave, a.sin))),
+                }
+            }
+            None => self.b.exo(t),
         }
     }
 
@@ -583,7 +693,17 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let before = L::before(&self.xc);
         let (pre, ok) = law.prepare(&m, &self.x, &r);
         let h = S::splat(e::<S>(tick_s));
-        let tick = tick_lanes(law.kernel(), &mut self.xc, &pre, ok, h, &self.dead);
+        let tick = tick_lanes_to(
+            law.kernel(),
+            &self.xc,
+            &mut self.xd,
+            &mut self.xn,
+            &pre,
+            ok,
+            h,
+            &self.dead,
+        );
+        core::mem::swap(&mut self.xc, &mut self.xn);
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
@@ -648,7 +768,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 Err(_) => {}
             }
         }
-        self.xc = L::gather_state(&init);
+        *self.xc = L::gather_state(&init);
     }
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
@@ -729,9 +849,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     #[inline(always)]
     fn advance(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
         let h = self.h;
-        let t = k as f64 * h;
-        let t_next = (k + 1) as f64 * h;
-        let (ex_half, ex1) = (self.b.exo(t + 0.5 * h), self.b.exo(t_next));
+        let (ex_half, ex1) = (self.exo(k, true), self.exo(k + 1, false));
         let (p, held) = (&self.b.plant, self.held);
         let w_d = |ex: &Exo<S>| ex.rates.0.map(e::<S>);
         let (w0, w_half, w1) = (w_d(ex0), w_d(&ex_half), w_d(&ex1));

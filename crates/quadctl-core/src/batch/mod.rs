@@ -52,6 +52,30 @@ pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
     h: S,
     dead: &[bool],
 ) -> TickL<S, L::Diag, L::Hold> {
+    let (mut d, mut next) = (*x, *x);
+    let tick = tick_lanes_to(law, x, &mut d, &mut next, pre, ok, h, dead);
+    *x = next;
+    tick
+}
+
+/// [`tick_lanes`] from `x` into `next` (the state after the tick: advanced lanes' new values,
+/// failed and dead lanes' values of `x`), with `d` as the stages' scratch: the lock-step engine
+/// keeps both buffers and swaps `x` and `next` instead of copying a batch's state (over 1 KB)
+/// three times a tick. Neither buffer's content on entry is read (every stage writes every
+/// component of `d`, and the step writes every component of `next`), so the result is the
+/// same bits as [`tick_lanes`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
+    law: &L,
+    x: &L::State,
+    d: &mut L::State,
+    next: &mut L::State,
+    pre: &L::Prepared,
+    ok: Mask<S>,
+    h: S,
+    dead: &[bool],
+) -> TickL<S, L::Diag, L::Hold> {
     let mut err: [Option<ControlError>; MAX_LANES] = [None; MAX_LANES];
     let mut note = |ok: Mask<S>, e: &dyn Fn(usize) -> Option<ControlError>| {
         if !all(ok) {
@@ -64,15 +88,14 @@ pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
     };
     note(ok, &|l| law.prepare_error(pre, l));
     let hold = law.hold(x, pre);
-    let mut d = *x; // k1, then each stage's derivative
-    let e1 = law.stage(x, pre, &hold, &mut d);
+    // `d`: k1, then each stage's derivative.
+    let e1 = law.stage(x, pre, &hold, d);
     note(e1.ok(), &|l| e1.lane_error(l));
-    let mut next = *x;
     let Ok(()) = rk4_step_in_place(
         x,
         h,
-        &mut d,
-        &mut next,
+        d,
+        next,
         #[inline(always)]
         |_, xs, d| {
             let st = law.stage(xs, pre, &hold, d);
@@ -87,12 +110,10 @@ pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
         }
     }
     let advance = |l: usize| err[l].is_none() && !dead[l];
-    if (0..S::LANES).all(advance) {
-        *x = next;
-    } else {
+    if !(0..S::LANES).all(advance) {
         let m: Mask<S> =
             gather::<S>(|l| if advance(l) { c(1.0) } else { c(0.0) }).simd_gt(S::zero());
-        *x = L::State::select(&next, m, x);
+        *next = L::State::select(next, m, x);
     }
     TickL {
         command: e1.command,
