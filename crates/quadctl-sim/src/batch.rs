@@ -427,6 +427,7 @@ impl<S: Lane> Batch<S> {
         let Mode::Sampled { steps_per_tick } = s0.mode else {
             unreachable!("checked by batchable")
         };
+        law.begin();
         let mut run = Lockstep::start(self, law);
         let mut ex0 = run.exo(0, false);
         for k in 0..=n {
@@ -691,7 +692,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         }
         let law = self.law;
         let before = L::before(&self.xc);
-        let (pre, ok) = law.prepare(&m, &self.x, &r);
+        let (pre, ok) = law.prepare_at(k, &m, &self.x, &r);
         let h = S::splat(e::<S>(tick_s));
         let tick = tick_lanes_to(
             law.kernel(),

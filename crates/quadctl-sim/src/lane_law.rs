@@ -4,6 +4,7 @@
 //! the lanes' measurement and state, and what a run's observer is shown. One impl per law; the
 //! engine's loop is written once over [`BatchLaw`].
 
+use nalgebra::SVector;
 use nalgebra::Vector3;
 use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
 use quadctl_core::baseline::pd::{PdFullState, PdParams};
@@ -11,8 +12,10 @@ use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrep
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
 use quadctl_core::batch::{MAX_LANES, OfbBatch};
 use quadctl_core::ode::Stateless;
+use quadctl_core::ofb::params::NN_HIDDEN;
 use quadctl_core::ofb::{
-    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb, Xian2015Params,
+    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
+    Xian2015Params,
 };
 use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64, v3};
 use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, Quat, RunnerGuards};
@@ -65,6 +68,20 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
         plant: &PlantState<S>,
         reference: &FullReference<E<S>>,
     ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>);
+    /// [`BatchLaw::prepare`] at step `k` of the run (a law may reuse what another batch on this
+    /// thread computed at the same step from the same shared values).
+    #[inline(always)]
+    fn prepare_at(
+        &self,
+        _k: u64,
+        meas: &OutputMeasurement<S>,
+        plant: &PlantState<S>,
+        reference: &FullReference<E<S>>,
+    ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>) {
+        self.prepare(meas, plant, reference)
+    }
+    /// Before the first step of a run, on the thread that flies it.
+    fn begin(&self) {}
     fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
     /// Lane `l`'s diagnostics and held terms as the scalar runner shows them (read from the
     /// lanes directly, not through a lane's struct).
@@ -196,6 +213,56 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
     ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
         self.batch.prepare(meas, &r.tracking())
     }
+    #[inline(always)]
+    fn prepare_at(
+        &self,
+        k: u64,
+        meas: &OutputMeasurement<S>,
+        _: &PlantState<S>,
+        r: &FullReference<E<S>>,
+    ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
+        let r = r.tracking();
+        let key = sigma_key(&r);
+        let known = SIGMA.with(|m| {
+            let m = m.borrow();
+            match m.at.get(k as usize) {
+                Some(Some((kk, s))) if *kk == key => Some(*s),
+                _ => None,
+            }
+        });
+        let sigma = match known {
+            Some(s) => SVector::from_fn(|i, _| nalgebra::convert::<f64, E<S>>(s[i])),
+            None => {
+                let s = self.batch.hidden(&r);
+                if k < SIGMA_MAX_STEPS {
+                    SIGMA.with(|m| {
+                        let mut m = m.borrow_mut();
+                        let k = k as usize;
+                        if m.at.len() <= k {
+                            m.at.resize(k + 1, None);
+                        }
+                        m.at[k] = Some((key, core::array::from_fn(|i| to_f64(s[i]))));
+                    });
+                }
+                s
+            }
+        };
+        self.batch.prepare_sigma(meas, &r, &sigma)
+    }
+    fn begin(&self) {
+        // The memo holds σ for one (V̄, nn_enabled, precision): another one starts it afresh.
+        let p = self.batch.shared();
+        let mut key: Vec<u64> = p.vbar.iter().map(|v| to_f64(*v).to_bits()).collect();
+        key.push(u64::from(p.nn_enabled));
+        key.push(core::mem::size_of::<E<S>>() as u64);
+        SIGMA.with(|m| {
+            let mut m = m.borrow_mut();
+            if m.key != key {
+                m.key = key;
+                m.at.clear();
+            }
+        });
+    }
     fn before(x: &OfbState<S>) -> (Vector3<S>, S) {
         (x.e_f, x.e_fz)
     }
@@ -248,6 +315,44 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
         };
         (diag, hold4(&hold.attitude, hold.altitude, f))
     }
+}
+
+/// The bits of what σ(V̄ᵀχ) of (37) reads of the reference: `q_d`, `ω_d`, `ω̇_d`.
+#[inline(always)]
+fn sigma_key<T: quadctl_core::Real>(r: &TrackingReference<T>) -> [u64; 10] {
+    let b = |x: T| to_f64(x).to_bits();
+    let (q, w, wd) = (&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2);
+    [
+        b(q.w),
+        b(q.v.x),
+        b(q.v.y),
+        b(q.v.z),
+        b(w.x),
+        b(w.y),
+        b(w.z),
+        b(wd.x),
+        b(wd.y),
+        b(wd.z),
+    ]
+}
+
+/// σ(V̄ᵀχ) of (37) per step of the runs flown on this thread, with the bits of the reference it
+/// was computed at: the batches of a campaign share the reference (and its `q_d` integrated in
+/// the same precision, so the same bits), so σ is computed once per step per thread instead of
+/// once per batch. A step whose reference bits differ computes it (and replaces the entry); the
+/// memo is for one `V̄`, `nn_enabled` and precision at a time ([`BatchLaw::begin`]).
+#[derive(Default)]
+struct SigmaMemo {
+    key: Vec<u64>,
+    #[allow(clippy::type_complexity)]
+    at: Vec<Option<([u64; 10], [f64; NN_HIDDEN])>>,
+}
+
+/// The longest horizon (steps) the σ memo covers (about 16 MB).
+const SIGMA_MAX_STEPS: u64 = 100_000;
+
+thread_local! {
+    static SIGMA: core::cell::RefCell<SigmaMemo> = core::cell::RefCell::new(SigmaMemo::default());
 }
 
 /// A stateless full-state baseline (PD, SO(3)).

@@ -6,6 +6,7 @@
 //! share the reference) and turns failed masks into per-lane errors in the scalar order.
 
 use super::{MAX_LANES, TickL, tick_lanes};
+use crate::ofb::params::NN_HIDDEN;
 use crate::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, TrackingReference,
     Xian2015Ofb, Xian2015Params,
@@ -90,12 +91,38 @@ impl<S: Lane> OfbBatch<S> {
         m: &OutputMeasurement<S>,
         r: &TrackingReference<S::Element>,
     ) -> (OfbPrepared<S>, Mask<S>) {
-        let sigma = self.lane0.hidden(r).map(S::splat);
+        self.prepare_sigma(m, r, &self.hidden(r))
+    }
+
+    /// What the lanes share, at the scalar type (`V̄`, `nn_enabled`: σ of (37) is a function of
+    /// these and the reference alone).
+    pub fn shared(&self) -> &Xian2015Params<S::Element> {
+        &self.lane0
+    }
+
+    /// The NN hidden layer σ(V̄ᵀχ) of (37) at the shared reference `r`.
+    #[inline(always)]
+    pub fn hidden(
+        &self,
+        r: &TrackingReference<S::Element>,
+    ) -> nalgebra::SVector<S::Element, NN_HIDDEN> {
+        self.lane0.hidden(r)
+    }
+
+    /// [`OfbBatch::prepare`] with σ given (it must be [`OfbBatch::hidden`] of `r`; a caller
+    /// that has it from another batch at the same reference need not compute it again).
+    #[inline(always)]
+    pub fn prepare_sigma(
+        &self,
+        m: &OutputMeasurement<S>,
+        r: &TrackingReference<S::Element>,
+        sigma: &nalgebra::SVector<S::Element, NN_HIDDEN>,
+    ) -> (OfbPrepared<S>, Mask<S>) {
         let input = OfbInput {
             meas: *m,
             reference: r.map(S::splat),
         };
-        self.p.prepare_with(&input, sigma)
+        self.p.prepare_with(&input, sigma.map(S::splat))
     }
 
     /// One tick of period `dt_s` for every lane ([`crate::Sampled::step`] per lane): the command
