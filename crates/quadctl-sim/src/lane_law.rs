@@ -4,6 +4,7 @@
 //! the lanes' measurement and state, and what a run's observer is shown. One impl per law; the
 //! engine's loop is written once over [`BatchLaw`].
 
+use nalgebra::SVector;
 use nalgebra::Vector3;
 use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
 use quadctl_core::baseline::pd::{PdFullState, PdParams};
@@ -11,11 +12,13 @@ use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrep
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
 use quadctl_core::batch::{MAX_LANES, OfbBatch};
 use quadctl_core::ode::Stateless;
+use quadctl_core::ofb::params::NN_HIDDEN;
 use quadctl_core::ofb::{
-    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb, Xian2015Params,
+    OfbDiag, OfbInput, OfbState, OutputMeasurement, SwitchHold, TrackingReference, Xian2015Ofb,
+    Xian2015Params,
 };
-use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64};
-use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, RunnerGuards};
+use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64, v3};
+use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, Quat, RunnerGuards};
 
 use crate::Simulation;
 use crate::law::{AnyLaw, AnyState, CommonDiag};
@@ -65,12 +68,27 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
         plant: &PlantState<S>,
         reference: &FullReference<E<S>>,
     ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>);
+    /// [`BatchLaw::prepare`] at step `k` of the run (a law may reuse what another batch on this
+    /// thread computed at the same step from the same shared values).
+    #[inline(always)]
+    fn prepare_at(
+        &self,
+        _k: u64,
+        meas: &OutputMeasurement<S>,
+        plant: &PlantState<S>,
+        reference: &FullReference<E<S>>,
+    ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>) {
+        self.prepare(meas, plant, reference)
+    }
+    /// Before the first step of a run, on the thread that flies it.
+    fn begin(&self) {}
     fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
-    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them.
+    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them (read from the
+    /// lanes directly, not through a lane's struct).
     fn view(
         before: &Self::Before,
-        diag: &<<Self::K as LaneLaw<S>>::Diag as PerLane<S>>::Scalar,
-        hold: &<<Self::K as LaneLaw<S>>::Hold as PerLane<S>>::Scalar,
+        diag: &<Self::K as LaneLaw<S>>::Diag,
+        hold: &<Self::K as LaneLaw<S>>::Hold,
         l: usize,
     ) -> (CommonDiag, [f64; 4]);
     /// A lane's state as the scalar runner shows it.
@@ -111,6 +129,7 @@ fn full_input_scalar<T: Copy + nalgebra::Scalar>(i: &LaneInput<'_, T>) -> FullSt
     }
 }
 
+#[inline(always)]
 fn hold4<T: Copy + nalgebra::Scalar>(a: &Vector3<T>, z: T, f: impl Fn(T) -> f64) -> [f64; 4] {
     [f(a[0]), f(a[1]), f(a[2]), f(z)]
 }
@@ -194,6 +213,56 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
     ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
         self.batch.prepare(meas, &r.tracking())
     }
+    #[inline(always)]
+    fn prepare_at(
+        &self,
+        k: u64,
+        meas: &OutputMeasurement<S>,
+        _: &PlantState<S>,
+        r: &FullReference<E<S>>,
+    ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
+        let r = r.tracking();
+        let key = sigma_key(&r);
+        let known = SIGMA.with(|m| {
+            let m = m.borrow();
+            match m.at.get(k as usize) {
+                Some(Some((kk, s))) if *kk == key => Some(*s),
+                _ => None,
+            }
+        });
+        let sigma = match known {
+            Some(s) => SVector::from_fn(|i, _| nalgebra::convert::<f64, E<S>>(s[i])),
+            None => {
+                let s = self.batch.hidden(&r);
+                if k < SIGMA_MAX_STEPS {
+                    SIGMA.with(|m| {
+                        let mut m = m.borrow_mut();
+                        let k = k as usize;
+                        if m.at.len() <= k {
+                            m.at.resize(k + 1, None);
+                        }
+                        m.at[k] = Some((key, core::array::from_fn(|i| to_f64(s[i]))));
+                    });
+                }
+                s
+            }
+        };
+        self.batch.prepare_sigma(meas, &r, &sigma)
+    }
+    fn begin(&self) {
+        // The memo holds σ for one (V̄, nn_enabled, precision): another one starts it afresh.
+        let p = self.batch.shared();
+        let mut key: Vec<u64> = p.vbar.iter().map(|v| to_f64(*v).to_bits()).collect();
+        key.push(u64::from(p.nn_enabled));
+        key.push(core::mem::size_of::<E<S>>() as u64);
+        SIGMA.with(|m| {
+            let mut m = m.borrow_mut();
+            if m.key != key {
+                m.key = key;
+                m.at.clear();
+            }
+        });
+    }
     fn before(x: &OfbState<S>) -> (Vector3<S>, S) {
         (x.e_f, x.e_fz)
     }
@@ -206,26 +275,84 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
             return *out = Self::any_state(&x.lane(l));
         };
         let f = |v: S| to_f64(lane(v, l));
-        for i in 0..3 {
-            (o.e_f[i], o.p[i], o.xi2[i]) = (f(x.e_f[i]), f(x.p[i]), f(x.xi2[i]));
+        // Slices, not nalgebra's strided matrix iterators (which do not unroll here and made
+        // this copy a fifth of the lock-step loop).
+        #[inline(always)]
+        fn put<S: Lane>(o: &mut [f64], x: &[S], f: impl Fn(S) -> f64) {
+            for (o, x) in o.iter_mut().zip(x) {
+                *o = f(*x);
+            }
         }
-        for (o, v) in o.w_hat.iter_mut().zip(x.w_hat.iter()) {
-            *o = f(*v);
-        }
+        put(o.e_f.as_mut_slice(), x.e_f.as_slice(), f);
+        put(o.p.as_mut_slice(), x.p.as_slice(), f);
+        put(o.xi2.as_mut_slice(), x.xi2.as_slice(), f);
+        put(o.w_hat.as_mut_slice(), x.w_hat.as_slice(), f);
         (o.e_fz, o.p_z) = (f(x.e_fz), f(x.p_z));
     }
+    #[inline(always)]
     fn view(
         before: &(Vector3<S>, S),
-        diag: &OfbDiag<E<S>>,
-        hold: &SwitchHold<E<S>>,
+        d: &OfbDiag<S>,
+        hold: &SwitchHold<S>,
         l: usize,
     ) -> (CommonDiag, [f64; 4]) {
         let f = |x: S| to_f64(lane(x, l));
-        (
-            CommonDiag::ofb(&diag.map(to_f64), before.0.map(f), f(before.1)),
-            hold4(&hold.attitude, hold.altitude, to_f64),
-        )
+        let v = |x: &Vector3<S>| v3(|i| f(x[i]));
+        // `CommonDiag::ofb` of lane l's diagnostics, field by field.
+        let diag = CommonDiag {
+            e_q: Quat {
+                w: f(d.e_q.w),
+                v: v(&d.e_q.v),
+            },
+            e_z_m: f(d.e_z_m),
+            n_hat: v(&d.n_hat),
+            u_eq_n: f(d.u_eq_n),
+            tilt: f(d.tilt),
+            e_f: v(&before.0),
+            r_f: v(&d.r_f),
+            e_fz: f(before.1),
+            r_fz: f(d.r_fz),
+        };
+        (diag, hold4(&hold.attitude, hold.altitude, f))
     }
+}
+
+/// The bits of what σ(V̄ᵀχ) of (37) reads of the reference: `q_d`, `ω_d`, `ω̇_d`.
+#[inline(always)]
+fn sigma_key<T: quadctl_core::Real>(r: &TrackingReference<T>) -> [u64; 10] {
+    let b = |x: T| to_f64(x).to_bits();
+    let (q, w, wd) = (&r.q_d, &r.omega_d_rad_s, &r.omega_d_dot_rad_s2);
+    [
+        b(q.w),
+        b(q.v.x),
+        b(q.v.y),
+        b(q.v.z),
+        b(w.x),
+        b(w.y),
+        b(w.z),
+        b(wd.x),
+        b(wd.y),
+        b(wd.z),
+    ]
+}
+
+/// σ(V̄ᵀχ) of (37) per step of the runs flown on this thread, with the bits of the reference it
+/// was computed at: the batches of a campaign share the reference (and its `q_d` integrated in
+/// the same precision, so the same bits), so σ is computed once per step per thread instead of
+/// once per batch. A step whose reference bits differ computes it (and replaces the entry); the
+/// memo is for one `V̄`, `nn_enabled` and precision at a time ([`BatchLaw::begin`]).
+#[derive(Default)]
+struct SigmaMemo {
+    key: Vec<u64>,
+    #[allow(clippy::type_complexity)]
+    at: Vec<Option<([u64; 10], [f64; NN_HIDDEN])>>,
+}
+
+/// The longest horizon (steps) the σ memo covers (about 16 MB).
+const SIGMA_MAX_STEPS: u64 = 100_000;
+
+thread_local! {
+    static SIGMA: core::cell::RefCell<SigmaMemo> = core::cell::RefCell::new(SigmaMemo::default());
 }
 
 /// A stateless full-state baseline (PD, SO(3)).
@@ -285,8 +412,9 @@ macro_rules! stateless_batch_law {
             fn any_state(_: &Stateless) -> AnyState {
                 AnyState::Stateless
             }
-            fn view(_: &(), diag: &BaselineDiag<E<S>>, _: &(), _: usize) -> (CommonDiag, [f64; 4]) {
-                (CommonDiag::baseline(&diag.map(to_f64)), [0.0; 4])
+            #[inline(always)]
+            fn view(_: &(), diag: &BaselineDiag<S>, _: &(), l: usize) -> (CommonDiag, [f64; 4]) {
+                (CommonDiag::baseline(&diag.lane(l).map(to_f64)), [0.0; 4])
             }
         }
     };
@@ -353,15 +481,17 @@ impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
     fn any_state(state: &RiseState<E<S>>) -> AnyState {
         AnyState::Rise(state.map(to_f64))
     }
+    #[inline(always)]
     fn view(
         _: &(),
-        diag: &BaselineDiag<E<S>>,
-        hold: &RiseHold<E<S>>,
-        _: usize,
+        diag: &BaselineDiag<S>,
+        hold: &RiseHold<S>,
+        l: usize,
     ) -> (CommonDiag, [f64; 4]) {
+        let f = |x: S| to_f64(lane(x, l));
         (
-            CommonDiag::baseline(&diag.map(to_f64)),
-            hold4(&hold.attitude, hold.altitude, to_f64),
+            CommonDiag::baseline(&diag.lane(l).map(to_f64)),
+            hold4(&hold.attitude, hold.altitude, f),
         )
     }
 }
