@@ -356,6 +356,18 @@ struct World {
     motors_n: [f64; 4],
 }
 
+impl JointState {
+    /// The world part of the joint state (the plant, `q_d` and the motors; not the controller).
+    #[inline(always)]
+    fn world(&self) -> World {
+        World {
+            plant: self.plant,
+            q_d: self.q_d,
+            motors_n: self.motors_n,
+        }
+    }
+}
+
 impl OdeState<f64> for World {
     #[inline]
     fn add_scaled(&self, k: f64, d: &Self) -> Self {
@@ -437,16 +449,7 @@ impl Simulation {
         rotor_cmd_n: Option<&[f64; 4]>,
         dctrl: AnyState,
     ) -> JointState {
-        let w = self.world_rate(
-            &World {
-                plant: x.plant,
-                q_d: x.q_d,
-                motors_n: x.motors_n,
-            },
-            ex,
-            cmd,
-            rotor_cmd_n,
-        );
+        let w = self.world_rate(&x.world(), ex, cmd, rotor_cmd_n);
         JointState {
             plant: w.plant,
             q_d: w.q_d,
@@ -483,16 +486,7 @@ impl Simulation {
                 kind: e.into(),
             })?;
         let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&command).0);
-        let w = self.world_rate(
-            &World {
-                plant: x.plant,
-                q_d: x.q_d,
-                motors_n: x.motors_n,
-            },
-            ex,
-            &command,
-            f.as_ref(),
-        );
+        let w = self.world_rate(&x.world(), ex, &command, f.as_ref());
         d.plant = w.plant;
         d.q_d = w.q_d;
         d.motors_n = w.motors_n;
