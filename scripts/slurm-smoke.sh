@@ -124,8 +124,12 @@ exec "$QUADCTL" campaign robustness-paper --runs $RUNS --threads 1 \\
     --shard \${SLURM_ARRAY_TASK_ID}/\${SLURM_ARRAY_TASK_COUNT} --out shard-\${SLURM_ARRAY_TASK_ID}
 EOF
 
-wait_job() { # waits until no task of job $1 is pending or running
-    while squeue -h -j "$1" 2>/dev/null | grep -q .; do sleep 2; done
+wait_job() { # waits until no task of job $1 is pending or running (at most 20 min)
+    local deadline=$((SECONDS + 1200))
+    while squeue -h -j "$1" 2>/dev/null | grep -q .; do
+        [ "$SECONDS" -lt "$deadline" ] || { scancel "$1" 2>/dev/null || true; fail "job $1 still queued or running after 20 min: $(states "$1")"; }
+        sleep 2
+    done
 }
 states() { scontrol -o show job "$1" 2>/dev/null | grep -o 'JobState=[A-Z_]*' | sort | uniq -c | tr '\n' ' '; }
 
