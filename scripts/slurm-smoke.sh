@@ -7,7 +7,9 @@
 # of a local, unsharded run.
 #
 # Usage: scripts/slurm-smoke.sh [QUADCTL]   (default target/release/quadctl; run as root)
-# Environment: SMOKE_RUNS (default 24000: each task needs well over its 1-minute limit on 2 cores), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
+# Environment: SMOKE_RUNS (default: calibrated on this machine so that each task needs about
+# 3 minutes, well past its 1-minute limit and Slurm's 30-s granularity in enforcing it; a fixed
+# count made the test depend on the machine's speed), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
 #
 # Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
 # 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this
@@ -15,7 +17,7 @@
 set -euo pipefail
 
 QUADCTL=$(readlink -f "${1:-target/release/quadctl}")
-RUNS=${SMOKE_RUNS:-24000}
+RUNS=${SMOKE_RUNS:-}
 DIR=${SMOKE_DIR:-/tmp/quadctl-slurm-smoke}
 SKIP=77
 
@@ -111,7 +113,18 @@ done
 }
 say "cluster up: $(sinfo -h -o '%N %c CPUs %T')"
 
-# 4. The README's array recipe; run into the same --out again and it resumes.
+# 4. The README's array recipe; run into the same --out again and it resumes. Unless SMOKE_RUNS
+# is set, the campaign is sized from this machine's single-thread speed: each of the 3 tasks
+# (sharing min(1, cores/3) of a core) should need ~180 s of its 60-s limit.
+if [ -z "$RUNS" ]; then
+    rate=$("$QUADCTL" campaign robustness-paper --runs 128 --threads 1 --out "$DIR/calibrate" 2>&1 |
+        grep -o '[0-9.e+]* drone-steps/s' | awk '{print $1}')
+    [ -n "$rate" ] || fail "could not measure the campaign speed"
+    # robustness-paper: 20 s at 1 ms = 20000 steps per run; a multiple of 96 runs.
+    RUNS=$(awk -v r="$rate" -v c="$CPUS" 'BEGIN { s = c / 3; if (s > 1) s = 1;
+        n = 3 * 180 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
+    say "calibrated: $rate drone-steps/s on one thread -> $RUNS runs"
+fi
 JOB="$DIR/array.sbatch"
 cat >"$JOB" <<EOF
 #!/bin/bash
