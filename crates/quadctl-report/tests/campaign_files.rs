@@ -136,7 +136,15 @@ fn parquet_has_unique_typed_columns_and_metadata() {
         "every column chunk is snappy-compressed"
     );
 
-    // The values are those of the runs.
+    values_are_the_runs(b, &schema, &rows);
+}
+
+/// The values of `runs.parquet` are those of the runs, typed (nulls where a run has no value).
+fn values_are_the_runs(
+    b: ParquetRecordBatchReaderBuilder<std::fs::File>,
+    schema: &arrow_schema::Schema,
+    rows: &[RunRow],
+) {
     let batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
     assert_eq!(batches.len(), 1);
     let batch = &batches[0];

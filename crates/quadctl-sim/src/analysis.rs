@@ -613,6 +613,28 @@ pub enum Engine {
 }
 
 impl Engine {
+    /// The engine that runs lock-step (`lock_step`) or one by one, in `f32` or `f64`.
+    pub fn new(lock_step: bool, f32: bool) -> Engine {
+        match (lock_step, f32) {
+            (true, false) => Engine::Batch,
+            (false, false) => Engine::Scalar,
+            (true, true) => Engine::BatchF32,
+            (false, true) => Engine::ScalarF32,
+        }
+    }
+
+    /// The engine of a [`name`](Engine::name) (`summary.json`, a run log), if it is one.
+    pub fn from_name(name: &str) -> Option<Engine> {
+        [
+            Engine::Batch,
+            Engine::Scalar,
+            Engine::BatchF32,
+            Engine::ScalarF32,
+        ]
+        .into_iter()
+        .find(|e| e.name() == name)
+    }
+
     /// The name used on the command line and in `summary.json`.
     pub fn name(&self) -> &'static str {
         match self {

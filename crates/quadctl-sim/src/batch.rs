@@ -498,6 +498,58 @@ fn truth(
     Truth::new(meas, plant, full_reference(q_d, &ex.0, &ex.1, alt))
 }
 
+/// The lanes' plant states `f(l)`, `l < S::LANES`.
+fn gather_plant<S: Lane>(f: impl Fn(usize) -> PlantState) -> PlantState<S> {
+    let x0: Vec<PlantState> = (0..S::LANES).map(f).collect();
+    PlantState {
+        q: Quat {
+            w: gather(|l| e::<S>(x0[l].q.w)),
+            v: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].q.v[i]))),
+        },
+        omega_rad_s: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].omega_rad_s[i]))),
+        z_m: gather(|l| e::<S>(x0[l].z_m)),
+        zdot_m_s: gather(|l| e::<S>(x0[l].zdot_m_s)),
+        xy_m: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_m[i]))),
+        xy_dot_m_s: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_dot_m_s[i]))),
+    }
+}
+
+/// The scalar runner's first measurement of a lane: one noise draw on its initial state.
+fn first_measurement<S: Lane>(sn: &mut Sensors, pl: &PlantState<E<S>>) -> OutputMeasurement<E<S>> {
+    let p64 = pl.map(to_f64);
+    let noise = sn.draw();
+    let m = sn.corrupt(&p64.q, p64.z_m, &noise);
+    OutputMeasurement {
+        q: m.q.map(e::<S>),
+        z_m: e::<S>(m.z_m),
+    }
+}
+
+impl LaneView {
+    /// A lane's view at t = 0, before its first tick.
+    fn at_start(state: JointState, input: Truth) -> Self {
+        LaneView {
+            state,
+            input,
+            // Replaced at the first tick (k = 0), before anything is observed.
+            diag: CommonDiag {
+                e_q: Quat::identity(),
+                e_z_m: 0.0,
+                n_hat: Vector3::zeros(),
+                u_eq_n: 0.0,
+                tilt: 1.0,
+                e_f: Vector3::zeros(),
+                r_f: Vector3::zeros(),
+                e_fz: 0.0,
+                r_fz: 0.0,
+            },
+            hold: [0.0; 4],
+            command: Command::zero(),
+            rotor_cmd: ([0.0; 4], false),
+        }
+    }
+}
+
 impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// The lanes at t = 0: initial plant states, initial controller states by each run's own
     /// law (as the scalar runner does), and the views.
@@ -505,24 +557,11 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let sims = &b.sims;
         let live = sims.len();
         let at = |l: usize| &sims[l.min(live - 1)];
-        let x0: Vec<PlantState> = (0..S::LANES)
-            .map(|l| {
-                let mut p = *at(l).initial();
-                p.q = p.q.normalized().unwrap_or(p.q);
-                p
-            })
-            .collect();
-        let x = PlantState {
-            q: Quat {
-                w: gather(|l| e::<S>(x0[l].q.w)),
-                v: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].q.v[i]))),
-            },
-            omega_rad_s: Vector3::from_fn(|i, _| gather(|l| e::<S>(x0[l].omega_rad_s[i]))),
-            z_m: gather(|l| e::<S>(x0[l].z_m)),
-            zdot_m_s: gather(|l| e::<S>(x0[l].zdot_m_s)),
-            xy_m: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_m[i]))),
-            xy_dot_m_s: core::array::from_fn(|i| gather(|l| e::<S>(x0[l].xy_dot_m_s[i]))),
-        };
+        let x = gather_plant::<S>(|l| {
+            let mut p = *at(l).initial();
+            p.q = p.q.normalized().unwrap_or(p.q);
+            p
+        });
         let q_d64 = sims[0].attitude_ref.q_d0();
         let q_d = q_d64.map(e::<S>);
         let (rates0, alt0) = (
@@ -542,15 +581,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             let pl = x.lane(l);
             // The scalar runner's first measurement: one noise draw on the initial state.
             let meas = match sensors.get_mut(l) {
-                Some(sn) => {
-                    let p64 = pl.map(to_f64);
-                    let noise = sn.draw();
-                    let m = sn.corrupt(&p64.q, p64.z_m, &noise);
-                    OutputMeasurement {
-                        q: m.q.map(e::<S>),
-                        z_m: e::<S>(m.z_m),
-                    }
-                }
+                Some(sn) => first_measurement::<S>(sn, &pl),
                 None => OutputMeasurement {
                     q: pl.q,
                     z_m: pl.z_m,
@@ -574,30 +605,15 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let views = (0..live)
             .map(|l| {
                 let plant = x.lane(l).map(to_f64);
-                LaneView {
-                    state: JointState {
+                LaneView::at_start(
+                    JointState {
                         plant,
                         q_d: q_d64,
                         ctrl: L::any_state(&init[l]),
                         motors_n: [0.0; 4],
                     },
-                    input: truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
-                    // Replaced at the first tick (k = 0), before anything is observed.
-                    diag: CommonDiag {
-                        e_q: Quat::identity(),
-                        e_z_m: 0.0,
-                        n_hat: Vector3::zeros(),
-                        u_eq_n: 0.0,
-                        tilt: 1.0,
-                        e_f: Vector3::zeros(),
-                        r_f: Vector3::zeros(),
-                        e_fz: 0.0,
-                        r_fz: 0.0,
-                    },
-                    hold: [0.0; 4],
-                    command: Command::zero(),
-                    rotor_cmd: ([0.0; 4], false),
-                }
+                    truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
+                )
             })
             .collect();
         Self {

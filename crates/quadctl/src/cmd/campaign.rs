@@ -9,6 +9,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use quadctl_report::campaign as report_campaign;
 use quadctl_report::output::{self};
+use quadctl_sim::analysis::Engine;
 use quadctl_sim::presets;
 
 use crate::common::*;
@@ -67,18 +68,11 @@ pub(crate) enum EngineArg {
 }
 
 /// The engine of `--engine` and `--precision`.
-fn engine_of(e: EngineArg, p: PrecisionArg) -> quadctl_sim::analysis::Engine {
-    engine(e, p)
-}
-
-fn engine(e: EngineArg, p: PrecisionArg) -> quadctl_sim::analysis::Engine {
-    use quadctl_sim::analysis::Engine;
-    match (e, p) {
-        (EngineArg::Batch, PrecisionArg::F64) => Engine::Batch,
-        (EngineArg::Scalar, PrecisionArg::F64) => Engine::Scalar,
-        (EngineArg::Batch, PrecisionArg::F32) => Engine::BatchF32,
-        (EngineArg::Scalar, PrecisionArg::F32) => Engine::ScalarF32,
-    }
+fn engine(e: EngineArg, p: PrecisionArg) -> Engine {
+    Engine::new(
+        matches!(e, EngineArg::Batch),
+        matches!(p, PrecisionArg::F32),
+    )
 }
 
 #[derive(Subcommand)]
@@ -600,145 +594,150 @@ impl Finish<'_> {
     }
 }
 
-/// `quadctl campaign CAMPAIGN`: the runs of the campaign (or of one shard) and their outputs.
-fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
-    use quadctl_sim::campaign;
+/// What a campaign session runs: its output directory, the campaign, its base scenario text and
+/// the run indices of this shard.
+struct Target {
+    out: PathBuf,
+    cfg: quadctl_sim::campaign::CampaignConfig,
+    base_text: String,
+    range: std::ops::Range<u64>,
+}
+
+impl Target {
+    /// The target of `--resume DIR`: the campaign stored there (a campaign or `--runs` given as
+    /// well must be the same).
+    fn resumed(a: &CampaignArgs, dir: &Path) -> Result<Target> {
+        if let Some(o) = &a.out
+            && !same_dir(o, dir)
+        {
+            bail!(
+                "--resume {} writes into that directory: leave out --out, or give the same one",
+                dir.display()
+            );
+        }
+        let (cfg, base) = stored_campaign(dir)?;
+        let meta = read_meta(dir)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "`{}` has no run log ({LOG_META}): not a campaign output of this quadctl, nothing to resume",
+                dir.display()
+            )
+        })?;
+        let base = base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
+        if let Some(spec) = &a.campaign {
+            let (c, b) = load_campaign(spec, a.runs)?;
+            if c != cfg || b != base {
+                bail!(
+                    "`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)",
+                    dir.display()
+                );
+            }
+        }
+        if a.runs.is_some_and(|r| r != cfg.runs) {
+            bail!(
+                "--runs differs from the campaign in `{}` ({} runs)",
+                dir.display(),
+                cfg.runs
+            );
+        }
+        Ok(Target {
+            out: dir.to_path_buf(),
+            cfg,
+            base_text: base,
+            range: meta.range[0]..meta.range[1],
+        })
+    }
+
+    /// The target of the command line: `--resume DIR`, or `CAMPAIGN --out DIR [--shard k/N]`.
+    fn new(a: &CampaignArgs) -> Result<Target> {
+        let t = match &a.resume {
+            Some(dir) => Target::resumed(a, dir)?,
+            None => Target::fresh(a)?,
+        };
+        if t.range.is_empty() {
+            bail!(
+                "shard {} of campaign `{}` has no runs: {} runs cannot fill that many shards (use at most {} shards)",
+                a.shard.as_deref().unwrap_or("?"),
+                t.cfg.name,
+                t.cfg.runs,
+                t.cfg.runs
+            );
+        }
+        Ok(t)
+    }
+
+    /// The target of `quadctl campaign CAMPAIGN --out DIR [--shard k/N]`.
+    fn fresh(a: &CampaignArgs) -> Result<Target> {
+        let spec = a.campaign.clone().ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), --resume DIR, or use `campaign merge`"))?;
+        let out = a
+            .out
+            .clone()
+            .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+        let (cfg, base_text) = load_campaign(&spec, a.runs)?;
+        let range = match &a.shard {
+            Some(s) => quadctl_sim::campaign::shard(s, cfg.runs)?,
+            None => 0..cfg.runs,
+        };
+        Ok(Target {
+            out,
+            cfg,
+            base_text,
+            range,
+        })
+    }
+
+    /// The run log's metadata for this session: a new one, or the one in `out` when it belongs
+    /// to the same campaign and shard. On a resume the engine may change (batch and scalar give
+    /// the same bits), the precision not.
+    fn log_meta(&self, a: &CampaignArgs) -> Result<LogMeta> {
+        let asked = engine(
+            a.engine.unwrap_or(EngineArg::Batch),
+            a.precision.unwrap_or(PrecisionArg::F64),
+        );
+        let range = [self.range.start, self.range.end];
+        let Some(p) = read_meta(&self.out)? else {
+            return Ok(LogMeta {
+                range,
+                engine: asked.name().into(),
+                wall_seconds: 0.0,
+            });
+        };
+        let out = self.out.display();
+        let (c, b) = stored_campaign(&self.out)?;
+        if c != self.cfg || b.as_deref() != Some(self.base_text.as_str()) {
+            bail!(
+                "`{out}` holds another campaign's run log (campaign.toml or base.toml differ): choose another --out, or delete it"
+            );
+        }
+        if p.range != range {
+            bail!(
+                "`{out}` holds the run log of runs {}..{}, not {}..{}: choose another --out (or the same --shard)",
+                p.range[0],
+                p.range[1],
+                range[0],
+                range[1]
+            );
+        }
+        let stored = Engine::from_name(&p.engine).unwrap_or_default();
+        if a.precision.is_some() && asked.is_f32() != stored.is_f32() {
+            bail!(
+                "`{out}` was run with the {} engine: resuming in another precision would mix rows of two precisions (give the same --precision, or none)",
+                p.engine
+            );
+        }
+        let lock_step = match a.engine {
+            Some(e) => matches!(e, EngineArg::Batch),
+            None => stored.lanes() > 1,
+        };
+        Ok(LogMeta {
+            engine: Engine::new(lock_step, stored.is_f32()).name().into(),
+            ..p
+        })
+    }
+}
+
+/// Installs the handler of SIGINT, SIGTERM and SIGHUP: the first sets [`STOP`], a second [`ABORT`].
+fn on_signals() {
     use std::sync::atomic::Ordering;
-    let engine = engine(
-        a.engine.unwrap_or(EngineArg::Batch),
-        a.precision.unwrap_or(PrecisionArg::F64),
-    );
-    let (out, cfg, base_text, range) = match &a.resume {
-        Some(dir) => {
-            if let Some(o) = &a.out
-                && !same_dir(o, dir)
-            {
-                bail!(
-                    "--resume {} writes into that directory: leave out --out, or give the same one",
-                    dir.display()
-                );
-            }
-            let (cfg, base) = stored_campaign(dir)?;
-            let meta = read_meta(dir)?.ok_or_else(|| {
-                anyhow::anyhow!(
-                    "`{}` has no run log ({LOG_META}): not a campaign output of this quadctl, nothing to resume",
-                    dir.display()
-                )
-            })?;
-            let base =
-                base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
-            if let Some(spec) = &a.campaign {
-                let (c, b) = load_campaign(spec, a.runs)?;
-                if c != cfg || b != base {
-                    bail!(
-                        "`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)",
-                        dir.display()
-                    );
-                }
-            }
-            if a.runs.is_some_and(|r| r != cfg.runs) {
-                bail!(
-                    "--runs differs from the campaign in `{}` ({} runs)",
-                    dir.display(),
-                    cfg.runs
-                );
-            }
-            (dir.clone(), cfg, base, meta.range[0]..meta.range[1])
-        }
-        None => {
-            let spec = a.campaign.clone().ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), --resume DIR, or use `campaign merge`"))?;
-            let out = a
-                .out
-                .clone()
-                .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
-            let (cfg, base_text) = load_campaign(&spec, a.runs)?;
-            let range = match &a.shard {
-                Some(s) => campaign::shard(s, cfg.runs)?,
-                None => 0..cfg.runs,
-            };
-            (out, cfg, base_text, range)
-        }
-    };
-    if range.is_empty() {
-        bail!(
-            "shard {} of campaign `{}` has no runs: {} runs cannot fill that many shards (use at most {} shards)",
-            a.shard.as_deref().unwrap_or("?"),
-            cfg.name,
-            cfg.runs,
-            cfg.runs
-        );
-    }
-    let meta = LogMeta {
-        range: [range.start, range.end],
-        engine: engine.name().into(),
-        wall_seconds: 0.0,
-    };
-    let previous = read_meta(&out)?;
-    let meta = match previous {
-        Some(p) => {
-            let (c, b) = stored_campaign(&out)?;
-            if c != cfg || b.as_deref() != Some(base_text.as_str()) {
-                bail!(
-                    "`{}` holds another campaign's run log (campaign.toml or base.toml differ): choose another --out, or delete it",
-                    out.display()
-                );
-            }
-            if p.range != meta.range {
-                bail!(
-                    "`{}` holds the run log of runs {}..{}, not {}..{}: choose another --out (or the same --shard)",
-                    out.display(),
-                    p.range[0],
-                    p.range[1],
-                    range.start,
-                    range.end
-                );
-            }
-            let stored = match p.engine.as_str() {
-                "batch-f32" => (EngineArg::Batch, PrecisionArg::F32),
-                "scalar-f32" => (EngineArg::Scalar, PrecisionArg::F32),
-                "scalar" => (EngineArg::Scalar, PrecisionArg::F64),
-                _ => (EngineArg::Batch, PrecisionArg::F64),
-            };
-            let f32 = |p: PrecisionArg| matches!(p, PrecisionArg::F32);
-            if let Some(asked) = a.precision
-                && f32(asked) != f32(stored.1)
-            {
-                bail!(
-                    "`{}` was run with the {} engine: resuming in another precision would mix rows of two precisions (give the same --precision, or none)",
-                    out.display(),
-                    p.engine
-                );
-            }
-            // The engine may change (batch and scalar give the same bits), the precision not.
-            let e = engine_of(a.engine.unwrap_or(stored.0), stored.1);
-            LogMeta {
-                engine: e.name().into(),
-                ..p
-            }
-        }
-        None => meta,
-    };
-    let engine = match meta.engine.as_str() {
-        "batch-f32" => quadctl_sim::analysis::Engine::BatchF32,
-        "scalar-f32" => quadctl_sim::analysis::Engine::ScalarF32,
-        "scalar" => quadctl_sim::analysis::Engine::Scalar,
-        _ => quadctl_sim::analysis::Engine::Batch,
-    };
-    write_campaign_files(&out, &cfg, Some(&base_text))?;
-    write_meta(&out, &meta)?;
-    let (mut log, done) = RunLog::open(&out)?;
-    let done = done.sorted_unique();
-    let todo = todo_ranges(&done, range.clone());
-    let already = (range.end - range.start) - todo.iter().map(|r| r.end - r.start).sum::<u64>();
-    if already > 0 {
-        eprintln!(
-            "resuming `{}`: {already} of {} runs already done",
-            out.display(),
-            range.end - range.start
-        );
-    }
-    drop(done);
-    let threads = worker_threads(a.threads);
     let _ = ctrlc::set_handler(|| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
@@ -749,15 +748,36 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
             ABORT.store(true, Ordering::SeqCst);
         }
     });
-    let planned = range.end - range.start;
+}
+
+/// `quadctl campaign CAMPAIGN`: the runs of the campaign (or of one shard) and their outputs.
+fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
+    use quadctl_sim::campaign;
+    let t = Target::new(&a)?;
+    let meta = t.log_meta(&a)?;
+    let engine = Engine::from_name(&meta.engine).unwrap_or_default();
+    write_campaign_files(&t.out, &t.cfg, Some(&t.base_text))?;
+    write_meta(&t.out, &meta)?;
+    let (mut log, done) = RunLog::open(&t.out)?;
+    let todo = todo_ranges(&done.sorted_unique(), t.range.clone());
+    let planned = t.range.end - t.range.start;
+    let already = planned - todo.iter().map(|r| r.end - r.start).sum::<u64>();
+    if already > 0 {
+        eprintln!(
+            "resuming `{}`: {already} of {planned} runs already done",
+            t.out.display()
+        );
+    }
+    let threads = worker_threads(a.threads);
+    on_signals();
     let bar = progress_bar(planned);
     if let Some(b) = &bar {
         b.set_position(already);
     }
     let finish = Finish {
-        out: &out,
-        cfg: &cfg,
-        range: range.clone(),
+        out: &t.out,
+        cfg: &t.cfg,
+        range: t.range.clone(),
         meta,
         start: Instant::now(),
         threads,
@@ -768,11 +788,11 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     eprintln!(
         "started: {} runs to do, run log {}",
         planned - already,
-        out.join(LOG).display()
+        t.out.join(LOG).display()
     );
     let end = campaign::run_streaming(
-        &cfg,
-        &base_text,
+        &t.cfg,
+        &t.base_text,
         todo,
         engine,
         &campaign::Stream {
@@ -815,13 +835,12 @@ fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let end = match end {
-        Ok(e) => e,
+    match end {
+        Ok(end) => finish.write(&mut log, end != campaign::End::Complete),
         Err(e) => {
             // The runs done stay in the run log; a resume continues after a fix.
             let _ = log.sync();
-            return Err(e.into());
+            Err(e.into())
         }
-    };
-    finish.write(&mut log, end != campaign::End::Complete)
+    }
 }
