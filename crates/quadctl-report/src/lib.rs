@@ -4,13 +4,13 @@
 //! spirit of the paper's Figs. 2–8 (PNG and SVG, plotters), the claims table of Section 5, and
 //! markdown/HTML reports. Besides the CLI this is the only crate that touches the file system.
 
-pub mod campaign;
+pub mod campaign_outputs;
 pub mod claims;
-pub mod compare;
+pub mod compare_outputs;
 pub mod figures;
 pub mod output;
 pub mod report;
-pub mod sweep;
+pub mod sweep_outputs;
 
 use std::path::PathBuf;
 

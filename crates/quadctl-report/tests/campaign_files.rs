@@ -10,7 +10,7 @@ use arrow_array::cast::AsArray;
 use arrow_array::types::{Float64Type, UInt64Type};
 use arrow_schema::DataType;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use quadctl_report::campaign::{
+use quadctl_report::campaign_outputs::{
     self, DIMENSIONLESS, Kind, Summary, Table, VERSION, kind_of, unit_of,
 };
 use quadctl_sim::analysis::Metrics;
@@ -50,7 +50,7 @@ fn roa_slice() -> (CampaignConfig, Vec<RunRow>, Table, Summary) {
         "the slice no longer has all three kinds of runs ({rejected} rejected, {stopped_in_flight} stopped): pick another"
     );
     let t = Table::from_rows(&rows);
-    let s = campaign::summarise(&t, &c, 40, false, 1.0);
+    let s = campaign_outputs::summarise(&t, &c, 40, false, 1.0);
     (c, rows, t, s)
 }
 
@@ -58,7 +58,7 @@ fn roa_slice() -> (CampaignConfig, Vec<RunRow>, Table, Summary) {
 fn parquet_has_unique_typed_columns_and_metadata() {
     let (c, rows, t, s) = roa_slice();
     let d = tmp("parquet");
-    campaign::write(&d, &t, &s).unwrap();
+    campaign_outputs::write(&d, &t, &s).unwrap();
 
     let file = std::fs::File::open(d.join("runs.parquet")).unwrap();
     let b = ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
@@ -200,10 +200,10 @@ fn values_are_the_runs(
 fn csv_reads_back_the_same_table() {
     let (_, _, t, s) = roa_slice();
     let (d1, d2) = (tmp("csv1"), tmp("csv2"));
-    campaign::write(&d1, &t, &s).unwrap();
+    campaign_outputs::write(&d1, &t, &s).unwrap();
     let back = Table::read_csv(&d1.join("runs.csv")).unwrap();
     assert_eq!(back.names, t.names);
-    campaign::write(&d2, &back, &s).unwrap();
+    campaign_outputs::write(&d2, &back, &s).unwrap();
     for f in ["runs.csv", "runs.parquet"] {
         assert_eq!(
             std::fs::read(d1.join(f)).unwrap(),
@@ -266,7 +266,7 @@ fn rejected_runs_are_counted_apart() {
     assert_eq!(s.outcomes_rejected.values().sum::<usize>(), rejected);
     assert!(!s.outcomes_rejected.contains_key("tracked"));
     let d = tmp("summary");
-    let md = campaign::write(&d, &t, &s).unwrap();
+    let md = campaign_outputs::write(&d, &t, &s).unwrap();
     assert!(
         md.contains(&format!("- started: {} of {}", s.runs_started, s.runs_done))
             && md.contains(&format!("among the {} runs that flew", s.runs_started)),

@@ -6,27 +6,22 @@
 //! validation, the embedded presets, and the metrics of a run. No file I/O: the report crate and
 //! the CLI write files.
 
-pub mod actuators;
-pub mod analysis;
-pub mod batch;
-pub mod campaign;
-pub mod check;
-pub mod compare;
+// The source tree shows the design: `model` (the world: plant, references, disturbances,
+// sensors, actuators, the laws flown), `config` (scenarios as typed TOML, key paths, presets),
+// `engine` (the one RK4 loop, scalar and lock-step, and its observers), `study` (metrics,
+// sweeps, comparisons, campaigns, checks). The modules are re-exported flat, so every path is
+// one level deep (`quadctl_sim::plant`, `quadctl_sim::campaign`, ...).
 pub mod config;
-pub mod disturbance;
+mod engine;
 pub mod error;
-pub mod keypath;
-mod lane_law;
-pub mod law;
-pub mod metric_fields;
-pub mod plant;
-pub mod presets;
-pub mod record;
-pub mod reference;
-pub mod runner;
-pub mod scenario;
-pub mod sensors;
-pub mod sweep;
+mod model;
+mod study;
+
+pub use config::{keypath, presets, scenario};
+pub(crate) use engine::lane_law;
+pub use engine::{batch, record, runner};
+pub use model::{actuators, disturbance, law, plant, reference, sensors};
+pub use study::{analysis, campaign, check, compare, metric_fields, sweep};
 
 pub use config::Scenario;
 pub use error::{ConfigError, SimError, SimErrorKind};

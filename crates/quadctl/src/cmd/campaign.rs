@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
-use quadctl_report::campaign as report_campaign;
+use quadctl_report::campaign_outputs;
 use quadctl_report::output::{self};
 use quadctl_sim::analysis::Engine;
 use quadctl_sim::presets;
@@ -312,15 +312,15 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         })?;
         let s: serde_json::Value = serde_json::from_str(&text)
             .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
-        parts.push(report_campaign::Table::read_csv(&d.join("runs.csv"))?);
+        parts.push(campaign_outputs::Table::read_csv(&d.join("runs.csv"))?);
         wall += s
             .get("wall_seconds")
             .and_then(|v| v.as_f64())
             .unwrap_or(0.0);
     }
     let cfg = cfg.expect("at least one dir");
-    let table = report_campaign::Table::merge(parts).map_err(anyhow::Error::msg)?;
-    let missing = report_campaign::missing_ranges(&table, 0..cfg.runs);
+    let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
+    let missing = campaign_outputs::missing_ranges(&table, 0..cfg.runs);
     if !missing.is_empty() && !allow_missing {
         bail!(
             "the shards do not cover campaign `{}` ({} runs): runs {} are missing ({} of {}); merge the missing shards too, or pass --allow-missing to merge what is there",
@@ -332,8 +332,8 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         );
     }
     write_campaign_files(out, &cfg, base.flatten().as_deref())?;
-    let summary = report_campaign::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
-    report_campaign::write(out, &table, &summary)?;
+    let summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
+    campaign_outputs::write(out, &table, &summary)?;
     println!(
         "merged {} shards: {} of {} runs{}, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; statistics over {}; {:.3} s; outputs in {}",
         dirs.len(),
@@ -438,10 +438,10 @@ struct RunLog {
 impl RunLog {
     /// Opens `DIR/runlog.csv`, keeping its complete rows (returned) and cutting a partial last
     /// row.
-    fn open(dir: &Path) -> Result<(Self, report_campaign::Table)> {
+    fn open(dir: &Path) -> Result<(Self, campaign_outputs::Table)> {
         use std::io::Seek;
         let path = dir.join(LOG);
-        let (table, valid) = report_campaign::Table::read_log(&path)?;
+        let (table, valid) = campaign_outputs::Table::read_log(&path)?;
         let mut file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -466,7 +466,7 @@ impl RunLog {
 
     fn append(&mut self, rows: &[quadctl_sim::campaign::RunRow]) -> Result<(), String> {
         use std::io::Write;
-        let t = report_campaign::Table::from_rows(rows);
+        let t = campaign_outputs::Table::from_rows(rows);
         let header = match &self.names {
             None => {
                 self.names = Some(t.names.clone());
@@ -499,10 +499,10 @@ impl RunLog {
 
 /// The index ranges of `planned` that `done` (sorted by run) has no row for.
 fn todo_ranges(
-    done: &report_campaign::Table,
+    done: &campaign_outputs::Table,
     planned: std::ops::Range<u64>,
 ) -> Vec<std::ops::Range<u64>> {
-    report_campaign::missing_ranges(done, planned)
+    campaign_outputs::missing_ranges(done, planned)
         .into_iter()
         .map(|[a, b]| a..b)
         .collect()
@@ -539,16 +539,16 @@ impl Finish<'_> {
     /// returns the exit code.
     fn write(&self, log: &mut RunLog, stopped: bool) -> Result<ExitCode> {
         log.sync().map_err(anyhow::Error::msg)?;
-        let (table, _) = report_campaign::Table::read_log(&log.path)?;
+        let (table, _) = campaign_outputs::Table::read_log(&log.path)?;
         let table = table.sorted_unique();
-        let table = report_campaign::Table::merge(vec![table]).map_err(anyhow::Error::msg)?;
+        let table = campaign_outputs::Table::merge(vec![table]).map_err(anyhow::Error::msg)?;
         let planned = self.range.end - self.range.start;
         let done = (table.len() as u64).min(planned);
         let interrupted = done < planned;
         let mut meta = self.meta.clone();
         meta.wall_seconds += self.start.elapsed().as_secs_f64();
         write_meta(self.out, &meta)?;
-        let mut summary = report_campaign::summarise_planned(
+        let mut summary = campaign_outputs::summarise_planned(
             &table,
             self.cfg,
             self.range.clone(),
@@ -556,7 +556,7 @@ impl Finish<'_> {
             meta.wall_seconds,
         );
         summary.engine = meta.engine.clone();
-        report_campaign::write(self.out, &table, &summary)?;
+        campaign_outputs::write(self.out, &table, &summary)?;
         println!(
             "{}: {} runs{} ({}) on {} threads in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
             self.cfg.name,

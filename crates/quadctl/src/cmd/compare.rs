@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use quadctl_report::compare as report_compare;
+use quadctl_report::compare_outputs;
 use quadctl_sim::compare;
 
 use crate::common::*;
@@ -48,13 +48,13 @@ pub(crate) fn compare_cmd(
     let entries = compare::run(&base, &scenarios, &controllers)
         .with_context(|| format!("compare on `{scenario}`"))?;
     let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
-    let md = report_compare::write(
+    let md = compare_outputs::write(
         out,
         scenario,
         &entries,
         &names,
         &controllers,
-        report_compare::Options {
+        compare_outputs::Options {
             figures,
             timeseries,
         },

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use quadctl_report::report::{self, PresetResult};
-use quadctl_report::sweep as report_sweep;
+use quadctl_report::sweep_outputs;
 use quadctl_sim::presets;
 use quadctl_sim::sweep;
 
@@ -24,7 +24,7 @@ pub(crate) fn realism_study(
     let name = presets::REALISTIC;
     let sc = load(name, set)?;
     let text = scenario_text(name)?;
-    let metrics: Vec<String> = report_sweep::DEFAULT_METRICS
+    let metrics: Vec<String> = sweep_outputs::DEFAULT_METRICS
         .iter()
         .map(|s| s.to_string())
         .collect();
@@ -70,7 +70,7 @@ pub(crate) fn realism_study(
                     let d = out.join(dir);
                     std::fs::create_dir_all(&d)
                         .with_context(|| format!("cannot create `{}`", d.display()))?;
-                    let (md, svg) = report_sweep::write(&d, key, &p, &metrics)?;
+                    let (md, svg) = sweep_outputs::write(&d, key, &p, &metrics)?;
                     Ok(((title.to_string(), md, format!("{dir}/sweep.svg"), svg), p))
                 })
                 .collect::<Result<Vec<_>>>()

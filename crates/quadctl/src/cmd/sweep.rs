@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use quadctl_report::sweep as report_sweep;
+use quadctl_report::sweep_outputs;
 use quadctl_sim::sweep;
 
 use crate::common::*;
@@ -19,21 +19,21 @@ pub(crate) fn sweep_cmd(
 ) -> Result<ExitCode> {
     let start = Instant::now();
     let metrics: Vec<String> = if metrics.is_empty() {
-        report_sweep::DEFAULT_METRICS
+        sweep_outputs::DEFAULT_METRICS
             .iter()
             .map(|s| s.to_string())
             .collect()
     } else {
         metrics
     };
-    report_sweep::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
+    sweep_outputs::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
     let (key, values) = sweep::parse_param(param)?;
     let text = scenario_text(scenario)?;
     let points = sweep::sweep(&text, set, &key, &values)
         .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-    let (md, _) = report_sweep::write(out, &key, &points, &metrics)?;
+    let (md, _) = sweep_outputs::write(out, &key, &points, &metrics)?;
     print!("{md}");
     println!(
         "{} points in {:.3} s; outputs in {}",

@@ -11,7 +11,7 @@ use quadctl_sim::compare::Entry;
 use crate::figures::{self, Figure, Line, Panel};
 use crate::output::{self, Summary};
 use crate::report::md_to_html;
-use crate::sweep::metric;
+use crate::sweep_outputs::metric;
 use crate::{ReportError, io_err};
 
 /// The columns of the comparison table (summary.json keys; see `sweep::metric`).

@@ -23,7 +23,7 @@ use quadctl_core::baseline::rise::RiseFullState;
 pub use quadctl_core::defaults::NOMINAL_G_M_S2;
 
 /// The `V̄` the presets use (R6), embedded from `presets/data/xian2015_vbar.csv`.
-pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../presets/data/xian2015_vbar.csv");
+pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../../presets/data/xian2015_vbar.csv");
 
 /// Parses an 11×10 `V̄` from CSV text (row i = NN input i).
 pub fn parse_vbar(csv: &str) -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, ConfigError> {

@@ -1,5 +1,12 @@
 //! Scenario configuration (TOML). Every table denies unknown keys; [`Scenario::validate`] checks
 //! values and names the field. Units are in the key names.
+//!
+//! Submodules: [`keypath`] (typed `--set` overrides), [`scenario`] (the paper's spec of the
+//! laws), [`presets`] (the embedded scenarios and campaigns).
+
+pub mod keypath;
+pub mod presets;
+pub mod scenario;
 
 use quadctl_core::Switching;
 use quadctl_core::baseline::AltitudePd;

@@ -5,18 +5,21 @@ use crate::error::ConfigError;
 
 /// `(name, TOML text)` of every preset, the paper's first.
 pub const PRESETS: &[(&str, &str)] = &[
-    ("xian2015", include_str!("../../../presets/xian2015.toml")),
+    (
+        "xian2015",
+        include_str!("../../../../presets/xian2015.toml"),
+    ),
     (
         "xian2015-literal",
-        include_str!("../../../presets/xian2015-literal.toml"),
+        include_str!("../../../../presets/xian2015-literal.toml"),
     ),
     (
         "xian2015-corrected",
-        include_str!("../../../presets/xian2015-corrected.toml"),
+        include_str!("../../../../presets/xian2015-corrected.toml"),
     ),
     (
         "xian2015-realistic",
-        include_str!("../../../presets/xian2015-realistic.toml"),
+        include_str!("../../../../presets/xian2015-realistic.toml"),
     ),
 ];
 
@@ -67,11 +70,11 @@ pub fn paper_law() -> Xian2015Config {
 pub const CAMPAIGNS: &[(&str, &str)] = &[
     (
         "robustness-paper",
-        include_str!("../../../presets/campaigns/robustness-paper.toml"),
+        include_str!("../../../../presets/campaigns/robustness-paper.toml"),
     ),
     (
         "roa-attitude",
-        include_str!("../../../presets/campaigns/roa-attitude.toml"),
+        include_str!("../../../../presets/campaigns/roa-attitude.toml"),
     ),
 ];
 
