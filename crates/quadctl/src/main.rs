@@ -11,18 +11,17 @@ mod common;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use quadctl_sim::config::Scenario;
-use quadctl_sim::presets;
 
 use crate::common::*;
 use cmd::campaign::{CampaignArgs, campaign_cmd};
 use cmd::check::check_cmd;
 use cmd::compare::{Suite, compare_cmd, controllers_help};
+use cmd::presets::{presets_cmd, show_cmd};
 use cmd::reproduce::reproduce_cmd;
+use cmd::run::run_cmd;
 use cmd::sweep::sweep_cmd;
 
 #[derive(Parser)]
@@ -132,12 +131,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             scenario,
             out,
             opts,
-        } => {
-            let start = Instant::now();
-            let sc = load(&scenario, &opts.over.set)?;
-            let r = execute(&sc, &out, !opts.no_figures, "")?;
-            finish_run(&sc.name, &r.metrics, start, &out)
-        }
+        } => run_cmd(&scenario, &out, &opts.over.set, !opts.no_figures),
         Cmd::Reproduce { out, opts } => reproduce_cmd(&out, &opts.over.set, opts.no_figures),
         Cmd::Sweep {
             scenario,
@@ -165,26 +159,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
         ),
         Cmd::Check { scenario, over } => check_cmd(&scenario, &over.set),
         Cmd::Campaign(a) => campaign_cmd(a),
-        Cmd::Presets => {
-            println!("scenarios (quadctl run/sweep/compare/check):");
-            for (name, text) in presets::PRESETS {
-                let sc = Scenario::from_toml(text)?;
-                println!("  {name:<20} {}", sc.description);
-            }
-            println!("campaigns (quadctl campaign):");
-            for (name, text) in presets::CAMPAIGNS {
-                let c = quadctl_sim::campaign::CampaignConfig::from_toml(text)?;
-                println!("  {name:<20} {} runs: {}", c.runs, c.description);
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Cmd::Show { preset } => {
-            let text = presets::text(&preset)
-                .or_else(|| presets::campaign_text(&preset))
-                .ok_or_else(|| quadctl_sim::ConfigError::UnknownPreset(preset.clone()))?;
-            print!("{text}");
-            Ok(ExitCode::SUCCESS)
-        }
+        Cmd::Presets => presets_cmd(),
+        Cmd::Show { preset } => show_cmd(&preset),
     }
 }
 

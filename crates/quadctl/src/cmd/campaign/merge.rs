@@ -1,0 +1,96 @@
+//! `quadctl campaign merge`: shard outputs joined into one campaign output.
+
+use super::*;
+
+/// `quadctl campaign merge`: shard outputs joined into one campaign output.
+pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result<ExitCode> {
+    use quadctl_sim::campaign::CampaignConfig;
+    let start = Instant::now();
+    if let Some(d) = dirs.iter().find(|d| same_dir(d, out)) {
+        bail!(
+            "--out `{}` is one of the shards to merge (`{}`): merging into it would overwrite it; choose another --out",
+            out.display(),
+            d.display()
+        );
+    }
+    let mut cfg: Option<CampaignConfig> = None;
+    let mut base: Option<Option<String>> = None;
+    let mut parts = Vec::new();
+    let mut wall = 0.0;
+    for d in dirs {
+        let (c, b) = stored_campaign(d)?;
+        if let Some(prev) = &cfg
+            && *prev != c
+        {
+            bail!(
+                "`{}` belongs to another campaign than `{}`",
+                d.display(),
+                dirs[0].display()
+            );
+        }
+        if base.as_ref().is_some_and(|p| *p != b) {
+            bail!(
+                "`{}` has another base scenario (base.toml) than `{}`",
+                d.display(),
+                dirs[0].display()
+            );
+        }
+        cfg = Some(c);
+        base = Some(b);
+        // A shard's summary is written last: without it the shard did not finish writing.
+        let sp = d.join("summary.json");
+        let text = std::fs::read_to_string(&sp).with_context(|| {
+            format!(
+                "`{}` has no summary.json: not a finished shard (still running, or killed before it wrote its outputs; `quadctl campaign --resume {}` finishes it)",
+                d.display(),
+                d.display()
+            )
+        })?;
+        let s: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
+        parts.push(campaign_outputs::Table::read_csv(&d.join("runs.csv"))?);
+        wall += s
+            .get("wall_seconds")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0);
+    }
+    let cfg = cfg.expect("at least one dir");
+    let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
+    let missing = campaign_outputs::missing_ranges(&table, 0..cfg.runs);
+    if !missing.is_empty() && !allow_missing {
+        bail!(
+            "the shards do not cover campaign `{}` ({} runs): runs {} are missing ({} of {}); merge the missing shards too, or pass --allow-missing to merge what is there",
+            cfg.name,
+            cfg.runs,
+            ranges_text(&missing),
+            cfg.runs - table.len() as u64,
+            cfg.runs
+        );
+    }
+    write_campaign_files(out, &cfg, base.flatten().as_deref())?;
+    let summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
+    campaign_outputs::write(out, &table, &summary)?;
+    println!(
+        "merged {} shards: {} of {} runs{}, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; statistics over {}; {:.3} s; outputs in {}",
+        dirs.len(),
+        table.len(),
+        cfg.runs,
+        if missing.is_empty() {
+            String::new()
+        } else {
+            format!(" (incomplete: runs {} missing)", ranges_text(&missing))
+        },
+        100.0 * summary.success_rate,
+        100.0 * summary.success_ci95[0],
+        100.0 * summary.success_ci95[1],
+        summary.runs_started,
+        summary.runs_rejected,
+        100.0 * summary.success_rate_started,
+        100.0 * summary.success_ci95_started[0],
+        100.0 * summary.success_ci95_started[1],
+        summary.statistics_label(),
+        start.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

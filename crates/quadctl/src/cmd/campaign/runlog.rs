@@ -1,0 +1,123 @@
+//! The run log of a campaign session: `runlog.csv` (finished runs, appended and synced as they
+//! complete) and `runlog.json` (what it belongs to).
+
+use super::*;
+
+/// What a run log belongs to: `runlog.json` next to `runlog.csv`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub(super) struct LogMeta {
+    /// The planned run indices `[first, end)` (a shard's slice).
+    pub(super) range: [u64; 2],
+    /// The engine name (`batch`, `scalar`, `batch-f32`, `scalar-f32`).
+    pub(super) engine: String,
+    /// Wall time of the sessions so far (s).
+    #[serde(default)]
+    pub(super) wall_seconds: f64,
+}
+
+pub(super) const LOG: &str = "runlog.csv";
+pub(super) const LOG_META: &str = "runlog.json";
+
+/// Reads `DIR/runlog.json`, when there is one.
+pub(super) fn read_meta(dir: &Path) -> Result<Option<LogMeta>> {
+    let p = dir.join(LOG_META);
+    match std::fs::read_to_string(&p) {
+        Ok(t) => {
+            Ok(Some(serde_json::from_str(&t).with_context(|| {
+                format!("`{}` is damaged", p.display())
+            })?))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("cannot read `{}`", p.display())),
+    }
+}
+
+pub(super) fn write_meta(dir: &Path, m: &LogMeta) -> Result<()> {
+    let text = serde_json::to_string_pretty(m).expect("json") + "\n";
+    output::atomic_write_bytes(&dir.join(LOG_META), text.as_bytes())?;
+    Ok(())
+}
+
+/// The run log: finished chunks appended as they complete, synced to disk at most every second
+/// (and at the end), so that a killed campaign loses at most its runs in flight (and, on a power
+/// loss, its last second).
+pub(super) struct RunLog {
+    file: std::fs::File,
+    pub(super) path: PathBuf,
+    /// The columns (from the header), once known.
+    names: Option<Vec<String>>,
+    synced: Instant,
+}
+
+impl RunLog {
+    /// Opens `DIR/runlog.csv`, keeping its complete rows (returned) and cutting a partial last
+    /// row.
+    pub(super) fn open(dir: &Path) -> Result<(Self, campaign_outputs::Table)> {
+        use std::io::Seek;
+        let path = dir.join(LOG);
+        let (table, valid) = campaign_outputs::Table::read_log(&path)?;
+        let mut file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("cannot open the run log `{}`", path.display()))?;
+        file.set_len(valid)
+            .and_then(|_| file.seek(std::io::SeekFrom::End(0)).map(|_| ()))
+            .with_context(|| format!("cannot write the run log `{}`", path.display()))?;
+        let names = (valid > 0).then(|| table.names.clone());
+        Ok((
+            Self {
+                file,
+                path,
+                names,
+                synced: Instant::now(),
+            },
+            table,
+        ))
+    }
+
+    pub(super) fn append(&mut self, rows: &[quadctl_sim::campaign::RunRow]) -> Result<(), String> {
+        use std::io::Write;
+        let t = campaign_outputs::Table::from_rows(rows);
+        let header = match &self.names {
+            None => {
+                self.names = Some(t.names.clone());
+                true
+            }
+            Some(n) if *n == t.names => false,
+            Some(_) => {
+                return Err(format!(
+                    "the run log `{}` has other columns than this campaign's runs",
+                    self.path.display()
+                ));
+            }
+        };
+        self.file
+            .write_all(&t.csv_bytes(header))
+            .map_err(|e| format!("cannot append to `{}`: {e}", self.path.display()))?;
+        if self.synced.elapsed().as_secs_f64() >= 1.0 {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    pub(super) fn sync(&mut self) -> Result<(), String> {
+        self.synced = Instant::now();
+        self.file
+            .sync_data()
+            .map_err(|e| format!("cannot sync `{}`: {e}", self.path.display()))
+    }
+}
+
+/// The index ranges of `planned` that `done` (sorted by run) has no row for.
+pub(super) fn todo_ranges(
+    done: &campaign_outputs::Table,
+    planned: std::ops::Range<u64>,
+) -> Vec<std::ops::Range<u64>> {
+    campaign_outputs::missing_ranges(done, planned)
+        .into_iter()
+        .map(|[a, b]| a..b)
+        .collect()
+}

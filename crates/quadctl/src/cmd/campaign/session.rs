@@ -1,0 +1,362 @@
+//! A campaign session: the runs of a campaign (or shard) not yet in its run log, stopped
+//! gracefully by signals, and the outputs written from the log.
+
+use super::*;
+
+use super::runlog::*;
+
+/// Set by the first SIGINT, SIGTERM or SIGHUP: start no new run, finish those in flight.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+/// Set by a second signal: drop the runs in flight, write the outputs of the runs done, exit.
+static ABORT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+static SIGNALS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+/// A progress bar of `planned` runs on a terminal, none otherwise.
+fn progress_bar(planned: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(planned);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
+                .expect("template"),
+        );
+        b
+    })
+}
+
+/// The worker threads for `--threads`: at most the cores (a note on stderr when capped).
+fn worker_threads(asked: Option<usize>) -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match asked {
+        None | Some(0) => cores,
+        Some(t) if t > cores => {
+            eprintln!(
+                "note: --threads {t} is more than the {cores} cores of this machine: using {cores} (more threads would not run faster, and each holds runs in memory)"
+            );
+            cores
+        }
+        Some(t) => t,
+    }
+}
+
+/// Everything a campaign session needs to write its outputs from its run log.
+struct Finish<'a> {
+    out: &'a Path,
+    cfg: &'a quadctl_sim::campaign::CampaignConfig,
+    range: std::ops::Range<u64>,
+    meta: LogMeta,
+    start: Instant,
+    threads: usize,
+    shard: Option<&'a str>,
+}
+
+impl Finish<'_> {
+    /// Writes runs.csv, runs.parquet, summary.json, figures and the report from the run log;
+    /// returns the exit code.
+    fn write(&self, log: &mut RunLog, stopped: bool) -> Result<ExitCode> {
+        log.sync().map_err(anyhow::Error::msg)?;
+        let (table, _) = campaign_outputs::Table::read_log(&log.path)?;
+        let table = table.sorted_unique();
+        let table = campaign_outputs::Table::merge(vec![table]).map_err(anyhow::Error::msg)?;
+        let planned = self.range.end - self.range.start;
+        let done = (table.len() as u64).min(planned);
+        let interrupted = done < planned;
+        let mut meta = self.meta.clone();
+        meta.wall_seconds += self.start.elapsed().as_secs_f64();
+        write_meta(self.out, &meta)?;
+        let mut summary = campaign_outputs::summarise_planned(
+            &table,
+            self.cfg,
+            self.range.clone(),
+            interrupted,
+            meta.wall_seconds,
+        );
+        summary.engine = meta.engine.clone();
+        campaign_outputs::write(self.out, &table, &summary)?;
+        println!(
+            "{}: {} runs{} ({}) on {} threads in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
+            self.cfg.name,
+            table.len(),
+            if interrupted {
+                format!(
+                    " (interrupted{}: `quadctl campaign --resume {}` continues)",
+                    if stopped { " by a signal" } else { "" },
+                    self.out.display()
+                )
+            } else {
+                String::new()
+            },
+            self.shard.map_or("all".to_string(), |s| format!(
+                "shard {s}, runs {}..{}",
+                self.range.start, self.range.end
+            )),
+            self.threads,
+            meta.wall_seconds,
+            summary.rates_line(),
+            if interrupted {
+                format!("; statistics over {}", summary.statistics_label())
+            } else {
+                String::new()
+            },
+            summary.drone_steps_per_second,
+            summary.engine,
+            self.out.display()
+        );
+        Ok(if interrupted {
+            ExitCode::from(EXIT_STOPPED)
+        } else {
+            ExitCode::SUCCESS
+        })
+    }
+}
+
+/// What a campaign session runs: its output directory, the campaign, its base scenario text and
+/// the run indices of this shard.
+struct Target {
+    out: PathBuf,
+    cfg: quadctl_sim::campaign::CampaignConfig,
+    base_text: String,
+    range: std::ops::Range<u64>,
+}
+
+impl Target {
+    /// The target of `--resume DIR`: the campaign stored there (a campaign or `--runs` given as
+    /// well must be the same).
+    fn resumed(a: &CampaignArgs, dir: &Path) -> Result<Target> {
+        if let Some(o) = &a.out
+            && !same_dir(o, dir)
+        {
+            bail!(
+                "--resume {} writes into that directory: leave out --out, or give the same one",
+                dir.display()
+            );
+        }
+        let (cfg, base) = stored_campaign(dir)?;
+        let meta = read_meta(dir)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "`{}` has no run log ({LOG_META}): not a campaign output of this quadctl, nothing to resume",
+                dir.display()
+            )
+        })?;
+        let base = base.ok_or_else(|| anyhow::anyhow!("`{}` has no base.toml", dir.display()))?;
+        if let Some(spec) = &a.campaign {
+            let (c, b) = load_campaign(spec, a.runs)?;
+            if c != cfg || b != base {
+                bail!(
+                    "`{}` holds another campaign than `{spec}` (campaign.toml or base.toml differ)",
+                    dir.display()
+                );
+            }
+        }
+        if a.runs.is_some_and(|r| r != cfg.runs) {
+            bail!(
+                "--runs differs from the campaign in `{}` ({} runs)",
+                dir.display(),
+                cfg.runs
+            );
+        }
+        Ok(Target {
+            out: dir.to_path_buf(),
+            cfg,
+            base_text: base,
+            range: meta.range[0]..meta.range[1],
+        })
+    }
+
+    /// The target of the command line: `--resume DIR`, or `CAMPAIGN --out DIR [--shard k/N]`.
+    fn new(a: &CampaignArgs) -> Result<Target> {
+        let t = match &a.resume {
+            Some(dir) => Target::resumed(a, dir)?,
+            None => Target::fresh(a)?,
+        };
+        if t.range.is_empty() {
+            bail!(
+                "shard {} of campaign `{}` has no runs: {} runs cannot fill that many shards (use at most {} shards)",
+                a.shard.as_deref().unwrap_or("?"),
+                t.cfg.name,
+                t.cfg.runs,
+                t.cfg.runs
+            );
+        }
+        Ok(t)
+    }
+
+    /// The target of `quadctl campaign CAMPAIGN --out DIR [--shard k/N]`.
+    fn fresh(a: &CampaignArgs) -> Result<Target> {
+        let spec = a.campaign.clone().ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), --resume DIR, or use `campaign merge`"))?;
+        let out = a
+            .out
+            .clone()
+            .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
+        let (cfg, base_text) = load_campaign(&spec, a.runs)?;
+        let range = match &a.shard {
+            Some(s) => quadctl_sim::campaign::shard(s, cfg.runs)?,
+            None => 0..cfg.runs,
+        };
+        Ok(Target {
+            out,
+            cfg,
+            base_text,
+            range,
+        })
+    }
+
+    /// The run log's metadata for this session: a new one, or the one in `out` when it belongs
+    /// to the same campaign and shard. On a resume the engine may change (batch and scalar give
+    /// the same bits), the precision not.
+    fn log_meta(&self, a: &CampaignArgs) -> Result<LogMeta> {
+        let asked = engine(
+            a.engine.unwrap_or(EngineArg::Batch),
+            a.precision.unwrap_or(PrecisionArg::F64),
+        );
+        let range = [self.range.start, self.range.end];
+        let Some(p) = read_meta(&self.out)? else {
+            return Ok(LogMeta {
+                range,
+                engine: asked.name().into(),
+                wall_seconds: 0.0,
+            });
+        };
+        let out = self.out.display();
+        let (c, b) = stored_campaign(&self.out)?;
+        if c != self.cfg || b.as_deref() != Some(self.base_text.as_str()) {
+            bail!(
+                "`{out}` holds another campaign's run log (campaign.toml or base.toml differ): choose another --out, or delete it"
+            );
+        }
+        if p.range != range {
+            bail!(
+                "`{out}` holds the run log of runs {}..{}, not {}..{}: choose another --out (or the same --shard)",
+                p.range[0],
+                p.range[1],
+                range[0],
+                range[1]
+            );
+        }
+        let stored = Engine::from_name(&p.engine).unwrap_or_default();
+        if a.precision.is_some() && asked.is_f32() != stored.is_f32() {
+            bail!(
+                "`{out}` was run with the {} engine: resuming in another precision would mix rows of two precisions (give the same --precision, or none)",
+                p.engine
+            );
+        }
+        let lock_step = match a.engine {
+            Some(e) => matches!(e, EngineArg::Batch),
+            None => stored.lanes() > 1,
+        };
+        Ok(LogMeta {
+            engine: Engine::new(lock_step, stored.is_f32()).name().into(),
+            ..p
+        })
+    }
+}
+
+/// Installs the handler of SIGINT, SIGTERM and SIGHUP: the first sets [`STOP`], a second [`ABORT`].
+fn on_signals() {
+    use std::sync::atomic::Ordering;
+    let _ = ctrlc::set_handler(|| {
+        if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
+            STOP.store(true, Ordering::SeqCst);
+            eprintln!(
+                "stopping: finishing the runs in flight, then writing the outputs (signal again to stop at once)"
+            );
+        } else {
+            ABORT.store(true, Ordering::SeqCst);
+        }
+    });
+}
+
+/// `quadctl campaign CAMPAIGN`: the runs of the campaign (or of one shard) and their outputs.
+pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
+    use quadctl_sim::campaign;
+    let t = Target::new(&a)?;
+    let meta = t.log_meta(&a)?;
+    let engine = Engine::from_name(&meta.engine).unwrap_or_default();
+    write_campaign_files(&t.out, &t.cfg, Some(&t.base_text))?;
+    write_meta(&t.out, &meta)?;
+    let (mut log, done) = RunLog::open(&t.out)?;
+    let todo = todo_ranges(&done.sorted_unique(), t.range.clone());
+    let planned = t.range.end - t.range.start;
+    let already = planned - todo.iter().map(|r| r.end - r.start).sum::<u64>();
+    if already > 0 {
+        eprintln!(
+            "resuming `{}`: {already} of {planned} runs already done",
+            t.out.display()
+        );
+    }
+    let threads = worker_threads(a.threads);
+    on_signals();
+    let bar = progress_bar(planned);
+    if let Some(b) = &bar {
+        b.set_position(already);
+    }
+    let finish = Finish {
+        out: &t.out,
+        cfg: &t.cfg,
+        range: t.range.clone(),
+        meta,
+        start: Instant::now(),
+        threads,
+        shard: a.shard.as_deref(),
+    };
+    let (mut n, mut failed) = (already, 0u64);
+    // A marker for scripts and tests: the log is open, runs are starting.
+    eprintln!(
+        "started: {} runs to do, run log {}",
+        planned - already,
+        t.out.join(LOG).display()
+    );
+    let end = campaign::run_streaming(
+        &t.cfg,
+        &t.base_text,
+        todo,
+        engine,
+        &campaign::Stream {
+            stop: &STOP,
+            abort: &ABORT,
+            threads,
+        },
+        &mut |e| match e {
+            campaign::Event::Rows(rows) => {
+                log.append(&rows)?;
+                n += rows.len() as u64;
+                failed += rows
+                    .iter()
+                    .filter(|r| r.outcome != campaign::Outcome::Tracked)
+                    .count() as u64;
+                if let Some(b) = &bar {
+                    b.set_position(n);
+                    b.set_message(format!("{failed} not tracked"));
+                }
+                Ok(())
+            }
+            campaign::Event::Abort => {
+                // A second signal: the runs in flight are dropped; the outputs of the runs done
+                // are written and the process ends now.
+                if let Some(b) = &bar {
+                    b.finish_and_clear();
+                }
+                eprintln!("stopping at once: the runs in flight are dropped");
+                let code = match finish.write(&mut log, true) {
+                    Ok(_) => EXIT_STOPPED as i32,
+                    Err(e) => {
+                        eprintln!("error: {e:#}");
+                        1
+                    }
+                };
+                std::process::exit(code)
+            }
+        },
+    );
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match end {
+        Ok(end) => finish.write(&mut log, end != campaign::End::Complete),
+        Err(e) => {
+            // The runs done stay in the run log; a resume continues after a fix.
+            let _ = log.sync();
+            Err(e.into())
+        }
+    }
+}
