@@ -20,7 +20,9 @@ use crate::scalar::{Lane, Mask, Real, finite, lane};
 /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Command<T> {
+    /// Collective thrust `u` along body z (N), positive up in the body frame.
     pub thrust_n: T,
+    /// Body torque `τ` (N·m), body frame.
     pub torque_nm: Vector3<T>,
 }
 
@@ -36,6 +38,7 @@ impl<T: nalgebra::Scalar + Copy> Command<T> {
 }
 
 impl<T: Real> Command<T> {
+    /// No thrust, no torque.
     pub fn zero() -> Self {
         Self {
             thrust_n: T::zero(),
@@ -47,8 +50,11 @@ impl<T: Real> Command<T> {
 /// One evaluation of a controller: its command, the derivative of its state and diagnostics.
 #[derive(Clone, Copy, Debug)]
 pub struct Eval<T, S, D> {
+    /// The command at this evaluation.
     pub command: Command<T>,
+    /// `ẋ_c`, the derivative of the controller state.
     pub derivative: S,
+    /// Intermediate signals of this evaluation.
     pub diag: D,
 }
 
@@ -203,7 +209,9 @@ pub trait LaneLaw<S: Lane> {
 /// One evaluation of a [`LaneLaw`]: command, diagnostics and what its checks test.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LaneStage<S, D> {
+    /// The command at this evaluation.
     pub command: Command<S>,
+    /// Intermediate signals of this evaluation.
     pub diag: D,
     /// The sum of the components of the state the stage was evaluated at (finite exactly when
     /// they all are, short of overflow; zero for a stateless law).
@@ -282,8 +290,11 @@ pub fn eval_scalar<T: Real, L: LaneLaw<T>>(
 /// The output of one [`Sampled`] tick.
 #[derive(Clone, Copy, Debug)]
 pub struct Tick<T, D, H> {
+    /// The command to hold until the next tick (evaluated at the tick's start).
     pub command: Command<T>,
+    /// Diagnostics of that evaluation.
     pub diag: D,
+    /// The discontinuous terms held over the tick.
     pub hold: H,
 }
 
@@ -293,11 +304,13 @@ pub struct Tick<T, D, H> {
 /// per call (four evaluations), no allocation.
 #[derive(Clone, Copy, Debug)]
 pub struct Sampled<T: Real, C: Controller<T>> {
+    /// The wrapped law (its parameters; the state is kept by the wrapper).
     pub controller: C,
     state: Option<C::State>,
 }
 
 impl<T: Real, C: Controller<T>> Sampled<T, C> {
+    /// Wraps `controller`; the first [`step`](Self::step) initialises the state from its input.
     pub fn new(controller: C) -> Self {
         Self {
             controller,

@@ -61,8 +61,11 @@ pub enum ControlError {
         "{at} singular: e0 = {e0:.3e} (|e0| below guard {guard:.1e}, attitude error near 180°)"
     )]
     AttitudeBarrier {
+        /// The offending `e0` of (8).
         e0: f64,
+        /// The threshold `|e0|` fell below (the law's `guard_e0_min`).
         guard: f64,
+        /// The law's term that is singular at `e0 = 0`.
         at: AttitudeSingularity,
     },
     /// `cos θ cos φ` of (67) fell below the guard, so `u = u_eq / (cos θ cos φ)` is unbounded or of
@@ -70,18 +73,29 @@ pub enum ControlError {
     #[error(
         "tilt factor cosθcosφ = {tilt:.3e} of (67) below guard {guard:.2} (u = u_eq/(cosθcosφ) unbounded)"
     )]
-    TiltSingular { tilt: f64, guard: f64 },
+    TiltSingular {
+        /// The tilt factor `cos θ cos φ` found.
+        tilt: f64,
+        /// The threshold it fell below (the law's `guard_tilt_min`).
+        guard: f64,
+    },
     /// A NaN or infinity appeared in a term.
     #[error("non-finite value in {term}")]
-    NonFinite { term: Term },
+    NonFinite {
+        /// The first term found non-finite, in the law's order of checks.
+        term: Term,
+    },
 }
 
 /// An invalid controller parameter: the field's name, its value and what is wrong.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[error("{field} = {value}: {reason}")]
 pub struct ParamError {
+    /// The parameter's name (its config key, e.g. `"k2"` or `"altitude.kp_n_per_m"`).
     pub field: &'static str,
+    /// The rejected value.
     pub value: f64,
+    /// What the value must satisfy.
     pub reason: &'static str,
 }
 

@@ -24,6 +24,7 @@
 //! [`scalar::F32x8`]) for four or eight runs in lock step, each lane bit-identical to the scalar
 //! run of the same precision.
 #![no_std]
+#![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod baseline;

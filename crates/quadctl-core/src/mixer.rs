@@ -30,6 +30,7 @@ pub struct QuadMixer<T> {
 }
 
 impl<T: Real> QuadMixer<T> {
+    /// The mixer with arm `l` (m) and yaw coefficient `c` (m); both positive and finite.
     pub fn new(arm_m: T, yaw_coeff_m: T) -> Result<Self, ParamError> {
         for (field, v) in [("arm_m", arm_m), ("yaw_coeff_m", yaw_coeff_m)] {
             if !(v > T::zero() && v.is_finite()) {
@@ -81,6 +82,7 @@ pub struct RotorLimits<T> {
 }
 
 impl<T: Real> RotorLimits<T> {
+    /// Limits `0 ≤ f_min_n < f_max_n` (N), both finite.
     pub fn new(f_min_n: T, f_max_n: T) -> Result<Self, ParamError> {
         if !(f_min_n >= T::zero() && f_min_n.is_finite()) {
             return Err(ParamError {

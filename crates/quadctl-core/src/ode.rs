@@ -93,6 +93,25 @@ impl Stage {
 /// Hot loops mark the stage closure `#[inline(always)]`: an outlined closure is a call per
 /// stage, and one defined outside the batch engine's AVX2 function is compiled without AVX2
 /// (measured: the lock-step campaign 10–20 % slower).
+///
+/// ```
+/// use core::convert::Infallible;
+/// use quadctl_core::ode::{Stage, rk4_step};
+///
+/// // ẋ = −x from x(0) = 1: one step is the 4th-order Taylor polynomial of e^(−h).
+/// let h = 0.1_f64;
+/// let Ok(x1) = rk4_step(&1.0_f64, h, None, |_, x| Ok::<_, Infallible>(-*x));
+/// let taylor = 1.0 - h + h * h / 2.0 - h.powi(3) / 6.0 + h.powi(4) / 24.0;
+/// assert!((x1 - taylor).abs() < 1e-15);
+/// assert!((x1 - (-h).exp()).abs() < 1e-7);
+///
+/// // The first stage error ends the step.
+/// let r = rk4_step(&1.0_f64, h, Some(-1.0), |s, x| match s {
+///     Stage::End => Err("stage 4"),
+///     _ => Ok(-*x),
+/// });
+/// assert_eq!(r, Err("stage 4"));
+/// ```
 #[inline(always)]
 pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
     x: &S,

@@ -20,6 +20,29 @@ pub fn skew<T: Lane>(v: &Vector3<T>) -> Matrix3<T> {
 
 /// A quaternion `[q0, qv]`, scalar first. Unit norm is maintained by the user (the simulator
 /// renormalises after every integration step, errata "How to integrate").
+///
+/// ```
+/// use quadctl_core::Quat;
+/// use quadctl_core::nalgebra::Vector3;
+/// use quadctl_core::quat::attitude_error;
+///
+/// let q = Quat::from_axis_angle(&Vector3::z(), 0.5_f64); // yaw +0.5 rad
+/// let q_d = Quat::from_axis_angle(&Vector3::x(), 0.2);
+///
+/// // The error quaternion (8) of identical attitudes is the identity.
+/// let e = attitude_error(&q, &q);
+/// assert!((e.w - 1.0).abs() < 1e-15 && e.v.norm() < 1e-15);
+///
+/// // (8) is `q_d* ⊗ q`, actual relative to desired.
+/// let (e, e_mul) = (attitude_error(&q, &q_d), q_d.conj() * q);
+/// assert!((e.w - e_mul.w).abs() < 1e-15 && (e.v - e_mul.v).norm() < 1e-15);
+///
+/// // `R(q)` of (3) maps inertial to body coordinates: after a yaw of +0.5 rad the inertial
+/// // x axis is seen at −0.5 rad in the body frame.
+/// let x_body = q.rotation_matrix() * Vector3::x();
+/// assert!((x_body - Vector3::new(0.5_f64.cos(), -0.5_f64.sin(), 0.0)).norm() < 1e-15);
+/// assert!((q.angle_rad() - 0.5).abs() < 1e-12);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quat<T> {
     /// Scalar part `q0`.
@@ -42,8 +65,11 @@ impl<T: nalgebra::Scalar + Copy> Quat<T> {
 /// Roll φ, pitch θ, yaw ψ in rad (ZYX), as in (68).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Euler<T> {
+    /// Roll φ about body x (rad), in (−π, π].
     pub roll_rad: T,
+    /// Pitch θ about body y (rad), in [−π/2, π/2].
     pub pitch_rad: T,
+    /// Yaw ψ about body z (rad), in (−π, π].
     pub yaw_rad: T,
 }
 
@@ -67,26 +93,31 @@ impl<T: Lane> Quat<T> {
     }
 
     #[inline]
+    /// From `[q0, q1, q2, q3]`.
     pub fn from_array(a: [T; 4]) -> Self {
         Self::new(a[0], a[1], a[2], a[3])
     }
 
     #[inline]
+    /// `[q0, q1, q2, q3]`.
     pub fn to_array(&self) -> [T; 4] {
         [self.w, self.v.x, self.v.y, self.v.z]
     }
 
     #[inline]
+    /// The 4-vector dot product `q0 o0 + qv·ov`.
     pub fn dot(&self, o: &Self) -> T {
         self.w * o.w + self.v.dot(&o.v)
     }
 
     #[inline]
+    /// `‖q‖² = q0² + qvᵀqv`.
     pub fn norm_squared(&self) -> T {
         self.dot(self)
     }
 
     #[inline]
+    /// `‖q‖` (1 for a unit quaternion).
     pub fn norm(&self) -> T {
         self.norm_squared().simd_sqrt()
     }
@@ -101,6 +132,7 @@ impl<T: Lane> Quat<T> {
     }
 
     #[inline]
+    /// `k q`, each component scaled by `k`.
     pub fn scale(&self, k: T) -> Self {
         Self {
             w: self.w * k,

@@ -6,6 +6,25 @@ use crate::scalar::{Lane, Real, sat, to_f64};
 
 /// What replaces `sgn(s)` in a robust term. Config: `{ kind = "sign" }`,
 /// `{ kind = "saturation", phi = … }`, `{ kind = "tanh", phi = … }`.
+///
+/// ```
+/// use quadctl_core::Switching;
+///
+/// // `Sign` returns the sign held since the start of the step, whatever the stage's `s`.
+/// let sign = Switching::<f64>::Sign;
+/// assert_eq!(sign.apply(-0.3, 1.0), 1.0);
+///
+/// // The boundary layer is linear inside |s| < φ and saturates outside.
+/// let sat = Switching::Saturation { phi: 0.5 };
+/// assert_eq!(sat.apply(0.25, 1.0), 0.5);
+/// assert_eq!(sat.apply(-3.0, -1.0), -1.0);
+/// assert!(sign.same_kind(&Switching::<f32>::Sign) && !sign.same_kind(&sat));
+///
+/// // φ must be positive and finite; the error names the config key.
+/// assert!(sat.validate("controller.attitude_switch").is_ok());
+/// let err = Switching::Tanh { phi: 0.0 }.validate("controller.altitude_switch").unwrap_err();
+/// assert_eq!(err.field, "controller.altitude_switch");
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(
     feature = "serde",
@@ -16,9 +35,15 @@ pub enum Switching<T> {
     /// `sgn(s)` as in the paper; evaluated once per integration step (or tick) and held.
     Sign,
     /// Boundary layer `sat(s/φ)`: linear inside |s| < φ. Continuous, evaluated at every stage.
-    Saturation { phi: T },
+    Saturation {
+        /// Boundary-layer width `φ` (in units of `s`), positive.
+        phi: T,
+    },
     /// `tanh(s/φ)`. Continuous, evaluated at every stage.
-    Tanh { phi: T },
+    Tanh {
+        /// Width `φ` (in units of `s`), positive: `tanh(s/φ)` reaches ±0.76 at |s| = φ.
+        phi: T,
+    },
 }
 
 impl<S: Lane> Switching<S> {

@@ -31,21 +31,30 @@ use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 /// A full-state measurement: attitude, body rate, altitude and vertical speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FullStateMeasurement<T> {
+    /// Measured attitude `q` (unit, scalar first).
     pub q: Quat<T>,
     /// Body angular velocity ω (rad/s).
     pub omega_rad_s: Vector3<T>,
+    /// Measured altitude `z` (m, up).
     pub z_m: T,
+    /// Measured vertical speed `ż` (m/s, up).
     pub zdot_m_s: T,
 }
 
 /// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FullReference<T> {
+    /// Desired attitude `q_d` of (7) (unit, scalar first).
     pub q_d: Quat<T>,
+    /// Desired body rate `ω_d` of (7), in the desired frame (rad/s).
     pub omega_d_rad_s: Vector3<T>,
+    /// Its derivative `ω̇_d` (rad/s²).
     pub omega_d_dot_rad_s2: Vector3<T>,
+    /// Desired altitude `z_d` of (90) (m, up).
     pub z_d_m: T,
+    /// Its derivative `ż_d` (m/s).
     pub zdot_d_m_s: T,
+    /// Its second derivative `z̈_d` (m/s²), the feed-forward of [`AltitudePd`].
     pub zddot_d_m_s2: T,
 }
 
@@ -65,7 +74,9 @@ impl<T: Copy> FullReference<T> {
 /// Input of a full-state law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FullStateInput<T> {
+    /// What the law measures (velocities included).
     pub meas: FullStateMeasurement<T>,
+    /// What the law tracks.
     pub reference: FullReference<T>,
 }
 
@@ -184,7 +195,9 @@ fn poison<S: Lane>(x: S) -> S {
 /// component of the measurement (resp. the reference) is finite, NaN otherwise.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct InputChecks<T> {
+    /// `0` when every component of the measurement is finite, NaN otherwise.
     pub meas: T,
+    /// `0` when every component of the reference is finite, NaN otherwise.
     pub reference: T,
 }
 
@@ -226,8 +239,11 @@ pub fn tilt_error<S: Lane>(tilt: S, tilt_min: S, l: usize) -> Option<ControlErro
 /// depend on a state), with the terms its input guards test.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StatelessPrepared<T> {
+    /// The command, evaluated from the input alone.
     pub command: Command<T>,
+    /// Its diagnostics.
     pub diag: BaselineDiag<T>,
+    /// The finiteness terms of the input guards.
     pub checks: InputChecks<T>,
 }
 
@@ -412,6 +428,7 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> AltitudePd<T> {
+    /// Gains and `m̂` positive and finite (the error names the field).
     pub fn validate(&self) -> Result<(), ParamError> {
         positive("altitude.kp_n_per_m", self.kp_n_per_m)?;
         positive("altitude.kd_n_s_per_m", self.kd_n_s_per_m)?;

@@ -20,6 +20,7 @@ crate::defaults::params_type! {
         pub kd_nm_s: Vector3<T>,
         /// `Ĵ` used for the gyroscopic compensation `ω × Ĵω` (kg·m²).
         pub inertia_estimate_kg_m2: Vector3<T>,
+        /// The altitude loop.
         pub altitude: AltitudePd<T>,
         /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
         #[serde(default = "crate::defaults::default_tilt_min")]

@@ -41,7 +41,9 @@ crate::defaults::params_type! {
 crate::defaults::params_type! {
     /// Parameters of [`RiseFullState`].
     pub struct RiseParams<T> {
+        /// Gains of the attitude loop (on `e1 = e_v`).
         pub attitude: RiseGains<T>,
+        /// Gains of the altitude loop (on `e1 = e_z = z_d − z`).
         pub altitude: RiseGains<T>,
         /// `m̂` of the gravity feed-forward (kg).
         pub mass_estimate_kg: T,
@@ -61,9 +63,13 @@ crate::defaults::params_type! {
 /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RiseState<T> {
+    /// `ν` of the attitude loop, the integral of `(k_s + 1) α2 e2 + β sgn(e2)`.
     pub nu: Vector3<T>,
+    /// `ν_z` of the altitude loop (N, added to `u_eq`), the integral of `(k_sz + 1) α2z e2z + β_z sgn(e2z)`.
     pub nu_z: T,
+    /// `e2(0)` of the attitude loop (constant: its derivative is zero).
     pub e2_0: Vector3<T>,
+    /// `e2z(0)` of the altitude loop (m/s; constant).
     pub e2z_0: T,
 }
 
@@ -135,7 +141,9 @@ impl<S: Lane> LaneState<S> for RiseState<S> {
 /// `sgn(e2)` of both loops, held over an integration step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RiseHold<T> {
+    /// `sgn(e2)` of the attitude loop, per axis.
     pub attitude: Vector3<T>,
+    /// `sgn(e2z)` of the altitude loop.
     pub altitude: T,
 }
 
@@ -194,6 +202,7 @@ pub struct RiseFullState<T> {
 }
 
 impl<T: Real> RiseFullState<T> {
+    /// The law with validated gains (the error names the first bad field).
     pub fn new(params: RiseParams<T>) -> Result<Self, ParamError> {
         for (g, n) in [
             (
@@ -216,6 +225,7 @@ impl<T: Real> RiseFullState<T> {
         Ok(Self { params })
     }
 
+    /// The validated parameters.
     pub fn params(&self) -> &RiseParams<T> {
         &self.params
     }

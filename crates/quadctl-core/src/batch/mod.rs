@@ -22,8 +22,11 @@ pub const MAX_LANES: usize = 8;
 /// the error of each lane whose tick failed (its state is then left as it was).
 #[derive(Clone, Copy, Debug)]
 pub struct TickL<S, D, H> {
+    /// Every lane's command (N, N·m), to hold until the next tick.
     pub command: Command<S>,
+    /// Every lane's diagnostics of the tick's first evaluation.
     pub diag: D,
+    /// Every lane's held terms of the tick.
     pub hold: H,
     /// Lane `l`'s error (lanes past `S::LANES` are `None`).
     pub error: [Option<ControlError>; MAX_LANES],

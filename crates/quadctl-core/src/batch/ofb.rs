@@ -17,6 +17,7 @@ use crate::scalar::{Lane, Mask};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum BatchError {
     #[error("lanes differ in {0}, which a batch shares")]
+    /// The lanes differ in a setting a batch shares; the value is its configuration key.
     Differ(&'static str),
 }
 

@@ -36,16 +36,22 @@ pub struct OutputMeasurement<T> {
 /// The reference the controller tracks: `q_d` of (7) and its rates, `z_d` of (90).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrackingReference<T> {
+    /// Desired attitude `q_d` of (7) (unit, scalar first).
     pub q_d: Quat<T>,
+    /// Desired body rate `ω_d` of (7), in the desired frame (rad/s); an NN input of (37).
     pub omega_d_rad_s: Vector3<T>,
+    /// Its derivative `ω̇_d` (rad/s²); an NN input of (37).
     pub omega_d_dot_rad_s2: Vector3<T>,
+    /// Desired altitude `z_d` of (90) (m, up).
     pub z_d_m: T,
 }
 
 /// The controller's input: measurement and reference, nothing else.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OfbInput<T> {
+    /// Attitude and altitude measured.
     pub meas: OutputMeasurement<T>,
+    /// The reference tracked.
     pub reference: TrackingReference<T>,
 }
 
@@ -197,7 +203,9 @@ impl<S: Lane> OfbState<S> {
 /// the stage's own surface value instead; the held signs still count switchings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwitchHold<T> {
+    /// `sgn(e_v + e_f)` of (39), per axis.
     pub attitude: Vector3<T>,
+    /// `sgn(e_z + e_fz)` of (79).
     pub altitude: T,
 }
 
@@ -514,6 +522,7 @@ impl<T: Real> Xian2015Ofb<T> {
         Ok(Self { params })
     }
 
+    /// The validated parameters.
     pub fn params(&self) -> &Xian2015Params<T> {
         &self.params
     }

@@ -98,6 +98,7 @@ pub struct Xian2015Params<T> {
     pub attitude_switch: Switching<T>,
     /// What replaces `sgn(e_z + e_fz)` in (79). Paper: `Sign`.
     pub altitude_switch: Switching<T>,
+    /// The guards of the control step (`|e0|`, tilt).
     pub guards: Guards<T>,
 }
 
