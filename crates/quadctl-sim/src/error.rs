@@ -5,29 +5,47 @@ use quadctl_core::{AttitudeSingularity, ControlError};
 /// A scenario that cannot be read or is not valid. `field` is the dotted path of the key.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ConfigError {
+    /// The text is not TOML, or does not have the scenario's shape (an unknown key, a wrong
+    /// type); the message is the parser's, with the key path where it has one.
     #[error("cannot parse scenario: {0}")]
     Parse(String),
+    /// A value outside its domain (a negative gain, an empty window, ...).
     #[error("invalid scenario: `{field}` = {value}: {reason}")]
     Invalid {
+        /// Dotted key path of the value (`sim.step_s`, `controller.k2`).
         field: String,
+        /// The value as written (`Debug`).
         value: String,
+        /// What the value must satisfy.
         reason: String,
     },
     /// An initial attitude no run can start from (`initial.q`); campaigns count it as the
     /// outcome of the run ([`InitialGuard::name`]).
     #[error("invalid scenario: `initial.q` = {value}: {reason}")]
     InitialState {
+        /// Which guard rejects it.
         guard: InitialGuard,
+        /// The attitude as written (`Debug`).
         value: String,
+        /// Why it is rejected.
         reason: String,
     },
+    /// A `--set KEY=VALUE` that cannot be parsed or applied (no `=`, a bad key path, a value
+    /// that is not TOML, a key the scenario does not have).
     #[error("bad --set `{assignment}`: {reason}")]
-    Override { assignment: String, reason: String },
+    Override {
+        /// The assignment as given (`KEY=VALUE`, or the key path alone).
+        assignment: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A preset name that is not embedded (its name as given).
     #[error("unknown preset `{0}` (see `quadctl presets`)")]
     UnknownPreset(String),
 }
 
 impl ConfigError {
+    /// [`ConfigError::Invalid`] of the key `field`, with `value` written by `Debug`.
     pub fn invalid(
         field: impl Into<String>,
         value: impl core::fmt::Debug,
@@ -112,6 +130,7 @@ pub enum Quantity {
 }
 
 impl Quantity {
+    /// The unit of the quantity and of its bound (`m`, `m/s`, `rad/s`).
     pub fn unit(&self) -> &'static str {
         match self {
             Quantity::Altitude | Quantity::Horizontal => "m",
@@ -136,19 +155,33 @@ impl core::fmt::Display for Quantity {
 /// What stopped a run early.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum SimErrorKind {
+    /// The control law failed a guard of its own (barrier, tilt, non-finite term).
     #[error("controller: {0}")]
     Control(#[from] ControlError),
+    /// `|‖q‖ − 1|` or `|‖q_d‖ − 1|` after one step (before renormalising) exceeded
+    /// `sim.norm_drift_tol`: the step is too long for the rotation.
     #[error("norm of {which} drifted by {drift:.3e} in one step (tolerance {tol:.1e})")]
-    NormDrift { which: Which, drift: f64, tol: f64 },
+    NormDrift {
+        /// The quaternion that drifted.
+        which: Which,
+        /// `|‖·‖ − 1|` after the step.
+        drift: f64,
+        /// The tolerance `sim.norm_drift_tol`.
+        tol: f64,
+    },
     /// Only for laws that declare it ([`quadctl_core::RunnerGuards`]), citing their singular term.
     #[error(
         "e0 changed sign in one step ({before:.4} → {after:.4}): the attitude error crossed 180°, where the {at} is singular, without the |e0| guard seeing it (a quaternion sign discontinuity or a step too long for the rotation)"
     )]
     E0SignFlip {
+        /// `e0` of (8) at the start of the step.
         before: f64,
+        /// `e0` at its end (of the other sign).
         after: f64,
+        /// The law's term that is singular at `e0 = 0`.
         at: AttitudeSingularity,
     },
+    /// A NaN or infinity in the plant state after a step.
     #[error("non-finite plant state")]
     NonFiniteState,
     /// A finite state beyond the bounds of [`crate::runner::divergence`], which no physical run
@@ -159,8 +192,11 @@ pub enum SimErrorKind {
         quantity.unit()
     )]
     Diverged {
+        /// The quantity out of bounds.
         quantity: Quantity,
+        /// Its value (in [`Quantity::unit`]).
         value: f64,
+        /// The bound it exceeded (in [`Quantity::unit`]).
         bound: f64,
     },
 }
@@ -169,7 +205,10 @@ pub enum SimErrorKind {
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error("at t = {t_s:.4} s: {kind}")]
 pub struct SimError {
+    /// Simulation time at which the failure was found (s): that of the failing evaluation for a
+    /// control error, the end of the step for a guard on the state after it.
     pub t_s: f64,
+    /// What happened.
     pub kind: SimErrorKind,
 }
 

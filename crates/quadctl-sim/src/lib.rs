@@ -5,6 +5,7 @@
 //! to integrate"), observers that record or summarise a run, typed scenario configuration with
 //! validation, the embedded presets, and the metrics of a run. No file I/O: the report crate and
 //! the CLI write files.
+#![warn(missing_docs)]
 
 // The source tree shows the design: `model` (the world: plant, references, disturbances,
 // sensors, actuators, the laws flown), `config` (scenarios as typed TOML, key paths, presets),

@@ -9,7 +9,9 @@ use crate::error::ConfigError;
 /// One segment of a key: a table entry, optionally indexed (`torque_nm[0]`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Segment {
+    /// The table key (`torque_nm`).
     pub name: String,
+    /// The array index after it (`[0]`), if any.
     pub index: Option<usize>,
 }
 
@@ -60,6 +62,7 @@ impl KeyPath {
         &self.text
     }
 
+    /// The segments, outermost first.
     pub fn segments(&self) -> &[Segment] {
         &self.segments
     }
@@ -161,13 +164,43 @@ impl fmt::Display for KeyPath {
 }
 
 /// `key = value`: a typed assignment to a scenario key.
+///
+/// ```
+/// use quadctl_sim::disturbance::Signal;
+/// use quadctl_sim::{KeyPath, Override, Scenario, presets};
+///
+/// // A `--set` string: a dotted key with an index, and a TOML value.
+/// let o: Override = "disturbance.torque_nm[0].amplitude=0.5".parse()?;
+/// let seg = o.key.segments();
+/// assert_eq!(seg.len(), 3);
+/// assert_eq!((seg[1].name.as_str(), seg[1].index), ("torque_nm", Some(0)));
+/// assert_eq!(o.value.as_float(), Some(0.5));
+///
+/// // Text that is not valid TOML is taken as a string.
+/// let o = Override::parse("controller.attitude_filter_init=rf-zero")?;
+/// assert_eq!(o.value.as_str(), Some("rf-zero"));
+///
+/// // Applied to a scenario.
+/// let text = presets::text("xian2015").expect("an embedded preset");
+/// let sc = Scenario::from_toml_with(text, &["disturbance.torque_nm[0].amplitude=0.5".into()])?;
+/// assert!(matches!(sc.disturbance.torque_nm[0], Signal::Sinusoid { amplitude: 0.5, .. }));
+///
+/// // Malformed assignments and keys.
+/// assert!(Override::parse("sim.t_final_s").is_err()); // no `=`
+/// assert!(KeyPath::parse("sim..t_final_s").is_err());
+/// assert!(KeyPath::parse("disturbance.torque_nm[x]").is_err());
+/// # Ok::<(), quadctl_sim::ConfigError>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
+    /// The key assigned.
     pub key: KeyPath,
+    /// The value assigned.
     pub value: toml::Value,
 }
 
 impl Override {
+    /// `key = value`.
     pub fn new(key: KeyPath, value: impl Into<toml::Value>) -> Self {
         Self {
             key,

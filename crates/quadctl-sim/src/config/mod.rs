@@ -37,10 +37,15 @@ pub struct Scenario {
     /// Seed of every random choice of the run (e.g. a random `V̄`). Recorded in `resolved.toml`.
     #[serde(default)]
     pub seed: u64,
+    /// `[plant]`: the plant of (1), (86), (87) and the rotor geometry of (94).
     pub plant: PlantConfig,
+    /// `[initial]`: the plant state at t = 0 (88).
     pub initial: InitialConfig,
+    /// `[reference]`: the attitude and altitude references (89)–(91).
     pub reference: ReferenceConfig,
+    /// `[disturbance]`: `τ_d` and `d_z` of (92).
     pub disturbance: Disturbances,
+    /// `[controller]`: the law flown, its gains and timing.
     pub controller: ControllerConfig,
     /// What the controller measures (default: exact, as in the paper).
     #[serde(default, skip_serializing_if = "SensorConfig::is_ideal")]
@@ -48,8 +53,10 @@ pub struct Scenario {
     /// Rotor limits and motor lag (default: ideal, as in the paper).
     #[serde(default, skip_serializing_if = "ActuatorConfig::is_default")]
     pub actuators: ActuatorConfig,
+    /// `[sim]`: step, horizon, recording and the runner's guards.
     pub sim: SimConfig,
     #[serde(default)]
+    /// `[metrics]`: the windows of the metrics (default: the paper's 20-s run).
     pub metrics: MetricsConfig,
 }
 
@@ -111,8 +118,11 @@ pub struct InitialConfig {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[reference]`: what the controller tracks.
 pub struct ReferenceConfig {
+    /// `[reference.attitude]`: `q_d` of (7) and its rates.
     pub attitude: AttitudeRef,
+    /// `[reference.altitude]`: `z_d` of (90).
     pub altitude: AltitudeRef,
 }
 
@@ -122,6 +132,7 @@ pub struct ReferenceConfig {
 pub struct ControllerConfig {
     /// `mode = "continuous"` (default, the paper) or `mode = "sampled"` with `rate_hz`.
     pub timing: Timing,
+    /// The law (`kind`) and its gains, from the rest of the table.
     pub law: LawConfig,
 }
 
@@ -132,7 +143,10 @@ pub enum Timing {
     /// Part of the joint RK4 of the closed loop (the paper's idealised continuous-time loop).
     Continuous,
     /// A discrete-time system at `rate_hz`.
-    Sampled { rate_hz: f64 },
+    Sampled {
+        /// Controller rate (Hz); `sim.step_s` must divide its period into whole steps.
+        rate_hz: f64,
+    },
 }
 
 impl Timing {
@@ -143,6 +157,7 @@ impl Timing {
             Timing::Sampled { rate_hz } => Some(rate_hz),
         }
     }
+    /// The `mode` key of the table (`continuous` or `sampled`).
     pub fn mode(&self) -> ModeConfig {
         match self {
             Timing::Continuous => ModeConfig::Continuous,
@@ -155,9 +170,13 @@ impl Timing {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum LawConfig {
+    /// `kind = "xian2015-ofb"`: the paper's output-feedback law.
     Xian2015Ofb(Xian2015Config),
+    /// `kind = "pd-fullstate"`: quaternion PD, full state.
     PdFullstate(PdConfig),
+    /// `kind = "geometric-so3"`: Lee et al.'s SO(3) law, full state.
     GeometricSo3(GeometricConfig),
+    /// `kind = "rise-fullstate"`: continuous RISE, full state.
     RiseFullstate(RiseConfig),
 }
 
@@ -170,8 +189,11 @@ type ReadLaw = fn(toml::Value) -> Result<LawConfig, serde_path_to_error::Error<t
 /// One law quadctl flies: its `kind`, how its table reads, what it measures, its documented
 /// defaults, and the ablations `quadctl compare` flies beside it.
 pub struct LawSpec {
+    /// The `kind` name in `[controller]`.
     pub kind: &'static str,
+    /// A one-line description of the law.
     pub summary: &'static str,
+    /// What the law reads.
     pub measures: Measures,
     /// The gains a comparison gives it: the `xian2015` preset's for the paper's law, the
     /// documented tuning ([`tuned`]) for the baselines.
@@ -465,7 +487,10 @@ pub enum VbarConfig {
     #[serde(deserialize_with = "no_fields")]
     Xian2015,
     /// Drawn from U[−range, range] with a ChaCha8 stream seeded by the scenario's `seed`.
-    Random { range: f64 },
+    Random {
+        /// Half-width of the uniform distribution, positive.
+        range: f64,
+    },
 }
 
 /// The body of a `kind` that has no fields: `{ kind = "…" }` and nothing else. Put on the unit
@@ -531,11 +556,13 @@ pub struct Xian2015Config {
     pub eps1: f64,
     /// `ε2` of (38)/R7 (1/s). Paper: 10.
     pub eps2: f64,
+    /// `V̄` of (37) (R6).
     pub vbar: VbarConfig,
     /// `m̂` of the gravity feed-forward `m̂ g` added to (79) (kg); the controller uses the nominal
     /// g = 9.81 m/s². 0 = the paper (no feed-forward).
     #[serde(default)]
     pub mass_estimate_kg: f64,
+    /// Initialisation of the attitude filter (29): `p-zero` (printed) or `rf-zero`.
     pub attitude_filter_init: FilterInitConfig,
     /// `false`: the NN term is removed (ablation).
     #[serde(default = "yes")]

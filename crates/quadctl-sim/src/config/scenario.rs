@@ -104,6 +104,8 @@ impl Scenario {
         )))
     }
 
+    /// Parses a scenario from TOML text (no overrides, values unchecked: see
+    /// [`Scenario::validate`]).
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         Self::from_toml_with(text, &[])
     }
@@ -525,6 +527,26 @@ impl Scenario {
     }
 
     /// Validates and builds the simulation.
+    ///
+    /// ```
+    /// use quadctl_sim::runner::NoObserver;
+    /// use quadctl_sim::{ConfigError, presets};
+    ///
+    /// // The paper's scenario, cut to 0.2 s (2000 RK4 steps of 1e-4 s).
+    /// let set = ["sim.t_final_s=0.2".to_string(), "metrics.steady_window_s=[0.1,0.2]".to_string()];
+    /// let sim = presets::load("xian2015", &set)?.build()?;
+    /// let outcome = sim.run(&mut NoObserver);
+    /// assert!(outcome.error.is_none(), "{:?}", outcome.error);
+    /// assert_eq!(outcome.steps, 2000);
+    /// assert!((outcome.t_end_s - 0.2).abs() < 1e-12);
+    ///
+    /// // An initial attitude 180° from q_d(0) is rejected before t = 0.
+    /// let err = presets::load("xian2015", &["initial.q=[0.0,1.0,0.0,0.0]".to_string()])?
+    ///     .build()
+    ///     .unwrap_err();
+    /// assert!(matches!(err, ConfigError::InitialState { .. }), "{err}");
+    /// # Ok::<(), ConfigError>(())
+    /// ```
     pub fn build(&self) -> Result<Simulation, ConfigError> {
         self.validate()?;
         let p = &self.plant;

@@ -80,11 +80,14 @@ pub const COLUMNS: &[&str] = &[
 /// A columnar table of `f64` columns of equal length.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TimeSeries {
+    /// Column names, one per column.
     pub names: Vec<String>,
+    /// The columns, in the order of `names`, all of one length.
     pub cols: Vec<Vec<f64>>,
 }
 
 impl TimeSeries {
+    /// An empty table with the columns `names`.
     pub fn with_columns(names: &[&str]) -> Self {
         Self {
             names: names.iter().map(|s| s.to_string()).collect(),
@@ -92,10 +95,12 @@ impl TimeSeries {
         }
     }
 
+    /// Rows (the length of the first column; 0 without columns).
     pub fn len(&self) -> usize {
         self.cols.first().map_or(0, Vec::len)
     }
 
+    /// No rows.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -139,6 +144,7 @@ pub const MEANED: usize = 8;
 /// last rows are means over the part of their window inside the run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct IntervalMeans {
+    /// One column per signal (`tau1..3` in N·m, `u` and `f1..f4` in N), one row per record row.
     pub cols: [Vec<f64>; MEANED],
 }
 
@@ -168,6 +174,7 @@ pub struct Recorder {
     final_k: Option<u64>,
     /// The controls of the last step seen, for an off-grid final row.
     last_controls: [f64; MEANED],
+    /// The record so far, one row per recorded step ([`COLUMNS`]).
     pub series: TimeSeries,
     means: IntervalMeans,
     acc: MeanAcc,
@@ -366,17 +373,21 @@ impl Recorder {
 /// u, switching of the held `sgn` terms) inside a time window, and infeasibility counts.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FullRateStats {
+    /// The window `[start, end]` (s) of the windowed statistics.
     pub window_s: (f64, f64),
+    /// The integration step `h` (s).
     pub step_s: f64,
-    /// Σ|Δτ_i| and Σ|Δu| over consecutive steps inside the window.
+    /// Σ|Δτ_i| over consecutive steps inside the window (N·m), per axis.
     pub tv_tau: [f64; 3],
+    /// Σ|Δu| over consecutive steps inside the window (N).
     pub tv_u: f64,
     /// Sign changes of `sgn(e_v + e_f)` per axis and of `sgn(e_z + e_fz)` inside the window.
     pub switches: [u64; 4],
     /// Steps inside the window.
     pub window_steps: u64,
-    /// Steps (whole run) with any rotor thrust < 0, and with z < 0.
+    /// Steps (whole run) with any rotor thrust < 0.
     pub steps_negative_thrust: u64,
+    /// Steps (whole run) with z < 0.
     pub steps_below_ground: u64,
     /// Steps (whole run) in which the actuator model saturated the command.
     pub steps_saturated: u64,
@@ -388,6 +399,7 @@ pub struct FullRateStats {
 }
 
 impl FullRateStats {
+    /// Statistics over the window `window_s` (s) of a run with step `step_s` (s).
     pub fn new(window_s: (f64, f64), step_s: f64) -> Self {
         Self {
             window_s,

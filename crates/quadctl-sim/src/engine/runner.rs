@@ -92,12 +92,16 @@ pub enum Mode {
     /// Inside the joint RK4 (the paper's continuous-time loop).
     Continuous,
     /// A discrete-time controller ticking every `steps_per_tick` plant steps.
-    Sampled { steps_per_tick: u64 },
+    Sampled {
+        /// Plant steps per tick (≥ 1): the tick period over `sim.step_s`.
+        steps_per_tick: u64,
+    },
 }
 
 /// The joint closed-loop state integrated by RK4.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointState {
+    /// The plant state.
     pub plant: PlantState,
     /// `q_d` propagated with (7).
     pub q_d: Quat<f64>,
@@ -145,14 +149,19 @@ impl OdeState<f64> for JointState {
 /// Everything known at the start of one step (stage 1), handed to observers.
 #[derive(Clone, Copy, Debug)]
 pub struct StepView<'a> {
+    /// Step index (0 at t = 0).
     pub k: u64,
+    /// Time at the start of the step, `k · dt` (s).
     pub t_s: f64,
+    /// The joint state at the start of the step.
     pub state: &'a JointState,
     /// What the controller was given (in sampled mode: at the last tick).
     pub input: &'a Truth,
     /// Held sign terms: attitude axes 1–3, altitude (0 for smooth laws).
     pub hold: &'a AnyHold,
+    /// The command the law gave for this step (sampled mode: held since the last tick).
     pub command: &'a Command<f64>,
+    /// The law's diagnostics of that evaluation.
     pub diag: &'a CommonDiag,
     /// Rotor thrusts produced (N): the motors' state with lag, else the (limited) commanded
     /// thrusts; unconstrained (94)/R11 for ideal actuators.
@@ -161,8 +170,11 @@ pub struct StepView<'a> {
     pub rotor_cmd_n: [f64; 4],
     /// Whether the command was saturated.
     pub saturated: bool,
+    /// The disturbances at `t_s`.
     pub disturbance: &'a DisturbanceValue,
+    /// The altitude reference at `t_s`.
     pub altitude_ref: &'a AltitudeSample,
+    /// `ω_d(t_s)` of (89)/(91) (rad/s).
     pub omega_d_rad_s: &'a Vector3<f64>,
 }
 

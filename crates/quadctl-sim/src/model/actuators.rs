@@ -28,6 +28,7 @@ fn default_policy() -> SaturationConfig {
 }
 
 impl ActuatorConfig {
+    /// Whether this is the paper's default (no limits, no lag), which a resolved scenario leaves out.
     pub fn is_default(&self) -> bool {
         *self == Self::default()
     }
@@ -46,8 +47,11 @@ impl Default for ActuatorConfig {
 /// The actuator model of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Actuators {
+    /// The allocation (94)/R11 from the wrench to rotor thrusts.
     pub mixer: QuadMixer<f64>,
+    /// Per-rotor thrust limits (N); `None` = unbounded.
     pub limits: Option<RotorLimits<f64>>,
+    /// How a command outside the limits is reduced.
     pub policy: SaturationPolicy,
     /// Motor time constant (s); 0 = none.
     pub time_constant_s: f64,

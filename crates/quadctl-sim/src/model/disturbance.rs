@@ -14,17 +14,22 @@ pub enum Signal {
     Zero,
     /// `offset + amplitude · sin(freq · t + phase)`.
     Sinusoid {
+        /// Amplitude (in the channel's unit: N·m or N).
         amplitude: f64,
+        /// Angular frequency (rad/s).
         freq_rad_s: f64,
         #[serde(default)]
+        /// Phase (rad); default 0.
         phase_rad: f64,
         #[serde(default)]
+        /// Constant offset (channel's unit); default 0.
         offset: f64,
     },
 }
 
 impl Signal {
     #[inline]
+    /// The signal at time `t` (s).
     pub fn value(&self, t: f64) -> f64 {
         match *self {
             Signal::Zero => 0.0,

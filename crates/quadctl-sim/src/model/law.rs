@@ -33,9 +33,13 @@ pub enum Measures {
 /// true rates (only full-state laws receive them), and the full reference.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Truth {
+    /// The sensor's measurement of attitude and altitude (noise, bias, delay applied).
     pub meas: OutputMeasurement<f64>,
+    /// The plant's true body rate `ω` (rad/s); read only by full-state laws.
     pub omega_rad_s: Vector3<f64>,
+    /// The plant's true vertical speed `ż` (m/s, up); read only by full-state laws.
     pub zdot_m_s: f64,
+    /// The reference at the instant (`q_d` of (7), `ω_d`, `ω̇_d`, `z_d` and its derivatives).
     pub reference: FullReference<f64>,
 }
 
@@ -82,15 +86,23 @@ impl Truth {
 /// Diagnostics common to every law (zero where a law has no such signal).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommonDiag {
+    /// `e_q` of (8).
     pub e_q: Quat<f64>,
+    /// `e_z = z_d − z` of (69) (m).
     pub e_z_m: f64,
+    /// NN output `n̂` of (37) (zero for the baselines).
     pub n_hat: Vector3<f64>,
+    /// `u_eq` (N): (79) for the paper's law, the law's thrust before the tilt division for the baselines.
     pub u_eq_n: f64,
+    /// `cos θ cos φ` of (67) at the measured attitude.
     pub tilt: f64,
     /// Output-feedback filter signals `e_f`, `r_f` of (29) and `e_fz`, `r_fz` of (70).
     pub e_f: Vector3<f64>,
+    /// `r_f = p − (k2+1) e_v` of (29).
     pub r_f: Vector3<f64>,
+    /// `e_fz` of (70).
     pub e_fz: f64,
+    /// `r_fz = p_z − (k2z+1) e_z` of (70).
     pub r_fz: f64,
 }
 
@@ -129,13 +141,18 @@ impl CommonDiag {
 #[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AnyLaw {
+    /// The paper's output-feedback law (`kind = "xian2015-ofb"`).
     Xian2015Ofb(Xian2015Ofb<f64>),
+    /// Quaternion PD with gyroscopic compensation, full state (`kind = "pd-fullstate"`).
     PdFullState(PdFullState<f64>),
+    /// Lee et al.'s SO(3) law, full state (`kind = "geometric-so3"`).
     GeometricSo3(GeometricSo3<f64>),
+    /// Continuous RISE, full state (`kind = "rise-fullstate"`).
     RiseFullState(RiseFullState<f64>),
 }
 
 impl AnyLaw {
+    /// What the law reads: the paper's law output only, the baselines full state.
     pub fn measures(&self) -> Measures {
         match self {
             AnyLaw::Xian2015Ofb(_) => Measures::OutputOnly,
@@ -148,8 +165,11 @@ impl AnyLaw {
 #[allow(clippy::large_enum_variant)] // as for AnyLaw
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AnyState {
+    /// The paper's law: filters (29)/(70), `ξ2`, `Ŵ`.
     Ofb(OfbState<f64>),
+    /// RISE's integrals `ν`, `ν_z` and `e2(0)`, `e2z(0)`.
     Rise(RiseState<f64>),
+    /// PD and SO(3), which have no state.
     Stateless,
 }
 
@@ -209,8 +229,11 @@ pub type AnyHold = [f64; 4];
 /// Input-only terms of any law.
 #[derive(Clone, Copy, Debug)]
 pub enum AnyPrepared {
+    /// The paper's law's input-only terms.
     Ofb(OfbPrepared<f64>),
+    /// RISE's input-only terms.
     Rise(RisePrepared<f64>),
+    /// A stateless law's whole evaluation (its command depends on the input alone).
     Done(Eval<f64, Stateless, BaselineDiag<f64>>),
 }
 

@@ -38,7 +38,9 @@ pub struct PlantParams {
     pub gravity_m_s2: f64,
     /// `g1…g6` of (87) (N·m·s/rad). Paper: 0.065 each.
     pub damping_g: [f64; 6],
+    /// Sign of `N(ω)` in (1) (`plant.damping_sign`).
     pub damping_sign: DampingSign,
+    /// Attitude + altitude only, or full 6-DOF (`plant.model`).
     pub model: PlantModel,
 }
 
@@ -47,11 +49,17 @@ pub struct PlantParams {
 /// Generic over the lane scalar: `PlantState<F64x4>` is four runs' states, one per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantState<T = f64> {
+    /// Attitude `q` of (3)/(4) (unit, scalar first, renormalised after each step).
     pub q: Quat<T>,
+    /// Body rate `ω` (rad/s, body frame).
     pub omega_rad_s: Vector3<T>,
+    /// Altitude `z` (m, up).
     pub z_m: T,
+    /// Vertical speed `ż` (m/s, up).
     pub zdot_m_s: T,
+    /// Horizontal position `[x, y]` (m, inertial).
     pub xy_m: [T; 2],
+    /// Horizontal velocity `[ẋ, ẏ]` (m/s, inertial).
     pub xy_dot_m_s: [T; 2],
 }
 
@@ -73,6 +81,7 @@ impl<S: Lane> OdeState<S> for PlantState<S> {
 }
 
 impl PlantState {
+    /// Every component finite (the runner's `non_finite_state` guard).
     pub fn is_finite(&self) -> bool {
         self.q
             .to_array()
@@ -135,7 +144,9 @@ impl<S: Lane> PlantState<S> {
 /// External disturbances acting at one instant: `τ_d` (N·m, body) and `d_z` (N, inertial z).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DisturbanceValue {
+    /// Disturbance torque `τ_d` of (1)/(92) (N·m, body frame).
     pub torque_nm: Vector3<f64>,
+    /// Disturbance force `d_z` of (1)/(92) (N, inertial z, up).
     pub force_z_n: f64,
 }
 
@@ -144,10 +155,15 @@ pub struct DisturbanceValue {
 /// parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantLanes<S> {
+    /// `m` (kg).
     pub mass_kg: S,
+    /// Diagonal of `J` (kg·m²).
     pub inertia_kg_m2: Vector3<S>,
+    /// `k_z` (N·s/m).
     pub kz_n_s_per_m: S,
+    /// `g` (m/s²).
     pub gravity_m_s2: S,
+    /// `g1…g6` of (87) (N·m·s/rad).
     pub damping_g: [S; 6],
     /// +1 for the paper's `+N(ω)`, −1 for the dissipative sign (an exact sign flip).
     pub damping_factor: S,
@@ -223,7 +239,9 @@ impl<S: Lane> PlantLanes<S> {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
+/// The plant of (1) and (4) with the damping of (87)/R12: [`Plant::derivative`].
 pub struct Plant {
+    /// Its physical parameters.
     pub params: PlantParams,
 }
 

@@ -23,8 +23,11 @@ pub trait AttitudeReference {
 /// Desired altitude and its first two derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AltitudeSample {
+    /// `z_d` (m, up).
     pub z_m: f64,
+    /// `ż_d` (m/s).
     pub zdot_m_s: f64,
+    /// `z̈_d` (m/s²).
     pub zddot_m_s2: f64,
     /// Third derivative (m/s³), for the gain conditions of `quadctl check`.
     pub zdddot_m_s3: f64,
@@ -32,6 +35,7 @@ pub struct AltitudeSample {
 
 /// A desired altitude trajectory.
 pub trait AltitudeReference {
+    /// The sample at time `t` (s).
     fn at(&self, t: f64) -> AltitudeSample;
 }
 
@@ -41,14 +45,21 @@ pub trait AltitudeReference {
 pub enum AttitudeRef {
     /// `ω_d,i = a_i cos(f t + φ_i)` from `q_d(0)` — (89), (91): a = 0.3 rad/s, f = 1 rad/s.
     SinusoidRate {
+        /// `a_i` (rad/s) per body axis. Paper (91): 0.3 each.
         amplitude_rad_s: [f64; 3],
+        /// `f` (rad/s). Paper: 1.
         freq_rad_s: f64,
         #[serde(default)]
+        /// `φ_i` (rad) per axis; default 0.
         phase_rad: [f64; 3],
+        /// `q_d(0)` `[q0, q1, q2, q3]` (normalised before use). Paper (89): identity.
         q_d0: [f64; 4],
     },
     /// A constant attitude (`ω_d ≡ 0`).
-    Hold { q_d: [f64; 4] },
+    Hold {
+        /// The attitude `[q0, q1, q2, q3]` (normalised before use).
+        q_d: [f64; 4],
+    },
 }
 
 impl AttitudeRef {
@@ -125,13 +136,20 @@ pub enum AltitudeRef {
     /// `z_d = (A2/2)(cos((2π/ω_r)(t − T_r)) − 1) + A1`, with `ω_r` read as a period (s).
     /// Paper: A1 = 2 m, A2 = 0.5 m, T_r = 8 s, ω_r = 3π.
     Xian2015 {
+        /// `A1` (m): the height reached at `T_r`. Paper: 2.
         a1_m: f64,
+        /// `A2` (m): peak-to-peak amplitude of the oscillation after `T_r`, below `A1`. Paper: 0.5.
         a2_m: f64,
+        /// `T_r` (s). Paper: 8.
         rise_time_s: f64,
+        /// `ω_r` read as a period (s, R10): the oscillation's angular frequency is `2π/ω_r`. Paper: 3π.
         omega_r_s: f64,
     },
     /// A constant altitude.
-    Constant { z_m: f64 },
+    Constant {
+        /// `z_d` (m, up).
+        z_m: f64,
+    },
 }
 
 impl AltitudeReference for AltitudeRef {
@@ -174,8 +192,6 @@ impl AltitudeReference for AltitudeRef {
     }
 }
 
-/// The closed form of R3 for (89), (91): `q_d = [cos(φ/2), sin(φ/2)/√3 (1,1,1)]`,
-/// `φ = 0.3√3 sin t`. A test oracle for the propagated `q_d`.
 /// The reference at an instant: `q_d` (propagated by (7)), `ω_d`, `ω̇_d` and the altitude sample.
 #[inline]
 pub fn full_reference(
@@ -194,6 +210,8 @@ pub fn full_reference(
     }
 }
 
+/// The closed form of R3 for (89), (91): `q_d = [cos(φ/2), sin(φ/2)/√3 (1,1,1)]`,
+/// `φ = 0.3√3 sin t`. A test oracle for the propagated `q_d`.
 pub fn xian2015_qd_closed_form(t: f64) -> Quat<f64> {
     let phi = 0.3 * 3f64.sqrt() * t.sin();
     let s = (0.5 * phi).sin() / 3f64.sqrt();

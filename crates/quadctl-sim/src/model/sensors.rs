@@ -84,7 +84,9 @@ impl SensorConfig {
 /// One draw of the noise: a rotation vector (rad) and an altitude offset (m).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NoiseDraw {
+    /// Attitude noise: a rotation vector (rad) applied in the body frame (`q ⊗ bias ⊗ exp(r)`).
     pub rotation_rad: Vector3<f64>,
+    /// Altitude noise (m), added to `z`.
     pub altitude_m: f64,
 }
 
@@ -122,6 +124,7 @@ pub struct Sensors {
 }
 
 impl Sensors {
+    /// The sensor of `cfg`, its noise drawn from ChaCha8 seeded with `seed`.
     pub fn new(cfg: &SensorConfig, seed: u64) -> Self {
         let bias = rotation(&Vector3::from(cfg.attitude_bias_deg).map(f64::to_radians));
         Self {

@@ -109,43 +109,77 @@ impl LpSupport {
 /// never does by the end of the run.
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct Metrics {
+    /// The run reached the horizon (no guard stopped it).
     pub completed: bool,
+    /// Time the run reached (s): the horizon, or when a guard stopped it.
     pub t_end_s: f64,
+    /// The error that stopped the run, as text; `null` when it completed.
     pub failure: Option<String>,
+    /// The stopping guard's short name ([`crate::SimError::guard_name`]); `null` when it completed.
     pub failure_guard: Option<String>,
+    /// RK4 steps taken.
     pub steps: u64,
+    /// Wall-clock time of the integration (s).
     pub integrate_seconds: f64,
+    /// Settling time of `e0 ≥ 0.99` (s; attitude error below ≈ 16°); `null` for a run that did not complete.
     pub t_settle_e0_0p99_s: Option<f64>,
+    /// Settling time of `e0 ≥ 0.999` (s; below ≈ 5°).
     pub t_settle_e0_0p999_s: Option<f64>,
+    /// Settling time of `max_i |e_v,i| < 1e-2` (s).
     pub t_settle_ev_inf_1em2_s: Option<f64>,
+    /// Settling time of `max_i |e_v,i| < 1e-3` (s).
     pub t_settle_ev_inf_1em3_s: Option<f64>,
+    /// Settling time of `|e_z| < 5 cm` (s).
     pub t_settle_ez_5cm_s: Option<f64>,
+    /// Settling time of `|e_z| < 1 cm` (s).
     pub t_settle_ez_1cm_s: Option<f64>,
+    /// The steady window `metrics.steady_window_s` (s) of the `_window` metrics.
     pub window_s: [f64; 2],
+    /// RMS of `‖e_v‖` over the recorded samples in the window.
     pub ev_norm_rms_window: f64,
+    /// Largest `‖e_v‖` in the window.
     pub ev_norm_max_window: f64,
+    /// RMS of `e_z` in the window (m).
     pub ez_rms_window_m: f64,
+    /// Largest `|e_z|` in the window (m).
     pub ez_max_abs_window_m: f64,
+    /// Mean of `e_z = z_d − z` in the window (m): a steady offset.
     pub ez_mean_window_m: f64,
+    /// Largest `|ω_i|` over the run, per body axis (deg/s).
     pub omega_max_abs_deg_s: [f64; 3],
+    /// Largest `|ω_i|` from `omega_after_s` on, per axis (deg/s).
     pub omega_max_abs_after_deg_s: [f64; 3],
+    /// `metrics.omega_after_s` (s): where `omega_max_abs_after_deg_s` starts.
     pub omega_after_s: f64,
+    /// `metrics.settle_after_s` (s): where the `_settled` metrics start.
     pub settle_after_s: f64,
+    /// Largest raw `|τ_i|` from `settle_after_s` on, per axis (N·m).
     pub tau_max_abs_settled_nm: [f64; 3],
+    /// Largest equivalent (low-passed) `|τ_i|` from `settle_after_s` on, per axis (N·m; samples as in [`LpSupport`]).
     pub tau_lp_max_abs_settled_nm: [f64; 3],
+    /// `[min, max]` of the raw thrust `u` from `settle_after_s` on (N).
     pub u_range_settled_n: [f64; 2],
+    /// `[min, max]` of the equivalent thrust from `settle_after_s` on (N).
     pub u_lp_range_settled_n: [f64; 2],
+    /// `[min, max]` of the four raw rotor thrusts over the run (N).
     pub rotor_range_n: [f64; 2],
+    /// `[min, max]` of the four equivalent rotor thrusts over the run (N).
     pub rotor_lp_range_n: [f64; 2],
+    /// `[min, max]` of the raw rotor thrusts from `settle_after_s` on (N).
     pub rotor_range_settled_n: [f64; 2],
+    /// `[min, max]` of the equivalent rotor thrusts from `settle_after_s` on (N).
     pub rotor_lp_range_settled_n: [f64; 2],
     /// When the largest value of `rotor_lp_range_n` occurs (s).
     pub rotor_lp_peak_t_s: f64,
+    /// Time with some rotor thrust below zero (s; physically infeasible, counted, not an error).
     pub time_negative_thrust_s: f64,
+    /// Time with `z < 0` (s; the plant of (1) has no ground).
     pub time_below_ground_s: f64,
     /// Time the actuator model spent saturated (s).
     pub time_saturated_s: f64,
+    /// Largest `|n̂_i|` of (37) over the run, per axis (0 for the baselines).
     pub nhat_max_abs: [f64; 3],
+    /// Largest `|n̂_i|` in the steady window, per axis.
     pub nhat_max_abs_window: [f64; 3],
     /// max |n̂_i| before the steady window (t < window start): the NN has not grown when the
     /// window's maximum stays below it.
@@ -159,7 +193,9 @@ pub struct Metrics {
     /// run). Their values are `null`/NaN. Left out of `summary.json` when empty.
     #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub not_computed: std::collections::BTreeMap<String, String>,
+    /// Total variation of `τ_i` per second in the window, from every step (N·m/s): chattering.
     pub tv_tau_per_s_window: [f64; 3],
+    /// Total variation of `u` per second in the window, from every step (N/s).
     pub tv_u_per_s_window: f64,
     /// Sign changes per second of `sgn(e_v + e_f)` (axes 1–3) and `sgn(e_z + e_fz)` in the window.
     pub switch_rate_hz_window: [f64; 4],
@@ -172,6 +208,7 @@ pub struct Metrics {
     pub xy_drift_max_m: f64,
     /// Control effort over the whole run: ∫‖τ‖² dt ((N·m)²·s) and ∫u² dt (N²·s), from the record.
     pub tau_energy_nm2_s: f64,
+    /// ∫u² dt over the run (N²·s).
     pub u_energy_n2_s: f64,
 }
 
@@ -530,8 +567,11 @@ pub fn metrics(
 
 /// A finished run: its recorded series (with the `_lp` columns), metrics and outcome.
 pub struct Simulated {
+    /// The recorded series, `_lp` columns included.
     pub series: TimeSeries,
+    /// The metrics of `summary.json`.
     pub metrics: Metrics,
+    /// How the run ended.
     pub outcome: RunOutcome,
 }
 

@@ -22,21 +22,30 @@ use crate::scenario::parse_table;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Dist {
+    /// Uniform on `[low, high)`.
     Uniform {
+        /// Lower bound (finite).
         low: f64,
+        /// Upper bound (finite, above `low`).
         high: f64,
     },
+    /// Gaussian.
     Normal {
+        /// Mean (finite).
         mean: f64,
+        /// Standard deviation (finite, ≥ 0).
         std: f64,
     },
     /// `exp(U[ln low, ln high])`.
     LogUniform {
+        /// Lower bound (positive).
         low: f64,
+        /// Upper bound (above `low`).
         high: f64,
     },
     /// One of the values, equally likely (any TOML values).
     Choice {
+        /// The values (at least one).
         values: Vec<toml::Value>,
     },
 }
@@ -47,12 +56,14 @@ pub enum Dist {
 pub struct ParamSpec {
     /// A scenario key, e.g. `plant.mass_kg`, `disturbance.torque_nm[0].amplitude`.
     pub key: String,
+    /// The distribution drawn from.
     pub dist: Dist,
     /// Multiply the base value by the draw instead of replacing it. On an array, every element
     /// is scaled (by one draw, or by one per element with `per_element`).
     #[serde(default)]
     pub relative: bool,
     #[serde(default)]
+    /// On an array, one draw per element instead of one for the whole array.
     pub per_element: bool,
 }
 
@@ -64,10 +75,16 @@ pub enum AttitudeSampling {
     #[serde(deserialize_with = "crate::config::no_fields")]
     UniformSo3,
     /// Uniform on SO(3) restricted to rotation angles ≤ `max_angle_deg` (by rejection).
-    WithinAngle { max_angle_deg: f64 },
+    WithinAngle {
+        /// Largest rotation angle (deg), in (0, 180].
+        max_angle_deg: f64,
+    },
     /// Angle uniform in [0, `max_angle_deg`] about a uniform axis: even coverage of a
     /// region-of-attraction map over the angle.
-    AngleSweep { max_angle_deg: f64 },
+    AngleSweep {
+        /// Largest rotation angle (deg), in (0, 180].
+        max_angle_deg: f64,
+    },
 }
 
 /// When a completed run counts as tracked, and when its thrust is infeasible.
@@ -95,10 +112,14 @@ impl Default for OutcomeConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CampaignConfig {
+    /// Short name (presets: their file name).
     pub name: String,
     #[serde(default)]
+    /// What the campaign studies.
     pub description: String,
+    /// Campaign seed: run `i` draws from ChaCha8 (this seed, stream `i`).
     pub seed: u64,
+    /// Number of runs (≥ 1), indexed `0 … runs − 1`.
     pub runs: u64,
     /// A preset name or a scenario file path.
     pub base: String,
@@ -106,10 +127,13 @@ pub struct CampaignConfig {
     #[serde(default)]
     pub set: Vec<String>,
     #[serde(default, rename = "param")]
+    /// The sampled keys (`[[param]]` tables).
     pub params: Vec<ParamSpec>,
     #[serde(default)]
+    /// Sampling of the initial attitude `initial.q` about `q_d(0)` (`[attitude]`); absent: the base's.
     pub attitude: Option<AttitudeSampling>,
     #[serde(default)]
+    /// When a run counts as tracked or infeasible (`[outcome]`).
     pub outcome: OutcomeConfig,
 }
 
@@ -117,14 +141,18 @@ pub struct CampaignConfig {
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
+    /// Completed, with feasible thrust and RMS errors below the [`OutcomeConfig`] bounds.
     Tracked,
+    /// Completed with feasible thrust, but an RMS error at or above its bound.
     NotTracked,
+    /// Completed, but the settled low-passed rotor thrust left `[0, rotor_max_n]`.
     InfeasibleThrust,
     /// A guard stopped the run (its name, as in `summary.json`), or rejected its initial state.
     Guard(String),
 }
 
 impl Outcome {
+    /// The name in `runs.csv` (`tracked`, `not_tracked`, `infeasible_thrust`, or the guard's).
     pub fn name(&self) -> String {
         match self {
             Outcome::Tracked => "tracked".into(),
@@ -138,19 +166,24 @@ impl Outcome {
 /// One run of a campaign.
 #[derive(Clone, Debug)]
 pub struct RunRow {
+    /// The run's index in the campaign.
     pub index: u64,
     /// `(column, value)` of each sampled parameter (arrays: one column per element).
     pub params: Vec<(String, f64)>,
     /// Initial attitude error angle (deg), when sampled.
     pub attitude_angle_deg: Option<f64>,
+    /// The run's class.
     pub outcome: Outcome,
+    /// The error that stopped or rejected the run, as text (`None` when it completed).
     pub failure: Option<String>,
     /// Metrics of a run that started (absent when the initial state was rejected).
     pub metrics: Option<Metrics>,
+    /// RK4 steps taken (0 for a run rejected before t = 0).
     pub steps: u64,
 }
 
 impl CampaignConfig {
+    /// Parses and validates a campaign file.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         let c: CampaignConfig = serde_path_to_error::deserialize(
             toml::Deserializer::parse(text).map_err(|e| ConfigError::Parse(e.to_string()))?,
@@ -162,6 +195,7 @@ impl CampaignConfig {
         Ok(c)
     }
 
+    /// Checks `runs`, each distribution's parameters and the attitude sampling (the error names the key).
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.runs == 0 {
             return Err(ConfigError::invalid(
@@ -284,6 +318,7 @@ pub struct Draw {
     pub set: Vec<Override>,
     /// `(column, value)` of each sampled parameter.
     pub params: Vec<(String, f64)>,
+    /// Angle of the initial attitude error relative to `q_d(0)` (deg), when sampled.
     pub attitude_angle_deg: Option<f64>,
     /// Seed of the run's own random choices (sensor noise).
     pub run_seed: u64,
@@ -381,6 +416,7 @@ pub struct Sampler<'a> {
 }
 
 impl<'a> Sampler<'a> {
+    /// Prepares the sampling of `c` against the parsed base scenario `base` with initial reference `q_d0`.
     pub fn new(
         c: &'a CampaignConfig,
         base: &toml::Table,
@@ -538,6 +574,40 @@ pub struct Hooks<'a> {
 
 /// Runs `indices` of a campaign (in parallel on the current rayon pool); rows come back in index
 /// order, each identical whatever the thread count. Uses the lock-step engine where the runs fit.
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use quadctl_sim::campaign::{self, CampaignConfig, Hooks};
+/// use quadctl_sim::ConfigError;
+///
+/// // Four runs of the paper's scenario, cut to 0.2 s, with the mass drawn per run.
+/// let c = CampaignConfig::from_toml(
+///     r#"
+///     name = "doc"
+///     seed = 7
+///     runs = 4
+///     base = "xian2015"
+///     set = ["sim.t_final_s=0.2", "metrics.steady_window_s=[0.1,0.2]"]
+///     [[param]]
+///     key = "plant.mass_kg"
+///     dist = { kind = "uniform", low = 1.8, high = 2.2 }
+///     "#,
+/// )?;
+/// let base = c.base_text(|path| Err(ConfigError::UnknownPreset(path.into())))?;
+/// let stop = AtomicBool::new(false);
+/// let hooks = Hooks { stop: &stop, progress: &|_done, _failed| {} };
+/// let rows = campaign::run(&c, &base, 0..c.runs, &hooks)?;
+/// assert_eq!(rows.iter().map(|r| r.index).collect::<Vec<_>>(), [0, 1, 2, 3]);
+/// for r in &rows {
+///     assert!(r.failure.is_none() && r.steps == 2000, "{:?}", r.failure);
+///     let (key, mass) = &r.params[0];
+///     assert!(key == "plant.mass_kg" && (1.8..2.2).contains(mass));
+/// }
+/// // Run `i` draws from its own stream: run 2 alone is run 2 of the campaign.
+/// let again = campaign::run(&c, &base, 2..3, &hooks)?;
+/// assert_eq!(again[0].params, rows[2].params);
+/// # Ok::<(), ConfigError>(())
+/// ```
 pub fn run(
     c: &CampaignConfig,
     base_text: &str,

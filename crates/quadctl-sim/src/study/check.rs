@@ -43,9 +43,11 @@ pub struct Condition {
     pub sup_rate: f64,
     /// `sup + sup_rate`.
     pub bound: f64,
+    /// The gain the scenario sets (`k1z` in N, or `K1[i]` in N·m).
     pub gain: f64,
     /// `gain − bound`.
     pub margin: f64,
+    /// `gain > bound`: the condition of the paper holds.
     pub holds: bool,
     /// The smallest gain that satisfies the strict inequality with a 1 % margin, rounded up.
     pub suggested: f64,
@@ -180,6 +182,7 @@ pub fn desired_attitude(
 /// exactly must deliver.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct DemandSample {
+    /// Time of the sample (s).
     pub t_s: f64,
     /// `τ* = Jω̇_d − (Jω_d)×ω_d − N(ω_d) − τ_d` (N·m), from (1) with ω = ω_d.
     pub torque_nm: [f64; 3],
@@ -194,17 +197,23 @@ pub struct DemandSample {
 /// Peaks of the reference's inverse dynamics over `[t_from, t_to]`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Demand {
+    /// The window `[t_from, t_to]` (s).
     pub window_s: [f64; 2],
     /// max |τ*_i| and when.
     pub torque_max_abs_nm: [f64; 3],
+    /// When each `max |τ*_i|` occurs (s).
     pub torque_max_t_s: [f64; 3],
     /// max u* and the tilt factor and d_z at that instant.
     pub thrust_max_n: f64,
+    /// When `max u*` occurs (s).
     pub thrust_max_t_s: f64,
+    /// `cosθ_d cosφ_d` at that instant.
     pub tilt_at_thrust_max: f64,
+    /// `d_z` at that instant (N).
     pub force_z_at_thrust_max_n: f64,
     /// Smallest cosθ_d cosφ_d in the window, and max |d_z|.
     pub tilt_min: f64,
+    /// Largest `|d_z|` in the window (N).
     pub force_z_max_abs_n: f64,
 }
 

@@ -66,14 +66,20 @@ fn unvalidated_with_controller(base: &Scenario, name: &str) -> Result<Scenario, 
 
 /// One controller on one scenario.
 pub struct Entry {
+    /// The case's name (`paper`, `disturbance-2x`, ...).
     pub scenario: String,
+    /// The controller's name ([`controllers`]: a law's `kind`, or with an ablation suffix).
     pub controller: String,
+    /// What the controller measures.
     pub measures: Measures,
+    /// The scenario flown (the case with this controller's law).
     pub config: Scenario,
+    /// The run's series, metrics and outcome.
     pub run: Simulated,
 }
 
 impl Entry {
+    /// The run's metrics.
     pub fn metrics(&self) -> &Metrics {
         &self.run.metrics
     }
@@ -91,6 +97,7 @@ pub enum Edit {
 }
 
 impl Edit {
+    /// Applies the edit to `sc`.
     pub fn apply(&self, sc: &mut Scenario) {
         match *self {
             Edit::InitialQ(q) => sc.initial.q = q,

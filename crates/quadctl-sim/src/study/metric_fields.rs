@@ -7,13 +7,17 @@ use crate::analysis::Metrics;
 /// One metric's value.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MetricValue<'a> {
+    /// A flag (`completed`).
     Bool(bool),
+    /// A count (`steps`).
     Count(u64),
+    /// A number (NaN when not computed).
     Num(f64),
     /// A time that may never have happened (a settling time), or a value not computed.
     Maybe(Option<f64>),
     /// Per axis or `[low, high]`.
     Array(&'a [f64]),
+    /// Text that may be absent (`failure`).
     Text(Option<&'a str>),
 }
 
@@ -45,7 +49,9 @@ pub const METRIC_COUNT: usize = 47;
 /// and its unit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct MetricInfo {
+    /// The field's name in `summary.json`.
     pub name: &'static str,
+    /// How the value reads.
     pub kind: MetricKind,
     /// SI (angles in deg where the name says so); `None` for dimensionless values, counts, flags
     /// and text.
@@ -55,11 +61,17 @@ pub struct MetricInfo {
 /// The variant of [`MetricValue`] a metric reads as.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MetricKind {
+    /// [`MetricValue::Bool`].
     Bool,
+    /// [`MetricValue::Count`].
     Count,
+    /// [`MetricValue::Num`].
     Num,
+    /// [`MetricValue::Maybe`].
     Maybe,
+    /// [`MetricValue::Array`].
     Array,
+    /// [`MetricValue::Text`].
     Text,
 }
 

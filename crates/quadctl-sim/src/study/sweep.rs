@@ -15,7 +15,9 @@ pub struct SweepPoint {
     pub value: String,
     /// The value as a number, when it is one (for plots).
     pub x: Option<f64>,
+    /// The scenario run at this point (base with the swept key set).
     pub scenario: Scenario,
+    /// Its metrics.
     pub metrics: Metrics,
 }
 
