@@ -40,8 +40,11 @@ pub const STARTED: &str = "started";
 /// The type of a column of the run table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
+    /// Unsigned integer (`run`, `steps`, counts).
     UInt,
+    /// 64-bit float; NaN (null in Parquet) when missing.
     Float,
+    /// Boolean (`started`, `completed`).
     Bool,
     /// Text; empty is none (null in Parquet).
     Text,
@@ -66,9 +69,13 @@ pub fn kind_of(name: &str) -> Kind {
 /// One typed column.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Column {
+    /// An unsigned-integer column.
     UInt(Vec<u64>),
+    /// A float column.
     Float(Vec<f64>),
+    /// A boolean column.
     Bool(Vec<bool>),
+    /// A text column (empty = none).
     Text(Vec<String>),
 }
 
@@ -152,13 +159,16 @@ impl Cell {
 /// The runs of a campaign, column by column.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Table {
+    /// Run index of each row.
     pub run: Vec<u64>,
+    /// Outcome name of each row ([`quadctl_sim::campaign::Outcome::name`]).
     pub outcome: Vec<String>,
     /// The failure message, empty when none.
     pub failure: Vec<String>,
     /// The columns after `run, outcome, failure`: `param.<key>` for sampled parameters, `steps`,
     /// the metric columns (alphabetical) and `started`, each name once.
     pub names: Vec<String>,
+    /// The columns of `names`, in the same order, one value per row.
     pub columns: Vec<Column>,
 }
 
@@ -196,6 +206,7 @@ fn metric_cells(m: &Metrics) -> Vec<(String, Cell)> {
 }
 
 impl Table {
+    /// The table of campaign rows, in their order.
     pub fn from_rows(rows: &[RunRow]) -> Self {
         let mut names: Vec<String> = Vec::new();
         for r in rows {
@@ -248,10 +259,12 @@ impl Table {
         }
     }
 
+    /// Rows.
     pub fn len(&self) -> usize {
         self.run.len()
     }
 
+    /// No rows.
     pub fn is_empty(&self) -> bool {
         self.run.is_empty()
     }
@@ -514,19 +527,29 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 /// The summary of a campaign.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
+    /// The campaign's name.
     pub campaign: String,
+    /// Runs planned (the campaign's, or the shard's range).
     pub runs_planned: u64,
+    /// Rows in the table (finished runs, statistics or not).
     pub runs_done: usize,
+    /// The campaign was stopped by a signal before every planned run finished.
     pub interrupted: bool,
+    /// Runs with outcome `tracked`, among the statistics' runs.
     pub tracked: usize,
     /// `tracked / (runs_started + runs_rejected)` over the statistics' runs ([`Summary::statistics_over`]): runs rejected before t = 0 count as failures here, invalid draws do not count.
     pub success_rate: f64,
+    /// Wilson 95 % interval of `success_rate`.
     pub success_ci95: [f64; 2],
+    /// Runs per outcome name, among the statistics' runs (`invalid_draw` included).
     pub outcomes: BTreeMap<String, usize>,
     /// Per metric: `[p5, p25, p50, p75, p95]` over the runs that report it.
     pub quantiles: BTreeMap<String, [f64; 5]>,
+    /// RK4 steps taken by all rows: the numerator of the throughput.
     pub drone_steps: f64,
+    /// Wall-clock time of the campaign (s).
     pub wall_seconds: f64,
+    /// `drone_steps / wall_seconds`; NaN without a wall time.
     pub drone_steps_per_second: f64,
     /// How the runs were executed (`batch`, `scalar`; empty for merged shards). The rows do not
     /// depend on it, only the throughput does.
@@ -534,17 +557,23 @@ pub struct Summary {
     /// Runs whose initial state the law accepted (they flew) and runs rejected before t = 0
     /// (outside the law's domain, e.g. `tilt_singular`), among the statistics' runs (with `runs_invalid_draw`, they add up to `statistics_runs`).
     pub runs_started: usize,
+    /// Runs rejected before t = 0.
     pub runs_rejected: usize,
     /// `runs_started / (runs_started + runs_rejected)`, with its Wilson 95 % interval.
     pub start_rate: f64,
+    /// Wilson 95 % interval of `start_rate`.
     pub start_ci95: [f64; 2],
     /// `tracked / runs_started`: the success rate among the runs that flew.
     pub success_rate_started: f64,
+    /// Wilson 95 % interval of `success_rate_started`.
     pub success_ci95_started: [f64; 2],
     /// `outcomes` split into the runs that flew and those rejected before t = 0.
     pub outcomes_started: BTreeMap<String, usize>,
+    /// Runs per outcome among those rejected before t = 0.
     pub outcomes_rejected: BTreeMap<String, usize>,
+    /// Version of quadctl that wrote the summary.
     pub quadctl_version: String,
+    /// The campaign's seed.
     pub seed: u64,
     /// The base scenario (preset name or file) of the campaign.
     pub base: String,
@@ -555,6 +584,7 @@ pub struct Summary {
     pub statistics_over: String,
     /// `[first, end)` run indices of the statistics, and their number.
     pub statistics_range: [u64; 2],
+    /// Number of runs in `statistics_range`.
     pub statistics_runs: usize,
     /// Runs whose drawn scenario was invalid (outcome `invalid_draw`): counted apart, in no rate.
     pub runs_invalid_draw: usize,
@@ -562,6 +592,7 @@ pub struct Summary {
     pub missing_runs: Vec<[u64; 2]>,
 }
 
+/// The summary of every row of `t` as one campaign of `runs_planned` runs, statistics over all rows (see [`summarise_planned`] for a table with missing runs).
 pub fn summarise(
     t: &Table,
     cfg: &CampaignConfig,

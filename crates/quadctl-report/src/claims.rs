@@ -11,6 +11,7 @@ use quadctl_sim::config::{FilterInitConfig, LawConfig, Scenario, Xian2015Config}
 /// A claim of Section 5 and how quadctl measures it.
 #[derive(Clone, Copy, Debug)]
 pub struct Claim {
+    /// Short identifier (`e0`, `nn`, ...), the key of the claims table.
     pub id: &'static str,
     /// The paper's words.
     pub paper: &'static str,
@@ -27,6 +28,7 @@ struct Judged {
     why: Option<String>,
 }
 
+/// The claims of Section 5, in the paper's order.
 pub const CLAIMS: &[Claim] = &[
     Claim {
         id: "e0",
@@ -81,9 +83,13 @@ pub const CLAIMS: &[Claim] = &[
 /// One measured claim.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Verdict {
+    /// The claim's [`Claim::id`].
     pub id: &'static str,
+    /// The measured value, as the report shows it.
     pub value: String,
+    /// Whether the run satisfies the claim.
     pub holds: bool,
+    /// Why the claim fails (or holds only in part); `None` when it simply holds.
     pub why: Option<String>,
 }
 

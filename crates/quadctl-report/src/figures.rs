@@ -28,23 +28,33 @@ pub(crate) fn register_font() {
 
 /// One curve.
 pub struct Line {
+    /// Legend text.
     pub label: String,
+    /// Values, one per sample of the figure's time axis.
     pub y: Vec<f64>,
+    /// Stroke colour.
     pub color: RGBColor,
+    /// Stroke width (px).
     pub width: u32,
 }
 
 /// One panel (stacked vertically in a figure).
 pub struct Panel {
+    /// Y-axis label (with the unit).
     pub ylabel: String,
+    /// The curves drawn in the panel.
     pub lines: Vec<Line>,
 }
 
 /// A figure: a title, a common time axis and panels.
 pub struct Figure {
+    /// File name without extension (`<stem>.png`, `<stem>.svg`).
     pub file_stem: String,
+    /// Title drawn above the panels.
     pub title: String,
+    /// The common time axis (s).
     pub t: Vec<f64>,
+    /// The panels, top to bottom.
     pub panels: Vec<Panel>,
 }
 

@@ -3,6 +3,7 @@
 //! Everything quadctl writes: `timeseries.csv`, `summary.json`, `resolved.toml`, figures in the
 //! spirit of the paper's Figs. 2–8 (PNG and SVG, plotters), the claims table of Section 5, and
 //! markdown/HTML reports. Besides the CLI this is the only crate that touches the file system.
+#![warn(missing_docs)]
 
 pub mod campaign_outputs;
 pub mod claims;
@@ -17,17 +18,38 @@ use std::path::PathBuf;
 /// A failure to write an output, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// Creating, writing, syncing or renaming a file failed.
     #[error("cannot write {path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// Writing a CSV file failed.
     #[error("cannot write CSV {path}: {source}")]
-    Csv { path: PathBuf, source: csv::Error },
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The CSV writer's error.
+        source: csv::Error,
+    },
+    /// A file read back (`runs.csv`, a run log) is malformed.
     #[error("cannot read {path}: {message}")]
-    Read { path: PathBuf, message: String },
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// plotters could not draw or encode a figure.
     #[error("cannot draw figure {path}: {message}")]
-    Plot { path: PathBuf, message: String },
+    Plot {
+        /// The figure file (PNG or SVG).
+        path: PathBuf,
+        /// plotters' message.
+        message: String,
+    },
 }
 
 pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {

@@ -1,4 +1,42 @@
 //! The files of one run: `timeseries.csv`, `summary.json`, `resolved.toml`.
+//!
+//! ```
+//! use quadctl_report::{figures, output};
+//! use quadctl_sim::{analysis, presets};
+//!
+//! // The paper's scenario, cut to 0.2 s.
+//! let set = ["sim.t_final_s=0.2".to_string(), "metrics.steady_window_s=[0.1,0.2]".to_string()];
+//! let sc = presets::load("xian2015", &set)?;
+//! let run = analysis::simulate(&sc)?;
+//! assert!(run.outcome.error.is_none());
+//!
+//! let dir = std::env::temp_dir().join(format!("quadctl-report-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! output::write_csv(&dir.join("timeseries.csv"), &run.series)?;
+//! let summary = output::Summary {
+//!     scenario: &sc.name,
+//!     quadctl_version: "doc",
+//!     seed: sc.seed,
+//!     metrics: &run.metrics,
+//! };
+//! output::write_summary(&dir.join("summary.json"), &summary)?;
+//! output::write_resolved(&dir.join("resolved.toml"), &sc, "doc")?;
+//! let svg = figures::write(&figures::paper_figures(&run.series, &sc.name)[0], &dir)?;
+//!
+//! // One CSV row per recorded sample (1 kHz, both ends), after the header.
+//! let csv = std::fs::read_to_string(dir.join("timeseries.csv"))?;
+//! assert!(csv.starts_with("t,"));
+//! assert_eq!(csv.lines().count(), 1 + run.series.len());
+//! let json: serde_json::Value =
+//!     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+//! assert_eq!((json["scenario"].as_str(), json["completed"].as_bool()), (Some("xian2015"), Some(true)));
+//! // `resolved.toml` reads back as the scenario that ran.
+//! let resolved = std::fs::read_to_string(dir.join("resolved.toml"))?;
+//! assert_eq!(quadctl_sim::Scenario::from_toml(&resolved)?, sc);
+//! assert!(svg.starts_with("<svg"));
+//! std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::fs;
 use std::path::Path;
@@ -76,13 +114,18 @@ fn write_ts<W: std::io::Write>(out: W, ts: &TimeSeries) -> Result<(), csv::Error
 /// `summary.json`: the scenario's name, how the run ended and its metrics.
 #[derive(Serialize)]
 pub struct Summary<'a> {
+    /// The scenario's name.
     pub scenario: &'a str,
+    /// Version of quadctl that ran it.
     pub quadctl_version: &'a str,
+    /// The scenario's seed.
     pub seed: u64,
     #[serde(flatten)]
+    /// The run's metrics, written flat beside the fields above.
     pub metrics: &'a Metrics,
 }
 
+/// Writes `summary.json` (pretty JSON, non-finite numbers as null), whole or not at all ([`atomic_write`]).
 pub fn write_summary(path: &Path, s: &Summary<'_>) -> Result<(), ReportError> {
     let text = serde_json::to_string_pretty(s).expect("metrics serialise");
     atomic_write_bytes(path, (text + "\n").as_bytes())

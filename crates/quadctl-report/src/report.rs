@@ -12,9 +12,13 @@ use crate::{ReportError, io_err};
 
 /// One preset's results as the report shows them.
 pub struct PresetResult {
+    /// The preset's name.
     pub name: String,
+    /// The preset's description.
     pub description: String,
+    /// The run's metrics.
     pub metrics: Metrics,
+    /// The claims measured on the run.
     pub verdicts: Vec<Verdict>,
     /// `(title, path relative to the report, SVG text)`.
     pub figures: Vec<(String, String, String)>,
@@ -146,6 +150,7 @@ reference's inverse dynamics τ*, u*. Raw values are the commands actually integ
 
 /// A section on what survives on a real vehicle (issue #3): the realistic preset and sweeps.
 pub struct Realism {
+    /// The realistic preset's results.
     pub result: PresetResult,
     /// `(title, markdown table, SVG path relative to the report, SVG text)`.
     pub sweeps: Vec<(String, String, String, String)>,
