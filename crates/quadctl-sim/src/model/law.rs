@@ -92,7 +92,7 @@ pub struct CommonDiag {
     pub e_z_m: f64,
     /// NN output `n̂` of (37) (zero for the baselines).
     pub n_hat: Vector3<f64>,
-    /// `u_eq` (N): (79) for the paper's law, the law's thrust before the tilt division for the baselines.
+    /// `u_eq = u cosθcosφ` (N), the vertical force the law asks for: (79) for the paper's law.
     pub u_eq_n: f64,
     /// `cos θ cos φ` of (67) at the measured attitude.
     pub tilt: f64,
