@@ -163,7 +163,8 @@ pub struct PlantLanes<S> {
     pub kz_n_s_per_m: S,
     /// `g` (m/s²).
     pub gravity_m_s2: S,
-    /// `g1…g6` of (87) (N·m·s/rad).
+    /// `g1…g6` of (87)/R12, `N_i = (g_{2i−1} + g_{2i} |ω_i|) ω_i`: `g_{2i−1}` in N·m·s/rad,
+    /// `g_{2i}` in N·m·s²/rad².
     pub damping_g: [S; 6],
     /// +1 for the paper's `+N(ω)`, −1 for the dissipative sign (an exact sign flip).
     pub damping_factor: S,
