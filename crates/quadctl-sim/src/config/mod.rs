@@ -73,7 +73,7 @@ pub struct PlantConfig {
     /// `g` (m/s²). Paper: 9.81.
     #[serde(default = "default_gravity")]
     pub gravity_m_s2: f64,
-    /// `g1…g6` of (87) (N·m·s/rad). Paper: 0.065.
+    /// `g1…g6` of (87)/R12 (`g_{2i−1}` in N·m·s/rad, `g_{2i}` in N·m·s²/rad²). Paper: 0.065.
     pub damping_g: [f64; 6],
     /// Sign of `N(ω)` in (1): `paper` (+N, R12) or `dissipative` (−N).
     #[serde(default = "default_damping_sign")]

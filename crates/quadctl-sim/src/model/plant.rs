@@ -36,7 +36,8 @@ pub struct PlantParams {
     pub kz_n_s_per_m: f64,
     /// `g` (m/s²). Paper: 9.81.
     pub gravity_m_s2: f64,
-    /// `g1…g6` of (87) (N·m·s/rad). Paper: 0.065 each.
+    /// `g1…g6` of (87)/R12, `N_i = (g_{2i−1} + g_{2i} |ω_i|) ω_i`: `g_{2i−1}` in N·m·s/rad, `g_{2i}` in
+    /// N·m·s²/rad². Paper: 0.065 each.
     pub damping_g: [f64; 6],
     /// Sign of `N(ω)` in (1) (`plant.damping_sign`).
     pub damping_sign: DampingSign,
