@@ -187,22 +187,6 @@ impl OdeState<f64> for AnyState {
     }
 }
 
-impl AnyState {
-    /// The derivative of a state that does not move.
-    pub fn zero_like(&self) -> Self {
-        match self {
-            AnyState::Ofb(_) => AnyState::Ofb(OfbState::zeros()),
-            AnyState::Rise(_) => AnyState::Rise(RiseState {
-                nu: Vector3::zeros(),
-                nu_z: 0.0,
-                e2_0: Vector3::zeros(),
-                e2z_0: 0.0,
-            }),
-            AnyState::Stateless => AnyState::Stateless,
-        }
-    }
-}
-
 /// Held sign terms of any law: attitude axes 1–3 and altitude (0 for smooth laws).
 pub type AnyHold = [f64; 4];
 
@@ -274,14 +258,19 @@ impl AnyLaw {
             let pre = prepare_scalar(p, &t.output())?;
             let h = LaneLaw::hold(p, s, &pre);
             let hold = [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude];
-            let mut ds = *s;
-            let st = p.stage(s, &pre, &ofb_hold(&hold), &mut ds);
+            // Written in place (every component; the value is replaced, never read).
+            if !matches!(d, AnyState::Ofb(_)) {
+                *d = AnyState::Ofb(*s);
+            }
+            let AnyState::Ofb(ds) = d else {
+                unreachable!("set above")
+            };
+            let st = p.stage(s, &pre, &ofb_hold(&hold), ds);
             if !st.ok()
                 && let Some(e) = st.lane_error(0)
             {
                 return Err(e);
             }
-            *d = AnyState::Ofb(ds);
             return Ok((hold, st.command, CommonDiag::ofb(&st.diag, s.e_f, s.e_fz)));
         }
         let pre = self.prepare(t)?;

@@ -415,9 +415,9 @@ impl Simulation {
         sensors.corrupt(&plant.q, plant.z_m, noise)
     }
 
-    /// Derivative of the joint state at one stage, given the controller's command and state
-    /// derivative, and the commanded rotor thrusts when the actuators are not ideal.
-    #[inline]
+    /// Derivative of the world part of the joint state at one stage, given the command, and the
+    /// commanded rotor thrusts when the actuators are not ideal.
+    #[inline(always)]
     fn world_rate(
         &self,
         w: &World,
@@ -440,22 +440,21 @@ impl Simulation {
         }
     }
 
-    #[inline]
-    fn derivative(
+    /// [`world_rate`](Self::world_rate) written to the world part of `d` (its controller part
+    /// is the law's).
+    #[inline(always)]
+    fn world_rate_into(
         &self,
         x: &JointState,
         ex: &Exogenous,
         cmd: &Command<f64>,
         rotor_cmd_n: Option<&[f64; 4]>,
-        dctrl: AnyState,
-    ) -> JointState {
+        d: &mut JointState,
+    ) {
         let w = self.world_rate(&x.world(), ex, cmd, rotor_cmd_n);
-        JointState {
-            plant: w.plant,
-            q_d: w.q_d,
-            ctrl: dctrl,
-            motors_n: w.motors_n,
-        }
+        d.plant = w.plant;
+        d.q_d = w.q_d;
+        d.motors_n = w.motors_n;
     }
 
     /// One continuous-mode stage: the controller evaluated at the stage (with the step's held
@@ -486,10 +485,7 @@ impl Simulation {
                 kind: e.into(),
             })?;
         let f = (!self.actuators.is_ideal()).then(|| self.actuators.command(&command).0);
-        let w = self.world_rate(&x.world(), ex, &command, f.as_ref());
-        d.plant = w.plant;
-        d.q_d = w.q_d;
-        d.motors_n = w.motors_n;
+        self.world_rate_into(x, ex, &command, f.as_ref(), d);
         Ok(())
     }
 
@@ -575,13 +571,16 @@ impl Simulation {
             held: None,
         };
         let mut first = true;
+        // The stages' derivative (`d.ctrl` written by the law at each step start) and the next
+        // state; every component is written before it is read.
+        let (mut d, mut next) = (x, x);
         // Runner-level guards are the law's own declaration (a smooth law is not stopped by
         // another law's singularity).
         let e0_flip = ctl.runner_guards().e0_sign_flip;
         let mut e0_prev: Option<f64> = None;
         for k in 0..=n {
             let t = k as f64 * h;
-            let law = match self.law_step(k, t, &ex0, &mut x, &mut lp) {
+            let law = match self.law_step(k, t, &ex0, &mut x, &mut lp, &mut d.ctrl) {
                 Ok(v) => v,
                 Err(kind) => return fail(t, kind, k),
             };
@@ -630,29 +629,30 @@ impl Simulation {
             }
             let t_next = (k + 1) as f64 * h;
             let ex1 = self.exogenous(t_next);
-            let mut xn = match self.advance(
+            if let Err(e) = self.advance(
                 &x,
                 &law,
                 &rotor_cmd_n,
                 (t, t_next),
                 (&ex0, &ex1),
                 &lp.sensors,
+                (&mut d, &mut next),
             ) {
-                Ok(v) => v,
-                Err(e) => return fail(e.t_s, e.kind, k),
-            };
-            if let Err(kind) = self.settle(&mut xn) {
+                return fail(e.t_s, e.kind, k);
+            }
+            if let Err(kind) = self.settle(&mut next) {
                 return fail(t_next, kind, k + 1);
             }
-            x = xn;
+            x = next;
             ex0 = ex1;
         }
         RunOutcome::completed(n, h, start.elapsed().as_secs_f64())
     }
 
     /// The law at the start of step `k`: in continuous mode evaluated on this step's
-    /// measurement; in sampled mode a tick every `steps_per_tick` steps (its state shown in
-    /// `x.ctrl`), the held command in between, and the oversampling sensors' samples.
+    /// measurement, its state derivative written to `dctrl`; in sampled mode a tick every
+    /// `steps_per_tick` steps (its state shown in `x.ctrl`), the held command in between, and
+    /// the oversampling sensors' samples.
     #[inline(always)]
     fn law_step(
         &self,
@@ -661,6 +661,7 @@ impl Simulation {
         ex0: &Exogenous,
         x: &mut JointState,
         lp: &mut LoopState,
+        dctrl: &mut AnyState,
     ) -> Result<LawStep, SimErrorKind> {
         let ctl = &self.controller;
         match self.mode {
@@ -672,14 +673,12 @@ impl Simulation {
                     &x.plant,
                     &x.q_d,
                 );
-                let mut dctrl = AnyState::Stateless;
-                let (hold, command, diag) = ctl.start_into(&x.ctrl, &input, &mut dctrl)?;
+                let (hold, command, diag) = ctl.start_into(&x.ctrl, &input, dctrl)?;
                 Ok(LawStep {
                     input,
                     command,
                     diag,
                     hold,
-                    dctrl,
                     noise,
                 })
             }
@@ -703,17 +702,18 @@ impl Simulation {
                     command: tick.command,
                     diag: tick.diag,
                     hold: tick.hold,
-                    dctrl: x.ctrl.zero_like(),
                     noise: NoiseDraw::default(),
                 })
             }
         }
     }
 
-    /// RK4 over `[t, t + h]`: the joint state with the law at every stage (continuous mode), or
-    /// the plant, q_d and motors with the command held (sampled mode; the controller's state
-    /// moves at its ticks).
+    /// RK4 over `[t, t + h]` into `next`: the joint state with the law at every stage
+    /// (continuous mode; `d.ctrl` holds the law's state derivative at the step start, `d` is
+    /// the stages' scratch), or the plant, q_d and motors with the command held
+    /// (sampled mode; the controller's state moves at its ticks).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn advance(
         &self,
         x: &JointState,
@@ -722,7 +722,8 @@ impl Simulation {
         (t, t_next): (f64, f64),
         (ex0, ex1): (&Exogenous, &Exogenous),
         sensors: &Sensors,
-    ) -> Result<JointState, SimError> {
+        (d, next): (&mut JointState, &mut JointState),
+    ) -> Result<(), SimError> {
         let h = self.step.step_s;
         let ex_half = self.exogenous(t + 0.5 * h);
         let f_cmd = (!self.actuators.is_ideal()).then_some(rotor_cmd_n);
@@ -735,20 +736,18 @@ impl Simulation {
         let command = &law.command;
         match self.mode {
             Mode::Continuous => {
-                let mut d = self.derivative(x, ex0, command, f_cmd, law.dctrl);
-                let mut next = *x;
+                self.world_rate_into(x, ex0, command, f_cmd, d);
                 rk4_step_in_place(
                     x,
                     h,
-                    &mut d,
-                    &mut next,
+                    d,
+                    next,
                     #[inline(always)]
                     |s, xs, d| {
                         let (ts, ex) = at(s);
                         self.stage(sensors, &law.hold, &law.noise, ts, ex, xs, d)
                     },
-                )?;
-                Ok(next)
+                )
             }
             Mode::Sampled { .. } => {
                 let w = World {
@@ -763,12 +762,13 @@ impl Simulation {
                     #[inline(always)]
                     |s, ws| Ok::<_, Infallible>(self.world_rate(ws, at(s).1, command, f_cmd)),
                 );
-                Ok(JointState {
+                *next = JointState {
                     plant: wn.plant,
                     q_d: wn.q_d,
                     motors_n: wn.motors_n,
                     ctrl: x.ctrl,
-                })
+                };
+                Ok(())
             }
         }
     }
@@ -777,7 +777,9 @@ impl Simulation {
     /// unless one step moved their norm by more than the tolerance.
     #[inline(always)]
     fn settle(&self, xn: &mut JointState) -> Result<(), SimErrorKind> {
-        if !xn.plant.is_finite() || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
+        // A finite sum of the components is a finite state; the exact test only where it is not.
+        let plant_finite = xn.plant.finiteness_sum().is_finite() || xn.plant.is_finite();
+        if !plant_finite || !xn.q_d.to_array().iter().all(|v| v.is_finite()) {
             return Err(SimErrorKind::NonFiniteState);
         }
         if let Some(kind) = divergence(&xn.plant) {
@@ -805,8 +807,6 @@ struct LawStep {
     command: Command<f64>,
     diag: CommonDiag,
     hold: AnyHold,
-    /// The controller state's derivative (continuous mode; zero in sampled mode).
-    dctrl: AnyState,
     /// The step's sensor noise draw, held over its stages (continuous mode).
     noise: NoiseDraw,
 }

@@ -106,6 +106,8 @@ pub struct Sensors {
     cfg: SensorConfig,
     /// Exact measurement: `corrupt` is the identity (decided once, not per stage).
     ideal: bool,
+    /// Noise to draw (decided once, not per step).
+    noisy: bool,
     bias: Quat<f64>,
     rng: ChaCha8Rng,
     line: VecDeque<OutputMeasurement<f64>>,
@@ -127,6 +129,7 @@ impl Sensors {
         Self {
             cfg: *cfg,
             ideal: cfg.is_ideal(),
+            noisy: cfg.is_noisy(),
             bias,
             rng: ChaCha8Rng::seed_from_u64(seed),
             line: VecDeque::new(),
@@ -193,10 +196,17 @@ impl Sensors {
     }
 
     /// Draws the noise of one sample (zero, without touching the stream, when noise-free).
+    #[inline(always)]
     pub fn draw(&mut self) -> NoiseDraw {
-        if !self.cfg.is_noisy() {
-            return NoiseDraw::default();
+        if self.noisy {
+            self.draw_noise()
+        } else {
+            NoiseDraw::default()
         }
+    }
+
+    #[inline(never)]
+    fn draw_noise(&mut self) -> NoiseDraw {
         let s = self.cfg.attitude_noise_deg.to_radians();
         let rotation_rad = Vector3::new(self.normal(), self.normal(), self.normal()) * s;
         let altitude_m = self.normal() * self.cfg.altitude_noise_m;
@@ -206,12 +216,19 @@ impl Sensors {
         }
     }
 
-    /// The measurement of true `q`, `z` with a given draw.
-    #[inline]
+    /// The measurement of true `q`, `z` with a given draw (the exact one inlined: the
+    /// continuous loop measures at every stage).
+    #[inline(always)]
     pub fn corrupt(&self, q: &Quat<f64>, z_m: f64, d: &NoiseDraw) -> OutputMeasurement<f64> {
         if self.ideal {
-            return OutputMeasurement { q: *q, z_m };
+            OutputMeasurement { q: *q, z_m }
+        } else {
+            self.corrupt_inexact(q, z_m, d)
         }
+    }
+
+    #[inline(never)]
+    fn corrupt_inexact(&self, q: &Quat<f64>, z_m: f64, d: &NoiseDraw) -> OutputMeasurement<f64> {
         let c = &self.cfg;
         let mut qm = *q * self.bias * rotation(&d.rotation_rad);
         if c.attitude_quantum > 0.0 {
