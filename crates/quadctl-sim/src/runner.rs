@@ -508,8 +508,33 @@ impl Simulation {
     }
 
     /// Runs the closed loop to `t_final_s` or to the first guard that trips, with the
-    /// observer's three calls (see [`Observer`]).
+    /// observer's three calls (see [`Observer`]). Uses AVX2 where the CPU has it (detected at
+    /// run time; the same bits either way, since no operation is fused or reordered), as
+    /// [`crate::batch::Batch::run`] does.
     pub fn run<O: Observer>(&self, obs: &mut O) -> RunOutcome {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked on the line above.
+            return unsafe { self.run_avx2(obs) };
+        }
+        self.run_portable(obs)
+    }
+
+    /// [`Simulation::run`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn run_avx2<O: Observer>(&self, obs: &mut O) -> RunOutcome {
+        self.run_impl(obs)
+    }
+
+    /// [`Simulation::run`] for the target's baseline instruction set (SSE2 on x86-64), whatever
+    /// the CPU supports; tested to give the same bits as the AVX2 path.
+    pub fn run_portable<O: Observer>(&self, obs: &mut O) -> RunOutcome {
+        self.run_impl(obs)
+    }
+
+    #[inline(always)]
+    fn run_impl<O: Observer>(&self, obs: &mut O) -> RunOutcome {
         obs.on_start(&StartView {
             sim: self,
             steps: self.step_count(),
@@ -523,6 +548,7 @@ impl Simulation {
     /// start of the step ([`Simulation::law_step`]), the runner guards the law declared, the
     /// observer, RK4 over the step ([`Simulation::advance`]) and the state checks
     /// ([`Simulation::settle`]).
+    #[inline(always)]
     fn integrate<O: Observer>(&self, obs: &mut O) -> RunOutcome {
         let start = Instant::now();
         let h = self.step.step_s;
