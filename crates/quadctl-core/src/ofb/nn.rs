@@ -34,7 +34,7 @@ pub fn input<T: Lane>(
 /// `V̄ᵀχ` is written out column by column in nalgebra's order for length 11 (`tr_mul`: eight
 /// accumulators pairwise, then the tail), without nalgebra's `0 +` starts: those differ from the
 /// sum only in the sign of a zero pre-activation, and `σ(+0) = σ(−0) = ½`.
-#[inline]
+#[inline(always)]
 pub fn hidden<T: Lane>(
     vbar: &SMatrix<T, NN_INPUTS, NN_HIDDEN>,
     chi: &SVector<T, NN_INPUTS>,
@@ -54,10 +54,16 @@ pub fn hidden<T: Lane>(
         res += p(9);
         res + p(10)
     }
-    SVector::from_fn(|j, _| {
-        let a = col(vbar, chi, j);
-        T::one() / (T::one() + (-a).simd_exp())
-    })
+    // In passes (pre-activations, `exp`, quotients), not unit by unit: every register is
+    // caller-saved, so a call between two units' arithmetic spills and reloads `χ`.
+    let mut e = [T::zero(); NN_HIDDEN];
+    for (j, e) in e.iter_mut().enumerate() {
+        *e = -col(vbar, chi, j);
+    }
+    for e in e.iter_mut() {
+        *e = e.simd_exp();
+    }
+    SVector::from_fn(|j, _| T::one() / (T::one() + e[j]))
 }
 
 /// `Ŵ̇ = −ε1 Ŵ + T σ sat(e_v + ξ1)ᵀ` of (38), with `T` diagonal.
