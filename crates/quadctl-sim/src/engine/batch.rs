@@ -45,6 +45,7 @@ use crate::reference::{
 };
 use crate::runner::{
     JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
+    e0_flip_check,
 };
 use crate::sensors::Sensors;
 
@@ -733,19 +734,11 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             let command = tick.command.lane(l).map(to_f64);
             // The scalar runner checks e0 at every step; between ticks it is held, so only a
             // tick can flip its sign. The guard is the law's declaration.
-            let e0 = diag.e_q.w;
-            if let (Some(at), Some(prev)) = (law.runner_guards(l).e0_sign_flip, self.e0_prev[l])
-                && prev * e0 < 0.0
-            {
-                let kind = SimErrorKind::E0SignFlip {
-                    before: prev,
-                    after: e0,
-                    at,
-                };
+            let at = law.runner_guards(l).e0_sign_flip;
+            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], diag.e_q.w) {
                 self.fail(l, t, kind, k);
                 continue;
             }
-            self.e0_prev[l] = Some(e0);
             let v = &mut self.views[l];
             v.input = Truth::new(meas[l], &v.state.plant, r64);
             L::write_state(&self.xc, l, &mut v.state.ctrl);

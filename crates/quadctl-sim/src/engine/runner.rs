@@ -628,19 +628,8 @@ impl Simulation {
                 x.motors_n = rotor_cmd_n;
                 first = false;
             }
-            if let Some(at) = e0_flip {
-                let e0 = law.diag.e_q.w;
-                if let Some(prev) = e0_prev
-                    && prev * e0 < 0.0
-                {
-                    let kind = SimErrorKind::E0SignFlip {
-                        before: prev,
-                        after: e0,
-                        at,
-                    };
-                    return fail(t, kind, k);
-                }
-                e0_prev = Some(e0);
+            if let Err(kind) = e0_flip_check(e0_flip, &mut e0_prev, law.diag.e_q.w) {
+                return fail(t, kind, k);
             }
             let rotor_n = if self.actuators.time_constant_s > 0.0 {
                 x.motors_n
@@ -837,6 +826,28 @@ impl Simulation {
         }
         Ok(())
     }
+}
+
+/// The runner guard `e0_sign_flip` a law declared (`at`; none for a smooth law): `e0` of (8)
+/// changing sign since the last evaluation `prev` stops the run. Updates `prev`.
+#[inline(always)]
+pub(crate) fn e0_flip_check(
+    at: Option<quadctl_core::AttitudeSingularity>,
+    prev: &mut Option<f64>,
+    e0: f64,
+) -> Result<(), SimErrorKind> {
+    let Some(at) = at else { return Ok(()) };
+    if let Some(before) = *prev
+        && before * e0 < 0.0
+    {
+        return Err(SimErrorKind::E0SignFlip {
+            before,
+            after: e0,
+            at,
+        });
+    }
+    *prev = Some(e0);
+    Ok(())
 }
 
 /// What the law gave at the start of a step.
