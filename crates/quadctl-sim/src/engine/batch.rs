@@ -337,30 +337,12 @@ impl<S: Lane> Batch<S> {
         })
     }
 
-    /// Runs every lane to `t_final_s` or to its first guard, with one observer per run
-    /// (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
-    /// the CPU has it (detected at run time; the results are the same bits either way, since
-    /// no operation is fused or reordered).
-    pub fn run<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked on the line above.
-            return unsafe { self.run_avx2(obs) };
-        }
-        self.run_portable(obs)
-    }
-
-    /// [`Batch::run`] compiled for AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn run_avx2<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        self.run_impl(obs)
-    }
-
-    /// [`Batch::run`] for the target's baseline instruction set (SSE2 on x86-64), whatever the
-    /// CPU supports; tested to give the same bits as the AVX2 path.
-    pub fn run_portable<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        self.run_impl(obs)
+    super::isa_dispatch! {
+        /// Runs every lane to `t_final_s` or to its first guard, with one observer per run
+        /// (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
+        /// the CPU has it (detected at run time; the results are the same bits either way, since
+        /// no operation is fused or reordered).
+        (&mut [O]) -> Vec<RunOutcome>
     }
 }
 

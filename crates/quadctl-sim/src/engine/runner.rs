@@ -519,30 +519,12 @@ impl Simulation {
         (self.step.t_final_s / self.step.step_s).round() as u64
     }
 
-    /// Runs the closed loop to `t_final_s` or to the first guard that trips, with the
-    /// observer's three calls (see [`Observer`]). Uses AVX2 where the CPU has it (detected at
-    /// run time; the same bits either way, since no operation is fused or reordered), as
-    /// [`crate::batch::Batch::run`] does.
-    pub fn run<O: Observer>(&self, obs: &mut O) -> RunOutcome {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked on the line above.
-            return unsafe { self.run_avx2(obs) };
-        }
-        self.run_portable(obs)
-    }
-
-    /// [`Simulation::run`] compiled for AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn run_avx2<O: Observer>(&self, obs: &mut O) -> RunOutcome {
-        self.run_impl(obs)
-    }
-
-    /// [`Simulation::run`] for the target's baseline instruction set (SSE2 on x86-64), whatever
-    /// the CPU supports; tested to give the same bits as the AVX2 path.
-    pub fn run_portable<O: Observer>(&self, obs: &mut O) -> RunOutcome {
-        self.run_impl(obs)
+    super::isa_dispatch! {
+        /// Runs the closed loop to `t_final_s` or to the first guard that trips, with the
+        /// observer's three calls (see [`Observer`]). Uses AVX2 where the CPU has it (detected at
+        /// run time; the same bits either way, since no operation is fused or reordered), as
+        /// [`crate::batch::Batch::run`] does.
+        (&mut O) -> RunOutcome
     }
 
     #[inline(always)]
