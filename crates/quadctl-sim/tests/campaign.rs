@@ -154,3 +154,38 @@ fn shard_arithmetic_does_not_overflow() {
     let all = shard("1/1", u64::MAX).unwrap();
     assert_eq!(all, 0..u64::MAX);
 }
+
+/// A sink that cannot take the rows (the CLI's run log on a full disk) ends the stream with the
+/// sink's own message, not as a scenario parse error.
+#[test]
+fn a_failing_sink_is_its_own_error() {
+    use quadctl_sim::analysis::Engine;
+    use quadctl_sim::campaign::{Event, Stream, run_streaming};
+    use std::sync::atomic::AtomicBool;
+    let mut c = cfg("robustness-paper");
+    c.set.push("sim.t_final_s=0.05".into());
+    c.set.push("metrics.steady_window_s=[0.0,0.05]".into());
+    c.set.push("metrics.settle_after_s=0.0".into());
+    let text = c.base_text(|_| unreachable!()).unwrap();
+    let (stop, abort) = (AtomicBool::new(false), AtomicBool::new(false));
+    let err = run_streaming(
+        &c,
+        &text,
+        vec![0..4, 4..8],
+        Engine::Batch,
+        &Stream {
+            stop: &stop,
+            abort: &abort,
+            threads: 1,
+        },
+        &mut |e| match e {
+            Event::Rows(_) => Err("cannot write `runlog.csv`: No space left on device".into()),
+            Event::Abort => Ok(()),
+        },
+    )
+    .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "cannot write `runlog.csv`: No space left on device"
+    );
+}

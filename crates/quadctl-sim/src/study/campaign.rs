@@ -749,6 +749,17 @@ pub enum End {
     Aborted,
 }
 
+/// Why [`run_streaming`] stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamError {
+    /// A run could not be drawn or built for the engine (the campaign is not valid for it).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The sink refused a chunk's rows (e.g. the run log could not be written): its message.
+    #[error("{0}")]
+    Sink(String),
+}
+
 /// Control of [`run_streaming`].
 pub struct Stream<'a> {
     /// Set to start no new chunk; the chunks in flight finish and are delivered.
@@ -792,7 +803,7 @@ pub fn run_streaming(
     engine: Engine,
     ctl: &Stream<'_>,
     sink: &mut dyn FnMut(Event) -> Result<(), String>,
-) -> Result<End, ConfigError> {
+) -> Result<End, StreamError> {
     use std::sync::mpsc;
     let base_table = parse_table(base_text)?;
     let base = Scenario::from_table_with(&base_table, &[])?;
@@ -834,13 +845,13 @@ pub fn run_streaming(
         drop(done_tx);
         let mut work_tx = Some(work_tx);
         let mut inflight = std::collections::BTreeSet::new();
-        let mut result: Result<End, ConfigError> = Ok(End::Complete);
+        let mut result: Result<End, StreamError> = Ok(End::Complete);
         let mut skipped = false;
         loop {
             if ctl.abort.load(Ordering::Relaxed) {
                 work_tx = None;
                 if let Err(e) = sink(Event::Abort) {
-                    result = Err(ConfigError::Parse(e));
+                    result = Err(StreamError::Sink(e));
                 } else {
                     result = Ok(End::Aborted);
                 }
@@ -881,13 +892,13 @@ pub fn run_streaming(
                         Ok(None) => skipped = true,
                         Ok(Some(rows)) if result.is_ok() => {
                             if let Err(e) = sink(Event::Rows(rows)) {
-                                result = Err(ConfigError::Parse(e));
+                                result = Err(StreamError::Sink(e));
                             }
                         }
                         Ok(Some(_)) => {}
                         Err(e) => {
                             if result.is_ok() {
-                                result = Err(e);
+                                result = Err(e.into());
                             }
                         }
                     }
@@ -936,7 +947,11 @@ pub fn run_with(
             }
             Ok(())
         },
-    )?;
+    )
+    .map_err(|e| match e {
+        StreamError::Config(e) => e,
+        StreamError::Sink(_) => unreachable!("this sink always takes the rows"),
+    })?;
     rows.sort_by_key(|r| r.index);
     Ok(rows)
 }
