@@ -25,13 +25,15 @@ pub(crate) fn is_nominal_g<T: Real>(g: &T) -> bool {
     *g == c::<T>(NOMINAL_G_M_S2)
 }
 
+/// [`DEFAULT_TILT_MIN`] as a serde default (`#[serde(default = "…")]`).
 #[cfg(feature = "serde")]
-pub(crate) fn default_tilt_min<T: Real>() -> T {
+pub fn default_tilt_min<T: Real>() -> T {
     c(DEFAULT_TILT_MIN)
 }
 
+/// [`DEFAULT_E0_MIN`] as a serde default (`#[serde(default = "…")]`).
 #[cfg(feature = "serde")]
-pub(crate) fn default_e0_min<T: Real>() -> T {
+pub fn default_e0_min<T: Real>() -> T {
     c(DEFAULT_E0_MIN)
 }
 

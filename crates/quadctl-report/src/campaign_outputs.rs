@@ -471,14 +471,7 @@ impl Table {
         if let Some(w) = order.windows(2).find(|w| all.run[w[0]] == all.run[w[1]]) {
             return Err(format!("run {} appears in two shards", all.run[w[0]]));
         }
-        let pick = |v: &Vec<String>| order.iter().map(|&i| v[i].clone()).collect();
-        Ok(Table {
-            run: order.iter().map(|&i| all.run[i]).collect(),
-            outcome: pick(&all.outcome),
-            failure: pick(&all.failure),
-            columns: all.columns.iter().map(|c| c.pick(&order)).collect(),
-            names: all.names,
-        })
+        Ok(all.pick(&order))
     }
 }
 

@@ -96,16 +96,15 @@ pub fn write_csv(path: &Path, ts: &TimeSeries) -> Result<(), ReportError> {
 }
 
 fn write_ts<W: std::io::Write>(out: W, ts: &TimeSeries) -> Result<(), csv::Error> {
-    let cerr = |e| e;
     let mut w = csv::WriterBuilder::new().from_writer(out);
-    w.write_record(&ts.names).map_err(cerr)?;
+    w.write_record(&ts.names)?;
     // ryu: the shortest text that round-trips, ~4× faster than `Display` on 10⁶ cells.
     let mut buf = ryu::Buffer::new();
     for i in 0..ts.len() {
         for c in &ts.cols {
-            w.write_field(buf.format(c[i])).map_err(cerr)?;
+            w.write_field(buf.format(c[i]))?;
         }
-        w.write_record(std::iter::empty::<&[u8]>()).map_err(cerr)?;
+        w.write_record(std::iter::empty::<&[u8]>())?;
     }
     w.flush()?;
     Ok(())

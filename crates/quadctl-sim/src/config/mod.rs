@@ -574,21 +574,15 @@ pub struct Xian2015Config {
     #[serde(default = "default_switch")]
     pub altitude_switch: SwitchConfig,
     /// Smallest `|e0|` before the barrier of (29)/(39) is declared singular.
-    #[serde(default = "default_e0_min")]
+    #[serde(default = "quadctl_core::defaults::default_e0_min")]
     pub guard_e0_min: f64,
     /// Smallest `cos θ cos φ` accepted in (67).
-    #[serde(default = "default_tilt_min")]
+    #[serde(default = "quadctl_core::defaults::default_tilt_min")]
     pub guard_tilt_min: f64,
 }
 
 fn yes() -> bool {
     true
-}
-fn default_e0_min() -> f64 {
-    quadctl_core::defaults::DEFAULT_E0_MIN
-}
-fn default_tilt_min() -> f64 {
-    quadctl_core::defaults::DEFAULT_TILT_MIN
 }
 
 /// Integration and output settings.

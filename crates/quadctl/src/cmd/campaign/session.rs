@@ -57,7 +57,6 @@ impl Finish<'_> {
         log.sync().map_err(anyhow::Error::msg)?;
         let (table, _) = campaign_outputs::Table::read_log(&log.path)?;
         let table = table.sorted_unique();
-        let table = campaign_outputs::Table::merge(vec![table]).map_err(anyhow::Error::msg)?;
         let planned = self.range.end - self.range.start;
         let done = (table.len() as u64).min(planned);
         let interrupted = done < planned;
