@@ -381,10 +381,23 @@ impl Table {
         let mut rec = csv::StringRecord::new();
         let mut row = 0;
         loop {
+            // A log's bad record is a cut append only when it is the last one: with complete
+            // records after it the log is damaged, and dropping it would drop them too.
+            let damaged = |r: &mut csv::Reader<&[u8]>, what: String| {
+                let more = r.read_record(&mut csv::StringRecord::new());
+                (!matches!(more, Ok(false))).then(|| {
+                    bad(format!(
+                        "{what}; rows follow it, so the log is damaged, not cut (a resume cannot continue it: move it away)"
+                    ))
+                })
+            };
             match r.read_record(&mut rec) {
                 Ok(true) => {}
                 Ok(false) => break,
-                Err(_) if tolerant => break,
+                Err(e) if tolerant => match damaged(&mut r, format!("row {}: {e}", row + 1)) {
+                    None => break,
+                    Some(e) => return Err(e),
+                },
                 Err(e) => return Err(bad(e.to_string())),
             }
             row += 1;
@@ -404,7 +417,12 @@ impl Table {
             })();
             let (run, cells) = match parsed {
                 Ok(p) => p,
-                Err(_) if tolerant => break,
+                Err(ReportError::Read { message, .. }) if tolerant => {
+                    match damaged(&mut r, message) {
+                        None => break,
+                        Some(e) => return Err(e),
+                    }
+                }
                 Err(e) => return Err(e),
             };
             t.run.push(run);

@@ -392,3 +392,41 @@ fn a_cut_run_log_reads_as_its_complete_rows() {
     }
     assert_eq!(last, 6);
 }
+
+/// A damaged row with complete rows after it is not a cut append: reading the log refuses it,
+/// naming the row, instead of dropping it and every row after it (the campaign would then
+/// truncate the log there and run those runs again, or lose them).
+#[test]
+fn a_damaged_row_inside_a_run_log_is_an_error() {
+    let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
+    let base = c.base_text(|_| unreachable!()).unwrap();
+    let stop = AtomicBool::new(false);
+    let rows = quadctl_sim::campaign::run(
+        &c,
+        &base,
+        0..4,
+        &Hooks {
+            stop: &stop,
+            progress: &|_, _| {},
+        },
+    )
+    .unwrap();
+    let text = String::from_utf8(Table::from_rows(&rows).csv_bytes(true)).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    // Row 2 (line 3): its run index is no number.
+    lines[2] = format!("x{}", lines[2]);
+    let d = std::env::temp_dir().join(format!("quadctl-damaged-log-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("runlog.csv");
+    std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+    let err = Table::read_log(&p).unwrap_err().to_string();
+    assert!(
+        err.contains("row 2: bad run index") && err.contains("rows follow"),
+        "unexpected error: {err}"
+    );
+    // The same damage on the last row is a cut append: the rows before it.
+    std::fs::write(&p, lines[..3].join("\n") + "\n").unwrap();
+    let (got, _) = Table::read_log(&p).unwrap();
+    assert_eq!(got.len(), 1);
+}
