@@ -74,6 +74,14 @@ pub(crate) fn record_limit_bytes() -> u64 {
         .saturating_mul(1 << 20)
 }
 
+/// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
+fn size(bytes: u64) -> String {
+    match bytes as f64 {
+        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
+        b => format!("{:.1} MB", b / 1e6),
+    }
+}
+
 /// Refuses, before it starts, a run whose time series (held in memory, then written) would need
 /// more than [`record_limit_bytes`]: the estimate is rows × columns × 8 bytes.
 pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) -> Result<()> {
@@ -84,12 +92,12 @@ pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) 
     let limit = record_limit_bytes();
     if need > limit {
         anyhow::bail!(
-            "the time series of `{}` would need ≈ {:.1} GB of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {} s recorded at {} Hz), over the limit of {:.1} GB; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
+            "the time series of `{}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {} s recorded at {} Hz), over the limit of {}; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
             sc.name,
-            need as f64 / 1e9,
+            size(need),
             sc.sim.t_final_s,
             sc.sim.record_rate_hz,
-            limit as f64 / 1e9
+            size(limit)
         );
     }
     Ok(())

@@ -1520,4 +1520,46 @@ fn a_long_run_is_refused_up_front_with_an_estimate() {
         &["would need", "GB", "QUADCTL_MAX_RECORD_MB"],
     );
     assert!(!out.exists(), "a refused run writes nothing");
+    // The estimate against a run that is recorded: a 2-s run refused under a 1-MiB limit names
+    // its rows and bytes; flown, it records that many rows (the estimate's 2 spare rows are an
+    // off-grid final row and the initial one), and its bytes are rows × columns × 8.
+    let set = [
+        "--set",
+        "sim.t_final_s=2",
+        "--set",
+        "metrics.steady_window_s=[1.0,2.0]",
+    ];
+    let small = d.join("small");
+    let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["run", "xian2015", "--no-figures", "--out", path(&small)])
+        .args(set)
+        .env("QUADCTL_MAX_RECORD_MB", "1")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let msg = String::from_utf8_lossy(&o.stderr).into_owned();
+    let num = |before: &str| -> f64 {
+        let head = &msg[..msg
+            .find(before)
+            .unwrap_or_else(|| panic!("no `{before}` in {msg}"))];
+        let word = head.trim_end().rsplit([' ', '(', '≈']).next().unwrap();
+        word.parse()
+            .unwrap_or_else(|_| panic!("`{word}` before `{before}` in {msg}"))
+    };
+    let (rows, cols, mb) = (num(" rows"), num(" columns"), num(" MB of memory"));
+    assert!((mb - rows * cols * 8.0 / 1e6).abs() < 0.05, "{msg}");
+    // The 1-MiB limit, in decimal MB.
+    assert!((num(" MB; shorten") - 1.048576).abs() < 0.05, "{msg}");
+    let mut args = vec!["run", "xian2015", "--no-figures", "--out", path(&small)];
+    args.extend(set);
+    succeeds(&args);
+    let recorded = std::fs::read_to_string(small.join("timeseries.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert!(
+        (recorded as f64) <= rows && rows <= recorded as f64 + 2.0,
+        "estimate {rows} rows, recorded {recorded}"
+    );
 }
