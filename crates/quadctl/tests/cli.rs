@@ -721,7 +721,24 @@ fn interrupted_outputs_are_consistent(out: &Path, planned: usize) -> usize {
     let runs: Vec<u64> = rows.iter().map(|r| r["run"].parse().unwrap()).collect();
     assert!(runs.windows(2).all(|w| w[0] < w[1]), "runs.csv not sorted");
     assert_eq!(&runs[..b as usize], &(0..b).collect::<Vec<_>>()[..]);
+    assert_ne!(
+        runs.get(b as usize),
+        Some(&b),
+        "a longer completed prefix than {b}"
+    );
     assert_eq!(s["statistics_runs"], b);
+    // The success rate is the tracked fraction of that prefix, counted from runs.csv.
+    let tracked = rows[..b as usize]
+        .iter()
+        .filter(|r| r["outcome"] == "tracked")
+        .count();
+    if b > 0 {
+        let rate = s["success_rate"].as_f64().unwrap();
+        assert!(
+            (rate - tracked as f64 / b as f64).abs() < 1e-12,
+            "success_rate {rate} vs {tracked}/{b} from runs.csv"
+        );
+    }
     let over = s["statistics_over"].as_str().unwrap();
     assert_eq!(
         over,
