@@ -355,22 +355,22 @@ fn atomic_writes_keep_the_previous_file_on_failure() {
     assert_eq!(std::fs::read(&p).unwrap(), b"new\n");
 }
 
-/// A run log cut anywhere (a SIGKILL while appending) reads back as its complete rows.
-#[test]
-fn a_cut_run_log_reads_as_its_complete_rows() {
+/// The first `n` runs of `roa-attitude`.
+fn roa_rows(n: u64) -> Vec<RunRow> {
     let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
     let base = c.base_text(|_| unreachable!()).unwrap();
     let stop = AtomicBool::new(false);
-    let rows = quadctl_sim::campaign::run(
-        &c,
-        &base,
-        0..6,
-        &Hooks {
-            stop: &stop,
-            progress: &|_, _| {},
-        },
-    )
-    .unwrap();
+    let hooks = Hooks {
+        stop: &stop,
+        progress: &|_, _| {},
+    };
+    quadctl_sim::campaign::run(&c, &base, 0..n, &hooks).unwrap()
+}
+
+/// A run log cut anywhere (a SIGKILL while appending) reads back as its complete rows.
+#[test]
+fn a_cut_run_log_reads_as_its_complete_rows() {
+    let rows = roa_rows(6);
     let t = Table::from_rows(&rows);
     let bytes = t.csv_bytes(true);
     let d = std::env::temp_dir().join(format!("quadctl-log-{}", std::process::id()));
@@ -398,19 +398,7 @@ fn a_cut_run_log_reads_as_its_complete_rows() {
 /// truncate the log there and run those runs again, or lose them).
 #[test]
 fn a_damaged_row_inside_a_run_log_is_an_error() {
-    let c = CampaignConfig::from_toml(presets::campaign_text("roa-attitude").unwrap()).unwrap();
-    let base = c.base_text(|_| unreachable!()).unwrap();
-    let stop = AtomicBool::new(false);
-    let rows = quadctl_sim::campaign::run(
-        &c,
-        &base,
-        0..4,
-        &Hooks {
-            stop: &stop,
-            progress: &|_, _| {},
-        },
-    )
-    .unwrap();
+    let rows = roa_rows(4);
     let text = String::from_utf8(Table::from_rows(&rows).csv_bytes(true)).unwrap();
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     // Row 2 (line 3): its run index is no number.
