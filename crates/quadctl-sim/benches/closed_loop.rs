@@ -22,6 +22,11 @@ fn bench(c: &mut Criterion) {
     g.bench_function("xian2015_rk4_1000_steps", |b| {
         b.iter(|| sim.run(&mut NoObserver))
     });
+    // The same run on the lock-step engine at width 1 (`Batch<f64>`).
+    let one = Batch::<f64>::new(std::slice::from_ref(&sim)).unwrap();
+    g.bench_function("xian2015_rk4_1000_steps_width1", |b| {
+        b.iter(|| one.run(&mut [NoObserver]))
+    });
 
     let set: Vec<String> = [
         "controller.mode=\"sampled\"",

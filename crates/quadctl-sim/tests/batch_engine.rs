@@ -226,7 +226,7 @@ fn a_lane_stopped_by_a_guard_stops_where_the_scalar_run_stops() {
 fn unbatchable_runs_say_why() {
     let a = scenario(&[]).build().unwrap();
     let cont = presets::load("xian2015", &[]).unwrap().build().unwrap();
-    assert!(batchable(&[a, cont]).unwrap_err().contains("sampled"));
+    assert!(batchable(&[a, cont]).unwrap_err().contains("controller.mode"));
     let other = scenario(&["sim.t_final_s=5"]).build().unwrap();
     assert!(batchable(&[a, other]).unwrap_err().contains("t_final"));
     // Sensor and actuator models are per lane: such runs share a batch.
@@ -300,6 +300,45 @@ fn campaign_rows_are_the_same_with_either_engine_including_mid_run_guards() {
             "the slice {range:?} exercises several outcomes: {kinds:?}"
         );
     }
+}
+
+/// A continuous-time campaign (the paper's loop at h = 1e-4, shortened to 2 s) gives the same
+/// rows lock-step as one by one, over a slice of roa-attitude with guard stops among tracked runs.
+#[test]
+fn a_continuous_campaign_gives_the_same_rows_with_either_engine() {
+    use quadctl_sim::analysis::Engine;
+    use quadctl_sim::campaign::{self, CampaignConfig, Hooks};
+    use std::sync::atomic::AtomicBool;
+    let text = presets::campaign_text("roa-attitude").unwrap();
+    let set = text.lines().find(|l| l.starts_with("set = ")).unwrap();
+    let text = text.replace(
+        set,
+        r#"set = ["sim.t_final_s=2", "sim.record_rate_hz=100", "sim.lowpass_hz=5", "metrics.settle_after_s=1", "metrics.steady_window_s=[1.0, 2.0]"]"#,
+    );
+    let c = CampaignConfig::from_toml(&text).unwrap();
+    let base = c.base_text(|_| unreachable!()).unwrap();
+    let stop = AtomicBool::new(false);
+    let hooks = Hooks {
+        stop: &stop,
+        progress: &|_, _| {},
+    };
+    let range = 480..500;
+    let b = campaign::run_with(&c, &base, range.clone(), &hooks, Engine::Batch).unwrap();
+    let s = campaign::run_with(&c, &base, range, &hooks, Engine::Scalar).unwrap();
+    assert_eq!(b.len(), s.len());
+    let untimed = |r: &campaign::RunRow| {
+        let mut r = r.clone();
+        if let Some(m) = &mut r.metrics {
+            m.integrate_seconds = 0.0;
+        }
+        format!("{r:?}")
+    };
+    let mut kinds = std::collections::BTreeSet::new();
+    for (x, y) in b.iter().zip(&s) {
+        assert_eq!(untimed(x), untimed(y), "run {}", x.index);
+        kinds.insert(format!("{:?}", x.outcome));
+    }
+    assert!(kinds.len() >= 2, "several outcomes: {kinds:?}");
 }
 
 /// Issue 9 item 8: a run that diverges to absurd but finite values is stopped by the divergence
@@ -405,4 +444,81 @@ fn every_law_is_batchable() {
         .build()
         .unwrap();
     assert!(batchable(&[a, pd]).unwrap_err().contains("controller.kind"));
+}
+
+/// The paper's continuous-time preset, shortened to `t_final_s` (h = 1e-4, recorded at 100 Hz).
+fn continuous(t_final_s: f64, extra: &[&str]) -> Scenario {
+    let mut sets = vec![
+        format!("sim.t_final_s={t_final_s}"),
+        "sim.record_rate_hz=100".to_string(),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    presets::load("xian2015", &sets).unwrap()
+}
+
+/// The continuous-time loop (the law inside the joint RK4, its `sgn` terms held per step) in
+/// lock step: every lane the scalar run's bits in f64 — per-lane plants, noisy sensors (one
+/// draw per step, held over the stages), lagged limited rotors, a guard that trips inside a
+/// step (at a stage's time) — and in f32 the `F32x8` lanes the bits of each f32 run alone.
+#[test]
+fn the_continuous_loop_is_batchable_with_noise_lag_and_guards_inside_a_step() {
+    let scs = [
+        continuous(1.0, &[]),
+        continuous(1.0, &["plant.mass_kg=2.4", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
+        continuous(
+            1.0,
+            &[
+                "seed=5",
+                "sensors.attitude_noise_deg=0.2",
+                "sensors.altitude_noise_m=0.01",
+                "actuators.thrust_limits_n=[0.0, 15.0]",
+                "actuators.saturation=\"preserve-thrust-roll-pitch\"",
+                "actuators.motor_time_constant_s=0.02",
+            ],
+        ),
+        // Weak gains against a roll torque: the tilt guard of (67) trips at a stage (t ≈ 0.81 s).
+        continuous(
+            1.0,
+            &[
+                "controller.k1=[0.01, 0.01, 0.01]",
+                "controller.k2=0.5",
+                "disturbance.torque_nm[0].amplitude=50.0",
+            ],
+        ),
+    ];
+    let sims: Vec<Simulation> = scs.iter().map(|s| s.build().unwrap()).collect();
+    let mut o = observers(&scs[3], &sims[3]);
+    let out = sims[3].run(&mut o);
+    let e = out.error.expect("the weak-gain run must trip a guard");
+    assert_eq!(e.guard_name(), "tilt_singular", "{e}");
+    // A later stage of step `steps` (t > steps·h), not the evaluation at its start.
+    let h = sims[3].step().step_s;
+    assert!(
+        e.t_s > (out.steps as f64 + 0.25) * h,
+        "the guard trips at a stage inside a step: {e} at step {}",
+        out.steps
+    );
+    check(&scs);
+    let (_, outs) = f32_lanes_match_alone(&scs, "continuous");
+    assert!(outs[..3].iter().all(|o| o.error.is_none()), "{outs:?}");
+}
+
+/// Every law in the continuous loop, lock-step: PD, SO(3) and RISE (its `sgn` term held per
+/// step) give the scalar runs' bits, noisy and lagged lanes included.
+#[test]
+fn every_law_is_batchable_in_the_continuous_loop() {
+    use quadctl_sim::compare::with_controller;
+    for law in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
+        let on = |extra: &[&str]| with_controller(&continuous(0.5, extra), law).unwrap();
+        let scs = [
+            on(&[]),
+            on(&["plant.mass_kg=2.5", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
+            on(&[
+                "sensors.attitude_noise_deg=0.2",
+                "actuators.motor_time_constant_s=0.02",
+            ]),
+        ];
+        check(&scs);
+        f32_lanes_match_alone(&scs, law);
+    }
 }

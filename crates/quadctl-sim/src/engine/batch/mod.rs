@@ -47,7 +47,9 @@ use crate::runner::{
     JointState, Mode, Observer, RunOutcome, Simulation, StartView, StepView, divergence,
     e0_flip_check,
 };
-use crate::sensors::Sensors;
+use crate::sensors::{NoiseDraw, Sensors};
+
+mod continuous;
 
 /// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
 pub const LANES: usize = 4;
@@ -60,14 +62,13 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
         return Err("no runs");
     };
     for s in sims {
-        if !matches!(s.mode, Mode::Sampled { .. }) {
-            return Err("controller.mode is not \"sampled\"");
-        }
         if core::mem::discriminant(&s.controller) != core::mem::discriminant(&s0.controller) {
             return Err("runs differ in controller.kind");
         }
         if s.mode != s0.mode || s.step != s0.step {
-            return Err("runs differ in sim.step_s, sim.t_final_s or controller.rate_hz");
+            return Err(
+                "runs differ in sim.step_s, sim.t_final_s, controller.mode or controller.rate_hz",
+            );
         }
         if s.attitude_ref != s0.attitude_ref || s.altitude_ref != s0.altitude_ref {
             return Err("runs differ in the reference");
@@ -382,6 +383,8 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     ideal_actuators: bool,
     /// Per run: ideal sensors.
     ideal_sensors: Vec<bool>,
+    /// Continuous mode: each run's noise draw of the current step, held over its stages.
+    noise: Vec<NoiseDraw>,
     /// The shared signals on the step grid (`None`: evaluated at each step).
     refs: Option<Rc<RefTable>>,
 }
@@ -407,28 +410,11 @@ impl<S: Lane> Batch<S> {
         for (o, sim) in obs.iter_mut().zip(&self.sims) {
             o.on_start(&StartView { sim, steps: n });
         }
-        let Mode::Sampled { steps_per_tick } = s0.mode else {
-            unreachable!("checked by batchable")
-        };
         law.begin();
         let mut run = Lockstep::start(self, law);
-        let mut ex0 = run.exo(0, false);
-        for k in 0..=n {
-            if run.dead.iter().all(|d| *d) {
-                break;
-            }
-            let t = k as f64 * run.h;
-            run.show_state();
-            if k % steps_per_tick == 0 {
-                run.tick(k, t, steps_per_tick as f64 * run.h, &ex0);
-            } else {
-                run.oversample(k);
-            }
-            run.observe(k, t, &ex0, obs);
-            if k == n {
-                break;
-            }
-            ex0 = run.advance(k, &ex0);
+        match s0.mode {
+            Mode::Sampled { steps_per_tick } => run.sampled(n, steps_per_tick, obs),
+            Mode::Continuous => run.continuous(n, obs),
         }
         let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
         let outs: Vec<RunOutcome> = run
@@ -497,15 +483,20 @@ fn gather_plant<S: Lane>(f: impl Fn(usize) -> PlantState) -> PlantState<S> {
     }
 }
 
-/// The scalar runner's first measurement of a lane: one noise draw on its initial state.
-fn first_measurement<S: Lane>(sn: &mut Sensors, pl: &PlantState<E<S>>) -> OutputMeasurement<E<S>> {
+/// The scalar runner's first measurement of a lane: one noise draw on its initial state (the
+/// draw is returned too: in continuous mode it is step 0's).
+fn first_measurement<S: Lane>(
+    sn: &mut Sensors,
+    pl: &PlantState<E<S>>,
+) -> (OutputMeasurement<E<S>>, NoiseDraw) {
     let p64 = pl.map(to_f64);
     let noise = sn.draw();
     let m = sn.corrupt(&p64.q, p64.z_m, &noise);
-    OutputMeasurement {
+    let m = OutputMeasurement {
         q: m.q.map(e::<S>),
         z_m: e::<S>(m.z_m),
-    }
+    };
+    (m, noise)
 }
 
 impl LaneView {
@@ -560,11 +551,16 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
             .collect();
         let mut init = [L::zeros(); MAX_LANES];
+        let mut noise = vec![NoiseDraw::default(); live];
         for l in 0..S::LANES {
             let pl = x.lane(l);
             // The scalar runner's first measurement: one noise draw on the initial state.
             let meas = match sensors.get_mut(l) {
-                Some(sn) => first_measurement::<S>(sn, &pl),
+                Some(sn) => {
+                    let (m, n) = first_measurement::<S>(sn, &pl);
+                    noise[l] = n;
+                    m
+                }
                 None => OutputMeasurement {
                     q: pl.q,
                     z_m: pl.z_m,
@@ -628,9 +624,34 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 .collect(),
             ideal_sensors: sims.iter().map(|s| s.sensors.is_ideal()).collect(),
             sensors,
+            noise,
             motors: [S::zero(); 4],
             ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
             refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
+        }
+    }
+
+    /// The sampled-data loop over `n` steps: a controller tick every `steps_per_tick` steps (the
+    /// command held in between), the plant, `q_d` and the motors by RK4 at every step.
+    #[inline(always)]
+    fn sampled<O: Observer>(&mut self, n: u64, steps_per_tick: u64, obs: &mut [O]) {
+        let mut ex0 = self.exo(0, false);
+        for k in 0..=n {
+            if self.dead.iter().all(|d| *d) {
+                break;
+            }
+            let t = k as f64 * self.h;
+            self.show_state();
+            if k % steps_per_tick == 0 {
+                self.tick(k, t, steps_per_tick as f64 * self.h, &ex0);
+            } else {
+                self.oversample(k);
+            }
+            self.observe(k, t, &ex0, obs);
+            if k == n {
+                break;
+            }
+            ex0 = self.advance(k, &ex0);
         }
     }
 
@@ -868,7 +889,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 };
                 let (wrench, motors) = match this.ideal_actuators {
                     true => (held, [S::zero(); 4]),
-                    false => this.actuated(&held, &ws.motors),
+                    false => this.actuated(&held, &ws.motors, |j, _| this.views[j].rotor_cmd.0),
                 };
                 Ok::<_, Infallible>(World {
                     plant: p.derivative(&ws.plant, &wrench, &ex.dist.0, ex.dist.1),
@@ -891,15 +912,22 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// The wrench the plant gets and the motors' rate, per lane, for actuators that are not
     /// all ideal: the scalar runner's `world_rate` per lane (the law's wrench for ideal
     /// actuators; the mixer (94) of the limited rotor commands; with motor lag, of the motors'
-    /// thrusts, which move by `ḟ = (f_cmd − f)/τ_m`).
+    /// thrusts, which move by `ḟ = (f_cmd − f)/τ_m`). `f_cmd(j, l)`: the commanded rotor
+    /// thrusts of lane `l`, whose run (a padding lane's: the last one) is `j`.
     #[inline(always)]
-    fn actuated(&self, held: &Command<S>, motors: &[S; 4]) -> (Command<S>, [S; 4]) {
+    fn actuated(
+        &self,
+        held: &Command<S>,
+        motors: &[S; 4],
+        f_cmd: impl Fn(usize, usize) -> [f64; 4],
+    ) -> (Command<S>, [S; 4]) {
         let live = self.views.len();
         let per_lane: [Actuated; MAX_LANES] = core::array::from_fn(|l| {
             let j = l.min(live - 1);
-            let (sim, f_cmd) = (&self.b.sims[j], &self.views[j].rotor_cmd.0);
-            let a = &sim.actuators;
             let l = l.min(S::LANES - 1);
+            let sim = &self.b.sims[j];
+            let f_cmd = &f_cmd(j, l);
+            let a = &sim.actuators;
             let m: [f64; 4] = core::array::from_fn(|i| to_f64(lane(motors[i], l)));
             if a.is_ideal() {
                 (held.lane(l).map(to_f64), [0.0; 4])

@@ -1,0 +1,298 @@
+//! The paper's continuous-time loop in lock step: the law inside the joint RK4 of every lane
+//! (plant, `q_d`, the law's state and the motors), as the scalar runner integrates it (errata,
+//! "How to integrate"). At the start of each step every lane draws its sensor noise (held over
+//! the step's stages) and its law is prepared and evaluated, its `sgn(·)` terms held; at each of
+//! the three later stages the law is prepared again on that stage's measurement and reference
+//! and evaluated with the held terms. A lane whose law fails at a stage stops at that stage's
+//! time, as the scalar run does; the other lanes go on.
+
+use super::*;
+use quadctl_core::ode::rk4_step_in_place;
+
+/// What the continuous lock-step RK4 integrates: the world (plant per lane, shared `q_d`,
+/// motors) and the law's state per lane. The scalar runner's `JointState`, lane-wise.
+#[derive(Clone, Copy)]
+pub(super) struct JointL<S: Lane, X> {
+    w: World<S>,
+    c: X,
+}
+
+impl<S: Lane, X: OdeState<S>> OdeState<S> for JointL<S, X> {
+    #[inline(always)]
+    fn add_scaled(&self, k: S, d: &Self) -> Self {
+        Self {
+            w: self.w.add_scaled(k, &d.w),
+            c: self.c.add_scaled(k, &d.c),
+        }
+    }
+
+    /// In place, with [`add_scaled`](OdeState::add_scaled)'s arithmetic (a law's state in
+    /// lanes is over a kilobyte).
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+        self.w = x.w.add_scaled(k, &d.w);
+        self.c.set_scaled(&x.c, k, &d.c);
+    }
+
+    #[inline(always)]
+    fn axpy(&mut self, k: S, d: &Self) {
+        self.w = self.w.add_scaled(k, &d.w);
+        self.c.axpy(k, &d.c);
+    }
+}
+
+/// A lane's first failed check in a step: the time of the stage and the error.
+type StageFail = Option<(f64, SimErrorKind)>;
+
+impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
+    /// The continuous loop over `n` steps (see the module docs).
+    #[inline(always)]
+    pub(super) fn continuous<O: Observer>(&mut self, n: u64, obs: &mut [O]) {
+        let mut x = Box::new(JointL {
+            w: World {
+                plant: self.x,
+                q_d: self.q_d,
+                motors: self.motors,
+            },
+            c: *self.xc,
+        });
+        // The stages' derivative and the next state: every component is written before it is
+        // read.
+        let (mut d, mut next) = (x.clone(), x.clone());
+        let mut ex0 = self.exo(0, false);
+        for k in 0..=n {
+            if self.dead.iter().all(|d| *d) {
+                break;
+            }
+            let t = k as f64 * self.h;
+            self.show_state();
+            let hold = self.start_step(k, t, &ex0, &mut x, &mut d.c);
+            self.observe(k, t, &ex0, obs);
+            if k == n {
+                break;
+            }
+            ex0 = self.advance_joint(k, &ex0, &hold, &x, &mut d, &mut next);
+            core::mem::swap(&mut x, &mut next);
+            (self.x, self.q_d, self.motors) = (x.w.plant, x.w.q_d, x.w.motors);
+        }
+    }
+
+    /// Every lane's measurement of plant state `x` with its held noise draw (the scalar
+    /// runner's `Sensors::corrupt`): the true state for ideal sensors, stopped and padding
+    /// lanes. Also returns lane `l`'s measurement in `f64` where `per_lane` is set.
+    #[inline(always)]
+    fn measure_held(
+        &self,
+        x: &PlantState<S>,
+        per_lane: bool,
+    ) -> (OutputMeasurement<S>, [OutputMeasurement<f64>; MAX_LANES]) {
+        let direct = OutputMeasurement { q: x.q, z_m: x.z_m };
+        let mut out = [OutputMeasurement {
+            q: Quat::identity(),
+            z_m: 0.0,
+        }; MAX_LANES];
+        let noisy = |l: usize| !self.dead[l] && !self.ideal_sensors[l];
+        let any_noisy = (0..self.views.len()).any(noisy);
+        if !any_noisy && !per_lane {
+            return (direct, out);
+        }
+        for (l, o) in out.iter_mut().enumerate().take(S::LANES) {
+            let p = x.lane(l).map(to_f64);
+            *o = match self.sensors.get(l) {
+                Some(sn) if noisy(l) => sn.corrupt(&p.q, p.z_m, &self.noise[l]),
+                _ => exact(&p),
+            };
+        }
+        if !any_noisy {
+            return (direct, out);
+        }
+        let m = OutputMeasurement {
+            q: Quat {
+                w: gather(|l| e::<S>(out[l].q.w)),
+                v: v3(|i| gather(|l| e::<S>(out[l].q.v[i]))),
+            },
+            z_m: gather(|l| e::<S>(out[l].z_m)),
+        };
+        (m, out)
+    }
+
+    /// The first failed check of each live lane in one evaluation: its input guards (`ok`),
+    /// then the stage's checks; `None` for lanes that pass.
+    #[inline(always)]
+    fn stage_errors(
+        &self,
+        pre: &<L::K as LaneLaw<S>>::Prepared,
+        ok: Mask<S>,
+        st: &quadctl_core::LaneStage<S, <L::K as LaneLaw<S>>::Diag>,
+    ) -> [Option<quadctl_core::ControlError>; MAX_LANES] {
+        let mut err = [None; MAX_LANES];
+        let st_ok = st.ok();
+        if all(ok & st_ok) {
+            return err;
+        }
+        for (l, slot) in err.iter_mut().enumerate().take(self.views.len()) {
+            if self.dead[l] {
+                continue;
+            }
+            if !mask_lane(ok, l) {
+                *slot = self.law.kernel().prepare_error(pre, l);
+            }
+            if slot.is_none() && !mask_lane(st_ok, l) {
+                *slot = st.lane_error(l);
+            }
+        }
+        err
+    }
+
+    /// The law at the start of step `k` (time `t`): each lane's noise draw for the step, its
+    /// measurement, the prepared terms, the held terms and the first evaluation (its state
+    /// derivative written to `dc`); the views, the runner guards and, at `k = 0`, the motors.
+    /// Returns the held terms.
+    #[inline(always)]
+    fn start_step(
+        &mut self,
+        k: u64,
+        t: f64,
+        ex: &Exo<S>,
+        x: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
+        dc: &mut <L::K as LaneLaw<S>>::State,
+    ) -> <L::K as LaneLaw<S>>::Hold {
+        if k > 0 {
+            // Step 0's draw was taken with the initial state (as the scalar runner does).
+            for (l, sn) in self.sensors.iter_mut().enumerate() {
+                if !self.dead[l] && !self.ideal_sensors[l] {
+                    self.noise[l] = sn.draw();
+                }
+            }
+        }
+        let q_d = x.w.q_d.map(to_f64);
+        let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
+        let r = r64.map(e::<S>);
+        let (m, meas) = self.measure_held(&x.w.plant, true);
+        let law = self.law;
+        let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r);
+        let hold = law.kernel().hold(&x.c, &pre);
+        let before = L::before(&x.c);
+        let st = law.kernel().stage(&x.c, &pre, &hold, dc);
+        let errors = self.stage_errors(&pre, ok, &st);
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            if let Some(err) = errors[l] {
+                self.fail(l, t, err.into(), k);
+                continue;
+            }
+            let (diag, hold) = L::view(&before, &st.diag, &hold, l);
+            let at = law.runner_guards(l).e0_sign_flip;
+            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], diag.e_q.w) {
+                self.fail(l, t, kind, k);
+                continue;
+            }
+            let command = st.command.lane(l).map(to_f64);
+            let v = &mut self.views[l];
+            v.input = Truth::new(meas[l], &v.state.plant, r64);
+            L::write_state(&x.c, l, &mut v.state.ctrl);
+            v.diag = diag;
+            v.hold = hold;
+            v.command = command;
+            v.rotor_cmd = self.b.sims[l].actuators.command(&command);
+        }
+        self.held = st.command;
+        if k == 0 {
+            // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
+            let live = self.views.len();
+            let f = |l: usize, i: usize| e::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
+            self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
+            x.w.motors = self.motors;
+        }
+        hold
+    }
+
+    /// The derivative of the world at one stage: the plant under `wrench` of the lanes'
+    /// commands `cmd` (through each run's actuators), `q_d` by (7).
+    #[inline(always)]
+    fn world_rate(
+        &self,
+        w: &World<S>,
+        ex: &Exo<S>,
+        cmd: &Command<S>,
+        f_cmd: impl Fn(usize, usize) -> [f64; 4],
+    ) -> World<S> {
+        let (wrench, motors) = match self.ideal_actuators {
+            true => (*cmd, [S::zero(); 4]),
+            false => self.actuated(cmd, &w.motors, f_cmd),
+        };
+        World {
+            plant: self.b.plant.derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
+            q_d: w.q_d.kinematics(&ex.rates.0.map(e::<S>)),
+            motors,
+        }
+    }
+
+    /// RK4 over `[t, t + h]` of the joint state `x` into `next` (`d.c` holds the law's state
+    /// derivative at the step start; `d` is the stages' scratch), the law at every stage with
+    /// the held terms; lanes whose law fails at a stage stop at its time. Then the runner's
+    /// guards and the renormalisation, as in sampled mode. Returns the signals at `t + h`.
+    #[inline(always)]
+    fn advance_joint(
+        &mut self,
+        k: u64,
+        ex0: &Exo<S>,
+        hold: &<L::K as LaneLaw<S>>::Hold,
+        x: &JointL<S, <L::K as LaneLaw<S>>::State>,
+        d: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
+        next: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
+    ) -> Exo<S> {
+        let h = self.h;
+        let t = k as f64 * h;
+        let (ex_half, ex1) = (self.exo(k, true), self.exo(k + 1, false));
+        let this = &*self;
+        d.w = this.world_rate(&x.w, ex0, &this.held, |j, _| this.views[j].rotor_cmd.0);
+        let mut fails: [StageFail; MAX_LANES] = [None; MAX_LANES];
+        let law = this.law;
+        let Ok(()) = rk4_step_in_place(
+            x,
+            S::splat(e::<S>(h)),
+            d,
+            next,
+            #[inline(always)]
+            |s, xs, d| {
+                let (ts, ex) = match s {
+                    Stage::Start => (t, ex0),
+                    Stage::Mid => (t + 0.5 * h, &ex_half),
+                    Stage::End => ((k + 1) as f64 * h, &ex1),
+                };
+                let q_d = xs.w.q_d.map(to_f64);
+                let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(e::<S>);
+                let (m, _) = this.measure_held(&xs.w.plant, false);
+                let (pre, ok) = law.prepare(&m, &xs.w.plant, &r);
+                let st = law.kernel().stage(&xs.c, &pre, hold, &mut d.c);
+                for (l, err) in this.stage_errors(&pre, ok, &st).iter().enumerate() {
+                    if let (Some(err), None) = (err, &fails[l]) {
+                        fails[l] = Some((ts, (*err).into()));
+                    }
+                }
+                let cmd = &st.command;
+                d.w = this.world_rate(&xs.w, ex, cmd, |j, l| {
+                    this.b.sims[j].actuators.command(&cmd.lane(l).map(to_f64)).0
+                });
+                Ok::<(), Infallible>(())
+            },
+        );
+        for (l, f) in fails.iter().enumerate() {
+            if let Some((ts, kind)) = f
+                && !self.dead[l]
+            {
+                self.fail(l, *ts, *kind, k);
+            }
+        }
+        let w = &mut next.w;
+        self.check(k, &w.plant, &w.q_d);
+        let nrm = w.plant.q.norm();
+        w.plant.q = w.plant.q.scale(S::one() / nrm);
+        let nrm_d = w.q_d.norm();
+        w.q_d = w.q_d.scale(c::<E<S>>(1.0) / nrm_d);
+        ex1
+    }
+}
