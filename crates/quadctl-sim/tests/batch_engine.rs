@@ -226,7 +226,11 @@ fn a_lane_stopped_by_a_guard_stops_where_the_scalar_run_stops() {
 fn unbatchable_runs_say_why() {
     let a = scenario(&[]).build().unwrap();
     let cont = presets::load("xian2015", &[]).unwrap().build().unwrap();
-    assert!(batchable(&[a, cont]).unwrap_err().contains("controller.mode"));
+    assert!(
+        batchable(&[a, cont])
+            .unwrap_err()
+            .contains("controller.mode")
+    );
     let other = scenario(&["sim.t_final_s=5"]).build().unwrap();
     assert!(batchable(&[a, other]).unwrap_err().contains("t_final"));
     // Sensor and actuator models are per lane: such runs share a batch.
@@ -464,7 +468,10 @@ fn continuous(t_final_s: f64, extra: &[&str]) -> Scenario {
 fn the_continuous_loop_is_batchable_with_noise_lag_and_guards_inside_a_step() {
     let scs = [
         continuous(1.0, &[]),
-        continuous(1.0, &["plant.mass_kg=2.4", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
+        continuous(
+            1.0,
+            &["plant.mass_kg=2.4", "initial.q=[0.3, 0.1, 0.1, 0.943]"],
+        ),
         continuous(
             1.0,
             &[

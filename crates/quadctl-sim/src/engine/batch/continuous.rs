@@ -224,7 +224,10 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             false => self.actuated(cmd, &w.motors, f_cmd),
         };
         World {
-            plant: self.b.plant.derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
+            plant: self
+                .b
+                .plant
+                .derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
             q_d: w.q_d.kinematics(&ex.rates.0.map(e::<S>)),
             motors,
         }
