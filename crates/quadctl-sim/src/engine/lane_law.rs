@@ -221,6 +221,11 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
         _: &PlantState<S>,
         r: &FullReference<E<S>>,
     ) -> (quadctl_core::ofb::OfbPrepared<S>, Mask<S>) {
+        if S::LANES == 1 {
+            // A run alone computes σ itself: the memo pays off only when the batches of a
+            // campaign share it (and writing it costs a run alone about 10 % of its time).
+            return self.batch.prepare(meas, &r.tracking());
+        }
         let r = r.tracking();
         let key = sigma_key(&r);
         let known = SIGMA.with(|m| {
@@ -250,6 +255,9 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
         self.batch.prepare_sigma(meas, &r, &sigma)
     }
     fn begin(&self) {
+        if S::LANES == 1 {
+            return;
+        }
         // The memo holds σ for one (V̄, nn_enabled, precision): another one starts it afresh.
         let p = self.batch.shared();
         let mut key: Vec<u64> = p.vbar.iter().map(|v| to_f64(*v).to_bits()).collect();

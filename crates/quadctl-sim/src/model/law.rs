@@ -10,12 +10,12 @@ use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
-use quadctl_core::controller::{Controller, Eval, LaneLaw, prepare_scalar};
+use quadctl_core::controller::{Controller, Eval};
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb,
 };
-use quadctl_core::{Command, ControlError, Quat};
+use quadctl_core::{ControlError, Quat};
 
 use crate::plant::PlantState;
 
@@ -183,28 +183,6 @@ impl OdeState<f64> for AnyState {
             (s, _) => *s,
         }
     }
-
-    /// In place, with [`add_scaled`](OdeState::add_scaled)'s arithmetic (the joint state of
-    /// the continuous loop is stepped in place).
-    #[inline(always)]
-    fn set_scaled(&mut self, x: &Self, k: f64, d: &Self) {
-        match (self, x, d) {
-            (AnyState::Ofb(o), AnyState::Ofb(a), AnyState::Ofb(b)) => o.set_scaled(a, k, b),
-            (AnyState::Rise(o), AnyState::Rise(a), AnyState::Rise(b)) => o.set_scaled(a, k, b),
-            (o, x, d) => *o = x.add_scaled(k, d),
-        }
-    }
-
-    /// In place, with [`add_scaled`](OdeState::add_scaled)'s arithmetic.
-    #[inline(always)]
-    fn axpy(&mut self, k: f64, d: &Self) {
-        match (self, d) {
-            (AnyState::Ofb(o), AnyState::Ofb(b)) => o.axpy(k, b),
-            (AnyState::Rise(o), AnyState::Rise(b)) => o.axpy(k, b),
-            // A zero derivative (sampled mode) or a stateless law: the state does not move.
-            _ => {}
-        }
-    }
 }
 
 /// Held sign terms of any law: attitude axes 1–3 and altitude (0 for smooth laws).
@@ -232,75 +210,6 @@ fn mismatch() -> ControlError {
     // A state of another law: a programming error of the runner, reported, never a panic.
     ControlError::NonFinite {
         term: quadctl_core::Term::State,
-    }
-}
-
-impl AnyLaw {
-    /// One stage of the continuous loop: the law evaluated at `x` on the stage's input, its
-    /// state derivative written to `d`, the command returned. The same values and errors as
-    /// [`Controller::eval`] (whose derivative it writes in place, with no prepared terms or
-    /// diagnostics moved through [`AnyPrepared`] and [`Eval`]); the paper's law runs its lane
-    /// kernel directly.
-    #[inline(always)]
-    pub fn stage_into(
-        &self,
-        x: &AnyState,
-        t: &Truth,
-        hold: &AnyHold,
-        d: &mut AnyState,
-    ) -> Result<Command<f64>, ControlError> {
-        if let (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyState::Ofb(ds)) = (self, x, &mut *d) {
-            let p = c.params();
-            let pre = prepare_scalar(p, &t.output())?;
-            let st = p.stage(s, &pre, &ofb_hold(hold), ds);
-            if !st.ok()
-                && let Some(e) = st.lane_error(0)
-            {
-                return Err(e);
-            }
-            return Ok(st.command);
-        }
-        let e = self.eval(x, t, hold)?;
-        *d = e.derivative;
-        Ok(e.command)
-    }
-
-    /// The evaluation at the start of a continuous step: [`Controller::prepare`], the held
-    /// terms ([`Controller::hold`]) and [`Controller::eval_prepared`] with them, the state
-    /// derivative written to `d`. The same values and errors, in one inlined pass for the
-    /// paper's law.
-    #[inline(always)]
-    pub fn start_into(
-        &self,
-        x: &AnyState,
-        t: &Truth,
-        d: &mut AnyState,
-    ) -> Result<(AnyHold, Command<f64>, CommonDiag), ControlError> {
-        if let (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s)) = (self, x) {
-            let p = c.params();
-            let pre = prepare_scalar(p, &t.output())?;
-            let h = LaneLaw::hold(p, s, &pre);
-            let hold = [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude];
-            // Written in place (every component; the value is replaced, never read).
-            if !matches!(d, AnyState::Ofb(_)) {
-                *d = AnyState::Ofb(*s);
-            }
-            let AnyState::Ofb(ds) = d else {
-                unreachable!("set above")
-            };
-            let st = p.stage(s, &pre, &ofb_hold(&hold), ds);
-            if !st.ok()
-                && let Some(e) = st.lane_error(0)
-            {
-                return Err(e);
-            }
-            return Ok((hold, st.command, CommonDiag::ofb(&st.diag, s.e_f, s.e_fz)));
-        }
-        let pre = self.prepare(t)?;
-        let hold = self.hold(x, &pre);
-        let e = self.eval_prepared(x, &pre, &hold)?;
-        *d = e.derivative;
-        Ok((hold, e.command, e.diag))
     }
 }
 

@@ -641,7 +641,8 @@ pub fn simulate_one(sc: &crate::config::Scenario, sim: &crate::Simulation) -> Si
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Engine {
     /// Up to [`crate::batch::LANES`] runs in lock step ([`crate::batch`]) when they fit (the
-    /// sampled-data paper loop, any sensors and actuators); the others one by one.
+    /// same law, reference, step and horizon; any plant, gains, sensors and actuators, sampled
+    /// or continuous); the others one by one.
     #[default]
     Batch,
     /// Every run on its own ([`crate::Simulation::run`]).

@@ -42,7 +42,7 @@ impl<S: Lane, X: OdeState<S>> OdeState<S> for JointL<S, X> {
 }
 
 /// A lane's first failed check in a step: the time of the stage and the error.
-type StageFail = Option<(f64, SimErrorKind)>;
+type StageFail = Option<(f64, quadctl_core::ControlError)>;
 
 impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
     /// The continuous loop over `n` steps (see the module docs).
@@ -77,71 +77,82 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         }
     }
 
-    /// Every lane's measurement of plant state `x` with its held noise draw (the scalar
-    /// runner's `Sensors::corrupt`): the true state for ideal sensors, stopped and padding
-    /// lanes. Also returns lane `l`'s measurement in `f64` where `per_lane` is set.
+    /// Lane `l`'s measurement of plant state `x` with its held noise draw (the scalar runner's
+    /// `Sensors::corrupt`): the true state for ideal sensors and padding lanes.
     #[inline(always)]
-    fn measure_held(
-        &self,
-        x: &PlantState<S>,
-        per_lane: bool,
-    ) -> (OutputMeasurement<S>, [OutputMeasurement<f64>; MAX_LANES]) {
-        let direct = OutputMeasurement { q: x.q, z_m: x.z_m };
-        let mut out = [OutputMeasurement {
+    fn lane_measurement(&self, x: &PlantState<S>, l: usize) -> OutputMeasurement<f64> {
+        let p = x.lane(l.min(S::LANES - 1)).map(to_f64);
+        match self.sensors.get(l) {
+            Some(sn) if !self.ideal_sensors[l] => sn.corrupt(&p.q, p.z_m, &self.noise[l]),
+            _ => exact(&p),
+        }
+    }
+
+    /// Each lane's measurement of `x` ([`Lockstep::lane_measurement`]; lanes past `S::LANES`
+    /// are left the identity), when any run's sensors are not ideal.
+    #[inline(always)]
+    fn lane_measurements(&self, x: &PlantState<S>) -> Option<[OutputMeasurement<f64>; MAX_LANES]> {
+        if self.ideal_sensors.iter().all(|i| *i) {
+            return None;
+        }
+        let mut m = [OutputMeasurement {
             q: Quat::identity(),
             z_m: 0.0,
         }; MAX_LANES];
-        let noisy = |l: usize| !self.dead[l] && !self.ideal_sensors[l];
-        let any_noisy = (0..self.views.len()).any(noisy);
-        if !any_noisy && !per_lane {
-            return (direct, out);
+        for (l, m) in m.iter_mut().enumerate().take(S::LANES) {
+            *m = self.lane_measurement(x, l);
         }
-        for (l, o) in out.iter_mut().enumerate().take(S::LANES) {
-            let p = x.lane(l).map(to_f64);
-            *o = match self.sensors.get(l) {
-                Some(sn) if noisy(l) => sn.corrupt(&p.q, p.z_m, &self.noise[l]),
-                _ => exact(&p),
-            };
-        }
-        if !any_noisy {
-            return (direct, out);
-        }
-        let m = OutputMeasurement {
-            q: Quat {
-                w: gather(|l| e::<S>(out[l].q.w)),
-                v: v3(|i| gather(|l| e::<S>(out[l].q.v[i]))),
-            },
-            z_m: gather(|l| e::<S>(out[l].z_m)),
-        };
-        (m, out)
+        Some(m)
     }
 
-    /// The first failed check of each live lane in one evaluation: its input guards (`ok`),
-    /// then the stage's checks; `None` for lanes that pass.
+    /// Every lane's measurement of plant state `x` from the lanes' own (`per`, see
+    /// [`Lockstep::lane_measurements`]; `None`: ideal sensors, which measure `x` itself).
+    #[inline(always)]
+    fn measure_held(
+        x: &PlantState<S>,
+        per: Option<&[OutputMeasurement<f64>; MAX_LANES]>,
+    ) -> OutputMeasurement<S> {
+        let Some(m) = per else {
+            return OutputMeasurement { q: x.q, z_m: x.z_m };
+        };
+        OutputMeasurement {
+            q: Quat {
+                w: gather(|l| e::<S>(m[l].q.w)),
+                v: v3(|i| gather(|l| e::<S>(m[l].q.v[i]))),
+            },
+            z_m: gather(|l| e::<S>(m[l].z_m)),
+        }
+    }
+
+    /// `on_error(l, e)` for the first failed check `e` of each live lane `l` in one
+    /// evaluation: its input guards (`ok`), then the stage's checks.
     #[inline(always)]
     fn stage_errors(
         &self,
         pre: &<L::K as LaneLaw<S>>::Prepared,
         ok: Mask<S>,
         st: &quadctl_core::LaneStage<S, <L::K as LaneLaw<S>>::Diag>,
-    ) -> [Option<quadctl_core::ControlError>; MAX_LANES] {
-        let mut err = [None; MAX_LANES];
+        mut on_error: impl FnMut(usize, quadctl_core::ControlError),
+    ) {
         let st_ok = st.ok();
         if all(ok & st_ok) {
-            return err;
+            return;
         }
-        for (l, slot) in err.iter_mut().enumerate().take(self.views.len()) {
+        for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
             }
+            let mut err = None;
             if !mask_lane(ok, l) {
-                *slot = self.law.kernel().prepare_error(pre, l);
+                err = self.law.kernel().prepare_error(pre, l);
             }
-            if slot.is_none() && !mask_lane(st_ok, l) {
-                *slot = st.lane_error(l);
+            if err.is_none() && !mask_lane(st_ok, l) {
+                err = st.lane_error(l);
+            }
+            if let Some(e) = err {
+                on_error(l, e);
             }
         }
-        err
     }
 
     /// The law at the start of step `k` (time `t`): each lane's noise draw for the step, its
@@ -168,18 +179,20 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         let q_d = x.w.q_d.map(to_f64);
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(e::<S>);
-        let (m, meas) = self.measure_held(&x.w.plant, true);
+        let per = self.lane_measurements(&x.w.plant);
+        let m = Self::measure_held(&x.w.plant, per.as_ref());
         let law = self.law;
         let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r);
         let hold = law.kernel().hold(&x.c, &pre);
         let before = L::before(&x.c);
         let st = law.kernel().stage(&x.c, &pre, &hold, dc);
-        let errors = self.stage_errors(&pre, ok, &st);
+        let mut failed = [None; MAX_LANES];
+        self.stage_errors(&pre, ok, &st, |l, e| failed[l] = Some(e));
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
             }
-            if let Some(err) = errors[l] {
+            if let Some(err) = failed[l] {
                 self.fail(l, t, err.into(), k);
                 continue;
             }
@@ -191,7 +204,8 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             }
             let command = st.command.lane(l).map(to_f64);
             let v = &mut self.views[l];
-            v.input = Truth::new(meas[l], &v.state.plant, r64);
+            let meas = per.map_or_else(|| exact(&v.state.plant), |m| m[l]);
+            v.input = Truth::new(meas, &v.state.plant, r64);
             L::write_state(&x.c, l, &mut v.state.ctrl);
             v.diag = diag;
             v.hold = hold;
@@ -268,14 +282,13 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
                 };
                 let q_d = xs.w.q_d.map(to_f64);
                 let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(e::<S>);
-                let (m, _) = this.measure_held(&xs.w.plant, false);
+                let m =
+                    Self::measure_held(&xs.w.plant, this.lane_measurements(&xs.w.plant).as_ref());
                 let (pre, ok) = law.prepare(&m, &xs.w.plant, &r);
                 let st = law.kernel().stage(&xs.c, &pre, hold, &mut d.c);
-                for (l, err) in this.stage_errors(&pre, ok, &st).iter().enumerate() {
-                    if let (Some(err), None) = (err, &fails[l]) {
-                        fails[l] = Some((ts, (*err).into()));
-                    }
-                }
+                this.stage_errors(&pre, ok, &st, |l, e| {
+                    fails[l].get_or_insert((ts, e));
+                });
                 let cmd = &st.command;
                 d.w = this.world_rate(&xs.w, ex, cmd, |j, l| {
                     this.b.sims[j].actuators.command(&cmd.lane(l).map(to_f64)).0
@@ -284,10 +297,10 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             },
         );
         for (l, f) in fails.iter().enumerate() {
-            if let Some((ts, kind)) = f
+            if let Some((ts, e)) = *f
                 && !self.dead[l]
             {
-                self.fail(l, *ts, *kind, k);
+                self.fail(l, ts, e.into(), k);
             }
         }
         let w = &mut next.w;

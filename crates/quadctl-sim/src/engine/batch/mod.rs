@@ -12,8 +12,10 @@
 //! What is per lane: plant parameters, initial state, disturbances, gains, guards, sensors (each
 //! run its own noise stream, bias, quantisation, latency and oversampling, by the scalar
 //! `Sensors`) and actuators (rotor limits, saturation policy, motor lag, by the scalar mixer).
-//! Runs that do not fit (continuous mode, another law) stay on the scalar runner; [`batchable`]
-//! says why.
+//! Both loops of the errata run in lock step: the sampled-data loop (a controller tick every
+//! `steps_per_tick` plant steps) and the paper's continuous-time loop ([`continuous`]: the law
+//! inside the joint RK4). Runs that do not fit one batch (another law, reference, step or
+//! horizon) run in batches of their own; [`batchable`] says why.
 
 // Lane loops index several arrays in lock step; an index is clearer than zipped iterators.
 #![allow(clippy::needless_range_loop)]
@@ -256,7 +258,9 @@ thread_local! {
 /// This thread's [`RefTable`] for `s0`'s reference over `n` steps of `h` (built, replacing the
 /// last one, when it is another), with the `sin` of the first wave shared by `dist`'s lanes.
 fn ref_table<S: Lane>(s0: &Simulation, n: u64, h: f64, dist: &DistL<S>) -> Option<Rc<RefTable>> {
-    if n > REF_TABLE_MAX_STEPS {
+    // A run alone (width 1) evaluates the signals at each step: the table pays off only when
+    // the batches of a campaign share it.
+    if n > REF_TABLE_MAX_STEPS || S::LANES == 1 {
         return None;
     }
     let key = (s0.attitude_ref, s0.altitude_ref, h.to_bits(), n);
@@ -922,21 +926,22 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         f_cmd: impl Fn(usize, usize) -> [f64; 4],
     ) -> (Command<S>, [S; 4]) {
         let live = self.views.len();
-        let per_lane: [Actuated; MAX_LANES] = core::array::from_fn(|l| {
+        let mut per_lane: [Actuated; MAX_LANES] = [(Command::zero(), [0.0; 4]); MAX_LANES];
+        // The lanes of `S` only (not all `MAX_LANES`: a mixer per lane is most of this).
+        for (l, out) in per_lane.iter_mut().enumerate().take(S::LANES) {
             let j = l.min(live - 1);
-            let l = l.min(S::LANES - 1);
             let sim = &self.b.sims[j];
             let f_cmd = &f_cmd(j, l);
             let a = &sim.actuators;
             let m: [f64; 4] = core::array::from_fn(|i| to_f64(lane(motors[i], l)));
-            if a.is_ideal() {
+            *out = if a.is_ideal() {
                 (held.lane(l).map(to_f64), [0.0; 4])
             } else if a.time_constant_s > 0.0 {
                 (sim.mixer.wrench(&m), a.rate(&m, f_cmd))
             } else {
                 (sim.mixer.wrench(f_cmd), [0.0; 4])
-            }
-        });
+            };
+        }
         let g = |f: &dyn Fn(&Actuated) -> f64| gather::<S>(|l| e::<S>(f(&per_lane[l])));
         (
             Command {
