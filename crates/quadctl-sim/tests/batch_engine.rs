@@ -529,3 +529,51 @@ fn every_law_is_batchable_in_the_continuous_loop() {
         f32_lanes_match_alone(&scs, law);
     }
 }
+
+/// The law's state at every step (an observer that reads it: the default of
+/// `Observer::reads_law_state`).
+#[derive(Default)]
+struct LawStates(Vec<quadctl_sim::law::AnyState>);
+
+impl Observer for LawStates {
+    fn on_step(&mut self, v: &StepView<'_>) {
+        self.0.push(v.state.ctrl);
+    }
+}
+
+/// The engine copies the law's state into a view only for observers that read it (the
+/// recorder and the statistics do not): one that does sees it current at every step, the same
+/// in a lane as alone, also when paired with one that does not; in the continuous loop it
+/// moves at every step, in the 1 kHz sampled loop at every tick (every step).
+#[test]
+fn an_observer_that_reads_the_law_state_sees_it_at_every_step() {
+    for (what, base) in [
+        ("sampled", scenario(&["sim.t_final_s=0.3"])),
+        ("continuous", continuous(0.03, &[])),
+    ] {
+        let other = {
+            let mut s = base.clone();
+            s.plant.mass_kg = 2.4;
+            s
+        };
+        let sims = [base.build().unwrap(), other.build().unwrap()];
+        let mut lanes: Vec<(Recorder, LawStates)> = sims
+            .iter()
+            .zip([&base, &other])
+            .map(|(m, s)| (observers(s, m).0, LawStates::default()))
+            .collect();
+        Batch::<F64x4>::new(&sims).unwrap().run(&mut lanes);
+        for (i, sim) in sims.iter().enumerate() {
+            let mut alone = LawStates::default();
+            sim.run(&mut alone);
+            assert_eq!(alone.0.len() as u64, sim.step_count() + 1, "{what}");
+            assert_eq!(lanes[i].1.0, alone.0, "{what} run {i}: lane vs alone");
+            let moved = alone.0.windows(2).filter(|w| w[0] != w[1]).count();
+            assert_eq!(
+                moved as u64,
+                sim.step_count(),
+                "{what} run {i}: a new state every step"
+            );
+        }
+    }
+}

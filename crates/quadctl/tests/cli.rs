@@ -1488,23 +1488,32 @@ relative = true
     assert_eq!(bytes(&rb, "runs.csv"), bytes(&rs, "runs.csv"));
 
     let cont = d.join("continuous.toml");
-    // The paper's preset runs the law in continuous time.
+    // The paper's preset runs the law in continuous time: lock-step too, in f64 and in f32,
+    // each the bytes of its runs one by one.
     let text = std::fs::read_to_string(&file)
         .unwrap()
-        .replace("\"xian2015-realistic\"", "\"xian2015\"");
+        .replace("\"xian2015-realistic\"", "\"xian2015\"")
+        .replace("sim.t_final_s=3", "sim.t_final_s=1")
+        .replace("[2.0, 3.0]", "[0.5, 1.0]")
+        .replace("settle_after_s=2.0", "settle_after_s=0.5");
     std::fs::write(&cont, text).unwrap();
-    let out = d.join("cont32");
-    rejects(
-        &[
-            "campaign",
-            path(&cont),
-            "--precision",
-            "f32",
-            "--out",
-            path(&out),
-        ],
-        &["f32", "sampled"],
+    let run = |name: &str, args: &[&str]| {
+        let out = d.join(name);
+        let mut a = vec!["campaign", path(&cont), "--out", path(&out)];
+        a.extend_from_slice(args);
+        succeeds(&a);
+        drop(a);
+        out
+    };
+    let (cb, cs) = (run("cb", &[]), run("cs", &["--engine", "scalar"]));
+    assert_eq!(bytes(&cb, "runs.csv"), bytes(&cs, "runs.csv"));
+    let (cb32, cs32) = (
+        run("cb32", &["--precision", "f32"]),
+        run("cs32", &["--precision", "f32", "--engine", "scalar"]),
     );
+    assert_eq!(bytes(&cb32, "runs.csv"), bytes(&cs32, "runs.csv"));
+    assert_ne!(bytes(&cb32, "runs.csv"), bytes(&cb, "runs.csv"));
+    assert_eq!(engine(&cb32), "batch-f32");
     // A gain valid in f64 that overflows f32 is refused before any run, not a panic.
     let big = d.join("big.toml");
     let text = std::fs::read_to_string(&file)

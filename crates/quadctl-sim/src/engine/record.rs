@@ -264,6 +264,11 @@ impl Observer for Recorder {
         }
     }
 
+    /// The recorded columns hold no law state (its outputs are in the diagnostics).
+    fn reads_law_state(&self, _: u64) -> bool {
+        false
+    }
+
     /// Closes the last record interval over the part of it that the run reached (and the
     /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
@@ -410,6 +415,10 @@ impl FullRateStats {
 }
 
 impl Observer for FullRateStats {
+    fn reads_law_state(&self, _: u64) -> bool {
+        false
+    }
+
     fn on_step(&mut self, v: &StepView<'_>) {
         if v.rotor_n.iter().any(|f| *f < 0.0) {
             self.steps_negative_thrust += 1;

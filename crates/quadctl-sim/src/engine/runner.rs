@@ -158,6 +158,13 @@ pub trait Observer {
     fn on_step(&mut self, view: &StepView<'_>);
     /// After the last step, completed or stopped (default: nothing).
     fn on_finish(&mut self, _outcome: &RunOutcome) {}
+    /// Whether [`on_step`](Self::on_step) at step `k` reads the law's state
+    /// (`view.state.ctrl`; default: at every step). The engine copies a lane's law state (for
+    /// the paper's law, 50 numbers) into its view only at the steps where an observer reads
+    /// it; at other steps `view.state.ctrl` is not current.
+    fn reads_law_state(&self, _k: u64) -> bool {
+        true
+    }
 }
 
 impl<A: Observer, B: Observer> Observer for (A, B) {
@@ -173,6 +180,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.on_finish(o);
         self.1.on_finish(o);
     }
+    fn reads_law_state(&self, k: u64) -> bool {
+        self.0.reads_law_state(k) || self.1.reads_law_state(k)
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -185,12 +195,18 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn on_finish(&mut self, o: &RunOutcome) {
         (**self).on_finish(o)
     }
+    fn reads_law_state(&self, k: u64) -> bool {
+        (**self).reads_law_state(k)
+    }
 }
 
 /// An observer that keeps nothing.
 pub struct NoObserver;
 impl Observer for NoObserver {
     fn on_step(&mut self, _: &StepView<'_>) {}
+    fn reads_law_state(&self, _: u64) -> bool {
+        false
+    }
 }
 
 /// How a run ended.

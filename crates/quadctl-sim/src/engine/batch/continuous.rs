@@ -67,7 +67,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             let t = k as f64 * self.h;
             self.show_state();
             let hold = self.start_step(k, t, &ex0, &mut x, &mut d.c);
-            self.observe(k, t, &ex0, obs);
+            self.observe(k, t, &ex0, obs, Some(&x.c));
             if k == n {
                 break;
             }
@@ -206,7 +206,6 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             let v = &mut self.views[l];
             let meas = per.map_or_else(|| exact(&v.state.plant), |m| m[l]);
             v.input = Truth::new(meas, &v.state.plant, r64);
-            L::write_state(&x.c, l, &mut v.state.ctrl);
             v.diag = diag;
             v.hold = hold;
             v.command = command;

@@ -651,7 +651,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             } else {
                 self.oversample(k);
             }
-            self.observe(k, t, &ex0, obs);
+            self.observe(k, t, &ex0, obs, None);
             if k == n {
                 break;
             }
@@ -748,7 +748,6 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             }
             let v = &mut self.views[l];
             v.input = Truth::new(meas[l], &v.state.plant, r64);
-            L::write_state(&self.xc, l, &mut v.state.ctrl);
             v.diag = diag;
             v.hold = hold;
             v.command = command;
@@ -821,14 +820,26 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         }
     }
 
-    /// Each live lane's observer sees step `k`.
+    /// Each live lane's observer sees step `k`, with the law's state `ctrl` (`None`: the last
+    /// tick's) where it reads it ([`Observer::reads_law_state`]).
     #[inline(always)]
-    fn observe<O: Observer>(&mut self, k: u64, t: f64, ex: &Exo<S>, obs: &mut [O]) {
+    fn observe<O: Observer>(
+        &mut self,
+        k: u64,
+        t: f64,
+        ex: &Exo<S>,
+        obs: &mut [O],
+        ctrl: Option<&<L::K as LaneLaw<S>>::State>,
+    ) {
+        let ctrl = ctrl.unwrap_or(&self.xc);
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
             }
             let v = &mut self.views[l];
+            if obs[l].reads_law_state(k) {
+                L::write_state(ctrl, l, &mut v.state.ctrl);
+            }
             let command = v.command;
             let (rotor_cmd_n, saturated) = v.rotor_cmd;
             if k == 0 {

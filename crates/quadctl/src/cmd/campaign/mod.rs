@@ -49,16 +49,17 @@ pub(crate) struct CampaignArgs {
     #[arg(long)]
     runs: Option<u64>,
     /// Execution engine. `batch` advances up to 4 runs in lock step (SIMD lanes) where they fit
-    /// (the sampled-data paper loop, with any sensor and actuator models) and the rest one by one;
-    /// `scalar` runs each alone. The results are the same bits.
+    /// (the same law, reference, step and horizon; sampled or continuous, with any plant, gains,
+    /// sensor and actuator models) and the rest one by one; `scalar` runs each alone. The results
+    /// are the same bits.
     /// Default `batch` (on `--resume`, the campaign's own).
     #[arg(long, value_enum)]
     engine: Option<EngineArg>,
     /// Arithmetic of the loop. `f32` runs the plant, the law and its state in `f32` (the
     /// precision a flight computer runs the law in; the reference, disturbances, sensor noise and
     /// the mixer are evaluated in f64 and rounded): `batch` then advances 8 runs per SIMD batch,
-    /// `scalar` runs each alone (the same bits). `campaign replay` of such a run is in f64. It takes only the lock-step paper loop (sampled); `summary.json`
-    /// records `batch-f32`/`scalar-f32`.
+    /// `scalar` runs each alone (the same bits). `campaign replay` of such a run is in f64.
+    /// `summary.json` records `batch-f32`/`scalar-f32`.
     /// Default `f64` (on `--resume`, the campaign's own).
     #[arg(long, value_enum)]
     precision: Option<PrecisionArg>,
