@@ -427,20 +427,7 @@ fn observers_get_start_steps_and_finish_from_either_engine() {
 #[test]
 fn every_law_is_batchable() {
     use quadctl_sim::compare::with_controller;
-    for law in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
-        let on = |extra: &[&str]| with_controller(&scenario(extra), law).unwrap();
-        let scs = [
-            on(&[]),
-            on(&["plant.mass_kg=2.5", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
-            on(&[
-                "sensors.attitude_noise_deg=0.2",
-                "actuators.motor_time_constant_s=0.02",
-            ]),
-            on(&["disturbance.torque_nm[2].freq_rad_s=2.5"]),
-        ];
-        check(&scs);
-        f32_lanes_match_alone(&scs, law);
-    }
+    each_baseline(scenario, &["disturbance.torque_nm[2].freq_rad_s=2.5"]);
     // Runs of different laws do not share a batch.
     let a = scenario(&[]).build().unwrap();
     let pd = with_controller(&scenario(&[]), "pd-fullstate")
@@ -511,23 +498,10 @@ fn the_continuous_loop_is_batchable_with_noise_lag_and_guards_inside_a_step() {
 }
 
 /// Every law in the continuous loop, lock-step: PD, SO(3) and RISE (its `sgn` term held per
-/// step) give the scalar runs' bits, noisy and lagged lanes included.
+/// step) give the runs' bits alone, noisy and lagged lanes included.
 #[test]
 fn every_law_is_batchable_in_the_continuous_loop() {
-    use quadctl_sim::compare::with_controller;
-    for law in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
-        let on = |extra: &[&str]| with_controller(&continuous(0.5, extra), law).unwrap();
-        let scs = [
-            on(&[]),
-            on(&["plant.mass_kg=2.5", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
-            on(&[
-                "sensors.attitude_noise_deg=0.2",
-                "actuators.motor_time_constant_s=0.02",
-            ]),
-        ];
-        check(&scs);
-        f32_lanes_match_alone(&scs, law);
-    }
+    each_baseline(|extra| continuous(0.5, extra), &[]);
 }
 
 /// The law's state at every step (an observer that reads it: the default of
@@ -575,5 +549,28 @@ fn an_observer_that_reads_the_law_state_sees_it_at_every_step() {
                 "{what} run {i}: a new state every step"
             );
         }
+    }
+}
+
+/// The full-state baselines (PD, SO(3), RISE) on `base`: lanes with a perturbed plant and
+/// attitude, with noisy sensors and lagged rotors (and `extra`'s, when given) give the runs' bits
+/// alone, in f64 and in f32.
+fn each_baseline(base: impl Fn(&[&str]) -> Scenario, extra: &[&str]) {
+    use quadctl_sim::compare::with_controller;
+    for law in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
+        let on = |sets: &[&str]| with_controller(&base(sets), law).unwrap();
+        let mut scs = vec![
+            on(&[]),
+            on(&["plant.mass_kg=2.5", "initial.q=[0.3, 0.1, 0.1, 0.943]"]),
+            on(&[
+                "sensors.attitude_noise_deg=0.2",
+                "actuators.motor_time_constant_s=0.02",
+            ]),
+        ];
+        if !extra.is_empty() {
+            scs.push(on(extra));
+        }
+        check(&scs);
+        f32_lanes_match_alone(&scs, law);
     }
 }

@@ -83,7 +83,7 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
     /// Before the first step of a run, on the thread that flies it.
     fn begin(&self) {}
     fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
-    /// Lane `l`'s diagnostics and held terms as the scalar runner shows them (read from the
+    /// Lane `l`'s diagnostics and held terms as a run's observer sees them (read from the
     /// lanes directly, not through a lane's struct).
     fn view(
         before: &Self::Before,
@@ -91,7 +91,7 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
         hold: &<Self::K as LaneLaw<S>>::Hold,
         l: usize,
     ) -> (CommonDiag, [f64; 4]);
-    /// A lane's state as the scalar runner shows it.
+    /// A lane's state as a run's observer sees it.
     fn any_state(state: &ScalarState<S, Self>) -> AnyState;
     /// Lane `l` of `x` written to a view's state (in place where the law can).
     #[inline(always)]

@@ -627,7 +627,7 @@ pub fn simulate(sc: &crate::config::Scenario) -> Result<Simulated, crate::Config
     Ok(simulate_one(sc, &sc.build()?))
 }
 
-/// [`simulate`] of a scenario already built (`sim` is `sc.build()`), on the scalar runner.
+/// [`simulate`] of a scenario already built (`sim` is `sc.build()`), alone ([`crate::Simulation::run`]).
 pub fn simulate_one(sc: &crate::config::Scenario, sim: &crate::Simulation) -> Simulated {
     let mut obs = observers(sc, sim);
     let outcome = sim.run(&mut obs);
@@ -719,7 +719,7 @@ fn lockstep(sims: &[crate::Simulation], engine: Engine) -> Option<Box<dyn Lockst
         r.ok().map(|b| Box::new(b) as Box<dyn LockstepRun>)
     }
     match engine {
-        // One run alone is cheaper on the scalar runner than in a batch of mostly empty lanes.
+        // One run alone is cheaper at width 1 than in a batch of mostly empty lanes.
         Engine::Batch if sims.len() > 1 => boxed(Batch::<F64x4>::new(sims)),
         Engine::Batch | Engine::Scalar => None,
         Engine::BatchF32 if sims.len() > 1 => boxed(Batch::<F32x8>::new(sims)),

@@ -1,20 +1,21 @@
 //! The paper's continuous-time loop in lock step: the law inside the joint RK4 of every lane
-//! (plant, `q_d`, the law's state and the motors), as the scalar runner integrates it (errata,
+//! (plant, `q_d`, the law's state and the motors), as one run is integrated (errata,
 //! "How to integrate"). At the start of each step every lane draws its sensor noise (held over
 //! the step's stages) and its law is prepared and evaluated, its `sgn(·)` terms held; at each of
 //! the three later stages the law is prepared again on that stage's measurement and reference
 //! and evaluated with the held terms. A lane whose law fails at a stage stops at that stage's
-//! time, as the scalar run does; the other lanes go on.
+//! time, as the run alone does; the other lanes go on.
 
 use super::*;
 use quadctl_core::ode::rk4_step_in_place;
 
 /// What the continuous lock-step RK4 integrates: the world (plant per lane, shared `q_d`,
-/// motors) and the law's state per lane. The scalar runner's `JointState`, lane-wise.
+/// motors) and the law's state per lane. [`JointState`], lane-wise.
 #[derive(Clone, Copy)]
 pub(super) struct JointL<S: Lane, X> {
     w: World<S>,
-    c: X,
+    /// The law's state per lane.
+    pub(super) c: X,
 }
 
 impl<S: Lane, X: OdeState<S>> OdeState<S> for JointL<S, X> {
@@ -41,14 +42,22 @@ impl<S: Lane, X: OdeState<S>> OdeState<S> for JointL<S, X> {
     }
 }
 
+/// The joint state of a continuous lock-step run (boxed: over a kilobyte of lanes) with the
+/// stages' derivative and the next state (every component written before it is read).
+pub(super) struct Joint<S: Lane, X> {
+    /// The state at the current step.
+    pub(super) x: Box<JointL<S, X>>,
+    d: Box<JointL<S, X>>,
+    next: Box<JointL<S, X>>,
+}
+
 /// A lane's first failed check in a step: the time of the stage and the error.
 type StageFail = Option<(f64, quadctl_core::ControlError)>;
 
 impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
-    /// The continuous loop over `n` steps (see the module docs).
-    #[inline(always)]
-    pub(super) fn continuous<O: Observer>(&mut self, n: u64, obs: &mut [O]) {
-        let mut x = Box::new(JointL {
+    /// The joint state at the start of a continuous run, with its stages' buffers.
+    pub(super) fn joint(&self) -> Joint<S, <L::K as LaneLaw<S>>::State> {
+        let x = Box::new(JointL {
             w: World {
                 plant: self.x,
                 q_d: self.q_d,
@@ -56,29 +65,44 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             },
             c: *self.xc,
         });
-        // The stages' derivative and the next state: every component is written before it is
-        // read.
-        let (mut d, mut next) = (x.clone(), x.clone());
-        let mut ex0 = self.exo(0, false);
-        for k in 0..=n {
-            if self.dead.iter().all(|d| *d) {
-                break;
-            }
-            let t = k as f64 * self.h;
-            self.show_state();
-            let hold = self.start_step(k, t, &ex0, &mut x, &mut d.c);
-            self.observe(k, t, &ex0, obs, Some(&x.c));
-            if k == n {
-                break;
-            }
-            ex0 = self.advance_joint(k, &ex0, &hold, &x, &mut d, &mut next);
-            core::mem::swap(&mut x, &mut next);
-            (self.x, self.q_d, self.motors) = (x.w.plant, x.w.q_d, x.w.motors);
+        Joint {
+            d: x.clone(),
+            next: x.clone(),
+            x,
         }
     }
 
-    /// Lane `l`'s measurement of plant state `x` with its held noise draw (the scalar runner's
-    /// `Sensors::corrupt`): the true state for ideal sensors and padding lanes.
+    /// The law at the start of continuous step `k` ([`Lockstep::start_step`] on the joint
+    /// state); returns the held terms.
+    #[inline(always)]
+    pub(super) fn continuous_start(
+        &mut self,
+        k: u64,
+        t: f64,
+        ex: &Exo<S>,
+        j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
+    ) -> <L::K as LaneLaw<S>>::Hold {
+        self.start_step(k, t, ex, &mut j.x, &mut j.d.c)
+    }
+
+    /// RK4 over continuous step `k` ([`Lockstep::advance_joint`]), the joint state moved on
+    /// and the lanes' plant, `q_d` and motors with it; returns the signals at `t + h`.
+    #[inline(always)]
+    pub(super) fn continuous_advance(
+        &mut self,
+        k: u64,
+        ex0: &Exo<S>,
+        hold: &<L::K as LaneLaw<S>>::Hold,
+        j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
+    ) -> Exo<S> {
+        let ex1 = self.advance_joint(k, ex0, hold, &j.x, &mut j.d, &mut j.next);
+        core::mem::swap(&mut j.x, &mut j.next);
+        (self.x, self.q_d, self.motors) = (j.x.w.plant, j.x.w.q_d, j.x.w.motors);
+        ex1
+    }
+
+    /// Lane `l`'s measurement of plant state `x` with its held noise draw
+    /// (`Sensors::corrupt`): the true state for ideal sensors and padding lanes.
     #[inline(always)]
     fn lane_measurement(&self, x: &PlantState<S>, l: usize) -> OutputMeasurement<f64> {
         let p = x.lane(l.min(S::LANES - 1)).map(to_f64);
@@ -169,7 +193,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         dc: &mut <L::K as LaneLaw<S>>::State,
     ) -> <L::K as LaneLaw<S>>::Hold {
         if k > 0 {
-            // Step 0's draw was taken with the initial state (as the scalar runner does).
+            // Step 0's draw was taken with the initial state (the errata's held draw).
             for (l, sn) in self.sensors.iter_mut().enumerate() {
                 if !self.dead[l] && !self.ideal_sensors[l] {
                     self.noise[l] = sn.draw();
@@ -188,35 +212,16 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         let st = law.kernel().stage(&x.c, &pre, &hold, dc);
         let mut failed = [None; MAX_LANES];
         self.stage_errors(&pre, ok, &st, |l, e| failed[l] = Some(e));
-        for l in 0..self.views.len() {
-            if self.dead[l] {
-                continue;
-            }
-            if let Some(err) = failed[l] {
-                self.fail(l, t, err.into(), k);
-                continue;
-            }
-            let (diag, hold) = L::view(&before, &st.diag, &hold, l);
-            let at = law.runner_guards(l).e0_sign_flip;
-            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], diag.e_q.w) {
-                self.fail(l, t, kind, k);
-                continue;
-            }
-            let command = st.command.lane(l).map(to_f64);
-            let v = &mut self.views[l];
-            let meas = per.map_or_else(|| exact(&v.state.plant), |m| m[l]);
-            v.input = Truth::new(meas, &v.state.plant, r64);
-            v.diag = diag;
-            v.hold = hold;
-            v.command = command;
-            v.rotor_cmd = self.b.sims[l].actuators.command(&command);
-        }
-        self.held = st.command;
+        let ev = Evaluation {
+            error: &failed,
+            before: &before,
+            diag: &st.diag,
+            hold: &hold,
+            command: &st.command,
+            r64: &r64,
+        };
+        self.take(k, t, &ev, |l, p| per.map_or_else(|| exact(p), |m| m[l]));
         if k == 0 {
-            // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
-            let live = self.views.len();
-            let f = |l: usize, i: usize| e::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
-            self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
             x.w.motors = self.motors;
         }
         hold

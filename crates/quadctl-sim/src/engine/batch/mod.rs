@@ -1,11 +1,11 @@
-//! The lock-step campaign engine: runs of the sampled-data paper loop advanced together, one per
-//! lane of a lane scalar ([`F64x4`], `F32x8`; [`quadctl_core::batch`]). The law and the plant
-//! are the scalar run's own kernels ([`quadctl_core::LaneLaw`], [`PlantLanes`]) at the lane type,
-//! so lane `l` computes bit for bit what [`Simulation::run`] computes for run `l` — the observers
-//! see the same [`StepView`]s and the same guard stops the run at the same step — and a campaign
-//! gives identical outputs with either engine (tested); the batch is only faster. At width 1
-//! (`Batch<f64>`, `Batch<f32>`) it is the scalar run; `Batch<f32>`/`Batch<F32x8>` is the `f32`
-//! engine.
+//! The engine: the one loop of the joint RK4, for runs advanced together, one per lane of a lane
+//! scalar ([`F64x4`], `F32x8`; [`quadctl_core::batch`]). The law and the plant are the laws' and
+//! the plant's own kernels ([`quadctl_core::LaneLaw`], [`PlantLanes`]) at the lane type, so lane
+//! `l` computes bit for bit what run `l` computes alone — the observers see the same
+//! [`StepView`]s and the same guard stops the run at the same step — and a campaign gives
+//! identical outputs with either engine (tested); the batch is only faster. At width 1
+//! (`Batch<f64>`, `Batch<f32>`) it is the run alone: [`Simulation::run`] is `Batch<f64>` of one
+//! run, and `Batch<f32>`/`Batch<F32x8>` is the `f32` engine.
 //!
 //! What the lanes share: the references (so `q_d`, `ω_d`, `z_d` and the NN hidden layer are
 //! computed once per batch), the step, the horizon, the tick and the kinds of switching element.
@@ -13,7 +13,7 @@
 //! run its own noise stream, bias, quantisation, latency and oversampling, by the scalar
 //! `Sensors`) and actuators (rotor limits, saturation policy, motor lag, by the scalar mixer).
 //! Both loops of the errata run in lock step: the sampled-data loop (a controller tick every
-//! `steps_per_tick` plant steps) and the paper's continuous-time loop ([`continuous`]: the law
+//! `steps_per_tick` plant steps) and the paper's continuous-time loop (module `continuous`: the law
 //! inside the joint RK4). Runs that do not fit one batch (another law, reference, step or
 //! horizon) run in batches of their own; [`batchable`] says why.
 
@@ -295,7 +295,7 @@ fn ref_table<S: Lane>(s0: &Simulation, n: u64, h: f64, dist: &DistL<S>) -> Optio
     })
 }
 
-/// What one lane's observer is shown: the scalar runner's joint state and the input, diagnostics,
+/// What one lane's observer is shown: the joint state and the input, diagnostics,
 /// held signs, command and commanded rotor thrusts of the last tick.
 struct LaneView {
     state: JointState,
@@ -360,6 +360,17 @@ struct Exo<S> {
     dist: (Vector3<S>, S),
 }
 
+/// One evaluation of a batch's law, as [`Lockstep::take`] reads it: each lane's error, the
+/// law's state before it, diagnostics, held terms and command, and the reference it saw.
+struct Evaluation<'a, S: Lane, L: BatchLaw<S>> {
+    error: &'a [Option<quadctl_core::ControlError>; MAX_LANES],
+    before: &'a L::Before,
+    diag: &'a <L::K as LaneLaw<S>>::Diag,
+    hold: &'a <L::K as LaneLaw<S>>::Hold,
+    command: &'a Command<S>,
+    r64: &'a FullReference<f64>,
+}
+
 /// A lock-step run between two steps: the lanes' states and what their observers are shown.
 struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     b: &'a Batch<S>,
@@ -378,7 +389,7 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     views: Vec<LaneView>,
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
-    /// Each run's sensors (noise stream, delay line, oversampling), as the scalar runner's.
+    /// Each run's sensors (noise stream, delay line, oversampling), one stream per run.
     sensors: Vec<Sensors>,
     /// Plant steps between oversampled sensor samples, per run (0: no oversampling).
     steps_per_sample: Vec<u64>,
@@ -416,10 +427,7 @@ impl<S: Lane> Batch<S> {
         }
         law.begin();
         let mut run = Lockstep::start(self, law);
-        match s0.mode {
-            Mode::Sampled { steps_per_tick } => run.sampled(n, steps_per_tick, obs),
-            Mode::Continuous => run.continuous(n, obs),
-        }
+        run.steps(n, s0.mode, obs);
         let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
         let outs: Vec<RunOutcome> = run
             .out
@@ -487,7 +495,7 @@ fn gather_plant<S: Lane>(f: impl Fn(usize) -> PlantState) -> PlantState<S> {
     }
 }
 
-/// The scalar runner's first measurement of a lane: one noise draw on its initial state (the
+/// The first measurement of a lane: one noise draw on its initial state (the
 /// draw is returned too: in continuous mode it is step 0's).
 fn first_measurement<S: Lane>(
     sn: &mut Sensors,
@@ -530,7 +538,7 @@ impl LaneView {
 
 impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// The lanes at t = 0: initial plant states, initial controller states by each run's own
-    /// law (as the scalar runner does), and the views.
+    /// law, and the views.
     fn start(b: &'a Batch<S>, law: &'a L) -> Self {
         let sims = &b.sims;
         let live = sims.len();
@@ -558,7 +566,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let mut noise = vec![NoiseDraw::default(); live];
         for l in 0..S::LANES {
             let pl = x.lane(l);
-            // The scalar runner's first measurement: one noise draw on the initial state.
+            // The first measurement: one noise draw on the initial state.
             let meas = match sensors.get_mut(l) {
                 Some(sn) => {
                     let (m, n) = first_measurement::<S>(sn, &pl);
@@ -635,10 +643,13 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         }
     }
 
-    /// The sampled-data loop over `n` steps: a controller tick every `steps_per_tick` steps (the
-    /// command held in between), the plant, `q_d` and the motors by RK4 at every step.
+    /// The loop over `n` steps, in either mode: at each step the law (sampled: a controller
+    /// tick every `steps_per_tick` steps, the command held in between; continuous: the law at
+    /// the step's start, its `sgn` terms held), the observers, then RK4 over the step (sampled:
+    /// the plant, `q_d` and the motors; continuous: the joint state, the law at every stage).
     #[inline(always)]
-    fn sampled<O: Observer>(&mut self, n: u64, steps_per_tick: u64, obs: &mut [O]) {
+    fn steps<O: Observer>(&mut self, n: u64, mode: Mode, obs: &mut [O]) {
+        let mut joint = matches!(mode, Mode::Continuous).then(|| self.joint());
         let mut ex0 = self.exo(0, false);
         for k in 0..=n {
             if self.dead.iter().all(|d| *d) {
@@ -646,16 +657,26 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             }
             let t = k as f64 * self.h;
             self.show_state();
-            if k % steps_per_tick == 0 {
-                self.tick(k, t, steps_per_tick as f64 * self.h, &ex0);
-            } else {
-                self.oversample(k);
-            }
-            self.observe(k, t, &ex0, obs, None);
+            let hold = match (mode, &mut joint) {
+                (Mode::Sampled { steps_per_tick }, _) => {
+                    if k % steps_per_tick == 0 {
+                        self.tick(k, t, steps_per_tick as f64 * self.h, &ex0);
+                    } else {
+                        self.oversample(k);
+                    }
+                    None
+                }
+                (Mode::Continuous, Some(j)) => Some(self.continuous_start(k, t, &ex0, j)),
+                (Mode::Continuous, None) => unreachable!("made above"),
+            };
+            self.observe(k, t, &ex0, obs, joint.as_ref().map(|j| &j.x.c));
             if k == n {
                 break;
             }
-            ex0 = self.advance(k, &ex0);
+            ex0 = match (&mut joint, hold) {
+                (Some(j), Some(hold)) => self.continuous_advance(k, &ex0, &hold, j),
+                _ => self.advance(k, &ex0),
+            };
         }
     }
 
@@ -683,7 +704,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         self.out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
     }
 
-    /// The plant state and `q_d` each live lane's observer is shown (the scalar runner's `x`).
+    /// The plant state and `q_d` each live lane's observer is shown (the joint state's plant part).
     #[inline(always)]
     fn show_state(&mut self) {
         let q_d = self.q_d.map(to_f64);
@@ -729,33 +750,54 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             &self.dead,
         );
         core::mem::swap(&mut self.xc, &mut self.xn);
+        let ev = Evaluation {
+            error: &tick.error,
+            before: &before,
+            diag: &tick.diag,
+            hold: &tick.hold,
+            command: &tick.command,
+            r64: &r64,
+        };
+        self.take(k, t, &ev, |l, _| meas[l]);
+    }
+
+    /// After the law's evaluation `ev` at step `k` (time `t`), for each live lane: its error
+    /// stops it; else the runner guard on e0's sign (the law's declaration), then its view
+    /// (the input with its measurement `meas(l, plant)`, diagnostics, held terms, command and
+    /// rotor commands). The command is held; at `k = 0` the motors start at the first
+    /// commanded thrusts (the vehicle is armed at t = 0).
+    #[inline(always)]
+    fn take(
+        &mut self,
+        k: u64,
+        t: f64,
+        ev: &Evaluation<'_, S, L>,
+        meas: impl Fn(usize, &PlantState) -> OutputMeasurement<f64>,
+    ) {
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
             }
-            if let Some(err) = tick.error[l] {
+            if let Some(err) = ev.error[l] {
                 self.fail(l, t, err.into(), k);
                 continue;
             }
-            let (diag, hold) = L::view(&before, &tick.diag, &tick.hold, l);
-            let command = tick.command.lane(l).map(to_f64);
-            // The scalar runner checks e0 at every step; between ticks it is held, so only a
-            // tick can flip its sign. The guard is the law's declaration.
-            let at = law.runner_guards(l).e0_sign_flip;
+            let (diag, hold) = L::view(ev.before, ev.diag, ev.hold, l);
+            let at = self.law.runner_guards(l).e0_sign_flip;
             if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], diag.e_q.w) {
                 self.fail(l, t, kind, k);
                 continue;
             }
+            let command = ev.command.lane(l).map(to_f64);
             let v = &mut self.views[l];
-            v.input = Truth::new(meas[l], &v.state.plant, r64);
+            v.input = Truth::new(meas(l, &v.state.plant), &v.state.plant, *ev.r64);
             v.diag = diag;
             v.hold = hold;
             v.command = command;
             v.rotor_cmd = self.b.sims[l].actuators.command(&command);
         }
-        self.held = tick.command;
+        self.held = *ev.command;
         if k == 0 {
-            // Motors start at the first commanded thrusts (the vehicle is armed at t = 0).
             let live = self.views.len();
             let f = |l: usize, i: usize| e::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
             self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
@@ -788,7 +830,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     }
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
-    /// delay, oversampling mean), the scalar runner's `Sensors::at_tick`; the true state for
+    /// delay, oversampling mean), by `Sensors::at_tick`; the true state for
     /// ideal sensors and stopped lanes, the last run's for padding lanes.
     #[inline(always)]
     fn measure(&mut self, t: f64) -> [OutputMeasurement<f64>; MAX_LANES] {
@@ -872,7 +914,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     }
 
     /// RK4 over `[t, t + h]`: the plant per lane, `q_d` shared, the command held; then the
-    /// scalar runner's guards in its order (finite, divergence, norm drift of q and q_d) and the
+    /// runner guards in their order (finite, divergence, norm drift of q and q_d) and the
     /// renormalisation. Returns the exogenous signals at `t + h`.
     #[inline(always)]
     fn advance(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
@@ -925,9 +967,8 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     }
 
     /// The wrench the plant gets and the motors' rate, per lane, for actuators that are not
-    /// all ideal: the scalar runner's `world_rate` per lane (the law's wrench for ideal
-    /// actuators; the mixer (94) of the limited rotor commands; with motor lag, of the motors'
-    /// thrusts, which move by `ḟ = (f_cmd − f)/τ_m`). `f_cmd(j, l)`: the commanded rotor
+    /// all ideal (the law's wrench for ideal actuators; the mixer (94) of the limited rotor
+    /// commands; with motor lag, of the motors' thrusts, which move by `ḟ = (f_cmd − f)/τ_m`). `f_cmd(j, l)`: the commanded rotor
     /// thrusts of lane `l`, whose run (a padding lane's: the last one) is `j`.
     #[inline(always)]
     fn actuated(
@@ -963,7 +1004,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         )
     }
 
-    /// The scalar runner's guards after step `k`, per live lane.
+    /// The runner guards after step `k`, per live lane.
     #[inline(always)]
     fn check(&mut self, k: u64, xn: &PlantState<S>, qdn: &Quat<E<S>>) {
         let t_next = (k + 1) as f64 * self.h;
