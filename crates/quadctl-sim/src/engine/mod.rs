@@ -1,6 +1,7 @@
 //! The one fixed-step RK4 loop of the joint closed loop (errata, "How to integrate"): the
-//! runner of one run, the lock-step engine of up to 8 runs in SIMD lanes (every lane computes
-//! what the runner computes for that run), and the observers that record a run.
+//! lock-step engine of up to 8 runs in SIMD lanes (`batch`; a run alone, `Simulation::run`, is
+//! its width 1, so every lane computes what its run computes alone), what a run is and shows its
+//! observers (`runner`), and the observers that record a run (`record`).
 
 /// `run` (AVX2 where the CPU has it, detected at run time), `run_avx2` and `run_portable`, all
 /// three the engine's `#[inline(always)] fn run_impl`, compiled for two instruction sets. The
