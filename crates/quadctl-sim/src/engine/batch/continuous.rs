@@ -136,15 +136,9 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         x: &PlantState<S>,
         per: Option<&[OutputMeasurement<f64>; MAX_LANES]>,
     ) -> OutputMeasurement<S> {
-        let Some(m) = per else {
-            return OutputMeasurement { q: x.q, z_m: x.z_m };
-        };
-        OutputMeasurement {
-            q: Quat {
-                w: gather(|l| e::<S>(m[l].q.w)),
-                v: v3(|i| gather(|l| e::<S>(m[l].q.v[i]))),
-            },
-            z_m: gather(|l| e::<S>(m[l].z_m)),
+        match per {
+            Some(m) => gather_measurement(m),
+            None => OutputMeasurement { q: x.q, z_m: x.z_m },
         }
     }
 
@@ -227,30 +221,6 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         hold
     }
 
-    /// The derivative of the world at one stage: the plant under `wrench` of the lanes'
-    /// commands `cmd` (through each run's actuators), `q_d` by (7).
-    #[inline(always)]
-    fn world_rate(
-        &self,
-        w: &World<S>,
-        ex: &Exo<S>,
-        cmd: &Command<S>,
-        f_cmd: impl Fn(usize, usize) -> [f64; 4],
-    ) -> World<S> {
-        let (wrench, motors) = match self.ideal_actuators {
-            true => (*cmd, [S::zero(); 4]),
-            false => self.actuated(cmd, &w.motors, f_cmd),
-        };
-        World {
-            plant: self
-                .b
-                .plant
-                .derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
-            q_d: w.q_d.kinematics(&ex.rates.0.map(e::<S>)),
-            motors,
-        }
-    }
-
     /// RK4 over `[t, t + h]` of the joint state `x` into `next` (`d.c` holds the law's state
     /// derivative at the step start; `d` is the stages' scratch), the law at every stage with
     /// the held terms; lanes whose law fails at a stage stop at its time. Then the runner's
@@ -307,12 +277,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
                 self.fail(l, ts, e.into(), k);
             }
         }
-        let w = &mut next.w;
-        self.check(k, &w.plant, &w.q_d);
-        let nrm = w.plant.q.norm();
-        w.plant.q = w.plant.q.scale(S::one() / nrm);
-        let nrm_d = w.q_d.norm();
-        w.q_d = w.q_d.scale(c::<E<S>>(1.0) / nrm_d);
+        self.settle(k, &mut next.w);
         ex1
     }
 }

@@ -479,6 +479,18 @@ fn truth(
     Truth::new(meas, plant, full_reference(q_d, &ex.0, &ex.1, alt))
 }
 
+/// The lanes' measurements `m[l]`, `l < S::LANES`, as one lane value.
+#[inline(always)]
+fn gather_measurement<S: Lane>(m: &[OutputMeasurement<f64>; MAX_LANES]) -> OutputMeasurement<S> {
+    OutputMeasurement {
+        q: Quat {
+            w: gather(|l| e::<S>(m[l].q.w)),
+            v: v3(|i| gather(|l| e::<S>(m[l].q.v[i]))),
+        },
+        z_m: gather(|l| e::<S>(m[l].z_m)),
+    }
+}
+
 /// The lanes' plant states `f(l)`, `l < S::LANES`.
 fn gather_plant<S: Lane>(f: impl Fn(usize) -> PlantState) -> PlantState<S> {
     let x0: Vec<PlantState> = (0..S::LANES).map(f).collect();
@@ -725,13 +737,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(e::<S>);
         let meas = self.measure(t);
-        let m = OutputMeasurement {
-            q: Quat {
-                w: gather(|l| e::<S>(meas[l].q.w)),
-                v: v3(|i| gather(|l| e::<S>(meas[l].q.v[i]))),
-            },
-            z_m: gather(|l| e::<S>(meas[l].z_m)),
-        };
+        let m = gather_measurement::<S>(&meas);
         if k == 0 {
             self.first_state(t, &m, &r);
         }
@@ -929,11 +935,9 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             motors: self.motors,
         };
         let this = &*self;
-        let Ok(World {
-            plant: mut xn,
-            q_d: mut qdn,
-            motors,
-        }) = rk4_step(
+        // `world_rate` with ω_d mapped once per instant, not per stage (this is the hot loop
+        // of a sampled campaign: calling `world_rate` here measured 10 % slower).
+        let Ok(mut wn) = rk4_step(
             &w,
             S::splat(e::<S>(h)),
             None,
@@ -955,21 +959,52 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 })
             },
         );
-        self.motors = motors;
-        self.check(k, &xn, &qdn);
-        let nrm = xn.q.norm();
-        xn.q = xn.q.scale(S::one() / nrm);
-        let nrm_d = qdn.norm();
-        qdn = qdn.scale(c::<E<S>>(1.0) / nrm_d);
-        self.x = xn;
-        self.q_d = qdn;
+        self.settle(k, &mut wn);
+        (self.x, self.q_d, self.motors) = (wn.plant, wn.q_d, wn.motors);
         ex1
+    }
+
+    /// The derivative of the world at one stage: the plant under the wrench of the lanes'
+    /// commands `cmd` (through each run's actuators; `f_cmd` as for [`Lockstep::actuated`]),
+    /// `q_d` by (7).
+    #[inline(always)]
+    fn world_rate(
+        &self,
+        w: &World<S>,
+        ex: &Exo<S>,
+        cmd: &Command<S>,
+        f_cmd: impl Fn(usize, usize) -> [f64; 4],
+    ) -> World<S> {
+        let (wrench, motors) = match self.ideal_actuators {
+            true => (*cmd, [S::zero(); 4]),
+            false => self.actuated(cmd, &w.motors, f_cmd),
+        };
+        World {
+            plant: self
+                .b
+                .plant
+                .derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
+            q_d: w.q_d.kinematics(&ex.rates.0.map(e::<S>)),
+            motors,
+        }
+    }
+
+    /// After step `k`: the runner guards on the world `w` it reached ([`Lockstep::check`]),
+    /// then `q` and `q_d` renormalised.
+    #[inline(always)]
+    fn settle(&mut self, k: u64, w: &mut World<S>) {
+        self.check(k, &w.plant, &w.q_d);
+        let nrm = w.plant.q.norm();
+        w.plant.q = w.plant.q.scale(S::one() / nrm);
+        let nrm_d = w.q_d.norm();
+        w.q_d = w.q_d.scale(c::<E<S>>(1.0) / nrm_d);
     }
 
     /// The wrench the plant gets and the motors' rate, per lane, for actuators that are not
     /// all ideal (the law's wrench for ideal actuators; the mixer (94) of the limited rotor
-    /// commands; with motor lag, of the motors' thrusts, which move by `ḟ = (f_cmd − f)/τ_m`). `f_cmd(j, l)`: the commanded rotor
-    /// thrusts of lane `l`, whose run (a padding lane's: the last one) is `j`.
+    /// commands; with motor lag, of the motors' thrusts, which move by `ḟ = (f_cmd − f)/τ_m`).
+    /// `f_cmd(j, l)`: the commanded rotor thrusts of lane `l`, whose run (a padding lane's: the
+    /// last one) is `j`.
     #[inline(always)]
     fn actuated(
         &self,
