@@ -552,6 +552,100 @@ fn an_observer_that_reads_the_law_state_sees_it_at_every_step() {
     }
 }
 
+/// The details of the view (input, diagnostics, disturbance) at the steps an observer reads
+/// them: every `every`-th step (`every = 1`: the default, every step).
+struct DetailsAt {
+    every: u64,
+    seen: Vec<(
+        u64,
+        quadctl_sim::law::Truth,
+        quadctl_sim::law::CommonDiag,
+        [f64; 4],
+    )>,
+}
+
+impl DetailsAt {
+    fn new(every: u64) -> Self {
+        Self {
+            every,
+            seen: Vec::new(),
+        }
+    }
+}
+
+impl Observer for DetailsAt {
+    fn on_step(&mut self, v: &StepView<'_>) {
+        if v.k.is_multiple_of(self.every) {
+            let d = v.disturbance;
+            let dist = [d.torque_nm.x, d.torque_nm.y, d.torque_nm.z, d.force_z_n];
+            self.seen.push((v.k, *v.input, *v.diag, dist));
+        }
+    }
+    fn reads_details(&self, k: u64) -> bool {
+        self.every == 1 || k.is_multiple_of(self.every)
+    }
+}
+
+/// The engine extracts a view's details only at the steps where an observer reads them
+/// (`Observer::reads_details`; the statistics never, the recorder at its rows): an observer
+/// that reads them every 7th step sees there what one reading them at every step sees — the
+/// last tick's input (its measurement with noise, the plant's rates at the tick) and
+/// diagnostics between ticks of a 250 Hz law on a 1 kHz plant, and the step's disturbance —
+/// in a lane as alone, paired with observers that read none, sampled and continuous.
+#[test]
+fn an_observer_that_reads_the_details_sees_them_current() {
+    let noisy = [
+        "sensors.attitude_noise_deg=0.2",
+        "sensors.altitude_noise_m=0.02",
+    ];
+    for (what, base) in [
+        (
+            "sampled 250 Hz",
+            scenario(
+                &[
+                    &["controller.rate_hz=250", "sim.t_final_s=0.3"][..],
+                    &noisy[..],
+                ]
+                .concat(),
+            ),
+        ),
+        ("continuous", continuous(0.03, &noisy)),
+    ] {
+        let other = {
+            let mut s = base.clone();
+            s.plant.mass_kg = 2.4;
+            s
+        };
+        let sims = [base.build().unwrap(), other.build().unwrap()];
+        let mut lanes: Vec<((FullRateStats, Recorder), DetailsAt)> = sims
+            .iter()
+            .zip([&base, &other])
+            .map(|(m, s)| {
+                let (rec, stats) = observers(s, m);
+                ((stats, rec), DetailsAt::new(7))
+            })
+            .collect();
+        Batch::<F64x4>::new(&sims).unwrap().run(&mut lanes);
+        for (i, sim) in sims.iter().enumerate() {
+            let mut alone = DetailsAt::new(1);
+            sim.run(&mut alone);
+            let want: Vec<_> = alone
+                .seen
+                .iter()
+                .filter(|s| s.0 % 7 == 0)
+                .copied()
+                .collect();
+            assert_eq!(want.len() as u64, sim.step_count() / 7 + 1, "{what}");
+            assert_eq!(lanes[i].1.seen, want, "{what} run {i}: lane vs alone");
+            // The details move between the sparse reads (a stale view would repeat one).
+            let moved = want
+                .windows(2)
+                .filter(|w| w[0].1 != w[1].1 && w[0].2 != w[1].2);
+            assert_eq!(moved.count(), want.len() - 1, "{what} run {i}");
+        }
+    }
+}
+
 /// The full-state baselines (PD, SO(3), RISE) on `base`: lanes with a perturbed plant and
 /// attitude, with noisy sensors and lagged rotors (and `extra`'s, when given) give the runs' bits
 /// alone, in f64 and in f32.

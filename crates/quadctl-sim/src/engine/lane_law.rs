@@ -83,14 +83,17 @@ pub(crate) trait BatchLaw<S: Lane>: Sized {
     /// Before the first step of a run, on the thread that flies it.
     fn begin(&self) {}
     fn before(x: &<Self::K as LaneLaw<S>>::State) -> Self::Before;
-    /// Lane `l`'s diagnostics and held terms as a run's observer sees them (read from the
-    /// lanes directly, not through a lane's struct).
-    fn view(
+    /// Lane `l`'s diagnostics as a run's observer sees them (read from the lanes directly,
+    /// not through a lane's struct).
+    fn diag_view(
         before: &Self::Before,
         diag: &<Self::K as LaneLaw<S>>::Diag,
-        hold: &<Self::K as LaneLaw<S>>::Hold,
         l: usize,
-    ) -> (CommonDiag, [f64; 4]);
+    ) -> CommonDiag;
+    /// Lane `l`'s held terms as a run's observer sees them (attitude axes 1–3, altitude).
+    fn hold_view(hold: &<Self::K as LaneLaw<S>>::Hold, l: usize) -> [f64; 4];
+    /// Lane `l`'s `e0` of (8) (the runner's sign-flip guard reads it at every evaluation).
+    fn e0(diag: &<Self::K as LaneLaw<S>>::Diag, l: usize) -> f64;
     /// A lane's state as a run's observer sees it.
     fn any_state(state: &ScalarState<S, Self>) -> AnyState;
     /// Lane `l` of `x` written to a view's state (in place where the law can).
@@ -298,16 +301,11 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
         (o.e_fz, o.p_z) = (f(x.e_fz), f(x.p_z));
     }
     #[inline(always)]
-    fn view(
-        before: &(Vector3<S>, S),
-        d: &OfbDiag<S>,
-        hold: &SwitchHold<S>,
-        l: usize,
-    ) -> (CommonDiag, [f64; 4]) {
+    fn diag_view(before: &(Vector3<S>, S), d: &OfbDiag<S>, l: usize) -> CommonDiag {
         let f = |x: S| to_f64(lane(x, l));
         let v = |x: &Vector3<S>| v3(|i| f(x[i]));
         // `CommonDiag::ofb` of lane l's diagnostics, field by field.
-        let diag = CommonDiag {
+        CommonDiag {
             e_q: Quat {
                 w: f(d.e_q.w),
                 v: v(&d.e_q.v),
@@ -320,8 +318,15 @@ impl<S: Lane> BatchLaw<S> for OfbLaw<S> {
             r_f: v(&d.r_f),
             e_fz: f(before.1),
             r_fz: f(d.r_fz),
-        };
-        (diag, hold4(&hold.attitude, hold.altitude, f))
+        }
+    }
+    #[inline(always)]
+    fn hold_view(hold: &SwitchHold<S>, l: usize) -> [f64; 4] {
+        hold4(&hold.attitude, hold.altitude, |x| to_f64(lane(x, l)))
+    }
+    #[inline(always)]
+    fn e0(d: &OfbDiag<S>, l: usize) -> f64 {
+        to_f64(lane(d.e_q.w, l))
     }
 }
 
@@ -421,8 +426,16 @@ macro_rules! stateless_batch_law {
                 AnyState::Stateless
             }
             #[inline(always)]
-            fn view(_: &(), diag: &BaselineDiag<S>, _: &(), l: usize) -> (CommonDiag, [f64; 4]) {
-                (CommonDiag::baseline(&diag.lane(l).map(to_f64)), [0.0; 4])
+            fn diag_view(_: &(), diag: &BaselineDiag<S>, l: usize) -> CommonDiag {
+                CommonDiag::baseline(&diag.lane(l).map(to_f64))
+            }
+            #[inline(always)]
+            fn hold_view(_: &(), _: usize) -> [f64; 4] {
+                [0.0; 4]
+            }
+            #[inline(always)]
+            fn e0(d: &BaselineDiag<S>, l: usize) -> f64 {
+                to_f64(lane(d.e_q.w, l))
             }
         }
     };
@@ -490,16 +503,15 @@ impl<S: Lane> BatchLaw<S> for RiseLaw<S> {
         AnyState::Rise(state.map(to_f64))
     }
     #[inline(always)]
-    fn view(
-        _: &(),
-        diag: &BaselineDiag<S>,
-        hold: &RiseHold<S>,
-        l: usize,
-    ) -> (CommonDiag, [f64; 4]) {
-        let f = |x: S| to_f64(lane(x, l));
-        (
-            CommonDiag::baseline(&diag.lane(l).map(to_f64)),
-            hold4(&hold.attitude, hold.altitude, f),
-        )
+    fn diag_view(_: &(), diag: &BaselineDiag<S>, l: usize) -> CommonDiag {
+        CommonDiag::baseline(&diag.lane(l).map(to_f64))
+    }
+    #[inline(always)]
+    fn hold_view(hold: &RiseHold<S>, l: usize) -> [f64; 4] {
+        hold4(&hold.attitude, hold.altitude, |x| to_f64(lane(x, l)))
+    }
+    #[inline(always)]
+    fn e0(d: &BaselineDiag<S>, l: usize) -> f64 {
+        to_f64(lane(d.e_q.w, l))
     }
 }

@@ -269,6 +269,12 @@ impl Observer for Recorder {
         false
     }
 
+    /// The details (input, diagnostics, disturbance) at the recorded steps only; the record
+    /// intervals' means read the controls.
+    fn reads_details(&self, k: u64) -> bool {
+        k.is_multiple_of(self.every) || self.final_k == Some(k)
+    }
+
     /// Closes the last record interval over the part of it that the run reached (and the
     /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
@@ -416,6 +422,10 @@ impl FullRateStats {
 
 impl Observer for FullRateStats {
     fn reads_law_state(&self, _: u64) -> bool {
+        false
+    }
+    /// The statistics read the controls, held terms, rotor thrusts and altitude only.
+    fn reads_details(&self, _: u64) -> bool {
         false
     }
 

@@ -165,6 +165,15 @@ pub trait Observer {
     fn reads_law_state(&self, _k: u64) -> bool {
         true
     }
+    /// Whether [`on_step`](Self::on_step) at step `k` reads the view's details — `input`,
+    /// `diag` and `disturbance` (default: at every step). The engine extracts a lane's details
+    /// from the lanes only at the steps where an observer reads them; at other steps they are
+    /// not current. Everything else in the view (`k`, `t_s`, the plant, `q_d` and motors of
+    /// `state`, `hold`, `command`, the rotor thrusts, `saturated` and the shared references) is
+    /// current at every step.
+    fn reads_details(&self, _k: u64) -> bool {
+        true
+    }
 }
 
 impl<A: Observer, B: Observer> Observer for (A, B) {
@@ -183,6 +192,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn reads_law_state(&self, k: u64) -> bool {
         self.0.reads_law_state(k) || self.1.reads_law_state(k)
     }
+    fn reads_details(&self, k: u64) -> bool {
+        self.0.reads_details(k) || self.1.reads_details(k)
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -198,6 +210,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn reads_law_state(&self, k: u64) -> bool {
         (**self).reads_law_state(k)
     }
+    fn reads_details(&self, k: u64) -> bool {
+        (**self).reads_details(k)
+    }
 }
 
 /// An observer that keeps nothing.
@@ -205,6 +220,9 @@ pub struct NoObserver;
 impl Observer for NoObserver {
     fn on_step(&mut self, _: &StepView<'_>) {}
     fn reads_law_state(&self, _: u64) -> bool {
+        false
+    }
+    fn reads_details(&self, _: u64) -> bool {
         false
     }
 }

@@ -208,13 +208,14 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         self.stage_errors(&pre, ok, &st, |l, e| failed[l] = Some(e));
         let ev = Evaluation {
             error: &failed,
+            plant: &x.w.plant,
             before: &before,
             diag: &st.diag,
             hold: &hold,
             command: &st.command,
             r64: &r64,
         };
-        self.take(k, t, &ev, |l, p| per.map_or_else(|| exact(p), |m| m[l]));
+        self.take(k, t, &ev, per);
         if k == 0 {
             x.w.motors = self.motors;
         }

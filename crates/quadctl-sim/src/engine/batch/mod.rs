@@ -296,7 +296,9 @@ fn ref_table<S: Lane>(s0: &Simulation, n: u64, h: f64, dist: &DistL<S>) -> Optio
 }
 
 /// What one lane's observer is shown: the joint state and the input, diagnostics,
-/// held signs, command and commanded rotor thrusts of the last tick.
+/// held signs, command and commanded rotor thrusts of the last tick, and the disturbance.
+/// The details (`input`, `diag`, `dist`) are extracted only where an observer reads them
+/// ([`Observer::reads_details`]).
 struct LaneView {
     state: JointState,
     input: Truth,
@@ -304,6 +306,19 @@ struct LaneView {
     hold: [f64; 4],
     command: Command<f64>,
     rotor_cmd: ([f64; 4], bool),
+    dist: DisturbanceValue,
+}
+
+/// What the last evaluation of the law leaves for the views' details (the lanes' input and
+/// diagnostics, extracted per lane only at the steps where an observer reads them).
+struct Details<S: Lane, L: BatchLaw<S>> {
+    before: L::Before,
+    diag: <L::K as LaneLaw<S>>::Diag,
+    r64: FullReference<f64>,
+    /// The plant at the evaluation (the true ω and ż of the input).
+    plant: PlantState<S>,
+    /// Each lane's measurement (`None`: ideal sensors, which measure the plant itself).
+    meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
 }
 
 /// Up to `S::LANES` batchable runs (see [`batchable`]) in lock step, one per lane of `S`:
@@ -364,6 +379,8 @@ struct Exo<S> {
 /// law's state before it, diagnostics, held terms and command, and the reference it saw.
 struct Evaluation<'a, S: Lane, L: BatchLaw<S>> {
     error: &'a [Option<quadctl_core::ControlError>; MAX_LANES],
+    /// The plant state the law was evaluated at.
+    plant: &'a PlantState<S>,
     before: &'a L::Before,
     diag: &'a <L::K as LaneLaw<S>>::Diag,
     hold: &'a <L::K as LaneLaw<S>>::Hold,
@@ -387,6 +404,9 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     xd: Box<<L::K as LaneLaw<S>>::State>,
     xn: Box<<L::K as LaneLaw<S>>::State>,
     views: Vec<LaneView>,
+    /// The last evaluation's details, and per lane whether its view holds them already.
+    details: Option<Details<S, L>>,
+    fresh: [bool; MAX_LANES],
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
     /// Each run's sensors (noise stream, delay line, oversampling), one stream per run.
@@ -544,6 +564,10 @@ impl LaneView {
             hold: [0.0; 4],
             command: Command::zero(),
             rotor_cmd: ([0.0; 4], false),
+            dist: DisturbanceValue {
+                torque_nm: Vector3::zeros(),
+                force_z_n: 0.0,
+            },
         }
     }
 }
@@ -631,6 +655,8 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             xd: Box::new(xc),
             xn: Box::new(xc),
             views,
+            details: None,
+            fresh: [false; MAX_LANES],
             e0_prev: vec![None; live],
             held: Command {
                 thrust_n: S::zero(),
@@ -737,7 +763,14 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(e::<S>);
         let meas = self.measure(t);
-        let m = gather_measurement::<S>(&meas);
+        let m = match &meas {
+            Some(m) => gather_measurement::<S>(m),
+            // Ideal sensors measure the lanes' plant itself.
+            None => OutputMeasurement {
+                q: self.x.q,
+                z_m: self.x.z_m,
+            },
+        };
         if k == 0 {
             self.first_state(t, &m, &r);
         }
@@ -756,29 +789,32 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             &self.dead,
         );
         core::mem::swap(&mut self.xc, &mut self.xn);
+        let plant = self.x;
         let ev = Evaluation {
             error: &tick.error,
+            plant: &plant,
             before: &before,
             diag: &tick.diag,
             hold: &tick.hold,
             command: &tick.command,
             r64: &r64,
         };
-        self.take(k, t, &ev, |l, _| meas[l]);
+        self.take(k, t, &ev, meas);
     }
 
     /// After the law's evaluation `ev` at step `k` (time `t`), for each live lane: its error
-    /// stops it; else the runner guard on e0's sign (the law's declaration), then its view
-    /// (the input with its measurement `meas(l, plant)`, diagnostics, held terms, command and
-    /// rotor commands). The command is held; at `k = 0` the motors start at the first
-    /// commanded thrusts (the vehicle is armed at t = 0).
+    /// stops it; else the runner guard on e0's sign (the law's declaration), then its view's
+    /// held terms, command and rotor commands. The details (the input with the lanes'
+    /// measurements `meas`, `None` for ideal sensors; the diagnostics) are kept for the
+    /// views that read them ([`Lockstep::observe`]). The command is held; at `k = 0` the
+    /// motors start at the first commanded thrusts (the vehicle is armed at t = 0).
     #[inline(always)]
     fn take(
         &mut self,
         k: u64,
         t: f64,
         ev: &Evaluation<'_, S, L>,
-        meas: impl Fn(usize, &PlantState) -> OutputMeasurement<f64>,
+        meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
     ) {
         for l in 0..self.views.len() {
             if self.dead[l] {
@@ -788,20 +824,25 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 self.fail(l, t, err.into(), k);
                 continue;
             }
-            let (diag, hold) = L::view(ev.before, ev.diag, ev.hold, l);
             let at = self.law.runner_guards(l).e0_sign_flip;
-            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], diag.e_q.w) {
+            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], L::e0(ev.diag, l)) {
                 self.fail(l, t, kind, k);
                 continue;
             }
             let command = ev.command.lane(l).map(to_f64);
             let v = &mut self.views[l];
-            v.input = Truth::new(meas(l, &v.state.plant), &v.state.plant, *ev.r64);
-            v.diag = diag;
-            v.hold = hold;
+            v.hold = L::hold_view(ev.hold, l);
             v.command = command;
             v.rotor_cmd = self.b.sims[l].actuators.command(&command);
+            self.fresh[l] = false;
         }
+        self.details = Some(Details {
+            before: *ev.before,
+            diag: *ev.diag,
+            r64: *ev.r64,
+            plant: *ev.plant,
+            meas,
+        });
         self.held = *ev.command;
         if k == 0 {
             let live = self.views.len();
@@ -837,9 +878,13 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
     /// delay, oversampling mean), by `Sensors::at_tick`; the true state for
-    /// ideal sensors and stopped lanes, the last run's for padding lanes.
+    /// ideal sensors and stopped lanes, the last run's for padding lanes. `None` when every
+    /// run's sensors are ideal (the lanes' plant state is the measurement).
     #[inline(always)]
-    fn measure(&mut self, t: f64) -> [OutputMeasurement<f64>; MAX_LANES] {
+    fn measure(&mut self, t: f64) -> Option<[OutputMeasurement<f64>; MAX_LANES]> {
+        if self.ideal_sensors.iter().all(|i| *i) {
+            return None;
+        }
         // The plant state of each live lane at this step is its view's (set by `show_state`);
         // padding lanes take the last run's.
         let live = self.views.len();
@@ -853,7 +898,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 out[l] = sn.at_tick(t, &out[l].q, out[l].z_m);
             }
         }
-        out
+        Some(out)
     }
 
     /// Between ticks: the oversampling sensors' samples at their instants (step `k`).
@@ -869,7 +914,9 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     }
 
     /// Each live lane's observer sees step `k`, with the law's state `ctrl` (`None`: the last
-    /// tick's) where it reads it ([`Observer::reads_law_state`]).
+    /// tick's) where it reads it ([`Observer::reads_law_state`]), and the details (the last
+    /// evaluation's input and diagnostics, the step's disturbance) where it reads them
+    /// ([`Observer::reads_details`]), extracted from the lanes once per evaluation.
     #[inline(always)]
     fn observe<O: Observer>(
         &mut self,
@@ -888,16 +935,25 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             if obs[l].reads_law_state(k) {
                 L::write_state(ctrl, l, &mut v.state.ctrl);
             }
+            if obs[l].reads_details(k) {
+                if let Some(d) = self.details.as_ref().filter(|_| !self.fresh[l]) {
+                    let plant = d.plant.lane(l).map(to_f64);
+                    let meas = d.meas.map_or_else(|| exact(&plant), |m| m[l]);
+                    v.input = Truth::new(meas, &plant, d.r64);
+                    v.diag = L::diag_view(&d.before, &d.diag, l);
+                    self.fresh[l] = true;
+                }
+                let f = |x: S| to_f64(lane(x, l));
+                v.dist = DisturbanceValue {
+                    torque_nm: ex.dist.0.map(f),
+                    force_z_n: f(ex.dist.1),
+                };
+            }
             let command = v.command;
             let (rotor_cmd_n, saturated) = v.rotor_cmd;
             if k == 0 {
                 v.state.motors_n = rotor_cmd_n;
             }
-            let f = |x: S| to_f64(lane(x, l));
-            let dist = DisturbanceValue {
-                torque_nm: ex.dist.0.map(f),
-                force_z_n: f(ex.dist.1),
-            };
             obs[l].on_step(&StepView {
                 k,
                 t_s: t,
@@ -912,7 +968,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 },
                 rotor_cmd_n,
                 saturated,
-                disturbance: &dist,
+                disturbance: &v.dist,
                 altitude_ref: &ex.alt,
                 omega_d_rad_s: &ex.rates.0,
             });
