@@ -135,27 +135,28 @@ pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
 
 /// [`rk4_step`] in place, for states too large to pass around by value (the lock-step batches):
 /// `d` holds `k1` on entry and is the scratch each stage `f(stage, x_s, d)` overwrites with its
-/// derivative; the step's result is written to `next`. The same operations in the same order as
+/// derivative; `xs` is the scratch of the stages' arguments; the step's result is written to
+/// `next` (neither `xs`'s nor `next`'s content on entry is read). The same operations in the same order as
 /// [`rk4_step`] (with the default [`OdeState`] methods it computes the same values; tested).
 #[inline(always)]
 pub fn rk4_step_in_place<T: Lane, S: OdeState<T>, E>(
     x: &S,
     h: T,
     d: &mut S,
+    xs: &mut S,
     next: &mut S,
     mut f: impl FnMut(Stage, &S, &mut S) -> Result<(), E>,
 ) -> Result<(), E> {
     let (half, h6, h3) = (h * c::<T>(0.5), h / c::<T>(6.0), h / c::<T>(3.0));
-    let mut xs = *x;
     next.set_scaled(x, h6, d);
     xs.set_scaled(x, half, d);
-    f(Stage::Mid, &xs, d)?;
+    f(Stage::Mid, xs, d)?;
     next.axpy(h3, d);
     xs.set_scaled(x, half, d);
-    f(Stage::Mid, &xs, d)?;
+    f(Stage::Mid, xs, d)?;
     next.axpy(h3, d);
     xs.set_scaled(x, h, d);
-    f(Stage::End, &xs, d)?;
+    f(Stage::End, xs, d)?;
     next.axpy(h6, d);
     Ok(())
 }
@@ -184,8 +185,8 @@ mod tests {
         let want = x + k1 * (h / 6.0) + k2 * (h / 3.0) + k3 * (h / 3.0) + k4 * (h / 6.0);
         let Ok(a) = rk4_step(&x, h, None, |s, x| Ok::<_, Infallible>(f(s, t, h, x)));
         let Ok(b) = rk4_step(&x, h, Some(k1), |s, x| Ok::<_, Infallible>(f(s, t, h, x)));
-        let (mut d, mut c) = (k1, Vector3::zeros());
-        let Ok(()) = rk4_step_in_place(&x, h, &mut d, &mut c, |s, x, d| {
+        let (mut d, mut xs, mut c) = (k1, Vector3::repeat(f64::NAN), Vector3::repeat(f64::NAN));
+        let Ok(()) = rk4_step_in_place(&x, h, &mut d, &mut xs, &mut c, |s, x, d| {
             *d = f(s, t, h, x);
             Ok::<_, Infallible>(())
         });

@@ -18,6 +18,18 @@ pub fn skew<T: Lane>(v: &Vector3<T>) -> Matrix3<T> {
     Matrix3::new(z, -v.z, v.y, v.z, z, -v.x, -v.y, v.x, z)
 }
 
+/// `a × b`, as nalgebra's `cross` computes it (the same products and differences, so the same
+/// bits), but always inlined: an outlined call from the lock-step engine's AVX2 loop runs
+/// without AVX2, and nalgebra's generic `cross` was outlined there.
+#[inline(always)]
+pub fn cross<T: Lane>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        a.y * b.z - a.z * b.y,
+        a.z * b.x - a.x * b.z,
+        a.x * b.y - a.y * b.x,
+    )
+}
+
 /// A quaternion `[q0, qv]`, scalar first. Unit norm is maintained by the user (the simulator
 /// renormalises after every integration step, errata "How to integrate").
 ///
@@ -170,12 +182,12 @@ impl<T: Lane> Quat<T> {
     }
 
     /// Kinematics (4)/(5): `q̇ = ½ B(q) ω` with `ω` the body rate (rad/s).
-    #[inline]
+    #[inline(always)]
     pub fn kinematics(&self, omega: &Vector3<T>) -> Self {
         let h = c::<T>(0.5);
         Self {
             w: -self.v.dot(omega) * h,
-            v: (omega * self.w + self.v.cross(omega)) * h,
+            v: (omega * self.w + cross(&self.v, omega)) * h,
         }
     }
 
@@ -231,11 +243,11 @@ impl<T: Real> Quat<T> {
 /// Hamilton product `a ⊗ b = [a0 b0 − a·b, a0 b + b0 a + a × b]`.
 impl<T: Lane> Mul for Quat<T> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(self, b: Self) -> Self {
         Self {
             w: self.w * b.w - self.v.dot(&b.v),
-            v: b.v * self.w + self.v * b.w + self.v.cross(&b.v),
+            v: b.v * self.w + self.v * b.w + cross(&self.v, &b.v),
         }
     }
 }
@@ -249,11 +261,11 @@ pub fn b_v<T: Lane>(q: &Quat<T>) -> Matrix3<T> {
 
 /// The attitude error (8): `e0 = q0 q0d + qvᵀ qvd`, `ev = q0d qv − q0 qvd + S(qv) qvd`,
 /// i.e. `e_q = q_d* ⊗ q`.
-#[inline]
+#[inline(always)]
 pub fn attitude_error<T: Lane>(q: &Quat<T>, q_d: &Quat<T>) -> Quat<T> {
     Quat {
         w: q.w * q_d.w + q.v.dot(&q_d.v),
-        v: q.v * q_d.w - q_d.v * q.w + q.v.cross(&q_d.v),
+        v: q.v * q_d.w - q_d.v * q.w + cross(&q.v, &q_d.v),
     }
 }
 
@@ -271,4 +283,59 @@ pub fn angular_velocity_error<T: Lane>(
     omega_d: &Vector3<T>,
 ) -> Vector3<T> {
     omega - rotation_error(e_q) * omega_d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scalar::{F64x4, gather, lane};
+
+    /// `cross` is nalgebra's `cross` bit for bit (signed zeros and non-finite values included),
+    /// per lane as alone, and `S(a) b` of (2) up to rounding.
+    #[test]
+    fn cross_is_nalgebras_bit_for_bit() {
+        let vals = [
+            0.3,
+            -1.7,
+            2.5e-9,
+            -0.0,
+            0.0,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+            -4.25,
+        ];
+        let mut cases = 0;
+        for (i, a0) in vals.iter().enumerate() {
+            for b0 in &vals {
+                let a = Vector3::new(*a0, vals[(i + 2) % vals.len()], -0.75);
+                let b = Vector3::new(1.25, *b0, vals[(i + 5) % vals.len()]);
+                let (mine, theirs) = (cross(&a, &b), a.cross(&b));
+                assert_eq!(
+                    mine.map(f64::to_bits),
+                    theirs.map(f64::to_bits),
+                    "{a:?} × {b:?}"
+                );
+                cases += 1;
+            }
+        }
+        assert_eq!(cases, vals.len() * vals.len());
+        let (a, b) = (Vector3::new(0.3, -1.7, 2.2), Vector3::new(-0.4, 0.9, 1.1));
+        assert!((cross(&a, &b) - skew(&a) * b).norm() < 1e-15);
+        let al: Vector3<F64x4> = Vector3::new(
+            gather(|l| vals[l]),
+            gather(|l| vals[l + 4]),
+            gather(|l| vals[8 - l]),
+        );
+        let bl: Vector3<F64x4> = Vector3::new(
+            gather(|l| vals[8 - 2 * l]),
+            gather(|l| vals[l + 1]),
+            gather(|l| vals[l * 2]),
+        );
+        let cl = cross(&al, &bl);
+        for l in 0..4 {
+            let one = cross(&al.map(|x| lane(x, l)), &bl.map(|x| lane(x, l)));
+            assert_eq!(cl.map(|x| lane(x, l).to_bits()), one.map(f64::to_bits));
+        }
+    }
 }

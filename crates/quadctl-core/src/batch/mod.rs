@@ -55,24 +55,25 @@ pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
     h: S,
     dead: &[bool],
 ) -> TickL<S, L::Diag, L::Hold> {
-    let (mut d, mut next) = (*x, *x);
-    let tick = tick_lanes_to(law, x, &mut d, &mut next, pre, ok, h, dead);
+    let (mut d, mut xs, mut next) = (*x, *x, *x);
+    let tick = tick_lanes_to(law, x, &mut d, &mut xs, &mut next, pre, ok, h, dead);
     *x = next;
     tick
 }
 
 /// [`tick_lanes`] from `x` into `next` (the state after the tick: advanced lanes' new values,
-/// failed and dead lanes' values of `x`), with `d` as the stages' scratch: the lock-step engine
-/// keeps both buffers and swaps `x` and `next` instead of copying a batch's state (over 1 KB)
-/// three times a tick. Neither buffer's content on entry is read (every stage writes every
-/// component of `d`, and the step writes every component of `next`), so the result is the
-/// same bits as [`tick_lanes`].
+/// failed and dead lanes' values of `x`), with `d` and `xs` as the stages' scratch (derivative,
+/// argument): the lock-step engine keeps the buffers and swaps `x` and `next` instead of
+/// copying a batch's state (over 1 KB) four times a tick. No buffer's content on entry is read
+/// (every stage writes every component of `d`, each stage's argument every component of `xs`,
+/// and the step every component of `next`), so the result is the same bits as [`tick_lanes`].
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
     law: &L,
     x: &L::State,
     d: &mut L::State,
+    xs: &mut L::State,
     next: &mut L::State,
     pre: &L::Prepared,
     ok: Mask<S>,
@@ -98,6 +99,7 @@ pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
         x,
         h,
         d,
+        xs,
         next,
         #[inline(always)]
         |_, xs, d| {

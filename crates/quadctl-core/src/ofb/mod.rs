@@ -441,9 +441,13 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
 
         // ---- law (39) and torque (23): τ = 2 B_evᵀ τ_eq = 2(e0 τ_eq − e_v × τ_eq) ----
         let s_att = e_v + x.e_f;
-        let sw = v3(|i| self.attitude_switch.apply(s_att[i], hold.attitude[i]));
+        // An outlined closure here is called from the lock-step engine's AVX2 loop without AVX2.
+        let sw = v3(
+            #[inline(always)]
+            |i| self.attitude_switch.apply(s_att[i], hold.attitude[i]),
+        );
         let tau_eq = -self.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
-        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0);
+        let torque = (tau_eq * e0 - crate::quat::cross(&e_v, &tau_eq)) * c::<S>(2.0);
 
         // ---- altitude: filter (70), law (79), thrust (67) ----
         let k2zp1 = self.k2z + one;
@@ -476,7 +480,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
 crate::controller::per_lane_by_map!(OfbState, OfbDiag, SwitchHold);
 
 impl<S: Lane> LaneState<S> for OfbState<S> {
-    #[inline]
+    #[inline(always)]
     fn select(&self, m: Mask<S>, other: &Self) -> Self {
         self.zip_map(other, |a, b| a.select(m, b))
     }

@@ -164,6 +164,12 @@ struct MeanAcc {
     next_w: f64,
 }
 
+/// One recorded row, in the order of [`COLUMNS`].
+type Row = [f64; COLUMNS.len()];
+
+/// Rows a [`Recorder`] gathers before it moves them into its columns.
+const BLOCK: usize = 64;
+
 /// Records [`COLUMNS`] every `every` steps and at the final time of the horizon (when it is not
 /// a multiple of `every`), and the record-interval means of the controls. An off-grid final row's
 /// mean is the mean over the part of the run after the last grid row's window (its own sample
@@ -174,8 +180,13 @@ pub struct Recorder {
     final_k: Option<u64>,
     /// The controls of the last step seen, for an off-grid final row.
     last_controls: [f64; MEANED],
-    /// The record so far, one row per recorded step ([`COLUMNS`]).
-    pub series: TimeSeries,
+    /// The record so far, one row per recorded step ([`COLUMNS`]), up to the rows in `block`.
+    series: TimeSeries,
+    /// The newest rows, moved into `series` column by column when [`BLOCK`] of them are full
+    /// (one bounds check per column per block, not per value; memory one block over the record).
+    block: Vec<Row>,
+    /// Rows recorded (in `series` and `block`).
+    rows: usize,
     means: IntervalMeans,
     acc: MeanAcc,
 }
@@ -196,14 +207,25 @@ impl Recorder {
             final_k: None,
             last_controls: [0.0; MEANED],
             series,
+            block: Vec::with_capacity(BLOCK),
+            rows: 0,
             means,
             acc: MeanAcc::default(),
         }
     }
 
+    /// Moves the rows of `block` into the columns.
+    fn flush(&mut self) {
+        for (c, col) in self.series.cols.iter_mut().enumerate() {
+            col.extend(self.block.iter().map(|r| r[c]));
+        }
+        self.block.clear();
+    }
+
     /// The record and the record-interval means of the controls. After the run, whose
     /// [`Observer::on_finish`] closed the last interval over the part of it that the run reached.
-    pub fn into_parts(self) -> (TimeSeries, IntervalMeans) {
+    pub fn into_parts(mut self) -> (TimeSeries, IntervalMeans) {
+        self.flush();
         (self.series, self.means)
     }
 
@@ -224,7 +246,7 @@ impl Recorder {
     fn accumulate(&mut self, v: &StepView<'_>) {
         let e = self.every;
         let r = v.k % e;
-        if r == 0 && !self.series.is_empty() {
+        if r == 0 && self.rows > 0 {
             // A new row starts at this step: the previous row's window is complete.
             self.close_bucket();
         }
@@ -278,7 +300,7 @@ impl Observer for Recorder {
     /// Closes the last record interval over the part of it that the run reached (and the
     /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
-        let rows = self.series.len();
+        let rows = self.rows;
         if self.means.cols[0].len() < rows {
             self.close_bucket();
         }
@@ -302,7 +324,7 @@ impl Recorder {
         let m = &v.input.meas;
         let c = controls(v);
         // The array type ties the row to COLUMNS at compile time.
-        let row: [f64; COLUMNS.len()] = [
+        let row: Row = [
             v.t_s,
             p.q.w,
             p.q.v.x,
@@ -374,8 +396,10 @@ impl Recorder {
             p.xy_dot_m_s[0],
             p.xy_dot_m_s[1],
         ];
-        for (col, x) in self.series.cols.iter_mut().zip(row) {
-            col.push(x);
+        self.block.push(row);
+        self.rows += 1;
+        if self.block.len() == BLOCK {
+            self.flush();
         }
     }
 }

@@ -215,7 +215,7 @@ impl<S: Lane> PlantLanes<S> {
         let w = &x.omega_rad_s;
         let jw = self.inertia_kg_m2.component_mul(w);
         let n = self.damping_moment(w) * self.damping_factor;
-        let moment = jw.cross(w) + n + cmd.torque_nm + d_tau; // S(Jω)ω = (Jω) × ω
+        let moment = quadctl_core::quat::cross(&jw, w) + n + cmd.torque_nm + d_tau; // S(Jω)ω = (Jω) × ω
         let (m, kz) = (self.mass_kg, self.kz_n_s_per_m);
         let zddot =
             (-kz * x.zdot_m_s - m * self.gravity_m_s2 + x.q.tilt_factor() * cmd.thrust_n + d_f) / m;

@@ -43,16 +43,21 @@ impl<S: Lane, X: OdeState<S>> OdeState<S> for JointL<S, X> {
 }
 
 /// The joint state of a continuous lock-step run (boxed: over a kilobyte of lanes) with the
-/// stages' derivative and the next state (every component written before it is read).
+/// stages' derivative and argument and the next state (every component written before it is
+/// read).
 pub(super) struct Joint<S: Lane, X> {
     /// The state at the current step.
     pub(super) x: Box<JointL<S, X>>,
     d: Box<JointL<S, X>>,
+    xs: Box<JointL<S, X>>,
     next: Box<JointL<S, X>>,
 }
 
 /// A lane's first failed check in a step: the time of the stage and the error.
 type StageFail = Option<(f64, quadctl_core::ControlError)>;
+
+/// The joint state of law `L`'s lanes.
+type JointOf<S, L> = JointL<S, <<L as BatchLaw<S>>::K as LaneLaw<S>>::State>;
 
 impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
     /// The joint state at the start of a continuous run, with its stages' buffers.
@@ -67,6 +72,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         });
         Joint {
             d: x.clone(),
+            xs: x.clone(),
             next: x.clone(),
             x,
         }
@@ -95,7 +101,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         hold: &<L::K as LaneLaw<S>>::Hold,
         j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
     ) -> Exo<S> {
-        let ex1 = self.advance_joint(k, ex0, hold, &j.x, &mut j.d, &mut j.next);
+        let ex1 = self.advance_joint(k, ex0, hold, &j.x, (&mut j.d, &mut j.xs), &mut j.next);
         core::mem::swap(&mut j.x, &mut j.next);
         (self.x, self.q_d, self.motors) = (j.x.w.plant, j.x.w.q_d, j.x.w.motors);
         ex1
@@ -208,7 +214,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         self.stage_errors(&pre, ok, &st, |l, e| failed[l] = Some(e));
         let ev = Evaluation {
             error: &failed,
-            plant: &x.w.plant,
+            plant: Some(&x.w.plant),
             before: &before,
             diag: &st.diag,
             hold: &hold,
@@ -223,7 +229,8 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
     }
 
     /// RK4 over `[t, t + h]` of the joint state `x` into `next` (`d.c` holds the law's state
-    /// derivative at the step start; `d` is the stages' scratch), the law at every stage with
+    /// derivative at the step start; `d` and `xs` are the stages' scratch, derivative and
+    /// argument), the law at every stage with
     /// the held terms; lanes whose law fails at a stage stop at its time. Then the runner's
     /// guards and the renormalisation, as in sampled mode. Returns the signals at `t + h`.
     #[inline(always)]
@@ -233,7 +240,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         ex0: &Exo<S>,
         hold: &<L::K as LaneLaw<S>>::Hold,
         x: &JointL<S, <L::K as LaneLaw<S>>::State>,
-        d: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
+        (d, xs): (&mut JointOf<S, L>, &mut JointOf<S, L>),
         next: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
     ) -> Exo<S> {
         let h = self.h;
@@ -247,6 +254,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             x,
             S::splat(e::<S>(h)),
             d,
+            xs,
             next,
             #[inline(always)]
             |s, xs, d| {

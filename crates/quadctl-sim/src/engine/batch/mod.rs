@@ -379,8 +379,8 @@ struct Exo<S> {
 /// law's state before it, diagnostics, held terms and command, and the reference it saw.
 struct Evaluation<'a, S: Lane, L: BatchLaw<S>> {
     error: &'a [Option<quadctl_core::ControlError>; MAX_LANES],
-    /// The plant state the law was evaluated at.
-    plant: &'a PlantState<S>,
+    /// The plant state the law was evaluated at (`None`: the lanes' plant, `Lockstep::x`).
+    plant: Option<&'a PlantState<S>>,
     before: &'a L::Before,
     diag: &'a <L::K as LaneLaw<S>>::Diag,
     hold: &'a <L::K as LaneLaw<S>>::Hold,
@@ -402,10 +402,13 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     /// boxed, so that a swap moves pointers, not over 1 KB of lanes.
     xc: Box<<L::K as LaneLaw<S>>::State>,
     xd: Box<<L::K as LaneLaw<S>>::State>,
+    xs: Box<<L::K as LaneLaw<S>>::State>,
     xn: Box<<L::K as LaneLaw<S>>::State>,
     views: Vec<LaneView>,
-    /// The last evaluation's details, and per lane whether its view holds them already.
+    /// The last evaluation's details, and per lane whether its view holds them already. Kept
+    /// only when an observer reads them before the next evaluation (`wants_details`).
     details: Option<Details<S, L>>,
+    wants_details: bool,
     fresh: [bool; MAX_LANES],
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
@@ -653,9 +656,11 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             q_d,
             xc: Box::new(xc),
             xd: Box::new(xc),
+            xs: Box::new(xc),
             xn: Box::new(xc),
             views,
             details: None,
+            wants_details: true,
             fresh: [false; MAX_LANES],
             e0_prev: vec![None; live],
             held: Command {
@@ -698,13 +703,17 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             let hold = match (mode, &mut joint) {
                 (Mode::Sampled { steps_per_tick }, _) => {
                     if k % steps_per_tick == 0 {
+                        self.wants_details = self.reads_details(k..k + steps_per_tick, obs);
                         self.tick(k, t, steps_per_tick as f64 * self.h, &ex0);
                     } else {
                         self.oversample(k);
                     }
                     None
                 }
-                (Mode::Continuous, Some(j)) => Some(self.continuous_start(k, t, &ex0, j)),
+                (Mode::Continuous, Some(j)) => {
+                    self.wants_details = self.reads_details(k..k + 1, obs);
+                    Some(self.continuous_start(k, t, &ex0, j))
+                }
                 (Mode::Continuous, None) => unreachable!("made above"),
             };
             self.observe(k, t, &ex0, obs, joint.as_ref().map(|j| &j.x.c));
@@ -716,6 +725,17 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 _ => self.advance(k, &ex0),
             };
         }
+    }
+
+    /// Whether a live lane's observer reads the details at a step of `ks` (the steps until the
+    /// next evaluation): if none does, the evaluation's details are not kept.
+    #[inline(always)]
+    fn reads_details<O: Observer>(&self, mut ks: core::ops::Range<u64>, obs: &[O]) -> bool {
+        ks.any(|j| {
+            obs.iter()
+                .zip(&self.dead)
+                .any(|(o, dead)| !dead && o.reads_details(j))
+        })
     }
 
     /// The exogenous signals at step `k` (`half`: at `k·h + h/2`), from the table when there is
@@ -782,6 +802,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             law.kernel(),
             &self.xc,
             &mut self.xd,
+            &mut self.xs,
             &mut self.xn,
             &pre,
             ok,
@@ -789,10 +810,9 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             &self.dead,
         );
         core::mem::swap(&mut self.xc, &mut self.xn);
-        let plant = self.x;
         let ev = Evaluation {
             error: &tick.error,
-            plant: &plant,
+            plant: None,
             before: &before,
             diag: &tick.diag,
             hold: &tick.hold,
@@ -836,13 +856,18 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             v.rotor_cmd = self.b.sims[l].actuators.command(&command);
             self.fresh[l] = false;
         }
-        self.details = Some(Details {
-            before: *ev.before,
-            diag: *ev.diag,
-            r64: *ev.r64,
-            plant: *ev.plant,
-            meas,
-        });
+        // Assigned only when kept (building `None` in place measured a copy of the whole struct).
+        if self.wants_details {
+            self.details = Some(Details {
+                before: *ev.before,
+                diag: *ev.diag,
+                r64: *ev.r64,
+                plant: *ev.plant.unwrap_or(&self.x),
+                meas,
+            });
+        } else if self.details.is_some() {
+            self.details = None;
+        }
         self.held = *ev.command;
         if k == 0 {
             let live = self.views.len();
