@@ -63,8 +63,8 @@ fn check(scs: &[Scenario]) {
                 .collect()
         };
         assert_eq!(
-            bits(&a.0.series),
-            bits(&b.0.series),
+            bits(&a.0.series()),
+            bits(&b.0.series()),
             "lane {i}: portable vs dispatched series"
         );
     }
@@ -107,7 +107,7 @@ fn f32_lanes_match_alone(scs: &[Scenario], what: &str) -> (Vec<Obs>, Vec<RunOutc
 /// The same statistics and the same recorded series, bit for bit.
 fn same_series(a: &Obs, b: &Obs, what: &str) {
     assert_eq!(a.1, b.1, "{what}: full-rate statistics");
-    let (b, s) = (&a.0.series, &b.0.series);
+    let (b, s) = (&a.0.series(), &b.0.series());
     assert_eq!(b.len(), s.len(), "{what}: rows");
     for (name, (cb, cs)) in s.names.iter().zip(b.cols.iter().zip(&s.cols)) {
         for (k, (x, y)) in cb.iter().zip(cs).enumerate() {
@@ -155,7 +155,7 @@ fn f32_lanes_reproduce_their_scalar_f32_runs_and_track_like_f64() {
         // Against the f64 run: the same tracking to the f32 resolution of the states.
         let mut o64 = observers(sc, &sim);
         assert!(sim.run(&mut o64).error.is_none());
-        let (a, b) = (&obs[i].0.series, &o64.0.series);
+        let (a, b) = (&obs[i].0.series(), &o64.0.series());
         for name in ["e0", "z"] {
             let col = |t: &quadctl_sim::TimeSeries| {
                 t.cols[t.names.iter().position(|n| n == name).unwrap()].clone()

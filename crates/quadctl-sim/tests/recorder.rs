@@ -63,7 +63,10 @@ fn the_recorder_holds_each_row_it_was_shown_across_its_blocks() {
     let every = sc.record_every();
     assert_eq!(every, 10);
     let n = sim.step_count();
-    assert!(n % every != 0, "the final row is off the grid ({n} steps)");
+    assert!(
+        !n.is_multiple_of(every),
+        "the final row is off the grid ({n} steps)"
+    );
     let mut obs = (
         Recorder::new(every, 8),
         Rows {
@@ -77,7 +80,7 @@ fn the_recorder_holds_each_row_it_was_shown_across_its_blocks() {
     let (series, means) = obs.0.into_parts();
     let want = &obs.1.rows;
     assert_eq!(want.len() as u64, n / every + 2);
-    assert!(want.len() > 4 * 64 && want.len() % 64 != 0);
+    assert!(want.len() > 4 * 64 && !want.len().is_multiple_of(64));
     assert_eq!(series.len(), want.len());
     assert_eq!(means.cols[0].len(), want.len());
     for (c, name) in NAMES.iter().enumerate() {

@@ -22,7 +22,7 @@ fn same_run(sets: &[&str]) -> bool {
             .map(|c| c.iter().map(|x| x.to_bits()).collect())
             .collect()
     };
-    assert_eq!(bits(&a.0.series), bits(&b.0.series), "{sets:?}: series");
+    assert_eq!(bits(&a.0.series()), bits(&b.0.series()), "{sets:?}: series");
     oa.error.is_some()
 }
 

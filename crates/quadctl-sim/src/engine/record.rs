@@ -167,6 +167,13 @@ struct MeanAcc {
 /// One recorded row, in the order of [`COLUMNS`].
 type Row = [f64; COLUMNS.len()];
 
+/// Appends `rows` to the columns of `series` (one `extend` per column).
+fn append_rows(series: &mut TimeSeries, rows: &[Row]) {
+    for (c, col) in series.cols.iter_mut().enumerate() {
+        col.extend(rows.iter().map(|r| r[c]));
+    }
+}
+
 /// Rows a [`Recorder`] gathers before it moves them into its columns.
 const BLOCK: usize = 64;
 
@@ -216,10 +223,16 @@ impl Recorder {
 
     /// Moves the rows of `block` into the columns.
     fn flush(&mut self) {
-        for (c, col) in self.series.cols.iter_mut().enumerate() {
-            col.extend(self.block.iter().map(|r| r[c]));
-        }
+        append_rows(&mut self.series, &self.block);
         self.block.clear();
+    }
+
+    /// A copy of the record so far, every row recorded included (after the run,
+    /// [`Recorder::into_parts`] moves it out instead).
+    pub fn series(&self) -> TimeSeries {
+        let mut s = self.series.clone();
+        append_rows(&mut s, &self.block);
+        s
     }
 
     /// The record and the record-interval means of the controls. After the run, whose
