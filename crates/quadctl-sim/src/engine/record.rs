@@ -221,6 +221,12 @@ impl Recorder {
         }
     }
 
+    /// Whether step `k` is a recorded row: on the grid, or the final step of the horizon.
+    #[inline]
+    fn is_row(&self, k: u64) -> bool {
+        k.is_multiple_of(self.every) || self.final_k == Some(k)
+    }
+
     /// Moves the rows of `block` into the columns.
     fn flush(&mut self) {
         append_rows(&mut self.series, &self.block);
@@ -291,10 +297,11 @@ impl Observer for Recorder {
     #[inline]
     fn on_step(&mut self, v: &StepView<'_>) {
         self.accumulate(v);
-        if v.k.is_multiple_of(self.every) {
-            self.record(v);
-        } else if self.final_k == Some(v.k) {
-            self.last_controls = controls(v);
+        if self.is_row(v.k) {
+            if !v.k.is_multiple_of(self.every) {
+                // The off-grid final row: its mean may be its own sample (`on_finish`).
+                self.last_controls = controls(v);
+            }
             self.record(v);
         }
     }
@@ -307,7 +314,7 @@ impl Observer for Recorder {
     /// The details (input, diagnostics, disturbance) at the recorded steps only; the record
     /// intervals' means read the controls.
     fn reads_details(&self, k: u64) -> bool {
-        k.is_multiple_of(self.every) || self.final_k == Some(k)
+        self.is_row(k)
     }
 
     /// Closes the last record interval over the part of it that the run reached (and the
