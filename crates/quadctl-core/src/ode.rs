@@ -136,8 +136,9 @@ pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
 /// [`rk4_step`] in place, for states too large to pass around by value (the lock-step batches):
 /// `d` holds `k1` on entry and is the scratch each stage `f(stage, x_s, d)` overwrites with its
 /// derivative; `xs` is the scratch of the stages' arguments; the step's result is written to
-/// `next` (neither `xs`'s nor `next`'s content on entry is read). The same operations in the same order as
-/// [`rk4_step`] (with the default [`OdeState`] methods it computes the same values; tested).
+/// `next` (neither `xs`'s nor `next`'s content on entry is read). The same operations in the
+/// same order as [`rk4_step`] (with the default [`OdeState`] methods it computes the same
+/// values; tested).
 #[inline(always)]
 pub fn rk4_step_in_place<T: Lane, S: OdeState<T>, E>(
     x: &S,

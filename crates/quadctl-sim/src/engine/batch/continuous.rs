@@ -230,18 +230,18 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
 
     /// RK4 over `[t, t + h]` of the joint state `x` into `next` (`d.c` holds the law's state
     /// derivative at the step start; `d` and `xs` are the stages' scratch, derivative and
-    /// argument), the law at every stage with
-    /// the held terms; lanes whose law fails at a stage stop at its time. Then the runner's
-    /// guards and the renormalisation, as in sampled mode. Returns the signals at `t + h`.
+    /// argument), the law at every stage with the held terms; lanes whose law fails at a stage
+    /// stop at its time. Then the runner's guards and the renormalisation, as in sampled mode.
+    /// Returns the signals at `t + h`.
     #[inline(always)]
     fn advance_joint(
         &mut self,
         k: u64,
         ex0: &Exo<S>,
         hold: &<L::K as LaneLaw<S>>::Hold,
-        x: &JointL<S, <L::K as LaneLaw<S>>::State>,
+        x: &JointOf<S, L>,
         (d, xs): (&mut JointOf<S, L>, &mut JointOf<S, L>),
-        next: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
+        next: &mut JointOf<S, L>,
     ) -> Exo<S> {
         let h = self.h;
         let t = k as f64 * h;
