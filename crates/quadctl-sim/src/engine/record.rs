@@ -192,8 +192,6 @@ pub struct Recorder {
     /// The newest rows, moved into `series` column by column when [`BLOCK`] of them are full
     /// (one bounds check per column per block, not per value; memory one block over the record).
     block: Vec<Row>,
-    /// Rows recorded (in `series` and `block`).
-    rows: usize,
     means: IntervalMeans,
     acc: MeanAcc,
 }
@@ -215,7 +213,6 @@ impl Recorder {
             last_controls: [0.0; MEANED],
             series,
             block: Vec::with_capacity(BLOCK),
-            rows: 0,
             means,
             acc: MeanAcc::default(),
         }
@@ -225,6 +222,12 @@ impl Recorder {
     #[inline]
     fn is_row(&self, k: u64) -> bool {
         k.is_multiple_of(self.every) || self.final_k == Some(k)
+    }
+
+    /// Rows recorded (in the columns and the block).
+    #[inline]
+    fn rows(&self) -> usize {
+        self.series.len() + self.block.len()
     }
 
     /// Moves the rows of `block` into the columns.
@@ -265,7 +268,7 @@ impl Recorder {
     fn accumulate(&mut self, v: &StepView<'_>) {
         let e = self.every;
         let r = v.k % e;
-        if r == 0 && self.rows > 0 {
+        if r == 0 && self.rows() > 0 {
             // A new row starts at this step: the previous row's window is complete.
             self.close_bucket();
         }
@@ -320,7 +323,7 @@ impl Observer for Recorder {
     /// Closes the last record interval over the part of it that the run reached (and the
     /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
-        let rows = self.rows;
+        let rows = self.rows();
         if self.means.cols[0].len() < rows {
             self.close_bucket();
         }
@@ -417,7 +420,6 @@ impl Recorder {
             p.xy_dot_m_s[1],
         ];
         self.block.push(row);
-        self.rows += 1;
         if self.block.len() == BLOCK {
             self.flush();
         }

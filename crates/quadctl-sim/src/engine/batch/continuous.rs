@@ -79,7 +79,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
     }
 
     /// The law at the start of continuous step `k` ([`Lockstep::start_step`] on the joint
-    /// state); returns the held terms.
+    /// state; `keep_details` as for [`Lockstep::take`]); returns the held terms.
     #[inline(always)]
     pub(super) fn continuous_start(
         &mut self,
@@ -87,8 +87,9 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         t: f64,
         ex: &Exo<S>,
         j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
+        keep_details: bool,
     ) -> <L::K as LaneLaw<S>>::Hold {
-        self.start_step(k, t, ex, &mut j.x, &mut j.d.c)
+        self.start_step(k, t, ex, &mut j.x, &mut j.d.c, keep_details)
     }
 
     /// RK4 over continuous step `k` ([`Lockstep::advance_joint`]), the joint state moved on
@@ -181,8 +182,8 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
 
     /// The law at the start of step `k` (time `t`): each lane's noise draw for the step, its
     /// measurement, the prepared terms, the held terms and the first evaluation (its state
-    /// derivative written to `dc`); the views, the runner guards and, at `k = 0`, the motors.
-    /// Returns the held terms.
+    /// derivative written to `dc`); the views, the runner guards and, at `k = 0`, the motors
+    /// (`keep_details` as for [`Lockstep::take`]). Returns the held terms.
     #[inline(always)]
     fn start_step(
         &mut self,
@@ -191,6 +192,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         ex: &Exo<S>,
         x: &mut JointL<S, <L::K as LaneLaw<S>>::State>,
         dc: &mut <L::K as LaneLaw<S>>::State,
+        keep_details: bool,
     ) -> <L::K as LaneLaw<S>>::Hold {
         if k > 0 {
             // Step 0's draw was taken with the initial state (the errata's held draw).
@@ -221,7 +223,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
             command: &st.command,
             r64: &r64,
         };
-        self.take(k, t, &ev, per);
+        self.take(k, t, &ev, per, keep_details);
         if k == 0 {
             x.w.motors = self.motors;
         }

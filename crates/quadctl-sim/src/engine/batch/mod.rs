@@ -406,9 +406,8 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     xn: Box<<L::K as LaneLaw<S>>::State>,
     views: Vec<LaneView>,
     /// The last evaluation's details, and per lane whether its view holds them already. Kept
-    /// only when an observer reads them before the next evaluation (`wants_details`).
+    /// only when an observer reads them before the next evaluation.
     details: Option<Details<S, L>>,
-    wants_details: bool,
     fresh: [bool; MAX_LANES],
     e0_prev: Vec<Option<f64>>,
     held: Command<S>,
@@ -660,7 +659,6 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             xn: Box::new(xc),
             views,
             details: None,
-            wants_details: true,
             fresh: [false; MAX_LANES],
             e0_prev: vec![None; live],
             held: Command {
@@ -703,16 +701,16 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             let hold = match (mode, &mut joint) {
                 (Mode::Sampled { steps_per_tick }, _) => {
                     if k % steps_per_tick == 0 {
-                        self.wants_details = self.reads_details(k..k + steps_per_tick, obs);
-                        self.tick(k, t, steps_per_tick as f64 * self.h, &ex0);
+                        let keep = self.reads_details(k..k + steps_per_tick, obs);
+                        self.tick(k, t, steps_per_tick as f64 * self.h, &ex0, keep);
                     } else {
                         self.oversample(k);
                     }
                     None
                 }
                 (Mode::Continuous, Some(j)) => {
-                    self.wants_details = self.reads_details(k..k + 1, obs);
-                    Some(self.continuous_start(k, t, &ex0, j))
+                    let keep = self.reads_details(k..k + 1, obs);
+                    Some(self.continuous_start(k, t, &ex0, j, keep))
                 }
                 (Mode::Continuous, None) => unreachable!("made above"),
             };
@@ -776,9 +774,10 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     }
 
     /// A controller tick at step `k` (time `t`) of period `tick_s`: every lane's command, held
-    /// until the next tick, and its controller state advanced.
+    /// until the next tick, and its controller state advanced (`keep_details`: as for
+    /// [`Lockstep::take`]).
     #[inline(always)]
-    fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>) {
+    fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>, keep_details: bool) {
         let q_d = self.q_d.map(to_f64);
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(e::<S>);
@@ -819,14 +818,15 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             command: &tick.command,
             r64: &r64,
         };
-        self.take(k, t, &ev, meas);
+        self.take(k, t, &ev, meas, keep_details);
     }
 
     /// After the law's evaluation `ev` at step `k` (time `t`), for each live lane: its error
     /// stops it; else the runner guard on e0's sign (the law's declaration), then its view's
     /// held terms, command and rotor commands. The details (the input with the lanes'
     /// measurements `meas`, `None` for ideal sensors; the diagnostics) are kept for the
-    /// views that read them ([`Lockstep::observe`]). The command is held; at `k = 0` the
+    /// views that read them ([`Lockstep::observe`]) when `keep_details` (an observer reads
+    /// them before the next evaluation), else dropped. The command is held; at `k = 0` the
     /// motors start at the first commanded thrusts (the vehicle is armed at t = 0).
     #[inline(always)]
     fn take(
@@ -835,6 +835,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         t: f64,
         ev: &Evaluation<'_, S, L>,
         meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
+        keep_details: bool,
     ) {
         for l in 0..self.views.len() {
             if self.dead[l] {
@@ -857,7 +858,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             self.fresh[l] = false;
         }
         // Assigned only when kept (building `None` in place measured a copy of the whole struct).
-        if self.wants_details {
+        if keep_details {
             self.details = Some(Details {
                 before: *ev.before,
                 diag: *ev.diag,
