@@ -14,8 +14,9 @@
 use nalgebra::Vector3;
 
 use crate::error::{AttitudeSingularity, ControlError, Term};
-use crate::ode::{OdeState, rk4_step};
+use crate::ode::{OdeState, rk4_step, rk4_step_in_place};
 use crate::scalar::{Lane, Mask, Real, finite, lane};
+use core::convert::Infallible;
 
 /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,6 +106,22 @@ pub trait Controller<T: Real> {
         prepared: &Self::Prepared,
         hold: &Self::Hold,
     ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError>;
+
+    /// One sampled tick with the input held ([`Sampled::step`]): the command and diagnostics of
+    /// the evaluation at `x`, and the state after one classical RK4 step of period `h`; the
+    /// first failed evaluation is the error. Default: [`held_tick_rk4`]. A law written as a
+    /// [`LaneLaw`] returns [`held_tick_scalar`], so a scalar run and a lane of a lock-step batch
+    /// compute the same bits.
+    #[inline]
+    fn held_tick(
+        &self,
+        x: &Self::State,
+        pre: &Self::Prepared,
+        hold: &Self::Hold,
+        h: T,
+    ) -> Result<HeldTick<T, Self::Diag, Self::State>, ControlError> {
+        held_tick_rk4(self, x, pre, hold, h)
+    }
 
     /// Command, state derivative and diagnostics at one stage.
     #[inline]
@@ -204,6 +221,42 @@ pub trait LaneLaw<S: Lane> {
         hold: &Self::Hold,
         d: &mut Self::State,
     ) -> LaneStage<S, Self::Diag>;
+
+    /// A sampled tick's evaluations with the input held ([`Sampled::step`]): the evaluation at
+    /// `x` (returned), then one classical RK4 step of the state over `h` into `next` (every
+    /// component written; neither `next`'s nor the scratch buffers' `d`, `xs` content on entry
+    /// is read), each evaluation (stages 1 to 4, in order) shown to `seen`. The default is
+    /// [`stage`](LaneLaw::stage) under [`rk4_step_in_place`]; a law may compute the same step in
+    /// fewer operations (the paper's law: its NN weights in the tick's closed form).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn held_tick(
+        &self,
+        x: &Self::State,
+        pre: &Self::Prepared,
+        hold: &Self::Hold,
+        h: S,
+        d: &mut Self::State,
+        xs: &mut Self::State,
+        next: &mut Self::State,
+        mut seen: impl FnMut(&LaneStage<S, Self::Diag>),
+    ) -> LaneStage<S, Self::Diag> {
+        let e1 = self.stage(x, pre, hold, d);
+        seen(&e1);
+        let Ok(()) = rk4_step_in_place(
+            x,
+            h,
+            d,
+            xs,
+            next,
+            #[inline(always)]
+            |_, xs, d| {
+                seen(&self.stage(xs, pre, hold, d));
+                Ok::<(), Infallible>(())
+            },
+        );
+        e1
+    }
 }
 
 /// One evaluation of a [`LaneLaw`]: command, diagnostics and what its checks test.
@@ -287,6 +340,69 @@ pub fn eval_scalar<T: Real, L: LaneLaw<T>>(
     })
 }
 
+/// [`Controller::held_tick`] of a width-1 [`LaneLaw`] ([`LaneLaw::held_tick`]): the first
+/// failed check of the four evaluations is the error.
+#[inline(always)]
+pub fn held_tick_scalar<T: Real, L: LaneLaw<T>>(
+    law: &L,
+    x: &L::State,
+    pre: &L::Prepared,
+    hold: &L::Hold,
+    h: T,
+) -> Result<HeldTick<T, L::Diag, L::State>, ControlError> {
+    let (mut d, mut xs, mut next) = (*x, *x, *x);
+    let mut err = None;
+    let e1 = law.held_tick(x, pre, hold, h, &mut d, &mut xs, &mut next, |st| {
+        if err.is_none() && !st.ok() {
+            err = st.lane_error(0);
+        }
+    });
+    match err {
+        Some(e) => Err(e),
+        None => Ok(HeldTick {
+            command: e1.command,
+            diag: e1.diag,
+            next,
+        }),
+    }
+}
+
+/// [`Controller::held_tick`]'s default: [`Controller::eval_prepared`] under [`rk4_step`].
+#[inline(always)]
+pub fn held_tick_rk4<T: Real, C: Controller<T> + ?Sized>(
+    ctl: &C,
+    x: &C::State,
+    pre: &C::Prepared,
+    hold: &C::Hold,
+    h: T,
+) -> Result<HeldTick<T, C::Diag, C::State>, ControlError> {
+    let e1 = ctl.eval_prepared(x, pre, hold)?;
+    let next = rk4_step(
+        x,
+        h,
+        Some(e1.derivative),
+        #[inline(always)]
+        |_, xs| ctl.eval_prepared(xs, pre, hold).map(|e| e.derivative),
+    )?;
+    Ok(HeldTick {
+        command: e1.command,
+        diag: e1.diag,
+        next,
+    })
+}
+
+/// A tick with the input held ([`Controller::held_tick`]): the command and diagnostics of its
+/// first evaluation, and the state after it.
+#[derive(Clone, Copy, Debug)]
+pub struct HeldTick<T, D, X> {
+    /// The command of the evaluation at the tick's start.
+    pub command: Command<T>,
+    /// Diagnostics of that evaluation.
+    pub diag: D,
+    /// The law's state after the tick.
+    pub next: X,
+}
+
 /// The output of one [`Sampled`] tick.
 #[derive(Clone, Copy, Debug)]
 pub struct Tick<T, D, H> {
@@ -343,18 +459,15 @@ impl<T: Real, C: Controller<T>> Sampled<T, C> {
         // The input is held over the period: its terms are the same at every stage.
         let pre = ctl.prepare(input)?;
         let hold = ctl.hold(&x, &pre);
-        let e1 = ctl.eval_prepared(&x, &pre, &hold)?;
-        let next = rk4_step(
-            &x,
-            dt_s,
-            Some(e1.derivative),
-            #[inline(always)]
-            |_, xs| ctl.eval_prepared(xs, &pre, &hold).map(|e| e.derivative),
-        )?;
+        let HeldTick {
+            command,
+            diag,
+            next,
+        } = ctl.held_tick(&x, &pre, &hold, dt_s)?;
         self.state = Some(next);
         Ok(Tick {
-            command: e1.command,
-            diag: e1.diag,
+            command,
+            diag,
             hold,
         })
     }

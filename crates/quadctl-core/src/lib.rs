@@ -40,7 +40,8 @@ pub mod scalar;
 pub mod switching;
 
 pub use controller::{
-    Command, Controller, Eval, LaneLaw, LaneStage, LaneState, PerLane, RunnerGuards, Sampled, Tick,
+    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, PerLane, RunnerGuards,
+    Sampled, Tick,
 };
 pub use error::{AttitudeSingularity, ControlError, ParamError, Term};
 pub use mixer::{Allocation, QuadMixer, RotorLimits, SaturationPolicy};

@@ -170,3 +170,89 @@ fn each_law_declares_and_cites_its_own_attitude_singularity() {
         "{e}"
     );
 }
+
+/// The sampled tick's closed form of the NN weights ([`quadctl_core::ofb::nn::TickWeights`])
+/// against the RK4 step of the matrix form it replaces (`stage` under `rk4_step_in_place`,
+/// the default `held_tick`): the same command and diagnostics bit for bit, the same state to
+/// rounding, with `sat` of (38) active on some axes and not on others.
+#[test]
+fn tick_in_closed_form_is_the_matrix_rk4_step() {
+    use core::convert::Infallible;
+    use quadctl_core::controller::LaneLaw;
+    use quadctl_core::ode::rk4_step_in_place;
+    use quadctl_core::ofb::OfbState;
+
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut u = move |lo: f64, hi: f64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let law = params();
+    let (mut worst, mut saturated, mut linear) = (0.0_f64, 0, 0);
+    for case in 0..400 {
+        let h = [1e-3, 1e-2, 5e-2][case % 3];
+        let axis = Vector3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0)).normalize();
+        let mut inp = input(Quat::from_axis_angle(&axis, u(-1.0, 1.0)));
+        inp.meas.z_m = u(-1.0, 2.0);
+        inp.reference.q_d = Quat::from_axis_angle(&Vector3::z(), u(-0.5, 0.5));
+        inp.reference.omega_d_rad_s = Vector3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+        inp.reference.omega_d_dot_rad_s2 = Vector3::new(u(-2.0, 2.0), 0.0, u(-2.0, 2.0));
+        let v =
+            |u: &mut dyn FnMut(f64, f64) -> f64, s: f64| Vector3::new(u(-s, s), u(-s, s), u(-s, s));
+        let x = OfbState {
+            e_f: v(&mut u, 0.3),
+            p: v(&mut u, 3.0),
+            xi2: v(&mut u, 0.4),
+            w_hat: SMatrix::from_fn(|_, _| u(-2.0, 2.0)),
+            e_fz: u(-0.2, 0.2),
+            p_z: u(-5.0, 5.0),
+        };
+        let (pre, ok) = law.prepare(&inp);
+        assert!(ok);
+        let hold = law.hold(&x, &pre);
+        let e_v = pre.e_q().v;
+        for j in 0..3 {
+            match (e_v[j] + (e_v[j] - x.xi2[j]) * law.eps2).abs() > 1.0 {
+                true => saturated += 1,
+                false => linear += 1,
+            }
+        }
+
+        let (mut d, mut xs, mut next) = (x, x, x);
+        let mut stages = 0;
+        let e1 = law.held_tick(&x, &pre, &hold, h, &mut d, &mut xs, &mut next, |st| {
+            assert!(st.ok());
+            stages += 1;
+        });
+        assert_eq!(stages, 4);
+
+        let (mut d2, mut xs2, mut want) = (x, x, x);
+        let m1 = law.stage(&x, &pre, &hold, &mut d2);
+        let Ok(()) = rk4_step_in_place(&x, h, &mut d2, &mut xs2, &mut want, |_, xs, d| {
+            law.stage(xs, &pre, &hold, d);
+            Ok::<(), Infallible>(())
+        });
+
+        assert_eq!(e1.command, m1.command);
+        assert_eq!(e1.diag, m1.diag);
+        let (a, b) = (next.lane(0), want.lane(0));
+        let pairs = a.zip_map(&b, |a, b| (a - b).abs() / (1.0 + b.abs()));
+        let diff = |m: &[f64]| m.iter().fold(0.0_f64, |w, d| w.max(*d));
+        worst = worst
+            .max(diff(pairs.w_hat.as_slice()))
+            .max(diff(pairs.e_f.as_slice()))
+            .max(diff(pairs.p.as_slice()))
+            .max(diff(pairs.xi2.as_slice()))
+            .max(pairs.e_fz.max(pairs.p_z));
+        // The weights moved: the comparison is not of two copies of the start.
+        let moved = (next.w_hat - x.w_hat).abs().max();
+        assert!(
+            moved > 1e-4 * h,
+            "case {case}: the weights did not move ({moved:e})"
+        );
+    }
+    assert!(saturated > 100 && linear > 100, "{saturated} {linear}");
+    assert!(worst < 2e-15, "largest relative difference {worst:e}");
+}

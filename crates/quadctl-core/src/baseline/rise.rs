@@ -16,8 +16,8 @@ use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, InputChecks, gather1, positive, positive3, tilt_ok};
 use crate::controller::{
-    Command, Controller, Eval, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
-    prepare_scalar,
+    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
+    held_tick_scalar, prepare_scalar,
 };
 use crate::error::{AttitudeSingularity, ControlError, ParamError, open_unit};
 use crate::ode::OdeState;
@@ -442,5 +442,16 @@ impl<T: Real> Controller<T> for RiseFullState<T> {
         hold: &RiseHold<T>,
     ) -> Result<Eval<T, RiseState<T>, BaselineDiag<T>>, ControlError> {
         eval_scalar(&self.params, x, pre, hold)
+    }
+
+    #[inline]
+    fn held_tick(
+        &self,
+        x: &RiseState<T>,
+        pre: &RisePrepared<T>,
+        hold: &RiseHold<T>,
+        h: T,
+    ) -> Result<HeldTick<T, BaselineDiag<T>, RiseState<T>>, ControlError> {
+        held_tick_scalar(&self.params, x, pre, hold, h)
     }
 }

@@ -8,11 +8,8 @@ pub mod ofb;
 
 pub use ofb::{BatchError, OfbBatch, compatible};
 
-use core::convert::Infallible;
-
 use crate::controller::{Command, LaneLaw, LaneState, PerLane};
 use crate::error::ControlError;
-use crate::ode::rk4_step_in_place;
 use crate::scalar::{Lane, Mask, all, c, gather};
 
 /// The most lanes a lane scalar has (`F32x8`).
@@ -92,21 +89,16 @@ pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
     };
     note(ok, &|l| law.prepare_error(pre, l));
     let hold = law.hold(x, pre);
-    // `d`: k1, then each stage's derivative.
-    let e1 = law.stage(x, pre, &hold, d);
-    note(e1.ok(), &|l| e1.lane_error(l));
-    let Ok(()) = rk4_step_in_place(
+    let e1 = law.held_tick(
         x,
+        pre,
+        &hold,
         h,
         d,
         xs,
         next,
         #[inline(always)]
-        |_, xs, d| {
-            let st = law.stage(xs, pre, &hold, d);
-            note(st.ok(), &|l| st.lane_error(l));
-            Ok::<(), Infallible>(())
-        },
+        |st| note(st.ok(), &|l| st.lane_error(l)),
     );
     let mut error = [None; MAX_LANES];
     for l in 0..S::LANES {

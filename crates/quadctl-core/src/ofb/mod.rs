@@ -6,22 +6,31 @@
 //! evaluation, its derivative and its checks). The scalar [`Controller`] impl of [`Xian2015Ofb`]
 //! runs it at width 1 and turns a failed mask into the first [`ControlError`] in the order of
 //! the checks; [`crate::batch::OfbBatch`] runs it at `F64x4`/`F32x8`, one run per lane.
+//!
+//! A sampled tick ([`LaneLaw::held_tick`], [`crate::Sampled::step`]) holds the input, so `σ` of
+//! (37) is constant over its RK4 step and (38) is linear in `Ŵ`: the tick carries `Ŵ` in the
+//! closed form [`nn::TickWeights`] (`a Ŵ0 + Tσ bᵀ`, 4 numbers per stage instead of 30) through
+//! the same stage code, and forms the matrix once at the end. The continuous loop, whose `σ`
+//! changes from stage to stage, integrates the matrix itself.
 
 pub mod nn;
 pub mod params;
 
 use nalgebra::{ComplexField, SMatrix, SVector, Vector3};
 
+use nn::{TickWeights, Weights};
+
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
 
 use crate::controller::{
-    Command, Controller, Eval, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
-    prepare_scalar,
+    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
+    held_tick_scalar, prepare_scalar,
 };
 use crate::error::{ControlError, ParamError, Term};
-use crate::ode::OdeState;
+use crate::ode::{OdeState, rk4_step_in_place};
 use crate::quat::{Quat, attitude_error};
 use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, sgn, v3};
+use core::convert::Infallible;
 
 /// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
 /// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
@@ -55,9 +64,10 @@ pub struct OfbInput<T> {
     pub reference: TrackingReference<T>,
 }
 
-/// Dynamic state of the controller.
+/// Dynamic state of the controller. `W` is how it holds `Ŵ`: the matrix, or over a sampled
+/// tick [`nn::TickWeights`] (see [`nn::Weights`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbState<T> {
+pub struct OfbState<T, W = SMatrix<T, NN_HIDDEN, 3>> {
     /// `e_f` of (29).
     pub e_f: Vector3<T>,
     /// `p` of (29).
@@ -65,14 +75,14 @@ pub struct OfbState<T> {
     /// `ξ2` of (38)/R7.
     pub xi2: Vector3<T>,
     /// `Ŵ` of (37), 10×3.
-    pub w_hat: SMatrix<T, NN_HIDDEN, 3>,
+    pub w_hat: W,
     /// `e_fz` of (70).
     pub e_fz: T,
     /// `p_z` of (70).
     pub p_z: T,
 }
 
-impl<S: Lane> OdeState<S> for OfbState<S> {
+impl<S: Lane, W: Weights<S>> OdeState<S> for OfbState<S, W> {
     #[inline(always)]
     fn add_scaled(&self, k: S, d: &Self) -> Self {
         let mut o = *self;
@@ -102,12 +112,7 @@ impl<S: Lane> OdeState<S> for OfbState<S> {
             d.xi2.as_slice(),
             k,
         );
-        lin(
-            self.w_hat.as_mut_slice(),
-            x.w_hat.as_slice(),
-            d.w_hat.as_slice(),
-            k,
-        );
+        self.w_hat.set_scaled(&x.w_hat, k, &d.w_hat);
         self.e_fz = x.e_fz + d.e_fz * k;
         self.p_z = x.p_z + d.p_z * k;
     }
@@ -124,9 +129,25 @@ impl<S: Lane> OdeState<S> for OfbState<S> {
         acc(self.e_f.as_mut_slice(), d.e_f.as_slice(), k);
         acc(self.p.as_mut_slice(), d.p.as_slice(), k);
         acc(self.xi2.as_mut_slice(), d.xi2.as_slice(), k);
-        acc(self.w_hat.as_mut_slice(), d.w_hat.as_slice(), k);
+        self.w_hat.axpy(k, &d.w_hat);
         self.e_fz += d.e_fz * k;
         self.p_z += d.p_z * k;
+    }
+}
+
+impl<S: Lane, W: Weights<S>> OfbState<S, W> {
+    /// The sum of all components: finite when every component is (a NaN or infinity anywhere
+    /// makes it non-finite; so does a sum beyond ~1e308, which is no valid state either). One
+    /// pass of additions instead of 41 tests.
+    #[inline(always)]
+    fn finiteness_sum(&self, basis: &W::Basis) -> S {
+        let sum = |v: &[S]| v.iter().fold(S::zero(), |a, b| a + *b);
+        sum(self.e_f.as_slice())
+            + sum(self.p.as_slice())
+            + sum(self.xi2.as_slice())
+            + self.w_hat.finiteness_sum(basis)
+            + self.e_fz
+            + self.p_z
     }
 }
 
@@ -141,20 +162,6 @@ impl<S: Lane> OfbState<S> {
             e_fz: S::zero(),
             p_z: S::zero(),
         }
-    }
-
-    /// The sum of all components: finite when every component is (a NaN or infinity anywhere
-    /// makes it non-finite; so does a sum beyond ~1e308, which is no valid state either). One
-    /// pass of additions instead of 41 tests.
-    #[inline(always)]
-    fn finiteness_sum(&self) -> S {
-        let sum = |v: &[S]| v.iter().fold(S::zero(), |a, b| a + *b);
-        sum(self.e_f.as_slice())
-            + sum(self.p.as_slice())
-            + sum(self.xi2.as_slice())
-            + sum(self.w_hat.as_slice())
-            + self.e_fz
-            + self.p_z
     }
 
     /// Lane `l` as a scalar state.
@@ -412,6 +419,73 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
         hold: &SwitchHold<S>,
         d: &mut OfbState<S>,
     ) -> LaneStage<S, OfbDiag<S>> {
+        self.stage_in(x, pre, hold, &(), d)
+    }
+
+    /// The sampled tick with `Ŵ` in the tick's closed form [`TickWeights`] (see the module
+    /// docs): the same evaluations as [`stage`](LaneLaw::stage) and the same RK4 step as the
+    /// default, with 4 numbers per stage for the 30 weights; the matrix formed once at the end.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn held_tick(
+        &self,
+        x: &OfbState<S>,
+        pre: &OfbPrepared<S>,
+        hold: &SwitchHold<S>,
+        h: S,
+        _: &mut OfbState<S>,
+        _: &mut OfbState<S>,
+        next: &mut OfbState<S>,
+        mut seen: impl FnMut(&LaneStage<S, OfbDiag<S>>),
+    ) -> LaneStage<S, OfbDiag<S>> {
+        let (w, basis) = TickWeights::start(&x.w_hat, &pre.sigma, &pre.t_sigma);
+        let x0 = OfbState {
+            e_f: x.e_f,
+            p: x.p,
+            xi2: x.xi2,
+            w_hat: w,
+            e_fz: x.e_fz,
+            p_z: x.p_z,
+        };
+        let (mut d, mut xs, mut end) = (x0, x0, x0);
+        let e1 = self.stage_in(&x0, pre, hold, &basis, &mut d);
+        seen(&e1);
+        let Ok(()) = rk4_step_in_place(
+            &x0,
+            h,
+            &mut d,
+            &mut xs,
+            &mut end,
+            #[inline(always)]
+            |_, xs, d| {
+                seen(&self.stage_in(xs, pre, hold, &basis, d));
+                Ok::<(), Infallible>(())
+            },
+        );
+        *next = OfbState {
+            e_f: end.e_f,
+            p: end.p,
+            xi2: end.xi2,
+            w_hat: end.w_hat.matrix(&x.w_hat, &pre.t_sigma),
+            e_fz: end.e_fz,
+            p_z: end.p_z,
+        };
+        e1
+    }
+}
+
+impl<S: Lane> Xian2015Params<S> {
+    /// One evaluation of the law at state `x`, its weights held in the form `W` (relative to
+    /// `basis`): (29), (36)–(39), (23), (70), (79), (67).
+    #[inline(always)]
+    fn stage_in<W: Weights<S>>(
+        &self,
+        x: &OfbState<S, W>,
+        pre: &OfbPrepared<S>,
+        hold: &SwitchHold<S>,
+        basis: &W::Basis,
+        d: &mut OfbState<S, W>,
+    ) -> LaneStage<S, OfbDiag<S>> {
         let one = S::one();
         let (e_q, barrier, e_z, tilt) = (pre.e_q, pre.barrier, pre.e_z, pre.tilt);
         let (e0, e_v) = (e_q.w, e_q.v);
@@ -426,16 +500,11 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
         let xi1 = (e_v - x.xi2) * self.eps2; // ξ1 = ξ̇2
         d.xi2 = xi1;
         let n_hat = if self.nn_enabled {
-            nn::weight_rate_into(
-                &mut d.w_hat,
-                &x.w_hat,
-                &pre.t_sigma,
-                self.eps1,
-                &(e_v + xi1),
-            );
-            nn::output(&x.w_hat, &pre.sigma)
+            let (w, sigma) = (&x.w_hat, &pre.sigma);
+            w.rate_into(&mut d.w_hat, basis, &pre.t_sigma, self.eps1, &(e_v + xi1));
+            w.output(basis, sigma)
         } else {
-            d.w_hat = SMatrix::zeros();
+            d.w_hat = W::zero();
             Vector3::zeros()
         };
 
@@ -472,7 +541,7 @@ impl<S: Lane> LaneLaw<S> for Xian2015Params<S> {
                 u_eq_n: u_eq,
                 tilt,
             },
-            state_sum: x.finiteness_sum(),
+            state_sum: x.finiteness_sum(basis),
         }
     }
 }
@@ -588,5 +657,16 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
         hold: &SwitchHold<T>,
     ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
         eval_scalar(&self.params, x, pre, hold)
+    }
+
+    #[inline]
+    fn held_tick(
+        &self,
+        x: &OfbState<T>,
+        pre: &OfbPrepared<T>,
+        hold: &SwitchHold<T>,
+        h: T,
+    ) -> Result<HeldTick<T, OfbDiag<T>, OfbState<T>>, ControlError> {
+        held_tick_scalar(&self.params, x, pre, hold, h)
     }
 }

@@ -1,4 +1,5 @@
-//! The NN feed-forward term (36)–(38) with errata R4–R8.
+//! The NN feed-forward term (36)–(38) with errata R4–R8, and the two forms a law state holds
+//! `Ŵ` in ([`Weights`]: the matrix; [`TickWeights`] over one sampled tick).
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -129,6 +130,191 @@ pub fn output<T: Lane>(
         col(w_hat, sigma, 1),
         col(w_hat, sigma, 2),
     )
+}
+
+/// How a law state holds `Ŵ` of (37): the matrix itself ([`SMatrix`]), or, over one sampled
+/// tick, [`TickWeights`] relative to the weights at the tick's start. The law's stage is written
+/// once over this trait ([`crate::ofb::Xian2015Params`]), so both forms run the same (38).
+pub trait Weights<S: Lane>: Copy {
+    /// What the form is relative to (nothing for the matrix; [`TickBasis`] for the tick's).
+    type Basis: Copy;
+    /// Weights that stay zero (`Ŵ̇` with the NN disabled).
+    fn zero() -> Self;
+    /// `Ŵ̇ = −ε1 Ŵ + T σ sat(e_v + ξ1)ᵀ` of (38), written to `out`, from `t_sigma = T σ`.
+    fn rate_into(
+        &self,
+        out: &mut Self,
+        basis: &Self::Basis,
+        t_sigma: &SVector<S, NN_HIDDEN>,
+        eps1: S,
+        e_v_plus_xi1: &Vector3<S>,
+    );
+    /// `n̂ = Ŵᵀσ` of (37).
+    fn output(&self, basis: &Self::Basis, sigma: &SVector<S, NN_HIDDEN>) -> Vector3<S>;
+    /// A sum of the numbers the weights are made of: finite when they all are.
+    fn finiteness_sum(&self, basis: &Self::Basis) -> S;
+    /// `self ← x + k·d` (an RK4 stage argument).
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self);
+    /// `self ← self + k·d` (the RK4 sum).
+    fn axpy(&mut self, k: S, d: &Self);
+}
+
+impl<S: Lane> Weights<S> for SMatrix<S, NN_HIDDEN, 3> {
+    type Basis = ();
+
+    #[inline(always)]
+    fn zero() -> Self {
+        SMatrix::zeros()
+    }
+
+    #[inline(always)]
+    fn rate_into(
+        &self,
+        out: &mut Self,
+        _: &(),
+        t_sigma: &SVector<S, NN_HIDDEN>,
+        eps1: S,
+        e_v_plus_xi1: &Vector3<S>,
+    ) {
+        weight_rate_into(out, self, t_sigma, eps1, e_v_plus_xi1);
+    }
+
+    #[inline(always)]
+    fn output(&self, _: &(), sigma: &SVector<S, NN_HIDDEN>) -> Vector3<S> {
+        output(self, sigma)
+    }
+
+    #[inline(always)]
+    fn finiteness_sum(&self, _: &()) -> S {
+        self.as_slice().iter().fold(S::zero(), |a, b| a + *b)
+    }
+
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+        let o = self.as_mut_slice().iter_mut();
+        for ((o, x), d) in o.zip(x.as_slice()).zip(d.as_slice()) {
+            *o = *x + *d * k;
+        }
+    }
+
+    #[inline(always)]
+    fn axpy(&mut self, k: S, d: &Self) {
+        for (o, d) in self.as_mut_slice().iter_mut().zip(d.as_slice()) {
+            *o += *d * k;
+        }
+    }
+}
+
+/// `Ŵ` over one sampled tick, as `a Ŵ0 + (Tσ) bᵀ` with `Ŵ0` the weights at the tick's start.
+///
+/// Over a tick the input is held, so `σ` and `Tσ` are constants, and (38) is linear in `Ŵ`
+/// with the rank-one forcing `Tσ sat(·)ᵀ`: if `Ŵ = a Ŵ0 + Tσ bᵀ`, then
+/// `Ŵ̇ = (−ε1 a) Ŵ0 + Tσ (sat(·) − ε1 b)ᵀ` has the same form, and so has every RK4 stage
+/// argument and sum of such terms. The step then carries 4 numbers per stage instead of 30,
+/// and `n̂ = Ŵᵀσ = a Ŵ0ᵀσ + b (Tσ)ᵀσ` costs 3 products instead of a 10×3 product. It is the
+/// same RK4 step in exact arithmetic; the rounding differs (tested against the matrix form).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickWeights<S> {
+    /// The coefficient `a` of `Ŵ0`.
+    pub a: S,
+    /// The coefficient `b` of `Tσ`.
+    pub b: Vector3<S>,
+}
+
+/// What [`TickWeights`] are relative to: the sums of `Ŵ0` and `Tσ` it needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickBasis<S> {
+    /// `Ŵ0ᵀσ` (37).
+    n0: Vector3<S>,
+    /// `(Tσ)ᵀσ`.
+    t_sigma_sigma: S,
+    /// The sums of `Ŵ0`'s and of `Tσ`'s components.
+    sums: (S, S),
+}
+
+impl<S: Lane> TickWeights<S> {
+    /// `Ŵ0` itself (`a = 1`, `b = 0`), and the basis of the tick from `Ŵ0`, `σ` and `Tσ`.
+    #[inline(always)]
+    pub fn start(
+        w0: &SMatrix<S, NN_HIDDEN, 3>,
+        sigma: &SVector<S, NN_HIDDEN>,
+        t_sigma: &SVector<S, NN_HIDDEN>,
+    ) -> (Self, TickBasis<S>) {
+        let sum = |v: &[S]| v.iter().fold(S::zero(), |a, b| a + *b);
+        let basis = TickBasis {
+            n0: output(w0, sigma),
+            t_sigma_sigma: sum(t_sigma.component_mul(sigma).as_slice()),
+            sums: (sum(w0.as_slice()), sum(t_sigma.as_slice())),
+        };
+        let w = Self {
+            a: S::one(),
+            b: Vector3::zeros(),
+        };
+        (w, basis)
+    }
+
+    /// The matrix `a Ŵ0 + (Tσ) bᵀ`.
+    #[inline(always)]
+    pub fn matrix(
+        &self,
+        w0: &SMatrix<S, NN_HIDDEN, 3>,
+        t_sigma: &SVector<S, NN_HIDDEN>,
+    ) -> SMatrix<S, NN_HIDDEN, 3> {
+        let mut w = *w0;
+        for j in 0..3 {
+            for i in 0..NN_HIDDEN {
+                w[(i, j)] = w0[(i, j)] * self.a + t_sigma[i] * self.b[j];
+            }
+        }
+        w
+    }
+}
+
+impl<S: Lane> Weights<S> for TickWeights<S> {
+    type Basis = TickBasis<S>;
+
+    #[inline(always)]
+    fn zero() -> Self {
+        Self {
+            a: S::zero(),
+            b: Vector3::zeros(),
+        }
+    }
+
+    #[inline(always)]
+    fn rate_into(
+        &self,
+        out: &mut Self,
+        _: &TickBasis<S>,
+        _: &SVector<S, NN_HIDDEN>,
+        eps1: S,
+        e_v_plus_xi1: &Vector3<S>,
+    ) {
+        out.a = -(self.a * eps1);
+        out.b = v3(|j| sat(e_v_plus_xi1[j]) - self.b[j] * eps1);
+    }
+
+    #[inline(always)]
+    fn output(&self, basis: &TickBasis<S>, _: &SVector<S, NN_HIDDEN>) -> Vector3<S> {
+        v3(|j| basis.n0[j] * self.a + self.b[j] * basis.t_sigma_sigma)
+    }
+
+    #[inline(always)]
+    fn finiteness_sum(&self, basis: &TickBasis<S>) -> S {
+        self.a * basis.sums.0 + basis.sums.1 * (self.b.x + self.b.y + self.b.z)
+    }
+
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+        self.a = x.a + d.a * k;
+        self.b = v3(|j| x.b[j] + d.b[j] * k);
+    }
+
+    #[inline(always)]
+    fn axpy(&mut self, k: S, d: &Self) {
+        self.a += d.a * k;
+        self.b = v3(|j| self.b[j] + d.b[j] * k);
+    }
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
-use quadctl_core::controller::{Controller, Eval};
+use quadctl_core::controller::{Controller, Eval, HeldTick};
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb,
@@ -264,6 +264,41 @@ impl Controller<f64> for AnyLaw {
             AnyLaw::PdFullState(c) => AnyPrepared::Done(c.prepare(&t.full())?),
             AnyLaw::GeometricSo3(c) => AnyPrepared::Done(c.prepare(&t.full())?),
         })
+    }
+
+    /// Each law's own sampled tick (the paper's law computes its NN weights' step in closed
+    /// form: the scalar run must take it to compute a lock-step lane's bits).
+    #[inline]
+    fn held_tick(
+        &self,
+        x: &AnyState,
+        pre: &AnyPrepared,
+        hold: &AnyHold,
+        h: f64,
+    ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError> {
+        match (self, x, pre) {
+            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
+                let t = c.held_tick(s, p, &ofb_hold(hold), h)?;
+                Ok(HeldTick {
+                    command: t.command,
+                    diag: CommonDiag::ofb(&t.diag, s.e_f, s.e_fz),
+                    next: AnyState::Ofb(t.next),
+                })
+            }
+            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
+                let h_rise = RiseHold {
+                    attitude: Vector3::new(hold[0], hold[1], hold[2]),
+                    altitude: hold[3],
+                };
+                let t = c.held_tick(s, p, &h_rise, h)?;
+                Ok(HeldTick {
+                    command: t.command,
+                    diag: CommonDiag::baseline(&t.diag),
+                    next: AnyState::Rise(t.next),
+                })
+            }
+            _ => quadctl_core::controller::held_tick_rk4(self, x, pre, hold, h),
+        }
     }
 
     #[inline]

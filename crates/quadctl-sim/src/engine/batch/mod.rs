@@ -30,7 +30,7 @@ use quadctl_core::baseline::FullReference;
 use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
 use quadctl_core::baseline::pd::{PdFullState, PdParams};
 use quadctl_core::batch::{MAX_LANES, tick_lanes_to};
-use quadctl_core::ode::{OdeState, Stage, rk4_step};
+use quadctl_core::ode::{OdeState, Stage, rk4_step_in_place};
 use quadctl_core::ofb::OutputMeasurement;
 use quadctl_core::scalar::{
     F64x4, Lane, Mask, all, c, finite, gather, lane, mask_lane, to_f64, v3,
@@ -127,6 +127,35 @@ impl<S: Lane> OdeState<S> for World<S> {
             motors: core::array::from_fn(|i| self.motors[i] + k * d.motors[i]),
         }
     }
+
+    /// In place, field by field (the same arithmetic as `add_scaled`).
+    #[inline(always)]
+    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+        self.plant = x.plant.add_scaled(k, &d.plant);
+        self.q_d = x.q_d.add_scaled(lane(k, 0), &d.q_d);
+        for i in 0..4 {
+            self.motors[i] = x.motors[i] + k * d.motors[i];
+        }
+    }
+
+    /// In place, field by field (the same arithmetic as `add_scaled`).
+    #[inline(always)]
+    fn axpy(&mut self, k: S, d: &Self) {
+        self.plant = self.plant.add_scaled(k, &d.plant);
+        self.q_d = self.q_d.add_scaled(lane(k, 0), &d.q_d);
+        for i in 0..4 {
+            self.motors[i] += k * d.motors[i];
+        }
+    }
+}
+
+/// `f` itself: a stage closure given a name, still always inlined (an attribute is allowed on a
+/// closure passed as an argument, not on one bound by `let`).
+#[inline(always)]
+fn world_stage<S: Lane, F: Fn(Stage, &World<S>, &mut World<S>) -> Result<(), Infallible>>(
+    f: F,
+) -> F {
+    f
 }
 
 /// Per lane: inside the bounds of [`divergence`] (finite lanes; the scalar test runs only for a
@@ -1019,12 +1048,9 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         let this = &*self;
         // `world_rate` with ω_d mapped once per instant, not per stage (this is the hot loop
         // of a sampled campaign: calling `world_rate` here measured 10 % slower).
-        let Ok(mut wn) = rk4_step(
-            &w,
-            S::splat(e::<S>(h)),
-            None,
+        let rate = world_stage(
             #[inline(always)]
-            |s, ws| {
+            |s: Stage, ws: &World<S>, d: &mut World<S>| {
                 let (ex, w_d) = match s {
                     Stage::Start => (ex0, &w0),
                     Stage::Mid => (&ex_half, &w_half),
@@ -1034,13 +1060,15 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                     true => (held, [S::zero(); 4]),
                     false => this.actuated(&held, &ws.motors, |j, _| this.views[j].rotor_cmd.0),
                 };
-                Ok::<_, Infallible>(World {
-                    plant: p.derivative(&ws.plant, &wrench, &ex.dist.0, ex.dist.1),
-                    q_d: ws.q_d.kinematics(w_d),
-                    motors,
-                })
+                d.plant = p.derivative(&ws.plant, &wrench, &ex.dist.0, ex.dist.1);
+                d.q_d = ws.q_d.kinematics(w_d);
+                d.motors = motors;
+                Ok::<_, Infallible>(())
             },
         );
+        let (mut d, mut xs, mut wn) = (w, w, w);
+        let Ok(()) = rate(Stage::Start, &w, &mut d);
+        let Ok(()) = rk4_step_in_place(&w, S::splat(e::<S>(h)), &mut d, &mut xs, &mut wn, rate);
         self.settle(k, &mut wn);
         (self.x, self.q_d, self.motors) = (wn.plant, wn.q_d, wn.motors);
         ex1
