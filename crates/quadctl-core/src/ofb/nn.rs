@@ -99,11 +99,16 @@ pub fn weight_rate_into<T: Lane>(
     e_v_plus_xi1: &Vector3<T>,
 ) {
     let right = v3(|j| sat(e_v_plus_xi1[j]));
+    // On local copies: the compiler cannot tell that `out` is not `w_hat` or `t_sigma` once
+    // inlined into the engine, and leaves the loop scalar.
+    let (w, ts) = (*w_hat, *t_sigma);
+    let mut o = w;
     for j in 0..3 {
         for i in 0..NN_HIDDEN {
-            out[(i, j)] = t_sigma[i] * right[j] - w_hat[(i, j)] * eps1;
+            o[(i, j)] = ts[i] * right[j] - w[(i, j)] * eps1;
         }
     }
+    *out = o;
 }
 
 /// `n̂ = Ŵᵀσ` of (37), each column's dot product in nalgebra's order for length 10 (eight
@@ -191,17 +196,22 @@ impl<S: Lane> Weights<S> for SMatrix<S, NN_HIDDEN, 3> {
 
     #[inline(always)]
     fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
-        let o = self.as_mut_slice().iter_mut();
-        for ((o, x), d) in o.zip(x.as_slice()).zip(d.as_slice()) {
+        // On local copies, as in `weight_rate_into`.
+        let (x, d) = (*x, *d);
+        let mut o = x;
+        for ((o, x), d) in o.as_mut_slice().iter_mut().zip(x.as_slice()).zip(d.as_slice()) {
             *o = *x + *d * k;
         }
+        *self = o;
     }
 
     #[inline(always)]
     fn axpy(&mut self, k: S, d: &Self) {
-        for (o, d) in self.as_mut_slice().iter_mut().zip(d.as_slice()) {
+        let (d, mut o) = (*d, *self);
+        for (o, d) in o.as_mut_slice().iter_mut().zip(d.as_slice()) {
             *o += *d * k;
         }
+        *self = o;
     }
 }
 
