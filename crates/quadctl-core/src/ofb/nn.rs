@@ -199,7 +199,12 @@ impl<S: Lane> Weights<S> for SMatrix<S, NN_HIDDEN, 3> {
         // On local copies, as in `weight_rate_into`.
         let (x, d) = (*x, *d);
         let mut o = x;
-        for ((o, x), d) in o.as_mut_slice().iter_mut().zip(x.as_slice()).zip(d.as_slice()) {
+        for ((o, x), d) in o
+            .as_mut_slice()
+            .iter_mut()
+            .zip(x.as_slice())
+            .zip(d.as_slice())
+        {
             *o = *x + *d * k;
         }
         *self = o;
