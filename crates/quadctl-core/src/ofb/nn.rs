@@ -259,7 +259,7 @@ impl<S: Lane> TickWeights<S> {
         let basis = TickBasis {
             n0: output(w0, sigma),
             t_sigma_sigma: sum(t_sigma.component_mul(sigma).as_slice()),
-            sums: (sum(w0.as_slice()), sum(t_sigma.as_slice())),
+            sums: (w0.finiteness_sum(&()), sum(t_sigma.as_slice())),
         };
         let w = Self {
             a: S::one(),

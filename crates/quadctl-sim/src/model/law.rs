@@ -206,6 +206,13 @@ fn ofb_hold(h: &AnyHold) -> SwitchHold<f64> {
     }
 }
 
+fn rise_hold(h: &AnyHold) -> RiseHold<f64> {
+    RiseHold {
+        attitude: Vector3::new(h[0], h[1], h[2]),
+        altitude: h[3],
+    }
+}
+
 fn mismatch() -> ControlError {
     // A state of another law: a programming error of the runner, reported, never a panic.
     ControlError::NonFinite {
@@ -286,11 +293,7 @@ impl Controller<f64> for AnyLaw {
                 })
             }
             (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
-                let h_rise = RiseHold {
-                    attitude: Vector3::new(hold[0], hold[1], hold[2]),
-                    altitude: hold[3],
-                };
-                let t = c.held_tick(s, p, &h_rise, h)?;
+                let t = c.held_tick(s, p, &rise_hold(hold), h)?;
                 Ok(HeldTick {
                     command: t.command,
                     diag: CommonDiag::baseline(&t.diag),
@@ -318,11 +321,7 @@ impl Controller<f64> for AnyLaw {
                 })
             }
             (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
-                let h = RiseHold {
-                    attitude: Vector3::new(hold[0], hold[1], hold[2]),
-                    altitude: hold[3],
-                };
-                let e = c.eval_prepared(s, p, &h)?;
+                let e = c.eval_prepared(s, p, &rise_hold(hold))?;
                 Ok(Eval {
                     command: e.command,
                     derivative: AnyState::Rise(e.derivative),

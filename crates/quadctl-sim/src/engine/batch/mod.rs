@@ -127,26 +127,6 @@ impl<S: Lane> OdeState<S> for World<S> {
             motors: core::array::from_fn(|i| self.motors[i] + k * d.motors[i]),
         }
     }
-
-    /// In place, field by field (the same arithmetic as `add_scaled`).
-    #[inline(always)]
-    fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
-        self.plant = x.plant.add_scaled(k, &d.plant);
-        self.q_d = x.q_d.add_scaled(lane(k, 0), &d.q_d);
-        for i in 0..4 {
-            self.motors[i] = x.motors[i] + k * d.motors[i];
-        }
-    }
-
-    /// In place, field by field (the same arithmetic as `add_scaled`).
-    #[inline(always)]
-    fn axpy(&mut self, k: S, d: &Self) {
-        self.plant = self.plant.add_scaled(k, &d.plant);
-        self.q_d = self.q_d.add_scaled(lane(k, 0), &d.q_d);
-        for i in 0..4 {
-            self.motors[i] += k * d.motors[i];
-        }
-    }
 }
 
 /// `f` itself: a stage closure given a name, still always inlined (an attribute is allowed on a
