@@ -79,6 +79,28 @@ pub enum ControlError {
         /// The threshold it fell below (the law's `guard_tilt_min`).
         guard: f64,
     },
+    /// The position loop's desired force is too small to give a thrust direction (or points
+    /// down): `b3 = F/‖F‖` of the flat map is undefined.
+    #[error(
+        "desired force ‖F‖ = {force_n:.3e} N below guard {guard_n:.2} N (thrust direction undefined)"
+    )]
+    ThrustDirection {
+        /// `‖F‖` found (N).
+        force_n: f64,
+        /// The threshold (the position loop's `guard_force_min_n`).
+        guard_n: f64,
+    },
+    /// The position loop's desired thrust direction tilts beyond its limit (or below the
+    /// horizon): `b3·e3` below the guard.
+    #[error(
+        "desired tilt cos = {cos_tilt:.3e} below guard {guard:.3} (desired force tilted beyond the limit)"
+    )]
+    TiltLimit {
+        /// `b3·e3` of the desired thrust direction.
+        cos_tilt: f64,
+        /// The threshold (cosine of the position loop's `guard_tilt_max_deg`).
+        guard: f64,
+    },
     /// A NaN or infinity appeared in a term.
     #[error("non-finite value in {term}")]
     NonFinite {

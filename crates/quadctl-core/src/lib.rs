@@ -35,6 +35,7 @@ pub mod error;
 pub mod mixer;
 pub mod ode;
 pub mod ofb;
+pub mod position;
 pub mod quat;
 pub mod scalar;
 pub mod switching;

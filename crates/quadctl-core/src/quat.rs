@@ -191,6 +191,48 @@ impl<T: Lane> Quat<T> {
         }
     }
 
+    /// The attitude whose body axes, in inertial coordinates, are `b1`, `b2`, `b3` (an
+    /// orthonormal right-handed triad: the columns of `R(q)ᵀ`, body → inertial), so that
+    /// `R(q)` of (3) is `[b1 b2 b3]ᵀ`. Shepperd's method, the branch of the largest of
+    /// `tr R, R11, R22, R33` chosen per lane (well conditioned everywhere); the sign is the one
+    /// with `q · near ≥ 0` (the hemisphere of `near`, e.g. the measured attitude).
+    #[inline]
+    pub fn from_body_axes(
+        b1: &Vector3<T>,
+        b2: &Vector3<T>,
+        b3: &Vector3<T>,
+        near: &Quat<T>,
+    ) -> Self {
+        let (one, quarter) = (T::one(), c::<T>(0.25));
+        let (r00, r11, r22) = (b1.x, b2.y, b3.z);
+        let tr = r00 + r11 + r22;
+        // R_ij (body → inertial, row i, column j) = b_j[i].
+        let (d21, d02, d10) = (b2.z - b3.y, b3.x - b1.z, b1.y - b2.x);
+        let (s01, s02, s12) = (b1.y + b2.x, b3.x + b1.z, b3.y + b2.z);
+        let half_root = |x: T| (x.simd_max(T::zero())).simd_sqrt() * c::<T>(0.5);
+        let w = half_root(one + tr);
+        let x = half_root(one + r00 - r11 - r22);
+        let y = half_root(one - r00 + r11 - r22);
+        let z = half_root(one - r00 - r11 + r22);
+        let by_w = Self::new(w, d21 * quarter / w, d02 * quarter / w, d10 * quarter / w);
+        let by_x = Self::new(d21 * quarter / x, x, s01 * quarter / x, s02 * quarter / x);
+        let by_y = Self::new(d02 * quarter / y, s01 * quarter / y, y, s12 * quarter / y);
+        let by_z = Self::new(d10 * quarter / z, s02 * quarter / z, s12 * quarter / z, z);
+        let sel = |m: crate::scalar::Mask<T>, a: Self, b: Self| Self {
+            w: a.w.select(m, b.w),
+            v: Vector3::new(
+                a.v.x.select(m, b.v.x),
+                a.v.y.select(m, b.v.y),
+                a.v.z.select(m, b.v.z),
+            ),
+        };
+        let xy = sel(r00.simd_ge(r11), by_x, by_y);
+        let xyz = sel(r00.simd_max(r11).simd_ge(r22), xy, by_z);
+        let q = sel(tr.simd_ge(r00.simd_max(r11).simd_max(r22)), by_w, xyz);
+        let flip = q.dot(near).simd_lt(T::zero());
+        q.scale((-one).select(flip, one))
+    }
+
     /// `cos θ cos φ = 1 − 2(q1² + q2²)` (the tilt factor of (1) and (67)).
     #[inline]
     pub fn tilt_factor(&self) -> T {

@@ -219,6 +219,8 @@ impl SimError {
             SimErrorKind::Control(ControlError::AttitudeBarrier { .. }) => "attitude_barrier",
             SimErrorKind::Control(ControlError::TiltSingular { .. }) => "tilt_singular",
             SimErrorKind::Control(ControlError::NonFinite { .. }) => "non_finite_control",
+            SimErrorKind::Control(ControlError::ThrustDirection { .. }) => "thrust_direction",
+            SimErrorKind::Control(ControlError::TiltLimit { .. }) => "tilt_limit",
             SimErrorKind::NormDrift { .. } => "norm_drift",
             SimErrorKind::E0SignFlip { .. } => "e0_sign_flip",
             SimErrorKind::NonFiniteState => "non_finite_state",

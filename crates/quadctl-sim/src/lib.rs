@@ -21,7 +21,7 @@ mod study;
 pub use config::{keypath, presets, scenario};
 pub(crate) use engine::lane_law;
 pub use engine::{batch, record, runner};
-pub use model::{actuators, disturbance, law, plant, reference, sensors};
+pub use model::{actuators, disturbance, law, plant, reference, sensors, trajectory};
 pub use study::{analysis, campaign, check, compare, metric_fields, sweep};
 
 pub use config::Scenario;

@@ -46,6 +46,27 @@ pub fn lee_errors<T: Lane>(
     (e_r, e_w)
 }
 
+/// Lee et al.'s moment in this paper's frames (module docs), with gains
+/// `[k_R, k_Ω, Ĵ]`: `τ = −k_R e_R − k_Ω ω̃ + ω × Ĵω − Ĵ(ω × R̃ω_d − R̃ω̇_d)`, and the error
+/// quaternion (8).
+#[inline(always)]
+pub fn so3_torque<T: Lane>(
+    q: &crate::Quat<T>,
+    w: &Vector3<T>,
+    q_d: &crate::Quat<T>,
+    omega_d: &Vector3<T>,
+    omega_d_dot: &Vector3<T>,
+    [k_r, k_omega, j]: [&Vector3<T>; 3],
+) -> (Vector3<T>, crate::Quat<T>) {
+    let (e_r, e_w) = lee_errors(q, q_d, w, omega_d);
+    let e_q = attitude_error(q, q_d);
+    let r_t = e_q.rotation_matrix(); // R̃ = RᵀR_d (Lee)
+    let ff = j.component_mul(&(w.cross(&(r_t * omega_d)) - r_t * omega_d_dot));
+    let torque =
+        -k_r.component_mul(&e_r) - k_omega.component_mul(&e_w) + w.cross(&j.component_mul(w)) - ff;
+    (torque, e_q)
+}
+
 crate::defaults::params_type! {
     /// Gains of [`GeometricSo3`].
     pub struct GeometricParams<T> {
@@ -95,14 +116,14 @@ impl<S: Lane> StatelessLaw<S> for GeometricParams<S> {
         let p = self;
         let (m, r) = (&input.meas, &input.reference);
         let w = &m.omega_rad_s;
-        let (e_r, e_w) = lee_errors(&m.q, &r.q_d, w, &r.omega_d_rad_s);
-        let e_q = attitude_error(&m.q, &r.q_d);
-        let r_t = e_q.rotation_matrix(); // R̃ = RᵀR_d (Lee)
-        let j = &p.inertia_estimate_kg_m2;
-        let ff = j.component_mul(&(w.cross(&(r_t * r.omega_d_rad_s)) - r_t * r.omega_d_dot_rad_s2));
-        let torque = -p.k_r_nm.component_mul(&e_r) - p.k_omega_nm_s.component_mul(&e_w)
-            + w.cross(&j.component_mul(w))
-            - ff;
+        let (torque, e_q) = so3_torque(
+            &m.q,
+            w,
+            &r.q_d,
+            &r.omega_d_rad_s,
+            &r.omega_d_dot_rad_s2,
+            [&p.k_r_nm, &p.k_omega_nm_s, &p.inertia_estimate_kg_m2],
+        );
         let (u, u_eq, tilt) = p.altitude.thrust_unguarded(input);
         (
             Command {

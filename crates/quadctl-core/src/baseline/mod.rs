@@ -19,6 +19,7 @@
 pub mod geometric;
 pub mod pd;
 pub mod rise;
+pub mod se3;
 
 use nalgebra::Vector3;
 

@@ -7,3 +7,4 @@ pub mod law;
 pub mod plant;
 pub mod reference;
 pub mod sensors;
+pub mod trajectory;

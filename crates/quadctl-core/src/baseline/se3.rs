@@ -1,0 +1,272 @@
+//! The full SE(3) tracking controller of Lee, Leok & McClamroch, "Geometric tracking control of a
+//! quadrotor UAV on SE(3)", CDC 2010: position and attitude, **full state** (it reads the
+//! velocity and ω, and the model `m̂`, `Ĵ`).
+//!
+//! In this crate's frames (z up; see [`super::geometric`] for the attitude mapping):
+//! * `F = −k_x e_x − k_v e_v + m̂(g e3 + p̈_d)`, `e_x = p − p_d`, `e_v = v − v_d`; the thrust
+//!   `f = F·b3` along the measured body z axis `b3 = R(q)ᵀ e3`;
+//! * `b3_d = F/‖F‖`, `b1_d` from the heading `ψ_d` as in the paper ([`crate::position::flat`]);
+//! * `ω_d`, `ω̇_d` need `Ḟ` and `F̈`, which contain the acceleration: Lee et al. take them as
+//!   known; here they come from the model, `p̈ = (f/m̂) b3 − g e3` and its derivative through
+//!   `ḃ3 = R(q)ᵀ(ω × e3)` and `ḟ = Ḟ·b3 + F·ḃ3` (exact for the plant without drag);
+//! * the moment is [`super::geometric::so3_torque`], the law's SO(3) part.
+//!
+//! On the trajectory (zero errors, model known, no drag) `F = m̂(g e3 + p̈_d)`, `Ḟ = m̂ p⃛_d`,
+//! `F̈ = m̂ p⁗_d` exactly, so the vehicle stays on it: the test of the implementation.
+
+use nalgebra::Vector3;
+
+use super::geometric::so3_torque;
+use crate::controller::{Command, Controller, Eval};
+use crate::error::{ControlError, ParamError, Term, positive, positive3};
+use crate::ode::Stateless;
+use crate::position::{AttitudeTarget, FlatGuards, FlatSample, ForceJet, attitude_from_force};
+use crate::quat::{Quat, cross};
+use crate::scalar::{Real, c, finite};
+
+crate::defaults::params_type! {
+    /// Gains of [`LeeSe3`].
+    pub struct Se3Params<T> {
+        /// `k_x` per inertial axis (N/m).
+        pub k_x_n_per_m: Vector3<T>,
+        /// `k_v` per axis (N·s/m).
+        pub k_v_n_s_per_m: Vector3<T>,
+        /// `m̂` (kg).
+        pub mass_estimate_kg: T,
+        /// `g` (m/s²) of the feed-forward.
+        #[serde(default = "crate::defaults::nominal_g")]
+        pub gravity_m_s2: T,
+        /// `k_R` (N·m per unit of e_R).
+        pub k_r_nm: Vector3<T>,
+        /// `k_Ω` (N·m·s/rad).
+        pub k_omega_nm_s: Vector3<T>,
+        /// `Ĵ` (kg·m²).
+        pub inertia_estimate_kg_m2: Vector3<T>,
+        /// Smallest `‖F‖` accepted (N).
+        pub guard_force_min_n: T,
+        /// Largest desired tilt (deg).
+        pub guard_tilt_max_deg: T,
+    }
+}
+
+impl<T: Real> Se3Params<T> {
+    /// Checks every gain (the error names the field).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive3(
+            ["k_x_n_per_m[0]", "k_x_n_per_m[1]", "k_x_n_per_m[2]"],
+            &self.k_x_n_per_m,
+        )?;
+        positive3(
+            ["k_v_n_s_per_m[0]", "k_v_n_s_per_m[1]", "k_v_n_s_per_m[2]"],
+            &self.k_v_n_s_per_m,
+        )?;
+        positive("mass_estimate_kg", self.mass_estimate_kg)?;
+        positive("gravity_m_s2", self.gravity_m_s2)?;
+        positive3(["k_r_nm[0]", "k_r_nm[1]", "k_r_nm[2]"], &self.k_r_nm)?;
+        positive3(
+            ["k_omega_nm_s[0]", "k_omega_nm_s[1]", "k_omega_nm_s[2]"],
+            &self.k_omega_nm_s,
+        )?;
+        positive3(
+            [
+                "inertia_estimate_kg_m2[0]",
+                "inertia_estimate_kg_m2[1]",
+                "inertia_estimate_kg_m2[2]",
+            ],
+            &self.inertia_estimate_kg_m2,
+        )?;
+        positive("guard_force_min_n", self.guard_force_min_n)?;
+        let t = self.guard_tilt_max_deg;
+        if !(t > T::zero() && t < c(90.0)) {
+            return Err(ParamError {
+                field: "guard_tilt_max_deg",
+                value: crate::scalar::to_f64(t),
+                reason: "must lie in (0, 90)",
+            });
+        }
+        Ok(())
+    }
+
+    /// Gains by pole placement from the vehicle's `m` and `J`: a double translational pole at
+    /// `−ω_p` (`k_x = m ω_p²`, `k_v = 2 m ω_p`) and a double rotational pole at `−ω_a`
+    /// (`e_R ≈ θ` for a small rotation θ, so `k_R = J ω_a²`, `k_Ω = 2 J ω_a`); guards 0.1 m g
+    /// and 60°.
+    pub fn pole_placement(mass_kg: T, inertia_kg_m2: Vector3<T>, omega_p: T, omega_a: T) -> Self {
+        let two = c::<T>(2.0);
+        Self {
+            k_x_n_per_m: Vector3::repeat(mass_kg * omega_p * omega_p),
+            k_v_n_s_per_m: Vector3::repeat(two * mass_kg * omega_p),
+            mass_estimate_kg: mass_kg,
+            gravity_m_s2: c(crate::defaults::NOMINAL_G_M_S2),
+            k_r_nm: inertia_kg_m2 * (omega_a * omega_a),
+            k_omega_nm_s: inertia_kg_m2 * (two * omega_a),
+            inertia_estimate_kg_m2: inertia_kg_m2,
+            guard_force_min_n: mass_kg * c(0.981),
+            guard_tilt_max_deg: c(60.0),
+        }
+    }
+}
+
+/// A full-pose measurement: attitude, body rate, position and velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FullPoseMeasurement<T> {
+    /// Attitude `q` (unit, scalar first, inertial → body as (3)).
+    pub q: Quat<T>,
+    /// Body rate ω (rad/s).
+    pub omega_rad_s: Vector3<T>,
+    /// Position `p` (m, inertial, z up).
+    pub p_m: Vector3<T>,
+    /// Velocity `v` (m/s, inertial).
+    pub v_m_s: Vector3<T>,
+}
+
+/// Input of [`LeeSe3`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3Input<T> {
+    /// What it measures (velocities included).
+    pub meas: FullPoseMeasurement<T>,
+    /// The flat reference.
+    pub reference: FlatSample<T>,
+}
+
+/// Diagnostics of [`LeeSe3`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3Diag<T> {
+    /// The attitude target.
+    pub target: AttitudeTarget<T>,
+    /// `F` (N, inertial).
+    pub force_n: Vector3<T>,
+    /// `p_d − p` (m), the sign of (69).
+    pub e_m: Vector3<T>,
+    /// `e_q` of (8) against the target.
+    pub e_q: Quat<T>,
+}
+
+/// Lee, Leok & McClamroch's SE(3) controller (stateless, full state; see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeeSe3<T> {
+    params: Se3Params<T>,
+    guards: FlatGuards<T>,
+}
+
+impl<T: Real> LeeSe3<T> {
+    /// The law with validated gains.
+    pub fn new(params: Se3Params<T>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            guards: FlatGuards {
+                force_min_n: params.guard_force_min_n,
+                cos_tilt_min: (params.guard_tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0))
+                    .cos(),
+            },
+            params,
+        })
+    }
+
+    /// The validated gains.
+    pub fn params(&self) -> &Se3Params<T> {
+        &self.params
+    }
+
+    /// The command and diagnostics for `input`.
+    pub fn command(&self, input: &Se3Input<T>) -> Result<(Command<T>, Se3Diag<T>), ControlError> {
+        let (m, r, p) = (&input.meas, &input.reference, &self.params);
+        let sum = m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum();
+        if !finite(sum) {
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
+        }
+        if !finite(r.finiteness_sum()) {
+            return Err(ControlError::NonFinite {
+                term: Term::Reference,
+            });
+        }
+        let mass = p.mass_estimate_kg;
+        let (e_x, e_v) = (m.p_m - r.p_m, m.v_m_s - r.v_m_s);
+        let mut f = -p.k_x_n_per_m.component_mul(&e_x) - p.k_v_n_s_per_m.component_mul(&e_v)
+            + r.a_m_s2 * mass;
+        f.z += mass * p.gravity_m_s2;
+        let b3 = crate::position::thrust_axis(&m.q);
+        let thrust = f.dot(&b3);
+        // The model's acceleration and its derivative (module docs).
+        let mut acc = b3 * (thrust / mass);
+        acc.z -= p.gravity_m_s2;
+        let w = &m.omega_rad_s;
+        let b3_dot = m.q.rotation_matrix().transpose() * cross(w, &Vector3::z());
+        let f_dot = -p.k_x_n_per_m.component_mul(&e_v)
+            - p.k_v_n_s_per_m.component_mul(&(acc - r.a_m_s2))
+            + r.j_m_s3 * mass;
+        let thrust_dot = f_dot.dot(&b3) + f.dot(&b3_dot);
+        let jerk = (b3 * thrust_dot + b3_dot * thrust) / mass;
+        let f_ddot = -p.k_x_n_per_m.component_mul(&(acc - r.a_m_s2))
+            - p.k_v_n_s_per_m.component_mul(&(jerk - r.j_m_s3))
+            + r.s_m_s4 * mass;
+        let map = attitude_from_force(
+            &ForceJet {
+                f_n: f,
+                f_dot,
+                f_ddot,
+            },
+            [r.yaw_rad, r.yaw_rate_rad_s, r.yaw_acc_rad_s2],
+            &m.q,
+        );
+        map.check(&self.guards)?;
+        let t = &map.target;
+        let (torque, e_q) = so3_torque(
+            &m.q,
+            w,
+            &t.q_d,
+            &t.omega_d_rad_s,
+            &t.omega_d_dot_rad_s2,
+            [&p.k_r_nm, &p.k_omega_nm_s, &p.inertia_estimate_kg_m2],
+        );
+        let cmd = Command {
+            thrust_n: thrust,
+            torque_nm: torque,
+        };
+        if !finite(cmd.thrust_n + cmd.torque_nm.sum()) {
+            return Err(ControlError::NonFinite { term: Term::Torque });
+        }
+        Ok((
+            cmd,
+            Se3Diag {
+                target: *t,
+                force_n: f,
+                e_m: -e_x,
+                e_q,
+            },
+        ))
+    }
+}
+
+impl<T: Real> Controller<T> for LeeSe3<T> {
+    type Input = Se3Input<T>;
+    type State = Stateless;
+    type Hold = ();
+    type Diag = Se3Diag<T>;
+    type Prepared = (Command<T>, Se3Diag<T>);
+
+    fn initial_state(&self, input: &Se3Input<T>) -> Result<Stateless, ControlError> {
+        self.command(input).map(|_| Stateless)
+    }
+
+    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
+
+    fn prepare(&self, input: &Se3Input<T>) -> Result<Self::Prepared, ControlError> {
+        self.command(input)
+    }
+
+    fn eval_prepared(
+        &self,
+        _: &Stateless,
+        pre: &Self::Prepared,
+        _: &(),
+    ) -> Result<Eval<T, Stateless, Se3Diag<T>>, ControlError> {
+        Ok(Eval {
+            command: pre.0,
+            derivative: Stateless,
+            diag: pre.1,
+        })
+    }
+}

@@ -1,0 +1,282 @@
+//! The trajectory library of issue #9: each derivative is the derivative of the one before
+//! (central differences), the shapes are what they claim (start, radius, figure-8 extent, rest
+//! at the ends), the minimum-snap spline passes its waypoints with continuous derivatives and
+//! costs less snap than any other admissible path, and config errors name their key path.
+
+use nalgebra::Vector3;
+use quadctl_core::position::FlatSample;
+use quadctl_sim::trajectory::{Trajectory, TrajectoryRef, Waypoint, poly_jet};
+
+fn build(r: TrajectoryRef) -> Trajectory {
+    r.build("reference").unwrap()
+}
+
+fn library() -> Vec<(&'static str, Trajectory)> {
+    vec![
+        (
+            "hover",
+            build(TrajectoryRef::Hover {
+                position_m: [1.0, 2.0, 3.0],
+                yaw_rad: 0.4,
+            }),
+        ),
+        (
+            "step",
+            build(TrajectoryRef::Step {
+                from_m: [0.0, 0.0, 1.0],
+                to_m: [2.0, -1.0, 2.5],
+                start_s: 1.0,
+                duration_s: 2.5,
+                from_yaw_rad: 0.0,
+                to_yaw_rad: 1.2,
+            }),
+        ),
+        (
+            "circle",
+            build(TrajectoryRef::Circle {
+                start_m: [0.5, 0.0, 1.0],
+                radius_m: 1.5,
+                period_s: 6.0,
+                ramp_s: 2.0,
+                yaw_rad: 0.3,
+            }),
+        ),
+        (
+            "lemniscate",
+            build(TrajectoryRef::Lemniscate {
+                center_m: [0.0, 0.0, 1.0],
+                amplitude_m: 2.0,
+                period_s: 9.0,
+                ramp_s: 3.0,
+                yaw_rad: 0.0,
+            }),
+        ),
+        ("min-snap", build(course())),
+    ]
+}
+
+fn course() -> TrajectoryRef {
+    let w = |p: [f64; 3], yaw_rad: f64| Waypoint {
+        position_m: p,
+        yaw_rad,
+    };
+    TrajectoryRef::MinSnap {
+        waypoints: vec![
+            w([0.0, 0.0, 1.0], 0.0),
+            w([2.0, 0.0, 1.5], 0.5),
+            w([2.0, 2.0, 2.0], 1.0),
+            w([0.0, 2.0, 1.5], 0.5),
+            w([0.0, 0.0, 1.0], 0.0),
+        ],
+        segment_times_s: vec![2.0, 2.5, 2.0, 3.0],
+        start_s: 1.0,
+    }
+}
+
+fn derivs(s: &FlatSample<f64>) -> [Vector3<f64>; 5] {
+    [s.p_m, s.v_m_s, s.a_m_s2, s.j_m_s3, s.s_m_s4]
+}
+
+#[test]
+fn each_derivative_is_the_derivative_of_the_one_before() {
+    let h = 1e-5;
+    for (name, tr) in library() {
+        let mut worst = [0.0f64; 6];
+        for k in 0..1200 {
+            // Off the knots and phase boundaries by construction (t = 0.0123 + k·0.01).
+            let t = 0.0123 + k as f64 * 0.01;
+            let (a, b, c) = (tr.at(t - h), tr.at(t), tr.at(t + h));
+            let (da, dc, db) = (derivs(&a), derivs(&c), derivs(&b));
+            for n in 0..4 {
+                let fd = (dc[n] - da[n]) / (2.0 * h);
+                let scale = 1.0 + db[n + 1].amax();
+                worst[n] = worst[n].max((fd - db[n + 1]).amax() / scale);
+            }
+            let yfd = (c.yaw_rad - a.yaw_rad) / (2.0 * h);
+            worst[4] = worst[4].max((yfd - b.yaw_rate_rad_s).abs());
+            let yfd2 = (c.yaw_rate_rad_s - a.yaw_rate_rad_s) / (2.0 * h);
+            worst[5] = worst[5].max((yfd2 - b.yaw_acc_rad_s2).abs());
+        }
+        // Central differences at h = 1e-5: ≈ 1e-9 relative; a wrong term is O(1).
+        assert!(worst.iter().all(|w| *w < 1e-6), "{name}: {worst:?}");
+    }
+}
+
+#[test]
+fn shapes_start_where_they_say_and_keep_their_size() {
+    for (name, tr) in library() {
+        let s0 = tr.at(0.0);
+        // Every trajectory starts at rest (the ramps and the rest-to-rest profiles).
+        assert!(
+            s0.v_m_s.norm() < 1e-12 && s0.a_m_s2.norm() < 1e-12,
+            "{name}"
+        );
+    }
+    let lib = library();
+    let circle = &lib[2].1;
+    let lem = &lib[3].1;
+    let (mut rmax, mut rmin, mut xmax, mut ymax) = (0.0f64, f64::MAX, 0.0f64, 0.0f64);
+    for k in 0..20_000 {
+        let t = k as f64 * 1e-3;
+        let c = circle.at(t).p_m - Vector3::new(-1.0, 0.0, 1.0); // centre = start − r x̂
+        rmax = rmax.max(c.norm());
+        rmin = rmin.min(c.norm());
+        let l = lem.at(t).p_m;
+        xmax = xmax.max(l.x.abs());
+        ymax = ymax.max(l.y.abs());
+        assert!((l.z - 1.0).abs() < 1e-15);
+    }
+    assert!((rmax - 1.5).abs() < 1e-12 && (rmin - 1.5).abs() < 1e-12);
+    assert!(
+        (xmax - 2.0).abs() < 1e-4 && (ymax - 1.0).abs() < 1e-4,
+        "{xmax} {ymax}"
+    );
+    // At full rate the circle's speed is 2πr/period.
+    let v = circle.at(10.0).v_m_s.norm();
+    assert!(
+        (v - core::f64::consts::TAU * 1.5 / 6.0).abs() < 1e-12,
+        "{v}"
+    );
+    // The step ends where it says, at rest, yaw included.
+    let st = lib[1].1.at(3.5);
+    assert!((st.p_m - Vector3::new(2.0, -1.0, 2.5)).norm() < 1e-15 && st.v_m_s.norm() == 0.0);
+    assert!((st.yaw_rad - 1.2).abs() < 1e-15);
+    let mid = lib[1].1.at(2.25);
+    assert!(
+        (mid.p_m - Vector3::new(1.0, -0.5, 1.75)).norm() < 1e-12,
+        "symmetric profile"
+    );
+}
+
+#[test]
+fn min_snap_passes_its_waypoints_smoothly_and_at_rest() {
+    let tr = build(course());
+    let TrajectoryRef::MinSnap {
+        waypoints,
+        segment_times_s,
+        start_s,
+    } = course()
+    else {
+        unreachable!()
+    };
+    let mut t = start_s;
+    let mut knots = vec![t];
+    for d in &segment_times_s {
+        t += d;
+        knots.push(t);
+    }
+    for (w, &tk) in waypoints.iter().zip(&knots) {
+        let s = tr.at(tk);
+        assert!((s.p_m - Vector3::from(w.position_m)).norm() < 1e-12, "{tk}");
+        assert!((s.yaw_rad - w.yaw_rad).abs() < 1e-12);
+    }
+    for end in [knots[0], *knots.last().unwrap()] {
+        let s = tr.at(end);
+        assert!(s.v_m_s.norm() < 1e-12 && s.a_m_s2.norm() < 1e-12 && s.j_m_s3.norm() < 1e-12);
+    }
+    // Across each interior knot, derivatives 1–4 are continuous (the spline is C⁶).
+    for &tk in &knots[1..knots.len() - 1] {
+        let (l, r) = (derivs(&tr.at(tk - 1e-9)), derivs(&tr.at(tk + 1e-9)));
+        for n in 1..5 {
+            assert!(
+                (l[n] - r[n]).amax() < 1e-6 * (1.0 + l[n].amax()),
+                "{tk}: d{n}"
+            );
+        }
+    }
+}
+
+/// `∫‖p⁗‖²` over the course by Simpson's rule on a fine grid.
+fn snap_cost(f: impl Fn(f64) -> Vector3<f64>, t0: f64, t1: f64) -> f64 {
+    let n = 20_000;
+    let h = (t1 - t0) / n as f64;
+    (0..=n)
+        .map(|i| {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * f(t0 + i as f64 * h).norm_squared()
+        })
+        .sum::<f64>()
+        * h
+        / 3.0
+}
+
+#[test]
+fn min_snap_costs_less_snap_than_its_perturbations() {
+    // Any admissible path is the spline plus δ(t) with δ and its derivatives 1–3 zero at the
+    // ends and δ zero at the waypoints; the optimum's cost grows by ∫‖δ⁗‖² exactly (the cross
+    // term vanishes). A smooth bump δ = ε b(t) v with b = ((t−a)(b−t))⁵ on one segment.
+    let tr = build(course());
+    let (t0, t1) = (1.0, 10.5);
+    let base = snap_cost(|t| tr.at(t).s_m_s4, t0, t1);
+    for (seg, (a, b)) in [(1.0, 3.0), (3.0, 5.5), (7.5, 10.5)]
+        .into_iter()
+        .enumerate()
+    {
+        let v = Vector3::new(0.3, -0.7, 0.2);
+        let bump4 = |t: f64| -> f64 {
+            if t <= a || t >= b {
+                return 0.0;
+            }
+            // ((t−a)(b−t))⁵ = Σ_k C(5,k) L^(5−k) (−1)^k x^(5+k), x = t − a, L = b − a.
+            let l = b - a;
+            let mut coef = [0.0; 11];
+            for (k, binom) in [1.0, 5.0, 10.0, 10.0, 5.0, 1.0].into_iter().enumerate() {
+                coef[5 + k] = binom * l.powi(5 - k as i32) * if k % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            poly_jet(&coef, t - a, 1.0).0[4]
+        };
+        for eps in [1e-3, -1e-3] {
+            let cost = snap_cost(|t| tr.at(t).s_m_s4 + v * (eps * bump4(t)), t0, t1);
+            let extra = snap_cost(|t| v * (eps * bump4(t)), t0, t1);
+            assert!(cost > base, "segment {seg}, ε {eps}: {cost} ≤ {base}");
+            // The cross term ∫ p⁗·δ⁗ vanishes at the optimum.
+            assert!(
+                (cost - base - extra).abs() < 1e-4 * extra,
+                "segment {seg}: cross term {}",
+                cost - base - extra
+            );
+        }
+    }
+}
+
+#[test]
+fn config_errors_name_the_key_path() {
+    let bad = |toml: &str| -> String {
+        let r: TrajectoryRef = toml::from_str(toml).unwrap();
+        r.build("reference").unwrap_err().to_string()
+    };
+    let e = bad("kind = \"circle\"\nstart_m = [0, 0, 1]\nradius_m = -1\nperiod_s = 5");
+    assert!(
+        e.contains("reference.radius_m") && e.contains("positive"),
+        "{e}"
+    );
+    let e = bad(
+        "kind = \"lemniscate\"\ncenter_m = [0, 0, 1]\namplitude_m = 1\nperiod_s = 5\nramp_s = -2",
+    );
+    assert!(e.contains("reference.ramp_s"), "{e}");
+    let e = bad("kind = \"hover\"\nposition_m = [0, nan, 1]");
+    assert!(e.contains("reference.position_m[1]"), "{e}");
+    let e = bad(
+        "kind = \"min-snap\"\nsegment_times_s = [1.0, 0.0]\nwaypoints = [{position_m = [0,0,1]}, {position_m = [1,0,1]}, {position_m = [1,1,1]}]",
+    );
+    assert!(e.contains("reference.segment_times_s[1]"), "{e}");
+    let e = bad(
+        "kind = \"min-snap\"\nsegment_times_s = [1.0]\nwaypoints = [{position_m = [0,0,1]}, {position_m = [1,inf,1]}]",
+    );
+    assert!(e.contains("reference.waypoints[1].position_m[1]"), "{e}");
+    let e = bad(
+        "kind = \"min-snap\"\nsegment_times_s = [1.0, 2.0]\nwaypoints = [{position_m = [0,0,1]}, {position_m = [1,0,1]}]",
+    );
+    assert!(
+        e.contains("reference.segment_times_s") && e.contains("one entry fewer"),
+        "{e}"
+    );
+    let unknown = toml::from_str::<TrajectoryRef>("kind = \"circle\"\nradius = 1");
+    assert!(unknown.is_err());
+}
