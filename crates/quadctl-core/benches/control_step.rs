@@ -53,6 +53,23 @@ fn bench<T: quadctl_core::Real>(c: &mut Criterion, name: &str) {
     c.bench_function(&format!("ofb_sampled_tick_{name}"), |b| {
         b.iter(|| s.step(black_box(&input), k(1e-3)).unwrap().command)
     });
+    // The same law inside the output-feedback position loop (issue #9), on a figure-8 sample.
+    use quadctl_core::position::{FlatSample, OfbPositionParams, PositionInput, PositionLoop};
+    let pos = PositionLoop::new(OfbPositionParams::paper_like(k(2.0)), ctl).unwrap();
+    let mut reference = FlatSample::hover(Vector3::new(k(0.3), k(-0.2), k(1.0)), k(0.1));
+    reference.v_m_s = Vector3::new(k(0.9), k(0.4), k(0.0));
+    reference.a_m_s2 = Vector3::new(k(-0.2), k(0.5), k(0.0));
+    reference.j_m_s3 = Vector3::new(k(-0.3), k(-0.1), k(0.0));
+    reference.s_m_s4 = Vector3::new(k(0.1), k(-0.4), k(0.0));
+    let pin = PositionInput {
+        p_m: Vector3::new(k(0.31), k(-0.19), k(0.99)),
+        sensed: input.meas,
+        reference,
+    };
+    let mut s = Sampled::new(pos);
+    c.bench_function(&format!("position_loop_sampled_tick_{name}"), |b| {
+        b.iter(|| s.step(black_box(&pin), k(1e-3)).unwrap().command)
+    });
 }
 
 /// The lock-step tick of `S::LANES` controllers (4 × f64, 8 × f32).

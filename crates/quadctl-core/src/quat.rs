@@ -214,10 +214,11 @@ impl<T: Lane> Quat<T> {
         let x = half_root(one + r00 - r11 - r22);
         let y = half_root(one - r00 + r11 - r22);
         let z = half_root(one - r00 - r11 + r22);
-        let by_w = Self::new(w, d21 * quarter / w, d02 * quarter / w, d10 * quarter / w);
-        let by_x = Self::new(d21 * quarter / x, x, s01 * quarter / x, s02 * quarter / x);
-        let by_y = Self::new(d02 * quarter / y, s01 * quarter / y, y, s12 * quarter / y);
-        let by_z = Self::new(d10 * quarter / z, s02 * quarter / z, s12 * quarter / z, z);
+        let (iw, ix, iy, iz) = (quarter / w, quarter / x, quarter / y, quarter / z);
+        let by_w = Self::new(w, d21 * iw, d02 * iw, d10 * iw);
+        let by_x = Self::new(d21 * ix, x, s01 * ix, s02 * ix);
+        let by_y = Self::new(d02 * iy, s01 * iy, y, s12 * iy);
+        let by_z = Self::new(d10 * iz, s02 * iz, s12 * iz, z);
         let sel = |m: crate::scalar::Mask<T>, a: Self, b: Self| Self {
             w: a.w.select(m, b.w),
             v: Vector3::new(

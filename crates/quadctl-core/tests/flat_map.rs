@@ -115,6 +115,10 @@ fn omega_d_and_its_rate_are_the_derivatives_of_q_d() {
         let e2 = (wdot - m0.target.omega_d_dot_rad_s2).amax();
         worst = [worst[0].max(e1), worst[1].max(e2)];
     }
+    eprintln!(
+        "finite differences: q̇_d {:.1e}, ω̇_d {:.1e}",
+        worst[0], worst[1]
+    );
     // Central differences at h = 1e-5 are good to ≈ 1e-9 here; a wrong term is O(0.1).
     assert!(worst[0] < 1e-8 && worst[1] < 1e-7, "{worst:?}");
 }
@@ -135,6 +139,7 @@ fn integrating_the_kinematics_with_omega_d_reproduces_q_d() {
         let want = map(t + h, &q).target.q_d;
         worst = worst.max(qdist(&q, &want));
     }
+    eprintln!("(7) integrated: worst |q − q_d| {worst:.1e}");
     assert!(worst < 1e-9, "worst |q − q_d| = {worst:e}");
 }
 
@@ -206,4 +211,72 @@ fn guards_stop_a_vanishing_a_downward_and_an_overtilted_force() {
     assert!(at(Vector3::new(a.sin(), 0.0, a.cos()) * 10.0).is_ok());
     // A NaN force is reported, not passed on.
     assert!(at(Vector3::new(f64::NAN, 0.0, 10.0)).is_err());
+}
+
+#[test]
+fn the_position_force_in_lanes_is_each_lanes_scalar_force() {
+    use quadctl_core::position::{FlatSample, OfbPositionParams, OfbPositionState};
+    let p = OfbPositionParams::<f64>::paper_like(2.0);
+    let pl = OfbPositionParams::<F64x4> {
+        k1_n: p.k1_n.map(|x| gather(|_| x)),
+        k2: p.k2.map(|x| gather(|_| x)),
+        mass_estimate_kg: gather(|_| p.mass_estimate_kg),
+        gravity_m_s2: gather(|_| p.gravity_m_s2),
+        command_filter_rad_s: gather(|_| p.command_filter_rad_s),
+        command_filter_damping: gather(|_| p.command_filter_damping),
+        lateral_switch: p.lateral_switch.map_phi(|x| gather(|_| x)),
+        vertical_switch: p.vertical_switch.map_phi(|x| gather(|_| x)),
+        guard_force_min_n: gather(|_| p.guard_force_min_n),
+        guard_tilt_max_deg: gather(|_| p.guard_tilt_max_deg),
+    };
+    let v = |l: usize, s: f64| Vector3::new(0.3 * s - l as f64 * 0.1, -0.2 * s, 0.05 * l as f64);
+    let state = |l: usize| OfbPositionState {
+        e_f: v(l, 0.1),
+        p_f: v(l, -2.0),
+        f_c: v(l, 3.0),
+        f_c_dot: v(l, -1.5),
+    };
+    let reference = |l: usize| {
+        let mut r = FlatSample::hover(v(l, 1.0), 0.2);
+        r.a_m_s2 = v(l, 0.7);
+        r.j_m_s3 = v(l, -0.4);
+        r.s_m_s4 = v(l, 0.9);
+        r
+    };
+    let g3 = |f: &dyn Fn(usize) -> Vector3<f64>| -> Vector3<F64x4> {
+        Vector3::from_fn(|i, _| gather(|l| f(l)[i]))
+    };
+    let xl = OfbPositionState {
+        e_f: g3(&|l| state(l).e_f),
+        p_f: g3(&|l| state(l).p_f),
+        f_c: g3(&|l| state(l).f_c),
+        f_c_dot: g3(&|l| state(l).f_c_dot),
+    };
+    let rl = FlatSample {
+        p_m: g3(&|l| reference(l).p_m),
+        v_m_s: g3(&|l| reference(l).v_m_s),
+        a_m_s2: g3(&|l| reference(l).a_m_s2),
+        j_m_s3: g3(&|l| reference(l).j_m_s3),
+        s_m_s4: g3(&|l| reference(l).s_m_s4),
+        yaw_rad: gather(|_| 0.2),
+        yaw_rate_rad_s: gather(|_| 0.0),
+        yaw_acc_rad_s2: gather(|_| 0.0),
+    };
+    let e = |l: usize| v(l, 0.02) * (1.0 - 2.0 * (l % 2) as f64);
+    let el = g3(&e);
+    let hl = pl.hold(&xl, &el);
+    let out = pl.force(&xl, &el, &rl, &hl);
+    for l in 0..4 {
+        let h = p.hold(&state(l), &e(l));
+        let one = p.force(&state(l), &e(l), &reference(l), &h);
+        let bits = |v: Vector3<f64>| v.map(f64::to_bits);
+        let ln = |v: &Vector3<F64x4>| v.map(|x| lane(x, l));
+        assert_eq!(bits(ln(&out.force_n)), bits(one.force_n), "lane {l}");
+        assert_eq!(bits(ln(&out.jet.f_ddot)), bits(one.jet.f_ddot), "lane {l}");
+        assert_eq!(
+            bits(ln(&out.derivative.p_f)),
+            bits(one.derivative.p_f),
+            "lane {l}"
+        );
+    }
 }

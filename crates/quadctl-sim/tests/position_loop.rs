@@ -264,6 +264,10 @@ fn se3_started_on_a_figure8_stays_on_it() {
     )
     .unwrap();
     let worst = fl.max_after(0.0);
+    eprintln!(
+        "SE(3) on the figure-8: worst {worst:.2e} m, q_d drift {:.1e}",
+        fl.qd_drift
+    );
     assert!(worst < 1e-6, "SE(3) left the figure-8 by {worst:e} m");
     assert!(fl.qd_drift < 1e-6, "{:e}", fl.qd_drift);
 }
@@ -435,5 +439,61 @@ fn the_position_loop_composes_with_every_attitude_law() {
         );
         assert!(r < 1e-2 && m < 2e-2, "{kind}: RMS {r:e}, max {m:e}");
         assert!(fl.qd_drift < 1e-6, "{kind}: {:e}", fl.qd_drift);
+    }
+}
+
+#[test]
+fn sampled_at_1_khz_the_output_feedback_loop_flies_the_figure8() {
+    // The flight computer's form: `Sampled` ticks at 1 kHz on the held measurement (position
+    // and q only), the plant integrated at 0.1 ms with the command held (zero-order hold).
+    let p = vehicle(true);
+    let plant = PlantLanes::<f64>::gather(&[&p]);
+    for (peak, dist, rms_max) in [
+        (1.0, Disturbance::None, 2e-3),
+        (3.0, Disturbance::Paper, 2e-2),
+    ] {
+        let traj = figure8(peak, 3.0);
+        let ctl =
+            PositionLoop::new(OfbPositionParams::paper_like(p.mass_kg), paper_attitude()).unwrap();
+        let mut law = quadctl_core::Sampled::new(ctl);
+        let (h, sub) = (1e-4, 10);
+        let mut x = at_rest(Vector3::new(0.0, 0.0, 1.0));
+        let mut sq = (0.0, 0usize);
+        for tick in 0..20_000u64 {
+            let t = tick as f64 * 1e-3;
+            let r = traj.at(t);
+            if t >= 10.0 {
+                sq = (sq.0 + (plant_pos(&x) - r.p_m).norm_squared(), sq.1 + 1);
+            }
+            let input = PositionInput {
+                p_m: plant_pos(&x),
+                sensed: output(&x),
+                reference: r,
+            };
+            let before = law.state().copied();
+            let cmd = law.step(&input, 1e-3).expect("inside the guards").command;
+            if let Some(xc) = before {
+                // The tick's command is the law's evaluation at the tick's start, bit for bit.
+                let c = &law.controller;
+                let e = c.eval(&xc, &input, &c.hold(&xc, &input)).unwrap();
+                assert_eq!(e.command.thrust_n.to_bits(), cmd.thrust_n.to_bits());
+                assert_eq!(
+                    e.command.torque_nm.map(f64::to_bits),
+                    cmd.torque_nm.map(f64::to_bits)
+                );
+            }
+            for k in 0..sub {
+                let ts = t + k as f64 * h;
+                x = rk4_step(&x, h, None, |s, xs: &PlantState| {
+                    let (tau, f) = dist.at(s.time(ts, h));
+                    Ok::<_, ()>(plant.derivative(xs, &cmd, &tau, f.z))
+                })
+                .unwrap();
+                x.q = x.q.normalized().unwrap();
+            }
+        }
+        let rms = (sq.0 / sq.1 as f64).sqrt();
+        eprintln!("sampled 1 kHz, figure-8 {peak} m/s: RMS {rms:.3e} m (10-20 s)");
+        assert!(rms < rms_max, "figure-8 {peak} m/s sampled: RMS {rms:e}");
     }
 }

@@ -206,28 +206,30 @@ pub fn attitude_from_force<S: Lane>(f: &ForceJet<S>, yaw: [S; 3], near: &Quat<S>
     let two = c::<S>(2.0);
     let [psi, psi_dot, psi_ddot] = yaw;
     let (n, fd, fdd) = (f.f_n.norm(), f.f_dot, f.f_ddot);
-    let b3 = f.f_n / n;
+    let inv_n = S::one() / n;
+    let b3 = f.f_n * inv_n;
     let (sp, cp) = psi.simd_sin_cos();
     let xc = Vector3::new(cp, sp, S::zero());
     let yc = Vector3::new(-sp, cp, S::zero());
     let w = cross(&b3, &xc);
-    let b2 = w / w.norm();
+    let b2 = w * (S::one() / w.norm());
     let b1 = cross(&b2, &b3);
 
     // First derivatives.
     let n_dot = b3.dot(&fd);
-    let b3_dot = (fd - b3 * n_dot) / n;
+    let b3_dot = (fd - b3 * n_dot) * inv_n;
     let wx = -b2.dot(&b3_dot);
     let wy = b1.dot(&b3_dot);
     let b1xc = b1.dot(&xc);
     let (b3xc, b2yc) = (b3.dot(&xc), b2.dot(&yc));
-    let wz = (wx * b3xc + psi_dot * b2yc) / b1xc;
+    let inv_b1xc = S::one() / b1xc;
+    let wz = (wx * b3xc + psi_dot * b2yc) * inv_b1xc;
     let b1_dot = b2 * wz - b3 * wy;
     let b2_dot = b3 * wx - b1 * wz;
 
     // Second derivatives.
     let n_ddot = b3_dot.dot(&fd) + b3.dot(&fdd);
-    let b3_ddot = (fdd - b3 * n_ddot - b3_dot * (two * n_dot)) / n;
+    let b3_ddot = (fdd - b3 * n_ddot - b3_dot * (two * n_dot)) * inv_n;
     let wx_dot = -(b2_dot.dot(&b3_dot) + b2.dot(&b3_ddot));
     let wy_dot = b1_dot.dot(&b3_dot) + b1.dot(&b3_ddot);
     let wz_dot = (wx_dot * b3xc
@@ -235,7 +237,7 @@ pub fn attitude_from_force<S: Lane>(f: &ForceJet<S>, yaw: [S; 3], near: &Quat<S>
         + psi_ddot * b2yc
         + psi_dot * (b2_dot.dot(&yc) - psi_dot * b2.dot(&xc))
         - wz * (b1_dot.dot(&xc) + psi_dot * b1.dot(&yc)))
-        / b1xc;
+        * inv_b1xc;
 
     FlatMap {
         target: AttitudeTarget {

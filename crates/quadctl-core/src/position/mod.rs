@@ -27,9 +27,11 @@ pub use flat::{
 };
 
 use crate::baseline::{FullReference, FullStateInput, FullStateMeasurement};
-use crate::controller::{Command, Controller, Eval, RunnerGuards};
+use core::convert::Infallible;
+
+use crate::controller::{Command, Controller, Eval, HeldTick, RunnerGuards};
 use crate::error::{ControlError, ParamError, Term, positive};
-use crate::ode::OdeState;
+use crate::ode::{OdeState, rk4_step};
 use crate::ofb::{OfbInput, OutputMeasurement, TrackingReference};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Real, c, finite, sgn, v3};
@@ -324,14 +326,28 @@ impl<T: Real, A: OdeState<T>> OdeState<T> for PositionLoopState<T, A> {
     }
 }
 
-/// Held terms of a [`PositionLoop`]: the position signs, and the attitude law's held terms at the
-/// step's target (`None` when that target failed its guards: the evaluation reports why).
+/// Held terms of a [`PositionLoop`]: the position signs, and what the step's start computed
+/// (`None` when the start failed a guard: the evaluation reports which).
 #[derive(Clone, Copy, Debug)]
-pub struct PositionLoopHold<T, H> {
+pub struct PositionLoopHold<T, H, P> {
     /// `sgn(e + e_f)` per axis.
     pub position: Vector3<T>,
-    /// The attitude law's hold.
-    pub attitude: Option<H>,
+    /// The step's start.
+    pub start: Option<StepStart<T, H, P>>,
+}
+
+/// What a [`PositionLoop`] step's start computes: its position evaluation and attitude target,
+/// and the attitude law's prepared input and held terms for that target.
+#[derive(Clone, Copy, Debug)]
+pub struct StepStart<T, H, P> {
+    /// The position evaluation at the start.
+    pub position: PositionEval<T>,
+    /// The attitude target at the start.
+    pub target: AttitudeTarget<T>,
+    /// The attitude law's input-only terms for it.
+    pub attitude_pre: P,
+    /// The attitude law's held terms.
+    pub attitude_hold: H,
 }
 
 /// Diagnostics of a [`PositionLoop`] evaluation.
@@ -432,14 +448,14 @@ impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
 impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
     type Input = PositionInput<T, A::Sensed>;
     type State = PositionLoopState<T, A::State>;
-    type Hold = PositionLoopHold<T, A::Hold>;
+    type Hold = PositionLoopHold<T, A::Hold, A::Prepared>;
     type Diag = PositionLoopDiag<T, A::Diag>;
     // The attitude law's input depends on the loop's state: nothing is input-only.
     type Prepared = PositionInput<T, A::Sensed>;
 
     fn runner_guards(&self) -> RunnerGuards {
-        // q_d is taken in the hemisphere of q, so e0 ≥ 0: the attitude law's e0 flip guard
-        // still applies (a flip means the error crossed 90° of q·q_d sign, i.e. 180° rotation).
+        // q_d is taken in the hemisphere of q, so e0 = q·q_d ≥ 0 at every evaluation; the
+        // attitude law's own guards are kept.
         self.attitude.runner_guards()
     }
 
@@ -457,12 +473,19 @@ impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
     fn hold(&self, x: &Self::State, input: &Self::Prepared) -> Self::Hold {
         let e = input.reference.p_m - input.p_m;
         let position = self.position.hold(&x.position, &e);
-        let attitude = self
+        let start = self
             .target(&x.position, input, &position)
-            .and_then(|(_, _, a_in)| self.attitude.prepare(&a_in))
-            .map(|pre| self.attitude.hold(&x.attitude, &pre))
+            .and_then(|(ev, target, a_in)| {
+                let pre = self.attitude.prepare(&a_in)?;
+                Ok(StepStart {
+                    position: ev,
+                    target,
+                    attitude_hold: self.attitude.hold(&x.attitude, &pre),
+                    attitude_pre: pre,
+                })
+            })
             .ok();
-        PositionLoopHold { position, attitude }
+        PositionLoopHold { position, start }
     }
 
     fn prepare(&self, input: &Self::Input) -> Result<Self::Prepared, ControlError> {
@@ -478,9 +501,9 @@ impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
     ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
         let (ev, target, a_in) = self.target(&x.position, input, &hold.position)?;
         let pre = self.attitude.prepare(&a_in)?;
-        let Some(a_hold) = hold.attitude else {
-            // The step's start failed the attitude law's input guards and this stage passed:
-            // report the start's failure (the hold cannot be formed).
+        let Some(a_hold) = hold.start.map(|s| s.attitude_hold) else {
+            // The step's start failed a guard and this stage passed: the start's hold cannot be
+            // formed; report the start's failure.
             return Err(ControlError::NonFinite { term: Term::State });
         };
         let a = self.attitude.eval_prepared(&x.attitude, &pre, &a_hold)?;
@@ -499,6 +522,58 @@ impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
                 force_n: ev.force_n,
                 e_m: ev.e_m,
                 attitude: a.diag,
+            },
+        })
+    }
+
+    /// A sampled tick: the attitude target of the tick's start is held over the tick, as every
+    /// law's input is in a sampled tick, so the attitude law runs its own tick (the paper's law:
+    /// its NN weights in closed form) on it; the position loop's filters advance by RK4 with the
+    /// measurement held. The flat map and the attitude law's input terms are computed once.
+    fn held_tick(
+        &self,
+        x: &Self::State,
+        input: &Self::Prepared,
+        hold: &Self::Hold,
+        h: T,
+    ) -> Result<HeldTick<T, Self::Diag, Self::State>, ControlError> {
+        let Some(start) = hold.start else {
+            // Recompute to name the failed guard.
+            let (_, _, a_in) = self.target(&x.position, input, &hold.position)?;
+            self.attitude.prepare(&a_in)?;
+            return Err(ControlError::NonFinite { term: Term::State });
+        };
+        let a =
+            self.attitude
+                .held_tick(&x.attitude, &start.attitude_pre, &start.attitude_hold, h)?;
+        let e = input.reference.p_m - input.p_m;
+        let Ok(position) = rk4_step(
+            &x.position,
+            h,
+            Some(start.position.derivative),
+            |_, xs: &OfbPositionState<T>| {
+                Ok::<_, Infallible>(
+                    self.position
+                        .force(xs, &e, &input.reference, &hold.position)
+                        .derivative,
+                )
+            },
+        );
+        let b3 = thrust_axis(&A::attitude(&input.sensed));
+        Ok(HeldTick {
+            command: Command {
+                thrust_n: start.position.force_n.dot(&b3),
+                torque_nm: a.command.torque_nm,
+            },
+            diag: PositionLoopDiag {
+                target: start.target,
+                force_n: start.position.force_n,
+                e_m: start.position.e_m,
+                attitude: a.diag,
+            },
+            next: PositionLoopState {
+                position,
+                attitude: a.next,
             },
         })
     }
