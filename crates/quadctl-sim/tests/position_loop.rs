@@ -10,6 +10,7 @@ mod common;
 
 use nalgebra::Vector3;
 use quadctl_core::baseline::FullStateMeasurement;
+use quadctl_core::baseline::px4::{Px4Cascade, Px4Params};
 use quadctl_core::baseline::se3::{FullPoseMeasurement, LeeSe3, Se3Input, Se3Params};
 use quadctl_core::ode::{OdeState, rk4_step};
 use quadctl_core::ofb::OutputMeasurement;
@@ -495,5 +496,59 @@ fn sampled_at_1_khz_the_output_feedback_loop_flies_the_figure8() {
         let rms = (sq.0 / sq.1 as f64).sqrt();
         eprintln!("sampled 1 kHz, figure-8 {peak} m/s: RMS {rms:.3e} m (10-20 s)");
         assert!(rms < rms_max, "figure-8 {peak} m/s sampled: RMS {rms:e}");
+    }
+}
+
+fn full_pose(x: &PlantState, r: &FlatSample<f64>) -> Se3Input<f64> {
+    Se3Input {
+        meas: FullPoseMeasurement {
+            q: x.q,
+            omega_rad_s: x.omega_rad_s,
+            p_m: plant_pos(x),
+            v_m_s: Vector3::new(x.xy_dot_m_s[0], x.xy_dot_m_s[1], x.zdot_m_s),
+        },
+        reference: *r,
+    }
+}
+
+#[test]
+fn the_full_state_baselines_fly_the_figure8_from_rest() {
+    // SE(3) (pole placement from m, J) and the PX4-style cascade (PX4's default gains), from
+    // rest at the centre, on the drag-carrying plant, without and with the paper's (92).
+    let p = vehicle(true);
+    let se3 = LeeSe3::new(Se3Params::pole_placement(
+        p.mass_kg,
+        p.inertia_kg_m2,
+        2.0,
+        8.0,
+    ))
+    .unwrap();
+    let px4 = Px4Cascade::new(Px4Params::px4_defaults(p.mass_kg, p.inertia_kg_m2)).unwrap();
+    let x0 = at_rest(Vector3::new(0.0, 0.0, 1.0));
+    use Disturbance::*;
+    for (peak, d, se3_max, px4_max) in [
+        (1.0, None, 4e-3, 4e-3),
+        (3.0, None, 1e-2, 1.2e-2),
+        // (92)'s 4 N on z at 1 rad/s is 20 % of the weight: neither has the bandwidth (SE(3) no
+        // integral; PX4's default z loop is ≈ 1 rad/s), where the paper's k1z sgn rejects it.
+        (1.0, Paper, 0.6, 0.55),
+        (3.0, Paper, 0.7, 0.55),
+    ] {
+        let traj = figure8(peak, 3.0);
+        let a = fly(&se3, &p, x0, &traj, 1e-4, 20.0, full_pose, |d| d.target, &d).unwrap();
+        let b = fly(&px4, &p, x0, &traj, 1e-4, 20.0, full_pose, |d| d.target, &d).unwrap();
+        eprintln!(
+            "figure-8 {peak} m/s, {}: SE(3) RMS {:.3e} m max {:.3e} m; PX4-style RMS {:.3e} m max {:.3e} m (10-20 s)",
+            if matches!(d, None) {
+                "no disturbance"
+            } else {
+                "(92)"
+            },
+            a.rms_after(10.0),
+            a.max_after(10.0),
+            b.rms_after(10.0),
+            b.max_after(10.0)
+        );
+        assert!(a.max_after(10.0) < se3_max && b.max_after(10.0) < px4_max);
     }
 }

@@ -5,7 +5,9 @@
 
 use nalgebra::Vector3;
 use quadctl_core::position::FlatSample;
-use quadctl_sim::trajectory::{Trajectory, TrajectoryRef, Waypoint, poly_jet};
+use quadctl_sim::trajectory::{
+    SplineEnds, Trajectory, TrajectoryRef, Waypoint, csv_spline, poly_jet,
+};
 
 fn build(r: TrajectoryRef) -> Trajectory {
     r.build("reference").unwrap()
@@ -70,6 +72,7 @@ fn course() -> TrajectoryRef {
         ],
         segment_times_s: vec![2.0, 2.5, 2.0, 3.0],
         start_s: 1.0,
+        ends: SplineEnds::Rest,
     }
 }
 
@@ -155,6 +158,7 @@ fn min_snap_passes_its_waypoints_smoothly_and_at_rest() {
         waypoints,
         segment_times_s,
         start_s,
+        ..
     } = course()
     else {
         unreachable!()
@@ -279,4 +283,99 @@ fn config_errors_name_the_key_path() {
     );
     let unknown = toml::from_str::<TrajectoryRef>("kind = \"circle\"\nradius = 1");
     assert!(unknown.is_err());
+}
+
+/// A figure-8 sampled at `hz` as a `t,x,y,z,yaw` CSV text.
+fn lemniscate_csv(hz: f64, seconds: f64) -> (String, Trajectory) {
+    let lem = build(TrajectoryRef::Lemniscate {
+        center_m: [0.0, 0.0, 1.0],
+        amplitude_m: 2.0,
+        period_s: 9.0,
+        ramp_s: 0.0,
+        yaw_rad: 0.0,
+    });
+    let mut text = String::from("t,x,y,z,yaw\n");
+    let n = (seconds * hz).round() as usize;
+    for i in 0..=n {
+        let t = i as f64 / hz;
+        let p = lem.at(t).p_m;
+        text.push_str(&format!("{t},{},{},{},{}\n", p.x, p.y, p.z, 0.1 * t));
+    }
+    (text, lem)
+}
+
+#[test]
+fn a_csv_path_is_interpolated_to_snap() {
+    // A figure-8 sampled at 50 Hz, through the spline with natural ends: between the samples
+    // the spline stays on the analytic curve and its derivatives on the curve's (away from the
+    // ends, where the natural conditions differ from the curve's).
+    let (text, lem) = lemniscate_csv(50.0, 20.0);
+    let sp = csv_spline(&text, "reference.path", SplineEnds::Natural).unwrap();
+    let mut worst = [0.0f64; 5];
+    for k in 0..1500 {
+        let t = 2.0 + k as f64 * 0.0107; // off the knots
+        let j = sp.at(t);
+        let want = lem.at(t);
+        let w = [want.p_m, want.v_m_s, want.a_m_s2, want.j_m_s3, want.s_m_s4];
+        for d in 0..5 {
+            let got = Vector3::new(j[0].0[d], j[1].0[d], j[2].0[d]);
+            worst[d] = worst[d].max((got - w[d]).amax() / (1.0 + w[d].amax()));
+        }
+        assert!((j[3].0[0] - 0.1 * t).abs() < 1e-12 && (j[3].0[1] - 0.1).abs() < 1e-9);
+    }
+    eprintln!("CSV at 50 Hz vs the curve (relative, position…snap): {worst:?}");
+    // A C⁶ spline at h = 0.02 s of a curve with frequency ≈ 1.4 rad/s: ≈ (ωh)⁸ ≈ 4e-13 in
+    // position (measured 1.6e-15, 1.5e-11 in acceleration, 2.4e-7 in snap).
+    assert!(
+        worst[0] < 1e-12 && worst[2] < 1e-9 && worst[4] < 1e-5,
+        "{worst:?}"
+    );
+    // Through the file via the config, and a long file builds in linear time.
+    let dir = std::env::temp_dir().join(format!("quadctl-csv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (long, _) = lemniscate_csv(1000.0, 20.0); // 20,001 rows
+    let file = dir.join("long.csv");
+    std::fs::write(&file, long).unwrap();
+    let t0 = std::time::Instant::now();
+    let tr = build(TrajectoryRef::Csv {
+        path: file.to_string_lossy().into(),
+        ends: SplineEnds::Rest,
+    });
+    let dt = t0.elapsed().as_secs_f64();
+    eprintln!("20,001-row CSV built in {dt:.3} s");
+    assert!((tr.at(7.3).p_m - lem.at(7.3).p_m).amax() < 1e-9);
+    assert!(dt < 5.0, "20,001 rows took {dt} s");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn csv_errors_name_the_file_key_and_line() {
+    let bad = |text: &str| {
+        csv_spline(text, "reference.path", SplineEnds::Rest)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = bad("");
+    assert!(e.contains("reference.path") && e.contains("empty"), "{e}");
+    let e = bad("time,x,y,z,yaw\n0,0,0,0,0\n1,1,1,1,1\n");
+    assert!(e.contains("header"), "{e}");
+    let e = bad("t,x,y,z,yaw\n0,0,0,0,0\n1,1,nan,1,1\n");
+    assert!(e.contains("line 3") && e.contains("finite"), "{e}");
+    let e = bad("t,x,y,z,yaw\n0,0,0,0,0\n0,1,1,1,1\n");
+    assert!(e.contains("line 3") && e.contains("increase"), "{e}");
+    let e = bad("t,x,y,z,yaw\n0,0,0,0\n");
+    assert!(e.contains("line 2") && e.contains("5 values"), "{e}");
+    let e = bad("t,x,y,z,yaw\n0,0,0,0,0\n");
+    assert!(e.contains("at least 2 rows"), "{e}");
+    let missing = TrajectoryRef::Csv {
+        path: "/nonexistent/quadctl/path.csv".into(),
+        ends: SplineEnds::Rest,
+    }
+    .build("reference")
+    .unwrap_err()
+    .to_string();
+    assert!(
+        missing.contains("reference.path") && missing.contains("cannot read"),
+        "{missing}"
+    );
 }

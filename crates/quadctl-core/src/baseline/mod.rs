@@ -18,6 +18,7 @@
 
 pub mod geometric;
 pub mod pd;
+pub mod px4;
 pub mod rise;
 pub mod se3;
 

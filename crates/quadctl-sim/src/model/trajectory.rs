@@ -16,12 +16,14 @@
 //! * `min-snap`: piecewise 7th-degree polynomials through waypoints with given segment times
 //!   (Mellinger & Kumar 2011). The unconstrained optimum of `∫‖p⁗‖²` is the spline whose pieces
 //!   meet with continuous derivatives 1–6 (the optimality conditions of the problem) and rest at
-//!   both ends (derivatives 1–3 zero): `8M` linear conditions on the `8M` coefficients of `M`
-//!   segments, solved once at build. Yaw is splined the same way.
+//!   both ends (derivatives 1–3 zero; or the natural free-end conditions, 4–6 zero): `8M` linear
+//!   conditions on the `8M` coefficients of `M` segments, banded when ordered knot by knot and
+//!   solved once at build in `O(M)`. Yaw is splined the same way.
+//! * `csv`: a recorded `t,x,y,z,yaw` file through the same spline, its rows the knots.
 
 use core::ops::{Add, Mul};
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 use quadctl_core::position::FlatSample;
 use serde::{Deserialize, Serialize};
 
@@ -145,6 +147,18 @@ pub struct Waypoint {
     pub yaw_rad: f64,
 }
 
+/// The end conditions of a spline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplineEnds {
+    /// At rest at both ends: velocity, acceleration and jerk zero.
+    #[default]
+    Rest,
+    /// The natural conditions of minimum snap with free ends: derivatives 4–6 zero (for a path
+    /// that starts or ends in motion).
+    Natural,
+}
+
 /// The trajectories quadctl ships (`[reference] kind = …`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
@@ -213,6 +227,20 @@ pub enum TrajectoryRef {
         /// When the first segment starts (s).
         #[serde(default)]
         start_s: f64,
+        /// End conditions (default rest).
+        #[serde(default)]
+        ends: SplineEnds,
+    },
+    /// A recorded path: a CSV file with the header `t,x,y,z,yaw` (s, m, m, m, rad) and strictly
+    /// increasing `t`, interpolated by the minimum-snap spline through its rows (C⁶: snap is
+    /// continuous), held at the first and last rows outside their span. Read when the scenario
+    /// is built; a relative path is relative to the working directory.
+    Csv {
+        /// The file.
+        path: String,
+        /// End conditions (default rest).
+        #[serde(default)]
+        ends: SplineEnds,
     },
 }
 
@@ -263,8 +291,8 @@ fn non_negative(at: &str, name: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-/// Most segments a `min-snap` trajectory may have (its system is solved densely at build).
-pub const MAX_SEGMENTS: usize = 256;
+/// Most segments a `min-snap` trajectory may have.
+pub const MAX_SEGMENTS: usize = 10_000;
 
 impl TrajectoryRef {
     /// Validates every field (errors name the key path below `at`, e.g. `reference`) and builds
@@ -323,6 +351,7 @@ impl TrajectoryRef {
                 waypoints,
                 segment_times_s,
                 start_s,
+                ends,
             } => {
                 non_negative(at, "start_s", *start_s)?;
                 if waypoints.len() < 2 {
@@ -336,7 +365,7 @@ impl TrajectoryRef {
                     return Err(invalid(
                         format!("{at}.waypoints"),
                         waypoints.len(),
-                        "at most 257 waypoints (256 segments)",
+                        "at most 10001 waypoints (10000 segments)",
                     ));
                 }
                 for (k, w) in waypoints.iter().enumerate() {
@@ -360,8 +389,8 @@ impl TrajectoryRef {
                         [p[0], p[1], p[2], w.yaw_rad]
                     })
                     .collect();
-                let spline =
-                    SnapSpline::through(&knots, segment_times_s, *start_s).ok_or_else(|| {
+                let spline = SnapSpline::through(&knots, segment_times_s, *start_s, *ends)
+                    .ok_or_else(|| {
                         invalid(
                             format!("{at}.segment_times_s"),
                             segment_times_s,
@@ -373,12 +402,102 @@ impl TrajectoryRef {
                     spline: Some(spline),
                 });
             }
+            TrajectoryRef::Csv { path, ends } => {
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    invalid(format!("{at}.path"), path, &format!("cannot read: {e}"))
+                })?;
+                let spline = csv_spline(&text, &format!("{at}.path"), *ends)?;
+                return Ok(Trajectory {
+                    spec: self.clone(),
+                    spline: Some(spline),
+                });
+            }
         }
         Ok(Trajectory {
             spec: self.clone(),
             spline: None,
         })
     }
+}
+
+/// Most rows a CSV trajectory may have (the spline's memory is ≈ 0.3 KB a row; its solve is
+/// linear in the rows).
+pub const MAX_CSV_ROWS: usize = 1_000_000;
+
+/// The spline through the rows of a `t,x,y,z,yaw` CSV text; errors name `at` and the line.
+pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, ConfigError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = match lines.next() {
+        Some((_, h)) => h
+            .split(',')
+            .map(|c| c.trim().to_ascii_lowercase())
+            .collect(),
+        None => {
+            return Err(invalid(
+                at.into(),
+                "",
+                "the file is empty (expected the header `t,x,y,z,yaw`)",
+            ));
+        }
+    };
+    if header != ["t", "x", "y", "z", "yaw"] {
+        return Err(invalid(
+            at.into(),
+            header.join(","),
+            "the header must be `t,x,y,z,yaw`",
+        ));
+    }
+    let mut times = Vec::new();
+    let mut knots = Vec::new();
+    for (i, line) in lines {
+        let no = i + 1;
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if cells.len() != 5 {
+            return Err(invalid(
+                format!("{at} line {no}"),
+                line,
+                "expected 5 values `t,x,y,z,yaw`",
+            ));
+        }
+        let mut v = [0.0; 5];
+        for (k, c) in cells.iter().enumerate() {
+            v[k] = c
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| invalid(format!("{at} line {no}"), c, "not a finite number"))?;
+        }
+        if times.last().is_some_and(|&last| v[0] <= last) {
+            return Err(invalid(
+                format!("{at} line {no}"),
+                v[0],
+                "`t` must increase strictly",
+            ));
+        }
+        if times.len() == MAX_CSV_ROWS {
+            return Err(invalid(
+                at.into(),
+                MAX_CSV_ROWS + 1,
+                "too many rows (at most 1000000)",
+            ));
+        }
+        times.push(v[0]);
+        knots.push([v[1], v[2], v[3], v[4]]);
+    }
+    if times.len() < 2 {
+        return Err(invalid(at.into(), times.len(), "needs at least 2 rows"));
+    }
+    let dur: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    SnapSpline::through(&knots, &dur, times[0], ends).ok_or_else(|| {
+        invalid(
+            at.into(),
+            "",
+            "the spline system is singular for these times",
+        )
+    })
 }
 
 /// A built trajectory: [`Trajectory::at`] gives the flat sample at any time.
@@ -461,7 +580,7 @@ impl Trajectory {
                 ];
                 flat_from_jets(p, k(*yaw_rad))
             }
-            TrajectoryRef::MinSnap { .. } => {
+            TrajectoryRef::MinSnap { .. } | TrajectoryRef::Csv { .. } => {
                 let sp = self.spline.as_ref().expect("built with its spline");
                 let j = sp.at(t);
                 flat_from_jets([j[0], j[1], j[2]], j[3])
@@ -503,46 +622,65 @@ fn dpow(k: usize, n: usize, x: f64) -> f64 {
 
 impl SnapSpline {
     /// The spline through `knots` (one per segment boundary) with segment durations `dur`,
-    /// starting at `start_s`; `None` when the system is singular.
-    pub fn through(knots: &[[f64; 4]], dur: &[f64], start_s: f64) -> Option<Self> {
+    /// starting at `start_s`; `None` when the system is singular. The `8M` conditions are ordered
+    /// knot by knot, so the system is banded (bandwidth ≈ 10) and solved in `O(M)` by Gaussian
+    /// elimination with partial pivoting; continuity rows are scaled by `T_k^d` (in the
+    /// normalised time of the segment before the knot) so every row is O(1) whatever the times.
+    pub fn through(
+        knots: &[[f64; 4]],
+        dur: &[f64],
+        start_s: f64,
+        ends: SplineEnds,
+    ) -> Option<Self> {
+        let end_derivs = match ends {
+            SplineEnds::Rest => 1..=3,
+            SplineEnds::Natural => 4..=6,
+        };
         let m = dur.len();
         let n = 8 * m;
-        let mut a = DMatrix::<f64>::zeros(n, n);
-        let mut b = DMatrix::<f64>::zeros(n, 4);
-        let mut row = 0;
-        let put = |a: &mut DMatrix<f64>, seg: usize, deriv: usize, x: f64, scale: f64, r: usize| {
-            for k in 0..8 {
-                a[(r, 8 * seg + k)] += scale * dpow(k, deriv, x);
-            }
+        // Each condition's terms `(segment, derivative, x, scale)` and its right-hand side.
+        let mut entries: Vec<Vec<(usize, usize, f64, f64)>> = Vec::with_capacity(n);
+        let mut rhs: Vec<[f64; 4]> = Vec::with_capacity(n);
+        let mut cond = |terms: &[(usize, usize, f64, f64)], b: [f64; 4]| {
+            entries.push(terms.to_vec());
+            rhs.push(b);
         };
-        for s in 0..m {
-            // Position at both ends of each segment.
-            put(&mut a, s, 0, 0.0, 1.0, row);
-            b.row_mut(row).copy_from_slice(&knots[s]);
-            row += 1;
-            put(&mut a, s, 0, 1.0, 1.0, row);
-            b.row_mut(row).copy_from_slice(&knots[s + 1]);
-            row += 1;
+        cond(&[(0, 0, 0.0, 1.0)], knots[0]);
+        for d in end_derivs.clone() {
+            cond(&[(0, d, 0.0, 1.0)], [0.0; 4]);
         }
-        // Derivatives in t: d^n/dt^n = T^-n d^n/dx^n.
-        for s in 0..m.saturating_sub(1) {
+        for k in 1..m {
+            cond(&[(k - 1, 0, 1.0, 1.0)], knots[k]);
             for d in 1..=6 {
-                put(&mut a, s, d, 1.0, dur[s].powi(-(d as i32)), row);
-                put(&mut a, s + 1, d, 0.0, -dur[s + 1].powi(-(d as i32)), row);
-                row += 1;
+                // d/dt^d = T^-d d/dx^d; times T_(k−1)^d: p_(k−1)^(d)(1) − (T_(k−1)/T_k)^d p_k^(d)(0).
+                let ratio = (dur[k - 1] / dur[k]).powi(d as i32);
+                cond(&[(k - 1, d, 1.0, 1.0), (k, d, 0.0, -ratio)], [0.0; 4]);
+            }
+            cond(&[(k, 0, 0.0, 1.0)], knots[k]);
+        }
+        cond(&[(m - 1, 0, 1.0, 1.0)], knots[m]);
+        for d in end_derivs {
+            cond(&[(m - 1, d, 1.0, 1.0)], [0.0; 4]);
+        }
+        debug_assert_eq!(entries.len(), n);
+        let (mut kl, mut ku) = (0, 0);
+        for (i, terms) in entries.iter().enumerate() {
+            for &(seg, ..) in terms {
+                let (j0, j1) = (8 * seg, 8 * seg + 7);
+                kl = kl.max(i.saturating_sub(j0));
+                ku = ku.max(j1.saturating_sub(i));
             }
         }
-        for d in 1..=3 {
-            put(&mut a, 0, d, 0.0, 1.0, row);
-            row += 1;
-            put(&mut a, m - 1, d, 1.0, 1.0, row);
-            row += 1;
+        let mut a = Band::new(n, kl, ku);
+        for (i, terms) in entries.iter().enumerate() {
+            for &(seg, d, x, scale) in terms {
+                for k in 0..8 {
+                    *a.at(i, 8 * seg + k) += scale * dpow(k, d, x);
+                }
+            }
         }
-        debug_assert_eq!(row, n);
-        let x = a.lu().solve(&b)?;
-        if x.iter().any(|v| !v.is_finite()) {
-            return None;
-        }
+        let mut b: Vec<f64> = rhs.iter().flatten().copied().collect();
+        a.solve(&mut b, 4)?;
         let mut t0 = Vec::with_capacity(m);
         let mut t = start_s;
         for d in dur {
@@ -550,7 +688,7 @@ impl SnapSpline {
             t += d;
         }
         let coef = (0..m)
-            .map(|s| core::array::from_fn(|ch| core::array::from_fn(|k| x[(8 * s + k, ch)])))
+            .map(|s| core::array::from_fn(|ch| core::array::from_fn(|k| b[(8 * s + k) * 4 + ch])))
             .collect();
         Some(Self {
             start_s,
@@ -579,5 +717,89 @@ impl SnapSpline {
             let j = poly_jet(&self.coef[seg][ch], x, 1.0 / self.dur[seg]);
             if outside { Jet::constant(j.0[0]) } else { j }
         })
+    }
+}
+
+/// A banded matrix in LAPACK's `gbtrf` layout: entry `(i, j)` at `ab[i][j + kl − i]`, room for
+/// the fill-in of partial pivoting (up to `kl + ku` above the diagonal).
+struct Band {
+    n: usize,
+    kl: usize,
+    ku: usize,
+    ab: Vec<f64>,
+}
+
+impl Band {
+    fn new(n: usize, kl: usize, ku: usize) -> Self {
+        Self {
+            n,
+            kl,
+            ku,
+            ab: vec![0.0; n * (2 * kl + ku + 1)],
+        }
+    }
+    fn w(&self) -> usize {
+        2 * self.kl + self.ku + 1
+    }
+    fn at(&mut self, i: usize, j: usize) -> &mut f64 {
+        debug_assert!(j + self.kl >= i && j <= i + self.kl + self.ku);
+        let w = self.w();
+        &mut self.ab[i * w + j + self.kl - i]
+    }
+    fn get(&self, i: usize, j: usize) -> f64 {
+        if j + self.kl < i || j > i + self.kl + self.ku {
+            return 0.0;
+        }
+        self.ab[i * self.w() + j + self.kl - i]
+    }
+
+    /// Solves `A X = B` in place (`b` row-major, `m` columns) by Gaussian elimination with
+    /// partial pivoting; `None` when a pivot is zero or a result not finite.
+    fn solve(mut self, b: &mut [f64], m: usize) -> Option<()> {
+        let (n, kl, ku) = (self.n, self.kl, self.ku);
+        for k in 0..n {
+            let last = (k + kl).min(n - 1);
+            let p = (k..=last)
+                .max_by(|&a, &c| self.get(a, k).abs().total_cmp(&self.get(c, k).abs()))?;
+            if self.get(p, k) == 0.0 {
+                return None;
+            }
+            let jmax = (k + kl + ku).min(n - 1);
+            if p != k {
+                for j in k..=jmax {
+                    let (a, c) = (self.get(k, j), self.get(p, j));
+                    *self.at(k, j) = c;
+                    *self.at(p, j) = a;
+                }
+                for c in 0..m {
+                    b.swap(k * m + c, p * m + c);
+                }
+            }
+            let piv = self.get(k, k);
+            for i in k + 1..=last {
+                let f = self.get(i, k) / piv;
+                if f == 0.0 {
+                    continue;
+                }
+                for j in k..=jmax {
+                    let v = self.get(k, j);
+                    *self.at(i, j) -= f * v;
+                }
+                for c in 0..m {
+                    b[i * m + c] -= f * b[k * m + c];
+                }
+            }
+        }
+        for i in (0..n).rev() {
+            let jmax = (i + kl + ku).min(n - 1);
+            for c in 0..m {
+                let mut s = b[i * m + c];
+                for j in i + 1..=jmax {
+                    s -= self.get(i, j) * b[j * m + c];
+                }
+                b[i * m + c] = s / self.get(i, i);
+            }
+        }
+        b.iter().all(|v| v.is_finite()).then_some(())
     }
 }

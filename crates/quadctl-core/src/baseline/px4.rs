@@ -1,0 +1,274 @@
+//! A PX4-style cascade (the structure of PX4's `mc_pos_control` and `mc_att_control`), full
+//! state, as a baseline for the position loop:
+//!
+//! * position P → velocity set-point with the reference's velocity as feed-forward,
+//!   `v_sp = v_d + K_p (p_d − p)`;
+//! * velocity PI → acceleration set-point with the reference's acceleration as feed-forward,
+//!   `a_sp = p̈_d + K_v (v_sp − v) + ∫ K_i (v_sp − v)` (the integral clamped per axis, and frozen
+//!   while it pushes outwards at its limit: anti-windup);
+//! * thrust vector `F = m̂(a_sp + g e3)`, `u = F·b3`, the attitude set-point from `F` and the yaw
+//!   by the flat map ([`crate::position::flat`]) with the reference's jerk and snap as the only
+//!   derivatives (PX4 feeds no derivative of the feedback);
+//! * attitude P → rate set-point, `ω_sp = −2 K_att sgn(e0) e_v + R̃ ω_d` (PX4's `2 sgn(q_e,0) q_e,v`
+//!   with its `q_e = q⁻¹ q_d`, which is this paper's `e_q` of (8) inverted: `q_e,v = −e_v`);
+//! * rate P with the reference's rate derivative as feed-forward,
+//!   `τ = Ĵ(K_ω(ω_sp − ω) + R̃ ω̇_d)` (PX4 scales by its normalised gains; here the gains are in
+//!   1/s and `Ĵ` gives N·m). No gyroscopic compensation, as in PX4.
+
+use nalgebra::Vector3;
+
+use crate::controller::{Command, Controller, Eval};
+use crate::error::{ControlError, ParamError, Term, positive, positive3};
+use crate::position::{AttitudeTarget, FlatGuards, ForceJet, attitude_from_force, thrust_axis};
+use crate::quat::attitude_error;
+use crate::scalar::{Real, c, finite};
+
+use super::se3::Se3Input;
+
+crate::defaults::params_type! {
+    /// Gains of [`Px4Cascade`] (PX4's parameter in brackets).
+    pub struct Px4Params<T> {
+        /// `K_p` per inertial axis (1/s) [`MPC_XY_P`, `MPC_Z_P`].
+        pub k_pos_per_s: Vector3<T>,
+        /// `K_v` (1/s) [`MPC_XY_VEL_P_ACC`, `MPC_Z_VEL_P_ACC`].
+        pub k_vel_per_s: Vector3<T>,
+        /// `K_i` (1/s²) [`MPC_XY_VEL_I_ACC`, `MPC_Z_VEL_I_ACC`].
+        pub k_vel_int_per_s2: Vector3<T>,
+        /// Clamp of each axis's integral (m/s²).
+        pub integral_limit_m_s2: T,
+        /// `m̂` (kg).
+        pub mass_estimate_kg: T,
+        /// `g` (m/s²).
+        #[serde(default = "crate::defaults::nominal_g")]
+        pub gravity_m_s2: T,
+        /// `K_att` per body axis (1/s) [`MC_ROLL_P`, `MC_PITCH_P`, `MC_YAW_P`].
+        pub k_att_per_s: Vector3<T>,
+        /// `K_ω` per body axis (1/s).
+        pub k_rate_per_s: Vector3<T>,
+        /// `Ĵ` (kg·m²).
+        pub inertia_estimate_kg_m2: Vector3<T>,
+        /// Smallest `‖F‖` accepted (N).
+        pub guard_force_min_n: T,
+        /// Largest desired tilt (deg) [`MPC_TILTMAX_AIR` is a limit there; a guard here].
+        pub guard_tilt_max_deg: T,
+    }
+}
+
+impl<T: Real> Px4Params<T> {
+    /// PX4's default outer-loop gains (`MPC_XY_P` 0.95, `MPC_Z_P` 1, `MPC_XY_VEL_P_ACC` 1.8,
+    /// `MPC_Z_VEL_P_ACC` 4, `MPC_XY_VEL_I_ACC` 0.4, `MPC_Z_VEL_I_ACC` 2, `MC_ROLL_P`/`MC_PITCH_P`
+    /// 6.5, `MC_YAW_P` 2.8) with rate loops at 5× the attitude gains, for the vehicle `m`, `J`;
+    /// integral clamp 3 m/s², guards 0.1 m g and 60°.
+    pub fn px4_defaults(mass_kg: T, inertia_kg_m2: Vector3<T>) -> Self {
+        let k_att = Vector3::new(c(6.5), c(6.5), c(2.8));
+        Self {
+            k_pos_per_s: Vector3::new(c(0.95), c(0.95), c(1.0)),
+            k_vel_per_s: Vector3::new(c(1.8), c(1.8), c(4.0)),
+            k_vel_int_per_s2: Vector3::new(c(0.4), c(0.4), c(2.0)),
+            integral_limit_m_s2: c(3.0),
+            mass_estimate_kg: mass_kg,
+            gravity_m_s2: c(crate::defaults::NOMINAL_G_M_S2),
+            k_rate_per_s: k_att * c::<T>(5.0),
+            k_att_per_s: k_att,
+            inertia_estimate_kg_m2: inertia_kg_m2,
+            guard_force_min_n: mass_kg * c(0.981),
+            guard_tilt_max_deg: c(60.0),
+        }
+    }
+
+    /// Checks every gain (the error names the field).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let f3 = |base: &'static [&'static str; 3], v: &Vector3<T>| positive3(*base, v);
+        f3(
+            &["k_pos_per_s[0]", "k_pos_per_s[1]", "k_pos_per_s[2]"],
+            &self.k_pos_per_s,
+        )?;
+        f3(
+            &["k_vel_per_s[0]", "k_vel_per_s[1]", "k_vel_per_s[2]"],
+            &self.k_vel_per_s,
+        )?;
+        for (i, f) in [
+            "k_vel_int_per_s2[0]",
+            "k_vel_int_per_s2[1]",
+            "k_vel_int_per_s2[2]",
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let v = self.k_vel_int_per_s2[i];
+            if !(v >= T::zero() && v.is_finite()) {
+                return Err(ParamError {
+                    field: f,
+                    value: crate::scalar::to_f64(v),
+                    reason: "must be non-negative and finite",
+                });
+            }
+        }
+        positive("integral_limit_m_s2", self.integral_limit_m_s2)?;
+        positive("mass_estimate_kg", self.mass_estimate_kg)?;
+        positive("gravity_m_s2", self.gravity_m_s2)?;
+        f3(
+            &["k_att_per_s[0]", "k_att_per_s[1]", "k_att_per_s[2]"],
+            &self.k_att_per_s,
+        )?;
+        f3(
+            &["k_rate_per_s[0]", "k_rate_per_s[1]", "k_rate_per_s[2]"],
+            &self.k_rate_per_s,
+        )?;
+        f3(
+            &[
+                "inertia_estimate_kg_m2[0]",
+                "inertia_estimate_kg_m2[1]",
+                "inertia_estimate_kg_m2[2]",
+            ],
+            &self.inertia_estimate_kg_m2,
+        )?;
+        positive("guard_force_min_n", self.guard_force_min_n)?;
+        let t = self.guard_tilt_max_deg;
+        if !(t > T::zero() && t < c(90.0)) {
+            return Err(ParamError {
+                field: "guard_tilt_max_deg",
+                value: crate::scalar::to_f64(t),
+                reason: "must lie in (0, 90)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Diagnostics of [`Px4Cascade`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Px4Diag<T> {
+    /// The attitude set-point.
+    pub target: AttitudeTarget<T>,
+    /// `F` (N, inertial).
+    pub force_n: Vector3<T>,
+    /// `p_d − p` (m).
+    pub e_m: Vector3<T>,
+    /// The velocity set-point (m/s).
+    pub v_sp_m_s: Vector3<T>,
+    /// The rate set-point (rad/s, body).
+    pub omega_sp_rad_s: Vector3<T>,
+}
+
+/// The PX4-style cascade (module docs). Its state is the velocity integral (m/s²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Px4Cascade<T> {
+    params: Px4Params<T>,
+    guards: FlatGuards<T>,
+}
+
+impl<T: Real> Px4Cascade<T> {
+    /// The law with validated gains.
+    pub fn new(params: Px4Params<T>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            guards: FlatGuards {
+                force_min_n: params.guard_force_min_n,
+                cos_tilt_min: (params.guard_tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0))
+                    .cos(),
+            },
+            params,
+        })
+    }
+
+    /// The validated gains.
+    pub fn params(&self) -> &Px4Params<T> {
+        &self.params
+    }
+}
+
+impl<T: Real> Controller<T> for Px4Cascade<T> {
+    type Input = Se3Input<T>;
+    type State = Vector3<T>;
+    type Hold = ();
+    type Diag = Px4Diag<T>;
+    type Prepared = Se3Input<T>;
+
+    fn initial_state(&self, input: &Se3Input<T>) -> Result<Vector3<T>, ControlError> {
+        self.prepare(input).map(|_| Vector3::zeros())
+    }
+
+    fn hold(&self, _: &Vector3<T>, _: &Se3Input<T>) {}
+
+    fn prepare(&self, input: &Se3Input<T>) -> Result<Se3Input<T>, ControlError> {
+        let m = &input.meas;
+        if !finite(m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum()) {
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
+        }
+        if !finite(input.reference.finiteness_sum()) {
+            return Err(ControlError::NonFinite {
+                term: Term::Reference,
+            });
+        }
+        Ok(*input)
+    }
+
+    fn eval_prepared(
+        &self,
+        integral: &Vector3<T>,
+        input: &Se3Input<T>,
+        _: &(),
+    ) -> Result<Eval<T, Vector3<T>, Px4Diag<T>>, ControlError> {
+        let (m, r, p) = (&input.meas, &input.reference, &self.params);
+        let e = r.p_m - m.p_m;
+        let v_sp = r.v_m_s + p.k_pos_per_s.component_mul(&e);
+        let e_v = v_sp - m.v_m_s;
+        let a_sp = r.a_m_s2 + p.k_vel_per_s.component_mul(&e_v) + integral;
+        // Anti-windup: the integral stops growing outwards at its clamp.
+        let lim = p.integral_limit_m_s2;
+        let d_int = Vector3::from_fn(|i, _| {
+            let rate = p.k_vel_int_per_s2[i] * e_v[i];
+            let out = (integral[i] >= lim && rate > T::zero())
+                || (integral[i] <= -lim && rate < T::zero());
+            if out { T::zero() } else { rate }
+        });
+        let mass = p.mass_estimate_kg;
+        let mut f = a_sp * mass;
+        f.z += mass * p.gravity_m_s2;
+        let map = attitude_from_force(
+            &ForceJet {
+                f_n: f,
+                f_dot: r.j_m_s3 * mass,
+                f_ddot: r.s_m_s4 * mass,
+            },
+            [r.yaw_rad, r.yaw_rate_rad_s, r.yaw_acc_rad_s2],
+            &m.q,
+        );
+        map.check(&self.guards)?;
+        let t = &map.target;
+        let e_q = attitude_error(&m.q, &t.q_d);
+        let r_t = e_q.rotation_matrix(); // R̃: desired-frame vectors in the body frame
+        let s = if e_q.w < T::zero() {
+            -T::one()
+        } else {
+            T::one()
+        };
+        let omega_sp =
+            -p.k_att_per_s.component_mul(&e_q.v) * (c::<T>(2.0) * s) + r_t * t.omega_d_rad_s;
+        let torque = p.inertia_estimate_kg_m2.component_mul(
+            &(p.k_rate_per_s.component_mul(&(omega_sp - m.omega_rad_s))
+                + r_t * t.omega_d_dot_rad_s2),
+        );
+        let thrust = f.dot(&thrust_axis(&m.q));
+        if !finite(thrust + torque.sum()) {
+            return Err(ControlError::NonFinite { term: Term::Torque });
+        }
+        Ok(Eval {
+            command: Command {
+                thrust_n: thrust,
+                torque_nm: torque,
+            },
+            derivative: d_int,
+            diag: Px4Diag {
+                target: *t,
+                force_n: f,
+                e_m: e,
+                v_sp_m_s: v_sp,
+                omega_sp_rad_s: omega_sp,
+            },
+        })
+    }
+}
