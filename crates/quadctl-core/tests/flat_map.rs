@@ -280,3 +280,45 @@ fn the_position_force_in_lanes_is_each_lanes_scalar_force() {
         );
     }
 }
+
+#[test]
+fn the_px4_cascade_clamps_and_freezes_its_integral() {
+    use quadctl_core::Controller;
+    use quadctl_core::baseline::px4::{Px4Cascade, Px4Params};
+    use quadctl_core::baseline::se3::{FullPoseMeasurement, Se3Input};
+    use quadctl_core::position::FlatSample;
+    let p = Px4Params::px4_defaults(2.0, Vector3::new(1.25, 1.25, 2.5));
+    let law = Px4Cascade::new(p).unwrap();
+    let mut reference = FlatSample::hover(Vector3::new(0.0, 0.0, 1.0), 0.0);
+    reference.v_m_s.z = 0.5; // the vehicle lags: the z integral grows
+    let input = Se3Input {
+        meas: FullPoseMeasurement {
+            q: Quat::identity(),
+            omega_rad_s: Vector3::zeros(),
+            p_m: Vector3::new(0.0, 0.0, 1.0),
+            v_m_s: Vector3::zeros(),
+        },
+        reference,
+    };
+    let pre = law.prepare(&input).unwrap();
+    // Below its clamp the z integral integrates K_i e_v = 2 × 0.5; x and y see no error.
+    let x = Vector3::new(0.0, 0.0, 1.0);
+    let e = law.eval_prepared(&x, &pre, &law.hold(&x, &pre)).unwrap();
+    assert_eq!(e.derivative, Vector3::new(0.0, 0.0, 1.0));
+    // Beyond it: frozen for the step, and the value used is the clamp (3 m/s²), not 5.
+    let x = Vector3::new(0.0, 0.0, 5.0);
+    let hold = law.hold(&x, &pre);
+    let e = law.eval_prepared(&x, &pre, &hold).unwrap();
+    assert_eq!(e.derivative, Vector3::zeros());
+    let want: f64 = 2.0 * (4.0 * 0.5 + 3.0 + 9.81); // m (K_v e_v + clamp + g)
+    assert!(
+        (e.diag.force_n.z - want).abs() < 1e-12,
+        "{}",
+        e.diag.force_n.z
+    );
+    // Pulling back inwards is never frozen.
+    reference.v_m_s.z = -0.5;
+    let pre = law.prepare(&Se3Input { reference, ..input }).unwrap();
+    let e = law.eval_prepared(&x, &pre, &law.hold(&x, &pre)).unwrap();
+    assert_eq!(e.derivative.z, -1.0);
+}

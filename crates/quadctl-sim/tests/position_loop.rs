@@ -243,15 +243,6 @@ fn se3_started_on_a_figure8_stays_on_it() {
         xy_m: [r0.p_m.x, r0.p_m.y],
         xy_dot_m_s: [r0.v_m_s.x, r0.v_m_s.y],
     };
-    let input = |x: &PlantState, r: &FlatSample<f64>| Se3Input {
-        meas: FullPoseMeasurement {
-            q: x.q,
-            omega_rad_s: x.omega_rad_s,
-            p_m: plant_pos(x),
-            v_m_s: Vector3::new(x.xy_dot_m_s[0], x.xy_dot_m_s[1], x.zdot_m_s),
-        },
-        reference: *r,
-    };
     let fl = fly(
         &ctl,
         &p,
@@ -259,7 +250,7 @@ fn se3_started_on_a_figure8_stays_on_it() {
         &traj,
         1e-3,
         20.0,
-        input,
+        full_pose,
         |d| d.target,
         &Disturbance::None,
     )
@@ -271,6 +262,34 @@ fn se3_started_on_a_figure8_stays_on_it() {
     );
     assert!(worst < 1e-6, "SE(3) left the figure-8 by {worst:e} m");
     assert!(fl.qd_drift < 1e-6, "{:e}", fl.qd_drift);
+    // From 0.5 m off and at rest, the model-based Ḟ, F̈ are the true derivatives of F along the
+    // flight (model known): (7) integrated with ω_d stays on q_d.
+    let mut off = x0;
+    off.xy_m[0] += 0.5;
+    off.xy_dot_m_s = [0.0; 2];
+    off.zdot_m_s = 0.0;
+    off.q = Quat::identity();
+    off.omega_rad_s = Vector3::zeros();
+    let none = Disturbance::None;
+    let fl = fly(
+        &ctl,
+        &p,
+        off,
+        &traj,
+        1e-3,
+        10.0,
+        full_pose,
+        |d| d.target,
+        &none,
+    )
+    .unwrap();
+    eprintln!(
+        "SE(3) from 0.5 m off: q_d drift {:.1e}, error after 8 s {:.1e} m",
+        fl.qd_drift,
+        fl.max_after(8.0)
+    );
+    assert!(fl.qd_drift < 1e-6, "{:e}", fl.qd_drift);
+    assert!(fl.max_after(8.0) < 1e-3);
 }
 
 /// The OFB position loop around attitude law `A`, flown on `traj` from rest at `p0`.
@@ -366,37 +385,37 @@ fn output_feedback_position_loop_flies_each_trajectory() {
             hover([1.0, -0.5, 1.5], 0.5),
             z1,
             None,
-            2e-4,
-            1e-3,
+            1e-4,
+            5e-4,
         ),
         (
             "hover, paper's (92)",
             hover([0.0, 0.0, 1.0], 0.0),
             z1,
             Paper,
-            2e-3,
-            5e-3,
+            2e-4,
+            3e-4,
         ),
         (
             "hover, 2 N gust at 5-7 s",
             hover([0.0, 0.0, 1.0], 0.0),
             z1,
             Gust,
-            3e-3,
-            6e-3,
+            2e-4,
+            4e-4,
         ),
-        ("step", step, z1, None, 1e-4, 2e-4),
-        ("circle", circle.clone(), z1, None, 3e-3, 4e-3),
-        ("circle, paper's (92)", circle, z1, Paper, 6e-3, 1e-2),
-        ("figure-8 1 m/s", figure8(1.0, 3.0), z1, None, 2e-3, 3e-3),
-        ("figure-8 3 m/s", figure8(3.0, 3.0), z1, None, 1e-2, 1.5e-2),
+        ("step", step, z1, None, 4e-5, 6e-5),
+        ("circle", circle.clone(), z1, None, 1.5e-3, 1.5e-3),
+        ("circle, paper's (92)", circle, z1, Paper, 3e-3, 5e-3),
+        ("figure-8 1 m/s", figure8(1.0, 3.0), z1, None, 1e-3, 1.2e-3),
+        ("figure-8 3 m/s", figure8(3.0, 3.0), z1, None, 5e-3, 7e-3),
         (
             "figure-8 3 m/s, paper's (92)",
             figure8(3.0, 3.0),
             z1,
             Paper,
+            1e-2,
             2e-2,
-            3e-2,
         ),
     ];
     for (name, traj, p0, dist, rms, max) in cases {
@@ -409,6 +428,11 @@ fn output_feedback_position_loop_flies_each_trajectory() {
             fl.qd_drift
         );
         assert!(r < rms && m < max, "{name}: RMS {r:e}, max {m:e}");
+        if matches!(dist, Gust) {
+            // The gust is felt (the loop has no integral: its filter's DC gain holds it off).
+            let peak = fl.max_after(5.0);
+            assert!(peak > 0.05 && peak < 0.3, "gust peak {peak}");
+        }
         // (7) integrated with the ω_d handed to the attitude law stays on its q_d.
         assert!(fl.qd_drift < 1e-6, "{name}: q_d drift {:e}", fl.qd_drift);
     }
@@ -438,7 +462,7 @@ fn the_position_loop_composes_with_every_attitude_law() {
             "{kind}: RMS {r:.3e} m, max {m:.3e} m (10-20 s), q_d drift {:.1e}",
             fl.qd_drift
         );
-        assert!(r < 1e-2 && m < 2e-2, "{kind}: RMS {r:e}, max {m:e}");
+        assert!(r < 4e-3 && m < 6e-3, "{kind}: RMS {r:e}, max {m:e}");
         assert!(fl.qd_drift < 1e-6, "{kind}: {:e}", fl.qd_drift);
     }
 }
@@ -550,5 +574,41 @@ fn the_full_state_baselines_fly_the_figure8_from_rest() {
             b.max_after(10.0)
         );
         assert!(a.max_after(10.0) < se3_max && b.max_after(10.0) < px4_max);
+        if matches!(d, Paper) {
+            // The output-feedback loop rejects (92) where neither full-state baseline does.
+            let ofb = fly_ofb(paper_attitude(), output, &traj, x0_p(), 20.0, d).unwrap();
+            assert!(ofb.rms_after(10.0) < 0.1 * a.rms_after(10.0).min(b.rms_after(10.0)));
+        }
     }
+}
+
+fn x0_p() -> Vector3<f64> {
+    Vector3::new(0.0, 0.0, 1.0)
+}
+
+#[test]
+fn the_papers_altitude_gains_on_x_and_y_lose_the_hover() {
+    // k1 = 9 N held sign and k2 = 15 on all three axes (the paper's altitude gains): through
+    // the attitude loop's lag the lateral loop oscillates and grows until the tilt guard stops
+    // it (docs/position-loop.md); the defaults (k2 = 8, boundary layer on x, y) hold it.
+    let p = vehicle(true);
+    let mut pp = OfbPositionParams::paper_like(p.mass_kg);
+    pp.k1_n = Vector3::repeat(9.0);
+    pp.k2 = Vector3::repeat(15.0);
+    pp.lateral_switch = quadctl_core::Switching::Sign;
+    let ctl = PositionLoop::new(pp, paper_attitude()).unwrap();
+    let traj = hover([1.0, -0.5, 1.5], 0.0);
+    let input = |x: &PlantState, r: &FlatSample<f64>| PositionInput {
+        p_m: plant_pos(x),
+        sensed: output(x),
+        reference: *r,
+    };
+    let x0 = at_rest(Vector3::new(0.0, 0.0, 1.0));
+    let none = Disturbance::None;
+    let r = fly(&ctl, &p, x0, &traj, 1e-4, 5.0, input, |d| d.target, &none);
+    assert!(
+        matches!(r, Err(ControlError::TiltLimit { .. })),
+        "{:?}",
+        r.err()
+    );
 }

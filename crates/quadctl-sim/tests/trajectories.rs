@@ -107,13 +107,18 @@ fn each_derivative_is_the_derivative_of_the_one_before() {
 
 #[test]
 fn shapes_start_where_they_say_and_keep_their_size() {
-    for (name, tr) in library() {
-        let s0 = tr.at(0.0);
-        // Every trajectory starts at rest (the ramps and the rest-to-rest profiles).
+    for ((name, tr), start) in library().into_iter().zip([0.0, 1.0, 0.0, 0.0, 1.0]) {
+        // Every trajectory starts at rest (the ramps and the rest-to-rest profiles): 1 ms after
+        // its start it has barely moved (derivatives 1–3 vanish there; ∝ t⁴ or faster), while
+        // 0.5 s after it moves.
+        let s0 = tr.at(start + 1e-3);
         assert!(
-            s0.v_m_s.norm() < 1e-12 && s0.a_m_s2.norm() < 1e-12,
-            "{name}"
+            s0.v_m_s.norm() < 1e-8 && s0.a_m_s2.norm() < 1e-5,
+            "{name}: {s0:?}"
         );
+        if name != "hover" {
+            assert!(tr.at(start + 0.5).v_m_s.norm() > 1e-2, "{name}");
+        }
     }
     let lib = library();
     let circle = &lib[2].1;
@@ -175,8 +180,14 @@ fn min_snap_passes_its_waypoints_smoothly_and_at_rest() {
         assert!((s.yaw_rad - w.yaw_rad).abs() < 1e-12);
     }
     for end in [knots[0], *knots.last().unwrap()] {
+        // The polynomial at the end knot itself (the span includes its ends).
         let s = tr.at(end);
         assert!(s.v_m_s.norm() < 1e-12 && s.a_m_s2.norm() < 1e-12 && s.j_m_s3.norm() < 1e-12);
+        assert!(
+            s.s_m_s4.norm() > 1e-3,
+            "snap is free at a rest end: {:?}",
+            s.s_m_s4
+        );
     }
     // Across each interior knot, derivatives 1–4 are continuous (the spline is C⁶).
     for &tk in &knots[1..knots.len() - 1] {
@@ -190,63 +201,100 @@ fn min_snap_passes_its_waypoints_smoothly_and_at_rest() {
     }
 }
 
-/// `∫‖p⁗‖²` over the course by Simpson's rule on a fine grid.
-fn snap_cost(f: impl Fn(f64) -> Vector3<f64>, t0: f64, t1: f64) -> f64 {
+/// The coefficients of `p·q` (ascending powers).
+fn pmul(p: &[f64], q: &[f64]) -> Vec<f64> {
+    let mut r = vec![0.0; p.len() + q.len() - 1];
+    for (i, a) in p.iter().enumerate() {
+        for (j, b) in q.iter().enumerate() {
+            r[i + j] += a * b;
+        }
+    }
+    r
+}
+
+/// `(x(L − x))⁵` in ascending powers of `x`.
+fn bump5(l: f64) -> Vec<f64> {
+    let mut r = vec![1.0];
+    for _ in 0..5 {
+        r = pmul(&r, &[0.0, l, -1.0]);
+    }
+    r
+}
+
+/// `∫ p⁗·δ⁗` and `∫ ‖δ⁗‖²` for `δ = v b(t)`, `b` the polynomial `coef` in `x = t − t0` on
+/// `[t0, t1]` (zero elsewhere), by Simpson's rule.
+fn cross_and_own(tr: &Trajectory, coef: &[f64], t0: f64, t1: f64) -> (f64, f64) {
+    let v = Vector3::new(0.3, -0.7, 0.2);
     let n = 20_000;
     let h = (t1 - t0) / n as f64;
-    (0..=n)
-        .map(|i| {
-            let w = if i == 0 || i == n {
-                1.0
-            } else if i % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            w * f(t0 + i as f64 * h).norm_squared()
-        })
-        .sum::<f64>()
-        * h
-        / 3.0
+    let (mut cross, mut own) = (0.0, 0.0);
+    for i in 0..=n {
+        let w = if i == 0 || i == n {
+            1.0
+        } else if i % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let t = t0 + i as f64 * h;
+        let d4 = v * poly_jet(coef, t - t0, 1.0).0[4];
+        cross += w * tr.at(t).s_m_s4.dot(&d4);
+        own += w * d4.norm_squared();
+    }
+    (cross * h / 3.0, own * h / 3.0)
 }
 
 #[test]
-fn min_snap_costs_less_snap_than_its_perturbations() {
-    // Any admissible path is the spline plus δ(t) with δ and its derivatives 1–3 zero at the
-    // ends and δ zero at the waypoints; the optimum's cost grows by ∫‖δ⁗‖² exactly (the cross
-    // term vanishes). A smooth bump δ = ε b(t) v with b = ((t−a)(b−t))⁵ on one segment.
+fn min_snap_is_stationary_against_every_admissible_perturbation() {
+    // At the optimum of ∫‖p⁗‖², ∫ p⁗·δ⁗ = 0 for every admissible δ (zero at the waypoints; at
+    // a rest end also δ′, δ″, δ‴ zero). Integrating by parts across a knot leaves the jumps of
+    // p⁽⁵⁾, p⁽⁶⁾ times δ″, δ′ there: bumps that straddle a knot with δ(t_k) = 0 but δ′, δ″ ≠ 0
+    // test the continuity of derivatives 5 and 6; bumps at a natural end, with δ = 0 but
+    // δ′, δ″, δ‴ ≠ 0 there, test its free-end conditions. Measured ≤ 1e-16 of the bump's own
+    // cost; a 5th/6th-derivative continuity row scaled wrongly gives 5e-5 to 3e-4.
     let tr = build(course());
-    let (t0, t1) = (1.0, 10.5);
-    let base = snap_cost(|t| tr.at(t).s_m_s4, t0, t1);
-    for (seg, (a, b)) in [(1.0, 3.0), (3.0, 5.5), (7.5, 10.5)]
-        .into_iter()
-        .enumerate()
-    {
-        let v = Vector3::new(0.3, -0.7, 0.2);
-        let bump4 = |t: f64| -> f64 {
-            if t <= a || t >= b {
-                return 0.0;
-            }
-            // ((t−a)(b−t))⁵ = Σ_k C(5,k) L^(5−k) (−1)^k x^(5+k), x = t − a, L = b − a.
-            let l = b - a;
-            let mut coef = [0.0; 11];
-            for (k, binom) in [1.0, 5.0, 10.0, 10.0, 5.0, 1.0].into_iter().enumerate() {
-                coef[5 + k] = binom * l.powi(5 - k as i32) * if k % 2 == 0 { 1.0 } else { -1.0 };
-            }
-            poly_jet(&coef, t - a, 1.0).0[4]
-        };
-        for eps in [1e-3, -1e-3] {
-            let cost = snap_cost(|t| tr.at(t).s_m_s4 + v * (eps * bump4(t)), t0, t1);
-            let extra = snap_cost(|t| v * (eps * bump4(t)), t0, t1);
-            assert!(cost > base, "segment {seg}, ε {eps}: {cost} ≤ {base}");
-            // The cross term ∫ p⁗·δ⁗ vanishes at the optimum.
-            assert!(
-                (cost - base - extra).abs() < 1e-4 * extra,
-                "segment {seg}: cross term {}",
-                cost - base - extra
-            );
-        }
+    // Knots at 1, 3, 5.5, 7.5, 10.5 s.
+    for (t0, tk, t1) in [(2.0, 3.0, 4.5), (4.6, 5.5, 6.1), (6.5, 7.5, 9.0)] {
+        let coef = pmul(&[-(tk - t0), 1.0], &bump5(t1 - t0)); // (x − (t_k − t0)) (x(L − x))⁵
+        let (cross, own) = cross_and_own(&tr, &coef, t0, t1);
+        eprintln!("bump across {tk} s: cross {cross:.1e}, own {own:.1e}");
+        assert!(
+            own > 1e-3 && cross.abs() < 1e-4 * own,
+            "knot {tk}: {cross:e} vs {own:e}"
+        );
     }
+    // Natural ends: δ = (t − t_s)(t1 − t)⁵, zero at the end knot but moving there.
+    let TrajectoryRef::MinSnap {
+        waypoints,
+        segment_times_s,
+        start_s,
+        ..
+    } = course()
+    else {
+        unreachable!()
+    };
+    let natural = build(TrajectoryRef::MinSnap {
+        waypoints,
+        segment_times_s,
+        start_s,
+        ends: SplineEnds::Natural,
+    });
+    let mut tail = vec![1.0];
+    for _ in 0..5 {
+        tail = pmul(&tail, &[1.5, -1.0]); // (1.5 − x)⁵
+    }
+    let coef = pmul(&[0.0, 1.0], &tail); // x (1.5 − x)⁵ on [1, 2.5]
+    let (cross, own) = cross_and_own(&natural, &coef, 1.0, 2.5);
+    eprintln!("bump at the natural start: cross {cross:.1e}, own {own:.1e}");
+    assert!(
+        cross.abs() < 1e-4 * own,
+        "natural start: {cross:e} vs {own:e}"
+    );
+    // The same bump against the rest-ended spline is not admissible (δ′ ≠ 0 at a rest end) and
+    // is not orthogonal: the test tells the two end conditions apart.
+    let (cross_rest, own) = cross_and_own(&tr, &coef, 1.0, 2.5);
+    eprintln!("the same bump at the rest start: cross {cross_rest:.1e}, own {own:.1e}");
+    assert!(cross_rest.abs() > 1e-3 * own, "{cross_rest:e} vs {own:e}");
 }
 
 #[test]
@@ -346,6 +394,48 @@ fn a_csv_path_is_interpolated_to_snap() {
     assert!((tr.at(7.3).p_m - lem.at(7.3).p_m).amax() < 1e-9);
     assert!(dt < 5.0, "20,001 rows took {dt} s");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_irregularly_sampled_csv_with_a_wrapping_yaw_is_interpolated() {
+    // Times jittered by up to ±40 % (neighbouring durations in a ratio up to 2.3, so the
+    // continuity rows carry ratio⁶ ≈ 150 before scaling) and a yaw logged in [−π, π).
+    let lem = build(TrajectoryRef::Lemniscate {
+        center_m: [0.0, 0.0, 1.0],
+        amplitude_m: 2.0,
+        period_s: 9.0,
+        ramp_s: 0.0,
+        yaw_rad: 0.0,
+    });
+    let pi = core::f64::consts::PI;
+    let mut text = String::from("t,x,y,z,yaw\n");
+    let (mut t, mut k) = (0.0, 0u64);
+    while t < 20.0 {
+        let p = lem.at(t).p_m;
+        let logged = (0.8 * t + pi).rem_euclid(2.0 * pi) - pi; // 0.8 rad/s: several turns
+        text.push_str(&format!("{t},{},{},{},{logged}\n", p.x, p.y, p.z));
+        k += 1;
+        t += 0.02 * (1.0 + 0.4 * ((k * 7919 % 1000) as f64 / 500.0 - 1.0));
+    }
+    let sp = csv_spline(&text, "reference.path", SplineEnds::Natural).unwrap();
+    let mut worst = [0.0f64; 3];
+    for i in 0..1500 {
+        let t = 2.0 + i as f64 * 0.0107;
+        let j = sp.at(t);
+        let want = lem.at(t);
+        let got = |d: usize| Vector3::new(j[0].0[d], j[1].0[d], j[2].0[d]);
+        worst[0] = worst[0].max((got(0) - want.p_m).amax());
+        worst[1] = worst[1].max((got(2) - want.a_m_s2).amax());
+        worst[2] = worst[2].max((j[3].0[0] - 0.8 * t).abs() + (j[3].0[1] - 0.8).abs());
+    }
+    eprintln!(
+        "irregular CSV: position {:.1e}, acceleration {:.1e}, yaw {:.1e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(
+        worst[0] < 1e-9 && worst[1] < 1e-5 && worst[2] < 1e-6,
+        "{worst:?}"
+    );
 }
 
 #[test]

@@ -4,8 +4,9 @@
 //! * position P → velocity set-point with the reference's velocity as feed-forward,
 //!   `v_sp = v_d + K_p (p_d − p)`;
 //! * velocity PI → acceleration set-point with the reference's acceleration as feed-forward,
-//!   `a_sp = p̈_d + K_v (v_sp − v) + ∫ K_i (v_sp − v)` (the integral clamped per axis, and frozen
-//!   while it pushes outwards at its limit: anti-windup);
+//!   `a_sp = p̈_d + K_v (v_sp − v) + sat_L(I)`, `İ = K_i (v_sp − v)` (anti-windup: the integral
+//!   used is clamped to `±L` per axis, and an axis at its clamp pushing outwards at the step's
+//!   start is frozen for the step — a discontinuity held per step, as the sign terms are);
 //! * thrust vector `F = m̂(a_sp + g e3)`, `u = F·b3`, the attitude set-point from `F` and the yaw
 //!   by the flat map ([`crate::position::flat`]) with the reference's jerk and snap as the only
 //!   derivatives (PX4 feeds no derivative of the feedback);
@@ -123,16 +124,7 @@ impl<T: Real> Px4Params<T> {
             ],
             &self.inertia_estimate_kg_m2,
         )?;
-        positive("guard_force_min_n", self.guard_force_min_n)?;
-        let t = self.guard_tilt_max_deg;
-        if !(t > T::zero() && t < c(90.0)) {
-            return Err(ParamError {
-                field: "guard_tilt_max_deg",
-                value: crate::scalar::to_f64(t),
-                reason: "must lie in (0, 90)",
-            });
-        }
-        Ok(())
+        FlatGuards::new(self.guard_force_min_n, self.guard_tilt_max_deg).map(|_| ())
     }
 }
 
@@ -163,11 +155,7 @@ impl<T: Real> Px4Cascade<T> {
     pub fn new(params: Px4Params<T>) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self {
-            guards: FlatGuards {
-                force_min_n: params.guard_force_min_n,
-                cos_tilt_min: (params.guard_tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0))
-                    .cos(),
-            },
+            guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
             params,
         })
     }
@@ -181,7 +169,8 @@ impl<T: Real> Px4Cascade<T> {
 impl<T: Real> Controller<T> for Px4Cascade<T> {
     type Input = Se3Input<T>;
     type State = Vector3<T>;
-    type Hold = ();
+    /// Per axis 1 (integrate) or 0 (frozen at its clamp) for the step.
+    type Hold = Vector3<T>;
     type Diag = Px4Diag<T>;
     type Prepared = Se3Input<T>;
 
@@ -189,7 +178,17 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
         self.prepare(input).map(|_| Vector3::zeros())
     }
 
-    fn hold(&self, _: &Vector3<T>, _: &Se3Input<T>) {}
+    fn hold(&self, integral: &Vector3<T>, input: &Se3Input<T>) -> Vector3<T> {
+        let (m, r, p) = (&input.meas, &input.reference, &self.params);
+        let e_v = r.v_m_s + p.k_pos_per_s.component_mul(&(r.p_m - m.p_m)) - m.v_m_s;
+        let lim = p.integral_limit_m_s2;
+        Vector3::from_fn(|i, _| {
+            let rate = p.k_vel_int_per_s2[i] * e_v[i];
+            let out = (integral[i] >= lim && rate > T::zero())
+                || (integral[i] <= -lim && rate < T::zero());
+            if out { T::zero() } else { T::one() }
+        })
+    }
 
     fn prepare(&self, input: &Se3Input<T>) -> Result<Se3Input<T>, ControlError> {
         let m = &input.meas;
@@ -210,21 +209,22 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
         &self,
         integral: &Vector3<T>,
         input: &Se3Input<T>,
-        _: &(),
+        integrate: &Vector3<T>,
     ) -> Result<Eval<T, Vector3<T>, Px4Diag<T>>, ControlError> {
         let (m, r, p) = (&input.meas, &input.reference, &self.params);
+        if !finite(integral.sum()) {
+            return Err(ControlError::NonFinite { term: Term::State });
+        }
         let e = r.p_m - m.p_m;
         let v_sp = r.v_m_s + p.k_pos_per_s.component_mul(&e);
         let e_v = v_sp - m.v_m_s;
-        let a_sp = r.a_m_s2 + p.k_vel_per_s.component_mul(&e_v) + integral;
-        // Anti-windup: the integral stops growing outwards at its clamp.
         let lim = p.integral_limit_m_s2;
-        let d_int = Vector3::from_fn(|i, _| {
-            let rate = p.k_vel_int_per_s2[i] * e_v[i];
-            let out = (integral[i] >= lim && rate > T::zero())
-                || (integral[i] <= -lim && rate < T::zero());
-            if out { T::zero() } else { rate }
-        });
+        let used = integral.map(|v| v.max(-lim).min(lim));
+        let a_sp = r.a_m_s2 + p.k_vel_per_s.component_mul(&e_v) + used;
+        let d_int = p
+            .k_vel_int_per_s2
+            .component_mul(&e_v)
+            .component_mul(integrate);
         let mass = p.mass_estimate_kg;
         let mut f = a_sp * mass;
         f.z += mass * p.gravity_m_s2;

@@ -75,16 +75,7 @@ impl<T: Real> Se3Params<T> {
             ],
             &self.inertia_estimate_kg_m2,
         )?;
-        positive("guard_force_min_n", self.guard_force_min_n)?;
-        let t = self.guard_tilt_max_deg;
-        if !(t > T::zero() && t < c(90.0)) {
-            return Err(ParamError {
-                field: "guard_tilt_max_deg",
-                value: crate::scalar::to_f64(t),
-                reason: "must lie in (0, 90)",
-            });
-        }
-        Ok(())
+        FlatGuards::new(self.guard_force_min_n, self.guard_tilt_max_deg).map(|_| ())
     }
 
     /// Gains by pole placement from the vehicle's `m` and `J`: a double translational pole at
@@ -154,11 +145,7 @@ impl<T: Real> LeeSe3<T> {
     pub fn new(params: Se3Params<T>) -> Result<Self, ParamError> {
         params.validate()?;
         Ok(Self {
-            guards: FlatGuards {
-                force_min_n: params.guard_force_min_n,
-                cos_tilt_min: (params.guard_tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0))
-                    .cos(),
-            },
+            guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
             params,
         })
     }

@@ -19,7 +19,7 @@
 
 use nalgebra::Vector3;
 
-use crate::error::ControlError;
+use crate::error::{ControlError, ParamError};
 use crate::quat::{Quat, cross};
 use crate::scalar::{Lane, Mask, Real, c, finite, lane, to_f64};
 
@@ -134,6 +134,25 @@ pub struct FlatGuards<T> {
     pub force_min_n: T,
     /// Smallest `cos` of the angle between `F` and the inertial vertical (`b3·e3`).
     pub cos_tilt_min: T,
+}
+
+impl<T: Real> FlatGuards<T> {
+    /// The guards `‖F‖ ≥ force_min_n` and a desired tilt of at most `tilt_max_deg`, validated
+    /// (the errors name `guard_force_min_n` and `guard_tilt_max_deg`, the params' keys).
+    pub fn new(force_min_n: T, tilt_max_deg: T) -> Result<Self, ParamError> {
+        crate::error::positive("guard_force_min_n", force_min_n)?;
+        if !(tilt_max_deg > T::zero() && tilt_max_deg < c(90.0)) {
+            return Err(ParamError {
+                field: "guard_tilt_max_deg",
+                value: to_f64(tilt_max_deg),
+                reason: "must lie in (0, 90)",
+            });
+        }
+        Ok(Self {
+            force_min_n,
+            cos_tilt_min: (tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0)).cos(),
+        })
+    }
 }
 
 /// The flat map's result: the attitude target and what its guards read.

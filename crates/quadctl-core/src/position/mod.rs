@@ -105,24 +105,7 @@ impl<T: Real> OfbPositionParams<T> {
         positive("command_filter_damping", self.command_filter_damping)?;
         self.lateral_switch.validate("lateral_switch.phi")?;
         self.vertical_switch.validate("vertical_switch.phi")?;
-        positive("guard_force_min_n", self.guard_force_min_n)?;
-        let t = self.guard_tilt_max_deg;
-        if !(t > T::zero() && t < c(90.0)) {
-            return Err(ParamError {
-                field: "guard_tilt_max_deg",
-                value: crate::scalar::to_f64(t),
-                reason: "must lie in (0, 90)",
-            });
-        }
-        Ok(())
-    }
-
-    /// The flat map's guards.
-    pub fn flat_guards(&self) -> FlatGuards<T> {
-        FlatGuards {
-            force_min_n: self.guard_force_min_n,
-            cos_tilt_min: (self.guard_tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0)).cos(),
-        }
+        FlatGuards::new(self.guard_force_min_n, self.guard_tilt_max_deg).map(|_| ())
     }
 }
 
@@ -397,7 +380,7 @@ impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
     pub fn new(position: OfbPositionParams<T>, attitude: A) -> Result<Self, ParamError> {
         position.validate()?;
         Ok(Self {
-            guards: position.flat_guards(),
+            guards: FlatGuards::new(position.guard_force_min_n, position.guard_tilt_max_deg)?,
             position,
             attitude,
         })
@@ -436,6 +419,10 @@ impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
         hold: &Vector3<T>,
     ) -> Result<(PositionEval<T>, AttitudeTarget<T>, A::Input), ControlError> {
         let e = Self::checked_error(input)?;
+        let sum = x.e_f.sum() + x.p_f.sum() + x.f_c.sum() + x.f_c_dot.sum();
+        if !finite(sum) {
+            return Err(ControlError::NonFinite { term: Term::State });
+        }
         let ev = self.position.force(x, &e, &input.reference, hold);
         let r = &input.reference;
         let q = A::attitude(&input.sensed);
@@ -502,8 +489,8 @@ impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
         let (ev, target, a_in) = self.target(&x.position, input, &hold.position)?;
         let pre = self.attitude.prepare(&a_in)?;
         let Some(a_hold) = hold.start.map(|s| s.attitude_hold) else {
-            // The step's start failed a guard and this stage passed: the start's hold cannot be
-            // formed; report the start's failure.
+            // The step's start failed a guard, yet this stage passed them. A runner evaluates the
+            // start first, which reports that guard; reached otherwise, the hold is missing.
             return Err(ControlError::NonFinite { term: Term::State });
         };
         let a = self.attitude.eval_prepared(&x.attitude, &pre, &a_hold)?;

@@ -231,8 +231,8 @@ pub enum TrajectoryRef {
         #[serde(default)]
         ends: SplineEnds,
     },
-    /// A recorded path: a CSV file with the header `t,x,y,z,yaw` (s, m, m, m, rad) and strictly
-    /// increasing `t`, interpolated by the minimum-snap spline through its rows (C⁶: snap is
+    /// A recorded path: a CSV file with the header `t,x,y,z,yaw` (s, m, m, m, rad; the yaw
+    /// unwrapped across ±π) and strictly increasing `t`, interpolated by the minimum-snap spline through its rows (C⁶: snap is
     /// continuous), held at the first and last rows outside their span. Read when the scenario
     /// is built; a relative path is relative to the working directory.
     Csv {
@@ -291,7 +291,7 @@ fn non_negative(at: &str, name: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-/// Most segments a `min-snap` trajectory may have.
+/// Most segments a `min-snap` trajectory may have (≈ 2 KB each while building).
 pub const MAX_SEGMENTS: usize = 10_000;
 
 impl TrajectoryRef {
@@ -420,9 +420,9 @@ impl TrajectoryRef {
     }
 }
 
-/// Most rows a CSV trajectory may have (the spline's memory is ≈ 0.3 KB a row; its solve is
-/// linear in the rows).
-pub const MAX_CSV_ROWS: usize = 1_000_000;
+/// Most rows a CSV trajectory may have: building the spline takes ≈ 2 KB a row (its band), so
+/// the limit bounds it near 200 MB (100 s at 1 kHz).
+pub const MAX_CSV_ROWS: usize = 100_000;
 
 /// The spline through the rows of a `t,x,y,z,yaw` CSV text; errors name `at` and the line.
 pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, ConfigError> {
@@ -481,11 +481,16 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
             return Err(invalid(
                 at.into(),
                 MAX_CSV_ROWS + 1,
-                "too many rows (at most 1000000)",
+                "too many rows (at most 100000)",
             ));
         }
+        // Yaw unwrapped: a logged yaw that wraps at ±π continues across the wrap.
+        let mut yaw = v[4];
+        if let Some(prev) = knots.last().map(|k: &[f64; 4]| k[3]) {
+            yaw -= core::f64::consts::TAU * ((yaw - prev) / core::f64::consts::TAU).round();
+        }
         times.push(v[0]);
-        knots.push([v[1], v[2], v[3], v[4]]);
+        knots.push([v[1], v[2], v[3], yaw]);
     }
     if times.len() < 2 {
         return Err(invalid(at.into(), times.len(), "needs at least 2 rows"));
@@ -622,64 +627,41 @@ fn dpow(k: usize, n: usize, x: f64) -> f64 {
 
 impl SnapSpline {
     /// The spline through `knots` (one per segment boundary) with segment durations `dur`,
-    /// starting at `start_s`; `None` when the system is singular. The `8M` conditions are ordered
-    /// knot by knot, so the system is banded (bandwidth ≈ 10) and solved in `O(M)` by Gaussian
-    /// elimination with partial pivoting; continuity rows are scaled by `T_k^d` (in the
-    /// normalised time of the segment before the knot) so every row is O(1) whatever the times.
+    /// starting at `start_s`; `None` when the shapes disagree (`knots.len() != dur.len() + 1`,
+    /// no segment), a duration is not positive and finite, or the system is singular. The `8M`
+    /// conditions are ordered knot by knot, so the system is banded (bandwidth 10) and solved in
+    /// `O(M)` time and memory (≈ 2 KB a segment while building) by Gaussian elimination with
+    /// partial pivoting. A continuity row is written in the normalised time of the segment
+    /// before its knot and divided by `max(1, (T_(k−1)/T_k)^d)`, so its largest entry is O(1).
     pub fn through(
         knots: &[[f64; 4]],
         dur: &[f64],
         start_s: f64,
         ends: SplineEnds,
     ) -> Option<Self> {
-        let end_derivs = match ends {
-            SplineEnds::Rest => 1..=3,
-            SplineEnds::Natural => 4..=6,
-        };
         let m = dur.len();
+        if m == 0 || knots.len() != m + 1 || dur.iter().any(|d| !(*d > 0.0 && d.is_finite())) {
+            return None;
+        }
         let n = 8 * m;
-        // Each condition's terms `(segment, derivative, x, scale)` and its right-hand side.
-        let mut entries: Vec<Vec<(usize, usize, f64, f64)>> = Vec::with_capacity(n);
-        let mut rhs: Vec<[f64; 4]> = Vec::with_capacity(n);
-        let mut cond = |terms: &[(usize, usize, f64, f64)], b: [f64; 4]| {
-            entries.push(terms.to_vec());
-            rhs.push(b);
-        };
-        cond(&[(0, 0, 0.0, 1.0)], knots[0]);
-        for d in end_derivs.clone() {
-            cond(&[(0, d, 0.0, 1.0)], [0.0; 4]);
-        }
-        for k in 1..m {
-            cond(&[(k - 1, 0, 1.0, 1.0)], knots[k]);
-            for d in 1..=6 {
-                // d/dt^d = T^-d d/dx^d; times T_(k−1)^d: p_(k−1)^(d)(1) − (T_(k−1)/T_k)^d p_k^(d)(0).
-                let ratio = (dur[k - 1] / dur[k]).powi(d as i32);
-                cond(&[(k - 1, d, 1.0, 1.0), (k, d, 0.0, -ratio)], [0.0; 4]);
-            }
-            cond(&[(k, 0, 0.0, 1.0)], knots[k]);
-        }
-        cond(&[(m - 1, 0, 1.0, 1.0)], knots[m]);
-        for d in end_derivs {
-            cond(&[(m - 1, d, 1.0, 1.0)], [0.0; 4]);
-        }
-        debug_assert_eq!(entries.len(), n);
+        // Two passes over the conditions: the bandwidth, then the entries.
         let (mut kl, mut ku) = (0, 0);
-        for (i, terms) in entries.iter().enumerate() {
+        conditions(knots, dur, ends, |i, terms, _| {
             for &(seg, ..) in terms {
-                let (j0, j1) = (8 * seg, 8 * seg + 7);
-                kl = kl.max(i.saturating_sub(j0));
-                ku = ku.max(j1.saturating_sub(i));
+                kl = kl.max(i.saturating_sub(8 * seg));
+                ku = ku.max((8 * seg + 7).saturating_sub(i));
             }
-        }
+        });
         let mut a = Band::new(n, kl, ku);
-        for (i, terms) in entries.iter().enumerate() {
+        let mut b = vec![0.0; 4 * n];
+        conditions(knots, dur, ends, |i, terms, rhs| {
             for &(seg, d, x, scale) in terms {
                 for k in 0..8 {
                     *a.at(i, 8 * seg + k) += scale * dpow(k, d, x);
                 }
             }
-        }
-        let mut b: Vec<f64> = rhs.iter().flatten().copied().collect();
+            b[4 * i..4 * i + 4].copy_from_slice(&rhs);
+        });
         a.solve(&mut b, 4)?;
         let mut t0 = Vec::with_capacity(m);
         let mut t = start_s;
@@ -698,7 +680,9 @@ impl SnapSpline {
         })
     }
 
-    /// The jets of the 4 channels at `t` (held at the end knots outside the spline's span).
+    /// The jets of the 4 channels at `t`: the polynomials on `[start, end]` (end points
+    /// included), the end knots' values held outside (constant, derivatives zero — a jump in
+    /// the derivatives there unless the ends are at rest).
     pub fn at(&self, t: f64) -> [Jet; 4] {
         let m = self.dur.len();
         let (seg, x) = if t <= self.start_s {
@@ -712,11 +696,52 @@ impl SnapSpline {
             let x = (t - self.t0[s]) / self.dur[s];
             (s, x.min(1.0))
         };
-        let outside = t <= self.start_s || t >= self.t0[m - 1] + self.dur[m - 1];
+        let outside = t < self.start_s || t > self.t0[m - 1] + self.dur[m - 1] || t.is_nan();
         core::array::from_fn(|ch| {
             let j = poly_jet(&self.coef[seg][ch], x, 1.0 / self.dur[seg]);
             if outside { Jet::constant(j.0[0]) } else { j }
         })
+    }
+}
+
+/// The spline's conditions in row order, each as `f(row, terms, rhs)` with terms
+/// `(segment, derivative in x, x, scale)`: position and the end conditions at the start; at each
+/// interior knot the position at the end of the segment before, continuity of derivatives 1–6,
+/// the position at the start of the segment after; position and the end conditions at the end.
+fn conditions(
+    knots: &[[f64; 4]],
+    dur: &[f64],
+    ends: SplineEnds,
+    mut f: impl FnMut(usize, &[(usize, usize, f64, f64)], [f64; 4]),
+) {
+    let m = dur.len();
+    let end_derivs = match ends {
+        SplineEnds::Rest => 1..=3,
+        SplineEnds::Natural => 4..=6,
+    };
+    let mut row = 0;
+    let mut cond = |terms: &[(usize, usize, f64, f64)], rhs: [f64; 4]| {
+        f(row, terms, rhs);
+        row += 1;
+    };
+    cond(&[(0, 0, 0.0, 1.0)], knots[0]);
+    for d in end_derivs.clone() {
+        cond(&[(0, d, 0.0, 1.0)], [0.0; 4]);
+    }
+    for k in 1..m {
+        cond(&[(k - 1, 0, 1.0, 1.0)], knots[k]);
+        for d in 1..=6 {
+            // d/dt^d = T^-d d/dx^d; times T_(k−1)^d: p_(k−1)^(d)(1) − (T_(k−1)/T_k)^d p_k^(d)(0),
+            // then divided by max(1, ratio) to keep the row O(1).
+            let ratio = (dur[k - 1] / dur[k]).powi(d as i32);
+            let s = 1.0 / ratio.max(1.0);
+            cond(&[(k - 1, d, 1.0, s), (k, d, 0.0, -ratio * s)], [0.0; 4]);
+        }
+        cond(&[(k, 0, 0.0, 1.0)], knots[k]);
+    }
+    cond(&[(m - 1, 0, 1.0, 1.0)], knots[m]);
+    for d in end_derivs {
+        cond(&[(m - 1, d, 1.0, 1.0)], [0.0; 4]);
     }
 }
 
