@@ -79,13 +79,12 @@ impl<T: Real> Px4Params<T> {
 
     /// Checks every gain (the error names the field).
     pub fn validate(&self) -> Result<(), ParamError> {
-        let f3 = |base: &'static [&'static str; 3], v: &Vector3<T>| positive3(*base, v);
-        f3(
-            &["k_pos_per_s[0]", "k_pos_per_s[1]", "k_pos_per_s[2]"],
+        positive3(
+            ["k_pos_per_s[0]", "k_pos_per_s[1]", "k_pos_per_s[2]"],
             &self.k_pos_per_s,
         )?;
-        f3(
-            &["k_vel_per_s[0]", "k_vel_per_s[1]", "k_vel_per_s[2]"],
+        positive3(
+            ["k_vel_per_s[0]", "k_vel_per_s[1]", "k_vel_per_s[2]"],
             &self.k_vel_per_s,
         )?;
         for (i, f) in [
@@ -108,16 +107,16 @@ impl<T: Real> Px4Params<T> {
         positive("integral_limit_m_s2", self.integral_limit_m_s2)?;
         positive("mass_estimate_kg", self.mass_estimate_kg)?;
         positive("gravity_m_s2", self.gravity_m_s2)?;
-        f3(
-            &["k_att_per_s[0]", "k_att_per_s[1]", "k_att_per_s[2]"],
+        positive3(
+            ["k_att_per_s[0]", "k_att_per_s[1]", "k_att_per_s[2]"],
             &self.k_att_per_s,
         )?;
-        f3(
-            &["k_rate_per_s[0]", "k_rate_per_s[1]", "k_rate_per_s[2]"],
+        positive3(
+            ["k_rate_per_s[0]", "k_rate_per_s[1]", "k_rate_per_s[2]"],
             &self.k_rate_per_s,
         )?;
-        f3(
-            &[
+        positive3(
+            [
                 "inertia_estimate_kg_m2[0]",
                 "inertia_estimate_kg_m2[1]",
                 "inertia_estimate_kg_m2[2]",
@@ -164,6 +163,13 @@ impl<T: Real> Px4Cascade<T> {
     pub fn params(&self) -> &Px4Params<T> {
         &self.params
     }
+
+    /// The velocity set-point `v_sp = v_d + K_p (p_d − p)` and the velocity error `v_sp − v`.
+    fn velocity_error(&self, input: &Se3Input<T>) -> (Vector3<T>, Vector3<T>) {
+        let (m, r) = (&input.meas, &input.reference);
+        let v_sp = r.v_m_s + self.params.k_pos_per_s.component_mul(&(r.p_m - m.p_m));
+        (v_sp, v_sp - m.v_m_s)
+    }
 }
 
 impl<T: Real> Controller<T> for Px4Cascade<T> {
@@ -179,8 +185,8 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
     }
 
     fn hold(&self, integral: &Vector3<T>, input: &Se3Input<T>) -> Vector3<T> {
-        let (m, r, p) = (&input.meas, &input.reference, &self.params);
-        let e_v = r.v_m_s + p.k_pos_per_s.component_mul(&(r.p_m - m.p_m)) - m.v_m_s;
+        let p = &self.params;
+        let (_, e_v) = self.velocity_error(input);
         let lim = p.integral_limit_m_s2;
         Vector3::from_fn(|i, _| {
             let rate = p.k_vel_int_per_s2[i] * e_v[i];
@@ -191,17 +197,7 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
     }
 
     fn prepare(&self, input: &Se3Input<T>) -> Result<Se3Input<T>, ControlError> {
-        let m = &input.meas;
-        if !finite(m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        if !finite(input.reference.finiteness_sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Reference,
-            });
-        }
+        input.check()?;
         Ok(*input)
     }
 
@@ -215,9 +211,8 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
         if !finite(integral.sum()) {
             return Err(ControlError::NonFinite { term: Term::State });
         }
+        let (v_sp, e_v) = self.velocity_error(input);
         let e = r.p_m - m.p_m;
-        let v_sp = r.v_m_s + p.k_pos_per_s.component_mul(&e);
-        let e_v = v_sp - m.v_m_s;
         let lim = p.integral_limit_m_s2;
         let used = integral.map(|v| v.max(-lim).min(lim));
         let a_sp = r.a_m_s2 + p.k_vel_per_s.component_mul(&e_v) + used;

@@ -120,6 +120,24 @@ pub struct Se3Input<T> {
     pub reference: FlatSample<T>,
 }
 
+impl<T: Real> Se3Input<T> {
+    /// The input guards of a full-pose law: the measurement, then the reference, finite.
+    pub fn check(&self) -> Result<(), ControlError> {
+        let m = &self.meas;
+        if !finite(m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum()) {
+            return Err(ControlError::NonFinite {
+                term: Term::Measurement,
+            });
+        }
+        if !finite(self.reference.finiteness_sum()) {
+            return Err(ControlError::NonFinite {
+                term: Term::Reference,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Diagnostics of [`LeeSe3`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Se3Diag<T> {
@@ -157,18 +175,8 @@ impl<T: Real> LeeSe3<T> {
 
     /// The command and diagnostics for `input`.
     pub fn command(&self, input: &Se3Input<T>) -> Result<(Command<T>, Se3Diag<T>), ControlError> {
+        input.check()?;
         let (m, r, p) = (&input.meas, &input.reference, &self.params);
-        let sum = m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum();
-        if !finite(sum) {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        if !finite(r.finiteness_sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Reference,
-            });
-        }
         let mass = p.mass_estimate_kg;
         let (e_x, e_v) = (m.p_m - r.p_m, m.v_m_s - r.v_m_s);
         let mut f = -p.k_x_n_per_m.component_mul(&e_x) - p.k_v_n_s_per_m.component_mul(&e_v)
