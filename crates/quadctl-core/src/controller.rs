@@ -211,6 +211,13 @@ pub trait LaneLaw<S: Lane> {
     fn prepare(&self, input: &Self::Input) -> (Self::Prepared, Mask<S>);
     /// The first failed input guard of lane `l` (`None` when its guards pass).
     fn prepare_error(&self, pre: &Self::Prepared, l: usize) -> Option<ControlError>;
+    /// The first failed check of lane `l` of the evaluation `st` (called for the lanes
+    /// [`LaneStage::ok`] fails). Default: [`LaneStage::lane_error`]; a law whose evaluation has
+    /// guards of its own (a flat map's tilt limit) names them here.
+    #[inline(always)]
+    fn stage_error(&self, st: &LaneStage<S, Self::Diag>, l: usize) -> Option<ControlError> {
+        st.lane_error(l)
+    }
     /// The held terms at the start of a step.
     fn hold(&self, x: &Self::State, pre: &Self::Prepared) -> Self::Hold;
     /// One evaluation at state `x`; the state derivative is written to `d` (every component).
@@ -329,7 +336,7 @@ pub fn eval_scalar<T: Real, L: LaneLaw<T>>(
     let mut d = *x;
     let st = law.stage(x, pre, hold, &mut d);
     if !st.ok()
-        && let Some(e) = st.lane_error(0)
+        && let Some(e) = law.stage_error(&st, 0)
     {
         return Err(e);
     }
@@ -354,7 +361,7 @@ pub fn held_tick_scalar<T: Real, L: LaneLaw<T>>(
     let mut err = None;
     let e1 = law.held_tick(x, pre, hold, h, &mut d, &mut xs, &mut next, |st| {
         if err.is_none() && !st.ok() {
-            err = st.lane_error(0);
+            err = law.stage_error(st, 0);
         }
     });
     match err {

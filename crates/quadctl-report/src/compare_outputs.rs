@@ -33,6 +33,33 @@ pub const METRICS: &[&str] = &[
     "tau_hf_power_window_nm2",
 ];
 
+/// The columns of a trajectory comparison (runs that fly a position trajectory).
+pub const TRAJECTORY_METRICS: &[&str] = &[
+    "pos_err_rms_window_m",
+    "pos_err_max_window_m",
+    "pos_err_max_m",
+    "t_settle_pos_5cm_s",
+    "ev_norm_rms_window",
+    "tau_energy_nm2_s",
+    "u_energy_n2_s",
+    "rotor_range_n[1]",
+    "time_saturated_s",
+    "tv_tau_per_s_window",
+];
+
+/// The columns of a comparison: [`TRAJECTORY_METRICS`] when its runs fly a position
+/// trajectory, else [`METRICS`].
+fn columns(entries: &[Entry]) -> &'static [&'static str] {
+    match entries.first().is_some_and(is_trajectory) {
+        true => TRAJECTORY_METRICS,
+        false => METRICS,
+    }
+}
+
+fn is_trajectory(e: &Entry) -> bool {
+    e.config.reference.trajectory.is_some()
+}
+
 const PALETTE: [RGBColor; 5] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
@@ -47,8 +74,15 @@ fn fmt(v: f64) -> String {
 
 fn measures(e: &Entry) -> &'static str {
     match e.measures {
-        quadctl_sim::law::Measures::OutputOnly => "q, z (output)",
-        quadctl_sim::law::Measures::FullState => "q, ω, z, ż (full state)",
+        quadctl_sim::law::Measures::OutputOnly => match is_trajectory(e) {
+            true => "p, q (output)",
+            false => "q, z (output)",
+        },
+        quadctl_sim::law::Measures::FullState => match is_trajectory(e) {
+            true => "p, q, ω, ż (position; full-state attitude)",
+            false => "q, ω, z, ż (full state)",
+        },
+        quadctl_sim::law::Measures::FullPose => "p, v, q, ω (full pose)",
     }
 }
 
@@ -93,7 +127,21 @@ fn overlay_figures(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
             lines,
         }],
     };
-    vec![
+    let mut figs = Vec::new();
+    if entries.first().is_some_and(|e| is_trajectory(e)) {
+        figs.push(fig(
+            "compare_position_error",
+            "position error ‖p_d − p‖ (log10)",
+            "log10 ‖p_d − p‖ (m)",
+            series(&|ts, i| {
+                let d = |a: &str, b: &str| ts.get(a)[i] - ts.get(b)[i];
+                let e =
+                    (d("x_d", "x").powi(2) + d("y_d", "y").powi(2) + d("z_d", "z").powi(2)).sqrt();
+                e.max(1e-12).log10()
+            }),
+        ));
+    }
+    figs.extend([
         fig(
             "compare_ev_norm",
             "attitude error ‖e_v‖ (log10)",
@@ -128,7 +176,8 @@ fn overlay_figures(scenario: &str, entries: &[&Entry]) -> Vec<Figure> {
                     .fold(f64::NEG_INFINITY, f64::max)
             }),
         ),
-    ]
+    ]);
+    figs
 }
 
 /// What `write` writes besides the tables.
@@ -165,6 +214,11 @@ only the law changes. Full-state laws read the true ω and ż; the paper's outpu
 Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::config::tuned`), never on these cases.\n"
     );
     let mut out = Collected::default();
+    let cols = columns(entries);
+    // The suite's summary table first, then a section per scenario.
+    if scenarios.len() > 1 {
+        summary_section(&mut md, entries, scenarios, controllers);
+    }
     for s in scenarios {
         let group: Vec<&Entry> = controllers
             .iter()
@@ -174,10 +228,7 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
                     .find(|e| &e.scenario == s && &e.controller == c)
             })
             .collect();
-        scenario_section(&mut md, &mut out, dir, s, &group, opts, version)?;
-    }
-    if scenarios.len() > 1 {
-        summary_section(&mut md, entries, scenarios, controllers);
+        scenario_section(&mut md, &mut out, dir, s, &group, (opts, cols), version)?;
     }
     let p = dir.join("compare.md");
     fs::write(&p, &md).map_err(io_err(&p))?;
@@ -188,7 +239,7 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
         "completed".into(),
         "failure".into(),
     ];
-    header.extend(METRICS.iter().map(|m| m.to_string()));
+    header.extend(cols.iter().map(|m| m.to_string()));
     crate::write_rows_csv(&dir.join("compare.csv"), &header, &out.csv_rows)?;
     let p = dir.join("compare.json");
     fs::write(
@@ -233,12 +284,12 @@ fn scenario_section(
     dir: &Path,
     s: &str,
     group: &[&Entry],
-    opts: Options,
+    (opts, cols): (Options, &[&str]),
     version: &str,
 ) -> Result<(), ReportError> {
     let cell = |s: &str| s.replace('|', "\\|");
     let _ = write!(md, "\n## Scenario `{s}`\n\n");
-    let names: Vec<String> = METRICS.iter().map(|m| cell(m)).collect();
+    let names: Vec<String> = cols.iter().map(|m| cell(m)).collect();
     md.push_str(&crate::md_table_header(
         &["controller", "measures", "completed"],
         &names,
@@ -246,7 +297,7 @@ fn scenario_section(
     for e in group {
         let m = e.metrics();
         write_run(&dir.join(s).join(&e.controller), e, opts, version)?;
-        let vals: Vec<f64> = METRICS
+        let vals: Vec<f64> = cols
             .iter()
             .map(|k| metric(m, k).unwrap_or(f64::NAN))
             .collect();
@@ -279,6 +330,30 @@ fn scenario_section(
     if opts.figures && !group.is_empty() {
         let fdir = dir.join(s).join("figures");
         fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
+        if let Some(first) = group.first().filter(|e| is_trajectory(e)) {
+            let pf = crate::paths::PathFigure {
+                file_stem: "compare_path".to_string(),
+                title: format!("paths — {s}"),
+                reference: crate::paths::PathRun::reference(&first.run.series),
+                runs: group
+                    .iter()
+                    .map(|e| crate::paths::PathRun::flown(&e.run.series, &e.controller))
+                    .collect(),
+            };
+            let [views, three] = pf.write(&fdir)?;
+            for (stem, title, svg) in [
+                (
+                    "compare_path_views",
+                    "paths from above and from the side",
+                    views,
+                ),
+                ("compare_path_3d", "paths in 3-D", three),
+            ] {
+                let rel = format!("{s}/figures/{stem}.svg");
+                let _ = writeln!(md, "\n![{title} — {s}]({rel})");
+                out.svgs.push((rel, svg));
+            }
+        }
         for f in overlays(s, group) {
             let svg = figures::write(&f, &fdir)?;
             let rel = format!("{s}/figures/{}.svg", f.file_stem);
@@ -296,9 +371,11 @@ fn summary_section(
     scenarios: &[String],
     controllers: &[String],
 ) {
-    md.push_str(
-        "\n## Summary: RMS ‖e_v‖ / RMS e_z (m) over the steady window, controllers × scenarios\n\n",
-    );
+    let pose = entries.first().is_some_and(is_trajectory);
+    md.push_str(match pose {
+        true => "\n## Summary: RMS / max ‖p_d − p‖ (m) over the steady window, controllers × scenarios\n\n",
+        false => "\n## Summary: RMS ‖e_v‖ / RMS e_z (m) over the steady window, controllers × scenarios\n\n",
+    });
     md.push_str(&crate::md_table_header(&["controller"], scenarios));
     for c in controllers {
         let _ = write!(md, "| `{c}` |");
@@ -308,7 +385,14 @@ fn summary_section(
                 .find(|e| &e.scenario == s && &e.controller == c)
                 .map_or("—".to_string(), |e| {
                     let m = e.metrics();
-                    if m.completed {
+                    let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+                    if m.completed && pose {
+                        format!(
+                            "{} / {}",
+                            fmt(nan(m.pos_err_rms_window_m)),
+                            fmt(nan(m.pos_err_max_window_m))
+                        )
+                    } else if m.completed {
                         format!("{} / {}", fmt(m.ev_norm_rms_window), fmt(m.ez_rms_window_m))
                     } else {
                         format!(

@@ -303,6 +303,10 @@ fn every_metric_column_has_a_type_and_a_unit() {
         t_settle_ez_5cm_s: Some(1.0),
         t_settle_ez_1cm_s: Some(1.0),
         first_switch_s: Some(1.0),
+        pos_err_rms_window_m: Some(1.0),
+        pos_err_max_window_m: Some(1.0),
+        pos_err_max_m: Some(1.0),
+        t_settle_pos_5cm_s: Some(1.0),
         ..Default::default()
     };
     let v = serde_json::to_value(&m).unwrap();

@@ -5,7 +5,9 @@
 //!   20,000 ticks, in under 20 ms of integration);
 //! * eight campaign runs of that loop (different plants and initial attitudes) with the
 //!   campaign's observers (recorder at 100 Hz, full-rate statistics), run one by one on the
-//!   scalar runner and together on the lock-step engine (issue #5's throughput headline).
+//!   scalar runner and together on the lock-step engine (issue #5's throughput headline);
+//! * the 1 m/s figure-8 with the position loop beside the sampled attitude-altitude run at the
+//!   same plant step (issue #9's target: at most 1.5× its cost).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use quadctl_sim::analysis::observers;
@@ -43,6 +45,29 @@ fn bench(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("xian2015_sampled_1khz_20s", |b| {
         b.iter(|| sim.run(&mut NoObserver))
+    });
+
+    // Issue #9's speed target, side by side at the trajectory presets' plant step (1e-4 s,
+    // 200,000 steps, 20,000 ticks): today's sampled attitude-altitude run, and the 1 m/s
+    // figure-8 with the position loop around the paper's law on the 6-DOF plant.
+    let paper = presets::load(
+        "xian2015",
+        &[
+            "controller.mode=\"sampled\"".to_string(),
+            "controller.rate_hz=1000".to_string(),
+        ],
+    )
+    .unwrap()
+    .build()
+    .unwrap();
+    let figure8 = presets::load("figure8", &[]).unwrap().build().unwrap();
+    g.throughput(Throughput::Elements(figure8.step_count()));
+    g.sample_size(10);
+    g.bench_function("attitude_altitude_sampled_1khz_h1e-4_20s", |b| {
+        b.iter(|| paper.run(&mut NoObserver))
+    });
+    g.bench_function("figure8_position_loop_sampled_1khz_h1e-4_20s", |b| {
+        b.iter(|| figure8.run(&mut NoObserver))
     });
 
     let lanes: Vec<Scenario> = [

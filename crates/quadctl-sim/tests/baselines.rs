@@ -68,7 +68,11 @@ fn nn_ablation_differs_from_the_full_controller() {
 fn measurement_types_are_declared() {
     use quadctl_sim::law::Measures;
     let base = common::scenario("xian2015", &[]);
-    for c in compare::controllers() {
+    // The paper's references: the laws that fly them (the full-pose laws need a trajectory).
+    let all = compare::controllers();
+    let attitude = compare::default_controllers(&base);
+    assert_eq!(all.len(), attitude.len() + 2, "{all:?} / {attitude:?}");
+    for c in attitude {
         let law = compare::with_controller(&base, &c).unwrap().law().unwrap();
         let expect = if c.starts_with("xian2015") {
             Measures::OutputOnly
@@ -78,6 +82,19 @@ fn measurement_types_are_declared() {
         assert_eq!(law.measures(), expect, "{c}");
     }
     assert!(compare::with_controller(&base, "lqr").is_err());
+    // On a trajectory every controller flies: the attitude laws inside the position loop (which
+    // adds the position to what they measure), the full-pose laws with velocity.
+    let f8 = common::scenario("figure8", &[]);
+    for c in compare::default_controllers(&f8) {
+        let law = compare::with_controller(&f8, &c).unwrap().law().unwrap();
+        let expect = match c.as_str() {
+            "lee-se3" | "px4-cascade" => Measures::FullPose,
+            c if c.starts_with("xian2015") => Measures::OutputOnly,
+            _ => Measures::FullState,
+        };
+        assert_eq!(law.measures(), expect, "{c} on a trajectory");
+        assert!(law.is_pose(), "{c} on a trajectory");
+    }
 }
 
 /// Issue 9 item 5: runner-level guards belong to the laws whose math needs them. The SO(3) law is

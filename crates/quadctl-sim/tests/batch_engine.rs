@@ -227,12 +227,25 @@ fn unbatchable_runs_say_why() {
     let a = scenario(&[]).build().unwrap();
     let cont = presets::load("xian2015", &[]).unwrap().build().unwrap();
     assert!(
-        batchable(&[a, cont])
+        batchable(&[a.clone(), cont])
             .unwrap_err()
             .contains("controller.mode")
     );
     let other = scenario(&["sim.t_final_s=5"]).build().unwrap();
-    assert!(batchable(&[a, other]).unwrap_err().contains("t_final"));
+    assert!(
+        batchable(&[a.clone(), other])
+            .unwrap_err()
+            .contains("t_final")
+    );
+    // Another trajectory (or none) is another reference.
+    let f8 = presets::load("figure8", &[]).unwrap().build().unwrap();
+    let circle = presets::load("circle", &[]).unwrap().build().unwrap();
+    assert!(
+        batchable(&[f8.clone(), circle])
+            .unwrap_err()
+            .contains("reference")
+    );
+    assert!(batchable(&[f8.clone(), f8]).is_ok());
     // Sensor and actuator models are per lane: such runs share a batch.
     let noisy = scenario(&[
         "sensors.attitude_noise_deg=0.1",

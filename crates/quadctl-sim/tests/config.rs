@@ -231,6 +231,7 @@ fn law_tables_are_the_core_params_and_round_trip() {
         toml::Table::try_from(ControllerConfig {
             timing: Timing::Continuous,
             law,
+            position: None,
         })
         .unwrap()
     };

@@ -2,12 +2,20 @@
 
 mod common;
 
+/// A series' values as bits (the NaN of `x_d`, `y_d` without a trajectory compares equal).
+fn bits(ts: &quadctl_sim::TimeSeries) -> Vec<Vec<u64>> {
+    ts.cols
+        .iter()
+        .map(|c| c.iter().map(|v| v.to_bits()).collect())
+        .collect()
+}
+
 #[test]
 fn same_seed_same_run_other_seed_other_noise() {
     let run = |set: &[&str]| common::run(&common::scenario("xian2015-realistic", set)).0;
     let short = "sim.t_final_s=2";
     let (a, b, c) = (run(&[short]), run(&[short]), run(&[short, "seed=2"]));
-    assert_eq!(a.cols, b.cols, "same seed: bit-identical series");
+    assert_eq!(bits(&a), bits(&b), "same seed: bit-identical series");
     assert_ne!(
         a.get("z_meas"),
         c.get("z_meas"),
@@ -145,8 +153,8 @@ fn oversampling_sensors_average_down_the_noise() {
     };
     let at_rate = run("sensors.rate_hz=250");
     assert_eq!(
-        at_rate.cols,
-        run("sensors.rate_hz=0").cols,
+        bits(&at_rate),
+        bits(&run("sensors.rate_hz=0")),
         "a sensor at the controller rate is the one-sample-per-tick sensor, bit for bit"
     );
     // Also at the preset's own 500 Hz.
@@ -155,8 +163,8 @@ fn oversampling_sensors_average_down_the_noise() {
         common::run(&common::scenario("xian2015-realistic", &set)).0
     };
     assert_eq!(
-        short("sensors.rate_hz=500").cols,
-        short("sensors.rate_hz=0").cols
+        bits(&short("sensors.rate_hz=500")),
+        bits(&short("sensors.rate_hz=0"))
     );
     // Residuals of the measurement at the tick instants (every 4th 1 kHz row at 250 Hz).
     let var = |ts: &quadctl_sim::TimeSeries| {

@@ -135,7 +135,19 @@ pub(crate) fn execute_built(
         let dir = out.join("figures");
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create `{}`", dir.display()))?;
-        for f in figures::paper_figures(&ts, &sc.name) {
+        // A position trajectory: its path (from above, from the side, in 3-D) and error first.
+        if let Some(pf) = quadctl_report::paths::path_figure(&ts, &sc.name) {
+            let [views, three] = pf.write(&dir)?;
+            for (stem, svg) in [("path_views", views), ("path_3d", three)] {
+                let rel = format!("{rel_prefix}figures/{stem}.svg");
+                figs.push((format!("{} ({stem})", pf.title), rel, svg));
+            }
+        }
+        let error = quadctl_report::paths::error_figure(&ts, &sc.name);
+        for f in error
+            .into_iter()
+            .chain(figures::paper_figures(&ts, &sc.name))
+        {
             let svg = figures::write(&f, &dir)?;
             figs.push((
                 f.title.clone(),

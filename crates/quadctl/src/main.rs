@@ -90,7 +90,8 @@ enum Cmd {
         #[arg(long, value_delimiter = ',', help = controllers_help())]
         controllers: Vec<String>,
         /// Run a scenario suite instead of the scenario alone: `standard` (paper, 150° initial
-        /// attitude error, 2× disturbance, ±30 % mass and inertia).
+        /// attitude error, 2× disturbance, ±30 % mass and inertia) or `trajectories` (every
+        /// trajectory preset on the 6-DOF plant; the scenario argument is not used).
         #[arg(long, value_enum)]
         suite: Option<Suite>,
         /// Output directory (created).

@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 use crate::controller::{Command, Controller, Eval};
 use crate::error::{ControlError, ParamError, Term, positive, positive3};
 use crate::position::{AttitudeTarget, FlatGuards, ForceJet, attitude_from_force, thrust_axis};
-use crate::quat::attitude_error;
+use crate::quat::{Quat, attitude_error};
 use crate::scalar::{Real, c, finite};
 
 use super::se3::Se3Input;
@@ -140,6 +140,10 @@ pub struct Px4Diag<T> {
     pub v_sp_m_s: Vector3<T>,
     /// The rate set-point (rad/s, body).
     pub omega_sp_rad_s: Vector3<T>,
+    /// `e_q` of (8) against the set-point.
+    pub e_q: Quat<T>,
+    /// `cos θ cos φ` of the measured attitude.
+    pub tilt: T,
 }
 
 /// The PX4-style cascade (module docs). Its state is the velocity integral (m/s²).
@@ -263,6 +267,8 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
                 e_m: e,
                 v_sp_m_s: v_sp,
                 omega_sp_rad_s: omega_sp,
+                e_q,
+                tilt: m.q.tilt_factor(),
             },
         })
     }

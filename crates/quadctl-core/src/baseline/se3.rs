@@ -149,6 +149,8 @@ pub struct Se3Diag<T> {
     pub e_m: Vector3<T>,
     /// `e_q` of (8) against the target.
     pub e_q: Quat<T>,
+    /// `cos θ cos φ` of the measured attitude.
+    pub tilt: T,
 }
 
 /// Lee, Leok & McClamroch's SE(3) controller (stateless, full state; see the module docs).
@@ -230,6 +232,7 @@ impl<T: Real> LeeSe3<T> {
                 force_n: f,
                 e_m: -e_x,
                 e_q,
+                tilt: m.q.tilt_factor(),
             },
         ))
     }

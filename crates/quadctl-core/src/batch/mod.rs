@@ -5,8 +5,10 @@
 //! [`tick_lanes`] is [`crate::Sampled::step`] for every lane at once.
 
 pub mod ofb;
+pub mod per_lane;
 
 pub use ofb::{BatchError, OfbBatch, compatible};
+pub use per_lane::{Lanes, PerLaneLaw};
 
 use crate::controller::{Command, LaneLaw, LaneState, PerLane};
 use crate::error::ControlError;
@@ -98,7 +100,7 @@ pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
         xs,
         next,
         #[inline(always)]
-        |st| note(st.ok(), &|l| st.lane_error(l)),
+        |st| note(st.ok(), &|l| law.stage_error(st, l)),
     );
     let mut error = [None; MAX_LANES];
     for l in 0..S::LANES {

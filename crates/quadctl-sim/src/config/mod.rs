@@ -12,8 +12,11 @@ use quadctl_core::Switching;
 use quadctl_core::baseline::AltitudePd;
 use quadctl_core::baseline::geometric::GeometricParams;
 use quadctl_core::baseline::pd::PdParams;
+use quadctl_core::baseline::px4::Px4Params;
 use quadctl_core::baseline::rise::{RiseGains, RiseParams};
+use quadctl_core::baseline::se3::Se3Params;
 use quadctl_core::ofb::AttitudeFilterInit;
+use quadctl_core::position::OfbPositionParams;
 use serde::{Deserialize, Serialize};
 
 use crate::actuators::ActuatorConfig;
@@ -23,6 +26,7 @@ use crate::law::Measures;
 use crate::plant::{DampingSign, PlantModel};
 use crate::reference::{AltitudeRef, AttitudeRef};
 use crate::sensors::SensorConfig;
+use crate::trajectory::TrajectoryRef;
 
 /// A complete, self-describing scenario: plant, initial state, references, disturbances,
 /// controller and integration settings.
@@ -116,14 +120,71 @@ pub struct InitialConfig {
     pub xy_m: [f64; 2],
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-/// `[reference]`: what the controller tracks.
+/// `[reference]`: what the controller tracks. Either the paper's attitude and altitude
+/// references (`[reference.attitude]`, `[reference.altitude]`, the default) or, with a `kind`, a
+/// position trajectory ([`TrajectoryRef`]: `kind = "circle"`, `radius_m = …`), which the
+/// full-pose laws fly on the 6-DOF plant.
+#[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceConfig {
-    /// `[reference.attitude]`: `q_d` of (7) and its rates.
+    /// `[reference.attitude]`: `q_d` of (7) and its rates (a trajectory: the identity, held).
     pub attitude: AttitudeRef,
-    /// `[reference.altitude]`: `z_d` of (90).
+    /// `[reference.altitude]`: `z_d` of (90) (a trajectory: unused, 0).
     pub altitude: AltitudeRef,
+    /// `kind = …`: the position trajectory, if the table names one.
+    pub trajectory: Option<TrajectoryRef>,
+}
+
+impl ReferenceConfig {
+    /// A position trajectory as the reference.
+    pub fn trajectory(t: TrajectoryRef) -> Self {
+        Self {
+            attitude: AttitudeRef::Hold {
+                q_d: [1.0, 0.0, 0.0, 0.0],
+            },
+            altitude: AltitudeRef::Constant { z_m: 0.0 },
+            trajectory: Some(t),
+        }
+    }
+}
+
+impl Serialize for ReferenceConfig {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        match &self.trajectory {
+            Some(t) => t.serialize(s),
+            None => {
+                let mut st = s.serialize_struct("ReferenceConfig", 2)?;
+                st.serialize_field("attitude", &self.attitude)?;
+                st.serialize_field("altitude", &self.altitude)?;
+                st.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ReferenceConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Paper {
+            attitude: AttitudeRef,
+            altitude: AltitudeRef,
+        }
+        let v = toml::Value::deserialize(d)?;
+        let err = |e: toml::de::Error| D::Error::custom(e.message().trim().to_string());
+        if v.get("kind").is_some() {
+            return TrajectoryRef::deserialize(v)
+                .map(Self::trajectory)
+                .map_err(err);
+        }
+        let p = Paper::deserialize(v).map_err(err)?;
+        Ok(Self {
+            attitude: p.attitude,
+            altitude: p.altitude,
+            trajectory: None,
+        })
+    }
 }
 
 /// The controller under test: how it runs (`mode`, `rate_hz`) and which law (`kind` with its
@@ -134,6 +195,24 @@ pub struct ControllerConfig {
     pub timing: Timing,
     /// The law (`kind`) and its gains, from the rest of the table.
     pub law: LawConfig,
+    /// `[controller.position]`: the output-feedback position loop around an attitude law, for a
+    /// trajectory reference (default: [`OfbPositionParams::paper_like`] for the paper's 2 kg).
+    pub position: Option<PositionConfig>,
+}
+
+/// `[controller.position]`: [`quadctl_core::position::OfbPositionParams`].
+pub type PositionConfig = OfbPositionParams<f64>;
+/// `kind = "lee-se3"`: [`quadctl_core::baseline::se3::Se3Params`].
+pub type Se3Config = Se3Params<f64>;
+/// `kind = "px4-cascade"`: [`quadctl_core::baseline::px4::Px4Params`].
+pub type Px4Config = Px4Params<f64>;
+
+impl ControllerConfig {
+    /// The position loop's gains (the table's, else the default for the paper's vehicle).
+    pub fn position_or_default(&self) -> PositionConfig {
+        self.position
+            .unwrap_or_else(|| OfbPositionParams::paper_like(tuned::MASS_KG))
+    }
 }
 
 /// How the controller runs: `mode` and, when sampled, `rate_hz` (Hz; `sim.step_s` must divide
@@ -178,6 +257,10 @@ pub enum LawConfig {
     GeometricSo3(GeometricConfig),
     /// `kind = "rise-fullstate"`: continuous RISE, full state.
     RiseFullstate(RiseConfig),
+    /// `kind = "lee-se3"`: Lee, Leok & McClamroch's SE(3) tracking law, full pose.
+    LeeSe3(Se3Config),
+    /// `kind = "px4-cascade"`: a PX4-style position/velocity/attitude/rate cascade, full pose.
+    Px4Cascade(Px4Config),
 }
 
 /// An ablation: an edit of the law's config.
@@ -202,11 +285,14 @@ pub struct LawSpec {
     pub keeps_scenario_gains: bool,
     /// `(name suffix, edit)` of the ablations compared beside the law.
     pub ablations: &'static [(&'static str, Ablate)],
+    /// A full-pose law: it flies a position trajectory only (an attitude law flies either, with
+    /// the position loop around it on a trajectory).
+    pub needs_trajectory: bool,
     read: ReadLaw,
 }
 
 /// The registry of laws, in table order: the one place a `kind` is named.
-pub static LAWS: [LawSpec; 4] = [
+pub static LAWS: [LawSpec; 6] = [
     LawSpec {
         kind: "xian2015-ofb",
         summary: "the paper's output-feedback controller",
@@ -218,6 +304,7 @@ pub static LAWS: [LawSpec; 4] = [
                 c.nn_enabled = false;
             }
         })],
+        needs_trajectory: false,
         read: |t| serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
     },
     LawSpec::baseline(
@@ -238,6 +325,26 @@ pub static LAWS: [LawSpec; 4] = [
         || LawConfig::RiseFullstate(tuned::rise()),
         |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
     ),
+    LawSpec {
+        needs_trajectory: true,
+        measures: Measures::FullPose,
+        ..LawSpec::baseline(
+            "lee-se3",
+            "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
+            || LawConfig::LeeSe3(tuned::se3()),
+            |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
+        )
+    },
+    LawSpec {
+        needs_trajectory: true,
+        measures: Measures::FullPose,
+        ..LawSpec::baseline(
+            "px4-cascade",
+            "PX4-style cascade with PX4's default gains (full pose)",
+            || LawConfig::Px4Cascade(tuned::px4()),
+            |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
+        )
+    },
 ];
 
 impl From<Xian2015Config> for LawConfig {
@@ -261,6 +368,7 @@ impl LawSpec {
             defaults,
             keeps_scenario_gains: false,
             ablations: &[],
+            needs_trajectory: false,
             read,
         }
     }
@@ -279,6 +387,8 @@ impl LawConfig {
             LawConfig::PdFullstate(_) => 1,
             LawConfig::GeometricSo3(_) => 2,
             LawConfig::RiseFullstate(_) => 3,
+            LawConfig::LeeSe3(_) => 4,
+            LawConfig::Px4Cascade(_) => 5,
         }]
     }
 
@@ -293,6 +403,12 @@ impl Serialize for ControllerConfig {
         use serde::ser::Error;
         let mut t = toml::Table::try_from(&self.law).map_err(S::Error::custom)?;
         t.insert("kind".into(), toml::Value::String(self.law.kind().into()));
+        if let Some(p) = &self.position {
+            t.insert(
+                "position".into(),
+                toml::Value::try_from(p).map_err(S::Error::custom)?,
+            );
+        }
         if let Timing::Sampled { rate_hz } = self.timing {
             t.insert(
                 "mode".into(),
@@ -348,6 +464,17 @@ impl ControllerConfig {
                 ));
             }
         };
+        let position = match table.remove("position") {
+            None => None,
+            Some(v) => Some(serde_path_to_error::deserialize(v).map_err(|e| {
+                let inner = e.path().to_string();
+                let path = match inner.as_str() {
+                    "." => "controller.position".to_string(),
+                    _ => format!("controller.position.{inner}"),
+                };
+                at(&path, e.into_inner().message())
+            })?),
+        };
         let timing = match (mode, rate_hz) {
             (ModeConfig::Continuous, None) => Timing::Continuous,
             (ModeConfig::Continuous, Some(r)) => {
@@ -385,7 +512,11 @@ impl ControllerConfig {
             };
             at(&path, e.into_inner().message())
         })?;
-        Ok(ControllerConfig { timing, law })
+        Ok(ControllerConfig {
+            timing,
+            law,
+            position,
+        })
     }
 }
 
@@ -413,7 +544,9 @@ pub mod tuned {
     use quadctl_core::defaults::{DEFAULT_E0_MIN, DEFAULT_TILT_MIN, NOMINAL_G_M_S2};
 
     const J: [f64; 3] = [1.25, 1.25, 2.5];
-    const M: f64 = 2.0;
+    const M: f64 = MASS_KG;
+    /// The paper's vehicle mass (kg), the mass the documented tunings are for.
+    pub const MASS_KG: f64 = 2.0;
     const WN_ATT: f64 = 10.0;
     const WN_ALT: f64 = 5.0;
 
@@ -447,6 +580,18 @@ pub mod tuned {
             altitude: altitude(),
             guard_tilt_min: DEFAULT_TILT_MIN,
         }
+    }
+
+    /// SE(3): position poles at 2 rad/s (critically damped, `k_x = mω²`, `k_v = 2mω`), attitude
+    /// at 8 rad/s (`k_R = Jω²`, `k_Ω = 2Jω`): a position loop four times slower than its
+    /// attitude loop ([`Se3Params::pole_placement`]).
+    pub fn se3() -> Se3Config {
+        Se3Params::pole_placement(M, Vector3::from(J), 2.0, 8.0)
+    }
+
+    /// PX4's default multicopter gains ([`Px4Params::px4_defaults`]) on the paper's vehicle.
+    pub fn px4() -> Px4Config {
+        Px4Params::px4_defaults(M, Vector3::from(J))
     }
 
     /// Without the integral, `τ ≈ −(k_s+1)(θ̇ + α1 θ)` ⇒ `k_s + 1 = 2Jω_n`, `α1 = Jω_n²/(k_s+1)`

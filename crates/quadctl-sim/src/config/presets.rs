@@ -21,6 +21,42 @@ pub const PRESETS: &[(&str, &str)] = &[
         "xian2015-realistic",
         include_str!("../../../../presets/xian2015-realistic.toml"),
     ),
+    (
+        "hover-gust",
+        include_str!("../../../../presets/trajectories/hover-gust.toml"),
+    ),
+    (
+        "step",
+        include_str!("../../../../presets/trajectories/step.toml"),
+    ),
+    (
+        "circle",
+        include_str!("../../../../presets/trajectories/circle.toml"),
+    ),
+    (
+        "figure8",
+        include_str!("../../../../presets/trajectories/figure8.toml"),
+    ),
+    (
+        "figure8-fast",
+        include_str!("../../../../presets/trajectories/figure8-fast.toml"),
+    ),
+    (
+        "waypoints",
+        include_str!("../../../../presets/trajectories/waypoints.toml"),
+    ),
+];
+
+/// The trajectory presets (issue #9), in the order of `quadctl compare --suite trajectories`:
+/// the paper's vehicle on the 6-DOF plant, a 1 kHz sampled controller, the paper's law inside
+/// the output-feedback position loop.
+pub const TRAJECTORIES: &[&str] = &[
+    "hover-gust",
+    "step",
+    "circle",
+    "figure8",
+    "figure8-fast",
+    "waypoints",
 ];
 
 /// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.
@@ -75,6 +111,10 @@ pub const CAMPAIGNS: &[(&str, &str)] = &[
     (
         "roa-attitude",
         include_str!("../../../../presets/campaigns/roa-attitude.toml"),
+    ),
+    (
+        "robustness-figure8",
+        include_str!("../../../../presets/campaigns/robustness-figure8.toml"),
     ),
 ];
 

@@ -17,7 +17,10 @@ use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 use crate::runner::{Mode, Simulation, StepParams};
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::px4::Px4Cascade;
 use quadctl_core::baseline::rise::RiseFullState;
+use quadctl_core::baseline::se3::LeeSe3;
+use quadctl_core::position::PositionLoop;
 
 /// The nominal gravity the controller's feed-forward `m̂ g` uses (m/s²).
 pub use quadctl_core::defaults::NOMINAL_G_M_S2;
@@ -137,6 +140,7 @@ impl Scenario {
         fin("initial.zdot_m_s", ini.zdot_m_s)?;
 
         self.validate_reference()?;
+        self.validate_trajectory()?;
         for (i, s) in self.disturbance.torque_nm.iter().enumerate() {
             validate_signal(&format!("disturbance.torque_nm[{i}]"), s)?;
         }
@@ -464,12 +468,63 @@ impl Scenario {
         }
         // The |e0| guard applies to the laws that declare a singularity at e0 = 0.
         let at = self.law()?.runner_guards().e0_sign_flip;
+        if self.reference.trajectory.is_some() {
+            // On a trajectory q_d is the flat map's, taken in the hemisphere of q (e0 ≥ 0), and
+            // the loop's own guards check its first evaluation at t = 0.
+            return Ok((None, f64::NEG_INFINITY));
+        }
         Ok(match &self.controller.law {
             LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
             LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
             LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
             LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
+            // Only on a trajectory (`law` rejects them otherwise).
+            LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
         })
+    }
+
+    /// A trajectory reference: the 6-DOF plant, and `[controller.position]` only with one.
+    fn validate_trajectory(&self) -> Result<(), ConfigError> {
+        let law = &self.controller.law;
+        match &self.reference.trajectory {
+            None => {
+                if law.spec().needs_trajectory {
+                    return Err(ConfigError::invalid(
+                        "controller.kind",
+                        law.kind(),
+                        "a full-pose law tracks a position trajectory: set [reference] kind = \"hover\", \"step\", \"circle\", \"lemniscate\", \"min-snap\" or \"csv\"",
+                    ));
+                }
+                if self.controller.position.is_some() {
+                    return Err(ConfigError::invalid(
+                        "controller.position",
+                        "(table)",
+                        "the position loop needs a position trajectory ([reference] kind = …)",
+                    ));
+                }
+                Ok(())
+            }
+            Some(t) => {
+                if law.spec().needs_trajectory && self.controller.position.is_some() {
+                    return Err(ConfigError::invalid(
+                        "controller.position",
+                        "(table)",
+                        format!(
+                            "the position loop's gains are for an attitude law; `{}` has its own",
+                            law.kind()
+                        ),
+                    ));
+                }
+                if self.plant.model != crate::plant::PlantModel::SixDof {
+                    return Err(ConfigError::invalid(
+                        "plant.model",
+                        "altitude",
+                        "a position trajectory needs plant.model = \"six-dof\" (the altitude plant has no x, y)",
+                    ));
+                }
+                t.build("reference").map(|_| ())
+            }
+        }
     }
 
     /// The law this scenario flies, its parameters validated.
@@ -484,7 +539,7 @@ impl Scenario {
             };
             ConfigError::invalid(format!("controller.{key}"), e.value, e.reason)
         };
-        Ok(match &self.controller.law {
+        let law = match &self.controller.law {
             LawConfig::Xian2015Ofb(c) => {
                 AnyLaw::Xian2015Ofb(Xian2015Ofb::new(self.xian_params(c)?).map_err(bad)?)
             }
@@ -493,6 +548,29 @@ impl Scenario {
             LawConfig::RiseFullstate(c) => {
                 AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
             }
+            LawConfig::LeeSe3(c) => AnyLaw::LeeSe3(LeeSe3::new(*c).map_err(bad)?),
+            LawConfig::Px4Cascade(c) => AnyLaw::Px4Cascade(Px4Cascade::new(*c).map_err(bad)?),
+        };
+        if self.reference.trajectory.is_none() || law.is_pose() {
+            return Ok(law);
+        }
+        // On a trajectory an attitude law flies inside the output-feedback position loop.
+        let p = self.controller.position_or_default();
+        let pos = |e: quadctl_core::ParamError| {
+            ConfigError::invalid(
+                format!("controller.position.{}", e.field),
+                e.value,
+                e.reason,
+            )
+        };
+        Ok(match law {
+            AnyLaw::Xian2015Ofb(a) => AnyLaw::PositionOfb(PositionLoop::new(p, a).map_err(pos)?),
+            AnyLaw::PdFullState(a) => AnyLaw::PositionPd(PositionLoop::new(p, a).map_err(pos)?),
+            AnyLaw::GeometricSo3(a) => {
+                AnyLaw::PositionGeometric(PositionLoop::new(p, a).map_err(pos)?)
+            }
+            AnyLaw::RiseFullState(a) => AnyLaw::PositionRise(PositionLoop::new(p, a).map_err(pos)?),
+            other => other,
         })
     }
 
@@ -587,6 +665,10 @@ impl Scenario {
             seed: self.seed,
             attitude_ref: self.reference.attitude,
             altitude_ref: self.reference.altitude,
+            trajectory: match &self.reference.trajectory {
+                Some(t) => Some(std::sync::Arc::new(t.build("reference")?)),
+                None => None,
+            },
             disturbances: self.disturbance,
             initial: PlantState {
                 q: q0,

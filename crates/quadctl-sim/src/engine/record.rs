@@ -75,6 +75,10 @@ pub const COLUMNS: &[&str] = &[
     "y",
     "xdot",
     "ydot",
+    "x_d",
+    "y_d",
+    "e_x",
+    "e_y",
 ];
 
 /// A columnar table of `f64` columns of equal length.
@@ -344,6 +348,21 @@ impl Recorder {
         let p = &v.state.plant;
         let d = v.diag;
         let eul = p.q.euler();
+        // A position trajectory: its z_d and ż_d, and the flat map's q_d and ω_d (the
+        // target handed to the attitude law); x_d, y_d are NaN without one.
+        let (qd, wd) = match &d.pose {
+            Some(ps) => (ps.q_d, ps.omega_d_rad_s),
+            None => (v.state.q_d, *v.omega_d_rad_s),
+        };
+        let (z_d, zdot_d, x_d, y_d) = match v.position_ref {
+            Some(f) => (f.p_m.z, f.v_m_s.z, f.p_m.x, f.p_m.y),
+            None => (
+                v.altitude_ref.z_m,
+                v.altitude_ref.zdot_m_s,
+                f64::NAN,
+                f64::NAN,
+            ),
+        };
         let m = &v.input.meas;
         let c = controls(v);
         // The array type ties the row to COLUMNS at compile time.
@@ -353,10 +372,10 @@ impl Recorder {
             p.q.v.x,
             p.q.v.y,
             p.q.v.z,
-            v.state.q_d.w,
-            v.state.q_d.v.x,
-            v.state.q_d.v.y,
-            v.state.q_d.v.z,
+            qd.w,
+            qd.v.x,
+            qd.v.y,
+            qd.v.z,
             d.e_q.w,
             d.e_q.v.x,
             d.e_q.v.y,
@@ -365,7 +384,7 @@ impl Recorder {
             p.omega_rad_s.y,
             p.omega_rad_s.z,
             p.z_m,
-            v.altitude_ref.z_m,
+            z_d,
             d.e_z_m,
             c[0],
             c[1],
@@ -382,10 +401,10 @@ impl Recorder {
             eul.pitch_rad,
             eul.yaw_rad,
             p.zdot_m_s,
-            v.altitude_ref.zdot_m_s,
-            v.omega_d_rad_s.x,
-            v.omega_d_rad_s.y,
-            v.omega_d_rad_s.z,
+            zdot_d,
+            wd.x,
+            wd.y,
+            wd.z,
             d.u_eq_n,
             d.tilt,
             d.e_f.x,
@@ -418,6 +437,10 @@ impl Recorder {
             p.xy_m[1],
             p.xy_dot_m_s[0],
             p.xy_dot_m_s[1],
+            x_d,
+            y_d,
+            x_d - p.xy_m[0],
+            y_d - p.xy_m[1],
         ];
         self.block.push(row);
         if self.block.len() == BLOCK {

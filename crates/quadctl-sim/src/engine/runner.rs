@@ -135,6 +135,9 @@ pub struct StepView<'a> {
     pub altitude_ref: &'a AltitudeSample,
     /// `ω_d(t_s)` of (89)/(91) (rad/s).
     pub omega_d_rad_s: &'a Vector3<f64>,
+    /// The position trajectory's flat reference at `t_s`, for a run that flies one (a detail:
+    /// current where the observer reads the details, see [`Observer::reads_details`]).
+    pub position_ref: Option<&'a quadctl_core::position::FlatSample<f64>>,
 }
 
 /// What an observer is told before the first step of a run.
@@ -264,7 +267,7 @@ impl RunOutcome {
 
 /// A closed-loop simulation of the paper's scenario structure. Built (and validated) only by
 /// `Scenario::build`; read through its accessors.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Simulation {
     pub(crate) plant: Plant,
     pub(crate) controller: AnyLaw,
@@ -272,6 +275,9 @@ pub struct Simulation {
     pub(crate) actuators: Actuators,
     pub(crate) attitude_ref: AttitudeRef,
     pub(crate) altitude_ref: AltitudeRef,
+    /// The position trajectory of a full-pose law (built once, shared by the clones of a
+    /// campaign's runs).
+    pub(crate) trajectory: Option<std::sync::Arc<crate::trajectory::Trajectory>>,
     pub(crate) disturbances: Disturbances,
     pub(crate) initial: PlantState,
     pub(crate) step: StepParams,
@@ -309,6 +315,11 @@ impl Simulation {
     /// The altitude reference (90).
     pub fn altitude_ref(&self) -> &AltitudeRef {
         &self.altitude_ref
+    }
+
+    /// The position trajectory (a full-pose law's reference), if the run flies one.
+    pub fn trajectory(&self) -> Option<&crate::trajectory::Trajectory> {
+        self.trajectory.as_deref()
     }
 
     /// The disturbances (92).

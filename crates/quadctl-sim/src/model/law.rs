@@ -8,13 +8,16 @@
 use nalgebra::Vector3;
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::px4::Px4Cascade;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
+use quadctl_core::baseline::se3::LeeSe3;
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
 use quadctl_core::controller::{Controller, Eval, HeldTick};
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb,
 };
+use quadctl_core::position::{OfbPositionState, PositionLoop};
 use quadctl_core::{ControlError, Quat};
 
 use crate::plant::PlantState;
@@ -27,6 +30,8 @@ pub enum Measures {
     OutputOnly,
     /// Attitude, body rate, altitude and vertical speed.
     FullState,
+    /// Attitude, body rate, position and velocity (the full-pose baselines).
+    FullPose,
 }
 
 /// Everything known about one instant: the (sensor) measurement of attitude and altitude, the
@@ -104,6 +109,10 @@ pub struct CommonDiag {
     pub e_fz: f64,
     /// `r_fz = p_z − (k2z+1) e_z` of (70).
     pub r_fz: f64,
+    /// A full-pose law's attitude target, force and position error (`None` for an attitude
+    /// law on the paper's references). A position loop's `e_f`, `e_fz`, `r_fz` are zero
+    /// here: its filters are in the law's state.
+    pub pose: Option<PoseDiag>,
 }
 
 impl CommonDiag {
@@ -119,6 +128,7 @@ impl CommonDiag {
             r_f: d.r_f,
             e_fz,
             r_fz: d.r_fz,
+            pose: None,
         }
     }
     pub(crate) fn baseline(d: &BaselineDiag<f64>) -> Self {
@@ -132,6 +142,7 @@ impl CommonDiag {
             r_f: Vector3::zeros(),
             e_fz: 0.0,
             r_fz: 0.0,
+            pose: None,
         }
     }
 }
@@ -149,15 +160,42 @@ pub enum AnyLaw {
     GeometricSo3(GeometricSo3<f64>),
     /// Continuous RISE, full state (`kind = "rise-fullstate"`).
     RiseFullState(RiseFullState<f64>),
+    /// The output-feedback position loop around the paper's law (`kind = "xian2015-ofb"` on a
+    /// trajectory): position, `q` and `z` measured, no velocity, no ω.
+    PositionOfb(PositionLoop<f64, Xian2015Ofb<f64>>),
+    /// The position loop around quaternion PD (`kind = "pd-fullstate"` on a trajectory).
+    PositionPd(PositionLoop<f64, PdFullState<f64>>),
+    /// The position loop around the SO(3) law (`kind = "geometric-so3"` on a trajectory).
+    PositionGeometric(PositionLoop<f64, GeometricSo3<f64>>),
+    /// The position loop around RISE (`kind = "rise-fullstate"` on a trajectory).
+    PositionRise(PositionLoop<f64, RiseFullState<f64>>),
+    /// Lee et al.'s SE(3) law, full pose (`kind = "lee-se3"`).
+    LeeSe3(LeeSe3<f64>),
+    /// The PX4-style cascade, full pose (`kind = "px4-cascade"`).
+    Px4Cascade(Px4Cascade<f64>),
 }
 
 impl AnyLaw {
-    /// What the law reads: the paper's law output only, the baselines full state.
+    /// What the law reads: the paper's law (alone or in the position loop) output only, the
+    /// attitude baselines full state, the full-pose baselines full pose.
     pub fn measures(&self) -> Measures {
         match self {
-            AnyLaw::Xian2015Ofb(_) => Measures::OutputOnly,
+            AnyLaw::Xian2015Ofb(_) | AnyLaw::PositionOfb(_) => Measures::OutputOnly,
+            AnyLaw::LeeSe3(_) | AnyLaw::Px4Cascade(_) => Measures::FullPose,
             _ => Measures::FullState,
         }
+    }
+
+    /// Whether the law tracks a position trajectory (the engine gives it the position and the
+    /// flat reference).
+    pub fn is_pose(&self) -> bool {
+        !matches!(
+            self,
+            AnyLaw::Xian2015Ofb(_)
+                | AnyLaw::PdFullState(_)
+                | AnyLaw::GeometricSo3(_)
+                | AnyLaw::RiseFullState(_)
+        )
     }
 }
 
@@ -171,6 +209,11 @@ pub enum AnyState {
     Rise(RiseState<f64>),
     /// PD and SO(3), which have no state.
     Stateless,
+    /// The position loop's filters (70) and command filter (its attitude law's state is not
+    /// shown).
+    Position(OfbPositionState<f64>),
+    /// The PX4-style cascade's velocity integral (m/s²).
+    Px4(Vector3<f64>),
 }
 
 impl OdeState<f64> for AnyState {
@@ -179,6 +222,10 @@ impl OdeState<f64> for AnyState {
         match (self, d) {
             (AnyState::Ofb(a), AnyState::Ofb(b)) => AnyState::Ofb(a.add_scaled(k, b)),
             (AnyState::Rise(a), AnyState::Rise(b)) => AnyState::Rise(a.add_scaled(k, b)),
+            (AnyState::Position(a), AnyState::Position(b)) => {
+                AnyState::Position(a.add_scaled(k, b))
+            }
+            (AnyState::Px4(a), AnyState::Px4(b)) => AnyState::Px4(a.add_scaled(k, b)),
             // A zero derivative (sampled mode) or a stateless law.
             (s, _) => *s,
         }
@@ -233,6 +280,12 @@ impl Controller<f64> for AnyLaw {
             AnyLaw::RiseFullState(c) => c.runner_guards(),
             AnyLaw::PdFullState(c) => c.runner_guards(),
             AnyLaw::GeometricSo3(c) => c.runner_guards(),
+            AnyLaw::PositionOfb(c) => c.runner_guards(),
+            AnyLaw::PositionPd(c) => c.runner_guards(),
+            AnyLaw::PositionGeometric(c) => c.runner_guards(),
+            AnyLaw::PositionRise(c) => c.runner_guards(),
+            AnyLaw::LeeSe3(c) => c.runner_guards(),
+            AnyLaw::Px4Cascade(c) => c.runner_guards(),
         }
     }
 
@@ -242,6 +295,9 @@ impl Controller<f64> for AnyLaw {
             AnyLaw::RiseFullState(c) => AnyState::Rise(c.initial_state(&t.full())?),
             AnyLaw::PdFullState(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
             AnyLaw::GeometricSo3(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
+            // A full-pose law's input is the position and the flat reference, which a `Truth`
+            // does not carry: the engine flies it (`crate::batch`), never through this impl.
+            _ => return Err(mismatch()),
         })
     }
 
@@ -270,6 +326,7 @@ impl Controller<f64> for AnyLaw {
             AnyLaw::RiseFullState(c) => AnyPrepared::Rise(c.prepare(&t.full())?),
             AnyLaw::PdFullState(c) => AnyPrepared::Done(c.prepare(&t.full())?),
             AnyLaw::GeometricSo3(c) => AnyPrepared::Done(c.prepare(&t.full())?),
+            _ => return Err(mismatch()),
         })
     }
 
@@ -338,6 +395,34 @@ impl Controller<f64> for AnyLaw {
                 diag: CommonDiag::baseline(&e.diag),
             }),
             _ => Err(mismatch()),
+        }
+    }
+}
+
+/// What a full-pose law's views need of one lane: its attitude target and force.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseDiag {
+    /// `q_d` handed to the attitude law (the flat map's).
+    pub q_d: Quat<f64>,
+    /// `ω_d` (rad/s, desired frame).
+    pub omega_d_rad_s: Vector3<f64>,
+    /// The desired force (N, inertial).
+    pub force_n: Vector3<f64>,
+    /// `p_d − p` (m).
+    pub e_m: Vector3<f64>,
+}
+
+impl PoseDiag {
+    pub(crate) fn new<T: quadctl_core::Real>(
+        t: &quadctl_core::position::AttitudeTarget<T>,
+        force_n: &Vector3<T>,
+        e_m: &Vector3<T>,
+    ) -> Self {
+        Self {
+            q_d: t.q_d.map(quadctl_core::scalar::to_f64),
+            omega_d_rad_s: t.omega_d_rad_s.map(quadctl_core::scalar::to_f64),
+            force_n: force_n.map(quadctl_core::scalar::to_f64),
+            e_m: e_m.map(quadctl_core::scalar::to_f64),
         }
     }
 }

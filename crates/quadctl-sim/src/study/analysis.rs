@@ -210,6 +210,16 @@ pub struct Metrics {
     pub tau_energy_nm2_s: f64,
     /// ∫u² dt over the run (N²·s).
     pub u_energy_n2_s: f64,
+    /// RMS of the position error `‖p_d − p‖` over the recorded samples in the window (m);
+    /// `null` without a position trajectory.
+    pub pos_err_rms_window_m: Option<f64>,
+    /// Largest `‖p_d − p‖` in the window (m).
+    pub pos_err_max_window_m: Option<f64>,
+    /// Largest `‖p_d − p‖` over the run (m).
+    pub pos_err_max_m: Option<f64>,
+    /// Settling time of `‖p_d − p‖ < 5 cm` (s): from then on the run stays within 5 cm (after
+    /// a step: the step's settling); `null` if it never settles or without a trajectory.
+    pub t_settle_pos_5cm_s: Option<f64>,
 }
 
 fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
@@ -221,6 +231,36 @@ fn settle_time(t: &[f64], ok: impl Fn(usize) -> bool) -> Option<f64> {
         None => Some(t[0]),
         Some(i) => Some(t[i + 1]),
     }
+}
+
+/// The position metrics of a run that flies a position trajectory (`x_d` recorded).
+fn position_metrics(m: &mut Metrics, ts: &TimeSeries, cfg: &MetricsConfig) {
+    let (Some(xd), Some(yd)) = (ts.col("x_d"), ts.col("y_d")) else {
+        return;
+    };
+    let (t, x, y, z, zd) = (
+        ts.get("t"),
+        ts.get("x"),
+        ts.get("y"),
+        ts.get("z"),
+        ts.get("z_d"),
+    );
+    if t.is_empty() || !xd[0].is_finite() {
+        return;
+    }
+    let e = |i: usize| {
+        let (a, b, c) = (xd[i] - x[i], yd[i] - y[i], zd[i] - z[i]);
+        (a * a + b * b + c * c).sqrt()
+    };
+    let [w0, w1] = cfg.steady_window_s;
+    let inside: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= w0 && t[i] <= w1).collect();
+    if !inside.is_empty() {
+        let ms = inside.iter().map(|&i| e(i) * e(i)).sum::<f64>() / inside.len() as f64;
+        m.pos_err_rms_window_m = Some(ms.sqrt());
+        m.pos_err_max_window_m = Some(inside.iter().map(|&i| e(i)).fold(0.0, f64::max));
+    }
+    m.pos_err_max_m = Some((0..t.len()).map(e).fold(0.0, f64::max));
+    m.t_settle_pos_5cm_s = settle_time(t, |i| e(i) < 0.05);
 }
 
 /// `∫ f dt` by the trapezoid rule over the recorded samples.
@@ -559,6 +599,7 @@ pub fn metrics(
         },
         ..Default::default()
     };
+    position_metrics(&mut m, ts, cfg);
     s.settling(&mut m, out.error.is_none());
     s.window(&mut m, stats);
     s.settled(&mut m);
@@ -758,7 +799,7 @@ pub fn simulate_built(
             .flat_map(|c| simulate_built(c, engine))
             .collect();
     }
-    let sims: Vec<crate::Simulation> = runs.iter().map(|(_, s)| *s).collect();
+    let sims: Vec<crate::Simulation> = runs.iter().map(|(_, s)| s.clone()).collect();
     let mut batch = lockstep(&sims, engine);
     if batch.is_none() && engine.is_f32() && runs.len() > 1 {
         return runs

@@ -97,6 +97,9 @@ pub struct OutcomeConfig {
     pub ez_rms_max_m: f64,
     /// Low-passed rotor thrust (after `metrics.settle_after_s`) outside [0, this] is infeasible. Default 30 N.
     pub rotor_max_n: f64,
+    /// A position trajectory: RMS `‖p_d − p‖` (m) over the steady window below this. Default
+    /// 0.05.
+    pub pos_rms_max_m: f64,
 }
 impl Default for OutcomeConfig {
     fn default() -> Self {
@@ -104,6 +107,7 @@ impl Default for OutcomeConfig {
             ev_rms_max: 1e-2,
             ez_rms_max_m: 0.05,
             rotor_max_n: 30.0,
+            pos_rms_max_m: 0.05,
         }
     }
 }
@@ -520,7 +524,8 @@ pub fn classify(c: &OutcomeConfig, m: &Metrics) -> Outcome {
     if lo < 0.0 || hi > c.rotor_max_n {
         return Outcome::InfeasibleThrust;
     }
-    if m.ev_norm_rms_window < c.ev_rms_max && m.ez_rms_window_m < c.ez_rms_max_m {
+    let position = m.pos_err_rms_window_m.is_none_or(|e| e < c.pos_rms_max_m);
+    if m.ev_norm_rms_window < c.ev_rms_max && m.ez_rms_window_m < c.ez_rms_max_m && position {
         Outcome::Tracked
     } else {
         Outcome::NotTracked
@@ -673,7 +678,7 @@ fn fly(
     group: &[(u64, &Draw, (&Scenario, crate::Simulation))],
     engine: Engine,
 ) -> Vec<RunRow> {
-    let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2).collect();
+    let runs: Vec<(&Scenario, crate::Simulation)> = group.iter().map(|g| g.2.clone()).collect();
     group
         .iter()
         .zip(simulate_built(&runs, engine))
@@ -719,7 +724,7 @@ fn run_chunk(
     }
     let ready: Vec<(u64, &Draw, (&Scenario, crate::Simulation))> = built
         .iter()
-        .map(|(i, d, sc, sim)| (*i, d, (sc.as_ref(), **sim)))
+        .map(|(i, d, sc, sim)| (*i, d, (sc.as_ref(), (**sim).clone())))
         .collect();
     for group in ready.chunks(engine.lanes().max(1)) {
         rows.extend(fly(c, group, engine));

@@ -22,6 +22,17 @@ pub fn controllers() -> Vec<String> {
         .collect()
 }
 
+/// The controllers a comparison on `base` flies by default: every controller of
+/// [`controllers`] that can fly its reference (the full-pose laws need a position trajectory;
+/// on one, the attitude laws fly inside the output-feedback position loop).
+pub fn default_controllers(base: &Scenario) -> Vec<String> {
+    let pose = base.reference.trajectory.is_some();
+    controllers()
+        .into_iter()
+        .filter(|c| contender(c).is_some_and(|(s, _)| pose || !s.needs_trajectory))
+        .collect()
+}
+
 /// The law and ablation of a controller name.
 fn contender(name: &str) -> Option<(&'static LawSpec, Option<Ablate>)> {
     LAWS.iter().find_map(|s| {
@@ -61,6 +72,10 @@ fn unvalidated_with_controller(base: &Scenario, name: &str) -> Result<Scenario, 
     }
     let mut sc = base.clone();
     sc.controller.law = law;
+    if spec.needs_trajectory {
+        // The position loop's gains are an attitude law's; a full-pose law has its own.
+        sc.controller.position = None;
+    }
     Ok(sc)
 }
 
@@ -138,6 +153,15 @@ pub fn standard_suite() -> Vec<(String, Vec<Edit>)> {
     ]
 }
 
+/// The trajectory suite (`quadctl compare --suite trajectories`): every trajectory preset
+/// ([`crate::presets::TRAJECTORIES`]) with the overrides `set`, as `(name, scenario)`.
+pub fn trajectory_suite(set: &[String]) -> Result<Vec<(String, Scenario)>, ConfigError> {
+    crate::presets::TRAJECTORIES
+        .iter()
+        .map(|n| Ok((n.to_string(), crate::presets::load(n, set)?)))
+        .collect()
+}
+
 /// Runs every controller on every case of the base scenario (all built, and so validated once
 /// each, first), in parallel.
 pub fn run(
@@ -145,14 +169,29 @@ pub fn run(
     scenarios: &[(String, Vec<Edit>)],
     controllers: &[String],
 ) -> Result<Vec<Entry>, ConfigError> {
+    let cases: Vec<(String, Scenario)> = scenarios
+        .iter()
+        .map(|(name, edits)| {
+            let mut case = base.clone();
+            for e in edits {
+                e.apply(&mut case);
+            }
+            (name.clone(), case)
+        })
+        .collect();
+    run_cases(&cases, controllers)
+}
+
+/// Runs every controller on every `(name, scenario)` case (all built, and so validated once
+/// each, first), in parallel.
+pub fn run_cases(
+    cases: &[(String, Scenario)],
+    controllers: &[String],
+) -> Result<Vec<Entry>, ConfigError> {
     let mut jobs = Vec::new();
-    for (sname, edits) in scenarios {
-        let mut case = base.clone();
-        for e in edits {
-            e.apply(&mut case);
-        }
+    for (sname, case) in cases {
         for c in controllers {
-            let config = unvalidated_with_controller(&case, c)?;
+            let config = unvalidated_with_controller(case, c)?;
             let sim = config.build()?;
             jobs.push((sname.clone(), c.clone(), config, sim));
         }

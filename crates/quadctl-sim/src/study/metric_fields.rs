@@ -43,7 +43,7 @@ pub fn as_summary(x: f64) -> f64 {
 }
 
 /// How many metrics [`Metrics::fields`] lists.
-pub const METRIC_COUNT: usize = 47;
+pub const METRIC_COUNT: usize = 51;
 
 /// One row of the metric table: a `summary.json` name, how it reads ([`MetricValue`]'s variant)
 /// and its unit.
@@ -152,6 +152,10 @@ metric_table! {
     xy_drift_max_m: Num, "m";
     tau_energy_nm2_s: Num, "(N·m)²·s";
     u_energy_n2_s: Num, "N²·s";
+    pos_err_rms_window_m: Maybe, "m";
+    pos_err_max_window_m: Maybe, "m";
+    pos_err_max_m: Maybe, "m";
+    t_settle_pos_5cm_s: Maybe, "s";
 }
 
 /// The row of metric `name` (a `summary.json` key; `name[i]` is read as `name`).

@@ -21,7 +21,10 @@ pub(crate) fn controllers_help() -> String {
 /// Scenario suites of `quadctl compare`.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub(crate) enum Suite {
+    /// The paper's scenario and four variations of it.
     Standard,
+    /// Every trajectory preset (hover-gust, step, circle, figure8, figure8-fast, waypoints).
+    Trajectories,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -35,22 +38,41 @@ pub(crate) fn compare_cmd(
     timeseries: bool,
 ) -> Result<ExitCode> {
     let start = Instant::now();
+    let (cases, title) = match suite {
+        Some(Suite::Trajectories) => (
+            compare::trajectory_suite(set).context("the trajectory presets")?,
+            "trajectories",
+        ),
+        _ => {
+            let base = load(scenario, set)?;
+            let edits = match suite {
+                Some(Suite::Standard) => compare::standard_suite(),
+                _ => vec![("paper".to_string(), Vec::new())],
+            };
+            let cases = edits
+                .into_iter()
+                .map(|(name, edits)| {
+                    let mut case = base.clone();
+                    for e in &edits {
+                        e.apply(&mut case);
+                    }
+                    (name, case)
+                })
+                .collect();
+            (cases, scenario)
+        }
+    };
     let controllers: Vec<String> = if controllers.is_empty() {
-        compare::controllers()
+        compare::default_controllers(&cases[0].1)
     } else {
         controllers
     };
-    let base = load(scenario, set)?;
-    let scenarios = match suite {
-        None => vec![("paper".to_string(), Vec::new())],
-        Some(Suite::Standard) => compare::standard_suite(),
-    };
-    let entries = compare::run(&base, &scenarios, &controllers)
-        .with_context(|| format!("compare on `{scenario}`"))?;
-    let names: Vec<String> = scenarios.iter().map(|(n, _)| n.clone()).collect();
+    let entries = compare::run_cases(&cases, &controllers)
+        .with_context(|| format!("compare on `{title}`"))?;
+    let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
     let md = compare_outputs::write(
         out,
-        scenario,
+        title,
         &entries,
         &names,
         &controllers,

@@ -172,7 +172,7 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
                 err = self.law.kernel().prepare_error(pre, l);
             }
             if err.is_none() && !mask_lane(st_ok, l) {
-                err = st.lane_error(l);
+                err = self.law.kernel().stage_error(st, l);
             }
             if let Some(e) = err {
                 on_error(l, e);
@@ -208,7 +208,8 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
         let per = self.lane_measurements(&x.w.plant);
         let m = Self::measure_held(&x.w.plant, per.as_ref());
         let law = self.law;
-        let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r);
+        let flat = self.b.flat(t);
+        let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r, &flat);
         let hold = law.kernel().hold(&x.c, &pre);
         let before = L::before(&x.c);
         let st = law.kernel().stage(&x.c, &pre, &hold, dc);
@@ -269,7 +270,8 @@ impl<S: Lane, L: BatchLaw<S>> Lockstep<'_, S, L> {
                 let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(e::<S>);
                 let m =
                     Self::measure_held(&xs.w.plant, this.lane_measurements(&xs.w.plant).as_ref());
-                let (pre, ok) = law.prepare(&m, &xs.w.plant, &r);
+                let flat = this.b.flat(ts);
+                let (pre, ok) = law.prepare(&m, &xs.w.plant, &r, &flat);
                 let st = law.kernel().stage(&xs.c, &pre, hold, &mut d.c);
                 this.stage_errors(&pre, ok, &st, |l, e| {
                     fails[l].get_or_insert((ts, e));

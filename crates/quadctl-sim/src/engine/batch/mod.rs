@@ -39,7 +39,7 @@ use quadctl_core::{Command, LaneLaw, PerLane, Quat};
 
 use crate::disturbance::Signal;
 use crate::error::{SimErrorKind, Which};
-use crate::lane_law::{BatchLaw, LaneInput, OfbLaw, RiseLaw, StatelessBaseline};
+use crate::lane_law::{BatchLaw, LaneInput, OfbLaw, PoseLaw, RiseLaw, StatelessBaseline};
 use crate::law::{AnyLaw, CommonDiag, Truth};
 use crate::plant::{DisturbanceValue, PlantLanes, PlantState};
 use crate::reference::{
@@ -50,6 +50,7 @@ use crate::runner::{
     e0_flip_check,
 };
 use crate::sensors::{NoiseDraw, Sensors};
+use quadctl_core::position::FlatSample;
 
 mod continuous;
 
@@ -72,7 +73,11 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
                 "runs differ in sim.step_s, sim.t_final_s, controller.mode or controller.rate_hz",
             );
         }
-        if s.attitude_ref != s0.attitude_ref || s.altitude_ref != s0.altitude_ref {
+        let spec = |s: &Simulation| s.trajectory.as_deref().map(|t| t.spec().clone());
+        if s.attitude_ref != s0.attitude_ref
+            || s.altitude_ref != s0.altitude_ref
+            || spec(s) != spec(s0)
+        {
             return Err("runs differ in the reference");
         }
         if s.plant.params.model != s0.plant.params.model {
@@ -95,6 +100,8 @@ enum LawBatch<S: Lane> {
     Pd(StatelessBaseline<S, PdParams<S>, PdFullState<E<S>>>),
     Geometric(StatelessBaseline<S, GeometricParams<S>, GeometricSo3<E<S>>>),
     Rise(RiseLaw<S>),
+    /// Every full-pose law (one loop for them all).
+    Pose(PoseLaw<S>),
 }
 
 impl<S: Lane> LawBatch<S> {
@@ -104,6 +111,12 @@ impl<S: Lane> LawBatch<S> {
             AnyLaw::PdFullState(_) => LawBatch::Pd(BatchLaw::new(sims)?),
             AnyLaw::GeometricSo3(_) => LawBatch::Geometric(BatchLaw::new(sims)?),
             AnyLaw::RiseFullState(_) => LawBatch::Rise(BatchLaw::new(sims)?),
+            AnyLaw::PositionOfb(_)
+            | AnyLaw::PositionPd(_)
+            | AnyLaw::PositionGeometric(_)
+            | AnyLaw::PositionRise(_)
+            | AnyLaw::LeeSe3(_)
+            | AnyLaw::Px4Cascade(_) => LawBatch::Pose(BatchLaw::new(sims)?),
         })
     }
 }
@@ -443,6 +456,7 @@ impl<S: Lane> Batch<S> {
             LawBatch::Pd(l) => self.fly(l, obs),
             LawBatch::Geometric(l) => self.fly(l, obs),
             LawBatch::Rise(l) => self.fly(l, obs),
+            LawBatch::Pose(l) => self.fly(l, obs),
         }
     }
 
@@ -475,6 +489,16 @@ impl<S: Lane> Batch<S> {
             o.on_finish(outcome);
         }
         outs
+    }
+
+    /// The flat reference at `t` of the runs' position trajectory (the origin, held, without
+    /// one: the attitude laws do not read it).
+    #[inline(always)]
+    fn flat(&self, t: f64) -> FlatSample<E<S>> {
+        match &self.sims[0].trajectory {
+            Some(tr) => tr.at(t).map(e::<S>),
+            None => FlatSample::hover(Vector3::zeros(), c(0.0)),
+        }
     }
 
     #[inline(always)]
@@ -571,6 +595,7 @@ impl LaneView {
                 r_f: Vector3::zeros(),
                 e_fz: 0.0,
                 r_fz: 0.0,
+                pose: None,
             },
             hold: [0.0; 4],
             command: Command::zero(),
@@ -605,6 +630,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         dead[..live].fill(false);
         let mut out = vec![None; live];
         let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0).map(e::<S>);
+        let flat0 = b.flat(0.0);
         let mut sensors: Vec<Sensors> = sims
             .iter()
             .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
@@ -629,6 +655,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 meas,
                 plant: &pl,
                 reference: &r0,
+                flat: &flat0,
             };
             match law.initial_state(l, &input) {
                 Ok(s) => init[l] = s,
@@ -799,12 +826,13 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 z_m: self.x.z_m,
             },
         };
+        let flat = self.b.flat(t);
         if k == 0 {
-            self.first_state(t, &m, &r);
+            self.first_state(t, &m, &r, &flat);
         }
         let law = self.law;
         let before = L::before(&self.xc);
-        let (pre, ok) = law.prepare_at(k, &m, &self.x, &r);
+        let (pre, ok) = law.prepare_at(k, &m, &self.x, &r, &flat);
         let h = S::splat(e::<S>(tick_s));
         let tick = tick_lanes_to(
             law.kernel(),
@@ -889,7 +917,13 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
     /// The controller state the first tick starts from: as `Sampled::step` does, each law's
     /// initial state from the first tick's input (with noisy sensors another draw than the one
     /// the run's start was checked with). A lane whose law rejects it stops at `t`.
-    fn first_state(&mut self, t: f64, m: &OutputMeasurement<S>, r: &FullReference<E<S>>) {
+    fn first_state(
+        &mut self,
+        t: f64,
+        m: &OutputMeasurement<S>,
+        r: &FullReference<E<S>>,
+        flat: &FlatSample<E<S>>,
+    ) {
         let live = self.views.len();
         let mut init = [L::zeros(); MAX_LANES];
         for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
@@ -901,6 +935,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 },
                 plant: &plant,
                 reference: r,
+                flat,
             };
             match self.law.initial_state(l, &input) {
                 Ok(x) => *slot = x,
@@ -962,6 +997,8 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
         ctrl: Option<&<L::K as LaneLaw<S>>::State>,
     ) {
         let ctrl = ctrl.unwrap_or(&self.xc);
+        // The trajectory at this step, evaluated once for the views that read the details.
+        let mut flat: Option<FlatSample<f64>> = None;
         for l in 0..self.views.len() {
             if self.dead[l] {
                 continue;
@@ -984,6 +1021,11 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                     force_z_n: f(ex.dist.1),
                 };
             }
+            let reads = obs[l].reads_details(k);
+            let position_ref = match &self.b.sims[0].trajectory {
+                Some(tr) if reads => Some(&*flat.get_or_insert_with(|| tr.at(t))),
+                _ => None,
+            };
             let command = v.command;
             let (rotor_cmd_n, saturated) = v.rotor_cmd;
             if k == 0 {
@@ -1006,6 +1048,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
                 disturbance: &v.dist,
                 altitude_ref: &ex.alt,
                 omega_d_rad_s: &ex.rates.0,
+                position_ref,
             });
         }
     }
