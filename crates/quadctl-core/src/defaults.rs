@@ -25,6 +25,30 @@ pub(crate) fn is_nominal_g<T: Real>(g: &T) -> bool {
     *g == c::<T>(NOMINAL_G_M_S2)
 }
 
+/// 1, a serde default (a similarity scale absent from a table).
+#[cfg(feature = "serde")]
+pub fn one<T: Real>() -> T {
+    T::one()
+}
+
+/// Whether a scale is 1 (then not written).
+#[cfg(feature = "serde")]
+pub fn is_one<T: Real>(v: &T) -> bool {
+    *v == T::one()
+}
+
+/// `[1, 1, 1]`, a serde default (a per-axis similarity scale absent from a table).
+#[cfg(feature = "serde")]
+pub fn ones3<T: Real>() -> nalgebra::Vector3<T> {
+    nalgebra::Vector3::repeat(T::one())
+}
+
+/// Whether a per-axis scale is `[1, 1, 1]` (then not written).
+#[cfg(feature = "serde")]
+pub fn is_ones3<T: Real>(v: &nalgebra::Vector3<T>) -> bool {
+    v.iter().all(|x| *x == T::one())
+}
+
 /// [`DEFAULT_TILT_MIN`] as a serde default (`#[serde(default = "…")]`).
 #[cfg(feature = "serde")]
 pub fn default_tilt_min<T: Real>() -> T {

@@ -45,7 +45,7 @@ pub use controller::{
     Sampled, Tick,
 };
 pub use error::{AttitudeSingularity, ControlError, ParamError, Term};
-pub use mixer::{Allocation, QuadMixer, RotorLimits, SaturationPolicy};
+pub use mixer::{Allocation, QuadMixer, RotorLayout, RotorLimits, SaturationPolicy};
 pub use ode::OdeState;
 pub use quat::Quat;
 pub use scalar::{Lane, Real};

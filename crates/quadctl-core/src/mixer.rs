@@ -13,25 +13,65 @@ use crate::error::ParamError;
 use crate::scalar::{Real, c, to_f64};
 use nalgebra::Vector3;
 
-const H: [[f64; 4]; 4] = [
+/// The sign rows of (94)/R11: every rotor at lever `l` about both body axes (an × frame).
+const H_X: [[f64; 4]; 4] = [
     [1.0, 1.0, 1.0, 1.0],
     [-1.0, -1.0, 1.0, 1.0],
     [-1.0, 1.0, 1.0, -1.0],
     [-1.0, 1.0, -1.0, 1.0],
 ];
 
-/// The "+"-free four-rotor mixer of (94)/R11.
+/// A + frame: rotor 1 on +x, 2 on +y, 3 on −x, 4 on −y (`τ = Σ rᵢ × fᵢ e3`), opposite rotors
+/// spinning the same way.
+const H_PLUS: [[f64; 4]; 4] = [
+    [1.0, 1.0, 1.0, 1.0],
+    [0.0, 1.0, 0.0, -1.0],
+    [-1.0, 0.0, 1.0, 0.0],
+    [-1.0, 1.0, -1.0, 1.0],
+];
+
+/// Where the rotors sit. Config: `x`, `plus`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum RotorLayout {
+    /// The rows of (94)/R11: rotors on the diagonals, each at lever `l` from both body axes
+    /// (an × frame of arm length `l√2`). Rotor 1 at (+,−), 2 at (−,−), 3 at (−,+), 4 at (+,+).
+    #[default]
+    X,
+    /// Rotors on the body axes at arm length `l`: 1 on +x, 2 on +y, 3 on −x, 4 on −y.
+    Plus,
+}
+
+impl RotorLayout {
+    fn rows(self) -> &'static [[f64; 4]; 4] {
+        match self {
+            RotorLayout::X => &H_X,
+            RotorLayout::Plus => &H_PLUS,
+        }
+    }
+}
+
+/// The four-rotor mixer of (94)/R11 (× frame) or of a + frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuadMixer<T> {
-    /// `l` of (94): distance from the centre of mass to each rotor axis (m). Paper: 0.2 m.
+    /// `l` of (94): the moment arm of a rotor's thrust about the roll and pitch axes (m). Paper:
+    /// 0.2 m. (× frame: arm length/√2; + frame: the arm length.)
     pub arm_m: T,
     /// `c` of (94): rotor drag-torque to thrust ratio (N·m per N). Paper: 0.25.
     pub yaw_coeff_m: T,
+    /// Where the rotors sit (the sign pattern of the rows).
+    pub layout: RotorLayout,
 }
 
 impl<T: Real> QuadMixer<T> {
-    /// The mixer with arm `l` (m) and yaw coefficient `c` (m); both positive and finite.
+    /// The mixer of (94)/R11 with arm `l` (m) and yaw coefficient `c` (m); both positive and finite.
     pub fn new(arm_m: T, yaw_coeff_m: T) -> Result<Self, ParamError> {
+        Self::with_layout(RotorLayout::X, arm_m, yaw_coeff_m)
+    }
+
+    /// The mixer of `layout` with moment arm `l` (m) and yaw coefficient `c` (m).
+    pub fn with_layout(layout: RotorLayout, arm_m: T, yaw_coeff_m: T) -> Result<Self, ParamError> {
         for (field, v) in [("arm_m", arm_m), ("yaw_coeff_m", yaw_coeff_m)] {
             if !(v > T::zero() && v.is_finite()) {
                 return Err(ParamError {
@@ -41,10 +81,16 @@ impl<T: Real> QuadMixer<T> {
                 });
             }
         }
-        Ok(Self { arm_m, yaw_coeff_m })
+        Ok(Self {
+            arm_m,
+            yaw_coeff_m,
+            layout,
+        })
     }
 
-    /// Rotor thrusts `f = ¼ Hᵀ [u, τ1/l, τ2/l, τ3/c]` (N). Unconstrained: may be negative.
+    /// Rotor thrusts `f = Hᵀ diag(1/‖hᵣ‖²) [u, τ1/l, τ2/l, τ3/c]` (N): the rows `hᵣ` of `H` are
+    /// orthogonal, with `‖hᵣ‖² = 4` (× frame; (94): `f = ¼Hᵀ[…]`) or 4, 2, 2, 4 (+ frame).
+    /// Unconstrained: may be negative.
     #[inline]
     pub fn allocate(&self, cmd: &Command<T>) -> [T; 4] {
         let w = [
@@ -53,14 +99,28 @@ impl<T: Real> QuadMixer<T> {
             cmd.torque_nm.y / self.arm_m,
             cmd.torque_nm.z / self.yaw_coeff_m,
         ];
-        let q = c::<T>(0.25);
-        core::array::from_fn(|i| (0..4).fold(T::zero(), |acc, r| acc + c::<T>(H[r][i]) * w[r]) * q)
+        let h = self.layout.rows();
+        match self.layout {
+            RotorLayout::X => {
+                let q = c::<T>(0.25);
+                core::array::from_fn(|i| {
+                    (0..4).fold(T::zero(), |acc, r| acc + c::<T>(h[r][i]) * w[r]) * q
+                })
+            }
+            RotorLayout::Plus => {
+                let inv = [0.25, 0.5, 0.5, 0.25];
+                core::array::from_fn(|i| {
+                    (0..4).fold(T::zero(), |acc, r| acc + c::<T>(h[r][i] * inv[r]) * w[r])
+                })
+            }
+        }
     }
 
     /// The wrench (94) produced by rotor thrusts `f` (N).
     #[inline]
     pub fn wrench(&self, f: &[T; 4]) -> Command<T> {
-        let row = |r: usize| (0..4).fold(T::zero(), |acc, i| acc + c::<T>(H[r][i]) * f[i]);
+        let h = self.layout.rows();
+        let row = |r: usize| (0..4).fold(T::zero(), |acc, i| acc + c::<T>(h[r][i]) * f[i]);
         Command {
             thrust_n: row(0),
             torque_nm: Vector3::new(

@@ -133,6 +133,9 @@ fn rise<T: Real>(l: usize) -> RiseFullState<T> {
         gravity_m_s2: c(9.81),
         guard_e0_min: c(1e-2),
         guard_tilt_min: c(0.1),
+        // Per-lane similarity scales: the gathered lanes must carry them as the scalar laws do.
+        torque_scale: Vector3::new(c(1.0 + 0.1 * lf), c(0.9), c(1.2 - 0.05 * lf)),
+        force_scale: c(1.0 - 0.05 * lf),
     })
     .unwrap()
 }

@@ -142,6 +142,8 @@ fn each_law_declares_and_cites_its_own_attitude_singularity() {
         gravity_m_s2: 9.81,
         guard_e0_min: 1e-2,
         guard_tilt_min: 0.1,
+        torque_scale: Vector3::repeat(1.0),
+        force_scale: 1.0,
     })
     .unwrap();
     assert_eq!(
@@ -255,4 +257,41 @@ fn tick_in_closed_form_is_the_matrix_rk4_step() {
     }
     assert!(saturated > 100 && linear > 100, "{saturated} {linear}");
     assert!(worst < 2e-15, "largest relative difference {worst:e}");
+}
+
+/// The similarity scales of issue #10 act on the output in the body frame: with
+/// `torque_scale = S` (anisotropic) the torque is `S ∘ τ` of the unscaled law, bit for bit, over
+/// several ticks (the law's states do not see the scale), and with `force_scale = r` and the
+/// feed-forward `m̂g` the thrust is `(r·(u − m̂g/tilt)·tilt + m̂g)/tilt`. A scale applied to `τ_eq`
+/// before the rotation `2B_eᵀ`, or to the feed-forward, fails this.
+#[test]
+fn output_scales_act_on_the_body_torque_and_the_feedback_thrust() {
+    let mut base = params();
+    base.gravity_ff_n = 19.62;
+    let mut scaled = base;
+    scaled.torque_scale = Vector3::new(2.0, 3.0, 5.0);
+    scaled.force_scale = 0.25;
+    let (mut a, mut b) = (
+        Sampled::new(Xian2015Ofb::new(base).unwrap()),
+        Sampled::new(Xian2015Ofb::new(scaled).unwrap()),
+    );
+    let q = Quat::from_axis_angle(&Vector3::new(1.0, 2.0, -0.5).normalize(), 0.7);
+    for k in 0..5 {
+        let inp = input(q);
+        let (ca, cb) = (
+            a.step(&inp, 2e-3).unwrap().command,
+            b.step(&inp, 2e-3).unwrap().command,
+        );
+        let want = ca.torque_nm.component_mul(&scaled.torque_scale);
+        assert_eq!(cb.torque_nm, want, "tick {k}");
+        let tilt = q.tilt_factor();
+        let u_fb = ca.thrust_n * tilt - 19.62;
+        let want_u = (u_fb * 0.25 + 19.62) / tilt;
+        assert!(
+            (cb.thrust_n - want_u).abs() <= 1e-13 * want_u.abs(),
+            "tick {k}: {} vs {want_u}",
+            cb.thrust_n
+        );
+        assert!(ca.torque_nm.x.abs() > 1e-3 && (cb.thrust_n - ca.thrust_n).abs() > 1.0);
+    }
 }

@@ -216,7 +216,8 @@ fn guards_stop_a_vanishing_a_downward_and_an_overtilted_force() {
 #[test]
 fn the_position_force_in_lanes_is_each_lanes_scalar_force() {
     use quadctl_core::position::{FlatSample, OfbPositionParams, OfbPositionState};
-    let p = OfbPositionParams::<f64>::paper_like(2.0);
+    // 0.8 kg: a force scale r = 0.4 that the lanes must carry as the scalar loop does.
+    let p = OfbPositionParams::<f64>::paper_like(0.8);
     let pl = OfbPositionParams::<F64x4> {
         k1_n: p.k1_n.map(|x| gather(|_| x)),
         k2: p.k2.map(|x| gather(|_| x)),
@@ -228,6 +229,7 @@ fn the_position_force_in_lanes_is_each_lanes_scalar_force() {
         vertical_switch: p.vertical_switch.map_phi(|x| gather(|_| x)),
         guard_force_min_n: gather(|_| p.guard_force_min_n),
         guard_tilt_max_deg: gather(|_| p.guard_tilt_max_deg),
+        force_scale: gather(|_| p.force_scale),
     };
     let v = |l: usize, s: f64| Vector3::new(0.3 * s - l as f64 * 0.1, -0.2 * s, 0.05 * l as f64);
     let state = |l: usize| OfbPositionState {

@@ -13,6 +13,7 @@ pub mod output;
 pub mod paths;
 pub mod report;
 pub mod sweep_outputs;
+pub mod tune_outputs;
 
 use std::path::PathBuf;
 

@@ -18,11 +18,11 @@ pub mod error;
 mod model;
 mod study;
 
-pub use config::{keypath, presets, scenario};
+pub use config::{keypath, presets, scenario, transfer};
 pub(crate) use engine::lane_law;
 pub use engine::{batch, record, runner};
-pub use model::{actuators, disturbance, law, plant, reference, sensors, trajectory};
-pub use study::{analysis, campaign, check, compare, metric_fields, sweep};
+pub use model::{actuators, disturbance, law, plant, reference, sensors, trajectory, vehicle};
+pub use study::{analysis, campaign, check, compare, metric_fields, sweep, tune};
 
 pub use config::Scenario;
 pub use error::{ConfigError, SimError, SimErrorKind};

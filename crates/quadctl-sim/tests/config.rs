@@ -210,7 +210,7 @@ fn typed_overrides_and_the_law_registry() {
     );
     for spec in &LAWS {
         let mut sc = a.clone();
-        sc.controller.law = (spec.defaults)();
+        sc.controller.law = (spec.defaults)(&a.plant);
         assert_eq!(sc.controller.law.kind(), spec.kind);
         assert_eq!(sc.law().unwrap().measures(), spec.measures, "{}", spec.kind);
         assert!(std::ptr::eq(LawSpec::find(spec.kind).unwrap(), spec));
@@ -246,7 +246,7 @@ fn law_tables_are_the_core_params_and_round_trip() {
         k.join(" ")
     };
     for spec in &LAWS {
-        let law = (spec.defaults)();
+        let law = (spec.defaults)(&quadctl_sim::presets::load("xian2015", &[]).unwrap().plant);
         let t = table(law.clone());
         let back = ControllerConfig::from_value(toml::Value::Table(t.clone())).unwrap();
         assert_eq!(back.law, law, "{}", spec.kind);

@@ -21,6 +21,74 @@ pub(crate) struct Overrides {
     /// every run of the command).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub(crate) set: Vec<String>,
+    /// Fly on another vehicle: a built-in (`quadctl presets` lists them) or a vehicle file
+    /// (`quadctl show vehicle:crazyflie2` shows the form). Applied after `--set`: it replaces
+    /// the plant's and actuators' vehicle keys and moves gains and disturbances by the
+    /// similarity rule of docs/vehicles.md (see --vehicle-scaling).
+    #[arg(long, value_name = "NAME|FILE")]
+    pub(crate) vehicle: Option<String>,
+    /// With --vehicle: `similar` scales the gains and disturbances from the scenario's vehicle to
+    /// the new one (the same error dynamics); `none` keeps them as written (N, N·m).
+    #[arg(long, value_enum, default_value = "similar", requires = "vehicle")]
+    pub(crate) vehicle_scaling: VehicleScalingArg,
+}
+
+/// `--vehicle-scaling`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub(crate) enum VehicleScalingArg {
+    /// Gains and disturbances by the similarity rule.
+    Similar,
+    /// Gains and disturbances as written.
+    None,
+}
+
+impl Overrides {
+    /// The vehicle of `--vehicle`, if any: a built-in name or a vehicle file.
+    pub(crate) fn vehicle(&self) -> Result<Option<quadctl_sim::vehicle::VehicleConfig>> {
+        let Some(spec) = &self.vehicle else {
+            return Ok(None);
+        };
+        if let Some(t) = quadctl_sim::vehicle::vehicle_text(spec) {
+            return Ok(Some(quadctl_sim::vehicle::VehicleConfig::from_toml(t)?));
+        }
+        if spec.ends_with(".toml") || Path::new(spec).exists() {
+            let text = std::fs::read_to_string(spec)
+                .with_context(|| format!("cannot read vehicle file `{spec}`"))?;
+            return Ok(Some(
+                quadctl_sim::vehicle::VehicleConfig::from_toml(&text)
+                    .with_context(|| format!("in vehicle file `{spec}`"))?,
+            ));
+        }
+        let names: Vec<&str> = quadctl_sim::vehicle::VEHICLES
+            .iter()
+            .map(|(n, _)| *n)
+            .collect();
+        bail!(
+            "--vehicle `{spec}` is neither a built-in vehicle ({}) nor a vehicle file",
+            names.join(", ")
+        );
+    }
+
+    /// `sc` on the `--vehicle`, if one is given (validated).
+    pub(crate) fn on_vehicle(&self, sc: Scenario) -> Result<Scenario> {
+        let Some(v) = self.vehicle()? else {
+            return Ok(sc);
+        };
+        let scaling = match self.vehicle_scaling {
+            VehicleScalingArg::Similar => quadctl_sim::transfer::VehicleScaling::Similar,
+            VehicleScalingArg::None => quadctl_sim::transfer::VehicleScaling::None,
+        };
+        let moved = sc
+            .on_vehicle(&v, scaling)
+            .with_context(|| format!("moving `{}` onto vehicle `{}`", sc.name, v.name))?;
+        moved.validate()?;
+        Ok(moved)
+    }
+}
+
+/// Loads a scenario with `--set`, then moves it onto `--vehicle`.
+pub(crate) fn load_with(spec: &str, over: &Overrides) -> Result<Scenario> {
+    over.on_vehicle(load(spec, &over.set)?)
 }
 
 pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -23,6 +23,7 @@ use cmd::presets::{presets_cmd, show_cmd};
 use cmd::reproduce::reproduce_cmd;
 use cmd::run::run_cmd;
 use cmd::sweep::sweep_cmd;
+use cmd::tune::{TuneArgs, tune_cmd};
 
 #[derive(Parser)]
 #[command(
@@ -117,6 +118,9 @@ enum Cmd {
     /// Seeded Monte-Carlo campaign (a campaign file or preset), `campaign merge` of shards, or
     /// `campaign replay` of one run.
     Campaign(CampaignArgs),
+    /// Optimise gains (any numeric keys, with bounds) for a cost over one scenario or a seeded
+    /// campaign of it (Nelder–Mead); writes the tuned scenario, convergence and cost breakdown.
+    Tune(TuneArgs),
     /// List the embedded presets.
     Presets,
     /// Print a scenario or campaign preset as TOML.
@@ -132,7 +136,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             scenario,
             out,
             opts,
-        } => run_cmd(&scenario, &out, &opts.over.set, !opts.no_figures),
+        } => run_cmd(&scenario, &out, &opts.over, !opts.no_figures),
         Cmd::Reproduce { out, opts } => reproduce_cmd(&out, &opts.over.set, opts.no_figures),
         Cmd::Sweep {
             scenario,
@@ -154,12 +158,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
             controllers,
             suite,
             &out,
-            &over.set,
+            &over,
             !no_figures,
             timeseries,
         ),
-        Cmd::Check { scenario, over } => check_cmd(&scenario, &over.set),
+        Cmd::Check { scenario, over } => check_cmd(&scenario, &over),
         Cmd::Campaign(a) => campaign_cmd(a),
+        Cmd::Tune(a) => tune_cmd(a),
         Cmd::Presets => presets_cmd(),
         Cmd::Show { preset } => show_cmd(&preset),
     }

@@ -226,6 +226,81 @@ fn presets_and_show() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("angle-sweep"));
     let o = quadctl(&["show", "xian2015-literal"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("k1z_n = 3.0"));
+    // Vehicles (issue #10): listed; `show vehicle:NAME` prints the file and what it derives;
+    // a bare `xian2015` is still the scenario.
+    for v in ["crazyflie2", "hummingbird"] {
+        assert!(s.contains(v), "{v} not listed");
+    }
+    let o = quadctl(&["show", "vehicle:crazyflie2"]);
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && t.contains("[vehicle]") && t.contains("Förster"),
+        "{t}"
+    );
+    assert!(t.contains("thrust/weight 2.41"), "{t}");
+    let o = quadctl(&["show", "xian2015"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("[controller]"));
+    rejects(&["show", "vehicle:nope"], &["vehicle", "crazyflie2"]);
+}
+
+/// `--vehicle`: the paper's scenario on the Crazyflie flies (similarity rule); an unknown
+/// vehicle is refused naming the built-ins; the resolved scenario names the vehicle and runs.
+#[test]
+fn run_on_another_vehicle() {
+    let d = tmp("vehicle");
+    let out = d.join("cf");
+    let o = quadctl(&[
+        "run",
+        "xian2015",
+        "--vehicle",
+        "crazyflie2",
+        "--set",
+        "sim.t_final_s=3",
+        "--set",
+        "metrics.steady_window_s=[2.0,3.0]",
+        "--set",
+        "metrics.settle_after_s=2.0",
+        "--out",
+        out.to_str().unwrap(),
+        "--no-figures",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resolved = std::fs::read_to_string(out.join("resolved.toml")).unwrap();
+    assert!(
+        resolved.contains("vehicle = \"crazyflie2\"") && resolved.contains("mass_kg = 0.027"),
+        "{resolved}"
+    );
+    assert!(resolved.contains("torque_scale"), "{resolved}");
+    let again = d.join("again");
+    let o = quadctl(&[
+        "run",
+        out.join("resolved.toml").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--no-figures",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(out.join("timeseries.csv")).unwrap(),
+        std::fs::read(again.join("timeseries.csv")).unwrap(),
+        "the resolved scenario flies the same run"
+    );
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--vehicle",
+            "nope",
+            "--out",
+            d.join("x").to_str().unwrap(),
+        ],
+        &["--vehicle `nope`", "crazyflie2"],
+    );
+    // `--vehicle-scaling` without `--vehicle` is a usage error (exit 1, as every bad input).
+    rejects(
+        &["check", "xian2015", "--vehicle-scaling", "none"],
+        &["required", "--vehicle <NAME|FILE>"],
+    );
 }
 
 #[test]

@@ -57,6 +57,15 @@ crate::defaults::params_type! {
         /// Smallest `cos θ cos φ` accepted by the thrust of (67). Default 0.1.
         #[serde(default = "crate::defaults::default_tilt_min")]
         pub guard_tilt_min: T,
+        /// `S` of the similarity rule (`docs/vehicles.md`): the torque is `S · 2B_eᵀτ_eq`. The
+        /// law's `k_s + 1` has a unit term, so gains placed on one vehicle move to another by
+        /// this output scale. Default (and not written when) 1.
+        #[serde(default = "crate::defaults::ones3", skip_serializing_if = "crate::defaults::is_ones3")]
+        pub torque_scale: Vector3<T>,
+        /// `r` of the same rule: the altitude feedback is scaled by `r`, the feed-forward `m̂g`
+        /// is not. Default 1.
+        #[serde(default = "crate::defaults::one", skip_serializing_if = "crate::defaults::is_one")]
+        pub force_scale: T,
     }
 }
 
@@ -220,6 +229,11 @@ impl<T: Real> RiseFullState<T> {
         positive("altitude.beta", params.altitude.beta)?;
         positive("mass_estimate_kg", params.mass_estimate_kg)?;
         positive("gravity_m_s2", params.gravity_m_s2)?;
+        positive3(
+            ["torque_scale[0]", "torque_scale[1]", "torque_scale[2]"],
+            &params.torque_scale,
+        )?;
+        positive("force_scale", params.force_scale)?;
         open_unit("guard_e0_min", params.guard_e0_min)?;
         open_unit("guard_tilt_min", params.guard_tilt_min)?;
         Ok(Self { params })
@@ -255,6 +269,8 @@ impl<T: Real> RiseParams<T> {
             gravity_m_s2: f(self.gravity_m_s2),
             guard_e0_min: f(self.guard_e0_min),
             guard_tilt_min: f(self.guard_tilt_min),
+            torque_scale: self.torque_scale.map(f),
+            force_scale: f(self.force_scale),
         }
     }
 }
@@ -286,6 +302,8 @@ impl<S: Lane> RiseParams<S> {
             gravity_m_s2: gather1(p, |q| q.gravity_m_s2),
             guard_e0_min: gather1(p, |q| q.guard_e0_min),
             guard_tilt_min: gather1(p, |q| q.guard_tilt_min),
+            torque_scale: Vector3::from_fn(|i, _| gather1(p, |q| q.torque_scale[i])),
+            force_scale: gather1(p, |q| q.force_scale),
         }
     }
 
@@ -377,9 +395,13 @@ impl<S: Lane> LaneLaw<S> for RiseParams<S> {
         let ks1 = a.ks + S::one();
         let tau_eq = -((pre.e2 - x.e2_0) * ks1 + x.nu);
         let (e0, e_v) = (pre.e_q.w, pre.e_q.v);
-        let torque = (tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0); // (23)
+        // (23), times the similarity scale (1: the same bits).
+        let torque =
+            ((tau_eq * e0 - e_v.cross(&tau_eq)) * c::<S>(2.0)).component_mul(&p.torque_scale);
         let ksz1 = z.ks + S::one();
-        let u_eq = p.mass_estimate_kg * p.gravity_m_s2 + ksz1 * (pre.e2z - x.e2z_0) + x.nu_z;
+        let r = p.force_scale;
+        let u_eq =
+            p.mass_estimate_kg * p.gravity_m_s2 + ksz1 * (pre.e2z - x.e2z_0) * r + x.nu_z * r;
         let thrust = u_eq / pre.tilt;
         *d = RiseState {
             nu: pre.e2 * (ks1 * a.alpha2) + hold.attitude * a.beta,

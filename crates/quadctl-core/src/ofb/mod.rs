@@ -516,7 +516,9 @@ impl<S: Lane> Xian2015Params<S> {
             |i| self.attitude_switch.apply(s_att[i], hold.attitude[i]),
         );
         let tau_eq = -self.k1.component_mul(&sw) + r_f * k2p1 - n_hat - barrier;
-        let torque = (tau_eq * e0 - crate::quat::cross(&e_v, &tau_eq)) * c::<S>(2.0);
+        // With the similarity scale S (1 on the paper's vehicle: `x·1 = x`, the same bits).
+        let torque = ((tau_eq * e0 - crate::quat::cross(&e_v, &tau_eq)) * c::<S>(2.0))
+            .component_mul(&self.torque_scale);
 
         // ---- altitude: filter (70), law (79), thrust (67) ----
         let k2zp1 = self.k2z + one;
@@ -524,7 +526,8 @@ impl<S: Lane> Xian2015Params<S> {
         d.e_fz = r_fz - x.e_fz;
         d.p_z = -r_fz - k2zp1 * (e_z + r_fz) + e_z - x.e_fz;
         let sw_z = self.altitude_switch.apply(e_z + x.e_fz, hold.altitude);
-        let u_eq = self.k1z_n * sw_z - k2zp1 * r_fz + e_z + self.gravity_ff_n;
+        // The feedback part scaled by r = m/m_paper (1: the same bits), the feed-forward physical.
+        let u_eq = (self.k1z_n * sw_z - k2zp1 * r_fz + e_z) * self.force_scale + self.gravity_ff_n;
 
         LaneStage {
             command: Command {

@@ -100,6 +100,13 @@ pub struct Xian2015Params<T> {
     pub altitude_switch: Switching<T>,
     /// The guards of the control step (`|e0|`, tilt).
     pub guards: Guards<T>,
+    /// `S` of the similarity rule (`docs/vehicles.md`): the torque is `S · 2B_eᵀτ_eq` of (23),
+    /// `S = diag(J)/diag(J_paper)`, so that `J⁻¹τ` — the closed-loop error dynamics — is the
+    /// paper's on another vehicle. 1 = the paper.
+    pub torque_scale: Vector3<T>,
+    /// `r = m/m_paper` of the same rule: `u = (r·u_fb + m̂g)/(cosθ cosφ)` with `u_fb` the feedback
+    /// part of (79). 1 = the paper.
+    pub force_scale: T,
 }
 
 impl<T: Real> Xian2015Params<T> {
@@ -123,6 +130,8 @@ impl<T: Real> Xian2015Params<T> {
             attitude_switch: Switching::Sign,
             altitude_switch: Switching::Sign,
             guards: Guards::default(),
+            torque_scale: Vector3::repeat(T::one()),
+            force_scale: T::one(),
         }
     }
 
@@ -151,6 +160,11 @@ impl<T: Real> Xian2015Params<T> {
                 reason: "must be finite and non-negative",
             });
         }
+        positive3(
+            ["torque_scale[0]", "torque_scale[1]", "torque_scale[2]"],
+            &self.torque_scale,
+        )?;
+        positive("force_scale", self.force_scale)?;
         self.attitude_switch.validate("attitude_switch.phi")?;
         self.altitude_switch.validate("altitude_switch.phi")?;
         open_unit("guards.e0_min", self.guards.e0_min)?;
@@ -180,6 +194,8 @@ impl<T: Real> Xian2015Params<T> {
                 e0_min: f(self.guards.e0_min),
                 tilt_min: f(self.guards.tilt_min),
             },
+            torque_scale: self.torque_scale.map(f),
+            force_scale: f(self.force_scale),
         }
     }
 }
@@ -225,6 +241,8 @@ impl<S: Lane> Xian2015Params<S> {
                 e0_min: g(&|q| q.guards.e0_min),
                 tilt_min: g(&|q| q.guards.tilt_min),
             },
+            torque_scale: Vector3::from_fn(|i, _| g(&|q| q.torque_scale[i])),
+            force_scale: g(&|q| q.force_scale),
         }
     }
 }

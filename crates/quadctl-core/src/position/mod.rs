@@ -64,6 +64,11 @@ crate::defaults::params_type! {
         pub guard_force_min_n: T,
         /// Largest desired tilt (deg) of the thrust direction from the vertical.
         pub guard_tilt_max_deg: T,
+        /// `r` of the similarity rule (`docs/vehicles.md`): the feedback force is `r·F_fb`, so
+        /// that the error dynamics per unit mass are those of the gains on the paper's 2 kg.
+        /// Default 1.
+        #[serde(default = "crate::defaults::one", skip_serializing_if = "crate::defaults::is_one")]
+        pub force_scale: T,
     }
 }
 
@@ -71,7 +76,8 @@ impl<T: Real> OfbPositionParams<T> {
     /// The paper's altitude gains (93) on z (`k1z = 9 N`, `k2z = 15`, held sign); on x and y
     /// `k1 = 2 N` in a boundary layer `sat(s/0.05 m)` and `k2 = 8`, slower than the paper's
     /// attitude loop (`docs/position-loop.md` shows why and the sweep that chose them);
-    /// `m̂ = mass_kg`, a command filter at 20 rad/s critically damped, guards 0.1 m̂g and 60°.
+    /// `m̂ = mass_kg`, a command filter at 20 rad/s critically damped, guards 0.1 m̂g and 60°;
+    /// on another mass the feedback force scaled by `r = mass_kg / 2 kg` (the similarity rule).
     pub fn paper_like(mass_kg: T) -> Self {
         Self {
             k1_n: Vector3::new(c(2.0), c(2.0), c(9.0)),
@@ -84,6 +90,7 @@ impl<T: Real> OfbPositionParams<T> {
             vertical_switch: Switching::Sign,
             guard_force_min_n: mass_kg * c(0.981),
             guard_tilt_max_deg: c(60.0),
+            force_scale: mass_kg / c(2.0),
         }
     }
 
@@ -100,6 +107,7 @@ impl<T: Real> OfbPositionParams<T> {
             positive(["k2[0]", "k2[1]", "k2[2]"][i], self.k2[i])?;
         }
         positive("mass_estimate_kg", self.mass_estimate_kg)?;
+        positive("force_scale", self.force_scale)?;
         positive("gravity_m_s2", self.gravity_m_s2)?;
         positive("command_filter_rad_s", self.command_filter_rad_s)?;
         positive("command_filter_damping", self.command_filter_damping)?;
@@ -181,7 +189,8 @@ impl<S: Lane> OfbPositionParams<S> {
             };
             s.apply(e[i] + x.e_f[i], hold[i])
         });
-        let f_fb = self.k1_n.component_mul(&sw) - k2p1.component_mul(&r_f) + e;
+        // Scaled by r (1 on the paper's vehicle: the same bits).
+        let f_fb = (self.k1_n.component_mul(&sw) - k2p1.component_mul(&r_f) + e) * self.force_scale;
         let m = self.mass_estimate_kg;
         let mut ff = r.a_m_s2 * m;
         ff.z += m * self.gravity_m_s2;

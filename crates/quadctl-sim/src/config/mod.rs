@@ -7,8 +7,8 @@
 pub mod keypath;
 pub mod presets;
 pub mod scenario;
+pub mod transfer;
 
-use quadctl_core::Switching;
 use quadctl_core::baseline::AltitudePd;
 use quadctl_core::baseline::geometric::GeometricParams;
 use quadctl_core::baseline::pd::PdParams;
@@ -17,6 +17,7 @@ use quadctl_core::baseline::rise::{RiseGains, RiseParams};
 use quadctl_core::baseline::se3::Se3Params;
 use quadctl_core::ofb::AttitudeFilterInit;
 use quadctl_core::position::OfbPositionParams;
+use quadctl_core::{RotorLayout, Switching};
 use serde::{Deserialize, Serialize};
 
 use crate::actuators::ActuatorConfig;
@@ -27,6 +28,7 @@ use crate::plant::{DampingSign, PlantModel};
 use crate::reference::{AltitudeRef, AttitudeRef};
 use crate::sensors::SensorConfig;
 use crate::trajectory::TrajectoryRef;
+use crate::vehicle::VehicleRef;
 
 /// A complete, self-describing scenario: plant, initial state, references, disturbances,
 /// controller and integration settings.
@@ -41,6 +43,11 @@ pub struct Scenario {
     /// Seed of every random choice of the run (e.g. a random `V̄`). Recorded in `resolved.toml`.
     #[serde(default)]
     pub seed: u64,
+    /// `vehicle = "NAME"` (a built-in, [`crate::vehicle::VEHICLES`]) or a `[vehicle]` table: the
+    /// airframe the `[plant]` and `[actuators]` keys default to (a key the scenario writes
+    /// itself wins). Recorded as written; absent: the plant is the `[plant]` table alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<VehicleRef>,
     /// `[plant]`: the plant of (1), (86), (87) and the rotor geometry of (94).
     pub plant: PlantConfig,
     /// `[initial]`: the plant state at t = 0 (88).
@@ -89,6 +96,13 @@ pub struct PlantConfig {
     pub arm_m: f64,
     /// `c` of (94) (N·m/N). Paper: 0.25.
     pub yaw_coeff_m: f64,
+    /// `x` (the sign rows of (94)/R11, default) or `plus` (rotors on the body axes).
+    #[serde(default, skip_serializing_if = "is_x_layout")]
+    pub rotor_layout: RotorLayout,
+}
+
+fn is_x_layout(l: &RotorLayout) -> bool {
+    *l == RotorLayout::X
 }
 
 fn default_gravity() -> f64 {
@@ -208,10 +222,12 @@ pub type Se3Config = Se3Params<f64>;
 pub type Px4Config = Px4Params<f64>;
 
 impl ControllerConfig {
-    /// The position loop's gains (the table's, else the default for the paper's vehicle).
-    pub fn position_or_default(&self) -> PositionConfig {
+    /// The position loop's gains: the table's, else [`OfbPositionParams::paper_like`] for the
+    /// nominal mass `mass_kg` ([`Scenario::nominal_mass_kg`]: the named vehicle's, else the
+    /// paper's; the paper's gains carried by the similarity rule).
+    pub fn position_or_default(&self, mass_kg: f64) -> PositionConfig {
         self.position
-            .unwrap_or_else(|| OfbPositionParams::paper_like(tuned::MASS_KG))
+            .unwrap_or_else(|| OfbPositionParams::paper_like(mass_kg))
     }
 }
 
@@ -278,9 +294,10 @@ pub struct LawSpec {
     pub summary: &'static str,
     /// What the law reads.
     pub measures: Measures,
-    /// The gains a comparison gives it: the `xian2015` preset's for the paper's law, the
-    /// documented tuning ([`tuned`]) for the baselines.
-    pub defaults: fn() -> LawConfig,
+    /// The gains a comparison gives it on a plant: the `xian2015` preset's for the paper's law
+    /// (moved to the plant's vehicle by the similarity rule), the documented tuning ([`tuned`])
+    /// on the plant's own m and J for the baselines.
+    pub defaults: fn(&PlantConfig) -> LawConfig,
     /// `quadctl compare` keeps a scenario's own gains when the scenario already flies this law.
     pub keeps_scenario_gains: bool,
     /// `(name suffix, edit)` of the ablations compared beside the law.
@@ -297,7 +314,7 @@ pub static LAWS: [LawSpec; 6] = [
         kind: "xian2015-ofb",
         summary: "the paper's output-feedback controller",
         measures: Measures::OutputOnly,
-        defaults: || crate::presets::paper_law().into(),
+        defaults: |p| crate::presets::paper_law_for(p).into(),
         keeps_scenario_gains: true,
         ablations: &[("-nonn", |l| {
             if let LawConfig::Xian2015Ofb(c) = l {
@@ -310,19 +327,19 @@ pub static LAWS: [LawSpec; 6] = [
     LawSpec::baseline(
         "pd-fullstate",
         "quaternion PD with gyroscopic compensation (full state)",
-        || LawConfig::PdFullstate(tuned::pd()),
+        |p| LawConfig::PdFullstate(tuned::pd_for(p.mass_kg, p.inertia_kg_m2)),
         |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
     ),
     LawSpec::baseline(
         "geometric-so3",
         "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
-        || LawConfig::GeometricSo3(tuned::geometric()),
+        |p| LawConfig::GeometricSo3(tuned::geometric_for(p.mass_kg, p.inertia_kg_m2)),
         |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
     ),
     LawSpec::baseline(
         "rise-fullstate",
         "continuous RISE (full state)",
-        || LawConfig::RiseFullstate(tuned::rise()),
+        |p| LawConfig::RiseFullstate(tuned::rise_for(p.mass_kg, p.inertia_kg_m2)),
         |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
     ),
     LawSpec {
@@ -331,7 +348,7 @@ pub static LAWS: [LawSpec; 6] = [
         ..LawSpec::baseline(
             "lee-se3",
             "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
-            || LawConfig::LeeSe3(tuned::se3()),
+            |p| LawConfig::LeeSe3(tuned::se3_for(p.mass_kg, p.inertia_kg_m2)),
             |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
         )
     },
@@ -341,7 +358,7 @@ pub static LAWS: [LawSpec; 6] = [
         ..LawSpec::baseline(
             "px4-cascade",
             "PX4-style cascade with PX4's default gains (full pose)",
-            || LawConfig::Px4Cascade(tuned::px4()),
+            |p| LawConfig::Px4Cascade(tuned::px4_for(p.mass_kg, p.inertia_kg_m2)),
             |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
         )
     },
@@ -358,7 +375,7 @@ impl LawSpec {
     const fn baseline(
         kind: &'static str,
         summary: &'static str,
-        defaults: fn() -> LawConfig,
+        defaults: fn(&PlantConfig) -> LawConfig,
         read: ReadLaw,
     ) -> Self {
         LawSpec {
@@ -534,75 +551,106 @@ pub type RiseGainsConfig = RiseGains<f64>;
 /// The baselines' altitude loop: [`quadctl_core::baseline::AltitudePd`].
 pub type AltitudePdConfig = AltitudePd<f64>;
 
-/// Gains of the baselines, from one documented tuning on the nominal paper plant (J = diag(1.25,
-/// 1.25, 2.5) kg·m², m = 2 kg), never on the comparison cases: pole placement on the linearised
-/// error dynamics, critically damped (ζ = 1), attitude ω_n = 10 rad/s (ten times the reference's
-/// 1 rad/s, half the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
+/// Gains of the baselines: one documented rule, pole placement on the linearised error
+/// dynamics of a vehicle's own m and J (the `*_for` functions; the plain ones are the paper's
+/// vehicle, J = diag(1.25, 1.25, 2.5) kg·m², m = 2 kg), never tuned on the comparison cases:
+/// critically damped (ζ = 1), attitude ω_n = 10 rad/s (ten times the reference's 1 rad/s, half
+/// the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
 pub mod tuned {
     use super::*;
     use nalgebra::Vector3;
     use quadctl_core::defaults::{DEFAULT_E0_MIN, DEFAULT_TILT_MIN, NOMINAL_G_M_S2};
 
-    const J: [f64; 3] = [1.25, 1.25, 2.5];
-    const M: f64 = MASS_KG;
-    /// The paper's vehicle mass (kg), the mass the documented tunings are for.
+    /// The paper's vehicle inertia `diag(J)` (kg·m²), (86).
+    pub const INERTIA_KG_M2: [f64; 3] = [1.25, 1.25, 2.5];
+    /// The paper's vehicle mass (kg), (86).
     pub const MASS_KG: f64 = 2.0;
     const WN_ATT: f64 = 10.0;
     const WN_ALT: f64 = 5.0;
 
     /// `m z̈ = k_p e + k_d ė`: `k_p = m ω_n²`, `k_d = 2 m ω_n`.
-    pub fn altitude() -> AltitudePdConfig {
+    pub fn altitude_for(m: f64) -> AltitudePdConfig {
         AltitudePdConfig {
-            kp_n_per_m: M * WN_ALT * WN_ALT,
-            kd_n_s_per_m: 2.0 * M * WN_ALT,
-            mass_estimate_kg: M,
+            kp_n_per_m: m * WN_ALT * WN_ALT,
+            kd_n_s_per_m: 2.0 * m * WN_ALT,
+            mass_estimate_kg: m,
             gravity_m_s2: NOMINAL_G_M_S2,
         }
     }
 
+    /// [`altitude_for`] the paper's vehicle.
+    pub fn altitude() -> AltitudePdConfig {
+        altitude_for(MASS_KG)
+    }
+
     /// `e_v ≈ θ/2`: `J θ̈ = −(K_p/2)θ − K_d θ̇` ⇒ `K_p = 2Jω_n²`, `K_d = 2Jω_n`.
-    pub fn pd() -> PdConfig {
+    pub fn pd_for(m: f64, j: [f64; 3]) -> PdConfig {
         PdConfig {
-            kp_nm: Vector3::from(J.map(|j| 2.0 * j * WN_ATT * WN_ATT)),
-            kd_nm_s: Vector3::from(J.map(|j| 2.0 * j * WN_ATT)),
-            inertia_estimate_kg_m2: Vector3::from(J),
-            altitude: altitude(),
+            kp_nm: Vector3::from(j.map(|j| 2.0 * j * WN_ATT * WN_ATT)),
+            kd_nm_s: Vector3::from(j.map(|j| 2.0 * j * WN_ATT)),
+            inertia_estimate_kg_m2: Vector3::from(j),
+            altitude: altitude_for(m),
             guard_tilt_min: DEFAULT_TILT_MIN,
         }
     }
 
+    /// [`pd_for`] the paper's vehicle.
+    pub fn pd() -> PdConfig {
+        pd_for(MASS_KG, INERTIA_KG_M2)
+    }
+
     /// `e_R ≈ θ`: `J θ̈ = −k_R θ − k_Ω θ̇` ⇒ `k_R = Jω_n²`, `k_Ω = 2Jω_n`.
-    pub fn geometric() -> GeometricConfig {
+    pub fn geometric_for(m: f64, j: [f64; 3]) -> GeometricConfig {
         GeometricConfig {
-            k_r_nm: Vector3::from(J.map(|j| j * WN_ATT * WN_ATT)),
-            k_omega_nm_s: Vector3::from(J.map(|j| 2.0 * j * WN_ATT)),
-            inertia_estimate_kg_m2: Vector3::from(J),
-            altitude: altitude(),
+            k_r_nm: Vector3::from(j.map(|j| j * WN_ATT * WN_ATT)),
+            k_omega_nm_s: Vector3::from(j.map(|j| 2.0 * j * WN_ATT)),
+            inertia_estimate_kg_m2: Vector3::from(j),
+            altitude: altitude_for(m),
             guard_tilt_min: DEFAULT_TILT_MIN,
         }
+    }
+
+    /// [`geometric_for`] the paper's vehicle.
+    pub fn geometric() -> GeometricConfig {
+        geometric_for(MASS_KG, INERTIA_KG_M2)
     }
 
     /// SE(3): position poles at 2 rad/s (critically damped, `k_x = mω²`, `k_v = 2mω`), attitude
     /// at 8 rad/s (`k_R = Jω²`, `k_Ω = 2Jω`): a position loop four times slower than its
     /// attitude loop ([`Se3Params::pole_placement`]).
+    pub fn se3_for(m: f64, j: [f64; 3]) -> Se3Config {
+        Se3Params::pole_placement(m, Vector3::from(j), 2.0, 8.0)
+    }
+
+    /// [`se3_for`] the paper's vehicle.
     pub fn se3() -> Se3Config {
-        Se3Params::pole_placement(M, Vector3::from(J), 2.0, 8.0)
+        se3_for(MASS_KG, INERTIA_KG_M2)
     }
 
-    /// PX4's default multicopter gains ([`Px4Params::px4_defaults`]) on the paper's vehicle.
+    /// PX4's default multicopter gains ([`Px4Params::px4_defaults`]: per-unit-mass and
+    /// per-unit-inertia gains, with the vehicle's m and J as its estimates).
+    pub fn px4_for(m: f64, j: [f64; 3]) -> Px4Config {
+        Px4Params::px4_defaults(m, Vector3::from(j))
+    }
+
+    /// [`px4_for`] the paper's vehicle.
     pub fn px4() -> Px4Config {
-        Px4Params::px4_defaults(M, Vector3::from(J))
+        px4_for(MASS_KG, INERTIA_KG_M2)
     }
 
-    /// Without the integral, `τ ≈ −(k_s+1)(θ̇ + α1 θ)` ⇒ `k_s + 1 = 2Jω_n`, `α1 = Jω_n²/(k_s+1)`
-    /// (J of the roll/pitch axes; one scalar gain for all three). `α2 = α1`; `β` above the bound
-    /// of the disturbance terms and their derivative: ½|τ_d| + ½|τ̇_d| = 0.2 N·m → 0.5;
-    /// altitude |d_z| + |ḋ_z| = 8 N → 10.
-    pub fn rise() -> RiseConfig {
-        let ks = 2.0 * J[0] * WN_ATT - 1.0;
-        let a1 = J[0] * WN_ATT * WN_ATT / (ks + 1.0);
-        let ksz = 2.0 * M * WN_ALT - 1.0;
-        let a1z = M * WN_ALT * WN_ALT / (ksz + 1.0);
+    /// On the paper's vehicle, without the integral, `τ ≈ −(k_s+1)(θ̇ + α1 θ)` ⇒
+    /// `k_s + 1 = 2Jω_n`, `α1 = Jω_n²/(k_s+1)` (J of the roll/pitch axes; one scalar gain for
+    /// all three). `α2 = α1`; `β` above the bound of the disturbance terms and their derivative:
+    /// ½|τ_d| + ½|τ̇_d| = 0.2 N·m → 0.5; altitude |d_z| + |ḋ_z| = 8 N → 10. The law's `k_s + 1`
+    /// has a unit term (on a 30 g vehicle `2Jω_n − 1 < 0`), so on another vehicle the same
+    /// poles are kept by the output scales `S = J/J_paper`, `r = m/m_paper` of the similarity
+    /// rule (`docs/vehicles.md`), with `m̂ = m`.
+    pub fn rise_for(m: f64, j: [f64; 3]) -> RiseConfig {
+        let jp = INERTIA_KG_M2;
+        let ks = 2.0 * jp[0] * WN_ATT - 1.0;
+        let a1 = jp[0] * WN_ATT * WN_ATT / (ks + 1.0);
+        let ksz = 2.0 * MASS_KG * WN_ALT - 1.0;
+        let a1z = MASS_KG * WN_ALT * WN_ALT / (ksz + 1.0);
         RiseConfig {
             attitude: RiseGainsConfig {
                 ks,
@@ -616,11 +664,18 @@ pub mod tuned {
                 alpha2: a1z,
                 beta: 10.0,
             },
-            mass_estimate_kg: M,
+            mass_estimate_kg: m,
             gravity_m_s2: NOMINAL_G_M_S2,
             guard_e0_min: DEFAULT_E0_MIN,
             guard_tilt_min: DEFAULT_TILT_MIN,
+            torque_scale: Vector3::from_fn(|i, _| j[i] / jp[i]),
+            force_scale: m / MASS_KG,
         }
+    }
+
+    /// [`rise_for`] the paper's vehicle.
+    pub fn rise() -> RiseConfig {
+        rise_for(MASS_KG, INERTIA_KG_M2)
     }
 }
 
@@ -707,6 +762,15 @@ pub struct Xian2015Config {
     /// g = 9.81 m/s². 0 = the paper (no feed-forward).
     #[serde(default)]
     pub mass_estimate_kg: f64,
+    /// `S` of the similarity rule (`docs/vehicles.md`): the torque of (23) times
+    /// `diag(J)/diag(J_paper)`, the paper's error dynamics on another vehicle. Default (and not
+    /// written when) `[1, 1, 1]`.
+    #[serde(default = "ones3", skip_serializing_if = "is_ones3")]
+    pub torque_scale: [f64; 3],
+    /// `r = m/m_paper` of the same rule: the feedback part of (79) times r (`m̂g` is physical).
+    /// Default (and not written when) 1.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub force_scale: f64,
     /// Initialisation of the attitude filter (29): `p-zero` (printed) or `rf-zero`.
     pub attitude_filter_init: FilterInitConfig,
     /// `false`: the NN term is removed (ablation).
@@ -728,6 +792,18 @@ pub struct Xian2015Config {
 
 fn yes() -> bool {
     true
+}
+fn one() -> f64 {
+    1.0
+}
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+fn ones3() -> [f64; 3] {
+    [1.0; 3]
+}
+fn is_ones3(v: &[f64; 3]) -> bool {
+    *v == [1.0; 3]
 }
 
 /// Integration and output settings.

@@ -102,6 +102,24 @@ pub fn paper_law() -> Xian2015Config {
     }
 }
 
+/// [`paper_law`] moved to the vehicle of `plant` by the similarity rule (`docs/vehicles.md`):
+/// `torque_scale = diag(J)/diag(J_paper)`, `force_scale = m/m_paper`, `m̂` scaled by the same
+/// `r`. On the paper's vehicle, `paper_law()` itself.
+pub fn paper_law_for(plant: &crate::config::PlantConfig) -> Xian2015Config {
+    let mut c = paper_law();
+    crate::config::transfer::scale_xian(
+        &mut c,
+        crate::config::transfer::Similarity::between(
+            (
+                crate::config::tuned::MASS_KG,
+                crate::config::tuned::INERTIA_KG_M2,
+            ),
+            (plant.mass_kg, plant.inertia_kg_m2),
+        ),
+    );
+    c
+}
+
 /// Campaign presets (`presets/campaigns/*.toml`).
 pub const CAMPAIGNS: &[(&str, &str)] = &[
     (

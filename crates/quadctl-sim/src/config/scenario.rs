@@ -86,6 +86,7 @@ impl Scenario {
         for o in overrides {
             o.apply(&mut table)?;
         }
+        fill_from_vehicle(&mut table)?;
         // The `[controller]` table is read in two steps (its `kind` first): its own typed error
         // carries the inner path, which serde's reports only as `controller`, so keep the table
         // (only it, not the whole scenario) to take that error from.
@@ -555,7 +556,7 @@ impl Scenario {
             return Ok(law);
         }
         // On a trajectory an attitude law flies inside the output-feedback position loop.
-        let p = self.controller.position_or_default();
+        let p = self.controller.position_or_default(self.nominal_mass_kg());
         let pos = |e: quadctl_core::ParamError| {
             ConfigError::invalid(
                 format!("controller.position.{}", e.field),
@@ -572,6 +573,15 @@ impl Scenario {
             AnyLaw::RiseFullState(a) => AnyLaw::PositionRise(PositionLoop::new(p, a).map_err(pos)?),
             other => other,
         })
+    }
+
+    /// The mass the default gains are placed on: the named vehicle's (the plant's own mass may be
+    /// a campaign's draw), else the paper's 2 kg.
+    pub fn nominal_mass_kg(&self) -> f64 {
+        self.vehicle
+            .as_ref()
+            .and_then(|v| v.resolve().ok())
+            .map_or(crate::config::tuned::MASS_KG, |v| v.mass_kg)
     }
 
     /// The parameters of the paper's controller from its config.
@@ -601,6 +611,8 @@ impl Scenario {
                 e0_min: c.guard_e0_min,
                 tilt_min: c.guard_tilt_min,
             },
+            torque_scale: Vector3::from(c.torque_scale),
+            force_scale: c.force_scale,
         })
     }
 
@@ -629,7 +641,7 @@ impl Scenario {
         self.validate()?;
         let p = &self.plant;
         let controller = self.law()?;
-        let mixer = QuadMixer::new(p.arm_m, p.yaw_coeff_m)
+        let mixer = QuadMixer::with_layout(p.rotor_layout, p.arm_m, p.yaw_coeff_m)
             .map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
         let q0 = Quat::from_array(self.initial.q)
             .normalized()
@@ -709,6 +721,55 @@ impl Scenario {
             .round()
             .max(1.0) as u64
     }
+}
+
+/// Writes a named or inline `vehicle` into the `[plant]` and `[actuators]` keys the table does
+/// not set itself (the scenario's own keys and `--set` win).
+fn fill_from_vehicle(table: &mut toml::Table) -> Result<(), ConfigError> {
+    let Some(v) = table.get("vehicle") else {
+        return Ok(());
+    };
+    // A table is read as a vehicle, so that an error names its key (`vehicle.mass_kg`).
+    let r = match v {
+        toml::Value::Table(_) => crate::vehicle::VehicleRef::Inline(Box::new(
+            serde_path_to_error::deserialize(v.clone()).map_err(|e| {
+                let path = e.path().to_string();
+                ConfigError::Parse(format!(
+                    "at `vehicle.{path}`: {}",
+                    e.into_inner().message().trim()
+                ))
+            })?,
+        )),
+        _ => serde_path_to_error::deserialize(v.clone()).map_err(|e| {
+            let inner = e.path().to_string();
+            let path = if inner == "." {
+                "vehicle".to_string()
+            } else {
+                format!("vehicle.{inner}")
+            };
+            ConfigError::Parse(format!(
+                "at `{path}`: {} (a built-in name, or a [vehicle] table)",
+                e.into_inner().message().trim()
+            ))
+        })?,
+    };
+    let v = r.resolve()?;
+    for (section, key, value) in v.table_defaults() {
+        let entry = table
+            .entry(section)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(t) = entry else {
+            return Err(ConfigError::Parse(format!(
+                "at `{section}`: expected a table"
+            )));
+        };
+        if let Some(value) = value
+            && !t.contains_key(key)
+        {
+            t.insert(key.to_string(), value);
+        }
+    }
+    Ok(())
 }
 
 /// Plant steps of `step_s` in one period of `rate_hz` (a controller tick, a recorded sample),

@@ -8,3 +8,4 @@ pub mod plant;
 pub mod reference;
 pub mod sensors;
 pub mod trajectory;
+pub mod vehicle;

@@ -130,6 +130,12 @@ pub struct CampaignConfig {
     /// Overrides applied to the base before sampling.
     #[serde(default)]
     pub set: Vec<String>,
+    /// A built-in vehicle the base is moved onto after `set` (the similarity rule of
+    /// `docs/vehicles.md`, as `--vehicle`); the draws then perturb that vehicle. The vehicle
+    /// replaces what `set` gives its keys (`plant.mass_kg`, …); `[outcome]` thresholds in N
+    /// (`rotor_max_n`) are as written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<String>,
     #[serde(default, rename = "param")]
     /// The sampled keys (`[[param]]` tables).
     pub params: Vec<ParamSpec>,
@@ -273,7 +279,13 @@ impl CampaignConfig {
             Some(t) => t.to_string(),
             None => read_file(&self.base)?,
         };
-        let sc = Scenario::from_toml_with(&text, &self.set)?;
+        let mut sc = Scenario::from_toml_with(&text, &self.set)?;
+        if let Some(v) = &self.vehicle {
+            sc = sc.on_vehicle(
+                &crate::vehicle::builtin(v)?,
+                crate::transfer::VehicleScaling::Similar,
+            )?;
+        }
         sc.validate()?;
         Ok(sc.to_toml())
     }

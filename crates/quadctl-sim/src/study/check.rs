@@ -90,6 +90,10 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
     let p = &sim.plant.params;
     let (m, kz) = (p.mass_kg, p.kz_n_s_per_m);
     let ff = c.mass_estimate_kg * NOMINAL_G_M_S2;
+    // The similarity scales (docs/vehicles.md): the law's torque is S·τ(23), its thrust
+    // feedback r·u(79); the conditions hold for the law's own τ_eq and u_eq, so every physical
+    // term is divided by S (per axis) or r. 1 on the paper's vehicle (x/1 = x: the same bits).
+    let (s_t, r) = (Vector3::from(c.torque_scale), c.force_scale);
     let dt = 1e-3;
     let n = (sc.sim.t_final_s / dt).round() as usize;
 
@@ -99,8 +103,9 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
         let t = i as f64 * dt;
         let a = sim.altitude_ref.at(t);
         let d = sim.disturbances.force_z_n;
-        let n_zd = kz * a.zdot_m_s + m * p.gravity_m_s2 + m * a.zddot_m_s2 - d.value(t) - ff;
-        let dn_zd = kz * a.zddot_m_s2 + m * a.zdddot_m_s3 - d.rate(t);
+        // In the law's units: its feedback is scaled by r = force_scale (the similarity rule).
+        let n_zd = (kz * a.zdot_m_s + m * p.gravity_m_s2 + m * a.zddot_m_s2 - d.value(t) - ff) / r;
+        let dn_zd = (kz * a.zddot_m_s2 + m * a.zdddot_m_s3 - d.rate(t)) / r;
         sup_n = sup_n.max(n_zd.abs());
         sup_dn = sup_dn.max(dn_zd.abs());
     }
@@ -132,10 +137,10 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
             .map(|b| b.transpose())
             .unwrap_or_else(nalgebra::Matrix3::zeros);
         let td = sim.disturbances.at(t).torque_nm;
-        let n_d = b_inv_t * n_of(&wd) * 0.5
-            - j.component_mul(&wdd) * 0.5
-            - skew(&wd) * j.component_mul(&wd) * 0.5; // (34) with R17
-        n_d + b_inv_t * td * 0.5 // (42) with ñ = n_d
+        let n_d = b_inv_t * n_of(&wd).component_div(&s_t) * 0.5
+            - j.component_mul(&wdd).component_div(&s_t) * 0.5
+            - (skew(&wd) * j.component_mul(&wd)).component_div(&s_t) * 0.5; // (34) with R17
+        n_d + b_inv_t * td.component_div(&s_t) * 0.5 // (42) with ñ = n_d
     };
     let mut prev: Option<Vector3<f64>> = None;
     let (mut sup, mut sup_rate) = (Vector3::<f64>::zeros(), Vector3::<f64>::zeros());

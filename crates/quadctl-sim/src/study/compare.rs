@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::analysis::{Metrics, Simulated, simulate_one};
-use crate::config::{Ablate, LAWS, LawSpec, Scenario};
+use crate::config::{Ablate, LAWS, LawSpec, PlantConfig, Scenario};
 use crate::error::ConfigError;
 use crate::law::Measures;
 
@@ -50,14 +50,18 @@ fn contender(name: &str) -> Option<(&'static LawSpec, Option<Ablate>)> {
 /// documented tuning ([`crate::config::tuned`]); every controller keeps the scenario's mode and
 /// rate.
 pub fn with_controller(base: &Scenario, name: &str) -> Result<Scenario, ConfigError> {
-    let sc = unvalidated_with_controller(base, name)?;
+    let sc = unvalidated_with_controller(base, name, &base.plant)?;
     sc.validate()?;
     Ok(sc)
 }
 
 /// [`with_controller`] without its validation (for a caller that builds the scenario, which
-/// validates it).
-fn unvalidated_with_controller(base: &Scenario, name: &str) -> Result<Scenario, ConfigError> {
+/// validates it), the contender's default gains placed on `nominal`.
+fn unvalidated_with_controller(
+    base: &Scenario,
+    name: &str,
+    nominal: &PlantConfig,
+) -> Result<Scenario, ConfigError> {
     let (spec, edit) = contender(name).ok_or_else(|| ConfigError::Override {
         assignment: format!("--controllers {name}"),
         reason: format!("unknown controller (one of: {})", controllers().join(", ")),
@@ -65,7 +69,7 @@ fn unvalidated_with_controller(base: &Scenario, name: &str) -> Result<Scenario, 
     let mut law = if spec.keeps_scenario_gains && base.controller.law.kind() == spec.kind {
         base.controller.law.clone()
     } else {
-        (spec.defaults)()
+        (spec.defaults)(nominal)
     };
     if let Some(edit) = edit {
         edit(&mut law);
@@ -179,7 +183,7 @@ pub fn run(
             (name.clone(), case)
         })
         .collect();
-    run_cases(&cases, controllers)
+    run_cases_nominal(&cases, Some(&base.plant), controllers)
 }
 
 /// Runs every controller on every `(name, scenario)` case (all built, and so validated once
@@ -188,10 +192,21 @@ pub fn run_cases(
     cases: &[(String, Scenario)],
     controllers: &[String],
 ) -> Result<Vec<Entry>, ConfigError> {
+    run_cases_nominal(cases, None, controllers)
+}
+
+/// [`run_cases`] with the contenders' default gains placed on the `nominal` plant (the base's,
+/// before a suite's edits: on `mass-inertia±30%` every law then flies a plant it was not placed
+/// on); `None`: on each case's own plant.
+pub fn run_cases_nominal(
+    cases: &[(String, Scenario)],
+    nominal: Option<&PlantConfig>,
+    controllers: &[String],
+) -> Result<Vec<Entry>, ConfigError> {
     let mut jobs = Vec::new();
     for (sname, case) in cases {
         for c in controllers {
-            let config = unvalidated_with_controller(case, c)?;
+            let config = unvalidated_with_controller(case, c, nominal.unwrap_or(&case.plant))?;
             let sim = config.build()?;
             jobs.push((sname.clone(), c.clone(), config, sim));
         }

@@ -7,3 +7,4 @@ pub mod check;
 pub mod compare;
 pub mod metric_fields;
 pub mod sweep;
+pub mod tune;

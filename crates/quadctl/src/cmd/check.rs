@@ -10,8 +10,8 @@ use crate::common::*;
 /// "bad input", 2 "a run stopped by a guard").
 pub(crate) const CHECK_VIOLATED: u8 = 3;
 
-pub(crate) fn check_cmd(scenario: &str, set: &[String]) -> Result<ExitCode> {
-    let sc = load(scenario, set)?;
+pub(crate) fn check_cmd(scenario: &str, over: &Overrides) -> Result<ExitCode> {
+    let sc = load_with(scenario, over)?;
     let conds = quadctl_sim::check::check(&sc)?;
     println!(
         "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",

@@ -33,18 +33,26 @@ pub(crate) fn compare_cmd(
     controllers: Vec<String>,
     suite: Option<Suite>,
     out: &Path,
-    set: &[String],
+    over: &Overrides,
     figures: bool,
     timeseries: bool,
 ) -> Result<ExitCode> {
     let start = Instant::now();
+    // The plant the contenders' default gains are placed on: the base's before the standard
+    // suite's edits (its mass and inertia cases are then a mismatch for every law).
+    let mut nominal = None;
     let (cases, title) = match suite {
         Some(Suite::Trajectories) => (
-            compare::trajectory_suite(set).context("the trajectory presets")?,
+            compare::trajectory_suite(&over.set)
+                .context("the trajectory presets")?
+                .into_iter()
+                .map(|(n, sc)| Ok((n, over.on_vehicle(sc)?)))
+                .collect::<Result<Vec<_>>>()?,
             "trajectories",
         ),
         _ => {
-            let base = load(scenario, set)?;
+            let base = load_with(scenario, over)?;
+            nominal = Some(base.plant.clone());
             let edits = match suite {
                 Some(Suite::Standard) => compare::standard_suite(),
                 _ => vec![("paper".to_string(), Vec::new())],
@@ -67,7 +75,7 @@ pub(crate) fn compare_cmd(
     } else {
         controllers
     };
-    let entries = compare::run_cases(&cases, &controllers)
+    let entries = compare::run_cases_nominal(&cases, nominal.as_ref(), &controllers)
         .with_context(|| format!("compare on `{title}`"))?;
     let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
     let md = compare_outputs::write(

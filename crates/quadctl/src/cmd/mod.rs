@@ -7,3 +7,4 @@ pub(crate) mod presets;
 pub(crate) mod reproduce;
 pub(crate) mod run;
 pub(crate) mod sweep;
+pub(crate) mod tune;

@@ -6,17 +6,17 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use crate::common::{execute, finish_run, load};
+use crate::common::{Overrides, execute, finish_run, load_with};
 
 /// `quadctl run SCENARIO --out DIR [--set K=V]... [--no-figures]`.
 pub(crate) fn run_cmd(
     scenario: &str,
     out: &Path,
-    set: &[String],
+    over: &Overrides,
     figures: bool,
 ) -> Result<ExitCode> {
     let start = Instant::now();
-    let sc = load(scenario, set)?;
+    let sc = load_with(scenario, over)?;
     let r = execute(&sc, out, figures, "")?;
     finish_run(&sc.name, &r.metrics, start, out)
 }

@@ -1,0 +1,200 @@
+//! `quadctl tune`: optimise gains of a scenario (or of a small campaign of it) for a cost, by
+//! Nelder–Mead (see `quadctl_sim::tune` for the search space and the objective).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use quadctl_report::tune_outputs;
+use quadctl_sim::tune::{self, Objective, Stat, TuneSpec, TunedParam, Weights};
+
+use crate::common::*;
+
+/// Set by the first SIGINT/SIGTERM/SIGHUP: finish the iteration, write the best point so far.
+static STOP: AtomicBool = AtomicBool::new(false);
+static SIGNALS: AtomicU32 = AtomicU32::new(0);
+
+const AFTER_HELP: &str = "\
+Search: Nelder–Mead (argmin), derivative-free (the cost of sgn laws and guard stops is not \
+smooth) and deterministic; each parameter is searched on [0, 1] between its bounds, in log space \
+when lo > 0, bounds enforced by clamping (plus a penalty outside, never reported). The initial \
+simplex is the start and, per axis, the start moved by 10 % of the range. A whole array key \
+(`controller.k1`) is tuned as one multiplier of all its elements; `key[i]` tunes one element.
+
+Objective (per run, weighted and summed): att = RMS ‖e_v‖ over metrics.steady_window_s; \
+alt = RMS e_z (m); pos = RMS position error (m; 0 without a trajectory); effort = total \
+variation per second of the controls over the window, tv_u/(m g) + Σ tv_τi/(m g l); \
+saturation = time saturated / t_final; guard = 1 + (t_final − t_end)/t_final for a run stopped \
+by a guard (or with non-finite metrics), 2 for a draw that cannot start. Default weights: \
+att=1,alt=1,pos=1,effort=1e-4,saturation=1,guard=100 (`rms=W` sets att, alt and pos).
+
+Robust: --draws N [--spread S] flies N draws of mass and inertia each ×U[1−S, 1+S] (default S \
+0.3), or --campaign takes the draws of a campaign (its params, [attitude], seed and runs; not its \
+base or set); the same draws for every trial (seeded: --seed), lock-step lanes in parallel; \
+--stat mean|p95|max over the draws.
+
+Outputs in --out DIR: tuned.toml (the full tuned scenario: `quadctl run DIR/tuned.toml`), \
+convergence.csv (iteration, evaluations, best cost, parameters), convergence.png/svg, tune.json \
+and summary.md (parameters and cost breakdown before/after). The same command writes the same \
+bytes; the wall time is printed, not written. SIGINT/SIGTERM: the current iteration finishes, \
+the best point so far is written, exit 130.";
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub(crate) enum StatArg {
+    Mean,
+    P95,
+    Max,
+}
+
+#[derive(clap::Args, Debug)]
+#[command(after_long_help = AFTER_HELP)]
+pub(crate) struct TuneArgs {
+    /// Preset name or scenario TOML file: the start point.
+    scenario: String,
+    /// The tuned keys, comma separated, each with optional bounds `KEY=LO:HI`, e.g.
+    /// `controller.k2=1:60,controller.k1z_n`. Default bounds [x0/10, 10·x0].
+    #[arg(long, value_name = "KEY[=LO:HI],…")]
+    params: String,
+    /// Weights of the cost's terms, e.g. `rms=1,effort=0.01,saturation=1,guard=100` (terms:
+    /// att, alt, pos, rms, effort, saturation, guard; unnamed terms keep their defaults).
+    #[arg(long, value_name = "TERM=W,…", default_value = "")]
+    objective: String,
+    /// Statistic of the cost over the draws.
+    #[arg(long, value_enum, default_value = "mean")]
+    stat: StatArg,
+    /// Draw the runs from a campaign (file or preset): its params, attitude, seed and runs.
+    #[arg(long, value_name = "CAMPAIGN")]
+    campaign: Option<String>,
+    /// Fly N draws of mass and inertia (±--spread) per trial; with --campaign, its run count.
+    #[arg(long, value_name = "N")]
+    draws: Option<u64>,
+    /// Relative spread of the mass and inertia draws of --draws.
+    #[arg(long, default_value_t = 0.3)]
+    spread: f64,
+    /// Seed of the draws (default: the campaign's, 1 for --draws).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Nelder–Mead iterations at most.
+    #[arg(long, default_value_t = 40)]
+    max_iters: u64,
+    /// Stop when the simplex's costs agree to this fraction of the start cost (std).
+    #[arg(long, default_value_t = 1e-6)]
+    tol: f64,
+    /// Output directory (created).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    over: Overrides,
+}
+
+/// The handler of SIGINT, SIGTERM and SIGHUP: the first stops after the current iteration, a
+/// second exits at once (no file is half written: they are written at the end, atomically).
+fn on_signals() {
+    let _ = ctrlc::set_handler(|| {
+        if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
+            STOP.store(true, Ordering::SeqCst);
+            eprintln!(
+                "stopping: finishing the iteration, then writing the best point so far (signal again to stop at once)"
+            );
+        } else {
+            std::process::exit(130);
+        }
+    });
+}
+
+fn progress_bar(iters: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(iters);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} iterations, {msg}, ETA {eta}",
+            )
+            .expect("template"),
+        );
+        b
+    })
+}
+
+pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
+    let start_time = Instant::now();
+    let params = TunedParam::parse_list(&a.params).context("in --params")?;
+    let weights = Weights::parse(&a.objective).context("in --objective")?;
+    let stat = match a.stat {
+        StatArg::Mean => Stat::Mean,
+        StatArg::P95 => Stat::P95,
+        StatArg::Max => Stat::Max,
+    };
+    let campaign = match (&a.campaign, a.draws) {
+        (Some(spec), runs) => {
+            let (mut c, _) = crate::cmd::campaign::load_campaign(spec, runs)?;
+            if !c.set.is_empty() {
+                eprintln!(
+                    "note: campaign `{}`: its base and `set` are not used (the tuned scenario is the base; apply them with --set)",
+                    c.name
+                );
+            }
+            if let Some(s) = a.seed {
+                c.seed = s;
+            }
+            Some(c)
+        }
+        (None, Some(n)) => Some(tune::draws_campaign(n, a.spread, a.seed.unwrap_or(1))?),
+        (None, None) => None,
+    };
+    let sc = load_with(&a.scenario, &a.over)?;
+    let table = quadctl_sim::scenario::parse_table(&sc.to_toml())?;
+    let spec = TuneSpec {
+        params,
+        objective: Objective {
+            weights,
+            stat,
+            campaign,
+        },
+        max_iters: a.max_iters,
+        tol_rel: a.tol,
+    };
+    on_signals();
+    let bar = progress_bar(a.max_iters);
+    let r = tune::tune(&table, &spec, &STOP, &mut |p| {
+        if let Some(b) = &bar {
+            b.set_position(p.iter);
+            b.set_message(format!(
+                "best {:.6e}, {} evaluations",
+                p.best, p.evaluations
+            ));
+        }
+    })
+    .with_context(|| format!("tune of `{}`", a.scenario))?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create output directory `{}`", a.out.display()))?;
+    let md = tune_outputs::write(&a.out, &spec, &r, &a.scenario, VERSION)?;
+    print!("{md}");
+    println!(
+        "{} iterations, {} evaluations ({} runs) in {:.3} s; outputs in {} (`quadctl run {}` flies the tuned scenario)",
+        r.iterations,
+        r.evaluations,
+        r.runs,
+        start_time.elapsed().as_secs_f64(),
+        a.out.display(),
+        a.out.join("tuned.toml").display()
+    );
+    if r.best.stopped > 0 {
+        eprintln!(
+            "warning: at the tuned point {} of {} runs stopped early ({})",
+            r.best.stopped,
+            r.best.runs,
+            r.best.failure.as_deref().unwrap_or("")
+        );
+    }
+    if r.stop == tune::StopReason::Interrupted {
+        eprintln!("interrupted: the outputs hold the best point found so far");
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
