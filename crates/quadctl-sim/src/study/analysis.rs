@@ -776,7 +776,7 @@ trait LockstepRun {
     fn run_obs(&self, obs: &mut [Observers]) -> Vec<crate::RunOutcome>;
 }
 
-impl<S: quadctl_core::scalar::Lane> LockstepRun for crate::batch::Batch<S> {
+impl<S: crate::batch::EngineLane> LockstepRun for crate::batch::Batch<S> {
     fn run_obs(&self, obs: &mut [Observers]) -> Vec<crate::RunOutcome> {
         self.run(obs)
     }

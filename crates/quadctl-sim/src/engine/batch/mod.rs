@@ -380,10 +380,7 @@ impl<S: Lane> Batch<S> {
     }
 
     super::isa_dispatch! {
-        /// Runs every lane to `t_final_s` or to its first guard, with one observer per run
-        /// (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
-        /// the CPU has it (detected at run time; the results are the same bits either way, since
-        /// no operation is fused or reordered).
+        /// The loop with the observers `O` inlined (called only by [`EngineLane::run_dyn`]).
         (&mut [O]) -> Vec<RunOutcome>
     }
 }
@@ -447,6 +444,54 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     /// The shared signals on the step grid (`None`: evaluated at each step).
     refs: Option<Rc<RefTable>>,
 }
+
+impl<S: EngineLane> Batch<S> {
+    /// Runs every lane to `t_final_s` or to its first guard, with one observer per run
+    /// (`obs.len()` must equal the number of runs given to [`Batch::new`]). Uses AVX2 where
+    /// the CPU has it (detected at run time; the results are the same bits either way, since
+    /// no operation is fused or reordered).
+    pub fn run<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
+        let mut dy: Vec<&mut dyn Observer> =
+            obs.iter_mut().map(|o| o as &mut dyn Observer).collect();
+        S::run_dyn(self, &mut dy, false)
+    }
+
+    /// [`Batch::run`] built for the target's baseline instruction set (SSE2 on x86-64),
+    /// whatever the CPU supports; tested to give the same bits.
+    pub fn run_portable<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
+        let mut dy: Vec<&mut dyn Observer> =
+            obs.iter_mut().map(|o| o as &mut dyn Observer).collect();
+        S::run_dyn(self, &mut dy, true)
+    }
+}
+
+/// The lane types of the engine: `f64`, `f32` (width 1), [`F64x4`] and `F32x8`. Each has the
+/// loop compiled once, in this crate, for observers behind `&mut dyn Observer` (see
+/// `isa_dispatch`): [`Batch::run`] from any crate calls that copy.
+pub trait EngineLane: Lane {
+    /// The loop over `b`'s lanes (`portable`: without AVX2).
+    #[doc(hidden)]
+    fn run_dyn(b: &Batch<Self>, obs: &mut [&mut dyn Observer], portable: bool) -> Vec<RunOutcome>;
+}
+
+macro_rules! engine_lane {
+    ($($t:ty),*) => {$(
+        impl EngineLane for $t {
+            fn run_dyn(
+                b: &Batch<Self>,
+                obs: &mut [&mut dyn Observer],
+                portable: bool,
+            ) -> Vec<RunOutcome> {
+                if portable {
+                    b.run_portable_static(obs)
+                } else {
+                    b.run_static(obs)
+                }
+            }
+        }
+    )*};
+}
+engine_lane!(f64, f32, F64x4, quadctl_core::scalar::F32x8);
 
 impl<S: Lane> Batch<S> {
     #[inline(always)]

@@ -6,7 +6,7 @@
 
 use quadctl_sim::runner::{Observer, StepView};
 
-mod common;
+use crate::common;
 
 struct Sample {
     e_z: f64,

@@ -1,6 +1,6 @@
 //! Residual steady errors are O(h): halving the RK4 step about halves them (errata).
 
-mod common;
+use crate::common;
 
 fn residuals(h: &str) -> (f64, f64) {
     let sc = common::scenario(

@@ -6,7 +6,7 @@
 //! The loop here is the joint RK4 of the continuous mode (plant and controller state together,
 //! `sgn` held per step), written out so the test sees every stage's target.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector3;
 use quadctl_core::baseline::FullStateMeasurement;

@@ -2,7 +2,7 @@
 //! the output-feedback position loop, the SE(3) baseline's exactness through the engine, the
 //! lock-step lanes against the runs alone, the configuration's errors and round trip.
 
-mod common;
+use crate::common;
 
 use quadctl_sim::analysis::{self, Engine, simulate_built};
 use quadctl_sim::config::{LawConfig, Scenario, Timing, tuned};

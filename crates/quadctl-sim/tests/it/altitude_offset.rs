@@ -1,7 +1,7 @@
 //! The literal preset has no integral action and k1z = 3 N < mg: its hover equilibrium of
 //! (66), (70), (79) has e_z* = (mg − k1z)/(1 + k2z(k2z+1)/(k2z+3)) (errata analysis).
 
-mod common;
+use crate::common;
 
 /// Hover at a constant 2 m with no altitude disturbance, long enough to settle.
 const HOVER: &[&str] = &[

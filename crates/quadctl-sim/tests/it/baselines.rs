@@ -1,7 +1,7 @@
 //! Baselines on the paper's scenario (issue #4): each tracks the reference within stated bounds,
 //! and the NN ablation differs from the full controller.
 
-mod common;
+use crate::common;
 use quadctl_sim::compare;
 
 fn fly(name: &str) -> (quadctl_sim::TimeSeries, quadctl_sim::analysis::Metrics) {

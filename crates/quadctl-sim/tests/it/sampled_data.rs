@@ -1,7 +1,7 @@
 //! Sampled-data mode (issue #3): as the controller rate rises, the discrete-time loop converges
 //! to the continuous-time one of the paper.
 
-mod common;
+use crate::common;
 
 /// Largest deviation of attitude (rad) and altitude (m) from the continuous run over 0–`t` s.
 fn deviation(rate_hz: f64, t: f64) -> (f64, f64) {

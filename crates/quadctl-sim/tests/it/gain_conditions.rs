@@ -1,7 +1,7 @@
 //! `quadctl check` (issue #5): the paper's condition (82) on the printed gains, against the
 //! bounds the errata analysis derived (≈ 27.8 N; ≈ 8.4 N with the m̂g feed-forward).
 
-mod common;
+use crate::common;
 use quadctl_sim::check::check;
 
 #[test]

@@ -1,6 +1,6 @@
 //! The zero-phase low-pass of the `_lp` columns.
 
-mod common;
+use crate::common;
 use quadctl_sim::analysis::lowpass_zero_phase;
 
 #[test]

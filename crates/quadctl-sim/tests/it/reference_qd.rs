@@ -1,6 +1,6 @@
 //! q_d propagated with (7) inside the closed loop against the closed form of R3 over 0–20 s.
 
-mod common;
+use crate::common;
 use quadctl_sim::reference::xian2015_qd_closed_form;
 
 #[test]

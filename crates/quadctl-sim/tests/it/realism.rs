@@ -1,6 +1,6 @@
 //! Sensors, actuators and the 6-DOF plant (issue #3).
 
-mod common;
+use crate::common;
 
 /// A series' values as bits (the NaN of `x_d`, `y_d` without a trajectory compares equal).
 fn bits(ts: &quadctl_sim::TimeSeries) -> Vec<Vec<u64>> {

@@ -1,7 +1,7 @@
 //! Runner guards (issue 9): a run that diverges to absurd but finite values is stopped by a typed
 //! guard that says when and which quantity, instead of "completing" at z = 1e297 m.
 
-mod common;
+use crate::common;
 use quadctl_sim::SimErrorKind;
 use quadctl_sim::runner::{DIVERGENCE_OMEGA_RAD_S, DIVERGENCE_POSITION_M, DIVERGENCE_SPEED_M_S};
 

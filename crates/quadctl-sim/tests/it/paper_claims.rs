@@ -1,7 +1,7 @@
 //! The claims of Section 5 that the errata analysis says hold, per preset, as closed-loop
 //! assertions, and the ones it says fail, failing for the stated reason.
 
-mod common;
+use crate::common;
 use common::max3;
 use quadctl_sim::TimeSeries;
 use quadctl_sim::config::Scenario;

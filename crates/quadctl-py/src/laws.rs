@@ -1,0 +1,771 @@
+//! The control laws per tick, for someone else's simulator: `quadctl.Xian2015Ofb` and the
+//! baselines as [`Sampled`] laws (evaluate at the tick, hold, advance the state by one RK4 step of
+//! the period), f64 or f32.
+//!
+//! Each law takes exactly the input its Rust type declares: the paper's output-feedback law a
+//! measurement of `q` and `z` only, so a velocity key is refused by name.
+
+use nalgebra::Vector3;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+use quadctl_core::baseline::geometric::GeometricSo3;
+use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
+use quadctl_core::baseline::rise::{RiseFullState, RiseState};
+use quadctl_core::baseline::se3::{FullPoseMeasurement, LeeSe3, Se3Diag, Se3Input};
+use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::controller::Controller;
+use quadctl_core::ode::Stateless;
+use quadctl_core::ofb::{
+    OfbDiag, OfbInput, OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb,
+};
+use quadctl_core::position::{
+    FlatSample, OfbPositionState, PositionInput, PositionLoop, PositionLoopDiag, PositionLoopState,
+};
+use quadctl_core::scalar::{c, to_f64};
+use quadctl_core::{ControlError, Quat, Real, Sampled};
+use quadctl_sim::law::AnyLaw;
+use quadctl_sim::{Scenario, SimError, SimErrorKind, compare};
+
+use crate::convert::{config_error, error, to_toml};
+
+/// How far from 1 the norm of a given quaternion may be.
+const UNIT_TOL: f64 = 1e-6;
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Law>()
+}
+
+fn input_error(msg: impl Into<String>) -> PyErr {
+    error("InputError", msg)
+}
+
+/// A guard of the law stopped the tick: `GuardError` with `.guard` its name (the `guard`
+/// column of a run's summary).
+fn guard_error(e: ControlError) -> PyErr {
+    let name = SimError {
+        t_s: 0.0,
+        kind: SimErrorKind::Control(e),
+    }
+    .guard_name();
+    let err = error("GuardError", format!("controller: {e}"));
+    Python::attach(|py| {
+        let _ = err.value(py).setattr("guard", name);
+    });
+    err
+}
+
+/// The fields of one input dict: refuses keys it does not know, by name.
+struct Fields<'a, 'py> {
+    d: &'a Bound<'py, PyDict>,
+    what: &'static str,
+}
+
+impl<'py> Fields<'_, 'py> {
+    fn new<'a>(
+        d: &'a Bound<'py, PyAny>,
+        what: &'static str,
+        allowed: &[&str],
+        law: &str,
+        no_velocity: bool,
+    ) -> PyResult<Fields<'a, 'py>> {
+        let d = d
+            .cast::<PyDict>()
+            .map_err(|_| input_error(format!("{what}: expected a dict")))?;
+        for k in d.keys() {
+            let k: String = k
+                .cast::<PyString>()
+                .map_err(|_| input_error(format!("{what}: keys must be str")))?
+                .to_string();
+            if allowed.contains(&k.as_str()) {
+                continue;
+            }
+            let velocity = ["omega", "v", "zdot", "w", "x_dot"].contains(&k.as_str());
+            return Err(input_error(if no_velocity && velocity {
+                format!(
+                    "{what}: `{k}` is not an input of {law}: it is an output-feedback law and \
+                     measures {} only (no velocity)",
+                    allowed.join(", ")
+                )
+            } else {
+                format!(
+                    "{what}: unknown key `{k}` for {law} (expected: {})",
+                    allowed.join(", ")
+                )
+            }));
+        }
+        Ok(Fields { d, what })
+    }
+
+    fn item(&self, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.d.get_item(key)
+    }
+
+    fn scalar(&self, key: &str) -> PyResult<f64> {
+        self.scalar_or(key, None)
+    }
+
+    fn scalar_or(&self, key: &str, default: Option<f64>) -> PyResult<f64> {
+        let Some(v) = self.item(key)? else {
+            return default.ok_or_else(|| input_error(format!("{}: missing `{key}`", self.what)));
+        };
+        let x: f64 = v
+            .extract()
+            .map_err(|_| input_error(format!("{}: `{key}` must be a number", self.what)))?;
+        if !x.is_finite() {
+            return Err(input_error(format!(
+                "{}: `{key}` = {x} is not finite",
+                self.what
+            )));
+        }
+        Ok(x)
+    }
+
+    fn array<const N: usize>(&self, key: &str, default: Option<[f64; N]>) -> PyResult<[f64; N]> {
+        let Some(v) = self.item(key)? else {
+            return default.ok_or_else(|| input_error(format!("{}: missing `{key}`", self.what)));
+        };
+        let xs: Vec<f64> = v.extract().map_err(|_| {
+            input_error(format!(
+                "{}: `{key}` must be a sequence of {N} numbers",
+                self.what
+            ))
+        })?;
+        let xs: [f64; N] = xs.as_slice().try_into().map_err(|_| {
+            input_error(format!(
+                "{}: `{key}` has {} values, expected {N}",
+                self.what,
+                xs.len()
+            ))
+        })?;
+        if let Some(x) = xs.iter().find(|x| !x.is_finite()) {
+            return Err(input_error(format!(
+                "{}: `{key}` holds {x}, not finite",
+                self.what
+            )));
+        }
+        Ok(xs)
+    }
+
+    fn vec3<T: Real>(&self, key: &str, default: Option<[f64; 3]>) -> PyResult<Vector3<T>> {
+        let v = self.array::<3>(key, default)?;
+        Ok(Vector3::new(c(v[0]), c(v[1]), c(v[2])))
+    }
+
+    /// A unit quaternion, scalar first, world → body (the paper's (3)).
+    fn quat<T: Real>(&self, key: &str) -> PyResult<Quat<T>> {
+        let q = self.array::<4>(key, None)?;
+        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (n - 1.0).abs() > UNIT_TOL {
+            return Err(input_error(format!(
+                "{}: `{key}` has norm {n:.9}, not a unit quaternion (scalar first [w, x, y, z]; \
+                 tolerance {UNIT_TOL:.0e})",
+                self.what
+            )));
+        }
+        Ok(Quat::new(c(q[0]), c(q[1]), c(q[2]), c(q[3])))
+    }
+}
+
+/// An input a law reads, from the `measurement` and `reference` dicts of `step`.
+trait PyInput<T>: Sized {
+    /// The keys of the measurement (all required).
+    const MEAS: &'static [&'static str];
+    /// The keys of the reference (those with a default may be left out).
+    const REF: &'static [&'static str];
+    /// Output feedback: a velocity key is refused as such.
+    const OUTPUT_ONLY: bool = false;
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self>;
+}
+
+fn attitude_reference<T: Real>(r: &Fields<'_, '_>) -> PyResult<TrackingReference<T>> {
+    Ok(TrackingReference {
+        q_d: r.quat("q_d")?,
+        omega_d_rad_s: r.vec3("omega_d", None)?,
+        omega_d_dot_rad_s2: r.vec3("omega_d_dot", None)?,
+        z_d_m: c(r.scalar("z_d")?),
+    })
+}
+
+/// The flat output: `p` required, its derivatives and the yaw's zero when left out (a set-point).
+fn flat<T: Real>(r: &Fields<'_, '_>) -> PyResult<FlatSample<T>> {
+    let z = Some([0.0; 3]);
+    Ok(FlatSample {
+        p_m: r.vec3("p", None)?,
+        v_m_s: r.vec3("v", z)?,
+        a_m_s2: r.vec3("a", z)?,
+        j_m_s3: r.vec3("j", z)?,
+        s_m_s4: r.vec3("s", z)?,
+        yaw_rad: c(r.scalar_or("yaw", Some(0.0))?),
+        yaw_rate_rad_s: c(r.scalar_or("yaw_rate", Some(0.0))?),
+        yaw_acc_rad_s2: c(r.scalar_or("yaw_acc", Some(0.0))?),
+    })
+}
+
+const FLAT: &[&str] = &["p", "v", "a", "j", "s", "yaw", "yaw_rate", "yaw_acc"];
+
+impl<T: Real> PyInput<T> for OfbInput<T> {
+    const MEAS: &'static [&'static str] = &["q", "z"];
+    const REF: &'static [&'static str] = &["q_d", "omega_d", "omega_d_dot", "z_d"];
+    const OUTPUT_ONLY: bool = true;
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
+        Ok(OfbInput {
+            meas: OutputMeasurement {
+                q: m.quat("q")?,
+                z_m: c(m.scalar("z")?),
+            },
+            reference: attitude_reference(r)?,
+        })
+    }
+}
+
+fn full_state<T: Real>(m: &Fields<'_, '_>) -> PyResult<FullStateMeasurement<T>> {
+    Ok(FullStateMeasurement {
+        q: m.quat("q")?,
+        omega_rad_s: m.vec3("omega", None)?,
+        z_m: c(m.scalar("z")?),
+        zdot_m_s: c(m.scalar("zdot")?),
+    })
+}
+
+impl<T: Real> PyInput<T> for FullStateInput<T> {
+    const MEAS: &'static [&'static str] = &["q", "omega", "z", "zdot"];
+    const REF: &'static [&'static str] =
+        &["q_d", "omega_d", "omega_d_dot", "z_d", "zdot_d", "zddot_d"];
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
+        let a = attitude_reference::<T>(r)?;
+        Ok(FullStateInput {
+            meas: full_state(m)?,
+            reference: FullReference {
+                q_d: a.q_d,
+                omega_d_rad_s: a.omega_d_rad_s,
+                omega_d_dot_rad_s2: a.omega_d_dot_rad_s2,
+                z_d_m: a.z_d_m,
+                zdot_d_m_s: c(r.scalar("zdot_d")?),
+                zddot_d_m_s2: c(r.scalar("zddot_d")?),
+            },
+        })
+    }
+}
+
+/// The paper's law in the position loop: `p` and `q` measured (`z` is `p[2]`), no velocity.
+impl<T: Real> PyInput<T> for PositionInput<T, OutputMeasurement<T>> {
+    const MEAS: &'static [&'static str] = &["p", "q"];
+    const REF: &'static [&'static str] = FLAT;
+    const OUTPUT_ONLY: bool = true;
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
+        let p: Vector3<T> = m.vec3("p", None)?;
+        Ok(PositionInput {
+            p_m: p,
+            sensed: OutputMeasurement {
+                q: m.quat("q")?,
+                z_m: p.z,
+            },
+            reference: flat(r)?,
+        })
+    }
+}
+
+/// A full-state attitude law in the position loop: `p`, `q`, `omega`, `zdot` (`z` is `p[2]`).
+impl<T: Real> PyInput<T> for PositionInput<T, FullStateMeasurement<T>> {
+    const MEAS: &'static [&'static str] = &["p", "q", "omega", "zdot"];
+    const REF: &'static [&'static str] = FLAT;
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
+        let p: Vector3<T> = m.vec3("p", None)?;
+        Ok(PositionInput {
+            p_m: p,
+            sensed: FullStateMeasurement {
+                q: m.quat("q")?,
+                omega_rad_s: m.vec3("omega", None)?,
+                z_m: p.z,
+                zdot_m_s: c(m.scalar("zdot")?),
+            },
+            reference: flat(r)?,
+        })
+    }
+}
+
+impl<T: Real> PyInput<T> for Se3Input<T> {
+    const MEAS: &'static [&'static str] = &["q", "omega", "p", "v"];
+    const REF: &'static [&'static str] = FLAT;
+    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
+        Ok(Se3Input {
+            meas: FullPoseMeasurement {
+                q: m.quat("q")?,
+                omega_rad_s: m.vec3("omega", None)?,
+                p_m: m.vec3("p", None)?,
+                v_m_s: m.vec3("v", None)?,
+            },
+            reference: flat(r)?,
+        })
+    }
+}
+
+/// A law's state as a dict of named values (`Ŵ` as a 10×3 nested list).
+trait StateDict {
+    fn fill(&self, d: &Bound<'_, PyDict>) -> PyResult<()>;
+}
+
+fn v3<T: Real>(v: &Vector3<T>) -> [f64; 3] {
+    [to_f64(v.x), to_f64(v.y), to_f64(v.z)]
+}
+
+impl<T: Real> StateDict for OfbState<T> {
+    fn fill(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        d.set_item("e_f", v3(&self.e_f))?;
+        d.set_item("p", v3(&self.p))?;
+        d.set_item("xi2", v3(&self.xi2))?;
+        let w: Vec<[f64; 3]> = (0..self.w_hat.nrows())
+            .map(|i| {
+                [
+                    to_f64(self.w_hat[(i, 0)]),
+                    to_f64(self.w_hat[(i, 1)]),
+                    to_f64(self.w_hat[(i, 2)]),
+                ]
+            })
+            .collect();
+        d.set_item("w_hat", w)?;
+        d.set_item("e_fz", to_f64(self.e_fz))?;
+        d.set_item("p_z", to_f64(self.p_z))
+    }
+}
+
+impl<T: Real> StateDict for RiseState<T> {
+    fn fill(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        d.set_item("nu", v3(&self.nu))?;
+        d.set_item("nu_z", to_f64(self.nu_z))?;
+        d.set_item("e2_0", v3(&self.e2_0))?;
+        d.set_item("e2z_0", to_f64(self.e2z_0))
+    }
+}
+
+impl StateDict for Stateless {
+    fn fill(&self, _: &Bound<'_, PyDict>) -> PyResult<()> {
+        Ok(())
+    }
+}
+
+/// The PX4 cascade's velocity integral (m/s²).
+impl<T: Real> StateDict for Vector3<T> {
+    fn fill(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        d.set_item("velocity_integral", v3(self))
+    }
+}
+
+impl<T: Real, A: StateDict> StateDict for PositionLoopState<T, A> {
+    fn fill(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        let OfbPositionState {
+            e_f,
+            p_f,
+            f_c,
+            f_c_dot,
+        } = &self.position;
+        let pos = PyDict::new(d.py());
+        pos.set_item("e_f", v3(e_f))?;
+        pos.set_item("p_f", v3(p_f))?;
+        pos.set_item("f_c", v3(f_c))?;
+        pos.set_item("f_c_dot", v3(f_c_dot))?;
+        d.set_item("position", pos)?;
+        let att = PyDict::new(d.py());
+        self.attitude.fill(&att)?;
+        d.set_item("attitude", att)
+    }
+}
+
+/// The attitude a position law asked for at its last evaluation (`None` for an attitude law,
+/// whose `q_d` is an input).
+trait Target {
+    fn target(&self) -> Option<[f64; 4]> {
+        None
+    }
+}
+
+fn quat4<T: Real>(q: &Quat<T>) -> [f64; 4] {
+    [to_f64(q.w), to_f64(q.v.x), to_f64(q.v.y), to_f64(q.v.z)]
+}
+
+impl<T: Real> Target for OfbDiag<T> {}
+impl<T: Real> Target for BaselineDiag<T> {}
+impl<T: Real, D> Target for PositionLoopDiag<T, D> {
+    fn target(&self) -> Option<[f64; 4]> {
+        Some(quat4(&self.target.q_d))
+    }
+}
+impl<T: Real> Target for Se3Diag<T> {
+    fn target(&self) -> Option<[f64; 4]> {
+        Some(quat4(&self.target.q_d))
+    }
+}
+impl<T: Real> Target for Px4Diag<T> {
+    fn target(&self) -> Option<[f64; 4]> {
+        Some(quat4(&self.target.q_d))
+    }
+}
+
+/// One tick of a sampled law.
+fn tick<T: Real, C: Controller<T>>(
+    law: &mut Sampled<T, C>,
+    name: &str,
+    meas: &Bound<'_, PyAny>,
+    reference: &Bound<'_, PyAny>,
+    dt: T,
+) -> PyResult<(f64, [f64; 3], Option<[f64; 4]>)>
+where
+    C::Input: PyInput<T>,
+    C::Diag: Target,
+{
+    let m = Fields::new(
+        meas,
+        "measurement",
+        <C::Input as PyInput<T>>::MEAS,
+        name,
+        <C::Input as PyInput<T>>::OUTPUT_ONLY,
+    )?;
+    let r = Fields::new(
+        reference,
+        "reference",
+        <C::Input as PyInput<T>>::REF,
+        name,
+        false,
+    )?;
+    let input = <C::Input as PyInput<T>>::parse(&m, &r)?;
+    let t = law.step(&input, dt).map_err(guard_error)?;
+    Ok((
+        to_f64(t.command.thrust_n),
+        v3(&t.command.torque_nm),
+        t.diag.target(),
+    ))
+}
+
+/// The laws a [`Law`] can hold, per precision (the position loops and the full-pose laws f64
+/// only, as in the engine).
+// Inline, not boxed: a law is ~1.5 KB of plain data, stepped in place without an allocation.
+#[allow(clippy::large_enum_variant)]
+enum Inner {
+    Ofb(Sampled<f64, Xian2015Ofb<f64>>),
+    Ofb32(Sampled<f32, Xian2015Ofb<f32>>),
+    Pd(Sampled<f64, PdFullState<f64>>),
+    Pd32(Sampled<f32, PdFullState<f32>>),
+    Geo(Sampled<f64, GeometricSo3<f64>>),
+    Geo32(Sampled<f32, GeometricSo3<f32>>),
+    Rise(Sampled<f64, RiseFullState<f64>>),
+    Rise32(Sampled<f32, RiseFullState<f32>>),
+    PosOfb(Sampled<f64, PositionLoop<f64, Xian2015Ofb<f64>>>),
+    PosPd(Sampled<f64, PositionLoop<f64, PdFullState<f64>>>),
+    PosGeo(Sampled<f64, PositionLoop<f64, GeometricSo3<f64>>>),
+    PosRise(Sampled<f64, PositionLoop<f64, RiseFullState<f64>>>),
+    Se3(Sampled<f64, LeeSe3<f64>>),
+    Px4(Sampled<f64, Px4Cascade<f64>>),
+}
+
+/// `$f` applied to the sampled law of every variant, with `$t` the variant's scalar.
+macro_rules! each {
+    ($inner:expr, $s:ident, $t:ident => $body:expr) => {
+        match $inner {
+            Inner::Ofb($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Ofb32($s) => {
+                type $t = f32;
+                $body
+            }
+            Inner::Pd($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Pd32($s) => {
+                type $t = f32;
+                $body
+            }
+            Inner::Geo($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Geo32($s) => {
+                type $t = f32;
+                $body
+            }
+            Inner::Rise($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Rise32($s) => {
+                type $t = f32;
+                $body
+            }
+            Inner::PosOfb($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::PosPd($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::PosGeo($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::PosRise($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Se3($s) => {
+                type $t = f64;
+                $body
+            }
+            Inner::Px4($s) => {
+                type $t = f64;
+                $body
+            }
+        }
+    };
+}
+
+/// One control law stepped per tick (the Python classes `quadctl.Xian2015Ofb`, … wrap it).
+#[pyclass(module = "quadctl._native")]
+pub struct Law {
+    inner: Inner,
+    /// The controller kind (`xian2015-ofb`, …).
+    kind: String,
+    precision: &'static str,
+    /// The scenario the law was built from, with its gains, as TOML.
+    resolved: String,
+    ticks: u64,
+    /// The attitude target of the last tick (position laws).
+    target: Option<[f64; 4]>,
+}
+
+impl Law {
+    fn name(&self) -> String {
+        let pos = if self.is_position_loop() {
+            " (in the position loop)"
+        } else {
+            ""
+        };
+        format!("{}{pos}", self.kind)
+    }
+
+    fn is_position_loop(&self) -> bool {
+        matches!(
+            self.inner,
+            Inner::PosOfb(_) | Inner::PosPd(_) | Inner::PosGeo(_) | Inner::PosRise(_)
+        )
+    }
+
+    fn keys(&self) -> (&'static [&'static str], &'static [&'static str]) {
+        fn k<T: Real, C: Controller<T>>(
+            _: &Sampled<T, C>,
+        ) -> (&'static [&'static str], &'static [&'static str])
+        where
+            C::Input: PyInput<T>,
+        {
+            (
+                <C::Input as PyInput<T>>::MEAS,
+                <C::Input as PyInput<T>>::REF,
+            )
+        }
+        each!(&self.inner, s, _T => k(s))
+    }
+}
+
+#[pymethods]
+impl Law {
+    /// `Law(controller, scenario, set=None, params=None, vehicle=None,
+    /// vehicle_scaling="similar", precision="f64")`: controller `controller` (a `quadctl compare`
+    /// name) with the gains it flies in `scenario` on `vehicle`, `params` over them; inside the output-feedback position loop when the
+    /// scenario's reference is a position trajectory.
+    #[new]
+    #[pyo3(signature = (controller, scenario, set=None, params=None, vehicle=None, vehicle_scaling="similar", precision="f64"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        controller: &str,
+        scenario: &Bound<'_, PyAny>,
+        set: Option<&Bound<'_, PyAny>>,
+        params: Option<&Bound<'_, PyDict>>,
+        vehicle: Option<&Bound<'_, PyAny>>,
+        vehicle_scaling: &str,
+        precision: &str,
+    ) -> PyResult<Self> {
+        let base = crate::convert::scenario(scenario, set, vehicle, vehicle_scaling)?;
+        let sc = if base.controller.law.kind() == controller {
+            base
+        } else {
+            compare::with_controller(&base, controller).map_err(config_error)?
+        };
+        // `params`: keys of the controller's own table, over the gains it was given above.
+        let sc = match params.filter(|p| !p.is_empty()) {
+            None => sc,
+            Some(p) => {
+                let mut set = Vec::new();
+                for (k, v) in p.iter() {
+                    let k: String = k
+                        .extract()
+                        .map_err(|_| config_error("params: keys must be str"))?;
+                    let key = format!("controller.{k}");
+                    set.push(format!("{key}={}", to_toml(&v, &key)?));
+                }
+                let sc = Scenario::from_toml_with(&sc.to_toml(), &set).map_err(config_error)?;
+                sc.validate().map_err(config_error)?;
+                sc
+            }
+        };
+        let law = sc.law().map_err(config_error)?;
+        let f32_only_attitude = || {
+            config_error(format!(
+                "precision = \"f32\": the position loop and the full-pose laws are f64 only \
+                 (as in the engine), and `{controller}` on `{}` flies one",
+                sc.name
+            ))
+        };
+        let inner = match (precision, law) {
+            ("f64", AnyLaw::Xian2015Ofb(l)) => Inner::Ofb(Sampled::new(l)),
+            ("f32", AnyLaw::Xian2015Ofb(l)) => Inner::Ofb32(Sampled::new(
+                Xian2015Ofb::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
+            )),
+            ("f64", AnyLaw::PdFullState(l)) => Inner::Pd(Sampled::new(l)),
+            ("f32", AnyLaw::PdFullState(l)) => Inner::Pd32(Sampled::new(
+                PdFullState::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
+            )),
+            ("f64", AnyLaw::GeometricSo3(l)) => Inner::Geo(Sampled::new(l)),
+            ("f32", AnyLaw::GeometricSo3(l)) => Inner::Geo32(Sampled::new(
+                GeometricSo3::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
+            )),
+            ("f64", AnyLaw::RiseFullState(l)) => Inner::Rise(Sampled::new(l)),
+            ("f32", AnyLaw::RiseFullState(l)) => Inner::Rise32(Sampled::new(
+                RiseFullState::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
+            )),
+            ("f64", AnyLaw::PositionOfb(l)) => Inner::PosOfb(Sampled::new(l)),
+            ("f64", AnyLaw::PositionPd(l)) => Inner::PosPd(Sampled::new(l)),
+            ("f64", AnyLaw::PositionGeometric(l)) => Inner::PosGeo(Sampled::new(l)),
+            ("f64", AnyLaw::PositionRise(l)) => Inner::PosRise(Sampled::new(l)),
+            ("f64", AnyLaw::LeeSe3(l)) => Inner::Se3(Sampled::new(l)),
+            ("f64", AnyLaw::Px4Cascade(l)) => Inner::Px4(Sampled::new(l)),
+            ("f32", _) => return Err(f32_only_attitude()),
+            (p, _) => {
+                return Err(config_error(format!(
+                    "precision = `{p}`: expected \"f64\" or \"f32\""
+                )));
+            }
+        };
+        let resolved = sc.to_toml();
+        Ok(Law {
+            inner,
+            kind: sc.controller.law.kind().to_string(),
+            precision: if precision == "f32" { "f32" } else { "f64" },
+            resolved,
+            ticks: 0,
+            target: None,
+        })
+    }
+
+    /// One tick of period `dt` (s): the command `(thrust, torque)` to hold until the next tick
+    /// (N, and N·m in the body frame as a numpy array of 3), evaluated from the law's state and
+    /// this input; the state then advances over `dt`. The first tick initialises the state from
+    /// its input. On an error (`InputError`, `GuardError`) the state is left as it was.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        measurement: &Bound<'py, PyAny>,
+        reference: &Bound<'py, PyAny>,
+        dt: f64,
+    ) -> PyResult<(f64, Bound<'py, PyArray1<f64>>)> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(input_error(format!(
+                "dt = {dt}: the tick period must be positive and finite (s)"
+            )));
+        }
+        let name = self.name();
+        let (u, tau, target) = each!(&mut self.inner, s, T => tick::<T, _>(s, &name, measurement, reference, dt as T))?;
+        self.ticks += 1;
+        self.target = target;
+        Ok((u, PyArray1::from_slice(py, &tau)))
+    }
+
+    /// Forgets the state: the next tick re-initialises it from its input.
+    fn reset(&mut self) {
+        each!(&mut self.inner, s, _T => s.reset());
+        self.ticks = 0;
+        self.target = None;
+    }
+
+    /// The law's state after the last tick as a dict of named values (`None` before the first
+    /// tick; empty for a stateless law).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        fn st<'py, T: Real, C: Controller<T>>(
+            py: Python<'py>,
+            s: &Sampled<T, C>,
+        ) -> PyResult<Option<Bound<'py, PyDict>>>
+        where
+            C::State: StateDict,
+        {
+            let Some(x) = s.state() else {
+                return Ok(None);
+            };
+            let d = PyDict::new(py);
+            x.fill(&d)?;
+            Ok(Some(d))
+        }
+        each!(&self.inner, s, _T => st(py, s))
+    }
+
+    /// The controller kind (`xian2015-ofb`, `pd-fullstate`, …).
+    #[getter]
+    fn kind(&self) -> &str {
+        &self.kind
+    }
+
+    /// `"f64"` or `"f32"`.
+    #[getter]
+    fn precision(&self) -> &str {
+        self.precision
+    }
+
+    /// Whether the law flies inside the output-feedback position loop.
+    #[getter]
+    fn position_loop(&self) -> bool {
+        self.is_position_loop()
+    }
+
+    /// The keys of the measurement dict `step` takes.
+    #[getter]
+    fn measurement_keys(&self) -> Vec<&'static str> {
+        self.keys().0.to_vec()
+    }
+
+    /// The keys of the reference dict `step` takes.
+    #[getter]
+    fn reference_keys(&self) -> Vec<&'static str> {
+        self.keys().1.to_vec()
+    }
+
+    /// The scenario the law's gains come from, as TOML (its `[controller]` table is the law).
+    #[getter]
+    fn resolved(&self) -> &str {
+        &self.resolved
+    }
+
+    /// The attitude `q_d` (scalar first, world → body) a position law asked for at the last
+    /// tick; `None` for an attitude law (its `q_d` is an input) or before the first tick.
+    #[getter]
+    fn target_q(&self) -> Option<[f64; 4]> {
+        self.target
+    }
+
+    /// Ticks since construction or the last `reset`.
+    #[getter]
+    fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<quadctl law {} {} after {} ticks>",
+            self.name(),
+            self.precision,
+            self.ticks
+        )
+    }
+}

@@ -1,0 +1,4 @@
+//! quadctl-report's integration tests, one binary.
+
+mod campaign_files;
+mod claims;

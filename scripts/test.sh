@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The README's test command: the Rust tests, then the Python package built from this checkout
+# (`pip install ./python`, maturin) and its tests — API, bit-identity with the CLI, the laws per
+# tick, RotorPy flights — and the Python example, in a venv this script makes itself
+# (target/py-venv, or $QUADCTL_VENV). Needs cargo and python3 (with venv); nothing else.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
+
+echo "== Rust tests"
+cargo test --workspace --release
+
+echo "== Python: venv, test requirements, the package from ./python"
+venv="${QUADCTL_VENV:-$PWD/target/py-venv}"
+[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+pip=("$venv/bin/pip" install -q --disable-pip-version-check)
+"${pip[@]}" -r python/requirements-test.txt
+"${pip[@]}" --force-reinstall --no-deps ./python
+
+echo "== Python tests (QUADCTL: the CLI built by the Rust tests above)"
+QUADCTL="$PWD/target/release/quadctl" "$venv/bin/python" -m pytest -q -rs python/tests
+
+echo "== Python example: the paper's Fig. 2"
+out="$(mktemp -d)"
+"$venv/bin/python" examples/python/fig2.py "$out/fig2.png"
+test -s "$out/fig2.png"
+echo "tests OK"
