@@ -1,7 +1,7 @@
 """quadctl from Python against the CLI: the integration time of `xian2015` and the wall time of
 a 1,000-run campaign (medians of `n`, alternating). Run from the repository root:
 
-    QUADCTL=target/release/quadctl python python/bench_speed.py [n]
+    QUADCTL=target/release/quadctl python scripts/bench_python.py [n]
 """
 
 import json
