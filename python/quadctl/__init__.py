@@ -174,7 +174,8 @@ class Run:
         )
 
 
-def _spec(scenario: Scenario):
+def _spec(scenario: Scenario | None):
+    """A path-like as its str; a name, a dict or ``None`` as it is."""
     return os.fspath(scenario) if isinstance(scenario, os.PathLike) else scenario
 
 
@@ -199,9 +200,9 @@ def run(
         _native.run(
             _spec(scenario),
             set,
-            vehicle=_spec(vehicle) if vehicle is not None else None,
+            vehicle=_spec(vehicle),
             vehicle_scaling=vehicle_scaling,
-            out=os.fspath(out) if out is not None else None,
+            out=_spec(out),
         )
     )
 
@@ -215,14 +216,11 @@ def _flatten(summary: dict) -> dict:
     for k, v in summary.items():
         if k in _SUMMARY_HEAD:
             continue
-        if k == "not_computed":
-            # Why a metric is NaN: {metric: reason}, kept as JSON text.
-            row[k] = json.dumps(v)
-            continue
         if isinstance(v, list):
             for i, x in enumerate(v):
                 row[f"{k}[{i}]"] = float("nan") if x is None else float(x)
         elif isinstance(v, dict):
+            # `not_computed`: why a metric is NaN, {metric: reason}, kept as JSON text.
             row[k] = json.dumps(v)
         elif isinstance(v, bool) or isinstance(v, str):
             row[k] = v
@@ -275,7 +273,7 @@ def compare(
         _spec(scenario),
         list(controllers) if controllers is not None else None,
         set,
-        vehicle=_spec(vehicle) if vehicle is not None else None,
+        vehicle=_spec(vehicle),
         vehicle_scaling=vehicle_scaling,
     ):
         rows.append({"controller": ctl, "measures": measures, **_flatten(json.loads(summary))})
@@ -360,7 +358,7 @@ def check(scenario: Scenario, set: Overrides = None, *, vehicle=None, vehicle_sc
     return _native.check(
         _spec(scenario),
         set,
-        vehicle=_spec(vehicle) if vehicle is not None else None,
+        vehicle=_spec(vehicle),
         vehicle_scaling=vehicle_scaling,
     )
 
@@ -381,7 +379,7 @@ def resolve(scenario: Scenario, set: Overrides = None, *, vehicle=None, vehicle_
     return _native.resolve(
         _spec(scenario),
         set,
-        vehicle=_spec(vehicle) if vehicle is not None else None,
+        vehicle=_spec(vehicle),
         vehicle_scaling=vehicle_scaling,
     )
 
@@ -426,7 +424,7 @@ class Law:
             _spec(scenario),
             set,
             params=dict(params) if params is not None else None,
-            vehicle=_spec(vehicle) if vehicle is not None else None,
+            vehicle=_spec(vehicle),
             vehicle_scaling=vehicle_scaling,
             precision=precision,
         )

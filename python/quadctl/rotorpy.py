@@ -128,6 +128,13 @@ class Controller:
             )
         self.raise_on_guard = raise_on_guard
         self.mass = float(quad_params["mass"])
+        # RotorPy's own allocation (its `f_to_TM`, built the same way from `rotor_pos`,
+        # `rotor_directions` and k_m/k_eta), inverted once.
+        k = quad_params["k_m"] / quad_params["k_eta"]
+        pos = [np.asarray(p, dtype=float) for p in quad_params["rotor_pos"].values()]
+        arms = np.hstack([np.cross(p, [0.0, 0.0, 1.0])[0:2].reshape(-1, 1) for p in pos])
+        dirs = (k * np.asarray(quad_params["rotor_directions"])).reshape(1, -1)
+        self._tm_to_f = np.linalg.inv(np.vstack((np.ones((1, len(pos))), arms, dirs)))
         self._t_last: float | None = None
         self._last: dict | None = None
         self.commands = 0
@@ -182,17 +189,7 @@ class Controller:
         return out
 
     def _rotors(self, thrust: float, moment: np.ndarray) -> dict:
-        """Rotor thrusts and speeds for ``thrust`` and ``moment`` by RotorPy's own allocation
-        (its ``f_to_TM`` built the same way from ``rotor_pos``, ``rotor_directions``, k_m/k_eta)."""
-        qp = self.quad_params
-        if not hasattr(self, "_tm_to_f"):
-            k = qp["k_m"] / qp["k_eta"]
-            pos = [np.asarray(p, dtype=float) for p in qp["rotor_pos"].values()]
-            arms = np.hstack([np.cross(p, [0.0, 0.0, 1.0])[0:2].reshape(-1, 1) for p in pos])
-            f_to_tm = np.vstack(
-                (np.ones((1, len(pos))), arms, (k * np.asarray(qp["rotor_directions"])).reshape(1, -1))
-            )
-            self._tm_to_f = np.linalg.inv(f_to_tm)
+        """Rotor thrusts and speeds for ``thrust`` and ``moment`` by RotorPy's allocation."""
         f = self._tm_to_f @ np.concatenate(([thrust], moment))
-        w = f / qp["k_eta"]
+        w = f / self.quad_params["k_eta"]
         return {"cmd_motor_thrusts": f, "cmd_motor_speeds": np.sign(w) * np.sqrt(np.abs(w))}

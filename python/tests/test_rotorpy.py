@@ -80,6 +80,12 @@ def test_crazyflie_circle_tracks_within_bound():
     rms = float(np.sqrt(np.mean(err[late] ** 2)))
     print(f"circle r = 0.5 m at 0.2 Hz: RMS position error after 3 s {rms:.3e} m, max {err[late].max():.3e} m")
     assert rms < 0.045 and err[late].max() < 0.09
+    # The rotor thrusts the adapter reports are RotorPy's own allocation of its thrust and moment.
+    tm_to_f = Multirotor(FAST_MOTORS, control_abstraction="cmd_ctbm").TM_to_f
+    c = res["control"]
+    for k in range(0, len(t), 250):
+        want = tm_to_f @ np.concatenate(([c["cmd_thrust"][k]], c["cmd_moment"][k]))
+        assert np.allclose(c["cmd_motor_thrusts"][k], want, rtol=1e-12, atol=1e-15)
     # Thrust stays inside the Crazyflie's four rotors.
     fmax = 4 * quad_params["k_eta"] * quad_params["rotor_speed_max"] ** 2
     assert np.all(res["control"]["cmd_thrust"] < fmax)

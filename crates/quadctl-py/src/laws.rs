@@ -26,7 +26,7 @@ use quadctl_core::position::{
 use quadctl_core::scalar::{c, to_f64};
 use quadctl_core::{ControlError, Quat, Real, Sampled};
 use quadctl_sim::law::AnyLaw;
-use quadctl_sim::{Scenario, SimError, SimErrorKind, compare};
+use quadctl_sim::{Scenario, compare};
 
 use crate::convert::{config_error, error, to_toml};
 
@@ -44,11 +44,7 @@ fn input_error(msg: impl Into<String>) -> PyErr {
 /// A guard of the law stopped the tick: `GuardError` with `.guard` its name (the `guard`
 /// column of a run's summary).
 fn guard_error(e: ControlError) -> PyErr {
-    let name = SimError {
-        t_s: 0.0,
-        kind: SimErrorKind::Control(e),
-    }
-    .guard_name();
+    let name = quadctl_sim::error::control_guard_name(&e);
     let err = error("GuardError", format!("controller: {e}"));
     Python::attach(|py| {
         let _ = err.value(py).setattr("guard", name);

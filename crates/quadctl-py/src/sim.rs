@@ -13,7 +13,7 @@ use quadctl_report::output::{self, Summary};
 use quadctl_sim::analysis::{self, Engine, Metrics};
 use quadctl_sim::campaign::{self, CampaignConfig, Hooks};
 use quadctl_sim::reference::{AltitudeReference, AttitudeReference};
-use quadctl_sim::{ConfigError, presets, vehicle};
+use quadctl_sim::{presets, vehicle};
 
 use crate::convert::{self, config_error, error, scenario};
 
@@ -104,10 +104,9 @@ fn run<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = scenario(scenario_spec, set, vehicle, vehicle_scaling)?;
     let sim = sc.build().map_err(config_error)?;
-    let limit = record_limit_bytes();
-    let rows = sim.step_count() / sc.record_every().max(1) + 2;
-    let cols = (quadctl_sim::record::COLUMNS.len() + 2 * quadctl_sim::record::MEANED) as u64;
-    if rows.saturating_mul(cols).saturating_mul(8) > limit {
+    let limit = quadctl_sim::record::record_limit_bytes();
+    let (rows, cols, need) = quadctl_sim::record::record_need(&sc, &sim);
+    if need > limit {
         return Err(config_error(format!(
             "the time series of `{}` would need {rows} rows × {cols} columns × 8 bytes, over the limit of {} MiB (QUADCTL_MAX_RECORD_MB); shorten sim.t_final_s or lower sim.record_rate_hz",
             sc.name,
@@ -119,19 +118,7 @@ fn run<'py>(
         let w = || -> Result<(), String> {
             std::fs::create_dir_all(dir)
                 .map_err(|e| format!("cannot create output directory `{}`: {e}", dir.display()))?;
-            output::write_csv(&dir.join("timeseries.csv"), &simulated.series)
-                .map_err(|e| e.to_string())?;
-            output::write_summary(
-                &dir.join("summary.json"),
-                &Summary {
-                    scenario: &sc.name,
-                    quadctl_version: VERSION,
-                    seed: sc.seed,
-                    metrics: &simulated.metrics,
-                },
-            )
-            .map_err(|e| e.to_string())?;
-            output::write_resolved(&dir.join("resolved.toml"), &sc, VERSION)
+            output::write_run(dir, &sc, &simulated.series, &simulated.metrics, VERSION)
                 .map_err(|e| e.to_string())
         };
         py.detach(w).map_err(|e| error("OutputError", e))?;
@@ -156,16 +143,6 @@ fn run<'py>(
     d.set_item("columns", names)?;
     d.set_item("arrays", arrays)?;
     Ok(d)
-}
-
-/// The memory limit of a run's recorded series: `QUADCTL_MAX_RECORD_MB` (MiB), default 4096,
-/// as the CLI.
-fn record_limit_bytes() -> u64 {
-    std::env::var("QUADCTL_MAX_RECORD_MB")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .unwrap_or(4096)
-        .saturating_mul(1 << 20)
 }
 
 /// The scenario's attitude and altitude reference at times `t` (s): `omega_d`, `omega_d_dot`
@@ -301,21 +278,7 @@ fn load_campaign(spec: &Bound<'_, PyAny>, runs: Option<u64>) -> PyResult<(Campai
         cfg.runs = r;
         cfg.validate().map_err(config_error)?;
     }
-    let base = cfg
-        .base_text(|p| {
-            let path = if std::path::Path::new(p).is_absolute() {
-                PathBuf::from(p)
-            } else {
-                src.dir.join(p)
-            };
-            std::fs::read_to_string(&path).map_err(|e| {
-                ConfigError::Parse(format!(
-                    "cannot read base scenario `{}`: {e}",
-                    path.display()
-                ))
-            })
-        })
-        .map_err(config_error)?;
+    let base = cfg.base_text_near(&src.dir).map_err(config_error)?;
     Ok((cfg, base))
 }
 

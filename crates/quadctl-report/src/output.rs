@@ -130,6 +130,28 @@ pub fn write_summary(path: &Path, s: &Summary<'_>) -> Result<(), ReportError> {
     atomic_write_bytes(path, (text + "\n").as_bytes())
 }
 
+/// The files of one run in `dir` (which exists): `timeseries.csv`, `summary.json` and
+/// `resolved.toml` — what `quadctl run` and `quadctl.run(..., out=)` write.
+pub fn write_run(
+    dir: &Path,
+    sc: &Scenario,
+    ts: &TimeSeries,
+    metrics: &Metrics,
+    version: &str,
+) -> Result<(), ReportError> {
+    write_csv(&dir.join("timeseries.csv"), ts)?;
+    write_summary(
+        &dir.join("summary.json"),
+        &Summary {
+            scenario: &sc.name,
+            quadctl_version: version,
+            seed: sc.seed,
+            metrics,
+        },
+    )?;
+    write_resolved(&dir.join("resolved.toml"), sc, version)
+}
+
 /// `resolved.toml`: the exact configuration run, with the seed and the quadctl version.
 pub fn write_resolved(path: &Path, sc: &Scenario, version: &str) -> Result<(), ReportError> {
     let text = format!(

@@ -212,15 +212,23 @@ pub struct SimError {
     pub kind: SimErrorKind,
 }
 
+/// The machine-readable name of a control law's guard (the `guard` of a summary; also what
+/// the Python laws per tick raise as `GuardError.guard`).
+pub fn control_guard_name(e: &ControlError) -> &'static str {
+    match e {
+        ControlError::AttitudeBarrier { .. } => "attitude_barrier",
+        ControlError::TiltSingular { .. } => "tilt_singular",
+        ControlError::NonFinite { .. } => "non_finite_control",
+        ControlError::ThrustDirection { .. } => "thrust_direction",
+        ControlError::TiltLimit { .. } => "tilt_limit",
+    }
+}
+
 impl SimError {
     /// A short machine-readable name of the guard, for summaries.
     pub fn guard_name(&self) -> &'static str {
         match self.kind {
-            SimErrorKind::Control(ControlError::AttitudeBarrier { .. }) => "attitude_barrier",
-            SimErrorKind::Control(ControlError::TiltSingular { .. }) => "tilt_singular",
-            SimErrorKind::Control(ControlError::NonFinite { .. }) => "non_finite_control",
-            SimErrorKind::Control(ControlError::ThrustDirection { .. }) => "thrust_direction",
-            SimErrorKind::Control(ControlError::TiltLimit { .. }) => "tilt_limit",
+            SimErrorKind::Control(e) => control_guard_name(&e),
             SimErrorKind::NormDrift { .. } => "norm_drift",
             SimErrorKind::E0SignFlip { .. } => "e0_sign_flip",
             SimErrorKind::NonFiniteState => "non_finite_state",

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use quadctl_report::claims;
 use quadctl_report::figures;
-use quadctl_report::output::{self, Summary};
+use quadctl_report::output;
 use quadctl_report::report::PresetResult;
 use quadctl_sim::analysis;
 use quadctl_sim::config::Scenario;
@@ -132,16 +132,6 @@ pub(crate) fn execute(
     execute_built(sc, &sc.build()?, out, with_figures, rel_prefix)
 }
 
-/// The memory limit of a run's recorded time series: `QUADCTL_MAX_RECORD_MB` (MiB), default
-/// 4096.
-pub(crate) fn record_limit_bytes() -> u64 {
-    std::env::var("QUADCTL_MAX_RECORD_MB")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .unwrap_or(4096)
-        .saturating_mul(1 << 20)
-}
-
 /// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
 fn size(bytes: u64) -> String {
     match bytes as f64 {
@@ -151,13 +141,11 @@ fn size(bytes: u64) -> String {
 }
 
 /// Refuses, before it starts, a run whose time series (held in memory, then written) would need
-/// more than [`record_limit_bytes`]: the estimate is rows × columns × 8 bytes.
+/// more than [`quadctl_sim::record::record_limit_bytes`] (estimate:
+/// [`quadctl_sim::record::record_need`]).
 pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) -> Result<()> {
-    let rows = sim.step_count() / sc.record_every().max(1) + 2;
-    // The recorded columns, the interval means of the controls and their low-passed columns.
-    let cols = (quadctl_sim::record::COLUMNS.len() + 2 * quadctl_sim::record::MEANED) as u64;
-    let need = rows.saturating_mul(cols).saturating_mul(8);
-    let limit = record_limit_bytes();
+    let (rows, cols, need) = quadctl_sim::record::record_need(sc, sim);
+    let limit = quadctl_sim::record::record_limit_bytes();
     if need > limit {
         anyhow::bail!(
             "the time series of `{}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {} s recorded at {} Hz), over the limit of {}; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
@@ -187,17 +175,7 @@ pub(crate) fn execute_built(
         metrics,
         ..
     } = analysis::simulate_one(sc, sim);
-    output::write_csv(&out.join("timeseries.csv"), &ts)?;
-    output::write_summary(
-        &out.join("summary.json"),
-        &Summary {
-            scenario: &sc.name,
-            quadctl_version: VERSION,
-            seed: sc.seed,
-            metrics: &metrics,
-        },
-    )?;
-    output::write_resolved(&out.join("resolved.toml"), sc, VERSION)?;
+    output::write_run(out, sc, &ts, &metrics, VERSION)?;
     let mut figs = Vec::new();
     if with_figures {
         let dir = out.join("figures");

@@ -2,6 +2,25 @@
 
 use crate::runner::{Observer, RunOutcome, StepView};
 
+/// The memory limit of a run's recorded series: `QUADCTL_MAX_RECORD_MB` (MiB), default 4096
+/// (the CLI's and the Python module's).
+pub fn record_limit_bytes() -> u64 {
+    std::env::var("QUADCTL_MAX_RECORD_MB")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .unwrap_or(4096)
+        .saturating_mul(1 << 20)
+}
+
+/// What the recorded series of `sim` (built from `sc`) will hold in memory: `(rows, columns,
+/// bytes)`, the bytes rows × columns × 8 — the recorded columns, the interval means of the
+/// controls and their low-passed columns.
+pub fn record_need(sc: &crate::Scenario, sim: &crate::Simulation) -> (u64, u64, u64) {
+    let rows = sim.step_count() / sc.record_every().max(1) + 2;
+    let cols = (COLUMNS.len() + 2 * MEANED) as u64;
+    (rows, cols, rows.saturating_mul(cols).saturating_mul(8))
+}
+
 /// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with
 /// users' scripts (`timeseries.csv`): add, don't rename.
 pub const COLUMNS: &[&str] = &[

@@ -270,7 +270,25 @@ impl CampaignConfig {
         }
     }
 
-    /// The base scenario text (preset or file) with the campaign's own overrides applied.
+    /// The base scenario text (preset or file) with the campaign's own overrides applied, a
+    /// relative file path read from `dir` (the campaign file's directory).
+    pub fn base_text_near(&self, dir: &std::path::Path) -> Result<String, ConfigError> {
+        self.base_text(|p| {
+            let path = if std::path::Path::new(p).is_absolute() {
+                std::path::PathBuf::from(p)
+            } else {
+                dir.join(p)
+            };
+            std::fs::read_to_string(&path).map_err(|e| {
+                ConfigError::Parse(format!(
+                    "cannot read base scenario `{}`: {e}",
+                    path.display()
+                ))
+            })
+        })
+    }
+
+    /// The base scenario's text, a base file read by `read_file` (see [`Self::base_text_near`]).
     pub fn base_text(
         &self,
         read_file: impl Fn(&str) -> Result<String, ConfigError>,

@@ -451,18 +451,19 @@ impl<S: EngineLane> Batch<S> {
     /// the CPU has it (detected at run time; the results are the same bits either way, since
     /// no operation is fused or reordered).
     pub fn run<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        let mut dy: Vec<&mut dyn Observer> =
-            obs.iter_mut().map(|o| o as &mut dyn Observer).collect();
-        S::run_dyn(self, &mut dy, false)
+        S::run_dyn(self, &mut erased(obs), false)
     }
 
     /// [`Batch::run`] built for the target's baseline instruction set (SSE2 on x86-64),
     /// whatever the CPU supports; tested to give the same bits.
     pub fn run_portable<O: Observer>(&self, obs: &mut [O]) -> Vec<RunOutcome> {
-        let mut dy: Vec<&mut dyn Observer> =
-            obs.iter_mut().map(|o| o as &mut dyn Observer).collect();
-        S::run_dyn(self, &mut dy, true)
+        S::run_dyn(self, &mut erased(obs), true)
     }
+}
+
+/// The observers behind `&mut dyn Observer`, for the one compiled loop.
+fn erased<O: Observer>(obs: &mut [O]) -> Vec<&mut dyn Observer> {
+    obs.iter_mut().map(|o| o as &mut dyn Observer).collect()
 }
 
 /// The lane types of the engine: `f64`, `f32` (width 1), [`F64x4`] and `F32x8`. Each has the

@@ -156,19 +156,7 @@ pub(crate) fn load_campaign(
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_default();
-    let base_text = cfg.base_text(|p| {
-        let path = if Path::new(p).is_absolute() {
-            PathBuf::from(p)
-        } else {
-            dir.join(p)
-        };
-        std::fs::read_to_string(&path).map_err(|e| {
-            quadctl_sim::ConfigError::Parse(format!(
-                "cannot read base scenario `{}`: {e}",
-                path.display()
-            ))
-        })
-    })?;
+    let base_text = cfg.base_text_near(&dir)?;
     Ok((cfg, base_text))
 }
 
