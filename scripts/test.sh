@@ -2,7 +2,8 @@
 # The README's test command: the Rust tests, then the Python package built from this checkout
 # (`pip install ./python`, maturin) and its tests — API, bit-identity with the CLI, the laws per
 # tick, RotorPy flights — and the Python example, in a venv this script makes itself
-# (target/py-venv, or $QUADCTL_VENV). Needs cargo and python3 (with venv); nothing else.
+# (target/py-venv, or $QUADCTL_VENV). Needs cargo, python3 (with venv) and a C compiler (cc: the
+# C API's example is compiled and run by crates/quadctl-ffi's tests); nothing else.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"

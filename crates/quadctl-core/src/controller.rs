@@ -319,9 +319,14 @@ pub fn prepare_scalar<T: Real, L: LaneLaw<T>>(
     let (pre, ok) = law.prepare(input);
     match ok {
         true => Ok(pre),
+        // A failed input guard names itself (each law's tests check it); were one not to, the
+        // input is still refused, as a non-finite measurement, rather than a panic: no panic
+        // path is reachable from a tick (docs/embedding.md, checked on the MCU build).
         false => Err(law
             .prepare_error(&pre, 0)
-            .expect("a failed input guard names itself")),
+            .unwrap_or(ControlError::NonFinite {
+                term: Term::Measurement,
+            })),
     }
 }
 

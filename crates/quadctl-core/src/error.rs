@@ -163,5 +163,8 @@ pub(crate) fn positive3<T: crate::Real>(
     fields: [&'static str; 3],
     v: &nalgebra::Vector3<T>,
 ) -> Result<(), ParamError> {
-    (0..3).try_for_each(|i| positive(fields[i], v[i]))
+    fields
+        .iter()
+        .zip(v.iter())
+        .try_for_each(|(f, x)| positive(f, *x))
 }

@@ -4,15 +4,108 @@
 //! `SimdReal`. Every kernel (law, quaternion op, plant) is written once over [`Lane`]: guards
 //! and `sgn` are masks and selects, and a scalar instantiation is the width-1 case.
 //!
-//! Bit identity: [`Lane`] arithmetic is IEEE lane-wise (add, sub, mul, div, sqrt) and simba's
-//! `AutoSimd` evaluates transcendentals (`exp`, `tanh`, `sin`) per lane with the scalar routine,
-//! so lane `l` of a kernel computes exactly what the `f64`/`f32` instantiation computes for run `l`.
+//! Bit identity: [`Lane`] arithmetic is IEEE lane-wise (add, sub, mul, div, sqrt) and the laws'
+//! transcendentals ([`exp`], [`tanh`]) are evaluated per lane with the element's one routine
+//! ([`Real::portable_exp`]: libm's for `f32` on every target), so lane `l` of a kernel computes
+//! exactly what the `f64`/`f32` instantiation computes for run `l`, and an `f32` law computes the
+//! same bits on a host and on an MCU.
 
 use nalgebra::{RealField, SimdBool, SimdRealField, SimdValue};
 
-/// A real scalar: `f32` or `f64` (any `nalgebra::RealField` that is `Copy`).
-pub trait Real: RealField + Copy {}
-impl<T: RealField + Copy> Real for T {}
+/// A real scalar: `f32` or `f64`.
+pub trait Real: RealField + Copy {
+    /// The value as `f64`, exactly (error payloads and diagnostics). For `f32` it is computed
+    /// on the bits with integer operations only, so an `f32` build on an MCU without a double
+    /// FPU links no software-double helper (`__aeabi_f2d`) for its error path.
+    fn to_f64_exact(self) -> f64;
+    /// `x` rounded to `Self` (`x as f32`; `x` itself for `f64`).
+    fn from_f64(x: f64) -> Self;
+    /// `eˣ` by one routine on every target: for `f32` libm's `expf` whether or not the `std`
+    /// feature is on (the platform's `expf`, glibc's say, may round differently in the last
+    /// place, and the laws' `f32` commands are to be the same bits on a host and on an MCU);
+    /// for `f64` the platform's (`std`) or libm's, as `RealField::exp`.
+    fn portable_exp(self) -> Self;
+    /// `tanh x`, on the same terms as [`portable_exp`](Real::portable_exp).
+    fn portable_tanh(self) -> Self;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn to_f64_exact(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn from_f64(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn portable_exp(self) -> f64 {
+        nalgebra::ComplexField::exp(self)
+    }
+    #[inline(always)]
+    fn portable_tanh(self) -> f64 {
+        nalgebra::ComplexField::tanh(self)
+    }
+}
+
+impl Real for f32 {
+    #[inline]
+    fn to_f64_exact(self) -> f64 {
+        widen_f32(self)
+    }
+    #[inline(always)]
+    fn from_f64(x: f64) -> f32 {
+        x as f32
+    }
+    #[inline(always)]
+    fn portable_exp(self) -> f32 {
+        libm::expf(self)
+    }
+    #[inline(always)]
+    fn portable_tanh(self) -> f32 {
+        libm::tanhf(self)
+    }
+}
+
+/// [`Real::portable_exp`] in every lane.
+#[inline(always)]
+pub fn exp<S: Lane>(x: S) -> S {
+    map_lanes(x, Real::portable_exp)
+}
+
+/// [`Real::portable_tanh`] in every lane.
+#[inline(always)]
+pub fn tanh<S: Lane>(x: S) -> S {
+    map_lanes(x, Real::portable_tanh)
+}
+
+/// `f` of each lane (a scalar is its one lane).
+#[inline(always)]
+fn map_lanes<S: Lane>(x: S, f: impl Fn(S::Element) -> S::Element) -> S {
+    gather(|l| f(lane(x, l)))
+}
+
+/// `x as f64` from the bits of `x` with integer operations only (exact: every f32 is an f64).
+pub fn widen_f32(x: f32) -> f64 {
+    let b = x.to_bits();
+    let sign = u64::from(b >> 31) << 63;
+    let exp = (b >> 23) & 0xff;
+    let man = u64::from(b & 0x007f_ffff);
+    let bits = match (exp, man) {
+        (0, 0) => sign,
+        // Subnormal: m·2⁻¹⁴⁹ with the top bit of m at position k is normal in f64.
+        (0, m) => {
+            let k = 63 - u64::from(m.leading_zeros());
+            sign | ((k + 1023 - 149) << 52) | ((m << (52 - k)) & ((1 << 52) - 1))
+        }
+        // ±∞.
+        (0xff, 0) => sign | (0x7ff << 52),
+        // NaN: payload kept and quietened, as the FPU's conversion does (x86 and Arm alike).
+        (0xff, m) => sign | (0x7ff << 52) | ((m | 0x0040_0000) << 29),
+        (e, m) => sign | ((u64::from(e) + 1023 - 127) << 52) | (m << 29),
+    };
+    f64::from_bits(bits)
+}
 
 /// A lane scalar: a [`Real`] (width 1) or a SIMD vector of them (`nalgebra::simba`'s
 /// `AutoF64x4`, `AutoF32x8`, …) whose lanes are independent runs.
@@ -27,16 +120,18 @@ pub type F64x4 = simba::simd::AutoF64x4;
 /// `L` runs of `f32` in one lane value (eight `f32` fill one AVX register).
 pub type F32x8 = simba::simd::AutoF32x8;
 
-/// Converts an `f64` constant into `S` (exact for `f64`, rounded for `f32`, splat for SIMD).
+/// Converts an `f64` constant into `S` (exact for `f64`, rounded for `f32`, splat for SIMD;
+/// nalgebra's `convert`). Inlined down to the `as` (nalgebra's chain of generic calls is not,
+/// at opt-level "s"), so a constant folds and an `f32` build converts nothing at run time.
 #[inline(always)]
 pub fn c<S: Lane>(x: f64) -> S {
-    nalgebra::convert(x)
+    S::splat(<S::Element as Real>::from_f64(x))
 }
 
 /// Converts a `T` into `f64` for error payloads and diagnostics.
 #[inline(always)]
 pub fn to_f64<T: Real>(x: T) -> f64 {
-    x.to_subset().unwrap_or(f64::NAN)
+    x.to_f64_exact()
 }
 
 /// The standard sign function, `sgn(0) = 0` (paper's (40) and errata conventions); `sgn(NaN) = 0`.
@@ -98,6 +193,34 @@ pub fn all<B: SimdBool>(m: B) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn widening_f32_on_its_bits_equals_the_hardware_conversion() {
+        // Every exponent (zero, subnormals, normals, ∞/NaN) with mantissas at both ends, the
+        // middle and a stride through the rest; then both signs.
+        let mut checked = 0u64;
+        for e in 0u32..256 {
+            for m in
+                (0u32..1 << 23)
+                    .step_by(997)
+                    .chain([1, 2, 3, (1 << 22) - 1, 1 << 22, (1 << 23) - 1])
+            {
+                for s in [0u32, 1 << 31] {
+                    let x = f32::from_bits(s | (e << 23) | m);
+                    assert_eq!(
+                        widen_f32(x).to_bits(),
+                        (x as f64).to_bits(),
+                        "{:#010x}",
+                        x.to_bits()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 2_000_000);
+        assert_eq!(to_f64(0.1f32), 0.1f32 as f64);
+        assert_eq!(to_f64(0.1f64), 0.1);
+    }
 
     #[test]
     fn lane_functions_match_the_scalar_definitions_in_every_lane() {

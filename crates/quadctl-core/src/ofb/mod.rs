@@ -15,12 +15,14 @@
 
 pub mod nn;
 pub mod params;
+pub mod vbar;
 
 use nalgebra::{ComplexField, SMatrix, SVector, Vector3};
 
 use nn::{TickWeights, Weights};
 
 pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Params};
+pub use vbar::{XIAN2015_VBAR, XIAN2015_VBAR_F32};
 
 use crate::controller::{
     Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,

@@ -62,7 +62,7 @@ pub fn hidden<T: Lane>(
         *e = -col(vbar, chi, j);
     }
     for e in e.iter_mut() {
-        *e = e.simd_exp();
+        *e = crate::scalar::exp(*e);
     }
     SVector::from_fn(|j, _| T::one() / (T::one() + e[j]))
 }

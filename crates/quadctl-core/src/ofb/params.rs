@@ -112,15 +112,16 @@ pub struct Xian2015Params<T> {
 impl<T: Real> Xian2015Params<T> {
     /// The printed gains (93) with the given `V̄`, `p(0) = 0`, no feed-forward.
     pub fn paper(vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>) -> Self {
-        let t = [
-            100.0, 100.0, 100.0, 50.0, 50.0, 50.0, 50.0, 50.0, 20.0, 50.0,
-        ];
+        // Each gain converted from its literal, which folds to a constant (an `f64` array
+        // indexed at run time would convert in software on an MCU without a double FPU).
+        let (t100, t50, t20) = (c(100.0), c(50.0), c(20.0));
+        let t = [t100, t100, t100, t50, t50, t50, t50, t50, t20, t50];
         Self {
             k1: Vector3::repeat(c(5.0)),
             k2: c(20.0),
             k1z_n: c(3.0),
             k2z: c(15.0),
-            nn_update_gain: SVector::from_fn(|i, _| c(t[i])),
+            nn_update_gain: SVector::from(t),
             eps1: c(10.0),
             eps2: c(10.0),
             vbar,

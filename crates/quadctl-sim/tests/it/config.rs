@@ -310,3 +310,26 @@ fn switching_tables_need_phi_and_nothing_else() {
         assert!(e.contains("controller.") && e.contains(word), "{set}: {e}");
     }
 }
+
+/// quadctl-core's V̄ tables (for firmware and the C API, which read no files) are the shipped
+/// CSV's values: the f64 table exactly, the f32 table as the config's rounding of it.
+#[test]
+fn vbar_table_equals_the_shipped_csv() {
+    use quadctl_core::ofb::{XIAN2015_VBAR, XIAN2015_VBAR_F32};
+    use quadctl_sim::config::scenario::{XIAN2015_VBAR_CSV, parse_vbar};
+    let m = parse_vbar(XIAN2015_VBAR_CSV).unwrap();
+    for i in 0..m.nrows() {
+        for k in 0..m.ncols() {
+            assert_eq!(
+                XIAN2015_VBAR[i][k].to_bits(),
+                m[(i, k)].to_bits(),
+                "({i}, {k})"
+            );
+            assert_eq!(
+                XIAN2015_VBAR_F32[i][k].to_bits(),
+                (m[(i, k)] as f32).to_bits(),
+                "({i}, {k})"
+            );
+        }
+    }
+}

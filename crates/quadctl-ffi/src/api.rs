@@ -1,0 +1,904 @@
+//! The controller handle, the I/O structs, the status codes and the `extern "C"` functions.
+//!
+//! Every function is written once, generic over the precision ([`Precision`]), and exported
+//! twice by hand (`_f32`, `_f64`): cbindgen reads the source, not macro expansions.
+
+use core::ffi::c_char;
+use core::fmt::{self, Write};
+
+use quadctl_core::baseline::geometric::GeometricSo3;
+use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::rise::RiseFullState;
+use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::defaults::placed;
+use quadctl_core::nalgebra::{SMatrix, Vector3};
+use quadctl_core::ofb::{
+    OfbInput, OutputMeasurement, TrackingReference, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb,
+    Xian2015Params,
+};
+use quadctl_core::scalar::c;
+use quadctl_core::{Command, ControlError, ParamError, Quat, Real, Sampled, Term};
+
+use crate::params::{
+    BadEnum, quadctl_pd_params, quadctl_rise_params, quadctl_so3_params, quadctl_xian2015_params,
+};
+
+/// 64-bit words of a [`quadctl_controller_f32`] (1 KiB).
+pub const QUADCTL_CONTROLLER_F32_WORDS: usize = 128;
+/// 64-bit words of a [`quadctl_controller_f64`] (2 KiB).
+pub const QUADCTL_CONTROLLER_F64_WORDS: usize = 256;
+
+/// Storage for one `float` controller, owned by the caller (static, stack or a struct member;
+/// 8-byte aligned by its type). Opaque: only `quadctl_*_f32` functions read or write it.
+#[repr(C)]
+pub struct quadctl_controller_f32 {
+    /// The controller's bytes.
+    pub opaque: [u64; QUADCTL_CONTROLLER_F32_WORDS],
+}
+
+/// Storage for one `double` controller (see [`quadctl_controller_f32`]).
+#[repr(C)]
+pub struct quadctl_controller_f64 {
+    /// The controller's bytes.
+    pub opaque: [u64; QUADCTL_CONTROLLER_F64_WORDS],
+}
+
+/// What every law measures: attitude and altitude.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct quadctl_output<T> {
+    /// Measured attitude, unit quaternion, scalar first; `R(q)` of (3) maps world to body.
+    pub q: [T; 4],
+    /// Measured altitude (m, up).
+    pub z_m: T,
+}
+
+/// The rates only the full-state baselines measure (the output-feedback law takes none).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct quadctl_rates<T> {
+    /// Body angular rate ω (rad/s, body axes).
+    pub omega_rad_s: [T; 3],
+    /// Vertical speed ż (m/s, up).
+    pub zdot_m_s: T,
+}
+
+/// The reference: desired attitude and its rates, desired altitude and its derivatives.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct quadctl_reference<T> {
+    /// Desired attitude `q_d` (unit, scalar first).
+    pub q_d: [T; 4],
+    /// `ω_d` (rad/s, desired body frame).
+    pub omega_d_rad_s: [T; 3],
+    /// `ω̇_d` (rad/s²).
+    pub omega_d_dot_rad_s2: [T; 3],
+    /// `z_d` (m).
+    pub z_d_m: T,
+    /// `ż_d` (m/s); read by the full-state baselines, not by the output-feedback law's (79).
+    pub zdot_d_m_s: T,
+    /// `z̈_d` (m/s²); read by the full-state baselines.
+    pub zddot_d_m_s2: T,
+}
+
+/// The command to hold until the next tick.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct quadctl_command<T> {
+    /// Collective thrust along body z (N).
+    pub thrust_n: T,
+    /// Body torque (N·m, body axes).
+    pub torque_nm: [T; 3],
+}
+
+/// The result of a call. `QUADCTL_OK` is 0; every other value is an error, and
+/// `quadctl_error_message_*` gives its numbers. 32 bits wide whatever the compiler's enum size
+/// (`-fshort-enums`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum quadctl_status {
+    /// Success.
+    QUADCTL_OK = 0,
+    /// A required pointer is NULL.
+    QUADCTL_ERR_NULL = 1,
+    /// The controller was not initialised, or its initialisation failed.
+    QUADCTL_ERR_NOT_INITIALISED = 2,
+    /// A parameter is invalid (the message names the field).
+    QUADCTL_ERR_PARAM = 3,
+    /// Rates given to the output-feedback law, which measures no velocity.
+    QUADCTL_ERR_RATES_GIVEN = 4,
+    /// A full-state law was given no rates.
+    QUADCTL_ERR_RATES_MISSING = 5,
+    /// The period `dt_s` is not positive and finite.
+    QUADCTL_ERR_DT = 6,
+    /// A quaternion is not of unit norm (`|‖q‖² − 1| > 1e-5`).
+    QUADCTL_ERR_NOT_UNIT = 7,
+    /// A measurement or reference value is NaN or infinite.
+    QUADCTL_ERR_INPUT_NON_FINITE = 8,
+    /// `|e0|` fell below the guard: attitude error near 180°, where the law is singular.
+    QUADCTL_ERR_ATTITUDE_BARRIER = 9,
+    /// `cos θ cos φ` fell below the guard: the thrust of (67) is unbounded.
+    QUADCTL_ERR_TILT = 10,
+    /// The law's state or command became non-finite.
+    QUADCTL_ERR_NON_FINITE = 11,
+    /// Another guard of the law (not raised by the laws of this API).
+    QUADCTL_ERR_GUARD = 12,
+}
+
+use quadctl_status::*;
+
+/// What the last call on a controller refused, with its numbers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Problem {
+    Null(&'static str),
+    NotInitialised,
+    Param(ParamError),
+    BadEnum(&'static str),
+    RatesGiven,
+    RatesMissing,
+    Dt(f64),
+    NotUnit(&'static str, f64),
+    Control(ControlError),
+}
+
+impl Problem {
+    fn status(&self) -> quadctl_status {
+        match self {
+            Problem::Null(_) => QUADCTL_ERR_NULL,
+            Problem::NotInitialised => QUADCTL_ERR_NOT_INITIALISED,
+            Problem::Param(_) | Problem::BadEnum(_) => QUADCTL_ERR_PARAM,
+            Problem::RatesGiven => QUADCTL_ERR_RATES_GIVEN,
+            Problem::RatesMissing => QUADCTL_ERR_RATES_MISSING,
+            Problem::Dt(_) => QUADCTL_ERR_DT,
+            Problem::NotUnit(..) => QUADCTL_ERR_NOT_UNIT,
+            Problem::Control(e) => match e {
+                ControlError::AttitudeBarrier { .. } => QUADCTL_ERR_ATTITUDE_BARRIER,
+                ControlError::TiltSingular { .. } => QUADCTL_ERR_TILT,
+                ControlError::NonFinite {
+                    term: Term::Measurement | Term::Reference,
+                } => QUADCTL_ERR_INPUT_NON_FINITE,
+                ControlError::NonFinite { .. } => QUADCTL_ERR_NON_FINITE,
+                _ => QUADCTL_ERR_GUARD,
+            },
+        }
+    }
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Problem::Null(what) => write!(f, "{what} is NULL"),
+            Problem::NotInitialised => {
+                f.write_str("controller not initialised (no quadctl_init_* call on it succeeded)")
+            }
+            Problem::Param(e) => write!(f, "invalid parameter: {e}"),
+            Problem::BadEnum(field) => write!(f, "invalid parameter: {field} names no option"),
+            Problem::RatesGiven => {
+                f.write_str("the output-feedback law measures no velocity: pass NULL for the rates")
+            }
+            Problem::RatesMissing => {
+                f.write_str("this full-state law needs the rates (NULL given)")
+            }
+            Problem::Dt(dt) => write!(f, "dt_s = {dt}: the period must be positive and finite"),
+            Problem::NotUnit(which, n2) => {
+                write!(f, "{which} is not a unit quaternion (|q|^2 = {n2:.7})")
+            }
+            Problem::Control(e) => e.fmt(f),
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Law<T: Real> {
+    Xian2015(Sampled<T, Xian2015Ofb<T>>),
+    Pd(Sampled<T, PdFullState<T>>),
+    So3(Sampled<T, GeometricSo3<T>>),
+    Rise(Sampled<T, RiseFullState<T>>),
+}
+
+/// What a controller block holds. `magic` first (repr(C)): a block no init has written is
+/// refused, not read as a controller.
+#[repr(C)]
+struct Inner<T: Real> {
+    magic: u64,
+    law: Option<Law<T>>,
+    last: Option<Problem>,
+}
+
+/// The two precisions: their storage type and the tag that marks an initialised block.
+trait Precision: Real {
+    type Block;
+    const MAGIC: u64;
+    fn vbar() -> [[Self; 10]; 11];
+    fn widen(self) -> f64;
+}
+
+impl Precision for f32 {
+    type Block = quadctl_controller_f32;
+    const MAGIC: u64 = u64::from_le_bytes(*b"qctl-f32");
+    fn vbar() -> [[f32; 10]; 11] {
+        XIAN2015_VBAR_F32
+    }
+    fn widen(self) -> f64 {
+        self.to_f64_exact()
+    }
+}
+
+impl Precision for f64 {
+    type Block = quadctl_controller_f64;
+    const MAGIC: u64 = u64::from_le_bytes(*b"qctl-f64");
+    fn vbar() -> [[f64; 10]; 11] {
+        XIAN2015_VBAR
+    }
+    fn widen(self) -> f64 {
+        self
+    }
+}
+
+// The blocks hold the largest law of their precision and are aligned for it.
+const _: () = {
+    use core::mem::{align_of, size_of};
+    assert!(size_of::<Inner<f32>>() <= size_of::<quadctl_controller_f32>());
+    assert!(size_of::<Inner<f64>>() <= size_of::<quadctl_controller_f64>());
+    assert!(align_of::<Inner<f32>>() <= align_of::<quadctl_controller_f32>());
+    assert!(align_of::<Inner<f64>>() <= align_of::<quadctl_controller_f64>());
+};
+
+/// Writes a controller (or a failed one, holding the reason) into `block`.
+///
+/// # Safety
+/// `block` is NULL or valid for writes of a `T::Block`.
+unsafe fn init<T: Precision>(
+    block: *mut T::Block,
+    make: impl FnOnce() -> Result<Law<T>, Problem>,
+) -> quadctl_status {
+    if block.is_null() {
+        return QUADCTL_ERR_NULL;
+    }
+    let (law, last) = match make() {
+        Ok(l) => (Some(l), None),
+        Err(p) => (None, Some(p)),
+    };
+    let status = last.map_or(QUADCTL_OK, |p| p.status());
+    // SAFETY: the caller's block is valid for writes, large and aligned enough (asserted).
+    unsafe {
+        block.cast::<Inner<T>>().write(Inner {
+            magic: T::MAGIC,
+            law,
+            last,
+        })
+    };
+    status
+}
+
+/// The controller in `block`, if an init wrote one, to read.
+///
+/// # Safety
+/// `block` is NULL or valid for reads of a `T::Block`.
+unsafe fn inner_ref<'a, T: Precision>(block: *const T::Block) -> Option<&'a Inner<T>> {
+    if block.is_null() {
+        return None;
+    }
+    // SAFETY: valid for reads; the tag is the block's first word (Inner is repr(C)).
+    let magic = unsafe { block.cast::<u64>().read() };
+    // SAFETY: a block with the tag was written by `init` as an `Inner<T>`.
+    (magic == T::MAGIC).then(|| unsafe { &*block.cast::<Inner<T>>() })
+}
+
+/// The controller in `block`, if an init wrote one.
+///
+/// # Safety
+/// `block` is NULL or valid for reads and writes of a `T::Block`, not aliased during the call.
+unsafe fn inner<'a, T: Precision>(block: *mut T::Block) -> Option<&'a mut Inner<T>> {
+    if block.is_null() {
+        return None;
+    }
+    // SAFETY: valid for reads; the tag is the block's first word (Inner is repr(C)).
+    let magic = unsafe { block.cast::<u64>().read() };
+    // SAFETY: a block with the tag was written by `init` as an `Inner<T>`.
+    (magic == T::MAGIC).then(|| unsafe { &mut *block.cast::<Inner<T>>() })
+}
+
+fn quat<T: Precision>(q: &[T; 4], which: &'static str) -> Result<Quat<T>, Problem> {
+    let finite = q.iter().all(|x| x.is_finite());
+    let q = Quat::new(q[0], q[1], q[2], q[3]);
+    let n2 = q.w * q.w + q.v.norm_squared();
+    // Finite components off the unit sphere (an overflowing |q|² is ∞, off too); a NaN or ∞ is the
+    // law's to report, as a non-finite measurement or reference.
+    if finite && (n2 - T::one()).abs() > c::<T>(1e-5) {
+        return Err(Problem::NotUnit(which, n2.widen()));
+    }
+    Ok(q)
+}
+
+fn v3<T: Real>(a: &[T; 3]) -> Vector3<T> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// # Safety
+/// Each pointer is NULL or valid for the reads/writes of its type; `block` as in [`inner`].
+unsafe fn step<T: Precision>(
+    block: *mut T::Block,
+    y: *const quadctl_output<T>,
+    rates: *const quadctl_rates<T>,
+    reference: *const quadctl_reference<T>,
+    dt_s: T,
+    out: *mut quadctl_command<T>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    let Some(ctl) = (unsafe { inner::<T>(block) }) else {
+        return if block.is_null() {
+            QUADCTL_ERR_NULL
+        } else {
+            QUADCTL_ERR_NOT_INITIALISED
+        };
+    };
+    let Some(law) = ctl.law.as_mut() else {
+        // A failed init: its reason stays the block's last error.
+        return QUADCTL_ERR_NOT_INITIALISED;
+    };
+    // SAFETY: the caller's contract (NULL or valid).
+    let (y, rates, r) = unsafe { (y.as_ref(), rates.as_ref(), reference.as_ref()) };
+    let result = (|| {
+        let y = y.ok_or(Problem::Null("y"))?;
+        let r = r.ok_or(Problem::Null("reference"))?;
+        if out.is_null() {
+            return Err(Problem::Null("out"));
+        }
+        if !(dt_s > T::zero() && dt_s.is_finite()) {
+            return Err(Problem::Dt(dt_s.widen()));
+        }
+        let q = quat(&y.q, "q")?;
+        let q_d = quat(&r.q_d, "q_d")?;
+        let full = |rates: Option<&quadctl_rates<T>>| {
+            let w = rates.ok_or(Problem::RatesMissing)?;
+            Ok(FullStateInput {
+                meas: FullStateMeasurement {
+                    q,
+                    omega_rad_s: v3(&w.omega_rad_s),
+                    z_m: y.z_m,
+                    zdot_m_s: w.zdot_m_s,
+                },
+                reference: FullReference {
+                    q_d,
+                    omega_d_rad_s: v3(&r.omega_d_rad_s),
+                    omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
+                    z_d_m: r.z_d_m,
+                    zdot_d_m_s: r.zdot_d_m_s,
+                    zddot_d_m_s2: r.zddot_d_m_s2,
+                },
+            })
+        };
+        let tick = |c: Result<Command<T>, ControlError>| c.map_err(Problem::Control);
+        match law {
+            Law::Xian2015(s) => {
+                if rates.is_some() {
+                    return Err(Problem::RatesGiven);
+                }
+                let input = OfbInput {
+                    meas: OutputMeasurement { q, z_m: y.z_m },
+                    reference: TrackingReference {
+                        q_d,
+                        omega_d_rad_s: v3(&r.omega_d_rad_s),
+                        omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
+                        z_d_m: r.z_d_m,
+                    },
+                };
+                tick(s.step(&input, dt_s).map(|t| t.command))
+            }
+            Law::Pd(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
+            Law::So3(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
+            Law::Rise(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
+        }
+    })();
+    match result {
+        Ok(cmd) => {
+            // SAFETY: `out` checked non-NULL; valid for writes by the caller's contract.
+            unsafe {
+                out.write(quadctl_command {
+                    thrust_n: cmd.thrust_n,
+                    torque_nm: [cmd.torque_nm.x, cmd.torque_nm.y, cmd.torque_nm.z],
+                })
+            };
+            ctl.last = None;
+            QUADCTL_OK
+        }
+        Err(p) => {
+            ctl.last = Some(p);
+            p.status()
+        }
+    }
+}
+
+/// # Safety
+/// As [`inner`].
+unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    match unsafe { inner::<T>(block) } {
+        None if block.is_null() => QUADCTL_ERR_NULL,
+        None => QUADCTL_ERR_NOT_INITIALISED,
+        Some(ctl) => {
+            match ctl.law.as_mut() {
+                Some(Law::Xian2015(s)) => s.reset(),
+                Some(Law::Pd(s)) => s.reset(),
+                Some(Law::So3(s)) => s.reset(),
+                Some(Law::Rise(s)) => s.reset(),
+                // A failed init: its reason stays the block's last error.
+                None => return QUADCTL_ERR_NOT_INITIALISED,
+            }
+            ctl.last = None;
+            QUADCTL_OK
+        }
+    }
+}
+
+/// Writes as much of a message as fits, NUL-terminated; counts all of it. Writes through the
+/// raw pointer: the caller's buffer may be uninitialised memory.
+struct CBuf {
+    buf: *mut u8,
+    cap: usize,
+    len: usize,
+}
+
+impl Write for CBuf {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        for &b in s.as_bytes() {
+            if self.len + 1 < self.cap {
+                // SAFETY: len + 1 < cap: inside the caller's `cap` bytes.
+                unsafe { self.buf.add(self.len).write(b) };
+            }
+            self.len += 1;
+        }
+        Ok(())
+    }
+}
+
+/// # Safety
+/// `block` is NULL or valid for reads of a `T::Block`; `buf` is NULL or valid for `len` bytes.
+unsafe fn message<T: Precision>(block: *const T::Block, buf: *mut c_char, len: usize) -> usize {
+    // SAFETY: the caller's contract.
+    let ctl = unsafe { inner_ref::<T>(block) };
+    let cap = if buf.is_null() { 0 } else { len };
+    let mut w = CBuf {
+        buf: buf.cast::<u8>(),
+        cap,
+        len: 0,
+    };
+    let _ = match ctl {
+        None if block.is_null() => write!(w, "{}", Problem::Null("controller")),
+        None => write!(w, "{}", Problem::NotInitialised),
+        Some(Inner { last: None, .. }) => w.write_str("no error"),
+        Some(Inner { last: Some(p), .. }) => write!(w, "{p}"),
+    };
+    let n = w.len;
+    if cap > 0 {
+        // SAFETY: n.min(cap - 1) < cap.
+        unsafe { w.buf.add(n.min(cap - 1)).write(0) };
+    }
+    n
+}
+
+fn make_xian<T: Precision>(p: Option<&quadctl_xian2015_params<T>>) -> Result<Law<T>, Problem> {
+    let p = p.ok_or(Problem::Null("params"))?;
+    let p = p.to_core().map_err(|BadEnum(f)| Problem::BadEnum(f))?;
+    Xian2015Ofb::new(p)
+        .map(|l| Law::Xian2015(Sampled::new(l)))
+        .map_err(Problem::Param)
+}
+
+fn make_pd<T: Precision>(p: Option<&quadctl_pd_params<T>>) -> Result<Law<T>, Problem> {
+    let p = p.ok_or(Problem::Null("params"))?;
+    PdFullState::new(p.to_core())
+        .map(|l| Law::Pd(Sampled::new(l)))
+        .map_err(Problem::Param)
+}
+
+fn make_so3<T: Precision>(p: Option<&quadctl_so3_params<T>>) -> Result<Law<T>, Problem> {
+    let p = p.ok_or(Problem::Null("params"))?;
+    GeometricSo3::new(p.to_core())
+        .map(|l| Law::So3(Sampled::new(l)))
+        .map_err(Problem::Param)
+}
+
+fn make_rise<T: Precision>(p: Option<&quadctl_rise_params<T>>) -> Result<Law<T>, Problem> {
+    let p = p.ok_or(Problem::Null("params"))?;
+    RiseFullState::new(p.to_core())
+        .map(|l| Law::Rise(Sampled::new(l)))
+        .map_err(Problem::Param)
+}
+
+fn paper<T: Precision>() -> quadctl_xian2015_params<T> {
+    let vbar = T::vbar();
+    quadctl_xian2015_params::from_core(&Xian2015Params::paper(SMatrix::from_fn(|i, k| vbar[i][k])))
+}
+
+/// Writes `value` through `out` if it is not NULL.
+///
+/// # Safety
+/// `out` is NULL or valid for writes.
+unsafe fn put<V>(out: *mut V, value: impl FnOnce() -> V) -> quadctl_status {
+    if out.is_null() {
+        return QUADCTL_ERR_NULL;
+    }
+    // SAFETY: non-NULL and valid for writes by the caller's contract.
+    unsafe { out.write(value()) };
+    QUADCTL_OK
+}
+
+/// # Safety
+/// `inertia_kg_m2` is NULL or valid for reads of 3 values.
+unsafe fn placement<T: Precision, V>(
+    mass_kg: T,
+    inertia_kg_m2: *const T,
+    out: *mut V,
+    f: impl FnOnce(T, [T; 3]) -> V,
+) -> quadctl_status {
+    if inertia_kg_m2.is_null() {
+        return QUADCTL_ERR_NULL;
+    }
+    // SAFETY: non-NULL, and 3 readable values by the caller's contract.
+    let j = unsafe { [0, 1, 2].map(|i| inertia_kg_m2.add(i).read()) };
+    // SAFETY: the caller's contract.
+    unsafe { put(out, || f(mass_kg, j)) }
+}
+
+/// The name of a status (`"QUADCTL_ERR_TILT"`), a static NUL-terminated string;
+/// `"QUADCTL_UNKNOWN"` for a value that is no status. Takes the integer, so that any value a C
+/// caller holds is defined input.
+#[unsafe(no_mangle)]
+pub extern "C" fn quadctl_status_name(status: u32) -> *const c_char {
+    const NAMES: [(quadctl_status, &core::ffi::CStr); 13] = [
+        (QUADCTL_OK, c"QUADCTL_OK"),
+        (QUADCTL_ERR_NULL, c"QUADCTL_ERR_NULL"),
+        (QUADCTL_ERR_NOT_INITIALISED, c"QUADCTL_ERR_NOT_INITIALISED"),
+        (QUADCTL_ERR_PARAM, c"QUADCTL_ERR_PARAM"),
+        (QUADCTL_ERR_RATES_GIVEN, c"QUADCTL_ERR_RATES_GIVEN"),
+        (QUADCTL_ERR_RATES_MISSING, c"QUADCTL_ERR_RATES_MISSING"),
+        (QUADCTL_ERR_DT, c"QUADCTL_ERR_DT"),
+        (QUADCTL_ERR_NOT_UNIT, c"QUADCTL_ERR_NOT_UNIT"),
+        (
+            QUADCTL_ERR_INPUT_NON_FINITE,
+            c"QUADCTL_ERR_INPUT_NON_FINITE",
+        ),
+        (
+            QUADCTL_ERR_ATTITUDE_BARRIER,
+            c"QUADCTL_ERR_ATTITUDE_BARRIER",
+        ),
+        (QUADCTL_ERR_TILT, c"QUADCTL_ERR_TILT"),
+        (QUADCTL_ERR_NON_FINITE, c"QUADCTL_ERR_NON_FINITE"),
+        (QUADCTL_ERR_GUARD, c"QUADCTL_ERR_GUARD"),
+    ];
+    NAMES
+        .iter()
+        .find(|(s, _)| *s as u32 == status)
+        .map_or(c"QUADCTL_UNKNOWN", |(_, n)| n)
+        .as_ptr()
+}
+
+// ---- float ----
+
+/// The paper's gains (93) with the shipped V̄ (R6), in `float`.
+///
+/// # Safety
+/// `out` is NULL or valid for writes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_xian2015_params_paper_f32(
+    out: *mut quadctl_xian2015_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { put(out, paper::<f32>) }
+}
+
+/// PD gains placed on a vehicle of mass `mass_kg` and inertia `diag(inertia_kg_m2)` (the
+/// CLI's rule: critically damped, attitude ω_n = 10 rad/s, altitude 5 rad/s).
+///
+/// # Safety
+/// `inertia_kg_m2` NULL or 3 readable values; `out` NULL or valid for writes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_pd_params_placed_f32(
+    mass_kg: f32,
+    inertia_kg_m2: *const f32,
+    out: *mut quadctl_pd_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_pd_params::from_core(&placed::pd_for(m, j))
+        })
+    }
+}
+
+/// SO(3) gains placed on a vehicle (see [`quadctl_pd_params_placed_f32`]).
+///
+/// # Safety
+/// As [`quadctl_pd_params_placed_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_so3_params_placed_f32(
+    mass_kg: f32,
+    inertia_kg_m2: *const f32,
+    out: *mut quadctl_so3_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_so3_params::from_core(&placed::geometric_for(m, j))
+        })
+    }
+}
+
+/// RISE gains placed on a vehicle (the paper vehicle's gains, the vehicle's output scales).
+///
+/// # Safety
+/// As [`quadctl_pd_params_placed_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_rise_params_placed_f32(
+    mass_kg: f32,
+    inertia_kg_m2: *const f32,
+    out: *mut quadctl_rise_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_rise_params::from_core(&placed::rise_for(m, j))
+        })
+    }
+}
+
+/// Initialises `ctl` as the paper's output-feedback law. On `QUADCTL_ERR_PARAM` the block
+/// holds the reason (`quadctl_error_message_f32`) and refuses to step.
+///
+/// # Safety
+/// `ctl` NULL or valid for writes of a `quadctl_controller_f32`; `params` NULL or readable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_xian2015_f32(
+    ctl: *mut quadctl_controller_f32,
+    params: *const quadctl_xian2015_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_xian(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the PD baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_pd_f32(
+    ctl: *mut quadctl_controller_f32,
+    params: *const quadctl_pd_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_pd(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the SO(3) baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_so3_f32(
+    ctl: *mut quadctl_controller_f32,
+    params: *const quadctl_so3_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_so3(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the RISE baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_rise_f32(
+    ctl: *mut quadctl_controller_f32,
+    params: *const quadctl_rise_params<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_rise(params.as_ref())) }
+}
+
+/// One tick of period `dt_s` (s): writes the command to hold until the next tick into `out`.
+/// `rates` must be NULL for the output-feedback law and given for the baselines. On an error
+/// `out` is not written and the law's state is unchanged. Fixed cost, no allocation.
+///
+/// # Safety
+/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f32`; the others NULL or valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_step_f32(
+    ctl: *mut quadctl_controller_f32,
+    y: *const quadctl_output<f32>,
+    rates: *const quadctl_rates<f32>,
+    reference: *const quadctl_reference<f32>,
+    dt_s: f32,
+    out: *mut quadctl_command<f32>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { step(ctl, y, rates, reference, dt_s, out) }
+}
+
+/// Forgets the law's state: the next tick starts it again from its measurement.
+///
+/// # Safety
+/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f32`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_reset_f32(ctl: *mut quadctl_controller_f32) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { reset::<f32>(ctl) }
+}
+
+/// The last error of `ctl` as text ("no error" if the last call succeeded), written into `buf`
+/// (at most `len` bytes, NUL-terminated, truncated if need be). Returns the message's full
+/// length (as `snprintf`): a return `>= len` means it was truncated.
+///
+/// # Safety
+/// `ctl` NULL or readable; `buf` NULL or valid for `len` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_error_message_f32(
+    ctl: *const quadctl_controller_f32,
+    buf: *mut c_char,
+    len: usize,
+) -> usize {
+    // SAFETY: the caller's contract.
+    unsafe { message::<f32>(ctl, buf, len) }
+}
+
+// ---- double ----
+
+/// The paper's gains (93) with the shipped V̄ (R6), in `double`.
+///
+/// # Safety
+/// `out` is NULL or valid for writes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_xian2015_params_paper_f64(
+    out: *mut quadctl_xian2015_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { put(out, paper::<f64>) }
+}
+
+/// PD gains placed on a vehicle (see [`quadctl_pd_params_placed_f32`]).
+///
+/// # Safety
+/// As [`quadctl_pd_params_placed_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_pd_params_placed_f64(
+    mass_kg: f64,
+    inertia_kg_m2: *const f64,
+    out: *mut quadctl_pd_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_pd_params::from_core(&placed::pd_for(m, j))
+        })
+    }
+}
+
+/// SO(3) gains placed on a vehicle.
+///
+/// # Safety
+/// As [`quadctl_pd_params_placed_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_so3_params_placed_f64(
+    mass_kg: f64,
+    inertia_kg_m2: *const f64,
+    out: *mut quadctl_so3_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_so3_params::from_core(&placed::geometric_for(m, j))
+        })
+    }
+}
+
+/// RISE gains placed on a vehicle.
+///
+/// # Safety
+/// As [`quadctl_pd_params_placed_f32`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_rise_params_placed_f64(
+    mass_kg: f64,
+    inertia_kg_m2: *const f64,
+    out: *mut quadctl_rise_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        placement(mass_kg, inertia_kg_m2, out, |m, j| {
+            quadctl_rise_params::from_core(&placed::rise_for(m, j))
+        })
+    }
+}
+
+/// Initialises `ctl` as the paper's output-feedback law (see [`quadctl_init_xian2015_f32`]).
+///
+/// # Safety
+/// `ctl` NULL or valid for writes of a `quadctl_controller_f64`; `params` NULL or readable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_xian2015_f64(
+    ctl: *mut quadctl_controller_f64,
+    params: *const quadctl_xian2015_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_xian(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the PD baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f64`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_pd_f64(
+    ctl: *mut quadctl_controller_f64,
+    params: *const quadctl_pd_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_pd(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the SO(3) baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f64`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_so3_f64(
+    ctl: *mut quadctl_controller_f64,
+    params: *const quadctl_so3_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_so3(params.as_ref())) }
+}
+
+/// Initialises `ctl` as the RISE baseline.
+///
+/// # Safety
+/// As [`quadctl_init_xian2015_f64`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_init_rise_f64(
+    ctl: *mut quadctl_controller_f64,
+    params: *const quadctl_rise_params<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { init(ctl, || make_rise(params.as_ref())) }
+}
+
+/// One tick (see [`quadctl_step_f32`]).
+///
+/// # Safety
+/// As [`quadctl_step_f32`], for a `quadctl_controller_f64`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_step_f64(
+    ctl: *mut quadctl_controller_f64,
+    y: *const quadctl_output<f64>,
+    rates: *const quadctl_rates<f64>,
+    reference: *const quadctl_reference<f64>,
+    dt_s: f64,
+    out: *mut quadctl_command<f64>,
+) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { step(ctl, y, rates, reference, dt_s, out) }
+}
+
+/// Forgets the law's state (see [`quadctl_reset_f32`]).
+///
+/// # Safety
+/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f64`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_reset_f64(ctl: *mut quadctl_controller_f64) -> quadctl_status {
+    // SAFETY: the caller's contract.
+    unsafe { reset::<f64>(ctl) }
+}
+
+/// The last error of `ctl` as text (see [`quadctl_error_message_f32`]).
+///
+/// # Safety
+/// `ctl` NULL or readable; `buf` NULL or valid for `len` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn quadctl_error_message_f64(
+    ctl: *const quadctl_controller_f64,
+    buf: *mut c_char,
+    len: usize,
+) -> usize {
+    // SAFETY: the caller's contract.
+    unsafe { message::<f64>(ctl, buf, len) }
+}
