@@ -115,14 +115,17 @@ say "cluster up: $(sinfo -h -o '%N %c CPUs %T')"
 
 # 4. The README's array recipe; run into the same --out again and it resumes. Unless SMOKE_RUNS
 # is set, the campaign is sized from this machine's single-thread speed: each of the 3 tasks
-# (sharing min(1, cores/3) of a core) should need ~140 s of its 60-s limit.
+# (sharing min(1, cores/3) of a core) gets ~280 nominal seconds for its 60-s limit. Only ~60 % of
+# that is integrated (a third of the runs is rejected before t = 0, some end early) and Slurm
+# enforces the limit up to ~30 s late (tasks were seen stopped at 87 s): sized at 140 s, a task
+# could finish just as its SIGTERM came, and no shard was interrupted (a CI failure, 2026-12-22).
 if [ -z "$RUNS" ]; then
     rate=$("$QUADCTL" campaign robustness-paper --runs 128 --threads 1 --out "$DIR/calibrate" 2>&1 |
         grep -o '[0-9.e+]* drone-steps/s' | awk '{print $1}')
     [ -n "$rate" ] || fail "could not measure the campaign speed"
     # robustness-paper: 20 s at 1 ms = 20000 steps per run; a multiple of 96 runs.
     RUNS=$(awk -v r="$rate" -v c="$CPUS" 'BEGIN { s = c / 3; if (s > 1) s = 1;
-        n = 3 * 140 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
+        n = 3 * 280 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
     say "calibrated: $rate drone-steps/s on one thread -> $RUNS runs"
 fi
 JOB="$DIR/array.sbatch"
