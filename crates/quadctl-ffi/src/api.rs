@@ -271,32 +271,22 @@ unsafe fn init<T: Precision>(
     status
 }
 
-/// The controller in `block`, if an init wrote one, to read.
+/// The controller an init wrote into `block`: a pointer to it, or why there is none (NULL, or
+/// a block without an init's tag). The one check of every call on a block.
 ///
 /// # Safety
 /// `block` is NULL or valid for reads of a `T::Block`.
-unsafe fn inner_ref<'a, T: Precision>(block: *const T::Block) -> Option<&'a Inner<T>> {
+unsafe fn lookup<T: Precision>(block: *const T::Block) -> Result<*mut Inner<T>, Problem> {
     if block.is_null() {
-        return None;
+        return Err(Problem::Null("controller"));
     }
     // SAFETY: valid for reads; the tag is the block's first word (Inner is repr(C)).
     let magic = unsafe { block.cast::<u64>().read() };
-    // SAFETY: a block with the tag was written by `init` as an `Inner<T>`.
-    (magic == T::MAGIC).then(|| unsafe { &*block.cast::<Inner<T>>() })
-}
-
-/// The controller in `block`, if an init wrote one.
-///
-/// # Safety
-/// `block` is NULL or valid for reads and writes of a `T::Block`, not aliased during the call.
-unsafe fn inner<'a, T: Precision>(block: *mut T::Block) -> Option<&'a mut Inner<T>> {
-    if block.is_null() {
-        return None;
+    // A block with the tag was written by `init` as an `Inner<T>`.
+    match magic == T::MAGIC {
+        true => Ok(block.cast::<Inner<T>>().cast_mut()),
+        false => Err(Problem::NotInitialised),
     }
-    // SAFETY: valid for reads; the tag is the block's first word (Inner is repr(C)).
-    let magic = unsafe { block.cast::<u64>().read() };
-    // SAFETY: a block with the tag was written by `init` as an `Inner<T>`.
-    (magic == T::MAGIC).then(|| unsafe { &mut *block.cast::<Inner<T>>() })
 }
 
 fn quat<T: Precision>(q: &[T; 4], which: &'static str) -> Result<Quat<T>, Problem> {
@@ -316,7 +306,8 @@ fn v3<T: Real>(a: &[T; 3]) -> Vector3<T> {
 }
 
 /// # Safety
-/// Each pointer is NULL or valid for the reads/writes of its type; `block` as in [`inner`].
+/// Each pointer is NULL or valid for the reads/writes of its type; `block` as in [`lookup`],
+/// and not aliased during the call.
 unsafe fn step<T: Precision>(
     block: *mut T::Block,
     y: *const quadctl_output<T>,
@@ -325,13 +316,10 @@ unsafe fn step<T: Precision>(
     dt_s: T,
     out: *mut quadctl_command<T>,
 ) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    let Some(ctl) = (unsafe { inner::<T>(block) }) else {
-        return if block.is_null() {
-            QUADCTL_ERR_NULL
-        } else {
-            QUADCTL_ERR_NOT_INITIALISED
-        };
+    // SAFETY: the caller's contract: readable, and exclusive during the call.
+    let ctl = match unsafe { lookup::<T>(block) } {
+        Ok(p) => unsafe { &mut *p },
+        Err(e) => return e.status(),
     };
     let Some(law) = ctl.law.as_mut() else {
         // A failed init: its reason stays the block's last error.
@@ -411,13 +399,14 @@ unsafe fn step<T: Precision>(
 }
 
 /// # Safety
-/// As [`inner`].
+/// As [`lookup`], and the block not aliased during the call.
 unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    match unsafe { inner::<T>(block) } {
-        None if block.is_null() => QUADCTL_ERR_NULL,
-        None => QUADCTL_ERR_NOT_INITIALISED,
-        Some(ctl) => {
+    // SAFETY: the caller's contract: readable, and exclusive during the call.
+    match unsafe { lookup::<T>(block) } {
+        Err(e) => e.status(),
+        Ok(p) => {
+            // SAFETY: as above.
+            let ctl = unsafe { &mut *p };
             match ctl.law.as_mut() {
                 Some(Law::Xian2015(s)) => s.reset(),
                 Some(Law::Pd(s)) => s.reset(),
@@ -456,8 +445,8 @@ impl Write for CBuf {
 /// # Safety
 /// `block` is NULL or valid for reads of a `T::Block`; `buf` is NULL or valid for `len` bytes.
 unsafe fn message<T: Precision>(block: *const T::Block, buf: *mut c_char, len: usize) -> usize {
-    // SAFETY: the caller's contract.
-    let ctl = unsafe { inner_ref::<T>(block) };
+    // SAFETY: the caller's contract; the block is only read.
+    let ctl = unsafe { lookup::<T>(block) }.map(|p| unsafe { &*p });
     let cap = if buf.is_null() { 0 } else { len };
     let mut w = CBuf {
         buf: buf.cast::<u8>(),
@@ -465,10 +454,9 @@ unsafe fn message<T: Precision>(block: *const T::Block, buf: *mut c_char, len: u
         len: 0,
     };
     let _ = match ctl {
-        None if block.is_null() => write!(w, "{}", Problem::Null("controller")),
-        None => write!(w, "{}", Problem::NotInitialised),
-        Some(Inner { last: None, .. }) => w.write_str("no error"),
-        Some(Inner { last: Some(p), .. }) => write!(w, "{p}"),
+        Err(e) => write!(w, "{e}"),
+        Ok(Inner { last: None, .. }) => w.write_str("no error"),
+        Ok(Inner { last: Some(p), .. }) => write!(w, "{p}"),
     };
     let n = w.len;
     if cap > 0 {
