@@ -148,8 +148,12 @@ impl Cell {
     fn parse(k: Kind, s: &str) -> Option<Self> {
         Some(match k {
             Kind::UInt => Cell::UInt(s.parse().ok()?),
-            // Unparsable floats were always read as NaN (an empty cell is a missing value).
-            Kind::Float => Cell::Float(s.parse().unwrap_or(f64::NAN)),
+            // An empty cell (or `null`) is a missing value; anything else must be a number
+            // (`NaN` and `inf` as written): a damaged cell is an error, not a silent NaN.
+            Kind::Float => Cell::Float(match s.trim() {
+                "" | "null" => f64::NAN,
+                t => t.parse().ok()?,
+            }),
             Kind::Bool => Cell::Bool(s.parse().ok()?),
             Kind::Text => Cell::Text(s.to_string()),
         })
@@ -1159,13 +1163,13 @@ fn summary_md(s: &Summary) -> String {
     for (k, q) in &s.quantiles {
         let _ = writeln!(
             md,
-            "| `{}` | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |",
+            "| `{}` | {} | {} | {} | {} | {} |",
             k.replace('|', "\\|"),
-            q[0],
-            q[1],
-            q[2],
-            q[3],
-            q[4]
+            crate::readable(q[0]),
+            crate::readable(q[1]),
+            crate::readable(q[2]),
+            crate::readable(q[3]),
+            crate::readable(q[4])
         );
     }
     md

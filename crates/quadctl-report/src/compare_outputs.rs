@@ -296,7 +296,13 @@ fn scenario_section(
     ));
     for e in group {
         let m = e.metrics();
-        write_run(&dir.join(s).join(&e.controller), e, opts, version)?;
+        write_run(
+            &dir.join(crate::output::safe_dir_name(s))
+                .join(&e.controller),
+            e,
+            opts,
+            version,
+        )?;
         let vals: Vec<f64> = cols
             .iter()
             .map(|k| metric(m, k).unwrap_or(f64::NAN))
@@ -328,7 +334,8 @@ fn scenario_section(
         out.json.push(serde_json::json!({ "scenario": s, "controller": e.controller, "measures": e.measures, "metrics": m }));
     }
     if opts.figures && !group.is_empty() {
-        let fdir = dir.join(s).join("figures");
+        let sd = crate::output::safe_dir_name(s);
+        let fdir = dir.join(&sd).join("figures");
         fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
         if let Some(first) = group.first().filter(|e| is_trajectory(e)) {
             let pf = crate::paths::PathFigure {
@@ -349,14 +356,14 @@ fn scenario_section(
                 ),
                 ("compare_path_3d", "paths in 3-D", three),
             ] {
-                let rel = format!("{s}/figures/{stem}.svg");
+                let rel = format!("{sd}/figures/{stem}.svg");
                 let _ = writeln!(md, "\n![{title} — {s}]({rel})");
                 out.svgs.push((rel, svg));
             }
         }
         for f in overlays(s, group) {
             let svg = figures::write(&f, &fdir)?;
-            let rel = format!("{s}/figures/{}.svg", f.file_stem);
+            let rel = format!("{sd}/figures/{}.svg", f.file_stem);
             let _ = writeln!(md, "\n![{}]({rel})", f.title);
             out.svgs.push((rel, svg));
         }

@@ -106,3 +106,61 @@ pub(crate) fn fmt_cell(v: f64, decimals: usize) -> String {
         format!("{v:.decimals$}")
     }
 }
+
+/// A number for a reader: four significant digits in plain notation from 0.001 to 99 999
+/// (`0.01234`, `12.35`, `1235`), scientific outside it (`1.235e-5`), `—` for NaN.
+pub fn readable(x: f64) -> String {
+    if x.is_nan() {
+        return "—".into();
+    }
+    if x == 0.0 || x.is_infinite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if (1e-3..1e5).contains(&a) {
+        let digits = 3 - a.log10().floor() as i32;
+        let t = format!("{x:.*}", digits.max(0) as usize);
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    } else {
+        let t = format!("{x:.3e}");
+        // 1.200e-5 → 1.2e-5
+        match t.split_once('e') {
+            Some((m, e)) if m.contains('.') => {
+                format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+            }
+            _ => t,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::readable;
+
+    #[test]
+    fn readable_numbers() {
+        for (x, s) in [
+            (0.012346, "0.01235"),
+            (12.3456, "12.35"),
+            (1234.56, "1235"),
+            (99999.0, "99999"),
+            (1.0, "1"),
+            (-0.5, "-0.5"),
+            (1.2e-5, "1.2e-5"),
+            (3.4567e7, "3.457e7"),
+            (0.0, "0"),
+            (f64::NAN, "—"),
+        ] {
+            assert_eq!(readable(x), s, "{x}");
+        }
+        // Round-trips to within the four digits shown.
+        for x in [0.0012345f64, 0.98765, 5.5555, 77777.7, 1.5e-9] {
+            let y: f64 = readable(x).parse().unwrap();
+            assert!(((y - x) / x).abs() < 5e-4, "{x} -> {y}");
+        }
+    }
+}

@@ -111,7 +111,7 @@ fn write_ts<W: std::io::Write>(out: W, ts: &TimeSeries) -> Result<(), csv::Error
 }
 
 /// `summary.json`: the scenario's name, how the run ended and its metrics.
-#[derive(Serialize)]
+#[derive(Serialize, schemars::JsonSchema)]
 pub struct Summary<'a> {
     /// The scenario's name.
     pub scenario: &'a str,
@@ -124,22 +124,137 @@ pub struct Summary<'a> {
     pub metrics: &'a Metrics,
 }
 
+/// The JSON Schema (draft 2020-12) of `summary.json`, derived from [`Summary`] and
+/// [`Metrics`]: their doc comments are the descriptions. Every number may also be `null`
+/// ([`write_summary`] writes a non-finite number as null: a metric that could not be computed).
+pub fn summary_schema() -> serde_json::Value {
+    fn nullable_numbers(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                if m.get("type").and_then(|t| t.as_str()) == Some("number") {
+                    m.insert("type".into(), serde_json::json!(["number", "null"]));
+                }
+                m.values_mut().for_each(nullable_numbers);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(nullable_numbers),
+            _ => {}
+        }
+    }
+    let mut v =
+        serde_json::to_value(schemars::schema_for!(Summary<'static>)).expect("a schema serialises");
+    nullable_numbers(&mut v);
+    if let Some(m) = v.as_object_mut() {
+        m.insert(
+            "description".into(),
+            serde_json::json!(
+                "summary.json of `quadctl run` (and of each run of compare, sweep and campaign replay): the scenario, the quadctl version, the seed and the run's metrics, flat. Non-finite numbers are written as null; a metric that could not be computed is null and named in `not_computed` with the reason. Quaternions are scalar first; R(q) maps world to body."
+            ),
+        );
+    }
+    v
+}
+
 /// Writes `summary.json` (pretty JSON, non-finite numbers as null), whole or not at all ([`atomic_write`]).
 pub fn write_summary(path: &Path, s: &Summary<'_>) -> Result<(), ReportError> {
     let text = serde_json::to_string_pretty(s).expect("metrics serialise");
     atomic_write_bytes(path, (text + "\n").as_bytes())
 }
 
-/// The files of one run in `dir` (which exists): `timeseries.csv`, `summary.json` and
-/// `resolved.toml` — what `quadctl run` and `quadctl.run(..., out=)` write.
-pub fn write_run(
+/// The quaternion convention, as the data files state it (Parquet metadata `quadctl.quaternion`).
+pub const QUATERNION_CONVENTION: &str = "unit quaternions scalar first, q = [q0, q1, q2, q3] (columns q0..q3, qd0..qd3); R(q) maps world to body (Xian et al., eq. (3))";
+
+/// Rows per Parquet row group of a time series (bounds the memory of a copy to 64 Ki rows).
+const SERIES_ROW_GROUP: usize = 1 << 16;
+
+/// `timeseries.parquet`: the columns of `timeseries.csv` as Float64 (Snappy), with key-value
+/// metadata `quadctl.version`, `quadctl.scenario`, `quadctl.seed` and `quadctl.quaternion`
+/// ([`QUATERNION_CONVENTION`]). Written in row groups of 65 536 rows.
+pub fn write_timeseries_parquet(
+    path: &Path,
+    ts: &TimeSeries,
+    sc: &Scenario,
+    version: &str,
+) -> Result<(), ReportError> {
+    use arrow_array::{ArrayRef, Float64Array, RecordBatch};
+    use arrow_schema::{DataType, Field, Schema};
+    use parquet::basic::Compression;
+    use parquet::file::metadata::KeyValue;
+    use parquet::file::properties::WriterProperties;
+    use std::sync::Arc;
+    let meta: Vec<(String, String)> = vec![
+        ("quadctl.version".into(), version.into()),
+        ("quadctl.scenario".into(), sc.name.clone()),
+        ("quadctl.seed".into(), sc.seed.to_string()),
+        ("quadctl.quaternion".into(), QUATERNION_CONVENTION.into()),
+    ];
+    let fields: Vec<Field> = ts
+        .names
+        .iter()
+        .map(|n| Field::new(n, DataType::Float64, false))
+        .collect();
+    let schema = Arc::new(Schema::new_with_metadata(
+        fields,
+        meta.iter().cloned().collect::<arrow_schema::Metadata>(),
+    ));
+    let props = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .set_max_row_group_row_count(Some(SERIES_ROW_GROUP))
+        .set_key_value_metadata(Some(
+            meta.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
+        ))
+        .build();
+    atomic_write(path, |file| {
+        let err = |e: String| std::io::Error::other(e);
+        let mut w = parquet::arrow::ArrowWriter::try_new(file, schema.clone(), Some(props))
+            .map_err(|e| err(e.to_string()))?;
+        let mut start = 0;
+        // Row groups of SERIES_ROW_GROUP rows (one, empty, for an empty series).
+        loop {
+            let end = (start + SERIES_ROW_GROUP).min(ts.len());
+            let cols: Vec<ArrayRef> = ts
+                .cols
+                .iter()
+                .map(|c| Arc::new(Float64Array::from(c[start..end].to_vec())) as ArrayRef)
+                .collect();
+            let batch =
+                RecordBatch::try_new(schema.clone(), cols).map_err(|e| err(e.to_string()))?;
+            w.write(&batch).map_err(|e| err(e.to_string()))?;
+            w.flush().map_err(|e| err(e.to_string()))?;
+            if end == ts.len() {
+                break;
+            }
+            start = end;
+        }
+        w.close().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
+}
+
+/// How a run's time series is written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SeriesFormat {
+    /// `timeseries.csv`.
+    #[default]
+    Csv,
+    /// `timeseries.parquet`.
+    Parquet,
+}
+
+/// [`write_run`] with the time series in `format`.
+pub fn write_run_as(
     dir: &Path,
     sc: &Scenario,
     ts: &TimeSeries,
     metrics: &Metrics,
     version: &str,
+    format: SeriesFormat,
 ) -> Result<(), ReportError> {
-    write_csv(&dir.join("timeseries.csv"), ts)?;
+    match format {
+        SeriesFormat::Csv => write_csv(&dir.join("timeseries.csv"), ts)?,
+        SeriesFormat::Parquet => {
+            write_timeseries_parquet(&dir.join("timeseries.parquet"), ts, sc, version)?
+        }
+    }
     write_summary(
         &dir.join("summary.json"),
         &Summary {
@@ -152,12 +267,73 @@ pub fn write_run(
     write_resolved(&dir.join("resolved.toml"), sc, version)
 }
 
+/// The files of one run in `dir` (which exists): `timeseries.csv`, `summary.json` and
+/// `resolved.toml` — what `quadctl run` and `quadctl.run(..., out=)` write.
+pub fn write_run(
+    dir: &Path,
+    sc: &Scenario,
+    ts: &TimeSeries,
+    metrics: &Metrics,
+    version: &str,
+) -> Result<(), ReportError> {
+    write_run_as(dir, sc, ts, metrics, version, SeriesFormat::Csv)
+}
+
+/// A directory name for `name` that is safe in a shell and a URL: `+` becomes `plus`, `%`
+/// `pct`, and anything but ASCII letters, digits, `.`, `_` and `-` a `-`
+/// (`mass-inertia+30%` → `mass-inertia-plus30pct`).
+pub fn safe_dir_name(name: &str) -> String {
+    let mut out = String::new();
+    for c in name.chars() {
+        match c {
+            '+' => out.push_str(if out.ends_with('-') { "plus" } else { "-plus" }),
+            '%' => out.push_str("pct"),
+            c if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') => out.push(c),
+            _ => out.push('-'),
+        }
+    }
+    if out.is_empty() || out.starts_with('.') {
+        out.insert(0, '_');
+    }
+    out
+}
+
+/// The marker in a staging directory's name (see [`staging_dir`]).
+const STAGING: &str = ".quadctl-partial-";
+
+/// The sibling directory a command writes its outputs into before it renames it to `dir`
+/// (`out/` → `.out.quadctl-partial-PID-NANOS/`), so that no half-written `dir` ever looks complete.
+pub fn staging_dir(dir: &Path) -> std::path::PathBuf {
+    let name = dir
+        .file_name()
+        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
+    // The process id and the clock: unique also between hosts sharing a file system.
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() % 1_000_000_000_000);
+    dir.with_file_name(format!(".{name}{STAGING}{}-{nanos}", std::process::id()))
+}
+
+/// `path` as it will be once its staging directory (if it is in one) is renamed to its final
+/// name: what files that name their own path (`resolved.toml`) say.
+pub fn shown(path: &Path) -> std::path::PathBuf {
+    path.components()
+        .map(|c| {
+            let s = c.as_os_str().to_string_lossy();
+            match (s.strip_prefix('.'), s.find(STAGING)) {
+                (Some(_), Some(i)) if i > 0 => std::ffi::OsString::from(&s[1..i]),
+                _ => c.as_os_str().to_os_string(),
+            }
+        })
+        .collect()
+}
+
 /// `resolved.toml`: the exact configuration run, with the seed and the quadctl version.
 pub fn write_resolved(path: &Path, sc: &Scenario, version: &str) -> Result<(), ReportError> {
     let text = format!(
         "# resolved by quadctl {version}; seed = {}; `quadctl run {}` reproduces this run\n{}",
         sc.seed,
-        path.display(),
+        shown(path).display(),
         sc.to_toml()
     );
     atomic_write_bytes(path, text.as_bytes())

@@ -30,23 +30,50 @@ fn mark(v: &Verdict) -> &'static str {
 
 /// The claims table as plain text for the terminal.
 pub fn terminal_table(results: &[PresetResult]) -> String {
+    // Fits TERMINAL_WIDTH columns: a cell too long for its column wraps onto more lines (at
+    // spaces; a longer word is split), nothing is cut.
+    let n = results.len().max(1);
+    let first = 24;
+    let w = ((TERMINAL_WIDTH - first) / n).saturating_sub(3).max(12);
     let mut s = String::new();
-    let w = 46;
-    let _ = write!(s, "{:<30}", "claim (Section 5)");
-    for r in results {
-        let _ = write!(s, " | {:<w$}", r.name);
-    }
-    s.push('\n');
-    s.push_str(&"-".repeat(30 + results.len() * (w + 3)));
+    let row = |s: &mut String, lead: &str, cells: Vec<String>| {
+        let lead = wrap(lead, first);
+        let cells: Vec<Vec<String>> = cells.iter().map(|c| wrap(c, w)).collect();
+        let h = cells
+            .iter()
+            .map(Vec::len)
+            .chain([lead.len()])
+            .max()
+            .unwrap_or(1);
+        for k in 0..h {
+            let mut line = pad(lead.get(k).map_or("", String::as_str), first);
+            for c in &cells {
+                line.push_str(" | ");
+                line.push_str(&pad(c.get(k).map_or("", String::as_str), w));
+            }
+            s.push_str(line.trim_end());
+            s.push('\n');
+        }
+    };
+    row(
+        &mut s,
+        "claim (Section 5)",
+        results.iter().map(|r| r.name.clone()).collect(),
+    );
+    s.push_str(&"-".repeat(first + results.len() * (w + 3)));
     s.push('\n');
     for (i, c) in CLAIMS.iter().enumerate() {
-        let _ = write!(s, "{:<30}", truncate(c.paper, 30));
-        for r in results {
-            let v = &r.verdicts[i];
-            let cell = format!("{} {}", if v.holds { "OK  " } else { "FAIL" }, v.value);
-            let _ = write!(s, " | {:<w$}", truncate(&cell, w));
-        }
-        s.push('\n');
+        row(
+            &mut s,
+            c.paper,
+            results
+                .iter()
+                .map(|r| {
+                    let v = &r.verdicts[i];
+                    format!("{} {}", if v.holds { "OK  " } else { "FAIL" }, v.value)
+                })
+                .collect(),
+        );
     }
     for r in results {
         let _ = writeln!(
@@ -68,36 +95,75 @@ pub fn terminal_table(results: &[PresetResult]) -> String {
     s
 }
 
-fn truncate(s: &str, n: usize) -> String {
-    if s.chars().count() <= n {
-        s.to_string()
-    } else {
-        s.chars().take(n - 1).collect::<String>() + "…"
+/// The width [`terminal_table`] fits (columns).
+pub const TERMINAL_WIDTH: usize = 100;
+
+/// The columns `s` takes on a terminal: its characters less the combining marks (`n̂` is one
+/// column). The table's text is Latin, Greek and mathematical symbols: no wide characters.
+fn width(s: &str) -> usize {
+    s.chars()
+        .filter(|c| !matches!(*c as u32, 0x300..=0x36F | 0x1AB0..=0x1AFF | 0x20D0..=0x20FF))
+        .count()
+}
+
+/// `s` left-aligned in `w` columns.
+fn pad(s: &str, w: usize) -> String {
+    format!("{s}{}", " ".repeat(w.saturating_sub(width(s))))
+}
+
+/// `s` in lines of at most `w` columns ([`width`]), broken at spaces (a longer word is split,
+/// never between a character and its combining marks).
+fn wrap(s: &str, w: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    for word in s.split(' ').filter(|x| !x.is_empty()) {
+        let mut word = word.to_string();
+        loop {
+            let used = width(&cur);
+            let room = if used == 0 {
+                w
+            } else {
+                w.saturating_sub(used + 1)
+            };
+            if width(&word) <= room {
+                if used > 0 {
+                    cur.push(' ');
+                }
+                cur.push_str(&word);
+                break;
+            }
+            if used > 0 {
+                lines.push(std::mem::take(&mut cur));
+                continue;
+            }
+            // The longest prefix of `w` columns, with the combining marks of its last character.
+            let (mut cut, mut cols) = (0, 0);
+            for (i, c) in word.char_indices() {
+                if width(c.encode_utf8(&mut [0; 4])) == 1 {
+                    if cols == w {
+                        break;
+                    }
+                    cols += 1;
+                }
+                cut = i + c.len_utf8();
+            }
+            cur.push_str(&word[..cut]);
+            word = word[cut..].to_string();
+            lines.push(std::mem::take(&mut cur));
+            if word.is_empty() {
+                break;
+            }
+        }
     }
+    if !cur.is_empty() || lines.is_empty() {
+        lines.push(cur);
+    }
+    lines
 }
 
 /// Escapes the cell separator of a markdown table.
 fn cell(s: &str) -> String {
     s.replace('|', "\\|")
-}
-
-/// Splits a markdown table row on unescaped `|` and unescapes the cells.
-fn split_row(l: &str) -> Vec<String> {
-    let inner = l.trim().trim_start_matches('|');
-    let inner = inner.strip_suffix('|').unwrap_or(inner);
-    let mut cells = vec![String::new()];
-    let mut chars = inner.chars().peekable();
-    while let Some(ch) = chars.next() {
-        match ch {
-            '\\' if chars.peek() == Some(&'|') => {
-                chars.next();
-                cells.last_mut().expect("non-empty").push('|');
-            }
-            '|' => cells.push(String::new()),
-            _ => cells.last_mut().expect("non-empty").push(ch),
-        }
-    }
-    cells.into_iter().map(|c| c.trim().to_string()).collect()
 }
 
 fn claims_markdown(results: &[PresetResult]) -> String {
@@ -255,127 +321,92 @@ pub fn html(results: &[PresetResult], realism: Option<&Realism>, version: &str) 
     md_to_html(&md, &svgs, "quadctl reproduce")
 }
 
-/// The report's markdown as a self-contained HTML page: headings, tables, bullets, emphasis, code
-/// spans, and images replaced by the inline SVG whose relative path they name.
+/// The report's markdown as a self-contained HTML page (CommonMark with tables, by
+/// pulldown-cmark): each image replaced by the inline SVG whose relative path it names (its
+/// title is in the figure: not repeated below it), wide tables scrolling inside the page, and the
+/// verdicts **holds** / **fails** coloured.
 pub fn md_to_html(md: &str, svgs: &[(&str, &str)], title: &str) -> String {
+    use pulldown_cmark::{Event, Options, Parser, Tag, TagEnd};
     const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.45}\
-table{border-collapse:collapse;font-size:0.9em}td,th{border:1px solid #ccc;padding:4px 6px;vertical-align:top}\
-th{background:#f4f4f4}code{background:#f4f4f4;padding:0 3px}.fig svg{max-width:100%;height:auto}\
+.wide{overflow-x:auto;max-width:100%}table{border-collapse:collapse;font-size:0.9em}\
+td,th{border:1px solid #ccc;padding:4px 6px;vertical-align:top}\
+th{background:#f4f4f4;position:sticky;top:0}code{background:#f4f4f4;padding:0 3px}.fig svg{max-width:100%;height:auto}\
 strong.fails{color:#b00}strong.holds{color:#070}";
-    let mut out = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style></head><body>\n",
-        esc(title)
-    );
-    let mut in_table = false;
-    let mut in_list = false;
-    for line in md.lines() {
-        let l = line.trim_end();
-        if l.starts_with('|') {
-            if l.starts_with("|---") {
-                continue;
-            }
-            let cells = split_row(l);
-            if !in_table {
-                out.push_str("<table><tr>");
-                for c in &cells {
-                    let _ = write!(out, "<th>{}</th>", inline(c));
+    let mut events = Vec::new();
+    let mut image: Option<(String, String)> = None;
+    let mut strong: Option<Vec<Event>> = None;
+    for ev in Parser::new_ext(md, Options::ENABLE_TABLES) {
+        if let Some((_, alt)) = &mut image {
+            match ev {
+                Event::End(TagEnd::Image) => {
+                    let (rel, alt) = image.take().expect("in an image");
+                    let svg = svgs
+                        .iter()
+                        .find(|(r, _)| *r == rel)
+                        .map(|(_, s)| *s)
+                        .and_then(|s| s.find("<svg").map(|i| &s[i..]));
+                    let html = match svg {
+                        Some(body) => format!(
+                            "<figure class=\"fig\" aria-label=\"{}\">{body}</figure>",
+                            esc(&alt).replace('"', "&quot;")
+                        ),
+                        None => format!(
+                            "<figure class=\"fig\"><figcaption>{} (figure not written: <code>{}</code>)</figcaption></figure>",
+                            esc(&alt),
+                            esc(&rel)
+                        ),
+                    };
+                    events.push(Event::Html(html.into()));
                 }
-                out.push_str("</tr>\n");
-                in_table = true;
-            } else {
-                out.push_str("<tr>");
-                for c in &cells {
-                    let _ = write!(out, "<td>{}</td>", inline(c));
-                }
-                out.push_str("</tr>\n");
+                Event::Text(t) | Event::Code(t) => alt.push_str(&t),
+                _ => {}
             }
             continue;
-        } else if in_table {
-            out.push_str("</table>\n");
-            in_table = false;
         }
-        if let Some(item) = l.strip_prefix("- ") {
-            if !in_list {
-                out.push_str("<ul>\n");
-                in_list = true;
-            }
-            let _ = writeln!(out, "<li>{}</li>", inline(item));
-            continue;
-        } else if in_list {
-            out.push_str("</ul>\n");
-            in_list = false;
-        }
-        if let Some(h) = l.strip_prefix("### ") {
-            let _ = writeln!(out, "<h3>{}</h3>", inline(h));
-        } else if let Some(h) = l.strip_prefix("## ") {
-            let _ = writeln!(out, "<h2>{}</h2>", inline(h));
-        } else if let Some(h) = l.strip_prefix("# ") {
-            let _ = writeln!(out, "<h1>{}</h1>", inline(h));
-        } else if let Some(rest) = l.strip_prefix("![") {
-            let (title, rel) = rest
-                .split_once("](")
-                .map(|(a, b)| (a, b.trim_end_matches(')')))
-                .unwrap_or((rest, ""));
-            let svg = svgs
-                .iter()
-                .find(|(r, _)| *r == rel)
-                .map(|(_, s)| *s)
-                .unwrap_or("");
-            let body = svg.find("<svg").map_or("", |i| &svg[i..]);
-            let _ = writeln!(
-                out,
-                "<figure class=\"fig\">{body}<figcaption>{}</figcaption></figure>",
-                esc(title)
-            );
-        } else if !l.is_empty() {
-            let _ = writeln!(out, "<p>{}</p>", inline(l));
-        }
-    }
-    if in_table {
-        out.push_str("</table>\n");
-    }
-    if in_list {
-        out.push_str("</ul>\n");
-    }
-    out.push_str("</body></html>\n");
-    out
-}
-
-/// `**x**` → strong (classed by verdict), `*x*` → em, `` `x` `` → code.
-fn inline(s: &str) -> String {
-    let s = esc(s);
-    let mut out = String::new();
-    let mut rest = s.as_str();
-    while let Some(i) = rest.find(['*', '`']) {
-        out.push_str(&rest[..i]);
-        let r = &rest[i..];
-        let (open, tag) = if r.starts_with("**") {
-            ("**", "strong")
-        } else if r.starts_with('*') {
-            ("*", "em")
-        } else {
-            ("`", "code")
-        };
-        let body = &r[open.len()..];
-        match body.find(open) {
-            Some(j) => {
-                let inner = &body[..j];
-                let class = if tag == "strong" {
-                    format!(" class=\"{inner}\"")
-                } else {
-                    String::new()
+        if let Some(inner) = &mut strong {
+            if let Event::End(TagEnd::Strong) = ev {
+                let inner = strong.take().expect("in a strong");
+                let text: String = inner
+                    .iter()
+                    .filter_map(|e| match e {
+                        Event::Text(t) => Some(t.as_ref()),
+                        _ => None,
+                    })
+                    .collect();
+                let class = match text.as_str() {
+                    "fails" | "holds" => format!(" class=\"{text}\""),
+                    _ => String::new(),
                 };
-                let _ = write!(out, "<{tag}{class}>{inner}</{tag}>");
-                rest = &body[j + open.len()..];
+                events.push(Event::Html(format!("<strong{class}>").into()));
+                events.extend(inner);
+                events.push(Event::Html("</strong>".into()));
+            } else {
+                inner.push(ev);
             }
-            None => {
-                out.push_str(open);
-                rest = body;
+            continue;
+        }
+        match ev {
+            Event::Start(Tag::Image { dest_url, .. }) => {
+                image = Some((dest_url.to_string(), String::new()));
             }
+            Event::Start(Tag::Strong) => strong = Some(Vec::new()),
+            Event::Start(Tag::Table(a)) => {
+                events.push(Event::Html("<div class=\"wide\">".into()));
+                events.push(Event::Start(Tag::Table(a)));
+            }
+            Event::End(TagEnd::Table) => {
+                events.push(Event::End(TagEnd::Table));
+                events.push(Event::Html("</div>".into()));
+            }
+            ev => events.push(ev),
         }
     }
-    out.push_str(rest);
-    out
+    let mut body = String::new();
+    pulldown_cmark::html::push_html(&mut body, events.into_iter());
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width\"><title>{}</title><style>{STYLE}</style></head><body>\n{body}</body></html>\n",
+        esc(title)
+    )
 }
 
 /// Writes `report.md` and `report.html` into `dir`.
@@ -470,4 +501,56 @@ fn realistic_rate_hz(points: &[SweepPoint]) -> f64 {
     points.first().map_or(f64::NAN, |p| {
         p.scenario.controller.timing.rate_hz().unwrap_or(0.0)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::md_to_html;
+
+    #[test]
+    fn wrapped_cells_keep_every_word() {
+        for (text, w) in [
+            ("FAIL 1.23e-2 at 0.50 s (needs < 1 s)", 12),
+            ("a-very-long-token-without-spaces-at-all", 10),
+            (
+                "max |n\u{302}_i| < 0.5 n\u{302}n\u{302}n\u{302}n\u{302}n\u{302}n\u{302}",
+                4,
+            ),
+            ("", 5),
+        ] {
+            let lines = super::wrap(text, w);
+            assert!(lines.iter().all(|l| super::width(l) <= w), "{lines:?}");
+            assert_eq!(lines.concat().replace(' ', ""), text.replace(' ', ""));
+        }
+    }
+
+    #[test]
+    fn markdown_renders_as_commonmark() {
+        let md = "# T\n\n| a | **`name`** |\n|---|---|\n| x | **fails** |\n\n**holds** and *e* `c` a < b\n\n![Fig. 2](figures/f.svg)\n\n![Missing](figures/none.svg)\n";
+        let svg = "<?xml version=\"1.0\"?><svg width=\"10\"><text>Fig. 2 title</text></svg>";
+        let h = md_to_html(md, &[("figures/f.svg", svg)], "t");
+        // `**`name`**`: code inside strong, no literal backticks, no class from the text.
+        assert!(h.contains("<strong><code>name</code></strong>"), "{h}");
+        assert!(!h.contains('`'), "{h}");
+        assert!(h.contains("<strong class=\"fails\">fails</strong>"), "{h}");
+        assert!(h.contains("<strong class=\"holds\">holds</strong>"), "{h}");
+        assert!(h.contains("<em>e</em>") && h.contains("<code>c</code>") && h.contains("a &lt; b"));
+        // Tables scroll inside the page.
+        assert!(h.contains("<div class=\"wide\"><table>"), "{h}");
+        assert!(
+            h.contains("</table>\n</div>") || h.contains("</table></div>"),
+            "{h}"
+        );
+        // The figure inline, its title once (in the SVG), no XML prolog.
+        assert!(
+            h.contains("<figure class=\"fig\" aria-label=\"Fig. 2\"><svg"),
+            "{h}"
+        );
+        assert_eq!(h.matches("Fig. 2 title").count(), 1);
+        assert!(!h.contains("<?xml"));
+        assert!(
+            h.contains("figure not written: <code>figures/none.svg</code>"),
+            "{h}"
+        );
+    }
 }

@@ -39,6 +39,17 @@ pub enum ConfigError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A command-line option other than `--set` (`--shard`, `--param`, `--params`,
+    /// `--objective`, `--controllers`) that cannot be parsed or applied, named by its flag.
+    #[error("bad {flag} `{value}`: {reason}")]
+    Flag {
+        /// The option (`--shard`).
+        flag: &'static str,
+        /// Its value as given (or the item of a list that is wrong).
+        value: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A preset name that is not embedded (its name as given).
     #[error("unknown preset `{0}` (see `quadctl presets`)")]
     UnknownPreset(String),

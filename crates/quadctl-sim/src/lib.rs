@@ -20,7 +20,7 @@ mod study;
 
 pub use config::{keypath, presets, scenario, transfer};
 pub(crate) use engine::lane_law;
-pub use engine::{batch, record, runner};
+pub use engine::{batch, progress, record, runner};
 pub use model::{actuators, disturbance, law, plant, reference, sensors, trajectory, vehicle};
 pub use study::{analysis, campaign, check, compare, metric_fields, sweep, tune};
 

@@ -102,9 +102,67 @@ pub(crate) fn scenario_text(spec: &str) -> Result<String> {
     } else {
         let names: Vec<&str> = presets::PRESETS.iter().map(|(n, _)| *n).collect();
         bail!(
-            "`{spec}` is neither a preset ({}) nor a scenario file",
-            names.join(", ")
+            "`{spec}` is neither a preset ({}) nor a scenario file{}",
+            names.join(", "),
+            did_you_mean(spec, names.iter().copied())
         );
+    }
+}
+
+/// `; did you mean `x`?` for the nearest of `names` to `given`, or nothing.
+pub(crate) fn did_you_mean<'a>(given: &str, names: impl IntoIterator<Item = &'a str>) -> String {
+    quadctl_sim::config::diagnose::suggest(given, names)
+        .map(|s| format!("; did you mean `{s}`?"))
+        .unwrap_or_default()
+}
+
+/// Sizes rayon's pool for `-j N` (capped to the cores, with a note); all cores without it.
+pub(crate) fn init_threads() -> Result<()> {
+    let Some(asked) = crate::ui::ui().threads else {
+        return Ok(());
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let n = match asked {
+        0 => cores,
+        t if t > cores => {
+            crate::note!(
+                "--threads {t} is more than the {cores} cores of this machine: using {cores} (more threads would not run faster, and each holds runs in memory)"
+            );
+            cores
+        }
+        t => t,
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+        .context("cannot start the worker threads")
+}
+
+/// Lists the files under `dir` on stderr (`-v`).
+pub(crate) fn list_written(dir: &Path) {
+    if crate::ui::ui().verbose == 0 {
+        return;
+    }
+    fn walk(d: &Path, out: &mut Vec<std::path::PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(d) else {
+            return;
+        };
+        let mut entries: Vec<_> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(&p, out);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(dir, &mut files);
+    eprintln!("wrote {} files in {}:", files.len(), dir.display());
+    for f in files {
+        let size = std::fs::metadata(&f).map_or(0, |m| m.len());
+        eprintln!("  {} ({size} B)", f.display());
     }
 }
 
@@ -159,6 +217,16 @@ pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) 
     Ok(())
 }
 
+/// [`execute_built`] with the time series written in `format`.
+pub(crate) fn execute_as(
+    sc: &Scenario,
+    out: &Path,
+    with_figures: bool,
+    format: output::SeriesFormat,
+) -> Result<PresetResult> {
+    execute_built_as(sc, &sc.build()?, out, with_figures, "", format)
+}
+
 /// [`execute`] of a scenario already built (`sim` is `sc.build()`).
 pub(crate) fn execute_built(
     sc: &Scenario,
@@ -166,6 +234,24 @@ pub(crate) fn execute_built(
     out: &Path,
     with_figures: bool,
     rel_prefix: &str,
+) -> Result<PresetResult> {
+    execute_built_as(
+        sc,
+        sim,
+        out,
+        with_figures,
+        rel_prefix,
+        output::SeriesFormat::Csv,
+    )
+}
+
+fn execute_built_as(
+    sc: &Scenario,
+    sim: &quadctl_sim::Simulation,
+    out: &Path,
+    with_figures: bool,
+    rel_prefix: &str,
+    format: output::SeriesFormat,
 ) -> Result<PresetResult> {
     check_record_memory(sc, sim)?;
     std::fs::create_dir_all(out)
@@ -175,7 +261,7 @@ pub(crate) fn execute_built(
         metrics,
         ..
     } = analysis::simulate_one(sc, sim);
-    output::write_run(out, sc, &ts, &metrics, VERSION)?;
+    output::write_run_as(out, sc, &ts, &metrics, VERSION, format)?;
     let mut figs = Vec::new();
     if with_figures {
         let dir = out.join("figures");
@@ -219,7 +305,11 @@ pub(crate) fn finish_run(
     start: Instant,
     out: &Path,
 ) -> Result<ExitCode> {
-    println!(
+    list_written(out);
+    if crate::ui::ui().json {
+        crate::ui::print_json_file(&out.join("summary.json"))?;
+    }
+    crate::say!(
         "{}: {} RK4 steps integrated in {:.3} s ({:.0} ns/step); total {:.3} s; outputs in {}",
         name,
         m.steps,
@@ -231,7 +321,8 @@ pub(crate) fn finish_run(
     warn_not_computed(name, m);
     if let Some(f) = &m.failure {
         eprintln!(
-            "error: run stopped {f}; data up to the failure written to {}",
+            "{} run stopped {f}; data up to the failure written to {}",
+            crate::ui::error_prefix(),
             out.display()
         );
         return Ok(ExitCode::from(2));
@@ -246,7 +337,7 @@ pub(crate) fn warn_not_computed(name: &str, m: &quadctl_sim::analysis::Metrics) 
         by_reason.entry(why.as_str()).or_default().push(k.as_str());
     }
     for (why, keys) in by_reason {
-        eprintln!("warning: {name}: not computed ({why}): {}", keys.join(", "));
+        crate::warn!("{name}: not computed ({why}): {}", keys.join(", "));
     }
 }
 
@@ -257,7 +348,8 @@ pub(crate) fn guard_exit(stopped: &[(String, String)]) -> ExitCode {
         return ExitCode::SUCCESS;
     }
     eprintln!(
-        "error: {} run{} stopped early by a guard (data up to each failure written):",
+        "{} {} run{} stopped early by a guard (data up to each failure written):",
+        crate::ui::error_prefix(),
         stopped.len(),
         if stopped.len() == 1 { "" } else { "s" }
     );

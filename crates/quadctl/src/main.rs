@@ -8,12 +8,14 @@
 
 mod cmd;
 mod common;
+mod outdir;
+mod ui;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::common::*;
 use cmd::campaign::{CampaignArgs, campaign_cmd};
@@ -25,14 +27,56 @@ use cmd::run::run_cmd;
 use cmd::sweep::sweep_cmd;
 use cmd::tune::{TuneArgs, tune_cmd};
 
+/// `quadctl --version`: the crate version and the git commit it was built from.
+const LONG_VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("QUADCTL_GIT_COMMIT"),
+    ")"
+);
+
+/// The flags every command takes (before or after the subcommand).
+#[derive(clap::Args, Debug)]
+struct Global {
+    /// No progress bars and no notes (results, warnings and errors still print).
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// Say more: `-v` lists the files written.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Colour on stderr: `auto` (a terminal, unless NO_COLOR is set), `always`, `never`.
+    #[arg(
+        long,
+        value_enum,
+        default_value = "auto",
+        global = true,
+        value_name = "WHEN"
+    )]
+    color: ui::ColorArg,
+    /// Print the result as one JSON document on stdout (the summary or table the command
+    /// writes), for scripts; the text table is not printed, messages stay on stderr.
+    #[arg(long, global = true)]
+    json: bool,
+    /// Write into an --out directory that is not empty and was not written by quadctl,
+    /// replacing it (its files are deleted). quadctl's own outputs are replaced without it.
+    #[arg(long, global = true)]
+    force: bool,
+    /// Worker threads (default: all cores; more than the cores are capped to the core count,
+    /// with a note). Results do not depend on it.
+    #[arg(short = 'j', long, global = true, value_name = "N")]
+    threads: Option<usize>,
+}
+
 #[derive(Parser)]
 #[command(
     name = "quadctl",
-    version,
+    version = LONG_VERSION,
     about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)",
     after_help = "Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard stopped early (its data is written); 3 `check` found a condition violated; 130 a campaign stopped by SIGINT, SIGTERM or SIGHUP (its outputs are written, partial; `quadctl campaign --resume DIR` continues it; a second signal stops at once)."
 )]
 struct Cli {
+    #[command(flatten)]
+    global: Global,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -47,22 +91,34 @@ struct RunOptions {
     no_figures: bool,
 }
 
+/// `run --format`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum FormatArg {
+    Csv,
+    Parquet,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run one scenario (a preset name or a TOML file) and write its outputs.
     Run {
         /// Preset name (see `quadctl presets`) or path to a scenario TOML file.
         scenario: String,
-        /// Output directory (created).
-        #[arg(long)]
+        /// Output directory (created; replaced whole when quadctl wrote it).
+        #[arg(short, long)]
         out: PathBuf,
         #[command(flatten)]
         opts: RunOptions,
+        /// The time series' file: `csv` (timeseries.csv) or `parquet` (timeseries.parquet:
+        /// Float64 columns, Snappy, about a fifth of the CSV; the quaternion convention and
+        /// the scenario in its metadata).
+        #[arg(long, value_enum, default_value = "csv")]
+        format: FormatArg,
     },
     /// Run the three variants of the paper's Section 5 and write the claims report.
     Reproduce {
         /// Output directory (created): DIR/PRESET/, DIR/report.md, DIR/report.html.
-        #[arg(long)]
+        #[arg(short, long)]
         out: PathBuf,
         #[command(flatten)]
         opts: RunOptions,
@@ -75,7 +131,7 @@ enum Cmd {
         #[arg(long, value_name = "KEY=V1,V2,…")]
         param: String,
         /// Output directory (created): sweep.md, sweep.csv, sweep.json, sweep.png/svg.
-        #[arg(long)]
+        #[arg(short, long)]
         out: PathBuf,
         #[command(flatten)]
         over: Overrides,
@@ -96,7 +152,7 @@ enum Cmd {
         #[arg(long, value_enum)]
         suite: Option<Suite>,
         /// Output directory (created).
-        #[arg(long)]
+        #[arg(short, long)]
         out: PathBuf,
         #[command(flatten)]
         over: Overrides,
@@ -123,11 +179,27 @@ enum Cmd {
     Tune(TuneArgs),
     /// List the embedded presets.
     Presets,
-    /// Print a scenario or campaign preset as TOML.
+    /// Print a scenario or campaign preset as TOML; `vehicle:NAME` a vehicle;
+    /// `controller:KIND` (or `controllers`) the default gains of a controller (or of all).
     Show {
-        /// Preset name.
+        /// Preset name, `vehicle:NAME`, `controller:KIND` or `controllers`.
         preset: String,
     },
+    /// Print a shell completion script: `quadctl completions bash > ~/.local/share/bash-completion/completions/quadctl`.
+    Completions {
+        /// The shell.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff): `quadctl man | man -l -`; `--out DIR` writes one page per
+    /// command (quadctl.1, quadctl-run.1, …).
+    Man {
+        /// Write quadctl.1 and a page per subcommand into DIR instead.
+        #[arg(short, long)]
+        out: Option<PathBuf>,
+    },
+    /// Print the JSON Schema of `summary.json` (also shipped as docs/summary.schema.json).
+    Schema,
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
@@ -136,7 +208,17 @@ fn run(cli: Cli) -> Result<ExitCode> {
             scenario,
             out,
             opts,
-        } => run_cmd(&scenario, &out, &opts.over, !opts.no_figures),
+            format,
+        } => run_cmd(
+            &scenario,
+            &out,
+            &opts.over,
+            !opts.no_figures,
+            match format {
+                FormatArg::Csv => quadctl_report::output::SeriesFormat::Csv,
+                FormatArg::Parquet => quadctl_report::output::SeriesFormat::Parquet,
+            },
+        ),
         Cmd::Reproduce { out, opts } => reproduce_cmd(&out, &opts.over.set, opts.no_figures),
         Cmd::Sweep {
             scenario,
@@ -167,24 +249,94 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Tune(a) => tune_cmd(a),
         Cmd::Presets => presets_cmd(),
         Cmd::Show { preset } => show_cmd(&preset),
+        Cmd::Completions { shell } => {
+            let mut c = Cli::command();
+            clap_complete::generate(shell, &mut c, "quadctl", &mut std::io::stdout());
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Man { out } => cmd::man::man_cmd(Cli::command(), out.as_deref()),
+        Cmd::Schema => {
+            ui::print_json(&quadctl_report::output::summary_schema());
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
 fn main() -> ExitCode {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let choice = ui::color_from_args(&args);
+    let color = ui::color_enabled(choice);
     // A usage error is bad input (exit 1), like every other; clap's own code 2 would read as
     // "a run stopped by a guard". `--help` and `--version` still exit 0.
-    let cli = match Cli::try_parse() {
+    let parsed = Cli::command()
+        .color(ui::clap_color(choice))
+        .try_get_matches_from(&args)
+        .and_then(|m| Cli::from_arg_matches(&m));
+    let cli = match parsed {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
             return ExitCode::from(if e.use_stderr() { 1 } else { 0 });
         }
     };
+    let g = &cli.global;
+    ui::Ui {
+        quiet: g.quiet,
+        verbose: g.verbose,
+        json: g.json,
+        force: g.force,
+        threads: g.threads,
+        color,
+    }
+    .install();
+    if let Err(e) = common::init_threads() {
+        eprintln!("{} {e:#}", ui::error_prefix());
+        return ExitCode::from(1);
+    }
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("{} {}", ui::error_prefix(), error_chain(&e));
             ExitCode::from(1)
         }
+    }
+}
+
+/// The error and its causes, `: `-joined, each cause once: an error that prints its source
+/// (an OS error) is not followed by that source again.
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.contains(&c) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&c);
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_cause_already_in_the_message_is_not_repeated() {
+        let io = std::io::Error::from_raw_os_error(20);
+        let text = io.to_string();
+        let report = quadctl_report::ReportError::Io {
+            path: "x/y".into(),
+            source: io,
+        };
+        let e = anyhow::Error::new(report).context("writing the outputs");
+        let s = super::error_chain(&e);
+        assert_eq!(s.matches(&text).count(), 1, "{s}");
+        assert!(
+            s.starts_with("writing the outputs: cannot write x/y"),
+            "{s}"
+        );
+        let plain = anyhow::anyhow!("a").context("b");
+        assert_eq!(super::error_chain(&plain), "b: a");
     }
 }

@@ -4,6 +4,7 @@
 //! Submodules: [`keypath`] (typed `--set` overrides), [`scenario`] (the paper's spec of the
 //! laws), [`presets`] (the embedded scenarios and campaigns).
 
+pub mod diagnose;
 pub mod keypath;
 pub mod presets;
 pub mod scenario;
@@ -186,13 +187,22 @@ impl<'de> Deserialize<'de> for ReferenceConfig {
             altitude: AltitudeRef,
         }
         let v = toml::Value::deserialize(d)?;
-        let err = |e: toml::de::Error| D::Error::custom(e.message().trim().to_string());
+        // With the inner path ("at `attitude`: …"), which the scenario's reader joins to its own.
+        let err = |e: serde_path_to_error::Error<toml::de::Error>| {
+            let path = e.path().to_string();
+            let m = e.into_inner().message().trim().to_string();
+            D::Error::custom(if path == "." {
+                m
+            } else {
+                format!("at `{path}`: {m}")
+            })
+        };
         if v.get("kind").is_some() {
-            return TrajectoryRef::deserialize(v)
+            return serde_path_to_error::deserialize::<_, TrajectoryRef>(v)
                 .map(Self::trajectory)
                 .map_err(err);
         }
-        let p = Paper::deserialize(v).map_err(err)?;
+        let p: Paper = serde_path_to_error::deserialize(v).map_err(err)?;
         Ok(Self {
             attitude: p.attitude,
             altitude: p.altitude,
@@ -450,7 +460,9 @@ impl<'de> Deserialize<'de> for ControllerConfig {
 impl ControllerConfig {
     /// Reads a `[controller]` table; an error names its full key path (`controller.k2`).
     pub fn from_value(v: toml::Value) -> Result<Self, ConfigError> {
-        let at = |path: &str, msg: &str| ConfigError::Parse(format!("at `{path}`: {}", msg.trim()));
+        // The table under its key, for the paths of the messages (`controller.…`).
+        let root = toml::Value::Table(toml::Table::from_iter([("controller".into(), v.clone())]));
+        let at = |path: &str, msg: &str| diagnose::at(path, msg, Some(&root));
         let mut table: toml::Table = v
             .try_into()
             .map_err(|e: toml::de::Error| at("controller", e.message()))?;

@@ -5,45 +5,39 @@ use crate::error::ConfigError;
 
 /// `(name, TOML text)` of every preset, the paper's first.
 pub const PRESETS: &[(&str, &str)] = &[
-    (
-        "xian2015",
-        include_str!("../../../../presets/xian2015.toml"),
-    ),
+    ("xian2015", include_str!("../../presets/xian2015.toml")),
     (
         "xian2015-literal",
-        include_str!("../../../../presets/xian2015-literal.toml"),
+        include_str!("../../presets/xian2015-literal.toml"),
     ),
     (
         "xian2015-corrected",
-        include_str!("../../../../presets/xian2015-corrected.toml"),
+        include_str!("../../presets/xian2015-corrected.toml"),
     ),
     (
         "xian2015-realistic",
-        include_str!("../../../../presets/xian2015-realistic.toml"),
+        include_str!("../../presets/xian2015-realistic.toml"),
     ),
     (
         "hover-gust",
-        include_str!("../../../../presets/trajectories/hover-gust.toml"),
+        include_str!("../../presets/trajectories/hover-gust.toml"),
     ),
-    (
-        "step",
-        include_str!("../../../../presets/trajectories/step.toml"),
-    ),
+    ("step", include_str!("../../presets/trajectories/step.toml")),
     (
         "circle",
-        include_str!("../../../../presets/trajectories/circle.toml"),
+        include_str!("../../presets/trajectories/circle.toml"),
     ),
     (
         "figure8",
-        include_str!("../../../../presets/trajectories/figure8.toml"),
+        include_str!("../../presets/trajectories/figure8.toml"),
     ),
     (
         "figure8-fast",
-        include_str!("../../../../presets/trajectories/figure8-fast.toml"),
+        include_str!("../../presets/trajectories/figure8-fast.toml"),
     ),
     (
         "waypoints",
-        include_str!("../../../../presets/trajectories/waypoints.toml"),
+        include_str!("../../presets/trajectories/waypoints.toml"),
     ),
 ];
 
@@ -124,15 +118,15 @@ pub fn paper_law_for(plant: &crate::config::PlantConfig) -> Xian2015Config {
 pub const CAMPAIGNS: &[(&str, &str)] = &[
     (
         "robustness-paper",
-        include_str!("../../../../presets/campaigns/robustness-paper.toml"),
+        include_str!("../../presets/campaigns/robustness-paper.toml"),
     ),
     (
         "roa-attitude",
-        include_str!("../../../../presets/campaigns/roa-attitude.toml"),
+        include_str!("../../presets/campaigns/roa-attitude.toml"),
     ),
     (
         "robustness-figure8",
-        include_str!("../../../../presets/campaigns/robustness-figure8.toml"),
+        include_str!("../../presets/campaigns/robustness-figure8.toml"),
     ),
 ];
 

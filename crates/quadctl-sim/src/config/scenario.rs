@@ -26,7 +26,7 @@ use quadctl_core::position::PositionLoop;
 pub use quadctl_core::defaults::NOMINAL_G_M_S2;
 
 /// The `V̄` the presets use (R6), embedded from `presets/data/xian2015_vbar.csv`.
-pub const XIAN2015_VBAR_CSV: &str = include_str!("../../../../presets/data/xian2015_vbar.csv");
+pub const XIAN2015_VBAR_CSV: &str = include_str!("../../presets/data/xian2015_vbar.csv");
 
 /// Parses an 11×10 `V̄` from CSV text (row i = NN input i).
 pub fn parse_vbar(csv: &str) -> Result<SMatrix<f64, NN_INPUTS, NN_HIDDEN>, ConfigError> {
@@ -90,22 +90,30 @@ impl Scenario {
         // The `[controller]` table is read in two steps (its `kind` first): its own typed error
         // carries the inner path, which serde's reports only as `controller`, so keep the table
         // (only it, not the whole scenario) to take that error from.
-        let controller = table.get("controller").cloned();
-        let e = match serde_path_to_error::deserialize(toml::Value::Table(table)) {
+        let doc = toml::Value::Table(table);
+        let e = match serde_path_to_error::deserialize(doc.clone()) {
             Ok(s) => return Ok(s),
             Err(e) => e,
         };
         let path = e.path().to_string();
         if path == "controller"
-            && let Some(c) = controller
+            && let Some(c) = doc.get("controller").cloned()
             && let Err(inner) = crate::config::ControllerConfig::from_value(c)
         {
             return Err(inner);
         }
-        Err(ConfigError::Parse(format!(
-            "at `{path}`: {}",
-            e.into_inner().message().trim()
-        )))
+        let message = e.into_inner().message().trim().to_string();
+        // An empty file, or whole tables missing: said as such, before any field inside them.
+        if let toml::Value::Table(t) = &doc
+            && let Some(err) = crate::config::diagnose::missing_tables(
+                t,
+                &crate::config::diagnose::SCENARIO_REQUIRED,
+                "scenario",
+            )
+        {
+            return Err(err);
+        }
+        Err(crate::config::diagnose::at(&path, &message, Some(&doc)))
     }
 
     /// Parses a scenario from TOML text (no overrides, values unchecked: see
@@ -126,6 +134,14 @@ impl Scenario {
         let ini = &self.initial;
         for (i, v) in ini.q.iter().enumerate() {
             fin(&format!("initial.q[{i}]"), *v)?;
+        }
+        // A norm that overflows is not a zero norm: say which.
+        if ini.q.iter().map(|v| v * v).sum::<f64>().is_infinite() {
+            return Err(ConfigError::initial(
+                InitialGuard::NotAnAttitude,
+                ini.q,
+                "its norm overflows f64 (|q|² > 1.8e308): write a unit quaternion, scalar first",
+            ));
         }
         let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| {
             ConfigError::initial(
@@ -205,6 +221,18 @@ impl Scenario {
     fn validate_plant(&self) -> Result<(), ConfigError> {
         let p = &self.plant;
         pos("plant.mass_kg", p.mass_kg)?;
+        // The weight and the thrusts that hold it must be numbers: a mass of 1e308 kg would stop
+        // the run at its first step with a non-finite measurement that names nothing.
+        if !(p.mass_kg * NOMINAL_G_M_S2 * 1e3).is_finite() {
+            return Err(ConfigError::invalid(
+                "plant.mass_kg",
+                p.mass_kg,
+                format!(
+                    "too large: the weight m·g = {:.3e} N and the thrust that holds it overflow f64",
+                    p.mass_kg * NOMINAL_G_M_S2
+                ),
+            ));
+        }
         for (i, v) in p.inertia_kg_m2.iter().enumerate() {
             pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
         }
@@ -250,10 +278,15 @@ impl Scenario {
             ));
         }
         if s.t_final_s / s.step_s > 1e9 {
+            // Name the horizon (what was usually raised) and the step it is divided by.
             return Err(ConfigError::invalid(
-                "sim.step_s",
-                s.step_s,
-                "more than 1e9 steps",
+                "sim.t_final_s",
+                s.t_final_s,
+                format!(
+                    "{:.3e} steps of sim.step_s = {} s, more than the 1e9 a run may take: shorten sim.t_final_s or lengthen sim.step_s",
+                    s.t_final_s / s.step_s,
+                    s.step_s
+                ),
             ));
         }
         pos("sim.record_rate_hz", s.record_rate_hz)?;

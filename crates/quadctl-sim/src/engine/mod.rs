@@ -45,5 +45,6 @@ pub(crate) use isa_dispatch;
 
 pub mod batch;
 pub(crate) mod lane_law;
+pub mod progress;
 pub mod record;
 pub mod runner;

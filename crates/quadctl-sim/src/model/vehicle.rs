@@ -76,15 +76,15 @@ pub struct VehicleConfig {
 pub const VEHICLES: &[(&str, &str)] = &[
     (
         "xian2015",
-        include_str!("../../../../presets/vehicles/xian2015.toml"),
+        include_str!("../../presets/vehicles/xian2015.toml"),
     ),
     (
         "crazyflie2",
-        include_str!("../../../../presets/vehicles/crazyflie2.toml"),
+        include_str!("../../presets/vehicles/crazyflie2.toml"),
     ),
     (
         "hummingbird",
-        include_str!("../../../../presets/vehicles/hummingbird.toml"),
+        include_str!("../../presets/vehicles/hummingbird.toml"),
     ),
 ];
 

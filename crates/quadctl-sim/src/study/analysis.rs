@@ -107,7 +107,7 @@ impl LpSupport {
 /// The metrics of one run (`summary.json`). Times in s, angles in deg where the name says so.
 /// A settling time is "the first time after which the condition holds for good"; `null` when it
 /// never does by the end of the run.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct Metrics {
     /// The run reached the horizon (no guard stopped it).
     pub completed: bool,
@@ -133,7 +133,7 @@ pub struct Metrics {
     pub t_settle_ez_5cm_s: Option<f64>,
     /// Settling time of `|e_z| < 1 cm` (s).
     pub t_settle_ez_1cm_s: Option<f64>,
-    /// The steady window `metrics.steady_window_s` (s) of the `_window` metrics.
+    /// `[start, end]` (s): the steady window `metrics.steady_window_s` of the `_window` metrics.
     pub window_s: [f64; 2],
     /// RMS of `‖e_v‖` over the recorded samples in the window.
     pub ev_norm_rms_window: f64,
@@ -181,17 +181,17 @@ pub struct Metrics {
     pub nhat_max_abs: [f64; 3],
     /// Largest `|n̂_i|` in the steady window, per axis.
     pub nhat_max_abs_window: [f64; 3],
-    /// max |n̂_i| before the steady window (t < window start): the NN has not grown when the
-    /// window's maximum stays below it.
+    /// Largest `|n̂_i|` before the steady window (t < window start), per axis: the NN has not
+    /// grown when the window's maximum stays below it.
     pub nhat_max_abs_before_window: [f64; 3],
     /// First time a held `sgn` term changed value (s); `null` for a law that never switched.
     pub first_switch_s: Option<f64>,
-    /// Interval in which low-passed samples enter the `_lp` extrema (see [`LpSupport`]); raw
-    /// samples enter them before `first_switch_s`.
+    /// `[start, end]` (s): the interval in which low-passed samples enter the `_lp` extrema
+    /// (see [`LpSupport`]); raw samples enter them before `first_switch_s`.
     pub lp_valid_s: [f64; 2],
     /// Metrics that could not be computed, with the reason (e.g. a steady window outside the
     /// run). Their values are `null`/NaN. Left out of `summary.json` when empty.
-    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub not_computed: std::collections::BTreeMap<String, String>,
     /// Total variation of `τ_i` per second in the window, from every step (N·m/s): chattering.
     pub tv_tau_per_s_window: [f64; 3],

@@ -217,13 +217,18 @@ impl CampaignConfig {
         for (i, p) in self.params.iter().enumerate() {
             let f = |s: &str| format!("param[{i}].dist.{s}");
             match &p.dist {
-                Dist::Uniform { low, high }
-                    if !(low.is_finite() && high.is_finite() && low < high) =>
-                {
+                // Each bound named by itself: the one that is not finite, else the pair.
+                Dist::Uniform { low, .. } | Dist::LogUniform { low, .. } if !low.is_finite() => {
+                    return Err(ConfigError::invalid(f("low"), low, "must be finite"));
+                }
+                Dist::Uniform { high, .. } | Dist::LogUniform { high, .. } if !high.is_finite() => {
+                    return Err(ConfigError::invalid(f("high"), high, "must be finite"));
+                }
+                Dist::Uniform { low, high } if low >= high => {
                     return Err(ConfigError::invalid(
                         f("high"),
                         high,
-                        "need finite low < high",
+                        format!("must exceed low = {low}"),
                     ));
                 }
                 Dist::Normal { mean, std }
@@ -235,10 +240,19 @@ impl CampaignConfig {
                         "need a finite mean and std ≥ 0",
                     ));
                 }
-                Dist::LogUniform { low, high }
-                    if !(*low > 0.0 && high.is_finite() && low < high) =>
-                {
-                    return Err(ConfigError::invalid(f("low"), low, "need 0 < low < high"));
+                Dist::LogUniform { low, .. } if *low <= 0.0 => {
+                    return Err(ConfigError::invalid(
+                        f("low"),
+                        low,
+                        "must be positive (log-uniform)",
+                    ));
+                }
+                Dist::LogUniform { low, high } if low >= high => {
+                    return Err(ConfigError::invalid(
+                        f("high"),
+                        high,
+                        format!("must exceed low = {low}"),
+                    ));
                 }
                 Dist::Choice { values } if values.is_empty() => {
                     return Err(ConfigError::invalid(
@@ -1006,8 +1020,9 @@ pub fn wilson(k: u64, n: u64) -> (f64, f64, f64) {
 
 /// `k/N` → the contiguous slice of run indices of shard k (1-based).
 pub fn shard(spec: &str, runs: u64) -> Result<std::ops::Range<u64>, ConfigError> {
-    let bad = || ConfigError::Override {
-        assignment: format!("--shard {spec}"),
+    let bad = || ConfigError::Flag {
+        flag: "--shard",
+        value: spec.to_string(),
         reason: "expected k/N with 1 ≤ k ≤ N".into(),
     };
     let (k, n) = spec.split_once('/').ok_or_else(bad)?;

@@ -62,8 +62,9 @@ fn unvalidated_with_controller(
     name: &str,
     nominal: &PlantConfig,
 ) -> Result<Scenario, ConfigError> {
-    let (spec, edit) = contender(name).ok_or_else(|| ConfigError::Override {
-        assignment: format!("--controllers {name}"),
+    let (spec, edit) = contender(name).ok_or_else(|| ConfigError::Flag {
+        flag: "--controllers",
+        value: name.to_string(),
         reason: format!("unknown controller (one of: {})", controllers().join(", ")),
     })?;
     let mut law = if spec.keeps_scenario_gains && base.controller.law.kind() == spec.kind {

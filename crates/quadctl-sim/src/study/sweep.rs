@@ -23,8 +23,9 @@ pub struct SweepPoint {
 
 /// Parses `key=v1,v2,…` (values are TOML; commas inside `[…]` or `{…}` do not split).
 pub fn parse_param(spec: &str) -> Result<(String, Vec<String>), ConfigError> {
-    let bad = |reason: &str| ConfigError::Override {
-        assignment: spec.to_string(),
+    let bad = |reason: &str| ConfigError::Flag {
+        flag: "--param",
+        value: spec.to_string(),
         reason: reason.to_string(),
     };
     let (key, list) = spec
@@ -61,8 +62,9 @@ pub fn sweep(
 ) -> Result<Vec<SweepPoint>, ConfigError> {
     let table = parse_table(text)?;
     let base = Override::parse_all(base)?;
-    let key = KeyPath::parse(key).map_err(|reason| ConfigError::Override {
-        assignment: key.to_string(),
+    let key = KeyPath::parse(key).map_err(|reason| ConfigError::Flag {
+        flag: "--param",
+        value: key.to_string(),
         reason,
     })?;
     let scenarios = values

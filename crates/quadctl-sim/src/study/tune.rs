@@ -98,8 +98,9 @@ pub struct TunedParam {
 impl TunedParam {
     /// Parses `key` or `key=lo:hi`.
     pub fn parse(spec: &str) -> Result<Self, ConfigError> {
-        let bad = |reason: String| ConfigError::Override {
-            assignment: spec.trim().to_string(),
+        let bad = |reason: String| ConfigError::Flag {
+            flag: "--params",
+            value: spec.trim().to_string(),
             reason,
         };
         let (key, bounds) = match spec.split_once('=') {
@@ -137,8 +138,9 @@ impl TunedParam {
             .map(Self::parse)
             .collect::<Result<_, _>>()?;
         if v.is_empty() {
-            return Err(ConfigError::Override {
-                assignment: list.to_string(),
+            return Err(ConfigError::Flag {
+                flag: "--params",
+                value: list.to_string(),
                 reason: "no parameter to tune".into(),
             });
         }
@@ -194,8 +196,9 @@ impl Weights {
     pub fn parse(list: &str) -> Result<Self, ConfigError> {
         let mut w = Self::default();
         for item in list.split(',').filter(|s| !s.trim().is_empty()) {
-            let bad = |reason: String| ConfigError::Override {
-                assignment: item.trim().to_string(),
+            let bad = |reason: String| ConfigError::Flag {
+                flag: "--objective",
+                value: item.trim().to_string(),
                 reason,
             };
             let (name, v) = item
@@ -414,8 +417,9 @@ pub fn resolve(
     params
         .iter()
         .map(|p| {
-            let bad = |reason: String| ConfigError::Override {
-                assignment: p.key.clone(),
+            let bad = |reason: String| ConfigError::Flag {
+                flag: "--params",
+                value: p.key.clone(),
                 reason,
             };
             if !seen.insert(p.key.clone()) {

@@ -13,6 +13,28 @@ pub(crate) const CHECK_VIOLATED: u8 = 3;
 pub(crate) fn check_cmd(scenario: &str, over: &Overrides) -> Result<ExitCode> {
     let sc = load_with(scenario, over)?;
     let conds = quadctl_sim::check::check(&sc)?;
+    if crate::ui::ui().json {
+        crate::ui::print_json(&serde_json::json!({
+            "scenario": sc.name,
+            "conditions": conds.iter().map(|c| serde_json::json!({
+                "name": c.name,
+                "sup": c.sup,
+                "sup_rate": c.sup_rate,
+                "bound": c.bound,
+                "gain": c.gain,
+                "margin": c.margin,
+                "holds": c.holds,
+                "suggested": c.suggested,
+            })).collect::<Vec<_>>(),
+            "zddot_jump_s": quadctl_sim::check::zddot_jump_s(&sc),
+        }));
+        let violated = conds.iter().filter(|c| !c.holds).count();
+        return Ok(if violated == 0 {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(CHECK_VIOLATED)
+        });
+    }
     println!(
         "{}: the paper's sufficient conditions along the reference (nominal plant and disturbances)",
         sc.name

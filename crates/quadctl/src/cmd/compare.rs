@@ -75,11 +75,21 @@ pub(crate) fn compare_cmd(
     } else {
         controllers
     };
-    let entries = compare::run_cases_nominal(&cases, nominal.as_ref(), &controllers)
-        .with_context(|| format!("compare on `{title}`"))?;
+    let planned: u64 = cases
+        .iter()
+        .map(|(_, sc)| quadctl_sim::progress::nominal_steps(sc))
+        .sum::<u64>()
+        * controllers.len() as u64;
+    let od = crate::outdir::OutDir::begin(out, "compare")?;
+    let entries = crate::ui::with_step_bar(
+        planned,
+        &format!("{} runs", cases.len() * controllers.len()),
+        || compare::run_cases_nominal(&cases, nominal.as_ref(), &controllers),
+    )
+    .with_context(|| format!("compare on `{title}`"))?;
     let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
     let md = compare_outputs::write(
-        out,
+        od.path(),
         title,
         &entries,
         &names,
@@ -90,15 +100,21 @@ pub(crate) fn compare_cmd(
         },
         VERSION,
     )?;
+    od.commit()?;
+    list_written(out);
     let stopped = entries.iter().filter(|e| !e.metrics().completed).count();
-    print!(
-        "{}",
-        md.lines()
-            .filter(|l| l.starts_with('|') || l.starts_with("## "))
-            .collect::<Vec<_>>()
-            .join("\n")
-    );
-    println!(
+    if crate::ui::ui().json {
+        crate::ui::print_json_file(&out.join("compare.json"))?;
+    } else {
+        print!(
+            "{}",
+            md.lines()
+                .filter(|l| l.starts_with('|') || l.starts_with("## "))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+    }
+    crate::say!(
         "\n{} runs ({} stopped by a guard) in {:.3} s; outputs in {} (compare.md, compare.csv, compare.json, compare.html)",
         entries.len(),
         stopped,

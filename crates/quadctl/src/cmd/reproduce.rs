@@ -97,34 +97,63 @@ pub(crate) fn realism_study(
     ))
 }
 
+/// The nominal plant steps of everything `reproduce` runs (the presets, the realistic preset
+/// and its three sweeps), for the progress bar.
+fn planned_steps(scenarios: &[quadctl_sim::Scenario], set: &[String]) -> Result<u64> {
+    let realistic = load(presets::REALISTIC, set)?;
+    let mut n: u64 = scenarios
+        .iter()
+        .map(quadctl_sim::progress::nominal_steps)
+        .sum();
+    n += quadctl_sim::progress::nominal_steps(&realistic);
+    // The rate sweep (5 points) and two switching sweeps (4 points each) keep the step and
+    // horizon of the realistic preset.
+    n += 13 * quadctl_sim::progress::nominal_steps(&realistic);
+    Ok(n)
+}
+
 pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Result<ExitCode> {
     let start = Instant::now();
     let scenarios = presets::REPRODUCE
         .iter()
         .map(|n| load(n, set))
         .collect::<Result<Vec<_>>>()?;
-    let (results, realism) = rayon::join(
-        || {
-            use rayon::prelude::*;
-            scenarios
-                .par_iter()
-                .map(|sc| {
-                    execute(
-                        sc,
-                        &out.join(&sc.name),
-                        !no_figures,
-                        &format!("{}/", sc.name),
-                    )
-                })
-                .collect::<Result<Vec<PresetResult>>>()
-        },
-        || realism_study(out, set, !no_figures),
-    );
+    let planned = planned_steps(&scenarios, set)?;
+    let od = crate::outdir::OutDir::begin(out, "reproduce")?;
+    let final_out = out;
+    let out = od.path();
+    let (results, realism) = crate::ui::with_step_bar(planned, "reproduce", || {
+        rayon::join(
+            || {
+                use rayon::prelude::*;
+                scenarios
+                    .par_iter()
+                    .map(|sc| {
+                        execute(
+                            sc,
+                            &out.join(&sc.name),
+                            !no_figures,
+                            &format!("{}/", sc.name),
+                        )
+                    })
+                    .collect::<Result<Vec<PresetResult>>>()
+            },
+            || realism_study(out, set, !no_figures),
+        )
+    });
     let (results, (realism, realism_stopped)) = (results?, realism?);
     report::write(out, &results, Some(&realism), VERSION)?;
-    print!("{}", report::terminal_table(&results));
+    od.commit()?;
+    let out = final_out;
+    list_written(out);
+    if crate::ui::ui().json {
+        crate::ui::print_json(&claims_json(&results, out));
+    }
+    if !crate::ui::ui().json {
+        print!("{}", report::terminal_table(&results));
+    }
     let m = &realism.result.metrics;
-    println!(
+    crate::say!(
         "{}: RMS ‖e_v‖ {:.2e}, RMS e_z {:.3} m, rotors saturated {:.2} s, integration {:.3} s",
         realism.result.name,
         m.ev_norm_rms_window,
@@ -132,7 +161,19 @@ pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Res
         m.time_saturated_s,
         m.integrate_seconds
     );
-    println!(
+    let held: Vec<String> = results
+        .iter()
+        .map(|r| {
+            let n = r.verdicts.iter().filter(|v| v.holds).count();
+            format!("{} {n} of {}", r.name, r.verdicts.len())
+        })
+        .collect();
+    crate::say!(
+        "claims that hold: {}; see {} for why each holds or fails (most fail by design: the paper's printed gains and reference, docs/paper-errata.md)",
+        held.join(", "),
+        out.join("report.html").display()
+    );
+    crate::say!(
         "report: {} and {}; total {:.3} s",
         out.join("report.md").display(),
         out.join("report.html").display(),
@@ -144,4 +185,22 @@ pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Res
         .collect();
     stopped.extend(realism_stopped);
     Ok(guard_exit(&stopped))
+}
+
+/// `reproduce --json`: each preset's claims and verdicts.
+fn claims_json(results: &[PresetResult], out: &Path) -> serde_json::Value {
+    serde_json::json!({
+        "report": out.join("report.html"),
+        "presets": results.iter().map(|r| serde_json::json!({
+            "name": r.name,
+            "claims_hold": r.verdicts.iter().filter(|v| v.holds).count(),
+            "claims": r.verdicts.len(),
+            "verdicts": r.verdicts.iter().map(|v| serde_json::json!({
+                "claim": v.id,
+                "value": v.value,
+                "holds": v.holds,
+                "why": v.why,
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
 }

@@ -6,17 +6,24 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use crate::common::{Overrides, execute, finish_run, load_with};
+use crate::common::{Overrides, execute_as, finish_run, load_with};
+use crate::outdir::OutDir;
 
-/// `quadctl run SCENARIO --out DIR [--set K=V]... [--no-figures]`.
+/// `quadctl run SCENARIO --out DIR [--set K=V]... [--no-figures] [--format csv|parquet]`.
 pub(crate) fn run_cmd(
     scenario: &str,
     out: &Path,
     over: &Overrides,
     figures: bool,
+    format: quadctl_report::output::SeriesFormat,
 ) -> Result<ExitCode> {
     let start = Instant::now();
     let sc = load_with(scenario, over)?;
-    let r = execute(&sc, out, figures, "")?;
+    let od = OutDir::begin(out, "run")?;
+    let steps = quadctl_sim::progress::nominal_steps(&sc);
+    let r = crate::ui::with_step_bar(steps, &sc.name, || {
+        execute_as(&sc, od.path(), figures, format)
+    })?;
+    od.commit()?;
     finish_run(&sc.name, &r.metrics, start, out)
 }

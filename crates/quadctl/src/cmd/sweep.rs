@@ -29,13 +29,31 @@ pub(crate) fn sweep_cmd(
     sweep_outputs::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
     let (key, values) = sweep::parse_param(param)?;
     let text = scenario_text(scenario)?;
-    let points = sweep::sweep(&text, set, &key, &values)
-        .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-    let (md, _) = sweep_outputs::write(out, &key, &points, &metrics)?;
-    print!("{md}");
-    println!(
+    // The points' nominal steps (a swept key may change the step or the horizon); a point that
+    // does not load is reported by the sweep itself.
+    let planned: u64 = values
+        .iter()
+        .filter_map(|v| {
+            let mut s = set.to_vec();
+            s.push(format!("{key}={v}"));
+            quadctl_sim::Scenario::from_toml_with(&text, &s).ok()
+        })
+        .map(|sc| quadctl_sim::progress::nominal_steps(&sc))
+        .sum();
+    let od = crate::outdir::OutDir::begin(out, "sweep")?;
+    let points = crate::ui::with_step_bar(planned, &format!("sweep of {key}"), || {
+        sweep::sweep(&text, set, &key, &values)
+    })
+    .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
+    let (md, _) = sweep_outputs::write(od.path(), &key, &points, &metrics)?;
+    od.commit()?;
+    list_written(out);
+    if crate::ui::ui().json {
+        crate::ui::print_json_file(&out.join("sweep.json"))?;
+    } else {
+        print!("{md}");
+    }
+    crate::say!(
         "{} points in {:.3} s; outputs in {}",
         points.len(),
         start.elapsed().as_secs_f64(),

@@ -83,7 +83,7 @@ pub(crate) struct TuneArgs {
     #[arg(long, default_value_t = 1e-6)]
     tol: f64,
     /// Output directory (created).
-    #[arg(long)]
+    #[arg(short, long)]
     out: PathBuf,
     #[command(flatten)]
     over: Overrides,
@@ -105,17 +105,10 @@ fn on_signals() {
 }
 
 fn progress_bar(iters: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(iters);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {pos}/{len} iterations, {msg}, ETA {eta}",
-            )
-            .expect("template"),
-        );
-        b
-    })
+    crate::ui::bar(
+        iters,
+        "{bar:40} {pos}/{len} iterations, {msg}, {elapsed_precise} ETA {eta}",
+    )
 }
 
 pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
@@ -156,6 +149,8 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         max_iters: a.max_iters,
         tol_rel: a.tol,
     };
+    // Refused before the search, not after it.
+    let od = crate::outdir::OutDir::begin(&a.out, "tune")?;
     on_signals();
     let bar = progress_bar(a.max_iters);
     let r = tune::tune(&table, &spec, &STOP, &mut |p| {
@@ -171,11 +166,15 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create output directory `{}`", a.out.display()))?;
-    let md = tune_outputs::write(&a.out, &spec, &r, &a.scenario, VERSION)?;
-    print!("{md}");
-    println!(
+    let md = tune_outputs::write(od.path(), &spec, &r, &a.scenario, VERSION)?;
+    od.commit()?;
+    list_written(&a.out);
+    if crate::ui::ui().json {
+        crate::ui::print_json_file(&a.out.join("tune.json"))?;
+    } else {
+        print!("{md}");
+    }
+    crate::say!(
         "{} iterations, {} evaluations ({} runs) in {:.3} s; outputs in {} (`quadctl run {}` flies the tuned scenario)",
         r.iterations,
         r.evaluations,
@@ -185,8 +184,8 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         a.out.join("tuned.toml").display()
     );
     if r.best.stopped > 0 {
-        eprintln!(
-            "warning: at the tuned point {} of {} runs stopped early ({})",
+        crate::warn!(
+            "at the tuned point {} of {} runs stopped early ({})",
             r.best.stopped,
             r.best.runs,
             r.best.failure.as_deref().unwrap_or("")

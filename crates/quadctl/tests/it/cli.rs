@@ -320,6 +320,49 @@ fn reproduce_writes_the_report() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(stdout.contains("e_z → 0 in < 1 s"));
+    // The claims table fits 100 columns (cells wrap: report::wrap's test shows nothing is cut),
+    // and a one-line count ends.
+    for l in stdout.lines().filter(|l| l.contains(" | ")) {
+        // Columns on a terminal: combining marks (the `n̂` of a claim) take none.
+        let cols = l
+            .chars()
+            .filter(|c| !matches!(*c as u32, 0x300..=0x36F))
+            .count();
+        assert!(cols <= 100, "{cols} columns: {l}");
+    }
+    assert!(
+        stdout.contains("claims that hold: xian2015-literal ")
+            && stdout.contains(", xian2015 ")
+            && stdout.contains("report.html for why"),
+        "{stdout}"
+    );
+    // --json: the claims as JSON, nothing else on stdout.
+    let j = quadctl(&[
+        "reproduce",
+        "-o",
+        path(&d.join("j")),
+        "--no-figures",
+        "--json",
+        "-q",
+        "--set",
+        "sim.t_final_s=1",
+        "--set",
+        "metrics.steady_window_s=[0.5,1.0]",
+        "--set",
+        "metrics.settle_after_s=0.5",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).expect("reproduce --json");
+    let presets = v["presets"].as_array().unwrap();
+    assert_eq!(presets.len(), 3);
+    let n = presets[0]["verdicts"].as_array().unwrap().len();
+    assert_eq!(presets[0]["claims"], n);
+    let held = presets[0]["verdicts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["holds"] == true)
+        .count();
+    assert_eq!(presets[0]["claims_hold"], held);
     let md = std::fs::read_to_string(d.join("report.md")).unwrap();
     assert!(
         md.contains("| e0 → 1 in < 1 s")
@@ -475,6 +518,33 @@ fn compare_output_is_stable_in_shape() {
             .join("pd-fullstate")
             .join("summary.json")
             .exists()
+    );
+    // Directory names are shell- and URL-safe (the scenario column keeps the case's name).
+    let mut dirs = Vec::new();
+    for e in std::fs::read_dir(&out).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            dirs.push(e.file_name().to_string_lossy().into_owned());
+        }
+    }
+    dirs.sort();
+    assert_eq!(
+        dirs,
+        [
+            "attitude-150deg",
+            "disturbance-2x",
+            "mass-inertia-30pct",
+            "mass-inertia-plus30pct",
+            "paper"
+        ]
+    );
+    assert!(
+        out.join("mass-inertia-plus30pct/rise-fullstate/summary.json")
+            .exists()
+    );
+    assert!(
+        md.contains("](mass-inertia-plus30pct/figures/"),
+        "figure links"
     );
     let e = d.join("e");
     rejects(

@@ -1,4 +1,5 @@
 //! The CLI's integration tests, one binary.
 
 mod cli;
+mod habits;
 mod tune_cli;

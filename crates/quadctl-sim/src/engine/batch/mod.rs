@@ -443,6 +443,8 @@ struct Lockstep<'a, S: Lane, L: BatchLaw<S>> {
     noise: Vec<NoiseDraw>,
     /// The shared signals on the step grid (`None`: evaluated at each step).
     refs: Option<Rc<RefTable>>,
+    /// Lane-steps counted into [`crate::progress`] so far.
+    counted: u64,
 }
 
 impl<S: EngineLane> Batch<S> {
@@ -519,6 +521,9 @@ impl<S: Lane> Batch<S> {
         law.begin();
         let mut run = Lockstep::start(self, law);
         run.steps(n, s0.mode, obs);
+        // A run stopped early counts its remaining steps: the count ends at the runs' nominal
+        // steps (what a progress bar's length is).
+        crate::progress::add(n * self.sims.len() as u64 - run.counted);
         let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
         let outs: Vec<RunOutcome> = run
             .out
@@ -763,6 +768,7 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             motors: [S::zero(); 4],
             ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
             refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
+            counted: 0,
         }
     }
 
@@ -799,6 +805,11 @@ impl<'a, S: Lane, L: BatchLaw<S>> Lockstep<'a, S, L> {
             self.observe(k, t, &ex0, obs, joint.as_ref().map(|j| &j.x.c));
             if k == n {
                 break;
+            }
+            if (k + 1) % crate::progress::CHUNK == 0 {
+                let lanes = self.b.sims.len() as u64;
+                crate::progress::add(crate::progress::CHUNK * lanes);
+                self.counted += crate::progress::CHUNK * lanes;
             }
             ex0 = match (&mut joint, hold) {
                 (Some(j), Some(hold)) => self.continuous_advance(k, &ex0, &hold, j),

@@ -55,6 +55,32 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             .unwrap_or(0.0);
     }
     let cfg = cfg.expect("at least one dir");
+    // Shards of one campaign have the same columns: a difference is a damaged (cut, edited) or
+    // foreign runs.csv; name the file and the first column that differs.
+    for (d, p) in dirs.iter().zip(&parts).skip(1) {
+        let (a, b) = (&parts[0].names, &p.names);
+        if a != b {
+            let first = a
+                .iter()
+                .zip(b)
+                .position(|(x, y)| x != y)
+                .unwrap_or(a.len().min(b.len()));
+            let col = |v: &[String]| {
+                v.get(first)
+                    .map_or("(none)".to_string(), |c| format!("`{c}`"))
+            };
+            bail!(
+                "`{}` has {} metric columns where `{}` has {}; the first that differs is column {} ({} against {}): a damaged (cut or edited) runs.csv, or a shard of another campaign or quadctl version — run that shard again",
+                d.join("runs.csv").display(),
+                b.len(),
+                dirs[0].join("runs.csv").display(),
+                a.len(),
+                first + 4,
+                col(b),
+                col(a)
+            );
+        }
+    }
     let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
     let missing = campaign_outputs::missing_ranges(&table, 0..cfg.runs);
     if !missing.is_empty() && !allow_missing {
@@ -67,10 +93,16 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             cfg.runs
         );
     }
-    write_campaign_files(out, &cfg, base.flatten().as_deref())?;
+    let od = crate::outdir::OutDir::begin(out, "campaign merge")?;
+    write_campaign_files(od.path(), &cfg, base.flatten().as_deref())?;
     let summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
-    campaign_outputs::write(out, &table, &summary)?;
-    println!(
+    campaign_outputs::write(od.path(), &table, &summary)?;
+    od.commit()?;
+    list_written(out);
+    if crate::ui::ui().json {
+        crate::ui::print_json_file(&out.join("summary.json"))?;
+    }
+    crate::say!(
         "merged {} shards: {} of {} runs{}, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; statistics over {}; {:.3} s; outputs in {}",
         dirs.len(),
         table.len(),

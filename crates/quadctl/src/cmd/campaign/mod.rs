@@ -31,12 +31,8 @@ pub(crate) struct CampaignArgs {
     /// Campaign file, or preset (`robustness-paper`, `roa-attitude`).
     campaign: Option<String>,
     /// Output directory (created).
-    #[arg(long)]
+    #[arg(short, long)]
     out: Option<PathBuf>,
-    /// Worker threads (default: all cores; more than the cores are capped to the core count,
-    /// with a note). Results do not depend on it.
-    #[arg(long)]
-    threads: Option<usize>,
     /// Continue the campaign whose output directory is DIR (its run log `runlog.csv`): the runs
     /// done are kept, the others run, and the final outputs are the bytes of an uninterrupted
     /// campaign. Running again with `--out DIR` of an unfinished campaign does the same.
@@ -93,7 +89,7 @@ pub(crate) enum CampaignAction {
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
         /// Output directory (created; not one of the shards).
-        #[arg(long)]
+        #[arg(short, long)]
         out: PathBuf,
         /// Merge even when the shards do not cover the campaign: the summary lists the missing
         /// run ranges (`missing_runs`) and its statistics are over the longest completed prefix.
@@ -108,7 +104,7 @@ pub(crate) enum CampaignAction {
         #[arg(long = "run", value_name = "I")]
         run: u64,
         /// Output directory (created).
-        #[arg(long)]
+        #[arg(short, long)]
         out: PathBuf,
         /// Skip the figures.
         #[arg(long)]
@@ -168,6 +164,7 @@ fn write_campaign_files(
     base: Option<&str>,
 ) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    crate::outdir::mark(out, "campaign")?;
     output::atomic_write_bytes(&out.join("campaign.toml"), toml_text(cfg).as_bytes())?;
     if let Some(b) = base {
         output::atomic_write_bytes(&out.join("base.toml"), b.as_bytes())?;

@@ -35,9 +35,9 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
             let Some(guard) = campaign::initial_guard(&e) else {
                 return Err(e).with_context(|| format!("run {index} of campaign `{}`", cfg.name));
             };
-            std::fs::create_dir_all(out)
-                .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
-            output::write_resolved(&out.join("resolved.toml"), &sc, VERSION)?;
+            let od = crate::outdir::OutDir::begin(out, "campaign replay")?;
+            output::write_resolved(&od.path().join("resolved.toml"), &sc, VERSION)?;
+            od.commit()?;
             eprintln!(
                 "error: run {index} of campaign `{}` was rejected before t = 0 (outcome `{guard}`): {e}; its configuration is in {}",
                 cfg.name,
@@ -60,8 +60,12 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
         );
     }
     let start = Instant::now();
-    let r = execute_built(&sc, &sim, out, with_figures, "")?;
-    println!(
+    let od = crate::outdir::OutDir::begin(out, "campaign replay")?;
+    let r = crate::ui::with_step_bar(quadctl_sim::progress::nominal_steps(&sc), &sc.name, || {
+        execute_built(&sc, &sim, od.path(), with_figures, "")
+    })?;
+    od.commit()?;
+    crate::say!(
         "run {index} of campaign `{}`: outcome `{}`",
         cfg.name,
         campaign::classify(&cfg.outcome, &r.metrics).name()

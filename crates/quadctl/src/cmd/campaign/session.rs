@@ -11,31 +11,17 @@ static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(
 static ABORT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 static SIGNALS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
 
-/// A progress bar of `planned` runs on a terminal, none otherwise.
+/// A progress bar of `planned` runs on a terminal, none otherwise (or with `--quiet`).
 fn progress_bar(planned: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(planned);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
-                .expect("template"),
-        );
-        b
-    })
+    crate::ui::bar(planned, "{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
 }
 
-/// The worker threads for `--threads`: at most the cores (a note on stderr when capped).
+/// The worker threads for `--threads`: at most the cores (the note of a cap is `main`'s).
 fn worker_threads(asked: Option<usize>) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     match asked {
         None | Some(0) => cores,
-        Some(t) if t > cores => {
-            eprintln!(
-                "note: --threads {t} is more than the {cores} cores of this machine: using {cores} (more threads would not run faster, and each holds runs in memory)"
-            );
-            cores
-        }
-        Some(t) => t,
+        Some(t) => t.min(cores),
     }
 }
 
@@ -72,7 +58,11 @@ impl Finish<'_> {
         );
         summary.engine = meta.engine.clone();
         campaign_outputs::write(self.out, &table, &summary)?;
-        println!(
+        list_written(self.out);
+        if crate::ui::ui().json {
+            crate::ui::print_json_file(&self.out.join("summary.json"))?;
+        }
+        crate::say!(
             "{}: {} runs{} ({}) on {} threads in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
             self.cfg.name,
             table.len(),
@@ -188,6 +178,13 @@ impl Target {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
         let (cfg, base_text) = load_campaign(&spec, a.runs)?;
+        // A campaign writes into its directory as it goes (its run log is what `--resume`
+        // continues): not into a directory quadctl did not write; `--force` starts afresh.
+        crate::outdir::check_target(&out, crate::outdir::Writes::Into)?;
+        if crate::ui::ui().force && out.exists() {
+            std::fs::remove_dir_all(&out)
+                .with_context(|| format!("cannot remove `{}` (--force)", out.display()))?;
+        }
         let range = match &a.shard {
             Some(s) => quadctl_sim::campaign::shard(s, cfg.runs)?,
             None => 0..cfg.runs,
@@ -283,7 +280,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
             t.out.display()
         );
     }
-    let threads = worker_threads(a.threads);
+    let threads = worker_threads(crate::ui::ui().threads);
     on_signals();
     let bar = progress_bar(planned);
     if let Some(b) = &bar {
