@@ -128,7 +128,8 @@ def test_a_guard_stop_is_an_outcome_not_an_exception():
         ({"scenario": 42}, "not a int"),
         ({"scenario": "xian2015", "vehicle": "no-such-vehicle"}, "vehicle"),
         ({"scenario": "xian2015", "vehicle_scaling": "bent"}, "vehicle_scaling"),
-        ({"scenario": {"sim": {"step_s": 1e-4}}}, "missing field"),
+        # Whole tables missing are named as such (issue 16), not serde's first "missing field".
+        ({"scenario": {"sim": {"step_s": 1e-4}}}, "has no `name`, `plant`"),
     ],
 )
 def test_bad_input_is_a_config_error_naming_it(kwargs, match):
