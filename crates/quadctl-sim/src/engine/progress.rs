@@ -4,11 +4,19 @@
 //! that knows the nominal steps of the runs it started reads [`steps`] before and during them.
 //!
 //! ```
-//! let sc = quadctl_sim::presets::load("xian2015", &["sim.t_final_s=0.5".into()]).unwrap();
-//! let sim = sc.build().unwrap();
-//! let before = quadctl_sim::progress::steps();
-//! sim.run(&mut quadctl_sim::runner::NoObserver);
-//! assert!(quadctl_sim::progress::steps() - before >= quadctl_sim::progress::nominal_steps(&sc));
+//! use quadctl_sim::{presets, progress, runner::NoObserver};
+//! // A doctest is a process of its own: nothing else counts meanwhile.
+//! let sc = presets::load("xian2015", &["sim.t_final_s=0.5".into()]).unwrap();
+//! let before = progress::steps();
+//! sc.build().unwrap().run(&mut NoObserver);
+//! assert_eq!(progress::steps() - before, progress::nominal_steps(&sc)); // 5000, not a multiple of 4096
+//! // A run a guard stops early still counts its nominal steps in full.
+//! let set = ["plant.inertia_kg_m2=[0.02,0.02,0.04]".to_string()];
+//! let stopped = presets::load("xian2015-literal", &set).unwrap();
+//! let before = progress::steps();
+//! let out = stopped.build().unwrap().run(&mut NoObserver);
+//! assert!(out.error.is_some());
+//! assert_eq!(progress::steps() - before, progress::nominal_steps(&stopped));
 //! ```
 
 use std::sync::atomic::{AtomicU64, Ordering};
