@@ -110,8 +110,9 @@ enum Cmd {
         #[command(flatten)]
         opts: RunOptions,
         /// The time series' file: `csv` (timeseries.csv) or `parquet` (timeseries.parquet:
-        /// Float64 columns, Snappy, about a fifth of the CSV; the quaternion convention and
-        /// the scenario in its metadata).
+        /// Float64 columns, Snappy, about half the CSV's bytes — 13.5 MB against 28.5 MB for
+        /// `xian2015` — and read without parsing; the quaternion convention and the scenario in
+        /// its metadata).
         #[arg(long, value_enum, default_value = "csv")]
         format: FormatArg,
     },
