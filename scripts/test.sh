@@ -11,18 +11,18 @@ export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 echo "== Rust tests"
 cargo test --workspace --release
 
-echo "== Python: venv, test requirements, the package from ./python"
+echo "-- $SECONDS s"; echo "== Python: venv, test requirements, the package from ./python"
 venv="${QUADCTL_VENV:-$PWD/target/py-venv}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 pip=("$venv/bin/pip" install -q --disable-pip-version-check)
 "${pip[@]}" -r python/requirements-test.txt
 "${pip[@]}" --force-reinstall --no-deps ./python
 
-echo "== Python tests (QUADCTL: the CLI built by the Rust tests above)"
+echo "-- $SECONDS s"; echo "== Python tests (QUADCTL: the CLI built by the Rust tests above)"
 QUADCTL="$PWD/target/release/quadctl" "$venv/bin/python" -m pytest -q -rs python/tests
 
-echo "== Python example: the paper's Fig. 2"
+echo "-- $SECONDS s"; echo "== Python example: the paper's Fig. 2"
 out="$(mktemp -d)"
 "$venv/bin/python" examples/python/fig2.py "$out/fig2.png"
 test -s "$out/fig2.png"
-echo "tests OK"
+echo "tests OK in $SECONDS s"

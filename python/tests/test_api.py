@@ -121,6 +121,9 @@ def test_a_guard_stop_is_an_outcome_not_an_exception():
     "kwargs, match",
     [
         ({"scenario": "no-such-preset"}, "neither a scenario preset"),
+        # The CLI's message, did-you-mean included (one front end for both).
+        ({"scenario": "xian2051"}, "neither a scenario preset .*; did you mean `xian2015`"),
+        ({"scenario": "xian2015", "vehicle": "crazyflie"}, "did you mean `crazyflie2`"),
         ({"scenario": "xian2015", "set": {"sim.step_s": -1.0}}, "sim.step_s"),
         ({"scenario": "xian2015", "set": {"sim.nope": 1.0}}, "nope"),
         ({"scenario": "xian2015", "set": {"sim.step_s": object()}}, "not a TOML value"),

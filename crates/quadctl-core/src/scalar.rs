@@ -14,9 +14,10 @@ use nalgebra::{RealField, SimdBool, SimdRealField, SimdValue};
 
 /// A real scalar: `f32` or `f64`.
 pub trait Real: RealField + Copy {
-    /// The value as `f64`, exactly (error payloads and diagnostics). For `f32` it is computed
-    /// on the bits with integer operations only, so an `f32` build on an MCU without a double
-    /// FPU links no software-double helper (`__aeabi_f2d`) for its error path.
+    /// The value as `f64`, exactly (error payloads and diagnostics). For `f32` on a target
+    /// without a one-instruction conversion it is computed on the bits with integer operations
+    /// only ([`widen_f32`]), so an `f32` build on an MCU without a double FPU links no
+    /// software-double helper (`__aeabi_f2d`) for its error path.
     fn to_f64_exact(self) -> f64;
     /// `x` rounded to `Self` (`x as f32`; `x` itself for `f64`).
     fn from_f64(x: f64) -> Self;
@@ -49,9 +50,18 @@ impl Real for f64 {
 }
 
 impl Real for f32 {
-    #[inline]
+    #[inline(always)]
     fn to_f64_exact(self) -> f64 {
-        widen_f32(self)
+        // Where the conversion is one instruction, the instruction ([`widen_f32`] gives its
+        // bits, tested); elsewhere (Cortex-M4F has no double FPU) the integer form.
+        #[cfg(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64"))]
+        {
+            self as f64
+        }
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
+        {
+            widen_f32(self)
+        }
     }
     #[inline(always)]
     fn from_f64(x: f64) -> f32 {

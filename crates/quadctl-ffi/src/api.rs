@@ -8,9 +8,9 @@ use core::fmt::{self, Write};
 
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::placed;
 use quadctl_core::baseline::rise::RiseFullState;
 use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
-use quadctl_core::defaults::placed;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
 use quadctl_core::ofb::{
     OfbInput, OutputMeasurement, TrackingReference, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb,

@@ -1,14 +1,12 @@
 //! Python values to TOML, scenario sources to scenarios, and quadctl's errors to the exceptions
 //! of `quadctl.errors`.
 
-use std::path::Path;
-
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use quadctl_sim::config::Scenario;
+use quadctl_sim::front::{self, Source, What};
 use quadctl_sim::transfer::VehicleScaling;
-use quadctl_sim::vehicle::{self, VehicleConfig};
-use quadctl_sim::{ConfigError, presets};
+use quadctl_sim::vehicle::VehicleConfig;
 
 /// A `quadctl.errors` exception of class `name` with `msg`.
 pub(crate) fn error(name: &str, msg: impl Into<String>) -> PyErr {
@@ -124,66 +122,29 @@ fn fspath(v: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
     Ok(None)
 }
 
-/// Where a scenario or campaign came from, and its TOML text.
-pub(crate) struct Source {
-    /// The TOML text.
-    pub text: String,
-    /// The directory relative paths inside it are read from (a file's; else the working one).
-    pub dir: std::path::PathBuf,
-    /// How to name it in messages.
-    pub label: String,
-}
-
-/// A preset name (`builtin`), a TOML file path, or a dict.
-pub(crate) fn source(
-    v: &Bound<'_, PyAny>,
-    what: &str,
-    builtin: fn(&str) -> Option<&'static str>,
-    names: &[(&str, &str)],
-) -> PyResult<Source> {
+/// A preset name of `what`, a TOML file path ([`front::source`]), or a dict (its TOML text).
+pub(crate) fn source(v: &Bound<'_, PyAny>, what: What) -> PyResult<Source> {
     if let Ok(d) = v.cast::<PyDict>() {
         let t = to_table(d, "")?;
         return Ok(Source {
             text: toml::to_string(&t).map_err(config_error)?,
             dir: std::path::PathBuf::new(),
-            label: format!("<{what} dict>"),
+            label: format!("<{} dict>", what.name()),
         });
     }
     let Some(spec) = fspath(v)? else {
         return Err(config_error(format!(
-            "a {what} is a preset name, a TOML file path or a dict, not a {}",
-            v.get_type().name()?
+            "a {w} is a preset name, a TOML file path or a dict, not a {}",
+            v.get_type().name()?,
+            w = what.name()
         )));
     };
-    if let Some(t) = builtin(&spec) {
-        return Ok(Source {
-            text: t.to_string(),
-            dir: std::path::PathBuf::new(),
-            label: spec,
-        });
-    }
-    let p = Path::new(&spec);
-    if spec.ends_with(".toml") || p.exists() {
-        let text = std::fs::read_to_string(p)
-            .map_err(|e| config_error(format!("cannot read {what} file `{spec}`: {e}")))?;
-        return Ok(Source {
-            text,
-            dir: p.parent().map(Path::to_path_buf).unwrap_or_default(),
-            label: spec,
-        });
-    }
-    let names: Vec<&str> = names.iter().map(|(n, _)| *n).collect();
-    Err(config_error(format!(
-        "`{spec}` is neither a {what} preset ({}) nor a {what} file",
-        names.join(", ")
-    )))
+    front::source(&spec, what).map_err(config_error)
 }
 
 /// A vehicle: a built-in name, a vehicle file, or a dict.
 pub(crate) fn vehicle_of(v: &Bound<'_, PyAny>) -> PyResult<VehicleConfig> {
-    let s = source(v, "vehicle", vehicle::vehicle_text, vehicle::VEHICLES)?;
-    VehicleConfig::from_toml(&s.text)
-        .map_err(|e| config_error(format!("in vehicle `{}`: {e}", s.label)))
+    front::vehicle_from(&source(v, What::Vehicle)?).map_err(config_error)
 }
 
 /// `vehicle_scaling=`: `"similar"` (default) or `"none"`.
@@ -197,30 +158,20 @@ pub(crate) fn scaling_of(s: &str) -> PyResult<VehicleScaling> {
     }
 }
 
-/// Loads a scenario as `quadctl run` does: the source with `set` applied, validated, then moved
-/// onto `vehicle` (if any) and validated again.
+/// Loads a scenario as `quadctl run` does ([`front::load_scenario`]): the source with `set`
+/// applied, validated, then moved onto `vehicle` (if any) and validated again.
 pub(crate) fn scenario(
     spec: &Bound<'_, PyAny>,
     set: Option<&Bound<'_, PyAny>>,
     vehicle: Option<&Bound<'_, PyAny>>,
     vehicle_scaling: &str,
 ) -> PyResult<Scenario> {
-    let src = source(spec, "scenario", presets::text, presets::PRESETS)?;
+    let src = source(spec, What::Scenario)?;
     let set = overrides(set)?;
-    let in_label = |e: ConfigError| config_error(format!("in scenario `{}`: {e}", src.label));
-    let sc = Scenario::from_toml_with(&src.text, &set).map_err(in_label)?;
-    sc.validate().map_err(config_error)?;
     let scaling = scaling_of(vehicle_scaling)?;
-    let Some(v) = vehicle.filter(|v| !v.is_none()) else {
-        return Ok(sc);
+    let v = match vehicle.filter(|v| !v.is_none()) {
+        Some(v) => Some(vehicle_of(v)?),
+        None => None,
     };
-    let v = vehicle_of(v)?;
-    let moved = sc.on_vehicle(&v, scaling).map_err(|e| {
-        config_error(format!(
-            "moving `{}` onto vehicle `{}`: {e}",
-            sc.name, v.name
-        ))
-    })?;
-    moved.validate().map_err(config_error)?;
-    Ok(moved)
+    front::load_scenario(&src, &set, v.as_ref(), scaling).map_err(config_error)
 }

@@ -104,15 +104,7 @@ fn run<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = scenario(scenario_spec, set, vehicle, vehicle_scaling)?;
     let sim = sc.build().map_err(config_error)?;
-    let limit = quadctl_sim::record::record_limit_bytes();
-    let (rows, cols, need) = quadctl_sim::record::record_need(&sc, &sim);
-    if need > limit {
-        return Err(config_error(format!(
-            "the time series of `{}` would need {rows} rows × {cols} columns × 8 bytes, over the limit of {} MiB (QUADCTL_MAX_RECORD_MB); shorten sim.t_final_s or lower sim.record_rate_hz",
-            sc.name,
-            limit >> 20
-        )));
-    }
+    quadctl_sim::front::check_record_memory(&sc, &sim).map_err(config_error)?;
     let simulated = py.detach(|| analysis::simulate_one(&sc, &sim));
     if let Some(dir) = &out {
         let w = || -> Result<(), String> {
@@ -253,7 +245,7 @@ fn sweep(
     values: Vec<String>,
     set: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<(String, String)>> {
-    let src = convert::source(scenario_spec, "scenario", presets::text, presets::PRESETS)?;
+    let src = convert::source(scenario_spec, quadctl_sim::front::What::Scenario)?;
     let set = convert::overrides(set)?;
     let points = py
         .detach(|| quadctl_sim::sweep::sweep(&src.text, &set, key, &values))
@@ -271,7 +263,7 @@ fn sweep(
 
 /// Reads a campaign (preset, file or dict) and its base scenario.
 fn load_campaign(spec: &Bound<'_, PyAny>, runs: Option<u64>) -> PyResult<(CampaignConfig, String)> {
-    let src = convert::source(spec, "campaign", presets::campaign_text, presets::CAMPAIGNS)?;
+    let src = convert::source(spec, quadctl_sim::front::What::Campaign)?;
     let mut cfg = CampaignConfig::from_toml(&src.text)
         .map_err(|e| config_error(format!("in campaign `{}`: {e}", src.label)))?;
     if let Some(r) = runs {

@@ -10,6 +10,7 @@ pub mod claims;
 pub mod compare_outputs;
 pub mod figures;
 pub mod output;
+mod parquet_file;
 pub mod paths;
 pub mod report;
 pub mod sweep_outputs;

@@ -175,59 +175,25 @@ pub fn write_timeseries_parquet(
     sc: &Scenario,
     version: &str,
 ) -> Result<(), ReportError> {
-    use arrow_array::{ArrayRef, Float64Array, RecordBatch};
-    use arrow_schema::{DataType, Field, Schema};
-    use parquet::basic::Compression;
-    use parquet::file::metadata::KeyValue;
-    use parquet::file::properties::WriterProperties;
-    use std::sync::Arc;
+    use crate::parquet_file::{ParquetColumn, Values, write_parquet};
     let meta: Vec<(String, String)> = vec![
         ("quadctl.version".into(), version.into()),
         ("quadctl.scenario".into(), sc.name.clone()),
         ("quadctl.seed".into(), sc.seed.to_string()),
         ("quadctl.quaternion".into(), QUATERNION_CONVENTION.into()),
     ];
-    let fields: Vec<Field> = ts
+    let columns: Vec<ParquetColumn<'_>> = ts
         .names
         .iter()
-        .map(|n| Field::new(n, DataType::Float64, false))
+        .zip(&ts.cols)
+        .map(|(n, c)| ParquetColumn {
+            name: n,
+            unit: None,
+            nullable: false,
+            values: Values::F64(c),
+        })
         .collect();
-    let schema = Arc::new(Schema::new_with_metadata(
-        fields,
-        meta.iter().cloned().collect::<arrow_schema::Metadata>(),
-    ));
-    let props = WriterProperties::builder()
-        .set_compression(Compression::SNAPPY)
-        .set_max_row_group_row_count(Some(SERIES_ROW_GROUP))
-        .set_key_value_metadata(Some(
-            meta.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
-        ))
-        .build();
-    atomic_write(path, |file| {
-        let err = |e: String| std::io::Error::other(e);
-        let mut w = parquet::arrow::ArrowWriter::try_new(file, schema.clone(), Some(props))
-            .map_err(|e| err(e.to_string()))?;
-        let mut start = 0;
-        // Row groups of SERIES_ROW_GROUP rows (one, empty, for an empty series).
-        loop {
-            let end = (start + SERIES_ROW_GROUP).min(ts.len());
-            let cols: Vec<ArrayRef> = ts
-                .cols
-                .iter()
-                .map(|c| Arc::new(Float64Array::from(c[start..end].to_vec())) as ArrayRef)
-                .collect();
-            let batch =
-                RecordBatch::try_new(schema.clone(), cols).map_err(|e| err(e.to_string()))?;
-            w.write(&batch).map_err(|e| err(e.to_string()))?;
-            w.flush().map_err(|e| err(e.to_string()))?;
-            if end == ts.len() {
-                break;
-            }
-            start = end;
-        }
-        w.close().map_err(|e| err(e.to_string()))?;
-        Ok(())
-    })
+    write_parquet(path, &columns, meta, SERIES_ROW_GROUP)
 }
 
 /// How a run's time series is written.

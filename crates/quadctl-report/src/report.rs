@@ -214,7 +214,7 @@ discontinuous law can show. Its extrema leave out the filter's end effects (the 
 use the raw signal before the law first switches, where it is smooth. The claims' reasons compare it with the \
 reference's inverse dynamics τ*, u*. Raw values are the commands actually integrated.";
 
-/// A section on what survives on a real vehicle (issue #3): the realistic preset and sweeps.
+/// A section on what survives on a real vehicle: the realistic preset and sweeps.
 pub struct Realism {
     /// The realistic preset's results.
     pub result: PresetResult,

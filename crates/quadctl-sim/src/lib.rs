@@ -7,21 +7,21 @@
 //! the CLI write files.
 #![warn(missing_docs)]
 
-// The source tree shows the design: `model` (the world: plant, references, disturbances,
-// sensors, actuators, the laws flown), `config` (scenarios as typed TOML, key paths, presets),
-// `engine` (the one RK4 loop, scalar and lock-step, and its observers), `study` (metrics,
-// sweeps, comparisons, campaigns, checks). The modules are re-exported flat, so every path is
-// one level deep (`quadctl_sim::plant`, `quadctl_sim::campaign`, ...).
+// The source tree shows the design: the world and the engine are `quadctl-engine`'s (`plant`,
+// references, disturbances, sensors, actuators, the laws flown; the one RK4 loop, scalar and
+// lock-step, and its observers), re-exported here at the same paths; here are `config`
+// (scenarios as typed TOML, key paths, presets, vehicles) and `study` (metrics, sweeps,
+// comparisons, campaigns, checks). The modules are re-exported flat, so every path is one level
+// deep (`quadctl_sim::plant`, `quadctl_sim::campaign`, ...).
 pub mod config;
-mod engine;
-pub mod error;
-mod model;
+pub mod front;
 mod study;
+pub mod vehicle;
 
 pub use config::{keypath, presets, scenario, transfer};
-pub(crate) use engine::lane_law;
-pub use engine::{batch, progress, record, runner};
-pub use model::{actuators, disturbance, law, plant, reference, sensors, trajectory, vehicle};
+pub use quadctl_engine::{
+    actuators, batch, disturbance, error, law, plant, reference, runner, sensors, trajectory,
+};
 pub use study::{analysis, campaign, check, compare, metric_fields, sweep, tune};
 
 pub use config::Scenario;
@@ -29,3 +29,45 @@ pub use error::{ConfigError, SimError, SimErrorKind};
 pub use keypath::{KeyPath, Override};
 pub use record::TimeSeries;
 pub use runner::{RunOutcome, Simulation};
+
+pub mod progress {
+    //! The engine's count of plant steps ([`quadctl_engine::progress`]) and the nominal steps of a
+    //! scenario's run, for progress bars.
+    //!
+    //! ```
+    //! use quadctl_sim::{presets, progress, runner::NoObserver};
+    //! // A doctest is a process of its own: nothing else counts meanwhile.
+    //! let sc = presets::load("xian2015", &["sim.t_final_s=0.5".into()]).unwrap();
+    //! let before = progress::steps();
+    //! sc.build().unwrap().run(&mut NoObserver);
+    //! assert_eq!(progress::steps() - before, progress::nominal_steps(&sc)); // 5000, not a multiple of 4096
+    //! // A run a guard stops early still counts its nominal steps in full.
+    //! let set = ["plant.inertia_kg_m2=[0.02,0.02,0.04]".to_string()];
+    //! let stopped = presets::load("xian2015-literal", &set).unwrap();
+    //! let before = progress::steps();
+    //! let out = stopped.build().unwrap().run(&mut NoObserver);
+    //! assert!(out.error.is_some());
+    //! assert_eq!(progress::steps() - before, progress::nominal_steps(&stopped));
+    //! ```
+
+    pub use quadctl_engine::progress::*;
+
+    /// The nominal steps of a scenario's run (what [`steps`] grows by when it has run).
+    pub fn nominal_steps(sc: &crate::Scenario) -> u64 {
+        (sc.sim.t_final_s / sc.sim.step_s).round() as u64
+    }
+}
+
+/// The engine's recorders ([`quadctl_engine::record`]) and what a scenario's record needs.
+pub mod record {
+    pub use quadctl_engine::record::*;
+
+    /// What the recorded series of `sim` (built from `sc`) will hold in memory: `(rows, columns,
+    /// bytes)`, the bytes rows × columns × 8 — the recorded columns, the interval means of the
+    /// controls and their low-passed columns.
+    pub fn record_need(sc: &crate::Scenario, sim: &crate::Simulation) -> (u64, u64, u64) {
+        let rows = sim.step_count() / sc.record_every().max(1) + 2;
+        let cols = (COLUMNS.len() + 2 * MEANED) as u64;
+        (rows, cols, rows.saturating_mul(cols).saturating_mul(8))
+    }
+}

@@ -5,14 +5,14 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use quadctl_report::claims;
 use quadctl_report::figures;
 use quadctl_report::output;
 use quadctl_report::report::PresetResult;
 use quadctl_sim::analysis;
 use quadctl_sim::config::Scenario;
-use quadctl_sim::presets;
+use quadctl_sim::front;
 
 /// `--set KEY=VALUE`, shared by every command that runs scenarios.
 #[derive(clap::Args, Debug, Clone)]
@@ -48,25 +48,14 @@ impl Overrides {
         let Some(spec) = &self.vehicle else {
             return Ok(None);
         };
-        if let Some(t) = quadctl_sim::vehicle::vehicle_text(spec) {
-            return Ok(Some(quadctl_sim::vehicle::VehicleConfig::from_toml(t)?));
+        Ok(Some(front::vehicle(spec).context("--vehicle")?))
+    }
+
+    fn scaling(&self) -> quadctl_sim::transfer::VehicleScaling {
+        match self.vehicle_scaling {
+            VehicleScalingArg::Similar => quadctl_sim::transfer::VehicleScaling::Similar,
+            VehicleScalingArg::None => quadctl_sim::transfer::VehicleScaling::None,
         }
-        if spec.ends_with(".toml") || Path::new(spec).exists() {
-            let text = std::fs::read_to_string(spec)
-                .with_context(|| format!("cannot read vehicle file `{spec}`"))?;
-            return Ok(Some(
-                quadctl_sim::vehicle::VehicleConfig::from_toml(&text)
-                    .with_context(|| format!("in vehicle file `{spec}`"))?,
-            ));
-        }
-        let names: Vec<&str> = quadctl_sim::vehicle::VEHICLES
-            .iter()
-            .map(|(n, _)| *n)
-            .collect();
-        bail!(
-            "--vehicle `{spec}` is neither a built-in vehicle ({}) nor a vehicle file",
-            names.join(", ")
-        );
     }
 
     /// `sc` on the `--vehicle`, if one is given (validated).
@@ -74,46 +63,32 @@ impl Overrides {
         let Some(v) = self.vehicle()? else {
             return Ok(sc);
         };
-        let scaling = match self.vehicle_scaling {
-            VehicleScalingArg::Similar => quadctl_sim::transfer::VehicleScaling::Similar,
-            VehicleScalingArg::None => quadctl_sim::transfer::VehicleScaling::None,
-        };
-        let moved = sc
-            .on_vehicle(&v, scaling)
-            .with_context(|| format!("moving `{}` onto vehicle `{}`", sc.name, v.name))?;
-        moved.validate()?;
-        Ok(moved)
+        Ok(front::on_vehicle(sc, &v, self.scaling())?)
     }
 }
 
-/// Loads a scenario with `--set`, then moves it onto `--vehicle`.
+/// Loads a scenario with `--set`, then moves it onto `--vehicle` ([`front::load_scenario`]).
 pub(crate) fn load_with(spec: &str, over: &Overrides) -> Result<Scenario> {
-    over.on_vehicle(load(spec, &over.set)?)
+    let src = front::source(spec, front::What::Scenario)?;
+    let v = over.vehicle()?;
+    Ok(front::load_scenario(
+        &src,
+        &over.set,
+        v.as_ref(),
+        over.scaling(),
+    )?)
 }
 
 pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The TOML text of a preset name or a scenario file.
 pub(crate) fn scenario_text(spec: &str) -> Result<String> {
-    if let Some(t) = presets::text(spec) {
-        Ok(t.to_string())
-    } else if spec.ends_with(".toml") || Path::new(spec).exists() {
-        std::fs::read_to_string(spec).with_context(|| format!("cannot read scenario file `{spec}`"))
-    } else {
-        let names: Vec<&str> = presets::PRESETS.iter().map(|(n, _)| *n).collect();
-        bail!(
-            "`{spec}` is neither a preset ({}) nor a scenario file{}",
-            names.join(", "),
-            did_you_mean(spec, names.iter().copied())
-        );
-    }
+    Ok(front::source(spec, front::What::Scenario)?.text)
 }
 
 /// `; did you mean `x`?` for the nearest of `names` to `given`, or nothing.
 pub(crate) fn did_you_mean<'a>(given: &str, names: impl IntoIterator<Item = &'a str>) -> String {
-    quadctl_sim::config::diagnose::suggest(given, names)
-        .map(|s| format!("; did you mean `{s}`?"))
-        .unwrap_or_default()
+    front::did_you_mean(given, names)
 }
 
 /// Sizes rayon's pool for `-j N` (capped to the cores, with a note); all cores without it.
@@ -166,13 +141,15 @@ pub(crate) fn list_written(dir: &Path) {
     }
 }
 
-/// Loads a scenario from a preset name or a file path.
+/// Loads a scenario from a preset name or a file path, with `set`, validated.
 pub(crate) fn load(spec: &str, set: &[String]) -> Result<Scenario> {
-    let text = scenario_text(spec)?;
-    let sc =
-        Scenario::from_toml_with(&text, set).with_context(|| format!("in scenario `{spec}`"))?;
-    sc.validate()?;
-    Ok(sc)
+    let src = front::source(spec, front::What::Scenario)?;
+    Ok(front::load_scenario(
+        &src,
+        set,
+        None,
+        quadctl_sim::transfer::VehicleScaling::None,
+    )?)
 }
 
 pub(crate) fn toml_text<T: serde::Serialize>(v: &T) -> String {
@@ -190,31 +167,10 @@ pub(crate) fn execute(
     execute_built(sc, &sc.build()?, out, with_figures, rel_prefix)
 }
 
-/// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
-fn size(bytes: u64) -> String {
-    match bytes as f64 {
-        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
-        b => format!("{:.1} MB", b / 1e6),
-    }
-}
-
-/// Refuses, before it starts, a run whose time series (held in memory, then written) would need
-/// more than [`quadctl_sim::record::record_limit_bytes`] (estimate:
-/// [`quadctl_sim::record::record_need`]).
+/// Refuses, before it starts, a run whose time series would not fit in memory
+/// ([`front::check_record_memory`]).
 pub(crate) fn check_record_memory(sc: &Scenario, sim: &quadctl_sim::Simulation) -> Result<()> {
-    let (rows, cols, need) = quadctl_sim::record::record_need(sc, sim);
-    let limit = quadctl_sim::record::record_limit_bytes();
-    if need > limit {
-        anyhow::bail!(
-            "the time series of `{}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {} s recorded at {} Hz), over the limit of {}; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
-            sc.name,
-            size(need),
-            sc.sim.t_final_s,
-            sc.sim.record_rate_hz,
-            size(limit)
-        );
-    }
-    Ok(())
+    Ok(front::check_record_memory(sc, sim)?)
 }
 
 /// [`execute_built`] with the time series written in `format`.

@@ -5,9 +5,9 @@
 
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
+use quadctl_core::baseline::placed;
 use quadctl_core::baseline::rise::RiseFullState;
 use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
-use quadctl_core::defaults::placed;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
 use quadctl_core::ofb::{
     AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, OfbInput, OutputMeasurement,

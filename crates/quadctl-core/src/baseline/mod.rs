@@ -1,4 +1,4 @@
-//! Baseline controllers for fair comparison (issue #4). Unlike the paper's output-feedback law
+//! Baseline controllers for fair comparison. Unlike the paper's output-feedback law
 //! they are **full state**: their input type carries the body rate ω and the vertical speed ż,
 //! so a reader of a comparison always knows who measured what.
 //!
@@ -18,6 +18,7 @@
 
 pub mod geometric;
 pub mod pd;
+pub mod placed;
 pub mod px4;
 pub mod rise;
 pub mod se3;

@@ -20,7 +20,7 @@ pub const MAX_LANES: usize = 8;
 /// One tick of every lane: the command held until the next tick, diagnostics, held terms and
 /// the error of each lane whose tick failed (its state is then left as it was).
 #[derive(Clone, Copy, Debug)]
-pub struct TickL<S, D, H> {
+pub struct LaneTick<S, D, H> {
     /// Every lane's command (N, N·m), to hold until the next tick.
     pub command: Command<S>,
     /// Every lane's diagnostics of the tick's first evaluation.
@@ -31,7 +31,7 @@ pub struct TickL<S, D, H> {
     pub error: [Option<ControlError>; MAX_LANES],
 }
 
-impl<S: Lane, D: PerLane<S>, H: PerLane<S>> TickL<S, D, H> {
+impl<S: Lane, D: PerLane<S>, H: PerLane<S>> LaneTick<S, D, H> {
     /// Lane `l` as the scalar tick's command, diagnostics and held terms.
     #[inline(always)]
     pub fn lane(&self, l: usize) -> (Command<S::Element>, D::Scalar, H::Scalar) {
@@ -53,7 +53,7 @@ pub fn tick_lanes<S: Lane, L: LaneLaw<S>>(
     ok: Mask<S>,
     h: S,
     dead: &[bool],
-) -> TickL<S, L::Diag, L::Hold> {
+) -> LaneTick<S, L::Diag, L::Hold> {
     let (mut d, mut xs, mut next) = (*x, *x, *x);
     let tick = tick_lanes_to(law, x, &mut d, &mut xs, &mut next, pre, ok, h, dead);
     *x = next;
@@ -78,7 +78,7 @@ pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
     ok: Mask<S>,
     h: S,
     dead: &[bool],
-) -> TickL<S, L::Diag, L::Hold> {
+) -> LaneTick<S, L::Diag, L::Hold> {
     let mut err: [Option<ControlError>; MAX_LANES] = [None; MAX_LANES];
     let mut note = |ok: Mask<S>, e: &dyn Fn(usize) -> Option<ControlError>| {
         if !all(ok) {
@@ -114,7 +114,7 @@ pub fn tick_lanes_to<S: Lane, L: LaneLaw<S>>(
             gather::<S>(|l| if advance(l) { c(1.0) } else { c(0.0) }).simd_gt(S::zero());
         *next = L::State::select(next, m, x);
     }
-    TickL {
+    LaneTick {
         command: e1.command,
         diag: e1.diag,
         hold,

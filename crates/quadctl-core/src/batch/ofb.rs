@@ -5,7 +5,7 @@
 //! this module only gathers parameters, shares the NN hidden layer σ(V̄ᵀχ) of (37) (the lanes
 //! share the reference) and turns failed masks into per-lane errors in the scalar order.
 
-use super::{MAX_LANES, TickL, tick_lanes};
+use super::{LaneTick, MAX_LANES, tick_lanes};
 use crate::ofb::params::NN_HIDDEN;
 use crate::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, TrackingReference,
@@ -137,7 +137,7 @@ impl<S: Lane> OfbBatch<S> {
         r: &TrackingReference<S::Element>,
         dt_s: S::Element,
         dead: &[bool],
-    ) -> TickL<S, OfbDiag<S>, SwitchHold<S>> {
+    ) -> LaneTick<S, OfbDiag<S>, SwitchHold<S>> {
         let (pre, ok) = self.prepare(m, r);
         tick_lanes(&self.p, x, &pre, ok, S::splat(dt_s), dead)
     }

@@ -1,4 +1,4 @@
-//! The position loop (issue #9): output-feedback tracking of a flat-output trajectory
+//! The position loop: output-feedback tracking of a flat-output trajectory
 //! (position to snap, yaw to its second derivative) in 6-DOF, around any attitude law.
 //!
 //! * [`flat`]: the flat map, desired force and yaw → `(q_d, ω_d, ω̇_d)`.

@@ -278,7 +278,7 @@ pub enum LawConfig {
     /// `kind = "xian2015-ofb"`: the paper's output-feedback law.
     Xian2015Ofb(Xian2015Config),
     /// `kind = "pd-fullstate"`: quaternion PD, full state.
-    PdFullstate(PdConfig),
+    PdFullState(PdConfig),
     /// `kind = "geometric-so3"`: Lee et al.'s SO(3) law, full state.
     GeometricSo3(GeometricConfig),
     /// `kind = "rise-fullstate"`: continuous RISE, full state.
@@ -337,8 +337,8 @@ pub static LAWS: [LawSpec; 6] = [
     LawSpec::baseline(
         "pd-fullstate",
         "quaternion PD with gyroscopic compensation (full state)",
-        |p| LawConfig::PdFullstate(tuned::pd_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullstate),
+        |p| LawConfig::PdFullState(tuned::pd_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullState),
     ),
     LawSpec::baseline(
         "geometric-so3",
@@ -411,7 +411,7 @@ impl LawConfig {
     pub fn spec(&self) -> &'static LawSpec {
         &LAWS[match self {
             LawConfig::Xian2015Ofb(_) => 0,
-            LawConfig::PdFullstate(_) => 1,
+            LawConfig::PdFullState(_) => 1,
             LawConfig::GeometricSo3(_) => 2,
             LawConfig::RiseFullstate(_) => 3,
             LawConfig::LeeSe3(_) => 4,
@@ -563,14 +563,14 @@ pub type RiseGainsConfig = RiseGains<f64>;
 /// The baselines' altitude loop: [`quadctl_core::baseline::AltitudePd`].
 pub type AltitudePdConfig = AltitudePd<f64>;
 
-/// Gains of the baselines ([`quadctl_core::defaults::placed`], where the C API finds them too):
+/// Gains of the baselines ([`quadctl_core::baseline::placed`], where the C API finds them too):
 /// one documented rule, pole placement on the linearised error
 /// dynamics of a vehicle's own m and J (the `*_for` functions; the plain ones are the paper's
 /// vehicle, J = diag(1.25, 1.25, 2.5) kg·m², m = 2 kg), never tuned on the comparison cases:
 /// critically damped (ζ = 1), attitude ω_n = 10 rad/s (ten times the reference's 1 rad/s, half
 /// the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
 pub mod tuned {
-    pub use quadctl_core::defaults::placed::*;
+    pub use quadctl_core::baseline::placed::*;
 }
 
 /// `V̄` of (37) (erratum R6).
@@ -587,29 +587,8 @@ pub enum VbarConfig {
     },
 }
 
-/// The body of a `kind` that has no fields: `{ kind = "…" }` and nothing else. Put on the unit
-/// variants of internally tagged enums (`#[serde(deserialize_with = "…")]`), because serde's
-/// `deny_unknown_fields` does not reach them: without it `{ kind = "sign", phi = 0.01 }` would
-/// load as `sign` and drop `phi` without a word.
-pub fn no_fields<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {
-    struct V;
-    impl<'de> serde::de::Visitor<'de> for V {
-        type Value = ();
-        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            f.write_str("no fields besides `kind`")
-        }
-        fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
-            Ok(())
-        }
-        fn visit_map<A: serde::de::MapAccess<'de>>(self, mut m: A) -> Result<(), A::Error> {
-            match m.next_key::<String>()? {
-                None => Ok(()),
-                Some(k) => Err(serde::de::Error::unknown_field(&k, &[])),
-            }
-        }
-    }
-    d.deserialize_any(V)
-}
+/// The body of a `kind` that has no fields (see the function's docs).
+pub use quadctl_engine::disturbance::no_fields;
 
 /// How the attitude filter (29) starts: [`AttitudeFilterInit`] (`p-zero` printed, `rf-zero`).
 pub type FilterInitConfig = AttitudeFilterInit;

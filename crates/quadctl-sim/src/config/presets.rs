@@ -41,7 +41,7 @@ pub const PRESETS: &[(&str, &str)] = &[
     ),
 ];
 
-/// The trajectory presets (issue #9), in the order of `quadctl compare --suite trajectories`:
+/// The trajectory presets, in the order of `quadctl compare --suite trajectories`:
 /// the paper's vehicle on the 6-DOF plant, a 1 kHz sampled controller, the paper's law inside
 /// the output-feedback position loop.
 pub const TRAJECTORIES: &[&str] = &[
@@ -56,7 +56,7 @@ pub const TRAJECTORIES: &[&str] = &[
 /// The three variants of the paper's scenario that `quadctl reproduce` runs, in report order.
 pub const REPRODUCE: &[&str] = &["xian2015-literal", "xian2015-corrected", "xian2015"];
 
-/// The realistic variant that `quadctl reproduce` studies after the paper's three (issue #3).
+/// The realistic variant that `quadctl reproduce` studies after the paper's three.
 pub const REALISTIC: &str = "xian2015-realistic";
 
 /// The TOML text of a preset.

@@ -14,7 +14,7 @@ use crate::keypath::Override;
 use crate::law::AnyLaw;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
-use crate::runner::{Mode, Simulation, StepParams};
+use crate::runner::{Mode, Simulation, SimulationParts, StepParams};
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::px4::Px4Cascade;
@@ -190,7 +190,7 @@ impl Scenario {
         self.validate_metrics()
     }
 
-    /// Sampled-data mode, switching options, sensors and actuators (issue #3).
+    /// Sampled-data mode, switching options, sensors and actuators.
     fn validate_realism(&self) -> Result<(), ConfigError> {
         let c = &self.controller;
         // φ of the switching elements is checked by the law's constructor (validate_law).
@@ -510,7 +510,7 @@ impl Scenario {
         Ok(match &self.controller.law {
             LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
             LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
-            LawConfig::PdFullstate(c) => (None, c.guard_tilt_min),
+            LawConfig::PdFullState(c) => (None, c.guard_tilt_min),
             LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
             // Only on a trajectory (`law` rejects them otherwise).
             LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
@@ -577,7 +577,7 @@ impl Scenario {
             LawConfig::Xian2015Ofb(c) => {
                 AnyLaw::Xian2015Ofb(Xian2015Ofb::new(self.xian_params(c)?).map_err(bad)?)
             }
-            LawConfig::PdFullstate(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
+            LawConfig::PdFullState(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
             LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(GeometricSo3::new(*c).map_err(bad)?),
             LawConfig::RiseFullstate(c) => {
                 AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
@@ -680,7 +680,7 @@ impl Scenario {
             .normalized()
             .expect("validated");
         let c = &self.controller;
-        Ok(Simulation {
+        Ok(SimulationParts {
             plant: Plant {
                 params: PlantParams {
                     mass_kg: p.mass_kg,
@@ -728,7 +728,8 @@ impl Scenario {
                 t_final_s: self.sim.t_final_s,
                 norm_drift_tol: self.sim.norm_drift_tol,
             },
-        })
+        }
+        .into())
     }
 
     /// The rotor limits of `actuators.thrust_limits_n`, checked by [`RotorLimits::new`].

@@ -1,4 +1,4 @@
-//! Moving a scenario onto another vehicle (`quadctl … --vehicle NAME`, issue #10) by the
+//! Moving a scenario onto another vehicle (`quadctl … --vehicle NAME`) by the
 //! similarity rule of `docs/vehicles.md`.
 //!
 //! The closed loop of (1) is `J ω̇ = −ω × Jω + N(ω) + τ + τ_d` and `m z̈ = … + u cosθcosφ + d_z`.
@@ -85,7 +85,7 @@ pub fn scale_law(law: &mut LawConfig, k: Similarity) {
     };
     match law {
         LawConfig::Xian2015Ofb(c) => scale_xian(c, k),
-        LawConfig::PdFullstate(c) => {
+        LawConfig::PdFullState(c) => {
             c.kp_nm.component_mul_assign(&s);
             c.kd_nm_s.component_mul_assign(&s);
             c.inertia_estimate_kg_m2.component_mul_assign(&s);

@@ -1,5 +1,5 @@
 //! The paper's sufficient gain conditions, evaluated along the reference trajectory of a
-//! scenario on its nominal plant and disturbance model (issue #5, `quadctl check`).
+//! scenario on its nominal plant and disturbance model (`quadctl check`).
 //!
 //! * (82): `k1z > ‖N_zd‖∞ + ‖Ṅ_zd‖∞`, with `N_zd = k_z ż_d + m g + m z̈_d − d_z` of (75) on the
 //!   desired trajectory. With the gravity feed-forward `m̂g` added to (79), the sgn term only has
@@ -87,7 +87,7 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
             "`quadctl check` evaluates the conditions (82) and (46) of the paper's controller: needs kind = \"xian2015-ofb\"",
         ));
     };
-    let p = &sim.plant.params;
+    let p = &sim.plant().params;
     let (m, kz) = (p.mass_kg, p.kz_n_s_per_m);
     let ff = c.mass_estimate_kg * NOMINAL_G_M_S2;
     // The similarity scales (docs/vehicles.md): the law's torque is S·τ(23), its thrust
@@ -101,8 +101,8 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
     let (mut sup_n, mut sup_dn) = (0.0f64, 0.0f64);
     for i in 0..=n {
         let t = i as f64 * dt;
-        let a = sim.altitude_ref.at(t);
-        let d = sim.disturbances.force_z_n;
+        let a = sim.altitude_ref().at(t);
+        let d = sim.disturbances().force_z_n;
         // In the law's units: its feedback is scaled by r = force_scale (the similarity rule).
         let n_zd = (kz * a.zdot_m_s + m * p.gravity_m_s2 + m * a.zddot_m_s2 - d.value(t) - ff) / r;
         let dn_zd = (kz * a.zddot_m_s2 + m * a.zdddot_m_s3 - d.rate(t)) / r;
@@ -131,12 +131,12 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
         Vector3::from_fn(|i, _| sign * (g[2 * i] + g[2 * i + 1] * w[i].abs()) * w[i])
     };
     let tau_bar = |t: f64, q_d: &Quat<f64>| -> Vector3<f64> {
-        let (wd, wdd) = sim.attitude_ref.rates(t);
+        let (wd, wdd) = sim.attitude_ref().rates(t);
         let b_inv_t = b_v(q_d)
             .try_inverse()
             .map(|b| b.transpose())
             .unwrap_or_else(nalgebra::Matrix3::zeros);
-        let td = sim.disturbances.at(t).torque_nm;
+        let td = sim.disturbances().at(t).torque_nm;
         let n_d = b_inv_t * n_of(&wd).component_div(&s_t) * 0.5
             - j.component_mul(&wdd).component_div(&s_t) * 0.5
             - (skew(&wd) * j.component_mul(&wd)).component_div(&s_t) * 0.5; // (34) with R17
@@ -170,8 +170,8 @@ pub fn desired_attitude(
     dt: f64,
     n: usize,
 ) -> impl Iterator<Item = (f64, Quat<f64>)> + '_ {
-    let f = move |tt: f64, q: &Quat<f64>| q.kinematics(&sim.attitude_ref.omega_d(tt));
-    let mut q_d = sim.attitude_ref.q_d0();
+    let f = move |tt: f64, q: &Quat<f64>| q.kinematics(&sim.attitude_ref().omega_d(tt));
+    let mut q_d = sim.attitude_ref().q_d0();
     (0..=n).map(move |i| {
         let t = i as f64 * dt;
         let out = (t, q_d);
@@ -230,16 +230,18 @@ pub fn demand_series(sc: &Scenario, dt: f64) -> Result<Vec<DemandSample>, Config
 
 /// [`demand_series`] of a scenario already built.
 pub fn demand_samples(sim: &crate::Simulation, dt: f64) -> impl Iterator<Item = DemandSample> + '_ {
-    let p = &sim.plant.params;
+    let p = &sim.plant().params;
     let j = p.inertia_kg_m2;
-    let n = (sim.step.t_final_s / dt).round() as usize;
+    let n = (sim.step().t_final_s / dt).round() as usize;
     desired_attitude(sim, dt, n).map(move |(t, q_d)| {
-        let (wd, wdd) = sim.attitude_ref.rates(t);
-        let dist = sim.disturbances.at(t);
+        let (wd, wdd) = sim.attitude_ref().rates(t);
+        let dist = sim.disturbances().at(t);
         let jw = j.component_mul(&wd);
-        let tau =
-            j.component_mul(&wdd) - jw.cross(&wd) - sim.plant.damping_moment(&wd) - dist.torque_nm;
-        let a = sim.altitude_ref.at(t);
+        let tau = j.component_mul(&wdd)
+            - jw.cross(&wd)
+            - sim.plant().damping_moment(&wd)
+            - dist.torque_nm;
+        let a = sim.altitude_ref().at(t);
         let tilt = q_d.tilt_factor();
         let u = (p.mass_kg * (p.gravity_m_s2 + a.zddot_m_s2) + p.kz_n_s_per_m * a.zdot_m_s
             - dist.force_z_n)

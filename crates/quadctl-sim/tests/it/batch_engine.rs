@@ -571,7 +571,7 @@ struct DetailsAt {
     every: u64,
     seen: Vec<(
         u64,
-        quadctl_sim::law::Truth,
+        quadctl_sim::law::SensorReading,
         quadctl_sim::law::CommonDiag,
         [f64; 4],
     )>,

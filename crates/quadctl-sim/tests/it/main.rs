@@ -1,4 +1,5 @@
-//! quadctl-sim's integration tests, one binary (each file a module: one link of the engine, not 22).
+//! quadctl-sim's integration tests, one binary (each file a module: one link of the engine, not 22). The library has no unit tests (`[lib] test = false`):
+//! they would compile the engine a second time.
 
 mod altitude_offset;
 mod baselines;
@@ -6,10 +7,12 @@ mod batch_engine;
 mod campaign;
 mod common;
 mod config;
+mod diagnose;
 mod gain_conditions;
 mod guards;
 mod lowpass;
 mod lyapunov_altitude;
+mod metric_fields;
 mod paper_claims;
 mod position_loop;
 mod realism;

@@ -158,8 +158,8 @@ fn pole_placement_is_the_similarity_rule() {
         };
         for (paper, own) in [
             (
-                LawConfig::PdFullstate(tuned::pd()),
-                LawConfig::PdFullstate(tuned::pd_for(m, j)),
+                LawConfig::PdFullState(tuned::pd()),
+                LawConfig::PdFullState(tuned::pd_for(m, j)),
             ),
             (
                 LawConfig::GeometricSo3(tuned::geometric()),
@@ -311,7 +311,7 @@ fn compare_places_default_gains_on_the_nominal_plant() {
         "the case perturbs the plant"
     );
     match plus.controller.law {
-        LawConfig::PdFullstate(p) => {
+        LawConfig::PdFullState(p) => {
             assert_eq!(p, tuned::pd(), "PD placed on the perturbed plant");
         }
         _ => unreachable!(),

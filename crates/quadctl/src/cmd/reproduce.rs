@@ -13,7 +13,7 @@ use quadctl_sim::sweep;
 
 use crate::common::*;
 
-/// Issue #3's realism study: the realistic preset, a controller-rate sweep and a
+/// The realism study: the realistic preset, a controller-rate sweep and a
 /// switching-element sweep of it, with a reading.
 pub(crate) fn realism_study(
     out: &Path,

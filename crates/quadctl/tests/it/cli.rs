@@ -72,7 +72,7 @@ fn bad_inputs_are_clear_errors() {
     );
     rejects(
         &["run", "no-such-preset", "--out", out],
-        &["neither a preset", "xian2015"],
+        &["neither a scenario preset", "xian2015"],
     );
     let f = preset_with(|s| s.replace("[plant]", "[plant\n"), &d);
     rejects(&["run", &f, "--out", out], &["cannot parse scenario"]);
@@ -294,7 +294,22 @@ fn run_on_another_vehicle() {
             "--out",
             d.join("x").to_str().unwrap(),
         ],
-        &["--vehicle `nope`", "crazyflie2"],
+        &[
+            "--vehicle: `nope` is neither a vehicle preset",
+            "crazyflie2",
+        ],
+    );
+    // A near miss: the message Python gives too (one front end), with the nearest name.
+    rejects(
+        &[
+            "run",
+            "xian2015",
+            "--vehicle",
+            "crazyflie",
+            "--out",
+            d.join("x").to_str().unwrap(),
+        ],
+        &["did you mean `crazyflie2`?"],
     );
     // `--vehicle-scaling` without `--vehicle` is a usage error (exit 1, as every bad input).
     rejects(
@@ -579,7 +594,7 @@ fn check_prints_each_condition() {
         line.contains("27.8") && line.contains("VIOLATED") && line.contains("28.2"),
         "{line}"
     );
-    rejects(&["check", "nope"], &["neither a preset"]);
+    rejects(&["check", "nope"], &["neither a scenario preset"]);
 }
 
 /// `quadctl campaign robustness-paper --runs 12 --out D/NAME EXTRA…`; returns D/NAME.

@@ -1,0 +1,694 @@
+//! One lock-step run between two steps: the lanes' plant, law state, sensors, actuators and
+//! views, and the sampled-data loop's step (the plant (1)/(87) in RK4, the law's tick every
+//! `steps_per_tick` steps); the continuous loop's step is in `continuous`.
+
+use super::*;
+
+/// The exogenous signals at one instant: `ω_d`, `ω̇_d` of (7) and the altitude reference (the
+/// simulator's `f64`), and the disturbance per lane.
+#[derive(Clone, Copy)]
+pub(super) struct Exo<S> {
+    pub(super) rates: (Vector3<f64>, Vector3<f64>),
+    pub(super) alt: AltitudeSample,
+    pub(super) dist: (Vector3<S>, S),
+}
+
+/// One evaluation of a batch's law, as [`Lockstep::take`] reads it: each lane's error, the
+/// law's state before it, diagnostics, held terms and command, and the reference it saw.
+pub(super) struct Evaluation<'a, S: Lane, L: EngineLaw<S>> {
+    pub(super) error: &'a [Option<quadctl_core::ControlError>; MAX_LANES],
+    /// The plant state the law was evaluated at (`None`: the lanes' plant, `Lockstep::x`).
+    pub(super) plant: Option<&'a PlantState<S>>,
+    pub(super) before: &'a L::Before,
+    pub(super) diag: &'a <L::K as LaneLaw<S>>::Diag,
+    pub(super) hold: &'a <L::K as LaneLaw<S>>::Hold,
+    pub(super) command: &'a Command<S>,
+    pub(super) r64: &'a FullReference<f64>,
+}
+
+/// A lock-step run between two steps: the lanes' states and what their observers are shown.
+pub(super) struct Lockstep<'a, S: Lane, L: EngineLaw<S>> {
+    pub(super) b: &'a Batch<S>,
+    pub(super) law: &'a L,
+    pub(super) h: f64,
+    /// Lanes that have stopped (padding lanes from the start).
+    pub(super) dead: [bool; MAX_LANES],
+    pub(super) out: Vec<Option<RunOutcome>>,
+    pub(super) x: PlantState<S>,
+    pub(super) q_d: Quat<Elem<S>>,
+    /// The law's state, and the tick's scratch and result (swapped with `xc` after a tick):
+    /// boxed, so that a swap moves pointers, not over 1 KB of lanes.
+    pub(super) xc: Box<<L::K as LaneLaw<S>>::State>,
+    pub(super) xd: Box<<L::K as LaneLaw<S>>::State>,
+    pub(super) xs: Box<<L::K as LaneLaw<S>>::State>,
+    pub(super) xn: Box<<L::K as LaneLaw<S>>::State>,
+    pub(super) views: Vec<LaneView>,
+    /// The last evaluation's details, and per lane whether its view holds them already. Kept
+    /// only when an observer reads them before the next evaluation.
+    pub(super) details: Option<Details<S, L>>,
+    pub(super) fresh: [bool; MAX_LANES],
+    pub(super) e0_prev: Vec<Option<f64>>,
+    pub(super) held: Command<S>,
+    /// Each run's sensors (noise stream, delay line, oversampling), one stream per run.
+    pub(super) sensors: Vec<Sensors>,
+    /// Plant steps between oversampled sensor samples, per run (0: no oversampling).
+    pub(super) steps_per_sample: Vec<u64>,
+    pub(super) motors: [S; 4],
+    /// Whether every run's actuators are ideal (the plant gets the law's wrench).
+    pub(super) ideal_actuators: bool,
+    /// Per run: ideal sensors.
+    pub(super) ideal_sensors: Vec<bool>,
+    /// Continuous mode: each run's noise draw of the current step, held over its stages.
+    pub(super) noise: Vec<NoiseDraw>,
+    /// The shared signals on the step grid (`None`: evaluated at each step).
+    pub(super) refs: Option<Rc<RefTable>>,
+    /// Lane-steps counted into [`crate::progress`] so far.
+    pub(super) counted: u64,
+}
+
+impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
+    /// The lanes at t = 0: initial plant states, initial controller states by each run's own
+    /// law, and the views.
+    pub(super) fn start(b: &'a Batch<S>, law: &'a L) -> Self {
+        let sims = &b.sims;
+        let live = sims.len();
+        let at = |l: usize| &sims[l.min(live - 1)];
+        let x = gather_plant::<S>(|l| {
+            let mut p = *at(l).initial();
+            p.q = p.q.normalized().unwrap_or(p.q);
+            p
+        });
+        let q_d64 = sims[0].attitude_ref.q_d0();
+        let q_d = q_d64.map(to_elem::<S>);
+        let (rates0, alt0) = (
+            sims[0].attitude_ref.rates(0.0),
+            sims[0].altitude_ref.at(0.0),
+        );
+        let mut dead = [true; MAX_LANES];
+        dead[..live].fill(false);
+        let mut out = vec![None; live];
+        let r0 = full_reference(&q_d.map(to_f64), &rates0.0, &rates0.1, &alt0).map(to_elem::<S>);
+        let flat0 = b.flat(0.0);
+        let mut sensors: Vec<Sensors> = sims
+            .iter()
+            .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
+            .collect();
+        let mut init = [L::zeros(); MAX_LANES];
+        let mut noise = vec![NoiseDraw::default(); live];
+        for l in 0..S::LANES {
+            let pl = x.lane(l);
+            // The first measurement: one noise draw on the initial state.
+            let meas = match sensors.get_mut(l) {
+                Some(sn) => {
+                    let (m, n) = first_measurement::<S>(sn, &pl);
+                    noise[l] = n;
+                    m
+                }
+                None => OutputMeasurement {
+                    q: pl.q,
+                    z_m: pl.z_m,
+                },
+            };
+            let input = LaneInput {
+                meas,
+                plant: &pl,
+                reference: &r0,
+                flat: &flat0,
+            };
+            match law.initial_state(l, &input) {
+                Ok(s) => init[l] = s,
+                Err(err) if l < live => {
+                    dead[l] = true;
+                    out[l] = Some(RunOutcome::stopped(0, 0.0, err.into(), 0.0));
+                }
+                Err(_) => {}
+            }
+        }
+        let xc = L::gather_state(&init);
+        let views = (0..live)
+            .map(|l| {
+                let plant = x.lane(l).map(to_f64);
+                LaneView::at_start(
+                    JointState {
+                        plant,
+                        q_d: q_d64,
+                        ctrl: L::any_state(&init[l]),
+                        motors_n: [0.0; 4],
+                    },
+                    truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
+                )
+            })
+            .collect();
+        Self {
+            b,
+            law,
+            h: sims[0].step.step_s,
+            dead,
+            out,
+            x,
+            q_d,
+            xc: Box::new(xc),
+            xd: Box::new(xc),
+            xs: Box::new(xc),
+            xn: Box::new(xc),
+            views,
+            details: None,
+            fresh: [false; MAX_LANES],
+            e0_prev: vec![None; live],
+            held: Command {
+                thrust_n: S::zero(),
+                torque_nm: Vector3::zeros(),
+            },
+            steps_per_sample: sims
+                .iter()
+                .zip(&sensors)
+                .map(|(s, sn)| match s.mode {
+                    Mode::Sampled { steps_per_tick } => {
+                        steps_per_tick / u64::from(sn.oversampling())
+                    }
+                    Mode::Continuous => 0,
+                })
+                .collect(),
+            ideal_sensors: sims.iter().map(|s| s.sensors.is_ideal()).collect(),
+            sensors,
+            noise,
+            motors: [S::zero(); 4],
+            ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
+            refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
+            counted: 0,
+        }
+    }
+
+    /// The loop over `n` steps, in either mode: at each step the law (sampled: a controller
+    /// tick every `steps_per_tick` steps, the command held in between; continuous: the law at
+    /// the step's start, its `sgn` terms held), the observers, then RK4 over the step (sampled:
+    /// the plant, `q_d` and the motors; continuous: the joint state, the law at every stage).
+    #[inline(always)]
+    pub(super) fn steps<O: Observer>(&mut self, n: u64, mode: Mode, obs: &mut [O]) {
+        let mut joint = matches!(mode, Mode::Continuous).then(|| self.joint());
+        let mut ex0 = self.exo(0, false);
+        for k in 0..=n {
+            if self.dead.iter().all(|d| *d) {
+                break;
+            }
+            let t = k as f64 * self.h;
+            self.show_state();
+            let hold = match (mode, &mut joint) {
+                (Mode::Sampled { steps_per_tick }, _) => {
+                    if k % steps_per_tick == 0 {
+                        let keep = self.reads_details(k..k + steps_per_tick, obs);
+                        self.tick(k, t, steps_per_tick as f64 * self.h, &ex0, keep);
+                    } else {
+                        self.oversample(k);
+                    }
+                    None
+                }
+                (Mode::Continuous, Some(j)) => {
+                    let keep = self.reads_details(k..k + 1, obs);
+                    Some(self.continuous_start(k, t, &ex0, j, keep))
+                }
+                (Mode::Continuous, None) => unreachable!("made above"),
+            };
+            self.observe(k, t, &ex0, obs, joint.as_ref().map(|j| &j.x.c));
+            if k == n {
+                break;
+            }
+            if (k + 1) % crate::progress::CHUNK == 0 {
+                let lanes = self.b.sims.len() as u64;
+                crate::progress::add(crate::progress::CHUNK * lanes);
+                self.counted += crate::progress::CHUNK * lanes;
+            }
+            ex0 = match (&mut joint, hold) {
+                (Some(j), Some(hold)) => self.continuous_advance(k, &ex0, &hold, j),
+                _ => self.advance(k, &ex0),
+            };
+        }
+    }
+
+    /// Whether a live lane's observer reads the details at a step of `ks` (the steps until the
+    /// next evaluation): if none does, the evaluation's details are not kept.
+    #[inline(always)]
+    pub(super) fn reads_details<O: Observer>(
+        &self,
+        mut ks: core::ops::Range<u64>,
+        obs: &[O],
+    ) -> bool {
+        ks.any(|j| {
+            obs.iter()
+                .zip(&self.dead)
+                .any(|(o, dead)| !dead && o.reads_details(j))
+        })
+    }
+
+    /// The exogenous signals at step `k` (`half`: at `k·h + h/2`), from the table when there is
+    /// one; the same values as [`Batch::exo`] at that instant.
+    #[inline(always)]
+    pub(super) fn exo(&self, k: u64, half: bool) -> Exo<S> {
+        let t = k as f64 * self.h;
+        let t = if half { t + 0.5 * self.h } else { t };
+        match &self.refs {
+            Some(r) => {
+                let a = if half { &r.half } else { &r.full }[k as usize];
+                Exo {
+                    rates: a.rates,
+                    alt: a.alt,
+                    dist: self.b.dist.at_known(t, Some((r.wave, a.sin))),
+                }
+            }
+            None => self.b.exo(t),
+        }
+    }
+
+    pub(super) fn fail(&mut self, l: usize, t_s: f64, kind: SimErrorKind, steps: u64) {
+        self.dead[l] = true;
+        self.out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
+    }
+
+    /// The plant state and `q_d` each live lane's observer is shown (the joint state's plant part).
+    #[inline(always)]
+    pub(super) fn show_state(&mut self) {
+        let q_d = self.q_d.map(to_f64);
+        for (l, v) in self.views.iter_mut().enumerate() {
+            if !self.dead[l] {
+                v.state.plant = self.x.lane(l).map(to_f64);
+                v.state.q_d = q_d;
+                v.state.motors_n = self.motors.map(|m| to_f64(lane(m, l)));
+            }
+        }
+    }
+
+    /// A controller tick at step `k` (time `t`) of period `tick_s`: every lane's command, held
+    /// until the next tick, and its controller state advanced (`keep_details`: as for
+    /// [`Lockstep::take`]).
+    #[inline(always)]
+    pub(super) fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>, keep_details: bool) {
+        let q_d = self.q_d.map(to_f64);
+        let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
+        let r = r64.map(to_elem::<S>);
+        let meas = self.measure(t);
+        let m = match &meas {
+            Some(m) => gather_measurement::<S>(m),
+            // Ideal sensors measure the lanes' plant itself.
+            None => OutputMeasurement {
+                q: self.x.q,
+                z_m: self.x.z_m,
+            },
+        };
+        let flat = self.b.flat(t);
+        if k == 0 {
+            self.first_state(t, &m, &r, &flat);
+        }
+        let law = self.law;
+        let before = L::before(&self.xc);
+        let (pre, ok) = law.prepare_at(k, &m, &self.x, &r, &flat);
+        let h = S::splat(to_elem::<S>(tick_s));
+        let tick = tick_lanes_to(
+            law.kernel(),
+            &self.xc,
+            &mut self.xd,
+            &mut self.xs,
+            &mut self.xn,
+            &pre,
+            ok,
+            h,
+            &self.dead,
+        );
+        core::mem::swap(&mut self.xc, &mut self.xn);
+        let ev = Evaluation {
+            error: &tick.error,
+            plant: None,
+            before: &before,
+            diag: &tick.diag,
+            hold: &tick.hold,
+            command: &tick.command,
+            r64: &r64,
+        };
+        self.take(k, t, &ev, meas, keep_details);
+    }
+
+    /// After the law's evaluation `ev` at step `k` (time `t`), for each live lane: its error
+    /// stops it; else the runner guard on e0's sign (the law's declaration), then its view's
+    /// held terms, command and rotor commands. The details (the input with the lanes'
+    /// measurements `meas`, `None` for ideal sensors; the diagnostics) are kept for the
+    /// views that read them ([`Lockstep::observe`]) when `keep_details` (an observer reads
+    /// them before the next evaluation), else dropped. The command is held; at `k = 0` the
+    /// motors start at the first commanded thrusts (the vehicle is armed at t = 0).
+    #[inline(always)]
+    pub(super) fn take(
+        &mut self,
+        k: u64,
+        t: f64,
+        ev: &Evaluation<'_, S, L>,
+        meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
+        keep_details: bool,
+    ) {
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            if let Some(err) = ev.error[l] {
+                self.fail(l, t, err.into(), k);
+                continue;
+            }
+            let at = self.law.runner_guards(l).e0_sign_flip;
+            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], L::e0(ev.diag, l)) {
+                self.fail(l, t, kind, k);
+                continue;
+            }
+            let command = ev.command.lane(l).map(to_f64);
+            let v = &mut self.views[l];
+            v.hold = L::hold_view(ev.hold, l);
+            v.command = command;
+            v.rotor_cmd = self.b.sims[l].actuators.command(&command);
+            self.fresh[l] = false;
+        }
+        // Assigned only when kept (building `None` in place measured a copy of the whole struct).
+        if keep_details {
+            self.details = Some(Details {
+                before: *ev.before,
+                diag: *ev.diag,
+                r64: *ev.r64,
+                plant: *ev.plant.unwrap_or(&self.x),
+                meas,
+            });
+        } else if self.details.is_some() {
+            self.details = None;
+        }
+        self.held = *ev.command;
+        if k == 0 {
+            let live = self.views.len();
+            let f = |l: usize, i: usize| to_elem::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
+            self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
+        }
+    }
+
+    /// The controller state the first tick starts from: as `Sampled::step` does, each law's
+    /// initial state from the first tick's input (with noisy sensors another draw than the one
+    /// the run's start was checked with). A lane whose law rejects it stops at `t`.
+    pub(super) fn first_state(
+        &mut self,
+        t: f64,
+        m: &OutputMeasurement<S>,
+        r: &FullReference<Elem<S>>,
+        flat: &FlatSample<Elem<S>>,
+    ) {
+        let live = self.views.len();
+        let mut init = [L::zeros(); MAX_LANES];
+        for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
+            let plant = self.x.lane(l);
+            let input = LaneInput {
+                meas: OutputMeasurement {
+                    q: m.q.map(|x| lane(x, l)),
+                    z_m: lane(m.z_m, l),
+                },
+                plant: &plant,
+                reference: r,
+                flat,
+            };
+            match self.law.initial_state(l, &input) {
+                Ok(x) => *slot = x,
+                Err(err) if l < live && !self.dead[l] => self.fail(l, t, err.into(), 0),
+                Err(_) => {}
+            }
+        }
+        *self.xc = L::gather_state(&init);
+    }
+
+    /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
+    /// delay, oversampling mean), by `Sensors::at_tick`; the true state for
+    /// ideal sensors and stopped lanes, the last run's for padding lanes. `None` when every
+    /// run's sensors are ideal (the lanes' plant state is the measurement).
+    #[inline(always)]
+    pub(super) fn measure(&mut self, t: f64) -> Option<[OutputMeasurement<f64>; MAX_LANES]> {
+        if self.ideal_sensors.iter().all(|i| *i) {
+            return None;
+        }
+        // The plant state of each live lane at this step is its view's (set by `show_state`);
+        // padding lanes take the last run's.
+        let live = self.views.len();
+        let mut out = [exact(&self.views[live - 1].state.plant); MAX_LANES];
+        for (m, v) in out.iter_mut().zip(&self.views) {
+            *m = exact(&v.state.plant);
+        }
+        for (l, sn) in self.sensors.iter_mut().enumerate() {
+            // Ideal sensors measure the true state (`Sensors::at_tick` returns it exactly).
+            if !self.dead[l] && !self.ideal_sensors[l] {
+                out[l] = sn.at_tick(t, &out[l].q, out[l].z_m);
+            }
+        }
+        Some(out)
+    }
+
+    /// Between ticks: the oversampling sensors' samples at their instants (step `k`).
+    #[inline(always)]
+    pub(super) fn oversample(&mut self, k: u64) {
+        for (l, sn) in self.sensors.iter_mut().enumerate() {
+            let n = self.steps_per_sample[l];
+            if !self.dead[l] && sn.oversampling() > 1 && n > 0 && k.is_multiple_of(n) {
+                let p = self.x.lane(l).map(to_f64);
+                sn.oversample(&p.q, p.z_m);
+            }
+        }
+    }
+
+    /// Each live lane's observer sees step `k`, with the law's state `ctrl` (`None`: the last
+    /// tick's) where it reads it ([`Observer::reads_law_state`]), and the details (the last
+    /// evaluation's input and diagnostics, the step's disturbance) where it reads them
+    /// ([`Observer::reads_details`]), extracted from the lanes once per evaluation.
+    #[inline(always)]
+    pub(super) fn observe<O: Observer>(
+        &mut self,
+        k: u64,
+        t: f64,
+        ex: &Exo<S>,
+        obs: &mut [O],
+        ctrl: Option<&<L::K as LaneLaw<S>>::State>,
+    ) {
+        let ctrl = ctrl.unwrap_or(&self.xc);
+        // The trajectory at this step, evaluated once for the views that read the details.
+        let mut flat: Option<FlatSample<f64>> = None;
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            let v = &mut self.views[l];
+            if obs[l].reads_law_state(k) {
+                L::write_state(ctrl, l, &mut v.state.ctrl);
+            }
+            if obs[l].reads_details(k) {
+                if let Some(d) = self.details.as_ref().filter(|_| !self.fresh[l]) {
+                    let plant = d.plant.lane(l).map(to_f64);
+                    let meas = d.meas.map_or_else(|| exact(&plant), |m| m[l]);
+                    v.input = SensorReading::new(meas, &plant, d.r64);
+                    v.diag = L::diag_view(&d.before, &d.diag, l);
+                    self.fresh[l] = true;
+                }
+                let f = |x: S| to_f64(lane(x, l));
+                v.dist = DisturbanceValue {
+                    torque_nm: ex.dist.0.map(f),
+                    force_z_n: f(ex.dist.1),
+                };
+            }
+            let reads = obs[l].reads_details(k);
+            let position_ref = match &self.b.sims[0].trajectory {
+                Some(tr) if reads => Some(&*flat.get_or_insert_with(|| tr.at(t))),
+                _ => None,
+            };
+            let command = v.command;
+            let (rotor_cmd_n, saturated) = v.rotor_cmd;
+            if k == 0 {
+                v.state.motors_n = rotor_cmd_n;
+            }
+            obs[l].on_step(&StepView {
+                k,
+                t_s: t,
+                state: &v.state,
+                input: &v.input,
+                hold: &v.hold,
+                command: &command,
+                diag: &v.diag,
+                rotor_n: match self.b.sims[l].actuators.time_constant_s > 0.0 {
+                    true => v.state.motors_n,
+                    false => rotor_cmd_n,
+                },
+                rotor_cmd_n,
+                saturated,
+                disturbance: &v.dist,
+                altitude_ref: &ex.alt,
+                omega_d_rad_s: &ex.rates.0,
+                position_ref,
+            });
+        }
+    }
+
+    /// RK4 over `[t, t + h]`: the plant per lane, `q_d` shared, the command held; then the
+    /// runner guards in their order (finite, divergence, norm drift of q and q_d) and the
+    /// renormalisation. Returns the exogenous signals at `t + h`.
+    #[inline(always)]
+    pub(super) fn advance(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
+        let h = self.h;
+        let (ex_half, ex1) = (self.exo(k, true), self.exo(k + 1, false));
+        let (p, held) = (&self.b.plant, self.held);
+        let w_d = |ex: &Exo<S>| ex.rates.0.map(to_elem::<S>);
+        let (w0, w_half, w1) = (w_d(ex0), w_d(&ex_half), w_d(&ex1));
+        let w = World {
+            plant: self.x,
+            q_d: self.q_d,
+            motors: self.motors,
+        };
+        let this = &*self;
+        // `world_rate` with ω_d mapped once per instant, not per stage (this is the hot loop
+        // of a sampled campaign: calling `world_rate` here measured 10 % slower).
+        let rate = world_stage(
+            #[inline(always)]
+            |s: Stage, ws: &World<S>, d: &mut World<S>| {
+                let (ex, w_d) = match s {
+                    Stage::Start => (ex0, &w0),
+                    Stage::Mid => (&ex_half, &w_half),
+                    Stage::End => (&ex1, &w1),
+                };
+                let (wrench, motors) = match this.ideal_actuators {
+                    true => (held, [S::zero(); 4]),
+                    false => this.actuated(&held, &ws.motors, |j, _| this.views[j].rotor_cmd.0),
+                };
+                d.plant = p.derivative(&ws.plant, &wrench, &ex.dist.0, ex.dist.1);
+                d.q_d = ws.q_d.kinematics(w_d);
+                d.motors = motors;
+                Ok::<_, Infallible>(())
+            },
+        );
+        let (mut d, mut xs, mut wn) = (w, w, w);
+        let Ok(()) = rate(Stage::Start, &w, &mut d);
+        let Ok(()) = rk4_step_in_place(
+            &w,
+            S::splat(to_elem::<S>(h)),
+            &mut d,
+            &mut xs,
+            &mut wn,
+            rate,
+        );
+        self.settle(k, &mut wn);
+        (self.x, self.q_d, self.motors) = (wn.plant, wn.q_d, wn.motors);
+        ex1
+    }
+
+    /// The derivative of the world at one stage: the plant under the wrench of the lanes'
+    /// commands `cmd` (through each run's actuators; `f_cmd` as for [`Lockstep::actuated`]),
+    /// `q_d` by (7).
+    #[inline(always)]
+    pub(super) fn world_rate(
+        &self,
+        w: &World<S>,
+        ex: &Exo<S>,
+        cmd: &Command<S>,
+        f_cmd: impl Fn(usize, usize) -> [f64; 4],
+    ) -> World<S> {
+        let (wrench, motors) = match self.ideal_actuators {
+            true => (*cmd, [S::zero(); 4]),
+            false => self.actuated(cmd, &w.motors, f_cmd),
+        };
+        World {
+            plant: self
+                .b
+                .plant
+                .derivative(&w.plant, &wrench, &ex.dist.0, ex.dist.1),
+            q_d: w.q_d.kinematics(&ex.rates.0.map(to_elem::<S>)),
+            motors,
+        }
+    }
+
+    /// After step `k`: the runner guards on the world `w` it reached ([`Lockstep::check`]),
+    /// then `q` and `q_d` renormalised.
+    #[inline(always)]
+    pub(super) fn settle(&mut self, k: u64, w: &mut World<S>) {
+        self.check(k, &w.plant, &w.q_d);
+        let nrm = w.plant.q.norm();
+        w.plant.q = w.plant.q.scale(S::one() / nrm);
+        let nrm_d = w.q_d.norm();
+        w.q_d = w.q_d.scale(c::<Elem<S>>(1.0) / nrm_d);
+    }
+
+    /// The wrench the plant gets and the motors' rate, per lane, for actuators that are not
+    /// all ideal (the law's wrench for ideal actuators; the mixer (94) of the limited rotor
+    /// commands; with motor lag, of the motors' thrusts, which move by `ḟ = (f_cmd − f)/τ_m`).
+    /// `f_cmd(j, l)`: the commanded rotor thrusts of lane `l`, whose run (a padding lane's: the
+    /// last one) is `j`.
+    #[inline(always)]
+    pub(super) fn actuated(
+        &self,
+        held: &Command<S>,
+        motors: &[S; 4],
+        f_cmd: impl Fn(usize, usize) -> [f64; 4],
+    ) -> (Command<S>, [S; 4]) {
+        let live = self.views.len();
+        let mut per_lane: [Actuated; MAX_LANES] = [(Command::zero(), [0.0; 4]); MAX_LANES];
+        // The lanes of `S` only (not all `MAX_LANES`: a mixer per lane is most of this).
+        for (l, out) in per_lane.iter_mut().enumerate().take(S::LANES) {
+            let j = l.min(live - 1);
+            let sim = &self.b.sims[j];
+            let f_cmd = &f_cmd(j, l);
+            let a = &sim.actuators;
+            let m: [f64; 4] = core::array::from_fn(|i| to_f64(lane(motors[i], l)));
+            *out = if a.is_ideal() {
+                (held.lane(l).map(to_f64), [0.0; 4])
+            } else if a.time_constant_s > 0.0 {
+                (sim.mixer.wrench(&m), a.rate(&m, f_cmd))
+            } else {
+                (sim.mixer.wrench(f_cmd), [0.0; 4])
+            };
+        }
+        let g = |f: &dyn Fn(&Actuated) -> f64| gather::<S>(|l| to_elem::<S>(f(&per_lane[l])));
+        (
+            Command {
+                thrust_n: g(&|w| w.0.thrust_n),
+                torque_nm: v3(|i| g(&|w| w.0.torque_nm[i])),
+            },
+            core::array::from_fn(|i| g(&|w| w.1[i])),
+        )
+    }
+
+    /// The runner guards after step `k`, per live lane.
+    #[inline(always)]
+    pub(super) fn check(&mut self, k: u64, xn: &PlantState<S>, qdn: &Quat<Elem<S>>) {
+        let t_next = (k + 1) as f64 * self.h;
+        let finite_l = finite(xn.finiteness_sum());
+        let qd_finite = qdn.to_array().iter().all(|v| v.is_finite());
+        let inside = inside_bounds(xn);
+        let nrm = xn.q.norm();
+        let tol = self.b.sims[0].step.norm_drift_tol;
+        let drift_d = to_f64((qdn.norm() - c::<Elem<S>>(1.0)).abs());
+        let quick = all(finite_l & inside) && qd_finite && drift_d <= tol;
+        for l in 0..self.views.len() {
+            if self.dead[l] {
+                continue;
+            }
+            let drift = to_f64((lane(nrm, l) - c::<Elem<S>>(1.0)).abs());
+            if quick && drift <= tol {
+                continue;
+            }
+            let pl = xn.lane(l).map(to_f64);
+            let kind = if !(mask_lane(finite_l, l) || pl.is_finite()) || !qd_finite {
+                Some(SimErrorKind::NonFiniteState)
+            } else if let Some(kind) = divergence(&pl).filter(|_| !mask_lane(inside, l)) {
+                Some(kind)
+            } else if drift > tol {
+                Some(SimErrorKind::NormDrift {
+                    which: Which::Q,
+                    drift,
+                    tol,
+                })
+            } else if drift_d > tol {
+                Some(SimErrorKind::NormDrift {
+                    which: Which::Qd,
+                    drift: drift_d,
+                    tol,
+                })
+            } else {
+                None
+            };
+            if let Some(kind) = kind {
+                self.fail(l, t_next, kind, k + 1);
+            }
+        }
+    }
+}

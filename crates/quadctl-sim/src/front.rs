@@ -1,0 +1,263 @@
+//! The front end that the CLI and the Python module both adapt: where a scenario, a vehicle or a
+//! campaign comes from (a preset name or a file), loading a scenario with its overrides,
+//! validating it, moving it onto a vehicle and validating it again, and refusing a run whose
+//! record would not fit in memory before it starts. Each failure has one message, written here.
+//!
+//! ```
+//! use quadctl_sim::front::{self, What};
+//! use quadctl_sim::transfer::VehicleScaling;
+//! let src = front::source("xian2015", What::Scenario).unwrap();
+//! let v = front::vehicle("crazyflie2").unwrap();
+//! let sc = front::load_scenario(&src, &["sim.t_final_s=1".into()], Some(&v), VehicleScaling::Similar)
+//!     .unwrap();
+//! assert_eq!(sc.sim.t_final_s, 1.0);
+//! let e = front::source("xian2051", What::Scenario).unwrap_err().to_string();
+//! assert!(e.contains("neither a scenario preset") && e.contains("did you mean `xian2015`?"), "{e}");
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use crate::config::Scenario;
+use crate::transfer::VehicleScaling;
+use crate::vehicle::VehicleConfig;
+use crate::{ConfigError, Simulation};
+
+/// What a source holds (its presets, and its name in messages).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum What {
+    /// A scenario (`presets::PRESETS`).
+    Scenario,
+    /// A vehicle (`vehicle::VEHICLES`).
+    Vehicle,
+    /// A campaign (`presets::CAMPAIGNS`).
+    Campaign,
+}
+
+impl What {
+    /// Its name in messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            What::Scenario => "scenario",
+            What::Vehicle => "vehicle",
+            What::Campaign => "campaign",
+        }
+    }
+
+    /// Its built-in presets: `(name, description)`.
+    pub fn presets(self) -> &'static [(&'static str, &'static str)] {
+        match self {
+            What::Scenario => crate::presets::PRESETS,
+            What::Vehicle => crate::vehicle::VEHICLES,
+            What::Campaign => crate::presets::CAMPAIGNS,
+        }
+    }
+
+    fn preset_text(self, name: &str) -> Option<&'static str> {
+        match self {
+            What::Scenario => crate::presets::text(name),
+            What::Vehicle => crate::vehicle::vehicle_text(name),
+            What::Campaign => crate::presets::campaign_text(name),
+        }
+    }
+}
+
+/// A source's TOML text, the directory its relative paths are read from (a file's; else the
+/// working directory, empty), and its name in messages.
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// The TOML text.
+    pub text: String,
+    /// The directory relative paths inside it are read from.
+    pub dir: PathBuf,
+    /// How messages name it: the preset name or the path as given.
+    pub label: String,
+}
+
+/// Why the front end refused.
+#[derive(Debug, thiserror::Error)]
+pub enum FrontError {
+    /// A file that cannot be read.
+    #[error("cannot read {} file `{path}`: {source}", .what.name())]
+    Read {
+        /// What it was to hold.
+        what: What,
+        /// The path as given.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Neither a preset nor a file.
+    #[error("`{spec}` is neither a {w} preset ({names}) nor a {w} file{hint}", w = .what.name())]
+    Unknown {
+        /// What it was to name.
+        what: What,
+        /// The name as given.
+        spec: String,
+        /// The presets, comma-separated.
+        names: String,
+        /// `; did you mean `x`?`, or nothing.
+        hint: String,
+    },
+    /// The source's text does not parse into a valid config.
+    #[error("in {} `{label}`: {source}", .what.name())]
+    In {
+        /// What it holds.
+        what: What,
+        /// The source's label.
+        label: String,
+        /// What is wrong, naming the key.
+        source: ConfigError,
+    },
+    /// The scenario cannot be moved onto the vehicle.
+    #[error("moving `{scenario}` onto vehicle `{vehicle}`: {source}")]
+    Moving {
+        /// The scenario's name.
+        scenario: String,
+        /// The vehicle's name.
+        vehicle: String,
+        /// Why.
+        source: ConfigError,
+    },
+    /// A scenario that fails validation.
+    #[error(transparent)]
+    Invalid(#[from] ConfigError),
+    /// A run whose time series would need more memory than the limit.
+    #[error(
+        "the time series of `{name}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {t_final_s} s recorded at {rate_hz} Hz), over the limit of {}; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
+        size(*.need), size(*.limit)
+    )]
+    RecordMemory {
+        /// The scenario's name.
+        name: String,
+        /// Rows of the record.
+        rows: u64,
+        /// Columns of the record.
+        cols: u64,
+        /// Bytes it needs.
+        need: u64,
+        /// The limit (bytes).
+        limit: u64,
+        /// `sim.t_final_s`.
+        t_final_s: f64,
+        /// `sim.record_rate_hz`.
+        rate_hz: f64,
+    },
+}
+
+/// `; did you mean `x`?` for the nearest of `names` to `given`, or nothing.
+pub fn did_you_mean<'a>(given: &str, names: impl IntoIterator<Item = &'a str>) -> String {
+    crate::config::diagnose::suggest(given, names)
+        .map(|s| format!("; did you mean `{s}`?"))
+        .unwrap_or_default()
+}
+
+/// The source `spec` names: a preset of `what`, else a file (a path ending in `.toml` or one
+/// that exists).
+pub fn source(spec: &str, what: What) -> Result<Source, FrontError> {
+    if let Some(t) = what.preset_text(spec) {
+        return Ok(Source {
+            text: t.to_string(),
+            dir: PathBuf::new(),
+            label: spec.to_string(),
+        });
+    }
+    let p = Path::new(spec);
+    if spec.ends_with(".toml") || p.exists() {
+        let text = std::fs::read_to_string(p).map_err(|source| FrontError::Read {
+            what,
+            path: spec.to_string(),
+            source,
+        })?;
+        return Ok(Source {
+            text,
+            dir: p.parent().map(Path::to_path_buf).unwrap_or_default(),
+            label: spec.to_string(),
+        });
+    }
+    let names: Vec<&str> = what.presets().iter().map(|(n, _)| *n).collect();
+    Err(FrontError::Unknown {
+        what,
+        spec: spec.to_string(),
+        names: names.join(", "),
+        hint: did_you_mean(spec, names.iter().copied()),
+    })
+}
+
+/// The vehicle of `src` (a [`What::Vehicle`] source).
+pub fn vehicle_from(src: &Source) -> Result<VehicleConfig, FrontError> {
+    VehicleConfig::from_toml(&src.text).map_err(|source| FrontError::In {
+        what: What::Vehicle,
+        label: src.label.clone(),
+        source,
+    })
+}
+
+/// The vehicle `spec` names: a built-in vehicle or a vehicle file.
+pub fn vehicle(spec: &str) -> Result<VehicleConfig, FrontError> {
+    vehicle_from(&source(spec, What::Vehicle)?)
+}
+
+/// The scenario of `src` with the overrides `set` (`KEY=VALUE`, as `--set`), validated, then moved
+/// onto `vehicle` (if any) by `scaling` and validated again.
+pub fn load_scenario(
+    src: &Source,
+    set: &[String],
+    vehicle: Option<&VehicleConfig>,
+    scaling: VehicleScaling,
+) -> Result<Scenario, FrontError> {
+    let sc = Scenario::from_toml_with(&src.text, set).map_err(|source| FrontError::In {
+        what: What::Scenario,
+        label: src.label.clone(),
+        source,
+    })?;
+    sc.validate()?;
+    match vehicle {
+        None => Ok(sc),
+        Some(v) => on_vehicle(sc, v, scaling),
+    }
+}
+
+/// `sc` moved onto `v` by `scaling`, validated.
+pub fn on_vehicle(
+    sc: Scenario,
+    v: &VehicleConfig,
+    scaling: VehicleScaling,
+) -> Result<Scenario, FrontError> {
+    let moved = sc
+        .on_vehicle(v, scaling)
+        .map_err(|source| FrontError::Moving {
+            scenario: sc.name.clone(),
+            vehicle: v.name.clone(),
+            source,
+        })?;
+    moved.validate()?;
+    Ok(moved)
+}
+
+/// Refuses, before it starts, a run whose time series (held in memory, then written) would need
+/// more than [`crate::record::record_limit_bytes`] (estimate: [`crate::record::record_need`];
+/// `sim` is `sc.build()`).
+pub fn check_record_memory(sc: &Scenario, sim: &Simulation) -> Result<(), FrontError> {
+    let (rows, cols, need) = crate::record::record_need(sc, sim);
+    let limit = crate::record::record_limit_bytes();
+    if need > limit {
+        return Err(FrontError::RecordMemory {
+            name: sc.name.clone(),
+            rows,
+            cols,
+            need,
+            limit,
+            t_final_s: sc.sim.t_final_s,
+            rate_hz: sc.sim.record_rate_hz,
+        });
+    }
+    Ok(())
+}
+
+/// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
+fn size(bytes: u64) -> String {
+    match bytes as f64 {
+        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
+        b => format!("{:.1} MB", b / 1e6),
+    }
+}

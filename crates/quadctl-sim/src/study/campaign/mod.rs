@@ -1,0 +1,363 @@
+//! Seeded Monte-Carlo campaigns. A campaign names a base scenario and distributions over
+//! any config key; run `i` draws from its own ChaCha8 stream (campaign seed, stream `i`), so the
+//! results are identical for any thread count and any sharding.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use nalgebra::Vector3;
+use quadctl_core::Quat;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{Engine, Metrics, simulate_built};
+use crate::config::Scenario;
+use crate::error::ConfigError;
+use crate::keypath::{KeyPath, Override};
+use crate::presets;
+use crate::reference::AttitudeReference;
+use crate::scenario::parse_table;
+
+mod execution;
+mod sampling;
+
+pub use execution::*;
+pub use sampling::*;
+
+/// A distribution of one draw.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Dist {
+    /// Uniform on `[low, high)`.
+    Uniform {
+        /// Lower bound (finite).
+        low: f64,
+        /// Upper bound (finite, above `low`).
+        high: f64,
+    },
+    /// Gaussian.
+    Normal {
+        /// Mean (finite).
+        mean: f64,
+        /// Standard deviation (finite, ≥ 0).
+        std: f64,
+    },
+    /// `exp(U[ln low, ln high])`.
+    LogUniform {
+        /// Lower bound (positive).
+        low: f64,
+        /// Upper bound (above `low`).
+        high: f64,
+    },
+    /// One of the values, equally likely (any TOML values).
+    Choice {
+        /// The values (at least one).
+        values: Vec<toml::Value>,
+    },
+}
+
+/// One sampled key.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParamSpec {
+    /// A scenario key, e.g. `plant.mass_kg`, `disturbance.torque_nm[0].amplitude`.
+    pub key: String,
+    /// The distribution drawn from.
+    pub dist: Dist,
+    /// Multiply the base value by the draw instead of replacing it. On an array, every element
+    /// is scaled (by one draw, or by one per element with `per_element`).
+    #[serde(default)]
+    pub relative: bool,
+    #[serde(default)]
+    /// On an array, one draw per element instead of one for the whole array.
+    pub per_element: bool,
+}
+
+/// Sampling of the initial attitude, relative to `q_d(0)`; both quaternion hemispheres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum AttitudeSampling {
+    /// Uniform on SO(3) (uniform unit quaternion).
+    #[serde(deserialize_with = "crate::config::no_fields")]
+    UniformSo3,
+    /// Uniform on SO(3) restricted to rotation angles ≤ `max_angle_deg` (by rejection).
+    WithinAngle {
+        /// Largest rotation angle (deg), in (0, 180].
+        max_angle_deg: f64,
+    },
+    /// Angle uniform in [0, `max_angle_deg`] about a uniform axis: even coverage of a
+    /// region-of-attraction map over the angle.
+    AngleSweep {
+        /// Largest rotation angle (deg), in (0, 180].
+        max_angle_deg: f64,
+    },
+}
+
+/// When a completed run counts as tracked, and when its thrust is infeasible.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutcomeConfig {
+    /// RMS ‖e_v‖ over the steady window below this. Default 1e-2.
+    pub ev_rms_max: f64,
+    /// RMS e_z (m) over the steady window below this. Default 0.05.
+    pub ez_rms_max_m: f64,
+    /// Low-passed rotor thrust (after `metrics.settle_after_s`) outside [0, this] is infeasible. Default 30 N.
+    pub rotor_max_n: f64,
+    /// A position trajectory: RMS `‖p_d − p‖` (m) over the steady window below this. Default
+    /// 0.05.
+    pub pos_rms_max_m: f64,
+}
+impl Default for OutcomeConfig {
+    fn default() -> Self {
+        Self {
+            ev_rms_max: 1e-2,
+            ez_rms_max_m: 0.05,
+            rotor_max_n: 30.0,
+            pos_rms_max_m: 0.05,
+        }
+    }
+}
+
+/// A campaign file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignConfig {
+    /// Short name (presets: their file name).
+    pub name: String,
+    #[serde(default)]
+    /// What the campaign studies.
+    pub description: String,
+    /// Campaign seed: run `i` draws from ChaCha8 (this seed, stream `i`).
+    pub seed: u64,
+    /// Number of runs (≥ 1), indexed `0 … runs − 1`.
+    pub runs: u64,
+    /// A preset name or a scenario file path.
+    pub base: String,
+    /// Overrides applied to the base before sampling.
+    #[serde(default)]
+    pub set: Vec<String>,
+    /// A built-in vehicle the base is moved onto after `set` (the similarity rule of
+    /// `docs/vehicles.md`, as `--vehicle`); the draws then perturb that vehicle. The vehicle
+    /// replaces what `set` gives its keys (`plant.mass_kg`, …); `[outcome]` thresholds in N
+    /// (`rotor_max_n`) are as written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<String>,
+    #[serde(default, rename = "param")]
+    /// The sampled keys (`[[param]]` tables).
+    pub params: Vec<ParamSpec>,
+    #[serde(default)]
+    /// Sampling of the initial attitude `initial.q` about `q_d(0)` (`[attitude]`); absent: the base's.
+    pub attitude: Option<AttitudeSampling>,
+    #[serde(default)]
+    /// When a run counts as tracked or infeasible (`[outcome]`).
+    pub outcome: OutcomeConfig,
+}
+
+/// The class of a run.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Completed, with feasible thrust and RMS errors below the [`OutcomeConfig`] bounds.
+    Tracked,
+    /// Completed with feasible thrust, but an RMS error at or above its bound.
+    NotTracked,
+    /// Completed, but the settled low-passed rotor thrust left `[0, rotor_max_n]`.
+    InfeasibleThrust,
+    /// A guard stopped the run (its name, as in `summary.json`), or rejected its initial state.
+    Guard(String),
+}
+
+impl Outcome {
+    /// The name in `runs.csv` (`tracked`, `not_tracked`, `infeasible_thrust`, or the guard's).
+    pub fn name(&self) -> String {
+        match self {
+            Outcome::Tracked => "tracked".into(),
+            Outcome::NotTracked => "not_tracked".into(),
+            Outcome::InfeasibleThrust => "infeasible_thrust".into(),
+            Outcome::Guard(g) => g.clone(),
+        }
+    }
+}
+
+/// One run of a campaign.
+#[derive(Clone, Debug)]
+pub struct RunRow {
+    /// The run's index in the campaign.
+    pub index: u64,
+    /// `(column, value)` of each sampled parameter (arrays: one column per element).
+    pub params: Vec<(String, f64)>,
+    /// Initial attitude error angle (deg), when sampled.
+    pub attitude_angle_deg: Option<f64>,
+    /// The run's class.
+    pub outcome: Outcome,
+    /// The error that stopped or rejected the run, as text (`None` when it completed).
+    pub failure: Option<String>,
+    /// Metrics of a run that started (absent when the initial state was rejected).
+    pub metrics: Option<Metrics>,
+    /// RK4 steps taken (0 for a run rejected before t = 0).
+    pub steps: u64,
+}
+
+impl CampaignConfig {
+    /// Parses and validates a campaign file.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let c: CampaignConfig = serde_path_to_error::deserialize(
+            toml::Deserializer::parse(text).map_err(|e| ConfigError::Parse(e.to_string()))?,
+        )
+        .map_err(|e| {
+            ConfigError::Parse(format!("at `{}`: {}", e.path(), e.inner().message().trim()))
+        })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks `runs`, each distribution's parameters and the attitude sampling (the error names the key).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.runs == 0 {
+            return Err(ConfigError::invalid(
+                "runs",
+                self.runs,
+                "must be at least 1",
+            ));
+        }
+        for (i, p) in self.params.iter().enumerate() {
+            let f = |s: &str| format!("param[{i}].dist.{s}");
+            match &p.dist {
+                // Each bound named by itself: the one that is not finite, else the pair.
+                Dist::Uniform { low, .. } | Dist::LogUniform { low, .. } if !low.is_finite() => {
+                    return Err(ConfigError::invalid(f("low"), low, "must be finite"));
+                }
+                Dist::Uniform { high, .. } | Dist::LogUniform { high, .. } if !high.is_finite() => {
+                    return Err(ConfigError::invalid(f("high"), high, "must be finite"));
+                }
+                Dist::Uniform { low, high } if low >= high => {
+                    return Err(ConfigError::invalid(
+                        f("high"),
+                        high,
+                        format!("must exceed low = {low}"),
+                    ));
+                }
+                Dist::Normal { mean, std }
+                    if !(mean.is_finite() && *std >= 0.0 && std.is_finite()) =>
+                {
+                    return Err(ConfigError::invalid(
+                        f("std"),
+                        std,
+                        "need a finite mean and std ≥ 0",
+                    ));
+                }
+                Dist::LogUniform { low, .. } if *low <= 0.0 => {
+                    return Err(ConfigError::invalid(
+                        f("low"),
+                        low,
+                        "must be positive (log-uniform)",
+                    ));
+                }
+                Dist::LogUniform { low, high } if low >= high => {
+                    return Err(ConfigError::invalid(
+                        f("high"),
+                        high,
+                        format!("must exceed low = {low}"),
+                    ));
+                }
+                Dist::Choice { values } if values.is_empty() => {
+                    return Err(ConfigError::invalid(
+                        f("values"),
+                        "[]",
+                        "need at least one value",
+                    ));
+                }
+                _ => {}
+            }
+            if p.relative && matches!(p.dist, Dist::Choice { .. }) {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].relative"),
+                    true,
+                    "a choice cannot be relative",
+                ));
+            }
+        }
+        match &self.attitude {
+            Some(
+                AttitudeSampling::WithinAngle { max_angle_deg }
+                | AttitudeSampling::AngleSweep { max_angle_deg },
+            ) if !(*max_angle_deg > 0.0 && *max_angle_deg <= 180.0) => Err(ConfigError::invalid(
+                "attitude.max_angle_deg",
+                max_angle_deg,
+                "must lie in (0, 180]",
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    /// The base scenario text (preset or file) with the campaign's own overrides applied, a
+    /// relative file path read from `dir` (the campaign file's directory).
+    pub fn base_text_near(&self, dir: &std::path::Path) -> Result<String, ConfigError> {
+        self.base_text(|p| {
+            let path = if std::path::Path::new(p).is_absolute() {
+                std::path::PathBuf::from(p)
+            } else {
+                dir.join(p)
+            };
+            std::fs::read_to_string(&path).map_err(|e| {
+                ConfigError::Parse(format!(
+                    "cannot read base scenario `{}`: {e}",
+                    path.display()
+                ))
+            })
+        })
+    }
+
+    /// The base scenario's text, a base file read by `read_file` (see [`Self::base_text_near`]).
+    pub fn base_text(
+        &self,
+        read_file: impl Fn(&str) -> Result<String, ConfigError>,
+    ) -> Result<String, ConfigError> {
+        let text = match presets::text(&self.base) {
+            Some(t) => t.to_string(),
+            None => read_file(&self.base)?,
+        };
+        let mut sc = Scenario::from_toml_with(&text, &self.set)?;
+        if let Some(v) = &self.vehicle {
+            sc = sc.on_vehicle(
+                &crate::vehicle::builtin(v)?,
+                crate::transfer::VehicleScaling::Similar,
+            )?;
+        }
+        sc.validate()?;
+        Ok(sc.to_toml())
+    }
+}
+
+/// Wilson score interval (95 %) of a proportion.
+pub fn wilson(k: u64, n: u64) -> (f64, f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let (z, nf) = (1.959964, n as f64);
+    let p = k as f64 / nf;
+    let den = 1.0 + z * z / nf;
+    let centre = (p + z * z / (2.0 * nf)) / den;
+    let half = z * (p * (1.0 - p) / nf + z * z / (4.0 * nf * nf)).sqrt() / den;
+    (p, (centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// `k/N` → the contiguous slice of run indices of shard k (1-based).
+pub fn shard(spec: &str, runs: u64) -> Result<std::ops::Range<u64>, ConfigError> {
+    let bad = || ConfigError::Flag {
+        flag: "--shard",
+        value: spec.to_string(),
+        reason: "expected k/N with 1 ≤ k ≤ N".into(),
+    };
+    let (k, n) = spec.split_once('/').ok_or_else(bad)?;
+    let (k, n): (u64, u64) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || k == 0 || k > n {
+        return Err(bad());
+    }
+    // In u128: `k * runs` overflows u64 for large campaigns.
+    let at = |k: u64| ((k as u128 * runs as u128) / n as u128) as u64;
+    Ok(at(k - 1)..at(k))
+}
