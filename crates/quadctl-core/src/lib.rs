@@ -31,6 +31,8 @@ pub mod baseline;
 pub mod batch;
 pub mod controller;
 pub mod defaults;
+pub mod elementary;
+mod elementary_tables;
 pub mod error;
 pub mod mixer;
 pub mod ode;

@@ -5,12 +5,14 @@
 //! and `sgn` are masks and selects, and a scalar instantiation is the width-1 case.
 //!
 //! Bit identity: [`Lane`] arithmetic is IEEE lane-wise (add, sub, mul, div, sqrt) and the laws'
-//! transcendentals ([`exp`], [`tanh`]) are evaluated per lane with the element's one routine
-//! ([`Real::portable_exp`]: libm's for `f32` on every target), so lane `l` of a kernel computes
-//! exactly what the `f64`/`f32` instantiation computes for run `l`, and an `f32` law computes the
-//! same bits on a host and on an MCU.
+//! transcendentals ([`exp`], [`tanh`]) are written once over [`Lane`] in the same IEEE operations
+//! ([`crate::elementary`]), so lane `l` of a kernel computes exactly what the `f64`/`f32`
+//! instantiation computes for run `l`, an `f32` law computes the same bits on a host and on an
+//! MCU, and the lanes vectorise.
 
 use nalgebra::{RealField, SimdBool, SimdRealField, SimdValue};
+
+use crate::elementary_tables::{INV_FACTORIAL_F32, INV_FACTORIAL_F64};
 
 /// A real scalar: `f32` or `f64`.
 pub trait Real: RealField + Copy {
@@ -21,13 +23,24 @@ pub trait Real: RealField + Copy {
     fn to_f64_exact(self) -> f64;
     /// `x` rounded to `Self` (`x as f32`; `x` itself for `f64`).
     fn from_f64(x: f64) -> Self;
-    /// `eˣ` by one routine on every target: for `f32` libm's `expf` whether or not the `std`
-    /// feature is on (the platform's `expf`, glibc's say, may round differently in the last
-    /// place, and the laws' `f32` commands are to be the same bits on a host and on an MCU);
-    /// for `f64` the platform's (`std`) or libm's, as `RealField::exp`.
-    fn portable_exp(self) -> Self;
-    /// `tanh x`, on the same terms as [`portable_exp`](Real::portable_exp).
-    fn portable_tanh(self) -> Self;
+    /// From `t = k + ROUNDING_SHIFT` (`k` an integer, its bits in `t`'s low significand bits):
+    /// `2^k` as two factors `(2^⌊k/2⌋, 2^(k−⌊k/2⌋))`, with integer operations on the bits only
+    /// (no conversion instruction).
+    fn pow2_halves(t: Self) -> (Self, Self);
+
+    // The constants of `crate::elementary` (`eˣ`, `tanh x`) for this precision.
+    /// `1.5·2^p` (`p` the significand's bits): added and taken away, it rounds to an integer.
+    const ROUNDING_SHIFT: f64;
+    /// `[lo, hi]` outside which `eˣ` is 0 or `+∞` (with the halves of `k` in range).
+    const EXP_RANGE: (f64, f64);
+    /// `ln2 = hi + lo`, `hi` with enough trailing zero bits that `k·hi` is exact.
+    const LN2_SPLIT: (f64, f64);
+    /// The degree of the Taylor polynomial of `eʳ`, `|r| ≤ ln2/2`.
+    const EXP_DEGREE: usize;
+    /// The degree of the Taylor polynomial of `expm1 y`, `0 ≤ y < 1`.
+    const EXPM1_DEGREE: usize;
+    /// `1/n!`, `n = 0…20`, rounded to `Self` (typed, so no conversion is left to run time).
+    const INV_FACTORIAL: [Self; 21];
 }
 
 impl Real for f64 {
@@ -40,13 +53,18 @@ impl Real for f64 {
         x
     }
     #[inline(always)]
-    fn portable_exp(self) -> f64 {
-        nalgebra::ComplexField::exp(self)
+    fn pow2_halves(t: f64) -> (f64, f64) {
+        let k = t.to_bits().wrapping_sub(Self::ROUNDING_SHIFT.to_bits()) as i64;
+        let pow2 = |e: i64| f64::from_bits(((e + 1023) as u64) << 52);
+        (pow2(k >> 1), pow2(k - (k >> 1)))
     }
-    #[inline(always)]
-    fn portable_tanh(self) -> f64 {
-        nalgebra::ComplexField::tanh(self)
-    }
+    const ROUNDING_SHIFT: f64 = 6_755_399_441_055_744.0;
+    const EXP_RANGE: (f64, f64) = (-745.2, 709.8);
+    // fdlibm's split: hi has 32 significant bits, |k| ≤ 1075 has 11.
+    const LN2_SPLIT: (f64, f64) = (6.931_471_803_691_238_2e-1, 1.908_214_929_270_587_7e-10);
+    const EXP_DEGREE: usize = 13;
+    const EXPM1_DEGREE: usize = 18;
+    const INV_FACTORIAL: [f64; 21] = INV_FACTORIAL_F64;
 }
 
 impl Real for f32 {
@@ -68,31 +86,19 @@ impl Real for f32 {
         x as f32
     }
     #[inline(always)]
-    fn portable_exp(self) -> f32 {
-        libm::expf(self)
+    fn pow2_halves(t: f32) -> (f32, f32) {
+        // The bits of 1.5·2^23 (`ROUNDING_SHIFT`).
+        let k = t.to_bits().wrapping_sub(0x4b40_0000) as i32;
+        let pow2 = |e: i32| f32::from_bits(((e + 127) as u32) << 23);
+        (pow2(k >> 1), pow2(k - (k >> 1)))
     }
-    #[inline(always)]
-    fn portable_tanh(self) -> f32 {
-        libm::tanhf(self)
-    }
-}
-
-/// [`Real::portable_exp`] in every lane.
-#[inline(always)]
-pub fn exp<S: Lane>(x: S) -> S {
-    map_lanes(x, Real::portable_exp)
-}
-
-/// [`Real::portable_tanh`] in every lane.
-#[inline(always)]
-pub fn tanh<S: Lane>(x: S) -> S {
-    map_lanes(x, Real::portable_tanh)
-}
-
-/// `f` of each lane (a scalar is its one lane).
-#[inline(always)]
-fn map_lanes<S: Lane>(x: S, f: impl Fn(S::Element) -> S::Element) -> S {
-    gather(|l| f(lane(x, l)))
+    const ROUNDING_SHIFT: f64 = 12_582_912.0;
+    const EXP_RANGE: (f64, f64) = (-104.0, 88.8);
+    // hi = 0x3f317200 has 16 significant bits, |k| ≤ 150 has 8.
+    const LN2_SPLIT: (f64, f64) = (0.693_145_751_953_125, 1.428_606_765_330_187e-6);
+    const EXP_DEGREE: usize = 7;
+    const EXPM1_DEGREE: usize = 11;
+    const INV_FACTORIAL: [f32; 21] = INV_FACTORIAL_F32;
 }
 
 /// `x as f64` from the bits of `x` with integer operations only (exact: every f32 is an f64).

@@ -55,7 +55,7 @@ impl<S: Lane> Switching<S> {
         match *self {
             Switching::Sign => held_sign,
             Switching::Saturation { phi } => sat(s / phi),
-            Switching::Tanh { phi } => crate::scalar::tanh(s / phi),
+            Switching::Tanh { phi } => crate::elementary::tanh(s / phi),
         }
     }
 

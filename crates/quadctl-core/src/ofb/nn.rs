@@ -62,7 +62,7 @@ pub fn hidden<T: Lane>(
         *e = -col(vbar, chi, j);
     }
     for e in e.iter_mut() {
-        *e = crate::scalar::exp(*e);
+        *e = crate::elementary::exp(*e);
     }
     SVector::from_fn(|j, _| T::one() / (T::one() + e[j]))
 }
@@ -336,9 +336,12 @@ impl<S: Lane> Weights<S> for TickWeights<S> {
 mod tests {
     use super::*;
 
-    /// nalgebra's `σ(V̄ᵀχ)`, as `hidden` was first written.
+    /// nalgebra's `σ(V̄ᵀχ)` unit by unit, as `hidden` was first written (with the crate's `exp`,
+    /// whose accuracy `elementary`'s tests check against the platform's).
     fn reference(v: &SMatrix<f64, NN_INPUTS, NN_HIDDEN>, x: &SVector<f64, NN_INPUTS>) -> [u64; 10] {
-        let s: SVector<f64, NN_HIDDEN> = v.tr_mul(x).map(|a| 1.0 / (1.0 + (-a).exp()));
+        let s: SVector<f64, NN_HIDDEN> = v
+            .tr_mul(x)
+            .map(|a| 1.0 / (1.0 + crate::elementary::exp(-a)));
         core::array::from_fn(|i| s[i].to_bits())
     }
 
