@@ -230,6 +230,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)] // lanes `l` of two lane types and of the inputs
     fn every_lane_computes_the_scalar_bits() {
         let mut xs = [0.0; 4016];
         let extra = [

@@ -5,7 +5,7 @@
 //! and `sgn` are masks and selects, and a scalar instantiation is the width-1 case.
 //!
 //! Bit identity: [`Lane`] arithmetic is IEEE lane-wise (add, sub, mul, div, sqrt) and the laws'
-//! transcendentals ([`exp`], [`tanh`]) are written once over [`Lane`] in the same IEEE operations
+//! transcendentals ([`exp`](crate::elementary::exp), [`tanh`](crate::elementary::tanh)) are written once over [`Lane`] in the same IEEE operations
 //! ([`crate::elementary`]), so lane `l` of a kernel computes exactly what the `f64`/`f32`
 //! instantiation computes for run `l`, an `f32` law computes the same bits on a host and on an
 //! MCU, and the lanes vectorise.
@@ -61,7 +61,10 @@ impl Real for f64 {
     const ROUNDING_SHIFT: f64 = 6_755_399_441_055_744.0;
     const EXP_RANGE: (f64, f64) = (-745.2, 709.8);
     // fdlibm's split: hi has 32 significant bits, |k| ≤ 1075 has 11.
-    const LN2_SPLIT: (f64, f64) = (6.931_471_803_691_238_2e-1, 1.908_214_929_270_587_7e-10);
+    const LN2_SPLIT: (f64, f64) = (
+        f64::from_bits(0x3fe6_2e42_fee0_0000),
+        f64::from_bits(0x3dea_39ef_3579_3c76),
+    );
     const EXP_DEGREE: usize = 13;
     const EXPM1_DEGREE: usize = 18;
     const INV_FACTORIAL: [f64; 21] = INV_FACTORIAL_F64;

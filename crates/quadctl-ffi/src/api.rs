@@ -1,20 +1,18 @@
-//! The controller handle, the I/O structs, the status codes and the `extern "C"` functions.
-//!
-//! Every function is written once, generic over the precision ([`Precision`]), and exported
-//! twice by hand (`_f32`, `_f64`): cbindgen reads the source, not macro expansions.
+//! The controller handle, the I/O structs, the status codes, and every function of the API
+//! written once, generic over the precision ([`Precision`]); `crate::exports` exports each twice
+//! by hand (`_f32`, `_f64`): cbindgen reads the source, not macro expansions.
 
 use core::ffi::c_char;
 use core::fmt::{self, Write};
 
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
-use quadctl_core::baseline::placed;
 use quadctl_core::baseline::rise::RiseFullState;
-use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::baseline::{FullReference, FullStateInput};
+use quadctl_core::measurement::Measurement;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
 use quadctl_core::ofb::{
-    OfbInput, OutputMeasurement, TrackingReference, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb,
-    Xian2015Params,
+    OfbInput, TrackingReference, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params,
 };
 use quadctl_core::scalar::c;
 use quadctl_core::{Command, ControlError, ParamError, Quat, Real, Sampled, Term};
@@ -129,7 +127,7 @@ use quadctl_status::*;
 
 /// What the last call on a controller refused, with its numbers.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Problem {
+pub(crate) enum Problem {
     Null(&'static str),
     NotInitialised,
     Param(ParamError),
@@ -189,7 +187,7 @@ impl fmt::Display for Problem {
 }
 
 #[derive(Clone, Copy)]
-enum Law<T: Real> {
+pub(crate) enum Law<T: Real> {
     Xian2015(Sampled<T, Xian2015Ofb<T>>),
     Pd(Sampled<T, PdFullState<T>>),
     So3(Sampled<T, GeometricSo3<T>>),
@@ -199,14 +197,14 @@ enum Law<T: Real> {
 /// What a controller block holds. `magic` first (repr(C)): a block no init has written is
 /// refused, not read as a controller.
 #[repr(C)]
-struct Inner<T: Real> {
+pub(crate) struct Inner<T: Real> {
     magic: u64,
     law: Option<Law<T>>,
     last: Option<Problem>,
 }
 
 /// The two precisions: their storage type and the tag that marks an initialised block.
-trait Precision: Real {
+pub(crate) trait Precision: Real {
     type Block;
     const MAGIC: u64;
     fn vbar() -> [[Self; 10]; 11];
@@ -248,7 +246,7 @@ const _: () = {
 ///
 /// # Safety
 /// `block` is NULL or valid for writes of a `T::Block`.
-unsafe fn init<T: Precision>(
+pub(crate) unsafe fn init<T: Precision>(
     block: *mut T::Block,
     make: impl FnOnce() -> Result<Law<T>, Problem>,
 ) -> quadctl_status {
@@ -276,7 +274,9 @@ unsafe fn init<T: Precision>(
 ///
 /// # Safety
 /// `block` is NULL or valid for reads of a `T::Block`.
-unsafe fn lookup<T: Precision>(block: *const T::Block) -> Result<*mut Inner<T>, Problem> {
+pub(crate) unsafe fn lookup<T: Precision>(
+    block: *const T::Block,
+) -> Result<*mut Inner<T>, Problem> {
     if block.is_null() {
         return Err(Problem::Null("controller"));
     }
@@ -289,7 +289,7 @@ unsafe fn lookup<T: Precision>(block: *const T::Block) -> Result<*mut Inner<T>, 
     }
 }
 
-fn quat<T: Precision>(q: &[T; 4], which: &'static str) -> Result<Quat<T>, Problem> {
+pub(crate) fn quat<T: Precision>(q: &[T; 4], which: &'static str) -> Result<Quat<T>, Problem> {
     let finite = q.iter().all(|x| x.is_finite());
     let q = Quat::new(q[0], q[1], q[2], q[3]);
     let n2 = q.w * q.w + q.v.norm_squared();
@@ -301,14 +301,14 @@ fn quat<T: Precision>(q: &[T; 4], which: &'static str) -> Result<Quat<T>, Proble
     Ok(q)
 }
 
-fn v3<T: Real>(a: &[T; 3]) -> Vector3<T> {
+pub(crate) fn v3<T: Real>(a: &[T; 3]) -> Vector3<T> {
     Vector3::new(a[0], a[1], a[2])
 }
 
 /// # Safety
 /// Each pointer is NULL or valid for the reads/writes of its type; `block` as in [`lookup`],
 /// and not aliased during the call.
-unsafe fn step<T: Precision>(
+pub(crate) unsafe fn step<T: Precision>(
     block: *mut T::Block,
     y: *const quadctl_output<T>,
     rates: *const quadctl_rates<T>,
@@ -338,16 +338,23 @@ unsafe fn step<T: Precision>(
         }
         let q = quat(&y.q, "q")?;
         let q_d = quat(&r.q_d, "q_d")?;
+        // The canonical measurement (`quadctl_core::measurement`): `q` and `z` from `y`, ω and
+        // `ż` from `rates` when given; the horizontal position and velocity, which no law of the
+        // C API reads, NaN.
+        let measured = |w: Option<&quadctl_rates<T>>| {
+            let nan: T = c(f64::NAN);
+            Measurement {
+                q,
+                omega_rad_s: w.map_or(Vector3::repeat(nan), |w| v3(&w.omega_rad_s)),
+                p_m: Vector3::new(nan, nan, y.z_m),
+                v_m_s: Vector3::new(nan, nan, w.map_or(nan, |w| w.zdot_m_s)),
+            }
+        };
         let full = |rates: Option<&quadctl_rates<T>>| {
             let w = rates.ok_or(Problem::RatesMissing)?;
-            Ok(FullStateInput {
-                meas: FullStateMeasurement {
-                    q,
-                    omega_rad_s: v3(&w.omega_rad_s),
-                    z_m: y.z_m,
-                    zdot_m_s: w.zdot_m_s,
-                },
-                reference: FullReference {
+            Ok(FullStateInput::new(
+                &measured(Some(w)),
+                FullReference {
                     q_d,
                     omega_d_rad_s: v3(&r.omega_d_rad_s),
                     omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
@@ -355,7 +362,7 @@ unsafe fn step<T: Precision>(
                     zdot_d_m_s: r.zdot_d_m_s,
                     zddot_d_m_s2: r.zddot_d_m_s2,
                 },
-            })
+            ))
         };
         let tick = |c: Result<Command<T>, ControlError>| c.map_err(Problem::Control);
         match law {
@@ -363,15 +370,15 @@ unsafe fn step<T: Precision>(
                 if rates.is_some() {
                     return Err(Problem::RatesGiven);
                 }
-                let input = OfbInput {
-                    meas: OutputMeasurement { q, z_m: y.z_m },
-                    reference: TrackingReference {
+                let input = OfbInput::new(
+                    &measured(None),
+                    TrackingReference {
                         q_d,
                         omega_d_rad_s: v3(&r.omega_d_rad_s),
                         omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
                         z_d_m: r.z_d_m,
                     },
-                };
+                );
                 tick(s.step(&input, dt_s).map(|t| t.command))
             }
             Law::Pd(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
@@ -400,7 +407,7 @@ unsafe fn step<T: Precision>(
 
 /// # Safety
 /// As [`lookup`], and the block not aliased during the call.
-unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status {
+pub(crate) unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status {
     // SAFETY: the caller's contract: readable, and exclusive during the call.
     match unsafe { lookup::<T>(block) } {
         Err(e) => e.status(),
@@ -423,7 +430,7 @@ unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status {
 
 /// Writes as much of a message as fits, NUL-terminated; counts all of it. Writes through the
 /// raw pointer: the caller's buffer may be uninitialised memory.
-struct CBuf {
+pub(crate) struct CBuf {
     buf: *mut u8,
     cap: usize,
     len: usize,
@@ -444,7 +451,11 @@ impl Write for CBuf {
 
 /// # Safety
 /// `block` is NULL or valid for reads of a `T::Block`; `buf` is NULL or valid for `len` bytes.
-unsafe fn message<T: Precision>(block: *const T::Block, buf: *mut c_char, len: usize) -> usize {
+pub(crate) unsafe fn message<T: Precision>(
+    block: *const T::Block,
+    buf: *mut c_char,
+    len: usize,
+) -> usize {
     // SAFETY: the caller's contract; the block is only read.
     let ctl = unsafe { lookup::<T>(block) }.map(|p| unsafe { &*p });
     let cap = if buf.is_null() { 0 } else { len };
@@ -466,7 +477,9 @@ unsafe fn message<T: Precision>(block: *const T::Block, buf: *mut c_char, len: u
     n
 }
 
-fn make_xian<T: Precision>(p: Option<&quadctl_xian2015_params<T>>) -> Result<Law<T>, Problem> {
+pub(crate) fn make_xian<T: Precision>(
+    p: Option<&quadctl_xian2015_params<T>>,
+) -> Result<Law<T>, Problem> {
     let p = p.ok_or(Problem::Null("params"))?;
     let p = p.to_core().map_err(|BadEnum(f)| Problem::BadEnum(f))?;
     Xian2015Ofb::new(p)
@@ -474,28 +487,30 @@ fn make_xian<T: Precision>(p: Option<&quadctl_xian2015_params<T>>) -> Result<Law
         .map_err(Problem::Param)
 }
 
-fn make_pd<T: Precision>(p: Option<&quadctl_pd_params<T>>) -> Result<Law<T>, Problem> {
+pub(crate) fn make_pd<T: Precision>(p: Option<&quadctl_pd_params<T>>) -> Result<Law<T>, Problem> {
     let p = p.ok_or(Problem::Null("params"))?;
     PdFullState::new(p.to_core())
         .map(|l| Law::Pd(Sampled::new(l)))
         .map_err(Problem::Param)
 }
 
-fn make_so3<T: Precision>(p: Option<&quadctl_so3_params<T>>) -> Result<Law<T>, Problem> {
+pub(crate) fn make_so3<T: Precision>(p: Option<&quadctl_so3_params<T>>) -> Result<Law<T>, Problem> {
     let p = p.ok_or(Problem::Null("params"))?;
     GeometricSo3::new(p.to_core())
         .map(|l| Law::So3(Sampled::new(l)))
         .map_err(Problem::Param)
 }
 
-fn make_rise<T: Precision>(p: Option<&quadctl_rise_params<T>>) -> Result<Law<T>, Problem> {
+pub(crate) fn make_rise<T: Precision>(
+    p: Option<&quadctl_rise_params<T>>,
+) -> Result<Law<T>, Problem> {
     let p = p.ok_or(Problem::Null("params"))?;
     RiseFullState::new(p.to_core())
         .map(|l| Law::Rise(Sampled::new(l)))
         .map_err(Problem::Param)
 }
 
-fn paper<T: Precision>() -> quadctl_xian2015_params<T> {
+pub(crate) fn paper<T: Precision>() -> quadctl_xian2015_params<T> {
     let vbar = T::vbar();
     quadctl_xian2015_params::from_core(&Xian2015Params::paper(SMatrix::from_fn(|i, k| vbar[i][k])))
 }
@@ -504,7 +519,7 @@ fn paper<T: Precision>() -> quadctl_xian2015_params<T> {
 ///
 /// # Safety
 /// `out` is NULL or valid for writes.
-unsafe fn put<V>(out: *mut V, value: impl FnOnce() -> V) -> quadctl_status {
+pub(crate) unsafe fn put<V>(out: *mut V, value: impl FnOnce() -> V) -> quadctl_status {
     if out.is_null() {
         return QUADCTL_ERR_NULL;
     }
@@ -515,7 +530,7 @@ unsafe fn put<V>(out: *mut V, value: impl FnOnce() -> V) -> quadctl_status {
 
 /// # Safety
 /// `inertia_kg_m2` is NULL or valid for reads of 3 values.
-unsafe fn placement<T: Precision, V>(
+pub(crate) unsafe fn placement<T: Precision, V>(
     mass_kg: T,
     inertia_kg_m2: *const T,
     out: *mut V,
@@ -528,365 +543,4 @@ unsafe fn placement<T: Precision, V>(
     let j = unsafe { [0, 1, 2].map(|i| inertia_kg_m2.add(i).read()) };
     // SAFETY: the caller's contract.
     unsafe { put(out, || f(mass_kg, j)) }
-}
-
-/// The name of a status (`"QUADCTL_ERR_TILT"`), a static NUL-terminated string;
-/// `"QUADCTL_UNKNOWN"` for a value that is no status. Takes the integer, so that any value a C
-/// caller holds is defined input.
-#[unsafe(no_mangle)]
-pub extern "C" fn quadctl_status_name(status: u32) -> *const c_char {
-    const NAMES: [(quadctl_status, &core::ffi::CStr); 13] = [
-        (QUADCTL_OK, c"QUADCTL_OK"),
-        (QUADCTL_ERR_NULL, c"QUADCTL_ERR_NULL"),
-        (QUADCTL_ERR_NOT_INITIALISED, c"QUADCTL_ERR_NOT_INITIALISED"),
-        (QUADCTL_ERR_PARAM, c"QUADCTL_ERR_PARAM"),
-        (QUADCTL_ERR_RATES_GIVEN, c"QUADCTL_ERR_RATES_GIVEN"),
-        (QUADCTL_ERR_RATES_MISSING, c"QUADCTL_ERR_RATES_MISSING"),
-        (QUADCTL_ERR_DT, c"QUADCTL_ERR_DT"),
-        (QUADCTL_ERR_NOT_UNIT, c"QUADCTL_ERR_NOT_UNIT"),
-        (
-            QUADCTL_ERR_INPUT_NON_FINITE,
-            c"QUADCTL_ERR_INPUT_NON_FINITE",
-        ),
-        (
-            QUADCTL_ERR_ATTITUDE_BARRIER,
-            c"QUADCTL_ERR_ATTITUDE_BARRIER",
-        ),
-        (QUADCTL_ERR_TILT, c"QUADCTL_ERR_TILT"),
-        (QUADCTL_ERR_NON_FINITE, c"QUADCTL_ERR_NON_FINITE"),
-        (QUADCTL_ERR_GUARD, c"QUADCTL_ERR_GUARD"),
-    ];
-    NAMES
-        .iter()
-        .find(|(s, _)| *s as u32 == status)
-        .map_or(c"QUADCTL_UNKNOWN", |(_, n)| n)
-        .as_ptr()
-}
-
-// ---- float ----
-
-/// The paper's gains (93) with the shipped V̄ (R6), in `float`.
-///
-/// # Safety
-/// `out` is NULL or valid for writes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_xian2015_params_paper_f32(
-    out: *mut quadctl_xian2015_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { put(out, paper::<f32>) }
-}
-
-/// PD gains placed on a vehicle of mass `mass_kg` and inertia `diag(inertia_kg_m2)` (the
-/// CLI's rule: critically damped, attitude ω_n = 10 rad/s, altitude 5 rad/s).
-///
-/// # Safety
-/// `inertia_kg_m2` NULL or 3 readable values; `out` NULL or valid for writes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_pd_params_placed_f32(
-    mass_kg: f32,
-    inertia_kg_m2: *const f32,
-    out: *mut quadctl_pd_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_pd_params::from_core(&placed::pd_for(m, j))
-        })
-    }
-}
-
-/// SO(3) gains placed on a vehicle (see [`quadctl_pd_params_placed_f32`]).
-///
-/// # Safety
-/// As [`quadctl_pd_params_placed_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_so3_params_placed_f32(
-    mass_kg: f32,
-    inertia_kg_m2: *const f32,
-    out: *mut quadctl_so3_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_so3_params::from_core(&placed::geometric_for(m, j))
-        })
-    }
-}
-
-/// RISE gains placed on a vehicle (the paper vehicle's gains, the vehicle's output scales).
-///
-/// # Safety
-/// As [`quadctl_pd_params_placed_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_rise_params_placed_f32(
-    mass_kg: f32,
-    inertia_kg_m2: *const f32,
-    out: *mut quadctl_rise_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_rise_params::from_core(&placed::rise_for(m, j))
-        })
-    }
-}
-
-/// Initialises `ctl` as the paper's output-feedback law. On `QUADCTL_ERR_PARAM` the block
-/// holds the reason (`quadctl_error_message_f32`) and refuses to step.
-///
-/// # Safety
-/// `ctl` NULL or valid for writes of a `quadctl_controller_f32`; `params` NULL or readable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_xian2015_f32(
-    ctl: *mut quadctl_controller_f32,
-    params: *const quadctl_xian2015_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_xian(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the PD baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_pd_f32(
-    ctl: *mut quadctl_controller_f32,
-    params: *const quadctl_pd_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_pd(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the SO(3) baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_so3_f32(
-    ctl: *mut quadctl_controller_f32,
-    params: *const quadctl_so3_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_so3(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the RISE baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_rise_f32(
-    ctl: *mut quadctl_controller_f32,
-    params: *const quadctl_rise_params<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_rise(params.as_ref())) }
-}
-
-/// One tick of period `dt_s` (s): writes the command to hold until the next tick into `out`.
-/// `rates` must be NULL for the output-feedback law and given for the baselines. On an error
-/// `out` is not written and the law's state is unchanged. Fixed cost, no allocation.
-///
-/// # Safety
-/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f32`; the others NULL or valid.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_step_f32(
-    ctl: *mut quadctl_controller_f32,
-    y: *const quadctl_output<f32>,
-    rates: *const quadctl_rates<f32>,
-    reference: *const quadctl_reference<f32>,
-    dt_s: f32,
-    out: *mut quadctl_command<f32>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { step(ctl, y, rates, reference, dt_s, out) }
-}
-
-/// Forgets the law's state: the next tick starts it again from its measurement.
-///
-/// # Safety
-/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f32`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_reset_f32(ctl: *mut quadctl_controller_f32) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { reset::<f32>(ctl) }
-}
-
-/// The last error of `ctl` as text ("no error" if the last call succeeded), written into `buf`
-/// (at most `len` bytes, NUL-terminated, truncated if need be). Returns the message's full
-/// length (as `snprintf`): a return `>= len` means it was truncated.
-///
-/// # Safety
-/// `ctl` NULL or readable; `buf` NULL or valid for `len` bytes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_error_message_f32(
-    ctl: *const quadctl_controller_f32,
-    buf: *mut c_char,
-    len: usize,
-) -> usize {
-    // SAFETY: the caller's contract.
-    unsafe { message::<f32>(ctl, buf, len) }
-}
-
-// ---- double ----
-
-/// The paper's gains (93) with the shipped V̄ (R6), in `double`.
-///
-/// # Safety
-/// `out` is NULL or valid for writes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_xian2015_params_paper_f64(
-    out: *mut quadctl_xian2015_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { put(out, paper::<f64>) }
-}
-
-/// PD gains placed on a vehicle (see [`quadctl_pd_params_placed_f32`]).
-///
-/// # Safety
-/// As [`quadctl_pd_params_placed_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_pd_params_placed_f64(
-    mass_kg: f64,
-    inertia_kg_m2: *const f64,
-    out: *mut quadctl_pd_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_pd_params::from_core(&placed::pd_for(m, j))
-        })
-    }
-}
-
-/// SO(3) gains placed on a vehicle.
-///
-/// # Safety
-/// As [`quadctl_pd_params_placed_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_so3_params_placed_f64(
-    mass_kg: f64,
-    inertia_kg_m2: *const f64,
-    out: *mut quadctl_so3_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_so3_params::from_core(&placed::geometric_for(m, j))
-        })
-    }
-}
-
-/// RISE gains placed on a vehicle.
-///
-/// # Safety
-/// As [`quadctl_pd_params_placed_f32`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_rise_params_placed_f64(
-    mass_kg: f64,
-    inertia_kg_m2: *const f64,
-    out: *mut quadctl_rise_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        placement(mass_kg, inertia_kg_m2, out, |m, j| {
-            quadctl_rise_params::from_core(&placed::rise_for(m, j))
-        })
-    }
-}
-
-/// Initialises `ctl` as the paper's output-feedback law (see [`quadctl_init_xian2015_f32`]).
-///
-/// # Safety
-/// `ctl` NULL or valid for writes of a `quadctl_controller_f64`; `params` NULL or readable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_xian2015_f64(
-    ctl: *mut quadctl_controller_f64,
-    params: *const quadctl_xian2015_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_xian(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the PD baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f64`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_pd_f64(
-    ctl: *mut quadctl_controller_f64,
-    params: *const quadctl_pd_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_pd(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the SO(3) baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f64`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_so3_f64(
-    ctl: *mut quadctl_controller_f64,
-    params: *const quadctl_so3_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_so3(params.as_ref())) }
-}
-
-/// Initialises `ctl` as the RISE baseline.
-///
-/// # Safety
-/// As [`quadctl_init_xian2015_f64`].
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_init_rise_f64(
-    ctl: *mut quadctl_controller_f64,
-    params: *const quadctl_rise_params<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_rise(params.as_ref())) }
-}
-
-/// One tick (see [`quadctl_step_f32`]).
-///
-/// # Safety
-/// As [`quadctl_step_f32`], for a `quadctl_controller_f64`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_step_f64(
-    ctl: *mut quadctl_controller_f64,
-    y: *const quadctl_output<f64>,
-    rates: *const quadctl_rates<f64>,
-    reference: *const quadctl_reference<f64>,
-    dt_s: f64,
-    out: *mut quadctl_command<f64>,
-) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { step(ctl, y, rates, reference, dt_s, out) }
-}
-
-/// Forgets the law's state (see [`quadctl_reset_f32`]).
-///
-/// # Safety
-/// `ctl` NULL or an exclusive pointer to a `quadctl_controller_f64`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_reset_f64(ctl: *mut quadctl_controller_f64) -> quadctl_status {
-    // SAFETY: the caller's contract.
-    unsafe { reset::<f64>(ctl) }
-}
-
-/// The last error of `ctl` as text (see [`quadctl_error_message_f32`]).
-///
-/// # Safety
-/// `ctl` NULL or readable; `buf` NULL or valid for `len` bytes.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn quadctl_error_message_f64(
-    ctl: *const quadctl_controller_f64,
-    buf: *mut c_char,
-    len: usize,
-) -> usize {
-    // SAFETY: the caller's contract.
-    unsafe { message::<f64>(ctl, buf, len) }
 }

@@ -72,7 +72,9 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 }
 
 mod api;
+mod exports;
 mod params;
 
 pub use api::*;
+pub use exports::*;
 pub use params::*;

@@ -7,11 +7,12 @@ use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::placed;
 use quadctl_core::baseline::rise::RiseFullState;
-use quadctl_core::baseline::{FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::baseline::{FullReference, FullStateInput};
+use quadctl_core::measurement::Measurement;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
 use quadctl_core::ofb::{
-    AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, OfbInput, OutputMeasurement,
-    TrackingReference, XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params,
+    AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, OfbInput, TrackingReference,
+    XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params,
 };
 use quadctl_core::{Command, ControlError, Quat, Switching};
 
@@ -38,41 +39,50 @@ pub fn record(k: usize) -> [f32; COLS] {
     core::array::from_fn(|i| f32_at(INPUTS, k * COLS + i))
 }
 
+/// The canonical measurement of a record (`quadctl_core::measurement`): `q` and `z` recorded,
+/// ω and `ż` as given (NaN for the output-feedback law, which cannot read them), the horizontal
+/// position and velocity NaN (no law here reads them).
+fn measurement(r: &[f32; COLS], omega: Vector3<f32>, zdot: f32) -> Measurement<f32> {
+    Measurement {
+        q: Quat::new(r[0], r[1], r[2], r[3]),
+        omega_rad_s: omega,
+        p_m: Vector3::new(f32::NAN, f32::NAN, r[4]),
+        v_m_s: Vector3::new(f32::NAN, f32::NAN, zdot),
+    }
+}
+
+/// The reference of a record.
+fn reference(r: &[f32; COLS]) -> TrackingReference<f32> {
+    TrackingReference {
+        q_d: Quat::new(r[5], r[6], r[7], r[8]),
+        omega_d_rad_s: Vector3::new(r[9], r[10], r[11]),
+        omega_d_dot_rad_s2: Vector3::new(r[12], r[13], r[14]),
+        z_d_m: r[15],
+    }
+}
+
 /// The output-feedback law's input of a record: attitude and altitude only.
 pub fn ofb_input(r: &[f32; COLS]) -> OfbInput<f32> {
-    OfbInput {
-        meas: OutputMeasurement {
-            q: Quat::new(r[0], r[1], r[2], r[3]),
-            z_m: r[4],
-        },
-        reference: TrackingReference {
-            q_d: Quat::new(r[5], r[6], r[7], r[8]),
-            omega_d_rad_s: Vector3::new(r[9], r[10], r[11]),
-            omega_d_dot_rad_s2: Vector3::new(r[12], r[13], r[14]),
-            z_d_m: r[15],
-        },
-    }
+    OfbInput::new(
+        &measurement(r, Vector3::repeat(f32::NAN), f32::NAN),
+        reference(r),
+    )
 }
 
 /// A full-state law's input of a record, with rates supplied by the caller.
 pub fn full_input(r: &[f32; COLS], omega: Vector3<f32>, zdot: f32) -> FullStateInput<f32> {
-    let o = ofb_input(r);
-    FullStateInput {
-        meas: FullStateMeasurement {
-            q: o.meas.q,
-            omega_rad_s: omega,
-            z_m: o.meas.z_m,
-            zdot_m_s: zdot,
-        },
-        reference: FullReference {
-            q_d: o.reference.q_d,
-            omega_d_rad_s: o.reference.omega_d_rad_s,
-            omega_d_dot_rad_s2: o.reference.omega_d_dot_rad_s2,
-            z_d_m: o.reference.z_d_m,
+    let t = reference(r);
+    FullStateInput::new(
+        &measurement(r, omega, zdot),
+        FullReference {
+            q_d: t.q_d,
+            omega_d_rad_s: t.omega_d_rad_s,
+            omega_d_dot_rad_s2: t.omega_d_dot_rad_s2,
+            z_d_m: t.z_d_m,
             zdot_d_m_s: 0.0,
             zddot_d_m_s2: 0.0,
         },
-    }
+    )
 }
 
 /// The paper's V̄ (presets/data/xian2015_vbar.csv, row i = NN input i), rounded to f32.

@@ -31,18 +31,8 @@ pub(crate) use crate::error::{positive, positive3};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 
-/// A full-state measurement: attitude, body rate, altitude and vertical speed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FullStateMeasurement<T> {
-    /// Measured attitude `q` (unit, scalar first).
-    pub q: Quat<T>,
-    /// Body angular velocity ω (rad/s).
-    pub omega_rad_s: Vector3<T>,
-    /// Measured altitude `z` (m, up).
-    pub z_m: T,
-    /// Measured vertical speed `ż` (m/s, up).
-    pub zdot_m_s: T,
-}
+pub use crate::measurement::FullStateMeasurement;
+use crate::measurement::{Measurement, Sensed};
 
 /// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,15 +73,13 @@ pub struct FullStateInput<T> {
     pub reference: FullReference<T>,
 }
 
-impl<T: nalgebra::Scalar + Copy> FullStateMeasurement<T> {
-    /// `f` of every component (one lane, or a change of precision).
+impl<T: nalgebra::Scalar + Copy> FullStateInput<T> {
+    /// The input from the canonical measurement: `q`, ω, the altitude and the vertical speed.
     #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullStateMeasurement<U> {
-        FullStateMeasurement {
-            q: self.q.map(&f),
-            omega_rad_s: self.omega_rad_s.map(&f),
-            z_m: f(self.z_m),
-            zdot_m_s: f(self.zdot_m_s),
+    pub fn new(m: &Measurement<T>, reference: FullReference<T>) -> Self {
+        FullStateInput {
+            meas: FullStateMeasurement::sensed(m),
+            reference,
         }
     }
 }

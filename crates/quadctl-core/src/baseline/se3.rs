@@ -98,18 +98,8 @@ impl<T: Real> Se3Params<T> {
     }
 }
 
-/// A full-pose measurement: attitude, body rate, position and velocity.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FullPoseMeasurement<T> {
-    /// Attitude `q` (unit, scalar first, inertial → body as (3)).
-    pub q: Quat<T>,
-    /// Body rate ω (rad/s).
-    pub omega_rad_s: Vector3<T>,
-    /// Position `p` (m, inertial, z up).
-    pub p_m: Vector3<T>,
-    /// Velocity `v` (m/s, inertial).
-    pub v_m_s: Vector3<T>,
-}
+pub use crate::measurement::FullPoseMeasurement;
+use crate::measurement::{Measurement, Sensed};
 
 /// Input of [`LeeSe3`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,6 +108,17 @@ pub struct Se3Input<T> {
     pub meas: FullPoseMeasurement<T>,
     /// The flat reference.
     pub reference: FlatSample<T>,
+}
+
+impl<T: nalgebra::Scalar + Copy> Se3Input<T> {
+    /// The input from the canonical measurement: all of it.
+    #[inline(always)]
+    pub fn new(m: &Measurement<T>, reference: FlatSample<T>) -> Self {
+        Se3Input {
+            meas: FullPoseMeasurement::sensed(m),
+            reference,
+        }
+    }
 }
 
 impl<T: Real> Se3Input<T> {

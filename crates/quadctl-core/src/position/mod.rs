@@ -233,7 +233,7 @@ impl<S: Lane> OfbPositionParams<S> {
 pub trait AttitudeLaw<T: Real>: Controller<T> {
     /// What the law measures of the vehicle (the paper's law: `q` and `z`; a full-state law `q`,
     /// `ω`, `z`, `ż`).
-    type Sensed: Copy;
+    type Sensed: crate::measurement::Sensed<T>;
     /// The measured attitude `q`.
     fn attitude(sensed: &Self::Sensed) -> Quat<T>;
     /// The law's input for the target.
@@ -297,6 +297,19 @@ pub struct PositionInput<T, M> {
     pub sensed: M,
     /// The flat reference at this instant.
     pub reference: FlatSample<T>,
+}
+
+impl<T: Real, M: crate::measurement::Sensed<T>> PositionInput<T, M> {
+    /// The input from the canonical measurement: the position and what the attitude law senses
+    /// (for the paper's law `q` and `z` only: no velocity).
+    #[inline(always)]
+    pub fn new(m: &crate::measurement::Measurement<T>, reference: FlatSample<T>) -> Self {
+        PositionInput {
+            p_m: m.p_m,
+            sensed: M::sensed(m),
+            reference,
+        }
+    }
 }
 
 /// State of a [`PositionLoop`]: the position loop's and the attitude law's.

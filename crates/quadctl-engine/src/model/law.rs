@@ -11,8 +11,9 @@ use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::px4::Px4Cascade;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
 use quadctl_core::baseline::se3::LeeSe3;
-use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput};
 use quadctl_core::controller::{Controller, Eval, HeldTick};
+use quadctl_core::measurement::Measurement;
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::{
     OfbDiag, OfbInput, OfbPrepared, OfbState, OutputMeasurement, SwitchHold, Xian2015Ofb,
@@ -64,27 +65,28 @@ impl SensorReading {
         }
     }
 
+    /// The canonical measurement (`PlantState::measured`), without the horizontal position and
+    /// velocity, which an attitude law does not read (NaN).
+    #[inline]
+    pub fn measurement(&self) -> Measurement<f64> {
+        Measurement {
+            q: self.meas.q,
+            omega_rad_s: self.omega_rad_s,
+            p_m: Vector3::new(f64::NAN, f64::NAN, self.meas.z_m),
+            v_m_s: Vector3::new(f64::NAN, f64::NAN, self.zdot_m_s),
+        }
+    }
+
     /// The output-feedback input: no ω, no ż.
     #[inline]
     pub fn output(&self) -> OfbInput<f64> {
-        OfbInput {
-            meas: self.meas,
-            reference: self.reference.tracking(),
-        }
+        OfbInput::new(&self.measurement(), self.reference.tracking())
     }
 
     /// The full-state input.
     #[inline]
     pub fn full(&self) -> FullStateInput<f64> {
-        FullStateInput {
-            meas: FullStateMeasurement {
-                q: self.meas.q,
-                omega_rad_s: self.omega_rad_s,
-                z_m: self.meas.z_m,
-                zdot_m_s: self.zdot_m_s,
-            },
-            reference: self.reference,
-        }
+        FullStateInput::new(&self.measurement(), self.reference)
     }
 }
 

@@ -1,6 +1,7 @@
 //! The attitude + altitude plant of (1) with the aerodynamic damping of (87)/R12.
 
 use nalgebra::Vector3;
+use quadctl_core::measurement::{Measurement, OutputMeasurement};
 use quadctl_core::scalar::{Lane, c, gather, lane, v3};
 use quadctl_core::{Command, OdeState, Quat};
 
@@ -62,6 +63,21 @@ pub struct PlantState<T = f64> {
     pub xy_m: [T; 2],
     /// Horizontal velocity `[ẋ, ẏ]` (m/s, inertial).
     pub xy_dot_m_s: [T; 2],
+}
+
+impl<T: nalgebra::Scalar + Copy> PlantState<T> {
+    /// What the laws are given at an instant (the canonical measurement of the sensor
+    /// boundary, `quadctl_core::measurement`): the sensors' `q` and `z`, the true ω, horizontal
+    /// position and velocity and `ż`. Each law's input takes only what its type holds of it.
+    #[inline(always)]
+    pub fn measured(&self, sensor: &OutputMeasurement<T>) -> Measurement<T> {
+        Measurement {
+            q: sensor.q,
+            omega_rad_s: self.omega_rad_s,
+            p_m: Vector3::new(self.xy_m[0], self.xy_m[1], sensor.z_m),
+            v_m_s: Vector3::new(self.xy_dot_m_s[0], self.xy_dot_m_s[1], self.zdot_m_s),
+        }
+    }
 }
 
 impl<S: Lane> OdeState<S> for PlantState<S> {

@@ -10,8 +10,8 @@ use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
 use quadctl_core::baseline::pd::{PdFullState, PdParams};
 use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrepared, RiseState};
-use quadctl_core::baseline::se3::{FullPoseMeasurement, LeeSe3, Se3Diag, Se3Input};
-use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::baseline::se3::{LeeSe3, Se3Diag, Se3Input};
+use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput};
 use quadctl_core::batch::{Lanes, MAX_LANES, OfbBatch, PerLaneLaw};
 use quadctl_core::controller::{Eval, HeldTick};
 use quadctl_core::ode::{OdeState, Stateless};
@@ -128,27 +128,11 @@ fn full_input<S: Lane>(
     x: &PlantState<S>,
     r: &FullReference<Elem<S>>,
 ) -> FullStateInput<S> {
-    FullStateInput {
-        meas: FullStateMeasurement {
-            q: m.q,
-            omega_rad_s: x.omega_rad_s,
-            z_m: m.z_m,
-            zdot_m_s: x.zdot_m_s,
-        },
-        reference: r.map(S::splat),
-    }
+    FullStateInput::new(&x.measured(m), r.map(S::splat))
 }
 
 fn full_input_scalar<T: Copy + nalgebra::Scalar>(i: &LaneInput<'_, T>) -> FullStateInput<T> {
-    FullStateInput {
-        meas: FullStateMeasurement {
-            q: i.meas.q,
-            omega_rad_s: i.plant.omega_rad_s,
-            z_m: i.meas.z_m,
-            zdot_m_s: i.plant.zdot_m_s,
-        },
-        reference: *i.reference,
-    }
+    FullStateInput::new(&i.plant.measured(&i.meas), *i.reference)
 }
 
 #[inline(always)]

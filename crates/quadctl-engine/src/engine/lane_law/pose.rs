@@ -5,9 +5,6 @@ use super::*;
 
 /// An attitude law inside the position loop, as the engine feeds and shows it.
 pub(crate) trait PoseAttitude<T: Real>: AttitudeLaw<T> + Copy + 'static {
-    /// What it senses of lane's measurement (`q`, `z`) and true state (ω, ż for a full-state
-    /// law).
-    fn sensed(meas: &OutputMeasurement<T>, plant: &PlantState<T>) -> Self::Sensed;
     /// `e_q`, `cos θ cos φ`, `n̂` and `r_f` of its diagnostics.
     fn view(d: &Self::Diag) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>);
     /// Its held attitude terms.
@@ -15,9 +12,6 @@ pub(crate) trait PoseAttitude<T: Real>: AttitudeLaw<T> + Copy + 'static {
 }
 
 impl<T: Real> PoseAttitude<T> for Xian2015Ofb<T> {
-    fn sensed(m: &OutputMeasurement<T>, _: &PlantState<T>) -> OutputMeasurement<T> {
-        *m
-    }
     fn view(d: &OfbDiag<T>) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>) {
         let v = |x: &Vector3<T>| x.map(to_f64);
         (d.e_q.map(to_f64), to_f64(d.tilt), v(&d.n_hat), v(&d.r_f))
@@ -30,14 +24,6 @@ impl<T: Real> PoseAttitude<T> for Xian2015Ofb<T> {
 macro_rules! full_state_pose_attitude {
     ($law:ident, $hold:ty, $hv:expr) => {
         impl<T: Real> PoseAttitude<T> for $law<T> {
-            fn sensed(m: &OutputMeasurement<T>, p: &PlantState<T>) -> FullStateMeasurement<T> {
-                FullStateMeasurement {
-                    q: m.q,
-                    omega_rad_s: p.omega_rad_s,
-                    z_m: m.z_m,
-                    zdot_m_s: p.zdot_m_s,
-                }
-            }
             fn view(d: &BaselineDiag<T>) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>) {
                 (
                     d.e_q.map(to_f64),
@@ -73,11 +59,6 @@ pub(crate) trait PoseController<T: Real>: Controller<T> + Copy + 'static {
     fn any_state(x: &Self::State) -> AnyState;
 }
 
-/// The position measured: horizontal position of the true state, the (sensor's) altitude.
-pub(super) fn position<T: Real>(m: &OutputMeasurement<T>, p: &PlantState<T>) -> Vector3<T> {
-    Vector3::new(p.xy_m[0], p.xy_m[1], m.z_m)
-}
-
 pub(super) fn pose_common(
     e_q: Quat<f64>,
     tilt: f64,
@@ -101,11 +82,7 @@ pub(super) fn pose_common(
 
 impl<T: Real, A: PoseAttitude<T>> PoseController<T> for PositionLoop<T, A> {
     fn input(m: &OutputMeasurement<T>, p: &PlantState<T>, flat: &FlatSample<T>) -> Self::Input {
-        PositionInput {
-            p_m: position(m, p),
-            sensed: A::sensed(m, p),
-            reference: *flat,
-        }
+        PositionInput::new(&p.measured(m), *flat)
     }
     fn view(d: &Self::Diag) -> CommonDiag {
         let (e_q, tilt, n_hat, r_f) = A::view(&d.attitude);
@@ -133,21 +110,13 @@ impl<T: Real, A: PoseAttitude<T>> PoseController<T> for PositionLoop<T, A> {
     }
 }
 
-/// The full-pose measurement of a lane: `q`, true ω, position (measured altitude), true velocity.
+/// The full-pose input of a lane: `q`, true ω, position (measured altitude), true velocity.
 pub(super) fn full_pose<T: Real>(
     m: &OutputMeasurement<T>,
     p: &PlantState<T>,
     f: &FlatSample<T>,
 ) -> Se3Input<T> {
-    Se3Input {
-        meas: FullPoseMeasurement {
-            q: m.q,
-            omega_rad_s: p.omega_rad_s,
-            p_m: position(m, p),
-            v_m_s: Vector3::new(p.xy_dot_m_s[0], p.xy_dot_m_s[1], p.zdot_m_s),
-        },
-        reference: *f,
-    }
+    Se3Input::new(&p.measured(m), *f)
 }
 
 impl<T: Real> PoseController<T> for LeeSe3<T> {

@@ -8,37 +8,30 @@
 use nalgebra::Vector3;
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyString};
+use pyo3::types::PyDict;
+use quadctl_core::baseline::BaselineDiag;
 use quadctl_core::baseline::geometric::GeometricSo3;
 use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
 use quadctl_core::baseline::rise::{RiseFullState, RiseState};
-use quadctl_core::baseline::se3::{FullPoseMeasurement, LeeSe3, Se3Diag, Se3Input};
-use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput, FullStateMeasurement};
+use quadctl_core::baseline::se3::{LeeSe3, Se3Diag};
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::Stateless;
-use quadctl_core::ofb::{
-    OfbDiag, OfbInput, OfbState, OutputMeasurement, TrackingReference, Xian2015Ofb,
-};
-use quadctl_core::position::{
-    FlatSample, OfbPositionState, PositionInput, PositionLoop, PositionLoopDiag, PositionLoopState,
-};
-use quadctl_core::scalar::{c, to_f64};
+use quadctl_core::ofb::{OfbDiag, OfbState, Xian2015Ofb};
+use quadctl_core::position::{OfbPositionState, PositionLoop, PositionLoopDiag, PositionLoopState};
+use quadctl_core::scalar::to_f64;
 use quadctl_core::{ControlError, Quat, Real, Sampled};
 use quadctl_sim::law::AnyLaw;
 use quadctl_sim::{Scenario, compare};
 
 use crate::convert::{config_error, error, to_toml};
 
-/// How far from 1 the norm of a given quaternion may be.
-const UNIT_TOL: f64 = 1e-6;
+mod input;
+
+use input::{Fields, PyInput, input_error};
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Law>()
-}
-
-fn input_error(msg: impl Into<String>) -> PyErr {
-    error("InputError", msg)
 }
 
 /// A guard of the law stopped the tick: `GuardError` with `.guard` its name (the `guard`
@@ -50,252 +43,6 @@ fn guard_error(e: ControlError) -> PyErr {
         let _ = err.value(py).setattr("guard", name);
     });
     err
-}
-
-/// The fields of one input dict: refuses keys it does not know, by name.
-struct Fields<'a, 'py> {
-    d: &'a Bound<'py, PyDict>,
-    what: &'static str,
-}
-
-impl<'py> Fields<'_, 'py> {
-    fn new<'a>(
-        d: &'a Bound<'py, PyAny>,
-        what: &'static str,
-        allowed: &[&str],
-        law: &str,
-        no_velocity: bool,
-    ) -> PyResult<Fields<'a, 'py>> {
-        let d = d
-            .cast::<PyDict>()
-            .map_err(|_| input_error(format!("{what}: expected a dict")))?;
-        for k in d.keys() {
-            let k: String = k
-                .cast::<PyString>()
-                .map_err(|_| input_error(format!("{what}: keys must be str")))?
-                .to_string();
-            if allowed.contains(&k.as_str()) {
-                continue;
-            }
-            let velocity = ["omega", "v", "zdot", "w", "x_dot"].contains(&k.as_str());
-            return Err(input_error(if no_velocity && velocity {
-                format!(
-                    "{what}: `{k}` is not an input of {law}: it is an output-feedback law and \
-                     measures {} only (no velocity)",
-                    allowed.join(", ")
-                )
-            } else {
-                format!(
-                    "{what}: unknown key `{k}` for {law} (expected: {})",
-                    allowed.join(", ")
-                )
-            }));
-        }
-        Ok(Fields { d, what })
-    }
-
-    fn item(&self, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.d.get_item(key)
-    }
-
-    fn scalar(&self, key: &str) -> PyResult<f64> {
-        self.scalar_or(key, None)
-    }
-
-    fn scalar_or(&self, key: &str, default: Option<f64>) -> PyResult<f64> {
-        let Some(v) = self.item(key)? else {
-            return default.ok_or_else(|| input_error(format!("{}: missing `{key}`", self.what)));
-        };
-        let x: f64 = v
-            .extract()
-            .map_err(|_| input_error(format!("{}: `{key}` must be a number", self.what)))?;
-        if !x.is_finite() {
-            return Err(input_error(format!(
-                "{}: `{key}` = {x} is not finite",
-                self.what
-            )));
-        }
-        Ok(x)
-    }
-
-    fn array<const N: usize>(&self, key: &str, default: Option<[f64; N]>) -> PyResult<[f64; N]> {
-        let Some(v) = self.item(key)? else {
-            return default.ok_or_else(|| input_error(format!("{}: missing `{key}`", self.what)));
-        };
-        let xs: Vec<f64> = v.extract().map_err(|_| {
-            input_error(format!(
-                "{}: `{key}` must be a sequence of {N} numbers",
-                self.what
-            ))
-        })?;
-        let xs: [f64; N] = xs.as_slice().try_into().map_err(|_| {
-            input_error(format!(
-                "{}: `{key}` has {} values, expected {N}",
-                self.what,
-                xs.len()
-            ))
-        })?;
-        if let Some(x) = xs.iter().find(|x| !x.is_finite()) {
-            return Err(input_error(format!(
-                "{}: `{key}` holds {x}, not finite",
-                self.what
-            )));
-        }
-        Ok(xs)
-    }
-
-    fn vec3<T: Real>(&self, key: &str, default: Option<[f64; 3]>) -> PyResult<Vector3<T>> {
-        let v = self.array::<3>(key, default)?;
-        Ok(Vector3::new(c(v[0]), c(v[1]), c(v[2])))
-    }
-
-    /// A unit quaternion, scalar first, world → body (the paper's (3)).
-    fn quat<T: Real>(&self, key: &str) -> PyResult<Quat<T>> {
-        let q = self.array::<4>(key, None)?;
-        let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if (n - 1.0).abs() > UNIT_TOL {
-            return Err(input_error(format!(
-                "{}: `{key}` has norm {n:.9}, not a unit quaternion (scalar first [w, x, y, z]; \
-                 tolerance {UNIT_TOL:.0e})",
-                self.what
-            )));
-        }
-        Ok(Quat::new(c(q[0]), c(q[1]), c(q[2]), c(q[3])))
-    }
-}
-
-/// An input a law reads, from the `measurement` and `reference` dicts of `step`.
-trait PyInput<T>: Sized {
-    /// The keys of the measurement (all required).
-    const MEAS: &'static [&'static str];
-    /// The keys of the reference (those with a default may be left out).
-    const REF: &'static [&'static str];
-    /// Output feedback: a velocity key is refused as such.
-    const OUTPUT_ONLY: bool = false;
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self>;
-}
-
-fn attitude_reference<T: Real>(r: &Fields<'_, '_>) -> PyResult<TrackingReference<T>> {
-    Ok(TrackingReference {
-        q_d: r.quat("q_d")?,
-        omega_d_rad_s: r.vec3("omega_d", None)?,
-        omega_d_dot_rad_s2: r.vec3("omega_d_dot", None)?,
-        z_d_m: c(r.scalar("z_d")?),
-    })
-}
-
-/// The flat output: `p` required, its derivatives and the yaw's zero when left out (a set-point).
-fn flat<T: Real>(r: &Fields<'_, '_>) -> PyResult<FlatSample<T>> {
-    let z = Some([0.0; 3]);
-    Ok(FlatSample {
-        p_m: r.vec3("p", None)?,
-        v_m_s: r.vec3("v", z)?,
-        a_m_s2: r.vec3("a", z)?,
-        j_m_s3: r.vec3("j", z)?,
-        s_m_s4: r.vec3("s", z)?,
-        yaw_rad: c(r.scalar_or("yaw", Some(0.0))?),
-        yaw_rate_rad_s: c(r.scalar_or("yaw_rate", Some(0.0))?),
-        yaw_acc_rad_s2: c(r.scalar_or("yaw_acc", Some(0.0))?),
-    })
-}
-
-const FLAT: &[&str] = &["p", "v", "a", "j", "s", "yaw", "yaw_rate", "yaw_acc"];
-
-impl<T: Real> PyInput<T> for OfbInput<T> {
-    const MEAS: &'static [&'static str] = &["q", "z"];
-    const REF: &'static [&'static str] = &["q_d", "omega_d", "omega_d_dot", "z_d"];
-    const OUTPUT_ONLY: bool = true;
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
-        Ok(OfbInput {
-            meas: OutputMeasurement {
-                q: m.quat("q")?,
-                z_m: c(m.scalar("z")?),
-            },
-            reference: attitude_reference(r)?,
-        })
-    }
-}
-
-fn full_state<T: Real>(m: &Fields<'_, '_>) -> PyResult<FullStateMeasurement<T>> {
-    Ok(FullStateMeasurement {
-        q: m.quat("q")?,
-        omega_rad_s: m.vec3("omega", None)?,
-        z_m: c(m.scalar("z")?),
-        zdot_m_s: c(m.scalar("zdot")?),
-    })
-}
-
-impl<T: Real> PyInput<T> for FullStateInput<T> {
-    const MEAS: &'static [&'static str] = &["q", "omega", "z", "zdot"];
-    const REF: &'static [&'static str] =
-        &["q_d", "omega_d", "omega_d_dot", "z_d", "zdot_d", "zddot_d"];
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
-        let a = attitude_reference::<T>(r)?;
-        Ok(FullStateInput {
-            meas: full_state(m)?,
-            reference: FullReference {
-                q_d: a.q_d,
-                omega_d_rad_s: a.omega_d_rad_s,
-                omega_d_dot_rad_s2: a.omega_d_dot_rad_s2,
-                z_d_m: a.z_d_m,
-                zdot_d_m_s: c(r.scalar("zdot_d")?),
-                zddot_d_m_s2: c(r.scalar("zddot_d")?),
-            },
-        })
-    }
-}
-
-/// The paper's law in the position loop: `p` and `q` measured (`z` is `p[2]`), no velocity.
-impl<T: Real> PyInput<T> for PositionInput<T, OutputMeasurement<T>> {
-    const MEAS: &'static [&'static str] = &["p", "q"];
-    const REF: &'static [&'static str] = FLAT;
-    const OUTPUT_ONLY: bool = true;
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
-        let p: Vector3<T> = m.vec3("p", None)?;
-        Ok(PositionInput {
-            p_m: p,
-            sensed: OutputMeasurement {
-                q: m.quat("q")?,
-                z_m: p.z,
-            },
-            reference: flat(r)?,
-        })
-    }
-}
-
-/// A full-state attitude law in the position loop: `p`, `q`, `omega`, `zdot` (`z` is `p[2]`).
-impl<T: Real> PyInput<T> for PositionInput<T, FullStateMeasurement<T>> {
-    const MEAS: &'static [&'static str] = &["p", "q", "omega", "zdot"];
-    const REF: &'static [&'static str] = FLAT;
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
-        let p: Vector3<T> = m.vec3("p", None)?;
-        Ok(PositionInput {
-            p_m: p,
-            sensed: FullStateMeasurement {
-                q: m.quat("q")?,
-                omega_rad_s: m.vec3("omega", None)?,
-                z_m: p.z,
-                zdot_m_s: c(m.scalar("zdot")?),
-            },
-            reference: flat(r)?,
-        })
-    }
-}
-
-impl<T: Real> PyInput<T> for Se3Input<T> {
-    const MEAS: &'static [&'static str] = &["q", "omega", "p", "v"];
-    const REF: &'static [&'static str] = FLAT;
-    fn parse(m: &Fields<'_, '_>, r: &Fields<'_, '_>) -> PyResult<Self> {
-        Ok(Se3Input {
-            meas: FullPoseMeasurement {
-                q: m.quat("q")?,
-                omega_rad_s: m.vec3("omega", None)?,
-                p_m: m.vec3("p", None)?,
-                v_m_s: m.vec3("v", None)?,
-            },
-            reference: flat(r)?,
-        })
-    }
 }
 
 /// A law's state as a dict of named values (`Ŵ` as a 10×3 nested list).

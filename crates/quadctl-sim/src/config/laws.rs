@@ -1,0 +1,280 @@
+//! The laws a scenario selects with `[controller] kind`: their config types (each the law's
+//! own params type from `quadctl-core` where it has one) and the registry [`LAWS`], which names
+//! each `kind` once with its summary, what it measures, its default gains and its ablations.
+
+use quadctl_core::Switching;
+use quadctl_core::baseline::AltitudePd;
+use quadctl_core::baseline::geometric::GeometricParams;
+use quadctl_core::baseline::pd::PdParams;
+use quadctl_core::baseline::rise::{RiseGains, RiseParams};
+use serde::{Deserialize, Serialize};
+
+use super::{FilterInitConfig, PlantConfig, Px4Config, Se3Config, no_fields};
+use crate::law::Measures;
+
+/// The law, selected by `kind` (see [`LAWS`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum LawConfig {
+    /// `kind = "xian2015-ofb"`: the paper's output-feedback law.
+    Xian2015Ofb(Xian2015Config),
+    /// `kind = "pd-fullstate"`: quaternion PD, full state.
+    PdFullState(PdConfig),
+    /// `kind = "geometric-so3"`: Lee et al.'s SO(3) law, full state.
+    GeometricSo3(GeometricConfig),
+    /// `kind = "rise-fullstate"`: continuous RISE, full state.
+    RiseFullstate(RiseConfig),
+    /// `kind = "lee-se3"`: Lee, Leok & McClamroch's SE(3) tracking law, full pose.
+    LeeSe3(Se3Config),
+    /// `kind = "px4-cascade"`: a PX4-style position/velocity/attitude/rate cascade, full pose.
+    Px4Cascade(Px4Config),
+}
+
+/// An ablation: an edit of the law's config.
+pub type Ablate = fn(&mut LawConfig);
+
+/// How a law's table (without `kind`) reads.
+type ReadLaw = fn(toml::Value) -> Result<LawConfig, serde_path_to_error::Error<toml::de::Error>>;
+
+/// One law quadctl flies: its `kind`, how its table reads, what it measures, its documented
+/// defaults, and the ablations `quadctl compare` flies beside it.
+pub struct LawSpec {
+    /// The `kind` name in `[controller]`.
+    pub kind: &'static str,
+    /// A one-line description of the law.
+    pub summary: &'static str,
+    /// What the law reads.
+    pub measures: Measures,
+    /// The gains a comparison gives it on a plant: the `xian2015` preset's for the paper's law
+    /// (moved to the plant's vehicle by the similarity rule), the documented tuning ([`tuned`])
+    /// on the plant's own m and J for the baselines.
+    pub defaults: fn(&PlantConfig) -> LawConfig,
+    /// `quadctl compare` keeps a scenario's own gains when the scenario already flies this law.
+    pub keeps_scenario_gains: bool,
+    /// `(name suffix, edit)` of the ablations compared beside the law.
+    pub ablations: &'static [(&'static str, Ablate)],
+    /// A full-pose law: it flies a position trajectory only (an attitude law flies either, with
+    /// the position loop around it on a trajectory).
+    pub needs_trajectory: bool,
+    pub(super) read: ReadLaw,
+}
+
+/// The registry of laws, in table order: the one place a `kind` is named.
+pub static LAWS: [LawSpec; 6] = [
+    LawSpec {
+        kind: "xian2015-ofb",
+        summary: "the paper's output-feedback controller",
+        measures: Measures::OutputOnly,
+        defaults: |p| crate::presets::paper_law_for(p).into(),
+        keeps_scenario_gains: true,
+        ablations: &[("-nonn", |l| {
+            if let LawConfig::Xian2015Ofb(c) = l {
+                c.nn_enabled = false;
+            }
+        })],
+        needs_trajectory: false,
+        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
+    },
+    LawSpec::baseline(
+        "pd-fullstate",
+        "quaternion PD with gyroscopic compensation (full state)",
+        |p| LawConfig::PdFullState(tuned::pd_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullState),
+    ),
+    LawSpec::baseline(
+        "geometric-so3",
+        "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
+        |p| LawConfig::GeometricSo3(tuned::geometric_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
+    ),
+    LawSpec::baseline(
+        "rise-fullstate",
+        "continuous RISE (full state)",
+        |p| LawConfig::RiseFullstate(tuned::rise_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
+    ),
+    LawSpec {
+        needs_trajectory: true,
+        measures: Measures::FullPose,
+        ..LawSpec::baseline(
+            "lee-se3",
+            "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
+            |p| LawConfig::LeeSe3(tuned::se3_for(p.mass_kg, p.inertia_kg_m2)),
+            |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
+        )
+    },
+    LawSpec {
+        needs_trajectory: true,
+        measures: Measures::FullPose,
+        ..LawSpec::baseline(
+            "px4-cascade",
+            "PX4-style cascade with PX4's default gains (full pose)",
+            |p| LawConfig::Px4Cascade(tuned::px4_for(p.mass_kg, p.inertia_kg_m2)),
+            |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
+        )
+    },
+];
+
+impl From<Xian2015Config> for LawConfig {
+    fn from(c: Xian2015Config) -> Self {
+        LawConfig::Xian2015Ofb(c)
+    }
+}
+
+impl LawSpec {
+    /// A full-state baseline: the documented tuning as its gains, no ablations.
+    const fn baseline(
+        kind: &'static str,
+        summary: &'static str,
+        defaults: fn(&PlantConfig) -> LawConfig,
+        read: ReadLaw,
+    ) -> Self {
+        LawSpec {
+            kind,
+            summary,
+            measures: Measures::FullState,
+            defaults,
+            keeps_scenario_gains: false,
+            ablations: &[],
+            needs_trajectory: false,
+            read,
+        }
+    }
+
+    /// The law of `kind`.
+    pub fn find(kind: &str) -> Option<&'static LawSpec> {
+        LAWS.iter().find(|s| s.kind == kind)
+    }
+}
+
+impl LawConfig {
+    /// The law's registry entry.
+    pub fn spec(&self) -> &'static LawSpec {
+        &LAWS[match self {
+            LawConfig::Xian2015Ofb(_) => 0,
+            LawConfig::PdFullState(_) => 1,
+            LawConfig::GeometricSo3(_) => 2,
+            LawConfig::RiseFullstate(_) => 3,
+            LawConfig::LeeSe3(_) => 4,
+            LawConfig::Px4Cascade(_) => 5,
+        }]
+    }
+
+    /// The `kind` name.
+    pub fn kind(&self) -> &'static str {
+        self.spec().kind
+    }
+}
+
+// The baselines' tables are their core params types (`quadctl_core` feature `serde`): one type,
+// read here and validated by the law's constructor. The names below are kept for the API.
+
+/// `kind = "pd-fullstate"`: [`quadctl_core::baseline::pd::PdParams`].
+pub type PdConfig = PdParams<f64>;
+/// `kind = "geometric-so3"`: [`quadctl_core::baseline::geometric::GeometricParams`].
+pub type GeometricConfig = GeometricParams<f64>;
+/// `kind = "rise-fullstate"`: [`quadctl_core::baseline::rise::RiseParams`].
+pub type RiseConfig = RiseParams<f64>;
+/// Gains of one RISE loop: [`quadctl_core::baseline::rise::RiseGains`].
+pub type RiseGainsConfig = RiseGains<f64>;
+/// The baselines' altitude loop: [`quadctl_core::baseline::AltitudePd`].
+pub type AltitudePdConfig = AltitudePd<f64>;
+
+/// Gains of the baselines ([`quadctl_core::baseline::placed`], where the C API finds them too):
+/// one documented rule, pole placement on the linearised error
+/// dynamics of a vehicle's own m and J (the `*_for` functions; the plain ones are the paper's
+/// vehicle, J = diag(1.25, 1.25, 2.5) kg·m², m = 2 kg), never tuned on the comparison cases:
+/// critically damped (ζ = 1), attitude ω_n = 10 rad/s (ten times the reference's 1 rad/s, half
+/// the OFB filter's k2 = 20), altitude ω_n = 5 rad/s.
+pub mod tuned {
+    pub use quadctl_core::baseline::placed::*;
+}
+
+/// `V̄` of (37) (erratum R6).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum VbarConfig {
+    /// The fixed matrix shipped in `presets/data/xian2015_vbar.csv` (drawn once from U[−1, 1]).
+    #[serde(deserialize_with = "no_fields")]
+    Xian2015,
+    /// Drawn from U[−range, range] with a ChaCha8 stream seeded by the scenario's `seed`.
+    Random {
+        /// Half-width of the uniform distribution, positive.
+        range: f64,
+    },
+}
+
+/// What replaces `sgn(·)` in (39) or (79): [`Switching`] (`sign`, `saturation`, `tanh`).
+pub type SwitchConfig = Switching<f64>;
+
+fn default_switch() -> SwitchConfig {
+    SwitchConfig::Sign
+}
+
+/// Gains of (93) and the options quadctl adds. See `quadctl_core::ofb::Xian2015Params`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Xian2015Config {
+    /// `diag(K1)` of (39). Paper: [5, 5, 5].
+    pub k1: [f64; 3],
+    /// `k2` of (29), (39). Paper: 20.
+    pub k2: f64,
+    /// `k1z` of (79) (N). Paper: 3.
+    pub k1z_n: f64,
+    /// `k2z` of (70), (79). Paper: 15.
+    pub k2z: f64,
+    /// `diag(T)` of (38). Paper: [100, 100, 100, 50, 50, 50, 50, 50, 20, 50].
+    pub nn_update_gain: [f64; 10],
+    /// `ε1` of (38). Paper: 10.
+    pub eps1: f64,
+    /// `ε2` of (38)/R7 (1/s). Paper: 10.
+    pub eps2: f64,
+    /// `V̄` of (37) (R6).
+    pub vbar: VbarConfig,
+    /// `m̂` of the gravity feed-forward `m̂ g` added to (79) (kg); the controller uses the nominal
+    /// g = 9.81 m/s². 0 = the paper (no feed-forward).
+    #[serde(default)]
+    pub mass_estimate_kg: f64,
+    /// `S` of the similarity rule (`docs/vehicles.md`): the torque of (23) times
+    /// `diag(J)/diag(J_paper)`, the paper's error dynamics on another vehicle. Default (and not
+    /// written when) `[1, 1, 1]`.
+    #[serde(default = "ones3", skip_serializing_if = "is_ones3")]
+    pub torque_scale: [f64; 3],
+    /// `r = m/m_paper` of the same rule: the feedback part of (79) times r (`m̂g` is physical).
+    /// Default (and not written when) 1.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub force_scale: f64,
+    /// Initialisation of the attitude filter (29): `p-zero` (printed) or `rf-zero`.
+    pub attitude_filter_init: FilterInitConfig,
+    /// `false`: the NN term is removed (ablation).
+    #[serde(default = "yes")]
+    pub nn_enabled: bool,
+    /// Switching element of (39). Default `sign`.
+    #[serde(default = "default_switch")]
+    pub attitude_switch: SwitchConfig,
+    /// Switching element of (79). Default `sign`.
+    #[serde(default = "default_switch")]
+    pub altitude_switch: SwitchConfig,
+    /// Smallest `|e0|` before the barrier of (29)/(39) is declared singular.
+    #[serde(default = "quadctl_core::defaults::default_e0_min")]
+    pub guard_e0_min: f64,
+    /// Smallest `cos θ cos φ` accepted in (67).
+    #[serde(default = "quadctl_core::defaults::default_tilt_min")]
+    pub guard_tilt_min: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> f64 {
+    1.0
+}
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+fn ones3() -> [f64; 3] {
+    [1.0; 3]
+}
+fn is_ones3(v: &[f64; 3]) -> bool {
+    *v == [1.0; 3]
+}

@@ -1,0 +1,516 @@
+//! Validating a scenario: every value checked, the error naming the key, the value and the
+//! problem.
+
+use quadctl_core::quat::attitude_error;
+use quadctl_core::{AttitudeSingularity, Controller, Quat};
+
+use crate::config::{LawConfig, Scenario, VbarConfig};
+use crate::disturbance::Signal;
+use crate::error::{ConfigError, InitialGuard};
+use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
+
+use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
+
+impl Scenario {
+    /// Checks every value; the error names the field, the value and the problem.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validate_plant()?;
+
+        let ini = &self.initial;
+        for (i, v) in ini.q.iter().enumerate() {
+            fin(&format!("initial.q[{i}]"), *v)?;
+        }
+        // A norm that overflows is not a zero norm: say which.
+        if ini.q.iter().map(|v| v * v).sum::<f64>().is_infinite() {
+            return Err(ConfigError::initial(
+                InitialGuard::NotAnAttitude,
+                ini.q,
+                "its norm overflows f64 (|q|² > 1.8e308): write a unit quaternion, scalar first",
+            ));
+        }
+        let q0 = Quat::from_array(ini.q).normalized().ok_or_else(|| {
+            ConfigError::initial(
+                InitialGuard::NotAnAttitude,
+                ini.q,
+                "zero norm: not an attitude",
+            )
+        })?;
+        for (i, v) in ini.omega_rad_s.iter().enumerate() {
+            fin(&format!("initial.omega_rad_s[{i}]"), *v)?;
+        }
+        fin("initial.z_m", ini.z_m)?;
+        fin("initial.zdot_m_s", ini.zdot_m_s)?;
+
+        self.validate_reference()?;
+        self.validate_trajectory()?;
+        for (i, s) in self.disturbance.torque_nm.iter().enumerate() {
+            validate_signal(&format!("disturbance.torque_nm[{i}]"), s)?;
+        }
+        validate_signal("disturbance.force_z_n", &self.disturbance.force_z_n)?;
+
+        let (e0_min, tilt_min) = self.validate_law()?;
+        let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
+        if let Some((e0_min, at)) = e0_min
+            && e0.abs() < e0_min
+        {
+            return Err(ConfigError::initial(
+                InitialGuard::AttitudeBarrier,
+                ini.q,
+                format!(
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min})"
+                ),
+            ));
+        }
+        let tilt = q0.tilt_factor();
+        if tilt < tilt_min {
+            return Err(ConfigError::initial(
+                InitialGuard::TiltSingular,
+                ini.q,
+                format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {tilt_min} (67)"),
+            ));
+        }
+
+        self.validate_sim()?;
+        self.validate_realism()?;
+        self.validate_metrics()
+    }
+
+    /// Sampled-data mode, switching options, sensors and actuators.
+    fn validate_realism(&self) -> Result<(), ConfigError> {
+        let c = &self.controller;
+        // φ of the switching elements is checked by the law's constructor (validate_law).
+        let sampled = c.timing.rate_hz();
+        if let Some(rate_hz) = sampled {
+            if !(rate_hz > 0.0 && rate_hz.is_finite()) {
+                return Err(ConfigError::invalid(
+                    "controller.rate_hz",
+                    rate_hz,
+                    "must be positive and finite in sampled mode",
+                ));
+            }
+            if !is_whole_steps(steps_per_period(rate_hz, self.sim.step_s)) {
+                return Err(ConfigError::invalid(
+                    "sim.step_s",
+                    self.sim.step_s,
+                    format!(
+                        "the plant step must divide the controller period 1/controller.rate_hz = {} s into whole steps",
+                        1.0 / rate_hz
+                    ),
+                ));
+            }
+        }
+        self.validate_sensors(sampled)?;
+        self.validate_actuators()
+    }
+
+    fn validate_plant(&self) -> Result<(), ConfigError> {
+        let p = &self.plant;
+        pos("plant.mass_kg", p.mass_kg)?;
+        // The weight and the thrusts that hold it must be numbers: a mass of 1e308 kg would stop
+        // the run at its first step with a non-finite measurement that names nothing.
+        if !(p.mass_kg * NOMINAL_G_M_S2 * 1e3).is_finite() {
+            return Err(ConfigError::invalid(
+                "plant.mass_kg",
+                p.mass_kg,
+                format!(
+                    "too large: the weight m·g = {:.3e} N and the thrust that holds it overflow f64",
+                    p.mass_kg * NOMINAL_G_M_S2
+                ),
+            ));
+        }
+        for (i, v) in p.inertia_kg_m2.iter().enumerate() {
+            pos(&format!("plant.inertia_kg_m2[{i}]"), *v)?;
+        }
+        // Principal moments of a rigid body: J_i = ∫(r² − r_i²) dm ≤ J_j + J_k = ∫(r² + r_i²) dm.
+        // Equality is a flat plate; the relative slack 1e-12 admits it after rounding.
+        let j = p.inertia_kg_m2;
+        for i in 0..3 {
+            let (a, b) = (j[(i + 1) % 3], j[(i + 2) % 3]);
+            if j[i] > (a + b) * (1.0 + 1e-12) {
+                return Err(ConfigError::invalid(
+                    "plant.inertia_kg_m2",
+                    j,
+                    format!(
+                        "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
+                        i + 1,
+                        j[i],
+                        (i + 1) % 3 + 1,
+                        (i + 2) % 3 + 1,
+                        a + b
+                    ),
+                ));
+            }
+        }
+        nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
+        pos("plant.gravity_m_s2", p.gravity_m_s2)?;
+        for (i, v) in p.damping_g.iter().enumerate() {
+            nonneg(&format!("plant.damping_g[{i}]"), *v)?;
+        }
+        pos("plant.arm_m", p.arm_m)?;
+        pos("plant.yaw_coeff_m", p.yaw_coeff_m)?;
+        Ok(())
+    }
+
+    fn validate_sim(&self) -> Result<(), ConfigError> {
+        let s = &self.sim;
+        pos("sim.step_s", s.step_s)?;
+        pos("sim.t_final_s", s.t_final_s)?;
+        if s.step_s > s.t_final_s {
+            return Err(ConfigError::invalid(
+                "sim.step_s",
+                s.step_s,
+                format!("must not exceed sim.t_final_s = {}", s.t_final_s),
+            ));
+        }
+        if s.t_final_s / s.step_s > 1e9 {
+            // Name the horizon (what was usually raised) and the step it is divided by.
+            return Err(ConfigError::invalid(
+                "sim.t_final_s",
+                s.t_final_s,
+                format!(
+                    "{:.3e} steps of sim.step_s = {} s, more than the 1e9 a run may take: shorten sim.t_final_s or lengthen sim.step_s",
+                    s.t_final_s / s.step_s,
+                    s.step_s
+                ),
+            ));
+        }
+        pos("sim.record_rate_hz", s.record_rate_hz)?;
+        if !is_whole_steps(steps_per_period(s.record_rate_hz, s.step_s)) {
+            return Err(ConfigError::invalid(
+                "sim.record_rate_hz",
+                s.record_rate_hz,
+                format!(
+                    "must divide 1/step_s = {} Hz into whole steps",
+                    1.0 / s.step_s
+                ),
+            ));
+        }
+        pos("sim.lowpass_hz", s.lowpass_hz)?;
+        if s.lowpass_hz >= 0.5 * s.record_rate_hz {
+            return Err(ConfigError::invalid(
+                "sim.lowpass_hz",
+                s.lowpass_hz,
+                format!(
+                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
+                    0.5 * s.record_rate_hz
+                ),
+            ));
+        }
+        pos("sim.norm_drift_tol", s.norm_drift_tol)?;
+        Ok(())
+    }
+
+    fn validate_metrics(&self) -> Result<(), ConfigError> {
+        let m = &self.metrics;
+        let [a, b] = m.steady_window_s;
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && a < b) {
+            return Err(ConfigError::invalid(
+                "metrics.steady_window_s",
+                m.steady_window_s,
+                "must be [start, end] with 0 ≤ start < end",
+            ));
+        }
+        nonneg("metrics.settle_after_s", m.settle_after_s)?;
+        nonneg("metrics.omega_after_s", m.omega_after_s)?;
+        Ok(())
+    }
+
+    /// Sensor rates, noise and latency; `sampled` is the controller rate of a sampled controller.
+    fn validate_sensors(&self, sampled: Option<f64>) -> Result<(), ConfigError> {
+        let sn = &self.sensors;
+        nonneg("sensors.rate_hz", sn.rate_hz)?;
+        nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
+        nonneg("sensors.attitude_quantum", sn.attitude_quantum)?;
+        nonneg("sensors.altitude_noise_m", sn.altitude_noise_m)?;
+        nonneg("sensors.altitude_quantum_m", sn.altitude_quantum_m)?;
+        for (i, v) in sn.attitude_bias_deg.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ConfigError::invalid(
+                    format!("sensors.attitude_bias_deg[{i}]"),
+                    v,
+                    "must be finite",
+                ));
+            }
+        }
+        if !sn.altitude_bias_m.is_finite() {
+            return Err(ConfigError::invalid(
+                "sensors.altitude_bias_m",
+                sn.altitude_bias_m,
+                "must be finite",
+            ));
+        }
+        if sampled.is_none() && sn.rate_hz > 0.0 {
+            return Err(ConfigError::invalid(
+                "sensors.rate_hz",
+                sn.rate_hz,
+                "a sensor rate needs controller.mode = \"sampled\"",
+            ));
+        }
+        if let Some(rate_hz) = sampled
+            && sn.rate_hz > rate_hz * (1.0 + 1e-9)
+        {
+            // Oversampling: each tick averages the n samples taken since the last one.
+            let n = sn.rate_hz / rate_hz;
+            if (n - n.round()).abs() > 1e-9 * n {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "above the controller rate it must be a whole multiple of controller.rate_hz = {} Hz (each tick gets the mean of the n samples since the last); {n:.4} is not whole",
+                        rate_hz
+                    ),
+                ));
+            }
+            let steps = steps_per_period(rate_hz, self.sim.step_s).round() as u64;
+            let n = n.round() as u64;
+            if !steps.is_multiple_of(n) {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "the sensor period must be whole plant steps: the {steps} steps of sim.step_s = {} s per controller tick do not split into {n} samples",
+                        self.sim.step_s
+                    ),
+                ));
+            }
+        }
+        if sampled.is_none() && sn.latency_ticks > 0 {
+            return Err(ConfigError::invalid(
+                "sensors.latency_ticks",
+                sn.latency_ticks,
+                "latency in controller ticks needs controller.mode = \"sampled\"",
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_actuators(&self) -> Result<(), ConfigError> {
+        let a = &self.actuators;
+        self.rotor_limits()?;
+        nonneg("actuators.motor_time_constant_s", a.motor_time_constant_s)?;
+        if a.motor_time_constant_s > 0.0 && a.motor_time_constant_s < self.sim.step_s {
+            return Err(ConfigError::invalid(
+                "actuators.motor_time_constant_s",
+                a.motor_time_constant_s,
+                format!(
+                    "shorter than sim.step_s = {}: RK4 would be unstable; use 0 for an instantaneous motor",
+                    self.sim.step_s
+                ),
+            ));
+        }
+        for (i, v) in self.initial.xy_m.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ConfigError::invalid(
+                    format!("initial.xy_m[{i}]"),
+                    v,
+                    "must be finite",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_reference(&self) -> Result<(), ConfigError> {
+        match &self.reference.attitude {
+            AttitudeRef::SinusoidRate {
+                amplitude_rad_s,
+                freq_rad_s,
+                phase_rad,
+                q_d0,
+            } => {
+                for v in amplitude_rad_s.iter().chain(phase_rad).chain([freq_rad_s]) {
+                    if !v.is_finite() {
+                        return Err(ConfigError::invalid(
+                            "reference.attitude",
+                            *v,
+                            "amplitude, frequency and phase must be finite",
+                        ));
+                    }
+                }
+                check_quat("reference.attitude.q_d0", q_d0)?;
+            }
+            AttitudeRef::Hold { q_d } => check_quat("reference.attitude.q_d", q_d)?,
+        }
+        match self.reference.altitude {
+            AltitudeRef::Xian2015 {
+                a1_m,
+                a2_m,
+                rise_time_s,
+                omega_r_s,
+            } => {
+                for (f, v) in [
+                    ("reference.altitude.a1_m", a1_m),
+                    ("reference.altitude.a2_m", a2_m),
+                ] {
+                    if !v.is_finite() {
+                        return Err(ConfigError::invalid(f, v, "must be finite"));
+                    }
+                }
+                for (f, v) in [
+                    ("reference.altitude.rise_time_s", rise_time_s),
+                    ("reference.altitude.omega_r_s", omega_r_s),
+                ] {
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(ConfigError::invalid(f, v, "must be positive and finite"));
+                    }
+                }
+            }
+            AltitudeRef::Constant { z_m } => {
+                if !z_m.is_finite() {
+                    return Err(ConfigError::invalid(
+                        "reference.altitude.z_m",
+                        z_m,
+                        "must be finite",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the law's gains (through the core constructors, which name the field) and returns
+    /// its attitude guard (`|e0|` and the term singular at e0 = 0, if the law has one) and its
+    /// tilt guard.
+    #[allow(clippy::type_complexity)]
+    fn validate_law(&self) -> Result<(Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
+        if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
+            nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
+            if let VbarConfig::Random { range } = c.vbar
+                && !(range > 0.0 && range.is_finite())
+            {
+                return Err(ConfigError::invalid(
+                    "controller.vbar.range",
+                    range,
+                    "must be positive and finite",
+                ));
+            }
+        }
+        // The |e0| guard applies to the laws that declare a singularity at e0 = 0.
+        let at = self.law()?.runner_guards().e0_sign_flip;
+        if self.reference.trajectory.is_some() {
+            // On a trajectory q_d is the flat map's, taken in the hemisphere of q (e0 ≥ 0), and
+            // the loop's own guards check its first evaluation at t = 0.
+            return Ok((None, f64::NEG_INFINITY));
+        }
+        Ok(match &self.controller.law {
+            LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
+            LawConfig::PdFullState(c) => (None, c.guard_tilt_min),
+            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
+            // Only on a trajectory (`law` rejects them otherwise).
+            LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
+        })
+    }
+
+    /// A trajectory reference: the 6-DOF plant, and `[controller.position]` only with one.
+    fn validate_trajectory(&self) -> Result<(), ConfigError> {
+        let law = &self.controller.law;
+        match &self.reference.trajectory {
+            None => {
+                if law.spec().needs_trajectory {
+                    return Err(ConfigError::invalid(
+                        "controller.kind",
+                        law.kind(),
+                        "a full-pose law tracks a position trajectory: set [reference] kind = \"hover\", \"step\", \"circle\", \"lemniscate\", \"min-snap\" or \"csv\"",
+                    ));
+                }
+                if self.controller.position.is_some() {
+                    return Err(ConfigError::invalid(
+                        "controller.position",
+                        "(table)",
+                        "the position loop needs a position trajectory ([reference] kind = …)",
+                    ));
+                }
+                Ok(())
+            }
+            Some(t) => {
+                if law.spec().needs_trajectory && self.controller.position.is_some() {
+                    return Err(ConfigError::invalid(
+                        "controller.position",
+                        "(table)",
+                        format!(
+                            "the position loop's gains are for an attitude law; `{}` has its own",
+                            law.kind()
+                        ),
+                    ));
+                }
+                if self.plant.model != crate::plant::PlantModel::SixDof {
+                    return Err(ConfigError::invalid(
+                        "plant.model",
+                        "altitude",
+                        "a position trajectory needs plant.model = \"six-dof\" (the altitude plant has no x, y)",
+                    ));
+                }
+                t.build("reference").map(|_| ())
+            }
+        }
+    }
+}
+
+/// Whether [`steps_per_period`] is whole steps: at least one, and integral within 1e-6.
+pub(super) fn is_whole_steps(m: f64) -> bool {
+    !(m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0))
+}
+
+/// `v` of `field`, accepted when `ok`, else rejected for `reason`.
+pub(super) fn require(field: &str, v: f64, ok: bool, reason: &str) -> Result<(), ConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(field, v, reason))
+    }
+}
+
+pub(super) fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
+    require(
+        field,
+        v,
+        v > 0.0 && v.is_finite(),
+        "must be positive and finite",
+    )
+}
+
+pub(super) fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
+    require(
+        field,
+        v,
+        v >= 0.0 && v.is_finite(),
+        "must be finite and non-negative",
+    )
+}
+
+pub(super) fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
+    require(field, v, v.is_finite(), "must be finite")
+}
+
+pub(super) fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
+    if q.iter().all(|v| v.is_finite()) && Quat::from_array(*q).normalized().is_some() {
+        Ok(())
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            q,
+            "must be a finite, non-zero quaternion",
+        ))
+    }
+}
+
+pub(super) fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
+    // Exhaustive on purpose: a new kind of signal must say what it validates.
+    match *s {
+        Signal::Zero => Ok(()),
+        Signal::Sinusoid {
+            amplitude,
+            freq_rad_s,
+            phase_rad,
+            offset,
+        } => [
+            ("amplitude", amplitude),
+            ("freq_rad_s", freq_rad_s),
+            ("phase_rad", phase_rad),
+            ("offset", offset),
+        ]
+        .into_iter()
+        .try_for_each(|(k, v)| fin(&format!("{field}.{k}"), v)),
+    }
+}
