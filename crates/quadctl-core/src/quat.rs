@@ -335,6 +335,16 @@ mod tests {
 
     /// `cross` is nalgebra's `cross` bit for bit (signed zeros and non-finite values included),
     /// per lane as alone, and `S(a) b` of (2) up to rounding.
+    /// The bits of `x`, every NaN as the one canonical NaN: IEEE leaves a NaN's sign to the
+    /// implementation, and the debug and release builds order the operands differently.
+    fn nan_bits(x: f64) -> u64 {
+        if x.is_nan() {
+            f64::NAN.to_bits()
+        } else {
+            x.to_bits()
+        }
+    }
+
     #[test]
     fn cross_is_nalgebras_bit_for_bit() {
         let vals = [
@@ -354,11 +364,16 @@ mod tests {
                 let a = Vector3::new(*a0, vals[(i + 2) % vals.len()], -0.75);
                 let b = Vector3::new(1.25, *b0, vals[(i + 5) % vals.len()]);
                 let (mine, theirs) = (cross(&a, &b), a.cross(&b));
-                assert_eq!(
-                    mine.map(f64::to_bits),
-                    theirs.map(f64::to_bits),
-                    "{a:?} × {b:?}"
-                );
+                // IEEE leaves a NaN's sign to the implementation (and the debug and release
+                // builds order the operands differently): a NaN is compared as a NaN.
+                let bits = |x: f64| {
+                    if x.is_nan() {
+                        f64::NAN.to_bits()
+                    } else {
+                        x.to_bits()
+                    }
+                };
+                assert_eq!(mine.map(bits), theirs.map(bits), "{a:?} × {b:?}");
                 cases += 1;
             }
         }
@@ -378,7 +393,7 @@ mod tests {
         let cl = cross(&al, &bl);
         for l in 0..4 {
             let one = cross(&al.map(|x| lane(x, l)), &bl.map(|x| lane(x, l)));
-            assert_eq!(cl.map(|x| lane(x, l).to_bits()), one.map(f64::to_bits));
+            assert_eq!(cl.map(|x| nan_bits(lane(x, l))), one.map(nan_bits));
         }
     }
 }

@@ -51,6 +51,7 @@ use quadctl_core::position::FlatSample;
 mod continuous;
 mod copies;
 mod lockstep;
+mod plant_step;
 mod signals;
 
 pub use copies::EngineLane;
