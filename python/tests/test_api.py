@@ -2,6 +2,7 @@
 bytes as the CLI, and quadctl's errors as Python exceptions."""
 
 import json
+import signal
 import subprocess
 import threading
 import _thread
@@ -208,12 +209,19 @@ def test_campaign_rows_equal_runs_csv(tmp_path, cli):
 
 
 def test_ctrl_c_stops_a_campaign_with_the_finished_rows():
+    # Python turns SIGINT into KeyboardInterrupt only if it was not ignored when the interpreter
+    # started; a background job of a non-interactive shell (`scripts/test.sh &`) inherits it
+    # ignored, and `interrupt_main` then does nothing. The handler is put in place here.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     t0 = time.perf_counter()
-    with pytest.raises(quadctl.Interrupted) as e:
-        quadctl.campaign("robustness-paper", runs=200_000, threads=2)
-    timer.cancel()
+    try:
+        with pytest.raises(quadctl.Interrupted) as e:
+            quadctl.campaign("robustness-paper", runs=200_000, threads=2)
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert isinstance(e.value, KeyboardInterrupt)
     assert time.perf_counter() - t0 < 30.0
     part = e.value.partial

@@ -34,6 +34,7 @@ pub mod defaults;
 pub mod elementary;
 mod elementary_tables;
 pub mod error;
+pub mod full_state;
 pub mod measurement;
 pub mod mixer;
 pub mod ode;

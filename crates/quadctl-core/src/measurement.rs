@@ -10,6 +10,7 @@
 use nalgebra::{Scalar, Vector3};
 
 use crate::quat::Quat;
+use crate::scalar::{Lane, c};
 
 /// What the paper measures (Section 3.4, 4.1): attitude and altitude. There is deliberately no
 /// angular-rate or vertical-speed field: an output-feedback law cannot read velocities.
@@ -62,6 +63,23 @@ pub struct FullPoseMeasurement<T> {
 
 /// The canonical measurement: everything a law may be given at an instant (the full pose).
 pub type Measurement<T> = FullPoseMeasurement<T>;
+
+impl<T: Lane> FullPoseMeasurement<T> {
+    /// What an attitude law can be given: `q`, ω, the altitude `z` and the vertical speed `ż`;
+    /// the horizontal position and velocity, which no attitude law reads, are NaN (so a reader
+    /// of them would be seen at once). An output-feedback caller passes NaN for ω and `ż` too:
+    /// its input type has no field for them.
+    #[inline(always)]
+    pub fn attitude_altitude(q: Quat<T>, omega_rad_s: Vector3<T>, z_m: T, zdot_m_s: T) -> Self {
+        let nan: T = c(f64::NAN);
+        FullPoseMeasurement {
+            q,
+            omega_rad_s,
+            p_m: Vector3::new(nan, nan, z_m),
+            v_m_s: Vector3::new(nan, nan, zdot_m_s),
+        }
+    }
+}
 
 /// What a law measures, taken from the canonical measurement: the one constructor of each
 /// measurement type (it reads exactly the fields its type has).
@@ -119,5 +137,23 @@ mod tests {
             (m.q, m.omega_rad_s, 6.0, 9.0)
         );
         assert_eq!(FullPoseMeasurement::sensed(&m), m);
+    }
+
+    #[test]
+    fn an_attitude_measurement_leaves_the_horizontal_pose_unknown() {
+        let q = Quat::new(0.6, 0.0, 0.8, 0.0);
+        let m = Measurement::attitude_altitude(q, Vector3::new(1.0, 2.0, 3.0), 6.0, 9.0);
+        assert_eq!(
+            (m.q, m.omega_rad_s, m.p_m.z, m.v_m_s.z),
+            (q, Vector3::new(1.0, 2.0, 3.0), 6.0, 9.0)
+        );
+        assert!(
+            [m.p_m.x, m.p_m.y, m.v_m_s.x, m.v_m_s.y]
+                .iter()
+                .all(|v: &f64| v.is_nan())
+        );
+        // What an attitude law's types take of it is exactly what was given.
+        let f = FullStateMeasurement::sensed(&m);
+        assert_eq!((f.z_m, f.zdot_m_s), (6.0, 9.0));
     }
 }

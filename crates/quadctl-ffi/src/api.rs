@@ -343,12 +343,12 @@ pub(crate) unsafe fn step<T: Precision>(
         // C API reads, NaN.
         let measured = |w: Option<&quadctl_rates<T>>| {
             let nan: T = c(f64::NAN);
-            Measurement {
+            Measurement::attitude_altitude(
                 q,
-                omega_rad_s: w.map_or(Vector3::repeat(nan), |w| v3(&w.omega_rad_s)),
-                p_m: Vector3::new(nan, nan, y.z_m),
-                v_m_s: Vector3::new(nan, nan, w.map_or(nan, |w| w.zdot_m_s)),
-            }
+                w.map_or(Vector3::repeat(nan), |w| v3(&w.omega_rad_s)),
+                y.z_m,
+                w.map_or(nan, |w| w.zdot_m_s),
+            )
         };
         let full = |rates: Option<&quadctl_rates<T>>| {
             let w = rates.ok_or(Problem::RatesMissing)?;

@@ -43,12 +43,7 @@ pub fn record(k: usize) -> [f32; COLS] {
 /// ω and `ż` as given (NaN for the output-feedback law, which cannot read them), the horizontal
 /// position and velocity NaN (no law here reads them).
 fn measurement(r: &[f32; COLS], omega: Vector3<f32>, zdot: f32) -> Measurement<f32> {
-    Measurement {
-        q: Quat::new(r[0], r[1], r[2], r[3]),
-        omega_rad_s: omega,
-        p_m: Vector3::new(f32::NAN, f32::NAN, r[4]),
-        v_m_s: Vector3::new(f32::NAN, f32::NAN, zdot),
-    }
+    Measurement::attitude_altitude(Quat::new(r[0], r[1], r[2], r[3]), omega, r[4], zdot)
 }
 
 /// The reference of a record.

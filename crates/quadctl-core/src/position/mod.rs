@@ -26,7 +26,6 @@ pub use flat::{
     AttitudeTarget, FlatGuards, FlatMap, FlatSample, ForceJet, attitude_from_force, thrust_axis,
 };
 
-use crate::baseline::{FullReference, FullStateInput, FullStateMeasurement};
 use core::convert::Infallible;
 
 use crate::controller::{Command, Controller, Eval, HeldTick, RunnerGuards};
@@ -258,17 +257,22 @@ impl<T: Real> AttitudeLaw<T> for crate::ofb::Xian2015Ofb<T> {
     }
 }
 
+/// [`AttitudeLaw`] for full-state laws (`Input = FullStateInput<T>`), invoked by the module
+/// that defines them.
 macro_rules! full_state_attitude_law {
     ($($law:ty),*) => {$(
-        impl<T: Real> AttitudeLaw<T> for $law {
-            type Sensed = FullStateMeasurement<T>;
-            fn attitude(s: &FullStateMeasurement<T>) -> Quat<T> {
+        impl<T: $crate::scalar::Real> $crate::position::AttitudeLaw<T> for $law {
+            type Sensed = $crate::measurement::FullStateMeasurement<T>;
+            fn attitude(s: &Self::Sensed) -> $crate::quat::Quat<T> {
                 s.q
             }
-            fn input(s: &FullStateMeasurement<T>, t: &AttitudeTarget<T>) -> FullStateInput<T> {
-                FullStateInput {
+            fn input(
+                s: &Self::Sensed,
+                t: &$crate::position::AttitudeTarget<T>,
+            ) -> $crate::full_state::FullStateInput<T> {
+                $crate::full_state::FullStateInput {
                     meas: *s,
-                    reference: FullReference {
+                    reference: $crate::full_state::FullReference {
                         q_d: t.q_d,
                         omega_d_rad_s: t.omega_d_rad_s,
                         omega_d_dot_rad_s2: t.omega_d_dot_rad_s2,
@@ -281,11 +285,7 @@ macro_rules! full_state_attitude_law {
         }
     )*};
 }
-full_state_attitude_law!(
-    crate::baseline::pd::PdFullState<T>,
-    crate::baseline::geometric::GeometricSo3<T>,
-    crate::baseline::rise::RiseFullState<T>
-);
+pub(crate) use full_state_attitude_law;
 
 /// The input of a [`PositionLoop`]: the measured position (no velocity), what the attitude law
 /// senses, and the flat reference.

@@ -69,12 +69,7 @@ impl SensorReading {
     /// velocity, which an attitude law does not read (NaN).
     #[inline]
     pub fn measurement(&self) -> Measurement<f64> {
-        Measurement {
-            q: self.meas.q,
-            omega_rad_s: self.omega_rad_s,
-            p_m: Vector3::new(f64::NAN, f64::NAN, self.meas.z_m),
-            v_m_s: Vector3::new(f64::NAN, f64::NAN, self.zdot_m_s),
-        }
+        Measurement::attitude_altitude(self.meas.q, self.omega_rad_s, self.meas.z_m, self.zdot_m_s)
     }
 
     /// The output-feedback input: no ω, no ż.
@@ -186,6 +181,21 @@ impl AnyLaw {
             AnyLaw::LeeSe3(_) | AnyLaw::Px4Cascade(_) => Measures::FullPose,
             _ => Measures::FullState,
         }
+    }
+
+    /// The law on a position trajectory: an attitude law inside the output-feedback position
+    /// loop with params `p` (validated by [`PositionLoop::new`]); a full-pose law as it is.
+    pub fn in_position_loop(
+        self,
+        p: quadctl_core::position::OfbPositionParams<f64>,
+    ) -> Result<AnyLaw, quadctl_core::ParamError> {
+        Ok(match self {
+            AnyLaw::Xian2015Ofb(a) => AnyLaw::PositionOfb(PositionLoop::new(p, a)?),
+            AnyLaw::PdFullState(a) => AnyLaw::PositionPd(PositionLoop::new(p, a)?),
+            AnyLaw::GeometricSo3(a) => AnyLaw::PositionGeometric(PositionLoop::new(p, a)?),
+            AnyLaw::RiseFullState(a) => AnyLaw::PositionRise(PositionLoop::new(p, a)?),
+            pose => pose,
+        })
     }
 
     /// Whether the law tracks a position trajectory (the engine gives it the position and the

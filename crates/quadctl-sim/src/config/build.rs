@@ -1,22 +1,16 @@
 //! Building what a scenario flies: its law (validated once) and the [`Simulation`].
 
 use nalgebra::{SMatrix, SVector, Vector3};
-use quadctl_core::ofb::{Guards, Xian2015Ofb, Xian2015Params};
+use quadctl_core::ofb::{Guards, Xian2015Params};
 use quadctl_core::{QuadMixer, Quat, RotorLimits};
 use rand::{RngExt, SeedableRng};
 
 use crate::actuators::Actuators;
-use crate::config::{LawConfig, Scenario, Timing, VbarConfig, Xian2015Config};
+use crate::config::{Scenario, Timing, VbarConfig, Xian2015Config};
 use crate::error::ConfigError;
 use crate::law::AnyLaw;
 use crate::plant::{Plant, PlantParams, PlantState};
 use crate::runner::{Mode, Simulation, SimulationParts, StepParams};
-use quadctl_core::baseline::geometric::GeometricSo3;
-use quadctl_core::baseline::pd::PdFullState;
-use quadctl_core::baseline::px4::Px4Cascade;
-use quadctl_core::baseline::rise::RiseFullState;
-use quadctl_core::baseline::se3::LeeSe3;
-use quadctl_core::position::PositionLoop;
 
 use super::scenario::{NOMINAL_G_M_S2, steps_per_period, xian2015_vbar};
 
@@ -33,38 +27,19 @@ impl Scenario {
             };
             ConfigError::invalid(format!("controller.{key}"), e.value, e.reason)
         };
-        let law = match &self.controller.law {
-            LawConfig::Xian2015Ofb(c) => {
-                AnyLaw::Xian2015Ofb(Xian2015Ofb::new(self.xian_params(c)?).map_err(bad)?)
-            }
-            LawConfig::PdFullState(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
-            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(GeometricSo3::new(*c).map_err(bad)?),
-            LawConfig::RiseFullstate(c) => {
-                AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
-            }
-            LawConfig::LeeSe3(c) => AnyLaw::LeeSe3(LeeSe3::new(*c).map_err(bad)?),
-            LawConfig::Px4Cascade(c) => AnyLaw::Px4Cascade(Px4Cascade::new(*c).map_err(bad)?),
-        };
-        if self.reference.trajectory.is_none() || law.is_pose() {
+        let xian = |c: &Xian2015Config| self.xian_params(c);
+        let law = self.controller.law.build(xian, bad)?;
+        if self.reference.trajectory.is_none() {
             return Ok(law);
         }
         // On a trajectory an attitude law flies inside the output-feedback position loop.
         let p = self.controller.position_or_default(self.nominal_mass_kg());
-        let pos = |e: quadctl_core::ParamError| {
+        law.in_position_loop(p).map_err(|e| {
             ConfigError::invalid(
                 format!("controller.position.{}", e.field),
                 e.value,
                 e.reason,
             )
-        };
-        Ok(match law {
-            AnyLaw::Xian2015Ofb(a) => AnyLaw::PositionOfb(PositionLoop::new(p, a).map_err(pos)?),
-            AnyLaw::PdFullState(a) => AnyLaw::PositionPd(PositionLoop::new(p, a).map_err(pos)?),
-            AnyLaw::GeometricSo3(a) => {
-                AnyLaw::PositionGeometric(PositionLoop::new(p, a).map_err(pos)?)
-            }
-            AnyLaw::RiseFullState(a) => AnyLaw::PositionRise(PositionLoop::new(p, a).map_err(pos)?),
-            other => other,
         })
     }
 

@@ -1,16 +1,23 @@
 //! The laws a scenario selects with `[controller] kind`: their config types (each the law's
-//! own params type from `quadctl-core` where it has one) and the registry [`LAWS`], which names
-//! each `kind` once with its summary, what it measures, its default gains and its ablations.
+//! own params type from `quadctl-core` where it has one), the registry [`LAWS`], which names
+//! each `kind` once with its summary, what it measures, its default gains and its ablations, and
+//! what the rest of the configuration asks of a law (its construction, its guards, its gains on
+//! another vehicle): the one file of the configuration that names each law.
 
-use quadctl_core::Switching;
 use quadctl_core::baseline::AltitudePd;
-use quadctl_core::baseline::geometric::GeometricParams;
-use quadctl_core::baseline::pd::PdParams;
-use quadctl_core::baseline::rise::{RiseGains, RiseParams};
+use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
+use quadctl_core::baseline::pd::{PdFullState, PdParams};
+use quadctl_core::baseline::px4::Px4Cascade;
+use quadctl_core::baseline::rise::{RiseFullState, RiseGains, RiseParams};
+use quadctl_core::baseline::se3::LeeSe3;
+use quadctl_core::ofb::{Xian2015Ofb, Xian2015Params};
+use quadctl_core::{ParamError, Switching};
 use serde::{Deserialize, Serialize};
 
+use super::transfer::{Similarity, scale_xian};
 use super::{FilterInitConfig, PlantConfig, Px4Config, Se3Config, no_fields};
-use crate::law::Measures;
+use crate::error::ConfigError;
+use crate::law::{AnyLaw, Measures};
 
 /// The law, selected by `kind` (see [`LAWS`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -163,6 +170,90 @@ impl LawConfig {
     /// The `kind` name.
     pub fn kind(&self) -> &'static str {
         self.spec().kind
+    }
+
+    /// The law, its params validated once by its core constructor (`bad` names a failed
+    /// field's config key); the paper's law's params come from `xian` (its `V̄` may be drawn
+    /// from the scenario's seed).
+    pub(super) fn build(
+        &self,
+        xian: impl FnOnce(&Xian2015Config) -> Result<Xian2015Params<f64>, ConfigError>,
+        bad: impl Fn(ParamError) -> ConfigError,
+    ) -> Result<AnyLaw, ConfigError> {
+        Ok(match self {
+            LawConfig::Xian2015Ofb(c) => {
+                AnyLaw::Xian2015Ofb(Xian2015Ofb::new(xian(c)?).map_err(bad)?)
+            }
+            LawConfig::PdFullState(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
+            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(GeometricSo3::new(*c).map_err(bad)?),
+            LawConfig::RiseFullstate(c) => {
+                AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
+            }
+            LawConfig::LeeSe3(c) => AnyLaw::LeeSe3(LeeSe3::new(*c).map_err(bad)?),
+            LawConfig::Px4Cascade(c) => AnyLaw::Px4Cascade(Px4Cascade::new(*c).map_err(bad)?),
+        })
+    }
+
+    /// The law's guards as written: the smallest `|e0|` (laws with a term singular at e0 = 0 of
+    /// (8); `None` for the others) and the smallest `cos θ cos φ` of (67) (−∞ for the full-pose
+    /// laws, which fly only on a trajectory, where the position loop's guards apply).
+    pub(super) fn guards(&self) -> (Option<f64>, f64) {
+        match self {
+            LawConfig::Xian2015Ofb(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
+            LawConfig::RiseFullstate(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
+            LawConfig::PdFullState(c) => (None, c.guard_tilt_min),
+            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
+            LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
+        }
+    }
+
+    /// The gains moved onto another vehicle by the similarity rule (`docs/vehicles.md`):
+    /// torque-like gains and inertia estimates by `S`, force-like gains and mass estimates by `r`
+    /// (for the baselines' pole placement this is the placement on the new vehicle: `K ∝ J`,
+    /// `k ∝ m`).
+    pub fn scale(&mut self, k: Similarity) {
+        let s = k.s3();
+        let r = k.r;
+        let alt = |a: &mut AltitudePdConfig| {
+            a.kp_n_per_m *= r;
+            a.kd_n_s_per_m *= r;
+            a.mass_estimate_kg *= r;
+        };
+        match self {
+            LawConfig::Xian2015Ofb(c) => scale_xian(c, k),
+            LawConfig::PdFullState(c) => {
+                c.kp_nm.component_mul_assign(&s);
+                c.kd_nm_s.component_mul_assign(&s);
+                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+                alt(&mut c.altitude);
+            }
+            LawConfig::GeometricSo3(c) => {
+                c.k_r_nm.component_mul_assign(&s);
+                c.k_omega_nm_s.component_mul_assign(&s);
+                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+                alt(&mut c.altitude);
+            }
+            LawConfig::RiseFullstate(c) => {
+                c.torque_scale.component_mul_assign(&s);
+                c.force_scale *= r;
+                c.mass_estimate_kg *= r;
+            }
+            LawConfig::LeeSe3(c) => {
+                c.k_x_n_per_m *= r;
+                c.k_v_n_s_per_m *= r;
+                c.mass_estimate_kg *= r;
+                c.guard_force_min_n *= r;
+                c.k_r_nm.component_mul_assign(&s);
+                c.k_omega_nm_s.component_mul_assign(&s);
+                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+            }
+            LawConfig::Px4Cascade(c) => {
+                // PX4's gains are per unit mass and inertia (1/s, 1/s²): only the estimates move.
+                c.mass_estimate_kg *= r;
+                c.guard_force_min_n *= r;
+                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+            }
+        }
     }
 }
 

@@ -40,7 +40,8 @@ impl Similarity {
         self.s == [1.0; 3] && self.r == 1.0
     }
 
-    fn s3(&self) -> nalgebra::Vector3<f64> {
+    /// `S` as a vector (per body axis).
+    pub(crate) fn s3(&self) -> nalgebra::Vector3<f64> {
         nalgebra::Vector3::from(self.s)
     }
 }
@@ -74,50 +75,9 @@ pub fn scale_position(p: &mut PositionConfig, k: Similarity) {
 
 /// A law's gains moved by `k`: torque-like gains and inertia estimates by `S`, force-like gains
 /// and mass estimates by `r` (for the baselines' pole placement this is the placement on the new
-/// vehicle: `K ∝ J`, `k ∝ m`).
+/// vehicle: `K ∝ J`, `k ∝ m`). Each law's rule is its registry entry's ([`LawConfig::scale`]).
 pub fn scale_law(law: &mut LawConfig, k: Similarity) {
-    let s = k.s3();
-    let r = k.r;
-    let alt = |a: &mut crate::config::AltitudePdConfig| {
-        a.kp_n_per_m *= r;
-        a.kd_n_s_per_m *= r;
-        a.mass_estimate_kg *= r;
-    };
-    match law {
-        LawConfig::Xian2015Ofb(c) => scale_xian(c, k),
-        LawConfig::PdFullState(c) => {
-            c.kp_nm.component_mul_assign(&s);
-            c.kd_nm_s.component_mul_assign(&s);
-            c.inertia_estimate_kg_m2.component_mul_assign(&s);
-            alt(&mut c.altitude);
-        }
-        LawConfig::GeometricSo3(c) => {
-            c.k_r_nm.component_mul_assign(&s);
-            c.k_omega_nm_s.component_mul_assign(&s);
-            c.inertia_estimate_kg_m2.component_mul_assign(&s);
-            alt(&mut c.altitude);
-        }
-        LawConfig::RiseFullstate(c) => {
-            c.torque_scale.component_mul_assign(&s);
-            c.force_scale *= r;
-            c.mass_estimate_kg *= r;
-        }
-        LawConfig::LeeSe3(c) => {
-            c.k_x_n_per_m *= r;
-            c.k_v_n_s_per_m *= r;
-            c.mass_estimate_kg *= r;
-            c.guard_force_min_n *= r;
-            c.k_r_nm.component_mul_assign(&s);
-            c.k_omega_nm_s.component_mul_assign(&s);
-            c.inertia_estimate_kg_m2.component_mul_assign(&s);
-        }
-        LawConfig::Px4Cascade(c) => {
-            // PX4's gains are per unit mass and inertia (1/s, 1/s²): only the estimates move.
-            c.mass_estimate_kg *= r;
-            c.guard_force_min_n *= r;
-            c.inertia_estimate_kg_m2.component_mul_assign(&s);
-        }
-    }
+    law.scale(k);
 }
 
 /// The disturbances moved by `k`: torques per axis by `S`, the force by `r`.

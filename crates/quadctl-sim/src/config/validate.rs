@@ -392,14 +392,8 @@ impl Scenario {
             // the loop's own guards check its first evaluation at t = 0.
             return Ok((None, f64::NEG_INFINITY));
         }
-        Ok(match &self.controller.law {
-            LawConfig::Xian2015Ofb(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
-            LawConfig::RiseFullstate(c) => (at.map(|a| (c.guard_e0_min, a)), c.guard_tilt_min),
-            LawConfig::PdFullState(c) => (None, c.guard_tilt_min),
-            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
-            // Only on a trajectory (`law` rejects them otherwise).
-            LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
-        })
+        let (e0_min, tilt_min) = self.controller.law.guards();
+        Ok((at.zip(e0_min).map(|(a, e)| (e, a)), tilt_min))
     }
 
     /// A trajectory reference: the 6-DOF plant, and `[controller.position]` only with one.
@@ -448,12 +442,12 @@ impl Scenario {
 }
 
 /// Whether [`steps_per_period`] is whole steps: at least one, and integral within 1e-6.
-pub(super) fn is_whole_steps(m: f64) -> bool {
+fn is_whole_steps(m: f64) -> bool {
     !(m < 1.0 - 1e-9 || (m - m.round()).abs() > 1e-6 * m.max(1.0))
 }
 
 /// `v` of `field`, accepted when `ok`, else rejected for `reason`.
-pub(super) fn require(field: &str, v: f64, ok: bool, reason: &str) -> Result<(), ConfigError> {
+fn require(field: &str, v: f64, ok: bool, reason: &str) -> Result<(), ConfigError> {
     if ok {
         Ok(())
     } else {
@@ -461,7 +455,7 @@ pub(super) fn require(field: &str, v: f64, ok: bool, reason: &str) -> Result<(),
     }
 }
 
-pub(super) fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
+fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
     require(
         field,
         v,
@@ -470,7 +464,7 @@ pub(super) fn pos(field: &str, v: f64) -> Result<(), ConfigError> {
     )
 }
 
-pub(super) fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
+fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
     require(
         field,
         v,
@@ -479,11 +473,11 @@ pub(super) fn nonneg(field: &str, v: f64) -> Result<(), ConfigError> {
     )
 }
 
-pub(super) fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
+fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
     require(field, v, v.is_finite(), "must be finite")
 }
 
-pub(super) fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
+fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
     if q.iter().all(|v| v.is_finite()) && Quat::from_array(*q).normalized().is_some() {
         Ok(())
     } else {
@@ -495,7 +489,7 @@ pub(super) fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
     }
 }
 
-pub(super) fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
+fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
     // Exhaustive on purpose: a new kind of signal must say what it validates.
     match *s {
         Signal::Zero => Ok(()),

@@ -2,4 +2,5 @@
 
 mod cli;
 mod habits;
+mod layout;
 mod tune_cli;

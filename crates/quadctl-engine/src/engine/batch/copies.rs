@@ -30,9 +30,9 @@ pub trait EngineLane: Lane {
 }
 
 /// One law's copies of the loop for one lane type: a module holding `fly`, the baseline copy,
-/// and with `avx2` an AVX2 copy chosen at run time.
+/// and with `[avx2]` an AVX2 copy chosen at run time.
 macro_rules! law_copies {
-    ($m:ident, $t:ty, $law:ty, avx2) => {
+    ($m:ident, $t:ty, $law:ty, [avx2]) => {
         pub(crate) mod $m {
             use super::*;
             pub(crate) fn fly(
@@ -61,7 +61,7 @@ macro_rules! law_copies {
             }
         }
     };
-    ($m:ident, $t:ty, $law:ty) => {
+    ($m:ident, $t:ty, $law:ty, []) => {
         pub(crate) mod $m {
             use super::*;
             pub(crate) fn fly(
@@ -76,17 +76,17 @@ macro_rules! law_copies {
     };
 }
 
-/// A lane type's [`EngineLane`]: its module of copies, with or without AVX2 and the full-pose
-/// laws.
+/// A lane type's [`EngineLane`]: its module of copies, with (`[avx2]`) or without (`[]`) AVX2,
+/// and with `pose` the full-pose laws' copy.
 macro_rules! engine_lane {
-    ($m:ident: $t:ty $(, $isa:ident)?; pose) => {
+    ($m:ident: $t:ty, $isa:tt $(, $pose:ident)?) => {
         pub(crate) mod $m {
             use super::*;
-            law_copies!(ofb, $t, OfbLaw<$t> $(, $isa)?);
-            law_copies!(pd, $t, PdBatch<$t> $(, $isa)?);
-            law_copies!(geometric, $t, GeometricBatch<$t> $(, $isa)?);
-            law_copies!(rise, $t, RiseLaw<$t> $(, $isa)?);
-            law_copies!(pose, $t, PoseLaw<$t> $(, $isa)?);
+            law_copies!(ofb, $t, OfbLaw<$t>, $isa);
+            law_copies!(pd, $t, PdBatch<$t>, $isa);
+            law_copies!(geometric, $t, GeometricBatch<$t>, $isa);
+            law_copies!(rise, $t, RiseLaw<$t>, $isa);
+            $(law_copies!($pose, $t, PoseLaw<$t>, $isa);)?
         }
         impl EngineLane for $t {
             fn run_dyn(
@@ -99,37 +99,17 @@ macro_rules! engine_lane {
                     AnyEngineLaw::Pd(l) => $m::pd::fly(b, l, obs, portable),
                     AnyEngineLaw::Geometric(l) => $m::geometric::fly(b, l, obs, portable),
                     AnyEngineLaw::Rise(l) => $m::rise::fly(b, l, obs, portable),
-                    AnyEngineLaw::Pose(l) => $m::pose::fly(b, l, obs, portable),
-                }
-            }
-        }
-    };
-    ($m:ident: $t:ty $(, $isa:ident)?) => {
-        pub(crate) mod $m {
-            use super::*;
-            law_copies!(ofb, $t, OfbLaw<$t> $(, $isa)?);
-            law_copies!(pd, $t, PdBatch<$t> $(, $isa)?);
-            law_copies!(geometric, $t, GeometricBatch<$t> $(, $isa)?);
-            law_copies!(rise, $t, RiseLaw<$t> $(, $isa)?);
-        }
-        impl EngineLane for $t {
-            fn run_dyn(
-                b: &Batch<Self>,
-                obs: &mut [&mut dyn Observer],
-                portable: bool,
-            ) -> Vec<RunOutcome> {
-                match &b.law {
-                    AnyEngineLaw::Ofb(l) => $m::ofb::fly(b, l, obs, portable),
-                    AnyEngineLaw::Pd(l) => $m::pd::fly(b, l, obs, portable),
-                    AnyEngineLaw::Geometric(l) => $m::geometric::fly(b, l, obs, portable),
-                    AnyEngineLaw::Rise(l) => $m::rise::fly(b, l, obs, portable),
-                    AnyEngineLaw::Pose(_) => unreachable!("PoseLaw::new refuses these lanes"),
+                    #[allow(unreachable_code, unused_variables)]
+                    AnyEngineLaw::Pose(l) => {
+                        $(return $m::$pose::fly(b, l, obs, portable);)?
+                        unreachable!("PoseLaw::new refuses these lanes")
+                    }
                 }
             }
         }
     };
 }
-engine_lane!(lanes_f64: f64, avx2; pose);
-engine_lane!(lanes_f32: f32);
-engine_lane!(lanes_f64x4: F64x4, avx2; pose);
-engine_lane!(lanes_f32x8: quadctl_core::scalar::F32x8, avx2);
+engine_lane!(lanes_f64: f64, [avx2], pose);
+engine_lane!(lanes_f32: f32, []);
+engine_lane!(lanes_f64x4: F64x4, [avx2], pose);
+engine_lane!(lanes_f32x8: quadctl_core::scalar::F32x8, [avx2]);
