@@ -11,9 +11,7 @@ use quadctl_core::baseline::rise::RiseFullState;
 use quadctl_core::baseline::{FullReference, FullStateInput};
 use quadctl_core::measurement::Measurement;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
-use quadctl_core::ofb::{
-    OfbInput, TrackingReference, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params,
-};
+use quadctl_core::ofb::{OfbInput, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params};
 use quadctl_core::scalar::c;
 use quadctl_core::{Command, ControlError, ParamError, Quat, Real, Sampled, Term};
 
@@ -350,19 +348,17 @@ pub(crate) unsafe fn step<T: Precision>(
                 w.map_or(nan, |w| w.zdot_m_s),
             )
         };
+        let reference = FullReference {
+            q_d,
+            omega_d_rad_s: v3(&r.omega_d_rad_s),
+            omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
+            z_d_m: r.z_d_m,
+            zdot_d_m_s: r.zdot_d_m_s,
+            zddot_d_m_s2: r.zddot_d_m_s2,
+        };
         let full = |rates: Option<&quadctl_rates<T>>| {
             let w = rates.ok_or(Problem::RatesMissing)?;
-            Ok(FullStateInput::new(
-                &measured(Some(w)),
-                FullReference {
-                    q_d,
-                    omega_d_rad_s: v3(&r.omega_d_rad_s),
-                    omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
-                    z_d_m: r.z_d_m,
-                    zdot_d_m_s: r.zdot_d_m_s,
-                    zddot_d_m_s2: r.zddot_d_m_s2,
-                },
-            ))
+            Ok(FullStateInput::new(&measured(Some(w)), reference))
         };
         let tick = |c: Result<Command<T>, ControlError>| c.map_err(Problem::Control);
         match law {
@@ -370,15 +366,7 @@ pub(crate) unsafe fn step<T: Precision>(
                 if rates.is_some() {
                     return Err(Problem::RatesGiven);
                 }
-                let input = OfbInput::new(
-                    &measured(None),
-                    TrackingReference {
-                        q_d,
-                        omega_d_rad_s: v3(&r.omega_d_rad_s),
-                        omega_d_dot_rad_s2: v3(&r.omega_d_dot_rad_s2),
-                        z_d_m: r.z_d_m,
-                    },
-                );
+                let input = OfbInput::new(&measured(None), reference.tracking());
                 tick(s.step(&input, dt_s).map(|t| t.command))
             }
             Law::Pd(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),

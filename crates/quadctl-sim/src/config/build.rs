@@ -29,7 +29,7 @@ impl Scenario {
         };
         let xian = |c: &Xian2015Config| self.xian_params(c);
         let law = self.controller.law.build(xian, bad)?;
-        if self.reference.trajectory.is_none() {
+        if self.reference.trajectory.is_none() || law.is_pose() {
             return Ok(law);
         }
         // On a trajectory an attitude law flies inside the output-feedback position loop.

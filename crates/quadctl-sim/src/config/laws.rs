@@ -100,26 +100,18 @@ pub static LAWS: [LawSpec; 6] = [
         |p| LawConfig::RiseFullstate(tuned::rise_for(p.mass_kg, p.inertia_kg_m2)),
         |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
     ),
-    LawSpec {
-        needs_trajectory: true,
-        measures: Measures::FullPose,
-        ..LawSpec::baseline(
-            "lee-se3",
-            "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
-            |p| LawConfig::LeeSe3(tuned::se3_for(p.mass_kg, p.inertia_kg_m2)),
-            |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
-        )
-    },
-    LawSpec {
-        needs_trajectory: true,
-        measures: Measures::FullPose,
-        ..LawSpec::baseline(
-            "px4-cascade",
-            "PX4-style cascade with PX4's default gains (full pose)",
-            |p| LawConfig::Px4Cascade(tuned::px4_for(p.mass_kg, p.inertia_kg_m2)),
-            |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
-        )
-    },
+    LawSpec::full_pose(
+        "lee-se3",
+        "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
+        |p| LawConfig::LeeSe3(tuned::se3_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
+    ),
+    LawSpec::full_pose(
+        "px4-cascade",
+        "PX4-style cascade with PX4's default gains (full pose)",
+        |p| LawConfig::Px4Cascade(tuned::px4_for(p.mass_kg, p.inertia_kg_m2)),
+        |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
+    ),
 ];
 
 impl From<Xian2015Config> for LawConfig {
@@ -145,6 +137,21 @@ impl LawSpec {
             ablations: &[],
             needs_trajectory: false,
             read,
+        }
+    }
+
+    /// A full-pose baseline: as [`LawSpec::baseline`], measuring the full pose and flying only
+    /// a position trajectory.
+    const fn full_pose(
+        kind: &'static str,
+        summary: &'static str,
+        defaults: fn(&PlantConfig) -> LawConfig,
+        read: ReadLaw,
+    ) -> Self {
+        LawSpec {
+            measures: Measures::FullPose,
+            needs_trajectory: true,
+            ..Self::baseline(kind, summary, defaults, read)
         }
     }
 
