@@ -105,7 +105,7 @@ printf '%-16s %-5s %9s %9s %9s %14s %12s %12s\n' law opt "code B" "state B" "sta
 for opt in 3 s; do
     read -r cal_instr cal_counts < <(calib "$work/mcu-$opt.txt")
     over="$(sed -n 's/^# loop overhead: systick counts for [0-9]* ticks \([0-9]*\)$/\1/p' "$work/mcu-$opt.txt")"
-    for pair in xian2015-ofb:law-ofb pd-full-state:law-pd geometric-so3:law-so3 rise-full-state:law-rise; do
+    for pair in xian2015-ofb:law-ofb pd-fullstate:law-pd geometric-so3:law-so3 rise-fullstate:law-rise; do
         name="${pair%%:*}"; law="${pair##*:}"
         line="$(grep "^# $name:" "$work/mcu-$opt.txt")"
         state="$(sed -n 's/.*(state \([0-9]*\) B).*/\1/p' <<<"$line")"

@@ -60,12 +60,7 @@ __all__ = [
     "resolve",
     "reference",
     "Law",
-    "Xian2015Ofb",
-    "PdFullState",
-    "GeometricSo3",
-    "RiseFullState",
-    "LeeSe3",
-    "Px4Cascade",
+    "LAWS",
     "from_xyzw",
     "to_xyzw",
     "QuadctlError",
@@ -474,53 +469,58 @@ class Law:
         return repr(self._law)
 
 
-class Xian2015Ofb(Law):
-    """The paper's output-feedback law: measures ``q`` and ``z`` only — no velocity, no body rate.
+def _law_class(entry: dict) -> type:
+    """The :class:`Law` subclass of one law of the registry (``_native.laws()``), with its
+    ``controller`` kind and a docstring made from its summary and the keys its input takes."""
 
-    Reference keys: ``q_d`` (unit, scalar first), ``omega_d``, ``omega_d_dot`` (rad/s, rad/s², in
-    the desired frame), ``z_d`` (m). In the position loop: measurement ``p`` (m, world, z up;
-    ``z = p[2]``) and ``q``; reference the flat output ``p`` with ``v, a, j, s`` and ``yaw,
-    yaw_rate, yaw_acc`` (zero when left out). ``precision="f32"`` runs the f32 law of the
-    flight computer.
-    """
+    def keys(ks) -> str:
+        return ", ".join(f"``{k}``" for k in ks)
 
-    controller = "xian2015-ofb"
+    summary = entry["summary"]
+    doc = [
+        f"{summary[0].upper()}{summary[1:]} (``controller = \"{entry['kind']}\"``).",
+        "",
+        f"Measurement keys {keys(entry['measurement_keys'])}; reference keys "
+        f"{keys(entry['reference_keys'])}.",
+    ]
+    pos = entry["position_loop"]
+    ns: dict[str, Any] = {"controller": entry["kind"], "__module__": __name__}
+    doc.append("")
+    if pos is None:
+        doc.append(
+            "It flies a position trajectory only: the default scenario is ``figure8``; f64 only."
+        )
 
+        def __init__(self, params=None, *, scenario: Scenario = "figure8", **kw):
+            Law.__init__(self, params, scenario=scenario, **kw)
 
-class PdFullState(Law):
-    """Quaternion PD with gyroscopic compensation; measures ``q``, ``omega``, ``z``, ``zdot``."""
-
-    controller = "pd-fullstate"
-
-
-class GeometricSo3(Law):
-    """Lee et al.'s geometric SO(3) law; measures ``q``, ``omega``, ``z``, ``zdot``."""
-
-    controller = "geometric-so3"
-
-
-class RiseFullState(Law):
-    """Continuous RISE (robust integral of the sign of the error); measures ``q``, ``omega``,
-    ``z``, ``zdot``."""
-
-    controller = "rise-fullstate"
-
-
-class LeeSe3(Law):
-    """Lee et al.'s SE(3) law on a position trajectory; measures ``q``, ``omega``, ``p``, ``v``.
-    Needs a scenario with a trajectory reference (default ``figure8``)."""
-
-    controller = "lee-se3"
-
-    def __init__(self, params=None, *, scenario: Scenario = "figure8", **kw):
-        super().__init__(params, scenario=scenario, **kw)
+        ns["__init__"] = __init__
+    else:
+        doc.append(
+            "On a scenario whose reference is a position trajectory it flies inside the "
+            f"output-feedback position loop: measurement keys {keys(pos['measurement_keys'])}, "
+            f"reference keys {keys(pos['reference_keys'])} (the flat output; ``p`` required, "
+            "the others zero when left out). ``precision=\"f32\"`` runs the f32 law of the "
+            "flight computer (attitude only)."
+        )
+    ns["__doc__"] = "\n".join(doc)
+    ns["__qualname__"] = entry["name"]
+    return type(entry["name"], (Law,), ns)
 
 
-class Px4Cascade(Law):
-    """The PX4-style cascade (P position, PI velocity, P attitude, P rate) on a position
-    trajectory; measures ``q``, ``omega``, ``p``, ``v``. Default scenario ``figure8``."""
+#: The law classes, one per law of the registry (``quadctl show controllers``), in table order:
+#: ``Xian2015Ofb`` (the paper's law), then the baselines.
+LAWS: tuple[type, ...] = tuple(_law_class(e) for e in _native.laws())
+globals().update({cls.__name__: cls for cls in LAWS})
+__all__ += [cls.__name__ for cls in LAWS]
 
-    controller = "px4-cascade"
 
-    def __init__(self, params=None, *, scenario: Scenario = "figure8", **kw):
-        super().__init__(params, scenario=scenario, **kw)
+def __getattr__(name: str) -> type[Law]:
+    # Only for names that are not a law class (those are module globals): tells a type checker
+    # that the generated classes are `Law` subclasses, and a user which names exist.
+    import difflib
+
+    names = [cls.__name__ for cls in LAWS]
+    near = difflib.get_close_matches(name, names, n=1)
+    hint = f"; did you mean `{near[0]}`?" if near else f"; the law classes are {', '.join(names)}"
+    raise AttributeError(f"module 'quadctl' has no attribute '{name}'{hint}")

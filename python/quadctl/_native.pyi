@@ -53,6 +53,8 @@ def campaign_run(
     threads: int | None = None,
 ) -> dict[str, Any]: ...
 
+def laws() -> list[dict[str, Any]]: ...
+
 class Law:
     def __init__(
         self,

@@ -143,6 +143,12 @@ def test_bad_input_is_a_config_error_naming_it(kwargs, match):
     assert isinstance(e.value, ValueError) and isinstance(e.value, quadctl.QuadctlError)
 
 
+def test_a_misspelt_campaign_gets_the_clis_did_you_mean():
+    # One front end (`quadctl_sim::front::load_campaign`) for the CLI and Python.
+    with pytest.raises(quadctl.ConfigError, match="neither a campaign preset .*did you mean `robustness-paper`"):
+        quadctl.campaign("robustnes-paper")
+
+
 def test_output_error_when_the_directory_cannot_be_made(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")

@@ -16,6 +16,7 @@
 //! * [`defaults`]: the params' documented defaults; with the `serde` feature the params types
 //!   read and write the scenario TOML's `[controller]` tables (they are the config types).
 //!
+//! * [`registry`]: every law, declared once ([`for_each_law!`]).
 //! * [`batch`]: lock-step runs, one per SIMD lane ([`batch::tick_lanes`], [`batch::OfbBatch`]).
 //!
 //! Every type is fixed-size and `Copy`; nothing allocates, prints or does I/O. Each law, and the
@@ -41,6 +42,7 @@ pub mod ode;
 pub mod ofb;
 pub mod position;
 pub mod quat;
+pub mod registry;
 pub mod scalar;
 pub mod switching;
 

@@ -5,19 +5,15 @@
 use core::ffi::c_char;
 use core::fmt::{self, Write};
 
-use quadctl_core::baseline::geometric::GeometricSo3;
-use quadctl_core::baseline::pd::PdFullState;
-use quadctl_core::baseline::rise::RiseFullState;
 use quadctl_core::baseline::{FullReference, FullStateInput};
 use quadctl_core::measurement::Measurement;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
-use quadctl_core::ofb::{OfbInput, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params};
+use quadctl_core::ofb::{OfbInput, XIAN2015_VBAR, XIAN2015_VBAR_F32, Xian2015Params};
+use quadctl_core::registry::LawParams;
 use quadctl_core::scalar::c;
 use quadctl_core::{Command, ControlError, ParamError, Quat, Real, Sampled, Term};
 
-use crate::params::{
-    BadEnum, quadctl_pd_params, quadctl_rise_params, quadctl_so3_params, quadctl_xian2015_params,
-};
+use crate::params::quadctl_xian2015_params;
 
 /// 64-bit words of a [`quadctl_controller_f32`] (1 KiB).
 pub const QUADCTL_CONTROLLER_F32_WORDS: usize = 128;
@@ -184,13 +180,61 @@ impl fmt::Display for Problem {
     }
 }
 
-#[derive(Clone, Copy)]
-pub(crate) enum Law<T: Real> {
-    Xian2015(Sampled<T, Xian2015Ofb<T>>),
-    Pd(Sampled<T, PdFullState<T>>),
-    So3(Sampled<T, GeometricSo3<T>>),
-    Rise(Sampled<T, RiseFullState<T>>),
+/// The laws of the C API: each attitude law of the registry (`quadctl_core::for_each_law!`),
+/// and how a step reaches it.
+macro_rules! c_laws {
+    (
+        []
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $($rest:tt)*)),*]
+        $pose:tt
+    ) => {
+        #[derive(Clone, Copy)]
+        pub(crate) enum Law<T: Real> {
+            $($v(Sampled<T, quadctl_core::registry::$law<T>>),)*
+        }
+
+        $(
+            impl<T: Real> From<Sampled<T, quadctl_core::registry::$law<T>>> for Law<T> {
+                fn from(s: Sampled<T, quadctl_core::registry::$law<T>>) -> Self {
+                    Law::$v(s)
+                }
+            }
+        )*
+
+        impl<T: Real> Law<T> {
+            /// One tick: the output-feedback law from `ofb` (no rates), the others from
+            /// `full`.
+            fn step(
+                &mut self,
+                ofb: impl FnOnce() -> Result<OfbInput<T>, Problem>,
+                full: impl FnOnce() -> Result<FullStateInput<T>, Problem>,
+                dt_s: T,
+            ) -> Result<Result<Command<T>, ControlError>, Problem> {
+                Ok(match self {
+                    $(Law::$v(s) => c_input!($class, s, ofb, full, dt_s),)*
+                })
+            }
+
+            fn reset(&mut self) {
+                match self {
+                    $(Law::$v(s) => s.reset(),)*
+                }
+            }
+        }
+    };
 }
+
+/// A step of an attitude law, from its class's input.
+macro_rules! c_input {
+    (ofb, $s:ident, $ofb:ident, $full:ident, $dt:ident) => {
+        $s.step(&$ofb()?, $dt).map(|t| t.command)
+    };
+    ($class:ident, $s:ident, $ofb:ident, $full:ident, $dt:ident) => {
+        $s.step(&$full()?, $dt).map(|t| t.command)
+    };
+}
+
+quadctl_core::for_each_law!(c_laws!);
 
 /// What a controller block holds. `magic` first (repr(C)): a block no init has written is
 /// refused, not read as a controller.
@@ -360,19 +404,14 @@ pub(crate) unsafe fn step<T: Precision>(
             let w = rates.ok_or(Problem::RatesMissing)?;
             Ok(FullStateInput::new(&measured(Some(w)), reference))
         };
-        let tick = |c: Result<Command<T>, ControlError>| c.map_err(Problem::Control);
-        match law {
-            Law::Xian2015(s) => {
-                if rates.is_some() {
-                    return Err(Problem::RatesGiven);
-                }
-                let input = OfbInput::new(&measured(None), reference.tracking());
-                tick(s.step(&input, dt_s).map(|t| t.command))
+        let ofb = || {
+            if rates.is_some() {
+                return Err(Problem::RatesGiven);
             }
-            Law::Pd(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
-            Law::So3(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
-            Law::Rise(s) => tick(s.step(&full(rates)?, dt_s).map(|t| t.command)),
-        }
+            Ok(OfbInput::new(&measured(None), reference.tracking()))
+        };
+        law.step(ofb, || full(rates), dt_s)?
+            .map_err(Problem::Control)
     })();
     match result {
         Ok(cmd) => {
@@ -403,10 +442,7 @@ pub(crate) unsafe fn reset<T: Precision>(block: *mut T::Block) -> quadctl_status
             // SAFETY: as above.
             let ctl = unsafe { &mut *p };
             match ctl.law.as_mut() {
-                Some(Law::Xian2015(s)) => s.reset(),
-                Some(Law::Pd(s)) => s.reset(),
-                Some(Law::So3(s)) => s.reset(),
-                Some(Law::Rise(s)) => s.reset(),
+                Some(l) => l.reset(),
                 // A failed init: its reason stays the block's last error.
                 None => return QUADCTL_ERR_NOT_INITIALISED,
             }
@@ -465,37 +501,22 @@ pub(crate) unsafe fn message<T: Precision>(
     n
 }
 
-pub(crate) fn make_xian<T: Precision>(
-    p: Option<&quadctl_xian2015_params<T>>,
-) -> Result<Law<T>, Problem> {
+/// The law of C params `p` (NULL refused): its core params validated by the law's constructor.
+pub(crate) fn make<T: Precision, P: CParams<T>>(p: Option<&P>) -> Result<Law<T>, Problem>
+where
+    Law<T>: From<Sampled<T, <P::Core as LawParams<T>>::Law>>,
+{
     let p = p.ok_or(Problem::Null("params"))?;
-    let p = p.to_core().map_err(|BadEnum(f)| Problem::BadEnum(f))?;
-    Xian2015Ofb::new(p)
-        .map(|l| Law::Xian2015(Sampled::new(l)))
-        .map_err(Problem::Param)
+    let law = p.core()?.build().map_err(Problem::Param)?;
+    Ok(Law::from(Sampled::new(law)))
 }
 
-pub(crate) fn make_pd<T: Precision>(p: Option<&quadctl_pd_params<T>>) -> Result<Law<T>, Problem> {
-    let p = p.ok_or(Problem::Null("params"))?;
-    PdFullState::new(p.to_core())
-        .map(|l| Law::Pd(Sampled::new(l)))
-        .map_err(Problem::Param)
-}
-
-pub(crate) fn make_so3<T: Precision>(p: Option<&quadctl_so3_params<T>>) -> Result<Law<T>, Problem> {
-    let p = p.ok_or(Problem::Null("params"))?;
-    GeometricSo3::new(p.to_core())
-        .map(|l| Law::So3(Sampled::new(l)))
-        .map_err(Problem::Param)
-}
-
-pub(crate) fn make_rise<T: Precision>(
-    p: Option<&quadctl_rise_params<T>>,
-) -> Result<Law<T>, Problem> {
-    let p = p.ok_or(Problem::Null("params"))?;
-    RiseFullState::new(p.to_core())
-        .map(|l| Law::Rise(Sampled::new(l)))
-        .map_err(Problem::Param)
+/// A C params struct: the core params type it stands for.
+pub(crate) trait CParams<T: Real> {
+    /// The core params type.
+    type Core: LawParams<T>;
+    /// The core params (an enum field naming no option refused).
+    fn core(&self) -> Result<Self::Core, Problem>;
 }
 
 pub(crate) fn paper<T: Precision>() -> quadctl_xian2015_params<T> {

@@ -122,7 +122,7 @@ pub unsafe extern "C" fn quadctl_init_xian2015_f32(
     params: *const quadctl_xian2015_params<f32>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_xian(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the PD baseline.
@@ -135,7 +135,7 @@ pub unsafe extern "C" fn quadctl_init_pd_f32(
     params: *const quadctl_pd_params<f32>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_pd(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the SO(3) baseline.
@@ -148,7 +148,7 @@ pub unsafe extern "C" fn quadctl_init_so3_f32(
     params: *const quadctl_so3_params<f32>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_so3(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the RISE baseline.
@@ -161,7 +161,7 @@ pub unsafe extern "C" fn quadctl_init_rise_f32(
     params: *const quadctl_rise_params<f32>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_rise(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// One tick of period `dt_s` (s): writes the command to hold until the next tick into `out`.
@@ -287,7 +287,7 @@ pub unsafe extern "C" fn quadctl_init_xian2015_f64(
     params: *const quadctl_xian2015_params<f64>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_xian(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the PD baseline.
@@ -300,7 +300,7 @@ pub unsafe extern "C" fn quadctl_init_pd_f64(
     params: *const quadctl_pd_params<f64>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_pd(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the SO(3) baseline.
@@ -313,7 +313,7 @@ pub unsafe extern "C" fn quadctl_init_so3_f64(
     params: *const quadctl_so3_params<f64>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_so3(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// Initialises `ctl` as the RISE baseline.
@@ -326,7 +326,7 @@ pub unsafe extern "C" fn quadctl_init_rise_f64(
     params: *const quadctl_rise_params<f64>,
 ) -> quadctl_status {
     // SAFETY: the caller's contract.
-    unsafe { init(ctl, || make_rise(params.as_ref())) }
+    unsafe { init(ctl, || make(params.as_ref())) }
 }
 
 /// One tick (see [`quadctl_step_f32`]).

@@ -360,3 +360,27 @@ impl<T: Real> quadctl_rise_params<T> {
         }
     }
 }
+
+/// Each C params struct stands for its core params type (`crate::api::make` builds the law).
+macro_rules! c_params {
+    ($($c:ident => $core:ident $([$bad:ident])?),* $(,)?) => {$(
+        impl<T: Real> crate::api::CParams<T> for $c<T> {
+            type Core = $core<T>;
+            fn core(&self) -> Result<$core<T>, crate::api::Problem> {
+                c_params!(@ self $($bad)?)
+            }
+        }
+    )*};
+    (@ $s:ident $bad:ident) => {
+        $s.to_core().map_err(|$bad(f)| crate::api::Problem::BadEnum(f))
+    };
+    (@ $s:ident) => {
+        Ok($s.to_core())
+    };
+}
+c_params!(
+    quadctl_xian2015_params => Xian2015Params [BadEnum],
+    quadctl_pd_params => PdParams,
+    quadctl_so3_params => GeometricParams,
+    quadctl_rise_params => RiseParams,
+);

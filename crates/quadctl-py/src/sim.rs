@@ -264,14 +264,7 @@ fn sweep(
 /// Reads a campaign (preset, file or dict) and its base scenario.
 fn load_campaign(spec: &Bound<'_, PyAny>, runs: Option<u64>) -> PyResult<(CampaignConfig, String)> {
     let src = convert::source(spec, quadctl_sim::front::What::Campaign)?;
-    let mut cfg = CampaignConfig::from_toml(&src.text)
-        .map_err(|e| config_error(format!("in campaign `{}`: {e}", src.label)))?;
-    if let Some(r) = runs {
-        cfg.runs = r;
-        cfg.validate().map_err(config_error)?;
-    }
-    let base = cfg.base_text_near(&src.dir).map_err(config_error)?;
-    Ok((cfg, base))
+    quadctl_sim::front::load_campaign(&src, runs).map_err(config_error)
 }
 
 /// A campaign's rows as columns `{name: numpy array or list}` in the order of `runs.csv`, the

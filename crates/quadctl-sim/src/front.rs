@@ -217,6 +217,27 @@ pub fn load_scenario(
     }
 }
 
+/// The campaign of `src` (a [`What::Campaign`] source) with `runs` (as `--runs`) over its own
+/// count, validated, and its base scenario's text (a base file read from the campaign's
+/// directory).
+pub fn load_campaign(
+    src: &Source,
+    runs: Option<u64>,
+) -> Result<(crate::campaign::CampaignConfig, String), FrontError> {
+    let mut cfg =
+        crate::campaign::CampaignConfig::from_toml(&src.text).map_err(|source| FrontError::In {
+            what: What::Campaign,
+            label: src.label.clone(),
+            source,
+        })?;
+    if let Some(r) = runs {
+        cfg.runs = r;
+        cfg.validate()?;
+    }
+    let base = cfg.base_text_near(&src.dir)?;
+    Ok((cfg, base))
+}
+
 /// `sc` moved onto `v` by `scaling`, validated.
 pub fn on_vehicle(
     sc: Scenario,

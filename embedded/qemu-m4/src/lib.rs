@@ -3,10 +3,7 @@
 //! per-tick output format.
 #![no_std]
 
-use quadctl_core::baseline::geometric::GeometricSo3;
-use quadctl_core::baseline::pd::PdFullState;
 use quadctl_core::baseline::placed;
-use quadctl_core::baseline::rise::RiseFullState;
 use quadctl_core::baseline::{FullReference, FullStateInput};
 use quadctl_core::measurement::Measurement;
 use quadctl_core::nalgebra::{SMatrix, Vector3};
@@ -14,7 +11,8 @@ use quadctl_core::ofb::{
     AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, OfbInput, TrackingReference,
     XIAN2015_VBAR_F32, Xian2015Ofb, Xian2015Params,
 };
-use quadctl_core::{Command, ControlError, Quat, Switching};
+use quadctl_core::registry::LawParams;
+use quadctl_core::{Command, ControlError, Controller, Quat, Switching};
 
 /// The controller period: the preset's 500 Hz.
 pub const DT_S: f32 = 2e-3;
@@ -108,20 +106,44 @@ pub fn ofb() -> Result<Xian2015Ofb<f32>, quadctl_core::ParamError> {
     Xian2015Ofb::new(ofb_params())
 }
 
-/// The PD baseline, placed on the paper's vehicle by the CLI's rule ([`placed::pd_for`]).
-pub fn pd() -> Result<PdFullState<f32>, quadctl_core::ParamError> {
-    PdFullState::new(placed::pd_for(M, J))
+/// A baseline's params placed on the paper's vehicle by the CLI's rule (a `placed::*_for`), and
+/// its law (the params validated).
+pub fn placed_law<P: LawParams<f32>>(
+    place: fn(f32, [f32; 3]) -> P,
+) -> Result<P::Law, quadctl_core::ParamError> {
+    place(M, J).build()
 }
 
-/// Lee et al.'s SO(3) baseline, placed likewise.
-pub fn so3() -> Result<GeometricSo3<f32>, quadctl_core::ParamError> {
-    GeometricSo3::new(placed::geometric_for(M, J))
+/// What is done with each full-state baseline ([`each_baseline`]).
+pub trait Baselines {
+    /// `law`: the baseline of `kind`, placed on the paper's vehicle.
+    fn law<C: Controller<f32, Input = FullStateInput<f32>> + Copy>(
+        &mut self,
+        kind: &str,
+        law: Result<C, quadctl_core::ParamError>,
+    );
 }
 
-/// The RISE baseline, placed likewise.
-pub fn rise() -> Result<RiseFullState<f32>, quadctl_core::ParamError> {
-    RiseFullState::new(placed::rise_for(M, J))
+/// [`each_baseline`] from the registry's full-state attitude laws.
+macro_rules! each_baseline {
+    (
+        []
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
+            $cv:ident, [$($place:ident)?], $sum:literal)),*]
+        $pose:tt
+    ) => {
+        /// `f.law(kind, law)` for each full-state baseline of the registry
+        /// (`quadctl_core::for_each_law!`), in table order, placed on the paper's vehicle.
+        pub fn each_baseline(f: &mut impl Baselines) {
+            $(each_baseline!(@ $class, f, $kind, [$($place)?]);)*
+        }
+    };
+    (@ ofb, $f:ident, $kind:literal, []) => {};
+    (@ $class:ident, $f:ident, $kind:literal, [$place:ident]) => {
+        $f.law($kind, placed_law(placed::$place));
+    };
 }
+quadctl_core::for_each_law!(each_baseline!);
 
 /// A small number naming an error (printed by the replay instead of the message).
 pub fn error_code(e: &ControlError) -> u32 {

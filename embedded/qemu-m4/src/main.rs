@@ -52,8 +52,9 @@ mod mcu {
     use cortex_m_rt::entry;
     use cortex_m_semihosting::{debug, hio};
     use quadctl_core::Controller;
+    use quadctl_core::baseline::FullStateInput;
     use quadctl_core::nalgebra::Vector3;
-    use quadctl_qemu_m4::{COLS, full_input, pd, rise, so3};
+    use quadctl_qemu_m4::{Baselines, COLS, each_baseline, full_input};
 
     /// The semihosting console (one host call per write).
     struct Console(hio::HostStream);
@@ -202,20 +203,21 @@ mod mcu {
         }
         // The full-state baselines on the same recording, given ω = ω_d and ż = 0 (they are
         // timed and sized here; the replay compares the paper's law).
-        let rates = |r: &[f32; COLS]| full_input(r, Vector3::new(r[9], r[10], r[11]), 0.0);
-        let ignore = |_: usize, _: [u32; 4]| {};
-        let pd = pd().unwrap_or_else(|_| stop());
-        let so3 = so3().unwrap_or_else(|_| stop());
-        let rise = rise().unwrap_or_else(|_| stop());
-        for r in [
-            measure(&mut con, "pd-full-state", pd, rates, ignore),
-            measure(&mut con, "geometric-so3", so3, rates, ignore),
-            measure(&mut con, "rise-full-state", rise, rates, ignore),
-        ] {
-            if let Err(f) = r {
-                let _ = writeln!(con, "# baseline failed at tick {} (code {})", f.0, f.1);
+        struct Probe<'a>(&'a mut Console);
+        impl Baselines for Probe<'_> {
+            fn law<C: Controller<f32, Input = FullStateInput<f32>> + Copy>(
+                &mut self,
+                kind: &str,
+                law: Result<C, quadctl_core::ParamError>,
+            ) {
+                let rates = |r: &[f32; COLS]| full_input(r, Vector3::new(r[9], r[10], r[11]), 0.0);
+                let law = law.unwrap_or_else(|_| stop());
+                if let Err(f) = measure(self.0, kind, law, rates, |_, _| {}) {
+                    let _ = writeln!(self.0, "# baseline failed at tick {} (code {})", f.0, f.1);
+                }
             }
         }
+        each_baseline(&mut Probe(&mut con));
 
         let n = ticks().min(1024);
         let r = replay(&mut con, |k, b| {

@@ -2,14 +2,14 @@
 //! they are **full state**: their input type carries the body rate ω and the vertical speed ż,
 //! so a reader of a comparison always knows who measured what.
 //!
-//! * [`pd::PdFullState`] — quaternion-error PD on (e_v, ω̃) with gyroscopic compensation, plus
+//! * [`pd`] — quaternion-error PD on (e_v, ω̃) with gyroscopic compensation, plus
 //!   altitude PD with gravity feed-forward (the classic first try).
-//! * [`geometric::GeometricSo3`] — the SO(3) tracking controller of Lee, Leok & McClamroch (2010),
+//! * [`geometric`] — the SO(3) tracking controller of Lee, Leok & McClamroch (2010),
 //!   mapped to this paper's frame conventions.
-//! * [`rise::RiseFullState`] — a continuous RISE law (robust integral of the sign of the error).
+//! * [`rise`] — a continuous RISE law (robust integral of the sign of the error).
 //!
 //! Each law is written once over the lane scalar ([`Lane`]), as the paper's law is: its params
-//! type ([`pd::PdParams`], [`geometric::GeometricParams`], [`rise::RiseParams`]) is a
+//! type is a
 //! [`LaneLaw`](crate::controller::LaneLaw) with its guards as masks (measurement and reference
 //! finite, then RISE's `|e0|` guard, then the tilt guard of (67), in the scalar order). The
 //! scalar [`crate::Controller`] of each law runs it at width 1 (`prepare_scalar`/`eval_scalar`),
@@ -33,13 +33,6 @@ use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
 
 pub use crate::full_state::{FullReference, FullStateInput, InputChecks};
 pub use crate::measurement::FullStateMeasurement;
-
-// On a trajectory each full-state attitude law flies inside the position loop.
-crate::position::full_state_attitude_law!(
-    pd::PdFullState<T>,
-    geometric::GeometricSo3<T>,
-    rise::RiseFullState<T>
-);
 
 /// Per lane: the tilt guard of (67) passes (`check_tilt`: `tilt` finite and not below `tilt_min`).
 #[inline(always)]
@@ -254,6 +247,14 @@ impl<T: Real> AltitudePd<T> {
         positive("altitude.gravity_m_s2", self.gravity_m_s2)
     }
 
+    /// The gains on a vehicle `r` times as heavy (the similarity rule of `docs/vehicles.md`:
+    /// force-like gains and `m̂` times `r`; `g` is physical).
+    pub fn scale_gains(&mut self, r: T) {
+        self.kp_n_per_m *= r;
+        self.kd_n_s_per_m *= r;
+        self.mass_estimate_kg *= r;
+    }
+
     /// The same gains in another precision (rounded to nearest; validate the result).
     pub fn cast<U: Real>(&self) -> AltitudePd<U> {
         let f = |x: T| -> U { c(to_f64(x)) };
@@ -311,6 +312,15 @@ macro_rules! axis_gains_params {
                 )?;)+
                 self.altitude.validate()?;
                 $crate::error::open_unit("guard_tilt_min", self.guard_tilt_min)
+            }
+
+            /// The gains on a vehicle whose inertia is `s` times (per axis) and mass `r` times
+            /// this one's, by the similarity rule (`docs/vehicles.md`): the torque-like gains
+            /// and `Ĵ` times `s`, the altitude loop's times `r` (for a pole placement, the
+            /// placement on the new vehicle: `K ∝ J`, `k ∝ m`).
+            pub fn scale_gains(&mut self, s: &nalgebra::Vector3<T>, r: T) {
+                $(self.$v.component_mul_assign(s);)+
+                self.altitude.scale_gains(r);
             }
 
             /// The same gains in another precision (rounded to nearest; validate the result).

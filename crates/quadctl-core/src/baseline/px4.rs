@@ -56,6 +56,15 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Px4Params<T> {
+    /// The law on a vehicle whose inertia is `s` times (per axis) and mass `r` times this one's,
+    /// by the similarity rule (`docs/vehicles.md`): PX4's gains are per unit mass and inertia
+    /// (1/s, 1/s²), so only `m̂`, the force guard (times `r`) and `Ĵ` (times `s`) move.
+    pub fn scale_gains(&mut self, s: &Vector3<T>, r: T) {
+        self.mass_estimate_kg *= r;
+        self.guard_force_min_n *= r;
+        self.inertia_estimate_kg_m2.component_mul_assign(s);
+    }
+
     /// PX4's default outer-loop gains (`MPC_XY_P` 0.95, `MPC_Z_P` 1, `MPC_XY_VEL_P_ACC` 1.8,
     /// `MPC_Z_VEL_P_ACC` 4, `MPC_XY_VEL_I_ACC` 0.4, `MPC_Z_VEL_I_ACC` 2, `MC_ROLL_P`/`MC_PITCH_P`
     /// 6.5, `MC_YAW_P` 2.8) with rate loops at 5× the attitude gains, for the vehicle `m`, `J`;

@@ -259,6 +259,15 @@ impl<T: Real> RiseGains<T> {
 }
 
 impl<T: Real> RiseParams<T> {
+    /// The law on a vehicle whose inertia is `s` times (per axis) and mass `r` times this one's,
+    /// by the similarity rule (`docs/vehicles.md`): the torque scale times `s`, the force scale
+    /// and `m̂` times `r` (the error dynamics, in units of the reference vehicle, unchanged).
+    pub fn scale_gains(&mut self, s: &Vector3<T>, r: T) {
+        self.torque_scale.component_mul_assign(s);
+        self.force_scale *= r;
+        self.mass_estimate_kg *= r;
+    }
+
     /// The same parameters in another precision (rounded to nearest; validate the result).
     pub fn cast<U: Real>(&self) -> RiseParams<U> {
         let f = |x: T| -> U { c(to_f64(x)) };

@@ -50,6 +50,19 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Se3Params<T> {
+    /// The gains on a vehicle whose inertia is `s` times (per axis) and mass `r` times this
+    /// one's, by the similarity rule (`docs/vehicles.md`): the position gains, `m̂` and the force
+    /// guard times `r`, the attitude gains and `Ĵ` times `s`.
+    pub fn scale_gains(&mut self, s: &Vector3<T>, r: T) {
+        self.k_x_n_per_m *= r;
+        self.k_v_n_s_per_m *= r;
+        self.mass_estimate_kg *= r;
+        self.guard_force_min_n *= r;
+        self.k_r_nm.component_mul_assign(s);
+        self.k_omega_nm_s.component_mul_assign(s);
+        self.inertia_estimate_kg_m2.component_mul_assign(s);
+    }
+
     /// Checks every gain (the error names the field).
     pub fn validate(&self) -> Result<(), ParamError> {
         positive3(

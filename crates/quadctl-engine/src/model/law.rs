@@ -6,11 +6,7 @@
 //! input its law declares, so an output-feedback law can never read a velocity.
 
 use nalgebra::Vector3;
-use quadctl_core::baseline::geometric::GeometricSo3;
-use quadctl_core::baseline::pd::PdFullState;
-use quadctl_core::baseline::px4::Px4Cascade;
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RisePrepared, RiseState};
-use quadctl_core::baseline::se3::LeeSe3;
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput};
 use quadctl_core::controller::{Controller, Eval, HeldTick};
 use quadctl_core::measurement::Measurement;
@@ -144,72 +140,218 @@ impl CommonDiag {
     }
 }
 
-/// The laws quadctl flies.
-// Copy and allocation-free by design: boxing the large variant would put the hot path on the heap.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum AnyLaw {
-    /// The paper's output-feedback law (`kind = "xian2015-ofb"`).
-    Xian2015Ofb(Xian2015Ofb<f64>),
-    /// Quaternion PD with gyroscopic compensation, full state (`kind = "pd-fullstate"`).
-    PdFullState(PdFullState<f64>),
-    /// Lee et al.'s SO(3) law, full state (`kind = "geometric-so3"`).
-    GeometricSo3(GeometricSo3<f64>),
-    /// Continuous RISE, full state (`kind = "rise-fullstate"`).
-    RiseFullState(RiseFullState<f64>),
-    /// The output-feedback position loop around the paper's law (`kind = "xian2015-ofb"` on a
-    /// trajectory): position, `q` and `z` measured, no velocity, no ω.
-    PositionOfb(PositionLoop<f64, Xian2015Ofb<f64>>),
-    /// The position loop around quaternion PD (`kind = "pd-fullstate"` on a trajectory).
-    PositionPd(PositionLoop<f64, PdFullState<f64>>),
-    /// The position loop around the SO(3) law (`kind = "geometric-so3"` on a trajectory).
-    PositionGeometric(PositionLoop<f64, GeometricSo3<f64>>),
-    /// The position loop around RISE (`kind = "rise-fullstate"` on a trajectory).
-    PositionRise(PositionLoop<f64, RiseFullState<f64>>),
-    /// Lee et al.'s SE(3) law, full pose (`kind = "lee-se3"`).
-    LeeSe3(LeeSe3<f64>),
-    /// The PX4-style cascade, full pose (`kind = "px4-cascade"`).
-    Px4Cascade(Px4Cascade<f64>),
-}
-
-impl AnyLaw {
-    /// What the law reads: the paper's law (alone or in the position loop) output only, the
-    /// attitude baselines full state, the full-pose baselines full pose.
-    pub fn measures(&self) -> Measures {
-        match self {
-            AnyLaw::Xian2015Ofb(_) | AnyLaw::PositionOfb(_) => Measures::OutputOnly,
-            AnyLaw::LeeSe3(_) | AnyLaw::Px4Cascade(_) => Measures::FullPose,
-            _ => Measures::FullState,
+/// [`AnyLaw`] and what it asks of each law, from the registry's entries.
+macro_rules! any_law {
+    (
+        []
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
+            $cv:ident, [$($place:ident)?], $sum:literal)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $fparams:ident, $fcv:ident,
+            [$($fplace:ident)?], $fsum:literal)),*]
+    ) => {
+        /// The laws quadctl flies: each law of the registry (`quadctl_core::registry`), and the
+        /// position loop around each attitude law.
+        // Copy and allocation-free by design: boxing the large variant would put the hot path on
+        // the heap.
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum AnyLaw {
+            $(
+                #[doc = concat!("`kind = \"", $kind, "\"`: ", $sum, ".")]
+                $v(quadctl_core::registry::$law<f64>),
+            )*
+            $(
+                #[doc = concat!("The position loop around `kind = \"", $kind, "\"` (on a trajectory).")]
+                $pv(PositionLoop<f64, quadctl_core::registry::$law<f64>>),
+            )*
+            $(
+                #[doc = concat!("`kind = \"", $fkind, "\"`: ", $fsum, ".")]
+                $fv(quadctl_core::registry::$flaw<f64>),
+            )*
         }
-    }
 
-    /// The law on a position trajectory: an attitude law inside the output-feedback position
-    /// loop with params `p` (validated by [`PositionLoop::new`]); a full-pose law as it is.
-    pub fn in_position_loop(
-        self,
-        p: quadctl_core::position::OfbPositionParams<f64>,
-    ) -> Result<AnyLaw, quadctl_core::ParamError> {
-        Ok(match self {
-            AnyLaw::Xian2015Ofb(a) => AnyLaw::PositionOfb(PositionLoop::new(p, a)?),
-            AnyLaw::PdFullState(a) => AnyLaw::PositionPd(PositionLoop::new(p, a)?),
-            AnyLaw::GeometricSo3(a) => AnyLaw::PositionGeometric(PositionLoop::new(p, a)?),
-            AnyLaw::RiseFullState(a) => AnyLaw::PositionRise(PositionLoop::new(p, a)?),
-            pose => pose,
-        })
-    }
+        $(scalar_attitude!($class, $law);)*
 
-    /// Whether the law tracks a position trajectory (the engine gives it the position and the
-    /// flat reference).
-    pub fn is_pose(&self) -> bool {
-        !matches!(
-            self,
-            AnyLaw::Xian2015Ofb(_)
-                | AnyLaw::PdFullState(_)
-                | AnyLaw::GeometricSo3(_)
-                | AnyLaw::RiseFullState(_)
-        )
-    }
+        impl AnyLaw {
+            /// What the law reads: the paper's law (alone or in the position loop) output only,
+            /// the attitude baselines full state, the full-pose baselines full pose.
+            pub fn measures(&self) -> Measures {
+                match self {
+                    $(AnyLaw::$v(_) | AnyLaw::$pv(_) => measures!($class),)*
+                    $(AnyLaw::$fv(_) => Measures::FullPose,)*
+                }
+            }
+
+            /// The law on a position trajectory: an attitude law inside the output-feedback
+            /// position loop with params `p` (validated by [`PositionLoop::new`]); a full-pose
+            /// law as it is.
+            pub fn in_position_loop(
+                self,
+                p: quadctl_core::position::OfbPositionParams<f64>,
+            ) -> Result<AnyLaw, quadctl_core::ParamError> {
+                Ok(match self {
+                    $(AnyLaw::$v(a) => AnyLaw::$pv(PositionLoop::new(p, a)?),)*
+                    pose => pose,
+                })
+            }
+
+            /// Whether the law tracks a position trajectory (the engine gives it the position
+            /// and the flat reference).
+            pub fn is_pose(&self) -> bool {
+                !matches!(self, $(AnyLaw::$v(_))|*)
+            }
+        }
+
+        impl Controller<f64> for AnyLaw {
+            type Input = SensorReading;
+            type State = AnyState;
+            type Hold = AnyHold;
+            type Diag = CommonDiag;
+            type Prepared = AnyPrepared;
+
+            fn runner_guards(&self) -> quadctl_core::RunnerGuards {
+                match self {
+                    $(AnyLaw::$v(c) => c.runner_guards(),)*
+                    $(AnyLaw::$pv(c) => c.runner_guards(),)*
+                    $(AnyLaw::$fv(c) => c.runner_guards(),)*
+                }
+            }
+
+            fn initial_state(&self, t: &SensorReading) -> Result<AnyState, ControlError> {
+                match self {
+                    $(AnyLaw::$v(c) => c.initial_any(t),)*
+                    // A full-pose law's input is the position and the flat reference, which a
+                    // `SensorReading` does not carry: the engine flies it (`crate::batch`), never
+                    // through this impl.
+                    _ => Err(mismatch()),
+                }
+            }
+
+            #[inline]
+            fn hold(&self, x: &AnyState, pre: &AnyPrepared) -> AnyHold {
+                match self {
+                    $(AnyLaw::$v(c) => c.hold_any(x, pre),)*
+                    _ => [0.0; 4],
+                }
+            }
+
+            #[inline]
+            fn prepare(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError> {
+                match self {
+                    $(AnyLaw::$v(c) => c.prepare_any(t),)*
+                    _ => Err(mismatch()),
+                }
+            }
+
+            /// Each law's own sampled tick (the paper's law computes its NN weights' step in
+            /// closed form: the scalar run must take it to compute a lock-step lane's bits).
+            #[inline]
+            fn held_tick(
+                &self,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                hold: &AnyHold,
+                h: f64,
+            ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError> {
+                match self {
+                    $(AnyLaw::$v(c) => c.held_tick_any(self, x, pre, hold, h),)*
+                    _ => quadctl_core::controller::held_tick_rk4(self, x, pre, hold, h),
+                }
+            }
+
+            #[inline]
+            fn eval_prepared(
+                &self,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                hold: &AnyHold,
+            ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError> {
+                match self {
+                    $(AnyLaw::$v(c) => c.eval_any(x, pre, hold),)*
+                    _ => Err(mismatch()),
+                }
+            }
+        }
+    };
 }
+
+/// What an attitude law measures, by its class.
+macro_rules! measures {
+    (ofb) => {
+        Measures::OutputOnly
+    };
+    ($class:ident) => {
+        Measures::FullState
+    };
+}
+
+/// A stateless law's [`ScalarAttitude`] (the other classes' are written below).
+macro_rules! scalar_attitude {
+    (stateless, $law:ident) => {
+        impl ScalarAttitude for quadctl_core::registry::$law<f64> {
+            fn initial_any(&self, t: &SensorReading) -> Result<AnyState, ControlError> {
+                self.initial_state(&t.full()).map(|_| AnyState::Stateless)
+            }
+            fn prepare_any(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError> {
+                Ok(AnyPrepared::Done(self.prepare(&t.full())?))
+            }
+            fn hold_any(&self, _: &AnyState, _: &AnyPrepared) -> AnyHold {
+                [0.0; 4]
+            }
+            fn held_tick_any(
+                &self,
+                whole: &AnyLaw,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                hold: &AnyHold,
+                h: f64,
+            ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError> {
+                quadctl_core::controller::held_tick_rk4(whole, x, pre, hold, h)
+            }
+            fn eval_any(
+                &self,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                _: &AnyHold,
+            ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError> {
+                match (x, pre) {
+                    (AnyState::Stateless, AnyPrepared::Done(e)) => Ok(Eval {
+                        command: e.command,
+                        derivative: AnyState::Stateless,
+                        diag: CommonDiag::baseline(&e.diag),
+                    }),
+                    _ => Err(mismatch()),
+                }
+            }
+        }
+    };
+    ($class:ident, $law:ident) => {};
+}
+
+/// What a scalar run of [`AnyLaw`] asks of an attitude law (its input from the
+/// [`SensorReading`], its state, held terms and diagnostics as [`AnyLaw`]'s).
+trait ScalarAttitude {
+    fn initial_any(&self, t: &SensorReading) -> Result<AnyState, ControlError>;
+    fn prepare_any(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError>;
+    fn hold_any(&self, x: &AnyState, pre: &AnyPrepared) -> AnyHold;
+    /// `whole`: the law as an [`AnyLaw`] (a law without a closed-form tick takes the RK4 one).
+    fn held_tick_any(
+        &self,
+        whole: &AnyLaw,
+        x: &AnyState,
+        pre: &AnyPrepared,
+        hold: &AnyHold,
+        h: f64,
+    ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError>;
+    fn eval_any(
+        &self,
+        x: &AnyState,
+        pre: &AnyPrepared,
+        hold: &AnyHold,
+    ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError>;
+}
+
+quadctl_core::for_each_law!(any_law!);
 
 /// The state of any law.
 #[allow(clippy::large_enum_variant)] // as for AnyLaw
@@ -279,137 +421,78 @@ fn mismatch() -> ControlError {
     }
 }
 
-impl Controller<f64> for AnyLaw {
-    type Input = SensorReading;
-    type State = AnyState;
-    type Hold = AnyHold;
-    type Diag = CommonDiag;
-    type Prepared = AnyPrepared;
-
-    fn runner_guards(&self) -> quadctl_core::RunnerGuards {
-        match self {
-            AnyLaw::Xian2015Ofb(c) => c.runner_guards(),
-            AnyLaw::RiseFullState(c) => c.runner_guards(),
-            AnyLaw::PdFullState(c) => c.runner_guards(),
-            AnyLaw::GeometricSo3(c) => c.runner_guards(),
-            AnyLaw::PositionOfb(c) => c.runner_guards(),
-            AnyLaw::PositionPd(c) => c.runner_guards(),
-            AnyLaw::PositionGeometric(c) => c.runner_guards(),
-            AnyLaw::PositionRise(c) => c.runner_guards(),
-            AnyLaw::LeeSe3(c) => c.runner_guards(),
-            AnyLaw::Px4Cascade(c) => c.runner_guards(),
-        }
-    }
-
-    fn initial_state(&self, t: &SensorReading) -> Result<AnyState, ControlError> {
-        Ok(match self {
-            AnyLaw::Xian2015Ofb(c) => AnyState::Ofb(c.initial_state(&t.output())?),
-            AnyLaw::RiseFullState(c) => AnyState::Rise(c.initial_state(&t.full())?),
-            AnyLaw::PdFullState(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
-            AnyLaw::GeometricSo3(c) => c.initial_state(&t.full()).map(|_| AnyState::Stateless)?,
-            // A full-pose law's input is the position and the flat reference, which a `SensorReading`
-            // does not carry: the engine flies it (`crate::batch`), never through this impl.
-            _ => return Err(mismatch()),
-        })
-    }
-
-    #[inline]
-    fn hold(&self, x: &AnyState, pre: &AnyPrepared) -> AnyHold {
-        match (self, x, pre) {
-            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
-                let h = c.hold(s, p);
-                [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude]
+/// The [`ScalarAttitude`] of a law with a state of its own: its variant of [`AnyState`] and
+/// [`AnyPrepared`], its input from the reading (`output` or `full`), its held terms from and to
+/// [`AnyHold`], and its diagnostics as [`CommonDiag`] (given the state they were evaluated at).
+macro_rules! stateful_attitude {
+    ($law:ty, $v:ident, $input:ident, $hold_in:expr, $hold_out:expr, $diag:expr) => {
+        impl ScalarAttitude for $law {
+            fn initial_any(&self, t: &SensorReading) -> Result<AnyState, ControlError> {
+                Ok(AnyState::$v(self.initial_state(&t.$input())?))
             }
-            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
-                let RiseHold {
-                    attitude: a,
-                    altitude,
-                } = c.hold(s, p);
-                [a.x, a.y, a.z, altitude]
+            fn prepare_any(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError> {
+                Ok(AnyPrepared::$v(self.prepare(&t.$input())?))
             }
-            _ => [0.0; 4],
-        }
-    }
-
-    #[inline]
-    fn prepare(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError> {
-        Ok(match self {
-            AnyLaw::Xian2015Ofb(c) => AnyPrepared::Ofb(c.prepare(&t.output())?),
-            AnyLaw::RiseFullState(c) => AnyPrepared::Rise(c.prepare(&t.full())?),
-            AnyLaw::PdFullState(c) => AnyPrepared::Done(c.prepare(&t.full())?),
-            AnyLaw::GeometricSo3(c) => AnyPrepared::Done(c.prepare(&t.full())?),
-            _ => return Err(mismatch()),
-        })
-    }
-
-    /// Each law's own sampled tick (the paper's law computes its NN weights' step in closed
-    /// form: the scalar run must take it to compute a lock-step lane's bits).
-    #[inline]
-    fn held_tick(
-        &self,
-        x: &AnyState,
-        pre: &AnyPrepared,
-        hold: &AnyHold,
-        h: f64,
-    ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError> {
-        match (self, x, pre) {
-            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
-                let t = c.held_tick(s, p, &ofb_hold(hold), h)?;
+            fn hold_any(&self, x: &AnyState, pre: &AnyPrepared) -> AnyHold {
+                match (x, pre) {
+                    (AnyState::$v(s), AnyPrepared::$v(p)) => ($hold_out)(self.hold(s, p)),
+                    _ => [0.0; 4],
+                }
+            }
+            fn held_tick_any(
+                &self,
+                _: &AnyLaw,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                hold: &AnyHold,
+                h: f64,
+            ) -> Result<HeldTick<f64, CommonDiag, AnyState>, ControlError> {
+                let (AnyState::$v(s), AnyPrepared::$v(p)) = (x, pre) else {
+                    return Err(mismatch());
+                };
+                let t = self.held_tick(s, p, &($hold_in)(hold), h)?;
                 Ok(HeldTick {
                     command: t.command,
-                    diag: CommonDiag::ofb(&t.diag, s.e_f, s.e_fz),
-                    next: AnyState::Ofb(t.next),
+                    diag: ($diag)(&t.diag, s),
+                    next: AnyState::$v(t.next),
                 })
             }
-            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
-                let t = c.held_tick(s, p, &rise_hold(hold), h)?;
-                Ok(HeldTick {
-                    command: t.command,
-                    diag: CommonDiag::baseline(&t.diag),
-                    next: AnyState::Rise(t.next),
-                })
-            }
-            _ => quadctl_core::controller::held_tick_rk4(self, x, pre, hold, h),
-        }
-    }
-
-    #[inline]
-    fn eval_prepared(
-        &self,
-        x: &AnyState,
-        pre: &AnyPrepared,
-        hold: &AnyHold,
-    ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError> {
-        match (self, x, pre) {
-            (AnyLaw::Xian2015Ofb(c), AnyState::Ofb(s), AnyPrepared::Ofb(p)) => {
-                let e = c.eval_prepared(s, p, &ofb_hold(hold))?;
+            fn eval_any(
+                &self,
+                x: &AnyState,
+                pre: &AnyPrepared,
+                hold: &AnyHold,
+            ) -> Result<Eval<f64, AnyState, CommonDiag>, ControlError> {
+                let (AnyState::$v(s), AnyPrepared::$v(p)) = (x, pre) else {
+                    return Err(mismatch());
+                };
+                let e = self.eval_prepared(s, p, &($hold_in)(hold))?;
                 Ok(Eval {
                     command: e.command,
-                    derivative: AnyState::Ofb(e.derivative),
-                    diag: CommonDiag::ofb(&e.diag, s.e_f, s.e_fz),
+                    derivative: AnyState::$v(e.derivative),
+                    diag: ($diag)(&e.diag, s),
                 })
             }
-            (AnyLaw::RiseFullState(c), AnyState::Rise(s), AnyPrepared::Rise(p)) => {
-                let e = c.eval_prepared(s, p, &rise_hold(hold))?;
-                Ok(Eval {
-                    command: e.command,
-                    derivative: AnyState::Rise(e.derivative),
-                    diag: CommonDiag::baseline(&e.diag),
-                })
-            }
-            (
-                AnyLaw::PdFullState(_) | AnyLaw::GeometricSo3(_),
-                AnyState::Stateless,
-                AnyPrepared::Done(e),
-            ) => Ok(Eval {
-                command: e.command,
-                derivative: AnyState::Stateless,
-                diag: CommonDiag::baseline(&e.diag),
-            }),
-            _ => Err(mismatch()),
         }
-    }
+    };
 }
+
+stateful_attitude!(
+    Xian2015Ofb<f64>,
+    Ofb,
+    output,
+    ofb_hold,
+    |h: SwitchHold<f64>| [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude],
+    |d: &OfbDiag<f64>, s: &OfbState<f64>| CommonDiag::ofb(d, s.e_f, s.e_fz)
+);
+stateful_attitude!(
+    RiseFullState<f64>,
+    Rise,
+    full,
+    rise_hold,
+    |h: RiseHold<f64>| [h.attitude.x, h.attitude.y, h.attitude.z, h.altitude],
+    |d: &BaselineDiag<f64>, _: &RiseState<f64>| CommonDiag::baseline(d)
+);
 
 /// What a full-pose law's views need of one lane: its attitude target and force.
 #[derive(Clone, Copy, Debug, PartialEq)]

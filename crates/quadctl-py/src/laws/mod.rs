@@ -10,14 +10,12 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadctl_core::baseline::BaselineDiag;
-use quadctl_core::baseline::geometric::GeometricSo3;
-use quadctl_core::baseline::pd::PdFullState;
-use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
-use quadctl_core::baseline::rise::{RiseFullState, RiseState};
-use quadctl_core::baseline::se3::{LeeSe3, Se3Diag};
+use quadctl_core::baseline::px4::Px4Diag;
+use quadctl_core::baseline::rise::RiseState;
+use quadctl_core::baseline::se3::Se3Diag;
 use quadctl_core::controller::Controller;
 use quadctl_core::ode::Stateless;
-use quadctl_core::ofb::{OfbDiag, OfbState, Xian2015Ofb};
+use quadctl_core::ofb::{OfbDiag, OfbState};
 use quadctl_core::position::{OfbPositionState, PositionLoop, PositionLoopDiag, PositionLoopState};
 use quadctl_core::scalar::to_f64;
 use quadctl_core::{ControlError, Quat, Real, Sampled};
@@ -31,7 +29,8 @@ mod input;
 use input::{Fields, PyInput, input_error};
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Law>()
+    m.add_class::<Law>()?;
+    m.add_function(wrap_pyfunction!(laws, m)?)
 }
 
 /// A guard of the law stopped the tick: `GuardError` with `.guard` its name (the `guard`
@@ -181,90 +180,179 @@ where
     ))
 }
 
-/// The laws a [`Law`] can hold, per precision (the position loops and the full-pose laws f64
-/// only, as in the engine).
-// Inline, not boxed: a law is ~1.5 KB of plain data, stepped in place without an allocation.
-#[allow(clippy::large_enum_variant)]
-enum Inner {
-    Ofb(Sampled<f64, Xian2015Ofb<f64>>),
-    Ofb32(Sampled<f32, Xian2015Ofb<f32>>),
-    Pd(Sampled<f64, PdFullState<f64>>),
-    Pd32(Sampled<f32, PdFullState<f32>>),
-    Geo(Sampled<f64, GeometricSo3<f64>>),
-    Geo32(Sampled<f32, GeometricSo3<f32>>),
-    Rise(Sampled<f64, RiseFullState<f64>>),
-    Rise32(Sampled<f32, RiseFullState<f32>>),
-    PosOfb(Sampled<f64, PositionLoop<f64, Xian2015Ofb<f64>>>),
-    PosPd(Sampled<f64, PositionLoop<f64, PdFullState<f64>>>),
-    PosGeo(Sampled<f64, PositionLoop<f64, GeometricSo3<f64>>>),
-    PosRise(Sampled<f64, PositionLoop<f64, RiseFullState<f64>>>),
-    Se3(Sampled<f64, LeeSe3<f64>>),
-    Px4(Sampled<f64, Px4Cascade<f64>>),
-}
+/// The laws a [`Law`] can hold, from the registry (`quadctl_core::for_each_law!`): each attitude
+/// law in f64 or f32, the position loop around each and the full-pose laws in f64 only, as in the
+/// engine.
+macro_rules! py_laws {
+    (
+        [$d:tt]
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
+            $($rest:tt)*)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $($frest:tt)*)),*]
+    ) => {
+        /// An attitude law in precision `T`.
+        #[allow(clippy::large_enum_variant)]
+        enum Attitude<T: Real> {
+            $($v(Sampled<T, quadctl_core::registry::$law<T>>),)*
+        }
 
-/// `$f` applied to the sampled law of every variant, with `$t` the variant's scalar.
-macro_rules! each {
-    ($inner:expr, $s:ident, $t:ident => $body:expr) => {
-        match $inner {
-            Inner::Ofb($s) => {
-                type $t = f64;
-                $body
+        // Inline, not boxed: a law is ~1.5 KB of plain data, stepped in place without an
+        // allocation.
+        #[allow(clippy::large_enum_variant)]
+        enum Inner {
+            F64(Attitude<f64>),
+            F32(Attitude<f32>),
+            $($pv(Sampled<f64, PositionLoop<f64, quadctl_core::registry::$law<f64>>>),)*
+            $($fv(Sampled<f64, quadctl_core::registry::$flaw<f64>>),)*
+        }
+
+        /// `$body` applied to the sampled law `$s` of every variant, with `$t` the variant's
+        /// scalar.
+        macro_rules! each {
+            ($d inner:expr, $d s:ident, $d t:ident => $d body:expr) => {
+                match $d inner {
+                    Inner::F64(a) => match a {
+                        $(Attitude::$v($d s) => {
+                            type $d t = f64;
+                            $d body
+                        })*
+                    },
+                    Inner::F32(a) => match a {
+                        $(Attitude::$v($d s) => {
+                            type $d t = f32;
+                            $d body
+                        })*
+                    },
+                    $(Inner::$pv($d s) => {
+                        type $d t = f64;
+                        $d body
+                    })*
+                    $(Inner::$fv($d s) => {
+                        type $d t = f64;
+                        $d body
+                    })*
+                }
+            };
+        }
+
+        impl Inner {
+            /// `law` in `precision` (`f32`: an attitude law's gains rounded, validated again).
+            fn new(
+                precision: &str,
+                law: AnyLaw,
+                f32_only_attitude: impl FnOnce() -> PyErr,
+            ) -> PyResult<Self> {
+                let cast = |e: quadctl_core::ParamError| config_error(e.to_string());
+                Ok(match (precision, law) {
+                    $(
+                        ("f64", AnyLaw::$v(l)) => Inner::F64(Attitude::$v(Sampled::new(l))),
+                        ("f32", AnyLaw::$v(l)) => Inner::F32(Attitude::$v(Sampled::new(
+                            quadctl_core::registry::$law::new(l.params().cast()).map_err(cast)?,
+                        ))),
+                    )*
+                    $(("f64", AnyLaw::$pv(l)) => Inner::$pv(Sampled::new(l)),)*
+                    $(("f64", AnyLaw::$fv(l)) => Inner::$fv(Sampled::new(l)),)*
+                    ("f32", _) => return Err(f32_only_attitude()),
+                    (p, _) => {
+                        return Err(config_error(format!(
+                            "precision = `{p}`: expected \"f64\" or \"f32\""
+                        )));
+                    }
+                })
             }
-            Inner::Ofb32($s) => {
-                type $t = f32;
-                $body
+
+            fn is_position_loop(&self) -> bool {
+                matches!(self, $(Inner::$pv(_))|*)
             }
-            Inner::Pd($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::Pd32($s) => {
-                type $t = f32;
-                $body
-            }
-            Inner::Geo($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::Geo32($s) => {
-                type $t = f32;
-                $body
-            }
-            Inner::Rise($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::Rise32($s) => {
-                type $t = f32;
-                $body
-            }
-            Inner::PosOfb($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::PosPd($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::PosGeo($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::PosRise($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::Se3($s) => {
-                type $t = f64;
-                $body
-            }
-            Inner::Px4($s) => {
-                type $t = f64;
-                $body
-            }
+        }
+
+        /// The laws of the registry as Python's classes are made from them (`quadctl.Law`'s
+        /// subclasses): each one's class name, `kind`, summary and the keys of its input (alone,
+        /// and in the position loop).
+        fn entries() -> Vec<Entry> {
+            vec![
+                $(Entry {
+                    name: stringify!($v),
+                    kind: $kind,
+                    summary: summary!($($rest)*),
+                    keys: keys::<quadctl_core::registry::$law<f64>>(),
+                    position_keys: Some(keys::<PositionLoop<f64, quadctl_core::registry::$law<f64>>>()),
+                },)*
+                $(Entry {
+                    name: stringify!($fv),
+                    kind: $fkind,
+                    summary: summary!($($frest)*),
+                    keys: keys::<quadctl_core::registry::$flaw<f64>>(),
+                    position_keys: None,
+                },)*
+            ]
         }
     };
 }
+
+/// The last token of a registry entry (its summary).
+macro_rules! summary {
+    ($($t:tt),* $(,)?) => {
+        summary!(@ $($t),*)
+    };
+    (@ $last:literal) => {
+        $last
+    };
+    (@ $first:tt, $($t:tt),+) => {
+        summary!(@ $($t),+)
+    };
+}
+
+/// A law of the registry, for Python.
+struct Entry {
+    name: &'static str,
+    kind: &'static str,
+    summary: &'static str,
+    keys: Keys,
+    /// In the position loop (`None`: a full-pose law, which flies only a trajectory).
+    position_keys: Option<Keys>,
+}
+
+/// The measurement and the reference keys of a law's input.
+type Keys = (&'static [&'static str], &'static [&'static str]);
+
+fn keys<C: Controller<f64>>() -> Keys
+where
+    C::Input: PyInput<f64>,
+{
+    (
+        <C::Input as PyInput<f64>>::MEAS,
+        <C::Input as PyInput<f64>>::REF,
+    )
+}
+
+/// `_native.laws()`: the registry's laws, one dict each (`name`, `kind`, `summary`,
+/// `measurement_keys`, `reference_keys`, `position_loop`: the keys inside the position loop, or
+/// `None` for a full-pose law).
+#[pyfunction]
+fn laws(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    let keys = |k: &Keys| -> PyResult<Bound<'_, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("measurement_keys", k.0.to_vec())?;
+        d.set_item("reference_keys", k.1.to_vec())?;
+        Ok(d)
+    };
+    entries()
+        .iter()
+        .map(|e| {
+            let d = keys(&e.keys)?;
+            d.set_item("name", e.name)?;
+            d.set_item("kind", e.kind)?;
+            d.set_item("summary", e.summary)?;
+            d.set_item(
+                "position_loop",
+                e.position_keys.as_ref().map(keys).transpose()?,
+            )?;
+            Ok(d)
+        })
+        .collect()
+}
+quadctl_core::for_each_law!(py_laws! $);
 
 /// One control law stepped per tick (the Python classes `quadctl.Xian2015Ofb`, … wrap it).
 #[pyclass(module = "quadctl._native")]
@@ -291,10 +379,7 @@ impl Law {
     }
 
     fn is_position_loop(&self) -> bool {
-        matches!(
-            self.inner,
-            Inner::PosOfb(_) | Inner::PosPd(_) | Inner::PosGeo(_) | Inner::PosRise(_)
-        )
+        self.inner.is_position_loop()
     }
 
     fn keys(&self) -> (&'static [&'static str], &'static [&'static str]) {
@@ -362,36 +447,7 @@ impl Law {
                 sc.name
             ))
         };
-        let inner = match (precision, law) {
-            ("f64", AnyLaw::Xian2015Ofb(l)) => Inner::Ofb(Sampled::new(l)),
-            ("f32", AnyLaw::Xian2015Ofb(l)) => Inner::Ofb32(Sampled::new(
-                Xian2015Ofb::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
-            )),
-            ("f64", AnyLaw::PdFullState(l)) => Inner::Pd(Sampled::new(l)),
-            ("f32", AnyLaw::PdFullState(l)) => Inner::Pd32(Sampled::new(
-                PdFullState::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
-            )),
-            ("f64", AnyLaw::GeometricSo3(l)) => Inner::Geo(Sampled::new(l)),
-            ("f32", AnyLaw::GeometricSo3(l)) => Inner::Geo32(Sampled::new(
-                GeometricSo3::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
-            )),
-            ("f64", AnyLaw::RiseFullState(l)) => Inner::Rise(Sampled::new(l)),
-            ("f32", AnyLaw::RiseFullState(l)) => Inner::Rise32(Sampled::new(
-                RiseFullState::new(l.params().cast()).map_err(|e| config_error(e.to_string()))?,
-            )),
-            ("f64", AnyLaw::PositionOfb(l)) => Inner::PosOfb(Sampled::new(l)),
-            ("f64", AnyLaw::PositionPd(l)) => Inner::PosPd(Sampled::new(l)),
-            ("f64", AnyLaw::PositionGeometric(l)) => Inner::PosGeo(Sampled::new(l)),
-            ("f64", AnyLaw::PositionRise(l)) => Inner::PosRise(Sampled::new(l)),
-            ("f64", AnyLaw::LeeSe3(l)) => Inner::Se3(Sampled::new(l)),
-            ("f64", AnyLaw::Px4Cascade(l)) => Inner::Px4(Sampled::new(l)),
-            ("f32", _) => return Err(f32_only_attitude()),
-            (p, _) => {
-                return Err(config_error(format!(
-                    "precision = `{p}`: expected \"f64\" or \"f32\""
-                )));
-            }
-        };
+        let inner = Inner::new(precision, law, f32_only_attitude)?;
         let resolved = sc.to_toml();
         Ok(Law {
             inner,

@@ -106,9 +106,8 @@ impl Scenario {
     /// # Ok::<(), ConfigError>(())
     /// ```
     pub fn build(&self) -> Result<Simulation, ConfigError> {
-        self.validate()?;
+        let controller = self.validated_law()?;
         let p = &self.plant;
-        let controller = self.law()?;
         let mixer = QuadMixer::with_layout(p.rotor_layout, p.arm_m, p.yaw_coeff_m)
             .map_err(|e| ConfigError::invalid(format!("plant.{}", e.field), e.value, e.reason))?;
         let q0 = Quat::from_array(self.initial.q)

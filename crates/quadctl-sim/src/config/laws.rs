@@ -5,37 +5,17 @@
 //! another vehicle): the one file of the configuration that names each law.
 
 use quadctl_core::baseline::AltitudePd;
-use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
-use quadctl_core::baseline::pd::{PdFullState, PdParams};
-use quadctl_core::baseline::px4::Px4Cascade;
-use quadctl_core::baseline::rise::{RiseFullState, RiseGains, RiseParams};
-use quadctl_core::baseline::se3::LeeSe3;
-use quadctl_core::ofb::{Xian2015Ofb, Xian2015Params};
+use quadctl_core::baseline::geometric::GeometricParams;
+use quadctl_core::baseline::pd::PdParams;
+use quadctl_core::baseline::rise::{RiseGains, RiseParams};
+use quadctl_core::ofb::Xian2015Params;
 use quadctl_core::{ParamError, Switching};
 use serde::{Deserialize, Serialize};
 
 use super::transfer::{Similarity, scale_xian};
-use super::{FilterInitConfig, PlantConfig, Px4Config, Se3Config, no_fields};
+use super::{FilterInitConfig, PlantConfig, no_fields};
 use crate::error::ConfigError;
 use crate::law::{AnyLaw, Measures};
-
-/// The law, selected by `kind` (see [`LAWS`]).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(untagged)]
-pub enum LawConfig {
-    /// `kind = "xian2015-ofb"`: the paper's output-feedback law.
-    Xian2015Ofb(Xian2015Config),
-    /// `kind = "pd-fullstate"`: quaternion PD, full state.
-    PdFullState(PdConfig),
-    /// `kind = "geometric-so3"`: Lee et al.'s SO(3) law, full state.
-    GeometricSo3(GeometricConfig),
-    /// `kind = "rise-fullstate"`: continuous RISE, full state.
-    RiseFullstate(RiseConfig),
-    /// `kind = "lee-se3"`: Lee, Leok & McClamroch's SE(3) tracking law, full pose.
-    LeeSe3(Se3Config),
-    /// `kind = "px4-cascade"`: a PX4-style position/velocity/attitude/rate cascade, full pose.
-    Px4Cascade(Px4Config),
-}
 
 /// An ablation: an edit of the law's config.
 pub type Ablate = fn(&mut LawConfig);
@@ -65,54 +45,6 @@ pub struct LawSpec {
     pub needs_trajectory: bool,
     pub(super) read: ReadLaw,
 }
-
-/// The registry of laws, in table order: the one place a `kind` is named.
-pub static LAWS: [LawSpec; 6] = [
-    LawSpec {
-        kind: "xian2015-ofb",
-        summary: "the paper's output-feedback controller",
-        measures: Measures::OutputOnly,
-        defaults: |p| crate::presets::paper_law_for(p).into(),
-        keeps_scenario_gains: true,
-        ablations: &[("-nonn", |l| {
-            if let LawConfig::Xian2015Ofb(c) = l {
-                c.nn_enabled = false;
-            }
-        })],
-        needs_trajectory: false,
-        read: |t| serde_path_to_error::deserialize(t).map(LawConfig::Xian2015Ofb),
-    },
-    LawSpec::baseline(
-        "pd-fullstate",
-        "quaternion PD with gyroscopic compensation (full state)",
-        |p| LawConfig::PdFullState(tuned::pd_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::PdFullState),
-    ),
-    LawSpec::baseline(
-        "geometric-so3",
-        "Lee, Leok & McClamroch (2010) on SO(3) (full state)",
-        |p| LawConfig::GeometricSo3(tuned::geometric_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::GeometricSo3),
-    ),
-    LawSpec::baseline(
-        "rise-fullstate",
-        "continuous RISE (full state)",
-        |p| LawConfig::RiseFullstate(tuned::rise_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::RiseFullstate),
-    ),
-    LawSpec::full_pose(
-        "lee-se3",
-        "Lee, Leok & McClamroch (2010) on SE(3) (full pose)",
-        |p| LawConfig::LeeSe3(tuned::se3_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::LeeSe3),
-    ),
-    LawSpec::full_pose(
-        "px4-cascade",
-        "PX4-style cascade with PX4's default gains (full pose)",
-        |p| LawConfig::Px4Cascade(tuned::px4_for(p.mass_kg, p.inertia_kg_m2)),
-        |t| serde_path_to_error::deserialize(t).map(LawConfig::Px4Cascade),
-    ),
-];
 
 impl From<Xian2015Config> for LawConfig {
     fn from(c: Xian2015Config) -> Self {
@@ -161,117 +93,216 @@ impl LawSpec {
     }
 }
 
-impl LawConfig {
-    /// The law's registry entry.
-    pub fn spec(&self) -> &'static LawSpec {
-        &LAWS[match self {
-            LawConfig::Xian2015Ofb(_) => 0,
-            LawConfig::PdFullState(_) => 1,
-            LawConfig::GeometricSo3(_) => 2,
-            LawConfig::RiseFullstate(_) => 3,
-            LawConfig::LeeSe3(_) => 4,
-            LawConfig::Px4Cascade(_) => 5,
-        }]
-    }
-
-    /// The `kind` name.
-    pub fn kind(&self) -> &'static str {
-        self.spec().kind
-    }
-
-    /// The law, its params validated once by its core constructor (`bad` names a failed
-    /// field's config key); the paper's law's params come from `xian` (its `V̄` may be drawn
-    /// from the scenario's seed).
-    pub(super) fn build(
-        &self,
-        xian: impl FnOnce(&Xian2015Config) -> Result<Xian2015Params<f64>, ConfigError>,
-        bad: impl Fn(ParamError) -> ConfigError,
-    ) -> Result<AnyLaw, ConfigError> {
-        Ok(match self {
-            LawConfig::Xian2015Ofb(c) => {
-                AnyLaw::Xian2015Ofb(Xian2015Ofb::new(xian(c)?).map_err(bad)?)
-            }
-            LawConfig::PdFullState(c) => AnyLaw::PdFullState(PdFullState::new(*c).map_err(bad)?),
-            LawConfig::GeometricSo3(c) => AnyLaw::GeometricSo3(GeometricSo3::new(*c).map_err(bad)?),
-            LawConfig::RiseFullstate(c) => {
-                AnyLaw::RiseFullState(RiseFullState::new(*c).map_err(bad)?)
-            }
-            LawConfig::LeeSe3(c) => AnyLaw::LeeSe3(LeeSe3::new(*c).map_err(bad)?),
-            LawConfig::Px4Cascade(c) => AnyLaw::Px4Cascade(Px4Cascade::new(*c).map_err(bad)?),
-        })
-    }
-
-    /// The law's guards as written: the smallest `|e0|` (laws with a term singular at e0 = 0 of
-    /// (8); `None` for the others) and the smallest `cos θ cos φ` of (67) (−∞ for the full-pose
-    /// laws, which fly only on a trajectory, where the position loop's guards apply).
-    pub(super) fn guards(&self) -> (Option<f64>, f64) {
-        match self {
-            LawConfig::Xian2015Ofb(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-            LawConfig::RiseFullstate(c) => (Some(c.guard_e0_min), c.guard_tilt_min),
-            LawConfig::PdFullState(c) => (None, c.guard_tilt_min),
-            LawConfig::GeometricSo3(c) => (None, c.guard_tilt_min),
-            LawConfig::LeeSe3(_) | LawConfig::Px4Cascade(_) => (None, f64::NEG_INFINITY),
+/// [`LawConfig`], [`LAWS`] and what the configuration asks of each law, from the registry's
+/// entries (`quadctl_core::for_each_law!`).
+macro_rules! law_config {
+    (
+        []
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
+            $cv:ident, [$($place:ident)?], $sum:literal)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $fparams:ident, $fcv:ident,
+            [$fplace:ident], $fsum:literal)),*]
+    ) => {
+        /// The law, selected by `kind` (see [`LAWS`]).
+        #[derive(Clone, Debug, PartialEq, Serialize)]
+        #[serde(untagged)]
+        pub enum LawConfig {
+            $(
+                #[doc = concat!("`kind = \"", $kind, "\"`: ", $sum, ".")]
+                $cv(config_type!($class, $params)),
+            )*
+            $(
+                #[doc = concat!("`kind = \"", $fkind, "\"`: ", $fsum, ".")]
+                $fcv(quadctl_core::registry::$fparams<f64>),
+            )*
         }
-    }
 
-    /// The gains moved onto another vehicle by the similarity rule (`docs/vehicles.md`):
-    /// torque-like gains and inertia estimates by `S`, force-like gains and mass estimates by `r`
-    /// (for the baselines' pole placement this is the placement on the new vehicle: `K ∝ J`,
-    /// `k ∝ m`).
-    pub fn scale(&mut self, k: Similarity) {
-        let s = k.s3();
-        let r = k.r;
-        let alt = |a: &mut AltitudePdConfig| {
-            a.kp_n_per_m *= r;
-            a.kd_n_s_per_m *= r;
-            a.mass_estimate_kg *= r;
-        };
-        match self {
-            LawConfig::Xian2015Ofb(c) => scale_xian(c, k),
-            LawConfig::PdFullState(c) => {
-                c.kp_nm.component_mul_assign(&s);
-                c.kd_nm_s.component_mul_assign(&s);
-                c.inertia_estimate_kg_m2.component_mul_assign(&s);
-                alt(&mut c.altitude);
+        /// The registry of laws, in table order (`quadctl_core::registry`'s).
+        const TABLE: [LawSpec; 0 $(+ one!($kind))* $(+ one!($fkind))*] = [
+            $(law_spec!($class, $kind, $sum, $cv, [$($place)?]),)*
+            $(LawSpec::full_pose(
+                $fkind,
+                $fsum,
+                |p| LawConfig::$fcv(tuned::$fplace(p.mass_kg, p.inertia_kg_m2)),
+                |t| serde_path_to_error::deserialize(t).map(LawConfig::$fcv),
+            ),)*
+        ];
+
+        impl LawConfig {
+            /// The `kind` name.
+            pub fn kind(&self) -> &'static str {
+                match self {
+                    $(LawConfig::$cv(_) => $kind,)*
+                    $(LawConfig::$fcv(_) => $fkind,)*
+                }
             }
-            LawConfig::GeometricSo3(c) => {
-                c.k_r_nm.component_mul_assign(&s);
-                c.k_omega_nm_s.component_mul_assign(&s);
-                c.inertia_estimate_kg_m2.component_mul_assign(&s);
-                alt(&mut c.altitude);
+
+            /// The law's registry entry.
+            pub fn spec(&self) -> &'static LawSpec {
+                match self {
+                    $(LawConfig::$cv(_) => {
+                        const I: usize = position($kind);
+                        &LAWS[I]
+                    })*
+                    $(LawConfig::$fcv(_) => {
+                        const I: usize = position($fkind);
+                        &LAWS[I]
+                    })*
+                }
             }
-            LawConfig::RiseFullstate(c) => {
-                c.torque_scale.component_mul_assign(&s);
-                c.force_scale *= r;
-                c.mass_estimate_kg *= r;
+
+            /// The law, its params validated once by its core constructor (`bad` names a failed
+            /// field's config key); the paper's law's params come from `xian` (its `V̄` may be
+            /// drawn from the scenario's seed).
+            pub(super) fn build(
+                &self,
+                xian: impl FnOnce(&Xian2015Config) -> Result<Xian2015Params<f64>, ConfigError>,
+                bad: impl Fn(ParamError) -> ConfigError,
+            ) -> Result<AnyLaw, ConfigError> {
+                Ok(match self {
+                    $(LawConfig::$cv(c) => AnyLaw::$v(build!($class, $law, c, xian, bad)),)*
+                    $(LawConfig::$fcv(c) => {
+                        AnyLaw::$fv(quadctl_core::registry::$flaw::new(*c).map_err(bad)?)
+                    })*
+                })
             }
-            LawConfig::LeeSe3(c) => {
-                c.k_x_n_per_m *= r;
-                c.k_v_n_s_per_m *= r;
-                c.mass_estimate_kg *= r;
-                c.guard_force_min_n *= r;
-                c.k_r_nm.component_mul_assign(&s);
-                c.k_omega_nm_s.component_mul_assign(&s);
-                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+
+            /// The law's guards as written: the smallest `|e0|` (laws with a term singular at
+            /// e0 = 0 of (8); `None` for the others) and the smallest `cos θ cos φ` of (67) (−∞
+            /// for the full-pose laws, which fly only on a trajectory, where the position loop's
+            /// guards apply).
+            pub(super) fn guards(&self) -> (Option<f64>, f64) {
+                match self {
+                    $(LawConfig::$cv(c) => guards!($class, c),)*
+                    $(LawConfig::$fcv(_) => (None, f64::NEG_INFINITY),)*
+                }
             }
-            LawConfig::Px4Cascade(c) => {
-                // PX4's gains are per unit mass and inertia (1/s, 1/s²): only the estimates move.
-                c.mass_estimate_kg *= r;
-                c.guard_force_min_n *= r;
-                c.inertia_estimate_kg_m2.component_mul_assign(&s);
+
+            /// The gains moved onto another vehicle by the similarity rule
+            /// (`docs/vehicles.md`): torque-like gains and inertia estimates by `S`, force-like
+            /// gains and mass estimates by `r` (each law's `scale_gains`; for the baselines'
+            /// pole placement this is the placement on the new vehicle: `K ∝ J`, `k ∝ m`).
+            pub fn scale(&mut self, k: Similarity) {
+                let s = k.s3();
+                match self {
+                    $(LawConfig::$cv(c) => scale!($class, c, k, s),)*
+                    $(LawConfig::$fcv(c) => c.scale_gains(&s, k.r),)*
+                }
             }
         }
+    };
+}
+
+/// `1` (a term of a count).
+macro_rules! one {
+    ($x:tt) => {
+        1
+    };
+}
+
+/// An attitude law's config type, by its class: the paper's law has its own table (its `V̄` is
+/// drawn or read), the baselines read their core params type.
+macro_rules! config_type {
+    (ofb, $params:ident) => {
+        Xian2015Config
+    };
+    ($class:ident, $params:ident) => {
+        quadctl_core::registry::$params<f64>
+    };
+}
+
+/// An attitude law's registry entry, by its class.
+macro_rules! law_spec {
+    (ofb, $kind:literal, $sum:literal, $cv:ident, []) => {
+        LawSpec {
+            kind: $kind,
+            summary: $sum,
+            measures: Measures::OutputOnly,
+            defaults: |p| crate::presets::paper_law_for(p).into(),
+            keeps_scenario_gains: true,
+            ablations: &[("-nonn", |l| {
+                if let LawConfig::$cv(c) = l {
+                    c.nn_enabled = false;
+                }
+            })],
+            needs_trajectory: false,
+            read: |t| serde_path_to_error::deserialize(t).map(LawConfig::$cv),
+        }
+    };
+    ($class:ident, $kind:literal, $sum:literal, $cv:ident, [$place:ident]) => {
+        LawSpec::baseline(
+            $kind,
+            $sum,
+            |p| LawConfig::$cv(tuned::$place(p.mass_kg, p.inertia_kg_m2)),
+            |t| serde_path_to_error::deserialize(t).map(LawConfig::$cv),
+        )
+    };
+}
+
+/// An attitude law from its config, by its class.
+macro_rules! build {
+    (ofb, $law:ident, $c:ident, $xian:ident, $bad:ident) => {
+        quadctl_core::registry::$law::new($xian($c)?).map_err($bad)?
+    };
+    ($class:ident, $law:ident, $c:ident, $xian:ident, $bad:ident) => {
+        quadctl_core::registry::$law::new(*$c).map_err($bad)?
+    };
+}
+
+/// An attitude law's guards, by its class.
+macro_rules! guards {
+    (stateless, $c:ident) => {
+        (None, $c.guard_tilt_min)
+    };
+    ($class:ident, $c:ident) => {
+        (Some($c.guard_e0_min), $c.guard_tilt_min)
+    };
+}
+
+/// An attitude law on another vehicle, by its class.
+macro_rules! scale {
+    (ofb, $c:ident, $k:ident, $s:ident) => {
+        scale_xian($c, $k)
+    };
+    ($class:ident, $c:ident, $k:ident, $s:ident) => {
+        $c.scale_gains(&$s, $k.r)
+    };
+}
+
+quadctl_core::for_each_law!(law_config!);
+
+/// The registry of laws, in table order: the one place a `kind` is named.
+pub static LAWS: [LawSpec; TABLE.len()] = TABLE;
+
+/// The index of `kind` in [`LAWS`] (evaluated at compile time: a `kind` missing from the table
+/// does not compile).
+const fn position(kind: &str) -> usize {
+    let mut i = 0;
+    while i < TABLE.len() {
+        let k = TABLE[i].kind.as_bytes();
+        let b = kind.as_bytes();
+        if k.len() == b.len() {
+            let mut j = 0;
+            while j < b.len() && k[j] == b[j] {
+                j += 1;
+            }
+            if j == b.len() {
+                return i;
+            }
+        }
+        i += 1;
     }
+    panic!("a kind of the registry is missing from LAWS")
 }
 
 // The baselines' tables are their core params types (`quadctl_core` feature `serde`): one type,
 // read here and validated by the law's constructor. The names below are kept for the API.
 
-/// `kind = "pd-fullstate"`: [`quadctl_core::baseline::pd::PdParams`].
+/// The PD baseline's table: [`quadctl_core::baseline::pd::PdParams`].
 pub type PdConfig = PdParams<f64>;
-/// `kind = "geometric-so3"`: [`quadctl_core::baseline::geometric::GeometricParams`].
+/// The SO(3) baseline's table: [`quadctl_core::baseline::geometric::GeometricParams`].
 pub type GeometricConfig = GeometricParams<f64>;
-/// `kind = "rise-fullstate"`: [`quadctl_core::baseline::rise::RiseParams`].
+/// The RISE baseline's table: [`quadctl_core::baseline::rise::RiseParams`].
 pub type RiseConfig = RiseParams<f64>;
 /// Gains of one RISE loop: [`quadctl_core::baseline::rise::RiseGains`].
 pub type RiseGainsConfig = RiseGains<f64>;

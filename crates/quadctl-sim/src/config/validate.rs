@@ -7,6 +7,7 @@ use quadctl_core::{AttitudeSingularity, Controller, Quat};
 use crate::config::{LawConfig, Scenario, VbarConfig};
 use crate::disturbance::Signal;
 use crate::error::{ConfigError, InitialGuard};
+use crate::law::AnyLaw;
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 
 use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
@@ -14,6 +15,12 @@ use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
 impl Scenario {
     /// Checks every value; the error names the field, the value and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.validated_law().map(|_| ())
+    }
+
+    /// [`Scenario::validate`], and the law it built to check the gains ([`Scenario::law`]):
+    /// [`Scenario::build`] flies that law, so a law is built once.
+    pub(super) fn validated_law(&self) -> Result<AnyLaw, ConfigError> {
         self.validate_plant()?;
 
         let ini = &self.initial;
@@ -48,7 +55,7 @@ impl Scenario {
         }
         validate_signal("disturbance.force_z_n", &self.disturbance.force_z_n)?;
 
-        let (e0_min, tilt_min) = self.validate_law()?;
+        let (law, e0_min, tilt_min) = self.validate_law()?;
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
         if let Some((e0_min, at)) = e0_min
             && e0.abs() < e0_min
@@ -72,7 +79,8 @@ impl Scenario {
 
         self.validate_sim()?;
         self.validate_realism()?;
-        self.validate_metrics()
+        self.validate_metrics()?;
+        Ok(law)
     }
 
     /// Sampled-data mode, switching options, sensors and actuators.
@@ -369,10 +377,12 @@ impl Scenario {
     }
 
     /// Checks the law's gains (through the core constructors, which name the field) and returns
-    /// its attitude guard (`|e0|` and the term singular at e0 = 0, if the law has one) and its
-    /// tilt guard.
+    /// the law, its attitude guard (`|e0|` and the term singular at e0 = 0, if the law has one)
+    /// and its tilt guard.
     #[allow(clippy::type_complexity)]
-    fn validate_law(&self) -> Result<(Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
+    fn validate_law(
+        &self,
+    ) -> Result<(AnyLaw, Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
         if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
             nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
             if let VbarConfig::Random { range } = c.vbar
@@ -386,14 +396,15 @@ impl Scenario {
             }
         }
         // The |e0| guard applies to the laws that declare a singularity at e0 = 0.
-        let at = self.law()?.runner_guards().e0_sign_flip;
+        let law = self.law()?;
+        let at = law.runner_guards().e0_sign_flip;
         if self.reference.trajectory.is_some() {
             // On a trajectory q_d is the flat map's, taken in the hemisphere of q (e0 ≥ 0), and
             // the loop's own guards check its first evaluation at t = 0.
-            return Ok((None, f64::NEG_INFINITY));
+            return Ok((law, None, f64::NEG_INFINITY));
         }
         let (e0_min, tilt_min) = self.controller.law.guards();
-        Ok((at.zip(e0_min).map(|(a, e)| (e, a)), tilt_min))
+        Ok((law, at.zip(e0_min).map(|(a, e)| (e, a)), tilt_min))
     }
 
     /// A trajectory reference: the 6-DOF plant, and `[controller.position]` only with one.

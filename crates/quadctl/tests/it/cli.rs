@@ -817,6 +817,14 @@ fn bad_campaigns_are_clear_errors() {
         &["campaign", "/no/such/campaign.toml", "--out", out],
         &["cannot read campaign file"],
     );
+    // The front end's message, as Python's: a misspelt preset gets a did-you-mean.
+    rejects(
+        &["campaign", "robustnes-paper", "--out", out],
+        &[
+            "neither a campaign preset",
+            "did you mean `robustness-paper`?",
+        ],
+    );
     rejects(
         &[
             "campaign",

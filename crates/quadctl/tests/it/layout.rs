@@ -76,12 +76,18 @@ fn the_recipe_for_a_new_law_lists_every_file_that_names_one() {
                 .to_string_lossy()
                 .replace('\\', "/")
         })
-        .filter(|p| p != own)
         .collect();
     assert!(
-        files.len() > 100 && naming.len() > 3,
-        "the walk found {} sources, {} naming the law: it is looking in the wrong place",
+        files.len() > 100 && naming.contains(own),
+        "the walk found {} sources, {naming:?} naming the law, not its own file: it is looking \
+         in the wrong place",
         files.len(),
+    );
+    let naming: BTreeSet<String> = naming.into_iter().filter(|p| p != own).collect();
+    // The target: a law is named by its own file and at most three others (the registry).
+    assert!(
+        naming.len() <= 3,
+        "{} files besides its own name the law: {naming:?}",
         naming.len()
     );
     let listed = listed(&doc);

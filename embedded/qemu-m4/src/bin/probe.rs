@@ -19,6 +19,8 @@ mod mcu {
     #[allow(unused_imports)]
     use quadctl_core::Sampled;
     #[allow(unused_imports)]
+    use quadctl_core::baseline::placed;
+    #[allow(unused_imports)]
     use quadctl_core::nalgebra::Vector3;
     #[allow(unused_imports)]
     use quadctl_qemu_m4::*;
@@ -74,11 +76,11 @@ mod mcu {
         #[cfg(feature = "law-ofb")]
         fly!(ofb(), |r: &[f32; COLS], _, _| ofb_input(r));
         #[cfg(feature = "law-pd")]
-        fly!(pd(), full_input);
+        fly!(placed_law(placed::pd_for), full_input);
         #[cfg(feature = "law-so3")]
-        fly!(so3(), full_input);
+        fly!(placed_law(placed::geometric_for), full_input);
         #[cfg(feature = "law-rise")]
-        fly!(rise(), full_input);
+        fly!(placed_law(placed::rise_for), full_input);
         #[cfg(feature = "law-capi")]
         capi();
         #[allow(unreachable_code)]

@@ -3,8 +3,9 @@
 
 use quadctl_core::scalar::{F64x4, Lane};
 
-use super::{AnyEngineLaw, Batch, GeometricBatch, PdBatch};
-use crate::lane_law::{OfbLaw, PoseLaw, RiseLaw};
+use super::{AnyEngineLaw, Batch};
+use crate::lane_law::Elem;
+use crate::lane_law::{OfbLaw, PoseLaw, RiseLaw, StatelessBaseline, engine_law};
 use crate::runner::{Observer, RunOutcome};
 
 /// The lane types of the engine: `f64`, `f32` (width 1), [`F64x4`] and `F32x8`, and what is
@@ -22,7 +23,8 @@ use crate::runner::{Observer, RunOutcome};
 ///   `--precision f32 --engine scalar` check) only for the target's baseline (SSE2 on x86-64);
 /// - the full-pose laws only in `f64` lanes (they have no `f32` form: `PoseLaw` refuses it).
 ///
-/// 32 copies: 5 laws × (f64 + AVX2, F64x4 + AVX2) + 4 laws × (f32, F32x8 + AVX2).
+/// 32 copies: 5 laws × (f64 + AVX2, F64x4 + AVX2) + 4 laws × (f32, F32x8 + AVX2), the 4 being
+/// the attitude laws of the registry (`quadctl_core::for_each_law!`), one module each.
 pub trait EngineLane: Lane {
     /// The loop over `b`'s lanes (`portable`: never the AVX2 copy).
     #[doc(hidden)]
@@ -33,6 +35,7 @@ pub trait EngineLane: Lane {
 /// and with `[avx2]` an AVX2 copy chosen at run time.
 macro_rules! law_copies {
     ($m:ident, $t:ty, $law:ty, [avx2]) => {
+        #[allow(non_snake_case)]
         pub(crate) mod $m {
             use super::*;
             pub(crate) fn fly(
@@ -62,6 +65,7 @@ macro_rules! law_copies {
         }
     };
     ($m:ident, $t:ty, $law:ty, []) => {
+        #[allow(non_snake_case)]
         pub(crate) mod $m {
             use super::*;
             pub(crate) fn fly(
@@ -76,16 +80,17 @@ macro_rules! law_copies {
     };
 }
 
-/// A lane type's [`EngineLane`]: its module of copies, with (`[avx2]`) or without (`[]`) AVX2,
-/// and with `pose` the full-pose laws' copy.
+/// A lane type's [`EngineLane`]: its module of copies (one per attitude law of the registry,
+/// and with `pose` the full-pose laws' copy), with (`[avx2]`) or without (`[]`) AVX2.
 macro_rules! engine_lane {
-    ($m:ident: $t:ty, $isa:tt $(, $pose:ident)?) => {
+    (
+        [$m:ident: $t:ty, $isa:tt $(, $pose:ident)?]
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $($rest:tt)*)),*]
+        $poses:tt
+    ) => {
         pub(crate) mod $m {
             use super::*;
-            law_copies!(ofb, $t, OfbLaw<$t>, $isa);
-            law_copies!(pd, $t, PdBatch<$t>, $isa);
-            law_copies!(geometric, $t, GeometricBatch<$t>, $isa);
-            law_copies!(rise, $t, RiseLaw<$t>, $isa);
+            $(law_copies!($v, $t, engine_law!($class, $law, $params, $t), $isa);)*
             $(law_copies!($pose, $t, PoseLaw<$t>, $isa);)?
         }
         impl EngineLane for $t {
@@ -95,10 +100,7 @@ macro_rules! engine_lane {
                 portable: bool,
             ) -> Vec<RunOutcome> {
                 match &b.law {
-                    AnyEngineLaw::Ofb(l) => $m::ofb::fly(b, l, obs, portable),
-                    AnyEngineLaw::Pd(l) => $m::pd::fly(b, l, obs, portable),
-                    AnyEngineLaw::Geometric(l) => $m::geometric::fly(b, l, obs, portable),
-                    AnyEngineLaw::Rise(l) => $m::rise::fly(b, l, obs, portable),
+                    $(AnyEngineLaw::$v(l) => $m::$v::fly(b, l, obs, portable),)*
                     #[allow(unreachable_code, unused_variables)]
                     AnyEngineLaw::Pose(l) => {
                         $(return $m::$pose::fly(b, l, obs, portable);)?
@@ -109,7 +111,7 @@ macro_rules! engine_lane {
         }
     };
 }
-engine_lane!(lanes_f64: f64, [avx2], pose);
-engine_lane!(lanes_f32: f32, []);
-engine_lane!(lanes_f64x4: F64x4, [avx2], pose);
-engine_lane!(lanes_f32x8: quadctl_core::scalar::F32x8, [avx2]);
+quadctl_core::for_each_law!(engine_lane! lanes_f64: f64, [avx2], pose);
+quadctl_core::for_each_law!(engine_lane! lanes_f32: f32, []);
+quadctl_core::for_each_law!(engine_lane! lanes_f64x4: F64x4, [avx2], pose);
+quadctl_core::for_each_law!(engine_lane! lanes_f32x8: quadctl_core::scalar::F32x8, [avx2]);

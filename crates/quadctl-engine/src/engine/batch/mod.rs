@@ -26,8 +26,6 @@ use std::time::Instant;
 
 use nalgebra::{ComplexField, Vector3};
 use quadctl_core::baseline::FullReference;
-use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
-use quadctl_core::baseline::pd::{PdFullState, PdParams};
 use quadctl_core::batch::{MAX_LANES, tick_lanes_to};
 use quadctl_core::ode::{OdeState, Stage, rk4_step_in_place};
 use quadctl_core::ofb::OutputMeasurement;
@@ -37,7 +35,9 @@ use quadctl_core::scalar::{
 use quadctl_core::{Command, LaneLaw, PerLane, Quat};
 
 use crate::error::{SimErrorKind, Which};
-use crate::lane_law::{EngineLaw, LaneInput, OfbLaw, PoseLaw, RiseLaw, StatelessBaseline};
+use crate::lane_law::{
+    EngineLaw, LaneInput, OfbLaw, PoseLaw, RiseLaw, StatelessBaseline, engine_law,
+};
 use crate::law::{AnyLaw, CommonDiag, SensorReading};
 use crate::plant::{DisturbanceValue, PlantLanes, PlantState};
 use crate::reference::{AltitudeReference, AltitudeSample, AttitudeReference, full_reference};
@@ -98,37 +98,28 @@ pub fn batchable(sims: &[Simulation]) -> Result<(), &'static str> {
     Ok(())
 }
 
-/// The PD baseline's lanes.
-type PdBatch<S> = StatelessBaseline<S, PdParams<S>, PdFullState<Elem<S>>>;
-/// The SO(3) baseline's lanes.
-type GeometricBatch<S> = StatelessBaseline<S, GeometricParams<S>, GeometricSo3<Elem<S>>>;
+/// The law of a batch (every run flies the same law; gains, guards and states are per lane):
+/// each attitude law of the registry, and every full-pose law.
+macro_rules! any_engine_law {
+    ([] [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $($rest:tt)*)),*]
+        $pose:tt) => {
+        enum AnyEngineLaw<S: Lane> {
+            $($v(engine_law!($class, $law, $params, S)),)*
+            /// Every full-pose law (one loop for them all).
+            Pose(PoseLaw<S>),
+        }
 
-/// The law of a batch (every run flies the same law; gains, guards and states are per lane).
-enum AnyEngineLaw<S: Lane> {
-    Ofb(OfbLaw<S>),
-    Pd(PdBatch<S>),
-    Geometric(GeometricBatch<S>),
-    Rise(RiseLaw<S>),
-    /// Every full-pose law (one loop for them all).
-    Pose(PoseLaw<S>),
+        impl<S: Lane> AnyEngineLaw<S> {
+            fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
+                Ok(match sims[0].controller {
+                    $(AnyLaw::$v(_) => AnyEngineLaw::$v(EngineLaw::new(sims)?),)*
+                    _ => AnyEngineLaw::Pose(EngineLaw::new(sims)?),
+                })
+            }
+        }
+    };
 }
-
-impl<S: Lane> AnyEngineLaw<S> {
-    fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
-        Ok(match sims[0].controller {
-            AnyLaw::Xian2015Ofb(_) => AnyEngineLaw::Ofb(EngineLaw::new(sims)?),
-            AnyLaw::PdFullState(_) => AnyEngineLaw::Pd(EngineLaw::new(sims)?),
-            AnyLaw::GeometricSo3(_) => AnyEngineLaw::Geometric(EngineLaw::new(sims)?),
-            AnyLaw::RiseFullState(_) => AnyEngineLaw::Rise(EngineLaw::new(sims)?),
-            AnyLaw::PositionOfb(_)
-            | AnyLaw::PositionPd(_)
-            | AnyLaw::PositionGeometric(_)
-            | AnyLaw::PositionRise(_)
-            | AnyLaw::LeeSe3(_)
-            | AnyLaw::Px4Cascade(_) => AnyEngineLaw::Pose(EngineLaw::new(sims)?),
-        })
-    }
-}
+quadctl_core::for_each_law!(any_engine_law!);
 
 /// What the lock-step plant step integrates: the plant per lane and the shared `q_d` of (7).
 #[derive(Clone, Copy)]

@@ -1,33 +1,59 @@
-//! The full-state attitude baselines on lanes: PD and SO(3) (stateless) and RISE.
+//! The full-state attitude baselines on lanes: the stateless ones (from the registry) and RISE.
 
 use super::*;
 
-/// A stateless full-state baseline (PD, SO(3)).
+/// A stateless full-state baseline (the registry's class `stateless`).
 pub(crate) struct StatelessBaseline<S: Lane, P, C> {
     pub(crate) laws: Vec<C>,
     pub(crate) kernel: P,
     pub(crate) _s: core::marker::PhantomData<S>,
 }
 
-macro_rules! stateless_batch_law {
-    ($params:ident, $law:ident, $variant:ident) => {
-        impl<S: Lane> EngineLaw<S> for StatelessBaseline<S, $params<S>, $law<Elem<S>>> {
-            type K = $params<S>;
+/// The engine's law type of an attitude law of the registry, by its class (`S`: the lane type).
+macro_rules! engine_law {
+    (ofb, $law:ident, $params:ident, $s:ty) => {
+        OfbLaw<$s>
+    };
+    (stateless, $law:ident, $params:ident, $s:ty) => {
+        StatelessBaseline<
+            $s,
+            quadctl_core::registry::$params<$s>,
+            quadctl_core::registry::$law<Elem<$s>>,
+        >
+    };
+    (rise, $law:ident, $params:ident, $s:ty) => {
+        RiseLaw<$s>
+    };
+}
+pub(crate) use engine_law;
+
+/// The [`EngineLaw`] of each stateless law of the registry.
+macro_rules! stateless_batch_laws {
+    ([] [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $($rest:tt)*)),*]
+        $pose:tt) => {
+        $(stateless_batch_laws!(@ $class, $params, $law, $v);)*
+    };
+    (@ stateless, $params:ident, $law:ident, $variant:ident) => {
+        impl<S: Lane> EngineLaw<S> for engine_law!(stateless, $law, $params, S) {
+            type K = quadctl_core::registry::$params<S>;
             type Before = ();
 
             fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
                 let laws = laws(sims, |c| match c {
-                    AnyLaw::$variant(c) => Some($law::new(c.params().cast())),
+                    AnyLaw::$variant(c) => {
+                        Some(quadctl_core::registry::$law::new(c.params().cast()))
+                    }
                     _ => None,
                 })?;
-                let p: Vec<$params<Elem<S>>> = laws.iter().map(|c| *c.params()).collect();
+                let p: Vec<quadctl_core::registry::$params<Elem<S>>> =
+                    laws.iter().map(|c| *c.params()).collect();
                 Ok(Self {
-                    kernel: $params::gather(&p),
+                    kernel: quadctl_core::registry::$params::gather(&p),
                     laws,
                     _s: core::marker::PhantomData,
                 })
             }
-            fn kernel(&self) -> &$params<S> {
+            fn kernel(&self) -> &quadctl_core::registry::$params<S> {
                 &self.kernel
             }
             fn runner_guards(&self, l: usize) -> RunnerGuards {
@@ -53,7 +79,7 @@ macro_rules! stateless_batch_law {
                 plant: &PlantState<S>,
                 r: &FullReference<Elem<S>>,
                 _: &FlatSample<Elem<S>>,
-            ) -> (<$params<S> as LaneLaw<S>>::Prepared, Mask<S>) {
+            ) -> (<quadctl_core::registry::$params<S> as LaneLaw<S>>::Prepared, Mask<S>) {
                 self.kernel.prepare(&full_input(meas, plant, r))
             }
             fn before(_: &Stateless) {}
@@ -74,10 +100,9 @@ macro_rules! stateless_batch_law {
             }
         }
     };
+    (@ $class:ident, $params:ident, $law:ident, $variant:ident) => {};
 }
-
-stateless_batch_law!(PdParams, PdFullState, PdFullState);
-stateless_batch_law!(GeometricParams, GeometricSo3, GeometricSo3);
+quadctl_core::for_each_law!(stateless_batch_laws!);
 
 /// The RISE baseline (state: the integrals ν, ν_z and e2(0)).
 pub(crate) struct RiseLaw<S: Lane> {

@@ -6,8 +6,6 @@
 
 use nalgebra::SVector;
 use nalgebra::Vector3;
-use quadctl_core::baseline::geometric::{GeometricParams, GeometricSo3};
-use quadctl_core::baseline::pd::{PdFullState, PdParams};
 use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrepared, RiseState};
 use quadctl_core::baseline::se3::{LeeSe3, Se3Diag, Se3Input};

@@ -22,8 +22,8 @@ impl<T: Real> PoseAttitude<T> for Xian2015Ofb<T> {
 }
 
 macro_rules! full_state_pose_attitude {
-    ($law:ident, $hold:ty, $hv:expr) => {
-        impl<T: Real> PoseAttitude<T> for $law<T> {
+    ($($law:ident)::+, $hold:ty, $hv:expr) => {
+        impl<T: Real> PoseAttitude<T> for $($law)::+<T> {
             fn view(d: &BaselineDiag<T>) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>) {
                 (
                     d.e_q.map(to_f64),
@@ -38,12 +38,43 @@ macro_rules! full_state_pose_attitude {
         }
     };
 }
-full_state_pose_attitude!(PdFullState, (), |_| [0.0; 3]);
-full_state_pose_attitude!(GeometricSo3, (), |_| [0.0; 3]);
 full_state_pose_attitude!(RiseFullState, RiseHold<T>, |h: &RiseHold<T>| h
     .attitude
     .map(to_f64)
     .into());
+
+/// The position loop's [`PoseAttitude`] of each stateless law of the registry (no held terms),
+/// and [`PoseAny`] of every full-pose law: the position loop around each attitude law, and each
+/// full-pose law of the registry.
+macro_rules! pose_laws {
+    (
+        []
+        [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
+            $($rest:tt)*)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $($frest:tt)*)),*]
+    ) => {
+        $(pose_laws!(@ $class, $law);)*
+        pose_any!(
+            $($pv(PositionLoop<T, quadctl_core::registry::$law<T>>),)*
+            $($fv(quadctl_core::registry::$flaw<T>)),*
+        );
+
+        impl PoseAny<f64> {
+            /// The full-pose law of a run, if it flies one.
+            pub(crate) fn of(law: &AnyLaw) -> Option<Self> {
+                Some(match *law {
+                    $(AnyLaw::$pv(c) => PoseAny::$pv(c),)*
+                    $(AnyLaw::$fv(c) => PoseAny::$fv(c),)*
+                    _ => return None,
+                })
+            }
+        }
+    };
+    (@ stateless, $law:ident) => {
+        full_state_pose_attitude!(quadctl_core::registry::$law, (), |_| [0.0; 3]);
+    };
+    (@ $class:ident, $law:ident) => {};
+}
 
 /// A full-pose law the engine flies per lane ([`PerLaneLaw`]).
 pub(crate) trait PoseController<T: Real>: Controller<T> + Copy + 'static {
@@ -294,35 +325,13 @@ macro_rules! pose_any {
     };
 }
 
-pose_any!(
-    Ofb(PositionLoop<T, Xian2015Ofb<T>>),
-    Pd(PositionLoop<T, PdFullState<T>>),
-    Geometric(PositionLoop<T, GeometricSo3<T>>),
-    Rise(PositionLoop<T, RiseFullState<T>>),
-    Se3(LeeSe3<T>),
-    Px4(Px4Cascade<T>),
-);
+quadctl_core::for_each_law!(pose_laws!);
 
 impl<T: Real> PoseAny<T> {
     /// Held terms of another lane's law never reach [`Controller::hold`]; if they did, the
     /// evaluation would report the mismatch. A placeholder of the SE(3) law's (which has none).
     fn any_hold(&self) -> PoseHold<T> {
-        PoseHold::Se3(())
-    }
-}
-
-impl PoseAny<f64> {
-    /// The full-pose law of a run, if it flies one.
-    pub(crate) fn of(law: &AnyLaw) -> Option<Self> {
-        Some(match *law {
-            AnyLaw::PositionOfb(c) => PoseAny::Ofb(c),
-            AnyLaw::PositionPd(c) => PoseAny::Pd(c),
-            AnyLaw::PositionGeometric(c) => PoseAny::Geometric(c),
-            AnyLaw::PositionRise(c) => PoseAny::Rise(c),
-            AnyLaw::LeeSe3(c) => PoseAny::Se3(c),
-            AnyLaw::Px4Cascade(c) => PoseAny::Px4(c),
-            _ => return None,
-        })
+        PoseHold::LeeSe3(())
     }
 }
 
@@ -367,7 +376,7 @@ impl<S: Lane> EngineLaw<S> for PoseLaw<S> {
         self.kernel.law(l).runner_guards()
     }
     fn zeros() -> PoseState<Elem<S>> {
-        PoseState::Se3(Stateless)
+        PoseState::LeeSe3(Stateless)
     }
     fn initial_state(
         &self,

@@ -131,29 +131,15 @@ pub(crate) fn stored_campaign(
     Ok((c, std::fs::read_to_string(d.join("base.toml")).ok()))
 }
 
-/// A campaign file or preset, `--runs` applied, and its resolved base scenario text.
+/// A campaign file or preset, `--runs` applied, and its resolved base scenario text
+/// ([`quadctl_sim::front::load_campaign`]).
 pub(crate) fn load_campaign(
     spec: &str,
     runs: Option<u64>,
 ) -> Result<(quadctl_sim::campaign::CampaignConfig, String)> {
-    use quadctl_sim::campaign::CampaignConfig;
-    let text = match presets::campaign_text(spec) {
-        Some(t) => t.to_string(),
-        None => std::fs::read_to_string(spec)
-            .with_context(|| format!("cannot read campaign file `{spec}`"))?,
-    };
-    let mut cfg =
-        CampaignConfig::from_toml(&text).with_context(|| format!("in campaign `{spec}`"))?;
-    if let Some(r) = runs {
-        cfg.runs = r;
-        cfg.validate()?;
-    }
-    let dir = Path::new(&spec)
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_default();
-    let base_text = cfg.base_text_near(&dir)?;
-    Ok((cfg, base_text))
+    use quadctl_sim::front;
+    let src = front::source(spec, front::What::Campaign)?;
+    Ok(front::load_campaign(&src, runs)?)
 }
 
 /// Creates a campaign output directory with its `campaign.toml` and, when known, the resolved
