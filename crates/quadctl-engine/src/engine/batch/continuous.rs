@@ -64,9 +64,9 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     pub(super) fn joint(&self) -> Joint<S, <L::K as LaneLaw<S>>::State> {
         let x = Box::new(JointLanes {
             w: World {
-                plant: self.x,
-                q_d: self.q_d,
-                motors: self.motors,
+                plant: self.base.x,
+                q_d: self.base.q_d,
+                motors: self.base.motors,
             },
             c: *self.xc,
         });
@@ -104,7 +104,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     ) -> Exo<S> {
         let ex1 = self.advance_joint(k, ex0, hold, &j.x, (&mut j.d, &mut j.xs), &mut j.next);
         core::mem::swap(&mut j.x, &mut j.next);
-        (self.x, self.q_d, self.motors) = (j.x.w.plant, j.x.w.q_d, j.x.w.motors);
+        (self.base.x, self.base.q_d, self.base.motors) = (j.x.w.plant, j.x.w.q_d, j.x.w.motors);
         ex1
     }
 
@@ -113,8 +113,8 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     #[inline(always)]
     fn lane_measurement(&self, x: &PlantState<S>, l: usize) -> OutputMeasurement<f64> {
         let p = x.lane(l.min(S::LANES - 1)).map(to_f64);
-        match self.sensors.get(l) {
-            Some(sn) if !self.ideal_sensors[l] => sn.corrupt(&p.q, p.z_m, &self.noise[l]),
+        match self.base.sensors.get(l) {
+            Some(sn) if !self.base.ideal_sensors[l] => sn.corrupt(&p.q, p.z_m, &self.base.noise[l]),
             _ => exact(&p),
         }
     }
@@ -123,7 +123,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     /// are left the identity), when any run's sensors are not ideal.
     #[inline(always)]
     fn lane_measurements(&self, x: &PlantState<S>) -> Option<[OutputMeasurement<f64>; MAX_LANES]> {
-        if self.ideal_sensors.iter().all(|i| *i) {
+        if self.base.ideal_sensors.iter().all(|i| *i) {
             return None;
         }
         let mut m = [OutputMeasurement {
@@ -163,8 +163,8 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         if all(ok & st_ok) {
             return;
         }
-        for l in 0..self.views.len() {
-            if self.dead[l] {
+        for l in 0..self.base.views.len() {
+            if self.base.dead[l] {
                 continue;
             }
             let mut err = None;
@@ -196,9 +196,9 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     ) -> <L::K as LaneLaw<S>>::Hold {
         if k > 0 {
             // Step 0's draw was taken with the initial state (the errata's held draw).
-            for (l, sn) in self.sensors.iter_mut().enumerate() {
-                if !self.dead[l] && !self.ideal_sensors[l] {
-                    self.noise[l] = sn.draw();
+            for (l, sn) in self.base.sensors.iter_mut().enumerate() {
+                if !self.base.dead[l] && !self.base.ideal_sensors[l] {
+                    self.base.noise[l] = sn.draw();
                 }
             }
         }
@@ -208,7 +208,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         let per = self.lane_measurements(&x.w.plant);
         let m = Self::measure_held(&x.w.plant, per.as_ref());
         let law = self.law;
-        let flat = self.b.flat(t);
+        let flat = self.base.b.flat(t);
         let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r, &flat);
         let hold = law.kernel().hold(&x.c, &pre);
         let before = L::before(&x.c);
@@ -226,7 +226,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         };
         self.take(k, t, &ev, per, keep_details);
         if k == 0 {
-            x.w.motors = self.motors;
+            x.w.motors = self.base.motors;
         }
         hold
     }
@@ -246,7 +246,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         (d, xs): (&mut JointOf<S, L>, &mut JointOf<S, L>),
         next: &mut JointOf<S, L>,
     ) -> Exo<S> {
-        let h = self.h;
+        let h = self.base.h;
         let t = k as f64 * h;
         let (ex_half, ex1) = (self.exo(k, true), self.exo(k + 1, false));
         let this = &*self;
@@ -285,7 +285,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         );
         for (l, f) in fails.iter().enumerate() {
             if let Some((ts, e)) = *f
-                && !self.dead[l]
+                && !self.base.dead[l]
             {
                 self.fail(l, ts, e.into(), k);
             }

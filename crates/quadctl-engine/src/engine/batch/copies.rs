@@ -24,7 +24,10 @@ use crate::runner::{Observer, RunOutcome};
 /// - the full-pose laws only in `f64` lanes (they have no `f32` form: `PoseLaw` refuses it).
 ///
 /// 32 copies: 5 laws × (f64 + AVX2, F64x4 + AVX2) + 4 laws × (f32, F32x8 + AVX2), the 4 being
-/// the attitude laws of the registry (`quadctl_core::for_each_law!`), one module each.
+/// the attitude laws of the registry (`quadctl_core::for_each_law!`), one module each. What
+/// does not depend on the law is not copied with it: the sampled loop's plant step is one
+/// function per lane type and instruction set (`Lanes::plant_step`: 7, which every law's copy
+/// calls), so a copy holds the law's tick, the continuous loop's joint step and the views.
 pub trait EngineLane: Lane {
     /// The loop over `b`'s lanes (`portable`: never the AVX2 copy).
     #[doc(hidden)]
@@ -49,7 +52,7 @@ macro_rules! law_copies {
                     // SAFETY: the CPU supports AVX2, checked on the line above.
                     return unsafe { fly_avx2(b, law, obs) };
                 }
-                b.fly(law, obs)
+                b.fly::<false, _, _>(law, obs)
             }
 
             /// The loop compiled for AVX2.
@@ -60,7 +63,7 @@ macro_rules! law_copies {
                 law: &$law,
                 obs: &mut [&mut dyn Observer],
             ) -> Vec<RunOutcome> {
-                b.fly(law, obs)
+                b.fly::<true, _, _>(law, obs)
             }
         }
     };
@@ -74,7 +77,7 @@ macro_rules! law_copies {
                 obs: &mut [&mut dyn Observer],
                 _portable: bool,
             ) -> Vec<RunOutcome> {
-                b.fly(law, obs)
+                b.fly::<false, _, _>(law, obs)
             }
         }
     };

@@ -26,26 +26,35 @@ pub(super) struct Evaluation<'a, S: Lane, L: EngineLaw<S>> {
     pub(super) r64: &'a FullReference<f64>,
 }
 
-/// A lock-step run between two steps: the lanes' states and what their observers are shown.
+/// A lock-step run between two steps: its law's state ([`Lanes`] for the rest).
 pub(super) struct Lockstep<'a, S: Lane, L: EngineLaw<S>> {
-    pub(super) b: &'a Batch<S>,
+    /// Everything but the law: the lanes' plant, sensors, actuators, views and outcomes.
+    pub(super) base: Lanes<'a, S>,
     pub(super) law: &'a L,
-    pub(super) h: f64,
-    /// Lanes that have stopped (padding lanes from the start).
-    pub(super) dead: [bool; MAX_LANES],
-    pub(super) out: Vec<Option<RunOutcome>>,
-    pub(super) x: PlantState<S>,
-    pub(super) q_d: Quat<Elem<S>>,
     /// The law's state, and the tick's scratch and result (swapped with `xc` after a tick):
     /// boxed, so that a swap moves pointers, not over 1 KB of lanes.
     pub(super) xc: Box<<L::K as LaneLaw<S>>::State>,
     pub(super) xd: Box<<L::K as LaneLaw<S>>::State>,
     pub(super) xs: Box<<L::K as LaneLaw<S>>::State>,
     pub(super) xn: Box<<L::K as LaneLaw<S>>::State>,
-    pub(super) views: Vec<LaneView>,
-    /// The last evaluation's details, and per lane whether its view holds them already. Kept
-    /// only when an observer reads them before the next evaluation.
+    /// The last evaluation's details. Kept only when an observer reads them before the next
+    /// evaluation.
     pub(super) details: Option<Details<S, L>>,
+}
+
+/// What a lock-step run holds besides its law: the lanes' plant, `q_d`, sensors, actuators,
+/// views and outcomes. Its plant step (`plant_step`) is compiled once per lane type and
+/// instruction set, not once per law.
+pub(super) struct Lanes<'a, S: Lane> {
+    pub(super) b: &'a Batch<S>,
+    pub(super) h: f64,
+    /// Lanes that have stopped (padding lanes from the start).
+    pub(super) dead: [bool; MAX_LANES],
+    pub(super) out: Vec<Option<RunOutcome>>,
+    pub(super) x: PlantState<S>,
+    pub(super) q_d: Quat<Elem<S>>,
+    pub(super) views: Vec<LaneView>,
+    /// Per lane whether its view holds the last evaluation's details already.
     pub(super) fresh: [bool; MAX_LANES],
     pub(super) e0_prev: Vec<Option<f64>>,
     pub(super) held: Command<S>,
@@ -64,6 +73,21 @@ pub(super) struct Lockstep<'a, S: Lane, L: EngineLaw<S>> {
     pub(super) refs: Option<Rc<RefTable>>,
     /// Lane-steps counted into [`crate::progress`] so far.
     pub(super) counted: u64,
+}
+
+impl<'a, S: Lane, L: EngineLaw<S>> core::ops::Deref for Lockstep<'a, S, L> {
+    type Target = Lanes<'a, S>;
+    #[inline(always)]
+    fn deref(&self) -> &Lanes<'a, S> {
+        &self.base
+    }
+}
+
+impl<S: Lane, L: EngineLaw<S>> core::ops::DerefMut for Lockstep<'_, S, L> {
+    #[inline(always)]
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.base
+    }
 }
 
 impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
@@ -140,42 +164,44 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             })
             .collect();
         Self {
-            b,
+            base: Lanes {
+                b,
+                h: sims[0].step.step_s,
+                dead,
+                out,
+                x,
+                q_d,
+                views,
+                fresh: [false; MAX_LANES],
+                e0_prev: vec![None; live],
+                held: Command {
+                    thrust_n: S::zero(),
+                    torque_nm: Vector3::zeros(),
+                },
+                steps_per_sample: sims
+                    .iter()
+                    .zip(&sensors)
+                    .map(|(s, sn)| match s.mode {
+                        Mode::Sampled { steps_per_tick } => {
+                            steps_per_tick / u64::from(sn.oversampling())
+                        }
+                        Mode::Continuous => 0,
+                    })
+                    .collect(),
+                ideal_sensors: sims.iter().map(|s| s.sensors.is_ideal()).collect(),
+                sensors,
+                noise,
+                motors: [S::zero(); 4],
+                ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
+                refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
+                counted: 0,
+            },
             law,
-            h: sims[0].step.step_s,
-            dead,
-            out,
-            x,
-            q_d,
             xc: Box::new(xc),
             xd: Box::new(xc),
             xs: Box::new(xc),
             xn: Box::new(xc),
-            views,
             details: None,
-            fresh: [false; MAX_LANES],
-            e0_prev: vec![None; live],
-            held: Command {
-                thrust_n: S::zero(),
-                torque_nm: Vector3::zeros(),
-            },
-            steps_per_sample: sims
-                .iter()
-                .zip(&sensors)
-                .map(|(s, sn)| match s.mode {
-                    Mode::Sampled { steps_per_tick } => {
-                        steps_per_tick / u64::from(sn.oversampling())
-                    }
-                    Mode::Continuous => 0,
-                })
-                .collect(),
-            ideal_sensors: sims.iter().map(|s| s.sensors.is_ideal()).collect(),
-            sensors,
-            noise,
-            motors: [S::zero(); 4],
-            ideal_actuators: sims.iter().all(|s| s.actuators.is_ideal()),
-            refs: ref_table(&sims[0], sims[0].step_count(), sims[0].step.step_s, &b.dist),
-            counted: 0,
         }
     }
 
@@ -184,20 +210,25 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// the step's start, its `sgn` terms held), the observers, then RK4 over the step (sampled:
     /// the plant, `q_d` and the motors; continuous: the joint state, the law at every stage).
     #[inline(always)]
-    pub(super) fn steps<O: Observer>(&mut self, n: u64, mode: Mode, obs: &mut [O]) {
+    pub(super) fn steps<const AVX2: bool, O: Observer>(
+        &mut self,
+        n: u64,
+        mode: Mode,
+        obs: &mut [O],
+    ) {
         let mut joint = matches!(mode, Mode::Continuous).then(|| self.joint());
         let mut ex0 = self.exo(0, false);
         for k in 0..=n {
-            if self.dead.iter().all(|d| *d) {
+            if self.base.dead.iter().all(|d| *d) {
                 break;
             }
-            let t = k as f64 * self.h;
+            let t = k as f64 * self.base.h;
             self.show_state();
             let hold = match (mode, &mut joint) {
                 (Mode::Sampled { steps_per_tick }, _) => {
                     if k % steps_per_tick == 0 {
                         let keep = self.reads_details(k..k + steps_per_tick, obs);
-                        self.tick(k, t, steps_per_tick as f64 * self.h, &ex0, keep);
+                        self.tick(k, t, steps_per_tick as f64 * self.base.h, &ex0, keep);
                     } else {
                         self.oversample(k);
                     }
@@ -214,13 +245,13 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 break;
             }
             if (k + 1) % crate::progress::CHUNK == 0 {
-                let lanes = self.b.sims.len() as u64;
+                let lanes = self.base.b.sims.len() as u64;
                 crate::progress::add(crate::progress::CHUNK * lanes);
-                self.counted += crate::progress::CHUNK * lanes;
+                self.base.counted += crate::progress::CHUNK * lanes;
             }
             ex0 = match (&mut joint, hold) {
                 (Some(j), Some(hold)) => self.continuous_advance(k, &ex0, &hold, j),
-                _ => self.advance(k, &ex0),
+                _ => self.base.plant_step::<AVX2>(k, &ex0),
             };
         }
     }
@@ -235,44 +266,20 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     ) -> bool {
         ks.any(|j| {
             obs.iter()
-                .zip(&self.dead)
+                .zip(&self.base.dead)
                 .any(|(o, dead)| !dead && o.reads_details(j))
         })
-    }
-
-    /// The exogenous signals at step `k` (`half`: at `k·h + h/2`), from the table when there is
-    /// one; the same values as [`Batch::exo`] at that instant.
-    #[inline(always)]
-    pub(super) fn exo(&self, k: u64, half: bool) -> Exo<S> {
-        let t = k as f64 * self.h;
-        let t = if half { t + 0.5 * self.h } else { t };
-        match &self.refs {
-            Some(r) => {
-                let a = if half { &r.half } else { &r.full }[k as usize];
-                Exo {
-                    rates: a.rates,
-                    alt: a.alt,
-                    dist: self.b.dist.at_known(t, Some((r.wave, a.sin))),
-                }
-            }
-            None => self.b.exo(t),
-        }
-    }
-
-    pub(super) fn fail(&mut self, l: usize, t_s: f64, kind: SimErrorKind, steps: u64) {
-        self.dead[l] = true;
-        self.out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
     }
 
     /// The plant state and `q_d` each live lane's observer is shown (the joint state's plant part).
     #[inline(always)]
     pub(super) fn show_state(&mut self) {
-        let q_d = self.q_d.map(to_f64);
-        for (l, v) in self.views.iter_mut().enumerate() {
-            if !self.dead[l] {
-                v.state.plant = self.x.lane(l).map(to_f64);
+        let q_d = self.base.q_d.map(to_f64);
+        for (l, v) in self.base.views.iter_mut().enumerate() {
+            if !self.base.dead[l] {
+                v.state.plant = self.base.x.lane(l).map(to_f64);
                 v.state.q_d = q_d;
-                v.state.motors_n = self.motors.map(|m| to_f64(lane(m, l)));
+                v.state.motors_n = self.base.motors.map(|m| to_f64(lane(m, l)));
             }
         }
     }
@@ -282,7 +289,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// [`Lockstep::take`]).
     #[inline(always)]
     pub(super) fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>, keep_details: bool) {
-        let q_d = self.q_d.map(to_f64);
+        let q_d = self.base.q_d.map(to_f64);
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(to_elem::<S>);
         let meas = self.measure(t);
@@ -290,17 +297,17 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             Some(m) => gather_measurement::<S>(m),
             // Ideal sensors measure the lanes' plant itself.
             None => OutputMeasurement {
-                q: self.x.q,
-                z_m: self.x.z_m,
+                q: self.base.x.q,
+                z_m: self.base.x.z_m,
             },
         };
-        let flat = self.b.flat(t);
+        let flat = self.base.b.flat(t);
         if k == 0 {
             self.first_state(t, &m, &r, &flat);
         }
         let law = self.law;
         let before = L::before(&self.xc);
-        let (pre, ok) = law.prepare_at(k, &m, &self.x, &r, &flat);
+        let (pre, ok) = law.prepare_at(k, &m, &self.base.x, &r, &flat);
         let h = S::splat(to_elem::<S>(tick_s));
         let tick = tick_lanes_to(
             law.kernel(),
@@ -311,7 +318,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             &pre,
             ok,
             h,
-            &self.dead,
+            &self.base.dead,
         );
         core::mem::swap(&mut self.xc, &mut self.xn);
         let ev = Evaluation {
@@ -342,8 +349,8 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
         keep_details: bool,
     ) {
-        for l in 0..self.views.len() {
-            if self.dead[l] {
+        for l in 0..self.base.views.len() {
+            if self.base.dead[l] {
                 continue;
             }
             if let Some(err) = ev.error[l] {
@@ -351,16 +358,16 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 continue;
             }
             let at = self.law.runner_guards(l).e0_sign_flip;
-            if let Err(kind) = e0_flip_check(at, &mut self.e0_prev[l], L::e0(ev.diag, l)) {
+            if let Err(kind) = e0_flip_check(at, &mut self.base.e0_prev[l], L::e0(ev.diag, l)) {
                 self.fail(l, t, kind, k);
                 continue;
             }
             let command = ev.command.lane(l).map(to_f64);
-            let v = &mut self.views[l];
+            let v = &mut self.base.views[l];
             v.hold = L::hold_view(ev.hold, l);
             v.command = command;
-            v.rotor_cmd = self.b.sims[l].actuators.command(&command);
-            self.fresh[l] = false;
+            v.rotor_cmd = self.base.b.sims[l].actuators.command(&command);
+            self.base.fresh[l] = false;
         }
         // Assigned only when kept (building `None` in place measured a copy of the whole struct).
         if keep_details {
@@ -368,17 +375,18 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 before: *ev.before,
                 diag: *ev.diag,
                 r64: *ev.r64,
-                plant: *ev.plant.unwrap_or(&self.x),
+                plant: *ev.plant.unwrap_or(&self.base.x),
                 meas,
             });
         } else if self.details.is_some() {
             self.details = None;
         }
-        self.held = *ev.command;
+        self.base.held = *ev.command;
         if k == 0 {
-            let live = self.views.len();
-            let f = |l: usize, i: usize| to_elem::<S>(self.views[l.min(live - 1)].rotor_cmd.0[i]);
-            self.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
+            let live = self.base.views.len();
+            let f =
+                |l: usize, i: usize| to_elem::<S>(self.base.views[l.min(live - 1)].rotor_cmd.0[i]);
+            self.base.motors = core::array::from_fn(|i| gather(|l| f(l, i)));
         }
     }
 
@@ -392,10 +400,10 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         r: &FullReference<Elem<S>>,
         flat: &FlatSample<Elem<S>>,
     ) {
-        let live = self.views.len();
+        let live = self.base.views.len();
         let mut init = [L::zeros(); MAX_LANES];
         for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
-            let plant = self.x.lane(l);
+            let plant = self.base.x.lane(l);
             let input = LaneInput {
                 meas: OutputMeasurement {
                     q: m.q.map(|x| lane(x, l)),
@@ -407,7 +415,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             };
             match self.law.initial_state(l, &input) {
                 Ok(x) => *slot = x,
-                Err(err) if l < live && !self.dead[l] => self.fail(l, t, err.into(), 0),
+                Err(err) if l < live && !self.base.dead[l] => self.fail(l, t, err.into(), 0),
                 Err(_) => {}
             }
         }
@@ -420,19 +428,19 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// run's sensors are ideal (the lanes' plant state is the measurement).
     #[inline(always)]
     pub(super) fn measure(&mut self, t: f64) -> Option<[OutputMeasurement<f64>; MAX_LANES]> {
-        if self.ideal_sensors.iter().all(|i| *i) {
+        if self.base.ideal_sensors.iter().all(|i| *i) {
             return None;
         }
         // The plant state of each live lane at this step is its view's (set by `show_state`);
         // padding lanes take the last run's.
-        let live = self.views.len();
-        let mut out = [exact(&self.views[live - 1].state.plant); MAX_LANES];
-        for (m, v) in out.iter_mut().zip(&self.views) {
+        let live = self.base.views.len();
+        let mut out = [exact(&self.base.views[live - 1].state.plant); MAX_LANES];
+        for (m, v) in out.iter_mut().zip(&self.base.views) {
             *m = exact(&v.state.plant);
         }
-        for (l, sn) in self.sensors.iter_mut().enumerate() {
+        for (l, sn) in self.base.sensors.iter_mut().enumerate() {
             // Ideal sensors measure the true state (`Sensors::at_tick` returns it exactly).
-            if !self.dead[l] && !self.ideal_sensors[l] {
+            if !self.base.dead[l] && !self.base.ideal_sensors[l] {
                 out[l] = sn.at_tick(t, &out[l].q, out[l].z_m);
             }
         }
@@ -442,10 +450,10 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// Between ticks: the oversampling sensors' samples at their instants (step `k`).
     #[inline(always)]
     pub(super) fn oversample(&mut self, k: u64) {
-        for (l, sn) in self.sensors.iter_mut().enumerate() {
-            let n = self.steps_per_sample[l];
-            if !self.dead[l] && sn.oversampling() > 1 && n > 0 && k.is_multiple_of(n) {
-                let p = self.x.lane(l).map(to_f64);
+        for (l, sn) in self.base.sensors.iter_mut().enumerate() {
+            let n = self.base.steps_per_sample[l];
+            if !self.base.dead[l] && sn.oversampling() > 1 && n > 0 && k.is_multiple_of(n) {
+                let p = self.base.x.lane(l).map(to_f64);
                 sn.oversample(&p.q, p.z_m);
             }
         }
@@ -467,21 +475,21 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         let ctrl = ctrl.unwrap_or(&self.xc);
         // The trajectory at this step, evaluated once for the views that read the details.
         let mut flat: Option<FlatSample<f64>> = None;
-        for l in 0..self.views.len() {
-            if self.dead[l] {
+        for l in 0..self.base.views.len() {
+            if self.base.dead[l] {
                 continue;
             }
-            let v = &mut self.views[l];
+            let v = &mut self.base.views[l];
             if obs[l].reads_law_state(k) {
                 L::write_state(ctrl, l, &mut v.state.ctrl);
             }
             if obs[l].reads_details(k) {
-                if let Some(d) = self.details.as_ref().filter(|_| !self.fresh[l]) {
+                if let Some(d) = self.details.as_ref().filter(|_| !self.base.fresh[l]) {
                     let plant = d.plant.lane(l).map(to_f64);
                     let meas = d.meas.map_or_else(|| exact(&plant), |m| m[l]);
                     v.input = SensorReading::new(meas, &plant, d.r64);
                     v.diag = L::diag_view(&d.before, &d.diag, l);
-                    self.fresh[l] = true;
+                    self.base.fresh[l] = true;
                 }
                 let f = |x: S| to_f64(lane(x, l));
                 v.dist = DisturbanceValue {
@@ -490,7 +498,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 };
             }
             let reads = obs[l].reads_details(k);
-            let position_ref = match &self.b.sims[0].trajectory {
+            let position_ref = match &self.base.b.sims[0].trajectory {
                 Some(tr) if reads => Some(&*flat.get_or_insert_with(|| tr.at(t))),
                 _ => None,
             };
@@ -507,7 +515,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 hold: &v.hold,
                 command: &command,
                 diag: &v.diag,
-                rotor_n: match self.b.sims[l].actuators.time_constant_s > 0.0 {
+                rotor_n: match self.base.b.sims[l].actuators.time_constant_s > 0.0 {
                     true => v.state.motors_n,
                     false => rotor_cmd_n,
                 },
@@ -519,5 +527,31 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 position_ref,
             });
         }
+    }
+}
+
+impl<S: Lane> Lanes<'_, S> {
+    /// The exogenous signals at step `k` (`half`: at `k·h + h/2`), from the table when there is
+    /// one; the same values as [`Batch::exo`] at that instant.
+    #[inline(always)]
+    pub(super) fn exo(&self, k: u64, half: bool) -> Exo<S> {
+        let t = k as f64 * self.h;
+        let t = if half { t + 0.5 * self.h } else { t };
+        match &self.refs {
+            Some(r) => {
+                let a = if half { &r.half } else { &r.full }[k as usize];
+                Exo {
+                    rates: a.rates,
+                    alt: a.alt,
+                    dist: self.b.dist.at_known(t, Some((r.wave, a.sin))),
+                }
+            }
+            None => self.b.exo(t),
+        }
+    }
+
+    pub(super) fn fail(&mut self, l: usize, t_s: f64, kind: SimErrorKind, steps: u64) {
+        self.dead[l] = true;
+        self.out[l] = Some(RunOutcome::stopped(steps, t_s, kind, 0.0));
     }
 }

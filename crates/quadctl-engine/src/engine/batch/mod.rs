@@ -253,9 +253,14 @@ fn erased<O: Observer>(obs: &mut [O]) -> Vec<&mut dyn Observer> {
 }
 
 impl<S: Lane> Batch<S> {
-    /// The lock-step loop with law `law`.
+    /// The lock-step loop with law `law` (`AVX2`: in the loop's AVX2 copy, see
+    /// `Lanes::plant_step`).
     #[inline(always)]
-    fn fly<L: EngineLaw<S>, O: Observer>(&self, law: &L, obs: &mut [O]) -> Vec<RunOutcome> {
+    fn fly<const AVX2: bool, L: EngineLaw<S>, O: Observer>(
+        &self,
+        law: &L,
+        obs: &mut [O],
+    ) -> Vec<RunOutcome> {
         assert_eq!(obs.len(), self.sims.len(), "one observer per run");
         let start = Instant::now();
         let s0 = &self.sims[0];
@@ -265,12 +270,13 @@ impl<S: Lane> Batch<S> {
         }
         law.begin();
         let mut run = Lockstep::start(self, law);
-        run.steps(n, s0.mode, obs);
+        run.steps::<AVX2, O>(n, s0.mode, obs);
         // A run stopped early counts its remaining steps: the count ends at the runs' nominal
         // steps (what a progress bar's length is).
-        crate::progress::add(n * self.sims.len() as u64 - run.counted);
+        crate::progress::add(n * self.sims.len() as u64 - run.base.counted);
         let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
         let outs: Vec<RunOutcome> = run
+            .base
             .out
             .into_iter()
             .map(|o| match o {
@@ -278,7 +284,7 @@ impl<S: Lane> Batch<S> {
                     o.integrate_seconds = per_run;
                     o
                 }
-                None => RunOutcome::completed(n, run.h, per_run),
+                None => RunOutcome::completed(n, run.base.h, per_run),
             })
             .collect();
         for (o, outcome) in obs.iter_mut().zip(&outs) {

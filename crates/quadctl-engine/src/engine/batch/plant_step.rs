@@ -2,10 +2,39 @@
 //! (1)/(87) per lane, `q_d` of (7) shared), the actuators (rotor limits, motor lag), the
 //! runner's guards in their order and the renormalisation.
 
-use super::lockstep::{Exo, Lockstep};
+use super::lockstep::{Exo, Lanes};
 use super::*;
 
-impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
+impl<S: Lane> Lanes<'_, S> {
+    /// The sampled loop's plant step ([`Lanes::advance`]), one function per lane type and
+    /// instruction set, called by every law's copy of the loop (it does not depend on the law):
+    /// with `AVX2` (the loop's AVX2 copy, which runs only where the CPU has AVX2) the copy built
+    /// for AVX2, else the baseline's. The same bits either way.
+    #[inline(always)]
+    pub(super) fn plant_step<const AVX2: bool>(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: `AVX2` is set only by the loop's AVX2 copy, which `copies` calls only
+            // after `is_x86_feature_detected!("avx2")`.
+            return unsafe { self.advance_avx2(k, ex0) };
+        }
+        self.advance_baseline(k, ex0)
+    }
+
+    /// [`Lanes::advance`] for the target's baseline instruction set.
+    #[inline(never)]
+    fn advance_baseline(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
+        self.advance(k, ex0)
+    }
+
+    /// [`Lanes::advance`] built for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    unsafe fn advance_avx2(&mut self, k: u64, ex0: &Exo<S>) -> Exo<S> {
+        self.advance(k, ex0)
+    }
+
     /// RK4 over `[t, t + h]`: the plant per lane, `q_d` shared, the command held; then the
     /// runner guards in their order (finite, divergence, norm drift of q and q_d) and the
     /// renormalisation. Returns the exogenous signals at `t + h`.
@@ -58,7 +87,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     }
 
     /// The derivative of the world at one stage: the plant under the wrench of the lanes'
-    /// commands `cmd` (through each run's actuators; `f_cmd` as for [`Lockstep::actuated`]),
+    /// commands `cmd` (through each run's actuators; `f_cmd` as for [`Lanes::actuated`]),
     /// `q_d` by (7).
     #[inline(always)]
     pub(super) fn world_rate(
@@ -82,7 +111,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         }
     }
 
-    /// After step `k`: the runner guards on the world `w` it reached ([`Lockstep::check`]),
+    /// After step `k`: the runner guards on the world `w` it reached ([`Lanes::check`]),
     /// then `q` and `q_d` renormalised.
     #[inline(always)]
     pub(super) fn settle(&mut self, k: u64, w: &mut World<S>) {
