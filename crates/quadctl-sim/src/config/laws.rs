@@ -1,8 +1,8 @@
 //! The laws a scenario selects with `[controller] kind`: their config types (each the law's
-//! own params type from `quadctl-core` where it has one), the registry [`LAWS`], which names
-//! each `kind` once with its summary, what it measures, its default gains and its ablations, and
-//! what the rest of the configuration asks of a law (its construction, its guards, its gains on
-//! another vehicle): the one file of the configuration that names each law.
+//! own params type from `quadctl-core` where it has one), the table [`LAWS`] (each `kind` with
+//! its summary, what it measures, its default gains and its ablations), and what the rest of the
+//! configuration asks of a law (its construction, its guards, its gains on another vehicle), all
+//! generated from core's registry (`quadctl_core::for_each_law!`) by the rules of each class.
 
 use quadctl_core::baseline::AltitudePd;
 use quadctl_core::baseline::geometric::GeometricParams;

@@ -40,9 +40,9 @@ macro_rules! stateless_batch_laws {
 
             fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
                 let laws = laws(sims, |c| match c {
-                    AnyLaw::$variant(c) => {
-                        Some(quadctl_core::registry::$law::new(c.params().cast()))
-                    }
+                    AnyLaw::$variant(c) => Some(in_precision(c, || {
+                        quadctl_core::registry::$law::new(c.params().cast())
+                    })),
                     _ => None,
                 })?;
                 let p: Vec<quadctl_core::registry::$params<Elem<S>>> =
@@ -116,7 +116,9 @@ impl<S: Lane> EngineLaw<S> for RiseLaw<S> {
 
     fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
         let laws = laws(sims, |c| match c {
-            AnyLaw::RiseFullState(c) => Some(RiseFullState::new(c.params().cast())),
+            AnyLaw::RiseFullState(c) => {
+                Some(in_precision(c, || RiseFullState::new(c.params().cast())))
+            }
             _ => None,
         })?;
         let p: Vec<RiseParams<Elem<S>>> = laws.iter().map(|c| *c.params()).collect();

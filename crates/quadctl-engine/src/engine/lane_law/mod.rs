@@ -144,7 +144,20 @@ fn at<C>(laws: &[C], l: usize) -> &C {
     &laws[l.min(laws.len() - 1)]
 }
 
-/// Each run's law in the batch's precision (validated again: a gain may not fit `f32`).
+/// A run's law `law` (`f64`) as the law type `M` of the batch's precision: the law itself when
+/// `M` is its type (it was validated when its scenario was built), else `cast()`, its params
+/// rounded and validated again (a gain may not fit `f32`).
+fn in_precision<L: Copy + 'static, M: Copy + 'static>(
+    law: &L,
+    cast: impl FnOnce() -> Result<M, quadctl_core::ParamError>,
+) -> Result<M, quadctl_core::ParamError> {
+    match (law as &dyn core::any::Any).downcast_ref::<M>() {
+        Some(same) => Ok(*same),
+        None => cast(),
+    }
+}
+
+/// Each run's law in the batch's precision ([`in_precision`]).
 fn laws<L>(
     sims: &[Simulation],
     pick: impl Fn(&AnyLaw) -> Option<Result<L, quadctl_core::ParamError>>,

@@ -15,7 +15,7 @@ impl<S: Lane> EngineLaw<S> for OfbLaw<S> {
 
     fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
         let laws = laws(sims, |c| match c {
-            AnyLaw::Xian2015Ofb(c) => Some(Xian2015Ofb::new(c.params().cast())),
+            AnyLaw::Xian2015Ofb(c) => Some(in_precision(c, || Xian2015Ofb::new(c.params().cast()))),
             _ => None,
         })?;
         let batch = OfbBatch::new(&laws).map_err(|e| e.field())?;
