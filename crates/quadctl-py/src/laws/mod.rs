@@ -187,8 +187,9 @@ macro_rules! py_laws {
     (
         [$d:tt]
         [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
-            $($rest:tt)*)),*]
-        [$(($fv:ident, $fkind:literal, $flaw:ident, $($frest:tt)*)),*]
+            $cv:ident, [$($place:ident)?], $sum:literal)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $fparams:ident, $fcv:ident,
+            [$fplace:ident], $fsum:literal)),*]
     ) => {
         /// An attitude law in precision `T`.
         #[allow(clippy::large_enum_variant)]
@@ -274,32 +275,19 @@ macro_rules! py_laws {
                 $(Entry {
                     name: stringify!($v),
                     kind: $kind,
-                    summary: summary!($($rest)*),
+                    summary: $sum,
                     keys: keys::<quadctl_core::registry::$law<f64>>(),
                     position_keys: Some(keys::<PositionLoop<f64, quadctl_core::registry::$law<f64>>>()),
                 },)*
                 $(Entry {
                     name: stringify!($fv),
                     kind: $fkind,
-                    summary: summary!($($frest)*),
+                    summary: $fsum,
                     keys: keys::<quadctl_core::registry::$flaw<f64>>(),
                     position_keys: None,
                 },)*
             ]
         }
-    };
-}
-
-/// The last token of a registry entry (its summary).
-macro_rules! summary {
-    ($($t:tt),* $(,)?) => {
-        summary!(@ $($t),*)
-    };
-    (@ $last:literal) => {
-        $last
-    };
-    (@ $first:tt, $($t:tt),+) => {
-        summary!(@ $($t),+)
     };
 }
 
