@@ -7,9 +7,14 @@
 # of a local, unsharded run.
 #
 # Usage: scripts/slurm-smoke.sh [QUADCTL]   (default target/release/quadctl; run as root)
-# Environment: SMOKE_RUNS (default: calibrated on this machine so that each task needs about
-# 3 minutes, well past its 1-minute limit and Slurm's 30-s granularity in enforcing it; a fixed
-# count made the test depend on the machine's speed), SMOKE_DIR (default /tmp/quadctl-slurm-smoke).
+# Environment: SMOKE_RUNS (default: calibrated on this machine so that each task, started 45 s
+# into its allocation, is still running well past its 1-minute limit and Slurm's 30-s granularity
+# in enforcing it; a fixed count made the test depend on the machine's speed), SMOKE_DIR (default
+# /tmp/quadctl-slurm-smoke).
+#
+# Time: the first submission's tasks wait 45 s before they start (SMOKE_DELAY, exported to that
+# submission only), so that a task needs less work to be still running when Slurm stops it; the
+# local reference run uses the cores meanwhile. The whole check takes about 2 minutes here.
 #
 # Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
 # 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this
@@ -20,6 +25,7 @@ QUADCTL=$(readlink -f "${1:-target/release/quadctl}")
 RUNS=${SMOKE_RUNS:-}
 DIR=${SMOKE_DIR:-/tmp/quadctl-slurm-smoke}
 SKIP=77
+unset SMOKE_DELAY # set for the first submission only (below)
 
 say() { printf 'slurm-smoke: %s\n' "$*" >&2; }
 cannot() { say "Slurm cannot run in this environment: $*"; exit "$SKIP"; }
@@ -115,17 +121,21 @@ say "cluster up: $(sinfo -h -o '%N %c CPUs %T')"
 
 # 4. The README's array recipe; run into the same --out again and it resumes. Unless SMOKE_RUNS
 # is set, the campaign is sized from this machine's single-thread speed: each of the 3 tasks
-# (sharing min(1, cores/3) of a core) gets ~280 nominal seconds for its 60-s limit. Only ~60 % of
-# that is integrated (a third of the runs is rejected before t = 0, some end early) and Slurm
-# enforces the limit up to ~30 s late (tasks were seen stopped at 87 s): sized at 140 s, a task
-# could finish just as its SIGTERM came, and no shard was interrupted (a CI failure, 2026-12-22).
+# (sharing min(1, cores/3) of a core) gets ~120 nominal seconds of work, started DELAY = 45 s into
+# its 60-s limit. Only ~60 % of the nominal figure is integrated (a third of the runs is rejected
+# before t = 0, some end early), so a task would end ~117 s into its allocation; Slurm enforces
+# the limit up to ~30 s late (tasks were seen stopped at 87 s; sized to end at ~85 s, a task could
+# finish just as its SIGTERM came, and no shard was interrupted: a CI failure, 2026-12-22). The
+# local reference run has the cores to itself while the tasks wait, then shares them with the
+# tasks, which only slows them (more margin).
+DELAY=45
 if [ -z "$RUNS" ]; then
     rate=$("$QUADCTL" campaign robustness-paper --runs 128 --threads 1 --out "$DIR/calibrate" 2>&1 |
         grep -o '[0-9.e+]* drone-steps/s' | awk '{print $1}')
     [ -n "$rate" ] || fail "could not measure the campaign speed"
     # robustness-paper: 20 s at 1 ms = 20000 steps per run; a multiple of 96 runs.
     RUNS=$(awk -v r="$rate" -v c="$CPUS" 'BEGIN { s = c / 3; if (s > 1) s = 1;
-        n = 3 * 280 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
+        n = 3 * 120 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
     say "calibrated: $rate drone-steps/s on one thread -> $RUNS runs"
 fi
 JOB="$DIR/array.sbatch"
@@ -136,6 +146,8 @@ cat >"$JOB" <<EOF
 #SBATCH --output=$DIR/task-%a-%j.out
 #SBATCH --open-mode=append
 cd "$DIR"
+# The first submission starts its campaigns late (see above); the resubmission at once.
+[ -z "\${SMOKE_DELAY:-}" ] || sleep "\$SMOKE_DELAY"
 exec "$QUADCTL" campaign robustness-paper --runs $RUNS --threads 1 \\
     --shard \${SLURM_ARRAY_TASK_ID}/\${SLURM_ARRAY_TASK_COUNT} --out shard-\${SLURM_ARRAY_TASK_ID}
 EOF
@@ -149,8 +161,11 @@ wait_job() { # waits until no task of job $1 is pending or running (at most 20 m
 }
 states() { scontrol -o show job "$1" 2>/dev/null | grep -o 'JobState=[A-Z_]*' | sort | uniq -c | tr '\n' ' '; }
 
-J1=$(sbatch --parsable --time=1 "$JOB") || fail "sbatch failed"
-say "submitted array $J1 (3 tasks, time limit 1 min, $RUNS runs)"
+J1=$(sbatch --parsable --time=1 --export="ALL,SMOKE_DELAY=$DELAY" "$JOB") || fail "sbatch failed"
+say "submitted array $J1 (3 tasks, time limit 1 min, each starting its campaign after $DELAY s, $RUNS runs)"
+# The reference: the same campaign, unsharded, on this machine (in the meantime).
+"$QUADCTL" campaign robustness-paper --runs "$RUNS" --out "$DIR/local" >"$DIR/local.log" 2>&1 &
+LOCAL=$!; PIDS+=("$LOCAL")
 wait_job "$J1"
 say "first submission: $(states "$J1")"
 scontrol -o show job "$J1" | grep -q 'JobState=TIMEOUT' ||
@@ -170,9 +185,10 @@ say "second submission: $(states "$J2")"
 scontrol -o show job "$J2" | grep -o 'JobState=[A-Z_]*' | grep -vq COMPLETED &&
     fail "a resumed task did not complete: $(states "$J2"); see $DIR/task-*.out"
 
-# 5. Merge, and compare with a local unsharded run.
+# 5. Merge, and compare with the local unsharded run.
 "$QUADCTL" campaign merge "$DIR"/shard-1 "$DIR"/shard-2 "$DIR"/shard-3 --out "$DIR/merged" >&2
-"$QUADCTL" campaign robustness-paper --runs "$RUNS" --out "$DIR/local" >&2 2>/dev/null
+wait "$LOCAL" || { cat "$DIR/local.log" >&2; fail "the local reference run failed"; }
+tail -n 1 "$DIR/local.log" >&2
 for f in runs.csv runs.parquet; do
     cmp "$DIR/merged/$f" "$DIR/local/$f" || fail "$f of the Slurm run differs from the local run"
 done

@@ -1,15 +1,19 @@
 #!/usr/bin/env bash
-# The README's test command: the Rust tests, then the Python package built from this checkout
-# (`pip install ./python`, maturin) and its tests — API, bit-identity with the CLI, the laws per
-# tick, RotorPy flights — and the Python example, in a venv this script makes itself
-# (target/py-venv, or $QUADCTL_VENV). Needs cargo, python3 (with venv) and a C compiler (cc: the
-# C API's example is compiled and run by crates/quadctl-ffi's tests); nothing else.
+# The README's test command: the Rust tests, the C header's check (tools/header-check), then the
+# Python package built from this checkout (`pip install ./python`, maturin) and its tests — API,
+# bit-identity with the CLI, the laws per tick, RotorPy flights — and the Python example, in a
+# venv this script makes itself (target/py-venv, or $QUADCTL_VENV). Needs cargo, python3 (with
+# venv) and a C compiler (cc: the C API's example is compiled and run by crates/quadctl-ffi's
+# tests); nothing else.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
 
 echo "== Rust tests"
 cargo test --workspace --release
+
+echo "-- $SECONDS s"; echo "== the C header is what cbindgen generates (tools/header-check: its own workspace)"
+cargo run -q --manifest-path tools/header-check/Cargo.toml --target-dir target/header-check
 
 echo "-- $SECONDS s"; echo "== Python: venv, test requirements, the package from ./python"
 venv="${QUADCTL_VENV:-$PWD/target/py-venv}"

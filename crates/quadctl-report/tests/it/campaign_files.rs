@@ -5,11 +5,8 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-use arrow_array::Array;
-use arrow_array::cast::AsArray;
-use arrow_array::types::{Float64Type, UInt64Type};
-use arrow_schema::DataType;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::file::reader::{FileReader, SerializedFileReader};
+use parquet::record::Field;
 use quadctl_report::campaign_outputs::{
     self, DIMENSIONLESS, Kind, Summary, Table, VERSION, kind_of, unit_of,
 };
@@ -61,46 +58,44 @@ fn parquet_has_unique_typed_columns_and_metadata() {
     campaign_outputs::write(&d, &t, &s).unwrap();
 
     let file = std::fs::File::open(d.join("runs.parquet")).unwrap();
-    let b = ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
-    let meta = b.metadata().clone();
-    let schema = b.schema().clone();
-    let names: Vec<&str> = schema.fields().iter().map(|f| f.name().as_str()).collect();
+    let reader = SerializedFileReader::new(file).unwrap();
+    let meta = reader.metadata().clone();
+    let schema = meta.file_metadata().schema_descr_ptr();
+    let names: Vec<&str> = schema.columns().iter().map(|c| c.name()).collect();
     let unique: BTreeSet<&str> = names.iter().copied().collect();
     assert_eq!(unique.len(), names.len(), "duplicate columns in {names:?}");
     let ty = |n: &str| {
-        schema
-            .field_with_name(n)
-            .unwrap_or_else(|_| panic!("no column {n}"))
-            .data_type()
-            .clone()
+        let c = schema.columns().iter().find(|c| c.name() == n);
+        arrow_type(c.unwrap_or_else(|| panic!("no column {n}")))
     };
     for (n, want) in [
-        ("run", DataType::UInt64),
-        ("outcome", DataType::Utf8),
-        ("failure", DataType::Utf8),
-        ("failure_guard", DataType::Utf8),
-        ("completed", DataType::Boolean),
-        ("started", DataType::Boolean),
-        ("steps", DataType::UInt64),
-        ("ev_norm_rms_window", DataType::Float64),
-        ("param.attitude_angle_deg", DataType::Float64),
+        ("run", "UInt64"),
+        ("outcome", "Utf8"),
+        ("failure", "Utf8"),
+        ("failure_guard", "Utf8"),
+        ("completed", "Boolean"),
+        ("started", "Boolean"),
+        ("steps", "UInt64"),
+        ("ev_norm_rms_window", "Float64"),
+        ("param.attitude_angle_deg", "Float64"),
     ] {
         assert_eq!(ty(n), want, "column {n}");
     }
-    for f in schema.fields() {
-        let want = match kind_of(f.name()) {
-            Kind::UInt => DataType::UInt64,
-            Kind::Float => DataType::Float64,
-            Kind::Bool => DataType::Boolean,
-            Kind::Text => DataType::Utf8,
+    for c in schema.columns() {
+        let want = match kind_of(c.name()) {
+            Kind::UInt => "UInt64",
+            Kind::Float => "Float64",
+            Kind::Bool => "Boolean",
+            Kind::Text => "Utf8",
         };
-        assert_eq!(f.data_type(), &want, "column {}", f.name());
+        assert_eq!(arrow_type(c), want, "column {}", c.name());
     }
     // The CSV has the same columns in the same order.
     let csv = std::fs::read_to_string(d.join("runs.csv")).unwrap();
     assert_eq!(csv.lines().next().unwrap(), names.join(","));
 
-    // Metadata: footer key-value pairs, also in the Arrow schema.
+    // Metadata: footer key-value pairs (also in the Arrow schema, `ARROW:schema`: pyarrow reads
+    // it back in python/tests/test_parquet_readers.py).
     let kv: std::collections::BTreeMap<String, String> = meta
         .file_metadata()
         .key_value_metadata()
@@ -112,23 +107,12 @@ fn parquet_has_unique_typed_columns_and_metadata() {
     assert_eq!(kv["quadctl.campaign"], "roa-attitude");
     assert_eq!(kv["quadctl.seed"], c.seed.to_string());
     assert_eq!(kv["quadctl.base"], "xian2015");
-    assert_eq!(
-        schema.metadata().get("quadctl.seed"),
-        Some(&"180".to_string())
-    );
+    assert!(!kv["ARROW:schema"].is_empty());
     let units: serde_json::Value = serde_json::from_str(&kv["quadctl.units"]).unwrap();
     assert_eq!(units["t_end_s"], "s");
     assert_eq!(units["param.attitude_angle_deg"], "deg");
     assert_eq!(units["rotor_range_n[1]"], "N");
     assert!(units.get("completed").is_none() && units.get("ev_norm_rms_window").is_none());
-    assert_eq!(
-        schema
-            .field_with_name("ez_rms_window_m")
-            .unwrap()
-            .metadata()
-            .get("unit"),
-        Some(&"m".to_string())
-    );
     let rg = meta.row_group(0);
     assert!(
         (0..rg.num_columns())
@@ -136,64 +120,83 @@ fn parquet_has_unique_typed_columns_and_metadata() {
         "every column chunk is snappy-compressed"
     );
 
-    values_are_the_runs(b, &schema, &rows);
+    values_are_the_runs(&reader, &names, &rows);
+}
+
+/// A column's type as Arrow names it, from its Parquet physical and logical types (those the
+/// Arrow writer gives Float64, UInt64, Boolean and Utf8).
+fn arrow_type(c: &parquet::schema::types::ColumnDescriptor) -> &'static str {
+    use parquet::basic::{LogicalType, Type};
+    match (c.physical_type(), c.logical_type_ref()) {
+        (Type::DOUBLE, None) => "Float64",
+        (Type::INT64, Some(LogicalType::Integer(t))) if t.bit_width == 64 && !t.is_signed => {
+            "UInt64"
+        }
+        (Type::BOOLEAN, None) => "Boolean",
+        (Type::BYTE_ARRAY, Some(LogicalType::String)) => "Utf8",
+        other => panic!("column {}: unexpected type {other:?}", c.name()),
+    }
 }
 
 /// The values of `runs.parquet` are those of the runs, typed (nulls where a run has no value).
 fn values_are_the_runs(
-    b: ParquetRecordBatchReaderBuilder<std::fs::File>,
-    schema: &arrow_schema::Schema,
+    reader: &SerializedFileReader<std::fs::File>,
+    names: &[&str],
     rows: &[RunRow],
 ) {
-    let batches: Vec<_> = b.build().unwrap().map(|r| r.unwrap()).collect();
-    assert_eq!(batches.len(), 1);
-    let batch = &batches[0];
-    let col = |n: &str| batch.column(schema.index_of(n).unwrap()).clone();
-    let (run, failure, guard) = (col("run"), col("failure"), col("failure_guard"));
-    let (completed, started, steps) = (col("completed"), col("started"), col("steps"));
-    let ev = col("ev_norm_rms_window");
-    let (run, failure, guard) = (
-        run.as_primitive::<UInt64Type>(),
-        failure.as_string::<i32>(),
-        guard.as_string::<i32>(),
-    );
-    let (completed, started, steps, ev) = (
-        completed.as_boolean(),
-        started.as_boolean(),
-        steps.as_primitive::<UInt64Type>(),
-        ev.as_primitive::<Float64Type>(),
-    );
-    assert_eq!(batch.num_rows(), rows.len());
-    for (i, r) in rows.iter().enumerate() {
-        assert_eq!(run.value(i), r.index);
-        assert_eq!(steps.value(i), r.steps);
-        assert_eq!(started.value(i), r.metrics.is_some(), "run {}", r.index);
-        match &r.failure {
-            None => assert!(
-                failure.is_null(i),
-                "run {}: failure should be null",
-                r.index
-            ),
-            Some(f) => assert_eq!(failure.value(i), f),
-        }
+    assert_eq!(reader.num_row_groups(), 1);
+    let at = |n: &str| names.iter().position(|&c| c == n).unwrap();
+    let (run, failure, guard) = (at("run"), at("failure"), at("failure_guard"));
+    let (completed, started, steps) = (at("completed"), at("started"), at("steps"));
+    let ev = at("ev_norm_rms_window");
+    let read: Vec<Vec<Field>> = reader
+        .get_row_iter(None)
+        .unwrap()
+        .map(|r| {
+            r.unwrap()
+                .into_columns()
+                .into_iter()
+                .map(|(_, f)| f)
+                .collect()
+        })
+        .collect();
+    assert_eq!(read.len(), rows.len());
+    let text = |f: &Field| match f {
+        Field::Str(s) => Some(s.clone()),
+        Field::Null => None,
+        other => panic!("not a string: {other:?}"),
+    };
+    let flag = |f: &Field| match f {
+        Field::Bool(b) => *b,
+        other => panic!("not a boolean: {other:?}"),
+    };
+    for (r, got) in rows.iter().zip(&read) {
+        assert_eq!(got[run], Field::ULong(r.index));
+        assert_eq!(got[steps], Field::ULong(r.steps));
+        assert_eq!(flag(&got[started]), r.metrics.is_some(), "run {}", r.index);
+        assert_eq!(text(&got[failure]), r.failure, "run {}", r.index);
+        let Field::Double(e) = got[ev] else {
+            panic!("ev_norm_rms_window: {:?}", got[ev])
+        };
         match &r.metrics {
             Some(m) => {
-                assert_eq!(completed.value(i), m.completed);
-                assert_eq!(ev.value(i).to_bits(), m.ev_norm_rms_window.to_bits());
-                match &m.failure_guard {
-                    None => assert!(guard.is_null(i)),
-                    Some(g) => assert_eq!(guard.value(i), g),
-                }
+                assert_eq!(flag(&got[completed]), m.completed);
+                assert_eq!(e.to_bits(), m.ev_norm_rms_window.to_bits());
+                assert_eq!(text(&got[guard]), m.failure_guard, "run {}", r.index);
             }
             None => {
-                assert!(!completed.value(i) && ev.value(i).is_nan());
-                assert_eq!(guard.value(i), r.outcome.name(), "run {}", r.index);
+                assert!(!flag(&got[completed]) && e.is_nan());
+                assert_eq!(
+                    text(&got[guard]),
+                    Some(r.outcome.name().to_string()),
+                    "run {}",
+                    r.index
+                );
             }
         }
     }
-    assert!(
-        completed.iter().any(|c| c == Some(true)) && completed.iter().any(|c| c == Some(false))
-    );
+    let done: Vec<bool> = read.iter().map(|g| flag(&g[completed])).collect();
+    assert!(done.contains(&true) && done.contains(&false));
 }
 
 #[test]

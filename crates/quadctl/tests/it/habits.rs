@@ -615,7 +615,7 @@ fn summary_json_has_a_schema() {
 /// round-trip exact), in the same column order, with the quaternion convention in its metadata.
 #[test]
 fn run_writes_parquet_on_request() {
-    use arrow_array::Array;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
     let d = tmp("parquet");
     let (c, q) = (d.join("csv"), d.join("pq"));
     // 66 001 rows: two row groups of at most 65 536.
@@ -635,8 +635,8 @@ fn run_writes_parquet_on_request() {
     ok(&a);
     assert!(!q.join("timeseries.csv").exists() && q.join("summary.json").exists());
     let file = std::fs::File::open(q.join("timeseries.parquet")).unwrap();
-    let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
-    let meta = b
+    let reader = SerializedFileReader::new(file).unwrap();
+    let meta = reader
         .metadata()
         .file_metadata()
         .key_value_metadata()
@@ -645,24 +645,22 @@ fn run_writes_parquet_on_request() {
     let conv = meta.iter().find(|k| k.key == "quadctl.quaternion").unwrap();
     assert!(conv.value.as_deref().unwrap().contains("scalar first"));
     assert!(
-        b.metadata().num_row_groups() > 1,
+        reader.num_row_groups() > 1,
         "66 001 rows are more than one row group"
     );
-    let names: Vec<String> = b
-        .schema()
-        .fields()
+    let schema = reader.metadata().file_metadata().schema_descr_ptr();
+    let names: Vec<String> = schema
+        .columns()
         .iter()
-        .map(|f| f.name().clone())
+        .map(|c| c.name().to_string())
         .collect();
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
-    for batch in b.build().unwrap() {
-        let batch = batch.unwrap();
-        for (i, col) in batch.columns().iter().enumerate() {
-            let f = col
-                .as_any()
-                .downcast_ref::<arrow_array::Float64Array>()
-                .unwrap();
-            cols[i].extend(f.values().iter());
+    for row in reader.get_row_iter(None).unwrap() {
+        for (i, (_, f)) in row.unwrap().into_columns().into_iter().enumerate() {
+            match f {
+                parquet::record::Field::Double(x) => cols[i].push(x),
+                other => panic!("{}: not a double: {other:?}", names[i]),
+            }
         }
     }
     let mut r = csv::Reader::from_path(c.join("timeseries.csv")).unwrap();
