@@ -14,7 +14,7 @@
 #
 # Time: the first submission's tasks wait 45 s before they start (SMOKE_DELAY, exported to that
 # submission only), so that a task needs less work to be still running when Slurm stops it; the
-# local reference run uses the cores meanwhile. The whole check takes about 2 minutes here.
+# local reference run uses the cores meanwhile. The whole check takes about 3 minutes here.
 #
 # Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
 # 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this

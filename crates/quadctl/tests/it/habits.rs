@@ -683,6 +683,8 @@ fn run_writes_parquet_on_request() {
     assert_eq!(n, cols[0].len());
     let sizes = |f: &str, d: &Path| std::fs::metadata(d.join(f)).unwrap().len();
     assert!(sizes("timeseries.parquet", &q) < sizes("timeseries.csv", &c));
+    // 132 MB of outputs: not left in the temporary directory by every run of the tests.
+    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// Message 7: a damaged shard's runs.csv is a file that cannot be read, named with what differs
