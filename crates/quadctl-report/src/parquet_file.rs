@@ -89,9 +89,13 @@ impl ParquetColumn<'_> {
         w: &mut parquet::file::writer::SerializedColumnWriter<'_>,
         r: std::ops::Range<usize>,
     ) -> parquet::errors::Result<()> {
-        // Definition levels: 1 where a nullable column has a value, 0 for a null.
-        let present = vec![1i16; r.len()];
-        let def = self.nullable.then_some(&present[..]);
+        // Definition levels of a nullable column: 0 for a null (an empty string of a Utf8
+        // column), 1 for a value; a column without nulls has none.
+        let null = |i: usize| matches!(self.values, Values::Text(v) if v[i].is_empty());
+        let def: Option<Vec<i16>> = self
+            .nullable
+            .then(|| r.clone().map(|i| i16::from(!null(i))).collect());
+        let def = def.as_deref();
         match self.values {
             Values::F64(v) => w.typed::<DoubleType>().write_batch(&v[r], def, None)?,
             // UInt64 is stored as INT64 with the same bits (the logical type says unsigned).
@@ -100,19 +104,13 @@ impl ParquetColumn<'_> {
                 w.typed::<Int64Type>().write_batch(&bits, def, None)?
             }
             Values::Bool(v) => w.typed::<BoolType>().write_batch(&v[r], def, None)?,
+            // The values only (nulls are in the definition levels).
             Values::Text(v) => {
-                let rows = &v[r];
-                let bytes = |s: &String| ByteArray::from(s.as_bytes().to_vec());
-                if self.nullable {
-                    let def: Vec<i16> = rows.iter().map(|s| i16::from(!s.is_empty())).collect();
-                    let vals: Vec<ByteArray> =
-                        rows.iter().filter(|s| !s.is_empty()).map(bytes).collect();
-                    w.typed::<ByteArrayType>()
-                        .write_batch(&vals, Some(&def), None)?
-                } else {
-                    let vals: Vec<ByteArray> = rows.iter().map(bytes).collect();
-                    w.typed::<ByteArrayType>().write_batch(&vals, None, None)?
-                }
+                let vals: Vec<ByteArray> = r
+                    .filter(|&i| !(self.nullable && null(i)))
+                    .map(|i| ByteArray::from(v[i].as_bytes().to_vec()))
+                    .collect();
+                w.typed::<ByteArrayType>().write_batch(&vals, def, None)?
             }
         };
         Ok(())
