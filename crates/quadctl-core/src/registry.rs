@@ -77,12 +77,13 @@ macro_rules! for_each_law {
 /// The position loop's [`AttitudeLaw`](crate::position::AttitudeLaw) of each full-state
 /// attitude law of the registry (on a trajectory it flies inside the position loop).
 macro_rules! full_state_in_position_loop {
-    ([] [$(($v:ident, $kind:literal, $class:ident, $law:ident, $($rest:tt)*)),*] $pose:tt) => {
-        $(full_state_in_position_loop!(@ $class, $law);)*
+    ([] [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $($rest:tt)*)),*]
+        $pose:tt) => {
+        $(full_state_in_position_loop!(@ $class, $law, $params);)*
     };
-    (@ ofb, $law:ident) => {};
-    (@ $class:ident, $law:ident) => {
-        crate::position::full_state_attitude_law!(crate::registry::$law<T>);
+    (@ ofb, $law:ident, $params:ident) => {};
+    (@ $class:ident, $law:ident, $params:ident) => {
+        crate::position::full_state_attitude_law!($law, $params);
     };
 }
 crate::for_each_law!(full_state_in_position_loop!);

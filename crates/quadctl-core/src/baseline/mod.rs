@@ -23,13 +23,12 @@ pub mod px4;
 pub mod rise;
 pub mod se3;
 
-use nalgebra::Vector3;
-
 use crate::controller::Command;
 use crate::error::{ControlError, ParamError, check_tilt};
 pub(crate) use crate::error::{positive, positive3};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
+pub(crate) use crate::scalar::{gather1, gather3};
 
 pub use crate::full_state::{FullReference, FullStateInput, InputChecks};
 pub use crate::measurement::FullStateMeasurement;
@@ -363,15 +362,3 @@ macro_rules! axis_gains_params {
     };
 }
 pub(crate) use axis_gains_params;
-
-/// `Vector3::from_fn` of one lane value per component from `S::LANES` runs' vectors.
-#[inline]
-pub(crate) fn gather3<S: Lane, P>(p: &[P], f: impl Fn(&P) -> Vector3<S::Element>) -> Vector3<S> {
-    Vector3::from_fn(|i, _| gather::<S>(|l| f(&p[l.min(p.len() - 1)])[i]))
-}
-
-/// One lane value from `S::LANES` runs' scalars (a shorter slice repeats its last entry).
-#[inline]
-pub(crate) fn gather1<S: Lane, P>(p: &[P], f: impl Fn(&P) -> S::Element) -> S {
-    gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
-}

@@ -18,11 +18,17 @@
 
 use nalgebra::Vector3;
 
-use crate::controller::{Command, Controller, Eval};
+use crate::controller::{
+    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, eval_scalar, held_tick_scalar,
+    prepare_scalar,
+};
 use crate::error::{ControlError, ParamError, Term, positive, positive3};
-use crate::position::{AttitudeTarget, FlatGuards, ForceJet, attitude_from_force, thrust_axis};
+use crate::full_state::InputChecks;
+use crate::position::{
+    AttitudeTarget, FlatGuards, FlatMap, ForceJet, attitude_from_force, thrust_axis,
+};
 use crate::quat::{Quat, attitude_error};
-use crate::scalar::{Real, c, finite};
+use crate::scalar::{Lane, Mask, Real, c, lane};
 
 use super::se3::Se3Input;
 
@@ -56,6 +62,24 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Px4Params<T> {
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> Px4Params<U> {
+        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
+        Px4Params {
+            k_pos_per_s: self.k_pos_per_s.map(f),
+            k_vel_per_s: self.k_vel_per_s.map(f),
+            k_vel_int_per_s2: self.k_vel_int_per_s2.map(f),
+            integral_limit_m_s2: f(self.integral_limit_m_s2),
+            mass_estimate_kg: f(self.mass_estimate_kg),
+            gravity_m_s2: f(self.gravity_m_s2),
+            k_att_per_s: self.k_att_per_s.map(f),
+            k_rate_per_s: self.k_rate_per_s.map(f),
+            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
+            guard_force_min_n: f(self.guard_force_min_n),
+            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
+        }
+    }
+
     /// The law on a vehicle whose inertia is `s` times (per axis) and mass `r` times this one's,
     /// by the similarity rule (`docs/vehicles.md`): PX4's gains are per unit mass and inertia
     /// (1/s, 1/s²), so only `m̂`, the force guard (times `r`) and `Ĵ` (times `s`) move.
@@ -153,83 +177,122 @@ pub struct Px4Diag<T> {
     pub e_q: Quat<T>,
     /// `cos θ cos φ` of the measured attitude.
     pub tilt: T,
+    /// The flat map of the set-point (what its guards read).
+    pub map: FlatMap<T>,
 }
 
-/// The PX4-style cascade (module docs). Its state is the velocity integral (m/s²).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Px4Cascade<T> {
-    params: Px4Params<T>,
-    guards: FlatGuards<T>,
-}
-
-impl<T: Real> Px4Cascade<T> {
-    /// The law with validated gains.
-    pub fn new(params: Px4Params<T>) -> Result<Self, ParamError> {
-        params.validate()?;
-        Ok(Self {
-            guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
-            params,
-        })
+impl<T: nalgebra::Scalar + Copy> Px4Diag<T> {
+    /// `f` of every signal (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Px4Diag<U> {
+        Px4Diag {
+            target: self.target.map(&f),
+            force_n: self.force_n.map(&f),
+            e_m: self.e_m.map(&f),
+            v_sp_m_s: self.v_sp_m_s.map(&f),
+            omega_sp_rad_s: self.omega_sp_rad_s.map(&f),
+            e_q: self.e_q.map(&f),
+            tilt: f(self.tilt),
+            map: self.map.map(&f),
+        }
     }
+}
 
-    /// The validated gains.
-    pub fn params(&self) -> &Px4Params<T> {
-        &self.params
+crate::controller::per_lane_by_map!(Px4Diag);
+
+/// The lane kernel of [`Px4Cascade`]: its gains and its flat map's guards (one lane per run;
+/// at width 1 the scalar law). Its state is the velocity integral (m/s²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Px4Kernel<S> {
+    /// The gains.
+    pub params: Px4Params<S>,
+    /// The flat map's guards.
+    pub guards: FlatGuards<S>,
+}
+
+impl<S: Lane> Px4Kernel<S> {
+    /// One lane per run from `S::LANES` runs' kernels (`k[l]` is lane `l`; a shorter slice
+    /// repeats its last entry).
+    pub fn gather(k: &[Px4Kernel<S::Element>]) -> Self {
+        use crate::baseline::{gather1, gather3};
+        Px4Kernel {
+            params: Px4Params {
+                k_pos_per_s: gather3(k, |q| q.params.k_pos_per_s),
+                k_vel_per_s: gather3(k, |q| q.params.k_vel_per_s),
+                k_vel_int_per_s2: gather3(k, |q| q.params.k_vel_int_per_s2),
+                integral_limit_m_s2: gather1(k, |q| q.params.integral_limit_m_s2),
+                mass_estimate_kg: gather1(k, |q| q.params.mass_estimate_kg),
+                gravity_m_s2: gather1(k, |q| q.params.gravity_m_s2),
+                k_att_per_s: gather3(k, |q| q.params.k_att_per_s),
+                k_rate_per_s: gather3(k, |q| q.params.k_rate_per_s),
+                inertia_estimate_kg_m2: gather3(k, |q| q.params.inertia_estimate_kg_m2),
+                guard_force_min_n: gather1(k, |q| q.params.guard_force_min_n),
+                guard_tilt_max_deg: gather1(k, |q| q.params.guard_tilt_max_deg),
+            },
+            guards: FlatGuards::gather(k, |q| q.guards),
+        }
     }
 
     /// The velocity set-point `v_sp = v_d + K_p (p_d − p)` and the velocity error `v_sp − v`.
-    fn velocity_error(&self, input: &Se3Input<T>) -> (Vector3<T>, Vector3<T>) {
+    #[inline(always)]
+    fn velocity_error(&self, input: &Se3Input<S>) -> (Vector3<S>, Vector3<S>) {
         let (m, r) = (&input.meas, &input.reference);
         let v_sp = r.v_m_s + self.params.k_pos_per_s.component_mul(&(r.p_m - m.p_m));
         (v_sp, v_sp - m.v_m_s)
     }
 }
 
-impl<T: Real> Controller<T> for Px4Cascade<T> {
-    type Input = Se3Input<T>;
-    type State = Vector3<T>;
+/// The cascade over the lane scalar (the scalar [`Px4Cascade`] runs it at width 1). Its checks,
+/// in order: the input finite (prepared); at each evaluation the integral, the flat map's
+/// guards, then the command finite (reported as the torque).
+impl<S: Lane> LaneLaw<S> for Px4Kernel<S> {
+    type Input = Se3Input<S>;
+    type State = Vector3<S>;
     /// Per axis 1 (integrate) or 0 (frozen at its clamp) for the step.
-    type Hold = Vector3<T>;
-    type Diag = Px4Diag<T>;
-    type Prepared = Se3Input<T>;
+    type Hold = Vector3<S>;
+    type Diag = Px4Diag<S>;
+    type Prepared = (Se3Input<S>, InputChecks<S>);
 
-    fn initial_state(&self, input: &Se3Input<T>) -> Result<Vector3<T>, ControlError> {
-        self.prepare(input).map(|_| Vector3::zeros())
+    #[inline(always)]
+    fn prepare(&self, input: &Se3Input<S>) -> (Self::Prepared, Mask<S>) {
+        let checks = input.checks();
+        ((*input, checks), checks.ok())
     }
 
-    fn hold(&self, integral: &Vector3<T>, input: &Se3Input<T>) -> Vector3<T> {
+    #[inline]
+    fn prepare_error(&self, pre: &Self::Prepared, l: usize) -> Option<ControlError> {
+        pre.1.lane_error(l)
+    }
+
+    #[inline(always)]
+    fn hold(&self, integral: &Vector3<S>, pre: &Self::Prepared) -> Vector3<S> {
         let p = &self.params;
-        let (_, e_v) = self.velocity_error(input);
-        let lim = p.integral_limit_m_s2;
+        let (_, e_v) = self.velocity_error(&pre.0);
+        let (lim, zero) = (p.integral_limit_m_s2, S::zero());
         Vector3::from_fn(|i, _| {
             let rate = p.k_vel_int_per_s2[i] * e_v[i];
-            let out = (integral[i] >= lim && rate > T::zero())
-                || (integral[i] <= -lim && rate < T::zero());
-            if out { T::zero() } else { T::one() }
+            let out = (integral[i].simd_ge(lim) & rate.simd_gt(zero))
+                | (integral[i].simd_le(-lim) & rate.simd_lt(zero));
+            zero.select(out, S::one())
         })
     }
 
-    fn prepare(&self, input: &Se3Input<T>) -> Result<Se3Input<T>, ControlError> {
-        input.check()?;
-        Ok(*input)
-    }
-
-    fn eval_prepared(
+    #[inline(always)]
+    fn stage(
         &self,
-        integral: &Vector3<T>,
-        input: &Se3Input<T>,
-        integrate: &Vector3<T>,
-    ) -> Result<Eval<T, Vector3<T>, Px4Diag<T>>, ControlError> {
+        integral: &Vector3<S>,
+        pre: &Self::Prepared,
+        integrate: &Vector3<S>,
+        d: &mut Vector3<S>,
+    ) -> LaneStage<S, Px4Diag<S>> {
+        let input = &pre.0;
         let (m, r, p) = (&input.meas, &input.reference, &self.params);
-        if !finite(integral.sum()) {
-            return Err(ControlError::NonFinite { term: Term::State });
-        }
         let (v_sp, e_v) = self.velocity_error(input);
         let e = r.p_m - m.p_m;
         let lim = p.integral_limit_m_s2;
-        let used = integral.map(|v| v.max(-lim).min(lim));
+        let used = integral.map(|v| v.simd_max(-lim).simd_min(lim));
         let a_sp = r.a_m_s2 + p.k_vel_per_s.component_mul(&e_v) + used;
-        let d_int = p
+        *d = p
             .k_vel_int_per_s2
             .component_mul(&e_v)
             .component_mul(integrate);
@@ -245,31 +308,26 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
             [r.yaw_rad, r.yaw_rate_rad_s, r.yaw_acc_rad_s2],
             &m.q,
         );
-        map.check(&self.guards)?;
         let t = &map.target;
         let e_q = attitude_error(&m.q, &t.q_d);
         let r_t = e_q.rotation_matrix(); // R̃: desired-frame vectors in the body frame
-        let s = if e_q.w < T::zero() {
-            -T::one()
-        } else {
-            T::one()
-        };
+        let one = S::one();
+        let s = (-one).select(e_q.w.simd_lt(S::zero()), one);
         let omega_sp =
-            -p.k_att_per_s.component_mul(&e_q.v) * (c::<T>(2.0) * s) + r_t * t.omega_d_rad_s;
+            -p.k_att_per_s.component_mul(&e_q.v) * (c::<S>(2.0) * s) + r_t * t.omega_d_rad_s;
         let torque = p.inertia_estimate_kg_m2.component_mul(
             &(p.k_rate_per_s.component_mul(&(omega_sp - m.omega_rad_s))
                 + r_t * t.omega_d_dot_rad_s2),
         );
         let thrust = f.dot(&thrust_axis(&m.q));
-        if !finite(thrust + torque.sum()) {
-            return Err(ControlError::NonFinite { term: Term::Torque });
-        }
-        Ok(Eval {
+        // A lane whose flat map fails its guards fails the stage's checks (its thrust NaN);
+        // `stage_error` names the guard.
+        let nan = c::<S>(f64::NAN);
+        LaneStage {
             command: Command {
-                thrust_n: thrust,
+                thrust_n: thrust.select(map.ok(&self.guards), nan),
                 torque_nm: torque,
             },
-            derivative: d_int,
             diag: Px4Diag {
                 target: *t,
                 force_n: f,
@@ -278,7 +336,102 @@ impl<T: Real> Controller<T> for Px4Cascade<T> {
                 omega_sp_rad_s: omega_sp,
                 e_q,
                 tilt: m.q.tilt_factor(),
+                map,
+            },
+            state_sum: integral.sum(),
+        }
+    }
+
+    fn stage_error(&self, st: &LaneStage<S, Px4Diag<S>>, l: usize) -> Option<ControlError> {
+        use nalgebra::ComplexField;
+        if !lane(st.state_sum, l).is_finite() {
+            return Some(ControlError::NonFinite { term: Term::State });
+        }
+        st.diag.map.lane_error(&self.guards, l).or_else(|| {
+            let cmd = lane(st.command.thrust_n + st.command.torque_nm.sum(), l);
+            (!cmd.is_finite()).then_some(ControlError::NonFinite { term: Term::Torque })
+        })
+    }
+}
+
+/// The PX4-style cascade (module docs). Its state is the velocity integral (m/s²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Px4Cascade<T> {
+    kernel: Px4Kernel<T>,
+}
+
+impl<T: Real> Px4Cascade<T> {
+    /// The law with validated gains.
+    pub fn new(params: Px4Params<T>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            kernel: Px4Kernel {
+                guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
+                params,
             },
         })
+    }
+
+    /// The validated gains.
+    pub fn params(&self) -> &Px4Params<T> {
+        &self.kernel.params
+    }
+
+    /// The lane kernel (width 1).
+    pub fn kernel(&self) -> &Px4Kernel<T> {
+        &self.kernel
+    }
+}
+
+impl<T: Real> Controller<T> for Px4Cascade<T> {
+    type Input = Se3Input<T>;
+    type State = Vector3<T>;
+    /// Per axis 1 (integrate) or 0 (frozen at its clamp) for the step.
+    type Hold = Vector3<T>;
+    type Diag = Px4Diag<T>;
+    type Prepared = (Se3Input<T>, InputChecks<T>);
+
+    fn initial_state(&self, input: &Se3Input<T>) -> Result<Vector3<T>, ControlError> {
+        self.prepare(input).map(|_| Vector3::zeros())
+    }
+
+    fn hold(&self, integral: &Vector3<T>, pre: &Self::Prepared) -> Vector3<T> {
+        self.kernel.hold(integral, pre)
+    }
+
+    fn prepare(&self, input: &Se3Input<T>) -> Result<Self::Prepared, ControlError> {
+        prepare_scalar(&self.kernel, input)
+    }
+
+    fn eval_prepared(
+        &self,
+        integral: &Vector3<T>,
+        pre: &Self::Prepared,
+        integrate: &Vector3<T>,
+    ) -> Result<Eval<T, Vector3<T>, Px4Diag<T>>, ControlError> {
+        eval_scalar(&self.kernel, integral, pre, integrate)
+    }
+
+    fn held_tick(
+        &self,
+        x: &Vector3<T>,
+        pre: &Self::Prepared,
+        hold: &Vector3<T>,
+        h: T,
+    ) -> Result<HeldTick<T, Px4Diag<T>, Vector3<T>>, ControlError> {
+        held_tick_scalar(&self.kernel, x, pre, hold, h)
+    }
+}
+
+/// Every gain per lane: nothing is shared.
+impl<T: Real> crate::batch::Batched<T> for Px4Cascade<T> {
+    type Lanes<S: Lane> = Px4Kernel<S>;
+    fn differ(_: &[Self]) -> Option<&'static str> {
+        None
+    }
+    fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Px4Kernel<S> {
+        let k: [Px4Kernel<T>; crate::batch::MAX_LANES] =
+            core::array::from_fn(|l| laws[l.min(laws.len() - 1)].kernel);
+        Px4Kernel::gather(&k[..S::LANES])
     }
 }

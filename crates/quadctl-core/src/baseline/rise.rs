@@ -145,6 +145,9 @@ impl<S: Lane> LaneState<S> for RiseState<S> {
             e2z_0: self.e2z_0.select(m, other.e2z_0),
         }
     }
+    fn splat(x: &RiseState<S::Element>) -> Self {
+        x.map(S::splat)
+    }
 }
 
 /// `sgn(e2)` of both loops, held over an integration step.

@@ -17,12 +17,18 @@
 use nalgebra::Vector3;
 
 use super::geometric::so3_torque;
-use crate::controller::{Command, Controller, Eval};
+use crate::controller::{
+    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, eval_scalar, held_tick_scalar,
+    prepare_scalar,
+};
 use crate::error::{ControlError, ParamError, Term, positive, positive3};
+use crate::full_state::InputChecks;
 use crate::ode::Stateless;
-use crate::position::{AttitudeTarget, FlatGuards, FlatSample, ForceJet, attitude_from_force};
+use crate::position::{
+    AttitudeTarget, FlatGuards, FlatMap, FlatSample, ForceJet, attitude_from_force,
+};
 use crate::quat::{Quat, cross};
-use crate::scalar::{Real, c, finite};
+use crate::scalar::{Lane, Mask, Real, c, finite, lane};
 
 crate::defaults::params_type! {
     /// Gains of [`LeeSe3`].
@@ -50,6 +56,22 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Se3Params<T> {
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> Se3Params<U> {
+        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
+        Se3Params {
+            k_x_n_per_m: self.k_x_n_per_m.map(f),
+            k_v_n_s_per_m: self.k_v_n_s_per_m.map(f),
+            mass_estimate_kg: f(self.mass_estimate_kg),
+            gravity_m_s2: f(self.gravity_m_s2),
+            k_r_nm: self.k_r_nm.map(f),
+            k_omega_nm_s: self.k_omega_nm_s.map(f),
+            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
+            guard_force_min_n: f(self.guard_force_min_n),
+            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
+        }
+    }
+
     /// The gains on a vehicle whose inertia is `s` times (per axis) and mass `r` times this
     /// one's, by the similarity rule (`docs/vehicles.md`): the position gains, `m̂` and the force
     /// guard times `r`, the attitude gains and `Ĵ` times `s`.
@@ -134,21 +156,25 @@ impl<T: nalgebra::Scalar + Copy> Se3Input<T> {
     }
 }
 
+impl<S: Lane> Se3Input<S> {
+    /// The input guards' terms, per lane (see [`InputChecks`]): measurement, then reference.
+    #[inline(always)]
+    #[allow(clippy::eq_op)] // `x − x` is the test
+    pub fn checks(&self) -> InputChecks<S> {
+        let m = &self.meas;
+        let meas = m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum();
+        // `x − x`: 0 when the sum is finite, NaN otherwise (the form `InputChecks` reads).
+        InputChecks {
+            meas: meas - meas,
+            reference: self.reference.finiteness_sum() - self.reference.finiteness_sum(),
+        }
+    }
+}
+
 impl<T: Real> Se3Input<T> {
     /// The input guards of a full-pose law: the measurement, then the reference, finite.
     pub fn check(&self) -> Result<(), ControlError> {
-        let m = &self.meas;
-        if !finite(m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        if !finite(self.reference.finiteness_sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Reference,
-            });
-        }
-        Ok(())
+        self.checks().lane_error(0).map_or(Ok(()), Err)
     }
 }
 
@@ -167,31 +193,94 @@ pub struct Se3Diag<T> {
     pub tilt: T,
 }
 
-/// Lee, Leok & McClamroch's SE(3) controller (stateless, full state; see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LeeSe3<T> {
-    params: Se3Params<T>,
-    guards: FlatGuards<T>,
+impl<T: nalgebra::Scalar + Copy> Se3Diag<T> {
+    /// `f` of every signal (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Se3Diag<U> {
+        Se3Diag {
+            target: self.target.map(&f),
+            force_n: self.force_n.map(&f),
+            e_m: self.e_m.map(&f),
+            e_q: self.e_q.map(&f),
+            tilt: f(self.tilt),
+        }
+    }
 }
 
-impl<T: Real> LeeSe3<T> {
-    /// The law with validated gains.
-    pub fn new(params: Se3Params<T>) -> Result<Self, ParamError> {
-        params.validate()?;
-        Ok(Self {
-            guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
-            params,
-        })
+crate::controller::per_lane_by_map!(Se3Diag);
+
+/// The whole evaluation of a stateless full-pose law (its command depends on the input alone)
+/// with what its guards read, in their order: the input's finiteness, the flat map's guards,
+/// the command's finiteness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PosePrepared<T, D> {
+    /// The command.
+    pub command: Command<T>,
+    /// Its diagnostics.
+    pub diag: D,
+    /// The input guards' terms.
+    pub checks: InputChecks<T>,
+    /// The flat map (its guards).
+    pub map: FlatMap<T>,
+}
+
+impl<S: Lane, D> PosePrepared<S, D> {
+    /// Per lane: every guard passes.
+    #[inline(always)]
+    pub fn ok(&self, g: &FlatGuards<S>) -> Mask<S> {
+        self.checks.ok()
+            & self.map.ok(g)
+            & finite(self.command.thrust_n + self.command.torque_nm.sum())
     }
 
-    /// The validated gains.
-    pub fn params(&self) -> &Se3Params<T> {
-        &self.params
+    /// The first failed guard of lane `l`, in order: measurement, reference, the flat map's
+    /// (force, tilt, target), the command (reported as the torque).
+    pub fn lane_error(&self, g: &FlatGuards<S>, l: usize) -> Option<ControlError> {
+        use nalgebra::ComplexField;
+        self.checks
+            .lane_error(l)
+            .or_else(|| self.map.lane_error(g, l))
+            .or_else(|| {
+                let sum = lane(self.command.thrust_n + self.command.torque_nm.sum(), l);
+                (!sum.is_finite()).then_some(ControlError::NonFinite { term: Term::Torque })
+            })
+    }
+}
+
+/// The lane kernel of [`LeeSe3`]: its gains and its flat map's guards (one lane per run; at
+/// width 1 the scalar law).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Se3Kernel<S> {
+    /// The gains.
+    pub params: Se3Params<S>,
+    /// The flat map's guards.
+    pub guards: FlatGuards<S>,
+}
+
+impl<S: Lane> Se3Kernel<S> {
+    /// One lane per run from `S::LANES` runs' kernels (`k[l]` is lane `l`; a shorter slice
+    /// repeats its last entry).
+    pub fn gather(k: &[Se3Kernel<S::Element>]) -> Self {
+        use crate::baseline::{gather1, gather3};
+        Se3Kernel {
+            params: Se3Params {
+                k_x_n_per_m: gather3(k, |q| q.params.k_x_n_per_m),
+                k_v_n_s_per_m: gather3(k, |q| q.params.k_v_n_s_per_m),
+                mass_estimate_kg: gather1(k, |q| q.params.mass_estimate_kg),
+                gravity_m_s2: gather1(k, |q| q.params.gravity_m_s2),
+                k_r_nm: gather3(k, |q| q.params.k_r_nm),
+                k_omega_nm_s: gather3(k, |q| q.params.k_omega_nm_s),
+                inertia_estimate_kg_m2: gather3(k, |q| q.params.inertia_estimate_kg_m2),
+                guard_force_min_n: gather1(k, |q| q.params.guard_force_min_n),
+                guard_tilt_max_deg: gather1(k, |q| q.params.guard_tilt_max_deg),
+            },
+            guards: FlatGuards::gather(k, |q| q.guards),
+        }
     }
 
-    /// The command and diagnostics for `input`.
-    pub fn command(&self, input: &Se3Input<T>) -> Result<(Command<T>, Se3Diag<T>), ControlError> {
-        input.check()?;
+    /// Command, diagnostics and flat map for `input`, every guard aside.
+    #[inline(always)]
+    pub fn law(&self, input: &Se3Input<S>) -> (Command<S>, Se3Diag<S>, FlatMap<S>) {
         let (m, r, p) = (&input.meas, &input.reference, &self.params);
         let mass = p.mass_estimate_kg;
         let (e_x, e_v) = (m.p_m - r.p_m, m.v_m_s - r.v_m_s);
@@ -222,7 +311,6 @@ impl<T: Real> LeeSe3<T> {
             [r.yaw_rad, r.yaw_rate_rad_s, r.yaw_acc_rad_s2],
             &m.q,
         );
-        map.check(&self.guards)?;
         let t = &map.target;
         let (torque, e_q) = so3_torque(
             &m.q,
@@ -236,19 +324,93 @@ impl<T: Real> LeeSe3<T> {
             thrust_n: thrust,
             torque_nm: torque,
         };
-        if !finite(cmd.thrust_n + cmd.torque_nm.sum()) {
-            return Err(ControlError::NonFinite { term: Term::Torque });
+        let diag = Se3Diag {
+            target: *t,
+            force_n: f,
+            e_m: -e_x,
+            e_q,
+            tilt: m.q.tilt_factor(),
+        };
+        (cmd, diag, map)
+    }
+}
+
+/// Lee et al.'s SE(3) law over the lane scalar: stateless, its whole evaluation prepared from
+/// the input (the scalar [`LeeSe3`] runs it at width 1).
+impl<S: Lane> LaneLaw<S> for Se3Kernel<S> {
+    type Input = Se3Input<S>;
+    type State = Stateless;
+    type Hold = ();
+    type Diag = Se3Diag<S>;
+    type Prepared = PosePrepared<S, Se3Diag<S>>;
+
+    #[inline(always)]
+    fn prepare(&self, input: &Se3Input<S>) -> (Self::Prepared, Mask<S>) {
+        let (command, diag, map) = self.law(input);
+        let pre = PosePrepared {
+            command,
+            diag,
+            checks: input.checks(),
+            map,
+        };
+        (pre, pre.ok(&self.guards))
+    }
+
+    #[inline]
+    fn prepare_error(&self, pre: &Self::Prepared, l: usize) -> Option<ControlError> {
+        pre.lane_error(&self.guards, l)
+    }
+
+    #[inline(always)]
+    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
+
+    #[inline(always)]
+    fn stage(
+        &self,
+        _: &Stateless,
+        pre: &Self::Prepared,
+        _: &(),
+        _: &mut Stateless,
+    ) -> LaneStage<S, Se3Diag<S>> {
+        LaneStage {
+            command: pre.command,
+            diag: pre.diag,
+            state_sum: S::zero(),
         }
-        Ok((
-            cmd,
-            Se3Diag {
-                target: *t,
-                force_n: f,
-                e_m: -e_x,
-                e_q,
-                tilt: m.q.tilt_factor(),
+    }
+}
+
+/// Lee, Leok & McClamroch's SE(3) controller (stateless, full state; see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeeSe3<T> {
+    kernel: Se3Kernel<T>,
+}
+
+impl<T: Real> LeeSe3<T> {
+    /// The law with validated gains.
+    pub fn new(params: Se3Params<T>) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            kernel: Se3Kernel {
+                guards: FlatGuards::new(params.guard_force_min_n, params.guard_tilt_max_deg)?,
+                params,
             },
-        ))
+        })
+    }
+
+    /// The validated gains.
+    pub fn params(&self) -> &Se3Params<T> {
+        &self.kernel.params
+    }
+
+    /// The lane kernel (width 1).
+    pub fn kernel(&self) -> &Se3Kernel<T> {
+        &self.kernel
+    }
+
+    /// The command and diagnostics for `input`.
+    pub fn command(&self, input: &Se3Input<T>) -> Result<(Command<T>, Se3Diag<T>), ControlError> {
+        prepare_scalar(&self.kernel, input).map(|p| (p.command, p.diag))
     }
 }
 
@@ -257,28 +419,47 @@ impl<T: Real> Controller<T> for LeeSe3<T> {
     type State = Stateless;
     type Hold = ();
     type Diag = Se3Diag<T>;
-    type Prepared = (Command<T>, Se3Diag<T>);
+    type Prepared = PosePrepared<T, Se3Diag<T>>;
 
     fn initial_state(&self, input: &Se3Input<T>) -> Result<Stateless, ControlError> {
-        self.command(input).map(|_| Stateless)
+        self.prepare(input).map(|_| Stateless)
     }
 
     fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
 
     fn prepare(&self, input: &Se3Input<T>) -> Result<Self::Prepared, ControlError> {
-        self.command(input)
+        prepare_scalar(&self.kernel, input)
     }
 
     fn eval_prepared(
         &self,
-        _: &Stateless,
+        x: &Stateless,
         pre: &Self::Prepared,
         _: &(),
     ) -> Result<Eval<T, Stateless, Se3Diag<T>>, ControlError> {
-        Ok(Eval {
-            command: pre.0,
-            derivative: Stateless,
-            diag: pre.1,
-        })
+        eval_scalar(&self.kernel, x, pre, &())
+    }
+
+    fn held_tick(
+        &self,
+        x: &Stateless,
+        pre: &Self::Prepared,
+        _: &(),
+        h: T,
+    ) -> Result<HeldTick<T, Se3Diag<T>, Stateless>, ControlError> {
+        held_tick_scalar(&self.kernel, x, pre, &(), h)
+    }
+}
+
+/// Every gain per lane: nothing is shared.
+impl<T: Real> crate::batch::Batched<T> for LeeSe3<T> {
+    type Lanes<S: Lane> = Se3Kernel<S>;
+    fn differ(_: &[Self]) -> Option<&'static str> {
+        None
+    }
+    fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Se3Kernel<S> {
+        let k: [Se3Kernel<T>; crate::batch::MAX_LANES] =
+            core::array::from_fn(|l| laws[l.min(laws.len() - 1)].kernel);
+        Se3Kernel::gather(&k[..S::LANES])
     }
 }

@@ -5,10 +5,8 @@
 //! [`tick_lanes`] is [`crate::Sampled::step`] for every lane at once.
 
 pub mod ofb;
-pub mod per_lane;
 
 pub use ofb::{BatchError, OfbBatch, compatible};
-pub use per_lane::{Lanes, PerLaneLaw};
 
 use crate::controller::{Command, LaneLaw, LaneState, PerLane};
 use crate::error::ControlError;
@@ -16,6 +14,32 @@ use crate::scalar::{Lane, Mask, all, c, gather};
 
 /// The most lanes a lane scalar has (`F32x8`).
 pub const MAX_LANES: usize = 8;
+
+/// A scalar law that flies in a lock-step batch: its lane kernel at any lane scalar (at `T`,
+/// the kernel its own controller runs) and how a batch gathers it from its runs' laws.
+pub trait Batched<T: crate::Real>: Copy {
+    /// The lane kernel at the lane scalar `S`.
+    type Lanes<S: Lane>: Copy;
+    /// The configuration key of a setting that `laws` differ in and that a batch shares (a
+    /// switching kind, the NN's `V̄`), if any.
+    fn differ(laws: &[Self]) -> Option<&'static str>;
+    /// One lane per run (`laws[l]` in lane `l`; a shorter slice repeats its last entry), of
+    /// runs that do not [`differ`](Batched::differ).
+    fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Self::Lanes<S>;
+}
+
+impl<T: crate::Real> Batched<T> for crate::ofb::Xian2015Ofb<T> {
+    type Lanes<S: Lane> = crate::ofb::Xian2015Params<S>;
+    fn differ(laws: &[Self]) -> Option<&'static str> {
+        laws.iter()
+            .find_map(|l| compatible(&laws[0], l).err().map(|e| e.field()))
+    }
+    fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Self::Lanes<S> {
+        let p: [crate::ofb::Xian2015Params<T>; MAX_LANES] =
+            core::array::from_fn(|l| *laws[l.min(laws.len() - 1)].params());
+        crate::ofb::Xian2015Params::gather(&p[..S::LANES])
+    }
+}
 
 /// One tick of every lane: the command held until the next tick, diagnostics, held terms and
 /// the error of each lane whose tick failed (its state is then left as it was).

@@ -263,6 +263,9 @@ impl<S: Lane> LaneState<S> for OfbState<S> {
     fn select(&self, m: Mask<S>, other: &Self) -> Self {
         self.zip_map(other, |a, b| a.select(m, b))
     }
+    fn splat(x: &OfbState<S::Element>) -> Self {
+        x.map(S::splat)
+    }
 }
 
 /// The paper's controller (validated parameters; construct with [`Xian2015Ofb::new`]).

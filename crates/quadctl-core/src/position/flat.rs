@@ -155,6 +155,16 @@ impl<T: Real> FlatGuards<T> {
     }
 }
 
+impl<S: Lane> FlatGuards<S> {
+    /// One lane per run: lane `l` is `f(&p[l])` (a shorter slice repeats its last entry).
+    pub fn gather<P>(p: &[P], f: impl Fn(&P) -> FlatGuards<S::Element>) -> Self {
+        FlatGuards {
+            force_min_n: crate::scalar::gather1(p, |q| f(q).force_min_n),
+            cos_tilt_min: crate::scalar::gather1(p, |q| f(q).cos_tilt_min),
+        }
+    }
+}
+
 /// The flat map's result: the attitude target and what its guards read.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlatMap<T> {
@@ -166,6 +176,19 @@ pub struct FlatMap<T> {
     pub cos_tilt: T,
     /// `b3`, the desired thrust direction (inertial).
     pub b3: Vector3<T>,
+}
+
+impl<T: nalgebra::Scalar + Copy> FlatMap<T> {
+    /// `f` of every component.
+    #[inline]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FlatMap<U> {
+        FlatMap {
+            target: self.target.map(&f),
+            force_norm_n: f(self.force_norm_n),
+            cos_tilt: f(self.cos_tilt),
+            b3: self.b3.map(&f),
+        }
+    }
 }
 
 impl<S: Lane> FlatMap<S> {

@@ -18,22 +18,28 @@
 //!
 //! The derivation and the choices are in `docs/position-loop.md`.
 
+mod attitude;
 pub mod flat;
+mod loop_law;
+mod scalar;
 
 use nalgebra::Vector3;
 
+pub(crate) use attitude::full_state_attitude_law;
+pub use attitude::{AttitudeKernel, AttitudeLaw};
 pub use flat::{
     AttitudeTarget, FlatGuards, FlatMap, FlatSample, ForceJet, attitude_from_force, thrust_axis,
 };
+pub use loop_law::{
+    LoopTarget, PositionInput, PositionKernel, PositionLaneDiag, PositionLoopDiag,
+    PositionLoopHold, PositionLoopState, PositionPrepared, StepStart,
+};
+pub use scalar::PositionLoop;
 
-use core::convert::Infallible;
-
-use crate::controller::{Command, Controller, Eval, HeldTick, RunnerGuards};
-use crate::error::{ControlError, ParamError, Term, positive};
-use crate::ode::{OdeState, rk4_step};
-use crate::ofb::{OfbInput, OutputMeasurement, TrackingReference};
-use crate::quat::Quat;
-use crate::scalar::{Lane, Real, c, finite, sgn, v3};
+use crate::controller::PerLane;
+use crate::error::{ParamError, positive};
+use crate::ode::OdeState;
+use crate::scalar::{Lane, Mask, Real, c, lane, sgn, v3};
 use crate::switching::Switching;
 
 crate::defaults::params_type! {
@@ -116,6 +122,53 @@ impl<T: Real> OfbPositionParams<T> {
     }
 }
 
+impl<T: Real> OfbPositionParams<T> {
+    /// The same gains in another precision (rounded to nearest; validate the result).
+    pub fn cast<U: Real>(&self) -> OfbPositionParams<U> {
+        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
+        OfbPositionParams {
+            k1_n: self.k1_n.map(f),
+            k2: self.k2.map(f),
+            mass_estimate_kg: f(self.mass_estimate_kg),
+            gravity_m_s2: f(self.gravity_m_s2),
+            command_filter_rad_s: f(self.command_filter_rad_s),
+            command_filter_damping: f(self.command_filter_damping),
+            lateral_switch: self.lateral_switch.map_phi(f),
+            vertical_switch: self.vertical_switch.map_phi(f),
+            guard_force_min_n: f(self.guard_force_min_n),
+            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
+            force_scale: f(self.force_scale),
+        }
+    }
+}
+
+impl<S: Lane> OfbPositionParams<S> {
+    /// One lane per run from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice repeats
+    /// its last entry). The switching kinds are shared: taken from `p[0]` (check them with
+    /// [`Switching::same_kind`] first), their widths per lane.
+    pub fn gather<P>(p: &[P], f: impl Fn(&P) -> OfbPositionParams<S::Element>) -> Self {
+        use crate::scalar::{gather1, gather3};
+        let p0 = f(&p[0]);
+        OfbPositionParams {
+            k1_n: gather3(p, |q| f(q).k1_n),
+            k2: gather3(p, |q| f(q).k2),
+            mass_estimate_kg: gather1(p, |q| f(q).mass_estimate_kg),
+            gravity_m_s2: gather1(p, |q| f(q).gravity_m_s2),
+            command_filter_rad_s: gather1(p, |q| f(q).command_filter_rad_s),
+            command_filter_damping: gather1(p, |q| f(q).command_filter_damping),
+            lateral_switch: p0
+                .lateral_switch
+                .map_phi(|_| gather1(p, |q| f(q).lateral_switch.phi_or_one())),
+            vertical_switch: p0
+                .vertical_switch
+                .map_phi(|_| gather1(p, |q| f(q).vertical_switch.phi_or_one())),
+            guard_force_min_n: gather1(p, |q| f(q).guard_force_min_n),
+            guard_tilt_max_deg: gather1(p, |q| f(q).guard_tilt_max_deg),
+            force_scale: gather1(p, |q| f(q).force_scale),
+        }
+    }
+}
+
 /// State of the position loop: the filter (70) per axis and the command filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OfbPositionState<T> {
@@ -141,6 +194,53 @@ impl<T: Lane> OdeState<T> for OfbPositionState<T> {
     }
 }
 
+impl<T: nalgebra::Scalar + Copy> OfbPositionState<T> {
+    /// `f` of every component (one lane, or a change of precision).
+    #[inline(always)]
+    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> OfbPositionState<U> {
+        OfbPositionState {
+            e_f: self.e_f.map(&f),
+            p_f: self.p_f.map(&f),
+            f_c: self.f_c.map(&f),
+            f_c_dot: self.f_c_dot.map(&f),
+        }
+    }
+}
+
+impl<S: Lane> PerLane<S> for OfbPositionState<S> {
+    type Scalar = OfbPositionState<S::Element>;
+    #[inline(always)]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| lane(x, l))
+    }
+}
+
+impl<S: Lane> crate::controller::LaneState<S> for OfbPositionState<S> {
+    #[inline(always)]
+    fn select(&self, m: Mask<S>, o: &Self) -> Self {
+        let s = |a: &nalgebra::Vector3<S>, b: &nalgebra::Vector3<S>| {
+            a.zip_map(b, |x, y| x.select(m, y))
+        };
+        OfbPositionState {
+            e_f: s(&self.e_f, &o.e_f),
+            p_f: s(&self.p_f, &o.p_f),
+            f_c: s(&self.f_c, &o.f_c),
+            f_c_dot: s(&self.f_c_dot, &o.f_c_dot),
+        }
+    }
+    fn splat(x: &OfbPositionState<S::Element>) -> Self {
+        x.map(S::splat)
+    }
+}
+
+impl<S: Lane> OfbPositionState<S> {
+    /// The sum of the components (finite exactly when they all are, short of overflow).
+    #[inline(always)]
+    pub fn finiteness_sum(&self) -> S {
+        self.e_f.sum() + self.p_f.sum() + self.f_c.sum() + self.f_c_dot.sum()
+    }
+}
+
 /// One evaluation of the position loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PositionEval<T> {
@@ -157,7 +257,7 @@ pub struct PositionEval<T> {
 
 impl<S: Lane> OfbPositionParams<S> {
     /// `sgn(e + e_f)` of (79) per axis, held over a step.
-    #[inline]
+    #[inline(always)]
     pub fn hold(&self, x: &OfbPositionState<S>, e: &Vector3<S>) -> Vector3<S> {
         v3(|i| sgn(e[i] + x.e_f[i]))
     }
@@ -167,7 +267,7 @@ impl<S: Lane> OfbPositionParams<S> {
     /// `F = m̂(g e3 + p̈_d) + F_fb`; the command filter
     /// `F̈_c = ω_c²(F_fb − F_c) − 2ζ_c ω_c Ḟ_c`, and the jet
     /// `(m̂(g e3 + p̈_d) + F_c, m̂ p⃛_d + Ḟ_c, m̂ p⁗_d + F̈_c)`.
-    #[inline]
+    #[inline(always)]
     pub fn force(
         &self,
         x: &OfbPositionState<S>,
@@ -223,367 +323,5 @@ impl<S: Lane> OfbPositionParams<S> {
             f_c: Vector3::zeros(),
             f_c_dot: Vector3::zeros(),
         }
-    }
-}
-
-/// An attitude law the position loop can drive: how to build its input from what it senses and
-/// the target. Its altitude term, if it has one, is given `z_d = z` (and `ż_d = ż`), so it rests;
-/// its thrust is replaced by the position loop's.
-pub trait AttitudeLaw<T: Real>: Controller<T> {
-    /// What the law measures of the vehicle (the paper's law: `q` and `z`; a full-state law `q`,
-    /// `ω`, `z`, `ż`).
-    type Sensed: crate::measurement::Sensed<T>;
-    /// The measured attitude `q`.
-    fn attitude(sensed: &Self::Sensed) -> Quat<T>;
-    /// The law's input for the target.
-    fn input(sensed: &Self::Sensed, target: &AttitudeTarget<T>) -> Self::Input;
-}
-
-impl<T: Real> AttitudeLaw<T> for crate::ofb::Xian2015Ofb<T> {
-    type Sensed = OutputMeasurement<T>;
-    fn attitude(s: &OutputMeasurement<T>) -> Quat<T> {
-        s.q
-    }
-    fn input(s: &OutputMeasurement<T>, t: &AttitudeTarget<T>) -> OfbInput<T> {
-        OfbInput {
-            meas: *s,
-            reference: TrackingReference {
-                q_d: t.q_d,
-                omega_d_rad_s: t.omega_d_rad_s,
-                omega_d_dot_rad_s2: t.omega_d_dot_rad_s2,
-                z_d_m: s.z_m,
-            },
-        }
-    }
-}
-
-/// [`AttitudeLaw`] for full-state laws (`Input = FullStateInput<T>`), invoked by the module
-/// that defines them.
-macro_rules! full_state_attitude_law {
-    ($($law:ty),*) => {$(
-        impl<T: $crate::scalar::Real> $crate::position::AttitudeLaw<T> for $law {
-            type Sensed = $crate::measurement::FullStateMeasurement<T>;
-            fn attitude(s: &Self::Sensed) -> $crate::quat::Quat<T> {
-                s.q
-            }
-            fn input(
-                s: &Self::Sensed,
-                t: &$crate::position::AttitudeTarget<T>,
-            ) -> $crate::full_state::FullStateInput<T> {
-                $crate::full_state::FullStateInput {
-                    meas: *s,
-                    reference: $crate::full_state::FullReference {
-                        q_d: t.q_d,
-                        omega_d_rad_s: t.omega_d_rad_s,
-                        omega_d_dot_rad_s2: t.omega_d_dot_rad_s2,
-                        z_d_m: s.z_m,
-                        zdot_d_m_s: s.zdot_m_s,
-                        zddot_d_m_s2: T::zero(),
-                    },
-                }
-            }
-        }
-    )*};
-}
-pub(crate) use full_state_attitude_law;
-
-/// The input of a [`PositionLoop`]: the measured position (no velocity), what the attitude law
-/// senses, and the flat reference.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PositionInput<T, M> {
-    /// Measured position `p` (m, inertial).
-    pub p_m: Vector3<T>,
-    /// What the attitude law measures (for the paper's law: `q` and `z` only).
-    pub sensed: M,
-    /// The flat reference at this instant.
-    pub reference: FlatSample<T>,
-}
-
-impl<T: Real, M: crate::measurement::Sensed<T>> PositionInput<T, M> {
-    /// The input from the canonical measurement: the position and what the attitude law senses
-    /// (for the paper's law `q` and `z` only: no velocity).
-    #[inline(always)]
-    pub fn new(m: &crate::measurement::Measurement<T>, reference: FlatSample<T>) -> Self {
-        PositionInput {
-            p_m: m.p_m,
-            sensed: M::sensed(m),
-            reference,
-        }
-    }
-}
-
-/// State of a [`PositionLoop`]: the position loop's and the attitude law's.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PositionLoopState<T, A> {
-    /// The position loop's filters.
-    pub position: OfbPositionState<T>,
-    /// The attitude law's state.
-    pub attitude: A,
-}
-
-impl<T: Real, A: OdeState<T>> OdeState<T> for PositionLoopState<T, A> {
-    #[inline]
-    fn add_scaled(&self, k: T, d: &Self) -> Self {
-        Self {
-            position: self.position.add_scaled(k, &d.position),
-            attitude: self.attitude.add_scaled(k, &d.attitude),
-        }
-    }
-}
-
-/// Held terms of a [`PositionLoop`]: the position signs, and what the step's start computed
-/// (`None` when the start failed a guard: the evaluation reports which).
-#[derive(Clone, Copy, Debug)]
-pub struct PositionLoopHold<T, H, P> {
-    /// `sgn(e + e_f)` per axis.
-    pub position: Vector3<T>,
-    /// The step's start.
-    pub start: Option<StepStart<T, H, P>>,
-}
-
-/// What a [`PositionLoop`] step's start computes: its position evaluation and attitude target,
-/// and the attitude law's prepared input and held terms for that target.
-#[derive(Clone, Copy, Debug)]
-pub struct StepStart<T, H, P> {
-    /// The position evaluation at the start.
-    pub position: PositionEval<T>,
-    /// The attitude target at the start.
-    pub target: AttitudeTarget<T>,
-    /// The attitude law's input-only terms for it.
-    pub attitude_pre: P,
-    /// The attitude law's held terms.
-    pub attitude_hold: H,
-}
-
-/// Diagnostics of a [`PositionLoop`] evaluation.
-#[derive(Clone, Copy, Debug)]
-pub struct PositionLoopDiag<T, D> {
-    /// The attitude target handed to the attitude law.
-    pub target: AttitudeTarget<T>,
-    /// The force of the thrust (N, inertial).
-    pub force_n: Vector3<T>,
-    /// `e = p_d − p` (m).
-    pub e_m: Vector3<T>,
-    /// The attitude law's diagnostics.
-    pub attitude: D,
-}
-
-/// The output-feedback position loop around the attitude law `A` (see the module docs).
-///
-/// ```
-/// use quadctl_core::nalgebra::{SMatrix, Vector3};
-/// use quadctl_core::ofb::{OutputMeasurement, Xian2015Ofb, Xian2015Params};
-/// use quadctl_core::position::{FlatSample, OfbPositionParams, PositionInput, PositionLoop};
-/// use quadctl_core::{Quat, Sampled};
-///
-/// let vbar = SMatrix::from_fn(|i, k| ((i + 2 * k) % 5) as f64 / 5.0 - 0.4);
-/// let attitude = Xian2015Ofb::new(Xian2015Params::paper(vbar))?;
-/// let mut ctl = Sampled::new(PositionLoop::new(OfbPositionParams::paper_like(2.0), attitude)?);
-/// let input = PositionInput {
-///     p_m: Vector3::new(0.0, 0.0, 1.0),
-///     sensed: OutputMeasurement { q: Quat::identity(), z_m: 1.0 }, // no velocity, no ω
-///     reference: FlatSample::hover(Vector3::new(0.5, 0.0, 1.0), 0.0),
-/// };
-/// let tick = ctl.step(&input, 1e-3).expect("inside the guards");
-/// // Half a metre short in x: the loop asks for thrust ≈ m g and the target leans towards +x.
-/// assert!((tick.command.thrust_n - 2.0 * 9.81).abs() < 10.0);
-/// assert!(tick.diag.force_n.x > 0.0);
-/// # Ok::<(), quadctl_core::ParamError>(())
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PositionLoop<T, A> {
-    position: OfbPositionParams<T>,
-    guards: FlatGuards<T>,
-    attitude: A,
-}
-
-impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
-    /// The loop with validated position gains around the (validated) attitude law.
-    pub fn new(position: OfbPositionParams<T>, attitude: A) -> Result<Self, ParamError> {
-        position.validate()?;
-        Ok(Self {
-            guards: FlatGuards::new(position.guard_force_min_n, position.guard_tilt_max_deg)?,
-            position,
-            attitude,
-        })
-    }
-
-    /// The position gains.
-    pub fn position(&self) -> &OfbPositionParams<T> {
-        &self.position
-    }
-
-    /// The attitude law.
-    pub fn attitude(&self) -> &A {
-        &self.attitude
-    }
-
-    fn checked_error(input: &PositionInput<T, A::Sensed>) -> Result<Vector3<T>, ControlError> {
-        if !finite(input.p_m.sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Measurement,
-            });
-        }
-        if !finite(input.reference.finiteness_sum()) {
-            return Err(ControlError::NonFinite {
-                term: Term::Reference,
-            });
-        }
-        Ok(input.reference.p_m - input.p_m)
-    }
-
-    /// The position evaluation, the target and the attitude law's input at state `x`.
-    #[allow(clippy::type_complexity)]
-    fn target(
-        &self,
-        x: &OfbPositionState<T>,
-        input: &PositionInput<T, A::Sensed>,
-        hold: &Vector3<T>,
-    ) -> Result<(PositionEval<T>, AttitudeTarget<T>, A::Input), ControlError> {
-        let e = Self::checked_error(input)?;
-        let sum = x.e_f.sum() + x.p_f.sum() + x.f_c.sum() + x.f_c_dot.sum();
-        if !finite(sum) {
-            return Err(ControlError::NonFinite { term: Term::State });
-        }
-        let ev = self.position.force(x, &e, &input.reference, hold);
-        let r = &input.reference;
-        let q = A::attitude(&input.sensed);
-        let map = attitude_from_force(&ev.jet, [r.yaw_rad, r.yaw_rate_rad_s, r.yaw_acc_rad_s2], &q);
-        map.check(&self.guards)?;
-        Ok((ev, map.target, A::input(&input.sensed, &map.target)))
-    }
-}
-
-impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A> {
-    type Input = PositionInput<T, A::Sensed>;
-    type State = PositionLoopState<T, A::State>;
-    type Hold = PositionLoopHold<T, A::Hold, A::Prepared>;
-    type Diag = PositionLoopDiag<T, A::Diag>;
-    // The attitude law's input depends on the loop's state: nothing is input-only.
-    type Prepared = PositionInput<T, A::Sensed>;
-
-    fn runner_guards(&self) -> RunnerGuards {
-        // q_d is taken in the hemisphere of q, so e0 = q·q_d ≥ 0 at every evaluation; the
-        // attitude law's own guards are kept.
-        self.attitude.runner_guards()
-    }
-
-    fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError> {
-        let e = Self::checked_error(input)?;
-        let position = self.position.initial_state(&e);
-        let hold = self.position.hold(&position, &e);
-        let (_, _, a_in) = self.target(&position, input, &hold)?;
-        Ok(PositionLoopState {
-            position,
-            attitude: self.attitude.initial_state(&a_in)?,
-        })
-    }
-
-    fn hold(&self, x: &Self::State, input: &Self::Prepared) -> Self::Hold {
-        let e = input.reference.p_m - input.p_m;
-        let position = self.position.hold(&x.position, &e);
-        let start = self
-            .target(&x.position, input, &position)
-            .and_then(|(ev, target, a_in)| {
-                let pre = self.attitude.prepare(&a_in)?;
-                Ok(StepStart {
-                    position: ev,
-                    target,
-                    attitude_hold: self.attitude.hold(&x.attitude, &pre),
-                    attitude_pre: pre,
-                })
-            })
-            .ok();
-        PositionLoopHold { position, start }
-    }
-
-    fn prepare(&self, input: &Self::Input) -> Result<Self::Prepared, ControlError> {
-        Self::checked_error(input)?;
-        Ok(*input)
-    }
-
-    fn eval_prepared(
-        &self,
-        x: &Self::State,
-        input: &Self::Prepared,
-        hold: &Self::Hold,
-    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
-        let (ev, target, a_in) = self.target(&x.position, input, &hold.position)?;
-        let pre = self.attitude.prepare(&a_in)?;
-        let Some(a_hold) = hold.start.map(|s| s.attitude_hold) else {
-            // The step's start failed a guard, yet this stage passed them. A runner evaluates the
-            // start first, which reports that guard; reached otherwise, the hold is missing.
-            return Err(ControlError::NonFinite { term: Term::State });
-        };
-        let a = self.attitude.eval_prepared(&x.attitude, &pre, &a_hold)?;
-        let b3 = thrust_axis(&A::attitude(&input.sensed));
-        Ok(Eval {
-            command: Command {
-                thrust_n: ev.force_n.dot(&b3),
-                torque_nm: a.command.torque_nm,
-            },
-            derivative: PositionLoopState {
-                position: ev.derivative,
-                attitude: a.derivative,
-            },
-            diag: PositionLoopDiag {
-                target,
-                force_n: ev.force_n,
-                e_m: ev.e_m,
-                attitude: a.diag,
-            },
-        })
-    }
-
-    /// A sampled tick: the attitude target of the tick's start is held over the tick, as every
-    /// law's input is in a sampled tick, so the attitude law runs its own tick (the paper's law:
-    /// its NN weights in closed form) on it; the position loop's filters advance by RK4 with the
-    /// measurement held. The flat map and the attitude law's input terms are computed once.
-    fn held_tick(
-        &self,
-        x: &Self::State,
-        input: &Self::Prepared,
-        hold: &Self::Hold,
-        h: T,
-    ) -> Result<HeldTick<T, Self::Diag, Self::State>, ControlError> {
-        let Some(start) = hold.start else {
-            // Recompute to name the failed guard.
-            let (_, _, a_in) = self.target(&x.position, input, &hold.position)?;
-            self.attitude.prepare(&a_in)?;
-            return Err(ControlError::NonFinite { term: Term::State });
-        };
-        let a =
-            self.attitude
-                .held_tick(&x.attitude, &start.attitude_pre, &start.attitude_hold, h)?;
-        let e = input.reference.p_m - input.p_m;
-        let Ok(position) = rk4_step(
-            &x.position,
-            h,
-            Some(start.position.derivative),
-            |_, xs: &OfbPositionState<T>| {
-                Ok::<_, Infallible>(
-                    self.position
-                        .force(xs, &e, &input.reference, &hold.position)
-                        .derivative,
-                )
-            },
-        );
-        let b3 = thrust_axis(&A::attitude(&input.sensed));
-        Ok(HeldTick {
-            command: Command {
-                thrust_n: start.position.force_n.dot(&b3),
-                torque_nm: a.command.torque_nm,
-            },
-            diag: PositionLoopDiag {
-                target: start.target,
-                force_n: start.position.force_n,
-                e_m: start.position.e_m,
-                attitude: a.diag,
-            },
-            next: PositionLoopState {
-                position,
-                attitude: a.next,
-            },
-        })
     }
 }

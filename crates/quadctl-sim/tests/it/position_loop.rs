@@ -500,7 +500,9 @@ fn sampled_at_1_khz_the_output_feedback_loop_flies_the_figure8() {
             if let Some(xc) = before {
                 // The tick's command is the law's evaluation at the tick's start, bit for bit.
                 let c = &law.controller;
-                let e = c.eval(&xc, &input, &c.hold(&xc, &input)).unwrap();
+                let e = c
+                    .eval(&xc, &input, &c.hold(&xc, &c.prepare(&input).unwrap()))
+                    .unwrap();
                 assert_eq!(e.command.thrust_n.to_bits(), cmd.thrust_n.to_bits());
                 assert_eq!(
                     e.command.torque_nm.map(f64::to_bits),

@@ -162,12 +162,55 @@ fn lock_step_lanes_are_the_runs_alone() {
     }
 }
 
+/// The full-pose laws in `f32`: nine runs of the figure-8 (a full batch of eight and one alone)
+/// give, lane by lane, the bits of each run alone in `f32` (`Batch<f32>`), and track as their
+/// `f64` runs do.
 #[test]
-fn f32_engines_decline_the_full_pose_laws_by_name() {
-    let sim = preset("figure8", &[]).build().unwrap();
-    let err = Engine::BatchF32.accepts(&sim).unwrap_err();
-    assert!(err.contains("f64"), "{err}");
-    assert!(Engine::Batch.accepts(&sim).is_ok());
+fn f32_lanes_fly_every_full_pose_law_as_its_runs_alone_and_track_like_f64() {
+    for kind in ["xian2015-ofb", "rise-fullstate", "lee-se3", "px4-cascade"] {
+        let scs: Vec<Scenario> = (0..9)
+            .map(|i| {
+                let base = preset(
+                    "figure8",
+                    &[
+                        &format!("plant.mass_kg={:.2}", 1.8 + 0.05 * i as f64),
+                        &format!("initial.xy_m=[{:.2}, -0.1]", 0.03 * i as f64),
+                        "sim.t_final_s=3.0",
+                        "metrics.steady_window_s=[1.0,3.0]",
+                    ],
+                );
+                quadctl_sim::compare::with_controller(&base, kind).unwrap()
+            })
+            .collect();
+        let runs: Vec<_> = scs.iter().map(|s| (s, s.build().unwrap())).collect();
+        for (_, sim) in &runs {
+            Engine::BatchF32
+                .accepts(sim)
+                .unwrap_or_else(|e| panic!("{kind}: {e}"));
+        }
+        let lanes = simulate_built(&runs, Engine::BatchF32);
+        let alone = simulate_built(&runs, Engine::ScalarF32);
+        let f64s = simulate_built(&runs, Engine::Batch);
+        for (i, ((a, b), c)) in lanes.iter().zip(&alone).zip(&f64s).enumerate() {
+            assert!(
+                a.metrics.completed,
+                "{kind} run {i}: {:?}",
+                a.metrics.failure
+            );
+            same_series(&a.series, &b.series).unwrap_or_else(|e| panic!("{kind} run {i}: {e}"));
+            // f32 is not f64 (the lanes are not the f64 runs rounded at the end) …
+            assert_ne!(a.series.get("x"), c.series.get("x"), "{kind} run {i}");
+            // … but tracks as closely: the position error's RMS within 5 % (and 0.1 mm).
+            let (e32, e64) = (
+                a.metrics.pos_err_rms_window_m.unwrap(),
+                c.metrics.pos_err_rms_window_m.unwrap(),
+            );
+            assert!(
+                (e32 - e64).abs() <= 0.05 * e64 + 1e-4,
+                "{kind} run {i}: position RMS {e32} (f32) vs {e64} (f64)"
+            );
+        }
+    }
 }
 
 #[test]
@@ -212,4 +255,63 @@ fn trajectory_scenarios_round_trip_and_paper_runs_have_no_position_metrics() {
     let (ts, m, _) = common::run(&sc);
     assert!(m.pos_err_rms_window_m.is_none() && m.t_settle_pos_5cm_s.is_none());
     assert!(ts.get("x_d").iter().all(|v| v.is_nan()));
+}
+
+/// A lane of a full-pose law stopped by the flat map's tilt guard (mid-run, or at its start for
+/// the full-pose baselines, whose start off the path tilts most) stops where its run alone
+/// stops, with the same error, in f64 and f32 lanes; the other lanes fly on.
+#[test]
+fn a_full_pose_lane_stopped_by_the_tilt_guard_stops_where_its_run_alone_stops() {
+    // (law, the starts' step off the path in x, m): PX4's gentler gains need larger ones.
+    for (kind, step) in [
+        ("xian2015-ofb", 0.15),
+        ("lee-se3", 0.15),
+        ("px4-cascade", 0.6),
+    ] {
+        let scs: Vec<Scenario> = (0..5)
+            .map(|i| {
+                let base = preset(
+                    "figure8",
+                    &[
+                        &format!("initial.xy_m=[{:.2}, 0.0]", step * i as f64),
+                        "sim.t_final_s=3.0",
+                        "metrics.steady_window_s=[1.0,3.0]",
+                    ],
+                );
+                let mut sc = quadctl_sim::compare::with_controller(&base, kind).unwrap();
+                // A limit the starts farther off the path exceed.
+                match &mut sc.controller.law {
+                    LawConfig::LeeSe3(p) => p.guard_tilt_max_deg = 10.0,
+                    LawConfig::Px4Cascade(p) => p.guard_tilt_max_deg = 10.0,
+                    _ => sc.controller.position.as_mut().unwrap().guard_tilt_max_deg = 10.0,
+                }
+                sc
+            })
+            .collect();
+        let runs: Vec<_> = scs.iter().map(|s| (s, s.build().unwrap())).collect();
+        for (lock_step, alone) in [
+            (Engine::Batch, Engine::Scalar),
+            (Engine::BatchF32, Engine::ScalarF32),
+        ] {
+            let lanes = simulate_built(&runs, lock_step);
+            let each = simulate_built(&runs, alone);
+            let mut stopped = 0;
+            for (i, (a, b)) in lanes.iter().zip(&each).enumerate() {
+                assert_eq!(
+                    a.metrics.failure, b.metrics.failure,
+                    "{kind} {lock_step:?} run {i}"
+                );
+                same_series(&a.series, &b.series)
+                    .unwrap_or_else(|e| panic!("{kind} {lock_step:?} run {i}: {e}"));
+                if let Some(f) = &a.metrics.failure {
+                    assert!(f.contains("tilt"), "{kind} run {i}: {f}");
+                    stopped += 1;
+                }
+            }
+            assert!(
+                (1..5).contains(&stopped),
+                "{kind} {lock_step:?}: {stopped} of 5 runs stopped (the test needs both)"
+            );
+        }
+    }
 }

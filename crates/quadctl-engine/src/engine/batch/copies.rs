@@ -21,10 +21,10 @@ use crate::runner::{Observer, RunOutcome};
 ///   `tests/it/runner_isa.rs`); measured to pay: 1.3–1.5× for the lanes, and `run xian2015`
 ///   1100 against 1280 ns/step for a run alone (README "Speed"); a run alone in `f32` (the
 ///   `--precision f32 --engine scalar` check) only for the target's baseline (SSE2 on x86-64);
-/// - the full-pose laws only in `f64` lanes (they have no `f32` form: `PoseLaw` refuses it).
+/// - the full-pose laws as one law (`PoseLaw`, one kernel type for them all).
 ///
-/// 32 copies: 5 laws × (f64 + AVX2, F64x4 + AVX2) + 4 laws × (f32, F32x8 + AVX2), the 4 being
-/// the attitude laws of the registry (`quadctl_core::for_each_law!`), one module each. What
+/// 35 copies: 5 laws × (f64 + AVX2, F64x4 + AVX2, f32, F32x8 + AVX2), the 5 being the
+/// attitude laws of the registry (`quadctl_core::for_each_law!`) and `PoseLaw`, one module each. What
 /// does not depend on the law is not copied with it: the sampled loop's plant step is one
 /// function per lane type and instruction set (`Lanes::plant_step`: 7, which every law's copy
 /// calls), so a copy holds the law's tick, the continuous loop's joint step and the views.
@@ -84,17 +84,17 @@ macro_rules! law_copies {
 }
 
 /// A lane type's [`EngineLane`]: its module of copies (one per attitude law of the registry,
-/// and with `pose` the full-pose laws' copy), with (`[avx2]`) or without (`[]`) AVX2.
+/// and `pose`, the full-pose laws' copy), with (`[avx2]`) or without (`[]`) AVX2.
 macro_rules! engine_lane {
     (
-        [$m:ident: $t:ty, $isa:tt $(, $pose:ident)?]
+        [$m:ident: $t:ty, $isa:tt, $pose:ident]
         [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $($rest:tt)*)),*]
         $poses:tt
     ) => {
         pub(crate) mod $m {
             use super::*;
             $(law_copies!($v, $t, engine_law!($class, $law, $params, $t), $isa);)*
-            $(law_copies!($pose, $t, PoseLaw<$t>, $isa);)?
+            law_copies!($pose, $t, PoseLaw<$t>, $isa);
         }
         impl EngineLane for $t {
             fn run_dyn(
@@ -104,17 +104,13 @@ macro_rules! engine_lane {
             ) -> Vec<RunOutcome> {
                 match &b.law {
                     $(AnyEngineLaw::$v(l) => $m::$v::fly(b, l, obs, portable),)*
-                    #[allow(unreachable_code, unused_variables)]
-                    AnyEngineLaw::Pose(l) => {
-                        $(return $m::$pose::fly(b, l, obs, portable);)?
-                        unreachable!("PoseLaw::new refuses these lanes")
-                    }
+                    AnyEngineLaw::Pose(l) => $m::$pose::fly(b, l, obs, portable),
                 }
             }
         }
     };
 }
 quadctl_core::for_each_law!(engine_lane! lanes_f64: f64, [avx2], pose);
-quadctl_core::for_each_law!(engine_lane! lanes_f32: f32, []);
+quadctl_core::for_each_law!(engine_lane! lanes_f32: f32, [], pose);
 quadctl_core::for_each_law!(engine_lane! lanes_f64x4: F64x4, [avx2], pose);
-quadctl_core::for_each_law!(engine_lane! lanes_f32x8: quadctl_core::scalar::F32x8, [avx2]);
+quadctl_core::for_each_law!(engine_lane! lanes_f32x8: quadctl_core::scalar::F32x8, [avx2], pose);

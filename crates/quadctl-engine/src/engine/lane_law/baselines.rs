@@ -144,12 +144,7 @@ impl<S: Lane> EngineLaw<S> for RiseLaw<S> {
         at(&self.laws, l).initial_state(&full_input_scalar(i))
     }
     fn gather_state(x: &[RiseState<Elem<S>>; MAX_LANES]) -> RiseState<S> {
-        RiseState {
-            nu: Vector3::from_fn(|i, _| gather(|l| x[l].nu[i])),
-            nu_z: gather(|l| x[l].nu_z),
-            e2_0: Vector3::from_fn(|i, _| gather(|l| x[l].e2_0[i])),
-            e2z_0: gather(|l| x[l].e2z_0),
-        }
+        gather_state::<S, RiseState<S>>(&x[..S::LANES])
     }
     #[inline(always)]
     fn prepare(

@@ -10,8 +10,9 @@ use quadctl_core::baseline::px4::{Px4Cascade, Px4Diag};
 use quadctl_core::baseline::rise::{RiseFullState, RiseHold, RiseParams, RisePrepared, RiseState};
 use quadctl_core::baseline::se3::{LeeSe3, Se3Diag, Se3Input};
 use quadctl_core::baseline::{BaselineDiag, FullReference, FullStateInput};
-use quadctl_core::batch::{Lanes, MAX_LANES, OfbBatch, PerLaneLaw};
-use quadctl_core::controller::{Eval, HeldTick};
+use quadctl_core::batch::{Batched, MAX_LANES, OfbBatch};
+use quadctl_core::controller::{LaneStage, LaneState, gather_state};
+use quadctl_core::measurement::Measurement;
 use quadctl_core::ode::{OdeState, Stateless};
 use quadctl_core::ofb::params::NN_HIDDEN;
 use quadctl_core::ofb::{
@@ -19,10 +20,10 @@ use quadctl_core::ofb::{
     Xian2015Params,
 };
 use quadctl_core::position::{
-    AttitudeLaw, FlatSample, OfbPositionState, PositionInput, PositionLoop,
+    AttitudeLaw, FlatSample, PositionInput, PositionKernel, PositionLoop,
 };
 use quadctl_core::scalar::Real;
-use quadctl_core::scalar::{Lane, Mask, gather, lane, to_f64, v3};
+use quadctl_core::scalar::{Lane, Mask, lane, to_f64, v3};
 use quadctl_core::{ControlError, Controller, LaneLaw, PerLane, Quat, RunnerGuards};
 
 use crate::Simulation;
@@ -32,10 +33,12 @@ use crate::plant::PlantState;
 mod baselines;
 mod ofb;
 mod pose;
+mod pose_view;
 
 pub(crate) use baselines::*;
 pub(crate) use ofb::*;
 pub(crate) use pose::*;
+pub(crate) use pose_view::*;
 
 /// The element type of a lane scalar.
 pub(crate) type Elem<S> = <S as nalgebra::SimdValue>::Element;

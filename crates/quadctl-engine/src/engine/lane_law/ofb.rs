@@ -42,16 +42,7 @@ impl<S: Lane> EngineLaw<S> for OfbLaw<S> {
         at(&self.laws, l).initial_state(&input)
     }
     fn gather_state(x: &[OfbState<Elem<S>>; MAX_LANES]) -> OfbState<S> {
-        // Lane l of every component is lane l's: zip lane 0 with itself, then fill the lanes.
-        let mut o = x[0].map(S::splat);
-        for (l, xl) in x.iter().enumerate().take(S::LANES).skip(1) {
-            o = o.zip_map(&xl.map(S::splat), |a, b| {
-                let mut a = a;
-                a.replace(l, b.extract(l));
-                a
-            });
-        }
-        o
+        gather_state::<S, OfbState<S>>(&x[..S::LANES])
     }
     #[inline(always)]
     fn prepare(

@@ -1,191 +1,70 @@
 //! The full-pose laws (the position loop around an attitude law, Lee et al.'s SE(3), the PX4
-//! cascade) on lanes: each run's scalar controller, stepped per lane.
+//! cascade) on lanes: each law's lane kernel ([`Batched::Lanes`]), all of them as one kernel
+//! type ([`PoseKernel`]), so that the engine's loop is compiled once per lane type for them
+//! all.
 
 use super::*;
 
-/// An attitude law inside the position loop, as the engine feeds and shows it.
-pub(crate) trait PoseAttitude<T: Real>: AttitudeLaw<T> + Copy + 'static {
-    /// `e_q`, `cos θ cos φ`, `n̂` and `r_f` of its diagnostics.
-    fn view(d: &Self::Diag) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>);
-    /// Its held attitude terms.
-    fn hold_view(h: &Self::Hold) -> [f64; 3];
-}
-
-impl<T: Real> PoseAttitude<T> for Xian2015Ofb<T> {
-    fn view(d: &OfbDiag<T>) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>) {
-        let v = |x: &Vector3<T>| x.map(to_f64);
-        (d.e_q.map(to_f64), to_f64(d.tilt), v(&d.n_hat), v(&d.r_f))
-    }
-    fn hold_view(h: &SwitchHold<T>) -> [f64; 3] {
-        h.attitude.map(to_f64).into()
-    }
-}
-
-macro_rules! full_state_pose_attitude {
-    ($($law:ident)::+, $hold:ty, $hv:expr) => {
-        impl<T: Real> PoseAttitude<T> for $($law)::+<T> {
-            fn view(d: &BaselineDiag<T>) -> (Quat<f64>, f64, Vector3<f64>, Vector3<f64>) {
-                (
-                    d.e_q.map(to_f64),
-                    to_f64(d.tilt),
-                    Vector3::zeros(),
-                    Vector3::zeros(),
-                )
-            }
-            fn hold_view(h: &$hold) -> [f64; 3] {
-                ($hv)(h)
-            }
-        }
-    };
-}
-full_state_pose_attitude!(RiseFullState, RiseHold<T>, |h: &RiseHold<T>| h
-    .attitude
-    .map(to_f64)
-    .into());
-
 /// The position loop's [`PoseAttitude`] of each stateless law of the registry (no held terms),
-/// and [`PoseAny`] of every full-pose law: the position loop around each attitude law, and each
-/// full-pose law of the registry.
+/// and the full-pose laws' types: [`PoseAny`] (the runs' scalar laws), [`PoseKernel`] (their lane
+/// kernels) and what the kernels compute, per law.
 macro_rules! pose_laws {
     (
         []
         [$(($v:ident, $kind:literal, $class:ident, $law:ident, $params:ident, $pv:ident,
             $($rest:tt)*)),*]
-        [$(($fv:ident, $fkind:literal, $flaw:ident, $($frest:tt)*)),*]
+        [$(($fv:ident, $fkind:literal, $flaw:ident, $fparams:ident, $($frest:tt)*)),*]
     ) => {
         $(pose_laws!(@ $class, $law);)*
-        pose_any!(
-            $($pv(PositionLoop<T, quadctl_core::registry::$law<T>>),)*
-            $($fv(quadctl_core::registry::$flaw<T>)),*
-        );
 
-        impl PoseAny<f64> {
-            /// The full-pose law of a run, if it flies one.
-            pub(crate) fn of(law: &AnyLaw) -> Option<Self> {
-                Some(match *law {
-                    $(AnyLaw::$pv(c) => PoseAny::$pv(c),)*
-                    $(AnyLaw::$fv(c) => PoseAny::$fv(c),)*
+        /// Each full-pose law's scalar controller.
+        #[allow(non_camel_case_types)]
+        mod scalar_law {
+            use super::*;
+            $(pub(crate) type $pv<T> = PositionLoop<T, quadctl_core::registry::$law<T>>;)*
+            $(pub(crate) type $fv<T> = quadctl_core::registry::$flaw<T>;)*
+        }
+
+        /// Each full-pose law's lane kernel.
+        mod lane_kernel {
+            use super::*;
+            $(pub(crate) type $pv<S> =
+                PositionKernel<S, <quadctl_core::registry::$law<f64> as Batched<f64>>::Lanes<S>>;)*
+            $(pub(crate) type $fv<S> =
+                <quadctl_core::registry::$flaw<f64> as Batched<f64>>::Lanes<S>;)*
+        }
+
+        pose_any!($($pv[position],)* $($fv[full]),*);
+
+        impl<T: Real> PoseAny<T> {
+            /// The full-pose law of a run, if it flies one, in this precision (its params
+            /// rounded and validated again when it is not `f64`).
+            pub(crate) fn of(law: &AnyLaw) -> Option<Result<Self, quadctl_core::ParamError>> {
+                Some(match law {
+                    $(AnyLaw::$pv(c) => in_precision(c, || {
+                        PositionLoop::new(
+                            c.position().cast(),
+                            quadctl_core::registry::$law::new(c.attitude().params().cast())?,
+                        )
+                    })
+                    .map(PoseAny::$pv),)*
+                    $(AnyLaw::$fv(c) => in_precision(c, || {
+                        quadctl_core::registry::$flaw::new(c.params().cast())
+                    })
+                    .map(PoseAny::$fv),)*
                     _ => return None,
                 })
             }
         }
     };
     (@ stateless, $law:ident) => {
-        full_state_pose_attitude!(quadctl_core::registry::$law, (), |_| [0.0; 3]);
+        full_state_pose_attitude!(quadctl_core::registry::$law);
     };
     (@ $class:ident, $law:ident) => {};
 }
 
-/// A full-pose law the engine flies per lane ([`PerLaneLaw`]).
-pub(crate) trait PoseController<T: Real>: Controller<T> + Copy + 'static {
-    /// Lane input from its measurement (`q`, `z`), its true state (the horizontal position;
-    /// ω and the velocity for the laws that read them) and the flat reference.
-    fn input(m: &OutputMeasurement<T>, p: &PlantState<T>, flat: &FlatSample<T>) -> Self::Input;
-    /// The diagnostics as an observer's view shows them.
-    /// The diagnostics as an observer's view shows them.
-    fn view(d: &Self::Diag) -> CommonDiag;
-    /// The held terms as a view shows them (attitude axes 1–3, altitude).
-    fn hold_view(h: &Self::Hold) -> [f64; 4];
-    /// The state as a view shows it.
-    fn any_state(x: &Self::State) -> AnyState;
-}
-
-pub(super) fn pose_common(
-    e_q: Quat<f64>,
-    tilt: f64,
-    n_hat: Vector3<f64>,
-    r_f: Vector3<f64>,
-    pose: PoseDiag,
-) -> CommonDiag {
-    CommonDiag {
-        e_q,
-        e_z_m: pose.e_m.z,
-        n_hat,
-        u_eq_n: pose.force_n.z,
-        tilt,
-        e_f: Vector3::zeros(),
-        r_f,
-        e_fz: 0.0,
-        r_fz: 0.0,
-        pose: Some(pose),
-    }
-}
-
-impl<T: Real, A: PoseAttitude<T>> PoseController<T> for PositionLoop<T, A> {
-    fn input(m: &OutputMeasurement<T>, p: &PlantState<T>, flat: &FlatSample<T>) -> Self::Input {
-        PositionInput::new(&p.measured(m), *flat)
-    }
-    fn view(d: &Self::Diag) -> CommonDiag {
-        let (e_q, tilt, n_hat, r_f) = A::view(&d.attitude);
-        pose_common(
-            e_q,
-            tilt,
-            n_hat,
-            r_f,
-            PoseDiag::new(&d.target, &d.force_n, &d.e_m),
-        )
-    }
-    fn hold_view(h: &Self::Hold) -> [f64; 4] {
-        let a = h.start.map_or([0.0; 3], |s| A::hold_view(&s.attitude_hold));
-        [a[0], a[1], a[2], to_f64(h.position.z)]
-    }
-    fn any_state(x: &Self::State) -> AnyState {
-        let p = &x.position;
-        let v = |x: &Vector3<T>| x.map(to_f64);
-        AnyState::Position(OfbPositionState {
-            e_f: v(&p.e_f),
-            p_f: v(&p.p_f),
-            f_c: v(&p.f_c),
-            f_c_dot: v(&p.f_c_dot),
-        })
-    }
-}
-
-/// The full-pose input of a lane: `q`, true ω, position (measured altitude), true velocity.
-pub(super) fn full_pose<T: Real>(
-    m: &OutputMeasurement<T>,
-    p: &PlantState<T>,
-    f: &FlatSample<T>,
-) -> Se3Input<T> {
-    Se3Input::new(&p.measured(m), *f)
-}
-
-impl<T: Real> PoseController<T> for LeeSe3<T> {
-    fn input(m: &OutputMeasurement<T>, p: &PlantState<T>, f: &FlatSample<T>) -> Se3Input<T> {
-        full_pose(m, p, f)
-    }
-    fn view(d: &Se3Diag<T>) -> CommonDiag {
-        let pose = PoseDiag::new(&d.target, &d.force_n, &d.e_m);
-        let (e_q, tilt) = (d.e_q.map(to_f64), to_f64(d.tilt));
-        pose_common(e_q, tilt, Vector3::zeros(), Vector3::zeros(), pose)
-    }
-    fn hold_view(_: &()) -> [f64; 4] {
-        [0.0; 4]
-    }
-    fn any_state(_: &Stateless) -> AnyState {
-        AnyState::Stateless
-    }
-}
-
-impl<T: Real> PoseController<T> for Px4Cascade<T> {
-    fn input(m: &OutputMeasurement<T>, p: &PlantState<T>, f: &FlatSample<T>) -> Se3Input<T> {
-        full_pose(m, p, f)
-    }
-    fn view(d: &Px4Diag<T>) -> CommonDiag {
-        let pose = PoseDiag::new(&d.target, &d.force_n, &d.e_m);
-        let (e_q, tilt) = (d.e_q.map(to_f64), to_f64(d.tilt));
-        pose_common(e_q, tilt, Vector3::zeros(), Vector3::zeros(), pose)
-    }
-    fn hold_view(_: &Vector3<T>) -> [f64; 4] {
-        [0.0; 4]
-    }
-    fn any_state(x: &Vector3<T>) -> AnyState {
-        AnyState::Px4(x.map(to_f64))
-    }
-}
-
 /// What a full-pose law is given of one lane at an instant: its measurement (`q`, `z`), its true
-/// state (each law reads only what [`PoseController::input`] takes) and the flat reference.
+/// state (each law reads only what its input type takes) and the flat reference.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PoseInput<T: Real> {
     pub meas: OutputMeasurement<T>,
@@ -193,7 +72,14 @@ pub(crate) struct PoseInput<T: Real> {
     pub flat: FlatSample<T>,
 }
 
-/// A state, held terms or prepared input of another law than the lane's (a programming error
+/// The lanes' canonical measurement and the flat reference: a full-pose kernel's input.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PoseLaneInput<S: Lane> {
+    pub m: Measurement<S>,
+    pub flat: FlatSample<S>,
+}
+
+/// A state, held terms or prepared input of another law than the kernel's (a programming error
 /// of the engine, reported, never a panic).
 pub(super) fn pose_mismatch() -> ControlError {
     ControlError::NonFinite {
@@ -201,124 +87,369 @@ pub(super) fn pose_mismatch() -> ControlError {
     }
 }
 
-/// Every full-pose law as one controller type, so that the engine's loop is instantiated once
-/// for them all (per lane type), not once per law.
+/// A kernel's input of each kind of full-pose law.
+macro_rules! pose_input {
+    (position, $i:expr) => {
+        PositionInput {
+            p_m: $i.m.p_m,
+            sensed: quadctl_core::measurement::Sensed::sensed(&$i.m),
+            reference: $i.flat,
+        }
+    };
+    (full, $i:expr) => {
+        Se3Input::new(&$i.m, $i.flat)
+    };
+}
+
+/// `e0` of (8) of a kernel's diagnostics of each kind.
+macro_rules! pose_e0 {
+    (position, $d:expr) => {
+        $d.diag.attitude.e_q.w
+    };
+    (full, $d:expr) => {
+        $d.e_q.w
+    };
+}
+
+/// Every full-pose law as one scalar controller enum ([`PoseAny`]: initial states, runner
+/// guards) and one lane kernel ([`PoseKernel`]), each variant a law: `V[kind]`, its scalar law
+/// `scalar_law::V<T>` and its kernel `lane_kernel::V<S>`, `kind` the input it takes (`position`
+/// or `full`).
 macro_rules! pose_any {
-    ($($v:ident($law:ty)),* $(,)?) => {
+    ($($v:ident[$kind:ident]),* $(,)?) => {
         /// A full-pose law (one of the position loops, SE(3), the PX4-style cascade).
         #[allow(clippy::large_enum_variant)]
         #[derive(Clone, Copy, Debug)]
-        pub(crate) enum PoseAny<T: Real> { $($v($law)),* }
+        pub(crate) enum PoseAny<T: Real> { $($v(scalar_law::$v<T>)),* }
 
-        /// The state of a [`PoseAny`].
+        /// The state of a [`PoseAny`] (`None`: the placeholder of a lane whose law rejected its
+        /// start).
         #[allow(clippy::large_enum_variant)]
         #[derive(Clone, Copy, Debug)]
-        pub(crate) enum PoseState<T: Real> { $($v(<$law as Controller<T>>::State)),* }
-
-        /// The held terms of a [`PoseAny`].
-        #[allow(clippy::large_enum_variant)]
-        #[derive(Clone, Copy, Debug)]
-        pub(crate) enum PoseHold<T: Real> { $($v(<$law as Controller<T>>::Hold)),* }
-
-        /// The prepared input of a [`PoseAny`].
-        #[allow(clippy::large_enum_variant)]
-        #[derive(Clone, Copy, Debug)]
-        pub(crate) enum PosePrepared<T: Real> { $($v(<$law as Controller<T>>::Prepared)),* }
-
-        impl<T: Real> OdeState<T> for PoseState<T> {
-            #[inline]
-            fn add_scaled(&self, k: T, d: &Self) -> Self {
-                match (self, d) {
-                    $((PoseState::$v(a), PoseState::$v(b)) => PoseState::$v(a.add_scaled(k, b)),)*
-                    #[allow(unreachable_patterns)]
-                    _ => *self,
-                }
-            }
+        pub(crate) enum PoseState<T: Real> {
+            $($v(<scalar_law::$v<T> as Controller<T>>::State),)* None
         }
 
         impl<T: Real> PoseState<T> {
             /// As an observer's view shows it.
             pub(crate) fn any(&self) -> AnyState {
-                match self { $(PoseState::$v(x) => <$law as PoseController<T>>::any_state(x)),* }
+                match self {
+                    $(PoseState::$v(x) => {
+                        <scalar_law::$v<T> as PoseController<T>>::any_state(x)
+                    })*
+                    PoseState::None => AnyState::Stateless,
+                }
             }
         }
 
-        impl<T: Real> PoseHold<T> {
-            /// As an observer's view shows them (attitude axes 1–3, altitude).
-            pub(crate) fn view(&self) -> [f64; 4] {
-                match self { $(PoseHold::$v(h) => <$law as PoseController<T>>::hold_view(h)),* }
-            }
-        }
-
-        impl<T: Real> Controller<T> for PoseAny<T> {
-            type Input = PoseInput<T>;
-            type State = PoseState<T>;
-            type Hold = PoseHold<T>;
-            type Diag = CommonDiag;
-            type Prepared = PosePrepared<T>;
-
+        impl<T: Real> PoseAny<T> {
             fn runner_guards(&self) -> RunnerGuards {
                 match self { $(PoseAny::$v(c) => c.runner_guards()),* }
             }
             fn initial_state(&self, i: &PoseInput<T>) -> Result<PoseState<T>, ControlError> {
+                let m = i.plant.measured(&i.meas);
+                let i = PoseLaneInput { m, flat: i.flat };
                 Ok(match self {
-                    $(PoseAny::$v(c) => PoseState::$v(
-                        c.initial_state(&<$law as PoseController<T>>::input(&i.meas, &i.plant, &i.flat))?
-                    )),*
+                    $(PoseAny::$v(c) => PoseState::$v(c.initial_state(&pose_input!($kind, i))?)),*
                 })
             }
-            fn hold(&self, x: &PoseState<T>, pre: &PosePrepared<T>) -> PoseHold<T> {
-                match (self, x, pre) {
-                    $((PoseAny::$v(c), PoseState::$v(x), PosePrepared::$v(p)) => PoseHold::$v(c.hold(x, p)),)*
-                    // Never reached (one law per lane); the evaluation reports the mismatch.
-                    #[allow(unreachable_patterns)]
-                    _ => self.any_hold(),
-                }
+            fn same_law(&self, o: &Self) -> bool {
+                core::mem::discriminant(self) == core::mem::discriminant(o)
             }
-            fn prepare(&self, i: &PoseInput<T>) -> Result<PosePrepared<T>, ControlError> {
-                Ok(match self {
-                    $(PoseAny::$v(c) => PosePrepared::$v(
-                        c.prepare(&<$law as PoseController<T>>::input(&i.meas, &i.plant, &i.flat))?
-                    )),*
-                })
-            }
-            fn eval_prepared(
-                &self,
-                x: &PoseState<T>,
-                pre: &PosePrepared<T>,
-                hold: &PoseHold<T>,
-            ) -> Result<Eval<T, PoseState<T>, CommonDiag>, ControlError> {
-                match (self, x, pre, hold) {
-                    $((PoseAny::$v(c), PoseState::$v(x), PosePrepared::$v(p), PoseHold::$v(h)) => {
-                        let e = c.eval_prepared(x, p, h)?;
-                        Ok(Eval {
-                            command: e.command,
-                            derivative: PoseState::$v(e.derivative),
-                            diag: <$law as PoseController<T>>::view(&e.diag),
-                        })
+        }
+
+        /// The full-pose laws' lane kernels, one variant per law.
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug)]
+        pub(crate) enum PoseKernel<S: Lane> { $($v(lane_kernel::$v<S>)),* }
+
+        /// The state of a [`PoseKernel`] (`None`: another law's, never made).
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug)]
+        pub(crate) enum PoseLaneState<S: Lane> { $($v(<lane_kernel::$v<S> as LaneLaw<S>>::State),)* None }
+
+        /// The held terms of a [`PoseKernel`].
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug)]
+        pub(crate) enum PoseLaneHold<S: Lane> { $($v(<lane_kernel::$v<S> as LaneLaw<S>>::Hold),)* None }
+
+        /// The prepared input of a [`PoseKernel`].
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug)]
+        pub(crate) enum PoseLanePrepared<S: Lane> {
+            $($v(<lane_kernel::$v<S> as LaneLaw<S>>::Prepared)),*
+        }
+
+        /// The diagnostics of a [`PoseKernel`].
+        #[allow(clippy::large_enum_variant)]
+        #[derive(Clone, Copy, Debug)]
+        pub(crate) enum PoseLaneDiag<S: Lane> { $($v(<lane_kernel::$v<S> as LaneLaw<S>>::Diag),)* None }
+
+        impl<S: Lane> OdeState<S> for PoseLaneState<S> {
+            #[inline(always)]
+            fn add_scaled(&self, k: S, d: &Self) -> Self {
+                match (self, d) {
+                    $((PoseLaneState::$v(a), PoseLaneState::$v(b)) => {
+                        PoseLaneState::$v(OdeState::<S>::add_scaled(a, k, b))
                     })*
-                    #[allow(unreachable_patterns)]
-                    _ => Err(pose_mismatch()),
+                    _ => PoseLaneState::None,
                 }
             }
+            #[inline(always)]
+            fn set_scaled(&mut self, x: &Self, k: S, d: &Self) {
+                match (&mut *self, x, d) {
+                    $((PoseLaneState::$v(o), PoseLaneState::$v(a), PoseLaneState::$v(b)) => {
+                        OdeState::<S>::set_scaled(o, a, k, b)
+                    })*
+                    _ => *self = x.add_scaled(k, d),
+                }
+            }
+            #[inline(always)]
+            fn axpy(&mut self, k: S, d: &Self) {
+                match (&mut *self, d) {
+                    $((PoseLaneState::$v(o), PoseLaneState::$v(b)) => {
+                        OdeState::<S>::axpy(o, k, b)
+                    })*
+                    _ => *self = PoseLaneState::None,
+                }
+            }
+        }
+
+        impl<S: Lane> PerLane<S> for PoseLaneState<S> {
+            type Scalar = PoseState<Elem<S>>;
+            #[inline(always)]
+            fn lane(&self, l: usize) -> PoseState<Elem<S>> {
+                match self {
+                    $(PoseLaneState::$v(x) => PoseState::$v(PerLane::<S>::lane(x, l)),)*
+                    PoseLaneState::None => PoseState::None,
+                }
+            }
+        }
+
+        impl<S: Lane> LaneState<S> for PoseLaneState<S> {
+            #[inline(always)]
+            fn select(&self, m: Mask<S>, o: &Self) -> Self {
+                match (self, o) {
+                    $((PoseLaneState::$v(a), PoseLaneState::$v(b)) => {
+                        PoseLaneState::$v(LaneState::<S>::select(a, m, b))
+                    })*
+                    _ => PoseLaneState::None,
+                }
+            }
+            fn splat(x: &PoseState<Elem<S>>) -> Self {
+                match x {
+                    $(PoseState::$v(x) => PoseLaneState::$v(LaneState::<S>::splat(x)),)*
+                    PoseState::None => PoseLaneState::None,
+                }
+            }
+        }
+
+        impl<S: Lane> PerLane<S> for PoseLaneHold<S> {
+            type Scalar = [f64; 4];
+            #[inline(always)]
+            fn lane(&self, l: usize) -> [f64; 4] {
+                match self {
+                    $(PoseLaneHold::$v(h) => PoseHoldView::view(&PerLane::<S>::lane(h, l)),)*
+                    PoseLaneHold::None => [0.0; 4],
+                }
+            }
+        }
+
+        impl<S: Lane> PerLane<S> for PoseLaneDiag<S> {
+            type Scalar = CommonDiag;
+            #[inline(always)]
+            fn lane(&self, l: usize) -> CommonDiag {
+                match self {
+                    $(PoseLaneDiag::$v(d) => {
+                        <scalar_law::$v<Elem<S>> as PoseController<Elem<S>>>::view(
+                            &PerLane::<S>::lane(d, l),
+                        )
+                    })*
+                    // A failed lane stops at this evaluation; its view is not shown again.
+                    PoseLaneDiag::None => CommonDiag::baseline(&BaselineDiag {
+                        e_q: Quat::identity(),
+                        e_z_m: 0.0,
+                        u_eq_n: 0.0,
+                        tilt: 1.0,
+                    }),
+                }
+            }
+        }
+
+        impl<S: Lane> PoseLaneDiag<S> {
+            /// Lane `l`'s `e0` of (8).
+            #[inline(always)]
+            fn e0(&self, l: usize) -> f64 {
+                match self {
+                    $(PoseLaneDiag::$v(d) => to_f64(lane(pose_e0!($kind, d), l)),)*
+                    PoseLaneDiag::None => 1.0,
+                }
+            }
+        }
+
+        /// Another law's stage (never reached: one law per batch), failed.
+        fn mismatched<S: Lane>() -> LaneStage<S, PoseLaneDiag<S>> {
+            LaneStage {
+                command: quadctl_core::Command {
+                    thrust_n: S::zero(),
+                    torque_nm: Vector3::zeros(),
+                },
+                diag: PoseLaneDiag::None,
+                state_sum: quadctl_core::scalar::c(f64::NAN),
+            }
+        }
+
+        impl<S: Lane> LaneLaw<S> for PoseKernel<S> {
+            type Input = PoseLaneInput<S>;
+            type State = PoseLaneState<S>;
+            type Hold = PoseLaneHold<S>;
+            type Diag = PoseLaneDiag<S>;
+            type Prepared = PoseLanePrepared<S>;
+
+            #[inline(always)]
+            fn prepare(&self, i: &PoseLaneInput<S>) -> (PoseLanePrepared<S>, Mask<S>) {
+                match self {
+                    $(PoseKernel::$v(k) => {
+                        let (p, ok) = k.prepare(&pose_input!($kind, i));
+                        (PoseLanePrepared::$v(p), ok)
+                    })*
+                }
+            }
+            fn prepare_error(&self, pre: &PoseLanePrepared<S>, l: usize) -> Option<ControlError> {
+                match (self, pre) {
+                    $((PoseKernel::$v(k), PoseLanePrepared::$v(p)) => k.prepare_error(p, l),)*
+                    _ => Some(pose_mismatch()),
+                }
+            }
+            fn stage_error(
+                &self,
+                st: &LaneStage<S, PoseLaneDiag<S>>,
+                l: usize,
+            ) -> Option<ControlError> {
+                match (self, &st.diag) {
+                    $((PoseKernel::$v(k), PoseLaneDiag::$v(d)) => k.stage_error(
+                        &LaneStage { command: st.command, diag: *d, state_sum: st.state_sum },
+                        l,
+                    ),)*
+                    _ => Some(pose_mismatch()),
+                }
+            }
+            #[inline(always)]
+            fn hold(&self, x: &PoseLaneState<S>, pre: &PoseLanePrepared<S>) -> PoseLaneHold<S> {
+                match (self, x, pre) {
+                    $((PoseKernel::$v(k), PoseLaneState::$v(x), PoseLanePrepared::$v(p)) => {
+                        PoseLaneHold::$v(k.hold(x, p))
+                    })*
+                    _ => PoseLaneHold::None,
+                }
+            }
+            #[inline(always)]
+            fn stage(
+                &self,
+                x: &PoseLaneState<S>,
+                pre: &PoseLanePrepared<S>,
+                hold: &PoseLaneHold<S>,
+                d: &mut PoseLaneState<S>,
+            ) -> LaneStage<S, PoseLaneDiag<S>> {
+                if core::mem::discriminant(x) != core::mem::discriminant(d) {
+                    *d = *x;
+                }
+                match (self, x, pre, hold, d) {
+                    $((
+                        PoseKernel::$v(k),
+                        PoseLaneState::$v(x),
+                        PoseLanePrepared::$v(p),
+                        PoseLaneHold::$v(h),
+                        PoseLaneState::$v(d),
+                    ) => {
+                        let st = k.stage(x, p, h, d);
+                        LaneStage {
+                            command: st.command,
+                            diag: PoseLaneDiag::$v(st.diag),
+                            state_sum: st.state_sum,
+                        }
+                    })*
+                    _ => mismatched(),
+                }
+            }
+            #[allow(clippy::too_many_arguments)]
+            #[inline(always)]
             fn held_tick(
                 &self,
-                x: &PoseState<T>,
-                pre: &PosePrepared<T>,
-                hold: &PoseHold<T>,
-                h: T,
-            ) -> Result<HeldTick<T, CommonDiag, PoseState<T>>, ControlError> {
-                match (self, x, pre, hold) {
-                    $((PoseAny::$v(c), PoseState::$v(x), PosePrepared::$v(p), PoseHold::$v(hl)) => {
-                        let t = c.held_tick(x, p, hl, h)?;
-                        Ok(HeldTick {
-                            command: t.command,
-                            diag: <$law as PoseController<T>>::view(&t.diag),
-                            next: PoseState::$v(t.next),
-                        })
+                x: &PoseLaneState<S>,
+                pre: &PoseLanePrepared<S>,
+                hold: &PoseLaneHold<S>,
+                h: S,
+                d: &mut PoseLaneState<S>,
+                xs: &mut PoseLaneState<S>,
+                next: &mut PoseLaneState<S>,
+                mut seen: impl FnMut(&LaneStage<S, PoseLaneDiag<S>>),
+            ) -> LaneStage<S, PoseLaneDiag<S>> {
+                let same = |a: &PoseLaneState<S>| {
+                    core::mem::discriminant(a) == core::mem::discriminant(x)
+                };
+                if !(same(d) && same(xs) && same(next)) {
+                    (*d, *xs, *next) = (*x, *x, *x);
+                }
+                match (self, x, pre, hold, d, xs, next) {
+                    $((
+                        PoseKernel::$v(k),
+                        PoseLaneState::$v(x),
+                        PoseLanePrepared::$v(p),
+                        PoseLaneHold::$v(hl),
+                        PoseLaneState::$v(d),
+                        PoseLaneState::$v(xs),
+                        PoseLaneState::$v(next),
+                    ) => {
+                        let st = k.held_tick(
+                            x,
+                            p,
+                            hl,
+                            h,
+                            d,
+                            xs,
+                            next,
+                            #[inline(always)]
+                            |st| seen(&LaneStage {
+                                command: st.command,
+                                diag: PoseLaneDiag::$v(st.diag),
+                                state_sum: st.state_sum,
+                            }),
+                        );
+                        LaneStage {
+                            command: st.command,
+                            diag: PoseLaneDiag::$v(st.diag),
+                            state_sum: st.state_sum,
+                        }
                     })*
-                    #[allow(unreachable_patterns)]
-                    _ => Err(pose_mismatch()),
+                    _ => {
+                        let st = mismatched();
+                        seen(&st);
+                        st
+                    }
+                }
+            }
+        }
+
+        impl<S: Lane> PoseKernel<S> {
+            /// The kernel of the runs' laws `laws` (all one law, not differing in a shared
+            /// setting: the error names it).
+            fn gather(laws: &[PoseAny<Elem<S>>]) -> Result<Self, &'static str> {
+                match laws[0] {
+                    $(PoseAny::$v(_) => {
+                        let v: Vec<_> = laws
+                            .iter()
+                            .filter_map(|l| match l {
+                                PoseAny::$v(c) => Some(*c),
+                                #[allow(unreachable_patterns)]
+                                _ => None,
+                            })
+                            .collect();
+                        if let Some(key) = Batched::differ(&v) {
+                            return Err(key);
+                        }
+                        Ok(PoseKernel::$v(Batched::gather::<S>(&v)))
+                    })*
                 }
             }
         }
@@ -327,70 +458,72 @@ macro_rules! pose_any {
 
 quadctl_core::for_each_law!(pose_laws!);
 
-impl<T: Real> PoseAny<T> {
-    /// Held terms of another lane's law never reach [`Controller::hold`]; if they did, the
-    /// evaluation would report the mismatch. A placeholder of the SE(3) law's (which has none).
-    fn any_hold(&self) -> PoseHold<T> {
-        PoseHold::LeeSe3(())
-    }
-}
-
-/// The full-pose laws in the lock-step engine: each run's scalar controller in its lane
-/// ([`PerLaneLaw`]: the same bits as the run alone), in `f64` (their gains have no `f32` form
-/// yet).
+/// The full-pose laws in the lock-step engine: their lane kernels (every law in `f64` and `f32`,
+/// each lane the bits of its run alone) and the runs' scalar laws (initial states, guards).
 pub(crate) struct PoseLaw<S: Lane> {
-    pub(crate) kernel: PerLaneLaw<PoseAny<Elem<S>>>,
+    laws: Vec<PoseAny<Elem<S>>>,
+    kernel: PoseKernel<S>,
 }
 
 impl<S: Lane> EngineLaw<S> for PoseLaw<S> {
-    type K = PerLaneLaw<PoseAny<Elem<S>>>;
+    type K = PoseKernel<S>;
     type Before = ();
 
     fn new(sims: &[Simulation]) -> Result<Self, &'static str> {
-        let laws: Option<Vec<PoseAny<Elem<S>>>> = sims
+        let laws: Vec<PoseAny<Elem<S>>> = sims
             .iter()
-            .map(|s| {
-                let law = PoseAny::of(&s.controller)?;
-                (&law as &dyn core::any::Any)
-                    .downcast_ref::<PoseAny<Elem<S>>>()
-                    .copied()
+            .map(|s| match PoseAny::of(&s.controller) {
+                Some(Ok(l)) => Ok(l),
+                Some(Err(_)) => Err("the controller parameters do not fit the precision"),
+                None => Err("runs differ in controller.kind"),
             })
-            .collect();
-        let laws = laws.ok_or(match core::mem::size_of::<Elem<S>>() {
-            8 => "runs differ in controller.kind",
-            _ => "the full-pose laws (a position trajectory) fly in f64 only",
-        })?;
-        let k0 = core::mem::discriminant(&laws[0]);
-        if laws.iter().any(|l| core::mem::discriminant(l) != k0) {
+            .collect::<Result<_, _>>()?;
+        if laws.iter().any(|l| !l.same_law(&laws[0])) {
             return Err("runs differ in controller.kind");
         }
+        if laws.len() > S::LANES {
+            return Err("a batch takes from one run up to its lane count");
+        }
         Ok(Self {
-            kernel: PerLaneLaw::new(&laws)
-                .ok_or("a batch takes from one run up to its lane count")?,
+            kernel: PoseKernel::gather(&laws)?,
+            laws,
         })
     }
-    fn kernel(&self) -> &Self::K {
+    fn kernel(&self) -> &PoseKernel<S> {
         &self.kernel
     }
     fn runner_guards(&self, l: usize) -> RunnerGuards {
-        self.kernel.law(l).runner_guards()
+        at(&self.laws, l).runner_guards()
     }
     fn zeros() -> PoseState<Elem<S>> {
-        PoseState::LeeSe3(Stateless)
+        PoseState::None
     }
     fn initial_state(
         &self,
         l: usize,
         i: &LaneInput<'_, Elem<S>>,
     ) -> Result<PoseState<Elem<S>>, ControlError> {
-        self.kernel.law(l).initial_state(&PoseInput {
+        at(&self.laws, l).initial_state(&PoseInput {
             meas: i.meas,
             plant: *i.plant,
             flat: *i.flat,
         })
     }
-    fn gather_state(x: &[PoseState<Elem<S>>; MAX_LANES]) -> Lanes<PoseState<Elem<S>>> {
-        Lanes(*x)
+    fn gather_state(x: &[PoseState<Elem<S>>; MAX_LANES]) -> PoseLaneState<S> {
+        // A lane whose law rejected its start holds the placeholder: it takes a started lane's
+        // state (it is neither advanced nor reported).
+        let started = x
+            .iter()
+            .take(S::LANES)
+            .find(|s| !matches!(s, PoseState::None));
+        let Some(first) = started else {
+            return PoseLaneState::None;
+        };
+        let x: [PoseState<Elem<S>>; MAX_LANES] = core::array::from_fn(|l| match x[l] {
+            PoseState::None => *first,
+            s => s,
+        });
+        gather_state::<S, PoseLaneState<S>>(&x[..S::LANES])
     }
     #[inline(always)]
     fn prepare(
@@ -399,44 +532,25 @@ impl<S: Lane> EngineLaw<S> for PoseLaw<S> {
         plant: &PlantState<S>,
         _: &FullReference<Elem<S>>,
         flat: &FlatSample<Elem<S>>,
-    ) -> (<Self::K as LaneLaw<S>>::Prepared, Mask<S>) {
-        let mut input = Lanes(
-            [PoseInput {
-                meas: OutputMeasurement {
-                    q: meas.q.map(|x| lane(x, 0)),
-                    z_m: lane(meas.z_m, 0),
-                },
-                plant: plant.lane(0),
-                flat: *flat,
-            }; MAX_LANES],
-        );
-        for l in 1..S::LANES {
-            input.0[l].meas = OutputMeasurement {
-                q: meas.q.map(|x| lane(x, l)),
-                z_m: lane(meas.z_m, l),
-            };
-            input.0[l].plant = plant.lane(l);
-        }
-        LaneLaw::<S>::prepare(&self.kernel, &input)
+    ) -> (PoseLanePrepared<S>, Mask<S>) {
+        let input = PoseLaneInput {
+            m: plant.measured(meas),
+            flat: flat.map(S::splat),
+        };
+        self.kernel.prepare(&input)
     }
-    fn before(_: &Lanes<PoseState<Elem<S>>>) {}
-    fn diag_view(_: &(), d: &Lanes<Result<CommonDiag, ControlError>>, l: usize) -> CommonDiag {
-        match &d.0[l] {
-            Ok(d) => *d,
-            // A failed lane stops at this evaluation; its view is not shown again.
-            Err(_) => CommonDiag::baseline(&BaselineDiag {
-                e_q: Quat::identity(),
-                e_z_m: 0.0,
-                u_eq_n: 0.0,
-                tilt: 1.0,
-            }),
-        }
+    fn before(_: &PoseLaneState<S>) {}
+    #[inline(always)]
+    fn diag_view(_: &(), d: &PoseLaneDiag<S>, l: usize) -> CommonDiag {
+        d.lane(l)
     }
-    fn hold_view(h: &Lanes<Option<PoseHold<Elem<S>>>>, l: usize) -> [f64; 4] {
-        h.0[l].as_ref().map_or([0.0; 4], PoseHold::view)
+    #[inline(always)]
+    fn hold_view(h: &PoseLaneHold<S>, l: usize) -> [f64; 4] {
+        h.lane(l)
     }
-    fn e0(d: &Lanes<Result<CommonDiag, ControlError>>, l: usize) -> f64 {
-        d.0[l].as_ref().map_or(1.0, |d| d.e_q.w)
+    #[inline(always)]
+    fn e0(d: &PoseLaneDiag<S>, l: usize) -> f64 {
+        d.e0(l)
     }
     fn any_state(x: &PoseState<Elem<S>>) -> AnyState {
         x.any()
