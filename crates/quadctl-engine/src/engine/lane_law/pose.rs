@@ -310,7 +310,7 @@ macro_rules! pose_any {
             fn prepare(&self, i: &PoseLaneInput<S>) -> (PoseLanePrepared<S>, Mask<S>) {
                 match self {
                     $(PoseKernel::$v(k) => {
-                        let (p, ok) = k.prepare(&pose_input!($kind, i));
+                        let (p, ok) = outlined::prepare(k, &pose_input!($kind, i));
                         (PoseLanePrepared::$v(p), ok)
                     })*
                 }
@@ -338,7 +338,7 @@ macro_rules! pose_any {
             fn hold(&self, x: &PoseLaneState<S>, pre: &PoseLanePrepared<S>) -> PoseLaneHold<S> {
                 match (self, x, pre) {
                     $((PoseKernel::$v(k), PoseLaneState::$v(x), PoseLanePrepared::$v(p)) => {
-                        PoseLaneHold::$v(k.hold(x, p))
+                        PoseLaneHold::$v(outlined::hold(k, x, p))
                     })*
                     _ => PoseLaneHold::None,
                 }
@@ -362,7 +362,7 @@ macro_rules! pose_any {
                         PoseLaneHold::$v(h),
                         PoseLaneState::$v(d),
                     ) => {
-                        let st = k.stage(x, p, h, d);
+                        let st = outlined::stage(k, x, p, h, d);
                         LaneStage {
                             command: st.command,
                             diag: PoseLaneDiag::$v(st.diag),
@@ -401,16 +401,14 @@ macro_rules! pose_any {
                         PoseLaneState::$v(xs),
                         PoseLaneState::$v(next),
                     ) => {
-                        let st = k.held_tick(
+                        let st = outlined::held_tick(
+                            k,
                             x,
                             p,
                             hl,
                             h,
-                            d,
-                            xs,
-                            next,
-                            #[inline(always)]
-                            |st| seen(&LaneStage {
+                            [d, xs, next],
+                            &mut |st| seen(&LaneStage {
                                 command: st.command,
                                 diag: PoseLaneDiag::$v(st.diag),
                                 state_sum: st.state_sum,
@@ -457,6 +455,53 @@ macro_rules! pose_any {
 }
 
 quadctl_core::for_each_law!(pose_laws!);
+
+/// Each full-pose kernel's calls, never inlined: compiled once per kernel and lane type, not into
+/// every copy of the engine's loop (7 of them per kernel, the AVX2 copies included), which made
+/// the engine's build take minutes longer. `seen` is behind `dyn` for the same reason (a
+/// closure's type is its copy's). The cost: an indirect call per stage, and these calls are not
+/// compiled for AVX2.
+mod outlined {
+    use super::*;
+
+    #[inline(never)]
+    pub(super) fn prepare<S: Lane, K: LaneLaw<S>>(k: &K, i: &K::Input) -> (K::Prepared, Mask<S>) {
+        k.prepare(i)
+    }
+
+    #[inline(never)]
+    pub(super) fn hold<S: Lane, K: LaneLaw<S>>(k: &K, x: &K::State, p: &K::Prepared) -> K::Hold {
+        k.hold(x, p)
+    }
+
+    #[inline(never)]
+    pub(super) fn stage<S: Lane, K: LaneLaw<S>>(
+        k: &K,
+        x: &K::State,
+        p: &K::Prepared,
+        h: &K::Hold,
+        d: &mut K::State,
+    ) -> LaneStage<S, K::Diag> {
+        k.stage(x, p, h, d)
+    }
+
+    /// What a tick shows each of its evaluations to.
+    pub(super) type Seen<'a, S, D> = dyn FnMut(&LaneStage<S, D>) + 'a;
+
+    /// [`LaneLaw::held_tick`] with the buffers `[d, xs, next]`.
+    #[inline(never)]
+    pub(super) fn held_tick<S: Lane, K: LaneLaw<S>>(
+        k: &K,
+        x: &K::State,
+        p: &K::Prepared,
+        hl: &K::Hold,
+        h: S,
+        [d, xs, next]: [&mut K::State; 3],
+        seen: &mut Seen<'_, S, K::Diag>,
+    ) -> LaneStage<S, K::Diag> {
+        k.held_tick(x, p, hl, h, d, xs, next, |st| seen(st))
+    }
+}
 
 /// The full-pose laws in the lock-step engine: their lane kernels (every law in `f64` and `f32`,
 /// each lane the bits of its run alone) and the runs' scalar laws (initial states, guards).
