@@ -347,10 +347,10 @@ impl<S: Lane> LaneLaw<S> for Px4Kernel<S> {
         if !lane(st.state_sum, l).is_finite() {
             return Some(ControlError::NonFinite { term: Term::State });
         }
-        st.diag.map.lane_error(&self.guards, l).or_else(|| {
-            let cmd = lane(st.command.thrust_n + st.command.torque_nm.sum(), l);
-            (!cmd.is_finite()).then_some(ControlError::NonFinite { term: Term::Torque })
-        })
+        st.diag
+            .map
+            .lane_error(&self.guards, l)
+            .or_else(|| super::se3::command_error(&st.command, l))
     }
 }
 

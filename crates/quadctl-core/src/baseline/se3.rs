@@ -163,12 +163,21 @@ impl<S: Lane> Se3Input<S> {
     pub fn checks(&self) -> InputChecks<S> {
         let m = &self.meas;
         let meas = m.q.w + m.q.v.sum() + m.omega_rad_s.sum() + m.p_m.sum() + m.v_m_s.sum();
+        let refs = self.reference.finiteness_sum();
         // `x − x`: 0 when the sum is finite, NaN otherwise (the form `InputChecks` reads).
         InputChecks {
             meas: meas - meas,
-            reference: self.reference.finiteness_sum() - self.reference.finiteness_sum(),
+            reference: refs - refs,
         }
     }
+}
+
+/// The command check of a full-pose law, lane `l`: thrust and torque finite (a failure is
+/// reported as the torque, as the scalar laws always did).
+pub(crate) fn command_error<S: Lane>(cmd: &Command<S>, l: usize) -> Option<ControlError> {
+    use nalgebra::ComplexField;
+    let sum = lane(cmd.thrust_n + cmd.torque_nm.sum(), l);
+    (!sum.is_finite()).then_some(ControlError::NonFinite { term: Term::Torque })
 }
 
 impl<T: Real> Se3Input<T> {
@@ -236,14 +245,10 @@ impl<S: Lane, D> PosePrepared<S, D> {
     /// The first failed guard of lane `l`, in order: measurement, reference, the flat map's
     /// (force, tilt, target), the command (reported as the torque).
     pub fn lane_error(&self, g: &FlatGuards<S>, l: usize) -> Option<ControlError> {
-        use nalgebra::ComplexField;
         self.checks
             .lane_error(l)
             .or_else(|| self.map.lane_error(g, l))
-            .or_else(|| {
-                let sum = lane(self.command.thrust_n + self.command.torque_nm.sum(), l);
-                (!sum.is_finite()).then_some(ControlError::NonFinite { term: Term::Torque })
-            })
+            .or_else(|| command_error(&self.command, l))
     }
 }
 

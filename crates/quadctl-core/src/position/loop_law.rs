@@ -278,18 +278,23 @@ impl<S: Lane, K: AttitudeKernel<S>> PositionKernel<S, K> {
         }
     }
 
-    /// The loop's evaluation from its target `t` (with its `errors`) and the attitude law's
-    /// evaluation `a` of it: the thrust `F·b3` along the measured body z axis, the attitude
-    /// law's torque.
+    /// The loop's evaluation from its target `t` (with its `errors`, and `thrust`, its
+    /// [`thrust`](Self::thrust)) and the attitude law's evaluation `a` of it: that thrust, the
+    /// attitude law's torque.
+    /// The thrust of the target `t`: `F·b3`, along the measured body z axis.
+    #[inline(always)]
+    fn thrust(&self, t: &LoopTarget<S, K::Prepared>, sensed: &K::Sensed) -> S {
+        t.position.force_n.dot(&thrust_axis(&K::attitude(sensed)))
+    }
+
     #[inline(always)]
     fn stage_of(
         &self,
         t: &LoopTarget<S, K::Prepared>,
         errors: &[Option<ControlError>; MAX_LANES],
-        sensed: &K::Sensed,
+        thrust: S,
         a: &LaneStage<S, K::Diag>,
     ) -> LaneStage<S, PositionLaneDiag<S, K::Diag>> {
-        let b3 = thrust_axis(&K::attitude(sensed));
         let a_thrust = a.command.thrust_n;
         // Every check of the loop's evaluation in its state sum (NaN where one fails): the
         // loop's state and target, the attitude law's state and thrust (its torque is the
@@ -298,7 +303,7 @@ impl<S: Lane, K: AttitudeKernel<S>> PositionKernel<S, K> {
         let sum = t.state_sum + a.state_sum + (a_thrust - a_thrust) + t.poison;
         LaneStage {
             command: Command {
-                thrust_n: t.position.force_n.dot(&b3),
+                thrust_n: thrust,
                 torque_nm: a.command.torque_nm,
             },
             diag: PositionLaneDiag {
@@ -384,7 +389,8 @@ where
             &mut d.attitude,
         );
         d.position = t.position.derivative;
-        self.stage_of(&t, &errors, &pre.input.sensed, &a)
+        let thrust = self.thrust(&t, &pre.input.sensed);
+        self.stage_of(&t, &errors, thrust, &a)
     }
 
     fn stage_error(&self, st: &LaneStage<S, Self::Diag>, l: usize) -> Option<ControlError> {
@@ -429,7 +435,8 @@ where
     ) -> LaneStage<S, Self::Diag> {
         let t = &hold.start.target;
         let errors = self.errors(t);
-        let sensed = &pre.input.sensed;
+        // The tick's five evaluations share the start's target and the held measurement.
+        let thrust = self.thrust(t, &pre.input.sensed);
         let a1 = self.attitude.held_tick(
             &x.attitude,
             &t.attitude_pre,
@@ -439,7 +446,7 @@ where
             &mut xs.attitude,
             &mut next.attitude,
             #[inline(always)]
-            |a| seen(&self.stage_of(t, &errors, sensed, a)),
+            |a| seen(&self.stage_of(t, &errors, thrust, a)),
         );
         let r = &pre.input.reference;
         let Ok(position) = rk4_step(
@@ -456,6 +463,6 @@ where
             },
         );
         next.position = position;
-        self.stage_of(t, &errors, sensed, &a1)
+        self.stage_of(t, &errors, thrust, &a1)
     }
 }

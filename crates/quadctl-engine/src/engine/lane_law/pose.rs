@@ -63,15 +63,6 @@ macro_rules! pose_laws {
     (@ $class:ident, $law:ident) => {};
 }
 
-/// What a full-pose law is given of one lane at an instant: its measurement (`q`, `z`), its true
-/// state (each law reads only what its input type takes) and the flat reference.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct PoseInput<T: Real> {
-    pub meas: OutputMeasurement<T>,
-    pub plant: PlantState<T>,
-    pub flat: FlatSample<T>,
-}
-
 /// The lanes' canonical measurement and the flat reference: a full-pose kernel's input.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct PoseLaneInput<S: Lane> {
@@ -146,9 +137,8 @@ macro_rules! pose_any {
             fn runner_guards(&self) -> RunnerGuards {
                 match self { $(PoseAny::$v(c) => c.runner_guards()),* }
             }
-            fn initial_state(&self, i: &PoseInput<T>) -> Result<PoseState<T>, ControlError> {
-                let m = i.plant.measured(&i.meas);
-                let i = PoseLaneInput { m, flat: i.flat };
+            fn initial_state(&self, i: &LaneInput<'_, T>) -> Result<PoseState<T>, ControlError> {
+                let i = PoseLaneInput { m: i.plant.measured(&i.meas), flat: *i.flat };
                 Ok(match self {
                     $(PoseAny::$v(c) => PoseState::$v(c.initial_state(&pose_input!($kind, i))?)),*
                 })
@@ -548,11 +538,7 @@ impl<S: Lane> EngineLaw<S> for PoseLaw<S> {
         l: usize,
         i: &LaneInput<'_, Elem<S>>,
     ) -> Result<PoseState<Elem<S>>, ControlError> {
-        at(&self.laws, l).initial_state(&PoseInput {
-            meas: i.meas,
-            plant: *i.plant,
-            flat: *i.flat,
-        })
+        at(&self.laws, l).initial_state(i)
     }
     fn gather_state(x: &[PoseState<Elem<S>>; MAX_LANES]) -> PoseLaneState<S> {
         // A lane whose law rejected its start holds the placeholder: it takes a started lane's
