@@ -10,6 +10,10 @@
 //!   closed-loop state), or
 //! * as a discrete-time system on a flight computer through [`Sampled`], which reads a held
 //!   measurement, emits a command (zero-order hold) and advances `x_c` over the period with RK4.
+//!
+//! Each of quadctl's laws is written once, as a lane kernel ([`LaneLaw`], over the lane scalar
+//! `S`); its validated law type is a [`KernelLaw`], whose [`Controller`] is that kernel at width
+//! 1 (a blanket impl). A user's scalar law may implement [`Controller`] directly.
 
 use nalgebra::Vector3;
 
@@ -109,8 +113,8 @@ pub trait Controller<T: Real> {
 
     /// One sampled tick with the input held ([`Sampled::step`]): the command and diagnostics of
     /// the evaluation at `x`, and the state after one classical RK4 step of period `h`; the
-    /// first failed evaluation is the error. Default: [`held_tick_rk4`]. A law written as a
-    /// [`LaneLaw`] returns [`held_tick_scalar`], so a scalar run and a lane of a lock-step batch
+    /// first failed evaluation is the error. Default: [`held_tick_rk4`]. A [`KernelLaw`] returns
+    /// [`held_tick_scalar`] (its blanket impl), so a scalar run and a lane of a lock-step batch
     /// compute the same bits.
     #[inline]
     fn held_tick(
@@ -346,6 +350,119 @@ impl<S: Lane, D> LaneStage<S, D> {
             return None;
         };
         Some(ControlError::NonFinite { term })
+    }
+}
+
+/// A validated law whose evaluation is its lane kernel ([`LaneLaw`]) at width 1. Its scalar
+/// [`Controller`] comes from the blanket impl below, so a scalar run, a lane of a lock-step
+/// batch, the MCU and the C API compute the same bits; the law adds only what a kernel cannot
+/// know: its state at t = 0 and the runner's guards.
+///
+/// ```
+/// use quadctl_core::controller::{KernelLaw, eval_scalar, prepare_scalar};
+/// use quadctl_core::nalgebra::{SMatrix, Vector3};
+/// use quadctl_core::ofb::{OfbInput, OutputMeasurement, TrackingReference, Xian2015Ofb, Xian2015Params};
+/// use quadctl_core::{Controller, Quat};
+///
+/// let law = Xian2015Ofb::new(Xian2015Params::<f64>::paper(SMatrix::zeros())).expect("valid");
+/// let input = OfbInput {
+///     meas: OutputMeasurement { q: Quat::from_axis_angle(&Vector3::x(), 0.1), z_m: 0.6 },
+///     reference: TrackingReference {
+///         q_d: Quat::identity(),
+///         omega_d_rad_s: Vector3::zeros(),
+///         omega_d_dot_rad_s2: Vector3::zeros(),
+///         z_d_m: 1.0,
+///     },
+/// };
+/// let x = law.initial_state(&input).expect("inside the law's domain");
+/// let pre = law.prepare(&input).expect("a finite input");
+/// let hold = law.hold(&x, &pre);
+/// // The scalar controller is the kernel at width 1: the same command, bit for bit.
+/// let kernel = prepare_scalar(law.kernel(), &input).expect("the same guards");
+/// assert_eq!(
+///     law.eval_prepared(&x, &pre, &hold).expect("finite").command,
+///     eval_scalar(law.kernel(), &x, &kernel, &hold).expect("finite").command,
+/// );
+/// ```
+pub trait KernelLaw<T: Real> {
+    /// The law's lane kernel (its validated parameters).
+    type Kernel: LaneLaw<T>;
+    /// The diagnostics the scalar controller reports ([`KernelLaw::diag`] of the kernel's).
+    type Diag: Copy;
+    /// The kernel (width 1).
+    fn kernel(&self) -> &Self::Kernel;
+    /// The state at t = 0, from the first measurement (e.g. `p(0)` of (29), `ξ2(0) = e_v(0)`),
+    /// with the input guards the law applies at its start.
+    fn initial(&self, input: &KernelInput<T, Self>) -> Result<KernelState<T, Self>, ControlError>;
+    /// The scalar diagnostics of one kernel evaluation.
+    fn diag(d: &<Self::Kernel as LaneLaw<T>>::Diag) -> Self::Diag;
+    /// The runner-level guards this law's math needs (default: none).
+    fn declared_guards(&self) -> RunnerGuards {
+        RunnerGuards::default()
+    }
+}
+
+/// The input of a [`KernelLaw`]'s kernel.
+pub type KernelInput<T, L> = <<L as KernelLaw<T>>::Kernel as LaneLaw<T>>::Input;
+/// The state of a [`KernelLaw`]'s kernel.
+pub type KernelState<T, L> = <<L as KernelLaw<T>>::Kernel as LaneLaw<T>>::State;
+
+/// The scalar controller of every [`KernelLaw`]: its kernel at width 1 ([`prepare_scalar`],
+/// [`eval_scalar`], [`held_tick_scalar`]).
+impl<T: Real, L: KernelLaw<T> + ?Sized> Controller<T> for L {
+    type Input = KernelInput<T, L>;
+    type State = KernelState<T, L>;
+    type Hold = <L::Kernel as LaneLaw<T>>::Hold;
+    type Diag = L::Diag;
+    type Prepared = <L::Kernel as LaneLaw<T>>::Prepared;
+
+    fn runner_guards(&self) -> RunnerGuards {
+        KernelLaw::declared_guards(self)
+    }
+
+    fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError> {
+        KernelLaw::initial(self, input)
+    }
+
+    #[inline]
+    fn hold(&self, x: &Self::State, pre: &Self::Prepared) -> Self::Hold {
+        self.kernel().hold(x, pre)
+    }
+
+    #[inline]
+    fn prepare(&self, input: &Self::Input) -> Result<Self::Prepared, ControlError> {
+        prepare_scalar(self.kernel(), input)
+    }
+
+    #[inline]
+    fn eval_prepared(
+        &self,
+        x: &Self::State,
+        pre: &Self::Prepared,
+        hold: &Self::Hold,
+    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
+        let e = eval_scalar(self.kernel(), x, pre, hold)?;
+        Ok(Eval {
+            command: e.command,
+            derivative: e.derivative,
+            diag: L::diag(&e.diag),
+        })
+    }
+
+    #[inline]
+    fn held_tick(
+        &self,
+        x: &Self::State,
+        pre: &Self::Prepared,
+        hold: &Self::Hold,
+        h: T,
+    ) -> Result<HeldTick<T, Self::Diag, Self::State>, ControlError> {
+        let t = held_tick_scalar(self.kernel(), x, pre, hold, h)?;
+        Ok(HeldTick {
+            command: t.command,
+            diag: L::diag(&t.diag),
+            next: t.next,
+        })
     }
 }
 

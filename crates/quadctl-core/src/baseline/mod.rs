@@ -98,9 +98,9 @@ pub trait StatelessLaw<S: Lane> {
 }
 
 /// The [`LaneLaw`](crate::controller::LaneLaw) of a [`StatelessLaw`] params type and the
-/// [`crate::Controller`] of its validated law type (through `prepare_scalar`/`eval_scalar`; the
-/// controller's prepared term is the whole evaluation). A macro, not a blanket impl: a blanket
-/// impl would conflict with the stateful laws' own impls.
+/// [`KernelLaw`](crate::controller::KernelLaw) of its validated law type (whose
+/// [`crate::Controller`] is the kernel at width 1). A macro, not a blanket impl: a blanket impl
+/// would conflict with the stateful laws' own impls.
 macro_rules! stateless_law {
     ($params:ident, $law:ident) => {
         impl<S: $crate::scalar::Lane> $crate::controller::LaneLaw<S> for $params<S> {
@@ -144,44 +144,26 @@ macro_rules! stateless_law {
             }
         }
 
-        impl<T: $crate::scalar::Real> $crate::controller::Controller<T> for $law<T> {
-            type Input = $crate::baseline::FullStateInput<T>;
-            type State = $crate::ode::Stateless;
-            type Hold = ();
+        impl<T: $crate::scalar::Real> $crate::controller::KernelLaw<T> for $law<T> {
+            type Kernel = $params<T>;
             type Diag = $crate::baseline::BaselineDiag<T>;
-            type Prepared = $crate::controller::Eval<
-                T,
-                $crate::ode::Stateless,
-                $crate::baseline::BaselineDiag<T>,
-            >;
 
-            fn initial_state(
-                &self,
-                input: &Self::Input,
-            ) -> Result<Self::State, $crate::error::ControlError> {
-                $crate::controller::Controller::prepare(self, input).map(|_| $crate::ode::Stateless)
+            fn kernel(&self) -> &$params<T> {
+                &self.params
             }
 
-            fn hold(&self, _: &Self::State, _: &Self::Prepared) {}
+            fn diag(d: &Self::Diag) -> Self::Diag {
+                *d
+            }
 
-            /// The whole evaluation: the input guards, then the checks of the command.
-            #[inline]
-            fn prepare(
+            /// Stateless, once the input guards and the command's checks pass.
+            fn initial(
                 &self,
-                input: &Self::Input,
-            ) -> Result<Self::Prepared, $crate::error::ControlError> {
+                input: &$crate::baseline::FullStateInput<T>,
+            ) -> Result<$crate::ode::Stateless, $crate::error::ControlError> {
                 let pre = $crate::controller::prepare_scalar(&self.params, input)?;
                 $crate::controller::eval_scalar(&self.params, &$crate::ode::Stateless, &pre, &())
-            }
-
-            #[inline]
-            fn eval_prepared(
-                &self,
-                _: &Self::State,
-                pre: &Self::Prepared,
-                _: &(),
-            ) -> Result<Self::Prepared, $crate::error::ControlError> {
-                Ok(*pre)
+                    .map(|_| $crate::ode::Stateless)
             }
         }
     };

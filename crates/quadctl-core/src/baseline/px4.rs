@@ -18,10 +18,7 @@
 
 use nalgebra::Vector3;
 
-use crate::controller::{
-    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, eval_scalar, held_tick_scalar,
-    prepare_scalar,
-};
+use crate::controller::{Command, KernelLaw, LaneLaw, LaneStage, prepare_scalar};
 use crate::error::{ControlError, ParamError, Term, positive, positive3};
 use crate::full_state::InputChecks;
 use crate::position::{
@@ -383,43 +380,21 @@ impl<T: Real> Px4Cascade<T> {
     }
 }
 
-impl<T: Real> Controller<T> for Px4Cascade<T> {
-    type Input = Se3Input<T>;
-    type State = Vector3<T>;
-    /// Per axis 1 (integrate) or 0 (frozen at its clamp) for the step.
-    type Hold = Vector3<T>;
+impl<T: Real> KernelLaw<T> for Px4Cascade<T> {
+    type Kernel = Px4Kernel<T>;
     type Diag = Px4Diag<T>;
-    type Prepared = (Se3Input<T>, InputChecks<T>);
 
-    fn initial_state(&self, input: &Se3Input<T>) -> Result<Vector3<T>, ControlError> {
-        self.prepare(input).map(|_| Vector3::zeros())
+    fn kernel(&self) -> &Px4Kernel<T> {
+        &self.kernel
     }
 
-    fn hold(&self, integral: &Vector3<T>, pre: &Self::Prepared) -> Vector3<T> {
-        self.kernel.hold(integral, pre)
+    fn diag(d: &Px4Diag<T>) -> Px4Diag<T> {
+        *d
     }
 
-    fn prepare(&self, input: &Se3Input<T>) -> Result<Self::Prepared, ControlError> {
-        prepare_scalar(&self.kernel, input)
-    }
-
-    fn eval_prepared(
-        &self,
-        integral: &Vector3<T>,
-        pre: &Self::Prepared,
-        integrate: &Vector3<T>,
-    ) -> Result<Eval<T, Vector3<T>, Px4Diag<T>>, ControlError> {
-        eval_scalar(&self.kernel, integral, pre, integrate)
-    }
-
-    fn held_tick(
-        &self,
-        x: &Vector3<T>,
-        pre: &Self::Prepared,
-        hold: &Vector3<T>,
-        h: T,
-    ) -> Result<HeldTick<T, Px4Diag<T>, Vector3<T>>, ControlError> {
-        held_tick_scalar(&self.kernel, x, pre, hold, h)
+    /// The velocity integral starts at zero, once the input guards pass.
+    fn initial(&self, input: &Se3Input<T>) -> Result<Vector3<T>, ControlError> {
+        prepare_scalar(&self.kernel, input).map(|_| Vector3::zeros())
     }
 }
 

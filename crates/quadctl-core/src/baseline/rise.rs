@@ -16,8 +16,7 @@ use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, InputChecks, gather1, positive, positive3, tilt_ok};
 use crate::controller::{
-    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
-    held_tick_scalar, prepare_scalar,
+    Command, KernelLaw, LaneLaw, LaneStage, LaneState, RunnerGuards, prepare_scalar,
 };
 use crate::error::{AttitudeSingularity, ControlError, ParamError, open_unit};
 use crate::ode::OdeState;
@@ -437,55 +436,29 @@ impl<S: Lane> LaneLaw<S> for RiseParams<S> {
     }
 }
 
-impl<T: Real> Controller<T> for RiseFullState<T> {
-    type Input = FullStateInput<T>;
-    type State = RiseState<T>;
-    type Hold = RiseHold<T>;
+impl<T: Real> KernelLaw<T> for RiseFullState<T> {
+    type Kernel = RiseParams<T>;
     type Diag = BaselineDiag<T>;
-    type Prepared = RisePrepared<T>;
+
+    fn kernel(&self) -> &RiseParams<T> {
+        &self.params
+    }
+
+    fn diag(d: &BaselineDiag<T>) -> BaselineDiag<T> {
+        *d
+    }
 
     /// `e1 = e_v` moves through `B_ev` of (14), singular at e0 = 0: a step (or a sampled tick)
     /// that carries e0 across zero without landing in the `|e0| < e0_min` band has crossed that
     /// singularity, and the integral ν built on one side pushes the wrong way on the other.
-    fn runner_guards(&self) -> RunnerGuards {
+    fn declared_guards(&self) -> RunnerGuards {
         RunnerGuards {
             e0_sign_flip: Some(AttitudeSingularity::Jacobian),
         }
     }
 
-    fn initial_state(&self, input: &FullStateInput<T>) -> Result<RiseState<T>, ControlError> {
-        let pre = self.prepare(input)?;
+    fn initial(&self, input: &FullStateInput<T>) -> Result<RiseState<T>, ControlError> {
+        let pre = prepare_scalar(&self.params, input)?;
         Ok(self.params.initial_state(&pre))
-    }
-
-    #[inline]
-    fn hold(&self, x: &RiseState<T>, pre: &RisePrepared<T>) -> RiseHold<T> {
-        self.params.hold(x, pre)
-    }
-
-    #[inline]
-    fn prepare(&self, input: &FullStateInput<T>) -> Result<RisePrepared<T>, ControlError> {
-        prepare_scalar(&self.params, input)
-    }
-
-    #[inline]
-    fn eval_prepared(
-        &self,
-        x: &RiseState<T>,
-        pre: &RisePrepared<T>,
-        hold: &RiseHold<T>,
-    ) -> Result<Eval<T, RiseState<T>, BaselineDiag<T>>, ControlError> {
-        eval_scalar(&self.params, x, pre, hold)
-    }
-
-    #[inline]
-    fn held_tick(
-        &self,
-        x: &RiseState<T>,
-        pre: &RisePrepared<T>,
-        hold: &RiseHold<T>,
-        h: T,
-    ) -> Result<HeldTick<T, BaselineDiag<T>, RiseState<T>>, ControlError> {
-        held_tick_scalar(&self.params, x, pre, hold, h)
     }
 }

@@ -17,10 +17,7 @@
 use nalgebra::Vector3;
 
 use super::geometric::so3_torque;
-use crate::controller::{
-    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, eval_scalar, held_tick_scalar,
-    prepare_scalar,
-};
+use crate::controller::{Command, KernelLaw, LaneLaw, LaneStage, prepare_scalar};
 use crate::error::{ControlError, ParamError, Term, positive, positive3};
 use crate::full_state::InputChecks;
 use crate::ode::Stateless;
@@ -419,40 +416,22 @@ impl<T: Real> LeeSe3<T> {
     }
 }
 
-impl<T: Real> Controller<T> for LeeSe3<T> {
-    type Input = Se3Input<T>;
-    type State = Stateless;
-    type Hold = ();
+impl<T: Real> KernelLaw<T> for LeeSe3<T> {
+    type Kernel = Se3Kernel<T>;
     type Diag = Se3Diag<T>;
-    type Prepared = PosePrepared<T, Se3Diag<T>>;
 
-    fn initial_state(&self, input: &Se3Input<T>) -> Result<Stateless, ControlError> {
-        self.prepare(input).map(|_| Stateless)
+    fn kernel(&self) -> &Se3Kernel<T> {
+        &self.kernel
     }
 
-    fn hold(&self, _: &Stateless, _: &Self::Prepared) {}
-
-    fn prepare(&self, input: &Se3Input<T>) -> Result<Self::Prepared, ControlError> {
-        prepare_scalar(&self.kernel, input)
+    fn diag(d: &Se3Diag<T>) -> Se3Diag<T> {
+        *d
     }
 
-    fn eval_prepared(
-        &self,
-        x: &Stateless,
-        pre: &Self::Prepared,
-        _: &(),
-    ) -> Result<Eval<T, Stateless, Se3Diag<T>>, ControlError> {
-        eval_scalar(&self.kernel, x, pre, &())
-    }
-
-    fn held_tick(
-        &self,
-        x: &Stateless,
-        pre: &Self::Prepared,
-        _: &(),
-        h: T,
-    ) -> Result<HeldTick<T, Se3Diag<T>, Stateless>, ControlError> {
-        held_tick_scalar(&self.kernel, x, pre, &(), h)
+    /// Stateless, once the input guards and the command's checks pass (its whole evaluation is
+    /// prepared).
+    fn initial(&self, input: &Se3Input<T>) -> Result<Stateless, ControlError> {
+        prepare_scalar(&self.kernel, input).map(|_| Stateless)
     }
 }
 

@@ -26,10 +26,7 @@ pub use params::{AttitudeFilterInit, Guards, NN_HIDDEN, NN_INPUTS, Xian2015Param
 pub use signals::{OfbDiag, OfbInput, OfbPrepared, OfbState, SwitchHold, TrackingReference};
 pub use vbar::{XIAN2015_VBAR, XIAN2015_VBAR_F32};
 
-use crate::controller::{
-    Command, Controller, Eval, HeldTick, LaneLaw, LaneStage, LaneState, RunnerGuards, eval_scalar,
-    held_tick_scalar, prepare_scalar,
-};
+use crate::controller::{Command, KernelLaw, LaneLaw, LaneStage, LaneState, RunnerGuards};
 use crate::error::{ControlError, ParamError};
 use crate::ode::rk4_step_in_place;
 use crate::quat::attitude_error;
@@ -314,23 +311,28 @@ impl<T: Real> Xian2015Ofb<T> {
     }
 }
 
-impl<T: Real> Controller<T> for Xian2015Ofb<T> {
-    type Input = OfbInput<T>;
-    type State = OfbState<T>;
-    type Hold = SwitchHold<T>;
+impl<T: Real> KernelLaw<T> for Xian2015Ofb<T> {
+    type Kernel = Xian2015Params<T>;
     type Diag = OfbDiag<T>;
-    type Prepared = OfbPrepared<T>;
+
+    fn kernel(&self) -> &Xian2015Params<T> {
+        &self.params
+    }
+
+    fn diag(d: &OfbDiag<T>) -> OfbDiag<T> {
+        *d
+    }
 
     /// The barrier terms of (29)/(39) are singular at e0 = 0, and V1 (R2) is infinite there: a
     /// step (or a sampled tick) that carries e0 across zero without landing in the
     /// `|e0| < e0_min` band has crossed the barrier, and the analysis no longer holds.
-    fn runner_guards(&self) -> RunnerGuards {
+    fn declared_guards(&self) -> RunnerGuards {
         RunnerGuards {
             e0_sign_flip: Some(crate::error::AttitudeSingularity::Barrier),
         }
     }
 
-    fn initial_state(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
+    fn initial(&self, input: &OfbInput<T>) -> Result<OfbState<T>, ControlError> {
         let p = &self.params;
         // The input guards but the tilt guard, which the first tick applies.
         let (pre, _) = p.prepare_with(input, SVector::zeros());
@@ -350,36 +352,5 @@ impl<T: Real> Controller<T> for Xian2015Ofb<T> {
             e_fz: T::zero(),                   // (70)
             p_z: (p.k2z + T::one()) * pre.e_z, // (70): r_fz(0) = 0
         })
-    }
-
-    #[inline]
-    fn hold(&self, x: &OfbState<T>, pre: &OfbPrepared<T>) -> SwitchHold<T> {
-        self.params.hold(x, pre)
-    }
-
-    #[inline]
-    fn prepare(&self, input: &OfbInput<T>) -> Result<OfbPrepared<T>, ControlError> {
-        prepare_scalar(&self.params, input)
-    }
-
-    #[inline]
-    fn eval_prepared(
-        &self,
-        x: &OfbState<T>,
-        pre: &OfbPrepared<T>,
-        hold: &SwitchHold<T>,
-    ) -> Result<Eval<T, OfbState<T>, OfbDiag<T>>, ControlError> {
-        eval_scalar(&self.params, x, pre, hold)
-    }
-
-    #[inline]
-    fn held_tick(
-        &self,
-        x: &OfbState<T>,
-        pre: &OfbPrepared<T>,
-        hold: &SwitchHold<T>,
-        h: T,
-    ) -> Result<HeldTick<T, OfbDiag<T>, OfbState<T>>, ControlError> {
-        held_tick_scalar(&self.params, x, pre, hold, h)
     }
 }

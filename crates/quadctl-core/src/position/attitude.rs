@@ -2,7 +2,7 @@
 //! input from what it senses and the flat map's target) and its scalar law ([`AttitudeLaw`]).
 
 use super::AttitudeTarget;
-use crate::controller::{Controller, LaneLaw};
+use crate::controller::{KernelLaw, LaneLaw};
 use crate::ofb::{OfbInput, OutputMeasurement, TrackingReference, Xian2015Params};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Real};
@@ -20,16 +20,14 @@ pub trait AttitudeKernel<S: Lane>: LaneLaw<S> + Copy + core::fmt::Debug + Partia
     fn input(sensed: &Self::Sensed, target: &AttitudeTarget<S>) -> Self::Input;
 }
 
-/// An attitude law the position loop can drive: its scalar controller and its lane kernel
-/// ([`AttitudeKernel`], the same input and state).
-pub trait AttitudeLaw<T: Real>: Controller<T> + Copy {
+/// An attitude law the position loop can drive: a [`KernelLaw`] whose kernel is an
+/// [`AttitudeKernel`] and whose diagnostics are its kernel's.
+pub trait AttitudeLaw<T: Real>:
+    KernelLaw<T, Kernel: AttitudeKernel<T, Sensed = Self::Sensed> + LaneLaw<T, Diag = Self::Diag>>
+    + Copy
+{
     /// What the law measures of the vehicle.
     type Sensed: crate::measurement::Sensed<T>;
-    /// Its lane kernel.
-    type Kernel: AttitudeKernel<T, Sensed = Self::Sensed>
-        + LaneLaw<T, Input = Self::Input, State = Self::State, Diag = Self::Diag>;
-    /// The kernel (width 1).
-    fn kernel(&self) -> &Self::Kernel;
 }
 
 impl<S: Lane> AttitudeKernel<S> for Xian2015Params<S> {
@@ -54,10 +52,6 @@ impl<S: Lane> AttitudeKernel<S> for Xian2015Params<S> {
 
 impl<T: Real> AttitudeLaw<T> for crate::ofb::Xian2015Ofb<T> {
     type Sensed = OutputMeasurement<T>;
-    type Kernel = Xian2015Params<T>;
-    fn kernel(&self) -> &Xian2015Params<T> {
-        self.params()
-    }
 }
 
 /// [`AttitudeKernel`] and [`AttitudeLaw`] for full-state laws (`Input = FullStateInput`), invoked
@@ -91,10 +85,6 @@ macro_rules! full_state_attitude_law {
 
         impl<T: $crate::scalar::Real> $crate::position::AttitudeLaw<T> for $law<T> {
             type Sensed = $crate::measurement::FullStateMeasurement<T>;
-            type Kernel = $params<T>;
-            fn kernel(&self) -> &$params<T> {
-                self.params()
-            }
         }
 
         /// Every gain per lane: nothing is shared.

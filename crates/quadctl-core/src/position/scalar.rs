@@ -3,13 +3,10 @@
 
 use super::{
     AttitudeKernel, AttitudeLaw, FlatGuards, OfbPositionParams, PositionInput, PositionKernel,
-    PositionLoopDiag, PositionLoopHold, PositionLoopState, PositionPrepared,
+    PositionLoopDiag, PositionLoopState,
 };
 use crate::batch::{Batched, MAX_LANES};
-use crate::controller::{
-    Controller, Eval, HeldTick, LaneLaw, PerLane, RunnerGuards, eval_scalar, held_tick_scalar,
-    prepare_scalar,
-};
+use crate::controller::{KernelLaw, KernelState, LaneLaw, RunnerGuards, prepare_scalar};
 use crate::error::{ControlError, ParamError};
 use crate::scalar::{Lane, Real};
 
@@ -44,10 +41,7 @@ where
     attitude: A,
 }
 
-impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A>
-where
-    <A::Kernel as LaneLaw<T>>::Hold: PerLane<T>,
-{
+impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
     /// The loop with validated position gains around the (validated) attitude law.
     pub fn new(position: OfbPositionParams<T>, attitude: A) -> Result<Self, ParamError> {
         position.validate()?;
@@ -77,27 +71,31 @@ where
     }
 }
 
-impl<T: Real, A: AttitudeLaw<T>> Controller<T> for PositionLoop<T, A>
-where
-    <A::Kernel as LaneLaw<T>>::Hold: PerLane<T>,
-{
-    type Input = PositionInput<T, A::Sensed>;
-    type State = PositionLoopState<T, A::State>;
-    type Hold =
-        PositionLoopHold<T, <A::Kernel as LaneLaw<T>>::Hold, <A::Kernel as LaneLaw<T>>::Prepared>;
+impl<T: Real, A: AttitudeLaw<T>> KernelLaw<T> for PositionLoop<T, A> {
+    type Kernel = PositionKernel<T, A::Kernel>;
     type Diag = PositionLoopDiag<T, A::Diag>;
-    type Prepared = PositionPrepared<T, A::Sensed>;
 
-    fn runner_guards(&self) -> RunnerGuards {
+    fn kernel(&self) -> &Self::Kernel {
+        &self.kernel
+    }
+
+    fn diag(d: &<Self::Kernel as LaneLaw<T>>::Diag) -> Self::Diag {
+        d.diag
+    }
+
+    fn declared_guards(&self) -> RunnerGuards {
         // q_d is taken in the hemisphere of q, so e0 = q·q_d ≥ 0 at every evaluation; the
         // attitude law's own guards are kept.
-        self.attitude.runner_guards()
+        KernelLaw::declared_guards(&self.attitude)
     }
 
     /// The loop's filters from the first position error (`r_f(0) = 0`), and the attitude law's
     /// state from its own initialisation for the first target (whose input guards it applies
     /// itself: the paper's law leaves the tilt guard to its first tick).
-    fn initial_state(&self, input: &Self::Input) -> Result<Self::State, ControlError> {
+    fn initial(
+        &self,
+        input: &PositionInput<T, A::Sensed>,
+    ) -> Result<KernelState<T, Self>, ControlError> {
         let k = &self.kernel;
         let pre = prepare_scalar(k, input)?;
         let position = k.position.initial_state(&pre.e_m);
@@ -109,44 +107,7 @@ where
         let a_in = <A::Kernel as AttitudeKernel<T>>::input(&input.sensed, &t.map.target);
         Ok(PositionLoopState {
             position,
-            attitude: self.attitude.initial_state(&a_in)?,
-        })
-    }
-
-    fn hold(&self, x: &Self::State, pre: &Self::Prepared) -> Self::Hold {
-        self.kernel.hold(x, pre)
-    }
-
-    fn prepare(&self, input: &Self::Input) -> Result<Self::Prepared, ControlError> {
-        prepare_scalar(&self.kernel, input)
-    }
-
-    fn eval_prepared(
-        &self,
-        x: &Self::State,
-        pre: &Self::Prepared,
-        hold: &Self::Hold,
-    ) -> Result<Eval<T, Self::State, Self::Diag>, ControlError> {
-        let e = eval_scalar(&self.kernel, x, pre, hold)?;
-        Ok(Eval {
-            command: e.command,
-            derivative: e.derivative,
-            diag: e.diag.diag,
-        })
-    }
-
-    fn held_tick(
-        &self,
-        x: &Self::State,
-        pre: &Self::Prepared,
-        hold: &Self::Hold,
-        h: T,
-    ) -> Result<HeldTick<T, Self::Diag, Self::State>, ControlError> {
-        let t = held_tick_scalar(&self.kernel, x, pre, hold, h)?;
-        Ok(HeldTick {
-            command: t.command,
-            diag: t.diag.diag,
-            next: t.next,
+            attitude: KernelLaw::initial(&self.attitude, &a_in)?,
         })
     }
 }
@@ -159,10 +120,7 @@ impl<T: Real, A: AttitudeLaw<T> + PartialEq> PartialEq for PositionLoop<T, A> {
 
 /// The loop's gains per lane; its switching kinds and the attitude law's shared settings are
 /// shared.
-impl<T: Real, A: AttitudeLaw<T> + Batched<T>> Batched<T> for PositionLoop<T, A>
-where
-    <A::Kernel as LaneLaw<T>>::Hold: PerLane<T>,
-{
+impl<T: Real, A: AttitudeLaw<T> + Batched<T>> Batched<T> for PositionLoop<T, A> {
     type Lanes<S: Lane> = PositionKernel<S, <A as Batched<T>>::Lanes<S>>;
     fn differ(laws: &[Self]) -> Option<&'static str> {
         let p0 = laws[0].position();

@@ -293,7 +293,13 @@ macro_rules! scalar_attitude {
                 self.initial_state(&t.full()).map(|_| AnyState::Stateless)
             }
             fn prepare_any(&self, t: &SensorReading) -> Result<AnyPrepared, ControlError> {
-                Ok(AnyPrepared::Done(self.prepare(&t.full())?))
+                // The whole evaluation: the input guards, then the command's checks.
+                let pre = self.prepare(&t.full())?;
+                Ok(AnyPrepared::Done(self.eval_prepared(
+                    &Stateless,
+                    &pre,
+                    &(),
+                )?))
             }
             fn hold_any(&self, _: &AnyState, _: &AnyPrepared) -> AnyHold {
                 [0.0; 4]

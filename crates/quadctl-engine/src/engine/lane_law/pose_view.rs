@@ -63,10 +63,7 @@ pub(super) fn pose_common(
     }
 }
 
-impl<T: Real, A: PoseAttitude<T>> PoseController<T> for PositionLoop<T, A>
-where
-    <A::Kernel as LaneLaw<T>>::Hold: PerLane<T>,
-{
+impl<T: Real, A: PoseAttitude<T>> PoseController<T> for PositionLoop<T, A> {
     fn view(d: &Self::Diag) -> CommonDiag {
         let (e_q, tilt, n_hat, r_f) = A::view(&d.attitude);
         pose_common(
