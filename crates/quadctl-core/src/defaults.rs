@@ -63,7 +63,8 @@ pub fn default_e0_min<T: Real>() -> T {
 
 /// A params type that is also a config type: `Clone, Copy, Debug, PartialEq`, and with the
 /// `serde` feature `Serialize`/`Deserialize` (`deny_unknown_fields`, bounds on `T: Real`). A
-/// field's `#[serde(…)]` is applied only with the feature.
+/// field's `#[serde(…)]` is applied only with the feature. Its `cast` and `gather` are derived
+/// from its fields (`fields::lane_struct!`).
 macro_rules! params_type {
     (
         $(#[doc = $doc:literal])*
@@ -75,25 +76,27 @@ macro_rules! params_type {
             ),* $(,)?
         }
     ) => {
-        $(#[doc = $doc])*
-        #[derive(Clone, Copy, Debug, PartialEq)]
-        #[cfg_attr(
-            feature = "serde",
-            derive(serde::Serialize, serde::Deserialize),
-            serde(
-                deny_unknown_fields,
-                bound(
-                    serialize = "T: crate::Real + serde::Serialize",
-                    deserialize = "T: crate::Real + serde::Deserialize<'de>"
+        $crate::fields::lane_struct! {
+            $(#[doc = $doc])*
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            #[cfg_attr(
+                feature = "serde",
+                derive(serde::Serialize, serde::Deserialize),
+                serde(
+                    deny_unknown_fields,
+                    bound(
+                        serialize = "T: crate::Real + serde::Serialize",
+                        deserialize = "T: crate::Real + serde::Deserialize<'de>"
+                    )
                 )
-            )
-        )]
-        pub struct $name<T> {
-            $(
-                $(#[doc = $fdoc])*
-                $(#[cfg_attr(feature = "serde", serde($($s)*))])?
-                pub $f: $ty,
-            )*
+            )]
+            pub struct $name<T> {
+                $(
+                    $(#[doc = $fdoc])*
+                    $(#[cfg_attr(feature = "serde", serde($($s)*))])?
+                    pub $f: $ty
+                ),*
+            }
         }
     };
 }

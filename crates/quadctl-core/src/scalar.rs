@@ -209,21 +209,6 @@ pub fn all<B: SimdBool>(m: B) -> bool {
     m.all()
 }
 
-/// `Vector3::from_fn` of one lane value per component from `S::LANES` runs' vectors.
-#[inline]
-pub(crate) fn gather3<S: Lane, P>(
-    p: &[P],
-    f: impl Fn(&P) -> nalgebra::Vector3<S::Element>,
-) -> nalgebra::Vector3<S> {
-    nalgebra::Vector3::from_fn(|i, _| gather::<S>(|l| f(&p[l.min(p.len() - 1)])[i]))
-}
-
-/// One lane value from `S::LANES` runs' scalars (a shorter slice repeats its last entry).
-#[inline]
-pub(crate) fn gather1<S: Lane, P>(p: &[P], f: impl Fn(&P) -> S::Element) -> S {
-    gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

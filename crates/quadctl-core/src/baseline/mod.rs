@@ -27,8 +27,7 @@ use crate::controller::Command;
 use crate::error::{ControlError, ParamError, check_tilt};
 pub(crate) use crate::error::{positive, positive3};
 use crate::quat::Quat;
-use crate::scalar::{Lane, Mask, Real, c, finite, gather, lane, to_f64};
-pub(crate) use crate::scalar::{gather1, gather3};
+use crate::scalar::{Lane, Mask, Real, finite, lane};
 
 pub use crate::full_state::{FullReference, FullStateInput, InputChecks};
 pub use crate::measurement::FullStateMeasurement;
@@ -235,17 +234,6 @@ impl<T: Real> AltitudePd<T> {
         self.kd_n_s_per_m *= r;
         self.mass_estimate_kg *= r;
     }
-
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> AltitudePd<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        AltitudePd {
-            kp_n_per_m: f(self.kp_n_per_m),
-            kd_n_s_per_m: f(self.kd_n_s_per_m),
-            mass_estimate_kg: f(self.mass_estimate_kg),
-            gravity_m_s2: f(self.gravity_m_s2),
-        }
-    }
 }
 
 impl<S: Lane> AltitudePd<S> {
@@ -259,25 +247,12 @@ impl<S: Lane> AltitudePd<S> {
             + self.kd_n_s_per_m * (r.zdot_d_m_s - m.zdot_m_s);
         (u_eq / tilt, u_eq, tilt)
     }
-
-    /// One lane value per gain from `S::LANES` runs' gains (a shorter slice repeats its last).
-    pub fn gather(p: &[AltitudePd<S::Element>]) -> Self {
-        let g = |f: &dyn Fn(&AltitudePd<S::Element>) -> S::Element| {
-            gather::<S>(|l| f(&p[l.min(p.len() - 1)]))
-        };
-        AltitudePd {
-            kp_n_per_m: g(&|a| a.kp_n_per_m),
-            kd_n_s_per_m: g(&|a| a.kd_n_s_per_m),
-            mass_estimate_kg: g(&|a| a.mass_estimate_kg),
-            gravity_m_s2: g(&|a| a.gravity_m_s2),
-        }
-    }
 }
 
 /// What a stateless baseline's parameters share: `validate` (each per-axis gain positive, the
-/// altitude loop, the tilt guard in (0, 1); the error names the config key), `cast` (another
-/// precision) and `gather` (one lane per run), and its law's validating constructor `new` and
-/// `params`.
+/// altitude loop, the tilt guard in (0, 1); the error names the config key) and `scale_gains`,
+/// and its law's validating constructor `new` and `params` (`cast` and `gather` come with
+/// `params_type!`).
 macro_rules! axis_gains_params {
     ($t:ident, $law:ident { $($v:ident),+ $(,)? }) => {
         impl<T: $crate::scalar::Real> $t<T> {
@@ -303,16 +278,6 @@ macro_rules! axis_gains_params {
                 $(self.$v.component_mul_assign(s);)+
                 self.altitude.scale_gains(r);
             }
-
-            /// The same gains in another precision (rounded to nearest; validate the result).
-            pub fn cast<U: $crate::scalar::Real>(&self) -> $t<U> {
-                let f = |x: T| -> U { $crate::scalar::c($crate::scalar::to_f64(x)) };
-                $t {
-                    $($v: self.$v.map(f),)+
-                    altitude: self.altitude.cast(),
-                    guard_tilt_min: f(self.guard_tilt_min),
-                }
-            }
         }
 
         impl<T: $crate::scalar::Real> $law<T> {
@@ -325,20 +290,6 @@ macro_rules! axis_gains_params {
             /// The validated parameters.
             pub fn params(&self) -> &$t<T> {
                 &self.params
-            }
-        }
-
-        impl<S: $crate::scalar::Lane> $t<S> {
-            /// One lane value per gain from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter
-            /// slice repeats its last entry).
-            pub fn gather(p: &[$t<S::Element>]) -> Self {
-                let alt: [$crate::baseline::AltitudePd<S::Element>; $crate::batch::MAX_LANES] =
-                    core::array::from_fn(|l| p[l.min(p.len() - 1)].altitude);
-                $t {
-                    $($v: $crate::baseline::gather3(p, |q| q.$v),)+
-                    altitude: $crate::baseline::AltitudePd::gather(&alt[..S::LANES]),
-                    guard_tilt_min: $crate::baseline::gather1(p, |q| q.guard_tilt_min),
-                }
             }
         }
     };

@@ -59,24 +59,6 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Px4Params<T> {
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> Px4Params<U> {
-        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
-        Px4Params {
-            k_pos_per_s: self.k_pos_per_s.map(f),
-            k_vel_per_s: self.k_vel_per_s.map(f),
-            k_vel_int_per_s2: self.k_vel_int_per_s2.map(f),
-            integral_limit_m_s2: f(self.integral_limit_m_s2),
-            mass_estimate_kg: f(self.mass_estimate_kg),
-            gravity_m_s2: f(self.gravity_m_s2),
-            k_att_per_s: self.k_att_per_s.map(f),
-            k_rate_per_s: self.k_rate_per_s.map(f),
-            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
-            guard_force_min_n: f(self.guard_force_min_n),
-            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
-        }
-    }
-
     /// The law on a vehicle whose inertia is `s` times (per axis) and mass `r` times this one's,
     /// by the similarity rule (`docs/vehicles.md`): PX4's gains are per unit mass and inertia
     /// (1/s, 1/s²), so only `m̂`, the force guard (times `r`) and `Ĵ` (times `s`) move.
@@ -197,39 +179,19 @@ impl<T: nalgebra::Scalar + Copy> Px4Diag<T> {
 
 crate::controller::per_lane_by_map!(Px4Diag);
 
-/// The lane kernel of [`Px4Cascade`]: its gains and its flat map's guards (one lane per run;
-/// at width 1 the scalar law). Its state is the velocity integral (m/s²).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Px4Kernel<S> {
-    /// The gains.
-    pub params: Px4Params<S>,
-    /// The flat map's guards.
-    pub guards: FlatGuards<S>,
+crate::fields::lane_struct! {
+    /// The lane kernel of [`Px4Cascade`]: its gains and its flat map's guards (one lane per run;
+    /// at width 1 the scalar law). Its state is the velocity integral (m/s²).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Px4Kernel<T> {
+        /// The gains.
+        pub params: Px4Params<T>,
+        /// The flat map's guards.
+        pub guards: FlatGuards<T>,
+    }
 }
 
 impl<S: Lane> Px4Kernel<S> {
-    /// One lane per run from `S::LANES` runs' kernels (`k[l]` is lane `l`; a shorter slice
-    /// repeats its last entry).
-    pub fn gather(k: &[Px4Kernel<S::Element>]) -> Self {
-        use crate::baseline::{gather1, gather3};
-        Px4Kernel {
-            params: Px4Params {
-                k_pos_per_s: gather3(k, |q| q.params.k_pos_per_s),
-                k_vel_per_s: gather3(k, |q| q.params.k_vel_per_s),
-                k_vel_int_per_s2: gather3(k, |q| q.params.k_vel_int_per_s2),
-                integral_limit_m_s2: gather1(k, |q| q.params.integral_limit_m_s2),
-                mass_estimate_kg: gather1(k, |q| q.params.mass_estimate_kg),
-                gravity_m_s2: gather1(k, |q| q.params.gravity_m_s2),
-                k_att_per_s: gather3(k, |q| q.params.k_att_per_s),
-                k_rate_per_s: gather3(k, |q| q.params.k_rate_per_s),
-                inertia_estimate_kg_m2: gather3(k, |q| q.params.inertia_estimate_kg_m2),
-                guard_force_min_n: gather1(k, |q| q.params.guard_force_min_n),
-                guard_tilt_max_deg: gather1(k, |q| q.params.guard_tilt_max_deg),
-            },
-            guards: FlatGuards::gather(k, |q| q.guards),
-        }
-    }
-
     /// The velocity set-point `v_sp = v_d + K_p (p_d − p)` and the velocity error `v_sp − v`.
     #[inline(always)]
     fn velocity_error(&self, input: &Se3Input<S>) -> (Vector3<S>, Vector3<S>) {

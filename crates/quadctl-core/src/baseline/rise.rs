@@ -14,7 +14,7 @@
 
 use nalgebra::Vector3;
 
-use super::{BaselineDiag, FullStateInput, InputChecks, gather1, positive, positive3, tilt_ok};
+use super::{BaselineDiag, FullStateInput, InputChecks, positive, positive3, tilt_ok};
 use crate::controller::{
     Command, KernelLaw, LaneLaw, LaneStage, LaneState, RunnerGuards, prepare_scalar,
 };
@@ -247,19 +247,6 @@ impl<T: Real> RiseFullState<T> {
     }
 }
 
-impl<T: Real> RiseGains<T> {
-    /// The same gains in another precision (rounded to nearest).
-    pub fn cast<U: Real>(&self) -> RiseGains<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        RiseGains {
-            ks: f(self.ks),
-            alpha1: f(self.alpha1),
-            alpha2: f(self.alpha2),
-            beta: f(self.beta),
-        }
-    }
-}
-
 impl<T: Real> RiseParams<T> {
     /// The law on a vehicle whose inertia is `s` times (per axis) and mass `r` times this one's,
     /// by the similarity rule (`docs/vehicles.md`): the torque scale times `s`, the force scale
@@ -269,55 +256,9 @@ impl<T: Real> RiseParams<T> {
         self.force_scale *= r;
         self.mass_estimate_kg *= r;
     }
-
-    /// The same parameters in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> RiseParams<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        RiseParams {
-            attitude: self.attitude.cast(),
-            altitude: self.altitude.cast(),
-            mass_estimate_kg: f(self.mass_estimate_kg),
-            gravity_m_s2: f(self.gravity_m_s2),
-            guard_e0_min: f(self.guard_e0_min),
-            guard_tilt_min: f(self.guard_tilt_min),
-            torque_scale: self.torque_scale.map(f),
-            force_scale: f(self.force_scale),
-        }
-    }
-}
-
-impl<S: Lane> RiseGains<S> {
-    /// One lane value per gain from `S::LANES` runs' gains (a shorter slice repeats its last).
-    pub fn gather(p: &[RiseGains<S::Element>]) -> Self {
-        RiseGains {
-            ks: gather1(p, |g| g.ks),
-            alpha1: gather1(p, |g| g.alpha1),
-            alpha2: gather1(p, |g| g.alpha2),
-            beta: gather1(p, |g| g.beta),
-        }
-    }
 }
 
 impl<S: Lane> RiseParams<S> {
-    /// One lane value per parameter from `S::LANES` runs' parameters (`p[l]` is lane `l`; a
-    /// shorter slice repeats its last entry).
-    pub fn gather(p: &[RiseParams<S::Element>]) -> Self {
-        const N: usize = crate::batch::MAX_LANES;
-        let at = |l: usize| &p[l.min(p.len() - 1)];
-        let att: [RiseGains<S::Element>; N] = core::array::from_fn(|l| at(l).attitude);
-        let alt: [RiseGains<S::Element>; N] = core::array::from_fn(|l| at(l).altitude);
-        RiseParams {
-            attitude: RiseGains::gather(&att[..S::LANES]),
-            altitude: RiseGains::gather(&alt[..S::LANES]),
-            mass_estimate_kg: gather1(p, |q| q.mass_estimate_kg),
-            gravity_m_s2: gather1(p, |q| q.gravity_m_s2),
-            guard_e0_min: gather1(p, |q| q.guard_e0_min),
-            guard_tilt_min: gather1(p, |q| q.guard_tilt_min),
-            torque_scale: Vector3::from_fn(|i, _| gather1(p, |q| q.torque_scale[i])),
-            force_scale: gather1(p, |q| q.force_scale),
-        }
-    }
-
     /// The state at t = 0 from the first prepared input: `ν = 0`, `e2(0)`, `e2z(0)`.
     #[inline]
     pub fn initial_state(&self, pre: &RisePrepared<S>) -> RiseState<S> {

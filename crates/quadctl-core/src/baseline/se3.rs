@@ -53,22 +53,6 @@ crate::defaults::params_type! {
 }
 
 impl<T: Real> Se3Params<T> {
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> Se3Params<U> {
-        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
-        Se3Params {
-            k_x_n_per_m: self.k_x_n_per_m.map(f),
-            k_v_n_s_per_m: self.k_v_n_s_per_m.map(f),
-            mass_estimate_kg: f(self.mass_estimate_kg),
-            gravity_m_s2: f(self.gravity_m_s2),
-            k_r_nm: self.k_r_nm.map(f),
-            k_omega_nm_s: self.k_omega_nm_s.map(f),
-            inertia_estimate_kg_m2: self.inertia_estimate_kg_m2.map(f),
-            guard_force_min_n: f(self.guard_force_min_n),
-            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
-        }
-    }
-
     /// The gains on a vehicle whose inertia is `s` times (per axis) and mass `r` times this
     /// one's, by the similarity rule (`docs/vehicles.md`): the position gains, `m̂` and the force
     /// guard times `r`, the attitude gains and `Ĵ` times `s`.
@@ -249,37 +233,19 @@ impl<S: Lane, D> PosePrepared<S, D> {
     }
 }
 
-/// The lane kernel of [`LeeSe3`]: its gains and its flat map's guards (one lane per run; at
-/// width 1 the scalar law).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Se3Kernel<S> {
-    /// The gains.
-    pub params: Se3Params<S>,
-    /// The flat map's guards.
-    pub guards: FlatGuards<S>,
+crate::fields::lane_struct! {
+    /// The lane kernel of [`LeeSe3`]: its gains and its flat map's guards (one lane per run; at
+    /// width 1 the scalar law).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Se3Kernel<T> {
+        /// The gains.
+        pub params: Se3Params<T>,
+        /// The flat map's guards.
+        pub guards: FlatGuards<T>,
+    }
 }
 
 impl<S: Lane> Se3Kernel<S> {
-    /// One lane per run from `S::LANES` runs' kernels (`k[l]` is lane `l`; a shorter slice
-    /// repeats its last entry).
-    pub fn gather(k: &[Se3Kernel<S::Element>]) -> Self {
-        use crate::baseline::{gather1, gather3};
-        Se3Kernel {
-            params: Se3Params {
-                k_x_n_per_m: gather3(k, |q| q.params.k_x_n_per_m),
-                k_v_n_s_per_m: gather3(k, |q| q.params.k_v_n_s_per_m),
-                mass_estimate_kg: gather1(k, |q| q.params.mass_estimate_kg),
-                gravity_m_s2: gather1(k, |q| q.params.gravity_m_s2),
-                k_r_nm: gather3(k, |q| q.params.k_r_nm),
-                k_omega_nm_s: gather3(k, |q| q.params.k_omega_nm_s),
-                inertia_estimate_kg_m2: gather3(k, |q| q.params.inertia_estimate_kg_m2),
-                guard_force_min_n: gather1(k, |q| q.params.guard_force_min_n),
-                guard_tilt_max_deg: gather1(k, |q| q.params.guard_tilt_max_deg),
-            },
-            guards: FlatGuards::gather(k, |q| q.guards),
-        }
-    }
-
     /// Command, diagnostics and flat map for `input`, every guard aside.
     #[inline(always)]
     pub fn law(&self, input: &Se3Input<S>) -> (Command<S>, Se3Diag<S>, FlatMap<S>) {

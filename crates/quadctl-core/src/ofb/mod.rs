@@ -3,8 +3,8 @@
 //!
 //! The law is written once, over the lane scalar ([`Lane`]): the [`LaneLaw`] of
 //! [`Xian2015Params`] (`prepare`: the input-only terms and their guard mask; `stage`: one
-//! evaluation, its derivative and its checks). The scalar [`Controller`] impl of [`Xian2015Ofb`]
-//! runs it at width 1 and turns a failed mask into the first [`ControlError`] in the order of
+//! evaluation, its derivative and its checks). The scalar [`crate::Controller`] of
+//! [`Xian2015Ofb`] (its [`KernelLaw`]) runs it at width 1 and turns a failed mask into the first [`ControlError`] in the order of
 //! the checks; [`crate::batch::OfbBatch`] runs it at `F64x4`/`F32x8`, one run per lane.
 //!
 //! A sampled tick ([`LaneLaw::held_tick`], [`crate::Sampled::step`]) holds the input, so `σ` of

@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::error::{ControlError, ParamError, Term, check_tilt, open_unit, positive, positive3};
-use crate::scalar::{Lane, Real, c, gather, lane, to_f64};
+use crate::scalar::{Real, c, to_f64};
 use crate::switching::Switching;
 
 /// Number of NN inputs: `χ = [1, q_dᵀ, ω_dᵀ, ω̇_dᵀ]ᵀ ∈ R¹¹` (erratum R4).
@@ -23,15 +23,19 @@ pub enum AttitudeFilterInit {
     RfZero,
 }
 
-/// Guards of the control step (errata, "Guards"): below these the step returns an error instead
-/// of an unbounded command.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Guards<T> {
-    /// Smallest `|e0|` accepted. `1 − e_vᵀe_v = e0²` divides the barrier terms of (29), (39) as
-    /// `e0⁴`; 1e-2 (attitude error 178.9°) keeps them below 1e8.
-    pub e0_min: T,
-    /// Smallest tilt factor `cos θ cos φ` accepted in (67). 0.1 (tilt ≈ 84°) bounds `u ≤ 10 u_eq`.
-    pub tilt_min: T,
+crate::fields::shared_field!(AttitudeFilterInit);
+
+crate::fields::lane_struct! {
+    /// Guards of the control step (errata, "Guards"): below these the step returns an error instead
+    /// of an unbounded command.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Guards<T> {
+        /// Smallest `|e0|` accepted. `1 − e_vᵀe_v = e0²` divides the barrier terms of (29), (39) as
+        /// `e0⁴`; 1e-2 (attitude error 178.9°) keeps them below 1e8.
+        pub e0_min: T,
+        /// Smallest tilt factor `cos θ cos φ` accepted in (67). 0.1 (tilt ≈ 84°) bounds `u ≤ 10 u_eq`.
+        pub tilt_min: T,
+    }
 }
 
 impl<T: Real> Guards<T> {
@@ -69,44 +73,46 @@ impl<T: Real> Default for Guards<T> {
     }
 }
 
-/// Parameters of the Xian et al. output-feedback controller.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Xian2015Params<T> {
-    /// `K1 = diag(K11, K12, K13)` of (39): sign-robust gain (units of `τ_eq`, N·m). Paper (93): 5.
-    pub k1: Vector3<T>,
-    /// `k2` of (29) and (39): filter and damping gain. Paper (93): 20.
-    pub k2: T,
-    /// `k1z` of (79): sign-robust altitude gain (N). Paper (93): 3.
-    pub k1z_n: T,
-    /// `k2z` of (70) and (79). Paper (93): 15.
-    pub k2z: T,
-    /// Diagonal of `T` of (38), the NN update gain. Paper (93): `[100, 100, 100, 50, 50, 50, 50, 50, 20, 50]`.
-    pub nn_update_gain: SVector<T, NN_HIDDEN>,
-    /// `ε1` of (38): leakage of the NN update. Paper (93): 10.
-    pub eps1: T,
-    /// `ε2` of (38) with R7: bandwidth of the dirty derivative `ξ̇2 = ε2(e_v − ξ2)` (1/s). Paper: 10.
-    pub eps2: T,
-    /// `V̄` of (37): the fixed first NN layer, row i = input i (R6).
-    pub vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>,
-    /// Nominal gravity feed-forward `m̂ g` added to `u_eq` of (79) (N). 0 = the paper.
-    pub gravity_ff_n: T,
-    /// Initialisation of the attitude filter (29).
-    pub attitude_filter_init: AttitudeFilterInit,
-    /// `false` removes the NN term (`n̂ ≡ 0`, `Ŵ` frozen): the ablation of what the NN buys.
-    pub nn_enabled: bool,
-    /// What replaces `sgn(e_v + e_f)` in (39). Paper: `Sign`.
-    pub attitude_switch: Switching<T>,
-    /// What replaces `sgn(e_z + e_fz)` in (79). Paper: `Sign`.
-    pub altitude_switch: Switching<T>,
-    /// The guards of the control step (`|e0|`, tilt).
-    pub guards: Guards<T>,
-    /// `S` of the similarity rule (`docs/vehicles.md`): the torque is `S · 2B_eᵀτ_eq` of (23),
-    /// `S = diag(J)/diag(J_paper)`, so that `J⁻¹τ` — the closed-loop error dynamics — is the
-    /// paper's on another vehicle. 1 = the paper.
-    pub torque_scale: Vector3<T>,
-    /// `r = m/m_paper` of the same rule: `u = (r·u_fb + m̂g)/(cosθ cosφ)` with `u_fb` the feedback
-    /// part of (79). 1 = the paper.
-    pub force_scale: T,
+crate::fields::lane_struct! {
+    /// Parameters of the Xian et al. output-feedback controller.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Xian2015Params<T> {
+        /// `K1 = diag(K11, K12, K13)` of (39): sign-robust gain (units of `τ_eq`, N·m). Paper (93): 5.
+        pub k1: Vector3<T>,
+        /// `k2` of (29) and (39): filter and damping gain. Paper (93): 20.
+        pub k2: T,
+        /// `k1z` of (79): sign-robust altitude gain (N). Paper (93): 3.
+        pub k1z_n: T,
+        /// `k2z` of (70) and (79). Paper (93): 15.
+        pub k2z: T,
+        /// Diagonal of `T` of (38), the NN update gain. Paper (93): `[100, 100, 100, 50, 50, 50, 50, 50, 20, 50]`.
+        pub nn_update_gain: SVector<T, NN_HIDDEN>,
+        /// `ε1` of (38): leakage of the NN update. Paper (93): 10.
+        pub eps1: T,
+        /// `ε2` of (38) with R7: bandwidth of the dirty derivative `ξ̇2 = ε2(e_v − ξ2)` (1/s). Paper: 10.
+        pub eps2: T,
+        /// `V̄` of (37): the fixed first NN layer, row i = input i (R6).
+        pub vbar: SMatrix<T, NN_INPUTS, NN_HIDDEN>,
+        /// Nominal gravity feed-forward `m̂ g` added to `u_eq` of (79) (N). 0 = the paper.
+        pub gravity_ff_n: T,
+        /// Initialisation of the attitude filter (29).
+        pub attitude_filter_init: AttitudeFilterInit,
+        /// `false` removes the NN term (`n̂ ≡ 0`, `Ŵ` frozen): the ablation of what the NN buys.
+        pub nn_enabled: bool,
+        /// What replaces `sgn(e_v + e_f)` in (39). Paper: `Sign`.
+        pub attitude_switch: Switching<T>,
+        /// What replaces `sgn(e_z + e_fz)` in (79). Paper: `Sign`.
+        pub altitude_switch: Switching<T>,
+        /// The guards of the control step (`|e0|`, tilt).
+        pub guards: Guards<T>,
+        /// `S` of the similarity rule (`docs/vehicles.md`): the torque is `S · 2B_eᵀτ_eq` of (23),
+        /// `S = diag(J)/diag(J_paper)`, so that `J⁻¹τ` — the closed-loop error dynamics — is the
+        /// paper's on another vehicle. 1 = the paper.
+        pub torque_scale: Vector3<T>,
+        /// `r = m/m_paper` of the same rule: `u = (r·u_fb + m̂g)/(cosθ cosφ)` with `u_fb` the feedback
+        /// part of (79). 1 = the paper.
+        pub force_scale: T,
+    }
 }
 
 impl<T: Real> Xian2015Params<T> {
@@ -170,80 +176,5 @@ impl<T: Real> Xian2015Params<T> {
         self.altitude_switch.validate("altitude_switch.phi")?;
         open_unit("guards.e0_min", self.guards.e0_min)?;
         open_unit("guards.tilt_min", self.guards.tilt_min)
-    }
-}
-
-impl<T: Real> Xian2015Params<T> {
-    /// The same parameters in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> Xian2015Params<U> {
-        let f = |x: T| -> U { c(to_f64(x)) };
-        Xian2015Params {
-            k1: self.k1.map(f),
-            k2: f(self.k2),
-            k1z_n: f(self.k1z_n),
-            k2z: f(self.k2z),
-            nn_update_gain: self.nn_update_gain.map(f),
-            eps1: f(self.eps1),
-            eps2: f(self.eps2),
-            vbar: self.vbar.map(f),
-            gravity_ff_n: f(self.gravity_ff_n),
-            attitude_filter_init: self.attitude_filter_init,
-            nn_enabled: self.nn_enabled,
-            attitude_switch: self.attitude_switch.map_phi(f),
-            altitude_switch: self.altitude_switch.map_phi(f),
-            guards: Guards {
-                e0_min: f(self.guards.e0_min),
-                tilt_min: f(self.guards.tilt_min),
-            },
-            torque_scale: self.torque_scale.map(f),
-            force_scale: f(self.force_scale),
-        }
-    }
-}
-
-impl<S: Lane> Guards<S> {
-    /// Lane `l`'s guards.
-    #[inline]
-    pub fn lane(&self, l: usize) -> Guards<S::Element> {
-        Guards {
-            e0_min: lane(self.e0_min, l),
-            tilt_min: lane(self.tilt_min, l),
-        }
-    }
-}
-
-impl<S: Lane> Xian2015Params<S> {
-    /// One lane value per field from `S::LANES` runs' parameters (`p[l]` is lane `l`; a shorter
-    /// slice repeats its last entry). What a lane batch shares — the switching kinds and
-    /// `nn_enabled` (check them with [`crate::batch::compatible`] first) — and the filter
-    /// initialisation (used only by each run's own scalar `initial_state`) are taken from `p[0]`.
-    pub fn gather(p: &[Xian2015Params<S::Element>]) -> Self {
-        let at = |l: usize| &p[l.min(p.len() - 1)];
-        let g = |f: &dyn Fn(&Xian2015Params<S::Element>) -> S::Element| gather::<S>(|l| f(at(l)));
-        Self {
-            k1: Vector3::from_fn(|i, _| g(&|q| q.k1[i])),
-            k2: g(&|q| q.k2),
-            k1z_n: g(&|q| q.k1z_n),
-            k2z: g(&|q| q.k2z),
-            nn_update_gain: SVector::from_fn(|i, _| g(&|q| q.nn_update_gain[i])),
-            eps1: g(&|q| q.eps1),
-            eps2: g(&|q| q.eps2),
-            vbar: SMatrix::from_fn(|i, j| g(&|q| q.vbar[(i, j)])),
-            gravity_ff_n: g(&|q| q.gravity_ff_n),
-            attitude_filter_init: p[0].attitude_filter_init,
-            nn_enabled: p[0].nn_enabled,
-            attitude_switch: p[0]
-                .attitude_switch
-                .map_phi(|_| g(&|q| q.attitude_switch.phi_or_one())),
-            altitude_switch: p[0]
-                .altitude_switch
-                .map_phi(|_| g(&|q| q.altitude_switch.phi_or_one())),
-            guards: Guards {
-                e0_min: g(&|q| q.guards.e0_min),
-                tilt_min: g(&|q| q.guards.tilt_min),
-            },
-            torque_scale: Vector3::from_fn(|i, _| g(&|q| q.torque_scale[i])),
-            force_scale: g(&|q| q.force_scale),
-        }
     }
 }

@@ -125,15 +125,17 @@ impl<T: nalgebra::Scalar + Copy> AttitudeTarget<T> {
     }
 }
 
-/// The guards of the flat map: the thrust direction is undefined when `‖F‖ → 0`, and the heading
-/// construction degenerates as `b3` turns horizontal (`b1·x_c ≥ b3·e3`), so a force pointing
-/// down or tilted beyond the limit stops the law.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlatGuards<T> {
-    /// Smallest `‖F‖` accepted (N).
-    pub force_min_n: T,
-    /// Smallest `cos` of the angle between `F` and the inertial vertical (`b3·e3`).
-    pub cos_tilt_min: T,
+crate::fields::lane_struct! {
+    /// The guards of the flat map: the thrust direction is undefined when `‖F‖ → 0`, and the heading
+    /// construction degenerates as `b3` turns horizontal (`b1·x_c ≥ b3·e3`), so a force pointing
+    /// down or tilted beyond the limit stops the law.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct FlatGuards<T> {
+        /// Smallest `‖F‖` accepted (N).
+        pub force_min_n: T,
+        /// Smallest `cos` of the angle between `F` and the inertial vertical (`b3·e3`).
+        pub cos_tilt_min: T,
+    }
 }
 
 impl<T: Real> FlatGuards<T> {
@@ -152,16 +154,6 @@ impl<T: Real> FlatGuards<T> {
             force_min_n,
             cos_tilt_min: (tilt_max_deg * c::<T>(core::f64::consts::PI / 180.0)).cos(),
         })
-    }
-}
-
-impl<S: Lane> FlatGuards<S> {
-    /// One lane per run: lane `l` is `f(&p[l])` (a shorter slice repeats its last entry).
-    pub fn gather<P>(p: &[P], f: impl Fn(&P) -> FlatGuards<S::Element>) -> Self {
-        FlatGuards {
-            force_min_n: crate::scalar::gather1(p, |q| f(q).force_min_n),
-            cos_tilt_min: crate::scalar::gather1(p, |q| f(q).cos_tilt_min),
-        }
     }
 }
 

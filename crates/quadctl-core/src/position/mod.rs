@@ -122,53 +122,6 @@ impl<T: Real> OfbPositionParams<T> {
     }
 }
 
-impl<T: Real> OfbPositionParams<T> {
-    /// The same gains in another precision (rounded to nearest; validate the result).
-    pub fn cast<U: Real>(&self) -> OfbPositionParams<U> {
-        let f = |x: T| -> U { c(crate::scalar::to_f64(x)) };
-        OfbPositionParams {
-            k1_n: self.k1_n.map(f),
-            k2: self.k2.map(f),
-            mass_estimate_kg: f(self.mass_estimate_kg),
-            gravity_m_s2: f(self.gravity_m_s2),
-            command_filter_rad_s: f(self.command_filter_rad_s),
-            command_filter_damping: f(self.command_filter_damping),
-            lateral_switch: self.lateral_switch.map_phi(f),
-            vertical_switch: self.vertical_switch.map_phi(f),
-            guard_force_min_n: f(self.guard_force_min_n),
-            guard_tilt_max_deg: f(self.guard_tilt_max_deg),
-            force_scale: f(self.force_scale),
-        }
-    }
-}
-
-impl<S: Lane> OfbPositionParams<S> {
-    /// One lane per run from `S::LANES` runs' gains (`p[l]` is lane `l`; a shorter slice repeats
-    /// its last entry). The switching kinds are shared: taken from `p[0]` (check them with
-    /// [`Switching::same_kind`] first), their widths per lane.
-    pub fn gather<P>(p: &[P], f: impl Fn(&P) -> OfbPositionParams<S::Element>) -> Self {
-        use crate::scalar::{gather1, gather3};
-        let p0 = f(&p[0]);
-        OfbPositionParams {
-            k1_n: gather3(p, |q| f(q).k1_n),
-            k2: gather3(p, |q| f(q).k2),
-            mass_estimate_kg: gather1(p, |q| f(q).mass_estimate_kg),
-            gravity_m_s2: gather1(p, |q| f(q).gravity_m_s2),
-            command_filter_rad_s: gather1(p, |q| f(q).command_filter_rad_s),
-            command_filter_damping: gather1(p, |q| f(q).command_filter_damping),
-            lateral_switch: p0
-                .lateral_switch
-                .map_phi(|_| gather1(p, |q| f(q).lateral_switch.phi_or_one())),
-            vertical_switch: p0
-                .vertical_switch
-                .map_phi(|_| gather1(p, |q| f(q).vertical_switch.phi_or_one())),
-            guard_force_min_n: gather1(p, |q| f(q).guard_force_min_n),
-            guard_tilt_max_deg: gather1(p, |q| f(q).guard_tilt_max_deg),
-            force_scale: gather1(p, |q| f(q).force_scale),
-        }
-    }
-}
-
 /// State of the position loop: the filter (70) per axis and the command filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OfbPositionState<T> {

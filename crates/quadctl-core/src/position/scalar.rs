@@ -136,10 +136,11 @@ impl<T: Real, A: AttitudeLaw<T> + Batched<T>> Batched<T> for PositionLoop<T, A> 
         A::differ(&a[..laws.len().min(MAX_LANES)])
     }
     fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Self::Lanes<S> {
-        let a: [A; MAX_LANES] = core::array::from_fn(|l| laws[l.min(laws.len() - 1)].attitude);
+        let at = |l: usize| l.min(laws.len() - 1);
+        let a: [A; MAX_LANES] = core::array::from_fn(|l| laws[at(l)].attitude);
         PositionKernel {
-            position: OfbPositionParams::gather(laws, |q| *q.position()),
-            guards: FlatGuards::gather(laws, |q| q.kernel.guards),
+            position: OfbPositionParams::gather_with(|l| *laws[at(l)].position()),
+            guards: FlatGuards::gather_with(|l| laws[at(l)].kernel.guards),
             attitude: A::gather(&a[..S::LANES]),
         }
     }

@@ -1,0 +1,198 @@
+//! Lane plumbing derived from a struct's field list: a params type (or any struct generic over
+//! its scalar `T`) declared through the crate's `lane_struct!` gets `cast` (another precision),
+//! `gather` (one lane per run) and `lane` (one lane back), built field by field from the
+//! [`CastField`] and [`GatherField`] of each field's type, so no law writes them out.
+//!
+//! A field is a scalar `T`, a matrix or vector of `T`, another such struct, a [`Switching`]
+//! (its kind shared, its width `φ` per lane), or a setting shared by every lane (`bool`,
+//! an initialisation choice: a batch takes lane 0's, after `Batched::differ` checked they agree).
+
+use nalgebra::SMatrix;
+
+use crate::scalar::{Lane, Real, c, gather, lane, to_f64};
+use crate::switching::Switching;
+
+/// A field of a struct over the scalar `T` in another precision.
+pub trait CastField<T: Real>: Copy {
+    /// The same field over `U`.
+    type At<U: Real>: Copy;
+    /// The field over `U`, each scalar rounded to nearest.
+    fn cast_field<U: Real>(&self) -> Self::At<U>;
+}
+
+/// A field of a struct over the scalar `T`, gathered into lanes of `S` from one value per lane.
+pub trait GatherField<T: Real>: Copy {
+    /// The same field over the lanes `S`.
+    type At<S: Lane<Element = T>>: Copy;
+    /// Lane `l` is `f(l)`, for `l` in `0..S::LANES` (a setting shared by every lane is `f(0)`'s).
+    fn gather_field<S: Lane<Element = T>>(f: impl Fn(usize) -> Self) -> Self::At<S>;
+    /// Lane `l` of `x` (the inverse of [`gather_field`](Self::gather_field)).
+    fn lane_field<S: Lane<Element = T>>(x: &Self::At<S>, l: usize) -> Self;
+}
+
+impl<T: Real> CastField<T> for T {
+    type At<U: Real> = U;
+    #[inline]
+    fn cast_field<U: Real>(&self) -> U {
+        c(to_f64(*self))
+    }
+}
+
+impl<T: Real> GatherField<T> for T {
+    type At<S: Lane<Element = T>> = S;
+    #[inline]
+    fn gather_field<S: Lane<Element = T>>(f: impl Fn(usize) -> T) -> S {
+        gather::<S>(f)
+    }
+    #[inline]
+    fn lane_field<S: Lane<Element = T>>(x: &S, l: usize) -> T {
+        lane(*x, l)
+    }
+}
+
+impl<T: Real, const R: usize, const C: usize> CastField<T> for SMatrix<T, R, C> {
+    type At<U: Real> = SMatrix<U, R, C>;
+    #[inline]
+    fn cast_field<U: Real>(&self) -> SMatrix<U, R, C> {
+        self.map(|x| c(to_f64(x)))
+    }
+}
+
+impl<T: Real, const R: usize, const C: usize> GatherField<T> for SMatrix<T, R, C> {
+    type At<S: Lane<Element = T>> = SMatrix<S, R, C>;
+    #[inline]
+    fn gather_field<S: Lane<Element = T>>(f: impl Fn(usize) -> Self) -> SMatrix<S, R, C> {
+        SMatrix::from_fn(|i, j| gather::<S>(|l| f(l)[(i, j)]))
+    }
+    #[inline]
+    fn lane_field<S: Lane<Element = T>>(x: &SMatrix<S, R, C>, l: usize) -> Self {
+        x.map(|v| lane(v, l))
+    }
+}
+
+/// The kind is shared by a batch ([`Switching::same_kind`]), the width `φ` per lane.
+impl<T: Real> CastField<T> for Switching<T> {
+    type At<U: Real> = Switching<U>;
+    #[inline]
+    fn cast_field<U: Real>(&self) -> Switching<U> {
+        self.map_phi(|x| c(to_f64(x)))
+    }
+}
+
+impl<T: Real> GatherField<T> for Switching<T> {
+    type At<S: Lane<Element = T>> = Switching<S>;
+    #[inline]
+    fn gather_field<S: Lane<Element = T>>(f: impl Fn(usize) -> Self) -> Switching<S> {
+        f(0).map_phi(|_| gather::<S>(|l| f(l).phi_or_one()))
+    }
+    #[inline]
+    fn lane_field<S: Lane<Element = T>>(x: &Switching<S>, l: usize) -> Self {
+        x.map_phi(|p| lane(p, l))
+    }
+}
+
+/// A setting shared by every lane of a batch: the same in every precision, lane 0's in a batch
+/// (invoked beside each such type).
+macro_rules! shared_field {
+    ($($t:ty),* $(,)?) => {$(
+        impl<T: $crate::scalar::Real> $crate::fields::CastField<T> for $t {
+            type At<U: $crate::scalar::Real> = $t;
+            #[inline]
+            fn cast_field<U: $crate::scalar::Real>(&self) -> $t {
+                *self
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $crate::fields::GatherField<T> for $t {
+            type At<S: $crate::scalar::Lane<Element = T>> = $t;
+            #[inline]
+            fn gather_field<S: $crate::scalar::Lane<Element = T>>(f: impl Fn(usize) -> $t) -> $t {
+                f(0)
+            }
+            #[inline]
+            fn lane_field<S: $crate::scalar::Lane<Element = T>>(x: &$t, _: usize) -> $t {
+                *x
+            }
+        }
+    )*};
+}
+
+shared_field!(bool);
+pub(crate) use shared_field;
+
+/// Declares a struct generic over its scalar `T` (attributes and field docs as written) with its
+/// [`CastField`] and [`GatherField`] and, from them, `cast::<U>()` (another precision, rounded to
+/// nearest: validate the result), `gather(&[…])` (lane `l` is `p[l]`; a shorter slice repeats
+/// its last entry), `gather_with(f)` (lane `l` is `f(l)`) and `lane(l)` (one lane back).
+macro_rules! lane_struct {
+    (
+        $(#[$m:meta])*
+        pub struct $name:ident<T> {
+            $(
+                $(#[$fm:meta])*
+                pub $f:ident: $ty:ty
+            ),* $(,)?
+        }
+    ) => {
+        $(#[$m])*
+        pub struct $name<T> {
+            $(
+                $(#[$fm])*
+                pub $f: $ty,
+            )*
+        }
+
+        impl<T: $crate::scalar::Real> $crate::fields::CastField<T> for $name<T> {
+            type At<U: $crate::scalar::Real> = $name<U>;
+            #[inline]
+            fn cast_field<U: $crate::scalar::Real>(&self) -> $name<U> {
+                $name {
+                    $($f: <$ty as $crate::fields::CastField<T>>::cast_field::<U>(&self.$f),)*
+                }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $crate::fields::GatherField<T> for $name<T> {
+            type At<S: $crate::scalar::Lane<Element = T>> = $name<S>;
+            #[inline]
+            fn gather_field<S: $crate::scalar::Lane<Element = T>>(
+                f: impl Fn(usize) -> Self,
+            ) -> $name<S> {
+                $name {
+                    $($f: <$ty as $crate::fields::GatherField<T>>::gather_field::<S>(|l| f(l).$f),)*
+                }
+            }
+            #[inline]
+            fn lane_field<S: $crate::scalar::Lane<Element = T>>(x: &$name<S>, l: usize) -> Self {
+                $name {
+                    $($f: <$ty as $crate::fields::GatherField<T>>::lane_field::<S>(&x.$f, l),)*
+                }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $name<T> {
+            /// The same values in another precision (rounded to nearest; validate the result).
+            pub fn cast<U: $crate::scalar::Real>(&self) -> $name<U> {
+                <Self as $crate::fields::CastField<T>>::cast_field::<U>(self)
+            }
+        }
+
+        impl<S: $crate::scalar::Lane> $name<S> {
+            /// One lane per run: lane `l` is `p[l]` (a shorter slice repeats its last entry).
+            pub fn gather(p: &[$name<S::Element>]) -> Self {
+                Self::gather_with(|l| p[l.min(p.len() - 1)])
+            }
+
+            /// One lane per run: lane `l` is `f(l)`, for `l` in `0..LANES`.
+            pub fn gather_with(f: impl Fn(usize) -> $name<S::Element>) -> Self {
+                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::gather_field::<S>(f)
+            }
+
+            /// Lane `l` (the run it was gathered from).
+            pub fn lane(&self, l: usize) -> $name<S::Element> {
+                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::lane_field::<S>(self, l)
+            }
+        }
+    };
+}
+pub(crate) use lane_struct;
