@@ -22,23 +22,15 @@ use crate::ode::{OdeState, rk4_step, rk4_step_in_place};
 use crate::scalar::{Lane, Mask, Real, finite, lane};
 use core::convert::Infallible;
 
-/// Collective thrust along body z (N) and body torque (N·m): the input of (1).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Command<T> {
-    /// Collective thrust `u` along body z (N), positive up in the body frame.
-    pub thrust_n: T,
-    /// Body torque `τ` (N·m), body frame.
-    pub torque_nm: Vector3<T>,
-}
-
-impl<T: nalgebra::Scalar + Copy> Command<T> {
-    /// `f` of thrust and torque (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Command<U> {
-        Command {
-            thrust_n: f(self.thrust_n),
-            torque_nm: self.torque_nm.map(&f),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Command<T> {
+        /// Collective thrust `u` along body z (N), positive up in the body frame.
+        pub thrust_n: T,
+        /// Body torque `τ` (N·m), body frame.
+        pub torque_nm: Vector3<T>,
     }
 }
 
@@ -141,8 +133,6 @@ pub trait Controller<T: Real> {
 
 pub(crate) use crate::lane_values::per_lane_by_map;
 pub use crate::lane_values::{LaneState, PerLane, gather_state};
-
-per_lane_by_map!(Command);
 
 /// A control law written once over the lane scalar `S` ([`Lane`]): the kernel that the scalar
 /// [`Controller`] runs at width 1 ([`prepare_scalar`], [`eval_scalar`]) and the lock-step

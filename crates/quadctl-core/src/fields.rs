@@ -196,3 +196,149 @@ macro_rules! lane_struct {
     };
 }
 pub(crate) use lane_struct;
+
+/// A field of a signal struct over the scalar `T` (a law's state, held terms, diagnostics),
+/// mapped component by component: `f` of every component, or of the pairs of two values.
+pub trait MapField<T: nalgebra::Scalar>: Copy {
+    /// The same field over `U`.
+    type At<U: nalgebra::Scalar>;
+    /// `f` of every component.
+    fn map_field<U: nalgebra::Scalar>(&self, f: &impl Fn(T) -> U) -> Self::At<U>;
+    /// `f` of every pair of components of `self` and `o`.
+    fn zip_field<U: nalgebra::Scalar>(&self, o: &Self, f: &impl Fn(T, T) -> U) -> Self::At<U>;
+}
+
+impl<T: nalgebra::Scalar + Copy> MapField<T> for T {
+    type At<U: nalgebra::Scalar> = U;
+    #[inline(always)]
+    fn map_field<U: nalgebra::Scalar>(&self, f: &impl Fn(T) -> U) -> U {
+        f(*self)
+    }
+    #[inline(always)]
+    fn zip_field<U: nalgebra::Scalar>(&self, o: &T, f: &impl Fn(T, T) -> U) -> U {
+        f(*self, *o)
+    }
+}
+
+impl<T: nalgebra::Scalar + Copy, const R: usize, const C: usize> MapField<T> for SMatrix<T, R, C> {
+    type At<U: nalgebra::Scalar> = SMatrix<U, R, C>;
+    #[inline(always)]
+    fn map_field<U: nalgebra::Scalar>(&self, f: &impl Fn(T) -> U) -> SMatrix<U, R, C> {
+        self.map(f)
+    }
+    #[inline(always)]
+    fn zip_field<U: nalgebra::Scalar>(&self, o: &Self, f: &impl Fn(T, T) -> U) -> SMatrix<U, R, C> {
+        self.zip_map(o, f)
+    }
+}
+
+impl<T: nalgebra::Scalar + Copy> MapField<T> for crate::quat::Quat<T> {
+    type At<U: nalgebra::Scalar> = crate::quat::Quat<U>;
+    #[inline(always)]
+    fn map_field<U: nalgebra::Scalar>(&self, f: &impl Fn(T) -> U) -> crate::quat::Quat<U> {
+        self.map(f)
+    }
+    #[inline(always)]
+    fn zip_field<U: nalgebra::Scalar>(
+        &self,
+        o: &Self,
+        f: &impl Fn(T, T) -> U,
+    ) -> crate::quat::Quat<U> {
+        crate::quat::Quat {
+            w: f(self.w, o.w),
+            v: self.v.zip_map(&o.v, f),
+        }
+    }
+}
+
+/// Declares a signal struct generic over its scalar `T` (a law's state, held terms or
+/// diagnostics; attributes and field docs as written) with its [`MapField`] and, from it, `map`
+/// (`f` of every component: one lane, a change of precision), `zip_map` and its
+/// [`PerLane`](crate::lane_values::PerLane) (lane `l` is `map(|x| lane(x, l))`). Invoked as
+/// `lane_signals!(state; …)`, it also gets the state's [`OdeState`](crate::ode::OdeState)
+/// (`x + d·k` per component) and [`LaneState`](crate::lane_values::LaneState) (`select` per
+/// component, `splat` by `map`).
+macro_rules! lane_signals {
+    (
+        $kind:ident;
+        $(#[$m:meta])*
+        pub struct $name:ident<T> {
+            $(
+                $(#[$fm:meta])*
+                pub $f:ident: $ty:ty
+            ),* $(,)?
+        }
+    ) => {
+        $(#[$m])*
+        pub struct $name<T> {
+            $(
+                $(#[$fm])*
+                pub $f: $ty,
+            )*
+        }
+
+        impl<T: nalgebra::Scalar + Copy> $crate::fields::MapField<T> for $name<T> {
+            type At<U: nalgebra::Scalar> = $name<U>;
+            #[inline(always)]
+            fn map_field<U: nalgebra::Scalar>(&self, f: &impl Fn(T) -> U) -> $name<U> {
+                $name {
+                    $($f: <$ty as $crate::fields::MapField<T>>::map_field(&self.$f, f),)*
+                }
+            }
+            #[inline(always)]
+            fn zip_field<U: nalgebra::Scalar>(
+                &self,
+                o: &Self,
+                f: &impl Fn(T, T) -> U,
+            ) -> $name<U> {
+                $name {
+                    $($f: <$ty as $crate::fields::MapField<T>>::zip_field(&self.$f, &o.$f, f),)*
+                }
+            }
+        }
+
+        impl<T: nalgebra::Scalar + Copy> $name<T> {
+            /// `f` of every component (one lane, or a change of precision).
+            #[inline(always)]
+            pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> $name<U> {
+                $crate::fields::MapField::map_field(self, &f)
+            }
+
+            /// `f` of every pair of components of `self` and `o`.
+            #[inline(always)]
+            pub fn zip_map<U: nalgebra::Scalar>(&self, o: &Self, f: impl Fn(T, T) -> U) -> $name<U> {
+                $crate::fields::MapField::zip_field(self, o, &f)
+            }
+        }
+
+        impl<S: $crate::scalar::Lane> $crate::lane_values::PerLane<S> for $name<S> {
+            type Scalar = $name<S::Element>;
+            #[inline(always)]
+            fn lane(&self, l: usize) -> Self::Scalar {
+                self.map(|x| $crate::scalar::lane(x, l))
+            }
+        }
+
+        $crate::fields::lane_signals!(@$kind $name);
+    };
+    (@signal $name:ident) => {};
+    (@state $name:ident) => {
+        impl<S: $crate::scalar::Lane> $crate::ode::OdeState<S> for $name<S> {
+            #[inline]
+            fn add_scaled(&self, k: S, d: &Self) -> Self {
+                self.zip_map(d, |a, b| a + b * k)
+            }
+        }
+
+        impl<S: $crate::scalar::Lane> $crate::lane_values::LaneState<S> for $name<S> {
+            #[inline]
+            fn select(&self, m: $crate::scalar::Mask<S>, other: &Self) -> Self {
+                self.zip_map(other, |a, b| a.select(m, b))
+            }
+            fn splat(x: &$name<S::Element>) -> Self {
+                x.map(S::splat)
+            }
+        }
+    };
+}
+pub(crate) use lane_signals;

@@ -10,21 +10,24 @@ use crate::measurement::{FullStateMeasurement, Measurement, Sensed};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, finite, gather, lane};
 
-/// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FullReference<T> {
-    /// Desired attitude `q_d` of (7) (unit, scalar first).
-    pub q_d: Quat<T>,
-    /// Desired body rate `ω_d` of (7), in the desired frame (rad/s).
-    pub omega_d_rad_s: Vector3<T>,
-    /// Its derivative `ω̇_d` (rad/s²).
-    pub omega_d_dot_rad_s2: Vector3<T>,
-    /// Desired altitude `z_d` of (90) (m, up).
-    pub z_d_m: T,
-    /// Its derivative `ż_d` (m/s).
-    pub zdot_d_m_s: T,
-    /// Its second derivative `z̈_d` (m/s²), the feed-forward of [`AltitudePd`](crate::baseline::AltitudePd).
-    pub zddot_d_m_s2: T,
+crate::fields::lane_signals! {
+    signal;
+    /// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct FullReference<T> {
+        /// Desired attitude `q_d` of (7) (unit, scalar first).
+        pub q_d: Quat<T>,
+        /// Desired body rate `ω_d` of (7), in the desired frame (rad/s).
+        pub omega_d_rad_s: Vector3<T>,
+        /// Its derivative `ω̇_d` (rad/s²).
+        pub omega_d_dot_rad_s2: Vector3<T>,
+        /// Desired altitude `z_d` of (90) (m, up).
+        pub z_d_m: T,
+        /// Its derivative `ż_d` (m/s).
+        pub zdot_d_m_s: T,
+        /// Its second derivative `z̈_d` (m/s²), the feed-forward of [`AltitudePd`](crate::baseline::AltitudePd).
+        pub zddot_d_m_s2: T,
+    }
 }
 
 impl<T: Copy> FullReference<T> {
@@ -56,21 +59,6 @@ impl<T: nalgebra::Scalar + Copy> FullStateInput<T> {
         FullStateInput {
             meas: FullStateMeasurement::sensed(m),
             reference,
-        }
-    }
-}
-
-impl<T: nalgebra::Scalar + Copy> FullReference<T> {
-    /// `f` of every component (e.g. a shared reference splat into lanes).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullReference<U> {
-        FullReference {
-            q_d: self.q_d.map(&f),
-            omega_d_rad_s: self.omega_d_rad_s.map(&f),
-            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2.map(&f),
-            z_d_m: f(self.z_d_m),
-            zdot_d_m_s: f(self.zdot_d_m_s),
-            zddot_d_m_s2: f(self.zddot_d_m_s2),
         }
     }
 }

@@ -22,29 +22,19 @@ pub struct OutputMeasurement<T> {
     pub z_m: T,
 }
 
-/// A full-state measurement: attitude, body rate, altitude and vertical speed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FullStateMeasurement<T> {
-    /// Measured attitude `q` (unit, scalar first).
-    pub q: Quat<T>,
-    /// Body angular velocity ω (rad/s).
-    pub omega_rad_s: Vector3<T>,
-    /// Measured altitude `z` (m, up).
-    pub z_m: T,
-    /// Measured vertical speed `ż` (m/s, up).
-    pub zdot_m_s: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> FullStateMeasurement<T> {
-    /// `f` of every component (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FullStateMeasurement<U> {
-        FullStateMeasurement {
-            q: self.q.map(&f),
-            omega_rad_s: self.omega_rad_s.map(&f),
-            z_m: f(self.z_m),
-            zdot_m_s: f(self.zdot_m_s),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// A full-state measurement: attitude, body rate, altitude and vertical speed.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct FullStateMeasurement<T> {
+        /// Measured attitude `q` (unit, scalar first).
+        pub q: Quat<T>,
+        /// Body angular velocity ω (rad/s).
+        pub omega_rad_s: Vector3<T>,
+        /// Measured altitude `z` (m, up).
+        pub z_m: T,
+        /// Measured vertical speed `ż` (m/s, up).
+        pub zdot_m_s: T,
     }
 }
 

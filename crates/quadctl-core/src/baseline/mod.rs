@@ -169,33 +169,21 @@ macro_rules! stateless_law {
 }
 pub(crate) use stateless_law;
 
-/// Diagnostics shared by the baselines.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BaselineDiag<T> {
-    /// `e_q` of (8).
-    pub e_q: Quat<T>,
-    /// `e_z = z_d − z` (m).
-    pub e_z_m: T,
-    /// The vertical force the law asks for, `u cosθcosφ` (N).
-    pub u_eq_n: T,
-    /// `cos θ cos φ`.
-    pub tilt: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> BaselineDiag<T> {
-    /// `f` of every signal (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> BaselineDiag<U> {
-        BaselineDiag {
-            e_q: self.e_q.map(&f),
-            e_z_m: f(self.e_z_m),
-            u_eq_n: f(self.u_eq_n),
-            tilt: f(self.tilt),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// Diagnostics shared by the baselines.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct BaselineDiag<T> {
+        /// `e_q` of (8).
+        pub e_q: Quat<T>,
+        /// `e_z = z_d − z` (m).
+        pub e_z_m: T,
+        /// The vertical force the law asks for, `u cosθcosφ` (N).
+        pub u_eq_n: T,
+        /// `cos θ cos φ`.
+        pub tilt: T,
     }
 }
-
-crate::controller::per_lane_by_map!(BaselineDiag);
 
 crate::defaults::params_type! {
     /// Altitude PD with feed-forward of gravity and of the reference acceleration, divided by the

@@ -139,45 +139,29 @@ impl<T: Real> Px4Params<T> {
     }
 }
 
-/// Diagnostics of [`Px4Cascade`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Px4Diag<T> {
-    /// The attitude set-point.
-    pub target: AttitudeTarget<T>,
-    /// `F` (N, inertial).
-    pub force_n: Vector3<T>,
-    /// `p_d − p` (m).
-    pub e_m: Vector3<T>,
-    /// The velocity set-point (m/s).
-    pub v_sp_m_s: Vector3<T>,
-    /// The rate set-point (rad/s, body).
-    pub omega_sp_rad_s: Vector3<T>,
-    /// `e_q` of (8) against the set-point.
-    pub e_q: Quat<T>,
-    /// `cos θ cos φ` of the measured attitude.
-    pub tilt: T,
-    /// The flat map of the set-point (what its guards read).
-    pub map: FlatMap<T>,
-}
-
-impl<T: nalgebra::Scalar + Copy> Px4Diag<T> {
-    /// `f` of every signal (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Px4Diag<U> {
-        Px4Diag {
-            target: self.target.map(&f),
-            force_n: self.force_n.map(&f),
-            e_m: self.e_m.map(&f),
-            v_sp_m_s: self.v_sp_m_s.map(&f),
-            omega_sp_rad_s: self.omega_sp_rad_s.map(&f),
-            e_q: self.e_q.map(&f),
-            tilt: f(self.tilt),
-            map: self.map.map(&f),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// Diagnostics of [`Px4Cascade`].
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Px4Diag<T> {
+        /// The attitude set-point.
+        pub target: AttitudeTarget<T>,
+        /// `F` (N, inertial).
+        pub force_n: Vector3<T>,
+        /// `p_d − p` (m).
+        pub e_m: Vector3<T>,
+        /// The velocity set-point (m/s).
+        pub v_sp_m_s: Vector3<T>,
+        /// The rate set-point (rad/s, body).
+        pub omega_sp_rad_s: Vector3<T>,
+        /// `e_q` of (8) against the set-point.
+        pub e_q: Quat<T>,
+        /// `cos θ cos φ` of the measured attitude.
+        pub tilt: T,
+        /// The flat map of the set-point (what its guards read).
+        pub map: FlatMap<T>,
     }
 }
-
-crate::controller::per_lane_by_map!(Px4Diag);
 
 crate::fields::lane_struct! {
     /// The lane kernel of [`Px4Cascade`]: its gains and its flat map's guards (one lane per run;

@@ -15,11 +15,8 @@
 use nalgebra::Vector3;
 
 use super::{BaselineDiag, FullStateInput, InputChecks, positive, positive3, tilt_ok};
-use crate::controller::{
-    Command, KernelLaw, LaneLaw, LaneStage, LaneState, RunnerGuards, prepare_scalar,
-};
+use crate::controller::{Command, KernelLaw, LaneLaw, LaneStage, RunnerGuards, prepare_scalar};
 use crate::error::{AttitudeSingularity, ControlError, ParamError, open_unit};
-use crate::ode::OdeState;
 use crate::quat::{Quat, angular_velocity_error, attitude_error, b_v};
 use crate::scalar::{Lane, Mask, Real, c, lane, sgn, to_f64};
 
@@ -68,41 +65,19 @@ crate::defaults::params_type! {
     }
 }
 
-/// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RiseState<T> {
-    /// `ν` of the attitude loop, the integral of `(k_s + 1) α2 e2 + β sgn(e2)`.
-    pub nu: Vector3<T>,
-    /// `ν_z` of the altitude loop (N, added to `u_eq`), the integral of `(k_sz + 1) α2z e2z + β_z sgn(e2z)`.
-    pub nu_z: T,
-    /// `e2(0)` of the attitude loop (constant: its derivative is zero).
-    pub e2_0: Vector3<T>,
-    /// `e2z(0)` of the altitude loop (m/s; constant).
-    pub e2z_0: T,
-}
-
-impl<S: Lane> OdeState<S> for RiseState<S> {
-    #[inline]
-    fn add_scaled(&self, k: S, d: &Self) -> Self {
-        Self {
-            nu: self.nu + d.nu * k,
-            nu_z: self.nu_z + d.nu_z * k,
-            e2_0: self.e2_0 + d.e2_0 * k,
-            e2z_0: self.e2z_0 + d.e2z_0 * k,
-        }
-    }
-}
-
-impl<T: nalgebra::Scalar + Copy> RiseState<T> {
-    /// `f` of every component (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> RiseState<U> {
-        RiseState {
-            nu: self.nu.map(&f),
-            nu_z: f(self.nu_z),
-            e2_0: self.e2_0.map(&f),
-            e2z_0: f(self.e2z_0),
-        }
+crate::fields::lane_signals! {
+    state;
+    /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct RiseState<T> {
+        /// `ν` of the attitude loop, the integral of `(k_s + 1) α2 e2 + β sgn(e2)`.
+        pub nu: Vector3<T>,
+        /// `ν_z` of the altitude loop (N, added to `u_eq`), the integral of `(k_sz + 1) α2z e2z + β_z sgn(e2z)`.
+        pub nu_z: T,
+        /// `e2(0)` of the attitude loop (constant: its derivative is zero).
+        pub e2_0: Vector3<T>,
+        /// `e2z(0)` of the altitude loop (m/s; constant).
+        pub e2z_0: T,
     }
 }
 
@@ -131,41 +106,15 @@ impl<S: Lane> RiseState<S> {
     }
 }
 
-crate::controller::per_lane_by_map!(RiseState, RiseHold);
-
-impl<S: Lane> LaneState<S> for RiseState<S> {
-    #[inline]
-    fn select(&self, m: Mask<S>, other: &Self) -> Self {
-        let v = |a: &Vector3<S>, b: &Vector3<S>| a.zip_map(b, |a, b| a.select(m, b));
-        RiseState {
-            nu: v(&self.nu, &other.nu),
-            nu_z: self.nu_z.select(m, other.nu_z),
-            e2_0: v(&self.e2_0, &other.e2_0),
-            e2z_0: self.e2z_0.select(m, other.e2z_0),
-        }
-    }
-    fn splat(x: &RiseState<S::Element>) -> Self {
-        x.map(S::splat)
-    }
-}
-
-/// `sgn(e2)` of both loops, held over an integration step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RiseHold<T> {
-    /// `sgn(e2)` of the attitude loop, per axis.
-    pub attitude: Vector3<T>,
-    /// `sgn(e2z)` of the altitude loop.
-    pub altitude: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> RiseHold<T> {
-    /// `f` of every held term.
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> RiseHold<U> {
-        RiseHold {
-            attitude: self.attitude.map(&f),
-            altitude: f(self.altitude),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// `sgn(e2)` of both loops, held over an integration step.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct RiseHold<T> {
+        /// `sgn(e2)` of the attitude loop, per axis.
+        pub attitude: Vector3<T>,
+        /// `sgn(e2z)` of the altitude loop.
+        pub altitude: T,
     }
 }
 

@@ -168,36 +168,23 @@ impl<T: Real> Se3Input<T> {
     }
 }
 
-/// Diagnostics of [`LeeSe3`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Se3Diag<T> {
-    /// The attitude target.
-    pub target: AttitudeTarget<T>,
-    /// `F` (N, inertial).
-    pub force_n: Vector3<T>,
-    /// `p_d − p` (m), the sign of (69).
-    pub e_m: Vector3<T>,
-    /// `e_q` of (8) against the target.
-    pub e_q: Quat<T>,
-    /// `cos θ cos φ` of the measured attitude.
-    pub tilt: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> Se3Diag<T> {
-    /// `f` of every signal (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> Se3Diag<U> {
-        Se3Diag {
-            target: self.target.map(&f),
-            force_n: self.force_n.map(&f),
-            e_m: self.e_m.map(&f),
-            e_q: self.e_q.map(&f),
-            tilt: f(self.tilt),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// Diagnostics of [`LeeSe3`].
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Se3Diag<T> {
+        /// The attitude target.
+        pub target: AttitudeTarget<T>,
+        /// `F` (N, inertial).
+        pub force_n: Vector3<T>,
+        /// `p_d − p` (m), the sign of (69).
+        pub e_m: Vector3<T>,
+        /// `e_q` of (8) against the target.
+        pub e_q: Quat<T>,
+        /// `cos θ cos φ` of the measured attitude.
+        pub tilt: T,
     }
 }
-
-crate::controller::per_lane_by_map!(Se3Diag);
 
 /// The whole evaluation of a stateless full-pose law (its command depends on the input alone)
 /// with what its guards read, in their order: the input's finiteness, the flat map's guards,

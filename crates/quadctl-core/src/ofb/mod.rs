@@ -253,7 +253,7 @@ impl<S: Lane> Xian2015Params<S> {
     }
 }
 
-crate::controller::per_lane_by_map!(OfbState, OfbDiag, SwitchHold);
+crate::controller::per_lane_by_map!(OfbState);
 
 impl<S: Lane> LaneState<S> for OfbState<S> {
     #[inline(always)]

@@ -12,17 +12,20 @@ use crate::ode::OdeState;
 use crate::quat::Quat;
 use crate::scalar::{Lane, lane, v3};
 
-/// The reference the controller tracks: `q_d` of (7) and its rates, `z_d` of (90).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrackingReference<T> {
-    /// Desired attitude `q_d` of (7) (unit, scalar first).
-    pub q_d: Quat<T>,
-    /// Desired body rate `ω_d` of (7), in the desired frame (rad/s); an NN input of (37).
-    pub omega_d_rad_s: Vector3<T>,
-    /// Its derivative `ω̇_d` (rad/s²); an NN input of (37).
-    pub omega_d_dot_rad_s2: Vector3<T>,
-    /// Desired altitude `z_d` of (90) (m, up).
-    pub z_d_m: T,
+crate::fields::lane_signals! {
+    signal;
+    /// The reference the controller tracks: `q_d` of (7) and its rates, `z_d` of (90).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct TrackingReference<T> {
+        /// Desired attitude `q_d` of (7) (unit, scalar first).
+        pub q_d: Quat<T>,
+        /// Desired body rate `ω_d` of (7), in the desired frame (rad/s); an NN input of (37).
+        pub omega_d_rad_s: Vector3<T>,
+        /// Its derivative `ω̇_d` (rad/s²); an NN input of (37).
+        pub omega_d_dot_rad_s2: Vector3<T>,
+        /// Desired altitude `z_d` of (90) (m, up).
+        pub z_d_m: T,
+    }
 }
 
 /// The controller's input: measurement and reference, nothing else.
@@ -186,76 +189,41 @@ impl<S: Lane> OfbState<S> {
     }
 }
 
-/// The discontinuous terms held over one integration step: `sgn(e_v + e_f)` of (39) and
-/// `sgn(e_z + e_fz)` of (79). With a continuous [`Switching`](crate::Switching) the law uses
-/// the stage's own surface value instead; the held signs still count switchings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SwitchHold<T> {
-    /// `sgn(e_v + e_f)` of (39), per axis.
-    pub attitude: Vector3<T>,
-    /// `sgn(e_z + e_fz)` of (79).
-    pub altitude: T,
-}
-
-/// Intermediate signals of one evaluation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbDiag<T> {
-    /// `e_q` of (8).
-    pub e_q: Quat<T>,
-    /// `e_z = z_d − z` of (69) (m).
-    pub e_z_m: T,
-    /// `r_f = p − (k2+1) e_v` of (29).
-    pub r_f: Vector3<T>,
-    /// `r_fz = p_z − (k2z+1) e_z` of (70).
-    pub r_fz: T,
-    /// NN output `n̂` of (37).
-    pub n_hat: Vector3<T>,
-    /// `τ_eq` of (39).
-    pub tau_eq: Vector3<T>,
-    /// `u_eq` of (79) (N), feed-forward included.
-    pub u_eq_n: T,
-    /// `cos θ cos φ` of (67).
-    pub tilt: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> OfbDiag<T> {
-    /// `f` of every signal (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> OfbDiag<U> {
-        OfbDiag {
-            e_q: self.e_q.map(&f),
-            e_z_m: f(self.e_z_m),
-            r_f: self.r_f.map(&f),
-            r_fz: f(self.r_fz),
-            n_hat: self.n_hat.map(&f),
-            tau_eq: self.tau_eq.map(&f),
-            u_eq_n: f(self.u_eq_n),
-            tilt: f(self.tilt),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// The discontinuous terms held over one integration step: `sgn(e_v + e_f)` of (39) and
+    /// `sgn(e_z + e_fz)` of (79). With a continuous [`Switching`](crate::Switching) the law uses
+    /// the stage's own surface value instead; the held signs still count switchings.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct SwitchHold<T> {
+        /// `sgn(e_v + e_f)` of (39), per axis.
+        pub attitude: Vector3<T>,
+        /// `sgn(e_z + e_fz)` of (79).
+        pub altitude: T,
     }
 }
 
-impl<T: nalgebra::Scalar + Copy> SwitchHold<T> {
-    /// `f` of every held term.
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> SwitchHold<U> {
-        SwitchHold {
-            attitude: self.attitude.map(&f),
-            altitude: f(self.altitude),
-        }
-    }
-}
-
-impl<T: nalgebra::Scalar + Copy> TrackingReference<T> {
-    /// `f` of every component (e.g. the shared reference splat into lanes).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> TrackingReference<U> {
-        TrackingReference {
-            q_d: self.q_d.map(&f),
-            omega_d_rad_s: self.omega_d_rad_s.map(&f),
-            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2.map(&f),
-            z_d_m: f(self.z_d_m),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// Intermediate signals of one evaluation.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct OfbDiag<T> {
+        /// `e_q` of (8).
+        pub e_q: Quat<T>,
+        /// `e_z = z_d − z` of (69) (m).
+        pub e_z_m: T,
+        /// `r_f = p − (k2+1) e_v` of (29).
+        pub r_f: Vector3<T>,
+        /// `r_fz = p_z − (k2z+1) e_z` of (70).
+        pub r_fz: T,
+        /// NN output `n̂` of (37).
+        pub n_hat: Vector3<T>,
+        /// `τ_eq` of (39).
+        pub tau_eq: Vector3<T>,
+        /// `u_eq` of (79) (N), feed-forward included.
+        pub u_eq_n: T,
+        /// `cos θ cos φ` of (67).
+        pub tilt: T,
     }
 }
 

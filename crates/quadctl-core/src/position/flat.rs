@@ -23,42 +23,28 @@ use crate::error::{ControlError, ParamError};
 use crate::quat::{Quat, cross};
 use crate::scalar::{Lane, Mask, Real, c, finite, lane, to_f64};
 
-/// A point of a flat-output trajectory: position and its derivatives up to snap, yaw and its
-/// first two derivatives (inertial frame, z up).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlatSample<T> {
-    /// Position `p_d` (m).
-    pub p_m: Vector3<T>,
-    /// Velocity `ṗ_d` (m/s).
-    pub v_m_s: Vector3<T>,
-    /// Acceleration `p̈_d` (m/s²).
-    pub a_m_s2: Vector3<T>,
-    /// Jerk (m/s³).
-    pub j_m_s3: Vector3<T>,
-    /// Snap (m/s⁴).
-    pub s_m_s4: Vector3<T>,
-    /// Yaw `ψ_d` (rad).
-    pub yaw_rad: T,
-    /// `ψ̇_d` (rad/s).
-    pub yaw_rate_rad_s: T,
-    /// `ψ̈_d` (rad/s²).
-    pub yaw_acc_rad_s2: T,
-}
-
-impl<T: nalgebra::Scalar + Copy> FlatSample<T> {
-    /// `f` of every component (one lane, or a change of precision).
-    #[inline]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FlatSample<U> {
-        FlatSample {
-            p_m: self.p_m.map(&f),
-            v_m_s: self.v_m_s.map(&f),
-            a_m_s2: self.a_m_s2.map(&f),
-            j_m_s3: self.j_m_s3.map(&f),
-            s_m_s4: self.s_m_s4.map(&f),
-            yaw_rad: f(self.yaw_rad),
-            yaw_rate_rad_s: f(self.yaw_rate_rad_s),
-            yaw_acc_rad_s2: f(self.yaw_acc_rad_s2),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// A point of a flat-output trajectory: position and its derivatives up to snap, yaw and its
+    /// first two derivatives (inertial frame, z up).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct FlatSample<T> {
+        /// Position `p_d` (m).
+        pub p_m: Vector3<T>,
+        /// Velocity `ṗ_d` (m/s).
+        pub v_m_s: Vector3<T>,
+        /// Acceleration `p̈_d` (m/s²).
+        pub a_m_s2: Vector3<T>,
+        /// Jerk (m/s³).
+        pub j_m_s3: Vector3<T>,
+        /// Snap (m/s⁴).
+        pub s_m_s4: Vector3<T>,
+        /// Yaw `ψ_d` (rad).
+        pub yaw_rad: T,
+        /// `ψ̇_d` (rad/s).
+        pub yaw_rate_rad_s: T,
+        /// `ψ̈_d` (rad/s²).
+        pub yaw_acc_rad_s2: T,
     }
 }
 
@@ -102,26 +88,17 @@ pub struct ForceJet<T> {
     pub f_ddot: Vector3<T>,
 }
 
-/// What an attitude law tracks: `q_d` of (7), `ω_d` and `ω̇_d` (desired body frame).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AttitudeTarget<T> {
-    /// `q_d` (unit, scalar first).
-    pub q_d: Quat<T>,
-    /// `ω_d` (rad/s).
-    pub omega_d_rad_s: Vector3<T>,
-    /// `ω̇_d` (rad/s²).
-    pub omega_d_dot_rad_s2: Vector3<T>,
-}
-
-impl<T: nalgebra::Scalar + Copy> AttitudeTarget<T> {
-    /// `f` of every component.
-    #[inline]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> AttitudeTarget<U> {
-        AttitudeTarget {
-            q_d: self.q_d.map(&f),
-            omega_d_rad_s: self.omega_d_rad_s.map(&f),
-            omega_d_dot_rad_s2: self.omega_d_dot_rad_s2.map(&f),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// What an attitude law tracks: `q_d` of (7), `ω_d` and `ω̇_d` (desired body frame).
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct AttitudeTarget<T> {
+        /// `q_d` (unit, scalar first).
+        pub q_d: Quat<T>,
+        /// `ω_d` (rad/s).
+        pub omega_d_rad_s: Vector3<T>,
+        /// `ω̇_d` (rad/s²).
+        pub omega_d_dot_rad_s2: Vector3<T>,
     }
 }
 
@@ -157,29 +134,19 @@ impl<T: Real> FlatGuards<T> {
     }
 }
 
-/// The flat map's result: the attitude target and what its guards read.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlatMap<T> {
-    /// `(q_d, ω_d, ω̇_d)`.
-    pub target: AttitudeTarget<T>,
-    /// `‖F‖` (N).
-    pub force_norm_n: T,
-    /// `b3·e3`, the cosine of the desired tilt.
-    pub cos_tilt: T,
-    /// `b3`, the desired thrust direction (inertial).
-    pub b3: Vector3<T>,
-}
-
-impl<T: nalgebra::Scalar + Copy> FlatMap<T> {
-    /// `f` of every component.
-    #[inline]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> FlatMap<U> {
-        FlatMap {
-            target: self.target.map(&f),
-            force_norm_n: f(self.force_norm_n),
-            cos_tilt: f(self.cos_tilt),
-            b3: self.b3.map(&f),
-        }
+crate::fields::lane_signals! {
+    signal;
+    /// The flat map's result: the attitude target and what its guards read.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct FlatMap<T> {
+        /// `(q_d, ω_d, ω̇_d)`.
+        pub target: AttitudeTarget<T>,
+        /// `‖F‖` (N).
+        pub force_norm_n: T,
+        /// `b3·e3`, the cosine of the desired tilt.
+        pub cos_tilt: T,
+        /// `b3`, the desired thrust direction (inertial).
+        pub b3: Vector3<T>,
     }
 }
 

@@ -36,10 +36,8 @@ pub use loop_law::{
 };
 pub use scalar::PositionLoop;
 
-use crate::controller::PerLane;
 use crate::error::{ParamError, positive};
-use crate::ode::OdeState;
-use crate::scalar::{Lane, Mask, Real, c, lane, sgn, v3};
+use crate::scalar::{Lane, Real, c, sgn, v3};
 use crate::switching::Switching;
 
 crate::defaults::params_type! {
@@ -122,67 +120,19 @@ impl<T: Real> OfbPositionParams<T> {
     }
 }
 
-/// State of the position loop: the filter (70) per axis and the command filter.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OfbPositionState<T> {
-    /// `e_f` of (70) per axis (m).
-    pub e_f: Vector3<T>,
-    /// `p_f` of (70) per axis (m).
-    pub p_f: Vector3<T>,
-    /// The command filter's output `F_c` (N): the filtered feedback force.
-    pub f_c: Vector3<T>,
-    /// Its derivative `Ḟ_c` (N/s).
-    pub f_c_dot: Vector3<T>,
-}
-
-impl<T: Lane> OdeState<T> for OfbPositionState<T> {
-    #[inline(always)]
-    fn add_scaled(&self, k: T, d: &Self) -> Self {
-        Self {
-            e_f: self.e_f + d.e_f * k,
-            p_f: self.p_f + d.p_f * k,
-            f_c: self.f_c + d.f_c * k,
-            f_c_dot: self.f_c_dot + d.f_c_dot * k,
-        }
-    }
-}
-
-impl<T: nalgebra::Scalar + Copy> OfbPositionState<T> {
-    /// `f` of every component (one lane, or a change of precision).
-    #[inline(always)]
-    pub fn map<U: nalgebra::Scalar>(&self, f: impl Fn(T) -> U) -> OfbPositionState<U> {
-        OfbPositionState {
-            e_f: self.e_f.map(&f),
-            p_f: self.p_f.map(&f),
-            f_c: self.f_c.map(&f),
-            f_c_dot: self.f_c_dot.map(&f),
-        }
-    }
-}
-
-impl<S: Lane> PerLane<S> for OfbPositionState<S> {
-    type Scalar = OfbPositionState<S::Element>;
-    #[inline(always)]
-    fn lane(&self, l: usize) -> Self::Scalar {
-        self.map(|x| lane(x, l))
-    }
-}
-
-impl<S: Lane> crate::controller::LaneState<S> for OfbPositionState<S> {
-    #[inline(always)]
-    fn select(&self, m: Mask<S>, o: &Self) -> Self {
-        let s = |a: &nalgebra::Vector3<S>, b: &nalgebra::Vector3<S>| {
-            a.zip_map(b, |x, y| x.select(m, y))
-        };
-        OfbPositionState {
-            e_f: s(&self.e_f, &o.e_f),
-            p_f: s(&self.p_f, &o.p_f),
-            f_c: s(&self.f_c, &o.f_c),
-            f_c_dot: s(&self.f_c_dot, &o.f_c_dot),
-        }
-    }
-    fn splat(x: &OfbPositionState<S::Element>) -> Self {
-        x.map(S::splat)
+crate::fields::lane_signals! {
+    state;
+    /// State of the position loop: the filter (70) per axis and the command filter.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct OfbPositionState<T> {
+        /// `e_f` of (70) per axis (m).
+        pub e_f: Vector3<T>,
+        /// `p_f` of (70) per axis (m).
+        pub p_f: Vector3<T>,
+        /// The command filter's output `F_c` (N): the filtered feedback force.
+        pub f_c: Vector3<T>,
+        /// Its derivative `Ḟ_c` (N/s).
+        pub f_c_dot: Vector3<T>,
     }
 }
 
