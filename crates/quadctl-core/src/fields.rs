@@ -324,14 +324,14 @@ macro_rules! lane_signals {
     (@signal $name:ident) => {};
     (@state $name:ident) => {
         impl<S: $crate::scalar::Lane> $crate::ode::OdeState<S> for $name<S> {
-            #[inline]
+            #[inline(always)]
             fn add_scaled(&self, k: S, d: &Self) -> Self {
                 self.zip_map(d, |a, b| a + b * k)
             }
         }
 
         impl<S: $crate::scalar::Lane> $crate::lane_values::LaneState<S> for $name<S> {
-            #[inline]
+            #[inline(always)]
             fn select(&self, m: $crate::scalar::Mask<S>, other: &Self) -> Self {
                 self.zip_map(other, |a, b| a.select(m, b))
             }

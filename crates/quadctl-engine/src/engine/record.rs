@@ -334,6 +334,12 @@ impl Observer for Recorder {
         self.is_row(k)
     }
 
+    /// A recorded step in `ks`: the first multiple of `every` from its start, or the final row.
+    fn reads_details_in(&self, ks: core::ops::Range<u64>) -> bool {
+        ks.start.div_ceil(self.every).saturating_mul(self.every) < ks.end
+            || self.final_k.is_some_and(|f| ks.contains(&f))
+    }
+
     /// Closes the last record interval over the part of it that the run reached (and the
     /// off-grid final row's).
     fn on_finish(&mut self, _: &RunOutcome) {
@@ -507,6 +513,9 @@ impl Observer for FullRateStats {
     fn reads_details(&self, _: u64) -> bool {
         false
     }
+    fn reads_details_in(&self, _: core::ops::Range<u64>) -> bool {
+        false
+    }
 
     fn on_step(&mut self, v: &StepView<'_>) {
         if v.rotor_n.iter().any(|f| *f < 0.0) {
@@ -548,6 +557,34 @@ impl Observer for FullRateStats {
             self.prev = Some((tau, u, sg));
         } else {
             self.prev = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form equals its definition, `ks.any(reads_details)`, over grids, final rows
+    /// on and off the grid, and ranges of every length and position (empty ones included).
+    #[test]
+    fn reads_details_in_a_range_is_reads_details_at_some_step_of_it() {
+        for every in [1, 2, 3, 7, 10] {
+            for final_k in [None, Some(0), Some(9), Some(20), Some(23)] {
+                let mut r = Recorder::new(every, 0);
+                r.final_k = final_k;
+                for start in 0..30 {
+                    for len in 0..12 {
+                        let ks = start..start + len;
+                        let want = ks.clone().any(|k| r.reads_details(k));
+                        assert_eq!(
+                            r.reads_details_in(ks.clone()),
+                            want,
+                            "{every} {final_k:?} {ks:?}"
+                        );
+                    }
+                }
+            }
         }
     }
 }

@@ -177,6 +177,13 @@ pub trait Observer {
     fn reads_details(&self, _k: u64) -> bool {
         true
     }
+    /// Whether [`reads_details`](Self::reads_details) holds at a step of `ks` (the steps until
+    /// the engine's next evaluation: it asks once per evaluation, not once per step). It must
+    /// equal `ks.any(|k| self.reads_details(k))`, the default; an observer that reads the
+    /// details on a grid answers in closed form.
+    fn reads_details_in(&self, ks: core::ops::Range<u64>) -> bool {
+        ks.into_iter().any(|k| self.reads_details(k))
+    }
 }
 
 impl<A: Observer, B: Observer> Observer for (A, B) {
@@ -198,6 +205,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn reads_details(&self, k: u64) -> bool {
         self.0.reads_details(k) || self.1.reads_details(k)
     }
+    fn reads_details_in(&self, ks: core::ops::Range<u64>) -> bool {
+        self.0.reads_details_in(ks.clone()) || self.1.reads_details_in(ks)
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -215,6 +225,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn reads_details(&self, k: u64) -> bool {
         (**self).reads_details(k)
+    }
+    fn reads_details_in(&self, ks: core::ops::Range<u64>) -> bool {
+        (**self).reads_details_in(ks)
     }
 }
 

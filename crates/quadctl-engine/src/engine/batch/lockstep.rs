@@ -259,16 +259,10 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// Whether a live lane's observer reads the details at a step of `ks` (the steps until the
     /// next evaluation): if none does, the evaluation's details are not kept.
     #[inline(always)]
-    pub(super) fn reads_details<O: Observer>(
-        &self,
-        mut ks: core::ops::Range<u64>,
-        obs: &[O],
-    ) -> bool {
-        ks.any(|j| {
-            obs.iter()
-                .zip(&self.base.dead)
-                .any(|(o, dead)| !dead && o.reads_details(j))
-        })
+    pub(super) fn reads_details<O: Observer>(&self, ks: core::ops::Range<u64>, obs: &[O]) -> bool {
+        obs.iter()
+            .zip(&self.base.dead)
+            .any(|(o, dead)| !dead && o.reads_details_in(ks.clone()))
     }
 
     /// The plant state and `q_d` each live lane's observer is shown (the joint state's plant part).
