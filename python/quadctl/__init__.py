@@ -488,7 +488,8 @@ def _law_class(entry: dict) -> type:
     doc.append("")
     if pos is None:
         doc.append(
-            "It flies a position trajectory only: the default scenario is ``figure8``; f64 only."
+            "It flies a position trajectory only: the default scenario is ``figure8``. "
+            "``precision=\"f32\"`` runs the f32 law of the flight computer."
         )
 
         def __init__(self, params=None, *, scenario: Scenario = "figure8", **kw):
@@ -501,7 +502,7 @@ def _law_class(entry: dict) -> type:
             f"output-feedback position loop: measurement keys {keys(pos['measurement_keys'])}, "
             f"reference keys {keys(pos['reference_keys'])} (the flat output; ``p`` required, "
             "the others zero when left out). ``precision=\"f32\"`` runs the f32 law of the "
-            "flight computer (attitude only)."
+            "flight computer (alone or in the position loop)."
         )
     ns["__doc__"] = "\n".join(doc)
     ns["__qualname__"] = entry["name"]

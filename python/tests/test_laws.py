@@ -157,8 +157,27 @@ def test_the_position_loop_and_full_pose_laws():
         u, tau = pose.step({"q": HOVER_Q, "omega": [0, 0, 0], "p": [0, 0, 1.0], "v": [0, 0, 0]},
                            {"p": [0.0, 0.0, 1.0]}, 1e-3)
         assert u == pytest.approx(2.0 * 9.81, rel=0.05), cls
-        with pytest.raises(quadctl.ConfigError, match="f64 only"):
-            cls(precision="f32")
+
+
+POSE_MEAS = {"q": HOVER_Q, "omega": [0.0, 0.1, 0.0], "p": [0.3, -0.2, 0.9], "v": [0.1, 0.0, 0.0], "z": 0.9, "zdot": 0.0}
+
+
+@pytest.mark.parametrize("cls", [quadctl.Xian2015Ofb, quadctl.PdFullState, quadctl.LeeSe3, quadctl.Px4Cascade])
+def test_position_and_full_pose_laws_in_f32_agree_with_f64_to_single_precision(cls):
+    a = cls(scenario="figure8")
+    b = cls(scenario="figure8", precision="f32")
+    assert b.precision == "f32" and b.measurement_keys == a.measurement_keys
+    assert a.position_loop == b.position_loop == (cls in (quadctl.Xian2015Ofb, quadctl.PdFullState))
+    meas = {k: POSE_MEAS[k] for k in a.measurement_keys}
+    reference = {"p": [0.0, 0.0, 1.0], "v": [0.2, 0.1, 0.0], "a": [0.0, 0.3, 0.0]}
+    worst = 0.0
+    for _ in range(200):
+        ua, ta = a.step(meas, reference, 1e-3)
+        ub, tb = b.step(meas, reference, 1e-3)
+        worst = max(worst, abs(ua - ub) / abs(ua), float(np.max(np.abs(ta - tb))) / max(1.0, float(np.max(np.abs(ta)))))
+    # The f32 law computes in single precision (its bits differ) and tracks the f64 law to it.
+    assert 0.0 < worst < 1e-4, (cls, worst)
+    np.testing.assert_allclose(b.target_q, a.target_q, atol=1e-5)
 
 
 def test_laws_on_a_vehicle_scale_their_gains():

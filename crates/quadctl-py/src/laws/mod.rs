@@ -181,8 +181,7 @@ where
 }
 
 /// The laws a [`Law`] can hold, from the registry (`quadctl_core::for_each_law!`): each attitude
-/// law in f64 or f32, the position loop around each and the full-pose laws in f64 only, as in the
-/// engine.
+/// law, the position loop around each and the full-pose laws, in f64 or f32, as in the engine.
 macro_rules! py_laws {
     (
         [$d:tt]
@@ -191,20 +190,21 @@ macro_rules! py_laws {
         [$(($fv:ident, $fkind:literal, $flaw:ident, $fparams:ident, $fcv:ident,
             [$fplace:ident], $fsum:literal)),*]
     ) => {
-        /// An attitude law in precision `T`.
+        /// A law in precision `T`: an attitude law, the position loop around one, a full-pose
+        /// law.
         #[allow(clippy::large_enum_variant)]
-        enum Attitude<T: Real> {
+        enum Laws<T: Real> {
             $($v(Sampled<T, quadctl_core::registry::$law<T>>),)*
+            $($pv(Sampled<T, PositionLoop<T, quadctl_core::registry::$law<T>>>),)*
+            $($fv(Sampled<T, quadctl_core::registry::$flaw<T>>),)*
         }
 
         // Inline, not boxed: a law is ~1.5 KB of plain data, stepped in place without an
         // allocation.
         #[allow(clippy::large_enum_variant)]
         enum Inner {
-            F64(Attitude<f64>),
-            F32(Attitude<f32>),
-            $($pv(Sampled<f64, PositionLoop<f64, quadctl_core::registry::$law<f64>>>),)*
-            $($fv(Sampled<f64, quadctl_core::registry::$flaw<f64>>),)*
+            F64(Laws<f64>),
+            F32(Laws<f32>),
         }
 
         /// `$body` applied to the sampled law `$s` of every variant, with `$t` the variant's
@@ -213,47 +213,64 @@ macro_rules! py_laws {
             ($d inner:expr, $d s:ident, $d t:ident => $d body:expr) => {
                 match $d inner {
                     Inner::F64(a) => match a {
-                        $(Attitude::$v($d s) => {
+                        $(Laws::$v($d s) => {
+                            type $d t = f64;
+                            $d body
+                        })*
+                        $(Laws::$pv($d s) => {
+                            type $d t = f64;
+                            $d body
+                        })*
+                        $(Laws::$fv($d s) => {
                             type $d t = f64;
                             $d body
                         })*
                     },
                     Inner::F32(a) => match a {
-                        $(Attitude::$v($d s) => {
+                        $(Laws::$v($d s) => {
+                            type $d t = f32;
+                            $d body
+                        })*
+                        $(Laws::$pv($d s) => {
+                            type $d t = f32;
+                            $d body
+                        })*
+                        $(Laws::$fv($d s) => {
                             type $d t = f32;
                             $d body
                         })*
                     },
-                    $(Inner::$pv($d s) => {
-                        type $d t = f64;
-                        $d body
-                    })*
-                    $(Inner::$fv($d s) => {
-                        type $d t = f64;
-                        $d body
-                    })*
                 }
             };
         }
 
         impl Inner {
-            /// `law` in `precision` (`f32`: an attitude law's gains rounded, validated again).
-            fn new(
-                precision: &str,
-                law: AnyLaw,
-                f32_only_attitude: impl FnOnce() -> PyErr,
-            ) -> PyResult<Self> {
+            /// `law` in `precision` (`f32`: its gains rounded and validated again, as the
+            /// engine's `--precision f32` does).
+            fn new(precision: &str, law: AnyLaw) -> PyResult<Self> {
                 let cast = |e: quadctl_core::ParamError| config_error(e.to_string());
                 Ok(match (precision, law) {
-                    $(
-                        ("f64", AnyLaw::$v(l)) => Inner::F64(Attitude::$v(Sampled::new(l))),
-                        ("f32", AnyLaw::$v(l)) => Inner::F32(Attitude::$v(Sampled::new(
+                    ("f64", law) => Inner::F64(match law {
+                        $(AnyLaw::$v(l) => Laws::$v(Sampled::new(l)),)*
+                        $(AnyLaw::$pv(l) => Laws::$pv(Sampled::new(l)),)*
+                        $(AnyLaw::$fv(l) => Laws::$fv(Sampled::new(l)),)*
+                    }),
+                    ("f32", law) => Inner::F32(match law {
+                        $(AnyLaw::$v(l) => Laws::$v(Sampled::new(
                             quadctl_core::registry::$law::new(l.params().cast()).map_err(cast)?,
-                        ))),
-                    )*
-                    $(("f64", AnyLaw::$pv(l)) => Inner::$pv(Sampled::new(l)),)*
-                    $(("f64", AnyLaw::$fv(l)) => Inner::$fv(Sampled::new(l)),)*
-                    ("f32", _) => return Err(f32_only_attitude()),
+                        )),)*
+                        $(AnyLaw::$pv(l) => Laws::$pv(Sampled::new(
+                            PositionLoop::new(
+                                l.position().cast(),
+                                quadctl_core::registry::$law::new(l.attitude().params().cast())
+                                    .map_err(cast)?,
+                            )
+                            .map_err(cast)?,
+                        )),)*
+                        $(AnyLaw::$fv(l) => Laws::$fv(Sampled::new(
+                            quadctl_core::registry::$flaw::new(l.params().cast()).map_err(cast)?,
+                        )),)*
+                    }),
                     (p, _) => {
                         return Err(config_error(format!(
                             "precision = `{p}`: expected \"f64\" or \"f32\""
@@ -263,7 +280,10 @@ macro_rules! py_laws {
             }
 
             fn is_position_loop(&self) -> bool {
-                matches!(self, $(Inner::$pv(_))|*)
+                matches!(
+                    self,
+                    $(Inner::F64(Laws::$pv(_)) | Inner::F32(Laws::$pv(_)))|*
+                )
             }
         }
 
@@ -428,14 +448,7 @@ impl Law {
             }
         };
         let law = sc.law().map_err(config_error)?;
-        let f32_only_attitude = || {
-            config_error(format!(
-                "precision = \"f32\": the position loop and the full-pose laws are f64 only \
-                 (as in the engine), and `{controller}` on `{}` flies one",
-                sc.name
-            ))
-        };
-        let inner = Inner::new(precision, law, f32_only_attitude)?;
+        let inner = Inner::new(precision, law)?;
         let resolved = sc.to_toml();
         Ok(Law {
             inner,
