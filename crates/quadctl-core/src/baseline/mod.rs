@@ -9,12 +9,12 @@
 //! * [`rise`] — a continuous RISE law (robust integral of the sign of the error).
 //!
 //! Each law is written once over the lane scalar ([`Lane`]), as the paper's law is: its params
-//! type is a
-//! [`LaneLaw`](crate::controller::LaneLaw) with its guards as masks (measurement and reference
-//! finite, then RISE's `|e0|` guard, then the tilt guard of (67), in the scalar order). The
-//! scalar [`crate::Controller`] of each law runs it at width 1 (`prepare_scalar`/`eval_scalar`),
-//! [`crate::batch::tick_lanes`] at `F64x4`/`F32x8`, one run per lane; `gather` builds the lane
-//! parameters from per-run ones.
+//! type is a [`LaneLaw`](crate::controller::LaneLaw) with its guards as masks (measurement and
+//! reference finite, then RISE's `|e0|` guard, then the tilt guard of (67), in the scalar
+//! order). Its validated law type is a [`KernelLaw`](crate::controller::KernelLaw), whose scalar
+//! [`crate::Controller`] runs the kernel at width 1; [`crate::batch::tick_lanes`] runs it at
+//! `F64x4`/`F32x8`, one run per lane; `gather` (from `params_type!`) builds the lane parameters
+//! from per-run ones.
 
 pub mod geometric;
 pub mod pd;
