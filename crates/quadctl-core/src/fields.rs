@@ -6,6 +6,10 @@
 //! A field is a scalar `T`, a matrix or vector of `T`, another such struct, a [`Switching`]
 //! (its kind shared, its width `φ` per lane), or a setting shared by every lane (`bool`,
 //! an initialisation choice: a batch takes lane 0's, after `Batched::differ` checked they agree).
+//!
+//! A law's state, held terms and diagnostics are declared through `lane_signals!` instead: `map`,
+//! `zip_map` and `PerLane` from the [`MapField`] of each field, and for a state its `OdeState`
+//! and `LaneState`.
 
 use nalgebra::SMatrix;
 
