@@ -22,7 +22,7 @@ use crate::ode::{OdeState, rk4_step, rk4_step_in_place};
 use crate::scalar::{Lane, Mask, Real, finite, lane};
 use core::convert::Infallible;
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// Collective thrust along body z (N) and body torque (N·m): the input of (1).
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,7 +131,6 @@ pub trait Controller<T: Real> {
     }
 }
 
-pub(crate) use crate::lane_values::per_lane_by_map;
 pub use crate::lane_values::{LaneState, PerLane, gather_state};
 
 /// A control law written once over the lane scalar `S` ([`Lane`]): the kernel that the scalar

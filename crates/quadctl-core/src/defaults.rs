@@ -77,6 +77,7 @@ macro_rules! params_type {
         }
     ) => {
         $crate::fields::lane_struct! {
+            params;
             $(#[doc = $doc])*
             #[derive(Clone, Copy, Debug, PartialEq)]
             #[cfg_attr(

@@ -1,13 +1,13 @@
 //! Lane plumbing derived from a struct's field list: a params type (or any struct generic over
-//! its scalar `T`) declared through the crate's `lane_struct!` gets `cast` (another precision),
-//! `gather` (one lane per run) and `lane` (one lane back), built field by field from the
-//! [`CastField`] and [`GatherField`] of each field's type, so no law writes them out.
+//! its scalar `T`) declared through the crate's `lane_struct!` (`params;`) gets `cast` (another
+//! precision), `gather` (one lane per run) and `lane` (one lane back), built field by field from
+//! the [`CastField`] and [`GatherField`] of each field's type, so no law writes them out.
 //!
 //! A field is a scalar `T`, a matrix or vector of `T`, another such struct, a [`Switching`]
 //! (its kind shared, its width `φ` per lane), or a setting shared by every lane (`bool`,
 //! an initialisation choice: a batch takes lane 0's, after `Batched::differ` checked they agree).
 //!
-//! A law's state, held terms and diagnostics are declared through `lane_signals!` instead: `map`,
+//! A law's state, held terms and diagnostics are declared as `signal;` or `state;` instead: `map`,
 //! `zip_map` and `PerLane` from the [`MapField`] of each field, and for a state its `OdeState`
 //! and `LaneState`.
 
@@ -124,83 +124,6 @@ macro_rules! shared_field {
 shared_field!(bool);
 pub(crate) use shared_field;
 
-/// Declares a struct generic over its scalar `T` (attributes and field docs as written) with its
-/// [`CastField`] and [`GatherField`] and, from them, `cast::<U>()` (another precision, rounded to
-/// nearest: validate the result), `gather(&[…])` (lane `l` is `p[l]`; a shorter slice repeats
-/// its last entry), `gather_with(f)` (lane `l` is `f(l)`) and `lane(l)` (one lane back).
-macro_rules! lane_struct {
-    (
-        $(#[$m:meta])*
-        pub struct $name:ident<T> {
-            $(
-                $(#[$fm:meta])*
-                pub $f:ident: $ty:ty
-            ),* $(,)?
-        }
-    ) => {
-        $(#[$m])*
-        pub struct $name<T> {
-            $(
-                $(#[$fm])*
-                pub $f: $ty,
-            )*
-        }
-
-        impl<T: $crate::scalar::Real> $crate::fields::CastField<T> for $name<T> {
-            type At<U: $crate::scalar::Real> = $name<U>;
-            #[inline]
-            fn cast_field<U: $crate::scalar::Real>(&self) -> $name<U> {
-                $name {
-                    $($f: <$ty as $crate::fields::CastField<T>>::cast_field::<U>(&self.$f),)*
-                }
-            }
-        }
-
-        impl<T: $crate::scalar::Real> $crate::fields::GatherField<T> for $name<T> {
-            type At<S: $crate::scalar::Lane<Element = T>> = $name<S>;
-            #[inline]
-            fn gather_field<S: $crate::scalar::Lane<Element = T>>(
-                f: impl Fn(usize) -> Self,
-            ) -> $name<S> {
-                $name {
-                    $($f: <$ty as $crate::fields::GatherField<T>>::gather_field::<S>(|l| f(l).$f),)*
-                }
-            }
-            #[inline]
-            fn lane_field<S: $crate::scalar::Lane<Element = T>>(x: &$name<S>, l: usize) -> Self {
-                $name {
-                    $($f: <$ty as $crate::fields::GatherField<T>>::lane_field::<S>(&x.$f, l),)*
-                }
-            }
-        }
-
-        impl<T: $crate::scalar::Real> $name<T> {
-            /// The same values in another precision (rounded to nearest; validate the result).
-            pub fn cast<U: $crate::scalar::Real>(&self) -> $name<U> {
-                <Self as $crate::fields::CastField<T>>::cast_field::<U>(self)
-            }
-        }
-
-        impl<S: $crate::scalar::Lane> $name<S> {
-            /// One lane per run: lane `l` is `p[l]` (a shorter slice repeats its last entry).
-            pub fn gather(p: &[$name<S::Element>]) -> Self {
-                Self::gather_with(|l| p[l.min(p.len() - 1)])
-            }
-
-            /// One lane per run: lane `l` is `f(l)`, for `l` in `0..LANES`.
-            pub fn gather_with(f: impl Fn(usize) -> $name<S::Element>) -> Self {
-                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::gather_field::<S>(f)
-            }
-
-            /// Lane `l` (the run it was gathered from).
-            pub fn lane(&self, l: usize) -> $name<S::Element> {
-                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::lane_field::<S>(self, l)
-            }
-        }
-    };
-}
-pub(crate) use lane_struct;
-
 /// A field of a signal struct over the scalar `T` (a law's state, held terms, diagnostics),
 /// mapped component by component: `f` of every component, or of the pairs of two values.
 pub trait MapField<T: nalgebra::Scalar>: Copy {
@@ -255,14 +178,20 @@ impl<T: nalgebra::Scalar + Copy> MapField<T> for crate::quat::Quat<T> {
     }
 }
 
-/// Declares a signal struct generic over its scalar `T` (a law's state, held terms or
-/// diagnostics; attributes and field docs as written) with its [`MapField`] and, from it, `map`
-/// (`f` of every component: one lane, a change of precision), `zip_map` and its
-/// [`PerLane`](crate::lane_values::PerLane) (lane `l` is `map(|x| lane(x, l))`). Invoked as
-/// `lane_signals!(state; …)`, it also gets the state's [`OdeState`](crate::ode::OdeState)
-/// (`x + d·k` per component) and [`LaneState`](crate::lane_values::LaneState) (`select` per
-/// component, `splat` by `map`).
-macro_rules! lane_signals {
+/// Declares a struct generic over its scalar `T` (attributes and field docs as written) and
+/// derives its lane plumbing from its field list, by its kind:
+///
+/// - `params;` (a law's parameters, a kernel): its [`CastField`] and [`GatherField`] and, from
+///   them, `cast::<U>()` (another precision, rounded to nearest: validate the result),
+///   `gather(&[…])` (lane `l` is `p[l]`; a shorter slice repeats its last entry),
+///   `gather_with(f)` (lane `l` is `f(l)`) and `lane(l)` (one lane back);
+/// - `signal;` (held terms, diagnostics, references): its [`MapField`] and, from it, `map` (`f`
+///   of every component: one lane, a change of precision), `zip_map` and its
+///   [`PerLane`](crate::lane_values::PerLane) (lane `l` is `map(|x| lane(x, l))`);
+/// - `state;` (a law's state): a signal's, and its [`OdeState`](crate::ode::OdeState)
+///   (`x + d·k` per component) and [`LaneState`](crate::lane_values::LaneState) (`select` per
+///   component, `splat` by `map`).
+macro_rules! lane_struct {
     (
         $kind:ident;
         $(#[$m:meta])*
@@ -281,6 +210,62 @@ macro_rules! lane_signals {
             )*
         }
 
+        $crate::fields::lane_struct!(@$kind $name { $($f: $ty),* });
+    };
+    (@params $name:ident { $($f:ident: $ty:ty),* }) => {
+        impl<T: $crate::scalar::Real> $crate::fields::CastField<T> for $name<T> {
+            type At<U: $crate::scalar::Real> = $name<U>;
+            #[inline]
+            fn cast_field<U: $crate::scalar::Real>(&self) -> $name<U> {
+                $name {
+                    $($f: <$ty as $crate::fields::CastField<T>>::cast_field::<U>(&self.$f),)*
+                }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $crate::fields::GatherField<T> for $name<T> {
+            type At<S: $crate::scalar::Lane<Element = T>> = $name<S>;
+            #[inline]
+            fn gather_field<S: $crate::scalar::Lane<Element = T>>(
+                f: impl Fn(usize) -> Self,
+            ) -> $name<S> {
+                $name {
+                    $($f: <$ty as $crate::fields::GatherField<T>>::gather_field::<S>(|l| f(l).$f),)*
+                }
+            }
+            #[inline]
+            fn lane_field<S: $crate::scalar::Lane<Element = T>>(x: &$name<S>, l: usize) -> Self {
+                $name {
+                    $($f: <$ty as $crate::fields::GatherField<T>>::lane_field::<S>(&x.$f, l),)*
+                }
+            }
+        }
+
+        impl<T: $crate::scalar::Real> $name<T> {
+            /// The same values in another precision (rounded to nearest; validate the result).
+            pub fn cast<U: $crate::scalar::Real>(&self) -> $name<U> {
+                <Self as $crate::fields::CastField<T>>::cast_field::<U>(self)
+            }
+        }
+
+        impl<S: $crate::scalar::Lane> $name<S> {
+            /// One lane per run: lane `l` is `p[l]` (a shorter slice repeats its last entry).
+            pub fn gather(p: &[$name<S::Element>]) -> Self {
+                Self::gather_with(|l| p[l.min(p.len() - 1)])
+            }
+
+            /// One lane per run: lane `l` is `f(l)`, for `l` in `0..LANES`.
+            pub fn gather_with(f: impl Fn(usize) -> $name<S::Element>) -> Self {
+                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::gather_field::<S>(f)
+            }
+
+            /// Lane `l` (the run it was gathered from).
+            pub fn lane(&self, l: usize) -> $name<S::Element> {
+                <$name<S::Element> as $crate::fields::GatherField<S::Element>>::lane_field::<S>(self, l)
+            }
+        }
+    };
+    (@signal $name:ident { $($f:ident: $ty:ty),* }) => {
         impl<T: nalgebra::Scalar + Copy> $crate::fields::MapField<T> for $name<T> {
             type At<U: nalgebra::Scalar> = $name<U>;
             #[inline(always)]
@@ -322,11 +307,10 @@ macro_rules! lane_signals {
                 self.map(|x| $crate::scalar::lane(x, l))
             }
         }
-
-        $crate::fields::lane_signals!(@$kind $name);
     };
-    (@signal $name:ident) => {};
-    (@state $name:ident) => {
+    (@state $name:ident { $($f:ident: $ty:ty),* }) => {
+        $crate::fields::lane_struct!(@signal $name { $($f: $ty),* });
+
         impl<S: $crate::scalar::Lane> $crate::ode::OdeState<S> for $name<S> {
             #[inline(always)]
             fn add_scaled(&self, k: S, d: &Self) -> Self {
@@ -345,4 +329,4 @@ macro_rules! lane_signals {
         }
     };
 }
-pub(crate) use lane_signals;
+pub(crate) use lane_struct;

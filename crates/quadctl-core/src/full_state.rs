@@ -10,7 +10,7 @@ use crate::measurement::{FullStateMeasurement, Measurement, Sensed};
 use crate::quat::Quat;
 use crate::scalar::{Lane, Mask, Real, finite, gather, lane};
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// The reference a full-state law tracks: attitude and its rates, altitude and its derivatives.
     #[derive(Clone, Copy, Debug, PartialEq)]

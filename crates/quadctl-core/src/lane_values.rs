@@ -80,18 +80,3 @@ impl<S: Lane> LaneState<S> for Vector3<S> {
         x.map(S::splat)
     }
 }
-
-/// [`PerLane`] for structs generic over their scalar with a `map(f)` method (`f` of every
-/// component): lane `l` is `map(|x| lane(x, l))`.
-macro_rules! per_lane_by_map {
-    ($($t:ident),* $(,)?) => {$(
-        impl<S: $crate::scalar::Lane> $crate::lane_values::PerLane<S> for $t<S> {
-            type Scalar = $t<S::Element>;
-            #[inline(always)]
-            fn lane(&self, l: usize) -> Self::Scalar {
-                self.map(|x| $crate::scalar::lane(x, l))
-            }
-        }
-    )*};
-}
-pub(crate) use per_lane_by_map;

@@ -22,7 +22,7 @@ pub struct OutputMeasurement<T> {
     pub z_m: T,
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// A full-state measurement: attitude, body rate, altitude and vertical speed.
     #[derive(Clone, Copy, Debug, PartialEq)]

@@ -169,7 +169,7 @@ macro_rules! stateless_law {
 }
 pub(crate) use stateless_law;
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// Diagnostics shared by the baselines.
     #[derive(Clone, Copy, Debug, PartialEq)]

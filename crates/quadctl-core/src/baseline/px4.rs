@@ -139,7 +139,7 @@ impl<T: Real> Px4Params<T> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// Diagnostics of [`Px4Cascade`].
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -164,6 +164,7 @@ crate::fields::lane_signals! {
 }
 
 crate::fields::lane_struct! {
+    params;
     /// The lane kernel of [`Px4Cascade`]: its gains and its flat map's guards (one lane per run;
     /// at width 1 the scalar law). Its state is the velocity integral (m/s²).
     #[derive(Clone, Copy, Debug, PartialEq)]

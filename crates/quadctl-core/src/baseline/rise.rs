@@ -65,7 +65,7 @@ crate::defaults::params_type! {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     state;
     /// State: the integrals ν, ν_z and the initial `e2(0)`, `e2z(0)` (constant).
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -106,7 +106,7 @@ impl<S: Lane> RiseState<S> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// `sgn(e2)` of both loops, held over an integration step.
     #[derive(Clone, Copy, Debug, PartialEq)]

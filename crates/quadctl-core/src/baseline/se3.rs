@@ -168,7 +168,7 @@ impl<T: Real> Se3Input<T> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// Diagnostics of [`LeeSe3`].
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -221,6 +221,7 @@ impl<S: Lane, D> PosePrepared<S, D> {
 }
 
 crate::fields::lane_struct! {
+    params;
     /// The lane kernel of [`LeeSe3`]: its gains and its flat map's guards (one lane per run; at
     /// width 1 the scalar law).
     #[derive(Clone, Copy, Debug, PartialEq)]

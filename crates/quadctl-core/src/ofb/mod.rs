@@ -253,7 +253,14 @@ impl<S: Lane> Xian2015Params<S> {
     }
 }
 
-crate::controller::per_lane_by_map!(OfbState);
+/// Lane `l` of the paper's law's state (its `map`, written out for the per-tick read).
+impl<S: Lane> crate::controller::PerLane<S> for OfbState<S> {
+    type Scalar = OfbState<S::Element>;
+    #[inline(always)]
+    fn lane(&self, l: usize) -> Self::Scalar {
+        self.map(|x| crate::scalar::lane(x, l))
+    }
+}
 
 impl<S: Lane> LaneState<S> for OfbState<S> {
     #[inline(always)]

@@ -26,6 +26,7 @@ pub enum AttitudeFilterInit {
 crate::fields::shared_field!(AttitudeFilterInit);
 
 crate::fields::lane_struct! {
+    params;
     /// Guards of the control step (errata, "Guards"): below these the step returns an error instead
     /// of an unbounded command.
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,6 +75,7 @@ impl<T: Real> Default for Guards<T> {
 }
 
 crate::fields::lane_struct! {
+    params;
     /// Parameters of the Xian et al. output-feedback controller.
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct Xian2015Params<T> {

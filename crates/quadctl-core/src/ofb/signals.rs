@@ -12,7 +12,7 @@ use crate::ode::OdeState;
 use crate::quat::Quat;
 use crate::scalar::{Lane, lane, v3};
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// The reference the controller tracks: `q_d` of (7) and its rates, `z_d` of (90).
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -189,7 +189,7 @@ impl<S: Lane> OfbState<S> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// The discontinuous terms held over one integration step: `sgn(e_v + e_f)` of (39) and
     /// `sgn(e_z + e_fz)` of (79). With a continuous [`Switching`](crate::Switching) the law uses
@@ -203,7 +203,7 @@ crate::fields::lane_signals! {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// Intermediate signals of one evaluation.
     #[derive(Clone, Copy, Debug, PartialEq)]

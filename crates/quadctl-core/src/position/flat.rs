@@ -23,7 +23,7 @@ use crate::error::{ControlError, ParamError};
 use crate::quat::{Quat, cross};
 use crate::scalar::{Lane, Mask, Real, c, finite, lane, to_f64};
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// A point of a flat-output trajectory: position and its derivatives up to snap, yaw and its
     /// first two derivatives (inertial frame, z up).
@@ -88,7 +88,7 @@ pub struct ForceJet<T> {
     pub f_ddot: Vector3<T>,
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// What an attitude law tracks: `q_d` of (7), `ω_d` and `ω̇_d` (desired body frame).
     #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,6 +103,7 @@ crate::fields::lane_signals! {
 }
 
 crate::fields::lane_struct! {
+    params;
     /// The guards of the flat map: the thrust direction is undefined when `‖F‖ → 0`, and the heading
     /// construction degenerates as `b3` turns horizontal (`b1·x_c ≥ b3·e3`), so a force pointing
     /// down or tilted beyond the limit stops the law.
@@ -134,7 +135,7 @@ impl<T: Real> FlatGuards<T> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     signal;
     /// The flat map's result: the attitude target and what its guards read.
     #[derive(Clone, Copy, Debug, PartialEq)]

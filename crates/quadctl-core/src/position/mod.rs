@@ -120,7 +120,7 @@ impl<T: Real> OfbPositionParams<T> {
     }
 }
 
-crate::fields::lane_signals! {
+crate::fields::lane_struct! {
     state;
     /// State of the position loop: the filter (70) per axis and the command filter.
     #[derive(Clone, Copy, Debug, PartialEq)]
