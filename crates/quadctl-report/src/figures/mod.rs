@@ -271,11 +271,13 @@ pub(crate) fn write_png_svg(
 ) -> Result<String, ReportError> {
     register_font();
     let png = dir.join(format!("{stem}.png"));
-    fig.paint(BitMapBackend::new(&png, size).into_drawing_area())
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    fig.paint(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())
         .map_err(|message| ReportError::Plot {
             path: png.clone(),
             message,
         })?;
+    write_png(&png, size, &rgb)?;
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
     fig.paint(SVGBackend::with_string(&mut svg, size).into_drawing_area())
@@ -285,6 +287,27 @@ pub(crate) fn write_png_svg(
         })?;
     std::fs::write(&svg_path, &svg).map_err(crate::io_err(&svg_path))?;
     Ok(svg)
+}
+
+/// Writes the 8-bit RGB pixels `rgb` of `size` to `path` as a PNG (fast compression, adaptive
+/// filter: what plotters' own encoder wrote).
+fn write_png(path: &Path, size: (u32, u32), rgb: &[u8]) -> Result<(), ReportError> {
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, size.0, size.1);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_compression(png::Compression::Fast);
+    enc.set_filter(png::FilterType::Sub);
+    enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let encoded = enc.write_header().and_then(|mut w| {
+        w.write_image_data(rgb)?;
+        w.finish()
+    });
+    encoded.map_err(|e| ReportError::Plot {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(path, bytes).map_err(crate::io_err(path))
 }
 
 /// Writes `<dir>/<stem>.png` and `<dir>/<stem>.svg`; returns the SVG text.

@@ -81,7 +81,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     /// The law at the start of continuous step `k` ([`Lockstep::start_step`] on the joint
     /// state; `keep_details` as for [`Lockstep::take`]); returns the held terms.
     #[inline(always)]
-    pub(super) fn continuous_start(
+    pub(super) fn continuous_start<const AVX2: bool>(
         &mut self,
         k: u64,
         t: f64,
@@ -89,20 +89,21 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
         keep_details: bool,
     ) -> <L::K as LaneLaw<S>>::Hold {
-        self.start_step(k, t, ex, &mut j.x, &mut j.d.c, keep_details)
+        self.start_step::<AVX2>(k, t, ex, &mut j.x, &mut j.d.c, keep_details)
     }
 
     /// RK4 over continuous step `k` ([`Lockstep::advance_joint`]), the joint state moved on
     /// and the lanes' plant, `q_d` and motors with it; returns the signals at `t + h`.
     #[inline(always)]
-    pub(super) fn continuous_advance(
+    pub(super) fn continuous_advance<const AVX2: bool>(
         &mut self,
         k: u64,
         ex0: &Exo<S>,
         hold: &<L::K as LaneLaw<S>>::Hold,
         j: &mut Joint<S, <L::K as LaneLaw<S>>::State>,
     ) -> Exo<S> {
-        let ex1 = self.advance_joint(k, ex0, hold, &j.x, (&mut j.d, &mut j.xs), &mut j.next);
+        let ex1 =
+            self.advance_joint::<AVX2>(k, ex0, hold, &j.x, (&mut j.d, &mut j.xs), &mut j.next);
         core::mem::swap(&mut j.x, &mut j.next);
         (self.base.x, self.base.q_d, self.base.motors) = (j.x.w.plant, j.x.w.q_d, j.x.w.motors);
         ex1
@@ -185,7 +186,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     /// derivative written to `dc`); the views, the runner guards and, at `k = 0`, the motors
     /// (`keep_details` as for [`Lockstep::take`]). Returns the held terms.
     #[inline(always)]
-    fn start_step(
+    fn start_step<const AVX2: bool>(
         &mut self,
         k: u64,
         t: f64,
@@ -207,12 +208,17 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
         let r = r64.map(to_elem::<S>);
         let per = self.lane_measurements(&x.w.plant);
         let m = Self::measure_held(&x.w.plant, per.as_ref());
-        let law = self.law;
         let flat = self.base.b.flat(t);
-        let (pre, ok) = law.prepare_at(k, &m, &x.w.plant, &r, &flat);
-        let hold = law.kernel().hold(&x.c, &pre);
         let before = L::before(&x.c);
-        let st = law.kernel().stage(&x.c, &pre, &hold, dc);
+        let at = At {
+            k: Some(k),
+            meas: &m,
+            plant: &x.w.plant,
+            reference: &r,
+            flat: &flat,
+        };
+        let law_call::Staged { pre, ok, hold, st } =
+            law_call::stage::<AVX2, S, L>(self.law, &at, &x.c, None, dc);
         let mut failed = [None; MAX_LANES];
         self.stage_errors(&pre, ok, &st, |l, e| failed[l] = Some(e));
         let ev = Evaluation {
@@ -237,7 +243,7 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
     /// stop at its time. Then the runner's guards and the renormalisation, as in sampled mode.
     /// Returns the signals at `t + h`.
     #[inline(always)]
-    fn advance_joint(
+    fn advance_joint<const AVX2: bool>(
         &mut self,
         k: u64,
         ex0: &Exo<S>,
@@ -271,8 +277,15 @@ impl<S: Lane, L: EngineLaw<S>> Lockstep<'_, S, L> {
                 let m =
                     Self::measure_held(&xs.w.plant, this.lane_measurements(&xs.w.plant).as_ref());
                 let flat = this.b.flat(ts);
-                let (pre, ok) = law.prepare(&m, &xs.w.plant, &r, &flat);
-                let st = law.kernel().stage(&xs.c, &pre, hold, &mut d.c);
+                let at = At {
+                    k: None,
+                    meas: &m,
+                    plant: &xs.w.plant,
+                    reference: &r,
+                    flat: &flat,
+                };
+                let law_call::Staged { pre, ok, st, .. } =
+                    law_call::stage::<AVX2, S, L>(law, &at, &xs.c, Some(hold), &mut d.c);
                 this.stage_errors(&pre, ok, &st, |l, e| {
                     fails[l].get_or_insert((ts, e));
                 });

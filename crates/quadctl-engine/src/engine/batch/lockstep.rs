@@ -228,7 +228,8 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 (Mode::Sampled { steps_per_tick }, _) => {
                     if k % steps_per_tick == 0 {
                         let keep = self.reads_details(k..k + steps_per_tick, obs);
-                        self.tick(k, t, steps_per_tick as f64 * self.base.h, &ex0, keep);
+                        let tick_s = steps_per_tick as f64 * self.base.h;
+                        self.tick::<AVX2>(k, t, tick_s, &ex0, keep);
                     } else {
                         self.oversample(k);
                     }
@@ -236,7 +237,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 }
                 (Mode::Continuous, Some(j)) => {
                     let keep = self.reads_details(k..k + 1, obs);
-                    Some(self.continuous_start(k, t, &ex0, j, keep))
+                    Some(self.continuous_start::<AVX2>(k, t, &ex0, j, keep))
                 }
                 (Mode::Continuous, None) => unreachable!("made above"),
             };
@@ -250,7 +251,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 self.base.counted += crate::progress::CHUNK * lanes;
             }
             ex0 = match (&mut joint, hold) {
-                (Some(j), Some(hold)) => self.continuous_advance(k, &ex0, &hold, j),
+                (Some(j), Some(hold)) => self.continuous_advance::<AVX2>(k, &ex0, &hold, j),
                 _ => self.base.plant_step::<AVX2>(k, &ex0),
             };
         }
@@ -282,7 +283,14 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
     /// until the next tick, and its controller state advanced (`keep_details`: as for
     /// [`Lockstep::take`]).
     #[inline(always)]
-    pub(super) fn tick(&mut self, k: u64, t: f64, tick_s: f64, ex: &Exo<S>, keep_details: bool) {
+    pub(super) fn tick<const AVX2: bool>(
+        &mut self,
+        k: u64,
+        t: f64,
+        tick_s: f64,
+        ex: &Exo<S>,
+        keep_details: bool,
+    ) {
         let q_d = self.base.q_d.map(to_f64);
         let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
         let r = r64.map(to_elem::<S>);
@@ -299,21 +307,22 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         if k == 0 {
             self.first_state(t, &m, &r, &flat);
         }
-        let law = self.law;
         let before = L::before(&self.xc);
-        let (pre, ok) = law.prepare_at(k, &m, &self.base.x, &r, &flat);
+        let at = At {
+            k: Some(k),
+            meas: &m,
+            plant: &self.base.x,
+            reference: &r,
+            flat: &flat,
+        };
+        let bufs = TickBufs {
+            x: &*self.xc,
+            d: &mut *self.xd,
+            xs: &mut *self.xs,
+            next: &mut *self.xn,
+        };
         let h = S::splat(to_elem::<S>(tick_s));
-        let tick = tick_lanes_to(
-            law.kernel(),
-            &self.xc,
-            &mut self.xd,
-            &mut self.xs,
-            &mut self.xn,
-            &pre,
-            ok,
-            h,
-            &self.base.dead,
-        );
+        let tick = law_call::tick::<AVX2, S, L>(self.law, &at, bufs, h, &self.base.dead);
         core::mem::swap(&mut self.xc, &mut self.xn);
         let ev = Evaluation {
             error: &tick.error,

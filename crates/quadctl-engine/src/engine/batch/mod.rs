@@ -50,11 +50,13 @@ use quadctl_core::position::FlatSample;
 
 mod continuous;
 mod copies;
+mod law_call;
 mod lockstep;
 mod plant_step;
 mod signals;
 
 pub use copies::EngineLane;
+use law_call::{At, TickBufs};
 use lockstep::{Evaluation, Exo, Lockstep};
 use signals::{LaneDisturbances, RefTable, ref_table};
 

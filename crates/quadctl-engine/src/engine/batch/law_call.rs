@@ -1,0 +1,123 @@
+//! The law's evaluation behind a function boundary: a sampled tick (the input, then RK4 of the
+//! law's state over the tick) and one stage of the continuous loop, each one function per law,
+//! lane type and instruction set, called by the loop once per tick or stage. The law's kernel is
+//! inlined into these, not into every place of the loop that evaluates it (a tick's four stages
+//! and the continuous step's four), which keeps the engine's build in bounds; a call per tick
+//! or stage costs nothing measurable beside the law's arithmetic.
+
+use super::*;
+use quadctl_core::batch::LaneTick;
+
+/// Where the law is evaluated: the lanes' measurement, plant and reference, and the step
+/// (`Some(k)`: at step `k`, where a law may reuse another batch's shared terms,
+/// [`EngineLaw::prepare_at`]).
+#[derive(Clone, Copy)]
+pub(super) struct At<'a, S: Lane> {
+    pub(super) k: Option<u64>,
+    pub(super) meas: &'a OutputMeasurement<S>,
+    pub(super) plant: &'a PlantState<S>,
+    pub(super) reference: &'a FullReference<Elem<S>>,
+    pub(super) flat: &'a FlatSample<Elem<S>>,
+}
+
+/// The law's state buffers of a tick: the state and the RK4's derivative, argument and result.
+pub(super) struct TickBufs<'a, X> {
+    pub(super) x: &'a X,
+    pub(super) d: &'a mut X,
+    pub(super) xs: &'a mut X,
+    pub(super) next: &'a mut X,
+}
+
+type Kernel<S, L> = <L as EngineLaw<S>>::K;
+type Tick<S, L> =
+    LaneTick<S, <Kernel<S, L> as LaneLaw<S>>::Diag, <Kernel<S, L> as LaneLaw<S>>::Hold>;
+
+/// One evaluation of the continuous loop: the prepared terms and which lanes' input guards
+/// pass, the held terms, and the stage.
+pub(super) struct Staged<S: Lane, L: EngineLaw<S>> {
+    pub(super) pre: <Kernel<S, L> as LaneLaw<S>>::Prepared,
+    pub(super) ok: Mask<S>,
+    pub(super) hold: <Kernel<S, L> as LaneLaw<S>>::Hold,
+    pub(super) st: quadctl_core::LaneStage<S, <Kernel<S, L> as LaneLaw<S>>::Diag>,
+}
+
+#[inline(always)]
+fn prepare<S: Lane, L: EngineLaw<S>>(
+    law: &L,
+    at: &At<'_, S>,
+) -> (<Kernel<S, L> as LaneLaw<S>>::Prepared, Mask<S>) {
+    match at.k {
+        Some(k) => law.prepare_at(k, at.meas, at.plant, at.reference, at.flat),
+        None => law.prepare(at.meas, at.plant, at.reference, at.flat),
+    }
+}
+
+/// Defines `$name::<AVX2>` (always inlined into the loop) calling one of two functions that are
+/// never inlined, built for the target's baseline and for AVX2, around the body `$body`.
+macro_rules! outlined {
+    (
+        $(#[$doc:meta])*
+        fn $name:ident / $base:ident / $avx2:ident ($($arg:ident: $ty:ty),*) -> $ret:ty
+        $body:block
+    ) => {
+        $(#[$doc])*
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        pub(super) fn $name<const AVX2: bool, S: Lane, L: EngineLaw<S>>($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` is set only by the loop's AVX2 copy, which `copies` calls
+                // only after `is_x86_feature_detected!("avx2")`.
+                return unsafe { $avx2::<S, L>($($arg),*) };
+            }
+            $base::<S, L>($($arg),*)
+        }
+
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        fn $base<S: Lane, L: EngineLaw<S>>($($arg: $ty),*) -> $ret $body
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[inline(never)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $avx2<S: Lane, L: EngineLaw<S>>($($arg: $ty),*) -> $ret $body
+    };
+}
+
+outlined! {
+    /// A sampled tick of period `h` at `at`: the law's input, then RK4 of its state from
+    /// `bufs.x` into `bufs.next` with the first stage's `sgn` terms held
+    /// ([`quadctl_core::batch::tick_lanes_to`]; `dead` lanes keep no error).
+    fn tick / tick_baseline / tick_avx2 (
+        law: &L,
+        at: &At<'_, S>,
+        bufs: TickBufs<'_, <Kernel<S, L> as LaneLaw<S>>::State>,
+        h: S,
+        dead: &[bool]
+    ) -> Tick<S, L> {
+        let (pre, ok) = prepare(law, at);
+        tick_lanes_to(law.kernel(), bufs.x, bufs.d, bufs.xs, bufs.next, &pre, ok, h, dead)
+    }
+}
+
+outlined! {
+    /// One evaluation of the continuous loop at `at` and law state `x`, with the held terms
+    /// `hold` (`None`: the step's start, which computes them), the state derivative written
+    /// to `d`.
+    fn stage / stage_baseline / stage_avx2 (
+        law: &L,
+        at: &At<'_, S>,
+        x: &<Kernel<S, L> as LaneLaw<S>>::State,
+        hold: Option<&<Kernel<S, L> as LaneLaw<S>>::Hold>,
+        d: &mut <Kernel<S, L> as LaneLaw<S>>::State
+    ) -> Staged<S, L> {
+        let (pre, ok) = prepare(law, at);
+        let hold = match hold {
+            Some(h) => *h,
+            None => law.kernel().hold(x, &pre),
+        };
+        let st = law.kernel().stage(x, &pre, &hold, d);
+        Staged { pre, ok, hold, st }
+    }
+}
