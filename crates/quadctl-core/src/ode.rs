@@ -119,7 +119,11 @@ pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
     k1: Option<S>,
     mut f: impl FnMut(Stage, &S) -> Result<S, E>,
 ) -> Result<S, E> {
-    let (half, h6, h3) = (h * c::<T>(0.5), h / c::<T>(6.0), h / c::<T>(3.0));
+    let Rk4Weights {
+        half,
+        sixth: h6,
+        third: h3,
+    } = rk4_weights(h);
     let mut d = match k1 {
         Some(k) => k,
         None => f(Stage::Start, x)?,
@@ -131,6 +135,28 @@ pub fn rk4_step<T: Lane, S: OdeState<T>, E>(
     next = next.add_scaled(h3, &d);
     d = f(Stage::End, &x.add_scaled(h, &d))?;
     Ok(next.add_scaled(h6, &d))
+}
+
+/// The weights of a classical RK4 step of `h`: `h/2` (the midpoints' argument), `h/6` and `h/3`
+/// (the stages' weights), as [`rk4_step`] and [`rk4_step_in_place`] use them.
+#[derive(Clone, Copy, Debug)]
+pub struct Rk4Weights<T> {
+    /// `h/2`.
+    pub half: T,
+    /// `h/6`.
+    pub sixth: T,
+    /// `h/3`.
+    pub third: T,
+}
+
+/// [`Rk4Weights`] of a step of `h`.
+#[inline(always)]
+pub fn rk4_weights<T: Lane>(h: T) -> Rk4Weights<T> {
+    Rk4Weights {
+        half: h * c::<T>(0.5),
+        sixth: h / c::<T>(6.0),
+        third: h / c::<T>(3.0),
+    }
 }
 
 /// [`rk4_step`] in place, for states too large to pass around by value (the lock-step batches):
@@ -148,7 +174,11 @@ pub fn rk4_step_in_place<T: Lane, S: OdeState<T>, E>(
     next: &mut S,
     mut f: impl FnMut(Stage, &S, &mut S) -> Result<(), E>,
 ) -> Result<(), E> {
-    let (half, h6, h3) = (h * c::<T>(0.5), h / c::<T>(6.0), h / c::<T>(3.0));
+    let Rk4Weights {
+        half,
+        sixth: h6,
+        third: h3,
+    } = rk4_weights(h);
     next.set_scaled(x, h6, d);
     xs.set_scaled(x, half, d);
     f(Stage::Mid, xs, d)?;

@@ -29,7 +29,8 @@ pub(super) struct TickBufs<'a, X> {
 }
 
 type Kernel<S, L> = <L as EngineLaw<S>>::K;
-type Tick<S, L> =
+/// A sampled tick's command, diagnostics, held terms and errors.
+pub(super) type Tick<S, L> =
     LaneTick<S, <Kernel<S, L> as LaneLaw<S>>::Diag, <Kernel<S, L> as LaneLaw<S>>::Hold>;
 
 /// One evaluation of the continuous loop: the prepared terms and which lanes' input guards
@@ -88,16 +89,19 @@ macro_rules! outlined {
 outlined! {
     /// A sampled tick of period `h` at `at`: the law's input, then RK4 of its state from
     /// `bufs.x` into `bufs.next` with the first stage's `sgn` terms held
-    /// ([`quadctl_core::batch::tick_lanes_to`]; `dead` lanes keep no error).
+    /// ([`quadctl_core::batch::tick_lanes_to`]; `dead` lanes keep no error), its outcome
+    /// written to `out` (in place: several hundred bytes of lanes).
     fn tick / tick_baseline / tick_avx2 (
         law: &L,
         at: &At<'_, S>,
         bufs: TickBufs<'_, <Kernel<S, L> as LaneLaw<S>>::State>,
         h: S,
-        dead: &[bool]
-    ) -> Tick<S, L> {
+        dead: &[bool],
+        out: &mut Option<Tick<S, L>>
+    ) -> () {
         let (pre, ok) = prepare(law, at);
-        tick_lanes_to(law.kernel(), bufs.x, bufs.d, bufs.xs, bufs.next, &pre, ok, h, dead)
+        let (x, d, xs, next) = (bufs.x, bufs.d, bufs.xs, bufs.next);
+        *out = Some(tick_lanes_to(law.kernel(), x, d, xs, next, &pre, ok, h, dead));
     }
 }
 

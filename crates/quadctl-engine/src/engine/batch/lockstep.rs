@@ -13,33 +13,15 @@ pub(super) struct Exo<S> {
     pub(super) dist: (Vector3<S>, S),
 }
 
-/// One evaluation of a batch's law, as [`Lockstep::take`] reads it: each lane's error, the
-/// law's state before it, diagnostics, held terms and command, and the reference it saw.
-pub(super) struct Evaluation<'a, S: Lane, L: EngineLaw<S>> {
-    pub(super) error: &'a [Option<quadctl_core::ControlError>; MAX_LANES],
-    /// The plant state the law was evaluated at (`None`: the lanes' plant, `Lockstep::x`).
-    pub(super) plant: Option<&'a PlantState<S>>,
-    pub(super) before: &'a L::Before,
-    pub(super) diag: &'a <L::K as LaneLaw<S>>::Diag,
-    pub(super) hold: &'a <L::K as LaneLaw<S>>::Hold,
-    pub(super) command: &'a Command<S>,
-    pub(super) r64: &'a FullReference<f64>,
-}
-
-/// A lock-step run between two steps: its law's state ([`Lanes`] for the rest).
-pub(super) struct Lockstep<'a, S: Lane, L: EngineLaw<S>> {
+/// A lock-step run between two steps: its law (its state and last evaluation, behind `dyn`)
+/// and [`Lanes`] for the rest.
+pub(super) struct Lockstep<'a, 'l, S: Lane> {
     /// Everything but the law: the lanes' plant, sensors, actuators, views and outcomes.
     pub(super) base: Lanes<'a, S>,
-    pub(super) law: &'a L,
-    /// The law's state, and the tick's scratch and result (swapped with `xc` after a tick):
-    /// boxed, so that a swap moves pointers, not over 1 KB of lanes.
-    pub(super) xc: Box<<L::K as LaneLaw<S>>::State>,
-    pub(super) xd: Box<<L::K as LaneLaw<S>>::State>,
-    pub(super) xs: Box<<L::K as LaneLaw<S>>::State>,
-    pub(super) xn: Box<<L::K as LaneLaw<S>>::State>,
+    pub(super) law: &'l mut dyn LawRun<S>,
     /// The last evaluation's details. Kept only when an observer reads them before the next
     /// evaluation.
-    pub(super) details: Option<Details<S, L>>,
+    pub(super) details: Option<Details<S>>,
 }
 
 /// What a lock-step run holds besides its law: the lanes' plant, `q_d`, sensors, actuators,
@@ -57,6 +39,8 @@ pub(super) struct Lanes<'a, S: Lane> {
     /// Per lane whether its view holds the last evaluation's details already.
     pub(super) fresh: [bool; MAX_LANES],
     pub(super) e0_prev: Vec<Option<f64>>,
+    /// Each run's guard on e0's sign (its law's declaration, `RunnerGuards::e0_sign_flip`).
+    pub(super) e0_guard: Vec<Option<quadctl_core::AttitudeSingularity>>,
     pub(super) held: Command<S>,
     /// Each run's sensors (noise stream, delay line, oversampling), one stream per run.
     pub(super) sensors: Vec<Sensors>,
@@ -75,7 +59,7 @@ pub(super) struct Lanes<'a, S: Lane> {
     pub(super) counted: u64,
 }
 
-impl<'a, S: Lane, L: EngineLaw<S>> core::ops::Deref for Lockstep<'a, S, L> {
+impl<'a, S: Lane> core::ops::Deref for Lockstep<'a, '_, S> {
     type Target = Lanes<'a, S>;
     #[inline(always)]
     fn deref(&self) -> &Lanes<'a, S> {
@@ -83,17 +67,17 @@ impl<'a, S: Lane, L: EngineLaw<S>> core::ops::Deref for Lockstep<'a, S, L> {
     }
 }
 
-impl<S: Lane, L: EngineLaw<S>> core::ops::DerefMut for Lockstep<'_, S, L> {
+impl<S: Lane> core::ops::DerefMut for Lockstep<'_, '_, S> {
     #[inline(always)]
     fn deref_mut(&mut self) -> &mut Self::Target {
         &mut self.base
     }
 }
 
-impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
+impl<'a, 'l, S: Lane> Lockstep<'a, 'l, S> {
     /// The lanes at t = 0: initial plant states, initial controller states by each run's own
     /// law, and the views.
-    pub(super) fn start(b: &'a Batch<S>, law: &'a L) -> Self {
+    pub(super) fn start(b: &'a Batch<S>, law: &'l mut dyn LawRun<S>) -> Self {
         let sims = &b.sims;
         let live = sims.len();
         let at = |l: usize| &sims[l.min(live - 1)];
@@ -117,7 +101,6 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             .iter()
             .map(|s| Sensors::new(&s.sensors, s.seed).with_oversampling(s.sensor_oversampling()))
             .collect();
-        let mut init = [L::zeros(); MAX_LANES];
         let mut noise = vec![NoiseDraw::default(); live];
         for l in 0..S::LANES {
             let pl = x.lane(l);
@@ -139,8 +122,8 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 reference: &r0,
                 flat: &flat0,
             };
-            match law.initial_state(l, &input) {
-                Ok(s) => init[l] = s,
+            match law.initial(l, &input) {
+                Ok(()) => {}
                 Err(err) if l < live => {
                     dead[l] = true;
                     out[l] = Some(RunOutcome::stopped(0, 0.0, err.into(), 0.0));
@@ -148,7 +131,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 Err(_) => {}
             }
         }
-        let xc = L::gather_state(&init);
+        law.commit_initial();
         let views = (0..live)
             .map(|l| {
                 let plant = x.lane(l).map(to_f64);
@@ -156,7 +139,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                     JointState {
                         plant,
                         q_d: q_d64,
-                        ctrl: L::any_state(&init[l]),
+                        ctrl: law.initial_view(l),
                         motors_n: [0.0; 4],
                     },
                     truth(exact(&plant), &plant, &q_d64, &rates0, &alt0),
@@ -174,6 +157,9 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 views,
                 fresh: [false; MAX_LANES],
                 e0_prev: vec![None; live],
+                e0_guard: (0..live)
+                    .map(|l| law.runner_guards(l).e0_sign_flip)
+                    .collect(),
                 held: Command {
                     thrust_n: S::zero(),
                     torque_nm: Vector3::zeros(),
@@ -197,10 +183,6 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 counted: 0,
             },
             law,
-            xc: Box::new(xc),
-            xd: Box::new(xc),
-            xs: Box::new(xc),
-            xn: Box::new(xc),
             details: None,
         }
     }
@@ -216,7 +198,6 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         mode: Mode,
         obs: &mut [O],
     ) {
-        let mut joint = matches!(mode, Mode::Continuous).then(|| self.joint());
         let mut ex0 = self.exo(0, false);
         for k in 0..=n {
             if self.base.dead.iter().all(|d| *d) {
@@ -224,8 +205,8 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             }
             let t = k as f64 * self.base.h;
             self.show_state();
-            let hold = match (mode, &mut joint) {
-                (Mode::Sampled { steps_per_tick }, _) => {
+            match mode {
+                Mode::Sampled { steps_per_tick } => {
                     if k % steps_per_tick == 0 {
                         let keep = self.reads_details(k..k + steps_per_tick, obs);
                         let tick_s = steps_per_tick as f64 * self.base.h;
@@ -233,15 +214,13 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                     } else {
                         self.oversample(k);
                     }
-                    None
                 }
-                (Mode::Continuous, Some(j)) => {
+                Mode::Continuous => {
                     let keep = self.reads_details(k..k + 1, obs);
-                    Some(self.continuous_start::<AVX2>(k, t, &ex0, j, keep))
+                    self.start_step::<AVX2>(k, t, &ex0, keep);
                 }
-                (Mode::Continuous, None) => unreachable!("made above"),
-            };
-            self.observe(k, t, &ex0, obs, joint.as_ref().map(|j| &j.x.c));
+            }
+            self.observe(k, t, &ex0, obs);
             if k == n {
                 break;
             }
@@ -250,9 +229,9 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 crate::progress::add(crate::progress::CHUNK * lanes);
                 self.base.counted += crate::progress::CHUNK * lanes;
             }
-            ex0 = match (&mut joint, hold) {
-                (Some(j), Some(hold)) => self.continuous_advance::<AVX2>(k, &ex0, &hold, j),
-                _ => self.base.plant_step::<AVX2>(k, &ex0),
+            ex0 = match mode {
+                Mode::Continuous => self.advance_joint::<AVX2>(k, &ex0),
+                Mode::Sampled { .. } => self.base.plant_step::<AVX2>(k, &ex0),
             };
         }
     }
@@ -307,7 +286,6 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         if k == 0 {
             self.first_state(t, &m, &r, &flat);
         }
-        let before = L::before(&self.xc);
         let at = At {
             k: Some(k),
             meas: &m,
@@ -315,28 +293,13 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             reference: &r,
             flat: &flat,
         };
-        let bufs = TickBufs {
-            x: &*self.xc,
-            d: &mut *self.xd,
-            xs: &mut *self.xs,
-            next: &mut *self.xn,
-        };
         let h = S::splat(to_elem::<S>(tick_s));
-        let tick = law_call::tick::<AVX2, S, L>(self.law, &at, bufs, h, &self.base.dead);
-        core::mem::swap(&mut self.xc, &mut self.xn);
-        let ev = Evaluation {
-            error: &tick.error,
-            plant: None,
-            before: &before,
-            diag: &tick.diag,
-            hold: &tick.hold,
-            command: &tick.command,
-            r64: &r64,
-        };
-        self.take(k, t, &ev, meas, keep_details);
+        let command = self.law.tick(AVX2, &at, h, &self.base.dead);
+        self.take(k, t, &command, &r64, meas, keep_details);
     }
 
-    /// After the law's evaluation `ev` at step `k` (time `t`), for each live lane: its error
+    /// After the law's evaluation at step `k` (time `t`, reference `r64`; every lane's `command`),
+    /// for each live lane: its error
     /// stops it; else the runner guard on e0's sign (the law's declaration), then its view's
     /// held terms, command and rotor commands. The details (the input with the lanes'
     /// measurements `meas`, `None` for ideal sensors; the diagnostics) are kept for the
@@ -348,43 +311,44 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         &mut self,
         k: u64,
         t: f64,
-        ev: &Evaluation<'_, S, L>,
+        command: &Command<S>,
+        r64: &FullReference<f64>,
         meas: Option<[OutputMeasurement<f64>; MAX_LANES]>,
         keep_details: bool,
     ) {
-        for l in 0..self.base.views.len() {
+        let mut lanes = [LaneOutcome::NONE; MAX_LANES];
+        self.law.outcomes(&self.base.dead, &mut lanes);
+        for (l, lane) in lanes.iter().enumerate().take(self.base.views.len()) {
             if self.base.dead[l] {
                 continue;
             }
-            if let Some(err) = ev.error[l] {
-                self.fail(l, t, err.into(), k);
+            if let Some(err) = lane.error {
+                self.base.fail(l, t, err.into(), k);
                 continue;
             }
-            let at = self.law.runner_guards(l).e0_sign_flip;
-            if let Err(kind) = e0_flip_check(at, &mut self.base.e0_prev[l], L::e0(ev.diag, l)) {
-                self.fail(l, t, kind, k);
+            let at = self.base.e0_guard[l];
+            if let Err(kind) = e0_flip_check(at, &mut self.base.e0_prev[l], lane.e0) {
+                self.base.fail(l, t, kind, k);
                 continue;
             }
-            let command = ev.command.lane(l).map(to_f64);
+            let lane_command = command.lane(l).map(to_f64);
             let v = &mut self.base.views[l];
-            v.hold = L::hold_view(ev.hold, l);
-            v.command = command;
-            v.rotor_cmd = self.base.b.sims[l].actuators.command(&command);
+            v.hold = lane.hold;
+            v.command = lane_command;
+            v.rotor_cmd = self.base.b.sims[l].actuators.command(&lane_command);
             self.base.fresh[l] = false;
         }
         // Assigned only when kept (building `None` in place measured a copy of the whole struct).
         if keep_details {
             self.details = Some(Details {
-                before: *ev.before,
-                diag: *ev.diag,
-                r64: *ev.r64,
-                plant: *ev.plant.unwrap_or(&self.base.x),
+                r64: *r64,
+                plant: self.base.x,
                 meas,
             });
         } else if self.details.is_some() {
             self.details = None;
         }
-        self.base.held = *ev.command;
+        self.base.held = *command;
         if k == 0 {
             let live = self.base.views.len();
             let f =
@@ -404,8 +368,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         flat: &FlatSample<Elem<S>>,
     ) {
         let live = self.base.views.len();
-        let mut init = [L::zeros(); MAX_LANES];
-        for (l, slot) in init.iter_mut().enumerate().take(S::LANES) {
+        for l in 0..S::LANES {
             let plant = self.base.x.lane(l);
             let input = LaneInput {
                 meas: OutputMeasurement {
@@ -416,13 +379,13 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
                 reference: r,
                 flat,
             };
-            match self.law.initial_state(l, &input) {
-                Ok(x) => *slot = x,
-                Err(err) if l < live && !self.base.dead[l] => self.fail(l, t, err.into(), 0),
+            match self.law.initial(l, &input) {
+                Ok(()) => {}
+                Err(err) if l < live && !self.base.dead[l] => self.base.fail(l, t, err.into(), 0),
                 Err(_) => {}
             }
         }
-        *self.xc = L::gather_state(&init);
+        self.law.commit_initial();
     }
 
     /// Each lane's measurement at a tick at `t`: its own sensors' (noise, bias, quantisation,
@@ -462,20 +425,12 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
         }
     }
 
-    /// Each live lane's observer sees step `k`, with the law's state `ctrl` (`None`: the last
-    /// tick's) where it reads it ([`Observer::reads_law_state`]), and the details (the last
+    /// Each live lane's observer sees step `k`, with the law's state (the last tick's, or the
+    /// step's start when continuous) where it reads it ([`Observer::reads_law_state`]), and the details (the last
     /// evaluation's input and diagnostics, the step's disturbance) where it reads them
     /// ([`Observer::reads_details`]), extracted from the lanes once per evaluation.
     #[inline(always)]
-    pub(super) fn observe<O: Observer>(
-        &mut self,
-        k: u64,
-        t: f64,
-        ex: &Exo<S>,
-        obs: &mut [O],
-        ctrl: Option<&<L::K as LaneLaw<S>>::State>,
-    ) {
-        let ctrl = ctrl.unwrap_or(&self.xc);
+    pub(super) fn observe<O: Observer>(&mut self, k: u64, t: f64, ex: &Exo<S>, obs: &mut [O]) {
         // The trajectory at this step, evaluated once for the views that read the details.
         let mut flat: Option<FlatSample<f64>> = None;
         for l in 0..self.base.views.len() {
@@ -484,14 +439,14 @@ impl<'a, S: Lane, L: EngineLaw<S>> Lockstep<'a, S, L> {
             }
             let v = &mut self.base.views[l];
             if obs[l].reads_law_state(k) {
-                L::write_state(ctrl, l, &mut v.state.ctrl);
+                self.law.write_state(l, &mut v.state.ctrl);
             }
             if obs[l].reads_details(k) {
                 if let Some(d) = self.details.as_ref().filter(|_| !self.base.fresh[l]) {
                     let plant = d.plant.lane(l).map(to_f64);
                     let meas = d.meas.map_or_else(|| exact(&plant), |m| m[l]);
                     v.input = SensorReading::new(meas, &plant, d.r64);
-                    v.diag = L::diag_view(&d.before, &d.diag, l);
+                    v.diag = self.law.diag_view(l);
                     self.base.fresh[l] = true;
                 }
                 let f = |x: S| to_f64(lane(x, l));

@@ -51,13 +51,15 @@ use quadctl_core::position::FlatSample;
 mod continuous;
 mod copies;
 mod law_call;
+mod law_run;
 mod lockstep;
 mod plant_step;
 mod signals;
 
 pub use copies::EngineLane;
-use law_call::{At, TickBufs};
-use lockstep::{Evaluation, Exo, Lockstep};
+use law_call::At;
+use law_run::{LaneOutcome, LawLanes, LawRun};
+use lockstep::{Exo, Lockstep};
 use signals::{LaneDisturbances, RefTable, ref_table};
 
 /// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
@@ -186,9 +188,7 @@ struct LaneView {
 
 /// What the last evaluation of the law leaves for the views' details (the lanes' input and
 /// diagnostics, extracted per lane only at the steps where an observer reads them).
-struct Details<S: Lane, L: EngineLaw<S>> {
-    before: L::Before,
-    diag: <L::K as LaneLaw<S>>::Diag,
+struct Details<S: Lane> {
     r64: FullReference<f64>,
     /// The plant at the evaluation (the true ω and ż of the input).
     plant: PlantState<S>,
@@ -258,9 +258,9 @@ impl<S: Lane> Batch<S> {
     /// The lock-step loop with law `law` (`AVX2`: in the loop's AVX2 copy, see
     /// `Lanes::plant_step`).
     #[inline(always)]
-    fn fly<const AVX2: bool, L: EngineLaw<S>, O: Observer>(
+    fn fly<const AVX2: bool, O: Observer>(
         &self,
-        law: &L,
+        law: &mut dyn LawRun<S>,
         obs: &mut [O],
     ) -> Vec<RunOutcome> {
         assert_eq!(obs.len(), self.sims.len(), "one observer per run");
@@ -273,12 +273,12 @@ impl<S: Lane> Batch<S> {
         law.begin();
         let mut run = Lockstep::start(self, law);
         run.steps::<AVX2, O>(n, s0.mode, obs);
+        let run = run.base;
         // A run stopped early counts its remaining steps: the count ends at the runs' nominal
         // steps (what a progress bar's length is).
-        crate::progress::add(n * self.sims.len() as u64 - run.base.counted);
+        crate::progress::add(n * self.sims.len() as u64 - run.counted);
         let per_run = start.elapsed().as_secs_f64() / self.sims.len() as f64;
         let outs: Vec<RunOutcome> = run
-            .base
             .out
             .into_iter()
             .map(|o| match o {
@@ -286,7 +286,7 @@ impl<S: Lane> Batch<S> {
                     o.integrate_seconds = per_run;
                     o
                 }
-                None => RunOutcome::completed(n, run.base.h, per_run),
+                None => RunOutcome::completed(n, run.h, per_run),
             })
             .collect();
         for (o, outcome) in obs.iter_mut().zip(&outs) {
@@ -383,24 +383,29 @@ fn first_measurement<S: Lane>(
 }
 
 impl LaneView {
+    /// The diagnostics of no evaluation (zero errors, identity attitude error).
+    fn zero_diag() -> CommonDiag {
+        CommonDiag {
+            e_q: Quat::identity(),
+            e_z_m: 0.0,
+            n_hat: Vector3::zeros(),
+            u_eq_n: 0.0,
+            tilt: 1.0,
+            e_f: Vector3::zeros(),
+            r_f: Vector3::zeros(),
+            e_fz: 0.0,
+            r_fz: 0.0,
+            pose: None,
+        }
+    }
+
     /// A lane's view at t = 0, before its first tick.
     fn at_start(state: JointState, input: SensorReading) -> Self {
         LaneView {
             state,
             input,
             // Replaced at the first tick (k = 0), before anything is observed.
-            diag: CommonDiag {
-                e_q: Quat::identity(),
-                e_z_m: 0.0,
-                n_hat: Vector3::zeros(),
-                u_eq_n: 0.0,
-                tilt: 1.0,
-                e_f: Vector3::zeros(),
-                r_f: Vector3::zeros(),
-                e_fz: 0.0,
-                r_fz: 0.0,
-                pose: None,
-            },
+            diag: Self::zero_diag(),
             hold: [0.0; 4],
             command: Command::zero(),
             rotor_cmd: ([0.0; 4], false),
