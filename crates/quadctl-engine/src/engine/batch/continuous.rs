@@ -9,8 +9,7 @@
 use super::*;
 use quadctl_core::ode::rk4_weights;
 
-/// A lane's first failed check in a step: the time of the stage and the error.
-type StageFail = Option<(f64, quadctl_core::ControlError)>;
+use law_run::StageFail;
 
 impl<S: Lane> Lockstep<'_, '_, S> {
     /// Lane `l`'s measurement of plant state `x` with its held noise draw
@@ -139,13 +138,9 @@ impl<S: Lane> Lockstep<'_, '_, S> {
                 reference: &r,
                 flat: &flat,
             };
-            let ev = self.law.rk4_stage(AVX2, &at, &self.base.dead);
-            for (f, e) in fails.iter_mut().zip(ev.error) {
-                if let Some(e) = e {
-                    f.get_or_insert((ts, e));
-                }
-            }
-            let cmd = &ev.command;
+            let cmd = &self
+                .law
+                .rk4_stage(AVX2, &at, &self.base.dead, ts, &mut fails);
             d = self.world_rate(&xs, ex, cmd, |j, l| {
                 self.b.sims[j].actuators.command(&cmd.lane(l).map(to_f64)).0
             });

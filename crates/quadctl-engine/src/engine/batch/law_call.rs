@@ -29,18 +29,20 @@ pub(super) struct TickBufs<'a, X> {
 }
 
 type Kernel<S, L> = <L as EngineLaw<S>>::K;
+/// One evaluation of the continuous loop: every lane's command, diagnostics and held terms,
+/// and (`failed`: only when a live lane failed a check, else stale) each live lane's first
+/// failed check.
+pub(super) struct StageOut<S: Lane, L: EngineLaw<S>> {
+    pub(super) command: Command<S>,
+    pub(super) diag: <Kernel<S, L> as LaneLaw<S>>::Diag,
+    pub(super) hold: <Kernel<S, L> as LaneLaw<S>>::Hold,
+    pub(super) failed: bool,
+    pub(super) error: [Option<quadctl_core::ControlError>; MAX_LANES],
+}
+
 /// A sampled tick's command, diagnostics, held terms and errors.
 pub(super) type Tick<S, L> =
     LaneTick<S, <Kernel<S, L> as LaneLaw<S>>::Diag, <Kernel<S, L> as LaneLaw<S>>::Hold>;
-
-/// One evaluation of the continuous loop: the prepared terms and which lanes' input guards
-/// pass, the held terms, and the stage.
-pub(super) struct Staged<S: Lane, L: EngineLaw<S>> {
-    pub(super) pre: <Kernel<S, L> as LaneLaw<S>>::Prepared,
-    pub(super) ok: Mask<S>,
-    pub(super) hold: <Kernel<S, L> as LaneLaw<S>>::Hold,
-    pub(super) st: quadctl_core::LaneStage<S, <Kernel<S, L> as LaneLaw<S>>::Diag>,
-}
 
 #[inline(always)]
 fn prepare<S: Lane, L: EngineLaw<S>>(
@@ -108,20 +110,53 @@ outlined! {
 outlined! {
     /// One evaluation of the continuous loop at `at` and law state `x`, with the held terms
     /// `hold` (`None`: the step's start, which computes them), the state derivative written
-    /// to `d`.
+    /// to `d`; its command, diagnostics, held terms and each live lane's first failed check
+    /// (its input guards, then the stage's checks) written to `out` (field by field: the
+    /// errors only when a check failed).
     fn stage / stage_baseline / stage_avx2 (
         law: &L,
         at: &At<'_, S>,
         x: &<Kernel<S, L> as LaneLaw<S>>::State,
         hold: Option<&<Kernel<S, L> as LaneLaw<S>>::Hold>,
-        d: &mut <Kernel<S, L> as LaneLaw<S>>::State
-    ) -> Staged<S, L> {
+        d: &mut <Kernel<S, L> as LaneLaw<S>>::State,
+        dead: &[bool; MAX_LANES],
+        out: &mut Option<StageOut<S, L>>
+    ) -> () {
+        let k = law.kernel();
         let (pre, ok) = prepare(law, at);
         let hold = match hold {
             Some(h) => *h,
-            None => law.kernel().hold(x, &pre),
+            None => k.hold(x, &pre),
         };
-        let st = law.kernel().stage(x, &pre, &hold, d);
-        Staged { pre, ok, hold, st }
+        let st = k.stage(x, &pre, &hold, d);
+        let st_ok = st.ok();
+        let failed = !all(ok & st_ok);
+        let o = match out {
+            Some(o) => {
+                (o.command, o.diag, o.hold, o.failed) = (st.command, st.diag, hold, failed);
+                o
+            }
+            None => out.insert(StageOut {
+                command: st.command,
+                diag: st.diag,
+                hold,
+                failed,
+                error: [None; MAX_LANES],
+            }),
+        };
+        if failed {
+            for l in 0..MAX_LANES {
+                o.error[l] = None;
+                if l >= S::LANES || dead[l] {
+                    continue;
+                }
+                if !mask_lane(ok, l) {
+                    o.error[l] = k.prepare_error(&pre, l);
+                }
+                if o.error[l].is_none() && !mask_lane(st_ok, l) {
+                    o.error[l] = k.stage_error(&st, l);
+                }
+            }
+        }
     }
 }

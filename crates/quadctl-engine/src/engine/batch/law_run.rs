@@ -3,7 +3,7 @@
 //! not once per law. The loop calls it once per tick (sampled) or per stage (continuous), once
 //! per evaluation for the lanes' outcomes, and per lane for what a view shows.
 
-use super::law_call::{self, At, Staged, Tick, TickBufs};
+use super::law_call::{self, At, StageOut, Tick, TickBufs};
 use super::*;
 use crate::lane_law::ScalarState;
 use crate::law::AnyState;
@@ -30,12 +30,8 @@ impl LaneOutcome {
     };
 }
 
-/// An RK4 stage's evaluation for the loop: each live lane's first failed check and every
-/// lane's command.
-pub(super) struct Evaluated<S: Lane> {
-    pub(super) error: [Option<ControlError>; MAX_LANES],
-    pub(super) command: Command<S>,
-}
+/// A lane's first failed check in a step: the time of the stage and the error.
+pub(super) type StageFail = Option<(f64, ControlError)>;
 
 /// A lock-step run's law (see the module docs). `avx2`: in the loop's AVX2 copy (the law's
 /// code built for AVX2, `law_call`).
@@ -64,8 +60,17 @@ pub(super) trait LawRun<S: Lane> {
     /// RK4 of step `h`, its start: the result and the first argument from the start's
     /// derivative (`rk4_step_in_place`'s arithmetic).
     fn rk4_begin(&mut self, h: S);
-    /// An RK4 stage at `at`: the evaluation at the stage's argument with the held terms.
-    fn rk4_stage(&mut self, avx2: bool, at: &At<'_, S>, dead: &[bool; MAX_LANES]) -> Evaluated<S>;
+    /// An RK4 stage at `at` (time `ts`): every lane's command, evaluated at the stage's
+    /// argument with the held terms; each live lane's first failed check noted in `fails`
+    /// unless it failed at an earlier stage.
+    fn rk4_stage(
+        &mut self,
+        avx2: bool,
+        at: &At<'_, S>,
+        dead: &[bool; MAX_LANES],
+        ts: f64,
+        fails: &mut [StageFail; MAX_LANES],
+    ) -> Command<S>;
     /// After a stage: the result plus `k` times its derivative, and (`Some(a)`) the next
     /// stage's argument, the state plus `a` times it.
     fn rk4_accumulate(&mut self, k: S, arg: Option<S>);
@@ -95,6 +100,8 @@ pub(super) struct LawLanes<'a, S: Lane, L: EngineLaw<S>> {
     before: L::Before,
     /// The last evaluation, for the guards and the views (`None` before the first).
     last: Option<Tick<S, L>>,
+    /// The last evaluation of the continuous loop.
+    stage: Option<StageOut<S, L>>,
 }
 
 impl<'a, S: Lane, L: EngineLaw<S>> LawLanes<'a, S, L> {
@@ -110,6 +117,7 @@ impl<'a, S: Lane, L: EngineLaw<S>> LawLanes<'a, S, L> {
             xc: x,
             init,
             last: None,
+            stage: None,
         }
     }
 
@@ -122,33 +130,6 @@ impl<'a, S: Lane, L: EngineLaw<S>> LawLanes<'a, S, L> {
             },
             |t| t.command,
         )
-    }
-
-    /// Each live lane's first failed check of one evaluation: its input guards (`ok`), then
-    /// the stage's checks.
-    fn stage_errors(
-        &self,
-        s: &Staged<S, L>,
-        dead: &[bool; MAX_LANES],
-    ) -> [Option<ControlError>; MAX_LANES] {
-        let mut error = [None; MAX_LANES];
-        let st_ok = s.st.ok();
-        if all(s.ok & st_ok) {
-            return error;
-        }
-        let k = self.law.kernel();
-        for l in 0..S::LANES {
-            if dead[l] {
-                continue;
-            }
-            if !mask_lane(s.ok, l) {
-                error[l] = k.prepare_error(&s.pre, l);
-            }
-            if error[l].is_none() && !mask_lane(st_ok, l) {
-                error[l] = k.stage_error(&s.st, l);
-            }
-        }
-        error
     }
 }
 
@@ -194,17 +175,20 @@ impl<S: Lane, L: EngineLaw<S>> LawRun<S> for LawLanes<'_, S, L> {
 
     fn start_stage(&mut self, avx2: bool, at: &At<'_, S>, dead: &[bool; MAX_LANES]) -> Command<S> {
         self.before = L::before(&self.xc);
-        let s = match avx2 {
-            true => law_call::stage::<true, S, L>(self.law, at, &self.xc, None, &mut self.xd),
-            false => law_call::stage::<false, S, L>(self.law, at, &self.xc, None, &mut self.xd),
-        };
-        self.last = Some(Tick::<S, L> {
-            error: self.stage_errors(&s, dead),
-            command: s.st.command,
-            diag: s.st.diag,
-            hold: s.hold,
-        });
-        s.st.command
+        let (x, d, out) = (&*self.xc, &mut *self.xd, &mut self.stage);
+        match avx2 {
+            true => law_call::stage::<true, S, L>(self.law, at, x, None, d, dead, out),
+            false => law_call::stage::<false, S, L>(self.law, at, x, None, d, dead, out),
+        }
+        if let Some(s) = &self.stage {
+            self.last = Some(Tick::<S, L> {
+                command: s.command,
+                diag: s.diag,
+                hold: s.hold,
+                error: if s.failed { s.error } else { [None; MAX_LANES] },
+            });
+        }
+        self.last_command()
     }
 
     fn outcomes(&self, dead: &[bool; MAX_LANES], out: &mut [LaneOutcome; MAX_LANES]) {
@@ -226,17 +210,32 @@ impl<S: Lane, L: EngineLaw<S>> LawRun<S> for LawLanes<'_, S, L> {
         self.xs.set_scaled(&self.xc, w.half, &self.xd);
     }
 
-    fn rk4_stage(&mut self, avx2: bool, at: &At<'_, S>, dead: &[bool; MAX_LANES]) -> Evaluated<S> {
+    fn rk4_stage(
+        &mut self,
+        avx2: bool,
+        at: &At<'_, S>,
+        dead: &[bool; MAX_LANES],
+        ts: f64,
+        fails: &mut [StageFail; MAX_LANES],
+    ) -> Command<S> {
         // The held terms of the step's start (which every step begins with).
         let hold = self.last.as_ref().map(|l| &l.hold);
-        let s = match avx2 {
-            true => law_call::stage::<true, S, L>(self.law, at, &self.xs, hold, &mut self.xd),
-            false => law_call::stage::<false, S, L>(self.law, at, &self.xs, hold, &mut self.xd),
-        };
-        Evaluated {
-            error: self.stage_errors(&s, dead),
-            command: s.st.command,
+        let (x, d, out) = (&*self.xs, &mut *self.xd, &mut self.stage);
+        match avx2 {
+            true => law_call::stage::<true, S, L>(self.law, at, x, hold, d, dead, out),
+            false => law_call::stage::<false, S, L>(self.law, at, x, hold, d, dead, out),
         }
+        let Some(st) = &self.stage else {
+            return self.last_command();
+        };
+        if st.failed {
+            for (f, e) in fails.iter_mut().zip(&st.error) {
+                if let Some(e) = e {
+                    f.get_or_insert((ts, *e));
+                }
+            }
+        }
+        st.command
     }
 
     fn rk4_accumulate(&mut self, k: S, arg: Option<S>) {
