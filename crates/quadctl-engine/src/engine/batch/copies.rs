@@ -26,6 +26,8 @@ use crate::runner::{Observer, RunOutcome};
 ///   (called once per tick, or per stage when continuous, and per lane for the views), whose
 ///   tick and stage are one function per instruction set (`law_call`: the kernel inlined
 ///   there, the AVX2 one called from the loop's AVX2 copy);
+/// - the full-pose kernels' calls (`lane_law::outlined`): one function per kernel, lane type and
+///   instruction set, the AVX2 one run while the loop's AVX2 copy flies;
 /// - the sampled loop's plant step: one function per lane type and instruction set
 ///   (`Lanes::plant_step`), as the loop is.
 pub trait EngineLane: Lane {
@@ -62,6 +64,8 @@ macro_rules! loop_copies {
                 law: &mut dyn LawRun<$t>,
                 obs: &mut [&mut dyn Observer],
             ) -> Vec<RunOutcome> {
+                // SAFETY: this copy runs only where the CPU has AVX2 (`fly` checks).
+                let _pose = unsafe { crate::lane_law::outlined::Avx2::enable() };
                 b.fly::<true, _>(law, obs)
             }
         }

@@ -2,8 +2,10 @@
 //! law's state over the tick) and one stage of the continuous loop, each one function per law,
 //! lane type and instruction set, called by the loop once per tick or stage. The law's kernel is
 //! inlined into these, not into every place of the loop that evaluates it (a tick's four stages
-//! and the continuous step's four), which keeps the engine's build in bounds; a call per tick
-//! or stage costs nothing measurable beside the law's arithmetic.
+//! and the continuous step's four), which keeps the engine's build in bounds. The price is in
+//! the continuous loop, a call per stage: `run xian2015` executes about 10 % more instructions
+//! in its loop than with its stages inlined (callgrind); a sampled campaign, a call per tick,
+//! about 3 % (README "Speed").
 
 use super::*;
 use quadctl_core::batch::LaneTick;
@@ -29,6 +31,7 @@ pub(super) struct TickBufs<'a, X> {
 }
 
 type Kernel<S, L> = <L as EngineLaw<S>>::K;
+
 /// One evaluation of the continuous loop: every lane's command, diagnostics and held terms,
 /// and (`failed`: only when a live lane failed a check, else stale) each live lane's first
 /// failed check.

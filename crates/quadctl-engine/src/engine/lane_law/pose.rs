@@ -446,50 +446,115 @@ macro_rules! pose_any {
 
 quadctl_core::for_each_law!(pose_laws!);
 
-/// Each full-pose kernel's calls, never inlined: compiled once per kernel and lane type, not into
-/// every copy of the engine's loop (7 of them per kernel, the AVX2 copies included), which made
-/// the engine's build take minutes longer. `seen` is behind `dyn` for the same reason (a
-/// closure's type is its copy's). The cost: an indirect call per stage, and these calls are not
-/// compiled for AVX2.
-mod outlined {
+/// Each full-pose kernel's calls, never inlined: compiled once per kernel, lane type and
+/// instruction set, not into the law's tick and stage functions (`batch::law_call`), which would
+/// hold each kernel five times over. `seen` is behind `dyn` (a closure's type is its caller's).
+/// The AVX2 copy runs in the loop's AVX2 copy ([`outlined::Avx2`], set by it), the baseline copy
+/// elsewhere (a run with `portable`, or a CPU without AVX2); the same bits either way.
+pub(crate) mod outlined {
+    // Without x86-64 there is no AVX2 copy, so nothing sets the flag.
+    #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     use super::*;
+    use std::cell::Cell;
 
-    #[inline(never)]
-    pub(super) fn prepare<S: Lane, K: LaneLaw<S>>(k: &K, i: &K::Input) -> (K::Prepared, Mask<S>) {
-        k.prepare(i)
+    thread_local! {
+        static AVX2: Cell<bool> = const { Cell::new(false) };
     }
 
-    #[inline(never)]
-    pub(super) fn hold<S: Lane, K: LaneLaw<S>>(k: &K, x: &K::State, p: &K::Prepared) -> K::Hold {
-        k.hold(x, p)
+    /// While alive, this thread's full-pose kernels run their AVX2 copies. Made only by the
+    /// loop's AVX2 copy, which runs only where the CPU has AVX2.
+    pub(crate) struct Avx2 {
+        before: bool,
     }
 
-    #[inline(never)]
-    pub(super) fn stage<S: Lane, K: LaneLaw<S>>(
-        k: &K,
-        x: &K::State,
-        p: &K::Prepared,
-        h: &K::Hold,
-        d: &mut K::State,
-    ) -> LaneStage<S, K::Diag> {
-        k.stage(x, p, h, d)
+    impl Avx2 {
+        /// # Safety
+        /// The CPU must support AVX2.
+        pub(crate) unsafe fn enable() -> Self {
+            Avx2 {
+                before: AVX2.with(|a| a.replace(true)),
+            }
+        }
+    }
+
+    impl Drop for Avx2 {
+        fn drop(&mut self) {
+            AVX2.with(|a| a.set(self.before));
+        }
+    }
+
+    #[inline(always)]
+    fn avx2() -> bool {
+        cfg!(target_arch = "x86_64") && AVX2.with(|a| a.get())
+    }
+
+    /// `$name` calling `$body` in a baseline or an AVX2 copy, neither inlined.
+    macro_rules! per_isa {
+        (
+            $(#[$doc:meta])*
+            fn $name:ident / $base:ident / $avx:ident
+            <$($g:ident: $b:path),*> ($($arg:ident: $ty:ty),*) -> $ret:ty $body:block
+        ) => {
+            $(#[$doc])*
+            #[inline(always)]
+            pub(super) fn $name<$($g: $b),*>($($arg: $ty),*) -> $ret {
+                #[cfg(target_arch = "x86_64")]
+                if avx2() {
+                    // SAFETY: set only by `Avx2::enable`, whose caller checked the CPU.
+                    return unsafe { $avx::<$($g),*>($($arg),*) };
+                }
+                $base::<$($g),*>($($arg),*)
+            }
+
+            #[inline(never)]
+            fn $base<$($g: $b),*>($($arg: $ty),*) -> $ret $body
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[inline(never)]
+            unsafe fn $avx<$($g: $b),*>($($arg: $ty),*) -> $ret $body
+        };
+    }
+
+    per_isa! {
+        fn prepare / prepare_base / prepare_avx2 <S: Lane, K: LaneLaw<S>>
+            (k: &K, i: &K::Input) -> (K::Prepared, Mask<S>) {
+            k.prepare(i)
+        }
+    }
+
+    per_isa! {
+        fn hold / hold_base / hold_avx2 <S: Lane, K: LaneLaw<S>>
+            (k: &K, x: &K::State, p: &K::Prepared) -> K::Hold {
+            k.hold(x, p)
+        }
+    }
+
+    per_isa! {
+        fn stage / stage_base / stage_avx2 <S: Lane, K: LaneLaw<S>>
+            (k: &K, x: &K::State, p: &K::Prepared, h: &K::Hold, d: &mut K::State)
+            -> LaneStage<S, K::Diag> {
+            k.stage(x, p, h, d)
+        }
     }
 
     /// What a tick shows each of its evaluations to.
     pub(super) type Seen<'a, S, D> = dyn FnMut(&LaneStage<S, D>) + 'a;
 
-    /// [`LaneLaw::held_tick`] with the buffers `[d, xs, next]`.
-    #[inline(never)]
-    pub(super) fn held_tick<S: Lane, K: LaneLaw<S>>(
-        k: &K,
-        x: &K::State,
-        p: &K::Prepared,
-        hl: &K::Hold,
-        h: S,
-        [d, xs, next]: [&mut K::State; 3],
-        seen: &mut Seen<'_, S, K::Diag>,
-    ) -> LaneStage<S, K::Diag> {
-        k.held_tick(x, p, hl, h, d, xs, next, |st| seen(st))
+    per_isa! {
+        /// [`LaneLaw::held_tick`] with the buffers `[d, xs, next]`.
+        fn held_tick / held_tick_base / held_tick_avx2 <S: Lane, K: LaneLaw<S>> (
+            k: &K,
+            x: &K::State,
+            p: &K::Prepared,
+            hl: &K::Hold,
+            h: S,
+            bufs: [&mut K::State; 3],
+            seen: &mut Seen<'_, S, K::Diag>
+        ) -> LaneStage<S, K::Diag> {
+            let [d, xs, next] = bufs;
+            k.held_tick(x, p, hl, h, d, xs, next, |st| seen(st))
+        }
     }
 }
 
