@@ -3,7 +3,7 @@
 //! lane type and instruction set, called by the loop once per tick or stage. The law's kernel is
 //! inlined into these, not into every place of the loop that evaluates it (a tick's four stages
 //! and the continuous step's four), which keeps the engine's build in bounds. The price is in
-//! the continuous loop, a call per stage: `run xian2015` executes about 10 % more instructions
+//! the continuous loop, a call per stage: `run xian2015` executes about 13 % more instructions
 //! in its loop than with its stages inlined (callgrind); a sampled campaign, a call per tick,
 //! about 3 % (README "Speed").
 
