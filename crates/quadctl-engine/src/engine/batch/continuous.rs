@@ -43,7 +43,7 @@ impl<S: Lane> Lockstep<'_, '_, S> {
     /// Every lane's measurement of plant state `x` from the lanes' own (`per`, see
     /// [`Lockstep::lane_measurements`]; `None`: ideal sensors, which measure `x` itself).
     #[inline(always)]
-    fn measure_held(
+    pub(super) fn measure_held(
         x: &PlantState<S>,
         per: Option<&[OutputMeasurement<f64>; MAX_LANES]>,
     ) -> OutputMeasurement<S> {
@@ -73,9 +73,7 @@ impl<S: Lane> Lockstep<'_, '_, S> {
                 }
             }
         }
-        let q_d = self.base.q_d.map(to_f64);
-        let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
-        let r = r64.map(to_elem::<S>);
+        let (r64, r) = reference(&self.base.q_d, ex);
         let per = self.lane_measurements(&self.base.x);
         let m = Self::measure_held(&self.base.x, per.as_ref());
         let flat = self.base.b.flat(t);
@@ -127,8 +125,7 @@ impl<S: Lane> Lockstep<'_, '_, S> {
                 Stage::Mid => (t + 0.5 * h, &ex_half),
                 Stage::End => ((k + 1) as f64 * h, &ex1),
             };
-            let q_d = xs.q_d.map(to_f64);
-            let r = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt).map(to_elem::<S>);
+            let (_, r) = reference(&xs.q_d, ex);
             let m = Self::measure_held(&xs.plant, self.lane_measurements(&xs.plant).as_ref());
             let flat = self.base.b.flat(ts);
             let at = At {

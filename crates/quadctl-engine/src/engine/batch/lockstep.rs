@@ -270,18 +270,9 @@ impl<'a, 'l, S: Lane> Lockstep<'a, 'l, S> {
         ex: &Exo<S>,
         keep_details: bool,
     ) {
-        let q_d = self.base.q_d.map(to_f64);
-        let r64 = full_reference(&q_d, &ex.rates.0, &ex.rates.1, &ex.alt);
-        let r = r64.map(to_elem::<S>);
+        let (r64, r) = reference(&self.base.q_d, ex);
         let meas = self.measure(t);
-        let m = match &meas {
-            Some(m) => gather_measurement::<S>(m),
-            // Ideal sensors measure the lanes' plant itself.
-            None => OutputMeasurement {
-                q: self.base.x.q,
-                z_m: self.base.x.z_m,
-            },
-        };
+        let m = Self::measure_held(&self.base.x, meas.as_ref());
         let flat = self.base.b.flat(t);
         if k == 0 {
             self.first_state(t, &m, &r, &flat);
@@ -486,6 +477,17 @@ impl<'a, 'l, S: Lane> Lockstep<'a, 'l, S> {
             });
         }
     }
+}
+
+/// The full reference at an instant (`q_d` of (7) and the exogenous signals `ex`), in `f64` (what
+/// the views show) and at the batch's precision (what the law reads).
+#[inline(always)]
+pub(super) fn reference<S: Lane>(
+    q_d: &Quat<Elem<S>>,
+    ex: &Exo<S>,
+) -> (FullReference<f64>, FullReference<Elem<S>>) {
+    let r64 = full_reference(&q_d.map(to_f64), &ex.rates.0, &ex.rates.1, &ex.alt);
+    (r64, r64.map(to_elem::<S>))
 }
 
 impl<S: Lane> Lanes<'_, S> {

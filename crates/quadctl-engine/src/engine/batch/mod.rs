@@ -59,7 +59,7 @@ mod signals;
 pub use copies::EngineLane;
 use law_call::At;
 use law_run::{LaneOutcome, LawLanes, LawRun};
-use lockstep::{Exo, Lockstep};
+use lockstep::{Exo, Lockstep, reference};
 use signals::{LaneDisturbances, RefTable, ref_table};
 
 /// Lanes per `f64` batch ([`F64x4`]): four `f64` fill one AVX register (two SSE2 registers).
