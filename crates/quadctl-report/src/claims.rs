@@ -33,7 +33,7 @@ pub const CLAIMS: &[Claim] = &[
     Claim {
         id: "e0",
         paper: "e0 → 1 in < 1 s (R16: printed \"→ 0\")",
-        measure: "first time after which e0 ≥ 0.99 for good < 1 s",
+        measure: "first time after which |e0| ≥ 0.99 for good < 1 s",
         judge: e0,
     },
     Claim {
@@ -227,7 +227,7 @@ fn e0(x: &Ctx<'_>) -> Judged {
         holds,
         why: (!holds).then(|| {
             format!(
-                "e0 ≥ 0.999 only after {}; with K1 = {:?} and k2 = {} the attitude error decays over seconds, not within 1 s",
+                "|e0| ≥ 0.999 only after {}; with K1 = {:?} and k2 = {} the attitude error decays over seconds, not within 1 s",
                 t(m.t_settle_e0_0p999_s),
                 c.k1,
                 c.k2

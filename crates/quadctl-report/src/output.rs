@@ -265,7 +265,7 @@ pub fn safe_dir_name(name: &str) -> String {
 }
 
 /// The marker in a staging directory's name (see [`staging_dir`]).
-const STAGING: &str = ".quadctl-partial-";
+pub const STAGING: &str = ".quadctl-partial-";
 
 /// The sibling directory a command writes its outputs into before it renames it to `dir`
 /// (`out/` → `.out.quadctl-partial-PID-NANOS/`), so that no half-written `dir` ever looks complete.

@@ -229,7 +229,7 @@ fn preset_block(s: &mut String, r: &PresetResult) {
     let m = &r.metrics;
     let _ = write!(
         s,
-        "\n## `{}`\n\n{}\n\n- run: {}; {} RK4 steps; integration {:.3} s\n- settling: e0 ≥ 0.999 {}; ‖e_v‖∞ < 1e-3 {}; |e_z| < 1 cm {}\n- window {:?} s: RMS ‖e_v‖ {:.2e}, RMS e_z {:.2e} m\n- chattering (window): TV of τ {:.0} N·m/s per axis (mean), TV of u {:.0} N/s; switching {:.0} Hz (attitude, mean), {:.0} Hz (altitude); power of τ above the low-pass cut-off {:.2e} (N·m)² (mean)\n- time with a negative rotor thrust: {:.2} s; saturated: {:.2} s; below ground: {:.2} s\n\n",
+        "\n## `{}`\n\n{}\n\n- run: {}; {} RK4 steps; integration {:.3} s\n- settling: |e0| ≥ 0.999 {}; ‖e_v‖∞ < 1e-3 {}; |e_z| < 1 cm {}\n- window {:?} s: RMS ‖e_v‖ {:.2e}, RMS e_z {:.2e} m\n- chattering (window): TV of τ {:.0} N·m/s per axis (mean), TV of u {:.0} N/s; switching {:.0} Hz (attitude, mean), {:.0} Hz (altitude); power of τ above the low-pass cut-off {:.2e} (N·m)² (mean)\n- time with a negative rotor thrust: {:.2} s; saturated: {:.2} s; below ground: {:.2} s\n\n",
         r.name,
         r.description,
         m.failure

@@ -1,7 +1,7 @@
 //! What the subcommands share: loading a scenario, running it with its outputs, the run line and
 //! the guard exit code.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -77,6 +77,23 @@ pub(crate) fn load_with(spec: &str, over: &Overrides) -> Result<Scenario> {
         v.as_ref(),
         over.scaling(),
     )?)
+}
+
+/// The files a scenario command reads: the scenario file (not a preset name), the `--vehicle`
+/// file and a CSV trajectory. Its `--out` may not be, hold or lie inside any of them
+/// ([`crate::outdir::check_inputs`]).
+pub(crate) fn scenario_inputs(spec: &str, over: &Overrides, sc: &Scenario) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = [Some(spec), over.vehicle.as_deref()]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::from)
+        .filter(|p| p.is_file())
+        .collect();
+    if let Some(quadctl_sim::trajectory::TrajectoryRef::Csv { path, .. }) = &sc.reference.trajectory
+    {
+        v.push(PathBuf::from(path));
+    }
+    v
 }
 
 pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");

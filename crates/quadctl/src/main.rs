@@ -9,6 +9,7 @@
 mod cmd;
 mod common;
 mod outdir;
+mod outlock;
 mod ui;
 
 use std::path::PathBuf;
@@ -264,6 +265,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe ends quadctl quietly (`quadctl presets | head -1`), as it ends other Unix
+    // tools: the default action of SIGPIPE, which Rust's runtime sets to "ignore" (every print
+    // would then panic). Files are never pipes: outputs are written (and committed) before the
+    // summary lines are printed, and a campaign's run log stays resumable.
+    // SAFETY: setting a signal's disposition to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let choice = ui::color_from_args(&args);
     let color = ui::color_enabled(choice);

@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
+use crate::outlock::OutLock;
+
 /// The file that marks a directory as quadctl's output (its text: the version and command).
 pub(crate) const MARKER: &str = ".quadctl-output";
 
@@ -23,12 +25,85 @@ const OWN_PAIRS: [[&str; 2]; 6] = [
     ["campaign.toml", "runlog.csv"],
 ];
 
-/// Whether `dir` (which exists) is an output directory quadctl wrote.
-pub(crate) fn is_own(dir: &Path) -> bool {
-    dir.join(MARKER).is_file()
-        || OWN_PAIRS
-            .iter()
-            .any(|[a, b]| dir.join(a).is_file() && dir.join(b).is_file())
+/// The command each pair of [`OWN_PAIRS`] is the output of.
+const PAIR_COMMANDS: [&str; 6] = ["run", "reproduce", "compare", "sweep", "tune", "campaign"];
+
+/// The command that wrote output directory `dir`: the one its marker names, or for an older
+/// quadctl's output the one its pair of files belongs to; `None` when quadctl did not write it.
+pub(crate) fn writer(dir: &Path) -> Option<String> {
+    if let Ok(text) = std::fs::read_to_string(dir.join(MARKER)) {
+        // "written by quadctl VERSION (COMMAND); …"
+        let cmd = text
+            .split_once(" (")
+            .and_then(|(_, rest)| rest.split_once(')'))
+            .map_or("", |(c, _)| c);
+        return Some(cmd.to_owned());
+    }
+    OWN_PAIRS
+        .iter()
+        .zip(PAIR_COMMANDS)
+        .find(|([a, b], _)| dir.join(a).is_file() && dir.join(b).is_file())
+        .map(|(_, c)| c.to_owned())
+}
+
+/// Whether outputs of commands `a` and `b` are the same kind (a campaign's replay is written
+/// like `quadctl run`), so that one may replace the other without `--force`.
+fn same_kind(a: &str, b: &str) -> bool {
+    fn kind(c: &str) -> &str {
+        if c == "campaign replay" { "run" } else { c }
+    }
+    kind(a) == kind(b)
+}
+
+/// Refuses an `--out` that is, holds or lies inside one of `inputs` (files or directories the
+/// command reads): writing it would destroy what is being read. `--force` does not change this.
+pub(crate) fn check_inputs(out: &Path, inputs: &[&Path]) -> Result<()> {
+    let Some(o) = absolute(out) else {
+        return Ok(());
+    };
+    for i in inputs {
+        let Ok(c) = std::fs::canonicalize(i) else {
+            continue;
+        };
+        let how = if c == o {
+            "is"
+        } else if c.starts_with(&o) {
+            "holds"
+        } else if o.starts_with(&c) {
+            "lies inside"
+        } else {
+            continue;
+        };
+        bail!(
+            "--out `{}` {how} the input `{}`: writing it would destroy what this command reads; choose another --out",
+            out.display(),
+            i.display()
+        );
+    }
+    Ok(())
+}
+
+/// The paths of `v`, for [`check_inputs`].
+pub(crate) fn paths(v: &[PathBuf]) -> Vec<&Path> {
+    v.iter().map(PathBuf::as_path).collect()
+}
+
+/// `p` made absolute through its nearest existing ancestor (which is canonicalized), so that a
+/// path not created yet compares with canonical ones.
+fn absolute(p: &Path) -> Option<PathBuf> {
+    let p = normal(p);
+    let mut rest = Vec::new();
+    let mut cur: &Path = &p;
+    loop {
+        if let Ok(c) = std::fs::canonicalize(cur) {
+            return Some(rest.iter().rev().fold(c, |acc: PathBuf, n| acc.join(n)));
+        }
+        rest.push(cur.file_name()?.to_os_string());
+        cur = match cur.parent() {
+            Some(q) if !q.as_os_str().is_empty() => q,
+            _ => Path::new("."),
+        };
+    }
 }
 
 /// A quadctl output directory below `dir` (not `dir` itself): replacing `dir` would delete it.
@@ -71,13 +146,24 @@ pub(crate) enum Writes {
     Into,
 }
 
-/// Checks that `out` may be written: absent, empty, quadctl's own, or `--force`; never a
-/// directory holding the working directory or another quadctl output (both would be deleted
-/// with it). Returns the directory to write: `out`, or where a symbolic link `out` points.
-pub(crate) fn check_target(out: &Path, writes: Writes) -> Result<PathBuf> {
+/// The directory `--out` names: `out`, or the directory a symbolic link `out` points at.
+pub(crate) fn resolve(out: &Path) -> PathBuf {
+    let out = normal(out);
+    match std::fs::symlink_metadata(&out) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(&out).unwrap_or(out),
+        _ => out,
+    }
+}
+
+/// Checks that `out` may be written by `command`: absent, empty, an output of the same kind of
+/// command, or `--force`; never a directory holding the working directory or another quadctl
+/// output (both would be deleted with it). Through a symbolic link only a quadctl output (or an
+/// empty directory) is replaced: `--force` does not delete the files of a link's target. Returns
+/// the directory to write: `out`, or where a symbolic link `out` points.
+pub(crate) fn check_target(out: &Path, writes: Writes, command: &str) -> Result<PathBuf> {
     let force = crate::ui::ui().force;
     let out = normal(out);
-    let target = match std::fs::symlink_metadata(&out) {
+    let (target, linked) = match std::fs::symlink_metadata(&out) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
         Err(e) => return Err(e).with_context(|| format!("cannot read `{}`", out.display())),
         // A link to a directory: the directory is replaced, the link stays.
@@ -91,13 +177,13 @@ pub(crate) fn check_target(out: &Path, writes: Writes) -> Result<PathBuf> {
                     t.display()
                 );
             }
-            t
+            (t, true)
         }
         Ok(m) if !m.is_dir() => bail!(
             "--out `{}` exists and is not a directory: choose another --out",
             out.display()
         ),
-        Ok(_) => out.clone(),
+        Ok(_) => (out.clone(), false),
     };
     let deletes = writes == Writes::Replaces || force;
     if deletes
@@ -116,11 +202,21 @@ pub(crate) fn check_target(out: &Path, writes: Writes) -> Result<PathBuf> {
     if empty {
         return Ok(target);
     }
-    if !(is_own(&target) || force) {
-        bail!(
+    match writer(&target) {
+        None if linked && writes == Writes::Replaces => bail!(
+            "--out `{}` is a symbolic link to `{}`, which is not empty and was not written by quadctl: --force does not delete a link's target; choose another --out, or remove the link",
+            out.display(),
+            target.display()
+        ),
+        None if !force => bail!(
             "--out `{}` is not empty and was not written by quadctl: choose another --out, empty it, or pass --force to replace it (its files are deleted)",
             out.display()
-        );
+        ),
+        Some(w) if !force && !same_kind(&w, command) => bail!(
+            "--out `{}` holds the output of `quadctl {w}`, not of `quadctl {command}`: choose another --out, or pass --force to replace it (its files are deleted)",
+            out.display()
+        ),
+        _ => {}
     }
     if deletes
         && !force
@@ -137,29 +233,35 @@ pub(crate) fn check_target(out: &Path, writes: Writes) -> Result<PathBuf> {
 
 /// An output directory being written: [`OutDir::path`] is the staging sibling until
 /// [`OutDir::commit`] renames it to its final name. Dropped without a commit (an error), the
-/// staging directory is removed and the previous output stays as it was.
+/// staging directory is removed and the previous output stays as it was. It holds the output's
+/// lock ([`OutLock`]) from [`OutDir::begin`] until it is dropped.
 pub(crate) struct OutDir {
     target: PathBuf,
     work: PathBuf,
     done: bool,
+    _lock: OutLock,
 }
 
 impl OutDir {
-    /// Checks `out` ([`check_target`]) and creates an empty staging directory beside it.
-    pub(crate) fn begin(out: &Path, command: &str) -> Result<Self> {
-        let target = check_target(out, Writes::Replaces)?;
+    /// Takes the lock of `out`, checks it ([`check_target`], [`check_inputs`] against the files
+    /// and directories the command reads), removes staging directories that ended processes
+    /// left beside it, and creates an empty staging directory there. A signal from here on
+    /// removes the staging directory and the lock ([`crate::outlock::clean_up_on_signal`]).
+    pub(crate) fn begin(out: &Path, command: &str, inputs: &[&Path]) -> Result<Self> {
+        check_inputs(out, inputs)?;
+        let lock = OutLock::take(&resolve(out))?;
+        let target = check_target(out, Writes::Replaces, command)?;
+        remove_stale_staging(&target);
+        crate::outlock::clean_up_on_signal();
         let work = quadctl_report::output::staging_dir(&target);
-        if let Some(parent) = work.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).with_context(|| {
-                format!("cannot create output directory `{}`", parent.display())
-            })?;
-        }
         std::fs::create_dir(&work)
             .with_context(|| format!("cannot create output directory `{}`", work.display()))?;
+        crate::outlock::remember(&work);
         let me = Self {
             target,
             work,
             done: false,
+            _lock: lock,
         };
         mark(&me.work, command)?;
         Ok(me)
@@ -170,52 +272,76 @@ impl OutDir {
         &self.work
     }
 
-    /// Renames the staging directory to the final name, replacing what was there (moved aside
-    /// first, removed after). When a rename fails, the complete outputs stay in the staging
-    /// directory, which the error names.
+    /// Puts the staging directory in place of the final name: one atomic exchange with the
+    /// previous output (`renameat2(RENAME_EXCHANGE)`), which is then removed, so the name never
+    /// stops naming a whole output. Where the file system cannot exchange, the previous output
+    /// is moved aside first (the name is missing between the two renames). When a rename fails,
+    /// the complete outputs stay in the staging directory, which the error names.
     pub(crate) fn commit(mut self) -> Result<()> {
-        let old = self.work.with_file_name(format!(
-            "{}.old",
-            self.work.file_name().unwrap_or_default().to_string_lossy()
-        ));
         let had_old = self.target.exists();
         // From here on the outputs are complete: kept, whatever happens.
         self.done = true;
+        crate::outlock::forget(&self.work);
         let kept = |e: std::io::Error, what: String| {
             anyhow::Error::new(e).context(format!(
                 "{what}; the complete outputs are in `{}`",
                 self.work.display()
             ))
         };
-        if had_old {
-            std::fs::rename(&self.target, &old).map_err(|e| {
+        if !had_old {
+            return std::fs::rename(&self.work, &self.target).map_err(|e| {
                 kept(
                     e,
+                    format!("cannot rename the outputs to `{}`", self.target.display()),
+                )
+            });
+        }
+        let old = match exchange(&self.work, &self.target) {
+            // The staging name now holds the previous output.
+            Ok(()) => self.work.clone(),
+            Err(e) if exchange_unsupported(&e) => self.move_aside().map_err(|(e, w)| kept(e, w))?,
+            Err(e) => {
+                return Err(kept(
+                    e,
                     format!(
-                        "cannot move the previous output `{}` aside",
+                        "cannot exchange the outputs with `{}`",
                         self.target.display()
                     ),
-                )
-            })?;
-        }
-        if let Err(e) = std::fs::rename(&self.work, &self.target) {
-            if had_old {
-                let _ = std::fs::rename(&old, &self.target);
+                ));
             }
-            return Err(kept(
+        };
+        std::fs::remove_dir_all(&old).with_context(|| {
+            format!(
+                "cannot remove the previous output (moved to `{}`)",
+                old.display()
+            )
+        })
+    }
+
+    /// The fallback of [`OutDir::commit`]: the previous output renamed aside, the new one
+    /// renamed in. Returns where the previous output went.
+    fn move_aside(&self) -> std::result::Result<PathBuf, (std::io::Error, String)> {
+        let old = self.work.with_file_name(format!(
+            "{}.old",
+            self.work.file_name().unwrap_or_default().to_string_lossy()
+        ));
+        std::fs::rename(&self.target, &old).map_err(|e| {
+            (
+                e,
+                format!(
+                    "cannot move the previous output `{}` aside",
+                    self.target.display()
+                ),
+            )
+        })?;
+        if let Err(e) = std::fs::rename(&self.work, &self.target) {
+            let _ = std::fs::rename(&old, &self.target);
+            return Err((
                 e,
                 format!("cannot rename the outputs to `{}`", self.target.display()),
             ));
         }
-        if had_old {
-            std::fs::remove_dir_all(&old).with_context(|| {
-                format!(
-                    "cannot remove the previous output (moved to `{}`)",
-                    old.display()
-                )
-            })?;
-        }
-        Ok(())
+        Ok(old)
     }
 }
 
@@ -223,8 +349,78 @@ impl Drop for OutDir {
     fn drop(&mut self) {
         if !self.done {
             let _ = std::fs::remove_dir_all(&self.work);
+            crate::outlock::forget(&self.work);
         }
     }
+}
+
+/// Exchanges the directories `a` and `b` atomically (Linux `renameat2(RENAME_EXCHANGE)`).
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let cstr = |p: &Path| {
+        std::ffi::CString::new(p.as_os_str().as_bytes())
+            .map_err(|_| std::io::Error::from(std::io::ErrorKind::InvalidInput))
+    };
+    let (ca, cb) = (cstr(a)?, cstr(b)?);
+    // SAFETY: two NUL-terminated paths relative to the working directory.
+    let r = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            ca.as_ptr(),
+            libc::AT_FDCWD,
+            cb.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// Whether `exchange` failed because the kernel or file system cannot exchange (the fallback
+/// then renames aside).
+fn exchange_unsupported(e: &std::io::Error) -> bool {
+    matches!(
+        e.raw_os_error(),
+        Some(libc::EINVAL | libc::ENOSYS | libc::EOPNOTSUPP)
+    )
+}
+
+/// Removes the staging directories (and moved-aside previous outputs) of `target` that other
+/// processes left: the caller holds `target`'s lock, and only a lock holder makes them, so every
+/// one found belongs to a process that ended (a signal, SIGKILL, a crash).
+fn remove_stale_staging(target: &Path) {
+    let Some(name) = target.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return;
+    };
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let prefix = format!(".{name}{}", quadctl_report::output::STAGING);
+    let Ok(rd) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in rd.flatten() {
+        let f = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = f.strip_prefix(&prefix) else {
+            continue;
+        };
+        // `PID-NANOS` or `PID-NANOS.old`: not another directory whose name starts alike.
+        let rest = rest.strip_suffix(".old").unwrap_or(rest);
+        let ours = rest
+            .split_once('-')
+            .is_some_and(|(p, n)| is_digits(p) && is_digits(n));
+        if ours && e.file_type().is_ok_and(|t| t.is_dir()) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
+fn is_digits(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
 }
 
 /// Writes the marker into `dir`.

@@ -189,3 +189,65 @@ fn a_failing_sink_is_its_own_error() {
         "cannot write `runlog.csv`: No space left on device"
     );
 }
+
+/// Every distribution kind with extreme finite bounds: refused naming `param[0]`, or drawn and
+/// built (the run then accepted or refused by the scenario's own checks), never a panic.
+#[test]
+fn extreme_distribution_bounds_never_panic() {
+    let big = [
+        0.0,
+        1e-300,
+        -1e-300,
+        1.0,
+        -1.0,
+        1e300,
+        -1e300,
+        1e308,
+        -1e308,
+        f64::MAX,
+        -f64::MAX,
+        f64::MIN_POSITIVE,
+    ];
+    let base = cfg("robustness-paper");
+    let text = base.base_text(|_| unreachable!()).unwrap();
+    let mut dists = Vec::new();
+    for &a in &big {
+        for &b in &big {
+            dists.push(format!(
+                "{{ kind = \"uniform\", low = {a:e}, high = {b:e} }}"
+            ));
+            dists.push(format!(
+                "{{ kind = \"log-uniform\", low = {a:e}, high = {b:e} }}"
+            ));
+            dists.push(format!(
+                "{{ kind = \"normal\", mean = {a:e}, std = {b:e} }}"
+            ));
+        }
+    }
+    for key in ["plant.mass_kg", "disturbance.torque_nm[0].amplitude"] {
+        for relative in [false, true] {
+            for d in &dists {
+                let toml = format!(
+                    "name = \"x\"\nseed = 1\nruns = 3\nbase = \"xian2015\"\n[[param]]\nkey = \"{key}\"\ndist = {d}\nrelative = {relative}\n"
+                );
+                let got = std::panic::catch_unwind(|| {
+                    let c = CampaignConfig::from_toml(&toml).map_err(|e| e.to_string())?;
+                    for i in 0..3 {
+                        let (_, sc) = quadctl_sim::campaign::scenario_of(&c, &text, i)
+                            .map_err(|e| e.to_string())?;
+                        let _ = sc.build();
+                    }
+                    Ok::<(), String>(())
+                });
+                match got {
+                    Err(_) => panic!("{d} ({key}, relative {relative}) panicked"),
+                    Ok(Err(e)) => assert!(
+                        e.contains("param[0]") || e.contains(key) || e.contains("plant."),
+                        "{d}: the message names neither the parameter nor the key: {e}"
+                    ),
+                    Ok(Ok(())) => {}
+                }
+            }
+        }
+    }
+}

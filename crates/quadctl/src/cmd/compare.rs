@@ -80,7 +80,11 @@ pub(crate) fn compare_cmd(
         .map(|(_, sc)| quadctl_sim::progress::nominal_steps(sc))
         .sum::<u64>()
         * controllers.len() as u64;
-    let od = crate::outdir::OutDir::begin(out, "compare")?;
+    let inputs: Vec<std::path::PathBuf> = cases
+        .iter()
+        .flat_map(|(_, sc)| crate::common::scenario_inputs(scenario, over, sc))
+        .collect();
+    let od = crate::outdir::OutDir::begin(out, "compare", &crate::outdir::paths(&inputs))?;
     let entries = crate::ui::with_step_bar(
         planned,
         &format!("{} runs", cases.len() * controllers.len()),

@@ -119,7 +119,7 @@ pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Res
         .map(|n| load(n, set))
         .collect::<Result<Vec<_>>>()?;
     let planned = planned_steps(&scenarios, set)?;
-    let od = crate::outdir::OutDir::begin(out, "reproduce")?;
+    let od = crate::outdir::OutDir::begin(out, "reproduce", &[])?;
     let final_out = out;
     let out = od.path();
     let (results, realism) = crate::ui::with_step_bar(planned, "reproduce", || {

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Result;
 
 use crate::common::{Overrides, execute_as, finish_run, load_with};
-use crate::outdir::OutDir;
+use crate::outdir::{OutDir, paths};
 
 /// `quadctl run SCENARIO --out DIR [--set K=V]... [--no-figures] [--format csv|parquet]`.
 pub(crate) fn run_cmd(
@@ -19,7 +19,8 @@ pub(crate) fn run_cmd(
 ) -> Result<ExitCode> {
     let start = Instant::now();
     let sc = load_with(scenario, over)?;
-    let od = OutDir::begin(out, "run")?;
+    let inputs = crate::common::scenario_inputs(scenario, over, &sc);
+    let od = OutDir::begin(out, "run", &paths(&inputs))?;
     let steps = quadctl_sim::progress::nominal_steps(&sc);
     let r = crate::ui::with_step_bar(steps, &sc.name, || {
         execute_as(&sc, od.path(), figures, format)

@@ -40,7 +40,7 @@ pub(crate) fn sweep_cmd(
         })
         .map(|sc| quadctl_sim::progress::nominal_steps(&sc))
         .sum();
-    let od = crate::outdir::OutDir::begin(out, "sweep")?;
+    let od = crate::outdir::OutDir::begin(out, "sweep", &[Path::new(scenario)])?;
     let points = crate::ui::with_step_bar(planned, &format!("sweep of {key}"), || {
         sweep::sweep(&text, set, &key, &values)
     })

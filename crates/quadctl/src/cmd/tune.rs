@@ -99,7 +99,7 @@ fn on_signals() {
                 "stopping: finishing the iteration, then writing the best point so far (signal again to stop at once)"
             );
         } else {
-            std::process::exit(130);
+            crate::outlock::exit_now(130);
         }
     });
 }
@@ -149,9 +149,12 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         max_iters: a.max_iters,
         tol_rel: a.tol,
     };
-    // Refused before the search, not after it.
-    let od = crate::outdir::OutDir::begin(&a.out, "tune")?;
+    // Refused before the search, not after it. Its own signal handler first (the first signal
+    // ends the search gracefully), so the output's removes-on-signal one is not installed.
     on_signals();
+    let mut inputs = crate::common::scenario_inputs(&a.scenario, &a.over, &sc);
+    inputs.extend(a.campaign.iter().map(std::path::PathBuf::from));
+    let od = crate::outdir::OutDir::begin(&a.out, "tune", &crate::outdir::paths(&inputs))?;
     let bar = progress_bar(a.max_iters);
     let r = tune::tune(&table, &spec, &STOP, &mut |p| {
         if let Some(b) = &bar {

@@ -674,7 +674,14 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
     );
     // The merged directory replays any run (merge carries campaign.toml and base.toml).
     assert_eq!(bytes(&one, "base.toml"), bytes(&merged, "base.toml"));
-    replay_matches(&merged, 7, &d.join("replay-7"), false);
+    // A run that started (a run rejected before t = 0 writes no summary to compare).
+    let started = runs_csv(&merged)
+        .into_iter()
+        .find(|r| r["outcome"] != "tilt_singular")
+        .expect("a run that started")["run"]
+        .parse()
+        .unwrap();
+    replay_matches(&merged, started, &d.join("replay-7"), false);
     let csv = String::from_utf8(bytes(&one, "runs.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(

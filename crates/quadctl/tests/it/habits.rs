@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn quadctl(args: &[&str]) -> Output {
+pub(super) fn quadctl(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_quadctl"))
         .args(args)
         .env_remove("NO_COLOR")
@@ -13,18 +13,18 @@ fn quadctl(args: &[&str]) -> Output {
         .expect("quadctl runs")
 }
 
-fn tmp(name: &str) -> PathBuf {
+pub(super) fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("quadctl-habits-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn p(d: &Path) -> &str {
+pub(super) fn p(d: &Path) -> &str {
     d.to_str().unwrap()
 }
 
-fn ok(args: &[&str]) -> Output {
+pub(super) fn ok(args: &[&str]) -> Output {
     let o = quadctl(args);
     assert!(
         o.status.success(),
@@ -35,7 +35,7 @@ fn ok(args: &[&str]) -> Output {
 }
 
 /// Exit 1, no panic, every needle in stderr, none of `absent`.
-fn refused(args: &[&str], needles: &[&str], absent: &[&str]) -> String {
+pub(super) fn refused(args: &[&str], needles: &[&str], absent: &[&str]) -> String {
     let o = quadctl(args);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
@@ -49,9 +49,9 @@ fn refused(args: &[&str], needles: &[&str], absent: &[&str]) -> String {
     err
 }
 
-const SHORT: [&str; 4] = ["--no-figures", "--set", "sim.t_final_s=0.5", "-q"];
+pub(super) const SHORT: [&str; 4] = ["--no-figures", "--set", "sim.t_final_s=0.5", "-q"];
 
-fn run_into(out: &Path, extra: &[&str]) -> Output {
+pub(super) fn run_into(out: &Path, extra: &[&str]) -> Output {
     let mut a = vec!["run", "xian2015", "-o", p(out)];
     a.extend(SHORT);
     a.extend(extra);
@@ -59,7 +59,7 @@ fn run_into(out: &Path, extra: &[&str]) -> Output {
 }
 
 /// Names in `dir` (hidden ones too).
-fn names(dir: &Path) -> Vec<String> {
+pub(super) fn names(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

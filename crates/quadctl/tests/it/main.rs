@@ -2,5 +2,7 @@
 
 mod cli;
 mod habits;
+mod honest;
 mod layout;
 mod tune_cli;
+mod writers;

@@ -30,9 +30,10 @@ pub struct Metrics {
     pub steps: u64,
     /// Wall-clock time of the integration (s).
     pub integrate_seconds: f64,
-    /// Settling time of `e0 ≥ 0.99` (s; attitude error below ≈ 16°); `null` for a run that did not complete.
+    /// Settling time of `|e0| ≥ 0.99` (s; attitude error angle below ≈ 16°, at e0 = +1 or −1:
+    /// q and −q are one attitude); `null` for a run that did not complete.
     pub t_settle_e0_0p99_s: Option<f64>,
-    /// Settling time of `e0 ≥ 0.999` (s; below ≈ 5°).
+    /// Settling time of `|e0| ≥ 0.999` (s; below ≈ 5°, either sign).
     pub t_settle_e0_0p999_s: Option<f64>,
     /// Settling time of `max_i |e_v,i| < 1e-2` (s).
     pub t_settle_ev_inf_1em2_s: Option<f64>,
@@ -388,8 +389,9 @@ impl<'a> Samples<'a> {
     fn settling(&self, m: &mut Metrics, completed: bool) {
         let (t, e0, ez) = (self.t, self.e0, self.ez);
         let settle = |ok: &dyn Fn(usize) -> bool| settle_time(t, ok).filter(|_| completed);
-        m.t_settle_e0_0p99_s = settle(&|i| e0[i] >= 0.99);
-        m.t_settle_e0_0p999_s = settle(&|i| e0[i] >= 0.999);
+        // |e0|: q and −q are one attitude, and a run may settle at e0 = −1.
+        m.t_settle_e0_0p99_s = settle(&|i| e0[i].abs() >= 0.99);
+        m.t_settle_e0_0p999_s = settle(&|i| e0[i].abs() >= 0.999);
         m.t_settle_ev_inf_1em2_s = settle(&|i| self.ev_inf(i) < 1e-2);
         m.t_settle_ev_inf_1em3_s = settle(&|i| self.ev_inf(i) < 1e-3);
         m.t_settle_ez_5cm_s = settle(&|i| ez[i].abs() < 0.05);

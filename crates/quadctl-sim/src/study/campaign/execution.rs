@@ -58,6 +58,19 @@ pub fn scenario_of(
     Ok((d, sc))
 }
 
+/// What can be checked of a campaign before any run: its base scenario parses and every
+/// `[[param]]` key exists there (with a numeric base value for a relative draw), by drawing run
+/// `index`. A drawn value its scenario refuses is not an error here: that run is recorded as an
+/// invalid draw.
+pub fn check_draws(c: &CampaignConfig, base_text: &str, index: u64) -> Result<(), ConfigError> {
+    let base_table = parse_table(base_text)?;
+    let q_d0 = Scenario::from_table_with(&base_table, &[])?
+        .reference
+        .attitude
+        .q_d0();
+    sample(c, &base_table, &q_d0, index).map(|_| ())
+}
+
 /// Progress hooks for the caller (a progress bar, a Ctrl-C flag).
 pub struct Hooks<'a> {
     /// Set to stop starting new runs; the finished ones are kept.

@@ -237,6 +237,14 @@ impl CampaignConfig {
                         format!("must exceed low = {low}"),
                     ));
                 }
+                // A draw is low + u (high − low): the width must be a number too.
+                Dist::Uniform { low, high } if !(high - low).is_finite() => {
+                    return Err(ConfigError::invalid(
+                        format!("param[{i}].dist"),
+                        format!("uniform on [{low:e}, {high:e})"),
+                        "its width high − low overflows (above 1.8e308): narrow the bounds",
+                    ));
+                }
                 Dist::Normal { mean, std }
                     if !(mean.is_finite() && *std >= 0.0 && std.is_finite()) =>
                 {
@@ -244,6 +252,14 @@ impl CampaignConfig {
                         f("std"),
                         std,
                         "need a finite mean and std ≥ 0",
+                    ));
+                }
+                // The Box–Muller draw reaches |z| ≤ 8.6 (u ≥ 2⁻⁵³): mean ± 9 std must be finite.
+                Dist::Normal { mean, std } if !(mean.abs() + 9.0 * std).is_finite() => {
+                    return Err(ConfigError::invalid(
+                        format!("param[{i}].dist"),
+                        format!("normal with mean {mean:e}, std {std:e}"),
+                        "its draws overflow (|mean| + 9 std above 1.8e308): narrow it",
                     ));
                 }
                 Dist::LogUniform { low, .. } if *low <= 0.0 => {

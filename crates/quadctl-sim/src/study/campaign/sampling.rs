@@ -39,6 +39,44 @@ pub(super) fn unit_quat(rng: &mut ChaCha8Rng) -> Quat<f64> {
     }
 }
 
+/// The rotation angle of a rotation uniform on SO(3) given that its angle is at most `max_rad`
+/// (in (0, π]), at probability `u` ∈ [0, 1): the inverse of its distribution function. The
+/// angle of a uniform rotation has the density (1 − cos θ)/π on [0, π], so its distribution
+/// function is h(θ)/π with h(θ) = θ − sin θ, and given θ ≤ θ_m it is
+/// G(s θ_m) = s³ k(s θ_m)/k(θ_m) for s ∈ [0, 1], with k(θ) = h(θ)/θ³, which has no cancellation
+/// or underflow at small angles (a series there). G increases in s; 64 bisections solve
+/// G = u to the last bit in a fixed time, for any θ_m (a rejection draw needs about
+/// π/h(θ_m) tries: 10⁶ at 1.3°, forever at 10⁻³⁰⁰ °).
+pub(super) fn within_angle(u: f64, max_rad: f64) -> f64 {
+    /// k(θ) = (θ − sin θ)/θ³ = Σₙ (−θ²)ⁿ/(2n+3)!: the series below 0.5 rad (its eighth term
+    /// is below 10⁻¹⁷ of the first), the closed form above.
+    fn k(th: f64) -> f64 {
+        if th < 0.5 {
+            let t2 = th * th;
+            let mut term = 1.0 / 6.0;
+            let mut sum = term;
+            for n in 1..8 {
+                term *= -t2 / f64::from((2 * n + 2) * (2 * n + 3));
+                sum += term;
+            }
+            sum
+        } else {
+            (th - th.sin()) / (th * th * th)
+        }
+    }
+    let km = k(max_rad);
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    for _ in 0..64 {
+        let mid = 0.5 * (lo + hi);
+        if mid * mid * mid * k(mid * max_rad) / km < u {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (0.5 * (lo + hi) * max_rad).min(max_rad)
+}
+
 /// What run `index` draws.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Draw {
@@ -210,12 +248,20 @@ pub fn sample(
 pub(super) fn initial_attitude(rng: &mut ChaCha8Rng, a: &AttitudeSampling) -> Quat<f64> {
     match a {
         AttitudeSampling::UniformSo3 => unit_quat(rng),
-        AttitudeSampling::WithinAngle { max_angle_deg } => loop {
-            let q = unit_quat(rng);
-            if q.angle_rad().to_degrees() <= *max_angle_deg {
-                break q;
-            }
-        },
+        AttitudeSampling::WithinAngle { max_angle_deg } => {
+            let th = within_angle(rng.random(), max_angle_deg.to_radians());
+            // A uniform axis: z uniform in [−1, 1], the azimuth uniform (Archimedes).
+            let z: f64 = rng.random_range(-1.0..=1.0);
+            let phi = rng.random_range(0.0..core::f64::consts::TAU);
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let axis = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+            let q = Quat::from_axis_angle(&axis, th);
+            if rng.random::<bool>() {
+                q.scale(-1.0)
+            } else {
+                q
+            } // both hemispheres
+        }
         AttitudeSampling::AngleSweep { max_angle_deg } => {
             let th = rng.random_range(0.0..=max_angle_deg.to_radians());
             let axis = loop {
@@ -236,5 +282,92 @@ pub(super) fn initial_attitude(rng: &mut ChaCha8Rng, a: &AttitudeSampling) -> Qu
                 q
             } // both hemispheres
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The distribution function of the angle of a uniform rotation given θ ≤ θ_m, written
+    /// directly: (θ − sin θ)/(θ_m − sin θ_m).
+    fn cdf(th: f64, max: f64) -> f64 {
+        (th - th.sin()) / (max - max.sin())
+    }
+
+    fn draws(max_deg: f64, n: usize) -> Vec<Quat<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let a = AttitudeSampling::WithinAngle {
+            max_angle_deg: max_deg,
+        };
+        (0..n).map(|_| initial_attitude(&mut rng, &a)).collect()
+    }
+
+    #[test]
+    fn within_angle_follows_the_uniform_rotations_angle_law() {
+        let n = 20_000;
+        for max_deg in [180.0, 120.0, 10.0, 0.15] {
+            let max = f64::to_radians(max_deg);
+            let mut th: Vec<f64> = draws(max_deg, n).iter().map(|q| q.angle_rad()).collect();
+            th.sort_by(f64::total_cmp);
+            assert!(th[n - 1] <= max * (1.0 + 1e-12), "{max_deg}: {}", th[n - 1]);
+            // Kolmogorov–Smirnov against the closed form: 1.63/√n is the 1 % critical value
+            // (the draws are seeded: the test is deterministic).
+            let ks = th
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| {
+                    let f = cdf(t, max);
+                    (f - i as f64 / n as f64)
+                        .abs()
+                        .max((f - (i + 1) as f64 / n as f64).abs())
+                })
+                .fold(0.0, f64::max);
+            assert!(ks < 1.63 / (n as f64).sqrt(), "{max_deg}°: KS {ks}");
+        }
+        // At 180° the rotation is uniform on SO(3): each quaternion component's square has mean
+        // 1/4 (uniform on S³).
+        let q = draws(180.0, n);
+        for c in 0..4 {
+            let m: f64 = q
+                .iter()
+                .map(|q| [q.w, q.v.x, q.v.y, q.v.z][c].powi(2))
+                .sum::<f64>()
+                / n as f64;
+            assert!((m - 0.25).abs() < 0.01, "component {c}: {m}");
+        }
+    }
+
+    #[test]
+    fn within_angle_inverts_its_distribution_function_at_any_scale() {
+        for max in [std::f64::consts::PI, 2.0, 0.5, 0.499, 1e-3] {
+            for i in 0..=100 {
+                let u = f64::from(i) / 100.0;
+                let th = within_angle(u, max);
+                assert!((0.0..=max).contains(&th));
+                assert!(
+                    (cdf(th, max) - u).abs() < 1e-9,
+                    "{max} {u}: {}",
+                    cdf(th, max)
+                );
+            }
+        }
+        // Angles far below where θ − sin θ underflows: s³ in the limit, never above θ_m.
+        for max in [1e-300_f64.to_radians(), 1e-200, 1e-20] {
+            for u in [0.0, 0.125, 0.5, 0.999] {
+                let th = within_angle(u, max);
+                assert!(th <= max && th >= 0.0);
+                assert!(
+                    (th / max - u.cbrt()).abs() < 1e-12,
+                    "{max} {u}: {}",
+                    th / max
+                );
+            }
+        }
+        // A draw at 1e-300 ° takes no longer than any other (it used to reject for minutes).
+        let t = std::time::Instant::now();
+        let q = draws(1e-300, 1000);
+        assert!(t.elapsed() < std::time::Duration::from_secs(1));
+        assert!(q.iter().all(|q| q.w.abs() == 1.0 && q.norm().is_finite()));
     }
 }

@@ -93,7 +93,8 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             cfg.runs
         );
     }
-    let od = crate::outdir::OutDir::begin(out, "campaign merge")?;
+    let inputs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+    let od = crate::outdir::OutDir::begin(out, "campaign merge", &inputs)?;
     write_campaign_files(od.path(), &cfg, base.flatten().as_deref())?;
     let summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
     campaign_outputs::write(od.path(), &table, &summary)?;

@@ -35,7 +35,7 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
             let Some(guard) = campaign::initial_guard(&e) else {
                 return Err(e).with_context(|| format!("run {index} of campaign `{}`", cfg.name));
             };
-            let od = crate::outdir::OutDir::begin(out, "campaign replay")?;
+            let od = crate::outdir::OutDir::begin(out, "campaign replay", &[dir])?;
             output::write_resolved(&od.path().join("resolved.toml"), &sc, VERSION)?;
             od.commit()?;
             eprintln!(
@@ -60,7 +60,7 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
         );
     }
     let start = Instant::now();
-    let od = crate::outdir::OutDir::begin(out, "campaign replay")?;
+    let od = crate::outdir::OutDir::begin(out, "campaign replay", &[dir])?;
     let r = crate::ui::with_step_bar(quadctl_sim::progress::nominal_steps(&sc), &sc.name, || {
         execute_built(&sc, &sim, od.path(), with_figures, "")
     })?;

@@ -106,6 +106,8 @@ struct Target {
     cfg: quadctl_sim::campaign::CampaignConfig,
     base_text: String,
     range: std::ops::Range<u64>,
+    /// The output's lock, held for the whole session: one writer per run log.
+    _lock: crate::outlock::OutLock,
 }
 
 impl Target {
@@ -120,6 +122,7 @@ impl Target {
                 dir.display()
             );
         }
+        let lock = crate::outlock::OutLock::take(&crate::outdir::resolve(dir))?;
         let (cfg, base) = stored_campaign(dir)?;
         let meta = read_meta(dir)?.ok_or_else(|| {
             anyhow::anyhow!(
@@ -149,6 +152,7 @@ impl Target {
             cfg,
             base_text: base,
             range: meta.range[0]..meta.range[1],
+            _lock: lock,
         })
     }
 
@@ -178,22 +182,33 @@ impl Target {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
         let (cfg, base_text) = load_campaign(&spec, a.runs)?;
+        let spec_file: Vec<&Path> = [Path::new(&spec)]
+            .into_iter()
+            .filter(|p| p.is_file())
+            .collect();
+        crate::outdir::check_inputs(&out, &spec_file)?;
+        let lock = crate::outlock::OutLock::take(&crate::outdir::resolve(&out))?;
         // A campaign writes into its directory as it goes (its run log is what `--resume`
         // continues): not into a directory quadctl did not write; `--force` starts afresh.
-        crate::outdir::check_target(&out, crate::outdir::Writes::Into)?;
-        if crate::ui::ui().force && out.exists() {
-            std::fs::remove_dir_all(&out)
-                .with_context(|| format!("cannot remove `{}` (--force)", out.display()))?;
-        }
+        crate::outdir::check_target(&out, crate::outdir::Writes::Into, "campaign")?;
         let range = match &a.shard {
             Some(s) => quadctl_sim::campaign::shard(s, cfg.runs)?,
             None => 0..cfg.runs,
         };
+        // Everything that can be checked before anything is written (or removed by --force):
+        // the base and every `[[param]]` key (misspelt, an index out of range, empty).
+        quadctl_sim::campaign::check_draws(&cfg, &base_text, range.start)
+            .with_context(|| format!("campaign `{}`", cfg.name))?;
+        if crate::ui::ui().force && out.exists() {
+            std::fs::remove_dir_all(&out)
+                .with_context(|| format!("cannot remove `{}` (--force)", out.display()))?;
+        }
         Ok(Target {
             out,
             cfg,
             base_text,
             range,
+            _lock: lock,
         })
     }
 
@@ -215,6 +230,17 @@ impl Target {
         };
         let out = self.out.display();
         let (c, b) = stored_campaign(&self.out)?;
+        // A log without a finished run (a campaign that failed at its first draw) holds
+        // nothing to keep: another campaign starts afresh there.
+        let finished = campaign_outputs::Table::read_log(&self.out.join(LOG))
+            .map_or(true, |(t, _)| !t.is_empty());
+        if !finished {
+            return Ok(LogMeta {
+                range,
+                engine: asked.name().into(),
+                wall_seconds: 0.0,
+            });
+        }
         if c != self.cfg || b.as_deref() != Some(self.base_text.as_str()) {
             bail!(
                 "`{out}` holds another campaign's run log (campaign.toml or base.toml differ): choose another --out, or delete it"
@@ -274,7 +300,8 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     let todo = todo_ranges(&done.sorted_unique(), t.range.clone());
     let planned = t.range.end - t.range.start;
     let already = planned - todo.iter().map(|r| r.end - r.start).sum::<u64>();
-    if already > 0 {
+    let quiet = crate::ui::ui().quiet;
+    if already > 0 && !quiet {
         eprintln!(
             "resuming `{}`: {already} of {planned} runs already done",
             t.out.display()
@@ -296,12 +323,14 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
         shard: a.shard.as_deref(),
     };
     let (mut n, mut failed) = (already, 0u64);
-    // A marker for scripts and tests: the log is open, runs are starting.
-    eprintln!(
-        "started: {} runs to do, run log {}",
-        planned - already,
-        t.out.join(LOG).display()
-    );
+    // A marker for scripts and tests: the log is open, runs are starting (not with -q).
+    if !quiet {
+        eprintln!(
+            "started: {} runs to do, run log {}",
+            planned - already,
+            t.out.join(LOG).display()
+        );
+    }
     let end = campaign::run_streaming(
         &t.cfg,
         &t.base_text,
@@ -340,7 +369,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
                         1
                     }
                 };
-                std::process::exit(code)
+                crate::outlock::exit_now(code)
             }
         },
     );

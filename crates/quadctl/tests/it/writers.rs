@@ -1,0 +1,306 @@
+//! Nothing lost: one writer per output directory, never an input written over, a link's target
+//! never deleted, an output replaced atomically, and nothing half-done left by a signal.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use super::habits::{SHORT, names, ok, p, quadctl, refused, run_into, tmp};
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("quadctl starts")
+}
+
+/// Waits (at most 60 s) until `what` holds.
+fn wait_for(what: &str, mut f: impl FnMut() -> bool) {
+    let t = Instant::now();
+    while !f() {
+        assert!(t.elapsed() < Duration::from_secs(60), "waited for {what}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// The staging directories beside `out`'s name in `dir`.
+fn staging(dir: &Path) -> Vec<String> {
+    names(dir)
+        .into_iter()
+        .filter(|n| n.contains("quadctl-partial") || n.ends_with(".quadctl-lock"))
+        .collect()
+}
+
+#[test]
+fn a_second_writer_is_refused_and_an_ended_ones_lock_taken_over() {
+    let d = tmp("writer");
+    let out = d.join("cc");
+    let campaign = [
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "600",
+        "-o",
+        p(&out),
+    ];
+    let mut child = spawn(&[&["-j", "1"][..], &campaign].concat());
+    // Its run log is open once it says "started:".
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    while !line.starts_with("started:") {
+        line.clear();
+        assert!(err.read_line(&mut line).unwrap() > 0, "no `started:` line");
+    }
+    let pid = format!("in use by PID {} on ", child.id());
+    refused(&campaign, &[&pid, "one command at a time"], &[]);
+    refused(&["campaign", "--resume", p(&out)], &[&pid], &[]);
+    refused(&["campaign", "--resume", p(&out), "--force"], &[&pid], &[]);
+    let mut run = vec!["run", "xian2015", "-o", p(&out), "--force"];
+    run.extend(SHORT);
+    refused(&run, &[&pid], &[]);
+    // SIGKILL: its lock stays, naming a process of this host that has ended; a resume takes it
+    // over and completes the campaign.
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(d.join(".cc.quadctl-lock").is_file());
+    ok(&["-q", "campaign", "--resume", p(&out)]);
+    let rows = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 601);
+    assert_eq!(names(&d), ["cc"], "a lock or staging directory left");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn inputs_and_other_commands_outputs_are_not_written_over() {
+    let d = tmp("inputs");
+    let cc = d.join("cc");
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "-o",
+        p(&cc),
+    ]);
+    let before = names(&cc);
+    // A replay into the campaign it replays, or inside it: refused, even with --force.
+    for o in [cc.clone(), cc.join("r0")] {
+        refused(
+            &[
+                "campaign",
+                "replay",
+                p(&cc),
+                "--run",
+                "0",
+                "-o",
+                p(&o),
+                "--force",
+            ],
+            &["the input", "choose another --out"],
+            &[],
+        );
+    }
+    assert_eq!(names(&cc), before);
+    // Another command's output: replaced only with --force.
+    let err = refused(&["run", "xian2015", "-o", p(&cc), "-q"], &["--force"], &[]);
+    assert!(
+        err.contains("holds the output of `quadctl campaign`, not of `quadctl run`"),
+        "{err}"
+    );
+    assert_eq!(names(&cc), before);
+    // A merge into one of its shards' directories.
+    refused(
+        &["campaign", "merge", p(&cc), "-o", p(&cc.join("m"))],
+        &["lies inside the input"],
+        &[],
+    );
+    // A scenario file inside the --out it would replace.
+    let r = d.join("r");
+    assert!(run_into(&r, &[]).status.success());
+    let scen = r.join("resolved.toml");
+    let mut a = vec!["run", p(&scen), "-o", p(&r), "--force"];
+    a.extend(SHORT);
+    refused(&a, &["holds the input"], &[]);
+    assert!(scen.is_file());
+    // A replay replaces a run's output (a replay is written as `quadctl run` writes); run 0 of
+    // this campaign is rejected before t = 0 (exit 2), its configuration written.
+    let o = quadctl(&[
+        "-q",
+        "campaign",
+        "replay",
+        p(&cc),
+        "--run",
+        "0",
+        "-o",
+        p(&r),
+        "--no-figures",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let marker = std::fs::read_to_string(r.join(".quadctl-output")).unwrap();
+    assert!(marker.contains("(campaign replay)"), "{marker}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_links_target_is_replaced_only_when_quadctl_wrote_it() {
+    let d = tmp("links");
+    let foreign = d.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("keep.txt"), "mine").unwrap();
+    let link = d.join("link");
+    std::os::unix::fs::symlink(&foreign, &link).unwrap();
+    let err = refused(
+        &["run", "xian2015", "-o", p(&link), "--force", "-q"],
+        &["symbolic link", "--force does not delete a link's target"],
+        &[],
+    );
+    assert!(err.contains(p(&foreign)), "{err}");
+    assert_eq!(names(&foreign), ["keep.txt"]);
+    // A link to a run's output: the output is replaced, the link stays a link.
+    let own = d.join("own");
+    assert!(run_into(&own, &[]).status.success());
+    let link2 = d.join("link2");
+    std::os::unix::fs::symlink(&own, &link2).unwrap();
+    assert!(run_into(&link2, &[]).status.success());
+    assert!(
+        std::fs::symlink_metadata(&link2)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(own.join("summary.json").is_file());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_replaced_output_never_goes_missing() {
+    let d = tmp("atomic");
+    let out = d.join("o");
+    let short = [
+        "run",
+        "xian2015",
+        "-o",
+        p(&out),
+        "-q",
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.02",
+    ];
+    ok(&short);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let poll = {
+        let (stop, marker) = (stop.clone(), out.join(".quadctl-output"));
+        std::thread::spawn(move || {
+            let (mut polls, mut missing) = (0u64, 0u64);
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                polls += 1;
+                if !marker.is_file() {
+                    missing += 1;
+                }
+            }
+            (polls, missing)
+        })
+    };
+    for _ in 0..100 {
+        ok(&short);
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (polls, missing) = poll.join().unwrap();
+    assert!(polls > 1000, "{polls} polls");
+    assert_eq!(
+        missing, 0,
+        "the output was missing in {missing} of {polls} polls"
+    );
+    assert_eq!(names(&d), ["o"]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_signal_leaves_the_previous_output_and_nothing_else() {
+    let d = tmp("signals");
+    let out = d.join("o");
+    assert!(run_into(&out, &[]).status.success());
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    let long = [
+        "run",
+        "xian2015",
+        "-o",
+        p(&out),
+        "-q",
+        "--set",
+        "sim.t_final_s=100",
+    ];
+    for (sig, code) in [
+        ("INT", Some(130)),
+        ("TERM", Some(130)),
+        ("HUP", Some(130)),
+        ("KILL", None),
+    ] {
+        let mut child = spawn(&long);
+        wait_for("the staging directory", || {
+            names(&d).iter().any(|n| n.contains("quadctl-partial"))
+        });
+        let k = Command::new("kill")
+            .args([format!("-{sig}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let st = child.wait().unwrap();
+        assert_eq!(st.code(), code, "{sig}");
+        assert_eq!(
+            std::fs::read(out.join("summary.json")).unwrap(),
+            before,
+            "{sig}"
+        );
+        if code.is_some() {
+            assert!(staging(&d).is_empty(), "{sig}: left {:?}", staging(&d));
+        }
+    }
+    // SIGKILL left its staging directory and lock: the next write beside them removes them.
+    assert_eq!(staging(&d).len(), 2, "{:?}", staging(&d));
+    assert!(run_into(&out, &[]).status.success());
+    assert_eq!(names(&d), ["o"]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    for args in [
+        &["presets"][..],
+        &["show", "controllers"],
+        &["schema"],
+        &["completions", "bash"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The reader gone before anything is written (`| head -c 0`): every write fails.
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.is_empty(), "{args:?}: {err}");
+        use std::os::unix::process::ExitStatusExt;
+        assert!(
+            o.status.success() || o.status.signal() == Some(libc_sigpipe()),
+            "{args:?}: {:?}",
+            o.status
+        );
+    }
+}
+
+/// SIGPIPE's number on Linux.
+fn libc_sigpipe() -> i32 {
+    13
+}
