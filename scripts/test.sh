@@ -4,7 +4,7 @@
 # bit-identity with the CLI, the laws per tick, RotorPy flights — and the Python example, in a
 # venv this script makes itself (target/py-venv, or $QUADCTL_VENV). Needs cargo, python3 (with
 # venv) and a C compiler (cc: the C API's example is compiled and run by crates/quadctl-ffi's
-# tests); nothing else.
+# tests); nothing else. Then every documented example (scripts/doc_examples.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
@@ -29,4 +29,7 @@ echo "-- $SECONDS s"; echo "== Python example: the paper's Fig. 2"
 out="$(mktemp -d)"
 "$venv/bin/python" examples/python/fig2.py "$out/fig2.png"
 test -s "$out/fig2.png"
+
+echo "-- $SECONDS s"; echo "== documented examples: README.md's and docs/*.md's sh and python blocks, the Python docstrings"
+QUADCTL="$PWD/target/release/quadctl" "$venv/bin/python" scripts/doc_examples.py
 echo "tests OK in $SECONDS s"

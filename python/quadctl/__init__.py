@@ -252,21 +252,30 @@ def _rows_to_columns(rows: list[dict]) -> dict:
     return {n: [r.get(n) for r in rows] for n in names}
 
 
+def _names(controllers: Iterable[str] | str | None) -> list[str] | None:
+    """A controller name or names as a list (one name is not its characters)."""
+    if controllers is None:
+        return None
+    if isinstance(controllers, str):
+        return [controllers]
+    return list(controllers)
+
+
 def compare(
     scenario: Scenario,
-    controllers: Iterable[str] | None = None,
+    controllers: Iterable[str] | str | None = None,
     set: Overrides = None,
     *,
     vehicle=None,
     vehicle_scaling: str = "similar",
     frame: str = "pandas",
 ):
-    """Every controller (or ``controllers``) on the same scenario, as ``quadctl compare``: one
+    """Every controller (or ``controllers``: one name or several) on the same scenario, as ``quadctl compare``: one
     row per controller (``controller``, ``measures``, then every metric of ``summary.json``)."""
     rows = []
     for ctl, measures, summary in _native.compare(
         _spec(scenario),
-        list(controllers) if controllers is not None else None,
+        _names(controllers),
         set,
         vehicle=_spec(vehicle),
         vehicle_scaling=vehicle_scaling,
@@ -380,9 +389,20 @@ def resolve(scenario: Scenario, set: Overrides = None, *, vehicle=None, vehicle_
 
 
 def reference(scenario: Scenario, t, set: Overrides = None) -> dict:
-    """The scenario's attitude and altitude reference at times ``t`` (s): ``omega_d`` and
-    ``omega_d_dot`` (n×3) and ``z_d``, ``zdot_d``, ``zddot_d`` (n), from the closed forms the
-    engine uses."""
+    """The scenario's reference at times ``t`` (s), as the engine evaluates it: ``omega_d`` and
+    ``omega_d_dot`` (n×3) and ``z_d``, ``zdot_d``, ``zddot_d`` (n). On a position trajectory
+    ``x_d``, ``y_d``, ``z_d``, their first two derivatives (``xdot_d`` … ``zddot_d``) and
+    ``yaw_d`` are the trajectory's, and ``omega_d``, ``omega_d_dot`` are NaN: the position loop
+    makes the attitude reference from the measured state, so only a run records it. Without a
+    trajectory ``x_d``, ``y_d``, their derivatives and ``yaw_d`` are NaN.
+
+    >>> import quadctl
+    >>> quadctl.reference("xian2015", [0.0, 0.5])["omega_d"].shape
+    (2, 3)
+    >>> r = quadctl.reference("figure8", [0.0, 0.5])
+    >>> r["x_d"].shape, bool(np.isnan(r["omega_d"]).all())
+    ((2,), True)
+    """
     return _native.reference(_spec(scenario), [float(x) for x in np.ravel(t)], set)
 
 
@@ -393,7 +413,7 @@ class Law:
 
     Built from a scenario's ``[controller]`` (default the ``xian2015`` preset's gains, or a
     baseline's defaults placed on the scenario's vehicle); ``params`` overrides keys of the
-    controller table (``{"k2": [20, 20, 20]}``), ``vehicle`` places it on a vehicle. On a
+    controller table (``{"k2": 20.0, "k1": [1.0, 1.0, 1.0]}``), ``vehicle`` places it on a vehicle. On a
     scenario whose reference is a position trajectory the law flies inside the output-feedback
     position loop and takes a position in its measurement.
 

@@ -6,15 +6,21 @@ output-feedback position loop (#9). It reads **only** ``state['x']`` (position) 
 ``state['q']`` (attitude) — never ``v`` or ``w`` — and commands a collective thrust and body
 moments, so the RotorPy vehicle must be built with ``control_abstraction='cmd_ctbm'``::
 
+    import numpy as np
     from rotorpy.vehicles.multirotor import Multirotor
     from rotorpy.vehicles.crazyflie_params import quad_params
     from rotorpy.environments import Environment
-    from rotorpy.trajectories.circular_traj import CircularTraj
+    from rotorpy.trajectories.circular_traj import ThreeDCircularTraj
     import quadctl.rotorpy
 
-    ctl = quadctl.rotorpy.Controller(quad_params, rate_hz=500)
-    env = Environment(vehicle=Multirotor(quad_params, control_abstraction="cmd_ctbm"),
-                      controller=ctl, trajectory=CircularTraj(radius=0.5), sim_rate=500)
+    # The 5 ms motors of quadctl's crazyflie2: with RotorPy's own tau_m = 72 ms the law, which
+    # has no motor model, stops at its tilt guard.
+    params = {**quad_params, "tau_m": 0.005}
+    ctl = quadctl.rotorpy.Controller(params, rate_hz=500)
+    circle = ThreeDCircularTraj(center=np.array([0, 0, 1.0]), radius=np.array([0.5, 0.5, 0]),
+                                freq=np.array([0.2, 0.2, 0]))
+    env = Environment(vehicle=Multirotor(params, control_abstraction="cmd_ctbm"),
+                      controller=ctl, trajectory=circle, sim_rate=500)
     result = env.run(t_final=10)
 
 The gains are those of the ``figure8`` preset carried to the RotorPy vehicle by quadctl's
@@ -30,6 +36,7 @@ resets it.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any, Mapping
 
 import numpy as np
@@ -139,6 +146,7 @@ class Controller:
         self._last: dict | None = None
         self.commands = 0
         self.last_error: Exception | None = None
+        self._rate_warned = False
 
     def reset(self) -> None:
         self.law.reset()
@@ -157,6 +165,17 @@ class Controller:
                 return self._last
             if t < self._t_last:
                 self.reset()
+            elif not self._rate_warned and abs((t - self._t_last) - self.dt) > 0.01 * self.dt:
+                # The law advances by its own period whatever the spacing of the calls.
+                self._rate_warned = True
+                warnings.warn(
+                    f"quadctl.rotorpy.Controller: update() called {1e3 * (t - self._t_last):.4g} ms "
+                    f"after the last tick, but rate_hz = {1.0 / self.dt:.6g} (a tick of "
+                    f"{1e3 * self.dt:.4g} ms): the law integrates its state over its own period; "
+                    f"set rate_hz to the Environment's sim_rate ({1.0 / (t - self._t_last):.6g} Hz?)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
         q = from_xyzw(state["q"])
         meas = {"p": np.asarray(state["x"], dtype=float), "q": q / np.linalg.norm(q)}
         ref = {

@@ -171,6 +171,9 @@ def test_compare_is_a_frame_of_every_controller_on_the_same_scenario():
     assert dict(df[df["controller"] == "xian2015-ofb"].iloc[0][["measures"]])["measures"] == "OutputOnly"
     pf = quadctl.compare("xian2015", controllers=["pd-fullstate"], set=s, frame="polars")
     assert isinstance(pf, pl.DataFrame) and pf.height == 1
+    # One name is one controller, not its characters.
+    one_name = quadctl.compare("xian2015", controllers="pd-fullstate", set=s)
+    assert list(one_name["controller"]) == ["pd-fullstate"]
     with pytest.raises(quadctl.ConfigError, match="unknown controller"):
         quadctl.compare("xian2015", controllers=["bogus"], set=s)
 

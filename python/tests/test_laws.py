@@ -185,3 +185,31 @@ def test_laws_on_a_vehicle_scale_their_gains():
     u, _ = cf.step({"q": HOVER_Q, "z": 1.0}, ATT_REF, 1e-3)
     # At z = z_d, level: about the Crazyflie's weight (0.027 kg), not the paper's 2 kg.
     assert 0.1 < u < 0.6, u
+
+
+@pytest.mark.parametrize("preset", ["step", "waypoints", "figure8", "circle"])
+def test_the_reference_of_a_trajectory_is_the_engines(preset):
+    # The engine flies p_d(t) of the trajectory (z_d up to 1.5 m on `step`): the recorded
+    # x_d, y_d, z_d are what `reference` returns, to the bit.
+    r = quadctl.run(preset, set={"sim.t_final_s": 3.0, "metrics.steady_window_s": [1.0, 3.0],
+                                 "metrics.settle_after_s": 1.0})
+    ref = quadctl.reference(preset, r["t"], set={"sim.t_final_s": 3.0})
+    for k in ("x_d", "y_d", "z_d"):
+        assert np.array_equal(ref[k], r[k]), k
+    assert np.ptp(ref["z_d"]) > 0 or np.ptp(ref["x_d"]) > 0
+    assert np.isnan(ref["omega_d"]).all()
+    # The derivatives are those of the position: central differences agree to O(h²).
+    t = np.linspace(0.5, 2.5, 41)
+    h = 1e-4
+    a, b, c = (quadctl.reference(preset, t + s * h) for s in (-1, 0, 1))
+    for k in ("x", "y", "z"):
+        fd = (c[f"{k}_d"] - a[f"{k}_d"]) / (2 * h)
+        assert np.max(np.abs(fd - b[f"{k}dot_d"])) < 1e-6, k
+        fd2 = (c[f"{k}dot_d"] - a[f"{k}dot_d"]) / (2 * h)
+        assert np.max(np.abs(fd2 - b[f"{k}ddot_d"])) < 1e-5, k
+
+
+def test_the_reference_without_a_trajectory_has_no_position():
+    ref = quadctl.reference("xian2015", [0.0, 1.0])
+    assert np.isnan(ref["x_d"]).all() and np.isnan(ref["yaw_d"]).all()
+    assert not np.isnan(ref["z_d"]).any() and not np.isnan(ref["omega_d"]).any()

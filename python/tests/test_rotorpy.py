@@ -98,3 +98,22 @@ def test_rotorpys_own_72_ms_motors_are_too_slow_for_the_law():
     ctl, res, t, err = fly(traj, 6.0, offset=(0.2, -0.1, -0.1), params=quad_params)
     print(f"hover with 72 ms motors: final error {err[-1]:.2e} m")
     assert err[-1] > 0.1
+
+
+def test_a_rate_that_does_not_match_the_calls_is_named_once():
+    # rate_hz = 100 inside a 500 Hz environment integrated the law over 10 ms a tick (RMS 0.297 m
+    # instead of 0.057 m on a circle) without a word.
+    traj = HoverTraj(x0=np.array([0.0, 0.0, 1.0]))
+    state = {"x": np.array([0.0, 0.0, 1.0]), "q": np.array([0.0, 0.0, 0.0, 1.0])}
+    ctl = quadctl.rotorpy.Controller(FAST_MOTORS, rate_hz=100)
+    ctl.update(0.0, state, traj.update(0.0))
+    with pytest.warns(RuntimeWarning, match=r"called 2 ms after the last tick, but rate_hz = 100 .*500 Hz"):
+        ctl.update(0.002, state, traj.update(0.002))
+    import warnings as w
+
+    with w.catch_warnings():
+        w.simplefilter("error")
+        ctl.update(0.004, state, traj.update(0.004))  # once only
+        good = quadctl.rotorpy.Controller(FAST_MOTORS, rate_hz=500)
+        for k in range(5):
+            good.update(k / 500, state, traj.update(k / 500))

@@ -82,7 +82,7 @@ pub enum ControlError {
     /// The position loop's desired force is too small to give a thrust direction (or points
     /// down): `b3 = F/‖F‖` of the flat map is undefined.
     #[error(
-        "desired force ‖F‖ = {force_n:.3e} N below guard {guard_n:.2} N (thrust direction undefined)"
+        "desired force ‖F‖ = {force_n:.3e} N below guard {guard_n:.3e} N (thrust direction undefined)"
     )]
     ThrustDirection {
         /// `‖F‖` found (N).

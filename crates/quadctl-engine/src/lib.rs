@@ -17,6 +17,7 @@
 mod engine;
 pub mod error;
 mod model;
+pub mod text;
 
 pub(crate) use engine::lane_law;
 pub use engine::{batch, progress, record, runner};

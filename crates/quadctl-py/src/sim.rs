@@ -137,8 +137,12 @@ fn run<'py>(
     Ok(d)
 }
 
-/// The scenario's attitude and altitude reference at times `t` (s): `omega_d`, `omega_d_dot`
-/// (n×3, rad/s, rad/s²) from the closed forms the engine uses, `z_d`, `zdot_d`, `zddot_d` (n).
+/// The scenario's reference at times `t` (s), the engine's own: `omega_d`, `omega_d_dot` (n×3,
+/// rad/s, rad/s²) of the attitude reference, `z_d`, `zdot_d`, `zddot_d` (n) of the altitude
+/// reference; on a position trajectory `x_d`, `y_d`, `z_d` and their first two derivatives
+/// (`xdot_d`, …, `zddot_d`) and `yaw_d` are the trajectory's, and `omega_d`, `omega_d_dot` are
+/// NaN (the position loop makes the attitude reference from the measured state: a run records
+/// it). Without a trajectory `x_d`, `y_d` (and their derivatives) and `yaw_d` are NaN.
 #[pyfunction]
 #[pyo3(signature = (scenario_spec, t, set=None))]
 fn reference<'py>(
@@ -149,27 +153,47 @@ fn reference<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let sc = scenario(scenario_spec, set, None, "similar")?;
     let sim = sc.build().map_err(config_error)?;
-    let (mut wd, mut wdd) = (
-        Vec::with_capacity(3 * t.len()),
-        Vec::with_capacity(3 * t.len()),
-    );
-    let (mut z, mut zd, mut zdd) = (Vec::new(), Vec::new(), Vec::new());
-    for &ti in &t {
-        let (w, a) = sim.attitude_ref().rates(ti);
-        wd.extend([w.x, w.y, w.z]);
-        wdd.extend([a.x, a.y, a.z]);
-        let r = sim.altitude_ref().at(ti);
-        z.push(r.z_m);
-        zd.push(r.zdot_m_s);
-        zdd.push(r.zddot_m_s2);
-    }
     let n = t.len();
+    let (mut wd, mut wdd) = (Vec::with_capacity(3 * n), Vec::with_capacity(3 * n));
+    // p_d, ṗ_d, p̈_d per axis, and ψ_d.
+    let mut p: [[Vec<f64>; 3]; 3] = Default::default();
+    let mut yaw = Vec::with_capacity(n);
+    for &ti in &t {
+        match sim.trajectory() {
+            Some(tr) => {
+                let f = tr.at(ti);
+                for (k, v) in p.iter_mut().zip([f.p_m, f.v_m_s, f.a_m_s2]) {
+                    for (axis, x) in k.iter_mut().zip(v.iter()) {
+                        axis.push(*x);
+                    }
+                }
+                yaw.push(f.yaw_rad);
+                wd.extend([f64::NAN; 3]);
+                wdd.extend([f64::NAN; 3]);
+            }
+            None => {
+                let (w, a) = sim.attitude_ref().rates(ti);
+                wd.extend([w.x, w.y, w.z]);
+                wdd.extend([a.x, a.y, a.z]);
+                let r = sim.altitude_ref().at(ti);
+                for (k, v) in [r.z_m, r.zdot_m_s, r.zddot_m_s2].into_iter().enumerate() {
+                    p[k][0].push(f64::NAN);
+                    p[k][1].push(f64::NAN);
+                    p[k][2].push(v);
+                }
+                yaw.push(f64::NAN);
+            }
+        }
+    }
     let d = PyDict::new(py);
     d.set_item("omega_d", wd.into_pyarray(py).reshape([n, 3])?)?;
     d.set_item("omega_d_dot", wdd.into_pyarray(py).reshape([n, 3])?)?;
-    d.set_item("z_d", z.into_pyarray(py))?;
-    d.set_item("zdot_d", zd.into_pyarray(py))?;
-    d.set_item("zddot_d", zdd.into_pyarray(py))?;
+    for (k, order) in p.into_iter().zip(["", "dot", "ddot"]) {
+        for (v, axis) in k.into_iter().zip(["x", "y", "z"]) {
+            d.set_item(format!("{axis}{order}_d"), v.into_pyarray(py))?;
+        }
+    }
+    d.set_item("yaw_d", yaw.into_pyarray(py))?;
     Ok(d)
 }
 

@@ -93,8 +93,23 @@ pub struct Verdict {
     pub why: Option<String>,
 }
 
+/// `v` with two decimals, or as many more (up to 12) as it takes for the printed number to be
+/// on the same side of `bound` as `v` is: 25.9996 against 26 prints `25.9996`, not `26.00`.
+fn beside(v: f64, bound: f64) -> String {
+    for d in 2..=12 {
+        let s = format!("{v:.d$}");
+        if s.parse::<f64>()
+            .is_ok_and(|p| p.total_cmp(&bound) == v.total_cmp(&bound))
+        {
+            return s;
+        }
+    }
+    format!("{v:e}")
+}
+
+/// A settling time (the claims compare them with 1 s).
 fn t(v: Option<f64>) -> String {
-    v.map_or("never".to_string(), |x| format!("{x:.2} s"))
+    v.map_or("never".to_string(), |x| format!("{} s", beside(x, 1.0)))
 }
 
 fn max3(a: [f64; 3]) -> f64 {
@@ -333,7 +348,11 @@ fn tau(x: &Ctx<'_>) -> Judged {
         None
     };
     Judged {
-        value: format!("{tau_lp:.2} N·m low-passed (raw {tau_raw:.2})"),
+        value: format!(
+            "{} N·m low-passed (raw {})",
+            beside(tau_lp, 1.0),
+            beside(tau_raw, 1.0)
+        ),
         holds,
         why,
     }
@@ -393,8 +412,10 @@ fn u(x: &Ctx<'_>) -> Judged {
     };
     Judged {
         value: format!(
-            "{u_lp:.2} N low-passed (raw {:.2} … {:.2})",
-            m.u_range_settled_n[0], m.u_range_settled_n[1]
+            "{} N low-passed (raw {:.2} … {})",
+            beside(u_lp, 26.0),
+            m.u_range_settled_n[0],
+            beside(m.u_range_settled_n[1], 26.0)
         ),
         holds,
         why,
@@ -474,5 +495,23 @@ fn nn(x: &Ctx<'_>) -> Judged {
         ),
         holds: m.completed && within && no_growth,
         why,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::beside;
+
+    #[test]
+    fn a_value_is_printed_on_its_side_of_the_bound() {
+        assert_eq!(beside(25.9996, 26.0), "25.9996");
+        assert_eq!(beside(26.0004, 26.0), "26.0004");
+        assert_eq!(beside(26.0, 26.0), "26.00");
+        assert_eq!(beside(17.456, 26.0), "17.46");
+        assert_eq!(beside(0.99999999, 1.0), "0.99999999");
+        for v in [25.99999, 25.999999999, 26.000001, 1e-300, -3.0, 1e300] {
+            let p: f64 = beside(v, 26.0).parse().unwrap();
+            assert_eq!(p < 26.0, v < 26.0, "{v}");
+        }
     }
 }

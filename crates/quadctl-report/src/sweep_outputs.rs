@@ -32,6 +32,22 @@ pub fn metric(m: &Metrics, name: &str) -> Result<f64, String> {
     m.value(name)
 }
 
+/// The metric names with each bare array metric given as its elements (`rotor_range_n` →
+/// `rotor_range_n[0]`, `rotor_range_n[1]`): a table keeps both ends of a range, not only its
+/// largest element. Unknown names are kept (for [`check_metrics`] to name).
+pub fn expand_arrays(names: &[String]) -> Vec<String> {
+    let probe = quadctl_sim::analysis::Metrics::default();
+    names
+        .iter()
+        .flat_map(|n| match probe.field(n) {
+            Some(quadctl_sim::metric_fields::MetricValue::Array(a)) if !n.contains('[') => {
+                (0..a.len()).map(|i| format!("{n}[{i}]")).collect()
+            }
+            _ => vec![n.clone()],
+        })
+        .collect()
+}
+
 /// Checks metric names before anything runs.
 pub fn check_metrics(names: &[String]) -> Result<(), String> {
     let probe = quadctl_sim::analysis::Metrics::default();

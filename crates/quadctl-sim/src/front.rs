@@ -21,6 +21,7 @@ use crate::config::Scenario;
 use crate::transfer::VehicleScaling;
 use crate::vehicle::VehicleConfig;
 use crate::{ConfigError, Simulation};
+use quadctl_engine::text::read_bounded;
 
 /// What a source holds (its presets, and its name in messages).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,6 +152,11 @@ pub fn did_you_mean<'a>(given: &str, names: impl IntoIterator<Item = &'a str>) -
         .unwrap_or_default()
 }
 
+/// Most bytes a scenario, campaign or vehicle file may have, checked before it is read (a
+/// device such as `/dev/zero` is read no further): the largest scenario quadctl flies, a
+/// 10,000-segment min-snap, is about 0.6 MB.
+pub const MAX_CONFIG_BYTES: u64 = 4_000_000;
+
 /// The source `spec` names: a preset of `what`, else a file (a path ending in `.toml` or one
 /// that exists).
 pub fn source(spec: &str, what: What) -> Result<Source, FrontError> {
@@ -163,7 +169,7 @@ pub fn source(spec: &str, what: What) -> Result<Source, FrontError> {
     }
     let p = Path::new(spec);
     if spec.ends_with(".toml") || p.exists() {
-        let text = std::fs::read_to_string(p).map_err(|source| FrontError::Read {
+        let text = read_bounded(p, MAX_CONFIG_BYTES).map_err(|source| FrontError::Read {
             what,
             path: spec.to_string(),
             source,
@@ -260,7 +266,7 @@ pub fn on_vehicle(
 /// `sim` is `sc.build()`).
 pub fn check_record_memory(sc: &Scenario, sim: &Simulation) -> Result<(), FrontError> {
     let (rows, cols, need) = crate::record::record_need(sc, sim);
-    let limit = crate::record::record_limit_bytes();
+    let limit = crate::record::record_limit()?;
     if need > limit {
         return Err(FrontError::RecordMemory {
             name: sc.name.clone(),

@@ -20,7 +20,7 @@ pub mod vehicle;
 
 pub use config::{keypath, presets, scenario, transfer};
 pub use quadctl_engine::{
-    actuators, batch, disturbance, error, law, plant, reference, runner, sensors, trajectory,
+    actuators, batch, disturbance, error, law, plant, reference, runner, sensors, text, trajectory,
 };
 pub use study::{analysis, campaign, check, compare, metric_fields, sweep, tune};
 

@@ -277,9 +277,10 @@ impl VehicleConfig {
                     "vehicle.rotor_thrust_limits_n",
                     [lo, hi],
                     format!(
-                        "four rotors give {} to {} N: the weight m·g = {weight} N must lie inside",
-                        4.0 * lo,
-                        4.0 * hi
+                        "four rotors give {} to {} N: the weight m·g = {} N must lie inside",
+                        crate::text::num(4.0 * lo),
+                        crate::text::num(4.0 * hi),
+                        crate::text::num(weight)
                     ),
                 ));
             }

@@ -115,7 +115,7 @@ pub(crate) fn init_threads() -> Result<()> {
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let n = match asked {
-        0 => cores,
+        0 => anyhow::bail!("--threads 0: give at least 1 (leave it out for all {cores} cores)"),
         t if t > cores => {
             crate::note!(
                 "--threads {t} is more than the {cores} cores of this machine: using {cores} (more threads would not run faster, and each holds runs in memory)"

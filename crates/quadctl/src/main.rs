@@ -3,13 +3,14 @@
 //! Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard
 //! stopped early (its data up to the failure is written; `reproduce`, `compare` and `sweep` write
 //! all their outputs first, then list each stopped run and why on stderr); 3 `check` found a
-//! condition violated; 130 a campaign stopped by SIGINT, SIGTERM or SIGHUP (outputs written,
-//! partial; `campaign --resume DIR` continues it).
+//! condition violated; 130, 143 or 129 a command stopped by SIGINT, SIGTERM or SIGHUP (128 + the
+//! signal; a campaign's outputs are written, partial, and `campaign --resume DIR` continues it).
 
 mod cmd;
 mod common;
 mod outdir;
 mod outlock;
+mod signals;
 mod ui;
 
 use std::path::PathBuf;
@@ -73,7 +74,7 @@ struct Global {
     name = "quadctl",
     version = LONG_VERSION,
     about = "Robust output-feedback quadrotor control: run, reproduce and report (Xian et al.)",
-    after_help = "Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard stopped early (its data is written); 3 `check` found a condition violated; 130 a campaign stopped by SIGINT, SIGTERM or SIGHUP (its outputs are written, partial; `quadctl campaign --resume DIR` continues it; a second signal stops at once)."
+    after_help = "Exit codes: 0 success; 1 bad input or an output that cannot be written; 2 a run that a guard stopped early (its data is written); 3 `check` found a condition violated; 130, 143, 129 a command stopped by SIGINT, SIGTERM or SIGHUP (128 + the signal; a campaign's or tune's outputs are written, partial; `quadctl campaign --resume DIR` continues it; a second signal stops at once)."
 )]
 struct Cli {
     #[command(flatten)]
@@ -221,14 +222,21 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 FormatArg::Parquet => quadctl_report::output::SeriesFormat::Parquet,
             },
         ),
-        Cmd::Reproduce { out, opts } => reproduce_cmd(&out, &opts.over.set, opts.no_figures),
+        Cmd::Reproduce { out, opts } => {
+            if opts.over.vehicle.is_some() {
+                anyhow::bail!(
+                    "--vehicle: `reproduce` flies the paper's presets on the paper's vehicle, and its claims are the paper's numbers for it; fly another vehicle with `run`, `compare`, `check` or `sweep --vehicle`"
+                );
+            }
+            reproduce_cmd(&out, &opts.over.set, opts.no_figures)
+        }
         Cmd::Sweep {
             scenario,
             param,
             out,
             over,
             metrics,
-        } => sweep_cmd(&scenario, &param, &out, &over.set, metrics),
+        } => sweep_cmd(&scenario, &param, &out, &over, metrics),
         Cmd::Compare {
             scenario,
             controllers,

@@ -61,13 +61,14 @@ pub(crate) fn exit_now(code: i32) -> ! {
 }
 
 /// For the commands that write their outputs whole at the end (run, compare, reproduce, sweep,
-/// replay, merge): a signal removes the staging directory and the lock and exits with 130, the
-/// previous output as it was. Commands that stop gracefully (campaign, tune) install their own
-/// handler first, and this one is then not installed.
+/// replay, merge): a signal removes the staging directory and the lock and exits with 128 + its
+/// number, the previous output as it was. Commands that stop gracefully (campaign, tune) install their own
+/// handler first, and this one is then not installed. The exit status is 128 + the signal
+/// (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 pub(crate) fn clean_up_on_signal() {
-    let _ = ctrlc::set_handler(|| {
+    crate::signals::set_handler(|_| {
         eprintln!("stopped by a signal: nothing was written");
-        exit_now(130)
+        exit_now(i32::from(crate::signals::stopped_code()))
     });
 }
 

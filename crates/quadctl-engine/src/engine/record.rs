@@ -3,13 +3,29 @@
 use crate::runner::{Observer, RunOutcome, StepView};
 
 /// The memory limit of a run's recorded series: `QUADCTL_MAX_RECORD_MB` (MiB), default 4096
-/// (the CLI's and the Python module's).
+/// (the CLI's and the Python module's); the default also when the variable is not a whole
+/// number ([`record_limit`] says so).
 pub fn record_limit_bytes() -> u64 {
-    std::env::var("QUADCTL_MAX_RECORD_MB")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .unwrap_or(4096)
-        .saturating_mul(1 << 20)
+    record_limit().unwrap_or(4096 << 20)
+}
+
+/// [`record_limit_bytes`], or an error naming `QUADCTL_MAX_RECORD_MB` when it is set to
+/// something other than a whole number of MiB.
+pub fn record_limit() -> Result<u64, crate::ConfigError> {
+    match std::env::var("QUADCTL_MAX_RECORD_MB") {
+        Err(_) => Ok(4096 << 20),
+        Ok(v) => v
+            .trim()
+            .parse::<u64>()
+            .map(|mb| mb.saturating_mul(1 << 20))
+            .map_err(|_| {
+                crate::ConfigError::invalid(
+                    "QUADCTL_MAX_RECORD_MB",
+                    v,
+                    "must be a whole number of MiB (the default is 4096)",
+                )
+            }),
+    }
 }
 
 /// Columns recorded at the recorder rate, SI units, angles in rad. The names are a contract with

@@ -16,7 +16,7 @@ pub struct ActuatorConfig {
     #[serde(default)]
     pub thrust_limits_n: Option<[f64; 2]>,
     /// How an infeasible command is reduced (with limits).
-    #[serde(default = "default_policy")]
+    #[serde(default = "default_policy", deserialize_with = "policy_name")]
     pub saturation: SaturationConfig,
     /// First-order motor time constant (s); 0 = instantaneous.
     #[serde(default)]
@@ -25,6 +25,31 @@ pub struct ActuatorConfig {
 
 fn default_policy() -> SaturationConfig {
     SaturationConfig::PreserveThrustRollPitch
+}
+
+/// The policy from its name; anything else (a table such as `{ kind = "clip" }`) is refused
+/// with the names, not serde's "wanted exactly 1 element".
+fn policy_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<SaturationConfig, D::Error> {
+    const NAMES: &str =
+        "one of the names \"clip\", \"preserve-thrust-roll-pitch\" (a string, not a table)";
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Raw {
+        Name(String),
+        Other(serde::de::IgnoredAny),
+    }
+    match Raw::deserialize(d)? {
+        Raw::Name(n) if n == "clip" => Ok(SaturationConfig::Clip),
+        Raw::Name(n) if n == "preserve-thrust-roll-pitch" => {
+            Ok(SaturationConfig::PreserveThrustRollPitch)
+        }
+        Raw::Name(n) => Err(serde::de::Error::custom(format!(
+            "`{n}` is not a saturation policy: {NAMES}"
+        ))),
+        Raw::Other(_) => Err(serde::de::Error::custom(format!(
+            "not a saturation policy: {NAMES}"
+        ))),
+    }
 }
 
 impl ActuatorConfig {

@@ -9,38 +9,111 @@ pub(super) fn header(t: &Table) -> Vec<String> {
     h
 }
 
+/// The last column of a run log: each row's [`fnv1a64`] of its other fields, so that a value
+/// changed after it was written (a flipped digit) is found and named.
+pub const ROW_CHECK: &str = "row_fnv1a64";
+
+/// FNV-1a (64 bit) of `bytes`, as 16 hex digits: a check against accidental change (a damaged
+/// disk, an edit), not against tampering.
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The check of one row's fields: [`fnv1a64`] of them joined by the unit separator (0x1F), so
+/// that it does not depend on the CSV's quoting.
+pub(super) fn row_check<'a>(fields: impl IntoIterator<Item = &'a str>) -> String {
+    let mut joined = Vec::new();
+    for (k, f) in fields.into_iter().enumerate() {
+        if k > 0 {
+            joined.push(0x1f);
+        }
+        joined.extend_from_slice(f.as_bytes());
+    }
+    fnv1a64(&joined)
+}
+
+/// Row `i`'s fields as runs.csv writes them.
+fn fields(t: &Table, i: usize, buf: &mut ryu::Buffer) -> Vec<String> {
+    let mut f = vec![
+        t.run[i].to_string(),
+        t.outcome[i].clone(),
+        t.failure[i].clone(),
+    ];
+    for c in &t.columns {
+        f.push(match c {
+            Column::UInt(v) => v[i].to_string(),
+            Column::Float(v) => buf.format(v[i]).to_string(),
+            Column::Bool(v) => (if v[i] { "true" } else { "false" }).to_string(),
+            Column::Text(v) => v[i].clone(),
+        });
+    }
+    f
+}
+
+/// Writes `t` as CSV; with `checked`, each row ends with its [`ROW_CHECK`] (the run log).
 pub(super) fn write_csv_to<W: std::io::Write>(
     out: W,
     t: &Table,
     with_header: bool,
+    checked: bool,
 ) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_writer(out);
     if with_header {
-        w.write_record(header(t))?;
+        let mut h = header(t);
+        if checked {
+            h.push(ROW_CHECK.into());
+        }
+        w.write_record(h)?;
     }
     let mut buf = ryu::Buffer::new();
     for i in 0..t.len() {
-        w.write_field(t.run[i].to_string())?;
-        w.write_field(&t.outcome[i])?;
-        w.write_field(&t.failure[i])?;
-        for c in &t.columns {
-            match c {
-                Column::UInt(v) => w.write_field(v[i].to_string()),
-                Column::Float(v) => w.write_field(buf.format(v[i])),
-                Column::Bool(v) => w.write_field(if v[i] { "true" } else { "false" }),
-                Column::Text(v) => w.write_field(&v[i]),
-            }?;
+        let mut f = fields(t, i, &mut buf);
+        if checked {
+            let c = row_check(f.iter().map(String::as_str));
+            f.push(c);
         }
-        w.write_record(std::iter::empty::<&[u8]>())?;
+        w.write_record(&f)?;
     }
     w.flush()?;
     Ok(())
 }
 
-pub(super) fn write_csv(path: &Path, t: &Table) -> Result<(), ReportError> {
+/// Writes `runs.csv`; returns its [`fnv1a64`].
+pub(super) fn write_csv(path: &Path, t: &Table) -> Result<String, ReportError> {
+    /// A writer that hashes what passes through it (FNV-1a 64, as [`fnv1a64`]).
+    struct Hashing<W> {
+        inner: W,
+        h: u64,
+    }
+    impl<W: std::io::Write> std::io::Write for Hashing<W> {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            let n = self.inner.write(buf)?;
+            for b in &buf[..n] {
+                self.h ^= u64::from(*b);
+                self.h = self.h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            self.inner.flush()
+        }
+    }
+    let mut hash = 0;
     crate::output::atomic_write(path, |f| {
-        write_csv_to(std::io::BufWriter::new(f), t, true).map_err(std::io::Error::other)
-    })
+        let mut w = Hashing {
+            inner: std::io::BufWriter::new(f),
+            h: 0xcbf2_9ce4_8422_2325,
+        };
+        write_csv_to(&mut w, t, true, false).map_err(std::io::Error::other)?;
+        hash = w.h;
+        Ok(())
+    })?;
+    Ok(format!("{hash:016x}"))
 }
 
 /// Key-value metadata of `runs.parquet`: `quadctl.version`, `quadctl.campaign`, `quadctl.seed`,
@@ -123,4 +196,20 @@ pub(super) fn write_parquet(path: &Path, t: &Table, s: &Summary) -> Result<(), R
         });
     }
     crate::parquet_file::write_parquet(path, &columns, parquet_metadata(t, s), RUNS_ROW_GROUP)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a64_has_the_published_values() {
+        // The FNV reference vectors (Fowler, Noll, Vo: "FNV-1a", 64 bit).
+        assert_eq!(fnv1a64(b""), "cbf29ce484222325");
+        assert_eq!(fnv1a64(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(fnv1a64(b"foobar"), "85944171f73967e8");
+        // A row's check does not depend on quoting, and changes with any one field.
+        assert_eq!(row_check(["1", "a,b"]), fnv1a64(b"1\x1fa,b"));
+        assert_ne!(row_check(["12", "3"]), row_check(["1", "23"]));
+    }
 }

@@ -72,12 +72,16 @@ pub(super) fn summary_md(s: &Summary) -> String {
         let r = s.outcomes_rejected.get(k).copied().unwrap_or(0);
         let _ = writeln!(md, "| `{k}` | {v} | {r} |");
     }
-    md.push_str("\n| metric | p5 | p25 | p50 | p75 | p95 |\n|---|---|---|---|---|---|\n");
+    md.push_str("\n| metric | p5 | p25 | p50 | p75 | p95 | runs | left out |\n|---|---|---|---|---|---|---|---|\n");
     for (k, q) in &s.quantiles {
+        let [used, out] = s.quantile_runs.get(k).copied().unwrap_or_default();
+        let name = match s.quantile_reduction.get(k) {
+            Some(r) => format!("`{}` ({r})", k.replace('|', "\\|")),
+            None => format!("`{}`", k.replace('|', "\\|")),
+        };
         let _ = writeln!(
             md,
-            "| `{}` | {} | {} | {} | {} | {} |",
-            k.replace('|', "\\|"),
+            "| {name} | {} | {} | {} | {} | {} | {used} | {out} |",
             crate::readable(q[0]),
             crate::readable(q[1]),
             crate::readable(q[2]),

@@ -23,9 +23,21 @@ mod plots;
 mod summary;
 
 use files::*;
+pub use files::{ROW_CHECK, fnv1a64};
 use markdown::*;
 use plots::*;
 pub use summary::*;
+
+/// A run log read by [`Table::read_run_log`].
+#[derive(Debug)]
+pub struct LogRead {
+    /// Its complete rows.
+    pub table: Table,
+    /// The length in bytes of the complete part (a partial last row after it is cut).
+    pub valid: u64,
+    /// Its rows end with their check ([`ROW_CHECK`]).
+    pub checked: bool,
+}
 
 /// The quadctl version written into the outputs (the workspace version).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -340,18 +352,44 @@ impl Table {
     /// complete one (a process killed while appending leaves a partial last row, which is
     /// dropped), and the length in bytes of that complete part. An empty file is no rows.
     pub fn read_log(path: &Path) -> Result<(Self, u64), ReportError> {
+        let r = Self::read_run_log(path)?;
+        Ok((r.table, r.valid))
+    }
+
+    /// [`Table::read_log`], and whether the log's rows carry their check ([`ROW_CHECK`], written
+    /// by [`Table::log_bytes`]; a log of an older quadctl has none). A row whose check does not
+    /// match its values is an error naming the row, its run and the file.
+    pub fn read_run_log(path: &Path) -> Result<LogRead, ReportError> {
         let bytes = match fs::read(path) {
             Ok(b) => b,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
             Err(e) => return Err(io_err(path)(e)),
         };
         if bytes.is_empty() {
-            return Ok((Table::default(), 0));
+            return Ok(LogRead {
+                table: Table::default(),
+                valid: 0,
+                checked: false,
+            });
         }
-        Self::parse_csv(path, &bytes, true)
+        let (table, valid, checked) = Self::parse_checked(path, &bytes, true)?;
+        Ok(LogRead {
+            table,
+            valid,
+            checked,
+        })
     }
 
     fn parse_csv(path: &Path, bytes: &[u8], tolerant: bool) -> Result<(Self, u64), ReportError> {
+        let (t, valid, _) = Self::parse_checked(path, bytes, tolerant)?;
+        Ok((t, valid))
+    }
+
+    fn parse_checked(
+        path: &Path,
+        bytes: &[u8],
+        tolerant: bool,
+    ) -> Result<(Self, u64, bool), ReportError> {
         let bad = |message: String| ReportError::Read {
             path: path.to_path_buf(),
             message,
@@ -384,7 +422,8 @@ impl Table {
                 "column `{d}` appears twice (written by an older quadctl? run that campaign again)"
             )));
         }
-        let names = header[3..].to_vec();
+        let checked = header.last().is_some_and(|h| h == ROW_CHECK);
+        let names = header[3..header.len() - usize::from(checked)].to_vec();
         let mut t = Table {
             columns: names.iter().map(|n| Column::empty(kind_of(n))).collect(),
             names,
@@ -414,6 +453,17 @@ impl Table {
                 Err(e) => return Err(bad(e.to_string())),
             }
             row += 1;
+            if checked {
+                let n = rec.len();
+                let want = rec.get(n.saturating_sub(1)).unwrap_or("");
+                let got = row_check(rec.iter().take(n.saturating_sub(1)));
+                if n != header.len() || want != got {
+                    return Err(bad(format!(
+                        "row {row} (run `{}`) does not match its check `{ROW_CHECK}` (its values were changed or damaged after they were written); delete that row, and `--resume` runs it again",
+                        quadctl_sim::text::quoted(rec.get(0).unwrap_or(""))
+                    )));
+                }
+            }
             let parsed = (|| {
                 let cell = |j: usize| rec.get(j).unwrap_or("");
                 let run: u64 = cell(0)
@@ -446,7 +496,7 @@ impl Table {
             }
             valid = r.position().byte();
         }
-        Ok((t, valid))
+        Ok((t, valid, checked))
     }
 
     /// The first `k` rows.
@@ -478,8 +528,21 @@ impl Table {
     /// The row bytes of `runs.csv` (with its header line when `header`).
     pub fn csv_bytes(&self, header: bool) -> Vec<u8> {
         let mut out = Vec::new();
-        write_csv_to(&mut out, self, header).expect("writing to memory");
+        write_csv_to(&mut out, self, header, false).expect("writing to memory");
         out
+    }
+
+    /// The row bytes of a run log: those of `runs.csv`, each row ending with its check
+    /// ([`ROW_CHECK`]) that [`Table::read_run_log`] verifies.
+    pub fn log_bytes(&self, header: bool) -> Vec<u8> {
+        let mut out = Vec::new();
+        write_csv_to(&mut out, self, header, true).expect("writing to memory");
+        out
+    }
+
+    /// Row `i` as `runs.csv` writes it (no header).
+    pub fn row_bytes(&self, i: usize) -> Vec<u8> {
+        self.pick(&[i]).csv_bytes(false)
     }
 
     /// Joins shard tables (same columns), sorted by run index; a run present twice is an error.
@@ -510,8 +573,12 @@ impl Table {
 /// markdown.
 pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> {
     fs::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
-    write_csv(&dir.join("runs.csv"), t)?;
+    let check = write_csv(&dir.join("runs.csv"), t)?;
     write_parquet(&dir.join("runs.parquet"), t, s)?;
+    let s = &Summary {
+        runs_csv_fnv1a64: Some(check),
+        ..s.clone()
+    };
     let p = dir.join("summary.json");
     crate::output::atomic_write_bytes(
         &p,

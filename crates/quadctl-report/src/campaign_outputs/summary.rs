@@ -64,8 +64,16 @@ pub struct Summary {
     pub success_ci95: [f64; 2],
     /// Runs per outcome name, among the statistics' runs (`invalid_draw` included).
     pub outcomes: BTreeMap<String, usize>,
-    /// Per metric: `[p5, p25, p50, p75, p95]` over the runs that report it.
+    /// Per metric: `[p5, p25, p50, p75, p95]` over the runs that report it (an array metric:
+    /// over each run's largest element, see [`Summary::quantile_reduction`]).
     pub quantiles: BTreeMap<String, [f64; 5]>,
+    /// Per metric of [`Summary::quantiles`]: `[runs used, runs left out]` among the statistics'
+    /// runs; a run is left out when it has no finite value (it never settled, the metric was
+    /// not computed, or the run was rejected before t = 0).
+    pub quantile_runs: BTreeMap<String, [usize; 2]>,
+    /// Per array metric of [`Summary::quantiles`]: how a run's elements became one number
+    /// (`max of N elements`).
+    pub quantile_reduction: BTreeMap<String, String>,
     /// RK4 steps taken by all rows: the numerator of the throughput.
     pub drone_steps: f64,
     /// Wall-clock time of the campaign (s).
@@ -111,6 +119,10 @@ pub struct Summary {
     pub runs_invalid_draw: usize,
     /// Planned run index ranges `[first, end)` with no row (interrupted, or shards missing).
     pub missing_runs: Vec<[u64; 2]>,
+    /// FNV-1a (64 bit, hex) of the `runs.csv` written beside this summary, which `campaign merge`
+    /// verifies (set when the files are written).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runs_csv_fnv1a64: Option<String>,
 }
 
 /// The summary of every row of `t` as one campaign of `runs_planned` runs, statistics over all rows (see [`summarise_planned`] for a table with missing runs).
@@ -214,6 +226,8 @@ pub(super) fn summarise_rows(
         *split.entry(o.clone()).or_insert(0) += 1;
     }
     let mut quantiles = BTreeMap::new();
+    let mut quantile_runs = BTreeMap::new();
+    let mut quantile_reduction = BTreeMap::new();
     for m in SUMMARY_METRICS {
         // Array metrics are summarised by their largest element.
         let cols: Vec<&[f64]> = t
@@ -234,6 +248,10 @@ pub(super) fn summarise_rows(
             m.to_string(),
             [0.05, 0.25, 0.5, 0.75, 0.95].map(|q| quantile(&v, q)),
         );
+        quantile_runs.insert(m.to_string(), [v.len(), sel.len() - v.len()]);
+        if cols.len() > 1 {
+            quantile_reduction.insert(m.to_string(), format!("max of {} elements", cols.len()));
+        }
     }
     let steps = t
         .uints("steps")
@@ -248,6 +266,8 @@ pub(super) fn summarise_rows(
         success_ci95: [lo, hi],
         outcomes,
         quantiles,
+        quantile_runs,
+        quantile_reduction,
         drone_steps: steps,
         wall_seconds,
         drone_steps_per_second: if wall_seconds > 0.0 {
@@ -275,6 +295,7 @@ pub(super) fn summarise_rows(
         statistics_runs,
         runs_invalid_draw: invalid,
         missing_runs: Vec::new(),
+        runs_csv_fnv1a64: None,
     }
 }
 

@@ -69,6 +69,18 @@ fn quoted_after<'a>(message: &'a str, lead: &str) -> Option<&'a str> {
     Some(&rest[..rest.find('`')?])
 }
 
+/// serde's message with the float it quotes printed as quadctl prints numbers (serde prints
+/// every digit: `1e308` as 309 of them).
+pub(crate) fn short_floats(message: String) -> String {
+    match quoted_after(&message, "invalid type: floating point ").map(String::from) {
+        Some(v) => match v.parse::<f64>() {
+            Ok(x) => message.replacen(&format!("`{v}`"), &format!("`{}`", crate::text::num(x)), 1),
+            Err(_) => message,
+        },
+        None => message,
+    }
+}
+
 /// `"a.b"` joined: `.` (serde_path_to_error's root) is the empty path.
 fn join(outer: &str, inner: &str) -> String {
     match (outer, inner) {
@@ -166,6 +178,7 @@ pub fn explain(path: &str, message: &str, value: Option<&toml::Value>) -> String
             "expected a table naming its `kind` (e.g. `{{ kind = \"…\" }}`; `quadctl show xian2015` shows the forms), found {found}"
         );
     }
+    message = short_floats(message);
     // "did you mean": a near-miss key or kind.
     for lead in ["unknown field ", "unknown variant "] {
         if let Some(given) = quoted_after(&message, lead)

@@ -219,10 +219,30 @@ impl Override {
             .split_once('=')
             .ok_or_else(|| bad("expected key=value".into()))?;
         let key = KeyPath::parse(key).map_err(bad)?;
-        Ok(Self {
-            key,
-            value: value_of(raw),
-        })
+        // `7\nfoo=1` is valid TOML for two keys: the second would be dropped without a word.
+        if let Ok(t) = format!("v = {}", raw.trim()).parse::<toml::Table>()
+            && let Some(other) = t.keys().find(|k| *k != "v")
+        {
+            return Err(bad(format!(
+                "the value holds another assignment (`{other}`): give one KEY=VALUE per --set"
+            )));
+        }
+        let value = value_of(raw);
+        // A number TOML cannot hold (`1e309`) would become a string, then "invalid type".
+        if value.is_str()
+            && raw.trim().parse::<f64>().is_ok_and(|x| !x.is_finite())
+            && !["inf", "nan"].iter().any(|w| {
+                raw.trim()
+                    .trim_start_matches(['+', '-'])
+                    .eq_ignore_ascii_case(w)
+            })
+        {
+            return Err(bad(format!(
+                "`{}` is beyond the range of a 64-bit float (magnitude at most 1.797e308)",
+                raw.trim()
+            )));
+        }
+        Ok(Self { key, value })
     }
 
     /// Parses every assignment.

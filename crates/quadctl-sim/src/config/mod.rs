@@ -9,6 +9,7 @@ pub mod diagnose;
 pub mod keypath;
 mod laws;
 pub mod presets;
+mod scale;
 pub mod scenario;
 pub mod transfer;
 mod validate;

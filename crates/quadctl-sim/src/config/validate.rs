@@ -11,6 +11,7 @@ use crate::law::AnyLaw;
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 
 use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
+use crate::text::num;
 
 impl Scenario {
     /// Checks every value; the error names the field, the value and the problem.
@@ -60,11 +61,25 @@ impl Scenario {
         if let Some((e0_min, at)) = e0_min
             && e0.abs() < e0_min
         {
+            // A quaternion written scalar last ([x, y, z, w]) lands here from near the identity.
+            let [a, b, c, d] = ini.q;
+            let reread = Quat::from_array([d, a, b, c])
+                .normalized()
+                .map(|q| attitude_error(&q, &self.reference.attitude.q_d0()).w.abs());
+            let hint = if d.abs() > a.abs().max(b.abs()).max(c.abs())
+                && reread.is_some_and(|e| e >= e0_min)
+            {
+                format!(
+                    "; quaternions are scalar first, [w, x, y, z]: if [{a}, {b}, {c}, {d}] is [x, y, z, w], write [{d}, {a}, {b}, {c}]"
+                )
+            } else {
+                String::new()
+            };
             return Err(ConfigError::initial(
                 InitialGuard::AttitudeBarrier,
                 ini.q,
                 format!(
-                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min})"
+                    "initial attitude error e0(0) = {e0:.3e} is (near) 180°: the {at} is singular there (|e0(0)| must exceed {e0_min}){hint}"
                 ),
             ));
         }
@@ -78,6 +93,7 @@ impl Scenario {
         }
 
         self.validate_sim()?;
+        self.validate_scale()?;
         self.validate_realism()?;
         self.validate_metrics()?;
         Ok(law)
@@ -102,7 +118,7 @@ impl Scenario {
                     self.sim.step_s,
                     format!(
                         "the plant step must divide the controller period 1/controller.rate_hz = {} s into whole steps",
-                        1.0 / rate_hz
+                        num(1.0 / rate_hz)
                     ),
                 ));
             }
@@ -141,16 +157,26 @@ impl Scenario {
                     format!(
                         "no rigid body has these principal moments: J{} = {} exceeds J{} + J{} = {} (triangle inequality J_i ≤ J_j + J_k)",
                         i + 1,
-                        j[i],
+                        num(j[i]),
                         (i + 1) % 3 + 1,
                         (i + 2) % 3 + 1,
-                        a + b
+                        num(a + b)
                     ),
                 ));
             }
         }
         nonneg("plant.kz_n_s_per_m", p.kz_n_s_per_m)?;
         pos("plant.gravity_m_s2", p.gravity_m_s2)?;
+        if !(p.mass_kg * p.gravity_m_s2 * 1e3).is_finite() {
+            return Err(ConfigError::invalid(
+                "plant.gravity_m_s2",
+                p.gravity_m_s2,
+                format!(
+                    "too large: the weight m·g with plant.mass_kg = {} and the thrust that holds it overflow f64",
+                    num(p.mass_kg)
+                ),
+            ));
+        }
         for (i, v) in p.damping_g.iter().enumerate() {
             nonneg(&format!("plant.damping_g[{i}]"), *v)?;
         }
@@ -167,7 +193,7 @@ impl Scenario {
             return Err(ConfigError::invalid(
                 "sim.step_s",
                 s.step_s,
-                format!("must not exceed sim.t_final_s = {}", s.t_final_s),
+                format!("must not exceed sim.t_final_s = {}", num(s.t_final_s)),
             ));
         }
         if s.t_final_s / s.step_s > 1e9 {
@@ -178,7 +204,7 @@ impl Scenario {
                 format!(
                     "{:.3e} steps of sim.step_s = {} s, more than the 1e9 a run may take: shorten sim.t_final_s or lengthen sim.step_s",
                     s.t_final_s / s.step_s,
-                    s.step_s
+                    num(s.step_s)
                 ),
             ));
         }
@@ -189,7 +215,7 @@ impl Scenario {
                 s.record_rate_hz,
                 format!(
                     "must divide 1/step_s = {} Hz into whole steps",
-                    1.0 / s.step_s
+                    num(1.0 / s.step_s)
                 ),
             ));
         }
@@ -200,7 +226,7 @@ impl Scenario {
                 s.lowpass_hz,
                 format!(
                     "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
-                    0.5 * s.record_rate_hz
+                    num(0.5 * s.record_rate_hz)
                 ),
             ));
         }
@@ -265,7 +291,7 @@ impl Scenario {
                     sn.rate_hz,
                     format!(
                         "above the controller rate it must be a whole multiple of controller.rate_hz = {} Hz (each tick gets the mean of the n samples since the last); {n:.4} is not whole",
-                        rate_hz
+                        num(rate_hz)
                     ),
                 ));
             }
@@ -277,7 +303,7 @@ impl Scenario {
                     sn.rate_hz,
                     format!(
                         "the sensor period must be whole plant steps: the {steps} steps of sim.step_s = {} s per controller tick do not split into {n} samples",
-                        self.sim.step_s
+                        num(self.sim.step_s)
                     ),
                 ));
             }
@@ -288,6 +314,19 @@ impl Scenario {
                 sn.latency_ticks,
                 "latency in controller ticks needs controller.mode = \"sampled\"",
             ));
+        }
+        if let Some(rate_hz) = sampled {
+            let ticks = (self.sim.t_final_s * rate_hz).floor();
+            if ticks.is_finite() && sn.latency_ticks as f64 >= ticks {
+                return Err(ConfigError::invalid(
+                    "sensors.latency_ticks",
+                    sn.latency_ticks,
+                    format!(
+                        "the run has {} controller ticks (sim.t_final_s × controller.rate_hz): with this latency the law would never receive a measurement",
+                        num(ticks)
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -302,7 +341,7 @@ impl Scenario {
                 a.motor_time_constant_s,
                 format!(
                     "shorter than sim.step_s = {}: RK4 would be unstable; use 0 for an instantaneous motor",
-                    self.sim.step_s
+                    num(self.sim.step_s)
                 ),
             ));
         }
@@ -446,7 +485,8 @@ impl Scenario {
                         "a position trajectory needs plant.model = \"six-dof\" (the altitude plant has no x, y)",
                     ));
                 }
-                t.build("reference").map(|_| ())
+                let tr = t.build("reference")?;
+                self.validate_trajectory_scale(&tr)
             }
         }
     }

@@ -169,7 +169,7 @@ pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Res
         })
         .collect();
     crate::say!(
-        "claims that hold: {}; see {} for why each holds or fails (most fail by design: the paper's printed gains and reference, docs/paper-errata.md)",
+        "claims that hold: {}; see {} for why each holds or fails (most fail by design: the paper's printed gains and reference, docs/paper-notes.md)",
         held.join(", "),
         out.join("report.html").display()
     );

@@ -14,7 +14,7 @@ pub(crate) fn sweep_cmd(
     scenario: &str,
     param: &str,
     out: &Path,
-    set: &[String],
+    over: &Overrides,
     metrics: Vec<String>,
 ) -> Result<ExitCode> {
     let start = Instant::now();
@@ -27,8 +27,16 @@ pub(crate) fn sweep_cmd(
         metrics
     };
     sweep_outputs::check_metrics(&metrics).map_err(anyhow::Error::msg)?;
+    let metrics = sweep_outputs::expand_arrays(&metrics);
     let (key, values) = sweep::parse_param(param)?;
-    let text = scenario_text(scenario)?;
+    // On another vehicle: the base moved there (after --set, validated), each point's key set
+    // on it; without, the scenario's text and --set, as written.
+    let (text, set) = if over.vehicle.is_some() {
+        (load_with(scenario, over)?.to_toml(), Vec::new())
+    } else {
+        (scenario_text(scenario)?, over.set.clone())
+    };
+    let set = &set[..];
     // The points' nominal steps (a swept key may change the step or the horizon); a point that
     // does not load is reported by the sweep itself.
     let planned: u64 = values

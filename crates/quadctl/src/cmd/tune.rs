@@ -39,7 +39,7 @@ Outputs in --out DIR: tuned.toml (the full tuned scenario: `quadctl run DIR/tune
 convergence.csv (iteration, evaluations, best cost, parameters), convergence.png/svg, tune.json \
 and summary.md (parameters and cost breakdown before/after). The same command writes the same \
 bytes; the wall time is printed, not written. SIGINT/SIGTERM: the current iteration finishes, \
-the best point so far is written, exit 130.";
+the best point so far is written, exit 128 + the signal (130 SIGINT, 143 SIGTERM, 129 SIGHUP).";
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub(crate) enum StatArg {
@@ -92,14 +92,14 @@ pub(crate) struct TuneArgs {
 /// The handler of SIGINT, SIGTERM and SIGHUP: the first stops after the current iteration, a
 /// second exits at once (no file is half written: they are written at the end, atomically).
 fn on_signals() {
-    let _ = ctrlc::set_handler(|| {
+    crate::signals::set_handler(|_| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
             eprintln!(
                 "stopping: finishing the iteration, then writing the best point so far (signal again to stop at once)"
             );
         } else {
-            crate::outlock::exit_now(130);
+            crate::outlock::exit_now(i32::from(crate::signals::stopped_code()));
         }
     });
 }
@@ -113,6 +113,12 @@ fn progress_bar(iters: u64) -> Option<indicatif::ProgressBar> {
 
 pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
     let start_time = Instant::now();
+    if !(a.tol.is_finite() && a.tol >= 0.0) {
+        anyhow::bail!(
+            "--tol {}: must be a finite number ≥ 0 (0: stop after --max-iters only)",
+            a.tol
+        );
+    }
     let params = TunedParam::parse_list(&a.params).context("in --params")?;
     let weights = Weights::parse(&a.objective).context("in --objective")?;
     let stat = match a.stat {
@@ -186,6 +192,20 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         a.out.display(),
         a.out.join("tuned.toml").display()
     );
+    for (p, x) in r.params.iter().zip(&r.x_best) {
+        // Within 1e-6 of the range of a bound: the optimum may lie beyond it.
+        let near = |b: f64| (x - b).abs() <= 1e-6 * (p.hi - p.lo);
+        if let Some((which, b)) = [("lower", p.lo), ("upper", p.hi)]
+            .into_iter()
+            .find(|(_, b)| near(*b))
+        {
+            crate::warn!(
+                "`{}` ended at its {which} bound {} ({x}): the best point may lie beyond it; widen its range in --params and tune again",
+                p.key,
+                quadctl_sim::text::num(b)
+            );
+        }
+    }
     if r.best.stopped > 0 {
         crate::warn!(
             "at the tuned point {} of {} runs stopped early ({})",
@@ -196,7 +216,7 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
     }
     if r.stop == tune::StopReason::Interrupted {
         eprintln!("interrupted: the outputs hold the best point found so far");
-        return Ok(ExitCode::from(130));
+        return Ok(ExitCode::from(crate::signals::stopped_code()));
     }
     Ok(ExitCode::SUCCESS)
 }

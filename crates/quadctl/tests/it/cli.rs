@@ -985,11 +985,11 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     let out = d.join("out");
     let a = args(&out);
     let a: Vec<&str> = a.iter().map(String::as_str).collect();
-    // SIGTERM: graceful, exit 130, consistent partial outputs.
+    // SIGTERM: graceful, exit 143 (128 + 15), consistent partial outputs.
     let mut child = spawn_campaign(&a);
     wait_for_log_rows(&out, 1);
     signal(&child, "TERM");
-    assert_eq!(child.wait().unwrap().code(), Some(130), "SIGTERM exits 130");
+    assert_eq!(child.wait().unwrap().code(), Some(143), "SIGTERM exits 143");
     let after_term = interrupted_outputs_are_consistent(&out, 480);
     // Running again into the same directory continues; SIGKILL it after more rows.
     let mut child = spawn_campaign(&a);
@@ -1005,7 +1005,7 @@ fn sigterm_and_sigkill_then_resume_give_the_uninterrupted_bytes() {
     let mut child = spawn_campaign(&["--resume", path(&out)]);
     wait_for_log_rows(&out, log.lines().count());
     signal(&child, "HUP");
-    assert_eq!(child.wait().unwrap().code(), Some(130), "SIGHUP exits 130");
+    assert_eq!(child.wait().unwrap().code(), Some(129), "SIGHUP exits 129");
     // Resume to the end: the final outputs are those of the uninterrupted campaign.
     succeeds(&["campaign", "--resume", path(&out)]);
     for f in ["runs.csv", "runs.parquet"] {
@@ -1107,7 +1107,7 @@ fn a_huge_campaign_runs_in_bounded_memory() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     signal(&child, "TERM");
-    assert_eq!(child.wait().unwrap().code(), Some(130));
+    assert_eq!(child.wait().unwrap().code(), Some(143));
     assert!(peak < 100_000, "peak RSS {peak} kB over 100 MB");
     interrupted_outputs_are_consistent(&out, 10_000_000);
     let o = succeeds(&[

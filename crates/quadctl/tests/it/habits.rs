@@ -49,6 +49,19 @@ pub(super) fn refused(args: &[&str], needles: &[&str], absent: &[&str]) -> Strin
     err
 }
 
+/// `quadctl -q campaign robustness-paper --runs RUNS -o OUT`, which must succeed.
+pub(super) fn paper_campaign(runs: u32, out: &Path) {
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        &runs.to_string(),
+        "-o",
+        p(out),
+    ]);
+}
+
 pub(super) const SHORT: [&str; 4] = ["--no-figures", "--set", "sim.t_final_s=0.5", "-q"];
 
 pub(super) fn run_into(out: &Path, extra: &[&str]) -> Output {

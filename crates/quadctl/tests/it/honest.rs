@@ -1,6 +1,7 @@
-//! Nothing wrong: a metric means what its name and docs say.
+//! Nothing wrong: a metric means what its name and docs say, a flag is applied or refused, and
+//! an input is read within a bound.
 
-use super::habits::{ok, p, tmp};
+use super::habits::{ok, p, paper_campaign, tmp};
 
 /// The first time after which `ok` holds at every later row of the recorded series.
 fn settle_in_csv(csv: &str, col: &str, ok: impl Fn(f64) -> bool) -> Option<f64> {
@@ -58,5 +59,480 @@ fn a_run_settling_at_e0_minus_one_has_settled() {
             "{key}: {got} s, the recorded e0 says {want} s"
         );
     }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn sweep_flies_the_vehicle_it_is_given_and_reproduce_refuses_one() {
+    let d = tmp("sweepvehicle");
+    let short = ["--set", "sim.t_final_s=2", "-q", "--vehicle", "crazyflie2"];
+    let sw = d.join("sw");
+    let mut a = vec![
+        "sweep",
+        "xian2015",
+        "--param",
+        "controller.k2=10,20",
+        "-o",
+        p(&sw),
+        "--metrics",
+        "t_settle_ev_inf_1em2_s,rotor_range_n",
+    ];
+    a.extend(short);
+    ok(&a);
+    let csv = std::fs::read_to_string(sw.join("sweep.csv")).unwrap();
+    let row = csv.lines().nth(2).unwrap();
+    // The point k2 = 20 is `run` with the same --set and --vehicle, and not the paper's vehicle.
+    for (vehicle, same) in [(true, true), (false, false)] {
+        let r = d.join(format!("r{vehicle}"));
+        let mut a = vec![
+            "run",
+            "xian2015",
+            "-o",
+            p(&r),
+            "--no-figures",
+            "--set",
+            "controller.k2=20",
+        ];
+        a.extend(if vehicle { &short[..] } else { &short[..3] });
+        ok(&a);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(r.join("summary.json")).unwrap())
+                .unwrap();
+        let t = s["t_settle_ev_inf_1em2_s"].as_f64().unwrap();
+        let hi = s["rotor_range_n"][1].as_f64().unwrap();
+        let cells: Vec<f64> = row
+            .split(',')
+            .map(|c| c.parse().unwrap_or(f64::NAN))
+            .collect();
+        // (summary.json prints times to the step's digits; sweep.csv in full)
+        let matches = cells.iter().any(|c| (c - t).abs() < 1e-9) && cells.contains(&hi);
+        assert_eq!(matches, same, "vehicle {vehicle}: {row} against {t}, {hi}");
+    }
+    super::habits::refused(
+        &[
+            "reproduce",
+            "-o",
+            p(&d.join("rep")),
+            "--vehicle",
+            "crazyflie2",
+        ],
+        &["--vehicle", "paper's vehicle"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn inputs_are_read_within_a_bound() {
+    let d = tmp("bounded");
+    let t = std::time::Instant::now();
+    // A device: read no further than the bound (it used to fill memory).
+    super::habits::refused(
+        &["check", "/dev/zero"],
+        &["/dev/zero", "holds more than 4.0 MB"],
+        &[],
+    );
+    super::habits::refused(
+        &[
+            "run",
+            "waypoints",
+            "-o",
+            p(&d.join("o")),
+            "--set",
+            "reference={kind=\"csv\",path=\"/dev/zero\"}",
+        ],
+        &["reference.path", "holds more than 32.0 MB"],
+        &[],
+    );
+    // A scenario file over the bound is refused from its size, before it is parsed.
+    let big = d.join("big.toml");
+    std::fs::write(&big, format!("# {}\n", "x".repeat(5_000_000))).unwrap();
+    super::habits::refused(&["check", p(&big)], &["5.0 MB", "at most 4.0 MB"], &[]);
+    // A CSV of one long line of NULs: the message quotes 60 characters of it, not 1 MB.
+    let nul = d.join("nul.csv");
+    std::fs::write(&nul, vec![0u8; 1_000_000]).unwrap();
+    let err = super::habits::refused(
+        &[
+            "run",
+            "waypoints",
+            "-o",
+            p(&d.join("o")),
+            "--set",
+            &format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&nul)),
+        ],
+        &["header must be", "more characters"],
+        &[],
+    );
+    assert!(err.len() < 1000, "{} bytes of message", err.len());
+    assert!(t.elapsed() < std::time::Duration::from_secs(10));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn values_that_would_be_ignored_are_refused() {
+    use super::habits::refused;
+    let d = tmp("ignored");
+    refused(
+        &["check", "xian2015", "--set", "controller.k2=7\nfoo=1"],
+        &["another assignment (`foo`)"],
+        &[],
+    );
+    refused(
+        &["check", "xian2015", "--set", "controller.k2=1e309"],
+        &["`1e309` is beyond the range of a 64-bit float"],
+        &["invalid type"],
+    );
+    refused(&["-j", "0", "presets"], &["--threads 0"], &[]);
+    let tune = |extra: &[&str]| {
+        let mut a = vec![
+            "tune",
+            "xian2015",
+            "--params",
+            "controller.k2=1:50",
+            "-o",
+            "unused-tune-out",
+        ];
+        a.extend(extra);
+        a.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    let t = tune(&["--tol", "nan"]);
+    refused(
+        &t.iter().map(String::as_str).collect::<Vec<_>>(),
+        &["--tol NaN"],
+        &[],
+    );
+    let t = tune(&["--objective", "rms=0,effort=0,saturation=0,guard=0"]);
+    refused(
+        &t.iter().map(String::as_str).collect::<Vec<_>>(),
+        &["--objective", "every weight is 0"],
+        &[],
+    );
+    let head = "name = \"x\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\n";
+    let param =
+        "[[param]]\nkey = \"plant.mass_kg\"\ndist = { kind = \"uniform\", low = 1, high = 2 }\n";
+    for (body, needle) in [
+        (
+            format!("{head}[outcome]\nev_rms_max = -1\n"),
+            "outcome.ev_rms_max",
+        ),
+        (
+            format!("{head}[outcome]\nez_rms_max_m = nan\n"),
+            "outcome.ez_rms_max_m",
+        ),
+        (format!("{head}{param}{param}"), "param[1].key"),
+    ] {
+        let c = d.join("c.toml");
+        std::fs::write(&c, body).unwrap();
+        refused(&["campaign", p(&c), "-o", p(&d.join("o"))], &[needle], &[]);
+        assert!(!d.join("o").exists(), "{needle}: the output was created");
+    }
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["run", "xian2015", "-o", p(&d.join("r")), "-q"])
+        .env("QUADCTL_MAX_RECORD_MB", "abc")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("QUADCTL_MAX_RECORD_MB"));
+    assert!(!std::path::Path::new("unused-tune-out").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn statistics_say_how_many_runs_they_cover_and_ranges_keep_both_ends() {
+    let d = tmp("counts");
+    let c = d.join("c");
+    paper_campaign(30, &c);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.join("summary.json")).unwrap()).unwrap();
+    // runs.csv read as CSV (a failure's text holds commas, quoted).
+    let mut r = csv::Reader::from_path(c.join("runs.csv")).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    let total = s["statistics_runs"].as_u64().unwrap();
+    assert_eq!(total, 30);
+    let counts = s["quantile_runs"].as_object().unwrap();
+    assert!(counts.len() >= 5, "{counts:?}");
+    for (m, n) in counts {
+        let (used, out) = (n[0].as_u64().unwrap(), n[1].as_u64().unwrap());
+        assert_eq!(used + out, total, "{m}");
+        // Independently: the rows of runs.csv with a finite value of a scalar metric.
+        if let Some(i) = head.iter().position(|h| h == m) {
+            let finite = rows
+                .iter()
+                .filter(|r| r[i].parse::<f64>().is_ok_and(f64::is_finite))
+                .count() as u64;
+            assert_eq!(used, finite, "{m}");
+        }
+    }
+    let md = std::fs::read_to_string(c.join("campaign.md")).unwrap();
+    assert!(md.contains("| runs | left out |") && md.contains("(max of 3 elements)"));
+    // A sweep of a range metric shows its two ends.
+    let sw = d.join("sw");
+    ok(&[
+        "-q",
+        "sweep",
+        "xian2015",
+        "--param",
+        "controller.k2=10,20",
+        "-o",
+        p(&sw),
+        "--set",
+        "sim.t_final_s=2",
+        "--metrics",
+        "rotor_range_n",
+    ]);
+    let csv = std::fs::read_to_string(sw.join("sweep.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .ends_with("rotor_range_n[0],rotor_range_n[1]"),
+        "{csv}"
+    );
+    let lo: f64 = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(3)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(lo < 0.0, "the lower end of the rotor range: {lo}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn flags_that_would_be_ignored_or_blamed_on_another_are_named() {
+    use super::habits::refused;
+    let d = tmp("flags");
+    let c = d.join("c");
+    paper_campaign(4, &c);
+    refused(
+        &["campaign", "--resume", p(&c), "--shard", "1/2"],
+        &["leave out --shard 1/2"],
+        &[],
+    );
+    refused(
+        &[
+            "tune",
+            "xian2015",
+            "--params",
+            "controller.k2=1:50",
+            "--draws",
+            "0",
+            "-o",
+            p(&d.join("t")),
+        ],
+        &["--draws"],
+        &["`runs`"],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Values the engine cannot integrate are refused before the run with their key (they validated
+/// and then stopped the run at its first step, exit 2, naming nothing); extreme numbers in
+/// messages are printed in exponent form (1e-300 was 300 digits).
+#[test]
+fn values_the_engine_cannot_integrate_are_refused_with_their_key() {
+    use super::habits::{quadctl, refused};
+    for (set, needles) in [
+        (
+            "plant.mass_kg=1e-300",
+            &["`plant.kz_n_s_per_m`", "plant.mass_kg = 1e-300", "RK4"][..],
+        ),
+        (
+            "plant.inertia_kg_m2=[1.25,1.25,1e-300]",
+            &["`plant.damping_g[4]`", "plant.inertia_kg_m2[2] = 1e-300"],
+        ),
+        (
+            "plant.damping_g=[0.065,1e308,0.065,0.065,0.065,0.065]",
+            &["`plant.damping_g[1]`", "at 1 rad/s"],
+        ),
+        ("plant.kz_n_s_per_m=1e308", &["`plant.kz_n_s_per_m`"]),
+        (
+            "plant.gravity_m_s2=1e308",
+            &["`plant.gravity_m_s2`", "overflow"],
+        ),
+        ("initial.z_m=1e308", &["`initial.z_m`", "divergence bound"]),
+        ("initial.xy_m=[0,-2e6]", &["`initial.xy_m[1]`", "1e6 m"]),
+        ("initial.zdot_m_s=1e308", &["`initial.zdot_m_s`", "1e4 m/s"]),
+        (
+            "initial.omega_rad_s=[0,0,1e308]",
+            &["`initial.omega_rad_s[2]`"],
+        ),
+        (
+            "reference.attitude.amplitude_rad_s=[1e308,0.3,0.3]",
+            &["`reference.attitude.amplitude_rad_s[0]`"],
+        ),
+        (
+            "reference.altitude.a1_m=1e308",
+            &["`reference.altitude.a1_m`"],
+        ),
+        ("sim.t_final_s=1e-300", &["sim.t_final_s = 1e-300"]),
+    ] {
+        let err = refused(
+            &["check", "xian2015", "--set", set],
+            needles,
+            &["run stopped"],
+        );
+        assert!(
+            !err.contains(&"0".repeat(40)) && !err.contains(&"9".repeat(40)),
+            "{set}: {err}"
+        );
+    }
+    // The values of a warning too.
+    let d = tmp("extreme");
+    for set in [
+        "sim.lowpass_hz=1e-300",
+        "metrics.steady_window_s=[10,1e308]",
+    ] {
+        let o = quadctl(&[
+            "run",
+            "xian2015",
+            "-q",
+            "--no-figures",
+            "--set",
+            "sim.t_final_s=0.5",
+            "--set",
+            set,
+            "-o",
+            p(&d.join("o")),
+            "--force",
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{set}: {err}");
+        assert!(err.contains("not computed"), "{set}: {err}");
+        assert!(!err.contains(&"0".repeat(40)), "{set}: {err}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A latency longer than the run is refused; a tuned parameter that ends on a bound of its range
+/// is named (the optimum may lie beyond it).
+#[test]
+fn a_latency_longer_than_the_run_and_a_tune_ending_on_a_bound_are_named() {
+    use super::habits::{quadctl, refused};
+    refused(
+        &[
+            "check",
+            "xian2015-realistic",
+            "--set",
+            "sensors.latency_ticks=100000",
+        ],
+        &[
+            "`sensors.latency_ticks`",
+            "10000 controller ticks",
+            "never receive",
+        ],
+        &[],
+    );
+    ok(&[
+        "check",
+        "xian2015-realistic",
+        "--set",
+        "sensors.latency_ticks=9999",
+    ]);
+    let d = tmp("bound");
+    let tune = |range: &str| {
+        let o = quadctl(&[
+            "tune",
+            "xian2015",
+            "--params",
+            &format!("controller.k2={range}"),
+            "--set",
+            "sim.t_final_s=3",
+            "--set",
+            "metrics.steady_window_s=[2,3]",
+            "--set",
+            "metrics.settle_after_s=2",
+            "--max-iters",
+            "20",
+            "-q",
+            "--force",
+            "-o",
+            p(&d.join("t")),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = tune("1:25");
+    assert!(
+        err.contains("`controller.k2` ended at its upper bound 25 (")
+            && err.contains("widen its range"),
+        "{err}"
+    );
+    // Inside a wide range it ends away from the bounds, without the warning.
+    let err = tune("1:1000");
+    assert!(!err.contains("ended at its"), "{err}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Natural spline ends with too few waypoints, and a path beyond the divergence bound, are named
+/// as such (both said "the minimum-snap system is singular").
+#[test]
+fn a_spline_that_cannot_be_built_says_why() {
+    use super::habits::refused;
+    let wp = |n: usize| {
+        let pts = ["[0,0,1]", "[2,0,1.5]", "[2,2,1]", "[0,2,1.5]", "[0,0,1]"];
+        format!(
+            "reference={{kind=\"min-snap\",ends=\"natural\",segment_times_s=[{}],waypoints=[{}]}}",
+            vec!["3.0"; n - 1].join(","),
+            pts[..n]
+                .iter()
+                .map(|p| format!("{{position_m={p},yaw_rad=0}}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+    };
+    for n in [2, 3] {
+        refused(
+            &["check", "waypoints", "--set", &wp(n)],
+            &[
+                "`reference.ends`",
+                "natural ends need at least 4 waypoints (3 segments)",
+                "rest",
+            ],
+            &["singular"],
+        );
+    }
+    ok(&["check", "waypoints", "--set", &wp(4)]);
+    refused(
+        &[
+            "check",
+            "waypoints",
+            "--set",
+            "reference={kind=\"min-snap\",segment_times_s=[3],waypoints=[{position_m=[0,0,1],yaw_rad=0},{position_m=[1e308,0,1],yaw_rad=0}]}",
+        ],
+        &["`reference.waypoints[1].position_m[0]`", "divergence bound"],
+        &["singular"],
+    );
+    let d = tmp("spline");
+    let csv = d.join("far.csv");
+    std::fs::write(&csv, "t,x,y,z,yaw\n0,0,0,1,0\n1,1e308,0,1,0\n2,0,0,1,0\n").unwrap();
+    refused(
+        &[
+            "check",
+            "waypoints",
+            "--set",
+            &format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&csv)),
+        ],
+        &["line 3", "`x` is beyond 1e6 m"],
+        &["singular"],
+    );
+    std::fs::write(&csv, "t,x,y,z,yaw\n0,0,0,1,0\n1,1,0,1,0\n2,0,0,1,0\n").unwrap();
+    refused(
+        &[
+            "check",
+            "waypoints",
+            "--set",
+            &format!(
+                "reference={{kind=\"csv\",path=\"{}\",ends=\"natural\"}}",
+                p(&csv)
+            ),
+        ],
+        &["natural ends need at least 4 rows", "the file has 3"],
+        &["singular"],
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }

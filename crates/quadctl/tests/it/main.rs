@@ -1,6 +1,7 @@
 //! The CLI's integration tests, one binary.
 
 mod cli;
+mod fuzz;
 mod habits;
 mod honest;
 mod layout;

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use super::habits::{SHORT, names, ok, p, quadctl, refused, run_into, tmp};
+use super::habits::{SHORT, names, ok, p, paper_campaign, quadctl, refused, run_into, tmp};
 
 fn spawn(args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_quadctl"))
@@ -77,15 +77,7 @@ fn a_second_writer_is_refused_and_an_ended_ones_lock_taken_over() {
 fn inputs_and_other_commands_outputs_are_not_written_over() {
     let d = tmp("inputs");
     let cc = d.join("cc");
-    ok(&[
-        "-q",
-        "campaign",
-        "robustness-paper",
-        "--runs",
-        "4",
-        "-o",
-        p(&cc),
-    ]);
+    paper_campaign(4, &cc);
     let before = names(&cc);
     // A replay into the campaign it replays, or inside it: refused, even with --force.
     for o in [cc.clone(), cc.join("r0")] {
@@ -241,8 +233,8 @@ fn a_signal_leaves_the_previous_output_and_nothing_else() {
     ];
     for (sig, code) in [
         ("INT", Some(130)),
-        ("TERM", Some(130)),
-        ("HUP", Some(130)),
+        ("TERM", Some(143)),
+        ("HUP", Some(129)),
         ("KILL", None),
     ] {
         let mut child = spawn(&long);
@@ -303,4 +295,156 @@ fn a_closed_pipe_ends_quietly() {
 /// SIGPIPE's number on Linux.
 fn libc_sigpipe() -> i32 {
     13
+}
+
+#[test]
+fn a_killed_campaign_keeps_its_wall_time_for_the_throughput() {
+    let d = tmp("wall");
+    let out = d.join("c");
+    let mut child = spawn(&[
+        "-j",
+        "1",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "5000",
+        "-o",
+        p(&out),
+    ]);
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    while !line.starts_with("started:") {
+        line.clear();
+        assert!(err.read_line(&mut line).unwrap() > 0, "no `started:` line");
+    }
+    std::thread::sleep(Duration::from_millis(3500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // SIGKILL: no final write; the wall time kept every 2 s is in the run log's metadata.
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("runlog.json")).unwrap()).unwrap();
+    let wall = meta["wall_seconds"].as_f64().unwrap();
+    assert!((1.9..=3.6).contains(&wall), "wall_seconds {wall}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// `path`'s CSV with `edit(row, record)` applied to each data row (0-based), written back.
+fn edit_csv(path: &Path, mut edit: impl FnMut(usize, &mut Vec<String>) -> bool) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let mut w = csv::Writer::from_path(path).unwrap();
+    let mut h = header.clone();
+    edit(usize::MAX, &mut h);
+    w.write_record(&h).unwrap();
+    for (i, rec) in r.records().enumerate() {
+        let mut rec: Vec<String> = rec.unwrap().iter().map(String::from).collect();
+        if edit(i, &mut rec) {
+            w.write_record(&rec).unwrap();
+        }
+    }
+    w.flush().unwrap();
+}
+
+/// One digit of `v` changed (its last), still a number.
+fn flip_digit(v: &str) -> String {
+    let k = v.rfind(|c: char| c.is_ascii_digit()).unwrap();
+    let d = v.as_bytes()[k] - b'0';
+    format!("{}{}{}", &v[..k], (d + 1) % 10, &v[k + 1..])
+}
+
+#[test]
+fn a_changed_value_in_a_run_log_or_a_shard_is_found_and_named() {
+    let d = tmp("damage");
+    let col = |path: &Path, name: &str| {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        r.headers().unwrap().iter().position(|h| h == name).unwrap()
+    };
+    // A run log with a flipped digit: `--resume` names the file and the row.
+    let c = d.join("c");
+    paper_campaign(8, &c);
+    let log = c.join("runlog.csv");
+    let header = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        header.lines().next().unwrap().ends_with(",row_fnv1a64"),
+        "{header}"
+    );
+    let k = col(&log, "ev_norm_rms_window");
+    edit_csv(&log, |i, rec| {
+        if i == 2 {
+            rec[k] = flip_digit(&rec[k]);
+        }
+        true
+    });
+    refused(
+        &["-q", "campaign", "--resume", p(&c)],
+        &[
+            "runlog.csv",
+            "row 3 (run `",
+            "does not match its check `row_fnv1a64`",
+        ],
+        &["panicked"],
+    );
+    // The log of an older quadctl (no check column) still continues, and to the same bytes.
+    let fresh = d.join("fresh");
+    paper_campaign(8, &fresh);
+    std::fs::copy(fresh.join("runlog.csv"), &log).unwrap();
+    let last = col(&log, "row_fnv1a64");
+    edit_csv(&log, |i, rec| {
+        rec.truncate(last);
+        i == usize::MAX || i < 5
+    });
+    ok(&["-q", "campaign", "--resume", p(&c)]);
+    for f in ["runs.csv", "runs.parquet"] {
+        assert_eq!(
+            std::fs::read(c.join(f)).unwrap(),
+            std::fs::read(fresh.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // A shard's runs.csv with a changed value that still reads as a number: merge names the
+    // file and the row; the shard's outputs written again from its run log merge.
+    for k in [1, 2] {
+        ok(&[
+            "-q",
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "8",
+            "--shard",
+            &format!("{k}/2"),
+            "-o",
+            p(&d.join(format!("s{k}"))),
+        ]);
+    }
+    let csv = d.join("s2/runs.csv");
+    let k = col(&csv, "steps");
+    edit_csv(&csv, |i, rec| {
+        if i == 1 {
+            rec[k] = flip_digit(&rec[k]);
+        }
+        true
+    });
+    let (s1, s2, m) = (d.join("s1"), d.join("s2"), d.join("m"));
+    let merge = ["-q", "campaign", "merge", p(&s1), p(&s2), "-o", p(&m)];
+    refused(
+        &merge,
+        &[
+            "s2/runs.csv",
+            "does not match the check in",
+            "s2/summary.json",
+            "row 2 (run 5) differs from the shard's run log",
+            "--resume",
+        ],
+        &["panicked"],
+    );
+    assert!(!m.exists());
+    ok(&["-q", "campaign", "--resume", p(&s2)]);
+    ok(&merge);
+    assert_eq!(
+        std::fs::read(d.join("m/runs.csv")).unwrap(),
+        std::fs::read(fresh.join("runs.csv")).unwrap()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
 }

@@ -22,6 +22,7 @@
 //! * `csv`: a recorded `t,x,y,z,yaw` file through the same spline, its rows the knots.
 
 use core::ops::{Add, Mul};
+use std::path::Path;
 
 use nalgebra::Vector3;
 use quadctl_core::position::FlatSample;
@@ -143,7 +144,7 @@ pub enum TrajectoryRef {
     },
 }
 
-fn invalid(field: String, value: impl core::fmt::Debug, reason: &str) -> ConfigError {
+fn invalid(field: String, value: impl core::fmt::Debug, reason: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         field,
         value: format!("{value:?}"),
@@ -151,12 +152,25 @@ fn invalid(field: String, value: impl core::fmt::Debug, reason: &str) -> ConfigE
     }
 }
 
+/// A position of the trajectory: finite and inside the divergence bound at which the engine
+/// stops a run (a path out there could not be flown, and its spline overflows).
 fn finite3(at: &str, name: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
-    match v.iter().position(|x| !x.is_finite()) {
+    use crate::runner::DIVERGENCE_POSITION_M as BOUND;
+    match v.iter().position(|x| x.is_nan() || x.abs() >= BOUND) {
+        Some(i) if v[i].is_finite() => Err(invalid(
+            format!("{at}.{name}[{i}]"),
+            v[i],
+            format!("beyond {BOUND:.0e} m, the divergence bound at which the engine stops a run"),
+        )),
         Some(i) => Err(invalid(format!("{at}.{name}[{i}]"), v[i], "must be finite")),
         None => Ok(()),
     }
 }
+
+/// Natural ends (`p⁽⁴⁾ = p⁽⁵⁾ = p⁽⁶⁾ = 0` at both ends) need three segments: on one the six end
+/// conditions force the septic to a cubic that two knots cannot fix, and on two they are
+/// dependent too (the system is singular).
+const NATURAL_MIN_KNOTS: usize = 4;
 
 fn finite(at: &str, name: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
@@ -267,6 +281,16 @@ impl TrajectoryRef {
                         "at most 10001 waypoints (10000 segments)",
                     ));
                 }
+                if *ends == SplineEnds::Natural && waypoints.len() < NATURAL_MIN_KNOTS {
+                    return Err(invalid(
+                        format!("{at}.ends"),
+                        "natural",
+                        format!(
+                            "natural ends need at least {NATURAL_MIN_KNOTS} waypoints (3 segments), these are {}: use ends = \"rest\" or add waypoints",
+                            waypoints.len()
+                        ),
+                    ));
+                }
                 for (k, w) in waypoints.iter().enumerate() {
                     finite3(&format!("{at}.waypoints[{k}]"), "position_m", &w.position_m)?;
                     finite(&format!("{at}.waypoints[{k}]"), "yaw_rad", w.yaw_rad)?;
@@ -302,9 +326,10 @@ impl TrajectoryRef {
                 });
             }
             TrajectoryRef::Csv { path, ends } => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    invalid(format!("{at}.path"), path, &format!("cannot read: {e}"))
-                })?;
+                let text =
+                    crate::text::read_bounded(Path::new(path), MAX_CSV_BYTES).map_err(|e| {
+                        invalid(format!("{at}.path"), path, format!("cannot read: {e}"))
+                    })?;
                 let spline = csv_spline(&text, &format!("{at}.path"), *ends)?;
                 return Ok(Trajectory {
                     spec: self.clone(),
@@ -322,6 +347,10 @@ impl TrajectoryRef {
 /// Most rows a CSV trajectory may have: building the spline takes ≈ 2 KB a row (its band), so
 /// the limit bounds it near 200 MB (100 s at 1 kHz).
 pub const MAX_CSV_ROWS: usize = 100_000;
+
+/// Most bytes a CSV trajectory file may have, checked before it is read: 100,000 rows of five
+/// numbers at full precision with spaces (≈ 130 bytes a row) and comments fit.
+pub const MAX_CSV_BYTES: u64 = 32_000_000;
 
 /// The spline through the rows of a `t,x,y,z,yaw` CSV text; errors name `at` and the line.
 pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, ConfigError> {
@@ -345,7 +374,7 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
     if header != ["t", "x", "y", "z", "yaw"] {
         return Err(invalid(
             at.into(),
-            header.join(","),
+            crate::text::quoted(&header.join(",")),
             "the header must be `t,x,y,z,yaw`",
         ));
     }
@@ -357,7 +386,7 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
         if cells.len() != 5 {
             return Err(invalid(
                 format!("{at} line {no}"),
-                line,
+                crate::text::quoted(line),
                 "expected 5 values `t,x,y,z,yaw`",
             ));
         }
@@ -367,7 +396,23 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
                 .parse::<f64>()
                 .ok()
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| invalid(format!("{at} line {no}"), c, "not a finite number"))?;
+                .ok_or_else(|| {
+                    invalid(
+                        format!("{at} line {no}"),
+                        crate::text::quoted(c),
+                        "not a finite number",
+                    )
+                })?;
+        }
+        if let Some(k) = (1..4).find(|&k| v[k].abs() >= crate::runner::DIVERGENCE_POSITION_M) {
+            return Err(invalid(
+                format!("{at} line {no}"),
+                v[k],
+                format!(
+                    "`{}` is beyond 1e6 m, the divergence bound at which the engine stops a run",
+                    ["t", "x", "y", "z"][k]
+                ),
+            ));
         }
         if times.last().is_some_and(|&last| v[0] <= last) {
             return Err(invalid(
@@ -393,6 +438,16 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
     }
     if times.len() < 2 {
         return Err(invalid(at.into(), times.len(), "needs at least 2 rows"));
+    }
+    if ends == SplineEnds::Natural && times.len() < NATURAL_MIN_KNOTS {
+        return Err(invalid(
+            format!("{at} ends"),
+            "natural",
+            format!(
+                "natural ends need at least {NATURAL_MIN_KNOTS} rows (3 segments), the file has {}: use ends = \"rest\" or add rows",
+                times.len()
+            ),
+        ));
     }
     let dur: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
     SnapSpline::through(&knots, &dur, times[0], ends).ok_or_else(|| {

@@ -1,6 +1,7 @@
 //! Post-processing of a run: the metrics of `summary.json` (the low-pass of the equivalent
 //! control in [`lowpass`], a run in [`simulate`]).
 
+use crate::text::{num, num_prec};
 use serde::Serialize;
 
 use crate::config::MetricsConfig;
@@ -348,15 +349,25 @@ impl<'a> Samples<'a> {
                 "tv_u_per_s_window",
                 "switch_rate_hz_window",
             ],
-            &|| format!("steady window [{w0}, {w1}] s is outside the run (0 … {t_end} s)"),
+            &|| {
+                format!(
+                    "steady window [{}, {}] s is outside the run (0 … {} s)",
+                    num(w0),
+                    num(w1),
+                    num(t_end)
+                )
+            },
         );
         mark(
             self.win_lp.is_empty(),
             &["tau_hf_power_window_nm2", "u_hf_power_window_n2"],
             &|| {
                 format!(
-                    "no sample of the steady window [{w0}, {w1}] s lies outside the low-pass end effects ({:.3} … {:.3} s)",
-                    sup.lp_valid_s[0], sup.lp_valid_s[1]
+                    "no sample of the steady window [{}, {}] s lies outside the low-pass end effects ({} … {} s)",
+                    num(w0),
+                    num(w1),
+                    num_prec(sup.lp_valid_s[0], 3),
+                    num_prec(sup.lp_valid_s[1], 3)
                 )
             },
         );
@@ -372,15 +383,21 @@ impl<'a> Samples<'a> {
             ],
             &|| {
                 format!(
-                    "metrics.settle_after_s = {} s is after the end of the run ({t_end} s)",
-                    cfg.settle_after_s
+                    "metrics.settle_after_s = {} s is after the end of the run ({} s)",
+                    num(cfg.settle_after_s),
+                    num(t_end)
                 )
             },
         );
         mark(
             self.before_window.is_empty(),
             &["nhat_max_abs_before_window"],
-            &|| format!("the steady window starts at {w0} s, the run at 0 s: nothing before it"),
+            &|| {
+                format!(
+                    "the steady window starts at {} s, the run at 0 s: nothing before it",
+                    num(w0)
+                )
+            },
         );
         not_computed
     }

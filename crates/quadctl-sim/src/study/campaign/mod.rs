@@ -205,7 +205,11 @@ impl CampaignConfig {
             toml::Deserializer::parse(text).map_err(|e| ConfigError::Parse(e.to_string()))?,
         )
         .map_err(|e| {
-            ConfigError::Parse(format!("at `{}`: {}", e.path(), e.inner().message().trim()))
+            ConfigError::Parse(format!(
+                "at `{}`: {}",
+                e.path(),
+                crate::config::diagnose::short_floats(e.inner().message().trim().to_string())
+            ))
         })?;
         c.validate()?;
         Ok(c)
@@ -220,7 +224,27 @@ impl CampaignConfig {
                 "must be at least 1",
             ));
         }
+        for (name, v) in [
+            ("outcome.ev_rms_max", self.outcome.ev_rms_max),
+            ("outcome.ez_rms_max_m", self.outcome.ez_rms_max_m),
+            ("outcome.rotor_max_n", self.outcome.rotor_max_n),
+            ("outcome.pos_rms_max_m", self.outcome.pos_rms_max_m),
+        ] {
+            // A bound no run can meet (≤ 0, NaN) would classify every run as failed.
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(ConfigError::invalid(name, v, "must be positive and finite"));
+            }
+        }
         for (i, p) in self.params.iter().enumerate() {
+            if let Some(j) = self.params[..i].iter().position(|q| q.key == p.key) {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].key"),
+                    &p.key,
+                    format!(
+                        "param[{j}] draws the same key (the later draw would replace it): give each key once"
+                    ),
+                ));
+            }
             let f = |s: &str| format!("param[{i}].dist.{s}");
             match &p.dist {
                 // Each bound named by itself: the one that is not finite, else the pair.
@@ -234,7 +258,7 @@ impl CampaignConfig {
                     return Err(ConfigError::invalid(
                         f("high"),
                         high,
-                        format!("must exceed low = {low}"),
+                        format!("must exceed low = {}", crate::text::num(*low)),
                     ));
                 }
                 // A draw is low + u (high − low): the width must be a number too.
@@ -273,7 +297,7 @@ impl CampaignConfig {
                     return Err(ConfigError::invalid(
                         f("high"),
                         high,
-                        format!("must exceed low = {low}"),
+                        format!("must exceed low = {}", crate::text::num(*low)),
                     ));
                 }
                 Dist::Choice { values } if values.is_empty() => {

@@ -232,6 +232,13 @@ impl Weights {
                 }
             }
         }
+        if w.as_array().iter().all(|&v| v == 0.0) {
+            return Err(ConfigError::Flag {
+                flag: "--objective",
+                value: list.trim().to_string(),
+                reason: "every weight is 0: the objective would be 0 at every point, and the search could not move".into(),
+            });
+        }
         Ok(w)
     }
 }
@@ -274,6 +281,13 @@ pub struct Objective {
 /// A campaign of `runs` draws scaling `plant.mass_kg` and `plant.inertia_kg_m2` (one factor for
 /// the three elements) each by `U[1 − spread, 1 + spread]`, seeded by `seed`.
 pub fn draws_campaign(runs: u64, spread: f64, seed: u64) -> Result<CampaignConfig, ConfigError> {
+    if runs == 0 {
+        return Err(ConfigError::invalid(
+            "--draws",
+            runs,
+            "must be at least 1 (leave it out to tune on the scenario alone)",
+        ));
+    }
     if !(spread > 0.0 && spread < 1.0) {
         return Err(ConfigError::invalid(
             "--spread",

@@ -16,6 +16,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     let mut cfg: Option<CampaignConfig> = None;
     let mut base: Option<Option<String>> = None;
     let mut parts = Vec::new();
+    let mut checks = Vec::new();
     let mut wall = 0.0;
     for d in dirs {
         let (c, b) = stored_campaign(d)?;
@@ -49,6 +50,11 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         let s: serde_json::Value = serde_json::from_str(&text)
             .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
         parts.push(campaign_outputs::Table::read_csv(&d.join("runs.csv"))?);
+        checks.push(
+            s.get("runs_csv_fnv1a64")
+                .and_then(|v| v.as_str())
+                .map(String::from),
+        );
         wall += s
             .get("wall_seconds")
             .and_then(|v| v.as_f64())
@@ -79,6 +85,13 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
                 col(b),
                 col(a)
             );
+        }
+    }
+    // Then the bytes against the check each shard's summary holds (a summary of an older
+    // quadctl has none).
+    for ((d, p), want) in dirs.iter().zip(&parts).zip(&checks) {
+        if let Some(want) = want {
+            verify_runs_csv(d, p, want)?;
         }
     }
     let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
@@ -126,4 +139,41 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         out.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// Checks a shard's `runs.csv` against the check its `summary.json` holds; on a mismatch the
+/// error names the file and, where the shard's run log still has the runs, the first row that
+/// differs from it.
+fn verify_runs_csv(d: &Path, table: &campaign_outputs::Table, want: &str) -> Result<()> {
+    let path = d.join("runs.csv");
+    let bytes =
+        std::fs::read(&path).with_context(|| format!("cannot read `{}`", path.display()))?;
+    if campaign_outputs::fnv1a64(&bytes) == want {
+        return Ok(());
+    }
+    let row = campaign_outputs::Table::read_run_log(&d.join(super::runlog::LOG))
+        .ok()
+        .map(|l| l.table.sorted_unique())
+        .and_then(|log| {
+            (0..table.len().max(log.len()))
+                .find(|&i| {
+                    i >= table.len() || i >= log.len() || table.row_bytes(i) != log.row_bytes(i)
+                })
+                .map(|i| (i, log.len()))
+        })
+        .map_or(String::new(), |(i, n)| match table.run.get(i) {
+            Some(r) if i < n => {
+                format!("; row {} (run {r}) differs from the shard's run log", i + 1)
+            }
+            _ => format!(
+                "; it has {} rows where the shard's run log has {n}",
+                table.len()
+            ),
+        });
+    bail!(
+        "`{}` does not match the check in `{}` (changed or damaged after the shard wrote it){row}; write it again from the run log with `quadctl campaign --resume {}`, then merge",
+        path.display(),
+        d.join("summary.json").display(),
+        d.display()
+    )
 }

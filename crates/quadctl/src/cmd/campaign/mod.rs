@@ -112,9 +112,6 @@ pub(crate) enum CampaignAction {
     },
 }
 
-/// The exit code of a campaign stopped by a signal (outputs written, partial).
-pub(crate) const EXIT_STOPPED: u8 = 130;
-
 /// The campaign configuration and base scenario stored in a campaign output directory.
 pub(crate) fn stored_campaign(
     d: &Path,

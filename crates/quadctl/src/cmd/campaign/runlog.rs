@@ -46,6 +46,9 @@ pub(super) struct RunLog {
     pub(super) path: PathBuf,
     /// The columns (from the header), once known.
     names: Option<Vec<String>>,
+    /// Rows end with their check (every log this version starts; not one of an older quadctl's
+    /// logs, which it continues as they are).
+    checked: bool,
     synced: Instant,
 }
 
@@ -55,7 +58,8 @@ impl RunLog {
     pub(super) fn open(dir: &Path) -> Result<(Self, campaign_outputs::Table)> {
         use std::io::Seek;
         let path = dir.join(LOG);
-        let (table, valid) = campaign_outputs::Table::read_log(&path)?;
+        let read = campaign_outputs::Table::read_run_log(&path)?;
+        let (table, valid) = (read.table, read.valid);
         let mut file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -72,6 +76,7 @@ impl RunLog {
                 file,
                 path,
                 names,
+                checked: read.checked || valid == 0,
                 synced: Instant::now(),
             },
             table,
@@ -95,7 +100,11 @@ impl RunLog {
             }
         };
         self.file
-            .write_all(&t.csv_bytes(header))
+            .write_all(&if self.checked {
+                t.log_bytes(header)
+            } else {
+                t.csv_bytes(header)
+            })
             .map_err(|e| format!("cannot append to `{}`: {e}", self.path.display()))?;
         if self.synced.elapsed().as_secs_f64() >= 1.0 {
             self.sync()?;

@@ -13,7 +13,9 @@ static SIGNALS: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new
 
 /// A progress bar of `planned` runs on a terminal, none otherwise (or with `--quiet`).
 fn progress_bar(planned: u64) -> Option<indicatif::ProgressBar> {
-    crate::ui::bar(planned, "{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")
+    let b = crate::ui::bar(planned, "{bar:40} {pos}/{len} runs, {msg}, ETA {eta}")?;
+    b.set_message("0 not tracked");
+    Some(b)
 }
 
 /// The worker threads for `--threads`: at most the cores (the note of a cap is `main`'s).
@@ -92,7 +94,7 @@ impl Finish<'_> {
             self.out.display()
         );
         Ok(if interrupted {
-            ExitCode::from(EXIT_STOPPED)
+            ExitCode::from(crate::signals::stopped_code())
         } else {
             ExitCode::SUCCESS
         })
@@ -114,6 +116,12 @@ impl Target {
     /// The target of `--resume DIR`: the campaign stored there (a campaign or `--runs` given as
     /// well must be the same).
     fn resumed(a: &CampaignArgs, dir: &Path) -> Result<Target> {
+        if let Some(s) = &a.shard {
+            bail!(
+                "--resume {} continues the shard stored there: leave out --shard {s}",
+                dir.display()
+            );
+        }
         if let Some(o) = &a.out
             && !same_dir(o, dir)
         {
@@ -276,7 +284,7 @@ impl Target {
 /// Installs the handler of SIGINT, SIGTERM and SIGHUP: the first sets [`STOP`], a second [`ABORT`].
 fn on_signals() {
     use std::sync::atomic::Ordering;
-    let _ = ctrlc::set_handler(|| {
+    crate::signals::set_handler(|_| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
             eprintln!(
@@ -323,6 +331,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
         shard: a.shard.as_deref(),
     };
     let (mut n, mut failed) = (already, 0u64);
+    let mut kept_wall = Instant::now();
     // A marker for scripts and tests: the log is open, runs are starting (not with -q).
     if !quiet {
         eprintln!(
@@ -344,6 +353,14 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
         &mut |e| match e {
             campaign::Event::Rows(rows) => {
                 log.append(&rows)?;
+                // The wall time so far, kept every 2 s: a killed session's time counts in the
+                // throughput a resume reports (its runs do: they are in the log).
+                if kept_wall.elapsed() >= std::time::Duration::from_secs(2) {
+                    kept_wall = Instant::now();
+                    let mut m = finish.meta.clone();
+                    m.wall_seconds += finish.start.elapsed().as_secs_f64();
+                    write_meta(&t.out, &m).map_err(|e| format!("{e:#}"))?;
+                }
                 n += rows.len() as u64;
                 failed += rows
                     .iter()
@@ -363,7 +380,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
                 }
                 eprintln!("stopping at once: the runs in flight are dropped");
                 let code = match finish.write(&mut log, true) {
-                    Ok(_) => EXIT_STOPPED as i32,
+                    Ok(_) => i32::from(crate::signals::stopped_code()),
                     Err(e) => {
                         eprintln!("error: {e:#}");
                         1

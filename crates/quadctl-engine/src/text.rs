@@ -1,0 +1,129 @@
+//! Bounded text input: a file is read only up to a size stated before reading, so that a
+//! device (`/dev/zero`), a pipe or a huge file cannot fill memory; and values quoted in messages
+//! are cut to a readable length.
+
+use std::io::Read;
+use std::path::Path;
+
+/// Reads `path` as UTF-8 text of at most `max` bytes. A regular file larger than that is refused
+/// from its size, before anything is read; anything else (a device, a pipe) is read up to
+/// `max + 1` bytes and refused when it has more.
+pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
+    let too_big = |what: String| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("{what}; this input may be at most {}", size_text(max)),
+        )
+    };
+    let f = std::fs::File::open(path)?;
+    let meta = f.metadata()?;
+    if meta.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "it is a directory",
+        ));
+    }
+    if meta.is_file() && meta.len() > max {
+        return Err(too_big(format!("the file is {}", size_text(meta.len()))));
+    }
+    let mut bytes = Vec::new();
+    f.take(max + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(too_big(format!("it holds more than {}", size_text(max))));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
+}
+
+/// `n` bytes as `12 MB`, `3.4 kB` or `17 bytes`.
+fn size_text(n: u64) -> String {
+    match n {
+        0..1_000 => format!("{n} bytes"),
+        1_000..1_000_000 => format!("{:.1} kB", n as f64 / 1e3),
+        _ => format!("{:.1} MB", n as f64 / 1e6),
+    }
+}
+
+/// `x` for a message: as `{}` prints it (`0.4`, `20`), but in exponent form (`1e-300`, `2e301`)
+/// below 1e-4 or from 1e16 on in magnitude, where `{}` prints every digit.
+///
+/// ```
+/// use quadctl_engine::text::num;
+/// assert_eq!((num(20.0), num(0.0001), num(0.0)), ("20".into(), "0.0001".into(), "0".into()));
+/// assert_eq!((num(1e-300), num(-2e301)), ("1e-300".into(), "-2e301".into()));
+/// ```
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// [`num`] with `d` decimals (`{:.d$}`), or `d` decimals of the mantissa in exponent form.
+pub fn num_prec(x: f64, d: usize) -> String {
+    let a = x.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{x:.d$e}")
+    } else {
+        format!("{x:.d$}")
+    }
+}
+
+/// `s` cut to at most 60 characters (`…` and the count of the rest after it): a value quoted in
+/// a message stays one readable line (messages quote it with `{:?}`, which escapes control
+/// characters).
+pub fn quoted(s: &str) -> String {
+    const MAX: usize = 60;
+    let n = s.chars().count();
+    let head: String = s.chars().take(MAX).collect();
+    if n > MAX {
+        format!("{head}… ({} more characters)", n - MAX)
+    } else {
+        head
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_device_or_a_large_file_is_refused_without_being_read() {
+        let e = read_bounded(Path::new("/dev/zero"), 1000).unwrap_err();
+        assert!(e.to_string().contains("holds more than 1.0 kB"), "{e}");
+        let p = std::env::temp_dir().join(format!("quadctl-bounded-{}", std::process::id()));
+        std::fs::write(&p, "x".repeat(2001)).unwrap();
+        let e = read_bounded(&p, 2000).unwrap_err();
+        assert!(e.to_string().contains("the file is 2.0 kB"), "{e}");
+        std::fs::write(&p, "é".repeat(10)).unwrap();
+        assert_eq!(read_bounded(&p, 20).unwrap(), "é".repeat(10));
+        std::fs::write(&p, [0x66, 0xff]).unwrap();
+        assert!(
+            read_bounded(&p, 20)
+                .unwrap_err()
+                .to_string()
+                .contains("byte 1")
+        );
+        std::fs::remove_file(&p).unwrap();
+    }
+
+    #[test]
+    fn quoted_values_are_one_short_line() {
+        assert_eq!(quoted("1.5"), "1.5");
+        let q = quoted(&"\0".repeat(1000));
+        assert!(
+            q.starts_with("\0\0") && q.ends_with("… (940 more characters)"),
+            "{q}"
+        );
+        assert_eq!(
+            q.chars().count(),
+            60 + "… (940 more characters)".chars().count()
+        );
+    }
+}

@@ -1,0 +1,229 @@
+//! Values the engine cannot integrate, refused before the run with the key that holds them: an
+//! initial state or a reference beyond the divergence bounds at which the engine stops a run,
+//! and a drag so stiff for its mass or inertia that RK4's step is unstable. Without these a
+//! scenario that validates stops at its first step (exit 2) naming no key.
+
+use crate::error::ConfigError;
+use crate::reference::{AltitudeRef, AttitudeRef};
+use crate::runner::{DIVERGENCE_OMEGA_RAD_S, DIVERGENCE_POSITION_M, DIVERGENCE_SPEED_M_S};
+use crate::text::num;
+
+use super::Scenario;
+
+/// RK4's stability limit on the negative real axis: `|1 + z + z²/2 + z³/6 + z⁴/24| ≤ 1` for
+/// `z = −hλ` with `hλ ≤ 2.7853` (the root of that polynomial's modulus = 1, rounded down).
+pub const RK4_REAL_LIMIT: f64 = 2.785;
+
+impl Scenario {
+    /// See the module's documentation.
+    pub(super) fn validate_scale(&self) -> Result<(), ConfigError> {
+        let beyond = |field: String, v: f64, bound: f64, unit: &str| {
+            if v.abs() >= bound {
+                Err(ConfigError::invalid(
+                    field,
+                    v,
+                    format!(
+                        "beyond {bound:.0e} {unit}, the divergence bound at which the engine stops a run: the run could not start"
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        let ini = &self.initial;
+        beyond("initial.z_m".into(), ini.z_m, DIVERGENCE_POSITION_M, "m")?;
+        for (i, v) in ini.xy_m.iter().enumerate() {
+            beyond(format!("initial.xy_m[{i}]"), *v, DIVERGENCE_POSITION_M, "m")?;
+        }
+        beyond(
+            "initial.zdot_m_s".into(),
+            ini.zdot_m_s,
+            DIVERGENCE_SPEED_M_S,
+            "m/s",
+        )?;
+        for (i, v) in ini.omega_rad_s.iter().enumerate() {
+            beyond(
+                format!("initial.omega_rad_s[{i}]"),
+                *v,
+                DIVERGENCE_OMEGA_RAD_S,
+                "rad/s",
+            )?;
+        }
+        if let AttitudeRef::SinusoidRate {
+            amplitude_rad_s, ..
+        } = &self.reference.attitude
+        {
+            // ω_d = A ∘ sin(ft + φ) reaches |A_i|.
+            for (i, v) in amplitude_rad_s.iter().enumerate() {
+                beyond(
+                    format!("reference.attitude.amplitude_rad_s[{i}]"),
+                    *v,
+                    DIVERGENCE_OMEGA_RAD_S,
+                    "rad/s",
+                )?;
+            }
+        }
+        match self.reference.altitude {
+            // z_d of (84) stays within |a1| + |a2|.
+            AltitudeRef::Xian2015 { a1_m, a2_m, .. } => {
+                beyond(
+                    "reference.altitude.a1_m".into(),
+                    a1_m,
+                    DIVERGENCE_POSITION_M,
+                    "m",
+                )?;
+                beyond(
+                    "reference.altitude.a2_m".into(),
+                    a1_m.abs() + a2_m.abs(),
+                    DIVERGENCE_POSITION_M,
+                    "m (|a1| + |a2|)",
+                )?;
+            }
+            AltitudeRef::Constant { z_m } => beyond(
+                "reference.altitude.z_m".into(),
+                z_m,
+                DIVERGENCE_POSITION_M,
+                "m",
+            )?,
+        }
+        // No arm, moment arm or noise longer than any position the engine flies.
+        let p = &self.plant;
+        for (f, v) in [
+            ("plant.arm_m", p.arm_m),
+            ("plant.yaw_coeff_m", p.yaw_coeff_m),
+        ] {
+            beyond(f.into(), v, DIVERGENCE_POSITION_M, "m")?;
+        }
+        let s = &self.sensors;
+        beyond(
+            "sensors.altitude_noise_m".into(),
+            s.altitude_noise_m,
+            DIVERGENCE_POSITION_M,
+            "m",
+        )?;
+        if s.attitude_noise_deg > 180.0 {
+            return Err(ConfigError::invalid(
+                "sensors.attitude_noise_deg",
+                s.attitude_noise_deg,
+                "above 180°: no attitude error is larger",
+            ));
+        }
+        self.validate_stiffness()
+    }
+
+    /// A trajectory that leaves the divergence bounds (a size or a speed no run can follow:
+    /// `amplitude_m = 1e308`, `period_s = 1e-300`), found on samples every 1 ms of the run (at
+    /// most 10⁵ of them, evenly spaced).
+    pub(super) fn validate_trajectory_scale(
+        &self,
+        tr: &crate::trajectory::Trajectory,
+    ) -> Result<(), ConfigError> {
+        let t_end = self.sim.t_final_s;
+        let n = ((t_end / 1e-3).ceil()).clamp(1.0, 1e5) as usize;
+        for i in 0..=n {
+            let t = t_end * i as f64 / n as f64;
+            let f = tr.at(t);
+            // NaN (a reference that is not a number there) counts as beyond.
+            let beyond = |x: f64, b: f64| x.is_nan() || x >= b;
+            let p = f.p_m.iter().fold(
+                0.0,
+                |a: f64, x| if x.is_nan() { x.abs() } else { a.max(x.abs()) },
+            );
+            let v = f.v_m_s.norm();
+            let (what, value, bound, unit) = if beyond(p, DIVERGENCE_POSITION_M) {
+                ("a position", p, DIVERGENCE_POSITION_M, "m")
+            } else if beyond(v, DIVERGENCE_SPEED_M_S) {
+                ("a speed", v, DIVERGENCE_SPEED_M_S, "m/s")
+            } else {
+                continue;
+            };
+            return Err(ConfigError::invalid(
+                "reference",
+                value,
+                format!(
+                    "the trajectory reaches {what} of {} {unit} at t = {} s, beyond the divergence bound {bound:.0e} {unit} at which the engine stops a run: check its size and its times",
+                    crate::text::num_prec(value, 3),
+                    num(t)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The drags of (1): `m z̈ = −k_z ż + …` and `J_i ω̇_i = −(g_{2i−1} + g_{2i}|ω_i|) ω_i + …`
+    /// (87) decay at the rates `k_z/m` and `(g_{2i−1} + 2 g_{2i} ω_s)/J_i` (the slope of the
+    /// damping moment at the rate scale ω_s: the largest of |ω(0)|, the reference's rate
+    /// amplitude and 1 rad/s); RK4 with step h follows them only while `h·rate ≤`
+    /// [`RK4_REAL_LIMIT`].
+    fn validate_stiffness(&self) -> Result<(), ConfigError> {
+        let (p, h) = (&self.plant, self.sim.step_s);
+        let stiff = |field: String, v: f64, rate: f64, of: String| {
+            if h * rate > RK4_REAL_LIMIT {
+                Err(ConfigError::invalid(
+                    field,
+                    v,
+                    format!(
+                        "with {of} it damps at {} 1/s, too fast for sim.step_s = {} s: RK4 needs step × rate ≤ {RK4_REAL_LIMIT} (it is {}); check the value and the mass or inertia, or shorten sim.step_s",
+                        num(rate),
+                        num(h),
+                        num(h * rate)
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        stiff(
+            "plant.kz_n_s_per_m".into(),
+            p.kz_n_s_per_m,
+            p.kz_n_s_per_m / p.mass_kg,
+            format!("plant.mass_kg = {}", num(p.mass_kg)),
+        )?;
+        let mut w_s = self
+            .initial
+            .omega_rad_s
+            .iter()
+            .fold(1.0f64, |a, w| a.max(w.abs()));
+        if let AttitudeRef::SinusoidRate {
+            amplitude_rad_s, ..
+        } = &self.reference.attitude
+        {
+            w_s = amplitude_rad_s.iter().fold(w_s, |a, w| a.max(w.abs()));
+        }
+        for i in 0..3 {
+            let (g1, g2) = (p.damping_g[2 * i], p.damping_g[2 * i + 1]);
+            let j = p.inertia_kg_m2[i];
+            let of = format!("plant.inertia_kg_m2[{i}] = {}", num(j));
+            stiff(
+                format!("plant.damping_g[{}]", 2 * i),
+                g1,
+                g1 / j,
+                of.clone(),
+            )?;
+            stiff(
+                format!("plant.damping_g[{}]", 2 * i + 1),
+                g2,
+                (g1 + 2.0 * g2 * w_s) / j,
+                format!("{of} at {} rad/s", num(w_s)),
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RK4_REAL_LIMIT;
+
+    #[test]
+    fn the_rk4_limit_is_where_its_amplification_reaches_one() {
+        let amp = |x: f64| {
+            let z = -x;
+            (1.0 + z + z * z / 2.0 + z.powi(3) / 6.0 + z.powi(4) / 24.0).abs()
+        };
+        assert!(amp(RK4_REAL_LIMIT) <= 1.0);
+        assert!(amp(RK4_REAL_LIMIT + 1e-3) > 1.0);
+        // And every step up to it is stable.
+        assert!((1..=1000).all(|k| amp(RK4_REAL_LIMIT * f64::from(k) / 1000.0) <= 1.0));
+    }
+}
