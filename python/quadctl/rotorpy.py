@@ -147,6 +147,7 @@ class Controller:
         self.commands = 0
         self.last_error: Exception | None = None
         self._rate_warned = False
+        self._guard_warned = False
 
     def reset(self) -> None:
         self.law.reset()
@@ -191,9 +192,26 @@ class Controller:
         try:
             thrust, moment = self.law.step(meas, ref, self.dt)
         except Exception as e:  # a guard: hover thrust, no moment
+            # The state the guard met: RotorPy's t and the tilt of the body's z axis.
+            qw, qx, qy, qz = meas["q"]
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy)))))
+            where = f"quadctl.rotorpy.Controller at t = {t:.4f} s, actual tilt {tilt:.1f}°: "
             self.last_error = e
             if self.raise_on_guard:
+                e.args = (
+                    where + str(e) + " (an exception inside RotorPy's Environment.run loses its "
+                    "record: raise_on_guard=False keeps it, commanding hover thrust from then on)",
+                    *e.args[1:],
+                )
                 raise
+            if not self._guard_warned:
+                self._guard_warned = True
+                warnings.warn(
+                    where + str(e) + ": commanding hover thrust and zero moment for each refused "
+                    "tick (last_error holds the error)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
             thrust, moment = self.mass * 9.81, np.zeros(3)
         self.commands += 1
         self._t_last = t

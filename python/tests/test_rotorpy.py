@@ -117,3 +117,25 @@ def test_a_rate_that_does_not_match_the_calls_is_named_once():
         good = quadctl.rotorpy.Controller(FAST_MOTORS, rate_hz=500)
         for k in range(5):
             good.update(k / 500, state, traj.update(k / 500))
+
+
+def test_a_guard_names_the_time_and_the_tilt_and_how_to_keep_the_record():
+    import math
+
+    traj = HoverTraj(x0=np.array([0.0, 0.0, 1.0]))
+    a = math.radians(89.0)
+    tilted = {"x": np.array([0.0, 0.0, 1.0]), "q": np.array([math.sin(a / 2), 0.0, 0.0, math.cos(a / 2)])}
+    ctl = quadctl.rotorpy.Controller(FAST_MOTORS, rate_hz=RATE)
+    with pytest.raises(quadctl.GuardError, match=r"at t = 0\.0000 s, actual tilt 89\.0°: .*raise_on_guard=False keeps it"):
+        ctl.update(0.0, tilted, traj.update(0.0))
+    # Not raising: a warning once, hover thrust, the error kept.
+    ctl = quadctl.rotorpy.Controller(FAST_MOTORS, rate_hz=RATE, raise_on_guard=False)
+    with pytest.warns(RuntimeWarning, match=r"actual tilt 89\.0°.*commanding hover thrust"):
+        c = ctl.update(0.0, tilted, traj.update(0.0))
+    assert c["cmd_thrust"] == pytest.approx(FAST_MOTORS["mass"] * 9.81)
+    assert isinstance(ctl.last_error, quadctl.GuardError)
+    import warnings as w
+
+    with w.catch_warnings():
+        w.simplefilter("error")
+        ctl.update(1.0 / RATE, tilted, traj.update(1.0 / RATE))

@@ -273,11 +273,20 @@ impl VehicleConfig {
         if let Some([lo, hi]) = self.thrust_limits_n() {
             let weight = self.mass_kg * 9.81;
             if 4.0 * lo >= weight || 4.0 * hi <= weight {
+                // The key the file gave: speed limits are turned into thrusts by k_f ω².
+                let (key, given, how) = match self.rotor_speed_limits_rad_s {
+                    Some(w) if self.rotor_thrust_limits_n.is_none() => (
+                        "vehicle.rotor_speed_limits_rad_s",
+                        w,
+                        " (k_f ω² with thrust_coeff_n_per_rad2_s2)",
+                    ),
+                    _ => ("vehicle.rotor_thrust_limits_n", [lo, hi], ""),
+                };
                 return Err(ConfigError::invalid(
-                    "vehicle.rotor_thrust_limits_n",
-                    [lo, hi],
+                    key,
+                    given,
                     format!(
-                        "four rotors give {} to {} N: the weight m·g = {} N must lie inside",
+                        "four rotors give {} to {} N{how}: the weight m·g = {} N must lie inside",
                         crate::text::num(4.0 * lo),
                         crate::text::num(4.0 * hi),
                         crate::text::num(weight)

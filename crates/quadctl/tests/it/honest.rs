@@ -536,3 +536,30 @@ fn a_spline_that_cannot_be_built_says_why() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A vehicle whose rotor speed limits cannot hold its weight is named under the key it gives.
+#[test]
+fn rotor_speed_limits_that_cannot_hold_the_weight_are_named_as_given() {
+    use super::habits::refused;
+    let d = tmp("speeds");
+    let text = String::from_utf8(ok(&["show", "vehicle:hummingbird"]).stdout).unwrap();
+    let file = d.join("slow.toml");
+    std::fs::write(
+        &file,
+        text.replace(
+            "rotor_speed_limits_rad_s = [0.0, 1500.0]",
+            "rotor_speed_limits_rad_s = [0.0, 400.0]",
+        ),
+    )
+    .unwrap();
+    refused(
+        &["check", "xian2015", "--vehicle", p(&file)],
+        &[
+            "`vehicle.rotor_speed_limits_rad_s` = [0.0, 400.0]",
+            "k_f ω²",
+            "must lie inside",
+        ],
+        &["rotor_thrust_limits_n"],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
