@@ -41,13 +41,14 @@ def blocks(path: Path):
     lines = path.read_text(encoding="utf-8").splitlines()
     i = 0
     while i < len(lines):
-        m = re.match(r"^```(\w*)\s*$", lines[i])
+        # A fence: three backticks, then the language and any attributes (```sh title="…").
+        m = re.match(r"^\s*```\s*([\w-]*)", lines[i])
         if not m:
             i += 1
             continue
         start, info = i, m.group(1)
         j = i + 1
-        while j < len(lines) and not lines[j].startswith("```"):
+        while j < len(lines) and not re.match(r"^\s*```\s*$", lines[j]):
             j += 1
         prev = next((lines[k] for k in range(start - 1, -1, -1) if lines[k].strip()), "")
         s = SKIP.search(prev)
@@ -74,6 +75,8 @@ def commands(text: str):
 
 def run_sh(text: str, qbin: str, where: str) -> list[str]:
     errors = []
+    # Any `quadctl` of a line (after `&&`, in a pipe) is the binary under test.
+    env = {**os.environ, "PATH": f"{Path(qbin).resolve().parent}{os.pathsep}{os.environ.get('PATH', '')}"}
     with tempfile.TemporaryDirectory(prefix="quadctl-doc-") as d:
         for cmd in commands(text):
             m = EXIT.search(cmd)
@@ -81,13 +84,19 @@ def run_sh(text: str, qbin: str, where: str) -> list[str]:
             line = re.sub(r"^\s*cargo run --release -p quadctl --", f"{qbin}", cmd)
             line = re.sub(r"^\s*quadctl\b", qbin, line)
             t = time.time()
-            p = subprocess.run(
-                ["bash", "-c", line],
-                cwd=d,
-                capture_output=True,
-                text=True,
-                timeout=TIMEOUT_S,
-            )
+            try:
+                p = subprocess.run(
+                    ["bash", "-c", line],
+                    cwd=d,
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=TIMEOUT_S,
+                )
+            except subprocess.TimeoutExpired:
+                print(f"  FAILED (over {TIMEOUT_S} s)  {cmd[:100]}")
+                errors.append(f"{where}: `{cmd}` ran over {TIMEOUT_S} s")
+                continue
             took = time.time() - t
             status = "ok" if p.returncode == want else "FAILED"
             print(f"  {status} {took:5.1f} s  {cmd[:100]}")
@@ -102,9 +111,12 @@ def run_sh(text: str, qbin: str, where: str) -> list[str]:
 def run_py(code: str, where: str) -> list[str]:
     with tempfile.TemporaryDirectory(prefix="quadctl-doc-") as d:
         t = time.time()
-        p = subprocess.run(
-            [sys.executable, "-c", code], cwd=d, capture_output=True, text=True, timeout=TIMEOUT_S
-        )
+        try:
+            p = subprocess.run(
+                [sys.executable, "-c", code], cwd=d, capture_output=True, text=True, timeout=TIMEOUT_S
+            )
+        except subprocess.TimeoutExpired:
+            return [f"{where}: the Python block ran over {TIMEOUT_S} s"]
         took = time.time() - t
     ok = p.returncode == 0
     print(f"  {'ok' if ok else 'FAILED'} {took:5.1f} s  python block")
@@ -172,6 +184,7 @@ def main() -> int:
     for f in files:
         rel = f.resolve().relative_to(ROOT) if f.resolve().is_relative_to(ROOT) else f
         for line, info, text, skip in blocks(f):
+            info = {"bash": "sh", "shell": "sh", "console": "sh", "py": "python"}.get(info, info)
             if info not in ("sh", "python"):
                 continue
             where = f"{rel}:{line}"

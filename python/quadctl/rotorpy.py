@@ -42,6 +42,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import Xian2015Ofb
+from .errors import GuardError
 from .quaternion import from_xyzw, to_xyzw
 
 __all__ = ["Controller", "vehicle_from_quad_params"]
@@ -191,7 +192,7 @@ class Controller:
         }
         try:
             thrust, moment = self.law.step(meas, ref, self.dt)
-        except Exception as e:  # a guard: hover thrust, no moment
+        except GuardError as e:  # a guard: hover thrust, no moment (other errors raise)
             # The state the guard met: RotorPy's t and the tilt of the body's z axis.
             qw, qx, qy, qz = meas["q"]
             tilt = math.degrees(math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy)))))

@@ -314,6 +314,10 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(code) => code,
         Err(e) => {
+            // A signal is removing this command's staging directory and ends the process.
+            while outlock::exiting() {
+                std::thread::park();
+            }
             eprintln!("{} {}", ui::error_prefix(), error_chain(&e));
             ExitCode::from(1)
         }

@@ -354,7 +354,15 @@ impl Drop for OutDir {
     }
 }
 
+/// Exchanges the directories `a` and `b` atomically (Linux `renameat2(RENAME_EXCHANGE)`;
+/// elsewhere `ENOSYS`, and [`OutDir::commit`] moves the previous output aside).
+#[cfg(not(any(target_os = "linux", target_os = "android")))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
+    Err(std::io::Error::from_raw_os_error(libc::ENOSYS))
+}
+
 /// Exchanges the directories `a` and `b` atomically (Linux `renameat2(RENAME_EXCHANGE)`).
+#[cfg(any(target_os = "linux", target_os = "android"))]
 fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
     use std::os::unix::ffi::OsStrExt;
     let cstr = |p: &Path| {

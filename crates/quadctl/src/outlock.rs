@@ -40,9 +40,22 @@ pub(crate) fn forget(p: &Path) {
     }
 }
 
-/// Removes every remembered lock and staging directory, then ends the process with `code`.
+/// Set when [`exit_now`] has begun: the main thread, whose files it removes, then waits for the
+/// exit rather than report the files it can no longer write.
+static EXITING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether the process is ending by [`exit_now`].
+pub(crate) fn exiting() -> bool {
+    EXITING.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// Removes every remembered lock and staging directory, then ends the process with `code`. The
+/// registry stays locked to the end, so that a commit (which first [`forget`]s its staging
+/// directory) either happened before, and that directory is not removed, or waits for the exit.
 pub(crate) fn exit_now(code: i32) -> ! {
-    let paths = CLEANUP.lock().map(|v| v.clone()).unwrap_or_default();
+    EXITING.store(true, std::sync::atomic::Ordering::SeqCst);
+    let held = CLEANUP.lock();
+    let paths = held.as_ref().map(|v| (*v).clone()).unwrap_or_default();
     for p in paths.iter().rev() {
         // A directory another thread is still writing into can refuse once (a file created
         // between the listing and the removal): try again.
@@ -67,7 +80,12 @@ pub(crate) fn exit_now(code: i32) -> ! {
 /// (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 pub(crate) fn clean_up_on_signal() {
     crate::signals::set_handler(|_| {
-        eprintln!("stopped by a signal: nothing was written");
+        let staging = CLEANUP.lock().is_ok_and(|v| v.iter().any(|p| p.is_dir()));
+        if staging {
+            eprintln!("stopped by a signal: nothing was written");
+        } else {
+            eprintln!("stopped by a signal");
+        }
         exit_now(i32::from(crate::signals::stopped_code()))
     });
 }
@@ -184,10 +202,24 @@ fn utc(secs: u64) -> String {
 
 /// The lock file of output directory `out`: `.NAME.quadctl-lock` beside it.
 pub(crate) fn lock_path(out: &Path) -> PathBuf {
-    let name = out
+    // One lock whatever the spelling of the directory (`.`, `..`, `a/..`, relative or
+    // absolute): the lock of its resolved path.
+    let resolved =
+        std::fs::canonicalize(out).unwrap_or_else(|_| match (out.parent(), out.file_name()) {
+            (Some(p), Some(n)) => {
+                let p = if p.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    p
+                };
+                std::fs::canonicalize(p).map_or_else(|_| out.to_path_buf(), |p| p.join(n))
+            }
+            _ => out.to_path_buf(),
+        });
+    let name = resolved
         .file_name()
         .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    out.with_file_name(format!(".{name}{SUFFIX}"))
+    resolved.with_file_name(format!(".{name}{SUFFIX}"))
 }
 
 /// Whether `f` is still the file at `path` (a holder that ends removes its file: a process that

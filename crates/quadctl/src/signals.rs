@@ -61,12 +61,16 @@ pub(crate) fn set_handler(mut f: impl FnMut(i32) + Send + 'static) -> bool {
     let mut fds = [0 as libc::c_int; 2];
     // SAFETY: `fds` has room for the two descriptors pipe(2) writes.
     if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+        INSTALLED.store(false, Ordering::SeqCst);
         return false;
     }
     for fd in fds {
         // SAFETY: descriptors just opened; FD_CLOEXEC keeps them from child processes.
         unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
     }
+    // The handler's write never blocks (a full pipe already holds a signal to act on).
+    // SAFETY: the write end just opened.
+    unsafe { libc::fcntl(fds[1], libc::F_SETFL, libc::O_NONBLOCK) };
     PIPE.store(fds[1], Ordering::SeqCst);
     let read_end = fds[0];
     let spawned = std::thread::Builder::new()
@@ -88,12 +92,19 @@ pub(crate) fn set_handler(mut f: impl FnMut(i32) + Send + 'static) -> bool {
             }
         });
     if spawned.is_err() {
+        INSTALLED.store(false, Ordering::SeqCst);
         return false;
     }
     for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
         // SAFETY: a zeroed sigaction with an empty mask and a handler that only calls
-        // async-signal-safe functions.
+        // async-signal-safe functions; the previous action read first.
         unsafe {
+            let mut old: libc::sigaction = std::mem::zeroed();
+            libc::sigaction(sig, std::ptr::null(), &mut old);
+            // A signal the parent set to be ignored stays ignored (`nohup` ignores SIGHUP).
+            if old.sa_sigaction == libc::SIG_IGN {
+                continue;
+            }
             let mut sa: libc::sigaction = std::mem::zeroed();
             sa.sa_sigaction = deliver as extern "C" fn(libc::c_int) as libc::sighandler_t;
             sa.sa_flags = libc::SA_RESTART;

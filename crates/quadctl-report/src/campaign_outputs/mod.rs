@@ -459,7 +459,8 @@ impl Table {
                 let got = row_check(rec.iter().take(n.saturating_sub(1)));
                 if n != header.len() || want != got {
                     return Err(bad(format!(
-                        "row {row} (run `{}`) does not match its check `{ROW_CHECK}` (its values were changed or damaged after they were written); delete that row, and `--resume` runs it again",
+                        "row {row} (line {} of the file, run `{}`) does not match its check `{ROW_CHECK}` (its values were changed or damaged after they were written); delete that line, and `--resume` runs that run again",
+                        rec.position().map_or(row as u64 + 1, |p| p.line()),
                         quadctl_sim::text::quoted(rec.get(0).unwrap_or(""))
                     )));
                 }

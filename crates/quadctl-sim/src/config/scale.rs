@@ -125,10 +125,13 @@ impl Scenario {
             let f = tr.at(t);
             // NaN (a reference that is not a number there) counts as beyond.
             let beyond = |x: f64, b: f64| x.is_nan() || x >= b;
-            let p = f.p_m.iter().fold(
-                0.0,
-                |a: f64, x| if x.is_nan() { x.abs() } else { a.max(x.abs()) },
-            );
+            let p = f.p_m.iter().fold(0.0, |a: f64, x| {
+                if a.is_nan() || x.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(x.abs())
+                }
+            });
             let v = f.v_m_s.norm();
             let (what, value, bound, unit) = if beyond(p, DIVERGENCE_POSITION_M) {
                 ("a position", p, DIVERGENCE_POSITION_M, "m")
@@ -150,8 +153,8 @@ impl Scenario {
         Ok(())
     }
 
-    /// The drags of (1): `m z̈ = −k_z ż + …` and `J_i ω̇_i = −(g_{2i−1} + g_{2i}|ω_i|) ω_i + …`
-    /// (87) decay at the rates `k_z/m` and `(g_{2i−1} + 2 g_{2i} ω_s)/J_i` (the slope of the
+    /// The drags of (1): `m z̈ = −k_z ż + …` and `J_i ω̇_i = ∓(g_{2i−1} + g_{2i}|ω_i|) ω_i + …`
+    /// (87; the paper's sign adds it, `dissipative` subtracts it) act at the rates `k_z/m` and `(g_{2i−1} + 2 g_{2i} ω_s)/J_i` (the slope of the
     /// damping moment at the rate scale ω_s: the largest of |ω(0)|, the reference's rate
     /// amplitude and 1 rad/s); RK4 with step h follows them only while `h·rate ≤`
     /// [`RK4_REAL_LIMIT`].
@@ -163,7 +166,7 @@ impl Scenario {
                     field,
                     v,
                     format!(
-                        "with {of} it damps at {} 1/s, too fast for sim.step_s = {} s: RK4 needs step × rate ≤ {RK4_REAL_LIMIT} (it is {}); check the value and the mass or inertia, or shorten sim.step_s",
+                        "with {of} it acts at a rate of {} 1/s, too fast for sim.step_s = {} s: RK4 follows a rate only while step × rate ≤ {RK4_REAL_LIMIT}, its stability limit (here {}); check the value and the mass or inertia, or shorten sim.step_s",
                         num(rate),
                         num(h),
                         num(h * rate)

@@ -61,6 +61,17 @@ fn a_second_writer_is_refused_and_an_ended_ones_lock_taken_over() {
     let mut run = vec!["run", "xian2015", "-o", p(&out), "--force"];
     run.extend(SHORT);
     refused(&run, &[&pid], &[]);
+    // The same directory spelled from inside it (`.`, `../cc`) is the same lock.
+    for spelling in [".", "../cc"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .args(["campaign", "--resume", spelling])
+            .current_dir(&out)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{spelling}: {e}");
+        assert!(e.contains(&pid), "{spelling}: {e}");
+    }
     // SIGKILL: its lock stays, naming a process of this host that has ended; a resume takes it
     // over and completes the campaign.
     child.kill().unwrap();
@@ -381,7 +392,7 @@ fn a_changed_value_in_a_run_log_or_a_shard_is_found_and_named() {
         &["-q", "campaign", "--resume", p(&c)],
         &[
             "runlog.csv",
-            "row 3 (run `",
+            "row 3 (line 4 of the file, run `",
             "does not match its check `row_fnv1a64`",
         ],
         &["panicked"],
@@ -446,5 +457,79 @@ fn a_changed_value_in_a_run_log_or_a_shard_is_found_and_named() {
         std::fs::read(d.join("m/runs.csv")).unwrap(),
         std::fs::read(fresh.join("runs.csv")).unwrap()
     );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A signal its parent set to be ignored stays ignored (`nohup quadctl campaign …` keeps running
+/// when the terminal hangs up); the others still stop it, with 128 + the signal.
+#[test]
+fn an_ignored_hangup_stays_ignored() {
+    use std::os::unix::process::CommandExt;
+    let d = tmp("nohup");
+    let out = d.join("c");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_quadctl"));
+    cmd.args([
+        "-q",
+        "-j",
+        "1",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "100000",
+        "-o",
+        p(&out),
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::null());
+    // SAFETY: signal(2) only, between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::signal(libc::SIGHUP, libc::SIG_IGN);
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn().unwrap();
+    wait_for("the run log", || out.join("runlog.csv").is_file());
+    let pid = child.id().to_string();
+    let kill = |sig: &str| {
+        assert!(
+            Command::new("kill")
+                .args([format!("-{sig}"), pid.clone()])
+                .status()
+                .unwrap()
+                .success()
+        );
+    };
+    kill("HUP");
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(child.try_wait().unwrap().is_none(), "SIGHUP stopped it");
+    kill("TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A campaign's base scenario inside its --out is an input: `--force` does not delete it.
+#[test]
+fn a_campaign_does_not_empty_a_directory_holding_its_base_scenario() {
+    let d = tmp("campaign-inputs");
+    let out = d.join("c");
+    std::fs::create_dir_all(&out).unwrap();
+    let base = out.join("base-scenario.toml");
+    std::fs::write(&base, ok(&["show", "xian2015"]).stdout).unwrap();
+    let camp = d.join("camp.toml");
+    std::fs::write(
+        &camp,
+        format!(
+            "name = \"mine\"\nseed = 1\nruns = 2\nbase = \"{}\"\n",
+            p(&base)
+        ),
+    )
+    .unwrap();
+    refused(
+        &["campaign", p(&camp), "-o", p(&out), "--force"],
+        &["base-scenario.toml"],
+        &[],
+    );
+    assert!(base.is_file(), "the base scenario was deleted");
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -190,10 +190,15 @@ impl Target {
             .clone()
             .ok_or_else(|| anyhow::anyhow!("--out DIR is required"))?;
         let (cfg, base_text) = load_campaign(&spec, a.runs)?;
-        let spec_file: Vec<&Path> = [Path::new(&spec)]
-            .into_iter()
+        // The campaign file and the files it names (its base scenario, its vehicle), as given
+        // and beside the campaign file: none may be in --out, which `--force` empties.
+        let beside = Path::new(&spec).parent().unwrap_or(Path::new("."));
+        let named = std::iter::once(cfg.base.as_str()).chain(cfg.vehicle.as_deref());
+        let files: Vec<PathBuf> = std::iter::once(PathBuf::from(&spec))
+            .chain(named.flat_map(|n| [PathBuf::from(n), beside.join(n)]))
             .filter(|p| p.is_file())
             .collect();
+        let spec_file: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
         crate::outdir::check_inputs(&out, &spec_file)?;
         let lock = crate::outlock::OutLock::take(&crate::outdir::resolve(&out))?;
         // A campaign writes into its directory as it goes (its run log is what `--resume`
