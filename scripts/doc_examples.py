@@ -9,7 +9,8 @@ directory per block (so that a block's later lines see its earlier outputs); ``q
 in ``# exit N`` must exit N, every other 0. A block preceded by the HTML comment
 ``<!-- example: not run (why) -->`` is listed as not run, with the reason: a synopsis with
 placeholders, a command CI runs in a step of its own. A Python block runs with this
-interpreter (the test venv's, quadctl installed).
+interpreter (the test venv's, quadctl installed). The doctests run first, in this process; the
+blocks then run two at a time (each in its own directory), their lines printed in order.
 
 Usage: QUADCTL=target/release/quadctl python scripts/doc_examples.py [FILE.md ...]
 Exit 0 when every example ran as documented, 1 otherwise (each failure printed with its file
@@ -18,6 +19,7 @@ and line).
 
 from __future__ import annotations
 
+import concurrent.futures
 import doctest
 import importlib
 import inspect
@@ -73,7 +75,7 @@ def commands(text: str):
     return out
 
 
-def run_sh(text: str, qbin: str, where: str) -> list[str]:
+def run_sh(text: str, qbin: str, where: str, log: list[str]) -> list[str]:
     errors = []
     # Any `quadctl` of a line (after `&&`, in a pipe) is the binary under test.
     env = {**os.environ, "PATH": f"{Path(qbin).resolve().parent}{os.pathsep}{os.environ.get('PATH', '')}"}
@@ -94,12 +96,12 @@ def run_sh(text: str, qbin: str, where: str) -> list[str]:
                     timeout=TIMEOUT_S,
                 )
             except subprocess.TimeoutExpired:
-                print(f"  FAILED (over {TIMEOUT_S} s)  {cmd[:100]}")
+                log.append(f"  FAILED (over {TIMEOUT_S} s)  {cmd[:100]}")
                 errors.append(f"{where}: `{cmd}` ran over {TIMEOUT_S} s")
                 continue
             took = time.time() - t
             status = "ok" if p.returncode == want else "FAILED"
-            print(f"  {status} {took:5.1f} s  {cmd[:100]}")
+            log.append(f"  {status} {took:5.1f} s  {cmd[:100]}")
             if p.returncode != want:
                 errors.append(
                     f"{where}: `{cmd}` exited {p.returncode}, the docs say {want}:\n"
@@ -108,7 +110,7 @@ def run_sh(text: str, qbin: str, where: str) -> list[str]:
     return errors
 
 
-def run_py(code: str, where: str) -> list[str]:
+def run_py(code: str, where: str, log: list[str]) -> list[str]:
     with tempfile.TemporaryDirectory(prefix="quadctl-doc-") as d:
         t = time.time()
         try:
@@ -119,7 +121,7 @@ def run_py(code: str, where: str) -> list[str]:
             return [f"{where}: the Python block ran over {TIMEOUT_S} s"]
         took = time.time() - t
     ok = p.returncode == 0
-    print(f"  {'ok' if ok else 'FAILED'} {took:5.1f} s  python block")
+    log.append(f"  {'ok' if ok else 'FAILED'} {took:5.1f} s  python block")
     if ok:
         return []
     return [f"{where}: the Python block failed:\n" + textwrap.indent(p.stderr[-3000:], "    ")]
@@ -153,7 +155,9 @@ def docstrings(mod):
             yield f"{mod.__name__}.{name}", inspect.getdoc(obj) or ""
 
 
-def python_docs() -> list[str]:
+def python_docs(tasks: list) -> list[str]:
+    """Runs the doctests here (in this process: they import the package); adds the docstrings'
+    literal code blocks to `tasks`."""
     errors = []
     for name in ["quadctl", "quadctl.quaternion", "quadctl.errors", "quadctl.rotorpy"]:
         mod = importlib.import_module(name)
@@ -170,7 +174,7 @@ def python_docs() -> list[str]:
             errors.append(f"{name}: {r.failed} of {r.attempted} doctest examples failed (above)")
         for where, doc in docstrings(mod):
             for code in literal_blocks(doc):
-                errors += run_py(code, f"docstring of {where}")
+                tasks.append((f"docstring of {where}", "python", code))
     return errors
 
 
@@ -180,7 +184,7 @@ def main() -> int:
         print(f"error: no quadctl binary at `{qbin}` (set QUADCTL)", file=sys.stderr)
         return 1
     files = [Path(a) for a in sys.argv[1:]] or [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-    errors, ran, skipped = [], 0, []
+    errors, tasks, skipped = [], [], []
     for f in files:
         rel = f.resolve().relative_to(ROOT) if f.resolve().is_relative_to(ROOT) else f
         for line, info, text, skip in blocks(f):
@@ -191,11 +195,23 @@ def main() -> int:
             if skip:
                 skipped.append(f"{where}: {skip}")
                 continue
-            print(f"{where} ({info})")
-            ran += 1
-            errors += run_sh(text, qbin, where) if info == "sh" else run_py(text, where)
-    print("Python docstrings")
-    errors += python_docs()
+            tasks.append((where, info, text))
+    print("Python docstrings: doctests")
+    errors += python_docs(tasks)
+
+    # The examples are independent (a temporary directory each): two at a time, on the two
+    # cores CI has; each one's lines are printed together, in the documents' order.
+    def one(task):
+        where, info, text = task
+        log: list[str] = [f"{where} ({info})"]
+        errs = run_sh(text, qbin, where, log) if info == "sh" else run_py(text, where, log)
+        return log, errs
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        for log, errs in pool.map(one, tasks):
+            print("\n".join(log), flush=True)
+            errors += errs
+    ran = len(tasks)
     for s in skipped:
         print(f"not run: {s}")
     for e in errors:
