@@ -57,8 +57,7 @@ fn size_text(n: u64) -> String {
 /// assert_eq!((num(1e-300), num(-2e301)), ("1e-300".into(), "-2e301".into()));
 /// ```
 pub fn num(x: f64) -> String {
-    let a = x.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+    if exponent_form(x) {
         format!("{x:e}")
     } else {
         format!("{x}")
@@ -67,12 +66,17 @@ pub fn num(x: f64) -> String {
 
 /// [`num`] with `d` decimals (`{:.d$}`), or `d` decimals of the mantissa in exponent form.
 pub fn num_prec(x: f64, d: usize) -> String {
-    let a = x.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+    if exponent_form(x) {
         format!("{x:.d$e}")
     } else {
         format!("{x:.d$}")
     }
+}
+
+/// Whether [`num`] prints `x` in exponent form: finite, non-zero, outside [1e-4, 1e16).
+fn exponent_form(x: f64) -> bool {
+    let a = x.abs();
+    a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a)
 }
 
 /// `s` cut to at most 60 characters (`…` and the count of the rest after it): a value quoted in

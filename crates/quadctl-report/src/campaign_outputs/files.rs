@@ -16,12 +16,31 @@ pub const ROW_CHECK: &str = "row_fnv1a64";
 /// FNV-1a (64 bit) of `bytes`, as 16 hex digits: a check against accidental change (a damaged
 /// disk, an edit), not against tampering.
 pub fn fnv1a64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    let mut h = Fnv1a64::default();
+    h.update(bytes);
+    h.hex()
+}
+
+/// FNV-1a (64 bit) fed in pieces: [`fnv1a64`] of everything given to [`Fnv1a64::update`].
+struct Fnv1a64(u64);
+
+impl Default for Fnv1a64 {
+    fn default() -> Self {
+        Fnv1a64(0xcbf2_9ce4_8422_2325)
     }
-    format!("{h:016x}")
+}
+
+impl Fnv1a64 {
+    fn update(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+
+    fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
 }
 
 /// The check of one row's fields: [`fnv1a64`] of them joined by the unit separator (0x1F), so
@@ -85,35 +104,32 @@ pub(super) fn write_csv_to<W: std::io::Write>(
 
 /// Writes `runs.csv`; returns its [`fnv1a64`].
 pub(super) fn write_csv(path: &Path, t: &Table) -> Result<String, ReportError> {
-    /// A writer that hashes what passes through it (FNV-1a 64, as [`fnv1a64`]).
+    /// A writer that hashes what passes through it ([`fnv1a64`] of the file).
     struct Hashing<W> {
         inner: W,
-        h: u64,
+        h: Fnv1a64,
     }
     impl<W: std::io::Write> std::io::Write for Hashing<W> {
         fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
             let n = self.inner.write(buf)?;
-            for b in &buf[..n] {
-                self.h ^= u64::from(*b);
-                self.h = self.h.wrapping_mul(0x0000_0100_0000_01b3);
-            }
+            self.h.update(&buf[..n]);
             Ok(n)
         }
         fn flush(&mut self) -> std::io::Result<()> {
             self.inner.flush()
         }
     }
-    let mut hash = 0;
+    let mut hash = String::new();
     crate::output::atomic_write(path, |f| {
         let mut w = Hashing {
             inner: std::io::BufWriter::new(f),
-            h: 0xcbf2_9ce4_8422_2325,
+            h: Fnv1a64::default(),
         };
         write_csv_to(&mut w, t, true, false).map_err(std::io::Error::other)?;
-        hash = w.h;
+        hash = w.h.hex();
         Ok(())
     })?;
-    Ok(format!("{hash:016x}"))
+    Ok(hash)
 }
 
 /// Key-value metadata of `runs.parquet`: `quadctl.version`, `quadctl.campaign`, `quadctl.seed`,

@@ -344,8 +344,14 @@ impl Table {
 
     /// Reads `runs.csv` written by [`write()`].
     pub fn read_csv(path: &Path) -> Result<Self, ReportError> {
+        Ok(Self::read_csv_checked(path)?.0)
+    }
+
+    /// [`Table::read_csv`], and the file's [`fnv1a64`] (what `summary.json` records as
+    /// `runs_csv_fnv1a64`), from one read.
+    pub fn read_csv_checked(path: &Path) -> Result<(Self, String), ReportError> {
         let bytes = fs::read(path).map_err(io_err(path))?;
-        Ok(Self::parse_csv(path, &bytes, false)?.0)
+        Ok((Self::parse_csv(path, &bytes, false)?.0, fnv1a64(&bytes)))
     }
 
     /// Reads a run log (`runlog.csv`, rows appended as runs finish): the rows up to the last

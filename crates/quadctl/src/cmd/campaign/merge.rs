@@ -49,12 +49,10 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         })?;
         let s: serde_json::Value = serde_json::from_str(&text)
             .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
-        parts.push(campaign_outputs::Table::read_csv(&d.join("runs.csv"))?);
-        checks.push(
-            s.get("runs_csv_fnv1a64")
-                .and_then(|v| v.as_str())
-                .map(String::from),
-        );
+        let (table, got) = campaign_outputs::Table::read_csv_checked(&d.join("runs.csv"))?;
+        parts.push(table);
+        let want = s.get("runs_csv_fnv1a64").and_then(|v| v.as_str());
+        checks.push(want.filter(|w| *w != got).map(String::from));
         wall += s
             .get("wall_seconds")
             .and_then(|v| v.as_f64())
@@ -88,10 +86,10 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         }
     }
     // Then the bytes against the check each shard's summary holds (a summary of an older
-    // quadctl has none).
-    for ((d, p), want) in dirs.iter().zip(&parts).zip(&checks) {
-        if let Some(want) = want {
-            verify_runs_csv(d, p, want)?;
+    // quadctl has none): `checks` holds the ones that do not match.
+    for ((d, p), bad) in dirs.iter().zip(&parts).zip(&checks) {
+        if bad.is_some() {
+            return Err(damaged_runs_csv(d, p));
         }
     }
     let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
@@ -141,16 +139,11 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     Ok(ExitCode::SUCCESS)
 }
 
-/// Checks a shard's `runs.csv` against the check its `summary.json` holds; on a mismatch the
-/// error names the file and, where the shard's run log still has the runs, the first row that
-/// differs from it.
-fn verify_runs_csv(d: &Path, table: &campaign_outputs::Table, want: &str) -> Result<()> {
+/// The error of a shard whose `runs.csv` does not match the check its `summary.json` holds: it
+/// names the file and, where the shard's run log still has the runs, the first row that differs
+/// from it.
+fn damaged_runs_csv(d: &Path, table: &campaign_outputs::Table) -> anyhow::Error {
     let path = d.join("runs.csv");
-    let bytes =
-        std::fs::read(&path).with_context(|| format!("cannot read `{}`", path.display()))?;
-    if campaign_outputs::fnv1a64(&bytes) == want {
-        return Ok(());
-    }
     let row = campaign_outputs::Table::read_run_log(&d.join(super::runlog::LOG))
         .ok()
         .map(|l| l.table.sorted_unique())
@@ -170,7 +163,7 @@ fn verify_runs_csv(d: &Path, table: &campaign_outputs::Table, want: &str) -> Res
                 table.len()
             ),
         });
-    bail!(
+    anyhow::anyhow!(
         "`{}` does not match the check in `{}` (changed or damaged after the shard wrote it){row}; write it again from the run log with `quadctl campaign --resume {}`, then merge",
         path.display(),
         d.join("summary.json").display(),
