@@ -10,8 +10,8 @@ class                raised when
                      quaternion, a non-finite value (also a ``ValueError``)
 ``GuardError``       a law's own guard stopped it (``.guard``: ``attitude_barrier``,
                      ``tilt_singular``, ``non_finite_control``, ``thrust_direction``,
-                     ``tilt_limit``); a guard stopping a *simulated run* is not an exception:
-                     it is ``Run.outcome``
+                     ``tilt_limit``, ``body_tilt``); a guard stopping a *simulated run* is not
+                     an exception: it is ``Run.outcome``
 ``OutputError``      an output file could not be written
 ``Interrupted``      Ctrl-C during a campaign (also a ``KeyboardInterrupt``); ``.partial`` holds
                      the finished runs as ``{"columns", "data", ...}``

@@ -12,6 +12,10 @@ pub const NOMINAL_G_M_S2: f64 = 9.81;
 /// Default guard on `cos θ cos φ` of (67) (tilt ≈ 84°).
 pub const DEFAULT_TILT_MIN: f64 = 0.1;
 
+/// Default margin (deg) by which the position loop's measured tilt may exceed its largest desired
+/// tilt before the loop stops (75° with the default 60°).
+pub const DEFAULT_BODY_TILT_MARGIN_DEG: f64 = 15.0;
+
 /// Default guard on `|e0|` (attitude error ≈ 178.9°).
 pub const DEFAULT_E0_MIN: f64 = 1e-2;
 
@@ -47,6 +51,18 @@ pub fn ones3<T: Real>() -> nalgebra::Vector3<T> {
 #[cfg(feature = "serde")]
 pub fn is_ones3<T: Real>(v: &nalgebra::Vector3<T>) -> bool {
     v.iter().all(|x| *x == T::one())
+}
+
+/// [`DEFAULT_BODY_TILT_MARGIN_DEG`] as a serde default.
+#[cfg(feature = "serde")]
+pub fn default_body_tilt_margin_deg<T: Real>() -> T {
+    c(DEFAULT_BODY_TILT_MARGIN_DEG)
+}
+
+/// Whether the body tilt margin is the default (then not written).
+#[cfg(feature = "serde")]
+pub fn is_default_body_tilt_margin_deg<T: Real>(v: &T) -> bool {
+    *v == c::<T>(DEFAULT_BODY_TILT_MARGIN_DEG)
 }
 
 /// [`DEFAULT_TILT_MIN`] as a serde default (`#[serde(default = "…")]`).

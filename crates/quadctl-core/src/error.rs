@@ -101,6 +101,19 @@ pub enum ControlError {
         /// The threshold (cosine of the position loop's `guard_tilt_max_deg`).
         guard: f64,
     },
+    /// The position loop's measured tilt exceeds its guard: its thrust `u = F·b3` acts along the
+    /// measured body axis, which has left the desired one (the attitude loop lost its target).
+    #[error(
+        "measured tilt {tilt_deg:.2}° beyond the position loop's guard {guard_deg:.2}° (desired tilt {desired_deg:.2}°; its thrust u = F·b3 acts along the measured body axis)"
+    )]
+    BodyTilt {
+        /// The measured tilt of the body z axis from the vertical (deg).
+        tilt_deg: f64,
+        /// The guard (`guard_tilt_max_deg + guard_body_tilt_margin_deg`, at most 90°).
+        guard_deg: f64,
+        /// The tilt of the desired thrust direction (deg).
+        desired_deg: f64,
+    },
     /// A NaN or infinity appeared in a term.
     #[error("non-finite value in {term}")]
     NonFinite {

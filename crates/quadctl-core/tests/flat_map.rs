@@ -229,6 +229,7 @@ fn the_position_force_in_lanes_is_each_lanes_scalar_force() {
         vertical_switch: p.vertical_switch.map_phi(|x| gather(|_| x)),
         guard_force_min_n: gather(|_| p.guard_force_min_n),
         guard_tilt_max_deg: gather(|_| p.guard_tilt_max_deg),
+        guard_body_tilt_margin_deg: gather(|_| p.guard_body_tilt_margin_deg),
         force_scale: gather(|_| p.force_scale),
     };
     let v = |l: usize, s: f64| Vector3::new(0.3 * s - l as f64 * 0.1, -0.2 * s, 0.05 * l as f64);

@@ -32,7 +32,7 @@ pub enum ConfigError {
     },
     /// A `--set KEY=VALUE` that cannot be parsed or applied (no `=`, a bad key path, a value
     /// that is not TOML, a key the scenario does not have).
-    #[error("bad --set `{assignment}`: {reason}")]
+    #[error("bad --set `{}`: {reason}", crate::text::quoted_at(assignment, 300))]
     Override {
         /// The assignment as given (`KEY=VALUE`, or the key path alone).
         assignment: String,
@@ -232,6 +232,7 @@ pub fn control_guard_name(e: &ControlError) -> &'static str {
         ControlError::NonFinite { .. } => "non_finite_control",
         ControlError::ThrustDirection { .. } => "thrust_direction",
         ControlError::TiltLimit { .. } => "tilt_limit",
+        ControlError::BodyTilt { .. } => "body_tilt",
     }
 }
 

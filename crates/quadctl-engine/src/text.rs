@@ -83,11 +83,15 @@ fn exponent_form(x: f64) -> bool {
 /// a message stays one readable line (messages quote it with `{:?}`, which escapes control
 /// characters).
 pub fn quoted(s: &str) -> String {
-    const MAX: usize = 60;
+    quoted_at(s, 60)
+}
+
+/// [`quoted`] cut at `max` characters.
+pub fn quoted_at(s: &str, max: usize) -> String {
     let n = s.chars().count();
-    let head: String = s.chars().take(MAX).collect();
-    if n > MAX {
-        format!("{head}… ({} more characters)", n - MAX)
+    let head: String = s.chars().take(max).collect();
+    if n > max {
+        format!("{head}… ({} more characters)", n - max)
     } else {
         head
     }

@@ -3,6 +3,7 @@
 //! JSON). Every file is a function of the tune's inputs only (no times, no paths): the same
 //! command writes the same bytes.
 
+use quadctl_sim::text::num;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -118,11 +119,11 @@ pub fn summary_md(spec: &TuneSpec, r: &TuneResult, scenario: &str) -> String {
             md,
             "| `{}`{what} | [{}, {}] | {} | {} | {} |",
             p.key,
-            p.lo,
-            p.hi,
+            num(p.lo),
+            num(p.hi),
             if p.log { "log" } else { "linear" },
-            p.x0,
-            x
+            num(p.x0),
+            num(*x)
         );
     }
     md.push_str(

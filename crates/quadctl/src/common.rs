@@ -282,12 +282,20 @@ pub(crate) fn finish_run(
     if crate::ui::ui().json {
         crate::ui::print_json_file(&out.join("summary.json"))?;
     }
+    // A run stopped before its first step has no time per step to show.
+    let per_step = if m.steps == 0 {
+        String::new()
+    } else {
+        format!(
+            " ({:.0} ns/step)",
+            1e9 * m.integrate_seconds / m.steps as f64
+        )
+    };
     crate::say!(
-        "{}: {} RK4 steps integrated in {:.3} s ({:.0} ns/step); total {:.3} s; outputs in {}",
+        "{}: {} RK4 steps integrated in {:.3} s{per_step}; total {:.3} s; outputs in {}",
         name,
         m.steps,
         m.integrate_seconds,
-        1e9 * m.integrate_seconds / m.steps.max(1) as f64,
         start.elapsed().as_secs_f64(),
         out.display()
     );

@@ -279,6 +279,11 @@ macro_rules! axis_gains_params {
             pub fn params(&self) -> &$t<T> {
                 &self.params
             }
+
+            /// The parameters, for a caller in this crate that keeps them valid.
+            pub(crate) fn params_mut(&mut self) -> &mut $t<T> {
+                &mut self.params
+            }
         }
     };
 }

@@ -194,6 +194,11 @@ impl<T: Real> RiseFullState<T> {
     pub fn params(&self) -> &RiseParams<T> {
         &self.params
     }
+
+    /// The parameters, for a caller in this crate that keeps them valid.
+    pub(crate) fn params_mut(&mut self) -> &mut RiseParams<T> {
+        &mut self.params
+    }
 }
 
 impl<T: Real> RiseParams<T> {

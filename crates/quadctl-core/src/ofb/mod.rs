@@ -316,6 +316,11 @@ impl<T: Real> Xian2015Ofb<T> {
     pub fn params(&self) -> &Xian2015Params<T> {
         &self.params
     }
+
+    /// The parameters, for a caller in this crate that keeps them valid.
+    pub(crate) fn params_mut(&mut self) -> &mut Xian2015Params<T> {
+        &mut self.params
+    }
 }
 
 impl<T: Real> KernelLaw<T> for Xian2015Ofb<T> {

@@ -28,6 +28,13 @@ pub trait AttitudeLaw<T: Real>:
 {
     /// What the law measures of the vehicle.
     type Sensed: crate::measurement::Sensed<T>;
+
+    /// The law without its guard on the tilt factor `cos θ cos φ` of its own thrust (67): inside
+    /// the position loop that thrust is replaced by the loop's `u = F·b3`, which has no
+    /// `1/(cos θ cos φ)`; the loop guards the measured tilt itself (`guard_body_tilt_max_deg`).
+    /// What remains of the guard is `cos θ cos φ ≥ 0`, which the loop's stricter guard implies.
+    #[must_use]
+    fn without_thrust_guard(self) -> Self;
 }
 
 impl<S: Lane> AttitudeKernel<S> for Xian2015Params<S> {
@@ -52,6 +59,10 @@ impl<S: Lane> AttitudeKernel<S> for Xian2015Params<S> {
 
 impl<T: Real> AttitudeLaw<T> for crate::ofb::Xian2015Ofb<T> {
     type Sensed = OutputMeasurement<T>;
+    fn without_thrust_guard(mut self) -> Self {
+        self.params_mut().guards.tilt_min = T::zero();
+        self
+    }
 }
 
 /// [`AttitudeKernel`] and [`AttitudeLaw`] for full-state laws (`Input = FullStateInput`), invoked
@@ -85,6 +96,10 @@ macro_rules! full_state_attitude_law {
 
         impl<T: $crate::scalar::Real> $crate::position::AttitudeLaw<T> for $law<T> {
             type Sensed = $crate::measurement::FullStateMeasurement<T>;
+            fn without_thrust_guard(mut self) -> Self {
+                self.params_mut().guard_tilt_min = T::zero();
+                self
+            }
         }
 
         /// Every gain per lane: nothing is shared.

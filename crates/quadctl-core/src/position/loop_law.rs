@@ -15,7 +15,7 @@ use crate::batch::MAX_LANES;
 use crate::controller::{Command, LaneLaw, LaneStage, LaneState, PerLane};
 use crate::error::{ControlError, Term};
 use crate::ode::{OdeState, rk4_step};
-use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, mask_lane};
+use crate::scalar::{Lane, Mask, Real, all, c, finite, lane, mask_lane, to_f64};
 use core::convert::Infallible;
 
 use super::AttitudeTarget;
@@ -117,8 +117,10 @@ pub struct LoopTarget<T, P> {
     pub attitude_pre: P,
     /// The sum of the loop's filter states (finite exactly when they are).
     pub state_sum: T,
+    /// `b3·e3` of the measured attitude, `cos θ cos φ` (the loop's body tilt guard reads it).
+    pub cos_body_tilt: T,
     /// Per lane 0 where every check of the target passes (the loop's state, the flat map's
-    /// guards, the attitude law's input guards), NaN elsewhere.
+    /// guards, the body tilt, the attitude law's input guards), NaN elsewhere.
     pub poison: T,
 }
 
@@ -205,7 +207,10 @@ pub struct PositionKernel<S, K> {
     pub position: OfbPositionParams<S>,
     /// The flat map's guards.
     pub guards: FlatGuards<S>,
-    /// The attitude law's kernel.
+    /// Smallest `b3·e3` of the measured attitude ([`OfbPositionParams::cos_body_tilt_min`]).
+    pub cos_body_tilt_min: S,
+    /// The attitude law's kernel, without its own thrust's tilt guard
+    /// ([`AttitudeLaw::without_thrust_guard`](super::AttitudeLaw::without_thrust_guard)).
     pub attitude: K,
 }
 
@@ -230,24 +235,42 @@ impl<S: Lane, K: AttitudeKernel<S>> PositionKernel<S, K> {
         let a_in = K::input(&pre.input.sensed, &map.target);
         let (attitude_pre, a_ok) = self.attitude.prepare(&a_in);
         let state_sum = x.finiteness_sum();
-        let ok = finite(state_sum) & map.ok(&self.guards) & a_ok;
+        let cos_body_tilt = q.tilt_factor();
+        let ok = finite(state_sum)
+            & map.ok(&self.guards)
+            & cos_body_tilt.simd_ge(self.cos_body_tilt_min)
+            & a_ok;
         LoopTarget {
             position,
             map,
             attitude_pre,
             state_sum,
+            cos_body_tilt,
             poison: S::zero().select(ok, c(f64::NAN)),
         }
     }
 
     /// The first failed check of lane `l` of `t` before the attitude law's input guards: the
-    /// loop's state, then the flat map's guards.
+    /// loop's state, the flat map's guards, then the measured tilt.
     pub fn map_error(&self, t: &LoopTarget<S, K::Prepared>, l: usize) -> Option<ControlError> {
         use nalgebra::ComplexField;
         if !lane(t.state_sum, l).is_finite() {
             return Some(ControlError::NonFinite { term: Term::State });
         }
-        t.map.lane_error(&self.guards, l)
+        if let Some(e) = t.map.lane_error(&self.guards, l) {
+            return Some(e);
+        }
+        let (ct, ctmin) = (lane(t.cos_body_tilt, l), lane(self.cos_body_tilt_min, l));
+        // NaN fails the guard, as in the mask.
+        if ct.partial_cmp(&ctmin).is_none_or(|o| o.is_lt()) {
+            let deg = |x: S::Element| to_f64(x).clamp(-1.0, 1.0).acos().to_degrees();
+            return Some(ControlError::BodyTilt {
+                tilt_deg: deg(ct),
+                guard_deg: deg(ctmin),
+                desired_deg: deg(lane(t.map.cos_tilt, l)),
+            });
+        }
+        None
     }
 
     /// Each lane's first failed check of `t`.

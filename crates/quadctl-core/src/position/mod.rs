@@ -67,6 +67,15 @@ crate::defaults::params_type! {
         pub guard_force_min_n: T,
         /// Largest desired tilt (deg) of the thrust direction from the vertical.
         pub guard_tilt_max_deg: T,
+        /// How far (deg) the *measured* tilt of the body z axis may exceed `guard_tilt_max_deg`
+        /// before the loop stops (capped at 90°: thrust pointing down). The loop's thrust
+        /// `u = F·b3` has no `1/(cos θ cos φ)`, so this guard, not the attitude law's of (67),
+        /// bounds the flight: past it the attitude loop has lost its target. Default 15°.
+        #[serde(
+            default = "crate::defaults::default_body_tilt_margin_deg",
+            skip_serializing_if = "crate::defaults::is_default_body_tilt_margin_deg"
+        )]
+        pub guard_body_tilt_margin_deg: T,
         /// `r` of the similarity rule (`docs/vehicles.md`): the feedback force is `r·F_fb`, so
         /// that the error dynamics per unit mass are those of the gains on the paper's 2 kg.
         /// Default 1.
@@ -93,6 +102,7 @@ impl<T: Real> OfbPositionParams<T> {
             vertical_switch: Switching::Sign,
             guard_force_min_n: mass_kg * c(0.981),
             guard_tilt_max_deg: c(60.0),
+            guard_body_tilt_margin_deg: c(crate::defaults::DEFAULT_BODY_TILT_MARGIN_DEG),
             force_scale: mass_kg / c(2.0),
         }
     }
@@ -116,7 +126,24 @@ impl<T: Real> OfbPositionParams<T> {
         positive("command_filter_damping", self.command_filter_damping)?;
         self.lateral_switch.validate("lateral_switch.phi")?;
         self.vertical_switch.validate("vertical_switch.phi")?;
+        let m = self.guard_body_tilt_margin_deg;
+        if !(m >= T::zero() && m.is_finite()) {
+            return Err(ParamError {
+                field: "guard_body_tilt_margin_deg",
+                value: crate::scalar::to_f64(m),
+                reason: "must be non-negative and finite",
+            });
+        }
         FlatGuards::new(self.guard_force_min_n, self.guard_tilt_max_deg).map(|_| ())
+    }
+
+    /// The smallest accepted `b3·e3` of the measured attitude (the tilt factor `cos θ cos φ`):
+    /// the cosine of `guard_tilt_max_deg + guard_body_tilt_margin_deg`, at most 90°.
+    pub fn cos_body_tilt_min(&self) -> T {
+        let deg = (self.guard_tilt_max_deg + self.guard_body_tilt_margin_deg).min(c(90.0));
+        (deg * c::<T>(core::f64::consts::PI / 180.0))
+            .cos()
+            .max(T::zero())
     }
 }
 

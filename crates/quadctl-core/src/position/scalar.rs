@@ -42,14 +42,17 @@ where
 }
 
 impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
-    /// The loop with validated position gains around the (validated) attitude law.
+    /// The loop with validated position gains around the (validated) attitude law, whose own
+    /// thrust's tilt guard of (67) gives way to the loop's body tilt guard
+    /// ([`AttitudeLaw::without_thrust_guard`]).
     pub fn new(position: OfbPositionParams<T>, attitude: A) -> Result<Self, ParamError> {
         position.validate()?;
         Ok(Self {
             kernel: PositionKernel {
                 guards: FlatGuards::new(position.guard_force_min_n, position.guard_tilt_max_deg)?,
+                cos_body_tilt_min: position.cos_body_tilt_min(),
                 position,
-                attitude: *attitude.kernel(),
+                attitude: *attitude.without_thrust_guard().kernel(),
             },
             attitude,
         })
@@ -60,7 +63,8 @@ impl<T: Real, A: AttitudeLaw<T>> PositionLoop<T, A> {
         &self.kernel.position
     }
 
-    /// The attitude law.
+    /// The attitude law, as given (the loop flies it
+    /// [`without_thrust_guard`](AttitudeLaw::without_thrust_guard)).
     pub fn attitude(&self) -> &A {
         &self.attitude
     }
@@ -107,7 +111,7 @@ impl<T: Real, A: AttitudeLaw<T>> KernelLaw<T> for PositionLoop<T, A> {
         let a_in = <A::Kernel as AttitudeKernel<T>>::input(&input.sensed, &t.map.target);
         Ok(PositionLoopState {
             position,
-            attitude: KernelLaw::initial(&self.attitude, &a_in)?,
+            attitude: KernelLaw::initial(&self.attitude.without_thrust_guard(), &a_in)?,
         })
     }
 }
@@ -137,10 +141,14 @@ impl<T: Real, A: AttitudeLaw<T> + Batched<T>> Batched<T> for PositionLoop<T, A> 
     }
     fn gather<S: Lane + nalgebra::SimdValue<Element = T>>(laws: &[Self]) -> Self::Lanes<S> {
         let at = |l: usize| l.min(laws.len() - 1);
-        let a: [A; MAX_LANES] = core::array::from_fn(|l| laws[at(l)].attitude);
+        let a: [A; MAX_LANES] =
+            core::array::from_fn(|l| laws[at(l)].attitude.without_thrust_guard());
         PositionKernel {
             position: OfbPositionParams::gather_with(|l| *laws[at(l)].position()),
             guards: FlatGuards::gather_with(|l| laws[at(l)].kernel.guards),
+            cos_body_tilt_min: crate::fields::GatherField::gather_field::<S>(|l| {
+                laws[at(l)].kernel.cos_body_tilt_min
+            }),
             attitude: A::gather(&a[..S::LANES]),
         }
     }

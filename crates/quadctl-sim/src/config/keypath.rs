@@ -22,12 +22,21 @@ pub struct KeyPath {
     segments: Vec<Segment>,
 }
 
+/// The longest key path accepted (the longest of a scenario is about 40 characters).
+pub const MAX_KEY_CHARS: usize = 256;
+
 impl KeyPath {
     /// Parses `a.b[i].c`; the error is the reason (`empty key segment`, `bad index in …`).
     pub fn parse(key: &str) -> Result<Self, String> {
         let key = key.trim();
         if key.is_empty() {
             return Err("empty key segment".into());
+        }
+        let n = key.chars().count();
+        if n > MAX_KEY_CHARS {
+            return Err(format!(
+                "the key has {n} characters (at most {MAX_KEY_CHARS}; no key of a scenario is near that long)"
+            ));
         }
         let segments = key
             .split('.')

@@ -133,10 +133,18 @@ impl Scenario {
                 }
             });
             let v = f.v_m_s.norm();
-            let (what, value, bound, unit) = if beyond(p, DIVERGENCE_POSITION_M) {
-                ("a position", p, DIVERGENCE_POSITION_M, "m")
+            let (yaw, yaw_rate) = (f.yaw_rad.abs(), f.yaw_rate_rad_s.abs());
+            const STOPS: &str = "the divergence bound at which the engine stops a run";
+            let (what, value, bound, unit, why) = if beyond(p, DIVERGENCE_POSITION_M) {
+                ("a position", p, DIVERGENCE_POSITION_M, "m", STOPS)
             } else if beyond(v, DIVERGENCE_SPEED_M_S) {
-                ("a speed", v, DIVERGENCE_SPEED_M_S, "m/s")
+                ("a speed", v, DIVERGENCE_SPEED_M_S, "m/s", STOPS)
+            } else if beyond(yaw, crate::trajectory::YAW_BOUND_RAD) {
+                let why = "where an angle keeps less than 1e-10 rad of its heading";
+                ("a yaw", yaw, crate::trajectory::YAW_BOUND_RAD, "rad", why)
+            } else if beyond(yaw_rate, DIVERGENCE_OMEGA_RAD_S) {
+                let why = "the rate bound at which the engine stops a run";
+                ("a yaw rate", yaw_rate, DIVERGENCE_OMEGA_RAD_S, "rad/s", why)
             } else {
                 continue;
             };
@@ -144,7 +152,7 @@ impl Scenario {
                 "reference",
                 value,
                 format!(
-                    "the trajectory reaches {what} of {} {unit} at t = {} s, beyond the divergence bound {bound:.0e} {unit} at which the engine stops a run: check its size and its times",
+                    "the trajectory reaches {what} of {} {unit} at t = {} s, beyond {bound:.0e} {unit}, {why}: check its size and its times",
                     crate::text::num_prec(value, 3),
                     num(t)
                 ),

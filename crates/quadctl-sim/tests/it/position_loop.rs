@@ -614,3 +614,76 @@ fn the_papers_altitude_gains_on_x_and_y_lose_the_hover() {
         r.err()
     );
 }
+
+/// One sampled step of the loop around `attitude` (default gains, margin `margin_deg`) holding
+/// a hover at the measured position, the vehicle rolled by `tilt_deg`.
+fn tilted_step<A: AttitudeLaw<f64>>(
+    attitude: A,
+    sense: impl Fn(&PlantState) -> A::Sensed,
+    tilt_deg: f64,
+    margin_deg: Option<f64>,
+) -> Result<(), ControlError> {
+    let mut pp = OfbPositionParams::paper_like(2.0);
+    if let Some(m) = margin_deg {
+        pp.guard_body_tilt_margin_deg = m;
+    }
+    let mut ctl = quadctl_core::Sampled::new(PositionLoop::new(pp, attitude).unwrap());
+    let mut x = at_rest(x0_p());
+    x.q = Quat::from_axis_angle(&Vector3::x(), tilt_deg.to_radians());
+    let input = PositionInput {
+        p_m: plant_pos(&x),
+        sensed: sense(&x),
+        reference: FlatSample::hover(x0_p(), 0.0),
+    };
+    ctl.step(&input, 1e-3).map(|_| ())
+}
+
+#[test]
+fn the_position_loop_guards_the_measured_tilt_not_the_attitude_laws_thrust() {
+    // The loop's thrust is u = F·b3, not (67)'s u_eq/(cosθcosφ): the attitude law's tilt guard
+    // of (67) (cosθcosφ ≥ 0.1, 84.3°) gives way to the loop's own, at guard_tilt_max_deg +
+    // guard_body_tilt_margin_deg = 60° + 15° by default.
+    fn check<A: AttitudeLaw<f64>>(kind: &str, a: A, sense: impl Fn(&PlantState) -> A::Sensed) {
+        assert_eq!(tilted_step(a, &sense, 70.0, None), Ok(()), "{kind} at 70°");
+        for tilt in [80.0, 85.0, 95.0] {
+            match tilted_step(a, &sense, tilt, None) {
+                Err(
+                    e @ ControlError::BodyTilt {
+                        tilt_deg,
+                        guard_deg,
+                        desired_deg,
+                    },
+                ) => {
+                    assert!((tilt_deg - tilt).abs() < 1e-9, "{kind}: {e}");
+                    assert!((guard_deg - 75.0).abs() < 1e-9, "{kind}: {e}");
+                    assert!(desired_deg.abs() < 1e-6, "{kind}: {e}");
+                    let msg = e.to_string();
+                    assert!(
+                        msg.contains(&format!("measured tilt {tilt:.2}°")) && !msg.contains("(67)"),
+                        "{kind}: {msg}"
+                    );
+                }
+                r => panic!("{kind} at {tilt}°: {r:?}"),
+            }
+        }
+        // With a margin of 30° (capped at 90°) 85° flies: no guard of (67) is left inside.
+        assert_eq!(tilted_step(a, &sense, 85.0, Some(30.0)), Ok(()), "{kind}");
+        assert!(matches!(
+            tilted_step(a, &sense, 91.0, Some(30.0)),
+            Err(ControlError::BodyTilt { .. })
+        ));
+    }
+    check("xian2015-ofb", paper_attitude(), output);
+    for kind in ["pd-fullstate", "geometric-so3", "rise-fullstate"] {
+        match law(kind) {
+            AnyLaw::PdFullState(c) => check(kind, c, full),
+            AnyLaw::GeometricSo3(c) => check(kind, c, full),
+            AnyLaw::RiseFullState(c) => check(kind, c, full),
+            _ => unreachable!(),
+        }
+    }
+    let mut pp = OfbPositionParams::paper_like(2.0);
+    pp.guard_body_tilt_margin_deg = -1.0;
+    let e = PositionLoop::new(pp, paper_attitude()).unwrap_err();
+    assert_eq!(e.field, "guard_body_tilt_margin_deg");
+}

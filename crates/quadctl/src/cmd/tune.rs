@@ -200,9 +200,10 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
             .find(|(_, b)| near(*b))
         {
             crate::warn!(
-                "`{}` ended at its {which} bound {} ({x}): the best point may lie beyond it; widen its range in --params and tune again",
+                "`{}` ended at its {which} bound {} ({}): the best point may lie beyond it; widen its range in --params and tune again",
                 p.key,
-                quadctl_sim::text::num(b)
+                quadctl_sim::text::num(b),
+                quadctl_sim::text::num(*x)
             );
         }
     }

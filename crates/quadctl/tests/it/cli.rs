@@ -1764,3 +1764,46 @@ fn a_long_run_is_refused_up_front_with_an_estimate() {
         "estimate {rows} rows, recorded {recorded}"
     );
 }
+
+#[test]
+fn a_position_loop_started_tilted_names_the_measured_tilt_and_its_guard() {
+    // Rolled 80° at t = 0 on a trajectory: the loop's own guard on the measured tilt (60° + 15°)
+    // stops it, naming the tilt; the attitude law's thrust guard of (67) (84°) is not the
+    // loop's and is not cited. A run stopped before its first step shows no time per step.
+    let d = tmp("tilted-loop");
+    let out = d.join("o");
+    let (c, s) = (40f64.to_radians().cos(), 40f64.to_radians().sin());
+    let o = quadctl(&[
+        "run",
+        "figure8",
+        "--set",
+        &format!("initial.q=[{c},{s},0,0]"),
+        "--out",
+        path(&out),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("measured tilt 80.00° beyond the position loop's guard 75.00°")
+            && !err.contains("(67)")
+            && !err.contains("ns/step"),
+        "{err}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"body_tilt\""), "{summary}");
+    // A wider margin flies it (no guard of (67) inside the loop).
+    let o = quadctl(&[
+        "run",
+        "figure8",
+        "--set",
+        &format!("initial.q=[{c},{s},0,0]"),
+        "--set",
+        "controller.position.guard_body_tilt_margin_deg=25",
+        "--set",
+        "sim.t_final_s=0.05",
+        "--out",
+        path(&d.join("p")),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -563,3 +563,36 @@ fn rotor_speed_limits_that_cannot_hold_the_weight_are_named_as_given() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A yaw no heading can be read from (1e308 rad: it used to fly, exit 0, its heading rounding)
+/// and a yaw rate beyond the engine's rate bound are refused before the run, named; a yaw of
+/// many turns is flown.
+#[test]
+fn a_trajectory_yaw_beyond_its_bounds_is_refused_by_name() {
+    use super::habits::refused;
+    refused(
+        &["check", "figure8", "--set", "reference.yaw_rad=1e308"],
+        &["`reference`", "a yaw of 1.000e308 rad", "beyond 1e6 rad"],
+        &["0000000000"],
+    );
+    refused(
+        &["check", "step", "--set", "reference.to_yaw_rad=1e5"],
+        &["`reference`", "a yaw rate of", "beyond 1e4 rad/s"],
+        &[],
+    );
+    ok(&["check", "step", "--set", "reference.to_yaw_rad=100"]);
+    let d = tmp("yaw");
+    let csv = d.join("yaw.csv");
+    std::fs::write(&csv, "t,x,y,z,yaw\n0,0,0,1,0\n1,1,0,1,-1e308\n2,0,0,1,0\n").unwrap();
+    refused(
+        &[
+            "check",
+            "waypoints",
+            "--set",
+            &format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&csv)),
+        ],
+        &["line 3", "`yaw` is beyond 1e6 rad"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -167,6 +167,10 @@ fn finite3(at: &str, name: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
     }
 }
 
+/// The largest yaw (rad) a trajectory may reach: beyond it an `f64` angle keeps less than
+/// 1e-10 rad of its heading (its spacing at 1e6 is 1.2e-10), so the heading flown is rounding.
+pub const YAW_BOUND_RAD: f64 = 1e6;
+
 /// Natural ends (`p⁽⁴⁾ = p⁽⁵⁾ = p⁽⁶⁾ = 0` at both ends) need three segments: on one the six end
 /// conditions force the septic to a cubic that two knots cannot fix, and on two they are
 /// dependent too (the system is singular).
@@ -412,6 +416,13 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
                     "`{}` is beyond 1e6 m, the divergence bound at which the engine stops a run",
                     ["t", "x", "y", "z"][k]
                 ),
+            ));
+        }
+        if v[4].abs() >= YAW_BOUND_RAD {
+            return Err(invalid(
+                format!("{at} line {no}"),
+                v[4],
+                "`yaw` is beyond 1e6 rad, where an angle keeps less than 1e-10 rad of its heading",
             ));
         }
         if times.last().is_some_and(|&last| v[0] <= last) {

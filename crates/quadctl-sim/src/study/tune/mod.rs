@@ -82,6 +82,7 @@ use crate::config::Scenario;
 use crate::error::ConfigError;
 use crate::keypath::{KeyPath, Override};
 use crate::reference::AttitudeReference;
+use crate::text::num;
 
 mod cost;
 mod solve;
@@ -115,16 +116,20 @@ impl TunedParam {
                 let (lo, hi) = b
                     .split_once(':')
                     .ok_or_else(|| bad("expected bounds lo:hi after `=`".into()))?;
-                let num = |t: &str| {
+                let bound = |t: &str| {
                     t.trim()
                         .parse::<f64>()
                         .ok()
                         .filter(|v| v.is_finite())
                         .ok_or_else(|| bad(format!("bound `{}` is not a finite number", t.trim())))
                 };
-                let (lo, hi) = (num(lo)?, num(hi)?);
+                let (lo, hi) = (bound(lo)?, bound(hi)?);
                 if lo >= hi {
-                    return Err(bad(format!("bounds need lo < hi (got {lo}:{hi})")));
+                    return Err(bad(format!(
+                        "bounds need lo < hi (got {}:{})",
+                        num(lo),
+                        num(hi)
+                    )));
                 }
                 (k.trim(), Some([lo, hi]))
             }
@@ -464,20 +469,35 @@ pub fn resolve(
             };
             let [lo, hi] = match p.bounds {
                 Some(b) => b,
-                None if x0 > 0.0 && x0.is_finite() => [x0 / 10.0, x0 * 10.0],
+                None if x0 > 0.0 && (x0 * 10.0).is_finite() => [x0 / 10.0, x0 * 10.0],
+                None if x0 > 0.0 => {
+                    return Err(bad(format!(
+                        "start value {} has no finite default bounds [x0/10, 10·x0]: give bounds (`{}=lo:hi`)",
+                        num(x0),
+                        p.key
+                    )));
+                }
                 None => {
                     return Err(bad(format!(
-                        "start value {x0} is not positive: give bounds (`{}=lo:hi`)",
+                        "start value {} is not positive: give bounds (`{}=lo:hi`)",
+                        num(x0),
                         p.key
                     )));
                 }
             };
             if lo >= hi {
-                return Err(bad(format!("bounds need lo < hi (got {lo}:{hi})")));
+                return Err(bad(format!(
+                    "bounds need lo < hi (got {}:{})",
+                    num(lo),
+                    num(hi)
+                )));
             }
             if !(lo..=hi).contains(&x0) {
                 return Err(bad(format!(
-                    "start value {x0} is outside the bounds [{lo}, {hi}]"
+                    "start value {} is outside the bounds [{}, {}]",
+                    num(x0),
+                    num(lo),
+                    num(hi)
                 )));
             }
             Ok(ResolvedParam {

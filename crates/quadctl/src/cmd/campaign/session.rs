@@ -59,7 +59,13 @@ impl Finish<'_> {
             meta.wall_seconds,
         );
         summary.engine = meta.engine.clone();
-        campaign_outputs::write(self.out, &table, &summary)?;
+        campaign_outputs::write(self.out, &table, &summary).with_context(|| {
+            // The run log is complete and synced: nothing flown is lost.
+            format!(
+                "cannot write the campaign's outputs (its run log keeps every run flown: `quadctl campaign --resume {}` writes them once the cause is mended)",
+                self.out.display()
+            )
+        })?;
         list_written(self.out);
         if crate::ui::ui().json {
             crate::ui::print_json_file(&self.out.join("summary.json"))?;
