@@ -13,6 +13,8 @@ pub enum Term {
     Torque,
     /// The thrust command u of (67).
     Thrust,
+    /// The thrust `u = F·b3` of a law that flies a desired force (the position loop).
+    ForceThrust,
 }
 
 impl core::fmt::Display for Term {
@@ -23,6 +25,7 @@ impl core::fmt::Display for Term {
             Term::State => "controller state",
             Term::Torque => "torque τ (23)",
             Term::Thrust => "thrust u (67)",
+            Term::ForceThrust => "thrust u = F·b3",
         })
     }
 }

@@ -19,6 +19,9 @@ pub struct Claim {
     pub measure: &'static str,
     /// The measured value, the verdict, and why it fails (or holds only in part).
     judge: fn(&Ctx<'_>) -> Judged,
+    /// The metrics the verdict reads that a short run may leave not computed: then it cannot
+    /// hold (their placeholders, ±inf, would pass any bound).
+    reads: &'static [&'static str],
 }
 
 /// What a claim's judge returns.
@@ -35,48 +38,60 @@ pub const CLAIMS: &[Claim] = &[
         paper: "e0 → 1 in < 1 s (R16: printed \"→ 0\")",
         measure: "first time after which |e0| ≥ 0.99 for good < 1 s",
         judge: e0,
+        reads: &[],
     },
     Claim {
         id: "ev",
         paper: "e_v → 0 in < 10 s",
         measure: "first time after which ‖e_v‖∞ < 1e-2 for good < 10 s",
         judge: ev,
+        reads: &[],
     },
     Claim {
         id: "ez",
         paper: "e_z → 0 in < 1 s",
         measure: "first time after which |e_z| < 5 cm for good < 1 s",
         judge: ez,
+        reads: &[],
     },
     Claim {
         id: "omega",
         paper: "max |ω| ≈ 18°/s",
         measure: "max_i,t |ω_i| within ±25 % of 18°/s (all t)",
         judge: omega,
+        reads: &["omega_max_abs_deg_s", "omega_max_abs_after_deg_s"],
     },
     Claim {
         id: "tau",
         paper: "τ settles < 1 N·m",
         measure: "max |τ_i| equivalent (5 Hz low-pass of the full-rate signal), t ≥ 5 s, < 1 N·m (raw shown)",
         judge: tau,
+        reads: &["tau_lp_max_abs_settled_nm", "tau_max_abs_settled_nm"],
     },
     Claim {
         id: "u",
         paper: "u settles < 26 N",
         measure: "max u equivalent (5 Hz low-pass of the full-rate signal), t ≥ 5 s, < 26 N (raw shown)",
         judge: u,
+        reads: &["u_lp_range_settled_n", "u_range_settled_n"],
     },
     Claim {
         id: "f",
         paper: "f_i < 11 N",
         measure: "max f_i equivalent, all t (raw before the first switch), < 11 N (raw shown)",
         judge: rotors,
+        reads: &["rotor_lp_range_n", "rotor_range_n"],
     },
     Claim {
         id: "nn",
         paper: "NN outputs bounded (always stable)",
         measure: "run completes, max |n̂_i| ≤ Σ T_i/ε1 (the bound (38) implies), and no growth: max over the steady window ≤ max before it",
         judge: nn,
+        reads: &[
+            "nhat_max_abs",
+            "nhat_max_abs_window",
+            "nhat_max_abs_before_window",
+        ],
     },
 ];
 
@@ -222,6 +237,15 @@ pub fn evaluate_built(m: &Metrics, sc: &Scenario, built: Option<&Simulation>) ->
                 holds: j.holds,
                 why: j.why,
             };
+            if let Some((k, why)) = claim
+                .reads
+                .iter()
+                .find_map(|k| m.not_computed.get(*k).map(|w| (k, w)))
+            {
+                v.holds = false;
+                v.value = format!("not computed (`{k}`)");
+                v.why = Some(format!("`{k}` was not computed: {why}"));
+            }
             if !m.completed {
                 v.holds = false;
                 v.why = Some(format!(
@@ -426,10 +450,14 @@ fn rotors(x: &Ctx<'_>) -> Judged {
     let m = x.m;
     let holds = m.rotor_lp_range_n[1] < 11.0;
     let before_switch = m.first_switch_s.is_none_or(|ts| m.rotor_lp_peak_t_s < ts);
-    let settled = format!(
-        "after t ≥ {} s the low-passed range is {:.1} … {:.1} N",
-        m.settle_after_s, m.rotor_lp_range_settled_n[0], m.rotor_lp_range_settled_n[1]
-    );
+    let settled = if m.rotor_lp_range_settled_n.iter().all(|v| v.is_finite()) {
+        format!(
+            "after t ≥ {} s the low-passed range is {:.1} … {:.1} N",
+            m.settle_after_s, m.rotor_lp_range_settled_n[0], m.rotor_lp_range_settled_n[1]
+        )
+    } else {
+        format!("the range after t ≥ {} s is not computed", m.settle_after_s)
+    };
     let why = if !holds {
         Some(if x.p_zero {
             format!(

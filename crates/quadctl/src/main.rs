@@ -318,7 +318,13 @@ fn main() -> ExitCode {
             while outlock::exiting() {
                 std::thread::park();
             }
-            eprintln!("{} {}", ui::error_prefix(), error_chain(&e));
+            // Each line cut to a readable length (an input's line or value can be megabytes).
+            let text = error_chain(&e)
+                .lines()
+                .map(|l| quadctl_sim::text::quoted_at(l, 1000))
+                .collect::<Vec<_>>()
+                .join("\n");
+            eprintln!("{} {text}", ui::error_prefix());
             ExitCode::from(1)
         }
     }

@@ -431,12 +431,19 @@ where
         {
             return Some(e);
         }
-        LaneStage {
+        // The loop's own thrust is `u = F·b3`, not the attitude law's of (67).
+        match (LaneStage {
             command: st.command,
             diag: (),
             state_sum: S::zero(),
-        }
+        })
         .lane_error(l)
+        {
+            Some(ControlError::NonFinite { term: Term::Thrust }) => Some(ControlError::NonFinite {
+                term: Term::ForceThrust,
+            }),
+            e => e,
+        }
     }
 
     /// A sampled tick: the attitude target of the tick's start is held over the tick, as every

@@ -13,6 +13,9 @@ use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
 use crate::text::num;
 
+/// The longest scenario name accepted.
+pub const MAX_NAME_CHARS: usize = 200;
+
 impl Scenario {
     /// Checks every value; the error names the field, the value and the problem.
     pub fn validate(&self) -> Result<(), ConfigError> {
@@ -22,6 +25,17 @@ impl Scenario {
     /// [`Scenario::validate`], and the law it built to check the gains ([`Scenario::law`]):
     /// [`Scenario::build`] flies that law, so a law is built once.
     pub(super) fn validated_law(&self) -> Result<AnyLaw, ConfigError> {
+        // The name heads every message and file of the run: printable and short.
+        let n = self.name.chars().count();
+        if n > MAX_NAME_CHARS || self.name.chars().any(char::is_control) {
+            return Err(ConfigError::invalid(
+                "name",
+                crate::text::quoted(&self.name.escape_debug().to_string()),
+                format!(
+                    "a name has at most {MAX_NAME_CHARS} characters and no control characters (this one: {n})"
+                ),
+            ));
+        }
         self.validate_plant()?;
 
         let ini = &self.initial;
@@ -255,6 +269,15 @@ impl Scenario {
         nonneg("sensors.rate_hz", sn.rate_hz)?;
         nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
         nonneg("sensors.attitude_quantum", sn.attitude_quantum)?;
+        // A quaternion's components lie in [−1, 1]: a step of 1 or more rounds every one to
+        // −1, 0 or 1, which is no measurement (and the quantiser then passes q through).
+        if sn.attitude_quantum >= 1.0 {
+            return Err(ConfigError::invalid(
+                "sensors.attitude_quantum",
+                sn.attitude_quantum,
+                "must be below 1 (a step of the quaternion's components, which lie in [−1, 1]; 0: none)",
+            ));
+        }
         nonneg("sensors.altitude_noise_m", sn.altitude_noise_m)?;
         nonneg("sensors.altitude_quantum_m", sn.altitude_quantum_m)?;
         for (i, v) in sn.attitude_bias_deg.iter().enumerate() {

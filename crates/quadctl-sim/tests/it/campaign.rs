@@ -251,3 +251,42 @@ fn extreme_distribution_bounds_never_panic() {
         }
     }
 }
+
+/// A choice of values that are not numbers is recorded as the index of the drawn value (it was
+/// NaN in every row), and it is the value flown; `per_element` on a key of one value is refused.
+#[test]
+fn a_choice_of_words_records_which_was_drawn() {
+    let base = presets::load("xian2015", &[]).unwrap().to_toml();
+    let toml = "name = \"x\"\nseed = 3\nruns = 16\nbase = \"xian2015\"\n[[param]]\nkey = \"controller.attitude_filter_init\"\ndist = { kind = \"choice\", values = [\"p-zero\", \"rf-zero\"] }\n";
+    let c = CampaignConfig::from_toml(toml).unwrap();
+    let table: toml::Table = base.parse().unwrap();
+    let q_d0 = quadctl_sim::Scenario::from_toml(&base)
+        .unwrap()
+        .reference
+        .attitude
+        .q_d0();
+    let mut seen = [0; 2];
+    for i in 0..16 {
+        let d = sample(&c, &table, &q_d0, i).unwrap();
+        let idx = d.params[0].1;
+        assert!(idx == 0.0 || idx == 1.0, "run {i}: recorded {idx}");
+        seen[idx as usize] += 1;
+        let (_, sc) = quadctl_sim::campaign::scenario_of(&c, &base, i).unwrap();
+        let flown = toml::to_string(&sc).unwrap();
+        let want = ["p-zero", "rf-zero"][idx as usize];
+        assert!(
+            flown.contains(&format!("attitude_filter_init = \"{want}\"")),
+            "run {i}: {want} recorded, not flown"
+        );
+    }
+    assert!(seen[0] > 0 && seen[1] > 0, "{seen:?}");
+    let bad = "name = \"x\"\nseed = 3\nruns = 2\nbase = \"xian2015\"\n[[param]]\nkey = \"controller.k2\"\nper_element = true\ndist = { kind = \"uniform\", low = 1.0, high = 2.0 }\n";
+    let c = CampaignConfig::from_toml(bad).unwrap();
+    let e = quadctl_sim::campaign::scenario_of(&c, &base, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("controller.k2") && e.contains("per_element"),
+        "{e}"
+    );
+}

@@ -14,6 +14,12 @@ fn page(cmd: clap::Command) -> Result<Vec<u8>> {
     Ok(buf)
 }
 
+/// Whether `text` is a man page quadctl wrote for `name` (its `.TH` line names it).
+fn is_our_page(text: &[u8], name: &str) -> bool {
+    let text = String::from_utf8_lossy(text);
+    text.lines().any(|l| l.starts_with(&format!(".TH {name} ")))
+}
+
 /// `quadctl man`: the top page on stdout; `--out DIR`: `quadctl.1` and `quadctl-SUB.1` for
 /// every subcommand (and their subcommands).
 pub(crate) fn man_cmd(cmd: clap::Command, out: Option<&Path>) -> Result<ExitCode> {
@@ -26,28 +32,36 @@ pub(crate) fn man_cmd(cmd: clap::Command, out: Option<&Path>) -> Result<ExitCode
         return Ok(ExitCode::SUCCESS);
     };
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
-    let mut written = Vec::new();
-    fn pages(
-        cmd: clap::Command,
-        name: String,
-        dir: &Path,
-        written: &mut Vec<String>,
-    ) -> Result<()> {
+    // Every page rendered and every name checked before the first is written.
+    let mut pages_out = Vec::new();
+    fn pages(cmd: clap::Command, name: String, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {
         let cmd = cmd.name(&*Box::leak(name.clone().into_boxed_str()));
         for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
-            pages(
-                sub.clone(),
-                format!("{name}-{}", sub.get_name()),
-                dir,
-                written,
-            )?;
+            pages(sub.clone(), format!("{name}-{}", sub.get_name()), out)?;
         }
-        let file = dir.join(format!("{name}.1"));
-        quadctl_report::output::atomic_write_bytes(&file, &page(cmd)?)?;
-        written.push(file.display().to_string());
+        out.push((name, page(cmd)?));
         Ok(())
     }
-    pages(cmd.clone(), "quadctl".into(), dir, &mut written)?;
+    pages(cmd.clone(), "quadctl".into(), &mut pages_out)?;
+    for (name, _) in &pages_out {
+        let file = dir.join(format!("{name}.1"));
+        // A file of that name quadctl did not write is the user's: kept unless --force.
+        if let Ok(old) = std::fs::read(&file)
+            && !is_our_page(&old, name)
+            && !crate::ui::ui().force
+        {
+            anyhow::bail!(
+                "`{}` exists and is not a page quadctl wrote: choose another --out, or pass --force to replace it (nothing was written)",
+                file.display()
+            );
+        }
+    }
+    let mut written = Vec::new();
+    for (name, bytes) in &pages_out {
+        let file = dir.join(format!("{name}.1"));
+        quadctl_report::output::atomic_write_bytes(&file, bytes)?;
+        written.push(file.display().to_string());
+    }
     crate::say!("{} man pages in {}", written.len(), dir.display());
     Ok(ExitCode::SUCCESS)
 }

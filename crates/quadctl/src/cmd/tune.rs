@@ -61,18 +61,18 @@ pub(crate) struct TuneArgs {
     /// att, alt, pos, rms, effort, saturation, guard; unnamed terms keep their defaults).
     #[arg(long, value_name = "TERM=W,…", default_value = "")]
     objective: String,
-    /// Statistic of the cost over the draws.
-    #[arg(long, value_enum, default_value = "mean")]
-    stat: StatArg,
+    /// Statistic of the cost over the draws (of --draws or --campaign) [default: mean].
+    #[arg(long, value_enum)]
+    stat: Option<StatArg>,
     /// Draw the runs from a campaign (file or preset): its params, attitude, seed and runs.
     #[arg(long, value_name = "CAMPAIGN")]
     campaign: Option<String>,
     /// Fly N draws of mass and inertia (±--spread) per trial; with --campaign, its run count.
     #[arg(long, value_name = "N")]
     draws: Option<u64>,
-    /// Relative spread of the mass and inertia draws of --draws.
-    #[arg(long, default_value_t = 0.3)]
-    spread: f64,
+    /// Relative spread of the mass and inertia draws of --draws [default: 0.3].
+    #[arg(long)]
+    spread: Option<f64>,
     /// Seed of the draws (default: the campaign's, 1 for --draws).
     #[arg(long)]
     seed: Option<u64>,
@@ -88,6 +88,11 @@ pub(crate) struct TuneArgs {
     #[command(flatten)]
     over: Overrides,
 }
+
+/// Most draws a trial flies (their scenarios are held: ≈ 11 kB each).
+const MAX_DRAWS: u64 = 10_000;
+/// Most iterations of the search (each keeps its point: ≈ 0.5 kB).
+const MAX_ITERS: u64 = 100_000;
 
 /// The handler of SIGINT, SIGTERM and SIGHUP: the first stops after the current iteration, a
 /// second exits at once (no file is half written: they are written at the end, atomically).
@@ -119,9 +124,32 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
             a.tol
         );
     }
+    if a.max_iters > MAX_ITERS {
+        anyhow::bail!(
+            "--max-iters {}: at most {MAX_ITERS} (the search keeps each iteration's point for convergence.csv/svg)",
+            a.max_iters
+        );
+    }
+    if let Some(n) = a.draws.filter(|&n| n > MAX_DRAWS) {
+        anyhow::bail!(
+            "--draws {n}: at most {MAX_DRAWS} (every trial flies every draw, and their scenarios are held)"
+        );
+    }
+    // Settings of the draws, refused rather than ignored where there are none.
+    let drawn = a.draws.is_some() || a.campaign.is_some();
+    for (flag, given) in [("--stat", a.stat.is_some()), ("--seed", a.seed.is_some())] {
+        if given && !drawn {
+            anyhow::bail!("{flag} applies to the draws: give --draws N or --campaign");
+        }
+    }
+    if a.spread.is_some() && (a.draws.is_none() || a.campaign.is_some()) {
+        anyhow::bail!(
+            "--spread applies to the mass and inertia draws of --draws N (a campaign's draws are its own [[param]])"
+        );
+    }
     let params = TunedParam::parse_list(&a.params).context("in --params")?;
     let weights = Weights::parse(&a.objective).context("in --objective")?;
-    let stat = match a.stat {
+    let stat = match a.stat.unwrap_or(StatArg::Mean) {
         StatArg::Mean => Stat::Mean,
         StatArg::P95 => Stat::P95,
         StatArg::Max => Stat::Max,
@@ -129,6 +157,13 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
     let campaign = match (&a.campaign, a.draws) {
         (Some(spec), runs) => {
             let (mut c, _) = crate::cmd::campaign::load_campaign(spec, runs)?;
+            if c.runs > MAX_DRAWS {
+                anyhow::bail!(
+                    "campaign `{}` has {} runs: tune flies at most {MAX_DRAWS} draws per trial (give --draws N to take its first N)",
+                    c.name,
+                    c.runs
+                );
+            }
             if !c.set.is_empty() {
                 eprintln!(
                     "note: campaign `{}`: its base and `set` are not used (the tuned scenario is the base; apply them with --set)",
@@ -140,7 +175,11 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
             }
             Some(c)
         }
-        (None, Some(n)) => Some(tune::draws_campaign(n, a.spread, a.seed.unwrap_or(1))?),
+        (None, Some(n)) => Some(tune::draws_campaign(
+            n,
+            a.spread.unwrap_or(0.3),
+            a.seed.unwrap_or(1),
+        )?),
         (None, None) => None,
     };
     let sc = load_with(&a.scenario, &a.over)?;

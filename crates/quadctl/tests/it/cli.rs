@@ -1807,3 +1807,65 @@ fn a_position_loop_started_tilted_names_the_measured_tilt_and_its_guard() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn a_claim_whose_metric_was_not_computed_does_not_hold() {
+    // A 0.5 s run: the settled metrics (t ≥ 5 s) and the steady window's are not computed;
+    // their placeholders (±inf) used to pass the bounds ("u settles < 26 N: OK -inf N").
+    let d = tmp("short-claims");
+    let o = succeeds(&[
+        "reproduce",
+        "--out",
+        path(&d.join("r")),
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.5",
+    ]);
+    let md = std::fs::read_to_string(d.join("r/report.md")).unwrap();
+    for claim in [
+        "τ settles < 1 N·m",
+        "u settles < 26 N",
+        "NN outputs bounded",
+    ] {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {claim}")))
+            .unwrap_or_else(|| panic!("no row for {claim}: {md}"));
+        assert!(
+            !row.contains("**holds**") && row.contains("not computed"),
+            "{row}"
+        );
+    }
+    assert!(!md.contains("inf N"), "{md}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(!out.contains("OK -inf"), "{out}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn man_pages_do_not_replace_a_users_file() {
+    let d = tmp("man");
+    let mine = d.join("quadctl-run.1");
+    std::fs::write(&mine, "MY NOTES\n").unwrap();
+    let o = quadctl(&["man", "--out", path(&d)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("quadctl-run.1") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&mine).unwrap(), "MY NOTES\n");
+    assert!(
+        !d.join("quadctl.1").exists(),
+        "a page was written before the refusal"
+    );
+    // Its own pages are replaced without --force; the user's with it.
+    succeeds(&["man", "--out", path(&d), "--force"]);
+    succeeds(&["man", "--out", path(&d)]);
+    assert!(
+        std::fs::read_to_string(&mine)
+            .unwrap()
+            .contains(".TH quadctl-run 1")
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

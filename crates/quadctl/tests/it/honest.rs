@@ -596,3 +596,49 @@ fn a_trajectory_yaw_beyond_its_bounds_is_refused_by_name() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A quaternion quantum of 1 or more (no measurement: it flew as if 0), a name of megabytes or
+/// with control characters, and a TOML error on a line of megabytes: refused in a few lines.
+#[test]
+fn meaningless_quanta_long_names_and_long_lines_are_refused_briefly() {
+    use super::habits::refused;
+    refused(
+        &[
+            "check",
+            "xian2015-realistic",
+            "--set",
+            "sensors.attitude_quantum=2",
+        ],
+        &["`sensors.attitude_quantum`", "must be below 1"],
+        &[],
+    );
+    ok(&[
+        "check",
+        "xian2015-realistic",
+        "--set",
+        "sensors.attitude_quantum=0.5",
+    ]);
+    let d = tmp("long");
+    let text = String::from_utf8(ok(&["show", "xian2015"]).stdout).unwrap();
+    let named = |name: &str| {
+        let mut v: toml::Table = toml::from_str(&text).unwrap();
+        v.insert("name".into(), toml::Value::String(name.into()));
+        let f = d.join("named.toml");
+        std::fs::write(&f, toml::to_string(&v).unwrap()).unwrap();
+        f
+    };
+    for name in ["N".repeat(100_000), "\u{1b}[31mRED\u{1b}[0m".to_string()] {
+        let f = named(&name);
+        let err = refused(&["check", p(&f)], &["`name`", "control characters"], &[]);
+        assert!(err.len() < 2000 && !err.contains('\u{1b}'), "{err:?}");
+    }
+    let long = d.join("long.toml");
+    std::fs::write(
+        &long,
+        format!("{text}\nextra = \"{}\" x\n", "A".repeat(3_000_000)),
+    )
+    .unwrap();
+    let err = refused(&["check", p(&long)], &["TOML parse error"], &[]);
+    assert!(err.len() < 5000, "{} bytes of message", err.len());
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -24,6 +24,17 @@ pub(super) fn as_f64(v: &toml::Value) -> Option<f64> {
     v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
 
+/// The number recorded for a drawn value `v` of `dist`: the value, or for a choice of values
+/// that are not numbers (strings, booleans, tables) the index of the drawn one in `values`.
+fn recorded(dist: &Dist, v: &toml::Value) -> f64 {
+    as_f64(v)
+        .or_else(|| match dist {
+            Dist::Choice { values } => values.iter().position(|x| x == v).map(|i| i as f64),
+            _ => None,
+        })
+        .unwrap_or(f64::NAN)
+}
+
 pub(super) fn unit_quat(rng: &mut ChaCha8Rng) -> Quat<f64> {
     loop {
         let q = Quat::new(
@@ -115,6 +126,13 @@ impl<'a> Plan<'a> {
         let cur = key
             .get(table)
             .map_err(|_| ConfigError::invalid(&spec.key, "", "no such key in the base scenario"))?;
+        if spec.per_element && !cur.is_array() {
+            return Err(ConfigError::invalid(
+                &spec.key,
+                crate::text::quoted(&cur.to_string()),
+                "per_element = true draws each element of an array: this key holds one value",
+            ));
+        }
         let columns = |n: usize| (0..n).map(|i| key.element(i)).collect::<Vec<_>>();
         let base = match (cur, spec.relative) {
             (toml::Value::Array(a), true) => Base::RelativeArray(
@@ -158,13 +176,13 @@ impl<'a> Plan<'a> {
             Base::PerElement(cols) => {
                 let vals: Vec<toml::Value> = cols.iter().map(|_| draw(rng, &p.dist)).collect();
                 for (c, v) in cols.iter().zip(&vals) {
-                    rec.push((c.clone(), as_f64(v).unwrap_or(f64::NAN)));
+                    rec.push((c.clone(), recorded(&p.dist, v)));
                 }
                 toml::Value::Array(vals)
             }
             Base::One => {
                 let v = draw(rng, &p.dist);
-                rec.push((p.key.clone(), as_f64(&v).unwrap_or(f64::NAN)));
+                rec.push((p.key.clone(), recorded(&p.dist, &v)));
                 v
             }
         };

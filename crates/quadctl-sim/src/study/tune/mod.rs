@@ -206,6 +206,8 @@ impl Weights {
     /// `saturation`, `guard`; weights finite and ≥ 0).
     pub fn parse(list: &str) -> Result<Self, ConfigError> {
         let mut w = Self::default();
+        // `rms` sets att, alt and pos: each of those named at most once, either way.
+        let mut named: Vec<&str> = Vec::new();
         for item in list.split(',').filter(|s| !s.trim().is_empty()) {
             let bad = |reason: String| ConfigError::Flag {
                 flag: "--objective",
@@ -221,6 +223,16 @@ impl Weights {
                 .ok()
                 .filter(|v: &f64| v.is_finite() && *v >= 0.0)
                 .ok_or_else(|| bad("a weight must be a finite number ≥ 0".into()))?;
+            let covers: Vec<&str> = match name.trim() {
+                "rms" => vec!["att", "alt", "pos"],
+                n => vec![n],
+            };
+            if let Some(twice) = covers.iter().find(|t| named.contains(t)) {
+                return Err(bad(format!(
+                    "the term `{twice}` is weighted twice (`rms` weights att, alt and pos): give each once"
+                )));
+            }
+            named.extend(covers);
             match name.trim() {
                 "att" => w.att = v,
                 "alt" => w.alt = v,
