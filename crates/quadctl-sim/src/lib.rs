@@ -70,4 +70,37 @@ pub mod record {
         let cols = (COLUMNS.len() + 2 * MEANED) as u64;
         (rows, cols, rows.saturating_mul(cols).saturating_mul(8))
     }
+
+    /// Refuses runs whose time series, `held` of them in memory at once (all of a `compare`,
+    /// one per thread of a `sweep`), would need more than [`record_limit`] together. The error
+    /// names `sim.t_final_s` (the usual cause) and the largest run.
+    pub fn check_held<'a>(
+        runs: impl IntoIterator<Item = (&'a crate::Scenario, &'a crate::Simulation)>,
+        held: usize,
+    ) -> Result<(), crate::ConfigError> {
+        let limit = record_limit()?;
+        let (mut n, mut largest, mut name, mut t_final) = (0usize, 0u64, String::new(), 0.0);
+        for (sc, sim) in runs {
+            let need = record_need(sc, sim).2;
+            n += 1;
+            if need > largest {
+                (largest, name, t_final) = (need, sc.name.clone(), sc.sim.t_final_s);
+            }
+        }
+        let together = largest.saturating_mul(held.min(n).max(1) as u64);
+        if together > limit {
+            return Err(crate::ConfigError::invalid(
+                "sim.t_final_s",
+                t_final,
+                format!(
+                    "the time series of {} runs held at once (the largest, `{name}`, ≈ {:.1} MB) would need ≈ {:.1} MB of memory, over the limit of {:.1} MB; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
+                    held.min(n).max(1),
+                    largest as f64 / 1e6,
+                    together as f64 / 1e6,
+                    limit as f64 / 1e6
+                ),
+            ));
+        }
+        Ok(())
+    }
 }

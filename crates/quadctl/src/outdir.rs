@@ -49,8 +49,13 @@ pub(crate) fn writer(dir: &Path) -> Option<String> {
 /// Whether outputs of commands `a` and `b` are the same kind (a campaign's replay is written
 /// like `quadctl run`), so that one may replace the other without `--force`.
 fn same_kind(a: &str, b: &str) -> bool {
+    // A replay writes a run's output; a merge writes a campaign's (its marker says `campaign`).
     fn kind(c: &str) -> &str {
-        if c == "campaign replay" { "run" } else { c }
+        match c {
+            "campaign replay" => "run",
+            "campaign merge" => "campaign",
+            c => c,
+        }
     }
     kind(a) == kind(b)
 }

@@ -9,8 +9,23 @@ pub(super) fn started_lines(s: &Summary) -> String {
         .iter()
         .map(|(k, v)| format!("`{k}` {v}"))
         .collect();
+    // Rates over no run are NaN (null in summary.json): said, not printed as "NaN %".
+    if s.runs_started + s.runs_rejected == 0 {
+        return "- started: no run\n".into();
+    }
+    let flew = if s.runs_started == 0 {
+        "- no run flew: there is no success rate among them\n".to_string()
+    } else {
+        format!(
+            "- among the {} runs that flew: success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n",
+            s.runs_started,
+            100.0 * s.success_rate_started,
+            100.0 * s.success_ci95_started[0],
+            100.0 * s.success_ci95_started[1],
+        )
+    };
     format!(
-        "- started: {} of {} — **{:.1} %** could start (95 % {:.1} … {:.1} %); rejected before t = 0 (initial state outside the law's domain): {}{}\n- among the {} runs that flew: success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)\n",
+        "- started: {} of {} — **{:.1} %** could start (95 % {:.1} … {:.1} %); rejected before t = 0 (initial state outside the law's domain): {}{}\n{flew}",
         s.runs_started,
         s.runs_started + s.runs_rejected,
         100.0 * s.start_rate,
@@ -22,10 +37,6 @@ pub(super) fn started_lines(s: &Summary) -> String {
         } else {
             format!(" ({})", rejected.join(", "))
         },
-        s.runs_started,
-        100.0 * s.success_rate_started,
-        100.0 * s.success_ci95_started[0],
-        100.0 * s.success_ci95_started[1],
     )
 }
 

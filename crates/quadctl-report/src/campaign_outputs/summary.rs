@@ -317,20 +317,28 @@ impl Summary {
     /// The rates for a terminal line: `tracked P % [lo, hi] of all; S of N started (P % [lo, hi]),
     /// of those tracked P % [lo, hi]`.
     pub fn rates_line(&self) -> String {
-        let pc = |x: f64| 100.0 * x;
         format!(
-            "tracked {:.1} % [{:.1}, {:.1}] (95 %) of all; {} of {} started ({:.1} % [{:.1}, {:.1}]), of those tracked {:.1} % [{:.1}, {:.1}]",
-            pc(self.success_rate),
-            pc(self.success_ci95[0]),
-            pc(self.success_ci95[1]),
+            "tracked {} (95 %) of all; {} of {} started ({}), of those tracked {}",
+            rate_text(self.success_rate, self.success_ci95),
             self.runs_started,
             self.runs_started + self.runs_rejected,
-            pc(self.start_rate),
-            pc(self.start_ci95[0]),
-            pc(self.start_ci95[1]),
-            pc(self.success_rate_started),
-            pc(self.success_ci95_started[0]),
-            pc(self.success_ci95_started[1]),
+            rate_text(self.start_rate, self.start_ci95),
+            rate_text(self.success_rate_started, self.success_ci95_started),
+        )
+    }
+}
+
+/// `P % [lo, hi]` of a rate and its interval, or `n/a (no runs)` when it is over no run (NaN;
+/// `summary.json` writes null).
+pub fn rate_text(rate: f64, ci: [f64; 2]) -> String {
+    if rate.is_nan() {
+        "n/a (no runs)".into()
+    } else {
+        format!(
+            "{:.1} % [{:.1}, {:.1}]",
+            100.0 * rate,
+            100.0 * ci[0],
+            100.0 * ci[1]
         )
     }
 }

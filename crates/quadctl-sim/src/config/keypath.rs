@@ -251,6 +251,15 @@ impl Override {
                 raw.trim()
             )));
         }
+        // An integer beyond TOML's (signed 64-bit) would become a string too.
+        let digits = raw.trim().trim_start_matches(['+', '-']);
+        if value.is_str() && !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(bad(format!(
+                "`{}` is beyond the range of an integer here (TOML integers are signed 64-bit: magnitude at most 9223372036854775807); write it as a float (`{}.0`) where a real number is meant",
+                crate::text::quoted(raw.trim()),
+                crate::text::quoted(raw.trim())
+            )));
+        }
         Ok(Self { key, value })
     }
 

@@ -340,6 +340,17 @@ impl Scenario {
         }
         if let Some(rate_hz) = sampled {
             let ticks = (self.sim.t_final_s * rate_hz).floor();
+            // A run without one controller tick is the rate's doing, whatever the latency.
+            if ticks < 1.0 {
+                return Err(ConfigError::invalid(
+                    "controller.rate_hz",
+                    rate_hz,
+                    format!(
+                        "the run of sim.t_final_s = {} s has no controller tick at this rate: raise it (or lengthen the run)",
+                        num(self.sim.t_final_s)
+                    ),
+                ));
+            }
             if ticks.is_finite() && sn.latency_ticks as f64 >= ticks {
                 return Err(ConfigError::invalid(
                     "sensors.latency_ticks",

@@ -212,6 +212,8 @@ pub fn run_cases_nominal(
             jobs.push((sname.clone(), c.clone(), config, sim));
         }
     }
+    // Every entry keeps its series until the tables and figures are written.
+    crate::record::check_held(jobs.iter().map(|j| (&j.2, &j.3)), jobs.len())?;
     Ok(jobs
         .into_par_iter()
         .map(|(scenario, controller, config, sim)| {

@@ -67,6 +67,21 @@ pub fn sweep(
         value: key.to_string(),
         reason,
     })?;
+    // The swept key's values are the sweep's: a --set of it would be dropped at every point.
+    if let Some(o) = base.iter().find(|o| o.key.as_str() == key.as_str()) {
+        return Err(ConfigError::Flag {
+            flag: "--set",
+            value: format!(
+                "{}={}",
+                o.key.as_str(),
+                crate::text::quoted(&o.value.to_string())
+            ),
+            reason: format!(
+                "`{}` is the swept key: its values come from --param, so this --set would be ignored at every point",
+                key.as_str()
+            ),
+        });
+    }
     let scenarios = values
         .iter()
         .map(|v| {
@@ -77,6 +92,11 @@ pub fn sweep(
             Ok((v.clone(), sc, sim))
         })
         .collect::<Result<Vec<_>, ConfigError>>()?;
+    // A point's series lives while it flies: one per thread at once.
+    crate::record::check_held(
+        scenarios.iter().map(|(_, sc, sim)| (sc, sim)),
+        rayon::current_num_threads(),
+    )?;
     Ok(scenarios
         .into_par_iter()
         .map(|(value, scenario, sim)| {

@@ -43,17 +43,19 @@ pub(crate) fn check_cmd(scenario: &str, over: &Overrides) -> Result<ExitCode> {
         "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
         "condition", "‖·‖∞", "‖d/dt‖∞", "bound", "gain", "margin", "verdict", "suggest"
     );
+    // Three decimals, in exponent form beyond [1e-4, 1e16) (a gain of 1e300 printed 301 digits).
+    let n = |x: f64, d: usize| quadctl_sim::text::num_prec(x, d);
     for c in &conds {
         println!(
-            "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>8.3} {:>9.3}  {:<7} {:>9.1}",
+            "{:<36} {:>10} {:>10} {:>10} {:>8} {:>9}  {:<7} {:>9}",
             c.name,
-            c.sup,
-            c.sup_rate,
-            c.bound,
-            c.gain,
-            c.margin,
+            n(c.sup, 3),
+            n(c.sup_rate, 3),
+            n(c.bound, 3),
+            n(c.gain, 3),
+            n(c.margin, 3),
             if c.holds { "holds" } else { "VIOLATED" },
-            c.suggested
+            n(c.suggested, 1)
         );
     }
     if let Some(t) = quadctl_sim::check::zddot_jump_s(&sc) {

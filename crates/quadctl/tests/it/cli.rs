@@ -672,6 +672,17 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
         bytes(&merged, "runs.parquet"),
         "merged runs.parquet differs"
     );
+    // The same merge again replaces its own output without --force (it was refused).
+    succeeds(&[
+        "campaign",
+        "merge",
+        path(&s3),
+        path(&s1),
+        path(&s2),
+        "--out",
+        path(&merged),
+    ]);
+    assert_eq!(bytes(&one, "runs.csv"), bytes(&merged, "runs.csv"));
     // The merged directory replays any run (merge carries campaign.toml and base.toml).
     assert_eq!(bytes(&one, "base.toml"), bytes(&merged, "base.toml"));
     // A run that started (a run rejected before t = 0 writes no summary to compare).
@@ -1186,6 +1197,20 @@ fn merge_refusals_and_shard_arithmetic() {
             path(&s1),
         ],
         &["one of the shards"],
+    );
+    // Shards of two precisions are not one campaign (they were merged without a word).
+    let s2f = run("s2f", &["--shard", "2/3", "--precision", "f32"]);
+    rejects(
+        &[
+            "campaign",
+            "merge",
+            path(&s1),
+            path(&s2f),
+            path(&s3),
+            "--out",
+            path(&d.join("mixed")),
+        ],
+        &["batch-f32 engine", "two precisions"],
     );
     let csv1 = bytes(&s1, "runs.csv");
     assert_eq!(csv1, bytes(&s1, "runs.csv"));

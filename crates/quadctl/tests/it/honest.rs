@@ -642,3 +642,193 @@ fn meaningless_quanta_long_names_and_long_lines_are_refused_briefly() {
     assert!(err.len() < 5000, "{} bytes of message", err.len());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `compare` and `sweep` check the memory of the series they hold at once, as `run` does (they
+/// grew past 1.8 GB on sim.t_final_s = 1e5); a `--set` of the swept key is refused (it was
+/// dropped at every point).
+#[test]
+fn compare_and_sweep_bound_their_memory_and_refuse_a_set_of_the_swept_key() {
+    use super::habits::refused;
+    let d = tmp("held");
+    let t = std::time::Instant::now();
+    refused(
+        &[
+            "compare",
+            "xian2015",
+            "--controllers",
+            "pd-fullstate",
+            "--no-figures",
+            "--set",
+            "sim.t_final_s=1e5",
+            "-o",
+            p(&d.join("c")),
+        ],
+        &["`sim.t_final_s`", "held at once", "QUADCTL_MAX_RECORD_MB"],
+        &[],
+    );
+    refused(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.k2=10,20",
+            "--set",
+            "sim.t_final_s=1e5",
+            "-o",
+            p(&d.join("s")),
+        ],
+        &["`sim.t_final_s`", "held at once"],
+        &[],
+    );
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(5),
+        "{:?}",
+        t.elapsed()
+    );
+    refused(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.k2=10,40",
+            "--set",
+            "controller.k2=5",
+            "-o",
+            p(&d.join("s")),
+        ],
+        &["`controller.k2` is the swept key"],
+        &[],
+    );
+    assert!(!d.join("c").exists() && !d.join("s").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A campaign none of whose runs could start says so instead of printing "NaN %".
+#[test]
+fn a_campaign_where_no_run_flew_prints_no_nan_rate() {
+    let d = tmp("none-flew");
+    let out = d.join("c");
+    // Run 0 of robustness-paper draws an attitude its law refuses before t = 0.
+    let o = ok(&["campaign", "robustness-paper", "--runs", "1", "-o", p(&out)]);
+    let said = String::from_utf8_lossy(&o.stderr).to_string() + &String::from_utf8_lossy(&o.stdout);
+    let md = std::fs::read_to_string(out.join("campaign.md")).unwrap();
+    assert!(!said.contains("NaN") && !md.contains("NaN"), "{said}\n{md}");
+    assert!(
+        said.contains("n/a (no runs)") && md.contains("no run flew"),
+        "{said}\n{md}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A controller rate that gives the run no tick names the rate (it blamed
+/// `sensors.latency_ticks`, never set); a campaign draw of initial.q beside `[attitude]`, which
+/// writes over it (the draw was recorded and never flown), is refused.
+#[test]
+fn a_rate_without_ticks_and_an_overwritten_draw_are_named() {
+    use super::habits::refused;
+    refused(
+        &[
+            "check",
+            "xian2015-realistic",
+            "--set",
+            "controller.rate_hz=1e-300",
+        ],
+        &["`controller.rate_hz`", "no controller tick"],
+        &["latency"],
+    );
+    let d = tmp("q-draw");
+    let text = String::from_utf8(ok(&["show", "robustness-paper"]).stdout).unwrap();
+    let mut v: toml::Table = toml::from_str(&text).unwrap();
+    assert!(v.contains_key("attitude"));
+    let params = v.get_mut("param").unwrap().as_array_mut().unwrap();
+    params[0]
+        .as_table_mut()
+        .unwrap()
+        .insert("key".into(), toml::Value::String("initial.q[1]".into()));
+    let f = d.join("q.toml");
+    std::fs::write(&f, toml::to_string(&v).unwrap()).unwrap();
+    refused(
+        &["campaign", p(&f), "--runs", "2", "-o", p(&d.join("o"))],
+        &["`param[0].key`", "`[attitude]` sets initial.q"],
+        &[],
+    );
+    assert!(!d.join("o").exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// `check`'s table prints extreme numbers in exponent form (1e300 printed 301 digits).
+#[test]
+fn the_check_table_prints_extreme_numbers_briefly() {
+    let o = super::habits::quadctl(&["check", "xian2015", "--set", "controller.k1z_n=1e300"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("(82)") && !out.contains(&"0".repeat(30)),
+        "{out}"
+    );
+}
+
+/// An integer beyond TOML's range is named as such (it read "invalid type: string").
+#[test]
+fn an_integer_beyond_toml_is_named() {
+    super::habits::refused(
+        &["check", "xian2015", "--set", "seed=18446744073709551615"],
+        &["`18446744073709551615` is beyond the range of an integer"],
+        &["invalid type"],
+    );
+}
+
+/// `tune --campaign` over a campaign that draws attitudes its law rejects (run 0 of
+/// robustness-paper) tunes, each rejected draw costing `guard = 2` as `tune --help` says (one
+/// such draw aborted the whole tune); `--draws`, `--max-iters` beyond their caps, settings of
+/// draws without draws and a doubled objective term are refused.
+#[test]
+fn tune_over_a_campaign_with_rejected_draws_tunes_and_its_flags_are_bounded() {
+    use super::habits::refused;
+    let d = tmp("tune-campaign");
+    let out = d.join("t");
+    let base = [
+        "tune",
+        "xian2015",
+        "--set",
+        "sim.t_final_s=0.3",
+        "--set",
+        "metrics.steady_window_s=[0.1,0.3]",
+        "--params",
+        "controller.k2=1:60",
+        "--max-iters",
+        "2",
+        "-o",
+        p(&out),
+    ];
+    fn with<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        [base, extra].concat()
+    }
+    ok(&with(
+        &base,
+        &["--campaign", "robustness-paper", "--draws", "4"],
+    ));
+    let s = std::fs::read_to_string(out.join("tune.json")).unwrap();
+    assert!(s.contains("\"guard\""), "{s}");
+    for (extra, said) in [
+        (
+            &["--draws", "100000000"][..],
+            "--draws 100000000: at most 10000",
+        ),
+        (&["--stat", "p95"][..], "--stat applies to the draws"),
+        (&["--spread", "0.9"][..], "--spread applies"),
+        (
+            &["--objective", "att=1,att=2"][..],
+            "`att` is weighted twice",
+        ),
+        (
+            &["--objective", "rms=1,pos=2"][..],
+            "`pos` is weighted twice",
+        ),
+    ] {
+        refused(&with(&base, extra), &[said], &[]);
+    }
+    let mut many = base.to_vec();
+    many[9] = "1000000";
+    refused(&many, &["--max-iters 1000000: at most 100000"], &[]);
+    std::fs::remove_dir_all(&d).unwrap();
+}

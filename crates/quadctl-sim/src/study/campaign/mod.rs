@@ -236,6 +236,15 @@ impl CampaignConfig {
             }
         }
         for (i, p) in self.params.iter().enumerate() {
+            // `[attitude]` writes initial.q after the draws: a draw of it would be recorded
+            // and never flown.
+            if self.attitude.is_some() && p.key.trim().starts_with("initial.q") {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].key"),
+                    &p.key,
+                    "`[attitude]` sets initial.q: draw the attitude there, or remove [attitude] to draw initial.q here",
+                ));
+            }
             if let Some(j) = self.params[..i].iter().position(|q| q.key == p.key) {
                 return Err(ConfigError::invalid(
                     format!("param[{i}].key"),

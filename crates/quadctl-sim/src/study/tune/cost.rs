@@ -221,8 +221,30 @@ pub(super) fn context<'a>(
 /// The cost at the start point `x0`, an error when it is not usable: a scenario that is not
 /// valid or does not build, or a run whose objective metrics are not computed.
 pub(super) fn start_cost(ctx: &Ctx<'_>, x0: &[f64]) -> Result<Breakdown, ConfigError> {
-    for sc in ctx.scenarios(x0)? {
-        sc?.build()?;
+    // A draw whose initial state its law rejects costs `guard = 2` (a campaign draws such
+    // attitudes on purpose); any other error is the configuration's, and so is no draw starting.
+    let (mut n, mut started, mut rejected) = (0, 0, None);
+    for (i, sc) in ctx.scenarios(x0)?.into_iter().enumerate() {
+        n += 1;
+        match sc.and_then(|sc| sc.build()) {
+            Ok(_) => started += 1,
+            Err(e @ ConfigError::InitialState { .. }) => rejected = rejected.or(Some((i, e))),
+            Err(e) if ctx.objective.campaign.is_some() => {
+                return Err(ConfigError::invalid(
+                    format!("run {i} of the draws"),
+                    "",
+                    e.to_string(),
+                ));
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    if let Some((i, e)) = rejected.filter(|_| started == 0) {
+        return Err(ConfigError::invalid(
+            format!("run {i} of the draws"),
+            "",
+            format!("no draw of the {n} can start at the start point (the first: {e})"),
+        ));
     }
     let b = ctx.evaluate(x0)?;
     match &b.not_computed {

@@ -18,6 +18,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     let mut parts = Vec::new();
     let mut checks = Vec::new();
     let mut wall = 0.0;
+    let mut engines: Vec<String> = Vec::new();
     for d in dirs {
         let (c, b) = stored_campaign(d)?;
         if let Some(prev) = &cfg
@@ -57,6 +58,24 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             .get("wall_seconds")
             .and_then(|v| v.as_f64())
             .unwrap_or(0.0);
+        engines.push(
+            s.get("engine")
+                .and_then(|v| v.as_str())
+                .unwrap_or("")
+                .to_string(),
+        );
+    }
+    // f32 and f64 rows are not one campaign (a resume refuses to mix them too); the engines of
+    // one precision give the same bits.
+    let f32_of = |e: &str| e.ends_with("f32");
+    if let Some(i) = (1..dirs.len()).find(|&i| f32_of(&engines[i]) != f32_of(&engines[0])) {
+        bail!(
+            "`{}` was run with the {} engine and `{}` with the {} engine: merging them would mix rows of two precisions (run the shards in one --precision)",
+            dirs[0].display(),
+            engines[0],
+            dirs[i].display(),
+            engines[i]
+        );
     }
     let cfg = cfg.expect("at least one dir");
     // Shards of one campaign have the same columns: a difference is a damaged (cut, edited) or
@@ -107,7 +126,11 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     let inputs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
     let od = crate::outdir::OutDir::begin(out, "campaign merge", &inputs)?;
     write_campaign_files(od.path(), &cfg, base.flatten().as_deref())?;
-    let summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
+    let mut summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
+    // The shards' engine (of one precision, checked above; several when they differ).
+    let mut names = engines.clone();
+    names.dedup();
+    summary.engine = names.join(", ");
     campaign_outputs::write(od.path(), &table, &summary)?;
     od.commit()?;
     list_written(out);
@@ -115,7 +138,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         crate::ui::print_json_file(&out.join("summary.json"))?;
     }
     crate::say!(
-        "merged {} shards: {} of {} runs{}, success {:.1} % [{:.1}, {:.1}]; {} started ({} rejected before t = 0), of those tracked {:.1} % [{:.1}, {:.1}]; statistics over {}; {:.3} s; outputs in {}",
+        "merged {} shards: {} of {} runs{}, success {}; {} started ({} rejected before t = 0), of those tracked {}; statistics over {}; {:.3} s; outputs in {}",
         dirs.len(),
         table.len(),
         cfg.runs,
@@ -124,14 +147,10 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         } else {
             format!(" (incomplete: runs {} missing)", ranges_text(&missing))
         },
-        100.0 * summary.success_rate,
-        100.0 * summary.success_ci95[0],
-        100.0 * summary.success_ci95[1],
+        campaign_outputs::rate_text(summary.success_rate, summary.success_ci95),
         summary.runs_started,
         summary.runs_rejected,
-        100.0 * summary.success_rate_started,
-        100.0 * summary.success_ci95_started[0],
-        100.0 * summary.success_ci95_started[1],
+        campaign_outputs::rate_text(summary.success_rate_started, summary.success_ci95_started),
         summary.statistics_label(),
         start.elapsed().as_secs_f64(),
         out.display()
