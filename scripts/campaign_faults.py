@@ -29,12 +29,19 @@ CAMPAIGN = "robustness-paper"
 TIMING = {"wall_seconds", "drone_steps_per_second"}
 
 
+def default_signals():
+    # A background job of a shell (CI runs this script so) inherits SIGINT ignored, and quadctl
+    # keeps an ignored signal ignored: the campaigns here get the default disposition back.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(out, runs, *extra):
     return subprocess.Popen(
         [Q, "-q", "campaign", CAMPAIGN, "--runs", str(runs), "-j", "1", "--out", out, *extra],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_signals,
     )
 
 
@@ -116,7 +123,10 @@ def faults(runs):
     def kill_during_resume(out):
         kill_mid(out)
         p = subprocess.Popen(
-            [Q, "-q", "campaign", "--resume", out], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+            [Q, "-q", "campaign", "--resume", out],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            preexec_fn=default_signals,
         )
         wait_rows(p, out, half + runs // 4)
         p.kill()
@@ -212,6 +222,7 @@ def main():
         subprocess.run(
             [Q, "-q", "campaign", CAMPAIGN, "--runs", str(a.runs), "-j", "1", "--out", ref],
             check=True,
+            stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
         for name, fault in faults(a.runs):

@@ -31,7 +31,7 @@ pub trait AttitudeLaw<T: Real>:
 
     /// The law without its guard on the tilt factor `cos θ cos φ` of its own thrust (67): inside
     /// the position loop that thrust is replaced by the loop's `u = F·b3`, which has no
-    /// `1/(cos θ cos φ)`; the loop guards the measured tilt itself (`guard_body_tilt_max_deg`).
+    /// `1/(cos θ cos φ)`; the loop guards the measured tilt itself (`guard_body_tilt_margin_deg`).
     /// What remains of the guard is `cos θ cos φ ≥ 0`, which the loop's stricter guard implies.
     #[must_use]
     fn without_thrust_guard(self) -> Self;
