@@ -466,49 +466,28 @@ fn every_tune_bound_ends_in_a_clear_way() {
     ] {
         cases.push((spec.to_string(), bad));
     }
+    // Two iterations of a 50 ms run with `--params spec` and `extra`.
+    let tune = |spec: &str, extra: &[&str]| {
+        let mut a = strings(&["tune", "xian2015", "--params", spec, "--max-iters", "2"]);
+        a.extend(strings(extra));
+        a.extend(strings(&[
+            "--set",
+            "sim.t_final_s=0.05",
+            "-q",
+            "--force",
+            "-o",
+            p(&out),
+        ]));
+        a
+    };
     let mut runs: Vec<(Vec<String>, bool)> = cases
         .iter()
-        .map(|(spec, bad)| {
-            (
-                strings(&[
-                    "tune",
-                    "xian2015",
-                    "--params",
-                    spec,
-                    "--max-iters",
-                    "2",
-                    "--set",
-                    "sim.t_final_s=0.05",
-                    "-q",
-                    "--force",
-                    "-o",
-                    p(&out),
-                ]),
-                *bad,
-            )
-        })
+        .map(|(spec, bad)| (tune(spec, &[]), *bad))
         .collect();
     // Default bounds [x0/10, 10·x0] around an extreme start.
     for x0 in ["1e308", "1e-300", "-1"] {
-        runs.push((
-            strings(&[
-                "tune",
-                "xian2015",
-                "--params",
-                "controller.k2",
-                "--set",
-                &format!("controller.k2={x0}"),
-                "--max-iters",
-                "2",
-                "--set",
-                "sim.t_final_s=0.05",
-                "-q",
-                "--force",
-                "-o",
-                p(&out),
-            ]),
-            true,
-        ));
+        let set = format!("controller.k2={x0}");
+        runs.push((tune("controller.k2", &["--set", &set]), true));
     }
     let problems = judge_all(&runs);
     assert!(runs.len() > 50, "{} cases", runs.len());
