@@ -18,6 +18,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::Scenario;
+use crate::record::size;
 use crate::transfer::VehicleScaling;
 use crate::vehicle::VehicleConfig;
 use crate::{ConfigError, Simulation};
@@ -124,8 +125,8 @@ pub enum FrontError {
     Invalid(#[from] ConfigError),
     /// A run whose time series would need more memory than the limit.
     #[error(
-        "the time series of `{name}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {t_final_s} s recorded at {rate_hz} Hz), over the limit of {}; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
-        size(*.need), size(*.limit)
+        "the time series of `{name}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {t_final_s} s recorded at {rate_hz} Hz), over the limit of {}; {}",
+        size(*.need), size(*.limit), crate::record::REMEDY
     )]
     RecordMemory {
         /// The scenario's name.
@@ -279,12 +280,4 @@ pub fn check_record_memory(sc: &Scenario, sim: &Simulation) -> Result<(), FrontE
         });
     }
     Ok(())
-}
-
-/// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
-fn size(bytes: u64) -> String {
-    match bytes as f64 {
-        b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
-        b => format!("{:.1} MB", b / 1e6),
-    }
 }

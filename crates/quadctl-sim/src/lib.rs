@@ -93,14 +93,25 @@ pub mod record {
                 "sim.t_final_s",
                 t_final,
                 format!(
-                    "the time series of {} runs held at once (the largest, `{name}`, ≈ {:.1} MB) would need ≈ {:.1} MB of memory, over the limit of {:.1} MB; shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB",
+                    "the time series of {} runs held at once (the largest, `{name}`, ≈ {}) would need ≈ {} of memory, over the limit of {}; {REMEDY}",
                     held.min(n).max(1),
-                    largest as f64 / 1e6,
-                    together as f64 / 1e6,
-                    limit as f64 / 1e6
+                    size(largest),
+                    size(together),
+                    size(limit)
                 ),
             ));
         }
         Ok(())
+    }
+
+    /// What a refused record tells the user to do.
+    pub(crate) const REMEDY: &str = "shorten sim.t_final_s, lower sim.record_rate_hz, or raise the limit with QUADCTL_MAX_RECORD_MB";
+
+    /// Bytes as decimal GB, or MB below 1 GB (a small limit is not "0.0 GB").
+    pub(crate) fn size(bytes: u64) -> String {
+        match bytes as f64 {
+            b if b >= 1e9 => format!("{:.1} GB", b / 1e9),
+            b => format!("{:.1} MB", b / 1e6),
+        }
     }
 }

@@ -59,8 +59,10 @@ struct Global {
     /// writes), for scripts; the text table is not printed, messages stay on stderr.
     #[arg(long, global = true)]
     json: bool,
-    /// Write into an --out directory that is not empty and was not written by quadctl,
-    /// replacing it (its files are deleted). quadctl's own outputs are replaced without it.
+    /// Replace an --out that holds another command's output (a compare's by a run's), or only
+    /// files quadctl writes without its marker; its files are deleted. An output of the same
+    /// command is replaced without it; a directory holding anything quadctl does not write never
+    /// is.
     #[arg(long, global = true)]
     force: bool,
     /// Worker threads (default: all cores; more than the cores are capped to the core count,

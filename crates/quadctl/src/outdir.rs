@@ -2,7 +2,8 @@
 //! (`.DIR.quadctl-partial-PID`) and renames it to `DIR` when they are all written, so `DIR` is
 //! either the previous output or the new one, whole: never half-written, never new results beside
 //! stale files of another run. It replaces only a directory it wrote itself (the marker
-//! [`MARKER`], or the files of an older quadctl); anything else needs `--force`.
+//! [`MARKER`], or the files of an older quadctl); another command's output needs `--force`, and a
+//! directory holding anything quadctl does not write is never replaced.
 
 use std::path::{Path, PathBuf};
 
@@ -132,6 +133,82 @@ fn nested_output(dir: &Path) -> Option<PathBuf> {
     None
 }
 
+/// The names of the files quadctl writes into an output (any command, any version): a directory
+/// holding anything else is not replaced, even with `--force`. Subdirectories (a compare's
+/// scenarios and laws, a report's runs) hold these too; a `figures` directory holds figures.
+const OWN_FILES: [&str; 31] = [
+    MARKER,
+    "summary.json",
+    "summary.md",
+    "resolved.toml",
+    "timeseries.csv",
+    "timeseries.parquet",
+    "report.md",
+    "report.html",
+    "compare.json",
+    "compare.md",
+    "compare.csv",
+    "compare.html",
+    "sweep.json",
+    "sweep.md",
+    "sweep.csv",
+    "sweep.png",
+    "sweep.svg",
+    "tune.json",
+    "tuned.toml",
+    "convergence.csv",
+    "convergence.png",
+    "convergence.svg",
+    "campaign.toml",
+    "base.toml",
+    "runlog.csv",
+    "runlog.json",
+    "runs.csv",
+    "runs.parquet",
+    "campaign.md",
+    "campaign.html",
+    "figures",
+];
+
+/// Most entries [`foreign_entry`] looks at before it calls the directory not quadctl's (the
+/// largest output, a reproduce report, holds a few hundred).
+const MAX_OWN_ENTRIES: usize = 20_000;
+
+/// The first entry of `dir` (a path inside it) that quadctl does not write — not in
+/// [`OWN_FILES`] (nor its `NAME.partial`, a write cut short), not a subdirectory holding only
+/// such files — or `dir` itself when it holds more than [`MAX_OWN_ENTRIES`]. `None`: replacing
+/// `dir` deletes only what quadctl wrote.
+fn foreign_entry(dir: &Path) -> Option<PathBuf> {
+    let own = |n: &str| {
+        let n = n.strip_suffix(".partial").unwrap_or(n);
+        OWN_FILES.contains(&n)
+    };
+    let mut seen = 0usize;
+    let mut todo: Vec<PathBuf> = vec![dir.to_path_buf()];
+    while let Some(d) = todo.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            return Some(d);
+        };
+        for e in rd.flatten() {
+            seen += 1;
+            if seen > MAX_OWN_ENTRIES {
+                return Some(dir.to_path_buf());
+            }
+            let name = e.file_name().to_string_lossy().into_owned();
+            let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
+            match (is_dir, name.as_str()) {
+                // Figures by any name; a staging sibling of a nested output.
+                (true, "figures") => {}
+                (true, n) if n.starts_with('.') && n.contains(quadctl_report::output::STAGING) => {}
+                (true, _) => todo.push(e.path()),
+                (false, n) if own(n) => {}
+                (false, _) => return Some(e.path()),
+            }
+        }
+    }
+    None
+}
+
 /// `out` without a trailing `/` (so that a symbolic link is seen as one).
 fn normal(out: &Path) -> PathBuf {
     let p: PathBuf = out.components().collect();
@@ -207,7 +284,19 @@ pub(crate) fn check_target(out: &Path, writes: Writes, command: &str) -> Result<
     if empty {
         return Ok(target);
     }
+    // What replacing it would delete: only files quadctl writes, whatever --force says (a
+    // `--force` at a home directory deleted it).
+    let foreign = deletes.then(|| foreign_entry(&target)).flatten();
+    let holds = |f: &Path| match f.strip_prefix(&target) {
+        Ok(rel) if !rel.as_os_str().is_empty() => format!("`{}`", rel.display()),
+        _ => format!("more than {MAX_OWN_ENTRIES} entries"),
+    };
     match writer(&target) {
+        None if foreign.is_some() => bail!(
+            "--out `{}` is not empty and was not written by quadctl (it holds {}): choose another --out, or empty it (quadctl deletes only files it wrote, even with --force)",
+            out.display(),
+            holds(foreign.as_deref().expect("some"))
+        ),
         None if linked && writes == Writes::Replaces => bail!(
             "--out `{}` is a symbolic link to `{}`, which is not empty and was not written by quadctl: --force does not delete a link's target; choose another --out, or remove the link",
             out.display(),
@@ -222,6 +311,13 @@ pub(crate) fn check_target(out: &Path, writes: Writes, command: &str) -> Result<
             out.display()
         ),
         _ => {}
+    }
+    if let Some(f) = &foreign {
+        bail!(
+            "--out `{}` holds {}, which quadctl did not write: replacing the output would delete it; move it out, or choose another --out (quadctl deletes only files it wrote, even with --force)",
+            out.display(),
+            holds(f)
+        );
     }
     if deletes
         && !force

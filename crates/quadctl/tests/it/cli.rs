@@ -852,6 +852,21 @@ fn bad_campaigns_are_clear_errors() {
         ],
         &["cannot read base scenario"],
     );
+    // A campaign as the base (a preset's name, or a file) is named as such (they said "no such
+    // file" and "the scenario has no `plant`").
+    let camp = d.join("camp.toml");
+    std::fs::write(
+        &camp,
+        quadctl_sim::presets::campaign_text("robustness-paper").unwrap(),
+    )
+    .unwrap();
+    for base in ["robustness-figure8", path(&camp)] {
+        let text = format!("name = \"x\"\nseed = 1\nruns = 2\nbase = {base:?}\n");
+        rejects(
+            &["campaign", &write(&text), "--out", out],
+            &["`base`", "not a scenario", "xian2015"],
+        );
+    }
 }
 
 /// `quadctl campaign ARGS…` spawned, its stderr piped.
@@ -1212,6 +1227,19 @@ fn merge_refusals_and_shard_arithmetic() {
         ],
         &["batch-f32 engine", "two precisions"],
     );
+    // Engines of one precision merge; the label names each once (`batch, scalar, batch` read so).
+    let s2s = run("s2s", &["--shard", "2/3", "--engine", "scalar"]);
+    let all = d.join("all");
+    succeeds(&[
+        "campaign",
+        "merge",
+        path(&s1),
+        path(&s2s),
+        path(&s3),
+        "--out",
+        path(&all),
+    ]);
+    assert_eq!(json(&all.join("summary.json"))["engine"], "batch, scalar");
     let csv1 = bytes(&s1, "runs.csv");
     assert_eq!(csv1, bytes(&s1, "runs.csv"));
     let m = d.join("m");

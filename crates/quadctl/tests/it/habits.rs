@@ -96,24 +96,37 @@ fn output_directories_are_replaced_whole_and_foreign_ones_refused() {
     );
     assert!(!first.contains("quadctl-partial"), "{first}");
     // quadctl's own output: replaced, stale files gone, no sibling left behind.
-    std::fs::write(out.join("stale.svg"), "old").unwrap();
+    std::fs::create_dir_all(out.join("figures")).unwrap();
+    std::fs::write(out.join("figures/stale.svg"), "old").unwrap();
     assert!(run_into(&out, &[]).status.success());
-    assert!(!out.join("stale.svg").exists(), "stale file kept");
+    assert!(!out.join("figures/stale.svg").exists(), "stale file kept");
     assert_eq!(names(&d), ["res"], "staging or old directory left");
-    // A directory quadctl did not write: refused, untouched, then replaced with --force.
+    // A directory quadctl did not write: refused and untouched, with --force too (it deleted a
+    // home directory given as --out).
     let foreign = d.join("mine");
     std::fs::create_dir_all(&foreign).unwrap();
     std::fs::write(foreign.join("notes.txt"), "keep").unwrap();
-    let o = run_into(&foreign, &[]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("not empty and was not written by quadctl") && err.contains("--force"),
-        "{err}"
-    );
-    assert_eq!(names(&foreign), ["notes.txt"]);
-    assert!(run_into(&foreign, &["--force"]).status.success());
-    assert!(!foreign.join("notes.txt").exists() && foreign.join("summary.json").exists());
+    for force in [&[][..], &["--force"]] {
+        let o = run_into(&foreign, force);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.contains("not empty and was not written by quadctl")
+                && err.contains("`notes.txt`")
+                && err.contains("even with --force"),
+            "{err}"
+        );
+        assert_eq!(names(&foreign), ["notes.txt"]);
+    }
+    // Only quadctl's files without its marker (a copied summary): replaced with --force.
+    let copied = d.join("copied");
+    std::fs::create_dir_all(copied.join("figures")).unwrap();
+    std::fs::write(copied.join("summary.json"), "{}").unwrap();
+    std::fs::write(copied.join("figures/any.svg"), "<svg/>").unwrap();
+    refused(&["run", "xian2015", "-o", p(&copied)], &["--force"], &[]);
+    assert!(run_into(&copied, &["--force"]).status.success());
+    assert!(copied.join(".quadctl-output").exists() && !copied.join("figures/any.svg").exists());
+    std::fs::remove_dir_all(&copied).unwrap();
     // An empty directory is fine; a file is not a directory.
     let empty = d.join("empty");
     std::fs::create_dir_all(&empty).unwrap();

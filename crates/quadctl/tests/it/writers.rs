@@ -533,3 +533,135 @@ fn a_campaign_does_not_empty_a_directory_holding_its_base_scenario() {
     assert!(base.is_file(), "the base scenario was deleted");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Every command's output holds only files quadctl writes, so its next run replaces it; a file
+/// of the user's anywhere inside, or a home directory's contents, is never deleted, `--force`
+/// or not.
+#[test]
+fn only_files_quadctl_writes_are_ever_deleted() {
+    let d = tmp("own-files");
+    let o = |n: &str| d.join(n);
+    let short = ["--set", "sim.t_final_s=1"];
+    let (s1, s2, me, rp) = (o("s1"), o("s2"), o("me"), o("rp"));
+    let (cmp, ca) = (o("cmp"), o("ca"));
+    let commands: Vec<(&str, Vec<&str>)> = vec![
+        ("run", vec!["run", "xian2015"]),
+        ("cmp", vec!["compare", "xian2015"]),
+        (
+            "sw",
+            vec!["sweep", "xian2015", "--param", "controller.k2=10,20"],
+        ),
+        (
+            "tu",
+            vec![
+                "tune",
+                "xian2015",
+                "--params",
+                "controller.k2",
+                "--max-iters",
+                "2",
+                "--set",
+                "sim.t_final_s=12",
+            ],
+        ),
+        ("rep", vec!["reproduce"]),
+        ("ca", vec!["campaign", "robustness-paper", "--runs", "4"]),
+    ];
+    for (name, args) in &commands {
+        let out = o(name);
+        let mut a = args.clone();
+        if !matches!(*name, "rep" | "ca" | "tu") {
+            a.extend(short);
+        }
+        a.extend(["-q", "-o", p(&out)]);
+        ok(&a);
+        // Again: its own output, replaced (a campaign's resumed).
+        ok(&a);
+    }
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "--shard",
+        "1/2",
+        "-o",
+        p(&s1),
+    ]);
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "--shard",
+        "2/2",
+        "-o",
+        p(&s2),
+    ]);
+    for _ in 0..2 {
+        ok(&["-q", "campaign", "merge", p(&s1), p(&s2), "-o", p(&me)]);
+        ok(&[
+            "-q",
+            "campaign",
+            "replay",
+            p(&ca),
+            "--run",
+            "1",
+            "-o",
+            p(&rp),
+        ]);
+    }
+    // A note of the user's inside a compare's scenario folder: refused and kept, with --force.
+    std::fs::write(o("cmp").join("paper/notes.md"), "mine").unwrap();
+    for force in [&[][..], &["--force"]] {
+        let mut a = vec!["compare", "xian2015", "-o", p(&cmp)];
+        a.extend(short);
+        a.extend(force);
+        refused(
+            &a,
+            &[
+                "`paper/notes.md`",
+                "quadctl did not write",
+                "even with --force",
+            ],
+            &[],
+        );
+        let mut a = vec!["run", "xian2015", "-o", p(&cmp), "--force"];
+        a.extend(short);
+        refused(&a, &["`paper/notes.md`"], &[]);
+    }
+    assert!(o("cmp/paper/notes.md").exists() && o("cmp/compare.json").exists());
+    // A campaign started afresh with --force does not empty a folder holding a user's file.
+    std::fs::write(o("ca/mine.csv"), "1").unwrap();
+    refused(
+        &[
+            "campaign",
+            "robustness-paper",
+            "--runs",
+            "4",
+            "-o",
+            p(&ca),
+            "--force",
+        ],
+        &["`mine.csv`"],
+        &[],
+    );
+    assert!(o("ca/mine.csv").exists() && o("ca/runlog.csv").exists());
+    // A home directory that happens to hold a run's two files (an old quadctl output to the
+    // pair rule): nothing deleted.
+    let home = o("home");
+    std::fs::create_dir_all(home.join(".rustup/toolchains")).unwrap();
+    std::fs::write(home.join(".rustup/toolchains/settings.toml"), "x").unwrap();
+    std::fs::copy(o("run/summary.json"), home.join("summary.json")).unwrap();
+    std::fs::copy(o("run/resolved.toml"), home.join("resolved.toml")).unwrap();
+    for force in [&[][..], &["--force"]] {
+        let mut a = vec!["run", "xian2015", "-o", p(&home)];
+        a.extend(short);
+        a.extend(force);
+        refused(&a, &["`.rustup/toolchains/settings.toml`"], &[]);
+    }
+    assert!(home.join(".rustup/toolchains/settings.toml").exists());
+    assert_eq!(staging(&d), Vec::<String>::new());
+}

@@ -364,8 +364,20 @@ impl CampaignConfig {
     ) -> Result<String, ConfigError> {
         let text = match presets::text(&self.base) {
             Some(t) => t.to_string(),
+            // A campaign preset's name is not a file; say what a base is instead.
+            None if presets::campaign_text(&self.base).is_some() => {
+                return Err(not_a_scenario(&self.base, "a campaign preset"));
+            }
             None => read_file(&self.base)?,
         };
+        // A campaign file as the base ("base = another campaign") is not a scenario either.
+        if let Ok(doc) = text.parse::<toml::Table>()
+            && ["base", "runs", "param"]
+                .iter()
+                .all(|k| doc.contains_key(*k))
+        {
+            return Err(not_a_scenario(&self.base, "a campaign file"));
+        }
         let mut sc = Scenario::from_toml_with(&text, &self.set)?;
         if let Some(v) = &self.vehicle {
             sc = sc.on_vehicle(
@@ -376,6 +388,19 @@ impl CampaignConfig {
         sc.validate()?;
         Ok(sc.to_toml())
     }
+}
+
+/// `base` names `what` (a campaign preset or file), which a campaign cannot fly from.
+fn not_a_scenario(base: &str, what: &str) -> ConfigError {
+    let scenarios: Vec<&str> = presets::PRESETS.iter().map(|p| p.0).collect();
+    ConfigError::invalid(
+        "base",
+        base,
+        format!(
+            "is {what}, not a scenario: a campaign's base is a scenario preset ({}) or a scenario file",
+            scenarios.join(", ")
+        ),
+    )
 }
 
 /// Wilson score interval (95 %) of a proportion.

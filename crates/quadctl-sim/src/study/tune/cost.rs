@@ -97,16 +97,30 @@ impl Ctx<'_> {
         })
     }
 
+    /// The trial's runs at `x` built: those that build (with their index), and the error of
+    /// each that does not.
+    pub(super) fn build(&self, x: &[f64]) -> Result<Trial, ConfigError> {
+        let mut trial = Trial::default();
+        for (i, sc) in self.scenarios(x)?.into_iter().enumerate() {
+            match sc.and_then(|sc| sc.build().map(|sim| (sc, sim))) {
+                Ok(r) => trial.built.push((i, r)),
+                Err(e) => trial.failed.push((i, e)),
+            }
+        }
+        Ok(trial)
+    }
+
     /// The cost at `x` (in bounds), failing only on a config error of the trial table itself.
     pub(super) fn evaluate(&self, x: &[f64]) -> Result<Breakdown, ConfigError> {
-        let scenarios = self.scenarios(x)?;
-        let mut costs: Vec<Option<RunCost>> = vec![None; scenarios.len()];
-        let mut built = Vec::new();
-        for (i, sc) in scenarios.into_iter().enumerate() {
-            match sc.and_then(|sc| sc.build().map(|sim| (sc, sim))) {
-                Ok(r) => built.push((i, r)),
-                Err(e) => costs[i] = Some(not_started(format!("run {i}: {e}"))),
-            }
+        Ok(self.fly(self.build(x)?))
+    }
+
+    /// The cost of a built trial: its runs flown, a run that did not build costing `guard = 2`.
+    fn fly(&self, trial: Trial) -> Breakdown {
+        let Trial { built, failed } = trial;
+        let mut costs: Vec<Option<RunCost>> = vec![None; built.len() + failed.len()];
+        for (i, e) in failed {
+            costs[i] = Some(not_started(format!("run {i}: {e}")));
         }
         // Lane groups in parallel; the metrics are kept, the recorded series dropped at once.
         let lanes = Engine::Batch.lanes();
@@ -145,12 +159,15 @@ impl Ctx<'_> {
             costs[i] = Some(c);
         }
         let costs: Vec<RunCost> = costs.into_iter().map(|c| c.expect("every run")).collect();
-        Ok(combine(
-            &costs,
-            &self.objective.weights,
-            self.objective.stat,
-        ))
+        combine(&costs, &self.objective.weights, self.objective.stat)
     }
+}
+
+/// A trial's runs: those built, by index, and those that did not build, with their error.
+#[derive(Default)]
+pub(super) struct Trial {
+    built: Vec<(usize, (Scenario, crate::Simulation))>,
+    failed: Vec<(usize, ConfigError)>,
 }
 
 /// The sum of weighted terms, in order (the one definition of a total).
@@ -223,30 +240,32 @@ pub(super) fn context<'a>(
 pub(super) fn start_cost(ctx: &Ctx<'_>, x0: &[f64]) -> Result<Breakdown, ConfigError> {
     // A draw whose initial state its law rejects costs `guard = 2` (a campaign draws such
     // attitudes on purpose); any other error is the configuration's, and so is no draw starting.
-    let (mut n, mut started, mut rejected) = (0, 0, None);
-    for (i, sc) in ctx.scenarios(x0)?.into_iter().enumerate() {
-        n += 1;
-        match sc.and_then(|sc| sc.build()) {
-            Ok(_) => started += 1,
-            Err(e @ ConfigError::InitialState { .. }) => rejected = rejected.or(Some((i, e))),
-            Err(e) if ctx.objective.campaign.is_some() => {
+    let trial = ctx.build(x0)?;
+    let mut rejected = None;
+    for (i, e) in &trial.failed {
+        match e {
+            ConfigError::InitialState { .. } => rejected = rejected.or(Some((*i, e))),
+            e if ctx.objective.campaign.is_some() => {
                 return Err(ConfigError::invalid(
                     format!("run {i} of the draws"),
                     "",
                     e.to_string(),
                 ));
             }
-            Err(e) => return Err(e),
+            e => return Err(e.clone()),
         }
     }
-    if let Some((i, e)) = rejected.filter(|_| started == 0) {
+    if let Some((i, e)) = rejected.filter(|_| trial.built.is_empty()) {
         return Err(ConfigError::invalid(
             format!("run {i} of the draws"),
             "",
-            format!("no draw of the {n} can start at the start point (the first: {e})"),
+            format!(
+                "no draw of the {} can start at the start point (the first: {e})",
+                trial.failed.len()
+            ),
         ));
     }
-    let b = ctx.evaluate(x0)?;
+    let b = ctx.fly(trial);
     match &b.not_computed {
         Some(why) => Err(ConfigError::invalid(
             "metrics",

@@ -66,8 +66,9 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         );
     }
     // f32 and f64 rows are not one campaign (a resume refuses to mix them too); the engines of
-    // one precision give the same bits.
-    let f32_of = |e: &str| e.ends_with("f32");
+    // one precision give the same bits. A summary without a known engine is f64's (an older
+    // quadctl ran only f64 campaigns).
+    let f32_of = |e: &str| Engine::from_name(e).is_some_and(|e| e.is_f32());
     if let Some(i) = (1..dirs.len()).find(|&i| f32_of(&engines[i]) != f32_of(&engines[0])) {
         bail!(
             "`{}` was run with the {} engine and `{}` with the {} engine: merging them would mix rows of two precisions (run the shards in one --precision)",
@@ -128,8 +129,12 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     write_campaign_files(od.path(), &cfg, base.flatten().as_deref())?;
     let mut summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
     // The shards' engine (of one precision, checked above; several when they differ).
-    let mut names = engines.clone();
-    names.dedup();
+    let mut names: Vec<String> = Vec::new();
+    for e in engines {
+        if !names.contains(&e) {
+            names.push(e);
+        }
+    }
     summary.engine = names.join(", ");
     campaign_outputs::write(od.path(), &table, &summary)?;
     od.commit()?;
