@@ -665,3 +665,49 @@ fn only_files_quadctl_writes_are_ever_deleted() {
     assert!(home.join(".rustup/toolchains/settings.toml").exists());
     assert_eq!(staging(&d), Vec::<String>::new());
 }
+
+/// A damaged base.toml or runlog.json in a campaign's folder is named by its path, and nothing
+/// is flown from it (a range beyond the campaign's runs flew 99 runs of a 4-run campaign).
+#[test]
+fn a_damaged_campaign_file_is_named() {
+    let d = tmp("damaged-meta");
+    let c = d.join("c");
+    paper_campaign(4, &c);
+    let runs = std::fs::read(c.join("runs.csv")).unwrap();
+    let meta = std::fs::read_to_string(c.join("runlog.json")).unwrap();
+    for range in ["[3, 1]", "[0, 99]", "[2, 2]"] {
+        let bad = meta.replacen(
+            &meta[meta.find('[').unwrap()..=meta.find(']').unwrap()],
+            range,
+            1,
+        );
+        std::fs::write(c.join("runlog.json"), bad).unwrap();
+        refused(
+            &["campaign", "--resume", p(&c)],
+            &[
+                "runlog.json` is damaged",
+                "not a shard of campaign `robustness-paper` (4 runs)",
+            ],
+            &["shard ?", "started"],
+        );
+    }
+    std::fs::write(c.join("runlog.json"), &meta).unwrap();
+    let base = std::fs::read_to_string(c.join("base.toml")).unwrap();
+    std::fs::write(c.join("base.toml"), &base[..base.len() / 2]).unwrap();
+    let rp = d.join("rp");
+    for args in [
+        vec!["campaign", "--resume", p(&c)],
+        vec!["campaign", "replay", p(&c), "--run", "1", "-o", p(&rp)],
+    ] {
+        refused(
+            &args,
+            &[
+                "base.toml` (the base scenario campaign `robustness-paper`",
+                "damaged",
+            ],
+            &["started"],
+        );
+    }
+    assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
+    assert!(!rp.exists());
+}

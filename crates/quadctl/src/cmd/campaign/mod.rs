@@ -125,7 +125,20 @@ pub(crate) fn stored_campaign(
     })?;
     let c = quadctl_sim::campaign::CampaignConfig::from_toml(&text)
         .with_context(|| format!("in {}", p.display()))?;
-    Ok((c, std::fs::read_to_string(d.join("base.toml")).ok()))
+    // The resolved base every run is drawn from: a damaged one is named here, not later as
+    // "cannot parse scenario" of no file.
+    let b = d.join("base.toml");
+    let base = std::fs::read_to_string(&b).ok();
+    if let Some(t) = &base {
+        quadctl_sim::Scenario::from_toml_with(t, &[]).with_context(|| {
+            format!(
+                "`{}` (the base scenario campaign `{}` was run from) is damaged",
+                b.display(),
+                c.name
+            )
+        })?;
+    }
+    Ok((c, base))
 }
 
 /// A campaign file or preset, `--runs` applied, and its resolved base scenario text

@@ -161,6 +161,17 @@ impl Target {
                 cfg.runs
             );
         }
+        // What `fresh` wrote: a non-empty slice of the campaign's runs (an edited or damaged
+        // file would resume an empty shard, or runs the campaign does not have).
+        let [lo, hi] = meta.range;
+        if !(lo < hi && hi <= cfg.runs) {
+            bail!(
+                "`{}` is damaged: its range {lo}..{hi} is not a shard of campaign `{}` ({} runs); restore it, or run the campaign again into another --out",
+                dir.join(LOG_META).display(),
+                cfg.name,
+                cfg.runs
+            );
+        }
         Ok(Target {
             out: dir.to_path_buf(),
             cfg,
