@@ -94,14 +94,15 @@ const MAX_DRAWS: u64 = 10_000;
 /// Most iterations of the search (each keeps its point: ≈ 0.5 kB).
 const MAX_ITERS: u64 = 100_000;
 
-/// The handler of SIGINT, SIGTERM and SIGHUP: the first stops after the current iteration, a
+/// The handler of SIGINT, SIGTERM and SIGHUP: the first abandons the evaluation in flight
+/// (between lane groups of runs) and ends the search, a
 /// second exits at once (no file is half written: they are written at the end, atomically).
 fn on_signals() {
     crate::signals::set_handler(|_| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
             eprintln!(
-                "stopping: finishing the iteration, then writing the best point so far (signal again to stop at once)"
+                "stopping: abandoning the runs in flight, then writing the best point so far (signal again to stop at once)"
             );
         } else {
             crate::outlock::exit_now(i32::from(crate::signals::stopped_code()));
@@ -201,7 +202,20 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
     inputs.extend(a.campaign.iter().map(std::path::PathBuf::from));
     let od = crate::outdir::OutDir::begin(&a.out, "tune", &crate::outdir::paths(&inputs))?;
     let bar = progress_bar(a.max_iters);
-    let r = tune::tune(&table, &spec, &STOP, &mut |p| {
+    let r = match tune::tune(&table, &spec, &STOP, &mut |p| {
+        if p.iter == 0 {
+            let say = || {
+                crate::note!(
+                    "started: best cost {} after the first {} evaluations; searching (a signal ends the search and writes the best point so far)",
+                    quadctl_sim::text::num(p.best),
+                    p.evaluations
+                )
+            };
+            match &bar {
+                Some(b) => b.suspend(say),
+                None => say(),
+            }
+        }
         if let Some(b) = &bar {
             b.set_position(p.iter);
             b.set_message(format!(
@@ -209,8 +223,15 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
                 p.best, p.evaluations
             ));
         }
-    })
-    .with_context(|| format!("tune of `{}`", a.scenario))?;
+    }) {
+        Ok(r) => r,
+        // Stopped before there was a best point: nothing to write.
+        Err(_) if STOP.load(Ordering::SeqCst) => {
+            eprintln!("interrupted before the start point's cost was known: nothing written");
+            return Ok(ExitCode::from(crate::signals::stopped_code()));
+        }
+        Err(e) => return Err(e).with_context(|| format!("tune of `{}`", a.scenario)),
+    };
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -147,3 +147,76 @@ fn a_bad_key_exits_1_naming_it() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("unknown objective term `speed`"), "{err}");
 }
+
+/// The first SIGTERM ends a tune within the runs in flight (it waited for the whole iteration,
+/// seconds of a campaign's draws): before the start point's cost is known nothing is written;
+/// after it, the best point so far is.
+#[test]
+fn a_signal_ends_a_tune_within_the_runs_in_flight() {
+    use std::io::{BufRead, BufReader};
+    use std::time::{Duration, Instant};
+    let d = tmp("tune-signal");
+    for early in [true, false] {
+        let out = d.join(if early { "early" } else { "late" });
+        let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .args([
+                "-j",
+                "2",
+                "tune",
+                "xian2015",
+                "--params",
+                "controller.k2",
+                "--campaign",
+                "robustness-paper",
+                "--draws",
+                "64",
+                "--max-iters",
+                "50",
+                "-o",
+                path(&out),
+            ])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut err = BufReader::new(child.stderr.take().unwrap());
+        let mut line = String::new();
+        if early {
+            std::thread::sleep(Duration::from_millis(300));
+        } else {
+            while !line.contains("started: best cost") {
+                line.clear();
+                assert!(err.read_line(&mut line).unwrap() > 0, "no start note");
+            }
+        }
+        let sent = Instant::now();
+        let ok = Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok);
+        let status = child.wait().unwrap();
+        let took = sent.elapsed();
+        let mut rest = String::new();
+        std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+        assert_eq!(status.code(), Some(143), "{rest}");
+        assert!(
+            took < Duration::from_secs(2),
+            "took {took:?} after SIGTERM: {rest}"
+        );
+        if early {
+            assert!(rest.contains("nothing written"), "{rest}");
+            assert!(!out.exists());
+        } else {
+            assert!(rest.contains("best point found so far"), "{rest}");
+            assert!(out.join("tuned.toml").is_file() && out.join("tune.json").is_file());
+        }
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains("quadctl-partial") || n.contains("quadctl-lock"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
+}

@@ -60,6 +60,8 @@ pub(super) struct Ctx<'a> {
     pub(super) params: &'a [ResolvedParam],
     pub(super) objective: &'a Objective,
     pub(super) q_d0: quadctl_core::Quat<f64>,
+    /// Set by a signal: a trial in flight is abandoned between lane groups.
+    pub(super) stop: &'a std::sync::atomic::AtomicBool,
 }
 
 impl Ctx<'_> {
@@ -110,13 +112,15 @@ impl Ctx<'_> {
         Ok(trial)
     }
 
-    /// The cost at `x` (in bounds), failing only on a config error of the trial table itself.
-    pub(super) fn evaluate(&self, x: &[f64]) -> Result<Breakdown, ConfigError> {
+    /// The cost at `x` (in bounds), failing only on a config error of the trial table itself;
+    /// `None` when [`Ctx::stop`] abandoned it.
+    pub(super) fn evaluate(&self, x: &[f64]) -> Result<Option<Breakdown>, ConfigError> {
         Ok(self.fly(self.build(x)?))
     }
 
-    /// The cost of a built trial: its runs flown, a run that did not build costing `guard = 2`.
-    fn fly(&self, trial: Trial) -> Breakdown {
+    /// The cost of a built trial: its runs flown, a run that did not build costing `guard = 2`;
+    /// `None` when [`Ctx::stop`] was set before every lane group had flown.
+    fn fly(&self, trial: Trial) -> Option<Breakdown> {
         let Trial { built, failed } = trial;
         let mut costs: Vec<Option<RunCost>> = vec![None; built.len() + failed.len()];
         for (i, e) in failed {
@@ -124,9 +128,12 @@ impl Ctx<'_> {
         }
         // Lane groups in parallel; the metrics are kept, the recorded series dropped at once.
         let lanes = Engine::Batch.lanes();
-        let flown: Vec<Vec<(usize, RunCost)>> = built
+        let flown: Vec<Option<Vec<(usize, RunCost)>>> = built
             .par_chunks(lanes)
             .map(|group| {
+                if self.stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return None;
+                }
                 let runs: Vec<(&Scenario, crate::Simulation)> = group
                     .iter()
                     .map(|(_, (sc, sim))| (sc, sim.clone()))
@@ -152,14 +159,24 @@ impl Ctx<'_> {
                         });
                         (*i, (raw, stopped, why, nc))
                     })
-                    .collect()
+                    .collect::<Vec<_>>()
+                    .into()
             })
             .collect();
-        for (i, c) in flown.into_iter().flatten() {
+        for (i, c) in flown
+            .into_iter()
+            .collect::<Option<Vec<_>>>()?
+            .into_iter()
+            .flatten()
+        {
             costs[i] = Some(c);
         }
         let costs: Vec<RunCost> = costs.into_iter().map(|c| c.expect("every run")).collect();
-        combine(&costs, &self.objective.weights, self.objective.stat)
+        Some(combine(
+            &costs,
+            &self.objective.weights,
+            self.objective.stat,
+        ))
     }
 }
 
@@ -223,6 +240,7 @@ pub(super) fn context<'a>(
     base: &'a toml::Table,
     params: &'a [ResolvedParam],
     objective: &'a Objective,
+    stop: &'a std::sync::atomic::AtomicBool,
 ) -> Result<Ctx<'a>, ConfigError> {
     let start = Scenario::from_table_with(base, &[])?;
     start.validate()?;
@@ -231,6 +249,7 @@ pub(super) fn context<'a>(
         params,
         objective,
         q_d0: start.reference.attitude.q_d0(),
+        stop,
     };
     Ok(ctx)
 }
@@ -265,7 +284,7 @@ pub(super) fn start_cost(ctx: &Ctx<'_>, x0: &[f64]) -> Result<Breakdown, ConfigE
             ),
         ));
     }
-    let b = ctx.fly(trial);
+    let b = ctx.fly(trial).ok_or_else(interrupted)?;
     match &b.not_computed {
         Some(why) => Err(ConfigError::invalid(
             "metrics",
@@ -279,5 +298,12 @@ pub(super) fn start_cost(ctx: &Ctx<'_>, x0: &[f64]) -> Result<Breakdown, ConfigE
 /// The cost of the scenario table `table` as it is (no parameters), e.g. a tuned scenario read
 /// back: the same bits as the tune reported for it.
 pub fn evaluate(table: &toml::Table, objective: &Objective) -> Result<Breakdown, ConfigError> {
-    start_cost(&context(table, &[], objective)?, &[])
+    let never = std::sync::atomic::AtomicBool::new(false);
+    start_cost(&context(table, &[], objective, &never)?, &[])
+}
+
+/// The error of a tune stopped before its start point's cost was known (the caller that set
+/// the stop flag reports the signal, not this).
+pub(super) fn interrupted() -> ConfigError {
+    ConfigError::Parse("stopped before the start point's cost was computed".into())
 }

@@ -137,8 +137,11 @@ impl CostFunction for Cost<'_> {
         let j = match self.cached(&x) {
             Some(j) => j,
             None => {
-                let b = self.ctx.evaluate(&x);
-                self.record(x, b)
+                // Abandoned by a signal: not a cost, not recorded; the loop ends after it.
+                match self.ctx.evaluate(&x).transpose() {
+                    Some(b) => self.record(x, b),
+                    None => f64::INFINITY,
+                }
             }
         };
         Ok(j + self.penalty_scale * Self::excess(s))
@@ -160,7 +163,7 @@ pub fn tune(
         return Err(ConfigError::invalid("--max-iters", 0, "must be at least 1"));
     }
     let params = resolve(base, &spec.params)?;
-    let ctx = context(base, &params, &spec.objective)?;
+    let ctx = context(base, &params, &spec.objective, stop)?;
     let x0: Vec<f64> = params.iter().map(|p| p.x0).collect();
     // The start: its table and scenarios must be valid (errors here are the user's).
     let start = start_cost(&ctx, &x0)?;
@@ -187,7 +190,9 @@ pub fn tune(
         .collect();
     let evaluated: Vec<_> = fresh.par_iter().map(|x| ctx.evaluate(x)).collect();
     for (x, b) in fresh.into_iter().zip(evaluated) {
-        cost.record(x, b);
+        if let Some(b) = b.transpose() {
+            cost.record(x, b);
+        }
     }
 
     let best_of = |cost: &Cost<'_>| -> (f64, Vec<f64>, u64) {
