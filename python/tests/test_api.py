@@ -176,6 +176,9 @@ def test_compare_is_a_frame_of_every_controller_on_the_same_scenario():
     assert list(one_name["controller"]) == ["pd-fullstate"]
     with pytest.raises(quadctl.ConfigError, match="unknown controller"):
         quadctl.compare("xian2015", controllers=["bogus"], set=s)
+    # A gain of the scenario's law that no compared controller flies changed nothing: refused.
+    with pytest.raises(quadctl.ConfigError, match="none of the compared controllers"):
+        quadctl.compare("xian2015", controllers=["pd-fullstate"], set={**s, "controller.k2": 99})
 
 
 def test_sweep_rows_are_the_runs_of_each_value():

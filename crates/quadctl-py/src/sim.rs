@@ -242,6 +242,8 @@ fn compare<'py>(
     let base = scenario(scenario_spec, set, vehicle, vehicle_scaling)?;
     let controllers =
         controllers.unwrap_or_else(|| quadctl_sim::compare::default_controllers(&base));
+    quadctl_sim::compare::check_set_reaches(&base, &convert::overrides(set)?, &controllers)
+        .map_err(config_error)?;
     let entries = py
         .detach(|| {
             quadctl_sim::compare::run(&base, &[(base.name.clone(), Vec::new())], &controllers)

@@ -33,6 +33,41 @@ pub fn default_controllers(base: &Scenario) -> Vec<String> {
         .collect()
 }
 
+/// Refuses a `--set` of a gain of the scenario's law (`controller.K`, but the keys every law
+/// shares: `mode`, `rate_hz`, `position`, `kind`) when none of `controllers` flies the scenario's
+/// gains: each flies its documented gains ([`with_controller`]), so the value would change
+/// nothing.
+pub fn check_set_reaches(
+    base: &Scenario,
+    set: &[String],
+    controllers: &[String],
+) -> Result<(), ConfigError> {
+    let kind = base.controller.law.kind();
+    let keeps =
+        |c: &String| contender(c).is_some_and(|(s, _)| s.keeps_scenario_gains && s.kind == kind);
+    if controllers.iter().any(keeps) {
+        return Ok(());
+    }
+    for a in set {
+        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+        let Some(rest) = key.strip_prefix("controller.") else {
+            continue;
+        };
+        let first = rest.split(['.', '[']).next().unwrap_or("");
+        if !matches!(first, "mode" | "rate_hz" | "position" | "kind") {
+            return Err(ConfigError::Flag {
+                flag: "--set",
+                value: crate::text::quoted_at(a, 300),
+                reason: format!(
+                    "`{key}` sets a gain of the scenario's law `{kind}`, which none of the compared controllers ({}) flies: each flies its documented gains, so it would change nothing; compare `{kind}` too, or fly one controller with `quadctl run`",
+                    controllers.join(", ")
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The law and ablation of a controller name.
 fn contender(name: &str) -> Option<(&'static LawSpec, Option<Ablate>)> {
     LAWS.iter().find_map(|s| {

@@ -75,6 +75,9 @@ pub(crate) fn compare_cmd(
     } else {
         controllers
     };
+    for (_, sc) in &cases {
+        compare::check_set_reaches(sc, &over.set, &controllers)?;
+    }
     let planned: u64 = cases
         .iter()
         .map(|(_, sc)| quadctl_sim::progress::nominal_steps(sc))

@@ -643,6 +643,57 @@ fn meaningless_quanta_long_names_and_long_lines_are_refused_briefly() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
+/// `compare --set` of a gain of the scenario's law is refused when no compared controller flies
+/// that law's gains (each flies its documented ones: the value was ignored); the keys every law
+/// shares, and a contender that keeps the gains, still take it.
+#[test]
+fn compare_refuses_a_gain_no_contender_flies() {
+    use super::habits::{ok, refused};
+    let d = tmp("reach");
+    let out = d.join("c");
+    let run = |controllers: &str, set: &[&str]| {
+        let mut a = vec![
+            "compare",
+            "xian2015",
+            "--controllers",
+            controllers,
+            "--no-figures",
+            "-q",
+        ];
+        a.extend(["--set", "sim.t_final_s=0.5", "-o", p(&out)]);
+        for s in set {
+            a.extend(["--set", s]);
+        }
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    fn args(v: &[String]) -> Vec<&str> {
+        v.iter().map(String::as_str).collect()
+    }
+    let a = run("pd-fullstate,geometric-so3", &["controller.k2=99"]);
+    refused(
+        &args(&a),
+        &[
+            "`controller.k2` sets a gain of the scenario's law `xian2015-ofb`",
+            "pd-fullstate, geometric-so3",
+        ],
+        &[],
+    );
+    assert!(!out.exists());
+    let k2 = |set: &[&str]| {
+        ok(&args(&run("xian2015-ofb-nonn,pd-fullstate", set)));
+        std::fs::read_to_string(out.join("compare.csv")).unwrap()
+    };
+    assert_ne!(
+        k2(&["controller.k2=99"]),
+        k2(&[]),
+        "the ablation flies the scenario's k2"
+    );
+    ok(&args(&run(
+        "pd-fullstate",
+        &["controller.mode=\"sampled\"", "controller.rate_hz=500"],
+    )));
+}
+
 /// `compare` and `sweep` check the memory of the series they hold at once, as `run` does (they
 /// grew past 1.8 GB on sim.t_final_s = 1e5); a `--set` of the swept key is refused (it was
 /// dropped at every point).
