@@ -352,8 +352,9 @@ impl OutDir {
         check_inputs(out, inputs)?;
         let lock = OutLock::take(&resolve(out))?;
         let target = check_target(out, Writes::Replaces, command)?;
-        remove_stale_staging(&target);
+        // The handler first: a signal while removing what others left still removes the lock.
         crate::outlock::clean_up_on_signal();
+        remove_stale_staging(&target);
         let work = quadctl_report::output::staging_dir(&target);
         std::fs::create_dir(&work)
             .with_context(|| format!("cannot create output directory `{}`", work.display()))?;
@@ -411,12 +412,15 @@ impl OutDir {
                 ));
             }
         };
-        std::fs::remove_dir_all(&old).with_context(|| {
+        crate::outlock::removing(Some((&self.target, &old)));
+        let r = std::fs::remove_dir_all(&old).with_context(|| {
             format!(
                 "cannot remove the previous output (moved to `{}`)",
                 old.display()
             )
-        })
+        });
+        crate::outlock::removing(None);
+        r
     }
 
     /// The fallback of [`OutDir::commit`]: the previous output renamed aside, the new one
@@ -523,6 +527,11 @@ fn remove_stale_staging(target: &Path) {
             .split_once('-')
             .is_some_and(|(p, n)| is_digits(p) && is_digits(n));
         if ours && e.file_type().is_ok_and(|t| t.is_dir()) {
+            crate::note!(
+                "removing `{}`, which an earlier command that was stopped left beside `{}`",
+                e.path().display(),
+                target.display()
+            );
             let _ = std::fs::remove_dir_all(e.path());
         }
     }

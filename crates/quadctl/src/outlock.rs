@@ -14,6 +14,7 @@ use std::fs::File;
 use std::io::{Read, Seek, Write};
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::MetadataExt;
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -30,6 +31,17 @@ static CLEANUP: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 pub(crate) fn remember(p: &Path) {
     if let Ok(mut v) = CLEANUP.lock() {
         v.push(p.to_path_buf());
+    }
+}
+
+/// While an output's previous content is being removed (after the new one took its name): the
+/// output and where the previous content is, for the signal handler's message.
+static REMOVING: Mutex<Option<(PathBuf, PathBuf)>> = Mutex::new(None);
+
+/// Says that `old`, the previous content of output `out`, is being removed (`None`: done).
+pub(crate) fn removing(what: Option<(&Path, &Path)>) {
+    if let Ok(mut r) = REMOVING.lock() {
+        *r = what.map(|(o, p)| (o.to_path_buf(), p.to_path_buf()));
     }
 }
 
@@ -81,7 +93,14 @@ pub(crate) fn exit_now(code: i32) -> ! {
 pub(crate) fn clean_up_on_signal() {
     crate::signals::set_handler(|_| {
         let staging = CLEANUP.lock().is_ok_and(|v| v.iter().any(|p| p.is_dir()));
-        if staging {
+        let removing = REMOVING.lock().ok().and_then(|r| r.clone());
+        if let Some((out, old)) = removing {
+            eprintln!(
+                "stopped by a signal while removing the previous output: the new output is complete in `{}`; what is left of the previous one, `{}`, is removed by the next command that writes there (or remove it yourself)",
+                out.display(),
+                old.display()
+            );
+        } else if staging {
             eprintln!("stopped by a signal: nothing was written");
         } else {
             eprintln!("stopped by a signal");
@@ -249,13 +268,34 @@ impl OutLock {
             )
         };
         for _ in 0..16 {
-            let mut file = std::fs::OpenOptions::new()
+            // Never through a symbolic link (it would write the holder into the link's target).
+            let mut file = match std::fs::OpenOptions::new()
                 .read(true)
                 .write(true)
                 .create(true)
                 .truncate(false)
+                .custom_flags(libc::O_NOFOLLOW)
                 .open(&path)
-                .with_context(|| format!("cannot open the lock file `{}`", path.display()))?;
+            {
+                Ok(f) => f,
+                Err(e) if e.raw_os_error() == Some(libc::ELOOP) => bail!(
+                    "the lock file `{}` of --out `{}` is a symbolic link: quadctl does not write through it; remove it (or choose another --out)",
+                    path.display(),
+                    out.display()
+                ),
+                Err(e) => {
+                    return Err(e).with_context(|| {
+                        format!("cannot open the lock file `{}`", path.display())
+                    });
+                }
+            };
+            if !file.metadata().is_ok_and(|m| m.is_file()) {
+                bail!(
+                    "the lock file `{}` of --out `{}` is not a regular file: remove it (or choose another --out)",
+                    path.display(),
+                    out.display()
+                );
+            }
             // SAFETY: flock on a file descriptor this function owns.
             let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
             let flocked = if r == 0 {

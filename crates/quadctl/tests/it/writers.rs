@@ -711,3 +711,79 @@ fn a_damaged_campaign_file_is_named() {
     assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
     assert!(!rp.exists());
 }
+
+/// A lock file that is a symbolic link is not written through (the holder's PID was written
+/// into the link's target).
+#[test]
+fn a_symlinked_lock_file_is_refused() {
+    let d = tmp("lock-link");
+    std::fs::write(d.join("victim.txt"), "precious").unwrap();
+    std::os::unix::fs::symlink("victim.txt", d.join(".out.quadctl-lock")).unwrap();
+    let out = d.join("out");
+    let mut a = vec!["run", "xian2015", "-o", p(&out)];
+    a.extend(SHORT);
+    refused(&a, &["lock file", "is a symbolic link"], &[]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("victim.txt")).unwrap(),
+        "precious"
+    );
+    assert!(!out.exists());
+}
+
+/// A signal while the previous output is being removed says the new one is complete (it said
+/// "stopped by a signal" of a complete output); the next write beside it says what it removes.
+#[test]
+fn a_signal_while_the_previous_output_is_removed_says_so() {
+    let d = tmp("removing");
+    let out = d.join("out");
+    assert!(run_into(&out, &[]).status.success());
+    for i in 0..200 {
+        let f = out.join(format!("figures/d{i}"));
+        std::fs::create_dir_all(&f).unwrap();
+        for j in 0..500 {
+            std::fs::write(f.join(format!("f{j}.svg")), "").unwrap();
+        }
+    }
+    let mut a = vec!["run", "xian2015", "-o", p(&out)];
+    a.extend(SHORT);
+    let mut child = spawn(&a);
+    // Once the new output has the name, the old one's 100,000 files are being removed.
+    wait_for("the exchange", || !out.join("figures/d0").exists());
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let code = child.wait().unwrap().code();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    if code == Some(0) {
+        // The removal ended before the signal came: nothing to say (a fast disk).
+        return;
+    }
+    assert_eq!(code, Some(143), "{err}");
+    assert!(
+        err.contains("while removing the previous output") && err.contains("complete"),
+        "{err}"
+    );
+    assert!(out.join("summary.json").is_file() && out.join(".quadctl-output").is_file());
+    assert!(
+        names(&d).iter().any(|n| n.contains("quadctl-partial")),
+        "{:?}",
+        names(&d)
+    );
+    let o = quadctl(&[
+        "run",
+        "xian2015",
+        "-o",
+        p(&out),
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.5",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && err.contains("removing `"), "{err}");
+    assert_eq!(staging(&d), Vec::<String>::new());
+}
