@@ -39,16 +39,25 @@ pub(crate) fn sweep_cmd(
     let set = &set[..];
     // The points' nominal steps (a swept key may change the step or the horizon); a point that
     // does not load is reported by the sweep itself.
-    let planned: u64 = values
+    let loaded: Vec<quadctl_sim::Scenario> = values
         .iter()
         .filter_map(|v| {
             let mut s = set.to_vec();
             s.push(format!("{key}={v}"));
             quadctl_sim::Scenario::from_toml_with(&text, &s).ok()
         })
-        .map(|sc| quadctl_sim::progress::nominal_steps(&sc))
+        .collect();
+    let planned: u64 = loaded
+        .iter()
+        .map(quadctl_sim::progress::nominal_steps)
         .sum();
-    let od = crate::outdir::OutDir::begin(out, "sweep", &[Path::new(scenario)])?;
+    // The inputs: the scenario, the vehicle, and every point's trajectory file.
+    let inputs: Vec<std::path::PathBuf> = loaded
+        .iter()
+        .flat_map(|sc| crate::common::scenario_inputs(scenario, over, sc))
+        .chain(std::iter::once(Path::new(scenario).to_path_buf()))
+        .collect();
+    let od = crate::outdir::OutDir::begin(out, "sweep", &crate::outdir::paths(&inputs))?;
     let points = crate::ui::with_step_bar(planned, &format!("sweep of {key}"), || {
         sweep::sweep(&text, set, &key, &values)
     })

@@ -1240,6 +1240,22 @@ fn merge_refusals_and_shard_arithmetic() {
         path(&all),
     ]);
     assert_eq!(json(&all.join("summary.json"))["engine"], "batch, scalar");
+    // Not over a campaign's run log (a stopped campaign's logged runs were lost).
+    let live = run("live", &[]);
+    let log = bytes(&live, "runlog.csv");
+    rejects(
+        &[
+            "campaign",
+            "merge",
+            path(&s1),
+            path(&s2s),
+            path(&s3),
+            "--out",
+            path(&live),
+        ],
+        &["holds a campaign's run log", "--force"],
+    );
+    assert_eq!(bytes(&live, "runlog.csv"), log);
     let csv1 = bytes(&s1, "runs.csv");
     assert_eq!(csv1, bytes(&s1, "runs.csv"));
     let m = d.join("m");

@@ -129,6 +129,54 @@ fn inputs_and_other_commands_outputs_are_not_written_over() {
     a.extend(SHORT);
     refused(&a, &["holds the input"], &[]);
     assert!(scen.is_file());
+    // A sweep's vehicle file and its points' trajectory files are inputs too (it deleted them;
+    // named as files quadctl writes, so that the input check, not the foreign-file one, answers).
+    let sw = d.join("sw");
+    let sweep = |extra: &[&str]| {
+        let mut a = vec![
+            "sweep",
+            "figure8",
+            "-q",
+            "-o",
+            p(&sw),
+            "--set",
+            "sim.t_final_s=0.2",
+        ];
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    fn strs(v: &[String]) -> Vec<&str> {
+        v.iter().map(|s| s.as_str()).collect()
+    }
+    ok(&strs(&sweep(&["--param", "controller.k2=10,20"])));
+    let v = sw.join("sweep.csv.partial");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../presets/vehicles/crazyflie2.toml"),
+        &v,
+    )
+    .unwrap();
+    refused(
+        &strs(&sweep(&[
+            "--param",
+            "controller.k2=10,20",
+            "--vehicle",
+            p(&v),
+            "--force",
+        ])),
+        &["holds the input"],
+        &[],
+    );
+    assert!(v.is_file());
+    std::fs::remove_file(&v).unwrap();
+    let csv = sw.join("runs.csv");
+    std::fs::write(&csv, "t,x,y,z\n0,0,0,1\n10,0,0,1\n").unwrap();
+    let point = format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&csv));
+    refused(
+        &strs(&sweep(&["--param", "controller.k2=10,20", "--set", &point])),
+        &["holds the input"],
+        &[],
+    );
+    assert!(csv.is_file());
     // A replay replaces a run's output (a replay is written as `quadctl run` writes); run 0 of
     // this campaign is rejected before t = 0 (exit 2), its configuration written.
     let o = quadctl(&[

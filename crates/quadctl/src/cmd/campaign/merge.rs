@@ -125,6 +125,15 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         );
     }
     let inputs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+    // A campaign's run log is what `--resume` continues: a merge (which writes none) over it
+    // would lose the runs logged there.
+    if out.join(super::runlog::LOG).is_file() && !crate::ui::ui().force {
+        bail!(
+            "--out `{}` holds a campaign's run log ({}), which merging there would delete (a merge writes none): choose another --out, or pass --force",
+            out.display(),
+            out.join(super::runlog::LOG).display()
+        );
+    }
     let od = crate::outdir::OutDir::begin(out, "campaign merge", &inputs)?;
     write_campaign_files(od.path(), &cfg, base.flatten().as_deref())?;
     let mut summary = campaign_outputs::summarise_planned(&table, &cfg, 0..cfg.runs, false, wall);
