@@ -40,12 +40,25 @@ pub(super) fn started_lines(s: &Summary) -> String {
     )
 }
 
+/// A rate in bold with its Wilson interval, or "n/a (no runs)" for a rate over no run (NaN).
+fn rate_md(rate: f64, ci: [f64; 2]) -> String {
+    if rate.is_nan() {
+        return "n/a (no runs)".into();
+    }
+    format!(
+        "**{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %)",
+        100.0 * rate,
+        100.0 * ci[0],
+        100.0 * ci[1]
+    )
+}
+
 /// The head of campaign.md: the counts and rates, the outcomes and the quantiles of the metrics.
 pub(super) fn summary_md(s: &Summary) -> String {
     let mut md = format!("# Campaign `{}`\n\n", s.campaign);
     let _ = writeln!(
         md,
-        "- runs: {} of {} planned{}{}\n- tracked: {} — success rate **{:.1} %** (Wilson 95 % interval {:.1} … {:.1} %) over {}\n{}- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
+        "- runs: {} of {} planned{}{}\n- tracked: {} — success rate {} over {}\n{}- throughput: {:.3e} drone-steps in {:.2} s = **{:.3e} drone-steps/s**{}\n",
         s.runs_done,
         s.runs_planned,
         if s.interrupted {
@@ -64,9 +77,7 @@ pub(super) fn summary_md(s: &Summary) -> String {
             String::new()
         },
         s.tracked,
-        100.0 * s.success_rate,
-        100.0 * s.success_ci95[0],
-        100.0 * s.success_ci95[1],
+        rate_md(s.success_rate, s.success_ci95),
         s.statistics_label(),
         started_lines(s),
         s.drone_steps,

@@ -57,6 +57,15 @@ impl Scenario {
         let vbar = match c.vbar {
             VbarConfig::Xian2015 => xian2015_vbar()?,
             VbarConfig::Random { range } => {
+                // Checked here too: this is called before validation (random_range panics on
+                // an interval whose width overflows).
+                if !(range > 0.0 && range <= 1e6) {
+                    return Err(ConfigError::invalid(
+                        "controller.vbar.range",
+                        range,
+                        "must lie in (0, 1e6]",
+                    ));
+                }
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
                 SMatrix::from_fn(|_, _| rng.random_range(-range..=range))
             }

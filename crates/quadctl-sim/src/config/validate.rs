@@ -458,13 +458,15 @@ impl Scenario {
     ) -> Result<(AnyLaw, Option<(f64, AttitudeSingularity)>, f64), ConfigError> {
         if let LawConfig::Xian2015Ofb(c) = &self.controller.law {
             nonneg("controller.mass_estimate_kg", c.mass_estimate_kg)?;
+            // The first layer's weights are drawn from [−range, range]; past 1e6 every tanh of
+            // the hidden layer is saturated (and past ~9e307 the interval's width overflows).
             if let VbarConfig::Random { range } = c.vbar
-                && !(range > 0.0 && range.is_finite())
+                && !(range > 0.0 && range <= 1e6)
             {
                 return Err(ConfigError::invalid(
                     "controller.vbar.range",
                     range,
-                    "must be positive and finite",
+                    "must lie in (0, 1e6]",
                 ));
             }
         }

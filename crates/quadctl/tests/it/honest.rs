@@ -768,6 +768,33 @@ fn a_campaign_where_no_run_flew_prints_no_nan_rate() {
         said.contains("n/a (no runs)") && md.contains("no run flew"),
         "{said}\n{md}"
     );
+    // Statistics over no run at all (a merge of the last shard alone: the prefix is empty).
+    let s2 = d.join("s2");
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "--shard",
+        "2/2",
+        "-o",
+        p(&s2),
+    ]);
+    let m = d.join("m");
+    ok(&[
+        "-q",
+        "campaign",
+        "merge",
+        p(&s2),
+        "--allow-missing",
+        "-o",
+        p(&m),
+    ]);
+    let md = std::fs::read_to_string(m.join("campaign.md")).unwrap();
+    let html = std::fs::read_to_string(m.join("campaign.html")).unwrap();
+    assert!(!md.contains("NaN") && !html.contains("NaN"), "{md}");
+    assert!(md.contains("success rate n/a (no runs)"), "{md}");
     std::fs::remove_dir_all(&d).unwrap();
 }
 
@@ -881,5 +908,54 @@ fn tune_over_a_campaign_with_rejected_draws_tunes_and_its_flags_are_bounded() {
     let mut many = base.to_vec();
     many[9] = "1000000";
     refused(&many, &["--max-iters 1000000: at most 100000"], &[]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A campaign none of whose draws is a valid scenario is refused before it starts (it flew
+/// nothing and exited 0); a random V̄ range past 1e6 is named (≥ 9e307 panicked).
+#[test]
+fn a_campaign_of_only_invalid_draws_and_a_huge_vbar_range_are_refused() {
+    use super::habits::refused;
+    let d = tmp("invalid-draws");
+    for (key, dist) in [
+        ("seed", "{kind=\"uniform\",low=0.5,high=2}"),
+        (
+            "controller.vbar.range",
+            "{kind=\"uniform\",low=2e6,high=1.7e308}",
+        ),
+    ] {
+        let c = d.join("c.toml");
+        std::fs::write(
+            &c,
+            format!(
+                "name=\"x\"\nseed=7\nruns=8\nbase=\"xian2015\"\nset=[\"controller.vbar={{kind=\\\"random\\\",range=1.0}}\",\"sim.t_final_s=0.2\"]\n[[param]]\nkey=\"{key}\"\ndist={dist}\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join("out");
+        refused(
+            &["campaign", p(&c), "-o", p(&out)],
+            &["none of these 8 draws is a valid scenario", key],
+            &["started"],
+        );
+        assert!(!out.exists());
+    }
+    for cmd in [
+        &["run", "xian2015", "-o"][..],
+        &["compare", "xian2015", "-o"],
+    ] {
+        let mut a = cmd.to_vec();
+        let out = d.join("o");
+        a.extend([
+            p(&out),
+            "--set",
+            "controller.vbar={kind=\"random\",range=1e308}",
+        ]);
+        refused(
+            &a,
+            &["`controller.vbar.range` = 1e308", "(0, 1e6]"],
+            &["panicked"],
+        );
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }

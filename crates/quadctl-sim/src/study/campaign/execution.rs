@@ -71,6 +71,49 @@ pub fn check_draws(c: &CampaignConfig, base_text: &str, index: u64) -> Result<()
     sample(c, &base_table, &q_d0, index).map(|_| ())
 }
 
+/// How many draws [`check_some_draw_is_valid`] tries.
+const DRAWS_CHECKED: u64 = 64;
+
+/// Refuses a campaign none of whose first draws of `runs` (at most [`DRAWS_CHECKED`]) is a
+/// valid scenario — a `[[param]]` whose values never fit their key (a fraction for an integer,
+/// a number for a table, a range past a bound), which would record every run as an invalid draw
+/// and fly nothing. A run rejected by its initial state is a valid draw (an outcome).
+pub fn check_some_draw_is_valid(
+    c: &CampaignConfig,
+    base_text: &str,
+    runs: std::ops::Range<u64>,
+) -> Result<(), ConfigError> {
+    let base_table = parse_table(base_text)?;
+    let q_d0 = Scenario::from_table_with(&base_table, &[])?
+        .reference
+        .attitude
+        .q_d0();
+    let sampler = Sampler::new(c, &base_table, &q_d0)?;
+    let end = runs.end.min(runs.start.saturating_add(DRAWS_CHECKED));
+    let mut first = None;
+    for i in runs.start..end {
+        match Scenario::from_table_with(&base_table, &sampler.draw(i).set)
+            .and_then(|sc| sc.validate())
+        {
+            Ok(()) | Err(ConfigError::InitialState { .. }) => return Ok(()),
+            Err(e) => {
+                first.get_or_insert((i, e));
+            }
+        }
+    }
+    match first {
+        Some((i, e)) => Err(ConfigError::invalid(
+            "param",
+            format!("runs {}..{end}", runs.start),
+            format!(
+                "none of these {} draws is a valid scenario, so the campaign would fly nothing (run {i}: {e}); give the [[param]] values its key takes",
+                end - runs.start
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// Progress hooks for the caller (a progress bar, a Ctrl-C flag).
 pub struct Hooks<'a> {
     /// Set to stop starting new runs; the finished ones are kept.

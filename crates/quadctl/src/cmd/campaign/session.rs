@@ -228,6 +228,9 @@ impl Target {
         // Everything that can be checked before anything is written (or removed by --force):
         // the base and every `[[param]]` key (misspelt, an index out of range, empty).
         quadctl_sim::campaign::check_draws(&cfg, &base_text, range.start)
+            .and_then(|()| {
+                quadctl_sim::campaign::check_some_draw_is_valid(&cfg, &base_text, range.clone())
+            })
             .with_context(|| format!("campaign `{}`", cfg.name))?;
         if crate::ui::ui().force && out.exists() {
             std::fs::remove_dir_all(&out)
