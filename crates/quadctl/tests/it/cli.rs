@@ -852,6 +852,16 @@ fn bad_campaigns_are_clear_errors() {
         ],
         &["cannot read base scenario"],
     );
+    // A base file is bounded as every input is (`/dev/zero` filled memory).
+    rejects(
+        &[
+            "campaign",
+            &write("name = \"x\"\nseed = 1\nruns = 2\nbase = \"/dev/zero\"\n"),
+            "--out",
+            out,
+        ],
+        &["cannot read base scenario", "at most 4.0 MB"],
+    );
     // A campaign as the base (a preset's name, or a file) is named as such (they said "no such
     // file" and "the scenario has no `plant`").
     let camp = d.join("camp.toml");

@@ -348,7 +348,8 @@ impl CampaignConfig {
             } else {
                 dir.join(p)
             };
-            std::fs::read_to_string(&path).map_err(|e| {
+            // Bounded as every input is (a base of `/dev/zero` filled memory).
+            quadctl_engine::text::read_bounded(&path, crate::front::MAX_CONFIG_BYTES).map_err(|e| {
                 ConfigError::Parse(format!(
                     "cannot read base scenario `{}`: {e}",
                     path.display()

@@ -41,7 +41,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         base = Some(b);
         // A shard's summary is written last: without it the shard did not finish writing.
         let sp = d.join("summary.json");
-        let text = std::fs::read_to_string(&sp).with_context(|| {
+        let text = super::read_own(&sp).with_context(|| {
             format!(
                 "`{}` has no summary.json: not a finished shard (still running, or killed before it wrote its outputs; `quadctl campaign --resume {}` finishes it)",
                 d.display(),

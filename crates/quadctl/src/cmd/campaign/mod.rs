@@ -112,12 +112,17 @@ pub(crate) enum CampaignAction {
     },
 }
 
+/// A file of a campaign's output directory, read with the bound of every input.
+pub(crate) fn read_own(p: &Path) -> std::io::Result<String> {
+    quadctl_sim::text::read_bounded(p, quadctl_sim::front::MAX_CONFIG_BYTES)
+}
+
 /// The campaign configuration and base scenario stored in a campaign output directory.
 pub(crate) fn stored_campaign(
     d: &Path,
 ) -> Result<(quadctl_sim::campaign::CampaignConfig, Option<String>)> {
     let p = d.join("campaign.toml");
-    let text = std::fs::read_to_string(&p).with_context(|| {
+    let text = read_own(&p).with_context(|| {
         format!(
             "`{}` is not a campaign output (no campaign.toml)",
             d.display()
@@ -128,7 +133,11 @@ pub(crate) fn stored_campaign(
     // The resolved base every run is drawn from: a damaged one is named here, not later as
     // "cannot parse scenario" of no file.
     let b = d.join("base.toml");
-    let base = std::fs::read_to_string(&b).ok();
+    let base = match read_own(&b) {
+        Ok(t) => Some(t),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+        Err(e) => return Err(e).with_context(|| format!("cannot read `{}`", b.display())),
+    };
     if let Some(t) = &base {
         quadctl_sim::Scenario::from_toml_with(t, &[]).with_context(|| {
             format!(

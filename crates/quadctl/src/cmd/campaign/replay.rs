@@ -48,7 +48,7 @@ pub(crate) fn replay(dir: &Path, index: u64, out: &Path, with_figures: bool) -> 
     };
     // A campaign run in f32 is replayed by the f64 runner (the one that writes `quadctl run`'s
     // outputs): say so rather than let the numbers differ silently.
-    let engine = std::fs::read_to_string(dir.join("summary.json"))
+    let engine = super::read_own(&dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v["engine"].as_str().map(str::to_owned))

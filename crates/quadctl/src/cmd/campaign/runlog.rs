@@ -21,7 +21,7 @@ pub(super) const LOG_META: &str = "runlog.json";
 /// Reads `DIR/runlog.json`, when there is one.
 pub(super) fn read_meta(dir: &Path) -> Result<Option<LogMeta>> {
     let p = dir.join(LOG_META);
-    match std::fs::read_to_string(&p) {
+    match super::read_own(&p) {
         Ok(t) => {
             Ok(Some(serde_json::from_str(&t).with_context(|| {
                 format!("`{}` is damaged", p.display())
