@@ -758,6 +758,29 @@ fn a_damaged_campaign_file_is_named() {
     }
     assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
     assert!(!rp.exists());
+    // campaign.toml edited since the log began (another seed): resuming mixed two campaigns'
+    // rows; refused, and accepted again once restored.
+    std::fs::write(c.join("base.toml"), &base).unwrap();
+    let camp = std::fs::read_to_string(c.join("campaign.toml")).unwrap();
+    assert!(camp.contains("seed = 2015"), "{camp}");
+    std::fs::write(
+        c.join("campaign.toml"),
+        camp.replace("seed = 2015", "seed = 8"),
+    )
+    .unwrap();
+    for args in [
+        vec!["campaign", "--resume", p(&c)],
+        vec!["campaign", "replay", p(&c), "--run", "1", "-o", p(&rp)],
+    ] {
+        refused(
+            &args,
+            &["campaign.toml` or `", "changed since its run log began"],
+            &[],
+        );
+    }
+    std::fs::write(c.join("campaign.toml"), &camp).unwrap();
+    ok(&["-q", "campaign", "--resume", p(&c)]);
+    assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
 }
 
 /// A lock file that is a symbolic link is not written through (the holder's PID was written

@@ -147,6 +147,18 @@ pub(crate) fn stored_campaign(
             )
         })?;
     }
+    // Edited since its run log began (another seed, another base): the logged runs are of
+    // the other campaign; resuming or replaying would mix the two.
+    if let Some(want) = runlog::read_meta(d)?.and_then(|m| m.files_fnv1a64)
+        && want != runlog::files_check(&c, base.as_deref())
+    {
+        bail!(
+            "`{}` or `{}` changed since its run log began (the runs logged in `{}` were drawn from the files as they were): restore them, or run the campaign again into another --out",
+            p.display(),
+            b.display(),
+            d.join(runlog::LOG).display()
+        );
+    }
     Ok((c, base))
 }
 

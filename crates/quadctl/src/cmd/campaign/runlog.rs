@@ -13,6 +13,24 @@ pub(super) struct LogMeta {
     /// Wall time of the sessions so far (s).
     #[serde(default)]
     pub(super) wall_seconds: f64,
+    /// FNV-1a 64 of the campaign and base scenario the log's runs are drawn from
+    /// ([`files_check`]); an older quadctl's log has none and is not checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) files_fnv1a64: Option<String>,
+}
+
+/// The check of a campaign's files: FNV-1a 64 of campaign.toml's text as quadctl writes it and
+/// of the base scenario, joined by 0x1F.
+pub(super) fn files_check(
+    cfg: &quadctl_sim::campaign::CampaignConfig,
+    base: Option<&str>,
+) -> String {
+    let text = format!(
+        "{}\u{1f}{}",
+        crate::common::toml_text(cfg),
+        base.unwrap_or("")
+    );
+    campaign_outputs::fnv1a64(text.as_bytes())
 }
 
 pub(super) const LOG: &str = "runlog.csv";

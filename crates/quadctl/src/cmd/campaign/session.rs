@@ -259,6 +259,7 @@ impl Target {
                 range,
                 engine: asked.name().into(),
                 wall_seconds: 0.0,
+                files_fnv1a64: Some(files_check(&self.cfg, Some(&self.base_text))),
             });
         };
         let out = self.out.display();
@@ -272,6 +273,7 @@ impl Target {
                 range,
                 engine: asked.name().into(),
                 wall_seconds: 0.0,
+                files_fnv1a64: Some(files_check(&self.cfg, Some(&self.base_text))),
             });
         }
         if c != self.cfg || b.as_deref() != Some(self.base_text.as_str()) {
