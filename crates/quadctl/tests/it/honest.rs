@@ -959,3 +959,18 @@ fn a_campaign_of_only_invalid_draws_and_a_huge_vbar_range_are_refused() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A campaign's figure captions name the steady window by its key, not as "10–20 s" whatever
+/// the window was.
+#[test]
+fn campaign_captions_do_not_hardcode_the_steady_window() {
+    let d = tmp("captions");
+    let out = d.join("c");
+    ok(&["-q", "campaign", "robustness-paper", "--runs", "4", "-o", p(&out)]);
+    for f in ["campaign.md", "campaign.html"] {
+        let text = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(!text.contains("10–20 s"), "{f}");
+        assert!(text.contains("RMS ‖e_v‖ (metrics.steady_window_s)"), "{f}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
