@@ -176,8 +176,14 @@ pub(super) fn campaign_figures(
         Ok::<_, ReportError>(())
     };
     for (m, label) in [
-        ("ev_norm_rms_window", "log10 RMS ‖e_v‖ (metrics.steady_window_s)"),
-        ("ez_rms_window_m", "log10 RMS e_z (m, metrics.steady_window_s)"),
+        (
+            "ev_norm_rms_window",
+            "log10 RMS ‖e_v‖ (metrics.steady_window_s)",
+        ),
+        (
+            "ez_rms_window_m",
+            "log10 RMS e_z (m, metrics.steady_window_s)",
+        ),
     ] {
         if let Some(c) = t.col(m) {
             plot(

@@ -14,6 +14,17 @@ use super::Scenario;
 /// `z = −hλ` with `hλ ≤ 2.7853` (the root of that polynomial's modulus = 1, rounded down).
 pub const RK4_REAL_LIMIT: f64 = 2.785;
 
+/// The bound on step × rate used for a mode that may be complex (ζ < 1): RK4's stability region
+/// holds the half-disk of this radius in the left half-plane (it reaches 2.785 on the real axis
+/// and 2.828 on the imaginary one).
+pub const RK4_COMPLEX_LIMIT: f64 = 2.5;
+
+/// The smallest altitude quantiser step accepted (m).
+pub const MIN_QUANTUM_M: f64 = 1e-9;
+
+/// The heaviest vehicle a law's mass estimate may give (kg).
+pub const MAX_MASS_KG: f64 = 1e6;
+
 impl Scenario {
     /// See the module's documentation.
     pub(super) fn validate_scale(&self) -> Result<(), ConfigError> {
@@ -108,7 +119,107 @@ impl Scenario {
                 "above 180°: no attitude error is larger",
             ));
         }
-        self.validate_stiffness()
+        for (i, v) in s.attitude_bias_deg.iter().enumerate() {
+            if v.abs() > 180.0 {
+                return Err(ConfigError::invalid(
+                    format!("sensors.attitude_bias_deg[{i}]"),
+                    v,
+                    "beyond ±180°: no rotation about an axis is larger",
+                ));
+            }
+        }
+        beyond(
+            "sensors.altitude_bias_m".into(),
+            s.altitude_bias_m,
+            DIVERGENCE_POSITION_M,
+            "m",
+        )?;
+        // z rounded to a step of q: z/q overflows for a q of 1e-300 and below.
+        let q = s.altitude_quantum_m;
+        if q != 0.0 && !(MIN_QUANTUM_M..DIVERGENCE_POSITION_M).contains(&q) {
+            return Err(ConfigError::invalid(
+                "sensors.altitude_quantum_m",
+                q,
+                format!(
+                    "must be 0 (none) or lie in [{}, {}) m",
+                    num(MIN_QUANTUM_M),
+                    num(DIVERGENCE_POSITION_M)
+                ),
+            ));
+        }
+        self.validate_stiffness()?;
+        self.validate_command_filter()
+    }
+
+    /// The laws' mass estimates: no vehicle this engine flies weighs more than [`MAX_MASS_KG`]
+    /// (a mass of 1e308 kg overflows `m̂ g` to infinity).
+    pub(super) fn validate_masses(&self) -> Result<(), ConfigError> {
+        let mut masses = Vec::new();
+        if let crate::config::LawConfig::Xian2015Ofb(c) = &self.controller.law {
+            masses.push(("controller.mass_estimate_kg", c.mass_estimate_kg));
+        }
+        if let Some(p) = &self.controller.position {
+            masses.push(("controller.position.mass_estimate_kg", p.mass_estimate_kg));
+        }
+        for (f, m) in masses {
+            if m > MAX_MASS_KG {
+                return Err(ConfigError::invalid(
+                    f,
+                    m,
+                    format!(
+                        "beyond {} kg: no vehicle the engine flies weighs more",
+                        num(MAX_MASS_KG)
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The position loop's command filter `F̈_c = ω²(F − F_c) − 2ζω Ḟ_c` has its fastest mode at
+    /// `ω(ζ + √(ζ² − 1))` (ω for ζ < 1), integrated with the controller's step (the tick when
+    /// sampled, else sim.step_s): RK4 follows it only within its stability region, taken as
+    /// step × rate ≤ [`RK4_COMPLEX_LIMIT`].
+    fn validate_command_filter(&self) -> Result<(), ConfigError> {
+        let Some(p) = &self.controller.position else {
+            return Ok(());
+        };
+        let (w, z) = (p.command_filter_rad_s, p.command_filter_damping);
+        // ζ + √(ζ² − 1) as ζ(1 + √(1 − 1/ζ²)), which does not overflow.
+        let rate = if z >= 1.0 {
+            w * z * (1.0 + (1.0 - 1.0 / (z * z)).sqrt())
+        } else {
+            w
+        };
+        let h = match self.controller.timing.rate_hz() {
+            Some(hz) => 1.0 / hz,
+            None => self.sim.step_s,
+        };
+        if !(h * rate <= RK4_COMPLEX_LIMIT) {
+            // The damping's factor ζ + √(ζ² − 1) passes 2 at ζ = 1.25.
+            let field = if z > 1.25 {
+                "controller.position.command_filter_damping"
+            } else {
+                "controller.position.command_filter_rad_s"
+            };
+            let v = if field.ends_with("damping") { z } else { w };
+            return Err(ConfigError::invalid(
+                field,
+                v,
+                format!(
+                    "the command filter (ω = {} rad/s, ζ = {}) has a mode at {} 1/s, too fast for its step of {} s: RK4 follows it only while step × rate ≤ {RK4_COMPLEX_LIMIT}; lower it, or step faster",
+                    num(w),
+                    num(z),
+                    if rate.is_finite() {
+                        num(rate)
+                    } else {
+                        "beyond 1e308".into()
+                    },
+                    num(h)
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// A trajectory that leaves the divergence bounds (a size or a speed no run can follow:
@@ -236,5 +347,29 @@ mod tests {
         assert!(amp(RK4_REAL_LIMIT + 1e-3) > 1.0);
         // And every step up to it is stable.
         assert!((1..=1000).all(|k| amp(RK4_REAL_LIMIT * f64::from(k) / 1000.0) <= 1.0));
+    }
+
+    /// |1 + z + z²/2 + z³/6 + z⁴/24| ≤ 1 on the left half-disk of radius RK4_COMPLEX_LIMIT, and
+    /// not on a slightly larger one (its smallest radius, ≈ 2.6156, is off both axes).
+    #[test]
+    fn the_complex_limit_lies_inside_rk4s_stability_region() {
+        let amp = |r: f64, th: f64| {
+            let (x, y) = (r * th.cos(), r * th.sin());
+            let mul = |a: (f64, f64), b: (f64, f64)| (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0);
+            let (z, mut p, mut s) = ((x, y), (1.0, 0.0), (1.0, 0.0));
+            for k in 1..=4 {
+                p = mul(p, z);
+                p = (p.0 / f64::from(k), p.1 / f64::from(k));
+                s = (s.0 + p.0, s.1 + p.1);
+            }
+            s.0.hypot(s.1)
+        };
+        let angles = (0..=720).map(|k| core::f64::consts::FRAC_PI_2 * (1.0 + f64::from(k) / 360.0));
+        for th in angles.clone() {
+            for k in 1..=100 {
+                assert!(amp(super::RK4_COMPLEX_LIMIT * f64::from(k) / 100.0, th) <= 1.0 + 1e-12);
+            }
+        }
+        assert!(angles.map(|th| amp(2.62, th)).fold(0.0, f64::max) > 1.0);
     }
 }

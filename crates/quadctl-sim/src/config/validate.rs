@@ -70,6 +70,8 @@ impl Scenario {
         }
         validate_signal("disturbance.force_z_n", &self.disturbance.force_z_n)?;
 
+        // Before the law is built: m̂ g of a mass of 1e308 kg is infinite.
+        self.validate_masses()?;
         let (law, e0_min, tilt_min) = self.validate_law()?;
         let e0 = attitude_error(&q0, &self.reference.attitude.q_d0()).w;
         if let Some((e0_min, at)) = e0_min

@@ -966,11 +966,101 @@ fn a_campaign_of_only_invalid_draws_and_a_huge_vbar_range_are_refused() {
 fn campaign_captions_do_not_hardcode_the_steady_window() {
     let d = tmp("captions");
     let out = d.join("c");
-    ok(&["-q", "campaign", "robustness-paper", "--runs", "4", "-o", p(&out)]);
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "-o",
+        p(&out),
+    ]);
     for f in ["campaign.md", "campaign.html"] {
         let text = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(!text.contains("10–20 s"), "{f}");
         assert!(text.contains("RMS ‖e_v‖ (metrics.steady_window_s)"), "{f}");
     }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Values that validated and then stopped the run at t = 0 with exit 2 naming nothing are
+/// refused before it with their key: sensor biases and quantum, the position loop's command
+/// filter and mass estimate, the paper law's mass estimate, CSV rows 1e-300 s apart.
+#[test]
+fn values_the_engine_cannot_fly_are_named_before_the_run() {
+    use super::habits::refused;
+    let d = tmp("named-before");
+    let out = d.join("o");
+    let csv = d.join("tiny.csv");
+    std::fs::write(
+        &csv,
+        "t,x,y,z,yaw\n0,0,0,1,0\n1e-300,0,0,1,0\n1,0,0,1,0\n2,0,0,1,0\n3,0,0,1,0\n",
+    )
+    .unwrap();
+    let csv_ref = format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&csv));
+    for (base, set, key) in [
+        (
+            "xian2015",
+            "sensors.attitude_bias_deg=[1e308,0,0]",
+            "`sensors.attitude_bias_deg[0]`",
+        ),
+        (
+            "xian2015",
+            "sensors.altitude_bias_m=1e308",
+            "`sensors.altitude_bias_m`",
+        ),
+        (
+            "xian2015",
+            "sensors.altitude_quantum_m=4.9e-324",
+            "`sensors.altitude_quantum_m`",
+        ),
+        (
+            "xian2015",
+            "controller.mass_estimate_kg=1e308",
+            "`controller.mass_estimate_kg` = 1e308",
+        ),
+        (
+            "figure8",
+            "controller.position.command_filter_rad_s=1e308",
+            "`controller.position.command_filter_rad_s`",
+        ),
+        (
+            "figure8",
+            "controller.position.command_filter_damping=1e308",
+            "`controller.position.command_filter_damping`",
+        ),
+        (
+            "figure8",
+            "controller.position.mass_estimate_kg=1e308",
+            "`controller.position.mass_estimate_kg`",
+        ),
+        ("figure8", csv_ref.as_str(), "line 3"),
+    ] {
+        refused(
+            &[
+                "run",
+                base,
+                "-o",
+                p(&out),
+                "--set",
+                set,
+                "--set",
+                "sim.t_final_s=0.2",
+            ],
+            &[key],
+            &["= inf", "non-finite"],
+        );
+    }
+    // The defaults still fly (the command filter's 20 rad/s, ζ = 1, at 1 ms).
+    super::habits::ok(&[
+        "-q",
+        "run",
+        "figure8",
+        "-o",
+        p(&out),
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.2",
+    ]);
     std::fs::remove_dir_all(&d).unwrap();
 }

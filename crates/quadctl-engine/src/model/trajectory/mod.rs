@@ -171,6 +171,9 @@ fn finite3(at: &str, name: &str, v: &[f64; 3]) -> Result<(), ConfigError> {
 /// 1e-10 rad of its heading (its spacing at 1e6 is 1.2e-10), so the heading flown is rounding.
 pub const YAW_BOUND_RAD: f64 = 1e6;
 
+/// The least time between two rows of a CSV trajectory (s).
+pub const MIN_CSV_DT_S: f64 = 1e-6;
+
 /// Natural ends (`p⁽⁴⁾ = p⁽⁵⁾ = p⁽⁶⁾ = 0` at both ends) need three segments: on one the six end
 /// conditions force the septic to a cubic that two knots cannot fix, and on two they are
 /// dependent too (the system is singular).
@@ -430,6 +433,20 @@ pub fn csv_spline(text: &str, at: &str, ends: SplineEnds) -> Result<SnapSpline, 
                 format!("{at} line {no}"),
                 v[0],
                 "`t` must increase strictly",
+            ));
+        }
+        // The spline's segments scale with powers of their length up to the 7th: rows closer
+        // than a microsecond give a system no float solves (1e-300 s gave a non-finite path).
+        if let Some(&last) = times.last()
+            && v[0] - last < MIN_CSV_DT_S
+        {
+            return Err(invalid(
+                format!("{at} line {no}"),
+                v[0],
+                format!(
+                    "`t` is {} s after the row before: rows must be at least 1e-6 s apart",
+                    crate::text::num(v[0] - last)
+                ),
             ));
         }
         if times.len() == MAX_CSV_ROWS {
