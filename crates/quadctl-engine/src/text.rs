@@ -135,3 +135,77 @@ mod tests {
         );
     }
 }
+
+/// TOML text (as the `toml` crate writes it) with every float written in more than 24
+/// characters put in exponent form: the crate writes `1e300` as 301 digits and `2e-59` with 59
+/// zeros. Strings and comments are kept as they are; the values read back bit for bit.
+///
+/// ```
+/// use quadctl_engine::text::compact_toml_floats;
+/// let big = format!("{}", 1e300); // what the toml crate writes (then ".0")
+/// let t = format!("a = {big}.0\nb = [2.5, -{}]\ns = \"{big}.0 é\" # {big}.0\n", 2e-59);
+/// let c = compact_toml_floats(&t);
+/// assert_eq!(c, format!("a = 1e300\nb = [2.5, -2e-59]\ns = \"{big}.0 é\" # {big}.0\n"));
+/// ```
+pub fn compact_toml_floats(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    let mut prev: Option<char> = None;
+    while let Some(c) = rest.chars().next() {
+        let took = match c {
+            '"' | '\'' => string_len(rest, c),
+            '#' => rest.find('\n').unwrap_or(rest.len()),
+            c if (c.is_ascii_digit() || c == '-' || c == '+')
+                && !prev.is_some_and(|p| p.is_alphanumeric() || p == '_' || p == '-') =>
+            {
+                let n = rest
+                    .find(|ch: char| !(ch.is_ascii_digit() || "+-._eE".contains(ch)))
+                    .unwrap_or(rest.len());
+                let tok = &rest[..n];
+                match tok.parse::<f64>() {
+                    Ok(v) if n > 24 && tok.contains('.') && v.is_finite() => {
+                        out.push_str(&format!("{v:e}"));
+                        rest = &rest[n..];
+                        prev = tok.chars().last();
+                        continue;
+                    }
+                    _ => n.max(c.len_utf8()),
+                }
+            }
+            c => c.len_utf8(),
+        };
+        out.push_str(&rest[..took]);
+        prev = rest[..took].chars().last();
+        rest = &rest[took..];
+    }
+    out
+}
+
+/// The length of the TOML string that starts `s` (quote `q`; `"""`/`'''` multi-line; `\` escapes
+/// in basic strings), or all of `s` when it is not closed.
+fn string_len(s: &str, q: char) -> usize {
+    let triple: String = [q; 3].iter().collect();
+    let (open, close) = if s.starts_with(&triple) {
+        (3, triple.as_str())
+    } else {
+        (1, if q == '"' { "\"" } else { "'" })
+    };
+    let mut i = open;
+    let b = s.as_bytes();
+    while i < b.len() {
+        if q == '"' && b[i] == b'\\' {
+            i += 2;
+            continue;
+        }
+        if b[i..].starts_with(close.as_bytes()) {
+            // A closing triple quote may be followed by one or two more quotes of the string.
+            let mut j = i + close.len();
+            while close.len() == 3 && j < b.len() && b[j] == q as u8 && j < i + 5 {
+                j += 1;
+            }
+            return j;
+        }
+        i += 1;
+    }
+    s.len()
+}

@@ -171,12 +171,8 @@ pub fn write(
         .history
         .iter()
         .map(|h| {
-            let mut row = vec![
-                h.iter.to_string(),
-                h.evaluations.to_string(),
-                h.best.to_string(),
-            ];
-            row.extend(h.x.iter().map(|v| v.to_string()));
+            let mut row = vec![h.iter.to_string(), h.evaluations.to_string(), num(h.best)];
+            row.extend(h.x.iter().map(|v| num(*v)));
             row
         })
         .collect();

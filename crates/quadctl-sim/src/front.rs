@@ -220,8 +220,37 @@ pub fn load_scenario(
     sc.validate()?;
     match vehicle {
         None => Ok(sc),
-        Some(v) => on_vehicle(sc, v, scaling),
+        Some(v) => {
+            check_set_survives(set, v)?;
+            on_vehicle(sc, v, scaling)
+        }
     }
+}
+
+/// Refuses a `--set` of a key the vehicle then replaces (`plant.mass_kg` beside `--vehicle`):
+/// it would change nothing.
+pub(crate) fn check_set_survives(set: &[String], v: &VehicleConfig) -> Result<(), ConfigError> {
+    for a in set {
+        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+        let replaced = v.table_defaults().into_iter().find(|(t, k, val)| {
+            val.is_some()
+                && key
+                    .strip_prefix(*t)
+                    .and_then(|r| r.strip_prefix('.'))
+                    .is_some_and(|r| r == *k || r.starts_with(&format!("{k}[")))
+        });
+        if let Some((t, k, _)) = replaced {
+            return Err(ConfigError::Flag {
+                flag: "--set",
+                value: crate::text::quoted_at(a, 300),
+                reason: format!(
+                    "`{t}.{k}` is replaced by the vehicle `{}` (--vehicle applies after --set), so it would change nothing; give it in a vehicle file, or leave out --vehicle",
+                    v.name
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The campaign of `src` (a [`What::Campaign`] source) with `runs` (as `--runs`) over its own

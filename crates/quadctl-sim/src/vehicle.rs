@@ -197,7 +197,7 @@ impl VehicleConfig {
             "vehicle".into(),
             toml::Value::try_from(self).expect("a vehicle serialises"),
         );
-        toml::to_string(&t).expect("a vehicle serialises")
+        crate::text::compact_toml_floats(&toml::to_string(&t).expect("a vehicle serialises"))
     }
 
     /// Checks every value; the error names `vehicle.<key>`.
@@ -218,6 +218,17 @@ impl VehicleConfig {
             self.thrust_coeff_n_per_rad2_s2,
             self.moment_coeff_nm_per_rad2_s2,
         ) {
+            // Given twice (c and k_m/k_f) they must agree: one of them would be ignored.
+            (Some(c), Some(kf), Some(km)) if (km / kf - c).abs() > 1e-9 * c.abs() => {
+                return Err(ConfigError::invalid(
+                    "vehicle.yaw_coeff_m",
+                    c,
+                    format!(
+                        "differs from moment_coeff_nm_per_rad2_s2 / thrust_coeff_n_per_rad2_s2 = {}: give the yaw coefficient once (yaw_coeff_m, or k_m with k_f)",
+                        crate::text::num(km / kf)
+                    ),
+                ));
+            }
             (Some(c), _, _) => positive("yaw_coeff_m", c)?,
             (None, Some(_), Some(_)) => {}
             _ => {

@@ -170,7 +170,7 @@ pub(crate) fn load(spec: &str, set: &[String]) -> Result<Scenario> {
 }
 
 pub(crate) fn toml_text<T: serde::Serialize>(v: &T) -> String {
-    toml::to_string(v).expect("config serialises")
+    quadctl_sim::text::compact_toml_floats(&toml::to_string(v).expect("config serialises"))
 }
 
 /// Runs a scenario and writes the outputs of `quadctl run` into `out`.

@@ -292,15 +292,15 @@ pub(crate) fn check_target(out: &Path, writes: Writes, command: &str) -> Result<
         _ => format!("more than {MAX_OWN_ENTRIES} entries"),
     };
     match writer(&target) {
-        None if foreign.is_some() => bail!(
-            "--out `{}` is not empty and was not written by quadctl (it holds {}): choose another --out, or empty it (quadctl deletes only files it wrote, even with --force)",
-            out.display(),
-            holds(foreign.as_deref().expect("some"))
-        ),
         None if linked && writes == Writes::Replaces => bail!(
             "--out `{}` is a symbolic link to `{}`, which is not empty and was not written by quadctl: --force does not delete a link's target; choose another --out, or remove the link",
             out.display(),
             target.display()
+        ),
+        None if foreign.is_some() => bail!(
+            "--out `{}` is not empty and was not written by quadctl (it holds {}): choose another --out, or empty it (quadctl deletes only files it wrote, even with --force)",
+            out.display(),
+            holds(foreign.as_deref().expect("some"))
         ),
         None if !force => bail!(
             "--out `{}` is not empty and was not written by quadctl: choose another --out, empty it, or pass --force to replace it (its files are deleted)",

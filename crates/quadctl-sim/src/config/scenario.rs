@@ -109,7 +109,9 @@ impl Scenario {
 
     /// The scenario as TOML (the exact config a run used).
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).expect("a scenario always serialises")
+        crate::text::compact_toml_floats(
+            &toml::to_string(self).expect("a scenario always serialises"),
+        )
     }
 }
 

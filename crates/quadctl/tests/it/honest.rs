@@ -1064,3 +1064,114 @@ fn values_the_engine_cannot_fly_are_named_before_the_run() {
     ]);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// resolved.toml writes a float of 1e-300 or 1e300 in exponent form (it was 301 digits), and
+/// the file flies the same run.
+#[test]
+fn resolved_toml_writes_extreme_floats_in_exponent_form() {
+    let d = tmp("compact");
+    let (a, b) = (d.join("a"), d.join("b"));
+    let set = [
+        "--set",
+        "plant.kz_n_s_per_m=1e-300",
+        "--set",
+        "controller.eps1=1e-200",
+    ];
+    let mut args = vec![
+        "-q",
+        "run",
+        "xian2015",
+        "-o",
+        p(&a),
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.3",
+    ];
+    args.extend(set);
+    ok(&args);
+    let text = std::fs::read_to_string(a.join("resolved.toml")).unwrap();
+    assert!(
+        text.contains("kz_n_s_per_m = 1e-300") && text.contains("eps1 = 1e-200"),
+        "{text}"
+    );
+    assert!(
+        text.lines().all(|l| l.len() < 200),
+        "a line of more than 200 characters"
+    );
+    ok(&[
+        "-q",
+        "run",
+        p(&a.join("resolved.toml")),
+        "-o",
+        p(&b),
+        "--no-figures",
+    ]);
+    let series = |d: &std::path::Path| std::fs::read(d.join("timeseries.csv")).unwrap();
+    assert_eq!(series(&a), series(&b));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A `--set` of a key `--vehicle` replaces is refused (it was dropped); a vehicle giving its
+/// yaw coefficient twice, differently, is refused (k_m/k_f was ignored); a resume with nothing
+/// left to fly keeps the engine that flew the runs, and a precision refusal names precisions.
+#[test]
+fn vehicle_keys_yaw_coefficients_and_resumed_engines_are_honest() {
+    use super::habits::refused;
+    let d = tmp("vehicle-honest");
+    let out = d.join("o");
+    for set in ["plant.mass_kg=3", "plant.inertia_kg_m2[0]=3"] {
+        refused(
+            &[
+                "run",
+                "xian2015",
+                "-o",
+                p(&out),
+                "--set",
+                set,
+                "--vehicle",
+                "crazyflie2",
+            ],
+            &[
+                "is replaced by the vehicle `crazyflie2`",
+                "would change nothing",
+            ],
+            &[],
+        );
+    }
+    let v = d.join("v.toml");
+    let cf = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../presets/vehicles/crazyflie2.toml"),
+    )
+    .unwrap();
+    std::fs::write(
+        &v,
+        format!("{cf}\nthrust_coeff_n_per_rad2_s2 = 2e-8\nmoment_coeff_nm_per_rad2_s2 = 1e-9\n"),
+    )
+    .unwrap();
+    refused(
+        &["run", "xian2015", "-o", p(&out), "--vehicle", p(&v)],
+        &["`vehicle.yaw_coeff_m`", "give the yaw coefficient once"],
+        &[],
+    );
+    let c = d.join("c");
+    ok(&[
+        "-q",
+        "campaign",
+        "robustness-paper",
+        "--runs",
+        "4",
+        "-o",
+        p(&c),
+    ]);
+    ok(&["-q", "campaign", "--resume", p(&c), "--engine", "scalar"]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["engine"], "batch");
+    refused(
+        &["campaign", "--resume", p(&c), "--precision", "f32"],
+        &["was run in f64 (the batch engine): resuming in f32"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -381,6 +381,9 @@ impl CampaignConfig {
         }
         let mut sc = Scenario::from_toml_with(&text, &self.set)?;
         if let Some(v) = &self.vehicle {
+            crate::front::check_set_survives(&self.set, &crate::vehicle::builtin(v)?).map_err(
+                |e| ConfigError::invalid("set", "", format!("with vehicle = {v:?}: {e}")),
+            )?;
             sc = sc.on_vehicle(
                 &crate::vehicle::builtin(v)?,
                 crate::transfer::VehicleScaling::Similar,

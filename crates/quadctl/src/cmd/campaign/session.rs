@@ -292,9 +292,13 @@ impl Target {
         }
         let stored = Engine::from_name(&p.engine).unwrap_or_default();
         if a.precision.is_some() && asked.is_f32() != stored.is_f32() {
+            let prec = |e: Engine| if e.is_f32() { "f32" } else { "f64" };
             bail!(
-                "`{out}` was run with the {} engine: resuming in another precision would mix rows of two precisions (give the same --precision, or none)",
-                p.engine
+                "`{out}` was run in {} (the {} engine): resuming in {} would mix rows of two precisions (give --precision {}, or none)",
+                prec(stored),
+                p.engine,
+                prec(asked),
+                prec(stored)
             );
         }
         let lock_step = match a.engine {
@@ -327,7 +331,8 @@ fn on_signals() {
 pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     use quadctl_sim::campaign;
     let t = Target::new(&a)?;
-    let meta = t.log_meta(&a)?;
+    let stored = read_meta(&t.out)?;
+    let mut meta = t.log_meta(&a)?;
     let engine = Engine::from_name(&meta.engine).unwrap_or_default();
     write_campaign_files(&t.out, &t.cfg, Some(&t.base_text))?;
     write_meta(&t.out, &meta)?;
@@ -335,6 +340,13 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     let todo = todo_ranges(&done.sorted_unique(), t.range.clone());
     let planned = t.range.end - t.range.start;
     let already = planned - todo.iter().map(|r| r.end - r.start).sum::<u64>();
+    // Nothing left to fly: the runs are the stored engine's, whatever --engine says now.
+    if let Some(s) = stored.filter(|_| todo.is_empty())
+        && s.engine != meta.engine
+    {
+        meta.engine = s.engine;
+        write_meta(&t.out, &meta)?;
+    }
     let quiet = crate::ui::ui().quiet;
     if already > 0 && !quiet {
         eprintln!(
