@@ -68,6 +68,9 @@ fn condition(name: String, sup: f64, sup_rate: f64, gain: f64) -> Condition {
     }
 }
 
+/// The most samples of the reference [`check`] takes (10⁴ s at 1 ms; a few seconds of work).
+pub const MAX_CHECK_SAMPLES: u64 = 10_000_000;
+
 /// Evaluates (82) and the desired-trajectory part of (46) for a scenario flying the paper's law.
 ///
 /// ```
@@ -95,6 +98,17 @@ pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
     // term is divided by S (per axis) or r. 1 on the paper's vehicle (x/1 = x: the same bits).
     let (s_t, r) = (Vector3::from(c.torque_scale), c.force_scale);
     let dt = 1e-3;
+    // The work is bounded: every 1 ms of the horizon, at most MAX_CHECK_SAMPLES samples.
+    if sc.sim.t_final_s / dt > MAX_CHECK_SAMPLES as f64 {
+        return Err(ConfigError::invalid(
+            "sim.t_final_s",
+            sc.sim.t_final_s,
+            format!(
+                "`quadctl check` samples the reference every 1 ms, at most {MAX_CHECK_SAMPLES} samples ({} s); the paper's references repeat within seconds: check a shorter horizon",
+                MAX_CHECK_SAMPLES as f64 * dt
+            ),
+        ));
+    }
     let n = (sc.sim.t_final_s / dt).round() as usize;
 
     // (82): altitude.

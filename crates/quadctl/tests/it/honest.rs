@@ -1175,3 +1175,32 @@ fn vehicle_keys_yaw_coefficients_and_resumed_engines_are_honest() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// `check` bounds its work: a horizon of more than 10⁴ s is refused at once, naming the key (it
+/// sampled 1e7 s every 1 ms, about an hour, with no progress).
+#[test]
+fn check_bounds_its_horizon() {
+    use super::habits::refused;
+    let t = std::time::Instant::now();
+    refused(
+        &[
+            "check",
+            "xian2015",
+            "--set",
+            "sim.step_s=0.01",
+            "--set",
+            "sim.t_final_s=1e7",
+            "--set",
+            "sim.record_rate_hz=100",
+            "--set",
+            "sim.lowpass_hz=5",
+        ],
+        &["`sim.t_final_s`", "at most 10000000 samples"],
+        &[],
+    );
+    assert!(
+        t.elapsed() < std::time::Duration::from_secs(2),
+        "{:?}",
+        t.elapsed()
+    );
+}
