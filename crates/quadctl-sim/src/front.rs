@@ -123,6 +123,17 @@ pub enum FrontError {
     /// A scenario that fails validation.
     #[error(transparent)]
     Invalid(#[from] ConfigError),
+    /// A run whose time series the system refuses to allocate (within the limit).
+    #[error(
+        "the time series of `{name}` needs ≈ {} of memory, which the system refuses (a ulimit, or too little memory); shorten sim.t_final_s or lower sim.record_rate_hz",
+        size(*.need)
+    )]
+    RecordRefused {
+        /// The scenario's name.
+        name: String,
+        /// Bytes it needs.
+        need: u64,
+    },
     /// A run whose time series would need more memory than the limit.
     #[error(
         "the time series of `{name}` would need ≈ {} of memory ({rows} rows × {cols} columns × 8 bytes: sim.t_final_s = {t_final_s} s recorded at {rate_hz} Hz), over the limit of {}; {}",
@@ -306,6 +317,17 @@ pub fn check_record_memory(sc: &Scenario, sim: &Simulation) -> Result<(), FrontE
             limit,
             t_final_s: sc.sim.t_final_s,
             rate_hz: sc.sim.record_rate_hz,
+        });
+    }
+    // Within the limit, the memory may still be refused (a ulimit, a small machine): asked for
+    // once here, where it is an error, not an abort of the allocation later.
+    if usize::try_from(need)
+        .ok()
+        .is_none_or(|n| Vec::<u8>::new().try_reserve_exact(n).is_err())
+    {
+        return Err(FrontError::RecordRefused {
+            name: sc.name.clone(),
+            need,
         });
     }
     Ok(())

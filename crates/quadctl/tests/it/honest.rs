@@ -1204,3 +1204,36 @@ fn check_bounds_its_horizon() {
         t.elapsed()
     );
 }
+
+/// A record within QUADCTL_MAX_RECORD_MB that the system refuses (here an address-space limit)
+/// is a clear error, not an allocation abort (exit 134).
+#[test]
+fn a_record_the_system_refuses_is_an_error() {
+    use super::habits::p;
+    if std::process::Command::new("prlimit")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        eprintln!("no prlimit here: not checked");
+        return;
+    }
+    let d = tmp("refused-record");
+    let o = std::process::Command::new("prlimit")
+        .args([
+            "--as=1500000000",
+            env!("CARGO_BIN_EXE_quadctl"),
+            "run",
+            "xian2015",
+            "-o",
+        ])
+        .arg(p(&d.join("o")))
+        .args(["--no-figures", "--set", "sim.t_final_s=2e4"])
+        .env("QUADCTL_MAX_RECORD_MB", "18446744073709551615")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("which the system refuses"), "{err}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
