@@ -223,11 +223,12 @@ pub fn load_scenario(
     vehicle: Option<&VehicleConfig>,
     scaling: VehicleScaling,
 ) -> Result<Scenario, FrontError> {
-    let sc = Scenario::from_toml_with(&src.text, set).map_err(|source| FrontError::In {
+    let mut sc = Scenario::from_toml_with(&src.text, set).map_err(|source| FrontError::In {
         what: What::Scenario,
         label: src.label.clone(),
         source,
     })?;
+    anchor_csv(&mut sc, &src.dir, set);
     sc.validate()?;
     match vehicle {
         None => Ok(sc),
@@ -235,6 +236,28 @@ pub fn load_scenario(
             check_set_survives(set, v)?;
             on_vehicle(sc, v, scaling)
         }
+    }
+}
+
+/// A CSV trajectory's relative path made absolute: one written in the scenario file is read from
+/// the file's directory `dir` (as a campaign's base is), one given by a `--set` of `reference`
+/// from the working directory; so resolved.toml flies the same file from anywhere.
+pub(crate) fn anchor_csv(sc: &mut Scenario, dir: &Path, set: &[String]) {
+    let Some(crate::trajectory::TrajectoryRef::Csv { path, .. }) = sc.reference.trajectory.as_mut()
+    else {
+        return;
+    };
+    if Path::new(path.as_str()).is_absolute() {
+        return;
+    }
+    let from_set = set.iter().any(|a| a.trim_start().starts_with("reference"));
+    let p = if from_set {
+        PathBuf::from(path.as_str())
+    } else {
+        dir.join(path.as_str())
+    };
+    if let Ok(abs) = std::path::absolute(&p) {
+        *path = abs.to_string_lossy().into_owned();
     }
 }
 

@@ -1237,3 +1237,86 @@ fn a_record_the_system_refuses_is_an_error() {
     assert!(err.contains("which the system refuses"), "{err}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A CSV trajectory's relative path in a scenario file is read beside the file (it was read
+/// from the working directory: another file of the same name flew without a word), and
+/// resolved.toml names it absolutely, so it flies the same run from anywhere.
+#[test]
+fn a_csv_path_is_read_beside_its_scenario_file() {
+    use std::process::Command;
+    let d = tmp("csv-beside");
+    std::fs::create_dir_all(d.join("sub")).unwrap();
+    let rows = |dx: f64| {
+        (0..5).fold("t,x,y,z,yaw\n".to_string(), |s, i| {
+            s + &format!("{i},{},0,1,0\n", dx * f64::from(i))
+        })
+    };
+    std::fs::write(d.join("sub/good.csv"), rows(0.0)).unwrap();
+    std::fs::write(d.join("good.csv"), rows(1.0)).unwrap();
+    let base = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["show", "figure8"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(base.stdout).unwrap();
+    let (a, b) = (
+        text.find("[reference]").unwrap(),
+        text.find("[disturbance]").unwrap(),
+    );
+    let sc = format!(
+        "{}[reference]\nkind = \"csv\"\npath = \"good.csv\"\n\n{}",
+        &text[..a],
+        &text[b..]
+    );
+    std::fs::write(d.join("sub/sc.toml"), sc).unwrap();
+    let run = |cwd: &std::path::Path, scenario: &str, out: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .args([
+                "-q",
+                "run",
+                scenario,
+                "-o",
+                out,
+                "--no-figures",
+                "--set",
+                "sim.t_final_s=4",
+            ])
+            .current_dir(cwd)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&d, "sub/sc.toml", "r");
+    let resolved = std::fs::read_to_string(d.join("r/resolved.toml")).unwrap();
+    let want = std::fs::canonicalize(d.join("sub"))
+        .unwrap()
+        .join("good.csv");
+    assert!(
+        resolved.contains(&format!("path = \"{}\"", want.display())),
+        "{resolved}"
+    );
+    let xd_max = |dir: &std::path::Path| {
+        let t = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+        let mut lines = t.lines();
+        let col = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == "x_d")
+            .unwrap();
+        lines
+            .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap().abs())
+            .fold(0.0, f64::max)
+    };
+    assert_eq!(
+        xd_max(&d.join("r")),
+        0.0,
+        "flew the working directory's good.csv"
+    );
+    let elsewhere = d.join("sub");
+    run(&elsewhere, p(&d.join("r/resolved.toml")), p(&d.join("r2")));
+    assert_eq!(
+        std::fs::read(d.join("r/timeseries.csv")).unwrap(),
+        std::fs::read(d.join("r2/timeseries.csv")).unwrap()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -341,8 +341,34 @@ impl CampaignConfig {
 
     /// The base scenario text (preset or file) with the campaign's own overrides applied, a
     /// relative file path read from `dir` (the campaign file's directory).
+    ///
+    /// A CSV trajectory's relative path is read from the base file's directory (from `dir` when
+    /// the campaign's `set` gives the reference), and written absolute.
     pub fn base_text_near(&self, dir: &std::path::Path) -> Result<String, ConfigError> {
-        self.base_text(|p| {
+        let base_dir = match presets::text(&self.base) {
+            Some(_) => dir.to_path_buf(),
+            None => {
+                let p = std::path::Path::new(&self.base);
+                let p = if p.is_absolute() {
+                    p.to_path_buf()
+                } else {
+                    dir.join(p)
+                };
+                p.parent()
+                    .map(std::path::Path::to_path_buf)
+                    .unwrap_or_default()
+            }
+        };
+        let anchor_dir = if self
+            .set
+            .iter()
+            .any(|a| a.trim_start().starts_with("reference"))
+        {
+            dir.to_path_buf()
+        } else {
+            base_dir
+        };
+        self.base_text_anchored(Some(&anchor_dir), |p| {
             let path = if std::path::Path::new(p).is_absolute() {
                 std::path::PathBuf::from(p)
             } else {
@@ -363,6 +389,15 @@ impl CampaignConfig {
         &self,
         read_file: impl Fn(&str) -> Result<String, ConfigError>,
     ) -> Result<String, ConfigError> {
+        self.base_text_anchored(None, read_file)
+    }
+
+    /// [`Self::base_text`], a relative CSV path read from `anchor` (when given) and made absolute.
+    fn base_text_anchored(
+        &self,
+        anchor: Option<&std::path::Path>,
+        read_file: impl Fn(&str) -> Result<String, ConfigError>,
+    ) -> Result<String, ConfigError> {
         let text = match presets::text(&self.base) {
             Some(t) => t.to_string(),
             // A campaign preset's name is not a file; say what a base is instead.
@@ -380,6 +415,9 @@ impl CampaignConfig {
             return Err(not_a_scenario(&self.base, "a campaign file"));
         }
         let mut sc = Scenario::from_toml_with(&text, &self.set)?;
+        if let Some(dir) = anchor {
+            crate::front::anchor_csv(&mut sc, dir, &[]);
+        }
         if let Some(v) = &self.vehicle {
             crate::front::check_set_survives(&self.set, &crate::vehicle::builtin(v)?).map_err(
                 |e| ConfigError::invalid("set", "", format!("with vehicle = {v:?}: {e}")),
