@@ -50,6 +50,17 @@ pub fn expand_arrays(names: &[String]) -> Vec<String> {
 
 /// Checks metric names before anything runs.
 pub fn check_metrics(names: &[String]) -> Result<(), String> {
+    if let Some((i, n)) = names
+        .iter()
+        .enumerate()
+        .find(|(i, n)| names[..*i].contains(n))
+    {
+        return Err(format!(
+            "--metrics: `{n}` is listed twice (at {} and {}): each metric is one column",
+            names.iter().position(|m| m == n).unwrap_or(0) + 1,
+            i + 1
+        ));
+    }
     let probe = quadctl_sim::analysis::Metrics::default();
     names.iter().try_for_each(|n| metric(&probe, n).map(|_| ()))
 }

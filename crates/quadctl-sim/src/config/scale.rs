@@ -148,7 +148,36 @@ impl Scenario {
             ));
         }
         self.validate_stiffness()?;
-        self.validate_command_filter()
+        self.validate_command_filter()?;
+        self.validate_disturbance_rates()
+    }
+
+    /// A sinusoidal disturbance at or above the step's Nyquist rate `π / sim.step_s` is sampled
+    /// aliased by the integrator's stages: the run would fly another signal than the one written.
+    fn validate_disturbance_rates(&self) -> Result<(), ConfigError> {
+        let h = self.sim.step_s;
+        let d = &self.disturbance;
+        let named = [
+            ("disturbance.torque_nm[0]", &d.torque_nm[0]),
+            ("disturbance.torque_nm[1]", &d.torque_nm[1]),
+            ("disturbance.torque_nm[2]", &d.torque_nm[2]),
+            ("disturbance.force_z_n", &d.force_z_n),
+        ];
+        for (key, s) in named {
+            if let crate::disturbance::Signal::Sinusoid { freq_rad_s, .. } = *s
+                && freq_rad_s.abs() * h >= core::f64::consts::PI
+            {
+                return Err(ConfigError::invalid(
+                    format!("{key}.freq_rad_s"),
+                    freq_rad_s,
+                    format!(
+                        "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
+                        num(core::f64::consts::PI / h)
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The laws' mass estimates: no vehicle this engine flies weighs more than [`MAX_MASS_KG`]
@@ -161,6 +190,7 @@ impl Scenario {
         if let Some(p) = &self.controller.position {
             masses.push(("controller.position.mass_estimate_kg", p.mass_estimate_kg));
         }
+        masses.push(("plant.mass_kg", self.plant.mass_kg));
         for (f, m) in masses {
             if m > MAX_MASS_KG {
                 return Err(ConfigError::invalid(

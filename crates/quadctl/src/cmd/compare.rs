@@ -75,6 +75,18 @@ pub(crate) fn compare_cmd(
     } else {
         controllers
     };
+    // One name is one folder and one row: twice would write the same folder twice.
+    if let Some((i, c)) = controllers
+        .iter()
+        .enumerate()
+        .find(|(i, c)| controllers[..*i].contains(c))
+    {
+        anyhow::bail!(
+            "--controllers: `{c}` is listed twice (at {} and {}): each controller is one run",
+            controllers.iter().position(|x| x == c).unwrap_or(0) + 1,
+            i + 1
+        );
+    }
     for (_, sc) in &cases {
         compare::check_set_reaches(sc, &over.set, &controllers)?;
     }

@@ -31,6 +31,14 @@ pub(crate) fn man_cmd(cmd: clap::Command, out: Option<&Path>) -> Result<ExitCode
             .context("cannot write the man page")?;
         return Ok(ExitCode::SUCCESS);
     };
+    // Not into another command's output: its next run would refuse the pages (not its files),
+    // and a campaign's resume would carry them.
+    if let Some(w) = crate::outdir::writer(dir) {
+        anyhow::bail!(
+            "--out `{}` holds the output of `quadctl {w}`: write the pages into a directory of their own",
+            dir.display()
+        );
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
     // Every page rendered and every name checked before the first is written.
     let mut pages_out = Vec::new();

@@ -1121,12 +1121,14 @@ fn rss_kb(pid: u32) -> Option<u64> {
 
 /// A 10⁷-run campaign generates its runs lazily: its memory stays bounded (the old engine
 /// prepared every run first, ≈ 7.6 KB each, and ignored Ctrl-C meanwhile); `--threads` above the
-/// cores is capped.
+/// cores is capped. Its final table (≈ 61 GB) is over the default memory limit: refused before
+/// the first run unless the limit is raised.
 #[test]
 fn a_huge_campaign_runs_in_bounded_memory() {
     let d = tmp("huge");
     let out = d.join("out");
-    let mut child = spawn_campaign(&[
+    let args = [
+        "campaign",
         "robustness-paper",
         "--runs",
         "10000000",
@@ -1134,7 +1136,19 @@ fn a_huge_campaign_runs_in_bounded_memory() {
         "100000",
         "--out",
         path(&out),
-    ]);
+    ];
+    rejects(
+        &args,
+        &["`runs`", "hold every run's row", "QUADCTL_MAX_RECORD_MB"],
+    );
+    assert!(!out.exists());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(args)
+        .env("QUADCTL_MAX_RECORD_MB", "60000")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
     wait_for_log_rows(&out, 1);
     let mut peak = 0;
     let t0 = std::time::Instant::now();

@@ -1320,3 +1320,80 @@ fn a_csv_path_is_read_beside_its_scenario_file() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Accepted without effect before, refused now with what is wrong: a controller or a metric
+/// listed twice, a tuned run setting, man pages into another command's output, a plant of
+/// 1e200 kg, a disturbance above the step's Nyquist rate.
+#[test]
+fn doubled_lists_run_settings_and_aliased_inputs_are_refused() {
+    use super::habits::refused;
+    let d = tmp("doubled");
+    let o = d.join("o");
+    refused(
+        &[
+            "compare",
+            "xian2015",
+            "--controllers",
+            "pd-fullstate,pd-fullstate",
+            "-o",
+            p(&o),
+        ],
+        &["`pd-fullstate` is listed twice"],
+        &[],
+    );
+    refused(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.k2=1,2",
+            "--metrics",
+            "time_saturated_s,time_saturated_s",
+            "-o",
+            p(&o),
+        ],
+        &["`time_saturated_s` is listed twice"],
+        &[],
+    );
+    for key in ["sim.t_final_s", "metrics.settle_after_s"] {
+        refused(
+            &["tune", "xian2015", "--params", key, "-o", p(&o)],
+            &["is a setting of the run"],
+            &[],
+        );
+    }
+    let c = d.join("c");
+    paper_campaign(2, &c);
+    refused(
+        &["man", "-o", p(&c)],
+        &["holds the output of `quadctl campaign`"],
+        &[],
+    );
+    assert!(!c.join("quadctl.1").exists());
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            p(&o),
+            "--set",
+            "plant.mass_kg=1e200",
+        ],
+        &["`plant.mass_kg`"],
+        &[],
+    );
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            p(&o),
+            "--set",
+            "disturbance.force_z_n.freq_rad_s=1e5",
+        ],
+        &["`disturbance.force_z_n.freq_rad_s`", "Nyquist"],
+        &[],
+    );
+    assert!(!o.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}

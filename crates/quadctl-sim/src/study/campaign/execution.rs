@@ -71,6 +71,32 @@ pub fn check_draws(c: &CampaignConfig, base_text: &str, index: u64) -> Result<()
     sample(c, &base_table, &q_d0, index).map(|_| ())
 }
 
+/// The memory the final outputs hold per run: every run's row (≈ 90 numbers, its texts and
+/// the table's bookkeeping; the peak resident memory of `robustness-paper` grows by 5.66 kB per
+/// run from 2,000 to 20,000 runs), taken as 6 KiB.
+pub const TABLE_BYTES_PER_RUN: u64 = 6144;
+
+/// Refuses, before the first run, a campaign (or shard) of `runs` runs whose final outputs —
+/// built from the run table held in memory — would need more than the memory limit
+/// (`QUADCTL_MAX_RECORD_MB`, the limit of every series and table held at once): flying is
+/// bounded, the final write of 10⁷ runs (≈ 61 GB) was not.
+pub fn check_table_memory(runs: u64) -> Result<(), ConfigError> {
+    let limit = crate::record::record_limit()?;
+    let need = runs.saturating_mul(TABLE_BYTES_PER_RUN);
+    if need > limit {
+        return Err(ConfigError::invalid(
+            "runs",
+            runs,
+            format!(
+                "the final outputs hold every run's row (≈ 6 KiB each): {runs} runs would need ≈ {} of memory, over the limit of {}; raise QUADCTL_MAX_RECORD_MB where the machine has that memory, or run fewer",
+                crate::record::size(need),
+                crate::record::size(limit)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// How many draws [`check_some_draw_is_valid`] tries.
 const DRAWS_CHECKED: u64 = 64;
 

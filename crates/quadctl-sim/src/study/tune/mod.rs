@@ -462,6 +462,14 @@ pub fn resolve(
             if !seen.insert(p.key.clone()) {
                 return Err(bad("the parameter is listed twice".into()));
             }
+            // The run's own settings are not gains: a shorter horizon or a coarser record
+            // "improves" every cost.
+            if let Some(t) = ["sim.", "metrics."].iter().find(|t| p.key.starts_with(**t)) {
+                return Err(bad(format!(
+                    "`{}` is a setting of the run ({t}…), not a gain: the cost would be compared over different runs; tune controller, plant or actuator keys",
+                    p.key
+                )));
+            }
             let path = KeyPath::parse(&p.key).map_err(bad)?;
             let cur = path.get(base).map_err(bad)?;
             let (x0, array) = match cur {

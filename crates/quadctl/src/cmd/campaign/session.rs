@@ -161,6 +161,7 @@ impl Target {
                 cfg.runs
             );
         }
+        quadctl_sim::campaign::check_table_memory(meta.range[1].saturating_sub(meta.range[0]))?;
         // What `fresh` wrote: a non-empty slice of the campaign's runs (an edited or damaged
         // file would resume an empty shard, or runs the campaign does not have).
         let [lo, hi] = meta.range;
@@ -227,7 +228,8 @@ impl Target {
         };
         // Everything that can be checked before anything is written (or removed by --force):
         // the base and every `[[param]]` key (misspelt, an index out of range, empty).
-        quadctl_sim::campaign::check_draws(&cfg, &base_text, range.start)
+        quadctl_sim::campaign::check_table_memory(range.end - range.start)
+            .and_then(|()| quadctl_sim::campaign::check_draws(&cfg, &base_text, range.start))
             .and_then(|()| {
                 quadctl_sim::campaign::check_some_draw_is_valid(&cfg, &base_text, range.clone())
             })
