@@ -198,7 +198,12 @@ pub fn standard_suite() -> Vec<(String, Vec<Edit>)> {
 pub fn trajectory_suite(set: &[String]) -> Result<Vec<(String, Scenario)>, ConfigError> {
     crate::presets::TRAJECTORIES
         .iter()
-        .map(|n| Ok((n.to_string(), crate::presets::load(n, set)?)))
+        .map(|n| {
+            let sc = crate::presets::load(n, set).map_err(|e| {
+                ConfigError::invalid("--suite", "trajectories", format!("preset `{n}`: {e}"))
+            })?;
+            Ok((n.to_string(), sc))
+        })
         .collect()
 }
 

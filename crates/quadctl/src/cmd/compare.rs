@@ -43,8 +43,7 @@ pub(crate) fn compare_cmd(
     let mut nominal = None;
     let (cases, title) = match suite {
         Some(Suite::Trajectories) => (
-            compare::trajectory_suite(&over.set)
-                .context("the trajectory presets")?
+            compare::trajectory_suite(&over.set)?
                 .into_iter()
                 .map(|(n, sc)| Ok((n, over.on_vehicle(sc)?)))
                 .collect::<Result<Vec<_>>>()?,

@@ -1397,3 +1397,39 @@ fn doubled_lists_run_settings_and_aliased_inputs_are_refused() {
     assert!(!o.exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Messages that blamed the wrong thing: a resume of a folder that does not exist (it said
+/// "give the same --out", which was given), the campaign presets (one was missing from the
+/// list), a trajectory suite's `--set` that a preset refuses (no preset was named).
+#[test]
+fn resume_campaign_list_and_suite_messages_name_the_cause() {
+    use super::habits::refused;
+    let d = tmp("messages");
+    let nope = d.join("nope");
+    refused(
+        &[
+            "campaign",
+            "robustness-paper",
+            "--resume",
+            p(&nope),
+            "-o",
+            p(&nope),
+        ],
+        &["no such directory, so nothing to resume"],
+        &["give the same one"],
+    );
+    refused(&["campaign"], &["robustness-figure8"], &[]);
+    refused(
+        &[
+            "compare",
+            "--suite",
+            "trajectories",
+            "--set",
+            "reference.radius_m=2",
+            "-o",
+            p(&d.join("o")),
+        ],
+        &["preset `hover-gust`", "radius_m"],
+        &[],
+    );
+}

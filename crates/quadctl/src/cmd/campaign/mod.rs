@@ -28,7 +28,8 @@ use session::run_campaign;
 pub(crate) struct CampaignArgs {
     #[command(subcommand)]
     action: Option<CampaignAction>,
-    /// Campaign file, or preset (`robustness-paper`, `roa-attitude`).
+    /// Campaign file, or preset (`quadctl presets` lists them: robustness-paper, roa-attitude,
+    /// robustness-figure8).
     campaign: Option<String>,
     /// Output directory (created).
     #[arg(short, long)]

@@ -122,6 +122,13 @@ impl Target {
     /// The target of `--resume DIR`: the campaign stored there (a campaign or `--runs` given as
     /// well must be the same).
     fn resumed(a: &CampaignArgs, dir: &Path) -> Result<Target> {
+        if !dir.is_dir() {
+            bail!(
+                "--resume `{}`: no such directory, so nothing to resume (start the campaign with `quadctl campaign CAMPAIGN --out {}`)",
+                dir.display(),
+                dir.display()
+            );
+        }
         if let Some(s) = &a.shard {
             bail!(
                 "--resume {} continues the shard stored there: leave out --shard {s}",
@@ -202,7 +209,16 @@ impl Target {
 
     /// The target of `quadctl campaign CAMPAIGN --out DIR [--shard k/N]`.
     fn fresh(a: &CampaignArgs) -> Result<Target> {
-        let spec = a.campaign.clone().ok_or_else(|| anyhow::anyhow!("name a campaign file or preset (robustness-paper, roa-attitude), --resume DIR, or use `campaign merge`"))?;
+        let spec = a.campaign.clone().ok_or_else(|| {
+            anyhow::anyhow!(
+                "name a campaign file or preset ({}), --resume DIR, or use `campaign merge`",
+                presets::CAMPAIGNS
+                    .iter()
+                    .map(|c| c.0)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })?;
         let out = a
             .out
             .clone()
