@@ -97,45 +97,6 @@ pub fn quoted_at(s: &str, max: usize) -> String {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_device_or_a_large_file_is_refused_without_being_read() {
-        let e = read_bounded(Path::new("/dev/zero"), 1000).unwrap_err();
-        assert!(e.to_string().contains("holds more than 1.0 kB"), "{e}");
-        let p = std::env::temp_dir().join(format!("quadctl-bounded-{}", std::process::id()));
-        std::fs::write(&p, "x".repeat(2001)).unwrap();
-        let e = read_bounded(&p, 2000).unwrap_err();
-        assert!(e.to_string().contains("the file is 2.0 kB"), "{e}");
-        std::fs::write(&p, "é".repeat(10)).unwrap();
-        assert_eq!(read_bounded(&p, 20).unwrap(), "é".repeat(10));
-        std::fs::write(&p, [0x66, 0xff]).unwrap();
-        assert!(
-            read_bounded(&p, 20)
-                .unwrap_err()
-                .to_string()
-                .contains("byte 1")
-        );
-        std::fs::remove_file(&p).unwrap();
-    }
-
-    #[test]
-    fn quoted_values_are_one_short_line() {
-        assert_eq!(quoted("1.5"), "1.5");
-        let q = quoted(&"\0".repeat(1000));
-        assert!(
-            q.starts_with("\0\0") && q.ends_with("… (940 more characters)"),
-            "{q}"
-        );
-        assert_eq!(
-            q.chars().count(),
-            60 + "… (940 more characters)".chars().count()
-        );
-    }
-}
-
 /// TOML text (as the `toml` crate writes it) with every float written in more than 24
 /// characters put in exponent form: the crate writes `1e300` as 301 digits and `2e-59` with 59
 /// zeros. Strings and comments are kept as they are; the values read back bit for bit.
@@ -208,4 +169,43 @@ fn string_len(s: &str, q: char) -> usize {
         i += 1;
     }
     s.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_device_or_a_large_file_is_refused_without_being_read() {
+        let e = read_bounded(Path::new("/dev/zero"), 1000).unwrap_err();
+        assert!(e.to_string().contains("holds more than 1.0 kB"), "{e}");
+        let p = std::env::temp_dir().join(format!("quadctl-bounded-{}", std::process::id()));
+        std::fs::write(&p, "x".repeat(2001)).unwrap();
+        let e = read_bounded(&p, 2000).unwrap_err();
+        assert!(e.to_string().contains("the file is 2.0 kB"), "{e}");
+        std::fs::write(&p, "é".repeat(10)).unwrap();
+        assert_eq!(read_bounded(&p, 20).unwrap(), "é".repeat(10));
+        std::fs::write(&p, [0x66, 0xff]).unwrap();
+        assert!(
+            read_bounded(&p, 20)
+                .unwrap_err()
+                .to_string()
+                .contains("byte 1")
+        );
+        std::fs::remove_file(&p).unwrap();
+    }
+
+    #[test]
+    fn quoted_values_are_one_short_line() {
+        assert_eq!(quoted("1.5"), "1.5");
+        let q = quoted(&"\0".repeat(1000));
+        assert!(
+            q.starts_with("\0\0") && q.ends_with("… (940 more characters)"),
+            "{q}"
+        );
+        assert_eq!(
+            q.chars().count(),
+            60 + "… (940 more characters)".chars().count()
+        );
+    }
 }

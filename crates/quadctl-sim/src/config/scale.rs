@@ -225,7 +225,7 @@ impl Scenario {
             Some(hz) => 1.0 / hz,
             None => self.sim.step_s,
         };
-        if !(h * rate <= RK4_COMPLEX_LIMIT) {
+        if h * rate > RK4_COMPLEX_LIMIT || rate.is_nan() {
             // The damping's factor ζ + √(ζ² − 1) passes 2 at ζ = 1.25.
             let field = if z > 1.25 {
                 "controller.position.command_filter_damping"
