@@ -98,7 +98,7 @@ pub fn check_table_memory(runs: u64) -> Result<(), ConfigError> {
 }
 
 /// How many draws [`check_some_draw_is_valid`] tries.
-const DRAWS_CHECKED: u64 = 64;
+pub const DRAWS_CHECKED: u64 = 64;
 
 /// Refuses a campaign none of whose first draws of `runs` (at most [`DRAWS_CHECKED`]) is a
 /// valid scenario — a `[[param]]` whose values never fit their key (a fraction for an integer,
