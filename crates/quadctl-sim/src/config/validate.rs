@@ -308,6 +308,17 @@ impl Scenario {
         if let Some(rate_hz) = sampled
             && sn.rate_hz > rate_hz * (1.0 + 1e-9)
         {
+            // A sample is taken at a plant step: at most one per step.
+            if sn.rate_hz * self.sim.step_s > 1.0 + 1e-9 {
+                return Err(ConfigError::invalid(
+                    "sensors.rate_hz",
+                    sn.rate_hz,
+                    format!(
+                        "above the plant step rate 1/sim.step_s = {} Hz: the sensors sample at plant steps, at most one per step",
+                        num(1.0 / self.sim.step_s)
+                    ),
+                ));
+            }
             // Oversampling: each tick averages the n samples taken since the last one.
             let n = sn.rate_hz / rate_hz;
             if (n - n.round()).abs() > 1e-9 * n {

@@ -1394,6 +1394,19 @@ fn doubled_lists_run_settings_and_aliased_inputs_are_refused() {
         &["`disturbance.force_z_n.freq_rad_s`", "Nyquist"],
         &[],
     );
+    // A sensor faster than the plant step (it said "do not split into 18446744073709551615").
+    refused(
+        &[
+            "run",
+            "xian2015-realistic",
+            "-o",
+            p(&o),
+            "--set",
+            "sensors.rate_hz=1e308",
+        ],
+        &["`sensors.rate_hz`", "at most one per step"],
+        &["18446744073709551615"],
+    );
     assert!(!o.exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
