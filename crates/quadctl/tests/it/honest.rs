@@ -1445,4 +1445,28 @@ fn resume_campaign_list_and_suite_messages_name_the_cause() {
         &["preset `hover-gust`", "radius_m"],
         &[],
     );
+    // A base file that does not load is named; a campaign's vehicle file is said to belong in
+    // the base scenario (it said "no such vehicle").
+    std::fs::write(
+        d.join("partial.toml"),
+        "name = \"x\"\n[plant]\nmass_kg = 2\n",
+    )
+    .unwrap();
+    let camp = |extra: &str| {
+        let c = d.join("c.toml");
+        std::fs::write(&c, format!("name = \"v\"\nseed = 1\nruns = 2\n{extra}")).unwrap();
+        c
+    };
+    let c = camp("base = \"partial.toml\"\n");
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["`base` = \"partial.toml\"", "does not load"],
+        &[],
+    );
+    let c = camp("base = \"xian2015\"\nvehicle = \"v.toml\"\n");
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["no such built-in vehicle", "base scenario's [vehicle]"],
+        &[],
+    );
 }

@@ -414,11 +414,29 @@ impl CampaignConfig {
         {
             return Err(not_a_scenario(&self.base, "a campaign file"));
         }
-        let mut sc = Scenario::from_toml_with(&text, &self.set)?;
+        // Named by the base it came from (a file's message named no file).
+        let mut sc = Scenario::from_toml_with(&text, &self.set).map_err(|e| {
+            ConfigError::invalid(
+                "base",
+                &self.base,
+                format!("the base scenario does not load: {e}"),
+            )
+        })?;
         if let Some(dir) = anchor {
             crate::front::anchor_csv(&mut sc, dir, &[]);
         }
         if let Some(v) = &self.vehicle {
+            if crate::vehicle::builtin(v).is_err() {
+                let names: Vec<&str> = crate::vehicle::VEHICLES.iter().map(|(n, _)| *n).collect();
+                return Err(ConfigError::invalid(
+                    "vehicle",
+                    v,
+                    format!(
+                        "no such built-in vehicle ({}): a campaign's `vehicle` names one; a vehicle file goes in the base scenario's [vehicle] table",
+                        names.join(", ")
+                    ),
+                ));
+            }
             crate::front::check_set_survives(&self.set, &crate::vehicle::builtin(v)?).map_err(
                 |e| ConfigError::invalid("set", "", format!("with vehicle = {v:?}: {e}")),
             )?;
