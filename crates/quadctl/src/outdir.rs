@@ -356,9 +356,14 @@ impl OutDir {
         crate::outlock::clean_up_on_signal();
         remove_stale_staging(&target);
         let work = quadctl_report::output::staging_dir(&target);
-        std::fs::create_dir(&work)
-            .with_context(|| format!("cannot create output directory `{}`", work.display()))?;
+        // Remembered before it exists: a signal between the two would leave it (its name, of
+        // this PID and instant, is no one else's).
         crate::outlock::remember(&work);
+        if let Err(e) = std::fs::create_dir(&work) {
+            crate::outlock::forget(&work);
+            return Err(e)
+                .with_context(|| format!("cannot create output directory `{}`", work.display()));
+        }
         let me = Self {
             target,
             work,
