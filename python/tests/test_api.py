@@ -149,6 +149,13 @@ def test_a_misspelt_campaign_gets_the_clis_did_you_mean():
         quadctl.campaign("robustnes-paper")
 
 
+def test_a_campaign_too_large_to_hold_is_refused_before_it_runs(monkeypatch):
+    # Its rows come back whole: bounded by QUADCTL_MAX_RECORD_MB, as the CLI's final outputs.
+    monkeypatch.setenv("QUADCTL_MAX_RECORD_MB", "1")
+    with pytest.raises(quadctl.ConfigError, match="hold every run's row"):
+        quadctl.campaign("robustness-paper", runs=1000)
+
+
 def test_output_error_when_the_directory_cannot_be_made(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")

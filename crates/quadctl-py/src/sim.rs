@@ -308,6 +308,8 @@ fn campaign_run<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, base) = load_campaign(spec, runs)?;
+    // The rows come back whole, as the CLI's final outputs hold them: bounded the same way.
+    campaign::check_table_memory(cfg.runs).map_err(config_error)?;
     let f32 = match precision {
         "f64" => false,
         "f32" => true,

@@ -223,10 +223,22 @@ pub fn load_scenario(
     vehicle: Option<&VehicleConfig>,
     scaling: VehicleScaling,
 ) -> Result<Scenario, FrontError> {
-    let mut sc = Scenario::from_toml_with(&src.text, set).map_err(|source| FrontError::In {
-        what: What::Scenario,
-        label: src.label.clone(),
-        source,
+    let mut sc = Scenario::from_toml_with(&src.text, set).map_err(|source| {
+        // A new `kind` keeps the table's other keys, the old law's gains: say so.
+        let kind_set = set
+            .iter()
+            .any(|a| a.split_once('=').is_some_and(|(k, _)| k.trim() == "controller.kind"));
+        let source = match source {
+            ConfigError::Parse(m) if kind_set && m.contains("at `controller.") => ConfigError::Parse(format!(
+                "{m}; `--set controller.kind` keeps the other [controller] keys, the gains of the scenario's law: fly another law with `quadctl compare --controllers KIND`, or write its gains (`quadctl show controller:KIND`)"
+            )),
+            e => e,
+        };
+        FrontError::In {
+            what: What::Scenario,
+            label: src.label.clone(),
+            source,
+        }
     })?;
     anchor_csv(&mut sc, &src.dir, set);
     sc.validate()?;

@@ -1457,6 +1457,19 @@ fn resume_campaign_list_and_suite_messages_name_the_cause() {
         std::fs::write(&c, format!("name = \"v\"\nseed = 1\nruns = 2\n{extra}")).unwrap();
         c
     };
+    // A new controller.kind keeps the old law's gains: said (it blamed attitude_filter_init).
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            p(&d.join("o")),
+            "--set",
+            "controller.kind=\"pd-fullstate\"",
+        ],
+        &["`--set controller.kind` keeps the other [controller] keys"],
+        &[],
+    );
     let c = camp("base = \"partial.toml\"\n");
     refused(
         &["campaign", p(&c), "-o", p(&d.join("o"))],
