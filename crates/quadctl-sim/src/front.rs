@@ -262,7 +262,11 @@ pub(crate) fn anchor_csv(sc: &mut Scenario, dir: &Path, set: &[String]) {
     if Path::new(path.as_str()).is_absolute() {
         return;
     }
-    let from_set = set.iter().any(|a| a.trim_start().starts_with("reference"));
+    // From a `--set` only when it gives the path (`reference = {…}` or `reference.path`).
+    let from_set = set.iter().any(|a| {
+        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+        key == "reference" || key == "reference.path"
+    });
     let p = if from_set {
         PathBuf::from(path.as_str())
     } else {

@@ -1312,6 +1312,28 @@ fn a_csv_path_is_read_beside_its_scenario_file() {
         0.0,
         "flew the working directory's good.csv"
     );
+    // A --set of another reference key keeps the file's path beside the file.
+    let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args([
+            "-q",
+            "run",
+            "sub/sc.toml",
+            "-o",
+            "r3",
+            "--no-figures",
+            "--set",
+            "sim.t_final_s=4",
+        ])
+        .args(["--set", "reference.ends=\"rest\""])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        xd_max(&d.join("r3")),
+        0.0,
+        "reference.ends moved the path to the working directory"
+    );
     let elsewhere = d.join("sub");
     run(&elsewhere, p(&d.join("r/resolved.toml")), p(&d.join("r2")));
     assert_eq!(

@@ -359,11 +359,11 @@ impl CampaignConfig {
                     .unwrap_or_default()
             }
         };
-        let anchor_dir = if self
-            .set
-            .iter()
-            .any(|a| a.trim_start().starts_with("reference"))
-        {
+        let gives_path = |a: &String| {
+            let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+            key == "reference" || key == "reference.path"
+        };
+        let anchor_dir = if self.set.iter().any(gives_path) {
             dir.to_path_buf()
         } else {
             base_dir
@@ -426,24 +426,24 @@ impl CampaignConfig {
             crate::front::anchor_csv(&mut sc, dir, &[]);
         }
         if let Some(v) = &self.vehicle {
-            if crate::vehicle::builtin(v).is_err() {
+            let vehicle = crate::vehicle::builtin(v).map_err(|_| {
                 let names: Vec<&str> = crate::vehicle::VEHICLES.iter().map(|(n, _)| *n).collect();
-                return Err(ConfigError::invalid(
+                ConfigError::invalid(
                     "vehicle",
                     v,
                     format!(
                         "no such built-in vehicle ({}): a campaign's `vehicle` names one; a vehicle file goes in the base scenario's [vehicle] table",
                         names.join(", ")
                     ),
-                ));
-            }
-            crate::front::check_set_survives(&self.set, &crate::vehicle::builtin(v)?).map_err(
-                |e| ConfigError::invalid("set", "", format!("with vehicle = {v:?}: {e}")),
-            )?;
-            sc = sc.on_vehicle(
-                &crate::vehicle::builtin(v)?,
-                crate::transfer::VehicleScaling::Similar,
-            )?;
+                )
+            })?;
+            crate::front::check_set_survives(&self.set, &vehicle).map_err(|e| match e {
+                ConfigError::Flag { value, reason, .. } => {
+                    ConfigError::invalid("set", value, format!("with vehicle = {v:?}: {reason}"))
+                }
+                e => e,
+            })?;
+            sc = sc.on_vehicle(&vehicle, crate::transfer::VehicleScaling::Similar)?;
         }
         sc.validate()?;
         Ok(sc.to_toml())
