@@ -227,7 +227,7 @@ pub fn load_scenario(
         // A new `kind` keeps the table's other keys, the old law's gains: say so.
         let kind_set = set
             .iter()
-            .any(|a| a.split_once('=').is_some_and(|(k, _)| k.trim() == "controller.kind"));
+            .any(|a| crate::keypath::Override::key_of(a) == "controller.kind");
         let source = match source {
             ConfigError::Parse(m) if kind_set && m.contains("at `controller.") => ConfigError::Parse(format!(
                 "{m}; `--set controller.kind` keeps the other [controller] keys, the gains of the scenario's law: fly another law with `quadctl compare --controllers KIND`, or write its gains (`quadctl show controller:KIND`)"
@@ -262,11 +262,7 @@ pub(crate) fn anchor_csv(sc: &mut Scenario, dir: &Path, set: &[String]) {
     if Path::new(path.as_str()).is_absolute() {
         return;
     }
-    // From a `--set` only when it gives the path (`reference = {…}` or `reference.path`).
-    let from_set = set.iter().any(|a| {
-        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
-        key == "reference" || key == "reference.path"
-    });
+    let from_set = sets_csv_path(set);
     let p = if from_set {
         PathBuf::from(path.as_str())
     } else {
@@ -277,11 +273,20 @@ pub(crate) fn anchor_csv(sc: &mut Scenario, dir: &Path, set: &[String]) {
     }
 }
 
+/// Whether the assignments `set` give a CSV trajectory's path (`reference = {…}` or
+/// `reference.path`): such a path is read from the working directory, not beside the file.
+pub(crate) fn sets_csv_path(set: &[String]) -> bool {
+    set.iter().any(|a| {
+        let key = crate::keypath::Override::key_of(a);
+        key == "reference" || key == "reference.path"
+    })
+}
+
 /// Refuses a `--set` of a key the vehicle then replaces (`plant.mass_kg` beside `--vehicle`):
 /// it would change nothing.
 pub(crate) fn check_set_survives(set: &[String], v: &VehicleConfig) -> Result<(), ConfigError> {
     for a in set {
-        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+        let key = crate::keypath::Override::key_of(a);
         let replaced = v.table_defaults().into_iter().find(|(t, k, val)| {
             val.is_some()
                 && key

@@ -217,6 +217,15 @@ impl Override {
         }
     }
 
+    /// The key text of an assignment `key.path=value`, trimmed, split where [`Override::parse`]
+    /// splits it (the whole text when it has no `=`).
+    pub fn key_of(assignment: &str) -> &str {
+        assignment
+            .split_once('=')
+            .map_or(assignment, |(k, _)| k)
+            .trim()
+    }
+
     /// Parses `key.path=value` (`--set`): the value is TOML; text that is not valid TOML is
     /// taken as a string.
     pub fn parse(assignment: &str) -> Result<Self, ConfigError> {

@@ -156,14 +156,14 @@ impl Scenario {
     /// aliased by the integrator's stages: the run would fly another signal than the one written.
     fn validate_disturbance_rates(&self) -> Result<(), ConfigError> {
         let h = self.sim.step_s;
-        let d = &self.disturbance;
-        let named = [
-            ("disturbance.torque_nm[0]", &d.torque_nm[0]),
-            ("disturbance.torque_nm[1]", &d.torque_nm[1]),
-            ("disturbance.torque_nm[2]", &d.torque_nm[2]),
-            ("disturbance.force_z_n", &d.force_z_n),
+        // The keys of `Disturbances::channels`, in its order.
+        let keys = [
+            "disturbance.torque_nm[0]",
+            "disturbance.torque_nm[1]",
+            "disturbance.torque_nm[2]",
+            "disturbance.force_z_n",
         ];
-        for (key, s) in named {
+        for (key, s) in keys.into_iter().zip(self.disturbance.channels()) {
             if let crate::disturbance::Signal::Sinusoid { freq_rad_s, .. } = *s
                 && freq_rad_s.abs() * h >= core::f64::consts::PI
             {

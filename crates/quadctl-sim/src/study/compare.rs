@@ -49,7 +49,7 @@ pub fn check_set_reaches(
         return Ok(());
     }
     for a in set {
-        let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
+        let key = crate::keypath::Override::key_of(a);
         let Some(rest) = key.strip_prefix("controller.") else {
             continue;
         };

@@ -359,11 +359,7 @@ impl CampaignConfig {
                     .unwrap_or_default()
             }
         };
-        let gives_path = |a: &String| {
-            let key = a.split_once('=').map_or(a.as_str(), |(k, _)| k).trim();
-            key == "reference" || key == "reference.path"
-        };
-        let anchor_dir = if self.set.iter().any(gives_path) {
+        let anchor_dir = if crate::front::sets_csv_path(&self.set) {
             dir.to_path_buf()
         } else {
             base_dir
