@@ -260,7 +260,7 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
 
 /// The files of one run: `summary.json`, `resolved.toml` and, with `--timeseries`, its series.
 fn write_run(out: &Path, e: &Entry, opts: Options, version: &str) -> Result<(), ReportError> {
-    fs::create_dir_all(out).map_err(io_err(out))?;
+    crate::output::create_dir_all(out).map_err(io_err(out))?;
     if opts.timeseries {
         output::write_csv(&out.join("timeseries.csv"), &e.run.series)?;
     }
@@ -336,7 +336,7 @@ fn scenario_section(
     if opts.figures && !group.is_empty() {
         let sd = crate::output::safe_dir_name(s);
         let fdir = dir.join(&sd).join("figures");
-        fs::create_dir_all(&fdir).map_err(io_err(&fdir))?;
+        crate::output::create_dir_all(&fdir).map_err(io_err(&fdir))?;
         if let Some(first) = group.first().filter(|e| is_trajectory(e)) {
             let pf = crate::paths::PathFigure {
                 file_stem: "compare_path".to_string(),

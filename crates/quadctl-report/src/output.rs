@@ -264,6 +264,44 @@ pub fn safe_dir_name(name: &str) -> String {
     out
 }
 
+/// Whether directories may still be created ([`close_dirs`] sets it). A mutex, not a flag: a
+/// creation in progress ends before [`close_dirs`] returns.
+static DIRS_CLOSED: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
+
+/// Runs `f` unless [`close_dirs`] was called (then `Interrupted`).
+fn while_open(f: impl FnOnce() -> std::io::Result<()>) -> std::io::Result<()> {
+    let closed = DIRS_CLOSED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if *closed {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::Interrupted,
+            "the process is ending",
+        ));
+    }
+    f()
+}
+
+/// `std::fs::create_dir_all`, refused once [`close_dirs`] was called. Every directory the
+/// writers create goes through it (or [`create_dir`]): a process that a signal ends closes
+/// them and then removes its staging directory, which nothing can then create again.
+pub fn create_dir_all(path: impl AsRef<Path>) -> std::io::Result<()> {
+    while_open(|| fs::create_dir_all(path))
+}
+
+/// `std::fs::create_dir` (the parent must exist), refused once [`close_dirs`] was called.
+pub fn create_dir(path: impl AsRef<Path>) -> std::io::Result<()> {
+    while_open(|| fs::create_dir(path))
+}
+
+/// From now on [`create_dir_all`] and [`create_dir`] create nothing; one in progress has ended
+/// when this returns.
+pub fn close_dirs() {
+    *DIRS_CLOSED
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner) = true;
+}
+
 /// The marker in a staging directory's name (see [`staging_dir`]).
 pub const STAGING: &str = ".quadctl-partial-";
 

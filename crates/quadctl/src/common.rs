@@ -227,7 +227,7 @@ fn execute_built_as(
     format: output::SeriesFormat,
 ) -> Result<PresetResult> {
     check_record_memory(sc, sim)?;
-    std::fs::create_dir_all(out)
+    quadctl_report::output::create_dir_all(out)
         .with_context(|| format!("cannot create output directory `{}`", out.display()))?;
     let analysis::Simulated {
         series: ts,
@@ -238,7 +238,7 @@ fn execute_built_as(
     let mut figs = Vec::new();
     if with_figures {
         let dir = out.join("figures");
-        std::fs::create_dir_all(&dir)
+        quadctl_report::output::create_dir_all(&dir)
             .with_context(|| format!("cannot create `{}`", dir.display()))?;
         // A position trajectory: its path (from above, from the side, in 3-D) and error first.
         if let Some(pf) = quadctl_report::paths::path_figure(&ts, &sc.name) {

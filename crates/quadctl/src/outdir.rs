@@ -359,7 +359,7 @@ impl OutDir {
         // Remembered before it exists: a signal between the two would leave it (its name, of
         // this PID and instant, is no one else's).
         crate::outlock::remember(&work);
-        if let Err(e) = std::fs::create_dir(&work) {
+        if let Err(e) = quadctl_report::output::create_dir(&work) {
             crate::outlock::forget(&work);
             return Err(e)
                 .with_context(|| format!("cannot create output directory `{}`", work.display()));

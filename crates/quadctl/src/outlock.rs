@@ -64,22 +64,28 @@ pub(crate) fn exiting() -> bool {
 /// Removes every remembered lock and staging directory, then ends the process with `code`. The
 /// registry stays locked to the end, so that a commit (which first [`forget`]s its staging
 /// directory) either happened before, and that directory is not removed, or waits for the exit.
+/// Directory creation is closed first ([`quadctl_report::output::close_dirs`]): the main thread,
+/// still writing, cannot create a staging directory (or one inside it) again once removed.
 pub(crate) fn exit_now(code: i32) -> ! {
     EXITING.store(true, std::sync::atomic::Ordering::SeqCst);
+    quadctl_report::output::close_dirs();
     let held = CLEANUP.lock();
     let paths = held.as_ref().map(|v| (*v).clone()).unwrap_or_default();
     for p in paths.iter().rev() {
-        // A directory another thread is still writing into can refuse once (a file created
-        // between the listing and the removal): try again.
-        for _ in 0..20 {
+        // A directory the main thread is still writing into refuses while a file it creates
+        // appears between the listing and the removal; once it is gone, nothing creates it
+        // again, so trying for a while ends it (2 s: a loaded machine's time slices).
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(2);
+        loop {
             let gone = match std::fs::symlink_metadata(p) {
-                Err(_) => true,
+                Err(e) => e.kind() == std::io::ErrorKind::NotFound,
                 Ok(m) if m.is_dir() => std::fs::remove_dir_all(p).is_ok(),
                 Ok(_) => std::fs::remove_file(p).is_ok(),
             };
-            if gone {
+            if gone || std::time::Instant::now() > until {
                 break;
             }
+            std::thread::sleep(std::time::Duration::from_millis(1));
         }
     }
     std::process::exit(code)

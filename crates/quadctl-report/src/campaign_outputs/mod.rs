@@ -579,7 +579,7 @@ impl Table {
 /// Writes runs.csv, runs.parquet, summary.json, plots and campaign.md/html into `dir`; returns the
 /// markdown.
 pub fn write(dir: &Path, t: &Table, s: &Summary) -> Result<String, ReportError> {
-    fs::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
+    crate::output::create_dir_all(dir.join("figures")).map_err(io_err(dir))?;
     let check = write_csv(&dir.join("runs.csv"), t)?;
     write_parquet(&dir.join("runs.parquet"), t, s)?;
     let s = &Summary {

@@ -39,7 +39,8 @@ pub(crate) fn man_cmd(cmd: clap::Command, out: Option<&Path>) -> Result<ExitCode
             dir.display()
         );
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
+    quadctl_report::output::create_dir_all(dir)
+        .with_context(|| format!("cannot create `{}`", dir.display()))?;
     // Every page rendered and every name checked before the first is written.
     let mut pages_out = Vec::new();
     fn pages(cmd: clap::Command, name: String, out: &mut Vec<(String, Vec<u8>)>) -> Result<()> {

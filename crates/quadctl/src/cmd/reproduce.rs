@@ -68,7 +68,7 @@ pub(crate) fn realism_study(
                     base.extend(extra.iter().cloned());
                     let p = sweep::sweep(&text, &base, key, &vals)?;
                     let d = out.join(dir);
-                    std::fs::create_dir_all(&d)
+                    quadctl_report::output::create_dir_all(&d)
                         .with_context(|| format!("cannot create `{}`", d.display()))?;
                     let (md, svg) = sweep_outputs::write(&d, key, &p, &metrics)?;
                     Ok(((title.to_string(), md, format!("{dir}/sweep.svg"), svg), p))

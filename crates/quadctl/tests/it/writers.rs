@@ -290,16 +290,23 @@ fn a_signal_leaves_the_previous_output_and_nothing_else() {
         "--set",
         "sim.t_final_s=100",
     ];
-    for (sig, code) in [
-        ("INT", Some(130)),
-        ("TERM", Some(143)),
-        ("HUP", Some(129)),
-        ("KILL", None),
-    ] {
+    // Eight of each catchable signal, each sent as soon as the staging directory appears (the
+    // poll does not sleep): the instants just after it is created, when the command goes on to
+    // create directories in it, once left it behind in about one run in six.
+    let catchable = [("INT", Some(130)), ("TERM", Some(143)), ("HUP", Some(129))];
+    for (sig, code) in catchable
+        .iter()
+        .flat_map(|s| std::iter::repeat_n(*s, 8))
+        .chain([("KILL", None)])
+    {
         let mut child = spawn(&long);
-        wait_for("the staging directory", || {
-            names(&d).iter().any(|n| n.contains("quadctl-partial"))
-        });
+        let t = Instant::now();
+        while !names(&d).iter().any(|n| n.contains("quadctl-partial")) {
+            assert!(
+                t.elapsed() < Duration::from_secs(60),
+                "waited for the staging directory"
+            );
+        }
         let k = Command::new("kill")
             .args([format!("-{sig}"), child.id().to_string()])
             .status()

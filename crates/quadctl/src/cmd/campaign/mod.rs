@@ -181,7 +181,8 @@ fn write_campaign_files(
     cfg: &quadctl_sim::campaign::CampaignConfig,
     base: Option<&str>,
 ) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    quadctl_report::output::create_dir_all(out)
+        .with_context(|| format!("cannot create `{}`", out.display()))?;
     crate::outdir::mark(out, "campaign")?;
     output::atomic_write_bytes(&out.join("campaign.toml"), toml_text(cfg).as_bytes())?;
     if let Some(b) = base {
