@@ -64,6 +64,36 @@ pub fn num(x: f64) -> String {
     }
 }
 
+/// A derived value (a rate from a step, a period from a rate) for a message: [`num`] to six
+/// significant digits, trailing zeros dropped (`3333.33` for 1/3e-4, where `{}` prints
+/// `3333.3333333333335`).
+///
+/// ```
+/// use quadctl_engine::text::approx;
+/// assert_eq!((approx(1.0 / 3e-4), approx(1.0 / 1000.0), approx(20.0)), ("3333.33".into(), "0.001".into(), "20".into()));
+/// assert_eq!((approx(1.0 / 3e-7), approx(1.0 / 3e7)), ("3.33333e6".into(), "3.33333e-8".into()));
+/// ```
+pub fn approx(x: f64) -> String {
+    let trim = |s: String| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_owned()
+        } else {
+            s
+        }
+    };
+    if !x.is_finite() || x == 0.0 {
+        return num(x);
+    }
+    if exponent_form(x) || x.abs() >= 1e6 {
+        let s = format!("{x:.5e}");
+        let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
+        return format!("{}e{e}", trim(m.to_owned()));
+    }
+    let digits = x.abs().log10().floor() as i32 + 1;
+    let d = (6 - digits).max(0) as usize;
+    trim(format!("{x:.d$}"))
+}
+
 /// [`num`] with `d` decimals (`{:.d$}`), or `d` decimals of the mantissa in exponent form.
 pub fn num_prec(x: f64, d: usize) -> String {
     if exponent_form(x) {

@@ -308,8 +308,6 @@ fn campaign_run<'py>(
     threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (cfg, base) = load_campaign(spec, runs)?;
-    // The rows come back whole, as the CLI's final outputs hold them: bounded the same way.
-    campaign::check_table_memory(cfg.runs).map_err(config_error)?;
     let f32 = match precision {
         "f64" => false,
         "f32" => true,
@@ -333,6 +331,10 @@ fn campaign_run<'py>(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| config_error(format!("threads: {e}")))?;
+    // Checked as the CLI checks it (the rows come back whole, as the CLI's final outputs hold
+    // them: bounded the same way).
+    campaign::check_before_flying(&cfg, &base, 0..cfg.runs, eng, pool.current_num_threads())
+        .map_err(config_error)?;
     let stop = AtomicBool::new(false);
     let done = AtomicU64::new(0);
     let progress = |d: u64, _failed: u64| done.store(d, Ordering::Relaxed);

@@ -335,14 +335,15 @@ pub fn on_vehicle(
     v: &VehicleConfig,
     scaling: VehicleScaling,
 ) -> Result<Scenario, FrontError> {
-    let moved = sc
-        .on_vehicle(v, scaling)
-        .map_err(|source| FrontError::Moving {
-            scenario: sc.name.clone(),
-            vehicle: v.name.clone(),
-            source,
-        })?;
-    moved.validate()?;
+    let moving = |source| FrontError::Moving {
+        scenario: sc.name.clone(),
+        vehicle: v.name.clone(),
+        source,
+    };
+    let moved = sc.on_vehicle(v, scaling).map_err(moving)?;
+    // A value the vehicle brought (an inertia of 1e308) fails here, under its plant key: the
+    // message says it came with the vehicle.
+    moved.validate().map_err(moving)?;
     Ok(moved)
 }
 

@@ -63,7 +63,17 @@ impl Overrides {
         let Some(v) = self.vehicle()? else {
             return Ok(sc);
         };
-        Ok(front::on_vehicle(sc, &v, self.scaling())?)
+        front::on_vehicle(sc, &v, self.scaling()).map_err(|e| self.name_vehicle(e))
+    }
+
+    /// `e` with the `--vehicle` as given (a file's path) when the vehicle is its cause.
+    fn name_vehicle(&self, e: front::FrontError) -> anyhow::Error {
+        match (&e, &self.vehicle) {
+            (front::FrontError::Moving { .. }, Some(spec)) => {
+                anyhow::Error::new(e).context(format!("--vehicle `{spec}`"))
+            }
+            _ => e.into(),
+        }
     }
 }
 
@@ -71,12 +81,8 @@ impl Overrides {
 pub(crate) fn load_with(spec: &str, over: &Overrides) -> Result<Scenario> {
     let src = front::source(spec, front::What::Scenario)?;
     let v = over.vehicle()?;
-    Ok(front::load_scenario(
-        &src,
-        &over.set,
-        v.as_ref(),
-        over.scaling(),
-    )?)
+    front::load_scenario(&src, &over.set, v.as_ref(), over.scaling())
+        .map_err(|e| over.name_vehicle(e))
 }
 
 /// The files a scenario command reads: the scenario file (not a preset name), the `--vehicle`

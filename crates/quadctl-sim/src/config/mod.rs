@@ -178,6 +178,38 @@ impl Serialize for ReferenceConfig {
     }
 }
 
+/// The key of a trajectory table `v` (`waypoints[2]`, `ends`) that gives the error `m`, or `None`.
+/// A `kind`-tagged table is read whole (serde keeps no path inside it), so each key is read
+/// again alone with `kind`: the first that fails the same way is the culprit, and in an array
+/// the first element that does. A missing field is no key's fault.
+fn trajectory_culprit(v: &toml::Value, m: &str) -> Option<String> {
+    if m.starts_with("missing field") {
+        return None;
+    }
+    let t = v.as_table()?;
+    let kind = t.get("kind")?;
+    let fails_alike = |k: &str, val: toml::Value| {
+        let probe =
+            toml::Table::from_iter([("kind".to_string(), kind.clone()), (k.to_string(), val)]);
+        TrajectoryRef::deserialize(toml::Value::Table(probe))
+            .is_err_and(|e| e.message().trim() == m)
+    };
+    let (k, val) = t
+        .iter()
+        .filter(|(k, _)| *k != "kind")
+        .find(|(k, val)| fails_alike(k, (*val).clone()))?;
+    let element = match val {
+        toml::Value::Array(a) => a
+            .iter()
+            .position(|e| fails_alike(k, toml::Value::Array(vec![e.clone()]))),
+        _ => None,
+    };
+    Some(match element {
+        Some(i) => format!("{k}[{i}]"),
+        None => k.clone(),
+    })
+}
+
 impl<'de> Deserialize<'de> for ReferenceConfig {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
@@ -199,9 +231,16 @@ impl<'de> Deserialize<'de> for ReferenceConfig {
             })
         };
         if v.get("kind").is_some() {
-            return serde_path_to_error::deserialize::<_, TrajectoryRef>(v)
-                .map(Self::trajectory)
-                .map_err(err);
+            return match TrajectoryRef::deserialize(v.clone()) {
+                Ok(t) => Ok(Self::trajectory(t)),
+                Err(e) => {
+                    let m = e.message().trim().to_string();
+                    Err(D::Error::custom(match trajectory_culprit(&v, &m) {
+                        Some(at) => format!("at `{at}`: {m}"),
+                        None => m,
+                    }))
+                }
+            };
         }
         let p: Paper = serde_path_to_error::deserialize(v).map_err(err)?;
         Ok(Self {

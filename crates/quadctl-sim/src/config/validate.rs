@@ -11,7 +11,7 @@ use crate::law::AnyLaw;
 use crate::reference::{AltitudeRef, AttitudeRef, AttitudeReference};
 
 use super::scenario::{NOMINAL_G_M_S2, steps_per_period};
-use crate::text::num;
+use crate::text::{approx, num};
 
 /// The longest scenario name accepted.
 pub const MAX_NAME_CHARS: usize = 200;
@@ -134,7 +134,7 @@ impl Scenario {
                     self.sim.step_s,
                     format!(
                         "the plant step must divide the controller period 1/controller.rate_hz = {} s into whole steps",
-                        num(1.0 / rate_hz)
+                        approx(1.0 / rate_hz)
                     ),
                 ));
             }
@@ -224,6 +224,21 @@ impl Scenario {
                 ),
             ));
         }
+        // The run takes whole steps: a horizon between two would be rounded without a word.
+        let n = s.t_final_s / s.step_s;
+        if (n - n.round()).abs() > 1e-6_f64.max(n * 1e-12) {
+            return Err(ConfigError::invalid(
+                "sim.t_final_s",
+                s.t_final_s,
+                format!(
+                    "is {} steps of sim.step_s = {} s: give a whole number of steps (e.g. {} or {})",
+                    approx(n),
+                    num(s.step_s),
+                    whole_steps_text(n.floor().max(1.0), s.step_s),
+                    whole_steps_text(n.ceil(), s.step_s)
+                ),
+            ));
+        }
         pos("sim.record_rate_hz", s.record_rate_hz)?;
         if !is_whole_steps(steps_per_period(s.record_rate_hz, s.step_s)) {
             return Err(ConfigError::invalid(
@@ -231,7 +246,7 @@ impl Scenario {
                 s.record_rate_hz,
                 format!(
                     "must divide 1/step_s = {} Hz into whole steps",
-                    num(1.0 / s.step_s)
+                    approx(1.0 / s.step_s)
                 ),
             ));
         }
@@ -315,7 +330,7 @@ impl Scenario {
                     sn.rate_hz,
                     format!(
                         "above the plant step rate 1/sim.step_s = {} Hz: the sensors sample at plant steps, at most one per step",
-                        num(1.0 / self.sim.step_s)
+                        approx(1.0 / self.sim.step_s)
                     ),
                 ));
             }
@@ -539,6 +554,15 @@ impl Scenario {
             }
         }
     }
+}
+
+/// `k` steps of `step` s as the shortest decimal that is still `k` whole steps (`9.9999` for
+/// 33333 steps of 3e-4 s, where the product prints `9.999900000000002`).
+fn whole_steps_text(k: f64, step: f64) -> String {
+    (1..=17)
+        .filter_map(|sig| format!("{:.*e}", sig - 1, k * step).parse::<f64>().ok())
+        .find(|v| (v / step - k).abs() <= 1e-6_f64.max(k * 1e-12))
+        .map_or_else(|| num(k * step), num)
 }
 
 /// Whether [`steps_per_period`] is whole steps: at least one, and integral within 1e-6.

@@ -1,5 +1,6 @@
 //! The CLI's integration tests, one binary.
 
+mod bounds;
 mod cli;
 mod fuzz;
 mod habits;

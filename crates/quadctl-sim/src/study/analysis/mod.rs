@@ -354,7 +354,7 @@ impl<'a> Samples<'a> {
                     "steady window [{}, {}] s is outside the run (0 … {} s)",
                     num(w0),
                     num(w1),
-                    num(t_end)
+                    crate::text::approx(t_end)
                 )
             },
         );

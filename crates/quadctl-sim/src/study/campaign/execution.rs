@@ -97,6 +97,44 @@ pub fn check_table_memory(runs: u64) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Everything about a campaign that can be checked before a run is flown or a file written (the
+/// CLI and Python alike): the final table's memory ([`check_table_memory`]), every `[[param]]`
+/// key ([`check_draws`]), that some draw is a valid scenario ([`check_some_draw_is_valid`]), the
+/// time series of the runs in flight on `threads` workers of `engine` (each lane records its
+/// run's series until its metrics are computed), and that the `[outcome]` criteria apply to the
+/// base scenario.
+pub fn check_before_flying(
+    c: &CampaignConfig,
+    base_text: &str,
+    runs: std::ops::Range<u64>,
+    engine: Engine,
+    threads: usize,
+) -> Result<(), ConfigError> {
+    check_table_memory(runs.end - runs.start)?;
+    check_draws(c, base_text, runs.start)?;
+    check_some_draw_is_valid(c, base_text, runs)?;
+    let base = Scenario::from_table_with(&parse_table(base_text)?, &[])?;
+    match base.build() {
+        Ok(sim) => {
+            let held = threads.max(1) * engine.lanes().max(1);
+            crate::record::check_held(std::iter::repeat_n((&base, &sim), held), held)?;
+        }
+        // The base's own initial state may be outside the law's domain (its draws are not).
+        Err(ConfigError::InitialState { .. }) => {}
+        Err(e) => return Err(e),
+    }
+    let pos = c.outcome.pos_rms_max_m;
+    if base.reference.trajectory.is_none() && pos != OutcomeConfig::default().pos_rms_max_m {
+        // Only a position trajectory records ‖p_d − p‖: the bound would be ignored.
+        return Err(ConfigError::invalid(
+            "outcome.pos_rms_max_m",
+            pos,
+            "applies to a position trajectory, and the base scenario tracks the attitude and altitude references (its runs are classified by outcome.ev_rms_max and outcome.ez_rms_max_m): remove it",
+        ));
+    }
+    Ok(())
+}
+
 /// How many draws [`check_some_draw_is_valid`] tries.
 pub const DRAWS_CHECKED: u64 = 64;
 

@@ -295,6 +295,40 @@ pub(super) fn start_cost(ctx: &Ctx<'_>, x0: &[f64]) -> Result<Breakdown, ConfigE
     }
 }
 
+/// Each parameter's bounds give a valid scenario (the others at their start values): a bound
+/// beyond a key's valid range (`controller.k2=-1:60`) would make every trial past it cost a
+/// guard without a word. A bound whose initial state the law rejects is a legitimate guard.
+pub(super) fn check_bounds(
+    ctx: &Ctx<'_>,
+    params: &[ResolvedParam],
+    x0: &[f64],
+) -> Result<(), ConfigError> {
+    for (k, p) in params.iter().enumerate() {
+        for (which, b) in [("lower", p.lo), ("upper", p.hi)] {
+            let mut x = x0.to_vec();
+            x[k] = b;
+            let built = ctx
+                .table(&x)
+                .and_then(|t| Scenario::from_table_with(&t, &[]))
+                .and_then(|sc| sc.build().map(drop));
+            match built {
+                Ok(()) | Err(ConfigError::InitialState { .. }) => {}
+                Err(e) => {
+                    return Err(ConfigError::Flag {
+                        flag: "--params",
+                        value: format!("{}={}:{}", p.key, num(p.lo), num(p.hi)),
+                        reason: format!(
+                            "the {which} bound {} is not a value the scenario takes ({e}): give bounds inside the key's valid range",
+                            num(b)
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The cost of the scenario table `table` as it is (no parameters), e.g. a tuned scenario read
 /// back: the same bits as the tune reported for it.
 pub fn evaluate(table: &toml::Table, objective: &Objective) -> Result<Breakdown, ConfigError> {

@@ -489,10 +489,12 @@ pub fn resolve(
             };
             let [lo, hi] = match p.bounds {
                 Some(b) => b,
-                None if x0 > 0.0 && (x0 * 10.0).is_finite() => [x0 / 10.0, x0 * 10.0],
+                None if x0 > 0.0 && (x0 * 10.0).is_finite() && (x0 / 10.0).is_normal() => {
+                    [x0 / 10.0, x0 * 10.0]
+                }
                 None if x0 > 0.0 => {
                     return Err(bad(format!(
-                        "start value {} has no finite default bounds [x0/10, 10·x0]: give bounds (`{}=lo:hi`)",
+                        "start value {} has no finite, normal default bounds [x0/10, 10·x0]: give bounds (`{}=lo:hi`)",
                         num(x0),
                         p.key
                     )));

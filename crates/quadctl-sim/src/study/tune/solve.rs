@@ -167,6 +167,7 @@ pub fn tune(
     let x0: Vec<f64> = params.iter().map(|p| p.x0).collect();
     // The start: its table and scenarios must be valid (errors here are the user's).
     let start = start_cost(&ctx, &x0)?;
+    check_bounds(&ctx, &params, &x0)?;
     let cost = Cost {
         ctx: &ctx,
         penalty_scale: start.total.abs().max(1e-12),

@@ -244,12 +244,18 @@ impl Target {
         };
         // Everything that can be checked before anything is written (or removed by --force):
         // the base and every `[[param]]` key (misspelt, an index out of range, empty).
-        quadctl_sim::campaign::check_table_memory(range.end - range.start)
-            .and_then(|()| quadctl_sim::campaign::check_draws(&cfg, &base_text, range.start))
-            .and_then(|()| {
-                quadctl_sim::campaign::check_some_draw_is_valid(&cfg, &base_text, range.clone())
-            })
-            .with_context(|| format!("campaign `{}`", cfg.name))?;
+        let asked = engine(
+            a.engine.unwrap_or(EngineArg::Batch),
+            a.precision.unwrap_or(PrecisionArg::F64),
+        );
+        quadctl_sim::campaign::check_before_flying(
+            &cfg,
+            &base_text,
+            range.clone(),
+            asked,
+            rayon::current_num_threads(),
+        )
+        .with_context(|| format!("campaign `{}`", cfg.name))?;
         if crate::ui::ui().force && out.exists() {
             std::fs::remove_dir_all(&out)
                 .with_context(|| format!("cannot remove `{}` (--force)", out.display()))?;

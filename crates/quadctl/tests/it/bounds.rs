@@ -1,0 +1,191 @@
+//! Values that were accepted and then rounded, ignored or left unbounded: each refused before
+//! anything runs, naming its key.
+
+use super::habits::{ok, p, refused, tmp};
+
+#[test]
+fn a_horizon_between_two_steps_is_refused_with_the_nearest_whole_ones() {
+    let d = tmp("whole-steps");
+    let out = d.join("o");
+    // 1.5 steps of 1e-4 s: it used to run 2 steps (0.2 ms) without a word.
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            p(&out),
+            "--set",
+            "sim.t_final_s=0.00015",
+        ],
+        &[
+            "`sim.t_final_s`",
+            "is 1.5 steps of sim.step_s = 0.0001 s",
+            "(e.g. 0.0001 or 0.0002)",
+        ],
+        &[],
+    );
+    // 33333.3 steps of 3e-4 s: the suggestions are whole step counts, printed short.
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            p(&out),
+            "--set",
+            "sim.step_s=3e-4",
+            "--set",
+            "sim.t_final_s=10",
+        ],
+        &["is 33333.3 steps", "(e.g. 9.9999 or 10.0002)"],
+        &["3333.3333"],
+    );
+    ok(&[
+        "run",
+        "xian2015",
+        "-o",
+        p(&out),
+        "-q",
+        "--no-figures",
+        "--set",
+        "sim.step_s=3e-4",
+        "--set",
+        "sim.t_final_s=0.9999",
+        "--set",
+        "sim.record_rate_hz=1111.1111111111111",
+        "--set",
+        "sim.lowpass_hz=100",
+        "--set",
+        "metrics.steady_window_s=[0.5,0.9]",
+    ]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_tune_bound_outside_its_keys_range_is_refused() {
+    let d = tmp("tune-bounds");
+    let short = [
+        "--set",
+        "sim.t_final_s=0.5",
+        "--set",
+        "metrics.steady_window_s=[0.25,0.5]",
+    ];
+    let mut args = vec!["tune", "xian2015", "--params", "controller.k2=-1:60"];
+    args.extend(short);
+    let out = d.join("o");
+    args.extend(["-o", p(&out)]);
+    // Every trial below 0 would have cost a guard: the search was silently cut in two.
+    refused(
+        &args,
+        &[
+            "--params",
+            "controller.k2=-1:60",
+            "the lower bound -1",
+            "controller.k2",
+        ],
+        &["panicked"],
+    );
+    assert!(!out.exists());
+    // The smallest subnormal start has no default bounds (x0/10 underflows to 0).
+    let mut args = vec!["tune", "xian2015", "--params", "controller.k2"];
+    args.extend(short);
+    args.extend(["--set", "controller.k2=5e-324", "-o", p(&out)]);
+    refused(&args, &["no finite, normal default bounds"], &[]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_campaigns_position_bound_on_an_attitude_base_and_its_series_in_flight_are_checked() {
+    let d = tmp("campaign-checks");
+    let c = d.join("c.toml");
+    let write = |extra: &str| {
+        std::fs::write(
+            &c,
+            format!(
+                "name = \"t\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"sim.t_final_s=0.5\", \"metrics.steady_window_s=[0.25,0.5]\"]\n{extra}"
+            ),
+        )
+        .unwrap()
+    };
+    let out = d.join("o");
+    write("[outcome]\npos_rms_max_m = 0.01\n");
+    refused(
+        &["campaign", p(&c), "-o", p(&out)],
+        &[
+            "`outcome.pos_rms_max_m`",
+            "applies to a position trajectory",
+        ],
+        &[],
+    );
+    assert!(!out.exists());
+    // Each lane records its run's series until its metrics are computed: 2 threads × 4 lanes of
+    // a 0.5 s run at 1 kHz (≈ 0.4 MB each) do not fit in 1 MB.
+    write("");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["-j", "2", "campaign", p(&c), "-o", p(&out)])
+        .env("QUADCTL_MAX_RECORD_MB", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("`sim.t_final_s`") && err.contains("8 runs held at once"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    ok(&["-q", "campaign", p(&c), "-o", p(&out)]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_vehicles_value_the_plant_refuses_is_said_to_come_with_the_vehicle() {
+    let d = tmp("vehicle-values");
+    let v = d.join("v.toml");
+    let cf = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../presets/vehicles/crazyflie2.toml"),
+    )
+    .unwrap();
+    // A vehicle file may say 1e7 kg (with rotors to lift it); the plant refuses it.
+    let huge = cf
+        .lines()
+        .map(|l| match l.split(' ').next() {
+            Some("mass_kg") => "mass_kg = 1e7".to_string(),
+            Some("rotor_thrust_limits_n") => "rotor_thrust_limits_n = [0.0, 1e9]".to_string(),
+            _ => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert_ne!(huge, cf);
+    std::fs::write(&v, huge).unwrap();
+    refused(
+        &["run", "xian2015", "-o", p(&d.join("o")), "--vehicle", p(&v)],
+        &["onto vehicle `", "v.toml", "1000000 kg"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_bad_value_in_a_trajectory_table_names_its_key() {
+    let d = tmp("trajectory-keys");
+    let out = d.join("o");
+    for (preset, set, key) in [
+        (
+            "waypoints",
+            "reference.segment_times_s=[3,\"x\",3,3]",
+            "`reference.segment_times_s[1]`",
+        ),
+        ("waypoints", "reference.ends=\"x\"", "`reference.ends`"),
+        (
+            "waypoints",
+            "reference.waypoints[2].position_m=[0,0,\"a\"]",
+            "`reference.waypoints[2]`",
+        ),
+        ("circle", "reference.radius_m=\"x\"", "`reference.radius_m`"),
+        ("circle", "reference.radiu_m=1", "`reference.radiu_m`"),
+    ] {
+        // It used to say only "at `reference`".
+        refused(&["run", preset, "-o", p(&out), "--set", set], &[key], &[]);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
