@@ -263,7 +263,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Show { preset } => show_cmd(&preset),
         Cmd::Completions { shell } => {
             let mut c = Cli::command();
-            clap_complete::generate(shell, &mut c, "quadctl", &mut std::io::stdout());
+            // Into memory, then written: clap_complete panics on a write error.
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut c, "quadctl", &mut script);
+            std::io::Write::write_all(&mut std::io::stdout(), &script)
+                .and_then(|()| std::io::Write::flush(&mut std::io::stdout()))
+                .map_err(|e| anyhow::anyhow!("cannot write the completion script: {e}"))?;
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Man { out } => cmd::man::man_cmd(Cli::command(), out.as_deref()),
@@ -283,6 +288,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    print_errors_end_quadctl();
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let choice = ui::color_from_args(&args);
     let color = ui::color_enabled(choice);
@@ -330,6 +336,32 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// A print to stdout or stderr that fails (a full disk, an I/O error; a closed pipe already
+/// ends quadctl by SIGPIPE) ends it with exit 1 and one line saying so, where Rust's `println!`
+/// panics (exit 101). Outputs are committed before their summary lines print; what a signal
+/// would remove (a staging directory, the lock) is removed ([`outlock::exit_now`]); a
+/// campaign's run log stays resumable. Any other panic is reported as before.
+fn print_errors_end_quadctl() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let p = info.payload();
+        let msg = p
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| p.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if let Some(what) = msg.strip_prefix("failed printing to ") {
+            // Stderr may be what failed: then the line goes nowhere, and the status says it.
+            let _ = std::io::Write::write_all(
+                &mut std::io::stderr(),
+                format!("error: cannot write to {what}\n").as_bytes(),
+            );
+            outlock::exit_now(1);
+        }
+        default(info)
+    }));
 }
 
 /// The error and its causes, `: `-joined, each cause once: an error that prints its source

@@ -176,16 +176,22 @@ const MAX_OWN_ENTRIES: usize = 20_000;
 
 /// The first entry of `dir` (a path inside it) that quadctl does not write — not in
 /// [`OWN_FILES`] (nor its `NAME.partial`, a write cut short), not a subdirectory holding only
-/// such files — or `dir` itself when it holds more than [`MAX_OWN_ENTRIES`]. `None`: replacing
-/// `dir` deletes only what quadctl wrote.
+/// such files, not a figure (an `.svg` or `.png` file directly in a `figures` folder) — or `dir`
+/// itself when it holds more than [`MAX_OWN_ENTRIES`]. `None`: replacing `dir` deletes only
+/// what quadctl wrote.
 fn foreign_entry(dir: &Path) -> Option<PathBuf> {
     let own = |n: &str| {
         let n = n.strip_suffix(".partial").unwrap_or(n);
         OWN_FILES.contains(&n)
     };
+    let figure = |n: &str| {
+        let n = n.strip_suffix(".partial").unwrap_or(n);
+        n.ends_with(".svg") || n.ends_with(".png")
+    };
     let mut seen = 0usize;
-    let mut todo: Vec<PathBuf> = vec![dir.to_path_buf()];
-    while let Some(d) = todo.pop() {
+    // Directories to look at, and whether each is a `figures` folder.
+    let mut todo: Vec<(PathBuf, bool)> = vec![(dir.to_path_buf(), false)];
+    while let Some((d, in_figures)) = todo.pop() {
         let Ok(rd) = std::fs::read_dir(&d) else {
             return Some(d);
         };
@@ -196,11 +202,18 @@ fn foreign_entry(dir: &Path) -> Option<PathBuf> {
             }
             let name = e.file_name().to_string_lossy().into_owned();
             let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
+            let is_file = e.file_type().is_ok_and(|t| t.is_file());
             match (is_dir, name.as_str()) {
-                // Figures by any name; a staging sibling of a nested output.
-                (true, "figures") => {}
+                // quadctl writes no folder inside `figures`, and only its figures there.
+                _ if in_figures => {
+                    if !(is_file && figure(&name)) {
+                        return Some(e.path());
+                    }
+                }
+                (true, "figures") => todo.push((e.path(), true)),
+                // A staging sibling of a nested output.
                 (true, n) if n.starts_with('.') && n.contains(quadctl_report::output::STAGING) => {}
-                (true, _) => todo.push(e.path()),
+                (true, _) => todo.push((e.path(), false)),
                 (false, n) if own(n) => {}
                 (false, _) => return Some(e.path()),
             }

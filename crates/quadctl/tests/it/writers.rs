@@ -358,6 +358,47 @@ fn a_closed_pipe_ends_quietly() {
     }
 }
 
+#[test]
+fn a_full_stdout_or_stderr_is_an_error_not_a_panic() {
+    let d = tmp("full");
+    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let out = d.join("o");
+    let run = ["run", "xian2015", "-o", p(&out), "--no-figures", "--set", "sim.t_final_s=0.5"];
+    let mut json = run.to_vec();
+    json.push("--json");
+    for args in [
+        &["presets"][..],
+        &["schema"],
+        &["show", "xian2015"],
+        &["check", "xian2015"],
+        &["completions", "bash"],
+        &run,
+        &json,
+    ] {
+        // It panicked ("failed printing to stdout: No space left on device", exit 101).
+        let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .args(args)
+            .stdout(full())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(err.contains("cannot write"), "{args:?}: {err}");
+    }
+    // The run's outputs were committed before its summary line failed.
+    assert!(out.join("summary.json").is_file());
+    assert_eq!(staging(&d), Vec::<String>::new());
+    // Bad input with stderr full: exit 1 (the message goes nowhere), not 101.
+    let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["run", "xian2015", "-o", p(&out), "--set", "plant.mass_kg=-1"])
+        .stderr(full())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
 /// SIGPIPE's number on Linux.
 fn libc_sigpipe() -> i32 {
     13
@@ -688,6 +729,27 @@ fn only_files_quadctl_writes_are_ever_deleted() {
         refused(&a, &["`paper/notes.md`"], &[]);
     }
     assert!(o("cmp/paper/notes.md").exists() && o("cmp/compare.json").exists());
+    // Inside `figures` only figures are quadctl's: a note or a folder of the user's there is
+    // refused and kept (both were deleted, without --force too).
+    let (run_dir, figs) = (o("run"), o("run/figures"));
+    assert!(figs.is_dir());
+    for (mine, shown) in [
+        ("README.txt", "`figures/README.txt`"),
+        ("keep/analysis.py", "`figures/keep`"),
+    ] {
+        let f = figs.join(mine);
+        std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+        std::fs::write(&f, "mine").unwrap();
+        for force in [&[][..], &["--force"]] {
+            let mut a = vec!["run", "xian2015", "-o", p(&run_dir)];
+            a.extend(short);
+            a.extend(force);
+            refused(&a, &[shown, "quadctl did not write"], &[]);
+        }
+        assert!(f.exists());
+        std::fs::remove_dir_all(&figs).unwrap();
+        std::fs::create_dir(&figs).unwrap();
+    }
     // A campaign started afresh with --force does not empty a folder holding a user's file.
     std::fs::write(o("ca/mine.csv"), "1").unwrap();
     refused(
