@@ -843,13 +843,66 @@ fn a_damaged_campaign_file_is_named() {
     ] {
         refused(
             &args,
-            &["campaign.toml` or `", "changed since its run log began"],
+            &["campaign.toml`, `", "changed since its run log began"],
             &[],
         );
     }
     std::fs::write(c.join("campaign.toml"), &camp).unwrap();
     ok(&["-q", "campaign", "--resume", p(&c)]);
     assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
+}
+
+/// A campaign's CSV trajectory is one of its inputs: edited after the log began, a resume mixed
+/// rows of two trajectories and a replay flew the new one as "run 1"; both are refused, naming
+/// the file, and accepted once it is restored.
+#[test]
+fn an_edited_csv_trajectory_of_a_campaign_is_found() {
+    let d = tmp("campaign-csv");
+    let csv = d.join("traj.csv");
+    let rows = |z: f64| {
+        let mut t = String::from("t,x,y,z,yaw\n");
+        for i in 0..=20 {
+            t.push_str(&format!("{i},{},0,{z},0\n", 0.05 * f64::from(i)));
+        }
+        t
+    };
+    std::fs::write(&csv, rows(1.0)).unwrap();
+    // The step preset flying the CSV (a path relative to the scenario file).
+    let q = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["show", "step"])
+        .output()
+        .unwrap();
+    let mut step = String::from_utf8(q.stdout).unwrap();
+    let at = step.find("[reference]").unwrap();
+    let end = step[at + 1..].find("\n[").map_or(step.len(), |e| at + 1 + e);
+    step.replace_range(at..end, "[reference]\nkind = \"csv\"\npath = \"traj.csv\"\n");
+    std::fs::write(d.join("s.toml"), step).unwrap();
+    std::fs::write(
+        d.join("c.toml"),
+        "name = \"csv\"\nseed = 3\nruns = 4\nbase = \"s.toml\"\nset = [\"sim.t_final_s=2\", \"metrics.steady_window_s=[1,2]\"]\n",
+    )
+    .unwrap();
+    let c = d.join("c");
+    ok(&["-q", "campaign", p(&d.join("c.toml")), "-o", p(&c)]);
+    let runs = std::fs::read(c.join("runs.csv")).unwrap();
+    std::fs::write(&csv, rows(1.5)).unwrap();
+    let rp = d.join("rp");
+    for args in [
+        vec!["campaign", "--resume", p(&c)],
+        vec!["campaign", "replay", p(&c), "--run", "1", "-o", p(&rp)],
+    ] {
+        refused(
+            &args,
+            &["its CSV trajectory `", "traj.csv`", "changed since its run log began"],
+            &[],
+        );
+    }
+    assert!(!rp.exists());
+    std::fs::write(&csv, rows(1.0)).unwrap();
+    ok(&["-q", "campaign", "--resume", p(&c)]);
+    ok(&["-q", "campaign", "replay", p(&c), "--run", "1", "-o", p(&rp), "--no-figures"]);
+    assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
+    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// A lock file that is a symbolic link is not written through (the holder's PID was written

@@ -153,8 +153,13 @@ pub(crate) fn stored_campaign(
     if let Some(want) = runlog::read_meta(d)?.and_then(|m| m.files_fnv1a64)
         && want != runlog::files_check(&c, base.as_deref())
     {
+        let csv = base
+            .as_deref()
+            .and_then(runlog::csv_of)
+            .map(|c| format!(" or its CSV trajectory `{}`", c.display()))
+            .unwrap_or_default();
         bail!(
-            "`{}` or `{}` changed since its run log began (the runs logged in `{}` were drawn from the files as they were): restore them, or run the campaign again into another --out",
+            "`{}`, `{}`{csv} changed since its run log began (the runs logged in `{}` were flown from the files as they were): restore them, or run the campaign again into another --out",
             p.display(),
             b.display(),
             d.join(runlog::LOG).display()

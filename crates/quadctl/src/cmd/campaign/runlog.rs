@@ -19,18 +19,34 @@ pub(super) struct LogMeta {
     pub(super) files_fnv1a64: Option<String>,
 }
 
-/// The check of a campaign's files: FNV-1a 64 of campaign.toml's text as quadctl writes it and
-/// of the base scenario, joined by 0x1F.
+/// The check of a campaign's files: FNV-1a 64 of campaign.toml's text as quadctl writes it, of
+/// the base scenario and, when the base flies a CSV trajectory, of that file (an input of every
+/// run, read where base.toml names it), joined by 0x1F.
 pub(super) fn files_check(
     cfg: &quadctl_sim::campaign::CampaignConfig,
     base: Option<&str>,
 ) -> String {
-    let text = format!(
+    let mut text = format!(
         "{}\u{1f}{}",
         crate::common::toml_text(cfg),
         base.unwrap_or("")
     );
+    if let Some(csv) = base.and_then(csv_of) {
+        // Unreadable: an empty text, which differs from what was read when the log began.
+        let bytes = quadctl_sim::text::read_bounded(&csv, quadctl_sim::trajectory::MAX_CSV_BYTES)
+            .unwrap_or_default();
+        text.push('\u{1f}');
+        text.push_str(&campaign_outputs::fnv1a64(bytes.as_bytes()));
+    }
     campaign_outputs::fnv1a64(text.as_bytes())
+}
+
+/// The CSV trajectory the base scenario text `base` flies, if any.
+pub(super) fn csv_of(base: &str) -> Option<PathBuf> {
+    match quadctl_sim::Scenario::from_toml_with(base, &[]).ok()?.reference.trajectory {
+        Some(quadctl_sim::trajectory::TrajectoryRef::Csv { path, .. }) => Some(PathBuf::from(path)),
+        _ => None,
+    }
 }
 
 pub(super) const LOG: &str = "runlog.csv";
