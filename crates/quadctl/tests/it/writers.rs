@@ -930,18 +930,17 @@ fn a_signal_while_the_previous_output_is_removed_says_so() {
     let d = tmp("removing");
     let out = d.join("out");
     assert!(run_into(&out, &[]).status.success());
-    for i in 0..200 {
-        let f = out.join(format!("figures/d{i}"));
-        std::fs::create_dir_all(&f).unwrap();
-        for j in 0..500 {
-            std::fs::write(f.join(format!("f{j}.svg")), "").unwrap();
-        }
+    // Figures by other names (quadctl writes no folder inside `figures`).
+    let f = out.join("figures");
+    std::fs::create_dir_all(&f).unwrap();
+    for i in 0..19_000 {
+        std::fs::write(f.join(format!("f{i}.svg")), "").unwrap();
     }
     let mut a = vec!["run", "xian2015", "-o", p(&out)];
     a.extend(SHORT);
     let mut child = spawn(&a);
-    // Once the new output has the name, the old one's 100,000 files are being removed.
-    wait_for("the exchange", || !out.join("figures/d0").exists());
+    // Once the new output has the name, the old one's 19,000 files are being removed.
+    wait_for("the exchange", || !out.join("figures/f0.svg").exists());
     assert!(
         Command::new("kill")
             .args(["-TERM", &child.id().to_string()])
