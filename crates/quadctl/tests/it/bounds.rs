@@ -189,3 +189,38 @@ fn a_bad_value_in_a_trajectory_table_names_its_key() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn tune_refuses_overlapping_and_whole_number_parameters() {
+    let d = tmp("tune-params");
+    let out = d.join("o");
+    for (params, needles) in [
+        // k1[0] was reported tuned, and tuned.toml held k1 = [m, m, m] (its value overwritten).
+        (
+            "controller.k1[0]=0.1:10,controller.k1",
+            &["`controller.k1` and `controller.k1[0]` overlap"][..],
+        ),
+        (
+            "controller.k1,controller.k1[2]=0.1:10",
+            &["`controller.k1[2]` and `controller.k1` overlap"],
+        ),
+        // It failed at the start point on "invalid type: floating point `0`, expected u64".
+        ("seed=0:100", &["`seed` takes whole numbers", "quadctl sweep"]),
+    ] {
+        refused(
+            &[
+                "tune", "xian2015", "--params", params, "--set", "sim.t_final_s=0.5", "--set",
+                "metrics.steady_window_s=[0.25,0.5]", "-o", p(&out),
+            ],
+            needles,
+            &[],
+        );
+    }
+    // An integer written for a real gain is tuned as a real.
+    ok(&[
+        "-q", "tune", "xian2015", "--params", "controller.k2=2:60", "--set", "controller.k2=7",
+        "--set", "sim.t_final_s=0.5", "--set", "metrics.steady_window_s=[0.25,0.5]",
+        "--max-iters", "1", "-o", p(&out),
+    ]);
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -459,6 +459,21 @@ pub fn resolve(
                 value: p.key.clone(),
                 reason,
             };
+            // A key and an element of it (`controller.k1` with `controller.k1[0]`): the later
+            // assignment replaces the earlier, so one of them would be searched for nothing.
+            let within = |a: &str, b: &str| {
+                b.strip_prefix(a)
+                    .is_some_and(|r| r.starts_with('[') || r.starts_with('.'))
+            };
+            if let Some(o) = seen
+                .iter()
+                .find(|o: &&String| within(o, &p.key) || within(&p.key, o))
+            {
+                return Err(bad(format!(
+                    "`{}` and `{o}` overlap (one is part of the other): the later would overwrite the earlier, which would be tuned for nothing; list one of them",
+                    p.key
+                )));
+            }
             if !seen.insert(p.key.clone()) {
                 return Err(bad("the parameter is listed twice".into()));
             }
@@ -522,7 +537,7 @@ pub fn resolve(
                     num(hi)
                 )));
             }
-            Ok(ResolvedParam {
+            let r = ResolvedParam {
                 key: p.key.clone(),
                 lo,
                 hi,
@@ -530,7 +545,20 @@ pub fn resolve(
                 x0,
                 array,
                 path,
-            })
+            };
+            // A whole-number key (`seed`, `sensors.latency_ticks`) refuses the real values the
+            // search tries; an integer written for a real gain (`k2 = 7`) takes them.
+            if matches!(cur, toml::Value::Integer(_)) {
+                let mut t = base.clone();
+                r.assign(x0).apply(&mut t)?;
+                if Scenario::from_table_with(&t, &[]).is_err() {
+                    return Err(bad(format!(
+                        "`{}` takes whole numbers and tune searches real values: sweep it instead (`quadctl sweep SCENARIO --param {}=V1,V2,…`)",
+                        p.key, p.key
+                    )));
+                }
+            }
+            Ok(r)
         })
         .collect()
 }
