@@ -224,3 +224,23 @@ fn tune_refuses_overlapping_and_whole_number_parameters() {
     ]);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_campaign_whose_runs_end_before_the_steady_window_is_refused() {
+    let d = tmp("campaign-window");
+    let c = d.join("c.toml");
+    // Every run was `not_tracked` ("tracked 0.0 %") without a word.
+    std::fs::write(
+        &c,
+        "name = \"s\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"sim.t_final_s=2\"]\n",
+    )
+    .unwrap();
+    let out = d.join("o");
+    refused(
+        &["campaign", p(&c), "-o", p(&out)],
+        &["`metrics.steady_window_s` = [10.0, 20.0]", "starts after the runs end"],
+        &["started"],
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -114,6 +114,18 @@ pub fn check_before_flying(
     check_draws(c, base_text, runs.start)?;
     check_some_draw_is_valid(c, base_text, runs)?;
     let base = Scenario::from_table_with(&parse_table(base_text)?, &[])?;
+    let [w0, w1] = base.metrics.steady_window_s;
+    if w0 > base.sim.t_final_s {
+        // No run would have a tracking error to classify: every one `not_tracked`.
+        return Err(ConfigError::invalid(
+            "metrics.steady_window_s",
+            [w0, w1],
+            format!(
+                "starts after the runs end (sim.t_final_s = {} s): no run would have the RMS errors its outcome is decided by, and every one would count as not tracked; give a window inside the run (a campaign's `set` takes metrics.steady_window_s)",
+                crate::text::num(base.sim.t_final_s)
+            ),
+        ));
+    }
     match base.build() {
         Ok(sim) => {
             let held = threads.max(1) * engine.lanes().max(1);
