@@ -82,6 +82,19 @@ pub const MAX_CHECK_SAMPLES: u64 = 10_000_000;
 /// ```
 pub fn check(sc: &Scenario) -> Result<Vec<Condition>, ConfigError> {
     // Building validates the scenario.
+    if let Some(t) = &sc.reference.trajectory {
+        // The attitude and altitude the law tracks on a trajectory come from the position loop
+        // as it flies: there is no reference to evaluate (82) and (46) along beforehand.
+        let kind = toml::Value::try_from(t)
+            .ok()
+            .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_owned))
+            .unwrap_or_default();
+        return Err(ConfigError::invalid(
+            "reference.kind",
+            kind,
+            "`quadctl check` evaluates (82) and (46) along the paper's attitude and altitude references ([reference.attitude], [reference.altitude]); on a position trajectory the position loop makes them in flight: fly it (`quadctl run`) and read its metrics",
+        ));
+    }
     let sim = sc.build()?;
     let LawConfig::Xian2015Ofb(c) = &sc.controller.law else {
         return Err(ConfigError::invalid(

@@ -496,7 +496,20 @@ fn a_spline_that_cannot_be_built_says_why() {
             &["singular"],
         );
     }
-    ok(&["check", "waypoints", "--set", &wp(4)]);
+    let d = tmp("natural-ends");
+    let out = d.join("o");
+    ok(&[
+        "run", "waypoints", "-o", p(&out), "-q", "--no-figures", "--set", &wp(4), "--set",
+        "sim.t_final_s=0.5", "--set", "metrics.steady_window_s=[0.25,0.5]",
+    ]);
+    std::fs::remove_dir_all(&d).unwrap();
+    // `check` evaluates the paper's references, which a trajectory has not (it printed the
+    // disturbance's bounds alone, "holds").
+    refused(
+        &["check", "waypoints", "--set", &wp(4)],
+        &["`reference.kind` = \"min-snap\"", "fly it (`quadctl run`)"],
+        &[],
+    );
     refused(
         &[
             "check",
@@ -580,7 +593,13 @@ fn a_trajectory_yaw_beyond_its_bounds_is_refused_by_name() {
         &["`reference`", "a yaw rate of", "beyond 1e4 rad/s"],
         &[],
     );
-    ok(&["check", "step", "--set", "reference.to_yaw_rad=100"]);
+    let d0 = tmp("yaw-turns");
+    ok(&[
+        "run", "step", "-o", p(&d0.join("o")), "-q", "--no-figures", "--set",
+        "reference.to_yaw_rad=100", "--set", "sim.t_final_s=0.5", "--set",
+        "metrics.steady_window_s=[0.25,0.5]",
+    ]);
+    std::fs::remove_dir_all(&d0).unwrap();
     let d = tmp("yaw");
     let csv = d.join("yaw.csv");
     std::fs::write(&csv, "t,x,y,z,yaw\n0,0,0,1,0\n1,1,0,1,-1e308\n2,0,0,1,0\n").unwrap();
