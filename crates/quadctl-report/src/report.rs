@@ -265,8 +265,30 @@ fn preset_block(s: &mut String, r: &PresetResult) {
 
 /// The markdown report.
 pub fn markdown(results: &[PresetResult], realism: Option<&Realism>, version: &str) -> String {
+    markdown_with(results, realism, version, &[])
+}
+
+/// [`markdown`] of runs flown with the overrides `set` (`KEY=VALUE`, as `reproduce --set`
+/// applies them to every preset and the realism study), which its head lists.
+pub fn markdown_with(
+    results: &[PresetResult],
+    realism: Option<&Realism>,
+    version: &str,
+    set: &[String],
+) -> String {
+    let overrides = if set.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "**Flown with overrides** (`--set`, applied to every preset and the realism study): {}. The presets' descriptions below are of the presets as shipped; every number and verdict is of the runs as flown.\n\n",
+            set.iter()
+                .map(|a| format!("`{}`", a.replace('`', "'")))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
     let mut s = format!(
-        "# quadctl reproduce — Xian et al., Section 5\n\nquadctl {version}.\n\n{INTRO}\n\n## Claims\n\n"
+        "# quadctl reproduce — Xian et al., Section 5\n\nquadctl {version}.\n\n{overrides}{INTRO}\n\n## Claims\n\n"
     );
     s.push_str(&claims_markdown(results));
     s.push_str("\n### Why a claim fails (or holds only in part)\n");
@@ -301,7 +323,17 @@ fn esc(s: &str) -> String {
 /// Minimal markdown-to-HTML for the report's own output: headings, tables, bullets, emphasis,
 /// code spans and images (embedded as inline SVG).
 pub fn html(results: &[PresetResult], realism: Option<&Realism>, version: &str) -> String {
-    let md = markdown(results, realism, version);
+    html_with(results, realism, version, &[])
+}
+
+/// [`html`] of runs flown with the overrides `set` ([`markdown_with`]).
+pub fn html_with(
+    results: &[PresetResult],
+    realism: Option<&Realism>,
+    version: &str,
+    set: &[String],
+) -> String {
+    let md = markdown_with(results, realism, version, set);
     let mut svgs: Vec<(&str, &str)> = results
         .iter()
         .chain(realism.map(|r| &r.result))
@@ -416,10 +448,21 @@ pub fn write(
     realism: Option<&Realism>,
     version: &str,
 ) -> Result<(), ReportError> {
+    write_with(dir, results, realism, version, &[])
+}
+
+/// [`write`] of runs flown with the overrides `set` ([`markdown_with`]).
+pub fn write_with(
+    dir: &Path,
+    results: &[PresetResult],
+    realism: Option<&Realism>,
+    version: &str,
+    set: &[String],
+) -> Result<(), ReportError> {
     let md = dir.join("report.md");
-    fs::write(&md, markdown(results, realism, version)).map_err(io_err(&md))?;
+    fs::write(&md, markdown_with(results, realism, version, set)).map_err(io_err(&md))?;
     let h = dir.join("report.html");
-    fs::write(&h, html(results, realism, version)).map_err(io_err(&h))
+    fs::write(&h, html_with(results, realism, version, set)).map_err(io_err(&h))
 }
 
 /// The reading of the realism study, from a controller-rate sweep and two switching-element

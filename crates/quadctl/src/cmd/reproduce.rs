@@ -142,7 +142,7 @@ pub(crate) fn reproduce_cmd(out: &Path, set: &[String], no_figures: bool) -> Res
         )
     });
     let (results, (realism, realism_stopped)) = (results?, realism?);
-    report::write(out, &results, Some(&realism), VERSION)?;
+    report::write_with(out, &results, Some(&realism), VERSION, set)?;
     od.commit()?;
     let out = final_out;
     list_written(out);

@@ -351,6 +351,14 @@ fn reproduce_writes_the_report() {
             && stdout.contains("report.html for why"),
         "{stdout}"
     );
+    // The report says what its --set changed (it described the presets as shipped, alone).
+    let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+    assert!(
+        md.contains("**Flown with overrides** (`--set`, applied to every preset and the realism study): `sim.t_final_s=2`, `metrics.steady_window_s=[1.0,2.0]`, `metrics.settle_after_s=1.0`."),
+        "{}",
+        &md[..md.len().min(2000)]
+    );
+    assert!(std::fs::read_to_string(d.join("report.html")).unwrap().contains("Flown with overrides"));
     // --json: the claims as JSON, nothing else on stdout.
     let j = quadctl(&[
         "reproduce",
