@@ -172,10 +172,23 @@ impl Scenario {
                     freq_rad_s,
                     format!(
                         "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
-                        num(core::f64::consts::PI / h)
+                        crate::text::approx(core::f64::consts::PI / h)
                     ),
                 ));
             }
+        }
+        // The attitude reference's ω_d = A ∘ cos(f t + φ) of (91), sampled the same way.
+        if let AttitudeRef::SinusoidRate { freq_rad_s, .. } = self.reference.attitude
+            && freq_rad_s.abs() * h >= core::f64::consts::PI
+        {
+            return Err(ConfigError::invalid(
+                "reference.attitude.freq_rad_s",
+                freq_rad_s,
+                format!(
+                    "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
+                    crate::text::approx(core::f64::consts::PI / h)
+                ),
+            ));
         }
         Ok(())
     }

@@ -57,6 +57,7 @@ impl Scenario {
                 "zero norm: not an attitude",
             )
         })?;
+        unit_norm("initial.q", &ini.q)?;
         for (i, v) in ini.omega_rad_s.iter().enumerate() {
             fin(&format!("initial.omega_rad_s[{i}]"), *v)?;
         }
@@ -396,6 +397,24 @@ impl Scenario {
     fn validate_actuators(&self) -> Result<(), ConfigError> {
         let a = &self.actuators;
         self.rotor_limits()?;
+        if let Some([lo, hi]) = a.thrust_limits_n {
+            // Four rotors must be able to hold the weight (a vehicle file is checked alike):
+            // else the run falls, and the guard that stops it is no cause.
+            let weight = self.plant.mass_kg * self.plant.gravity_m_s2;
+            if 4.0 * lo >= weight || 4.0 * hi <= weight {
+                return Err(ConfigError::invalid(
+                    "actuators.thrust_limits_n",
+                    [lo, hi],
+                    format!(
+                        "four rotors give {} to {} N: the weight m·g = {} N of plant.mass_kg = {} kg must lie inside",
+                        num(4.0 * lo),
+                        num(4.0 * hi),
+                        approx(weight),
+                        num(self.plant.mass_kg)
+                    ),
+                ));
+            }
+        }
         nonneg("actuators.motor_time_constant_s", a.motor_time_constant_s)?;
         if a.motor_time_constant_s > 0.0 && a.motor_time_constant_s < self.sim.step_s {
             return Err(ConfigError::invalid(
@@ -550,6 +569,24 @@ impl Scenario {
                     ));
                 }
                 let tr = t.build("reference")?;
+                if let (crate::trajectory::TrajectoryRef::Csv { .. }, Some([a, b])) =
+                    (t, tr.knot_span_s())
+                    && (b < 0.0 || a > self.sim.t_final_s)
+                {
+                    // Times of another clock (Unix seconds, a log from t = 100 s): the run would
+                    // hold one end row throughout, a hover.
+                    return Err(ConfigError::invalid(
+                        "reference.path",
+                        a,
+                        format!(
+                            "the CSV's times run from {} to {} s, outside the run (0 … {} s): the reference would hold its {} row throughout; give times from 0 (subtract the first)",
+                            num(a),
+                            num(b),
+                            num(self.sim.t_final_s),
+                            if b < 0.0 { "last" } else { "first" }
+                        ),
+                    ));
+                }
                 self.validate_trajectory_scale(&tr)
             }
         }
@@ -601,9 +638,30 @@ fn fin(field: &str, v: f64) -> Result<(), ConfigError> {
     require(field, v, v.is_finite(), "must be finite")
 }
 
+/// How far from 1 the norm of a quaternion written in a scenario may be: the rounding of typed
+/// digits (the paper's q(0) of (88) has norm 0.99994), which R13 normalises away. Beyond it,
+/// `[2, 0, 0, 0]` or `[1, 1, 0, 0]` (a 90° turn once normalised) is a mistake, not rounding.
+const UNIT_NORM_TOL: f64 = 0.01;
+
+/// Refuses a quaternion whose norm is off 1 by more than [`UNIT_NORM_TOL`].
+fn unit_norm(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
+    let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if (n - 1.0).abs() > UNIT_NORM_TOL {
+        return Err(ConfigError::invalid(
+            field,
+            q,
+            format!(
+                "has norm {} (not 1): quadctl normalises only the rounding of typed digits (within 1 %); write a unit quaternion, scalar first [w, x, y, z]",
+                approx(n)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn check_quat(field: &str, q: &[f64; 4]) -> Result<(), ConfigError> {
     if q.iter().all(|v| v.is_finite()) && Quat::from_array(*q).normalized().is_some() {
-        Ok(())
+        unit_norm(field, q)
     } else {
         Err(ConfigError::invalid(
             field,

@@ -514,6 +514,15 @@ impl Trajectory {
         &self.spec
     }
 
+    /// `[first, last]` time (s) of a spline's knots (a minimum-snap path, a CSV); `None` for the
+    /// closed forms, defined at every time. Before the first and after the last the reference
+    /// holds the end knot.
+    pub fn knot_span_s(&self) -> Option<[f64; 2]> {
+        let s = self.spline.as_ref()?;
+        let (first, last) = (s.t0.first()?, s.t0.last()? + s.dur.last()?);
+        Some([*first, last])
+    }
+
     /// The flat sample at `t` (s).
     pub fn at(&self, t: f64) -> FlatSample<f64> {
         let k = Jet::constant;

@@ -151,6 +151,19 @@ impl<'a> Plan<'a> {
             }
             _ => Base::One,
         };
+        // A relative draw multiplies the base: of 0 it is 0 in every run, a parameter in name only.
+        let all_zero = match &base {
+            Base::Relative(b) => *b == 0.0,
+            Base::RelativeArray(b, _) => b.iter().all(|v| *v == 0.0),
+            _ => false,
+        };
+        if all_zero {
+            return Err(ConfigError::invalid(
+                &spec.key,
+                cur.to_string(),
+                "a relative draw multiplies the base value, which is 0 here: every run would draw 0; draw it absolutely (relative = false)",
+            ));
+        }
         Ok(Self { spec, key, base })
     }
 
