@@ -322,6 +322,14 @@ pub fn load_campaign(
             source,
         })?;
     if let Some(r) = runs {
+        if r == 0 {
+            return Err(ConfigError::Flag {
+                flag: "--runs",
+                value: "0".into(),
+                reason: "must be at least 1".into(),
+            }
+            .into());
+        }
         cfg.runs = r;
         cfg.validate()?;
     }

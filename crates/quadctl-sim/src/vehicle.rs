@@ -180,11 +180,12 @@ impl VehicleConfig {
             )));
         }
         let v: Self = serde_path_to_error::deserialize(v).map_err(|e| {
-            let path = e.path().to_string();
-            ConfigError::Parse(format!(
-                "at `vehicle.{path}`: {}",
-                e.into_inner().message().trim()
-            ))
+            // The table itself (a missing field) has the path `.`.
+            let path = match e.path().to_string() {
+                p if p == "." => "vehicle".to_string(),
+                p => format!("vehicle.{p}"),
+            };
+            ConfigError::Parse(format!("at `{path}`: {}", e.into_inner().message().trim()))
         })?;
         v.validate()?;
         Ok(v)

@@ -150,8 +150,21 @@ impl<T: Real> Xian2015Params<T> {
         positive("k2", self.k2)?;
         positive("k1z_n", self.k1z_n)?;
         positive("k2z", self.k2z)?;
-        for i in 0..NN_HIDDEN {
-            positive("nn_update_gain", self.nn_update_gain[i])?;
+        // By element, so that the error names the one (`nn_update_gain[5]`).
+        const GAIN: [&str; NN_HIDDEN] = [
+            "nn_update_gain[0]",
+            "nn_update_gain[1]",
+            "nn_update_gain[2]",
+            "nn_update_gain[3]",
+            "nn_update_gain[4]",
+            "nn_update_gain[5]",
+            "nn_update_gain[6]",
+            "nn_update_gain[7]",
+            "nn_update_gain[8]",
+            "nn_update_gain[9]",
+        ];
+        for (f, v) in GAIN.iter().zip(self.nn_update_gain.iter()) {
+            positive(f, *v)?;
         }
         positive("eps1", self.eps1)?;
         positive("eps2", self.eps2)?;

@@ -18,12 +18,10 @@ pub fn record_limit() -> Result<u64, crate::ConfigError> {
             .trim()
             .parse::<u64>()
             .map(|mb| mb.saturating_mul(1 << 20))
-            .map_err(|_| {
-                crate::ConfigError::invalid(
-                    "QUADCTL_MAX_RECORD_MB",
-                    v,
-                    "must be a whole number of MiB (the default is 4096)",
-                )
+            .map_err(|_| crate::ConfigError::Flag {
+                flag: "QUADCTL_MAX_RECORD_MB (environment variable)",
+                value: crate::text::quoted(&v),
+                reason: "must be a whole number of MiB (the default is 4096)".into(),
             }),
     }
 }

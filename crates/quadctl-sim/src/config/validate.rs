@@ -257,8 +257,9 @@ impl Scenario {
                 "sim.lowpass_hz",
                 s.lowpass_hz,
                 format!(
-                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz",
-                    num(0.5 * s.record_rate_hz)
+                    "must be below the Nyquist rate {} Hz of sim.record_rate_hz (= {} Hz): lower it with the record rate",
+                    num(0.5 * s.record_rate_hz),
+                    num(s.record_rate_hz)
                 ),
             ));
         }

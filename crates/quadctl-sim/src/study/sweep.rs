@@ -87,7 +87,17 @@ pub fn sweep(
         .map(|v| {
             let mut set = base.clone();
             set.push(Override::new(key.clone(), value_of(v)));
-            let sc = Scenario::from_table_with(&table, &set)?;
+            let sc = Scenario::from_table_with(&table, &set).map_err(|e| match e {
+                // A new `kind` keeps the table's other keys, the old law's gains: say so.
+                ConfigError::Parse(m)
+                    if key.as_str() == "controller.kind" && m.contains("at `controller.") =>
+                {
+                    ConfigError::Parse(format!(
+                        "{m}; sweeping controller.kind keeps the other [controller] keys, the gains of the scenario's law: compare laws with `quadctl compare --controllers KIND,…` instead"
+                    ))
+                }
+                e => e,
+            })?;
             let sim = sc.build()?;
             Ok((v.clone(), sc, sim))
         })

@@ -74,6 +74,12 @@ pub(crate) fn compare_cmd(
     } else {
         controllers
     };
+    if let Some(i) = controllers.iter().position(|c| c.trim().is_empty()) {
+        anyhow::bail!(
+            "--controllers: name {} is empty (a stray comma?): list controller names separated by commas (`quadctl presets` lists them)",
+            i + 1
+        );
+    }
     // One name is one folder and one row: twice would write the same folder twice.
     if let Some((i, c)) = controllers
         .iter()

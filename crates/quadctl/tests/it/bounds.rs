@@ -205,12 +205,23 @@ fn tune_refuses_overlapping_and_whole_number_parameters() {
             &["`controller.k1[2]` and `controller.k1` overlap"],
         ),
         // It failed at the start point on "invalid type: floating point `0`, expected u64".
-        ("seed=0:100", &["`seed` takes whole numbers", "quadctl sweep"]),
+        (
+            "seed=0:100",
+            &["`seed` takes whole numbers", "quadctl sweep"],
+        ),
     ] {
         refused(
             &[
-                "tune", "xian2015", "--params", params, "--set", "sim.t_final_s=0.5", "--set",
-                "metrics.steady_window_s=[0.25,0.5]", "-o", p(&out),
+                "tune",
+                "xian2015",
+                "--params",
+                params,
+                "--set",
+                "sim.t_final_s=0.5",
+                "--set",
+                "metrics.steady_window_s=[0.25,0.5]",
+                "-o",
+                p(&out),
             ],
             needles,
             &[],
@@ -218,9 +229,21 @@ fn tune_refuses_overlapping_and_whole_number_parameters() {
     }
     // An integer written for a real gain is tuned as a real.
     ok(&[
-        "-q", "tune", "xian2015", "--params", "controller.k2=2:60", "--set", "controller.k2=7",
-        "--set", "sim.t_final_s=0.5", "--set", "metrics.steady_window_s=[0.25,0.5]",
-        "--max-iters", "1", "-o", p(&out),
+        "-q",
+        "tune",
+        "xian2015",
+        "--params",
+        "controller.k2=2:60",
+        "--set",
+        "controller.k2=7",
+        "--set",
+        "sim.t_final_s=0.5",
+        "--set",
+        "metrics.steady_window_s=[0.25,0.5]",
+        "--max-iters",
+        "1",
+        "-o",
+        p(&out),
     ]);
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -238,9 +261,86 @@ fn a_campaign_whose_runs_end_before_the_steady_window_is_refused() {
     let out = d.join("o");
     refused(
         &["campaign", p(&c), "-o", p(&out)],
-        &["`metrics.steady_window_s` = [10.0, 20.0]", "starts after the runs end"],
+        &[
+            "`metrics.steady_window_s` = [10.0, 20.0]",
+            "starts after the runs end",
+        ],
         &["started"],
     );
     assert!(!out.exists());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn messages_name_the_element_the_flag_and_the_file() {
+    let d = tmp("messages");
+    let out = d.join("o");
+    let out = p(&out);
+    // Each used to blame something else, or nothing precise.
+    refused(
+        &["compare", "xian2015", "--controllers", ",", "-o", out],
+        &["name 1 is empty"],
+        &["listed twice"],
+    );
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            out,
+            "--set",
+            "controller.nn_update_gain[5]=-1",
+        ],
+        &["`controller.nn_update_gain[5]`"],
+        &[],
+    );
+    refused(
+        &["campaign", "robustness-paper", "--runs", "0", "-o", out],
+        &["bad --runs `0`: must be at least 1"],
+        &["invalid scenario"],
+    );
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            out,
+            "--set",
+            "sim.record_rate_hz=1e-3",
+        ],
+        &["`sim.lowpass_hz`", "(= 0.001 Hz)"],
+        &[],
+    );
+    let cf = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../presets/vehicles/crazyflie2.toml"),
+    )
+    .unwrap();
+    let v = d.join("nomass.toml");
+    std::fs::write(
+        &v,
+        cf.lines()
+            .filter(|l| !l.starts_with("mass_kg"))
+            .collect::<Vec<_>>()
+            .join("\n"),
+    )
+    .unwrap();
+    refused(
+        &["run", "xian2015", "-o", out, "--vehicle", p(&v)],
+        &["at `vehicle`: missing field `mass_kg`"],
+        &["vehicle.."],
+    );
+    refused(
+        &[
+            "sweep",
+            "xian2015",
+            "--param",
+            "controller.kind=\"pd-fullstate\",\"geometric-so3\"",
+            "-o",
+            out,
+        ],
+        &["sweeping controller.kind keeps the other [controller] keys"],
+        &[],
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }

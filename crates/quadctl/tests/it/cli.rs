@@ -358,7 +358,11 @@ fn reproduce_writes_the_report() {
         "{}",
         &md[..md.len().min(2000)]
     );
-    assert!(std::fs::read_to_string(d.join("report.html")).unwrap().contains("Flown with overrides"));
+    assert!(
+        std::fs::read_to_string(d.join("report.html"))
+            .unwrap()
+            .contains("Flown with overrides")
+    );
     // --json: the claims as JSON, nothing else on stdout.
     let j = quadctl(&[
         "reproduce",
@@ -726,9 +730,10 @@ fn campaign_is_identical_for_any_thread_count_and_sharding() {
 /// Merging a shard twice, shards of two campaigns, or of two resolved bases is refused.
 fn merges_are_refused(d: &Path, s1: &Path, s2: &Path) {
     let e = d.join("e");
+    // Named as the slip it is (it said only "run 0 appears in two shards").
     rejects(
         &["campaign", "merge", path(s1), path(s1), "--out", path(&e)],
-        &["appears in two shards"],
+        &["is given twice (as `", "list each shard once"],
     );
     let other = d.join("other");
     let o = quadctl(&[

@@ -232,7 +232,13 @@ fn values_that_would_be_ignored_are_refused() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("QUADCTL_MAX_RECORD_MB"));
+    // Named as the environment variable it is, not as a scenario key.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad QUADCTL_MAX_RECORD_MB (environment variable) `abc`")
+            && !err.contains("invalid scenario"),
+        "{err}"
+    );
     assert!(!std::path::Path::new("unused-tune-out").exists());
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -499,8 +505,18 @@ fn a_spline_that_cannot_be_built_says_why() {
     let d = tmp("natural-ends");
     let out = d.join("o");
     ok(&[
-        "run", "waypoints", "-o", p(&out), "-q", "--no-figures", "--set", &wp(4), "--set",
-        "sim.t_final_s=0.5", "--set", "metrics.steady_window_s=[0.25,0.5]",
+        "run",
+        "waypoints",
+        "-o",
+        p(&out),
+        "-q",
+        "--no-figures",
+        "--set",
+        &wp(4),
+        "--set",
+        "sim.t_final_s=0.5",
+        "--set",
+        "metrics.steady_window_s=[0.25,0.5]",
     ]);
     std::fs::remove_dir_all(&d).unwrap();
     // `check` evaluates the paper's references, which a trajectory has not (it printed the
@@ -595,8 +611,17 @@ fn a_trajectory_yaw_beyond_its_bounds_is_refused_by_name() {
     );
     let d0 = tmp("yaw-turns");
     ok(&[
-        "run", "step", "-o", p(&d0.join("o")), "-q", "--no-figures", "--set",
-        "reference.to_yaw_rad=100", "--set", "sim.t_final_s=0.5", "--set",
+        "run",
+        "step",
+        "-o",
+        p(&d0.join("o")),
+        "-q",
+        "--no-figures",
+        "--set",
+        "reference.to_yaw_rad=100",
+        "--set",
+        "sim.t_final_s=0.5",
+        "--set",
         "metrics.steady_window_s=[0.25,0.5]",
     ]);
     std::fs::remove_dir_all(&d0).unwrap();

@@ -361,9 +361,22 @@ fn a_closed_pipe_ends_quietly() {
 #[test]
 fn a_full_stdout_or_stderr_is_an_error_not_a_panic() {
     let d = tmp("full");
-    let full = || std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
     let out = d.join("o");
-    let run = ["run", "xian2015", "-o", p(&out), "--no-figures", "--set", "sim.t_final_s=0.5"];
+    let run = [
+        "run",
+        "xian2015",
+        "-o",
+        p(&out),
+        "--no-figures",
+        "--set",
+        "sim.t_final_s=0.5",
+    ];
     let mut json = run.to_vec();
     json.push("--json");
     for args in [
@@ -391,7 +404,14 @@ fn a_full_stdout_or_stderr_is_an_error_not_a_panic() {
     assert_eq!(staging(&d), Vec::<String>::new());
     // Bad input with stderr full: exit 1 (the message goes nowhere), not 101.
     let o = Command::new(env!("CARGO_BIN_EXE_quadctl"))
-        .args(["run", "xian2015", "-o", p(&out), "--set", "plant.mass_kg=-1"])
+        .args([
+            "run",
+            "xian2015",
+            "-o",
+            p(&out),
+            "--set",
+            "plant.mass_kg=-1",
+        ])
         .stderr(full())
         .output()
         .unwrap();
@@ -874,8 +894,13 @@ fn an_edited_csv_trajectory_of_a_campaign_is_found() {
         .unwrap();
     let mut step = String::from_utf8(q.stdout).unwrap();
     let at = step.find("[reference]").unwrap();
-    let end = step[at + 1..].find("\n[").map_or(step.len(), |e| at + 1 + e);
-    step.replace_range(at..end, "[reference]\nkind = \"csv\"\npath = \"traj.csv\"\n");
+    let end = step[at + 1..]
+        .find("\n[")
+        .map_or(step.len(), |e| at + 1 + e);
+    step.replace_range(
+        at..end,
+        "[reference]\nkind = \"csv\"\npath = \"traj.csv\"\n",
+    );
     std::fs::write(d.join("s.toml"), step).unwrap();
     std::fs::write(
         d.join("c.toml"),
@@ -893,14 +918,28 @@ fn an_edited_csv_trajectory_of_a_campaign_is_found() {
     ] {
         refused(
             &args,
-            &["its CSV trajectory `", "traj.csv`", "changed since its run log began"],
+            &[
+                "its CSV trajectory `",
+                "traj.csv`",
+                "changed since its run log began",
+            ],
             &[],
         );
     }
     assert!(!rp.exists());
     std::fs::write(&csv, rows(1.0)).unwrap();
     ok(&["-q", "campaign", "--resume", p(&c)]);
-    ok(&["-q", "campaign", "replay", p(&c), "--run", "1", "-o", p(&rp), "--no-figures"]);
+    ok(&[
+        "-q",
+        "campaign",
+        "replay",
+        p(&c),
+        "--run",
+        "1",
+        "-o",
+        p(&rp),
+        "--no-figures",
+    ]);
     assert_eq!(std::fs::read(c.join("runs.csv")).unwrap(), runs);
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -362,13 +362,23 @@ impl<'a> Samples<'a> {
             self.win_lp.is_empty(),
             &["tau_hf_power_window_nm2", "u_hf_power_window_n2"],
             &|| {
-                format!(
-                    "no sample of the steady window [{}, {}] s lies outside the low-pass end effects ({} … {} s)",
-                    num(w0),
-                    num(w1),
-                    num_prec(sup.lp_valid_s[0], 3),
-                    num_prec(sup.lp_valid_s[1], 3)
-                )
+                let [a, b] = sup.lp_valid_s;
+                if a >= b {
+                    // The end effects of both ends overlap: no valid interval to print.
+                    format!(
+                        "the low-pass end effects ({} s from each end) cover the whole run (0 … {} s)",
+                        num_prec(a, 3),
+                        crate::text::approx(t_end)
+                    )
+                } else {
+                    format!(
+                        "no sample of the steady window [{}, {}] s lies outside the low-pass end effects (valid {} … {} s)",
+                        num(w0),
+                        num(w1),
+                        num_prec(a, 3),
+                        num_prec(b, 3)
+                    )
+                }
             },
         );
         mark(

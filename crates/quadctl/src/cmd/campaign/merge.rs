@@ -13,6 +13,17 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             d.display()
         );
     }
+    // The same shard twice (`sh1 sh1`, or two spellings of it) is a slip, not a duplicate run.
+    for (i, d) in dirs.iter().enumerate() {
+        if let Some(e) = dirs[..i].iter().find(|e| same_dir(e, d)) {
+            bail!(
+                "shard `{}` is given twice (as `{}` and `{}`): list each shard once",
+                d.display(),
+                e.display(),
+                d.display()
+            );
+        }
+    }
     let mut cfg: Option<CampaignConfig> = None;
     let mut base: Option<Option<String>> = None;
     let mut parts = Vec::new();

@@ -43,7 +43,11 @@ pub(super) fn files_check(
 
 /// The CSV trajectory the base scenario text `base` flies, if any.
 pub(super) fn csv_of(base: &str) -> Option<PathBuf> {
-    match quadctl_sim::Scenario::from_toml_with(base, &[]).ok()?.reference.trajectory {
+    match quadctl_sim::Scenario::from_toml_with(base, &[])
+        .ok()?
+        .reference
+        .trajectory
+    {
         Some(quadctl_sim::trajectory::TrajectoryRef::Csv { path, .. }) => Some(PathBuf::from(path)),
         _ => None,
     }
