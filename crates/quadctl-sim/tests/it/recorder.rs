@@ -45,14 +45,14 @@ fn bits(series: &TimeSeries, name: &str) -> Vec<u64> {
 
 #[test]
 fn the_recorder_holds_each_row_it_was_shown_across_its_blocks() {
-    // 1 kHz plant, 100 Hz record, 3.0055 s: 301 grid rows (four blocks of 64 and a partial
-    // one) and an off-grid final row at step 3006 (rounded from 3.0055/1e-3).
+    // 1 kHz plant, 100 Hz record, 3.006 s: 301 grid rows (four blocks of 64 and a partial
+    // one) and an off-grid final row at step 3006.
     let sets: Vec<String> = [
         "controller.mode=\"sampled\"",
         "controller.rate_hz=250",
         "sim.step_s=1e-3",
         "sim.record_rate_hz=100",
-        "sim.t_final_s=3.0055",
+        "sim.t_final_s=3.006",
         "sensors.attitude_noise_deg=0.2",
     ]
     .iter()
