@@ -451,7 +451,7 @@ pub fn write(
     write_with(dir, results, realism, version, &[])
 }
 
-/// [`write`] of runs flown with the overrides `set` ([`markdown_with`]).
+/// [`write()`] of runs flown with the overrides `set` ([`markdown_with`]).
 pub fn write_with(
     dir: &Path,
     results: &[PresetResult],
