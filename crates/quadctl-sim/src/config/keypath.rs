@@ -71,6 +71,25 @@ impl KeyPath {
         &self.text
     }
 
+    /// Whether `a` and `b` name the same value or one holds the other (`controller.k1` and
+    /// `controller.k1[0]`, `reference` and `reference.path`): setting both, the later replaces
+    /// (part of) the earlier.
+    ///
+    /// ```
+    /// use quadctl_sim::keypath::KeyPath;
+    /// assert!(KeyPath::overlap("controller.k1", "controller.k1[0]"));
+    /// assert!(KeyPath::overlap("reference.path", "reference"));
+    /// assert!(!KeyPath::overlap("controller.k1", "controller.k1z_n"));
+    /// ```
+    pub fn overlap(a: &str, b: &str) -> bool {
+        let (a, b) = (a.trim(), b.trim());
+        let within = |a: &str, b: &str| {
+            b.strip_prefix(a)
+                .is_some_and(|r| r.is_empty() || r.starts_with('[') || r.starts_with('.'))
+        };
+        within(a, b) || within(b, a)
+    }
+
     /// The segments, outermost first.
     pub fn segments(&self) -> &[Segment] {
         &self.segments

@@ -177,6 +177,41 @@ impl Scenario {
                 ));
             }
         }
+        // The altitude reference of (90): its rise at π/T_r rad/s and its oscillation at
+        // 2π/ω_r rad/s (ω_r a period, R10), sampled the same way.
+        if let AltitudeRef::Xian2015 {
+            rise_time_s,
+            omega_r_s,
+            ..
+        } = self.reference.altitude
+        {
+            // Nyquist: more than two plant steps a cycle; the rise is half a cycle.
+            for (key, span, what, steps) in [
+                (
+                    "reference.altitude.rise_time_s",
+                    rise_time_s,
+                    "the rise (half a cycle)",
+                    1.0,
+                ),
+                (
+                    "reference.altitude.omega_r_s",
+                    omega_r_s,
+                    "the oscillation's period",
+                    2.0,
+                ),
+            ] {
+                if span <= steps * h {
+                    return Err(ConfigError::invalid(
+                        key,
+                        span,
+                        format!(
+                            "{what} must last more than {steps} × sim.step_s = {} s (the Nyquist rate of the plant step): the run would fly it aliased; lengthen it, or shorten sim.step_s",
+                            num(steps * h)
+                        ),
+                    ));
+                }
+            }
+        }
         // The attitude reference's ω_d = A ∘ cos(f t + φ) of (91), sampled the same way.
         if let AttitudeRef::SinusoidRate { freq_rad_s, .. } = self.reference.attitude
             && freq_rad_s.abs() * h >= core::f64::consts::PI

@@ -456,6 +456,9 @@ impl Scenario {
                         ));
                     }
                 }
+                for (i, v) in phase_rad.iter().enumerate() {
+                    phase(&format!("reference.attitude.phase_rad[{i}]"), *v)?;
+                }
                 check_quat("reference.attitude.q_d0", q_d0)?;
             }
             AttitudeRef::Hold { q_d } => check_quat("reference.attitude.q_d", q_d)?,
@@ -688,6 +691,18 @@ fn validate_signal(field: &str, s: &Signal) -> Result<(), ConfigError> {
             ("offset", offset),
         ]
         .into_iter()
-        .try_for_each(|(k, v)| fin(&format!("{field}.{k}"), v)),
+        .try_for_each(|(k, v)| fin(&format!("{field}.{k}"), v))
+        .and_then(|()| phase(&format!("{field}.phase_rad"), phase_rad)),
     }
+}
+
+/// A phase beyond [`crate::trajectory::YAW_BOUND_RAD`]: `f t + φ` keeps less than 1e-10 rad of
+/// `f t`, so a sinusoid of it is flown as a constant.
+fn phase(field: &str, v: f64) -> Result<(), ConfigError> {
+    require(
+        field,
+        v,
+        v.abs() <= crate::trajectory::YAW_BOUND_RAD,
+        "beyond ±1e6 rad, where f·t + φ keeps less than 1e-10 rad of f·t (the sinusoid would be flown as a constant): give the phase modulo 2π",
+    )
 }

@@ -344,3 +344,98 @@ fn messages_name_the_element_the_flag_and_the_file() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn references_beyond_the_plant_steps_reach_and_overlapping_draws_are_refused() {
+    let d = tmp("second-review");
+    let out = d.join("o");
+    let o = p(&out);
+    for (set, needle) in [
+        // Flown aliased (z_d held at 2 m), or with ż_d of −1.2e300, exit 0.
+        (
+            "reference.altitude.omega_r_s=5e-5",
+            "`reference.altitude.omega_r_s`",
+        ),
+        (
+            "reference.altitude.rise_time_s=1e-300",
+            "`reference.altitude.rise_time_s`",
+        ),
+        // f·t + φ rounded to φ: ω_d constant.
+        (
+            "reference.attitude.phase_rad=[1e20,1e20,1e20]",
+            "`reference.attitude.phase_rad[0]`",
+        ),
+        (
+            "disturbance.force_z_n.phase_rad=1e20",
+            "`disturbance.force_z_n.phase_rad`",
+        ),
+    ] {
+        refused(&["run", "xian2015", "-o", o, "--set", set], &[needle], &[]);
+    }
+    // A per-element draw of an array and a draw of one of its elements: one was overwritten.
+    let c = d.join("c.toml");
+    std::fs::write(
+        &c,
+        "name = \"o\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"sim.t_final_s=2\", \"metrics.steady_window_s=[1,2]\"]\n\
+         [[param]]\nkey = \"plant.inertia_kg_m2\"\ndist = { kind = \"uniform\", low = 0.7, high = 1.3 }\nrelative = true\nper_element = true\n\
+         [[param]]\nkey = \"plant.inertia_kg_m2[0]\"\ndist = { kind = \"uniform\", low = 1.0, high = 1.5 }\n",
+    )
+    .unwrap();
+    refused(
+        &["campaign", p(&c), "-o", o],
+        &["`param[1].key`", "param[0] draws `plant.inertia_kg_m2`"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_campaign_keeps_its_precision_with_a_word_and_a_late_signal_is_reported() {
+    let d = tmp("precision-signal");
+    let c = d.join("c.toml");
+    let write = |t: &str, w: &str| {
+        std::fs::write(
+            &c,
+            format!(
+                "name = \"p\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"controller.mode=\\\"sampled\\\"\", \"controller.rate_hz=1000\", \"sim.step_s=1e-3\", \"sim.record_rate_hz=100\", \"sim.lowpass_hz=5\", \"sim.t_final_s={t}\", \"metrics.steady_window_s={w}\"]\n"
+            ),
+        )
+        .unwrap()
+    };
+    write("2", "[1,2]");
+    let out = d.join("o");
+    ok(&["-q", "campaign", p(&c), "-o", p(&out), "--precision", "f32"]);
+    // Run again without --precision: the f32 rows are kept, and it says so (it was silent).
+    let again = ok(&["-q", "campaign", p(&c), "-o", p(&out)]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        err.contains("was flown in f32") && err.contains("`--force`"),
+        "{err}"
+    );
+    // A signal after every run has started: the outputs are complete, and the status says
+    // the signal (it was 0).
+    write("600", "[300,600]");
+    let late = d.join("late");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["-q", "campaign", p(&c), "-o", p(&late)])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    while !late.join("runlog.csv").exists() {
+        assert!(t.elapsed().as_secs() < 60, "the campaign did not start");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let k = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), Some(143));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(late.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["runs_done"], 4, "{s}");
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -337,7 +337,8 @@ impl TrajectoryRef {
                     crate::text::read_bounded(Path::new(path), MAX_CSV_BYTES).map_err(|e| {
                         invalid(format!("{at}.path"), path, format!("cannot read: {e}"))
                     })?;
-                let spline = csv_spline(&text, &format!("{at}.path"), *ends)?;
+                // Its errors name the file with the key: `reference.path (traj.csv) line 3`.
+                let spline = csv_spline(&text, &format!("{at}.path ({path})"), *ends)?;
                 return Ok(Trajectory {
                     spec: self.clone(),
                     spline: Some(spline),

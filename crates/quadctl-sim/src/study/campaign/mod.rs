@@ -254,6 +254,19 @@ impl CampaignConfig {
                     ),
                 ));
             }
+            if let Some(j) = self.params[..i]
+                .iter()
+                .position(|q| KeyPath::overlap(&q.key, &p.key))
+            {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].key"),
+                    &p.key,
+                    format!(
+                        "param[{j}] draws `{}`, which holds this key or lies in it (the later draw would replace part of the earlier): draw each value once",
+                        self.params[j].key
+                    ),
+                ));
+            }
             let f = |s: &str| format!("param[{i}].dist.{s}");
             match &p.dist {
                 // Each bound named by itself: the one that is not finite, else the pair.

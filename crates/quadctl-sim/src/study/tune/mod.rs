@@ -461,13 +461,9 @@ pub fn resolve(
             };
             // A key and an element of it (`controller.k1` with `controller.k1[0]`): the later
             // assignment replaces the earlier, so one of them would be searched for nothing.
-            let within = |a: &str, b: &str| {
-                b.strip_prefix(a)
-                    .is_some_and(|r| r.starts_with('[') || r.starts_with('.'))
-            };
             if let Some(o) = seen
                 .iter()
-                .find(|o: &&String| within(o, &p.key) || within(&p.key, o))
+                .find(|o: &&String| **o != p.key && KeyPath::overlap(o, &p.key))
             {
                 return Err(bad(format!(
                     "`{}` and `{o}` overlap (one is part of the other): the later would overwrite the earlier, which would be tuned for nothing; list one of them",

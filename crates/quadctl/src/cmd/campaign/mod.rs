@@ -49,7 +49,8 @@ pub(crate) struct CampaignArgs {
     /// (the same law, reference, step and horizon; sampled or continuous, with any plant, gains,
     /// sensor and actuator models) and the rest one by one; `scalar` runs each alone. The results
     /// are the same bits.
-    /// Default `batch` (on `--resume`, the campaign's own).
+    /// Default `batch` (on `--resume`, or `--out` of the same campaign's earlier output, the
+    /// campaign's own).
     #[arg(long, value_enum)]
     engine: Option<EngineArg>,
     /// Arithmetic of the loop. `f32` runs the plant, the law and its state in `f32` (the
@@ -57,7 +58,8 @@ pub(crate) struct CampaignArgs {
     /// the mixer are evaluated in f64 and rounded): `batch` then advances 8 runs per SIMD batch,
     /// `scalar` runs each alone (the same bits). `campaign replay` of such a run is in f64.
     /// `summary.json` records `batch-f32`/`scalar-f32`.
-    /// Default `f64` (on `--resume`, the campaign's own).
+    /// Default `f64` (on `--resume`, or `--out` of the same campaign's earlier output, the
+    /// campaign's own, with a warning when that is f32).
     #[arg(long, value_enum)]
     precision: Option<PrecisionArg>,
 }

@@ -99,7 +99,9 @@ impl Finish<'_> {
             summary.engine,
             self.out.display()
         );
-        Ok(if interrupted {
+        // A signal is said by the status, also when every run had started before it (then the
+        // outputs are complete).
+        Ok(if interrupted || stopped {
             ExitCode::from(crate::signals::stopped_code())
         } else {
             ExitCode::SUCCESS
@@ -315,6 +317,13 @@ impl Target {
             );
         }
         let stored = Engine::from_name(&p.engine).unwrap_or_default();
+        if a.precision.is_none() && stored.is_f32() {
+            // The default is f64: keeping the log's f32 rows deserves a word.
+            crate::warn!(
+                "`{out}` was flown in f32 (the {} engine): its runs continue and are kept in f32 (`--force` flies the campaign afresh in f64)",
+                p.engine
+            );
+        }
         if a.precision.is_some() && asked.is_f32() != stored.is_f32() {
             let prec = |e: Engine| if e.is_f32() { "f32" } else { "f64" };
             bail!(
@@ -457,7 +466,10 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
         b.finish_and_clear();
     }
     match end {
-        Ok(end) => finish.write(&mut log, end != campaign::End::Complete),
+        Ok(end) => finish.write(
+            &mut log,
+            end != campaign::End::Complete || STOP.load(std::sync::atomic::Ordering::SeqCst),
+        ),
         Err(e) => {
             // The runs done stay in the run log; a resume continues after a fix.
             let _ = log.sync();
