@@ -124,11 +124,22 @@ pub(crate) fn note_prefix() -> String {
     paint("note:", console::Style::new().cyan())
 }
 
+/// Prints a line on stderr, ignoring a failed write (a full disk): a note or a campaign's
+/// progress must not end the runs, whose results go to files. Errors go through `eprintln!`
+/// (a failed write of one ends quadctl with exit 1, as any failed print does).
+#[macro_export]
+macro_rules! status {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($t)*);
+    }};
+}
+
 /// Prints `warning: …` on stderr (also with `--quiet`: a warning is about the results).
 #[macro_export]
 macro_rules! warn {
     ($($t:tt)*) => {
-        eprintln!("{} {}", $crate::ui::warning_prefix(), format!($($t)*))
+        $crate::status!("{} {}", $crate::ui::warning_prefix(), format!($($t)*))
     };
 }
 
@@ -137,7 +148,7 @@ macro_rules! warn {
 macro_rules! note {
     ($($t:tt)*) => {
         if !$crate::ui::ui().quiet {
-            eprintln!("{} {}", $crate::ui::note_prefix(), format!($($t)*))
+            $crate::status!("{} {}", $crate::ui::note_prefix(), format!($($t)*))
         }
     };
 }

@@ -101,7 +101,7 @@ fn on_signals() {
     crate::signals::set_handler(|_| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
-            eprintln!(
+            crate::status!(
                 "stopping: abandoning the runs in flight, then writing the best point so far (signal again to stop at once)"
             );
         } else {
@@ -166,7 +166,7 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
                 );
             }
             if !c.set.is_empty() {
-                eprintln!(
+                crate::status!(
                     "note: campaign `{}`: its base and `set` are not used (the tuned scenario is the base; apply them with --set)",
                     c.name
                 );
@@ -227,7 +227,7 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         Ok(r) => r,
         // Stopped before there was a best point: nothing to write.
         Err(_) if STOP.load(Ordering::SeqCst) => {
-            eprintln!("interrupted before the start point's cost was known: nothing written");
+            crate::status!("interrupted before the start point's cost was known: nothing written");
             return Ok(ExitCode::from(crate::signals::stopped_code()));
         }
         Err(e) => return Err(e).with_context(|| format!("tune of `{}`", a.scenario)),
@@ -276,7 +276,7 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
         );
     }
     if r.stop == tune::StopReason::Interrupted {
-        eprintln!("interrupted: the outputs hold the best point found so far");
+        crate::status!("interrupted: the outputs hold the best point found so far");
         return Ok(ExitCode::from(crate::signals::stopped_code()));
     }
     Ok(ExitCode::SUCCESS)

@@ -439,3 +439,37 @@ fn a_campaign_keeps_its_precision_with_a_word_and_a_late_signal_is_reported() {
     assert_eq!(s["runs_done"], 4, "{s}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_relative_draw_of_zero_is_refused_and_a_full_stderr_does_not_stop_a_campaign() {
+    let d = tmp("zero-draw");
+    let c = d.join("c.toml");
+    let body = "name = \"z\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"sim.t_final_s=2\", \"metrics.steady_window_s=[1,2]\"]\n";
+    std::fs::write(
+        &c,
+        format!("{body}[[param]]\nkey = \"initial.zdot_m_s\"\ndist = {{ kind = \"uniform\", low = 0.5, high = 2 }}\nrelative = true\n"),
+    )
+    .unwrap();
+    // Every row drew 0.0 (ż(0) = 0 in the base).
+    let out = d.join("o");
+    refused(
+        &["campaign", p(&c), "-o", p(&out)],
+        &["`initial.zdot_m_s` = 0.0: a relative draw multiplies the base value"],
+        &[],
+    );
+    // Its notes cannot be written: the campaign still flies and writes its outputs (it ended
+    // at its first note).
+    std::fs::write(&c, body).unwrap();
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(["campaign", p(&c), "-o", p(&out)])
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(out.join("runs.csv").is_file());
+    std::fs::remove_dir_all(&d).unwrap();
+}

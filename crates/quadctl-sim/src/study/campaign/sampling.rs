@@ -152,15 +152,16 @@ impl<'a> Plan<'a> {
             _ => Base::One,
         };
         // A relative draw multiplies the base: of 0 it is 0 in every run, a parameter in name only.
-        let all_zero = match &base {
-            Base::Relative(b) => *b == 0.0,
-            Base::RelativeArray(b, _) => b.iter().all(|v| *v == 0.0),
-            _ => false,
+        let zero = match &base {
+            Base::Relative(b) => (*b == 0.0).then(|| vec![*b]),
+            Base::RelativeArray(b, _) => b.iter().all(|v| *v == 0.0).then(|| b.clone()),
+            _ => None,
         };
-        if all_zero {
+        if let Some(z) = zero {
+            let shown: &dyn std::fmt::Debug = if z.len() == 1 { &z[0] } else { &z };
             return Err(ConfigError::invalid(
                 &spec.key,
-                cur.to_string(),
+                shown,
                 "a relative draw multiplies the base value, which is 0 here: every run would draw 0; draw it absolutely (relative = false)",
             ));
         }

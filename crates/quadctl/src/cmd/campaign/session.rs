@@ -351,7 +351,7 @@ fn on_signals() {
     crate::signals::set_handler(|_| {
         if SIGNALS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);
-            eprintln!(
+            crate::status!(
                 "stopping: finishing the runs in flight, then writing the outputs (signal again to stop at once)"
             );
         } else {
@@ -382,7 +382,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     }
     let quiet = crate::ui::ui().quiet;
     if already > 0 && !quiet {
-        eprintln!(
+        crate::status!(
             "resuming `{}`: {already} of {planned} runs already done",
             t.out.display()
         );
@@ -406,7 +406,7 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     let mut kept_wall = Instant::now();
     // A marker for scripts and tests: the log is open, runs are starting (not with -q).
     if !quiet {
-        eprintln!(
+        crate::status!(
             "started: {} runs to do, run log {}",
             planned - already,
             t.out.join(LOG).display()
@@ -450,11 +450,11 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
                 if let Some(b) = &bar {
                     b.finish_and_clear();
                 }
-                eprintln!("stopping at once: the runs in flight are dropped");
+                crate::status!("stopping at once: the runs in flight are dropped");
                 let code = match finish.write(&mut log, true) {
                     Ok(_) => i32::from(crate::signals::stopped_code()),
                     Err(e) => {
-                        eprintln!("error: {e:#}");
+                        crate::status!("error: {e:#}");
                         1
                     }
                 };
