@@ -261,6 +261,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Tune(a) => tune_cmd(a),
         Cmd::Presets => presets_cmd(),
         Cmd::Show { preset } => show_cmd(&preset),
+        Cmd::Completions { .. } if ui::ui().json => {
+            anyhow::bail!("--json: `completions` writes a shell script, not JSON; leave out --json")
+        }
+        Cmd::Man { .. } if ui::ui().json => {
+            anyhow::bail!("--json: `man` writes man pages, not JSON; leave out --json")
+        }
         Cmd::Completions { shell } => {
             let mut c = Cli::command();
             // Into memory, then written: clap_complete panics on a write error.

@@ -230,8 +230,11 @@ pub(crate) fn print_json_file(path: &std::path::Path) -> anyhow::Result<()> {
     use anyhow::Context;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read back `{}`", path.display()))?;
-    let v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("`{}` is not JSON", path.display()))?;
-    print_json(&v);
+    // Checked, then printed as written: a parse and print again would round some floats
+    // (serde_json's default parser is not correctly rounded: 1.9260000000000002 → 1.926).
+    serde_json::from_str::<serde_json::Value>(&text)
+        .with_context(|| format!("`{}` is not JSON", path.display()))?;
+    print!("{}", text.trim_end());
+    println!();
     Ok(())
 }

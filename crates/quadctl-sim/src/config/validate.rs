@@ -286,6 +286,17 @@ impl Scenario {
     fn validate_sensors(&self, sampled: Option<f64>) -> Result<(), ConfigError> {
         let sn = &self.sensors;
         nonneg("sensors.rate_hz", sn.rate_hz)?;
+        if sn.rate_hz > 0.0 && 1.0 / sn.rate_hz >= self.sim.t_final_s {
+            // One sample, at t = 0, for the whole run: the law flies blind on it.
+            return Err(ConfigError::invalid(
+                "sensors.rate_hz",
+                sn.rate_hz,
+                format!(
+                    "samples once (at t = 0) in the whole run of sim.t_final_s = {} s: the law would fly on that one measurement; give a rate above 1/sim.t_final_s",
+                    num(self.sim.t_final_s)
+                ),
+            ));
+        }
         nonneg("sensors.attitude_noise_deg", sn.attitude_noise_deg)?;
         nonneg("sensors.attitude_quantum", sn.attitude_quantum)?;
         // A quaternion's components lie in [−1, 1]: a step of 1 or more rounds every one to

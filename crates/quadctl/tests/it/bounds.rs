@@ -473,3 +473,75 @@ fn a_relative_draw_of_zero_is_refused_and_a_full_stderr_does_not_stop_a_campaign
     assert!(out.join("runs.csv").is_file());
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn third_review_a_drawn_tuned_key_json_as_written_and_a_blind_law_are_refused() {
+    let d = tmp("third-review");
+    let c = d.join("tk.toml");
+    std::fs::write(
+        &c,
+        "name = \"tk\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\n[[param]]\nkey = \"controller.k2\"\ndist = { kind = \"uniform\", low = 10, high = 30 }\n",
+    )
+    .unwrap();
+    let short = [
+        "--set",
+        "sim.t_final_s=1",
+        "--set",
+        "metrics.steady_window_s=[0.5,1]",
+    ];
+    let out = d.join("o");
+    // It "converged" at its start in 0 iterations: the draw replaced the trial value.
+    let mut a = vec![
+        "tune",
+        "xian2015",
+        "--params",
+        "controller.k2=5:40",
+        "--campaign",
+        p(&c),
+    ];
+    a.extend(short);
+    a.extend(["-o", p(&out)]);
+    refused(
+        &a,
+        &[
+            "bad --params `controller.k2`",
+            "draws `controller.k2` (its param[0].key)",
+        ],
+        &[],
+    );
+    // --json prints summary.json as written (a parse and print rounded 1.9260000000000002).
+    let r = d.join("r");
+    let mut a = vec![
+        "run",
+        "xian2015",
+        "-o",
+        p(&r),
+        "-q",
+        "--no-figures",
+        "--json",
+    ];
+    a.extend(short);
+    let o = ok(&a);
+    let file = std::fs::read_to_string(r.join("summary.json")).unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim_end(),
+        file.trim_end()
+    );
+    for args in [&["man", "--json"][..], &["completions", "bash", "--json"]] {
+        refused(args, &["--json:", "not JSON"], &[]);
+    }
+    // One sample in the whole run: the law flew blind on it (exit 0).
+    refused(
+        &[
+            "run",
+            "xian2015-realistic",
+            "-o",
+            p(&out),
+            "--set",
+            "sensors.rate_hz=1e-9",
+        ],
+        &["`sensors.rate_hz`", "samples once (at t = 0)"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -163,6 +163,27 @@ pub fn tune(
         return Err(ConfigError::invalid("--max-iters", 0, "must be at least 1"));
     }
     let params = resolve(base, &spec.params)?;
+    // A campaign that draws a tuned key overwrites the trial's value in every run: the cost
+    // would not move, and the search would "converge" at its start.
+    if let Some(c) = &spec.objective.campaign {
+        for p in &params {
+            if let Some((j, q)) = c
+                .params
+                .iter()
+                .enumerate()
+                .find(|(_, q)| KeyPath::overlap(&q.key, &p.key))
+            {
+                return Err(ConfigError::Flag {
+                    flag: "--params",
+                    value: p.key.clone(),
+                    reason: format!(
+                        "the --campaign draws `{}` (its param[{j}].key), which replaces the tuned value in every run: tune another key, or leave it out of the campaign's draws",
+                        q.key
+                    ),
+                });
+            }
+        }
+    }
     let ctx = context(base, &params, &spec.objective, stop)?;
     let x0: Vec<f64> = params.iter().map(|p| p.x0).collect();
     // The start: its table and scenarios must be valid (errors here are the user's).
