@@ -74,7 +74,8 @@ pub enum ControlError {
     /// `cos θ cos φ` of (67) fell below the guard, so `u = u_eq / (cos θ cos φ)` is unbounded or of
     /// the wrong sign.
     #[error(
-        "tilt factor cosθcosφ = {tilt:.3e} of (67) below guard {guard:.2} (u = u_eq/(cosθcosφ) unbounded)"
+        "tilt factor cosθcosφ = {tilt:.3e} of (67) below guard {} (u = u_eq/(cosθcosφ) unbounded)",
+        Guard(*.guard)
     )]
     TiltSingular {
         /// The tilt factor `cos θ cos φ` found.
@@ -159,6 +160,23 @@ pub(crate) fn open_unit<T: crate::Real>(field: &'static str, v: T) -> Result<(),
             value: crate::scalar::to_f64(v),
             reason: "must lie in (0, 1)",
         })
+    }
+}
+
+/// A guard for a message: two decimals (`0.10`), or the exponent form below 1/64 (`1.00e-300`,
+/// which two decimals print as 0.00 and `{}` as 300 digits). Decided on the bits (the biased
+/// exponent): no f64 arithmetic, which the flight computer's FPU has not.
+struct Guard(f64);
+
+impl core::fmt::Display for Guard {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let bits = self.0.to_bits();
+        // 2^-6 = 1/64 has the biased exponent 1017; ±0 has all bits but the sign clear.
+        if bits << 1 == 0 || (bits >> 52) & 0x7ff >= 1017 {
+            write!(f, "{:.2}", self.0)
+        } else {
+            write!(f, "{:.2e}", self.0)
+        }
     }
 }
 

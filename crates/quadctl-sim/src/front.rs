@@ -241,13 +241,15 @@ pub fn load_scenario(
         }
     })?;
     anchor_csv(&mut sc, &src.dir, set);
+    // A --set the vehicle replaces is refused as such first: validated against the scenario's
+    // own vehicle it would be blamed for the wrong reason (a thrust limit for its 2 kg).
+    if let Some(v) = vehicle {
+        check_set_survives(set, v)?;
+    }
     sc.validate()?;
     match vehicle {
         None => Ok(sc),
-        Some(v) => {
-            check_set_survives(set, v)?;
-            on_vehicle(sc, v, scaling)
-        }
+        Some(v) => on_vehicle(sc, v, scaling),
     }
 }
 

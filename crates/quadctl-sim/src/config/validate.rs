@@ -105,7 +105,10 @@ impl Scenario {
             return Err(ConfigError::initial(
                 InitialGuard::TiltSingular,
                 ini.q,
-                format!("initial tilt factor cosθcosφ = {tilt:.3} below guard {tilt_min} (67)"),
+                format!(
+                    "initial tilt factor cosθcosφ = {tilt:.3} below guard {} (67)",
+                    num(tilt_min)
+                ),
             ));
         }
 

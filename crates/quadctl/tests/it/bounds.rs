@@ -342,6 +342,36 @@ fn messages_name_the_element_the_flag_and_the_file() {
         &["sweeping controller.kind keeps the other [controller] keys"],
         &[],
     );
+    // A --set the vehicle replaces is said so first (it was refused for the 2 kg it replaces).
+    refused(
+        &[
+            "run",
+            "xian2015-realistic",
+            "-o",
+            out,
+            "--vehicle",
+            "crazyflie2",
+            "--set",
+            "actuators.thrust_limits_n=[0,0.1]",
+        ],
+        &["is replaced by the vehicle `crazyflie2`"],
+        &["must lie inside"],
+    );
+    // A tiny guard in exponent form (it printed 300 digits).
+    refused(
+        &[
+            "run",
+            "xian2015",
+            "-o",
+            out,
+            "--set",
+            "controller.guard_tilt_min=1e-300",
+            "--set",
+            "initial.q=[0.7071067811865476,0.7071067811865476,0,0]",
+        ],
+        &["below guard 1e-300 (67)"],
+        &["0000000000"],
+    );
     std::fs::remove_dir_all(&d).unwrap();
 }
 
