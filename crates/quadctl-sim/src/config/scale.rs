@@ -152,8 +152,10 @@ impl Scenario {
         self.validate_disturbance_rates()
     }
 
-    /// A sinusoidal disturbance at or above the step's Nyquist rate `π / sim.step_s` is sampled
-    /// aliased by the integrator's stages: the run would fly another signal than the one written.
+    /// A sinusoidal disturbance or attitude reference at or above the step's Nyquist rate
+    /// `π / sim.step_s` ([`below_nyquist`]), or an altitude reference whose rise or period spans
+    /// too few steps, is sampled aliased by the integrator's stages: the run would fly another
+    /// signal than the one written.
     fn validate_disturbance_rates(&self) -> Result<(), ConfigError> {
         let h = self.sim.step_s;
         // The keys of `Disturbances::channels`, in its order.
@@ -164,17 +166,8 @@ impl Scenario {
             "disturbance.force_z_n",
         ];
         for (key, s) in keys.into_iter().zip(self.disturbance.channels()) {
-            if let crate::disturbance::Signal::Sinusoid { freq_rad_s, .. } = *s
-                && freq_rad_s.abs() * h >= core::f64::consts::PI
-            {
-                return Err(ConfigError::invalid(
-                    format!("{key}.freq_rad_s"),
-                    freq_rad_s,
-                    format!(
-                        "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
-                        crate::text::approx(core::f64::consts::PI / h)
-                    ),
-                ));
+            if let crate::disturbance::Signal::Sinusoid { freq_rad_s, .. } = *s {
+                below_nyquist(&format!("{key}.freq_rad_s"), freq_rad_s, h)?;
             }
         }
         // The altitude reference of (90): its rise at π/T_r rad/s and its oscillation at
@@ -213,17 +206,8 @@ impl Scenario {
             }
         }
         // The attitude reference's ω_d = A ∘ cos(f t + φ) of (91), sampled the same way.
-        if let AttitudeRef::SinusoidRate { freq_rad_s, .. } = self.reference.attitude
-            && freq_rad_s.abs() * h >= core::f64::consts::PI
-        {
-            return Err(ConfigError::invalid(
-                "reference.attitude.freq_rad_s",
-                freq_rad_s,
-                format!(
-                    "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
-                    crate::text::approx(core::f64::consts::PI / h)
-                ),
-            ));
+        if let AttitudeRef::SinusoidRate { freq_rad_s, .. } = self.reference.attitude {
+            below_nyquist("reference.attitude.freq_rad_s", freq_rad_s, h)?;
         }
         Ok(())
     }
@@ -409,6 +393,22 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// Refuses a sinusoid's angular frequency `freq_rad_s` (of key `key`) at or above the Nyquist rate
+/// `π / h` of the plant step `h`: the integrator's stages would sample it aliased.
+fn below_nyquist(key: &str, freq_rad_s: f64, h: f64) -> Result<(), ConfigError> {
+    if freq_rad_s.abs() * h >= core::f64::consts::PI {
+        return Err(ConfigError::invalid(
+            key,
+            freq_rad_s,
+            format!(
+                "at or above the Nyquist rate π / sim.step_s = {} rad/s of the plant step: the run would fly it aliased; lower it, or shorten sim.step_s",
+                crate::text::approx(core::f64::consts::PI / h)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
