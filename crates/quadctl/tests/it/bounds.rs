@@ -399,9 +399,45 @@ fn references_beyond_the_plant_steps_reach_and_overlapping_draws_are_refused() {
             "disturbance.force_z_n.phase_rad=1e20",
             "`disturbance.force_z_n.phase_rad`",
         ),
+        // Run 1's: flown aliased; a fall blamed on the tilt guard; [1,1,0,0] flown as a 90° turn.
+        (
+            "reference.attitude.freq_rad_s=1e5",
+            "`reference.attitude.freq_rad_s`",
+        ),
+        (
+            "actuators.thrust_limits_n=[0,0.16]",
+            "the weight m·g = 19.62 N",
+        ),
+        ("initial.q=[1,1,0,0]", "has norm 1.41421 (not 1)"),
     ] {
         refused(&["run", "xian2015", "-o", o, "--set", set], &[needle], &[]);
     }
+    // CSV times of another clock (Unix seconds): it hovered at the first row, exit 0.
+    let csv = d.join("epoch.csv");
+    let mut rows = String::from("t,x,y,z,yaw\n");
+    for i in 0..20 {
+        rows.push_str(&format!(
+            "{},{},0,1,0\n",
+            1.7e9 + f64::from(i),
+            0.2 * f64::from(i)
+        ));
+    }
+    std::fs::write(&csv, rows).unwrap();
+    let set = format!("reference={{kind=\"csv\",path=\"{}\"}}", p(&csv));
+    refused(
+        &[
+            "run",
+            "step",
+            "-o",
+            o,
+            "--set",
+            &set,
+            "--set",
+            "sim.t_final_s=5",
+        ],
+        &["`reference.path`", "outside the run (0 … 5 s)"],
+        &[],
+    );
     // A per-element draw of an array and a draw of one of its elements: one was overwritten.
     let c = d.join("c.toml");
     std::fs::write(
