@@ -9,6 +9,19 @@ pub enum ConfigError {
     /// type); the message is the parser's, with the key path where it has one.
     #[error("cannot parse scenario: {0}")]
     Parse(String),
+    /// A file other than a scenario (`what`: a vehicle, a campaign) that is not TOML or does
+    /// not have its shape; the message is the parser's, with the key path where it has one.
+    #[error("cannot parse {what}: {message}")]
+    ParseOf {
+        /// What the file is (`vehicle`, `campaign`).
+        what: &'static str,
+        /// The parser's message.
+        message: String,
+    },
+    /// A study that cannot go on for a reason of its own (its optimiser's error, a stop before
+    /// its first result); the message says which.
+    #[error("{0}")]
+    Study(String),
     /// A value outside its domain (a negative gain, an empty window, ...).
     #[error("invalid scenario: `{field}` = {value}: {reason}")]
     Invalid {
@@ -56,6 +69,15 @@ pub enum ConfigError {
 }
 
 impl ConfigError {
+    /// This error, if it is a scenario's [`ConfigError::Parse`], as the parse error of `what`
+    /// (a file that uses the scenario's TOML reader but is not a scenario).
+    pub fn parsing(self, what: &'static str) -> Self {
+        match self {
+            ConfigError::Parse(message) => ConfigError::ParseOf { what, message },
+            e => e,
+        }
+    }
+
     /// [`ConfigError::Invalid`] of the key `field`, with `value` written by `Debug`.
     pub fn invalid(
         field: impl Into<String>,

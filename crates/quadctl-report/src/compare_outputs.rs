@@ -288,7 +288,13 @@ fn scenario_section(
     version: &str,
 ) -> Result<(), ReportError> {
     let cell = |s: &str| s.replace('|', "\\|");
-    let _ = write!(md, "\n## Scenario `{s}`\n\n");
+    // `paper` is the base scenario unedited (whatever it flies), the suites' other cases edits of it.
+    let as_given = if s == "paper" {
+        " (the scenario as given)"
+    } else {
+        ""
+    };
+    let _ = write!(md, "\n## Case `{s}`{as_given}\n\n");
     let names: Vec<String> = cols.iter().map(|m| cell(m)).collect();
     md.push_str(&crate::md_table_header(
         &["controller", "measures", "completed"],

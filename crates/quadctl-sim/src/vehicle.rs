@@ -170,14 +170,16 @@ fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
 impl VehicleConfig {
     /// Reads a vehicle file: a `[vehicle]` table (the form of `presets/vehicles/*.toml`).
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let mut t = crate::scenario::parse_table(text)?;
-        let v = t.remove("vehicle").ok_or_else(|| {
-            ConfigError::Parse("a vehicle file holds one `[vehicle]` table".into())
+        let mut t = crate::scenario::parse_table(text).map_err(|e| e.parsing("vehicle"))?;
+        let v = t.remove("vehicle").ok_or_else(|| ConfigError::ParseOf {
+            what: "vehicle",
+            message: "a vehicle file holds one `[vehicle]` table".into(),
         })?;
         if let Some(k) = t.keys().next() {
-            return Err(ConfigError::Parse(format!(
-                "at `{k}`: a vehicle file holds only the `[vehicle]` table"
-            )));
+            return Err(ConfigError::ParseOf {
+                what: "vehicle",
+                message: format!("at `{k}`: a vehicle file holds only the `[vehicle]` table"),
+            });
         }
         let v: Self = serde_path_to_error::deserialize(v).map_err(|e| {
             // The table itself (a missing field) has the path `.`.
@@ -185,7 +187,10 @@ impl VehicleConfig {
                 p if p == "." => "vehicle".to_string(),
                 p => format!("vehicle.{p}"),
             };
-            ConfigError::Parse(format!("at `{path}`: {}", e.into_inner().message().trim()))
+            ConfigError::ParseOf {
+                what: "vehicle",
+                message: format!("at `{path}`: {}", e.into_inner().message().trim()),
+            }
         })?;
         v.validate()?;
         Ok(v)

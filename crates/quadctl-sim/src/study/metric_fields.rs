@@ -189,7 +189,13 @@ impl Metrics {
             None => (name, None),
         };
         let field = self.field(key).ok_or_else(|| {
-            let keys: Vec<&str> = self.fields().iter().map(|(n, _)| *n).collect();
+            // The numeric ones: a text (`failure`) is refused below.
+            let keys: Vec<&str> = self
+                .fields()
+                .iter()
+                .filter(|(_, v)| v.scalar().is_some())
+                .map(|(n, _)| *n)
+                .collect();
             format!("unknown metric `{key}` (one of: {})", keys.join(", "))
         })?;
         match (field, idx) {
@@ -199,10 +205,9 @@ impl Metrics {
                 .map(as_summary)
                 .ok_or_else(|| format!("`{name}`: index out of range (length {})", a.len())),
             (_, Some(_)) => Err(format!("metric `{key}` is not an array")),
-            (v, None) => v
-                .scalar()
-                .map(as_summary)
-                .ok_or_else(|| format!("metric `{name}` is not numeric")),
+            (v, None) => v.scalar().map(as_summary).ok_or_else(|| {
+                format!("metric `{name}` is text, not a number (summary.json holds it)")
+            }),
         }
     }
 }

@@ -49,6 +49,22 @@ pub fn parse_param(spec: &str) -> Result<(String, Vec<String>), ConfigError> {
     if key.trim().is_empty() || values.iter().any(String::is_empty) {
         return Err(bad("empty key or value"));
     }
+    // The same point twice would be flown twice and printed as two rows.
+    let same = |a: &str, b: &str| {
+        a == b || matches!((a.parse::<f64>(), b.parse::<f64>()), (Ok(x), Ok(y)) if x == y)
+    };
+    for (i, v) in values.iter().enumerate() {
+        if let Some(w) = values[..i].iter().find(|w| same(w, v)) {
+            return Err(bad(&format!(
+                "the value `{v}` is given twice{}: give each point once",
+                if w == v {
+                    String::new()
+                } else {
+                    format!(" (as `{w}`)")
+                }
+            )));
+        }
+    }
     Ok((key.trim().to_string(), values))
 }
 

@@ -58,5 +58,13 @@ fn fields_are_the_summary_json_keys_and_values() {
             .unwrap_err()
             .contains("unknown metric `nope`")
     );
-    assert!(m.value("failure").unwrap_err().contains("not numeric"));
+    // Text is named as such, and the list of choices offers only what `value` can give.
+    assert!(
+        m.value("failure")
+            .unwrap_err()
+            .contains("is text, not a number")
+    );
+    let listed = m.value("nope").unwrap_err();
+    assert!(!listed.contains("failure"), "{listed}");
+    assert!(listed.contains("completed"), "{listed}");
 }

@@ -261,6 +261,28 @@ fn bad_parameters_are_clear_errors() {
     assert_eq!((w.att, w.alt, w.pos, w.effort), (2.0, 2.0, 2.0, 0.01));
     assert_eq!(w.guard, Weights::default().guard);
     assert!(Weights::parse("guard=-1").is_err());
+    // The term is named before its weight is read; `rms` is blamed only when it was given.
+    let e = Weights::parse("speed=-1").unwrap_err().to_string();
+    assert!(e.contains("unknown objective term `speed`"), "{e}");
+    let e = Weights::parse("att=1,att=2").unwrap_err().to_string();
+    assert!(
+        e.contains("`att` is weighted twice") && !e.contains("rms"),
+        "{e}"
+    );
+    let e = Weights::parse("rms=1,alt=2").unwrap_err().to_string();
+    assert!(e.contains("`alt` is weighted twice (`rms`"), "{e}");
+    let e = Weights::parse("alt=2,rms=1").unwrap_err().to_string();
+    assert!(e.contains("`alt` is weighted twice (`rms`"), "{e}");
+    // An empty item is a typo, not a default; an empty list is the defaults.
+    let e = Weights::parse("att=1,").unwrap_err().to_string();
+    assert!(e.contains("an empty term"), "{e}");
+    assert_eq!(Weights::parse(" ").unwrap(), Weights::default());
+    let e = TunedParam::parse_list("controller.k2,")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("an empty parameter"), "{e}");
+    let e = TunedParam::parse_list("").unwrap_err().to_string();
+    assert!(e.contains("no parameter to tune"), "{e}");
     assert!(tune::draws_campaign(4, 1.5, 1).is_err());
 }
 

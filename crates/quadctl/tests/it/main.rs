@@ -7,4 +7,5 @@ mod habits;
 mod honest;
 mod layout;
 mod tune_cli;
+mod wording;
 mod writers;

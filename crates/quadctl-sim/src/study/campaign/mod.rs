@@ -201,16 +201,25 @@ pub struct RunRow {
 impl CampaignConfig {
     /// Parses and validates a campaign file.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let c: CampaignConfig = serde_path_to_error::deserialize(
-            toml::Deserializer::parse(text).map_err(|e| ConfigError::Parse(e.to_string()))?,
-        )
-        .map_err(|e| {
-            ConfigError::Parse(format!(
-                "at `{}`: {}",
-                e.path(),
-                crate::config::diagnose::short_floats(e.inner().message().trim().to_string())
-            ))
-        })?;
+        let c: CampaignConfig =
+            serde_path_to_error::deserialize(toml::Deserializer::parse(text).map_err(|e| {
+                ConfigError::ParseOf {
+                    what: "campaign",
+                    message: e.to_string(),
+                }
+            })?)
+            .map_err(|e| ConfigError::ParseOf {
+                what: "campaign",
+                message: format!(
+                    "{}{}",
+                    // The file itself (a missing field) has the path `.`.
+                    match e.path().to_string() {
+                        p if p == "." => String::new(),
+                        p => format!("at `{p}`: "),
+                    },
+                    crate::config::diagnose::short_floats(e.inner().message().trim().to_string())
+                ),
+            })?;
         c.validate()?;
         Ok(c)
     }
@@ -291,13 +300,15 @@ impl CampaignConfig {
                         "its width high − low overflows (above 1.8e308): narrow the bounds",
                     ));
                 }
-                Dist::Normal { mean, std }
-                    if !(mean.is_finite() && *std >= 0.0 && std.is_finite()) =>
-                {
+                Dist::Normal { mean, .. } if !mean.is_finite() => {
+                    return Err(ConfigError::invalid(f("mean"), mean, "must be finite"));
+                }
+                // As a uniform with low = high: a draw that never varies is a `set`.
+                Dist::Normal { std, .. } if !(*std > 0.0 && std.is_finite()) => {
                     return Err(ConfigError::invalid(
                         f("std"),
                         std,
-                        "need a finite mean and std ≥ 0",
+                        "must be finite and > 0 (a std of 0 draws the mean every time: give it in `set`)",
                     ));
                 }
                 // The Box–Muller draw reaches |z| ≤ 8.6 (u ≥ 2⁻⁵³): mean ± 9 std must be finite.
@@ -385,10 +396,13 @@ impl CampaignConfig {
             };
             // Bounded as every input is (a base of `/dev/zero` filled memory).
             quadctl_engine::text::read_bounded(&path, crate::front::MAX_CONFIG_BYTES).map_err(|e| {
-                ConfigError::Parse(format!(
-                    "cannot read base scenario `{}`: {e}",
-                    path.display()
-                ))
+                ConfigError::ParseOf {
+                    what: "campaign",
+                    message: format!(
+                        "at `base`: cannot read base scenario `{}`: {e}",
+                        path.display()
+                    ),
+                }
             })
         })
     }

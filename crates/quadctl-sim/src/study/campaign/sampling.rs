@@ -24,15 +24,17 @@ pub(super) fn as_f64(v: &toml::Value) -> Option<f64> {
     v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
 
-/// The number recorded for a drawn value `v` of `dist`: the value, or for a choice of values
-/// that are not numbers (strings, booleans, tables) the index of the drawn one in `values`.
+/// The number recorded for a drawn value `v` of `dist`: the value, or for a choice holding any
+/// value that is not a number (a string, a boolean, a table) the index of the drawn one in
+/// `values`, for every draw of it (a column of one kind: an index is never read as a value).
 fn recorded(dist: &Dist, v: &toml::Value) -> f64 {
-    as_f64(v)
-        .or_else(|| match dist {
-            Dist::Choice { values } => values.iter().position(|x| x == v).map(|i| i as f64),
-            _ => None,
-        })
-        .unwrap_or(f64::NAN)
+    match dist {
+        Dist::Choice { values } if values.iter().any(|x| as_f64(x).is_none()) => {
+            values.iter().position(|x| x == v).map(|i| i as f64)
+        }
+        _ => as_f64(v),
+    }
+    .unwrap_or(f64::NAN)
 }
 
 pub(super) fn unit_quat(rng: &mut ChaCha8Rng) -> Quat<f64> {

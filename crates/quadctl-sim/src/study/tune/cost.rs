@@ -339,5 +339,5 @@ pub fn evaluate(table: &toml::Table, objective: &Objective) -> Result<Breakdown,
 /// The error of a tune stopped before its start point's cost was known (the caller that set
 /// the stop flag reports the signal, not this).
 pub(super) fn interrupted() -> ConfigError {
-    ConfigError::Parse("stopped before the start point's cost was computed".into())
+    ConfigError::Study("stopped before the start point's cost was computed".into())
 }

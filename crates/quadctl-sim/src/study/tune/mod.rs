@@ -143,19 +143,20 @@ impl TunedParam {
 
     /// Parses a comma-separated list (`controller.k2=1:60,controller.k1z_n`).
     pub fn parse_list(list: &str) -> Result<Vec<Self>, ConfigError> {
-        let v: Vec<Self> = list
-            .split(',')
-            .filter(|s| !s.trim().is_empty())
-            .map(Self::parse)
-            .collect::<Result<_, _>>()?;
-        if v.is_empty() {
-            return Err(ConfigError::Flag {
-                flag: "--params",
-                value: list.to_string(),
-                reason: "no parameter to tune".into(),
-            });
+        let flag = |reason: &str| ConfigError::Flag {
+            flag: "--params",
+            value: list.to_string(),
+            reason: reason.into(),
+        };
+        if list.trim().is_empty() {
+            return Err(flag("no parameter to tune"));
         }
-        Ok(v)
+        if list.split(',').any(|s| s.trim().is_empty()) {
+            return Err(flag(
+                "an empty parameter (a comma too many?): give key[=lo:hi],…",
+            ));
+        }
+        list.split(',').map(Self::parse).collect()
     }
 }
 
@@ -206,47 +207,72 @@ impl Weights {
     /// `saturation`, `guard`; weights finite and ≥ 0).
     pub fn parse(list: &str) -> Result<Self, ConfigError> {
         let mut w = Self::default();
-        // `rms` sets att, alt and pos: each of those named at most once, either way.
+        if list.trim().is_empty() {
+            return Ok(w);
+        }
         let mut named: Vec<&str> = Vec::new();
-        for item in list.split(',').filter(|s| !s.trim().is_empty()) {
+        for item in list.split(',') {
             let bad = |reason: String| ConfigError::Flag {
                 flag: "--objective",
                 value: item.trim().to_string(),
                 reason,
             };
+            if item.trim().is_empty() {
+                return Err(ConfigError::Flag {
+                    flag: "--objective",
+                    value: list.to_string(),
+                    reason: "an empty term (a comma too many?): give term=weight,…".into(),
+                });
+            }
             let (name, v) = item
                 .split_once('=')
                 .ok_or_else(|| bad("expected term=weight".into()))?;
-            let v: f64 = v
-                .trim()
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite() && *v >= 0.0)
-                .ok_or_else(|| bad("a weight must be a finite number ≥ 0".into()))?;
-            let covers: Vec<&str> = match name.trim() {
-                "rms" => vec!["att", "alt", "pos"],
-                n => vec![n],
-            };
-            if let Some(twice) = covers.iter().find(|t| named.contains(t)) {
-                return Err(bad(format!(
-                    "the term `{twice}` is weighted twice (`rms` weights att, alt and pos): give each once"
-                )));
-            }
-            named.extend(covers);
-            match name.trim() {
-                "att" => w.att = v,
-                "alt" => w.alt = v,
-                "pos" => w.pos = v,
-                "rms" => (w.att, w.alt, w.pos) = (v, v, v),
-                "effort" => w.effort = v,
-                "saturation" => w.saturation = v,
-                "guard" => w.guard = v,
+            let name = name.trim();
+            let slot: &mut f64 = match name {
+                "att" => &mut w.att,
+                "alt" => &mut w.alt,
+                "pos" => &mut w.pos,
+                // Set below with att and alt.
+                "rms" => &mut w.pos,
+                "effort" => &mut w.effort,
+                "saturation" => &mut w.saturation,
+                "guard" => &mut w.guard,
                 other => {
                     return Err(bad(format!(
                         "unknown objective term `{other}` (one of: rms, {})",
                         TERMS.join(", ")
                     )));
                 }
+            };
+            let v: f64 = v
+                .trim()
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite() && *v >= 0.0)
+                .ok_or_else(|| bad("a weight must be a finite number ≥ 0".into()))?;
+            *slot = v;
+            if name == "rms" {
+                (w.att, w.alt) = (v, v);
+            }
+            // `rms` weights att, alt and pos: each of those named at most once, either way.
+            let covers: &[&str] = if name == "rms" {
+                &["att", "alt", "pos"]
+            } else {
+                &[name]
+            };
+            if let Some(twice) = covers.iter().find(|t| named.contains(t)) {
+                let why = if name == "rms" || named.contains(&"rms") {
+                    " (`rms` weights att, alt and pos)"
+                } else {
+                    ""
+                };
+                return Err(bad(format!(
+                    "the term `{twice}` is weighted twice{why}: give each once"
+                )));
+            }
+            named.extend(covers);
+            if name == "rms" {
+                named.push("rms");
             }
         }
         if w.as_array().iter().all(|&v| v == 0.0) {

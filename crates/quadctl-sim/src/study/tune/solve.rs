@@ -222,7 +222,7 @@ pub fn tune(
         let (t, x, _) = log.best.as_ref().expect("the start is recorded");
         (*t, x.clone(), log.evaluations)
     };
-    let argmin_err = |e: ArgminError| ConfigError::Parse(format!("optimiser: {e}"));
+    let argmin_err = |e: ArgminError| ConfigError::Study(format!("optimiser: {e}"));
     let mut solver: NelderMead<DVector<f64>, f64> = NelderMead::new(simplex)
         .with_sd_tolerance(spec.tol_rel.max(0.0) * start.total.abs())
         .map_err(argmin_err)?;

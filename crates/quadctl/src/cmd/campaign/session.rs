@@ -319,8 +319,14 @@ impl Target {
         let stored = Engine::from_name(&p.engine).unwrap_or_default();
         if a.precision.is_none() && stored.is_f32() {
             // The default is f64: keeping the log's f32 rows deserves a word.
+            // `--resume` takes no campaign file: afresh means the campaign again into --out.
+            let afresh = if a.resume.is_some() {
+                "the campaign with `--out` and `--force` flies it afresh in f64"
+            } else {
+                "`--force` flies the campaign afresh in f64"
+            };
             crate::warn!(
-                "`{out}` was flown in f32 (the {} engine): its runs continue and are kept in f32 (`--force` flies the campaign afresh in f64)",
+                "`{out}` was flown in f32 (the {} engine): its runs continue and are kept in f32 ({afresh})",
                 p.engine
             );
         }
@@ -374,13 +380,18 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     let planned = t.range.end - t.range.start;
     let already = planned - todo.iter().map(|r| r.end - r.start).sum::<u64>();
     // Nothing left to fly: the runs are the stored engine's, whatever --engine says now.
+    let quiet = crate::ui::ui().quiet;
     if let Some(s) = stored.filter(|_| todo.is_empty())
         && s.engine != meta.engine
     {
+        crate::note!(
+            "every run of `{}` is already flown (the {} engine): --engine changes nothing",
+            t.out.display(),
+            s.engine
+        );
         meta.engine = s.engine;
         write_meta(&t.out, &meta)?;
     }
-    let quiet = crate::ui::ui().quiet;
     if already > 0 && !quiet {
         crate::status!(
             "resuming `{}`: {already} of {planned} runs already done",

@@ -1,0 +1,228 @@
+//! Inputs that were accepted without a word or refused under the wrong name: each now refused
+//! (or noted) naming what was given.
+
+use super::habits::{ok, p, refused, tmp};
+
+const SHORT_SET: [&str; 8] = [
+    "--set",
+    "sim.t_final_s=1",
+    "--set",
+    "metrics.steady_window_s=[0.5,1]",
+    "--set",
+    "metrics.settle_after_s=0.5",
+    "--set",
+    "sim.lowpass_hz=2",
+];
+
+#[test]
+fn a_vehicle_or_campaign_file_that_does_not_parse_is_named_as_such() {
+    let d = tmp("wording-parse");
+    let v = d.join("v.toml");
+    std::fs::write(&v, "[vehicle]\nmass_kg = \"x\"\n").unwrap();
+    refused(
+        &["run", "xian2015", "-o", p(&d.join("o")), "--vehicle", p(&v)],
+        &["cannot parse vehicle: at `vehicle.mass_kg`"],
+        &["cannot parse scenario"],
+    );
+    std::fs::write(&v, "[vehicle]\nname = \"v\"\n[extra]\n").unwrap();
+    refused(
+        &["run", "xian2015", "-o", p(&d.join("o")), "--vehicle", p(&v)],
+        &["cannot parse vehicle: at `extra`"],
+        &["cannot parse scenario"],
+    );
+    let c = d.join("c.toml");
+    std::fs::write(&c, "base = \"xian2015\"\nrunz = 3\n").unwrap();
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["cannot parse campaign: at `runz`: unknown field `runz`"],
+        &["cannot parse scenario"],
+    );
+    // A missing field of the file itself has no path to name (it was "at `.`").
+    std::fs::write(&c, "base = \"xian2015\"\nruns = 3\n").unwrap();
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["cannot parse campaign: missing field `name`"],
+        &["at `.`"],
+    );
+    std::fs::write(
+        &c,
+        "name = \"c\"\nseed = 1\nruns = 3\nbase = \"nowhere.toml\"\n",
+    )
+    .unwrap();
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["cannot parse campaign: at `base`: cannot read"],
+        &["cannot parse scenario"],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_constant_normal_and_a_mixed_choice_are_refused_or_recorded_as_one_kind() {
+    let d = tmp("wording-dists");
+    let c = d.join("c.toml");
+    let write = |dist: &str| {
+        std::fs::write(
+            &c,
+            format!(
+                "name = \"c\"\nseed = 1\nruns = 6\nbase = \"xian2015\"\nset = [\"sim.t_final_s=1\", \"metrics.steady_window_s=[0.5,1]\", \"metrics.settle_after_s=0.5\", \"sim.lowpass_hz=2\"]\n[[param]]\nkey = \"plant.mass_kg\"\ndist = {dist}\n"
+            ),
+        )
+        .unwrap()
+    };
+    // A std of 0 draws the mean every time (a uniform with low = high was already refused).
+    write("{ kind = \"normal\", mean = 2.0, std = 0.0 }");
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["`param[0].dist.std` = 0.0", "a std of 0 draws the mean"],
+        &[],
+    );
+    // A bad mean is named as the mean (it was blamed on the std).
+    write("{ kind = \"normal\", mean = nan, std = 1.0 }");
+    refused(
+        &["campaign", p(&c), "-o", p(&d.join("o"))],
+        &["`param[0].dist.mean`"],
+        &["dist.std"],
+    );
+    // Numbers and a word: every row records the index (the word's row read as a 1 kg draw).
+    write("{ kind = \"choice\", values = [3.0, \"x\", 2.5] }");
+    let out = d.join("o");
+    let _ = super::habits::quadctl(&["-q", "campaign", p(&c), "-o", p(&out)]);
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let mut rows = csv.lines();
+    let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = head
+        .iter()
+        .position(|h| *h == "param.plant.mass_kg")
+        .unwrap();
+    let seen: std::collections::BTreeSet<String> = rows
+        .map(|r| r.split(',').nth(col).unwrap().to_string())
+        .collect();
+    assert!(!seen.is_empty());
+    for v in &seen {
+        let x: f64 = v.parse().unwrap();
+        assert!([0.0, 1.0, 2.0].contains(&x), "recorded {x}: {seen:?}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn tune_and_sweep_lists_refuse_empty_and_repeated_items() {
+    let d = tmp("wording-lists");
+    let out = d.join("o");
+    let tune = |params: &str, objective: &str| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "tune",
+            "xian2015",
+            "-o",
+            p(&out),
+            "--params",
+            params,
+            "--objective",
+            objective,
+            "--max-iters",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(SHORT_SET.iter().map(|s| s.to_string()));
+        a
+    };
+    let args = tune("controller.k2,", "");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, &["--params", "an empty parameter"], &[]);
+    let args = tune("controller.k2", "att=1,att=2");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(&args, &["the term `att` is weighted twice"], &["rms"]);
+    // The unknown term is named, not its weight.
+    let args = tune("controller.k2", "speed=-1");
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        &args,
+        &["unknown objective term `speed`"],
+        &["finite number"],
+    );
+    fn sweep<'a>(param: &'a str, out: &'a str) -> Vec<&'a str> {
+        let mut a = vec!["sweep", "xian2015", "-o", out, "--param", param];
+        a.extend(SHORT_SET);
+        a
+    }
+    refused(
+        &sweep("controller.k2=10,10", p(&out)),
+        &["the value `10` is given twice"],
+        &[],
+    );
+    refused(
+        &sweep("controller.k2=10,20,1e1", p(&out)),
+        &["the value `1e1` is given twice (as `10`)"],
+        &[],
+    );
+    refused(
+        &[
+            &sweep("controller.k2=10,20", p(&out))[..],
+            &["--metrics", "failure"],
+        ]
+        .concat(),
+        &["metric `failure` is text, not a number"],
+        &[],
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_finished_campaign_resumed_with_another_engine_says_it_changes_nothing() {
+    let d = tmp("wording-engine");
+    let c = d.join("c.toml");
+    std::fs::write(
+        &c,
+        "name = \"c\"\nseed = 1\nruns = 4\nbase = \"xian2015\"\nset = [\"sim.t_final_s=1\", \"metrics.steady_window_s=[0.5,1]\", \"metrics.settle_after_s=0.5\", \"sim.lowpass_hz=2\"]\n",
+    )
+    .unwrap();
+    let out = d.join("o");
+    ok(&["-q", "campaign", p(&c), "-o", p(&out)]);
+    let again = ok(&["campaign", "--resume", p(&out), "--engine", "scalar"]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        err.contains("is already flown (the batch engine): --engine changes nothing"),
+        "{err}"
+    );
+    let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(s.contains("\"engine\": \"batch\""), "{s}");
+    // The f32 warning of a resume does not offer `--force`, which --resume does not take alone.
+    let f = d.join("f");
+    ok(&["-q", "campaign", p(&c), "-o", p(&f), "--precision", "f32"]);
+    std::fs::remove_file(f.join("summary.json")).unwrap();
+    let again = ok(&["-q", "campaign", "--resume", p(&f)]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        err.contains("was flown in f32") && err.contains("the campaign with `--out` and `--force`"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn compare_heads_its_single_case_as_the_scenario_given() {
+    let d = tmp("wording-compare");
+    let out = d.join("o");
+    let mut a = vec![
+        "compare",
+        "step",
+        "-o",
+        p(&out),
+        "-q",
+        "--no-figures",
+        "--controllers",
+        "xian2015-ofb",
+    ];
+    a.extend(["--set", "sim.t_final_s=1"]);
+    ok(&a);
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(
+        md.contains("## Case `paper` (the scenario as given)"),
+        "{md}"
+    );
+    assert!(!md.contains("## Scenario `paper`"), "{md}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
