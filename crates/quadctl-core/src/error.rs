@@ -141,7 +141,13 @@ pub struct ParamError {
 /// The guard on the tilt factor `cos θ cos φ` of (67), shared by every law that divides by it.
 #[inline]
 pub(crate) fn check_tilt<T: crate::Real>(tilt: T, tilt_min: T) -> Result<(), ControlError> {
-    if !tilt.is_finite() || tilt < tilt_min {
+    // A non-finite tilt is of a non-finite attitude, not of a tilt near 90°.
+    if !tilt.is_finite() {
+        return Err(ControlError::NonFinite {
+            term: Term::Measurement,
+        });
+    }
+    if tilt < tilt_min {
         return Err(ControlError::TiltSingular {
             tilt: crate::scalar::to_f64(tilt),
             guard: crate::scalar::to_f64(tilt_min),

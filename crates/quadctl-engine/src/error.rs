@@ -236,13 +236,23 @@ pub enum SimErrorKind {
 
 /// A run error with the time at which it happened.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("at t = {t_s:.4} s: {kind}")]
+#[error("at t = {} s: {kind}", time_text(*.t_s))]
 pub struct SimError {
     /// Simulation time at which the failure was found (s): that of the failing evaluation for a
     /// control error, the end of the step for a guard on the state after it.
     pub t_s: f64,
     /// What happened.
     pub kind: SimErrorKind,
+}
+
+/// A time of a run error: four decimals, or its own digits when those would round it to
+/// another time (a stop at 5e-5 s read "0.0001").
+fn time_text(t: f64) -> String {
+    if t == 0.0 || t.abs() >= 1e-3 {
+        format!("{t:.4}")
+    } else {
+        crate::text::approx(t)
+    }
 }
 
 /// The machine-readable name of a control law's guard (the `guard` of a summary; also what

@@ -59,7 +59,8 @@ pub const CLAIMS: &[Claim] = &[
         paper: "max |ω| ≈ 18°/s",
         measure: "max_i,t |ω_i| within ±25 % of 18°/s (all t)",
         judge: omega,
-        reads: &["omega_max_abs_deg_s", "omega_max_abs_after_deg_s"],
+        // The verdict is on all t; the rate after `omega_after_s` only explains it.
+        reads: &["omega_max_abs_deg_s"],
     },
     Claim {
         id: "tau",
@@ -320,8 +321,19 @@ fn omega(x: &Ctx<'_>) -> Judged {
     let wmax = max3(m.omega_max_abs_deg_s);
     let wafter = max3(m.omega_max_abs_after_deg_s);
     let holds = (wmax - 18.0).abs() <= 0.25 * 18.0;
+    // A run that ends before `omega_after_s` has no rate after it (NaN, not computed).
+    let after = if wafter.is_nan() {
+        "not computed: the run ends first".to_string()
+    } else {
+        format!("{wafter:.1}°/s")
+    };
     let why = (!holds).then(|| {
-        if x.p_zero {
+        if x.p_zero && wafter.is_nan() {
+            format!(
+                "p(0) = 0 gives r_f(0) = −(k2+1)e_v(0) and an initial torque kick of ≈ −2(k2+1)² e_v(0) per axis; the run ends before t = {} s, so the rate after the kick is not measured",
+                m.omega_after_s
+            )
+        } else if x.p_zero {
             format!(
                 "p(0) = 0 gives r_f(0) = −(k2+1)e_v(0) and an initial torque kick of ≈ −2(k2+1)² e_v(0) per axis; after it, max |ω| is {wafter:.1}°/s as in the paper"
             )
@@ -334,7 +346,7 @@ fn omega(x: &Ctx<'_>) -> Judged {
         }
     });
     Judged {
-        value: format!("{wmax:.1}°/s (t ≥ {} s: {wafter:.1}°/s)", m.omega_after_s),
+        value: format!("{wmax:.1}°/s (t ≥ {} s: {after})", m.omega_after_s),
         holds,
         why,
     }

@@ -208,10 +208,33 @@ pub fn write(
     opts: Options,
     version: &str,
 ) -> Result<String, ReportError> {
+    write_given(
+        dir,
+        base,
+        (entries, scenarios, controllers),
+        opts,
+        version,
+        crate::output::Given::default(),
+    )
+}
+
+/// [`write`], saying in compare.md and compare.json what was flown besides the scenario.
+pub fn write_given(
+    dir: &Path,
+    base: &str,
+    (entries, scenarios, controllers): (&[Entry], &[String], &[String]),
+    opts: Options,
+    version: &str,
+    given: crate::output::Given<'_>,
+) -> Result<String, ReportError> {
     let mut md = format!(
         "# quadctl compare — `{base}`\n\nquadctl {version}. Every controller flies the same plant, reference, disturbances, sensors, actuators and integration; \
 only the law changes. Full-state laws read the true ω and ż; the paper's output-feedback law reads q and z only. \
-Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::config::tuned`), never on these cases.\n"
+Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::config::tuned`), never on these cases.\n{}",
+        match given.markdown() {
+            m if m.is_empty() => m,
+            m => format!("\n{}\n", m.trim_end()),
+        }
     );
     let mut out = Collected::default();
     let cols = columns(entries);
@@ -244,8 +267,13 @@ Baseline gains: one documented tuning on the nominal paper plant (`quadctl_sim::
     let p = dir.join("compare.json");
     fs::write(
         &p,
-        serde_json::to_string_pretty(&serde_json::json!({ "base": base, "runs": out.json }))
-            .expect("json"),
+        serde_json::to_string_pretty(&serde_json::json!({
+            "base": base,
+            "runs": out.json,
+            "given": given.json(),
+            "quadctl_version": version,
+        }))
+        .expect("json"),
     )
     .map_err(io_err(&p))?;
     let p = dir.join("compare.html");

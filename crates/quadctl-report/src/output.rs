@@ -342,3 +342,41 @@ pub fn write_resolved(path: &Path, sc: &Scenario, version: &str) -> Result<(), R
     );
     atomic_write_bytes(path, text.as_bytes())
 }
+
+/// What a command flew besides its scenario (its `--set` overrides and `--vehicle`), written
+/// into outputs whose tables would otherwise not say it.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Given<'a> {
+    /// The `--set` assignments, as given.
+    pub set: &'a [String],
+    /// The `--vehicle`, as given.
+    pub vehicle: Option<&'a str>,
+}
+
+impl Given<'_> {
+    /// A markdown paragraph naming the overrides and the vehicle (empty when there are none).
+    pub fn markdown(&self) -> String {
+        let code = |s: &str| format!("`{}`", s.replace('`', "'"));
+        let mut parts = Vec::new();
+        if !self.set.is_empty() {
+            let set: Vec<String> = self.set.iter().map(|a| code(a)).collect();
+            parts.push(format!("`--set` {}", set.join(", ")));
+        }
+        if let Some(v) = self.vehicle {
+            parts.push(format!("`--vehicle` {}", code(v)));
+        }
+        if parts.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "**Flown with** {}: every number below is of the runs as flown.\n\n",
+                parts.join("; ")
+            )
+        }
+    }
+
+    /// `set` (a list) and `vehicle` (a string or null), for the outputs' JSON.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({ "set": self.set, "vehicle": self.vehicle })
+    }
+}

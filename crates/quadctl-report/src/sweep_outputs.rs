@@ -50,14 +50,41 @@ pub fn expand_arrays(names: &[String]) -> Vec<String> {
 
 /// Checks metric names before anything runs.
 pub fn check_metrics(names: &[String]) -> Result<(), String> {
-    if let Some((i, n)) = names
+    if let Some(i) = names.iter().position(|n| n.trim().is_empty()) {
+        return Err(format!(
+            "--metrics: name {} is empty (a stray comma?): list metric names separated by commas",
+            i + 1
+        ));
+    }
+    // `completed` is a column of every table already.
+    if let Some(i) = names.iter().position(|n| n == "completed") {
+        return Err(format!(
+            "--metrics: `completed` (name {}) is a column of every table already: leave it out",
+            i + 1
+        ));
+    }
+    // Twice as columns: a name, or an element of an array also listed whole.
+    let columns: Vec<(usize, String)> = names
         .iter()
         .enumerate()
-        .find(|(i, n)| names[..*i].contains(n))
+        .flat_map(|(i, n)| {
+            expand_arrays(std::slice::from_ref(n))
+                .into_iter()
+                .map(move |c| (i, c))
+        })
+        .collect();
+    if let Some((j, (i, c))) = columns
+        .iter()
+        .enumerate()
+        .find(|(j, (_, c))| columns[..*j].iter().any(|(_, d)| d == c))
     {
+        let first = columns[..j]
+            .iter()
+            .find(|(_, d)| d == c)
+            .map_or(0, |(k, _)| *k);
         return Err(format!(
-            "--metrics: `{n}` is listed twice (at {} and {}): each metric is one column",
-            names.iter().position(|m| m == n).unwrap_or(0) + 1,
+            "--metrics: `{c}` is listed twice (at {} and {}): each metric is one column",
+            first + 1,
             i + 1
         ));
     }
@@ -76,6 +103,29 @@ pub fn write(
     key: &str,
     points: &[SweepPoint],
     metrics: &[String],
+) -> Result<(String, String), ReportError> {
+    write_given(dir, key, points, metrics, None)
+}
+
+/// What a sweep was of: its scenario, quadctl's version, and what was flown besides.
+#[derive(Clone, Copy, Debug)]
+pub struct Of<'a> {
+    /// The scenario as given (a preset name or a file).
+    pub scenario: &'a str,
+    /// quadctl's version.
+    pub version: &'a str,
+    /// The `--set` overrides and `--vehicle`.
+    pub given: crate::output::Given<'a>,
+}
+
+/// [`write`], with what the sweep was of (`of`) heading sweep.md and in sweep.json (the returned
+/// markdown stays the table).
+pub fn write_given(
+    dir: &Path,
+    key: &str,
+    points: &[SweepPoint],
+    metrics: &[String],
+    of: Option<Of<'_>>,
 ) -> Result<(String, String), ReportError> {
     let table: Vec<Vec<f64>> = points
         .iter()
@@ -100,7 +150,15 @@ pub fn write(
         md.push('\n');
     }
     let path = dir.join("sweep.md");
-    fs::write(&path, &md).map_err(io_err(&path))?;
+    let head = of.map_or(String::new(), |o| {
+        format!(
+            "# quadctl sweep — `{key}` on `{}`\n\nquadctl {}.\n\n{}",
+            o.scenario.replace('`', "'"),
+            o.version,
+            o.given.markdown()
+        )
+    });
+    fs::write(&path, format!("{head}{md}")).map_err(io_err(&path))?;
 
     let mut header = vec![key.to_string(), "completed".into(), "failure".into()];
     header.extend(metrics.iter().cloned());
@@ -126,8 +184,17 @@ pub fn write(
         .collect();
     fs::write(
         &path,
-        serde_json::to_string_pretty(&serde_json::json!({ "param": key, "points": json }))
-            .expect("json"),
+        serde_json::to_string_pretty(&match of {
+            None => serde_json::json!({ "param": key, "points": json }),
+            Some(o) => serde_json::json!({
+                "param": key,
+                "points": json,
+                "scenario": o.scenario,
+                "given": o.given.json(),
+                "quadctl_version": o.version,
+            }),
+        })
+        .expect("json"),
     )
     .map_err(io_err(&path))?;
 

@@ -100,6 +100,14 @@ pub enum FrontError {
         /// `; did you mean `x`?`, or nothing.
         hint: String,
     },
+    /// A name that is a preset and also a file in the working directory.
+    #[error("`{spec}` is a {w} preset and also a file here: give `./{spec}` for the file, or rename it (the preset is not chosen silently)", w = .what.name())]
+    Ambiguous {
+        /// What it was to name.
+        what: What,
+        /// The name as given.
+        spec: String,
+    },
     /// The source's text does not parse into a valid config.
     #[error("in {} `{label}`: {source}", .what.name())]
     In {
@@ -173,6 +181,12 @@ pub const MAX_CONFIG_BYTES: u64 = 4_000_000;
 /// that exists).
 pub fn source(spec: &str, what: What) -> Result<Source, FrontError> {
     if let Some(t) = what.preset_text(spec) {
+        if Path::new(spec).is_file() {
+            return Err(FrontError::Ambiguous {
+                what,
+                spec: spec.to_string(),
+            });
+        }
         return Ok(Source {
             text: t.to_string(),
             dir: PathBuf::new(),

@@ -18,7 +18,7 @@ use quadctl_sim::front;
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct Overrides {
     /// Override a key, e.g. `--set controller.k1z_n=28` (repeatable; values are TOML; applied to
-    /// every run of the command).
+    /// every run of the command, in order: of a key given twice the last is flown).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub(crate) set: Vec<String>,
     /// Fly on another vehicle: a built-in (`quadctl presets` lists them) or a vehicle file
@@ -325,6 +325,20 @@ pub(crate) fn warn_not_computed(name: &str, m: &quadctl_sim::analysis::Metrics) 
     }
     for (why, keys) in by_reason {
         crate::warn!("{name}: not computed ({why}): {}", keys.join(", "));
+    }
+    // A window the run covers in part: its metrics are over that part, which deserves a word
+    // (one wholly after the end is not computed, above).
+    let [w0, w1] = m.window_s;
+    let num = quadctl_sim::text::num;
+    if w0 < m.t_end_s && w1 > m.t_end_s * (1.0 + 1e-9) {
+        crate::warn!(
+            "{name}: the steady window [{}, {}] s ends after the run ({} s): its metrics are over [{}, {}] s",
+            num(w0),
+            num(w1),
+            num(m.t_end_s),
+            num(w0),
+            num(m.t_end_s)
+        );
     }
 }
 

@@ -326,6 +326,12 @@ fn main() -> ExitCode {
         return ExitCode::from(1);
     }
     match run(cli) {
+        Ok(code)
+            if code == ExitCode::SUCCESS
+                && ui::WARNING_LOST.load(std::sync::atomic::Ordering::SeqCst) =>
+        {
+            ExitCode::from(1)
+        }
         Ok(code) => code,
         Err(e) => {
             // A signal is removing this command's staging directory and ends the process.

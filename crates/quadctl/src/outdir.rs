@@ -32,7 +32,20 @@ const PAIR_COMMANDS: [&str; 6] = ["run", "reproduce", "compare", "sweep", "tune"
 /// The command that wrote output directory `dir`: the one its marker names, or for an older
 /// quadctl's output the one its pair of files belongs to; `None` when quadctl did not write it.
 pub(crate) fn writer(dir: &Path) -> Option<String> {
-    if let Ok(text) = std::fs::read_to_string(dir.join(MARKER)) {
+    // A marker still being written (a process killed then) counts when nothing but files
+    // being written is beside it.
+    let partial = dir.join(format!("{MARKER}.partial"));
+    let only_partials = || {
+        std::fs::read_dir(dir).is_ok_and(|mut r| {
+            r.all(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".partial")))
+        })
+    };
+    let marker = if dir.join(MARKER).is_file() || !partial.is_file() || !only_partials() {
+        dir.join(MARKER)
+    } else {
+        partial
+    };
+    if let Ok(text) = std::fs::read_to_string(marker) {
         // "written by quadctl VERSION (COMMAND); …"
         let cmd = text
             .split_once(" (")

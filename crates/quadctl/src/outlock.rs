@@ -261,6 +261,14 @@ impl OutLock {
     pub(crate) fn take(out: &Path) -> Result<OutLock> {
         let path = lock_path(out);
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            // A file on the way (`-o afile/sub`) is named as such, not as "File exists".
+            if let Some(f) = parent.ancestors().find(|a| a.is_file()) {
+                anyhow::bail!(
+                    "--out `{}` lies inside `{}`, which is a file, not a directory: choose another --out",
+                    out.display(),
+                    f.display()
+                );
+            }
             std::fs::create_dir_all(parent).with_context(|| {
                 format!("cannot create output directory `{}`", parent.display())
             })?;

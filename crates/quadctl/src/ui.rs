@@ -138,10 +138,18 @@ macro_rules! status {
 /// Prints `warning: …` on stderr (also with `--quiet`: a warning is about the results).
 #[macro_export]
 macro_rules! warn {
-    ($($t:tt)*) => {
-        $crate::status!("{} {}", $crate::ui::warning_prefix(), format!($($t)*))
-    };
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        // A warning is about the results: one that cannot be written fails the command.
+        if writeln!(std::io::stderr(), "{} {}", $crate::ui::warning_prefix(), format!($($t)*)).is_err() {
+            $crate::ui::WARNING_LOST.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+    }};
 }
+
+/// Set when a warning could not be written (stderr full or closed): the command then exits 1,
+/// whatever it would have (its results stand, but what was said of them was lost).
+pub static WARNING_LOST: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Prints `note: …` on stderr, unless `--quiet`.
 #[macro_export]

@@ -502,6 +502,11 @@ impl Table {
                 col.push(c);
             }
             valid = r.position().byte();
+            // A record ended by CR LF (a log converted to CRLF line ends) is read up to its CR:
+            // its LF is part of it, or the log would be cut inside it at the next append.
+            if bytes.get(valid as usize) == Some(&b'\n') {
+                valid += 1;
+            }
         }
         Ok((t, valid, checked))
     }

@@ -84,7 +84,12 @@ pub fn sweep(
         reason,
     })?;
     // The swept key's values are the sweep's: a --set of it would be dropped at every point.
-    if let Some(o) = base.iter().find(|o| o.key.as_str() == key.as_str()) {
+    // The key itself or a part of it (`controller.k1[0]` of a swept `controller.k1`).
+    let inside = |k: &str| {
+        k.strip_prefix(key.as_str())
+            .is_some_and(|r| r.is_empty() || r.starts_with('[') || r.starts_with('.'))
+    };
+    if let Some(o) = base.iter().find(|o| inside(o.key.as_str())) {
         return Err(ConfigError::Flag {
             flag: "--set",
             value: format!(
@@ -93,8 +98,13 @@ pub fn sweep(
                 crate::text::quoted(&o.value.to_string())
             ),
             reason: format!(
-                "`{}` is the swept key: its values come from --param, so this --set would be ignored at every point",
-                key.as_str()
+                "`{}` {} the swept key: its values come from --param, so this --set would be ignored at every point",
+                o.key.as_str(),
+                if o.key.as_str() == key.as_str() {
+                    "is".to_string()
+                } else {
+                    format!("lies inside `{}`,", key.as_str())
+                }
             ),
         });
     }

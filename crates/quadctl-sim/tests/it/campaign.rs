@@ -81,7 +81,20 @@ fn outcome_classes() {
     assert_eq!(classify(&o, &m), Outcome::Tracked);
     m.ez_rms_window_m = 0.2;
     assert_eq!(classify(&o, &m), Outcome::NotTracked);
+    // A low-pass below 0 of a thrust recorded inside [0, rotor_max_n]: the filter's ringing of
+    // a thrust clipped at 0, feasible (it was infeasible, and the outcome moved with
+    // sim.lowpass_hz for the same flights).
     m.rotor_lp_range_settled_n = [-1.0, 10.0];
+    m.rotor_range_settled_n = [0.0, 12.0];
+    assert_eq!(classify(&o, &m), Outcome::NotTracked);
+    // A recorded thrust that left the range too (a switching law's chattering): the equivalent
+    // control decides.
+    m.rotor_range_settled_n = [-3.0, 12.0];
+    assert_eq!(classify(&o, &m), Outcome::InfeasibleThrust);
+    m.rotor_lp_range_settled_n = [1.0, 10.0];
+    assert_eq!(classify(&o, &m), Outcome::NotTracked);
+    m.rotor_lp_range_settled_n = [1.0, 31.0];
+    m.rotor_range_settled_n = [0.5, 40.0];
     assert_eq!(classify(&o, &m), Outcome::InfeasibleThrust);
     m.failure_guard = Some("norm_drift".into());
     assert_eq!(classify(&o, &m), Outcome::Guard("norm_drift".into()));

@@ -112,17 +112,19 @@ pub(crate) fn compare_cmd(
     )
     .with_context(|| format!("compare on `{title}`"))?;
     let names: Vec<String> = cases.iter().map(|(n, _)| n.clone()).collect();
-    let md = compare_outputs::write(
+    let md = compare_outputs::write_given(
         od.path(),
         title,
-        &entries,
-        &names,
-        &controllers,
+        (&entries, &names, &controllers),
         compare_outputs::Options {
             figures,
             timeseries,
         },
         VERSION,
+        quadctl_report::output::Given {
+            set: &over.set,
+            vehicle: over.vehicle.as_deref(),
+        },
     )?;
     od.commit()?;
     list_written(out);

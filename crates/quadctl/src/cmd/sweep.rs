@@ -62,7 +62,15 @@ pub(crate) fn sweep_cmd(
         sweep::sweep(&text, set, &key, &values)
     })
     .with_context(|| format!("sweep of `{key}` on `{scenario}`"))?;
-    let (md, _) = sweep_outputs::write(od.path(), &key, &points, &metrics)?;
+    let of = sweep_outputs::Of {
+        scenario,
+        version: crate::common::VERSION,
+        given: quadctl_report::output::Given {
+            set: &over.set,
+            vehicle: over.vehicle.as_deref(),
+        },
+    };
+    let (md, _) = sweep_outputs::write_given(od.path(), &key, &points, &metrics, Some(of))?;
     od.commit()?;
     list_written(out);
     if crate::ui::ui().json {

@@ -165,6 +165,19 @@ pub(crate) fn tune_cmd(a: TuneArgs) -> Result<ExitCode> {
                     c.runs
                 );
             }
+            // Its vehicle would be dropped as its base is: the gains tuned on another plant.
+            if let Some(v) = &c.vehicle
+                && a.over.vehicle.as_deref() != Some(v.as_str())
+            {
+                anyhow::bail!(
+                    "campaign `{}` flies the vehicle `{v}`, but tune flies the tuned scenario's own plant (a --campaign gives its draws, not its base, set or vehicle): give --vehicle {v} to tune on it{}",
+                    c.name,
+                    a.over
+                        .vehicle
+                        .as_deref()
+                        .map_or(String::new(), |o| format!(" (not {o})"))
+                );
+            }
             if !c.set.is_empty() {
                 crate::status!(
                     "note: campaign `{}`: its base and `set` are not used (the tuned scenario is the base; apply them with --set)",

@@ -6,6 +6,7 @@ mod fuzz;
 mod habits;
 mod honest;
 mod layout;
+mod recorded;
 mod tune_cli;
 mod wording;
 mod writers;

@@ -226,3 +226,182 @@ fn compare_heads_its_single_case_as_the_scenario_given() {
     assert!(!md.contains("## Scenario `paper`"), "{md}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A campaign whose base flies rotor limits (thrust clipped at 0), at three low-pass cut-offs:
+/// the same flights are the same outcomes (a low-pass ringing below 0 made runs
+/// `infeasible_thrust`: 5, 4 and 3 tracked of 40 for 1, 2 and 5 Hz).
+#[test]
+fn a_campaigns_outcomes_do_not_move_with_the_lowpass() {
+    let d = tmp("wording-lowpass");
+    let c = d.join("c.toml");
+    let mut seen = Vec::new();
+    for hz in ["1", "2", "5"] {
+        std::fs::write(
+            &c,
+            format!(
+                "name = \"mid\"\nseed = 11\nruns = 24\nbase = \"xian2015-realistic\"\nset = [\"sim.t_final_s=3\", \"metrics.steady_window_s=[2,3]\", \"metrics.settle_after_s=1.5\", \"sim.lowpass_hz={hz}\", \"sim.record_rate_hz=1000\"]\n[[param]]\nkey = \"plant.mass_kg\"\ndist = {{ kind = \"normal\", mean = 1.0, std = 0.1 }}\nrelative = true\n[[param]]\nkey = \"controller.k2\"\ndist = {{ kind = \"choice\", values = [10.0, 20.0, 40.0] }}\n[attitude]\nkind = \"within-angle\"\nmax_angle_deg = 60.0\n[outcome]\nev_rms_max = 0.05\nez_rms_max_m = 0.2\n"
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("o{hz}"));
+        ok(&["-q", "campaign", p(&c), "-o", p(&out)]);
+        let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+        let outcomes: Vec<String> = csv
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().to_string())
+            .collect();
+        seen.push(outcomes);
+    }
+    assert!(
+        !seen[0].iter().any(|o| o == "infeasible_thrust"),
+        "{seen:?}"
+    );
+    assert_eq!(seen[0], seen[1]);
+    assert_eq!(seen[0], seen[2]);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Refusals and words the fourth review asked for: each was accepted without one.
+#[test]
+fn fourth_review_refusals_name_what_was_given() {
+    let d = tmp("wording-fourth");
+    let out = d.join("o");
+    let run = |extra: &[&str]| {
+        let mut a = vec!["run", "xian2015", "-o", p(&out), "-q", "--no-figures"];
+        a.extend(&SHORT_SET[..2]);
+        a.extend(&SHORT_SET[4..]);
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    // A preset name that is also a file here is not chosen silently.
+    let dir = d.join("cwd");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("step"), "name = \"mine\"\n").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .current_dir(&dir)
+        .args(["run", "step", "-o", "o", "-q", "--no-figures"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("`step` is a scenario preset and also a file here: give `./step`"),
+        "{err}"
+    );
+    // An --out inside a file.
+    std::fs::write(d.join("afile"), "x").unwrap();
+    refused(
+        &["run", "xian2015", "-o", p(&d.join("afile").join("sub"))],
+        &["which is a file, not a directory"],
+        &["File exists"],
+    );
+    // A sweep --set inside the swept key was ignored at every point.
+    let mut a = vec![
+        "sweep",
+        "xian2015",
+        "-o",
+        p(&out),
+        "--param",
+        "controller.k1=[1,1,1],[2,2,2]",
+        "--set",
+        "controller.k1[0]=5",
+    ];
+    a.extend(SHORT_SET);
+    refused(
+        &a,
+        &["`controller.k1[0]` lies inside `controller.k1`, the swept key"],
+        &[],
+    );
+    let mut a = vec![
+        "sweep",
+        "xian2015",
+        "-o",
+        p(&out),
+        "--param",
+        "controller.k2=1,2",
+        "--metrics",
+    ];
+    for (m, needle) in [
+        (",", "name 1 is empty"),
+        (
+            "rotor_range_n[1],rotor_range_n",
+            "`rotor_range_n[1]` is listed twice",
+        ),
+        ("completed", "a column of every table already"),
+    ] {
+        let mut b = a.clone();
+        b.push(m);
+        b.extend(SHORT_SET);
+        refused(&b, &[needle], &[]);
+    }
+    a.truncate(0);
+    // A campaign `set` twice, and a `set` an absolute draw replaces.
+    let c = d.join("c.toml");
+    for (extra, needle) in [
+        (
+            "set = [\"controller.k2=3\", \"controller.k2=30\"]\n",
+            "set[0] sets `controller.k2` already",
+        ),
+        (
+            "set = [\"plant.mass_kg=3\"]\n[[param]]\nkey = \"plant.mass_kg\"\ndist = { kind = \"uniform\", low = 1.0, high = 2.0 }\n",
+            "the campaign's set `plant.mass_kg=3` is replaced by this draw",
+        ),
+    ] {
+        std::fs::write(
+            &c,
+            format!("name = \"c\"\nseed = 1\nruns = 3\nbase = \"xian2015\"\n{extra}"),
+        )
+        .unwrap();
+        refused(&["campaign", p(&c), "-o", p(&out)], &[needle], &[]);
+    }
+    // tune --campaign with a vehicle tuned the paper's 2 kg vehicle.
+    std::fs::write(
+        &c,
+        "name = \"c\"\nseed = 1\nruns = 2\nbase = \"xian2015\"\nvehicle = \"crazyflie2\"\n",
+    )
+    .unwrap();
+    let mut t = vec![
+        "tune",
+        "xian2015",
+        "-o",
+        p(&out),
+        "--params",
+        "controller.k2",
+        "--max-iters",
+        "1",
+        "--campaign",
+        p(&c),
+    ];
+    t.extend(SHORT_SET);
+    refused(
+        &t,
+        &[
+            "flies the vehicle `crazyflie2`",
+            "give --vehicle crazyflie2",
+        ],
+        &[],
+    );
+    // A window the run covers in part is said to be cut.
+    let args = run(&["--set", "metrics.steady_window_s=[0.5,50]"]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = ok(&args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("the steady window [0.5, 50] s ends after the run (1 s): its metrics are over [0.5, 1] s"),
+        "{err}"
+    );
+    // A warning that cannot be written fails the command (the CHANGELOG's promise).
+    let args = run(&["--set", "metrics.steady_window_s=[0.5,50]"]);
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+        .args(&args)
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    std::fs::remove_dir_all(&d).unwrap();
+}

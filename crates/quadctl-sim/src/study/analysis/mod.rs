@@ -58,7 +58,8 @@ pub struct Metrics {
     pub ez_mean_window_m: f64,
     /// Largest `|ω_i|` over the run, per body axis (deg/s).
     pub omega_max_abs_deg_s: [f64; 3],
-    /// Largest `|ω_i|` from `omega_after_s` on, per axis (deg/s).
+    /// Largest `|ω_i|` from `omega_after_s` on, per axis (deg/s); null (not computed) when the
+    /// run ends before `omega_after_s`.
     pub omega_max_abs_after_deg_s: [f64; 3],
     /// `metrics.omega_after_s` (s): where `omega_max_abs_after_deg_s` starts.
     pub omega_after_s: f64,
@@ -400,6 +401,17 @@ impl<'a> Samples<'a> {
             },
         );
         mark(
+            !self.t.iter().any(|&t| t >= cfg.omega_after_s),
+            &["omega_max_abs_after_deg_s"],
+            &|| {
+                format!(
+                    "metrics.omega_after_s = {} s is after the end of the run ({} s)",
+                    num(cfg.omega_after_s),
+                    num(t_end)
+                )
+            },
+        );
+        mark(
             self.before_window.is_empty(),
             &["nhat_max_abs_before_window"],
             &|| {
@@ -506,11 +518,15 @@ pub fn metrics(
         integrate_seconds: out.integrate_seconds,
         window_s: cfg.steady_window_s,
         omega_max_abs_deg_s: core::array::from_fn(|k| deg * max_abs(w[k].iter().copied())),
+        // Over nothing when the run ends first: not computed (it read 0).
         omega_max_abs_after_deg_s: core::array::from_fn(|k| {
-            deg * max_abs(
-                (0..n)
-                    .filter(|&i| t[i] >= cfg.omega_after_s)
-                    .map(|i| w[k][i]),
+            nan_if_empty(
+                !t.iter().any(|&t| t >= cfg.omega_after_s),
+                deg * max_abs(
+                    (0..n)
+                        .filter(|&i| t[i] >= cfg.omega_after_s)
+                        .map(|i| w[k][i]),
+                ),
             )
         }),
         omega_after_s: cfg.omega_after_s,

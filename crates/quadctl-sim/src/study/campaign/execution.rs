@@ -9,8 +9,11 @@ pub fn classify(c: &OutcomeConfig, m: &Metrics) -> Outcome {
     if let Some(g) = &m.failure_guard {
         return Outcome::Guard(g.clone());
     }
-    let [lo, hi] = m.rotor_lp_range_settled_n;
-    if lo < 0.0 || hi > c.rotor_max_n {
+    // The equivalent control (low-passed) decides for a thrust that left [0, rotor_max_n]
+    // (a switching law's chattering); a thrust that stayed inside at every recorded sample is
+    // feasible, whatever its low-pass does (a filter rings below a thrust clipped at 0).
+    let outside = |[lo, hi]: [f64; 2]| lo < 0.0 || hi > c.rotor_max_n;
+    if outside(m.rotor_lp_range_settled_n) && outside(m.rotor_range_settled_n) {
         return Outcome::InfeasibleThrust;
     }
     let position = m.pos_err_rms_window_m.is_none_or(|e| e < c.pos_rms_max_m);

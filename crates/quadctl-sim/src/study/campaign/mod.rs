@@ -101,7 +101,8 @@ pub struct OutcomeConfig {
     pub ev_rms_max: f64,
     /// RMS e_z (m) over the steady window below this. Default 0.05.
     pub ez_rms_max_m: f64,
-    /// Low-passed rotor thrust (after `metrics.settle_after_s`) outside [0, this] is infeasible. Default 30 N.
+    /// Rotor thrust after `metrics.settle_after_s` outside [0, this], both as recorded and
+    /// low-passed (the equivalent control), is infeasible. Default 30 N.
     pub rotor_max_n: f64,
     /// A position trajectory: RMS `‖p_d − p‖` (m) over the steady window below this. Default
     /// 0.05.
@@ -161,7 +162,9 @@ pub enum Outcome {
     Tracked,
     /// Completed with feasible thrust, but an RMS error at or above its bound.
     NotTracked,
-    /// Completed, but the settled low-passed rotor thrust left `[0, rotor_max_n]`.
+    /// Completed, but the settled rotor thrust left `[0, rotor_max_n]`, as recorded and as
+    /// low-passed: a recorded thrust inside it is feasible whatever its low-pass (which rings
+    /// below a thrust clipped at 0).
     InfeasibleThrust,
     /// A guard stopped the run (its name, as in `summary.json`), or rejected its initial state.
     Guard(String),
@@ -233,6 +236,20 @@ impl CampaignConfig {
                 "must be at least 1",
             ));
         }
+        // The same key twice in `set`: the later would replace the earlier without a word.
+        let key = |a: &str| a.split_once('=').map_or(a, |(k, _)| k).trim().to_string();
+        for (i, a) in self.set.iter().enumerate() {
+            if let Some(j) = self.set[..i].iter().position(|b| key(b) == key(a)) {
+                return Err(ConfigError::invalid(
+                    format!("set[{i}]"),
+                    a,
+                    format!(
+                        "set[{j}] sets `{}` already: give each key once (the later would replace the earlier)",
+                        key(a)
+                    ),
+                ));
+            }
+        }
         for (name, v) in [
             ("outcome.ev_rms_max", self.outcome.ev_rms_max),
             ("outcome.ez_rms_max_m", self.outcome.ez_rms_max_m),
@@ -273,6 +290,23 @@ impl CampaignConfig {
                     format!(
                         "param[{j}] draws `{}`, which holds this key or lies in it (the later draw would replace part of the earlier): draw each value once",
                         self.params[j].key
+                    ),
+                ));
+            }
+            // An absolute draw replaces what `set` gave the key (a relative one scales it).
+            if !p.relative
+                && let Some(o) = self.set.iter().find(|o| {
+                    let k = o.split_once('=').map_or(o.as_str(), |(k, _)| k).trim();
+                    k.strip_prefix(p.key.trim())
+                        .is_some_and(|r| r.is_empty() || r.starts_with('[') || r.starts_with('.'))
+                })
+            {
+                return Err(ConfigError::invalid(
+                    format!("param[{i}].key"),
+                    &p.key,
+                    format!(
+                        "the campaign's set `{}` is replaced by this draw in every run: leave it out of `set` (or draw it with relative = true, which scales it)",
+                        crate::text::quoted(o)
                     ),
                 ));
             }

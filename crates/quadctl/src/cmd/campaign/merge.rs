@@ -30,6 +30,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     let mut checks = Vec::new();
     let mut wall = 0.0;
     let mut engines: Vec<String> = Vec::new();
+    let mut unflown = Vec::new();
     for d in dirs {
         let (c, b) = stored_campaign(d)?;
         if let Some(prev) = &cfg
@@ -62,6 +63,8 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
         let s: serde_json::Value = serde_json::from_str(&text)
             .with_context(|| format!("`{}` is not a campaign summary", sp.display()))?;
         let (table, got) = campaign_outputs::Table::read_csv_checked(&d.join("runs.csv"))?;
+        // A shard stopped before its first run says so; its runs.csv is the bare header.
+        unflown.push(table.is_empty() && s.get("runs_done").and_then(|v| v.as_u64()) == Some(0));
         parts.push(table);
         let want = s.get("runs_csv_fnv1a64").and_then(|v| v.as_str());
         checks.push(want.filter(|w| *w != got).map(String::from));
@@ -92,8 +95,11 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
     let cfg = cfg.expect("at least one dir");
     // Shards of one campaign have the same columns: a difference is a damaged (cut, edited) or
     // foreign runs.csv; name the file and the first column that differs.
-    for (d, p) in dirs.iter().zip(&parts).skip(1) {
-        let (a, b) = (&parts[0].names, &p.names);
+    // A shard stopped before its first run has no columns: it holds nothing to compare, and
+    // its runs are missing (named below, or left out with --allow-missing).
+    let reference = unflown.iter().position(|u| !u).unwrap_or(0);
+    for ((d, p), _) in dirs.iter().zip(&parts).zip(&unflown).filter(|(_, u)| !**u) {
+        let (a, b) = (&parts[reference].names, &p.names);
         if a != b {
             let first = a
                 .iter()
@@ -108,7 +114,7 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
                 "`{}` has {} metric columns where `{}` has {}; the first that differs is column {} ({} against {}): a damaged (cut or edited) runs.csv, or a shard of another campaign or quadctl version — run that shard again",
                 d.join("runs.csv").display(),
                 b.len(),
-                dirs[0].join("runs.csv").display(),
+                dirs[reference].join("runs.csv").display(),
                 a.len(),
                 first + 4,
                 col(b),
@@ -123,6 +129,15 @@ pub(crate) fn merge(dirs: &[PathBuf], out: &Path, allow_missing: bool) -> Result
             return Err(damaged_runs_csv(d, p));
         }
     }
+    let parts: Vec<_> = match unflown.iter().any(|u| !u) {
+        true => parts
+            .into_iter()
+            .zip(&unflown)
+            .filter(|(_, u)| !**u)
+            .map(|(p, _)| p)
+            .collect(),
+        false => parts,
+    };
     let table = campaign_outputs::Table::merge(parts).map_err(anyhow::Error::msg)?;
     let missing = campaign_outputs::missing_ranges(&table, 0..cfg.runs);
     if !missing.is_empty() && !allow_missing {

@@ -101,7 +101,15 @@ impl Finish<'_> {
         );
         // A signal is said by the status, also when every run had started before it (then the
         // outputs are complete).
-        Ok(if interrupted || stopped {
+        if interrupted && !stopped {
+            // Every run was flown, and yet some are not in the log: not a signal's exit code.
+            bail!(
+                "the run log `{}` holds {done} of the {planned} runs flown (was it edited while the campaign ran?): the outputs are those of the runs it holds; `quadctl campaign --resume {}` flies the others",
+                log.path.display(),
+                self.out.display()
+            );
+        }
+        Ok(if stopped {
             ExitCode::from(crate::signals::stopped_code())
         } else {
             ExitCode::SUCCESS
@@ -147,9 +155,12 @@ impl Target {
         }
         let lock = crate::outlock::OutLock::take(&crate::outdir::resolve(dir))?;
         let (cfg, base) = stored_campaign(dir)?;
+        // A campaign killed (SIGKILL) while it wrote its first files has its campaign.toml and
+        // no run log: no run was flown, and the shard it was is not recorded.
         let meta = read_meta(dir)?.ok_or_else(|| {
             anyhow::anyhow!(
-                "`{}` has no run log ({LOG_META}): not a campaign output of this quadctl, nothing to resume",
+                "`{}` has no run log ({LOG_META}): its campaign was stopped before its first run, so there is nothing to resume; run the same command again (`quadctl campaign CAMPAIGN --out {} [--shard K/N]`), which starts it there",
+                dir.display(),
                 dir.display()
             )
         })?;
@@ -230,10 +241,17 @@ impl Target {
         // and beside the campaign file: none may be in --out, which `--force` empties.
         let beside = Path::new(&spec).parent().unwrap_or(Path::new("."));
         let named = std::iter::once(cfg.base.as_str()).chain(cfg.vehicle.as_deref());
-        let files: Vec<PathBuf> = std::iter::once(PathBuf::from(&spec))
+        let mut files: Vec<PathBuf> = std::iter::once(PathBuf::from(&spec))
             .chain(named.flat_map(|n| [PathBuf::from(n), beside.join(n)]))
             .filter(|p| p.is_file())
             .collect();
+        // And the base's CSV trajectory (base.toml holds its path absolute).
+        if let Ok(b) = quadctl_sim::Scenario::from_toml_with(&base_text, &[])
+            && let Some(quadctl_sim::trajectory::TrajectoryRef::Csv { path, .. }) =
+                &b.reference.trajectory
+        {
+            files.push(PathBuf::from(path));
+        }
         let spec_file: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
         crate::outdir::check_inputs(&out, &spec_file)?;
         let lock = crate::outlock::OutLock::take(&crate::outdir::resolve(&out))?;
@@ -370,6 +388,9 @@ fn on_signals() {
 pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
     use quadctl_sim::campaign;
     let t = Target::new(&a)?;
+    // Before anything is written into --out: a signal from here on stops the campaign
+    // gracefully (its files whole, a run log `--resume` continues), never half-made.
+    on_signals();
     let stored = read_meta(&t.out)?;
     let mut meta = t.log_meta(&a)?;
     let engine = Engine::from_name(&meta.engine).unwrap_or_default();
@@ -399,7 +420,6 @@ pub(super) fn run_campaign(a: CampaignArgs) -> Result<ExitCode> {
         );
     }
     let threads = worker_threads(crate::ui::ui().threads);
-    on_signals();
     let bar = progress_bar(planned);
     if let Some(b) = &bar {
         b.set_position(already);
