@@ -15,6 +15,18 @@ pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<String> {
             format!("{what}; this input may be at most {}", size_text(max)),
         )
     };
+    // Opening a named pipe blocks until something writes to it: refused before the open.
+    #[cfg(unix)]
+    if let Ok(m) = std::fs::metadata(path) {
+        use std::os::unix::fs::FileTypeExt as _;
+        let t = m.file_type();
+        if t.is_fifo() || t.is_socket() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "it is a named pipe or socket, not a file (reading it could wait forever)",
+            ));
+        }
+    }
     let f = std::fs::File::open(path)?;
     let meta = f.metadata()?;
     if meta.is_dir() {
@@ -199,43 +211,4 @@ fn string_len(s: &str, q: char) -> usize {
         i += 1;
     }
     s.len()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_device_or_a_large_file_is_refused_without_being_read() {
-        let e = read_bounded(Path::new("/dev/zero"), 1000).unwrap_err();
-        assert!(e.to_string().contains("holds more than 1.0 kB"), "{e}");
-        let p = std::env::temp_dir().join(format!("quadctl-bounded-{}", std::process::id()));
-        std::fs::write(&p, "x".repeat(2001)).unwrap();
-        let e = read_bounded(&p, 2000).unwrap_err();
-        assert!(e.to_string().contains("the file is 2.0 kB"), "{e}");
-        std::fs::write(&p, "é".repeat(10)).unwrap();
-        assert_eq!(read_bounded(&p, 20).unwrap(), "é".repeat(10));
-        std::fs::write(&p, [0x66, 0xff]).unwrap();
-        assert!(
-            read_bounded(&p, 20)
-                .unwrap_err()
-                .to_string()
-                .contains("byte 1")
-        );
-        std::fs::remove_file(&p).unwrap();
-    }
-
-    #[test]
-    fn quoted_values_are_one_short_line() {
-        assert_eq!(quoted("1.5"), "1.5");
-        let q = quoted(&"\0".repeat(1000));
-        assert!(
-            q.starts_with("\0\0") && q.ends_with("… (940 more characters)"),
-            "{q}"
-        );
-        assert_eq!(
-            q.chars().count(),
-            60 + "… (940 more characters)".chars().count()
-        );
-    }
 }

@@ -81,8 +81,40 @@ impl Overrides {
 pub(crate) fn load_with(spec: &str, over: &Overrides) -> Result<Scenario> {
     let src = front::source(spec, front::What::Scenario)?;
     let v = over.vehicle()?;
-    front::load_scenario(&src, &over.set, v.as_ref(), over.scaling())
-        .map_err(|e| over.name_vehicle(e))
+    let sc = front::load_scenario(&src, &over.set, v.as_ref(), over.scaling())
+        .map_err(|e| over.name_vehicle(e))?;
+    note_reference_ends(&sc);
+    Ok(sc)
+}
+
+/// A reference that stops moving before the run ends (a CSV shorter than the run, held at its
+/// last row; a step that starts after the end) is valid, and deserves a word.
+fn note_reference_ends(sc: &Scenario) {
+    use quadctl_sim::trajectory::TrajectoryRef;
+    let t_final = sc.sim.t_final_s;
+    let num = quadctl_sim::text::num;
+    match &sc.reference.trajectory {
+        Some(t @ TrajectoryRef::Csv { path, .. }) => {
+            if let Ok(tr) = t.build("reference")
+                && let Some([_, b]) = tr.knot_span_s()
+                && b < t_final
+            {
+                crate::note!(
+                    "the CSV trajectory `{path}` ends at {} s, before the run's end ({} s): it is held at its last row after it",
+                    quadctl_sim::text::approx(b),
+                    num(t_final)
+                );
+            }
+        }
+        Some(TrajectoryRef::Step { start_s, .. }) if *start_s >= t_final => {
+            crate::note!(
+                "the step starts at reference.start_s = {} s, at or after the run's end ({} s): the run holds its start point",
+                num(*start_s),
+                num(t_final)
+            );
+        }
+        _ => {}
+    }
 }
 
 /// The files a scenario command reads: the scenario file (not a preset name), the `--vehicle`

@@ -18,10 +18,15 @@ pub fn record_limit() -> Result<u64, crate::ConfigError> {
             .trim()
             .parse::<u64>()
             .map(|mb| mb.saturating_mul(1 << 20))
-            .map_err(|_| crate::ConfigError::Flag {
+            .map_err(|e| crate::ConfigError::Flag {
                 flag: "QUADCTL_MAX_RECORD_MB (environment variable)",
                 value: crate::text::quoted(&v),
-                reason: "must be a whole number of MiB (the default is 4096)".into(),
+                reason: match e.kind() {
+                    std::num::IntErrorKind::PosOverflow => {
+                        "is too large (at most 18446744073709551615 MiB)".into()
+                    }
+                    _ => "must be a whole number of MiB (the default is 4096)".into(),
+                },
             }),
     }
 }
@@ -244,6 +249,14 @@ impl Recorder {
             means,
             acc: MeanAcc::default(),
         }
+    }
+
+    /// This recorder with the horizon's step `final_k` set as `on_start` sets it (for tests of
+    /// [`Observer::reads_details_in`] without a run).
+    #[doc(hidden)]
+    pub fn with_final_step(mut self, final_k: Option<u64>) -> Self {
+        self.final_k = final_k;
+        self
     }
 
     /// Whether step `k` is a recorded row: on the grid, or the final step of the horizon.
@@ -571,34 +584,6 @@ impl Observer for FullRateStats {
             self.prev = Some((tau, u, sg));
         } else {
             self.prev = None;
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The closed form equals its definition, `ks.any(reads_details)`, over grids, final rows
-    /// on and off the grid, and ranges of every length and position (empty ones included).
-    #[test]
-    fn reads_details_in_a_range_is_reads_details_at_some_step_of_it() {
-        for every in [1, 2, 3, 7, 10] {
-            for final_k in [None, Some(0), Some(9), Some(20), Some(23)] {
-                let mut r = Recorder::new(every, 0);
-                r.final_k = final_k;
-                for start in 0..30 {
-                    for len in 0..12 {
-                        let ks = start..start + len;
-                        let want = ks.clone().any(|k| r.reads_details(k));
-                        assert_eq!(
-                            r.reads_details_in(ks.clone()),
-                            want,
-                            "{every} {final_k:?} {ks:?}"
-                        );
-                    }
-                }
-            }
         }
     }
 }

@@ -8,6 +8,7 @@ mod campaign;
 mod common;
 mod config;
 mod diagnose;
+mod engine_units;
 mod gain_conditions;
 mod guards;
 mod lowpass;

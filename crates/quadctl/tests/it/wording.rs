@@ -405,3 +405,70 @@ fn fourth_review_refusals_name_what_was_given() {
     assert_eq!(o.status.code(), Some(1));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A reference that stops before the run ends gets a note; a named pipe as a trajectory is
+/// refused at once (its open waited forever); a resumed shard's summary line names its runs.
+#[test]
+fn a_reference_that_ends_early_is_noted_and_a_pipe_is_no_input() {
+    let d = tmp("wording-ends");
+    let out = d.join("o");
+    let o = ok(&[
+        "run",
+        "step",
+        "-o",
+        p(&out),
+        "--no-figures",
+        "--set",
+        "reference.start_s=100",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(
+            "note: the step starts at reference.start_s = 100 s, at or after the run's end (20 s)"
+        ),
+        "{err}"
+    );
+    let csv = d.join("t.csv");
+    std::fs::write(&csv, "t,x,y,z,yaw\n0,0,0,1,0\n1.4,0,0,1.5,0\n").unwrap();
+    let o = ok(&[
+        "run",
+        "step",
+        "-o",
+        p(&out),
+        "--no-figures",
+        "--set",
+        &format!("reference={{ kind = \"csv\", path = \"{}\" }}", p(&csv)),
+        "--set",
+        "sim.t_final_s=4",
+        "--set",
+        "metrics.steady_window_s=[2,4]",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("ends at 1.4 s, before the run's end (4 s)"),
+        "{err}"
+    );
+    let fifo = d.join("fifo");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let t = std::time::Instant::now();
+    refused(
+        &[
+            "run",
+            "step",
+            "-o",
+            p(&out),
+            "--set",
+            &format!("reference={{ kind = \"csv\", path = \"{}\" }}", p(&fifo)),
+        ],
+        &["named pipe"],
+        &[],
+    );
+    assert!(t.elapsed().as_secs() < 10);
+    std::fs::remove_dir_all(&d).unwrap();
+}

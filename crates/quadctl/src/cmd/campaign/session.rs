@@ -71,7 +71,7 @@ impl Finish<'_> {
             crate::ui::print_json_file(&self.out.join("summary.json"))?;
         }
         crate::say!(
-            "{}: {} runs{} ({}) on {} threads in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
+            "{}: {} runs{} ({}) on {} thread{} in {:.2} s — {}{}; {:.3e} drone-steps/s ({} engine); outputs in {}",
             self.cfg.name,
             table.len(),
             if interrupted {
@@ -83,11 +83,14 @@ impl Finish<'_> {
             } else {
                 String::new()
             },
-            self.shard.map_or("all".to_string(), |s| format!(
-                "shard {s}, runs {}..{}",
-                self.range.start, self.range.end
-            )),
+            // A resumed shard has no --shard: its range says it.
+            match self.shard {
+                Some(s) => format!("shard {s}, runs {}..{}", self.range.start, self.range.end),
+                None if self.range == (0..self.cfg.runs) => "all".to_string(),
+                None => format!("runs {}..{}", self.range.start, self.range.end),
+            },
             self.threads,
+            if self.threads == 1 { "" } else { "s" },
             meta.wall_seconds,
             summary.rates_line(),
             if interrupted {
