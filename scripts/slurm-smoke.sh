@@ -7,14 +7,14 @@
 # of a local, unsharded run.
 #
 # Usage: scripts/slurm-smoke.sh [QUADCTL]   (default target/release/quadctl; run as root)
-# Environment: SMOKE_RUNS (default: calibrated on this machine so that each task, started 45 s
+# Environment: SMOKE_RUNS (default: calibrated on this machine so that each task, started 55 s
 # into its allocation, is still running well past its 1-minute limit and Slurm's 30-s granularity
 # in enforcing it; a fixed count made the test depend on the machine's speed), SMOKE_DIR (default
 # /tmp/quadctl-slurm-smoke).
 #
-# Time: the first submission's tasks wait 45 s before they start (SMOKE_DELAY, exported to that
+# Time: the first submission's tasks wait 55 s before they start (SMOKE_DELAY, exported to that
 # submission only), so that a task needs less work to be still running when Slurm stops it; the
-# local reference run uses the cores meanwhile. The whole check takes about 3 minutes here.
+# local reference run uses the cores meanwhile. The whole check takes about 2 minutes here.
 #
 # Exit codes: 0 passed; 1 failed (outputs differ, a job failed, no task hit its time limit);
 # 77 Slurm cannot run here (packages cannot be installed, or a daemon does not start in this
@@ -120,22 +120,26 @@ done
 say "cluster up: $(sinfo -h -o '%N %c CPUs %T')"
 
 # 4. The README's array recipe; run into the same --out again and it resumes. Unless SMOKE_RUNS
-# is set, the campaign is sized from this machine's single-thread speed: each of the 3 tasks
-# (sharing min(1, cores/3) of a core) gets ~120 nominal seconds of work, started DELAY = 45 s into
-# its 60-s limit. Only ~60 % of the nominal figure is integrated (a third of the runs is rejected
-# before t = 0, some end early), so a task would end ~117 s into its allocation; Slurm enforces
-# the limit up to ~30 s late (tasks were seen stopped at 87 s; sized to end at ~85 s, a task could
-# finish just as its SIGTERM came, and no shard was interrupted: a CI failure, 2026-12-22). The
-# local reference run has the cores to itself while the tasks wait, then shares them with the
-# tasks, which only slows them (more margin).
-DELAY=45
+# is set, the campaign is sized from this machine's single-thread speed. The tasks wait DELAY =
+# 55 s into their 60-s limit before they start; the local reference run (the same campaign,
+# unsharded, on every core) flies in that wait, sized to end just before it (W = 0.95 × cores ×
+# DELAY core-seconds), so the tasks then have the cores to themselves: each of the 3, on
+# min(1, cores/3) of a core, needs W/3 of them and would end ~2 × DELAY = 110 s into its
+# allocation. Slurm enforces the limit up to ~30 s late (tasks were seen stopped at 87 s; sized
+# to end at ~85 s, a task could finish just as its SIGTERM came, and no shard was interrupted: a
+# CI failure, 2026-12-22); one that gets its SIGTERM at 60 s has started its campaign 5 s
+# before, which installs its signal handler before it writes anything. An integrated run of
+# robustness-paper averages ~14,000 of its 20,000 nominal steps (a third is rejected before
+# t = 0, some end early): measured 303e6 steps over 21,600 runs. (It sized each task to ~117 s
+# with the reference sharing the cores throughout, and took 174 s here; this takes ~120 s.)
+DELAY=55
 if [ -z "$RUNS" ]; then
     rate=$("$QUADCTL" campaign robustness-paper --runs 128 --threads 1 --out "$DIR/calibrate" 2>&1 |
         grep -o '[0-9.e+]* drone-steps/s' | awk '{print $1}')
     [ -n "$rate" ] || fail "could not measure the campaign speed"
-    # robustness-paper: 20 s at 1 ms = 20000 steps per run; a multiple of 96 runs.
-    RUNS=$(awk -v r="$rate" -v c="$CPUS" 'BEGIN { s = c / 3; if (s > 1) s = 1;
-        n = 3 * 120 * r * s / 20000; n = int(n / 96 + 1) * 96; print n }')
+    # A multiple of 96 runs.
+    RUNS=$(awk -v r="$rate" -v c="$CPUS" -v d="$DELAY" 'BEGIN {
+        n = 0.95 * c * d * r / 14000; n = int(n / 96 + 1) * 96; print n }')
     say "calibrated: $rate drone-steps/s on one thread -> $RUNS runs"
 fi
 JOB="$DIR/array.sbatch"
