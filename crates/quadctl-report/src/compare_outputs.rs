@@ -218,7 +218,7 @@ pub fn write(
     )
 }
 
-/// [`write`], saying in compare.md and compare.json what was flown besides the scenario.
+/// [`write()`], saying in compare.md and compare.json what was flown besides the scenario.
 pub fn write_given(
     dir: &Path,
     base: &str,

@@ -118,7 +118,7 @@ pub struct Of<'a> {
     pub given: crate::output::Given<'a>,
 }
 
-/// [`write`], with what the sweep was of (`of`) heading sweep.md and in sweep.json (the returned
+/// [`write()`], with what the sweep was of (`of`) heading sweep.md and in sweep.json (the returned
 /// markdown stays the table).
 pub fn write_given(
     dir: &Path,
