@@ -34,7 +34,7 @@ pub(crate) fn sweep_cmd(
     let (text, set) = if over.vehicle.is_some() {
         (load_with(scenario, over)?.to_toml(), Vec::new())
     } else {
-        (scenario_text(scenario)?, over.set.clone())
+        (anchored_text(scenario, &over.set)?, over.set.clone())
     };
     let set = &set[..];
     // The points' nominal steps (a swept key may change the step or the horizon); a point that
@@ -89,4 +89,32 @@ pub(crate) fn sweep_cmd(
         .filter_map(|p| stopped_run(format!("{key}={}", p.value), &p.metrics))
         .collect();
     Ok(guard_exit(&stopped))
+}
+
+/// The scenario's text with a relative CSV trajectory path made absolute, read beside the
+/// scenario file as `run` reads it (the sweep read it from the working directory, and flew a
+/// file of the same name there); one a `--set` gives stays relative to the working directory.
+fn anchored_text(scenario: &str, set: &[String]) -> Result<String> {
+    let src = quadctl_sim::front::source(scenario, quadctl_sim::front::What::Scenario)?;
+    let sets_path = set.iter().any(|a| {
+        let k = quadctl_sim::keypath::Override::key_of(a);
+        k == "reference" || k == "reference.path"
+    });
+    let Ok(mut table) = src.text.parse::<toml::Table>() else {
+        // Not TOML: the sweep names the error.
+        return Ok(src.text);
+    };
+    let relative = match table.get("reference").and_then(|r| r.get("path")) {
+        Some(toml::Value::String(p)) if !sets_path && !Path::new(p).is_absolute() => p.clone(),
+        _ => return Ok(src.text),
+    };
+    let abs = std::path::absolute(src.dir.join(&relative))
+        .with_context(|| format!("cannot resolve `{relative}`"))?;
+    if let Some(toml::Value::Table(r)) = table.get_mut("reference") {
+        r.insert(
+            "path".into(),
+            toml::Value::String(abs.to_string_lossy().into_owned()),
+        );
+    }
+    Ok(toml::to_string(&table)?)
 }

@@ -258,3 +258,81 @@ fn a_shard_stopped_before_its_first_run_merges_as_missing() {
     ]);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// A scenario file's relative CSV trajectory is read beside the file by `sweep` as by `run` (the
+/// sweep read it from the working directory, and flew another file of the same name there).
+#[test]
+fn a_sweep_reads_a_scenario_files_trajectory_beside_it() {
+    let d = tmp("recorded-sweep-csv");
+    let (files, cwd) = (d.join("files"), d.join("cwd"));
+    std::fs::create_dir_all(&files).unwrap();
+    std::fs::create_dir_all(&cwd).unwrap();
+    let step = super::habits::quadctl(&["show", "step"]);
+    let mut text = String::from_utf8_lossy(&step.stdout).into_owned();
+    let start = text.find("[reference]").unwrap();
+    let end = text[start + 1..]
+        .find("\n[")
+        .map_or(text.len(), |e| start + 1 + e);
+    text.replace_range(
+        start..end,
+        "[reference]\nkind = \"csv\"\npath = \"t.csv\"\n",
+    );
+    std::fs::write(files.join("s.toml"), &text).unwrap();
+    std::fs::write(files.join("t.csv"), "t,x,y,z,yaw\n0,0,0,1,0\n2,0,0,1,0\n").unwrap();
+    // A decoy in the working directory: 3 m away.
+    std::fs::write(cwd.join("t.csv"), "t,x,y,z,yaw\n0,3,0,1,0\n2,3,0,1,0\n").unwrap();
+    let run_in = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_quadctl"))
+            .current_dir(&cwd)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let sc = files.join("s.toml");
+    let short = [
+        "--set",
+        "sim.t_final_s=2",
+        "--set",
+        "metrics.steady_window_s=[1,2]",
+        "--set",
+        "metrics.settle_after_s=1",
+    ];
+    let mut a = vec![
+        "run",
+        p(&sc),
+        "-o",
+        "r",
+        "-q",
+        "--no-figures",
+        "--set",
+        "controller.k2=20",
+    ];
+    a.extend(short);
+    run_in(&a);
+    let mut a = vec![
+        "sweep",
+        p(&sc),
+        "-o",
+        "s",
+        "-q",
+        "--param",
+        "controller.k2=20",
+        "--metrics",
+        "pos_err_max_m",
+    ];
+    a.extend(short);
+    run_in(&a);
+    let run = json(&cwd.join("r/summary.json"));
+    let sweep = json(&cwd.join("s/sweep.json"));
+    assert_eq!(
+        run["pos_err_max_m"], sweep["points"][0]["metrics"]["pos_err_max_m"],
+        "{run} {sweep}"
+    );
+    assert!(run["pos_err_max_m"].as_f64().unwrap() < 1.0);
+    std::fs::remove_dir_all(&d).unwrap();
+}
